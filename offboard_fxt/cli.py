@@ -1,0 +1,66 @@
+"""Command line: ``offboard-fxt <command> ...``.
+
+Each command family registers itself from its own module (``register(subparsers)``), so the
+dispatcher stays small. User errors are printed as one line with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from offboard_fxt.errors import UserError
+
+# module -> commands it registers; modules are imported only when present, so a command family
+# can be developed without touching this file.
+_COMMAND_MODULES = (
+    "offboard_fxt.sim.cli",  # sim, compare
+    "offboard_fxt.mission.cli",  # mission check|plot|convert
+    "offboard_fxt.runtime.cli",  # fly, demo, plot
+    "offboard_fxt.sim.campaign_cli",  # campaign
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2 (argparse's own convention)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the top-level parser with every available command registered."""
+    parser = _Parser(prog="offboard-fxt", description=__doc__.splitlines()[0])
+    from offboard_fxt import __version__
+
+    parser.add_argument("--version", action="version", version=f"offboard-fxt {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in _COMMAND_MODULES:
+        try:
+            mod = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                continue
+            raise
+        mod.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``offboard-fxt``; returns the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except UserError as exc:
+        print(f"offboard-fxt: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("offboard-fxt: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

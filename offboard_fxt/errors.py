@@ -1,0 +1,34 @@
+"""User-facing errors: printed as one line by the CLI, exit code 2, never a traceback."""
+
+from __future__ import annotations
+
+
+class UserError(Exception):
+    """An error caused by the user's input (file, flag, URL); the message is the whole story."""
+
+    exit_code = 2
+
+
+class ConfigError(UserError):
+    """A configuration file is invalid.
+
+    Parameters
+    ----------
+    file : str
+        Path of the file.
+    where : str
+        Line (``"line 12"``) or JSON path (``"segments[2].speed_m_s"``) of the problem.
+    message : str
+        What was expected and what was found.
+    """
+
+    def __init__(self, file: str, where: str, message: str) -> None:
+        self.file, self.where, self.message = file, where, message
+        loc = f"{file}: {where}: " if where else f"{file}: "
+        super().__init__(loc + message)
+
+
+class FlightError(UserError):
+    """A flight step failed (timeout, refusal); the vehicle has been left held or landed."""
+
+    exit_code = 3

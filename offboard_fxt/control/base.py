@@ -1,0 +1,64 @@
+"""The interface every position controller shares (FxT, FT, SMC, the ablations, PID, geometric).
+
+A controller is a pure object: no sockets, clocks, threads or prints. The disturbance observer
+is handed in at construction (methods that use one), never built inside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
+
+
+@dataclass(frozen=True)
+class Diagnostics:
+    """What a position controller computed on its last update, for logs and plots.
+
+    Attributes
+    ----------
+    err_pos_enu_m : ndarray (3,)
+        Position error ``e = p - p_d`` [m].
+    err_vel_enu_m_s : ndarray (3,)
+        Velocity error ``e'`` [m/s].
+    sliding : ndarray (3,)
+        Sliding variable per axis (units of the surface; zeros for methods without one).
+    dhat_enu_m_s2 : ndarray (3,)
+        Observer estimate of the disturbance acceleration [m/s^2] (zeros without observer).
+    accel_cmd_enu_m_s2 : ndarray (3,)
+        Virtual control ``U`` [m/s^2] (control-law.md eq (3)).
+    """
+
+    err_pos_enu_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    err_vel_enu_m_s: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    sliding: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    dhat_enu_m_s2: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    accel_cmd_enu_m_s2: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+@runtime_checkable
+class PositionController(Protocol):
+    """Position loop: state + reference -> attitude + thrust command.
+
+    ``update`` uses ``state.t_s`` (vehicle time) for its internal integration (observer,
+    command filter), so it runs unchanged at any plant speed; successive calls must have
+    non-decreasing ``t_s`` (a call with the same time does not integrate).
+    """
+
+    name: str
+
+    def reset(self, state: VehicleState, ref: Reference) -> None:
+        """Re-initialise internal states (observer, filters, integrators) at ``state``."""
+        ...
+
+    def update(self, t_s: float, state: VehicleState, ref: Reference) -> AttitudeThrustCommand:
+        """Compute the command for time ``t_s`` [s]."""
+        ...
+
+    @property
+    def diagnostics(self) -> Diagnostics:
+        """Diagnostics of the last ``update``."""
+        ...

@@ -1,0 +1,456 @@
+"""pymavlink backend: MAVLink 2 over UDP, TCP or serial, optional signing.
+
+Locks on the first autopilot HEARTBEAT (its system and component become the target; traffic from
+any other system is counted and ignored), decodes telemetry into :class:`Telemetry`, sends
+SET_ATTITUDE_TARGET and COMMAND_LONGs with ACK tracking, and measures the link round trip with
+TIMESYNC.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import select
+import struct
+import time
+from pathlib import Path
+
+os.environ.setdefault("MAVLINK20", "1")  # before mavutil is imported: speak MAVLink 2
+
+from pymavlink import mavutil  # noqa: E402
+
+from offboard_fxt.errors import FlightError, UserError  # noqa: E402
+from offboard_fxt.link.base import (  # noqa: E402
+    ARM_FORCE_MAGIC,
+    MAV_CMD_COMPONENT_ARM_DISARM,
+    MAV_CMD_DO_SET_MODE,
+    MAV_CMD_NAV_LAND,
+    MAV_CMD_SET_MESSAGE_INTERVAL,
+    CommandHandle,
+    LinkStats,
+)
+from offboard_fxt.link.dialects import (  # noqa: E402
+    GUID_OPTIONS_THRUST_IS_THRUST,
+    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+    Dialect,
+    ModeRequest,
+    dialect_for,
+)
+from offboard_fxt.link.setpoint import AttitudeSetpoint, check_setpoint  # noqa: E402
+from offboard_fxt.link.telemetry import Telemetry  # noqa: E402
+from offboard_fxt.link.urls import LinkUrl, parse_url  # noqa: E402
+
+MAV_TYPE_GCS = 6
+MAV_TYPE_ONBOARD_CONTROLLER = 18
+MAV_AUTOPILOT_INVALID = 8
+MAV_PARAM_TYPE_INT32 = 6
+
+# ArduPilot streams only what is asked for (mavlink.md 3): the messages the runtime reads [Hz]
+_ARDUPILOT_STREAMS = {
+    "ATTITUDE_QUATERNION": 50.0,
+    "LOCAL_POSITION_NED": 30.0,
+    "SYS_STATUS": 5.0,
+    "EXTENDED_SYS_STATE": 5.0,
+    "EKF_STATUS_REPORT": 5.0,
+    "ATTITUDE": 50.0,
+}
+
+
+def load_signing_key(path: str) -> bytes:
+    """Read a MAVLink 2 signing key file.
+
+    Accepted contents: 32 raw bytes, 64 hex characters, or a passphrase (its SHA-256 is the key,
+    the MAVProxy convention).
+
+    Parameters
+    ----------
+    path : str
+        Key file.
+
+    Returns
+    -------
+    bytes
+        The 32-byte secret key.
+
+    Raises
+    ------
+    UserError
+        If the file cannot be read or is empty.
+    """
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise UserError(f"signing key {path}: cannot read ({exc.strerror})") from exc
+    if len(raw) == 32:
+        return raw
+    text = raw.decode(errors="replace").strip()
+    if not text:
+        raise UserError(f"signing key {path}: file is empty")
+    try:
+        key = bytes.fromhex(text)
+        if len(key) == 32:
+            return key
+    except ValueError:
+        pass
+    return hashlib.sha256(text.encode()).digest()
+
+
+class PymavlinkLink:
+    """Connection to one autopilot through pymavlink.
+
+    Parameters
+    ----------
+    url : str or LinkUrl
+        Connection URL (either style, see :mod:`offboard_fxt.link.urls`).
+    source_system, source_component : int
+        Our MAVLink identity (default 255 / 191, an onboard computer next to a GCS).
+    signing_key : bytes, optional
+        32-byte MAVLink 2 signing key: outgoing messages are signed and unsigned input dropped.
+    """
+
+    def __init__(
+        self,
+        url: str | LinkUrl,
+        *,
+        source_system: int = 255,
+        source_component: int = 191,
+        signing_key: bytes | None = None,
+    ) -> None:
+        self.url = url if isinstance(url, LinkUrl) else parse_url(url)
+        self.source_system, self.source_component = source_system, source_component
+        self.signing_key = signing_key
+        self.stats = LinkStats()
+        self.dialect: Dialect | None = None
+        self.telemetry: Telemetry | None = None
+        self.target_system = 0
+        self.target_component = 0
+        self.autopilot_type = 0
+        self._pending: list[CommandHandle] = []
+        self._params: dict[str, float] = {}
+        self._last_hb_sent = -math.inf
+        self._last_timesync = -math.inf
+        self._timesync_sent: dict[int, float] = {}
+        self._t0 = time.monotonic()
+        self.conn = self._open()
+
+    # ------------------------------------------------------------------ open / close
+    def _open(self):
+        u = self.url
+        kwargs = dict(
+            source_system=self.source_system,
+            source_component=self.source_component,
+            autoreconnect=True,
+        )
+        try:
+            if u.kind == "serial":
+                conn = mavutil.mavlink_connection(u.device, baud=u.baud, **kwargs)
+            else:
+                conn = mavutil.mavlink_connection(u.pymavlink(), **kwargs)
+        except (OSError, ValueError) as exc:
+            reason = getattr(exc, "strerror", None) or str(exc)
+            raise UserError(f"cannot open {u.text or u.pymavlink()}: {reason}") from exc
+        conn.WIRE_PROTOCOL_VERSION = "2.0"
+        if hasattr(conn.mav, "WIRE_PROTOCOL_VERSION"):
+            conn.mav.WIRE_PROTOCOL_VERSION = "2.0"
+        if self.signing_key is not None:
+            conn.setup_signing(self.signing_key, sign_outgoing=True, allow_unsigned_callback=None)
+        return conn
+
+    def close(self) -> None:
+        """Close the connection (idempotent)."""
+        try:
+            self.conn.close()
+        except OSError:
+            pass
+
+    # ------------------------------------------------------------------ receiving
+    def _fd(self):
+        port = getattr(self.conn, "port", None)
+        fd = getattr(self.conn, "fd", None)
+        if fd is not None:
+            return fd
+        if port is not None and hasattr(port, "fileno"):
+            try:
+                return port.fileno()
+            except (OSError, ValueError):
+                return None
+        return None
+
+    def _wait_readable(self, timeout_s: float) -> None:
+        fd = self._fd()
+        if fd is None or timeout_s <= 0:
+            if timeout_s > 0:
+                time.sleep(min(timeout_s, 0.001))
+            return
+        try:
+            select.select([fd], [], [], timeout_s)
+        except (OSError, ValueError):
+            time.sleep(min(timeout_s, 0.001))
+
+    def _recv_all(self):
+        out = []
+        while True:
+            try:
+                m = self.conn.recv_msg()
+            except (OSError, struct.error, ValueError):
+                break
+            if m is None:
+                break
+            if m.get_type() == "BAD_DATA":
+                if "signature" in str(getattr(m, "reason", "")).lower():
+                    self.stats.bad_signature += 1
+                continue
+            out.append(m)
+        return out
+
+    def connect(self, timeout_s: float = 15.0) -> None:
+        """Wait for the first autopilot HEARTBEAT and lock on its system and component.
+
+        Raises
+        ------
+        FlightError
+            If no PX4 or ArduPilot heartbeat arrives within ``timeout_s`` (wall seconds).
+        """
+        deadline = time.monotonic() + timeout_s
+        seen_other = set()
+        while time.monotonic() < deadline:
+            self._heartbeat_out(time.monotonic())
+            self._wait_readable(0.05)
+            for m in self._recv_all():
+                if m.get_type() != "HEARTBEAT":
+                    continue
+                if m.type == MAV_TYPE_GCS or m.autopilot == MAV_AUTOPILOT_INVALID:
+                    continue
+                d = dialect_for(int(m.autopilot))
+                if d is None:
+                    seen_other.add(int(m.autopilot))
+                    continue
+                self.target_system = m.get_srcSystem()
+                self.target_component = m.get_srcComponent()
+                self.autopilot_type = int(m.autopilot)
+                self.dialect = d
+                self.telemetry = Telemetry(d)
+                self.conn.target_system = self.target_system
+                self.conn.target_component = self.target_component
+                self.telemetry.handle(m, time.monotonic())
+                return
+        extra = f" (heartbeats from unsupported autopilot types {sorted(seen_other)})" if seen_other else ""
+        raise FlightError(
+            f"no autopilot heartbeat on {self.url.text or self.url.pymavlink()} within {timeout_s:.0f} s{extra}"
+        )
+
+    def poll(self, timeout_s: float) -> int:
+        """Receive and decode everything that has arrived, waiting at most ``timeout_s`` [s].
+
+        Returns
+        -------
+        int
+            Number of messages of the target system handled.
+        """
+        now = time.monotonic()
+        self._heartbeat_out(now)
+        self._timesync_out(now)
+        self._wait_readable(timeout_s)
+        n = 0
+        for m in self._recv_all():
+            if m.get_srcSystem() != self.target_system:
+                self.stats.foreign_messages += 1
+                continue
+            wall = time.monotonic()
+            kind = m.get_type()
+            if kind == "COMMAND_ACK":
+                self._on_ack(m, wall)
+            elif kind == "PARAM_VALUE":
+                pid = m.param_id if isinstance(m.param_id, str) else m.param_id.decode()
+                self._params[pid.rstrip("\x00")] = float(m.param_value)
+            elif kind == "TIMESYNC":
+                self._on_timesync(m, wall)
+            if kind == "HEARTBEAT" and m.get_srcComponent() != self.target_component:
+                continue  # other components' heartbeats (camera, gimbal) carry no vehicle mode
+            self.telemetry.handle(m, wall)
+            n += 1
+        now = time.monotonic()
+        for h in self._pending:
+            if h.on_time(now):
+                self._send_command(h)
+        self._pending = [h for h in self._pending if not h.done]
+        return n
+
+    def _on_ack(self, m, wall_s: float) -> None:
+        tgt_sys = getattr(m, "target_system", 0)
+        if tgt_sys not in (0, self.source_system):
+            return
+        for h in self._pending:
+            if h.command == m.command and not h.done:
+                h.on_ack(int(m.result), wall_s)
+                break
+
+    def _on_timesync(self, m, wall_s: float) -> None:
+        if m.tc1 == 0:
+            # the vehicle asks for our clock: answer so it can map our timestamps
+            self.conn.mav.timesync_send(time.monotonic_ns(), m.ts1)
+            return
+        sent = self._timesync_sent.pop(int(m.ts1), None)
+        if sent is not None:
+            self.stats.rtt_s.append(wall_s - sent)
+            if len(self.stats.rtt_s) > 10000:
+                del self.stats.rtt_s[:5000]
+
+    # ------------------------------------------------------------------ sending
+    def _heartbeat_out(self, now: float) -> None:
+        if now - self._last_hb_sent >= 1.0:
+            self._last_hb_sent = now
+            self.conn.mav.heartbeat_send(MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0, 4)
+
+    def _timesync_out(self, now: float) -> None:
+        if self.telemetry is None or now - self._last_timesync < 1.0:
+            return
+        self._last_timesync = now
+        ts = time.monotonic_ns()
+        self._timesync_sent[ts] = now
+        if len(self._timesync_sent) > 20:
+            self._timesync_sent.pop(next(iter(self._timesync_sent)))
+        self.conn.mav.timesync_send(0, ts)
+
+    def _time_boot_ms(self) -> int:
+        return int((time.monotonic() - self._t0) * 1000) & 0xFFFFFFFF
+
+    def send_setpoint(self, sp: AttitudeSetpoint) -> None:
+        """Send one SET_ATTITUDE_TARGET after the final finiteness/range check.
+
+        Raises
+        ------
+        SetpointRefused
+            If the setpoint is non-finite or out of range (nothing is sent).
+        """
+        try:
+            check_setpoint(sp)
+        except Exception:
+            self.stats.setpoints_refused += 1
+            raise
+        q = [float(x) for x in sp.q_wxyz_ned_frd]
+        r = [float(x) for x in sp.body_rate_frd_rad_s]
+        self.conn.mav.set_attitude_target_send(
+            self._time_boot_ms(),
+            self.target_system,
+            self.target_component,
+            sp.type_mask,
+            q,
+            r[0],
+            r[1],
+            r[2],
+            float(sp.thrust_norm),
+        )
+        self.stats.setpoints_sent += 1
+
+    def _send_command(self, h: CommandHandle) -> None:
+        p = list(h.params) + [0.0] * (7 - len(h.params))
+        self.conn.mav.command_long_send(
+            self.target_system, self.target_component, h.command, h.tries - 1, *p
+        )
+        self.stats.commands_sent += 1
+
+    def command(self, name: str, command: int, params, *, expect_acks: int = 1) -> CommandHandle:
+        """Send a COMMAND_LONG (retried every 0.5 s, 4 tries) and return its handle at once."""
+        h = CommandHandle(name=name, command=command, params=tuple(float(x) for x in params),
+                          expect_acks=expect_acks)
+        # a new request supersedes a pending one of the same command
+        for old in self._pending:
+            if old.command == command and not old.done:
+                old.done, old.result = True, -1
+        self._pending.append(h)
+        h.on_time(time.monotonic())
+        self._send_command(h)
+        return h
+
+    def set_mode(self, mode: ModeRequest) -> CommandHandle:
+        """``DO_SET_MODE(1, main/mode, sub)``; confirmed by the dialect's last ACK."""
+        return self.command(
+            f"SET_MODE {mode.name}",
+            MAV_CMD_DO_SET_MODE,
+            (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode.param2, mode.param3),
+            expect_acks=self.dialect.set_mode_acks,
+        )
+
+    def arm(self, arm: bool, force: bool = False) -> CommandHandle:
+        """``COMPONENT_ARM_DISARM``; ``force`` adds the 21196 magic (in-air disarm)."""
+        return self.command(
+            "ARM" if arm else "DISARM",
+            MAV_CMD_COMPONENT_ARM_DISARM,
+            (1.0 if arm else 0.0, ARM_FORCE_MAGIC if force else 0.0),
+        )
+
+    def land(self) -> CommandHandle:
+        """``NAV_LAND`` here (PX4: AUTO.LAND; params NaN = current position, mavlink.md 1.5)."""
+        if self.dialect.name == "ardupilot":
+            return self.set_mode(self.dialect.land)
+        nan = math.nan
+        return self.command("LAND", MAV_CMD_NAV_LAND, (0.0, 0.0, 0.0, nan, nan, nan, nan))
+
+    # ------------------------------------------------------------------ parameters
+    def _param_wait(self, name: str, timeout_s: float) -> float | None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if name in self._params:
+                return self._params[name]
+            self.poll(0.02)
+        return self._params.get(name)
+
+    def read_param(self, name: str, timeout_s: float = 3.0) -> float | None:
+        """Read a parameter by name (PARAM_REQUEST_READ, 3 tries); None if no answer."""
+        self._params.pop(name, None)
+        for _ in range(3):
+            self.conn.mav.param_request_read_send(
+                self.target_system, self.target_component, name.encode(), -1
+            )
+            v = self._param_wait(name, timeout_s / 3)
+            if v is not None:
+                return v
+        return None
+
+    def set_param_int(self, name: str, value: int, timeout_s: float = 3.0) -> float | None:
+        """Set an INT32 parameter (ArduPilot encoding: the integer as a float); return the echo."""
+        self._params.pop(name, None)
+        for _ in range(3):
+            self.conn.mav.param_set_send(
+                self.target_system, self.target_component, name.encode(), float(value),
+                MAV_PARAM_TYPE_INT32,
+            )
+            v = self._param_wait(name, timeout_s / 3)
+            if v is not None:
+                return v
+        return None
+
+    # ------------------------------------------------------------------ preparation
+    def prepare(self, timeout_s: float = 5.0) -> None:
+        """Dialect set-up before flight.
+
+        ArduPilot: ask for the streams the runtime reads and make sure ``GUID_OPTIONS`` bit 3 is
+        set so SET_ATTITUDE_TARGET thrust is thrust, not a climb rate (mavlink.md 3).
+
+        Raises
+        ------
+        FlightError
+            If ArduPilot's GUID_OPTIONS cannot be read or set.
+        """
+        if self.dialect.name != "ardupilot":
+            return
+        for name, hz in _ARDUPILOT_STREAMS.items():
+            msg_id = getattr(mavutil.mavlink, f"MAVLINK_MSG_ID_{name}")
+            self.command(
+                f"SET_MESSAGE_INTERVAL {name}", MAV_CMD_SET_MESSAGE_INTERVAL, (msg_id, 1e6 / hz)
+            )
+        opts = self.read_param("GUID_OPTIONS", timeout_s)
+        if opts is None:
+            raise FlightError("ArduPilot did not answer a read of GUID_OPTIONS; refusing to fly "
+                              "(without bit 3 the thrust field is a climb rate)")
+        iopts = int(round(opts))
+        if not iopts & GUID_OPTIONS_THRUST_IS_THRUST:
+            echo = self.set_param_int("GUID_OPTIONS", iopts | GUID_OPTIONS_THRUST_IS_THRUST, timeout_s)
+            if echo is None or not int(round(echo)) & GUID_OPTIONS_THRUST_IS_THRUST:
+                raise FlightError(
+                    f"could not set GUID_OPTIONS bit 3 (value {iopts} -> {echo}); refusing to fly "
+                    "(without it the thrust field is a climb rate)"
+                )
+        self.guid_options = int(round(self._params.get("GUID_OPTIONS", iopts)))

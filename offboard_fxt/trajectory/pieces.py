@@ -244,7 +244,12 @@ class PhaseCurve(Piece):
         if tau < Tr:
             u = tau / Tr
             s, ds, d2s, _ = smoothstep(u)
-            return self.theta0_rad + w * Tr * smoothstep_integral(u), w * s, w * ds / Tr, w * d2s / Tr**2
+            return (
+                self.theta0_rad + w * Tr * smoothstep_integral(u),
+                w * s,
+                w * ds / Tr,
+                w * d2s / Tr**2,
+            )
         if tau <= Tr + self._steady_s:
             return self.theta0_rad + half + w * (tau - Tr), w, 0.0, 0.0
         u = (tau - Tr - self._steady_s) / Tr

@@ -75,7 +75,11 @@ class _YawPlan:
         y, r, a = self.base_at(tau)
         s, ds, d2s, _ = smoothstep(tau / self.blend_s)
         Tb = self.blend_s
-        return y + self.offset_rad * (1.0 - s), r - self.offset_rad * ds / Tb, a - self.offset_rad * d2s / Tb**2
+        return (
+            y + self.offset_rad * (1.0 - s),
+            r - self.offset_rad * ds / Tb,
+            a - self.offset_rad * d2s / Tb**2,
+        )
 
 
 @dataclass
@@ -98,9 +102,7 @@ class Trajectory:
         self._t0 = [e.t0_s for e in entries]
         self._start_pos = np.asarray(start_pos_enu_m, dtype=float)
         self._start_yaw = float(start_yaw_rad)
-        self.duration_s: float = (
-            entries[-1].t0_s + entries[-1].piece.duration_s if entries else 0.0
-        )
+        self.duration_s: float = entries[-1].t0_s + entries[-1].piece.duration_s if entries else 0.0
         """Total duration [s]."""
 
     @property
@@ -216,7 +218,9 @@ def _curve_piece(seg) -> PhaseCurve:
     else:
         climb = getattr(seg, "climb_rate_m_s", 0.0) or 0.0
         curve = HelixCurve(c, seg.radius_m, seg.start_angle_rad, climb / seg.angular_rate_rad_s)
-    return PhaseCurve(curve, seg.start_angle_rad, seg.angular_rate_rad_s, seg.duration_s, seg.ramp_s)
+    return PhaseCurve(
+        curve, seg.start_angle_rad, seg.angular_rate_rad_s, seg.duration_s, seg.ramp_s
+    )
 
 
 def _pieces_for(seg: SegmentBase, pos: np.ndarray) -> list[Piece]:
@@ -230,8 +234,14 @@ def _pieces_for(seg: SegmentBase, pos: np.ndarray) -> list[Piece]:
         speed = seg.speed_m_s if seg.speed_m_s is not None else (None if seg.duration_s else 0.5)
         out.append(_line(pos, np.asarray(seg.point_enu_m, dtype=float), speed, seg.duration_s))
     elif isinstance(seg, Waypoints):
-        out.append(_waypoint_spline(pos, np.asarray(seg.points_enu_m, dtype=float).reshape(-1, 3),
-                                    seg.speed_m_s, seg.duration_s))
+        out.append(
+            _waypoint_spline(
+                pos,
+                np.asarray(seg.points_enu_m, dtype=float).reshape(-1, 3),
+                seg.speed_m_s,
+                seg.duration_s,
+            )
+        )
     elif isinstance(seg, Helix | Figure8):
         curve = _curve_piece(seg)
         out.append(_line(pos, curve.start_pos_enu_m, seg.entry_speed_m_s, None))
@@ -246,8 +256,9 @@ def _pieces_for(seg: SegmentBase, pos: np.ndarray) -> list[Piece]:
     return [p for p in out if p is not None and p.duration_s > 0]
 
 
-def _yaw_plan(piece: Piece, policy: str, target_rad: float | None, start_rad: float,
-              max_yaw_rate_rad_s: float) -> _YawPlan:
+def _yaw_plan(
+    piece: Piece, policy: str, target_rad: float | None, start_rad: float, max_yaw_rate_rad_s: float
+) -> _YawPlan:
     plan = _YawPlan(mode="target", start_rad=start_rad)
     if policy == "keep" or (policy == "fixed" and target_rad is None):
         plan.mode = "keep"

@@ -1,0 +1,201 @@
+"""Sliding-mode position controllers of control-law.md: FxT (51)/(57), the singular FxT
+(42)/(46), SMC, FT and the tanh ablations (section 11), each a pure object sharing the
+:class:`~offboard_fxt.control.base.PositionController` interface.
+
+Each position channel uses ``G = 1`` and ``F = 0`` (the law designs the virtual acceleration
+``U_i``; ``U_z`` excludes gravity), then the thrust / desired-angle map eq (3) with its guards
+turns ``U`` into total thrust and desired roll/pitch, yaw being the reference yaw.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from offboard_fxt.control.base import Diagnostics
+from offboard_fxt.control.config import FtGains, FxtGains, Limits, SmcGains
+from offboard_fxt.control.functions import (
+    KIND_BY_NAME,
+    channel_law,
+    gains_array,
+    thrust_map,
+)
+from offboard_fxt.control.observer import AdaptiveObserver
+from offboard_fxt.frames import euler_zyx_to_quat, quat_to_rotmat
+from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
+
+
+class SlidingModePositionController:
+    """Common machinery of the sliding-mode position laws (control-law.md sections 3, 9-11).
+
+    Per step: observer (section 7) -> per-axis law ``channel_law`` -> eq (3) with guards.
+
+    Parameters
+    ----------
+    mass_kg : float
+        Vehicle mass [kg].
+    g_m_s2 : float
+        Gravity [m/s^2].
+    gains : FxtGains, SmcGains or FtGains
+        Position-loop gains.
+    observer : AdaptiveObserver or None
+        3-channel disturbance observer (None = no disturbance compensation, ``dhat = 0``).
+    limits : Limits
+        Guards of eq (3).
+    """
+
+    name = ""
+    gains_type: type = FxtGains
+
+    def __init__(self, *, mass_kg: float, g_m_s2: float, gains=None,
+                 observer: AdaptiveObserver | None = None, limits: Limits | None = None) -> None:
+        if not (mass_kg > 0 and math.isfinite(mass_kg)):
+            raise ValueError(f"mass_kg must be positive, got {mass_kg!r}")
+        self.mass_kg = float(mass_kg)
+        self.g_m_s2 = float(g_m_s2)
+        self.gains = gains if gains is not None else self.gains_type()
+        if not isinstance(self.gains, self.gains_type):
+            raise TypeError(f"{self.name} expects {self.gains_type.__name__}, got {type(gains).__name__}")
+        self.observer = observer
+        self.limits = limits if limits is not None else Limits()
+        self._kind = KIND_BY_NAME[self.name]
+        self._g = gains_array(self._kind, self.gains)
+        self._lim = self.limits.as_array()
+        self._t_prev: float | None = None
+        self._thrust_prev_n = self.mass_kg * self.g_m_s2
+        self._zb_prev = np.array([0.0, 0.0, 1.0])
+        self._diag = Diagnostics()
+
+    # ------------------------------------------------------------------ interface
+    def reset(self, state: VehicleState, ref: Reference) -> None:
+        """Re-initialise the observer at the measured velocity and forget the last thrust.
+
+        The thrust assumed applied before the first command is hover, ``m g``.
+        """
+        self._t_prev = state.t_s
+        self._thrust_prev_n = self.mass_kg * self.g_m_s2
+        self._zb_prev = quat_to_rotmat(state.q_wxyz)[:, 2].copy()
+        if self.observer is not None:
+            self.observer.reset(state.vel_enu_m_s)
+
+    @property
+    def diagnostics(self) -> Diagnostics:
+        """Diagnostics of the last :meth:`update`."""
+        return self._diag
+
+    def update(self, t_s: float, state: VehicleState, ref: Reference) -> AttitudeThrustCommand:
+        """Compute the attitude + thrust command for time ``t_s`` [s].
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the command [s].
+        state : VehicleState
+            Measured state (its ``t_s`` drives the observer integration).
+        ref : Reference
+            Desired position, velocity, acceleration and yaw.
+
+        Returns
+        -------
+        AttitudeThrustCommand
+            ``valid`` is False (and the command is level hover thrust) when the inputs or the
+            result are not finite; ``saturated`` reports an active guard of eq (3).
+        """
+        if not (state.is_finite() and np.all(np.isfinite(ref.pos_enu_m))
+                and np.all(np.isfinite(ref.vel_enu_m_s)) and np.all(np.isfinite(ref.acc_enu_m_s2))
+                and math.isfinite(ref.yaw_rad)):
+            return self._invalid(t_s)
+        if self._t_prev is None:
+            self.reset(state, ref)
+        zb_now = quat_to_rotmat(state.q_wxyz)[:, 2]
+        dt = max(0.0, state.t_s - self._t_prev)
+        if self.observer is not None:
+            # Thrust direction averaged over the interval (trapezoid): the attitude moved while
+            # the previous thrust was held.
+            zb = 0.5 * (zb_now + self._zb_prev)
+            applied = (self._thrust_prev_n / self.mass_kg) * zb
+            applied[2] -= self.g_m_s2
+            dhat = self.observer.update(dt, state.vel_enu_m_s, applied)
+        else:
+            dhat = np.zeros(3)
+        e = state.pos_enu_m - ref.pos_enu_m
+        de = state.vel_enu_m_s - ref.vel_enu_m_s
+        u = np.empty(3)
+        s = np.empty(3)
+        for i in range(3):
+            u[i], s[i] = channel_law(self._kind, self._g, e[i], de[i], ref.acc_enu_m_s2[i], dhat[i])
+        thrust, phi_d, theta_d, uz, sat = thrust_map(
+            u[0], u[1], u[2], ref.yaw_rad, self.mass_kg, self.g_m_s2, self._lim
+        )
+        u[2] = uz
+        if not (math.isfinite(thrust) and math.isfinite(phi_d) and math.isfinite(theta_d)):
+            return self._invalid(t_s)
+        self._t_prev = state.t_s
+        self._zb_prev = zb_now.copy()
+        self._thrust_prev_n = thrust
+        self._diag = Diagnostics(e, de, s, np.asarray(dhat, dtype=float), u.copy())
+        q = euler_zyx_to_quat(phi_d, theta_d, ref.yaw_rad)
+        return AttitudeThrustCommand(
+            t_s=t_s,
+            q_wxyz=q,
+            thrust_n=thrust,
+            body_rate_flu_rad_s=np.array([0.0, 0.0, ref.yaw_rate_rad_s]),
+            accel_cmd_enu_m_s2=u,
+            valid=True,
+            saturated=bool(sat),
+        )
+
+    def _invalid(self, t_s: float) -> AttitudeThrustCommand:
+        return AttitudeThrustCommand(
+            t_s=t_s if math.isfinite(t_s) else 0.0,
+            q_wxyz=np.array([1.0, 0.0, 0.0, 0.0]),
+            thrust_n=self.mass_kg * self.g_m_s2,
+            valid=False,
+        )
+
+
+class FxtPositionController(SlidingModePositionController):
+    """Nonsingular fixed-time SMC: surface (51), controller (57) (control-law.md section 10)."""
+
+    name = "fxt"
+    gains_type = FxtGains
+
+
+class FxtSingularPositionController(SlidingModePositionController):
+    """Fixed-time SMC with the singular surface (42) and controller (46) (section 9).
+
+    Its control is unbounded as ``e -> 0`` with ``e' != 0`` (floored at
+    :data:`~offboard_fxt.control.functions.SINGULAR_FLOOR`); kept as the paper's motivation for (51).
+    """
+
+    name = "fxt-singular"
+    gains_type = FxtGains
+
+
+class SmcPositionController(SlidingModePositionController):
+    """Traditional SMC, ``s = e' + c e`` with ``k sgn(s) + q s`` reaching (section 11)."""
+
+    name = "smc"
+    gains_type = SmcGains
+
+
+class SmcTanhPositionController(SlidingModePositionController):
+    """SMC with ``sgn(s)`` replaced by ``tanh(s/eps)`` (ablation of section 11)."""
+
+    name = "smc-tanh"
+    gains_type = SmcGains
+
+
+class FtPositionController(SlidingModePositionController):
+    """Finite-time nonsingular terminal SMC (Feng et al. 2002 type), section 11."""
+
+    name = "ft"
+    gains_type = FtGains
+
+
+class FtTanhPositionController(SlidingModePositionController):
+    """FT with ``sgn(s)`` replaced by ``tanh(s/eps)`` (ablation of section 11)."""
+
+    name = "ft-tanh"
+    gains_type = FtGains

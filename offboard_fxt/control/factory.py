@@ -1,0 +1,99 @@
+"""Build any position controller by name.
+
+Every position controller class follows one constructor convention::
+
+    Cls(*, mass_kg, g_m_s2, gains, observer: AdaptiveObserver | None, limits: Limits)
+
+The factory builds the 3-channel observer and hands it in (a class that sets the class
+attribute ``uses_observer = False`` gets ``observer=None``). Classes are looked up lazily
+(:data:`CONTROLLER_CLASSES`, ``"module:Class"``), so a controller family whose module is not
+installed only fails when asked for, with a clear message.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from offboard_fxt.control.base import PositionController
+from offboard_fxt.control.config import (
+    CONTROLLER_NAMES,
+    Limits,
+    ObserverParams,
+    _load,
+    make_gains,
+    make_limits,
+    make_observer_params,
+)
+from offboard_fxt.control.observer import AdaptiveObserver
+
+__all__ = ["CONTROLLER_CLASSES", "CONTROLLER_NAMES", "make_position_controller", "make_observer"]
+
+CONTROLLER_CLASSES: dict[str, str] = {
+    "fxt": "offboard_fxt.control.controllers:FxtPositionController",
+    "fxt-singular": "offboard_fxt.control.controllers:FxtSingularPositionController",
+    "smc": "offboard_fxt.control.controllers:SmcPositionController",
+    "smc-tanh": "offboard_fxt.control.controllers:SmcTanhPositionController",
+    "ft": "offboard_fxt.control.controllers:FtPositionController",
+    "ft-tanh": "offboard_fxt.control.controllers:FtTanhPositionController",
+    "pid": "offboard_fxt.control.baselines.pid:PidPositionController",
+    "geometric": "offboard_fxt.control.baselines.geometric:GeometricPositionController",
+}
+
+
+def controller_class(name: str) -> type:
+    """The class implementing controller ``name`` (ValueError if unknown or missing)."""
+    if name not in CONTROLLER_CLASSES:
+        raise ValueError(
+            f"unknown controller {name!r}: expected one of {', '.join(CONTROLLER_NAMES)}"
+        )
+    return _load(CONTROLLER_CLASSES[name])
+
+
+def make_observer(observer: ObserverParams | Mapping[str, Any] | None = None,
+                  n_channels: int = 3) -> AdaptiveObserver:
+    """An :class:`AdaptiveObserver` from parameters or a mapping over the defaults."""
+    return AdaptiveObserver(make_observer_params(observer), n_channels)
+
+
+def make_position_controller(
+    name: str,
+    *,
+    mass_kg: float,
+    g_m_s2: float,
+    gains: Mapping[str, Any] | Any | None = None,
+    observer: ObserverParams | Mapping[str, Any] | None = None,
+    limits: Limits | Mapping[str, Any] | None = None,
+) -> PositionController:
+    """Build position controller ``name`` with its observer and limits.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`CONTROLLER_NAMES`.
+    mass_kg : float
+        Vehicle mass [kg].
+    g_m_s2 : float
+        Gravity [m/s^2].
+    gains : mapping, gain dataclass or None
+        Overrides of the position-loop defaults of control-law.md section 13.
+    observer : ObserverParams, mapping or None
+        Observer parameters (None = defaults of section 13).
+    limits : Limits, mapping or None
+        Guards of eq (3) (None = defaults: 35 deg tilt, ``U_z >= -0.8 g``).
+
+    Returns
+    -------
+    PositionController
+
+    Raises
+    ------
+    ValueError
+        Unknown name, missing module, unknown field or out-of-range value (message names
+        the field).
+    """
+    cls = controller_class(name)
+    g = make_gains(name, gains)
+    lim = make_limits(limits)
+    obs = make_observer(observer, 3) if getattr(cls, "uses_observer", True) else None
+    return cls(mass_kg=mass_kg, g_m_s2=g_m_s2, gains=g, observer=obs, limits=lim)

@@ -1,0 +1,410 @@
+"""Scalar kernels of control-law.md: the helper functions (section 1), the switched surface
+function Psi (eqs (51)-(54)), the reaching law (section 8), the per-channel control laws (46),
+(57), SMC, FT and their tanh ablations (section 11), the observer right-hand side (section 7),
+the thrust / desired-angle map (eq (3)) and the command filter (section 3).
+
+Every formula exists once, here, compiled with numba. The controller objects
+(:mod:`offboard_fxt.control.controllers`), the observer object and both simulators
+(:mod:`offboard_fxt.sim.closed_loop`, :mod:`offboard_fxt.sim.paper`) call these kernels, so the
+objects and the fast simulation cannot disagree.
+
+Fractional powers are always ``sign(x) * |x|**a`` (never ``x**a``) and every negative power is
+evaluated on a floored magnitude, so no kernel returns NaN for a finite input.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+TAU1 = math.tanh(1.0)
+"""``tanh(1) = 0.7616`` (control-law.md section 1, used by Theorem 5)."""
+
+ZETA = 0.2784645427610738
+"""Root of ``zeta = exp(-(zeta + 1))``: ``max_y y (1 - tanh y)`` (Lemma 2)."""
+
+SINGULAR_FLOOR = 1e-9
+"""Smallest ``|e|`` used in the singular factor ``(1-b)|e|^-b`` of (46): keeps it finite
+(at most ``(1-b) * 1e-9**-b``, 1.6e4 for b = 0.5) without changing it for any error a float
+simulation reaches except an exact zero."""
+
+# Controller kinds understood by channel_law (also used as ids in the numba simulators).
+KIND_FXT = 0
+KIND_FXT_SINGULAR = 1
+KIND_SMC = 2
+KIND_SMC_TANH = 3
+KIND_FT = 4
+KIND_FT_TANH = 5
+
+KIND_BY_NAME = {
+    "fxt": KIND_FXT,
+    "fxt-singular": KIND_FXT_SINGULAR,
+    "smc": KIND_SMC,
+    "smc-tanh": KIND_SMC_TANH,
+    "ft": KIND_FT,
+    "ft-tanh": KIND_FT_TANH,
+}
+
+
+@njit(cache=True)
+def sig(x, a):
+    """``sig(x)^a = |x|^a sign(x)`` (section 1), 0 at ``x = 0`` for any ``a``.
+
+    Parameters
+    ----------
+    x : float
+        Argument (any unit).
+    a : float
+        Exponent.
+
+    Returns
+    -------
+    float
+    """
+    if x == 0.0:
+        return 0.0
+    if x > 0.0:
+        return x**a
+    return -((-x) ** a)
+
+
+@njit(cache=True)
+def eta(x, b):
+    """Variable exponent ``eta_b(x) = 1 + b sign(|x| - 1)`` (section 1)."""
+    ax = abs(x)
+    if ax > 1.0:
+        return 1.0 + b
+    if ax < 1.0:
+        return 1.0 - b
+    return 1.0
+
+
+@njit(cache=True)
+def vpow(x, b):
+    """``vpow_b(x) = sig(x)^{eta_b(x)}`` (section 1): ``sig^{1+b}`` for ``|x| >= 1``, else ``sig^{1-b}``.
+
+    Parameters
+    ----------
+    x : float
+        Argument.
+    b : float
+        Exponent offset, ``0 < b < 1``.
+
+    Returns
+    -------
+    float
+        Continuous (``1^a = 1``) and odd.
+    """
+    if abs(x) >= 1.0:
+        return sig(x, 1.0 + b)
+    return sig(x, 1.0 - b)
+
+
+@njit(cache=True)
+def vpow_slope(x, b):
+    """Singular factor ``eta_b(e) |e|^{eta_b(e) - 1}`` of surface (42) / controller (46).
+
+    ``(1+b)|e|^b`` for ``|e| >= 1`` and ``(1-b)|e|^-b`` below, with ``|e|`` floored at
+    :data:`SINGULAR_FLOOR` so the value stays finite at ``e = 0`` (it is unbounded there by
+    design: this is the singularity that motivates (51)).
+    """
+    ax = abs(x)
+    if ax >= 1.0:
+        return (1.0 + b) * ax**b
+    return (1.0 - b) * max(ax, SINGULAR_FLOOR) ** (-b)
+
+
+@njit(cache=True)
+def psi_l1(b, delta):
+    """``l1 = (1+b) delta^-b`` of eq (54)."""
+    return (1.0 + b) * delta ** (-b)
+
+
+@njit(cache=True)
+def psi_l2(b, delta):
+    """``l2 = -b delta^-(1+b)`` of eq (54)."""
+    return -b * delta ** (-(1.0 + b))
+
+
+@njit(cache=True)
+def psi_fn(e, b, delta):
+    """Switched surface function ``Psi(e)`` of eq (51).
+
+    Parameters
+    ----------
+    e : float
+        Error (units of the channel).
+    b : float
+        Exponent offset, ``0 < b < 1``.
+    delta : float
+        Switching threshold, ``0 < delta < 1``.
+
+    Returns
+    -------
+    float
+        ``sig(e)^(1+b)`` for ``|e| >= 1``, ``sig(e)^(1-b)`` for ``delta < |e| < 1`` and
+        ``l1 e + l2 e|e|`` for ``|e| <= delta``; odd, C1 at ``delta``, C0 at 1.
+    """
+    ae = abs(e)
+    if ae >= 1.0:
+        return sig(e, 1.0 + b)
+    if ae > delta:
+        return sig(e, 1.0 - b)
+    return psi_l1(b, delta) * e + psi_l2(b, delta) * e * ae
+
+
+@njit(cache=True)
+def psi_slope(e, b, delta):
+    """``Psi'(e)`` of eq (52): bounded by ``(1+b) delta^-b`` for ``|e| < 1`` (nonsingular)."""
+    ae = abs(e)
+    if ae >= 1.0:
+        return (1.0 + b) * ae**b
+    if ae > delta:
+        return (1.0 - b) * ae ** (-b)
+    return psi_l1(b, delta) + 2.0 * psi_l2(b, delta) * ae
+
+
+@njit(cache=True)
+def reaching(s, k1, k2, br, k3, eps):
+    """Smoothed fixed-time reaching term of Theorem 5 / eqs (46), (57).
+
+    Returns ``k1 |s|^{eta_br(s)} tanh(s/eps) + k2 s + k3 tanh(s/eps)``.
+    """
+    th = math.tanh(s / eps)
+    return k1 * abs(s) ** eta(s, br) * th + k2 * s + k3 * th
+
+
+@njit(cache=True)
+def _sgn(x):
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0
+
+
+@njit(cache=True)
+def channel_law(kind, g, e, de, dd_ref, dhat):
+    """One channel of a sliding-mode law, before the input map ``u = G^-1 (acc - F)``.
+
+    Parameters
+    ----------
+    kind : int
+        One of the ``KIND_*`` constants.
+    g : ndarray
+        Gains. FxT kinds: ``(c1, c2, b, delta, k1, k2, br, k3, eps)``; SMC kinds:
+        ``(c, k, q, eps)``; FT kinds: ``(bf, P/Q, k, q, eps)`` (control-law.md section 13).
+    e, de : float
+        Tracking error ``e = chi - chi_d`` and its derivative.
+    dd_ref : float
+        Reference second derivative ``chi_d''``.
+    dhat : float
+        Observer estimate of the disturbance in this channel.
+
+    Returns
+    -------
+    acc : float
+        ``chi_d'' - dhat - (surface term) - (reaching term)``; the control is
+        ``u = (acc - F) / G``.
+    s : float
+        Sliding variable.
+    """
+    if kind == KIND_FXT or kind == KIND_FXT_SINGULAR:
+        c1, c2, b, delta = g[0], g[1], g[2], g[3]
+        if kind == KIND_FXT:
+            # (51) and (57)
+            s = de + c1 * psi_fn(e, b, delta) + c2 * e
+            slope = c1 * psi_slope(e, b, delta) + c2
+        else:
+            # (42) and (46)
+            s = de + c1 * vpow(e, b) + c2 * e
+            slope = c1 * vpow_slope(e, b) + c2
+        acc = dd_ref - dhat - slope * de - reaching(s, g[4], g[5], g[6], g[7], g[8])
+        return acc, s
+    if kind == KIND_SMC or kind == KIND_SMC_TANH:
+        c, k, q, eps = g[0], g[1], g[2], g[3]
+        s = de + c * e
+        sw = math.tanh(s / eps) if kind == KIND_SMC_TANH else _sgn(s)
+        return dd_ref - dhat - c * de - k * sw - q * s, s
+    # FT (Feng et al. 2002 NTSM), 1 < P/Q < 2
+    bf, pq, k, q, eps = g[0], g[1], g[2], g[3], g[4]
+    s = e + sig(de, pq) / bf
+    sw = math.tanh(s / eps) if kind == KIND_FT_TANH else _sgn(s)
+    return dd_ref - dhat - bf / pq * sig(de, 2.0 - pq) - k * sw - q * s, s
+
+
+@njit(cache=True)
+def observer_rhs(sigma, khat, op):
+    """Observer estimate (22) and adaptive-gain derivative (23) of one channel.
+
+    Parameters
+    ----------
+    sigma : float
+        Auxiliary variable ``sigma = v - xi`` (20).
+    khat : float
+        Adaptive gain.
+    op : ndarray (6,)
+        ``(Tp, p, eps_o, gamma, mu, k0)``.
+
+    Returns
+    -------
+    dhat : float
+        ``[lam1 |sigma|^(1-p) + lam2 |sigma|^(1+p) + khat] tanh(sigma/eps_o)``.
+    khat_dot : float
+        ``gamma (sigma tanh(sigma/eps_o) - mu khat)``.
+    """
+    tp, p, eps_o, gamma, mu = op[0], op[1], op[2], op[3], op[4]
+    base = math.pi / (p * tp)
+    lam1 = base * 2.0 ** (p / 2.0 - 1.0)
+    lam2 = base * 2.0 ** (-p / 2.0 - 1.0)
+    a = abs(sigma)
+    th = math.tanh(sigma / eps_o)
+    dhat = (lam1 * a ** (1.0 - p) + lam2 * a ** (1.0 + p) + khat) * th
+    return dhat, gamma * (sigma * th - mu * khat)
+
+
+@njit(cache=True)
+def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dhat_out):
+    """Advance the observer states over one sample interval, in place.
+
+    The measured velocity is interpolated linearly between the two samples (consistent with
+    an acceleration held over the interval) and the states are integrated with explicit Euler
+    sub-steps of at most ``max_sub_dt_s``, so the observer stays stable at any control rate
+    (its local gain ``d dhat / d sigma ~ khat / eps_o`` is about 100-150 1/s).
+
+    Parameters
+    ----------
+    xi, khat : ndarray (n,)
+        Observer states (21), (23); updated in place.
+    v_prev, v_now : ndarray (n,)
+        Velocity samples at the start and end of the interval.
+    accel : ndarray (n,)
+        Known acceleration ``F + G u`` applied over the interval.
+    dt_s : float
+        Interval [s]; 0 only recomputes the estimate.
+    max_sub_dt_s : float
+        Largest Euler sub-step [s].
+    op : ndarray (6,)
+        Observer parameters.
+    dhat_out : ndarray (n,)
+        Receives the estimate at the end of the interval.
+    """
+    n = xi.shape[0]
+    nsub = 0
+    if dt_s > 0.0:
+        nsub = int(math.ceil(dt_s / max_sub_dt_s - 1e-9))
+        if nsub < 1:
+            nsub = 1
+    for i in range(n):
+        x = xi[i]
+        k = khat[i]
+        if nsub > 0:
+            h = dt_s / nsub
+            for j in range(nsub):
+                v = v_prev[i] + (v_now[i] - v_prev[i]) * (j / nsub)
+                dh, kd = observer_rhs(v - x, k, op)
+                x += h * (accel[i] + dh)
+                k += h * kd
+                if k < 0.0:
+                    # khat >= 0 holds for the ODE (sigma tanh >= 0); keep it under Euler too.
+                    k = 0.0
+        xi[i] = x
+        khat[i] = k
+        dhat_out[i], _ = observer_rhs(v_now[i] - x, k, op)
+
+
+@njit(cache=True)
+def thrust_map(ux, uy, uz, psi_d, m, g, lim):
+    """Eq (3): virtual control -> total thrust and desired roll/pitch, with the guards.
+
+    Parameters
+    ----------
+    ux, uy, uz : float
+        Virtual accelerations ``U`` [m/s^2] (ENU, ``U_z`` excludes gravity).
+    psi_d : float
+        Desired yaw [rad].
+    m, g : float
+        Mass [kg] and gravity [m/s^2].
+    lim : ndarray (4,)
+        ``(max_tilt_rad, uz_min_factor, thrust_min_n, thrust_max_n)``; ``U_z >= uz_min_factor g``,
+        ``|phi_d|, |theta_d| <= max_tilt_rad``, ``thrust_min_n <= u1 <= thrust_max_n``.
+
+    Returns
+    -------
+    u1 : float
+        Total thrust [N].
+    phi_d, theta_d : float
+        Desired roll and pitch [rad].
+    uz_used : float
+        ``U_z`` after its guard [m/s^2].
+    saturated : bool
+        True when any guard changed the output.
+    """
+    max_tilt, uz_min_factor, tmin, tmax = lim[0], lim[1], lim[2], lim[3]
+    sat = False
+    uz_min = uz_min_factor * g
+    if uz < uz_min:
+        uz = uz_min
+        sat = True
+    w = uz + g
+    norm = math.sqrt(ux * ux + uy * uy + w * w)
+    u1 = m * norm
+    sp, cp = math.sin(psi_d), math.cos(psi_d)
+    arg = (ux * sp - uy * cp) / norm
+    arg = min(1.0, max(-1.0, arg))
+    phi_d = math.asin(arg)
+    theta_d = math.atan2(ux * cp + uy * sp, w)
+    if phi_d > max_tilt:
+        phi_d = max_tilt
+        sat = True
+    elif phi_d < -max_tilt:
+        phi_d = -max_tilt
+        sat = True
+    if theta_d > max_tilt:
+        theta_d = max_tilt
+        sat = True
+    elif theta_d < -max_tilt:
+        theta_d = -max_tilt
+        sat = True
+    if u1 < tmin:
+        u1 = tmin
+        sat = True
+    elif u1 > tmax:
+        u1 = tmax
+        sat = True
+    return u1, phi_d, theta_d, uz, sat
+
+
+@njit(cache=True)
+def command_filter_rhs(x_r, dx_r, x_d, wf, zf):
+    """Second-order command filter of section 3: ``x_r'' = wf^2 (x_d - x_r) - 2 zf wf x_r'``."""
+    return wf * wf * (x_d - x_r) - 2.0 * zf * wf * dx_r
+
+
+def gains_array(kind: int, gains) -> np.ndarray:
+    """Pack a gain dataclass into the array layout :func:`channel_law` expects.
+
+    Parameters
+    ----------
+    kind : int
+        ``KIND_*`` constant.
+    gains : FxtGains, SmcGains or FtGains
+        Gains of :mod:`offboard_fxt.control.config`.
+
+    Returns
+    -------
+    ndarray (9,)
+        Zero-padded gain vector.
+    """
+    out = np.zeros(9)
+    if kind in (KIND_FXT, KIND_FXT_SINGULAR):
+        vals = [gains.c1, gains.c2, gains.b, gains.delta, gains.k1, gains.k2, gains.br,
+                gains.k3, gains.eps]
+    elif kind in (KIND_SMC, KIND_SMC_TANH):
+        vals = [gains.c, gains.k, gains.q, gains.eps]
+    else:
+        vals = [gains.bf, gains.p_over_q, gains.k, gains.q, gains.eps]
+    out[: len(vals)] = vals
+    return out

@@ -1,0 +1,77 @@
+"""The paper's scenario (control-law.md section 13): spiral reference and initial state."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from offboard_fxt.types import Reference
+
+PAPER_INITIAL_POS_ENU_M = (0.5, 0.5, 0.5)
+"""Initial position of section 13 [m] (initial errors (-0.5, 0.5, -0.5) m)."""
+
+PAPER_INITIAL_EULER_RAD = (0.0, 0.0, 0.0)
+"""Initial roll, pitch, yaw of section 13 [rad]."""
+
+PAPER_DURATION_S = 20.0
+"""Length of the paper's runs [s]."""
+
+
+@dataclass(frozen=True)
+class SpiralReference:
+    """Cylindrical spiral ``(r cos wt + xc, r sin wt + yc, z0 + climb t)`` with constant yaw.
+
+    Defaults are the section-13 spiral ``x_d = cos(0.5 t)``, ``y_d = sin(0.5 t)``,
+    ``z_d = 1 + 0.2 t``, ``psi_d = 0.3 rad``.
+
+    Attributes
+    ----------
+    radius_m, omega_rad_s, z0_m, climb_m_s, yaw_rad, xc_m, yc_m : float
+        Shape of the spiral.
+    """
+
+    radius_m: float = 1.0
+    omega_rad_s: float = 0.5
+    z0_m: float = 1.0
+    climb_m_s: float = 0.2
+    yaw_rad: float = 0.3
+    xc_m: float = 0.0
+    yc_m: float = 0.0
+
+    def as_array(self) -> np.ndarray:
+        """Parameters in the layout of ``sim._kernels.spiral_reference``."""
+        return np.array([self.radius_m, self.omega_rad_s, self.z0_m, self.climb_m_s, self.yaw_rad,
+                         self.xc_m, self.yc_m])
+
+    def __call__(self, t_s: float) -> Reference:
+        """Reference sample at ``t_s`` [s]."""
+        p, v, a, j = self.sample(np.array([t_s]))
+        return Reference(t_s, p[0], v[0], a[0], yaw_rad=self.yaw_rad, jerk_enu_m_s3=j[0])
+
+    def sample(self, t_s: np.ndarray):
+        """Vectorised position, velocity, acceleration and jerk at times ``t_s`` (N,) [s].
+
+        Returns
+        -------
+        tuple of 4 ndarray (N, 3)
+        """
+        t = np.asarray(t_s, dtype=float)
+        r, w = self.radius_m, self.omega_rad_s
+        c, s = np.cos(w * t), np.sin(w * t)
+        z = np.zeros_like(t)
+        pos = np.stack([r * c + self.xc_m, r * s + self.yc_m, self.z0_m + self.climb_m_s * t], -1)
+        vel = np.stack([-r * w * s, r * w * c, z + self.climb_m_s], -1)
+        acc = np.stack([-r * w * w * c, -r * w * w * s, z], -1)
+        jerk = np.stack([r * w**3 * s, -r * w**3 * c, z], -1)
+        return pos, vel, acc, jerk
+
+
+PAPER_REFERENCE = SpiralReference()
+"""The spiral of section 13."""
+
+
+def wrap_att_error(e_rad: np.ndarray) -> np.ndarray:
+    """Wrap attitude errors to ``[-pi, pi)`` [rad]."""
+    return (np.asarray(e_rad) + math.pi) % (2 * math.pi) - math.pi

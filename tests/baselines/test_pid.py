@@ -15,11 +15,13 @@ from hypothesis import strategies as st
 
 from offboard_fxt.control.base import PositionController
 from offboard_fxt.control.baselines.pid import (
-    PID_SCHEMA,
+    PX4_NAMES,
     PidGains,
     PidPositionController,
     limit_tilt,
 )
+from offboard_fxt.control.config import gain_schema
+from offboard_fxt.control.factory import make_position_controller
 from offboard_fxt.errors import ConfigError
 from offboard_fxt.frames import euler_zyx_to_quat, quat_to_euler_zyx, quat_to_rotmat
 from offboard_fxt.types import Reference, VehicleState
@@ -58,10 +60,19 @@ def test_defaults_are_px4_mpc_defaults():
         "MPC_THR_MAX": 1.0, "MPC_THR_HOVER": 0.5, "MPC_THR_XY_MARG": 0.3, "MPC_VELD_LP": 5.0,
     }
     g = PidGains()
+    schema = gain_schema("pid")
     # THEN every gain's default, the dataclass default and the schema agree with PX4
-    for name, spec in PID_SCHEMA.items():
-        assert getattr(g, name) == spec.default == px4[spec.alias], name
-    assert set(px4) == {s.alias for s in PID_SCHEMA.values()}
+    assert set(schema) == set(PX4_NAMES)
+    for name, spec in schema.items():
+        assert getattr(g, name) == spec.default == px4[PX4_NAMES[name]], name
+        assert spec.unit and spec.description, name
+    assert set(px4) == set(PX4_NAMES.values())
+
+
+def test_factory_builds_pid_without_observer():
+    c = make_position_controller("pid", mass_kg=M, g_m_s2=G, gains={"xy_p": 1.1})
+    assert isinstance(c, PidPositionController)
+    assert c.gains.xy_p == 1.1
 
 
 def test_hover_at_setpoint_gives_hover_thrust_and_level_attitude():

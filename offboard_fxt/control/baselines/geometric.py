@@ -20,42 +20,34 @@ which cancels the matched disturbance ``d`` of eq. (1). Gains are per unit mass
 (``k_x = m kx_s2``, ``k_v = m kv_s``); the defaults are Lee's simulation gains
 (``k_x = 16 m``, ``k_v = 5.6 m``).
 
-Guards, as for every controller here: ``b3d`` is tilt-limited and the thrust is clipped into
-``[thrust_min_n, thrust_max_n]``; either sets ``saturated``.
+Guards, the shared :class:`~offboard_fxt.control.config.Limits` of eq. (3): the vertical force is
+kept at least ``m g (1 + uz_min_factor)``, ``b3d`` is tilt-limited, and the thrust is clipped
+into ``[thrust_min_n, thrust_max_n]``; each sets ``saturated``.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from offboard_fxt.control.base import Diagnostics
-from offboard_fxt.control.baselines._params import FieldSpec, load_params, params_schema
+from offboard_fxt.control.baselines._params import check_bool, load_gains
 from offboard_fxt.control.baselines.pid import limit_tilt
+from offboard_fxt.control.config import Limits, gain_field, validate_fields
+from offboard_fxt.control.observer import AdaptiveObserver
 from offboard_fxt.frames import quat_to_rotmat, rotmat_to_quat
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
 _E3 = np.array([0.0, 0.0, 1.0])
 
-GEOMETRIC_SCHEMA: dict[str, FieldSpec] = {
-    "kx_s2": FieldSpec("1/s^2", 0.0, 1000.0, 16.0, "position gain per unit mass (Lee 2010: 16)"),
-    "kv_s": FieldSpec("1/s", 0.0, 200.0, 5.6, "velocity gain per unit mass (Lee 2010: 5.6)"),
-    "use_observer": FieldSpec("bool", 0, 1, False, "feed the observer's estimate forward"),
-    "project_thrust": FieldSpec(
-        "bool", 0, 1, True, "thrust = F_d . R e3 (Lee) instead of ||F_d||"
-    ),
-    "tilt_max_deg": FieldSpec("deg", 1.0, 89.0, 35.0, "tilt limit of b3d (control-law.md s.3)"),
-    "thrust_min_n": FieldSpec("N", 0.0, 1000.0, 0.0, "collective thrust floor"),
-    "thrust_max_n": FieldSpec("N", 0.0, 1000.0, 80.0, "collective thrust ceiling"),
-}
-
 
 @dataclass(frozen=True)
 class GeometricGains:
-    """Gains and guards of the geometric controller.
+    """Gains of the geometric controller (defaults: Lee, Leok and McClamroch 2010, Section V).
 
     Attributes
     ----------
@@ -64,34 +56,26 @@ class GeometricGains:
     kv_s : float
         Velocity gain per unit mass ``k_v / m`` [1/s] (Lee 2010: 5.6).
     use_observer : bool
-        Subtract ``m dhat`` from the desired force (needs an observer).
+        Subtract ``m dhat`` (the shared observer's estimate) from the desired force.
     project_thrust : bool
         Lee's ``f = F_d . R e3`` (True) or the magnitude ``||F_d||`` (False).
-    tilt_max_deg : float
-        Largest tilt of ``b3d`` [deg] (35, the guard of control-law.md section 3).
-    thrust_min_n, thrust_max_n : float
-        Collective thrust range [N].
     """
 
-    kx_s2: float = 16.0
-    kv_s: float = 5.6
+    kx_s2: float = gain_field(16.0, "1/s^2", "Position gain per unit mass k_x/m (Lee 2010: 16).",
+                              min=0.0, max=1000.0, min_inclusive=False)
+    kv_s: float = gain_field(5.6, "1/s", "Velocity gain per unit mass k_v/m (Lee 2010: 5.6).",
+                             min=0.0, max=200.0, min_inclusive=False)
     use_observer: bool = False
     project_thrust: bool = True
-    tilt_max_deg: float = 35.0
-    thrust_min_n: float = 0.0
-    thrust_max_n: float = 80.0
 
     def __post_init__(self) -> None:
-        params_schema(self, GEOMETRIC_SCHEMA)
-        if self.thrust_min_n >= self.thrust_max_n:
-            raise ValueError(
-                f"thrust_min_n ({self.thrust_min_n}) must be below thrust_max_n ({self.thrust_max_n})"
-            )
+        validate_fields(self)
+        check_bool(self, "use_observer", "project_thrust")
 
     @classmethod
-    def from_mapping(cls, data: dict[str, Any] | None, file: str = "<gains>") -> GeometricGains:
+    def from_mapping(cls, data: Mapping[str, Any] | None, file: str = "<gains>") -> GeometricGains:
         """Build from a mapping, validating names, types and ranges (ConfigError on failure)."""
-        return load_params(cls, GEOMETRIC_SCHEMA, data, file)
+        return load_gains(cls, data, file)
 
 
 def desired_rotation(b3d: np.ndarray, yaw_rad: float) -> np.ndarray:
@@ -130,15 +114,20 @@ class GeometricPositionController:
     g_m_s2 : float
         Gravity [m/s^2].
     gains : GeometricGains, optional
-        Gains (Lee's defaults).
-    observer : optional
-        The shared disturbance observer (``offboard_fxt.control.observer``); required when
-        ``gains.use_observer`` is True, updated on every call when given.
-    limits : optional
-        The core's guard limits; when given, its tilt limit and thrust range override the gains'.
+        Gains (Lee's defaults, no observer feed-forward).
+    observer : AdaptiveObserver, optional
+        The shared 3-channel disturbance observer (control-law.md section 7). Updated on every
+        call when given (its estimate is logged in the diagnostics); fed forward only when
+        ``gains.use_observer``, which requires it.
+    limits : Limits, optional
+        Guards (defaults of control-law.md section 3): ``max_tilt_rad`` bounds the tilt of
+        ``b3d`` (the total tilt: the geometric law has no separate roll/pitch), ``uz_min_factor``
+        keeps the vertical force at least ``m g (1 + uz_min_factor)``, and the thrust is clipped
+        into ``[thrust_min_n, thrust_max_n]``.
     """
 
     name = "geometric"
+    uses_observer = True  # the factory hands in the shared observer
 
     def __init__(
         self,
@@ -146,66 +135,63 @@ class GeometricPositionController:
         mass_kg: float,
         g_m_s2: float,
         gains: GeometricGains | None = None,
-        observer: Any = None,
-        limits: Any = None,
+        observer: AdaptiveObserver | None = None,
+        limits: Limits | None = None,
     ) -> None:
+        if not (mass_kg > 0 and math.isfinite(mass_kg)):
+            raise ValueError(f"mass_kg must be positive, got {mass_kg!r}")
         self.mass_kg = float(mass_kg)
         self.g_m_s2 = float(g_m_s2)
         self.gains = gains if gains is not None else GeometricGains()
+        if not isinstance(self.gains, GeometricGains):
+            raise TypeError(f"geometric expects GeometricGains, got {type(gains).__name__}")
         if self.gains.use_observer and observer is None:
             raise ValueError("geometric with use_observer=True needs an observer")
         self.observer = observer
-        self._tilt_max_rad = math.radians(self.gains.tilt_max_deg)
-        self._thrust_min_n = self.gains.thrust_min_n
-        self._thrust_max_n = self.gains.thrust_max_n
-        if limits is not None:
-            self._apply_limits(limits)
-        self._last_thrust_n = self.mass_kg * self.g_m_s2
+        self.limits = limits if limits is not None else Limits()
+        tmax = self.limits.thrust_max_n
+        self._thrust_range = (self.limits.thrust_min_n, math.inf if tmax is None else tmax)
+        self._t_prev: float | None = None
+        self._thrust_prev_n = self.mass_kg * self.g_m_s2
+        self._zb_prev = _E3.copy()
         self._diag = Diagnostics()
-
-    def _apply_limits(self, limits: Any) -> None:
-        tilt = getattr(limits, "tilt_max_rad", None)
-        if tilt is None and getattr(limits, "tilt_max_deg", None) is not None:
-            tilt = math.radians(limits.tilt_max_deg)
-        if tilt is not None:
-            self._tilt_max_rad = float(tilt)
-        for attr, dest in (("thrust_min_n", "_thrust_min_n"), ("thrust_max_n", "_thrust_max_n")):
-            v = getattr(limits, attr, None)
-            if v is not None:
-                setattr(self, dest, float(v))
 
     @property
     def diagnostics(self) -> Diagnostics:
-        """Diagnostics of the last update (sliding: zeros; dhat: the estimate when used)."""
+        """Diagnostics of the last update (no sliding variable: zeros)."""
         return self._diag
 
-    @property
-    def tilt_max_rad(self) -> float:
-        """Active tilt limit of ``b3d`` [rad]."""
-        return self._tilt_max_rad
-
-    @property
-    def thrust_range_n(self) -> tuple[float, float]:
-        """Active collective thrust range [N]."""
-        return self._thrust_min_n, self._thrust_max_n
-
     def reset(self, state: VehicleState, ref: Reference) -> None:
-        """Restart the observer (if any) at ``state``; hover thrust as the last applied thrust."""
-        self._last_thrust_n = self.mass_kg * self.g_m_s2
+        """Restart the observer (if any) at ``state``; the thrust assumed applied so far is m g."""
+        self._t_prev = state.t_s
+        self._thrust_prev_n = self.mass_kg * self.g_m_s2
+        self._zb_prev = quat_to_rotmat(state.q_wxyz)[:, 2].copy()
         if self.observer is not None:
-            _observer_reset(self.observer, state)
+            self.observer.reset(state.vel_enu_m_s)
         self._diag = Diagnostics()
 
     def update(self, t_s: float, state: VehicleState, ref: Reference) -> AttitudeThrustCommand:
-        """Desired attitude and thrust at ``t_s`` [s]; invalid (finite) on non-finite input."""
+        """Desired attitude and thrust at ``t_s`` [s].
+
+        Returns
+        -------
+        AttitudeThrustCommand
+            ``valid`` False (finite, level, hover thrust) on non-finite input; ``saturated``
+            when a guard (tilt, vertical force, thrust range) was active.
+        """
         if not (math.isfinite(t_s) and state.is_finite() and _ref_finite(ref)):
             return self._invalid(t_s, ref)
+        if self._t_prev is None:
+            self.reset(state, ref)
         m, g0 = self.mass_kg, self.g_m_s2
-        R = quat_to_rotmat(state.q_wxyz)
+        zb_now = quat_to_rotmat(state.q_wxyz)[:, 2]
+        dt = max(0.0, state.t_s - self._t_prev)
         dhat = np.zeros(3)
         if self.observer is not None:
-            applied = (self._last_thrust_n / m) * R[:, 2] - g0 * _E3
-            dhat = _observer_update(self.observer, t_s, state, applied)
+            # same applied-acceleration model as the sliding-mode laws: previous thrust along
+            # the body z axis averaged over the interval
+            applied = (self._thrust_prev_n / m) * 0.5 * (zb_now + self._zb_prev) - g0 * _E3
+            dhat = np.asarray(self.observer.update(dt, state.vel_enu_m_s, applied), dtype=float)
         ex = state.pos_enu_m - ref.pos_enu_m
         ev = state.vel_enu_m_s - ref.vel_enu_m_s
         k = self.gains
@@ -213,30 +199,22 @@ class GeometricPositionController:
         if k.use_observer:
             force = force - m * dhat
         saturated = False
-        nf = float(np.linalg.norm(force))
-        if nf < 1e-9 or force[2] <= 0.0:
-            # no upward force asked (free fall or below): keep level, thrust at the floor
-            b3d = _E3.copy()
+        fz_min = m * g0 * (1.0 + self.limits.uz_min_factor)
+        if force[2] < fz_min:
+            force[2] = fz_min
             saturated = True
-        else:
-            b3d = force / nf
-            if math.acos(min(1.0, float(b3d[2]))) > self._tilt_max_rad:
-                b3d = limit_tilt(b3d, self._tilt_max_rad)
-                saturated = True
-        thrust = float(force @ R[:, 2]) if k.project_thrust else nf
-        lo, hi = self._thrust_min_n, self._thrust_max_n
-        if thrust < lo or thrust > hi:
+        b3d = force / float(np.linalg.norm(force))
+        tilt_max = self.limits.max_tilt_rad
+        if math.acos(min(1.0, float(b3d[2]))) > tilt_max:
+            b3d = limit_tilt(b3d, tilt_max)
+            saturated = True
+        thrust = float(force @ zb_now) if k.project_thrust else float(np.linalg.norm(force))
+        lo, hi = self._thrust_range
+        if not lo <= thrust <= hi:
             thrust = min(max(thrust, lo), hi)
             saturated = True
-        self._last_thrust_n = thrust
         q = rotmat_to_quat(desired_rotation(b3d, ref.yaw_rad))
         accel_cmd = force / m - g0 * _E3
-        self._diag = Diagnostics(
-            err_pos_enu_m=ex,
-            err_vel_enu_m_s=ev,
-            dhat_enu_m_s2=dhat,
-            accel_cmd_enu_m_s2=accel_cmd,
-        )
         cmd = AttitudeThrustCommand(
             t_s=t_s,
             q_wxyz=q,
@@ -248,6 +226,15 @@ class GeometricPositionController:
         )
         if not cmd.is_finite():
             return self._invalid(t_s, ref)
+        self._t_prev = state.t_s
+        self._zb_prev = zb_now.copy()
+        self._thrust_prev_n = thrust
+        self._diag = Diagnostics(
+            err_pos_enu_m=ex,
+            err_vel_enu_m_s=ev,
+            dhat_enu_m_s2=dhat,
+            accel_cmd_enu_m_s2=accel_cmd,
+        )
         return cmd
 
     def _invalid(self, t_s: float, ref: Reference) -> AttitudeThrustCommand:
@@ -272,12 +259,4 @@ def _ref_finite(ref: Reference) -> bool:
     )
 
 
-def _observer_reset(observer: Any, state: VehicleState) -> None:
-    observer.reset(state.t_s, np.asarray(state.vel_enu_m_s, dtype=float))
-
-
-def _observer_update(observer: Any, t_s: float, state: VehicleState, applied: np.ndarray):
-    return np.asarray(observer.update(t_s, np.asarray(state.vel_enu_m_s), applied), dtype=float)[:3]
-
-
-__all__ = ["GEOMETRIC_SCHEMA", "GeometricGains", "GeometricPositionController", "desired_rotation"]
+__all__ = ["GeometricGains", "GeometricPositionController", "desired_rotation"]

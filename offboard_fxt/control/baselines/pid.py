@@ -24,43 +24,46 @@ assumes, mavlink.md section 2.4), so the link's ``u = F / (m g) * hover`` maps i
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from offboard_fxt.control.base import Diagnostics
-from offboard_fxt.control.baselines._params import FieldSpec, load_params, params_schema
+from offboard_fxt.control.baselines._params import load_gains
+from offboard_fxt.control.config import gain_field, validate_fields
 from offboard_fxt.frames import rotmat_to_quat
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
 _E3 = np.array([0.0, 0.0, 1.0])
 
-#: Parameter schema: PX4 name, unit, min, max, default, description (PX4's own ranges).
-PID_SCHEMA: dict[str, FieldSpec] = {
-    "xy_p": FieldSpec("1/s", 0.0, 2.0, 0.95, "horizontal position P gain", alias="MPC_XY_P"),
-    "z_p": FieldSpec("1/s", 0.1, 1.5, 1.0, "vertical position P gain", alias="MPC_Z_P"),
-    "xy_vel_p": FieldSpec("1/s", 1.2, 5.0, 1.8, "horizontal velocity P gain", alias="MPC_XY_VEL_P_ACC"),
-    "xy_vel_i": FieldSpec("1/s^2", 0.0, 60.0, 0.4, "horizontal velocity I gain", alias="MPC_XY_VEL_I_ACC"),
-    "xy_vel_d": FieldSpec("-", 0.1, 2.0, 0.2, "horizontal velocity D gain", alias="MPC_XY_VEL_D_ACC"),
-    "z_vel_p": FieldSpec("1/s", 2.0, 15.0, 4.0, "vertical velocity P gain", alias="MPC_Z_VEL_P_ACC"),
-    "z_vel_i": FieldSpec("1/s^2", 0.2, 3.0, 2.0, "vertical velocity I gain", alias="MPC_Z_VEL_I_ACC"),
-    "z_vel_d": FieldSpec("-", 0.0, 2.0, 0.0, "vertical velocity D gain", alias="MPC_Z_VEL_D_ACC"),
-    "xy_vel_max_m_s": FieldSpec("m/s", 0.0, 20.0, 12.0, "max horizontal speed", alias="MPC_XY_VEL_MAX"),
-    "z_vel_max_up_m_s": FieldSpec("m/s", 0.5, 8.0, 3.0, "max ascent speed", alias="MPC_Z_VEL_MAX_UP"),
-    "z_vel_max_dn_m_s": FieldSpec("m/s", 0.5, 4.0, 1.5, "max descent speed", alias="MPC_Z_VEL_MAX_DN"),
-    "tilt_max_deg": FieldSpec("deg", 20.0, 89.0, 45.0, "max tilt in air", alias="MPC_TILTMAX_AIR"),
-    "thr_min": FieldSpec("norm", 0.05, 0.5, 0.12, "min collective thrust", alias="MPC_THR_MIN"),
-    "thr_max": FieldSpec("norm", 0.0, 1.0, 1.0, "max collective thrust", alias="MPC_THR_MAX"),
-    "thr_hover": FieldSpec("norm", 0.1, 0.8, 0.5, "thrust that hovers (1 g)", alias="MPC_THR_HOVER"),
-    "thr_xy_marg": FieldSpec("norm", 0.0, 0.5, 0.3, "horizontal thrust margin", alias="MPC_THR_XY_MARG"),
-    "veld_lp_hz": FieldSpec("Hz", 0.0, 50.0, 5.0, "velocity-derivative low-pass", alias="MPC_VELD_LP"),
+#: PX4 parameter name of every gain (PX4-Autopilot ``src/modules/mc_pos_control/*_params.yaml``);
+#: :meth:`PidGains.from_mapping` accepts either name.
+PX4_NAMES: dict[str, str] = {
+    "xy_p": "MPC_XY_P",
+    "z_p": "MPC_Z_P",
+    "xy_vel_p": "MPC_XY_VEL_P_ACC",
+    "xy_vel_i": "MPC_XY_VEL_I_ACC",
+    "xy_vel_d": "MPC_XY_VEL_D_ACC",
+    "z_vel_p": "MPC_Z_VEL_P_ACC",
+    "z_vel_i": "MPC_Z_VEL_I_ACC",
+    "z_vel_d": "MPC_Z_VEL_D_ACC",
+    "xy_vel_max_m_s": "MPC_XY_VEL_MAX",
+    "z_vel_max_up_m_s": "MPC_Z_VEL_MAX_UP",
+    "z_vel_max_dn_m_s": "MPC_Z_VEL_MAX_DN",
+    "tilt_max_deg": "MPC_TILTMAX_AIR",
+    "thr_min": "MPC_THR_MIN",
+    "thr_max": "MPC_THR_MAX",
+    "thr_hover": "MPC_THR_HOVER",
+    "thr_xy_marg": "MPC_THR_XY_MARG",
+    "veld_lp_hz": "MPC_VELD_LP",
 }
 
 
 @dataclass(frozen=True)
 class PidGains:
-    """Gains and limits of the PX4-style cascade (defaults: PX4's MPC_* defaults).
+    """Gains and limits of the PX4-style cascade; defaults and ranges are PX4's (``MPC_*``).
 
     Attributes
     ----------
@@ -88,41 +91,55 @@ class PidGains:
         Cut-off of the first-order low-pass on the velocity derivative (MPC_VELD_LP 5; 0 = off) [Hz].
     """
 
-    xy_p: float = 0.95
-    z_p: float = 1.0
-    xy_vel_p: float = 1.8
-    xy_vel_i: float = 0.4
-    xy_vel_d: float = 0.2
-    z_vel_p: float = 4.0
-    z_vel_i: float = 2.0
-    z_vel_d: float = 0.0
-    xy_vel_max_m_s: float = 12.0
-    z_vel_max_up_m_s: float = 3.0
-    z_vel_max_dn_m_s: float = 1.5
-    tilt_max_deg: float = 45.0
-    thr_min: float = 0.12
-    thr_max: float = 1.0
-    thr_hover: float = 0.5
-    thr_xy_marg: float = 0.3
-    veld_lp_hz: float = 5.0
+    xy_p: float = gain_field(0.95, "1/s", "Horizontal position P gain (MPC_XY_P).", min=0.0, max=2.0)
+    z_p: float = gain_field(1.0, "1/s", "Vertical position P gain (MPC_Z_P).", min=0.1, max=1.5)
+    xy_vel_p: float = gain_field(1.8, "1/s", "Horizontal velocity P gain (MPC_XY_VEL_P_ACC).",
+                                 min=1.2, max=5.0)
+    xy_vel_i: float = gain_field(0.4, "1/s^2", "Horizontal velocity I gain (MPC_XY_VEL_I_ACC).",
+                                 min=0.0, max=60.0)
+    xy_vel_d: float = gain_field(0.2, "-", "Horizontal velocity D gain (MPC_XY_VEL_D_ACC).",
+                                 min=0.1, max=2.0)
+    z_vel_p: float = gain_field(4.0, "1/s", "Vertical velocity P gain (MPC_Z_VEL_P_ACC).",
+                                min=2.0, max=15.0)
+    z_vel_i: float = gain_field(2.0, "1/s^2", "Vertical velocity I gain (MPC_Z_VEL_I_ACC).",
+                                min=0.2, max=3.0)
+    z_vel_d: float = gain_field(0.0, "-", "Vertical velocity D gain (MPC_Z_VEL_D_ACC).",
+                                min=0.0, max=2.0)
+    xy_vel_max_m_s: float = gain_field(12.0, "m/s", "Horizontal speed limit (MPC_XY_VEL_MAX).",
+                                       min=0.0, max=20.0)
+    z_vel_max_up_m_s: float = gain_field(3.0, "m/s", "Ascent speed limit (MPC_Z_VEL_MAX_UP).",
+                                         min=0.5, max=8.0)
+    z_vel_max_dn_m_s: float = gain_field(1.5, "m/s", "Descent speed limit (MPC_Z_VEL_MAX_DN).",
+                                         min=0.5, max=4.0)
+    tilt_max_deg: float = gain_field(45.0, "deg", "Tilt limit in air (MPC_TILTMAX_AIR).",
+                                     min=20.0, max=89.0)
+    thr_min: float = gain_field(0.12, "norm", "Minimum collective thrust (MPC_THR_MIN).",
+                                min=0.05, max=0.5)
+    thr_max: float = gain_field(1.0, "norm", "Maximum collective thrust (MPC_THR_MAX).",
+                                min=0.0, max=1.0)
+    thr_hover: float = gain_field(0.5, "norm", "Thrust that produces 1 g (MPC_THR_HOVER).",
+                                  min=0.1, max=0.8)
+    thr_xy_marg: float = gain_field(0.3, "norm", "Horizontal thrust margin (MPC_THR_XY_MARG).",
+                                    min=0.0, max=0.5)
+    veld_lp_hz: float = gain_field(5.0, "Hz", "Velocity-derivative low-pass (MPC_VELD_LP).",
+                                   min=0.0, max=50.0)
 
     def __post_init__(self) -> None:
-        params_schema(self, PID_SCHEMA)  # range check of every field, ValueError naming it
+        validate_fields(self)
         if self.thr_min >= self.thr_max:
-            raise ValueError(
-                f"thr_min ({self.thr_min}) must be below thr_max ({self.thr_max})"
-            )
+            raise ValueError(f"thr_min: {self.thr_min!r} must be below thr_max {self.thr_max!r}")
 
     @classmethod
-    def from_mapping(cls, data: dict[str, Any] | None, file: str = "<gains>") -> PidGains:
-        """Build from a mapping (e.g. a YAML ``gains:`` block), validating names and ranges.
+    def from_mapping(cls, data: Mapping[str, Any] | None, file: str = "<gains>") -> PidGains:
+        """Build from a mapping (e.g. a YAML ``gains:`` block) of field or PX4 names.
 
         Raises
         ------
         offboard_fxt.errors.ConfigError
             Naming the file, the field and the bad value.
         """
-        return load_params(cls, PID_SCHEMA, data, file)
+        by_px4 = {v: k for k, v in PX4_NAMES.items()}
+        return load_gains(cls, data, file, aliases=by_px4)
 
 
 def _constrain_xy(v0: np.ndarray, v1: np.ndarray, vmax: float) -> np.ndarray:
@@ -224,6 +241,7 @@ class PidPositionController:
     """
 
     name = "pid"
+    uses_observer = False  # the factory then passes observer=None
 
     def __init__(
         self,
@@ -426,7 +444,7 @@ def _ref_finite(ref: Reference) -> bool:
 
 
 __all__ = [
-    "PID_SCHEMA",
+    "PX4_NAMES",
     "PidGains",
     "PidPositionController",
     "limit_tilt",

@@ -1,0 +1,298 @@
+"""PX4-like flight control inside the plant: attitude P -> body-rate PID -> mixer, and a simple
+position controller for the Position, Hold, Land and Takeoff modes.
+
+These follow PX4 v1.16's multicopter controllers (``mc_att_control/AttitudeControl``,
+``mc_rate_control/RateControl``, ``control_allocator`` with roll/pitch/yaw normalisation,
+``mc_pos_control/PositionControl``) closely enough that an attitude setpoint is flown the way
+PX4 flies it; they are not a line-by-line port. Everything is NED/FRD, gains come from the
+parameter table (``sitl_plant.params``) so PARAM_SET changes them in flight.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from offboard_fxt.frames import quat_conj, quat_mul, quat_to_rotmat, rotmat_to_quat
+from sitl_plant.airframe import Airframe
+from sitl_plant.params import ParamStore
+
+_D2R = math.pi / 180.0
+
+
+def _canonical(q: np.ndarray) -> np.ndarray:
+    return -q if q[0] < 0 else q
+
+
+def _quat_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Shortest rotation taking unit vector ``a`` to unit vector ``b`` (PX4 ``Quatf(a, b)``)."""
+    cr = np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    dt = float(a @ b)
+    if dt < -1.0 + 1e-5:
+        # Opposite vectors: any perpendicular axis (PX4 picks the axis by the smallest component).
+        ax = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < abs(a[1]) else np.array([0.0, 1.0, 0.0])
+        cr = np.cross(a, ax)
+        q = np.array([0.0, *cr])
+    else:
+        q = np.array([dt + math.sqrt(float(a @ a) * float(b @ b)), *cr])
+    return q / math.sqrt(float(q @ q))
+
+
+class AttitudeControl:
+    """Quaternion attitude P controller with yaw de-prioritisation (PX4 ``AttitudeControl``).
+
+    The tilt (thrust direction) error is corrected first; yaw is blended in with weight
+    ``MC_YAW_WEIGHT``. Output: body-rate setpoint FRD [rad/s], clipped to ``MC_*RATE_MAX``.
+    """
+
+    def __init__(self, params: ParamStore) -> None:
+        self.params = params
+
+    def update(self, q: np.ndarray, qd: np.ndarray, yawspeed_ff_rad_s: float = 0.0) -> np.ndarray:
+        """Rate setpoint [rad/s] for attitude ``q`` and setpoint ``qd`` (both FRD -> NED)."""
+        p = self.params
+        gains = np.array([p["MC_ROLL_P"], p["MC_PITCH_P"], p["MC_YAW_P"]])
+        yaw_w = min(max(p["MC_YAW_WEIGHT"], 0.0), 1.0)
+        rq = quat_to_rotmat(q)
+        rd = quat_to_rotmat(qd)
+        e_z = rq[:, 2]
+        e_z_d = rd[:, 2]
+        qd_red = _quat_between(e_z, e_z_d)
+        if abs(qd_red[1]) > 1 - 1e-5 or abs(qd_red[2]) > 1 - 1e-5:
+            # Roll or pitch of 180 deg: the reduced attitude is undefined, use the full one.
+            qd_red = qd
+        else:
+            qd_red = quat_mul(qd_red, q)
+        q_mix = _canonical(quat_mul(quat_conj(qd_red), qd))
+        w0 = min(max(q_mix[0], -1.0), 1.0)
+        w3 = min(max(q_mix[3], -1.0), 1.0)
+        qd_full = quat_mul(
+            qd_red,
+            np.array([math.cos(yaw_w * math.acos(w0)), 0.0, 0.0, math.sin(yaw_w * math.asin(w3))]),
+        )
+        qe = _canonical(quat_mul(quat_conj(q), qd_full))
+        rate_sp = 2.0 * qe[1:] * gains
+        if yawspeed_ff_rad_s and math.isfinite(yawspeed_ff_rad_s):
+            # World z-axis in body coordinates carries the yaw feed-forward.
+            rate_sp = rate_sp + rq[2, :] * yawspeed_ff_rad_s
+        lim = np.array([p["MC_ROLLRATE_MAX"], p["MC_PITCHRATE_MAX"], p["MC_YAWRATE_MAX"]]) * _D2R
+        return np.clip(rate_sp, -lim, lim)
+
+
+class RateControl:
+    """Body-rate PID with integrator limits and anti-windup (PX4 ``RateControl``).
+
+    Output: normalised torque setpoint in [-1, 1] per axis (FRD).
+    """
+
+    def __init__(self, params: ParamStore) -> None:
+        self.params = params
+        self.integral = np.zeros(3)
+        self._prev_rate = None
+        self._accel_f = [0.0, 0.0, 0.0]
+        self._gains_version = -1
+        self._gains = []
+
+    def reset(self) -> None:
+        """Zero the integrators (PX4 does so while landed)."""
+        self.integral = np.zeros(3)
+
+    def update(
+        self, rate: np.ndarray, rate_sp: np.ndarray, dt_s: float, landed: bool, saturated=None
+    ) -> np.ndarray:
+        """Torque setpoint for measured ``rate`` and ``rate_sp`` [rad/s] over ``dt_s`` [s].
+
+        ``saturated`` (3,) holds +1/-1 where the mixer could not deliver more torque in that
+        direction; the integrator does not grow further that way (anti-windup).
+        """
+        p = self.params
+        rate_l = rate.tolist() if isinstance(rate, np.ndarray) else list(rate)
+        sp_l = rate_sp.tolist() if isinstance(rate_sp, np.ndarray) else list(rate_sp)
+        sat_l = saturated.tolist() if saturated is not None else (0.0, 0.0, 0.0)
+        if self._prev_rate is None:
+            self._prev_rate = rate_l
+        # D on the measured angular acceleration, low-passed at 30 Hz (IMU_DGYRO_CUTOFF).
+        alpha = dt_s / (dt_s + 1.0 / (2 * math.pi * 30.0))
+        acc_f = self._accel_f
+        integ = self.integral.tolist()
+        if self._gains_version != p.version:
+            self._gains = [tuple(p[n] for n in ax) for ax in _AXES]
+            self._gains_version = p.version
+        out = []
+        for i in range(3):
+            kp, ki, kd, kk, lim = self._gains[i]
+            raw = (rate_l[i] - self._prev_rate[i]) / dt_s
+            acc_f[i] += alpha * (raw - acc_f[i])
+            err = sp_l[i] - rate_l[i]
+            tq = kk * (kp * err + integ[i] - kd * acc_f[i])
+            out.append(-1.0 if tq < -1.0 else (1.0 if tq > 1.0 else tq))
+            if landed:
+                integ[i] = 0.0
+                continue
+            # PX4 fades the integral gain for large errors (i_factor) so it does not wind up
+            # during fast manoeuvres.
+            e_n = err / (400.0 * _D2R)
+            di = max(0.0, 1.0 - e_n * e_n) * ki * err * dt_s
+            if sat_l[i] * di > 0:
+                di = 0.0
+            v = integ[i] + di
+            integ[i] = -lim if v < -lim else (lim if v > lim else v)
+        self._prev_rate = rate_l
+        self.integral = np.array(integ)
+        return np.array(out)
+
+
+_AXES = (
+    ("MC_ROLLRATE_P", "MC_ROLLRATE_I", "MC_ROLLRATE_D", "MC_ROLLRATE_K", "MC_RR_INT_LIM"),
+    ("MC_PITCHRATE_P", "MC_PITCHRATE_I", "MC_PITCHRATE_D", "MC_PITCHRATE_K", "MC_PR_INT_LIM"),
+    ("MC_YAWRATE_P", "MC_YAWRATE_I", "MC_YAWRATE_D", "MC_YAWRATE_K", "MC_YR_INT_LIM"),
+)
+
+
+class Mixer:
+    """Control allocation: collective thrust and normalised torques -> rotor commands in [0, 1].
+
+    The pseudo-inverse of the effectiveness matrix is normalised as PX4's allocator does
+    (``normalize_rpy``: each torque column scaled to RMS ``sqrt(2 / n_nonzero)`` of unit, roll
+    and pitch equally), and PX4's thrust model ``THR_MDL_FAC`` is inverted per rotor.
+    Desaturation without air mode: yaw gives way first, then collective thrust is lowered,
+    then roll/pitch are scaled down.
+    """
+
+    def __init__(self, airframe: Airframe, params: ParamStore) -> None:
+        self.params = params
+        b = airframe.effectiveness()[1:] * airframe.rotor_max_thrust_n  # torque per unit c_i
+        mix = np.linalg.pinv(b)  # (n, 3)
+        for j in range(3):
+            col = mix[:, j]
+            nz = int(np.sum(np.abs(col) > 1e-6))
+            mix[:, j] = col / math.sqrt(float(col @ col) / (nz / 2.0))
+        rp = max(float(np.max(np.abs(mix[:, 0]))), float(np.max(np.abs(mix[:, 1]))))
+        mix[:, 0] *= rp / float(np.max(np.abs(mix[:, 0])))
+        mix[:, 1] *= rp / float(np.max(np.abs(mix[:, 1])))
+        self.mix = mix
+        self._mix_rp = [(float(a), float(b)) for a, b in mix[:, :2]]
+        self._mix_y = [float(c) for c in mix[:, 2]]
+        self.saturation = np.zeros(3)
+
+    def allocate(self, thrust_norm: float, torque_norm: np.ndarray) -> np.ndarray:
+        """Rotor commands ``u`` in [0, 1] for collective ``thrust_norm`` and torques in [-1, 1]."""
+        t = min(max(float(thrust_norm), 0.0), 1.0)
+        tr, tp, ty = (torque_norm.tolist() if isinstance(torque_norm, np.ndarray) else torque_norm)
+        rp = [a * tr + b * tp for a, b in self._mix_rp]
+        yw = [c * ty for c in self._mix_y]
+        sat = [0.0, 0.0, 0.0]
+        hi, lo = max(rp), min(rp)
+        if t + hi > 1.0:
+            t = max(1.0 - hi, 0.0)  # no air mode: lower the collective to keep roll/pitch
+        if t + lo < 0.0 or t + hi > 1.0:
+            k = 1.0
+            if hi > 0 and t + hi > 1.0:
+                k = min(k, (1.0 - t) / hi)
+            if lo < 0 and t + lo < 0.0:
+                k = min(k, t / -lo)
+            rp = [x * k for x in rp]
+            sat[0] = math.copysign(1.0, tr) if tr else 0.0
+            sat[1] = math.copysign(1.0, tp) if tp else 0.0
+        c = [t + x for x in rp]
+        ky = 1.0
+        for ci, yi in zip(c, yw, strict=True):
+            if yi > 0 and ci + yi > 1.0:
+                ky = min(ky, max(0.0, (1.0 - ci) / yi))
+            elif yi < 0 and ci + yi < 0.0:
+                ky = min(ky, max(0.0, ci / -yi))
+        if ky < 1.0:
+            sat[2] = math.copysign(1.0, ty) if ty else 0.0
+        self.saturation = np.array(sat)
+        f = self.params.get("THR_MDL_FAC", 0.0)
+        f = min(max(f, 0.0), 1.0)
+        out = []
+        for ci, yi in zip(c, yw, strict=True):
+            v = ci + yi * ky
+            v = 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
+            if f > 1e-6:
+                # Invert thrust = (1 - f) u + f u^2 so each rotor gives the wanted thrust share.
+                v = (-(1 - f) + math.sqrt((1 - f) ** 2 + 4 * f * v)) / (2 * f)
+            out.append(v)
+        return np.array(out)
+
+
+@dataclass
+class PositionSetpoint:
+    """Setpoint of the built-in position controller (NED); NaN components are not controlled."""
+
+    pos_ned_m: np.ndarray
+    vel_ff_ned_m_s: np.ndarray
+    yaw_rad: float
+    vz_override_m_s: float = math.nan
+
+
+class PositionControl:
+    """Cascaded P position / PID velocity controller (PX4 ``PositionControl``).
+
+    Produces an attitude setpoint and a collective thrust using PX4's thrust model
+    (``MPC_THR_HOVER`` is 1 g), tilt limit ``MPC_TILTMAX_AIR`` and thrust limits
+    ``MPC_THR_MIN`` / ``MPC_THR_MAX``.
+    """
+
+    def __init__(self, params: ParamStore, g_m_s2: float = 9.81) -> None:
+        self.params = params
+        self.g = g_m_s2
+        self.vel_int = np.zeros(3)
+
+    def reset(self) -> None:
+        """Zero the velocity integrators."""
+        self.vel_int = np.zeros(3)
+
+    def update(
+        self, pos: np.ndarray, vel: np.ndarray, sp: PositionSetpoint, dt_s: float
+    ) -> tuple[np.ndarray, float]:
+        """Attitude setpoint (FRD -> NED) and collective thrust for the current state."""
+        p = self.params
+        kp = np.array([p["MPC_XY_P"], p["MPC_XY_P"], p["MPC_Z_P"]])
+        err = np.nan_to_num(sp.pos_ned_m - pos)
+        vel_sp = kp * err + np.nan_to_num(sp.vel_ff_ned_m_s)
+        xy = math.hypot(vel_sp[0], vel_sp[1])
+        vmax = p["MPC_XY_CRUISE"]
+        if xy > vmax:
+            vel_sp[:2] *= vmax / xy
+        if math.isfinite(sp.vz_override_m_s):
+            vel_sp[2] = sp.vz_override_m_s
+        vel_sp[2] = min(max(vel_sp[2], -p["MPC_Z_VEL_MAX_UP"]), p["MPC_Z_VEL_MAX_DN"])
+        kv = np.array([p["MPC_XY_VEL_P_ACC"], p["MPC_XY_VEL_P_ACC"], p["MPC_Z_VEL_P_ACC"]])
+        ki = np.array([p["MPC_XY_VEL_I_ACC"], p["MPC_XY_VEL_I_ACC"], p["MPC_Z_VEL_I_ACC"]])
+        verr = vel_sp - vel
+        acc_sp = kv * verr + self.vel_int
+        self.vel_int = np.clip(self.vel_int + ki * verr * dt_s, -self.g, self.g)
+        hover = p["MPC_THR_HOVER"]
+        body_z = np.array([-acc_sp[0], -acc_sp[1], self.g])
+        body_z = body_z / np.linalg.norm(body_z)
+        tilt_max = p["MPC_TILTMAX_AIR"] * _D2R
+        tilt = math.acos(min(1.0, body_z[2]))
+        if tilt > tilt_max:
+            h = math.hypot(body_z[0], body_z[1])
+            body_z = np.array(
+                [body_z[0] / h * math.sin(tilt_max), body_z[1] / h * math.sin(tilt_max), math.cos(tilt_max)]
+            )
+        thrust_z = acc_sp[2] * (hover / self.g) - hover
+        collective = -thrust_z / max(body_z[2], 1e-3)
+        collective = min(max(collective, p["MPC_THR_MIN"]), p["MPC_THR_MAX"])
+        return attitude_from_body_z(body_z, sp.yaw_rad), collective
+
+
+def attitude_from_body_z(z_b_ned: np.ndarray, yaw_rad: float) -> np.ndarray:
+    """Attitude (FRD -> NED) whose body z axis is the unit vector ``z_b_ned`` with heading ``yaw_rad``.
+
+    PX4 ``bodyzToAttitude``: body x is perpendicular to body z and to the heading's y axis.
+    """
+    z_b = z_b_ned / np.linalg.norm(z_b_ned)
+    y_c = np.array([-math.sin(yaw_rad), math.cos(yaw_rad), 0.0])
+    x_b = np.cross(y_c, z_b)
+    if z_b[2] < 0:
+        x_b = -x_b
+    n = np.linalg.norm(x_b)
+    x_b = x_b / n if n > 1e-6 else np.array([0.0, 0.0, 1.0])
+    y_b = np.cross(z_b, x_b)
+    return rotmat_to_quat(np.column_stack([x_b, y_b, z_b]))

@@ -1,0 +1,268 @@
+"""In-process vehicle: physics + PX4-like inner loop + disturbance, no sockets, no clock.
+
+``SimVehicle`` is what the MAVLink server flies, and what an in-process simulation can fly
+directly ("the same mission without MAVLink")::
+
+    from sitl_plant.vehicle import SimVehicle
+    v = SimVehicle("x500", disturbance="case1", seed=1)
+    v.arm()
+    v.set_attitude_target(q_ned_frd_wxyz, thrust_norm=0.6)
+    v.step(0.02)                      # advances 20 physics steps of 1 ms
+    v.state.pos_ned_m                 # true state, NED/FRD as PX4 reports it
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from offboard_fxt.disturbances import band_limited_noise, make_disturbance
+from offboard_fxt.errors import UserError
+from offboard_fxt.frames import enu_to_ned, flu_to_frd, quat_normalize
+from sitl_plant.airframe import Airframe, load_airframe
+from sitl_plant.autopilot import AttitudeControl, Mixer, RateControl
+from sitl_plant.params import PX4_DEFAULTS, ParamStore
+from sitl_plant.physics import CALM, ExternalInput, MotorCommand, Physics, PlantState
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    """Parsed ``--disturbance`` value.
+
+    Attributes
+    ----------
+    kind : str
+        ``"none"``, ``"case1"``, ``"case2"`` or ``"wind"``.
+    wind_ned_m_s : tuple of 3 floats
+        Mean wind (air velocity), NED [m/s] (``wind`` only).
+    gust_std_m_s : float
+        Standard deviation of the gusts per axis [m/s] (``wind`` only).
+    """
+
+    kind: str = "none"
+    wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gust_std_m_s: float = 0.0
+
+
+def parse_disturbance(text: str) -> DisturbanceSpec:
+    """Parse ``none``, ``case1``, ``case2`` or ``wind:N,E,D[,GUST_STD]`` (m/s, NED).
+
+    Raises
+    ------
+    UserError
+        On any other text.
+    """
+    t = (text or "none").strip().lower()
+    if t in ("none", "0", ""):
+        return DisturbanceSpec("none")
+    if t in ("case1", "1"):
+        return DisturbanceSpec("case1")
+    if t in ("case2", "2"):
+        return DisturbanceSpec("case2")
+    if t.startswith("wind:"):
+        parts = t[5:].split(",")
+        try:
+            vals = [float(x) for x in parts]
+        except ValueError:
+            vals = []
+        if len(vals) not in (3, 4) or not all(math.isfinite(v) for v in vals):
+            raise UserError(
+                f"--disturbance {text!r}: expected wind:N,E,D or wind:N,E,D,GUST_STD (m/s, NED)"
+            )
+        gust = vals[3] if len(vals) == 4 else 0.0
+        if gust < 0:
+            raise UserError(f"--disturbance {text!r}: gust standard deviation must be >= 0")
+        return DisturbanceSpec("wind", tuple(vals[:3]), gust)
+    raise UserError(f"--disturbance {text!r}: expected none, case1, case2 or wind:N,E,D[,GUST_STD]")
+
+
+class Environment:
+    """Disturbance and wind as a function of plant time.
+
+    ``case1`` / ``case2`` are control-law.md section 13's disturbances: the first three channels
+    are ENU accelerations (converted to NED), the last three angular accelerations about the
+    body roll, pitch, yaw axes of the paper's model (FLU, converted to FRD). ``wind`` is a mean
+    air velocity plus Dryden-like gusts (band-limited noise, 0.5 Hz corner), acting through
+    the airframe's linear drag.
+
+    Parameters
+    ----------
+    spec : DisturbanceSpec or str
+        What to apply.
+    seed : int
+        Seed of the random parts.
+    duration_s : float
+        Length of the sampled random realisation [s]; it is held at its last value after.
+    """
+
+    def __init__(self, spec: DisturbanceSpec | str = "none", seed: int = 1, duration_s: float = 1800.0):
+        self.spec = parse_disturbance(spec) if isinstance(spec, str) else spec
+        self._table = None
+        self._gust = None
+        k = self.spec.kind
+        if k == "case1":
+            self._table = make_disturbance("1", duration_s, seed, dt_s=0.005)
+        elif k == "case2":
+            self._table = make_disturbance("2", duration_s, seed, dt_s=0.005)
+        elif k == "wind" and self.spec.gust_std_m_s > 0:
+            self._gust = band_limited_noise(
+                duration_s, seed, hold_s=0.01, fc_hz=0.5, std=self.spec.gust_std_m_s, n_channels=3
+            )
+
+    def __call__(self, t_s: float) -> ExternalInput:
+        """External input at plant time ``t_s`` [s]."""
+        k = self.spec.kind
+        if k == "none":
+            return CALM
+        if self._table is not None:
+            d = self._table(t_s)
+            a = enu_to_ned(d[:3])
+            w = flu_to_frd(d[3:])
+            return ExternalInput((a[0], a[1], a[2]), (w[0], w[1], w[2]))
+        wind = np.array(self.spec.wind_ned_m_s)
+        if self._gust is not None:
+            i = min(int(max(t_s, 0.0) / 0.01), len(self._gust) - 1)
+            wind = wind + self._gust[i]
+        return ExternalInput(wind_ned_m_s=(wind[0], wind[1], wind[2]))
+
+
+class SimVehicle:
+    """Physics + PX4-like attitude/rate loops + mixer + environment.
+
+    Parameters
+    ----------
+    airframe : Airframe or str or None
+        Airframe, file or bundled name (default ``x500``).
+    disturbance : DisturbanceSpec or str or None
+        ``none``, ``case1``, ``case2``, ``wind:N,E,D[,GUST]``.
+    seed : int
+        Seed of the random disturbances.
+    params : ParamStore or None
+        Parameter table (PX4 names); a fresh PX4 default table if None.
+    physics_hz : float
+        Physics and rate-loop frequency [Hz] (>= 1000 recommended).
+    attitude_hz : float
+        Attitude-loop frequency [Hz] (PX4 runs it on every attitude estimate, about 250 Hz).
+    attitude_loop : {"px4", "fxt"}
+        Inner attitude controller: PX4's, or the paper's FxT law from ``offboard_fxt.control``.
+    """
+
+    def __init__(
+        self,
+        airframe: Airframe | str | None = None,
+        disturbance: DisturbanceSpec | str | None = None,
+        seed: int = 1,
+        params: ParamStore | None = None,
+        physics_hz: float = 1000.0,
+        attitude_hz: float = 250.0,
+        attitude_loop: str = "px4",
+    ) -> None:
+        self.airframe = airframe if isinstance(airframe, Airframe) else load_airframe(airframe)
+        if params is None:
+            params = ParamStore(PX4_DEFAULTS)
+            params.set("MPC_THR_HOVER", self.airframe.hover_thrust)
+        self.params = params
+        self.physics = Physics(self.airframe)
+        self.env = Environment(disturbance or "none", seed)
+        self.dt_s = 1.0 / physics_hz
+        self._att_every = max(1, round(physics_hz / attitude_hz))
+        self._k = 0
+        self.att_ctrl = AttitudeControl(params)
+        self.rate_ctrl = RateControl(params)
+        self.mixer = Mixer(self.airframe, params)
+        if attitude_loop not in ("px4", "fxt"):
+            raise UserError(f"--attitude-loop {attitude_loop!r}: expected px4 or fxt")
+        self.attitude_loop = attitude_loop
+        self._fxt = None
+        if attitude_loop == "fxt":
+            self._fxt = _make_fxt_attitude(self)
+        self.state: PlantState = self.physics.initial_state()
+        self.armed = False
+        self._q_sp = np.array([1.0, 0.0, 0.0, 0.0])
+        self._thrust_sp = 0.0
+        self._rate_sp = np.zeros(3)
+        self._rate_mode = False
+        self._yaw_ff = 0.0
+        self._u = np.zeros(self.airframe.n_rotors)
+
+    # ------------------------------------------------------------------ setpoints
+    def arm(self) -> None:
+        """Arm: motors spin and follow the setpoints."""
+        self.armed = True
+
+    def disarm(self) -> None:
+        """Disarm: motors stop, integrators reset."""
+        self.armed = False
+        self._thrust_sp = 0.0
+        self.rate_ctrl.reset()
+
+    def set_attitude_target(
+        self, q_ned_frd_wxyz, thrust_norm: float, yaw_rate_ff_rad_s: float = 0.0
+    ) -> None:
+        """Attitude setpoint (body FRD -> NED, normalised inside) and collective thrust in [0, 1]."""
+        q = np.asarray(q_ned_frd_wxyz, dtype=float)
+        if not (np.all(np.isfinite(q)) and math.isfinite(thrust_norm)):
+            return  # PX4 ignores non-finite setpoints; the previous one stays.
+        self._q_sp = quat_normalize(q)
+        self._thrust_sp = min(max(float(thrust_norm), 0.0), 1.0)
+        self._yaw_ff = float(yaw_rate_ff_rad_s) if math.isfinite(yaw_rate_ff_rad_s) else 0.0
+        self._rate_mode = False
+
+    def set_rate_target(self, rate_frd_rad_s, thrust_norm: float) -> None:
+        """Body-rate setpoint FRD [rad/s] and collective thrust in [0, 1]."""
+        r = np.nan_to_num(np.asarray(rate_frd_rad_s, dtype=float))
+        if not math.isfinite(thrust_norm):
+            return
+        self._rate_sp = r
+        self._thrust_sp = min(max(float(thrust_norm), 0.0), 1.0)
+        self._rate_mode = True
+
+    @property
+    def thrust_setpoint(self) -> float:
+        """Current collective thrust setpoint [0, 1]."""
+        return self._thrust_sp
+
+    @property
+    def motor_commands(self) -> np.ndarray:
+        """Last rotor commands in [0, 1]."""
+        return self._u
+
+    # ------------------------------------------------------------------ time
+    def step(self, dt_s: float) -> PlantState:
+        """Advance by ``dt_s`` [s] in whole physics steps (at least one); returns the state."""
+        n = max(1, int(round(dt_s / self.dt_s)))
+        for _ in range(n):
+            self._substep()
+        return self.state
+
+    def _substep(self) -> None:
+        s = self.state
+        dt = self.dt_s
+        if self.armed:
+            landed = s.on_ground and self._thrust_sp < 0.9 * self.airframe.hover_thrust
+            if self._fxt is not None and not self._rate_mode:
+                torque = self._fxt(s, self._q_sp, self._thrust_sp, dt)
+            else:
+                if not self._rate_mode and self._k % self._att_every == 0:
+                    self._rate_sp = self.att_ctrl.update(s.q_wxyz, self._q_sp, self._yaw_ff)
+                torque = self.rate_ctrl.update(
+                    s.omega_frd_rad_s, self._rate_sp, dt, landed, self.mixer.saturation
+                )
+            self._u = self.mixer.allocate(self._thrust_sp, torque)
+        else:
+            self._u = np.zeros(self.airframe.n_rotors)
+        self._k += 1
+        self.state = self.physics.step(s, MotorCommand(self._u), dt, self.env(s.t_s))
+
+
+def _make_fxt_attitude(vehicle: SimVehicle):
+    """The paper's FxT attitude law as the inner loop, if ``offboard_fxt.control`` provides it."""
+    try:
+        from offboard_fxt.control import attitude as fxt_attitude  # noqa: F401
+    except ImportError:
+        raise UserError(
+            "--attitude-loop fxt: the FxT attitude controller (offboard_fxt.control.attitude) is not available"
+        ) from None
+    raise UserError("--attitude-loop fxt: not supported by this version of the plant")

@@ -17,9 +17,8 @@ from offboard_fxt.control.base import Diagnostics
 from offboard_fxt.control.config import FtGains, FxtGains, Limits, SmcGains
 from offboard_fxt.control.functions import (
     KIND_BY_NAME,
-    channel_law,
     gains_array,
-    thrust_map,
+    position_law,
 )
 from offboard_fxt.control.observer import AdaptiveObserver
 from offboard_fxt.frames import euler_zyx_to_quat, quat_to_rotmat
@@ -102,9 +101,11 @@ class SlidingModePositionController:
             ``valid`` is False (and the command is level hover thrust) when the inputs or the
             result are not finite; ``saturated`` reports an active guard of eq (3).
         """
-        if not (state.is_finite() and np.all(np.isfinite(ref.pos_enu_m))
-                and np.all(np.isfinite(ref.vel_enu_m_s)) and np.all(np.isfinite(ref.acc_enu_m_s2))
-                and math.isfinite(ref.yaw_rad)):
+        inputs = (state.t_s + state.pos_enu_m.sum() + state.vel_enu_m_s.sum() + state.q_wxyz.sum()
+                  + ref.pos_enu_m.sum() + ref.vel_enu_m_s.sum() + ref.acc_enu_m_s2.sum()
+                  + ref.yaw_rad)
+        # A sum is finite only if every term is (an overflow to inf is rejected too).
+        if not math.isfinite(inputs):
             return self._invalid(t_s)
         if self._t_prev is None:
             self.reset(state, ref)
@@ -123,12 +124,10 @@ class SlidingModePositionController:
         de = state.vel_enu_m_s - ref.vel_enu_m_s
         u = np.empty(3)
         s = np.empty(3)
-        for i in range(3):
-            u[i], s[i] = channel_law(self._kind, self._g, e[i], de[i], ref.acc_enu_m_s2[i], dhat[i])
-        thrust, phi_d, theta_d, uz, sat = thrust_map(
-            u[0], u[1], u[2], ref.yaw_rad, self.mass_kg, self.g_m_s2, self._lim
+        thrust, phi_d, theta_d, sat = position_law(
+            self._kind, self._g, self._lim, self.mass_kg, self.g_m_s2, e, de,
+            ref.acc_enu_m_s2, ref.yaw_rad, np.ascontiguousarray(dhat, dtype=float), u, s
         )
-        u[2] = uz
         if not (math.isfinite(thrust) and math.isfinite(phi_d) and math.isfinite(theta_d)):
             return self._invalid(t_s)
         self._t_prev = state.t_s

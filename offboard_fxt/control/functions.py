@@ -408,3 +408,38 @@ def gains_array(kind: int, gains) -> np.ndarray:
         vals = [gains.bf, gains.p_over_q, gains.k, gains.q, gains.eps]
     out[: len(vals)] = vals
     return out
+
+
+@njit(cache=True)
+def position_law(kind, g, lim, m, grav, e, de, acc_ref, yaw_d, dhat, u_out, s_out):
+    """Position loop of one step: per-axis law (``G = 1``, ``F = 0``) then eq (3) with guards.
+
+    Parameters
+    ----------
+    kind : int
+        ``KIND_*`` constant.
+    g : ndarray (9,)
+        Position gains.
+    lim : ndarray (4,)
+        Guards (layout of :func:`thrust_map`).
+    m, grav : float
+        Mass [kg], gravity [m/s^2].
+    e, de, acc_ref, dhat : ndarray (3,)
+        Position error [m], velocity error [m/s], reference acceleration and disturbance
+        estimate [m/s^2].
+    yaw_d : float
+        Desired yaw [rad].
+    u_out, s_out : ndarray (3,)
+        Receive the virtual control ``U`` (after the ``U_z`` guard) and the sliding variables.
+
+    Returns
+    -------
+    u1, phi_d, theta_d : float
+        Thrust [N], desired roll and pitch [rad].
+    saturated : bool
+    """
+    for i in range(3):
+        u_out[i], s_out[i] = channel_law(kind, g, e[i], de[i], acc_ref[i], dhat[i])
+    u1, phi_d, theta_d, uz, sat = thrust_map(u_out[0], u_out[1], u_out[2], yaw_d, m, grav, lim)
+    u_out[2] = uz
+    return u1, phi_d, theta_d, sat

@@ -21,10 +21,9 @@ from numba import njit
 
 from offboard_fxt.control.attitude import attitude_torques
 from offboard_fxt.control.functions import (
-    channel_law,
     command_filter_rhs,
     observer_rhs,
-    thrust_map,
+    position_law,
 )
 
 # Record columns (one row per recorded step).
@@ -266,11 +265,8 @@ def full_rhs(x, t, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, dx
     spiral_reference(t, rp, rpos, rvel, racc)
     u = np.empty(3)
     s_p = np.empty(3)
-    for i in range(3):
-        u[i], s_p[i] = channel_law(kind_p, gp, pos[i] - rpos[i], vel[i] - rvel[i], racc[i],
-                                   dhat_p[i])
-    u1, phi_d, theta_d, uz, sat = thrust_map(u[0], u[1], u[2], rp[4], m, g, lim)
-    u[2] = uz
+    u1, phi_d, theta_d, sat = position_law(kind_p, gp, lim, m, g, pos - rpos, vel - rvel, racc,
+                                           rp[4], dhat_p, u, s_p)
     inner_rhs(x, t, u1, phi_d, theta_d, rp[4], 0.0, 0.0, kind_a, ga, opa, pp, dvals, ddt, dx, aux)
     for i in range(3):
         # applied thrust acceleration (F + G u of the position channels) = v' - d - drag
@@ -297,9 +293,9 @@ def initial_attitude_command(x, kind_p, gp, lim, rp, pp):
     racc = np.empty(3)
     spiral_reference(0.0, rp, rpos, rvel, racc)
     u = np.empty(3)
-    for i in range(3):
-        u[i], _ = channel_law(kind_p, gp, x[i] - rpos[i], x[3 + i] - rvel[i], racc[i], 0.0)
-    _, phi_d, theta_d, _, _ = thrust_map(u[0], u[1], u[2], rp[4], pp[0], pp[1], lim)
+    s = np.empty(3)
+    _, phi_d, theta_d, _ = position_law(kind_p, gp, lim, pp[0], pp[1], x[0:3] - rpos,
+                                        x[3:6] - rvel, racc, rp[4], np.zeros(3), u, s)
     return phi_d, theta_d
 
 

@@ -343,7 +343,9 @@ def run_closed_loop(
         t = k * dt_s
         ref = reference(t)
         cmd = controller.update(t, vehicle_state(t), ref)
-        if cmd.valid and cmd.is_finite():
+        if cmd.valid and math.isfinite(
+            cmd.thrust_n + cmd.q_wxyz.sum() + cmd.accel_cmd_enu_m_s2.sum()
+        ):
             held = cmd
         else:
             n_ticks_invalid += 1

@@ -47,8 +47,16 @@ class SpiralReference:
 
     def __call__(self, t_s: float) -> Reference:
         """Reference sample at ``t_s`` [s]."""
-        p, v, a, j = self.sample(np.array([t_s]))
-        return Reference(t_s, p[0], v[0], a[0], yaw_rad=self.yaw_rad, jerk_enu_m_s3=j[0])
+        r, w = self.radius_m, self.omega_rad_s
+        c, s = math.cos(w * t_s), math.sin(w * t_s)
+        return Reference(
+            t_s,
+            (r * c + self.xc_m, r * s + self.yc_m, self.z0_m + self.climb_m_s * t_s),
+            (-r * w * s, r * w * c, self.climb_m_s),
+            (-r * w * w * c, -r * w * w * s, 0.0),
+            yaw_rad=self.yaw_rad,
+            jerk_enu_m_s3=(r * w**3 * s, -r * w**3 * c, 0.0),
+        )
 
     def sample(self, t_s: np.ndarray):
         """Vectorised position, velocity, acceleration and jerk at times ``t_s`` (N,) [s].

@@ -98,11 +98,14 @@ def _host_port(text: str, rest: str, kind: str) -> LinkUrl:
 
 
 def _serial(text: str, rest: str, flow: bool = False) -> LinkUrl:
-    m = re.fullmatch(r"(.+?)(?::(\d+))?", rest)
-    if not m or not m.group(1):
+    device, baud = rest, DEFAULT_BAUD
+    tail = rest.rsplit("/", 1)[-1]
+    if ":" in tail:
+        device, b = rest.rsplit(":", 1)
+        baud = _baud(text, b)
+    if not device or device.endswith("/"):
         raise UserError(f"connection URL {text!r}: expected DEVICE[:BAUD]")
-    baud = _baud(text, m.group(2)) if m.group(2) else DEFAULT_BAUD
-    return LinkUrl(kind="serial", device=m.group(1), baud=baud, flow_control=flow, text=text)
+    return LinkUrl(kind="serial", device=device, baud=baud, flow_control=flow, text=text)
 
 
 def parse_url(text: str) -> LinkUrl:

@@ -1,0 +1,145 @@
+"""Runtime configuration: stream rate, step timeouts and the safety limits, validated at build.
+
+Values come from the mission's ``safety`` and ``vehicle`` sections and from the command line;
+defaults are here, in one place. Every limit has a test asserting its exact value.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+MIN_STREAM_RATE_HZ = 10.0
+"""The setpoint stream never runs slower than this while in offboard [Hz, vehicle time]."""
+
+
+@dataclass(frozen=True)
+class Geofence:
+    """Allowed flight volume relative to the arming position (ENU, mission frame).
+
+    Attributes
+    ----------
+    kind : str
+        ``box`` (``min_enu_m``..``max_enu_m``), ``cylinder`` (``radius_m`` about the origin,
+        ``min_enu_m[2]``..``max_enu_m[2]`` in height) or ``none``.
+    min_enu_m, max_enu_m : tuple of 3 floats
+        Box corners [m]; only the z components are used by a cylinder.
+    radius_m : float
+        Cylinder radius [m].
+    """
+
+    kind: str = "none"
+    min_enu_m: tuple[float, float, float] = (-math.inf, -math.inf, -math.inf)
+    max_enu_m: tuple[float, float, float] = (math.inf, math.inf, math.inf)
+    radius_m: float = math.inf
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("none", "box", "cylinder"):
+            raise ValueError(f"geofence kind must be none, box or cylinder, got {self.kind!r}")
+        if any(lo >= hi for lo, hi in zip(self.min_enu_m, self.max_enu_m, strict=True)):
+            raise ValueError(f"geofence min {self.min_enu_m} must be below max {self.max_enu_m}")
+        if not self.radius_m > 0:
+            raise ValueError(f"geofence radius_m must be positive, got {self.radius_m!r}")
+
+    def contains(self, p_enu_m) -> bool:
+        """True when the point [m] (relative to the arming position) is inside the fence."""
+        x, y, z = (float(v) for v in p_enu_m)
+        if self.kind == "none":
+            return True
+        if not self.min_enu_m[2] <= z <= self.max_enu_m[2]:
+            return False
+        if self.kind == "box":
+            return (self.min_enu_m[0] <= x <= self.max_enu_m[0]
+                    and self.min_enu_m[1] <= y <= self.max_enu_m[1])
+        return math.hypot(x, y) <= self.radius_m
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    """What the safety supervisor enforces (issue: safety supervisor).
+
+    Attributes
+    ----------
+    telemetry_timeout_s : float
+        Largest state age, by vehicle time and by wall time scaled to vehicle time [s].
+    max_tilt_rad : float
+        Largest tilt of the commanded attitude; beyond it the command is saturated [rad].
+    max_pos_error_m : float
+        Position error beyond which the flight is aborted to hold [m].
+    geofence : Geofence
+        Flight volume; a breach means hold, then land.
+    fault_action : str
+        After a telemetry or error fault and the hold: ``hold`` (stay) or ``land``.
+    """
+
+    telemetry_timeout_s: float = 0.5
+    max_tilt_rad: float = math.radians(35.0)
+    max_pos_error_m: float = 2.0
+    geofence: Geofence = field(default_factory=Geofence)
+    fault_action: str = "hold"
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.telemetry_timeout_s) and self.telemetry_timeout_s > 0):
+            raise ValueError(f"telemetry_timeout_s must be positive, got {self.telemetry_timeout_s!r}")
+        if not 0 < self.max_tilt_rad < math.pi / 2:
+            raise ValueError(f"max_tilt_rad must be in (0, pi/2), got {self.max_tilt_rad!r}")
+        if not self.max_pos_error_m > 0:
+            raise ValueError(f"max_pos_error_m must be positive, got {self.max_pos_error_m!r}")
+        if self.fault_action not in ("hold", "land"):
+            raise ValueError(f"fault_action must be hold or land, got {self.fault_action!r}")
+
+
+@dataclass(frozen=True)
+class RuntimeConfig:
+    """Timing of the flight sequence.
+
+    Step timeouts count vehicle time or wall time, whichever is larger, so they shrink with a
+    faster plant yet still expire when telemetry stops.
+
+    Attributes
+    ----------
+    setpoint_rate_hz : float
+        Setpoint stream rate in vehicle time [Hz] (>= 10).
+    stream_before_offboard_s : float
+        Stream this long before requesting offboard [s] (>= 1, the issue's rule).
+    connect_timeout_s, ready_timeout_s, offboard_timeout_s, arm_timeout_s : float
+        Step timeouts [s].
+    land_timeout_s : float
+        From the landing command to disarmed [s].
+    rate_feedforward : bool
+        Send the controller's body-rate feed-forward (type_mask 0) instead of type_mask 7.
+    settle_band_m : float
+        Band of the settle-time metric [m].
+    status_period_s : float
+        Wall period of the live status line [s].
+    """
+
+    setpoint_rate_hz: float = 50.0
+    stream_before_offboard_s: float = 1.0
+    connect_timeout_s: float = 15.0
+    ready_timeout_s: float = 60.0
+    offboard_timeout_s: float = 5.0
+    arm_timeout_s: float = 5.0
+    land_timeout_s: float = 60.0
+    rate_feedforward: bool = False
+    settle_band_m: float = 0.1
+    status_period_s: float = 0.25
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.setpoint_rate_hz) and self.setpoint_rate_hz >= MIN_STREAM_RATE_HZ):
+            raise ValueError(
+                f"setpoint_rate_hz must be at least {MIN_STREAM_RATE_HZ:g} Hz, got {self.setpoint_rate_hz!r}"
+            )
+        if not self.stream_before_offboard_s >= 1.0:
+            raise ValueError(
+                f"stream_before_offboard_s must be at least 1 s, got {self.stream_before_offboard_s!r}"
+            )
+        for name in ("connect_timeout_s", "ready_timeout_s", "offboard_timeout_s", "arm_timeout_s",
+                     "land_timeout_s", "settle_band_m", "status_period_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive, got {v!r}")
+
+    def as_dict(self) -> dict:
+        """Plain dict for the log header."""
+        return asdict(self)

@@ -1,0 +1,572 @@
+"""The offboard flight: one telemetry-driven loop, the phase machine and the supervisor.
+
+Each new vehicle state triggers exactly one observer + controller update (the controller integrates
+with the vehicle's timestamps, so the loop works unchanged at any plant speed); the resulting
+setpoint is sent at once, and the last one is repeated so the stream never falls below the
+configured rate in vehicle time. On any fault the loop stops streaming and commands the dialect's
+hold (and land where the fault calls for it). Nothing runs in the background.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from offboard_fxt import frames
+from offboard_fxt.control.base import PositionController
+from offboard_fxt.errors import FlightError
+from offboard_fxt.link.base import CommandHandle
+from offboard_fxt.link.setpoint import (
+    AttitudeSetpoint,
+    SetpointRefused,
+    encode_attitude_target,
+    idle_setpoint,
+)
+from offboard_fxt.link.telemetry import LANDED_ON_GROUND, StateSample
+from offboard_fxt.link.thrust import ThrustModel
+from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
+from offboard_fxt.runtime.flightlog import FlightLog, percentiles, tracking_metrics
+from offboard_fxt.runtime.phases import Phase, PhaseMachine, phase_for_segment
+from offboard_fxt.runtime.supervisor import Fault, Supervisor
+from offboard_fxt.types import Reference
+
+
+@dataclass(frozen=True)
+class FlightPlan:
+    """Everything the runtime needs from a mission.
+
+    Attributes
+    ----------
+    name : str
+        Mission name (for logs).
+    make_controller : callable () -> PositionController
+        Builds a fresh controller (observer included).
+    make_trajectory : callable (start_yaw_rad) -> trajectory
+        Builds the mission trajectory in the mission frame (origin = arming position); the object
+        has ``sample(t_s) -> Reference``, ``segment_at(t_s) -> (index, kind)``, ``duration_s``.
+    thrust : ThrustModel
+        Force -> normalized thrust.
+    safety : SafetyLimits
+        Supervisor limits.
+    runtime : RuntimeConfig
+        Rates and timeouts.
+    config : dict
+        Effective configuration, echoed in the log header and the summary.
+    """
+
+    name: str
+    make_controller: Callable[[], PositionController]
+    make_trajectory: Callable[[float], object]
+    thrust: ThrustModel
+    safety: SafetyLimits
+    runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
+    config: dict = field(default_factory=dict)
+
+
+class Flight:
+    """Fly one mission over a connected link.
+
+    Parameters
+    ----------
+    link : Link
+        Backend (pymavlink or MAVSDK); ``connect`` is called by :meth:`run`.
+    plan : FlightPlan
+        What to fly and the limits.
+    log_dir : Path
+        Where ``flight.csv`` and ``summary.json`` go.
+    status : callable (str) -> None, optional
+        Receives the live status line a few times per second.
+    """
+
+    def __init__(self, link, plan: FlightPlan, log_dir: Path, status: Callable[[str], None] | None = None):
+        self.link = link
+        self.plan = plan
+        self.cfg = plan.runtime
+        self.log_dir = Path(log_dir)
+        self.status = status
+        self.sm = PhaseMachine(time.monotonic())
+        self.sup = Supervisor(plan.safety)
+        self.controller: PositionController | None = None
+        self.traj = None
+        self.origin = np.zeros(3)
+        self.t_track0 = math.nan
+        self.streaming = False
+        self.sp: AttitudeSetpoint | None = None
+        self.last_sent_wall = -math.inf
+        self.last_sent_vehicle = -math.inf
+        self.cmd: CommandHandle | None = None
+        self.fault: Fault | None = None
+        self.error: str | None = None
+        self._hb_at_ack = 0
+        self._land_requested = False
+        self._hold_stop_requested = False
+        self._interrupts = 0
+        self._last_status = -math.inf
+        self._disarm_sent = False
+        self._on_ground_since = math.nan
+        # statistics
+        self.compute_s: list[float] = []
+        self.ages_s: list[float] = []
+        self.sent_times_vehicle: list[float] = []
+        self._rows: dict[str, list] = {"t": [], "e": [], "phase": [], "hover": [], "seg": []}
+        self.log: FlightLog | None = None
+
+    # ------------------------------------------------------------------ signals
+    def _on_signal(self, signum, frame) -> None:
+        self._interrupts += 1
+        if self._interrupts == 1:
+            self._land_requested = True
+        else:
+            self._hold_stop_requested = True
+
+    def _install_signals(self):
+        if threading.current_thread() is not threading.main_thread():
+            return None
+        old = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
+        signal.signal(signal.SIGINT, self._on_signal)
+        signal.signal(signal.SIGTERM, self._on_signal)
+        return old
+
+    # ------------------------------------------------------------------ helpers
+    def _now(self) -> tuple[float, float]:
+        wall = time.monotonic()
+        tel = self.link.telemetry
+        veh = tel.clock.now(wall) if tel is not None else math.nan
+        return wall, veh
+
+    def _go(self, phase: Phase, reason: str = "") -> None:
+        wall, veh = self._now()
+        self.sm.go(phase, veh, wall, reason)
+
+    def _elapsed(self) -> float:
+        wall, veh = self._now()
+        return self.sm.elapsed_s(veh, wall)
+
+    def _vehicle_elapsed(self) -> float:
+        wall, veh = self._now()
+        if math.isfinite(self.sm.entered_vehicle_s) and math.isfinite(veh):
+            return veh - self.sm.entered_vehicle_s
+        return wall - self.sm.entered_wall_s
+
+    def _fail(self, message: str) -> None:
+        self.error = message
+        self._go(Phase.FAILED, message)
+
+    def _last_text(self) -> str:
+        texts = list(self.link.telemetry.statustext) if self.link.telemetry else []
+        return f' (vehicle said: "{texts[-1]}")' if texts else ""
+
+    # ------------------------------------------------------------------ main
+    def run(self) -> dict:
+        """Fly the mission; return the summary.
+
+        Raises
+        ------
+        FlightError
+            When a step fails or a fault ended the flight (the log and summary are written first).
+        """
+        old = self._install_signals()
+        try:
+            try:
+                self.link.connect(self.cfg.connect_timeout_s)
+            except FlightError as exc:
+                self._fail(str(exc))
+                raise
+            self.log = FlightLog(self.log_dir, self._header())
+            self.link.prepare(5.0)
+            self._go(Phase.WAIT_READY, f"{self.link.dialect.name} sys {self.link.target_system}")
+            while not self.sm.finished:
+                self._tick()
+        except FlightError as exc:
+            if self.error is None:
+                self.error = str(exc)
+            if not self.sm.finished:
+                self.sm.go(Phase.FAILED, *self._now()[::-1], str(exc))
+        finally:
+            if old is not None:
+                signal.signal(signal.SIGINT, old[0])
+                signal.signal(signal.SIGTERM, old[1])
+            summary = self.summary()
+            if self.log is not None:
+                self.log.close()
+                self.log.write_summary(summary)
+            self.link.close()
+        if self.error:
+            raise FlightError(self.error)
+        return summary
+
+    def _header(self) -> dict:
+        return {
+            "mission": self.plan.name,
+            "autopilot": self.link.dialect.name,
+            "target_system": self.link.target_system,
+            "target_component": self.link.target_component,
+            "thrust_model": vars(self.plan.thrust) if hasattr(self.plan.thrust, "__dict__") else {},
+            "safety": self.plan.safety,
+            "runtime": self.cfg.as_dict(),
+            **self.plan.config,
+        }
+
+    def _poll_timeout(self, wall: float) -> float:
+        if not self.streaming:
+            return 0.01
+        speed = self.link.telemetry.clock.speed
+        due = self.last_sent_wall + 1.0 / (self.cfg.setpoint_rate_hz * max(speed, 1e-3))
+        return max(0.0, min(0.01, due - wall))
+
+    def _tick(self) -> None:
+        wall = time.monotonic()
+        self.link.poll(self._poll_timeout(wall))
+        sample = self.link.telemetry.take_state()
+        try:
+            if sample is not None:
+                self._on_state(sample)
+            self._supervise()
+            self._sequence()
+            self._stream()
+        except SetpointRefused as exc:
+            self._fault(Fault("setpoint", "hold", f"setpoint refused: {exc}"))
+        except FlightError:
+            raise
+        except Exception as exc:  # any bug in the loop: stop streaming, command hold
+            self._fault(Fault("exception", "hold", f"{type(exc).__name__} in the control loop: {exc}"))
+        self._show_status()
+
+    # ------------------------------------------------------------------ per state
+    def _reference(self, t_s: float) -> tuple[Reference, int, str]:
+        tt = t_s - self.t_track0
+        r = self.traj.sample(tt)
+        idx, kind = self.traj.segment_at(tt)
+        ref = Reference(
+            t_s=t_s,
+            pos_enu_m=np.asarray(r.pos_enu_m) + self.origin,
+            vel_enu_m_s=r.vel_enu_m_s,
+            acc_enu_m_s2=r.acc_enu_m_s2,
+            yaw_rad=r.yaw_rad,
+            yaw_rate_rad_s=r.yaw_rate_rad_s,
+            yaw_acc_rad_s2=r.yaw_acc_rad_s2,
+            jerk_enu_m_s3=r.jerk_enu_m_s3,
+        )
+        return ref, idx, kind
+
+    def _on_state(self, sample: StateSample) -> None:
+        st = sample.state
+        row = {"t_s": st.t_s, "t_wall_s": sample.wall_s, "phase": self.sm.phase.value, "segment": ""}
+        rel = st.pos_enu_m - self.origin
+        row.update(x_m=rel[0], y_m=rel[1], z_m=rel[2], vx_m_s=st.vel_enu_m_s[0],
+                   vy_m_s=st.vel_enu_m_s[1], vz_m_s=st.vel_enu_m_s[2])
+        r, p, y = frames.quat_to_euler_zyx(st.q_wxyz)
+        row.update(roll_rad=r, pitch_rad=p, yaw_rad=y)
+        if self.sm.flying and self.controller is not None:
+            tt = st.t_s - self.t_track0
+            if tt >= self.traj.duration_s:
+                self._finish_mission()
+            else:
+                ref, idx, kind = self._reference(st.t_s)
+                phase = phase_for_segment(kind)
+                if phase != self.sm.phase:
+                    self._go(phase, f"segment {idx} {kind}")
+                cmd = self.controller.update(st.t_s, st, ref)
+                cmd = self.sup.saturate(cmd)
+                sp = encode_attitude_target(cmd, self.plan.thrust, rate_feedforward=self.cfg.rate_feedforward)
+                err = st.pos_enu_m - ref.pos_enu_m
+                fault = self.sup.check_state(rel, err)
+                if fault is not None:
+                    self._fault(fault)
+                else:
+                    self.sp = sp
+                    self._send(sample.wall_s)
+                    self.compute_s.append(time.monotonic() - sample.wall_s)
+                d = self.controller.diagnostics
+                rc, pc, yc = frames.quat_to_euler_zyx(cmd.q_wxyz)
+                rref = ref.pos_enu_m - self.origin
+                row.update(
+                    phase=self.sm.phase.value, segment=f"{idx}:{kind}",
+                    xd_m=rref[0], yd_m=rref[1], zd_m=rref[2],
+                    vxd_m_s=ref.vel_enu_m_s[0], vyd_m_s=ref.vel_enu_m_s[1], vzd_m_s=ref.vel_enu_m_s[2],
+                    yawd_rad=ref.yaw_rad, ex_m=err[0], ey_m=err[1], ez_m=err[2],
+                    dhat_x_m_s2=d.dhat_enu_m_s2[0], dhat_y_m_s2=d.dhat_enu_m_s2[1],
+                    dhat_z_m_s2=d.dhat_enu_m_s2[2], s_x=d.sliding[0], s_y=d.sliding[1], s_z=d.sliding[2],
+                    ux_m_s2=cmd.accel_cmd_enu_m_s2[0], uy_m_s2=cmd.accel_cmd_enu_m_s2[1],
+                    uz_m_s2=cmd.accel_cmd_enu_m_s2[2], thrust_cmd_n=cmd.thrust_n,
+                    thrust_sent_n=sp.thrust_n, thrust_norm=sp.thrust_norm,
+                    roll_cmd_rad=rc, pitch_cmd_rad=pc, yaw_cmd_rad=yc,
+                    saturated=bool(cmd.saturated or sp.saturated),
+                    compute_ms=(self.compute_s[-1] * 1e3 if fault is None else math.nan),
+                )
+                self._rows["t"].append(st.t_s)
+                self._rows["e"].append(float(np.linalg.norm(err)))
+                self._rows["phase"].append(self.sm.phase.value)
+                self._rows["hover"].append(self.plan.thrust.implied_hover_thrust(float(d.dhat_enu_m_s2[2])))
+                self._rows["seg"].append(kind)
+        tel = self.link.telemetry
+        age = self.sup.state_age_s(st.t_s, tel.clock.last_vehicle_s, sample.wall_s, time.monotonic(), tel.clock.speed)
+        self.ages_s.append(age)
+        rtt = self.link.stats.rtt_s
+        row.update(state_age_ms=age * 1e3, rtt_ms=(rtt[-1] * 1e3 if rtt else math.nan))
+        if self.log is not None:
+            self.log.row(row)
+
+    def _send(self, wall: float) -> None:
+        self.link.send_setpoint(self.sp)
+        self.last_sent_wall = wall
+        _, veh = self._now()
+        self.last_sent_vehicle = veh
+        if self.sm.flying:
+            self.sent_times_vehicle.append(veh)
+
+    def _stream(self) -> None:
+        if not self.streaming or self.sp is None:
+            return
+        wall, veh = self._now()
+        period = 1.0 / self.cfg.setpoint_rate_hz
+        due_vehicle = math.isfinite(veh) and veh - self.last_sent_vehicle >= period
+        due_wall = wall - self.last_sent_wall >= period  # floor: never slower than real time
+        if due_vehicle or due_wall:
+            self._send(wall)
+
+    # ------------------------------------------------------------------ supervision
+    def _supervise(self) -> None:
+        tel = self.link.telemetry
+        if self._hold_stop_requested and self.sm.phase not in (Phase.FAILED, Phase.DONE):
+            if self.fault is None or self.fault.kind != "interrupt":
+                self._fault(Fault("interrupt", "stop", "interrupted twice: commanded hold and stopped"))
+            return
+        if self._land_requested and self.sm.phase in (Phase.CONNECTING, Phase.WAIT_READY,
+                                                      Phase.STREAMING, Phase.OFFBOARD, Phase.ARMING):
+            if not tel.armed:
+                self.streaming = False
+                self._fail("interrupted before take-off; the vehicle was not armed")
+                return
+        if self._land_requested and self.sm.flying:
+            self._land("interrupted: landing")
+            return
+        if self.sm.flying or self.sm.phase in (Phase.STREAMING, Phase.OFFBOARD, Phase.ARMING):
+            latest = tel.latest
+            if latest is None:
+                return
+            wall = time.monotonic()
+            age = self.sup.state_age_s(latest.state.t_s, tel.clock.last_vehicle_s, latest.wall_s, wall,
+                                       tel.clock.speed)
+            fault = self.sup.check_age(age)
+            if fault is not None:
+                self._fault(fault)
+                return
+        if self.sm.flying and self._hb_at_ack and tel.heartbeats > self._hb_at_ack:
+            if tel.custom_mode != self.link.dialect.offboard.custom_mode:
+                self.streaming = False
+                self._fail(f"the vehicle left {self.link.dialect.offboard.name} (now {tel.mode_name()}); "
+                           "stopped streaming, the autopilot has control")
+
+    def _fault(self, fault: Fault) -> None:
+        if self.sm.finished:
+            return
+        first = self.fault is None
+        self.fault = fault
+        self.streaming = False
+        tel = self.link.telemetry
+        if fault.action == "stop":
+            self.link.set_mode(self.link.dialect.hold)
+            self._fail(fault.message)
+            return
+        if not tel.armed and self.sm.phase not in (Phase.HOLD,):
+            self._fail(f"{fault.message}; the vehicle was not armed")
+            return
+        if first or self.sm.phase != Phase.HOLD:
+            self.cmd = self.link.set_mode(self.link.dialect.hold)
+            self._go(Phase.HOLD, fault.message)
+
+    def _land(self, reason: str) -> None:
+        self.cmd = self.link.land()
+        self._go(Phase.AUTOLAND, reason)
+
+    def _finish_mission(self) -> None:
+        self._land("mission complete")
+
+    # ------------------------------------------------------------------ sequence
+    def _sequence(self) -> None:
+        tel = self.link.telemetry
+        ph = self.sm.phase
+        d = self.link.dialect
+        if ph == Phase.WAIT_READY:
+            if tel.ready and tel.latest is not None:
+                _, _, yaw_enu = frames.quat_to_euler_zyx(tel.latest.state.q_wxyz)
+                self.sp = idle_setpoint(frames.yaw_enu_to_ned(yaw_enu), 0.0)
+                self.streaming = True
+                self._go(Phase.STREAMING, "estimate valid")
+            elif self._elapsed() > self.cfg.ready_timeout_s:
+                self._fail(f"the vehicle did not report a valid estimate within {self.cfg.ready_timeout_s:g} s"
+                           f"{self._last_text()}")
+        elif ph == Phase.STREAMING:
+            if self._vehicle_elapsed() >= self.cfg.stream_before_offboard_s:
+                self.cmd = self.link.set_mode(d.offboard)
+                self._go(Phase.OFFBOARD, f"requested {d.offboard.name}")
+        elif ph == Phase.OFFBOARD:
+            c = self.cmd
+            if c.done and not c.accepted:
+                self.streaming = False
+                self._fail(f"the vehicle refused {d.offboard.name} ({c.describe()}){self._last_text()}; "
+                           "not armed")
+                return
+            if c.accepted and not self._hb_at_ack:
+                self._hb_at_ack = tel.heartbeats
+            if c.accepted and tel.heartbeats > self._hb_at_ack and tel.custom_mode == d.offboard.custom_mode:
+                self.cmd = self.link.arm(True)
+                self._go(Phase.ARMING, f"{d.offboard.name} confirmed by heartbeat")
+            elif self._elapsed() > self.cfg.offboard_timeout_s:
+                self.streaming = False
+                self._fail(f"{d.offboard.name} not confirmed within {self.cfg.offboard_timeout_s:g} s "
+                           f"({c.describe()}, mode {tel.mode_name()}){self._last_text()}; not armed")
+        elif ph == Phase.ARMING:
+            c = self.cmd
+            if c.done and not c.accepted:
+                self.streaming = False
+                self._fail(f"arming refused ({c.describe()}){self._last_text()}")
+                return
+            if tel.armed and tel.latest is not None:
+                self._start_mission()
+            elif self._elapsed() > self.cfg.arm_timeout_s:
+                self.streaming = False
+                self._fail(f"not armed within {self.cfg.arm_timeout_s:g} s ({c.describe()}){self._last_text()}")
+        elif ph == Phase.AUTOLAND:
+            self._autoland()
+        elif ph == Phase.HOLD:
+            self._hold()
+
+    def _start_mission(self) -> None:
+        st = self.link.telemetry.latest.state
+        self.origin = np.array(st.pos_enu_m, dtype=float)
+        _, _, yaw = frames.quat_to_euler_zyx(st.q_wxyz)
+        self.traj = self.plan.make_trajectory(yaw)
+        self.controller = self.plan.make_controller()
+        self.t_track0 = st.t_s
+        ref, idx, kind = self._reference(st.t_s)
+        self.controller.reset(st, ref)
+        self._hb_at_ack = max(self._hb_at_ack, 1)
+        self._go(phase_for_segment(kind), f"armed at ({', '.join(f'{v:.2f}' for v in self.origin)}) m ENU")
+
+    def _autoland(self) -> None:
+        tel = self.link.telemetry
+        d = self.link.dialect
+        c = self.cmd
+        if c is not None and c.done and not c.accepted:
+            # landing refused: keep trying, the vehicle must not be left without a plan
+            self.cmd = self.link.land()
+        if self.streaming and tel.custom_mode == d.land.custom_mode:
+            self.streaming = False  # the autopilot flies the landing (mavlink.md 8.1)
+        if not tel.armed:
+            if self.fault is not None:
+                self._fail(f"{self.fault.message}; landed and disarmed")
+            else:
+                self._go(Phase.DONE, "disarmed")
+            return
+        wall = time.monotonic()
+        if tel.landed_state == LANDED_ON_GROUND:
+            if math.isnan(self._on_ground_since):
+                self._on_ground_since = wall
+            if wall - self._on_ground_since > 5.0 / max(tel.clock.speed, 1.0) and not self._disarm_sent:
+                self.link.arm(False)
+                self._disarm_sent = True
+        if self._elapsed() > self.cfg.land_timeout_s:
+            self._fail(f"not disarmed within {self.cfg.land_timeout_s:g} s of the landing command "
+                       f"(mode {tel.mode_name()})")
+
+    def _hold(self) -> None:
+        tel = self.link.telemetry
+        d = self.link.dialect
+        f = self.fault
+        c = self.cmd
+        held = tel.custom_mode == d.hold.custom_mode or (c is not None and c.accepted)
+        wants_land = f is not None and (f.action == "hold_then_land" or self.plan.safety.fault_action == "land")
+        if not tel.armed:
+            self._fail(f"{f.message}; vehicle disarmed")
+            return
+        fresh = tel.latest is not None and (time.monotonic() - tel.latest.wall_s) < 1.0
+        if wants_land and held and fresh and self._vehicle_elapsed() >= 1.0:
+            self._land(f"{f.message}: landing")
+            return
+        if not wants_land and held and self._vehicle_elapsed() >= 1.0:
+            self._fail(f"{f.message}; commanded {d.hold.name}, the vehicle holds")
+            return
+        if c is not None and c.done and not c.accepted and self._elapsed() < 10.0:
+            self.cmd = self.link.set_mode(d.hold)
+        if self._elapsed() > 15.0:
+            self._fail(f"{f.message}; {d.hold.name} not confirmed ({c.describe() if c else '-'})")
+
+    # ------------------------------------------------------------------ output
+    def _show_status(self) -> None:
+        if self.status is None:
+            return
+        wall = time.monotonic()
+        if wall - self._last_status < self.cfg.status_period_s:
+            return
+        self._last_status = wall
+        self.status(self.status_line())
+
+    def status_line(self) -> str:
+        """Phase, position error, stream rates and state age."""
+        tel = self.link.telemetry
+        if tel is None:
+            return f"{self.sm.phase.value:<10} waiting for heartbeat"
+        wall = time.monotonic()
+        src = tel.state_source or "LOCAL_POSITION_NED"
+        st_hz = tel.rates[src].rate_hz(wall) if src in tel.rates else 0.0
+        err = self._rows["e"][-1] if self._rows["e"] and self.sm.flying else math.nan
+        age = self.ages_s[-1] * 1e3 if self.ages_s else math.nan
+        t = (tel.latest.state.t_s - self.t_track0) if tel.latest and math.isfinite(self.t_track0) else math.nan
+        return (f"{self.sm.phase.value:<10} mode {tel.mode_name():<12} armed {int(tel.armed)}  t {t:6.1f} s  "
+                f"err {err:5.3f} m  state {st_hz:5.1f} Hz  age {age:5.1f} ms  x{tel.clock.speed:.1f}")
+
+    def summary(self) -> dict:
+        """Flight summary: result, phases, tracking metrics and link statistics."""
+        tel = self.link.telemetry
+        rows = self._rows
+        t = np.asarray(rows["t"], dtype=float)
+        e = np.asarray(rows["e"], dtype=float)
+        seg = np.asarray(rows["seg"], dtype=object)
+        after_takeoff = np.zeros(t.size, dtype=bool)
+        if t.size:
+            idx = np.nonzero(seg == "takeoff")[0]
+            start = idx[-1] + 1 if idx.size else 0
+            after_takeoff[start:] = True
+        metrics = tracking_metrics(t, e, after_takeoff, self.cfg.settle_band_m)
+        hover = np.asarray(rows["hover"], dtype=float)[after_takeoff] if t.size else np.array([])
+        wall = time.monotonic()
+        sent = np.asarray(self.sent_times_vehicle, dtype=float)
+        sent_rate = float((sent.size - 1) / (sent[-1] - sent[0])) if sent.size > 2 and sent[-1] > sent[0] else math.nan
+        stats = self.link.stats
+        out = {
+            "ok": self.error is None,
+            "error": self.error,
+            "mission": self.plan.name,
+            "final_phase": self.sm.phase.value,
+            "fault": vars(self.fault) if self.fault else None,
+            "phases": [vars(h) for h in self.sm.history],
+            "tracking": metrics,
+            "hover_thrust": {
+                "configured": self.plan.thrust.hover_thrust,
+                "implied_by_observer": float(np.median(hover)) if hover.size else math.nan,
+            },
+            "link": {
+                "autopilot": self.link.dialect.name if self.link.dialect else None,
+                "telemetry_rates_hz": ({k: round(v.count / max(wall - self.sm.history[0].t_wall_s, 1e-9), 2)
+                                        for k, v in sorted(tel.rates.items())} if tel else {}),
+                "state_age_ms": {k: v * 1e3 for k, v in percentiles(self.ages_s).items()},
+                "compute_ms": {k: v * 1e3 for k, v in percentiles(self.compute_s).items()},
+                "setpoint_rate_hz_vehicle_time": sent_rate,
+                "setpoints_sent": stats.setpoints_sent,
+                "setpoints_refused": stats.setpoints_refused,
+                "rtt_ms_p50": stats.rtt_p50_s() * 1e3,
+                "foreign_messages_ignored": stats.foreign_messages,
+                "speed_factor": tel.clock.speed if tel else math.nan,
+                "saturated_ticks": self.sup.saturations,
+            },
+        }
+        return out

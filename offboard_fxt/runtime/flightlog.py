@@ -1,0 +1,178 @@
+"""Flight log: one CSV row per control tick (header = effective configuration) and a JSON summary.
+
+CSV layout: lines starting with ``#`` hold the configuration as JSON (``# config: {...}``),
+then a header row, then one row per tick. Read it with :func:`read_log`.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+COLUMNS = (
+    "t_s", "t_wall_s", "phase", "segment",
+    "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s",
+    "roll_rad", "pitch_rad", "yaw_rad",
+    "xd_m", "yd_m", "zd_m", "vxd_m_s", "vyd_m_s", "vzd_m_s", "yawd_rad",
+    "ex_m", "ey_m", "ez_m",
+    "dhat_x_m_s2", "dhat_y_m_s2", "dhat_z_m_s2",
+    "s_x", "s_y", "s_z",
+    "ux_m_s2", "uy_m_s2", "uz_m_s2",
+    "thrust_cmd_n", "thrust_sent_n", "thrust_norm",
+    "roll_cmd_rad", "pitch_cmd_rad", "yaw_cmd_rad",
+    "saturated", "state_age_ms", "compute_ms", "rtt_ms",
+)
+"""Per-tick columns (ENU, positions relative to the arming position)."""
+
+
+class FlightLog:
+    """Writes the per-tick CSV as the flight goes (flushed, so a crash leaves a readable file).
+
+    Parameters
+    ----------
+    directory : Path
+        Output directory (created).
+    config : dict
+        Effective configuration written into the header.
+    """
+
+    def __init__(self, directory: Path, config: dict) -> None:
+        self.dir = Path(directory)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.csv_path = self.dir / "flight.csv"
+        self.summary_path = self.dir / "summary.json"
+        self._f = self.csv_path.open("w", newline="")
+        self._f.write("# offboard-fxt flight log; positions ENU relative to the arming position\n")
+        self._f.write("# config: " + json.dumps(config, default=_json_default, sort_keys=True) + "\n")
+        self._w = csv.writer(self._f)
+        self._w.writerow(COLUMNS)
+        self.rows = 0
+
+    def row(self, values: dict) -> None:
+        """Append one tick (missing columns are written empty)."""
+        self._w.writerow([_fmt(values.get(c, "")) for c in COLUMNS])
+        self.rows += 1
+        if self.rows % 50 == 0:
+            self._f.flush()
+
+    def close(self) -> None:
+        """Flush and close the CSV (idempotent)."""
+        if not self._f.closed:
+            self._f.flush()
+            self._f.close()
+
+    def write_summary(self, summary: dict) -> Path:
+        """Write the JSON summary next to the CSV; return its path."""
+        self.summary_path.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+        return self.summary_path
+
+
+def _fmt(v):
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.6g}"
+    if isinstance(v, bool):
+        return int(v)
+    return v
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    if hasattr(o, "__dict__"):
+        return {k: v for k, v in vars(o).items() if not k.startswith("_")}
+    return str(o)
+
+
+def read_log(path) -> tuple[dict, dict[str, np.ndarray]]:
+    """Read a flight CSV.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``flight.csv`` or the directory holding it.
+
+    Returns
+    -------
+    config : dict
+        The header configuration.
+    columns : dict of str -> ndarray
+        Numeric columns as float arrays (empty cells NaN); ``phase`` and ``segment`` as strings.
+    """
+    p = Path(path)
+    if p.is_dir():
+        p = p / "flight.csv"
+    config: dict = {}
+    with p.open(newline="") as f:
+        lines = []
+        for line in f:
+            if line.startswith("# config: "):
+                config = json.loads(line[len("# config: "):])
+            elif not line.startswith("#"):
+                lines.append(line)
+    rows = list(csv.reader(lines))
+    if not rows:
+        raise ValueError(f"{p}: no header row")
+    header, data = rows[0], rows[1:]
+    cols: dict[str, np.ndarray] = {}
+    for i, name in enumerate(header):
+        vals = [r[i] if i < len(r) else "" for r in data]
+        if name in ("phase", "segment"):
+            cols[name] = np.array(vals, dtype=object)
+        else:
+            cols[name] = np.array([float(v) if v not in ("",) else math.nan for v in vals])
+    return config, cols
+
+
+def tracking_metrics(t_s, err_norm_m, flying_mask, settle_band_m: float) -> dict:
+    """Tracking metrics over the ticks after takeoff.
+
+    Parameters
+    ----------
+    t_s : array
+        Vehicle time of each tick [s].
+    err_norm_m : array
+        Position error norm [m].
+    flying_mask : array of bool
+        Ticks that count (after the takeoff segment, while our controller flies).
+    settle_band_m : float
+        Band of the settle time [m].
+
+    Returns
+    -------
+    dict
+        ``rmse_m``, ``peak_m``, ``settle_s`` (from the first counted tick until the error stays
+        inside the band; NaN if it never does), ``n``, ``duration_s``.
+    """
+    t = np.asarray(t_s, dtype=float)[flying_mask]
+    e = np.asarray(err_norm_m, dtype=float)[flying_mask]
+    if e.size == 0:
+        return {"rmse_m": math.nan, "peak_m": math.nan, "settle_s": math.nan, "n": 0,
+                "duration_s": 0.0, "settle_band_m": settle_band_m}
+    outside = np.nonzero(e > settle_band_m)[0]
+    if outside.size == 0:
+        settle = 0.0
+    elif outside[-1] == e.size - 1:
+        settle = math.nan
+    else:
+        settle = float(t[outside[-1] + 1] - t[0])
+    return {
+        "rmse_m": float(np.sqrt(np.mean(e**2))),
+        "peak_m": float(np.max(e)),
+        "settle_s": settle,
+        "settle_band_m": settle_band_m,
+        "n": int(e.size),
+        "duration_s": float(t[-1] - t[0]),
+    }
+
+
+def percentiles(values, qs=(50, 99)) -> dict:
+    """``{"p50": ..., "p99": ...}`` of a sample (NaN when empty)."""
+    a = np.asarray(values, dtype=float)
+    a = a[np.isfinite(a)]
+    return {f"p{q}": (float(np.percentile(a, q)) if a.size else math.nan) for q in qs}

@@ -1,0 +1,45 @@
+# The paper's scenario (control-law.md section 13) on the default x500-class airframe:
+# take off, fly the cylindrical spiral x = cos(0.5 t), y = sin(0.5 t), z = 1 + 0.2 t with yaw
+# 0.3 rad, then land. Positions are local ENU metres about the arming position (z = height).
+name: paper_helix
+description: Take off to 1 m, fly the paper's spiral (r = 1 m, 0.5 rad/s, climbing 0.2 m/s), land.
+
+vehicle:
+  airframe: ../sitl_plant/airframes/x500.yaml   # mass_kg, g_m_s2, hover_thrust from the plant file
+  max_tilt_deg: 35.0
+
+controller:
+  name: fxt
+  gains: {c1: 1.0, c2: 1.0, b: 0.5, delta: 0.05, k1: 2.0, k2: 2.0, br: 0.5, k3: 0.3, eps: 0.05}
+
+observer: {tp_s: 2.0, p: 0.5, eps_o: 0.005, gamma: 200.0, mu: 0.001, k0: 0.0}
+
+frame:
+  convention: enu
+  yaw: fixed
+  yaw_rad: 0.3            # psi_d of the paper
+
+safety:
+  geofence: {type: cylinder, centre_m: [0.0, 0.0], radius_m: 4.0, min_z_m: -0.5, max_z_m: 8.0}
+  max_tilt_deg: 35.0
+  max_speed_m_s: 2.0
+  max_position_error_m: 1.5
+  telemetry_timeout_s: 0.5
+  fault_action: land
+
+segments:
+  - {type: takeoff, height_m: 1.0, speed_m_s: 0.5}
+  - {type: hold, duration_s: 2.0}
+  # The spiral starts at angle 0, i.e. (1, 0, 1); a minimum-jerk line takes the vehicle there.
+  # 24 s = 2 s phase ramp in + 20 s at 0.5 rad/s + 2 s ramp out.
+  - type: helix
+    centre_m: [0.0, 0.0, 1.0]
+    radius_m: 1.0
+    angular_rate_rad_s: 0.5
+    climb_rate_m_s: 0.2
+    start_angle_rad: 0.0
+    duration_s: 24.0
+    ramp_s: 2.0
+    entry_speed_m_s: 0.5
+  - {type: hold, duration_s: 1.0}
+  - {type: land, speed_m_s: 0.5}

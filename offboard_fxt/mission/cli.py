@@ -1,0 +1,177 @@
+"""``offboard-fxt mission check|plot|convert``: validate, draw and import mission files."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from offboard_fxt.errors import ConfigError, UserError
+
+
+def _warn(line: str) -> None:
+    print(f"offboard-fxt: warning: {line}", file=sys.stderr)
+
+
+def _load(path: str, speed_m_s: float | None = None):
+    from offboard_fxt.mission import loader, qgc
+
+    text = loader._read_text(path)
+    if qgc.sniff(path, text):
+        return qgc.mission_from_qgc(path, text, speed_m_s=speed_m_s, warn=_warn)
+    if speed_m_s is not None:
+        raise UserError("--speed applies only to QGroundControl .plan / WPL files")
+    return loader.parse_mission_text(text, path)
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
+    if not v > 0 or v != v or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, found {text!r}")
+    return v
+
+
+def _print_summary(summary) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    m = summary.mission
+    bad = {v.where for v in summary.violations}
+    table = Table(title=f"mission {m.name} ({m.source_path})", title_justify="left")
+    for col in (
+        "#",
+        "segment",
+        "start s",
+        "duration s",
+        "length m",
+        "max speed m/s",
+        "max acc m/s^2",
+        "max tilt deg",
+        "max thrust N",
+        "limits",
+    ):
+        table.add_column(col, justify="right" if col not in ("segment", "limits") else "left")
+    for s in summary.segments:
+        table.add_row(
+            str(s.index),
+            s.kind,
+            f"{s.t_start_s:.2f}",
+            f"{s.duration_s:.2f}",
+            f"{s.length_m:.2f}",
+            f"{s.max_speed_m_s:.2f}",
+            f"{s.max_acc_m_s2:.2f}",
+            f"{s.max_tilt_deg:.1f}",
+            f"{s.max_thrust_n:.1f}",
+            "[red]EXCEEDED[/red]" if s.where in bad else "ok",
+        )
+    table.add_row(
+        "",
+        "total",
+        "",
+        f"{summary.duration_s:.2f}",
+        f"{summary.length_m:.2f}",
+        f"{summary.max_speed_m_s:.2f}",
+        f"{summary.max_acc_m_s2:.2f}",
+        f"{summary.max_tilt_deg:.1f}",
+        f"{summary.max_thrust_n:.1f}",
+        "ok" if summary.ok else f"[red]{len(summary.violations)} exceeded[/red]",
+        style="bold",
+    )
+    console = Console(width=140)
+    console.print(table)
+    v, s = m.vehicle, m.safety
+    console.print(
+        f"limits: speed {s.max_speed_m_s:g} m/s, tilt {m.max_tilt_deg:g} deg, thrust "
+        f"{v.thrust_max_n:.3g} N (mass {v.mass_kg:g} kg, hover {v.hover_thrust:g}), geofence "
+        f"{s.geofence.describe() if s.geofence else 'none'}; controller {m.controller.name}"
+    )
+
+
+def _check(args) -> int:
+    from offboard_fxt.mission.check import raise_on_violation, summarize
+
+    mission = _load(args.file, args.speed)
+    summary = summarize(mission)
+    _print_summary(summary)
+    for v in summary.violations[1:]:
+        print(
+            f"offboard-fxt: error: {mission.source_path}: {v.where}: {v.message}", file=sys.stderr
+        )
+    raise_on_violation(summary)
+    return 0
+
+
+def _plot(args) -> int:
+    from offboard_fxt.mission.plot import plot_mission
+
+    mission = _load(args.file, args.speed)
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"cannot create the output directory {args.out} ({exc.strerror})") from None
+    for path in plot_mission(mission, args.out):
+        print(path)
+    return 0
+
+
+def _convert(args) -> int:
+    from offboard_fxt.mission import loader, qgc
+    from offboard_fxt.mission.check import summarize
+
+    text = loader._read_text(args.file)
+    if not qgc.sniff(args.file, text):
+        raise ConfigError(
+            args.file,
+            "",
+            "expected a QGroundControl .plan (JSON) or 'QGC WPL 110' file, found neither",
+        )
+    conv = qgc.convert(args.file, text, speed_m_s=args.speed)
+    for w in conv.warnings:
+        _warn(w)
+    out_text = qgc.to_yaml(conv)
+    mission = loader.parse_mission_text(
+        out_text, args.output, base_dir=os.path.dirname(os.path.abspath(args.output))
+    )
+    try:
+        with open(args.output, "w", encoding="utf-8") as fh:
+            fh.write(out_text)
+    except OSError as exc:
+        raise UserError(f"cannot write {args.output} ({exc.strerror})") from None
+    summary = summarize(mission)
+    print(
+        f"wrote {args.output}: {len(mission.segments)} segments, {summary.duration_s:.1f} s, "
+        f"{summary.length_m:.1f} m"
+    )
+    for v in summary.violations:
+        _warn(f"{args.output}: {v.where}: {v.message}")
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``mission check|plot|convert`` to the top-level parser."""
+    p = subparsers.add_parser(
+        "mission", help="check, plot and convert mission files", description=__doc__.splitlines()[0]
+    )
+    sub = p.add_subparsers(dest="mission_command", metavar="ACTION", parser_class=type(p))
+    sub.required = True
+    speed_help = "horizontal speed [m/s] for .plan/WPL imports (default: the plan's hoverSpeed)"
+
+    c = sub.add_parser("check", help="validate a mission and print what it needs")
+    c.add_argument("file", help="mission YAML, QGC .plan or QGC WPL 110 file")
+    c.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    c.set_defaults(func=_check)
+
+    pl = sub.add_parser("plot", help="draw the 3-D path and the reference time series (PNG)")
+    pl.add_argument("file", help="mission YAML, QGC .plan or QGC WPL 110 file")
+    pl.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    pl.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    pl.set_defaults(func=_plot)
+
+    cv = sub.add_parser("convert", help="convert a QGC .plan / WPL file into a mission YAML")
+    cv.add_argument("file", help="QGC .plan or QGC WPL 110 file")
+    cv.add_argument("-o", "--output", required=True, metavar="FILE", help="mission YAML to write")
+    cv.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    cv.set_defaults(func=_convert)

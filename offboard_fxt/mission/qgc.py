@@ -1,0 +1,503 @@
+"""Import QGroundControl missions: ``.plan`` (JSON) and ``QGC WPL 110`` text.
+
+Supported mission items (MAV_CMD):
+
+* ``NAV_TAKEOFF`` (22): vertical climb to ``param7`` at the current position (its lat/lon are not
+  used: the vehicle climbs where it armed, as multicopters do);
+* ``NAV_WAYPOINT`` (16): lat/lon/alt; ``param1`` hold time [s]. Consecutive waypoints without
+  hold time become one ``waypoints`` segment (a minimum-jerk spline through them);
+* ``NAV_LOITER_TIME`` (19): fly to lat/lon/alt and hold ``param1`` seconds (the loiter radius
+  ``param3`` is not flown; the vehicle holds the point);
+* ``NAV_LAND`` (21): fly to lat/lon at the current height when given, then descend to the home
+  height;
+* ``DO_CHANGE_SPEED`` (178): ``param2`` speed [m/s]; types 0/1 (air/ground) set the horizontal
+  speed of the following items, 2 the climb speed, 3 the descent speed; ``-1`` = no change.
+
+Ignored with a warning (they do not move the vehicle): camera, gimbal, servo/relay and ROI
+commands (listed in :data:`IGNORED_COMMANDS`). Refused (error): every other command, among them
+``NAV_RETURN_TO_LAUNCH`` (its path depends on autopilot parameters such as ``RTL_RETURN_ALT`` that
+a plan does not contain: put a waypoint above home and a NAV_LAND instead), ``DO_JUMP`` (loops),
+``NAV_LOITER_UNLIM`` (never ends), terrain-relative frames, and QGC complex items (survey,
+corridor scan: flatten them in QGroundControl first).
+
+Coordinates: lat/lon are converted to local ENU about the plan's planned home position with
+``pymap3d.geodetic2enu`` (WGS-84); heights are the items' relative altitudes (frames 3 and 6), or
+AMSL altitude minus the home altitude (frames 0 and 5). The vehicle must arm at the planned home.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+from typing import Any
+
+import pymap3d
+import yaml
+
+from offboard_fxt.errors import ConfigError
+
+NAV_WAYPOINT, NAV_LOITER_TIME, NAV_LAND, NAV_TAKEOFF, DO_CHANGE_SPEED = 16, 19, 21, 22, 178
+
+IGNORED_COMMANDS: dict[int, str] = {
+    80: "NAV_ROI",
+    112: "CONDITION_DELAY",
+    181: "DO_SET_RELAY",
+    182: "DO_REPEAT_RELAY",
+    183: "DO_SET_SERVO",
+    184: "DO_REPEAT_SERVO",
+    195: "DO_SET_ROI_LOCATION",
+    197: "DO_SET_ROI_NONE",
+    201: "DO_SET_ROI",
+    202: "DO_DIGICAM_CONFIGURE",
+    203: "DO_DIGICAM_CONTROL",
+    204: "DO_MOUNT_CONFIGURE",
+    205: "DO_MOUNT_CONTROL",
+    206: "DO_SET_CAM_TRIGG_DIST",
+    214: "DO_SET_CAM_TRIGG_INTERVAL",
+    530: "SET_CAMERA_MODE",
+    531: "SET_CAMERA_ZOOM",
+    532: "SET_CAMERA_FOCUS",
+    1000: "DO_GIMBAL_MANAGER_PITCHYAW",
+    1001: "DO_GIMBAL_MANAGER_CONFIGURE",
+    2000: "IMAGE_START_CAPTURE",
+    2001: "IMAGE_STOP_CAPTURE",
+    2500: "VIDEO_START_CAPTURE",
+    2501: "VIDEO_STOP_CAPTURE",
+}
+"""Commands that do not move the vehicle: skipped with a warning."""
+
+REFUSAL_HINTS: dict[int, str] = {
+    20: "NAV_RETURN_TO_LAUNCH depends on autopilot parameters (RTL_RETURN_ALT, ...) the plan does "
+    "not contain; put a waypoint above home and a NAV_LAND instead",
+    177: "DO_JUMP repeats items; unroll the loop in QGroundControl",
+    17: "NAV_LOITER_UNLIM never ends; use NAV_LOITER_TIME",
+    18: "NAV_LOITER_TURNS is not supported; use a circle segment in a YAML mission",
+}
+
+_REL_FRAMES = (3, 6)  # MAV_FRAME_GLOBAL_RELATIVE_ALT(_INT)
+_AMSL_FRAMES = (0, 5)  # MAV_FRAME_GLOBAL(_INT)
+_MISSION_FRAME = 2
+
+
+def command_name(cmd: int) -> str:
+    """MAV_CMD name of ``cmd`` (pymavlink's table) without the ``MAV_CMD_`` prefix."""
+    try:
+        from pymavlink.dialects.v20 import common
+
+        return common.enums["MAV_CMD"][cmd].name.removeprefix("MAV_CMD_")
+    except (KeyError, ImportError):
+        return f"command {cmd}"
+
+
+@dataclasses.dataclass
+class _Item:
+    where: str
+    command: int
+    frame: int
+    params: list[float]  # 7 values, NaN for null
+
+
+@dataclasses.dataclass
+class Conversion:
+    """Result of a QGC import.
+
+    Attributes
+    ----------
+    document : dict
+        Mission file content (the YAML mapping).
+    segment_where : list of str
+        Source location (JSON path or line) of each produced segment.
+    warnings : list of str
+        One line per ignored item.
+    home : tuple of 3 floats
+        Planned home (lat [deg], lon [deg], alt [m AMSL]).
+    """
+
+    document: dict
+    segment_where: list[str]
+    warnings: list[str]
+    home: tuple[float, float, float]
+
+
+def sniff(path: str, text: str) -> bool:
+    """True when ``path``/``text`` is a QGC plan or WPL file rather than a YAML mission."""
+    ext = os.path.splitext(path)[1].lower()
+    if ext in (".plan", ".waypoints", ".wpl"):
+        return True
+    head = text.lstrip()[:200]
+    return head.startswith("QGC WPL") or ('"fileType"' in head and '"Plan"' in head)
+
+
+def _num(x: Any) -> float:
+    if x is None:
+        return math.nan
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        raise TypeError
+    return float(x)
+
+
+def _parse_plan(path: str, text: str) -> tuple[tuple[float, float, float], list[_Item], dict]:
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(path, f"line {exc.lineno}", f"invalid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise ConfigError(path, "", "invalid JSON: nested too deeply") from None
+    if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
+        raise ConfigError(
+            path,
+            "fileType",
+            f'expected a QGroundControl plan ("fileType": "Plan"), '
+            f"found {_short(doc.get('fileType') if isinstance(doc, dict) else doc)}",
+        )
+    mission = doc.get("mission")
+    if not isinstance(mission, dict):
+        raise ConfigError(path, "mission", f"expected an object, found {_short(mission)}")
+    home = mission.get("plannedHomePosition")
+    try:
+        if not isinstance(home, list) or len(home) != 3:
+            raise TypeError
+        h = tuple(_num(x) for x in home)
+        if not all(math.isfinite(x) for x in h) or not (-90 <= h[0] <= 90 and -180 <= h[1] <= 180):
+            raise TypeError
+    except TypeError:
+        raise ConfigError(
+            path,
+            "mission.plannedHomePosition",
+            f"expected [lat deg, lon deg, alt m] with finite values, found {_short(home)}",
+        ) from None
+    items_raw = mission.get("items")
+    if not isinstance(items_raw, list):
+        raise ConfigError(path, "mission.items", f"expected a list, found {_short(items_raw)}")
+    items = []
+    for i, it in enumerate(items_raw):
+        where = f"mission.items[{i}]"
+        if not isinstance(it, dict):
+            raise ConfigError(path, where, f"expected an object, found {_short(it)}")
+        if it.get("type") != "SimpleItem":
+            raise ConfigError(
+                path,
+                f"{where}.type",
+                "expected SimpleItem (complex items such as "
+                "surveys must be flattened in QGroundControl first), found "
+                f"{_short(it.get('type'))}",
+            )
+        cmd, frame, params = it.get("command"), it.get("frame"), it.get("params")
+        if isinstance(cmd, bool) or not isinstance(cmd, int):
+            raise ConfigError(
+                path, f"{where}.command", f"expected an integer MAV_CMD, found {_short(cmd)}"
+            )
+        if isinstance(frame, bool) or not isinstance(frame, int):
+            raise ConfigError(
+                path, f"{where}.frame", f"expected an integer MAV_FRAME, found {_short(frame)}"
+            )
+        try:
+            if not isinstance(params, list) or len(params) != 7:
+                raise TypeError
+            p = [_num(x) for x in params]
+        except TypeError:
+            raise ConfigError(
+                path,
+                f"{where}.params",
+                f"expected a list of 7 numbers or nulls, found {_short(params)}",
+            ) from None
+        if any(math.isinf(x) for x in p):
+            raise ConfigError(
+                path, f"{where}.params", f"expected finite numbers, found {_short(params)}"
+            )
+        items.append(_Item(where, cmd, frame, p))
+    return h, items, mission
+
+
+def _parse_wpl(path: str, text: str) -> tuple[tuple[float, float, float], list[_Item]]:
+    lines = text.splitlines()
+    if not lines or not lines[0].strip().startswith("QGC WPL 110"):
+        raise ConfigError(
+            path,
+            "line 1",
+            f"expected the header 'QGC WPL 110', found {_short(lines[0] if lines else '')}",
+        )
+    rows = []
+    for n, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        f = line.split()
+        if len(f) != 12:
+            raise ConfigError(
+                path,
+                f"line {n}",
+                f"expected 12 fields (seq current frame command p1..p4 "
+                f"lat lon alt autocontinue), found {len(f)}",
+            )
+        try:
+            ints = [int(f[i]) for i in (0, 1, 2, 3, 11)]
+            nums = [float(x) for x in f[4:11]]
+        except ValueError:
+            raise ConfigError(
+                path, f"line {n}", f"expected numbers, found {_short(line)}"
+            ) from None
+        if any(math.isinf(x) for x in nums):
+            raise ConfigError(path, f"line {n}", f"expected finite numbers, found {_short(line)}")
+        rows.append((n, ints, nums))
+    if not rows:
+        raise ConfigError(path, "line 2", "expected the home item (seq 0), found nothing")
+    n0, ints0, nums0 = rows[0]
+    home = (nums0[4], nums0[5], nums0[6])
+    if (
+        ints0[0] != 0
+        or not all(math.isfinite(x) for x in home)
+        or not (-90 <= home[0] <= 90 and -180 <= home[1] <= 180)
+    ):
+        raise ConfigError(
+            path,
+            f"line {n0}",
+            "expected the home item first (seq 0 with finite lat, "
+            f"lon, alt), found {_short(lines[n0 - 1])}",
+        )
+    items = [_Item(f"line {n}", ints[3], ints[2], nums) for n, ints, nums in rows[1:]]
+    return home, items
+
+
+def _short(x: Any) -> str:
+    t = repr(x)
+    return t if len(t) <= 40 else t[:37] + "..."
+
+
+def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversion:
+    """Convert a QGC ``.plan`` or WPL file into a mission document.
+
+    Parameters
+    ----------
+    path : str
+        File name (messages).
+    text : str
+        File content.
+    speed_m_s : float, optional
+        Horizontal speed [m/s] overriding the plan's ``hoverSpeed`` (default: hoverSpeed, else 1).
+
+    Returns
+    -------
+    Conversion
+
+    Raises
+    ------
+    ConfigError
+        Malformed file or a command that cannot be flown safely.
+    """
+    plan_speed = None
+    if text.lstrip().startswith("QGC WPL"):
+        home, items = _parse_wpl(path, text)
+    else:
+        home, items, mission = _parse_plan(path, text)
+        hs = mission.get("hoverSpeed")
+        if (
+            isinstance(hs, int | float)
+            and not isinstance(hs, bool)
+            and math.isfinite(hs)
+            and hs > 0
+        ):
+            plan_speed = float(hs)
+    speed = speed_m_s or plan_speed or 1.0
+    climb, descent = 0.5, 0.3
+    segs: list[dict] = []
+    where: list[str] = []
+    warnings: list[str] = []
+    pos = [0.0, 0.0, 0.0]
+    group: list[list[float]] = []
+    group_where: list[str] = []
+    airborne = False
+
+    def flush():
+        nonlocal group, group_where
+        if not group:
+            return
+        if len(group) == 1:
+            segs.append({"type": "goto", "point_m": group[0], "speed_m_s": speed})
+        else:
+            segs.append({"type": "waypoints", "points_m": group, "speed_m_s": speed})
+        where.append(
+            group_where[0] if len(group_where) == 1 else f"{group_where[0]}..{group_where[-1]}"
+        )
+        group, group_where = [], []
+
+    def local(it: _Item, need_latlon: bool = True) -> list[float]:
+        lat, lon, alt = it.params[4], it.params[5], it.params[6]
+        if it.frame in (10, 11):
+            raise ConfigError(
+                path,
+                f"{it.where}.frame",
+                "expected a global frame with relative or "
+                "AMSL altitude (0, 3, 5, 6), found a terrain frame "
+                f"({it.frame}); terrain following is not supported",
+            )
+        if it.frame not in _REL_FRAMES + _AMSL_FRAMES:
+            raise ConfigError(
+                path,
+                f"{it.where}.frame",
+                f"expected a global frame (0, 3, 5 or 6), found {it.frame}",
+            )
+        if not math.isfinite(alt):
+            raise ConfigError(path, f"{it.where}.params[6]", "expected an altitude [m], found null")
+        z = alt if it.frame in _REL_FRAMES else alt - home[2]
+        if not need_latlon:
+            return [pos[0], pos[1], z]
+        if not (math.isfinite(lat) and math.isfinite(lon)) or not (
+            -90 <= lat <= 90 and -180 <= lon <= 180
+        ):
+            raise ConfigError(
+                path,
+                f"{it.where}.params[4]",
+                f"expected latitude and longitude [deg], found {_short(lat)}, {_short(lon)}",
+            )
+        e, n, _ = pymap3d.geodetic2enu(lat, lon, home[2], home[0], home[1], home[2])
+        return [round(float(e), 3), round(float(n), 3), round(float(z), 3)]
+
+    for it in items:
+        name = command_name(it.command)
+        if it.command == NAV_TAKEOFF:
+            flush()
+            h = local(it, need_latlon=False)[2]
+            if not h > 0:
+                raise ConfigError(
+                    path,
+                    f"{it.where}.params[6]",
+                    f"expected a takeoff altitude > 0 m above home, found {h:g}",
+                )
+            segs.append({"type": "takeoff", "height_m": round(h, 3), "speed_m_s": climb})
+            where.append(it.where)
+            pos[2] = h
+            airborne = True
+        elif it.command in (NAV_WAYPOINT, NAV_LOITER_TIME):
+            if not airborne:
+                raise ConfigError(
+                    path,
+                    it.where,
+                    f"expected NAV_TAKEOFF before {name}, found {name} "
+                    "first (a multicopter must take off before flying to a waypoint)",
+                )
+            p = local(it)
+            if group and math.dist(p, group[-1]) < 1e-3 or (not group and math.dist(p, pos) < 1e-3):
+                warnings.append(f"{path}: {it.where}: {name} repeats the previous point; merged")
+            else:
+                group.append(p)
+                group_where.append(it.where)
+            pos[:] = p
+            hold = it.params[0] if math.isfinite(it.params[0]) else 0.0
+            if hold < 0:
+                raise ConfigError(
+                    path, f"{it.where}.params[0]", f"expected a hold time >= 0 s, found {hold:g}"
+                )
+            if it.command == NAV_LOITER_TIME or hold > 0:
+                flush()
+                if hold > 0:
+                    segs.append({"type": "hold", "duration_s": hold})
+                    where.append(it.where)
+        elif it.command == NAV_LAND:
+            flush()
+            lat, lon = it.params[4], it.params[5]
+            if math.isfinite(lat) and math.isfinite(lon) and (lat != 0 or lon != 0):
+                if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+                    raise ConfigError(
+                        path,
+                        f"{it.where}.params[4]",
+                        f"expected latitude and longitude [deg], found {lat:g}, {lon:g}",
+                    )
+                e, n, _ = pymap3d.geodetic2enu(lat, lon, home[2], home[0], home[1], home[2])
+                p = [round(float(e), 3), round(float(n), 3), pos[2]]
+                if math.dist(p, pos) >= 1e-3:
+                    segs.append({"type": "goto", "point_m": p, "speed_m_s": speed})
+                    where.append(it.where)
+                    pos[:] = p
+            segs.append({"type": "land", "speed_m_s": descent})
+            where.append(it.where)
+            pos[2] = 0.0
+            airborne = False
+        elif it.command == DO_CHANGE_SPEED:
+            kind, value = it.params[0], it.params[1]
+            if not math.isfinite(value) or value == -1:
+                continue
+            if value <= 0:
+                raise ConfigError(
+                    path,
+                    f"{it.where}.params[1]",
+                    f"expected a speed > 0 m/s (or -1 = no change), found {value:g}",
+                )
+            if kind in (0, 1) or not math.isfinite(kind):
+                flush()
+                speed = value
+            elif kind == 2:
+                climb = value
+            elif kind == 3:
+                descent = value
+            else:
+                raise ConfigError(
+                    path, f"{it.where}.params[0]", f"expected a speed type 0..3, found {kind:g}"
+                )
+        elif it.command in IGNORED_COMMANDS:
+            warnings.append(f"{path}: {it.where}: {name} ignored (it does not move the vehicle)")
+        else:
+            hint = REFUSAL_HINTS.get(
+                it.command, "it moves the vehicle in a way this importer cannot reproduce"
+            )
+            raise ConfigError(
+                path,
+                f"{it.where}.command",
+                f"expected one of NAV_TAKEOFF, NAV_WAYPOINT, "
+                f"NAV_LOITER_TIME, NAV_LAND, DO_CHANGE_SPEED or a camera/gimbal command, "
+                f"found {name} ({it.command}): {hint}",
+            )
+    flush()
+    if not segs:
+        raise ConfigError(
+            path,
+            "mission.items" if not text.lstrip().startswith("QGC") else "line 2",
+            "expected at least one flyable item, found none",
+        )
+    doc = {
+        "name": os.path.splitext(os.path.basename(path))[0],
+        "description": f"Imported from {os.path.basename(path)}; home lat {home[0]:.7f}, "
+        f"lon {home[1]:.7f}, alt {home[2]:.2f} m AMSL (the vehicle must arm there).",
+        "vehicle": {"mass_kg": 2.0, "hover_thrust": 0.5, "max_tilt_deg": 35.0},
+        "controller": {"name": "fxt"},
+        "frame": {"convention": "enu", "yaw": "fixed"},
+        "safety": {"max_speed_m_s": 3.0, "fault_action": "land"},
+        "segments": segs,
+    }
+    return Conversion(doc, where, warnings, home)
+
+
+def to_yaml(conv: Conversion) -> str:
+    """Mission YAML text of a conversion (with a header comment)."""
+    head = (
+        f"# {conv.document['description']}\n"
+        "# vehicle and controller are defaults: edit them for your airframe.\n"
+    )
+    return head + yaml.safe_dump(conv.document, sort_keys=False, default_flow_style=None, width=100)
+
+
+def mission_from_qgc(path: str, text: str, *, speed_m_s: float | None = None, warn=None):
+    """Convert and load a QGC file into a Mission whose segments point at the QGC items.
+
+    Parameters
+    ----------
+    path, text : str
+        File name and content.
+    speed_m_s : float, optional
+        Horizontal speed override [m/s].
+    warn : callable, optional
+        Called with each warning line (default: ignore).
+
+    Returns
+    -------
+    Mission
+    """
+    from offboard_fxt.mission.loader import parse_mission_text
+
+    conv = convert(path, text, speed_m_s=speed_m_s)
+    for w in conv.warnings:
+        if warn:
+            warn(w)
+    m = parse_mission_text(to_yaml(conv), path, base_dir=os.path.dirname(os.path.abspath(path)))
+    return dataclasses.replace(m, segment_where=tuple(conv.segment_where))

@@ -1,0 +1,174 @@
+"""``sitl-plant``: a MAVLink quadrotor that answers like PX4 (or ArduPilot) SITL.
+
+Runs until Ctrl-C, printing one status line (mode, armed, position, message rates). A bad flag
+or file is one error line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+from pathlib import Path
+
+from offboard_fxt.errors import UserError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return v
+
+
+def _nonneg(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
+    return v
+
+
+def _probability(text: str) -> float:
+    v = _nonneg(text)
+    if v > 1:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}")
+    return v
+
+
+def _port(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = -1
+    if not 0 < v < 65536:
+        raise argparse.ArgumentTypeError(f"expected a port 1..65535, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``sitl-plant`` argument parser."""
+    p = _Parser(prog="sitl-plant", description=__doc__.splitlines()[0])
+    p.add_argument("--mavlink", metavar="URL",
+                   help="link: udpin:HOST:PORT, udpout:HOST:PORT, udp:LOCAL:RHOST:RPORT, "
+                        "tcpin:HOST:PORT or /dev/ttyX:BAUD (default: PX4 style, bind --port, "
+                        "send to 127.0.0.1:--remote-port)")
+    p.add_argument("--port", type=_port, default=None, help="local UDP port (default 14580)")
+    p.add_argument("--remote-port", type=_port, default=None,
+                   help="UDP port the plant sends to until a peer answers (default 14540)")
+    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
+    p.add_argument("--airframe", default="x500", metavar="FILE", help="airframe YAML or bundled name")
+    p.add_argument("--speed", type=_positive, default=1.0, help="plant seconds per wall second")
+    p.add_argument("--disturbance", default="none",
+                   help="none, case1, case2 or wind:N,E,D[,GUST_STD] (m/s, NED)")
+    p.add_argument("--seed", type=int, default=1, help="seed of disturbances and impairments")
+    p.add_argument("--latency-ms", type=_nonneg, default=0.0, help="one-way latency, both directions")
+    p.add_argument("--jitter-ms", type=_nonneg, default=0.0, help="extra uniform delay 0..J, both directions")
+    p.add_argument("--loss", type=_probability, default=0.0, help="drop probability, both directions")
+    p.add_argument("--outage", action="append", default=[], metavar="S:D",
+                   help="blackout from plant time S for D seconds (repeatable)")
+    p.add_argument("--reorder", action="store_true", help="let jittered packets overtake")
+    p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing: 32-byte key file "
+                   "(raw, or 64 hex characters)")
+    p.add_argument("--log", metavar="DIR", help="write truth.csv and setpoints.csv here")
+    p.add_argument("--log-rate", type=_positive, default=100.0, help="truth rows per plant second")
+    p.add_argument("--ready-after", type=_nonneg, default=4.5,
+                   help="plant seconds after boot until the estimator is ready (PX4 v1.16: ~4.5)")
+    p.add_argument("--attitude-loop", choices=("px4", "fxt"), default="px4",
+                   help="inner attitude controller")
+    p.add_argument("--physics-hz", type=_positive, default=1000.0, help="physics step rate")
+    p.add_argument("--duration", type=_positive, default=None, help="stop after this plant time [s]")
+    p.add_argument("--quiet", action="store_true", help="no status line")
+    return p
+
+
+def read_signing_key(path: str) -> bytes:
+    """Read a 32-byte signing key (raw bytes, or 64 hex characters)."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise UserError(f"--signing-key {path}: cannot read: {exc.strerror}") from None
+    text = data.strip()
+    if len(text) == 64:
+        try:
+            return bytes.fromhex(text.decode())
+        except ValueError:
+            pass
+    if len(data) == 32:
+        return data
+    raise UserError(f"--signing-key {path}: expected 32 raw bytes or 64 hex characters, got {len(data)} bytes")
+
+
+def make_server(args):
+    """Build the vehicle, commander, transport and server from parsed arguments."""
+    from sitl_plant.airframe import load_airframe
+    from sitl_plant.commander import Commander
+    from sitl_plant.impairments import ImpairmentSpec, parse_outage
+    from sitl_plant.params import ARDUPILOT_DEFAULTS, PX4_DEFAULTS, ParamStore
+    from sitl_plant.server import MavlinkServer
+    from sitl_plant.transport import LinkUrl, open_transport, parse_url
+    from sitl_plant.truthlog import TruthLog
+    from sitl_plant.vehicle import SimVehicle, parse_disturbance
+
+    airframe = load_airframe(args.airframe)
+    dist = parse_disturbance(args.disturbance)
+    outages = tuple(parse_outage(o) for o in args.outage)
+    if args.mavlink and (args.port or args.remote_port):
+        raise UserError("--port/--remote-port apply to the default UDP link; do not combine with --mavlink")
+    if args.mavlink:
+        url = parse_url(args.mavlink)
+    else:
+        url = LinkUrl("px4udp", host="0.0.0.0", port=args.port or 14580,
+                      remote_host="127.0.0.1", remote_port=args.remote_port or 14540)
+    key = read_signing_key(args.signing_key) if args.signing_key else None
+    defaults = PX4_DEFAULTS + (ARDUPILOT_DEFAULTS if args.autopilot == "ardupilot" else ())
+    params = ParamStore(defaults, bytewise=args.autopilot == "px4")
+    params.set("MPC_THR_HOVER", airframe.hover_thrust)
+    vehicle = SimVehicle(airframe, dist, args.seed, params=params, physics_hz=args.physics_hz,
+                         attitude_loop=args.attitude_loop)
+    if args.autopilot == "ardupilot":
+        from sitl_plant.commander import ArduCommander
+
+        cmdr = ArduCommander(vehicle, ready_after_s=args.ready_after)
+    else:
+        cmdr = Commander(vehicle, ready_after_s=args.ready_after)
+    imp = ImpairmentSpec(args.latency_ms / 1000.0, args.jitter_ms / 1000.0, args.loss, outages, args.reorder)
+    log = TruthLog(args.log, args.log_rate) if args.log else None
+    transport = open_transport(url)
+    server = MavlinkServer(cmdr, transport, speed=args.speed, impair_in=imp, impair_out=imp,
+                           seed=args.seed, signing_key=key, truth_log=log, status=not args.quiet)
+    return server, url
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``sitl-plant``; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        server, url = make_server(args)
+    except UserError as exc:
+        print(f"sitl-plant: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    signal.signal(signal.SIGTERM, lambda *_: server.stop())
+    if not args.quiet:
+        print(f"sitl-plant: {args.autopilot} {server.vehicle.airframe.name} on {url}, speed x{args.speed:g}",
+              file=sys.stderr, flush=True)
+    try:
+        server.run(duration_s=args.duration)
+    finally:
+        server.transport.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

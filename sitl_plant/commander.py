@@ -1,0 +1,437 @@
+"""Flight modes, arming and offboard rules of the plant, as PX4 v1.16 (and ArduCopter) behave.
+
+The commander sits between the MAVLink server and :class:`~sitl_plant.vehicle.SimVehicle`: the
+server hands it decoded commands and setpoints, it answers with MAV_RESULT codes and flies the
+vehicle in plant time. No sockets, no clocks: every time here is plant time.
+
+PX4 rules implemented (mavlink.md section 8.1, measured on PX4 v1.16):
+
+* arming is refused (TEMPORARILY_REJECTED) until the estimator is ready (``ready_after_s``);
+* disarmed, OFFBOARD is accepted even without setpoints; arming in OFFBOARD needs a setpoint
+  newer than ``COM_OF_LOSS_T``; armed in another mode, OFFBOARD without a fresh setpoint is
+  TEMPORARILY_REJECTED and not remembered;
+* SET_ATTITUDE_TARGET with thrust and SET_POSITION_TARGET_LOCAL_NED are proof of life; an
+  attitude setpoint with THROTTLE_IGNORE and no thrust_body is not;
+* in OFFBOARD, no setpoint for ``COM_OF_LOSS_T`` -> failsafe ``COM_OBL_RC_ACT`` (0: Position,
+  which holds position);
+* auto-disarm ``COM_DISARM_LAND`` after landing and ``COM_DISARM_PRFLT`` without takeoff;
+* Position, Hold, Land and Takeoff fly with the built-in position controller.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from offboard_fxt.frames import quat_normalize, quat_to_euler_zyx
+from sitl_plant.autopilot import PositionControl, PositionSetpoint
+from sitl_plant.vehicle import SimVehicle
+
+# MAV_RESULT
+ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
+FORCE_MAGIC = 21196
+
+# PX4 custom modes: name -> (main_mode, sub_mode)
+PX4_MODES = {
+    "MANUAL": (1, 0),
+    "ALTCTL": (2, 0),
+    "POSCTL": (3, 0),
+    "READY": (4, 1),
+    "TAKEOFF": (4, 2),
+    "HOLD": (4, 3),
+    "MISSION": (4, 4),
+    "RTL": (4, 5),
+    "LAND": (4, 6),
+    "ACRO": (5, 0),
+    "OFFBOARD": (6, 0),
+    "STABILIZED": (7, 0),
+}
+_PX4_BY_CODE = {v: k for k, v in PX4_MODES.items()}
+
+# ArduCopter mode numbers
+APM_MODES = {
+    "STABILIZE": 0, "ACRO": 1, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6,
+    "LAND": 9, "POSHOLD": 16, "BRAKE": 17, "GUIDED_NOGPS": 20,
+}
+_APM_BY_CODE = {v: k for k, v in APM_MODES.items()}
+
+# landed_state (MAV_LANDED_STATE)
+UNDEFINED, ON_GROUND, IN_AIR, TAKEOFF_STATE, LANDING_STATE = 0, 1, 2, 3, 4
+
+
+def px4_custom_mode(main_mode: int, sub_mode: int = 0) -> int:
+    """HEARTBEAT ``custom_mode`` of a PX4 mode: ``(sub_mode << 24) | (main_mode << 16)``."""
+    return (sub_mode << 24) | (main_mode << 16)
+
+
+@dataclass
+class OffboardSetpoint:
+    """Latest offboard setpoint (NED/FRD) and its plant receive time [s]."""
+
+    t_s: float
+    kind: str  # "attitude", "rates" or "position"
+    q_wxyz: np.ndarray | None = None
+    rates_frd_rad_s: np.ndarray | None = None
+    thrust: float = 0.0
+    pos_ned_m: np.ndarray | None = None
+    vel_ned_m_s: np.ndarray | None = None
+    yaw_rad: float = math.nan
+    yaw_rate_rad_s: float = 0.0
+
+
+class Commander:
+    """PX4-like commander (modes, arming, offboard gating, failsafe, land detection).
+
+    Parameters
+    ----------
+    vehicle : SimVehicle
+        The vehicle to fly; its parameter table is shared.
+    ready_after_s : float
+        Plant time after boot at which the estimator is ready (PREARM_CHECK, home set) [s].
+    """
+
+    autopilot = "px4"
+
+    def __init__(self, vehicle: SimVehicle, ready_after_s: float = 4.5) -> None:
+        self.vehicle = vehicle
+        self.params = vehicle.params
+        self.ready_after_s = ready_after_s
+        self.pos_ctrl = PositionControl(self.params, vehicle.airframe.g_m_s2)
+        self.mode = "POSCTL"
+        self.mode_before_land: str | None = None
+        self.armed = False
+        self.failsafe = False
+        self.sp: OffboardSetpoint | None = None
+        self.landed_state = ON_GROUND
+        self.events: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) for STATUSTEXT
+        self._hold_sp: PositionSetpoint | None = None
+        self._t_armed = 0.0
+        self._airborne = False  # left the ground since arming
+        self._takeoff_detected = False
+        self._t_contact = 0.0  # plant time since which the body rests on the ground
+        self._takeoff_alt_ned_m = 0.0
+        self.counters = {"setpoints": 0, "commands": 0}
+
+    # ------------------------------------------------------------------ state
+    @property
+    def t_s(self) -> float:
+        """Plant time [s]."""
+        return self.vehicle.state.t_s
+
+    @property
+    def ready(self) -> bool:
+        """Estimator ready: PREARM_CHECK set, home valid, arming allowed."""
+        return self.t_s >= self.ready_after_s
+
+    @property
+    def in_air(self) -> bool:
+        """Land detector: not resting on the ground."""
+        return self.landed_state in (IN_AIR, TAKEOFF_STATE, LANDING_STATE)
+
+    def setpoint_fresh(self) -> bool:
+        """A proof-of-life setpoint younger than ``COM_OF_LOSS_T``."""
+        return self.sp is not None and (self.t_s - self.sp.t_s) <= self.params["COM_OF_LOSS_T"]
+
+    def custom_mode(self) -> int:
+        """HEARTBEAT ``custom_mode``."""
+        main, sub = PX4_MODES[self.mode]
+        return px4_custom_mode(main, sub)
+
+    def base_mode(self) -> int:
+        """HEARTBEAT ``base_mode``: CUSTOM_MODE_ENABLED | armed | HIL | STABILIZE | AUTO+GUIDED."""
+        b = 1 | 32  # custom mode enabled, HIL (PX4 SITL sets it)
+        if self.armed:
+            b |= 128
+        if self.mode in ("MANUAL", "ALTCTL", "POSCTL", "ACRO", "STABILIZED"):
+            b |= 64 | 16
+        else:
+            b |= 4 | 8 | 16
+        return b
+
+    def system_status(self) -> int:
+        """MAV_STATE: STANDBY 3, ACTIVE 4, CRITICAL 5 (armed in failsafe)."""
+        if not self.armed:
+            return 3
+        return 5 if self.failsafe else 4
+
+    def mode_name(self) -> str:
+        """Human-readable mode."""
+        return self.mode
+
+    def _event(self, text: str, severity: int = 6) -> None:
+        self.events.append((severity, text))
+
+    # ------------------------------------------------------------------ commands
+    def cmd_arm(self, arm: bool, force: bool = False) -> int:
+        """MAV_CMD_COMPONENT_ARM_DISARM; returns MAV_RESULT."""
+        self.counters["commands"] += 1
+        if arm:
+            if self.armed:
+                return ACCEPTED
+            if not force:
+                if not self.ready:
+                    self._event("Arming denied: system not ready (estimator initializing)", 4)
+                    return TEMPORARILY_REJECTED
+                if self.mode == "OFFBOARD" and not self.setpoint_fresh():
+                    self._event("Arming denied: offboard control signal lost", 4)
+                    return TEMPORARILY_REJECTED
+                if self.mode in ("MANUAL", "ACRO", "STABILIZED", "MISSION", "RTL"):
+                    return TEMPORARILY_REJECTED
+            self._arm()
+            return ACCEPTED
+        if not self.armed:
+            return ACCEPTED
+        if self.in_air and not force:
+            self._event("Disarming denied: not landed", 4)
+            return TEMPORARILY_REJECTED
+        self._disarm("Disarmed by external command")
+        return ACCEPTED
+
+    def _arm(self) -> None:
+        self.armed = True
+        self.failsafe = False
+        self._t_armed = self.t_s
+        self._airborne = not self.vehicle.state.on_ground
+        self._takeoff_detected = self._airborne
+        self.vehicle.arm()
+        self.pos_ctrl.reset()
+        self._hold_here()
+        self._event("Armed by external command")
+
+    def _disarm(self, why: str) -> None:
+        self.armed = False
+        self.failsafe = False
+        self.vehicle.disarm()
+        self._event(why)
+        if why == "Disarmed by landing" and self.mode_before_land == "OFFBOARD":
+            # PX4 shows the last user-selected mode again once disarmed after NAV_LAND.
+            self.mode = "OFFBOARD"
+        self.mode_before_land = None
+
+    def cmd_set_mode(self, base_mode: float, custom_main: float, custom_sub: float) -> int:
+        """MAV_CMD_DO_SET_MODE (param1 base_mode, param2 main, param3 sub); returns MAV_RESULT."""
+        self.counters["commands"] += 1
+        try:
+            b, main, sub = int(base_mode), int(custom_main), int(custom_sub or 0)
+        except (TypeError, ValueError):
+            return DENIED
+        if not b & 1:
+            return DENIED
+        name = _PX4_BY_CODE.get((main, sub))
+        if name is None and main in (1, 2, 3, 5, 6, 7):
+            name = _PX4_BY_CODE.get((main, 0))
+        if name is None:
+            return DENIED
+        return self.set_mode(name)
+
+    def set_mode(self, name: str) -> int:
+        """Switch to a mode by name, applying PX4's requirements; returns MAV_RESULT."""
+        if name in ("MANUAL", "ACRO", "STABILIZED"):
+            self._event(f"Switching to {name} is currently not available (no manual control)", 4)
+            return TEMPORARILY_REJECTED
+        if name in ("MISSION", "RTL", "READY"):
+            self._event(f"Switching to {name} is currently not available", 4)
+            return TEMPORARILY_REJECTED
+        if name == "OFFBOARD" and self.armed and not self.setpoint_fresh():
+            self._event("Switching to Offboard is currently not available", 4)
+            return TEMPORARILY_REJECTED
+        if name == "TAKEOFF":
+            return self.cmd_takeoff(math.nan)
+        if name == "LAND":
+            return self.cmd_land()
+        self._enter(name)
+        return ACCEPTED
+
+    def _enter(self, name: str) -> None:
+        if name != self.mode:
+            self.pos_ctrl.reset() if name != "OFFBOARD" else None
+        if name in ("POSCTL", "ALTCTL", "HOLD"):
+            self._hold_here()
+        self.mode = name
+        self.failsafe = False
+
+    def _hold_here(self) -> None:
+        s = self.vehicle.state
+        yaw = quat_to_euler_zyx(s.q_wxyz)[2]
+        self._hold_sp = PositionSetpoint(np.array(s.pos_ned_m), np.zeros(3), yaw)
+
+    def cmd_takeoff(self, alt_amsl_m: float, home_alt_amsl_m: float = 0.0) -> int:
+        """MAV_CMD_NAV_TAKEOFF (param7 AMSL altitude, NaN = MIS_TAKEOFF_ALT); returns MAV_RESULT."""
+        self.counters["commands"] += 1
+        if not self.armed or not self.ready:
+            self._event("Takeoff denied: disarmed", 4)
+            return TEMPORARILY_REJECTED
+        if math.isfinite(alt_amsl_m):
+            rel = alt_amsl_m - home_alt_amsl_m
+        else:
+            rel = self.params["MIS_TAKEOFF_ALT"]
+        if not (0.5 <= rel <= 1000.0):
+            return DENIED
+        self._takeoff_alt_ned_m = -rel
+        self._hold_here()
+        self.mode = "TAKEOFF"
+        self.failsafe = False
+        self._event("Takeoff detected" if self._airborne else "Taking off")
+        return ACCEPTED
+
+    def cmd_land(self) -> int:
+        """MAV_CMD_NAV_LAND; PX4 always accepts it."""
+        self.counters["commands"] += 1
+        if self.mode != "LAND":
+            self.mode_before_land = self.mode
+        self._hold_here()
+        self.mode = "LAND"
+        self.failsafe = False
+        return ACCEPTED
+
+    # ------------------------------------------------------------------ setpoints
+    def on_attitude_target(
+        self, type_mask: int, q_wxyz, rates_frd, thrust: float, thrust_body=None
+    ) -> bool:
+        """SET_ATTITUDE_TARGET (PX4 semantics); returns True when it counted as proof of life."""
+        ignore_att = bool(type_mask & 128)
+        rates_given = not (type_mask & 1) and not (type_mask & 2)
+        if type_mask & 32:
+            # THRUST_BODY_SET: PX4 reads thrust_body (FRD, MC: -z); absent field reads as zero.
+            tb = thrust_body if thrust_body is not None else (0.0, 0.0, 0.0)
+            thr = -float(tb[2])
+        elif type_mask & 64:
+            return False  # throttle ignored without thrust_body: not a proof of life (PX4#27627)
+        else:
+            thr = float(thrust)
+        if not math.isfinite(thr):
+            return False
+        if not ignore_att:
+            q = np.asarray(q_wxyz, dtype=float)
+            if not np.all(np.isfinite(q)) or float(q @ q) < 1e-6:
+                return False
+            sp = OffboardSetpoint(self.t_s, "attitude", q_wxyz=quat_normalize(q), thrust=thr)
+            if not (type_mask & 4) and math.isfinite(rates_frd[2]):
+                sp.yaw_rate_rad_s = float(rates_frd[2])
+        elif rates_given:
+            sp = OffboardSetpoint(
+                self.t_s, "rates", rates_frd_rad_s=np.nan_to_num(np.asarray(rates_frd, float)), thrust=thr
+            )
+        else:
+            return False
+        self.sp = sp
+        self.counters["setpoints"] += 1
+        return True
+
+    def on_position_target(self, type_mask: int, frame: int, pos, vel, yaw: float) -> bool:
+        """SET_POSITION_TARGET_LOCAL_NED (LOCAL_NED frame); returns True when accepted."""
+        if frame not in (1,) or type_mask & 512:
+            return False
+        p = np.array([math.nan if type_mask & (1 << i) else float(pos[i]) for i in range(3)])
+        v = np.array([math.nan if type_mask & (8 << i) else float(vel[i]) for i in range(3)])
+        if np.all(np.isnan(p)) and np.all(np.isnan(v)):
+            return False
+        yaw_sp = math.nan if type_mask & 1024 else float(yaw)
+        self.sp = OffboardSetpoint(self.t_s, "position", pos_ned_m=p, vel_ned_m_s=v, yaw_rad=yaw_sp)
+        self.counters["setpoints"] += 1
+        return True
+
+    # ------------------------------------------------------------------ time
+    def step(self, dt_s: float) -> None:
+        """Fly one control period of ``dt_s`` [s] (whole physics steps) in the current mode."""
+        v = self.vehicle
+        if self.armed:
+            self._supervise()
+            if self.armed:
+                self._control(dt_s)
+        v.step(dt_s)
+        self._land_detector()
+
+    def _supervise(self) -> None:
+        t = self.t_s
+        if self.mode == "OFFBOARD" and not self.setpoint_fresh():
+            act = int(self.params["COM_OBL_RC_ACT"])
+            target = {0: "POSCTL", 1: "POSCTL", 2: "POSCTL", 3: "LAND", 4: "LAND", 5: "HOLD"}.get(act)
+            self._event("Failsafe activated: offboard control lost", 3)
+            if target is None:
+                self._disarm("Disarmed by failsafe")
+                return
+            if target == "LAND":
+                self.cmd_land()
+            else:
+                self._enter(target)
+            self.failsafe = True
+        if not self._airborne and not self._takeoff_detected:
+            if t - self._t_armed > self.params["COM_DISARM_PRFLT"] > 0:
+                self._disarm("Disarmed: no takeoff")
+
+    def _control(self, dt_s: float) -> None:
+        v = self.vehicle
+        s = v.state
+        if self.mode == "OFFBOARD" and self.sp is not None:
+            sp = self.sp
+            if sp.kind == "attitude":
+                v.set_attitude_target(sp.q_wxyz, sp.thrust, sp.yaw_rate_rad_s)
+                if sp.thrust >= 0.15:
+                    self._takeoff_detected = True  # PX4 v1.16: 0.15 already trips takeoff
+                return
+            if sp.kind == "rates":
+                v.set_rate_target(sp.rates_frd_rad_s, sp.thrust)
+                if sp.thrust >= 0.15:
+                    self._takeoff_detected = True
+                return
+            yaw = sp.yaw_rad if math.isfinite(sp.yaw_rad) else quat_to_euler_zyx(s.q_wxyz)[2]
+            psp = PositionSetpoint(sp.pos_ned_m, sp.vel_ned_m_s, yaw)
+            self._fly_position(psp, dt_s)
+            return
+        hold = self._hold_sp
+        if hold is None:
+            self._hold_here()
+            hold = self._hold_sp
+        if self.mode == "TAKEOFF":
+            target = np.array([hold.pos_ned_m[0], hold.pos_ned_m[1], self._takeoff_alt_ned_m])
+            tko = self.params["MPC_TKO_SPEED"]
+            dz = target[2] - s.pos_ned_m[2]
+            vz = -min(tko, max(0.3, -dz * self.params["MPC_Z_P"])) if dz < -0.05 else math.nan
+            self._fly_position(PositionSetpoint(target, np.zeros(3), hold.yaw_rad, vz), dt_s)
+            if abs(dz) < 0.1:
+                self._hold_sp = PositionSetpoint(target, np.zeros(3), hold.yaw_rad)
+                self.mode = "HOLD"
+            return
+        if self.mode == "LAND":
+            target = np.array([hold.pos_ned_m[0], hold.pos_ned_m[1], math.nan])
+            vz = self.params["MPC_LAND_SPEED"]
+            self._fly_position(PositionSetpoint(target, np.zeros(3), hold.yaw_rad, vz), dt_s)
+            return
+        # POSCTL / ALTCTL / HOLD: hold the captured position; on the ground, stay idle.
+        if not self.in_air and s.on_ground:
+            v.set_attitude_target(s.q_wxyz, 0.0)
+            return
+        self._fly_position(hold, dt_s)
+
+    def _fly_position(self, sp: PositionSetpoint, dt_s: float) -> None:
+        s = self.vehicle.state
+        q, thrust = self.pos_ctrl.update(s.pos_ned_m, s.vel_ned_m_s, sp, dt_s)
+        self.vehicle.set_attitude_target(q, thrust)
+
+    def _land_detector(self) -> None:
+        s = self.vehicle.state
+        t = s.t_s
+        if not s.on_ground:
+            self._t_contact = t
+            if self.armed:
+                self._airborne = True
+                self._takeoff_detected = True
+        landed = s.on_ground and (t - self._t_contact) >= 0.5
+        if not self.armed:
+            self.landed_state = ON_GROUND if s.on_ground else IN_AIR
+            return
+        if landed:
+            if self.in_air:
+                self._event("Landing detected")
+            self.landed_state = ON_GROUND
+            if self._airborne and t - self._t_contact >= 0.5 + self.params["COM_DISARM_LAND"]:
+                self._disarm("Disarmed by landing")
+        elif self.mode == "TAKEOFF":
+            self.landed_state = TAKEOFF_STATE
+        elif self.mode == "LAND" and not s.on_ground:
+            self.landed_state = LANDING_STATE
+        elif not s.on_ground:
+            self.landed_state = IN_AIR

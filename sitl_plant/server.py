@@ -1,0 +1,654 @@
+"""MAVLink server of the plant: owns the link, is handed a :class:`Commander` (vehicle + modes).
+
+Usage (for an offboard process under test)::
+
+    sitl-plant --speed 1                      # PX4 SITL style: binds UDP 14580, sends to 14540
+    sitl-plant --port 14581 --remote-port 14541   # a second instance, like px4_instance 1
+    sitl-plant --mavlink udpin:127.0.0.1:14580    # bind only, reply to whoever sends
+    sitl-plant --mavlink tcpin:127.0.0.1:5760 --autopilot ardupilot
+
+The client listens on ``udpin:0.0.0.0:14540`` (pymavlink) or ``udpin://0.0.0.0:14540``
+(MAVSDK); the plant is sysid 1, compid 1, speaks MAVLink 2 and streams PX4's onboard-mode
+rates (HEARTBEAT 1 Hz, ATTITUDE 100, ATTITUDE_QUATERNION 50, LOCAL_POSITION_NED 30, ODOMETRY 30,
+GLOBAL_POSITION_INT 50, SYS_STATUS 5, EXTENDED_SYS_STATE 5, ALTITUDE 10, ESTIMATOR_STATUS 1,
+BATTERY_STATUS 0.5, HOME_POSITION 0.5 once home is set, TIMESYNC 10) in plant time.
+Readiness as PX4 v1.16: HOME_POSITION, ESTIMATOR_STATUS position flags and the SYS_STATUS
+PREARM_CHECK bit appear ``--ready-after`` plant seconds after boot (4.5 s); arming is refused before.
+Offboard: stream SET_ATTITUDE_TARGET (type_mask 7, q body FRD -> NED, thrust 0..1, hover =
+MPC_THR_HOVER = airframe hover thrust, 0.60 for x500), then DO_SET_MODE(1, 6, 0) (answered by two
+COMMAND_ACKs, read the second), then arm. A gap longer than COM_OF_LOSS_T (1 s plant time) while
+armed in OFFBOARD switches to POSCTL (position hold). ``--log DIR`` writes the true state and
+every received setpoint to CSV (see :mod:`sitl_plant.truthlog`).
+
+The server loop is the only place that looks at the wall clock: it advances the plant in fixed
+physics steps to ``speed x wall time`` and waits on the link in between.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import select
+import sys
+import time
+
+os.environ.setdefault("MAVLINK20", "1")
+
+import numpy as np  # noqa: E402
+import pymap3d  # noqa: E402
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2  # noqa: E402
+
+from offboard_fxt.frames import quat_to_euler_zyx, quat_to_rotmat  # noqa: E402
+from sitl_plant.clock import PlantClock  # noqa: E402
+from sitl_plant.commander import ACCEPTED, DENIED, FAILED, FORCE_MAGIC, UNSUPPORTED  # noqa: E402
+from sitl_plant.impairments import DelayLine, ImpairmentSpec  # noqa: E402
+from sitl_plant.transport import Transport  # noqa: E402
+
+HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M = 47.397742, 8.545594, 488.0  # PX4 SITL default home
+
+# name -> (message id, PX4 onboard-mode default rate [Hz])
+PX4_STREAMS: dict[str, tuple[int, float]] = {
+    "HEARTBEAT": (0, 1.0),
+    "SYS_STATUS": (1, 5.0),
+    "SYSTEM_TIME": (2, 1.0),
+    "ATTITUDE": (30, 100.0),
+    "ATTITUDE_QUATERNION": (31, 50.0),
+    "LOCAL_POSITION_NED": (32, 30.0),
+    "GLOBAL_POSITION_INT": (33, 50.0),
+    "ATTITUDE_TARGET": (83, 10.0),
+    "VFR_HUD": (74, 10.0),
+    "TIMESYNC": (111, 10.0),
+    "ALTITUDE": (141, 10.0),
+    "BATTERY_STATUS": (147, 0.5),
+    "ESTIMATOR_STATUS": (230, 1.0),
+    "HOME_POSITION": (242, 0.5),
+    "EXTENDED_SYS_STATE": (245, 5.0),
+    "ODOMETRY": (331, 30.0),
+}
+# Messages that can be streamed on request but are off by default.
+OPTIONAL_STREAMS: dict[str, int] = {"HIGHRES_IMU": 105, "AUTOPILOT_VERSION": 148}
+
+# PX4 capability bits (Mavlink::send_autopilot_capabilities): 0xE8FF
+PX4_CAPABILITIES = 1 | 2 | 4 | 8 | 16 | 32 | 64 | 128 | 2048 | 8192 | 16384 | 32768
+APM_CAPABILITIES = 1 | 2 | 4 | 8 | 32 | 64 | 128 | 256 | 512 | 1024 | 2048 | 4096 | 8192 | 32768
+PX4_VERSION = (1 << 24) | (16 << 16) | (0 << 8) | 0xFF  # v1.16.0 release
+
+# SYS_STATUS sensor bits
+_GYRO, _ACCEL, _MAG, _BARO, _GPS, _AHRS, _BATTERY = 0x1, 0x2, 0x4, 0x8, 0x20, 0x200000, 0x2000000
+_PREARM = 0x10000000
+
+# Incoming messages that command the vehicle (signing applies to these).
+_CONTROL_MSGS = {76, 75, 82, 84, 86, 11, 23, 66, 69, 70}
+
+
+class _Sink:
+    """File-like target for pymavlink's encoder: hands packed bytes to the server."""
+
+    def __init__(self, server: MavlinkServer) -> None:
+        self.server = server
+
+    def write(self, buf: bytes) -> None:
+        self.server._out(bytes(buf))
+
+
+class MavlinkServer:
+    """MAVLink server for a plant (see the module docstring).
+
+    Parameters
+    ----------
+    commander : Commander
+        Vehicle and flight modes.
+    transport : Transport
+        Open link.
+    speed : float
+        Plant seconds per wall second.
+    impair_in, impair_out : ImpairmentSpec
+        Impairments of the uplink (client -> plant) and downlink (plant -> client).
+    seed : int
+        Seed of the impairment draws.
+    signing_key : bytes or None
+        32-byte MAVLink 2 signing secret; when set, outgoing packets are signed and unsigned or
+        wrongly signed commands and setpoints are dropped (counted in ``counters``).
+    truth_log : TruthLog or None
+        Ground-truth logger.
+    status : bool
+        Print a status line on stderr.
+    sysid : int
+        System id (PX4: ``MAV_SYS_ID``).
+    """
+
+    def __init__(
+        self,
+        commander,
+        transport: Transport,
+        *,
+        speed: float = 1.0,
+        impair_in: ImpairmentSpec | None = None,
+        impair_out: ImpairmentSpec | None = None,
+        seed: int = 1,
+        signing_key: bytes | None = None,
+        truth_log=None,
+        status: bool = False,
+        sysid: int = 1,
+    ) -> None:
+        self.cmdr = commander
+        self.vehicle = commander.vehicle
+        self.transport = transport
+        self.clock = PlantClock(speed)
+        self.sysid = sysid
+        self.ardupilot = commander.autopilot == "ardupilot"
+        self.mav = mavlink2.MAVLink(_Sink(self), srcSystem=sysid, srcComponent=1)
+        self.mav.robust_parsing = True
+        self.parser = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        self.parser.robust_parsing = True
+        self.in_line = DelayLine(impair_in or ImpairmentSpec(), seed)
+        self.out_line = DelayLine(impair_out or ImpairmentSpec(), seed + 1)
+        self.truth_log = truth_log
+        self.status = status
+        self.counters = {
+            "rx_msgs": 0, "tx_msgs": 0, "rx_setpoints": 0, "unsigned_dropped": 0,
+            "bad_target": 0, "rx_bad": 0,
+        }
+        self._rx_window: list[float] = []
+        self._stop = False
+        self.streams: dict[int, list] = {}  # id -> [name, interval_s, next_t, default_interval]
+        defaults = self._default_streams()
+        for name, (mid, hz) in PX4_STREAMS.items():
+            iv = 1.0 / hz if hz > 0 else math.inf
+            cur = defaults.get(name, iv if not self.ardupilot else math.inf)
+            self.streams[mid] = [name, cur, 0.0, cur]
+        for name, mid in OPTIONAL_STREAMS.items():
+            if name != "AUTOPILOT_VERSION":
+                self.streams[mid] = [name, math.inf, 0.0, math.inf]
+        self._next_stream_t = 0.0
+        self._encoders = {
+            "HEARTBEAT": self._heartbeat, "SYS_STATUS": self._sys_status,
+            "SYSTEM_TIME": self._system_time, "ATTITUDE": self._attitude,
+            "ATTITUDE_QUATERNION": self._attitude_quaternion,
+            "LOCAL_POSITION_NED": self._local_position, "GLOBAL_POSITION_INT": self._global_position,
+            "ATTITUDE_TARGET": self._attitude_target, "VFR_HUD": self._vfr_hud,
+            "TIMESYNC": self._timesync_request, "ALTITUDE": self._altitude,
+            "BATTERY_STATUS": self._battery, "ESTIMATOR_STATUS": self._estimator_status,
+            "HOME_POSITION": self._home_position, "EXTENDED_SYS_STATE": self._extended_sys_state,
+            "ODOMETRY": self._odometry, "HIGHRES_IMU": self._highres_imu,
+            "AUTOPILOT_VERSION": self._autopilot_version,
+        }
+        self.signing_key = signing_key
+        if signing_key is not None:
+            self._setup_signing(signing_key)
+        self._boot_unix_us = int(time.time() * 1e6)
+        self._last_status_wall = 0.0
+        self._status_counts = (0, 0, 0.0)
+        self.rate_in_hz = 0.0
+        self.rate_out_hz = 0.0
+
+    # ------------------------------------------------------------------ setup
+    def _default_streams(self) -> dict[str, float]:
+        if not self.ardupilot:
+            return {}
+        # ArduPilot streams only what is asked for; a client sees HEARTBEAT and a few others.
+        return {"HEARTBEAT": 1.0, "ATTITUDE": 0.25, "LOCAL_POSITION_NED": 0.25, "SYS_STATUS": 1.0}
+
+    def _setup_signing(self, key: bytes) -> None:
+        for m in (self.mav, self.parser):
+            m.signing.secret_key = key
+            m.signing.sign_outgoing = m is self.mav
+            m.signing.link_id = 0
+            m.signing.timestamp = int((time.time() - 1420070400) * 1e5)
+            m.signing.allow_unsigned_callback = self._allow_unsigned
+
+    def _allow_unsigned(self, mav, msg_id: int) -> bool:
+        if msg_id in _CONTROL_MSGS:
+            self.counters["unsigned_dropped"] += 1
+            return False
+        return True
+
+    @property
+    def t_s(self) -> float:
+        """Plant time [s]."""
+        return self.vehicle.state.t_s
+
+    def time_boot_ms(self) -> int:
+        """Plant time since boot [ms]."""
+        return int(self.t_s * 1000.0)
+
+    def time_usec(self) -> int:
+        """Plant time since boot [us]."""
+        return int(self.t_s * 1e6)
+
+    # ------------------------------------------------------------------ loop
+    def stop(self) -> None:
+        """Ask :meth:`run` to return after the current iteration."""
+        self._stop = True
+
+    def run(self, duration_s: float | None = None) -> None:
+        """Serve until :meth:`stop`, Ctrl-C, or ``duration_s`` of plant time."""
+        dt = self.vehicle.dt_s
+        clock = self.clock
+        sel = self.transport.selectables
+        try:
+            while not self._stop:
+                target = clock.target()
+                t = self.t_s
+                n = 0
+                while t + dt <= target + 1e-9 and n < 200:
+                    self._tick(dt)
+                    t = self.t_s
+                    n += 1
+                if target - t > clock.max_lag_s:
+                    clock.resync(t)
+                if duration_s is not None and t >= duration_s:
+                    break
+                wait = clock.wall_at(t + dt) - clock.now_wall()
+                if n >= 200:
+                    wait = 0.0
+                r, _, _ = select.select(sel(), [], [], max(0.0, min(wait, 0.05)))
+                for obj in r:
+                    for data in self.transport.read(obj):
+                        self._on_bytes(data)
+                if self.status:
+                    self._status_line()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            if self.status:
+                sys.stderr.write("\n")
+            if self.truth_log is not None:
+                self.truth_log.close()
+
+    def _tick(self, dt: float) -> None:
+        t = self.t_s
+        if len(self.in_line):
+            for data in self.in_line.pop_due(t):
+                self._handle_bytes(data)
+        self.cmdr.step(dt)
+        t = self.t_s
+        if self.cmdr.events:
+            for sev, text in self.cmdr.events:
+                self._send(self.mav.statustext_encode(sev, text.encode()[:50]))
+            self.cmdr.events.clear()
+        if t >= self._next_stream_t:
+            self._run_streams(t)
+        if self.truth_log is not None:
+            self.truth_log.state(self)
+        if len(self.out_line):
+            for data in self.out_line.pop_due(t):
+                self.transport.send(data)
+
+    def _run_streams(self, t: float) -> None:
+        nxt = math.inf
+        for mid, st in self.streams.items():
+            name, iv, due, _ = st
+            if iv == math.inf:
+                continue
+            if t + 1e-9 >= due:
+                msg = self._encoders[name]()
+                if msg is not None:
+                    self._send(msg)
+                # Keep a fixed grid in plant time; if far behind, restart from now.
+                due = due + iv if t - due < iv else t + iv
+                st[2] = due
+            nxt = min(nxt, due)
+            del mid
+        self._next_stream_t = nxt
+
+    def _on_bytes(self, data: bytes) -> None:
+        if self.in_line.spec.active:
+            self.in_line.push(self.t_s, data)
+        else:
+            self._handle_bytes(data)
+
+    def _handle_bytes(self, data: bytes) -> None:
+        try:
+            msgs = self.parser.parse_buffer(data) or []
+        except Exception:  # noqa: BLE001 - a garbled or badly signed packet must not stop the plant
+            self.counters["rx_bad"] += 1
+            return
+        for m in msgs:
+            self.counters["rx_msgs"] += 1
+            if m.get_type() == "BAD_DATA":
+                self.counters["rx_bad"] += 1
+                continue
+            self._handle(m)
+
+    # ------------------------------------------------------------------ output
+    def _send(self, msg) -> None:
+        self.mav.send(msg)
+
+    def _out(self, buf: bytes) -> None:
+        self.counters["tx_msgs"] += 1
+        if self.out_line.spec.active:
+            self.out_line.push(self.t_s, buf)
+        else:
+            self.transport.send(buf)
+
+    # ------------------------------------------------------------------ input
+    def _for_me(self, m) -> bool:
+        ts = getattr(m, "target_system", 0)
+        tc = getattr(m, "target_component", 0)
+        ok = ts in (0, self.sysid) and tc in (0, 1)
+        if not ok:
+            self.counters["bad_target"] += 1
+        return ok
+
+    def _handle(self, m) -> None:
+        typ = m.get_type()
+        h = getattr(self, f"_on_{typ.lower()}", None)
+        if h is not None:
+            h(m)
+
+    def _on_command_long(self, m) -> None:
+        if not self._for_me(m):
+            return
+        p = (m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7)
+        self._command(m, m.command, p)
+
+    def _on_command_int(self, m) -> None:
+        if not self._for_me(m):
+            return
+        p = (m.param1, m.param2, m.param3, m.param4, m.x / 1e7, m.y / 1e7, m.z)
+        self._command(m, m.command, p)
+
+    def _ack(self, m, command: int, result: int) -> None:
+        self._send(
+            self.mav.command_ack_encode(command, result, 0, 0, m.get_srcSystem(), m.get_srcComponent())
+        )
+
+    def _command(self, m, cmd: int, p) -> None:
+        c = self.cmdr
+        if cmd == 400:  # COMPONENT_ARM_DISARM
+            if p[0] not in (0.0, 1.0):
+                return self._ack(m, cmd, DENIED)
+            force = abs(p[1] - FORCE_MAGIC) < 0.5
+            return self._ack(m, cmd, c.cmd_arm(p[0] == 1.0, force))
+        if cmd == 176:  # DO_SET_MODE
+            if not self.ardupilot:
+                # PX4: the MAVLink receiver ACKs first, the commander sends the real result.
+                self._ack(m, cmd, ACCEPTED)
+            return self._ack(m, cmd, c.cmd_set_mode(p[0], p[1], p[2]))
+        if cmd == 22:  # NAV_TAKEOFF
+            return self._ack(m, cmd, c.cmd_takeoff(p[6], HOME_ALT_M))
+        if cmd == 21:  # NAV_LAND
+            return self._ack(m, cmd, c.cmd_land())
+        if cmd == 511:  # SET_MESSAGE_INTERVAL
+            return self._ack(m, cmd, self._set_interval(p[0], p[1]))
+        if cmd == 512:  # REQUEST_MESSAGE
+            return self._request_message(m, cmd, int(p[0]) if math.isfinite(p[0]) else -1)
+        if cmd == 520:  # REQUEST_AUTOPILOT_CAPABILITIES
+            return self._request_message(m, cmd, 148)
+        if cmd == 410:  # GET_HOME_POSITION
+            return self._request_message(m, cmd, 242)
+        return self._ack(m, cmd, UNSUPPORTED)
+
+    def _set_interval(self, msg_id: float, interval_us: float) -> int:
+        if not (math.isfinite(msg_id) and math.isfinite(interval_us)):
+            return DENIED
+        mid = int(msg_id)
+        st = self.streams.get(mid)
+        if st is None or (mid == 0 and not self.ardupilot):
+            return FAILED  # PX4 refuses to change HEARTBEAT
+        if interval_us < 0:
+            st[1] = math.inf
+        elif interval_us == 0:
+            st[1] = st[3]
+        else:
+            st[1] = max(interval_us * 1e-6, 1e-3)
+        st[2] = self.t_s
+        self._next_stream_t = self.t_s
+        return ACCEPTED
+
+    def _request_message(self, m, cmd: int, mid: int) -> None:
+        name = None
+        for st_id, st in self.streams.items():
+            if st_id == mid:
+                name = st[0]
+        if mid == 148:
+            name = "AUTOPILOT_VERSION"
+        if name is None:
+            return self._ack(m, cmd, FAILED)
+        msg = self._encoders[name]()
+        if msg is None:
+            return self._ack(m, cmd, FAILED)
+        self._ack(m, cmd, ACCEPTED)
+        self._send(msg)
+
+    def _on_set_attitude_target(self, m) -> None:
+        if not self._for_me(m):
+            return
+        self.counters["rx_setpoints"] += 1
+        self._rx_window.append(self.t_s)
+        tb = getattr(m, "thrust_body", None)
+        rates = (m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate)
+        counted = self.cmdr.on_attitude_target(m.type_mask, list(m.q), rates, m.thrust, tb)
+        if self.truth_log is not None:
+            self.truth_log.setpoint(self.t_s, m, counted)
+
+    def _on_set_position_target_local_ned(self, m) -> None:
+        if not self._for_me(m):
+            return
+        self.counters["rx_setpoints"] += 1
+        self._rx_window.append(self.t_s)
+        counted = self.cmdr.on_position_target(
+            m.type_mask, m.coordinate_frame, (m.x, m.y, m.z), (m.vx, m.vy, m.vz), m.yaw
+        )
+        if self.truth_log is not None:
+            self.truth_log.setpoint(self.t_s, m, counted)
+
+    def _on_ping(self, m) -> None:
+        if m.target_system == 0 and m.target_component == 0:
+            self._send(self.mav.ping_encode(m.time_usec, m.seq, m.get_srcSystem(), m.get_srcComponent()))
+
+    def _on_timesync(self, m) -> None:
+        if m.tc1 == 0:
+            self._send(self.mav.timesync_encode(int(self.t_s * 1e9), m.ts1))
+
+    def _on_param_request_list(self, m) -> None:
+        if not self._for_me(m):
+            return
+        ps = self.cmdr.params
+        for i in range(len(ps)):
+            self._param_value(ps.by_index(i), i)
+
+    def _on_param_request_read(self, m) -> None:
+        if not self._for_me(m):
+            return
+        ps = self.cmdr.params
+        name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode()
+        if m.param_index >= 0:
+            if m.param_index >= len(ps):
+                return
+            p = ps.by_index(m.param_index)
+        else:
+            p = ps.by_name(name)
+            if p is None:
+                return
+        self._param_value(p, ps.index(p.name))
+
+    def _on_param_set(self, m) -> None:
+        if not self._for_me(m):
+            return
+        ps = self.cmdr.params
+        name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode()
+        p = ps.by_name(name)
+        if p is None:
+            return
+        try:
+            ps.set(name, ps.decode(name, m.param_value, m.param_type))
+        except ValueError:
+            pass  # non-finite: PX4 keeps the old value and echoes it
+        self._param_value(p, ps.index(name))
+
+    def _param_value(self, p, index: int) -> None:
+        ps = self.cmdr.params
+        self._send(self.mav.param_value_encode(p.name.encode(), ps.encode(p), p.type, len(ps), index))
+
+    def _on_mission_request_list(self, m) -> None:
+        if self._for_me(m):
+            self._send(self.mav.mission_count_encode(m.get_srcSystem(), m.get_srcComponent(), 0, m.mission_type))
+
+    def _on_request_data_stream(self, m) -> None:
+        if not self._for_me(m):
+            return
+        groups = {
+            0: list(PX4_STREAMS),
+            1: ["SYS_STATUS", "BATTERY_STATUS"],
+            2: ["SYS_STATUS", "EXTENDED_SYS_STATE"],
+            6: ["GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"],
+            10: ["ATTITUDE"],
+            11: ["VFR_HUD"],
+            12: ["SYSTEM_TIME"],
+        }
+        for name in groups.get(m.req_stream_id, []):
+            mid = PX4_STREAMS[name][0]
+            if mid == 0:
+                continue
+            st = self.streams[mid]
+            st[1] = 1.0 / m.req_message_rate if (m.start_stop and m.req_message_rate > 0) else math.inf
+            st[2] = self.t_s
+        self._next_stream_t = self.t_s
+
+    # ------------------------------------------------------------------ encoders
+    def _geo(self):
+        p = self.vehicle.state.pos_ned_m
+        lat, lon, alt = pymap3d.ned2geodetic(p[0], p[1], p[2], HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M)
+        return lat, lon, alt
+
+    def _heartbeat(self):
+        c = self.cmdr
+        return self.mav.heartbeat_encode(
+            2, 3 if self.ardupilot else 12, c.base_mode(), c.custom_mode(), c.system_status(), 3
+        )
+
+    def _sys_status(self):
+        sensors = _GYRO | _ACCEL | _MAG | _BARO | _GPS | _AHRS | _BATTERY
+        health = sensors if self.cmdr.ready else (_GYRO | _ACCEL | _MAG | _BARO | _BATTERY)
+        if self.cmdr.ready:
+            health |= _PREARM
+            present = sensors | _PREARM
+        else:
+            present = sensors | _PREARM
+        return self.mav.sys_status_encode(present, present, health, 250, 16200, 1000, 90, 0, 0, 0, 0, 0, 0)
+
+    def _system_time(self):
+        return self.mav.system_time_encode(self._boot_unix_us + self.time_usec(), self.time_boot_ms())
+
+    def _attitude(self):
+        s = self.vehicle.state
+        r, p, y = quat_to_euler_zyx(s.q_wxyz)
+        w = s.omega_frd_rad_s
+        return self.mav.attitude_encode(self.time_boot_ms(), r, p, y, w[0], w[1], w[2])
+
+    def _attitude_quaternion(self):
+        s = self.vehicle.state
+        q, w = s.q_wxyz, s.omega_frd_rad_s
+        return self.mav.attitude_quaternion_encode(
+            self.time_boot_ms(), q[0], q[1], q[2], q[3], w[0], w[1], w[2], [0.0, 0.0, 0.0, 0.0]
+        )
+
+    def _local_position(self):
+        s = self.vehicle.state
+        p, v = s.pos_ned_m, s.vel_ned_m_s
+        return self.mav.local_position_ned_encode(self.time_boot_ms(), p[0], p[1], p[2], v[0], v[1], v[2])
+
+    def _global_position(self):
+        s = self.vehicle.state
+        lat, lon, alt = self._geo()
+        v = s.vel_ned_m_s
+        hdg = math.degrees(quat_to_euler_zyx(s.q_wxyz)[2]) % 360.0
+        return self.mav.global_position_int_encode(
+            self.time_boot_ms(), int(lat * 1e7), int(lon * 1e7), int(alt * 1000),
+            int(-s.pos_ned_m[2] * 1000), int(v[0] * 100), int(v[1] * 100), int(v[2] * 100),
+            int(hdg * 100) % 36000,
+        )
+
+    def _attitude_target(self):
+        v = self.vehicle
+        q = v._q_sp
+        return self.mav.attitude_target_encode(self.time_boot_ms(), 7, list(q), 0.0, 0.0, 0.0, v.thrust_setpoint)
+
+    def _vfr_hud(self):
+        s = self.vehicle.state
+        v = s.vel_ned_m_s
+        hdg = int(math.degrees(quat_to_euler_zyx(s.q_wxyz)[2]) % 360.0)
+        gs = math.hypot(v[0], v[1])
+        return self.mav.vfr_hud_encode(gs, gs, hdg, int(self.vehicle.thrust_setpoint * 100),
+                                       HOME_ALT_M - s.pos_ned_m[2], -v[2])
+
+    def _timesync_request(self):
+        return self.mav.timesync_encode(0, int(self.t_s * 1e9))
+
+    def _altitude(self):
+        z = self.vehicle.state.pos_ned_m[2]
+        amsl = HOME_ALT_M - z
+        return self.mav.altitude_encode(self.time_usec(), amsl, amsl, -z, -z, math.nan, -z)
+
+    def _battery(self):
+        cells = [4050] * 4 + [65535] * 6
+        return self.mav.battery_status_encode(0, 1, 3, 2500, cells, 1000, -1, -1, 90, 0, 1, [0, 0, 0, 0], 0, 0)
+
+    def _estimator_status(self):
+        # ATTITUDE | VEL_HORIZ | VEL_VERT | POS_HORIZ_REL | POS_HORIZ_ABS | POS_VERT_ABS | PRED_POS_HORIZ_*
+        flags = 1 | 2 | 4 if not self.cmdr.ready else 1 | 2 | 4 | 8 | 16 | 32 | 256 | 512
+        return self.mav.estimator_status_encode(self.time_usec(), flags, 0.1, 0.1, 0.1, 0.1, 0.0, 0.0, 0.5, 0.8)
+
+    def _home_position(self):
+        if not self.cmdr.ready:
+            return None
+        return self.mav.home_position_encode(
+            int(HOME_LAT_DEG * 1e7), int(HOME_LON_DEG * 1e7), int(HOME_ALT_M * 1000),
+            0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.time_usec(),
+        )
+
+    def _extended_sys_state(self):
+        return self.mav.extended_sys_state_encode(0, self.cmdr.landed_state)
+
+    def _odometry(self):
+        s = self.vehicle.state
+        p, q, w = s.pos_ned_m, s.q_wxyz, s.omega_frd_rad_s
+        v_body = quat_to_rotmat(q).T @ s.vel_ned_m_s  # PX4 sends body-frame velocity (BODY_FRD)
+        nan21 = [math.nan] * 21
+        return self.mav.odometry_encode(
+            self.time_usec(), 1, 12, p[0], p[1], p[2], list(q), v_body[0], v_body[1], v_body[2],
+            w[0], w[1], w[2], nan21, nan21, 0, 1, 100,
+        )
+
+    def _highres_imu(self):
+        s = self.vehicle.state
+        r = quat_to_rotmat(s.q_wxyz)
+        f = r.T @ (np.asarray(s.accel_ned_m_s2) - np.array([0.0, 0.0, self.vehicle.airframe.g_m_s2]))
+        w = s.omega_frd_rad_s
+        return self.mav.highres_imu_encode(
+            self.time_usec(), f[0], f[1], f[2], w[0], w[1], w[2], 0.2, 0.0, 0.4, 955.0, 0.0,
+            HOME_ALT_M - s.pos_ned_m[2], 25.0, 0x1FFF, 0,
+        )
+
+    def _autopilot_version(self):
+        caps = APM_CAPABILITIES if self.ardupilot else PX4_CAPABILITIES
+        return self.mav.autopilot_version_encode(
+            caps, PX4_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 1, [0] * 18
+        )
+
+    # ------------------------------------------------------------------ status
+    def _status_line(self) -> None:
+        now = time.monotonic()
+        if now - self._last_status_wall < 1.0:
+            return
+        rx, tx, t0 = self._status_counts
+        dt = now - t0 if t0 else 0.0
+        if dt > 0:
+            self.rate_in_hz = (self.counters["rx_msgs"] - rx) / dt
+            self.rate_out_hz = (self.counters["tx_msgs"] - tx) / dt
+        self._status_counts = (self.counters["rx_msgs"], self.counters["tx_msgs"], now)
+        self._last_status_wall = now
+        c = self.cmdr
+        p = self.vehicle.state.pos_ned_m
+        line = (
+            f"t={self.t_s:8.1f}s {c.mode_name():<9} {'ARMED' if c.armed else 'disarmed':<8} "
+            f"NED=({p[0]:6.2f},{p[1]:6.2f},{p[2]:6.2f}) m  in {self.rate_in_hz:5.0f}/s "
+            f"out {self.rate_out_hz:5.0f}/s  peer {self.transport.peer() or '-'}"
+        )
+        if sys.stderr.isatty():
+            sys.stderr.write("\r" + line)
+        else:
+            sys.stderr.write(line + "\n")
+        sys.stderr.flush()

@@ -300,12 +300,13 @@ def initial_attitude_command(x, kind_p, gp, lim, rp, pp):
 
 
 @njit(cache=True)
-def run_continuous(x, nsteps, dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, rec,
-                   every):
+def run_continuous(x, k0, nsteps, dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt,
+                   rec, every):
     """RK4 of the 28-state closed loop with the controllers evaluated at every stage.
 
-    Records every ``every``-th step start into ``rec``. Returns the number of steps done
-    (``< nsteps`` if the state became non-finite).
+    Integrates steps ``k0 .. k0 + nsteps - 1`` (``t = k dt``) and records every ``every``-th
+    step start into ``rec``. Returns the number of steps done (``< nsteps`` if the state
+    became non-finite).
     """
     nx = 28
     k1 = np.empty(nx)
@@ -315,7 +316,8 @@ def run_continuous(x, nsteps, dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp,
     xt = np.empty(nx)
     aux = np.zeros(NAUX)
     scratch = np.zeros(NAUX)
-    for k in range(nsteps):
+    for s in range(nsteps):
+        k = k0 + s
         t = k * dt
         full_rhs(x, t, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k1, aux)
         if k % every == 0:
@@ -337,5 +339,5 @@ def run_continuous(x, nsteps, dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp,
         for i in range(nx):
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             if not math.isfinite(x[i]):
-                return k + 1
+                return s + 1
     return nsteps

@@ -423,6 +423,7 @@ def run_continuous(
     initial_pos_enu_m=PAPER_INITIAL_POS_ENU_M,
     initial_euler_rad=PAPER_INITIAL_EULER_RAD,
     record_every: int = 1,
+    progress: Callable[[float], None] | None = None,
 ) -> SimResult:
     """Continuous-time paper simulation (control-law.md section 12): the 28-state vector with
     both loops evaluated at every RK4 stage.
@@ -451,6 +452,8 @@ def run_continuous(
         Initial state (zero velocity and rates).
     record_every : int
         Record one row every that many steps.
+    progress : callable, optional
+        Called with the fraction done (0..1) after each chunk of about 0.5 s simulated.
 
     Returns
     -------
@@ -481,9 +484,19 @@ def run_continuous(
     x[12:15] = x[9:12]
     x[25:28] = op.k0
     x[15:18] = opa[5]
-    done = K.run_continuous(x, nsteps, dt_s, kind, gp, op.as_array(), lim, rp, kind_a, ga, opa, pp,
-                            np.ascontiguousarray(table.values, dtype=float), table.dt_s, rec,
-                            every)
+    dvals = np.ascontiguousarray(table.values, dtype=float)
+    opp = op.as_array()
+    chunk = max(1, int(round(0.5 / dt_s))) if progress is not None else nsteps
+    done = 0
+    while done < nsteps:
+        n = min(chunk, nsteps - done)
+        got = K.run_continuous(x, done, n, dt_s, kind, gp, opp, lim, rp, kind_a, ga, opa, pp,
+                               dvals, table.dt_s, rec, every)
+        done += got
+        if got < n:
+            break
+        if progress is not None:
+            progress(done / nsteps)
     diverged = done < nsteps
     if diverged:
         rec = rec[: (done - 1) // every + 1]

@@ -66,7 +66,7 @@ def run_paper(
     record_every : int
         Record one row every that many steps.
     progress : callable, optional
-        Fraction-done callback (discrete mode).
+        Fraction-done callback.
 
     Returns
     -------
@@ -81,9 +81,8 @@ def run_paper(
                 f"for {name!r}"
             )
         res = run_continuous(name, gains=gains, observer=observer, disturbance=dist,
-                             duration_s=duration_s, dt_s=dt_s, record_every=record_every)
-        if progress is not None:
-            progress(1.0)
+                             duration_s=duration_s, dt_s=dt_s, record_every=record_every,
+                             progress=progress)
     else:
         ctrl = make_position_controller(name, mass_kg=PAPER_QUAD.mass_kg,
                                         g_m_s2=PAPER_QUAD.g_m_s2, gains=gains, observer=observer)

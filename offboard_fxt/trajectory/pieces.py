@@ -2,8 +2,9 @@
 
 Every piece is a pure function of its local time ``tau`` in ``[0, duration_s]`` that returns the
 position and its first three time derivatives in the world ENU frame. Pieces start and end in a
-state that the next piece starts from, so position, velocity and acceleration (and, for every
-piece here, jerk) are continuous across joins:
+state that the next piece starts from (at rest, zero acceleration), so position, velocity and
+acceleration are continuous across joins (jerk is continuous inside pieces and across curve and
+spline ends; a minimum-jerk line starts and ends with jerk ``60 D / T^3``):
 
 * :class:`MinJerkLine` - rest-to-rest straight line with the minimum-jerk quintic profile
   (takeoff, goto, land, entry transitions);

@@ -589,16 +589,22 @@ def _field_json(spec: FieldSpec) -> dict:
 def _object(specs, extra: dict | None = None) -> dict:
     props = {s.name: _field_json(s) for s in specs}
     out = {"type": "object", "additionalProperties": False, "properties": props}
-    req = [s.name for s in specs if s.default is REQUIRED]
+    req = [s.name for s in specs if s.default is REQUIRED and not s.group]
     if req:
         out["required"] = req
-    groups: dict[str, list[str]] = {}
+    groups: dict[str, list[FieldSpec]] = {}
     for s in specs:
         if s.group:
-            groups.setdefault(s.group, []).append(s.name)
-    nots = [{"required": names} for names in groups.values() if len(names) == 2]
-    if nots:
-        out["not"] = {"anyOf": nots}  # at most one of each alternative pair
+            groups.setdefault(s.group, []).append(s)
+    rules = []
+    for members in groups.values():
+        names = [m.name for m in members]
+        if any(m.default is REQUIRED for m in members):  # exactly one of the alternatives
+            rules.append({"oneOf": [{"required": [n]} for n in names]})
+        elif len(names) > 1:  # at most one
+            rules.append({"not": {"required": names}})
+    if rules:
+        out["allOf"] = rules
     if extra:
         out.update(extra)
     return out

@@ -1,0 +1,363 @@
+"""Mission loader: examples load, values arrive in SI/ENU, every bad input is one clean line."""
+
+from __future__ import annotations
+
+import glob
+import json
+import math
+import os
+import textwrap
+
+import pytest
+import yaml
+
+from offboard_fxt.control.config import CONTROLLER_NAMES, FxtGains, SmcGains
+from offboard_fxt.errors import ConfigError
+from offboard_fxt.mission import GeofenceBox, load_mission, parse_mission_text, summarize
+from offboard_fxt.mission.schema import SCHEMA_FILE, json_schema
+from offboard_fxt.trajectory import Figure8, Goto, Helix, Takeoff
+
+from ._minischema import errors as schema_errors
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+EXAMPLES = sorted(glob.glob(os.path.join(ROOT, "missions", "*.yaml")))
+
+BASE = textwrap.dedent(
+    """\
+    name: t
+    vehicle: {mass_kg: 2.0, hover_thrust: 0.5}
+    controller:
+      name: fxt
+      gains: {k1: 2.0}
+    frame: {convention: enu}
+    safety:
+      geofence: {type: box, min_m: [-5, -5, -1], max_m: [5, 5, 6]}
+      max_speed_m_s: 2.0
+    segments:
+      - {type: takeoff, height_m: 1.0}
+      - type: goto
+        point_m: [1.0, 1.0, 1.0]
+        speed_m_s: 0.5
+      - {type: land}
+    """
+)
+
+
+def _load(text, name="m.yaml"):
+    return parse_mission_text(text, name)
+
+
+def test_all_five_shipped_examples_load_and_pass_their_limits():
+    # GIVEN the shipped missions WHEN loaded with limit checks THEN none is refused
+    assert {os.path.basename(p) for p in EXAMPLES} >= {
+        "paper_helix.yaml",
+        "square.yaml",
+        "figure8.yaml",
+        "waypoints.yaml",
+    }
+    for path in EXAMPLES + glob.glob(os.path.join(ROOT, "missions", "*.plan")):
+        m = load_mission(path)
+        assert summarize(m).ok
+        assert m.trajectory().duration_s > 10
+
+
+def test_paper_helix_carries_the_papers_numbers_and_the_airframe_file_values():
+    m = load_mission(os.path.join(ROOT, "missions", "paper_helix.yaml"))
+    h = next(s for s in m.segments if isinstance(s, Helix))
+    assert (h.radius_m, h.angular_rate_rad_s, h.climb_rate_m_s) == (1.0, 0.5, 0.2)
+    assert m.frame.yaw_rad == 0.3
+    # x500.yaml: 2.0 kg, g 9.81, hover 0.60 -> thrust_max = m g / hover (linear thrust model)
+    assert (m.vehicle.mass_kg, m.vehicle.g_m_s2, m.vehicle.hover_thrust) == (2.0, 9.81, 0.6)
+    assert m.vehicle.thrust_max_n == pytest.approx(2.0 * 9.81 / 0.6)
+    assert m.vehicle.airframe_path.endswith(os.path.join("sitl_plant", "airframes", "x500.yaml"))
+    assert isinstance(m.controller.gains, FxtGains) and m.controller.gains.k3 == 0.3
+
+
+def test_defaults_fill_sections_that_are_left_out():
+    m = _load("segments:\n  - {type: takeoff, height_m: 2}\n")
+    assert m.controller.name == "fxt" and m.controller.gains == FxtGains()
+    assert m.vehicle.thrust_max_n == pytest.approx(2.0 * 9.8 / 0.5)
+    assert (m.safety.max_tilt_deg, m.safety.max_speed_m_s, m.safety.fault_action) == (35, 3, "land")
+    assert m.safety.telemetry_timeout_s == 0.5 and m.safety.max_position_error_m == 2.0
+    assert m.safety.geofence is None and m.frame.max_yaw_rate_rad_s == pytest.approx(
+        math.radians(60)
+    )
+    assert m.segments == (Takeoff(height_m=2.0, speed_m_s=0.5, line=2),)
+
+
+def test_ned_convention_converts_points_yaw_and_rotation_sense_to_enu():
+    text = textwrap.dedent(
+        """\
+        frame: {convention: ned, yaw_deg: 90}
+        segments:
+          - {type: goto, point_m: [3, 1, -2]}
+          - {type: circle, centre_m: [0, 0, -2], radius_m: 1, angular_rate_deg_s: 30, duration_s: 8}
+        """
+    )
+    m = _load(text)
+    assert m.frame.yaw_rad == pytest.approx(0.0)  # heading east = ENU yaw 0
+    g, c = m.segments
+    assert g.point_enu_m == (1.0, 3.0, 2.0)  # north 3, east 1, down -2 -> x=1, y=3, z=2
+    assert c.angular_rate_rad_s == pytest.approx(-math.radians(30))  # clockwise seen from above
+    assert c.start_angle_rad == pytest.approx(math.pi / 2)  # angle 0 = north = ENU +y
+
+
+def test_ned_figure8_is_the_mirror_image_of_the_same_numbers_in_enu():
+    seg = "{type: figure8, centre_m: [0, 0, %s], half_width_m: [2, 1], angular_rate_rad_s: 0.5, duration_s: 10}"
+    enu = _load(f"segments:\n  - {seg % 1}\n").trajectory()
+    ned = _load(f"frame: {{convention: ned}}\nsegments:\n  - {seg % -1}\n").trajectory()
+    for t in (3.0, 5.5, 8.0):  # the NED path, read back in NED, equals the ENU numbers' path
+        pe, pn = enu.sample(t).pos_enu_m, ned.sample(t).pos_enu_m
+        assert pn[1] == pytest.approx(pe[0]) and pn[0] == pytest.approx(pe[1])
+        assert pn[2] == pytest.approx(pe[2])
+    assert isinstance(_load(f"segments:\n  - {seg % 1}\n").segments[0], Figure8)
+
+
+def test_goto_without_speed_or_duration_uses_the_documented_default_speed():
+    m = _load("segments:\n  - {type: goto, point_m: [1, 0, 1]}\n")
+    assert m.segments[0] == Goto(point_enu_m=(1.0, 0.0, 1.0), speed_m_s=0.5, line=2)
+
+
+def test_controller_gains_go_through_the_control_core_schema():
+    m = _load(
+        "controller: {name: smc, gains: {c: 3.0}}\nsegments:\n  - {type: hold, duration_s: 1}\n"
+    )
+    assert m.controller.gains == SmcGains(c=3.0)
+
+
+def _bad(text, *, name="bad.yaml"):
+    with pytest.raises(ConfigError) as exc:
+        _load(text, name)
+    msg = str(exc.value)
+    assert "\n" not in msg and msg.startswith(f"{name}: ")
+    return msg
+
+
+BAD_CASES = [
+    # (description, old, new, expected fragments)
+    (
+        "unknown key",
+        "  max_speed_m_s: 2.0",
+        "  max_sped_m_s: 2.0",
+        ["line 9: safety.max_sped_m_s", "unknown field", "did you mean max_speed_m_s?"],
+    ),
+    (
+        "wrong type",
+        "speed_m_s: 0.5",
+        "speed_m_s: fast",
+        ["line 14: segments[1].speed_m_s", "expected a number > 0 [m/s], found 'fast'"],
+    ),
+    (
+        "missing field",
+        "{type: takeoff, height_m: 1.0}",
+        "{type: takeoff}",
+        ["line 11: segments[0].height_m", "missing required field", "found nothing"],
+    ),
+    (
+        "negative duration",
+        "{type: land}",
+        "{type: hold, duration_s: -2}",
+        ["line 15: segments[2].duration_s", "expected a number > 0 [s], found -2"],
+    ),
+    (
+        "nan",
+        "point_m: [1.0, 1.0, 1.0]",
+        "point_m: [1.0, .nan, 1.0]",
+        ["line 13: segments[1].point_m[1]", "found nan"],
+    ),
+    ("inf", "mass_kg: 2.0", "mass_kg: .inf", ["line 2: vehicle.mass_kg", "found inf"]),
+    (
+        "bad gain",
+        "gains: {k1: 2.0}",
+        "gains: {k1: -1}",
+        ["line 5: controller.gains.k1", "out of range", "-1"],
+    ),
+    (
+        "unknown gain",
+        "gains: {k1: 2.0}",
+        "gains: {kk: 2.0}",
+        ["line 5: controller.gains.kk", "unknown fxt gains field"],
+    ),
+    (
+        "unknown controller",
+        "name: fxt",
+        "name: lqr",
+        ["line 4: controller.name", "expected one of " + ", ".join(CONTROLLER_NAMES), "'lqr'"],
+    ),
+    (
+        "unknown segment",
+        "{type: land}",
+        "{type: teleport}",
+        ["line 15: segments[2].type", "expected one of takeoff, hold", "found 'teleport'"],
+    ),
+    (
+        "both speed and duration",
+        "speed_m_s: 0.5",
+        "speed_m_s: 0.5\n    duration_s: 3",
+        ["segments[1].duration_s", "at most one of speed_m_s and duration_s"],
+    ),
+    (
+        "duplicate key",
+        "  max_speed_m_s: 2.0",
+        "  max_speed_m_s: 2.0\n  max_speed_m_s: 1.0",
+        ["line 10: safety.max_speed_m_s", "duplicate field"],
+    ),
+    (
+        "vector length",
+        "point_m: [1.0, 1.0, 1.0]",
+        "point_m: [1.0, 1.0]",
+        ["segments[1].point_m", "expected a list of 3 numbers", "found a list of 2 item(s)"],
+    ),
+    (
+        "bad enum",
+        "convention: enu",
+        "convention: lla",
+        ["line 6: frame.convention", "expected one of enu, ned, found 'lla'"],
+    ),
+    (
+        "boolean is not a number",
+        "height_m: 1.0",
+        "height_m: yes",
+        ["segments[0].height_m", "found True"],
+    ),
+    (
+        "thrust below weight",
+        "hover_thrust: 0.5}",
+        "hover_thrust: 0.5, thrust_max_n: 10}",
+        ["vehicle.thrust_max_n", "expected more than the weight", "found 10 N"],
+    ),
+    ("syntax error", "  - {type: land}", "  - {type: land", ["bad.yaml: line", "invalid YAML"]),
+]
+
+
+@pytest.mark.parametrize("desc,old,new,frags", BAD_CASES, ids=[c[0] for c in BAD_CASES])
+def test_bad_input_gives_one_line_naming_file_line_field_expected_and_found(desc, old, new, frags):
+    assert old in BASE
+    msg = _bad(BASE.replace(old, new, 1))
+    for f in frags:
+        assert f in msg, msg
+
+
+def test_ramp_longer_than_half_the_curve_is_refused_with_the_bound():
+    msg = _bad(
+        "segments:\n  - {type: circle, centre_m: [0,0,1], radius_m: 1, angular_rate_rad_s: 1,"
+        " duration_s: 3, ramp_s: 2}\n"
+    )
+    assert "line 2: segments[0].ramp_s: expected at most duration_s / 2 = 1.5 s" in msg
+
+
+def test_repeated_waypoint_is_refused_at_its_index():
+    msg = _bad(
+        "segments:\n  - type: waypoints\n    points_m:\n      - [1, 0, 1]\n      - [1, 0, 1]\n"
+    )
+    assert "line 5: segments[0].points_m[1]" in msg and "same point" in msg
+
+
+def test_path_outside_the_geofence_is_refused_naming_the_segment_line():
+    text = BASE.replace("point_m: [1.0, 1.0, 1.0]", "point_m: [7.0, 1.0, 1.0]")
+    with pytest.raises(ConfigError) as exc:
+        from offboard_fxt.mission.check import raise_on_violation
+
+        raise_on_violation(summarize(_load(text, "fence.yaml")))
+    msg = str(exc.value)
+    assert msg.startswith("fence.yaml: line 12: segments[1] (goto): leaves the geofence at t = ")
+    assert "is outside the box [-5.0, -5.0, -1.0]..[5.0, 5.0, 6.0] m" in msg
+
+
+def test_path_needing_more_speed_or_tilt_than_allowed_is_refused_with_both_numbers():
+    from offboard_fxt.mission.check import raise_on_violation
+
+    fast = BASE.replace("speed_m_s: 0.5", "speed_m_s: 2.5")
+    with pytest.raises(
+        ConfigError,
+        match=r"line 12: segments\[1\] \(goto\): needs a speed of 2.5 m/s"
+        r" at t = .* above the limit safety.max_speed_m_s = 2 m/s",
+    ):
+        raise_on_violation(summarize(_load(fast)))
+    # a 0.6 s, 1.4 m line needs 5.77 * 1.41 / 0.36 = 22.6 m/s^2 sideways: about 67 deg of tilt
+    steep = BASE.replace("speed_m_s: 0.5", "duration_s: 0.6").replace(
+        "max_speed_m_s: 2.0", "max_speed_m_s: 9.0"
+    )
+    with pytest.raises(
+        ConfigError,
+        match=r"needs a tilt of .* deg .* above the limit "
+        r"safety.max_tilt_deg = 35 deg",
+    ):
+        raise_on_violation(summarize(_load(steep)))
+
+
+def test_tilt_limit_is_the_tighter_of_airframe_and_safety_and_has_its_exact_value():
+    m = _load(BASE.replace("hover_thrust: 0.5}", "hover_thrust: 0.5, max_tilt_deg: 20}"))
+    assert m.max_tilt_deg == 20.0
+    assert _load(BASE).max_tilt_deg == 35.0
+
+
+def test_missing_airframe_file_and_csv_file_name_the_file(tmp_path):
+    with pytest.raises(ConfigError) as exc:
+        parse_mission_text(
+            "vehicle: {airframe: nowhere.yaml}\nsegments:\n  - {type: hold, duration_s: 1}\n",
+            str(tmp_path / "m.yaml"),
+        )
+    assert str(exc.value) == (
+        f"{tmp_path / 'nowhere.yaml'}: cannot read the airframe file (No such file or directory)"
+    )
+    (tmp_path / "p.csv").write_text("t_s,x_m,y_m,z_m\n0,0,0,1\n1,1,0,1\n0.5,2,0,1\n")
+    with pytest.raises(ConfigError) as exc:
+        parse_mission_text("segments:\n  - {type: csv, file: p.csv}\n", str(tmp_path / "m.yaml"))
+    assert str(exc.value).startswith(
+        str(tmp_path / "p.csv") + ": line 4: t_s: expected a time > 1 s"
+    )
+
+
+def test_csv_segment_is_resampled_smoothly_through_its_samples(tmp_path):
+    rows = ["t_s,x_m,y_m,z_m,yaw_deg"] + [
+        f"{t:.1f},{math.cos(t):.6f},{math.sin(t):.6f},1.5,{math.degrees(t):.4f}"
+        for t in [i * 0.5 for i in range(13)]
+    ]
+    (tmp_path / "arc.csv").write_text("\n".join(rows) + "\n")
+    m = parse_mission_text(
+        "segments:\n  - {type: takeoff, height_m: 1.5}\n  - {type: csv, file: arc.csv, yaw: csv}\n",
+        str(tmp_path / "m.yaml"),
+    )
+    tr = m.trajectory()
+    t_csv = [p[0] for p in tr.pieces if p[3] == "csv"][-1]
+    r = tr.sample(t_csv + 3.0)
+    # THEN the spline passes through the sample at t = 3 s and follows the yaw column
+    assert r.pos_enu_m == pytest.approx([math.cos(3.0), math.sin(3.0), 1.5], abs=1e-6)
+    assert r.yaw_rad == pytest.approx(3.0, abs=1e-6)
+
+
+def test_shipped_json_schema_is_generated_from_the_loader_tables():
+    import offboard_fxt.mission as pkg
+
+    with open(os.path.join(os.path.dirname(pkg.__file__), SCHEMA_FILE), encoding="utf-8") as fh:
+        shipped = json.load(fh)
+    assert shipped == json.loads(json.dumps(json_schema(CONTROLLER_NAMES)))
+
+
+def test_every_example_validates_against_the_json_schema_and_the_loader_agrees_on_bad_ones():
+    schema = json_schema(CONTROLLER_NAMES)
+    for path in EXAMPLES:
+        with open(path, encoding="utf-8") as fh:
+            assert schema_errors(schema, yaml.safe_load(fh)) == [], path
+    assert schema_errors(schema, yaml.safe_load(BASE)) == []
+    for desc, old, new, _ in BAD_CASES:
+        if desc in (
+            "syntax error",
+            "duplicate key",
+            "thrust below weight",
+            "bad gain",
+            "nan",
+            "inf",
+            "unknown gain",
+        ):
+            # not expressible in JSON / JSON Schema, or per-controller gains, which the schema
+            # leaves to offboard_fxt.control.config.gain_schema: checked by the loader only
+            continue
+        doc = yaml.safe_load(BASE.replace(old, new, 1))
+        assert schema_errors(schema, doc), desc  # both refuse
+
+
+def test_geofence_box_contains_its_boundary_exactly():
+    box = GeofenceBox((-1.0, -1.0, 0.0), (1.0, 1.0, 2.0))
+    assert box.contains((1.0, -1.0, 2.0)) and not box.contains((1.001, 0.0, 1.0))

@@ -7,51 +7,11 @@ defaults are here, in one place. Every limit has a test asserting its exact valu
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
+from typing import Any
 
 MIN_STREAM_RATE_HZ = 10.0
 """The setpoint stream never runs slower than this while in offboard [Hz, vehicle time]."""
-
-
-@dataclass(frozen=True)
-class Geofence:
-    """Allowed flight volume relative to the arming position (ENU, mission frame).
-
-    Attributes
-    ----------
-    kind : str
-        ``box`` (``min_enu_m``..``max_enu_m``), ``cylinder`` (``radius_m`` about the origin,
-        ``min_enu_m[2]``..``max_enu_m[2]`` in height) or ``none``.
-    min_enu_m, max_enu_m : tuple of 3 floats
-        Box corners [m]; only the z components are used by a cylinder.
-    radius_m : float
-        Cylinder radius [m].
-    """
-
-    kind: str = "none"
-    min_enu_m: tuple[float, float, float] = (-math.inf, -math.inf, -math.inf)
-    max_enu_m: tuple[float, float, float] = (math.inf, math.inf, math.inf)
-    radius_m: float = math.inf
-
-    def __post_init__(self) -> None:
-        if self.kind not in ("none", "box", "cylinder"):
-            raise ValueError(f"geofence kind must be none, box or cylinder, got {self.kind!r}")
-        if any(lo >= hi for lo, hi in zip(self.min_enu_m, self.max_enu_m, strict=True)):
-            raise ValueError(f"geofence min {self.min_enu_m} must be below max {self.max_enu_m}")
-        if not self.radius_m > 0:
-            raise ValueError(f"geofence radius_m must be positive, got {self.radius_m!r}")
-
-    def contains(self, p_enu_m) -> bool:
-        """True when the point [m] (relative to the arming position) is inside the fence."""
-        x, y, z = (float(v) for v in p_enu_m)
-        if self.kind == "none":
-            return True
-        if not self.min_enu_m[2] <= z <= self.max_enu_m[2]:
-            return False
-        if self.kind == "box":
-            return (self.min_enu_m[0] <= x <= self.max_enu_m[0]
-                    and self.min_enu_m[1] <= y <= self.max_enu_m[1])
-        return math.hypot(x, y) <= self.radius_m
 
 
 @dataclass(frozen=True)
@@ -66,8 +26,9 @@ class SafetyLimits:
         Largest tilt of the commanded attitude; beyond it the command is saturated [rad].
     max_pos_error_m : float
         Position error beyond which the flight is aborted to hold [m].
-    geofence : Geofence
-        Flight volume; a breach means hold, then land.
+    geofence : object with ``contains(p_enu_m) -> bool``, or None
+        Flight volume relative to the arming position (the mission's box or cylinder); a breach
+        means hold, then land.
     fault_action : str
         After a telemetry or error fault and the hold: ``hold`` (stay) or ``land``.
     """
@@ -75,7 +36,7 @@ class SafetyLimits:
     telemetry_timeout_s: float = 0.5
     max_tilt_rad: float = math.radians(35.0)
     max_pos_error_m: float = 2.0
-    geofence: Geofence = field(default_factory=Geofence)
+    geofence: Any = None
     fault_action: str = "hold"
 
     def __post_init__(self) -> None:

@@ -133,7 +133,8 @@ class Supervisor:
 
     def check_state(self, pos_rel_enu_m, err_pos_enu_m) -> Fault | None:
         """Geofence (relative to the arming position) and the position-error abort limit."""
-        if not self.limits.geofence.contains(pos_rel_enu_m):
+        fence = self.limits.geofence
+        if fence is not None and not fence.contains(pos_rel_enu_m):
             p = ", ".join(f"{v:.2f}" for v in pos_rel_enu_m)
             return Fault("geofence", "hold_then_land", f"geofence breached at ({p}) m")
         e = float(np.linalg.norm(err_pos_enu_m))

@@ -113,6 +113,8 @@ class Commander:
         self._t_contact = 0.0  # plant time since which the body rests on the ground
         self._takeoff_alt_ned_m = 0.0
         self.counters = {"setpoints": 0, "commands": 0}
+        self.control_dt_s = 0.01
+        self._next_ctrl_t = 0.0
 
     # ------------------------------------------------------------------ state
     @property
@@ -318,6 +320,12 @@ class Commander:
             return False
         self.sp = sp
         self.counters["setpoints"] += 1
+        if self.armed and self.mode == "OFFBOARD":
+            # PX4 publishes the setpoint on receipt; the rate loop sees it at once.
+            if sp.kind == "attitude":
+                self.vehicle.set_attitude_target(sp.q_wxyz, sp.thrust, sp.yaw_rate_rad_s)
+            else:
+                self.vehicle.set_rate_target(sp.rates_frd_rad_s, sp.thrust)
         return True
 
     def on_position_target(self, type_mask: int, frame: int, pos, vel, yaw: float) -> bool:
@@ -335,14 +343,19 @@ class Commander:
 
     # ------------------------------------------------------------------ time
     def step(self, dt_s: float) -> None:
-        """Fly one control period of ``dt_s`` [s] (whole physics steps) in the current mode."""
+        """Advance ``dt_s`` [s] in whole physics steps; modes, failsafes and the position loop run
+        every ``control_dt_s`` of plant time (100 Hz, PX4's position-control rate order)."""
         v = self.vehicle
-        if self.armed:
-            self._supervise()
-            if self.armed:
-                self._control(dt_s)
-        v.step(dt_s)
-        self._land_detector()
+        n = max(1, int(round(dt_s / v.dt_s)))
+        for _ in range(n):
+            if v.state.t_s + 1e-9 >= self._next_ctrl_t:
+                self._next_ctrl_t = v.state.t_s + self.control_dt_s
+                if self.armed:
+                    self._supervise()
+                    if self.armed:
+                        self._control(self.control_dt_s)
+                self._land_detector()
+            v.step(v.dt_s)
 
     def _supervise(self) -> None:
         t = self.t_s

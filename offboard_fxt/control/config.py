@@ -318,13 +318,31 @@ def gain_schema(name: str, loop: str = "position") -> dict[str, GainSpec]:
     dict of str to GainSpec
     """
     defaults = default_gains(name, loop)
+    external = _module_schema(type(defaults))
     out = {}
     for f in dataclasses.fields(defaults):
         spec = f.metadata.get("spec")
+        if spec is None and f.name in external:
+            e = external[f.name]
+            spec = GainSpec(getattr(e, "unit", "-"), getattr(e, "min", None),
+                            getattr(e, "max", None), None, getattr(e, "description", ""))
         if spec is None:
-            spec = GainSpec("-", None, None, getattr(defaults, f.name), "")
+            spec = GainSpec("-", None, None, None, "")
         out[f.name] = dataclasses.replace(spec, default=getattr(defaults, f.name))
     return out
+
+
+def _module_schema(cls) -> dict:
+    """A schema declared beside a gain class instead of in field metadata: the module-level
+    dict (e.g. ``PID_SCHEMA``) whose keys are the class's field names."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    mod = importlib.import_module(cls.__module__)
+    for attr in dir(mod):
+        if attr.endswith("_SCHEMA"):
+            obj = getattr(mod, attr)
+            if isinstance(obj, dict) and set(obj) == names:
+                return obj
+    return {}
 
 
 def _from_mapping(cls, base, mapping: Mapping[str, Any], what: str):

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from offboard_fxt.disturbances import band_limited_noise, make_disturbance
 from offboard_fxt.errors import UserError
 from offboard_fxt.frames import enu_to_ned, flu_to_frd, quat_normalize
 from sitl_plant.airframe import Airframe, load_airframe
@@ -102,6 +101,9 @@ class Environment:
         self._table = None
         self._gust = None
         k = self.spec.kind
+        if k != "none":
+            # Imported here: scipy.signal costs seconds at start-up and a calm plant needs none of it.
+            from offboard_fxt.disturbances import band_limited_noise, make_disturbance
         if k == "case1":
             self._table = make_disturbance("1", duration_s, seed, dt_s=0.005)
         elif k == "case2":

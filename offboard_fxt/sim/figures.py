@@ -100,9 +100,14 @@ def run_figures(result, out_dir, label: str = "") -> list[Path]:
 
 
 def _zoom(ax, t, curves, window, colors):
-    ins = inset_axes(ax, width="38%", height="45%", loc="upper right", borderpad=1.0)
     lo, hi = window
+    if hi > t[-1] or lo < t[0]:
+        # A short run: zoom on its last fifth instead.
+        lo, hi = t[0] + 0.8 * (t[-1] - t[0]), t[-1]
     m = (t >= lo) & (t <= hi)
+    if m.sum() < 2:
+        return
+    ins = inset_axes(ax, width="38%", height="45%", loc="upper right", borderpad=1.0)
     ymin, ymax = np.inf, -np.inf
     for y, c in zip(curves, colors, strict=True):
         ins.plot(t[m], y[m], color=c, lw=0.8)

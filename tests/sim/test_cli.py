@@ -1,0 +1,71 @@
+"""``offboard-fxt sim`` and ``compare`` as a user runs them (subprocesses, files on disk)."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from offboard_fxt.sim.metrics import REQUIRED_KEYS
+
+ENV = dict(os.environ, MPLBACKEND="Agg")
+
+
+def _cli(*args, timeout=120):
+    return subprocess.run([sys.executable, "-m", "offboard_fxt.cli", *args], capture_output=True,
+                          text=True, env=ENV, timeout=timeout)
+
+
+def test_sim_writes_the_log_metrics_and_figures(tmp_path):
+    out = tmp_path / "fxt"
+    r = _cli("sim", "--controller", "fxt", "--case", "1", "--duration", "2", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    assert set(REQUIRED_KEYS) <= set(m)
+    assert m["controller"] == "fxt" and m["mode"] == "continuous"
+    header = (out / "log.csv").read_text().splitlines()[0].split(",")
+    assert header[0] == "t_s" and "s_x" in header and "u1_n" in header
+    assert len((out / "log.csv").read_text().splitlines()) == 2001
+    for f in ("observer_position.png", "observer_attitude.png", "position_tracking.png",
+              "attitude_tracking.png", "velocity_tracking.png", "virtual_controls.png",
+              "torques.png", "trajectory_3d.png"):
+        assert (out / f).stat().st_size > 10_000
+    # The metrics table is printed on stdout.
+    assert "RMSE_pos" in r.stdout and "fxt" in r.stdout
+
+
+def test_compare_writes_one_metrics_object_keyed_by_controller_and_the_figures(tmp_path):
+    out = tmp_path / "c2"
+    r = _cli("compare", "--case", "2", "--duration", "3", "--control-rate", "250", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    assert set(m) == {"fxt", "ft", "smc"}
+    for v in m.values():
+        assert set(REQUIRED_KEYS) <= set(v)
+    for f in ("error_x.png", "error_y.png", "error_z.png", "torque_u2.png", "torque_u3.png",
+              "torque_u4.png"):
+        assert (out / f).stat().st_size > 10_000
+    run = json.loads((out / "run.json").read_text())
+    assert run["timing"] == "discrete" and run["control_rate_hz"] == 250.0
+
+
+@pytest.mark.parametrize(
+    "args,fragment",
+    [
+        (("sim", "--control-rate", "5000"), "at most 1000 Hz"),
+        (("sim", "--controller", "pid"), "needs --control-rate"),
+        (("sim", "--duration", "-1"), "positive"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path, capsys):
+    # In-process through the real dispatcher (the subprocess path is covered above).
+    from offboard_fxt.cli import main
+
+    try:
+        code = main([*args, "--out", str(tmp_path / "x")])
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and fragment in err[0]

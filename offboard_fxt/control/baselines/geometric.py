@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from offboard_fxt.control.base import Diagnostics
 from offboard_fxt.control.baselines._params import check_bool, load_gains
@@ -78,7 +79,14 @@ class GeometricGains:
         return load_gains(cls, data, file)
 
 
-def desired_rotation(b3d: np.ndarray, yaw_rad: float) -> np.ndarray:
+@njit(cache=True)
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+@njit(cache=True)
+def desired_rotation(b3d, yaw_rad):
     """Lee's desired attitude ``R_d = [b2d x b3d, b2d, b3d]`` from ``b3d`` and the heading.
 
     Parameters
@@ -94,14 +102,70 @@ def desired_rotation(b3d: np.ndarray, yaw_rad: float) -> np.ndarray:
         Rotation body FLU -> world ENU.
     """
     b1c = np.array([math.cos(yaw_rad), math.sin(yaw_rad), 0.0])
-    b2 = np.cross(b3d, b1c)
-    n2 = float(np.linalg.norm(b2))
+    b2 = _cross(b3d, b1c)
+    n2 = math.sqrt(b2[0] ** 2 + b2[1] ** 2 + b2[2] ** 2)
     if n2 < 1e-9:  # b3d horizontal along b1c: any b2 orthogonal to b3d keeps R_d a rotation
-        b2 = np.cross(b3d, np.array([0.0, 0.0, 1.0]))
-        n2 = float(np.linalg.norm(b2))
+        b2 = _cross(b3d, np.array([0.0, 0.0, 1.0]))
+        n2 = math.sqrt(b2[0] ** 2 + b2[1] ** 2 + b2[2] ** 2)
     b2 = b2 / n2
-    b1 = np.cross(b2, b3d)
-    return np.column_stack([b1, b2, b3d])
+    R = np.empty((3, 3))
+    R[:, 0] = _cross(b2, b3d)
+    R[:, 1] = b2
+    R[:, 2] = b3d
+    return R
+
+
+@njit(cache=True)
+def geometric_force(m, g0, kx, kv, ex, ev, acc_ref, dhat, use_obs, project, zb_now, uz_min_factor,
+                    tilt_max, thrust_lo, thrust_hi, yaw, R_out, out):
+    """Desired force, guards, ``R_d`` and thrust of the law in the module docstring, in place.
+
+    Parameters
+    ----------
+    m, g0 : float
+        Mass [kg] and gravity [m/s^2].
+    kx, kv : float
+        Gains per unit mass [1/s^2], [1/s].
+    ex, ev, acc_ref, dhat : ndarray (3,)
+        Position error [m], velocity error [m/s], reference acceleration and disturbance estimate
+        [m/s^2], ENU.
+    use_obs, project : bool
+        Feed ``dhat`` forward; project the thrust on the current body axis ``zb_now``.
+    zb_now : ndarray (3,)
+        Current body z axis in ENU.
+    uz_min_factor, tilt_max, thrust_lo, thrust_hi : float
+        Guards (vertical force >= m g (1 + uz_min_factor), tilt [rad], thrust range [N]).
+    yaw : float
+        Desired yaw [rad].
+    R_out : ndarray (3, 3)
+        Filled with ``R_d``.
+    out : ndarray (5,)
+        Filled: thrust [N] (0), commanded acceleration ``F/m - g e3`` (1:4), 1 if saturated (4).
+    """
+    f = np.empty(3)
+    for i in range(3):
+        f[i] = m * (-kx * ex[i] - kv * ev[i] + acc_ref[i] - (dhat[i] if use_obs else 0.0))
+    f[2] += m * g0
+    sat = False
+    fz_min = m * g0 * (1.0 + uz_min_factor)
+    if f[2] < fz_min:
+        f[2] = fz_min
+        sat = True
+    nf = math.sqrt(f[0] ** 2 + f[1] ** 2 + f[2] ** 2)
+    b3d = f / nf
+    if math.acos(min(1.0, b3d[2])) > tilt_max:
+        b3d = limit_tilt(b3d, tilt_max)
+        sat = True
+    thrust = f[0] * zb_now[0] + f[1] * zb_now[1] + f[2] * zb_now[2] if project else nf
+    if thrust < thrust_lo or thrust > thrust_hi:
+        thrust = min(max(thrust, thrust_lo), thrust_hi)
+        sat = True
+    R_out[:, :] = desired_rotation(b3d, yaw)
+    out[0] = thrust
+    out[1] = f[0] / m
+    out[2] = f[1] / m
+    out[3] = f[2] / m - g0
+    out[4] = 1.0 if sat else 0.0
 
 
 class GeometricPositionController:
@@ -154,6 +218,8 @@ class GeometricPositionController:
         self._t_prev: float | None = None
         self._thrust_prev_n = self.mass_kg * self.g_m_s2
         self._zb_prev = _E3.copy()
+        self._R = np.eye(3)
+        self._out = np.zeros(5)
         self._diag = Diagnostics()
 
     @property
@@ -195,26 +261,14 @@ class GeometricPositionController:
         ex = state.pos_enu_m - ref.pos_enu_m
         ev = state.vel_enu_m_s - ref.vel_enu_m_s
         k = self.gains
-        force = m * (-k.kx_s2 * ex - k.kv_s * ev + g0 * _E3 + ref.acc_enu_m_s2)
-        if k.use_observer:
-            force = force - m * dhat
-        saturated = False
-        fz_min = m * g0 * (1.0 + self.limits.uz_min_factor)
-        if force[2] < fz_min:
-            force[2] = fz_min
-            saturated = True
-        b3d = force / float(np.linalg.norm(force))
-        tilt_max = self.limits.max_tilt_rad
-        if math.acos(min(1.0, float(b3d[2]))) > tilt_max:
-            b3d = limit_tilt(b3d, tilt_max)
-            saturated = True
-        thrust = float(force @ zb_now) if k.project_thrust else float(np.linalg.norm(force))
         lo, hi = self._thrust_range
-        if not lo <= thrust <= hi:
-            thrust = min(max(thrust, lo), hi)
-            saturated = True
-        q = rotmat_to_quat(desired_rotation(b3d, ref.yaw_rad))
-        accel_cmd = force / m - g0 * _E3
+        geometric_force(m, g0, k.kx_s2, k.kv_s, ex, ev, ref.acc_enu_m_s2, dhat, k.use_observer,
+                        k.project_thrust, zb_now, self.limits.uz_min_factor,
+                        self.limits.max_tilt_rad, lo, hi, ref.yaw_rad, self._R, self._out)
+        thrust = float(self._out[0])
+        accel_cmd = self._out[1:4].copy()
+        saturated = bool(self._out[4] > 0.5)
+        q = rotmat_to_quat(self._R)
         cmd = AttitudeThrustCommand(
             t_s=t_s,
             q_wxyz=q,
@@ -250,13 +304,9 @@ class GeometricPositionController:
 
 
 def _ref_finite(ref: Reference) -> bool:
-    return bool(
-        np.all(np.isfinite(ref.pos_enu_m))
-        and np.all(np.isfinite(ref.vel_enu_m_s))
-        and np.all(np.isfinite(ref.acc_enu_m_s2))
-        and math.isfinite(ref.yaw_rad)
-        and math.isfinite(ref.yaw_rate_rad_s)
-    )
+    # one sum instead of four isfinite passes: any NaN or inf makes the sum non-finite
+    total = float(ref.pos_enu_m.sum() + ref.vel_enu_m_s.sum() + ref.acc_enu_m_s2.sum())
+    return math.isfinite(total + ref.yaw_rad + ref.yaw_rate_rad_s)
 
 
-__all__ = ["GeometricGains", "GeometricPositionController", "desired_rotation"]
+__all__ = ["GeometricGains", "GeometricPositionController", "desired_rotation", "geometric_force"]

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from offboard_fxt.control.base import Diagnostics
 from offboard_fxt.control.baselines._params import load_gains
@@ -142,26 +143,47 @@ class PidGains:
         return load_gains(cls, data, file, aliases=by_px4)
 
 
-def _constrain_xy(v0: np.ndarray, v1: np.ndarray, vmax: float) -> np.ndarray:
-    """``v0 + v1`` limited to norm ``vmax`` keeping as much of ``v0`` as possible
-    (PX4 ``ControlMath::constrainXY``)."""
-    s = v0 + v1
-    if float(np.linalg.norm(s)) <= vmax:
-        return s
-    n0 = float(np.linalg.norm(v0))
-    if n0 >= vmax:
-        return v0 / n0 * vmax
-    if float(np.linalg.norm(v1 - v0)) < 1e-3:
-        return v0 / n0 * vmax
+@njit(cache=True)
+def constrain_xy(v0, v1, vmax):
+    """``v0 + v1`` (2-vectors) limited to norm ``vmax``, keeping as much of ``v0`` as possible
+    (PX4 ``ControlMath::constrainXY``).
+
+    Parameters
+    ----------
+    v0 : ndarray (2,)
+        Priority part (the position term) [m/s].
+    v1 : ndarray (2,)
+        Secondary part (the feed-forward) [m/s].
+    vmax : float
+        Largest norm [m/s].
+
+    Returns
+    -------
+    ndarray (2,)
+    """
+    sx, sy = v0[0] + v1[0], v0[1] + v1[1]
+    out = np.empty(2)
+    if math.hypot(sx, sy) <= vmax:
+        out[0], out[1] = sx, sy
+        return out
+    n0 = math.hypot(v0[0], v0[1])
+    if n0 >= vmax or math.hypot(v1[0] - v0[0], v1[1] - v0[1]) < 1e-3:
+        out[0], out[1] = v0[0] / n0 * vmax, v0[1] / n0 * vmax
+        return out
+    n1 = math.hypot(v1[0], v1[1])
     if n0 < 1e-3:
-        return v1 / float(np.linalg.norm(v1)) * vmax
-    u1 = v1 / float(np.linalg.norm(v1))
-    m = float(u1 @ v0)
-    c = float(v0 @ v0) - vmax * vmax
-    return v0 + u1 * (-m + math.sqrt(m * m - c))
+        out[0], out[1] = v1[0] / n1 * vmax, v1[1] / n1 * vmax
+        return out
+    ux, uy = v1[0] / n1, v1[1] / n1
+    m = ux * v0[0] + uy * v0[1]
+    c = v0[0] * v0[0] + v0[1] * v0[1] - vmax * vmax
+    k = -m + math.sqrt(m * m - c)
+    out[0], out[1] = v0[0] + ux * k, v0[1] + uy * k
+    return out
 
 
-def limit_tilt(body_z: np.ndarray, max_angle_rad: float) -> np.ndarray:
+@njit(cache=True)
+def limit_tilt(body_z, max_angle_rad):
     """Rotate unit vector ``body_z`` towards ``+z`` so its angle from ``+z`` is at most
     ``max_angle_rad`` (PX4 ``ControlMath::limitTilt``, ENU up instead of NED down).
 
@@ -177,16 +199,22 @@ def limit_tilt(body_z: np.ndarray, max_angle_rad: float) -> np.ndarray:
     ndarray (3,)
         Unit vector, tilt ``min(tilt(body_z), max_angle_rad)``, same azimuth.
     """
-    dot = float(np.clip(body_z @ _E3, -1.0, 1.0))
+    dot = min(1.0, max(-1.0, body_z[2]))
     angle = min(math.acos(dot), max_angle_rad)
-    rej = body_z - dot * _E3
-    nr = float(np.linalg.norm(rej))
+    rx, ry = body_z[0], body_z[1]
+    nr = math.hypot(rx, ry)
     if nr * nr < 1e-12:
-        rej, nr = np.array([1.0, 0.0, 0.0]), 1.0
-    return math.cos(angle) * _E3 + math.sin(angle) * rej / nr
+        rx, ry, nr = 1.0, 0.0, 1.0
+    out = np.empty(3)
+    sa = math.sin(angle)
+    out[0] = sa * rx / nr
+    out[1] = sa * ry / nr
+    out[2] = math.cos(angle)
+    return out
 
 
-def thrust_yaw_to_rotmat(body_z: np.ndarray, yaw_rad: float) -> np.ndarray:
+@njit(cache=True)
+def thrust_yaw_to_rotmat(body_z, yaw_rad):
     """Rotation body FLU -> world ENU whose z axis is ``body_z`` and whose heading is ``yaw_rad``
     (PX4 ``ControlMath::bodyzToAttitude`` with the ENU/FLU axes).
 
@@ -202,19 +230,138 @@ def thrust_yaw_to_rotmat(body_z: np.ndarray, yaw_rad: float) -> np.ndarray:
     ndarray (3, 3)
         ``R = [b1 b2 b3]``.
     """
-    b3 = np.asarray(body_z, dtype=float)
-    n = float(np.linalg.norm(b3))
-    b3 = _E3.copy() if n * n < 1e-12 else b3 / n
-    y_c = np.array([-math.sin(yaw_rad), math.cos(yaw_rad), 0.0])
-    b1 = np.cross(y_c, b3)
+    b3 = np.empty(3)
+    n = math.sqrt(body_z[0] ** 2 + body_z[1] ** 2 + body_z[2] ** 2)
+    if n * n < 1e-12:
+        b3[0], b3[1], b3[2] = 0.0, 0.0, 1.0
+    else:
+        b3[0], b3[1], b3[2] = body_z[0] / n, body_z[1] / n, body_z[2] / n
+    yx, yy = -math.sin(yaw_rad), math.cos(yaw_rad)
+    # b1 = y_c x b3
+    b1 = np.array([yy * b3[2], -yx * b3[2], yx * b3[1] - yy * b3[0]])
     if b3[2] < 0.0:  # keep the nose forward while inverted (PX4 does the same)
         b1 = -b1
-    nb1 = float(np.linalg.norm(b1))
+    nb1 = math.sqrt(b1[0] ** 2 + b1[1] ** 2 + b1[2] ** 2)
     if nb1 < 1e-6:
-        b1, nb1 = np.array([0.0, 0.0, -1.0]), 1.0
+        b1[0], b1[1], b1[2], nb1 = 0.0, 0.0, -1.0, 1.0
     b1 = b1 / nb1
-    b2 = np.cross(b3, b1)
-    return np.column_stack([b1, b2, b3])
+    R = np.empty((3, 3))
+    R[:, 0] = b1
+    R[0, 1] = b3[1] * b1[2] - b3[2] * b1[1]
+    R[1, 1] = b3[2] * b1[0] - b3[0] * b1[2]
+    R[2, 1] = b3[0] * b1[1] - b3[1] * b1[0]
+    R[:, 2] = b3
+    return R
+
+
+# layout of the gain vector of pid_step
+(_KP_XY, _KP_Z, _KVP_XY, _KVP_Z, _KVI_XY, _KVI_Z, _KVD_XY, _KVD_Z, _VXY_MAX, _VUP, _VDN,
+ _TILT, _THR_MIN, _THR_MAX, _THR_HOVER, _THR_XY_MARG, _VELD_LP) = range(17)
+
+
+def pid_gain_vector(g: PidGains) -> np.ndarray:
+    """The gains in the layout of :func:`pid_step` (tilt in rad)."""
+    return np.array([g.xy_p, g.z_p, g.xy_vel_p, g.z_vel_p, g.xy_vel_i, g.z_vel_i, g.xy_vel_d,
+                     g.z_vel_d, g.xy_vel_max_m_s, g.z_vel_max_up_m_s, g.z_vel_max_dn_m_s,
+                     math.radians(g.tilt_max_deg), g.thr_min, g.thr_max, g.thr_hover,
+                     g.thr_xy_marg, g.veld_lp_hz])
+
+
+@njit(cache=True)
+def pid_step(gp, st, pos, vel, ref_pos, ref_vel, ref_acc, dt, g0, out):
+    """One step of PX4's cascade (module docstring, steps 1-4), in place.
+
+    Parameters
+    ----------
+    gp : ndarray (17,)
+        Gains (:func:`pid_gain_vector`).
+    st : ndarray (10,)
+        State, updated: velocity integrator [m/s^2] (0:3), previous velocity (3:6), filtered
+        velocity derivative (6:9), 1 when the previous velocity is set (9).
+    pos, vel : ndarray (3,)
+        Measured position [m] and velocity [m/s], ENU.
+    ref_pos, ref_vel, ref_acc : ndarray (3,)
+        Setpoint and feed-forwards [m], [m/s], [m/s^2].
+    dt : float
+        Time since the previous step [s] (0: nothing is integrated).
+    g0 : float
+        Gravity [m/s^2].
+    out : ndarray (8,)
+        Filled: normalized thrust vector (0:3), velocity setpoint (3:6), 1 if the tilt limit
+        was active (6), 1 if the horizontal thrust was cut (7).
+    """
+    # velocity derivative, first-order low-pass (PX4 MPC_VELD_LP)
+    if st[9] > 0.5 and dt > 0.0:
+        fc = gp[_VELD_LP]
+        alpha = 1.0 - math.exp(-2.0 * math.pi * fc * dt) if fc > 0.0 else 1.0
+        for i in range(3):
+            raw = (vel[i] - st[3 + i]) / dt
+            st[6 + i] += alpha * (raw - st[6 + i])
+    for i in range(3):
+        st[3 + i] = vel[i]
+    st[9] = 1.0
+
+    # 1. position P, speed limits with priority to the position term
+    kp = (gp[_KP_XY], gp[_KP_XY], gp[_KP_Z])
+    vsp_pos = np.empty(3)
+    for i in range(3):
+        vsp_pos[i] = kp[i] * (ref_pos[i] - pos[i])
+    vxy = constrain_xy(vsp_pos[:2], ref_vel[:2], gp[_VXY_MAX])
+    vel_sp = np.empty(3)
+    vel_sp[0], vel_sp[1] = vxy[0], vxy[1]
+    vel_sp[2] = min(max(vsp_pos[2] + ref_vel[2], -gp[_VDN]), gp[_VUP])
+
+    # 2. velocity PID (D on the measured acceleration) + acceleration feed-forward
+    kvp = (gp[_KVP_XY], gp[_KVP_XY], gp[_KVP_Z])
+    kvi = (gp[_KVI_XY], gp[_KVI_XY], gp[_KVI_Z])
+    kvd = (gp[_KVD_XY], gp[_KVD_XY], gp[_KVD_Z])
+    vel_err = np.empty(3)
+    acc_sp = np.empty(3)
+    for i in range(3):
+        vel_err[i] = vel_sp[i] - vel[i]
+        acc_sp[i] = ref_acc[i] + kvp[i] * vel_err[i] + st[i] - kvd[i] * st[6 + i]
+
+    # 3. acceleration -> normalized thrust vector (hover thrust produces g)
+    hover = gp[_THR_HOVER]
+    n = math.sqrt(acc_sp[0] ** 2 + acc_sp[1] ** 2 + g0 * g0)
+    bz = np.array([acc_sp[0] / n, acc_sp[1] / n, g0 / n])
+    tilt_limited = math.acos(min(1.0, bz[2])) > gp[_TILT]
+    if tilt_limited:
+        bz = limit_tilt(bz, gp[_TILT])
+    collective = (acc_sp[2] + g0) * (hover / g0) / bz[2]
+    collective = max(collective, gp[_THR_MIN])
+    thr = bz * collective
+
+    # 4a. vertical anti-windup: no integration while saturated in the error's direction
+    thr_min, thr_max = gp[_THR_MIN], gp[_THR_MAX]
+    if (thr[2] <= thr_min and vel_err[2] <= 0.0) or (thr[2] >= thr_max and vel_err[2] >= 0.0):
+        vel_err[2] = 0.0
+
+    # 4b. vertical priority with a horizontal margin, total <= thr_max
+    txy = math.hypot(thr[0], thr[1])
+    alloc = min(txy, gp[_THR_XY_MARG])
+    thr[2] = min(thr[2], math.sqrt(max(thr_max * thr_max - alloc * alloc, 0.0)))
+    txy_max = math.sqrt(max(thr_max * thr_max - thr[2] * thr[2], 0.0))
+    thrust_limited = txy > txy_max
+    if thrust_limited:
+        thr[0] *= txy_max / txy
+        thr[1] *= txy_max / txy
+
+    # 4c. horizontal tracking anti-windup (Rundqwist 1990), only while saturated
+    ax_p, ay_p = thr[0] * (g0 / hover), thr[1] * (g0 / hover)
+    if acc_sp[0] ** 2 + acc_sp[1] ** 2 > ax_p * ax_p + ay_p * ay_p:
+        arw = 2.0 / kvp[0]
+        vel_err[0] -= arw * (acc_sp[0] - ax_p)
+        vel_err[1] -= arw * (acc_sp[1] - ay_p)
+    for i in range(3):
+        st[i] += vel_err[i] * kvi[i] * dt
+    st[2] = min(abs(st[2]), g0) * (1.0 if st[2] >= 0.0 else -1.0)
+
+    for i in range(3):
+        out[i] = thr[i]
+        out[3 + i] = vel_sp[i]
+    out[6] = 1.0 if tilt_limited else 0.0
+    out[7] = 1.0 if thrust_limited else 0.0
 
 
 class PidPositionController:
@@ -258,17 +405,11 @@ class PidPositionController:
         self.g_m_s2 = float(g_m_s2)
         self.gains = gains if gains is not None else PidGains()
         g = self.gains
-        self._kp = np.array([g.xy_p, g.xy_p, g.z_p])
-        self._kvp = np.array([g.xy_vel_p, g.xy_vel_p, g.z_vel_p])
-        self._kvi = np.array([g.xy_vel_i, g.xy_vel_i, g.z_vel_i])
-        self._kvd = np.array([g.xy_vel_d, g.xy_vel_d, g.z_vel_d])
-        self._tilt_max_rad = math.radians(g.tilt_max_deg)
+        self._gp = pid_gain_vector(g)
         # Newtons per unit of normalized thrust, from "hover thrust produces m g".
         self._n_per_norm = self.mass_kg * self.g_m_s2 / g.thr_hover
-        self._vel_int = np.zeros(3)
-        self._vel_sp = np.zeros(3)
-        self._vel_prev: np.ndarray | None = None
-        self._vel_dot = np.zeros(3)
+        self._st = np.zeros(10)
+        self._out = np.zeros(8)
         self._t_prev: float | None = None
         self._diag = Diagnostics()
 
@@ -291,19 +432,20 @@ class PidPositionController:
     @property
     def integrator_enu_m_s2(self) -> np.ndarray:
         """Velocity integrator (acceleration units) [m/s^2]; a copy."""
-        return self._vel_int.copy()
+        return self._st[0:3].copy()
 
     @property
     def velocity_setpoint_enu_m_s(self) -> np.ndarray:
         """Velocity setpoint of the last update, after the speed limits [m/s]; a copy."""
-        return self._vel_sp.copy()
+        return self._out[3:6].copy()
 
     def reset(self, state: VehicleState, ref: Reference) -> None:
         """Zero the integrator and restart the velocity-derivative filter at ``state``."""
-        self._vel_int = np.zeros(3)
-        self._vel_sp = np.zeros(3)
-        self._vel_prev = np.array(state.vel_enu_m_s, dtype=float) if state.is_finite() else None
-        self._vel_dot = np.zeros(3)
+        self._st = np.zeros(10)
+        if state.is_finite():
+            self._st[3:6] = state.vel_enu_m_s
+            self._st[9] = 1.0
+        self._out = np.zeros(8)
         self._t_prev = state.t_s if np.isfinite(state.t_s) else None
         self._diag = Diagnostics()
 
@@ -317,62 +459,19 @@ class PidPositionController:
             return self._invalid(t_s, ref)
         g = self.gains
         dt = 0.0 if self._t_prev is None else max(float(t_s) - self._t_prev, 0.0)
-        vel = np.asarray(state.vel_enu_m_s, dtype=float)
-        self._update_vel_dot(vel, dt)
-
-        # 1. position P with speed limits
-        vel_sp_pos = self._kp * (ref.pos_enu_m - state.pos_enu_m)
-        vel_ff = np.asarray(ref.vel_enu_m_s, dtype=float)
-        vel_sp = np.empty(3)
-        vel_sp[:2] = _constrain_xy(vel_sp_pos[:2], vel_ff[:2], g.xy_vel_max_m_s)
-        vel_sp[2] = min(max(vel_sp_pos[2] + vel_ff[2], -g.z_vel_max_dn_m_s), g.z_vel_max_up_m_s)
-
-        # 2. velocity PID with acceleration feed-forward
-        self._vel_sp = vel_sp
-        vel_err = vel_sp - vel
-        acc_sp = ref.acc_enu_m_s2 + self._kvp * vel_err + self._vel_int - self._kvd * self._vel_dot
-
-        # 3. acceleration -> normalized thrust vector
-        thr_sp, tilt_limited = self._acceleration_control(acc_sp)
-
-        # 4a. vertical anti-windup: freeze while saturated in the error's direction
-        thr_min, thr_max = g.thr_min, g.thr_max
-        if (thr_sp[2] <= thr_min and vel_err[2] <= 0.0) or (thr_sp[2] >= thr_max and vel_err[2] >= 0.0):
-            vel_err[2] = 0.0
-
-        # 4b. vertical priority, keep a horizontal margin, total <= thr_max
-        thr_xy = thr_sp[:2].copy()
-        thr_xy_norm = float(np.linalg.norm(thr_xy))
-        alloc_xy = min(thr_xy_norm, g.thr_xy_marg)
-        thr_z_max = math.sqrt(max(thr_max * thr_max - alloc_xy * alloc_xy, 0.0))
-        thr_sp[2] = min(thr_sp[2], thr_z_max)
-        thr_xy_max = math.sqrt(max(thr_max * thr_max - thr_sp[2] * thr_sp[2], 0.0))
-        thrust_limited = False
-        if thr_xy_norm > thr_xy_max:
-            thr_sp[:2] = thr_xy / thr_xy_norm * thr_xy_max
-            thrust_limited = True
-
-        # 4c. horizontal tracking anti-windup (Rundqwist 1990), only while saturated
-        acc_xy_produced = thr_sp[:2] * (self.g_m_s2 / g.thr_hover)
-        acc_xy = acc_sp[:2]
-        acc_xy_limited = acc_xy_produced if (acc_xy @ acc_xy) > (acc_xy_produced @ acc_xy_produced) else acc_xy
-        vel_err[:2] -= (2.0 / self._kvp[0]) * (acc_xy - acc_xy_limited)
-
-        self._vel_int = self._vel_int + vel_err * self._kvi * dt
-        self._vel_int[2] = math.copysign(min(abs(self._vel_int[2]), self.g_m_s2), self._vel_int[2])
+        pid_step(self._gp, self._st, state.pos_enu_m, state.vel_enu_m_s, ref.pos_enu_m,
+                 ref.vel_enu_m_s, ref.acc_enu_m_s2, dt, self.g_m_s2, self._out)
         self._t_prev = float(t_s)
-
-        thr_norm = float(np.linalg.norm(thr_sp))
-        thrust_n = thr_norm * self._n_per_norm
-        R = thrust_yaw_to_rotmat(thr_sp, ref.yaw_rad)
-        q = rotmat_to_quat(R)
+        thr_sp = self._out[0:3]
+        thr_norm = math.sqrt(float(thr_sp @ thr_sp))
+        q = rotmat_to_quat(thrust_yaw_to_rotmat(thr_sp, ref.yaw_rad))
         # what the command produces, with the limits applied: F/m - g e3
         accel_cmd = thr_sp * (self.g_m_s2 / g.thr_hover) - self.g_m_s2 * _E3
         saturated = bool(
-            tilt_limited
-            or thrust_limited
-            or thr_norm >= thr_max - 1e-12
-            or thr_norm <= thr_min + 1e-12
+            self._out[6] > 0.5
+            or self._out[7] > 0.5
+            or thr_norm >= g.thr_max - 1e-12
+            or thr_norm <= g.thr_min + 1e-12
         )
         self._diag = Diagnostics(
             err_pos_enu_m=state.pos_enu_m - ref.pos_enu_m,
@@ -382,7 +481,7 @@ class PidPositionController:
         cmd = AttitudeThrustCommand(
             t_s=t_s,
             q_wxyz=q,
-            thrust_n=thrust_n,
+            thrust_n=thr_norm * self._n_per_norm,
             body_rate_flu_rad_s=np.array([0.0, 0.0, ref.yaw_rate_rad_s]),
             accel_cmd_enu_m_s2=accel_cmd,
             valid=True,
@@ -393,32 +492,6 @@ class PidPositionController:
         return cmd
 
     # ------------------------------------------------------------------ internals
-    def _update_vel_dot(self, vel: np.ndarray, dt: float) -> None:
-        if self._vel_prev is not None and dt > 0.0:
-            raw = (vel - self._vel_prev) / dt
-            fc = self.gains.veld_lp_hz
-            if fc > 0.0:
-                # first-order low-pass, exact discretisation for a step dt
-                alpha = 1.0 - math.exp(-2.0 * math.pi * fc * dt)
-                self._vel_dot = self._vel_dot + alpha * (raw - self._vel_dot)
-            else:
-                self._vel_dot = raw
-        self._vel_prev = vel.copy()
-
-    def _acceleration_control(self, acc_sp: np.ndarray) -> tuple[np.ndarray, bool]:
-        g0 = self.g_m_s2
-        g = self.gains
-        body_z = np.array([acc_sp[0], acc_sp[1], g0])
-        body_z /= float(np.linalg.norm(body_z))
-        tilt = math.acos(min(1.0, float(body_z[2])))
-        tilt_limited = tilt > self._tilt_max_rad
-        if tilt_limited:
-            body_z = limit_tilt(body_z, self._tilt_max_rad)
-        collective = (acc_sp[2] + g0) * (g.thr_hover / g0)
-        collective /= float(body_z[2])
-        collective = max(collective, g.thr_min)
-        return body_z * collective, tilt_limited
-
     def _invalid(self, t_s: float, ref: Reference) -> AttitudeThrustCommand:
         yaw = ref.yaw_rad if math.isfinite(ref.yaw_rad) else 0.0
         t = float(t_s) if math.isfinite(t_s) else 0.0
@@ -434,19 +507,18 @@ class PidPositionController:
 
 
 def _ref_finite(ref: Reference) -> bool:
-    return bool(
-        np.all(np.isfinite(ref.pos_enu_m))
-        and np.all(np.isfinite(ref.vel_enu_m_s))
-        and np.all(np.isfinite(ref.acc_enu_m_s2))
-        and math.isfinite(ref.yaw_rad)
-        and math.isfinite(ref.yaw_rate_rad_s)
-    )
+    # one sum instead of four isfinite passes: any NaN or inf makes the sum non-finite
+    total = float(ref.pos_enu_m.sum() + ref.vel_enu_m_s.sum() + ref.acc_enu_m_s2.sum())
+    return math.isfinite(total + ref.yaw_rad + ref.yaw_rate_rad_s)
 
 
 __all__ = [
     "PX4_NAMES",
     "PidGains",
     "PidPositionController",
+    "constrain_xy",
     "limit_tilt",
+    "pid_gain_vector",
+    "pid_step",
     "thrust_yaw_to_rotmat",
 ]

@@ -129,7 +129,7 @@ def make_server(args):
     if args.mavlink:
         url = parse_url(args.mavlink)
     else:
-        url = LinkUrl("px4udp", host="0.0.0.0", port=args.port or 14580,
+        url = LinkUrl("px4udp", host="127.0.0.1", port=args.port or 14580,
                       remote_host="127.0.0.1", remote_port=args.remote_port or 14540)
     key = read_signing_key(args.signing_key) if args.signing_key else None
     defaults = PX4_DEFAULTS + (ARDUPILOT_DEFAULTS if args.autopilot == "ardupilot" else ())

@@ -6,7 +6,8 @@ URLs (``--mavlink``):
 * ``udpin:HOST:PORT``: bind, stay silent until a peer sends, then reply to the last sender;
 * ``udpout:HOST:PORT``: send to HOST:PORT from an ephemeral port, accept replies;
 * ``udp:LOCAL_PORT:REMOTE_HOST:REMOTE_PORT`` (the default, PX4 SITL style): bind LOCAL_PORT
-  on all interfaces, send to the remote until a peer answers, then reply to that peer;
+  on loopback only (listening on other interfaces is an explicit ``udpin:0.0.0.0:PORT``), send
+  to the remote until a peer answers, then reply to that peer;
 * ``tcpin:HOST:PORT``: TCP server (ArduPilot SITL style), every connected client gets all output;
 * ``/dev/ttyX:BAUD`` or ``serial:/dev/ttyX:BAUD``: serial device in raw mode.
 """
@@ -83,7 +84,7 @@ def parse_url(url: str) -> LinkUrl:
     if scheme == "udp":
         parts = rest.split(":")
         if len(parts) == 3:
-            return LinkUrl("px4udp", host="0.0.0.0", port=_port(parts[0], url),
+            return LinkUrl("px4udp", host="127.0.0.1", port=_port(parts[0], url),
                            remote_host=parts[1], remote_port=_port(parts[2], url))
         raise UserError(f"--mavlink {url!r}: expected udp:LOCAL_PORT:REMOTE_HOST:REMOTE_PORT")
     raise UserError(

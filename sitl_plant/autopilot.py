@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from offboard_fxt.frames import quat_conj, quat_mul, quat_to_rotmat, rotmat_to_quat
+from offboard_fxt.frames import quat_conj, quat_mul, rotmat_to_quat
 from sitl_plant.airframe import Airframe
 from sitl_plant.params import ParamStore
 
@@ -26,18 +26,26 @@ def _canonical(q: np.ndarray) -> np.ndarray:
     return -q if q[0] < 0 else q
 
 
-def _quat_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _body_z(q) -> tuple[float, float, float]:
+    """Third column of the rotation matrix of ``q`` (body z axis in the world frame)."""
+    w, x, y, z = q
+    return (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+
+
+def _quat_between(a, b) -> tuple[float, float, float, float]:
     """Shortest rotation taking unit vector ``a`` to unit vector ``b`` (PX4 ``Quatf(a, b)``)."""
-    cr = np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-    dt = float(a @ b)
+    ax, ay, az = a
+    bx, by, bz = b
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    dt = ax * bx + ay * by + az * bz
     if dt < -1.0 + 1e-5:
-        # Opposite vectors: any perpendicular axis (PX4 picks the axis by the smallest component).
-        ax = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < abs(a[1]) else np.array([0.0, 1.0, 0.0])
-        cr = np.cross(a, ax)
-        q = np.array([0.0, *cr])
+        # Opposite vectors: rotate half a turn about an axis perpendicular to a.
+        px, py, pz = (1.0, 0.0, 0.0) if abs(ax) < abs(ay) else (0.0, 1.0, 0.0)
+        q = (0.0, ay * pz - az * py, az * px - ax * pz, ax * py - ay * px)
     else:
-        q = np.array([dt + math.sqrt(float(a @ a) * float(b @ b)), *cr])
-    return q / math.sqrt(float(q @ q))
+        q = (dt + 1.0, cx, cy, cz)  # |a| = |b| = 1
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
 class AttitudeControl:
@@ -53,32 +61,30 @@ class AttitudeControl:
     def update(self, q: np.ndarray, qd: np.ndarray, yawspeed_ff_rad_s: float = 0.0) -> np.ndarray:
         """Rate setpoint [rad/s] for attitude ``q`` and setpoint ``qd`` (both FRD -> NED)."""
         p = self.params
-        gains = np.array([p["MC_ROLL_P"], p["MC_PITCH_P"], p["MC_YAW_P"]])
+        q = q.tolist() if isinstance(q, np.ndarray) else list(q)
+        qd = qd.tolist() if isinstance(qd, np.ndarray) else list(qd)
         yaw_w = min(max(p["MC_YAW_WEIGHT"], 0.0), 1.0)
-        rq = quat_to_rotmat(q)
-        rd = quat_to_rotmat(qd)
-        e_z = rq[:, 2]
-        e_z_d = rd[:, 2]
-        qd_red = _quat_between(e_z, e_z_d)
+        qd_red = _quat_between(_body_z(q), _body_z(qd))
         if abs(qd_red[1]) > 1 - 1e-5 or abs(qd_red[2]) > 1 - 1e-5:
             # Roll or pitch of 180 deg: the reduced attitude is undefined, use the full one.
             qd_red = qd
         else:
-            qd_red = quat_mul(qd_red, q)
+            qd_red = quat_mul(qd_red, q).tolist()
         q_mix = _canonical(quat_mul(quat_conj(qd_red), qd))
-        w0 = min(max(q_mix[0], -1.0), 1.0)
-        w3 = min(max(q_mix[3], -1.0), 1.0)
+        w0 = min(max(float(q_mix[0]), -1.0), 1.0)
+        w3 = min(max(float(q_mix[3]), -1.0), 1.0)
         qd_full = quat_mul(
-            qd_red,
-            np.array([math.cos(yaw_w * math.acos(w0)), 0.0, 0.0, math.sin(yaw_w * math.asin(w3))]),
+            qd_red, (math.cos(yaw_w * math.acos(w0)), 0.0, 0.0, math.sin(yaw_w * math.asin(w3)))
         )
-        qe = _canonical(quat_mul(quat_conj(q), qd_full))
-        rate_sp = 2.0 * qe[1:] * gains
+        qe = _canonical(quat_mul(quat_conj(q), qd_full)).tolist()
+        rs = [2.0 * qe[1] * p["MC_ROLL_P"], 2.0 * qe[2] * p["MC_PITCH_P"], 2.0 * qe[3] * p["MC_YAW_P"]]
         if yawspeed_ff_rad_s and math.isfinite(yawspeed_ff_rad_s):
-            # World z-axis in body coordinates carries the yaw feed-forward.
-            rate_sp = rate_sp + rq[2, :] * yawspeed_ff_rad_s
-        lim = np.array([p["MC_ROLLRATE_MAX"], p["MC_PITCHRATE_MAX"], p["MC_YAWRATE_MAX"]]) * _D2R
-        return np.clip(rate_sp, -lim, lim)
+            # The world z axis in body coordinates (third row of R) carries the yaw feed-forward.
+            w, x, y, z = q
+            row = (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
+            rs = [r + c * yawspeed_ff_rad_s for r, c in zip(rs, row, strict=True)]
+        lims = (p["MC_ROLLRATE_MAX"] * _D2R, p["MC_PITCHRATE_MAX"] * _D2R, p["MC_YAWRATE_MAX"] * _D2R)
+        return np.array([min(max(r, -m), m) for r, m in zip(rs, lims, strict=True)])
 
 
 class RateControl:
@@ -252,8 +258,10 @@ class PositionControl:
         """Attitude setpoint (FRD -> NED) and collective thrust for the current state."""
         p = self.params
         kp = np.array([p["MPC_XY_P"], p["MPC_XY_P"], p["MPC_Z_P"]])
-        err = np.nan_to_num(sp.pos_ned_m - pos)
-        vel_sp = kp * err + np.nan_to_num(sp.vel_ff_ned_m_s)
+        err = sp.pos_ned_m - pos
+        err[np.isnan(err)] = 0.0
+        ff = np.where(np.isnan(sp.vel_ff_ned_m_s), 0.0, sp.vel_ff_ned_m_s)
+        vel_sp = kp * err + ff
         xy = math.hypot(vel_sp[0], vel_sp[1])
         vmax = p["MPC_XY_CRUISE"]
         if xy > vmax:
@@ -282,17 +290,24 @@ class PositionControl:
         return attitude_from_body_z(body_z, sp.yaw_rad), collective
 
 
-def attitude_from_body_z(z_b_ned: np.ndarray, yaw_rad: float) -> np.ndarray:
+def attitude_from_body_z(z_b_ned, yaw_rad: float) -> np.ndarray:
     """Attitude (FRD -> NED) whose body z axis is the unit vector ``z_b_ned`` with heading ``yaw_rad``.
 
     PX4 ``bodyzToAttitude``: body x is perpendicular to body z and to the heading's y axis.
     """
-    z_b = z_b_ned / np.linalg.norm(z_b_ned)
-    y_c = np.array([-math.sin(yaw_rad), math.cos(yaw_rad), 0.0])
-    x_b = np.cross(y_c, z_b)
-    if z_b[2] < 0:
-        x_b = -x_b
-    n = np.linalg.norm(x_b)
-    x_b = x_b / n if n > 1e-6 else np.array([0.0, 0.0, 1.0])
-    y_b = np.cross(z_b, x_b)
-    return rotmat_to_quat(np.column_stack([x_b, y_b, z_b]))
+    zx, zy, zz = (float(c) for c in z_b_ned)
+    n = math.sqrt(zx * zx + zy * zy + zz * zz)
+    zx, zy, zz = zx / n, zy / n, zz / n
+    yx, yy = -math.sin(yaw_rad), math.cos(yaw_rad)
+    # x = y_c cross z
+    xx, xy, xz = yy * zz, -yx * zz, yx * zy - yy * zx
+    if zz < 0:
+        xx, xy, xz = -xx, -xy, -xz
+    n = math.sqrt(xx * xx + xy * xy + xz * xz)
+    if n > 1e-6:
+        xx, xy, xz = xx / n, xy / n, xz / n
+    else:
+        xx, xy, xz = 0.0, 0.0, 1.0
+    # y = z cross x
+    bx, by, bz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
+    return rotmat_to_quat(np.array([[xx, bx, zx], [xy, by, zy], [xz, bz, zz]]))

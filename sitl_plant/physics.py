@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from offboard_fxt.frames import quat_mul, quat_normalize, quat_to_euler_zyx
+from offboard_fxt.frames import quat_mul, quat_to_euler_zyx
 from sitl_plant.airframe import Airframe
 
 _ZERO3 = (0.0, 0.0, 0.0)
@@ -98,6 +98,8 @@ class ExternalInput:
 
 
 CALM = ExternalInput()
+_ZERO_ACC = np.zeros(3)
+_ZERO_ACC.setflags(write=False)
 
 
 def _level_q(q: np.ndarray) -> np.ndarray:
@@ -161,6 +163,10 @@ class Physics:
         # Scalar arithmetic on floats: at 1 kHz x speed 5 numpy's per-call overhead on 3-vectors
         # would dominate the step cost.
         af = self.airframe
+        if state.on_ground and ext is CALM and not cmd.u.any() and not state.rotor_thrust_n.any():
+            # Resting with motors stopped: nothing moves, only the clock advances.
+            return PlantState(state.t_s + dt_s, state.pos_ned_m, state.vel_ned_m_s, state.q_wxyz,
+                              state.omega_frd_rad_s, state.rotor_thrust_n, True, _ZERO_ACC)
         if dt_s != self._dt_cache:
             self._dt_cache = dt_s
             self._a_up = 1.0 - math.exp(-dt_s / af.motor_tau_up_s)
@@ -212,9 +218,14 @@ class Physics:
         if wn > 1e-12:
             half = 0.5 * wn * dt_s
             sn = math.sin(half) / wn
-            q_new = quat_normalize(quat_mul((qw, qx, qy, qz), (math.cos(half), wx * sn, wy * sn, wz * sn)))
+            nw, nx, ny, nz = quat_mul((qw, qx, qy, qz), (math.cos(half), wx * sn, wy * sn, wz * sn)).tolist()
+            # Renormalise in floats (hot path); w >= 0 as quat_normalize would give.
+            k = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+            if nw < 0.0:
+                k = -k
+            q_new = np.array([nw * k, nx * k, ny * k, nz * k])
         else:
-            q_new = np.array([qw, qx, qy, qz])
+            q_new = state.q_wxyz
 
         on_ground = False
         if pz >= 0.0:

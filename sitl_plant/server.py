@@ -71,6 +71,8 @@ OPTIONAL_STREAMS: dict[str, int] = {"HIGHRES_IMU": 105, "AUTOPILOT_VERSION": 148
 # PX4 capability bits (Mavlink::send_autopilot_capabilities): 0xE8FF
 PX4_CAPABILITIES = 1 | 2 | 4 | 8 | 16 | 32 | 64 | 128 | 2048 | 8192 | 16384 | 32768
 APM_CAPABILITIES = 1 | 2 | 4 | 8 | 32 | 64 | 128 | 256 | 512 | 1024 | 2048 | 4096 | 8192 | 32768
+_DLAT_DN = pymap3d.ned2geodetic(1.0, 0.0, 0.0, HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M)[0] - HOME_LAT_DEG
+_DLON_DE = pymap3d.ned2geodetic(0.0, 1.0, 0.0, HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M)[1] - HOME_LON_DEG
 PX4_VERSION = (1 << 24) | (16 << 16) | (0 << 8) | 0xFF  # v1.16.0 release
 
 # SYS_STATUS sensor bits
@@ -509,9 +511,10 @@ class MavlinkServer:
 
     # ------------------------------------------------------------------ encoders
     def _geo(self):
+        # Local tangent-plane projection around home, like PX4's own local <-> global mapping:
+        # the Jacobian of pymap3d's exact NED -> geodetic at home (error ~0.2 m at 1 km).
         p = self.vehicle.state.pos_ned_m
-        lat, lon, alt = pymap3d.ned2geodetic(p[0], p[1], p[2], HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M)
-        return lat, lon, alt
+        return (HOME_LAT_DEG + _DLAT_DN * p[0], HOME_LON_DEG + _DLON_DE * p[1], HOME_ALT_M - p[2])
 
     def _heartbeat(self):
         c = self.cmdr

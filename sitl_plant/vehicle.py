@@ -113,6 +113,13 @@ class Environment:
                 duration_s, seed, hold_s=0.01, fc_hz=0.5, std=self.spec.gust_std_m_s, n_channels=3
             )
 
+    @property
+    def calm(self) -> bool:
+        """True when nothing acts on the vehicle."""
+        return self.spec.kind == "none" or (
+            self.spec.kind == "wind" and self._gust is None and not any(self.spec.wind_ned_m_s)
+        )
+
     def __call__(self, t_s: float) -> ExternalInput:
         """External input at plant time ``t_s`` [s]."""
         k = self.spec.kind
@@ -149,6 +156,8 @@ class SimVehicle:
         Attitude-loop frequency [Hz] (PX4 runs it on every attitude estimate, about 250 Hz).
     attitude_loop : {"px4", "fxt"}
         Inner attitude controller: PX4's, or the paper's FxT law from ``offboard_fxt.control``.
+    rate_hz : float
+        Rate-loop and mixer frequency [Hz]; motor commands are held between updates.
     """
 
     def __init__(
@@ -160,6 +169,7 @@ class SimVehicle:
         physics_hz: float = 1000.0,
         attitude_hz: float = 250.0,
         attitude_loop: str = "px4",
+        rate_hz: float = 500.0,
     ) -> None:
         self.airframe = airframe if isinstance(airframe, Airframe) else load_airframe(airframe)
         if params is None:
@@ -170,6 +180,9 @@ class SimVehicle:
         self.env = Environment(disturbance or "none", seed)
         self.dt_s = 1.0 / physics_hz
         self._att_every = max(1, round(physics_hz / attitude_hz))
+        # PX4 SITL runs the rate loop on each gyro sample (IMU_GYRO_RATEMAX 400 Hz order).
+        self._rate_every = max(1, round(physics_hz / rate_hz))
+        self._att_every = max(self._rate_every, self._att_every // self._rate_every * self._rate_every)
         self._k = 0
         self.att_ctrl = AttitudeControl(params)
         self.rate_ctrl = RateControl(params)
@@ -187,7 +200,9 @@ class SimVehicle:
         self._rate_sp = np.zeros(3)
         self._rate_mode = False
         self._yaw_ff = 0.0
-        self._u = np.zeros(self.airframe.n_rotors)
+        self._zero_u = np.zeros(self.airframe.n_rotors)
+        self._u = self._zero_u
+        self._cmd = MotorCommand(self._u)
 
     # ------------------------------------------------------------------ setpoints
     def arm(self) -> None:
@@ -242,21 +257,27 @@ class SimVehicle:
     def _substep(self) -> None:
         s = self.state
         dt = self.dt_s
+        k = self._k
         if self.armed:
-            landed = s.on_ground and self._thrust_sp < 0.9 * self.airframe.hover_thrust
-            if self._fxt is not None and not self._rate_mode:
-                torque = self._fxt(s, self._q_sp, self._thrust_sp, dt)
-            else:
-                if not self._rate_mode and self._k % self._att_every == 0:
-                    self._rate_sp = self.att_ctrl.update(s.q_wxyz, self._q_sp, self._yaw_ff)
-                torque = self.rate_ctrl.update(
-                    s.omega_frd_rad_s, self._rate_sp, dt, landed, self.mixer.saturation
-                )
-            self._u = self.mixer.allocate(self._thrust_sp, torque)
-        else:
-            self._u = np.zeros(self.airframe.n_rotors)
-        self._k += 1
-        self.state = self.physics.step(s, MotorCommand(self._u), dt, self.env(s.t_s))
+            if k % self._rate_every == 0:
+                landed = s.on_ground and self._thrust_sp < 0.9 * self.airframe.hover_thrust
+                dt_rate = dt * self._rate_every
+                if self._fxt is not None and not self._rate_mode:
+                    torque = self._fxt(s, self._q_sp, self._thrust_sp, dt_rate)
+                else:
+                    if not self._rate_mode and k % self._att_every == 0:
+                        self._rate_sp = self.att_ctrl.update(s.q_wxyz, self._q_sp, self._yaw_ff)
+                    torque = self.rate_ctrl.update(
+                        s.omega_frd_rad_s, self._rate_sp, dt_rate, landed, self.mixer.saturation
+                    )
+                self._u = self.mixer.allocate(self._thrust_sp, torque)
+                self._cmd = MotorCommand(self._u)
+        elif k % self._rate_every == 0:
+            self._u = self._zero_u
+            self._cmd = MotorCommand(self._u)
+        self._k = k + 1
+        env = self.env
+        self.state = self.physics.step(s, self._cmd, dt, CALM if env.calm else env(s.t_s))
 
 
 def _make_fxt_attitude(vehicle: SimVehicle):

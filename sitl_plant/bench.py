@@ -1,0 +1,114 @@
+"""``python -m sitl_plant.bench``: stream rates and CPU share of the plant at several speeds.
+
+For each ``--speed`` it starts ``sitl-plant`` as a subprocess on free loopback ports, connects
+with pymavlink, arms, takes off and hovers in Hold (so physics, inner loop and position loop
+all run), then measures every stream's rate in plant time and the plant process's CPU time per
+wall second. Prints a table; a speed "keeps up" when all issue-listed rates are within 5 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import subprocess
+import sys
+import time
+
+os.environ.setdefault("MAVLINK20", "1")
+
+from pymavlink import mavutil  # noqa: E402
+from rich.console import Console  # noqa: E402
+from rich.table import Table  # noqa: E402
+
+RATES_HZ = {
+    "HEARTBEAT": 1.0, "ATTITUDE": 100.0, "ATTITUDE_QUATERNION": 50.0, "LOCAL_POSITION_NED": 30.0,
+    "ODOMETRY": 30.0, "GLOBAL_POSITION_INT": 50.0, "SYS_STATUS": 5.0, "EXTENDED_SYS_STATE": 5.0,
+    "ALTITUDE": 10.0, "BATTERY_STATUS": 0.5, "HOME_POSITION": 0.5, "TIMESYNC": 10.0,
+}
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _cpu_s(pid: int) -> float:
+    f = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()  # noqa: SIM115
+    return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def measure(speed: float, plant_window_s: float = 10.0) -> dict:
+    """Rates (plant time), achieved speed and CPU share of one plant run at ``speed``."""
+    lp, rp = _free_port(), _free_port()
+    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{rp}", source_system=255, source_component=190)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sitl_plant.cli", "--quiet", "--speed", str(speed), "--ready-after", "0",
+         "--port", str(lp), "--remote-port", str(rp)],
+    )
+    try:
+        if conn.wait_heartbeat(timeout=10) is None:
+            raise RuntimeError("no HEARTBEAT")
+        conn.mav.command_long_send(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+        conn.mav.command_long_send(1, 1, 22, 0, *([float("nan")] * 7))
+        time.sleep(6.0 / speed + 0.5)  # climb to 2.5 m, then Hold
+        conn.recv_match(blocking=False)
+        while conn.recv_match(blocking=False) is not None:
+            pass
+        arrivals: dict[str, list[float]] = {}
+        ref = None
+        first = last = None
+        wall_s = plant_window_s / speed
+        c0, w0 = _cpu_s(proc.pid), time.monotonic()
+        end = w0 + wall_s
+        while time.monotonic() < end:
+            m = conn.recv_match(blocking=True, timeout=0.1)
+            if m is None:
+                continue
+            w = time.monotonic()
+            typ = m.get_type()
+            if typ == "ATTITUDE":
+                ref = (m.time_boot_ms / 1000.0, w)
+                first = first or ref
+                last = ref
+            if ref is not None:
+                arrivals.setdefault(typ, []).append(ref[0] + (w - ref[1]) * speed)
+        c1, w1 = _cpu_s(proc.pid), time.monotonic()
+    finally:
+        proc.terminate()
+        proc.wait(5)
+        conn.close()
+    rates = {k: (len(v) - 1) / (v[-1] - v[0]) for k, v in arrivals.items() if len(v) >= 3}
+    achieved = (last[0] - first[0]) / (last[1] - first[1])
+    worst = max(abs(rates.get(k, 0.0) - hz) / hz for k, hz in RATES_HZ.items())
+    return {"speed": speed, "achieved": achieved, "cpu": (c1 - c0) / (w1 - w0), "rates": rates,
+            "worst": worst}
+
+
+def main(argv=None) -> int:
+    """Entry point."""
+    ap = argparse.ArgumentParser(prog="python -m sitl_plant.bench", description=__doc__.splitlines()[0])
+    ap.add_argument("--speeds", default="1,5,10", help="comma-separated speed factors")
+    ap.add_argument("--window", type=float, default=10.0, help="plant seconds measured per speed")
+    a = ap.parse_args(argv)
+    console = Console(stderr=True)
+    results = []
+    for s in (float(x) for x in a.speeds.split(",")):
+        console.log(f"measuring --speed {s:g} ...")
+        results.append(measure(s, a.window))
+    t = Table(title="sitl-plant: rates in plant time [Hz], CPU share of one core")
+    t.add_column("message")
+    for r in results:
+        t.add_column(f"x{r['speed']:g}", justify="right")
+    for k, hz in RATES_HZ.items():
+        t.add_row(f"{k} ({hz:g})", *(f"{r['rates'].get(k, 0.0):.2f}" for r in results))
+    t.add_row("achieved speed", *(f"{r['achieved']:.3f}" for r in results))
+    t.add_row("worst rate error", *(f"{100 * r['worst']:.1f} %" for r in results))
+    t.add_row("plant CPU share", *(f"{100 * r['cpu']:.0f} %" for r in results))
+    Console().print(t)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -281,11 +281,40 @@ class SimVehicle:
 
 
 def _make_fxt_attitude(vehicle: SimVehicle):
-    """The paper's FxT attitude law as the inner loop, if ``offboard_fxt.control`` provides it."""
+    """The paper's FxT attitude law (control-law.md eq (57), section 13 attitude gains) as the
+    inner loop, in place of PX4's attitude P + rate PID.
+
+    Per Euler channel (ZYX, NED/FRD) with the body rates used as Euler rates, as in the paper's
+    model: ``e = angle - setpoint`` (yaw wrapped), ``e' = rate`` (the setpoint carries no
+    derivatives), no disturbance estimate in the inner loop; torque ``u = I (acc - F)`` [N m],
+    then scaled to the mixer's normalised torque per axis. The law is odd in ``(e, e')``, so it
+    reads the same in FRD as in the paper's FLU.
+    """
     try:
-        from offboard_fxt.control import attitude as fxt_attitude  # noqa: F401
+        from offboard_fxt.control.attitude import attitude_torques
+        from offboard_fxt.control.config import default_gains
+        from offboard_fxt.control.functions import KIND_FXT
     except ImportError:
         raise UserError(
-            "--attitude-loop fxt: the FxT attitude controller (offboard_fxt.control.attitude) is not available"
+            "--attitude-loop fxt: the FxT attitude law (offboard_fxt.control.attitude) is not available"
         ) from None
-    raise UserError("--attitude-loop fxt: not supported by this version of the plant")
+    from offboard_fxt.frames import quat_to_euler_zyx, wrap_pi
+
+    gains = default_gains("fxt", "attitude")
+    g = np.array([gains.c1, gains.c2, gains.b, gains.delta, gains.k1, gains.k2, gains.br, gains.k3, gains.eps])
+    af = vehicle.airframe
+    inertia = np.array(af.inertia_kg_m2)
+    # Torque [N m] that a normalised torque of 1 produces on each axis through the mixer.
+    per_unit = np.diag(af.effectiveness()[1:] * af.rotor_max_thrust_n @ vehicle.mixer.mix).copy()
+    zeros = np.zeros(3)
+    f_buf, tau, s_out = np.zeros(3), np.zeros(3), np.zeros(3)
+
+    def torque_norm(state: PlantState, q_sp: np.ndarray, thrust: float, dt_s: float) -> np.ndarray:
+        att = np.array(quat_to_euler_zyx(state.q_wxyz))
+        ref = np.array(quat_to_euler_zyx(q_sp))
+        ref[2] = att[2] - wrap_pi(att[2] - ref[2])
+        attitude_torques(KIND_FXT, g, att, state.omega_frd_rad_s, ref, zeros, zeros, zeros, inertia,
+                         f_buf, tau, s_out)
+        return np.clip(tau / per_unit, -1.0, 1.0)
+
+    return torque_norm

@@ -254,3 +254,18 @@ def test_airframe_errors_name_file_field_and_value(tmp_path):
         load_airframe(p)
     with pytest.raises(ConfigError, match="no such airframe"):
         load_airframe("nonexistent_frame")
+
+
+def test_fxt_attitude_loop_option_tracks_an_attitude_step():
+    # GIVEN the paper's FxT law as inner loop WHEN a (10, -5, 17) deg step is commanded
+    v = SimVehicle("x500", attitude_loop="fxt")
+    v.state = PlantState(pos_ned_m=np.array([0.0, 0.0, -10.0]),
+                         rotor_thrust_n=np.full(4, 2 * 9.81 / 4), on_ground=False)
+    v.arm()
+    v.set_attitude_target(euler_zyx_to_quat(math.radians(10), math.radians(-5), 0.3), 0.6)
+    v.step(1.5)
+    r, p, y = quat_to_euler_zyx(v.state.q_wxyz)
+    # THEN within 0.5 deg after 1.5 s (section 13 attitude gains, settling ~0.6 s)
+    assert math.degrees(r) == pytest.approx(10.0, abs=0.5)
+    assert math.degrees(p) == pytest.approx(-5.0, abs=0.5)
+    assert y == pytest.approx(0.3, abs=math.radians(0.5))

@@ -15,6 +15,12 @@ import numpy as np
 from offboard_fxt.errors import ConfigError
 from offboard_fxt.mission.schema import Mission
 
+MAX_SEGMENT_S = 3600.0
+"""Longest segment accepted [s] (a guard against absurd inputs such as a speed of 1e-9 m/s)."""
+
+MAX_DISTANCE_M = 10_000.0
+"""Farthest point from the arming position accepted [m] (local flight)."""
+
 CHECK_DT_S = 0.02
 """Sampling step of the checks [s]; pieces last seconds, so 20 ms resolves every peak to < 0.1 %."""
 
@@ -111,7 +117,16 @@ def summarize(
     -------
     MissionSummary
     """
-    traj = mission.trajectory(start_yaw_rad)
+    try:
+        traj = mission.trajectory(start_yaw_rad)
+    except (OverflowError, ValueError, ZeroDivisionError, FloatingPointError) as exc:
+        # only absurd combinations of in-range numbers get here (the schema bounds each one)
+        raise ConfigError(
+            mission.source_path,
+            "",
+            f"expected numbers from which a path can be "
+            f"computed, found a combination that cannot ({exc})",
+        ) from None
     v, s = mission.vehicle, mission.safety
     g, m = v.g_m_s2, v.mass_kg
     tilt_limit = mission.max_tilt_deg
@@ -127,9 +142,31 @@ def summarize(
             stats.append(SegmentStats(i, sg.kind, where, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, m * g, 0.0))
             continue
         t0, t1 = own[0][0], own[-1][0] + own[-1][1]
+        if not t1 - t0 <= MAX_SEGMENT_S:
+            raise ConfigError(
+                mission.source_path,
+                where,
+                f"expected a segment lasting at most {MAX_SEGMENT_S:g} s, found {t1 - t0:.4g} s",
+            )
         n = max(int(math.ceil((t1 - t0) / dt_s)), 1)
         ts = np.unique(np.concatenate([np.linspace(t0, t1, n + 1), [p[0] for p in own]]))
-        smp = traj.sample_many(ts)
+        with np.errstate(all="ignore"):
+            smp = traj.sample_many(ts)
+        if not all(np.isfinite(a).all() for a in smp.values()):
+            raise ConfigError(
+                mission.source_path,
+                where,
+                "expected a path with finite values, "
+                "found non-finite position, velocity or acceleration",
+            )
+        far = np.abs(smp["pos"]).max()
+        if not far <= MAX_DISTANCE_M:
+            raise ConfigError(
+                mission.source_path,
+                where,
+                f"expected points within "
+                f"{MAX_DISTANCE_M:g} m of the arming position, found {far:.4g} m",
+            )
         speed = np.linalg.norm(smp["vel"], axis=1)
         acc = np.linalg.norm(smp["acc"], axis=1)
         tilt = needed_tilt_deg(smp["acc"], g)

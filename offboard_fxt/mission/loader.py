@@ -115,6 +115,7 @@ def _vector(ctx: _Ctx, spec: S.FieldSpec, node: yaml.Node, path: str, n: int) ->
         spec.unit,
         exclusive_minimum=spec.exclusive_minimum,
         minimum=spec.minimum,
+        maximum=spec.maximum,
     )
     return tuple(_number(ctx, elem, c, f"{path}[{i}]") for i, c in enumerate(node.value))
 
@@ -586,18 +587,28 @@ def parse_mission_text(text: str, source: str, *, base_dir: str | None = None) -
         On any invalid content, naming the line and field.
     """
     base_dir = base_dir if base_dir is not None else os.path.dirname(os.path.abspath(source))
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)
         root = loader.get_single_node()
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f"line {mark.line + 1}" if mark else ""
         problem = (exc.problem or exc.context or "syntax error").strip()
         raise ConfigError(source, where, f"invalid YAML: {problem}") from None
+    except yaml.reader.ReaderError as exc:
+        raise ConfigError(
+            source,
+            "",
+            f"invalid YAML: unacceptable character #x{exc.character:04x} at offset {exc.position}",
+        ) from None
     except yaml.YAMLError as exc:
         raise ConfigError(source, "", f"invalid YAML: {str(exc).splitlines()[0]}") from None
+    except RecursionError:
+        raise ConfigError(source, "", "invalid YAML: nested too deeply") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     ctx = _Ctx(source, loader)
     if root is None:
         raise ConfigError(source, "line 1", "expected a mission mapping, found an empty document")

@@ -93,6 +93,9 @@ def _angle(base: str, default, description: str, rate: bool = False, **kw) -> li
     """The ``_deg`` / ``_rad`` pair of an angle (or ``_deg_s`` / ``_rad_s`` of a rate)."""
     sfx = "_s" if rate else ""
     unit = "/s" if rate else ""
+    # bounded so every derived number stays finite (100 turns, or 100 turns per second)
+    deg = dict(minimum=-36_000.0, maximum=36_000.0)
+    rad = dict(minimum=-200 * math.pi, maximum=200 * math.pi)
     return [
         FieldSpec(
             f"{base}_deg{sfx}",
@@ -101,6 +104,7 @@ def _angle(base: str, default, description: str, rate: bool = False, **kw) -> li
             default,
             group=base,
             description=description,
+            **deg,
             **kw,
         ),
         FieldSpec(
@@ -110,12 +114,18 @@ def _angle(base: str, default, description: str, rate: bool = False, **kw) -> li
             default,
             group=base,
             description=description,
+            **rad,
             **kw,
         ),
     ]
 
 
 _POS = dict(exclusive_minimum=0.0)
+# Bounds that keep every derived number (durations, accelerations) finite: local flights only.
+_SPEED = dict(minimum=0.01, maximum=100.0)
+_DUR = dict(exclusive_minimum=0.0, maximum=3600.0)
+_LEN = dict(exclusive_minimum=0.0, maximum=10_000.0)
+_COORD = dict(minimum=-10_000.0, maximum=10_000.0)
 
 TOP_LEVEL: tuple[FieldSpec, ...] = (
     FieldSpec("name", "string", default=None, description="Short name of the mission."),
@@ -221,7 +231,7 @@ SAFETY: tuple[FieldSpec, ...] = (
         exclusive_minimum=0.0,
         exclusive_maximum=90.0,
     ),
-    _num("max_speed_m_s", "m/s", 3.0, "Largest speed the path may need.", **_POS),
+    _num("max_speed_m_s", "m/s", 3.0, "Largest speed the path may need.", **_SPEED),
     _num("max_position_error_m", "m", 2.0, "Abort when the tracking error exceeds this.", **_POS),
     _num("telemetry_timeout_s", "s", 0.5, "Abort when telemetry is older than this.", **_POS),
     FieldSpec(
@@ -235,13 +245,13 @@ SAFETY: tuple[FieldSpec, ...] = (
 
 GEOFENCE_BOX: tuple[FieldSpec, ...] = (
     FieldSpec("type", "enum", default=REQUIRED, enum=("box",)),
-    FieldSpec("min_m", "vec3", "m", REQUIRED, description="Lower corner [x, y, z]."),
-    FieldSpec("max_m", "vec3", "m", REQUIRED, description="Upper corner [x, y, z]."),
+    FieldSpec("min_m", "vec3", "m", REQUIRED, **_COORD, description="Lower corner [x, y, z]."),
+    FieldSpec("max_m", "vec3", "m", REQUIRED, **_COORD, description="Upper corner [x, y, z]."),
 )
 GEOFENCE_CYLINDER: tuple[FieldSpec, ...] = (
     FieldSpec("type", "enum", default=REQUIRED, enum=("cylinder",)),
-    FieldSpec("centre_m", "vec2", "m", (0.0, 0.0), description="Axis position [x, y]."),
-    _num("radius_m", "m", REQUIRED, "Radius.", **_POS),
+    FieldSpec("centre_m", "vec2", "m", (0.0, 0.0), **_COORD, description="Axis position [x, y]."),
+    _num("radius_m", "m", REQUIRED, "Radius.", **_LEN),
     _num("min_z_m", "m", REQUIRED, "Lowest height."),
     _num("max_z_m", "m", REQUIRED, "Highest height."),
 )
@@ -258,13 +268,13 @@ _YAW_SEG = (
     *_angle("yaw", None, "Yaw for the fixed policy (implies yaw: fixed)."),
 )
 _SPEED_OR_DURATION = (
-    _num("speed_m_s", "m/s", None, "Peak speed.", group="timing", **_POS),
-    _num("duration_s", "s", None, "Duration.", group="timing", **_POS),
+    _num("speed_m_s", "m/s", None, "Peak speed.", group="timing", **_SPEED),
+    _num("duration_s", "s", None, "Duration.", group="timing", **_DUR),
 )
 _CURVE_COMMON = (
-    _num("duration_s", "s", REQUIRED, "Duration, both ramps included.", **_POS),
-    _num("ramp_s", "s", 2.0, "Length of each phase-rate ramp (in and out).", **_POS),
-    _num("entry_speed_m_s", "m/s", 0.5, "Peak speed of the line to the start point.", **_POS),
+    _num("duration_s", "s", REQUIRED, "Duration, both ramps included.", **_DUR),
+    _num("ramp_s", "s", 2.0, "Length of each phase-rate ramp (in and out).", **_DUR),
+    _num("entry_speed_m_s", "m/s", 0.5, "Peak speed of the line to the start point.", **_SPEED),
     *_angle("start_angle", 0.0, "Phase at the start."),
     *_angle(
         "angular_rate",
@@ -278,36 +288,56 @@ _CURVE_COMMON = (
 SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
     "takeoff": (
         *_YAW_SEG,
-        _num("height_m", "m", REQUIRED, "Height above the arming position.", **_POS),
-        _num("speed_m_s", "m/s", 0.5, "Peak climb speed.", **_POS),
+        _num(
+            "height_m",
+            "m",
+            REQUIRED,
+            "Height above the arming position.",
+            exclusive_minimum=0.0,
+            maximum=10_000.0,
+        ),
+        _num("speed_m_s", "m/s", 0.5, "Peak climb speed.", **_SPEED),
     ),
-    "hold": (*_YAW_SEG, _num("duration_s", "s", REQUIRED, "How long to hold.", **_POS)),
+    "hold": (*_YAW_SEG, _num("duration_s", "s", REQUIRED, "How long to hold.", **_DUR)),
     "goto": (
         *_YAW_SEG,
-        FieldSpec("point_m", "vec3", "m", REQUIRED, description="Target point [x, y, z]."),
+        FieldSpec(
+            "point_m", "vec3", "m", REQUIRED, **_COORD, description="Target point [x, y, z]."
+        ),
         *_SPEED_OR_DURATION,
     ),
     "waypoints": (
         *_YAW_SEG,
-        FieldSpec("points_m", "points", "m", REQUIRED, description="Points passed through."),
+        FieldSpec(
+            "points_m", "points", "m", REQUIRED, **_COORD, description="Points passed through."
+        ),
         *_SPEED_OR_DURATION,
     ),
     "helix": (
         *_YAW_SEG,
-        FieldSpec("centre_m", "vec3", "m", REQUIRED, description="Axis [x, y] and start height z."),
-        _num("radius_m", "m", REQUIRED, "Radius.", **_POS),
+        FieldSpec(
+            "centre_m",
+            "vec3",
+            "m",
+            REQUIRED,
+            **_COORD,
+            description="Axis [x, y] and start height z.",
+        ),
+        _num("radius_m", "m", REQUIRED, "Radius.", **_LEN),
         _num("climb_rate_m_s", "m/s", 0.0, "Vertical speed along the spiral."),
         *_CURVE_COMMON,
     ),
     "circle": (
         *_YAW_SEG,
-        FieldSpec("centre_m", "vec3", "m", REQUIRED, description="Centre [x, y, z]."),
-        _num("radius_m", "m", REQUIRED, "Radius.", **_POS),
+        FieldSpec("centre_m", "vec3", "m", REQUIRED, **_COORD, description="Centre [x, y, z]."),
+        _num("radius_m", "m", REQUIRED, "Radius.", **_LEN),
         *_CURVE_COMMON,
     ),
     "figure8": (
         *_YAW_SEG,
-        FieldSpec("centre_m", "vec3", "m", REQUIRED, description="Centre (crossing point)."),
+        FieldSpec(
+            "centre_m", "vec3", "m", REQUIRED, **_COORD, description="Centre (crossing point)."
+        ),
         FieldSpec(
             "half_width_m",
             "vec2",
@@ -328,12 +358,14 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
             description="CSV with header t_s,x_m,y_m,z_m[,yaw_rad|yaw_deg] (path relative "
             "to the mission file).",
         ),
-        _num("entry_speed_m_s", "m/s", 0.5, "Peak speed of the line to the first sample.", **_POS),
+        _num(
+            "entry_speed_m_s", "m/s", 0.5, "Peak speed of the line to the first sample.", **_SPEED
+        ),
     ),
     "land": (
         *_YAW_SEG,
-        _num("speed_m_s", "m/s", 0.3, "Peak descent speed.", **_POS),
-        _num("height_m", "m", 0.0, "Final height (0 = the arming height)."),
+        _num("speed_m_s", "m/s", 0.3, "Peak descent speed.", **_SPEED),
+        _num("height_m", "m", 0.0, "Final height (0 = the arming height).", **_COORD),
     ),
 }
 

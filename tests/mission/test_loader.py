@@ -145,7 +145,10 @@ BAD_CASES = [
         "wrong type",
         "speed_m_s: 0.5",
         "speed_m_s: fast",
-        ["line 14: segments[1].speed_m_s", "expected a number > 0 [m/s], found 'fast'"],
+        [
+            "line 14: segments[1].speed_m_s",
+            "expected a number >= 0.01 and <= 100 [m/s], found 'fast'",
+        ],
     ),
     (
         "missing field",
@@ -157,7 +160,7 @@ BAD_CASES = [
         "negative duration",
         "{type: land}",
         "{type: hold, duration_s: -2}",
-        ["line 15: segments[2].duration_s", "expected a number > 0 [s], found -2"],
+        ["line 15: segments[2].duration_s", "expected a number > 0 and <= 3600 [s], found -2"],
     ),
     (
         "nan",

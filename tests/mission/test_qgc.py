@@ -1,0 +1,159 @@
+"""QGroundControl import: geodesy against known values, item mapping, refusals and warnings."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import pytest
+
+from offboard_fxt.errors import ConfigError
+from offboard_fxt.mission import load_mission
+from offboard_fxt.mission.qgc import convert, mission_from_qgc
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PLAN = os.path.join(ROOT, "missions", "survey_box.plan")
+
+
+def _plan(items, home=(0.0, 0.0, 100.0), hover=2.0):
+    full = []
+    for cmd, frame, params in items:
+        full.append(
+            {
+                "type": "SimpleItem",
+                "command": cmd,
+                "frame": frame,
+                "params": params,
+                "autoContinue": True,
+                "doJumpId": len(full) + 1,
+            }
+        )
+    return json.dumps(
+        {
+            "fileType": "Plan",
+            "version": 1,
+            "groundStation": "QGroundControl",
+            "mission": {
+                "version": 2,
+                "hoverSpeed": hover,
+                "plannedHomePosition": list(home),
+                "items": full,
+            },
+        }
+    )
+
+
+TAKEOFF = (22, 3, [0, 0, 0, None, 0, 0, 5.0])
+
+
+def test_lat_lon_become_local_enu_metres_matching_wgs84_arc_lengths():
+    # GIVEN home on the equator and waypoints 0.001 deg east and 0.001 deg north
+    text = _plan(
+        [
+            TAKEOFF,
+            (16, 3, [0, 0, 0, None, 0.0, 0.001, 5.0]),
+            (16, 3, [0, 0, 0, None, 0.001, 0.001, 5.0]),
+        ]
+    )
+    pts = convert("t.plan", text).document["segments"][1]["points_m"]
+    # THEN east = a * dlon = 6378137 * 0.001 * pi/180 = 111.319 m; north = M(0) * dlat with the
+    # meridian radius M(0) = a (1 - e^2) = 6335439 m -> 110.574 m (both to the 1 mm the file keeps)
+    assert pts[0] == pytest.approx([111.319, 0.0, 5.0], abs=2e-3)
+    assert pts[1] == pytest.approx([111.319, 110.574, 5.0], abs=2e-3)
+
+
+def test_amsl_frame_altitude_is_taken_relative_to_the_home_altitude():
+    text = _plan([TAKEOFF, (16, 0, [0, 0, 0, None, 0.0, 0.0001, 108.5])])
+    seg = convert("t.plan", text).document["segments"][1]
+    assert seg["type"] == "goto" and seg["point_m"][2] == pytest.approx(8.5)
+
+
+def test_shipped_plan_maps_takeoff_speed_holds_loiter_and_land():
+    conv = convert(PLAN, open(PLAN, encoding="utf-8").read())
+    kinds = [s["type"] for s in conv.document["segments"]]
+    assert kinds == ["takeoff", "waypoints", "hold", "waypoints", "hold", "goto", "land"]
+    segs = conv.document["segments"]
+    assert segs[0]["height_m"] == 3.0
+    # the plan was written from these ENU points with lat/lon rounded to 1e-8 deg (1.1 mm)
+    assert segs[1]["points_m"] == [
+        pytest.approx([4.0, 0.0, 3.0], abs=2e-3),
+        pytest.approx([4.0, 4.0, 3.5], abs=2e-3),
+    ]
+    assert segs[1]["speed_m_s"] == 1.5  # DO_CHANGE_SPEED after the takeoff
+    assert segs[2]["duration_s"] == 2.0 and segs[4]["duration_s"] == 3.0  # hold, loiter time
+    assert conv.segment_where[0] == "mission.items[0]"
+    assert conv.warnings == [
+        f"{PLAN}: mission.items[5]: DO_SET_CAM_TRIGG_DIST ignored (it does not move the vehicle)"
+    ]
+
+
+def test_wpl_file_gives_the_same_segments_as_the_equivalent_plan(tmp_path):
+    wpl = (
+        "\n".join(
+            [
+                "QGC WPL 110",
+                "0\t1\t0\t16\t0\t0\t0\t0\t0.0\t0.0\t100.0\t1",
+                "1\t0\t3\t22\t0\t0\t0\t0\t0\t0\t5.0\t1",
+                "2\t0\t3\t16\t2\t0\t0\t0\t0.0\t0.001\t5.0\t1",
+                "3\t0\t3\t21\t0\t0\t0\t0\t0\t0\t0\t1",
+            ]
+        )
+        + "\n"
+    )
+    plan = _plan([TAKEOFF, (16, 3, [2, 0, 0, None, 0.0, 0.001, 5.0]), (21, 3, [0] * 7)], hover=None)
+    a = convert("t.waypoints", wpl).document["segments"]
+    b = convert("t.plan", plan).document["segments"]
+    assert a == b and [s["type"] for s in a] == ["takeoff", "goto", "hold", "land"]
+    p = tmp_path / "t.waypoints"
+    p.write_text(wpl)
+    m = load_mission(str(p))
+    assert m.segment_where == ("line 3", "line 4", "line 4", "line 5")
+
+
+@pytest.mark.parametrize(
+    "cmd,frag",
+    [
+        (20, "NAV_RETURN_TO_LAUNCH depends on autopilot parameters"),
+        (177, "DO_JUMP repeats items"),
+        (17, "NAV_LOITER_UNLIM never ends"),
+        (84, "VTOL_TAKEOFF (84)"),
+    ],
+)
+def test_commands_that_move_the_vehicle_unmappably_are_refused_naming_the_item(cmd, frag):
+    text = _plan([TAKEOFF, (cmd, 3, [0, 0, 0, None, 0.0, 0.0, 5.0])])
+    with pytest.raises(ConfigError) as exc:
+        convert("t.plan", text)
+    msg = str(exc.value)
+    assert (
+        msg.startswith("t.plan: mission.items[1].command: expected one of NAV_TAKEOFF")
+        and frag in msg
+    )
+
+
+def test_terrain_frame_and_complex_items_are_refused():
+    with pytest.raises(ConfigError, match=r"mission.items\[1\].frame: .*terrain frame \(10\)"):
+        convert("t.plan", _plan([TAKEOFF, (16, 10, [0, 0, 0, None, 0.0, 0.001, 5.0])]))
+    doc = json.loads(_plan([TAKEOFF]))
+    doc["mission"]["items"].append({"type": "ComplexItem", "complexItemType": "survey"})
+    with pytest.raises(ConfigError, match=r"mission.items\[1\].type: expected SimpleItem"):
+        convert("t.plan", json.dumps(doc))
+
+
+def test_waypoint_before_takeoff_is_refused():
+    with pytest.raises(ConfigError, match=r"items\[0\]: expected NAV_TAKEOFF before NAV_WAYPOINT"):
+        convert("t.plan", _plan([(16, 3, [0, 0, 0, None, 0.0, 0.001, 5.0])]))
+
+
+def test_limit_violations_of_an_imported_plan_name_the_qgc_item():
+    from offboard_fxt.mission.check import raise_on_violation, summarize
+
+    text = _plan([TAKEOFF, (16, 3, [0, 0, 0, None, 0.0, 0.001, 5.0])], hover=5.0)
+    m = mission_from_qgc("fast.plan", text)
+    with pytest.raises(
+        ConfigError, match=r"^fast.plan: mission.items\[1\]: needs a speed of 5 m/s"
+    ):
+        raise_on_violation(summarize(m))
+    assert math.isclose(
+        mission_from_qgc("fast.plan", text, speed_m_s=2.0).segments[1].speed_m_s, 2.0
+    )

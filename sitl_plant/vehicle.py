@@ -236,6 +236,16 @@ class SimVehicle:
         self._thrust_sp = min(max(float(thrust_norm), 0.0), 1.0)
         self._rate_mode = True
 
+    def vehicle_state(self):
+        """The true state in the internal convention (``offboard_fxt.types.VehicleState``, ENU/FLU),
+        for in-process runs that skip MAVLink; converted with :mod:`offboard_fxt.frames`."""
+        from offboard_fxt.frames import frd_to_flu, ned_to_enu, q_ned_frd_to_enu_flu
+        from offboard_fxt.types import VehicleState
+
+        s = self.state
+        return VehicleState(s.t_s, ned_to_enu(s.pos_ned_m), ned_to_enu(s.vel_ned_m_s),
+                            q_ned_frd_to_enu_flu(s.q_wxyz), frd_to_flu(s.omega_frd_rad_s))
+
     @property
     def thrust_setpoint(self) -> float:
         """Current collective thrust setpoint [0, 1]."""

@@ -269,3 +269,15 @@ def test_fxt_attitude_loop_option_tracks_an_attitude_step():
     assert math.degrees(r) == pytest.approx(10.0, abs=0.5)
     assert math.degrees(p) == pytest.approx(-5.0, abs=0.5)
     assert y == pytest.approx(0.3, abs=math.radians(0.5))
+
+
+def test_vehicle_state_in_the_internal_frame():
+    # GIVEN a vehicle 2 m north, 1 m east, 3 m up, yawed 90 deg (facing east in NED)
+    v = SimVehicle("x500")
+    v.state = PlantState(pos_ned_m=np.array([2.0, 1.0, -3.0]), vel_ned_m_s=np.array([0.5, 0.0, -1.0]),
+                         q_wxyz=euler_zyx_to_quat(0.0, 0.0, math.pi / 2), on_ground=False)
+    vs = v.vehicle_state()
+    # THEN ENU position (1, 2, 3), velocity (0, 0.5, 1), ENU yaw 0 (facing east)
+    assert np.allclose(vs.pos_enu_m, [1.0, 2.0, 3.0])
+    assert np.allclose(vs.vel_enu_m_s, [0.0, 0.5, 1.0])
+    assert quat_to_euler_zyx(vs.q_wxyz)[2] == pytest.approx(0.0, abs=1e-12)

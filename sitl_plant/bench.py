@@ -3,7 +3,8 @@
 For each ``--speed`` it starts ``sitl-plant`` as a subprocess on free loopback ports, connects
 with pymavlink, arms, takes off and hovers in Hold (so physics, inner loop and position loop
 all run), then measures every stream's rate in plant time and the plant process's CPU time per
-wall second. Prints a table; a speed "keeps up" when all issue-listed rates are within 5 %.
+wall second. Prints a table; a speed "keeps up" when all issue-listed rates are within 5 % in
+plant time and plant time advances at the requested speed within 5 %.
 """
 
 from __future__ import annotations
@@ -59,10 +60,11 @@ def measure(speed: float, plant_window_s: float = 10.0) -> dict:
         arrivals: dict[str, list[float]] = {}
         ref = None
         first = last = None
-        wall_s = plant_window_s / speed
         c0, w0 = _cpu_s(proc.pid), time.monotonic()
-        end = w0 + wall_s
-        while time.monotonic() < end:
+        # Until the plant itself has advanced the window (it may run slower than asked when
+        # the machine is busy), at most 60 s of wall time.
+        end = w0 + 60.0
+        while time.monotonic() < end and (first is None or last[0] - first[0] < plant_window_s):
             m = conn.recv_match(blocking=True, timeout=0.1)
             if m is None:
                 continue
@@ -82,8 +84,10 @@ def measure(speed: float, plant_window_s: float = 10.0) -> dict:
     rates = {k: (len(v) - 1) / (v[-1] - v[0]) for k, v in arrivals.items() if len(v) >= 3}
     achieved = (last[0] - first[0]) / (last[1] - first[1])
     worst = max(abs(rates.get(k, 0.0) - hz) / hz for k, hz in RATES_HZ.items())
-    return {"speed": speed, "achieved": achieved, "cpu": (c1 - c0) / (w1 - w0), "rates": rates,
-            "worst": worst}
+    cpu = (c1 - c0) / (w1 - w0)
+    return {"speed": speed, "achieved": achieved, "cpu": cpu, "rates": rates, "worst": worst,
+            "cpu_per_plant_s": cpu / achieved,
+            "keeps_up": worst <= 0.05 and abs(achieved - speed) <= 0.05 * speed}
 
 
 def main(argv=None) -> int:
@@ -106,6 +110,8 @@ def main(argv=None) -> int:
     t.add_row("achieved speed", *(f"{r['achieved']:.3f}" for r in results))
     t.add_row("worst rate error", *(f"{100 * r['worst']:.1f} %" for r in results))
     t.add_row("plant CPU share", *(f"{100 * r['cpu']:.0f} %" for r in results))
+    t.add_row("CPU s per plant s", *(f"{r['cpu_per_plant_s']:.3f}" for r in results))
+    t.add_row("keeps up (5 %)", *("yes" if r["keeps_up"] else "no" for r in results))
     Console().print(t)
     return 0
 

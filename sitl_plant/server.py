@@ -634,7 +634,8 @@ class MavlinkServer:
     # ------------------------------------------------------------------ status
     def _status_line(self) -> None:
         now = time.monotonic()
-        if now - self._last_status_wall < 1.0:
+        tty = sys.stderr.isatty()
+        if now - self._last_status_wall < (1.0 if tty else 5.0):
             return
         rx, tx, t0 = self._status_counts
         dt = now - t0 if t0 else 0.0
@@ -650,7 +651,11 @@ class MavlinkServer:
             f"NED=({p[0]:6.2f},{p[1]:6.2f},{p[2]:6.2f}) m  in {self.rate_in_hz:5.0f}/s "
             f"out {self.rate_out_hz:5.0f}/s  peer {self.transport.peer() or '-'}"
         )
-        if sys.stderr.isatty():
+        if self.signing_key is not None:
+            line += f"  unsigned dropped {self.counters['unsigned_dropped']}"
+        if self.clock.slips:
+            line += f"  behind schedule {self.clock.slipped_s:.1f}s"
+        if tty:
             sys.stderr.write("\r" + line)
         else:
             sys.stderr.write(line + "\n")

@@ -224,8 +224,8 @@ def _disturbance_table(disturbance, duration_s: float, dt_s: float) -> Disturban
 
 def _fill_reference(rec: np.ndarray, reference) -> None:
     t = rec[:, K.C_T]
-    if hasattr(reference, "sample"):
-        p, v, _, _ = reference.sample(t)
+    if hasattr(reference, "sample_arrays"):
+        p, v, _, _ = reference.sample_arrays(t)
     else:
         refs = [reference(float(ti)) for ti in t]
         p = np.array([r.pos_enu_m for r in refs])
@@ -268,7 +268,8 @@ def run_closed_loop(
         Any object of the interface (it is ``reset`` at the initial state).
     reference : callable t -> Reference, optional
         Desired trajectory (default: the section-13 spiral). An object with a vectorised
-        ``sample(t_array)`` (like :class:`SpiralReference`) is recorded faster.
+        ``sample_arrays(t_array) -> (pos, vel, acc, jerk)`` (like :class:`SpiralReference`)
+        is recorded faster.
     duration_s : float
         Simulated time [s].
     quad : QuadParams

@@ -58,7 +58,7 @@ class SpiralReference:
             jerk_enu_m_s3=(r * w**3 * s, -r * w**3 * c, 0.0),
         )
 
-    def sample(self, t_s: np.ndarray):
+    def sample_arrays(self, t_s: np.ndarray):
         """Vectorised position, velocity, acceleration and jerk at times ``t_s`` (N,) [s].
 
         Returns

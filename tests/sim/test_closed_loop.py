@@ -116,7 +116,7 @@ def test_recorded_true_disturbance_is_the_case_table_and_errors_are_against_the_
     table = make_disturbance(1, 2.0)
     res = run_continuous("fxt", disturbance=table, duration_s=2.0)
     np.testing.assert_allclose(res.d, table.values[: len(res.t)], atol=1e-12)
-    p, _, _, _ = PAPER_REFERENCE.sample(res.t)
+    p, _, _, _ = PAPER_REFERENCE.sample_arrays(res.t)
     np.testing.assert_allclose(res.err_pos, res.pos - p, atol=1e-12)
 
 
@@ -138,3 +138,14 @@ def test_invalid_commands_are_not_flown():
 def test_control_rate_must_be_positive():
     with pytest.raises(ValueError, match="control_rate_hz"):
         run_closed_loop(HoverPD(), control_rate_hz=0.0)
+
+
+def test_a_plain_function_reference_is_recorded_like_the_vectorised_spiral():
+    # GIVEN the same spiral as a plain callable (as a mission trajectory is handed in)
+    ctrl = make_position_controller("fxt", mass_kg=2.0, g_m_s2=9.8)
+    res_fn = run_closed_loop(ctrl, lambda t: PAPER_REFERENCE(t), 0.5)
+    ctrl = make_position_controller("fxt", mass_kg=2.0, g_m_s2=9.8)
+    res_vec = run_closed_loop(ctrl, PAPER_REFERENCE, 0.5)
+    # THEN both record the same reference, errors and states
+    np.testing.assert_allclose(res_fn.ref_pos, res_vec.ref_pos, atol=1e-12)
+    np.testing.assert_allclose(res_fn.data, res_vec.data, atol=1e-12)

@@ -1,0 +1,16 @@
+# Take off to 1 m, hover 6 s, land: the short flight most fault scenarios interrupt.
+name: fault_hover
+vehicle:
+  airframe: ../../../sitl_plant/airframes/x500.yaml
+  max_tilt_deg: 35.0
+controller: {name: fxt}
+frame: {convention: enu, yaw: fixed, yaw_rad: 0.3}
+safety:
+  geofence: {type: cylinder, centre_m: [0.0, 0.0], radius_m: 4.0, min_z_m: -0.5, max_z_m: 8.0}
+  max_position_error_m: 1.5
+  telemetry_timeout_s: 0.5
+  fault_action: hold
+segments:
+  - {type: takeoff, height_m: 1.0, speed_m_s: 0.5}
+  - {type: hold, duration_s: 4.0}
+  - {type: land, speed_m_s: 0.5}

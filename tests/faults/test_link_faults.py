@@ -1,0 +1,96 @@
+"""Link faults flown against ``sitl-plant``: latency, jitter, loss, bursts, blackouts, one-way
+outages, duplicated and reordered packets. Expected outcomes are checked on the plant's truth log.
+
+Timeline of the hover mission at the plant's ``--ready-after 1``: estimate valid at 1 s, offboard
+at ~2 s, armed at ~3 s, 1 m reached at ~5.5 s, hover until ~10 s, landed and disarmed by ~17 s
+(plant seconds). Faults start at plant time 7 s, in the hover.
+"""
+
+import pytest
+
+from tests.faults.harness import assert_safe_outcome, fly_inprocess, hold_time_after
+
+pytestmark = [pytest.mark.faults, pytest.mark.network, pytest.mark.timeout(120)]
+
+FAULT_T_S = 7.0
+
+
+def _completed(res):
+    assert res.error is None, res.error
+    assert res.summary["final_phase"] == "done"
+    # landed and disarmed at the end of the plant log
+    assert res.truth["armed"][-1] == 0 and res.truth["on_ground"][-1] == 1
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        pytest.param(["--latency-ms", "100", "--jitter-ms", "20"], id="latency100ms-jitter20ms"),
+        pytest.param(["--loss", "0.1"], id="loss10pct"),
+        pytest.param(["--outage", "6:0.25", "--outage", "7:0.25", "--outage", "8:0.25"], id="bursts3x0.25s"),
+        pytest.param(["--jitter-ms", "10", "--reorder"], id="reordered-jitter10ms"),
+    ],
+)
+def test_moderate_link_impairments_are_flown_through_to_landing(tmp_path, args):
+    # GIVEN a link with moderate impairments (each below the 0.5 s telemetry timeout: a 0.25 s
+    # burst leaves the newest state at most ~0.28 s old at 30 Hz)
+    # WHEN the hover mission is flown
+    res = fly_inprocess(tmp_path, plant_args=args)
+    # THEN it completes (takeoff, hover, landing, disarm) and everything stayed safe
+    _completed(res)
+    assert_safe_outcome(res)
+
+
+def test_duplicated_packets_both_ways_are_harmless(tmp_path):
+    # GIVEN a proxy that sends every packet twice in both directions
+    res = fly_inprocess(tmp_path, down=lambda tap: [tap.raw, tap.raw], up=lambda tap: [tap.raw, tap.raw])
+    # THEN duplicates are ignored (states need increasing time; ACKs match pending commands)
+    _completed(res)
+    assert_safe_outcome(res)
+    assert res.summary["link"]["setpoints_sent"] > 0
+
+
+@pytest.mark.parametrize("duration_s", [0.5, 2.0, 10.0])
+def test_telemetry_blackout_ends_in_hold_without_flyaway(tmp_path, duration_s):
+    # GIVEN a blackout of both directions during the hover
+    res = fly_inprocess(tmp_path, plant_args=["--outage", f"{FAULT_T_S}:{duration_s}"])
+    # THEN the runtime stops the controller (stale telemetry) and the vehicle ends held
+    assert res.error is not None and "telemetry" in res.error, res.error
+    assert res.summary["fault"]["kind"] == "stale"
+    assert_safe_outcome(res)
+    # AND the vehicle was holding soon after the fault: the runtime's hold command, or PX4's own
+    # offboard-loss failsafe (COM_OF_LOSS_T 1 s) when the hold command is itself blacked out;
+    # 0.5 s telemetry timeout + 1 s failsafe + a 0.1 s commander step is the bound
+    dt = hold_time_after(res, FAULT_T_S)
+    assert dt <= 1.6, f"held {dt:.2f} s after the blackout began"
+    assert res.truth["mode"][-1] in ("HOLD", "POSCTL")
+
+
+def test_setpoints_lost_telemetry_fine_hands_over_to_px4_failsafe(tmp_path):
+    # GIVEN the uplink drops everything from the runtime for 3 s (telemetry keeps flowing)
+    def up(tap):
+        return [] if FAULT_T_S <= tap.t_vehicle_s < FAULT_T_S + 3.0 else None
+
+    res = fly_inprocess(tmp_path, up=up)
+    # THEN PX4 switches to its failsafe (POSCTL) after COM_OF_LOSS_T = 1 s, and the runtime sees
+    # the mode change, stops and reports it without re-requesting offboard
+    assert res.error is not None and "left OFFBOARD" in res.error, res.error
+    t_fs = res.first_time(FAULT_T_S, lambda i: res.truth["mode"][i] == "POSCTL")
+    assert 0.9 <= t_fs - FAULT_T_S <= 1.2  # COM_OF_LOSS_T plus one 100 Hz commander step
+    assert "OFFBOARD" not in res.modes_after(t_fs)
+    assert_safe_outcome(res)
+
+
+def test_telemetry_lost_setpoints_fine_holds(tmp_path):
+    # GIVEN the downlink drops everything for 3 s while the runtime can still send
+    def down(tap):
+        return [] if FAULT_T_S <= tap.t_vehicle_s < FAULT_T_S + 3.0 else None
+
+    res = fly_inprocess(tmp_path, down=down)
+    # THEN the runtime detects stale telemetry, stops streaming and commands HOLD, which the
+    # vehicle receives at once (the uplink works): HOLD within the 0.5 s timeout + one tick
+    assert res.error is not None and "telemetry" in res.error, res.error
+    dt = hold_time_after(res, FAULT_T_S)
+    assert dt <= 0.75, f"HOLD {dt:.2f} s after telemetry stopped"
+    assert res.truth["mode"][-1] == "HOLD"
+    assert_safe_outcome(res)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from offboard_fxt.control.config import ObserverParams
@@ -82,12 +84,13 @@ class AdaptiveObserver:
         """
         if not dt_s >= 0.0:
             raise ValueError(f"dt_s must be >= 0, got {dt_s!r}")
-        v = np.ascontiguousarray(v, dtype=float).reshape(self.n_channels)
-        a = np.ascontiguousarray(applied_accel, dtype=float).reshape(self.n_channels)
-        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(a))):
+        # Own copies: the caller's arrays may be read-only views that change later.
+        v = np.array(v, dtype=float).reshape(self.n_channels)
+        a = np.array(applied_accel, dtype=float).reshape(self.n_channels)
+        if not math.isfinite(v.sum() + a.sum()):
             # A bad sample must not poison the states: keep the last estimate.
             return self.dhat.copy()
         observer_advance(self.xi, self.khat, self._v_prev, v, a, float(dt_s), MAX_SUB_DT_S,
                          self._op, self.dhat)
-        self._v_prev = v.copy()
+        self._v_prev = v
         return self.dhat.copy()

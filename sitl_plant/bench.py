@@ -90,13 +90,61 @@ def measure(speed: float, plant_window_s: float = 10.0) -> dict:
             "keeps_up": worst <= 0.05 and abs(achieved - speed) <= 0.05 * speed}
 
 
+def measure_link(latency_ms: float, jitter_ms: float, loss: float, n_ping: int = 100) -> dict:
+    """Ping round-trip times and loss through a plant at speed 1 with the given impairments."""
+    import statistics
+
+    lp, rp = _free_port(), _free_port()
+    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{rp}", source_system=255, source_component=190)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sitl_plant.cli", "--quiet", "--port", str(lp), "--remote-port", str(rp),
+         "--latency-ms", str(latency_ms), "--jitter-ms", str(jitter_ms), "--loss", str(loss), "--seed", "7"],
+    )
+    rtts = []
+    try:
+        if conn.wait_heartbeat(timeout=10) is None:
+            raise RuntimeError("no HEARTBEAT")
+        for i in range(n_ping):
+            while conn.recv_match(blocking=False) is not None:
+                pass
+            t0 = time.perf_counter()
+            conn.mav.ping_send(i, i % 256, 0, 0)
+            end = t0 + 0.5
+            while time.perf_counter() < end:
+                m = conn.recv_match(type="PING", blocking=True, timeout=max(0.0, end - time.perf_counter()))
+                if m is not None and m.seq == i % 256 and m.target_system == 255:
+                    rtts.append(time.perf_counter() - t0)
+                    break
+    finally:
+        proc.terminate()
+        proc.wait(5)
+        conn.close()
+    return {"latency_ms": latency_ms, "jitter_ms": jitter_ms, "loss": loss, "n": n_ping,
+            "replies": len(rtts), "rtt_p50_ms": 1e3 * statistics.median(rtts) if rtts else float("nan"),
+            "rtt_min_ms": 1e3 * min(rtts) if rtts else float("nan"),
+            "rtt_max_ms": 1e3 * max(rtts) if rtts else float("nan")}
+
+
 def main(argv=None) -> int:
     """Entry point."""
     ap = argparse.ArgumentParser(prog="python -m sitl_plant.bench", description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", default="1,5,10", help="comma-separated speed factors")
     ap.add_argument("--window", type=float, default=10.0, help="plant seconds measured per speed")
+    ap.add_argument("--link", action="store_true", help="measure latency/jitter/loss instead")
     a = ap.parse_args(argv)
     console = Console(stderr=True)
+    if a.link:
+        t = Table(title="sitl-plant link impairments at speed 1 (PING round trips)")
+        for c in ("latency ms", "jitter ms", "loss", "replies", "expected", "RTT min", "RTT p50", "RTT max"):
+            t.add_column(c, justify="right")
+        for lat, jit, loss in ((0, 0, 0), (20, 0, 0), (50, 0, 0), (10, 20, 0), (0, 0, 0.1), (0, 0, 0.3)):
+            console.log(f"latency {lat} ms, jitter {jit} ms, loss {loss} ...")
+            r = measure_link(lat, jit, loss, 200 if loss else 60)
+            t.add_row(str(lat), str(jit), f"{loss:g}", f"{r['replies']}/{r['n']}",
+                      f"{r['n'] * (1 - loss) ** 2:.0f}", f"{r['rtt_min_ms']:.2f}", f"{r['rtt_p50_ms']:.2f}",
+                      f"{r['rtt_max_ms']:.2f}")
+        Console().print(t)
+        return 0
     results = []
     for s in (float(x) for x in a.speeds.split(",")):
         console.log(f"measuring --speed {s:g} ...")

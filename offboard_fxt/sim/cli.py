@@ -129,10 +129,12 @@ def cmd_sim(args) -> int:
                   control_rate_hz=res.meta["control_rate_hz"], duration_s=args.duration,
                   diverged=res.meta["diverged"])
     _json_dump(record, out / "metrics.json")
+    _json_dump({k: v for k, v in res.meta.items()}, out / "run.json")
     if not args.no_figures:
         run_figures(res, out)
     _table_console().print(metrics_table({args.controller: m}, f"case {args.case}, {mode}"))
-    console.print(f"wrote {out}/log.csv, metrics.json" + ("" if args.no_figures else " and figures"))
+    console.print(f"wrote {out}/log.csv, metrics.json, run.json"
+                  + ("" if args.no_figures else " and figures"))
     return 0
 
 
@@ -190,7 +192,9 @@ def cmd_compare(args) -> int:
         stdout.print(tab)
     _json_dump({"case": str(args.case), "seed": args.seed, "duration_s": args.duration,
                 "timing": timing, "control_rate_hz": rate if timing != "continuous" else None,
-                "controllers": names}, out / "run.json")
+                "controllers": names,
+                "configuration": {n: all_results[(modes[0], n)].meta["configuration"]
+                                  for n in names}}, out / "run.json")
     console.print(f"wrote {out}/metrics.json" + ("" if args.no_figures else " and figures"))
     return 0
 

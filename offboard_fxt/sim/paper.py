@@ -3,10 +3,17 @@ timing mode (continuous, or discrete at a control rate)."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 from offboard_fxt.control.bounds import theorem6_bound
-from offboard_fxt.control.config import SLIDING_MODE_NAMES, make_gains, make_observer_params
+from offboard_fxt.control.config import (
+    SLIDING_MODE_NAMES,
+    CommandFilterParams,
+    make_gains,
+    make_limits,
+    make_observer_params,
+)
 from offboard_fxt.control.factory import make_position_controller
 from offboard_fxt.disturbances import make_disturbance
 from offboard_fxt.model import PAPER_QUAD
@@ -90,5 +97,24 @@ def run_paper(
                               control_rate_hz=control_rate_hz, dt_s=dt_s,
                               record_every=record_every, progress=progress)
     res.meta.update(case=str(case), seed=int(seed),
-                    fixed_time_bound_s=fixed_time_bound(name, gains, observer))
+                    fixed_time_bound_s=fixed_time_bound(name, gains, observer),
+                    configuration=run_configuration(name, gains, observer))
     return res
+
+
+def run_configuration(name: str, gains=None, observer=None) -> dict:
+    """Every parameter a paper run uses (for the run header / ``run.json``)."""
+    att = name if name in SLIDING_MODE_NAMES else "fxt"
+    out = {
+        "controller": name,
+        "position_gains": dataclasses.asdict(make_gains(name, gains)),
+        "attitude_law": att,
+        "attitude_gains": dataclasses.asdict(make_gains(att, None, loop="attitude")),
+        "observer": dataclasses.asdict(make_observer_params(observer)),
+        "attitude_observer": dataclasses.asdict(make_observer_params(None)),
+        "limits": dataclasses.asdict(make_limits(None)),
+        "command_filter": dataclasses.asdict(CommandFilterParams()),
+        "quad": dataclasses.asdict(PAPER_QUAD),
+        "reference": dataclasses.asdict(PAPER_REFERENCE),
+    }
+    return out

@@ -24,6 +24,10 @@ def test_sim_writes_the_log_metrics_and_figures(tmp_path):
     m = json.loads((out / "metrics.json").read_text())
     assert set(REQUIRED_KEYS) <= set(m)
     assert m["controller"] == "fxt" and m["mode"] == "continuous"
+    # The run header echoes every parameter used.
+    conf = json.loads((out / "run.json").read_text())["configuration"]
+    assert conf["position_gains"]["delta"] == 0.05 and conf["attitude_gains"]["delta"] == 0.02
+    assert conf["observer"]["tp_s"] == 2.0 and conf["limits"]["uz_min_factor"] == -0.8
     header = (out / "log.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "t_s" and "s_x" in header and "u1_n" in header
     assert len((out / "log.csv").read_text().splitlines()) == 2001

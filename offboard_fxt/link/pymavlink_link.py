@@ -57,6 +57,9 @@ _ARDUPILOT_STREAMS = {
 }
 
 
+_STATE_MESSAGES = ("LOCAL_POSITION_NED", "ODOMETRY")
+
+
 def load_signing_key(path: str) -> bytes:
     """Read a MAVLink 2 signing key file.
 
@@ -96,6 +99,68 @@ def load_signing_key(path: str) -> bytes:
     return hashlib.sha256(text.encode()).digest()
 
 
+class TermiosSerial(mavutil.mavfile):
+    """A serial port (or pseudo-terminal) in raw mode through POSIX termios.
+
+    pymavlink's own serial class needs pyserial; this one needs only the standard library, so a
+    serial URL works on any POSIX machine with the project's dependencies.
+
+    Parameters
+    ----------
+    device : str
+        Device path (``/dev/ttyACM0``, ``/dev/pts/3``).
+    baud : int
+        Baud rate.
+    """
+
+    def __init__(self, device: str, baud: int, source_system: int = 255, source_component: int = 0):
+        import termios
+        import tty
+
+        fd = os.open(device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        try:
+            tty.setraw(fd)
+            attrs = termios.tcgetattr(fd)
+            speed = getattr(termios, f"B{baud}", None)
+            if speed is None:
+                raise UserError(f"serial device {device}: baud rate {baud} is not supported here")
+            attrs[4] = attrs[5] = speed
+            attrs[2] |= termios.CLOCAL | termios.CREAD
+            termios.tcsetattr(fd, termios.TCSANOW, attrs)
+        except (termios.error, OSError) as exc:
+            os.close(fd)
+            raise UserError(f"serial device {device}: cannot configure ({exc})") from exc
+        except UserError:
+            os.close(fd)
+            raise
+        self.device, self.baud = device, baud
+        mavutil.mavfile.__init__(self, fd, device, source_system=source_system,
+                                 source_component=source_component)
+
+    def recv(self, n=None) -> bytes:
+        try:
+            return os.read(self.fd, n or 4096)
+        except (BlockingIOError, InterruptedError):
+            return b""
+
+    def write(self, buf) -> int:
+        data = bytes(buf)
+        sent = 0
+        deadline = time.monotonic() + 0.05
+        while sent < len(data) and time.monotonic() < deadline:
+            try:
+                sent += os.write(self.fd, data[sent:])
+            except BlockingIOError:
+                select.select([], [self.fd], [], 0.005)
+        return sent
+
+    def close(self) -> None:
+        try:
+            os.close(self.fd)
+        except OSError:
+            pass
+
+
 class PymavlinkLink:
     """Connection to one autopilot through pymavlink.
 
@@ -132,6 +197,7 @@ class PymavlinkLink:
         self._last_timesync = -math.inf
         self._timesync_sent: dict[int, float] = {}
         self._t0 = time.monotonic()
+        self._more = False
         self.conn = self._open()
 
     # ------------------------------------------------------------------ open / close
@@ -143,7 +209,9 @@ class PymavlinkLink:
             autoreconnect=True,
         )
         try:
-            if u.kind == "serial":
+            if u.kind == "serial" and os.name == "posix":
+                conn = TermiosSerial(u.device, u.baud, self.source_system, self.source_component)
+            elif u.kind == "serial":
                 conn = mavutil.mavlink_connection(u.device, baud=u.baud, **kwargs)
             else:
                 conn = mavutil.mavlink_connection(u.pymavlink(), **kwargs)
@@ -188,7 +256,9 @@ class PymavlinkLink:
         except (OSError, ValueError):
             time.sleep(min(timeout_s, 0.001))
 
-    def _recv_all(self):
+    def _recv_all(self, stop_on_state: bool = False):
+        """Messages waiting on the link; with ``stop_on_state`` the batch ends right after a
+        position message, so the controller runs on it before the rest is decoded."""
         out = []
         while True:
             try:
@@ -202,6 +272,8 @@ class PymavlinkLink:
                     self.stats.bad_signature += 1
                 continue
             out.append(m)
+            if stop_on_state and m.get_type() in _STATE_MESSAGES:
+                break
         return out
 
     def connect(self, timeout_s: float = 15.0) -> None:
@@ -251,9 +323,13 @@ class PymavlinkLink:
         now = time.monotonic()
         self._heartbeat_out(now)
         self._timesync_out(now)
-        self._wait_readable(timeout_s)
+        if not self._more:
+            self._wait_readable(timeout_s)
         n = 0
-        for m in self._recv_all():
+        batch = self._recv_all(stop_on_state=True)
+        # a batch cut at a state may leave data in pymavlink's buffer, which select cannot see
+        self._more = bool(batch) and batch[-1].get_type() in _STATE_MESSAGES
+        for m in batch:
             if m.get_srcSystem() != self.target_system:
                 self.stats.foreign_messages += 1
                 continue

@@ -66,20 +66,22 @@ def check_setpoint(sp: AttitudeSetpoint) -> None:
     sp : AttitudeSetpoint
         The setpoint about to be sent.
     """
-    q = np.asarray(sp.q_wxyz_ned_frd, dtype=float)
-    if q.shape != (4,) or not np.all(np.isfinite(q)):
+    # plain floats and math: this runs on every setpoint, numpy's per-call overhead would dominate
+    q = np.asarray(sp.q_wxyz_ned_frd, dtype=float).tolist()
+    if len(q) != 4 or not all(map(math.isfinite, q)):
         raise SetpointRefused(f"non-finite attitude quaternion {q!r}")
-    if abs(float(np.linalg.norm(q)) - 1.0) > 1e-6:
+    norm = math.sqrt(sum(v * v for v in q))
+    if abs(norm - 1.0) > 1e-6:
         # ArduPilot rejects |q| off unit by more than 1e-3; we are stricter
-        raise SetpointRefused(f"attitude quaternion is not unit length (|q| = {np.linalg.norm(q)})")
+        raise SetpointRefused(f"attitude quaternion is not unit length (|q| = {norm})")
     if not (isinstance(sp.thrust_norm, float | int) and math.isfinite(sp.thrust_norm)):
         raise SetpointRefused(f"non-finite thrust {sp.thrust_norm!r}")
     if not 0.0 <= sp.thrust_norm <= 1.0:
         raise SetpointRefused(f"thrust {sp.thrust_norm!r} outside [0, 1]")
-    r = np.asarray(sp.body_rate_frd_rad_s, dtype=float)
-    if r.shape != (3,) or not np.all(np.isfinite(r)):
+    r = np.asarray(sp.body_rate_frd_rad_s, dtype=float).tolist()
+    if len(r) != 3 or not all(map(math.isfinite, r)):
         raise SetpointRefused(f"non-finite body rates {r!r}")
-    if np.any(np.abs(r) > MAX_BODY_RATE_RAD_S):
+    if any(abs(v) > MAX_BODY_RATE_RAD_S for v in r):
         raise SetpointRefused(f"body rates {r!r} beyond {MAX_BODY_RATE_RAD_S:.3f} rad/s")
     if sp.type_mask & 64 or sp.type_mask & 128:
         raise SetpointRefused(f"type_mask {sp.type_mask} would ignore thrust or attitude")

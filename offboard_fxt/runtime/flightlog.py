@@ -73,7 +73,7 @@ class FlightLog:
 
 def _fmt(v):
     if isinstance(v, float):
-        return "" if math.isnan(v) else f"{v:.6g}"
+        return "" if math.isnan(v) else f"{v:.10g}"
     if isinstance(v, bool):
         return int(v)
     return v

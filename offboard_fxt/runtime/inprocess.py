@@ -19,7 +19,8 @@ from offboard_fxt.types import Reference, VehicleState
 
 
 def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 1,
-                   state_rate_hz: float = 30.0, airframe: str | None = None) -> dict:
+                   state_rate_hz: float = 30.0, airframe: str | None = None,
+                   delay_s: float = 0.0) -> dict:
     """Fly ``plan`` on an in-process SimVehicle and return the tracking metrics.
 
     Parameters
@@ -34,6 +35,9 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         Rate of state samples and controller updates [Hz] (the plant's position stream rate).
     airframe : str, optional
         Plant airframe (default x500).
+    delay_s : float
+        Transport delay of every setpoint [s] (rounded to whole state periods), to see what a
+        given link delay costs.
 
     Returns
     -------
@@ -55,6 +59,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     dt = 1.0 / state_rate_hz
     ts, es, kinds = [], [], []
     first = True
+    lag = max(0, int(round(delay_s * state_rate_hz)))
+    queue: list = []
     while True:
         s = veh.state
         state = VehicleState(
@@ -77,7 +83,10 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
             first = False
         cmd = sup.saturate(ctrl.update(s.t_s, state, ref))
         sp = encode_attitude_target(cmd, plan.thrust, rate_feedforward=plan.runtime.rate_feedforward)
-        veh.set_attitude_target(sp.q_wxyz_ned_frd, sp.thrust_norm)
+        queue.append(sp)
+        if len(queue) > lag:
+            out = queue.pop(0)
+            veh.set_attitude_target(out.q_wxyz_ned_frd, out.thrust_norm)
         ts.append(s.t_s)
         es.append(float(np.linalg.norm(state.pos_enu_m - ref.pos_enu_m)))
         kinds.append(traj.segment_at(tt)[1])

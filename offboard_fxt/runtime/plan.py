@@ -75,7 +75,10 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
         geofence=s.geofence,
         fault_action=s.fault_action,
     )
-    limits = {"max_tilt_rad": tilt_rad, "thrust_max_n": thrust.to_newton(thr_max)}
+    # the controller clips to exactly what the link can send, so the observer's idea of the
+    # applied thrust is the thrust that was really applied (no windup against the link's clamp)
+    limits = {"max_tilt_rad": tilt_rad, "thrust_min_n": thrust.to_newton(thrust.thr_min),
+              "thrust_max_n": thrust.to_newton(thr_max)}
     ctrl = mission.controller
 
     def make_controller():

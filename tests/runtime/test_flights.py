@@ -1,0 +1,86 @@
+"""End-to-end flights against ``sitl-plant`` subprocesses (real sockets, real plant, real MAVSDK).
+
+Tracking bounds, from the same mission flown in-process on the same x500 plant with an injected
+setpoint delay (``fly_in_process(delay_s=...)``): RMSE 0.010 m with no delay, 0.05 m at 34 ms,
+0.41 m at 100 ms, 0.73 m at 150 ms. At --speed 5 every wall millisecond of the runtime is 5 ms
+of plant time, and a plant that falls behind its clock catches up in bursts of up to 50 ms of
+plant time between socket reads; on a shared 2-core machine that makes 50-100 ms of effective
+loop delay, hence RMSE < 0.6 m. The impaired link adds 2 x (20 + 2.5) ms of round trip (about
+0.15 s in all): RMSE < 0.9 m. The missions' abort limit (2 m) and geofence (4 m) stay active.
+"""
+
+import json
+
+import pytest
+
+from offboard_fxt.runtime.flightlog import read_log
+
+pytestmark = [pytest.mark.network, pytest.mark.timeout(180)]
+
+RMSE_BOUND_M = 0.6
+RMSE_BOUND_IMPAIRED_M = 0.9
+
+
+def _assert_full_flight(summary, err, bound):
+    print("tracking", summary["tracking"], "link", summary["link"]["state_age_ms"], summary["link"]["compute_ms"])
+    assert err is None, err
+    assert summary["ok"] and summary["final_phase"] == "done"
+    phases = [p["phase"] for p in summary["phases"]]
+    # the sequence of the issue, in order: ready, stream, offboard, arm, fly, land, disarmed
+    order = ["wait_ready", "streaming", "offboard", "arming", "takeoff", "tracking", "landing",
+             "autoland", "done"]
+    seen = [p for p in phases if p in order]
+    assert [p for i, p in enumerate(seen) if i == 0 or p != seen[i - 1]] == order, phases
+    assert summary["tracking"]["rmse_m"] < bound
+    assert summary["link"]["setpoint_rate_hz_vehicle_time"] >= 45.0  # 50 Hz asked, never < 10
+
+
+def test_px4_loopback_flight_takes_off_tracks_lands_and_disarms(fly_plant, tmp_path):
+    # GIVEN a PX4-like plant at 5x with case-1 disturbance / WHEN the short helix is flown
+    summary, err = fly_plant(plant_args=["--disturbance", "case1"])
+    # THEN the whole sequence ran, tracking is within bound, and the log is complete
+    _assert_full_flight(summary, err, RMSE_BOUND_M)
+    cfg, cols = read_log(tmp_path / "log")
+    assert cfg["autopilot"] == "px4" and cfg["controller"]["name"] == "fxt"
+    assert {"tracking", "landing"} <= set(cols["phase"])
+    stored = json.loads((tmp_path / "log" / "summary.json").read_text())
+    assert stored["tracking"]["rmse_m"] == pytest.approx(summary["tracking"]["rmse_m"])
+
+
+def test_px4_flight_with_latency_jitter_and_loss_still_completes(fly_plant):
+    # GIVEN 20 ms one-way latency, 5 ms jitter and 2 % loss in both directions
+    summary, err = fly_plant(plant_args=["--disturbance", "case1", "--latency-ms", "20",
+                                         "--jitter-ms", "5", "--loss", "0.02"])
+    # THEN it still completes within the looser bound
+    _assert_full_flight(summary, err, RMSE_BOUND_IMPAIRED_M)
+    # AND the measured TIMESYNC round trip, in plant time, shows the 2 x 20 ms of latency
+    # (the plant delays in plant time; 10 % allowance for the speed estimate)
+    link = summary["link"]
+    assert link["rtt_ms_p50"] * link["speed_factor"] >= 0.9 * 40.0
+
+
+def test_ardupilot_dialect_flies_guided_nogps_with_thrust_as_thrust(fly_plant):
+    # GIVEN an ArduCopter-like plant (GUID_OPTIONS 0 at boot)
+    summary, err = fly_plant(plant_args=["--autopilot", "ardupilot", "--disturbance", "case1"])
+    # THEN the flight completes; the dialect was chosen from the heartbeat
+    assert summary["link"]["autopilot"] == "ardupilot"
+    _assert_full_flight(summary, err, RMSE_BOUND_M)
+
+
+def test_tcp_link_flies(fly_plant):
+    # GIVEN the plant as a TCP server (ArduPilot SITL style) and the runtime as client
+    summary, err = fly_plant("hop.yaml", transport="tcp")
+    _assert_full_flight(summary, err, RMSE_BOUND_M)
+
+
+def test_serial_link_over_a_pseudo_terminal_pair_flies(fly_plant):
+    # GIVEN plant and runtime on the two ends of a pty pair at 921600 baud
+    summary, err = fly_plant("hop.yaml", transport="serial")
+    _assert_full_flight(summary, err, RMSE_BOUND_M)
+
+
+@pytest.mark.mavsdk
+def test_mavsdk_backend_flies_the_same_mission(fly_plant):
+    # GIVEN the real MAVSDK 4.x library as the MAVLink client
+    summary, err = fly_plant(backend="mavsdk", plant_args=["--disturbance", "case1"])
+    _assert_full_flight(summary, err, RMSE_BOUND_M)

@@ -87,6 +87,10 @@ class CampaignSpec:
         Position-loop rate [Hz].
     dt_s : float
         Plant / attitude-loop step [s].
+    thrust_max_n : float or None
+        Collective thrust ceiling of the shared guards (:class:`~offboard_fxt.control.config.Limits`)
+        for every controller that uses them [N]; None = the default (unlimited, as in the paper's
+        model). ``pid`` keeps PX4's own ``MPC_THR_MAX`` (39.2 N on the paper body).
     """
 
     case: str = "2"
@@ -97,6 +101,7 @@ class CampaignSpec:
     latency_ms: float = 0.0
     control_rate_hz: float = 250.0
     dt_s: float = 1e-3
+    thrust_max_n: float | None = None
 
     def __post_init__(self) -> None:
         if str(self.case) not in _CASES:
@@ -109,6 +114,8 @@ class CampaignSpec:
             ("--latency-ms", self.latency_ms >= 0 and math.isfinite(self.latency_ms), ">= 0"),
             ("--control-rate", self.control_rate_hz > 0, "> 0"),
             ("dt_s", 0 < self.dt_s <= 0.01, "in (0, 0.01]"),
+            ("--thrust-max", self.thrust_max_n is None
+             or (self.thrust_max_n > 0 and math.isfinite(self.thrust_max_n)), "> 0"),
         ]
         for name, ok, want in checks:
             if not ok:
@@ -257,12 +264,16 @@ class StateDelay:
 
 
 # --------------------------------------------------------------------------- one run
-def build_controller(label: str, *, mass_kg: float, g_m_s2: float):
-    """Controller of a campaign label (factory name or :data:`VARIANTS` key), default gains."""
+def build_controller(label: str, *, mass_kg: float, g_m_s2: float,
+                     thrust_max_n: float | None = None):
+    """Controller of a campaign label (factory name or :data:`VARIANTS` key), default gains,
+    default guards except an optional thrust ceiling [N]."""
     from offboard_fxt.control.factory import make_position_controller
 
     name, gains = VARIANTS.get(label, (label, None))
-    return make_position_controller(name, mass_kg=mass_kg, g_m_s2=g_m_s2, gains=gains)
+    limits = None if thrust_max_n is None else {"thrust_max_n": float(thrust_max_n)}
+    return make_position_controller(name, mass_kg=mass_kg, g_m_s2=g_m_s2, gains=gains,
+                                    limits=limits)
 
 
 def fixed_time_bound(ctrl) -> float | None:
@@ -298,7 +309,8 @@ def run_one(task: RunTask) -> dict[str, Any]:
 
     spec = task.spec
     quad = PAPER_QUAD
-    ctrl = build_controller(task.controller, mass_kg=quad.mass_kg, g_m_s2=quad.g_m_s2)
+    ctrl = build_controller(task.controller, mass_kg=quad.mass_kg, g_m_s2=quad.g_m_s2,
+                            thrust_max_n=spec.thrust_max_n)
     if spec.latency_ms > 0:
         ctrl = StateDelay(ctrl, spec.latency_ms / 1000.0)
     dist = make_disturbance(spec.case, spec.duration_s, seed=task.seed, dt_s=spec.dt_s)
@@ -588,6 +600,7 @@ def summary_markdown(result: CampaignResult, command: str | None = None) -> str:
     lines = [
         f"Monte Carlo campaign: case {s.case}, {n} runs per controller, {s.duration_s:g} s each, "
         f"control {s.control_rate_hz:g} Hz, latency {s.latency_ms:g} ms, "
+        + ("" if s.thrust_max_n is None else f"thrust <= {s.thrust_max_n:g} N, ")
         + (f"initial errors {IC_SPREAD_RANGE_M[0]:g}-{IC_SPREAD_RANGE_M[1]:g} m ({s.ic_spread} magnitudes)"
            if s.ic_spread else f"initial errors uniform in +-{s.ic_error_m:g} m per axis")
         + f", seeds {s.seed}..{s.seed + max(n - 1, 0)}.",

@@ -39,6 +39,8 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=1, help="seed of run 0; run i uses seed+i (default 1)")
     p.add_argument("--control-rate", type=float, default=250.0, metavar="HZ",
                    help="position-loop rate [Hz] (default 250)")
+    p.add_argument("--thrust-max", type=float, default=None, metavar="N",
+                   help="thrust ceiling of the shared guards [N] (default: unlimited, as the paper)")
     p.add_argument("--workers", type=int, default=None, metavar="W",
                    help="local worker processes (default: all cores; 1 = in this process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -82,6 +84,7 @@ def main(args: argparse.Namespace) -> int:
         ic_spread=args.ic_spread,
         latency_ms=args.latency_ms,
         control_rate_hz=args.control_rate,
+        thrust_max_n=args.thrust_max,
     )
     from pathlib import Path
 

@@ -98,6 +98,21 @@ def test_latency_degrades_tracking_in_closed_loop():
     assert late > 1.5 * base
 
 
+def test_thrust_ceiling_reaches_every_guarded_controller_exactly():
+    # GIVEN a campaign thrust ceiling of 25 N and a 10 m error straight below the setpoint
+    from offboard_fxt.sim.campaign import build_controller
+
+    state = VehicleState(0.0, [0.0, 0.0, -10.0], np.zeros(3))
+    ref = Reference(0.0, np.zeros(3))
+    for label in ("fxt", "smc", "geometric"):
+        c = build_controller(label, mass_kg=2.0, g_m_s2=9.8, thrust_max_n=25.0)
+        c.reset(state, ref)
+        # THEN the commanded thrust is exactly the ceiling
+        assert c.update(0.0, state, ref).thrust_n == pytest.approx(25.0, abs=1e-9), label
+    with pytest.raises(UserError, match="--thrust-max"):
+        CampaignSpec(thrust_max_n=-1.0)
+
+
 def test_run_one_returns_the_section_14_metrics_and_run_info():
     task = make_tasks(["fxt"], 1, SHORT)[0]
     row = run_one(task)

@@ -194,23 +194,25 @@ class Figure8Curve(Curve):
     half_width_y_m: float
     rotation_rad: float
 
+    def __post_init__(self) -> None:
+        self._cr, self._sr = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
+        self._c = tuple(float(x) for x in self.centre_enu_m)
+
     def derivs(self, theta: float):
-        ax, ay = self.half_width_x_m, self.half_width_y_m
+        # plain floats: this runs at every control tick, small numpy ops would dominate
+        ax, ay, cr, sr = self.half_width_x_m, self.half_width_y_m, self._cr, self._sr
         s1, c1 = math.sin(theta), math.cos(theta)
         s2, c2 = math.sin(2 * theta), math.cos(2 * theta)
-        local = (
-            np.array([ax * s1, ay * s2]),
-            np.array([ax * c1, 2 * ay * c2]),
-            np.array([-ax * s1, -4 * ay * s2]),
-            np.array([-ax * c1, -8 * ay * c2]),
+        loc = (
+            (ax * s1, ay * s2),
+            (ax * c1, 2 * ay * c2),
+            (-ax * s1, -4 * ay * s2),
+            (-ax * c1, -8 * ay * c2),
         )
-        cr, sr = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
-        R = np.array([[cr, -sr], [sr, cr]])
         out = []
-        for i, v in enumerate(local):
-            xy = R @ v
-            base = np.array(self.centre_enu_m, dtype=float) if i == 0 else np.zeros(3)
-            out.append(base + np.array([xy[0], xy[1], 0.0]))
+        for k, (x, y) in enumerate(loc):
+            base = self._c if k == 0 else (0.0, 0.0, 0.0)
+            out.append(np.array([base[0] + cr * x - sr * y, base[1] + sr * x + cr * y, base[2]]))
         return tuple(out)
 
 

@@ -190,11 +190,13 @@ def _line(p0: np.ndarray, p1: np.ndarray, speed_m_s: float | None, duration_s: f
     return MinJerkLine(p0, p1, T)
 
 
-def _waypoint_spline(p0: np.ndarray, points: np.ndarray, speed_m_s, duration_s) -> SplinePiece:
+def _waypoint_spline(p0: np.ndarray, points: np.ndarray, speed_m_s, duration_s):
     P = np.vstack([p0[None, :], points])
     d = np.linalg.norm(np.diff(P, axis=0), axis=1)
     keep = np.concatenate([[True], d >= MIN_MOVE_M])  # drop repeated points
     P = P[keep]
+    if len(P) < 2:  # every point is where the vehicle already is: nothing to fly
+        return None
     d = np.linalg.norm(np.diff(P, axis=0), axis=1)
     dt = d.copy()
     # The end legs start/stop at rest: give them more time so the speed profile is even.

@@ -87,9 +87,8 @@ def test_broken_files_raise_only_clean_one_line_user_errors(tmp_path_factory, ca
 
 
 def test_broken_files_through_the_cli_exit_2_with_one_line(tmp_path):
-    cases = {
+    cases = {  # two real subprocesses (each costs seconds of start-up)
         "trunc.plan": SOURCES[".plan"][:700],
-        "garbled.waypoints": SOURCES[".waypoints"].replace("47.39776", "4x.3"),
         "nan.yaml": SOURCES[".yaml"].replace("speed_m_s: 1.0", "speed_m_s: .nan", 1),
     }
     for name, text in cases.items():

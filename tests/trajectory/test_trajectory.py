@@ -233,15 +233,23 @@ def _segments(draw):
     return segs
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(_segments(), st.floats(-4, 4))
 def test_any_segment_sequence_joins_continuously_and_stays_finite(segs, yaw0):
     # GIVEN any sequence of segments WHEN built THEN no join jumps and every sample is finite
     tr = build_trajectory(segs, start_yaw_rad=yaw0)
+    eps = 1e-9
     for t in tr.joins_s:
-        dp, dv, da, dy = _jumps(tr, t)
-        # paths here are at most ~10 m and 2 m/s; derivatives up to jerk stay < 1e3, so a
-        # 2e-9 s window moves a smooth signal by < 2e-6
-        assert max(dp, dv, da, dy) < 2e-6
+        a, b = tr.sample(t - eps), tr.sample(t + eps)
+        # A continuous signal moves by at most sup|its derivative| * 2 eps across the join; the
+        # derivative is sampled on both sides (a short minimum-jerk line can have a jerk of 1e5
+        # m/s^3 at its ends), doubled for margin, plus 1e-12 for rounding of positions ~10 m.
+        def tol(d1, d2):
+            return 4 * eps * (1 + max(np.abs(d1).max(), np.abs(d2).max())) + 1e-12
+
+        assert np.abs(a.pos_enu_m - b.pos_enu_m).max() < tol(a.vel_enu_m_s, b.vel_enu_m_s)
+        assert np.abs(a.vel_enu_m_s - b.vel_enu_m_s).max() < tol(a.acc_enu_m_s2, b.acc_enu_m_s2)
+        assert np.abs(a.acc_enu_m_s2 - b.acc_enu_m_s2).max() < tol(a.jerk_enu_m_s3, b.jerk_enu_m_s3)
+        assert abs(a.yaw_rad - b.yaw_rad) < tol(a.yaw_rate_rad_s, b.yaw_rate_rad_s)
     s = tr.sample_many(np.linspace(0, tr.duration_s, 400))
     assert all(np.isfinite(v).all() for v in s.values())

@@ -1,0 +1,92 @@
+"""``offboard-fxt mission check|plot|convert`` as a user runs them (subprocesses)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def _run(*args, cwd=ROOT):
+    """The real console entry point in a subprocess (what a user types)."""
+    env = dict(os.environ, MPLBACKEND="Agg", COLUMNS="160")
+    return subprocess.run(
+        [sys.executable, "-m", "offboard_fxt.cli", "mission", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=180,
+        env=env,
+    )
+
+
+def _main(capsys, monkeypatch, *args):
+    """The same entry point in-process (each subprocess costs seconds of imports)."""
+    from offboard_fxt.cli import main
+
+    monkeypatch.chdir(ROOT)
+    rc = main(["mission", *args])
+    out = capsys.readouterr()
+    return subprocess.CompletedProcess(args, rc, out.out, out.err)
+
+
+def test_check_paper_helix_prints_the_summary_table_and_exits_0():
+    r = _run("check", "missions/paper_helix.yaml")
+    assert r.returncode == 0, r.stderr
+    for word in ("takeoff", "helix", "land", "total", "max tilt deg", "limits: speed 2 m/s"):
+        assert word in r.stdout
+    assert r.stderr == ""
+
+
+def test_plot_figure8_writes_the_two_pngs(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "runs" / "f8"
+    r = _main(capsys, monkeypatch, "plot", "missions/figure8.yaml", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    for name in ("path3d.png", "timeseries.png"):
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000  # a real figure
+
+
+def test_convert_plan_then_check_the_yaml(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "survey.yaml"
+    r = _main(capsys, monkeypatch, "convert", "missions/survey_box.plan", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith(f"wrote {out}: 7 segments")
+    assert "DO_SET_CAM_TRIGG_DIST ignored" in r.stderr
+    r2 = _main(capsys, monkeypatch, "check", str(out))
+    assert r2.returncode == 0, r2.stderr
+    assert "waypoints" in r2.stdout
+
+
+def test_check_refuses_a_mission_over_its_speed_limit_with_exit_2_and_one_line(tmp_path):
+    src = open(os.path.join(ROOT, "missions", "square.yaml"), encoding="utf-8").read()
+    bad = tmp_path / "fast.yaml"
+    bad.write_text(src.replace("max_speed_m_s: 2.0", "max_speed_m_s: 0.8"))
+    r = _run("check", str(bad))
+    assert r.returncode == 2
+    assert "EXCEEDED" in r.stdout  # the table still shows which segment
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith(
+        f"offboard-fxt: error: {bad}: line 16: segments[1] (goto): needs a speed of 1 m/s"
+    )
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    "args,frag",
+    [
+        (("check", "missing.yaml"), "missing.yaml: cannot read the file"),
+        (("convert", "missions/square.yaml", "-o", "x.yaml"), "expected a QGroundControl .plan"),
+        (("check", "missions/square.yaml", "--speed", "-1"), "expected a finite number > 0"),
+    ],
+)
+def test_user_mistakes_are_one_line_with_exit_2(args, frag, capsys, monkeypatch):
+    try:
+        r = _main(capsys, monkeypatch, *args)
+    except SystemExit as exc:  # argparse rejects a bad flag value itself
+        r = subprocess.CompletedProcess(args, exc.code, "", capsys.readouterr().err)
+    assert r.returncode == 2 and frag in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -101,11 +101,10 @@ class SlidingModePositionController:
             ``valid`` is False (and the command is level hover thrust) when the inputs or the
             result are not finite; ``saturated`` reports an active guard of eq (3).
         """
-        inputs = (state.t_s + state.pos_enu_m.sum() + state.vel_enu_m_s.sum() + state.q_wxyz.sum()
-                  + ref.pos_enu_m.sum() + ref.vel_enu_m_s.sum() + ref.acc_enu_m_s2.sum()
-                  + ref.yaw_rad)
+        inputs = np.concatenate((state.pos_enu_m, state.vel_enu_m_s, state.q_wxyz, ref.pos_enu_m,
+                                 ref.vel_enu_m_s, ref.acc_enu_m_s2))
         # A sum is finite only if every term is (an overflow to inf is rejected too).
-        if not math.isfinite(inputs):
+        if not math.isfinite(inputs.sum() + state.t_s + ref.yaw_rad):
             return self._invalid(t_s)
         if self._t_prev is None:
             self.reset(state, ref)

@@ -290,8 +290,17 @@ def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dha
         Observer parameters.
     dhat_out : ndarray (n,)
         Receives the estimate at the end of the interval.
+
+    Returns
+    -------
+    bool
+        False (and nothing changed) when a velocity or acceleration sample is not finite, so
+        a bad sample cannot poison the states.
     """
     n = xi.shape[0]
+    for i in range(n):
+        if not (math.isfinite(v_now[i]) and math.isfinite(accel[i])):
+            return False
     nsub = 0
     if dt_s > 0.0:
         nsub = int(math.ceil(dt_s / max_sub_dt_s - 1e-9))
@@ -313,6 +322,7 @@ def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dha
         xi[i] = x
         khat[i] = k
         dhat_out[i], _ = observer_rhs(v_now[i] - x, k, op)
+    return True
 
 
 @njit(cache=True)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from offboard_fxt.control.config import ObserverParams
@@ -87,10 +85,8 @@ class AdaptiveObserver:
         # Own copies: the caller's arrays may be read-only views that change later.
         v = np.array(v, dtype=float).reshape(self.n_channels)
         a = np.array(applied_accel, dtype=float).reshape(self.n_channels)
-        if not math.isfinite(v.sum() + a.sum()):
-            # A bad sample must not poison the states: keep the last estimate.
-            return self.dhat.copy()
-        observer_advance(self.xi, self.khat, self._v_prev, v, a, float(dt_s), MAX_SUB_DT_S,
-                         self._op, self.dhat)
-        self._v_prev = v
+        if observer_advance(self.xi, self.khat, self._v_prev, v, a, float(dt_s), MAX_SUB_DT_S,
+                            self._op, self.dhat):
+            self._v_prev = v
+        # else: a bad sample is ignored and the last estimate kept
         return self.dhat.copy()

@@ -60,6 +60,9 @@ C_SAT = COL["saturated"].start
 
 # aux vector written by the right-hand sides at the first RK4 stage (same offsets as a row).
 NAUX = NCOL
+NWS_INNER = 30
+"""Scratch floats used by :func:`inner_rhs`; :func:`full_rhs` uses 21 more after them."""
+NWS = NWS_INNER + 21
 
 
 @njit(cache=True)
@@ -98,7 +101,7 @@ def spiral_reference(t, rp, pos, vel, acc):
 
 @njit(cache=True)
 def inner_rhs(x, t, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa, pp, dvals, ddt,
-              dx, aux):
+              dx, aux, ws):
     """Plant + command filter + attitude observer + attitude law (states 0:22).
 
     Parameters
@@ -127,26 +130,31 @@ def inner_rhs(x, t, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa,
         Receives the derivative of states 0:22.
     aux : ndarray (NAUX,)
         Receives the attitude-side record columns.
+    ws : ndarray (>= NWS_INNER,)
+        Scratch space (avoids allocating at every stage).
     """
     m, g = pp[0], pp[1]
     inertia = pp[2:5]
     wf, zf = pp[5], pp[6]
-    d = np.empty(6)
+    d = ws[0:6]
     disturbance_at(t, dvals, ddt, d)
     att = x[6:9]
     rates = x[9:12]
-    dhat_a = np.empty(3)
-    kd_a = np.empty(3)
+    dhat_a = ws[6:9]
+    kd_a = ws[9:12]
     for j in range(3):
         dhat_a[j], kd_a[j] = observer_rhs(rates[j] - x[12 + j], x[15 + j], opa)
     dd_phi_r = command_filter_rhs(x[18], x[19], phi_d, wf, zf)
     dd_theta_r = command_filter_rhs(x[20], x[21], theta_d, wf, zf)
-    att_ref = np.array([x[18], x[20], psi_d])
-    datt_ref = np.array([x[19], x[21], dpsi_d])
-    ddatt_ref = np.array([dd_phi_r, dd_theta_r, ddpsi_d])
-    fb = np.empty(3)
-    tau = np.empty(3)
-    s_a = np.empty(3)
+    att_ref = ws[12:15]
+    att_ref[0], att_ref[1], att_ref[2] = x[18], x[20], psi_d
+    datt_ref = ws[15:18]
+    datt_ref[0], datt_ref[1], datt_ref[2] = x[19], x[21], dpsi_d
+    ddatt_ref = ws[18:21]
+    ddatt_ref[0], ddatt_ref[1], ddatt_ref[2] = dd_phi_r, dd_theta_r, ddpsi_d
+    fb = ws[21:24]
+    tau = ws[24:27]
+    s_a = ws[27:30]
     attitude_torques(kind_a, ga, att, rates, att_ref, datt_ref, ddatt_ref, dhat_a, inertia, fb,
                      tau, s_a)
     phi, theta, psi = att[0], att[1], att[2]
@@ -207,11 +215,12 @@ def run_inner(x, k0, n, dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, 
     xt = np.empty(nx)
     aux = np.zeros(NAUX)
     scratch = np.zeros(NAUX)
+    ws = np.zeros(NWS)
     for s in range(n):
         k = k0 + s
         t = k * dt
         inner_rhs(x, t, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa, pp, dvals,
-                  ddt, k1, aux)
+                  ddt, k1, aux, ws)
         if k % every == 0:
             row = k // every
             if row < rec.shape[0]:
@@ -229,15 +238,15 @@ def run_inner(x, k0, n, dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, 
         for i in range(nx):
             xt[i] = x[i] + 0.5 * dt * k1[i]
         inner_rhs(xt, t + 0.5 * dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa,
-                  pp, dvals, ddt, k2, scratch)
+                  pp, dvals, ddt, k2, scratch, ws)
         for i in range(nx):
             xt[i] = x[i] + 0.5 * dt * k2[i]
         inner_rhs(xt, t + 0.5 * dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa,
-                  pp, dvals, ddt, k3, scratch)
+                  pp, dvals, ddt, k3, scratch, ws)
         for i in range(nx):
             xt[i] = x[i] + dt * k3[i]
         inner_rhs(xt, t + dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa, pp,
-                  dvals, ddt, k4, scratch)
+                  dvals, ddt, k4, scratch, ws)
         ok = True
         for i in range(nx):
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -249,25 +258,34 @@ def run_inner(x, k0, n, dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, 
 
 
 @njit(cache=True)
-def full_rhs(x, t, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, dx, aux):
+def full_rhs(x, t, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, dx, aux, ws):
     """Continuous-time closed loop (28 states): position observer, spiral reference, position
-    law, eq (3) with guards, then :func:`inner_rhs` (section 12, evaluation order 1-8)."""
+    law, eq (3) with guards, then :func:`inner_rhs` (section 12, evaluation order 1-8).
+    ``ws`` is scratch space of :data:`NWS` floats."""
     m, g = pp[0], pp[1]
     pos = x[0:3]
     vel = x[3:6]
-    dhat_p = np.empty(3)
-    kd_p = np.empty(3)
+    o = NWS_INNER
+    dhat_p = ws[o:o + 3]
+    kd_p = ws[o + 3:o + 6]
     for i in range(3):
         dhat_p[i], kd_p[i] = observer_rhs(vel[i] - x[22 + i], x[25 + i], opp)
-    rpos = np.empty(3)
-    rvel = np.empty(3)
-    racc = np.empty(3)
+    rpos = ws[o + 6:o + 9]
+    rvel = ws[o + 9:o + 12]
+    racc = ws[o + 12:o + 15]
     spiral_reference(t, rp, rpos, rvel, racc)
-    u = np.empty(3)
-    s_p = np.empty(3)
-    u1, phi_d, theta_d, sat = position_law(kind_p, gp, lim, m, g, pos - rpos, vel - rvel, racc,
-                                           rp[4], dhat_p, u, s_p)
-    inner_rhs(x, t, u1, phi_d, theta_d, rp[4], 0.0, 0.0, kind_a, ga, opa, pp, dvals, ddt, dx, aux)
+    u = ws[o + 15:o + 18]
+    s_p = ws[o + 18:o + 21]
+    ep = ws[0:3]
+    dep = ws[3:6]
+    for i in range(3):
+        ep[i] = pos[i] - rpos[i]
+        dep[i] = vel[i] - rvel[i]
+    # ws[0:6] is reused by inner_rhs afterwards; position_law has consumed ep/dep by then.
+    u1, phi_d, theta_d, sat = position_law(kind_p, gp, lim, m, g, ep, dep, racc, rp[4], dhat_p, u,
+                                           s_p)
+    inner_rhs(x, t, u1, phi_d, theta_d, rp[4], 0.0, 0.0, kind_a, ga, opa, pp, dvals, ddt, dx, aux,
+              ws)
     for i in range(3):
         # applied thrust acceleration (F + G u of the position channels) = v' - d - drag
         applied = dx[3 + i] - aux[C_D + i] + pp[7 + i] * vel[i] / m
@@ -316,10 +334,11 @@ def run_continuous(x, k0, nsteps, dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa,
     xt = np.empty(nx)
     aux = np.zeros(NAUX)
     scratch = np.zeros(NAUX)
+    ws = np.zeros(NWS)
     for s in range(nsteps):
         k = k0 + s
         t = k * dt
-        full_rhs(x, t, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k1, aux)
+        full_rhs(x, t, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k1, aux, ws)
         if k % every == 0:
             row = k // every
             if row < rec.shape[0]:
@@ -327,15 +346,15 @@ def run_continuous(x, k0, nsteps, dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa,
         for i in range(nx):
             xt[i] = x[i] + 0.5 * dt * k1[i]
         full_rhs(xt, t + 0.5 * dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k2,
-                 scratch)
+                 scratch, ws)
         for i in range(nx):
             xt[i] = x[i] + 0.5 * dt * k2[i]
         full_rhs(xt, t + 0.5 * dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k3,
-                 scratch)
+                 scratch, ws)
         for i in range(nx):
             xt[i] = x[i] + dt * k3[i]
         full_rhs(xt, t + dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k4,
-                 scratch)
+                 scratch, ws)
         for i in range(nx):
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             if not math.isfinite(x[i]):

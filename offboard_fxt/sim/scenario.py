@@ -79,7 +79,3 @@ class SpiralReference:
 PAPER_REFERENCE = SpiralReference()
 """The spiral of section 13."""
 
-
-def wrap_att_error(e_rad: np.ndarray) -> np.ndarray:
-    """Wrap attitude errors to ``[-pi, pi)`` [rad]."""
-    return (np.asarray(e_rad) + math.pi) % (2 * math.pi) - math.pi

@@ -156,8 +156,8 @@ def test_proposition1_tends_to_2_over_b_k1_as_k2_vanishes():
 
 
 @no_deadline
-@given(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3))
-def test_reaching_term_is_odd_and_has_the_sign_of_s(s, _unused):
+@given(st.floats(-1e3, 1e3))
+def test_reaching_term_is_odd_and_has_the_sign_of_s(s):
     r = fn.reaching(s, 2.0, 2.0, 0.5, 0.3, 0.05)
     assert r == -fn.reaching(-s, 2.0, 2.0, 0.5, 0.3, 0.05)
     assert r * s >= 0

@@ -18,11 +18,12 @@ spline ends; a minimum-jerk line starts and ends with jerk ``60 D / T^3``):
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BSpline, make_interp_spline
+from scipy.interpolate import PPoly, make_interp_spline
 
 # Minimum-jerk smoothstep s(u) = 10u^3 - 15u^4 + 6u^5 and its constants.
 MINJERK_PEAK_SPEED = 1.875
@@ -293,6 +294,54 @@ class PhaseCurve(Piece):
         return math.atan2(ty, tx), psi_th * th1, psi_thth * th1**2 + psi_th * th2
 
 
+class _FastPoly:
+    """Piecewise polynomial of a scipy spline, evaluated with its derivatives in one lookup.
+
+    scipy's BSpline call costs tens of microseconds per derivative; a reference is sampled at
+    every control tick, so the coefficients of p and its derivatives are precomputed per interval.
+    """
+
+    def __init__(self, spline, n_derivs: int) -> None:
+        from scipy.interpolate import BSpline
+
+        if np.ndim(spline.c) == 1:
+            pp = PPoly.from_spline(spline)
+            c = np.asarray(pp.c, dtype=float)  # (k+1, m) highest power first
+        else:  # PPoly.from_spline takes scalar splines only: one per column
+            pps = [
+                PPoly.from_spline(BSpline(spline.t, spline.c[:, j], spline.k))
+                for j in range(spline.c.shape[1])
+            ]
+            pp = pps[0]
+            c = np.stack([q.c for q in pps], axis=-1)  # (k+1, m, n)
+        self.x = np.asarray(pp.x, dtype=float)
+        self.coefs = [c]
+        for _ in range(n_derivs):
+            k = c.shape[0] - 1
+            if k == 0:
+                c = np.zeros_like(c[:1])
+            else:
+                mult = np.arange(k, 0, -1, dtype=float).reshape((-1,) + (1,) * (c.ndim - 1))
+                c = c[:-1] * mult
+            self.coefs.append(c)
+        self._lo, self._hi = float(self.x[0]), float(self.x[-1])
+        self._m = len(self.x) - 1
+
+    def __call__(self, t: float) -> list:
+        """Values of the polynomial and its derivatives at ``t`` (clamped to the knots)."""
+        t = min(max(t, self._lo), self._hi)
+        i = min(max(bisect.bisect_right(self.x, t) - 1, 0), self._m - 1)
+        dt = t - self.x[i]
+        out = []
+        for c in self.coefs:
+            ci = c[:, i]
+            acc = ci[0]
+            for row in ci[1:]:
+                acc = acc * dt + row
+            out.append(acc)
+        return out
+
+
 class SplinePiece(Piece):
     """Clamped quintic interpolating spline through ``points`` at ``times`` (minimum jerk).
 
@@ -315,8 +364,7 @@ class SplinePiece(Piece):
         P = np.asarray(points_enu_m, dtype=float)
         zero = np.zeros(3)
         bc = ([(1, zero), (2, zero)], [(1, zero), (2, zero)])
-        self._spl: BSpline = make_interp_spline(t, P, k=5, bc_type=bc)
-        self._d = [self._spl.derivative(k) for k in (1, 2, 3)]
+        self._spl = _FastPoly(make_interp_spline(t, P, k=5, bc_type=bc), 3)
         self.times_s = t
         self.duration_s = float(t[-1] - t[0])
         self._t0 = float(t[0])
@@ -324,25 +372,21 @@ class SplinePiece(Piece):
         if yaw_rad is not None:
             y = np.asarray(yaw_rad, dtype=float)
             bc1 = ([(1, 0.0), (2, 0.0)], [(1, 0.0), (2, 0.0)])
-            self._yaw = make_interp_spline(t, y, k=5, bc_type=bc1)
-            self._yaw_d = [self._yaw.derivative(k) for k in (1, 2)]
+            self._yaw = _FastPoly(make_interp_spline(t, y, k=5, bc_type=bc1), 2)
         self._heading_grid = None
 
     def eval(self, tau_s: float) -> Kinematics:
         t = self._t0 + min(max(tau_s, 0.0), self.duration_s)
-        return (
-            np.asarray(self._spl(t), dtype=float),
-            np.asarray(self._d[0](t), dtype=float),
-            np.asarray(self._d[1](t), dtype=float),
-            np.asarray(self._d[2](t), dtype=float),
-        )
+        p, v, a, j = self._spl(t)
+        return np.array(p), np.array(v), np.array(a), np.array(j)
 
     def own_yaw(self, tau_s: float) -> tuple[float, float, float] | None:
         """Yaw from the sampled yaw column ``(yaw, rate, acc)``, or None when there is none."""
         if self._yaw is None:
             return None
         t = self._t0 + min(max(tau_s, 0.0), self.duration_s)
-        return float(self._yaw(t)), float(self._yaw_d[0](t)), float(self._yaw_d[1](t))
+        y, r, a = self._yaw(t)
+        return float(y), float(r), float(a)
 
     def heading(self, tau_s: float) -> tuple[float, float, float] | None:
         # The velocity vanishes at both ends, so its direction is sampled where the horizontal
@@ -352,9 +396,8 @@ class SplinePiece(Piece):
             self._heading_grid = self._make_heading_spline()
         if self._heading_grid is False:
             return None
-        spl = self._heading_grid
-        t = min(max(tau_s, 0.0), self.duration_s)
-        return float(spl(t)), float(spl.derivative(1)(t)), float(spl.derivative(2)(t))
+        y, r, a = self._heading_grid(min(max(tau_s, 0.0), self.duration_s))
+        return float(y), float(r), float(a)
 
     def _make_heading_spline(self):
         from scipy.interpolate import make_smoothing_spline
@@ -371,4 +414,4 @@ class SplinePiece(Piece):
         # carry the nearest valid heading into the slow parts
         nearest = idx[np.abs(np.arange(len(ts))[:, None] - idx[None, :]).argmin(axis=1)]
         ang = np.unwrap(ang[nearest])
-        return make_smoothing_spline(ts, ang, lam=1e-3 * self.duration_s)
+        return _FastPoly(make_smoothing_spline(ts, ang, lam=1e-3 * self.duration_s), 2)

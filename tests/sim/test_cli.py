@@ -73,3 +73,18 @@ def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path, capsys)
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1 and fragment in err[0]
+
+
+def test_bench_script_prints_one_json_line_with_the_four_fields():
+    # Not a timing test: only the output format (the speed figure is measured by hand).
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "scripts" / "bench_sim.py"
+    r = subprocess.run([sys.executable, str(script), "--duration", "0.5", "--repeat", "1"],
+                       capture_output=True, text=True, env=ENV, timeout=120)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.strip().splitlines()
+    assert len(lines) == 1
+    rec = json.loads(lines[0])
+    assert set(rec) == {"scenario", "sim_s", "wall_s", "realtime_factor"}
+    assert rec["sim_s"] == 0.5 and rec["wall_s"] > 0

@@ -9,9 +9,12 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
+
+from offboard_fxt.errors import UserError
 
 COLUMNS = (
     "t_s", "t_wall_s", "phase", "segment",
@@ -42,32 +45,60 @@ class FlightLog:
 
     def __init__(self, directory: Path, config: dict) -> None:
         self.dir = Path(directory)
-        self.dir.mkdir(parents=True, exist_ok=True)
         self.csv_path = self.dir / "flight.csv"
         self.summary_path = self.dir / "summary.json"
-        self._f = self.csv_path.open("w", newline="")
-        self._f.write("# offboard-fxt flight log; positions ENU relative to the arming position\n")
-        self._f.write("# config: " + json.dumps(config, default=_json_default, sort_keys=True) + "\n")
-        self._w = csv.writer(self._f)
-        self._w.writerow(COLUMNS)
+        self.error: str | None = None
+        """Why logging stopped (a write failed: disk full, file too large...), else None."""
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            self._f = self.csv_path.open("w", newline="")
+            self._f.write("# offboard-fxt flight log; positions ENU relative to the arming position\n")
+            self._f.write("# config: " + json.dumps(config, default=_json_default, sort_keys=True) + "\n")
+            self._w = csv.writer(self._f)
+            self._w.writerow(COLUMNS)
+        except OSError as exc:
+            # before take-off: refuse to fly without a log rather than fly blind
+            raise UserError(f"flight log {self.dir}: cannot write ({exc.strerror or exc})") from None
         self.rows = 0
 
+    def _failed(self, exc: OSError) -> None:
+        # in flight a log failure must not stop the control loop: stop logging, tell the user once
+        if self.error is None:
+            self.error = f"flight log {self.csv_path}: write failed ({exc.strerror or exc}); logging stopped"
+            print(f"offboard-fxt: warning: {self.error}", file=sys.stderr, flush=True)
+
     def row(self, values: dict) -> None:
-        """Append one tick (missing columns are written empty)."""
-        self._w.writerow([_fmt(values.get(c, "")) for c in COLUMNS])
-        self.rows += 1
-        if self.rows % 50 == 0:
-            self._f.flush()
+        """Append one tick (missing columns are written empty); after a write error, nothing."""
+        if self.error is not None:
+            return
+        try:
+            self._w.writerow([_fmt(values.get(c, "")) for c in COLUMNS])
+            self.rows += 1
+            if self.rows % 50 == 0:
+                self._f.flush()
+        except OSError as exc:
+            self._failed(exc)
 
     def close(self) -> None:
-        """Flush and close the CSV (idempotent)."""
+        """Flush and close the CSV (idempotent; a failing flush is reported, not raised)."""
         if not self._f.closed:
-            self._f.flush()
-            self._f.close()
+            try:
+                self._f.flush()
+            except OSError as exc:
+                self._failed(exc)
+            try:
+                self._f.close()
+            except OSError:
+                pass  # the buffer that could not be flushed is already reported
 
     def write_summary(self, summary: dict) -> Path:
-        """Write the JSON summary next to the CSV; return its path."""
-        self.summary_path.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+        """Write the JSON summary next to the CSV; return its path (removed if the write fails,
+        so no truncated JSON is left behind)."""
+        try:
+            self.summary_path.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+        except OSError as exc:
+            self._failed(exc)
+            self.summary_path.unlink(missing_ok=True)
         return self.summary_path
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard_fxt.frames import quat_conj, quat_mul, rotmat_to_quat
+from sitl_plant._kernels import mixer_allocate, rate_update
 from sitl_plant.airframe import Airframe
 from sitl_plant.params import ParamStore
 
@@ -90,20 +91,32 @@ class AttitudeControl:
 class RateControl:
     """Body-rate PID with integrator limits and anti-windup (PX4 ``RateControl``).
 
-    Output: normalised torque setpoint in [-1, 1] per axis (FRD).
+    Output: normalised torque setpoint in [-1, 1] per axis (FRD). The arithmetic is
+    :func:`sitl_plant._kernels.rate_update`.
     """
 
     def __init__(self, params: ParamStore) -> None:
         self.params = params
-        self.integral = np.zeros(3)
-        self._prev_rate = None
-        self._accel_f = [0.0, 0.0, 0.0]
+        self.state = np.zeros(10)  # integral, previous rate, filtered accel, started flag
         self._gains_version = -1
-        self._gains = []
+        self._gains = np.zeros((3, 5))
+
+    @property
+    def integral(self) -> np.ndarray:
+        """Integrator state per axis [-]."""
+        return self.state[0:3]
 
     def reset(self) -> None:
         """Zero the integrators (PX4 does so while landed)."""
-        self.integral = np.zeros(3)
+        self.state[0:3] = 0.0
+
+    def gains(self) -> np.ndarray:
+        """(3, 5) P, I, D, K, integrator limit per axis, from the parameters."""
+        p = self.params
+        if self._gains_version != p.version:
+            self._gains = np.array([[p[n] for n in ax] for ax in _AXES])
+            self._gains_version = p.version
+        return self._gains
 
     def update(
         self, rate: np.ndarray, rate_sp: np.ndarray, dt_s: float, landed: bool, saturated=None
@@ -113,41 +126,11 @@ class RateControl:
         ``saturated`` (3,) holds +1/-1 where the mixer could not deliver more torque in that
         direction; the integrator does not grow further that way (anti-windup).
         """
-        p = self.params
-        rate_l = rate.tolist() if isinstance(rate, np.ndarray) else list(rate)
-        sp_l = rate_sp.tolist() if isinstance(rate_sp, np.ndarray) else list(rate_sp)
-        sat_l = saturated.tolist() if saturated is not None else (0.0, 0.0, 0.0)
-        if self._prev_rate is None:
-            self._prev_rate = rate_l
-        # D on the measured angular acceleration, low-passed at 30 Hz (IMU_DGYRO_CUTOFF).
-        alpha = dt_s / (dt_s + 1.0 / (2 * math.pi * 30.0))
-        acc_f = self._accel_f
-        integ = self.integral.tolist()
-        if self._gains_version != p.version:
-            self._gains = [tuple(p[n] for n in ax) for ax in _AXES]
-            self._gains_version = p.version
-        out = []
-        for i in range(3):
-            kp, ki, kd, kk, lim = self._gains[i]
-            raw = (rate_l[i] - self._prev_rate[i]) / dt_s
-            acc_f[i] += alpha * (raw - acc_f[i])
-            err = sp_l[i] - rate_l[i]
-            tq = kk * (kp * err + integ[i] - kd * acc_f[i])
-            out.append(-1.0 if tq < -1.0 else (1.0 if tq > 1.0 else tq))
-            if landed:
-                integ[i] = 0.0
-                continue
-            # PX4 fades the integral gain for large errors (i_factor) so it does not wind up
-            # during fast manoeuvres.
-            e_n = err / (400.0 * _D2R)
-            di = max(0.0, 1.0 - e_n * e_n) * ki * err * dt_s
-            if sat_l[i] * di > 0:
-                di = 0.0
-            v = integ[i] + di
-            integ[i] = -lim if v < -lim else (lim if v > lim else v)
-        self._prev_rate = rate_l
-        self.integral = np.array(integ)
-        return np.array(out)
+        sat = np.zeros(3) if saturated is None else np.asarray(saturated, dtype=float)
+        out = np.empty(3)
+        rate_update(np.asarray(rate, dtype=float), np.asarray(rate_sp, dtype=float), dt_s, bool(landed),
+                    sat, self.gains(), self.state, out)
+        return out
 
 
 _AXES = (
@@ -178,51 +161,15 @@ class Mixer:
         rp = max(float(np.max(np.abs(mix[:, 0]))), float(np.max(np.abs(mix[:, 1]))))
         mix[:, 0] *= rp / float(np.max(np.abs(mix[:, 0])))
         mix[:, 1] *= rp / float(np.max(np.abs(mix[:, 1])))
-        self.mix = mix
-        self._mix_rp = [(float(a), float(b)) for a, b in mix[:, :2]]
-        self._mix_y = [float(c) for c in mix[:, 2]]
+        self.mix = np.ascontiguousarray(mix)
         self.saturation = np.zeros(3)
 
     def allocate(self, thrust_norm: float, torque_norm: np.ndarray) -> np.ndarray:
         """Rotor commands ``u`` in [0, 1] for collective ``thrust_norm`` and torques in [-1, 1]."""
-        t = min(max(float(thrust_norm), 0.0), 1.0)
-        tr, tp, ty = (torque_norm.tolist() if isinstance(torque_norm, np.ndarray) else torque_norm)
-        rp = [a * tr + b * tp for a, b in self._mix_rp]
-        yw = [c * ty for c in self._mix_y]
-        sat = [0.0, 0.0, 0.0]
-        hi, lo = max(rp), min(rp)
-        if t + hi > 1.0:
-            t = max(1.0 - hi, 0.0)  # no air mode: lower the collective to keep roll/pitch
-        if t + lo < 0.0 or t + hi > 1.0:
-            k = 1.0
-            if hi > 0 and t + hi > 1.0:
-                k = min(k, (1.0 - t) / hi)
-            if lo < 0 and t + lo < 0.0:
-                k = min(k, t / -lo)
-            rp = [x * k for x in rp]
-            sat[0] = math.copysign(1.0, tr) if tr else 0.0
-            sat[1] = math.copysign(1.0, tp) if tp else 0.0
-        c = [t + x for x in rp]
-        ky = 1.0
-        for ci, yi in zip(c, yw, strict=True):
-            if yi > 0 and ci + yi > 1.0:
-                ky = min(ky, max(0.0, (1.0 - ci) / yi))
-            elif yi < 0 and ci + yi < 0.0:
-                ky = min(ky, max(0.0, ci / -yi))
-        if ky < 1.0:
-            sat[2] = math.copysign(1.0, ty) if ty else 0.0
-        self.saturation = np.array(sat)
-        f = self.params.get("THR_MDL_FAC", 0.0)
-        f = min(max(f, 0.0), 1.0)
-        out = []
-        for ci, yi in zip(c, yw, strict=True):
-            v = ci + yi * ky
-            v = 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
-            if f > 1e-6:
-                # Invert thrust = (1 - f) u + f u^2 so each rotor gives the wanted thrust share.
-                v = (-(1 - f) + math.sqrt((1 - f) ** 2 + 4 * f * v)) / (2 * f)
-            out.append(v)
-        return np.array(out)
+        u = np.empty(self.mix.shape[0])
+        mixer_allocate(float(thrust_norm), np.asarray(torque_norm, dtype=float), self.mix,
+                       self.params.get("THR_MDL_FAC", 0.0), u, self.saturation)
+        return u
 
 
 @dataclass

@@ -120,7 +120,7 @@ class Commander:
     @property
     def t_s(self) -> float:
         """Plant time [s]."""
-        return self.vehicle.state.t_s
+        return self.vehicle.t_s
 
     @property
     def ready(self) -> bool:
@@ -348,8 +348,8 @@ class Commander:
         v = self.vehicle
         n = max(1, int(round(dt_s / v.dt_s)))
         for _ in range(n):
-            if v.state.t_s + 1e-9 >= self._next_ctrl_t:
-                self._next_ctrl_t = v.state.t_s + self.control_dt_s
+            if v.t_s + 1e-9 >= self._next_ctrl_t:
+                self._next_ctrl_t = v.t_s + self.control_dt_s
                 if self.armed:
                     self._supervise()
                     if self.armed:

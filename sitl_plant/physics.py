@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from offboard_fxt.frames import quat_mul, quat_to_euler_zyx
+from offboard_fxt.frames import quat_to_euler_zyx
+from sitl_plant._kernels import N_X, physics_constants, physics_step
 from sitl_plant.airframe import Airframe
 
 _ZERO3 = (0.0, 0.0, 0.0)
@@ -98,15 +99,6 @@ class ExternalInput:
 
 
 CALM = ExternalInput()
-_ZERO_ACC = np.zeros(3)
-_ZERO_ACC.setflags(write=False)
-
-
-def _level_q(q: np.ndarray) -> np.ndarray:
-    """Attitude with the same heading, roll and pitch zero."""
-    w, x, y, z = q
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
 
 
 class Physics:
@@ -121,15 +113,9 @@ class Physics:
     def __init__(self, airframe: Airframe) -> None:
         self.airframe = airframe
         self._b = airframe.effectiveness()
-        self._torque_cols = [tuple(float(x) for x in col) for col in self._b[1:].T]
-        self._inertia = tuple(airframe.inertia_kg_m2)
-        self._drag_lin = tuple(airframe.drag_lin_n_s_m)
-        self._drag_ang = tuple(airframe.drag_ang_n_m_s)
+        self._torque_cols = np.ascontiguousarray(self._b[1:].T)  # (n, 3) torque per newton
         self._dt_cache = None
-        self._t_max = airframe.rotor_max_thrust_n
-        self._f = airframe.thrust_model_factor
-        self._m = airframe.mass_kg
-        self._g = airframe.g_m_s2
+        self._pc = None
 
     def initial_state(self, yaw_rad: float = 0.0, pos_ned_m=(0.0, 0.0, 0.0)) -> PlantState:
         """Vehicle at rest on the ground (or at ``pos_ned_m``), motors stopped."""
@@ -160,92 +146,25 @@ class Physics:
         -------
         PlantState
         """
-        # Scalar arithmetic on floats: at 1 kHz x speed 5 numpy's per-call overhead on 3-vectors
-        # would dominate the step cost.
-        af = self.airframe
-        if state.on_ground and ext is CALM and not cmd.u.any() and not state.rotor_thrust_n.any():
-            # Resting with motors stopped: nothing moves, only the clock advances.
-            return PlantState(state.t_s + dt_s, state.pos_ned_m, state.vel_ned_m_s, state.q_wxyz,
-                              state.omega_frd_rad_s, state.rotor_thrust_n, True, _ZERO_ACC)
         if dt_s != self._dt_cache:
             self._dt_cache = dt_s
-            self._a_up = 1.0 - math.exp(-dt_s / af.motor_tau_up_s)
-            self._a_dn = 1.0 - math.exp(-dt_s / af.motor_tau_down_s)
-        a_up, a_dn = self._a_up, self._a_dn
-        f, tmax = self._f, self._t_max
-        thr = []
-        u_in = cmd.u.tolist() if isinstance(cmd.u, np.ndarray) else list(cmd.u)
-        for ui, ti in zip(u_in, state.rotor_thrust_n.tolist(), strict=True):
-            ui = 0.0 if ui < 0.0 else (1.0 if ui > 1.0 else ui)
-            tc = tmax * ((1.0 - f) * ui + f * ui * ui)
-            thr.append(ti + (tc - ti) * (a_up if tc > ti else a_dn))
-        total = sum(thr)
-        mx = my = mz = 0.0
-        for (bx, by, bz), ti in zip(self._torque_cols, thr, strict=True):
-            mx += bx * ti
-            my += by * ti
-            mz += bz * ti
+            self._pc = physics_constants(self.airframe, dt_s)
+        x = pack_state(state)
+        x_new = np.empty(N_X)
+        acc = np.empty(3)
+        e = np.array([*ext.accel_ned_m_s2, *ext.ang_accel_frd_rad_s2, *ext.wind_ned_m_s], dtype=float)
+        u = np.ascontiguousarray(cmd.u, dtype=float)
+        grounded = physics_step(x, bool(state.on_ground), u, dt_s, self._torque_cols, self._pc, e, x_new, acc)
+        return unpack_state(state.t_s + dt_s, x_new, grounded, acc)
 
-        q = state.q_wxyz
-        qw, qx, qy, qz = q.tolist()
-        # Third column of R (body z axis in NED): thrust acts along -z body.
-        r02 = 2 * (qx * qz + qw * qy)
-        r12 = 2 * (qy * qz - qw * qx)
-        r22 = 1 - 2 * (qx * qx + qy * qy)
-        vx, vy, vz = state.vel_ned_m_s.tolist()
-        wx, wy, wz = state.omega_frd_rad_s.tolist()
-        wnx, wny, wnz = ext.wind_ned_m_s
-        ex, ey, ez = ext.accel_ned_m_s2
-        m, g = self._m, self._g
-        dlx, dly, dlz = self._drag_lin
-        ax = -r02 * total / m - dlx * (vx - wnx) / m + ex
-        ay = -r12 * total / m - dly * (vy - wny) / m + ey
-        az = -r22 * total / m + g - dlz * (vz - wnz) / m + ez
-        ixx, iyy, izz = self._inertia
-        dax, day, daz = self._drag_ang
-        eax, eay, eaz = ext.ang_accel_frd_rad_s2
-        # Euler's equations: I dw = M - w x (I w) - drag.
-        dwx = (mx - (wy * izz * wz - wz * iyy * wy) - dax * wx) / ixx + eax
-        dwy = (my - (wz * ixx * wx - wx * izz * wz) - day * wy) / iyy + eay
-        dwz = (mz - (wx * iyy * wy - wy * ixx * wx) - daz * wz) / izz + eaz
 
-        wx, wy, wz = wx + dwx * dt_s, wy + dwy * dt_s, wz + dwz * dt_s
-        nvx, nvy, nvz = vx + ax * dt_s, vy + ay * dt_s, vz + az * dt_s
-        p0, p1, p2 = state.pos_ned_m.tolist()
-        px, py, pz = p0 + nvx * dt_s, p1 + nvy * dt_s, p2 + nvz * dt_s
-        # Exact rotation over the step for a rate held constant (body frame: right multiply).
-        wn = math.sqrt(wx * wx + wy * wy + wz * wz)
-        if wn > 1e-12:
-            half = 0.5 * wn * dt_s
-            sn = math.sin(half) / wn
-            nw, nx, ny, nz = quat_mul((qw, qx, qy, qz), (math.cos(half), wx * sn, wy * sn, wz * sn)).tolist()
-            # Renormalise in floats (hot path); w >= 0 as quat_normalize would give.
-            k = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
-            if nw < 0.0:
-                k = -k
-            q_new = np.array([nw * k, nx * k, ny * k, nz * k])
-        else:
-            q_new = state.q_wxyz
+def pack_state(state: PlantState) -> np.ndarray:
+    """State vector of :mod:`sitl_plant._kernels` (17,) from a :class:`PlantState`."""
+    return np.concatenate([state.pos_ned_m, state.vel_ned_m_s, state.q_wxyz, state.omega_frd_rad_s,
+                           state.rotor_thrust_n]).astype(float)
 
-        on_ground = False
-        if pz >= 0.0:
-            pz = 0.0
-            # The ground pushes back: the body rests while the thrust's vertical share cannot
-            # lift it against gravity (and the vertical disturbance).
-            on_ground = -r22 * total < m * (g + ez)
-            if on_ground:
-                nvx = nvy = nvz = 0.0
-                wx = wy = wz = 0.0
-                q_new = _level_q(q_new)
-            elif nvz > 0.0:
-                nvz = 0.0
-        return PlantState(
-            t_s=state.t_s + dt_s,
-            pos_ned_m=np.array([px, py, pz]),
-            vel_ned_m_s=np.array([nvx, nvy, nvz]),
-            q_wxyz=q_new,
-            omega_frd_rad_s=np.array([wx, wy, wz]),
-            rotor_thrust_n=np.array(thr),
-            on_ground=on_ground,
-            accel_ned_m_s2=np.array([(nvx - vx) / dt_s, (nvy - vy) / dt_s, (nvz - vz) / dt_s]),
-        )
+
+def unpack_state(t_s: float, x: np.ndarray, on_ground: bool, acc: np.ndarray) -> PlantState:
+    """:class:`PlantState` from a state vector (copies, so the vector may be reused)."""
+    return PlantState(t_s, x[0:3].copy(), x[3:6].copy(), x[6:10].copy(), x[10:13].copy(),
+                      x[13:].copy(), bool(on_ground), acc.copy())

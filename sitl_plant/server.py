@@ -208,7 +208,7 @@ class MavlinkServer:
     @property
     def t_s(self) -> float:
         """Plant time [s]."""
-        return self.vehicle.state.t_s
+        return self.vehicle.t_s
 
     def time_boot_ms(self) -> int:
         """Plant time since boot [ms]."""

@@ -53,9 +53,9 @@ class TruthLog:
 
     def state(self, server) -> None:
         """Write a truth row if one is due (called after every physics step)."""
-        s = server.vehicle.state
-        if s.t_s + 1e-9 < self._next_t:
+        if server.vehicle.t_s + 1e-9 < self._next_t:
             return
+        s = server.vehicle.state
         self._next_t += self.period_s
         if s.t_s > self._next_t:
             self._next_t = s.t_s + self.period_s

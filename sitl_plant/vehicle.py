@@ -20,10 +20,11 @@ import numpy as np
 
 from offboard_fxt.errors import UserError
 from offboard_fxt.frames import enu_to_ned, flu_to_frd, quat_normalize
+from sitl_plant._kernels import N_X, physics_constants, run_period
 from sitl_plant.airframe import Airframe, load_airframe
 from sitl_plant.autopilot import AttitudeControl, Mixer, RateControl
 from sitl_plant.params import PX4_DEFAULTS, ParamStore
-from sitl_plant.physics import CALM, ExternalInput, MotorCommand, Physics, PlantState
+from sitl_plant.physics import CALM, ExternalInput, Physics, PlantState, pack_state, unpack_state
 
 
 @dataclass(frozen=True)
@@ -193,16 +194,24 @@ class SimVehicle:
         self._fxt = None
         if attitude_loop == "fxt":
             self._fxt = _make_fxt_attitude(self)
-        self.state: PlantState = self.physics.initial_state()
+        self._x = np.zeros(N_X)
+        self._acc = np.zeros(3)
+        self._ground = True
+        self._t_s = 0.0
+        self._cache: PlantState | None = None
+        self.state = self.physics.initial_state()
+        self._pc = physics_constants(self.airframe, self.dt_s)
+        self._torque_cols = self.physics._torque_cols
+        self._ext_zero = np.zeros((1, 9))
+        self._ext_row = np.zeros((1, 9))
+        self._torque_in = np.zeros(3)
         self.armed = False
         self._q_sp = np.array([1.0, 0.0, 0.0, 0.0])
         self._thrust_sp = 0.0
         self._rate_sp = np.zeros(3)
         self._rate_mode = False
         self._yaw_ff = 0.0
-        self._zero_u = np.zeros(self.airframe.n_rotors)
-        self._u = self._zero_u
-        self._cmd = MotorCommand(self._u)
+        self._u = np.zeros(self.airframe.n_rotors)
 
     # ------------------------------------------------------------------ setpoints
     def arm(self) -> None:
@@ -247,6 +256,26 @@ class SimVehicle:
                             q_ned_frd_to_enu_flu(s.q_wxyz), frd_to_flu(s.omega_frd_rad_s))
 
     @property
+    def state(self) -> PlantState:
+        """True state (NED/FRD), as PX4 would report it."""
+        if self._cache is None:
+            self._cache = unpack_state(self._t_s, self._x, self._ground, self._acc)
+        return self._cache
+
+    @state.setter
+    def state(self, value: PlantState) -> None:
+        self._x = pack_state(value)
+        self._acc = np.asarray(value.accel_ned_m_s2, dtype=float).copy()
+        self._ground = bool(value.on_ground)
+        self._t_s = float(value.t_s)
+        self._cache = value
+
+    @property
+    def t_s(self) -> float:
+        """Plant time [s]."""
+        return self._t_s
+
+    @property
     def thrust_setpoint(self) -> float:
         """Current collective thrust setpoint [0, 1]."""
         return self._thrust_sp
@@ -265,29 +294,40 @@ class SimVehicle:
         return self.state
 
     def _substep(self) -> None:
-        s = self.state
+        # One physics step; at the start of each rate period the rate loop (and, when due, the
+        # attitude loop) runs first. The arithmetic is in sitl_plant._kernels.
         dt = self.dt_s
         k = self._k
-        if self.armed:
-            if k % self._rate_every == 0:
-                landed = s.on_ground and self._thrust_sp < 0.9 * self.airframe.hover_thrust
-                dt_rate = dt * self._rate_every
-                if self._fxt is not None and not self._rate_mode:
-                    torque = self._fxt(s, self._q_sp, self._thrust_sp, dt_rate)
-                else:
-                    if not self._rate_mode and k % self._att_every == 0:
-                        self._rate_sp = self.att_ctrl.update(s.q_wxyz, self._q_sp, self._yaw_ff)
-                    torque = self.rate_ctrl.update(
-                        s.omega_frd_rad_s, self._rate_sp, dt_rate, landed, self.mixer.saturation
-                    )
-                self._u = self.mixer.allocate(self._thrust_sp, torque)
-                self._cmd = MotorCommand(self._u)
-        elif k % self._rate_every == 0:
-            self._u = self._zero_u
-            self._cmd = MotorCommand(self._u)
-        self._k = k + 1
+        control = self.armed and k % self._rate_every == 0
+        use_torque = False
+        if control:
+            if self._fxt is not None and not self._rate_mode:
+                self._torque_in[:] = self._fxt(self.state, self._q_sp, self._thrust_sp, dt * self._rate_every)
+                use_torque = True
+            elif not self._rate_mode and k % self._att_every == 0:
+                self._rate_sp = self.att_ctrl.update(self._x[6:10], self._q_sp, self._yaw_ff)
         env = self.env
-        self.state = self.physics.step(s, self._cmd, dt, CALM if env.calm else env(s.t_s))
+        if env.calm:
+            ext = self._ext_zero
+        else:
+            e = env(self._t_s)
+            ext = self._ext_row
+            ext[0, 0:3] = e.accel_ned_m_s2
+            ext[0, 3:6] = e.ang_accel_frd_rad_s2
+            ext[0, 6:9] = e.wind_ned_m_s
+        landed = self._ground and self._thrust_sp < 0.9 * self.airframe.hover_thrust
+        if not self.armed:
+            self._u[:] = 0.0
+        self._ground = run_period(
+            self._x, self._ground, self._acc, self._u, self._rate_sp, self._thrust_sp,
+            self._torque_in, use_torque, control, landed, dt, 1, dt * self._rate_every, ext,
+            self._torque_cols, self._pc,
+            self.mixer.mix, self.params.get("THR_MDL_FAC", 0.0), self.rate_ctrl.gains(),
+            self.rate_ctrl.state, self.mixer.saturation,
+        )
+        self._k = k + 1
+        self._t_s += dt
+        self._cache = None
 
 
 def _make_fxt_attitude(vehicle: SimVehicle):

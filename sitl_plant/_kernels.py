@@ -1,0 +1,239 @@
+"""Compiled hot path of the plant: rigid-body step, body-rate PID and mixer (numba).
+
+These are the only implementations: :class:`sitl_plant.physics.Physics`,
+:class:`sitl_plant.autopilot.RateControl` and :class:`sitl_plant.autopilot.Mixer` call them one
+at a time, and :func:`rate_period` chains them for one rate-loop period so that the server's
+1 kHz physics at ``--speed 5`` costs microseconds per step instead of tens. Quaternion products
+use :func:`offboard_fxt.frames.quat_mul`, compiled as is.
+
+State vector ``x`` (17): position NED (3), velocity NED (3), q FRD->NED (4), body rate FRD (3),
+rotor thrusts (4) [SI units].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from offboard_fxt.frames import quat_mul
+
+_qmul = njit(cache=True)(quat_mul)
+
+N_X = 17
+_D2R = math.pi / 180.0
+
+
+def physics_constants(airframe, dt_s: float) -> np.ndarray:
+    """Constants of :func:`physics_step` packed in one array (fewer arguments, faster calls)."""
+    af = airframe
+    return np.array([
+        af.rotor_max_thrust_n, af.thrust_model_factor, af.mass_kg, af.g_m_s2,
+        1.0 - math.exp(-dt_s / af.motor_tau_up_s), 1.0 - math.exp(-dt_s / af.motor_tau_down_s),
+        *af.inertia_kg_m2, *af.drag_lin_n_s_m, *af.drag_ang_n_m_s,
+    ])
+
+
+@njit(cache=True)
+def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out):
+    """One semi-implicit Euler step (model of :mod:`sitl_plant.physics`); returns on_ground.
+
+    ``pc``: :func:`physics_constants` for this ``dt``. ``ext`` (9): external acceleration NED,
+    angular acceleration FRD, wind NED. ``x_out`` (17) and ``acc_out`` (3) receive the new state
+    and the step's acceleration.
+    """
+    t_max, f, m, g, a_up, a_dn = pc[0], pc[1], pc[2], pc[3], pc[4], pc[5]
+    n_rot = u.shape[0]
+    ex0, ex1, ex2 = ext[0], ext[1], ext[2]
+    resting = on_ground and ex0 == 0.0 and ex1 == 0.0 and ex2 == 0.0 and ext[3] == 0.0 \
+        and ext[4] == 0.0 and ext[5] == 0.0 and ext[6] == 0.0 and ext[7] == 0.0 and ext[8] == 0.0
+    if resting:
+        idle = True
+        for i in range(n_rot):
+            if u[i] != 0.0 or x[13 + i] != 0.0:
+                idle = False
+        if idle:
+            # Resting with motors stopped: nothing moves.
+            for i in range(N_X):
+                x_out[i] = x[i]
+            acc_out[0] = acc_out[1] = acc_out[2] = 0.0
+            return True
+    total = 0.0
+    mx = 0.0
+    my = 0.0
+    mz = 0.0
+    for i in range(n_rot):
+        ui = u[i]
+        if ui < 0.0:
+            ui = 0.0
+        elif ui > 1.0:
+            ui = 1.0
+        tc = t_max * ((1.0 - f) * ui + f * ui * ui)
+        ti = x[13 + i]
+        ti = ti + (tc - ti) * (a_up if tc > ti else a_dn)
+        x_out[13 + i] = ti
+        total += ti
+        mx += torque_cols[i, 0] * ti
+        my += torque_cols[i, 1] * ti
+        mz += torque_cols[i, 2] * ti
+    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+    # Third column of R (body z axis in NED): thrust acts along -z body.
+    r02 = 2 * (qx * qz + qw * qy)
+    r12 = 2 * (qy * qz - qw * qx)
+    r22 = 1 - 2 * (qx * qx + qy * qy)
+    vx, vy, vz = x[3], x[4], x[5]
+    wx, wy, wz = x[10], x[11], x[12]
+    ax = -r02 * total / m - pc[9] * (vx - ext[6]) / m + ex0
+    ay = -r12 * total / m - pc[10] * (vy - ext[7]) / m + ex1
+    az = -r22 * total / m + g - pc[11] * (vz - ext[8]) / m + ex2
+    ixx, iyy, izz = pc[6], pc[7], pc[8]
+    # Euler's equations: I dw = M - w x (I w) - drag.
+    dwx = (mx - (wy * izz * wz - wz * iyy * wy) - pc[12] * wx) / ixx + ext[3]
+    dwy = (my - (wz * ixx * wx - wx * izz * wz) - pc[13] * wy) / iyy + ext[4]
+    dwz = (mz - (wx * iyy * wy - wy * ixx * wx) - pc[14] * wz) / izz + ext[5]
+    wx += dwx * dt
+    wy += dwy * dt
+    wz += dwz * dt
+    nvx, nvy, nvz = vx + ax * dt, vy + ay * dt, vz + az * dt
+    px, py, pz = x[0] + nvx * dt, x[1] + nvy * dt, x[2] + nvz * dt
+    # Exact rotation over the step for a rate held constant (body frame: right multiply).
+    wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if wn > 1e-12:
+        half = 0.5 * wn * dt
+        sn = math.sin(half) / wn
+        qn = _qmul(np.array([qw, qx, qy, qz]), np.array([math.cos(half), wx * sn, wy * sn, wz * sn]))
+        k = 1.0 / math.sqrt(qn[0] * qn[0] + qn[1] * qn[1] + qn[2] * qn[2] + qn[3] * qn[3])
+        if qn[0] < 0.0:
+            k = -k  # canonical sign, w >= 0
+        qw, qx, qy, qz = qn[0] * k, qn[1] * k, qn[2] * k, qn[3] * k
+    grounded = False
+    if pz >= 0.0:
+        pz = 0.0
+        # The ground pushes back: the body rests while the thrust's vertical share cannot lift
+        # it against gravity (and the vertical disturbance).
+        grounded = -r22 * total < m * (g + ex2)
+        if grounded:
+            nvx = nvy = nvz = 0.0
+            wx = wy = wz = 0.0
+            yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+            qw, qx, qy, qz = math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)
+        elif nvz > 0.0:
+            nvz = 0.0
+    x_out[0], x_out[1], x_out[2] = px, py, pz
+    x_out[3], x_out[4], x_out[5] = nvx, nvy, nvz
+    x_out[6], x_out[7], x_out[8], x_out[9] = qw, qx, qy, qz
+    x_out[10], x_out[11], x_out[12] = wx, wy, wz
+    acc_out[0] = (nvx - vx) / dt
+    acc_out[1] = (nvy - vy) / dt
+    acc_out[2] = (nvz - vz) / dt
+    return grounded
+
+
+@njit(cache=True)
+def rate_update(rate, rate_sp, dt, landed, sat, gains, rs, torque_out):
+    """Body-rate PID of :class:`sitl_plant.autopilot.RateControl` (PX4 ``RateControl``).
+
+    ``gains`` (3, 5): P, I, D, K, integrator limit per axis. ``rs`` (10) is the controller state,
+    updated in place: integral (3), previous rate (3), filtered angular acceleration (3), and a
+    flag set once a previous rate exists. ``torque_out`` (3) receives the torque in [-1, 1].
+    """
+    if rs[9] == 0.0:
+        rs[3], rs[4], rs[5] = rate[0], rate[1], rate[2]
+        rs[9] = 1.0
+    # D on the measured angular acceleration, low-passed at 30 Hz (IMU_DGYRO_CUTOFF).
+    alpha = dt / (dt + 1.0 / (2 * math.pi * 30.0))
+    integ = rs[0:3]
+    prev_rate = rs[3:6]
+    acc_f = rs[6:9]
+    for i in range(3):
+        kp, ki, kd, kk, lim = gains[i, 0], gains[i, 1], gains[i, 2], gains[i, 3], gains[i, 4]
+        raw = (rate[i] - prev_rate[i]) / dt
+        acc_f[i] += alpha * (raw - acc_f[i])
+        err = rate_sp[i] - rate[i]
+        tq = kk * (kp * err + integ[i] - kd * acc_f[i])
+        torque_out[i] = -1.0 if tq < -1.0 else (1.0 if tq > 1.0 else tq)
+        if landed:
+            integ[i] = 0.0
+        else:
+            # PX4 fades the integral gain for large errors so it does not wind up in fast
+            # manoeuvres; saturation in the error's direction stops it (anti-windup).
+            e_n = err / (400.0 * _D2R)
+            di = max(0.0, 1.0 - e_n * e_n) * ki * err * dt
+            if sat[i] * di > 0:
+                di = 0.0
+            v = integ[i] + di
+            integ[i] = -lim if v < -lim else (lim if v > lim else v)
+        prev_rate[i] = rate[i]
+
+
+@njit(cache=True)
+def mixer_allocate(thrust, torque, mix, thr_mdl_fac, u_out, sat_out):
+    """Allocation of :class:`sitl_plant.autopilot.Mixer` (no air mode): yaw gives way first, then
+    the collective is lowered, then roll/pitch are scaled down; ``u_out`` gets rotor commands."""
+    n = mix.shape[0]
+    t = min(max(thrust, 0.0), 1.0)
+    tr, tp, ty = torque[0], torque[1], torque[2]
+    rp = np.empty(n)
+    hi = -1e300
+    lo = 1e300
+    for i in range(n):
+        rp[i] = mix[i, 0] * tr + mix[i, 1] * tp
+        hi = max(hi, rp[i])
+        lo = min(lo, rp[i])
+    sat_out[0] = sat_out[1] = sat_out[2] = 0.0
+    if t + hi > 1.0:
+        t = max(1.0 - hi, 0.0)
+    if t + lo < 0.0 or t + hi > 1.0:
+        k = 1.0
+        if hi > 0 and t + hi > 1.0:
+            k = min(k, (1.0 - t) / hi)
+        if lo < 0 and t + lo < 0.0:
+            k = min(k, t / -lo)
+        for i in range(n):
+            rp[i] *= k
+        sat_out[0] = 0.0 if tr == 0 else math.copysign(1.0, tr)
+        sat_out[1] = 0.0 if tp == 0 else math.copysign(1.0, tp)
+    ky = 1.0
+    for i in range(n):
+        ci = t + rp[i]
+        yi = mix[i, 2] * ty
+        if yi > 0 and ci + yi > 1.0:
+            ky = min(ky, max(0.0, (1.0 - ci) / yi))
+        elif yi < 0 and ci + yi < 0.0:
+            ky = min(ky, max(0.0, ci / -yi))
+    if ky < 1.0:
+        sat_out[2] = 0.0 if ty == 0 else math.copysign(1.0, ty)
+    f = min(max(thr_mdl_fac, 0.0), 1.0)
+    for i in range(n):
+        v = t + rp[i] + mix[i, 2] * ty * ky
+        v = 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
+        if f > 1e-6:
+            # Invert thrust = (1 - f) u + f u^2 so each rotor gives the wanted thrust share.
+            v = (-(1 - f) + math.sqrt((1 - f) ** 2 + 4 * f * v)) / (2 * f)
+        u_out[i] = v
+
+
+@njit(cache=True)
+def run_period(x, on_ground, acc, u, rate_sp, thrust, torque_in, use_torque, control, landed,
+               dt, n_steps, rate_dt, ext_rows, torque_cols, pc, mix, thr_mdl_fac, gains, rs, sat):
+    """Optionally the rate PID (or a given torque) and the mixer, then ``n_steps`` physics steps.
+
+    ``control`` runs the rate loop (period ``rate_dt``) and the mixer first; otherwise the rotor
+    commands ``u`` are held. ``x``, ``acc``, ``u``, ``rs`` and ``sat`` are updated in place;
+    ``ext_rows`` (n_steps, 9) holds the external input of each step. Returns on_ground.
+    """
+    torque = np.empty(3)
+    if control:
+        if use_torque:
+            for i in range(3):
+                torque[i] = torque_in[i]
+        else:
+            rate_update(x[10:13], rate_sp, rate_dt, landed, sat, gains, rs, torque)
+        mixer_allocate(thrust, torque, mix, thr_mdl_fac, u, sat)
+    x_new = np.empty(N_X)
+    for k in range(n_steps):
+        on_ground = physics_step(x, on_ground, u, dt, torque_cols, pc, ext_rows[k], x_new, acc)
+        for i in range(N_X):
+            x[i] = x_new[i]
+    return on_ground

@@ -39,10 +39,11 @@ from offboard_fxt.runtime.plant_process import PlantProcess, free_port  # noqa: 
 MISSIONS = Path(__file__).parent / "missions"
 REPO = Path(__file__).resolve().parents[2]
 
-SPEED = float(os.environ.get("FAULTS_SPEED", "3"))
-"""Plant speed of the fault flights. At x5 on a loaded 2-core machine the plant falls behind its
-clock and the tracking error of a nominal hover reaches the 1.5 m abort limit; x3 keeps nominal
-flights inside it while a whole flight still takes ~6 s of wall time."""
+SPEED = float(os.environ.get("FAULTS_SPEED", "2"))
+"""Plant speed of the fault flights. Measured on a 2-core machine at load ~8 (other jobs): a
+nominal hover tracks with RMSE 0.04 m at x2 but 0.44 m at x3 and reaches the 1.5 m abort limit at
+x5, because the plant falls behind its clock. x2 keeps nominal flights well inside the limits;
+set FAULTS_SPEED=5 on an idle machine for a faster suite."""
 
 READY_AFTER = ["--ready-after", "1.0"]
 """Estimator ready 1 s after boot instead of PX4's 4.5 s: the faults under test come later."""
@@ -95,6 +96,17 @@ def setpoint_violations(rows: list[dict]) -> list[str]:
         if abs(qn - 1.0) > 1e-3 or not 0.0 <= r["thrust"] <= 1.0:
             bad.append(f"t={r['t_s']}: |q|={qn:.6f} thrust={r['thrust']}")
     return bad
+
+
+FAULT_AFTER_ARM_S = 4.0
+"""Proxy-injected faults start this long after arming (plant seconds): the 1 m take-off at
+0.5 m/s is over by then and the vehicle hovers."""
+
+
+def in_fault_window(tap, duration_s: float, after_arm_s: float = FAULT_AFTER_ARM_S) -> bool:
+    """True while ``tap`` lies in [arming + after_arm_s, ... + duration_s) of plant time."""
+    t0 = tap.t_armed_s + after_arm_s
+    return math.isfinite(t0) and t0 <= tap.t_vehicle_s < t0 + duration_s
 
 
 # --------------------------------------------------------------------------- proxy
@@ -171,6 +183,10 @@ class MavProxy:
         """Send a message to the plant as if from another node on the link."""
         if self.plant_addr is not None:
             self.a.sendto(self.encode(msg, src_system, src_component), self.plant_addr)
+
+    def inject_down(self, msg, src_system: int = 1, src_component: int = 1) -> None:
+        """Send a message to the runtime as if from the vehicle (or another node)."""
+        self.b.sendto(self.encode(msg, src_system, src_component), self.runtime_addr)
 
     def delay(self, sock_dir: str, raw: bytes, wall_delay_s: float) -> None:
         """Forward ``raw`` later (``down`` or ``up``)."""
@@ -309,6 +325,7 @@ def fly_inprocess(tmp_path: Path, mission: str = "hover.yaml", *, plant_args=(),
         except FlightError as exc:
             err = str(exc)
             summary = flight.summary()
+        ctx["telemetry"] = link.telemetry
         if th is not None:
             th.join(30)
         # let the plant log a little more so "ends held or landed" is seen after the runtime left

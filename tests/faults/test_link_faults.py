@@ -8,7 +8,13 @@ at ~2 s, armed at ~3 s, 1 m reached at ~5.5 s, hover until ~10 s, landed and dis
 
 import pytest
 
-from tests.faults.harness import assert_safe_outcome, fly_inprocess, hold_time_after
+from tests.faults.harness import (
+    FAULT_AFTER_ARM_S,
+    assert_safe_outcome,
+    fly_inprocess,
+    hold_time_after,
+    in_fault_window,
+)
 
 pytestmark = [pytest.mark.faults, pytest.mark.network, pytest.mark.timeout(120)]
 
@@ -54,6 +60,9 @@ def test_duplicated_packets_both_ways_are_harmless(tmp_path):
 def test_telemetry_blackout_ends_in_hold_without_flyaway(tmp_path, duration_s):
     # GIVEN a blackout of both directions during the hover
     res = fly_inprocess(tmp_path, plant_args=["--outage", f"{FAULT_T_S}:{duration_s}"])
+    # (precondition: armed and through the take-off before the blackout began)
+    t_armed = res.first_time(0.0, lambda i: res.truth["armed"][i] == 1)
+    assert t_armed <= FAULT_T_S - 3.0, f"armed only at {t_armed:.1f} s"
     # THEN the runtime stops the controller (stale telemetry) and the vehicle ends held
     assert res.error is not None and "telemetry" in res.error, res.error
     assert res.summary["fault"]["kind"] == "stale"
@@ -69,14 +78,19 @@ def test_telemetry_blackout_ends_in_hold_without_flyaway(tmp_path, duration_s):
 def test_setpoints_lost_telemetry_fine_hands_over_to_px4_failsafe(tmp_path):
     # GIVEN the uplink drops everything from the runtime for 3 s (telemetry keeps flowing)
     def up(tap):
-        return [] if FAULT_T_S <= tap.t_vehicle_s < FAULT_T_S + 3.0 else None
+        if in_fault_window(tap, 3.0):
+            t_fault.setdefault("t", tap.t_armed_s + FAULT_AFTER_ARM_S)
+            return []
+        return None
 
+    t_fault = {}
     res = fly_inprocess(tmp_path, up=up)
+    t0 = t_fault["t"]
     # THEN PX4 switches to its failsafe (POSCTL) after COM_OF_LOSS_T = 1 s, and the runtime sees
     # the mode change, stops and reports it without re-requesting offboard
     assert res.error is not None and "left OFFBOARD" in res.error, res.error
-    t_fs = res.first_time(FAULT_T_S, lambda i: res.truth["mode"][i] == "POSCTL")
-    assert 0.9 <= t_fs - FAULT_T_S <= 1.2  # COM_OF_LOSS_T plus one 100 Hz commander step
+    t_fs = res.first_time(t0, lambda i: res.truth["mode"][i] == "POSCTL")
+    assert 0.9 <= t_fs - t0 <= 1.2  # COM_OF_LOSS_T plus one 100 Hz commander step
     assert "OFFBOARD" not in res.modes_after(t_fs)
     assert_safe_outcome(res)
 
@@ -84,13 +98,17 @@ def test_setpoints_lost_telemetry_fine_hands_over_to_px4_failsafe(tmp_path):
 def test_telemetry_lost_setpoints_fine_holds(tmp_path):
     # GIVEN the downlink drops everything for 3 s while the runtime can still send
     def down(tap):
-        return [] if FAULT_T_S <= tap.t_vehicle_s < FAULT_T_S + 3.0 else None
+        if in_fault_window(tap, 3.0):
+            t_fault.setdefault("t", tap.t_armed_s + FAULT_AFTER_ARM_S)
+            return []
+        return None
 
+    t_fault = {}
     res = fly_inprocess(tmp_path, down=down)
     # THEN the runtime detects stale telemetry, stops streaming and commands HOLD, which the
     # vehicle receives at once (the uplink works): HOLD within the 0.5 s timeout + one tick
     assert res.error is not None and "telemetry" in res.error, res.error
-    dt = hold_time_after(res, FAULT_T_S)
+    dt = hold_time_after(res, t_fault["t"])
     assert dt <= 0.75, f"HOLD {dt:.2f} s after telemetry stopped"
     assert res.truth["mode"][-1] == "HOLD"
     assert_safe_outcome(res)

@@ -7,7 +7,9 @@ controller: {name: fxt}
 frame: {convention: enu, yaw: fixed, yaw_rad: 0.3}
 safety:
   geofence: {type: cylinder, centre_m: [0.0, 0.0], radius_m: 4.0, min_z_m: -0.5, max_z_m: 8.0}
-  max_position_error_m: 1.5
+  # 2.5 m (not the 1.5 m of the runtime tests): under heavy machine load the plant lags its
+  # clock and a nominal hover can swing ~1.5 m; the fault under test, not the load, must decide.
+  max_position_error_m: 2.5
   telemetry_timeout_s: 0.5
   fault_action: hold
 segments:

@@ -1,0 +1,231 @@
+"""Process faults: SIGINT and SIGTERM in each flight phase, the controller raising inside the loop,
+the log directory becoming unwritable.
+
+Signals are delivered to the flying process at the moment the proxy sees the phase's first
+message on the wire (heartbeat out = waiting for the estimate, first setpoint = streaming, the
+OFFBOARD request, the ARM request) or at a plant time after arming (take-off, hover, landing).
+Most flights run the runtime in this process (its handlers are installed on the main thread, as
+in the CLI); two run the real ``offboard-fxt fly`` to check exit codes and messages end to end.
+"""
+
+import dataclasses
+import os
+import resource
+import signal
+
+import pytest
+
+from offboard_fxt.runtime.flightlog import read_log
+from tests.faults.harness import assert_safe_outcome, fly_cli, fly_inprocess
+
+pytestmark = [pytest.mark.faults, pytest.mark.network, pytest.mark.timeout(150)]
+
+MAV_CMD_DO_SET_MODE, MAV_CMD_ARM = 176, 400
+
+
+def _phase_trigger(phase: str):
+    """Predicate on (uplink message or None, proxy) telling that ``phase`` has been reached."""
+    def pred(m, proxy):
+        if phase == "wait_ready":
+            return m is not None and m.get_type() == "HEARTBEAT"
+        if phase == "streaming":
+            return m is not None and m.get_type() == "SET_ATTITUDE_TARGET"
+        if phase == "offboard":
+            return m is not None and m.get_type() == "COMMAND_LONG" and m.command == MAV_CMD_DO_SET_MODE
+        if phase == "arming":
+            return m is not None and m.get_type() == "COMMAND_LONG" and m.command == MAV_CMD_ARM
+        after = {"takeoff": 0.8, "tracking": 4.0, "landing": 7.5}[phase]
+        return proxy.armed and proxy.t_vehicle_s >= proxy.t_armed_s + after
+    return pred
+
+
+class _Signaller:
+    """Uplink hook that fires ``send(signum)`` once per entry of ``signums`` when the phase is
+    reached (later entries 1.5 plant seconds apart)."""
+
+    def __init__(self, phase: str, signums, send):
+        self.pred = _phase_trigger(phase)
+        self.signums = list(signums)
+        self.send = send
+        self.proxy = None
+        self.sent_at: list[float] = []
+
+    def hook(self, tap):
+        if self.proxy is None or not self.signums:
+            return None
+        if self.sent_at and tap.t_vehicle_s < self.sent_at[-1] + 1.5:
+            return None
+        if self.sent_at or self.pred(tap.msg, self.proxy):
+            self.sent_at.append(tap.t_vehicle_s)
+            self.send(self.signums.pop(0))
+        return None
+
+
+PRE_ARM = ("wait_ready", "streaming", "offboard")
+FLYING = ("takeoff", "tracking", "landing")
+
+
+def _fly_with_signals(tmp_path, phase, signums):
+    stray = []
+    old = signal.signal(signal.SIGINT, lambda *a: stray.append(a[0]))
+    old_term = signal.signal(signal.SIGTERM, lambda *a: stray.append(a[0]))
+    pid = os.getpid()
+    sig = _Signaller(phase, signums, lambda s: os.kill(pid, s))
+    # a later estimate (3 s) keeps the vehicle in wait_ready long enough to be interrupted there
+    plant_args = ["--ready-after", "3.0"] if phase == "wait_ready" else []
+    try:
+        res = fly_inprocess(tmp_path, plant_args=plant_args, up=sig.hook,
+                            during=lambda ctx: setattr(sig, "proxy", ctx["proxy"]))
+    finally:
+        signal.signal(signal.SIGINT, old)
+        signal.signal(signal.SIGTERM, old_term)
+    assert sig.sent_at, "the phase was never reached"
+    return res, stray
+
+
+@pytest.mark.parametrize("phase", PRE_ARM)
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_before_takeoff_stops_without_arming(tmp_path, phase, signum):
+    # GIVEN a signal while the runtime waits for the estimate, streams, or asks for OFFBOARD
+    res, stray = _fly_with_signals(tmp_path, phase, [signum])
+    # THEN it stops in one line, the vehicle never armed, and the log is complete
+    assert not stray, "a signal arrived after the flight had restored the handlers"
+    assert res.error == "interrupted before take-off; the vehicle was not armed"
+    assert res.truth["armed"].max() == 0
+    assert_safe_outcome(res)
+
+
+@pytest.mark.parametrize("phase", FLYING)
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_in_flight_lands_and_disarms(tmp_path, phase, signum):
+    # GIVEN one signal during take-off, hover or the landing segment
+    res, stray = _fly_with_signals(tmp_path, phase, [signum])
+    # THEN the runtime hands over to the autopilot's landing, waits for the disarm, exits cleanly
+    assert not stray
+    assert res.error is None, res.error
+    reasons = [p["reason"] for p in res.summary["phases"]]
+    assert "interrupted: landing" in reasons
+    assert res.truth["armed"][-1] == 0 and res.truth["on_ground"][-1] == 1
+    assert "LAND" in res.modes_after(0.0)
+    assert_safe_outcome(res)
+
+
+def test_signal_while_arming_ends_disarmed_or_held_on_the_ground(tmp_path):
+    # GIVEN SIGINT the moment the ARM request goes out (the vehicle may arm just after)
+    res, stray = _fly_with_signals(tmp_path, "arming", [signal.SIGINT])
+    # THEN either the runtime stopped before arming was reported (it then never streams again and
+    # PX4's offboard-loss failsafe or its pre-flight auto-disarm takes over on the ground), or
+    # arming was reported first and the runtime landed
+    assert not stray
+    assert res.error in (None, "interrupted before take-off; the vehicle was not armed"), res.error
+    up = -(res.truth["z_ned_m"] - res.truth["z_ned_m"][0])
+    if res.error is not None:
+        assert float(up.max()) < 0.2  # never took off
+    assert_safe_outcome(res)
+
+
+def test_second_signal_commands_hold_and_stops(tmp_path):
+    # GIVEN SIGINT in the hover (landing starts) and a second one 1.5 s later
+    res, stray = _fly_with_signals(tmp_path, "tracking", [signal.SIGINT, signal.SIGINT])
+    # THEN the runtime commands HOLD and stops at once (no waiting for the landing)
+    assert not stray
+    assert res.error == "interrupted twice: commanded hold and stopped"
+    assert res.truth["mode"][-1] in ("HOLD", "LAND") or res.truth["armed"][-1] == 0
+    assert_safe_outcome(res)
+
+
+def test_cli_sigint_in_flight_exits_0_after_landing(tmp_path):
+    # GIVEN the real CLI and SIGINT in the hover
+    holder = {}
+    sig = _Signaller("tracking", [signal.SIGINT], lambda s: holder["proc"].send_signal(s))
+
+    def on_proc(proc, proxy):
+        holder["proc"] = proc
+        sig.proxy = proxy
+
+    res = fly_cli(tmp_path, up=sig.hook, on_proc=on_proc)
+    # THEN exit code 0, no traceback, landed and disarmed, log and summary readable
+    assert sig.sent_at
+    assert res.extra["returncode"] == 0, res.extra["stderr"][-2000:]
+    assert "Traceback" not in res.extra["stderr"]
+    assert res.truth["armed"][-1] == 0 and res.truth["on_ground"][-1] == 1
+    assert_safe_outcome(res)
+
+
+def test_cli_sigterm_before_takeoff_exits_3_with_one_line(tmp_path):
+    # GIVEN the real CLI and SIGTERM while it streams before OFFBOARD
+    holder = {}
+    sig = _Signaller("streaming", [signal.SIGTERM], lambda s: holder["proc"].send_signal(s))
+
+    def on_proc(proc, proxy):
+        holder["proc"] = proc
+        sig.proxy = proxy
+
+    res = fly_cli(tmp_path, up=sig.hook, on_proc=on_proc)
+    # THEN exit code 3 (FlightError) with one error line, and the vehicle never armed
+    assert sig.sent_at
+    err_lines = [ln for ln in res.extra["stderr"].splitlines() if "error" in ln.lower()]
+    assert res.extra["returncode"] == 3, res.extra["stderr"][-2000:]
+    assert "Traceback" not in res.extra["stderr"]
+    assert err_lines == ["offboard-fxt: error: interrupted before take-off; the vehicle was not armed"]
+    assert res.truth["armed"].max() == 0
+    assert_safe_outcome(res)
+
+
+class _RaisingController:
+    """Wraps a real controller and raises on its ``fail_at``-th update (a bug in the loop)."""
+
+    def __init__(self, inner, fail_at: int):
+        self._inner, self._n, self._fail_at = inner, 0, fail_at
+        self.name = inner.name
+
+    def reset(self, state, ref):
+        self._inner.reset(state, ref)
+
+    def update(self, t_s, state, ref):
+        self._n += 1
+        if self._n >= self._fail_at:
+            raise ZeroDivisionError("injected fault")
+        return self._inner.update(t_s, state, ref)
+
+    @property
+    def diagnostics(self):
+        return self._inner.diagnostics
+
+
+def test_controller_raising_inside_the_loop_holds(tmp_path):
+    # GIVEN a controller that raises on its 150th update (~5 s after arming at 30 Hz)
+    def edit(plan):
+        make = plan.make_controller
+        return dataclasses.replace(plan, make_controller=lambda: _RaisingController(make(), 150))
+
+    res = fly_inprocess(tmp_path, plan_edit=edit)
+    # THEN the loop stops streaming, commands HOLD and reports the exception in one line
+    assert res.error is not None and "ZeroDivisionError in the control loop: injected fault" in res.error
+    assert res.summary["fault"]["kind"] == "exception"
+    assert res.truth["mode"][-1] == "HOLD" and res.truth["armed"][-1] == 1
+    assert_safe_outcome(res)
+
+
+def test_log_directory_becoming_unwritable_does_not_crash_the_flight(tmp_path):
+    # GIVEN the runtime's files capped at 60 kB (RLIMIT_FSIZE; the flight log reaches that about
+    # 3 s after arming, in the hover): every later write fails with EFBIG, as on a full disk
+    def cap():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (60_000, 60_000))
+
+    res = fly_cli(tmp_path, preexec_fn=cap)
+    # THEN the flight goes on to its landing (exit 0, no traceback), the user is told once that
+    # logging stopped, and the vehicle landed inside the fence
+    err = res.extra["stderr"]
+    assert "Traceback" not in err, err[-3000:]
+    assert res.extra["returncode"] == 0, err[-2000:]
+    warnings = [ln for ln in err.splitlines() if "logging stopped" in ln]
+    assert len(warnings) == 1 and "File too large" in warnings[0], err[-2000:]
+    assert res.truth["armed"][-1] == 0 and res.truth["on_ground"][-1] == 1
+    assert res.truth["mode"].tolist().count("LAND") > 0
+    assert_safe_outcome(res, expect_log=False)
+    # AND what was written before the failure is still readable
+    cfg, cols = read_log(res.log_dir)
+    assert cols["t_s"].size > 0
+
+

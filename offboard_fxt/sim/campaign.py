@@ -675,6 +675,12 @@ def _figures(result: CampaignResult, out: Path) -> dict[str, str]:
             v = [r.get(m) for r in result.rows if r["controller"] == c]
             data.append([x for x in v if x is not None and math.isfinite(x)])
         ax.boxplot([d if d else [np.nan] for d in data], tick_labels=ctrls, whis=(0, 100))
+        for i, c in enumerate(ctrls):
+            n_all = sum(1 for r in result.rows if r["controller"] == c)
+            missing = n_all - len(data[i])
+            if missing:  # runs without a value (never settled): say so under the box
+                ax.annotate(f"n/s {missing}/{n_all}", (i + 1, 0.02), xycoords=("data", "axes fraction"),
+                            ha="center", fontsize=7, color="tab:red")
         pos = [x for d in data for x in d if x > 0]
         if pos and max(pos) / max(min(pos), 1e-300) > 100:
             ax.set_yscale("log")
@@ -696,7 +702,9 @@ def _figures(result: CampaignResult, out: Path) -> dict[str, str]:
         n = len(v)
         fin = np.sort([x for x in v if x is not None])
         if n:
-            ax.step(np.r_[0.0, fin], np.arange(len(fin) + 1) / n, where="post", label=c)
+            x = np.r_[0.0, fin, result.spec.duration_s]
+            y = np.r_[np.arange(len(fin) + 1) / n, len(fin) / n]
+            ax.step(x, y, where="post", label=f"{c} ({len(fin)}/{n} settled)")
     if result.fixed_time_bound_s is not None:
         ax.axvline(result.fixed_time_bound_s, color="k", ls="--", lw=1, label="FxT bound")
     ax.set_xlabel("position settling time (2 cm band) [s]")

@@ -355,7 +355,7 @@ class Commander:
                     if self.armed:
                         self._control(self.control_dt_s)
                 self._land_detector()
-            v.step(v.dt_s)
+            v.advance(1)
 
     def _supervise(self) -> None:
         t = self.t_s

@@ -288,10 +288,13 @@ class SimVehicle:
     # ------------------------------------------------------------------ time
     def step(self, dt_s: float) -> PlantState:
         """Advance by ``dt_s`` [s] in whole physics steps (at least one); returns the state."""
-        n = max(1, int(round(dt_s / self.dt_s)))
-        for _ in range(n):
-            self._substep()
+        self.advance(max(1, int(round(dt_s / self.dt_s))))
         return self.state
+
+    def advance(self, n_steps: int = 1) -> None:
+        """Advance by ``n_steps`` physics steps (no state object is built)."""
+        for _ in range(n_steps):
+            self._substep()
 
     def _substep(self) -> None:
         # One physics step; at the start of each rate period the rate loop (and, when due, the

@@ -208,6 +208,17 @@ class PymavlinkLink:
             source_component=self.source_component,
             autoreconnect=True,
         )
+        deadline = time.monotonic() + (10.0 if u.kind == "tcpout" else 0.0)
+        while True:
+            try:
+                return self._open_once(u, kwargs)
+            except UserError as exc:
+                # a TCP server (a SITL just started) may not listen yet: retry for a while
+                if time.monotonic() >= deadline or "refused" not in str(exc).lower():
+                    raise
+                time.sleep(0.25)
+
+    def _open_once(self, u: LinkUrl, kwargs: dict):
         try:
             if u.kind == "serial" and os.name == "posix":
                 conn = TermiosSerial(u.device, u.baud, self.source_system, self.source_component)

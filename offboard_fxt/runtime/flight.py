@@ -110,6 +110,7 @@ class Flight:
         self._interrupts = 0
         self._last_status = -math.inf
         self._disarm_sent = False
+        self._last_retry_wall = -math.inf
         self._on_ground_since = math.nan
         # statistics
         self.compute_s: list[float] = []
@@ -383,6 +384,14 @@ class Flight:
             self.cmd = self.link.set_mode(self.link.dialect.hold)
             self._go(Phase.HOLD, fault.message)
 
+    def _retry_due(self, period_s: float = 1.0) -> bool:
+        """At most one retry of a refused hold/land command per ``period_s`` of wall time."""
+        wall = time.monotonic()
+        if wall - self._last_retry_wall < period_s:
+            return False
+        self._last_retry_wall = wall
+        return True
+
     def _land(self, reason: str) -> None:
         self.cmd = self.link.land()
         self._go(Phase.AUTOLAND, reason)
@@ -456,7 +465,7 @@ class Flight:
         tel = self.link.telemetry
         d = self.link.dialect
         c = self.cmd
-        if c is not None and c.done and not c.accepted:
+        if c is not None and c.done and not c.accepted and self._retry_due():
             # landing refused: keep trying, the vehicle must not be left without a plan
             self.cmd = self.link.land()
         if self.streaming and tel.custom_mode == d.land.custom_mode:
@@ -495,7 +504,7 @@ class Flight:
         if not wants_land and held and self._vehicle_elapsed() >= 1.0:
             self._fail(f"{f.message}; commanded {d.hold.name}, the vehicle holds")
             return
-        if c is not None and c.done and not c.accepted and self._elapsed() < 10.0:
+        if c is not None and c.done and not c.accepted and self._elapsed() < 10.0 and self._retry_due():
             self.cmd = self.link.set_mode(d.hold)
         if self._elapsed() > 15.0:
             self._fail(f"{f.message}; {d.hold.name} not confirmed ({c.describe() if c else '-'})")
@@ -541,6 +550,7 @@ class Flight:
         wall = time.monotonic()
         sent = np.asarray(self.sent_times_vehicle, dtype=float)
         sent_rate = float((sent.size - 1) / (sent[-1] - sent[0])) if sent.size > 2 and sent[-1] > sent[0] else math.nan
+        max_gap = float(np.max(np.diff(sent))) if sent.size > 2 else math.nan
         stats = self.link.stats
         out = {
             "ok": self.error is None,
@@ -561,6 +571,7 @@ class Flight:
                 "state_age_ms": {k: v * 1e3 for k, v in percentiles(self.ages_s).items()},
                 "compute_ms": {k: v * 1e3 for k, v in percentiles(self.compute_s).items()},
                 "setpoint_rate_hz_vehicle_time": sent_rate,
+                "setpoint_max_gap_s_vehicle_time": max_gap,
                 "setpoints_sent": stats.setpoints_sent,
                 "setpoints_refused": stats.setpoints_refused,
                 "rtt_ms_p50": stats.rtt_p50_s() * 1e3,

@@ -61,7 +61,8 @@ class PtyBridge:
 
 
 def fly(tmp_path: Path, mission: str = "short_helix.yaml", *, plant_args=(), transport: str = "udp",
-        backend: str = "pymavlink", check_limits: bool = True, speed: float = 5.0):
+        backend: str = "pymavlink", check_limits: bool = True, speed: float = 5.0,
+        signing_key: bytes | None = None):
     """Start a plant, fly ``mission`` with the runtime, stop the plant.
 
     Returns
@@ -91,7 +92,7 @@ def fly(tmp_path: Path, mission: str = "short_helix.yaml", *, plant_args=(), tra
 
                 link = MavsdkLink(url)
             else:
-                link = PymavlinkLink(url)
+                link = PymavlinkLink(url, signing_key=signing_key)
             flight = Flight(link, plan, tmp_path / "log")
             err = None
             try:

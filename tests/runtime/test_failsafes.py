@@ -39,7 +39,7 @@ def _truth(path: Path) -> list[dict]:
 
 def test_plant_outage_of_2s_stops_the_stream_and_commands_hold(fly_plant, tmp_path):
     # GIVEN a hover mission whose fault action is hold, and a 2 s blackout at plant time 13 s
-    # (the vehicle is hovering by then: ready 4.5 s + 1 s stream + arming + 4 s take-off)
+    # (the vehicle is hovering by then: ready 4.5 s + 1 s stream + arming + 4.7 s take-off to 1.5 m)
     summary, err = fly_plant("hold_on_fault.yaml",
                              plant_args=["--outage", "13:2", "--log", str(tmp_path / "plant")])
     # THEN the runtime ended on a telemetry-age fault, having commanded HOLD, without crashing
@@ -55,7 +55,7 @@ def test_plant_outage_of_2s_stops_the_stream_and_commands_hold(fly_plant, tmp_pa
     truth = _truth(tmp_path / "plant" / "truth.csv")
     after = [r for r in truth if float(r["t_s"]) > 16.0]
     assert after and after[-1]["mode"] in ("HOLD", "POSCTL") and after[-1]["armed"] in ("1", "True")
-    assert -float(after[-1]["z_ned_m"]) > 0.5  # still up: about 1 m, well above the ground
+    assert -float(after[-1]["z_ned_m"]) > 0.5  # still up: it hovered at 1.5 m; PX4 holds the last setpoint 1 s, then POSCTL
     sps = _truth(tmp_path / "plant" / "setpoints.csv")
     assert max(float(r["t_s"]) for r in sps if r["msg"] == "SET_ATTITUDE_TARGET") < 13.5
 

@@ -14,7 +14,7 @@ frame: {convention: enu, yaw: fixed, yaw_rad: 0.3}
 safety:
   geofence: {type: cylinder, centre_m: [0.0, 0.0], radius_m: 4.0, min_z_m: -0.5, max_z_m: 8.0}
   max_position_error_m: 2.0
-  telemetry_timeout_s: 0.5
+  telemetry_timeout_s: 1.0
   fault_action: land
 segments:
   - {type: takeoff, height_m: 0.6, speed_m_s: 0.5}

@@ -652,7 +652,7 @@ def parse_mission_text(text: str, source: str, *, base_dir: str | None = None) -
     )
 
 
-def load_mission(path: str, *, check_limits: bool = True) -> S.Mission:
+def load_mission(path: str, *, check_limits: bool = True, warn=None) -> S.Mission:
     """Load a mission file: YAML, or a QGroundControl ``.plan`` / ``QGC WPL 110`` file.
 
     Parameters
@@ -662,6 +662,8 @@ def load_mission(path: str, *, check_limits: bool = True) -> S.Mission:
     check_limits : bool
         Also build the path and refuse it when it exceeds a limit (speed, tilt, thrust) or leaves
         the geofence (default True).
+    warn : callable, optional
+        Receives one line per QGC item that was ignored (default: ``warnings.warn``).
 
     Returns
     -------
@@ -676,7 +678,13 @@ def load_mission(path: str, *, check_limits: bool = True) -> S.Mission:
 
     text = _read_text(path)
     if qgc.sniff(path, text):
-        mission = qgc.mission_from_qgc(path, text)
+        if warn is None:
+            import warnings
+
+            def warn(line):
+                warnings.warn(line, UserWarning, stacklevel=3)
+
+        mission = qgc.mission_from_qgc(path, text, warn=warn)
     else:
         mission = parse_mission_text(text, path)
     if check_limits:

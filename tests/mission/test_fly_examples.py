@@ -27,7 +27,7 @@ MISSIONS = sorted(
 def test_each_example_mission_is_tracked_within_the_2cm_band_under_case1_disturbance(path):
     # GIVEN the mission's controller, gains, observer, airframe mass and tilt/thrust limits, on
     # the paper's model with the case-1 disturbance (control-law.md eq (75)), 50 Hz control (a typical offboard rate)
-    m = load_mission(path)
+    m = load_mission(path, warn=[].append)
     traj = m.trajectory()
     quad = QuadParams(mass_kg=m.vehicle.mass_kg, g_m_s2=m.vehicle.g_m_s2)
     limits = Limits(max_tilt_rad=math.radians(m.max_tilt_deg), thrust_max_n=m.vehicle.thrust_max_n)

@@ -80,7 +80,7 @@ def test_broken_files_raise_only_clean_one_line_user_errors(tmp_path_factory, ca
     path = tmp_path_factory.mktemp("fuzz") / f"m{ext}"
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
     try:
-        load_mission(str(path))
+        load_mission(str(path), warn=[].append)
     except UserError as exc:  # the only acceptable failure: one line naming the file
         msg = str(exc)
         assert "\n" not in msg and str(path) in msg and "Traceback" not in msg

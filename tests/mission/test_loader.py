@@ -56,7 +56,7 @@ def test_all_five_shipped_examples_load_and_pass_their_limits():
         "waypoints.yaml",
     }
     for path in EXAMPLES + glob.glob(os.path.join(ROOT, "missions", "*.plan")):
-        m = load_mission(path)
+        m = load_mission(path, warn=[].append)  # the .plan's camera item is reported
         assert summarize(m).ok
         assert m.trajectory().duration_s > 10
 
@@ -364,3 +364,21 @@ def test_every_example_validates_against_the_json_schema_and_the_loader_agrees_o
 def test_geofence_box_contains_its_boundary_exactly():
     box = GeofenceBox((-1.0, -1.0, 0.0), (1.0, 1.0, 2.0))
     assert box.contains((1.0, -1.0, 2.0)) and not box.contains((1.001, 0.0, 1.0))
+
+
+def test_speed_limit_is_inclusive_and_exact():
+    # GIVEN a goto whose peak speed is the limit (minimum-jerk peak = speed_m_s exactly)
+    at = BASE.replace("speed_m_s: 0.5", "speed_m_s: 2.0")
+    assert summarize(_load(at)).ok
+    # WHEN 0.1 % faster THEN refused
+    over = BASE.replace("speed_m_s: 0.5", "speed_m_s: 2.002")
+    assert [v.field for v in summarize(_load(over)).violations] == ["safety.max_speed_m_s"]
+
+
+def test_thrust_limit_uses_the_exact_value_of_thrust_max_n():
+    # GIVEN a 1 m climb over 1.2 s: peak upward acceleration 5.7735 / 1.44 = 4.009 m/s^2,
+    # needing 2 kg * (9.8 + 4.009) = 27.62 N
+    text = "vehicle: {thrust_max_n: %s}\nsegments:\n  - {type: goto, point_m: [0, 0, 1], duration_s: 1.2}\n"
+    s = summarize(_load(text % 27.7))
+    assert s.ok and s.max_thrust_n == pytest.approx(2.0 * (9.8 + 5.7735 / 1.44), rel=1e-3)
+    assert [v.field for v in summarize(_load(text % 27.5)).violations] == ["vehicle.thrust_max_n"]

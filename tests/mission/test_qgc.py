@@ -157,3 +157,44 @@ def test_limit_violations_of_an_imported_plan_name_the_qgc_item():
     assert math.isclose(
         mission_from_qgc("fast.plan", text, speed_m_s=2.0).segments[1].speed_m_s, 2.0
     )
+
+
+def test_land_with_coordinates_flies_there_first_and_speed_types_set_climb_and_descent():
+    text = _plan(
+        [
+            (178, 2, [2, 0.8, -1, 0, 0, 0, 0]),  # climb speed
+            (178, 2, [3, 0.2, -1, 0, 0, 0, 0]),  # descent speed
+            TAKEOFF,
+            (21, 3, [0, 0, 0, None, 0.0, 0.0001, 0.0]),
+        ]
+    )
+    segs = convert("t.plan", text).document["segments"]
+    assert [s["type"] for s in segs] == ["takeoff", "goto", "land"]
+    assert segs[0]["speed_m_s"] == 0.8 and segs[2]["speed_m_s"] == 0.2
+    assert segs[1]["point_m"] == pytest.approx([11.132, 0.0, 5.0], abs=2e-3)  # at 5 m, then down
+
+
+def test_load_mission_reports_ignored_items_through_the_warn_callback(tmp_path):
+    seen = []
+    load_mission(PLAN, warn=seen.append)
+    assert len(seen) == 1 and "DO_SET_CAM_TRIGG_DIST ignored" in seen[0]
+
+
+from hypothesis import assume, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-60, 60), st.floats(-179, 179), st.floats(-500, 500), st.floats(-500, 500))
+def test_enu_offsets_survive_a_round_trip_through_lat_lon(lat0, lon0, east, north):
+    # GIVEN a point `east`, `north` metres from a home anywhere (lat within +-60 deg) written as
+    # lat/lon by pymap3d's inverse, WHEN imported THEN the offsets come back to the file's 1 mm
+    import pymap3d
+
+    assume(math.hypot(east, north) > 0.01)  # a point at home would be merged with the takeoff
+    lat, lon, _ = pymap3d.enu2geodetic(east, north, 0.0, lat0, lon0, 0.0)
+    text = _plan(
+        [TAKEOFF, (16, 3, [0, 0, 0, None, float(lat), float(lon), 5.0])], home=(lat0, lon0, 0.0)
+    )
+    p = convert("t.plan", text).document["segments"][1]["point_m"]
+    assert p[0] == pytest.approx(east, abs=1e-3) and p[1] == pytest.approx(north, abs=1e-3)

@@ -65,9 +65,10 @@ def test_minjerk_line_peak_speed_and_acceleration_are_the_closed_form_constants(
 def test_goto_with_speed_reaches_exactly_that_peak_speed():
     # GIVEN goto at 1.2 m/s WHEN built THEN the peak reference speed is 1.2 m/s
     tr = build_trajectory([Takeoff(height_m=1.0), Goto(point_enu_m=(4.0, 3.0, 1.0), speed_m_s=1.2)])
-    ts = np.linspace(0, tr.duration_s, 40001)
-    assert tr.sample_many(ts)["vel"].__abs__().max() <= 1.2
-    assert np.linalg.norm(tr.sample_many(ts)["vel"], axis=1).max() == pytest.approx(1.2, rel=1e-5)
+    # the peak is at the middle of the line, which this odd-sized grid contains exactly
+    t0, T = tr.pieces[1][0], tr.pieces[1][1]
+    speed = np.linalg.norm(tr.sample_many(np.linspace(t0, t0 + T, 2001))["vel"], axis=1)
+    assert speed.max() == pytest.approx(1.2, rel=1e-9)
 
 
 def test_waypoint_spline_passes_through_every_point_and_respects_its_peak_speed():
@@ -241,6 +242,7 @@ def test_any_segment_sequence_joins_continuously_and_stays_finite(segs, yaw0):
     eps = 1e-9
     for t in tr.joins_s:
         a, b = tr.sample(t - eps), tr.sample(t + eps)
+
         # A continuous signal moves by at most sup|its derivative| * 2 eps across the join; the
         # derivative is sampled on both sides (a short minimum-jerk line can have a jerk of 1e5
         # m/s^3 at its ends), doubled for margin, plus 1e-12 for rounding of positions ~10 m.

@@ -191,8 +191,11 @@ class Limits:
     """Guards of the thrust / desired-angle map eq (3) (section 3). Defaults: section 13.
 
     ``max_tilt_rad`` clips the desired roll and the desired pitch of eq (3) separately (as the
-    spec states them); ``uz_min_factor`` keeps ``U_z >= uz_min_factor * g`` so thrust stays
-    positive; ``thrust_min_n``/``thrust_max_n`` clip the total thrust (None = unlimited above).
+    spec states them; together they allow up to 48 deg of total tilt at 35 deg);
+    ``max_total_tilt_rad`` (None = off, the paper's setting) limits the angle between the thrust
+    vector and the vertical by scaling the horizontal virtual control, keeping the vertical one;
+    ``uz_min_factor`` keeps ``U_z >= uz_min_factor * g`` so thrust stays positive;
+    ``thrust_min_n``/``thrust_max_n`` clip the total thrust (None = unlimited above).
     """
 
     max_tilt_rad: float = gain_field(math.radians(35.0), "rad",
@@ -203,6 +206,9 @@ class Limits:
     thrust_min_n: float = gain_field(0.0, "N", "Lower clip of the total thrust.", min=0.0)
     thrust_max_n: float | None = gain_field(None, "N", "Upper clip of the total thrust (None = unlimited).",
                                             **_POS)
+    max_total_tilt_rad: float | None = gain_field(
+        None, "rad", "Limit of the thrust vector's total tilt (None = off).",
+        min=0.0, max=math.pi / 2, min_inclusive=False, max_inclusive=False)
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -212,11 +218,13 @@ class Limits:
             )
 
     def as_array(self):
-        """``(max_tilt_rad, uz_min_factor, thrust_min_n, thrust_max_n or inf)`` for the kernels."""
+        """``(max_tilt_rad, uz_min_factor, thrust_min_n, thrust_max_n or inf,
+        max_total_tilt_rad or inf)`` for the kernels."""
         import numpy as np
 
         tmax = math.inf if self.thrust_max_n is None else self.thrust_max_n
-        return np.array([self.max_tilt_rad, self.uz_min_factor, self.thrust_min_n, tmax])
+        total = math.inf if self.max_total_tilt_rad is None else self.max_total_tilt_rad
+        return np.array([self.max_tilt_rad, self.uz_min_factor, self.thrust_min_n, tmax, total])
 
 
 @dataclass(frozen=True)

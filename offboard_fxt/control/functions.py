@@ -329,6 +329,11 @@ def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dha
 def thrust_map(ux, uy, uz, psi_d, m, g, lim):
     """Eq (3): virtual control -> total thrust and desired roll/pitch, with the guards.
 
+    Guards, in order: ``U_z >= uz_min_factor g`` (thrust stays positive); optionally the total
+    tilt of the thrust vector ``<= max_total_tilt_rad`` (horizontal ``U`` scaled down, vertical
+    kept, as PX4 limits tilt); ``|phi_d|, |theta_d| <= max_tilt_rad`` (section 3, per angle);
+    ``thrust_min_n <= u1 <= thrust_max_n``.
+
     Parameters
     ----------
     ux, uy, uz : float
@@ -337,9 +342,9 @@ def thrust_map(ux, uy, uz, psi_d, m, g, lim):
         Desired yaw [rad].
     m, g : float
         Mass [kg] and gravity [m/s^2].
-    lim : ndarray (4,)
-        ``(max_tilt_rad, uz_min_factor, thrust_min_n, thrust_max_n)``; ``U_z >= uz_min_factor g``,
-        ``|phi_d|, |theta_d| <= max_tilt_rad``, ``thrust_min_n <= u1 <= thrust_max_n``.
+    lim : ndarray (5,)
+        ``(max_tilt_rad, uz_min_factor, thrust_min_n, thrust_max_n, max_total_tilt_rad)``
+        (``inf`` disables the last two).
 
     Returns
     -------
@@ -347,18 +352,26 @@ def thrust_map(ux, uy, uz, psi_d, m, g, lim):
         Total thrust [N].
     phi_d, theta_d : float
         Desired roll and pitch [rad].
-    uz_used : float
-        ``U_z`` after its guard [m/s^2].
+    ux_used, uy_used, uz_used : float
+        ``U`` after the guards that act on it [m/s^2].
     saturated : bool
         True when any guard changed the output.
     """
     max_tilt, uz_min_factor, tmin, tmax = lim[0], lim[1], lim[2], lim[3]
+    max_total = lim[4]
     sat = False
     uz_min = uz_min_factor * g
     if uz < uz_min:
         uz = uz_min
         sat = True
     w = uz + g
+    if max_total < 0.5 * math.pi:
+        h = math.sqrt(ux * ux + uy * uy)
+        h_max = w * math.tan(max_total)
+        if h > h_max:
+            ux *= h_max / h
+            uy *= h_max / h
+            sat = True
     norm = math.sqrt(ux * ux + uy * uy + w * w)
     u1 = m * norm
     sp, cp = math.sin(psi_d), math.cos(psi_d)
@@ -384,7 +397,7 @@ def thrust_map(ux, uy, uz, psi_d, m, g, lim):
     elif u1 > tmax:
         u1 = tmax
         sat = True
-    return u1, phi_d, theta_d, uz, sat
+    return u1, phi_d, theta_d, ux, uy, uz, sat
 
 
 @njit(cache=True)
@@ -430,7 +443,7 @@ def position_law(kind, g, lim, m, grav, e, de, acc_ref, yaw_d, dhat, u_out, s_ou
         ``KIND_*`` constant.
     g : ndarray (9,)
         Position gains.
-    lim : ndarray (4,)
+    lim : ndarray (5,)
         Guards (layout of :func:`thrust_map`).
     m, grav : float
         Mass [kg], gravity [m/s^2].
@@ -440,7 +453,8 @@ def position_law(kind, g, lim, m, grav, e, de, acc_ref, yaw_d, dhat, u_out, s_ou
     yaw_d : float
         Desired yaw [rad].
     u_out, s_out : ndarray (3,)
-        Receive the virtual control ``U`` (after the ``U_z`` guard) and the sliding variables.
+        Receive the virtual control ``U`` (after the guards that act on it) and the sliding
+        variables.
 
     Returns
     -------
@@ -450,6 +464,7 @@ def position_law(kind, g, lim, m, grav, e, de, acc_ref, yaw_d, dhat, u_out, s_ou
     """
     for i in range(3):
         u_out[i], s_out[i] = channel_law(kind, g, e[i], de[i], acc_ref[i], dhat[i])
-    u1, phi_d, theta_d, uz, sat = thrust_map(u_out[0], u_out[1], u_out[2], yaw_d, m, grav, lim)
-    u_out[2] = uz
+    u1, phi_d, theta_d, ux, uy, uz, sat = thrust_map(u_out[0], u_out[1], u_out[2], yaw_d, m,
+                                                     grav, lim)
+    u_out[0], u_out[1], u_out[2] = ux, uy, uz
     return u1, phi_d, theta_d, sat

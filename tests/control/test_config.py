@@ -32,6 +32,7 @@ def test_limit_defaults_are_35_degrees_and_uz_at_least_minus_0_8_g():
     assert lim.uz_min_factor == -0.8
     assert lim.thrust_min_n == 0.0
     assert lim.thrust_max_n is None
+    assert lim.max_total_tilt_rad is None
 
 
 @pytest.mark.parametrize("name", cfg.SLIDING_MODE_NAMES)

@@ -33,17 +33,17 @@ def _eq3_forward(u1, phi, theta, psi):
 @given(st.floats(-3, 3), st.floats(-3, 3), st.floats(-5, 5), st.floats(-math.pi, math.pi))
 def test_eq3_inversion_reproduces_the_virtual_control_when_no_guard_is_active(ux, uy, uz, psi):
     # GIVEN a virtual control U small enough that neither guard acts
-    u1, phi, theta, uz_used, sat = fn.thrust_map(ux, uy, uz, psi, M, G, LIM)
+    u1, phi, theta, ux_used, uy_used, uz_used, sat = fn.thrust_map(ux, uy, uz, psi, M, G, LIM)
     if sat:
         return
     # THEN feeding (u1, phi_d, theta_d, psi_d) through eq (1) gives U back
     np.testing.assert_allclose(_eq3_forward(u1, phi, theta, psi), [ux, uy, uz], atol=1e-9)
-    assert uz_used == uz
+    assert (ux_used, uy_used, uz_used) == (ux, uy, uz)
 
 
 def test_uz_guard_keeps_uz_at_exactly_minus_0_8_g():
     # GIVEN a strong downward demand U_z = -100 m/s^2
-    u1, phi, theta, uz, sat = fn.thrust_map(0.0, 0.0, -100.0, 0.0, M, G, LIM)
+    u1, phi, theta, _, _, uz, sat = fn.thrust_map(0.0, 0.0, -100.0, 0.0, M, G, LIM)
     # THEN U_z is raised to -0.8 g, so the thrust is m * 0.2 g and stays positive
     assert uz == -0.8 * G
     assert u1 == pytest.approx(M * 0.2 * G, rel=1e-12)
@@ -52,10 +52,30 @@ def test_uz_guard_keeps_uz_at_exactly_minus_0_8_g():
 
 def test_tilt_guard_clips_desired_roll_and_pitch_to_exactly_35_degrees():
     # GIVEN a demand that needs about 78 deg of pitch and of roll
-    _, phi, theta, _, sat = fn.thrust_map(50.0, 0.0, 0.0, 0.0, M, G, LIM)
+    _, phi, theta, _, _, _, sat = fn.thrust_map(50.0, 0.0, 0.0, 0.0, M, G, LIM)
     assert theta == math.radians(35.0) and sat
-    _, phi, theta, _, sat = fn.thrust_map(0.0, 50.0, 0.0, 0.0, M, G, LIM)
+    _, phi, theta, _, _, _, sat = fn.thrust_map(0.0, 50.0, 0.0, 0.0, M, G, LIM)
     assert phi == -math.radians(35.0) and sat
+
+
+def test_per_angle_tilt_guard_allows_48_degrees_of_total_tilt_and_the_total_guard_does_not():
+    # GIVEN a diagonal demand that saturates both angles
+    _, phi, theta, *_ = fn.thrust_map(50.0, -50.0, 0.0, 0.0, M, G, LIM)
+    total = math.degrees(math.acos(math.cos(phi) * math.cos(theta)))
+    assert total == pytest.approx(47.9, abs=0.1)
+    # WHEN the total-tilt guard is set to 35 deg
+    lim = Limits(max_total_tilt_rad=math.radians(35.0)).as_array()
+    u1, phi, theta, ux, uy, uz, sat = fn.thrust_map(50.0, -50.0, 0.0, 0.0, M, G, lim)
+    # THEN the thrust vector is tilted exactly 35 deg, in the demanded direction, vertical kept
+    assert math.acos(math.cos(phi) * math.cos(theta)) == pytest.approx(math.radians(35.0), abs=1e-12)
+    assert math.hypot(ux, uy) == pytest.approx(G * math.tan(math.radians(35.0)), rel=1e-12)
+    assert ux == pytest.approx(-uy) and uz == 0.0 and sat
+    assert u1 == pytest.approx(M * G / math.cos(math.radians(35.0)), rel=1e-12)
+
+
+def test_total_tilt_guard_is_off_by_default():
+    assert Limits().max_total_tilt_rad is None
+    assert Limits().as_array()[4] == math.inf
 
 
 def test_thrust_guards_clip_to_exactly_the_configured_values():

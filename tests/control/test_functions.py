@@ -91,12 +91,10 @@ def test_psi_is_odd(e, b, delta):
 
 
 @no_deadline
-@given(st.floats(-1.0, 1.0), exps, deltas)
-def test_psi_over_e_lies_between_delta_pow_minus_b_and_1_plus_b_times_it_inside_delta(u, b, delta):
-    # GIVEN |e| <= delta, e != 0
-    e = u * delta
-    if e == 0:
-        return
+@given(st.floats(1e-12, 1.0), st.sampled_from([-1.0, 1.0]), exps, deltas)
+def test_psi_over_e_lies_between_delta_pow_minus_b_and_1_plus_b_times_it_inside_delta(u, sgn, b, delta):
+    # GIVEN 0 < |e| <= delta (not subnormal: there e * l1 itself loses its relative precision)
+    e = sgn * u * delta
     r = fn.psi_fn(e, b, delta) / e
     # THEN delta^-b <= Psi(e)/e <= (1+b) delta^-b  (section 10)
     assert delta**-b * (1 - 1e-12) <= r <= (1 + b) * delta**-b * (1 + 1e-12)

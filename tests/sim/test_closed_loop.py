@@ -73,7 +73,8 @@ class HoverPD:
         e = state.pos_enu_m - ref.pos_enu_m
         de = state.vel_enu_m_s - ref.vel_enu_m_s
         u = ref.acc_enu_m_s2 - 4.0 * e - 4.0 * de
-        u1, phi, theta, _, sat = thrust_map(u[0], u[1], u[2], ref.yaw_rad, 2.0, 9.8, self._lim)
+        u1, phi, theta, _, _, _, sat = thrust_map(u[0], u[1], u[2], ref.yaw_rad, 2.0, 9.8,
+                                                  self._lim)
         self._diag = Diagnostics(e, de, np.zeros(3), np.zeros(3), u)
         return AttitudeThrustCommand(t_s, euler_zyx_to_quat(phi, theta, ref.yaw_rad), u1,
                                      accel_cmd_enu_m_s2=u, saturated=sat)

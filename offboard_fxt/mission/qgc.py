@@ -91,12 +91,25 @@ def command_name(cmd: int) -> str:
         return f"command {cmd}"
 
 
+_WPL_COLUMNS = ("p1", "p2", "p3", "p4", "x (latitude)", "y (longitude)", "z (altitude)")
+
+
 @dataclasses.dataclass
 class _Item:
     where: str
     command: int
     frame: int
     params: list[float]  # 7 values, NaN for null
+    wpl: bool = False
+
+    def at(self, field: str | int) -> str:
+        """Location of a field: JSON path in a .plan, line and column name in a WPL file."""
+        if self.wpl:
+            name = _WPL_COLUMNS[field] if isinstance(field, int) else field
+            return f"{self.where}: {name}"
+        return (
+            f"{self.where}.params[{field}]" if isinstance(field, int) else f"{self.where}.{field}"
+        )
 
 
 @dataclasses.dataclass
@@ -256,7 +269,7 @@ def _parse_wpl(path: str, text: str) -> tuple[tuple[float, float, float], list[_
             "expected the home item first (seq 0 with finite lat, "
             f"lon, alt), found {_short(lines[n0 - 1])}",
         )
-    items = [_Item(f"line {n}", ints[3], ints[2], nums) for n, ints, nums in rows[1:]]
+    items = [_Item(f"line {n}", ints[3], ints[2], nums, wpl=True) for n, ints, nums in rows[1:]]
     return home, items
 
 
@@ -327,7 +340,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
         if it.frame in (10, 11):
             raise ConfigError(
                 path,
-                f"{it.where}.frame",
+                it.at("frame"),
                 "expected a global frame with relative or "
                 "AMSL altitude (0, 3, 5, 6), found a terrain frame "
                 f"({it.frame}); terrain following is not supported",
@@ -335,11 +348,11 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
         if it.frame not in _REL_FRAMES + _AMSL_FRAMES:
             raise ConfigError(
                 path,
-                f"{it.where}.frame",
+                it.at("frame"),
                 f"expected a global frame (0, 3, 5 or 6), found {it.frame}",
             )
         if not math.isfinite(alt):
-            raise ConfigError(path, f"{it.where}.params[6]", "expected an altitude [m], found null")
+            raise ConfigError(path, it.at(6), "expected an altitude [m], found null")
         z = alt if it.frame in _REL_FRAMES else alt - home[2]
         if not need_latlon:
             return [pos[0], pos[1], z]
@@ -348,7 +361,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
         ):
             raise ConfigError(
                 path,
-                f"{it.where}.params[4]",
+                it.at(4),
                 f"expected latitude and longitude [deg], found {_short(lat)}, {_short(lon)}",
             )
         e, n, _ = pymap3d.geodetic2enu(lat, lon, home[2], home[0], home[1], home[2])
@@ -362,7 +375,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
             if not h > 0:
                 raise ConfigError(
                     path,
-                    f"{it.where}.params[6]",
+                    it.at(6),
                     f"expected a takeoff altitude > 0 m above home, found {h:g}",
                 )
             segs.append({"type": "takeoff", "height_m": round(h, 3), "speed_m_s": climb})
@@ -386,9 +399,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
             pos[:] = p
             hold = it.params[0] if math.isfinite(it.params[0]) else 0.0
             if hold < 0:
-                raise ConfigError(
-                    path, f"{it.where}.params[0]", f"expected a hold time >= 0 s, found {hold:g}"
-                )
+                raise ConfigError(path, it.at(0), f"expected a hold time >= 0 s, found {hold:g}")
             if it.command == NAV_LOITER_TIME or hold > 0:
                 flush()
                 if hold > 0:
@@ -401,7 +412,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
                 if not (-90 <= lat <= 90 and -180 <= lon <= 180):
                     raise ConfigError(
                         path,
-                        f"{it.where}.params[4]",
+                        it.at(4),
                         f"expected latitude and longitude [deg], found {lat:g}, {lon:g}",
                     )
                 e, n, _ = pymap3d.geodetic2enu(lat, lon, home[2], home[0], home[1], home[2])
@@ -421,7 +432,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
             if value <= 0:
                 raise ConfigError(
                     path,
-                    f"{it.where}.params[1]",
+                    it.at(1),
                     f"expected a speed > 0 m/s (or -1 = no change), found {value:g}",
                 )
             if kind in (0, 1) or not math.isfinite(kind):
@@ -432,9 +443,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
             elif kind == 3:
                 descent = value
             else:
-                raise ConfigError(
-                    path, f"{it.where}.params[0]", f"expected a speed type 0..3, found {kind:g}"
-                )
+                raise ConfigError(path, it.at(0), f"expected a speed type 0..3, found {kind:g}")
         elif it.command in IGNORED_COMMANDS:
             warnings.append(f"{path}: {it.where}: {name} ignored (it does not move the vehicle)")
         else:
@@ -443,7 +452,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
             )
             raise ConfigError(
                 path,
-                f"{it.where}.command",
+                it.at("command"),
                 f"expected one of NAV_TAKEOFF, NAV_WAYPOINT, "
                 f"NAV_LOITER_TIME, NAV_LAND, DO_CHANGE_SPEED or a camera/gimbal command, "
                 f"found {name} ({it.command}): {hint}",

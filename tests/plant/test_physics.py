@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from offboard_fxt.disturbances import case1
@@ -281,3 +281,60 @@ def test_vehicle_state_in_the_internal_frame():
     assert np.allclose(vs.pos_enu_m, [1.0, 2.0, 3.0])
     assert np.allclose(vs.vel_enu_m_s, [0.0, 0.5, 1.0])
     assert quat_to_euler_zyx(vs.q_wxyz)[2] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_position_controller_velocity_limits_are_exact():
+    ps = ParamStore(PX4_DEFAULTS)
+    ps.set("MPC_THR_HOVER", 0.6)
+    ps.set("MPC_THR_MAX", 5.0)  # lift the thrust clip so the vertical velocity limit shows
+    g = 9.81
+    pc = PositionControl(ps, g)
+    # GIVEN far away north at rest WHEN controlled THEN vel_sp = MPC_XY_CRUISE (5 m/s), so the
+    # tilt is atan(MPC_XY_VEL_P_ACC * 5 / g) = atan(1.8 * 5 / 9.81)
+    q, _ = pc.update(np.zeros(3), np.zeros(3), PositionSetpoint(np.array([1e3, 0, 0]), np.zeros(3), 0.0), 1e-9)
+    assert -quat_to_euler_zyx(q)[1] == pytest.approx(math.atan(1.8 * 5.0 / g), abs=1e-12)
+    # far below the setpoint at rest THEN vz_sp = -MPC_Z_VEL_MAX_UP (3 m/s):
+    # thrust = hover (1 + MPC_Z_VEL_P_ACC * 3 / g)
+    pc.reset()
+    _, thr = pc.update(np.zeros(3), np.zeros(3), PositionSetpoint(np.array([0, 0, -1e3]), np.zeros(3), 0.0), 1e-9)
+    assert thr == pytest.approx(0.6 * (1 + 4.0 * 3.0 / g), rel=1e-9)
+    # far above THEN vz_sp = MPC_Z_VEL_MAX_DN (1.5 m/s): thrust = hover (1 - 4 * 1.5 / g)
+    pc.reset()
+    _, thr = pc.update(np.zeros(3), np.zeros(3), PositionSetpoint(np.array([0, 0, 1e3]), np.zeros(3), 0.0), 1e-9)
+    assert thr == pytest.approx(0.6 * (1 - 4.0 * 1.5 / g), rel=1e-9)
+
+
+def test_rate_integrator_is_limited_to_mc_rr_int_lim():
+    # GIVEN a constant 0.5 rad/s roll-rate error for 100 s WHEN integrated THEN the integral
+    # stops at MC_RR_INT_LIM (0.3) exactly; pitch (no error) stays 0
+    from sitl_plant.autopilot import RateControl
+
+    rc = RateControl(ParamStore(PX4_DEFAULTS))
+    for _ in range(50000):
+        rc.update(np.zeros(3), np.array([0.5, 0.0, 0.0]), 2e-3, False)
+    assert rc.integral[0] == 0.3
+    assert rc.integral[1] == 0.0
+    # and landed resets it (PX4 resets the integrators on the ground)
+    rc.update(np.zeros(3), np.array([0.5, 0.0, 0.0]), 2e-3, True)
+    assert rc.integral[0] == 0.0
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-1.0, 2.0), st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3))
+def test_mixer_commands_always_in_unit_range(thrust, torque):
+    mx = Mixer(X500, ParamStore(PX4_DEFAULTS))
+    u = mx.allocate(thrust, np.array(torque))
+    assert np.all(np.isfinite(u)) and np.all(u >= 0.0) and np.all(u <= 1.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3), st.floats(-math.pi, math.pi))
+def test_attitude_from_body_z_points_the_body_z_axis(z, yaw):
+    from offboard_fxt.frames import quat_to_rotmat
+    from sitl_plant.autopilot import attitude_from_body_z
+
+    z = np.array(z)
+    assume(np.linalg.norm(z) > 1e-3 and z[2] > 0.05)  # upright hemisphere, as PX4 uses it
+    q = attitude_from_body_z(z, yaw)
+    assert float(np.linalg.norm(q)) == pytest.approx(1.0, abs=1e-12)
+    assert np.allclose(quat_to_rotmat(q)[:, 2], z / np.linalg.norm(z), atol=1e-9)

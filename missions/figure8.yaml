@@ -20,7 +20,7 @@ segments:
     half_width_m: [2.0, 1.0]         # 4 m long, 2 m wide
     rotation_deg: 0.0
     angular_rate_rad_s: 0.5          # one loop every 12.6 s
-    duration_s: 29.1                 # 2 loops: 4 pi / 0.5 = 25.1 s at full rate, plus 2 x 2 s ramps
+    duration_s: 27.133               # phase swept = rate * (duration - ramp): 2 loops = 4 pi rad
     ramp_s: 2.0
     yaw: follow
   - {type: hold, duration_s: 1.0}

@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import PPoly, make_interp_spline
 
 # Minimum-jerk smoothstep s(u) = 10u^3 - 15u^4 + 6u^5 and its constants.
 MINJERK_PEAK_SPEED = 1.875
@@ -302,7 +301,8 @@ class _FastPoly:
     """
 
     def __init__(self, spline, n_derivs: int) -> None:
-        from scipy.interpolate import BSpline
+        # scipy.interpolate is imported on first use: it costs a second of start-up otherwise
+        from scipy.interpolate import BSpline, PPoly
 
         if np.ndim(spline.c) == 1:
             pp = PPoly.from_spline(spline)
@@ -360,6 +360,8 @@ class SplinePiece(Piece):
     """
 
     def __init__(self, times_s, points_enu_m, yaw_rad=None) -> None:
+        from scipy.interpolate import make_interp_spline
+
         t = np.asarray(times_s, dtype=float)
         P = np.asarray(points_enu_m, dtype=float)
         zero = np.zeros(3)

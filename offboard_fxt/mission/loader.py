@@ -30,6 +30,16 @@ from offboard_fxt.trajectory import segments as seg
 _AIRFRAME_KEYS = ("mass_kg", "g_m_s2", "hover_thrust", "thrust_max_n", "max_tilt_deg")
 
 
+def _finite(v: Any) -> bool:
+    """True for a finite int/float (not bool); integers too large for a float are not finite."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return False
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:
+        return False
+
+
 def _found(node: yaml.Node, value: Any = None) -> str:
     if isinstance(node, yaml.MappingNode):
         return "a mapping"
@@ -94,8 +104,10 @@ def _number(ctx: _Ctx, spec: S.FieldSpec, node: yaml.Node, path: str) -> float:
             pass
     if isinstance(v, bool) or not isinstance(v, int | float):
         ctx.fail(node, path, f"expected {spec.expected()}, found {_found(node, v)}")
+    if not _finite(v):
+        ctx.fail(node, path, f"expected {spec.expected()}, found {_found(node, v)}")
     x = float(v)
-    bad = not math.isfinite(x)
+    bad = False
     bad = bad or (spec.minimum is not None and x < spec.minimum)
     bad = bad or (spec.maximum is not None and x > spec.maximum)
     bad = bad or (spec.exclusive_minimum is not None and x <= spec.exclusive_minimum)
@@ -230,7 +242,7 @@ def _read_airframe(path: str) -> dict:
         if key in data:
             spec = next(s for s in S.VEHICLE if s.name == key)
             v = data[key]
-            ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            ok = _finite(v)
             ok = ok and (spec.exclusive_minimum is None or v > spec.exclusive_minimum)
             ok = ok and (spec.maximum is None or v <= spec.maximum)
             ok = ok and (spec.exclusive_maximum is None or v < spec.exclusive_maximum)
@@ -285,7 +297,7 @@ def _controller(ctx: _Ctx, node) -> S.ControllerConfig:
         gitems = ctx.mapping(gnode, "controller.gains")
         for key, (_, vnode) in gitems.items():
             v = ctx._safe(vnode) if isinstance(vnode, yaml.ScalarNode) else None
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            if not _finite(v):
                 ctx.fail(
                     vnode,
                     f"controller.gains.{key}",

@@ -148,7 +148,10 @@ def _num(x: Any) -> float:
         return math.nan
     if isinstance(x, bool) or not isinstance(x, int | float):
         raise TypeError
-    return float(x)
+    try:
+        return float(x)
+    except OverflowError:  # an integer beyond the float range
+        return math.inf
 
 
 def _parse_plan(path: str, text: str) -> tuple[tuple[float, float, float], list[_Item], dict]:
@@ -305,13 +308,18 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
     else:
         home, items, mission = _parse_plan(path, text)
         hs = mission.get("hoverSpeed")
-        if (
-            isinstance(hs, int | float)
-            and not isinstance(hs, bool)
-            and math.isfinite(hs)
-            and hs > 0
-        ):
-            plan_speed = float(hs)
+        try:
+            hs = _num(hs)
+        except TypeError:
+            raise ConfigError(
+                path, "mission.hoverSpeed", f"expected a speed [m/s], found {_short(hs)}"
+            ) from None
+        if math.isfinite(hs) and hs > 100.0:
+            raise ConfigError(
+                path, "mission.hoverSpeed", f"expected a speed of at most 100 m/s, found {hs:g}"
+            )
+        if math.isfinite(hs) and hs >= 0.01:
+            plan_speed = hs
     speed = speed_m_s or plan_speed or 1.0
     climb, descent = 0.5, 0.3
     segs: list[dict] = []
@@ -354,6 +362,10 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
         if not math.isfinite(alt):
             raise ConfigError(path, it.at(6), "expected an altitude [m], found null")
         z = alt if it.frame in _REL_FRAMES else alt - home[2]
+        if not abs(z) <= 10_000.0:
+            raise ConfigError(
+                path, it.at(6), f"expected an altitude within 10 km of home, found {alt:g} m"
+            )
         if not need_latlon:
             return [pos[0], pos[1], z]
         if not (math.isfinite(lat) and math.isfinite(lon)) or not (
@@ -365,6 +377,13 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
                 f"expected latitude and longitude [deg], found {_short(lat)}, {_short(lon)}",
             )
         e, n, _ = pymap3d.geodetic2enu(lat, lon, home[2], home[0], home[1], home[2])
+        if not max(abs(e), abs(n)) <= 10_000.0:
+            raise ConfigError(
+                path,
+                it.at(4),
+                f"expected a point within 10 km of home, found "
+                f"{lat:g}, {lon:g} ({math.hypot(e, n) / 1000:.1f} km away)",
+            )
         return [round(float(e), 3), round(float(n), 3), round(float(z), 3)]
 
     for it in items:
@@ -398,8 +417,10 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
                 group_where.append(it.where)
             pos[:] = p
             hold = it.params[0] if math.isfinite(it.params[0]) else 0.0
-            if hold < 0:
-                raise ConfigError(path, it.at(0), f"expected a hold time >= 0 s, found {hold:g}")
+            if not 0 <= hold <= 3600:
+                raise ConfigError(
+                    path, it.at(0), f"expected a hold time of 0 to 3600 s, found {hold:g}"
+                )
             if it.command == NAV_LOITER_TIME or hold > 0:
                 flush()
                 if hold > 0:
@@ -429,7 +450,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
             kind, value = it.params[0], it.params[1]
             if not math.isfinite(value) or value == -1:
                 continue
-            if value <= 0:
+            if not 0.01 <= value <= 100.0:
                 raise ConfigError(
                     path,
                     it.at(1),
@@ -508,5 +529,17 @@ def mission_from_qgc(path: str, text: str, *, speed_m_s: float | None = None, wa
     for w in conv.warnings:
         if warn:
             warn(w)
-    m = parse_mission_text(to_yaml(conv), path, base_dir=os.path.dirname(os.path.abspath(path)))
+    try:
+        m = parse_mission_text(to_yaml(conv), path, base_dir=os.path.dirname(os.path.abspath(path)))
+    except ConfigError as exc:  # name the QGC item, not a line of the generated YAML
+        import re
+
+        hit = re.search(r"segments\[(\d+)\](\.[\w\[\].]+)?", exc.where)
+        if hit is None or int(hit.group(1)) >= len(conv.segment_where):
+            raise
+        field = (hit.group(2) or "").lstrip(".")
+        where = conv.segment_where[int(hit.group(1))]
+        raise ConfigError(
+            path, where, f"{field}: {exc.message}" if field else exc.message
+        ) from None
     return dataclasses.replace(m, segment_where=tuple(conv.segment_where))

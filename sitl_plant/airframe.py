@@ -223,10 +223,13 @@ def load_airframe(path: str | Path | None = None) -> Airframe:
             text, file = p.read_text(), str(p)
         except OSError as exc:
             raise ConfigError(str(p), "", f"cannot read: {exc.strerror}") from None
+        except UnicodeDecodeError as exc:
+            raise ConfigError(str(p), "", f"not a text file (byte {exc.start} is not UTF-8)") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark else ""
-        raise ConfigError(file, where, f"not valid YAML ({getattr(exc, 'problem', exc)})") from None
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())  # one line
+        raise ConfigError(file, where, f"not valid YAML ({problem})") from None
     return parse_airframe(data, file)

@@ -56,6 +56,12 @@ def plot_log(log_path, out_dir) -> list[Path]:
         config, c = read_log(log_path)
     except (OSError, ValueError, KeyError) as exc:
         raise UserError(f"cannot read flight log {log_path}: {exc}") from exc
+    from offboard_fxt.runtime.flightlog import COLUMNS
+
+    missing = [k for k in COLUMNS if k not in c]
+    if missing:
+        raise UserError(f"{log_path} is not an offboard-fxt flight log (missing columns: "
+                        f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''})")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t = c["t_s"]

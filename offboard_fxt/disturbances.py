@@ -56,7 +56,8 @@ def band_limited_noise(
 
     Zero-order-held N(0, 1) samples every ``hold_s`` pass through two cascaded first-order
     low-passes at ``fc_hz`` (discretised exactly for the hold, scipy ``cont2discrete`` with
-    ``zoh``), then each channel is rescaled to standard deviation ``std``.
+    ``zoh``), scaled so that the stationary process has standard deviation ``std``. The same
+    seed gives the same realisation, and a shorter run is a prefix of a longer one.
 
     Parameters
     ----------
@@ -80,16 +81,25 @@ def band_limited_noise(
     """
     n = int(np.ceil(duration_s / hold_s)) + 2
     rng = np.random.default_rng(seed)
-    white = rng.standard_normal((n, n_channels))
     wc = 2 * np.pi * fc_hz
     # Two cascaded 1st-order low-passes: H(s) = wc^2 / (s + wc)^2, discretised with ZOH.
     num, den, _ = signal.cont2discrete(([wc**2], [1.0, 2 * wc, wc**2]), hold_s, method="zoh")
-    # Warm the filter up over one extra realisation so the start is stationary.
-    warm = rng.standard_normal((n, n_channels))
-    _, zi_end = signal.lfilter(num.ravel(), den, warm, axis=0, zi=np.zeros((2, n_channels)))
-    out, _ = signal.lfilter(num.ravel(), den, white, axis=0, zi=zi_end)
-    out = out - out.mean(axis=0)
-    out *= std / np.maximum(out.std(axis=0), 1e-12)
+    b = num.ravel()
+    # A fixed warm-up (50 time constants) drawn first makes the start stationary and keeps the
+    # realisation a prefix of any longer one with the same seed: a 20 s run and a 60 s run see
+    # the same first 20 s.
+    n_warm = int(np.ceil(50.0 / (wc * hold_s))) + 1
+    warm = rng.standard_normal((n_warm, n_channels))
+    white = rng.standard_normal((n, n_channels))
+    _, zi_end = signal.lfilter(b, den, warm, axis=0, zi=np.zeros((2, n_channels)))
+    out, _ = signal.lfilter(b, den, white, axis=0, zi=zi_end)
+    # Rescale by the filter's exact stationary standard deviation (sqrt of the impulse
+    # response energy for unit white input), not the sample's, so the scale does not depend on
+    # the run length.
+    impulse = np.zeros(20 * n_warm)
+    impulse[0] = 1.0
+    h = signal.lfilter(b, den, impulse)
+    out *= std / float(np.sqrt(np.sum(h**2)))
     return out
 
 

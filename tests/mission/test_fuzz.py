@@ -49,6 +49,10 @@ NASTY = [
     "1e3",
     ",",
     "#",
+    "1" + "0" * 400,  # an integer beyond the float range
+    "-0",
+    "1e-300",
+    "999999",
 ]
 
 

@@ -382,3 +382,24 @@ def test_thrust_limit_uses_the_exact_value_of_thrust_max_n():
     s = summarize(_load(text % 27.7))
     assert s.ok and s.max_thrust_n == pytest.approx(2.0 * (9.8 + 5.7735 / 1.44), rel=1e-3)
     assert [v.field for v in summarize(_load(text % 27.5)).violations] == ["vehicle.thrust_max_n"]
+
+
+def test_airframe_file_values_are_used_unless_the_mission_overrides_them(tmp_path):
+    (tmp_path / "af.yaml").write_text("name: af\nmass_kg: 1.5\nhover_thrust: 0.4\nrotors: []\n")
+    m = parse_mission_text(
+        "vehicle: {airframe: af.yaml, hover_thrust: 0.45}\nsegments:\n"
+        "  - {type: hold, duration_s: 1}\n",
+        str(tmp_path / "m.yaml"),
+    )
+    # THEN mass from the file, hover from the mission, thrust_max from both (1.5 * 9.8 / 0.45)
+    assert (m.vehicle.mass_kg, m.vehicle.hover_thrust) == (1.5, 0.45)
+    assert m.vehicle.thrust_max_n == pytest.approx(1.5 * 9.8 / 0.45)
+    (tmp_path / "bad.yaml").write_text("mass_kg: -2\n")
+    with pytest.raises(ConfigError) as exc:
+        parse_mission_text(
+            "vehicle: {airframe: bad.yaml}\nsegments:\n  - {type: hold, duration_s: 1}\n",
+            str(tmp_path / "m.yaml"),
+        )
+    assert (
+        str(exc.value) == f"{tmp_path / 'bad.yaml'}: mass_kg: expected a number > 0 [kg], found -2"
+    )

@@ -48,7 +48,11 @@ def test_metrics_land_near_the_section_16_reference(metrics, key):
     ts, rmse, c, tau, e = SPEC16[key]
     b = BANDS[case]
     m = metrics[key]
-    assert m["settle_time_pos_s"] == pytest.approx(ts, rel=b["ts"])
+    # FT's last 2 cm are crossed slowly (e' ~ 0 near the surface), so where the noise happens to
+    # be at that moment moves its settling time: over seeds 1-8 it spans 2.83-3.18 s (the
+    # reference's 2.95 s is one draw), while FxT spans 1.096-1.111 s and SMC 2.23-2.28 s.
+    ts_band = 0.10 if key == (2, "ft") else b["ts"]
+    assert m["settle_time_pos_s"] == pytest.approx(ts, rel=ts_band)
     assert m["rmse_pos_m"] == pytest.approx(rmse, rel=b["rmse"])
     assert m["chatter_index"] == pytest.approx(c, rel=b["c"])
     assert m["max_abs_torque"] == pytest.approx(tau, rel=b["tau"])

@@ -9,7 +9,6 @@ from pathlib import Path
 
 from offboard_fxt.control.config import CONTROLLER_NAMES, SLIDING_MODE_NAMES
 from offboard_fxt.errors import UserError
-from offboard_fxt.sim.paper import ABLATIONS, PAPER_CONTROLLERS, run_paper
 
 TABLE_COLUMNS = (
     ("settle_time_pos_s", "ts_pos [s]", "{:.3g}"),
@@ -105,6 +104,7 @@ def cmd_sim(args) -> int:
     from rich.console import Console
 
     from offboard_fxt.sim.figures import run_figures
+    from offboard_fxt.sim.paper import run_paper
 
     _check_rate(args.control_rate)
     if args.control_rate is None and args.controller not in SLIDING_MODE_NAMES:
@@ -143,6 +143,7 @@ def cmd_compare(args) -> int:
     from rich.console import Console
 
     from offboard_fxt.sim.figures import compare_figures
+    from offboard_fxt.sim.paper import ABLATIONS, PAPER_CONTROLLERS, run_paper
 
     _check_rate(args.control_rate)
     timing = args.timing or ("discrete" if args.control_rate is not None else "continuous")

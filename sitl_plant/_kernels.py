@@ -237,3 +237,19 @@ def run_period(x, on_ground, acc, u, rate_sp, thrust, torque_in, use_torque, con
         for i in range(N_X):
             x[i] = x_new[i]
     return on_ground
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) every kernel by running each once on dummy data."""
+    x = np.zeros(N_X)
+    x[6] = 1.0
+    u = np.full(4, 0.5)
+    tc = np.zeros((4, 3))
+    pc = np.ones(15)
+    ext = np.zeros((1, 9))
+    mix = np.full((4, 3), 0.5)
+    run_period(x, True, np.zeros(3), u, np.zeros(3), 0.5, np.zeros(3), False, True, False, 1e-3, 1,
+               2e-3, ext, tc, pc, mix, 0.0, np.zeros((3, 5)), np.zeros(10), np.zeros(3))
+    physics_step(x, False, u, 1e-3, tc, pc, ext[0], np.zeros(N_X), np.zeros(3))
+    rate_update(np.zeros(3), np.zeros(3), 2e-3, False, np.zeros(3), np.zeros((3, 5)), np.zeros(10), np.zeros(3))
+    mixer_allocate(0.5, np.zeros(3), mix, 0.0, np.zeros(4), np.zeros(3))

@@ -30,6 +30,7 @@ import math
 import os
 import select
 import sys
+import threading
 import time
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -226,9 +227,10 @@ class MavlinkServer:
     def run(self, duration_s: float | None = None) -> None:
         """Serve until :meth:`stop`, Ctrl-C, or ``duration_s`` of plant time."""
         dt = self.vehicle.dt_s
-        clock = self.clock
         sel = self.transport.selectables
         try:
+            self._boot()
+            clock = self.clock = PlantClock(self.clock.speed)  # plant time starts after boot
             while not self._stop:
                 target = clock.target()
                 t = self.t_s
@@ -257,6 +259,25 @@ class MavlinkServer:
                 sys.stderr.write("\n")
             if self.truth_log is not None:
                 self.truth_log.close()
+
+    def _boot(self) -> None:
+        """Compile the physics kernels (seconds on the first run after installation, then loaded
+        from numba's cache) while sending HEARTBEAT at 1 Hz, as an autopilot does while it boots;
+        plant time does not advance meanwhile."""
+        from sitl_plant._kernels import warm_up
+
+        worker = threading.Thread(target=warm_up, name="sitl-plant-compile", daemon=True)
+        worker.start()
+        next_hb = 0.0
+        while worker.is_alive() and not self._stop:
+            now = time.monotonic()
+            if now >= next_hb:
+                self._send(self._heartbeat())
+                next_hb = now + 1.0
+            r, _, _ = select.select(self.transport.selectables(), [], [], 0.05)
+            for obj in r:
+                self.transport.read(obj)  # the reply address is learnt; requests wait for boot
+        worker.join()
 
     def _tick(self, dt: float) -> None:
         t = self.t_s

@@ -45,10 +45,12 @@ class Plant:
             )
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
-    def wait_heartbeat(self, timeout: float = 10.0):
+    def wait_heartbeat(self, timeout: float = 20.0):
+        """First HEARTBEAT, then wait until the plant has booted (streams flow: ATTITUDE)."""
         hb = self.conn.wait_heartbeat(timeout=timeout)
         assert hb is not None, "no HEARTBEAT from the plant"
         self.conn.target_system, self.conn.target_component = 1, 1
+        assert self.recv("ATTITUDE", timeout) is not None, "the plant sent HEARTBEAT but never booted"
         return hb
 
     def recv(self, types, timeout: float = 2.0, cond=None):

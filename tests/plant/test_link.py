@@ -25,16 +25,14 @@ RATES_HZ = {
 
 
 def measure_rates(plant, wall_s: float):
-    """Per-type rates in plant time, from arrival times mapped onto the plant clock.
+    """Per-type rates in plant time and the achieved speed.
 
-    Each message's plant time is the newest ATTITUDE ``time_boot_ms`` plus the wall time since it
-    arrived times the speed, so messages without their own timestamp (HEARTBEAT) are placed to
-    within one ATTITUDE period. Rate = (N - 1) / (last - first), no window-edge quantisation.
+    Arrival times (wall) are converted to plant time with the speed the plant actually achieved
+    over the window, measured from ATTITUDE ``time_boot_ms``; rate = (N - 1) / span, so there is
+    no window-edge quantisation even for 0.5 Hz messages.
     """
     arrivals: dict[str, list[float]] = {}
-    ref = None  # (plant_s, wall_s) of the newest ATTITUDE
-    first_wall = last_wall = None
-    first_plant = last_plant = None
+    att = []  # (plant_s, wall_s)
     end = time.monotonic() + wall_s
     while time.monotonic() < end:
         m = plant.conn.recv_match(blocking=True, timeout=0.1)
@@ -43,16 +41,11 @@ def measure_rates(plant, wall_s: float):
         w = time.monotonic()
         typ = m.get_type()
         if typ == "ATTITUDE":
-            ref = (m.time_boot_ms / 1000.0, w)
-            if first_wall is None:
-                first_wall, first_plant = w, ref[0]
-            last_wall, last_plant = w, ref[0]
-        if ref is None:
-            continue
-        arrivals.setdefault(typ, []).append(ref[0] + (w - ref[1]) * plant.speed)
-    rates = {k: (len(v) - 1) / (v[-1] - v[0]) for k, v in arrivals.items() if len(v) >= 3}
-    achieved_speed = (last_plant - first_plant) / (last_wall - first_wall)
-    return rates, achieved_speed
+            att.append((m.time_boot_ms / 1000.0, w))
+        arrivals.setdefault(typ, []).append(w)
+    achieved = (att[-1][0] - att[0][0]) / (att[-1][1] - att[0][1])
+    rates = {k: (len(v) - 1) / ((v[-1] - v[0]) * achieved) for k, v in arrivals.items() if len(v) >= 3}
+    return rates, achieved
 
 
 @pytest.mark.parametrize(("speed", "wall_s"), [(1.0, 4.6), (5.0, 1.9)])
@@ -275,7 +268,8 @@ def test_tcpin_link(plant_factory):
             time.sleep(0.1)
     assert conn is not None
     try:
-        assert conn.wait_heartbeat(timeout=5) is not None
+        assert conn.wait_heartbeat(timeout=20) is not None
+        assert conn.recv_match(type="ATTITUDE", blocking=True, timeout=20) is not None  # booted
         conn.mav.command_long_send(1, 1, 176, 0, 1, 4, 3, 0, 0, 0, 0)
         ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=2)
         assert ack is not None and ack.command == 176
@@ -288,7 +282,7 @@ def test_udpout_link(plant_factory):
     conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255)
     try:
         plant_factory(f"--mavlink=udpout:127.0.0.1:{port}", client=False)
-        assert conn.wait_heartbeat(timeout=5) is not None
+        assert conn.wait_heartbeat(timeout=20) is not None
     finally:
         conn.close()
 
@@ -302,7 +296,7 @@ def test_serial_link_over_a_pseudo_terminal(plant_factory):
         parser = mav2.MAVLink(None)
         os.set_blocking(master, False)
         hb = None
-        end = time.monotonic() + 5
+        end = time.monotonic() + 20
         while hb is None and time.monotonic() < end:
             try:
                 data = os.read(master, 4096)

@@ -8,6 +8,7 @@ import math
 import os
 import textwrap
 
+import jsonschema
 import pytest
 import yaml
 
@@ -17,7 +18,11 @@ from offboard_fxt.mission import GeofenceBox, load_mission, parse_mission_text, 
 from offboard_fxt.mission.schema import SCHEMA_FILE, json_schema
 from offboard_fxt.trajectory import Figure8, Goto, Helix, Takeoff
 
-from ._minischema import errors as schema_errors
+
+def schema_errors(schema: dict, doc) -> list[str]:
+    # The shipped schema checked by the reference implementation of JSON Schema.
+    validator = jsonschema.Draft202012Validator(schema)
+    return [e.message for e in validator.iter_errors(doc)]
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 EXAMPLES = sorted(glob.glob(os.path.join(ROOT, "missions", "*.yaml")))

@@ -524,10 +524,15 @@ class PymavlinkLink:
         if self.dialect.name != "ardupilot":
             return
         for name, hz in _ARDUPILOT_STREAMS.items():
+            # one at a time: an ACK names only the command id, so two outstanding requests of
+            # the same command cannot be told apart (and the MAVLink command protocol forbids it)
             msg_id = getattr(mavutil.mavlink, f"MAVLINK_MSG_ID_{name}")
-            self.command(
+            h = self.command(
                 f"SET_MESSAGE_INTERVAL {name}", MAV_CMD_SET_MESSAGE_INTERVAL, (msg_id, 1e6 / hz)
             )
+            deadline = time.monotonic() + timeout_s
+            while not h.done and time.monotonic() < deadline:
+                self.poll(0.01)
         opts = self.read_param("GUID_OPTIONS", timeout_s)
         if opts is None:
             raise FlightError("ArduPilot did not answer a read of GUID_OPTIONS; refusing to fly "

@@ -3,13 +3,9 @@ name: hover_hold_on_fault
 vehicle:
   airframe: ../../../sitl_plant/airframes/x500.yaml
   max_tilt_deg: 35.0
-# FxT with softer gains than the paper's: against a PX4-like attitude loop the paper's set leaves
-# a ~0.1 m limit cycle and loses stability with about 0.1 s of loop delay (in-process, same plant).
-controller:
-  name: fxt
-  gains: {c1: 0.5, c2: 0.5, k1: 1.0, k2: 1.0, eps: 0.2}
-# a smoother observer than the paper's (eps_o 0.005, gamma 200), for the same reason
-observer: {eps_o: 0.05, gamma: 50.0}
+# The runtime's failsafe is under test, not the position law: the PX4-style PID baseline gives a
+# steady hover, so the setpoint the autopilot holds through the blackout is a hover setpoint.
+controller: {name: pid}
 frame: {convention: enu, yaw: fixed, yaw_rad: 0.3}
 safety:
   geofence: {type: cylinder, centre_m: [0.0, 0.0], radius_m: 4.0, min_z_m: -0.5, max_z_m: 8.0}

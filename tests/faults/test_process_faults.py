@@ -26,8 +26,8 @@ MAV_CMD_DO_SET_MODE, MAV_CMD_ARM = 176, 400
 def _phase_trigger(phase: str):
     """Predicate on (uplink message or None, proxy) telling that ``phase`` has been reached."""
     def pred(m, proxy):
-        if phase == "wait_ready":
-            return m is not None and m.get_type() == "HEARTBEAT"
+        if phase == "wait_ready":  # 1 s into the plant's 3 s estimator start-up
+            return m is not None and m.get_type() == "HEARTBEAT" and proxy.t_vehicle_s >= 1.0
         if phase == "streaming":
             return m is not None and m.get_type() == "SET_ATTITUDE_TARGET"
         if phase == "offboard":

@@ -47,6 +47,13 @@ def test_plant_restarted_mid_flight_runtime_stops_and_new_vehicle_is_never_armed
                 for a in ctx["args"]]
         ctx["plant"] = PlantProcess(plant_urls(ctx["plant_port"], ctx["proxy"].port), args,
                                     log_file=ctx["tmp_path"] / "plant2.out").start()
+        # keep the new plant up until it has logged 1 s of its own state
+        truth2 = ctx["tmp_path"] / "plant2" / "truth.csv"
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            if truth2.exists() and len(truth2.read_text().splitlines()) > 100:
+                break
+            time.sleep(0.1)
 
     res = fly_inprocess(tmp_path, during=restart)
     # THEN the runtime reports the loss (stale telemetry, then a disarmed vehicle) in one line

@@ -138,8 +138,9 @@ class TermiosSerial(mavutil.mavfile):
                                  source_component=source_component)
 
     def recv(self, n=None) -> bytes:
+        # read what is there, not just the bytes the parser asks for next (one call per chunk)
         try:
-            return os.read(self.fd, n or 4096)
+            return os.read(self.fd, 4096)
         except (BlockingIOError, InterruptedError):
             return b""
 
@@ -229,6 +230,11 @@ class PymavlinkLink:
         except (OSError, ValueError) as exc:
             reason = getattr(exc, "strerror", None) or str(exc)
             raise UserError(f"cannot open {u.text or u.pymavlink()}: {reason}") from exc
+        if u.kind in ("tcpout", "tcpin"):
+            # pymavlink reads a stream a few bytes at a time (what the parser asks for next): two
+            # or more system calls per message. Read what is there; the parser keeps the rest.
+            _recv = conn.recv
+            conn.recv = lambda n=None: _recv(4096)
         conn.WIRE_PROTOCOL_VERSION = "2.0"
         if hasattr(conn.mav, "WIRE_PROTOCOL_VERSION"):
             conn.mav.WIRE_PROTOCOL_VERSION = "2.0"

@@ -113,6 +113,38 @@ class Environment:
             self._gust = band_limited_noise(
                 duration_s, seed, hold_s=0.01, fc_hz=0.5, std=self.spec.gust_std_m_s, n_channels=3
             )
+        # The same input as rows (accel NED, angular accel FRD, wind NED) on a uniform grid, for
+        # the per-step path: converted once with the frames module, interpolated per step.
+        self._rows = None
+        if self._table is not None:
+            v = self._table.values
+            self._grid_s = self._table.dt_s
+            self._rows = np.column_stack(
+                [enu_to_ned(v[:, :3].T).T, flu_to_frd(v[:, 3:]), np.zeros((len(v), 3))]
+            )
+        elif k == "wind":
+            self._grid_s = 0.01
+            gust = self._gust if self._gust is not None else np.zeros((2, 3))
+            self._rows = np.column_stack(
+                [np.zeros((len(gust), 6)), gust + np.array(self.spec.wind_ned_m_s)]
+            )
+
+    def row_into(self, t_s: float, out: np.ndarray) -> None:
+        """Write the external input at ``t_s`` into ``out`` (9,): accel NED, angular accel FRD,
+        wind NED (the order of :mod:`sitl_plant._kernels`)."""
+        rows = self._rows
+        if rows is None:
+            out[:] = 0.0
+            return
+        x = max(t_s, 0.0) / self._grid_s
+        k = int(x)
+        if k >= len(rows) - 1:
+            out[:] = rows[-1]
+        elif self._table is not None:
+            f = x - k
+            out[:] = (1.0 - f) * rows[k] + f * rows[k + 1]
+        else:
+            out[:] = rows[k]  # gusts are held per 10 ms sample, as __call__ does
 
     @property
     def calm(self) -> bool:
@@ -313,11 +345,8 @@ class SimVehicle:
         if env.calm:
             ext = self._ext_zero
         else:
-            e = env(self._t_s)
             ext = self._ext_row
-            ext[0, 0:3] = e.accel_ned_m_s2
-            ext[0, 3:6] = e.ang_accel_frd_rad_s2
-            ext[0, 6:9] = e.wind_ned_m_s
+            env.row_into(self._t_s, ext[0])
         landed = self._ground and self._thrust_sp < 0.9 * self.airframe.hover_thrust
         if not self.armed:
             self._u[:] = 0.0

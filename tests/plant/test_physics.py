@@ -338,3 +338,15 @@ def test_attitude_from_body_z_points_the_body_z_axis(z, yaw):
     q = attitude_from_body_z(z, yaw)
     assert float(np.linalg.norm(q)) == pytest.approx(1.0, abs=1e-12)
     assert np.allclose(quat_to_rotmat(q)[:, 2], z / np.linalg.norm(z), atol=1e-9)
+
+
+@pytest.mark.parametrize("spec", ["case1", "case2", "wind:1,2,0", "wind:1,2,0,0.5"])
+def test_per_step_disturbance_rows_equal_the_external_input(spec):
+    # the vehicle's fast per-step path must apply exactly what Environment(t) states
+    env = Environment(spec, seed=3, duration_s=60.0)
+    out = np.zeros(9)
+    for t in (0.0, 0.0123, 1.3, 17.77, 500.0):
+        e = env(t)
+        env.row_into(t, out)
+        ref = [*e.accel_ned_m_s2, *e.ang_accel_frd_rad_s2, *e.wind_ned_m_s]
+        assert np.allclose(out, ref, atol=1e-12)

@@ -6,6 +6,7 @@ at ~2 s, armed at ~3 s, 1 m reached at ~5.5 s, hover until ~10 s, landed and dis
 (plant seconds). Faults start at plant time 7 s, in the hover.
 """
 
+import numpy as np
 import pytest
 
 from tests.faults.harness import (
@@ -112,3 +113,19 @@ def test_telemetry_lost_setpoints_fine_holds(tmp_path):
     assert dt <= 0.75, f"HOLD {dt:.2f} s after telemetry stopped"
     assert res.truth["mode"][-1] == "HOLD"
     assert_safe_outcome(res)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="during a blackout PX4 flies the last attitude setpoint for "
+                   "COM_OF_LOSS_T (1 s); the chattering FxT output makes it an extreme one (tilt near "
+                   "35 deg): measured drift 2.1-5.1 m in the spiral, once outside the 4 m fence")
+def test_blackout_in_the_spiral_keeps_the_vehicle_within_1m_of_where_it_was(tmp_path):
+    # GIVEN a 0.5 s blackout of both directions in the spiral (plant time 9 s)
+    t0 = 9.0
+    res = fly_inprocess(tmp_path, "helix.yaml", plant_args=["--outage", f"{t0}:0.5"])
+    tr = res.truth
+    i0 = int(np.searchsorted(tr["t_s"], t0))
+    p = np.column_stack([tr["x_ned_m"], tr["y_ned_m"], tr["z_ned_m"]])
+    drift = float(np.max(np.linalg.norm(p[i0:] - p[i0], axis=1)))
+    # THEN the vehicle stays within 1 m: a sane hover setpoint (tilt <= 5 deg, 0.86 m/s^2) held
+    # for the 1 s failsafe delay moves it 0.43 m, and POSCTL brakes from < 1 m/s
+    assert drift <= 1.0, f"drifted {drift:.2f} m after the blackout began"

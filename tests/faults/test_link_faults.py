@@ -2,7 +2,7 @@
 outages, duplicated and reordered packets. Expected outcomes are checked on the plant's truth log.
 
 Timeline of the hover mission at the plant's ``--ready-after 1``: estimate valid at 1 s, offboard
-at ~2 s, armed at ~3 s, 1 m reached at ~5.5 s, hover until ~10 s, landed and disarmed by ~17 s
+at ~2 s, armed at ~3 s, 1 m reached at ~5.5 s, hover until ~9 s, landed and disarmed by ~16 s
 (plant seconds). Faults start at plant time 7 s, in the hover.
 """
 

@@ -83,8 +83,21 @@ def _fly_with_signals(tmp_path, phase, signums):
     return res, stray
 
 
-@pytest.mark.parametrize("phase", PRE_ARM)
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+# SIGINT in every phase; SIGTERM (the same handler) in one phase of each group in the CI set and
+# in the others behind the slow marker, to keep the suite short
+_SLOW = pytest.mark.slow
+
+
+def _cases(phases, term_phase):
+    out = []
+    for ph in phases:
+        out.append(pytest.param(ph, signal.SIGINT, id=f"SIGINT-{ph}"))
+        marks = () if ph == term_phase else (_SLOW,)
+        out.append(pytest.param(ph, signal.SIGTERM, id=f"SIGTERM-{ph}", marks=marks))
+    return out
+
+
+@pytest.mark.parametrize(("phase", "signum"), _cases(PRE_ARM, "streaming"))
 def test_signal_before_takeoff_stops_without_arming(tmp_path, phase, signum):
     # GIVEN a signal while the runtime waits for the estimate, streams, or asks for OFFBOARD
     res, stray = _fly_with_signals(tmp_path, phase, [signum])
@@ -95,8 +108,7 @@ def test_signal_before_takeoff_stops_without_arming(tmp_path, phase, signum):
     assert_safe_outcome(res)
 
 
-@pytest.mark.parametrize("phase", FLYING)
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize(("phase", "signum"), _cases(FLYING, "tracking"))
 def test_signal_in_flight_lands_and_disarms(tmp_path, phase, signum):
     # GIVEN one signal during take-off, hover or the landing segment
     res, stray = _fly_with_signals(tmp_path, phase, [signum])

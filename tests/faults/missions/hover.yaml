@@ -1,4 +1,4 @@
-# Take off to 1 m, hover 6 s, land: the short flight most fault scenarios interrupt.
+# Take off to 1 m, hover 3 s, land: the short flight most fault scenarios interrupt.
 name: fault_hover
 vehicle:
   airframe: ../../../sitl_plant/airframes/x500.yaml
@@ -14,5 +14,5 @@ safety:
   fault_action: hold
 segments:
   - {type: takeoff, height_m: 1.0, speed_m_s: 0.5}
-  - {type: hold, duration_s: 4.0}
+  - {type: hold, duration_s: 3.0}
   - {type: land, speed_m_s: 0.5}

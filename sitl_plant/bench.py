@@ -49,8 +49,9 @@ def measure(speed: float, plant_window_s: float = 10.0) -> dict:
          "--port", str(lp), "--remote-port", str(rp)],
     )
     try:
-        if conn.wait_heartbeat(timeout=10) is None:
-            raise RuntimeError("no HEARTBEAT")
+        if conn.wait_heartbeat(timeout=30) is None or conn.recv_match(
+                type="ATTITUDE", blocking=True, timeout=30) is None:  # streams start after boot
+            raise RuntimeError("no telemetry from the plant")
         conn.mav.command_long_send(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
         conn.mav.command_long_send(1, 1, 22, 0, *([float("nan")] * 7))
         time.sleep(6.0 / speed + 0.5)  # climb to 2.5 m, then Hold
@@ -102,8 +103,9 @@ def measure_link(latency_ms: float, jitter_ms: float, loss: float, n_ping: int =
     )
     rtts = []
     try:
-        if conn.wait_heartbeat(timeout=10) is None:
-            raise RuntimeError("no HEARTBEAT")
+        if conn.wait_heartbeat(timeout=30) is None or conn.recv_match(
+                type="ATTITUDE", blocking=True, timeout=30) is None:
+            raise RuntimeError("no telemetry from the plant")
         for i in range(n_ping):
             while conn.recv_match(blocking=False) is not None:
                 pass

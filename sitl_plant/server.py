@@ -269,6 +269,7 @@ class MavlinkServer:
         worker = threading.Thread(target=warm_up, name="sitl-plant-compile", daemon=True)
         worker.start()
         next_hb = 0.0
+        pending: list[bytes] = []
         while worker.is_alive() and not self._stop:
             now = time.monotonic()
             if now >= next_hb:
@@ -276,8 +277,11 @@ class MavlinkServer:
                 next_hb = now + 1.0
             r, _, _ = select.select(self.transport.selectables(), [], [], 0.05)
             for obj in r:
-                self.transport.read(obj)  # the reply address is learnt; requests wait for boot
+                # The reply address is learnt now; the requests are handled once booted.
+                pending.extend(self.transport.read(obj))
         worker.join()
+        for data in pending[-1000:]:
+            self._on_bytes(data)
 
     def _tick(self, dt: float) -> None:
         t = self.t_s

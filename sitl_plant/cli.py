@@ -40,6 +40,16 @@ def _nonneg(text: str) -> float:
     return v
 
 
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
 def _probability(text: str) -> float:
     v = _nonneg(text)
     if v > 1:
@@ -85,6 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-rate", type=_positive, default=100.0, help="truth rows per plant second")
     p.add_argument("--ready-after", type=_nonneg, default=4.5,
                    help="plant seconds after boot until the estimator is ready (PX4 v1.16: ~4.5)")
+    p.add_argument("--z-offset", type=_finite, default=0.0, metavar="M",
+                   help="add M to the reported local z (PX4's z at rest is not 0); truth stays true")
     p.add_argument("--attitude-loop", choices=("px4", "fxt"), default="px4",
                    help="inner attitude controller")
     p.add_argument("--physics-hz", type=_positive, default=1000.0, help="physics step rate")
@@ -147,7 +159,8 @@ def make_server(args):
     log = TruthLog(args.log, args.log_rate) if args.log else None
     transport = open_transport(url)
     server = MavlinkServer(cmdr, transport, speed=args.speed, impair_in=imp, impair_out=imp,
-                           seed=args.seed, signing_key=key, truth_log=log, status=not args.quiet)
+                           seed=args.seed, signing_key=key, truth_log=log, status=not args.quiet,
+                           z_offset_m=args.z_offset)
     return server, url
 
 

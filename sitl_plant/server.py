@@ -118,6 +118,10 @@ class MavlinkServer:
         Print a status line on stderr.
     sysid : int
         System id (PX4: ``MAV_SYS_ID``).
+    z_offset_m : float
+        Offset added to the local z the plant reports (LOCAL_POSITION_NED, ODOMETRY, ALTITUDE
+        local) and removed from received local setpoints: PX4's local z at rest is not 0
+        (mavlink.md 8.1 saw -0.46 to +0.5 m). The truth log stays true.
     """
 
     def __init__(
@@ -133,12 +137,14 @@ class MavlinkServer:
         truth_log=None,
         status: bool = False,
         sysid: int = 1,
+        z_offset_m: float = 0.0,
     ) -> None:
         self.cmdr = commander
         self.vehicle = commander.vehicle
         self.transport = transport
         self.clock = PlantClock(speed)
         self.sysid = sysid
+        self.z_offset_m = float(z_offset_m)
         self.ardupilot = commander.autopilot == "ardupilot"
         self.mav = mavlink2.MAVLink(_Sink(self), srcSystem=sysid, srcComponent=1)
         self.mav.robust_parsing = True
@@ -456,7 +462,7 @@ class MavlinkServer:
         self.counters["rx_setpoints"] += 1
         self._rx_window.append(self.t_s)
         counted = self.cmdr.on_position_target(
-            m.type_mask, m.coordinate_frame, (m.x, m.y, m.z), (m.vx, m.vy, m.vz), m.yaw
+            m.type_mask, m.coordinate_frame, (m.x, m.y, m.z - self.z_offset_m), (m.vx, m.vy, m.vz), m.yaw
         )
         if self.truth_log is not None:
             self.truth_log.setpoint(self.t_s, m, counted)
@@ -576,7 +582,9 @@ class MavlinkServer:
     def _local_position(self):
         s = self.vehicle.state
         p, v = s.pos_ned_m, s.vel_ned_m_s
-        return self.mav.local_position_ned_encode(self.time_boot_ms(), p[0], p[1], p[2], v[0], v[1], v[2])
+        return self.mav.local_position_ned_encode(
+            self.time_boot_ms(), p[0], p[1], p[2] + self.z_offset_m, v[0], v[1], v[2]
+        )
 
     def _global_position(self):
         s = self.vehicle.state
@@ -608,7 +616,8 @@ class MavlinkServer:
     def _altitude(self):
         z = self.vehicle.state.pos_ned_m[2]
         amsl = HOME_ALT_M - z
-        return self.mav.altitude_encode(self.time_usec(), amsl, amsl, -z, -z, math.nan, -z)
+        local = -(z + self.z_offset_m)
+        return self.mav.altitude_encode(self.time_usec(), amsl, amsl, local, -z, math.nan, -z)
 
     def _battery(self):
         cells = [4050] * 4 + [65535] * 6
@@ -636,7 +645,8 @@ class MavlinkServer:
         v_body = quat_to_rotmat(q).T @ s.vel_ned_m_s  # PX4 sends body-frame velocity (BODY_FRD)
         nan21 = [math.nan] * 21
         return self.mav.odometry_encode(
-            self.time_usec(), 1, 12, p[0], p[1], p[2], list(q), v_body[0], v_body[1], v_body[2],
+            self.time_usec(), 1, 12, p[0], p[1], p[2] + self.z_offset_m, list(q),
+            v_body[0], v_body[1], v_body[2],
             w[0], w[1], w[2], nan21, nan21, 0, 1, 100,
         )
 

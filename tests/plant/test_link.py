@@ -350,6 +350,20 @@ def test_truth_log_survives_a_kill(plant_factory, tmp_path):
     assert sps[1].split(",")[1] == "SET_ATTITUDE_TARGET"
 
 
+def test_z_offset_shifts_the_reported_local_z_only(plant_factory, tmp_path):
+    # GIVEN --z-offset 0.4 (PX4's local z at rest is not 0) WHEN at rest THEN LOCAL_POSITION_NED
+    # and ODOMETRY say z = 0.4, ALTITUDE local -0.4, while the truth log keeps z = 0
+    plant = plant_factory("--z-offset", "0.4", "--log", str(tmp_path))
+    plant.wait_heartbeat()
+    assert plant.recv("LOCAL_POSITION_NED", 1.0).z == pytest.approx(0.4, abs=1e-6)
+    assert plant.recv("ODOMETRY", 1.0).z == pytest.approx(0.4, abs=1e-6)
+    alt = plant.recv("ALTITUDE", 1.0)
+    assert alt.altitude_local == pytest.approx(-0.4, abs=1e-6) and alt.altitude_relative == 0.0
+    plant.close()
+    row = (tmp_path / "truth.csv").read_text().splitlines()[-1].split(",")
+    assert float(row[3]) == 0.0
+
+
 def test_ardupilot_dialect_heartbeat_and_modes(plant_factory):
     plant = plant_factory("--autopilot", "ardupilot")
     hb = plant.wait_heartbeat()
@@ -370,6 +384,7 @@ def test_ardupilot_dialect_heartbeat_and_modes(plant_factory):
         (["--disturbance", "wind:1"], "wind"),
         (["--loss", "1.5"], "--loss"),
         (["--outage", "3"], "--outage"),
+        (["--z-offset", "nan"], "--z-offset"),
     ],
 )
 def test_bad_flag_or_file_is_one_line_and_exit_2(args, needle):

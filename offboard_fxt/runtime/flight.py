@@ -261,10 +261,6 @@ class Flight:
         st = sample.state
         row = {"t_s": st.t_s, "t_wall_s": sample.wall_s, "phase": self.sm.phase.value, "segment": ""}
         rel = st.pos_enu_m - self.origin
-        row.update(x_m=rel[0], y_m=rel[1], z_m=rel[2], vx_m_s=st.vel_enu_m_s[0],
-                   vy_m_s=st.vel_enu_m_s[1], vz_m_s=st.vel_enu_m_s[2])
-        r, p, y = frames.quat_to_euler_zyx(st.q_wxyz)
-        row.update(roll_rad=r, pitch_rad=p, yaw_rad=y)
         if self.sm.flying and self.controller is not None:
             tt = st.t_s - self.t_track0
             if tt >= self.traj.duration_s:
@@ -307,6 +303,11 @@ class Flight:
                 self._rows["phase"].append(self.sm.phase.value)
                 self._rows["hover"].append(self.plan.thrust.implied_hover_thrust(float(d.dhat_enu_m_s2[2])))
                 self._rows["seg"].append(kind)
+        # logging work comes after the setpoint has gone out
+        row.update(x_m=rel[0], y_m=rel[1], z_m=rel[2], vx_m_s=st.vel_enu_m_s[0],
+                   vy_m_s=st.vel_enu_m_s[1], vz_m_s=st.vel_enu_m_s[2])
+        r, p, y = frames.quat_to_euler_zyx(st.q_wxyz)
+        row.update(roll_rad=r, pitch_rad=p, yaw_rad=y)
         tel = self.link.telemetry
         age = self.sup.state_age_s(st.t_s, tel.clock.last_vehicle_s, sample.wall_s, time.monotonic(), tel.clock.speed)
         self.ages_s.append(age)

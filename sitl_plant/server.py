@@ -20,6 +20,10 @@ COMMAND_ACKs, read the second), then arm. A gap longer than COM_OF_LOSS_T (1 s p
 armed in OFFBOARD switches to POSCTL (position hold). ``--log DIR`` writes the true state and
 every received setpoint to CSV (see :mod:`sitl_plant.truthlog`).
 
+Boot: the numba kernels are compiled (first start after installation, ~5 s of CPU) or loaded
+from the cache while HEARTBEAT already goes out at 1 Hz; plant time starts once booted, so wait
+for the first ATTITUDE (or the PREARM_CHECK bit) rather than the first HEARTBEAT.
+
 The server loop is the only place that looks at the wall clock: it advances the plant in fixed
 physics steps to ``speed x wall time`` and waits on the link in between.
 """

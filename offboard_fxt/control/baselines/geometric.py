@@ -245,7 +245,7 @@ class GeometricPositionController:
             ``valid`` False (finite, level, hover thrust) on non-finite input; ``saturated``
             when a guard (tilt, vertical force, thrust range) was active.
         """
-        if not (math.isfinite(t_s) and state.is_finite() and _ref_finite(ref)):
+        if not (_state_finite(t_s, state) and _ref_finite(ref)):
             return self._invalid(t_s, ref)
         if self._t_prev is None:
             self.reset(state, ref)
@@ -278,8 +278,8 @@ class GeometricPositionController:
             valid=True,
             saturated=saturated,
         )
-        if not cmd.is_finite():
-            return self._invalid(t_s, ref)
+        if not math.isfinite(cmd.thrust_n + float(cmd.q_wxyz.sum() + accel_cmd.sum())):
+            return self._invalid(t_s, ref)  # cannot happen with finite inputs; never hand out NaN
         self._t_prev = state.t_s
         self._zb_prev = zb_now.copy()
         self._thrust_prev_n = thrust
@@ -301,6 +301,14 @@ class GeometricPositionController:
             thrust_n=self.mass_kg * self.g_m_s2,
             valid=False,
         )
+
+
+def _state_finite(t_s: float, state: VehicleState) -> bool:
+    # one sum instead of VehicleState.is_finite's five isfinite passes (same answer for any
+    # state a vehicle can report: a sum only overflows beyond 1e307)
+    total = float(state.pos_enu_m.sum() + state.vel_enu_m_s.sum() + state.q_wxyz.sum()
+                  + state.omega_flu_rad_s.sum())
+    return math.isfinite(total + t_s + state.t_s)
 
 
 def _ref_finite(ref: Reference) -> bool:

@@ -455,7 +455,7 @@ class PidPositionController:
         Returns an invalid (``valid=False``) but finite command, and leaves every internal state
         untouched, when the state or the reference is not finite (PX4 ``_inputValid``).
         """
-        if not (np.isfinite(t_s) and state.is_finite() and _ref_finite(ref)):
+        if not (_state_finite(t_s, state) and _ref_finite(ref)):
             return self._invalid(t_s, ref)
         g = self.gains
         dt = 0.0 if self._t_prev is None else max(float(t_s) - self._t_prev, 0.0)
@@ -487,8 +487,8 @@ class PidPositionController:
             valid=True,
             saturated=saturated,
         )
-        if not cmd.is_finite():  # cannot happen with finite inputs; never hand out a NaN
-            return self._invalid(t_s, ref)
+        if not math.isfinite(cmd.thrust_n + float(cmd.q_wxyz.sum() + accel_cmd.sum())):
+            return self._invalid(t_s, ref)  # cannot happen with finite inputs; never hand out NaN
         return cmd
 
     # ------------------------------------------------------------------ internals
@@ -504,6 +504,14 @@ class PidPositionController:
             valid=False,
             saturated=False,
         )
+
+
+def _state_finite(t_s: float, state: VehicleState) -> bool:
+    # one sum instead of VehicleState.is_finite's five isfinite passes (same answer for any
+    # state a vehicle can report: a sum only overflows beyond 1e307)
+    total = float(state.pos_enu_m.sum() + state.vel_enu_m_s.sum() + state.q_wxyz.sum()
+                  + state.omega_flu_rad_s.sum())
+    return math.isfinite(total + t_s + state.t_s)
 
 
 def _ref_finite(ref: Reference) -> bool:

@@ -27,6 +27,10 @@ class ConfigError(UserError):
         loc = f"{file}: {where}: " if where else f"{file}: "
         super().__init__(loc + message)
 
+    def __reduce__(self):
+        # Rebuilt from its three parts, so it survives pickling (process pools, Dask workers).
+        return (type(self), (self.file, self.where, self.message))
+
 
 class FlightError(UserError):
     """A flight step failed (timeout, refusal); the vehicle has been left held or landed."""

@@ -287,6 +287,26 @@ class FlightResult:
         return math.nan
 
 
+def settle(plant_dir: Path, timeout_s: float = 6.0) -> None:
+    """After the runtime has gone, let the plant run until the vehicle is landed and disarmed or
+    held and still (an autopilot failsafe may still be braking), at most ``timeout_s`` wall."""
+    deadline = time.monotonic() + timeout_s
+    time.sleep(0.3)
+    while time.monotonic() < deadline:
+        try:
+            tr = read_truth(plant_dir)
+        except (OSError, ValueError):
+            tr = {}
+        if tr and tr["t_s"].size > 50:
+            last = tr["t_s"] >= tr["t_s"][-1] - 0.5
+            v = np.sqrt(tr["vx_ned_m_s"][last] ** 2 + tr["vy_ned_m_s"][last] ** 2 + tr["vz_ned_m_s"][last] ** 2)
+            landed = tr["armed"][-1] == 0 and tr["on_ground"][-1] == 1
+            held = tr["mode"][-1] in HELD_MODES and float(np.max(v)) < 0.5
+            if landed or held:
+                return
+        time.sleep(0.2)
+
+
 def plant_urls(plant_port: int, down_port: int) -> str:
     return f"udp:{plant_port}:127.0.0.1:{down_port}"
 
@@ -328,8 +348,7 @@ def fly_inprocess(tmp_path: Path, mission: str = "hover.yaml", *, plant_args=(),
         ctx["telemetry"] = link.telemetry
         if th is not None:
             th.join(30)
-        # let the plant log a little more so "ends held or landed" is seen after the runtime left
-        time.sleep(0.5)
+        settle(plant_dir)
     finally:
         ctx["plant"].stop()
         if proxy is not None:
@@ -366,7 +385,7 @@ def fly_cli(tmp_path: Path, mission: str = "hover.yaml", *, plant_args=(), speed
             raise AssertionError(f"offboard-fxt fly hung for {timeout_s} s; stderr: {errtext[-2000:]}") from None
         if th is not None:
             th.join(10)
-        time.sleep(0.5)
+        settle(plant_dir)
     finally:
         plant.stop()
         proxy.close()

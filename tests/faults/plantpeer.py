@@ -11,7 +11,8 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 from offboard_fxt.runtime.plant_process import PlantProcess, free_port  # noqa: E402
-from tests.faults.harness import read_setpoints  # noqa: E402
+
+from .harness import read_setpoints  # noqa: E402
 
 
 class PlantPeer:

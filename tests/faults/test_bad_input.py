@@ -25,8 +25,9 @@ from hypothesis import strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from offboard_fxt.runtime.plant_process import free_port
-from tests.faults.harness import REPO, assert_safe_outcome, fly_inprocess
-from tests.faults.plantpeer import PlantPeer, wait_ready
+
+from .harness import REPO, assert_safe_outcome, fly_inprocess
+from .plantpeer import PlantPeer, wait_ready
 
 pytestmark = [pytest.mark.faults, pytest.mark.timeout(240)]
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from tests.faults.harness import (
+from .harness import (
     FAULT_AFTER_ARM_S,
     assert_safe_outcome,
     fly_inprocess,

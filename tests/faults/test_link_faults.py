@@ -9,7 +9,7 @@ at ~2 s, armed at ~3 s, 1 m reached at ~5.5 s, hover until ~9 s, landed and disa
 import numpy as np
 import pytest
 
-from tests.faults.harness import (
+from .harness import (
     FAULT_AFTER_ARM_S,
     assert_safe_outcome,
     fly_inprocess,

@@ -16,7 +16,8 @@ import signal
 import pytest
 
 from offboard_fxt.runtime.flightlog import read_log
-from tests.faults.harness import assert_safe_outcome, fly_cli, fly_inprocess
+
+from .harness import assert_safe_outcome, fly_cli, fly_inprocess
 
 pytestmark = [pytest.mark.faults, pytest.mark.network, pytest.mark.timeout(150)]
 

@@ -8,8 +8,9 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from offboard_fxt.errors import FlightError
 from offboard_fxt.link.pymavlink_link import PymavlinkLink
 from offboard_fxt.runtime.plant_process import PlantProcess, free_port
-from tests.faults.harness import assert_safe_outcome, fly_inprocess, in_fault_window
-from tests.faults.plantpeer import PlantPeer, wait_ready
+
+from .harness import assert_safe_outcome, fly_inprocess, in_fault_window
+from .plantpeer import PlantPeer, wait_ready
 
 pytestmark = [pytest.mark.faults, pytest.mark.network, pytest.mark.timeout(120)]
 

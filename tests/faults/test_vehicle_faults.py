@@ -7,7 +7,8 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from offboard_fxt.runtime.plant_process import PlantProcess
-from tests.faults.harness import (
+
+from .harness import (
     FAULT_AFTER_ARM_S,
     assert_safe_outcome,
     fly_inprocess,

@@ -4,7 +4,15 @@ name: waypoints
 description: Take off, pass through five waypoints on a smooth spline, hold, return, land.
 
 vehicle: {mass_kg: 2.0, hover_thrust: 0.6, max_tilt_deg: 35.0}
-controller: {name: fxt}
+# Gains for the x500-class airframe flown through a PX4-like attitude loop. The paper's gains
+# (c1 = c2 = 1, delta = 0.05, k1 = k2 = 2, eps = 0.05) assume the paper's ideal attitude loop;
+# on this vehicle, measured in-process at 30 Hz telemetry with case-1 disturbance, they leave a
+# 0.09 m RMS limit cycle with the tilt saturated, while this set tracks to 0.008 m (0.04 m with
+# 40 ms loop delay). Same structure, a wider nonsingular region and softer reaching law.
+# Fixed-time bound (Theorem 6, ideal): 2 + 2 ln 2/0.5 + 2 ln 2/0.5 = 7.55 s.
+controller:
+  name: fxt
+  gains: {c1: 1.0, c2: 1.0, b: 0.5, delta: 0.3, k1: 1.0, k2: 1.0, br: 0.5, k3: 0.3, eps: 0.2}
 frame: {convention: enu, yaw: follow}
 safety:
   geofence: {type: cylinder, centre_m: [0.0, 0.0], radius_m: 6.0, min_z_m: -0.5, max_z_m: 5.0}

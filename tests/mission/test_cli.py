@@ -70,8 +70,10 @@ def test_check_refuses_a_mission_over_its_speed_limit_with_exit_2_and_one_line(t
     assert r.returncode == 2
     assert "EXCEEDED" in r.stdout  # the table still shows which segment
     last = r.stderr.strip().splitlines()[-1]
+    # the line of segments[1], the first goto, in the file as shipped
+    line = 1 + src.splitlines().index("  - {type: goto, point_m: [2.0, 0.0, 1.5], speed_m_s: 1.0}")
     assert last.startswith(
-        f"offboard-fxt: error: {bad}: line 16: segments[1] (goto): needs a speed of 1 m/s"
+        f"offboard-fxt: error: {bad}: line {line}: segments[1] (goto): needs a speed of 1 m/s"
     )
     assert "Traceback" not in r.stderr
 

@@ -331,7 +331,8 @@ def thrust_map(ux, uy, uz, psi_d, m, g, lim):
 
     Guards, in order: ``U_z >= uz_min_factor g`` (thrust stays positive); optionally the total
     tilt of the thrust vector ``<= max_total_tilt_rad`` (horizontal ``U`` scaled down, vertical
-    kept, as PX4 limits tilt); ``|phi_d|, |theta_d| <= max_tilt_rad`` (section 3, per angle);
+    kept, as PX4 limits tilt); ``|phi_d|, |theta_d| <= max_tilt_rad`` (section 3, per angle),
+    after which ``u1`` is recomputed so that its vertical component is still ``m (U_z + g)``;
     ``thrust_min_n <= u1 <= thrust_max_n``.
 
     Parameters
@@ -379,18 +380,26 @@ def thrust_map(ux, uy, uz, psi_d, m, g, lim):
     arg = min(1.0, max(-1.0, arg))
     phi_d = math.asin(arg)
     theta_d = math.atan2(ux * cp + uy * sp, w)
+    clipped = False
     if phi_d > max_tilt:
         phi_d = max_tilt
-        sat = True
+        clipped = True
     elif phi_d < -max_tilt:
         phi_d = -max_tilt
-        sat = True
+        clipped = True
     if theta_d > max_tilt:
         theta_d = max_tilt
-        sat = True
+        clipped = True
     elif theta_d < -max_tilt:
         theta_d = -max_tilt
+        clipped = True
+    if clipped:
+        # Keep the vertical thrust component at m (U_z + g): with the magnitude of the unclipped
+        # U, a large horizontal demand would turn into a climb (a 10 m error asked for 1216 N,
+        # 62 g, and the vehicle rose ~1000 m). The guard's purpose is a flyable command, so the
+        # altitude loop keeps priority, as PX4 does when it limits tilt.
         sat = True
+        u1 = m * w / (math.cos(phi_d) * math.cos(theta_d))
     if u1 < tmin:
         u1 = tmin
         sat = True

@@ -58,6 +58,16 @@ def test_tilt_guard_clips_desired_roll_and_pitch_to_exactly_35_degrees():
     assert phi == -math.radians(35.0) and sat
 
 
+def test_tilt_guard_keeps_the_vertical_thrust_so_a_large_horizontal_demand_does_not_climb():
+    # GIVEN a 50 m/s^2 horizontal demand (about 78 deg) with U_z = 0
+    u1, phi, theta, *_ = fn.thrust_map(50.0, 0.0, 0.0, 0.0, M, G, LIM)
+    # THEN pitch is clipped to 35 deg AND the thrust's vertical component is exactly m g
+    assert theta == math.radians(35.0)
+    assert u1 * math.cos(phi) * math.cos(theta) == pytest.approx(M * G, rel=1e-12)
+    # (the unclipped magnitude m |U + g e3| = 102 N would have climbed at 3.9 g)
+    assert u1 == pytest.approx(M * G / math.cos(math.radians(35.0)), rel=1e-12)
+
+
 def test_per_angle_tilt_guard_allows_48_degrees_of_total_tilt_and_the_total_guard_does_not():
     # GIVEN a diagonal demand that saturates both angles
     _, phi, theta, *_ = fn.thrust_map(50.0, -50.0, 0.0, 0.0, M, G, LIM)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import difflib
+import importlib.util
 import math
 import os
 from dataclasses import dataclass
@@ -223,6 +224,33 @@ def _angle(values: dict, base: str, rate: bool = False) -> float | None:
 # --------------------------------------------------------------------------- sections
 
 
+def resolve_airframe(value: str, base_dir: str) -> str:
+    """Path of an airframe file named in a mission.
+
+    Parameters
+    ----------
+    value : str
+        A path (relative to the mission's directory) or the bare name of a bundled airframe
+        (``x500``: ``sitl_plant/airframes/x500.yaml`` of this installation).
+    base_dir : str
+        Directory of the mission file.
+
+    Returns
+    -------
+    str
+        Normalised path (it may not exist; reading it reports that).
+    """
+    if os.sep not in value and "/" not in value and not value.endswith((".yaml", ".yml")):
+        # find_spec locates the package without importing it: the mission layer reads the
+        # plant's data files, never its code.
+        spec = importlib.util.find_spec("sitl_plant")
+        for loc in (spec.submodule_search_locations or []) if spec else []:
+            cand = os.path.join(loc, "airframes", value + ".yaml")
+            if os.path.exists(cand):
+                return cand
+    return os.path.normpath(os.path.join(base_dir, value))
+
+
 def _read_airframe(path: str) -> dict:
     try:
         with open(path, encoding="utf-8") as fh:
@@ -257,7 +285,7 @@ def _vehicle(ctx: _Ctx, node, base_dir: str) -> S.VehicleConfig:
     merged: dict[str, Any] = {}
     airframe_path = None
     if vals["airframe"]:
-        airframe_path = os.path.normpath(os.path.join(base_dir, vals["airframe"]))
+        airframe_path = resolve_airframe(vals["airframe"], base_dir)
         merged.update(_read_airframe(airframe_path))
     for key in _AIRFRAME_KEYS:
         if key in items or key not in merged:

@@ -12,11 +12,12 @@ from offboard_fxt.errors import ConfigError, UserError
 
 
 def _default_mission() -> str:
-    """``missions/paper_helix.yaml`` of the working directory, else of the source tree."""
+    """``missions/paper_helix.yaml`` of the working directory, else the copy shipped in the
+    package (``offboard_fxt/examples/missions``)."""
     here = Path("missions") / "paper_helix.yaml"
     if here.exists():
         return str(here)
-    return str(Path(__file__).resolve().parents[2] / "missions" / "paper_helix.yaml")
+    return str(Path(__file__).resolve().parents[1] / "examples" / "missions" / "paper_helix.yaml")
 
 
 # --------------------------------------------------------------------------- helpers

@@ -408,3 +408,17 @@ def test_airframe_file_values_are_used_unless_the_mission_overrides_them(tmp_pat
     assert (
         str(exc.value) == f"{tmp_path / 'bad.yaml'}: mass_kg: expected a number > 0 [kg], found -2"
     )
+
+
+def test_a_bare_airframe_name_reads_the_bundled_airframe_file(tmp_path):
+    # GIVEN a mission in an arbitrary directory naming the bundled x500 by name
+    m = tmp_path / "m.yaml"
+    m.write_text(BASE.replace("vehicle: {mass_kg: 2.0, hover_thrust: 0.5}", "vehicle: {airframe: x500}"))
+    mission = load_mission(str(m))
+    # THEN the values come from sitl_plant/airframes/x500.yaml (mass 2.0 kg, hover 0.60, g 9.81)
+    assert mission.vehicle.airframe_path.endswith(os.path.join("airframes", "x500.yaml"))
+    assert (mission.vehicle.mass_kg, mission.vehicle.hover_thrust, mission.vehicle.g_m_s2) == (2.0, 0.6, 9.81)
+    # AND an unknown name is a clean error naming the file it looked for
+    m.write_text(BASE.replace("vehicle: {mass_kg: 2.0, hover_thrust: 0.5}", "vehicle: {airframe: x501}"))
+    with pytest.raises(ConfigError, match="x501"):
+        load_mission(str(m))

@@ -5,7 +5,7 @@ name: paper_helix
 description: Take off to 1 m, fly the paper's spiral (r = 1 m, 0.5 rad/s, climbing 0.2 m/s), land.
 
 vehicle:
-  airframe: ../sitl_plant/airframes/x500.yaml   # mass_kg, g_m_s2, hover_thrust from the plant file
+  airframe: x500          # the bundled airframe (sitl_plant/airframes/x500.yaml): mass, g, hover thrust
   max_tilt_deg: 35.0
 
 # Gains for the x500-class airframe flown through a PX4-like attitude loop. The paper's gains

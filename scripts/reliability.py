@@ -100,10 +100,10 @@ def _fmt(v, digits=2) -> str:
     return str(v)
 
 
-def markdown(rows: list[dict], survived: dict, speed: float) -> str:
+def markdown(rows: list[dict], survived: dict, speed: float, mission: str = "helix.yaml") -> str:
     """The "Reliability" table."""
     out = [
-        f"Fault helix (take-off to 1 m, 8 s of a 0.5 m spiral, land) against sitl-plant at x{speed:g}; "
+        f"`{mission}` (take-off to 1 m, 8 s of a 0.5 m spiral, land) against sitl-plant at x{speed:g}; "
         "latency and loss apply to both directions; a blackout drops everything both ways.",
         "",
         "| fault | value | outcome | RMSE [m] | peak [m] | RTT p50 [ms wall] | fault -> hold [s] | held by | "
@@ -134,6 +134,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None, help="directory for reliability.json / reliability.md")
     p.add_argument("--speed", type=float, default=2.0, help="plant speed factor (default 2)")
     p.add_argument("--quick", action="store_true", help="one flight per sweep")
+    p.add_argument("--mission", default="helix.yaml",
+                   help="mission in tests/faults/missions (helix.yaml: paper gains; helix_soft.yaml: "
+                        "the softer gains of the loopback missions)")
     args = p.parse_args(argv)
     lat = (100,) if args.quick else LATENCIES_MS
     loss = (0.10,) if args.quick else LOSSES
@@ -148,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         task = prog.add_task("flights", total=len(plan))
         for i, (kind, value, plant_args, t_fault) in enumerate(plan):
             prog.update(task, description=f"{kind} {value}")
-            res = fly_inprocess(work / f"{i:02d}", "helix.yaml", plant_args=plant_args, speed=args.speed)
+            res = fly_inprocess(work / f"{i:02d}", args.mission, plant_args=plant_args, speed=args.speed)
             rows.append(_row(kind, value, res, t_fault))
             prog.advance(task)
 
@@ -161,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         "latency_ms": survived_of("latency", lambda r: float(r["value"].split()[0])),
         "loss_pct": survived_of("loss", lambda r: float(r["value"].split()[0])),
     }
-    md = markdown(rows, survived, args.speed)
+    md = markdown(rows, survived, args.speed, args.mission)
     print(md)
     print(f"{len(rows)} flights in {time.monotonic() - t0:.0f} s; logs in {work}", file=sys.stderr)
     if args.out:
@@ -169,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
         out.mkdir(parents=True, exist_ok=True)
         (out / "reliability.md").write_text(md)
         (out / "reliability.json").write_text(json.dumps(
-            {"speed": args.speed, "rmse_bound_m": RMSE_BOUND_M, "survived": survived, "flights": rows},
+            {"speed": args.speed, "mission": args.mission, "rmse_bound_m": RMSE_BOUND_M, "survived": survived, "flights": rows},
             indent=2, default=str) + "\n")
         print(f"wrote {out / 'reliability.md'} and {out / 'reliability.json'}", file=sys.stderr)
     return 0

@@ -29,7 +29,7 @@ from offboard_fxt.runtime.plant_process import free_port
 from .harness import REPO, assert_safe_outcome, fly_inprocess
 from .plantpeer import PlantPeer, wait_ready
 
-pytestmark = [pytest.mark.faults, pytest.mark.timeout(240)]
+pytestmark = [pytest.mark.faults, pytest.mark.timeout(400)]
 
 ANSWER_TIMEOUT_S = 20.0
 X500 = REPO / "sitl_plant" / "airframes" / "x500.yaml"
@@ -43,23 +43,31 @@ class Worker:
                                   stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
                                   cwd=str(REPO))
 
-    def run(self, prog, argv):
+    def run(self, prog, argv, timeout_s=ANSWER_TIMEOUT_S):
         self.p.stdin.write(json.dumps({"prog": prog, "argv": argv}) + "\n")
         self.p.stdin.flush()
-        r, _, _ = select.select([self.p.stdout], [], [], ANSWER_TIMEOUT_S)
+        r, _, _ = select.select([self.p.stdout], [], [], timeout_s)
         if not r:
             self.p.kill()
             raise AssertionError(f"hang: {prog} {argv} gave no answer in {ANSWER_TIMEOUT_S} s")
         return json.loads(self.p.stdout.readline())
 
     def close(self):
-        self.p.stdin.close()
+        try:
+            self.p.stdin.close()
+        except BrokenPipeError:
+            pass  # already gone (killed after a hang)
         self.p.wait(10)
 
 
 @pytest.fixture(scope="module")
 def worker():
     w = Worker()
+    # warm-up: the plant compiles (or loads cached) numba kernels at its first boot, which can
+    # take a minute on a loaded machine; the 20 s hang limit applies to the examples after it
+    rep = w.run("sitl-plant", ["--port", str(free_port()), "--remote-port", str(free_port()), "--quiet",
+                               "--duration", "0.1"], timeout_s=240)
+    assert rep["code"] == 0 and not rep["escaped"], rep
     yield w
     w.close()
 

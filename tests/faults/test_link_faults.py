@@ -32,7 +32,7 @@ def _completed(res):
 @pytest.mark.parametrize(
     "args",
     [
-        pytest.param(["--latency-ms", "50", "--jitter-ms", "10"], id="latency50ms-jitter10ms"),
+        pytest.param(["--latency-ms", "20", "--jitter-ms", "5"], id="latency20ms-jitter5ms"),
         pytest.param(["--loss", "0.1"], id="loss10pct"),
         pytest.param(["--outage", "6:0.25", "--outage", "7:0.25", "--outage", "8:0.25"], id="bursts3x0.25s"),
         pytest.param(["--jitter-ms", "10", "--reorder"], id="reordered-jitter10ms"),

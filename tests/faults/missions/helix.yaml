@@ -1,4 +1,4 @@
-# Take off to 1 m, 8 s of a 0.5 m spiral, land: the tracking figure of the link sweeps.
+# Take off to 1 m, 8 s of a 0.5 m spiral, land, with the paper's FxT gains: the link sweeps.
 name: fault_helix
 vehicle:
   airframe: ../../../sitl_plant/airframes/x500.yaml

@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 CHANNELS = ("x", "y", "z", "phi", "theta", "psi")
 
@@ -79,6 +78,8 @@ def band_limited_noise(
     ndarray (K, n_channels)
         Samples at ``t_k = k * hold_s``, ``K = ceil(duration_s / hold_s) + 2``.
     """
+    from scipy import signal  # imported here: it costs seconds at start-up and few runs need it
+
     n = int(np.ceil(duration_s / hold_s)) + 2
     rng = np.random.default_rng(seed)
     wc = 2 * np.pi * fc_hz

@@ -186,7 +186,12 @@ def parse_airframe(data, file: str) -> Airframe:
         spin = r["spin"]
         if spin not in ("cw", "ccw"):
             raise ConfigError(file, f"{where}.spin", f"expected 'cw' or 'ccw', got {spin!r}")
-        rotors.append(Rotor(_num(file, f"{where}.x_m", r["x_m"]), _num(file, f"{where}.y_m", r["y_m"]), spin))
+        xy = (_num(file, f"{where}.x_m", r["x_m"]), _num(file, f"{where}.y_m", r["y_m"]))
+        for axis, v in zip(("x_m", "y_m"), xy, strict=True):
+            if abs(v) > ROTOR_ARM_MAX_M:
+                raise ConfigError(file, f"{where}.{axis}",
+                                  f"must be within +-{ROTOR_ARM_MAX_M:g} m of the centre, got {v!r}")
+        rotors.append(Rotor(xy[0], xy[1], spin))
     name = data.get("name", Path(file).stem)
     if not isinstance(name, str) or not name:
         raise ConfigError(file, "name", f"expected a non-empty string, got {name!r}")
@@ -195,6 +200,11 @@ def parse_airframe(data, file: str) -> Airframe:
     if np.linalg.matrix_rank(b) < 4:
         raise ConfigError(file, "rotors", "rotor geometry cannot produce independent roll, pitch and yaw torques")
     return af
+
+
+ROTOR_ARM_MAX_M = 10.0
+"""Largest rotor offset from the centre along body x or y [m]; far beyond any multirotor, and it
+keeps the mixer's normalisation well conditioned (an offset of ~1e5 m makes it divide by zero)."""
 
 
 def load_airframe(path: str | Path | None = None) -> Airframe:

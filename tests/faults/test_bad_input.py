@@ -37,32 +37,56 @@ MISSION = Path(__file__).parent / "missions" / "hover.yaml"
 
 
 class Worker:
-    def __init__(self):
-        env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(REPO))
-        self.p = subprocess.Popen([sys.executable, str(Path(__file__).parent / "cli_worker.py")],
-                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
-                                  cwd=str(REPO))
+    """The long-lived CLI worker; restarted if it dies, and an example it dies on twice fails."""
 
-    def run(self, prog, argv, timeout_s=ANSWER_TIMEOUT_S):
-        self.p.stdin.write(json.dumps({"prog": prog, "argv": argv}) + "\n")
-        self.p.stdin.flush()
+    def __init__(self, log_path: Path):
+        self.log_path = log_path
+        self._start()
+
+    def _start(self):
+        env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(REPO))
+        self._log = open(self.log_path, "a")  # noqa: SIM115 - closed in close()
+        self.p = subprocess.Popen([sys.executable, str(Path(__file__).parent / "cli_worker.py")],
+                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._log,
+                                  text=True, env=env, cwd=str(REPO))
+
+    def _ask(self, prog, argv, timeout_s):
+        try:
+            self.p.stdin.write(json.dumps({"prog": prog, "argv": argv}) + "\n")
+            self.p.stdin.flush()
+        except BrokenPipeError:
+            return None
         r, _, _ = select.select([self.p.stdout], [], [], timeout_s)
         if not r:
             self.p.kill()
-            raise AssertionError(f"hang: {prog} {argv} gave no answer in {ANSWER_TIMEOUT_S} s")
-        return json.loads(self.p.stdout.readline())
+            raise AssertionError(f"hang: {prog} {argv} gave no answer in {timeout_s} s")
+        line = self.p.stdout.readline()
+        return json.loads(line) if line else None
+
+    def run(self, prog, argv, timeout_s=ANSWER_TIMEOUT_S):
+        for _ in range(2):
+            rep = self._ask(prog, argv, timeout_s)
+            if rep is not None:
+                return rep
+            # the worker process is gone: restart it and try this example once more
+            self.p.wait(10)
+            self._log.close()
+            self._start()
+        raise AssertionError(f"{prog} {argv} ended the worker process twice (exit {self.p.returncode}); "
+                             f"see {self.log_path}")
 
     def close(self):
         try:
             self.p.stdin.close()
         except BrokenPipeError:
-            pass  # already gone (killed after a hang)
+            pass
         self.p.wait(10)
+        self._log.close()
 
 
 @pytest.fixture(scope="module")
-def worker():
-    w = Worker()
+def worker(tmp_path_factory):
+    w = Worker(tmp_path_factory.mktemp("worker") / "worker.log")
     # warm-up: the plant compiles (or loads cached) numba kernels at its first boot, which can
     # take a minute on a loaded machine; the 20 s hang limit applies to the examples after it
     rep = w.run("sitl-plant", ["--port", str(free_port()), "--remote-port", str(free_port()), "--quiet",
@@ -95,7 +119,16 @@ BAD_NUMBERS = st.one_of(
     st.sampled_from(["nan", "inf", "-inf", "-1", "0", "", "1e999", "-0", "0x10", "1,5", "--", " "]),
     st.text(max_size=12).filter(_not_a_number),
 )
-BAD_PROBABILITY = st.one_of(BAD_NUMBERS, st.sampled_from(["1.5", "2", "100"]))
+# probabilities: the same minus zero (a valid loss), plus values above 1
+def _zero(s: str) -> bool:
+    try:
+        return float(s) == 0.0
+    except ValueError:
+        return False
+
+
+BAD_PROBABILITY = st.one_of(BAD_NUMBERS.filter(lambda s: not _zero(s)),
+                            st.sampled_from(["1.5", "2", "100"]))
 JUNK = st.text(min_size=0, max_size=20)
 
 
@@ -127,7 +160,7 @@ def test_fuzzed_offboard_fxt_arguments_give_one_line_and_exit_2(worker, data, tm
     elif case.startswith("demo"):
         opt = {"demo_speed": "--speed", "demo_loss": "--loss", "demo_latency": "--latency-ms"}[case]
         val = data.draw(BAD_PROBABILITY if case == "demo_loss" else BAD_NUMBERS)
-        if case == "demo_latency" and val in ("0", "-0"):
+        if case == "demo_latency" and _zero(val):
             val = "-1"  # 0 ms latency is valid
         argv = ["demo", opt, val, "--quiet", "--out", str(tmp_path_factory.mktemp("o"))]
     else:
@@ -150,7 +183,7 @@ def test_fuzzed_sitl_plant_arguments_give_one_line_and_exit_2(worker, data, tmp_
     if opt == "--loss":
         val = data.draw(BAD_PROBABILITY)
     elif opt == "--latency-ms":
-        val = data.draw(BAD_NUMBERS.filter(lambda s: s not in ("0", "-0")))
+        val = data.draw(BAD_NUMBERS.filter(lambda s: not _zero(s)))
     elif opt == "--port":
         val = data.draw(st.one_of(st.sampled_from(["0", "65536", "-5", "x", ""]), st.integers(65536, 10**9).map(str)))
     elif opt == "--outage":
@@ -294,3 +327,22 @@ def test_hostile_bytes_to_the_runtime_during_a_flight_change_nothing(tmp_path):
     assert res.error is None, res.error
     assert res.summary["final_phase"] == "done"
     assert_safe_outcome(res)
+
+
+def test_rotor_offset_limit_is_exactly_10_m(tmp_path):
+    # GIVEN the x500 with rotor 0 moved along x to the limit and just beyond it
+    from offboard_fxt.errors import ConfigError
+    from sitl_plant.airframe import ROTOR_ARM_MAX_M, load_airframe
+
+    assert ROTOR_ARM_MAX_M == 10.0
+    for x, ok in ((10.0, True), (10.001, False), (-10.001, False)):
+        doc = yaml.safe_load(X500.read_text())
+        doc["rotors"][0]["x_m"] = x
+        f = tmp_path / f"a{x}.yaml"
+        f.write_text(yaml.safe_dump(doc))
+        # THEN 10 m loads, beyond it is a one-line ConfigError naming the field
+        if ok:
+            assert load_airframe(f).rotors[0].x_m == x
+        else:
+            with pytest.raises(ConfigError, match=r"rotors\[0\]\.x_m"):
+                load_airframe(f)

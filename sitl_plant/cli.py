@@ -10,7 +10,6 @@ import argparse
 import math
 import signal
 import sys
-from pathlib import Path
 
 from offboard_fxt.errors import UserError
 
@@ -106,20 +105,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def read_signing_key(path: str) -> bytes:
-    """Read a 32-byte signing key (raw bytes, or 64 hex characters)."""
-    try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise UserError(f"--signing-key {path}: cannot read: {exc.strerror}") from None
-    text = data.strip()
-    if len(text) == 64:
-        try:
-            return bytes.fromhex(text.decode())
-        except ValueError:
-            pass
-    if len(data) == 32:
-        return data
-    raise UserError(f"--signing-key {path}: expected 32 raw bytes or 64 hex characters, got {len(data)} bytes")
+    """Read a signing key file (the same formats and permission rule as the runtime's)."""
+    from offboard_fxt.signing import load_signing_key
+
+    return load_signing_key(path)
 
 
 def make_server(args):

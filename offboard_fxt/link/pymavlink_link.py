@@ -8,13 +8,11 @@ TIMESYNC.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import select
 import struct
 import time
-from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")  # before mavutil is imported: speak MAVLink 2
 
@@ -40,6 +38,7 @@ from offboard_fxt.link.dialects import (  # noqa: E402
 from offboard_fxt.link.setpoint import AttitudeSetpoint, check_setpoint  # noqa: E402
 from offboard_fxt.link.telemetry import Telemetry  # noqa: E402
 from offboard_fxt.link.urls import LinkUrl, parse_url  # noqa: E402
+from offboard_fxt.signing import load_signing_key  # noqa: F401  (re-exported)
 
 MAV_TYPE_GCS = 6
 MAV_TYPE_ONBOARD_CONTROLLER = 18
@@ -58,45 +57,6 @@ _ARDUPILOT_STREAMS = {
 
 
 _STATE_MESSAGES = ("LOCAL_POSITION_NED", "ODOMETRY")
-
-
-def load_signing_key(path: str) -> bytes:
-    """Read a MAVLink 2 signing key file.
-
-    Accepted contents: 32 raw bytes, 64 hex characters, or a passphrase (its SHA-256 is the key,
-    the MAVProxy convention).
-
-    Parameters
-    ----------
-    path : str
-        Key file.
-
-    Returns
-    -------
-    bytes
-        The 32-byte secret key.
-
-    Raises
-    ------
-    UserError
-        If the file cannot be read or is empty.
-    """
-    try:
-        raw = Path(path).read_bytes()
-    except OSError as exc:
-        raise UserError(f"signing key {path}: cannot read ({exc.strerror})") from exc
-    if len(raw) == 32:
-        return raw
-    text = raw.decode(errors="replace").strip()
-    if not text:
-        raise UserError(f"signing key {path}: file is empty")
-    try:
-        key = bytes.fromhex(text)
-        if len(key) == 32:
-            return key
-    except ValueError:
-        pass
-    return hashlib.sha256(text.encode()).digest()
 
 
 class TermiosSerial(mavutil.mavfile):

@@ -103,7 +103,8 @@ def _make_link(url: str, backend: str, signing_key: str | None):
         from offboard_fxt.link.mavsdk_link import MavsdkLink
 
         return MavsdkLink(url)
-    from offboard_fxt.link.pymavlink_link import PymavlinkLink, load_signing_key
+    from offboard_fxt.link.pymavlink_link import PymavlinkLink
+    from offboard_fxt.signing import load_signing_key
 
     key = load_signing_key(signing_key) if signing_key else None
     return PymavlinkLink(url, signing_key=key)

@@ -191,8 +191,6 @@ def test_runtime_binds_the_address_it_is_given(tmp_path):
         link.close()
 
 
-@pytest.mark.xfail(strict=True, reason="signing key files are not permission-checked: a key readable "
-                   "by group/others is accepted by both the runtime and the plant")
 @pytest.mark.parametrize("prog", ["runtime", "plant"])
 def test_signing_key_readable_by_others_is_refused(tmp_path, prog):
     # GIVEN a key file readable by everyone

@@ -181,6 +181,7 @@ def test_signed_link_signs_outgoing_and_drops_unsigned_input(peer, tmp_path):
     # GIVEN a 32-byte key file and a peer that signs with the same key
     key = bytes(range(32))
     (tmp_path / "k").write_bytes(key)
+    (tmp_path / "k").chmod(0o600)  # a key readable by others is refused
     assert load_signing_key(str(tmp_path / "k")) == key
     peer.mav.signing.secret_key = key
     peer.mav.signing.sign_outgoing = True

@@ -316,6 +316,7 @@ def test_signing_drops_unsigned_commands_and_accepts_signed_ones(plant_factory, 
     key = bytes(range(32))
     kf = tmp_path / "key.bin"
     kf.write_bytes(key)
+    kf.chmod(0o600)  # a key readable by others is refused
     plant = plant_factory("--signing-key", str(kf))
     plant.wait_heartbeat()
     # unsigned COMMAND_LONG: dropped, no ACK

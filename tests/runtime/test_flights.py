@@ -94,6 +94,7 @@ def test_signed_link_flies_and_an_unsigned_runtime_cannot_take_control(fly_plant
     # GIVEN a plant that requires MAVLink 2 signing with a 32-byte key
     key = bytes(range(100, 132))
     (tmp_path / "key").write_bytes(key)
+    (tmp_path / "key").chmod(0o600)  # a key readable by others is refused
     # WHEN the runtime signs with the same key / THEN the flight completes
     summary, err = fly_plant("hop.yaml", plant_args=["--signing-key", str(tmp_path / "key")],
                              signing_key=key)

@@ -80,7 +80,8 @@ def _fly_with_signals(tmp_path, phase, signums):
     finally:
         signal.signal(signal.SIGINT, old)
         signal.signal(signal.SIGTERM, old_term)
-    assert sig.sent_at, "the phase was never reached"
+    assert sig.sent_at, (f"the phase was never reached: the flight ended with {res.error!r} "
+                         f"in phase {res.summary.get('final_phase') if res.summary else None!r}")
     return res, stray
 
 

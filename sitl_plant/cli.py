@@ -7,63 +7,20 @@ or file is one error line and exit code 2.
 from __future__ import annotations
 
 import argparse
-import math
 import signal
 import sys
 
+from offboard_fxt.cliargs import finite as _finite
+from offboard_fxt.cliargs import nonneg as _nonneg
+from offboard_fxt.cliargs import port as _port
+from offboard_fxt.cliargs import positive as _positive
+from offboard_fxt.cliargs import probability as _probability
 from offboard_fxt.errors import UserError
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2
         self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return v
-
-
-def _nonneg(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return v
-
-
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return v
-
-
-def _probability(text: str) -> float:
-    v = _nonneg(text)
-    if v > 1:
-        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}")
-    return v
-
-
-def _port(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = -1
-    if not 0 < v < 65536:
-        raise argparse.ArgumentTypeError(f"expected a port 1..65535, got {text!r}")
-    return v
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 
+from offboard_fxt.cliargs import positive as _positive
 from offboard_fxt.errors import ConfigError, UserError
 
 
@@ -22,16 +22,6 @@ def _load(path: str, speed_m_s: float | None = None):
     if speed_m_s is not None:
         raise UserError("--speed applies only to QGroundControl .plan / WPL files")
     return loader.parse_mission_text(text, path)
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
-    if not v > 0 or v != v or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, found {text!r}")
-    return v
 
 
 def _print_summary(summary) -> None:

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
 from pathlib import Path
 
+from offboard_fxt.cliargs import nonneg as _nonneg
+from offboard_fxt.cliargs import positive as _positive
+from offboard_fxt.cliargs import probability as _probability
 from offboard_fxt.errors import ConfigError, UserError
 
 
@@ -196,33 +198,6 @@ def cmd_plot(args) -> int:
     for f in files:
         print(f)
     return 0
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return v
-
-
-def _nonneg(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return v
-
-
-def _probability(text: str) -> float:
-    v = _nonneg(text)
-    if v > 1:
-        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}")
-    return v
 
 
 def _common(p) -> None:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
+from offboard_fxt.cliargs import positive as _positive_float
 from offboard_fxt.control.config import CONTROLLER_NAMES, SLIDING_MODE_NAMES
 from offboard_fxt.errors import UserError
 
@@ -42,16 +42,6 @@ def metrics_table(rows: dict, title: str):
     for name, m in rows.items():
         table.add_row(name, *[_fmt(m.get(k), f) for k, _, f in TABLE_COLUMNS])
     return table
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return v
 
 
 def _check_rate(rate: float | None) -> None:

@@ -6,6 +6,7 @@ is handed in at construction (methods that use one), never built inside.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -62,3 +63,20 @@ class PositionController(Protocol):
     def diagnostics(self) -> Diagnostics:
         """Diagnostics of the last ``update``."""
         ...
+
+
+def state_finite(t_s: float, state: VehicleState) -> bool:
+    """True when ``t_s`` and every field of ``state`` are finite (cheap: one sum per field).
+
+    A sum of finite values is non-finite only beyond ~1e307, far outside any state a vehicle
+    reports; such a state is refused too, which is the safe side.
+    """
+    total = float(state.pos_enu_m.sum() + state.vel_enu_m_s.sum() + state.q_wxyz.sum()
+                  + state.omega_flu_rad_s.sum())
+    return math.isfinite(total + t_s + state.t_s)
+
+
+def ref_finite(ref: Reference) -> bool:
+    """True when the position, velocity, acceleration and yaw terms of ``ref`` are finite."""
+    total = float(ref.pos_enu_m.sum() + ref.vel_enu_m_s.sum() + ref.acc_enu_m_s2.sum())
+    return math.isfinite(total + ref.yaw_rad + ref.yaw_rate_rad_s)

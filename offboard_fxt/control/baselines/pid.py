@@ -32,6 +32,8 @@ import numpy as np
 from numba import njit
 
 from offboard_fxt.control.base import Diagnostics
+from offboard_fxt.control.base import ref_finite as _ref_finite
+from offboard_fxt.control.base import state_finite as _state_finite
 from offboard_fxt.control.baselines._params import load_gains
 from offboard_fxt.control.config import gain_field, validate_fields
 from offboard_fxt.frames import rotmat_to_quat
@@ -505,19 +507,6 @@ class PidPositionController:
             saturated=False,
         )
 
-
-def _state_finite(t_s: float, state: VehicleState) -> bool:
-    # one sum instead of VehicleState.is_finite's five isfinite passes (same answer for any
-    # state a vehicle can report: a sum only overflows beyond 1e307)
-    total = float(state.pos_enu_m.sum() + state.vel_enu_m_s.sum() + state.q_wxyz.sum()
-                  + state.omega_flu_rad_s.sum())
-    return math.isfinite(total + t_s + state.t_s)
-
-
-def _ref_finite(ref: Reference) -> bool:
-    # one sum instead of four isfinite passes: any NaN or inf makes the sum non-finite
-    total = float(ref.pos_enu_m.sum() + ref.vel_enu_m_s.sum() + ref.acc_enu_m_s2.sum())
-    return math.isfinite(total + ref.yaw_rad + ref.yaw_rate_rad_s)
 
 
 __all__ = [

@@ -59,7 +59,7 @@ def test_compare_writes_one_metrics_object_keyed_by_controller_and_the_figures(t
     [
         (("sim", "--control-rate", "5000"), "at most 1000 Hz"),
         (("sim", "--controller", "pid"), "needs --control-rate"),
-        (("sim", "--duration", "-1"), "positive"),
+        (("sim", "--duration", "-1"), "expected a finite number > 0"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path, capsys):

@@ -3,12 +3,25 @@
 An airframe states the rigid body, the rotor geometry and the motor model. The maximum thrust is
 not given directly: it follows from ``hover_thrust`` (PX4's ``MPC_THR_HOVER``), so the normalised
 command that balances gravity is exactly the stated one, which is what PX4's thrust model assumes.
+
+Optional sections model what a real autopilot adds to the rigid body (each validated here, each
+error one line naming the file, the field and the value):
+
+* ``rotor_max_thrust_n``: a cross-check of ``hover_thrust`` against a published per-rotor maximum;
+* ``imu_noise``: gyro / accelerometer noise (armed and idle) and the gyro low-pass the rate loop
+  sees it through (:class:`ImuNoise`);
+* ``estimate``: the reporting model, what the autopilot's estimator reports instead of the truth
+  (:class:`ReportingModel`);
+* ``arming``: the delay between arming and the motors following the thrust, and the spool-up
+  (:class:`ArmingModel`);
+* ``autopilot_params``: values of the plant's parameter table (PX4 names, ``sitl_plant.params``)
+  for this vehicle, e.g. its attitude and rate loop gains.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
 
@@ -33,6 +46,136 @@ class Rotor:
     x_m: float
     y_m: float
     spin: str
+
+
+_ZERO3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class ImuNoise:
+    """Gyro and accelerometer noise of the simulated IMU, and the gyro filter of the rate loop.
+
+    Attributes
+    ----------
+    gyro_std_rad_s, accel_std_m_s2 : tuple of 3 floats
+        White noise per IMU sample while the motors produce thrust, body FRD [rad/s], [m/s^2].
+    gyro_std_idle_rad_s, accel_std_idle_m_s2 : tuple of 3 floats
+        The same with the motors stopped.
+    sample_hz : float
+        IMU sample rate the standard deviations refer to [Hz]; the rate loop's own sampling
+        keeps the same noise density (std scaled by ``sqrt(rate_hz / sample_hz)``).
+    gyro_cutoff_hz : float
+        Second-order Butterworth low-pass on the gyro before the rate controller [Hz]
+        (PX4 ``IMU_GYRO_CUTOFF``); 0 leaves the gyro unfiltered.
+    """
+
+    gyro_std_rad_s: tuple[float, float, float] = _ZERO3
+    accel_std_m_s2: tuple[float, float, float] = _ZERO3
+    gyro_std_idle_rad_s: tuple[float, float, float] = _ZERO3
+    accel_std_idle_m_s2: tuple[float, float, float] = _ZERO3
+    sample_hz: float = 250.0
+    gyro_cutoff_hz: float = 40.0
+
+
+@dataclass(frozen=True)
+class ReportingModel:
+    """What the autopilot reports (its estimate) instead of the true state.
+
+    Reported position ``p(t - delay) + wander(t) + n_p``, velocity ``v(t - delay) + bias(t) +
+    n_v``, attitude ``q(t - delay)`` turned by a small random rotation ``n_att``; the estimate is
+    refreshed ``rate_hz`` times a second and held in between. ``n_*`` are white per refresh;
+    ``wander`` and ``bias`` are independent first-order Gauss-Markov processes (so the reported
+    velocity is not the reported position's rate).
+
+    Attributes
+    ----------
+    delay_s : float
+        Estimator and telemetry delay of position, velocity and attitude [s].
+    rate_hz : float
+        Estimate refresh rate [Hz].
+    vel_noise_std_m_s, pos_noise_std_m : tuple of 3 floats
+        White noise per refresh, NED [m/s], [m].
+    pos_wander_std_m : tuple of 3 floats
+        Stationary standard deviation of the position wander, NED [m].
+    pos_wander_tau_s : float
+        Correlation time of the wander [s].
+    vel_bias_std_m_s : tuple of 3 floats
+        Stationary standard deviation of the velocity bias, NED [m/s].
+    vel_bias_tau_s : float
+        Correlation time of the velocity bias [s].
+    att_noise_std_rad : tuple of 3 floats
+        White attitude noise per refresh, small rotation about body FRD axes [rad].
+    """
+
+    delay_s: float = 0.0
+    rate_hz: float = 250.0
+    vel_noise_std_m_s: tuple[float, float, float] = _ZERO3
+    pos_noise_std_m: tuple[float, float, float] = _ZERO3
+    pos_wander_std_m: tuple[float, float, float] = _ZERO3
+    pos_wander_tau_s: float = 30.0
+    vel_bias_std_m_s: tuple[float, float, float] = _ZERO3
+    vel_bias_tau_s: float = 5.0
+    att_noise_std_rad: tuple[float, float, float] = _ZERO3
+
+    @property
+    def is_truth(self) -> bool:
+        """True when the model reports the truth unchanged."""
+        return self.delay_s == 0.0 and not any(
+            any(v) for v in (self.vel_noise_std_m_s, self.pos_noise_std_m, self.pos_wander_std_m,
+                             self.vel_bias_std_m_s, self.att_noise_std_rad)
+        )
+
+    def scaled(self, noise: float | None = None, delay_s: float | None = None) -> ReportingModel:
+        """A copy with the noise terms scaled so the velocity noise is ``noise`` [m/s] (the other
+        terms keep their ratio to it; see :data:`DEFAULT_NOISE_SHAPE` when this model has none)
+        and/or the delay replaced by ``delay_s`` [s]."""
+        m = self
+        if noise is not None:
+            base = self if max(self.vel_noise_std_m_s) > 0 else DEFAULT_NOISE_SHAPE
+            k = noise / max(base.vel_noise_std_m_s)
+            sc = lambda v: tuple(k * x for x in v)  # noqa: E731
+            m = replace(m, vel_noise_std_m_s=sc(base.vel_noise_std_m_s),
+                        pos_noise_std_m=sc(base.pos_noise_std_m),
+                        pos_wander_std_m=sc(base.pos_wander_std_m),
+                        vel_bias_std_m_s=sc(base.vel_bias_std_m_s),
+                        att_noise_std_rad=sc(base.att_noise_std_rad),
+                        pos_wander_tau_s=base.pos_wander_tau_s, vel_bias_tau_s=base.vel_bias_tau_s)
+        if delay_s is not None:
+            m = replace(m, delay_s=delay_s)
+        return m
+
+
+TRUTH = ReportingModel()
+"""The reporting model of an airframe without an ``estimate`` section: the truth, at once."""
+
+DEFAULT_NOISE_SHAPE = ReportingModel(
+    vel_noise_std_m_s=(0.021, 0.021, 0.021), pos_noise_std_m=(0.002, 0.002, 0.003),
+    pos_wander_std_m=(0.25, 0.25, 0.25), pos_wander_tau_s=30.0,
+    vel_bias_std_m_s=(0.03, 0.03, 0.03), vel_bias_tau_s=5.0, att_noise_std_rad=(0.002, 0.002, 0.004),
+)
+"""Shape of the noise terms that ``--estimate-noise`` scales when the airframe has none: the
+ratios of ``sih_quadx.yaml``'s estimate section (PX4 v1.16 SIH, measured)."""
+
+REPORT_DELAY_MAX_S = 0.5
+"""Largest estimate delay [s]; the plant keeps this much of its truth history."""
+
+
+@dataclass(frozen=True)
+class ArmingModel:
+    """Arming to thrust: the motors ignore the thrust for ``delay_s`` after arming, then ramp
+    the largest command they may follow from 0 to 1 over ``spool_up_s`` (ArduCopter's motor
+    interlock delay and ``MOT_SPOOL_TIME``).
+
+    Attributes
+    ----------
+    delay_s : float
+        Time after arming with the motors stopped whatever is commanded [s].
+    spool_up_s : float
+        Spool-up ramp after the delay [s]; the command is limited to the ramp's value.
+    """
+
+    delay_s: float = 0.0
+    spool_up_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -63,6 +206,14 @@ class Airframe:
         Linear rotational drag, body axes [N m s/rad].
     rotors : tuple of Rotor
         Rotor geometry.
+    imu_noise : ImuNoise or None
+        IMU noise and gyro filter; None: the rate loop sees the true body rate.
+    estimate : ReportingModel
+        What the autopilot reports (:data:`TRUTH` when the file has no ``estimate`` section).
+    arming : ArmingModel
+        Arming delay and spool-up (none by default).
+    autopilot_params : tuple of (str, float)
+        Parameter values for this vehicle (PX4 names of ``sitl_plant.params``).
     source : str
         File the airframe was read from.
     """
@@ -79,6 +230,10 @@ class Airframe:
     drag_lin_n_s_m: tuple[float, float, float]
     drag_ang_n_m_s: tuple[float, float, float]
     rotors: tuple[Rotor, ...]
+    imu_noise: ImuNoise | None = None
+    estimate: ReportingModel = TRUTH
+    arming: ArmingModel = ArmingModel()
+    autopilot_params: tuple[tuple[str, float], ...] = ()
     source: str = "<built-in>"
 
     @property
@@ -154,7 +309,7 @@ def parse_airframe(data, file: str) -> Airframe:
     known = {
         "name", "mass_kg", "g_m_s2", "inertia_kg_m2", "hover_thrust", "thrust_model_factor",
         "motor_tau_up_s", "motor_tau_down_s", "yaw_moment_m", "drag_lin_n_s_m", "drag_ang_n_m_s",
-        "rotors",
+        "rotors", "rotor_max_thrust_n", "imu_noise", "estimate", "arming", "autopilot_params",
     }
     for key in data:
         if key not in known:
@@ -195,11 +350,82 @@ def parse_airframe(data, file: str) -> Airframe:
     name = data.get("name", Path(file).stem)
     if not isinstance(name, str) or not name:
         raise ConfigError(file, "name", f"expected a non-empty string, got {name!r}")
+    if "imu_noise" in data:
+        vals["imu_noise"] = _section(file, "imu_noise", data["imu_noise"], ImuNoise, _IMU_LIMITS)
+    if "estimate" in data:
+        vals["estimate"] = _section(file, "estimate", data["estimate"], ReportingModel, _ESTIMATE_LIMITS)
+    if "arming" in data:
+        vals["arming"] = _section(file, "arming", data["arming"], ArmingModel, _ARMING_LIMITS)
+    if "autopilot_params" in data:
+        vals["autopilot_params"] = _autopilot_params(file, data["autopilot_params"])
     af = Airframe(name=name, rotors=tuple(rotors), source=file, **vals)
+    if "rotor_max_thrust_n" in data:
+        t_max = _num(file, "rotor_max_thrust_n", data["rotor_max_thrust_n"], lo=0.0, lo_open=True)
+        if abs(af.rotor_max_thrust_n - t_max) > 0.005 * t_max:
+            raise ConfigError(
+                file, "rotor_max_thrust_n",
+                f"{t_max!r} N disagrees with hover_thrust {af.hover_thrust!r}, which gives "
+                f"{af.rotor_max_thrust_n:.4g} N per rotor (m g / (n thrust_fraction(hover)))",
+            )
     b = af.effectiveness()
     if np.linalg.matrix_rank(b) < 4:
         raise ConfigError(file, "rotors", "rotor geometry cannot produce independent roll, pitch and yaw torques")
     return af
+
+
+# Per section: field -> (lower bound, lower bound open, upper bound); vectors are bounded per element.
+_IMU_LIMITS = {
+    "gyro_std_rad_s": (0.0, False, 10.0), "accel_std_m_s2": (0.0, False, 50.0),
+    "gyro_std_idle_rad_s": (0.0, False, 10.0), "accel_std_idle_m_s2": (0.0, False, 50.0),
+    "sample_hz": (0.0, True, 100000.0), "gyro_cutoff_hz": (0.0, False, 1000.0),
+}
+_ESTIMATE_LIMITS = {
+    "delay_s": (0.0, False, REPORT_DELAY_MAX_S), "rate_hz": (1.0, False, 10000.0),
+    "vel_noise_std_m_s": (0.0, False, 10.0), "pos_noise_std_m": (0.0, False, 10.0),
+    "pos_wander_std_m": (0.0, False, 100.0), "pos_wander_tau_s": (0.0, True, 1e6),
+    "vel_bias_std_m_s": (0.0, False, 10.0), "vel_bias_tau_s": (0.0, True, 1e6),
+    "att_noise_std_rad": (0.0, False, 0.5),
+}
+_ARMING_LIMITS = {"delay_s": (0.0, False, 60.0), "spool_up_s": (0.0, False, 60.0)}
+
+
+def _section(file: str, name: str, raw, cls, limits: dict):
+    """Validate an optional mapping section into the frozen dataclass ``cls``."""
+    if not isinstance(raw, dict):
+        raise ConfigError(file, name, f"expected a mapping of {', '.join(limits)}, got {raw!r}")
+    names = [f.name for f in fields(cls)]
+    out = {}
+    for key, value in raw.items():
+        if key not in limits:
+            raise ConfigError(file, f"{name}.{key}", f"unknown field (expected one of {', '.join(names)})")
+        lo, lo_open, hi = limits[key]
+        where = f"{name}.{key}"
+        if isinstance(getattr(cls(), key), tuple):
+            v = _vec(file, where, value, lo=lo, lo_open=lo_open)
+            for i, x in enumerate(v):
+                if x > hi:
+                    raise ConfigError(file, f"{where}[{i}]", f"must be <= {hi:g}, got {x!r}")
+            out[key] = v
+        else:
+            out[key] = _num(file, where, value, lo=lo, lo_open=lo_open, hi=hi)
+    return cls(**out)
+
+
+def _autopilot_params(file: str, raw) -> tuple[tuple[str, float], ...]:
+    from sitl_plant.params import ARDUPILOT_DEFAULTS, PX4_DEFAULTS
+
+    known = {n for n, _, _ in PX4_DEFAULTS + ARDUPILOT_DEFAULTS}
+    if not isinstance(raw, dict):
+        raise ConfigError(file, "autopilot_params", f"expected a mapping NAME: value, got {raw!r}")
+    out = []
+    for key, value in raw.items():
+        if key not in known:
+            raise ConfigError(file, f"autopilot_params.{key}",
+                              "unknown parameter (see sitl_plant/params.py for the names the plant has)")
+        if key == "MPC_THR_HOVER":
+            raise ConfigError(file, "autopilot_params.MPC_THR_HOVER", "set hover_thrust instead")
+        out.append((str(key), _num(file, f"autopilot_params.{key}", value)))
+    return tuple(out)
 
 
 ROTOR_ARM_MAX_M = 10.0

@@ -34,7 +34,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--remote-port", type=_port, default=None,
                    help="UDP port the plant sends to until a peer answers (default 14540)")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
-    p.add_argument("--airframe", default="x500", metavar="FILE", help="airframe YAML or bundled name")
+    p.add_argument("--airframe", default="x500", metavar="NAME",
+                   help="bundled airframe name (x500, sih_quadx, arducopter_quad, family:...) or YAML file")
+    p.add_argument("--estimate-noise", type=_nonneg, default=None, metavar="M_S",
+                   help="reported velocity noise std [m/s]; the other estimate terms scale with it "
+                        "(0: none; default: the airframe's estimate section)")
+    p.add_argument("--estimate-delay-ms", type=_nonneg, default=None, metavar="MS",
+                   help="estimator + telemetry delay of the reported state [ms] (default: the airframe's)")
     p.add_argument("--speed", type=_positive, default=1.0, help="plant seconds per wall second")
     p.add_argument("--disturbance", default="none",
                    help="none, case1, case2 or wind:N,E,D[,GUST_STD] (m/s, NED)")
@@ -68,6 +74,24 @@ def read_signing_key(path: str) -> bytes:
     return load_signing_key(path)
 
 
+def reporting_model(airframe, noise_m_s: float | None, delay_ms: float | None):
+    """The airframe's reporting model with the ``--estimate-noise`` / ``--estimate-delay-ms``
+    overrides applied (None: keep the airframe's value).
+
+    Raises
+    ------
+    UserError
+        If the delay is beyond what the plant keeps (``REPORT_DELAY_MAX_S``).
+    """
+    from sitl_plant.airframe import REPORT_DELAY_MAX_S
+
+    if delay_ms is not None and delay_ms / 1000.0 > REPORT_DELAY_MAX_S:
+        raise UserError(f"--estimate-delay-ms {delay_ms:g}: at most {REPORT_DELAY_MAX_S * 1000:g} ms")
+    return airframe.estimate.scaled(
+        noise=noise_m_s, delay_s=None if delay_ms is None else delay_ms / 1000.0
+    )
+
+
 def make_server(args):
     """Build the vehicle, commander, transport and server from parsed arguments."""
     from sitl_plant.airframe import load_airframe
@@ -93,8 +117,9 @@ def make_server(args):
     defaults = PX4_DEFAULTS + (ARDUPILOT_DEFAULTS if args.autopilot == "ardupilot" else ())
     params = ParamStore(defaults, bytewise=args.autopilot == "px4")
     params.set("MPC_THR_HOVER", airframe.hover_thrust)
+    estimate = reporting_model(airframe, args.estimate_noise, args.estimate_delay_ms)
     vehicle = SimVehicle(airframe, dist, args.seed, params=params, physics_hz=args.physics_hz,
-                         attitude_loop=args.attitude_loop)
+                         attitude_loop=args.attitude_loop, estimate=estimate)
     if args.autopilot == "ardupilot":
         from sitl_plant.commander import ArduCommander
 

@@ -255,7 +255,7 @@ class Commander:
         self.failsafe = False
 
     def _hold_here(self) -> None:
-        s = self.vehicle.state
+        s = self.vehicle.reported
         yaw = quat_to_euler_zyx(s.q_wxyz)[2]
         self._hold_sp = PositionSetpoint(np.array(s.pos_ned_m), np.zeros(3), yaw)
 
@@ -420,7 +420,7 @@ class Commander:
         self._fly_position(hold, dt_s)
 
     def _fly_position(self, sp: PositionSetpoint, dt_s: float) -> None:
-        s = self.vehicle.state
+        s = self.vehicle.reported  # the autopilot's own loops fly on its estimate
         q, thrust = self.pos_ctrl.update(s.pos_ned_m, s.vel_ned_m_s, sp, dt_s)
         self.vehicle.set_attitude_target(q, thrust)
 
@@ -617,7 +617,7 @@ class ArduCommander(Commander):
             return 0.0
         g = self.vehicle.airframe.g_m_s2
         hover = self.params["MPC_THR_HOVER"]
-        err = -climb_m_s - float(s.vel_ned_m_s[2])
+        err = -climb_m_s - float(self.vehicle.reported.vel_ned_m_s[2])
         self._vz_int = min(max(self._vz_int + 2.0 * err * dt_s, -g), g)
         acc = 4.0 * err + self._vz_int
         # Angle boost: keep the vertical thrust share when tilted.

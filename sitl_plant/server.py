@@ -189,6 +189,7 @@ class MavlinkServer:
         self.signing_key = signing_key
         if signing_key is not None:
             self._setup_signing(signing_key)
+        self._imu_rng = np.random.default_rng([int(seed), 0x1B1])
         self._boot_unix_us = int(time.time() * 1e6)
         self._last_status_wall = 0.0
         self._status_counts = (0, 0, 0.0)
@@ -548,7 +549,7 @@ class MavlinkServer:
     def _geo(self):
         # Local tangent-plane projection around home, like PX4's own local <-> global mapping:
         # the Jacobian of pymap3d's exact NED -> geodetic at home (error ~0.2 m at 1 km).
-        p = self.vehicle.state.pos_ned_m
+        p = self.vehicle.reported.pos_ned_m
         return (HOME_LAT_DEG + _DLAT_DN * p[0], HOME_LON_DEG + _DLON_DE * p[1], HOME_ALT_M - p[2])
 
     def _heartbeat(self):
@@ -571,27 +572,27 @@ class MavlinkServer:
         return self.mav.system_time_encode(self._boot_unix_us + self.time_usec(), self.time_boot_ms())
 
     def _attitude(self):
-        s = self.vehicle.state
+        s = self.vehicle.reported
         r, p, y = quat_to_euler_zyx(s.q_wxyz)
         w = s.omega_frd_rad_s
         return self.mav.attitude_encode(self.time_boot_ms(), r, p, y, w[0], w[1], w[2])
 
     def _attitude_quaternion(self):
-        s = self.vehicle.state
+        s = self.vehicle.reported
         q, w = s.q_wxyz, s.omega_frd_rad_s
         return self.mav.attitude_quaternion_encode(
             self.time_boot_ms(), q[0], q[1], q[2], q[3], w[0], w[1], w[2], [0.0, 0.0, 0.0, 0.0]
         )
 
     def _local_position(self):
-        s = self.vehicle.state
+        s = self.vehicle.reported
         p, v = s.pos_ned_m, s.vel_ned_m_s
         return self.mav.local_position_ned_encode(
             self.time_boot_ms(), p[0], p[1], p[2] + self.z_offset_m, v[0], v[1], v[2]
         )
 
     def _global_position(self):
-        s = self.vehicle.state
+        s = self.vehicle.reported
         lat, lon, alt = self._geo()
         v = s.vel_ned_m_s
         hdg = math.degrees(quat_to_euler_zyx(s.q_wxyz)[2]) % 360.0
@@ -607,7 +608,7 @@ class MavlinkServer:
         return self.mav.attitude_target_encode(self.time_boot_ms(), 7, list(q), 0.0, 0.0, 0.0, v.thrust_setpoint)
 
     def _vfr_hud(self):
-        s = self.vehicle.state
+        s = self.vehicle.reported
         v = s.vel_ned_m_s
         hdg = int(math.degrees(quat_to_euler_zyx(s.q_wxyz)[2]) % 360.0)
         gs = math.hypot(v[0], v[1])
@@ -618,7 +619,7 @@ class MavlinkServer:
         return self.mav.timesync_encode(0, int(self.t_s * 1e9))
 
     def _altitude(self):
-        z = self.vehicle.state.pos_ned_m[2]
+        z = self.vehicle.reported.pos_ned_m[2]
         amsl = HOME_ALT_M - z
         local = -(z + self.z_offset_m)
         return self.mav.altitude_encode(self.time_usec(), amsl, amsl, local, -z, math.nan, -z)
@@ -644,7 +645,7 @@ class MavlinkServer:
         return self.mav.extended_sys_state_encode(0, self.cmdr.landed_state)
 
     def _odometry(self):
-        s = self.vehicle.state
+        s = self.vehicle.reported
         p, q, w = s.pos_ned_m, s.q_wxyz, s.omega_frd_rad_s
         v_body = quat_to_rotmat(q).T @ s.vel_ned_m_s  # PX4 sends body-frame velocity (BODY_FRD)
         nan21 = [math.nan] * 21
@@ -659,6 +660,12 @@ class MavlinkServer:
         r = quat_to_rotmat(s.q_wxyz)
         f = r.T @ (np.asarray(s.accel_ned_m_s2) - np.array([0.0, 0.0, self.vehicle.airframe.g_m_s2]))
         w = s.omega_frd_rad_s
+        imu = self.vehicle.airframe.imu_noise
+        if imu is not None:
+            # The simulated sensors' white noise (armed set while the rotors give thrust).
+            on = float(np.sum(s.rotor_thrust_n)) > 0.0
+            f = f + np.array(imu.accel_std_m_s2 if on else imu.accel_std_idle_m_s2) * self._imu_rng.standard_normal(3)
+            w = w + np.array(imu.gyro_std_rad_s if on else imu.gyro_std_idle_rad_s) * self._imu_rng.standard_normal(3)
         return self.mav.highres_imu_encode(
             self.time_usec(), f[0], f[1], f[2], w[0], w[1], w[2], 0.2, 0.0, 0.4, 955.0, 0.0,
             HOME_ALT_M - s.pos_ned_m[2], 25.0, 0x1FFF, 0,

@@ -2,8 +2,10 @@
 leaves complete rows behind.
 
 * ``truth.csv``: plant time, true position / velocity (NED), attitude (q FRD -> NED, Euler),
-  body rate (FRD), rotor thrusts, collective thrust setpoint, mode, armed, landed state;
-  one row every ``1 / rate_hz`` of plant time.
+  body rate (FRD), rotor thrusts, collective thrust setpoint, mode, armed, landed state, and
+  beside them what the plant reports at that time (``est_*``: the airframe's estimate of
+  position, velocity and attitude and the measured body rate; equal to the truth without a
+  reporting model); one row every ``1 / rate_hz`` of plant time.
 * ``setpoints.csv``: every SET_ATTITUDE_TARGET / SET_POSITION_TARGET_LOCAL_NED received, with
   its plant receive time, sender, type_mask, content and whether it counted as proof of life.
 """
@@ -19,7 +21,9 @@ from offboard_fxt.frames import quat_to_euler_zyx
 TRUTH_COLUMNS = (
     "t_s,x_ned_m,y_ned_m,z_ned_m,vx_ned_m_s,vy_ned_m_s,vz_ned_m_s,qw,qx,qy,qz,"
     "roll_rad,pitch_rad,yaw_rad,p_frd_rad_s,q_frd_rad_s,r_frd_rad_s,"
-    "thrust_sp_norm,rotor_thrust_sum_n,on_ground,armed,mode,landed_state"
+    "thrust_sp_norm,rotor_thrust_sum_n,on_ground,armed,mode,landed_state,"
+    "est_x_ned_m,est_y_ned_m,est_z_ned_m,est_vx_ned_m_s,est_vy_ned_m_s,est_vz_ned_m_s,"
+    "est_roll_rad,est_pitch_rad,est_yaw_rad,est_p_frd_rad_s,est_q_frd_rad_s,est_r_frd_rad_s"
 )
 SETPOINT_COLUMNS = (
     "t_s,msg,src_sys,src_comp,type_mask,qw,qx,qy,qz,roll_rate_rad_s,pitch_rate_rad_s,"
@@ -68,6 +72,10 @@ class TruthLog:
             f"{float(sum(s.rotor_thrust_n)):.4f}", str(int(s.on_ground)), str(int(c.armed)),
             c.mode_name(), str(c.landed_state),
         ]
+        e = server.vehicle.reported
+        er, ep, ey = quat_to_euler_zyx(e.q_wxyz)
+        vals += [*(f"{v:.5f}" for v in e.pos_ned_m), *(f"{v:.5f}" for v in e.vel_ned_m_s),
+                 f"{er:.6f}", f"{ep:.6f}", f"{ey:.6f}", *(f"{v:.5f}" for v in e.omega_frd_rad_s)]
         self._truth.write(",".join(vals) + "\n")
 
     def setpoint(self, t_s: float, m, counted: bool) -> None:

@@ -8,7 +8,8 @@ directly ("the same mission without MAVLink")::
     v.arm()
     v.set_attitude_target(q_ned_frd_wxyz, thrust_norm=0.6)
     v.step(0.02)                      # advances 20 physics steps of 1 ms
-    v.state.pos_ned_m                 # true state, NED/FRD as PX4 reports it
+    v.state.pos_ned_m                 # true state, NED/FRD
+    v.reported.pos_ned_m              # what the autopilot reports (the airframe's estimate)
 """
 
 from __future__ import annotations
@@ -21,8 +22,9 @@ import numpy as np
 from offboard_fxt.errors import UserError
 from offboard_fxt.frames import enu_to_ned, flu_to_frd, quat_normalize
 from sitl_plant._kernels import N_X, physics_constants, run_period
-from sitl_plant.airframe import Airframe, load_airframe
+from sitl_plant.airframe import Airframe, ReportingModel, load_airframe
 from sitl_plant.autopilot import AttitudeControl, Mixer, RateControl
+from sitl_plant.estimate import Estimator
 from sitl_plant.params import PX4_DEFAULTS, ParamStore
 from sitl_plant.physics import CALM, ExternalInput, Physics, PlantState, pack_state, unpack_state
 
@@ -191,6 +193,9 @@ class SimVehicle:
         Inner attitude controller: PX4's, or the paper's FxT law from ``offboard_fxt.control``.
     rate_hz : float
         Rate-loop and mixer frequency [Hz]; motor commands are held between updates.
+    estimate : ReportingModel or None
+        What the autopilot reports (default: the airframe's ``estimate`` section; the truth when
+        it has none).
     """
 
     def __init__(
@@ -203,11 +208,15 @@ class SimVehicle:
         attitude_hz: float = 250.0,
         attitude_loop: str = "px4",
         rate_hz: float = 500.0,
+        estimate: ReportingModel | None = None,
     ) -> None:
         self.airframe = airframe if isinstance(airframe, Airframe) else load_airframe(airframe)
         if params is None:
             params = ParamStore(PX4_DEFAULTS)
             params.set("MPC_THR_HOVER", self.airframe.hover_thrust)
+        for name, value in self.airframe.autopilot_params:
+            if name in params:
+                params.set(name, value)
         self.params = params
         self.physics = Physics(self.airframe)
         self.env = Environment(disturbance or "none", seed)
@@ -244,11 +253,57 @@ class SimVehicle:
         self._rate_mode = False
         self._yaw_ff = 0.0
         self._u = np.zeros(self.airframe.n_rotors)
+        self._t_armed = 0.0
+        self._arming_until = -1.0  # plant time until which the arming model limits the thrust
+        self._gyro_out = np.zeros(3)
+        self._gyro_zs = np.zeros((3, 4))
+        self._setup_imu(seed)
+        model = self.airframe.estimate if estimate is None else estimate
+        self.estimator = None if model.is_truth else Estimator(model, self, seed)
+
+    def _setup_imu(self, seed: int) -> None:
+        # The gyro the rate loop sees: the airframe's white noise (same density at the rate-loop
+        # sampling as at the IMU's) through PX4's IMU_GYRO_CUTOFF Butterworth low-pass.
+        imu = self.airframe.imu_noise
+        self._gyro_noise = np.zeros(3)
+        self._gyro_coef = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
+        self._gyro_block = None
+        if imu is None:
+            return
+        rate_hz = 1.0 / (self.dt_s * self._rate_every)
+        k = math.sqrt(rate_hz / imu.sample_hz)
+        self._gyro_std_on = np.array(imu.gyro_std_rad_s) * k
+        self._gyro_std_idle = np.array(imu.gyro_std_idle_rad_s) * k
+        if 0.0 < imu.gyro_cutoff_hz < 0.5 * rate_hz:
+            from scipy.signal import butter
+
+            b, a = butter(2, imu.gyro_cutoff_hz, fs=rate_hz)
+            self._gyro_coef = np.array([b[0], b[1], b[2], a[1], a[2]])
+        self._imu_rng = np.random.default_rng([int(seed), 0x1A0])
+        self._gyro_block = self._imu_rng.standard_normal((4096, 3))
+        self._gyro_i = 0
 
     # ------------------------------------------------------------------ setpoints
     def arm(self) -> None:
-        """Arm: motors spin and follow the setpoints."""
+        """Arm: motors spin and follow the setpoints (after the airframe's arming delay and
+        spool-up, if it has them)."""
         self.armed = True
+        self._t_armed = self._t_s
+        am = self.airframe.arming
+        self._arming_until = self._t_s + am.delay_s + am.spool_up_s if (am.delay_s or am.spool_up_s) else -1.0
+
+    def thrust_ceiling(self) -> float:
+        """Largest collective thrust the motors follow now [0, 1] (the arming model: 0 during
+        the arming delay, a ramp over the spool-up, 1 after; 0 while disarmed)."""
+        if not self.armed:
+            return 0.0
+        if self._t_s >= self._arming_until:
+            return 1.0
+        am = self.airframe.arming
+        t = self._t_s - self._t_armed - am.delay_s
+        if t < 0.0:
+            return 0.0
+        return min(1.0, t / am.spool_up_s) if am.spool_up_s > 0 else 1.0
 
     def disarm(self) -> None:
         """Disarm: motors stop, integrators reset."""
@@ -277,13 +332,14 @@ class SimVehicle:
         self._thrust_sp = min(max(float(thrust_norm), 0.0), 1.0)
         self._rate_mode = True
 
-    def vehicle_state(self):
-        """The true state in the internal convention (``offboard_fxt.types.VehicleState``, ENU/FLU),
-        for in-process runs that skip MAVLink; converted with :mod:`offboard_fxt.frames`."""
+    def vehicle_state(self, reported: bool = False):
+        """The true state (or, with ``reported``, what the autopilot reports) in the internal
+        convention (``offboard_fxt.types.VehicleState``, ENU/FLU), for in-process runs that skip
+        MAVLink; converted with :mod:`offboard_fxt.frames`."""
         from offboard_fxt.frames import frd_to_flu, ned_to_enu, q_ned_frd_to_enu_flu
         from offboard_fxt.types import VehicleState
 
-        s = self.state
+        s = self.reported if reported else self.state
         return VehicleState(s.t_s, ned_to_enu(s.pos_ned_m), ned_to_enu(s.vel_ned_m_s),
                             q_ned_frd_to_enu_flu(s.q_wxyz), frd_to_flu(s.omega_frd_rad_s))
 
@@ -294,6 +350,26 @@ class SimVehicle:
             self._cache = unpack_state(self._t_s, self._x, self._ground, self._acc)
         return self._cache
 
+    @property
+    def reported(self) -> PlantState:
+        """What the autopilot reports now (NED/FRD): the airframe's estimate of position,
+        velocity and attitude, and the body rate as its rate loop measures it (the gyro through
+        its filter). Without a reporting model and IMU noise this is the true state."""
+        if self.estimator is not None:
+            return self.estimator.sample()
+        if self._gyro_block is not None:
+            s = self.state
+            return PlantState(s.t_s, s.pos_ned_m, s.vel_ned_m_s, s.q_wxyz, self._gyro_out.copy(),
+                              s.rotor_thrust_n, s.on_ground, s.accel_ned_m_s2)
+        return self.state
+
+    @property
+    def measured_rate_frd_rad_s(self) -> np.ndarray:
+        """Body rate as the rate loop measured it last (the true rate without IMU noise) [rad/s]."""
+        if self._gyro_block is None:
+            return self.state.omega_frd_rad_s
+        return self._gyro_out.copy()
+
     @state.setter
     def state(self, value: PlantState) -> None:
         self._x = pack_state(value)
@@ -301,6 +377,8 @@ class SimVehicle:
         self._ground = bool(value.on_ground)
         self._t_s = float(value.t_s)
         self._cache = value
+        if getattr(self, "estimator", None) is not None:
+            self.estimator.reset()
 
     @property
     def t_s(self) -> float:
@@ -347,19 +425,38 @@ class SimVehicle:
         else:
             ext = self._ext_row
             env.row_into(self._t_s, ext[0])
-        landed = self._ground and self._thrust_sp < 0.9 * self.airframe.hover_thrust
+        thrust = self._thrust_sp
+        if self._t_s < self._arming_until:
+            # Arming delay / spool-up: the motors stay stopped, then follow a rising ceiling.
+            thrust = min(thrust, self.thrust_ceiling())
+            if thrust == 0.0:
+                control = False
+                self._u[:] = 0.0
+        landed = self._ground and thrust < 0.9 * self.airframe.hover_thrust
         if not self.armed:
             self._u[:] = 0.0
+        if control and self._gyro_block is not None:
+            i = self._gyro_i
+            if i == len(self._gyro_block):
+                self._gyro_block = self._imu_rng.standard_normal(self._gyro_block.shape)
+                i = 0
+            # SIH switches to the larger noise while the rotors give thrust.
+            std = self._gyro_std_on if self._x[13:].sum() > 0.0 else self._gyro_std_idle
+            np.multiply(self._gyro_block[i], std, out=self._gyro_noise)
+            self._gyro_i = i + 1
         self._ground = run_period(
-            self._x, self._ground, self._acc, self._u, self._rate_sp, self._thrust_sp,
+            self._x, self._ground, self._acc, self._u, self._rate_sp, thrust,
             self._torque_in, use_torque, control, landed, dt, 1, dt * self._rate_every, ext,
             self._torque_cols, self._pc,
             self.mixer.mix, self.params.get("THR_MDL_FAC", 0.0), self.rate_ctrl.gains(),
             self.rate_ctrl.state, self.mixer.saturation,
+            self._gyro_noise, self._gyro_coef, self._gyro_zs, self._gyro_out,
         )
         self._k = k + 1
         self._t_s += dt
         self._cache = None
+        if self.estimator is not None:
+            self.estimator.record(self._k, self._x)
 
 
 def _make_fxt_attitude(vehicle: SimVehicle):

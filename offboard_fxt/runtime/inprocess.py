@@ -2,7 +2,8 @@
 
 The reference for "how much does MAVLink cost": states are sampled at the telemetry rate the
 plant streams (LOCAL_POSITION_NED, 30 Hz), converted with the same frames functions, and each
-setpoint reaches the plant's inner loop at once. The plant (``sitl_plant.vehicle.SimVehicle``) is
+setpoint reaches the plant's inner loop at once. The states are what the plant reports (its
+airframe's estimate: noise, wander, delay; the truth for an airframe without one). The plant (``sitl_plant.vehicle.SimVehicle``) is
 imported only when this runs.
 """
 
@@ -20,7 +21,7 @@ from offboard_fxt.types import Reference, VehicleState
 
 def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 1,
                    state_rate_hz: float = 30.0, airframe: str | None = None,
-                   delay_s: float = 0.0) -> dict:
+                   delay_s: float = 0.0, estimate=None) -> dict:
     """Fly ``plan`` on an in-process SimVehicle and return the tracking metrics.
 
     Parameters
@@ -38,31 +39,33 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     delay_s : float
         Transport delay of every setpoint [s] (rounded to whole state periods), to see what a
         given link delay costs.
+    estimate : sitl_plant.airframe.ReportingModel, optional
+        What the plant reports (default: the airframe's own reporting model).
 
     Returns
     -------
     dict
-        :func:`~offboard_fxt.runtime.flightlog.tracking_metrics` after takeoff, plus ``t_s`` and
-        ``err_m`` arrays.
+        :func:`~offboard_fxt.runtime.flightlog.tracking_metrics` after takeoff, plus per-tick
+        arrays ``t_s``, ``err_m``, ``thrust_norm`` (sent), ``saturated`` and ``segment`` (kind).
     """
     from sitl_plant.vehicle import SimVehicle
 
-    veh = SimVehicle(airframe, disturbance=disturbance, seed=seed)
+    veh = SimVehicle(airframe, disturbance=disturbance, seed=seed, estimate=estimate)
     veh.arm()
     sup = Supervisor(plan.safety)
-    st0 = veh.state
+    st0 = veh.reported
     origin = frames.ned_to_enu(st0.pos_ned_m)
     q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
     traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
     ctrl = plan.make_controller()
     t0 = st0.t_s
     dt = 1.0 / state_rate_hz
-    ts, es, kinds = [], [], []
+    ts, es, kinds, thr, sat = [], [], [], [], []
     first = True
     lag = max(0, int(round(delay_s * state_rate_hz)))
     queue: list = []
     while True:
-        s = veh.state
+        s = veh.reported
         state = VehicleState(
             t_s=s.t_s,
             pos_enu_m=frames.ned_to_enu(s.pos_ned_m),
@@ -90,6 +93,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         ts.append(s.t_s)
         es.append(float(np.linalg.norm(state.pos_enu_m - ref.pos_enu_m)))
         kinds.append(traj.segment_at(tt)[1])
+        thr.append(sp.thrust_norm)
+        sat.append(bool(cmd.saturated or sp.saturated))
         veh.step(dt)
     t = np.asarray(ts)
     e = np.asarray(es)
@@ -98,5 +103,6 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     idx = np.nonzero(k == "takeoff")[0]
     mask[(idx[-1] + 1 if idx.size else 0):] = True
     out = tracking_metrics(t, e, mask, plan.runtime.settle_band_m)
-    out.update(t_s=t, err_m=e)
+    out.update(t_s=t, err_m=e, thrust_norm=np.asarray(thr), saturated=np.asarray(sat),
+               segment=k)
     return out

@@ -1,0 +1,64 @@
+# PX4 SIH quadx: the quadrotor that PX4 v1.16's simulator-in-hardware flies (airframe 10040
+# "sihsim_quadx"), so that this plant can be checked against flights on the real autopilot.
+# Body FRD: x forward, y right, z down. Sources, cited per line:
+#   [SIH]    PX4 v1.16 src/modules/simulation/simulator_sih (sih_params.c defaults, sih.cpp model)
+#   [10040]  PX4 v1.16 ROMFS/px4fmu_common/init.d-posix/airframes/10040_sihsim_quadx
+#   [MC]     PX4 v1.16 rc.mc_defaults and the mc_att_control / mc_rate_control parameter defaults
+#   [8.x]    shared/design/mavlink.md section 8 (measured on PX4 v1.16 SIH)
+#   [log]    shared/data/real-sitl/px4-v1.16-sih_paper_helix_fxt.csv (the shipped helix flown on it)
+name: sih_quadx
+mass_kg: 1.0                      # SIH_MASS [SIH]
+g_m_s2: 9.81                      # SIH uses WGS84 gravity at the home latitude, 9.81 at 47.4 deg [SIH]
+inertia_kg_m2: [0.025, 0.025, 0.030]  # SIH_IXX, SIH_IYY, SIH_IZZ (products SIH_IXY.. 0) [SIH]
+rotor_max_thrust_n: 5.0           # SIH_T_MAX per rotor, thrust = T_MAX * u, u in [0, 1] [SIH]
+hover_thrust: 0.4905              # m g / (4 T_MAX) = 9.81 / 20; PX4 measured 0.486-0.491 [8.1]
+thrust_model_factor: 0.0          # thrust linear in u (sih.cpp _T_B), THR_MDL_FAC 0 as booted [SIH][8.1]
+motor_tau_up_s: 0.05              # SIH_T_TAU: u += dt / T_TAU (u_sp - u), the same both ways [SIH]
+motor_tau_down_s: 0.05            # SIH_T_TAU [SIH]
+yaw_moment_m: 0.02                # SIH_Q_MAX / SIH_T_MAX = 0.1 N m / 5 N (yaw moment Q_MAX * u) [SIH]
+drag_lin_n_s_m: [1.0, 1.0, 1.0]   # SIH_KDV: F = -KDV v on the world (air-relative) velocity [SIH]
+drag_ang_n_m_s: [0.025, 0.025, 0.025]  # SIH_KDW: M = -KDW w [SIH]
+rotors:                           # SIH_L_ROLL = SIH_L_PITCH = 0.2 m at the normalised (+-1, +-1)
+  - {x_m: 0.2, y_m: 0.2, spin: ccw}    # 1 front right (CA_ROTOR0 (1, 1)) [SIH][10040]
+  - {x_m: -0.2, y_m: -0.2, spin: ccw}  # 2 rear left (CA_ROTOR1 (-1, -1)) [SIH][10040]
+  - {x_m: 0.2, y_m: -0.2, spin: cw}    # 3 front left (CA_ROTOR2 (1, -1), KM -0.05) [SIH][10040]
+  - {x_m: -0.2, y_m: 0.2, spin: cw}    # 4 rear right (CA_ROTOR3 (-1, 1), KM -0.05) [SIH][10040]
+
+# IMU noise (sih.cpp reconstruct_sensors_signals, from Bulka and Nahon, ICRA 2018): white per IMU
+# sample, the larger values while the rotors give thrust, the smaller ones otherwise [SIH]. (Later
+# PX4 versions switch the larger set off; v1.16 is the version measured here.) The rate loop sees
+# the gyro through PX4's IMU_GYRO_CUTOFF 40 Hz low-pass [MC]; the D term adds IMU_DGYRO_CUTOFF
+# 30 Hz (built into the plant's rate loop).
+imu_noise:
+  gyro_std_rad_s: [0.14, 0.07, 0.03]       # armed [SIH]
+  accel_std_m_s2: [0.5, 1.7, 1.4]          # armed [SIH]
+  gyro_std_idle_rad_s: [0.01, 0.01, 0.01]  # motors stopped [SIH]
+  accel_std_idle_m_s2: [0.1, 0.1, 0.1]     # motors stopped [SIH]
+  sample_hz: 250.0        # SIH's loop rate: the logged timestamps sit on a 4 ms grid [log]
+  gyro_cutoff_hz: 40.0    # IMU_GYRO_CUTOFF [MC]
+
+# What PX4 reports (EKF2 fusing SIH's simulated GPS, baro and magnetometer), not the truth.
+estimate:
+  # Estimator + telemetry delay. The phase of vertical acceleration behind the thrust command at
+  # the limit cycle put PX4's loop some 20 ms beyond a delay-free plant (79-81 deg against 71).
+  # Fitted here: the shipped helix flown in process on this file with 10/13/16/18 ms gave
+  # 3.52/3.34/3.34/3.16 Hz, thrust std 0.28/0.30/0.31/0.32, 30/35/40/43 % saturated ticks;
+  # PX4 SIH [log]: 3.28 Hz, 0.31, 38 %. 14 ms plus half of the 4 ms refresh below: 16 ms.
+  delay_s: 0.014
+  rate_hz: 250.0                            # vehicle_local_position per IMU sample [SIH][log]
+  # High-frequency velocity noise: residual after a 1 s local polynomial fit of
+  # LOCAL_POSITION_NED in a smooth flight, 0.021-0.022 m/s in x and z (y taken the same).
+  vel_noise_std_m_s: [0.021, 0.021, 0.021]
+  pos_noise_std_m: [0.002, 0.002, 0.003]   # same fit of x and z: 0.0014-0.003 m [log]
+  # EKF2's position drifts from SIH's truth by 0.2-0.8 m over a minute, also in a smooth flight [8.3]
+  pos_wander_std_m: [0.25, 0.25, 0.25]
+  pos_wander_tau_s: 30.0
+  # The velocity estimate disagrees with the position's rate at times (the log's end: -0.1 m/s
+  # reported on the ground while the position stands still) [log]
+  vel_bias_std_m_s: [0.03, 0.03, 0.03]
+  vel_bias_tau_s: 5.0
+  att_noise_std_rad: [0.002, 0.002, 0.004]  # EKF2 attitude: small against the gyro noise (assumed)
+
+# PX4's attitude and rate loops: the plant's parameter table already holds the v1.16 MC_*
+# defaults that rc.mc_defaults leaves in place (MC_ROLL_P 6.5 as booted [8.1], MC_ROLLRATE_P 0.15,
+# I 0.2, D 0.003, K 1 ...) [MC]; MPC_THR_HOVER is set from hover_thrust above.

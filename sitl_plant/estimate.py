@@ -1,0 +1,141 @@
+"""The reporting model: what the autopilot reports instead of the plant's true state.
+
+A real autopilot sends its estimator's output, not the simulator's truth: EKF2 on PX4 SIH
+reports a position that wanders 0.2-0.8 m from the truth over a minute, a velocity with about
+0.02 m/s of high-frequency noise that at times disagrees with the position's rate, and all of it
+some 20 ms late (mavlink.md section 8.3, the issue's analysis of the real-SITL logs). This module
+builds that estimate from the plant's truth history (:class:`~sitl_plant.airframe.ReportingModel`
+states the terms); the server sends it in LOCAL_POSITION_NED, ODOMETRY, GLOBAL_POSITION_INT,
+ALTITUDE, VFR_HUD and ATTITUDE(_QUATERNION), the truth log writes it beside the truth, and an
+in-process run can fly on it. Plant time only, no clocks; own rotations (no offboard_fxt math).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sitl_plant.airframe import REPORT_DELAY_MAX_S, ReportingModel
+from sitl_plant.physics import PlantState
+
+
+def _qmul(a, b) -> tuple[float, float, float, float]:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+class Estimator:
+    """The estimate of a :class:`~sitl_plant.vehicle.SimVehicle` under a reporting model.
+
+    The estimate is refreshed on a fixed grid of ``rate_hz`` in plant time and held in between,
+    so every message and the truth log see the same value at the same time. A refresh at
+    ``t_k = k / rate_hz`` reports the truth at ``t_k - delay_s`` (whole physics steps) plus the
+    noise terms; the Gauss-Markov terms advance exactly over the time since the last refresh
+    (``x <- a x + std sqrt(1 - a^2) n``, ``a = exp(-dt / tau)``), so they do not depend on how
+    often anyone asks.
+
+    Parameters
+    ----------
+    model : ReportingModel
+        The terms.
+    vehicle : SimVehicle
+        Vehicle whose truth is reported (its physics step and current state).
+    seed : int
+        Seed of the noise (independent of the disturbance's and the IMU's draws).
+    """
+
+    def __init__(self, model: ReportingModel, vehicle, seed: int = 1) -> None:
+        self.model = model
+        self.vehicle = vehicle
+        self._dt = vehicle.dt_s
+        self._n_hist = int(math.ceil(REPORT_DELAY_MAX_S / self._dt)) + 2
+        self._hist = np.empty((self._n_hist, 13))
+        self._hist[:] = vehicle._x[:13]
+        self._k_now = 0
+        self._lag = int(round(model.delay_s / self._dt))
+        self._rng = np.random.default_rng([int(seed), 0xE57])
+        self._wander = np.zeros(3)
+        self._bias = np.zeros(3)
+        self._wander_std = np.array(model.pos_wander_std_m)
+        self._bias_std = np.array(model.vel_bias_std_m_s)
+        if self._wander_std.any():
+            self._wander = self._wander_std * self._rng.standard_normal(3)  # stationary start
+        if self._bias_std.any():
+            self._bias = self._bias_std * self._rng.standard_normal(3)
+        self._vel_std = np.array(model.vel_noise_std_m_s)
+        self._pos_std = np.array(model.pos_noise_std_m)
+        self._att_std = np.array(model.att_noise_std_rad)
+        self._tick = -1
+        self._t_tick = 0.0
+        self._cached: PlantState | None = None
+
+    def reset(self) -> None:
+        """Forget the history (the vehicle's state was set from outside): it reads as the
+        current state back to the longest delay."""
+        self._hist[:] = self.vehicle._x[:13]
+        self._k_now = self.vehicle._k
+        self._cached = None
+
+    def record(self, k: int, x: np.ndarray) -> None:
+        """Store the truth after physics step ``k`` (called by the vehicle after every step)."""
+        self._hist[k % self._n_hist] = x[:13]
+        self._k_now = k
+
+    def sample(self) -> PlantState:
+        """The estimate the autopilot reports at the vehicle's current time (NED/FRD).
+
+        Position, velocity and attitude are the estimate; the body rate is the rate loop's
+        measured gyro (not delayed: PX4 reports its filtered gyro); rotor thrusts, ground
+        contact and acceleration are the truth's.
+        """
+        v = self.vehicle
+        t = v.t_s
+        tick = int(math.floor(t * self.model.rate_hz + 1e-6))
+        if tick != self._tick or self._cached is None:
+            self._refresh(tick)
+        c = self._cached
+        s = v.state
+        return PlantState(t, c.pos_ned_m, c.vel_ned_m_s, c.q_wxyz, v.measured_rate_frd_rad_s,
+                          s.rotor_thrust_n, s.on_ground, s.accel_ned_m_s2)
+
+    def _refresh(self, tick: int) -> None:
+        m = self.model
+        t_tick = tick / m.rate_hz
+        el = t_tick - self._t_tick if self._tick >= 0 else 0.0
+        self._tick, self._t_tick = tick, t_tick
+        rng = self._rng
+        if el > 0.0:
+            if self._wander_std.any():
+                a = math.exp(-el / m.pos_wander_tau_s)
+                self._wander = a * self._wander + self._wander_std * math.sqrt(1 - a * a) * rng.standard_normal(3)
+            if self._bias_std.any():
+                a = math.exp(-el / m.vel_bias_tau_s)
+                self._bias = a * self._bias + self._bias_std * math.sqrt(1 - a * a) * rng.standard_normal(3)
+        # The truth at t_tick - delay, from the history (the refresh grid is at or before now).
+        k_tick = int(round(t_tick / self._dt))
+        k = min(self._k_now, k_tick) - self._lag
+        k = max(k, self._k_now - self._n_hist + 1, 0)
+        h = self._hist[k % self._n_hist]
+        pos = h[0:3] + self._wander
+        vel = h[3:6] + self._bias
+        if self._pos_std.any():
+            pos = pos + self._pos_std * rng.standard_normal(3)
+        if self._vel_std.any():
+            vel = vel + self._vel_std * rng.standard_normal(3)
+        q = (h[6], h[7], h[8], h[9])
+        if self._att_std.any():
+            e = self._att_std * rng.standard_normal(3)
+            n = math.sqrt(float(e @ e))
+            if n > 0:
+                sn = math.sin(0.5 * n) / n
+                q = _qmul(q, (math.cos(0.5 * n), e[0] * sn, e[1] * sn, e[2] * sn))
+        qa = np.array(q)
+        qa /= math.sqrt(float(qa @ qa))
+        if qa[0] < 0:
+            qa = -qa
+        s = self.vehicle.state
+        self._cached = PlantState(t_tick, pos, vel, qa, s.omega_frd_rad_s, s.rotor_thrust_n,
+                                  s.on_ground, s.accel_ned_m_s2)

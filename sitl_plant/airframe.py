@@ -84,8 +84,8 @@ class ReportingModel:
     Reported position ``p(t - delay) + wander(t) + n_p``, velocity ``v(t - delay) + bias(t) +
     n_v``, attitude ``q(t - delay)`` turned by a small random rotation ``n_att``; the estimate is
     refreshed ``rate_hz`` times a second and held in between. ``n_*`` are white per refresh;
-    ``wander`` and ``bias`` are independent first-order Gauss-Markov processes (so the reported
-    velocity is not the reported position's rate).
+    ``bias`` is a first-order Gauss-Markov process, ``wander`` one smoothed by a 2 s low-pass;
+    they are independent (so the reported velocity is not the reported position's rate).
 
     Attributes
     ----------

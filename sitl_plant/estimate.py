@@ -19,6 +19,9 @@ import numpy as np
 from sitl_plant.airframe import REPORT_DELAY_MAX_S, ReportingModel
 from sitl_plant.physics import PlantState
 
+WANDER_SMOOTH_S = 2.0
+"""Time constant of the low-pass that smooths the position wander [s]."""
+
 
 def _qmul(a, b) -> tuple[float, float, float, float]:
     aw, ax, ay, az = a
@@ -61,8 +64,15 @@ class Estimator:
         self._bias = np.zeros(3)
         self._wander_std = np.array(model.pos_wander_std_m)
         self._bias_std = np.array(model.vel_bias_std_m_s)
+        # The wander is a Gauss-Markov process smoothed by a first-order low-pass: EKF2 drifts
+        # smoothly (its position's residual after a 1 s fit is 2-3 mm on PX4 SIH), a plain
+        # first-order process would put centimetres of roughness into the position.
+        tau = model.pos_wander_tau_s
+        self._raw_std = self._wander_std * math.sqrt((tau + WANDER_SMOOTH_S) / tau)
+        self._wander_raw = np.zeros(3)
         if self._wander_std.any():
             self._wander = self._wander_std * self._rng.standard_normal(3)  # stationary start
+            self._wander_raw = self._wander.copy()
         if self._bias_std.any():
             self._bias = self._bias_std * self._rng.standard_normal(3)
         self._vel_std = np.array(model.vel_noise_std_m_s)
@@ -110,7 +120,8 @@ class Estimator:
         if el > 0.0:
             if self._wander_std.any():
                 a = math.exp(-el / m.pos_wander_tau_s)
-                self._wander = a * self._wander + self._wander_std * math.sqrt(1 - a * a) * rng.standard_normal(3)
+                self._wander_raw = a * self._wander_raw + self._raw_std * math.sqrt(1 - a * a) * rng.standard_normal(3)
+                self._wander += (1.0 - math.exp(-el / WANDER_SMOOTH_S)) * (self._wander_raw - self._wander)
             if self._bias_std.any():
                 a = math.exp(-el / m.vel_bias_tau_s)
                 self._bias = a * self._bias + self._bias_std * math.sqrt(1 - a * a) * rng.standard_normal(3)

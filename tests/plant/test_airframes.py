@@ -1,0 +1,194 @@
+"""Bundled airframes and the reporting model: values as cited, validation, what is reported."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from offboard_fxt.errors import ConfigError, UserError
+from sitl_plant.airframe import TRUTH, load_airframe, parse_airframe
+from sitl_plant.analysis import hf_noise_std
+from sitl_plant.cli import reporting_model
+from sitl_plant.commander import Commander
+from sitl_plant.vehicle import SimVehicle
+
+SIH = load_airframe("sih_quadx")
+
+
+def _x500_data() -> dict:
+    from importlib import resources
+
+    return yaml.safe_load((resources.files("sitl_plant") / "airframes" / "x500.yaml").read_text())
+
+
+def test_sih_quadx_has_px4_sih_published_parameters():
+    # GIVEN the bundled sih_quadx file WHEN loaded THEN PX4 v1.16 SIH's defaults are there:
+    # 1 kg, I = diag(0.025, 0.025, 0.030), 4 x 5 N linear, tau 50 ms both ways, KDV 1, KDW 0.025,
+    # arms 0.2 m, yaw moment Q_MAX / T_MAX = 0.02 m, and hover 9.81 / 20.
+    a = SIH
+    assert a.mass_kg == 1.0 and a.g_m_s2 == 9.81
+    assert a.inertia_kg_m2 == (0.025, 0.025, 0.030)
+    assert a.rotor_max_thrust_n == pytest.approx(5.0, rel=1e-12)
+    assert a.thrust_model_factor == 0.0
+    assert a.motor_tau_up_s == a.motor_tau_down_s == 0.05
+    assert a.drag_lin_n_s_m == (1.0, 1.0, 1.0)
+    assert a.drag_ang_n_m_s == (0.025, 0.025, 0.025)
+    assert a.yaw_moment_m == pytest.approx(0.1 / 5.0)
+    assert {(abs(r.x_m), abs(r.y_m)) for r in a.rotors} == {(0.2, 0.2)}
+    assert a.hover_thrust == pytest.approx(9.81 / 20.0)
+    imu = a.imu_noise
+    assert imu.gyro_std_rad_s == (0.14, 0.07, 0.03)
+    assert imu.accel_std_m_s2 == (0.5, 1.7, 1.4)
+    assert imu.gyro_std_idle_rad_s == (0.01, 0.01, 0.01)
+    assert imu.accel_std_idle_m_s2 == (0.1, 0.1, 0.1)
+    assert imu.gyro_cutoff_hz == 40.0
+
+
+def test_sih_quadx_flies_px4_attitude_defaults_and_its_hover_thrust():
+    # GIVEN a vehicle of sih_quadx WHEN built THEN the parameter table holds PX4's MC_* defaults
+    # (MC_ROLL_P 6.5 as booted on PX4 v1.16) and MPC_THR_HOVER is the airframe's 0.4905.
+    v = SimVehicle("sih_quadx")
+    assert v.params["MC_ROLL_P"] == 6.5
+    assert v.params["MC_ROLLRATE_P"] == 0.15
+    assert v.params["MPC_THR_HOVER"] == pytest.approx(0.4905)
+
+
+def test_sih_quadx_hovers_at_its_hover_thrust_with_the_imu_noise_on():
+    # GIVEN sih_quadx in the air, level, commanded its hover thrust, IMU noise on
+    v = SimVehicle("sih_quadx", estimate=TRUTH)
+    s = v.state
+    v.state = type(s)(0.0, np.array([0.0, 0.0, -5.0]), np.zeros(3), s.q_wxyz, np.zeros(3),
+                      np.full(4, 9.81 / 4), False, np.zeros(3))
+    v.arm()
+    v.set_attitude_target([1.0, 0.0, 0.0, 0.0], SIH.hover_thrust)
+    # WHEN 3 s pass
+    v.step(3.0)
+    # THEN the height holds (the gyro noise only shakes the attitude: < 5 cm, < 3 deg) and the
+    # rate loop saw a noisy gyro (its measured rate differs from the true one)
+    assert v.state.pos_ned_m[2] == pytest.approx(-5.0, abs=0.05)
+    tilt = math.degrees(2 * math.asin(min(1.0, math.hypot(v.state.q_wxyz[1], v.state.q_wxyz[2]))))
+    assert tilt < 3.0
+    assert np.any(v.measured_rate_frd_rad_s != v.state.omega_frd_rad_s)
+
+
+@pytest.mark.parametrize(
+    ("patch", "field", "text"),
+    [
+        ({"estimate": {"vel_noise_std_m_s": [0.02, -0.1, 0.02]}}, "estimate.vel_noise_std_m_s[1]", ">= 0.0"),
+        ({"estimate": {"delay_ms": 20}}, "estimate.delay_ms", "unknown field"),
+        ({"estimate": {"delay_s": 0.9}}, "estimate.delay_s", "<= 0.5"),
+        ({"estimate": "lots"}, "estimate", "expected a mapping"),
+        ({"imu_noise": {"gyro_std_rad_s": [0.1, 0.1]}}, "imu_noise.gyro_std_rad_s", "list of 3"),
+        ({"imu_noise": {"sample_hz": 0}}, "imu_noise.sample_hz", "> 0.0"),
+        ({"arming": {"delay_s": float("nan")}}, "arming.delay_s", "finite"),
+        ({"autopilot_params": {"MC_ROLL_PP": 6.5}}, "autopilot_params.MC_ROLL_PP", "unknown parameter"),
+        ({"autopilot_params": {"MC_ROLL_P": "fast"}}, "autopilot_params.MC_ROLL_P", "finite number"),
+        ({"rotor_max_thrust_n": 5.0}, "rotor_max_thrust_n", "disagrees with hover_thrust"),
+        ({"drag_lin_n_s_m": [1.0, -1.0, 1.0]}, "drag_lin_n_s_m[1]", ">= 0.0"),
+        ({"drag_ang_n_m_s": [0.1]}, "drag_ang_n_m_s", "list of 3"),
+    ],
+)
+def test_new_airframe_sections_are_validated_naming_file_field_and_value(patch, field, text):
+    # GIVEN the x500 data with one bad field WHEN parsed THEN one ConfigError names the file,
+    # the field and says what is wrong
+    data = {**_x500_data(), **patch}
+    with pytest.raises(ConfigError) as exc:
+        parse_airframe(data, "bad.yaml")
+    msg = str(exc.value)
+    assert "bad.yaml" in msg and field in msg and text in msg, msg
+
+
+def test_x500_reports_the_truth_unchanged():
+    # GIVEN x500 (no reporting model, no IMU noise) WHEN flown a moment THEN what the plant
+    # reports is the true state object itself: today's clean plant stays as it was
+    v = SimVehicle("x500")
+    assert v.estimator is None
+    v.arm()
+    v.set_attitude_target([1.0, 0.0, 0.0, 0.0], 0.7)
+    v.step(0.5)
+    assert v.reported is v.state
+
+
+def _hold_flight(airframe, duration_s=40.0, estimate=None, seed=1):
+    """Take off with the plant's own PX4-like position controller (a smooth flight, as the
+    issue's pid reference was) and sample what is reported, and the truth, at 30 Hz."""
+    c = Commander(SimVehicle(airframe, estimate=estimate, seed=seed), ready_after_s=0.0)
+    assert c.cmd_arm(True) == 0
+    assert c.cmd_takeoff(math.nan) == 0
+    rows = []
+    for _ in range(int(duration_s * 30)):
+        c.step(1 / 30)
+        r, s = c.vehicle.reported, c.vehicle.state
+        rows.append([r.t_s, *r.pos_ned_m, *r.vel_ned_m_s, *s.pos_ned_m, *s.vel_ned_m_s])
+    return np.array(rows)
+
+
+def test_reported_velocity_noise_is_the_stated_value_measured_like_px4s():
+    # GIVEN sih_quadx in a smooth flight (take-off and hold by the plant's own position loop)
+    a = _hold_flight("sih_quadx")
+    m = a[:, 0] > 8.0  # after the take-off to 2.5 m
+    # WHEN the reported velocity's high-frequency noise is measured as on the PX4 SIH log
+    # (residual after a 1 s local order-2 polynomial fit on the 30 Hz samples)
+    stated = SIH.estimate.vel_noise_std_m_s
+    for axis in (0, 2):  # x and z: the axes measured on PX4 SIH (0.021-0.022 m/s)
+        got = hf_noise_std(a[m, 0], a[m, 4 + axis])
+        # THEN within 30 % of the stated value (white noise held per 4 ms refresh, sampled at
+        # 30 Hz: the fit removes ~5 % of it; the flight's own motion adds little)
+        assert got == pytest.approx(stated[axis], rel=0.30), (axis, got)
+    # ... and the truth of the same flight is far smoother: the noise is the estimate's
+    assert hf_noise_std(a[m, 0], a[m, 12]) < 0.3 * stated[2]
+
+
+def test_reported_position_wanders_and_velocity_disagrees_with_the_positions_rate():
+    # GIVEN the same smooth flight
+    a = _hold_flight("sih_quadx", duration_s=60.0)
+    m = a[:, 0] > 8.0
+    t = a[m, 0]
+    # WHEN the reported position is compared with the truth (the delay's share removed by
+    # smoothing over 1 s) and the reported velocity with the reported position's rate
+    err = a[m, 1:4] - a[m, 7:10]
+    rate = np.gradient(a[m, 1:4], t, axis=0)
+    k = np.ones(30) / 30  # 1 s moving mean: the slow parts only
+    slow = np.array([np.convolve(a[m, 4 + i] - rate[:, i], k, mode="valid") for i in range(3)])
+    # THEN the position is off by centimetres to decimetres (stationary std 0.25 m stated) and
+    # the two estimates disagree by a slow velocity bias (stated std 0.03 m/s), as PX4's do
+    assert 0.02 < float(np.max(np.abs(err))) < 1.5
+    assert float(np.max(np.abs(slow))) > 0.01
+
+
+def test_reported_state_is_the_truth_delayed_by_the_stated_delay():
+    # GIVEN sih_quadx's model without noise, 14 ms delay, in a climb (velocity changing)
+    model = SIH.estimate.scaled(noise=0.0)
+    assert model.delay_s == 0.014
+    v = SimVehicle("sih_quadx", estimate=model)
+    v.arm()
+    v.set_attitude_target([1.0, 0.0, 0.0, 0.0], 0.9)
+    hist = {}
+    for _ in range(1500):
+        v.advance(1)
+        hist[round(v.t_s * 1000)] = v.state.vel_ned_m_s.copy()
+    # WHEN the reported velocity is read THEN it equals the truth 14 ms before the current
+    # refresh (refreshes every 4 ms; the physics step is 1 ms)
+    r = v.reported
+    t_tick_ms = math.floor(v.t_s * 250 + 1e-6) * 4
+    np.testing.assert_allclose(r.vel_ned_m_s, hist[t_tick_ms - 14], atol=1e-12)
+    assert not np.allclose(r.vel_ned_m_s, v.state.vel_ned_m_s, atol=1e-3)
+
+
+def test_estimate_overrides_scale_noise_and_set_delay():
+    # GIVEN sih_quadx WHEN --estimate-noise 0.042 THEN every noise term doubles; 0 turns the
+    # noise off; --estimate-delay-ms sets the delay; x500 + a noise value gets sih's shape
+    m = reporting_model(SIH, 0.042, None)
+    assert m.vel_noise_std_m_s == pytest.approx((0.042,) * 3)
+    assert m.pos_wander_std_m == pytest.approx((0.5,) * 3)
+    assert m.delay_s == SIH.estimate.delay_s
+    assert reporting_model(SIH, 0.0, 0.0).is_truth
+    assert reporting_model(SIH, None, 30.0).delay_s == pytest.approx(0.030)
+    x5 = load_airframe("x500")
+    assert reporting_model(x5, None, None).is_truth
+    assert reporting_model(x5, 0.021, None).vel_noise_std_m_s == pytest.approx((0.021,) * 3)
+    with pytest.raises(UserError, match="at most 500 ms"):
+        reporting_model(SIH, None, 600.0)

@@ -162,16 +162,19 @@ REPORT_DELAY_MAX_S = 0.5
 
 @dataclass(frozen=True)
 class ArmingModel:
-    """Arming to thrust: the motors ignore the thrust for ``delay_s`` after arming, then ramp
-    the largest command they may follow from 0 to 1 over ``spool_up_s`` (ArduCopter's motor
-    interlock delay and ``MOT_SPOOL_TIME``).
+    """Arming to thrust: after arming the motors ignore the thrust command for ``delay_s`` and
+    then for the spool-up ``spool_up_s``, and follow it from then on. This is ArduCopter's
+    behaviour as its own log shows it (mavlink.md 8.2: armed 43.05 s, motor interlock 45.05 s,
+    "not landed" 45.55 s): a 2 s arming delay with the interlock off, then ``MOT_SPOOL_TIME``
+    0.5 s, with the throttle at zero until the spool-up ends whatever is commanded. PX4 has
+    neither in offboard (its log: thrust followed within 0.1 s of arming).
 
     Attributes
     ----------
     delay_s : float
-        Time after arming with the motors stopped whatever is commanded [s].
+        Arming delay (motor interlock off) [s].
     spool_up_s : float
-        Spool-up ramp after the delay [s]; the command is limited to the ramp's value.
+        Spool-up after the delay, no thrust either [s].
     """
 
     delay_s: float = 0.0

@@ -293,17 +293,12 @@ class SimVehicle:
         self._arming_until = self._t_s + am.delay_s + am.spool_up_s if (am.delay_s or am.spool_up_s) else -1.0
 
     def thrust_ceiling(self) -> float:
-        """Largest collective thrust the motors follow now [0, 1] (the arming model: 0 during
-        the arming delay, a ramp over the spool-up, 1 after; 0 while disarmed)."""
-        if not self.armed:
+        """Largest collective thrust the motors follow now [0, 1]: 0 while disarmed and during
+        the airframe's arming delay and spool-up (:class:`~sitl_plant.airframe.ArmingModel`),
+        1 otherwise."""
+        if not self.armed or self._t_s < self._arming_until:
             return 0.0
-        if self._t_s >= self._arming_until:
-            return 1.0
-        am = self.airframe.arming
-        t = self._t_s - self._t_armed - am.delay_s
-        if t < 0.0:
-            return 0.0
-        return min(1.0, t / am.spool_up_s) if am.spool_up_s > 0 else 1.0
+        return 1.0
 
     def disarm(self) -> None:
         """Disarm: motors stop, integrators reset."""
@@ -427,11 +422,10 @@ class SimVehicle:
             env.row_into(self._t_s, ext[0])
         thrust = self._thrust_sp
         if self._t_s < self._arming_until:
-            # Arming delay / spool-up: the motors stay stopped, then follow a rising ceiling.
-            thrust = min(thrust, self.thrust_ceiling())
-            if thrust == 0.0:
-                control = False
-                self._u[:] = 0.0
+            # Arming delay and spool-up: the motors stay stopped whatever is commanded.
+            thrust = 0.0
+            control = False
+            self._u[:] = 0.0
         landed = self._ground and thrust < 0.9 * self.airframe.hover_thrust
         if not self.armed:
             self._u[:] = 0.0

@@ -170,7 +170,11 @@ def cmd_demo(args) -> int:
                   "--jitter-ms", str(args.jitter_ms), "--loss", str(args.loss)]
     if args.outage:
         plant_args += ["--outage", args.outage]
-    print(f"starting sitl-plant (x{args.speed:g}, {args.autopilot}, disturbance {args.disturbance}) "
+    plant_args += ["--airframe", args.airframe]
+    for flag, value in (("--estimate-noise", args.estimate_noise), ("--estimate-delay-ms", args.estimate_delay_ms)):
+        if value is not None:
+            plant_args += [flag, str(value)]
+    print(f"starting sitl-plant (x{args.speed:g}, {args.autopilot}, {args.airframe}, disturbance {args.disturbance}) "
           f"-> udp 127.0.0.1:{port}", file=sys.stderr)
     # PX4 SITL addressing: the plant binds its own port and sends to ours until we answer
     with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", plant_args + ["--quiet"],
@@ -231,6 +235,10 @@ def register(subparsers) -> None:
     p.add_argument("--outage", default=None, help="plant link blackout START:DURATION [s]")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
     p.add_argument("--disturbance", default="case1", help="plant disturbance (default case1)")
+    p.add_argument("--airframe", default="x500",
+                   help="plant airframe: x500, sih_quadx, arducopter_quad, family:... or a YAML file")
+    p.add_argument("--estimate-noise", type=_nonneg, default=None, help="plant's reported velocity noise [m/s]")
+    p.add_argument("--estimate-delay-ms", type=_nonneg, default=None, help="plant's estimate delay [ms]")
     p.add_argument("--out", default=None, help="output directory (default runs/demo-<time>)")
     p.set_defaults(func=cmd_demo)
 

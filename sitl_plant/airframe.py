@@ -436,13 +436,20 @@ ROTOR_ARM_MAX_M = 10.0
 keeps the mixer's normalisation well conditioned (an offset of ~1e5 m makes it divide by zero)."""
 
 
+def bundled_airframes() -> list[str]:
+    """Names of the airframes shipped in ``sitl_plant/airframes``."""
+    d = resources.files("sitl_plant") / "airframes"
+    return sorted(f.name[:-5] for f in d.iterdir() if f.name.endswith(".yaml"))
+
+
 def load_airframe(path: str | Path | None = None) -> Airframe:
-    """Load an airframe file; ``None`` or a bare name (``"x500"``) loads a bundled one.
+    """Load an airframe file; ``None`` or a bare name (``"x500"``) loads a bundled one, and
+    ``family:KEY=VALUE,...`` builds a member of the generated family (:mod:`sitl_plant.family`).
 
     Parameters
     ----------
     path : str or Path or None
-        YAML file, or the name of a file in ``sitl_plant/airframes``.
+        YAML file, the name of a file in ``sitl_plant/airframes``, or a ``family:`` text.
 
     Raises
     ------
@@ -451,11 +458,16 @@ def load_airframe(path: str | Path | None = None) -> Airframe:
     """
     if path is None:
         path = "x500"
+    if isinstance(path, str) and path.startswith("family:"):
+        from sitl_plant.family import parse_family
+
+        return parse_family(path)
     p = Path(path)
     if not p.suffix and not p.exists():
         bundled = resources.files("sitl_plant") / "airframes" / f"{p.name}.yaml"
         if not bundled.is_file():
-            raise ConfigError(str(path), "", "no such airframe file or bundled airframe name")
+            raise ConfigError(str(path), "", "no such airframe file or bundled airframe name (bundled: "
+                              f"{', '.join(bundled_airframes())}, or family:KEY=VALUE,...)")
         text, file = bundled.read_text(), f"{p.name}.yaml"
     else:
         try:

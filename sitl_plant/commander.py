@@ -535,7 +535,14 @@ class ArduCommander(Commander):
             q = np.asarray(q_wxyz, dtype=float)
             if not np.all(np.isfinite(q)) or abs(math.sqrt(float(q @ q)) - 1.0) > 1e-3:
                 return False
-        return super().on_attitude_target(type_mask & ~32, q_wxyz, rates_frd, thrust)
+        ok = super().on_attitude_target(type_mask & ~32, q_wxyz, rates_frd, thrust)
+        sp = self.sp
+        if ok and self.armed and not self._thrust_of_is_climb() and sp.kind == "attitude" \
+                and not getattr(self, "_ap_takeoff", False):
+            # GUID_OPTIONS 8: ArduCopter's 400 Hz loop takes the target at once (no climb-rate
+            # controller in between), as PX4 does in OFFBOARD.
+            self.vehicle.set_attitude_target(sp.q_wxyz, min(max(sp.thrust, 0.0), 1.0), sp.yaw_rate_rad_s)
+        return ok
 
     def on_position_target(self, type_mask: int, frame: int, pos, vel, yaw: float) -> bool:
         if self.mode != "GUIDED":

@@ -192,3 +192,60 @@ def test_estimate_overrides_scale_noise_and_set_delay():
     assert reporting_model(x5, 0.021, None).vel_noise_std_m_s == pytest.approx((0.021,) * 3)
     with pytest.raises(UserError, match="at most 500 ms"):
         reporting_model(SIH, None, 600.0)
+
+
+def _tilted_q(deg: float) -> list[float]:
+    h = math.radians(deg) / 2
+    return [math.cos(h), math.sin(h), 0.0, 0.0]  # roll about body x (FRD -> NED)
+
+
+def test_arducopter_ignores_thrust_for_the_arming_delay_and_spool_up_then_follows():
+    # GIVEN the ArduCopter-like quad commanded full thrust from the moment it is armed
+    v = SimVehicle("arducopter_quad")
+    am = v.airframe.arming
+    assert (am.delay_s, am.spool_up_s) == (2.0, 0.5)  # ArduCopter: arming delay, MOT_SPOOL_TIME
+    v.arm()
+    v.set_attitude_target([1.0, 0.0, 0.0, 0.0], 1.0)
+    # WHEN 2.49 s pass THEN the motors gave no thrust at all and the vehicle has not moved
+    for _ in range(2490):
+        v.advance(1)
+        assert v.state.rotor_thrust_n.sum() == 0.0
+    assert v.thrust_ceiling() == 0.0
+    np.testing.assert_array_equal(v.state.pos_ned_m, [0.0, 0.0, 0.0])
+    # ... and once the 2.5 s are over the thrust follows the command: within 0.1 s the rotors
+    # give more than the weight (10 ms motors) and the vehicle leaves the ground
+    v.step(0.02)
+    assert v.thrust_ceiling() == 1.0
+    v.step(0.1)
+    assert v.state.rotor_thrust_n.sum() > v.airframe.mass_kg * v.airframe.g_m_s2
+    assert not v.state.on_ground and v.state.pos_ned_m[2] < 0.0
+
+
+@pytest.mark.parametrize("name", ["x500", "sih_quadx"])
+def test_px4_airframes_follow_thrust_at_once_after_arming(name):
+    # GIVEN a PX4 airframe (no arming delay in offboard: the PX4 SIH log shows thrust answered
+    # within 0.1 s of arming) WHEN armed with thrust 0.9 THEN the rotors push after 10 ms
+    v = SimVehicle(name)
+    v.arm()
+    v.set_attitude_target([1.0, 0.0, 0.0, 0.0], 0.9)
+    v.step(0.01)
+    assert v.thrust_ceiling() == 1.0
+    assert v.state.rotor_thrust_n.sum() > 0.0
+
+
+@pytest.mark.parametrize("name", ["x500", "sih_quadx", "arducopter_quad"])
+def test_ground_holds_the_vehicle_no_sinking_no_creeping(name):
+    # GIVEN an armed vehicle on the ground commanded a 25 deg roll and a thrust whose vertical
+    # share (0.8 of hover, times cos 25 deg) cannot lift it
+    v = SimVehicle(name)
+    v.arm()
+    v.step(3.0)  # past any arming delay
+    v.set_attitude_target(_tilted_q(25.0), 0.8 * v.airframe.hover_thrust)
+    # WHEN 3 s pass THEN it has not sunk below the ground nor slid sideways: exactly where it
+    # stood, at rest, level
+    for _ in range(30):
+        v.step(0.1)
+        s = v.state
+        assert s.on_ground
+        np.testing.assert_array_equal(s.pos_ned_m, [0.0, 0.0, 0.0])
+        np.testing.assert_array_equal(s.vel_ned_m_s, [0.0, 0.0, 0.0])

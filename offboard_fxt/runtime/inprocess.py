@@ -46,7 +46,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     -------
     dict
         :func:`~offboard_fxt.runtime.flightlog.tracking_metrics` after takeoff, plus per-tick
-        arrays ``t_s``, ``err_m``, ``thrust_norm`` (sent), ``saturated`` and ``segment`` (kind).
+        arrays ``t_s``, ``err_m``, ``thrust_norm`` (sent), ``saturated``, ``segment`` (kind) and
+        ``vel_enu_m_s`` (the velocity the controller saw).
     """
     from sitl_plant.vehicle import SimVehicle
 
@@ -60,7 +61,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     ctrl = plan.make_controller()
     t0 = st0.t_s
     dt = 1.0 / state_rate_hz
-    ts, es, kinds, thr, sat = [], [], [], [], []
+    ts, es, kinds, thr, sat, vel = [], [], [], [], [], []
     first = True
     lag = max(0, int(round(delay_s * state_rate_hz)))
     queue: list = []
@@ -95,6 +96,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         kinds.append(traj.segment_at(tt)[1])
         thr.append(sp.thrust_norm)
         sat.append(bool(cmd.saturated or sp.saturated))
+        vel.append(state.vel_enu_m_s)
         veh.step(dt)
     t = np.asarray(ts)
     e = np.asarray(es)
@@ -104,5 +106,5 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     mask[(idx[-1] + 1 if idx.size else 0):] = True
     out = tracking_metrics(t, e, mask, plan.runtime.settle_band_m)
     out.update(t_s=t, err_m=e, thrust_norm=np.asarray(thr), saturated=np.asarray(sat),
-               segment=k)
+               segment=k, vel_enu_m_s=np.asarray(vel))
     return out

@@ -2,10 +2,10 @@
 
 A plant that cannot show a failure that exists cannot prove its fix. Flown on real PX4 v1.16 SIH
 (``shared/data/real-sitl/px4-v1.16-sih_paper_helix_fxt.csv``), the shipped helix with today's
-gains limit-cycles: thrust bang-bang at 3.28 Hz (thrust std 0.31), 38 % saturated ticks, the
-vertical acceleration 81.6-84.5 deg behind the thrust command at the cycle frequency (measured
-with :func:`sitl_plant.analysis.limit_cycle` on the helix and landing segments; the issue quotes
-79-81 deg by its own method). The flights here are in process (``offboard_fxt.runtime.inprocess``,
+gains limit-cycles: thrust bang-bang at 3.05-3.28 Hz (thrust std 0.31), 38 % saturated ticks,
+the vertical acceleration 81.6-86.8 deg behind the thrust command at the cycle frequency
+(:func:`sitl_plant.analysis.limit_cycle` on the helix segment, the tracking and the landing
+phases; the issue quotes 79-81 deg by its own method). The flights here are in process (``offboard_fxt.runtime.inprocess``,
 the plant's reported estimate at 30 Hz, no link impairment), deterministic and a few seconds long;
 the controller configuration is pinned in ``tests/plant/missions/paper_helix_legacy.yaml``.
 """
@@ -45,7 +45,7 @@ def test_todays_controller_on_sih_quadx_shows_px4_sihs_thrust_limit_cycle(plan):
     # THEN it is the real vehicle's signature: a thrust limit cycle at 2.5-3.5 Hz (PX4 SIH
     # 3.28 Hz) with more than 10 % of the ticks saturated (PX4 SIH 38 %), thrust swinging
     # between its limits (std > 0.2; PX4 SIH 0.31), and vertical acceleration lagging the thrust
-    # by 75-90 deg at the cycle (PX4 SIH 81.6-84.5 deg, same measurement)
+    # by 75-90 deg at the cycle (PX4 SIH 81.6-86.8 deg, same measurement)
     assert 2.5 <= cyc["freq_hz"] <= 3.5, cyc
     assert sat > 0.10, sat
     assert cyc["thrust_std"] > 0.2, cyc

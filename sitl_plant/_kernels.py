@@ -215,13 +215,16 @@ def mixer_allocate(thrust, torque, mix, thr_mdl_fac, u_out, sat_out):
 
 
 @njit(cache=True)
-def gyro_measure(rate, noise, coef, zs, out):
-    """Gyro as the rate loop sees it: true ``rate`` plus ``noise`` (3,), through a biquad low-pass
-    per axis (``coef`` = b0, b1, b2, a1, a2; ``zs`` (3, 4) = x[n-1], x[n-2], y[n-1], y[n-2],
-    updated in place). ``coef`` = (1, 0, 0, 0, 0) and zero noise pass the true rate exactly."""
+def gyro_measure(rate, z, std, thrust_on, coef, zs, out):
+    """Gyro as the rate loop sees it: true ``rate`` plus white noise ``z * std[0]`` while the
+    rotors give thrust (``thrust_on``), ``z * std[1]`` otherwise (``z`` (3,) standard normal,
+    ``std`` (2, 3)), through a biquad low-pass per axis (``coef`` = b0, b1, b2, a1, a2; ``zs``
+    (3, 4) = x[n-1], x[n-2], y[n-1], y[n-2], updated in place). ``coef`` = (1, 0, 0, 0, 0) and
+    zero ``std`` pass the true rate exactly."""
     b0, b1, b2, a1, a2 = coef[0], coef[1], coef[2], coef[3], coef[4]
+    j = 0 if thrust_on else 1
     for i in range(3):
-        xi = rate[i] + noise[i]
+        xi = rate[i] + z[i] * std[j, i]
         yi = b0 * xi + b1 * zs[i, 0] + b2 * zs[i, 1] - a1 * zs[i, 2] - a2 * zs[i, 3]
         zs[i, 1] = zs[i, 0]
         zs[i, 0] = xi
@@ -233,17 +236,21 @@ def gyro_measure(rate, noise, coef, zs, out):
 @njit(cache=True)
 def run_period(x, on_ground, acc, u, rate_sp, thrust, torque_in, use_torque, control, landed,
                dt, n_steps, rate_dt, ext_rows, torque_cols, pc, mix, thr_mdl_fac, gains, rs, sat,
-               gyro_noise, gyro_coef, gyro_zs, gyro_out):
+               gyro_z, gyro_std, gyro_coef, gyro_zs, gyro_out, hist, hist_k):
     """Optionally the rate PID (or a given torque) and the mixer, then ``n_steps`` physics steps.
 
     ``control`` runs the rate loop (period ``rate_dt``) on the measured gyro
     (:func:`gyro_measure`, result in ``gyro_out``) and the mixer first; otherwise the rotor
     commands ``u`` are held. ``x``, ``acc``, ``u``, ``rs`` and ``sat`` are updated in place;
-    ``ext_rows`` (n_steps, 9) holds the external input of each step. Returns on_ground.
+    ``ext_rows`` (n_steps, 9) holds the external input of each step. With ``hist_k >= 0`` the
+    state after each step ``k`` (counting from ``hist_k + 1``) is written to
+    ``hist[k % len(hist)]`` (13 columns: the truth history of the reporting model).
+    Returns on_ground.
     """
     torque = np.empty(3)
     if control:
-        gyro_measure(x[10:13], gyro_noise, gyro_coef, gyro_zs, gyro_out)
+        thrust_on = x[13] + x[14] + x[15] + x[16] > 0.0
+        gyro_measure(x[10:13], gyro_z, gyro_std, thrust_on, gyro_coef, gyro_zs, gyro_out)
         if use_torque:
             for i in range(3):
                 torque[i] = torque_in[i]
@@ -251,10 +258,15 @@ def run_period(x, on_ground, acc, u, rate_sp, thrust, torque_in, use_torque, con
             rate_update(gyro_out, rate_sp, rate_dt, landed, sat, gains, rs, torque)
         mixer_allocate(thrust, torque, mix, thr_mdl_fac, u, sat)
     x_new = np.empty(N_X)
+    n_hist = hist.shape[0]
     for k in range(n_steps):
         on_ground = physics_step(x, on_ground, u, dt, torque_cols, pc, ext_rows[k], x_new, acc)
         for i in range(N_X):
             x[i] = x_new[i]
+        if hist_k >= 0:
+            row = (hist_k + 1 + k) % n_hist
+            for i in range(13):
+                hist[row, i] = x[i]
     return on_ground
 
 
@@ -269,7 +281,8 @@ def warm_up() -> None:
     mix = np.full((4, 3), 0.5)
     run_period(x, True, np.zeros(3), u, np.zeros(3), 0.5, np.zeros(3), False, True, False, 1e-3, 1,
                2e-3, ext, tc, pc, mix, 0.0, np.zeros((3, 5)), np.zeros(10), np.zeros(3),
-               np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0, 0.0]), np.zeros((3, 4)), np.zeros(3))
+               np.zeros(3), np.zeros((2, 3)), np.array([1.0, 0.0, 0.0, 0.0, 0.0]), np.zeros((3, 4)),
+               np.zeros(3), np.zeros((2, 13)), 0)
     physics_step(x, False, u, 1e-3, tc, pc, ext[0], np.zeros(N_X), np.zeros(3))
     rate_update(np.zeros(3), np.zeros(3), 2e-3, False, np.zeros(3), np.zeros((3, 5)), np.zeros(10), np.zeros(3))
     mixer_allocate(0.5, np.zeros(3), mix, 0.0, np.zeros(4), np.zeros(3))

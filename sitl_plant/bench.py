@@ -40,13 +40,13 @@ def _cpu_s(pid: int) -> float:
     return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def measure(speed: float, plant_window_s: float = 10.0) -> dict:
+def measure(speed: float, plant_window_s: float = 10.0, airframe: str = "x500") -> dict:
     """Rates (plant time), achieved speed and CPU share of one plant run at ``speed``."""
     lp, rp = _free_port(), _free_port()
     conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{rp}", source_system=255, source_component=190)
     proc = subprocess.Popen(
         [sys.executable, "-m", "sitl_plant.cli", "--quiet", "--speed", str(speed), "--ready-after", "0",
-         "--port", str(lp), "--remote-port", str(rp)],
+         "--port", str(lp), "--remote-port", str(rp), "--airframe", airframe],
     )
     try:
         if conn.wait_heartbeat(timeout=30) is None or conn.recv_match(
@@ -91,6 +91,25 @@ def measure(speed: float, plant_window_s: float = 10.0) -> dict:
             "keeps_up": worst <= 0.05 and abs(achieved - speed) <= 0.05 * speed}
 
 
+def step_cost(airframe: str, seconds: float = 20.0) -> float:
+    """Wall time per physics step [us] of an in-process vehicle hovering (commander in Hold)."""
+    from sitl_plant._kernels import warm_up
+    from sitl_plant.commander import Commander
+    from sitl_plant.vehicle import SimVehicle
+
+    warm_up()
+    c = Commander(SimVehicle(airframe), ready_after_s=0.0)
+    c.cmd_arm(True)
+    c.cmd_takeoff(float("nan"))
+    c.step(5.0)
+    n = int(seconds / c.vehicle.dt_s)
+    t0 = time.perf_counter()
+    for _ in range(int(seconds * 30)):
+        c.step(1 / 30)
+        c.vehicle.reported  # noqa: B018 - what the server asks for per stream message
+    return (time.perf_counter() - t0) / n * 1e6
+
+
 def measure_link(latency_ms: float, jitter_ms: float, loss: float, n_ping: int = 100) -> dict:
     """Ping round-trip times and loss through a plant at speed 1 with the given impairments."""
     import statistics
@@ -133,8 +152,23 @@ def main(argv=None) -> int:
     ap.add_argument("--speeds", default="1,5,10", help="comma-separated speed factors")
     ap.add_argument("--window", type=float, default=10.0, help="plant seconds measured per speed")
     ap.add_argument("--link", action="store_true", help="measure latency/jitter/loss instead")
+    ap.add_argument("--airframe", default="x500", help="airframe of the plant (name, file or family:...)")
+    ap.add_argument("--step-cost", action="store_true",
+                    help="measure the in-process cost of one physics step per bundled airframe instead")
     a = ap.parse_args(argv)
     console = Console(stderr=True)
+    if a.step_cost:
+        from sitl_plant.airframe import bundled_airframes
+
+        t = Table(title="in-process cost of one 1 ms physics step (Hold, estimate read at 30 Hz)")
+        t.add_column("airframe")
+        t.add_column("us per step", justify="right")
+        t.add_column("max speed-up (one core)", justify="right")
+        for name in bundled_airframes():
+            us = step_cost(name)
+            t.add_row(name, f"{us:.1f}", f"x{1000.0 / us:.0f}")
+        Console().print(t)
+        return 0
     if a.link:
         t = Table(title="sitl-plant link impairments at speed 1 (PING round trips)")
         for c in ("latency ms", "jitter ms", "loss", "replies", "expected", "RTT min", "RTT p50", "RTT max"):
@@ -150,8 +184,8 @@ def main(argv=None) -> int:
     results = []
     for s in (float(x) for x in a.speeds.split(",")):
         console.log(f"measuring --speed {s:g} ...")
-        results.append(measure(s, a.window))
-    t = Table(title="sitl-plant: rates in plant time [Hz], CPU share of one core")
+        results.append(measure(s, a.window, a.airframe))
+    t = Table(title=f"sitl-plant ({a.airframe}): rates in plant time [Hz], CPU share of one core")
     t.add_column("message")
     for r in results:
         t.add_column(f"x{r['speed']:g}", justify="right")

@@ -78,6 +78,11 @@ class Estimator:
         self._vel_std = np.array(model.vel_noise_std_m_s)
         self._pos_std = np.array(model.pos_noise_std_m)
         self._att_std = np.array(model.att_noise_std_rad)
+        self._has_wander = bool(self._wander_std.any())
+        self._has_bias = bool(self._bias_std.any())
+        self._has_att = bool(self._att_std.any())
+        self._out: PlantState | None = None
+        self._out_k = -1
         self._tick = -1
         self._t_tick = 0.0
         self._cached: PlantState | None = None
@@ -88,6 +93,7 @@ class Estimator:
         self._hist[:] = self.vehicle._x[:13]
         self._k_now = self.vehicle._k
         self._cached = None
+        self._out = None
 
     def record(self, k: int, x: np.ndarray) -> None:
         """Store the truth after physics step ``k`` (called by the vehicle after every step)."""
@@ -99,54 +105,53 @@ class Estimator:
 
         Position, velocity and attitude are the estimate; the body rate is the rate loop's
         measured gyro (not delayed: PX4 reports its filtered gyro); rotor thrusts, ground
-        contact and acceleration are the truth's.
+        contact and acceleration are the truth's. Repeated calls between two physics steps
+        return the same object (the server asks once per message).
         """
         v = self.vehicle
+        if self._out is not None and self._out_k == v._k:
+            return self._out
         t = v.t_s
         tick = int(math.floor(t * self.model.rate_hz + 1e-6))
         if tick != self._tick or self._cached is None:
             self._refresh(tick)
         c = self._cached
         s = v.state
-        return PlantState(t, c.pos_ned_m, c.vel_ned_m_s, c.q_wxyz, v.measured_rate_frd_rad_s,
-                          s.rotor_thrust_n, s.on_ground, s.accel_ned_m_s2)
+        self._out = PlantState(t, c.pos_ned_m, c.vel_ned_m_s, c.q_wxyz, v.measured_rate_frd_rad_s,
+                               s.rotor_thrust_n, s.on_ground, s.accel_ned_m_s2)
+        self._out_k = v._k
+        return self._out
 
     def _refresh(self, tick: int) -> None:
         m = self.model
         t_tick = tick / m.rate_hz
         el = t_tick - self._t_tick if self._tick >= 0 else 0.0
         self._tick, self._t_tick = tick, t_tick
-        rng = self._rng
+        n = self._rng.standard_normal(15)  # one draw per refresh: wander, bias, pos, vel, att
         if el > 0.0:
-            if self._wander_std.any():
+            if self._has_wander:
                 a = math.exp(-el / m.pos_wander_tau_s)
-                self._wander_raw = a * self._wander_raw + self._raw_std * math.sqrt(1 - a * a) * rng.standard_normal(3)
+                self._wander_raw = a * self._wander_raw + self._raw_std * math.sqrt(1 - a * a) * n[0:3]
                 self._wander += (1.0 - math.exp(-el / WANDER_SMOOTH_S)) * (self._wander_raw - self._wander)
-            if self._bias_std.any():
+            if self._has_bias:
                 a = math.exp(-el / m.vel_bias_tau_s)
-                self._bias = a * self._bias + self._bias_std * math.sqrt(1 - a * a) * rng.standard_normal(3)
+                self._bias = a * self._bias + self._bias_std * math.sqrt(1 - a * a) * n[3:6]
         # The truth at t_tick - delay, from the history (the refresh grid is at or before now).
         k_tick = int(round(t_tick / self._dt))
         k = min(self._k_now, k_tick) - self._lag
         k = max(k, self._k_now - self._n_hist + 1, 0)
         h = self._hist[k % self._n_hist]
-        pos = h[0:3] + self._wander
-        vel = h[3:6] + self._bias
-        if self._pos_std.any():
-            pos = pos + self._pos_std * rng.standard_normal(3)
-        if self._vel_std.any():
-            vel = vel + self._vel_std * rng.standard_normal(3)
+        pos = h[0:3] + self._wander + self._pos_std * n[6:9]
+        vel = h[3:6] + self._bias + self._vel_std * n[9:12]
         q = (h[6], h[7], h[8], h[9])
-        if self._att_std.any():
-            e = self._att_std * rng.standard_normal(3)
-            n = math.sqrt(float(e @ e))
-            if n > 0:
-                sn = math.sin(0.5 * n) / n
-                q = _qmul(q, (math.cos(0.5 * n), e[0] * sn, e[1] * sn, e[2] * sn))
-        qa = np.array(q)
-        qa /= math.sqrt(float(qa @ qa))
-        if qa[0] < 0:
-            qa = -qa
-        s = self.vehicle.state
-        self._cached = PlantState(t_tick, pos, vel, qa, s.omega_frd_rad_s, s.rotor_thrust_n,
-                                  s.on_ground, s.accel_ned_m_s2)
+        if self._has_att:
+            e0, e1, e2 = (self._att_std * n[12:15]).tolist()
+            en = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            if en > 0:
+                sn = math.sin(0.5 * en) / en
+                q = _qmul(q, (math.cos(0.5 * en), e0 * sn, e1 * sn, e2 * sn))
+        qn = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        if q[0] < 0:
+            qn = -qn
+        qa = np.array(q) / qn
+        self._cached = PlantState(t_tick, pos, vel, qa)

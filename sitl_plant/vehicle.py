@@ -257,6 +257,7 @@ class SimVehicle:
         self._arming_until = -1.0  # plant time until which the arming model limits the thrust
         self._gyro_out = np.zeros(3)
         self._gyro_zs = np.zeros((3, 4))
+        self._no_hist = np.zeros((1, 13))
         self._setup_imu(seed)
         model = self.airframe.estimate if estimate is None else estimate
         self.estimator = None if model.is_truth else Estimator(model, self, seed)
@@ -265,15 +266,16 @@ class SimVehicle:
         # The gyro the rate loop sees: the airframe's white noise (same density at the rate-loop
         # sampling as at the IMU's) through PX4's IMU_GYRO_CUTOFF Butterworth low-pass.
         imu = self.airframe.imu_noise
-        self._gyro_noise = np.zeros(3)
+        self._gyro_z0 = self._gyro_z = np.zeros(3)
+        self._gyro_std = np.zeros((2, 3))
         self._gyro_coef = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
         self._gyro_block = None
+        self._gyro_noisy = False
         if imu is None:
             return
         rate_hz = 1.0 / (self.dt_s * self._rate_every)
         k = math.sqrt(rate_hz / imu.sample_hz)
-        self._gyro_std_on = np.array(imu.gyro_std_rad_s) * k
-        self._gyro_std_idle = np.array(imu.gyro_std_idle_rad_s) * k
+        self._gyro_std = np.array([imu.gyro_std_rad_s, imu.gyro_std_idle_rad_s]) * k
         if 0.0 < imu.gyro_cutoff_hz < 0.5 * rate_hz:
             from scipy.signal import butter
 
@@ -282,6 +284,7 @@ class SimVehicle:
         self._imu_rng = np.random.default_rng([int(seed), 0x1A0])
         self._gyro_block = self._imu_rng.standard_normal((4096, 3))
         self._gyro_i = 0
+        self._gyro_noisy = bool(self._gyro_std.any())
 
     # ------------------------------------------------------------------ setpoints
     def arm(self) -> None:
@@ -429,28 +432,28 @@ class SimVehicle:
         landed = self._ground and thrust < 0.9 * self.airframe.hover_thrust
         if not self.armed:
             self._u[:] = 0.0
-        if control and self._gyro_block is not None:
+        if control and self._gyro_noisy:
             i = self._gyro_i
             if i == len(self._gyro_block):
                 self._gyro_block = self._imu_rng.standard_normal(self._gyro_block.shape)
                 i = 0
-            # SIH switches to the larger noise while the rotors give thrust.
-            std = self._gyro_std_on if self._x[13:].sum() > 0.0 else self._gyro_std_idle
-            np.multiply(self._gyro_block[i], std, out=self._gyro_noise)
+            self._gyro_z = self._gyro_block[i]  # scaled in the kernel: armed or idle (SIH)
             self._gyro_i = i + 1
+        est = self.estimator
         self._ground = run_period(
             self._x, self._ground, self._acc, self._u, self._rate_sp, thrust,
             self._torque_in, use_torque, control, landed, dt, 1, dt * self._rate_every, ext,
             self._torque_cols, self._pc,
             self.mixer.mix, self.params.get("THR_MDL_FAC", 0.0), self.rate_ctrl.gains(),
             self.rate_ctrl.state, self.mixer.saturation,
-            self._gyro_noise, self._gyro_coef, self._gyro_zs, self._gyro_out,
+            self._gyro_z, self._gyro_std, self._gyro_coef, self._gyro_zs, self._gyro_out,
+            self._no_hist if est is None else est._hist, -1 if est is None else k,
         )
         self._k = k + 1
         self._t_s += dt
         self._cache = None
-        if self.estimator is not None:
-            self.estimator.record(self._k, self._x)
+        if est is not None:
+            est._k_now = k + 1
 
 
 def _make_fxt_attitude(vehicle: SimVehicle):

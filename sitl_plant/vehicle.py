@@ -266,7 +266,7 @@ class SimVehicle:
         # The gyro the rate loop sees: the airframe's white noise (same density at the rate-loop
         # sampling as at the IMU's) through PX4's IMU_GYRO_CUTOFF Butterworth low-pass.
         imu = self.airframe.imu_noise
-        self._gyro_z0 = self._gyro_z = np.zeros(3)
+        self._gyro_z = np.zeros(3)
         self._gyro_std = np.zeros((2, 3))
         self._gyro_coef = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
         self._gyro_block = None
@@ -355,7 +355,7 @@ class SimVehicle:
         its filter). Without a reporting model and IMU noise this is the true state."""
         if self.estimator is not None:
             return self.estimator.sample()
-        if self._gyro_block is not None:
+        if self._gyro_block is not None and self.armed:
             s = self.state
             return PlantState(s.t_s, s.pos_ned_m, s.vel_ned_m_s, s.q_wxyz, self._gyro_out.copy(),
                               s.rotor_thrust_n, s.on_ground, s.accel_ned_m_s2)
@@ -363,8 +363,9 @@ class SimVehicle:
 
     @property
     def measured_rate_frd_rad_s(self) -> np.ndarray:
-        """Body rate as the rate loop measured it last (the true rate without IMU noise) [rad/s]."""
-        if self._gyro_block is None:
+        """Body rate as the rate loop measured it last [rad/s]; the true rate without IMU noise
+        and while the rate loop does not run (disarmed)."""
+        if self._gyro_block is None or not self.armed:
             return self.state.omega_frd_rad_s
         return self._gyro_out.copy()
 

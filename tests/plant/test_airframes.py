@@ -249,3 +249,29 @@ def test_ground_holds_the_vehicle_no_sinking_no_creeping(name):
         assert s.on_ground
         np.testing.assert_array_equal(s.pos_ned_m, [0.0, 0.0, 0.0])
         np.testing.assert_array_equal(s.vel_ned_m_s, [0.0, 0.0, 0.0])
+
+
+def test_sih_gyro_noise_reaches_the_rate_loop_through_px4s_40_hz_filter():
+    # GIVEN sih_quadx hovering in the air (rotors giving thrust: the larger SIH noise)
+    from scipy.signal import butter, lfilter
+
+    v = SimVehicle("sih_quadx", estimate=TRUTH)
+    s = v.state
+    v.state = type(s)(0.0, np.array([0.0, 0.0, -5.0]), np.zeros(3), s.q_wxyz, np.zeros(3),
+                      np.full(4, 9.81 / 4), False, np.zeros(3))
+    v.arm()
+    v.set_attitude_target([1.0, 0.0, 0.0, 0.0], SIH.hover_thrust)
+    v.step(0.5)
+    diff = []
+    for _ in range(2000):  # 4 s of 2 ms rate-loop ticks
+        v.advance(2)
+        diff.append(v.measured_rate_frd_rad_s - v.state.omega_frd_rad_s)
+    got = np.std(np.array(diff), axis=0)
+    # WHEN compared with white noise of SIH's std at 250 Hz (same density at the 500 Hz rate
+    # loop: x sqrt(2)) through a 2nd-order 40 Hz Butterworth (IMU_GYRO_CUTOFF)
+    b, a = butter(2, 40.0, fs=500.0)
+    gain = float(np.sqrt(np.sum(lfilter(b, a, np.r_[1.0, np.zeros(999)]) ** 2)))
+    expected = np.array(SIH.imu_noise.gyro_std_rad_s) * math.sqrt(2.0) * gain
+    # THEN the rate loop's gyro error has that std per axis (within 15 %: 2000 correlated
+    # samples, and the true rate's own filtered-minus-true share is small at hover)
+    np.testing.assert_allclose(got, expected, rtol=0.15)

@@ -115,6 +115,17 @@ def family_airframe(lag_s: float = 0.05, thrust_to_weight: float | None = None, 
     )
 
 
+SWEEP_CORNERS = {"lag": (0.01, 0.1), "tw": (1.5, 4.0), "mass": (0.5, 5.0), "att": (0.5, 2.0)}
+"""The sweep's ranges: motor lag [s], thrust-to-weight, mass [kg], attitude factor."""
+
+
+def sweep_texts(lag=SWEEP_CORNERS["lag"], tw=SWEEP_CORNERS["tw"], mass=SWEEP_CORNERS["mass"],
+                att=SWEEP_CORNERS["att"], estimate: bool = True) -> list[str]:
+    """``family:`` texts of every combination of the given values (default: the 16 corners of
+    the sweep), lag varying slowest; each loads with :func:`sitl_plant.airframe.load_airframe`."""
+    return [family_text(a, b, c, d, estimate) for a in lag for b in tw for c in mass for d in att]
+
+
 def family_text(lag_s: float, tw: float, mass_kg: float, att: float, estimate: bool = True) -> str:
     """The ``family:...`` text of a member."""
     text = f"{FAMILY_PREFIX}lag={lag_s:g},tw={tw:.4g},mass={mass_kg:g},att={att:g}"

@@ -126,3 +126,14 @@ def test_sitl_plant_unknown_airframe_is_one_error_line():
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "bundled: arducopter_quad, sih_quadx, x500" in lines[0]
+
+
+def test_sweep_texts_cover_the_corners_and_load():
+    from sitl_plant.family import sweep_texts
+
+    texts = sweep_texts()
+    assert len(texts) == 16 and len(set(texts)) == 16
+    lags = {load_airframe(t).motor_tau_up_s for t in texts}
+    assert lags == {0.01, 0.1}
+    assert {round(1 / load_airframe(t).hover_thrust, 6) for t in texts} == {1.5, 4.0}
+    assert all(load_airframe(t).estimate.delay_s == 0.014 for t in texts)

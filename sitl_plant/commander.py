@@ -457,7 +457,8 @@ class ArduCommander(Commander):
     numbers; SET_ATTITUDE_TARGET only in GUIDED (4) or GUIDED_NOGPS (20), with ``thrust`` a
     climb-rate request (0.5 holds, ``(t - 0.5) * 2 * WPNAV_SPEED_UP`` up,
     ``(0.5 - t) * 2 * WPNAV_SPEED_DN`` down) unless ``GUID_OPTIONS`` bit 3 (8) makes it the
-    collective thrust; after ``GUID_TIMEOUT`` without setpoints it levels and holds altitude;
+    collective thrust (with ArduCopter's angle boost, ``ATC_ANGLE_BOOST``); after
+    ``GUID_TIMEOUT`` without setpoints it levels and holds altitude;
     no offboard-loss failsafe; NAV_TAKEOFF param7 is the altitude above home; auto-disarm after
     ``DISARM_DELAY`` on the ground; LAND disarms on touchdown.
     """
@@ -541,8 +542,20 @@ class ArduCommander(Commander):
                 and not getattr(self, "_ap_takeoff", False):
             # GUID_OPTIONS 8: ArduCopter's 400 Hz loop takes the target at once (no climb-rate
             # controller in between), as PX4 does in OFFBOARD.
-            self.vehicle.set_attitude_target(sp.q_wxyz, min(max(sp.thrust, 0.0), 1.0), sp.yaw_rate_rad_s)
+            self.vehicle.set_attitude_target(sp.q_wxyz, self._angle_boost(sp.thrust), sp.yaw_rate_rad_s)
         return ok
+
+    def _angle_boost(self, thrust: float) -> float:
+        """ArduCopter's ATC_ANGLE_BOOST on a collective thrust (AC_AttitudeControl_Multi::
+        get_throttle_boosted): divided by cos(tilt) of the current attitude estimate (cos held
+        at 0.5 and above), faded to zero when near inverted; mavlink.md 8.2 saw it on."""
+        t = min(max(thrust, 0.0), 1.0)
+        if not self.params.get("ATC_ANGLE_BOOST", 1):
+            return t
+        q = self.vehicle.reported.q_wxyz
+        cos_tilt = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])
+        inverted = min(max(10.0 * cos_tilt, 0.0), 1.0)
+        return min(max(t * inverted / min(max(cos_tilt, 0.5), 1.0), 0.0), 1.0)
 
     def on_position_target(self, type_mask: int, frame: int, pos, vel, yaw: float) -> bool:
         if self.mode != "GUIDED":
@@ -609,7 +622,7 @@ class ArduCommander(Commander):
 
     def _thrust_of(self, thrust: float, q, dt_s: float) -> float:
         if not self._thrust_of_is_climb():
-            return min(max(thrust, 0.0), 1.0)
+            return self._angle_boost(thrust)
         t = min(max(thrust, 0.0), 1.0)
         if t >= 0.5:
             climb = (t - 0.5) * 2.0 * self.params.get("WPNAV_SPEED_UP", 250.0) / 100.0

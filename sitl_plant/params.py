@@ -82,6 +82,7 @@ ARDUPILOT_DEFAULTS: tuple[tuple[str, int, float], ...] = (
     ("SYSID_THISMAV", INT32, 1),
     ("FRAME_CLASS", INT32, 1),
     ("GUID_OPTIONS", INT32, 0),
+    ("ATC_ANGLE_BOOST", INT32, 1),
     ("GUID_TIMEOUT", REAL32, 3.0),
     ("WPNAV_SPEED_UP", REAL32, 250.0),
     ("WPNAV_SPEED_DN", REAL32, 150.0),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from sitl_plant.commander import (
@@ -237,3 +238,24 @@ def test_ardupilot_attitude_target_outside_guided_is_ignored():
     c.cmd_set_mode(1, 4, 0)
     assert c.on_attitude_target(7, LEVEL, (0, 0, 0), 0.6)
     assert not c.on_attitude_target(7, [1.0, 0.1, 0.0, 0.0], (0, 0, 0), 0.6)  # not unit
+
+
+def test_ardupilot_collective_thrust_gets_the_angle_boost():
+    # GIVEN GUIDED_NOGPS with GUID_OPTIONS 8 (thrust is collective), armed, the vehicle rolled
+    # 30 deg in the air
+    c = _apm()
+    c.params.set("GUID_OPTIONS", 8)
+    c.cmd_set_mode(1, 20, 0)
+    c.cmd_arm(True)
+    s = c.vehicle.state
+    h = math.radians(30.0) / 2
+    q30 = [math.cos(h), math.sin(h), 0.0, 0.0]
+    c.vehicle.state = type(s)(s.t_s, np.array([0.0, 0.0, -5.0]), np.zeros(3), np.array(q30),
+                              np.zeros(3), s.rotor_thrust_n, False, np.zeros(3))
+    # WHEN thrust 0.5 is sent THEN ArduCopter's ATC_ANGLE_BOOST divides it by cos 30 deg
+    assert c.on_attitude_target(7, q30, (0, 0, 0), 0.5)
+    assert c.vehicle.thrust_setpoint == pytest.approx(0.5 / math.cos(math.radians(30.0)), rel=1e-9)
+    # ... and with ATC_ANGLE_BOOST 0 it passes unchanged
+    c.params.set("ATC_ANGLE_BOOST", 0)
+    assert c.on_attitude_target(7, q30, (0, 0, 0), 0.5)
+    assert c.vehicle.thrust_setpoint == 0.5

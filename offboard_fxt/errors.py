@@ -36,3 +36,26 @@ class FlightError(UserError):
     """A flight step failed (timeout, refusal); the vehicle has been left held or landed."""
 
     exit_code = 3
+
+
+class FlightInterrupted(FlightError):
+    """The user stopped the flight with SIGINT or SIGTERM; the vehicle was landed, held or never armed.
+
+    The exit code is the shell's for a signal: 128 + the signal number (130 for SIGINT, 143 for
+    SIGTERM).
+
+    Parameters
+    ----------
+    message : str
+        What was done (``interrupted by SIGINT: landed and disarmed``).
+    signum : int
+        The signal received (the last one, after a second Ctrl-C).
+    """
+
+    def __init__(self, message: str, signum: int) -> None:
+        super().__init__(message)
+        self.signum = int(signum)
+        self.exit_code = 128 + self.signum
+
+    def __reduce__(self):
+        return (type(self), (str(self), self.signum))

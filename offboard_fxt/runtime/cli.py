@@ -52,6 +52,14 @@ def _fmt(v, unit="", digits=3) -> str:
     return f"{v:.{digits}g}{unit}" if isinstance(v, float) else f"{v}{unit}"
 
 
+def _result_text(summary: dict) -> str:
+    """``OK``, ``INTERRUPTED by SIGINT: ...`` or ``FAILED: ...``."""
+    if summary.get("result") == "interrupted":
+        sig = summary.get("interrupted_by")
+        return f"INTERRUPTED ({sig}): {summary['error'].removeprefix(f'interrupted by {sig}: ')}"
+    return "OK" if summary["ok"] else f"FAILED: {summary['error']}"
+
+
 def print_summary(summary: dict, title: str = "flight") -> None:
     """Metrics table of a flight summary (rich)."""
     from rich.console import Console
@@ -62,7 +70,7 @@ def print_summary(summary: dict, title: str = "flight") -> None:
     tab.add_column("metric")
     tab.add_column("value", justify="right")
     rows = [
-        ("result", "OK" if summary["ok"] else f"FAILED: {summary['error']}"),
+        ("result", _result_text(summary)),
         ("final phase", summary["final_phase"]),
         ("tracking RMSE after takeoff", _fmt(tr["rmse_m"], " m")),
         ("peak position error", _fmt(tr["peak_m"], " m")),
@@ -118,7 +126,7 @@ def _run_dir(base: str | None, prefix: str) -> Path:
     return Path("runs") / f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def _fly(url: str, args, log_dir: Path) -> tuple[dict | None, str | None]:
+def _fly(url: str, args, log_dir: Path) -> tuple[dict | None, Exception | None]:
     from offboard_fxt.errors import FlightError
     from offboard_fxt.runtime.flight import Flight
 
@@ -126,11 +134,14 @@ def _fly(url: str, args, log_dir: Path) -> tuple[dict | None, str | None]:
     link = _make_link(url, args.backend, getattr(args, "signing_key", None))
     status = StatusLine(args.quiet)
     flight = Flight(link, plan, log_dir, status=status)
+    if not args.quiet:
+        print(f"waiting for an autopilot heartbeat on {url} (up to {plan.runtime.connect_timeout_s:g} s)",
+              file=sys.stderr, flush=True)
     err = None
     try:
         flight.run()
     except FlightError as exc:
-        err = str(exc)
+        err = exc  # raised again by the command after the table, with its exit code
     finally:
         status.end()
     summary_path = log_dir / "summary.json"
@@ -143,7 +154,6 @@ def _fly(url: str, args, log_dir: Path) -> tuple[dict | None, str | None]:
 # --------------------------------------------------------------------------- commands
 def cmd_fly(args) -> int:
     """``offboard-fxt fly URL --mission FILE``."""
-    from offboard_fxt.errors import FlightError
     from offboard_fxt.link.urls import parse_url
 
     parse_url(args.url)  # a bad URL is a one-line error before anything starts
@@ -153,7 +163,7 @@ def cmd_fly(args) -> int:
         print_summary(summary, "fly")
     print(f"log: {log_dir / 'flight.csv'}  summary: {log_dir / 'summary.json'}")
     if err:
-        raise FlightError(err)
+        raise err
     return 0
 
 
@@ -186,7 +196,7 @@ def cmd_demo(args) -> int:
         print_summary(summary, "demo")
     print(f"log: {out / 'flight.csv'}  summary: {out / 'summary.json'}  figures: {len(figs)} in {out / 'figures'}")
     if err:
-        raise FlightError(err)
+        raise err
     return 0
 
 

@@ -67,6 +67,10 @@ class RuntimeConfig:
         Step timeouts [s].
     land_timeout_s : float
         From the landing command to disarmed [s].
+    link_lost_s : float
+        Nothing at all from the vehicle (no heartbeat, no state) for this long, in any phase
+        (landing and hold included), ends the flight as "link lost" [wall s]. Heartbeats come at
+        1 Hz or more, so 3 s is two lost in a row plus margin.
     rate_feedforward : bool
         Send the controller's body-rate feed-forward (type_mask 0) instead of type_mask 7.
     settle_band_m : float
@@ -82,6 +86,7 @@ class RuntimeConfig:
     offboard_timeout_s: float = 5.0
     arm_timeout_s: float = 5.0
     land_timeout_s: float = 60.0
+    link_lost_s: float = 3.0
     rate_feedforward: bool = False
     settle_band_m: float = 0.1
     status_period_s: float = 0.25
@@ -96,7 +101,7 @@ class RuntimeConfig:
                 f"stream_before_offboard_s must be at least 1 s, got {self.stream_before_offboard_s!r}"
             )
         for name in ("connect_timeout_s", "ready_timeout_s", "offboard_timeout_s", "arm_timeout_s",
-                     "land_timeout_s", "settle_band_m", "status_period_s"):
+                     "land_timeout_s", "link_lost_s", "settle_band_m", "status_period_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be positive, got {v!r}")

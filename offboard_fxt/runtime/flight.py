@@ -21,7 +21,7 @@ import numpy as np
 
 from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
-from offboard_fxt.errors import FlightError
+from offboard_fxt.errors import FlightError, FlightInterrupted
 from offboard_fxt.link.base import CommandHandle
 from offboard_fxt.link.setpoint import (
     AttitudeSetpoint,
@@ -108,6 +108,7 @@ class Flight:
         self._land_requested = False
         self._hold_stop_requested = False
         self._interrupts = 0
+        self._signum: int | None = None  # the last SIGINT/SIGTERM received, for the result
         self._last_status = -math.inf
         self._disarm_sent = False
         self._last_retry_wall = -math.inf
@@ -122,6 +123,11 @@ class Flight:
     # ------------------------------------------------------------------ signals
     def _on_signal(self, signum, frame) -> None:
         self._interrupts += 1
+        self._signum = signum
+        if self.sm.phase == Phase.CONNECTING:
+            # nothing has been sent yet: stop waiting for the heartbeat at once
+            raise FlightInterrupted("interrupted while waiting for the vehicle's heartbeat; nothing was sent",
+                                    signum)
         if self._interrupts == 1:
             self._land_requested = True
         else:
@@ -199,6 +205,8 @@ class Flight:
                 self.log.close()
                 self.log.write_summary(summary)
             self.link.close()
+        if self._signum is not None:
+            raise FlightInterrupted(self.error or "interrupted", self._signum)
         if self.error:
             raise FlightError(self.error)
         return summary
@@ -335,8 +343,30 @@ class Flight:
             self._send(wall)
 
     # ------------------------------------------------------------------ supervision
+    def _link_lost(self) -> str | None:
+        """Why the link counts as dead (nothing at all from the vehicle, no heartbeat and no
+        state, for ``link_lost_s`` wall seconds), in any phase after the first heartbeat; else None.
+        Wall time, because no vehicle timestamp arrives over a dead link."""
+        tel = self.link.telemetry
+        if tel is None or self.sm.finished:
+            return None
+        seen = [w for w in (tel.last_heartbeat_wall_s, tel.latest.wall_s if tel.latest else math.nan)
+                if math.isfinite(w)]
+        silent_s = time.monotonic() - max(seen) if seen else 0.0
+        if silent_s <= self.cfg.link_lost_s:
+            return None
+        before = f"{self.fault.message}; " if self.fault is not None else ""
+        return (f"{before}link lost in {self.sm.phase.value}: nothing from the vehicle for {silent_s:.1f} s "
+                f"(last seen in {tel.mode_name()}, {'armed' if tel.armed else 'disarmed'}); "
+                "stopped, the autopilot has control")
+
     def _supervise(self) -> None:
         tel = self.link.telemetry
+        lost = self._link_lost()
+        if lost is not None:
+            self.streaming = False
+            self._fail(lost)
+            return
         if self._hold_stop_requested and self.sm.phase not in (Phase.FAILED, Phase.DONE):
             if self.fault is None or self.fault.kind != "interrupt":
                 self._fault(Fault("interrupt", "stop", "interrupted twice: commanded hold and stopped"))
@@ -474,6 +504,8 @@ class Flight:
         if not tel.armed:
             if self.fault is not None:
                 self._fail(f"{self.fault.message}; landed and disarmed")
+            elif self._signum is not None:
+                self._fail(f"interrupted by {signal.Signals(self._signum).name}: landed and disarmed")
             else:
                 self._go(Phase.DONE, "disarmed")
             return
@@ -554,7 +586,9 @@ class Flight:
         max_gap = float(np.max(np.diff(sent))) if sent.size > 2 else math.nan
         stats = self.link.stats
         out = {
-            "ok": self.error is None,
+            "ok": self.error is None and self._signum is None,
+            "result": ("interrupted" if self._signum is not None else "ok" if self.error is None else "failed"),
+            "interrupted_by": signal.Signals(self._signum).name if self._signum is not None else None,
             "error": self.error,
             "mission": self.plan.name,
             "final_phase": self.sm.phase.value,

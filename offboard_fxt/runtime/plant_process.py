@@ -21,8 +21,23 @@ def free_port(kind: int = socket.SOCK_DGRAM) -> int:
         return s.getsockname()[1]
 
 
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the parent dies (Linux ``PR_SET_PDEATHSIG``), so a
+    plant in its own session is not left running if the runtime is killed outright."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass  # not Linux: stop() still ends the plant on every normal exit
+
+
 class PlantProcess:
     """``sitl-plant`` in a child process; a context manager that always stops it.
+
+    The plant runs in its own session (process group): a Ctrl-C in the terminal (which signals
+    the whole foreground group) or ``timeout``'s SIGTERM reaches only the runtime, which then lands
+    the vehicle the plant is still flying; the plant is stopped by :meth:`stop` afterwards.
 
     Parameters
     ----------
@@ -51,6 +66,7 @@ class PlantProcess:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         self.proc = subprocess.Popen(
             self.cmd, stdout=self._out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+            start_new_session=True, preexec_fn=_die_with_parent,
         )
         time.sleep(0.2)
         if self.proc.poll() is not None:

@@ -114,9 +114,11 @@ def test_signal_before_takeoff_stops_without_arming(tmp_path, phase, signum):
 def test_signal_in_flight_lands_and_disarms(tmp_path, phase, signum):
     # GIVEN one signal during take-off, hover or the landing segment
     res, stray = _fly_with_signals(tmp_path, phase, [signum])
-    # THEN the runtime hands over to the autopilot's landing, waits for the disarm, exits cleanly
+    # THEN the runtime hands over to the autopilot's landing, waits for the disarm, and reports
+    # the flight as interrupted (not as a completed mission)
     assert not stray
-    assert res.error is None, res.error
+    assert res.error == f"interrupted by {signal.Signals(signum).name}: landed and disarmed", res.error
+    assert res.summary["result"] == "interrupted"
     reasons = [p["reason"] for p in res.summary["phases"]]
     assert "interrupted: landing" in reasons
     assert res.truth["armed"][-1] == 0 and res.truth["on_ground"][-1] == 1
@@ -131,9 +133,10 @@ def test_signal_while_arming_ends_disarmed_or_held_on_the_ground(tmp_path):
     # PX4's offboard-loss failsafe or its pre-flight auto-disarm takes over on the ground), or
     # arming was reported first and the runtime landed
     assert not stray
-    assert res.error in (None, "interrupted before take-off; the vehicle was not armed"), res.error
+    assert res.error in ("interrupted by SIGINT: landed and disarmed",
+                         "interrupted before take-off; the vehicle was not armed"), res.error
     up = -(res.truth["z_ned_m"] - res.truth["z_ned_m"][0])
-    if res.error is not None:
+    if res.error.startswith("interrupted before"):
         assert float(up.max()) < 0.2  # never took off
     assert_safe_outcome(res)
 
@@ -148,7 +151,7 @@ def test_second_signal_commands_hold_and_stops(tmp_path):
     assert_safe_outcome(res)
 
 
-def test_cli_sigint_in_flight_exits_0_after_landing(tmp_path):
+def test_cli_sigint_in_flight_exits_130_after_landing(tmp_path):
     # GIVEN the real CLI and SIGINT in the hover
     holder = {}
     sig = _Signaller("tracking", [signal.SIGINT], lambda s: holder["proc"].send_signal(s))
@@ -158,15 +161,16 @@ def test_cli_sigint_in_flight_exits_0_after_landing(tmp_path):
         sig.proxy = proxy
 
     res = fly_cli(tmp_path, up=sig.hook, on_proc=on_proc)
-    # THEN exit code 0, no traceback, landed and disarmed, log and summary readable
+    # THEN exit code 130 (interrupted, as shells report SIGINT), no traceback, landed and
+    # disarmed, log and summary readable
     assert sig.sent_at
-    assert res.extra["returncode"] == 0, res.extra["stderr"][-2000:]
+    assert res.extra["returncode"] == 130, res.extra["stderr"][-2000:]
     assert "Traceback" not in res.extra["stderr"]
     assert res.truth["armed"][-1] == 0 and res.truth["on_ground"][-1] == 1
     assert_safe_outcome(res)
 
 
-def test_cli_sigterm_before_takeoff_exits_3_with_one_line(tmp_path):
+def test_cli_sigterm_before_takeoff_exits_143_with_one_line(tmp_path):
     # GIVEN the real CLI and SIGTERM while it streams before OFFBOARD
     holder = {}
     sig = _Signaller("streaming", [signal.SIGTERM], lambda s: holder["proc"].send_signal(s))
@@ -176,10 +180,10 @@ def test_cli_sigterm_before_takeoff_exits_3_with_one_line(tmp_path):
         sig.proxy = proxy
 
     res = fly_cli(tmp_path, up=sig.hook, on_proc=on_proc)
-    # THEN exit code 3 (FlightError) with one error line, and the vehicle never armed
+    # THEN exit code 143 (interrupted by SIGTERM) with one error line, and the vehicle never armed
     assert sig.sent_at
     err_lines = [ln for ln in res.extra["stderr"].splitlines() if "error" in ln.lower()]
-    assert res.extra["returncode"] == 3, res.extra["stderr"][-2000:]
+    assert res.extra["returncode"] == 143, res.extra["stderr"][-2000:]
     assert "Traceback" not in res.extra["stderr"]
     assert err_lines == ["offboard-fxt: error: interrupted before take-off; the vehicle was not armed"]
     assert res.truth["armed"].max() == 0

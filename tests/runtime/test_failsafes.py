@@ -143,10 +143,12 @@ def test_ctrl_c_in_flight_lands_the_vehicle(tmp_path):
             time.sleep(0.2)
         proc.send_signal(signal.SIGINT)
         out, errout = proc.communicate(timeout=90)
-    # THEN the runtime lands and disarms the vehicle and exits normally with its summary
+    # THEN the runtime lands and disarms the vehicle, and reports the flight as interrupted:
+    # exit code 130 (the shell's for SIGINT), result "interrupted" in the summary
     import json
 
     summary = json.loads((log / "summary.json").read_text())
     reasons = [p["reason"] for p in summary["phases"]]
     assert "interrupted: landing" in reasons, (reasons, errout.decode())
-    assert summary["final_phase"] == "done" and proc.returncode == 0
+    assert summary["phases"][-1]["reason"] == "interrupted by SIGINT: landed and disarmed"
+    assert summary["result"] == "interrupted" and proc.returncode == 130

@@ -169,7 +169,6 @@ def cmd_fly(args) -> int:
 
 def cmd_demo(args) -> int:
     """``offboard-fxt demo``: sitl-plant subprocess + the paper helix + table + figures."""
-    from offboard_fxt.errors import FlightError
     from offboard_fxt.runtime.plant_process import PlantProcess, free_port
     from offboard_fxt.runtime.plot import plot_log
 
@@ -210,8 +209,14 @@ def cmd_plot(args) -> int:
     return 0
 
 
-def _common(p) -> None:
-    p.add_argument("--mission", default=_default_mission(), help="mission file (YAML)")
+def _common(p, mission_required: bool) -> None:
+    if mission_required:
+        # a real vehicle flies only what the user names: no default climb on whatever answers
+        p.add_argument("--mission", required=True,
+                       help="mission file (YAML, or QGroundControl .plan / WPL converted first)")
+    else:
+        p.add_argument("--mission", default=_default_mission(),
+                       help="mission file (default: missions/paper_helix.yaml)")
     p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink",
                    help="MAVLink library (mavsdk: PX4 only, no signing)")
     p.add_argument("--rate", type=_positive, default=50.0,
@@ -227,13 +232,13 @@ def register(subparsers) -> None:
     """Add ``fly``, ``demo`` and ``plot`` to the top-level parser."""
     p = subparsers.add_parser("fly", help="fly a mission on a vehicle at a MAVLink URL")
     p.add_argument("url", help="e.g. udpin://0.0.0.0:14540, tcp://127.0.0.1:5760, serial:///dev/ttyACM0:57600")
-    _common(p)
+    _common(p, mission_required=True)
     p.add_argument("--log", default=None, help="log directory (default runs/fly-<time>)")
     p.add_argument("--signing-key", default=None, help="MAVLink 2 signing key file (pymavlink backend)")
     p.set_defaults(func=cmd_fly)
 
     p = subparsers.add_parser("demo", help="fly the paper helix on the bundled sitl-plant")
-    _common(p)
+    _common(p, mission_required=False)
     p.add_argument("--speed", type=_positive, default=1.0, help="plant speed factor (default 1)")
     p.add_argument("--latency-ms", type=_nonneg, default=0.0, help="one-way link latency [ms]")
     p.add_argument("--jitter-ms", type=_nonneg, default=0.0, help="latency jitter [ms]")

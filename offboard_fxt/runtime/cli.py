@@ -182,9 +182,13 @@ def cmd_demo(args) -> int:
     print(f"starting sitl-plant (x{args.speed:g}, {args.autopilot}, disturbance {args.disturbance}) "
           f"-> udp 127.0.0.1:{port}", file=sys.stderr)
     # PX4 SITL addressing: the plant binds its own port and sends to ours until we answer
-    with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", plant_args + ["--quiet"],
-                      log_file=out / "plant.log"):
+    plant = PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", plant_args + ["--quiet"],
+                         log_file=out / "plant.log")
+    with plant:  # waits until the plant is up; its own error, if it exits, is the message
         summary, err = _fly(f"udpin://127.0.0.1:{port}", args, out)
+        died = plant.exited_early()
+    if died:
+        print(f"offboard-fxt: {died}", file=sys.stderr)
     figs = []
     if (out / "flight.csv").exists():
         try:

@@ -32,6 +32,38 @@ def _die_with_parent() -> None:
         pass  # not Linux: stop() still ends the plant on every normal exit
 
 
+def _local_port(mavlink_url: str) -> tuple[str, int] | None:
+    """(``udp`` or ``tcp``, port) the plant binds for a ``--mavlink`` URL, None when it binds none
+    of its own (udpout, serial) or the URL is not one of the plant's forms."""
+    parts = mavlink_url.split(":")
+    try:
+        if parts[0] == "udp" and len(parts) == 4:
+            return "udp", int(parts[1])
+        if parts[0] in ("udpin", "tcpin") and len(parts) == 3:
+            return parts[0][:3], int(parts[2])
+    except ValueError:
+        return None
+    return None
+
+
+def _port_is_bound(kind: str, port: int) -> bool | None:
+    """Whether some process has bound (UDP) or listens on (TCP) ``port``, read passively from
+    ``/proc/net`` (a probing bind could steal the port from the plant); None off Linux."""
+    found = False
+    for name in (kind, kind + "6"):
+        try:
+            lines = Path("/proc/net", name).read_text().splitlines()[1:]
+        except OSError:
+            if name == kind:
+                return None
+            continue
+        for ln in lines:
+            f = ln.split()
+            if len(f) > 3 and int(f[1].rsplit(":", 1)[1], 16) == port and (kind == "udp" or f[3] == "0A"):
+                found = True
+    return found
+
+
 class PlantProcess:
     """``sitl-plant`` in a child process; a context manager that always stops it.
 
@@ -53,11 +85,25 @@ class PlantProcess:
         self.cmd = [sys.executable, "-c", "import sys; from sitl_plant.cli import main; sys.exit(main())",
                     "--mavlink", mavlink_url, *(args or [])]
         self.log_file = log_file
+        self.mavlink_url = mavlink_url
         self.proc: subprocess.Popen | None = None
         self._out = None
+        self._stopping = False
 
-    def start(self) -> PlantProcess:
-        """Start the plant; raise UserError if it exits at once (bad arguments)."""
+    def start(self, ready_timeout_s: float = 60.0) -> PlantProcess:
+        """Start the plant and wait until it has opened its port.
+
+        Parameters
+        ----------
+        ready_timeout_s : float
+            Longest wait for the plant's socket [wall s] (its first start compiles its kernels).
+
+        Raises
+        ------
+        UserError
+            If the plant exits before it is up (bad arguments: its own message is shown), or does
+            not open its port within ``ready_timeout_s``.
+        """
         if self.log_file is None:
             # a file, never a pipe: the plant's status line would fill an unread pipe and block it
             self.log_file = Path(tempfile.mkdtemp(prefix="sitl-plant-")) / "plant.log"
@@ -68,19 +114,51 @@ class PlantProcess:
             self.cmd, stdout=self._out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
             start_new_session=True, preexec_fn=_die_with_parent,
         )
-        time.sleep(0.2)
-        if self.proc.poll() is not None:
+        bound = _local_port(self.mavlink_url)
+        if bound is not None and _port_is_bound(*bound) is None:
+            bound = None  # no /proc/net: only the short wait for an early exit
+        deadline = time.monotonic() + (ready_timeout_s if bound else 0.2)
+        while True:
+            time.sleep(0.05)
+            if self.proc.poll() is not None:
+                msg = self.last_message()
+                self._close_out()
+                raise UserError(f"sitl-plant exited at start (code {self.proc.returncode}): {msg}")
+            if bound is not None and _port_is_bound(*bound):
+                return self
+            if time.monotonic() > deadline:
+                if bound is None:
+                    return self
+                self.stop()
+                raise UserError(f"sitl-plant did not open {bound[0]} port {bound[1]} within "
+                                f"{ready_timeout_s:g} s (its output: {self.log_file})")
+
+    def last_message(self) -> str:
+        """The last line the plant wrote (its error, when it exited), or ``no message``."""
+        if self._out is not None and not self._out.closed:
             self._out.flush()
-            err = self.log_file.read_text().strip()
-            raise UserError(f"sitl-plant exited at start (code {self.proc.returncode}): "
-                            f"{err.splitlines()[-1] if err else 'no message'}")
-        return self
+        try:
+            err = self.log_file.read_text(errors="replace").strip()
+        except OSError:
+            err = ""
+        return err.splitlines()[-1].strip() if err else "no message"
+
+    def exited_early(self) -> str | None:
+        """One line when the plant has ended by itself (before :meth:`stop`), else None."""
+        if self.proc is None or self.proc.poll() is None or self._stopping:
+            return None
+        return f"sitl-plant exited (code {self.proc.returncode}): {self.last_message()}"
+
+    def _close_out(self) -> None:
+        if self._out is not None and not self._out.closed:
+            self._out.close()
 
     def stop(self, timeout_s: float = 5.0) -> int | None:
         """Stop the plant (SIGINT, then SIGTERM, then kill); return its exit code."""
         p = self.proc
         if p is None:
             return None
+        self._stopping = True
         if p.poll() is None:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 p.send_signal(sig)
@@ -92,8 +170,7 @@ class PlantProcess:
             else:
                 p.kill()
                 p.wait(timeout_s)
-        if self._out is not None:
-            self._out.close()
+        self._close_out()
         return p.returncode
 
     def __enter__(self) -> PlantProcess:

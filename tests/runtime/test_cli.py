@@ -71,3 +71,41 @@ def test_demo_flies_lands_prints_the_table_and_writes_figures_headless(tmp_path)
     out = tmp_path / "demo"
     assert (out / "flight.csv").exists() and (out / "summary.json").exists()
     assert len(list((out / "figures").glob("*.png"))) == 7
+
+
+@pytest.mark.parametrize(
+    "args, plant_says",
+    [
+        (["--outage", "abc"], "--outage 'abc': expected START:DURATION"),
+        (["--disturbance", "case3"], "--disturbance 'case3': expected none, case1, case2"),
+    ],
+)
+def test_demo_shows_the_plants_own_error_at_once(tmp_path, args, plant_says):
+    """GIVEN a demo option the bundled plant refuses (it exits at once with a clear message)
+    WHEN the demo starts it
+    THEN the demo shows the plant's own message and exits 2 within a few seconds, instead of
+    waiting 15 s for a heartbeat and blaming the link (``no autopilot heartbeat``).
+    (The plant needs about 0.6 s to import and parse its arguments; 10 s covers a loaded machine.)
+    """
+    import time
+
+    t0 = time.monotonic()
+    r = _run("demo", *args, "--out", str(tmp_path / "demo"), timeout=60)
+    took_s = time.monotonic() - t0
+    assert r.returncode == 2, r.stderr
+    assert plant_says in r.stderr and "sitl-plant exited at start (code 2)" in r.stderr, r.stderr
+    assert "heartbeat" not in r.stderr and "Traceback" not in r.stderr
+    assert took_s < 10.0, f"{took_s:.1f} s"
+
+
+def test_plant_process_returns_once_the_plant_has_bound_its_port(tmp_path):
+    """GIVEN a plant started through PlantProcess on a free UDP port
+    THEN when ``start`` returns the plant's socket is already bound (read from /proc/net/udp), so
+    the runtime never talks to a plant that is still importing."""
+    from offboard_fxt.runtime.plant_process import PlantProcess, _port_is_bound, free_port
+
+    plant_port, port = free_port(), free_port()
+    with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", ["--quiet"], log_file=tmp_path / "p.log") as p:
+        assert _port_is_bound("udp", plant_port) is True
+        assert p.exited_early() is None
+    assert _port_is_bound("udp", plant_port) is False

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -126,11 +127,10 @@ def _run_dir(base: str | None, prefix: str) -> Path:
     return Path("runs") / f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def _fly(url: str, args, log_dir: Path) -> tuple[dict | None, Exception | None]:
+def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | None]:
     from offboard_fxt.errors import FlightError
     from offboard_fxt.runtime.flight import Flight
 
-    plan = _load_plan(args)
     link = _make_link(url, args.backend, getattr(args, "signing_key", None))
     status = StatusLine(args.quiet)
     flight = Flight(link, plan, log_dir, status=status)
@@ -151,17 +151,29 @@ def _fly(url: str, args, log_dir: Path) -> tuple[dict | None, Exception | None]:
     return summary, err
 
 
+def _written(out: Path, figures: list) -> str:
+    """What the run wrote, for the last line (only files that exist; empty if none)."""
+    parts = [f"{label}: {out / name}" for label, name in (("log", "flight.csv"), ("summary", "summary.json"))
+             if (out / name).exists()]
+    if figures:
+        parts.append(f"figures: {len(figures)} in {out / 'figures'}")
+    return "  ".join(parts)
+
+
 # --------------------------------------------------------------------------- commands
 def cmd_fly(args) -> int:
     """``offboard-fxt fly URL --mission FILE``."""
     from offboard_fxt.link.urls import parse_url
 
     parse_url(args.url)  # a bad URL is a one-line error before anything starts
+    plan = _load_plan(args)
     log_dir = _run_dir(args.log, "fly")
-    summary, err = _fly(args.url, args, log_dir)
+    summary, err = _fly(args.url, args, log_dir, plan)
     if summary:
         print_summary(summary, "fly")
-    print(f"log: {log_dir / 'flight.csv'}  summary: {log_dir / 'summary.json'}")
+    written = _written(log_dir, [])
+    if written:
+        print(written)
     if err:
         raise err
     return 0
@@ -169,10 +181,20 @@ def cmd_fly(args) -> int:
 
 def cmd_demo(args) -> int:
     """``offboard-fxt demo``: sitl-plant subprocess + the paper helix + table + figures."""
+    plan = _load_plan(args)  # a bad mission is an error before the plant starts
+    out = _run_dir(args.out, "demo")
+    created = not out.exists()
+    try:
+        return _demo(args, plan, out)
+    finally:
+        if created and not (out / "flight.csv").exists():
+            shutil.rmtree(out, ignore_errors=True)  # nothing was flown: leave no empty run folder
+
+
+def _demo(args, plan, out: Path) -> int:
     from offboard_fxt.runtime.plant_process import PlantProcess, free_port
     from offboard_fxt.runtime.plot import plot_log
 
-    out = _run_dir(args.out, "demo")
     port, plant_port = free_port(), free_port()
     plant_args = ["--speed", str(args.speed), "--autopilot", args.autopilot,
                   "--disturbance", args.disturbance, "--latency-ms", str(args.latency_ms),
@@ -185,7 +207,7 @@ def cmd_demo(args) -> int:
     plant = PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", plant_args + ["--quiet"],
                          log_file=out / "plant.log")
     with plant:  # waits until the plant is up; its own error, if it exits, is the message
-        summary, err = _fly(f"udpin://127.0.0.1:{port}", args, out)
+        summary, err = _fly(f"udpin://127.0.0.1:{port}", args, out, plan)
         died = plant.exited_early()
     if died:
         print(f"offboard-fxt: {died}", file=sys.stderr)
@@ -197,7 +219,9 @@ def cmd_demo(args) -> int:
             print(f"offboard-fxt: figures skipped: {exc}", file=sys.stderr)
     if summary:
         print_summary(summary, "demo")
-    print(f"log: {out / 'flight.csv'}  summary: {out / 'summary.json'}  figures: {len(figs)} in {out / 'figures'}")
+    written = _written(out, figs)
+    if written:
+        print(written)
     if err:
         raise err
     return 0

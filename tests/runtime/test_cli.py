@@ -109,3 +109,34 @@ def test_plant_process_returns_once_the_plant_has_bound_its_port(tmp_path):
         assert _port_is_bound("udp", plant_port) is True
         assert p.exited_early() is None
     assert _port_is_bound("udp", plant_port) is False
+
+
+def test_a_demo_that_flew_nothing_leaves_no_run_folder_and_prints_no_paths(tmp_path):
+    """GIVEN a demo whose plant refuses its options (nothing is flown), run from a fresh directory
+    THEN no ``runs/demo-*`` folder is left behind and no log/summary/figures path is printed
+    (before: a folder holding only plant.log, and ``log: .../flight.csv ... figures: 0``)."""
+    r = subprocess.run([sys.executable, "-m", "offboard_fxt.cli", "demo", "--outage", "abc"],
+                       capture_output=True, text=True, timeout=60, env=ENV, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert not (tmp_path / "runs").exists() or not list((tmp_path / "runs").iterdir())
+    assert "log:" not in r.stdout and "figures:" not in r.stdout
+
+
+@pytest.mark.network
+def test_fly_to_a_silent_port_says_what_it_waits_for_and_prints_only_what_exists(tmp_path):
+    """GIVEN ``fly`` to a UDP port where nothing answers
+    THEN it says at once what it is waiting for (and for how long), fails after the 15 s connect
+    timeout with one line and exit code 3, and prints no path of a log that was never written
+    (before: silence for 15 s, then ``log: .../flight.csv  summary: .../summary.json``)."""
+    from offboard_fxt.runtime.plant_process import free_port
+
+    port = free_port()
+    log = tmp_path / "log"
+    r = _run("fly", f"udpin://127.0.0.1:{port}", "--mission", str(MISSIONS / "hop.yaml"), "--log", str(log),
+             timeout=60)
+    assert r.returncode == 3, r.stderr
+    first = r.stderr.splitlines()[0]
+    assert first == f"waiting for an autopilot heartbeat on udpin://127.0.0.1:{port} (up to 15 s)", r.stderr
+    assert "no autopilot heartbeat" in r.stderr.splitlines()[-1]
+    assert "log:" not in r.stdout and "summary:" not in r.stdout
+    assert not log.exists()

@@ -1,7 +1,11 @@
-"""Flight log: one CSV row per control tick (header = effective configuration) and a JSON summary.
+"""Flight log: one CSV row per control tick, a sidecar JSON with the effective configuration, and
+a JSON summary.
 
-CSV layout: lines starting with ``#`` hold the configuration as JSON (``# config: {...}``),
-then a header row, then one row per tick. Read it with :func:`read_log`.
+``flight.csv`` is a plain CSV (one header row, then one row per tick; empty cell = no value), so
+any CSV reader gets every column (``pandas.read_csv("flight.csv")``). ``flight.meta.json`` holds
+the configuration, the column list and the frame conventions. Every JSON file is strict JSON:
+a value that is not finite is written as ``null``. Read a log with :func:`read_log` (which also
+reads logs of earlier versions, whose configuration was in ``#`` lines at the top of the CSV).
 """
 
 from __future__ import annotations
@@ -31,6 +35,45 @@ COLUMNS = (
 )
 """Per-tick columns (ENU, positions relative to the arming position)."""
 
+META_NAME = "flight.meta.json"
+"""Sidecar of ``flight.csv``: configuration, columns, conventions."""
+
+LOG_FORMAT = {
+    "format": "offboard-fxt flight log",
+    "version": 2,
+    "frame": "ENU world, FLU body; x_m/y_m/z_m and the references relative to the arming position",
+    "units": "in each column name's suffix: _s, _m, _m_s, _m_s2, _rad, _n, _ms; thrust_norm 0..1; "
+             "saturated 0/1; an empty cell is no value",
+    "read_with": "pandas.read_csv('flight.csv'), or csv.DictReader",
+}
+
+
+def strict_json(obj):
+    """``obj`` with every non-finite float (NaN, inf) replaced by None, for strict JSON parsers.
+
+    Dicts, lists, tuples, numpy arrays and numpy scalars are walked; anything else is returned
+    as it is (``json.dumps``' ``default`` handles dataclasses and the like).
+    """
+    if isinstance(obj, dict):
+        return {k: strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [strict_json(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict_json(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def dumps_strict(obj, **kw) -> str:
+    """``json.dumps`` that never writes ``NaN`` or ``Infinity`` (they become ``null``)."""
+    def default(o):
+        return strict_json(_json_default(o))
+
+    return json.dumps(strict_json(obj), default=default, allow_nan=False, **kw)
+
 
 class FlightLog:
     """Writes the per-tick CSV as the flight goes (flushed, so a crash leaves a readable file).
@@ -46,14 +89,15 @@ class FlightLog:
     def __init__(self, directory: Path, config: dict) -> None:
         self.dir = Path(directory)
         self.csv_path = self.dir / "flight.csv"
+        self.meta_path = self.dir / META_NAME
         self.summary_path = self.dir / "summary.json"
         self.error: str | None = None
         """Why logging stopped (a write failed: disk full, file too large...), else None."""
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
+            meta = {**LOG_FORMAT, "columns": list(COLUMNS), "config": config}
+            self.meta_path.write_text(dumps_strict(meta, indent=1, sort_keys=True) + "\n")
             self._f = self.csv_path.open("w", newline="")
-            self._f.write("# offboard-fxt flight log; positions ENU relative to the arming position\n")
-            self._f.write("# config: " + json.dumps(config, default=_json_default, sort_keys=True) + "\n")
             self._w = csv.writer(self._f)
             self._w.writerow(COLUMNS)
         except OSError as exc:
@@ -95,7 +139,7 @@ class FlightLog:
         """Write the JSON summary next to the CSV; return its path (removed if the write fails,
         so no truncated JSON is left behind)."""
         try:
-            self.summary_path.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+            self.summary_path.write_text(dumps_strict(summary, indent=2) + "\n")
         except OSError as exc:
             self._failed(exc)
             self.summary_path.unlink(missing_ok=True)
@@ -131,7 +175,7 @@ def read_log(path) -> tuple[dict, dict[str, np.ndarray]]:
     Returns
     -------
     config : dict
-        The header configuration.
+        The configuration (from ``flight.meta.json``, or an older log's ``# config:`` line).
     columns : dict of str -> ndarray
         Numeric columns as float arrays (empty cells NaN); ``phase`` and ``segment`` as strings.
     """
@@ -139,6 +183,9 @@ def read_log(path) -> tuple[dict, dict[str, np.ndarray]]:
     if p.is_dir():
         p = p / "flight.csv"
     config: dict = {}
+    meta = p.with_name(p.stem + ".meta.json")  # flight.csv -> flight.meta.json
+    if meta.exists():
+        config = json.loads(meta.read_text()).get("config", {})
     with p.open(newline="") as f:
         lines = []
         for line in f:

@@ -1,5 +1,7 @@
 """Flight log round trip, metrics, and the mission -> plan mapping with its exact limits."""
 
+import csv
+import json
 import math
 from pathlib import Path
 
@@ -7,7 +9,7 @@ import numpy as np
 import pytest
 
 from offboard_fxt.mission.loader import load_mission
-from offboard_fxt.runtime.flightlog import FlightLog, read_log, tracking_metrics
+from offboard_fxt.runtime.flightlog import COLUMNS, FlightLog, read_log, tracking_metrics
 from offboard_fxt.runtime.plan import PX4_THR_MIN, plan_from_mission
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
@@ -27,6 +29,61 @@ def test_log_round_trip_keeps_config_header_and_columns(tmp_path):
     assert list(cols["phase"]) == ["streaming", "tracking"]
     assert math.isnan(cols["xd_m"][0]) and cols["xd_m"][1] == pytest.approx(0.7)
     assert cols["saturated"][1] == 1.0
+
+
+def _strict_json(text: str):
+    """Parse as a strict JSON parser does: NaN / Infinity are not JSON (RFC 8259)."""
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_flight_csv_is_a_plain_csv_every_reader_gets_every_column_of(tmp_path):
+    """GIVEN a flight log with a configuration and rows (some cells empty)
+    THEN flight.csv starts with its header row (no ``#`` lines, which made
+    ``pandas.read_csv`` see one column), so the standard csv reader gets every column by name;
+    the configuration is in the sidecar flight.meta.json, strict JSON, with the column list.
+    (pandas is not a dependency: the csv module parses the same RFC 4180 layout.)"""
+    log = FlightLog(tmp_path, {"mission": "m", "limit": float("inf"), "gain": float("nan")})
+    log.row({"t_s": 1.0, "phase": "streaming", "x_m": 0.5})
+    log.row({"t_s": 1.1, "phase": "tracking", "x_m": 0.6, "xd_m": 0.7})
+    log.close()
+    text = (tmp_path / "flight.csv").read_text()
+    assert text.splitlines()[0] == ",".join(COLUMNS)
+    with (tmp_path / "flight.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 and list(rows[0]) == list(COLUMNS)
+    assert rows[1]["xd_m"] == "0.7" and rows[0]["xd_m"] == ""
+    meta = _strict_json((tmp_path / "flight.meta.json").read_text())
+    assert meta["columns"] == list(COLUMNS)
+    assert meta["config"] == {"mission": "m", "limit": None, "gain": None}
+    # AND read_log still gives the configuration back
+    cfg, cols = read_log(tmp_path / "flight.csv")
+    assert cfg["mission"] == "m" and cols["x_m"].tolist() == [0.5, 0.6]
+
+
+def test_logs_of_the_earlier_layout_with_hash_header_lines_still_read(tmp_path):
+    """GIVEN a flight.csv written by an earlier version (``# config: {...}`` line, then the CSV)
+    THEN read_log reads its configuration and columns."""
+    (tmp_path / "flight.csv").write_text('# offboard-fxt flight log\n# config: {"mission": "old"}\n'
+                                         "t_s,phase,x_m\n1.0,tracking,0.25\n")
+    cfg, cols = read_log(tmp_path)
+    assert cfg == {"mission": "old"} and cols["x_m"].tolist() == [0.25]
+
+
+def test_summary_json_is_strict_json_with_null_for_missing_values(tmp_path):
+    """GIVEN a summary with values that do not exist (NaN RMSE of a flight that never tracked,
+    a NaN numpy scalar, an infinite gap)
+    THEN summary.json parses with a strict JSON parser and those values are null (before: bare
+    ``NaN``, which strict parsers such as JavaScript's JSON.parse or jq refuse)."""
+    log = FlightLog(tmp_path, {"mission": "m"})
+    log.close()
+    path = log.write_summary({"ok": False, "tracking": {"rmse_m": math.nan, "peak_m": np.float64("nan")},
+                              "link": {"gap_s": math.inf, "p": [1.0, math.nan]}, "n": np.int64(3)})
+    data = _strict_json(path.read_text())
+    assert data == {"ok": False, "tracking": {"rmse_m": None, "peak_m": None},
+                    "link": {"gap_s": None, "p": [1.0, None]}, "n": 3}
 
 
 def test_tracking_metrics_rmse_peak_and_settle():

@@ -21,6 +21,10 @@ MAX_SEGMENT_S = 3600.0
 MAX_DISTANCE_M = 10_000.0
 """Farthest point from the arming position accepted [m] (local flight)."""
 
+GROUND_Z_M = 0.0
+"""Lowest height a path may reach [m]: the take-off ground (heights are measured from the arming
+position). A point below it is an error in every mission, with or without a geofence."""
+
 CHECK_DT_S = 0.02
 """Sampling step of the checks [s]; pieces last seconds, so 20 ms resolves every peak to < 0.1 %."""
 
@@ -86,6 +90,10 @@ class MissionSummary:
     max_tilt_deg: float
     max_thrust_n: float
     violations: tuple[Violation, ...]
+    lowest_z_m: float = 0.0
+    """Lowest height of the path [m] (relative to the arming position)."""
+    lowest_t_s: float = 0.0
+    """When the path is lowest [s]."""
 
     @property
     def ok(self) -> bool:
@@ -134,6 +142,7 @@ def summarize(
         "safety.max_tilt_deg" if s.max_tilt_deg <= v.max_tilt_deg else "vehicle.max_tilt_deg"
     )
     stats, viol = [], []
+    lowest = (math.inf, 0.0)
     pieces = traj.pieces
     for i, sg in enumerate(mission.segments):
         own = [p for p in pieces if p[2] == i]
@@ -166,6 +175,20 @@ def summarize(
                 where,
                 f"expected points within "
                 f"{MAX_DISTANCE_M:g} m of the arming position, found {far:.4g} m",
+            )
+        k = int(np.argmin(smp["pos"][:, 2]))
+        if smp["pos"][k, 2] < lowest[0]:
+            lowest = (float(smp["pos"][k, 2]), float(ts[k]))
+        if smp["pos"][k, 2] < GROUND_Z_M - 1e-9:
+            pt = ", ".join(f"{c:.2f}" for c in smp["pos"][k])
+            viol.append(
+                Violation(
+                    where,
+                    "ground",
+                    f"goes below the take-off ground: point [{pt}] m at t = {ts[k]:.2f} s "
+                    f"(heights are measured from the arming position; the lowest allowed is "
+                    f"{GROUND_Z_M:g} m)",
+                )
             )
         speed = np.linalg.norm(smp["vel"], axis=1)
         acc = np.linalg.norm(smp["acc"], axis=1)
@@ -239,6 +262,8 @@ def summarize(
         max_tilt_deg=max((x.max_tilt_deg for x in stats), default=0.0),
         max_thrust_n=max((x.max_thrust_n for x in stats), default=0.0),
         violations=tuple(viol),
+        lowest_z_m=lowest[0] if math.isfinite(lowest[0]) else 0.0,
+        lowest_t_s=lowest[1],
     )
 
 

@@ -78,6 +78,10 @@ def _print_summary(summary) -> None:
         f"{v.thrust_max_n:.3g} N (mass {v.mass_kg:g} kg, hover {v.hover_thrust:g}), geofence "
         f"{s.geofence.describe() if s.geofence else 'none'}; controller {m.controller.name}"
     )
+    console.print(
+        f"lowest point: z = {summary.lowest_z_m:.2f} m at t = {summary.lowest_t_s:.2f} s "
+        f"(relative to the arming position; below 0 is refused)"
+    )
 
 
 def _check(args) -> int:
@@ -125,12 +129,18 @@ def _convert(args) -> int:
     mission = loader.parse_mission_text(
         out_text, args.output, base_dir=os.path.dirname(os.path.abspath(args.output))
     )
+    summary = summarize(mission)
+    underground = [v for v in summary.violations if v.field == "ground"]
+    if underground:  # a path into the ground is not a limit to tune later: write nothing
+        v = underground[0]
+        i = list(mission.segment_where).index(v.where) if v.where in mission.segment_where else -1
+        where = conv.segment_where[i] if 0 <= i < len(conv.segment_where) else v.where
+        raise ConfigError(args.file, where, v.message)
     try:
         with open(args.output, "w", encoding="utf-8") as fh:
             fh.write(out_text)
     except OSError as exc:
         raise UserError(f"cannot write {args.output} ({exc.strerror})") from None
-    summary = summarize(mission)
     print(
         f"wrote {args.output}: {len(mission.segments)} segments, {summary.duration_s:.1f} s, "
         f"{summary.length_m:.1f} m"

@@ -92,3 +92,37 @@ def test_user_mistakes_are_one_line_with_exit_2(args, frag, capsys, monkeypatch)
     except SystemExit as exc:  # argparse rejects a bad flag value itself
         r = subprocess.CompletedProcess(args, exc.code, "", capsys.readouterr().err)
     assert r.returncode == 2 and frag in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_check_prints_the_lowest_point_and_refuses_a_path_into_the_ground(tmp_path, capsys, monkeypatch):
+    """GIVEN a mission without a geofence whose goto reaches z = -3 m
+    WHEN checked THEN the summary shows the lowest point and the check fails (exit 2) naming the
+    segment (before: ``ok``, exit 0)."""
+    bad = tmp_path / "low.yaml"
+    bad.write_text("name: low\nvehicle: {mass_kg: 2.0, hover_thrust: 0.5}\nsegments:\n"
+                   "  - {type: takeoff, height_m: 1.0}\n  - {type: goto, point_m: [1, 0, -3], speed_m_s: 0.5}\n"
+                   "  - {type: land}\n")
+    r = _main(capsys, monkeypatch, "check", str(bad))
+    assert r.returncode == 2
+    assert "lowest point: z = -3.00 m" in r.stdout
+    assert "segments[1] (goto): goes below the take-off ground" in r.stderr
+
+
+def test_convert_refuses_a_plan_whose_waypoint_is_below_home(tmp_path, capsys, monkeypatch):
+    """GIVEN a QGroundControl plan with a waypoint 2 m below home (relative altitude -2)
+    WHEN converted THEN nothing is written and the error names the plan item (exit 2)."""
+    import json
+
+    items = [{"type": "SimpleItem", "command": 22, "frame": 3, "params": [0, 0, 0, None, 0, 0, 5.0],
+              "autoContinue": True, "doJumpId": 1},
+             {"type": "SimpleItem", "command": 16, "frame": 3, "params": [0, 0, 0, None, 0.0, 0.0001, -2.0],
+              "autoContinue": True, "doJumpId": 2}]
+    plan = tmp_path / "low.plan"
+    plan.write_text(json.dumps({"fileType": "Plan", "version": 1, "groundStation": "QGroundControl",
+                                "mission": {"version": 2, "hoverSpeed": 1.0,
+                                            "plannedHomePosition": [0.0, 0.0, 100.0], "items": items}}))
+    out = tmp_path / "low.yaml"
+    r = _main(capsys, monkeypatch, "convert", str(plan), "-o", str(out))
+    assert r.returncode == 2, r.stdout
+    assert not out.exists()
+    assert "mission.items[1]: goes below the take-off ground" in r.stderr

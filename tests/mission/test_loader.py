@@ -422,3 +422,35 @@ def test_a_bare_airframe_name_reads_the_bundled_airframe_file(tmp_path):
     m.write_text(BASE.replace("vehicle: {mass_kg: 2.0, hover_thrust: 0.5}", "vehicle: {airframe: x501}"))
     with pytest.raises(ConfigError, match="x501"):
         load_mission(str(m))
+
+
+@pytest.mark.parametrize("geofence", ["", "  geofence: {type: box, min_m: [-9, -9, -5], max_m: [9, 9, 9]}\n"])
+def test_a_point_below_the_take_off_ground_is_refused_with_or_without_a_geofence(geofence, tmp_path):
+    """GIVEN a goto to z = -3 m (below the arming position, the take-off ground), with no
+    geofence or with one that reaches below the ground
+    THEN loading with limit checks refuses it in one line naming the segment and the point
+    (before: accepted without a geofence, while a take-off to -2 m was refused)."""
+    text = ("name: low\nvehicle: {mass_kg: 2.0, hover_thrust: 0.5}\nsafety:\n" + (geofence or "  max_speed_m_s: 2.0\n")
+            + "segments:\n  - {type: takeoff, height_m: 1.0}\n  - {type: goto, point_m: [1, 0, -3], speed_m_s: 0.5}\n"
+            "  - {type: land}\n")
+    m = _load(text, "low.yaml")
+    s = summarize(m)
+    ground = [v for v in s.violations if v.field == "ground"]
+    # (the goto, and the land segment that starts down there)
+    assert [v.where for v in ground] == ["line 7: segments[1] (goto)", "line 8: segments[2] (land)"]
+    assert "goes below the take-off ground: point [1.00, 0.00, -3.00] m" in ground[0].message
+    assert s.lowest_z_m == pytest.approx(-3.0)
+    path = tmp_path / "low.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=r"segments\[1\] \(goto\): goes below the take-off ground"):
+        load_mission(str(path))
+
+
+def test_the_ground_limit_is_the_arming_height():
+    """The lowest height allowed, asserted exactly: 0 m relative to the arming position."""
+    from offboard_fxt.mission.check import GROUND_Z_M
+
+    assert GROUND_Z_M == 0.0
+    # AND every shipped mission keeps to it (its lowest point is the ground itself)
+    for p in EXAMPLES:
+        assert summarize(load_mission(p)).lowest_z_m == pytest.approx(0.0, abs=1e-9), p

@@ -53,6 +53,9 @@ class SegmentStats:
         Peak total thrust needed [N].
     max_yaw_rate_deg_s : float
         Peak yaw rate [deg/s].
+    max_deviation_m : float
+        Waypoints: largest distance of the path from the straight lines between its points
+        (from the segment's start) [m]; 0 for other kinds.
     """
 
     index: int
@@ -66,6 +69,7 @@ class SegmentStats:
     max_tilt_deg: float
     max_thrust_n: float
     max_yaw_rate_deg_s: float
+    max_deviation_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -94,6 +98,8 @@ class MissionSummary:
     """Lowest height of the path [m] (relative to the arming position)."""
     lowest_t_s: float = 0.0
     """When the path is lowest [s]."""
+    max_deviation_m: float = 0.0
+    """Largest distance of a waypoints path from the straight lines between its points [m]."""
 
     @property
     def ok(self) -> bool:
@@ -195,6 +201,12 @@ def summarize(
         tilt = needed_tilt_deg(smp["acc"], g)
         thrust = m * np.linalg.norm(smp["acc"] + np.array([0.0, 0.0, g]), axis=1)
         length = float(np.sum(np.linalg.norm(np.diff(smp["pos"], axis=0), axis=1)))
+        dev = 0.0
+        if sg.kind == "waypoints":
+            from offboard_fxt.trajectory.trajectory import distance_to_polyline
+
+            poly = np.vstack([smp["pos"][:1], np.asarray(sg.points_enu_m, dtype=float).reshape(-1, 3)])
+            dev = float(distance_to_polyline(smp["pos"], poly).max())
         st = SegmentStats(
             i,
             sg.kind,
@@ -207,6 +219,7 @@ def summarize(
             float(tilt.max()),
             float(thrust.max()),
             float(np.degrees(np.abs(smp["yaw_rate"]).max())),
+            dev,
         )
         stats.append(st)
         k = int(speed.argmax())
@@ -264,6 +277,7 @@ def summarize(
         violations=tuple(viol),
         lowest_z_m=lowest[0] if math.isfinite(lowest[0]) else 0.0,
         lowest_t_s=lowest[1],
+        max_deviation_m=max((x.max_deviation_m for x in stats), default=0.0),
     )
 
 

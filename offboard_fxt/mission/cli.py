@@ -82,6 +82,13 @@ def _print_summary(summary) -> None:
         f"lowest point: z = {summary.lowest_z_m:.2f} m at t = {summary.lowest_t_s:.2f} s "
         f"(relative to the arming position; below 0 is refused)"
     )
+    for sg, st in zip(m.segments, summary.segments, strict=False):
+        if sg.kind == "waypoints":
+            bound = f"bound {sg.max_deviation_m:g} m" if sg.path == "smooth" else "stop at each point"
+            console.print(
+                f"segment {st.index} (waypoints, path {sg.path}): largest deviation from the "
+                f"straight lines between its points {st.max_deviation_m:.2f} m ({bound})"
+            )
 
 
 def _check(args) -> int:

@@ -543,7 +543,8 @@ def _segment(ctx: _Ctx, node, path: str, base_dir: str, ned: bool) -> seg.Segmen
                 )
         speed = v["speed_m_s"] if v["speed_m_s"] or v["duration_s"] else 1.0
         return seg.Waypoints(
-            points_enu_m=pts, speed_m_s=speed, duration_s=v["duration_s"], **common
+            points_enu_m=pts, speed_m_s=speed, duration_s=v["duration_s"], path=v["path"],
+            max_deviation_m=v["max_deviation_m"], **common
         )
     if kind == "csv":
         cpath = os.path.normpath(os.path.join(base_dir, v["file"]))

@@ -76,6 +76,16 @@ REFUSAL_HINTS: dict[int, str] = {
     18: "NAV_LOITER_TURNS is not supported; use a circle segment in a YAML mission",
 }
 
+IMPORT_FENCE_MARGIN_M = 5.0
+"""Margin of an imported plan's geofence around every point the plan flies through (home
+included), horizontally and above the highest point [m]."""
+
+IMPORT_FENCE_BELOW_M = 0.5
+"""How far below the take-off ground the imported geofence reaches [m] (landing transients)."""
+
+IMPORT_MAX_DEVIATION_M = 0.5
+"""Largest distance of an imported waypoint path from the straight lines between its points [m]."""
+
 _REL_FRAMES = (3, 6)  # MAV_FRAME_GLOBAL_RELATIVE_ALT(_INT)
 _AMSL_FRAMES = (0, 5)  # MAV_FRAME_GLOBAL(_INT)
 _MISSION_FRAME = 2
@@ -337,7 +347,8 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
         if len(group) == 1:
             segs.append({"type": "goto", "point_m": group[0], "speed_m_s": speed})
         else:
-            segs.append({"type": "waypoints", "points_m": group, "speed_m_s": speed})
+            segs.append({"type": "waypoints", "points_m": group, "speed_m_s": speed,
+                         "path": "smooth", "max_deviation_m": IMPORT_MAX_DEVIATION_M})
         where.append(
             group_where[0] if len(group_where) == 1 else f"{group_where[0]}..{group_where[-1]}"
         )
@@ -386,7 +397,9 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
             )
         return [round(float(e), 3), round(float(n), 3), round(float(z), 3)]
 
+    visited: list[list[float]] = [[0.0, 0.0, 0.0]]  # every point flown through, home included
     for it in items:
+        visited.append(list(pos))
         name = command_name(it.command)
         if it.command == NAV_TAKEOFF:
             flush()
@@ -479,6 +492,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
                 f"found {name} ({it.command}): {hint}",
             )
     flush()
+    visited.append(list(pos))
     if not segs:
         raise ConfigError(
             path,
@@ -492,10 +506,23 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
         "vehicle": {"mass_kg": 2.0, "hover_thrust": 0.5, "max_tilt_deg": 35.0},
         "controller": {"name": "fxt"},
         "frame": {"convention": "enu", "yaw": "fixed"},
-        "safety": {"max_speed_m_s": 3.0, "fault_action": "land"},
+        "safety": {"max_speed_m_s": 3.0, "fault_action": "land", "geofence": _fence_around(visited)},
         "segments": segs,
     }
     return Conversion(doc, where, warnings, home)
+
+
+def _fence_around(points: list[list[float]]) -> dict:
+    """Box geofence around ``points`` with :data:`IMPORT_FENCE_MARGIN_M` (and
+    :data:`IMPORT_FENCE_BELOW_M` below the ground)."""
+    lo = [min(p[k] for p in points) for k in range(3)]
+    hi = [max(p[k] for p in points) for k in range(3)]
+    m = IMPORT_FENCE_MARGIN_M
+    return {
+        "type": "box",
+        "min_m": [round(lo[0] - m, 3), round(lo[1] - m, 3), -IMPORT_FENCE_BELOW_M],
+        "max_m": [round(hi[0] + m, 3), round(hi[1] + m, 3), round(hi[2] + m, 3)],
+    }
 
 
 def to_yaml(conv: Conversion) -> str:

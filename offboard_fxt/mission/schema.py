@@ -312,6 +312,23 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
             "points_m", "points", "m", REQUIRED, **_COORD, description="Points passed through."
         ),
         *_SPEED_OR_DURATION,
+        FieldSpec(
+            "path",
+            "enum",
+            default="smooth",
+            enum=("smooth", "stop"),
+            description="smooth: one spline through the points, kept within max_deviation_m of "
+            "the straight lines between them; stop: straight minimum-jerk lines, stopping at "
+            "every point (no deviation).",
+        ),
+        _num(
+            "max_deviation_m",
+            "m",
+            0.5,
+            "Largest distance of a smooth path from the straight lines between its points.",
+            minimum=0.05,
+            maximum=100.0,
+        ),
     ),
     "helix": (
         *_YAW_SEG,

@@ -368,6 +368,7 @@ class SplinePiece(Piece):
         bc = ([(1, zero), (2, zero)], [(1, zero), (2, zero)])
         self._spl = _FastPoly(make_interp_spline(t, P, k=5, bc_type=bc), 3)
         self.times_s = t
+        self.knots_enu_m = P
         self.duration_s = float(t[-1] - t[0])
         self._t0 = float(t[0])
         self._yaw = None

@@ -69,14 +69,20 @@ class Goto(SegmentBase):
 
 @dataclass(frozen=True)
 class Waypoints(SegmentBase):
-    """Pass through ``points_enu_m`` on a minimum-jerk quintic spline, starting and ending at rest.
+    """Pass through ``points_enu_m``, starting and ending at rest.
 
-    Exactly one of ``speed_m_s`` (the peak speed along the spline) or ``duration_s``.
+    ``path="smooth"``: one minimum-jerk quintic spline through the points, with extra knots on
+    the straight lines between them wherever it would stray farther than ``max_deviation_m``
+    [m] from that polyline. ``path="stop"``: a minimum-jerk straight line to each point,
+    stopping there (exactly the polyline). Exactly one of ``speed_m_s`` (the peak speed) or
+    ``duration_s`` (of the whole segment).
     """
 
     points_enu_m: tuple[tuple[float, float, float], ...] = ()
     speed_m_s: float | None = None
     duration_s: float | None = None
+    path: str = "smooth"
+    max_deviation_m: float = 0.5
     kind = "waypoints"
 
 

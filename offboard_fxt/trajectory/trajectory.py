@@ -190,27 +190,95 @@ def _line(p0: np.ndarray, p1: np.ndarray, speed_m_s: float | None, duration_s: f
     return MinJerkLine(p0, p1, T)
 
 
-def _waypoint_spline(p0: np.ndarray, points: np.ndarray, speed_m_s, duration_s):
+def distance_to_polyline(points_enu_m, vertices_enu_m) -> np.ndarray:
+    """Distance of each point to the polyline through ``vertices`` [m].
+
+    Parameters
+    ----------
+    points_enu_m : array (N, 3)
+        Points [m].
+    vertices_enu_m : array (M, 3)
+        Polyline vertices in order [m] (M >= 1).
+
+    Returns
+    -------
+    array (N,)
+        Distance of each point to the nearest point of any segment of the polyline [m].
+    """
+    X = np.atleast_2d(np.asarray(points_enu_m, dtype=float))
+    V = np.atleast_2d(np.asarray(vertices_enu_m, dtype=float))
+    if len(V) == 1:
+        return np.linalg.norm(X - V[0], axis=1)
+    A, B = V[:-1], V[1:]
+    AB = B - A
+    L2 = np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-300)
+    u = np.clip(np.einsum("nij,ij->ni", X[:, None, :] - A[None], AB) / L2, 0.0, 1.0)
+    nearest = A[None] + u[..., None] * AB[None]
+    return np.linalg.norm(X[:, None, :] - nearest, axis=2).min(axis=1)
+
+
+WAYPOINT_REFINE_STEPS = 12
+"""Most knot-insertion rounds of a smooth waypoint path (each halves the offending intervals)."""
+
+
+def _stop_and_go(P: np.ndarray, speed_m_s, duration_s) -> list[Piece]:
+    d = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    if duration_s is not None:
+        T = duration_s * d / d.sum()
+    else:
+        T = [MinJerkLine.duration_for_speed(x, speed_m_s) for x in d]
+    return [MinJerkLine(P[k], P[k + 1], float(T[k])) for k in range(len(d))]
+
+
+def _knot_times(K: np.ndarray, corner: np.ndarray) -> np.ndarray:
+    dt = np.linalg.norm(np.diff(K, axis=0), axis=1)
+    # The end intervals start/stop at rest: give them more time so the speed profile is even.
+    dt[0] *= 1.5
+    dt[-1] *= 1.5
+    return np.concatenate([[0.0], np.cumsum(dt)])
+
+
+def _smooth_through(P: np.ndarray, max_dev_m: float) -> SplinePiece | None:
+    """Quintic spline through the vertices ``P`` plus knots inserted on the polyline until the
+    path stays within ``max_dev_m`` of it; None if that is not reached (caller stops and goes)."""
+    K = P.copy()
+    corner = np.zeros(len(K), dtype=bool)
+    corner[[0, -1]] = True
+    for _ in range(WAYPOINT_REFINE_STEPS + 1):
+        t = _knot_times(K, corner)
+        spl = SplinePiece(t, K)
+        # 24 samples per knot interval resolve the spline's bulges (each is one quintic)
+        ts = np.concatenate([np.linspace(t[k], t[k + 1], 24, endpoint=False) for k in range(len(t) - 1)])
+        dev = distance_to_polyline(np.array([spl.eval(x)[0] for x in ts]), P).reshape(len(t) - 1, 24)
+        bad = np.nonzero(dev.max(axis=1) > max_dev_m)[0]
+        if bad.size == 0:
+            return spl
+        if len(K) + bad.size > 4000:
+            return None
+        mids = 0.5 * (K[bad] + K[bad + 1])
+        K = np.insert(K, bad + 1, mids, axis=0)
+        corner = np.insert(corner, bad + 1, False)
+    return None
+
+
+def _waypoint_spline(p0: np.ndarray, points: np.ndarray, speed_m_s, duration_s, path: str = "smooth",
+                     max_deviation_m: float = 0.5) -> list[Piece]:
     P = np.vstack([p0[None, :], points])
     d = np.linalg.norm(np.diff(P, axis=0), axis=1)
     keep = np.concatenate([[True], d >= MIN_MOVE_M])  # drop repeated points
     P = P[keep]
     if len(P) < 2:  # every point is where the vehicle already is: nothing to fly
-        return None
-    d = np.linalg.norm(np.diff(P, axis=0), axis=1)
-    dt = d.copy()
-    # The end legs start/stop at rest: give them more time so the speed profile is even.
-    dt[0] *= 1.5
-    dt[-1] *= 1.5
-    t = np.concatenate([[0.0], np.cumsum(dt)])
-    spl = SplinePiece(t, P)
+        return []
+    spl = _smooth_through(P, max_deviation_m) if path == "smooth" else None
+    if spl is None:
+        return _stop_and_go(P, speed_m_s, duration_s)
     if duration_s is not None:
         scale = duration_s / spl.duration_s
     else:
-        ts = np.linspace(0.0, spl.duration_s, 200 * len(d) + 1)
+        ts = np.linspace(0.0, spl.duration_s, 200 * (len(spl.times_s) - 1) + 1)
         vmax = max(float(np.linalg.norm(spl.eval(x)[1])) for x in ts)
         scale = vmax / speed_m_s  # speed scales as 1/scale under uniform time scaling
-    return SplinePiece(t * scale, P)
+    return [SplinePiece(spl.times_s * scale, spl.knots_enu_m)]
 
 
 def _curve_piece(seg) -> PhaseCurve:
@@ -236,12 +304,14 @@ def _pieces_for(seg: SegmentBase, pos: np.ndarray) -> list[Piece]:
         speed = seg.speed_m_s if seg.speed_m_s is not None else (None if seg.duration_s else 0.5)
         out.append(_line(pos, np.asarray(seg.point_enu_m, dtype=float), speed, seg.duration_s))
     elif isinstance(seg, Waypoints):
-        out.append(
+        out.extend(
             _waypoint_spline(
                 pos,
                 np.asarray(seg.points_enu_m, dtype=float).reshape(-1, 3),
                 seg.speed_m_s,
                 seg.duration_s,
+                seg.path,
+                seg.max_deviation_m,
             )
         )
     elif isinstance(seg, Helix | Figure8):

@@ -126,3 +126,13 @@ def test_convert_refuses_a_plan_whose_waypoint_is_below_home(tmp_path, capsys, m
     assert r.returncode == 2, r.stdout
     assert not out.exists()
     assert "mission.items[1]: goes below the take-off ground" in r.stderr
+
+
+def test_check_prints_the_largest_deviation_of_a_waypoint_path(capsys, monkeypatch):
+    """GIVEN the shipped waypoints mission WHEN checked THEN the summary names, for its
+    waypoints segment, the path kind, the largest deviation from the straight lines and the bound."""
+    r = _main(capsys, monkeypatch, "check", "missions/waypoints.yaml")
+    assert r.returncode == 0, r.stderr
+    line = [ln for ln in r.stdout.splitlines() if "largest deviation" in ln]
+    assert len(line) == 1 and line[0].startswith("segment 1 (waypoints, path smooth)"), r.stdout
+    assert line[0].endswith("(bound 0.5 m)")

@@ -6,6 +6,7 @@ import json
 import math
 import os
 
+import numpy as np
 import pytest
 
 from offboard_fxt.errors import ConfigError
@@ -198,3 +199,45 @@ def test_enu_offsets_survive_a_round_trip_through_lat_lon(lat0, lon0, east, nort
     )
     p = convert("t.plan", text).document["segments"][1]["point_m"]
     assert p[0] == pytest.approx(east, abs=1e-3) and p[1] == pytest.approx(north, abs=1e-3)
+
+
+def _rectangle_plan():
+    """Take off to 5 m, three waypoints around a 16.7 m (east) x 20.6 m (north) rectangle, land."""
+    lat0, lon0 = 47.3977, 8.5456
+    dlat = 20.6 / 6_367_000 * 180 / math.pi  # about 20.6 m north (the test reads the real ENU)
+    dlon = 16.7 / (6_378_137 * math.cos(math.radians(lat0))) * 180 / math.pi
+    wp = [(lat0, lon0 + dlon), (lat0 + dlat, lon0 + dlon), (lat0 + dlat, lon0)]
+    items = [TAKEOFF] + [(16, 3, [0, 0, 0, None, la, lo, 5.0]) for la, lo in wp] + [(21, 3, [0, 0, 0, None, 0, 0, 0])]
+    return _plan(items, home=(lat0, lon0, 400.0), hover=2.0)
+
+
+def test_imported_waypoints_stay_near_the_polyline_and_inside_a_geofence_with_margin():
+    """GIVEN the rectangle plan (take-off, 3 waypoints, land) imported from QGroundControl
+    THEN its waypoints path is ``smooth`` bounded at 0.5 m, the path stays within that of the
+    straight lines home -> waypoints, the mission has a box geofence around every planned point
+    with a 5 m margin (0.5 m below ground), and the whole path is inside it (before: no geofence,
+    and the spline left the rectangle by about 5 m, 2 m behind home)."""
+    from offboard_fxt.mission.check import summarize
+    from offboard_fxt.mission.qgc import (
+        IMPORT_FENCE_BELOW_M,
+        IMPORT_FENCE_MARGIN_M,
+        IMPORT_MAX_DEVIATION_M,
+    )
+
+    assert (IMPORT_FENCE_MARGIN_M, IMPORT_FENCE_BELOW_M, IMPORT_MAX_DEVIATION_M) == (5.0, 0.5, 0.5)
+    text = _rectangle_plan()
+    conv = convert("rect.plan", text)
+    wps = [s for s in conv.document["segments"] if s["type"] == "waypoints"]
+    assert len(wps) == 1 and wps[0]["path"] == "smooth" and wps[0]["max_deviation_m"] == 0.5
+    pts = np.array(wps[0]["points_m"])
+    fence = conv.document["safety"]["geofence"]
+    allp = np.vstack([[0, 0, 0], pts])
+    assert fence["type"] == "box"
+    np.testing.assert_allclose(fence["min_m"][:2], allp[:, :2].min(axis=0) - 5.0, atol=1e-3)
+    np.testing.assert_allclose(fence["max_m"], allp.max(axis=0) + 5.0, atol=1e-3)
+    assert fence["min_m"][2] == -0.5
+    m = mission_from_qgc("rect.plan", text)
+    summary = summarize(m)
+    assert summary.ok, summary.violations
+    assert 0.0 < summary.max_deviation_m <= 0.5
+    assert summary.lowest_z_m == pytest.approx(0.0, abs=1e-9)

@@ -255,3 +255,76 @@ def test_any_segment_sequence_joins_continuously_and_stays_finite(segs, yaw0):
         assert abs(a.yaw_rad - b.yaw_rad) < tol(a.yaw_rate_rad_s, b.yaw_rate_rad_s)
     s = tr.sample_many(np.linspace(0, tr.duration_s, 400))
     assert all(np.isfinite(v).all() for v in s.values())
+
+
+# --------------------------------------------------------------------------- waypoint paths
+from offboard_fxt.trajectory.trajectory import distance_to_polyline  # noqa: E402
+
+RECT_H = 5.0
+RECT = ((16.7, 0.0, RECT_H), (16.7, 20.6, RECT_H), (0.0, 20.6, RECT_H))
+"""A QGroundControl-like plan: take off, three waypoints around a 16.7 m x 20.6 m rectangle."""
+
+
+def _waypoint_samples(path, max_dev=0.5, pts=RECT, speed=2.0):
+    tr = build_trajectory([Takeoff(height_m=RECT_H), Waypoints(points_enu_m=pts, speed_m_s=speed, path=path,
+                                                               max_deviation_m=max_dev), Land(height_m=0.0)])
+    ts = np.arange(0.0, tr.duration_s, 0.01)
+    s = tr.sample_many(ts)
+    on = np.array([tr.segment_at(t)[1] == "waypoints" for t in ts])
+    return s, on, tr
+
+
+def test_smooth_waypoints_stay_within_the_stated_distance_of_the_polyline():
+    """GIVEN take-off and three waypoints around a 16.7 x 20.6 m rectangle at 2 m/s
+    THEN the default smooth path stays within its max_deviation_m (0.5 m) of the straight lines
+    from the take-off point through the waypoints, and never passes behind home by more than
+    that (before: the plain quintic spline left the rectangle by 5.1 m and passed 2.1 m behind
+    home); it still passes through every waypoint and keeps its peak speed."""
+    s, on, _ = _waypoint_samples("smooth")
+    poly = np.array([(0.0, 0.0, RECT_H), *RECT])
+    dev = distance_to_polyline(s["pos"][on], poly)
+    assert dev.max() <= 0.5
+    assert s["pos"][:, 1].min() >= -0.5 and s["pos"][:, 0].min() >= -0.5
+    for w in RECT:
+        assert np.linalg.norm(s["pos"] - np.array(w), axis=1).min() < 0.02
+    assert np.linalg.norm(s["vel"], axis=1).max() == pytest.approx(2.0, rel=0.01)
+
+
+def test_stop_waypoints_fly_the_polyline_exactly_and_stop_at_each_point():
+    """GIVEN the same plan with ``path: stop``
+    THEN the path is the polyline (distance < 1 um) and the vehicle is at rest at each waypoint."""
+    s, on, tr = _waypoint_samples("stop")
+    poly = np.array([(0.0, 0.0, RECT_H), *RECT])
+    assert distance_to_polyline(s["pos"][on], poly).max() < 1e-6
+    for w in RECT:
+        k = int(np.linalg.norm(s["pos"] - np.array(w), axis=1).argmin())
+        assert np.linalg.norm(s["vel"][k]) < 0.01
+
+
+def test_distance_to_polyline_of_known_points():
+    """Point-to-polyline distances with known answers (perpendicular foot, end cap, vertex)."""
+    V = np.array([[0, 0, 0], [10, 0, 0], [10, 10, 0]], dtype=float)
+    X = np.array([[5, 3, 0], [-4, 0, 3], [12, 5, 0], [11, 11, 0]], dtype=float)
+    np.testing.assert_allclose(distance_to_polyline(X, V), [3.0, 5.0, 2.0, math.sqrt(2)])
+
+
+def test_default_waypoint_deviation_bound_is_half_a_metre():
+    """The documented defaults, asserted exactly."""
+    w = Waypoints(points_enu_m=((1, 0, 1),))
+    assert (w.path, w.max_deviation_m) == ("smooth", 0.5)
+
+
+@settings(max_examples=12, deadline=None)
+@given(pts=st.lists(st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(1, 8)), min_size=2, max_size=5),
+       bound=st.sampled_from([0.2, 0.5, 1.0]))
+def test_any_smooth_waypoint_path_keeps_its_bound(pts, bound):
+    """Property: for any waypoints (2-5 points within 15 m, 1-8 m up), the smooth path stays
+    within its bound of the polyline (sampled at 10 ms, finer than the 24 checks per knot interval
+    the construction uses; 2 % slack for that sampling difference)."""
+    tr = build_trajectory([Takeoff(height_m=2.0), Waypoints(points_enu_m=tuple(pts), speed_m_s=2.0,
+                                                            max_deviation_m=bound)])
+    ts = np.arange(0.0, tr.duration_s, 0.01)
+    s = tr.sample_many(ts)
+    on = np.array([tr.segment_at(t)[1] == "waypoints" for t in ts])
+    poly = np.array([(0.0, 0.0, 2.0), *pts])
+    assert distance_to_polyline(s["pos"][on], poly).max() <= bound * 1.02

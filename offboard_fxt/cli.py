@@ -22,14 +22,42 @@ _COMMAND_MODULES = (
 )
 
 
+DESCRIPTION = ("Offboard flight controller for PX4 and ArduPilot quadrotors (fixed-time sliding mode "
+               "with a disturbance observer), with a bundled SITL-like plant, the paper's study and "
+               "mission tools. 'offboard-fxt COMMAND --help' describes each command.")
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Shows each option's default (unless its help already states one) and drops the ``double
+    backquotes`` of docstrings, which are markup for the documentation, not for a terminal."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if (action.default is not None and action.default is not False
+                and action.default != argparse.SUPPRESS and "default" not in text
+                and action.option_strings and action.nargs != 0):
+            text += " (default: %(default)s)"
+        return text
+
+    def _format_text(self, text):
+        return super()._format_text(text.replace("``", ""))
+
+    def _format_action(self, action):
+        return super()._format_action(action).replace("``", "")
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> None:  # one line, exit 2 (argparse's own convention)
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the top-level parser with every available command registered."""
-    parser = _Parser(prog="offboard-fxt", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="offboard-fxt", description=DESCRIPTION)
     from offboard_fxt import __version__
 
     parser.add_argument("--version", action="version", version=f"offboard-fxt {__version__}")

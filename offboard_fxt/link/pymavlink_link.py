@@ -58,6 +58,10 @@ _ARDUPILOT_STREAMS = {
 
 _STATE_MESSAGES = ("LOCAL_POSITION_NED", "ODOMETRY")
 
+TCP_CONNECT_RETRY_S = 10.0
+"""How long a refused TCP connection is retried, quietly (a SITL just started may not listen
+yet) [wall s]."""
+
 
 class TermiosSerial(mavutil.mavfile):
     """A serial port (or pseudo-terminal) in raw mode through POSIX termios.
@@ -169,13 +173,19 @@ class PymavlinkLink:
             source_component=self.source_component,
             autoreconnect=True,
         )
-        deadline = time.monotonic() + (10.0 if u.kind == "tcpout" else 0.0)
+        window_s = TCP_CONNECT_RETRY_S if u.kind == "tcpout" else 0.0
+        deadline = time.monotonic() + window_s
         while True:
             try:
                 return self._open_once(u, kwargs)
             except UserError as exc:
                 # a TCP server (a SITL just started) may not listen yet: retry for a while
-                if time.monotonic() >= deadline or "refused" not in str(exc).lower():
+                if "refused" not in str(exc).lower():
+                    raise
+                if time.monotonic() >= deadline:
+                    if window_s:
+                        raise UserError(f"{exc} (retried for {window_s:g} s; is the autopilot or "
+                                        "SITL running and listening there?)") from None
                     raise
                 time.sleep(0.25)
 
@@ -185,6 +195,10 @@ class PymavlinkLink:
                 conn = TermiosSerial(u.device, u.baud, self.source_system, self.source_component)
             elif u.kind == "serial":
                 conn = mavutil.mavlink_connection(u.device, baud=u.baud, **kwargs)
+            elif u.kind == "tcpout":
+                # one attempt per call, silent: pymavlink's own retries print a line and sleep
+                # 1 s each (ten lines before the error); _open retries quietly instead
+                conn = mavutil.mavlink_connection(u.pymavlink(), retries=0, **kwargs)
             else:
                 conn = mavutil.mavlink_connection(u.pymavlink(), **kwargs)
         except (OSError, ValueError) as exc:

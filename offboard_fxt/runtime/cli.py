@@ -53,6 +53,16 @@ def _fmt(v, unit="", digits=3) -> str:
     return f"{v:.{digits}g}{unit}" if isinstance(v, float) else f"{v}{unit}"
 
 
+def _with_link(ln: dict) -> str:
+    """State age counted from the vehicle's clock: the age since arrival plus the one-way link
+    latency, estimated as half the TIMESYNC round trip (the vehicle clock cannot be read directly)."""
+    half = ln.get("rtt_ms_p50")
+    age = ln["state_age_ms"]
+    if half is None or not math.isfinite(half):
+        return "- (no TIMESYNC)"
+    return " / ".join(_fmt(None if age[k] is None else age[k] + half / 2, " ms") for k in ("p50", "p99"))
+
+
 def _result_text(summary: dict) -> str:
     """``OK``, ``INTERRUPTED by SIGINT: ...`` or ``FAILED: ...``."""
     if summary.get("result") == "interrupted":
@@ -78,7 +88,9 @@ def print_summary(summary: dict, title: str = "flight") -> None:
         (f"settle time ({tr['settle_band_m']:g} m band)", _fmt(tr["settle_s"], " s")),
         ("tracked duration (vehicle time)", _fmt(tr["duration_s"], " s")),
         ("hover thrust configured / implied", f"{_fmt(hv['configured'])} / {_fmt(hv['implied_by_observer'])}"),
-        ("state age p50 / p99", f"{_fmt(ln['state_age_ms']['p50'], ' ms')} / {_fmt(ln['state_age_ms']['p99'], ' ms')}"),
+        ("state age at use, since arrival p50 / p99",
+         f"{_fmt(ln['state_age_ms']['p50'], ' ms')} / {_fmt(ln['state_age_ms']['p99'], ' ms')}"),
+        ("state age at use, incl. link (+ RTT/2) p50 / p99", _with_link(ln)),
         ("state -> setpoint compute p50 / p99",
          f"{_fmt(ln['compute_ms']['p50'], ' ms')} / {_fmt(ln['compute_ms']['p99'], ' ms')}"),
         ("setpoint rate (vehicle time)", _fmt(ln["setpoint_rate_hz_vehicle_time"], " Hz")),
@@ -131,12 +143,12 @@ def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | 
     from offboard_fxt.errors import FlightError
     from offboard_fxt.runtime.flight import Flight
 
-    link = _make_link(url, args.backend, getattr(args, "signing_key", None))
-    status = StatusLine(args.quiet)
-    flight = Flight(link, plan, log_dir, status=status)
     if not args.quiet:
         print(f"waiting for an autopilot heartbeat on {url} (up to {plan.runtime.connect_timeout_s:g} s)",
               file=sys.stderr, flush=True)
+    link = _make_link(url, args.backend, getattr(args, "signing_key", None))
+    status = StatusLine(args.quiet)
+    flight = Flight(link, plan, log_dir, status=status)
     err = None
     try:
         flight.run()
@@ -248,7 +260,10 @@ def _common(p, mission_required: bool) -> None:
     p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink",
                    help="MAVLink library (mavsdk: PX4 only, no signing)")
     p.add_argument("--rate", type=_positive, default=50.0,
-                   help="setpoint stream rate in vehicle time [Hz] (>= 10, default 50)")
+                   help="lowest setpoint rate in vehicle time [Hz] (>= 10, default 50): a setpoint "
+                        "goes out on every new state and the last one is repeated when this much "
+                        "time passes without one, so the rate flown is the larger of this and the "
+                        "state rate (30 Hz telemetry + --rate 20 gives 30 Hz)")
     p.add_argument("--hover-thrust", type=_positive, default=None,
                    help="override the airframe's normalized hover thrust")
     p.add_argument("--rate-feedforward", action="store_true",
@@ -258,26 +273,38 @@ def _common(p, mission_required: bool) -> None:
 
 def register(subparsers) -> None:
     """Add ``fly``, ``demo`` and ``plot`` to the top-level parser."""
-    p = subparsers.add_parser("fly", help="fly a mission on a vehicle at a MAVLink URL")
+    p = subparsers.add_parser(
+        "fly", help="fly a mission on a vehicle at a MAVLink URL",
+        description="Fly a mission on a PX4 or ArduPilot vehicle (or a SITL) at a MAVLink URL: "
+                    "wait for its heartbeat and estimate, stream setpoints, switch to offboard "
+                    "(GUIDED_NOGPS), arm, fly the mission, land and disarm. Writes the flight log "
+                    "and a summary. Ctrl-C lands; a second Ctrl-C holds and stops.")
     p.add_argument("url", help="e.g. udpin://0.0.0.0:14540, tcp://127.0.0.1:5760, serial:///dev/ttyACM0:57600")
     _common(p, mission_required=True)
     p.add_argument("--log", default=None, help="log directory (default runs/fly-<time>)")
     p.add_argument("--signing-key", default=None, help="MAVLink 2 signing key file (pymavlink backend)")
     p.set_defaults(func=cmd_fly)
 
-    p = subparsers.add_parser("demo", help="fly the paper helix on the bundled sitl-plant")
+    p = subparsers.add_parser(
+        "demo", help="fly the paper helix on the bundled sitl-plant",
+        description="Start the bundled sitl-plant on free loopback ports, fly a mission on it "
+                    "(default: the paper's helix with the case-1 disturbance), print the metrics "
+                    "table and write the flight log, summary and figures.")
     _common(p, mission_required=False)
     p.add_argument("--speed", type=_positive, default=1.0, help="plant speed factor (default 1)")
     p.add_argument("--latency-ms", type=_nonneg, default=0.0, help="one-way link latency [ms]")
     p.add_argument("--jitter-ms", type=_nonneg, default=0.0, help="latency jitter [ms]")
     p.add_argument("--loss", type=_probability, default=0.0, help="packet loss probability")
     p.add_argument("--outage", default=None, help="plant link blackout START:DURATION [s]")
-    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
+    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
+                   help="which autopilot the plant imitates (its modes, parameters and messages)")
     p.add_argument("--disturbance", default="case1", help="plant disturbance (default case1)")
     p.add_argument("--out", default=None, help="output directory (default runs/demo-<time>)")
     p.set_defaults(func=cmd_demo)
 
-    p = subparsers.add_parser("plot", help="figures of a flight log")
+    p = subparsers.add_parser("plot", help="figures of a flight log",
+                              description="Draw the tracking, error, observer, command, attitude, "
+                                          "link and phase figures of a flight log (PNG).")
     p.add_argument("log", help="flight.csv or its directory")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=cmd_plot)

@@ -44,6 +44,19 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "geometric-obs": ("geometric", {"use_observer": True}),
 }
 
+def controller_labels() -> tuple[str, ...]:
+    """Every controller name the command line accepts (``sim --controller`` and ``campaign
+    --controllers``): the factory's names plus the :data:`VARIANTS`."""
+    from offboard_fxt.control.config import CONTROLLER_NAMES
+
+    return tuple(CONTROLLER_NAMES) + tuple(VARIANTS)
+
+
+def resolve_label(label: str) -> tuple[str, dict[str, Any] | None]:
+    """(factory name, gains or None) of a controller label."""
+    return VARIANTS.get(label, (label, None))
+
+
 #: Metrics summarised (all "lower is better"), with their unit for tables.
 SUMMARY_METRICS: dict[str, str] = {
     "settle_time_pos_s": "s",
@@ -199,9 +212,7 @@ def make_tasks(controllers: Sequence[str], runs: int, spec: CampaignSpec) -> lis
 
 def check_controllers(names: Iterable[str]) -> list[str]:
     """Validate controller labels (UserError listing the valid ones)."""
-    from offboard_fxt.control.config import CONTROLLER_NAMES
-
-    valid = list(CONTROLLER_NAMES) + list(VARIANTS)
+    valid = list(controller_labels())
     out = []
     for n in names:
         n = n.strip()
@@ -270,7 +281,7 @@ def build_controller(label: str, *, mass_kg: float, g_m_s2: float,
     default guards except an optional thrust ceiling [N]."""
     from offboard_fxt.control.factory import make_position_controller
 
-    name, gains = VARIANTS.get(label, (label, None))
+    name, gains = resolve_label(label)
     limits = None if thrust_max_n is None else {"thrust_max_n": float(thrust_max_n)}
     return make_position_controller(name, mass_kg=mass_kg, g_m_s2=g_m_s2, gains=gains,
                                     limits=limits)

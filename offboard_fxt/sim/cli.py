@@ -7,8 +7,9 @@ import json
 from pathlib import Path
 
 from offboard_fxt.cliargs import positive as _positive_float
-from offboard_fxt.control.config import CONTROLLER_NAMES, SLIDING_MODE_NAMES
+from offboard_fxt.control.config import SLIDING_MODE_NAMES
 from offboard_fxt.errors import UserError
+from offboard_fxt.sim.campaign import controller_labels, resolve_label
 
 TABLE_COLUMNS = (
     ("settle_time_pos_s", "ts_pos [s]", "{:.3g}"),
@@ -105,8 +106,9 @@ def cmd_sim(args) -> int:
     mode = "continuous" if args.control_rate is None else f"discrete {args.control_rate:g} Hz"
     with _make_progress(console) as prog:
         try:
-            res = run_paper(args.controller, args.case, seed=args.seed, duration_s=args.duration,
-                            control_rate_hz=args.control_rate,
+            name, gains = resolve_label(args.controller)
+            res = run_paper(name, args.case, seed=args.seed, duration_s=args.duration,
+                            control_rate_hz=args.control_rate, gains=gains,
                             progress=_runner(prog, f"{args.controller} case {args.case} {mode}"))
         except ValueError as exc:
             raise UserError(str(exc)) from None
@@ -204,7 +206,8 @@ def register(subparsers) -> None:
     """Add ``sim`` and ``compare`` to the top-level parser."""
     p = subparsers.add_parser("sim", help="simulate one controller on the paper scenario",
                               description=cmd_sim.__doc__)
-    p.add_argument("--controller", choices=CONTROLLER_NAMES, default="fxt")
+    p.add_argument("--controller", choices=controller_labels(), default="fxt",
+                   help="position controller (the same names as campaign --controllers)")
     p.add_argument("--case", choices=("none", "1", "2"), default="1", help="disturbance case")
     _common(p)
     p.set_defaults(func=cmd_sim)

@@ -57,6 +57,20 @@ def resolve_label(label: str) -> tuple[str, dict[str, Any] | None]:
     return VARIANTS.get(label, (label, None))
 
 
+SETTLE_MIN_DWELL_S = 1.0
+"""A run counts as settled only if its error stays inside the band for at least this long before
+the end of the run [s]. A settling time within the last second (19.96 s of a 20 s run for a
+controller that crosses the band while oscillating) says the run ended, not that it settled."""
+
+
+def settled_or_never(settle_s: Any, duration_s: float) -> float | None:
+    """``settle_s`` if the run then stayed in the band for :data:`SETTLE_MIN_DWELL_S` before its
+    end at ``duration_s`` [s], else None (never settled)."""
+    if settle_s is None or not math.isfinite(float(settle_s)):
+        return None
+    return float(settle_s) if float(settle_s) <= duration_s - SETTLE_MIN_DWELL_S + 1e-9 else None
+
+
 #: Metrics summarised (all "lower is better"), with their unit for tables.
 SUMMARY_METRICS: dict[str, str] = {
     "settle_time_pos_s": "s",
@@ -361,6 +375,9 @@ def run_one(task: RunTask) -> dict[str, Any]:
                 row[f"{k}_{i}"] = _finite_or_none(vi)
         else:
             row[k] = _finite_or_none(v)
+    for k in ("settle_time_pos_s", "settle_time_att_s"):
+        if k in row:
+            row[k] = settled_or_never(row[k], spec.duration_s)
     if row["diverged"]:
         # a diverged run never settled, whatever its truncated record says
         row["settle_time_pos_s"] = None
@@ -595,9 +612,9 @@ def ic_spread_table(rows, controllers, m: int) -> dict[str, list[dict[str, Any]]
     return out
 
 
-def _fmt(v: Any) -> str:
+def _fmt(v: Any, none: str = "-") -> str:
     if v is None:
-        return "n/s"
+        return none
     if isinstance(v, float):
         a = abs(v)
         return f"{v:.3g}" if 1e-3 <= a < 1e4 or a == 0 else f"{v:.2e}"
@@ -619,7 +636,8 @@ def summary_markdown(result: CampaignResult, command: str | None = None) -> str:
     ]
     if command:
         lines += [f"Command: `{command}`", ""]
-    lines.append("Each cell: median / p90 / worst. `n/s`: not settled within the run (counted as worst).")
+    lines.append("Each cell: median / p90 / worst. `never`: not settled (inside the band for the last "
+                 f"{SETTLE_MIN_DWELL_S:g} s) within the run, counted as worst; `-`: no value.")
     lines.append("")
     head = "| controller | " + " | ".join(f"{m} [{u}]" for m, u in SUMMARY_METRICS.items()) + " | diverged |"
     lines += [head, "|" + "---|" * (len(SUMMARY_METRICS) + 2)]
@@ -627,7 +645,8 @@ def summary_markdown(result: CampaignResult, command: str | None = None) -> str:
         cells = []
         for m in SUMMARY_METRICS:
             st = result.summary[c][m]
-            cells.append(" / ".join(_fmt(st[k]) for k in ("median", "p90", "worst")))
+            none = "never" if m.startswith("settle") else "-"
+            cells.append(" / ".join(_fmt(st[k], none) for k in ("median", "p90", "worst")))
         dv = result.summary[c]["diverged"]
         lines.append(f"| {c} | " + " | ".join(cells) + f" | {dv['count']}/{dv['n']} |")
     if result.fixed_time_bound_s is not None:
@@ -643,13 +662,13 @@ def ic_spread_markdown(result: CampaignResult) -> str:
     mags = [r["e0_m"] for r in first]
     lines = [
         "Position settling time [s] against initial error |e0| (median, worst in brackets; "
-        "n/s = not settled within the run):",
+        "never = not settled within the run):",
         "",
         "| controller | " + " | ".join(f"{m:g} m" for m in mags) + " |",
         "|" + "---|" * (len(mags) + 1),
     ]
     for c, rows in result.ic_table.items():
-        cells = [f"{_fmt(r['median_s'])} ({_fmt(r['worst_s'])})" for r in rows]
+        cells = [f"{_fmt(r['median_s'], 'never')} ({_fmt(r['worst_s'], 'never')})" for r in rows]
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -762,6 +781,10 @@ def collect(tasks: Sequence[RunTask], store: RunStore, controllers: Sequence[str
     """Load every finished task, summarise, and write ``runs.csv``, ``summary.json``,
     ``summary.md`` and the figures into the store's directory."""
     rows = [store.load(t) for t in tasks if store.done(t)]
+    for r in rows:  # runs stored by an earlier version may hold a settling time at the very end
+        for k in ("settle_time_pos_s", "settle_time_att_s"):
+            if k in r:
+                r[k] = settled_or_never(r[k], spec.duration_s)
     summary = summarize(rows, controllers)
     bounds = [r.get("fixed_time_bound_s") for r in rows if r["controller"] == "fxt"]
     bound = next((b for b in bounds if b is not None), None)

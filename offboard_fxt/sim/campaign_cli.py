@@ -115,7 +115,7 @@ def main(args: argparse.Namespace) -> int:
 
         def on_done(task, row):
             ts = row.get("settle_time_pos_s")
-            last = f"{task.controller} #{task.index}: ts={'n/s' if ts is None else f'{ts:.2f}s'}"
+            last = f"{task.controller} #{task.index}: ts={'never' if ts is None else f'{ts:.2f}s'}"
             progress.update(bar, advance=1, last=last)
 
         n_new = execute(tasks, store, workers=args.workers, scheduler=args.scheduler, on_done=on_done)
@@ -151,7 +151,7 @@ def _print_table(result, console) -> None:
     from offboard_fxt.sim.campaign import _fmt
 
     n = max((v["settle_time_pos_s"]["n"] for v in result.summary.values()), default=0)
-    table = Table(title=f"case {result.spec.case}, {n} runs per controller (n/s = not settled)")
+    table = Table(title=f"case {result.spec.case}, {n} runs per controller (never = not settled, - = no value)")
     table.add_column("controller")
     table.add_column("stat")
     for m in SHORT_NAMES.values():
@@ -160,7 +160,7 @@ def _print_table(result, console) -> None:
     for c in result.controllers:
         s = result.summary[c]
         for k in ("median", "p90", "worst"):
-            cells = [_fmt(s[m][k]) for m in SHORT_NAMES]
+            cells = [_fmt(s[m][k], "never" if m.startswith("settle") else "-") for m in SHORT_NAMES]
             first = k == "median"
             table.add_row(c if first else "", k, *cells,
                           f"{s['diverged']['count']}/{s['diverged']['n']}" if first else "",
@@ -175,5 +175,5 @@ def _print_table(result, console) -> None:
         for r in first_rows:
             t2.add_column(f"{r['e0_m']:g} m", justify="right")
         for c, rows in result.ic_table.items():
-            t2.add_row(c, *[f"{_fmt(r['median_s'])} ({_fmt(r['worst_s'])})" for r in rows])
+            t2.add_row(c, *[f"{_fmt(r['median_s'], 'never')} ({_fmt(r['worst_s'], 'never')})" for r in rows])
         console.print(t2)

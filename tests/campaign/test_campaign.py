@@ -244,3 +244,30 @@ def test_full_case2_campaign_100_runs(tmp_path):
     fxt = res.summary["fxt"]["settle_time_pos_s"]
     assert fxt["n_missing"] == 0 and fxt["median"] < res.fixed_time_bound_s
     assert math.isfinite(fxt["worst"])
+
+
+def test_a_settling_time_in_the_last_second_is_never_settled():
+    """The dwell rule, exactly: a run settled at t counts only if it then stayed in the band for
+    SETTLE_MIN_DWELL_S = 1 s before the end."""
+    from offboard_fxt.sim.campaign import SETTLE_MIN_DWELL_S, settled_or_never
+
+    assert SETTLE_MIN_DWELL_S == 1.0
+    assert settled_or_never(19.956, 20.0) is None
+    assert settled_or_never(19.0, 20.0) == 19.0
+    assert settled_or_never(0.8, 20.0) == 0.8
+    assert settled_or_never(None, 20.0) is None and settled_or_never(math.nan, 20.0) is None
+
+
+def test_geometric_run_that_touches_the_band_at_the_end_is_reported_never(tmp_path):
+    """GIVEN the geometric controller (no observer) on case 2, seed 2, 20 s at 250 Hz: its 4 cm
+    oscillation dips inside the 2 cm band only in the last 44 ms (measured: settle 19.956 s)
+    THEN its row has no settling time and the summary says ``never`` (before: 19.956 s, so a
+    median over such runs read "20 s" for a controller that never settles)."""
+    spec = CampaignSpec(case="2", duration_s=20.0, seed=2)
+    row = run_one(make_tasks(["geometric"], 1, spec)[0])
+    assert row["settle_time_pos_s"] is None
+    out = tmp_path / "mc"
+    res = run_campaign(["geometric"], 1, spec, out, workers=1, figures=False)
+    assert res.summary["geometric"]["settle_time_pos_s"]["median"] is None
+    md = (out / "summary.md").read_text()
+    assert "| geometric | never / never / never |" in md

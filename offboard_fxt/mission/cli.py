@@ -13,14 +13,18 @@ def _warn(line: str) -> None:
     print(f"offboard-fxt: warning: {line}", file=sys.stderr)
 
 
-def _load(path: str, speed_m_s: float | None = None):
+def _load(path: str, speed_m_s: float | None = None, airframe: str | None = None):
     from offboard_fxt.mission import loader, qgc
 
     text = loader._read_text(path)
     if qgc.sniff(path, text):
-        return qgc.mission_from_qgc(path, text, speed_m_s=speed_m_s, warn=_warn)
+        return qgc.mission_from_qgc(path, text, speed_m_s=speed_m_s, warn=_warn,
+                                    airframe=airframe or qgc.DEFAULT_AIRFRAME)
     if speed_m_s is not None:
         raise UserError("--speed applies only to QGroundControl .plan / WPL files")
+    if airframe is not None:
+        raise UserError("--airframe applies only to QGroundControl .plan / WPL files "
+                        "(a YAML mission names its vehicle in its vehicle section)")
     return loader.parse_mission_text(text, path)
 
 
@@ -94,7 +98,7 @@ def _print_summary(summary) -> None:
 def _check(args) -> int:
     from offboard_fxt.mission.check import raise_on_violation, summarize
 
-    mission = _load(args.file, args.speed)
+    mission = _load(args.file, args.speed, args.airframe)
     summary = summarize(mission)
     _print_summary(summary)
     for v in summary.violations[1:]:
@@ -108,7 +112,7 @@ def _check(args) -> int:
 def _plot(args) -> int:
     from offboard_fxt.mission.plot import plot_mission
 
-    mission = _load(args.file, args.speed)
+    mission = _load(args.file, args.speed, args.airframe)
     try:
         os.makedirs(args.out, exist_ok=True)
     except OSError as exc:
@@ -129,7 +133,7 @@ def _convert(args) -> int:
             "",
             "expected a QGroundControl .plan (JSON) or 'QGC WPL 110' file, found neither",
         )
-    conv = qgc.convert(args.file, text, speed_m_s=args.speed)
+    conv = qgc.convert(args.file, text, speed_m_s=args.speed, airframe=args.airframe or qgc.DEFAULT_AIRFRAME)
     for w in conv.warnings:
         _warn(w)
     out_text = qgc.to_yaml(conv)
@@ -165,20 +169,25 @@ def register(subparsers) -> None:
     sub = p.add_subparsers(dest="mission_command", metavar="ACTION", parser_class=type(p))
     sub.required = True
     speed_help = "horizontal speed [m/s] for .plan/WPL imports (default: the plan's hoverSpeed)"
+    airframe_help = ("vehicle of a .plan/WPL import: bundled airframe name or airframe YAML; it "
+                     "takes that vehicle's mass, hover thrust and flight gains (default: x500)")
 
     c = sub.add_parser("check", help="validate a mission and print what it needs")
     c.add_argument("file", help="mission YAML, QGC .plan or QGC WPL 110 file")
     c.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    c.add_argument("--airframe", default=None, metavar="NAME|FILE", help=airframe_help)
     c.set_defaults(func=_check)
 
     pl = sub.add_parser("plot", help="draw the 3-D path and the reference time series (PNG)")
     pl.add_argument("file", help="mission YAML, QGC .plan or QGC WPL 110 file")
     pl.add_argument("--out", required=True, metavar="DIR", help="output directory")
     pl.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    pl.add_argument("--airframe", default=None, metavar="NAME|FILE", help=airframe_help)
     pl.set_defaults(func=_plot)
 
     cv = sub.add_parser("convert", help="convert a QGC .plan / WPL file into a mission YAML")
     cv.add_argument("file", help="QGC .plan or QGC WPL 110 file")
     cv.add_argument("-o", "--output", required=True, metavar="FILE", help="mission YAML to write")
     cv.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    cv.add_argument("--airframe", default=None, metavar="NAME|FILE", help=airframe_help)
     cv.set_defaults(func=_convert)

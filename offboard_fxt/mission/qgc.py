@@ -86,6 +86,57 @@ IMPORT_FENCE_BELOW_M = 0.5
 IMPORT_MAX_DEVIATION_M = 0.5
 """Largest distance of an imported waypoint path from the straight lines between its points [m]."""
 
+DEFAULT_AIRFRAME = "x500"
+"""Vehicle an imported plan names when none is given: the bundled x500-class airframe."""
+
+_FLIGHT_GAINS_SOURCE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                    "examples", "missions", "paper_helix.yaml")
+
+
+def vehicle_defaults(airframe: str = DEFAULT_AIRFRAME, base_dir: str = ".") -> dict:
+    """The ``vehicle``, ``controller`` and ``observer`` sections an imported plan flies with.
+
+    Today every airframe gets the flight gains of the shipped missions
+    (``offboard_fxt/examples/missions/paper_helix.yaml``: FxT adapted to a real attitude loop,
+    tuned and measured on the x500; README, Method, deviation 11); the airframe file supplies
+    mass, gravity and hover thrust. This is the one place to replace by a rule that derives the
+    gains from the vehicle.
+
+    Parameters
+    ----------
+    airframe : str
+        Bundled airframe name (``x500``) or a path to an airframe YAML.
+    base_dir : str
+        Directory a relative airframe path is resolved against.
+
+    Returns
+    -------
+    dict
+        ``{"vehicle": ..., "controller": ..., "observer": ...}`` mission sections.
+
+    Raises
+    ------
+    ConfigError
+        If the airframe cannot be found.
+    """
+    from offboard_fxt.mission.loader import resolve_airframe
+
+    path = resolve_airframe(airframe, base_dir)
+    if not os.path.isfile(path):
+        raise ConfigError("--airframe", "", f"expected a bundled airframe name ({DEFAULT_AIRFRAME}) or an "
+                          f"airframe YAML file, found {airframe!r}")
+    with open(_FLIGHT_GAINS_SOURCE, encoding="utf-8") as fh:
+        shipped = yaml.safe_load(fh)
+    bundled = os.path.sep not in airframe and not airframe.endswith((".yaml", ".yml"))
+    vehicle = dict(shipped["vehicle"])
+    vehicle["airframe"] = airframe if bundled else os.path.abspath(path)
+    return {
+        "vehicle": vehicle,
+        "controller": dict(shipped["controller"]),
+        "observer": dict(shipped["observer"]),
+    }
+
+
 _REL_FRAMES = (3, 6)  # MAV_FRAME_GLOBAL_RELATIVE_ALT(_INT)
 _AMSL_FRAMES = (0, 5)  # MAV_FRAME_GLOBAL(_INT)
 _MISSION_FRAME = 2
@@ -291,7 +342,8 @@ def _short(x: Any) -> str:
     return t if len(t) <= 40 else t[:37] + "..."
 
 
-def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversion:
+def convert(path: str, text: str, *, speed_m_s: float | None = None,
+            airframe: str = DEFAULT_AIRFRAME) -> Conversion:
     """Convert a QGC ``.plan`` or WPL file into a mission document.
 
     Parameters
@@ -302,6 +354,8 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
         File content.
     speed_m_s : float, optional
         Horizontal speed [m/s] overriding the plan's ``hoverSpeed`` (default: hoverSpeed, else 1).
+    airframe : str
+        Vehicle the mission names (bundled name or airframe file); see :func:`vehicle_defaults`.
 
     Returns
     -------
@@ -503,8 +557,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None) -> Conversi
         "name": os.path.splitext(os.path.basename(path))[0],
         "description": f"Imported from {os.path.basename(path)}; home lat {home[0]:.7f}, "
         f"lon {home[1]:.7f}, alt {home[2]:.2f} m AMSL (the vehicle must arm there).",
-        "vehicle": {"mass_kg": 2.0, "hover_thrust": 0.5, "max_tilt_deg": 35.0},
-        "controller": {"name": "fxt"},
+        **vehicle_defaults(airframe),
         "frame": {"convention": "enu", "yaw": "fixed"},
         "safety": {"max_speed_m_s": 3.0, "fault_action": "land", "geofence": _fence_around(visited)},
         "segments": segs,
@@ -529,12 +582,14 @@ def to_yaml(conv: Conversion) -> str:
     """Mission YAML text of a conversion (with a header comment)."""
     head = (
         f"# {conv.document['description']}\n"
-        "# vehicle and controller are defaults: edit them for your airframe.\n"
+        "# vehicle: the airframe named at conversion (--airframe, default the bundled x500) with the\n"
+        "# shipped missions' flight gains; for another vehicle see the README, 'Flying your own vehicle'.\n"
     )
     return head + yaml.safe_dump(conv.document, sort_keys=False, default_flow_style=None, width=100)
 
 
-def mission_from_qgc(path: str, text: str, *, speed_m_s: float | None = None, warn=None):
+def mission_from_qgc(path: str, text: str, *, speed_m_s: float | None = None, warn=None,
+                     airframe: str = DEFAULT_AIRFRAME):
     """Convert and load a QGC file into a Mission whose segments point at the QGC items.
 
     Parameters
@@ -552,7 +607,7 @@ def mission_from_qgc(path: str, text: str, *, speed_m_s: float | None = None, wa
     """
     from offboard_fxt.mission.loader import parse_mission_text
 
-    conv = convert(path, text, speed_m_s=speed_m_s)
+    conv = convert(path, text, speed_m_s=speed_m_s, airframe=airframe)
     for w in conv.warnings:
         if warn:
             warn(w)

@@ -241,3 +241,51 @@ def test_imported_waypoints_stay_near_the_polyline_and_inside_a_geofence_with_ma
     assert summary.ok, summary.violations
     assert 0.0 < summary.max_deviation_m <= 0.5
     assert summary.lowest_z_m == pytest.approx(0.0, abs=1e-9)
+
+
+def test_imported_plan_names_the_x500_and_takes_the_shipped_flight_gains():
+    """GIVEN the shipped QGroundControl plan converted with no --airframe
+    THEN the mission names the bundled x500 (mass 2 kg, hover thrust 0.60) and carries the
+    controller and observer of the shipped missions (before: the paper's gains and
+    hover_thrust 0.5 for a vehicle that hovers at 0.6)."""
+    import yaml
+
+    from offboard_fxt.mission.qgc import DEFAULT_AIRFRAME
+
+    assert DEFAULT_AIRFRAME == "x500"
+    with open(os.path.join(ROOT, "offboard_fxt", "examples", "missions", "paper_helix.yaml")) as fh:
+        shipped = yaml.safe_load(fh)
+    text = open(PLAN, encoding="utf-8").read()
+    doc = convert(PLAN, text).document
+    assert doc["vehicle"]["airframe"] == "x500"
+    assert doc["controller"] == shipped["controller"] and doc["observer"] == shipped["observer"]
+    m = mission_from_qgc(PLAN, text)
+    assert (m.vehicle.mass_kg, m.vehicle.hover_thrust) == (2.0, 0.6)
+    assert m.controller.name == "fxt" and m.controller.gains.delta == 0.3 and m.controller.gains.eps == 0.2
+
+
+def test_imported_plan_flies_well_on_the_x500_in_process():
+    """GIVEN the shipped plan converted with the defaults, flown in-process on the x500 plant
+    (case-1 disturbance, 30 Hz states, the same controller code as over MAVLink)
+    THEN it tracks within 3 cm RMS. Measured: 0.011 m; the earlier conversion (paper gains, hover
+    0.5) flew the same plan at 0.109 m RMS, and the issue measured 0.119 m with 1303 saturated
+    ticks over MAVLink."""
+    from offboard_fxt.runtime.inprocess import fly_in_process
+    from offboard_fxt.runtime.plan import plan_from_mission
+
+    m = mission_from_qgc(PLAN, open(PLAN, encoding="utf-8").read())
+    r = fly_in_process(plan_from_mission(m))
+    assert r["rmse_m"] < 0.03, r
+
+
+def test_airframe_file_gives_its_own_hover_thrust_and_unknown_names_are_one_line(tmp_path):
+    """GIVEN --airframe pointing at a copy of the x500 file that hovers at 0.45
+    THEN the imported mission takes 0.45; an unknown airframe is a one-line error."""
+    src = open(os.path.join(ROOT, "sitl_plant", "airframes", "x500.yaml"), encoding="utf-8").read()
+    af = tmp_path / "light.yaml"
+    af.write_text(src.replace("hover_thrust: 0.60", "hover_thrust: 0.45"))
+    text = open(PLAN, encoding="utf-8").read()
+    m = mission_from_qgc(PLAN, text, airframe=str(af))
+    assert m.vehicle.hover_thrust == 0.45
+    with pytest.raises(ConfigError, match="expected a bundled airframe name"):
+        convert(PLAN, text, airframe="nope")

@@ -95,12 +95,42 @@ def _print_summary(summary) -> None:
             )
 
 
+def dialect_fields(mission, autopilot: str) -> list[str]:
+    """The mission fields that matter on ``autopilot`` (``px4`` or ``ardupilot``), one line each,
+    with the autopilot parameter each must agree with."""
+    from offboard_fxt.runtime.plan import PX4_THR_MIN
+
+    v = mission.vehicle
+    hover = (f"vehicle.hover_thrust = {v.hover_thrust:g}: the only vehicle value the thrust "
+             "conversion uses (u = F / (m g) * hover_thrust, and the controller's F is m times an "
+             "acceleration, so the mass cancels); after a flight, put back the summary's "
+             "'implied hover thrust' (or --hover-thrust)")
+    tilt = f"tilt limit {mission.max_tilt_deg:g} deg (vehicle/safety max_tilt_deg)"
+    if autopilot == "ardupilot":
+        return [
+            hover + "; ArduPilot's MOT_THST_HOVER is a learned estimate (it read 0.39 on a quad "
+            "that hovered at 0.36-0.37): prefer the implied value",
+            tilt + ": keep it within ANGLE_MAX",
+            "GUID_OPTIONS bit 3 (thrust is thrust, not climb rate): checked, or set, by fly",
+            f"lowest thrust sent {PX4_THR_MIN:g}",
+        ]
+    return [
+        hover + "; PX4's MPC_THR_HOVER is where to read it first",
+        tilt + ": keep it within MPC_TILTMAX_AIR",
+        f"lowest thrust sent {PX4_THR_MIN:g} (MPC_THR_MIN)",
+        "COM_OF_LOSS_T: how long PX4 flies the last setpoint when the stream stops (then its failsafe)",
+    ]
+
+
 def _check(args) -> int:
     from offboard_fxt.mission.check import raise_on_violation, summarize
 
     mission = _load(args.file, args.speed, args.airframe)
     summary = summarize(mission)
     _print_summary(summary)
+    print(f"fields that matter on {args.autopilot}:")
+    for line in dialect_fields(mission, args.autopilot):
+        print(f"  - {line}")
     for v in summary.violations[1:]:
         print(
             f"offboard-fxt: error: {mission.source_path}: {v.where}: {v.message}", file=sys.stderr
@@ -176,6 +206,8 @@ def register(subparsers) -> None:
     c.add_argument("file", help="mission YAML, QGC .plan or QGC WPL 110 file")
     c.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
     c.add_argument("--airframe", default=None, metavar="NAME|FILE", help=airframe_help)
+    c.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
+                   help="name the mission fields that matter on this autopilot, and its parameters")
     c.set_defaults(func=_check)
 
     pl = sub.add_parser("plot", help="draw the 3-D path and the reference time series (PNG)")

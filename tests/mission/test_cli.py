@@ -136,3 +136,20 @@ def test_check_prints_the_largest_deviation_of_a_waypoint_path(capsys, monkeypat
     line = [ln for ln in r.stdout.splitlines() if "largest deviation" in ln]
     assert len(line) == 1 and line[0].startswith("segment 1 (waypoints, path smooth)"), r.stdout
     assert line[0].endswith("(bound 0.5 m)")
+
+
+@pytest.mark.parametrize("autopilot, names", [
+    ("px4", ("vehicle.hover_thrust = 0.6", "mass cancels", "implied hover thrust", "MPC_THR_HOVER",
+             "MPC_TILTMAX_AIR", "MPC_THR_MIN", "COM_OF_LOSS_T")),
+    ("ardupilot", ("vehicle.hover_thrust = 0.6", "mass cancels", "MOT_THST_HOVER", "0.36-0.37",
+                   "ANGLE_MAX", "GUID_OPTIONS bit 3")),
+])
+def test_check_names_the_fields_that_matter_for_the_autopilot(capsys, monkeypatch, autopilot, names):
+    """GIVEN ``mission check --autopilot px4|ardupilot`` THEN it names the mission fields that
+    matter on that autopilot and the parameters they must agree with (before: nothing; a user
+    had to read the code to learn that only hover_thrust matters for the thrust conversion)."""
+    r = _main(capsys, monkeypatch, "check", "missions/paper_helix.yaml", "--autopilot", autopilot)
+    assert r.returncode == 0, r.stderr
+    block = r.stdout.split(f"fields that matter on {autopilot}:")[1]
+    for n in names:
+        assert n in block, n

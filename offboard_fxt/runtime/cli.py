@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -52,6 +53,24 @@ def _fmt(v, unit="", digits=3) -> str:
     return f"{v:.{digits}g}{unit}" if isinstance(v, float) else f"{v}{unit}"
 
 
+def _with_link(ln: dict) -> str:
+    """State age counted from the vehicle's clock: the age since arrival plus the one-way link
+    latency, estimated as half the TIMESYNC round trip (the vehicle clock cannot be read directly)."""
+    half = ln.get("rtt_ms_p50")
+    age = ln["state_age_ms"]
+    if half is None or not math.isfinite(half):
+        return "- (no TIMESYNC)"
+    return " / ".join(_fmt(None if age[k] is None else age[k] + half / 2, " ms") for k in ("p50", "p99"))
+
+
+def _result_text(summary: dict) -> str:
+    """``OK``, ``INTERRUPTED by SIGINT: ...`` or ``FAILED: ...``."""
+    if summary.get("result") == "interrupted":
+        sig = summary.get("interrupted_by")
+        return f"INTERRUPTED ({sig}): {summary['error'].removeprefix(f'interrupted by {sig}: ')}"
+    return "OK" if summary["ok"] else f"FAILED: {summary['error']}"
+
+
 def print_summary(summary: dict, title: str = "flight") -> None:
     """Metrics table of a flight summary (rich)."""
     from rich.console import Console
@@ -62,14 +81,16 @@ def print_summary(summary: dict, title: str = "flight") -> None:
     tab.add_column("metric")
     tab.add_column("value", justify="right")
     rows = [
-        ("result", "OK" if summary["ok"] else f"FAILED: {summary['error']}"),
+        ("result", _result_text(summary)),
         ("final phase", summary["final_phase"]),
         ("tracking RMSE after takeoff", _fmt(tr["rmse_m"], " m")),
         ("peak position error", _fmt(tr["peak_m"], " m")),
         (f"settle time ({tr['settle_band_m']:g} m band)", _fmt(tr["settle_s"], " s")),
         ("tracked duration (vehicle time)", _fmt(tr["duration_s"], " s")),
         ("hover thrust configured / implied", f"{_fmt(hv['configured'])} / {_fmt(hv['implied_by_observer'])}"),
-        ("state age p50 / p99", f"{_fmt(ln['state_age_ms']['p50'], ' ms')} / {_fmt(ln['state_age_ms']['p99'], ' ms')}"),
+        ("state age at use, since arrival p50 / p99",
+         f"{_fmt(ln['state_age_ms']['p50'], ' ms')} / {_fmt(ln['state_age_ms']['p99'], ' ms')}"),
+        ("state age at use, incl. link (+ RTT/2) p50 / p99", _with_link(ln)),
         ("state -> setpoint compute p50 / p99",
          f"{_fmt(ln['compute_ms']['p50'], ' ms')} / {_fmt(ln['compute_ms']['p99'], ' ms')}"),
         ("setpoint rate (vehicle time)", _fmt(ln["setpoint_rate_hz_vehicle_time"], " Hz")),
@@ -118,11 +139,13 @@ def _run_dir(base: str | None, prefix: str) -> Path:
     return Path("runs") / f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def _fly(url: str, args, log_dir: Path) -> tuple[dict | None, str | None]:
+def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | None]:
     from offboard_fxt.errors import FlightError
     from offboard_fxt.runtime.flight import Flight
 
-    plan = _load_plan(args)
+    if not args.quiet:
+        print(f"waiting for an autopilot heartbeat on {url} (up to {plan.runtime.connect_timeout_s:g} s)",
+              file=sys.stderr, flush=True)
     link = _make_link(url, args.backend, getattr(args, "signing_key", None))
     status = StatusLine(args.quiet)
     flight = Flight(link, plan, log_dir, status=status)
@@ -130,7 +153,7 @@ def _fly(url: str, args, log_dir: Path) -> tuple[dict | None, str | None]:
     try:
         flight.run()
     except FlightError as exc:
-        err = str(exc)
+        err = exc  # raised again by the command after the table, with its exit code
     finally:
         status.end()
     summary_path = log_dir / "summary.json"
@@ -140,30 +163,50 @@ def _fly(url: str, args, log_dir: Path) -> tuple[dict | None, str | None]:
     return summary, err
 
 
+def _written(out: Path, figures: list) -> str:
+    """What the run wrote, for the last line (only files that exist; empty if none)."""
+    parts = [f"{label}: {out / name}" for label, name in (("log", "flight.csv"), ("summary", "summary.json"))
+             if (out / name).exists()]
+    if figures:
+        parts.append(f"figures: {len(figures)} in {out / 'figures'}")
+    return "  ".join(parts)
+
+
 # --------------------------------------------------------------------------- commands
 def cmd_fly(args) -> int:
     """``offboard-fxt fly URL --mission FILE``."""
-    from offboard_fxt.errors import FlightError
     from offboard_fxt.link.urls import parse_url
 
     parse_url(args.url)  # a bad URL is a one-line error before anything starts
+    plan = _load_plan(args)
     log_dir = _run_dir(args.log, "fly")
-    summary, err = _fly(args.url, args, log_dir)
+    summary, err = _fly(args.url, args, log_dir, plan)
     if summary:
         print_summary(summary, "fly")
-    print(f"log: {log_dir / 'flight.csv'}  summary: {log_dir / 'summary.json'}")
+    written = _written(log_dir, [])
+    if written:
+        print(written)
     if err:
-        raise FlightError(err)
+        raise err
     return 0
 
 
 def cmd_demo(args) -> int:
     """``offboard-fxt demo``: sitl-plant subprocess + the paper helix + table + figures."""
-    from offboard_fxt.errors import FlightError
+    plan = _load_plan(args)  # a bad mission is an error before the plant starts
+    out = _run_dir(args.out, "demo")
+    created = not out.exists()
+    try:
+        return _demo(args, plan, out)
+    finally:
+        if created and not (out / "flight.csv").exists():
+            shutil.rmtree(out, ignore_errors=True)  # nothing was flown: leave no empty run folder
+
+
+def _demo(args, plan, out: Path) -> int:
     from offboard_fxt.runtime.plant_process import PlantProcess, free_port
     from offboard_fxt.runtime.plot import plot_log
 
-    out = _run_dir(args.out, "demo")
     port, plant_port = free_port(), free_port()
     plant_args = ["--speed", str(args.speed), "--autopilot", args.autopilot,
                   "--disturbance", args.disturbance, "--latency-ms", str(args.latency_ms),
@@ -177,9 +220,13 @@ def cmd_demo(args) -> int:
     print(f"starting sitl-plant (x{args.speed:g}, {args.autopilot}, {args.airframe}, disturbance {args.disturbance}) "
           f"-> udp 127.0.0.1:{port}", file=sys.stderr)
     # PX4 SITL addressing: the plant binds its own port and sends to ours until we answer
-    with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", plant_args + ["--quiet"],
-                      log_file=out / "plant.log"):
-        summary, err = _fly(f"udpin://127.0.0.1:{port}", args, out)
+    plant = PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", plant_args + ["--quiet"],
+                         log_file=out / "plant.log")
+    with plant:  # waits until the plant is up; its own error, if it exits, is the message
+        summary, err = _fly(f"udpin://127.0.0.1:{port}", args, out, plan)
+        died = plant.exited_early()
+    if died:
+        print(f"offboard-fxt: {died}", file=sys.stderr)
     figs = []
     if (out / "flight.csv").exists():
         try:
@@ -188,9 +235,11 @@ def cmd_demo(args) -> int:
             print(f"offboard-fxt: figures skipped: {exc}", file=sys.stderr)
     if summary:
         print_summary(summary, "demo")
-    print(f"log: {out / 'flight.csv'}  summary: {out / 'summary.json'}  figures: {len(figs)} in {out / 'figures'}")
+    written = _written(out, figs)
+    if written:
+        print(written)
     if err:
-        raise FlightError(err)
+        raise err
     return 0
 
 
@@ -204,12 +253,21 @@ def cmd_plot(args) -> int:
     return 0
 
 
-def _common(p) -> None:
-    p.add_argument("--mission", default=_default_mission(), help="mission file (YAML)")
+def _common(p, mission_required: bool) -> None:
+    if mission_required:
+        # a real vehicle flies only what the user names: no default climb on whatever answers
+        p.add_argument("--mission", required=True,
+                       help="mission file (YAML, or QGroundControl .plan / WPL converted first)")
+    else:
+        p.add_argument("--mission", default=_default_mission(),
+                       help="mission file (default: missions/paper_helix.yaml)")
     p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink",
                    help="MAVLink library (mavsdk: PX4 only, no signing)")
     p.add_argument("--rate", type=_positive, default=50.0,
-                   help="setpoint stream rate in vehicle time [Hz] (>= 10, default 50)")
+                   help="lowest setpoint rate in vehicle time [Hz] (>= 10, default 50): a setpoint "
+                        "goes out on every new state and the last one is repeated when this much "
+                        "time passes without one, so the rate flown is the larger of this and the "
+                        "state rate (30 Hz telemetry + --rate 20 gives 30 Hz)")
     p.add_argument("--hover-thrust", type=_positive, default=None,
                    help="override the airframe's normalized hover thrust")
     p.add_argument("--rate-feedforward", action="store_true",
@@ -219,21 +277,31 @@ def _common(p) -> None:
 
 def register(subparsers) -> None:
     """Add ``fly``, ``demo`` and ``plot`` to the top-level parser."""
-    p = subparsers.add_parser("fly", help="fly a mission on a vehicle at a MAVLink URL")
+    p = subparsers.add_parser(
+        "fly", help="fly a mission on a vehicle at a MAVLink URL",
+        description="Fly a mission on a PX4 or ArduPilot vehicle (or a SITL) at a MAVLink URL: "
+                    "wait for its heartbeat and estimate, stream setpoints, switch to offboard "
+                    "(GUIDED_NOGPS), arm, fly the mission, land and disarm. Writes the flight log "
+                    "and a summary. Ctrl-C lands; a second Ctrl-C holds and stops.")
     p.add_argument("url", help="e.g. udpin://0.0.0.0:14540, tcp://127.0.0.1:5760, serial:///dev/ttyACM0:57600")
-    _common(p)
+    _common(p, mission_required=True)
     p.add_argument("--log", default=None, help="log directory (default runs/fly-<time>)")
     p.add_argument("--signing-key", default=None, help="MAVLink 2 signing key file (pymavlink backend)")
     p.set_defaults(func=cmd_fly)
 
-    p = subparsers.add_parser("demo", help="fly the paper helix on the bundled sitl-plant")
-    _common(p)
+    p = subparsers.add_parser(
+        "demo", help="fly the paper helix on the bundled sitl-plant",
+        description="Start the bundled sitl-plant on free loopback ports, fly a mission on it "
+                    "(default: the paper's helix with the case-1 disturbance), print the metrics "
+                    "table and write the flight log, summary and figures.")
+    _common(p, mission_required=False)
     p.add_argument("--speed", type=_positive, default=1.0, help="plant speed factor (default 1)")
     p.add_argument("--latency-ms", type=_nonneg, default=0.0, help="one-way link latency [ms]")
     p.add_argument("--jitter-ms", type=_nonneg, default=0.0, help="latency jitter [ms]")
     p.add_argument("--loss", type=_probability, default=0.0, help="packet loss probability")
     p.add_argument("--outage", default=None, help="plant link blackout START:DURATION [s]")
-    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
+    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
+                   help="which autopilot the plant imitates (its modes, parameters and messages)")
     p.add_argument("--disturbance", default="case1", help="plant disturbance (default case1)")
     p.add_argument("--airframe", default="x500",
                    help="plant airframe: x500, sih_quadx, arducopter_quad, family:... or a YAML file")
@@ -242,7 +310,9 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None, help="output directory (default runs/demo-<time>)")
     p.set_defaults(func=cmd_demo)
 
-    p = subparsers.add_parser("plot", help="figures of a flight log")
+    p = subparsers.add_parser("plot", help="figures of a flight log",
+                              description="Draw the tracking, error, observer, command, attitude, "
+                                          "link and phase figures of a flight log (PNG).")
     p.add_argument("log", help="flight.csv or its directory")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=cmd_plot)

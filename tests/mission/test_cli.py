@@ -92,3 +92,64 @@ def test_user_mistakes_are_one_line_with_exit_2(args, frag, capsys, monkeypatch)
     except SystemExit as exc:  # argparse rejects a bad flag value itself
         r = subprocess.CompletedProcess(args, exc.code, "", capsys.readouterr().err)
     assert r.returncode == 2 and frag in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_check_prints_the_lowest_point_and_refuses_a_path_into_the_ground(tmp_path, capsys, monkeypatch):
+    """GIVEN a mission without a geofence whose goto reaches z = -3 m
+    WHEN checked THEN the summary shows the lowest point and the check fails (exit 2) naming the
+    segment (before: ``ok``, exit 0)."""
+    bad = tmp_path / "low.yaml"
+    bad.write_text("name: low\nvehicle: {mass_kg: 2.0, hover_thrust: 0.5}\nsegments:\n"
+                   "  - {type: takeoff, height_m: 1.0}\n  - {type: goto, point_m: [1, 0, -3], speed_m_s: 0.5}\n"
+                   "  - {type: land}\n")
+    r = _main(capsys, monkeypatch, "check", str(bad))
+    assert r.returncode == 2
+    assert "lowest point: z = -3.00 m" in r.stdout
+    assert "segments[1] (goto): goes below the take-off ground" in r.stderr
+
+
+def test_convert_refuses_a_plan_whose_waypoint_is_below_home(tmp_path, capsys, monkeypatch):
+    """GIVEN a QGroundControl plan with a waypoint 2 m below home (relative altitude -2)
+    WHEN converted THEN nothing is written and the error names the plan item (exit 2)."""
+    import json
+
+    items = [{"type": "SimpleItem", "command": 22, "frame": 3, "params": [0, 0, 0, None, 0, 0, 5.0],
+              "autoContinue": True, "doJumpId": 1},
+             {"type": "SimpleItem", "command": 16, "frame": 3, "params": [0, 0, 0, None, 0.0, 0.0001, -2.0],
+              "autoContinue": True, "doJumpId": 2}]
+    plan = tmp_path / "low.plan"
+    plan.write_text(json.dumps({"fileType": "Plan", "version": 1, "groundStation": "QGroundControl",
+                                "mission": {"version": 2, "hoverSpeed": 1.0,
+                                            "plannedHomePosition": [0.0, 0.0, 100.0], "items": items}}))
+    out = tmp_path / "low.yaml"
+    r = _main(capsys, monkeypatch, "convert", str(plan), "-o", str(out))
+    assert r.returncode == 2, r.stdout
+    assert not out.exists()
+    assert "mission.items[1]: goes below the take-off ground" in r.stderr
+
+
+def test_check_prints_the_largest_deviation_of_a_waypoint_path(capsys, monkeypatch):
+    """GIVEN the shipped waypoints mission WHEN checked THEN the summary names, for its
+    waypoints segment, the path kind, the largest deviation from the straight lines and the bound."""
+    r = _main(capsys, monkeypatch, "check", "missions/waypoints.yaml")
+    assert r.returncode == 0, r.stderr
+    line = [ln for ln in r.stdout.splitlines() if "largest deviation" in ln]
+    assert len(line) == 1 and line[0].startswith("segment 1 (waypoints, path smooth)"), r.stdout
+    assert line[0].endswith("(bound 0.5 m)")
+
+
+@pytest.mark.parametrize("autopilot, names", [
+    ("px4", ("vehicle.hover_thrust = 0.6", "mass cancels", "implied hover thrust", "MPC_THR_HOVER",
+             "MPC_TILTMAX_AIR", "MPC_THR_MIN", "COM_OF_LOSS_T")),
+    ("ardupilot", ("vehicle.hover_thrust = 0.6", "mass cancels", "MOT_THST_HOVER", "0.36-0.37",
+                   "ANGLE_MAX", "GUID_OPTIONS bit 3")),
+])
+def test_check_names_the_fields_that_matter_for_the_autopilot(capsys, monkeypatch, autopilot, names):
+    """GIVEN ``mission check --autopilot px4|ardupilot`` THEN it names the mission fields that
+    matter on that autopilot and the parameters they must agree with (before: nothing; a user
+    had to read the code to learn that only hover_thrust matters for the thrust conversion)."""
+    r = _main(capsys, monkeypatch, "check", "missions/paper_helix.yaml", "--autopilot", autopilot)
+    assert r.returncode == 0, r.stderr
+    block = r.stdout.split(f"fields that matter on {autopilot}:")[1]
+    for n in names:
+        assert n in block, n

@@ -31,6 +31,8 @@ class Diagnostics:
         Observer estimate of the disturbance acceleration [m/s^2] (zeros without observer).
     accel_cmd_enu_m_s2 : ndarray (3,)
         Virtual control ``U`` [m/s^2] (control-law.md eq (3)).
+    khat : ndarray (3,)
+        Observer adaptive gains (eq (23)) [m/s^2] (zeros without observer).
     """
 
     err_pos_enu_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -38,6 +40,7 @@ class Diagnostics:
     sliding: np.ndarray = field(default_factory=lambda: np.zeros(3))
     dhat_enu_m_s2: np.ndarray = field(default_factory=lambda: np.zeros(3))
     accel_cmd_enu_m_s2: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    khat: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 @runtime_checkable

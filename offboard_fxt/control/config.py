@@ -53,6 +53,10 @@ class GainSpec:
         ValueError
             Naming the field, the bad value and the admissible range.
         """
+        if self.unit == "bool":
+            if not isinstance(value, bool):
+                raise ValueError(f"{name}: expected true or false, got {value!r}")
+            return value
         if value is None:
             if self.default is None:
                 return None
@@ -97,6 +101,12 @@ def gain_field(default, unit, description, *, min=None, max=None, min_inclusive=
     dataclasses.Field
     """
     spec = GainSpec(unit, min, max, default, description, min_inclusive, max_inclusive)
+    return dataclasses.field(default=default, metadata={"spec": spec})
+
+
+def flag_field(default: bool, description: str):
+    """A boolean dataclass field with a :class:`GainSpec` of unit ``"bool"``."""
+    spec = GainSpec("bool", None, None, default, description)
     return dataclasses.field(default=default, metadata={"spec": spec})
 
 
@@ -171,19 +181,48 @@ class ObserverParams:
 
     tp_s: float = gain_field(2.0, "s", "Predefined time Tp.", **_POS)
     p: float = gain_field(0.5, "-", "Power offset of the injection, 0 < p < 1.", **_EXP)
-    eps_o: float = gain_field(0.005, "unit of v", "Smoothing width of tanh(sigma/eps_o).", **_POS)
+    eps_o: float = gain_field(
+        0.005, "m/s", "Smoothing width of tanh(sigma/eps_o), a velocity (position channels); "
+        "keep it above the velocity estimate's noise (PX4 SIH: about 0.02 m/s).", **_POS)
     gamma: float = gain_field(200.0, "-", "Adaptation rate of khat.", min=0.0)
     mu: float = gain_field(0.001, "-", "Leakage of khat (trades drift against accuracy).", min=0.0)
-    k0: float = gain_field(0.0, "unit of d", "Initial adaptive gain khat(0).", min=0.0)
+    k0: float = gain_field(0.0, "m/s^2", "Initial adaptive gain khat(0).", min=0.0)
+    sigma_dead_m_s: float = gain_field(
+        0.0, "m/s", "Dead zone of the adaptation: |sigma| below it does not grow khat "
+        "(about 2-3 x the velocity noise; 0 = the paper's law).", min=0.0)
+    k_max: float | None = gain_field(
+        None, "m/s^2", "Upper bound of khat (projection; None = unbounded, the paper's law).", **_POS)
+    dhat_max_m_s2: float | None = gain_field(
+        None, "m/s^2", "Clip of the disturbance estimate per axis (None = none, the paper's law).",
+        **_POS)
+    freeze_when_saturated: bool = flag_field(
+        False, "Hold khat while the command is saturated (conditional integration).")
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        if self.k_max is not None and self.k0 > self.k_max:
+            raise ValueError(f"k0: {self.k0!r} is above k_max {self.k_max!r}")
+
+    @property
+    def robust(self) -> bool:
+        """True when any safeguard beyond the paper's observer is on."""
+        return (self.sigma_dead_m_s > 0 or self.k_max is not None or self.dhat_max_m_s2 is not None
+                or self.freeze_when_saturated)
 
     def as_array(self):
         """``(Tp, p, eps_o, gamma, mu, k0)`` as a float array (layout of the numba kernels)."""
         import numpy as np
 
         return np.array([self.tp_s, self.p, self.eps_o, self.gamma, self.mu, self.k0])
+
+    def safeguards_array(self):
+        """``(sigma_dead, k_max or inf, dhat_max or inf)`` (layout of
+        :func:`~offboard_fxt.control.functions.observer_robust_rhs`)."""
+        import numpy as np
+
+        return np.array([self.sigma_dead_m_s,
+                         math.inf if self.k_max is None else self.k_max,
+                         math.inf if self.dhat_max_m_s2 is None else self.dhat_max_m_s2])
 
 
 @dataclass(frozen=True)
@@ -225,6 +264,52 @@ class Limits:
         tmax = math.inf if self.thrust_max_n is None else self.thrust_max_n
         total = math.inf if self.max_total_tilt_rad is None else self.max_total_tilt_rad
         return np.array([self.max_tilt_rad, self.uz_min_factor, self.thrust_min_n, tmax, total])
+
+
+VELOCITY_SOURCES = ("raw", "filtered", "fused")
+"""How the loop reads the velocity: the estimate as is, low-passed, or fused with the position
+rate (:class:`~offboard_fxt.control.robust.VelocityFilter`)."""
+
+
+@dataclass(frozen=True)
+class LoopOptions:
+    """How the position loop meets a real vehicle (control/robust.py); every default is the
+    paper's ideal loop (instant motors, no delay, no rate limits), so the paper study is
+    unchanged unless a mission opts in.
+
+    ``thrust_lag_s`` comes from the vehicle (its motors' first-order time constant);
+    ``predict`` moves the measured state forward to the time the command will act (state age +
+    setpoint transport delay) before the law sees it; ``thrust_rate_max``/``tilt_rate_max_rad_s``
+    limit how fast the setpoint may move (the vehicle's bandwidth); ``velocity`` chooses the
+    velocity the loop trusts.
+    """
+
+    thrust_lag_s: float = gain_field(
+        0.0, "s", "First-order time constant of the applied thrust behind the command "
+        "(the motors; 0 = instant, the paper's assumption).", min=0.0, max=1.0)
+    predict: bool = flag_field(
+        False, "Predict the state forward to the time the command acts (state age + transport "
+        "delay) before the control law.")
+    thrust_rate_max: float | None = gain_field(
+        None, "1/s", "Largest rate of the thrust command, in hover thrusts per second "
+        "(None = unlimited).", **_POS)
+    tilt_rate_max_rad_s: float | None = gain_field(
+        None, "rad/s", "Largest angular rate of the commanded thrust direction (None = unlimited).",
+        **_POS)
+    velocity: str = dataclasses.field(default="raw", metadata={"spec": None})
+    velocity_cutoff_hz: float = gain_field(
+        8.0, "Hz", "Cut-off of the velocity low-pass (velocity: filtered or fused).", **_POS)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        if self.velocity not in VELOCITY_SOURCES:
+            raise ValueError(f"velocity: expected one of {', '.join(VELOCITY_SOURCES)}, "
+                             f"got {self.velocity!r}")
+
+    @property
+    def ideal(self) -> bool:
+        """True for the paper's loop (nothing of this class active)."""
+        return self == LoopOptions()
 
 
 @dataclass(frozen=True)
@@ -398,6 +483,11 @@ def make_gains(name: str, mapping: Mapping[str, Any] | None = None, loop: str = 
 def make_observer_params(mapping: Mapping[str, Any] | ObserverParams | None = None) -> ObserverParams:
     """:class:`ObserverParams` from a mapping over the defaults (ValueError names the field)."""
     return _from_mapping(ObserverParams, ObserverParams(), mapping, "observer")
+
+
+def make_loop_options(mapping: Mapping[str, Any] | LoopOptions | None = None) -> LoopOptions:
+    """:class:`LoopOptions` from a mapping over the defaults (ValueError names the field)."""
+    return _from_mapping(LoopOptions, LoopOptions(), mapping, "loop")
 
 
 def make_limits(mapping: Mapping[str, Any] | Limits | None = None) -> Limits:

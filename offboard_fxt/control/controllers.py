@@ -14,13 +14,14 @@ import math
 import numpy as np
 
 from offboard_fxt.control.base import Diagnostics
-from offboard_fxt.control.config import FtGains, FxtGains, Limits, SmcGains
+from offboard_fxt.control.config import FtGains, FxtGains, Limits, LoopOptions, SmcGains
 from offboard_fxt.control.functions import (
     KIND_BY_NAME,
     gains_array,
     position_law,
 )
 from offboard_fxt.control.observer import AdaptiveObserver
+from offboard_fxt.control.robust import ThrustLag, VelocityFilter, limit_tilt_rate, rate_limit
 from offboard_fxt.frames import euler_zyx_to_quat, quat_to_rotmat
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
@@ -42,13 +43,18 @@ class SlidingModePositionController:
         3-channel disturbance observer (None = no disturbance compensation, ``dhat = 0``).
     limits : Limits
         Guards of eq (3).
+    loop : LoopOptions, optional
+        How the loop meets a real vehicle: thrust lag in the observer's applied acceleration,
+        state prediction to the command time, setpoint rate limits, velocity filter (default:
+        the paper's ideal loop).
     """
 
     name = ""
     gains_type: type = FxtGains
 
     def __init__(self, *, mass_kg: float, g_m_s2: float, gains=None,
-                 observer: AdaptiveObserver | None = None, limits: Limits | None = None) -> None:
+                 observer: AdaptiveObserver | None = None, limits: Limits | None = None,
+                 loop: LoopOptions | None = None) -> None:
         if not (mass_kg > 0 and math.isfinite(mass_kg)):
             raise ValueError(f"mass_kg must be positive, got {mass_kg!r}")
         self.mass_kg = float(mass_kg)
@@ -61,6 +67,12 @@ class SlidingModePositionController:
         self._kind = KIND_BY_NAME[self.name]
         self._g = gains_array(self._kind, self.gains)
         self._lim = self.limits.as_array()
+        self.loop = loop if loop is not None else LoopOptions()
+        self._ideal = self.loop.ideal
+        self._lag: ThrustLag | None = None
+        self._vfilt = VelocityFilter(self.loop.velocity, self.loop.velocity_cutoff_hz)
+        self._sat_prev = False
+        self._t_cmd_prev: float | None = None
         self._t_prev: float | None = None
         self._thrust_prev_n = self.mass_kg * self.g_m_s2
         self._zb_prev = np.array([0.0, 0.0, 1.0])
@@ -75,6 +87,11 @@ class SlidingModePositionController:
         self._t_prev = state.t_s
         self._thrust_prev_n = self.mass_kg * self.g_m_s2
         self._zb_prev = quat_to_rotmat(state.q_wxyz)[:, 2].copy()
+        self._lag = ThrustLag(self.loop.thrust_lag_s, state.t_s, self._thrust_prev_n)
+        self._vfilt.reset()
+        self._sat_prev = False
+        self._t_cmd_prev = None
+        self._zc_prev = self._zb_prev.copy()
         if self.observer is not None:
             self.observer.reset(state.vel_enu_m_s)
 
@@ -108,6 +125,8 @@ class SlidingModePositionController:
             return self._invalid(t_s)
         if self._t_prev is None:
             self.reset(state, ref)
+        if not self._ideal:
+            return self._update_loop(t_s, state, ref)
         zb_now = quat_to_rotmat(state.q_wxyz)[:, 2]
         dt = max(0.0, state.t_s - self._t_prev)
         if self.observer is not None:
@@ -132,7 +151,8 @@ class SlidingModePositionController:
         self._t_prev = state.t_s
         self._zb_prev = zb_now.copy()
         self._thrust_prev_n = thrust
-        self._diag = Diagnostics(e, de, s, np.asarray(dhat, dtype=float), u.copy())
+        self._diag = Diagnostics(e, de, s, np.asarray(dhat, dtype=float), u.copy(),
+                                 self._khat())
         q = euler_zyx_to_quat(phi_d, theta_d, ref.yaw_rad)
         return AttitudeThrustCommand(
             t_s=t_s,
@@ -143,6 +163,95 @@ class SlidingModePositionController:
             valid=True,
             saturated=bool(sat),
         )
+
+    def _khat(self) -> np.ndarray:
+        return self.observer.khat.copy() if self.observer is not None else np.zeros(3)
+
+    def _update_loop(self, t_s: float, state: VehicleState, ref: Reference) -> AttitudeThrustCommand:
+        """One step with :class:`LoopOptions` active (control/robust.py).
+
+        The observer integrates the measured velocity against the thrust the vehicle really
+        applied (the command history through the transport delay and the motor lag, along the
+        measured thrust axis); with ``predict`` the law acts on the state predicted to ``t_s``,
+        the time the command will act; the thrust and its direction are then rate limited, and
+        the limited command is what the observer is told was applied.
+        """
+        opts = self.loop
+        zb_now = quat_to_rotmat(state.q_wxyz)[:, 2]
+        vel = self._vfilt.update(state.t_s, state.pos_enu_m, state.vel_enu_m_s)
+        dt = max(0.0, state.t_s - self._t_prev)
+        thrust_mean = self._lag.advance(state.t_s) if dt > 0 else self._lag.applied_n
+        if self.observer is not None:
+            zb = 0.5 * (zb_now + self._zb_prev)
+            applied = (thrust_mean / self.mass_kg) * zb
+            applied[2] -= self.g_m_s2
+            dhat = self.observer.update(dt, vel, applied, saturated=self._sat_prev)
+        else:
+            dhat = np.zeros(3)
+        pos = state.pos_enu_m
+        if opts.predict and t_s > state.t_s:
+            # Forward over the loop delay with the thrust already sent (it acts during the
+            # delay) along the measured thrust axis, plus the estimated disturbance.
+            h = t_s - state.t_s
+            _, t_mean = self._lag.predict(t_s)
+            acc = (t_mean / self.mass_kg) * zb_now + dhat
+            acc[2] -= self.g_m_s2
+            pos = pos + vel * h + 0.5 * acc * h * h
+            vel = vel + acc * h
+        e = pos - ref.pos_enu_m
+        de = vel - ref.vel_enu_m_s
+        u = np.empty(3)
+        s = np.empty(3)
+        thrust, phi_d, theta_d, sat = position_law(
+            self._kind, self._g, self._lim, self.mass_kg, self.g_m_s2, e, de,
+            ref.acc_enu_m_s2, ref.yaw_rad, np.ascontiguousarray(dhat, dtype=float), u, s
+        )
+        if not (math.isfinite(thrust) and math.isfinite(phi_d) and math.isfinite(theta_d)):
+            return self._invalid(t_s)
+        q = euler_zyx_to_quat(phi_d, theta_d, ref.yaw_rad)
+        dtc = t_s - self._t_cmd_prev if self._t_cmd_prev is not None else 0.0
+        limited = False
+        if opts.tilt_rate_max_rad_s is not None and dtc > 0:
+            zc = quat_to_rotmat(q)[:, 2]
+            z_new, lim_t = limit_tilt_rate(self._zc_prev, zc, opts.tilt_rate_max_rad_s, dtc)
+            if lim_t:
+                sp, cp = math.sin(ref.yaw_rad), math.cos(ref.yaw_rad)
+                phi_d = math.asin(max(-1.0, min(1.0, z_new[0] * sp - z_new[1] * cp)))
+                theta_d = math.atan2(z_new[0] * cp + z_new[1] * sp, z_new[2])
+                q = euler_zyx_to_quat(phi_d, theta_d, ref.yaw_rad)
+                limited = True
+        if opts.thrust_rate_max is not None and dtc > 0:
+            thrust, lim_f = rate_limit(self._thrust_prev_n, thrust,
+                                       opts.thrust_rate_max * self.mass_kg * self.g_m_s2, dtc)
+            limited = limited or lim_f
+        self._zc_prev = quat_to_rotmat(q)[:, 2]
+        self._lag.push(t_s if opts.predict else state.t_s, thrust)
+        self._t_prev = state.t_s
+        self._t_cmd_prev = t_s
+        self._zb_prev = zb_now.copy()
+        self._thrust_prev_n = thrust
+        # a rate limit is the setpoint shaping doing its job, not a saturation of the law; the
+        # adaptation is held only on the guards of eq (3)
+        self._sat_prev = bool(sat)
+        self._diag = Diagnostics(e, de, s, np.asarray(dhat, dtype=float), u.copy(), self._khat())
+        return AttitudeThrustCommand(
+            t_s=t_s,
+            q_wxyz=q,
+            thrust_n=thrust,
+            body_rate_flu_rad_s=np.array([0.0, 0.0, ref.yaw_rate_rad_s]),
+            accel_cmd_enu_m_s2=u,
+            valid=True,
+            saturated=bool(sat),
+        )
+
+    def note_applied(self, thrust_n: float) -> None:
+        """Tell the loop the thrust actually sent for its last command [N] (when a later
+        stage, e.g. the link's clamp, changed it), so the observer integrates what was sent."""
+        if math.isfinite(thrust_n):
+            self._thrust_prev_n = float(thrust_n)
+            if self._lag is not None and self._lag._cmds:
+                t_eff, _ = self._lag._cmds[-1]
+                self._lag._cmds[-1] = (t_eff, float(thrust_n))
 
     def _invalid(self, t_s: float) -> AttitudeThrustCommand:
         return AttitudeThrustCommand(

@@ -12,6 +12,7 @@ installed only fails when asked for, with a clear message.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -19,10 +20,12 @@ from offboard_fxt.control.base import PositionController
 from offboard_fxt.control.config import (
     CONTROLLER_NAMES,
     Limits,
+    LoopOptions,
     ObserverParams,
     _load,
     make_gains,
     make_limits,
+    make_loop_options,
     make_observer_params,
 )
 from offboard_fxt.control.observer import AdaptiveObserver
@@ -64,6 +67,7 @@ def make_position_controller(
     gains: Mapping[str, Any] | Any | None = None,
     observer: ObserverParams | Mapping[str, Any] | None = None,
     limits: Limits | Mapping[str, Any] | None = None,
+    loop: LoopOptions | Mapping[str, Any] | None = None,
 ) -> PositionController:
     """Build position controller ``name`` with its observer and limits.
 
@@ -81,6 +85,9 @@ def make_position_controller(
         Observer parameters (None = defaults of section 13).
     limits : Limits, mapping or None
         Guards of eq (3) (None = defaults: 35 deg tilt, ``U_z >= -0.8 g``).
+    loop : LoopOptions, mapping or None
+        Thrust lag, state prediction, rate limits and velocity filter (None = the paper's ideal
+        loop); only controllers whose constructor takes ``loop`` use it.
 
     Returns
     -------
@@ -96,4 +103,8 @@ def make_position_controller(
     g = make_gains(name, gains)
     lim = make_limits(limits)
     obs = make_observer(observer, 3) if getattr(cls, "uses_observer", True) else None
-    return cls(mass_kg=mass_kg, g_m_s2=g_m_s2, gains=g, observer=obs, limits=lim)
+    kw = {}
+    opts = make_loop_options(loop)
+    if "loop" in inspect.signature(cls).parameters:
+        kw["loop"] = opts
+    return cls(mass_kg=mass_kg, g_m_s2=g_m_s2, gains=g, observer=obs, limits=lim, **kw)

@@ -266,7 +266,54 @@ def observer_rhs(sigma, khat, op):
 
 
 @njit(cache=True)
-def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dhat_out):
+def observer_robust_rhs(sigma, khat, op, rp, freeze):
+    """Observer estimate and adaptive-gain derivative with the flight safeguards.
+
+    Same as :func:`observer_rhs` when ``rp = (0, inf, inf)`` and ``freeze`` is False; otherwise
+
+    * dead zone: the adaptation is driven by ``sd = sign(sigma) max(|sigma| - sigma_dead, 0)``,
+      so a ``|sigma|`` within the measurement noise does not grow ``khat`` (leakage still acts);
+    * conditional integration: with ``freeze`` (the command was saturated) ``khat' = 0``;
+    * projection: ``khat`` may not grow above ``k_max`` (``khat' <= 0`` there);
+    * the estimate is clipped to ``|dhat| <= dhat_max``.
+
+    Parameters
+    ----------
+    sigma, khat : float
+        Auxiliary variable and adaptive gain.
+    op : ndarray (6,)
+        ``(Tp, p, eps_o, gamma, mu, k0)``.
+    rp : ndarray (3,)
+        ``(sigma_dead, k_max, dhat_max)`` (``inf`` disables the last two).
+    freeze : bool
+        Hold ``khat`` (the command is saturated).
+
+    Returns
+    -------
+    dhat, khat_dot : float
+    """
+    dhat, kd = observer_rhs(sigma, khat, op)
+    dead = rp[0]
+    if dead > 0.0:
+        a = abs(sigma) - dead
+        sd = 0.0
+        if a > 0.0:
+            sd = a if sigma > 0.0 else -a
+        kd = op[3] * (sd * math.tanh(sigma / op[2]) - op[4] * khat)
+    if freeze:
+        kd = 0.0
+    if khat >= rp[1] and kd > 0.0:
+        kd = 0.0
+    dmax = rp[2]
+    if dhat > dmax:
+        dhat = dmax
+    elif dhat < -dmax:
+        dhat = -dmax
+    return dhat, kd
+
+
+@njit(cache=True)
+def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dhat_out, rp, freeze):
     """Advance the observer states over one sample interval, in place.
 
     The measured velocity is interpolated linearly between the two samples (consistent with
@@ -290,6 +337,11 @@ def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dha
         Observer parameters.
     dhat_out : ndarray (n,)
         Receives the estimate at the end of the interval.
+    rp : ndarray (3,)
+        Safeguards ``(sigma_dead, k_max, dhat_max)`` of :func:`observer_robust_rhs`
+        (``(0, inf, inf)``: none, the paper's observer).
+    freeze : bool
+        Hold ``khat`` over this interval (conditional integration while saturated).
 
     Returns
     -------
@@ -313,15 +365,17 @@ def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dha
             h = dt_s / nsub
             for j in range(nsub):
                 v = v_prev[i] + (v_now[i] - v_prev[i]) * (j / nsub)
-                dh, kd = observer_rhs(v - x, k, op)
+                dh, kd = observer_robust_rhs(v - x, k, op, rp, freeze)
                 x += h * (accel[i] + dh)
                 k += h * kd
                 if k < 0.0:
                     # khat >= 0 holds for the ODE (sigma tanh >= 0); keep it under Euler too.
                     k = 0.0
+                elif k > rp[1]:
+                    k = rp[1]
         xi[i] = x
         khat[i] = k
-        dhat_out[i], _ = observer_rhs(v_now[i] - x, k, op)
+        dhat_out[i], _ = observer_robust_rhs(v_now[i] - x, k, op, rp, freeze)
     return True
 
 

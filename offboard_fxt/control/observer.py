@@ -23,6 +23,11 @@ class AdaptiveObserver:
         dhat  = [lam1 |sigma|^(1-p) + lam2 |sigma|^(1+p) + khat] tanh(sigma / eps_o)
         khat' = gamma (sigma tanh(sigma / eps_o) - mu khat)
 
+    With the safeguards of :class:`ObserverParams` (dead zone ``sigma_dead_m_s``, bound
+    ``k_max``, estimate clip ``dhat_max_m_s2``, ``freeze_when_saturated``; all off by default)
+    the adaptation cannot wind up on a saturated command or drift on noise
+    (:func:`~offboard_fxt.control.functions.observer_robust_rhs`).
+
     Between two samples the measured velocity is interpolated linearly and the states are
     integrated with Euler sub-steps of at most :data:`MAX_SUB_DT_S`.
 
@@ -38,6 +43,7 @@ class AdaptiveObserver:
         self.params = params if params is not None else ObserverParams()
         self.n_channels = int(n_channels)
         self._op = self.params.as_array()
+        self._rp = self.params.safeguards_array()
         self.xi = np.zeros(self.n_channels)
         self.khat = np.full(self.n_channels, self.params.k0)
         self.dhat = np.zeros(self.n_channels)
@@ -62,7 +68,7 @@ class AdaptiveObserver:
         """Auxiliary variable ``sigma = v - xi`` at the last sample (eq (20))."""
         return self._v_prev - self.xi
 
-    def update(self, dt_s: float, v, applied_accel) -> np.ndarray:
+    def update(self, dt_s: float, v, applied_accel, saturated: bool = False) -> np.ndarray:
         """Advance by ``dt_s`` to the new velocity sample and return the estimate.
 
         Parameters
@@ -74,6 +80,9 @@ class AdaptiveObserver:
         applied_accel : array_like (n_channels,)
             Known acceleration ``F + G u`` applied since the previous sample (for position:
             ``(u1/m) R e3 - g e3`` in m/s^2).
+        saturated : bool
+            The command applied over the interval was saturated; with
+            ``freeze_when_saturated`` the adaptive gain is held (conditional integration).
 
         Returns
         -------
@@ -86,7 +95,8 @@ class AdaptiveObserver:
         v = np.array(v, dtype=float).reshape(self.n_channels)
         a = np.array(applied_accel, dtype=float).reshape(self.n_channels)
         if observer_advance(self.xi, self.khat, self._v_prev, v, a, float(dt_s), MAX_SUB_DT_S,
-                            self._op, self.dhat):
+                            self._op, self.dhat, self._rp,
+                            bool(saturated and self.params.freeze_when_saturated)):
             self._v_prev = v
         # else: a bad sample is ignored and the last estimate kept
         return self.dhat.copy()

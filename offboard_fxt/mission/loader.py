@@ -20,6 +20,7 @@ import yaml
 
 from offboard_fxt.control.config import (
     CONTROLLER_NAMES,
+    LoopOptions,
     ObserverParams,
     make_gains,
 )
@@ -136,6 +137,11 @@ def _vector(ctx: _Ctx, spec: S.FieldSpec, node: yaml.Node, path: str, n: int) ->
 def _value(ctx: _Ctx, spec: S.FieldSpec, node: yaml.Node, path: str) -> Any:
     if spec.kind == "number":
         return _number(ctx, spec, node, path)
+    if spec.kind == "boolean":
+        v = ctx._safe(node) if isinstance(node, yaml.ScalarNode) else None
+        if not isinstance(v, bool):
+            ctx.fail(node, path, f"expected {spec.expected()}, found {_found(node, v)}")
+        return v
     if spec.kind in ("string", "enum"):
         v = ctx._safe(node) if isinstance(node, yaml.ScalarNode) else None
         if not isinstance(v, str) or (spec.kind == "enum" and v not in (spec.enum or ())):
@@ -277,6 +283,13 @@ def _read_airframe(path: str) -> dict:
             if not ok:
                 raise ConfigError(path, key, f"expected {spec.expected()}, found {v!r}")
             out[key] = float(v)
+    taus = [data[k] for k in ("motor_tau_up_s", "motor_tau_down_s") if k in data]
+    if taus and all(_finite(t) and 0 <= t <= 1.0 for t in taus):
+        # the plant's motor time constants are the thrust lag the loop should model
+        out["thrust_lag_s"] = float(sum(taus) / len(taus))
+    for key in ("attitude_tau_s", "velocity_noise_m_s"):
+        if key in data and _finite(data[key]) and data[key] >= 0:
+            out[key] = float(data[key])
     return out
 
 
@@ -290,6 +303,11 @@ def _vehicle(ctx: _Ctx, node, base_dir: str) -> S.VehicleConfig:
     for key in _AIRFRAME_KEYS:
         if key in items or key not in merged:
             merged[key] = vals[key]
+    for key in ("thrust_lag_s", "attitude_tau_s", "velocity_noise_m_s"):
+        if key in items or key not in merged:
+            merged[key] = vals[key]
+    if merged["thrust_lag_s"] is None:
+        merged["thrust_lag_s"] = 0.0
     if merged["thrust_max_n"] is None:
         merged["thrust_max_n"] = merged["mass_kg"] * merged["g_m_s2"] / merged["hover_thrust"]
     weight = merged["mass_kg"] * merged["g_m_s2"]
@@ -337,6 +355,21 @@ def _controller(ctx: _Ctx, node) -> S.ControllerConfig:
     except (ValueError, TypeError) as exc:
         _gains_error(ctx, exc, gnode, gitems, node)
     return S.ControllerConfig(name=name, gains=gains)
+
+
+def _loop(ctx: _Ctx, node) -> S.LoopConfig:
+    vals, _ = _section(ctx, node, "loop", S.LOOP)
+    tilt = vals["tilt_rate_max_deg_s"]
+    opts = LoopOptions(
+        predict=vals["predict"],
+        thrust_rate_max=vals["thrust_rate_max"],
+        tilt_rate_max_rad_s=None if tilt is None else math.radians(tilt),
+        velocity=vals["velocity"],
+        velocity_cutoff_hz=vals["velocity_cutoff_hz"],
+    )
+    return S.LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
+                        setpoint_delay_s=vals["setpoint_delay_s"],
+                        takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"])
 
 
 def _observer(ctx: _Ctx, node) -> ObserverParams:
@@ -655,11 +688,12 @@ def parse_mission_text(text: str, source: str, *, base_dir: str | None = None) -
     top, items = _section(ctx, root, "", S.TOP_LEVEL)
     sec = {
         k: items[k][1] if k in items else None
-        for k in ("vehicle", "controller", "observer", "frame", "safety")
+        for k in ("vehicle", "controller", "observer", "loop", "frame", "safety")
     }
     vehicle = _vehicle(ctx, sec["vehicle"], base_dir)
     controller = _controller(ctx, sec["controller"])
     observer = _observer(ctx, sec["observer"])
+    loop = _loop(ctx, sec["loop"])
     frame = _frame(ctx, sec["frame"])
     ned = frame.convention == "ned"
     safety = _safety(ctx, sec["safety"], ned)
@@ -689,6 +723,7 @@ def parse_mission_text(text: str, source: str, *, base_dir: str | None = None) -
         name=name,
         description=top["description"] or "",
         segment_where=where,
+        loop=loop,
     )
 
 

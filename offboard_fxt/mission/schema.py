@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from offboard_fxt.control.config import ObserverParams
+from offboard_fxt.control.config import LoopOptions, ObserverParams
 from offboard_fxt.trajectory.segments import SegmentBase
 
 REQUIRED = object()
@@ -27,7 +27,7 @@ class FieldSpec:
     name : str
         Key as written in the file.
     kind : str
-        ``number``, ``string``, ``enum``, ``vec2``, ``vec3``, ``points`` (list of vec3),
+        ``number``, ``boolean``, ``string``, ``enum``, ``vec2``, ``vec3``, ``points`` (list of vec3),
         ``mapping`` (free mapping validated elsewhere), ``geofence``.
     unit : str
         Unit named in messages and docs ("" when dimensionless).
@@ -63,6 +63,7 @@ class FieldSpec:
             return "one of " + ", ".join(self.enum or ())
         base = {
             "number": "a number",
+            "boolean": "true or false",
             "string": "a string",
             "vec2": "a list of 2 numbers",
             "vec3": "a list of 3 numbers [x, y, z]",
@@ -133,6 +134,10 @@ TOP_LEVEL: tuple[FieldSpec, ...] = (
     FieldSpec("vehicle", "mapping", default=None, description="The airframe."),
     FieldSpec("controller", "mapping", default=None, description="Position controller and gains."),
     FieldSpec("observer", "mapping", default=None, description="Disturbance observer parameters."),
+    FieldSpec("loop", "mapping", default=None,
+              description="How the position loop meets a real vehicle: thrust lag, delay "
+              "compensation, setpoint rate limits, velocity source, take-off gate (default: the "
+              "paper's ideal loop)."),
     FieldSpec(
         "frame", "mapping", default=None, description="Coordinate convention and yaw policy."
     ),
@@ -173,6 +178,62 @@ VEHICLE: tuple[FieldSpec, ...] = (
         exclusive_minimum=0.0,
         exclusive_maximum=90.0,
     ),
+    _num(
+        "thrust_lag_s",
+        "s",
+        None,
+        "First-order time constant of the thrust behind the command (the motors); default: "
+        "the airframe file's motor_tau_up_s/motor_tau_down_s mean, else 0.",
+        minimum=0.0,
+        maximum=1.0,
+    ),
+    _num(
+        "attitude_tau_s",
+        "s",
+        None,
+        "Time constant of the autopilot's attitude loop (tilt response to a tilt setpoint); "
+        "used by the gain rule and the local-gain check (PX4 default loop: about 0.1 s).",
+        exclusive_minimum=0.0,
+        maximum=2.0,
+    ),
+    _num(
+        "velocity_noise_m_s",
+        "m/s",
+        None,
+        "High-frequency noise of the autopilot's velocity estimate (std); observer.eps_o "
+        "below it draws a warning (PX4 SIH: about 0.02 m/s).",
+        minimum=0.0,
+        maximum=10.0,
+    ),
+)
+
+LOOP: tuple[FieldSpec, ...] = (
+    FieldSpec("thrust_lag", "boolean", "", False,
+              description="The observer integrates the thrust through the vehicle's lag "
+              "(vehicle.thrust_lag_s), not the command as if motors were instant."),
+    FieldSpec("predict", "boolean", "", False,
+              description="Predict the state forward by its age plus the setpoint transport "
+              "delay before the control law (delay compensation)."),
+    _num("setpoint_delay_s", "s", None,
+         "Setpoint transport delay used by the prediction; default: half the measured "
+         "TIMESYNC round trip.", minimum=0.0, maximum=1.0),
+    _num("thrust_rate_max", "1/s", None,
+         "Largest rate of the thrust command in hover thrusts per second (unset = unlimited).",
+         exclusive_minimum=0.0),
+    _num("tilt_rate_max_deg_s", "deg/s", None,
+         "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0),
+    FieldSpec("velocity", "enum", "", "raw", enum=("raw", "filtered", "fused"),
+              description="Velocity the loop uses: the autopilot's estimate as is, low-passed, "
+              "or fused with the position's rate."),
+    _num("velocity_cutoff_hz", "Hz", 8.0, "Cut-off of the velocity low-pass.",
+         exclusive_minimum=0.0),
+    FieldSpec("takeoff_gate", "boolean", "", False,
+              description="Ramp the thrust on the ground and start the reference and the "
+              "observer at detected lift-off (the autopilot's landed state or the vehicle "
+              "rising), not at arming."),
+    _num("takeoff_ramp_s", "s", 2.0,
+         "Time of the ground thrust ramp from idle to 1.3 x hover.", exclusive_minimum=0.0,
+         maximum=30.0),
 )
 
 CONTROLLER: tuple[FieldSpec, ...] = (
@@ -384,6 +445,9 @@ def observer_fields() -> tuple[FieldSpec, ...]:
             kw["maximum" if spec.max_inclusive else "exclusive_maximum"] = spec.max
         unit = spec.unit if spec is not None else ""
         desc = spec.description if spec is not None else ""
+        if unit == "bool":
+            out.append(FieldSpec(f.name, "boolean", "", f.default, description=desc))
+            continue
         out.append(FieldSpec(f.name, "number", unit, f.default, description=desc, **kw))
     return tuple(out)
 
@@ -409,6 +473,12 @@ class VehicleConfig:
         Largest tilt of the airframe [deg].
     airframe_path : str or None
         Airframe file the values were read from (resolved path), if any.
+    thrust_lag_s : float
+        First-order time constant of the thrust behind the command [s].
+    attitude_tau_s : float or None
+        Time constant of the autopilot's attitude loop [s] (None = not stated).
+    velocity_noise_m_s : float or None
+        Noise (std) of the velocity estimate [m/s] (None = not stated).
     """
 
     mass_kg: float = 2.0
@@ -417,6 +487,40 @@ class VehicleConfig:
     thrust_max_n: float = 39.2
     max_tilt_deg: float = 35.0
     airframe_path: str | None = None
+    thrust_lag_s: float = 0.0
+    attitude_tau_s: float | None = None
+    velocity_noise_m_s: float | None = None
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """The ``loop`` section: how the position loop meets a real vehicle.
+
+    Attributes
+    ----------
+    options : LoopOptions
+        What the controller does (thrust lag, prediction, rate limits, velocity source); the
+        plan fills in ``thrust_lag_s`` from the vehicle when ``thrust_lag`` is set.
+    thrust_lag : bool
+        Use the vehicle's thrust lag in the observer.
+    setpoint_delay_s : float or None
+        Transport delay for the prediction [s] (None = half the measured RTT).
+    takeoff_gate : bool
+        Start the reference and the observer at lift-off.
+    takeoff_ramp_s : float
+        Ground thrust ramp time [s].
+    """
+
+    options: LoopOptions = field(default_factory=LoopOptions)
+    thrust_lag: bool = False
+    setpoint_delay_s: float | None = None
+    takeoff_gate: bool = False
+    takeoff_ramp_s: float = 2.0
+
+    @property
+    def ideal(self) -> bool:
+        """True when nothing of the section is on (the paper's loop, today's runtime)."""
+        return self.options.ideal and not self.thrust_lag and not self.takeoff_gate
 
 
 @dataclass(frozen=True)
@@ -551,6 +655,7 @@ class Mission:
     name: str = ""
     description: str = ""
     segment_where: tuple[str, ...] = field(default=())
+    loop: LoopConfig = field(default_factory=LoopConfig)
 
     def trajectory(self, start_yaw_rad: float = 0.0):
         """The smooth reference of this mission, starting at the arming position (origin).
@@ -598,6 +703,8 @@ def _field_json(spec: FieldSpec) -> dict:
         out = dict(num)
         if spec.nonzero:
             out["not"] = {"const": 0}
+    elif spec.kind == "boolean":
+        out = {"type": "boolean"}
     elif spec.kind == "string":
         out = {"type": "string"}
     elif spec.kind == "enum":
@@ -680,6 +787,7 @@ def json_schema(controller_names: tuple[str, ...]) -> dict:
         vehicle=_object(VEHICLE),
         controller=_object(ctrl),
         observer=_object(observer_fields()),
+        loop=_object(LOOP),
         frame=_object(FRAME),
         safety=_object(SAFETY),
         segments={"type": "array", "minItems": 1, "items": {"oneOf": segs}},

@@ -80,11 +80,16 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
     limits = {"max_tilt_rad": tilt_rad, "thrust_min_n": thrust.to_newton(thrust.thr_min),
               "thrust_max_n": thrust.to_newton(thr_max)}
     ctrl = mission.controller
+    loop_cfg = getattr(mission, "loop", None)
+    loop = None
+    if loop_cfg is not None and not loop_cfg.ideal:
+        loop = dataclasses.replace(
+            loop_cfg.options, thrust_lag_s=v.thrust_lag_s if loop_cfg.thrust_lag else 0.0)
 
     def make_controller():
         return make_position_controller(
             ctrl.name, mass_kg=v.mass_kg, g_m_s2=v.g_m_s2, gains=ctrl.gains,
-            observer=mission.observer, limits=limits,
+            observer=mission.observer, limits=limits, loop=loop,
         )
 
     _warm_up(make_controller())  # fail (and compile) now, at load, rather than at arming
@@ -93,6 +98,7 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
         "vehicle": _plain(v),
         "controller": {"name": ctrl.name, "gains": _plain(ctrl.gains)},
         "observer": _plain(mission.observer),
+        "loop": _plain(loop_cfg) if loop_cfg is not None else None,
         "frame": _plain(mission.frame),
         "controller_limits": limits,
         "segments": [type(sg).__name__ for sg in mission.segments],

@@ -22,7 +22,9 @@ def test_position_and_attitude_defaults_are_the_section_13_rows():
     assert dataclasses.asdict(cfg.default_gains("ft", "attitude")) == dict(
         bf=2.0, p_over_q=5 / 3, k=0.5, q=10.0, eps=0.02)
     assert dataclasses.asdict(cfg.ObserverParams()) == dict(
-        tp_s=2.0, p=0.5, eps_o=0.005, gamma=200.0, mu=0.001, k0=0.0)
+        tp_s=2.0, p=0.5, eps_o=0.005, gamma=200.0, mu=0.001, k0=0.0,
+        # the flight safeguards, all off: the paper's observer
+        sigma_dead_m_s=0.0, k_max=None, dhat_max_m_s2=None, freeze_when_saturated=False)
     assert dataclasses.asdict(cfg.CommandFilterParams()) == dict(wf_rad_s=40.0, zf=1.0)
 
 

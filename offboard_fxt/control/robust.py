@@ -1,0 +1,223 @@
+"""What a position loop needs to fly a real vehicle rather than the paper's ideal one: the
+thrust the vehicle really applied (a first-order motor lag behind a transport delay), a state
+predicted forward over the loop delay, setpoints limited to what the vehicle can follow, a
+velocity it can trust, and the moment of lift-off.
+
+Pure objects (no clock, no I/O); times are vehicle times [s]. Each is off (the paper's ideal
+loop) unless configured, see :class:`~offboard_fxt.control.config.LoopOptions`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class ThrustLag:
+    """Applied thrust = commanded thrust through a transport delay and a first-order lag.
+
+    Each command is stored with the vehicle time it takes effect (``t_eff``: the time it was
+    computed for, which includes the transport delay when the state is predicted); the applied
+    thrust ``T_a`` obeys ``tau T_a' = T_c(t) - T_a`` with ``T_c`` piecewise constant. The exact
+    solution per piece gives the mean applied thrust over any interval, which is what the
+    observer (eq (21)) integrates.
+
+    Parameters
+    ----------
+    tau_s : float
+        Time constant [s]; 0 = the motors follow at once (the paper's assumption).
+    t0_s : float
+        Vehicle time of the initial state.
+    thrust0_n : float
+        Thrust applied (and commanded) at ``t0_s`` [N].
+    """
+
+    def __init__(self, tau_s: float, t0_s: float, thrust0_n: float) -> None:
+        if not (tau_s >= 0.0 and math.isfinite(tau_s)):
+            raise ValueError(f"tau_s must be >= 0, got {tau_s!r}")
+        self.tau_s = float(tau_s)
+        self.t_s = float(t0_s)
+        self.applied_n = float(thrust0_n)
+        self._cmds: list[tuple[float, float]] = [(-math.inf, float(thrust0_n))]
+
+    def push(self, t_eff_s: float, thrust_n: float) -> None:
+        """Record a command that acts from vehicle time ``t_eff_s`` on."""
+        if self._cmds and t_eff_s <= self._cmds[-1][0]:
+            # a newer command for the same (or an earlier) time replaces the pending one
+            while len(self._cmds) > 1 and self._cmds[-1][0] >= t_eff_s:
+                self._cmds.pop()
+        self._cmds.append((float(t_eff_s), float(thrust_n)))
+
+    def _piece(self, a0: float, tc: float, h: float) -> tuple[float, float]:
+        """State at the end and integral over a piece of length ``h`` with command ``tc``."""
+        if h <= 0.0:
+            return a0, 0.0
+        if self.tau_s <= 0.0:
+            return tc, tc * h
+        e = math.exp(-h / self.tau_s)
+        return tc + (a0 - tc) * e, tc * h + (a0 - tc) * self.tau_s * (1.0 - e)
+
+    def advance(self, t1_s: float) -> float:
+        """Advance the lag state to ``t1_s``; return the mean applied thrust over the step [N].
+
+        With no elapsed time it returns the applied thrust now.
+        """
+        t0 = self.t_s
+        if not t1_s > t0:
+            return self.applied_n
+        a = self.applied_n
+        total = 0.0
+        cmds = self._cmds
+        # index of the command active at t0
+        i = 0
+        while i + 1 < len(cmds) and cmds[i + 1][0] <= t0:
+            i += 1
+        t = t0
+        while t < t1_s:
+            t_next = cmds[i + 1][0] if i + 1 < len(cmds) else math.inf
+            end = min(t1_s, t_next)
+            a, integ = self._piece(a, cmds[i][1], end - t)
+            total += integ
+            t = end
+            if end == t_next:
+                i += 1
+        del cmds[:i]
+        self.t_s = t1_s
+        self.applied_n = a
+        return total / (t1_s - t0)
+
+    def predict(self, t1_s: float) -> tuple[float, float]:
+        """Applied thrust at ``t1_s`` and its mean over ``[t_s, t1_s]`` without advancing [N]."""
+        saved = (self.t_s, self.applied_n, list(self._cmds))
+        mean = self.advance(t1_s)
+        end = self.applied_n
+        self.t_s, self.applied_n, self._cmds = saved
+        return end, mean
+
+
+def rate_limit(prev: float, target: float, max_rate: float, dt_s: float) -> tuple[float, bool]:
+    """Move from ``prev`` toward ``target`` by at most ``max_rate * dt_s``.
+
+    Returns the limited value and whether the limit acted (``max_rate = inf`` never limits).
+    """
+    if not math.isfinite(max_rate) or dt_s <= 0.0:
+        return target, False
+    step = max_rate * dt_s
+    if target > prev + step:
+        return prev + step, True
+    if target < prev - step:
+        return prev - step, True
+    return target, False
+
+
+def limit_tilt_rate(z_prev: np.ndarray, z_target: np.ndarray, max_rate_rad_s: float,
+                    dt_s: float) -> tuple[np.ndarray, bool]:
+    """Rotate the thrust direction ``z_prev`` toward ``z_target`` by at most ``max_rate * dt``
+    (slerp on the unit sphere). Returns the new unit vector and whether the limit acted."""
+    if not math.isfinite(max_rate_rad_s) or dt_s <= 0.0:
+        return z_target, False
+    c = float(np.clip(np.dot(z_prev, z_target), -1.0, 1.0))
+    ang = math.acos(c)
+    step = max_rate_rad_s * dt_s
+    if ang <= step or ang < 1e-9:
+        return z_target, False
+    s = math.sin(ang)
+    f = step / ang
+    z = (math.sin((1.0 - f) * ang) * z_prev + math.sin(f * ang) * z_target) / s
+    return z / np.linalg.norm(z), True
+
+
+class VelocityFilter:
+    """The loop's velocity from the autopilot's estimate: as is, low-passed, or fused with the
+    position's rate (complementary filter).
+
+    ``fused``: ``v = LP(v_est) + HP(dp/dt)`` at the crossover ``fc``... is not used: the position
+    rate is the noisier signal at 30 Hz. Instead ``fused`` corrects the low-passed velocity
+    toward the position's rate over a longer time constant, so a velocity estimate that drifts
+    from its own position (measured on PX4 SIH) cannot bias the loop, while ``filtered`` is a
+    first-order low-pass with cut-off ``cutoff_hz``.
+
+    Parameters
+    ----------
+    mode : {"raw", "filtered", "fused"}
+    cutoff_hz : float
+        Low-pass cut-off [Hz].
+    fuse_tau_s : float
+        Time constant of the correction toward the position rate [s] (``fused``).
+    """
+
+    MODES = ("raw", "filtered", "fused")
+
+    def __init__(self, mode: str = "raw", cutoff_hz: float = 8.0, fuse_tau_s: float = 0.5) -> None:
+        if mode not in self.MODES:
+            raise ValueError(f"velocity mode: expected one of {', '.join(self.MODES)}, got {mode!r}")
+        self.mode = mode
+        self.cutoff_hz = float(cutoff_hz)
+        self.fuse_tau_s = float(fuse_tau_s)
+        self._v: np.ndarray | None = None
+        self._p: np.ndarray | None = None
+        self._t = math.nan
+
+    def reset(self) -> None:
+        self._v = None
+
+    def update(self, t_s: float, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Velocity the loop uses for the sample at ``t_s`` [m/s]."""
+        vel = np.asarray(vel, dtype=float)
+        if self.mode == "raw":
+            return vel
+        if self._v is None or not t_s > self._t:
+            self._v, self._p, self._t = vel.copy(), np.asarray(pos, dtype=float).copy(), t_s
+            return vel
+        dt = t_s - self._t
+        a = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
+        v = self._v + a * (vel - self._v)
+        if self.mode == "fused":
+            rate = (np.asarray(pos, dtype=float) - self._p) / dt
+            v = v + (1.0 - math.exp(-dt / self.fuse_tau_s)) * (rate - v)
+        self._v, self._p, self._t = v, np.asarray(pos, dtype=float).copy(), t_s
+        return v
+
+    @property
+    def lag_s(self) -> float:
+        """Group delay the filter adds at low frequency [s] (0 for ``raw``)."""
+        return 0.0 if self.mode == "raw" else 1.0 / (2.0 * math.pi * self.cutoff_hz)
+
+
+class LiftoffDetector:
+    """Lift-off of a vehicle that may not respond to thrust at first (arming delay, spool-up).
+
+    Lift-off is declared when the autopilot reports the vehicle in the air (EXTENDED_SYS_STATE
+    ``landed_state``), or, where it does not report one, when the vehicle has risen
+    ``rise_m`` above its arming height or climbs faster than ``climb_m_s``.
+
+    Parameters
+    ----------
+    rise_m : float
+        Height gain that proves lift-off [m].
+    climb_m_s : float
+        Climb rate that proves lift-off [m/s].
+    """
+
+    def __init__(self, rise_m: float = 0.05, climb_m_s: float = 0.15) -> None:
+        self.rise_m = float(rise_m)
+        self.climb_m_s = float(climb_m_s)
+        self.z0: float | None = None
+        self.lifted = False
+
+    def update(self, z_m: float, vz_m_s: float, landed_state: int | None = None) -> bool:
+        """Feed one sample (ENU height and climb rate); return True from lift-off on.
+
+        ``landed_state`` is MAVLink's MAV_LANDED_STATE (1 on ground, 2 in air, 3 taking off);
+        None or 0 (undefined) when the autopilot does not say.
+        """
+        if self.lifted:
+            return True
+        if self.z0 is None:
+            self.z0 = float(z_m)
+        if landed_state in (2, 3):
+            self.lifted = True
+        elif z_m - self.z0 >= self.rise_m or vz_m_s >= self.climb_m_s:
+            self.lifted = True
+        return self.lifted

@@ -1,0 +1,228 @@
+"""Flight gains from the vehicle: the FxT position gains and the observer settings an airframe
+can fly, from its thrust lag, its attitude loop's time constant, the loop delay and the velocity
+estimate's noise; and the check of a given gain set against them.
+
+The rule (documented in docs and used for the shipped missions' vehicles)
+--------------------------------------------------------------------------
+Near ``e = 0`` the nonsingular FxT law (57) is linear. With ``|e| <= delta`` and ``|s| << eps``:
+
+* surface (51): ``s = e' + L e`` with ``L = c1 (1+b) delta^-b + c2`` (the surface slope,
+  :func:`~offboard_fxt.control.bounds.fxt_local_gain`);
+* reaching law: ``s' = -K s`` with ``K = k2 + k3/eps`` (the ``k1 |s|^eta tanh`` term has zero
+  slope at ``s = 0``).
+
+So the error obeys ``e'' + (L + K) e' + L K e = 0``: a PD loop with poles ``-L`` and ``-K``.
+That loop commands acceleration through the autopilot's attitude loop and the motors, which
+answer with an effective lag ``tau_eff = attitude_tau_s + thrust_lag_s + delay_s`` (the
+uncompensated delay). A cascade stays well damped when its outer poles sit a factor below the
+inner loop's bandwidth ``1/tau_eff``; the rule is
+
+    max(L, K) * tau_eff <= ALPHA_MAX            (ALPHA_MAX = 0.6)
+
+and :func:`flight_gains` places a double pole ``L = K = omega = ALPHA / tau_eff``
+(``ALPHA = 0.55``, critically damped), keeping the paper's exponents ``b = br = 0.5``, its
+``c1 = c2`` and ``k1 = k2`` ratios and the nonsingular region ``delta = 0.3`` m. ALPHA was
+measured in-process on the airframe family (x500, PX4 SIH quadx with its reporting model, 80 ms
+motors at thrust-to-weight 1.6; helix mission, case-1 disturbance, state prediction on): RMSE
+falls as ALPHA rises to 0.6 with no spectral peak; at 0.7 x500 and SIH ring (thrust and tilt
+peaks of 13-33 dB at 2.5 Hz), at 0.8-1.3 every airframe limit-cycles. ALPHA_MAX is the last
+clean value, ALPHA keeps a margin below it.
+
+The observer's smoothing width must exceed the velocity noise, or ``tanh(sigma/eps_o)`` switches
+on noise and ``khat`` grows on ``|sigma|`` from noise alone (steady value about ``|sigma|/mu``):
+``eps_o = max(0.03, 2.5 noise)``, an adaptation dead zone of ``2 noise``, ``k_max`` and an
+estimate clip at a physical disturbance bound (``0.3 g``, ``0.4 g``), and conditional
+integration while saturated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from offboard_fxt.control.bounds import fxt_local_gain, theorem6_bound
+from offboard_fxt.control.config import FxtGains, ObserverParams
+
+ALPHA = 0.55
+"""Outer-loop pole times the effective inner lag used by :func:`flight_gains` [-]."""
+
+ALPHA_MAX = 0.6
+"""Largest ``max(L, K) * tau_eff`` the local-gain check accepts [-]."""
+
+DELTA_M = 0.3
+"""Nonsingular region of the flight gains [m] (the shipped missions' value)."""
+
+DEFAULT_ATTITUDE_TAU_S = 0.15
+"""Attitude-loop time constant assumed when a vehicle does not state one [s]: the 63 % rise
+time of PX4's default attitude + rate loop to a 5 deg tilt step, measured on the bundled plant
+(x500 0.16 s, SIH quadx 0.19 s, 80 ms motors 0.17 s)."""
+
+
+def reaching_slope(gains: FxtGains) -> float:
+    """Slope ``K = k2 + k3/eps`` of the reaching law at ``s = 0`` [1/s]."""
+    return gains.k2 + gains.k3 / gains.eps
+
+
+def effective_lag_s(thrust_lag_s: float, attitude_tau_s: float | None, delay_s: float = 0.0) -> float:
+    """``tau_eff = attitude_tau_s + thrust_lag_s + delay_s`` [s] (attitude default
+    :data:`DEFAULT_ATTITUDE_TAU_S`)."""
+    for name, v in (("thrust_lag_s", thrust_lag_s), ("delay_s", delay_s)):
+        if not (v >= 0 and math.isfinite(v)):
+            raise ValueError(f"{name} must be >= 0, got {v!r}")
+    att = DEFAULT_ATTITUDE_TAU_S if attitude_tau_s is None else attitude_tau_s
+    if not (att > 0 and math.isfinite(att)):
+        raise ValueError(f"attitude_tau_s must be > 0, got {attitude_tau_s!r}")
+    return att + thrust_lag_s + delay_s
+
+
+@dataclass(frozen=True)
+class LocalGainCheck:
+    """Result of :func:`check_local_gain`.
+
+    Attributes
+    ----------
+    ok : bool
+        ``max(L, K) * tau_eff <= ALPHA_MAX``.
+    surface_slope : float
+        ``L`` [1/s].
+    reaching_slope : float
+        ``K`` [1/s].
+    tau_eff_s : float
+        Effective inner lag [s].
+    limit : float
+        Largest admissible ``max(L, K)`` for this lag [1/s].
+    message : str
+        One line for ``mission check``.
+    """
+
+    ok: bool
+    surface_slope: float
+    reaching_slope: float
+    tau_eff_s: float
+    limit: float
+    message: str
+
+
+def check_local_gain(gains: FxtGains, thrust_lag_s: float, attitude_tau_s: float | None,
+                     delay_s: float = 0.0) -> LocalGainCheck:
+    """Check FxT position gains against the vehicle's inner-loop lag (the rule above).
+
+    Parameters
+    ----------
+    gains : FxtGains
+        Position gains in use.
+    thrust_lag_s : float
+        Motor (thrust) time constant [s].
+    attitude_tau_s : float or None
+        Attitude-loop time constant [s] (None = :data:`DEFAULT_ATTITUDE_TAU_S`).
+    delay_s : float
+        Loop delay not compensated by prediction [s].
+
+    Returns
+    -------
+    LocalGainCheck
+    """
+    lam = fxt_local_gain(gains)
+    k = reaching_slope(gains)
+    tau = effective_lag_s(thrust_lag_s, attitude_tau_s, delay_s)
+    limit = ALPHA_MAX / tau
+    fastest = max(lam, k)
+    ok = fastest <= limit
+    msg = (f"local gain near e = 0: surface {lam:.2f} 1/s, reaching {k:.2f} 1/s; the vehicle's "
+           f"lag {tau * 1e3:.0f} ms allows at most {limit:.2f} 1/s "
+           f"(max(L, K) tau_eff <= {ALPHA_MAX:g})")
+    if not ok:
+        msg += ": expect a limit cycle; offboard_fxt.control.tuning.flight_gains gives gains for it"
+    return LocalGainCheck(ok, lam, k, tau, limit, msg)
+
+
+@dataclass(frozen=True)
+class FlightGains:
+    """Gains for one vehicle from :func:`flight_gains`.
+
+    Attributes
+    ----------
+    gains : FxtGains
+        Position-loop gains.
+    observer : ObserverParams
+        Observer with the safeguards on.
+    omega_rad_s : float
+        Placed double pole ``L = K`` [1/s].
+    tau_eff_s : float
+        Effective inner lag the rule used [s].
+    theorem6_bound_s : float
+        Ideal Theorem-6 bound of ``gains`` with ``observer.tp_s`` [s].
+    """
+
+    gains: FxtGains
+    observer: ObserverParams
+    omega_rad_s: float
+    tau_eff_s: float
+    theorem6_bound_s: float
+
+
+def flight_gains(thrust_lag_s: float, attitude_tau_s: float | None = None, *,
+                 delay_s: float = 0.0, velocity_noise_m_s: float = 0.0,
+                 g_m_s2: float = 9.81, alpha: float = ALPHA) -> FlightGains:
+    """FxT position gains and observer settings for a vehicle (the rule of this module).
+
+    Parameters
+    ----------
+    thrust_lag_s : float
+        First-order time constant of the thrust behind the command [s].
+    attitude_tau_s : float, optional
+        Attitude-loop time constant [s] (default :data:`DEFAULT_ATTITUDE_TAU_S`).
+    delay_s : float
+        Loop delay left after prediction [s] (0 with delay compensation on).
+    velocity_noise_m_s : float
+        Std of the velocity estimate's noise [m/s] (sizes ``eps_o`` and the dead zone).
+    g_m_s2 : float
+        Gravity [m/s^2] (sizes the disturbance bounds).
+    alpha : float
+        Pole placement factor ``omega tau_eff`` (default :data:`ALPHA`).
+
+    Returns
+    -------
+    FlightGains
+        Gains, observer, the placed pole and the Theorem-6 bound.
+
+    Examples
+    --------
+    >>> fg = flight_gains(0.05, 0.19, velocity_noise_m_s=0.02)
+    >>> round(fg.omega_rad_s, 2), fg.observer.eps_o
+    (2.29, 0.05)
+    """
+    if not (0 < alpha <= ALPHA_MAX):
+        raise ValueError(f"alpha must be in (0, {ALPHA_MAX:g}], got {alpha!r}")
+    if not (velocity_noise_m_s >= 0 and math.isfinite(velocity_noise_m_s)):
+        raise ValueError(f"velocity_noise_m_s must be >= 0, got {velocity_noise_m_s!r}")
+    tau = effective_lag_s(thrust_lag_s, attitude_tau_s, delay_s)
+    omega = alpha / tau
+    b = 0.5
+    # L = c (1 + (1+b) delta^-b) = omega with c1 = c2 = c
+    c = omega / (1.0 + (1.0 + b) * DELTA_M ** (-b))
+    # K = k2 + k3/eps = omega: half from the linear term, half from the robustness term, whose
+    # k3 covers what the observer leaves (a 0.3 m/s^2 residual, the paper's value)
+    k3 = 0.3
+    k2 = 0.5 * omega
+    eps = k3 / (0.5 * omega)
+    gains = FxtGains(c1=c, c2=c, b=b, delta=DELTA_M, k1=k2, k2=k2, br=0.5, k3=k3, eps=eps)
+    noise = velocity_noise_m_s
+    observer = ObserverParams(
+        tp_s=2.0, p=0.5, eps_o=round(max(0.03, 2.5 * noise), 4), gamma=50.0, mu=0.05, k0=0.0,
+        sigma_dead_m_s=round(2.0 * noise, 4), k_max=round(0.3 * g_m_s2, 3),
+        dhat_max_m_s2=round(0.4 * g_m_s2, 3), freeze_when_saturated=True)
+    return FlightGains(gains, observer, omega, tau, theorem6_bound(gains, observer))
+
+
+__all__ = [
+    "ALPHA",
+    "ALPHA_MAX",
+    "DEFAULT_ATTITUDE_TAU_S",
+    "FlightGains",
+    "LocalGainCheck",
+    "check_local_gain",
+    "effective_lag_s",
+    "flight_gains",
+    "reaching_slope",
+]

@@ -1,0 +1,315 @@
+"""In-process flight harness with the impairments real autopilots have: a slower motor lag, a
+lighter or weaker airframe, velocity-estimate noise, estimate delay, setpoint transport delay and
+loss, and an arming delay + spool-up during which thrust is ignored (ArduCopter).
+
+The plant is ``sitl_plant.vehicle.SimVehicle`` (its physics, PX4-like attitude loop and ground
+contact); the impairments are applied here, between the plant and the controller, so the
+controller sees what an autopilot would report. It is a test and tuning aid, not a product
+path: the MAVLink runtime is what ships.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from offboard_fxt import frames
+from offboard_fxt.link.setpoint import encode_attitude_target
+from offboard_fxt.runtime.supervisor import Supervisor
+from offboard_fxt.types import Reference, VehicleState
+
+
+@dataclass(frozen=True)
+class Impairments:
+    """What sits between the plant and the controller.
+
+    Attributes
+    ----------
+    state_rate_hz : float
+        Rate of state samples [Hz] (LOCAL_POSITION_NED on PX4 SIH and ArduCopter: ~30 Hz).
+    vel_noise_m_s : float
+        Std of white noise on the reported velocity [m/s] (PX4 SIH: 0.021 m/s).
+    pos_noise_m : float
+        Std of white noise on the reported position [m].
+    state_delay_s : float
+        Age of the reported estimate when it arrives [s] (estimator + telemetry delay).
+    setpoint_delay_s : float
+        Transport delay of every setpoint [s].
+    loss : float
+        Probability that a setpoint (and, independently, a state sample) is lost.
+    arming_delay_s, spool_s : float
+        After arming, thrust is ignored for ``arming_delay_s`` then ramps to the command over
+        ``spool_s`` (ArduCopter: 2 s, MOT_SPOOL_TIME 0.5 s).
+    seed : int
+        Noise and loss seed.
+    """
+
+    state_rate_hz: float = 30.0
+    vel_noise_m_s: float = 0.0
+    pos_noise_m: float = 0.0
+    state_delay_s: float = 0.0
+    setpoint_delay_s: float = 0.0
+    loss: float = 0.0
+    arming_delay_s: float = 0.0
+    spool_s: float = 0.0
+    seed: int = 3
+
+
+def airframe(name: str = "x500", **changes):
+    """A bundled ``sitl_plant`` airframe with fields replaced, e.g. a slower motor lag.
+
+    ``sih_quadx`` builds PX4 SIH's published quadx (1 kg, 4 x 5 N, 50 ms motors, KDV 1.0) from
+    the x500 geometry when the plant does not bundle it.
+    """
+    from sitl_plant.airframe import load_airframe
+
+    try:
+        base = load_airframe(name)
+    except Exception:
+        if name != "sih_quadx":
+            raise
+        base = dataclasses.replace(
+            load_airframe("x500"), name="sih_quadx", mass_kg=1.0, g_m_s2=9.81,
+            inertia_kg_m2=(0.025, 0.025, 0.030), hover_thrust=1.0 * 9.81 / 20.0,
+            motor_tau_up_s=0.05, motor_tau_down_s=0.05, drag_lin_n_s_m=(1.0, 1.0, 1.0),
+            drag_ang_n_m_s=(0.025, 0.025, 0.025))
+    return dataclasses.replace(base, **changes) if changes else base
+
+
+@dataclass
+class FlightRecord:
+    """Per-tick record of a harness flight (controller ticks at the state rate)."""
+
+    t: list = field(default_factory=list)
+    err: list = field(default_factory=list)
+    pos: list = field(default_factory=list)
+    ref: list = field(default_factory=list)
+    seg: list = field(default_factory=list)
+    thrust_norm: list = field(default_factory=list)
+    tilt_cmd: list = field(default_factory=list)
+    sat: list = field(default_factory=list)
+    khat: list = field(default_factory=list)
+    dhat: list = field(default_factory=list)
+    compute_s: list = field(default_factory=list)
+
+    def arrays(self) -> dict:
+        return {k: np.asarray(v, dtype=object if k == "seg" else float) for k, v in vars(self).items()}
+
+
+def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "case1",
+        seed: int = 1, initial_offset_m=(0.0, 0.0, 0.0), step_factory=None,
+        duration_s: float | None = None) -> dict:
+    """Fly ``plan`` on ``frame`` through ``imp``; return metrics and the record.
+
+    Parameters
+    ----------
+    plan : FlightPlan
+        Mission plan (its controller, trajectory, thrust model, safety).
+    frame : Airframe
+        Plant airframe.
+    imp : Impairments
+        Link and estimate impairments.
+    disturbance : str
+        Plant disturbance.
+    initial_offset_m : sequence of 3 floats
+        Added to the reference origin: the vehicle starts this far from the path (ENU).
+    step_factory : callable (plan) -> object with ``step(state, ref, now_s) -> (sp, cmd, diag)``,
+        optional
+        The per-tick control step to use; default: controller + supervisor + thrust model as
+        ``runtime/inprocess.py`` does.
+    duration_s : float, optional
+        Stop earlier than the trajectory's end.
+
+    Returns
+    -------
+    dict
+        ``metrics`` (see :func:`metrics`) and ``rec`` (arrays).
+    """
+    import time
+
+    from sitl_plant.vehicle import SimVehicle
+
+    rng = np.random.default_rng(imp.seed)
+    veh = SimVehicle(frame, disturbance=disturbance, seed=seed)
+    veh.arm()
+    t_arm = veh.t_s
+    sup = Supervisor(plan.safety)
+    st0 = veh.state
+    origin = frames.ned_to_enu(st0.pos_ned_m) + np.asarray(initial_offset_m, dtype=float)
+    q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
+    traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
+    step = step_factory(plan) if step_factory is not None else None
+    ctrl = plan.make_controller() if step is None else None
+    dt = 1.0 / imp.state_rate_hz
+    sub = max(1, int(round(dt / veh.dt_s)))
+    t_end = traj.duration_s if duration_s is None else min(duration_s, traj.duration_s)
+    states: deque = deque()        # (arrival time, VehicleState)
+    setpoints: deque = deque()     # (apply time, q_ned_frd, thrust_norm)
+    rec = FlightRecord()
+    first = True
+    t0 = st0.t_s
+    lo = getattr(getattr(plan, "config", {}), "get", lambda *_: None)("loop")
+    predict = bool(lo and lo.get("options", {}).get("predict"))
+    while veh.t_s - t0 < t_end:
+        s = veh.state
+        if rng.random() >= imp.loss:
+            vel = frames.ned_to_enu(s.vel_ned_m_s) + rng.normal(0.0, imp.vel_noise_m_s, 3) * (imp.vel_noise_m_s > 0)
+            pos = frames.ned_to_enu(s.pos_ned_m) + rng.normal(0.0, imp.pos_noise_m, 3) * (imp.pos_noise_m > 0)
+            vs = VehicleState(t_s=s.t_s, pos_enu_m=pos, vel_enu_m_s=vel,
+                              q_wxyz=frames.q_ned_frd_to_enu_flu(s.q_wxyz),
+                              omega_flu_rad_s=frames.frd_to_flu(s.omega_frd_rad_s))
+            states.append((s.t_s + imp.state_delay_s, vs))
+        now = veh.t_s
+        while states and states[0][0] <= now + 1e-9:
+            _, state = states.popleft()
+            # with prediction the command is computed for the time it will act: the state's
+            # age plus the setpoint's transport delay (both known to the runtime: vehicle
+            # timestamps and the TIMESYNC round trip)
+            t_cmd = now + imp.setpoint_delay_s if predict else state.t_s
+            tt = t_cmd - t0
+            r = traj.sample(tt)
+            ref = Reference(t_s=t_cmd, pos_enu_m=np.asarray(r.pos_enu_m) + origin,
+                            vel_enu_m_s=r.vel_enu_m_s, acc_enu_m_s2=r.acc_enu_m_s2,
+                            yaw_rad=r.yaw_rad, yaw_rate_rad_s=r.yaw_rate_rad_s,
+                            yaw_acc_rad_s2=r.yaw_acc_rad_s2, jerk_enu_m_s3=r.jerk_enu_m_s3)
+            w0 = time.perf_counter()
+            if step is not None:
+                sp, cmd, diag = step.step(state, ref, now)
+            else:
+                if first:
+                    ctrl.reset(state, ref)
+                    first = False
+                cmd = sup.saturate(ctrl.update(t_cmd, state, ref))
+                sp = encode_attitude_target(cmd, plan.thrust, rate_feedforward=plan.runtime.rate_feedforward)
+                diag = ctrl.diagnostics
+            rec.compute_s.append(time.perf_counter() - w0)
+            if rng.random() >= imp.loss:
+                setpoints.append((now + imp.setpoint_delay_s, sp.q_wxyz_ned_frd, sp.thrust_norm))
+            rec.t.append(tt)
+            rec.err.append(float(np.linalg.norm(state.pos_enu_m - ref.pos_enu_m)))
+            rec.pos.append(np.asarray(frames.ned_to_enu(s.pos_ned_m)) - origin)
+            rec.ref.append(np.asarray(ref.pos_enu_m) - origin)
+            rec.seg.append(traj.segment_at(tt)[1])
+            rec.thrust_norm.append(sp.thrust_norm)
+            zb = frames.quat_to_rotmat(frames.quat_normalize(cmd.q_wxyz))[:, 2]
+            rec.tilt_cmd.append(math.degrees(math.acos(max(-1.0, min(1.0, float(zb[2]))))))
+            rec.sat.append(bool(cmd.saturated or sp.saturated))
+            obs = getattr(ctrl if ctrl is not None else getattr(step, "controller", None), "observer", None)
+            rec.khat.append(np.array(obs.khat) if obs is not None else np.zeros(3))
+            rec.dhat.append(np.asarray(diag.dhat_enu_m_s2, dtype=float))
+        while setpoints and setpoints[0][0] <= now + 1e-9:
+            _, q, thr = setpoints.popleft()
+            since = now - t_arm
+            if since < imp.arming_delay_s:
+                thr = 0.0
+            elif imp.spool_s > 0 and since < imp.arming_delay_s + imp.spool_s:
+                thr = thr * (since - imp.arming_delay_s) / imp.spool_s
+            veh.set_attitude_target(q, thr)
+        if imp.arming_delay_s + imp.spool_s > 0 and now - t_arm < imp.arming_delay_s + imp.spool_s:
+            # re-apply the held setpoint so the spool ramp progresses between setpoints
+            pass
+        veh.advance(sub)
+        if not all(np.isfinite(veh.state.pos_ned_m)) or abs(veh.state.pos_ned_m[2]) > 50:
+            break
+    arr = rec.arrays()
+    return {"metrics": metrics(arr, dt), "rec": arr}
+
+
+def _peak_db(x: np.ndarray, fs: float, f_min: float = 1.0) -> tuple[float, float]:
+    """Largest spectral peak above ``f_min`` relative to its neighbourhood (median of the band
+    from f/2 to 2f, excluding the peak's own +-0.3 Hz) [dB], and its frequency [Hz]."""
+    from scipy.signal import welch
+
+    if x.size < 64:
+        return math.nan, math.nan
+    f, p = welch(x - x.mean(), fs=fs, nperseg=min(256, x.size))
+    best, fbest = -math.inf, math.nan
+    for i in np.nonzero(f > f_min)[0]:
+        band = (f > f[i] / 2) & (f < 2 * f[i]) & (np.abs(f - f[i]) > 0.3)
+        if band.sum() < 3 or p[i] <= 0:
+            continue
+        db = 10 * math.log10(p[i] / max(np.median(p[band]), 1e-30))
+        if db > best:
+            best, fbest = db, float(f[i])
+    return best, fbest
+
+
+def metrics(a: dict, dt: float) -> dict:
+    """Tracking and smoothness figures of a harness record.
+
+    ``rmse_after_takeoff_m``: from the end of the take-off segment to the end; ``takeoff_*``: the
+    take-off segment and the following hold (overshoot = highest height above the final take-off
+    reference); ``thrust_std_frac``: std of the thrust command during tracking over hover;
+    ``sat_frac``: saturated ticks over all ticks; ``thrust_peak_db``/``tilt_peak_db``: the largest
+    spectral peak above 1 Hz over its neighbourhood during tracking.
+    """
+    t, e, seg = a["t"], a["err"], a["seg"]
+    if t.size == 0:
+        return {}
+    is_to = seg == "takeoff"
+    idx = np.nonzero(is_to)[0]
+    start = idx[-1] + 1 if idx.size else 0
+    after = np.zeros(t.size, bool)
+    after[start:] = True
+    trk = np.isin(seg, ["helix", "line", "hold", "goto", "waypoints", "figure8", "circle"]) & after
+    out = {
+        "duration_s": float(t[-1]),
+        "rmse_after_takeoff_m": float(np.sqrt(np.mean(e[after] ** 2))) if after.any() else math.nan,
+        "peak_after_takeoff_m": float(e[after].max()) if after.any() else math.nan,
+        "sat_frac": float(np.mean(a["sat"])),
+        "khat_max": float(np.max(a["khat"])) if a["khat"].size else math.nan,
+        "compute_p99_ms": float(np.percentile(a["compute_s"], 99) * 1e3),
+    }
+    if idx.size:
+        z = a["pos"][:, 2]
+        z_ref_final = a["ref"][idx[-1], 2]
+        # overshoot window: take-off and the 3 s after it
+        win = (t >= t[idx[0]]) & (t <= t[idx[-1]] + 3.0)
+        out["takeoff_overshoot_m"] = float(max(0.0, z[win].max() - z_ref_final))
+        out["takeoff_rmse_m"] = float(np.sqrt(np.mean(e[is_to] ** 2)))
+        out["takeoff_peak_m"] = float(e[win].max())
+    if trk.sum() > 64:
+        thr = a["thrust_norm"][trk]
+        hover = float(np.median(thr))
+        out["thrust_std_frac"] = float(np.std(thr) / hover)
+        out["thrust_peak_db"], out["thrust_peak_hz"] = _peak_db(thr, 1.0 / dt)
+        out["tilt_peak_db"], out["tilt_peak_hz"] = _peak_db(a["tilt_cmd"][trk], 1.0 / dt)
+        out["sat_frac_tracking"] = float(np.mean(a["sat"][trk]))
+    return out
+
+
+def plan_for(mission_path: str, frame, *, hover_thrust: float | None = None, gains=None,
+             observer=None, vehicle: dict | None = None, loop: dict | None = None):
+    """FlightPlan of a mission file flown on ``frame``: the vehicle section takes the airframe's
+    mass, gravity and hover thrust (as a user would configure them), plus ``vehicle`` fields."""
+    from offboard_fxt.control.config import make_gains, make_observer_params
+    from offboard_fxt.mission import load_mission
+    from offboard_fxt.runtime.plan import plan_from_mission
+
+    m = load_mission(mission_path)
+    v = dataclasses.replace(m.vehicle, mass_kg=frame.mass_kg, g_m_s2=frame.g_m_s2,
+                            hover_thrust=frame.hover_thrust if hover_thrust is None else hover_thrust,
+                            thrust_max_n=frame.max_thrust_n,
+                            thrust_lag_s=0.5 * (frame.motor_tau_up_s + frame.motor_tau_down_s),
+                            **(vehicle or {}))
+    m = dataclasses.replace(m, vehicle=v)
+    if gains is not None:
+        m = dataclasses.replace(m, controller=dataclasses.replace(
+            m.controller, gains=make_gains(m.controller.name, gains)))
+    if observer is not None:
+        m = dataclasses.replace(m, observer=make_observer_params(observer))
+    if loop is not None:
+        from offboard_fxt.control.config import make_loop_options
+        from offboard_fxt.mission.schema import LoopConfig
+
+        loop = dict(loop)
+        top = {k: loop.pop(k) for k in ("thrust_lag", "setpoint_delay_s", "takeoff_gate",
+                                         "takeoff_ramp_s") if k in loop}
+        if "tilt_rate_max_deg_s" in loop:
+            loop["tilt_rate_max_rad_s"] = math.radians(loop.pop("tilt_rate_max_deg_s"))
+        m = dataclasses.replace(m, loop=LoopConfig(options=make_loop_options(loop), **top))
+    return plan_from_mission(m)

@@ -1,0 +1,200 @@
+"""The flight safeguards of the observer and the loop (control/robust.py, observer_robust_rhs,
+control/tuning.py): each is off by default (the paper's laws), and each does what it says."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from offboard_fxt.control.config import LoopOptions, ObserverParams, make_loop_options
+from offboard_fxt.control.controllers import FxtPositionController
+from offboard_fxt.control.functions import observer_rhs, observer_robust_rhs
+from offboard_fxt.control.observer import AdaptiveObserver
+from offboard_fxt.control.robust import (
+    LiftoffDetector,
+    ThrustLag,
+    VelocityFilter,
+    limit_tilt_rate,
+    rate_limit,
+)
+from offboard_fxt.control.tuning import ALPHA_MAX, check_local_gain, flight_gains
+from offboard_fxt.types import Reference, VehicleState
+
+NO_SAFEGUARDS = np.array([0.0, math.inf, math.inf])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-1.0, 1.0), st.floats(0.0, 50.0))
+def test_robust_rhs_without_safeguards_is_the_papers_observer_bit_for_bit(sigma, khat):
+    """GIVEN any sigma and khat WHEN the safeguards are off THEN (dhat, khat') equal eq (22)-(23)
+    exactly (the paper study must not move by one digit)."""
+    op = ObserverParams().as_array()
+    assert observer_robust_rhs(sigma, khat, op, NO_SAFEGUARDS, False) == observer_rhs(sigma, khat, op)
+
+
+def _noise_run(params, n=3000, noise=0.02, seed=0):
+    """Velocity = white noise (std ``noise``) around zero, no disturbance, 30 Hz: khat at the end."""
+    rng = np.random.default_rng(seed)
+    obs = AdaptiveObserver(params, 1)
+    obs.reset([0.0])
+    for _ in range(n):
+        obs.update(1 / 30, rng.normal(0.0, noise, 1), [0.0])
+    return float(obs.khat[0]), obs
+
+
+def test_noise_alone_grows_khat_with_the_papers_observer_and_not_with_a_dead_zone():
+    """GIVEN 0.02 m/s velocity noise and no disturbance (PX4 SIH's estimate, at rest)
+    WHEN the paper's observer (eps_o 0.005) runs 100 s THEN khat grows well above zero;
+    WITH eps_o 0.05, dead zone 0.04 m/s and mu 0.05 THEN khat stays below 0.05 m/s^2."""
+    k_paper, _ = _noise_run(ObserverParams())
+    k_safe, _ = _noise_run(ObserverParams(eps_o=0.05, gamma=50.0, mu=0.05, sigma_dead_m_s=0.04))
+    assert k_paper > 1.0
+    assert k_safe < 0.05
+
+
+def test_khat_never_exceeds_k_max_and_the_estimate_never_exceeds_its_clip():
+    """GIVEN a 20 m/s^2 persistent error (the thrust deficit of a saturated start)
+    WHEN k_max = 3 and dhat_max = 4 THEN khat <= 3 and |dhat| <= 4 at every sample."""
+    obs = AdaptiveObserver(ObserverParams(k_max=3.0, dhat_max_m_s2=4.0), 1)
+    obs.reset([0.0])
+    v = 0.0
+    for _ in range(300):
+        v -= 20.0 / 30
+        d = obs.update(1 / 30, [v], [0.0])
+        assert obs.khat[0] <= 3.0
+        assert abs(d[0]) <= 4.0
+
+
+def test_khat_is_held_while_saturated_when_conditional_integration_is_on():
+    """GIVEN a persistent error WHEN every interval is flagged saturated THEN khat stays at k0;
+    WITHOUT the flag it grows (the paper's law ignores saturation)."""
+    for freeze, grows in ((True, False), (False, True)):
+        obs = AdaptiveObserver(ObserverParams(freeze_when_saturated=freeze), 1)
+        obs.reset([0.0])
+        for i in range(60):
+            obs.update(1 / 30, [-20.0 * i / 30], [0.0], saturated=True)
+        assert bool(obs.khat[0] > 0.1) is grows
+
+
+def test_k0_above_k_max_is_refused_naming_the_field():
+    with pytest.raises(ValueError, match="k0"):
+        ObserverParams(k0=5.0, k_max=3.0)
+
+
+def test_thrust_lag_without_lag_is_the_command_and_with_lag_is_the_exact_exponential():
+    """GIVEN a step of the command from 10 N to 20 N at t = 0
+    WHEN tau = 0 THEN the mean applied thrust over any interval is 20 N;
+    WHEN tau = 0.05 s THEN at 0.1 s it is 20 - 10 e^-2 and the 0..0.1 s mean is
+    20 - 10 (0.05/0.1)(1 - e^-2) (the first-order solution)."""
+    lag0 = ThrustLag(0.0, 0.0, 10.0)
+    lag0.push(0.0, 20.0)
+    assert lag0.advance(0.1) == pytest.approx(20.0)
+    lag = ThrustLag(0.05, 0.0, 10.0)
+    lag.push(0.0, 20.0)
+    mean = lag.advance(0.1)
+    assert lag.applied_n == pytest.approx(20.0 - 10.0 * math.exp(-2.0), rel=1e-12)
+    assert mean == pytest.approx(20.0 - 10.0 * 0.5 * (1.0 - math.exp(-2.0)), rel=1e-12)
+
+
+def test_thrust_lag_applies_a_command_only_from_its_effective_time():
+    """GIVEN a command that acts from t = 0.05 s (transport delay) WHEN advancing 0..0.1 s
+    with no lag THEN the mean is half the old and half the new thrust."""
+    lag = ThrustLag(0.0, 0.0, 10.0)
+    lag.push(0.05, 20.0)
+    assert lag.advance(0.1) == pytest.approx(15.0)
+
+
+def test_thrust_lag_predict_does_not_change_the_state():
+    lag = ThrustLag(0.05, 0.0, 10.0)
+    lag.push(0.0, 20.0)
+    end, mean = lag.predict(0.1)
+    assert lag.t_s == 0.0 and lag.applied_n == 10.0
+    assert end == pytest.approx(20.0 - 10.0 * math.exp(-2.0))
+
+
+def test_rate_limits_move_at_most_rate_times_dt_exactly():
+    assert rate_limit(1.0, 3.0, 10.0, 0.1) == (2.0, True)
+    assert rate_limit(1.0, 1.5, 10.0, 0.1) == (1.5, False)
+    assert rate_limit(1.0, -3.0, 10.0, 0.1) == (0.0, True)
+    z0 = np.array([0.0, 0.0, 1.0])
+    zt = np.array([math.sin(0.5), 0.0, math.cos(0.5)])
+    z, lim = limit_tilt_rate(z0, zt, 2.0, 0.1)
+    assert lim and math.acos(z[2]) == pytest.approx(0.2, abs=1e-12)
+
+
+def test_velocity_filter_raw_is_identity_and_filtered_lowpasses_noise():
+    rng = np.random.default_rng(1)
+    f_raw, f_lp = VelocityFilter("raw"), VelocityFilter("filtered", cutoff_hz=2.0)
+    out = []
+    for k in range(600):
+        v = rng.normal(0.0, 0.02, 3)
+        assert np.array_equal(f_raw.update(k / 30, np.zeros(3), v), v)
+        out.append(f_lp.update(k / 30, np.zeros(3), v))
+    assert np.std(out[30:]) < 0.5 * 0.02
+    with pytest.raises(ValueError, match="velocity mode"):
+        VelocityFilter("kalman")
+
+
+def test_liftoff_needs_the_autopilots_air_state_or_a_rise():
+    det = LiftoffDetector(rise_m=0.05, climb_m_s=0.15)
+    assert not det.update(0.0, 0.0, 1)
+    assert not det.update(0.03, 0.05, 1)
+    assert det.update(0.06, 0.05, 1)
+    assert LiftoffDetector().update(0.0, 0.0, 2)
+
+
+def _ctrl(loop=None, observer=None):
+    from offboard_fxt.control.factory import make_observer
+
+    return FxtPositionController(mass_kg=2.0, g_m_s2=9.81, observer=make_observer(observer),
+                                 loop=loop)
+
+
+def test_the_default_loop_options_are_the_papers_loop_output_for_output():
+    """GIVEN the same inputs WHEN one controller has no loop options and one has
+    LoopOptions() THEN every command is identical (the default adds nothing)."""
+    a, b = _ctrl(None), _ctrl(LoopOptions())
+    assert LoopOptions().ideal
+    for k in range(30):
+        st_ = VehicleState(t_s=k / 30, pos_enu_m=(0.1 * k, 0, 1), vel_enu_m_s=(0.1, 0, 0.01 * k))
+        ref = Reference(t_s=k / 30, pos_enu_m=(0.1 * k + 0.05, 0, 1.2))
+        ca, cb = a.update(k / 30, st_, ref), b.update(k / 30, st_, ref)
+        assert ca.thrust_n == cb.thrust_n and np.array_equal(ca.q_wxyz, cb.q_wxyz)
+
+
+def test_thrust_rate_limit_holds_in_the_controller_at_its_exact_value():
+    """GIVEN thrust_rate_max = 2 hover/s at 30 Hz WHEN the reference jumps 1 m up THEN the
+    thrust moves at most 2 m g / 30 per tick."""
+    c = _ctrl(make_loop_options({"thrust_rate_max": 2.0}))
+    prev = None
+    for k in range(10):
+        st_ = VehicleState(t_s=k / 30, pos_enu_m=(0, 0, 1), vel_enu_m_s=(0, 0, 0))
+        cmd = c.update(k / 30, st_, Reference(t_s=k / 30, pos_enu_m=(0, 0, 2.0)))
+        if prev is not None:
+            assert abs(cmd.thrust_n - prev) <= 2.0 * 2.0 * 9.81 / 30 + 1e-9
+        prev = cmd.thrust_n
+
+
+def test_flight_gains_satisfy_their_own_local_gain_rule_and_report_the_bound():
+    """GIVEN the airframe family's lags WHEN flight_gains gives gains THEN the local-gain check
+    passes, the placed pole times tau_eff is ALPHA, and the Theorem-6 bound is finite."""
+    for lag, att in ((0.019, 0.16), (0.05, 0.19), (0.08, 0.17), (0.1, 0.3)):
+        fg = flight_gains(lag, att, velocity_noise_m_s=0.02)
+        chk = check_local_gain(fg.gains, lag, att)
+        assert chk.ok
+        assert chk.surface_slope == pytest.approx(fg.omega_rad_s)
+        assert chk.reaching_slope == pytest.approx(fg.omega_rad_s)
+        assert math.isfinite(fg.theorem6_bound_s) and fg.theorem6_bound_s > 2.0
+        assert fg.observer.eps_o >= 2.5 * 0.02
+
+
+def test_the_papers_gains_break_the_rule_on_a_lagged_vehicle():
+    """GIVEN the paper's position gains (local gain 7.7 1/s) on PX4 SIH's quadx (50 ms motors,
+    ~0.19 s attitude) THEN the check fails with a message naming the limit."""
+    from offboard_fxt.control.config import FxtGains
+
+    chk = check_local_gain(FxtGains(), 0.05, 0.19)
+    assert not chk.ok and chk.limit == pytest.approx(ALPHA_MAX / 0.24)
+    assert "limit cycle" in chk.message

@@ -36,7 +36,7 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 from offboard_fxt.errors import FlightError  # noqa: E402
 from offboard_fxt.link.dialects import PX4  # noqa: E402
 from offboard_fxt.link.pymavlink_link import PymavlinkLink  # noqa: E402
-from offboard_fxt.link.setpoint import encode_attitude_target  # noqa: E402
+from offboard_fxt.link.setpoint import encode_step_output  # noqa: E402
 from offboard_fxt.link.telemetry import Telemetry  # noqa: E402
 from offboard_fxt.mission.loader import load_mission  # noqa: E402
 from offboard_fxt.runtime.flight import Flight  # noqa: E402
@@ -73,7 +73,7 @@ def bench_compute(plan, n: int = 3000) -> dict:
     vehicle = mavlink2.MAVLink(_W(tx), srcSystem=1, srcComponent=1)
     parser = mavlink2.MAVLink(_W(rx), srcSystem=255, srcComponent=191)
     tel = Telemetry(PX4)
-    ctrl = plan.make_controller()
+    step = plan.make_step()
     traj = plan.make_trajectory(0.0)
     sup = Supervisor(plan.safety)
     vehicle.attitude_quaternion_send(0, 1, 0, 0, 0, 0, 0, 0)
@@ -92,9 +92,10 @@ def bench_compute(plan, n: int = 3000) -> dict:
         ref = Reference(t_s=s.t_s, pos_enu_m=r.pos_enu_m, vel_enu_m_s=r.vel_enu_m_s,
                         acc_enu_m_s2=r.acc_enu_m_s2, yaw_rad=r.yaw_rad)
         if k == 0:
-            ctrl.reset(s, ref)
-        cmd = sup.saturate(ctrl.update(s.t_s, s, ref))
-        sp = encode_attitude_target(cmd, plan.thrust)
+            step.reset(s, ref)
+        out = step.update(s, ref)
+        sp = encode_step_output(out)
+        sup.check_command(out.q_wxyz, out.thrust_norm)
         sup.check_state(s.pos_enu_m, s.pos_enu_m - ref.pos_enu_m)
         parser.set_attitude_target_send(t_ms, 1, 1, sp.type_mask, [float(x) for x in sp.q_wxyz_ned_frd],
                                         0.0, 0.0, 0.0, float(sp.thrust_norm))

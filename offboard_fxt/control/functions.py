@@ -329,11 +329,13 @@ def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dha
 def thrust_map(ux, uy, uz, psi_d, m, g, lim):
     """Eq (3): virtual control -> total thrust and desired roll/pitch, with the guards.
 
-    Guards, in order: ``U_z >= uz_min_factor g`` (thrust stays positive); optionally the total
-    tilt of the thrust vector ``<= max_total_tilt_rad`` (horizontal ``U`` scaled down, vertical
-    kept, as PX4 limits tilt); ``|phi_d|, |theta_d| <= max_tilt_rad`` (section 3, per angle),
-    after which ``u1`` is recomputed so that its vertical component is still ``m (U_z + g)``;
-    ``thrust_min_n <= u1 <= thrust_max_n``.
+    Guards, in order: ``U_z >= uz_min_factor g`` (thrust stays positive); the tilt, by ONE of
+    two notions: with ``max_total_tilt_rad`` set (the flight setting), the total tilt of the
+    thrust vector ``<= max_total_tilt_rad`` (horizontal ``U`` scaled down, vertical kept, as PX4
+    limits tilt) and nothing else; without it (the paper's setting, section 3)
+    ``|phi_d|, |theta_d| <= max_tilt_rad`` per angle, after which ``u1`` is recomputed so that
+    its vertical component is still ``m (U_z + g)``; then ``thrust_min_n <= u1 <= thrust_max_n``.
+    Nothing downstream changes the attitude again (the runtime's supervisor only checks it).
 
     Parameters
     ----------
@@ -381,18 +383,22 @@ def thrust_map(ux, uy, uz, psi_d, m, g, lim):
     phi_d = math.asin(arg)
     theta_d = math.atan2(ux * cp + uy * sp, w)
     clipped = False
-    if phi_d > max_tilt:
-        phi_d = max_tilt
-        clipped = True
-    elif phi_d < -max_tilt:
-        phi_d = -max_tilt
-        clipped = True
-    if theta_d > max_tilt:
-        theta_d = max_tilt
-        clipped = True
-    elif theta_d < -max_tilt:
-        theta_d = -max_tilt
-        clipped = True
+    # The total-tilt limit above, when set, is the only tilt notion (the flight setting); the
+    # per-angle clip is the paper's (section 3), kept for its study: it allows 48 deg of total
+    # tilt at 35 deg per angle.
+    if max_total >= 0.5 * math.pi:
+        if phi_d > max_tilt:
+            phi_d = max_tilt
+            clipped = True
+        elif phi_d < -max_tilt:
+            phi_d = -max_tilt
+            clipped = True
+        if theta_d > max_tilt:
+            theta_d = max_tilt
+            clipped = True
+        elif theta_d < -max_tilt:
+            theta_d = -max_tilt
+            clipped = True
     if clipped:
         # Keep the vertical thrust component at m (U_z + g): with the magnitude of the unclipped
         # U, a large horizontal demand would turn into a climb (a 10 m error asked for 1216 N,

@@ -130,6 +130,45 @@ def encode_attitude_target(
     return sp
 
 
+def encode_step_output(out, *, rate_feedforward: bool = False) -> AttitudeSetpoint:
+    """Wire values of a :class:`~offboard_fxt.control.step.StepOutput` (thrust already normalized).
+
+    Parameters
+    ----------
+    out : StepOutput
+        One control step's output (``q_wxyz`` body FLU -> world ENU, ``thrust_norm`` in [0, 1]).
+    rate_feedforward : bool
+        Send the step's body rates (type_mask 0) instead of ignoring them (type_mask 7).
+
+    Returns
+    -------
+    AttitudeSetpoint
+
+    Raises
+    ------
+    SetpointRefused
+        If the step is invalid, has no normalized thrust, or anything is non-finite or out of range.
+    """
+    if not out.valid:
+        raise SetpointRefused("controller marked its output invalid")
+    if out.thrust_norm is None:
+        raise SetpointRefused("the control step has no thrust model (newtons cannot be sent)")
+    try:
+        q_ned = frames.q_enu_flu_to_ned_frd(out.q_wxyz)
+    except ValueError as exc:
+        raise SetpointRefused(str(exc)) from exc
+    if rate_feedforward:
+        rates = np.clip(frames.flu_to_frd(out.body_rate_flu_rad_s), -MAX_BODY_RATE_RAD_S,
+                        MAX_BODY_RATE_RAD_S)
+        mask = TYPE_MASK_ATTITUDE_RATES_THRUST
+    else:
+        rates, mask = np.zeros(3), TYPE_MASK_ATTITUDE_THRUST
+    sp = AttitudeSetpoint(q_ned, float(out.thrust_norm), rates, mask, float(out.thrust_n),
+                          bool(out.thrust_clamped))
+    check_setpoint(sp)
+    return sp
+
+
 def idle_setpoint(yaw_ned_rad: float, thrust_norm: float = 0.0) -> AttitudeSetpoint:
     """Level attitude at the given heading with a fixed thrust (proof of life before arming).
 

@@ -9,6 +9,7 @@ hold (and land where the fault calls for it). Nothing runs in the background.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import signal
 import threading
@@ -21,12 +22,13 @@ import numpy as np
 
 from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
+from offboard_fxt.control.step import ControlStep, StepConfig, StepOutput
 from offboard_fxt.errors import FlightError
 from offboard_fxt.link.base import CommandHandle
 from offboard_fxt.link.setpoint import (
     AttitudeSetpoint,
     SetpointRefused,
-    encode_attitude_target,
+    encode_step_output,
     idle_setpoint,
 )
 from offboard_fxt.link.telemetry import LANDED_ON_GROUND, StateSample
@@ -59,6 +61,9 @@ class FlightPlan:
         Rates and timeouts.
     config : dict
         Effective configuration, echoed in the log header and the summary.
+    step : StepConfig
+        Optional stages of the control step (prediction, applied-thrust model, lift-off gate,
+        rate limits); the default is none of them.
     """
 
     name: str
@@ -68,6 +73,36 @@ class FlightPlan:
     safety: SafetyLimits
     runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
     config: dict = field(default_factory=dict)
+    step: StepConfig = field(default_factory=StepConfig)
+
+    def make_step(self) -> ControlStep:
+        """A fresh :class:`ControlStep` (new controller and observer) for one flight.
+
+        The runtime's ``rate_feedforward`` decides whether the step passes body rates.
+        """
+        cfg = self.step
+        if cfg.rate_feedforward != self.runtime.rate_feedforward:
+            cfg = dataclasses.replace(cfg, rate_feedforward=self.runtime.rate_feedforward)
+        return ControlStep(self.make_controller(), self.thrust, cfg)
+
+
+def step_row(out: StepOutput, ref: Reference, origin, err_enu_m) -> dict:
+    """Log columns of one control step (reference relative to ``origin``; ``err_enu_m`` is the
+    measured position error, which differs from the controller's when a predictor is on)."""
+    d = out.diagnostics
+    rc, pc, yc = frames.quat_to_euler_zyx(out.q_wxyz)
+    rref = ref.pos_enu_m - origin
+    return dict(
+        xd_m=rref[0], yd_m=rref[1], zd_m=rref[2],
+        vxd_m_s=ref.vel_enu_m_s[0], vyd_m_s=ref.vel_enu_m_s[1], vzd_m_s=ref.vel_enu_m_s[2],
+        yawd_rad=ref.yaw_rad, ex_m=err_enu_m[0], ey_m=err_enu_m[1], ez_m=err_enu_m[2],
+        dhat_x_m_s2=d.dhat[0], dhat_y_m_s2=d.dhat[1], dhat_z_m_s2=d.dhat[2],
+        s_x=d.s[0], s_y=d.s[1], s_z=d.s[2],
+        ux_m_s2=d.u[0], uy_m_s2=d.u[1], uz_m_s2=d.u[2],
+        khat_x=d.khat[0], khat_y=d.khat[1], khat_z=d.khat[2],
+        thrust_cmd_n=out.thrust_cmd_n, thrust_sent_n=out.thrust_n, thrust_norm=out.thrust_norm,
+        roll_cmd_rad=rc, pitch_cmd_rad=pc, yaw_cmd_rad=yc, saturated=bool(out.saturated),
+    )
 
 
 class Flight:
@@ -93,7 +128,7 @@ class Flight:
         self.status = status
         self.sm = PhaseMachine(time.monotonic())
         self.sup = Supervisor(plan.safety)
-        self.controller: PositionController | None = None
+        self.step: ControlStep | None = None
         self.traj = None
         self.origin = np.zeros(3)
         self.t_track0 = math.nan
@@ -116,7 +151,7 @@ class Flight:
         self.compute_s: list[float] = []
         self.ages_s: list[float] = []
         self.sent_times_vehicle: list[float] = []
-        self._rows: dict[str, list] = {"t": [], "e": [], "phase": [], "hover": [], "seg": []}
+        self._rows: dict[str, list] = {"t": [], "e": [], "phase": [], "hover": [], "seg": [], "z_err": []}
         self.log: FlightLog | None = None
 
     # ------------------------------------------------------------------ signals
@@ -241,8 +276,8 @@ class Flight:
         self._show_status()
 
     # ------------------------------------------------------------------ per state
-    def _reference(self, t_s: float) -> tuple[Reference, int, str]:
-        tt = t_s - self.t_track0
+    def _reference(self, t_s: float, lifted_off: bool = True) -> tuple[Reference, int, str, float]:
+        tt = self.step.reference_time_s(t_s, lifted_off)
         r = self.traj.sample(tt)
         idx, kind = self.traj.segment_at(tt)
         ref = Reference(
@@ -255,66 +290,70 @@ class Flight:
             yaw_acc_rad_s2=r.yaw_acc_rad_s2,
             jerk_enu_m_s3=r.jerk_enu_m_s3,
         )
-        return ref, idx, kind
+        return ref, idx, kind, tt
+
+    def _lifted_off(self) -> bool:
+        """The autopilot's landed state says the vehicle is off the ground (read by a lift-off gate)."""
+        return self.link.telemetry.landed_state != LANDED_ON_GROUND
 
     def _on_state(self, sample: StateSample) -> None:
         st = sample.state
         row = {"t_s": st.t_s, "t_wall_s": sample.wall_s, "phase": self.sm.phase.value, "segment": ""}
         rel = st.pos_enu_m - self.origin
-        if self.sm.flying and self.controller is not None:
-            tt = st.t_s - self.t_track0
+        tel = self.link.telemetry
+        age = self.sup.state_age_s(st.t_s, tel.clock.last_vehicle_s, sample.wall_s, time.monotonic(),
+                                   tel.clock.speed)
+        if self.sm.flying and self.step is not None:
+            lifted = self._lifted_off()
+            ref, idx, kind, tt = self._reference(st.t_s, lifted)
             if tt >= self.traj.duration_s:
                 self._finish_mission()
             else:
-                ref, idx, kind = self._reference(st.t_s)
                 phase = phase_for_segment(kind)
                 if phase != self.sm.phase:
                     self._go(phase, f"segment {idx} {kind}")
-                cmd = self.controller.update(st.t_s, st, ref)
-                cmd = self.sup.saturate(cmd)
-                sp = encode_attitude_target(cmd, self.plan.thrust, rate_feedforward=self.cfg.rate_feedforward)
+                out = self.step.update(st, ref, delay_s=age + self._transport_delay_s(), lifted_off=lifted)
+                sp = encode_step_output(out, rate_feedforward=self.cfg.rate_feedforward)
                 err = st.pos_enu_m - ref.pos_enu_m
-                fault = self.sup.check_state(rel, err)
+                fault = self.sup.check_command(out.q_wxyz, out.thrust_norm) or self.sup.check_state(rel, err)
                 if fault is not None:
                     self._fault(fault)
                 else:
                     self.sp = sp
                     self._send(sample.wall_s)
                     self.compute_s.append(time.monotonic() - sample.wall_s)
-                d = self.controller.diagnostics
-                rc, pc, yc = frames.quat_to_euler_zyx(cmd.q_wxyz)
-                rref = ref.pos_enu_m - self.origin
-                row.update(
-                    phase=self.sm.phase.value, segment=f"{idx}:{kind}",
-                    xd_m=rref[0], yd_m=rref[1], zd_m=rref[2],
-                    vxd_m_s=ref.vel_enu_m_s[0], vyd_m_s=ref.vel_enu_m_s[1], vzd_m_s=ref.vel_enu_m_s[2],
-                    yawd_rad=ref.yaw_rad, ex_m=err[0], ey_m=err[1], ez_m=err[2],
-                    dhat_x_m_s2=d.dhat_enu_m_s2[0], dhat_y_m_s2=d.dhat_enu_m_s2[1],
-                    dhat_z_m_s2=d.dhat_enu_m_s2[2], s_x=d.sliding[0], s_y=d.sliding[1], s_z=d.sliding[2],
-                    ux_m_s2=cmd.accel_cmd_enu_m_s2[0], uy_m_s2=cmd.accel_cmd_enu_m_s2[1],
-                    uz_m_s2=cmd.accel_cmd_enu_m_s2[2], thrust_cmd_n=cmd.thrust_n,
-                    thrust_sent_n=sp.thrust_n, thrust_norm=sp.thrust_norm,
-                    roll_cmd_rad=rc, pitch_cmd_rad=pc, yaw_cmd_rad=yc,
-                    saturated=bool(cmd.saturated or sp.saturated),
-                    compute_ms=(self.compute_s[-1] * 1e3 if fault is None else math.nan),
-                )
+                row.update(phase=self.sm.phase.value, segment=f"{idx}:{kind}",
+                           **step_row(out, ref, self.origin, err),
+                           compute_ms=(self.compute_s[-1] * 1e3 if fault is None else math.nan))
                 self._rows["t"].append(st.t_s)
                 self._rows["e"].append(float(np.linalg.norm(err)))
                 self._rows["phase"].append(self.sm.phase.value)
-                self._rows["hover"].append(self.plan.thrust.implied_hover_thrust(float(d.dhat_enu_m_s2[2])))
+                self._rows["hover"].append(
+                    self.plan.thrust.implied_hover_thrust(float(out.diagnostics.dhat[2])))
                 self._rows["seg"].append(kind)
+                self._rows["z_err"].append(float(err[2]))
         # logging work comes after the setpoint has gone out
         row.update(x_m=rel[0], y_m=rel[1], z_m=rel[2], vx_m_s=st.vel_enu_m_s[0],
                    vy_m_s=st.vel_enu_m_s[1], vz_m_s=st.vel_enu_m_s[2])
         r, p, y = frames.quat_to_euler_zyx(st.q_wxyz)
         row.update(roll_rad=r, pitch_rad=p, yaw_rad=y)
-        tel = self.link.telemetry
-        age = self.sup.state_age_s(st.t_s, tel.clock.last_vehicle_s, sample.wall_s, time.monotonic(), tel.clock.speed)
         self.ages_s.append(age)
         rtt = self.link.stats.rtt_s
         row.update(state_age_ms=age * 1e3, rtt_ms=(rtt[-1] * 1e3 if rtt else math.nan))
         if self.log is not None:
             self.log.row(row)
+
+    def _reference_at_start(self) -> Reference:
+        r = self.traj.sample(0.0)
+        return Reference(t_s=self.t_track0, pos_enu_m=np.asarray(r.pos_enu_m) + self.origin,
+                         vel_enu_m_s=r.vel_enu_m_s, acc_enu_m_s2=r.acc_enu_m_s2, yaw_rad=r.yaw_rad,
+                         yaw_rate_rad_s=r.yaw_rate_rad_s, yaw_acc_rad_s2=r.yaw_acc_rad_s2,
+                         jerk_enu_m_s3=r.jerk_enu_m_s3)
+
+    def _transport_delay_s(self) -> float:
+        """Setpoint transport delay estimate: half the last TIMESYNC round trip [s] (0 unknown)."""
+        rtt = self.link.stats.rtt_s
+        return 0.5 * rtt[-1] if rtt and math.isfinite(rtt[-1]) else 0.0
 
     def _send(self, wall: float) -> None:
         self.link.send_setpoint(self.sp)
@@ -455,10 +494,11 @@ class Flight:
         self.origin = np.array(st.pos_enu_m, dtype=float)
         _, _, yaw = frames.quat_to_euler_zyx(st.q_wxyz)
         self.traj = self.plan.make_trajectory(yaw)
-        self.controller = self.plan.make_controller()
+        self.step = self.plan.make_step()
         self.t_track0 = st.t_s
-        ref, idx, kind = self._reference(st.t_s)
-        self.controller.reset(st, ref)
+        lifted = self._lifted_off()
+        self.step.reset(st, self._reference_at_start(), lifted_off=lifted)
+        ref, idx, kind, _ = self._reference(st.t_s, lifted)
         self._hb_at_ack = max(self._hb_at_ack, 1)
         self._go(phase_for_segment(kind), f"armed at ({', '.join(f'{v:.2f}' for v in self.origin)}) m ENU")
 
@@ -578,7 +618,7 @@ class Flight:
                 "rtt_ms_p50": stats.rtt_p50_s() * 1e3,
                 "foreign_messages_ignored": stats.foreign_messages,
                 "speed_factor": tel.clock.speed if tel else math.nan,
-                "saturated_ticks": self.sup.saturations,
+                "saturated_ticks": self.step.saturated_ticks if self.step is not None else 0,
             },
         }
         return out

@@ -28,6 +28,7 @@ COLUMNS = (
     "thrust_cmd_n", "thrust_sent_n", "thrust_norm",
     "roll_cmd_rad", "pitch_cmd_rad", "yaw_cmd_rad",
     "saturated", "state_age_ms", "compute_ms", "rtt_ms",
+    "khat_x", "khat_y", "khat_z",
 )
 """Per-tick columns (ENU, positions relative to the arming position)."""
 

@@ -11,11 +11,19 @@ from __future__ import annotations
 import numpy as np
 
 from offboard_fxt import frames
-from offboard_fxt.link.setpoint import encode_attitude_target
+from offboard_fxt.errors import FlightError
+from offboard_fxt.link.setpoint import encode_step_output
 from offboard_fxt.runtime.flight import FlightPlan
 from offboard_fxt.runtime.flightlog import tracking_metrics
 from offboard_fxt.runtime.supervisor import Supervisor
 from offboard_fxt.types import Reference, VehicleState
+
+
+def _ref(traj, tt: float, t_s: float, origin) -> Reference:
+    r = traj.sample(tt)
+    return Reference(t_s=t_s, pos_enu_m=np.asarray(r.pos_enu_m) + origin, vel_enu_m_s=r.vel_enu_m_s,
+                     acc_enu_m_s2=r.acc_enu_m_s2, yaw_rad=r.yaw_rad, yaw_rate_rad_s=r.yaw_rate_rad_s,
+                     yaw_acc_rad_s2=r.yaw_acc_rad_s2, jerk_enu_m_s3=r.jerk_enu_m_s3)
 
 
 def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 1,
@@ -54,11 +62,9 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     origin = frames.ned_to_enu(st0.pos_ned_m)
     q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
     traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
-    ctrl = plan.make_controller()
-    t0 = st0.t_s
+    step = plan.make_step()
     dt = 1.0 / state_rate_hz
     ts, es, kinds = [], [], []
-    first = True
     lag = max(0, int(round(delay_s * state_rate_hz)))
     queue: list = []
     while True:
@@ -70,23 +76,21 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
             q_wxyz=frames.q_ned_frd_to_enu_flu(s.q_wxyz),
             omega_flu_rad_s=frames.frd_to_flu(s.omega_frd_rad_s),
         )
-        tt = s.t_s - t0
+        if not step.started:
+            step.reset(state, _ref(traj, 0.0, s.t_s, origin))
+        tt = step.reference_time_s(s.t_s)
         if tt >= traj.duration_s:
             break
-        r = traj.sample(tt)
-        ref = Reference(t_s=s.t_s, pos_enu_m=np.asarray(r.pos_enu_m) + origin,
-                        vel_enu_m_s=r.vel_enu_m_s, acc_enu_m_s2=r.acc_enu_m_s2, yaw_rad=r.yaw_rad,
-                        yaw_rate_rad_s=r.yaw_rate_rad_s, yaw_acc_rad_s2=r.yaw_acc_rad_s2,
-                        jerk_enu_m_s3=r.jerk_enu_m_s3)
-        if first:
-            ctrl.reset(state, ref)
-            first = False
-        cmd = sup.saturate(ctrl.update(s.t_s, state, ref))
-        sp = encode_attitude_target(cmd, plan.thrust, rate_feedforward=plan.runtime.rate_feedforward)
+        ref = _ref(traj, tt, s.t_s, origin)
+        out = step.update(state, ref, delay_s=lag * dt)
+        sp = encode_step_output(out, rate_feedforward=plan.runtime.rate_feedforward)
+        fault = sup.check_command(out.q_wxyz, out.thrust_norm)
+        if fault is not None:
+            raise FlightError(f"in-process flight: {fault.message}")
         queue.append(sp)
         if len(queue) > lag:
-            out = queue.pop(0)
-            veh.set_attitude_target(out.q_wxyz_ned_frd, out.thrust_norm)
+            sent = queue.pop(0)
+            veh.set_attitude_target(sent.q_wxyz_ned_frd, sent.thrust_norm)
         ts.append(s.t_s)
         es.append(float(np.linalg.norm(state.pos_enu_m - ref.pos_enu_m)))
         kinds.append(traj.segment_at(tt)[1])

@@ -9,11 +9,10 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from offboard_fxt.control.factory import make_position_controller
+from offboard_fxt.control.step import ControlStep, flight_controller, flight_limits
 from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
 from offboard_fxt.runtime.flight import FlightPlan
-from offboard_fxt.types import Reference, VehicleState
 
 PX4_THR_MIN = 0.12
 """Lowest normalized thrust sent in flight (PX4 ``MPC_THR_MIN`` default)."""
@@ -27,19 +26,6 @@ def _plain(obj):
     if isinstance(obj, float) and not math.isfinite(obj):
         return str(obj)
     return obj
-
-
-def _warm_up(controller) -> None:
-    """Run a few updates so any just-in-time compilation happens before the link is open.
-
-    The first numba-compiled update takes about a second; inside the loop that would stall the
-    setpoint stream and trip the telemetry-age limit.
-    """
-    state = VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0))
-    ref = Reference(t_s=0.0, pos_enu_m=(0.1, -0.1, 1.2))
-    controller.reset(state, ref)
-    for k in range(1, 4):
-        controller.update(0.01 * k, state, ref)
 
 
 def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_thrust: float | None = None) -> FlightPlan:
@@ -75,19 +61,18 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
         geofence=s.geofence,
         fault_action=s.fault_action,
     )
-    # the controller clips to exactly what the link can send, so the observer's idea of the
-    # applied thrust is the thrust that was really applied (no windup against the link's clamp)
-    limits = {"max_tilt_rad": tilt_rad, "thrust_min_n": thrust.to_newton(thrust.thr_min),
-              "thrust_max_n": thrust.to_newton(thr_max)}
+    # the controller's guards are the flight's limits: total tilt (vertical thrust kept) and
+    # exactly the thrust range the link can send, so the observer's idea of the applied thrust
+    # is what was applied (no windup against the link's clamp)
+    limits = flight_limits(tilt_rad, thrust)
     ctrl = mission.controller
 
     def make_controller():
-        return make_position_controller(
-            ctrl.name, mass_kg=v.mass_kg, g_m_s2=v.g_m_s2, gains=ctrl.gains,
-            observer=mission.observer, limits=limits,
-        )
+        return flight_controller(ctrl.name, mass_kg=v.mass_kg, g_m_s2=v.g_m_s2, gains=ctrl.gains,
+                                 observer=mission.observer, max_tilt_rad=tilt_rad, thrust=thrust)
 
-    _warm_up(make_controller())  # fail (and compile) now, at load, rather than at arming
+    # fail (and compile the kernels) now, at load, rather than at arming
+    ControlStep(make_controller(), thrust)
     config = {
         "mission_file": mission.source_path,
         "vehicle": _plain(v),

@@ -1,7 +1,8 @@
 """Safety supervisor: pure checks called from the control loop on every tick.
 
-It never sends anything itself (no background re-sender): it returns a verdict and the loop acts
-on it, stopping the stream and commanding the dialect's hold or land.
+It never sends anything itself (no background re-sender) and never reshapes a command (the limits
+are applied once, in the control step): it returns a verdict and the loop acts on it, stopping the
+stream and commanding the dialect's hold or land.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ import numpy as np
 
 from offboard_fxt import frames
 from offboard_fxt.runtime.config import SafetyLimits
-from offboard_fxt.types import AttitudeThrustCommand
 
 
 @dataclass(frozen=True)
@@ -35,56 +35,15 @@ class Fault:
     message: str
 
 
+TILT_CHECK_TOL_RAD = 1e-6
+"""Rounding allowance of the tilt check [rad]: the limit is applied in eq (3) in double precision
+and the attitude then goes through a quaternion; anything beyond this is a real violation."""
+
+
 def tilt_of(q_wxyz) -> float:
     """Tilt of an attitude: angle between body up and world up [rad]."""
     r22 = float(frames.quat_to_rotmat(np.asarray(q_wxyz, dtype=float))[2, 2])
     return math.acos(max(-1.0, min(1.0, r22)))
-
-
-def limit_tilt(cmd: AttitudeThrustCommand, max_tilt_rad: float) -> tuple[AttitudeThrustCommand, bool]:
-    """Saturate the commanded tilt, keeping its heading and the direction it leans.
-
-    Parameters
-    ----------
-    cmd : AttitudeThrustCommand
-        Controller output (FLU -> ENU).
-    max_tilt_rad : float
-        Largest allowed tilt [rad].
-
-    Returns
-    -------
-    cmd : AttitudeThrustCommand
-        The same command, or one tilted exactly ``max_tilt_rad`` with ``saturated=True``.
-    saturated : bool
-        Whether the limit was active.
-    """
-    R = frames.quat_to_rotmat(frames.quat_normalize(cmd.q_wxyz))
-    z_b = R[:, 2]
-    if math.acos(max(-1.0, min(1.0, float(z_b[2])))) <= max_tilt_rad:
-        return cmd, False
-    h = z_b[:2]
-    hn = float(np.linalg.norm(h))
-    h = h / hn if hn > 1e-9 else np.array([1.0, 0.0])
-    z_new = np.array([h[0] * math.sin(max_tilt_rad), h[1] * math.sin(max_tilt_rad), math.cos(max_tilt_rad)])
-    # keep the commanded heading: project the body x axis on the new horizontal plane
-    x_c = R[:, 0] - np.dot(R[:, 0], z_new) * z_new
-    if np.linalg.norm(x_c) < 1e-6:
-        x_c = np.cross(R[:, 1], z_new)
-    x_c = x_c / np.linalg.norm(x_c)
-    y_c = np.cross(z_new, x_c)
-    q = frames.rotmat_to_quat(np.column_stack([x_c, y_c, z_new]))
-    return (
-        AttitudeThrustCommand(
-            t_s=cmd.t_s,
-            q_wxyz=q,
-            thrust_n=cmd.thrust_n,
-            body_rate_flu_rad_s=cmd.body_rate_flu_rad_s,
-            accel_cmd_enu_m_s2=cmd.accel_cmd_enu_m_s2,
-            valid=cmd.valid,
-            saturated=True,
-        ),
-        True,
-    )
 
 
 class Supervisor:
@@ -98,7 +57,6 @@ class Supervisor:
 
     def __init__(self, limits: SafetyLimits) -> None:
         self.limits = limits
-        self.saturations = 0
 
     def state_age_s(
         self, state_t_s: float, newest_vehicle_s: float, recv_wall_s: float, now_wall_s: float,
@@ -145,9 +103,24 @@ class Supervisor:
             )
         return None
 
-    def saturate(self, cmd: AttitudeThrustCommand) -> AttitudeThrustCommand:
-        """Apply the tilt limit; count saturated ticks."""
-        out, sat = limit_tilt(cmd, self.limits.max_tilt_rad)
-        if sat or cmd.saturated:
-            self.saturations += 1
-        return out
+    def check_command(self, q_wxyz, thrust_norm: float | None = None) -> Fault | None:
+        """Fault when the commanded attitude tilts beyond the limit (the limits failed).
+
+        The tilt is limited once, in the controller's eq (3) (total tilt, vertical thrust kept);
+        this check never changes the command, it stops the flight if that limit did not hold.
+
+        Parameters
+        ----------
+        q_wxyz : array_like (4,)
+            Commanded attitude, body FLU -> world ENU.
+        thrust_norm : float, optional
+            Normalized thrust about to be sent (checked to be finite and in [0, 1]).
+        """
+        tilt = tilt_of(q_wxyz)
+        if not tilt <= self.limits.max_tilt_rad + TILT_CHECK_TOL_RAD:
+            return Fault("setpoint", "hold",
+                         f"commanded tilt {math.degrees(tilt):.2f} deg beyond the limit "
+                         f"{math.degrees(self.limits.max_tilt_rad):g} deg")
+        if thrust_norm is not None and not 0.0 <= thrust_norm <= 1.0:
+            return Fault("setpoint", "hold", f"normalized thrust {thrust_norm!r} outside [0, 1]")
+        return None

@@ -32,6 +32,7 @@ from offboard_fxt.control.config import (
     make_observer_params,
 )
 from offboard_fxt.control.functions import KIND_BY_NAME, gains_array
+from offboard_fxt.control.step import ControlStep
 from offboard_fxt.disturbances import DisturbanceTable, make_disturbance
 from offboard_fxt.frames import euler_zyx_to_quat, quat_to_euler_zyx, unwrap_near
 from offboard_fxt.model import PAPER_QUAD, QuadParams
@@ -236,7 +237,7 @@ def _fill_reference(rec: np.ndarray, reference) -> None:
 
 
 def run_closed_loop(
-    controller: PositionController,
+    controller: PositionController | ControlStep,
     reference: Callable[[float], Reference] | None = None,
     duration_s: float = 20.0,
     *,
@@ -264,8 +265,10 @@ def run_closed_loop(
 
     Parameters
     ----------
-    controller : PositionController
-        Any object of the interface (it is ``reset`` at the initial state).
+    controller : PositionController or ControlStep
+        Any object of the interface, run through a :class:`ControlStep` (the one per-tick step
+        of every runtime; give a step to choose its options). It is ``reset`` at the initial
+        state.
     reference : callable t -> Reference, optional
         Desired trajectory (default: the section-13 spiral). An object with a vectorised
         ``sample_arrays(t_array) -> (pos, vel, acc, jerk)`` (like :class:`SpiralReference`)
@@ -308,6 +311,11 @@ def run_closed_loop(
     reference = reference if reference is not None else PAPER_REFERENCE
     cf = command_filter or CommandFilterParams()
     pp = _plant_params(quad, cf)
+    # the same per-tick step as the MAVLink and in-process flights (no thrust model: the plant
+    # takes newtons)
+    step = controller if isinstance(controller, ControlStep) else ControlStep(controller, None,
+                                                                               warm_up=False)
+    controller = step.controller
     att_name, kind_a, ga, _ = _attitude_setup(getattr(controller, "name", ""), attitude_law,
                                               attitude_gains)
     opa = make_observer_params(attitude_observer).as_array()
@@ -329,7 +337,7 @@ def run_closed_loop(
         return VehicleState(t, x[0:3], x[3:6], euler_zyx_to_quat(x[6], x[7], x[8]), x[9:12])
 
     ref0 = reference(0.0)
-    controller.reset(vehicle_state(0.0), ref0)
+    step.reset(vehicle_state(0.0), ref0)
     period = 1.0 / control_rate_hz
     k = 0
     tick = 0
@@ -343,11 +351,9 @@ def run_closed_loop(
     while k < nsteps:
         t = k * dt_s
         ref = reference(t)
-        cmd = controller.update(t, vehicle_state(t), ref)
-        if cmd.valid and math.isfinite(
-            cmd.thrust_n + cmd.q_wxyz.sum() + cmd.accel_cmd_enu_m_s2.sum()
-        ):
-            held = cmd
+        out = step.update(vehicle_state(t), ref)
+        if out.valid:
+            held = out
         else:
             n_ticks_invalid += 1
         if held is None:
@@ -372,10 +378,10 @@ def run_closed_loop(
         r0 = (k + every - 1) // every
         r1 = min(nrows, (k + n - 1) // every + 1)
         if r1 > r0:
-            dg = controller.diagnostics
-            rec[r0:r1, K.C_DHAT:K.C_DHAT + 3] = dg.dhat_enu_m_s2
-            rec[r0:r1, K.C_S:K.C_S + 3] = dg.sliding
-            rec[r0:r1, K.COL["U"]] = held.accel_cmd_enu_m_s2 if held is not None else 0.0
+            dg = out.diagnostics
+            rec[r0:r1, K.C_DHAT:K.C_DHAT + 3] = dg.dhat
+            rec[r0:r1, K.C_S:K.C_S + 3] = dg.s
+            rec[r0:r1, K.COL["U"]] = held.command.accel_cmd_enu_m_s2 if held is not None else 0.0
             rec[r0:r1, K.C_THR] = u1
             rec[r0:r1, K.C_ATTCMD] = phi_d
             rec[r0:r1, K.C_ATTCMD + 1] = theta_d

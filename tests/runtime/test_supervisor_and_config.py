@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -11,40 +10,47 @@ from offboard_fxt import frames
 from offboard_fxt.mission.schema import GeofenceBox, GeofenceCylinder
 from offboard_fxt.runtime.config import MIN_STREAM_RATE_HZ, RuntimeConfig, SafetyLimits
 from offboard_fxt.runtime.phases import ALLOWED, Phase, PhaseMachine, phase_for_segment
-from offboard_fxt.runtime.supervisor import Supervisor, limit_tilt, tilt_of
-from offboard_fxt.types import AttitudeThrustCommand
+from offboard_fxt.runtime.supervisor import TILT_CHECK_TOL_RAD, Supervisor, tilt_of
 
 TILT = math.radians(35.0)
 
 
-def _cmd(q):
-    return AttitudeThrustCommand(t_s=0.0, q_wxyz=q, thrust_n=20.0)
+def test_supervisor_checks_a_tilt_beyond_the_limit_and_raises_a_hold_fault():
+    """GIVEN a command tilted 50 deg in roll against a 35 deg limit
+    WHEN the supervisor checks it
+    THEN it returns a hold fault naming both angles (it does not produce a reshaped command)."""
+    sup = Supervisor(SafetyLimits(max_tilt_rad=TILT))
+    f = sup.check_command(frames.euler_zyx_to_quat(math.radians(50), 0.0, math.radians(30)))
+    assert f is not None and f.kind == "setpoint" and f.action == "hold"
+    assert "50.00 deg" in f.message and "35 deg" in f.message
 
 
-def test_tilt_beyond_limit_is_saturated_to_exactly_the_limit_keeping_heading_and_lean():
-    # GIVEN a command tilted 50 deg in roll at heading 30 deg (ENU)
-    q = frames.euler_zyx_to_quat(math.radians(50), 0.0, math.radians(30))
-    out, sat = limit_tilt(_cmd(q), TILT)
-    # THEN it is tilted exactly 35 deg, flagged, and still heads 30 deg leaning the same way
-    assert sat and out.saturated
-    assert tilt_of(out.q_wxyz) == pytest.approx(TILT, abs=1e-12)
-    r, p, y = frames.quat_to_euler_zyx(out.q_wxyz)
-    assert y == pytest.approx(math.radians(30), abs=1e-9)
-    assert r == pytest.approx(TILT, abs=1e-9) and abs(p) < 1e-9
+def test_supervisor_accepts_a_tilt_exactly_at_the_limit_and_a_thrust_in_range():
+    """GIVEN a command tilted exactly 35 deg (rounding within TILT_CHECK_TOL_RAD) and thrust 0.7
+    WHEN checked THEN no fault; a thrust of 1.01 is a fault."""
+    sup = Supervisor(SafetyLimits(max_tilt_rad=TILT))
+    q = frames.euler_zyx_to_quat(TILT, 0.0, 1.0)
+    assert tilt_of(q) == pytest.approx(TILT, abs=1e-12)
+    assert sup.check_command(q, 0.7) is None
+    assert sup.check_command(frames.euler_zyx_to_quat(TILT + 2 * TILT_CHECK_TOL_RAD, 0.0, 1.0)) is not None
+    assert sup.check_command(q, 1.01).kind == "setpoint"
 
 
-def test_tilt_within_limit_is_untouched():
-    # GIVEN 20 deg of pitch / THEN the command passes unchanged and unflagged
-    q = frames.euler_zyx_to_quat(0.0, math.radians(20), 1.0)
-    out, sat = limit_tilt(_cmd(q), TILT)
-    assert not sat and out.q_wxyz is _cmd(q).q_wxyz or np.allclose(out.q_wxyz, q)
+def test_supervisor_has_no_command_reshaping_left():
+    """GIVEN the supervisor WHEN its interface is listed THEN nothing returns a changed command:
+    the tilt is limited once, in eq (3) of the control step."""
+    import offboard_fxt.runtime.supervisor as mod
+
+    assert not hasattr(mod, "limit_tilt")
+    assert not hasattr(Supervisor, "saturate")
 
 
 @given(st.floats(-1.4, 1.4), st.floats(-1.4, 1.4), st.floats(-math.pi, math.pi))
-def test_saturated_tilt_never_exceeds_the_limit(r, p, y):
-    # property: whatever the input, the output tilt is <= the limit (to rounding)
-    out, _ = limit_tilt(_cmd(frames.euler_zyx_to_quat(r, p, y)), TILT)
-    assert tilt_of(out.q_wxyz) <= TILT + 1e-9
+def test_tilt_check_faults_exactly_when_the_tilt_exceeds_the_limit(r, p, y):
+    # property: fault <=> tilt > limit + tolerance, for any attitude
+    q = frames.euler_zyx_to_quat(r, p, y)
+    sup = Supervisor(SafetyLimits(max_tilt_rad=TILT))
+    assert (sup.check_command(q) is not None) == (tilt_of(q) > TILT + TILT_CHECK_TOL_RAD)
 
 
 def test_state_age_uses_the_larger_of_vehicle_and_scaled_wall_age():

@@ -1,0 +1,261 @@
+"""The one control step: tilt limited once, thrust model, hooks, rate limits, finite outputs."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from offboard_fxt import frames
+from offboard_fxt.control.controllers import FxtPositionController
+from offboard_fxt.control.factory import make_observer
+from offboard_fxt.control.functions import thrust_map
+from offboard_fxt.control.step import (
+    AppliedThrustLag,
+    ControlStep,
+    LiftOffGate,
+    RateLimits,
+    StepConfig,
+    predict_constant_velocity,
+    tilt_of,
+)
+from offboard_fxt.types import Reference, VehicleState
+
+MASS, G = 2.0, 9.81
+TILT = math.radians(35.0)
+
+
+def _step(config=None, controller="fxt"):
+    return ControlStep.for_vehicle(controller, mass_kg=MASS, g_m_s2=G, hover_thrust=0.5,
+                                   max_tilt_deg=35.0, config=config)
+
+
+def _state(t=0.0, p=(0.0, 0.0, 1.0), v=(0.0, 0.0, 0.0), q=(1.0, 0.0, 0.0, 0.0)):
+    return VehicleState(t, p, v, q)
+
+
+def test_reference_5m_away_on_both_axes_gives_exactly_the_tilt_limit_keeping_vertical_thrust():
+    """GIVEN the x500 case of the tilt bug: 2 kg, reference 5 m away in x and y, 35 deg limit
+    WHEN one step runs
+    THEN the commanded total tilt is exactly 35 deg and the vertical thrust is m (U_z + g) =
+    19.62 N (before: 47.9 deg from the per-angle clip, then 23.9 N vertical after the
+    supervisor re-tilted keeping |T|: +22 % and a climb)."""
+    step = _step()
+    st0 = _state()
+    ref = Reference(0.0, (5.0, 5.0, 1.0))
+    step.reset(st0, ref)
+    out = step.update(_state(0.02), Reference(0.02, (5.0, 5.0, 1.0)))
+    assert out.valid and out.guard_saturated and out.saturated
+    assert out.tilt_rad() == pytest.approx(TILT, abs=1e-12)
+    u_z = out.diagnostics.u[2]
+    vertical_n = out.thrust_n * math.cos(out.tilt_rad())
+    # the sent thrust went through the normalized model and back: rounding only
+    assert vertical_n == pytest.approx(MASS * (u_z + G), rel=1e-12)
+    assert abs(u_z) < 0.05  # no height error, dhat ~0 after one tick: vertical ~ m g
+    assert out.thrust_n == pytest.approx(MASS * (u_z + G) / math.cos(TILT), rel=1e-12)
+    # it leans towards the reference (north-east): body up has equal +x and +y components
+    z_b = frames.quat_to_rotmat(out.q_wxyz)[:, 2]
+    assert z_b[0] == pytest.approx(z_b[1], rel=1e-9) and z_b[0] > 0
+
+
+def test_thrust_map_total_tilt_mode_ignores_the_per_angle_clip_and_paper_mode_keeps_it():
+    """GIVEN U = (30, 30, 0) m/s^2 at yaw 0
+    WHEN eq (3) runs with the total-tilt limit (flight) and without it (paper)
+    THEN flight: total tilt == 35 deg, vertical thrust m g; paper: roll and pitch clipped to
+    35 deg each (47.9 deg total), vertical thrust still m g."""
+    lim_flight = np.array([TILT, -0.8, 0.0, math.inf, TILT])
+    u1, phi, theta, *_ , sat = thrust_map(30.0, 30.0, 0.0, 0.0, MASS, G, lim_flight)
+    q = frames.euler_zyx_to_quat(phi, theta, 0.0)
+    assert sat and tilt_of(q) == pytest.approx(TILT, abs=1e-12)
+    assert u1 * math.cos(tilt_of(q)) == pytest.approx(MASS * G, rel=1e-12)
+    lim_paper = np.array([TILT, -0.8, 0.0, math.inf, math.inf])
+    u1, phi, theta, *_ , sat = thrust_map(30.0, 30.0, 0.0, 0.0, MASS, G, lim_paper)
+    assert sat and abs(phi) == pytest.approx(TILT, abs=1e-15) and theta == pytest.approx(TILT, abs=1e-15)
+    q = frames.euler_zyx_to_quat(phi, theta, 0.0)
+    assert math.degrees(tilt_of(q)) == pytest.approx(47.9, abs=0.05)
+    assert u1 * math.cos(tilt_of(q)) == pytest.approx(MASS * G, rel=1e-12)
+
+
+def test_thrust_is_normalized_by_the_hover_model_and_clamped_to_its_range():
+    """GIVEN hover thrust 0.5 for 2 kg (m g -> 0.5) WHEN the vehicle is far below the reference
+    THEN the sent thrust is clamped to thr_max = 1.0 = 2 m g exactly and flagged."""
+    step = _step()
+    step.reset(_state(), Reference(0.0, (0.0, 0.0, 1.0)))
+    out = step.update(_state(0.02), Reference(0.02, (0.0, 0.0, 1.0)))
+    assert out.thrust_norm == pytest.approx(out.thrust_n / (MASS * G) * 0.5, rel=1e-12)
+    out = step.update(_state(0.04), Reference(0.04, (0.0, 0.0, 50.0)))
+    assert out.thrust_norm == 1.0 and out.thrust_n == pytest.approx(2 * MASS * G, rel=1e-12)
+    assert out.saturated
+
+
+def test_default_step_passes_the_controller_command_through_unchanged():
+    """GIVEN a bare controller and a step without thrust model or options
+    WHEN both get the same inputs THEN the step's attitude and thrust are the controller's,
+    bit for bit (the paper's discrete study reproduces to the digit)."""
+    def ctrl():
+        return FxtPositionController(mass_kg=MASS, g_m_s2=G, observer=make_observer())
+
+    bare, step = ctrl(), ControlStep(ctrl(), None, warm_up=False)
+    s0, r0 = _state(), Reference(0.0, (0.3, -0.2, 1.5))
+    bare.reset(s0, r0)
+    step.reset(s0, r0)
+    for k in range(1, 30):
+        s = _state(0.004 * k, (0.01 * k, 0.0, 1.0), (0.1, 0.0, 0.0))
+        r = Reference(0.004 * k, (0.3, -0.2, 1.5))
+        c = bare.update(s.t_s, s, r)
+        o = step.update(s, r)
+        assert np.array_equal(c.q_wxyz, o.q_wxyz) and c.thrust_n == o.thrust_n
+        assert o.thrust_norm is None
+        assert np.array_equal(o.diagnostics.khat, step.controller.observer.khat)
+
+
+def test_thrust_rate_limit_bounds_each_change_exactly():
+    """GIVEN a thrust rate limit of 10 N/s at 50 Hz WHEN the reference jumps 3 m up
+    THEN every sent thrust differs from the previous one by at most 0.2 N, exactly 0.2 N while
+    limited."""
+    step = _step(StepConfig(rate_limits=RateLimits(thrust_n_per_s=10.0)))
+    step.reset(_state(), Reference(0.0, (0.0, 0.0, 1.0)))
+    prev = step.update(_state(0.02), Reference(0.02, (0.0, 0.0, 1.0))).thrust_n
+    for k in range(2, 12):
+        out = step.update(_state(0.02 * k), Reference(0.02 * k, (0.0, 0.0, 4.0)))
+        assert abs(out.thrust_n - prev) <= 0.2 + 1e-9
+        if out.rate_limited:
+            assert out.thrust_n - prev == pytest.approx(0.2, abs=1e-9)
+        prev = out.thrust_n
+    assert out.rate_limited and out.saturated
+
+
+def test_tilt_rate_limit_bounds_the_thrust_axis_motion_and_keeps_heading():
+    """GIVEN a tilt rate limit of 1 rad/s at 50 Hz and yaw 0.5 rad WHEN the reference jumps 5 m
+    sideways THEN body up moves at most 0.02 rad per tick (exactly while limited), the tilt
+    never exceeds 35 deg and the heading is the reference's."""
+    step = _step(StepConfig(rate_limits=RateLimits(tilt_rad_per_s=1.0)))
+    step.reset(_state(), Reference(0.0, (0.0, 0.0, 1.0), yaw_rad=0.5))
+    z_prev = frames.quat_to_rotmat(step.update(_state(0.02), Reference(0.02, (0.0, 0.0, 1.0), yaw_rad=0.5)).q_wxyz)[:, 2]
+    for k in range(2, 40):
+        out = step.update(_state(0.02 * k), Reference(0.02 * k, (5.0, 0.0, 1.0), yaw_rad=0.5))
+        z = frames.quat_to_rotmat(out.q_wxyz)[:, 2]
+        ang = math.acos(min(1.0, float(z @ z_prev)))
+        assert ang <= 0.02 + 1e-9
+        if out.rate_limited:
+            assert ang == pytest.approx(0.02, abs=1e-9)
+        assert out.tilt_rad() <= TILT + 1e-9
+        assert frames.quat_to_euler_zyx(out.q_wxyz)[2] == pytest.approx(0.5, abs=1e-9)
+        z_prev = z
+
+
+class _Recording(FxtPositionController):
+    """The FxT law with the two optional hooks, recording what the step hands it."""
+
+    def __init__(self, **kw):
+        super().__init__(**kw)
+        self.applied: list[float] = []
+        self.frozen: list[bool] = []
+
+    def set_applied_thrust_n(self, thrust_n):
+        self.applied.append(thrust_n)
+
+    def freeze_adaptation(self, frozen):
+        self.frozen.append(frozen)
+
+
+def _recording_step(config):
+    from offboard_fxt.link.thrust import ThrustModel
+
+    c = _Recording(mass_kg=MASS, g_m_s2=G, observer=make_observer())
+    return ControlStep(c, ThrustModel(MASS, G, 0.5, 0.12, 1.0), config, warm_up=False)
+
+
+def test_applied_thrust_lag_hands_the_first_order_response_of_the_sent_thrust():
+    """GIVEN a 50 ms thrust lag and two steps 20 ms apart
+    WHEN the second step runs THEN the controller is handed T_sent (the first tick starts
+    from it) and then T_sent1 + (T_app - T_sent1) e^(-dt/tau) exactly."""
+    step = _recording_step(StepConfig(applied_thrust=AppliedThrustLag(0.05)))
+    step.reset(_state(), Reference(0.0, (0.0, 0.0, 1.0)))
+    o1 = step.update(_state(0.02), Reference(0.02, (0.0, 0.0, 1.0)))
+    assert step.controller.applied == []  # nothing sent yet: the controller's own assumption
+    o2 = step.update(_state(0.04), Reference(0.04, (0.0, 0.0, 3.0)))
+    assert step.controller.applied == [o1.thrust_n]
+    step.update(_state(0.06), Reference(0.06, (0.0, 0.0, 3.0)))
+    a = math.exp(-0.02 / 0.05)
+    assert step.controller.applied[-1] == pytest.approx(o2.thrust_n + (o1.thrust_n - o2.thrust_n) * a, rel=1e-12)
+
+
+def test_liftoff_gate_holds_reference_time_and_freezes_adaptation_until_liftoff():
+    """GIVEN a lift-off gate WHEN the vehicle reports on-ground for 1 s then lifted off at 1.0 s
+    THEN the reference time is 0 until then and counts from 1.0 s after (latched), and the
+    controller is told freeze(True) once, then freeze(False) once."""
+    step = _recording_step(StepConfig(liftoff=LiftOffGate()))
+    step.reset(_state(10.0), Reference(10.0, (0.0, 0.0, 0.0)), lifted_off=False)
+    assert step.controller.frozen == [True]
+    for t in (10.0, 10.5, 10.98):
+        assert step.reference_time_s(t, lifted_off=False) == 0.0
+        step.update(_state(t), Reference(t, (0.0, 0.0, 0.0)), lifted_off=False)
+    assert step.reference_time_s(11.0, lifted_off=True) == 0.0
+    step.update(_state(11.0), Reference(11.0, (0.0, 0.0, 0.0)), lifted_off=True)
+    assert step.controller.frozen == [True, False]
+    assert step.reference_time_s(12.5, lifted_off=False) == pytest.approx(1.5)  # latched
+
+
+def test_without_gate_reference_time_counts_from_reset_and_no_hook_is_called():
+    """GIVEN the default config WHEN told on-ground THEN nothing is held or frozen."""
+    step = _recording_step(StepConfig())
+    step.reset(_state(3.0), Reference(3.0, (0.0, 0.0, 1.0)), lifted_off=False)
+    step.update(_state(3.5), Reference(3.5, (0.0, 0.0, 1.0)), lifted_off=False)
+    assert step.reference_time_s(4.25, lifted_off=False) == pytest.approx(1.25)
+    assert step.controller.frozen == [] and step.controller.applied == []
+
+
+def test_predictor_receives_the_delay_and_constant_velocity_prediction_is_exact():
+    """GIVEN a constant-velocity predictor and a 0.1 s delay at 2 m/s east
+    WHEN the step runs THEN the controller's position error is the predicted one (+0.2 m)."""
+    s = _state(0.0, (1.0, 0.0, 1.0), (2.0, 0.0, 0.0))
+    p = predict_constant_velocity(s, 0.1)
+    assert np.allclose(p.pos_enu_m, (1.2, 0.0, 1.0), atol=1e-15) and p.t_s == s.t_s
+    assert predict_constant_velocity(s, -1.0) is s and predict_constant_velocity(s, math.nan) is s
+    step = _step(StepConfig(predictor=predict_constant_velocity))
+    step.reset(s, Reference(0.0, (1.0, 0.0, 1.0)))
+    out = step.update(_state(0.02, (1.0, 0.0, 1.0), (2.0, 0.0, 0.0)), Reference(0.02, (1.0, 0.0, 1.0)),
+                      delay_s=0.1)
+    assert out.diagnostics.e[0] == pytest.approx(0.2, abs=1e-12)
+    assert out.diagnostics.predicted_by_s == 0.1
+
+
+def test_options_are_validated_with_the_field_named():
+    """GIVEN bad option values THEN each is refused with its field in the message."""
+    with pytest.raises(ValueError, match="thrust_n_per_s"):
+        RateLimits(thrust_n_per_s=-1.0)
+    with pytest.raises(ValueError, match="tilt_rad_per_s"):
+        RateLimits(tilt_rad_per_s=math.inf)
+    with pytest.raises(ValueError, match="time_constant_s"):
+        AppliedThrustLag(math.nan)
+
+
+_F = st.floats(-1e4, 1e4, allow_nan=False)
+_STEP = _step(StepConfig(rate_limits=RateLimits(thrust_n_per_s=50.0, tilt_rad_per_s=3.0)))
+_PLAIN = _step()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(_F, min_size=9, max_size=9), st.lists(st.floats(-1, 1), min_size=4, max_size=4),
+       st.lists(_F, min_size=3, max_size=3), st.floats(-10, 10), st.booleans())
+def test_any_finite_input_gives_a_finite_bounded_setpoint_or_an_invalid_flag(x, qv, a, yaw, limited):
+    """Property: for any finite state and reference, the output is either flagged invalid or a
+    unit quaternion tilted at most 35 deg with a normalized thrust in [0.12, 1.0] and finite
+    diagnostics."""
+    qn = np.asarray(qv)
+    q = qn / np.linalg.norm(qn) if np.linalg.norm(qn) > 1e-3 else np.array([1.0, 0.0, 0.0, 0.0])
+    step = _STEP if limited else _PLAIN
+    s0 = VehicleState(0.0, x[0:3], x[3:6], q)
+    step.reset(s0, Reference(0.0, x[6:9]))
+    for k in (1, 2):
+        out = step.update(VehicleState(0.02 * k, x[0:3], x[3:6], q),
+                          Reference(0.02 * k, x[6:9], acc_enu_m_s2=a, yaw_rad=yaw))
+        if not out.valid:
+            continue
+        assert np.all(np.isfinite(out.q_wxyz)) and abs(np.linalg.norm(out.q_wxyz) - 1) < 1e-9
+        assert out.tilt_rad() <= TILT + 1e-9
+        assert 0.12 <= out.thrust_norm <= 1.0 and math.isfinite(out.thrust_n)
+        d = out.diagnostics
+        assert all(np.all(np.isfinite(v)) for v in (d.e, d.de, d.s, d.dhat, d.khat, d.u))

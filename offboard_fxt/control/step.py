@@ -299,6 +299,11 @@ class StepOutput:
     lifted_off: bool
     diagnostics: StepDiagnostics
 
+    def thrust_axis_enu(self) -> np.ndarray:
+        """Commanded body up axis in the world frame (ENU), unit vector."""
+        w, x, y, z = self.q_wxyz
+        return np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])
+
     def tilt_rad(self) -> float:
         """Tilt of the commanded attitude: angle between body up and world up [rad]."""
         return tilt_of(self.q_wxyz)

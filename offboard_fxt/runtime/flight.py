@@ -34,7 +34,7 @@ from offboard_fxt.link.setpoint import (
 from offboard_fxt.link.telemetry import LANDED_ON_GROUND, StateSample
 from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
-from offboard_fxt.runtime.flightlog import FlightLog, percentiles, tracking_metrics
+from offboard_fxt.runtime.flightlog import FlightLog, percentiles, takeoff_metrics, tracking_metrics
 from offboard_fxt.runtime.phases import Phase, PhaseMachine, phase_for_segment
 from offboard_fxt.runtime.supervisor import Fault, Supervisor
 from offboard_fxt.types import Reference
@@ -601,6 +601,7 @@ class Flight:
             "fault": vars(self.fault) if self.fault else None,
             "phases": [vars(h) for h in self.sm.history],
             "tracking": metrics,
+            "takeoff": takeoff_metrics(t, e, np.asarray(rows["z_err"], dtype=float), seg),
             "hover_thrust": {
                 "configured": self.plan.thrust.hover_thrust,
                 "implied_by_observer": float(np.median(hover)) if hover.size else math.nan,

@@ -208,3 +208,50 @@ def percentiles(values, qs=(50, 99)) -> dict:
     a = np.asarray(values, dtype=float)
     a = a[np.isfinite(a)]
     return {f"p{q}": (float(np.percentile(a, q)) if a.size else math.nan) for q in qs}
+
+
+TAKEOFF_SETTLE_S = 3.0
+"""Window after the take-off segment in which a vertical overshoot still counts [s]."""
+
+
+def takeoff_metrics(t_s, err_norm_m, err_z_m, seg_kinds, settle_s: float = TAKEOFF_SETTLE_S) -> dict:
+    """The take-off's own figures, so tracking metrics after it do not hide it.
+
+    Parameters
+    ----------
+    t_s : array
+        Vehicle time of each tick [s].
+    err_norm_m : array
+        Position error norm [m].
+    err_z_m : array
+        Vertical error ``z - z_d`` (ENU, up) [m].
+    seg_kinds : array of str
+        Segment kind per tick (``takeoff`` for the take-off ticks).
+    settle_s : float
+        Time after the take-off segment that still counts for the overshoot [s].
+
+    Returns
+    -------
+    dict
+        ``overshoot_m`` (largest height above the reference during the take-off and the
+        ``settle_s`` after it, 0 if never above), ``rmse_m`` and ``peak_m`` of the error norm
+        over the take-off segment, ``duration_s``, ``n``; NaN without take-off ticks.
+    """
+    t = np.asarray(t_s, dtype=float)
+    e = np.asarray(err_norm_m, dtype=float)
+    ez = np.asarray(err_z_m, dtype=float)
+    kinds = np.asarray(seg_kinds, dtype=object)
+    idx = np.nonzero(kinds == "takeoff")[0]
+    if idx.size == 0:
+        return {"overshoot_m": math.nan, "rmse_m": math.nan, "peak_m": math.nan, "duration_s": 0.0,
+                "n": 0, "settle_window_s": settle_s}
+    seg = slice(idx[0], idx[-1] + 1)
+    window = (t >= t[idx[0]]) & (t <= t[idx[-1]] + settle_s)
+    return {
+        "overshoot_m": float(max(0.0, np.max(ez[window]))),
+        "rmse_m": float(np.sqrt(np.mean(e[seg] ** 2))),
+        "peak_m": float(np.max(e[seg])),
+        "duration_s": float(t[idx[-1]] - t[idx[0]]),
+        "n": int(idx.size),
+        "settle_window_s": settle_s,
+    }

@@ -14,7 +14,7 @@ from offboard_fxt import frames
 from offboard_fxt.errors import FlightError
 from offboard_fxt.link.setpoint import encode_step_output
 from offboard_fxt.runtime.flight import FlightPlan
-from offboard_fxt.runtime.flightlog import tracking_metrics
+from offboard_fxt.runtime.flightlog import takeoff_metrics, tracking_metrics
 from offboard_fxt.runtime.supervisor import Supervisor
 from offboard_fxt.types import Reference, VehicleState
 
@@ -28,7 +28,7 @@ def _ref(traj, tt: float, t_s: float, origin) -> Reference:
 
 def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 1,
                    state_rate_hz: float = 30.0, airframe: str | None = None,
-                   delay_s: float = 0.0) -> dict:
+                   delay_s: float = 0.0, reference_offset_enu_m=(0.0, 0.0, 0.0)) -> dict:
     """Fly ``plan`` on an in-process SimVehicle and return the tracking metrics.
 
     Parameters
@@ -46,12 +46,18 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     delay_s : float
         Transport delay of every setpoint [s] (rounded to whole state periods), to see what a
         given link delay costs.
+    reference_offset_enu_m : array_like (3,)
+        Shift of the whole mission from the arming position [m]: a start with that position
+        error (the saturated-start case).
 
     Returns
     -------
     dict
-        :func:`~offboard_fxt.runtime.flightlog.tracking_metrics` after takeoff, plus ``t_s`` and
-        ``err_m`` arrays.
+        :func:`~offboard_fxt.runtime.flightlog.tracking_metrics` after takeoff, ``takeoff``
+        (:func:`~offboard_fxt.runtime.flightlog.takeoff_metrics`), ``saturated_ticks``, and per
+        tick arrays: ``t_s``, ``err_m``, ``err_enu_m`` (N, 3), ``segment``, ``thrust_norm``,
+        ``roll_cmd_rad``, ``pitch_cmd_rad``, ``tilt_cmd_rad``, ``saturated``, ``khat`` (N, 3),
+        ``lifted_off``.
     """
     from sitl_plant.vehicle import SimVehicle
 
@@ -59,12 +65,13 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     veh.arm()
     sup = Supervisor(plan.safety)
     st0 = veh.state
-    origin = frames.ned_to_enu(st0.pos_ned_m)
+    origin = frames.ned_to_enu(st0.pos_ned_m) + np.asarray(reference_offset_enu_m, dtype=float)
     q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
     traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
     step = plan.make_step()
     dt = 1.0 / state_rate_hz
     ts, es, kinds = [], [], []
+    log: dict[str, list] = {k: [] for k in ("err", "thrust", "roll", "pitch", "tilt", "sat", "khat", "lifted")}
     lag = max(0, int(round(delay_s * state_rate_hz)))
     queue: list = []
     while True:
@@ -76,13 +83,14 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
             q_wxyz=frames.q_ned_frd_to_enu_flu(s.q_wxyz),
             omega_flu_rad_s=frames.frd_to_flu(s.omega_frd_rad_s),
         )
+        lifted = not s.on_ground  # the plant's truth stands for the autopilot's landed state
         if not step.started:
-            step.reset(state, _ref(traj, 0.0, s.t_s, origin))
-        tt = step.reference_time_s(s.t_s)
+            step.reset(state, _ref(traj, 0.0, s.t_s, origin), lifted_off=lifted)
+        tt = step.reference_time_s(s.t_s, lifted)
         if tt >= traj.duration_s:
             break
         ref = _ref(traj, tt, s.t_s, origin)
-        out = step.update(state, ref, delay_s=lag * dt)
+        out = step.update(state, ref, delay_s=lag * dt, lifted_off=lifted)
         sp = encode_step_output(out, rate_feedforward=plan.runtime.rate_feedforward)
         fault = sup.check_command(out.q_wxyz, out.thrust_norm)
         if fault is not None:
@@ -91,9 +99,15 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         if len(queue) > lag:
             sent = queue.pop(0)
             veh.set_attitude_target(sent.q_wxyz_ned_frd, sent.thrust_norm)
+        err = state.pos_enu_m - ref.pos_enu_m
         ts.append(s.t_s)
-        es.append(float(np.linalg.norm(state.pos_enu_m - ref.pos_enu_m)))
+        es.append(float(np.linalg.norm(err)))
         kinds.append(traj.segment_at(tt)[1])
+        r, p, _ = frames.quat_to_euler_zyx(out.q_wxyz)
+        for key, val in (("err", err), ("thrust", out.thrust_norm), ("roll", r), ("pitch", p),
+                         ("tilt", out.tilt_rad()), ("sat", out.saturated),
+                         ("khat", out.diagnostics.khat), ("lifted", lifted)):
+            log[key].append(val)
         veh.step(dt)
     t = np.asarray(ts)
     e = np.asarray(es)
@@ -102,5 +116,12 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     idx = np.nonzero(k == "takeoff")[0]
     mask[(idx[-1] + 1 if idx.size else 0):] = True
     out = tracking_metrics(t, e, mask, plan.runtime.settle_band_m)
-    out.update(t_s=t, err_m=e)
+    err3 = np.asarray(log["err"], dtype=float).reshape(-1, 3)
+    out.update(
+        takeoff=takeoff_metrics(t, e, err3[:, 2], k), saturated_ticks=step.saturated_ticks,
+        t_s=t, err_m=e, err_enu_m=err3, segment=k, thrust_norm=np.asarray(log["thrust"], dtype=float),
+        roll_cmd_rad=np.asarray(log["roll"], dtype=float), pitch_cmd_rad=np.asarray(log["pitch"], dtype=float),
+        tilt_cmd_rad=np.asarray(log["tilt"], dtype=float), saturated=np.asarray(log["sat"], dtype=bool),
+        khat=np.asarray(log["khat"], dtype=float).reshape(-1, 3), lifted_off=np.asarray(log["lifted"], dtype=bool),
+    )
     return out

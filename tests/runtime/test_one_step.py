@@ -108,6 +108,9 @@ def test_mavlink_flight_sends_exactly_what_control_step_computes(monkeypatch, fl
     rec = _Recorder(monkeypatch)
     summary, err = fly_plant("hop.yaml")
     assert err is None, err
+    # the summary reports the take-off's own figures beside the tracking after it
+    to = summary["takeoff"]
+    assert to["n"] > 0 and 0.0 <= to["overshoot_m"] < 0.5 and 0.0 < to["rmse_m"] <= to["peak_m"]
     _, cols = read_log(tmp_path / "log")
     logged = cols["thrust_norm"][np.isfinite(cols["thrust_norm"])]
     outs = np.array([c[-1].thrust_norm for c in rec.calls])

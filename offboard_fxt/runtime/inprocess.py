@@ -2,8 +2,9 @@
 
 The reference for "how much does MAVLink cost": states are sampled at the telemetry rate the
 plant streams (LOCAL_POSITION_NED, 30 Hz), converted with the same frames functions, and each
-setpoint reaches the plant's inner loop at once. The plant (``sitl_plant.vehicle.SimVehicle``) is
-imported only when this runs.
+setpoint reaches the plant's inner loop at once. The states are what the plant reports (its
+airframe's estimate: noise, wander, delay; the truth for an airframe without one). The plant
+(``sitl_plant.vehicle.SimVehicle``) is imported only when this runs.
 """
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ def _ref(traj, tt: float, t_s: float, origin) -> Reference:
 
 def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 1,
                    state_rate_hz: float = 30.0, airframe: str | None = None,
-                   delay_s: float = 0.0, reference_offset_enu_m=(0.0, 0.0, 0.0)) -> dict:
+                   delay_s: float = 0.0, reference_offset_enu_m=(0.0, 0.0, 0.0),
+                   estimate=None) -> dict:
     """Fly ``plan`` on an in-process SimVehicle and return the tracking metrics.
 
     Parameters
@@ -49,6 +51,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     reference_offset_enu_m : array_like (3,)
         Shift of the whole mission from the arming position [m]: a start with that position
         error (the saturated-start case).
+    estimate : sitl_plant.airframe.ReportingModel, optional
+        What the plant reports (default: the airframe's own reporting model).
 
     Returns
     -------
@@ -61,10 +65,10 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     """
     from sitl_plant.vehicle import SimVehicle
 
-    veh = SimVehicle(airframe, disturbance=disturbance, seed=seed)
+    veh = SimVehicle(airframe, disturbance=disturbance, seed=seed, estimate=estimate)
     veh.arm()
     sup = Supervisor(plan.safety)
-    st0 = veh.state
+    st0 = veh.reported
     origin = frames.ned_to_enu(st0.pos_ned_m) + np.asarray(reference_offset_enu_m, dtype=float)
     q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
     traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
@@ -75,7 +79,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     lag = max(0, int(round(delay_s * state_rate_hz)))
     queue: list = []
     while True:
-        s = veh.state
+        s = veh.reported
         state = VehicleState(
             t_s=s.t_s,
             pos_enu_m=frames.ned_to_enu(s.pos_ned_m),

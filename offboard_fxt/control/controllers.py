@@ -72,6 +72,7 @@ class SlidingModePositionController:
         self._lag: ThrustLag | None = None
         self._vfilt = VelocityFilter(self.loop.velocity, self.loop.velocity_cutoff_hz)
         self._sat_prev = False
+        self._grounded = False
         self._t_cmd_prev: float | None = None
         self._t_prev: float | None = None
         self._thrust_prev_n = self.mass_kg * self.g_m_s2
@@ -125,7 +126,7 @@ class SlidingModePositionController:
             return self._invalid(t_s)
         if self._t_prev is None:
             self.reset(state, ref)
-        if not self._ideal:
+        if not self._ideal or self._grounded:
             return self._update_loop(t_s, state, ref)
         zb_now = quat_to_rotmat(state.q_wxyz)[:, 2]
         dt = max(0.0, state.t_s - self._t_prev)
@@ -181,7 +182,12 @@ class SlidingModePositionController:
         vel = self._vfilt.update(state.t_s, state.pos_enu_m, state.vel_enu_m_s)
         dt = max(0.0, state.t_s - self._t_prev)
         thrust_mean = self._lag.advance(state.t_s) if dt > 0 else self._lag.applied_n
-        if self.observer is not None:
+        if self.observer is not None and self._grounded:
+            k = self.observer.khat.copy()
+            self.observer.reset(vel)
+            self.observer.khat[:] = k
+            dhat = np.zeros(3)
+        elif self.observer is not None:
             zb = 0.5 * (zb_now + self._zb_prev)
             applied = (thrust_mean / self.mass_kg) * zb
             applied[2] -= self.g_m_s2
@@ -243,6 +249,17 @@ class SlidingModePositionController:
             valid=True,
             saturated=bool(sat),
         )
+
+    @property
+    def predicts_delay(self) -> bool:
+        """True when :meth:`update` predicts the state to the command time ``t_s``."""
+        return bool(self.loop.predict)
+
+    def freeze_adaptation(self, frozen: bool) -> None:
+        """On the ground (True): the observer neither adapts nor integrates, so the ground
+        holding the vehicle down is not taken for a disturbance; it restarts at the measured
+        velocity with ``sigma = 0`` when released (False)."""
+        self._grounded = bool(frozen)
 
     def note_applied(self, thrust_n: float) -> None:
         """Tell the loop the thrust actually sent for its last command [N] (when a later

@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from offboard_fxt import frames
-from offboard_fxt.link.setpoint import encode_attitude_target
 from offboard_fxt.runtime.supervisor import Supervisor
 from offboard_fxt.types import Reference, VehicleState
 
@@ -117,10 +116,8 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
         Plant disturbance.
     initial_offset_m : sequence of 3 floats
         Added to the reference origin: the vehicle starts this far from the path (ENU).
-    step_factory : callable (plan) -> object with ``step(state, ref, now_s) -> (sp, cmd, diag)``,
-        optional
-        The per-tick control step to use; default: controller + supervisor + thrust model as
-        ``runtime/inprocess.py`` does.
+    step_factory : callable (plan) -> ControlStep, optional
+        The per-tick control step (default: ``plan.make_step()``, as every runtime does).
     duration_s : float, optional
         Stop earlier than the trajectory's end.
 
@@ -131,30 +128,28 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
     """
     import time
 
+    from offboard_fxt.control.robust import LiftoffDetector
+    from offboard_fxt.link.setpoint import encode_step_output
     from sitl_plant.vehicle import SimVehicle
 
     rng = np.random.default_rng(imp.seed)
     veh = SimVehicle(frame, disturbance=disturbance, seed=seed)
     veh.arm()
     t_arm = veh.t_s
-    sup = Supervisor(plan.safety)
     st0 = veh.state
     origin = frames.ned_to_enu(st0.pos_ned_m) + np.asarray(initial_offset_m, dtype=float)
     q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
     traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
-    step = step_factory(plan) if step_factory is not None else None
-    ctrl = plan.make_controller() if step is None else None
+    step = step_factory(plan) if step_factory is not None else plan.make_step()
+    det = LiftoffDetector()
     dt = 1.0 / imp.state_rate_hz
     sub = max(1, int(round(dt / veh.dt_s)))
     t_end = traj.duration_s if duration_s is None else min(duration_s, traj.duration_s)
     states: deque = deque()        # (arrival time, VehicleState)
     setpoints: deque = deque()     # (apply time, q_ned_frd, thrust_norm)
     rec = FlightRecord()
-    first = True
-    t0 = st0.t_s
-    lo = getattr(getattr(plan, "config", {}), "get", lambda *_: None)("loop")
-    predict = bool(lo and lo.get("options", {}).get("predict"))
-    while veh.t_s - t0 < t_end:
+    sup = Supervisor(plan.safety)
+    while True:
         s = veh.state
         if rng.random() >= imp.loss:
             vel = frames.ned_to_enu(s.vel_ned_m_s) + rng.normal(0.0, imp.vel_noise_m_s, 3) * (imp.vel_noise_m_s > 0)
@@ -164,43 +159,44 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
                               omega_flu_rad_s=frames.frd_to_flu(s.omega_frd_rad_s))
             states.append((s.t_s + imp.state_delay_s, vs))
         now = veh.t_s
+        done = False
         while states and states[0][0] <= now + 1e-9:
             _, state = states.popleft()
-            # with prediction the command is computed for the time it will act: the state's
-            # age plus the setpoint's transport delay (both known to the runtime: vehicle
-            # timestamps and the TIMESYNC round trip)
-            t_cmd = now + imp.setpoint_delay_s if predict else state.t_s
-            tt = t_cmd - t0
-            r = traj.sample(tt)
-            ref = Reference(t_s=t_cmd, pos_enu_m=np.asarray(r.pos_enu_m) + origin,
-                            vel_enu_m_s=r.vel_enu_m_s, acc_enu_m_s2=r.acc_enu_m_s2,
-                            yaw_rad=r.yaw_rad, yaw_rate_rad_s=r.yaw_rate_rad_s,
-                            yaw_acc_rad_s2=r.yaw_acc_rad_s2, jerk_enu_m_s3=r.jerk_enu_m_s3)
+            # the autopilot's landed state is not modelled here: lift-off from motion alone
+            lifted = det.update(float(state.pos_enu_m[2] - origin[2] + initial_offset_m[2]),
+                                float(state.vel_enu_m_s[2]))
+            if not step.started:
+                step.reset(state, _ref(traj, 0.0, state.t_s, origin), lifted_off=lifted)
+            tt = step.reference_time_s(state.t_s, lifted)
+            if tt >= t_end:
+                done = True
+                break
+            # the command acts after the state's age plus the setpoint's transport delay (both
+            # known to the runtime: vehicle timestamps and the TIMESYNC round trip)
+            delay = (now - state.t_s) + imp.setpoint_delay_s
+            ref = _ref(traj, tt + (delay if step.predicts else 0.0), state.t_s, origin)
             w0 = time.perf_counter()
-            if step is not None:
-                sp, cmd, diag = step.step(state, ref, now)
-            else:
-                if first:
-                    ctrl.reset(state, ref)
-                    first = False
-                cmd = sup.saturate(ctrl.update(t_cmd, state, ref))
-                sp = encode_attitude_target(cmd, plan.thrust, rate_feedforward=plan.runtime.rate_feedforward)
-                diag = ctrl.diagnostics
+            out = step.update(state, ref, delay_s=delay, lifted_off=lifted)
+            sp = encode_step_output(out, rate_feedforward=plan.runtime.rate_feedforward)
             rec.compute_s.append(time.perf_counter() - w0)
+            if sup.check_command(out.q_wxyz, out.thrust_norm) is not None:
+                done = True
+                break
             if rng.random() >= imp.loss:
                 setpoints.append((now + imp.setpoint_delay_s, sp.q_wxyz_ned_frd, sp.thrust_norm))
             rec.t.append(tt)
-            rec.err.append(float(np.linalg.norm(state.pos_enu_m - ref.pos_enu_m)))
+            rec.err.append(float(np.linalg.norm(state.pos_enu_m - ref.pos_enu_m)) if not step.predicts
+                           else float(np.linalg.norm(state.pos_enu_m - _ref(traj, tt, state.t_s, origin).pos_enu_m)))
             rec.pos.append(np.asarray(frames.ned_to_enu(s.pos_ned_m)) - origin)
-            rec.ref.append(np.asarray(ref.pos_enu_m) - origin)
+            rec.ref.append(np.asarray(_ref(traj, tt, state.t_s, origin).pos_enu_m) - origin)
             rec.seg.append(traj.segment_at(tt)[1])
             rec.thrust_norm.append(sp.thrust_norm)
-            zb = frames.quat_to_rotmat(frames.quat_normalize(cmd.q_wxyz))[:, 2]
-            rec.tilt_cmd.append(math.degrees(math.acos(max(-1.0, min(1.0, float(zb[2]))))))
-            rec.sat.append(bool(cmd.saturated or sp.saturated))
-            obs = getattr(ctrl if ctrl is not None else getattr(step, "controller", None), "observer", None)
-            rec.khat.append(np.array(obs.khat) if obs is not None else np.zeros(3))
-            rec.dhat.append(np.asarray(diag.dhat_enu_m_s2, dtype=float))
+            rec.tilt_cmd.append(math.degrees(out.tilt_rad()))
+            rec.sat.append(bool(out.saturated))
+            rec.khat.append(np.nan_to_num(out.diagnostics.khat))
+            rec.dhat.append(np.asarray(out.diagnostics.dhat, dtype=float))
+        if done:
+            break
         while setpoints and setpoints[0][0] <= now + 1e-9:
             _, q, thr = setpoints.popleft()
             since = now - t_arm
@@ -209,14 +205,18 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
             elif imp.spool_s > 0 and since < imp.arming_delay_s + imp.spool_s:
                 thr = thr * (since - imp.arming_delay_s) / imp.spool_s
             veh.set_attitude_target(q, thr)
-        if imp.arming_delay_s + imp.spool_s > 0 and now - t_arm < imp.arming_delay_s + imp.spool_s:
-            # re-apply the held setpoint so the spool ramp progresses between setpoints
-            pass
         veh.advance(sub)
         if not all(np.isfinite(veh.state.pos_ned_m)) or abs(veh.state.pos_ned_m[2]) > 50:
             break
     arr = rec.arrays()
     return {"metrics": metrics(arr, dt), "rec": arr}
+
+
+def _ref(traj, tt: float, t_s: float, origin) -> Reference:
+    r = traj.sample(tt)
+    return Reference(t_s=t_s, pos_enu_m=np.asarray(r.pos_enu_m) + origin, vel_enu_m_s=r.vel_enu_m_s,
+                     acc_enu_m_s2=r.acc_enu_m_s2, yaw_rad=r.yaw_rad, yaw_rate_rad_s=r.yaw_rate_rad_s,
+                     yaw_acc_rad_s2=r.yaw_acc_rad_s2, jerk_enu_m_s3=r.jerk_enu_m_s3)
 
 
 def _peak_db(x: np.ndarray, fs: float, f_min: float = 1.0) -> tuple[float, float]:

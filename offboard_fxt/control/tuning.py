@@ -224,5 +224,46 @@ __all__ = [
     "check_local_gain",
     "effective_lag_s",
     "flight_gains",
+    "gain_report",
     "reaching_slope",
 ]
+
+
+def gain_report(controller_name: str, gains, observer: ObserverParams, *, thrust_lag_s: float,
+                attitude_tau_s: float | None, velocity_noise_m_s: float | None,
+                delay_s: float = 0.0) -> tuple[list[str], list[str]]:
+    """What ``mission check`` says about the gains in use: the Theorem-6 bound, the local-gain
+    rule, and ``eps_o`` against the velocity noise.
+
+    Parameters
+    ----------
+    controller_name : str
+        Controller name (the bound and the rule are for ``fxt``).
+    gains : dataclass
+        Position gains in use.
+    observer : ObserverParams
+        Observer in use.
+    thrust_lag_s, attitude_tau_s, velocity_noise_m_s : float or None
+        From the mission's vehicle section.
+    delay_s : float
+        Loop delay not compensated [s].
+
+    Returns
+    -------
+    lines : list of str
+        Information lines.
+    warnings : list of str
+        One line per broken rule.
+    """
+    lines: list[str] = []
+    warns: list[str] = []
+    if controller_name == "fxt" and isinstance(gains, FxtGains):
+        lines.append(f"Theorem-6 bound (ideal, per channel) for these gains: "
+                     f"{theorem6_bound(gains, observer):.2f} s (Tp {observer.tp_s:g} s)")
+        chk = check_local_gain(gains, thrust_lag_s, attitude_tau_s, delay_s)
+        (lines if chk.ok else warns).append(chk.message)
+    if velocity_noise_m_s is not None and observer.eps_o < velocity_noise_m_s:
+        warns.append(f"observer.eps_o {observer.eps_o:g} m/s is below the vehicle's velocity noise "
+                     f"{velocity_noise_m_s:g} m/s: tanh(sigma/eps_o) switches on noise and khat "
+                     f"grows on it (use about {2.5 * velocity_noise_m_s:.3g} m/s)")
+    return lines, warns

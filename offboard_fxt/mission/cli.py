@@ -90,8 +90,23 @@ def _check(args) -> int:
         print(
             f"offboard-fxt: error: {mission.source_path}: {v.where}: {v.message}", file=sys.stderr
         )
+    _print_gain_report(mission)
     raise_on_violation(summary)
     return 0
+
+
+def _print_gain_report(mission) -> None:
+    """Theorem-6 bound of the gains in use and the rules they must meet on this vehicle."""
+    from offboard_fxt.control.tuning import gain_report
+
+    v = mission.vehicle
+    lines, warns = gain_report(mission.controller.name, mission.controller.gains, mission.observer,
+                               thrust_lag_s=v.thrust_lag_s, attitude_tau_s=v.attitude_tau_s,
+                               velocity_noise_m_s=v.velocity_noise_m_s)
+    for line in lines:
+        print(line)
+    for w in warns:
+        _warn(f"{mission.source_path}: {w}")
 
 
 def _plot(args) -> int:

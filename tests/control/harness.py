@@ -136,7 +136,9 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
     veh = SimVehicle(frame, disturbance=disturbance, seed=seed)
     veh.arm()
     t_arm = veh.t_s
-    st0 = veh.state
+    st0 = veh.reported if hasattr(veh, "reported") else veh.state
+    truth0 = frames.ned_to_enu(veh.state.pos_ned_m)
+    # the mission is flown about the arming position as the autopilot reports it
     origin = frames.ned_to_enu(st0.pos_ned_m) + np.asarray(initial_offset_m, dtype=float)
     q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
     traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
@@ -150,7 +152,8 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
     rec = FlightRecord()
     sup = Supervisor(plan.safety)
     while True:
-        s = veh.state
+        # what the autopilot reports (the airframe's reporting model: noise, wander, delay)
+        s = veh.reported if hasattr(veh, "reported") else veh.state
         if rng.random() >= imp.loss:
             vel = frames.ned_to_enu(s.vel_ned_m_s) + rng.normal(0.0, imp.vel_noise_m_s, 3) * (imp.vel_noise_m_s > 0)
             pos = frames.ned_to_enu(s.pos_ned_m) + rng.normal(0.0, imp.pos_noise_m, 3) * (imp.pos_noise_m > 0)
@@ -187,7 +190,7 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
             rec.t.append(tt)
             rec.err.append(float(np.linalg.norm(state.pos_enu_m - ref.pos_enu_m)) if not step.predicts
                            else float(np.linalg.norm(state.pos_enu_m - _ref(traj, tt, state.t_s, origin).pos_enu_m)))
-            rec.pos.append(np.asarray(frames.ned_to_enu(s.pos_ned_m)) - origin)
+            rec.pos.append(np.asarray(frames.ned_to_enu(veh.state.pos_ned_m)) - truth0)
             rec.ref.append(np.asarray(_ref(traj, tt, state.t_s, origin).pos_enu_m) - origin)
             rec.seg.append(traj.segment_at(tt)[1])
             rec.thrust_norm.append(sp.thrust_norm)
@@ -260,6 +263,10 @@ def metrics(a: dict, dt: float) -> dict:
         "duration_s": float(t[-1]),
         "rmse_after_takeoff_m": float(np.sqrt(np.mean(e[after] ** 2))) if after.any() else math.nan,
         "peak_after_takeoff_m": float(e[after].max()) if after.any() else math.nan,
+        "rmse_tracking_m": float(np.sqrt(np.mean(e[trk] ** 2))) if trk.any() else math.nan,
+        # against the plant's truth (the estimate can wander from it; the loop cannot know)
+        "rmse_truth_tracking_m": (float(np.sqrt(np.mean(np.sum((a["pos"][trk] - a["ref"][trk]) ** 2, axis=1))))
+                                  if trk.any() else math.nan),
         "sat_frac": float(np.mean(a["sat"])),
         "khat_max": float(np.max(a["khat"])) if a["khat"].size else math.nan,
         "compute_p99_ms": float(np.percentile(a["compute_s"], 99) * 1e3),

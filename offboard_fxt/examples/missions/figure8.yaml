@@ -3,17 +3,23 @@
 name: figure8
 description: Take off, fly two figure-eight loops facing the direction of travel, land.
 
-vehicle: {mass_kg: 2.0, hover_thrust: 0.6, max_tilt_deg: 35.0}
-# Gains for the x500-class airframe flown through a PX4-like attitude loop. The paper's gains
-# (c1 = c2 = 1, delta = 0.05, k1 = k2 = 2, eps = 0.05) assume the paper's ideal attitude loop;
-# on this vehicle, measured in-process at 30 Hz telemetry with case-1 disturbance, they leave a
-# 0.09 m RMS limit cycle with the tilt saturated, while this set tracks to 0.008 m (0.04 m with
-# 40 ms loop delay). Same structure, a wider nonsingular region and softer reaching law.
-# Fixed-time bound (Theorem 6, ideal): 2 + 2 ln 2/0.5 + 2 ln 2/0.5 = 7.55 s.
+vehicle: {mass_kg: 2.0, hover_thrust: 0.6, max_tilt_deg: 35.0, thrust_lag_s: 0.019,
+          attitude_tau_s: 0.16, velocity_noise_m_s: 0.02}
+# Gains from the vehicle (offboard_fxt.control.tuning.flight_gains(thrust_lag_s=0.019,
+# attitude_tau_s=0.16, velocity_noise_m_s=0.02)): the outer loop's double pole at 0.55 / tau_eff =
+# 3.1 1/s, below the attitude loop + motors it commands through (the rule in control/tuning.py;
+# `mission check` prints it). The observer's width eps_o sits above a PX4-class velocity noise
+# (0.02 m/s), its adaptation has a dead zone, a bound and conditional integration; the loop models
+# the motors' lag, predicts the state over the loop delay and starts the take-off at lift-off.
+# The paper's gains (local gain 7.7 1/s) and observer (eps_o 0.005 m/s) are for its ideal attitude
+# loop: on a PX4 SIH-like vehicle they limit-cycle (thrust bang-bang at ~3 Hz).
+# Fixed-time bound (Theorem 6, ideal): 7.17 s.
 controller:
   name: fxt
-  gains: {c1: 1.0, c2: 1.0, b: 0.5, delta: 0.3, k1: 1.0, k2: 1.0, br: 0.5, k3: 0.3, eps: 0.2}
-observer: {tp_s: 2.0}
+  gains: {c1: 0.823, c2: 0.823, b: 0.5, delta: 0.3, k1: 1.538, k2: 1.538, br: 0.5, k3: 0.3, eps: 0.195}
+observer: {tp_s: 2.0, p: 0.5, eps_o: 0.05, gamma: 50.0, mu: 0.05, k0: 0.0, sigma_dead_m_s: 0.04,
+           k_max: 2.943, dhat_max_m_s2: 3.924, freeze_when_saturated: true}
+loop: {thrust_lag: true, predict: true, takeoff_gate: true}
 frame: {convention: enu, yaw: fixed, yaw_deg: 0.0}
 safety:
   geofence: {type: box, min_m: [-3.0, -2.0, -0.5], max_m: [3.0, 2.0, 3.0]}

@@ -287,6 +287,10 @@ class LoopOptions:
     thrust_lag_s: float = gain_field(
         0.0, "s", "First-order time constant of the applied thrust behind the command "
         "(the motors; 0 = instant, the paper's assumption).", min=0.0, max=1.0)
+    attitude_tau_s: float = gain_field(
+        0.0, "s", "First-order time constant of the thrust axis behind the commanded one (the "
+        "autopilot's attitude loop), used by the prediction (0 = the measured axis is held).",
+        min=0.0, max=2.0)
     predict: bool = flag_field(
         False, "Predict the state forward to the time the command acts (state age + transport "
         "delay) before the control law.")

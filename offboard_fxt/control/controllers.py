@@ -200,7 +200,15 @@ class SlidingModePositionController:
             # delay) along the measured thrust axis, plus the estimated disturbance.
             h = t_s - state.t_s
             _, t_mean = self._lag.predict(t_s)
-            acc = (t_mean / self.mass_kg) * zb_now + dhat
+            z_axis = zb_now
+            tau_a = opts.attitude_tau_s
+            if tau_a > 0.0:
+                # the axis moves from the measured one toward the last commanded one with the
+                # attitude loop's time constant: its mean over the horizon
+                w = tau_a / h * (1.0 - math.exp(-h / tau_a))
+                z_axis = self._zc_prev + (zb_now - self._zc_prev) * w
+                z_axis = z_axis / np.linalg.norm(z_axis)
+            acc = (t_mean / self.mass_kg) * z_axis + dhat
             acc[2] -= self.g_m_s2
             pos = pos + vel * h + 0.5 * acc * h * h
             vel = vel + acc * h

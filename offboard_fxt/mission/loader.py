@@ -290,6 +290,11 @@ def _read_airframe(path: str) -> dict:
     for key in ("attitude_tau_s", "velocity_noise_m_s"):
         if key in data and _finite(data[key]) and data[key] >= 0:
             out[key] = float(data[key])
+    est = data.get("estimate")
+    noise = est.get("vel_noise_std_m_s") if isinstance(est, dict) else None
+    if "velocity_noise_m_s" not in out and isinstance(noise, list) and noise and all(_finite(n) for n in noise):
+        # the plant's reporting model states the velocity noise the loop will see
+        out["velocity_noise_m_s"] = float(max(noise))
     return out
 
 

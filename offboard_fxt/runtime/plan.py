@@ -75,8 +75,12 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
     loop_cfg = getattr(mission, "loop", None)
     loop = None
     if loop_cfg is not None and not loop_cfg.ideal:
+        from offboard_fxt.control.tuning import DEFAULT_ATTITUDE_TAU_S
+
+        att = v.attitude_tau_s if v.attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
         loop = dataclasses.replace(
-            loop_cfg.options, thrust_lag_s=v.thrust_lag_s if loop_cfg.thrust_lag else 0.0)
+            loop_cfg.options, thrust_lag_s=v.thrust_lag_s if loop_cfg.thrust_lag else 0.0,
+            attitude_tau_s=att if loop_cfg.options.predict else 0.0)
 
     def make_controller():
         return flight_controller(ctrl.name, mass_kg=v.mass_kg, g_m_s2=v.g_m_s2, gains=ctrl.gains,

@@ -223,8 +223,12 @@ def _ref(traj, tt: float, t_s: float, origin) -> Reference:
 
 
 def _peak_db(x: np.ndarray, fs: float, f_min: float = 1.0) -> tuple[float, float]:
-    """Largest spectral peak above ``f_min`` relative to its neighbourhood (median of the band
-    from f/2 to 2f, excluding the peak's own +-0.3 Hz) [dB], and its frequency [Hz]."""
+    """Largest spectral peak above ``f_min`` over its neighbourhood [dB], and its frequency [Hz].
+
+    The neighbourhood of a local maximum at ``f`` is the power-law trend (a line in log-log)
+    fitted to the Welch spectrum over ``[f/2, 2f]`` without the peak's own +-0.3 Hz, so a
+    spectrum that merely falls with frequency scores 0 dB and a resonance stands out.
+    """
     from scipy.signal import welch
 
     if x.size < 64:
@@ -232,10 +236,14 @@ def _peak_db(x: np.ndarray, fs: float, f_min: float = 1.0) -> tuple[float, float
     f, p = welch(x - x.mean(), fs=fs, nperseg=min(256, x.size))
     best, fbest = -math.inf, math.nan
     for i in np.nonzero(f > f_min)[0]:
-        band = (f > f[i] / 2) & (f < 2 * f[i]) & (np.abs(f - f[i]) > 0.3)
-        if band.sum() < 3 or p[i] <= 0:
+        if i + 1 >= f.size or p[i] <= 0 or p[i] < p[i - 1] or p[i] < p[i + 1]:
             continue
-        db = 10 * math.log10(p[i] / max(np.median(p[band]), 1e-30))
+        band = (f > f[i] / 2) & (f < 2 * f[i]) & (np.abs(f - f[i]) > 0.3) & (p > 0)
+        if band.sum() < 3:
+            continue
+        k, c = np.polyfit(np.log(f[band]), np.log(p[band]), 1)
+        trend = math.exp(c + k * math.log(f[i]))
+        db = 10 * math.log10(p[i] / trend)
         if db > best:
             best, fbest = db, float(f[i])
     return best, fbest

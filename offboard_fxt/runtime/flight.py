@@ -322,6 +322,12 @@ class Flight:
             ref, idx, kind, tt = self._reference(st.t_s, lifted, delay if self.step.predicts else 0.0)
             if tt >= self.traj.duration_s:
                 self._finish_mission()
+            elif (kind == "land" and self._liftoff is not None and self._liftoff.lifted
+                  and self.link.telemetry.landed_state == LANDED_ON_GROUND):
+                # touchdown: the ground now holds the vehicle (wherever the drifting estimate
+                # puts the reference); the autopilot lands and disarms, the observer must not
+                # integrate the ground reaction
+                self._finish_mission()
             else:
                 phase = phase_for_segment(kind)
                 if phase != self.sm.phase:

@@ -1,0 +1,101 @@
+"""The mission fields of the robust loop: the ``loop`` section, the vehicle's lag and noise, the
+observer's safeguards; defaults are the paper's loop, errors name the field, and ``mission
+check`` reports the Theorem-6 bound and the rules the gains must meet."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from offboard_fxt.control.config import LoopOptions, ObserverParams
+from offboard_fxt.errors import ConfigError
+from offboard_fxt.mission import parse_mission_text
+from offboard_fxt.runtime.plan import plan_from_mission
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SEGMENTS = "segments:\n  - {type: takeoff, height_m: 1.0}\n  - {type: hold, duration_s: 1.0}\n"
+
+
+def _parse(text: str):
+    return parse_mission_text(textwrap.dedent(text) + SEGMENTS, "m.yaml", base_dir=ROOT)
+
+
+def test_without_a_loop_section_the_mission_flies_the_papers_loop():
+    """GIVEN no loop section and no safeguards WHEN loaded THEN the loop is ideal and the
+    observer is the paper's (today's behaviour stays selectable by leaving them out)."""
+    m = _parse("vehicle: {mass_kg: 2.0, hover_thrust: 0.6}\n")
+    assert m.loop.ideal and m.loop.options == LoopOptions()
+    assert not m.observer.robust
+    plan = plan_from_mission(m)
+    assert plan.step.liftoff is None
+    assert plan.make_controller().loop.ideal
+
+
+def test_loop_section_and_vehicle_fields_reach_the_controller():
+    """GIVEN a loop section with the thrust lag, prediction, rate limits and the gate
+    WHEN the plan is built THEN the controller gets the vehicle's lag and attitude time constant,
+    the rate limits in SI units, and the step gets the lift-off gate and the delay."""
+    m = _parse("""\
+        vehicle: {mass_kg: 2.0, hover_thrust: 0.6, thrust_lag_s: 0.05, attitude_tau_s: 0.2,
+                  velocity_noise_m_s: 0.02}
+        observer: {eps_o: 0.05, sigma_dead_m_s: 0.04, k_max: 3.0, dhat_max_m_s2: 4.0,
+                   freeze_when_saturated: true}
+        loop: {thrust_lag: true, predict: true, setpoint_delay_s: 0.01, thrust_rate_max: 4.0,
+               tilt_rate_max_deg_s: 90, velocity: fused, takeoff_gate: true, takeoff_ramp_s: 1.5}
+        """)
+    plan = plan_from_mission(m)
+    opts = plan.make_controller().loop
+    assert opts.thrust_lag_s == 0.05 and opts.attitude_tau_s == 0.2 and opts.predict
+    assert opts.thrust_rate_max == 4.0 and opts.tilt_rate_max_rad_s == pytest.approx(math.pi / 2)
+    assert opts.velocity == "fused"
+    assert plan.step.liftoff.thrust_ramp_s == 1.5 and plan.step.transport_delay_s == 0.01
+    assert m.observer == ObserverParams(eps_o=0.05, sigma_dead_m_s=0.04, k_max=3.0,
+                                        dhat_max_m_s2=4.0, freeze_when_saturated=True)
+
+
+def test_the_airframe_file_gives_the_thrust_lag_and_the_velocity_noise():
+    """GIVEN vehicle.airframe sih_quadx (50 ms motors, 0.021 m/s reported velocity noise)
+    THEN the vehicle section reads both from it."""
+    m = _parse("vehicle: {airframe: sih_quadx}\n")
+    assert m.vehicle.thrust_lag_s == pytest.approx(0.05)
+    assert m.vehicle.velocity_noise_m_s == pytest.approx(0.021)
+
+
+@pytest.mark.parametrize("text, field", [
+    ("loop: {predict: 1}\n", "loop.predict"),
+    ("loop: {velocity: kalman}\n", "loop.velocity"),
+    ("loop: {thrust_rate_max: 0}\n", "loop.thrust_rate_max"),
+    ("loop: {takeoff_gate: yes please}\n", "loop.takeoff_gate"),
+    ("observer: {freeze_when_saturated: 1}\n", "observer.freeze_when_saturated"),
+    ("observer: {sigma_dead_m_s: -0.1}\n", "observer.sigma_dead_m_s"),
+    ("vehicle: {thrust_lag_s: 2.0}\n", "vehicle.thrust_lag_s"),
+])
+def test_a_bad_loop_or_safeguard_value_is_one_line_naming_the_field(text, field):
+    with pytest.raises(ConfigError) as exc:
+        _parse(text)
+    assert field in str(exc.value)
+
+
+def test_mission_check_prints_the_bound_and_warns_on_the_rules(tmp_path):
+    """GIVEN the paper's gains and observer on a 50 ms-motor vehicle with 0.02 m/s velocity
+    noise WHEN `mission check` runs THEN it prints the Theorem-6 bound (6.16 s for the paper's
+    position gains) and warns about the local gain and eps_o; the shipped helix passes both."""
+    path = tmp_path / "m.yaml"
+    path.write_text("vehicle: {mass_kg: 1.0, hover_thrust: 0.49, thrust_lag_s: 0.05, "
+                    "attitude_tau_s: 0.19, velocity_noise_m_s: 0.02}\n" + SEGMENTS)
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    r = subprocess.run([sys.executable, "-m", "offboard_fxt.cli", "mission", "check", str(path)],
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "Theorem-6 bound (ideal, per channel) for these gains: 6.16 s" in r.stdout
+    assert "local gain near e = 0" in r.stderr and "limit cycle" in r.stderr
+    assert "eps_o 0.005 m/s is below the vehicle's velocity noise 0.02 m/s" in r.stderr
+    shipped = os.path.join(ROOT, "offboard_fxt", "examples", "missions", "paper_helix.yaml")
+    r = subprocess.run([sys.executable, "-m", "offboard_fxt.cli", "mission", "check", shipped],
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0 and "warning" not in r.stderr, r.stderr

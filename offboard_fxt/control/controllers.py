@@ -70,6 +70,7 @@ class SlidingModePositionController:
         self.loop = loop if loop is not None else LoopOptions()
         self._ideal = self.loop.ideal
         self._lag: ThrustLag | None = None
+        self._axis_lag: list[ThrustLag] | None = None
         self._vfilt = VelocityFilter(self.loop.velocity, self.loop.velocity_cutoff_hz)
         self._sat_prev = False
         self._grounded = False
@@ -89,6 +90,10 @@ class SlidingModePositionController:
         self._thrust_prev_n = self.mass_kg * self.g_m_s2
         self._zb_prev = quat_to_rotmat(state.q_wxyz)[:, 2].copy()
         self._lag = ThrustLag(self.loop.thrust_lag_s, state.t_s, self._thrust_prev_n)
+        self._axis_lag = None
+        if self.loop.predict and self.loop.attitude_tau_s > 0.0:
+            self._axis_lag = [ThrustLag(self.loop.attitude_tau_s, state.t_s, float(v))
+                              for v in self._zb_prev]
         self._vfilt.reset()
         self._sat_prev = False
         self._t_cmd_prev = None
@@ -201,12 +206,15 @@ class SlidingModePositionController:
             h = t_s - state.t_s
             _, t_mean = self._lag.predict(t_s)
             z_axis = zb_now
-            tau_a = opts.attitude_tau_s
-            if tau_a > 0.0:
-                # the axis moves from the measured one toward the last commanded one with the
-                # attitude loop's time constant: its mean over the horizon
-                w = tau_a / h * (1.0 - math.exp(-h / tau_a))
-                z_axis = self._zc_prev + (zb_now - self._zc_prev) * w
+            if self._axis_lag is not None:
+                # the thrust axis follows the commands already sent (those still in flight
+                # included) with the attitude loop's time constant, starting from the measured
+                # axis: its mean over the horizon
+                z_axis = np.empty(3)
+                for i, lag in enumerate(self._axis_lag):
+                    lag.advance(state.t_s)
+                    lag.applied_n = float(zb_now[i])
+                    z_axis[i] = lag.predict(t_s)[1]
                 z_axis = z_axis / np.linalg.norm(z_axis)
             acc = (t_mean / self.mass_kg) * z_axis + dhat
             acc[2] -= self.g_m_s2
@@ -240,6 +248,9 @@ class SlidingModePositionController:
             limited = limited or lim_f
         self._zc_prev = quat_to_rotmat(q)[:, 2]
         self._lag.push(t_s if opts.predict else state.t_s, thrust)
+        if self._axis_lag is not None:
+            for i, lag in enumerate(self._axis_lag):
+                lag.push(t_s, float(self._zc_prev[i]))
         self._t_prev = state.t_s
         self._t_cmd_prev = t_s
         self._zb_prev = zb_now.copy()

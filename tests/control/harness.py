@@ -151,18 +151,21 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
     setpoints: deque = deque()     # (apply time, q_ned_frd, thrust_norm)
     rec = FlightRecord()
     sup = Supervisor(plan.safety)
-    while True:
-        # what the autopilot reports (the airframe's reporting model: noise, wander, delay)
-        s = veh.reported if hasattr(veh, "reported") else veh.state
-        if rng.random() >= imp.loss:
-            vel = frames.ned_to_enu(s.vel_ned_m_s) + rng.normal(0.0, imp.vel_noise_m_s, 3) * (imp.vel_noise_m_s > 0)
-            pos = frames.ned_to_enu(s.pos_ned_m) + rng.normal(0.0, imp.pos_noise_m, 3) * (imp.pos_noise_m > 0)
-            vs = VehicleState(t_s=s.t_s, pos_enu_m=pos, vel_enu_m_s=vel,
-                              q_wxyz=frames.q_ned_frd_to_enu_flu(s.q_wxyz),
-                              omega_flu_rad_s=frames.frd_to_flu(s.omega_frd_rad_s))
-            states.append((s.t_s + imp.state_delay_s, vs))
+    t_sample = veh.t_s             # next state sample (the autopilot's stream)
+    done = False
+    while not done:
         now = veh.t_s
-        done = False
+        if now >= t_sample - 0.5 * veh.dt_s:
+            t_sample += sub * veh.dt_s
+            # what the autopilot reports (the airframe's reporting model: noise, wander, delay)
+            s = veh.reported if hasattr(veh, "reported") else veh.state
+            if rng.random() >= imp.loss:
+                vel = frames.ned_to_enu(s.vel_ned_m_s) + rng.normal(0.0, imp.vel_noise_m_s, 3) * (imp.vel_noise_m_s > 0)
+                pos = frames.ned_to_enu(s.pos_ned_m) + rng.normal(0.0, imp.pos_noise_m, 3) * (imp.pos_noise_m > 0)
+                vs = VehicleState(t_s=s.t_s, pos_enu_m=pos, vel_enu_m_s=vel,
+                                  q_wxyz=frames.q_ned_frd_to_enu_flu(s.q_wxyz),
+                                  omega_flu_rad_s=frames.frd_to_flu(s.omega_frd_rad_s))
+                states.append((now + imp.state_delay_s, vs))
         while states and states[0][0] <= now + 1e-9:
             _, state = states.popleft()
             # the autopilot's landed state is not modelled here: lift-off from motion alone
@@ -187,11 +190,11 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
                 break
             if rng.random() >= imp.loss:
                 setpoints.append((now + imp.setpoint_delay_s, sp.q_wxyz_ned_frd, sp.thrust_norm))
+            ref_now = _ref(traj, tt, state.t_s, origin)
             rec.t.append(tt)
-            rec.err.append(float(np.linalg.norm(state.pos_enu_m - ref.pos_enu_m)) if not step.predicts
-                           else float(np.linalg.norm(state.pos_enu_m - _ref(traj, tt, state.t_s, origin).pos_enu_m)))
+            rec.err.append(float(np.linalg.norm(state.pos_enu_m - ref_now.pos_enu_m)))
             rec.pos.append(np.asarray(frames.ned_to_enu(veh.state.pos_ned_m)) - truth0)
-            rec.ref.append(np.asarray(_ref(traj, tt, state.t_s, origin).pos_enu_m) - origin)
+            rec.ref.append(np.asarray(ref_now.pos_enu_m) - origin)
             rec.seg.append(traj.segment_at(tt)[1])
             rec.thrust_norm.append(sp.thrust_norm)
             rec.tilt_cmd.append(math.degrees(out.tilt_rad()))
@@ -208,7 +211,9 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
             elif imp.spool_s > 0 and since < imp.arming_delay_s + imp.spool_s:
                 thr = thr * (since - imp.arming_delay_s) / imp.spool_s
             veh.set_attitude_target(q, thr)
-        veh.advance(sub)
+        # advance to the next event (a sample, a state or a setpoint arrival), to the physics step
+        t_ev = min([t_sample] + [q_[0][0] for q_ in (states, setpoints) if q_])
+        veh.advance(max(1, int(round((t_ev - veh.t_s) / veh.dt_s))))
         if not all(np.isfinite(veh.state.pos_ned_m)) or abs(veh.state.pos_ned_m[2]) > 50:
             break
     arr = rec.arrays()
@@ -227,7 +232,9 @@ def _peak_db(x: np.ndarray, fs: float, f_min: float = 1.0) -> tuple[float, float
 
     The neighbourhood of a local maximum at ``f`` is the power-law trend (a line in log-log)
     fitted to the Welch spectrum over ``[f/2, 2f]`` without the peak's own +-0.3 Hz, so a
-    spectrum that merely falls with frequency scores 0 dB and a resonance stands out.
+    spectrum that merely falls with frequency scores 0 dB and a resonance stands out. Bins 60 dB
+    under the spectrum's maximum are not considered. Returns ``(-inf, nan)`` when no bin
+    qualifies.
     """
     from scipy.signal import welch
 
@@ -235,8 +242,11 @@ def _peak_db(x: np.ndarray, fs: float, f_min: float = 1.0) -> tuple[float, float
         return math.nan, math.nan
     f, p = welch(x - x.mean(), fs=fs, nperseg=min(256, x.size))
     best, fbest = -math.inf, math.nan
+    # a bin 60 dB under the spectrum's maximum (an amplitude under 0.1 % of the dominant
+    # component, e.g. 1e-5 of hover thrust) is numerically there but physically nothing
+    floor = 1e-6 * float(p.max())
     for i in np.nonzero(f > f_min)[0]:
-        if i + 1 >= f.size or p[i] <= 0 or p[i] < p[i - 1] or p[i] < p[i + 1]:
+        if i + 1 >= f.size or p[i] <= floor or p[i] < p[i - 1] or p[i] < p[i + 1]:
             continue
         band = (f > f[i] / 2) & (f < 2 * f[i]) & (np.abs(f - f[i]) > 0.3) & (p > 0)
         if band.sum() < 3:

@@ -308,7 +308,8 @@ def metrics(a: dict, dt: float) -> dict:
 
 
 def plan_for(mission_path: str, frame, *, hover_thrust: float | None = None, gains=None,
-             observer=None, vehicle: dict | None = None, loop: dict | None = None):
+             observer=None, vehicle: dict | None = None, loop: dict | None = None,
+             controller: str | None = None):
     """FlightPlan of a mission file flown on ``frame``: the vehicle section takes the airframe's
     mass, gravity and hover thrust (as a user would configure them), plus ``vehicle`` fields."""
     from offboard_fxt.control.config import make_gains, make_observer_params
@@ -322,7 +323,10 @@ def plan_for(mission_path: str, frame, *, hover_thrust: float | None = None, gai
                             thrust_lag_s=0.5 * (frame.motor_tau_up_s + frame.motor_tau_down_s),
                             **(vehicle or {}))
     m = dataclasses.replace(m, vehicle=v)
-    if gains is not None:
+    if controller is not None:
+        m = dataclasses.replace(m, controller=dataclasses.replace(
+            m.controller, name=controller, gains=make_gains(controller, gains)))
+    elif gains is not None:
         m = dataclasses.replace(m, controller=dataclasses.replace(
             m.controller, gains=make_gains(m.controller.name, gains)))
     if observer is not None:

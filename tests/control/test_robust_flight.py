@@ -94,3 +94,17 @@ def test_the_robust_loop_keeps_x500_at_the_centimetre(name):
     m = _fly(fr, _robust(fr, 0.16))
     assert m["rmse_tracking_m"] < 0.015
     assert m["sat_frac"] == 0.0
+
+
+def test_link_latency_costs_at_most_twice_the_unimpaired_rmse_with_delay_compensation():
+    """GIVEN the x500 and a link with 20 ms of state delay, 20 ms of setpoint delay and 2 % loss
+    each way WHEN today's loop flies THEN its RMSE grows more than 2x (it limit-cycles: the
+    README's 5.9x over MAVLink); WHEN the shipped loop flies (the state predicted over its age
+    plus the transport delay) THEN the RMSE is at most 2x the unimpaired one."""
+    fr = airframe("x500")
+    lat = Impairments(state_delay_s=0.02, setpoint_delay_s=0.02, loss=0.02)
+    today = _fly(fr, TODAY, lat)["rmse_tracking_m"] / _fly(fr, TODAY)["rmse_tracking_m"]
+    cfg = _robust(fr, 0.16)
+    robust = _fly(fr, cfg, lat)["rmse_tracking_m"] / _fly(fr, cfg)["rmse_tracking_m"]
+    assert today > 2.0
+    assert robust <= 2.0

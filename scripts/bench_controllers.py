@@ -9,7 +9,10 @@ per controller::
     {"bench": "controller_step", "controller": "fxt", "p50_us": ..., "mean_us": ..., "p99_us": ...,
      "ratio_to_pid_p50": ..., "calls": ..., "python": "3.11.7"}
 
-Usage: ``python scripts/bench_controllers.py [--controllers fxt,ft,smc,pid,geometric] [--calls N]``
+``NAME+step`` times the whole per-tick :class:`~offboard_fxt.control.step.ControlStep` around
+controller NAME (limits, thrust model, diagnostics), what every runtime runs.
+
+Usage: ``python scripts/bench_controllers.py [--controllers fxt,ft,smc,pid,geometric,fxt+step] [--calls N]``
 """
 
 from __future__ import annotations
@@ -21,8 +24,10 @@ import time
 
 import numpy as np
 
+from offboard_fxt.control.step import ControlStep
 from offboard_fxt.disturbances import make_disturbance
 from offboard_fxt.frames import euler_zyx_to_quat
+from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.sim.campaign import build_controller
 from offboard_fxt.sim.closed_loop import run_closed_loop
 from offboard_fxt.sim.scenario import PAPER_REFERENCE
@@ -42,9 +47,26 @@ def recorded_states(duration_s: float, rate_hz: float) -> list[VehicleState]:
     return out
 
 
+class _Step:
+    """A controller run through the full per-tick :class:`ControlStep` (limits, thrust model)."""
+
+    def __init__(self, ctrl):
+        self.step = ControlStep(ctrl, ThrustModel(mass_kg=2.0, g_m_s2=9.8, hover_thrust=0.5), warm_up=False)
+
+    def reset(self, s, r):
+        self.step.reset(s, r)
+
+    def update(self, t_s, s, r):
+        return self.step.update(s, r)
+
+
 def time_controller(label: str, states, refs, calls: int, warmup: int) -> np.ndarray:
-    """Per-call wall time [us] of ``calls`` updates after ``warmup`` untimed ones."""
-    ctrl = build_controller(label, mass_kg=2.0, g_m_s2=9.8)
+    """Per-call wall time [us] of ``calls`` updates after ``warmup`` untimed ones
+    (``NAME+step``: the whole :meth:`ControlStep.update` around controller NAME)."""
+    name, _, via = label.partition("+")
+    ctrl = build_controller(name, mass_kg=2.0, g_m_s2=9.8)
+    if via == "step":
+        ctrl = _Step(ctrl)
     ctrl.reset(states[0], refs[0])
     n = len(states)
     for k in range(warmup):
@@ -66,7 +88,7 @@ def time_controller(label: str, states, refs, calls: int, warmup: int) -> np.nda
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--controllers", default="fxt,ft,smc,pid,geometric,geometric-obs")
+    ap.add_argument("--controllers", default="fxt,ft,smc,pid,geometric,geometric-obs,fxt+step,pid+step")
     ap.add_argument("--calls", type=int, default=5000)
     ap.add_argument("--warmup", type=int, default=500)
     ap.add_argument("--rounds", type=int, default=3,

@@ -1,6 +1,7 @@
 """The offboard flight: one telemetry-driven loop, the phase machine and the supervisor.
 
-Each new vehicle state triggers exactly one observer + controller update (the controller integrates
+Each new vehicle state triggers exactly one :class:`~offboard_fxt.control.step.ControlStep` update
+(the same step the in-process flight and the discrete simulator run; the controller integrates
 with the vehicle's timestamps, so the loop works unchanged at any plant speed); the resulting
 setpoint is sent at once, and the last one is repeated so the stream never falls below the
 configured rate in vehicle time. On any fault the loop stops streaming and commands the dialect's

@@ -53,6 +53,8 @@ __all__ = [
     "StepOutput",
     "ThrustMap",
     "predict_constant_velocity",
+    "thrust_tilt_rad",
+    "tilt_of",
 ]
 
 
@@ -307,6 +309,18 @@ class StepOutput:
     def tilt_rad(self) -> float:
         """Tilt of the commanded attitude: angle between body up and world up [rad]."""
         return tilt_of(self.q_wxyz)
+
+
+def thrust_tilt_rad(acc_enu_m_s2, g_m_s2: float) -> np.ndarray:
+    """Tilt needed to produce accelerations ``acc`` [m/s^2] (N, 3) or (3,) -> [rad].
+
+    The angle between the thrust vector ``acc + g e3`` and the vertical: the one tilt notion of
+    the project (eq (3)'s ``max_total_tilt_rad`` limits it; ``mission check`` compares the path's
+    needs with it).
+    """
+    a = np.atleast_2d(np.asarray(acc_enu_m_s2, dtype=float))
+    out = np.arctan2(np.hypot(a[:, 0], a[:, 1]), g_m_s2 + a[:, 2])
+    return out if np.ndim(acc_enu_m_s2) > 1 else out[0]
 
 
 def tilt_of(q_wxyz) -> float:

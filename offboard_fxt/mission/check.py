@@ -94,9 +94,11 @@ class MissionSummary:
 
 
 def needed_tilt_deg(acc_enu_m_s2: np.ndarray, g_m_s2: float) -> np.ndarray:
-    """Tilt needed to produce accelerations ``acc`` (N, 3) [m/s^2] -> (N,) [deg]."""
-    a = np.atleast_2d(acc_enu_m_s2)
-    return np.degrees(np.arctan2(np.hypot(a[:, 0], a[:, 1]), g_m_s2 + a[:, 2]))
+    """Tilt needed to produce accelerations ``acc`` (N, 3) [m/s^2] -> (N,) [deg] (the total tilt
+    that the control step limits: :func:`offboard_fxt.control.step.thrust_tilt_rad`)."""
+    from offboard_fxt.control.step import thrust_tilt_rad
+
+    return np.degrees(thrust_tilt_rad(np.atleast_2d(acc_enu_m_s2), g_m_s2))
 
 
 def summarize(

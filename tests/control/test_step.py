@@ -18,6 +18,7 @@ from offboard_fxt.control.step import (
     RateLimits,
     StepConfig,
     predict_constant_velocity,
+    thrust_tilt_rad,
     tilt_of,
 )
 from offboard_fxt.types import Reference, VehicleState
@@ -259,3 +260,21 @@ def test_any_finite_input_gives_a_finite_bounded_setpoint_or_an_invalid_flag(x, 
         assert 0.12 <= out.thrust_norm <= 1.0 and math.isfinite(out.thrust_n)
         d = out.diagnostics
         assert all(np.all(np.isfinite(v)) for v in (d.e, d.de, d.s, d.dhat, d.khat, d.u))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-30, 30), st.floats(-30, 30), st.floats(-7, 30), st.floats(-3.1, 3.1))
+def test_eq3_tilt_is_the_thrust_tilt_and_is_limited_to_exactly_the_limit(ux, uy, uz, yaw):
+    """Property: eq (3) in flight mode commands the tilt of the thrust vector U + g e3 (the one
+    notion mission check uses) when under the limit, and exactly the limit, vertical thrust kept,
+    when over it."""
+    lim = np.array([TILT, -0.8, 0.0, math.inf, TILT])
+    u1, phi, theta, *_, sat = thrust_map(ux, uy, uz, yaw, MASS, G, lim)
+    tilt = tilt_of(frames.euler_zyx_to_quat(phi, theta, yaw))
+    need = float(thrust_tilt_rad(np.array([ux, uy, max(uz, -0.8 * G)]), G))
+    if need <= TILT:
+        # the tilt is read back through acos(R22): near zero that resolves ~sqrt(eps) = 1.5e-8 rad
+        assert tilt == pytest.approx(need, abs=3e-8)
+    else:
+        assert sat and tilt == pytest.approx(TILT, abs=1e-9)
+    assert u1 * math.cos(tilt) == pytest.approx(MASS * (max(uz, -0.8 * G) + G), rel=1e-9)

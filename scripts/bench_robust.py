@@ -13,6 +13,8 @@ thrust-to-weight 1.6) and each shipped mission, with the case-1 disturbance:
 * ``step1m``    a 1 m horizontal reference step right after the take-off (a saturated start from
                 a 1 m error): k_hat max against its bound (if the observer has one), settles?
 
+Each airframe flies with its own autopilot dialect (``--dialects px4,ardupilot``: with each).
+
 Flights go over MAVLink against ``sitl-plant`` subprocesses at ``--speed`` (default 1: real
 time), at most ``--jobs`` (default 2) at a time; ``--in-process`` flies the same missions on the
 plant model without sockets (fast; the impaired case is then a 40 ms setpoint delay, no loss).
@@ -25,6 +27,7 @@ Usage::
     python scripts/bench_robust.py                                   # everything, x1, MAVLink
     python scripts/bench_robust.py --in-process --airframes x500 --missions figure8
     python scripts/bench_robust.py --speed 4 --airframes x500,sih_quadx --cases main,pid
+    python scripts/bench_robust.py --dialects px4,ardupilot --airframes x500 --missions figure8
 """
 
 from __future__ import annotations
@@ -329,16 +332,30 @@ def build_jobs(args, family: dict[str, Airframe], overlays: dict[str, dict | Non
     jobs = []
     for config, overlay in overlays.items():
         for af_name in args.airframes:
-            af = family[af_name]
-            for mission in args.missions:
-                for case in args.cases:
-                    controller = "pid" if case == "pid" else None
-                    jobs.append({"mission": mission, "case": case, "config": config,
-                                 "controller": controller or "as configured",
-                                 "airframe": dataclasses.asdict(af), "speed": args.speed,
-                                 "in_process": args.in_process,
-                                 "mission_yaml": mission_text(mission, af, overlay if case != "pid" else None,
-                                                              controller)})
+            for af in _with_dialects(family[af_name], args.dialects):
+                jobs += _airframe_jobs(args, config, overlay, af)
+    return jobs
+
+
+def _with_dialects(af: Airframe, dialects: str) -> list[Airframe]:
+    """The airframe with its own autopilot (``own``) or once per listed dialect."""
+    if dialects == "own":
+        return [af]
+    return [dataclasses.replace(af, name=f"{af.name}@{d}", autopilot=d) for d in dialects.split(",")]
+
+
+def _airframe_jobs(args, config: str, overlay, af: Airframe) -> list[dict]:
+    """Every (mission, case) flight of one airframe and configuration (``pid`` flies as shipped)."""
+    jobs = []
+    for mission in args.missions:
+        for case in args.cases:
+            controller = "pid" if case == "pid" else None
+            jobs.append({"mission": mission, "case": case, "config": config,
+                         "controller": controller or "as configured",
+                         "airframe": dataclasses.asdict(af), "speed": args.speed,
+                         "in_process": args.in_process,
+                         "mission_yaml": mission_text(mission, af, overlay if case != "pid" else None,
+                                                      controller)})
     return jobs
 
 
@@ -423,6 +440,9 @@ def main(argv=None) -> int:
     p.add_argument("--overlay", action="append", default=[], metavar="NAME=FILE",
                    help="YAML merged into every mission for configuration NAME "
                         "(default missions/robust/NAME.yaml)")
+    p.add_argument("--dialects", default="own",
+                   help="own (each airframe's autopilot) or a comma list of px4,ardupilot: fly each airframe "
+                        "with each")
     p.add_argument("--speed", type=float, default=1.0, help="plant speed-up (default 1: real time)")
     p.add_argument("--in-process", action="store_true", help="fly in-process (no sockets, fast)")
     p.add_argument("--jobs", type=int, default=2, help="flights at once (default 2, at most 2)")

@@ -64,6 +64,9 @@ def print_summary(summary: dict, title: str = "flight") -> None:
     rows = [
         ("result", "OK" if summary["ok"] else f"FAILED: {summary['error']}"),
         ("final phase", summary["final_phase"]),
+        ("take-off overshoot / RMSE / peak",
+         " / ".join(_fmt(summary.get("takeoff", {}).get(k, math.nan), " m")
+                    for k in ("overshoot_m", "rmse_m", "peak_m"))),
         ("tracking RMSE after takeoff", _fmt(tr["rmse_m"], " m")),
         ("peak position error", _fmt(tr["peak_m"], " m")),
         (f"settle time ({tr['settle_band_m']:g} m band)", _fmt(tr["settle_s"], " s")),

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from offboard_fxt.control.step import ControlStep, flight_controller, flight_limits
+from offboard_fxt.control.step import ControlStep, StepConfig, flight_controller, flight_limits
 from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
 from offboard_fxt.runtime.flight import FlightPlan
@@ -26,6 +26,15 @@ def _plain(obj):
     if isinstance(obj, float) and not math.isfinite(obj):
         return str(obj)
     return obj
+
+
+def step_config(mission) -> StepConfig:
+    """The control step's optional stages for ``mission`` (prediction, applied-thrust lag,
+    lift-off gate, rate limits): the one place mission data becomes :class:`StepConfig`.
+
+    None of them is set by the missions yet, so every flight runs today's step.
+    """
+    return StepConfig()
 
 
 def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_thrust: float | None = None) -> FlightPlan:
@@ -72,7 +81,8 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
                                  observer=mission.observer, max_tilt_rad=tilt_rad, thrust=thrust)
 
     # fail (and compile the kernels) now, at load, rather than at arming
-    ControlStep(make_controller(), thrust)
+    stepcfg = step_config(mission)
+    ControlStep(make_controller(), thrust, stepcfg)
     config = {
         "mission_file": mission.source_path,
         "vehicle": _plain(v),
@@ -80,6 +90,7 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
         "observer": _plain(mission.observer),
         "frame": _plain(mission.frame),
         "controller_limits": limits,
+        "control_step": _plain(stepcfg),
         "segments": [type(sg).__name__ for sg in mission.segments],
     }
     return FlightPlan(
@@ -90,4 +101,5 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
         safety=safety,
         runtime=runtime,
         config=config,
+        step=stepcfg,
     )

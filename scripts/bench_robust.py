@@ -10,8 +10,9 @@ thrust-to-weight 1.6) and each shipped mission, with the case-1 disturbance:
 * ``pid``       the same flight with the ``pid`` baseline (PX4's cascade): its RMSE, and ours
                 as a fraction of it;
 * ``impaired``  20 ms latency each way + 2 % loss: RMSE and the ratio to ``main``;
-* ``step1m``    a 1 m horizontal reference step right after the take-off (a saturated start from
-                a 1 m error): k_hat max against its bound (if the observer has one), settles?
+* ``step1m``    a 1 m horizontal reference step right after the take-off, held 5-8 s (a saturated
+                start from a 1 m error): k_hat max against its bound (if the observer has
+                one), settles inside 0.1 m before the step ends?
 
 Each airframe flies with its own autopilot dialect (``--dialects px4,ardupilot``: with each).
 
@@ -69,6 +70,8 @@ TILT_PEAK_FLOOR_DEG = 0.2
 """The same floor for the tilt command's peaks [deg RMS]."""
 STEP_M = 1.0
 """Size of the saturated-start reference step [m]."""
+STEP_HOLD_S = 8.0
+"""How long the stepped reference is held before it returns to the mission's path [s]."""
 SETTLE_BAND_M = 0.1
 """Band the error must stay inside for the step case to count as settled [m]."""
 
@@ -139,17 +142,21 @@ def _plan(job: dict):
     m = parse_mission_text(job["mission_yaml"], str(ROOT / "missions" / f"{job['mission']}.yaml"))
     plan = plan_from_mission(m)
     if job["case"] == "step1m":
-        plan = dataclasses.replace(plan, make_trajectory=_stepped(plan.make_trajectory))
+        plan = dataclasses.replace(plan, make_trajectory=_stepped(plan.make_trajectory, plan.safety.geofence))
     return plan
 
 
 class _Stepped:
-    """The mission's trajectory with the reference moved ``STEP_M`` east once the take-off ends."""
+    """The mission's trajectory with the reference moved ``STEP_M`` sideways (+-x, +-y) once the
+    take-off ends, for up to ``STEP_HOLD_S`` (a saturated start from a 1 m error), keeping the
+    moved path inside the geofence (see :meth:`_window`)."""
 
-    def __init__(self, traj):
+    def __init__(self, traj, fence):
         self._t = traj
         self.duration_s = traj.duration_s
         self.t_step_s = self._takeoff_end()
+        self.t_end_s, d = self._window(fence)
+        self.offset_enu_m = d * STEP_M
 
     def _takeoff_end(self) -> float:
         t = 0.0
@@ -157,18 +164,33 @@ class _Stepped:
             t += 0.05
         return t
 
+    def _window(self, fence) -> tuple[float, np.ndarray]:
+        """End of the step and its direction: the longest hold (8 s, down to 5 s) and the most
+        room beyond the step (50 %, 30 %, 15 %) for which the moved path stays in the fence."""
+        dirs = [np.array(d, dtype=float) for d in ((1, 0, 0), (0, 1, 0), (-1, 0, 0), (0, -1, 0))]
+        for hold in (STEP_HOLD_S, 7.0, 6.0, 5.0):
+            t_end = min(self.duration_s, self.t_step_s + hold)
+            if fence is None:
+                return t_end, dirs[0]
+            path = [np.asarray(self._t.sample(t).pos_enu_m) for t in np.arange(self.t_step_s, t_end, 0.2)]
+            for reach in (1.5, 1.3, 1.15):
+                for d in dirs:
+                    if all(fence.contains(p + reach * STEP_M * d) for p in path):
+                        return t_end, d
+        raise ValueError("no horizontal 1 m step held 5 s keeps this mission inside its geofence")
+
     def segment_at(self, t_s):
         return self._t.segment_at(t_s)
 
     def sample(self, t_s):
         r = self._t.sample(t_s)
-        if t_s < self.t_step_s:
+        if not self.t_step_s <= t_s < self.t_end_s:
             return r
-        return dataclasses.replace(r, pos_enu_m=np.asarray(r.pos_enu_m) + (STEP_M, 0.0, 0.0))
+        return dataclasses.replace(r, pos_enu_m=np.asarray(r.pos_enu_m) + self.offset_enu_m)
 
 
-def _stepped(make):
-    return lambda yaw: _Stepped(make(yaw))
+def _stepped(make, fence):
+    return lambda yaw: _Stepped(make(yaw), fence)
 
 
 def _series_from_log(log_dir: Path) -> dict:
@@ -310,7 +332,7 @@ def step_metrics(s: dict, plan) -> dict:
     traj = plan.make_trajectory(0.0)
     track = _tracking_mask(s["segment"])
     tt = t - t[0]
-    after = track & (tt >= traj.t_step_s)
+    after = track & (tt >= traj.t_step_s) & (tt < traj.t_end_s)
     khat = s["khat"][after] if after.any() else s["khat"][:0]
     params = plan.config.get("observer")
     bound = None
@@ -322,7 +344,8 @@ def step_metrics(s: dict, plan) -> dict:
     settled = bool(ea.size and (outside.size == 0 or outside[-1] < ea.size - 1))
     settle_s = (float(tt[after][outside[-1] + 1] - tt[after][0]) if settled and outside.size else
                 (0.0 if settled else math.nan))
-    return {"khat_max": kmax, "khat_bound": bound,
+    return {"step_hold_s": traj.t_end_s - traj.t_step_s, "step_dir_enu": traj.offset_enu_m.tolist(),
+            "khat_max": kmax, "khat_bound": bound,
             "khat_under_bound": (None if bound is None or not math.isfinite(kmax) else bool(kmax <= bound)),
             "step_settled": settled, "step_settle_s": settle_s}
 
@@ -499,7 +522,7 @@ def main(argv=None) -> int:
                         "spectrum_neighbourhood_hz": SPECTRUM_NEIGHBOURHOOD_HZ,
                         "thrust_peak_floor_pct_hover": THRUST_PEAK_FLOOR_PCT_HOVER,
                         "tilt_peak_floor_deg": TILT_PEAK_FLOOR_DEG, "step_m": STEP_M,
-                        "settle_band_m": SETTLE_BAND_M},
+                        "settle_band_m": SETTLE_BAND_M, "step_hold_max_s": STEP_HOLD_S},
            "rows": rows}
     Path(args.out).write_text(json.dumps(_clean(doc), indent=1, default=_jsonable) + "\n")
     print(f"wrote {args.out}", file=sys.stderr)

@@ -323,6 +323,8 @@ def series_metrics(s: dict, hover_thrust: float) -> dict:
         "thrust_std_pct_hover": float(100.0 * np.std(thr) / hover_thrust) if thr.size else math.nan,
         "spectrum_thrust": sp_thr, "spectrum_tilt": sp_tilt,
         "spectrum_ok": bool(not math.isnan(worst) and worst <= SPECTRUM_PEAK_DB),
+        # largest counted excess [dB]; None when no bin is above the amplitude floor
+        "spectrum_peak_db": worst if math.isfinite(worst) else None,
     }
 
 
@@ -382,6 +384,15 @@ def _airframe_jobs(args, config: str, overlay, af: Airframe) -> list[dict]:
     return jobs
 
 
+def _ratio(a: dict | None, b: dict | None) -> float:
+    """RMSE of ``a`` over RMSE of ``b`` (NaN when either is missing, failed or zero)."""
+    x = (a or {}).get("rmse_m")
+    y = (b or {}).get("rmse_m")
+    if x is None or y is None or not (math.isfinite(x) and math.isfinite(y)) or y <= 0:
+        return math.nan
+    return x / y
+
+
 def summarise(results: list[dict]) -> list[dict]:
     """One row per (config, airframe, mission): the four cases side by side."""
     rows: dict[tuple, dict] = {}
@@ -392,8 +403,8 @@ def summarise(results: list[dict]) -> list[dict]:
     for row in rows.values():
         m, p, i, st = (row.get(c) for c in CASES)
         if m is not None:
-            row["rmse_over_pid"] = (m["rmse_m"] / p["rmse_m"]) if p and p["rmse_m"] > 0 else math.nan
-            row["impaired_over_main"] = (i["rmse_m"] / m["rmse_m"]) if i and m["rmse_m"] > 0 else math.nan
+            row["rmse_over_pid"] = _ratio(m, p)
+            row["impaired_over_main"] = _ratio(i, m)
         out.append(row)
     return out
 
@@ -421,8 +432,8 @@ def print_table(rows: list[dict]) -> None:
         tab.add_column(col, justify="right")
     for r in rows:
         m, p, i, st = (r.get(c) or {} for c in CASES)
-        worst = max((m.get("spectrum_thrust") or {}).get("excess_db", math.nan),
-                    (m.get("spectrum_tilt") or {}).get("excess_db", math.nan)) if m else math.nan
+        worst = m.get("spectrum_peak_db")
+        worst = (-math.inf if m.get("spectrum_ok") else math.nan) if worst is None else worst
         to = m.get("takeoff") or {}
         tab.add_row(r["config"], r["airframe"], r["mission"], _f(m.get("completed")),
                     _f(m.get("saturated_pct"), "{:.2f}"), _f(m.get("thrust_std_pct_hover"), "{:.2f}"),
@@ -454,11 +465,20 @@ def _clean(o):
     return o
 
 
+def _load_flights(path: Path) -> list[dict]:
+    """Flights of an earlier run: its ``.partial.jsonl`` or its JSON output."""
+    text = path.read_text()
+    if path.suffix == ".json":
+        return [row[c] for row in json.loads(text)["rows"] for c in CASES if c in row]
+    return [json.loads(ln) for ln in text.splitlines() if ln.strip()]
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--airframes", default="all", help="comma-separated names, or all")
     p.add_argument("--missions", default=",".join(SHIPPED_MISSIONS), help="comma-separated shipped missions")
-    p.add_argument("--cases", default=",".join(CASES), help=f"comma-separated of {', '.join(CASES)}")
+    p.add_argument("--cases", default=",".join(CASES),
+                   help=f"comma-separated of {', '.join(CASES)} (none: only tabulate --merge files)")
     p.add_argument("--config", default="before", help="comma-separated configurations (before = as shipped)")
     p.add_argument("--overlay", action="append", default=[], metavar="NAME=FILE",
                    help="YAML merged into every mission for configuration NAME "
@@ -470,6 +490,9 @@ def main(argv=None) -> int:
     p.add_argument("--in-process", action="store_true", help="fly in-process (no sockets, fast)")
     p.add_argument("--jobs", type=int, default=2, help="flights at once (default 2, at most 2)")
     p.add_argument("--out", default="bench_robust.json", help="JSON output (default bench_robust.json)")
+    p.add_argument("--merge", action="append", default=[], metavar="FILE",
+                   help="add the flights of an earlier run (its .partial.jsonl or JSON output) to the "
+                        "table (repeatable)")
     args = p.parse_args(argv)
 
     out_dir = Path(tempfile.mkdtemp(prefix="bench-robust-airframes-"))
@@ -481,7 +504,7 @@ def main(argv=None) -> int:
               f"(known: {', '.join(family)})", file=sys.stderr)
         args.airframes = [a for a in args.airframes if a in family]
     args.missions = args.missions.split(",")
-    args.cases = args.cases.split(",")
+    args.cases = [] if args.cases == "none" else args.cases.split(",")
     bad = [c for c in args.cases if c not in CASES]
     if bad or not args.airframes:
         p.error(f"unknown case(s) {bad}" if bad else "no airframe to fly")
@@ -500,6 +523,8 @@ def main(argv=None) -> int:
     print(f"bench_robust: {len(jobs)} flights, {jobs_n} at a time, "
           f"{'in-process' if args.in_process else f'MAVLink x{args.speed:g}'}", file=sys.stderr)
     results = []
+    partial = Path(args.out).with_suffix(".partial.jsonl")
+    partial.write_text("")  # one line per finished flight, so an interrupted run keeps its flights
     with cf.ProcessPoolExecutor(max_workers=jobs_n) as pool:
         futs = {pool.submit(fly_job, j): j for j in jobs}
         for fut in cf.as_completed(futs):
@@ -511,9 +536,14 @@ def main(argv=None) -> int:
                      "config": j["config"], "completed": False, "error": f"{type(exc).__name__}: {exc}",
                      "rmse_m": math.nan}
             results.append(r)
+            with partial.open("a") as fh:
+                fh.write(json.dumps(_clean(r), default=_jsonable) + "\n")
             print(f"  {r['config']:>7} {r['airframe']:<12} {r['mission']:<12} {r['case']:<9} "
-                  f"done={r.get('completed')} rmse={r.get('rmse_m', math.nan):.4f}", file=sys.stderr)
-    rows = summarise(results)
+                  f"done={r.get('completed')} rmse={_f(r.get('rmse_m'), '{:.4f}')}", file=sys.stderr)
+    merged = []
+    for path in args.merge:  # earlier flights first: this run's replace them where they overlap
+        merged += _load_flights(Path(path))
+    rows = summarise(merged + results)
     rows.sort(key=lambda r: (r["config"], r["airframe"], r["mission"]))
     print_table(rows)
     doc = {"speed": args.speed, "in_process": args.in_process, "jobs": jobs_n,

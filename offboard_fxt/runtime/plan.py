@@ -34,6 +34,25 @@ def _plain(obj):
     return obj
 
 
+def step_config(mission) -> StepConfig:
+    """The control step's optional stages for ``mission`` (prediction, applied-thrust lag,
+    lift-off gate, rate limits): the one place mission data becomes :class:`StepConfig`.
+
+    From the mission's ``loop`` section: ``takeoff_gate`` -> a :class:`LiftOffGate` with the
+    ground thrust ramp; ``setpoint_delay_s`` -> the transport delay for the prediction. The
+    prediction, thrust lag and rate limits of the loop section act inside the controller
+    (:class:`~offboard_fxt.control.config.LoopOptions`), so the step's own predictor,
+    applied-thrust model and rate limits stay off. Without a loop section: today's step.
+    """
+    loop_cfg = getattr(mission, "loop", None)
+    if loop_cfg is None:
+        return StepConfig()
+    return StepConfig(
+        liftoff=(LiftOffGate(thrust_ramp_s=loop_cfg.takeoff_ramp_s)
+                 if loop_cfg.takeoff_gate else None),
+        transport_delay_s=loop_cfg.setpoint_delay_s)
+
+
 def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_thrust: float | None = None) -> FlightPlan:
     """Build the FlightPlan of a loaded mission.
 
@@ -86,15 +105,9 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
         return flight_controller(ctrl.name, mass_kg=v.mass_kg, g_m_s2=v.g_m_s2, gains=ctrl.gains,
                                  observer=mission.observer, max_tilt_rad=tilt_rad, thrust=thrust,
                                  loop=loop)
-
-    step_cfg = StepConfig()
-    if loop_cfg is not None:
-        step_cfg = StepConfig(
-            liftoff=(LiftOffGate(thrust_ramp_s=loop_cfg.takeoff_ramp_s)
-                     if loop_cfg.takeoff_gate else None),
-            transport_delay_s=loop_cfg.setpoint_delay_s)
     # fail (and compile the kernels) now, at load, rather than at arming
-    ControlStep(make_controller(), thrust)
+    stepcfg = step_config(mission)
+    ControlStep(make_controller(), thrust, stepcfg)
     config = {
         "mission_file": mission.source_path,
         "vehicle": _plain(v),
@@ -103,6 +116,7 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
         "loop": _plain(loop_cfg) if loop_cfg is not None else None,
         "frame": _plain(mission.frame),
         "controller_limits": limits,
+        "control_step": _plain(stepcfg),
         "segments": [type(sg).__name__ for sg in mission.segments],
     }
     return FlightPlan(
@@ -113,5 +127,5 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
         safety=safety,
         runtime=runtime,
         config=config,
-        step=step_cfg,
+        step=stepcfg,
     )

@@ -198,3 +198,30 @@ def test_the_papers_gains_break_the_rule_on_a_lagged_vehicle():
     chk = check_local_gain(FxtGains(), 0.05, 0.19)
     assert not chk.ok and chk.limit == pytest.approx(ALPHA_MAX / 0.24)
     assert "limit cycle" in chk.message
+
+
+def test_before_lift_off_the_step_sends_the_ground_ramp_and_the_observer_does_not_integrate():
+    """GIVEN a control step with the lift-off gate (2 s ramp, 0.5 -> 1.3 hover) WHEN the vehicle
+    sits on the ground for 1 s with the reference 1 m above THEN the thrust sent is exactly the
+    ramp (0.9 m g at 1 s), level, the reference time holds at 0 and khat stays 0 (the ground
+    reaction is not a disturbance); WHEN it lifts off THEN the controller's command is sent."""
+    from offboard_fxt.control.factory import make_observer
+    from offboard_fxt.control.step import ControlStep, LiftOffGate, StepConfig, tilt_of
+
+    obs = ObserverParams(eps_o=0.05, k_max=3.0, freeze_when_saturated=True)
+    ctrl = FxtPositionController(mass_kg=1.0, g_m_s2=9.81, observer=make_observer(obs),
+                                 loop=make_loop_options({"predict": True}))
+    step = ControlStep(ctrl, None, StepConfig(liftoff=LiftOffGate(thrust_ramp_s=2.0)))
+    st0 = VehicleState(t_s=0.0, pos_enu_m=(0, 0, 0), vel_enu_m_s=(0, 0, 0))
+    step.reset(st0, Reference(t_s=0.0, pos_enu_m=(0, 0, 1.0)), lifted_off=False)
+    for k in range(1, 31):
+        t = k / 30
+        st_ = VehicleState(t_s=t, pos_enu_m=(0, 0, 0), vel_enu_m_s=(0, 0, 0))
+        assert step.reference_time_s(t, False) == 0.0
+        out = step.update(st_, Reference(t_s=t, pos_enu_m=(0, 0, 1.0)), delay_s=0.02, lifted_off=False)
+        assert out.thrust_n == pytest.approx(9.81 * (0.5 + 0.8 * t / 2.0), rel=1e-12)
+        assert tilt_of(out.q_wxyz) == pytest.approx(0.0, abs=1e-12)
+        assert np.all(ctrl.observer.khat == 0.0)
+    out = step.update(VehicleState(t_s=1.1, pos_enu_m=(0, 0, 0.06), vel_enu_m_s=(0, 0, 0.3)),
+                      Reference(t_s=1.1, pos_enu_m=(0, 0, 0.0)), delay_s=0.02, lifted_off=True)
+    assert out.thrust_n == out.thrust_cmd_n and step.lifted_off

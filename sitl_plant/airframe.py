@@ -162,16 +162,19 @@ REPORT_DELAY_MAX_S = 0.5
 
 @dataclass(frozen=True)
 class ArmingModel:
-    """Arming to thrust: the motors ignore the thrust for ``delay_s`` after arming, then ramp
-    the largest command they may follow from 0 to 1 over ``spool_up_s`` (ArduCopter's motor
-    interlock delay and ``MOT_SPOOL_TIME``).
+    """Arming to thrust: after arming the motors ignore the thrust command for ``delay_s`` and
+    then for the spool-up ``spool_up_s``, and follow it from then on. This is ArduCopter's
+    behaviour as its own log shows it (mavlink.md 8.2: armed 43.05 s, motor interlock 45.05 s,
+    "not landed" 45.55 s): a 2 s arming delay with the interlock off, then ``MOT_SPOOL_TIME``
+    0.5 s, with the throttle at zero until the spool-up ends whatever is commanded. PX4 has
+    neither in offboard (its log: thrust followed within 0.1 s of arming).
 
     Attributes
     ----------
     delay_s : float
-        Time after arming with the motors stopped whatever is commanded [s].
+        Arming delay (motor interlock off) [s].
     spool_up_s : float
-        Spool-up ramp after the delay [s]; the command is limited to the ramp's value.
+        Spool-up after the delay, no thrust either [s].
     """
 
     delay_s: float = 0.0
@@ -433,13 +436,20 @@ ROTOR_ARM_MAX_M = 10.0
 keeps the mixer's normalisation well conditioned (an offset of ~1e5 m makes it divide by zero)."""
 
 
+def bundled_airframes() -> list[str]:
+    """Names of the airframes shipped in ``sitl_plant/airframes``."""
+    d = resources.files("sitl_plant") / "airframes"
+    return sorted(f.name[:-5] for f in d.iterdir() if f.name.endswith(".yaml"))
+
+
 def load_airframe(path: str | Path | None = None) -> Airframe:
-    """Load an airframe file; ``None`` or a bare name (``"x500"``) loads a bundled one.
+    """Load an airframe file; ``None`` or a bare name (``"x500"``) loads a bundled one, and
+    ``family:KEY=VALUE,...`` builds a member of the generated family (:mod:`sitl_plant.family`).
 
     Parameters
     ----------
     path : str or Path or None
-        YAML file, or the name of a file in ``sitl_plant/airframes``.
+        YAML file, the name of a file in ``sitl_plant/airframes``, or a ``family:`` text.
 
     Raises
     ------
@@ -448,11 +458,16 @@ def load_airframe(path: str | Path | None = None) -> Airframe:
     """
     if path is None:
         path = "x500"
+    if isinstance(path, str) and path.startswith("family:"):
+        from sitl_plant.family import parse_family
+
+        return parse_family(path)
     p = Path(path)
     if not p.suffix and not p.exists():
         bundled = resources.files("sitl_plant") / "airframes" / f"{p.name}.yaml"
         if not bundled.is_file():
-            raise ConfigError(str(path), "", "no such airframe file or bundled airframe name")
+            raise ConfigError(str(path), "", "no such airframe file or bundled airframe name (bundled: "
+                              f"{', '.join(bundled_airframes())}, or family:KEY=VALUE,...)")
         text, file = bundled.read_text(), f"{p.name}.yaml"
     else:
         try:

@@ -257,6 +257,7 @@ class SimVehicle:
         self._arming_until = -1.0  # plant time until which the arming model limits the thrust
         self._gyro_out = np.zeros(3)
         self._gyro_zs = np.zeros((3, 4))
+        self._no_hist = np.zeros((1, 13))
         self._setup_imu(seed)
         model = self.airframe.estimate if estimate is None else estimate
         self.estimator = None if model.is_truth else Estimator(model, self, seed)
@@ -265,15 +266,16 @@ class SimVehicle:
         # The gyro the rate loop sees: the airframe's white noise (same density at the rate-loop
         # sampling as at the IMU's) through PX4's IMU_GYRO_CUTOFF Butterworth low-pass.
         imu = self.airframe.imu_noise
-        self._gyro_noise = np.zeros(3)
+        self._gyro_z = np.zeros(3)
+        self._gyro_std = np.zeros((2, 3))
         self._gyro_coef = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
         self._gyro_block = None
+        self._gyro_noisy = False
         if imu is None:
             return
         rate_hz = 1.0 / (self.dt_s * self._rate_every)
         k = math.sqrt(rate_hz / imu.sample_hz)
-        self._gyro_std_on = np.array(imu.gyro_std_rad_s) * k
-        self._gyro_std_idle = np.array(imu.gyro_std_idle_rad_s) * k
+        self._gyro_std = np.array([imu.gyro_std_rad_s, imu.gyro_std_idle_rad_s]) * k
         if 0.0 < imu.gyro_cutoff_hz < 0.5 * rate_hz:
             from scipy.signal import butter
 
@@ -282,6 +284,7 @@ class SimVehicle:
         self._imu_rng = np.random.default_rng([int(seed), 0x1A0])
         self._gyro_block = self._imu_rng.standard_normal((4096, 3))
         self._gyro_i = 0
+        self._gyro_noisy = bool(self._gyro_std.any())
 
     # ------------------------------------------------------------------ setpoints
     def arm(self) -> None:
@@ -293,17 +296,12 @@ class SimVehicle:
         self._arming_until = self._t_s + am.delay_s + am.spool_up_s if (am.delay_s or am.spool_up_s) else -1.0
 
     def thrust_ceiling(self) -> float:
-        """Largest collective thrust the motors follow now [0, 1] (the arming model: 0 during
-        the arming delay, a ramp over the spool-up, 1 after; 0 while disarmed)."""
-        if not self.armed:
+        """Largest collective thrust the motors follow now [0, 1]: 0 while disarmed and during
+        the airframe's arming delay and spool-up (:class:`~sitl_plant.airframe.ArmingModel`),
+        1 otherwise."""
+        if not self.armed or self._t_s < self._arming_until:
             return 0.0
-        if self._t_s >= self._arming_until:
-            return 1.0
-        am = self.airframe.arming
-        t = self._t_s - self._t_armed - am.delay_s
-        if t < 0.0:
-            return 0.0
-        return min(1.0, t / am.spool_up_s) if am.spool_up_s > 0 else 1.0
+        return 1.0
 
     def disarm(self) -> None:
         """Disarm: motors stop, integrators reset."""
@@ -357,7 +355,7 @@ class SimVehicle:
         its filter). Without a reporting model and IMU noise this is the true state."""
         if self.estimator is not None:
             return self.estimator.sample()
-        if self._gyro_block is not None:
+        if self._gyro_block is not None and self.armed:
             s = self.state
             return PlantState(s.t_s, s.pos_ned_m, s.vel_ned_m_s, s.q_wxyz, self._gyro_out.copy(),
                               s.rotor_thrust_n, s.on_ground, s.accel_ned_m_s2)
@@ -365,8 +363,9 @@ class SimVehicle:
 
     @property
     def measured_rate_frd_rad_s(self) -> np.ndarray:
-        """Body rate as the rate loop measured it last (the true rate without IMU noise) [rad/s]."""
-        if self._gyro_block is None:
+        """Body rate as the rate loop measured it last [rad/s]; the true rate without IMU noise
+        and while the rate loop does not run (disarmed)."""
+        if self._gyro_block is None or not self.armed:
             return self.state.omega_frd_rad_s
         return self._gyro_out.copy()
 
@@ -427,36 +426,35 @@ class SimVehicle:
             env.row_into(self._t_s, ext[0])
         thrust = self._thrust_sp
         if self._t_s < self._arming_until:
-            # Arming delay / spool-up: the motors stay stopped, then follow a rising ceiling.
-            thrust = min(thrust, self.thrust_ceiling())
-            if thrust == 0.0:
-                control = False
-                self._u[:] = 0.0
+            # Arming delay and spool-up: the motors stay stopped whatever is commanded.
+            thrust = 0.0
+            control = False
+            self._u[:] = 0.0
         landed = self._ground and thrust < 0.9 * self.airframe.hover_thrust
         if not self.armed:
             self._u[:] = 0.0
-        if control and self._gyro_block is not None:
+        if control and self._gyro_noisy:
             i = self._gyro_i
             if i == len(self._gyro_block):
                 self._gyro_block = self._imu_rng.standard_normal(self._gyro_block.shape)
                 i = 0
-            # SIH switches to the larger noise while the rotors give thrust.
-            std = self._gyro_std_on if self._x[13:].sum() > 0.0 else self._gyro_std_idle
-            np.multiply(self._gyro_block[i], std, out=self._gyro_noise)
+            self._gyro_z = self._gyro_block[i]  # scaled in the kernel: armed or idle (SIH)
             self._gyro_i = i + 1
+        est = self.estimator
         self._ground = run_period(
             self._x, self._ground, self._acc, self._u, self._rate_sp, thrust,
             self._torque_in, use_torque, control, landed, dt, 1, dt * self._rate_every, ext,
             self._torque_cols, self._pc,
             self.mixer.mix, self.params.get("THR_MDL_FAC", 0.0), self.rate_ctrl.gains(),
             self.rate_ctrl.state, self.mixer.saturation,
-            self._gyro_noise, self._gyro_coef, self._gyro_zs, self._gyro_out,
+            self._gyro_z, self._gyro_std, self._gyro_coef, self._gyro_zs, self._gyro_out,
+            self._no_hist if est is None else est._hist, -1 if est is None else k,
         )
         self._k = k + 1
         self._t_s += dt
         self._cache = None
-        if self.estimator is not None:
-            self.estimator.record(self._k, self._x)
+        if est is not None:
+            est._k_now = k + 1
 
 
 def _make_fxt_attitude(vehicle: SimVehicle):

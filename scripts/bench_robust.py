@@ -432,8 +432,7 @@ def print_table(rows: list[dict]) -> None:
         tab.add_column(col, justify="right")
     for r in rows:
         m, p, i, st = (r.get(c) or {} for c in CASES)
-        worst = m.get("spectrum_peak_db")
-        worst = (-math.inf if m.get("spectrum_ok") else math.nan) if worst is None else worst
+        worst = _spectrum_worst(m) if m else math.nan
         to = m.get("takeoff") or {}
         tab.add_row(r["config"], r["airframe"], r["mission"], _f(m.get("completed")),
                     _f(m.get("saturated_pct"), "{:.2f}"), _f(m.get("thrust_std_pct_hover"), "{:.2f}"),
@@ -443,6 +442,37 @@ def print_table(rows: list[dict]) -> None:
                     _f(r.get("impaired_over_main"), "{:.2f}"), _f(st.get("khat_max"), "{:.2f}"),
                     _f(st.get("khat_bound"), "{:.2f}"), _f(st.get("step_settled")))
     Console(width=240).print(tab)
+
+
+def _spectrum_worst(m: dict) -> float:
+    """Largest counted spectrum excess of a flight [dB] (-inf: no bin above the floor)."""
+    if m.get("spectrum_peak_db") is not None:
+        return m["spectrum_peak_db"]
+    vals = [(m.get(k) or {}).get("excess_db") for k in ("spectrum_thrust", "spectrum_tilt")]
+    vals = [v for v in vals if v is not None and math.isfinite(v)]
+    return max(vals) if vals else (-math.inf if m.get("spectrum_ok") else math.nan)
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The same figures as :func:`print_table`, as a Markdown table (for the README)."""
+    head = ["config", "airframe", "mission", "done", "sat %", "thrust std % hover", "spectrum",
+            "RMSE m", "take-off overshoot / RMSE / peak m", "pid RMSE m", "/pid", "20 ms+2 % RMSE m",
+            "/clean", "1 m step: khat max, settled"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        m, p, i, st = (r.get(c) or {} for c in CASES)
+        to = m.get("takeoff") or {}
+        spec = "-" if not m else ("ok" if m.get("spectrum_ok") else f"peak {_f(_spectrum_worst(m), '{:.0f}')} dB")
+        stp = "-" if not st else (f"{_f(st.get('khat_max'), '{:.2f}')}, {_f(st.get('step_settled'))}"
+                                  if st.get("completed") else f"failed ({st.get('error')})")
+        lines.append("| " + " | ".join([
+            r["config"], r["airframe"], r["mission"], _f(m.get("completed")),
+            _f(m.get("saturated_pct"), "{:.1f}"), _f(m.get("thrust_std_pct_hover"), "{:.1f}"), spec,
+            _f(m.get("rmse_m"), "{:.4f}"),
+            " / ".join(_f(to.get(k), "{:.3f}") for k in ("overshoot_m", "rmse_m", "peak_m")),
+            _f(p.get("rmse_m")), _f(r.get("rmse_over_pid"), "{:.2f}"), _f(i.get("rmse_m"), "{:.4f}"),
+            _f(r.get("impaired_over_main"), "{:.1f}"), stp]) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _jsonable(o):
@@ -490,6 +520,7 @@ def main(argv=None) -> int:
     p.add_argument("--in-process", action="store_true", help="fly in-process (no sockets, fast)")
     p.add_argument("--jobs", type=int, default=2, help="flights at once (default 2, at most 2)")
     p.add_argument("--out", default="bench_robust.json", help="JSON output (default bench_robust.json)")
+    p.add_argument("--markdown", default=None, metavar="FILE", help="also write the table as Markdown")
     p.add_argument("--merge", action="append", default=[], metavar="FILE",
                    help="add the flights of an earlier run (its .partial.jsonl or JSON output) to the "
                         "table (repeatable)")
@@ -546,6 +577,8 @@ def main(argv=None) -> int:
     rows = summarise(merged + results)
     rows.sort(key=lambda r: (r["config"], r["airframe"], r["mission"]))
     print_table(rows)
+    if args.markdown:
+        Path(args.markdown).write_text(markdown_table(rows))
     doc = {"speed": args.speed, "in_process": args.in_process, "jobs": jobs_n,
            "airframes": {a: dataclasses.asdict(family[a]) for a in args.airframes},
            "criteria": {"spectrum_min_hz": SPECTRUM_MIN_HZ, "spectrum_peak_db": SPECTRUM_PEAK_DB,

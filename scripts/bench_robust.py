@@ -20,8 +20,11 @@ Flights go over MAVLink against ``sitl-plant`` subprocesses at ``--speed`` (defa
 time), at most ``--jobs`` (default 2) at a time; ``--in-process`` flies the same missions on the
 plant model without sockets (fast; the impaired case is then a 40 ms setpoint delay, no loss).
 ``--config before`` flies the missions as shipped; ``--config after`` (or any NAME) deep-merges
-``--overlay FILE`` (YAML; default ``missions/robust/NAME.yaml``) into every mission first, so the
-robust settings are mission data. Several configs: ``--config before,after``.
+``--overlay NAME=FILE`` (YAML; default ``missions/robust/NAME.yaml``; ``key: null`` removes a key)
+into every mission first, and ``--missions-rev NAME=REV`` takes configuration NAME's missions
+from git revision REV, so the robust settings are mission data. Several configs:
+``--config before,after``; e.g. ``--config before,after --missions-rev before=main --overlay
+after=/dev/null`` flies today's missions and this tree's side by side.
 
 Usage::
 
@@ -114,19 +117,45 @@ def airframe_family(out_dir: Path) -> dict[str, Airframe]:
 
 
 def _merge(base, over):
+    """``over`` deep-merged into ``base``; a ``None`` value in ``over`` removes the key."""
     if isinstance(base, dict) and isinstance(over, dict):
         out = dict(base)
         for k, v in over.items():
-            out[k] = _merge(base.get(k), v) if k in base else copy.deepcopy(v)
+            if v is None:
+                out.pop(k, None)
+            else:
+                out[k] = _merge(base.get(k), v) if k in base else copy.deepcopy(v)
         return out
     return copy.deepcopy(over)
 
 
-def mission_text(mission: str, airframe: Airframe, overlay: dict | None, controller: str | None) -> str:
-    """The shipped mission's YAML with the airframe's vehicle, the config overlay and the controller."""
-    data = yaml.safe_load((ROOT / "missions" / f"{mission}.yaml").read_text())
-    tilt = (data.get("vehicle") or {}).get("max_tilt_deg", 35.0)
-    data["vehicle"] = {"airframe": airframe.plant, "max_tilt_deg": tilt}
+AIRFRAME_VEHICLE_KEYS = ("mass_kg", "g_m_s2", "hover_thrust", "thrust_max_n", "airframe")
+"""Vehicle fields the airframe file provides: the mission's own are replaced by the airframe's."""
+
+
+def _mission_source(mission: str, rev: str | None) -> str:
+    rel = f"offboard_fxt/examples/missions/{mission}.yaml"
+    if rev is None:
+        return (ROOT / rel).read_text()
+    import subprocess
+
+    try:
+        return subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:{rel}"], check=True,
+                              capture_output=True, text=True).stdout
+    except subprocess.CalledProcessError as exc:
+        raise SystemExit(f"bench_robust: cannot read {rel} at {rev}: {exc.stderr.strip()}") from None
+
+
+def mission_text(mission: str, airframe: Airframe, overlay: dict | None, controller: str | None,
+                 rev: str | None = None) -> str:
+    """The shipped mission's YAML (of git revision ``rev``, default this tree) flown on
+    ``airframe``: its vehicle section names the airframe (mass, hover thrust... from the file;
+    the mission's other vehicle fields kept), the overlay merged in (a ``null`` value removes a
+    key), the controller replaced when given."""
+    data = yaml.safe_load(_mission_source(mission, rev))
+    vehicle = {k: v for k, v in (data.get("vehicle") or {}).items() if k not in AIRFRAME_VEHICLE_KEYS}
+    vehicle.setdefault("max_tilt_deg", 35.0)
+    data["vehicle"] = {"airframe": airframe.plant, **vehicle}
     if overlay:
         data = _merge(data, overlay)
     if controller is not None:
@@ -380,7 +409,7 @@ def _airframe_jobs(args, config: str, overlay, af: Airframe) -> list[dict]:
                          "airframe": dataclasses.asdict(af), "speed": args.speed,
                          "in_process": args.in_process,
                          "mission_yaml": mission_text(mission, af, overlay if case != "pid" else None,
-                                                      controller)})
+                                                      controller, args.revs.get(config))})
     return jobs
 
 
@@ -516,6 +545,9 @@ def main(argv=None) -> int:
     p.add_argument("--dialects", default="own",
                    help="own (each airframe's autopilot) or a comma list of px4,ardupilot: fly each airframe "
                         "with each")
+    p.add_argument("--missions-rev", action="append", default=[], metavar="NAME=REV",
+                   help="configuration NAME flies the shipped missions of git revision REV (e.g. "
+                        "before=main: today's missions on this tree's code)")
     p.add_argument("--speed", type=float, default=1.0, help="plant speed-up (default 1: real time)")
     p.add_argument("--in-process", action="store_true", help="fly in-process (no sockets, fast)")
     p.add_argument("--jobs", type=int, default=2, help="flights at once (default 2, at most 2)")
@@ -540,9 +572,10 @@ def main(argv=None) -> int:
     if bad or not args.airframes:
         p.error(f"unknown case(s) {bad}" if bad else "no airframe to fly")
     files = dict(o.split("=", 1) for o in args.overlay)
+    args.revs = dict(o.split("=", 1) for o in args.missions_rev)
     overlays: dict[str, dict | None] = {}
     for name in args.config.split(","):
-        if name == "before" and name not in files:
+        if name not in files and (name == "before" or name in args.revs):
             overlays[name] = None
             continue
         path = Path(files.get(name, ROOT / "missions" / "robust" / f"{name}.yaml"))

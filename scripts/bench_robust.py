@@ -20,8 +20,11 @@ Flights go over MAVLink against ``sitl-plant`` subprocesses at ``--speed`` (defa
 time), at most ``--jobs`` (default 2) at a time; ``--in-process`` flies the same missions on the
 plant model without sockets (fast; the impaired case is then a 40 ms setpoint delay, no loss).
 ``--config before`` flies the missions as shipped; ``--config after`` (or any NAME) deep-merges
-``--overlay FILE`` (YAML; default ``missions/robust/NAME.yaml``) into every mission first, so the
-robust settings are mission data. Several configs: ``--config before,after``.
+``--overlay NAME=FILE`` (YAML; default ``missions/robust/NAME.yaml``; ``key: null`` removes a key)
+into every mission first, and ``--missions-rev NAME=REV`` takes configuration NAME's missions
+from git revision REV, so the robust settings are mission data. Several configs:
+``--config before,after``; e.g. ``--config before,after --missions-rev before=main --overlay
+after=/dev/null`` flies today's missions and this tree's side by side.
 
 Usage::
 
@@ -114,19 +117,45 @@ def airframe_family(out_dir: Path) -> dict[str, Airframe]:
 
 
 def _merge(base, over):
+    """``over`` deep-merged into ``base``; a ``None`` value in ``over`` removes the key."""
     if isinstance(base, dict) and isinstance(over, dict):
         out = dict(base)
         for k, v in over.items():
-            out[k] = _merge(base.get(k), v) if k in base else copy.deepcopy(v)
+            if v is None:
+                out.pop(k, None)
+            else:
+                out[k] = _merge(base.get(k), v) if k in base else copy.deepcopy(v)
         return out
     return copy.deepcopy(over)
 
 
-def mission_text(mission: str, airframe: Airframe, overlay: dict | None, controller: str | None) -> str:
-    """The shipped mission's YAML with the airframe's vehicle, the config overlay and the controller."""
-    data = yaml.safe_load((ROOT / "missions" / f"{mission}.yaml").read_text())
-    tilt = (data.get("vehicle") or {}).get("max_tilt_deg", 35.0)
-    data["vehicle"] = {"airframe": airframe.plant, "max_tilt_deg": tilt}
+AIRFRAME_VEHICLE_KEYS = ("mass_kg", "g_m_s2", "hover_thrust", "thrust_max_n", "airframe")
+"""Vehicle fields the airframe file provides: the mission's own are replaced by the airframe's."""
+
+
+def _mission_source(mission: str, rev: str | None) -> str:
+    rel = f"offboard_fxt/examples/missions/{mission}.yaml"
+    if rev is None:
+        return (ROOT / rel).read_text()
+    import subprocess
+
+    try:
+        return subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:{rel}"], check=True,
+                              capture_output=True, text=True).stdout
+    except subprocess.CalledProcessError as exc:
+        raise SystemExit(f"bench_robust: cannot read {rel} at {rev}: {exc.stderr.strip()}") from None
+
+
+def mission_text(mission: str, airframe: Airframe, overlay: dict | None, controller: str | None,
+                 rev: str | None = None) -> str:
+    """The shipped mission's YAML (of git revision ``rev``, default this tree) flown on
+    ``airframe``: its vehicle section names the airframe (mass, hover thrust... from the file;
+    the mission's other vehicle fields kept), the overlay merged in (a ``null`` value removes a
+    key), the controller replaced when given."""
+    data = yaml.safe_load(_mission_source(mission, rev))
+    vehicle = {k: v for k, v in (data.get("vehicle") or {}).items() if k not in AIRFRAME_VEHICLE_KEYS}
+    vehicle.setdefault("max_tilt_deg", 35.0)
+    data["vehicle"] = {"airframe": airframe.plant, **vehicle}
     if overlay:
         data = _merge(data, overlay)
     if controller is not None:
@@ -380,7 +409,7 @@ def _airframe_jobs(args, config: str, overlay, af: Airframe) -> list[dict]:
                          "airframe": dataclasses.asdict(af), "speed": args.speed,
                          "in_process": args.in_process,
                          "mission_yaml": mission_text(mission, af, overlay if case != "pid" else None,
-                                                      controller)})
+                                                      controller, args.revs.get(config))})
     return jobs
 
 
@@ -432,8 +461,7 @@ def print_table(rows: list[dict]) -> None:
         tab.add_column(col, justify="right")
     for r in rows:
         m, p, i, st = (r.get(c) or {} for c in CASES)
-        worst = m.get("spectrum_peak_db")
-        worst = (-math.inf if m.get("spectrum_ok") else math.nan) if worst is None else worst
+        worst = _spectrum_worst(m) if m else math.nan
         to = m.get("takeoff") or {}
         tab.add_row(r["config"], r["airframe"], r["mission"], _f(m.get("completed")),
                     _f(m.get("saturated_pct"), "{:.2f}"), _f(m.get("thrust_std_pct_hover"), "{:.2f}"),
@@ -443,6 +471,37 @@ def print_table(rows: list[dict]) -> None:
                     _f(r.get("impaired_over_main"), "{:.2f}"), _f(st.get("khat_max"), "{:.2f}"),
                     _f(st.get("khat_bound"), "{:.2f}"), _f(st.get("step_settled")))
     Console(width=240).print(tab)
+
+
+def _spectrum_worst(m: dict) -> float:
+    """Largest counted spectrum excess of a flight [dB] (-inf: no bin above the floor)."""
+    if m.get("spectrum_peak_db") is not None:
+        return m["spectrum_peak_db"]
+    vals = [(m.get(k) or {}).get("excess_db") for k in ("spectrum_thrust", "spectrum_tilt")]
+    vals = [v for v in vals if v is not None and math.isfinite(v)]
+    return max(vals) if vals else (-math.inf if m.get("spectrum_ok") else math.nan)
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The same figures as :func:`print_table`, as a Markdown table (for the README)."""
+    head = ["config", "airframe", "mission", "done", "sat %", "thrust std % hover", "spectrum",
+            "RMSE m", "take-off overshoot / RMSE / peak m", "pid RMSE m", "/pid", "20 ms+2 % RMSE m",
+            "/clean", "1 m step: khat max, settled"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        m, p, i, st = (r.get(c) or {} for c in CASES)
+        to = m.get("takeoff") or {}
+        spec = "-" if not m else ("ok" if m.get("spectrum_ok") else f"peak {_f(_spectrum_worst(m), '{:.0f}')} dB")
+        stp = "-" if not st else (f"{_f(st.get('khat_max'), '{:.2f}')}, {_f(st.get('step_settled'))}"
+                                  if st.get("completed") else f"failed ({st.get('error')})")
+        lines.append("| " + " | ".join([
+            r["config"], r["airframe"], r["mission"], _f(m.get("completed")),
+            _f(m.get("saturated_pct"), "{:.1f}"), _f(m.get("thrust_std_pct_hover"), "{:.1f}"), spec,
+            _f(m.get("rmse_m"), "{:.4f}"),
+            " / ".join(_f(to.get(k), "{:.3f}") for k in ("overshoot_m", "rmse_m", "peak_m")),
+            _f(p.get("rmse_m")), _f(r.get("rmse_over_pid"), "{:.2f}"), _f(i.get("rmse_m"), "{:.4f}"),
+            _f(r.get("impaired_over_main"), "{:.1f}"), stp]) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _jsonable(o):
@@ -486,10 +545,14 @@ def main(argv=None) -> int:
     p.add_argument("--dialects", default="own",
                    help="own (each airframe's autopilot) or a comma list of px4,ardupilot: fly each airframe "
                         "with each")
+    p.add_argument("--missions-rev", action="append", default=[], metavar="NAME=REV",
+                   help="configuration NAME flies the shipped missions of git revision REV (e.g. "
+                        "before=main: today's missions on this tree's code)")
     p.add_argument("--speed", type=float, default=1.0, help="plant speed-up (default 1: real time)")
     p.add_argument("--in-process", action="store_true", help="fly in-process (no sockets, fast)")
     p.add_argument("--jobs", type=int, default=2, help="flights at once (default 2, at most 2)")
     p.add_argument("--out", default="bench_robust.json", help="JSON output (default bench_robust.json)")
+    p.add_argument("--markdown", default=None, metavar="FILE", help="also write the table as Markdown")
     p.add_argument("--merge", action="append", default=[], metavar="FILE",
                    help="add the flights of an earlier run (its .partial.jsonl or JSON output) to the "
                         "table (repeatable)")
@@ -509,9 +572,10 @@ def main(argv=None) -> int:
     if bad or not args.airframes:
         p.error(f"unknown case(s) {bad}" if bad else "no airframe to fly")
     files = dict(o.split("=", 1) for o in args.overlay)
+    args.revs = dict(o.split("=", 1) for o in args.missions_rev)
     overlays: dict[str, dict | None] = {}
     for name in args.config.split(","):
-        if name == "before" and name not in files:
+        if name not in files and (name == "before" or name in args.revs):
             overlays[name] = None
             continue
         path = Path(files.get(name, ROOT / "missions" / "robust" / f"{name}.yaml"))
@@ -546,6 +610,8 @@ def main(argv=None) -> int:
     rows = summarise(merged + results)
     rows.sort(key=lambda r: (r["config"], r["airframe"], r["mission"]))
     print_table(rows)
+    if args.markdown:
+        Path(args.markdown).write_text(markdown_table(rows))
     doc = {"speed": args.speed, "in_process": args.in_process, "jobs": jobs_n,
            "airframes": {a: dataclasses.asdict(family[a]) for a in args.airframes},
            "criteria": {"spectrum_min_hz": SPECTRUM_MIN_HZ, "spectrum_peak_db": SPECTRUM_PEAK_DB,

@@ -61,7 +61,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         (:func:`~offboard_fxt.runtime.flightlog.takeoff_metrics`), ``saturated_ticks``, and per
         tick arrays: ``t_s``, ``err_m``, ``err_enu_m`` (N, 3), ``segment``, ``thrust_norm``,
         ``roll_cmd_rad``, ``pitch_cmd_rad``, ``tilt_cmd_rad``, ``saturated``, ``khat`` (N, 3),
-        ``lifted_off``.
+        ``lifted_off``, ``vel_enu_m_s`` (N, 3, the velocity the controller saw).
     """
     from sitl_plant.vehicle import SimVehicle
 
@@ -75,7 +75,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     step = plan.make_step()
     dt = 1.0 / state_rate_hz
     ts, es, kinds = [], [], []
-    log: dict[str, list] = {k: [] for k in ("err", "thrust", "roll", "pitch", "tilt", "sat", "khat", "lifted")}
+    log: dict[str, list] = {k: [] for k in ("err", "thrust", "roll", "pitch", "tilt", "sat", "khat", "lifted",
+                                            "vel")}
     lag = max(0, int(round(delay_s * state_rate_hz)))
     queue: list = []
     while True:
@@ -112,7 +113,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         r, p, _ = frames.quat_to_euler_zyx(out.q_wxyz)
         for key, val in (("err", err), ("thrust", out.thrust_norm), ("roll", r), ("pitch", p),
                          ("tilt", out.tilt_rad()), ("sat", out.saturated),
-                         ("khat", out.diagnostics.khat), ("lifted", lifted)):
+                         ("khat", out.diagnostics.khat), ("lifted", lifted),
+                         ("vel", state.vel_enu_m_s)):
             log[key].append(val)
         veh.step(dt)
     t = np.asarray(ts)
@@ -129,5 +131,6 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         roll_cmd_rad=np.asarray(log["roll"], dtype=float), pitch_cmd_rad=np.asarray(log["pitch"], dtype=float),
         tilt_cmd_rad=np.asarray(log["tilt"], dtype=float), saturated=np.asarray(log["sat"], dtype=bool),
         khat=np.asarray(log["khat"], dtype=float).reshape(-1, 3), lifted_off=np.asarray(log["lifted"], dtype=bool),
+        vel_enu_m_s=np.asarray(log["vel"], dtype=float).reshape(-1, 3),
     )
     return out

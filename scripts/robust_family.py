@@ -39,13 +39,15 @@ SHIPPED = os.path.join(ROOT, "offboard_fxt/examples/missions/paper_helix.yaml")
 
 # airframe -> (plant airframe, overrides, attitude time constant [s], autopilot). The attitude
 # time constants are the 63 % rise of a 5 deg tilt step on the plant (x500 0.163 s, SIH quadx
-# 0.175 s, ArduCopter-like 0.22 s, 80 ms motors 0.17 s).
+# 0.175 s, ArduCopter-like 0.22 s, x500 with 80 ms motors 0.17 s, the family member 0.184 s).
 FAMILY = {
     "x500": ("x500", {}, 0.16, "px4"),
     "sih_quadx": ("sih_quadx", {}, 0.175, "px4"),
     "arducopter_quad": ("arducopter_quad", {}, 0.22, "ardupilot"),
     "lag80_tw1.6": ("x500", dict(motor_tau_up_s=0.08, motor_tau_down_s=0.08, hover_thrust=0.625),
                     0.17, "px4"),
+    # the plant's generated family member: SIH quadx geometry and reporting model, 80 ms motors
+    "family_lag80_tw1.6": ("family:lag=0.08,tw=1.6", {}, 0.184, "px4"),
 }
 
 TODAY = dict(
@@ -95,7 +97,15 @@ def _mission_file(mode: str, name: str, tmp: str) -> tuple[str, str]:
         af_arg = os.path.join(tmp, name + ".yaml")
         with open(af_arg, "w") as fh:
             fh.write(text)
-    s = open(SHIPPED).read().replace("  airframe: x500 ", f"  airframe: {af_arg} ")
+    s = open(SHIPPED).read()
+    if base.startswith("family:"):
+        # a generated airframe has no file a mission can name: its numbers go in the vehicle section
+        fr = airframe(base)
+        noise = float(np.max(fr.estimate.vel_noise_std_m_s)) if fr.estimate else 0.0
+        s = re.sub(r"  airframe: x500 .*\n", f"  mass_kg: {fr.mass_kg}\n  g_m_s2: {fr.g_m_s2}\n"
+                   f"  hover_thrust: {fr.hover_thrust}\n  thrust_lag_s: {fr.motor_tau_up_s}\n", s)
+        s = re.sub(r"  velocity_noise_m_s: [0-9.]+", f"  velocity_noise_m_s: {noise}", s)
+    s = s.replace("  airframe: x500 ", f"  airframe: {af_arg} ")
     s = s.replace("attitude_tau_s: 0.16 ", f"attitude_tau_s: {att} ")
     if mode == "robust":
         g = robust_config(airframe(base, **changes), att)["gains"]

@@ -372,13 +372,18 @@ class Flight:
                          jerk_enu_m_s3=r.jerk_enu_m_s3)
 
     def _transport_delay_s(self) -> float:
-        """Setpoint transport delay: the mission's, else half the last TIMESYNC round trip [s]
-        (0 unknown)."""
+        """Setpoint transport delay [vehicle s]: the mission's, else half the last TIMESYNC round
+        trip scaled to vehicle time (0 unknown)."""
         fixed = self.plan.step.transport_delay_s
         if fixed is not None:
             return fixed
         rtt = self.link.stats.rtt_s
-        return 0.5 * rtt[-1] if rtt and math.isfinite(rtt[-1]) else 0.0
+        if not (rtt and math.isfinite(rtt[-1])):
+            return 0.0
+        # the round trip is measured in wall time; the prediction runs in vehicle time
+        tel = self.link.telemetry
+        speed = tel.clock.speed if tel is not None and math.isfinite(tel.clock.speed) else 1.0
+        return 0.5 * rtt[-1] * max(speed, 1.0)
 
     def _send(self, wall: float) -> None:
         self.link.send_setpoint(self.sp)

@@ -266,7 +266,54 @@ def observer_rhs(sigma, khat, op):
 
 
 @njit(cache=True)
-def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dhat_out):
+def observer_robust_rhs(sigma, khat, op, rp, freeze):
+    """Observer estimate and adaptive-gain derivative with the flight safeguards.
+
+    Same as :func:`observer_rhs` when ``rp = (0, inf, inf)`` and ``freeze`` is False; otherwise
+
+    * dead zone: the adaptation is driven by ``sd = sign(sigma) max(|sigma| - sigma_dead, 0)``,
+      so a ``|sigma|`` within the measurement noise does not grow ``khat`` (leakage still acts);
+    * conditional integration: with ``freeze`` (the command was saturated) ``khat' = 0``;
+    * projection: ``khat`` may not grow above ``k_max`` (``khat' <= 0`` there);
+    * the estimate is clipped to ``|dhat| <= dhat_max``.
+
+    Parameters
+    ----------
+    sigma, khat : float
+        Auxiliary variable and adaptive gain.
+    op : ndarray (6,)
+        ``(Tp, p, eps_o, gamma, mu, k0)``.
+    rp : ndarray (3,)
+        ``(sigma_dead, k_max, dhat_max)`` (``inf`` disables the last two).
+    freeze : bool
+        Hold ``khat`` (the command is saturated).
+
+    Returns
+    -------
+    dhat, khat_dot : float
+    """
+    dhat, kd = observer_rhs(sigma, khat, op)
+    dead = rp[0]
+    if dead > 0.0:
+        a = abs(sigma) - dead
+        sd = 0.0
+        if a > 0.0:
+            sd = a if sigma > 0.0 else -a
+        kd = op[3] * (sd * math.tanh(sigma / op[2]) - op[4] * khat)
+    if freeze:
+        kd = 0.0
+    if khat >= rp[1] and kd > 0.0:
+        kd = 0.0
+    dmax = rp[2]
+    if dhat > dmax:
+        dhat = dmax
+    elif dhat < -dmax:
+        dhat = -dmax
+    return dhat, kd
+
+
+@njit(cache=True)
+def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dhat_out, rp, freeze):
     """Advance the observer states over one sample interval, in place.
 
     The measured velocity is interpolated linearly between the two samples (consistent with
@@ -290,6 +337,11 @@ def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dha
         Observer parameters.
     dhat_out : ndarray (n,)
         Receives the estimate at the end of the interval.
+    rp : ndarray (3,)
+        Safeguards ``(sigma_dead, k_max, dhat_max)`` of :func:`observer_robust_rhs`
+        (``(0, inf, inf)``: none, the paper's observer).
+    freeze : bool
+        Hold ``khat`` over this interval (conditional integration while saturated).
 
     Returns
     -------
@@ -313,15 +365,17 @@ def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dha
             h = dt_s / nsub
             for j in range(nsub):
                 v = v_prev[i] + (v_now[i] - v_prev[i]) * (j / nsub)
-                dh, kd = observer_rhs(v - x, k, op)
+                dh, kd = observer_robust_rhs(v - x, k, op, rp, freeze)
                 x += h * (accel[i] + dh)
                 k += h * kd
                 if k < 0.0:
                     # khat >= 0 holds for the ODE (sigma tanh >= 0); keep it under Euler too.
                     k = 0.0
+                elif k > rp[1]:
+                    k = rp[1]
         xi[i] = x
         khat[i] = k
-        dhat_out[i], _ = observer_rhs(v_now[i] - x, k, op)
+        dhat_out[i], _ = observer_robust_rhs(v_now[i] - x, k, op, rp, freeze)
     return True
 
 
@@ -329,11 +383,13 @@ def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dha
 def thrust_map(ux, uy, uz, psi_d, m, g, lim):
     """Eq (3): virtual control -> total thrust and desired roll/pitch, with the guards.
 
-    Guards, in order: ``U_z >= uz_min_factor g`` (thrust stays positive); optionally the total
-    tilt of the thrust vector ``<= max_total_tilt_rad`` (horizontal ``U`` scaled down, vertical
-    kept, as PX4 limits tilt); ``|phi_d|, |theta_d| <= max_tilt_rad`` (section 3, per angle),
-    after which ``u1`` is recomputed so that its vertical component is still ``m (U_z + g)``;
-    ``thrust_min_n <= u1 <= thrust_max_n``.
+    Guards, in order: ``U_z >= uz_min_factor g`` (thrust stays positive); the tilt, by ONE of
+    two notions: with ``max_total_tilt_rad`` set (the flight setting), the total tilt of the
+    thrust vector ``<= max_total_tilt_rad`` (horizontal ``U`` scaled down, vertical kept, as PX4
+    limits tilt) and nothing else; without it (the paper's setting, section 3)
+    ``|phi_d|, |theta_d| <= max_tilt_rad`` per angle, after which ``u1`` is recomputed so that
+    its vertical component is still ``m (U_z + g)``; then ``thrust_min_n <= u1 <= thrust_max_n``.
+    Nothing downstream changes the attitude again (the runtime's supervisor only checks it).
 
     Parameters
     ----------
@@ -381,18 +437,22 @@ def thrust_map(ux, uy, uz, psi_d, m, g, lim):
     phi_d = math.asin(arg)
     theta_d = math.atan2(ux * cp + uy * sp, w)
     clipped = False
-    if phi_d > max_tilt:
-        phi_d = max_tilt
-        clipped = True
-    elif phi_d < -max_tilt:
-        phi_d = -max_tilt
-        clipped = True
-    if theta_d > max_tilt:
-        theta_d = max_tilt
-        clipped = True
-    elif theta_d < -max_tilt:
-        theta_d = -max_tilt
-        clipped = True
+    # The total-tilt limit above, when set, is the only tilt notion (the flight setting); the
+    # per-angle clip is the paper's (section 3), kept for its study: it allows 48 deg of total
+    # tilt at 35 deg per angle.
+    if max_total >= 0.5 * math.pi:
+        if phi_d > max_tilt:
+            phi_d = max_tilt
+            clipped = True
+        elif phi_d < -max_tilt:
+            phi_d = -max_tilt
+            clipped = True
+        if theta_d > max_tilt:
+            theta_d = max_tilt
+            clipped = True
+        elif theta_d < -max_tilt:
+            theta_d = -max_tilt
+            clipped = True
     if clipped:
         # Keep the vertical thrust component at m (U_z + g): with the magnitude of the unclipped
         # U, a large horizontal demand would turn into a climb (a 10 m error asked for 1216 N,

@@ -9,11 +9,16 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from offboard_fxt.control.factory import make_position_controller
+from offboard_fxt.control.step import (
+    ControlStep,
+    LiftOffGate,
+    StepConfig,
+    flight_controller,
+    flight_limits,
+)
 from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
 from offboard_fxt.runtime.flight import FlightPlan
-from offboard_fxt.types import Reference, VehicleState
 
 PX4_THR_MIN = 0.12
 """Lowest normalized thrust sent in flight (PX4 ``MPC_THR_MIN`` default)."""
@@ -29,17 +34,23 @@ def _plain(obj):
     return obj
 
 
-def _warm_up(controller) -> None:
-    """Run a few updates so any just-in-time compilation happens before the link is open.
+def step_config(mission) -> StepConfig:
+    """The control step's optional stages for ``mission`` (prediction, applied-thrust lag,
+    lift-off gate, rate limits): the one place mission data becomes :class:`StepConfig`.
 
-    The first numba-compiled update takes about a second; inside the loop that would stall the
-    setpoint stream and trip the telemetry-age limit.
+    From the mission's ``loop`` section: ``takeoff_gate`` -> a :class:`LiftOffGate` with the
+    ground thrust ramp; ``setpoint_delay_s`` -> the transport delay for the prediction. The
+    prediction, thrust lag and rate limits of the loop section act inside the controller
+    (:class:`~offboard_fxt.control.config.LoopOptions`), so the step's own predictor,
+    applied-thrust model and rate limits stay off. Without a loop section: today's step.
     """
-    state = VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0))
-    ref = Reference(t_s=0.0, pos_enu_m=(0.1, -0.1, 1.2))
-    controller.reset(state, ref)
-    for k in range(1, 4):
-        controller.update(0.01 * k, state, ref)
+    loop_cfg = getattr(mission, "loop", None)
+    if loop_cfg is None:
+        return StepConfig()
+    return StepConfig(
+        liftoff=(LiftOffGate(thrust_ramp_s=loop_cfg.takeoff_ramp_s)
+                 if loop_cfg.takeoff_gate else None),
+        transport_delay_s=loop_cfg.setpoint_delay_s)
 
 
 def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_thrust: float | None = None) -> FlightPlan:
@@ -75,26 +86,37 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
         geofence=s.geofence,
         fault_action=s.fault_action,
     )
-    # the controller clips to exactly what the link can send, so the observer's idea of the
-    # applied thrust is the thrust that was really applied (no windup against the link's clamp)
-    limits = {"max_tilt_rad": tilt_rad, "thrust_min_n": thrust.to_newton(thrust.thr_min),
-              "thrust_max_n": thrust.to_newton(thr_max)}
+    # the controller's guards are the flight's limits: total tilt (vertical thrust kept) and
+    # exactly the thrust range the link can send, so the observer's idea of the applied thrust
+    # is what was applied (no windup against the link's clamp)
+    limits = flight_limits(tilt_rad, thrust)
     ctrl = mission.controller
+    loop_cfg = getattr(mission, "loop", None)
+    loop = None
+    if loop_cfg is not None and not loop_cfg.ideal:
+        from offboard_fxt.control.tuning import DEFAULT_ATTITUDE_TAU_S
+
+        att = v.attitude_tau_s if v.attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
+        loop = dataclasses.replace(
+            loop_cfg.options, thrust_lag_s=v.thrust_lag_s if loop_cfg.thrust_lag else 0.0,
+            attitude_tau_s=att if loop_cfg.options.predict else 0.0)
 
     def make_controller():
-        return make_position_controller(
-            ctrl.name, mass_kg=v.mass_kg, g_m_s2=v.g_m_s2, gains=ctrl.gains,
-            observer=mission.observer, limits=limits,
-        )
-
-    _warm_up(make_controller())  # fail (and compile) now, at load, rather than at arming
+        return flight_controller(ctrl.name, mass_kg=v.mass_kg, g_m_s2=v.g_m_s2, gains=ctrl.gains,
+                                 observer=mission.observer, max_tilt_rad=tilt_rad, thrust=thrust,
+                                 loop=loop)
+    # fail (and compile the kernels) now, at load, rather than at arming
+    stepcfg = step_config(mission)
+    ControlStep(make_controller(), thrust, stepcfg)
     config = {
         "mission_file": mission.source_path,
         "vehicle": _plain(v),
         "controller": {"name": ctrl.name, "gains": _plain(ctrl.gains)},
         "observer": _plain(mission.observer),
+        "loop": _plain(loop_cfg) if loop_cfg is not None else None,
         "frame": _plain(mission.frame),
         "controller_limits": limits,
+        "control_step": _plain(stepcfg),
         "segments": [type(sg).__name__ for sg in mission.segments],
     }
     return FlightPlan(
@@ -105,4 +127,5 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
         safety=safety,
         runtime=runtime,
         config=config,
+        step=stepcfg,
     )

@@ -1,0 +1,456 @@
+"""Fits of the vehicle quantities an offboard position loop needs, from logged telemetry.
+
+Pure functions (numpy / scipy only): no sockets, clocks or prints. Every fit states its model:
+
+* vertical response (:func:`fit_vertical`): the normalized thrust command ``u`` (held between
+  ticks) goes through a dead time ``theta`` and a first-order lag ``tau``::
+
+      y' = (u(t - theta) - y) / tau
+      a_up = K (y cos(roll) cos(pitch) - h) - c v_up
+
+  ``K`` [m/s^2 per unit thrust] is the thrust gain, ``h`` the level hover thrust, ``c`` [1/s]
+  a linear vertical drag. The model's acceleration is integrated and compared with the
+  LOCAL_POSITION_NED vertical velocity itself, with one free offset per 2 s window (the
+  integration constant, and slow disturbances): no numerical differentiation of noisy velocity
+  enters the fit (differencing white velocity noise doubles its variance and correlates it).
+* attitude response per axis (:func:`fit_attitude`): the commanded angle through a dead time and
+  a first-order lag, ``phi = G lag_tau(phi_cmd(t - theta)) + phi0``; bandwidth ``1 / (2 pi tau)``.
+* link delay: the median TIMESYNC round trip halved (:func:`fit_link_delay`), and the setpoint's
+  transport delay from its echo in ATTITUDE_TARGET (:func:`fit_echo_delay`).
+
+Uncertainty: one standard deviation from the least-squares covariance ``s^2 (J^T J)^-1``
+(``s^2`` the residual variance), for the round trip the median's standard error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize, signal
+
+FINE_DT_S = 0.001
+"""Step of the fine grid the continuous-time models are simulated on [s]."""
+
+MAX_DEAD_TIME_S = 0.4
+"""Largest dead time a fit may return [s] (a larger one means the data hold no response)."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One identified quantity with its one-sigma uncertainty.
+
+    Attributes
+    ----------
+    value : float
+        Estimate (in ``unit``).
+    std : float
+        One standard deviation (NaN when not available).
+    unit : str
+        Unit of both.
+    """
+
+    value: float
+    std: float
+    unit: str = ""
+
+    def __str__(self) -> str:
+        if not math.isfinite(self.value):
+            return "-"
+        unit = f" {self.unit}" if self.unit else ""
+        if math.isfinite(self.std):
+            return f"{self.value:.4g} +- {self.std:.2g}{unit}"
+        return f"{self.value:.4g}{unit}"
+
+
+@dataclass(frozen=True)
+class ResponseFit:
+    """Result of a response fit: parameters, quality, and the curves for the report figure.
+
+    Attributes
+    ----------
+    model : str
+        The fitted model, in words.
+    params : dict of str -> Estimate
+        Fitted parameters.
+    rms : float
+        Root-mean-square residual (unit of the fitted data).
+    r2 : float
+        Fraction of the data's variance the model explains.
+    n : int
+        Samples used.
+    excitation : float
+        Standard deviation of the fitted input over the used samples (input units).
+    t_s, measured, fitted : ndarray
+        Sample times and the measured and model signal, for figures.
+    """
+
+    model: str
+    params: dict[str, Estimate]
+    rms: float
+    r2: float
+    n: int
+    excitation: float
+    t_s: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    measured: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    fitted: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+
+    def __getitem__(self, name: str) -> Estimate:
+        return self.params[name]
+
+
+class NotEnoughExcitation(ValueError):
+    """The data do not excite the response enough for the fit to mean anything."""
+
+
+# --------------------------------------------------------------------------- models
+def fine_grid(t0_s: float, t1_s: float, dt_s: float = FINE_DT_S) -> np.ndarray:
+    """Uniform grid from ``t0_s`` to ``t1_s`` (inclusive) with step ``dt_s`` [s]."""
+    n = int(math.ceil((t1_s - t0_s) / dt_s)) + 1
+    return t0_s + dt_s * np.arange(n)
+
+
+def hold(t_cmd_s: np.ndarray, u: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+    """Zero-order hold of commands ``u`` issued at ``t_cmd_s``, evaluated at ``t_s``.
+
+    Before the first command the first value is held.
+    """
+    idx = np.searchsorted(t_cmd_s, t_s, side="right") - 1
+    return np.asarray(u, dtype=float)[np.clip(idx, 0, len(u) - 1)]
+
+
+def first_order(u_fine: np.ndarray, tau_s: float, dt_s: float = FINE_DT_S) -> np.ndarray:
+    """First-order lag ``y' = (u - y)/tau`` of a signal on a uniform grid, exact for an input held
+    over each step, started at rest on the first input value."""
+    if tau_s <= dt_s * 1e-3:
+        return np.asarray(u_fine, dtype=float).copy()
+    a = math.exp(-dt_s / tau_s)
+    y, _ = signal.lfilter([0.0, 1.0 - a], [1.0, -a], u_fine, zi=[a * u_fine[0]])
+    return y
+
+
+def delayed(t_fine: np.ndarray, y_fine: np.ndarray, delay_s: float) -> np.ndarray:
+    """``y(t - delay)`` on the same grid, linearly interpolated (smooth in ``delay_s``)."""
+    return np.interp(t_fine - delay_s, t_fine, y_fine)
+
+
+def lag_response(t_cmd_s, u, t_fine, tau_s: float, delay_s: float) -> np.ndarray:
+    """Held command through a first-order lag and a dead time, on ``t_fine``."""
+    y = first_order(hold(t_cmd_s, u, t_fine), tau_s, t_fine[1] - t_fine[0])
+    return delayed(t_fine, y, delay_s)
+
+
+def _cov_std(res: optimize.OptimizeResult, n: int) -> np.ndarray:
+    p = res.x.size
+    dof = max(n - p, 1)
+    s2 = float(res.fun @ res.fun) / dof
+    try:
+        jtj = res.jac.T @ res.jac
+        cov = np.linalg.pinv(jtj) * s2
+        return np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    except np.linalg.LinAlgError:
+        return np.full(p, math.nan)
+
+
+def _r2(measured: np.ndarray, resid: np.ndarray) -> float:
+    var = float(np.var(measured))
+    return 1.0 - float(np.mean(resid**2)) / var if var > 0 else math.nan
+
+
+def _multi_start(fun, starts, lower, upper, **kw) -> optimize.OptimizeResult:
+    best = None
+    for x0 in starts:
+        x0 = np.clip(np.asarray(x0, dtype=float), lower + 1e-9, upper - 1e-9)
+        r = optimize.least_squares(fun, x0, bounds=(lower, upper), x_scale="jac", **kw)
+        if best is None or r.cost < best.cost:
+            best = r
+    return best
+
+
+# --------------------------------------------------------------------------- vertical
+def fit_vertical(
+    t_s,
+    vz_up_m_s,
+    t_cmd_s,
+    thrust_norm,
+    *,
+    tilt_cos=None,
+    mask=None,
+    g_m_s2: float = 9.81,
+    min_excitation: float = 0.005,
+    window_s: float = 2.0,
+) -> ResponseFit:
+    """Fit the vertical thrust response (model in the module docstring).
+
+    Parameters
+    ----------
+    t_s : array (n,)
+        Vehicle time of the velocity samples [s], increasing.
+    vz_up_m_s : array (n,)
+        Vertical velocity, up positive [m/s].
+    t_cmd_s : array (m,)
+        Vehicle time from which each thrust command holds [s] (the time of the state that
+        produced it: the dead time then includes the loop's transport delay).
+    thrust_norm : array (m,)
+        Normalized thrust sent (0..1).
+    tilt_cos : array (n,), optional
+        ``cos(roll) cos(pitch)`` at the velocity samples (default 1).
+    mask : array of bool (n,), optional
+        Samples to fit (airborne, our controller flying); an interval counts when both of its
+        ends are in the mask.
+    g_m_s2 : float
+        Gravity, for the starting point only [m/s^2].
+    min_excitation : float
+        Smallest standard deviation of the thrust command over the fitted span (normalized).
+    window_s : float
+        Length of the windows that each get their own velocity offset [s].
+
+    Returns
+    -------
+    ResponseFit
+        Parameters ``hover_thrust`` [-], ``gain_m_s2`` [m/s^2 per unit], ``lag_s`` [s],
+        ``dead_time_s`` [s], ``drag_1_s`` [1/s]; the figure curves are the measured velocity
+        and the model's (with its window offsets) [m/s].
+
+    Raises
+    ------
+    NotEnoughExcitation
+        When fewer than 30 samples are usable or the command hardly varies.
+    """
+    t = np.asarray(t_s, dtype=float)
+    vz = np.asarray(vz_up_m_s, dtype=float)
+    tc = np.asarray(t_cmd_s, dtype=float)
+    u = np.asarray(thrust_norm, dtype=float)
+    ok_c = np.isfinite(tc) & np.isfinite(u)
+    tc, u = tc[ok_c], u[ok_c]
+    cosr = np.ones_like(t) if tilt_cos is None else np.asarray(tilt_cos, dtype=float)
+    m = np.isfinite(t) & np.isfinite(vz) & np.isfinite(cosr)
+    if mask is not None:
+        m &= np.asarray(mask, dtype=bool)
+    if tc.size < 10:
+        raise NotEnoughExcitation("vertical fit: fewer than 10 thrust commands")
+    m &= (t >= tc[0] + MAX_DEAD_TIME_S) & (t <= tc[-1] + 0.05)
+    k = np.nonzero(m)[0]
+    if k.size < 30:
+        raise NotEnoughExcitation(f"vertical fit: only {k.size} usable velocity samples (need 30)")
+    tk, vk, ck = t[k], vz[k], cosr[k]
+    span = (tc >= tk[0] - MAX_DEAD_TIME_S) & (tc <= tk[-1])
+    exc = float(np.std(u[span]))
+    if exc < min_excitation:
+        raise NotEnoughExcitation(
+            f"vertical fit: thrust command std {exc:.4f} over the fitted span is below "
+            f"{min_excitation:g}: no thrust excitation")
+    tf = fine_grid(tk[0] - 1.0, tk[-1])
+    cos_f = np.interp(tf, tk, ck)
+    vz_f = np.interp(tf, tk, signal.savgol_filter(vk, 7, 2) if k.size > 7 else vk)
+    u_f = hold(tc, u, tf)
+    idx = np.minimum(np.searchsorted(tf, tk), tf.size - 1)
+    # one free velocity offset per window (and per gap in the mask): the integration constant,
+    # and slow disturbances the model does not hold, do not enter the fit
+    gap = np.concatenate(([0], np.cumsum(np.diff(k) > 1)))
+    win = np.unique(gap * 100000 + ((tk - tk[0]) // window_s).astype(int), return_inverse=True)[1]
+    cnt = np.bincount(win).astype(float)
+
+    def model_vel(x):
+        gain, hov, tau, theta, drag = x
+        y = delayed(tf, first_order(u_f, tau), theta)
+        acc = gain * (y * cos_f - hov) - drag * vz_f
+        return (np.cumsum(acc) * FINE_DT_S)[idx]
+
+    def resid(x):
+        r = vk - model_vel(x)
+        return r - (np.bincount(win, r) / cnt)[win]
+
+    hov0 = float(np.median(u[span]))
+    gain0 = g_m_s2 / max(hov0, 0.05)
+    lower = np.array([0.5, 0.02, 0.002, 0.0, 0.0])
+    upper = np.array([200.0, 0.98, 1.0, MAX_DEAD_TIME_S, 5.0])
+    starts = [(gain0, hov0, tau, th, 0.2) for tau in (0.02, 0.08) for th in (0.01, 0.05, 0.12)]
+    res = _multi_start(resid, starts, lower, upper)
+    std = _cov_std(res, k.size - int(cnt.size))
+    names = (("gain_m_s2", "m/s^2"), ("hover_thrust", ""), ("lag_s", "s"), ("dead_time_s", "s"),
+             ("drag_1_s", "1/s"))
+    params = {n: Estimate(float(res.x[i]), float(std[i]), unit) for i, (n, unit) in enumerate(names)}
+    fitted = vk - res.fun
+    vdet = vk - (np.bincount(win, vk) / cnt)[win]
+    return ResponseFit(
+        model="a_up = K (lag_tau(u(t - theta)) cos(roll) cos(pitch) - h) - c v_up, "
+              f"integrated and fitted on velocity (one offset per {window_s:g} s window)",
+        params=params, rms=float(np.sqrt(np.mean(res.fun**2))), r2=_r2(vdet, res.fun), n=int(k.size),
+        excitation=exc, t_s=tk, measured=vk, fitted=fitted,
+    )
+
+
+def savgol_acceleration(t_s, v_m_s, window_s: float = 0.25, order: int = 2) -> np.ndarray:
+    """Acceleration from a velocity series by a Savitzky-Golay derivative [m/s^2].
+
+    The samples are treated as uniform with their median spacing (LOCAL_POSITION_NED streams at
+    a fixed rate); used for figures and for the excitation check, not inside the fits.
+    """
+    t = np.asarray(t_s, dtype=float)
+    v = np.asarray(v_m_s, dtype=float)
+    if t.size < 5:
+        return np.full(t.size, math.nan)
+    dt = float(np.median(np.diff(t)))
+    win = max(5, int(round(window_s / dt)) | 1)
+    win = min(win, t.size if t.size % 2 else t.size - 1)
+    if win <= order:
+        return np.full(t.size, math.nan)
+    return signal.savgol_filter(v, win, order, deriv=1, delta=dt)
+
+
+# --------------------------------------------------------------------------- attitude
+def fit_attitude(
+    t_s,
+    angle_rad,
+    t_cmd_s,
+    angle_cmd_rad,
+    *,
+    mask=None,
+    axis: str = "roll",
+    min_excitation_rad: float = math.radians(0.5),
+) -> ResponseFit:
+    """Fit the attitude response of one axis to its setpoint (model in the module docstring).
+
+    Parameters
+    ----------
+    t_s : array (n,)
+        Vehicle time of the attitude samples [s].
+    angle_rad : array (n,)
+        Measured angle [rad].
+    t_cmd_s : array (m,)
+        Vehicle time from which each commanded angle holds [s].
+    angle_cmd_rad : array (m,)
+        Commanded angle [rad].
+    mask : array of bool (n,), optional
+        Samples to fit.
+    axis : str
+        Name, for messages.
+    min_excitation_rad : float
+        Smallest standard deviation of the command over the fitted span [rad].
+
+    Returns
+    -------
+    ResponseFit
+        Parameters ``tau_s`` [s], ``dead_time_s`` [s], ``gain`` [-], ``offset_rad`` [rad],
+        ``bandwidth_hz`` [Hz] (``1 / (2 pi tau)``, its std propagated); curves in rad.
+
+    Raises
+    ------
+    NotEnoughExcitation
+        When fewer than 30 samples are usable or the command hardly varies.
+    """
+    t = np.asarray(t_s, dtype=float)
+    y = np.asarray(angle_rad, dtype=float)
+    tc = np.asarray(t_cmd_s, dtype=float)
+    uc = np.asarray(angle_cmd_rad, dtype=float)
+    ok_c = np.isfinite(tc) & np.isfinite(uc)
+    tc, uc = tc[ok_c], uc[ok_c]
+    if tc.size < 10:
+        raise NotEnoughExcitation(f"{axis} fit: fewer than 10 commands")
+    m = np.isfinite(t) & np.isfinite(y) & (t >= tc[0] + MAX_DEAD_TIME_S) & (t <= tc[-1])
+    if mask is not None:
+        m &= np.asarray(mask, dtype=bool)
+    k = np.nonzero(m)[0]
+    if k.size < 30:
+        raise NotEnoughExcitation(f"{axis} fit: only {k.size} usable attitude samples (need 30)")
+    span = (tc >= t[k[0]] - MAX_DEAD_TIME_S) & (tc <= t[k[-1]])
+    exc = float(np.std(uc[span]))
+    if exc < min_excitation_rad:
+        raise NotEnoughExcitation(
+            f"{axis} fit: command std {math.degrees(exc):.2f} deg over the fitted span is below "
+            f"{math.degrees(min_excitation_rad):.2g} deg: no {axis} excitation")
+    tf = fine_grid(t[k[0]] - 1.0, t[k[-1]])
+    u_f = hold(tc, uc, tf)
+    ym = y[k]
+
+    def model(x):
+        tau, theta, gain, off = x
+        yy = delayed(tf, first_order(u_f, tau), theta)
+        return gain * np.interp(t[k], tf, yy) + off
+
+    def resid(x):
+        return model(x) - ym
+
+    lower = np.array([0.005, 0.0, 0.3, -0.5])
+    upper = np.array([2.0, MAX_DEAD_TIME_S, 2.0, 0.5])
+    starts = [(tau, th, 1.0, 0.0) for tau in (0.05, 0.2) for th in (0.01, 0.06)]
+    res = _multi_start(resid, starts, lower, upper)
+    std = _cov_std(res, k.size)
+    tau, tau_sd = float(res.x[0]), float(std[0])
+    params = {
+        "tau_s": Estimate(tau, tau_sd, "s"),
+        "dead_time_s": Estimate(float(res.x[1]), float(std[1]), "s"),
+        "gain": Estimate(float(res.x[2]), float(std[2])),
+        "offset_rad": Estimate(float(res.x[3]), float(std[3]), "rad"),
+        "bandwidth_hz": Estimate(1.0 / (2 * math.pi * tau), tau_sd / (2 * math.pi * tau**2), "Hz"),
+    }
+    return ResponseFit(
+        model=f"{axis} = G lag_tau({axis}_cmd(t - theta)) + offset (first order + dead time)",
+        params=params, rms=float(np.sqrt(np.mean(res.fun**2))), r2=_r2(ym, res.fun), n=int(k.size),
+        excitation=exc, t_s=t[k], measured=ym, fitted=model(res.x),
+    )
+
+
+# --------------------------------------------------------------------------- delays
+def fit_link_delay(rtt_s, speed: float = 1.0) -> Estimate:
+    """One-way link delay from TIMESYNC round trips: ``median(RTT) / 2`` in vehicle seconds.
+
+    Parameters
+    ----------
+    rtt_s : array
+        Round trips measured on the wall clock [s].
+    speed : float
+        Vehicle seconds per wall second (a plant running faster than real time).
+
+    Returns
+    -------
+    Estimate
+        One-way delay [s]; std = the median's standard error (1.2533 sigma / sqrt(n), sigma
+        from the median absolute deviation).
+    """
+    r = np.asarray(rtt_s, dtype=float)
+    r = r[np.isfinite(r) & (r >= 0)] * speed
+    if r.size == 0:
+        return Estimate(math.nan, math.nan, "s")
+    med = float(np.median(r))
+    sigma = 1.4826 * float(np.median(np.abs(r - med)))
+    se = 1.2533 * sigma / math.sqrt(r.size) if r.size > 1 else math.nan
+    return Estimate(med / 2.0, se / 2.0, "s")
+
+
+def fit_echo_delay(t_sent_s, value_sent, t_echo_s, value_echo, *, max_delay_s: float = MAX_DEAD_TIME_S,
+                   step_s: float = 0.0005) -> Estimate:
+    """Transport delay of a setpoint from its echo (ATTITUDE_TARGET): the shift ``d`` that best
+    explains ``echo(t) = sent(t - d)`` with the sent value held between sends.
+
+    Parameters
+    ----------
+    t_sent_s, value_sent : array
+        Vehicle time each value started to be sent (the state it was computed from) and the value.
+    t_echo_s, value_echo : array
+        Vehicle time stamp of each echo and the echoed value.
+    max_delay_s, step_s : float
+        Searched range and resolution [s].
+
+    Returns
+    -------
+    Estimate
+        Delay [s] (centre of the best-fitting shifts); std = half the width of that set, or the
+        resolution.
+    """
+    ts = np.asarray(t_sent_s, dtype=float)
+    vs = np.asarray(value_sent, dtype=float)
+    te = np.asarray(t_echo_s, dtype=float)
+    ve = np.asarray(value_echo, dtype=float)
+    ok = np.isfinite(te) & np.isfinite(ve) & (te > ts[0] + max_delay_s) & (te < ts[-1])
+    te, ve = te[ok], ve[ok]
+    if te.size < 10 or np.std(vs) <= 0:
+        return Estimate(math.nan, math.nan, "s")
+    shifts = np.arange(0.0, max_delay_s + step_s / 2, step_s)
+    cost = np.array([np.mean((hold(ts, vs, te - d) - ve) ** 2) for d in shifts])
+    best = cost <= cost.min() + 1e-12 + 1e-6 * cost.min()
+    good = shifts[best]
+    return Estimate(float(0.5 * (good.min() + good.max())),
+                    max(step_s, float(0.5 * (good.max() - good.min()))), "s")

@@ -19,6 +19,7 @@ _COMMAND_MODULES = (
     "offboard_fxt.mission.cli",  # mission check|plot|convert
     "offboard_fxt.runtime.cli",  # fly, demo, plot
     "offboard_fxt.sim.campaign_cli",  # campaign
+    "offboard_fxt.identify.cli",  # identify
 )
 
 

@@ -1,0 +1,193 @@
+"""From a flight log (and the identification flight's extra files, when present) to the fits.
+
+Reads ``flight.csv`` (the runtime's per-tick log) and, next to it, ``attitude.csv``,
+``target.csv``, ``link.json`` and ``excitation.csv`` (written by the identification flight);
+a plain flight log works too, with the attitude at the state rate and no setpoint echo.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from offboard_fxt.errors import UserError
+from offboard_fxt.identify import fit as F
+
+AIRBORNE_MIN_Z_M = 0.3
+"""Samples below this height (arming point = 0) are left out: ground contact holds the vehicle."""
+
+
+@dataclass
+class Identification:
+    """Everything identified from one flight.
+
+    Attributes
+    ----------
+    vertical : ResponseFit or None
+        Vertical thrust response (hover thrust, gain, lag, dead time, drag).
+    roll, pitch : ResponseFit or None
+        Attitude response per axis.
+    link_delay : Estimate
+        One-way link delay from TIMESYNC [s].
+    echo_delay : Estimate
+        Setpoint transport delay from the ATTITUDE_TARGET echo [s] (state time -> applied).
+    problems : list of str
+        Why a quantity could not be identified (one line each).
+    source : str
+        The log read.
+    speed : float
+        Plant speed factor during the flight.
+    autopilot : str
+    """
+
+    vertical: F.ResponseFit | None = None
+    roll: F.ResponseFit | None = None
+    pitch: F.ResponseFit | None = None
+    link_delay: F.Estimate = field(default_factory=lambda: F.Estimate(math.nan, math.nan, "s"))
+    echo_delay: F.Estimate = field(default_factory=lambda: F.Estimate(math.nan, math.nan, "s"))
+    problems: list[str] = field(default_factory=list)
+    source: str = ""
+    speed: float = 1.0
+    autopilot: str = ""
+    config: dict = field(default_factory=dict)
+
+    @property
+    def complete(self) -> bool:
+        """True when the vertical response and both attitude axes were identified."""
+        return self.vertical is not None and self.roll is not None and self.pitch is not None
+
+    @property
+    def attitude_tau_s(self) -> float:
+        """Mean of the roll and pitch time constants identified [s] (NaN if neither)."""
+        v = [f["tau_s"].value for f in (self.roll, self.pitch) if f is not None]
+        return float(np.mean(v)) if v else math.nan
+
+    @property
+    def attitude_dead_time_s(self) -> float:
+        """Mean of the roll and pitch dead times identified [s]."""
+        v = [f["dead_time_s"].value for f in (self.roll, self.pitch) if f is not None]
+        return float(np.mean(v)) if v else math.nan
+
+
+def _read_csv(path: Path) -> dict[str, np.ndarray]:
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        return {}
+    head, data = rows[0], rows[1:]
+    out = {}
+    for i, name in enumerate(head):
+        vals = [r[i] if i < len(r) else "" for r in data]
+        try:
+            out[name] = np.array([float(v) if v != "" else math.nan for v in vals])
+        except ValueError:
+            out[name] = np.array(vals, dtype=object)
+    return out
+
+
+def load(path) -> tuple[dict, dict, Path]:
+    """Read a flight log: ``(config, columns, directory)``."""
+    from offboard_fxt.runtime.flightlog import read_log
+
+    p = Path(path)
+    csv_path = p / "flight.csv" if p.is_dir() else p
+    if not csv_path.exists():
+        raise UserError(f"{csv_path}: no such flight log")
+    try:
+        config, cols = read_log(csv_path)
+    except (ValueError, KeyError, json.JSONDecodeError, OSError) as exc:
+        raise UserError(f"{csv_path}: not a readable offboard-fxt flight log ({exc})") from None
+    for need in ("t_s", "vz_m_s", "thrust_norm", "roll_cmd_rad", "pitch_cmd_rad", "phase", "z_m"):
+        if need not in cols:
+            raise UserError(f"{csv_path}: column {need!r} missing: not an offboard-fxt flight log")
+    return config, cols, csv_path.parent
+
+
+def identify_log(path) -> Identification:
+    """Run every fit on a flight log.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``flight.csv`` or its directory.
+
+    Returns
+    -------
+    Identification
+        With ``problems`` naming what could not be identified and why.
+    """
+    config, c, d = load(path)
+    out = Identification(source=str(d), autopilot=str(config.get("autopilot", "")), config=config)
+    link_file = d / "link.json"
+    rtt = []
+    if link_file.exists():
+        info = json.loads(link_file.read_text())
+        rtt = info.get("rtt_s", [])
+        out.speed = float(info.get("speed", 1.0) or 1.0)
+    else:
+        out.speed = float(config.get("runtime", {}).get("speed", 1.0) or 1.0) if isinstance(
+            config.get("runtime"), dict) else 1.0
+        r = c.get("rtt_ms", np.zeros(0))
+        if r.size:
+            # one value per tick repeats the last round trip: keep the changes only
+            r = r[np.isfinite(r)]
+            rtt = (r[np.concatenate(([True], np.diff(r) != 0))] * 1e-3).tolist() if r.size else []
+    t = c["t_s"]
+    flying = np.isin(c["phase"], ["tracking"]) & (c["z_m"] > AIRBORNE_MIN_Z_M) & np.isfinite(c["thrust_norm"])
+    if "segment" in c:
+        flying &= np.array([not str(s).endswith((":takeoff", ":land")) for s in c["segment"]])
+    if flying.sum() < 30:
+        out.problems.append(f"only {int(flying.sum())} airborne ticks under our controller (need 30)")
+        return out
+    tc, u = t[flying], c["thrust_norm"][flying]
+    roll, pitch = c["roll_rad"], c["pitch_rad"]
+    tilt_cos = np.cos(roll) * np.cos(pitch)
+    try:
+        out.vertical = F.fit_vertical(t, c["vz_m_s"], tc, u, tilt_cos=tilt_cos, mask=flying)
+    except F.NotEnoughExcitation as exc:
+        out.problems.append(str(exc))
+    att = d / "attitude.csv"
+    if att.exists():
+        a = _read_csv(att)
+        ta, ra, pa = a.get("t_s", np.zeros(0)), a.get("roll_rad", np.zeros(0)), a.get("pitch_rad", np.zeros(0))
+        amask = _inside(ta, t, flying)
+    else:
+        ta, ra, pa = t, roll, pitch
+        amask = flying
+        out.problems.append("no attitude.csv: attitude taken at the state rate from the flight log "
+                            "(its sample time is that of the position message, up to one attitude "
+                            "period late)")
+    for axis, meas, cmd in (("roll", ra, c["roll_cmd_rad"]), ("pitch", pa, c["pitch_cmd_rad"])):
+        # the whole airborne span is used: the closed loop's own commands excite the axis too
+        try:
+            setattr(out, axis, F.fit_attitude(ta, meas, t[flying], cmd[flying], mask=amask, axis=axis))
+        except F.NotEnoughExcitation as exc:
+            out.problems.append(str(exc))
+    out.link_delay = F.fit_link_delay(rtt, out.speed)
+    if not math.isfinite(out.link_delay.value):
+        out.problems.append("no TIMESYNC round trips: link delay unknown")
+    tgt = d / "target.csv"
+    if tgt.exists():
+        e = _read_csv(tgt)
+        if e.get("t_s", np.zeros(0)).size >= 10:
+            out.echo_delay = F.fit_echo_delay(tc, u, e["t_s"], e["thrust"])
+    if not math.isfinite(out.echo_delay.value):
+        out.problems.append("no ATTITUDE_TARGET echo: setpoint transport delay not measured")
+    return out
+
+
+def _inside(t_other, t, mask) -> np.ndarray:
+    """Samples of another stream whose time falls between two consecutive flying ticks."""
+    ok = np.zeros(len(t_other), dtype=bool)
+    if not len(t_other):
+        return ok
+    i = np.searchsorted(t, t_other, side="right") - 1
+    good = (i >= 0) & (i < len(t) - 1)
+    ii = np.clip(i, 0, len(t) - 2)
+    ok[good] = mask[ii[good]] & mask[ii[good] + 1]
+    return ok

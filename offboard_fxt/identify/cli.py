@@ -1,0 +1,121 @@
+"""``offboard-fxt identify``: learn a vehicle in one short flight (or from a log) and write its
+mission vehicle section and gains."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from offboard_fxt.cliargs import positive as _positive
+from offboard_fxt.errors import FlightError, UserError
+
+
+def _vehicle_of(args) -> tuple[dict, str]:
+    """The vehicle section to fly with and the directory it resolves against."""
+    from offboard_fxt.mission.loader import resolve_airframe
+
+    base = str(Path(__file__).resolve().parents[1] / "examples" / "missions")
+    v: dict = {}
+    if args.airframe:
+        try:
+            resolve_airframe(args.airframe, base)
+        except Exception as exc:  # noqa: BLE001 - the loader's own message is the one line
+            raise UserError(f"--airframe: {exc}") from None
+        v["airframe"] = args.airframe
+    if args.mass_kg is not None:
+        v["mass_kg"] = args.mass_kg
+    if args.hover_thrust is not None:
+        v["hover_thrust"] = args.hover_thrust
+    if not v:
+        v["airframe"] = "x500"
+    return v, base
+
+
+def cmd_identify(args) -> int:
+    """``offboard-fxt identify URL`` or ``offboard-fxt identify --log flight.csv``."""
+    from offboard_fxt.identify.analyze import identify_log
+    from offboard_fxt.identify.excite import ExcitationConfig
+    from offboard_fxt.identify.report import (
+        flight_gains,
+        gains_summary,
+        identified_values,
+        plot_fits,
+        print_report,
+        vehicle_section,
+        write_vehicle_yaml,
+    )
+
+    if (args.url is None) == (args.log is None):
+        raise UserError("give a vehicle URL to fly, or --log FLIGHT.csv to analyse (not both)")
+    err = None
+    if args.url is not None:
+        from offboard_fxt.identify.flight import fly_identification
+        from offboard_fxt.link.urls import parse_url
+        from offboard_fxt.runtime.cli import StatusLine, _make_link, _run_dir
+
+        parse_url(args.url)
+        try:
+            excitation = ExcitationConfig(thrust_amplitude=args.amplitude, tilt_step_deg=args.tilt_step_deg)
+        except ValueError as exc:
+            raise UserError(f"--amplitude/--tilt-step-deg: {exc}") from None
+        vehicle, base = _vehicle_of(args)
+        out = _run_dir(args.dir, "identify")
+        status = StatusLine(args.quiet)
+        link = _make_link(args.url, args.backend, None)
+        try:
+            _, err = fly_identification(link, vehicle, out, height_m=args.height, excitation=excitation,
+                                        base_dir=base, status=status)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+        finally:
+            status.end()
+        log = out
+    else:
+        log = Path(args.log)
+    ident = identify_log(log)
+    log_dir = Path(ident.source)
+    cfg_vehicle = ident.config.get("vehicle", {}) if isinstance(ident.config.get("vehicle"), dict) else {}
+    mass = args.mass_kg or cfg_vehicle.get("mass_kg") or 2.0
+    g = cfg_vehicle.get("g_m_s2") or 9.81
+    vertical_lag = ident.vertical["lag_s"].value if ident.vertical else float("nan")
+    delay = ident.attitude_dead_time_s
+    gains = flight_gains(vertical_lag, ident.attitude_tau_s, delay)
+    bound = gains_summary(gains)
+    vehicle = vehicle_section(ident, mass_kg=float(mass), g_m_s2=float(g))
+    print_report(ident, vehicle, gains, bound)
+    figs = plot_fits(ident, log_dir / "figures")
+    (log_dir / "identified.json").write_text(json.dumps(
+        {**identified_values(ident), "vehicle": vehicle, "gains": gains, **bound}, indent=2, default=str) + "\n")
+    if ident.vertical is not None:
+        dest = Path(args.out) if args.out else log_dir / "vehicle.yaml"
+        write_vehicle_yaml(dest, ident, vehicle, gains, bound)
+        print(f"vehicle section: {dest}")
+    print(f"log: {log_dir / 'flight.csv'}  fits: {log_dir / 'identified.json'}  figures: {len(figs)} "
+          f"in {log_dir / 'figures'}")
+    if err:
+        raise FlightError(err)
+    if not ident.complete:
+        print("offboard-fxt: identify: the log lacks excitation for: "
+              + "; ".join(ident.problems), file=sys.stderr)
+        return 1
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``identify`` to the top-level parser."""
+    p = subparsers.add_parser("identify", help="identify a vehicle in a short flight (or from a log)")
+    p.add_argument("url", nargs="?", default=None, help="vehicle MAVLink URL (omit with --log)")
+    p.add_argument("--log", default=None, help="analyse an existing flight.csv instead of flying")
+    p.add_argument("--out", default=None, help="vehicle YAML to write (default <log dir>/vehicle.yaml)")
+    p.add_argument("--dir", default=None, help="log directory of the flight (default runs/identify-<time>)")
+    p.add_argument("--height", type=_positive, default=1.5, help="hover height [m] (0.5-5, default 1.5)")
+    p.add_argument("--amplitude", type=_positive, default=0.04,
+                   help="thrust step size, normalized (<= 0.1, default 0.04)")
+    p.add_argument("--tilt-step-deg", type=_positive, default=3.0, help="roll/pitch step [deg] (<= 8, default 3)")
+    p.add_argument("--airframe", default=None, help="airframe to start from (bundled name or YAML; default x500)")
+    p.add_argument("--mass-kg", type=_positive, default=None, help="vehicle mass [kg] (else the airframe's)")
+    p.add_argument("--hover-thrust", type=_positive, default=None, help="starting guess of the hover thrust")
+    p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink")
+    p.add_argument("--quiet", action="store_true", help="no live status line")
+    p.set_defaults(func=cmd_identify)

@@ -1,0 +1,195 @@
+"""The identification flight over MAVLink: the generated mission, flown by the runtime's
+:class:`~offboard_fxt.runtime.flight.Flight` with the excitation added to the controller's
+command, plus the telemetry the fits want beyond the per-tick log.
+
+Files written next to ``flight.csv`` / ``summary.json``:
+
+* ``attitude.csv``: every ATTITUDE message (vehicle time, roll/pitch/yaw in the internal ENU/FLU
+  convention), at the autopilot's attitude rate (100 Hz on PX4) rather than the state rate;
+* ``target.csv``: every ATTITUDE_TARGET echo (vehicle time, thrust, roll, pitch);
+* ``link.json``: TIMESYNC round trips (wall seconds) and the plant speed factor;
+* ``excitation.csv``: the excitation added on each tick;
+* ``identify_mission.yaml``: the mission flown.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from offboard_fxt import frames
+from offboard_fxt.identify.excite import ExcitationConfig, ExcitedController, make_schedule
+from offboard_fxt.identify.mission import SETTLE_S, identification_mission
+
+
+class Recorder:
+    """Collects the messages the fits use, as they reach the link's telemetry decoder."""
+
+    def __init__(self) -> None:
+        self.attitude: list[tuple] = []
+        self.target: list[tuple] = []
+
+    def on_message(self, m) -> None:
+        kind = m.get_type()
+        if kind == "ATTITUDE":
+            q_ned = frames.euler_zyx_to_quat(m.roll, m.pitch, m.yaw)
+            r, p, y = frames.quat_to_euler_zyx(frames.q_ned_frd_to_enu_flu(q_ned))
+            self.attitude.append((m.time_boot_ms * 1e-3, r, p, y))
+        elif kind == "ATTITUDE_TARGET":
+            q = np.array(m.q, dtype=float)
+            if np.all(np.isfinite(q)) and np.linalg.norm(q) > 0.5:
+                r, p, _ = frames.quat_to_euler_zyx(frames.q_ned_frd_to_enu_flu(q / np.linalg.norm(q)))
+            else:
+                r = p = math.nan
+            self.target.append((m.time_boot_ms * 1e-3, float(m.thrust), r, p))
+
+    def write(self, directory: Path) -> None:
+        """Write ``attitude.csv`` and ``target.csv``."""
+        for name, cols, rows in (("attitude.csv", ("t_s", "roll_rad", "pitch_rad", "yaw_rad"), self.attitude),
+                                 ("target.csv", ("t_s", "thrust", "roll_rad", "pitch_rad"), self.target)):
+            with (directory / name).open("w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(cols)
+                w.writerows([[f"{v:.10g}" for v in r] for r in rows])
+
+
+class RecordingLink:
+    """A link (pymavlink or MAVSDK) whose decoded messages are also handed to a :class:`Recorder`.
+
+    Everything else is the wrapped link's own.
+    """
+
+    def __init__(self, link, recorder: Recorder) -> None:
+        self._link = link
+        self._recorder = recorder
+
+    def connect(self, timeout_s: float = 15.0) -> None:
+        self._link.connect(timeout_s)
+        tel = self._link.telemetry
+        handle = tel.handle
+        rec = self._recorder
+
+        def tapped(msg, wall_s):
+            handle(msg, wall_s)
+            rec.on_message(msg)
+
+        tel.handle = tapped
+
+    def __getattr__(self, name):
+        return getattr(self._link, name)
+
+
+class ExcitationLog:
+    """The excitation of every tick (vehicle time), kept in memory and written at the end."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple] = []
+
+    def wrap(self, ctrl: ExcitedController) -> ExcitedController:
+        update = ctrl.update
+
+        def logged(t_s, state, ref):
+            cmd = update(t_s, state, ref)
+            ex = ctrl.last
+            self.rows.append((t_s, ex.thrust, ex.roll_rad, ex.pitch_rad, ex.window))
+            return cmd
+
+        ctrl.update = logged
+        return ctrl
+
+    def write(self, path: Path) -> None:
+        with path.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(("t_s", "d_thrust", "d_roll_rad", "d_pitch_rad", "window"))
+            w.writerows([[f"{r[0]:.10g}", f"{r[1]:.6g}", f"{r[2]:.6g}", f"{r[3]:.6g}", r[4]] for r in self.rows])
+
+
+def _hold_start_s(traj) -> float:
+    """Trajectory time at which the take-off ends (first non-take-off segment)."""
+    t = 0.0
+    while t < traj.duration_s:
+        if traj.segment_at(t)[1] != "takeoff":
+            return t
+        t += 0.005
+    return traj.duration_s
+
+
+def build_plan(vehicle: dict, out_dir: Path, *, height_m: float, excitation: ExcitationConfig,
+               base_dir: str, runtime=None, excitation_log: ExcitationLog | None = None):
+    """The FlightPlan of the identification flight (mission written to ``out_dir``).
+
+    Returns
+    -------
+    (FlightPlan, Mission)
+    """
+    from offboard_fxt.mission.check import raise_on_violation, summarize
+    from offboard_fxt.mission.loader import parse_mission_text
+    from offboard_fxt.runtime.plan import plan_from_mission
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    text = identification_mission(vehicle, height_m=height_m, excitation=excitation)
+    path = out_dir / "identify_mission.yaml"
+    path.write_text(text)
+    mission = parse_mission_text(text, str(path), base_dir=base_dir)
+    raise_on_violation(summarize(mission))
+    plan = plan_from_mission(mission, runtime)
+    schedule = make_schedule(excitation)
+    start = _hold_start_s(mission.trajectory(0.0)) + SETTLE_S
+    th = plan.thrust
+    newton_per_unit = th.mass_kg * th.g_m_s2 / th.hover_thrust
+    inner_make = plan.make_controller
+
+    def make_controller():
+        ctrl = ExcitedController(inner_make(), schedule, start, newton_per_unit)
+        return excitation_log.wrap(ctrl) if excitation_log is not None else ctrl
+
+    config = dict(plan.config)
+    config["identify"] = {"excitation": dataclasses.asdict(excitation), "excitation_start_s": start,
+                          "windows_s": {k: [v[0] + start, v[1] + start] for k, v in schedule.windows_s.items()}}
+    return dataclasses.replace(plan, name="identify", make_controller=make_controller, config=config), mission
+
+
+def fly_identification(link, vehicle: dict, out_dir: Path, *, height_m: float = 1.5,
+                       excitation: ExcitationConfig | None = None, base_dir: str = ".",
+                       runtime=None, status=None) -> tuple[dict | None, str | None]:
+    """Fly the identification mission on a link; write the log and the extra files.
+
+    Returns
+    -------
+    (summary or None, error message or None)
+    """
+    from offboard_fxt.errors import FlightError
+    from offboard_fxt.runtime.flight import Flight
+
+    excitation = excitation or ExcitationConfig()
+    exlog = ExcitationLog()
+    plan, _ = build_plan(vehicle, out_dir, height_m=height_m, excitation=excitation, base_dir=base_dir,
+                         runtime=runtime, excitation_log=exlog)
+    rec = Recorder()
+    rlink = RecordingLink(link, rec)
+    flight = Flight(rlink, plan, out_dir, status=status)
+    err = None
+    t0 = time.monotonic()
+    try:
+        flight.run()
+    except FlightError as exc:
+        err = str(exc)
+    finally:
+        rec.write(out_dir)
+        exlog.write(out_dir / "excitation.csv")
+        tel = getattr(link, "telemetry", None)
+        stats = getattr(link, "stats", None)
+        (out_dir / "link.json").write_text(json.dumps({
+            "rtt_s": list(getattr(stats, "rtt_s", []) or []),
+            "speed": tel.clock.speed if tel is not None else 1.0,
+            "wall_s": time.monotonic() - t0,
+        }) + "\n")
+    summary_path = out_dir / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
+    return summary, err

@@ -18,6 +18,11 @@ import numpy as np
 from offboard_fxt.errors import UserError
 from offboard_fxt.identify import fit as F
 
+VELOCITY_WINDOW_S = 1.0
+"""Windows of the vertical fit's free velocity offsets [s]: short enough that the closed loop's
+slow corrections and the estimate's slow bias do not enter the fit."""
+WINDOW_TAIL_S = 0.4
+"""Time after an excitation window still used (the response to its last step) [s]."""
 AIRBORNE_MIN_Z_M = 0.3
 """Samples below this height (arming point = 0) are left out: ground contact holds the vehicle."""
 
@@ -147,8 +152,11 @@ def identify_log(path) -> Identification:
     tc, u = t[flying], c["thrust_norm"][flying]
     roll, pitch = c["roll_rad"], c["pitch_rad"]
     tilt_cos = np.cos(roll) * np.cos(pitch)
+    windows = _windows(config, c)
+    vmask = flying & _in_window(t, windows.get("thrust"))
     try:
-        out.vertical = F.fit_vertical(t, c["vz_m_s"], tc, u, tilt_cos=tilt_cos, mask=flying)
+        out.vertical = F.fit_vertical(t, c["vz_m_s"], tc, u, tilt_cos=tilt_cos, mask=vmask,
+                                      window_s=VELOCITY_WINDOW_S)
     except F.NotEnoughExcitation as exc:
         out.problems.append(str(exc))
     att = d / "attitude.csv"
@@ -163,9 +171,12 @@ def identify_log(path) -> Identification:
                             "(its sample time is that of the position message, up to one attitude "
                             "period late)")
     for axis, meas, cmd in (("roll", ra, c["roll_cmd_rad"]), ("pitch", pa, c["pitch_cmd_rad"])):
-        # the whole airborne span is used: the closed loop's own commands excite the axis too
+        # the axis's own step window when the log says where it is (a first-order fit of a
+        # higher-order loop depends on the input's spectrum: the steps are what the reference
+        # measures), else the whole airborne span (the closed loop's commands excite it too)
         try:
-            setattr(out, axis, F.fit_attitude(ta, meas, t[flying], cmd[flying], mask=amask, axis=axis))
+            setattr(out, axis, F.fit_attitude(ta, meas, t[flying], cmd[flying],
+                                              mask=amask & _in_window(ta, windows.get(axis)), axis=axis))
         except F.NotEnoughExcitation as exc:
             out.problems.append(str(exc))
     out.link_delay = F.fit_link_delay(rtt, out.speed)
@@ -179,6 +190,25 @@ def identify_log(path) -> Identification:
     if not math.isfinite(out.echo_delay.value):
         out.problems.append("no ATTITUDE_TARGET echo: setpoint transport delay not measured")
     return out
+
+
+def _windows(config: dict, c) -> dict[str, tuple[float, float]]:
+    """Excitation windows in vehicle time, from the identification flight's log header."""
+    ident = config.get("identify") if isinstance(config.get("identify"), dict) else None
+    if not ident or "windows_s" not in ident:
+        return {}
+    idx = np.nonzero(c["phase"] == "takeoff")[0]
+    if not idx.size:
+        return {}
+    t0 = float(c["t_s"][idx[0]])  # the trajectory's zero: the first tick under our controller
+    return {k: (t0 + v[0], t0 + v[1] + WINDOW_TAIL_S) for k, v in ident["windows_s"].items()}
+
+
+def _in_window(t, window) -> np.ndarray:
+    t = np.asarray(t, dtype=float)
+    if window is None:
+        return np.ones(t.size, dtype=bool)
+    return (t >= window[0]) & (t <= window[1])
 
 
 def _inside(t_other, t, mask) -> np.ndarray:

@@ -141,16 +141,19 @@ def lag_response(t_cmd_s, u, t_fine, tau_s: float, delay_s: float) -> np.ndarray
     return delayed(t_fine, y, delay_s)
 
 
-def _cov_std(res: optimize.OptimizeResult, n: int) -> np.ndarray:
+def _cov(res: optimize.OptimizeResult, n: int) -> np.ndarray:
+    """Parameter covariance ``s^2 (J^T J)^-1`` of a least-squares result (NaN if singular)."""
     p = res.x.size
     dof = max(n - p, 1)
     s2 = float(res.fun @ res.fun) / dof
     try:
-        jtj = res.jac.T @ res.jac
-        cov = np.linalg.pinv(jtj) * s2
-        return np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        return np.linalg.pinv(res.jac.T @ res.jac) * s2
     except np.linalg.LinAlgError:
-        return np.full(p, math.nan)
+        return np.full((p, p), math.nan)
+
+
+def _cov_std(res: optimize.OptimizeResult, n: int) -> np.ndarray:
+    return np.sqrt(np.clip(np.diag(_cov(res, n)), 0.0, None))
 
 
 def _r2(measured: np.ndarray, resid: np.ndarray) -> float:
@@ -210,7 +213,7 @@ def fit_vertical(
     -------
     ResponseFit
         Parameters ``hover_thrust`` [-], ``gain_m_s2`` [m/s^2 per unit], ``lag_s`` [s],
-        ``dead_time_s`` [s], ``drag_1_s`` [1/s]; the figure curves are the measured velocity
+        ``dead_time_s`` [s], ``drag_1_s`` [1/s], ``lag_plus_dead_time_s`` [s]; the figure curves are the measured velocity
         and the model's (with its window offsets) [m/s].
 
     Raises
@@ -268,10 +271,15 @@ def fit_vertical(
     upper = np.array([200.0, 0.98, 1.0, MAX_DEAD_TIME_S, 5.0])
     starts = [(gain0, hov0, tau, th, 0.2) for tau in (0.02, 0.08) for th in (0.01, 0.05, 0.12)]
     res = _multi_start(resid, starts, lower, upper)
-    std = _cov_std(res, k.size - int(cnt.size))
+    cov = _cov(res, k.size - int(cnt.size))
+    std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     names = (("gain_m_s2", "m/s^2"), ("hover_thrust", ""), ("lag_s", "s"), ("dead_time_s", "s"),
              ("drag_1_s", "1/s"))
     params = {n: Estimate(float(res.x[i]), float(std[i]), unit) for i, (n, unit) in enumerate(names)}
+    # lag and dead time trade off against each other when the lag is shorter than a sample
+    # interval; their sum (the effective delay of the thrust) stays well determined
+    params["lag_plus_dead_time_s"] = Estimate(
+        float(res.x[2] + res.x[3]), float(math.sqrt(max(cov[2, 2] + cov[3, 3] + 2 * cov[2, 3], 0.0))), "s")
     fitted = vk - res.fun
     vdet = vk - (np.bincount(win, vk) / cnt)[win]
     return ResponseFit(

@@ -27,70 +27,13 @@ import math
 import os
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from offboard_fxt import frames  # noqa: E402
-from offboard_fxt.identify import fit as F  # noqa: E402
-from offboard_fxt.identify.excite import ExcitationConfig, make_schedule  # noqa: E402
-
-
-def plant_truth(airframe: str, autopilot: str = "px4", excitation: ExcitationConfig | None = None) -> dict:
-    """The plant's thrust and attitude responses, measured in-process and fitted.
-
-    Returns
-    -------
-    dict
-        ``hover_thrust`` (airframe file), ``lag_s``, ``thrust_dead_time_s``, ``gain_m_s2`` (vertical
-        fit on the true state), ``roll_tau_s``, ``roll_dead_time_s``, ``pitch_tau_s``,
-        ``pitch_dead_time_s``, and the file's motor time constants.
-    """
-    from sitl_plant.airframe import load_airframe
-    from sitl_plant.params import ARDUPILOT_DEFAULTS, PX4_DEFAULTS, ParamStore
-    from sitl_plant.vehicle import SimVehicle
-
-    af = load_airframe(airframe)
-    params = ParamStore(PX4_DEFAULTS + (ARDUPILOT_DEFAULTS if autopilot == "ardupilot" else ()),
-                        bytewise=autopilot == "px4")
-    params.set("MPC_THR_HOVER", af.hover_thrust)
-    v = SimVehicle(af, "none", 1, params=params)
-    st = v.physics.initial_state(pos_ned_m=(0.0, 0.0, -50.0))
-    v.state = replace(st, rotor_thrust_n=np.full(af.n_rotors, af.mass_kg * af.g_m_s2 / af.n_rotors),
-                      on_ground=False)
-    v.arm()
-    h = af.hover_thrust
-    ex = excitation or ExcitationConfig()
-    sched = make_schedule(ex)
-    t0 = 2.0
-    dt = 0.001
-    n = int((t0 + sched.duration_s + 0.5) / dt)
-    rows = np.zeros((n, 7))
-    for i in range(n):
-        t = i * dt
-        e = sched.at(t - t0)
-        q = frames.euler_zyx_to_quat(e.roll_rad, -e.pitch_rad, 0.0)  # FRD pitch = -FLU pitch (same axis x, flipped y)
-        v.set_attitude_target(q, h + e.thrust)
-        s = v.step(dt)
-        r, p, _ = frames.quat_to_euler_zyx(frames.q_ned_frd_to_enu_flu(s.q_wxyz))
-        rows[i] = (s.t_s, -s.vel_ned_m_s[2], r, p, h + e.thrust, e.roll_rad, e.pitch_rad)
-    t, vz, roll, pitch, u, rc, pc = rows.T
-    tc = t - dt  # the setpoint set before the step holds over it
-    mask = t > 1.0
-    out = {"hover_thrust": h,
-           "motor_tau_up_s": getattr(af, "motor_tau_up_s", math.nan),
-           "motor_tau_down_s": getattr(af, "motor_tau_down_s", math.nan)}
-    vert = F.fit_vertical(t[::5], vz[::5], tc, u, mask=mask[::5], window_s=2.0)
-    out.update(lag_s=vert["lag_s"].value, thrust_dead_time_s=vert["dead_time_s"].value,
-               gain_m_s2=vert["gain_m_s2"].value, hover_fit=vert["hover_thrust"].value)
-    for axis, y, c in (("roll", roll, rc), ("pitch", pitch, pc)):
-        f = F.fit_attitude(t[::5], y[::5], tc, c, mask=mask[::5], axis=axis)
-        out[f"{axis}_tau_s"] = f["tau_s"].value
-        out[f"{axis}_dead_time_s"] = f["dead_time_s"].value
-    return out
+from tests.identify.plant_truth import plant_truth  # noqa: E402
 
 
 def fly_case(airframe: str, autopilot: str, latency_ms: float, speed: float, out_dir: Path,
@@ -104,7 +47,8 @@ def fly_case(airframe: str, autopilot: str, latency_ms: float, speed: float, out
 
     port, plant_port = free_port(), free_port()
     args = ["--speed", str(speed), "--autopilot", autopilot, "--airframe", airframe,
-            "--latency-ms", str(latency_ms), "--quiet", *(extra_plant_args or [])]
+            "--latency-ms", str(latency_ms), "--quiet", "--log", str(out_dir / "plant"),
+            *(extra_plant_args or [])]
     base = str(Path(__file__).resolve().parents[1] / "offboard_fxt" / "examples" / "missions")
     t_wall = time.monotonic()
     with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", args, log_file=out_dir / "plant.log"):
@@ -116,7 +60,27 @@ def fly_case(airframe: str, autopilot: str, latency_ms: float, speed: float, out
     phases = {p["phase"]: p["t_vehicle_s"] for p in (summary or {}).get("phases", [])}
     t_fly = phases.get("autoland", math.nan) - phases.get("takeoff", math.nan)
     return {"values": vals, "error": err, "flight_s": t_fly, "wall_s": wall,
-            "att_tau": ident.attitude_tau_s, "att_dead": ident.attitude_dead_time_s}
+            "att_tau": ident.attitude_tau_s, "att_dead": ident.attitude_dead_time_s,
+            "transport_s": transport_truth(out_dir / "flight.csv", out_dir / "plant" / "setpoints.csv")}
+
+
+def transport_truth(flight_csv: Path, setpoints_csv: Path) -> float:
+    """Median plant time from a state's time stamp to the plant's receipt of the setpoint computed
+    from it [s] (the plant's own setpoint log): the loop's transport delay as it really was,
+    processing at the plant's speed-up included."""
+    from offboard_fxt.runtime.flightlog import read_log
+
+    _, c = read_log(flight_csv)
+    sp = np.genfromtxt(setpoints_csv, delimiter=",", names=True, dtype=None, encoding=None)
+    ts, us = np.asarray(sp["t_s"], dtype=float), np.asarray(sp["thrust"], dtype=float)
+    m = (c["phase"] == "tracking") & np.isfinite(c["thrust_norm"])
+    d = []
+    for t0, u0 in zip(c["t_s"][m], c["thrust_norm"][m], strict=True):
+        j = int(np.searchsorted(ts, t0))
+        k = np.nonzero(np.abs(us[j:j + 40] - u0) < 1e-6)[0]
+        if k.size:
+            d.append(ts[j + k[0]] - t0)
+    return float(np.median(d)) if d else math.nan
 
 
 def _v(d, *keys):
@@ -153,12 +117,14 @@ def main(argv=None) -> int:
             tau = r["att_tau"]
             link = _v(v, "link_delay_s", "value")
             tau_true = 0.5 * (truth["roll_tau_s"] + truth["pitch_tau_s"])
-            dead_true = 0.5 * (truth["roll_dead_time_s"] + truth["pitch_dead_time_s"]) + 2 * lat / 1e3
+            loop = truth["report_delay_s"] + r["transport_s"]  # what the vehicle adds beyond the plant
+            dead_true = 0.5 * (truth["roll_dead_time_s"] + truth["pitch_dead_time_s"]) + loop
             row = {
                 "airframe": name, "autopilot": autopilot, "latency_ms": lat,
                 "hover": hov, "hover_true": truth["hover_thrust"],
                 "lag_ms": lag * 1e3, "lag_true_ms": truth["lag_s"] * 1e3,
-                "thrust_dead_ms": thd * 1e3, "thrust_dead_true_ms": (truth["thrust_dead_time_s"] + 2 * lat / 1e3) * 1e3,
+                "thrust_dead_ms": thd * 1e3, "thrust_dead_true_ms": (truth["thrust_dead_time_s"] + loop) * 1e3,
+                "transport_ms": r["transport_s"] * 1e3,
                 "tau_ms": tau * 1e3, "tau_true_ms": tau_true * 1e3,
                 "att_dead_ms": r["att_dead"] * 1e3, "att_dead_true_ms": dead_true * 1e3,
                 "link_ms": link * 1e3, "link_true_ms": lat,

@@ -24,6 +24,13 @@ slow corrections and the estimate's slow bias do not enter the fit."""
 WINDOW_TAIL_S = 0.4
 """Time after an excitation window still used (the response to its last step) [s]."""
 AIRBORNE_MIN_Z_M = 0.3
+STALE_BEFORE_S = 0.3
+STALE_AFTER_S = 1.0
+"""Data left out before and after an echo that shows the vehicle flying a stale setpoint [s]:
+the 10 Hz echo period and the dead time before; after, also the time the fitted models take to
+forget the wrong input they were driven with (several time constants)."""
+ECHO_TOL_THRUST = 0.01
+ECHO_TOL_ANGLE_RAD = 0.01
 """Samples below this height (arming point = 0) are left out: ground contact holds the vehicle."""
 
 
@@ -153,6 +160,19 @@ def identify_log(path) -> Identification:
     roll, pitch = c["roll_rad"], c["pitch_rad"]
     tilt_cos = np.cos(roll) * np.cos(pitch)
     windows = _windows(config, c)
+    tgt = d / "target.csv"
+    echo = _read_csv(tgt) if tgt.exists() else {}
+    if echo.get("t_s", np.zeros(0)).size >= 10:
+        out.echo_delay = F.fit_echo_delay(tc, u, echo["t_s"], echo["thrust"])
+        stale = _stale_spans(out.echo_delay, tc, u, c, flying, echo)
+        if stale.size:
+            out.problems.append(f"the vehicle's setpoint echo disagreed with what was sent {stale.size} "
+                                f"time(s) (a stalled or lost stream): {STALE_BEFORE_S:g} s before to "
+                                f"{STALE_AFTER_S:g} s after each left out")
+            flying = flying & ~_near(t, stale)
+            tc, u = t[flying], c["thrust_norm"][flying]
+    else:
+        stale = np.zeros(0)
     vmask = flying & _in_window(t, windows.get("thrust"))
     try:
         out.vertical = F.fit_vertical(t, c["vz_m_s"], tc, u, tilt_cos=tilt_cos, mask=vmask,
@@ -163,7 +183,7 @@ def identify_log(path) -> Identification:
     if att.exists():
         a = _read_csv(att)
         ta, ra, pa = a.get("t_s", np.zeros(0)), a.get("roll_rad", np.zeros(0)), a.get("pitch_rad", np.zeros(0))
-        amask = _inside(ta, t, flying)
+        amask = _inside(ta, t, flying) & ~_near(ta, stale)
     else:
         ta, ra, pa = t, roll, pitch
         amask = flying
@@ -182,13 +202,28 @@ def identify_log(path) -> Identification:
     out.link_delay = F.fit_link_delay(rtt, out.speed)
     if not math.isfinite(out.link_delay.value):
         out.problems.append("no TIMESYNC round trips: link delay unknown")
-    tgt = d / "target.csv"
-    if tgt.exists():
-        e = _read_csv(tgt)
-        if e.get("t_s", np.zeros(0)).size >= 10:
-            out.echo_delay = F.fit_echo_delay(tc, u, e["t_s"], e["thrust"])
     if not math.isfinite(out.echo_delay.value):
         out.problems.append("no ATTITUDE_TARGET echo: setpoint transport delay not measured")
+    return out
+
+
+def _stale_spans(delay: F.Estimate, tc, u, c, flying, echo) -> np.ndarray:
+    """Echo times where thrust, roll or pitch echoed differ from what was sent."""
+    t = c["t_s"][flying]
+    bad = [F.echo_disagreement(tc, u, echo["t_s"], echo["thrust"], delay, ECHO_TOL_THRUST)]
+    for axis in ("roll", "pitch"):
+        if f"{axis}_rad" in echo:
+            bad.append(F.echo_disagreement(t, c[f"{axis}_cmd_rad"][flying], echo["t_s"], echo[f"{axis}_rad"],
+                                           delay, ECHO_TOL_ANGLE_RAD))
+    return np.unique(np.concatenate(bad))
+
+
+def _near(t, times) -> np.ndarray:
+    """Samples from STALE_BEFORE_S before to STALE_AFTER_S after any of ``times``."""
+    t = np.asarray(t, dtype=float)
+    out = np.zeros(t.size, dtype=bool)
+    for x in np.asarray(times, dtype=float):
+        out |= (t >= x - STALE_BEFORE_S) & (t <= x + STALE_AFTER_S)
     return out
 
 

@@ -462,3 +462,40 @@ def fit_echo_delay(t_sent_s, value_sent, t_echo_s, value_echo, *, max_delay_s: f
     good = shifts[best]
     return Estimate(float(0.5 * (good.min() + good.max())),
                     max(step_s, float(0.5 * (good.max() - good.min()))), "s")
+
+
+def echo_disagreement(t_sent_s, value_sent, t_echo_s, value_echo, delay: Estimate, tol: float) -> np.ndarray:
+    """Echo times at which the vehicle was not flying what was sent (a stalled or lost stream).
+
+    Parameters
+    ----------
+    t_sent_s, value_sent : array
+        Sent values and the vehicle time from which each holds [s].
+    t_echo_s, value_echo : array
+        The vehicle's echo (ATTITUDE_TARGET) of its current setpoint.
+    delay : Estimate
+        Transport delay (:func:`fit_echo_delay`) [s]: any value sent within its uncertainty
+        (plus 10 ms of jitter) of the expected receipt may be the one echoed.
+    tol : float
+        Largest difference still taken as agreement (value units).
+
+    Returns
+    -------
+    ndarray
+        Times of the echoes that disagree [s].
+    """
+    ts = np.asarray(t_sent_s, dtype=float)
+    vs = np.asarray(value_sent, dtype=float)
+    te = np.asarray(t_echo_s, dtype=float)
+    ve = np.asarray(value_echo, dtype=float)
+    if not math.isfinite(delay.value) or ts.size == 0:
+        return np.zeros(0)
+    spread = (delay.std if math.isfinite(delay.std) else 0.0) + 0.01
+    lo, hi = max(0.0, delay.value - spread), delay.value + spread
+    ok = np.isfinite(te) & np.isfinite(ve) & (te > ts[0] + hi) & (te < ts[-1] + lo)
+    te, ve = te[ok], ve[ok]
+    if te.size == 0:
+        return np.zeros(0)
+    shifts = np.arange(lo, hi + 0.0025, 0.0025)
+    cand = np.stack([hold(ts, vs, te - sh) for sh in shifts])
+    return te[np.min(np.abs(cand - ve), axis=0) > tol]

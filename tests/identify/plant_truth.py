@@ -1,0 +1,75 @@
+"""The truth an identification is judged against: the plant's own responses, measured in-process.
+
+``SimVehicle`` (no link, true state at 1 kHz) flies the identification's excitation open loop
+around hover; the same models as the flight's (first order + dead time) are fitted to it. No closed
+form exists for the attitude loop (P attitude -> PID rate -> mixer -> motor lag), and the motor lag
+is asymmetric on some airframes, so this is the reference; the airframe file's hover thrust and
+motor time constants are returned too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from offboard_fxt import frames
+from offboard_fxt.identify import fit as F
+from offboard_fxt.identify.excite import ExcitationConfig, make_schedule
+
+
+def plant_truth(airframe: str, autopilot: str = "px4", excitation: ExcitationConfig | None = None) -> dict:
+    """The plant's thrust and attitude responses, measured in-process and fitted.
+
+    Returns
+    -------
+    dict
+        ``hover_thrust`` (airframe file), ``lag_s``, ``thrust_dead_time_s``, ``gain_m_s2`` (vertical
+        fit on the true state), ``roll_tau_s``, ``roll_dead_time_s``, ``pitch_tau_s``,
+        ``pitch_dead_time_s``, the file's motor time constants and ``report_delay_s`` (the
+        airframe's estimate delay: what the autopilot reports lags the truth by it).
+    """
+    from sitl_plant.airframe import load_airframe
+    from sitl_plant.params import ARDUPILOT_DEFAULTS, PX4_DEFAULTS, ParamStore
+    from sitl_plant.vehicle import SimVehicle
+
+    af = load_airframe(airframe)
+    params = ParamStore(PX4_DEFAULTS + (ARDUPILOT_DEFAULTS if autopilot == "ardupilot" else ()),
+                        bytewise=autopilot == "px4")
+    params.set("MPC_THR_HOVER", af.hover_thrust)
+    v = SimVehicle(af, "none", 1, params=params)
+    st = v.physics.initial_state(pos_ned_m=(0.0, 0.0, -50.0))
+    v.state = replace(st, rotor_thrust_n=np.full(af.n_rotors, af.mass_kg * af.g_m_s2 / af.n_rotors),
+                      on_ground=False)
+    v.arm()
+    h = af.hover_thrust
+    ex = excitation or ExcitationConfig()
+    sched = make_schedule(ex)
+    t0 = 2.0
+    dt = 0.001
+    n = int((t0 + sched.duration_s + 0.5) / dt)
+    rows = np.zeros((n, 7))
+    for i in range(n):
+        t = i * dt
+        e = sched.at(t - t0)
+        q = frames.euler_zyx_to_quat(e.roll_rad, -e.pitch_rad, 0.0)  # FRD pitch = -FLU pitch (same axis x, flipped y)
+        v.set_attitude_target(q, h + e.thrust)
+        s = v.step(dt)
+        r, p, _ = frames.quat_to_euler_zyx(frames.q_ned_frd_to_enu_flu(s.q_wxyz))
+        rows[i] = (s.t_s, -s.vel_ned_m_s[2], r, p, h + e.thrust, e.roll_rad, e.pitch_rad)
+    t, vz, roll, pitch, u, rc, pc = rows.T
+    tc = t - dt  # the setpoint set before the step holds over it
+    mask = t > 1.0
+    out = {"hover_thrust": h,
+           "motor_tau_up_s": getattr(af, "motor_tau_up_s", math.nan),
+           "motor_tau_down_s": getattr(af, "motor_tau_down_s", math.nan),
+           "report_delay_s": float(getattr(getattr(af, "estimate", None), "delay_s", 0.0) or 0.0)}
+    vert = F.fit_vertical(t[::5], vz[::5], tc, u, mask=mask[::5], window_s=2.0)
+    out.update(lag_s=vert["lag_s"].value, thrust_dead_time_s=vert["dead_time_s"].value,
+               gain_m_s2=vert["gain_m_s2"].value, hover_fit=vert["hover_thrust"].value)
+    for axis, y, c in (("roll", roll, rc), ("pitch", pitch, pc)):
+        f = F.fit_attitude(t[::5], y[::5], tc, c, mask=mask[::5], axis=axis)
+        out[f"{axis}_tau_s"] = f["tau_s"].value
+        out[f"{axis}_dead_time_s"] = f["dead_time_s"].value
+    return out

@@ -53,7 +53,7 @@ def fly_case(airframe: str, autopilot: str, latency_ms: float, speed: float, out
     t_wall = time.monotonic()
     with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", args, log_file=out_dir / "plant.log"):
         link = PymavlinkLink(f"udpin://127.0.0.1:{port}")
-        summary, err = fly_identification(link, {"airframe": airframe}, out_dir, base_dir=base)
+        summary, err = fly_identification(link, _vehicle(airframe), out_dir, base_dir=base)
     wall = time.monotonic() - t_wall
     ident = identify_log(out_dir)
     vals = identified_values(ident)
@@ -62,6 +62,16 @@ def fly_case(airframe: str, autopilot: str, latency_ms: float, speed: float, out
     return {"values": vals, "error": err, "flight_s": t_fly, "wall_s": wall,
             "att_tau": ident.attitude_tau_s, "att_dead": ident.attitude_dead_time_s,
             "transport_s": transport_truth(out_dir / "flight.csv", out_dir / "plant" / "setpoints.csv")}
+
+
+def _vehicle(airframe: str) -> dict:
+    """The vehicle section flown: a bundled airframe by name; a generated one as a user with a new
+    vehicle would start: its mass and a hover-thrust guess of 0.5."""
+    if not airframe.startswith("family:"):
+        return {"airframe": airframe}
+    from sitl_plant.airframe import load_airframe
+
+    return {"mass_kg": load_airframe(airframe).mass_kg, "hover_thrust": 0.5}
 
 
 def transport_truth(flight_csv: Path, setpoints_csv: Path) -> float:
@@ -94,7 +104,8 @@ def _v(d, *keys):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--airframes", default="x500", help="comma-separated airframe names (NAME[@ardupilot])")
+    ap.add_argument("--airframes", default="x500;sih_quadx;arducopter_quad@ardupilot",
+                    help="semicolon-separated airframe names (NAME[@ardupilot]; family:... allowed)")
     ap.add_argument("--latency", default="0,20", help="comma-separated one-way latencies [ms]")
     ap.add_argument("--speed", type=float, default=4.0)
     ap.add_argument("--out", default="runs/bench_identify.md")
@@ -103,12 +114,12 @@ def main(argv=None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     rows, raw = [], []
     root = Path(a.out).parent / "bench_identify"
-    for spec in a.airframes.split(","):
+    for spec in a.airframes.split(";"):
         name, _, ap_name = spec.partition("@")
         autopilot = ap_name or "px4"
         truth = plant_truth(name, autopilot)
         for lat in (float(x) for x in a.latency.split(",")):
-            d = root / f"{name}-{autopilot}-{lat:g}ms"
+            d = root / f"{name.replace(':', '_').replace(',', '_').replace('=', '')}-{autopilot}-{lat:g}ms"
             r = fly_case(name, autopilot, lat, a.speed, d)
             v = r["values"]
             hov = _v(v, "vertical", "hover_thrust", "value")

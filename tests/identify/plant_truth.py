@@ -46,7 +46,8 @@ def plant_truth(airframe: str, autopilot: str = "px4", excitation: ExcitationCon
     h = af.hover_thrust
     ex = excitation or ExcitationConfig()
     sched = make_schedule(ex)
-    t0 = 2.0
+    am = af.arming
+    t0 = 2.0 + am.delay_s + am.spool_up_s  # hover settles after any arming delay and spool-up
     dt = 0.001
     n = int((t0 + sched.duration_s + 0.5) / dt)
     rows = np.zeros((n, 7))
@@ -60,7 +61,7 @@ def plant_truth(airframe: str, autopilot: str = "px4", excitation: ExcitationCon
         rows[i] = (s.t_s, -s.vel_ned_m_s[2], r, p, h + e.thrust, e.roll_rad, e.pitch_rad)
     t, vz, roll, pitch, u, rc, pc = rows.T
     tc = t - dt  # the setpoint set before the step holds over it
-    mask = t > 1.0
+    mask = t > t0 - 1.0
     out = {"hover_thrust": h,
            "motor_tau_up_s": getattr(af, "motor_tau_up_s", math.nan),
            "motor_tau_down_s": getattr(af, "motor_tau_down_s", math.nan),

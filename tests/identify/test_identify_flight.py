@@ -1,0 +1,55 @@
+"""``offboard-fxt identify`` flies the identification over real UDP against ``sitl-plant`` and
+recovers the vehicle, judged against the plant's own responses measured in process."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import yaml
+
+from offboard_fxt.cli import main
+from offboard_fxt.mission.loader import parse_mission_text
+from offboard_fxt.runtime.plant_process import PlantProcess, free_port
+from tests.identify.plant_truth import plant_truth
+
+pytestmark = [pytest.mark.network, pytest.mark.timeout(120)]
+
+SPEED = 2.0
+"""Plant speed-up: at x4 on a loaded 2-core machine the plant reads its socket in bursts (setpoints
+applied up to 0.5 s late, seen in its own log), which the fits then have to leave out."""
+
+
+@pytest.mark.parametrize("airframe", ["x500", "sih_quadx"])
+def test_identify_flight_recovers_the_airframe(airframe, tmp_path):
+    """GIVEN sitl-plant at x2 flying ``airframe`` (sih_quadx with PX4 SIH's reporting model:
+    0.021 m/s velocity noise, 14 ms estimate delay)
+    WHEN ``offboard-fxt identify URL`` flies the identification flight and fits it
+    THEN the flight under our controller lasts under 60 s, the hover thrust is within 0.02 of the
+    airframe file's, the thrust lag and the attitude time constant within 20 % of the plant's own
+    responses fitted in process with the same models, the link delay within 10 ms of the (zero)
+    latency, and the written vehicle section loads as a mission's."""
+    truth = plant_truth(airframe)
+    port, plant_port = free_port(), free_port()
+    out = tmp_path / "run"
+    with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}",
+                      ["--speed", str(SPEED), "--airframe", airframe, "--quiet"], log_file=tmp_path / "plant.log"):
+        rc = main(["identify", f"udpin://127.0.0.1:{port}", "--airframe", airframe, "--dir", str(out), "--quiet"])
+    assert rc == 0
+    import json
+
+    got = json.loads((out / "identified.json").read_text())
+    summary = json.loads((out / "summary.json").read_text())
+    phases = {p["phase"]: p["t_vehicle_s"] for p in summary["phases"]}
+    assert phases["autoland"] - phases["takeoff"] < 60.0
+    assert abs(got["vertical"]["hover_thrust"]["value"] - truth["hover_thrust"]) <= 0.02
+    assert abs(got["vertical"]["lag_s"]["value"] - truth["lag_s"]) <= 0.2 * truth["lag_s"]
+    tau = 0.5 * (got["roll"]["tau_s"]["value"] + got["pitch"]["tau_s"]["value"])
+    tau_true = 0.5 * (truth["roll_tau_s"] + truth["pitch_tau_s"])
+    assert abs(tau - tau_true) <= 0.2 * tau_true
+    assert abs(got["link_delay_s"]["value"]) <= 0.010
+    doc = yaml.safe_load((out / "vehicle.yaml").read_text())
+    mission = parse_mission_text(yaml.safe_dump({**doc, "segments": [{"type": "takeoff", "height_m": 1.0},
+                                                                      {"type": "land"}]}), str(out / "m.yaml"))
+    assert math.isclose(mission.vehicle.hover_thrust, got["vertical"]["hover_thrust"]["value"], abs_tol=1e-4)
+    assert (out / "figures" / "identify_vertical.png").exists()

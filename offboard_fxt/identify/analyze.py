@@ -48,6 +48,9 @@ class Identification:
         One-way link delay from TIMESYNC [s].
     echo_delay : Estimate
         Setpoint transport delay from the ATTITUDE_TARGET echo [s] (state time -> applied).
+    velocity_noise : Estimate
+        High-frequency noise of the velocity estimate in the calm hover before the excitation
+        (mean over the three axes) [m/s].
     problems : list of str
         Why a quantity could not be identified (one line each).
     source : str
@@ -62,6 +65,7 @@ class Identification:
     pitch: F.ResponseFit | None = None
     link_delay: F.Estimate = field(default_factory=lambda: F.Estimate(math.nan, math.nan, "s"))
     echo_delay: F.Estimate = field(default_factory=lambda: F.Estimate(math.nan, math.nan, "s"))
+    velocity_noise: F.Estimate = field(default_factory=lambda: F.Estimate(math.nan, math.nan, "m/s"))
     problems: list[str] = field(default_factory=list)
     source: str = ""
     speed: float = 1.0
@@ -78,6 +82,14 @@ class Identification:
         """Mean of the roll and pitch time constants identified [s] (NaN if neither)."""
         v = [f["tau_s"].value for f in (self.roll, self.pitch) if f is not None]
         return float(np.mean(v)) if v else math.nan
+
+    @property
+    def attitude_rise_s(self) -> float:
+        """The attitude loop's own 63 % rise time: time constant + dead time, less the link's
+        round trip (TIMESYNC; the loop's delay compensation handles that part) [s]."""
+        rtt = 2 * self.link_delay.value if math.isfinite(self.link_delay.value) else 0.0
+        tau = self.attitude_tau_s
+        return max(tau, tau + self.attitude_dead_time_s - rtt) if math.isfinite(tau) else math.nan
 
     @property
     def attitude_dead_time_s(self) -> float:
@@ -160,6 +172,7 @@ def identify_log(path) -> Identification:
     roll, pitch = c["roll_rad"], c["pitch_rad"]
     tilt_cos = np.cos(roll) * np.cos(pitch)
     windows = _windows(config, c)
+    fit_ok = flying.copy()
     tgt = d / "target.csv"
     echo = _read_csv(tgt) if tgt.exists() else {}
     if echo.get("t_s", np.zeros(0)).size >= 10:
@@ -169,11 +182,16 @@ def identify_log(path) -> Identification:
             out.problems.append(f"the vehicle's setpoint echo disagreed with what was sent {stale.size} "
                                 f"time(s) (a stalled or lost stream): {STALE_BEFORE_S:g} s before to "
                                 f"{STALE_AFTER_S:g} s after each left out")
-            flying = flying & ~_near(t, stale)
-            tc, u = t[flying], c["thrust_norm"][flying]
+            # the samples go, the commands stay: the models are driven by everything sent
+            fit_ok = fit_ok & ~_near(t, stale)
     else:
         stale = np.zeros(0)
-    vmask = flying & _in_window(t, windows.get("thrust"))
+    vmask = fit_ok & _in_window(t, windows.get("thrust"))
+    calm = flying & (t < windows["thrust"][0]) if "thrust" in windows else flying
+    noise = [F.velocity_noise(t[calm], c[k][calm]) for k in ("vx_m_s", "vy_m_s", "vz_m_s") if k in c]
+    vals = [n.value for n in noise if math.isfinite(n.value)]
+    if vals:
+        out.velocity_noise = F.Estimate(float(np.mean(vals)), float(np.mean([n.std for n in noise])), "m/s")
     try:
         out.vertical = F.fit_vertical(t, c["vz_m_s"], tc, u, tilt_cos=tilt_cos, mask=vmask,
                                       window_s=VELOCITY_WINDOW_S)

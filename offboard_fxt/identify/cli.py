@@ -3,6 +3,7 @@ mission vehicle section and gains."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -38,7 +39,6 @@ def cmd_identify(args) -> int:
     from offboard_fxt.identify.excite import ExcitationConfig
     from offboard_fxt.identify.report import (
         flight_gains,
-        gains_summary,
         identified_values,
         plot_fits,
         print_report,
@@ -78,18 +78,16 @@ def cmd_identify(args) -> int:
     cfg_vehicle = ident.config.get("vehicle", {}) if isinstance(ident.config.get("vehicle"), dict) else {}
     mass = args.mass_kg or cfg_vehicle.get("mass_kg") or 2.0
     g = cfg_vehicle.get("g_m_s2") or 9.81
-    vertical_lag = ident.vertical["lag_s"].value if ident.vertical else float("nan")
-    delay = ident.attitude_dead_time_s
-    gains = flight_gains(vertical_lag, ident.attitude_tau_s, delay)
-    bound = gains_summary(gains)
+    fg = flight_gains(ident, float(g))
     vehicle = vehicle_section(ident, mass_kg=float(mass), g_m_s2=float(g))
-    print_report(ident, vehicle, gains, bound)
+    print_report(ident, fg)
     figs = plot_fits(ident, log_dir / "figures")
     (log_dir / "identified.json").write_text(json.dumps(
-        {**identified_values(ident), "vehicle": vehicle, "gains": gains, **bound}, indent=2, default=str) + "\n")
+        {**identified_values(ident), "vehicle": vehicle, "gains": dataclasses.asdict(fg.gains),
+         "theorem6_bound_s": fg.theorem6_bound_s, "tau_eff_s": fg.tau_eff_s}, indent=2, default=str) + "\n")
     if ident.vertical is not None:
         dest = Path(args.out) if args.out else log_dir / "vehicle.yaml"
-        write_vehicle_yaml(dest, ident, vehicle, gains, bound)
+        write_vehicle_yaml(dest, ident, vehicle, fg)
         print(f"vehicle section: {dest}")
     print(f"log: {log_dir / 'flight.csv'}  fits: {log_dir / 'identified.json'}  figures: {len(figs)} "
           f"in {log_dir / 'figures'}")
@@ -110,8 +108,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None, help="vehicle YAML to write (default <log dir>/vehicle.yaml)")
     p.add_argument("--dir", default=None, help="log directory of the flight (default runs/identify-<time>)")
     p.add_argument("--height", type=_positive, default=1.5, help="hover height [m] (0.5-5, default 1.5)")
-    p.add_argument("--amplitude", type=_positive, default=0.04,
-                   help="thrust step size, normalized (<= 0.1, default 0.04)")
+    p.add_argument("--amplitude", type=_positive, default=0.05,
+                   help="thrust step size, normalized (<= 0.1, default 0.05)")
     p.add_argument("--tilt-step-deg", type=_positive, default=3.0, help="roll/pitch step [deg] (<= 8, default 3)")
     p.add_argument("--airframe", default=None, help="airframe to start from (bundled name or YAML; default x500)")
     p.add_argument("--mass-kg", type=_positive, default=None, help="vehicle mass [kg] (else the airframe's)")

@@ -48,12 +48,12 @@ class ExcitationConfig:
         Seed of the dwell draws (the schedule is reproducible).
     """
 
-    thrust_amplitude: float = 0.04
+    thrust_amplitude: float = 0.05
     tilt_step_deg: float = 3.0
     thrust_s: float = 12.0
     roll_s: float = 6.0
     pitch_s: float = 6.0
-    thrust_dwell_s: tuple[float, float] = (0.12, 0.4)
+    thrust_dwell_s: tuple[float, float] = (0.08, 0.3)
     tilt_dwell_s: tuple[float, float] = (0.35, 0.7)
     seed: int = 1
 

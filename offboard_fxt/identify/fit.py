@@ -499,3 +499,40 @@ def echo_disagreement(t_sent_s, value_sent, t_echo_s, value_echo, delay: Estimat
     shifts = np.arange(lo, hi + 0.0025, 0.0025)
     cand = np.stack([hold(ts, vs, te - sh) for sh in shifts])
     return te[np.min(np.abs(cand - ve), axis=0) > tol]
+
+
+def velocity_noise(t_s, v_m_s, window_s: float = 1.0, order: int = 2) -> Estimate:
+    """High-frequency noise of a velocity estimate: the std of the residual after a local
+    polynomial fit over ``window_s`` (Savitzky-Golay, the samples taken as uniform at their median
+    spacing), divided by ``sqrt(1 - h)`` with ``h`` the fit's weight on the sample itself, so that
+    white noise is returned unbiased.
+
+    Parameters
+    ----------
+    t_s, v_m_s : array
+        Sample times [s] and velocity [m/s] of a calm stretch (hover): a manoeuvre the
+        polynomial cannot follow counts as noise.
+    window_s : float
+        Fit window [s].
+    order : int
+        Polynomial order.
+
+    Returns
+    -------
+    Estimate
+        Noise std [m/s]; std = the std's standard error ``sigma / sqrt(2 n)``.
+    """
+    t = np.asarray(t_s, dtype=float)
+    v = np.asarray(v_m_s, dtype=float)
+    ok = np.isfinite(t) & np.isfinite(v)
+    t, v = t[ok], v[ok]
+    if t.size < 10:
+        return Estimate(math.nan, math.nan, "m/s")
+    dt = float(np.median(np.diff(t)))
+    win = max(order + 3, int(round(window_s / dt)) | 1)
+    if win >= t.size:
+        return Estimate(math.nan, math.nan, "m/s")
+    h0 = float(signal.savgol_coeffs(win, order)[win // 2])
+    r = (v - signal.savgol_filter(v, win, order))[win // 2: -(win // 2)]
+    sigma = float(np.std(r)) / math.sqrt(1.0 - h0)
+    return Estimate(sigma, sigma / math.sqrt(2 * r.size), "m/s")

@@ -9,50 +9,26 @@ from pathlib import Path
 
 import yaml
 
-from offboard_fxt.control.bounds import fxt_local_gain, theorem6_bound
-from offboard_fxt.control.config import FxtGains, ObserverParams
 from offboard_fxt.identify.analyze import Identification
 
-SHIPPED_GAINS = {"c1": 1.0, "c2": 1.0, "b": 0.5, "delta": 0.3, "k1": 1.0, "k2": 1.0, "br": 0.5,
-                 "k3": 0.3, "eps": 0.2}
-"""The shipped helix missions' FxT gains (tuned on x500)."""
-SHIPPED_OBSERVER = {"tp_s": 2.0, "p": 0.5, "eps_o": 0.005, "gamma": 200.0, "mu": 0.001, "k0": 0.0}
-REFERENCE_RESPONSE_S = 0.21
-"""Effective response time (attitude tau + attitude dead time + thrust lag) of x500 on the
-bundled plant, as identified; the shipped gains are known to fly it."""
 
-
-def flight_gains(thrust_lag_s: float, attitude_tau_s: float, delay_s: float = 0.0) -> dict:
-    """Flight gains for the identified vehicle.
-
-    Provisional rule, kept in this one function so the project's vehicle-derived rule replaces
-    it in one line: the shipped gains, with their rates (c2, k2, and c1, k1 so the nonsingular
-    and reaching shapes keep their ratio) scaled by ``min(1, T_ref / T)``, ``T`` the vehicle's
-    effective response time ``attitude_tau + delay + thrust_lag`` and ``T_ref`` x500's.
-
-    Parameters
-    ----------
-    thrust_lag_s, attitude_tau_s, delay_s : float
-        Identified thrust lag, attitude time constant and loop dead time [s].
+def flight_gains(ident: Identification, g_m_s2: float = 9.81):
+    """Flight gains for the identified vehicle: the project's vehicle-derived rule
+    (:func:`offboard_fxt.control.tuning.flight_gains`) fed with the identified thrust lag, the
+    attitude loop's own rise time, the velocity noise, and no residual delay (the mission's loop
+    predicts over the measured state age and setpoint delay).
 
     Returns
     -------
-    dict
-        FxT gains (control-law.md section 13 names).
+    offboard_fxt.control.tuning.FlightGains
     """
-    t_eff = sum(v for v in (thrust_lag_s, attitude_tau_s, delay_s) if math.isfinite(v))
-    s = min(1.0, REFERENCE_RESPONSE_S / t_eff) if t_eff > 0 else 1.0
-    g = dict(SHIPPED_GAINS)
-    for k in ("c1", "c2", "k1", "k2"):
-        g[k] = round(g[k] * s, 4)
-    return g
+    from offboard_fxt.control.tuning import flight_gains as rule
 
-
-def gains_summary(gains: dict) -> dict:
-    """Theorem-6 bound (ideal form) and the local gain near e = 0 of a gain set."""
-    fg = FxtGains(**gains)
-    obs = ObserverParams(**SHIPPED_OBSERVER)
-    return {"theorem6_bound_s": theorem6_bound(fg, obs), "local_gain_1_s": fxt_local_gain(fg)}
+    lag = ident.vertical["lag_s"].value if ident.vertical is not None else 0.0
+    att = ident.attitude_rise_s
+    noise = ident.velocity_noise.value
+    return rule(lag, att if math.isfinite(att) else None, delay_s=0.0,
+                velocity_noise_m_s=noise if math.isfinite(noise) else 0.0, g_m_s2=g_m_s2)
 
 
 def vehicle_section(ident: Identification, *, mass_kg: float, g_m_s2: float = 9.81,
@@ -73,13 +49,11 @@ def vehicle_section(ident: Identification, *, mass_kg: float, g_m_s2: float = 9.
             v["thrust_max_n"] = round(tmax, 3)
     v["max_tilt_deg"] = max_tilt_deg
     extra = {"thrust_lag_s": vert["lag_s"].value if vert else math.nan,
-             "attitude_tau_s": ident.attitude_tau_s,
-             "attitude_dead_time_s": ident.attitude_dead_time_s,
-             "thrust_dead_time_s": vert["dead_time_s"].value if vert else math.nan,
-             "link_delay_s": ident.link_delay.value}
+             "attitude_tau_s": ident.attitude_rise_s,
+             "velocity_noise_m_s": ident.velocity_noise.value}
     for k, val in extra.items():
         if k in known and math.isfinite(val):  # fields the schema knows go into the section
-            v[k] = round(val, 4)
+            v[k] = float(f"{val:.3g}")
     return {k: val for k, val in v.items() if k in known}
 
 
@@ -93,35 +67,47 @@ def identified_values(ident: Identification) -> dict:
         out[name] = {k: {"value": e.value, "std": e.std, "unit": e.unit} for k, e in f.params.items()}
         out[name].update(model=f.model, rms=f.rms, r2=f.r2, n=f.n, excitation=f.excitation)
     out["link_delay_s"] = dataclasses.asdict(ident.link_delay)
+    out["velocity_noise_m_s"] = dataclasses.asdict(ident.velocity_noise)
+    out["attitude_rise_s"] = ident.attitude_rise_s
     out["echo_delay_s"] = dataclasses.asdict(ident.echo_delay)
     return out
 
 
-def write_vehicle_yaml(path: Path, ident: Identification, vehicle: dict, gains: dict, bound: dict) -> Path:
-    """Write the ``vehicle:``, ``controller:`` and ``observer:`` sections as mission YAML."""
+def write_vehicle_yaml(path: Path, ident: Identification, vehicle: dict, fg) -> Path:
+    """Write the ``vehicle:``, ``controller:``, ``observer:`` and ``loop:`` sections as mission YAML
+    (``fg``: :class:`~offboard_fxt.control.tuning.FlightGains`)."""
     v = ident.vertical
     lines = [
         "# Identified by offboard-fxt identify from " + ident.source,
         "# Paste these sections into a mission file (offboard_fxt/examples/missions/ for examples).",
     ]
     if v is not None:
-        lines.append(f"# thrust lag {v['lag_s']}, thrust dead time {v['dead_time_s']}, "
-                     f"thrust gain {v['gain_m_s2']}")
+        lines.append(f"# thrust lag {v['lag_s']}, thrust dead time {v['dead_time_s']} (their sum "
+                     f"{v['lag_plus_dead_time_s']}), thrust gain {v['gain_m_s2']}")
     for axis in ("roll", "pitch"):
         f = getattr(ident, axis)
         if f is not None:
             lines.append(f"# {axis}: tau {f['tau_s']}, dead time {f['dead_time_s']}, "
                          f"bandwidth {f['bandwidth_hz']}")
-    lines.append(f"# link delay (one way, TIMESYNC) {ident.link_delay}; setpoint transport "
-                 f"{ident.echo_delay}")
-    lines.append(f"# gains: Theorem-6 bound (ideal) {bound['theorem6_bound_s']:.2f} s, local gain "
-                 f"{bound['local_gain_1_s']:.2f} 1/s")
-    doc = {"vehicle": vehicle, "controller": {"name": "fxt", "gains": gains}, "observer": SHIPPED_OBSERVER}
+    lines.append(f"# link delay (one way, TIMESYNC) {ident.link_delay}; setpoint transport (echo) "
+                 f"{ident.echo_delay}; velocity noise {ident.velocity_noise}")
+    lines.append(f"# gains: offboard_fxt.control.tuning.flight_gains: double pole {fg.omega_rad_s:.2f} 1/s "
+                 f"for tau_eff {fg.tau_eff_s * 1e3:.0f} ms; Theorem-6 bound (ideal) {fg.theorem6_bound_s:.2f} s")
+    loop = {"thrust_lag": True, "predict": True, "takeoff_gate": True}
+    if math.isfinite(ident.link_delay.value):
+        loop["setpoint_delay_s"] = round(ident.link_delay.value, 4)
+    doc = {"vehicle": vehicle,
+           "controller": {"name": "fxt", "gains": {k: round(x, 4) for k, x in dataclasses.asdict(fg.gains).items()}},
+           "observer": _plain(dataclasses.asdict(fg.observer)), "loop": loop}
     path.write_text("\n".join(lines) + "\n" + yaml.safe_dump(doc, sort_keys=False))
     return path
 
 
-def print_report(ident: Identification, vehicle: dict, gains: dict, bound: dict, console=None) -> None:
+def _plain(d: dict) -> dict:
+    return {k: (round(x, 4) if isinstance(x, float) else x) for k, x in d.items() if x is not None}
+
+
+def print_report(ident: Identification, fg, console=None) -> None:
     """The identification table (rich)."""
     from rich.console import Console
     from rich.table import Table
@@ -146,8 +132,12 @@ def print_report(ident: Identification, vehicle: dict, gains: dict, bound: dict,
             tab.add_row(f"{axis} bandwidth", str(f["bandwidth_hz"]), "1 / (2 pi tau)")
     tab.add_row("link delay (one way)", str(ident.link_delay), "TIMESYNC RTT / 2")
     tab.add_row("setpoint transport", str(ident.echo_delay), "ATTITUDE_TARGET echo")
-    tab.add_row("gains", ", ".join(f"{k} {val:g}" for k, val in gains.items()), "vehicle-derived rule")
-    tab.add_row("Theorem-6 bound", f"{bound['theorem6_bound_s']:.2f} s", "ideal form (control/bounds.py)")
+    tab.add_row("velocity noise", str(ident.velocity_noise), "residual after a 1 s local fit")
+    tab.add_row("attitude rise (own)", f"{ident.attitude_rise_s:.4g} s", "tau + dead time - RTT")
+    g = dataclasses.asdict(fg.gains)
+    tab.add_row("flight gains", ", ".join(f"{k} {val:.3g}" for k, val in g.items()),
+                f"control.tuning rule, pole {fg.omega_rad_s:.2f} 1/s")
+    tab.add_row("Theorem-6 bound", f"{fg.theorem6_bound_s:.2f} s", "ideal form (control/bounds.py)")
     con.print(tab)
     for p in ident.problems:
         con.print(f"[yellow]note:[/yellow] {p}")

@@ -125,3 +125,17 @@ def test_echo_delay_recovers_the_transport_delay(delay):
     ve = hold(ts, vs, te - delay)
     d = fit_echo_delay(ts, vs, te, ve)
     assert abs(d.value - delay) < 0.002
+
+
+@given(sigma=st.floats(0.001, 0.05), seed=st.integers(0, 999))
+@settings(max_examples=20, deadline=None)
+def test_velocity_noise_recovers_white_noise_on_a_smooth_signal(sigma, seed):
+    """GIVEN 30 Hz samples of a slow manoeuvre (0.3 m/s at 0.2 Hz) plus white noise of std sigma
+    WHEN the noise is measured THEN it is sigma within 15 % (600 samples: the std's own standard
+    error is 3 %; the quadratic fit's bias on the manoeuvre is below 1e-4 m/s)."""
+    from offboard_fxt.identify.fit import velocity_noise
+
+    rng = np.random.default_rng(seed)
+    t = np.arange(0, 20, 1 / 30)
+    v = 0.3 * np.sin(2 * np.pi * 0.2 * t) + rng.normal(0, sigma, t.size)
+    assert abs(velocity_noise(t, v).value - sigma) < 0.15 * sigma

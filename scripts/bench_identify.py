@@ -4,7 +4,10 @@ For each airframe, autopilot dialect and link latency: fly the identification fl
 ``sitl-plant`` subprocess over real UDP, fit, and compare with the truth:
 
 * hover thrust: the airframe file's ``hover_thrust`` (the command that produces m g);
-* thrust lag and attitude time constant: the plant's own responses measured in-process
+* thrust lag: the true rotor thrust's first-order lag behind the setpoints the plant received in
+  that flight (its truth and setpoint logs; the airframe's motor time constant where the motors
+  are symmetric); the in-process value below is listed too;
+* attitude time constant: the plant's own responses measured in-process
   (``SimVehicle``, no link, true state at 1 kHz, the same excitation open loop around hover)
   and fitted with the same models as the flight data (first order + dead time): no closed form
   exists for the attitude loop (P attitude -> PID rate -> mixer -> motor lag), and the motor lag
@@ -33,7 +36,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tests.identify.plant_truth import plant_truth  # noqa: E402
+from tests.identify.plant_truth import motor_lag_truth, plant_truth  # noqa: E402
 
 
 def fly_case(airframe: str, autopilot: str, latency_ms: float, speed: float, out_dir: Path,
@@ -61,7 +64,8 @@ def fly_case(airframe: str, autopilot: str, latency_ms: float, speed: float, out
     t_fly = phases.get("autoland", math.nan) - phases.get("takeoff", math.nan)
     return {"values": vals, "error": err, "flight_s": t_fly, "wall_s": wall,
             "att_tau": ident.attitude_tau_s, "att_dead": ident.attitude_dead_time_s,
-            "transport_s": transport_truth(out_dir / "flight.csv", out_dir / "plant" / "setpoints.csv")}
+            "transport_s": transport_truth(out_dir / "flight.csv", out_dir / "plant" / "setpoints.csv"),
+            "motor_lag_s": motor_lag_truth(airframe, out_dir / "plant")}
 
 
 def _vehicle(airframe: str) -> dict:
@@ -133,7 +137,8 @@ def main(argv=None) -> int:
             row = {
                 "airframe": name, "autopilot": autopilot, "latency_ms": lat,
                 "hover": hov, "hover_true": truth["hover_thrust"],
-                "lag_ms": lag * 1e3, "lag_true_ms": truth["lag_s"] * 1e3,
+                "lag_ms": lag * 1e3, "lag_true_ms": r["motor_lag_s"] * 1e3,
+                "lag_inprocess_ms": truth["lag_s"] * 1e3,
                 "thrust_dead_ms": thd * 1e3, "thrust_dead_true_ms": (truth["thrust_dead_time_s"] + loop) * 1e3,
                 "transport_ms": r["transport_s"] * 1e3,
                 "tau_ms": tau * 1e3, "tau_true_ms": tau_true * 1e3,
@@ -143,7 +148,7 @@ def main(argv=None) -> int:
                 "problems": v.get("problems", []),
             }
             row["ok_hover"] = abs(hov - truth["hover_thrust"]) <= 0.02
-            row["ok_lag"] = abs(lag - truth["lag_s"]) <= 0.2 * truth["lag_s"]
+            row["ok_lag"] = abs(lag - r["motor_lag_s"]) <= 0.2 * r["motor_lag_s"]
             row["ok_tau"] = abs(tau - tau_true) <= 0.2 * tau_true
             row["ok_delay"] = abs(link * 1e3 - lat) <= 10 and abs(row["att_dead_ms"] - row["att_dead_true_ms"]) <= 10
             row["ok_time"] = r["flight_s"] < 60

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -74,3 +75,21 @@ def plant_truth(airframe: str, autopilot: str = "px4", excitation: ExcitationCon
         out[f"{axis}_tau_s"] = f["tau_s"].value
         out[f"{axis}_dead_time_s"] = f["dead_time_s"].value
     return out
+
+
+def motor_lag_truth(airframe: str, plant_dir: Path) -> float:
+    """First-order time constant of the true rotor thrust behind the thrust setpoint the plant
+    received, in this flight (the plant's truth and setpoint logs) [s]: the motors' lag as this
+    flight exercised them (x500's motors are faster up than down, so its single time constant
+    depends on the excitation)."""
+    from sitl_plant.airframe import load_airframe
+
+    af = load_airframe(airframe)
+    tr = np.genfromtxt(plant_dir / "truth.csv", delimiter=",", names=True, dtype=None, encoding=None)
+    sp = np.genfromtxt(plant_dir / "setpoints.csv", delimiter=",", names=True, dtype=None, encoding=None)
+    y = np.asarray(tr["rotor_thrust_sum_n"], dtype=float) / (af.mass_kg * af.g_m_s2) * af.hover_thrust
+    t = np.asarray(tr["t_s"], dtype=float)
+    m = (np.asarray(tr["on_ground"]) == 0) & (t > float(sp["t_s"][0]) + 5.0)
+    f = F.fit_attitude(t, y, np.asarray(sp["t_s"], dtype=float), np.asarray(sp["thrust"], dtype=float),
+                       mask=m, axis="thrust")
+    return f["tau_s"].value

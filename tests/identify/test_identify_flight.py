@@ -11,7 +11,7 @@ import yaml
 from offboard_fxt.cli import main
 from offboard_fxt.mission.loader import parse_mission_text
 from offboard_fxt.runtime.plant_process import PlantProcess, free_port
-from tests.identify.plant_truth import plant_truth
+from tests.identify.plant_truth import motor_lag_truth, plant_truth
 
 pytestmark = [pytest.mark.network, pytest.mark.timeout(120)]
 
@@ -26,14 +26,15 @@ def test_identify_flight_recovers_the_airframe(airframe, tmp_path):
     0.021 m/s velocity noise, 14 ms estimate delay)
     WHEN ``offboard-fxt identify URL`` flies the identification flight and fits it
     THEN the flight under our controller lasts under 60 s, the hover thrust is within 0.02 of the
-    airframe file's, the thrust lag and the attitude time constant within 20 % of the plant's own
-    responses fitted in process with the same models, the link delay within 10 ms of the (zero)
+    airframe file's, the thrust lag within 20 % of the true rotor thrust's lag behind the setpoints
+    the plant received (its own logs), the attitude time constant within 20 % of the plant's
+    attitude loop measured in process with the same model, the link delay within 10 ms of the (zero)
     latency, and the written vehicle section loads as a mission's."""
     truth = plant_truth(airframe)
     port, plant_port = free_port(), free_port()
     out = tmp_path / "run"
     with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}",
-                      ["--speed", str(SPEED), "--airframe", airframe, "--quiet"], log_file=tmp_path / "plant.log"):
+                      ["--speed", str(SPEED), "--airframe", airframe, "--quiet", "--log", str(tmp_path / "plant")], log_file=tmp_path / "plant.log"):
         rc = main(["identify", f"udpin://127.0.0.1:{port}", "--airframe", airframe, "--dir", str(out), "--quiet"])
     assert rc == 0
     import json
@@ -43,7 +44,8 @@ def test_identify_flight_recovers_the_airframe(airframe, tmp_path):
     phases = {p["phase"]: p["t_vehicle_s"] for p in summary["phases"]}
     assert phases["autoland"] - phases["takeoff"] < 60.0
     assert abs(got["vertical"]["hover_thrust"]["value"] - truth["hover_thrust"]) <= 0.02
-    assert abs(got["vertical"]["lag_s"]["value"] - truth["lag_s"]) <= 0.2 * truth["lag_s"]
+    lag_true = motor_lag_truth(airframe, tmp_path / "plant")
+    assert abs(got["vertical"]["lag_s"]["value"] - lag_true) <= 0.2 * lag_true
     tau = 0.5 * (got["roll"]["tau_s"]["value"] + got["pitch"]["tau_s"]["value"])
     tau_true = 0.5 * (truth["roll_tau_s"] + truth["pitch_tau_s"])
     assert abs(tau - tau_true) <= 0.2 * tau_true

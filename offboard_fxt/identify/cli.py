@@ -70,6 +70,8 @@ def cmd_identify(args) -> int:
             raise UserError(str(exc)) from None
         finally:
             status.end()
+        if err and not (out / "flight.csv").exists():
+            raise FlightError(err)  # nothing flown, nothing to fit: the flight's own message
         log = out
     else:
         log = Path(args.log)

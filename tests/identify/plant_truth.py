@@ -41,14 +41,20 @@ def plant_truth(airframe: str, autopilot: str = "px4", excitation: ExcitationCon
     params.set("MPC_THR_HOVER", af.hover_thrust)
     v = SimVehicle(af, "none", 1, params=params)
     st = v.physics.initial_state(pos_ned_m=(0.0, 0.0, -50.0))
-    v.state = replace(st, rotor_thrust_n=np.full(af.n_rotors, af.mass_kg * af.g_m_s2 / af.n_rotors),
-                      on_ground=False)
+    hover_state = replace(st, rotor_thrust_n=np.full(af.n_rotors, af.mass_kg * af.g_m_s2 / af.n_rotors),
+                          on_ground=False)
+    v.state = hover_state
     v.arm()
+    am = af.arming
+    if am.delay_s or am.spool_up_s:
+        # wait out the arming delay and spool-up (no thrust, no attitude control: the body would
+        # fall and tumble), then start again from the level hover at the present time
+        v.step(am.delay_s + am.spool_up_s + 0.05)
+        v.state = replace(hover_state, t_s=v.t_s)
     h = af.hover_thrust
     ex = excitation or ExcitationConfig()
     sched = make_schedule(ex)
-    am = af.arming
-    t0 = 2.0 + am.delay_s + am.spool_up_s  # hover settles after any arming delay and spool-up
+    t0 = 2.0
     dt = 0.001
     n = int((t0 + sched.duration_s + 0.5) / dt)
     rows = np.zeros((n, 7))

@@ -99,3 +99,22 @@ def motor_lag_truth(airframe: str, plant_dir: Path) -> float:
     f = F.fit_attitude(t, y, np.asarray(sp["t_s"], dtype=float), np.asarray(sp["thrust"], dtype=float),
                        mask=m, axis="thrust")
     return f["tau_s"].value
+
+
+def transport_truth(flight_csv: Path, setpoints_csv: Path) -> float:
+    """Median plant time from a state's time stamp to the plant's receipt of the setpoint computed
+    from it [s] (the plant's own setpoint log): the loop's transport delay as it really was,
+    processing at the plant's speed-up included."""
+    from offboard_fxt.runtime.flightlog import read_log
+
+    _, c = read_log(flight_csv)
+    sp = np.genfromtxt(setpoints_csv, delimiter=",", names=True, dtype=None, encoding=None)
+    ts, us = np.asarray(sp["t_s"], dtype=float), np.asarray(sp["thrust"], dtype=float)
+    m = (c["phase"] == "tracking") & np.isfinite(c["thrust_norm"])
+    d = []
+    for t0, u0 in zip(c["t_s"][m], c["thrust_norm"][m], strict=True):
+        j = int(np.searchsorted(ts, t0))
+        k = np.nonzero(np.abs(us[j:j + 40] - u0) < 1e-6)[0]
+        if k.size:
+            d.append(ts[j + k[0]] - t0)
+    return float(np.median(d)) if d else math.nan

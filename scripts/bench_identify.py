@@ -17,7 +17,7 @@ For each airframe, autopilot dialect and link latency: fly the identification fl
 
 Usage::
 
-    python scripts/bench_identify.py [--speed 4] [--airframes x500,...] [--latency 0,20] [--out FILE]
+    python scripts/bench_identify.py [--speed 2] [--airframes "x500;sih_quadx;family:lag=0.1"] [--latency 0,20] [--out FILE]
 
 Writes a markdown table (``--out``, default ``runs/bench_identify.md``) and prints it.
 """
@@ -90,7 +90,7 @@ def main(argv=None) -> int:
     ap.add_argument("--airframes", default="x500;sih_quadx;arducopter_quad@ardupilot",
                     help="semicolon-separated airframe names (NAME[@ardupilot]; family:... allowed)")
     ap.add_argument("--latency", default="0,20", help="comma-separated one-way latencies [ms]")
-    ap.add_argument("--speed", type=float, default=4.0)
+    ap.add_argument("--speed", type=float, default=2.0)
     ap.add_argument("--out", default="runs/bench_identify.md")
     ap.add_argument("--json", default=None, help="also write the raw results here")
     a = ap.parse_args(argv)

@@ -24,6 +24,10 @@ slow corrections and the estimate's slow bias do not enter the fit."""
 WINDOW_TAIL_S = 0.4
 """Time after an excitation window still used (the response to its last step) [s]."""
 AIRBORNE_MIN_Z_M = 0.3
+MIN_R2_VERTICAL = 0.6
+MIN_R2_ATTITUDE = 0.8
+"""Least share of the data's variance a fit must explain to be used (the identification flights
+on the bundled airframes: 0.83-0.998 vertical, 0.91-0.999 attitude; a steady helix log: 0.19)."""
 STALE_BEFORE_S = 0.3
 STALE_AFTER_S = 1.0
 """Data left out before and after an echo that shows the vehicle flying a stale setpoint [s]:
@@ -217,12 +221,32 @@ def identify_log(path) -> Identification:
                                               mask=amask & _in_window(ta, windows.get(axis)), axis=axis))
         except F.NotEnoughExcitation as exc:
             out.problems.append(str(exc))
+    _quality(out)
     out.link_delay = F.fit_link_delay(rtt, out.speed)
     if not math.isfinite(out.link_delay.value):
         out.problems.append("no TIMESYNC round trips: link delay unknown")
     if not math.isfinite(out.echo_delay.value):
         out.problems.append("no ATTITUDE_TARGET echo: setpoint transport delay not measured")
     return out
+
+
+def _quality(out: Identification) -> None:
+    """Drop fits that explain too little of their data, and say so; note an unresolved lag."""
+    v = out.vertical
+    if v is not None and not v.r2 >= MIN_R2_VERTICAL:
+        out.problems.append(f"vertical fit explains r2 {v.r2:.2f} (< {MIN_R2_VERTICAL:g}) of the velocity: "
+                            f"no thrust excitation the model can use (command std {v.excitation:.3f}); "
+                            "not used")
+        out.vertical = None
+    elif v is not None and not v["lag_s"].std <= 0.5 * v["lag_s"].value:
+        out.problems.append(f"thrust lag not resolved ({v['lag_s']}): shorter than the data can "
+                            f"separate from the dead time; their sum is {v['lag_plus_dead_time_s']}")
+    for axis in ("roll", "pitch"):
+        f = getattr(out, axis)
+        if f is not None and not f.r2 >= MIN_R2_ATTITUDE:
+            out.problems.append(f"{axis} fit explains r2 {f.r2:.2f} (< {MIN_R2_ATTITUDE:g}) of the angle: "
+                                f"no {axis} excitation the model can use; not used")
+            setattr(out, axis, None)
 
 
 def _stale_spans(delay: F.Estimate, tc, u, c, flying, echo) -> np.ndarray:

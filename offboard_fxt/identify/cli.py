@@ -96,8 +96,10 @@ def cmd_identify(args) -> int:
     if err:
         raise FlightError(err)
     if not ident.complete:
-        print("offboard-fxt: identify: the log lacks excitation for: "
-              + "; ".join(ident.problems), file=sys.stderr)
+        missing = [name for name, f in (("thrust (vertical response)", ident.vertical), ("roll", ident.roll),
+                                        ("pitch", ident.pitch)) if f is None]
+        print(f"offboard-fxt: identify: the log lacks excitation for: {', '.join(missing)} "
+              "(see the notes above)", file=sys.stderr)
         return 1
     return 0
 

@@ -30,10 +30,11 @@ def test_log_without_excitation_is_reported_as_such(tmp_path, capsys):
     THEN it exits 1 and says, per quantity, that the log lacks excitation; nothing made up."""
     _hover_log(tmp_path)
     rc = main(["identify", "--log", str(tmp_path / "flight.csv")])
-    err = capsys.readouterr().err
+    cap = capsys.readouterr()
     assert rc == 1
-    assert "lacks excitation" in err
-    assert "no thrust excitation" in err and "no roll excitation" in err and "no pitch excitation" in err
+    assert "lacks excitation for: thrust (vertical response), roll, pitch" in cap.err
+    notes = " ".join(cap.out.split())  # the table's notes, unwrapped
+    assert "no thrust excitation" in notes and "no roll excitation" in notes and "no pitch excitation" in notes
     assert not (tmp_path / "vehicle.yaml").exists()
 
 

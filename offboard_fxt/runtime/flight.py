@@ -1,6 +1,7 @@
 """The offboard flight: one telemetry-driven loop, the phase machine and the supervisor.
 
-Each new vehicle state triggers exactly one observer + controller update (the controller integrates
+Each new vehicle state triggers exactly one :class:`~offboard_fxt.control.step.ControlStep` update
+(the same step the in-process flight and the discrete simulator run; the controller integrates
 with the vehicle's timestamps, so the loop works unchanged at any plant speed); the resulting
 setpoint is sent at once, and the last one is repeated so the stream never falls below the
 configured rate in vehicle time. On any fault the loop stops streaming and commands the dialect's
@@ -321,6 +322,12 @@ class Flight:
             delay = age + self._transport_delay_s()
             ref, idx, kind, tt = self._reference(st.t_s, lifted, delay if self.step.predicts else 0.0)
             if tt >= self.traj.duration_s:
+                self._finish_mission()
+            elif (kind == "land" and self._liftoff is not None and self._liftoff.lifted
+                  and self.link.telemetry.landed_state == LANDED_ON_GROUND):
+                # touchdown: the ground now holds the vehicle (wherever the drifting estimate
+                # puts the reference); the autopilot lands and disarms, the observer must not
+                # integrate the ground reaction
                 self._finish_mission()
             else:
                 phase = phase_for_segment(kind)

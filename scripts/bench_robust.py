@@ -73,6 +73,8 @@ TILT_PEAK_FLOOR_DEG = 0.2
 """The same floor for the tilt command's peaks [deg RMS]."""
 STEP_M = 1.0
 """Size of the saturated-start reference step [m]."""
+STEP_END_MARGIN_S = 0.5
+"""The settling of the step is judged until this long before the reference returns [s]."""
 STEP_HOLD_S = 8.0
 """How long the stepped reference is held before it returns to the mission's path [s]."""
 SETTLE_BAND_M = 0.1
@@ -257,7 +259,8 @@ def fly_job(job: dict) -> dict:
         from offboard_fxt.runtime.flight import Flight
         from offboard_fxt.runtime.plant_process import PlantProcess, free_port
 
-        tmp = Path(tempfile.mkdtemp(prefix="bench-robust-"))
+        tmp = Path(job["log_root"]) / f"{job['config']}_{af['name']}_{job['mission']}_{job['case']}"
+        tmp.mkdir(parents=True, exist_ok=True)
         port, plant_port = free_port(), free_port()
         args = ["--speed", str(job["speed"]), "--quiet", "--airframe", af["plant"], "--autopilot",
                 af["autopilot"], "--disturbance", "case1", "--seed", "1"]
@@ -276,6 +279,7 @@ def fly_job(job: dict) -> dict:
            "config": job["config"], "controller": job["controller"], "completed": ok, "error": error,
            "rmse_m": tracking.get("rmse_m", math.nan), "peak_m": tracking.get("peak_m", math.nan),
            "takeoff": takeoff, "wall_s": time.monotonic() - t0,
+           "log_dir": None if job["in_process"] else str(tmp / "log"),
            "hover_thrust": plan.thrust.hover_thrust}
     out.update(series_metrics(series, plan.thrust.hover_thrust))
     if job["case"] == "step1m":
@@ -363,7 +367,9 @@ def step_metrics(s: dict, plan) -> dict:
     traj = plan.make_trajectory(0.0)
     track = _tracking_mask(s["segment"])
     tt = t - t[0]
-    after = track & (tt >= traj.t_step_s) & (tt < traj.t_end_s)
+    # the log's first tick is within a tick of the trajectory's start: judge up to
+    # STEP_END_MARGIN_S before the reference steps back, so that return is never counted
+    after = track & (tt >= traj.t_step_s) & (tt < traj.t_end_s - STEP_END_MARGIN_S)
     khat = s["khat"][after] if after.any() else s["khat"][:0]
     params = plan.config.get("observer")
     bound = None
@@ -407,7 +413,7 @@ def _airframe_jobs(args, config: str, overlay, af: Airframe) -> list[dict]:
             jobs.append({"mission": mission, "case": case, "config": config,
                          "controller": controller or "as configured",
                          "airframe": dataclasses.asdict(af), "speed": args.speed,
-                         "in_process": args.in_process,
+                         "in_process": args.in_process, "log_root": args.logs,
                          "mission_yaml": mission_text(mission, af, overlay if case != "pid" else None,
                                                       controller, args.revs.get(config))})
     return jobs
@@ -553,6 +559,8 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=2, help="flights at once (default 2, at most 2)")
     p.add_argument("--out", default="bench_robust.json", help="JSON output (default bench_robust.json)")
     p.add_argument("--markdown", default=None, metavar="FILE", help="also write the table as Markdown")
+    p.add_argument("--logs", default=None, metavar="DIR",
+                   help="flight logs of the MAVLink flights (default: OUT without .json + '.logs')")
     p.add_argument("--merge", action="append", default=[], metavar="FILE",
                    help="add the flights of an earlier run (its .partial.jsonl or JSON output) to the "
                         "table (repeatable)")
@@ -573,6 +581,7 @@ def main(argv=None) -> int:
         p.error(f"unknown case(s) {bad}" if bad else "no airframe to fly")
     files = dict(o.split("=", 1) for o in args.overlay)
     args.revs = dict(o.split("=", 1) for o in args.missions_rev)
+    args.logs = str(Path(args.logs) if args.logs else Path(args.out).with_suffix(".logs"))
     overlays: dict[str, dict | None] = {}
     for name in args.config.split(","):
         if name not in files and (name == "before" or name in args.revs):
@@ -614,6 +623,7 @@ def main(argv=None) -> int:
         Path(args.markdown).write_text(markdown_table(rows))
     doc = {"speed": args.speed, "in_process": args.in_process, "jobs": jobs_n,
            "airframes": {a: dataclasses.asdict(family[a]) for a in args.airframes},
+           "logs": args.logs,
            "criteria": {"spectrum_min_hz": SPECTRUM_MIN_HZ, "spectrum_peak_db": SPECTRUM_PEAK_DB,
                         "spectrum_neighbourhood_hz": SPECTRUM_NEIGHBOURHOOD_HZ,
                         "thrust_peak_floor_pct_hover": THRUST_PEAK_FLOOR_PCT_HOVER,

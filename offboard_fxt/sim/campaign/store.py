@@ -1,0 +1,60 @@
+"""Finished runs of a campaign directory (resumable: a finished run is never simulated again)."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from offboard_fxt.errors import UserError
+from offboard_fxt.sim.campaign.spec import CampaignSpec, RunTask
+
+
+class RunStore:
+    """Finished runs of a campaign directory: one JSON file each, written atomically."""
+
+    def __init__(self, out_dir: Path) -> None:
+        self.root = Path(out_dir)
+        self.runs_dir = self.root / "runs"
+
+    def path(self, task: RunTask) -> Path:
+        """File of a task's result."""
+        return self.runs_dir / task.controller / f"{task.key}.json"
+
+    def done(self, task: RunTask) -> bool:
+        """Whether the task already has a result on disk."""
+        return self.path(task).is_file()
+
+    def save(self, task: RunTask, row: dict[str, Any]) -> None:
+        """Write a row (tmp file + rename, so an interrupted write leaves no partial result)."""
+        p = self.path(task)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        tmp = p.with_suffix(".tmp")
+        tmp.write_text(json.dumps(row, sort_keys=True))
+        os.replace(tmp, p)
+
+    def load(self, task: RunTask) -> dict[str, Any]:
+        """Row of a finished task."""
+        return json.loads(self.path(task).read_text())
+
+    def check_spec(self, spec: CampaignSpec) -> None:
+        """Record the settings, or refuse a directory holding a campaign with other settings."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        f = self.root / "campaign.json"
+        mine = spec.to_dict()
+        if f.is_file():
+            try:
+                theirs = json.loads(f.read_text())
+            except json.JSONDecodeError:
+                raise UserError(f"{f}: not a campaign settings file (invalid JSON)") from None
+            diff = [k for k in mine if theirs.get(k) != mine[k]]
+            if diff:
+                what = ", ".join(f"{k}={theirs.get(k)!r} (now {mine[k]!r})" for k in diff)
+                raise UserError(
+                    f"{self.root} holds a campaign with other settings: {what}; "
+                    "use another --out or the same settings"
+                )
+        else:
+            f.write_text(json.dumps(mine, indent=2, sort_keys=True))
+

@@ -6,8 +6,7 @@ The kernel is pure and compiled; the simulators call it at every integration sta
 
 from __future__ import annotations
 
-from numba import njit
-
+from offboard_fxt._jit import njit
 from offboard_fxt.control.functions import channel_law
 
 

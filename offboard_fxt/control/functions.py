@@ -17,7 +17,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from offboard_fxt._jit import njit
 
 TAU1 = math.tanh(1.0)
 """``tanh(1) = 0.7616`` (control-law.md section 1, used by Theorem 5)."""

@@ -17,8 +17,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from offboard_fxt._jit import njit
 from offboard_fxt.control.attitude import attitude_torques
 from offboard_fxt.control.functions import (
     command_filter_rhs,

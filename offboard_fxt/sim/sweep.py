@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from offboard_fxt._jit import njit
 from offboard_fxt.control.config import make_gains
 from offboard_fxt.control.functions import KIND_BY_NAME, channel_law, gains_array
 

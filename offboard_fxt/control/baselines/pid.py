@@ -29,8 +29,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
 
+from offboard_fxt._jit import njit
 from offboard_fxt.control.base import Diagnostics
 from offboard_fxt.control.base import ref_finite as _ref_finite
 from offboard_fxt.control.base import state_finite as _state_finite

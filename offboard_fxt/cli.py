@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 
 from offboard_fxt.errors import UserError
@@ -46,6 +47,39 @@ class _HelpFormatter(argparse.HelpFormatter):
         return super()._format_action(action).replace("``", "")
 
 
+LOG_LEVELS = ("debug", "info", "warning", "error")
+"""Choices of ``--log-level`` (stdlib ``logging`` levels of the ``offboard_fxt.*`` loggers)."""
+
+
+class _StderrHandler(logging.StreamHandler):
+    """Writes to the *current* ``sys.stderr`` at each record, so lines land above a rich live
+    status line (which redirects stderr while it is shown) instead of through it."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.stream = sys.stderr
+        super().emit(record)
+
+
+def setup_logging(level: str) -> logging.Handler:
+    """Send the ``offboard_fxt.*`` loggers' records at ``level`` and above to stderr, one line
+    each (``offboard-fxt: INFO: link.pymavlink_link: ...``); returns the handler installed."""
+    logger = logging.getLogger("offboard_fxt")
+    for h in list(logger.handlers):
+        if isinstance(h, _StderrHandler):
+            logger.removeHandler(h)
+    handler = _StderrHandler()
+    handler.setFormatter(logging.Formatter("offboard-fxt: %(levelname)s: %(shortname)s: %(message)s"))
+    handler.addFilter(_short_name)
+    logger.addHandler(handler)
+    logger.setLevel(getattr(logging, level.upper()))
+    return handler
+
+
+def _short_name(record: logging.LogRecord) -> bool:
+    record.shortname = record.name.removeprefix("offboard_fxt.")
+    return True
+
+
 class _Parser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("formatter_class", _HelpFormatter)
@@ -61,6 +95,9 @@ def build_parser() -> argparse.ArgumentParser:
     from offboard_fxt import __version__
 
     parser.add_argument("--version", action="version", version=f"offboard-fxt {__version__}")
+    parser.add_argument("--log-level", choices=LOG_LEVELS, default="warning",
+                        help="diagnostics of the link and mission modules on stderr at this level "
+                             "and above (give it before COMMAND)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in _COMMAND_MODULES:
         try:
@@ -80,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    setup_logging(args.log_level)
     try:
         return int(args.func(args) or 0)
     except UserError as exc:

@@ -7,37 +7,35 @@ timeout, so a command waiting for its ACK never stops the setpoint stream.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from offboard_fxt.link.dialects import Dialect, ModeRequest
 from offboard_fxt.link.setpoint import AttitudeSetpoint
 from offboard_fxt.link.telemetry import Telemetry
 
-MAV_RESULT_ACCEPTED = 0
-MAV_RESULT_TEMPORARILY_REJECTED = 1
-MAV_RESULT_DENIED = 2
-MAV_RESULT_UNSUPPORTED = 3
-MAV_RESULT_FAILED = 4
-MAV_RESULT_IN_PROGRESS = 5
-RESULT_NAMES = {
-    0: "ACCEPTED",
-    1: "TEMPORARILY_REJECTED",
-    2: "DENIED",
-    3: "UNSUPPORTED",
-    4: "FAILED",
-    5: "IN_PROGRESS",
-    6: "CANCELLED",
-    -1: "TIMEOUT",
-}
+RESULT_TIMEOUT = -1
+"""``CommandHandle.result`` of a command that got no final ACK after its last try."""
 
-MAV_CMD_NAV_LAND = 21
-MAV_CMD_DO_SET_MODE = 176
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_SET_MESSAGE_INTERVAL = 511
+
+def _result_names() -> dict[int, str]:
+    names = {v: e.name.removeprefix("MAV_RESULT_") for v, e in mavlink.enums["MAV_RESULT"].items()
+             if not e.name.endswith("ENUM_END")}
+    names.setdefault(6, "CANCELLED")  # MAV_RESULT_CANCELLED: newer than some pymavlink releases
+    names[RESULT_TIMEOUT] = "TIMEOUT"
+    return names
+
+
+RESULT_NAMES: dict[int, str] = _result_names()
+"""Readable name of each MAV_RESULT (pymavlink's enum without the prefix) and of a timeout."""
+
+_log = logging.getLogger(__name__)
+
 ARM_FORCE_MAGIC = 21196.0
 """param2 of COMPONENT_ARM_DISARM that forces (skip checks / in-air disarm), mavlink.md 2.2."""
 
@@ -76,7 +74,7 @@ class CommandHandle:
     @property
     def accepted(self) -> bool:
         """True when the final result is ACCEPTED."""
-        return self.done and self.result == MAV_RESULT_ACCEPTED
+        return self.done and self.result == mavlink.MAV_RESULT_ACCEPTED
 
     def describe(self) -> str:
         """One-line outcome (``ARM: TEMPORARILY_REJECTED``)."""
@@ -87,14 +85,17 @@ class CommandHandle:
         """Account for one COMMAND_ACK of this command."""
         if self.done:
             return
-        if result == MAV_RESULT_IN_PROGRESS:
+        if result == mavlink.MAV_RESULT_IN_PROGRESS:
             return
         self.acks.append(result)
         if math.isnan(self.first_ack_wall_s):
             self.first_ack_wall_s = wall_s
         # a refusal is final at once; an ACCEPTED waits for the dialect's last ACK
-        if result != MAV_RESULT_ACCEPTED or len(self.acks) >= self.expect_acks:
+        if result != mavlink.MAV_RESULT_ACCEPTED or len(self.acks) >= self.expect_acks:
             self.done, self.result = True, result
+            _log.info("%s after %d tries", self.describe(), self.tries)
+        else:
+            _log.debug("%s: ACK %d/%d", self.name, len(self.acks), self.expect_acks)
 
     def on_time(self, wall_s: float) -> bool:
         """Advance timers; return True when the command must be (re)sent now."""
@@ -104,11 +105,17 @@ class CommandHandle:
             # PX4's second ACK did not come: the first (ACCEPTED) stands; the heartbeat confirms
             if wall_s - self.first_ack_wall_s > self.retry_s:
                 self.done, self.result = True, self.acks[-1]
+                _log.info("%s (%d of %d ACKs; the first stands)", self.describe(), len(self.acks),
+                          self.expect_acks)
             return False
         if self.tries == 0 or wall_s - self.sent_wall_s >= self.retry_s:
             if self.tries >= self.max_tries:
-                self.done, self.result = True, -1
+                self.done, self.result = True, RESULT_TIMEOUT
+                _log.info("%s: no ACK after %d tries %.1f s apart", self.name, self.tries,
+                          self.retry_s)
                 return False
+            if self.tries:
+                _log.debug("%s: no ACK yet, try %d of %d", self.name, self.tries + 1, self.max_tries)
             self.tries += 1
             self.sent_wall_s = wall_s
             return True

@@ -8,22 +8,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-MAV_AUTOPILOT_ARDUPILOTMEGA = 3
-MAV_AUTOPILOT_PX4 = 12
-MAV_MODE_FLAG_SAFETY_ARMED = 128
-MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 # SYS_STATUS sensor bit meaning "ready to arm" (mavlink.md 1.4)
-SENSOR_PREARM_CHECK = 0x10000000
+SENSOR_PREARM_CHECK = mavlink.MAV_SYS_STATUS_PREARM_CHECK
 # ESTIMATOR_STATUS flags PX4 sets once the estimate is valid (mavlink.md 8.1)
-ESTIMATOR_POS_HORIZ_REL = 8
-ESTIMATOR_POS_HORIZ_ABS = 16
-ESTIMATOR_POS_VERT_ABS = 32
-PX4_ESTIMATOR_READY = ESTIMATOR_POS_HORIZ_REL | ESTIMATOR_POS_HORIZ_ABS | ESTIMATOR_POS_VERT_ABS
+PX4_ESTIMATOR_READY = (mavlink.ESTIMATOR_POS_HORIZ_REL | mavlink.ESTIMATOR_POS_HORIZ_ABS
+                       | mavlink.ESTIMATOR_POS_VERT_ABS)
 # EKF_STATUS_REPORT flags (ArduPilot): relative horizontal position and absolute vertical
-EKF_POS_HORIZ_REL = 8
-EKF_POS_VERT_ABS = 32
-ARDUPILOT_EKF_READY = EKF_POS_HORIZ_REL | EKF_POS_VERT_ABS
+ARDUPILOT_EKF_READY = mavlink.EKF_POS_HORIZ_REL | mavlink.EKF_POS_VERT_ABS
 
 GUID_OPTIONS_THRUST_IS_THRUST = 8
 """ArduPilot ``GUID_OPTIONS`` bit 3: SET_ATTITUDE_TARGET thrust means thrust, not climb rate."""
@@ -36,7 +29,7 @@ def px4_custom_mode(main: int, sub: int = 0) -> int:
 
 @dataclass(frozen=True)
 class ModeRequest:
-    """Parameters of ``MAV_CMD_DO_SET_MODE`` (176) for one mode, and its HEARTBEAT signature.
+    """Parameters of ``MAV_CMD_DO_SET_MODE`` for one mode, and its HEARTBEAT signature.
 
     Attributes
     ----------
@@ -90,7 +83,7 @@ class Dialect:
 
 PX4 = Dialect(
     name="px4",
-    autopilot=MAV_AUTOPILOT_PX4,
+    autopilot=mavlink.MAV_AUTOPILOT_PX4,
     offboard=ModeRequest("OFFBOARD", 6, 0, px4_custom_mode(6)),
     hold=ModeRequest("HOLD", 4, 3, px4_custom_mode(4, 3)),
     land=ModeRequest("LAND", 4, 6, px4_custom_mode(4, 6)),
@@ -99,10 +92,11 @@ PX4 = Dialect(
 
 ARDUPILOT = Dialect(
     name="ardupilot",
-    autopilot=MAV_AUTOPILOT_ARDUPILOTMEGA,
-    offboard=ModeRequest("GUIDED_NOGPS", 20, 0, 20),
-    hold=ModeRequest("BRAKE", 17, 0, 17),
-    land=ModeRequest("LAND", 9, 0, 9),
+    autopilot=mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+    offboard=ModeRequest("GUIDED_NOGPS", mavlink.COPTER_MODE_GUIDED_NOGPS, 0,
+                         mavlink.COPTER_MODE_GUIDED_NOGPS),
+    hold=ModeRequest("BRAKE", mavlink.COPTER_MODE_BRAKE, 0, mavlink.COPTER_MODE_BRAKE),
+    land=ModeRequest("LAND", mavlink.COPTER_MODE_LAND, 0, mavlink.COPTER_MODE_LAND),
     set_mode_acks=1,
 )
 
@@ -117,13 +111,14 @@ _PX4_NAMES = {
     px4_custom_mode(5): "ACRO",
     px4_custom_mode(7): "STABILIZED",
 }
-_APM_NAMES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL", 16: "POSHOLD"}
+_APM_NAMES = {v: e.name.removeprefix("COPTER_MODE_") for v, e in mavlink.enums["COPTER_MODE"].items()
+              if not e.name.endswith("ENUM_END")}
 
 
 def dialect_for(autopilot: int) -> Dialect | None:
     """Dialect of a HEARTBEAT ``autopilot`` value, or None if neither PX4 nor ArduPilot."""
-    if autopilot == MAV_AUTOPILOT_PX4:
+    if autopilot == mavlink.MAV_AUTOPILOT_PX4:
         return PX4
-    if autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA:
+    if autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA:
         return ARDUPILOT
     return None

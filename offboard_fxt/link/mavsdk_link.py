@@ -21,22 +21,24 @@ thread drains the queue in :meth:`poll`, so nothing in MAVSDK sends setpoints on
 from __future__ import annotations
 
 import json
+import logging
 import math
 import queue
 import time
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from offboard_fxt.errors import FlightError, UserError
-from offboard_fxt.link.base import (
-    MAV_CMD_DO_SET_MODE,
-    MAV_RESULT_ACCEPTED,
-    MAV_RESULT_DENIED,
-    CommandHandle,
-    LinkStats,
-)
-from offboard_fxt.link.dialects import MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, PX4, ModeRequest
+from offboard_fxt.link.base import RESULT_TIMEOUT, CommandHandle, LinkStats
+from offboard_fxt.link.dialects import PX4, ModeRequest
 from offboard_fxt.link.setpoint import AttitudeSetpoint, check_setpoint
 from offboard_fxt.link.telemetry import Telemetry
 from offboard_fxt.link.urls import LinkUrl, parse_url
+
+_log = logging.getLogger(__name__)
+_mavsdk_log = logging.getLogger(__name__ + ".mavsdk")
+_MAVSDK_LEVELS = {"DEBUG": logging.DEBUG, "INFO": logging.INFO, "WARN": logging.WARNING,
+                  "WARNING": logging.WARNING, "ERR": logging.ERROR, "ERROR": logging.ERROR}
 
 _SUBSCRIBED = (
     "HEARTBEAT", "ATTITUDE_QUATERNION", "LOCAL_POSITION_NED", "SYS_STATUS", "ESTIMATOR_STATUS",
@@ -66,8 +68,11 @@ class _Msg:
 
 
 def _quiet_log(level, message, file=None, line=0) -> bool:
-    """Keep MAVSDK's warnings and errors on stderr, drop its info/debug chatter."""
-    return getattr(level, "name", str(level)).upper() in ("DEBUG", "INFO")
+    """Route MAVSDK's own log lines (from its threads) to the ``offboard_fxt.link.mavsdk_link.mavsdk``
+    logger at their level; returns True so MAVSDK does not also print them."""
+    name = getattr(level, "name", str(level)).upper()
+    _mavsdk_log.log(_MAVSDK_LEVELS.get(name, logging.WARNING), "%s", message)
+    return True
 
 
 class MavsdkLink:
@@ -121,6 +126,7 @@ class MavsdkLink:
         if ap != "PX4":
             raise FlightError(f"--backend mavsdk supports PX4 only (found {ap}); use --backend pymavlink")
         self._system = system
+        _log.info("%s: MAVSDK found a PX4 autopilot", self.url.mavsdk())
         self._act = Action(system)
         self._direct = MavlinkDirect(system)
         self.telemetry = Telemetry(PX4)
@@ -193,7 +199,8 @@ class MavsdkLink:
     def _action_cb(self, h: CommandHandle):
         def cb(result, _ud=None):
             name = getattr(result, "name", str(result))
-            code = MAV_RESULT_ACCEPTED if name == "SUCCESS" else (-1 if name == "TIMEOUT" else MAV_RESULT_DENIED)
+            code = (mavlink.MAV_RESULT_ACCEPTED if name == "SUCCESS"
+                    else RESULT_TIMEOUT if name == "TIMEOUT" else mavlink.MAV_RESULT_DENIED)
             self._q.put((time.monotonic(), (h, code)))
         return cb
 
@@ -201,22 +208,23 @@ class MavsdkLink:
         """DO_SET_MODE through MavlinkDirect.send_command_async (MAVSDK retries and waits)."""
         from mavsdk.plugins.mavlink_direct import MavlinkMessage
 
-        h = CommandHandle(name=f"SET_MODE {mode.name}", command=MAV_CMD_DO_SET_MODE, params=(),
+        h = CommandHandle(name=f"SET_MODE {mode.name}", command=mavlink.MAV_CMD_DO_SET_MODE, params=(),
                           expect_acks=1, max_tries=1, retry_s=math.inf)
         h.tries, h.sent_wall_s = 1, time.monotonic()
         fields = {"target_system": self.target_system, "target_component": self.target_component,
-                  "command": MAV_CMD_DO_SET_MODE, "confirmation": 0,
-                  "param1": float(MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), "param2": float(mode.param2),
+                  "command": mavlink.MAV_CMD_DO_SET_MODE, "confirmation": 0,
+                  "param1": float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
+                  "param2": float(mode.param2),
                   "param3": float(mode.param3), "param4": 0.0, "param5": 0.0, "param6": 0.0,
                   "param7": 0.0}
 
         def cb(result, ack, _ud=None):
-            code = -1
+            code = RESULT_TIMEOUT
             if getattr(result, "name", "") == "SUCCESS":
                 try:
-                    code = int(json.loads(ack.fields_json).get("result", -1))
+                    code = int(json.loads(ack.fields_json).get("result", RESULT_TIMEOUT))
                 except (ValueError, TypeError):
-                    code = -1
+                    code = RESULT_TIMEOUT
             self._q.put((time.monotonic(), (h, code)))
 
         self._direct.send_command_async(
@@ -225,8 +233,8 @@ class MavsdkLink:
         self.stats.commands_sent += 1
         return h
 
-    def _call(self, name: str, call) -> CommandHandle:
-        h = CommandHandle(name=name, command=0, params=(), max_tries=1, retry_s=math.inf)
+    def _call(self, name: str, command: int, call) -> CommandHandle:
+        h = CommandHandle(name=name, command=command, params=(), max_tries=1, retry_s=math.inf)
         h.tries, h.sent_wall_s = 1, time.monotonic()
         call(self._action_cb(h))
         self.stats.commands_sent += 1
@@ -235,12 +243,13 @@ class MavsdkLink:
     def arm(self, arm: bool, force: bool = False) -> CommandHandle:
         """Action.arm_async / disarm_async (force uses arm_force_async; MAVSDK has no force disarm)."""
         if arm:
-            return self._call("ARM", self._act.arm_force_async if force else self._act.arm_async)
-        return self._call("DISARM", self._act.disarm_async)
+            return self._call("ARM", mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+                              self._act.arm_force_async if force else self._act.arm_async)
+        return self._call("DISARM", mavlink.MAV_CMD_COMPONENT_ARM_DISARM, self._act.disarm_async)
 
     def land(self) -> CommandHandle:
         """Action.land_async (NAV_LAND)."""
-        return self._call("LAND", self._act.land_async)
+        return self._call("LAND", mavlink.MAV_CMD_NAV_LAND, self._act.land_async)
 
     def prepare(self, timeout_s: float = 5.0) -> None:
         """Nothing to prepare for PX4."""

@@ -8,6 +8,7 @@ TIMESYNC.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import select
@@ -21,16 +22,11 @@ from pymavlink import mavutil  # noqa: E402
 from offboard_fxt.errors import FlightError, UserError  # noqa: E402
 from offboard_fxt.link.base import (  # noqa: E402
     ARM_FORCE_MAGIC,
-    MAV_CMD_COMPONENT_ARM_DISARM,
-    MAV_CMD_DO_SET_MODE,
-    MAV_CMD_NAV_LAND,
-    MAV_CMD_SET_MESSAGE_INTERVAL,
     CommandHandle,
     LinkStats,
 )
 from offboard_fxt.link.dialects import (  # noqa: E402
     GUID_OPTIONS_THRUST_IS_THRUST,
-    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
     Dialect,
     ModeRequest,
     dialect_for,
@@ -40,10 +36,8 @@ from offboard_fxt.link.telemetry import Telemetry  # noqa: E402
 from offboard_fxt.link.urls import LinkUrl, parse_url  # noqa: E402
 from offboard_fxt.signing import load_signing_key  # noqa: F401  (re-exported)
 
-MAV_TYPE_GCS = 6
-MAV_TYPE_ONBOARD_CONTROLLER = 18
-MAV_AUTOPILOT_INVALID = 8
-MAV_PARAM_TYPE_INT32 = 6
+mavlink = mavutil.mavlink
+_log = logging.getLogger(__name__)
 
 # ArduPilot streams only what is asked for (mavlink.md 3): the messages the runtime reads [Hz]
 _ARDUPILOT_STREAMS = {
@@ -183,10 +177,12 @@ class PymavlinkLink:
                 if "refused" not in str(exc).lower():
                     raise
                 if time.monotonic() >= deadline:
+                    _log.debug("%s: connection refused, giving up after %g s", u.text, window_s)
                     if window_s:
                         raise UserError(f"{exc} (retried for {window_s:g} s; is the autopilot or "
                                         "SITL running and listening there?)") from None
                     raise
+                _log.debug("%s: connection refused, retrying", u.text)
                 time.sleep(0.25)
 
     def _open_once(self, u: LinkUrl, kwargs: dict):
@@ -283,10 +279,13 @@ class PymavlinkLink:
             for m in self._recv_all():
                 if m.get_type() != "HEARTBEAT":
                     continue
-                if m.type == MAV_TYPE_GCS or m.autopilot == MAV_AUTOPILOT_INVALID:
+                if m.type == mavlink.MAV_TYPE_GCS or m.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
                     continue
                 d = dialect_for(int(m.autopilot))
                 if d is None:
+                    if int(m.autopilot) not in seen_other:
+                        _log.debug("ignoring heartbeats of autopilot type %d (neither PX4 nor "
+                                   "ArduPilot)", int(m.autopilot))
                     seen_other.add(int(m.autopilot))
                     continue
                 self.target_system = m.get_srcSystem()
@@ -297,6 +296,8 @@ class PymavlinkLink:
                 self.conn.target_system = self.target_system
                 self.conn.target_component = self.target_component
                 self.telemetry.handle(m, time.monotonic())
+                _log.info("%s: %s autopilot, system %d component %d", self.url.text or self.url.pymavlink(),
+                          d.name, self.target_system, self.target_component)
                 return
         extra = f" (heartbeats from unsupported autopilot types {sorted(seen_other)})" if seen_other else ""
         raise FlightError(
@@ -368,7 +369,8 @@ class PymavlinkLink:
     def _heartbeat_out(self, now: float) -> None:
         if now - self._last_hb_sent >= 1.0:
             self._last_hb_sent = now
-            self.conn.mav.heartbeat_send(MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0, 4)
+            self.conn.mav.heartbeat_send(mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID,
+                                        0, 0, mavlink.MAV_STATE_ACTIVE)
 
     def _timesync_out(self, now: float) -> None:
         if self.telemetry is None or now - self._last_timesync < 1.0:
@@ -416,6 +418,7 @@ class PymavlinkLink:
         self.conn.mav.command_long_send(
             self.target_system, self.target_component, h.command, h.tries - 1, *p
         )
+        _log.debug("sent %s (MAV_CMD %d, try %d)", h.name, h.command, h.tries)
         self.stats.commands_sent += 1
 
     def command(self, name: str, command: int, params, *, expect_acks: int = 1) -> CommandHandle:
@@ -435,8 +438,8 @@ class PymavlinkLink:
         """``DO_SET_MODE(1, main/mode, sub)``; confirmed by the dialect's last ACK."""
         return self.command(
             f"SET_MODE {mode.name}",
-            MAV_CMD_DO_SET_MODE,
-            (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode.param2, mode.param3),
+            mavlink.MAV_CMD_DO_SET_MODE,
+            (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode.param2, mode.param3),
             expect_acks=self.dialect.set_mode_acks,
         )
 
@@ -444,7 +447,7 @@ class PymavlinkLink:
         """``COMPONENT_ARM_DISARM``; ``force`` adds the 21196 magic (in-air disarm)."""
         return self.command(
             "ARM" if arm else "DISARM",
-            MAV_CMD_COMPONENT_ARM_DISARM,
+            mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
             (1.0 if arm else 0.0, ARM_FORCE_MAGIC if force else 0.0),
         )
 
@@ -453,7 +456,7 @@ class PymavlinkLink:
         if self.dialect.name == "ardupilot":
             return self.set_mode(self.dialect.land)
         nan = math.nan
-        return self.command("LAND", MAV_CMD_NAV_LAND, (0.0, 0.0, 0.0, nan, nan, nan, nan))
+        return self.command("LAND", mavlink.MAV_CMD_NAV_LAND, (0.0, 0.0, 0.0, nan, nan, nan, nan))
 
     # ------------------------------------------------------------------ parameters
     def _param_wait(self, name: str, timeout_s: float) -> float | None:
@@ -474,6 +477,8 @@ class PymavlinkLink:
             v = self._param_wait(name, timeout_s / 3)
             if v is not None:
                 return v
+            _log.debug("no PARAM_VALUE for %s yet", name)
+        _log.info("parameter %s: no answer to 3 reads in %g s", name, timeout_s)
         return None
 
     def set_param_int(self, name: str, value: int, timeout_s: float = 3.0) -> float | None:
@@ -482,7 +487,7 @@ class PymavlinkLink:
         for _ in range(3):
             self.conn.mav.param_set_send(
                 self.target_system, self.target_component, name.encode(), float(value),
-                MAV_PARAM_TYPE_INT32,
+                mavlink.MAV_PARAM_TYPE_INT32,
             )
             v = self._param_wait(name, timeout_s / 3)
             if v is not None:
@@ -508,17 +513,23 @@ class PymavlinkLink:
             # the same command cannot be told apart (and the MAVLink command protocol forbids it)
             msg_id = getattr(mavutil.mavlink, f"MAVLINK_MSG_ID_{name}")
             h = self.command(
-                f"SET_MESSAGE_INTERVAL {name}", MAV_CMD_SET_MESSAGE_INTERVAL, (msg_id, 1e6 / hz)
+                f"SET_MESSAGE_INTERVAL {name}", mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                (msg_id, 1e6 / hz),
             )
             deadline = time.monotonic() + timeout_s
             while not h.done and time.monotonic() < deadline:
                 self.poll(0.01)
+            if not h.accepted:
+                _log.info("ArduPilot did not accept %s at %g Hz (%s); flying with its default "
+                          "rate", name, hz, h.describe())
         opts = self.read_param("GUID_OPTIONS", timeout_s)
         if opts is None:
             raise FlightError("ArduPilot did not answer a read of GUID_OPTIONS; refusing to fly "
                               "(without bit 3 the thrust field is a climb rate)")
         iopts = int(round(opts))
         if not iopts & GUID_OPTIONS_THRUST_IS_THRUST:
+            _log.info("GUID_OPTIONS %d lacks bit 3 (thrust is thrust): setting %d", iopts,
+                      iopts | GUID_OPTIONS_THRUST_IS_THRUST)
             echo = self.set_param_int("GUID_OPTIONS", iopts | GUID_OPTIONS_THRUST_IS_THRUST, timeout_s)
             if echo is None or not int(round(echo)) & GUID_OPTIONS_THRUST_IS_THRUST:
                 raise FlightError(

@@ -12,22 +12,26 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from offboard_fxt import frames
 from offboard_fxt.link.dialects import (
     ARDUPILOT_EKF_READY,
-    MAV_MODE_FLAG_SAFETY_ARMED,
     PX4_ESTIMATOR_READY,
     SENSOR_PREARM_CHECK,
     Dialect,
 )
 from offboard_fxt.types import VehicleState
 
-MAV_FRAME_LOCAL_NED = 1
-MAV_FRAME_BODY_FRD = 12
-MAV_FRAME_BODY_NED = 8  # legacy ODOMETRY child frame meaning "body-fixed axes, NED-like"
+MAV_FRAME_LOCAL_NED = mavlink.MAV_FRAME_LOCAL_NED
+MAV_FRAME_BODY_FRD = mavlink.MAV_FRAME_BODY_FRD
+MAV_FRAME_BODY_NED = mavlink.MAV_FRAME_BODY_NED  # legacy ODOMETRY child frame: body axes, NED-like
 
-LANDED_UNDEFINED, LANDED_ON_GROUND, LANDED_IN_AIR, LANDED_TAKEOFF, LANDED_LANDING = range(5)
+LANDED_UNDEFINED = mavlink.MAV_LANDED_STATE_UNDEFINED
+LANDED_ON_GROUND = mavlink.MAV_LANDED_STATE_ON_GROUND
+LANDED_IN_AIR = mavlink.MAV_LANDED_STATE_IN_AIR
+LANDED_TAKEOFF = mavlink.MAV_LANDED_STATE_TAKEOFF
+LANDED_LANDING = mavlink.MAV_LANDED_STATE_LANDING
 
 
 class VehicleClock:
@@ -190,7 +194,7 @@ class Telemetry:
         self.heartbeats += 1
         self.last_heartbeat_wall_s = wall_s
         self.base_mode = int(m.base_mode)
-        self.armed = bool(m.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
+        self.armed = bool(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
         self.custom_mode = int(m.custom_mode)
 
     def _sys_status(self, m, wall_s: float) -> None:

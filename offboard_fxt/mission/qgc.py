@@ -29,51 +29,44 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import math
 import os
 from typing import Any
 
 import pymap3d
 import yaml
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from offboard_fxt.errors import ConfigError
 
-NAV_WAYPOINT, NAV_LOITER_TIME, NAV_LAND, NAV_TAKEOFF, DO_CHANGE_SPEED = 16, 19, 21, 22, 178
+_log = logging.getLogger(__name__)
+
+NAV_WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT
+NAV_LOITER_TIME = mavlink.MAV_CMD_NAV_LOITER_TIME
+NAV_LAND = mavlink.MAV_CMD_NAV_LAND
+NAV_TAKEOFF = mavlink.MAV_CMD_NAV_TAKEOFF
+DO_CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
 
 IGNORED_COMMANDS: dict[int, str] = {
-    80: "NAV_ROI",
-    112: "CONDITION_DELAY",
-    181: "DO_SET_RELAY",
-    182: "DO_REPEAT_RELAY",
-    183: "DO_SET_SERVO",
-    184: "DO_REPEAT_SERVO",
-    195: "DO_SET_ROI_LOCATION",
-    197: "DO_SET_ROI_NONE",
-    201: "DO_SET_ROI",
-    202: "DO_DIGICAM_CONFIGURE",
-    203: "DO_DIGICAM_CONTROL",
-    204: "DO_MOUNT_CONFIGURE",
-    205: "DO_MOUNT_CONTROL",
-    206: "DO_SET_CAM_TRIGG_DIST",
-    214: "DO_SET_CAM_TRIGG_INTERVAL",
-    530: "SET_CAMERA_MODE",
-    531: "SET_CAMERA_ZOOM",
-    532: "SET_CAMERA_FOCUS",
-    1000: "DO_GIMBAL_MANAGER_PITCHYAW",
-    1001: "DO_GIMBAL_MANAGER_CONFIGURE",
-    2000: "IMAGE_START_CAPTURE",
-    2001: "IMAGE_STOP_CAPTURE",
-    2500: "VIDEO_START_CAPTURE",
-    2501: "VIDEO_STOP_CAPTURE",
+    getattr(mavlink, f"MAV_CMD_{name}"): name
+    for name in (
+        "NAV_ROI", "CONDITION_DELAY", "DO_SET_RELAY", "DO_REPEAT_RELAY", "DO_SET_SERVO",
+        "DO_REPEAT_SERVO", "DO_SET_ROI_LOCATION", "DO_SET_ROI_NONE", "DO_SET_ROI",
+        "DO_DIGICAM_CONFIGURE", "DO_DIGICAM_CONTROL", "DO_MOUNT_CONFIGURE", "DO_MOUNT_CONTROL",
+        "DO_SET_CAM_TRIGG_DIST", "DO_SET_CAM_TRIGG_INTERVAL", "SET_CAMERA_MODE", "SET_CAMERA_ZOOM",
+        "SET_CAMERA_FOCUS", "DO_GIMBAL_MANAGER_PITCHYAW", "DO_GIMBAL_MANAGER_CONFIGURE",
+        "IMAGE_START_CAPTURE", "IMAGE_STOP_CAPTURE", "VIDEO_START_CAPTURE", "VIDEO_STOP_CAPTURE",
+    )
 }
 """Commands that do not move the vehicle: skipped with a warning."""
 
 REFUSAL_HINTS: dict[int, str] = {
-    20: "NAV_RETURN_TO_LAUNCH depends on autopilot parameters (RTL_RETURN_ALT, ...) the plan does "
+    mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: "NAV_RETURN_TO_LAUNCH depends on autopilot parameters (RTL_RETURN_ALT, ...) the plan does "
     "not contain; put a waypoint above home and a NAV_LAND instead",
-    177: "DO_JUMP repeats items; unroll the loop in QGroundControl",
-    17: "NAV_LOITER_UNLIM never ends; use NAV_LOITER_TIME",
-    18: "NAV_LOITER_TURNS is not supported; use a circle segment in a YAML mission",
+    mavlink.MAV_CMD_DO_JUMP: "DO_JUMP repeats items; unroll the loop in QGroundControl",
+    mavlink.MAV_CMD_NAV_LOITER_UNLIM: "NAV_LOITER_UNLIM never ends; use NAV_LOITER_TIME",
+    mavlink.MAV_CMD_NAV_LOITER_TURNS: "NAV_LOITER_TURNS is not supported; use a circle segment in a YAML mission",
 }
 
 IMPORT_FENCE_MARGIN_M = 5.0
@@ -137,18 +130,16 @@ def vehicle_defaults(airframe: str = DEFAULT_AIRFRAME, base_dir: str = ".") -> d
     }
 
 
-_REL_FRAMES = (3, 6)  # MAV_FRAME_GLOBAL_RELATIVE_ALT(_INT)
-_AMSL_FRAMES = (0, 5)  # MAV_FRAME_GLOBAL(_INT)
-_MISSION_FRAME = 2
+_REL_FRAMES = (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+_AMSL_FRAMES = (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT)
+_TERRAIN_FRAMES = (mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT)
 
 
 def command_name(cmd: int) -> str:
     """MAV_CMD name of ``cmd`` (pymavlink's table) without the ``MAV_CMD_`` prefix."""
     try:
-        from pymavlink.dialects.v20 import common
-
-        return common.enums["MAV_CMD"][cmd].name.removeprefix("MAV_CMD_")
-    except (KeyError, ImportError):
+        return mavlink.enums["MAV_CMD"][cmd].name.removeprefix("MAV_CMD_")
+    except KeyError:
         return f"command {cmd}"
 
 
@@ -410,7 +401,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None,
 
     def local(it: _Item, need_latlon: bool = True) -> list[float]:
         lat, lon, alt = it.params[4], it.params[5], it.params[6]
-        if it.frame in (10, 11):
+        if it.frame in _TERRAIN_FRAMES:
             raise ConfigError(
                 path,
                 it.at("frame"),
@@ -608,6 +599,8 @@ def mission_from_qgc(path: str, text: str, *, speed_m_s: float | None = None, wa
     from offboard_fxt.mission.loader import parse_mission_text
 
     conv = convert(path, text, speed_m_s=speed_m_s, airframe=airframe)
+    _log.debug("%s: %d segments from the QGC items, home %s, %d warnings", path,
+               len(conv.segment_where), conv.home, len(conv.warnings))
     for w in conv.warnings:
         if warn:
             warn(w)

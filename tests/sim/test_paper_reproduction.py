@@ -88,12 +88,22 @@ def test_guards_never_act_in_the_paper_run_and_the_largest_tilt_is_about_17_degr
     assert m["min_thrust_n"] > 16.0
 
 
-def test_fxt_settles_first_and_chatters_three_orders_of_magnitude_less_than_smc_and_ft(metrics):
+def test_fxt_settles_first_and_chatters_three_orders_of_magnitude_less_in_case_1_and_ten_times_less_in_case_2(metrics):
+    """GIVEN the paper runs of FxT, SMC and FT THEN FxT settles first, and its chattering index is
+    at least 1000x smaller than SMC's and FT's in case 1 and at least 10x smaller in case 2.
+
+    Measured (deterministic for the default seed): case 1 SMC/FxT 8.7e3, FT/FxT 1.2e4 (FxT's
+    smooth torque, C = 1.05, against the 1 ms limit cycle of the sign laws); case 2 17.0 and 22.1
+    (the band-limited noise, not the law, now drives FxT's torque rate: C = 492). The thresholds
+    are the claims themselves: a factor 8.7 below the case-1 measurement (so the 20 % rounding
+    sensitivity of the sign laws' C cannot reach it), 1.7 below the case-2 one.
+    """
+    need = {1: 1e3, 2: 10.0}
     for case in (1, 2):
         f, s, t = (metrics[(case, n)] for n in ("fxt", "smc", "ft"))
         assert f["settle_time_pos_s"] < s["settle_time_pos_s"] < t["settle_time_pos_s"]
-        assert f["chatter_index"] * 10 < s["chatter_index"]
-        assert f["chatter_index"] * 10 < t["chatter_index"]
+        ratios = (s["chatter_index"] / f["chatter_index"], t["chatter_index"] / f["chatter_index"])
+        assert min(ratios) > need[case], (case, ratios)
 
 
 def test_the_case_2_realisation_is_the_same_for_every_controller_and_reproducible(runs):

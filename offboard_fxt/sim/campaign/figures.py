@@ -11,6 +11,15 @@ import numpy as np
 from offboard_fxt.sim.campaign.report import SUMMARY_METRICS, CampaignResult
 
 
+def _save(fig, path: Path) -> str:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
 def write_figures(result: CampaignResult, out: Path) -> dict[str, str]:
     """Write the campaign's PNG figures into ``out``; returns {name: path}."""
     import matplotlib
@@ -45,11 +54,7 @@ def write_figures(result: CampaignResult, out: Path) -> dict[str, str]:
     for ax in list(axes.flat)[len(metrics):]:
         ax.axis("off")
     fig.suptitle(f"Monte Carlo, case {result.spec.case}: whiskers span min..max")
-    fig.tight_layout()
-    p = out / "boxplots.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    files["boxplots"] = str(p)
+    files["boxplots"] = _save(fig, out / "boxplots.png")
 
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     for c in ctrls:
@@ -69,11 +74,7 @@ def write_figures(result: CampaignResult, out: Path) -> dict[str, str]:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("Empirical CDF of settling time (runs never settled stay below 1)")
-    fig.tight_layout()
-    p = out / "settling_cdf.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    files["settling_cdf"] = str(p)
+    files["settling_cdf"] = _save(fig, out / "settling_cdf.png")
 
     if result.ic_table:
         fig, ax = plt.subplots(figsize=(6.5, 4.2))
@@ -93,11 +94,7 @@ def write_figures(result: CampaignResult, out: Path) -> dict[str, str]:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
         ax.set_title("Settling time vs initial error (median, band = min..max)")
-        fig.tight_layout()
-        p = out / "ic_spread.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        files["ic_spread"] = str(p)
+        files["ic_spread"] = _save(fig, out / "ic_spread.png")
     return files
 
 

@@ -145,6 +145,18 @@ def _print_gain_report(mission) -> None:
     from offboard_fxt.control.tuning import gain_report
 
     v = mission.vehicle
+    d = mission.controller.derived
+    if d is not None:
+        import dataclasses
+
+        print(d.describe())
+        if d.gains_auto:
+            g = dataclasses.asdict(mission.controller.gains)
+            print("  gains: " + ", ".join(f"{k} {x:.4g}" for k, x in g.items()))
+        if d.observer_auto:
+            o = dataclasses.asdict(mission.observer)
+            print("  observer: " + ", ".join(f"{k} {x:.4g}" if isinstance(x, float) else f"{k} {x}"
+                                             for k, x in o.items()))
     lines, warns = gain_report(mission.controller.name, mission.controller.gains, mission.observer,
                                thrust_lag_s=v.thrust_lag_s, attitude_tau_s=v.attitude_tau_s,
                                velocity_noise_m_s=v.velocity_noise_m_s)

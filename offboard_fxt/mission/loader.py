@@ -160,7 +160,7 @@ def _value(ctx: _Ctx, spec: S.FieldSpec, node: yaml.Node, path: str) -> Any:
             )
         return tuple(_vector(ctx, spec, c, f"{path}[{i}]", 3) for i, c in enumerate(node.value))
     if spec.kind in ("mapping", "geofence"):
-        if spec.name == "segments":
+        if spec.name == "segments" or (spec.name in ("gains", "observer") and _is_auto(node)):
             return node
         ctx.mapping(node, path)
         return node
@@ -298,13 +298,80 @@ def _read_airframe(path: str) -> dict:
     return out
 
 
-def _vehicle(ctx: _Ctx, node, base_dir: str) -> S.VehicleConfig:
+VEHICLES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                            "examples", "vehicles")
+"""Controller-side data of the bundled vehicles (``NAME.yaml``, the format ``identify`` writes)."""
+
+_VEHICLE_FILE_KEYS = _AIRFRAME_KEYS + ("thrust_lag_s", "attitude_tau_s", "velocity_noise_m_s")
+
+
+def bundled_vehicle(name: str) -> str | None:
+    """Path of the bundled vehicle file ``examples/vehicles/NAME.yaml``, or None."""
+    if os.sep in name or "/" in name or name.endswith((".yaml", ".yml")):
+        return None
+    cand = os.path.join(VEHICLES_DIR, name + ".yaml")
+    return cand if os.path.isfile(cand) else None
+
+
+def _read_vehicle_file(path: str) -> dict:
+    """The ``vehicle:`` section of a vehicle file (``identify`` output or a bundled vehicle)."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except OSError as exc:
+        raise ConfigError(path, "", f"cannot read the vehicle file ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark else ""
+        raise ConfigError(path, where, f"invalid YAML ({getattr(exc, 'problem', exc)})") from None
+    sec = data.get("vehicle") if isinstance(data, dict) else None
+    if not isinstance(sec, dict):
+        raise ConfigError(path, "vehicle", "expected a vehicle file with a vehicle: mapping "
+                          "(as offboard-fxt identify writes), found none")
+    out = {}
+    for key in _VEHICLE_FILE_KEYS:
+        if key not in sec:
+            continue
+        spec = next(s for s in S.VEHICLE if s.name == key)
+        v = sec[key]
+        ok = _finite(v) and not isinstance(v, bool)
+        ok = ok and (spec.exclusive_minimum is None or v > spec.exclusive_minimum)
+        ok = ok and (spec.minimum is None or v >= spec.minimum)
+        ok = ok and (spec.maximum is None or v <= spec.maximum)
+        ok = ok and (spec.exclusive_maximum is None or v < spec.exclusive_maximum)
+        if not ok:
+            raise ConfigError(path, f"vehicle.{key}", f"expected {spec.expected()}, found {v!r}")
+        out[key] = float(v)
+    return out
+
+
+def _vehicle(ctx: _Ctx, node, base_dir: str, override: str | None = None) -> S.VehicleConfig:
     vals, items = _section(ctx, node, "vehicle", S.VEHICLE)
+    if override is not None:
+        # the vehicle named on the command line replaces the mission's (its tilt limit stays)
+        items = {k: v for k, v in items.items() if k == "max_tilt_deg"}
+        vals = {s.name: (vals[s.name] if s.name in items else s.default) for s in S.VEHICLE}
+        if bundled_vehicle(override) is None and os.path.isfile(override):
+            with open(override, encoding="utf-8") as fh:
+                head = yaml.safe_load(fh)
+            key = "file" if isinstance(head, dict) and isinstance(head.get("vehicle"), dict) else "airframe"
+            vals[key] = os.path.abspath(override)
+        else:
+            vals["airframe"] = override
+    if vals["airframe"] and vals["file"]:
+        ctx.fail(items["file"][1], "vehicle.file", "expected airframe or file, found both")
     merged: dict[str, Any] = {}
     airframe_path = None
-    if vals["airframe"]:
-        airframe_path = resolve_airframe(vals["airframe"], base_dir)
-        merged.update(_read_airframe(airframe_path))
+    if vals["file"]:
+        airframe_path = os.path.normpath(os.path.join(base_dir, vals["file"]))
+        merged.update(_read_vehicle_file(airframe_path))
+    elif vals["airframe"]:
+        airframe_path = bundled_vehicle(vals["airframe"])
+        if airframe_path is not None:
+            merged.update(_read_vehicle_file(airframe_path))
+        else:
+            airframe_path = resolve_airframe(vals["airframe"], base_dir)
+            merged.update(_read_airframe(airframe_path))
     for key in _AIRFRAME_KEYS:
         if key in items or key not in merged:
             merged[key] = vals[key]
@@ -327,6 +394,40 @@ def _vehicle(ctx: _Ctx, node, base_dir: str) -> S.VehicleConfig:
     return S.VehicleConfig(airframe_path=airframe_path, **merged)
 
 
+def _is_auto(node) -> bool:
+    return isinstance(node, yaml.ScalarNode) and node.value == "auto"
+
+
+def _resolve_auto(ctx: _Ctx, controller: S.ControllerConfig, observer, vehicle: S.VehicleConfig,
+                  loop: S.LoopConfig, gains_auto: bool, observer_auto: bool, cnode):
+    """Fill ``gains: auto`` / ``observer: auto`` from the vehicle by the gain rule."""
+    import dataclasses
+
+    from offboard_fxt.control.bounds import theorem6_bound
+    from offboard_fxt.control.config import FxtGains
+    from offboard_fxt.control.tuning import DEFAULT_ATTITUDE_TAU_S, flight_gains
+
+    if not (gains_auto or observer_auto):
+        return controller, observer
+    if gains_auto and controller.name != "fxt":
+        ctx.fail(cnode, "controller.gains",
+                 f"expected explicit gains for controller {controller.name} (auto is the FxT "
+                 f"gain rule), found auto")
+    # with prediction on, the loop compensates the delay; without it the stated setpoint delay
+    # is what the rule must leave room for
+    delay = 0.0 if loop.options.predict else (loop.setpoint_delay_s or 0.0)
+    att = vehicle.attitude_tau_s if vehicle.attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
+    noise = vehicle.velocity_noise_m_s or 0.0
+    fg = flight_gains(vehicle.thrust_lag_s, att, delay_s=delay, velocity_noise_m_s=noise,
+                      g_m_s2=vehicle.g_m_s2)
+    gains = fg.gains if gains_auto else controller.gains
+    obs = fg.observer if observer_auto else observer
+    bound = theorem6_bound(gains, obs) if isinstance(gains, FxtGains) else math.nan
+    derived = S.DerivedGains(gains_auto, observer_auto, vehicle.thrust_lag_s, att, delay, noise,
+                             fg.omega_rad_s, fg.tau_eff_s, bound)
+    return dataclasses.replace(controller, gains=gains, derived=derived), obs
+
+
 def _gains_error(ctx: _Ctx, exc: Exception, gnode, items: dict, cnode) -> None:
     msg = str(exc)
     field, _, rest = msg.partition(": ")
@@ -344,6 +445,9 @@ def _controller(ctx: _Ctx, node) -> S.ControllerConfig:
     gains_map: dict[str, Any] = {}
     gitems: dict = {}
     gnode = items["gains"][1] if "gains" in items else None
+    if _is_auto(gnode):
+        # resolved from the vehicle once it is known (_resolve_auto); the defaults hold a place
+        return S.ControllerConfig(name=name, gains=make_gains(name, {}))
     if gnode is not None:
         gitems = ctx.mapping(gnode, "controller.gains")
         for key, (_, vnode) in gitems.items():
@@ -644,7 +748,8 @@ def _segment(ctx: _Ctx, node, path: str, base_dir: str, ned: bool) -> seg.Segmen
 # --------------------------------------------------------------------------- entry points
 
 
-def parse_mission_text(text: str, source: str, *, base_dir: str | None = None) -> S.Mission:
+def parse_mission_text(text: str, source: str, *, base_dir: str | None = None,
+                       vehicle_override: str | None = None) -> S.Mission:
     """Validate mission YAML ``text`` (schema only, no limit checks) into a Mission.
 
     Parameters
@@ -655,6 +760,9 @@ def parse_mission_text(text: str, source: str, *, base_dir: str | None = None) -
         Name used in messages (the file path).
     base_dir : str, optional
         Directory relative paths (airframe, csv) are resolved against (default: that of source).
+    vehicle_override : str, optional
+        A bundled vehicle name, a vehicle file or a plant airframe file that replaces the
+        mission's vehicle section (its ``max_tilt_deg`` stays); ``gains: auto`` then follows it.
 
     Returns
     -------
@@ -696,10 +804,17 @@ def parse_mission_text(text: str, source: str, *, base_dir: str | None = None) -
         k: items[k][1] if k in items else None
         for k in ("vehicle", "controller", "observer", "loop", "frame", "safety")
     }
-    vehicle = _vehicle(ctx, sec["vehicle"], base_dir)
+    vehicle = _vehicle(ctx, sec["vehicle"], base_dir, override=vehicle_override)
     controller = _controller(ctx, sec["controller"])
-    observer = _observer(ctx, sec["observer"])
+    observer_auto = _is_auto(sec["observer"])
+    observer = _observer(ctx, None if observer_auto else sec["observer"])
     loop = _loop(ctx, sec["loop"])
+    cnode = sec["controller"]
+    gains_auto = False
+    if cnode is not None and isinstance(cnode, yaml.MappingNode):
+        gains_auto = any(getattr(k, "value", None) == "gains" and _is_auto(v) for k, v in cnode.value)
+    controller, observer = _resolve_auto(ctx, controller, observer, vehicle, loop, gains_auto,
+                                         observer_auto, cnode)
     frame = _frame(ctx, sec["frame"])
     ned = frame.convention == "ned"
     safety = _safety(ctx, sec["safety"], ned)
@@ -733,7 +848,8 @@ def parse_mission_text(text: str, source: str, *, base_dir: str | None = None) -
     )
 
 
-def load_mission(path: str, *, check_limits: bool = True, warn=None) -> S.Mission:
+def load_mission(path: str, *, check_limits: bool = True, warn=None,
+                 vehicle: str | None = None) -> S.Mission:
     """Load a mission file: YAML, or a QGroundControl ``.plan`` / ``QGC WPL 110`` file.
 
     Parameters
@@ -745,6 +861,8 @@ def load_mission(path: str, *, check_limits: bool = True, warn=None) -> S.Missio
         the geofence (default True).
     warn : callable, optional
         Receives one line per QGC item that was ignored (default: ``warnings.warn``).
+    vehicle : str, optional
+        Fly this vehicle instead of the mission's (see :func:`parse_mission_text`).
 
     Returns
     -------
@@ -765,9 +883,9 @@ def load_mission(path: str, *, check_limits: bool = True, warn=None) -> S.Missio
             def warn(line):
                 warnings.warn(line, UserWarning, stacklevel=3)
 
-        mission = qgc.mission_from_qgc(path, text, warn=warn)
+        mission = qgc.mission_from_qgc(path, text, warn=warn, airframe=vehicle or qgc.DEFAULT_AIRFRAME)
     else:
-        mission = parse_mission_text(text, path)
+        mission = parse_mission_text(text, path, vehicle_override=vehicle)
     if check_limits:
         from offboard_fxt.mission.check import raise_on_violation, summarize
 

@@ -94,46 +94,56 @@ _FLIGHT_GAINS_SOURCE = os.path.join(os.path.dirname(os.path.dirname(os.path.absp
 
 
 def vehicle_defaults(airframe: str = DEFAULT_AIRFRAME, base_dir: str = ".") -> dict:
-    """The ``vehicle``, ``controller`` and ``observer`` sections an imported plan flies with.
+    """The ``vehicle``, ``controller``, ``observer`` and ``loop`` sections an imported plan flies with.
 
-    Today every airframe gets the flight gains of the shipped missions
-    (``offboard_fxt/examples/missions/paper_helix.yaml``: FxT adapted to a real attitude loop,
-    tuned and measured on the x500; README, Method, deviation 11); the airframe file supplies
-    mass, gravity and hover thrust. This is the one place to replace by a rule that derives the
-    gains from the vehicle.
+    The vehicle is the one named (a bundled vehicle, ``offboard_fxt/examples/vehicles/NAME.yaml``;
+    a vehicle file that ``offboard-fxt identify`` wrote; or a plant airframe YAML); the gains and
+    the observer are ``auto`` (the rule of ``offboard_fxt.control.tuning.flight_gains`` for that
+    vehicle, resolved at load); the loop section is the shipped missions' robust loop
+    (``offboard_fxt/examples/missions/paper_helix.yaml``).
 
     Parameters
     ----------
     airframe : str
-        Bundled airframe name (``x500``) or a path to an airframe YAML.
+        Bundled vehicle name (``x500``), a vehicle file or a plant airframe YAML.
     base_dir : str
-        Directory a relative airframe path is resolved against.
+        Directory a relative path is resolved against.
 
     Returns
     -------
     dict
-        ``{"vehicle": ..., "controller": ..., "observer": ...}`` mission sections.
+        ``{"vehicle": ..., "controller": ..., "observer": ..., "loop": ...}`` mission sections.
 
     Raises
     ------
     ConfigError
-        If the airframe cannot be found.
+        If the vehicle cannot be found.
     """
-    from offboard_fxt.mission.loader import resolve_airframe
+    from offboard_fxt.mission.loader import bundled_vehicle
 
-    path = resolve_airframe(airframe, base_dir)
-    if not os.path.isfile(path):
-        raise ConfigError("--airframe", "", f"expected a bundled airframe name ({DEFAULT_AIRFRAME}) or an "
-                          f"airframe YAML file, found {airframe!r}")
     with open(_FLIGHT_GAINS_SOURCE, encoding="utf-8") as fh:
         shipped = yaml.safe_load(fh)
-    bundled = os.path.sep not in airframe and not airframe.endswith((".yaml", ".yml"))
-    vehicle = dict(shipped["vehicle"])
-    vehicle["airframe"] = airframe if bundled else os.path.abspath(path)
+    vehicle = {"max_tilt_deg": shipped["vehicle"]["max_tilt_deg"]}
+    if bundled_vehicle(airframe) is not None:
+        vehicle = {"airframe": airframe, **vehicle}
+    else:
+        path = os.path.normpath(os.path.join(base_dir, airframe))
+        if not os.path.isfile(path):
+            raise ConfigError("--airframe", "", "expected a bundled vehicle name (x500, sih_quadx, "
+                              "arducopter_quad), a vehicle file or an airframe YAML file, found "
+                              f"{airframe!r}")
+        try:
+            with open(path, encoding="utf-8") as fh:
+                head = yaml.safe_load(fh)
+        except (OSError, yaml.YAMLError) as exc:
+            raise ConfigError(path, "", f"cannot read the vehicle file ({exc})") from None
+        key = "file" if isinstance(head, dict) and isinstance(head.get("vehicle"), dict) else "airframe"
+        vehicle = {key: os.path.abspath(path), **vehicle}
     return {
         "vehicle": vehicle,
-        "controller": dict(shipped["controller"]),
-        "observer": dict(shipped["observer"]),
+        "controller": {"name": "fxt", "gains": "auto"},
+        "observer": "auto",
+        "loop": dict(shipped["loop"]),
     }
 
 
@@ -582,8 +592,9 @@ def to_yaml(conv: Conversion) -> str:
     """Mission YAML text of a conversion (with a header comment)."""
     head = (
         f"# {conv.document['description']}\n"
-        "# vehicle: the airframe named at conversion (--airframe, default the bundled x500) with the\n"
-        "# shipped missions' flight gains; for another vehicle see the README, 'Flying your own vehicle'.\n"
+        "# vehicle: the one named at conversion (--airframe, default the bundled x500); gains: auto\n"
+        "# derives the gains from it (`offboard-fxt mission check` prints them); for another vehicle\n"
+        "# see the README, 'Flying your own vehicle' (offboard-fxt identify writes a vehicle file).\n"
     )
     return head + yaml.safe_dump(conv.document, sort_keys=False, default_flow_style=None, width=100)
 

@@ -133,7 +133,9 @@ TOP_LEVEL: tuple[FieldSpec, ...] = (
     FieldSpec("description", "string", default=None, description="Free text."),
     FieldSpec("vehicle", "mapping", default=None, description="The airframe."),
     FieldSpec("controller", "mapping", default=None, description="Position controller and gains."),
-    FieldSpec("observer", "mapping", default=None, description="Disturbance observer parameters."),
+    FieldSpec("observer", "mapping", default=None,
+              description="Disturbance observer parameters, or auto: the observer of "
+              "offboard_fxt.control.tuning.flight_gains for the vehicle's velocity noise."),
     FieldSpec("loop", "mapping", default=None,
               description="How the position loop meets a real vehicle: thrust lag, delay "
               "compensation, setpoint rate limits, velocity source, take-off gate (default: the "
@@ -150,8 +152,17 @@ VEHICLE: tuple[FieldSpec, ...] = (
         "airframe",
         "string",
         default=None,
-        description="Airframe YAML file (path relative to the mission file); its mass_kg, "
-        "g_m_s2, hover_thrust, thrust_max_n, max_tilt_deg are used unless given here.",
+        description="A bundled vehicle (x500, sih_quadx, arducopter_quad: "
+        "offboard_fxt/examples/vehicles/NAME.yaml) or a plant airframe YAML file (path relative "
+        "to the mission file); its mass_kg, g_m_s2, hover_thrust, thrust_max_n, max_tilt_deg, "
+        "thrust lag, attitude_tau_s and velocity noise are used unless given here.",
+    ),
+    FieldSpec(
+        "file",
+        "string",
+        default=None,
+        description="A vehicle file (the vehicle.yaml that offboard-fxt identify writes, path "
+        "relative to the mission file): its vehicle section's values are used unless given here.",
     ),
     _num("mass_kg", "kg", 2.0, "Take-off mass.", **_POS),
     _num("g_m_s2", "m/s^2", 9.8, "Gravity.", **_POS),
@@ -242,7 +253,9 @@ CONTROLLER: tuple[FieldSpec, ...] = (
         "gains",
         "mapping",
         default=None,
-        description="Gains overriding the controller's defaults (control-law.md section 13).",
+        description="Gains overriding the controller's defaults (control-law.md section 13), or "
+        "auto: the FxT flight gains of offboard_fxt.control.tuning.flight_gains for the vehicle "
+        "section's thrust_lag_s, attitude_tau_s and velocity_noise_m_s.",
     ),
 )
 
@@ -541,6 +554,45 @@ class LoopConfig:
 
 
 @dataclass(frozen=True)
+class DerivedGains:
+    """What ``gains: auto`` / ``observer: auto`` were resolved from (the gain rule's inputs) and
+    what it gave.
+
+    Attributes
+    ----------
+    gains_auto, observer_auto : bool
+        Which of the two sections the rule filled.
+    thrust_lag_s, attitude_tau_s, delay_s, velocity_noise_m_s : float
+        Inputs of :func:`offboard_fxt.control.tuning.flight_gains` [s, s, s, m/s].
+    omega_rad_s : float
+        Placed double pole [1/s].
+    tau_eff_s : float
+        Effective inner lag [s].
+    theorem6_bound_s : float
+        Ideal Theorem-6 bound of the gains and observer in use [s].
+    """
+
+    gains_auto: bool
+    observer_auto: bool
+    thrust_lag_s: float
+    attitude_tau_s: float
+    delay_s: float
+    velocity_noise_m_s: float
+    omega_rad_s: float
+    tau_eff_s: float
+    theorem6_bound_s: float
+
+    def describe(self) -> str:
+        """One line for ``mission check``."""
+        what = " and ".join(n for n, on in (("gains", self.gains_auto),
+                                            ("observer", self.observer_auto)) if on)
+        return (f"{what} from the vehicle (flight_gains: thrust lag {self.thrust_lag_s * 1e3:.1f} ms, "
+                f"attitude tau {self.attitude_tau_s * 1e3:.0f} ms, delay {self.delay_s * 1e3:.0f} ms, "
+                f"velocity noise {self.velocity_noise_m_s:g} m/s): double pole "
+                f"{self.omega_rad_s:.3f} 1/s for tau_eff {self.tau_eff_s * 1e3:.1f} ms")
+
+
+@dataclass(frozen=True)
 class ControllerConfig:
     """Position controller choice.
 
@@ -549,11 +601,14 @@ class ControllerConfig:
     name : str
         One of ``offboard_fxt.control.config.CONTROLLER_NAMES``.
     gains : object
-        The controller's gain dataclass (defaults overridden by the file).
+        The controller's gain dataclass (defaults overridden by the file, or from the rule).
+    derived : DerivedGains or None
+        Set when ``gains: auto`` or ``observer: auto`` was resolved.
     """
 
     name: str
     gains: Any
+    derived: DerivedGains | None = None
 
 
 @dataclass(frozen=True)
@@ -809,7 +864,9 @@ def json_schema(controller_names: tuple[str, ...]) -> dict:
         safety=_object(SAFETY),
         segments={"type": "array", "minItems": 1, "items": {"oneOf": segs}},
     )
-    top["properties"]["controller"]["properties"]["gains"] = gains
+    auto = {"const": "auto", "description": "From the vehicle: offboard_fxt.control.tuning.flight_gains."}
+    top["properties"]["controller"]["properties"]["gains"] = {"oneOf": [gains, auto]}
+    top["properties"]["observer"] = {"oneOf": [top["properties"]["observer"], auto]}
     top["properties"]["safety"]["properties"]["geofence"] = {
         "oneOf": [_object(GEOFENCE_BOX), _object(GEOFENCE_CYLINDER)]
     }

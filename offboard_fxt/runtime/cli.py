@@ -111,7 +111,12 @@ def _load_plan(args):
     from offboard_fxt.runtime.config import RuntimeConfig
     from offboard_fxt.runtime.plan import plan_from_mission
 
-    mission = load_mission(str(args.mission))
+    vehicle = getattr(args, "vehicle", None)
+    af = getattr(args, "airframe", None)
+    if vehicle is None and af is not None and af != "x500" and not af.startswith("family:"):
+        # the demo flies the plant's airframe: the mission's vehicle (and its auto gains) follow
+        vehicle = af
+    mission = load_mission(str(args.mission), vehicle=vehicle)
     try:
         rc = RuntimeConfig(setpoint_rate_hz=args.rate, rate_feedforward=args.rate_feedforward)
     except ValueError as exc:
@@ -276,6 +281,10 @@ def _common(p, mission_required: bool) -> None:
     p.add_argument("--rate-feedforward", action="store_true",
                    help="send the body-rate feed-forward (type_mask 0) instead of type_mask 7")
     p.add_argument("--quiet", action="store_true", help="no live status line")
+    p.add_argument("--vehicle", default=None, metavar="NAME|FILE",
+                   help="fly as this vehicle instead of the mission's: a bundled vehicle (x500, "
+                        "sih_quadx, arducopter_quad) or the vehicle.yaml of offboard-fxt identify "
+                        "(gains: auto follow it; demo: default the --airframe)")
 
 
 def register(subparsers) -> None:

@@ -111,7 +111,8 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
     config = {
         "mission_file": mission.source_path,
         "vehicle": _plain(v),
-        "controller": {"name": ctrl.name, "gains": _plain(ctrl.gains)},
+        "controller": {"name": ctrl.name, "gains": _plain(ctrl.gains),
+                       "derived": _plain(ctrl.derived) if ctrl.derived is not None else None},
         "observer": _plain(mission.observer),
         "loop": _plain(loop_cfg) if loop_cfg is not None else None,
         "frame": _plain(mission.frame),

@@ -71,10 +71,13 @@ def test_paper_helix_carries_the_papers_numbers_and_the_airframe_file_values():
     h = next(s for s in m.segments if isinstance(s, Helix))
     assert (h.radius_m, h.angular_rate_rad_s, h.climb_rate_m_s) == (1.0, 0.5, 0.2)
     assert m.frame.yaw_rad == 0.3
-    # x500.yaml: 2.0 kg, g 9.81, hover 0.60 -> thrust_max = m g / hover (linear thrust model)
+    # examples/vehicles/x500.yaml: 2.0 kg, g 9.81, hover 0.60 -> thrust_max = m g / hover
+    # (linear thrust model), the motors' mean lag 18.75 ms, attitude 0.16 s, noise 0.02 m/s
     assert (m.vehicle.mass_kg, m.vehicle.g_m_s2, m.vehicle.hover_thrust) == (2.0, 9.81, 0.6)
     assert m.vehicle.thrust_max_n == pytest.approx(2.0 * 9.81 / 0.6)
-    assert m.vehicle.airframe_path.endswith(os.path.join("sitl_plant", "airframes", "x500.yaml"))
+    assert (m.vehicle.thrust_lag_s, m.vehicle.attitude_tau_s, m.vehicle.velocity_noise_m_s) == (
+        0.01875, 0.16, 0.02)
+    assert m.vehicle.airframe_path.endswith(os.path.join("examples", "vehicles", "x500.yaml"))
     assert isinstance(m.controller.gains, FxtGains) and m.controller.gains.k3 == 0.3
 
 
@@ -415,8 +418,9 @@ def test_a_bare_airframe_name_reads_the_bundled_airframe_file(tmp_path):
     m = tmp_path / "m.yaml"
     m.write_text(BASE.replace("vehicle: {mass_kg: 2.0, hover_thrust: 0.5}", "vehicle: {airframe: x500}"))
     mission = load_mission(str(m))
-    # THEN the values come from sitl_plant/airframes/x500.yaml (mass 2.0 kg, hover 0.60, g 9.81)
-    assert mission.vehicle.airframe_path.endswith(os.path.join("airframes", "x500.yaml"))
+    # THEN the values come from the controller's examples/vehicles/x500.yaml (mass 2.0 kg,
+    # hover 0.60, g 9.81, the plant file's values)
+    assert mission.vehicle.airframe_path.endswith(os.path.join("vehicles", "x500.yaml"))
     assert (mission.vehicle.mass_kg, mission.vehicle.hover_thrust, mission.vehicle.g_m_s2) == (2.0, 0.6, 9.81)
     # AND an unknown name is a clean error naming the file it looked for
     m.write_text(BASE.replace("vehicle: {mass_kg: 2.0, hover_thrust: 0.5}", "vehicle: {airframe: x501}"))
@@ -454,3 +458,41 @@ def test_the_ground_limit_is_the_arming_height():
     # AND every shipped mission keeps to it (its lowest point is the ground itself)
     for p in EXAMPLES:
         assert summarize(load_mission(p)).lowest_z_m == pytest.approx(0.0, abs=1e-9), p
+
+
+def test_gains_auto_follow_the_vehicle_file_and_explicit_gains_stay_as_written(tmp_path):
+    """GIVEN a mission with ``gains: auto`` / ``observer: auto`` naming a vehicle file in the
+    identify format (lag 40 ms, attitude 0.2 s, noise 0.03 m/s, prediction off with a stated
+    40 ms setpoint delay), and the same mission with explicit gains
+    THEN auto resolves to flight_gains of those numbers with the delay in tau_eff
+    (0.55 / 0.28 s = 1.9643 1/s, eps_o 2.5 x 0.03 = 0.075 m/s), records what it came from, and
+    explicit gains are taken as written; a plant airframe file still reads as before."""
+    import math
+
+    from offboard_fxt.control.tuning import flight_gains
+
+    vf = tmp_path / "vehicle.yaml"
+    vf.write_text("# identified\nvehicle: {mass_kg: 1.5, g_m_s2: 9.81, hover_thrust: 0.5, "
+                  "max_tilt_deg: 35.0, thrust_lag_s: 0.04, attitude_tau_s: 0.2, "
+                  "velocity_noise_m_s: 0.03}\ncontroller: {name: fxt, gains: {c1: 1.0}}\n")
+    body = ("vehicle: {file: vehicle.yaml}\nloop: {predict: false, setpoint_delay_s: 0.04}\n"
+            "segments:\n  - {type: takeoff, height_m: 1.0}\n  - {type: land}\n")
+    m = tmp_path / "m.yaml"
+    m.write_text("controller: {name: fxt, gains: auto}\nobserver: auto\n" + body)
+    mission = load_mission(str(m))
+    d = mission.controller.derived
+    assert (mission.vehicle.mass_kg, mission.vehicle.thrust_lag_s) == (1.5, 0.04)
+    assert (d.thrust_lag_s, d.attitude_tau_s, d.delay_s, d.velocity_noise_m_s) == (0.04, 0.2, 0.04, 0.03)
+    assert math.isclose(d.omega_rad_s, 0.55 / 0.28) and round(d.omega_rad_s, 4) == 1.9643
+    fg = flight_gains(0.04, 0.2, delay_s=0.04, velocity_noise_m_s=0.03, g_m_s2=9.81)
+    assert mission.controller.gains == fg.gains and mission.observer == fg.observer
+    assert mission.observer.eps_o == 0.075 and math.isclose(d.theorem6_bound_s, fg.theorem6_bound_s)
+    m.write_text("controller: {name: fxt, gains: {c1: 1.0, c2: 1.0, k1: 1.0, k2: 1.0, eps: 0.2}}\n" + body)
+    explicit = load_mission(str(m))
+    assert explicit.controller.derived is None and explicit.controller.gains == FxtGains(
+        c1=1.0, c2=1.0, k1=1.0, k2=1.0, eps=0.2)
+    # a plant airframe file (no vehicle: section) keeps today's reading: motor lag mean
+    af = os.path.join(ROOT, "sitl_plant", "airframes", "sih_quadx.yaml")
+    m.write_text(f"vehicle: {{airframe: {af}}}\n" + "segments:\n  - {type: takeoff, height_m: 1.0}\n")
+    plant = load_mission(str(m))
+    assert (plant.vehicle.thrust_lag_s, plant.vehicle.velocity_noise_m_s) == (0.05, 0.021)

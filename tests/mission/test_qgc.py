@@ -243,11 +243,17 @@ def test_imported_waypoints_stay_near_the_polyline_and_inside_a_geofence_with_ma
     assert summary.lowest_z_m == pytest.approx(0.0, abs=1e-9)
 
 
-def test_imported_plan_names_the_x500_and_takes_the_shipped_flight_gains():
-    """GIVEN the shipped QGroundControl plan converted with no --airframe
-    THEN the mission names the bundled x500 (mass 2 kg, hover thrust 0.60) and carries the
-    controller and observer of the shipped missions (before: the paper's gains and
-    hover_thrust 0.5 for a vehicle that hovers at 0.6)."""
+def test_imported_plan_names_its_vehicle_flies_the_robust_loop_and_derives_its_gains():
+    """GIVEN the shipped QGroundControl plan converted with no --airframe, and with
+    --airframe sih_quadx
+    THEN the mission names that bundled vehicle, carries the shipped missions' loop section
+    (thrust lag, prediction, take-off gate on) and ``gains: auto`` / ``observer: auto``, which
+    resolve at load to flight_gains of that vehicle: x500 (lag 18.75 ms, attitude 0.16 s, noise
+    0.02 m/s) a double pole 0.55 / 0.17875 s = 3.0769 1/s; SIH quadx (lag 50 ms, attitude
+    0.175 s, noise 0.021 m/s) 0.55 / 0.225 s = 2.4444 1/s, eps_o 2.5 x 0.021 = 0.0525 m/s.
+    (Before: every airframe got the x500's gains and no loop section.)"""
+    import math
+
     import yaml
 
     from offboard_fxt.mission.qgc import DEFAULT_AIRFRAME
@@ -257,11 +263,28 @@ def test_imported_plan_names_the_x500_and_takes_the_shipped_flight_gains():
         shipped = yaml.safe_load(fh)
     text = open(PLAN, encoding="utf-8").read()
     doc = convert(PLAN, text).document
-    assert doc["vehicle"]["airframe"] == "x500"
-    assert doc["controller"] == shipped["controller"] and doc["observer"] == shipped["observer"]
+    assert doc["vehicle"] == {"airframe": "x500", "max_tilt_deg": 35.0}
+    assert doc["controller"] == {"name": "fxt", "gains": "auto"} and doc["observer"] == "auto"
+    assert doc["loop"] == shipped["loop"] == {"thrust_lag": True, "predict": True, "takeoff_gate": True}
+
     m = mission_from_qgc(PLAN, text)
     assert (m.vehicle.mass_kg, m.vehicle.hover_thrust) == (2.0, 0.6)
-    assert m.controller.name == "fxt" and m.controller.gains.delta == 0.3 and m.controller.gains.eps == 0.2
+    assert (m.loop.thrust_lag, m.loop.options.predict, m.loop.takeoff_gate) == (True, True, True)
+    g, d = m.controller.gains, m.controller.derived
+    omega = 0.55 / (0.16 + 0.01875)
+    assert math.isclose(d.omega_rad_s, omega, rel_tol=1e-12) and round(omega, 4) == 3.0769
+    assert math.isclose(g.c1, omega / (1 + 1.5 / math.sqrt(0.3)), rel_tol=1e-12)
+    assert math.isclose(g.k2, omega / 2, rel_tol=1e-12) and math.isclose(g.eps, 0.3 / (omega / 2))
+    assert (g.delta, g.k3, m.observer.eps_o, m.observer.sigma_dead_m_s) == (0.3, 0.3, 0.05, 0.04)
+
+    s = mission_from_qgc(PLAN, text, airframe="sih_quadx")
+    assert (s.vehicle.mass_kg, s.vehicle.hover_thrust, s.vehicle.thrust_lag_s) == (1.0, 0.4905, 0.05)
+    assert s.loop.takeoff_gate and s.loop.options.predict
+    omega = 0.55 / (0.175 + 0.05)
+    assert math.isclose(s.controller.derived.omega_rad_s, omega, rel_tol=1e-12)
+    assert round(omega, 4) == 2.4444
+    assert math.isclose(s.controller.gains.k2, omega / 2, rel_tol=1e-12)
+    assert (s.observer.eps_o, s.observer.sigma_dead_m_s) == (0.0525, 0.042)
 
 
 def test_imported_plan_flies_well_on_the_x500_in_process():
@@ -287,5 +310,5 @@ def test_airframe_file_gives_its_own_hover_thrust_and_unknown_names_are_one_line
     text = open(PLAN, encoding="utf-8").read()
     m = mission_from_qgc(PLAN, text, airframe=str(af))
     assert m.vehicle.hover_thrust == 0.45
-    with pytest.raises(ConfigError, match="expected a bundled airframe name"):
+    with pytest.raises(ConfigError, match="expected a bundled vehicle name"):
         convert(PLAN, text, airframe="nope")

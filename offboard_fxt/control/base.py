@@ -33,6 +33,8 @@ class Diagnostics:
         Virtual control ``U`` [m/s^2] (control-law.md eq (3)).
     khat : ndarray (3,)
         Observer adaptive gains (eq (23)) [m/s^2] (zeros without observer).
+    rate_limited : bool
+        The thrust or tilt rate limit of the loop options acted on this command.
     """
 
     err_pos_enu_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -41,6 +43,7 @@ class Diagnostics:
     dhat_enu_m_s2: np.ndarray = field(default_factory=lambda: np.zeros(3))
     accel_cmd_enu_m_s2: np.ndarray = field(default_factory=lambda: np.zeros(3))
     khat: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    rate_limited: bool = False
 
 
 @runtime_checkable

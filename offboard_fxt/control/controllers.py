@@ -258,7 +258,8 @@ class SlidingModePositionController:
         # a rate limit is the setpoint shaping doing its job, not a saturation of the law; the
         # adaptation is held only on the guards of eq (3)
         self._sat_prev = bool(sat)
-        self._diag = Diagnostics(e, de, s, np.asarray(dhat, dtype=float), u.copy(), self._khat())
+        self._diag = Diagnostics(e, de, s, np.asarray(dhat, dtype=float), u.copy(), self._khat(),
+                                 limited)
         return AttitudeThrustCommand(
             t_s=t_s,
             q_wxyz=q,

@@ -5,24 +5,20 @@ The MAVLink flight (:mod:`offboard_fxt.runtime.flight`), the in-process flight
 (:mod:`offboard_fxt.sim.closed_loop`) all call :meth:`ControlStep.update` once per state sample,
 so the per-tick pipeline exists once::
 
-    state --(optional predictor over the delay)--> controller (observer inside, eq (3) with the
-    tilt limited once) --(optional rate limits)--> thrust model N -> normalized --> StepOutput
+    state, delay --> controller (its LoopOptions: the applied thrust through the motor lag, the
+    state predicted over the delay, eq (3) with the tilt limited once, the thrust/tilt rate
+    limits) --(lift-off gate)--> thrust model N -> normalized --> StepOutput
 
-Pure: no sockets, clocks, threads or prints. Every stage that changes today's behaviour is off by
-default (:class:`StepConfig`), so the paper study and the shipped missions fly as before unless a
-mission asks for it.
-
-Hooks for robustness policies (the policies themselves live with the controllers):
-
-* ``predictor`` -- a :class:`StatePredictor` moves the measured state forward by the delay the
-  caller hands to :meth:`ControlStep.update` (state age + setpoint transport delay).
-* ``applied_thrust`` -- an :class:`AppliedThrustLag` turns the thrust actually *sent* into the
-  thrust the vehicle is taken to apply (first-order lag); the result is handed to a controller
-  implementing :class:`AppliedThrustSink` before its update.
-* ``liftoff`` -- a :class:`LiftOffGate`: while the vehicle has not lifted off the reference time
-  holds (:meth:`ControlStep.reference_time_s`) and a controller implementing
-  :class:`AdaptationGate` is told to freeze its adaptation.
-* ``rate_limits`` -- :class:`RateLimits` on the sent thrust and on the commanded tilt.
+Pure: no sockets, clocks, threads or prints. The thrust lag, the prediction and the rate limits
+exist once, inside the sliding-mode controllers (:class:`~offboard_fxt.control.config.LoopOptions`,
+:mod:`offboard_fxt.control.robust`), because each needs what only the controller holds: the
+command history the observer integrates, its disturbance estimate, and the limited command as
+the one it applied. The step hands the controller the delay (``delay_s``) and owns what is not
+the law's: the lift-off gate (``liftoff``, a :class:`LiftOffGate`: while the vehicle has not
+lifted off the reference time holds, :meth:`ControlStep.reference_time_s`, and a controller
+implementing :class:`AdaptationGate` is told to freeze its adaptation; *when* it lifted off is
+:class:`~offboard_fxt.control.robust.LiftoffDetector`'s call, made by the runtime), the thrust
+model and the finiteness check. Off by default (:class:`StepConfig`).
 """
 
 from __future__ import annotations
@@ -31,7 +27,7 @@ import copy
 import dataclasses
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -42,17 +38,12 @@ from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
 __all__ = [
     "AdaptationGate",
-    "AppliedThrustLag",
-    "AppliedThrustSink",
     "ControlStep",
     "LiftOffGate",
-    "RateLimits",
-    "StatePredictor",
     "StepConfig",
     "StepDiagnostics",
     "StepOutput",
     "ThrustMap",
-    "predict_constant_velocity",
     "thrust_tilt_rad",
     "tilt_of",
 ]
@@ -71,26 +62,6 @@ class ThrustMap(Protocol):
         ...
 
 
-class StatePredictor(Protocol):
-    """Moves a measured state forward in time (delay compensation)."""
-
-    def __call__(self, state: VehicleState, delay_s: float) -> VehicleState:
-        """The state predicted ``delay_s`` [s] after ``state`` (same ``t_s`` is fine)."""
-        ...
-
-
-@runtime_checkable
-class AppliedThrustSink(Protocol):
-    """A controller that accepts the thrust the vehicle applied since its last update.
-
-    Without it, the controller's observer takes its own previous command as applied.
-    """
-
-    def set_applied_thrust_n(self, thrust_n: float) -> None:
-        """Thrust [N] applied along body up over the interval ending at the next update."""
-        ...
-
-
 @runtime_checkable
 class AdaptationGate(Protocol):
     """A controller whose observer adaptation can be frozen (on the ground, before lift-off)."""
@@ -100,85 +71,7 @@ class AdaptationGate(Protocol):
         ...
 
 
-def predict_constant_velocity(state: VehicleState, delay_s: float) -> VehicleState:
-    """Constant-velocity prediction: ``p + v delay``, velocity and attitude unchanged.
-
-    Parameters
-    ----------
-    state : VehicleState
-        Measured state.
-    delay_s : float
-        Prediction horizon [s] (negative or non-finite values predict nothing).
-
-    Returns
-    -------
-    VehicleState
-        Same ``t_s``: the controller still integrates with the measurement's time stamps.
-    """
-    if not (delay_s > 0.0 and math.isfinite(delay_s)):
-        return state
-    return VehicleState(state.t_s, state.pos_enu_m + state.vel_enu_m_s * delay_s, state.vel_enu_m_s,
-                        state.q_wxyz, state.omega_flu_rad_s)
-
-
 # ---------------------------------------------------------------------------------- configuration
-@dataclass(frozen=True)
-class RateLimits:
-    """Largest change of the sent setpoint per second (None = unlimited, the paper's setting).
-
-    Attributes
-    ----------
-    thrust_n_per_s : float or None
-        Largest ``|dT/dt|`` of the sent collective thrust [N/s].
-    tilt_rad_per_s : float or None
-        Largest angular rate of the commanded thrust axis (body up) [rad/s]; the heading is
-        kept. The axis moves on the great circle towards its target, so it stays inside the tilt
-        cone whenever both ends are (a cone under 90 deg is geodesically convex).
-    """
-
-    thrust_n_per_s: float | None = None
-    tilt_rad_per_s: float | None = None
-
-    def __post_init__(self) -> None:
-        for name in ("thrust_n_per_s", "tilt_rad_per_s"):
-            v = getattr(self, name)
-            if v is not None and not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ValueError(f"RateLimits.{name} must be a positive finite number or None, got {v!r}")
-
-    @property
-    def active(self) -> bool:
-        """True when any limit is set."""
-        return self.thrust_n_per_s is not None or self.tilt_rad_per_s is not None
-
-
-@dataclass(frozen=True)
-class AppliedThrustLag:
-    """First-order lag from the sent thrust to the thrust the vehicle applies.
-
-    ``T_applied' = (T_sent - T_applied) / time_constant_s``, integrated exactly over each tick
-    with the previous sent thrust held (zero-order hold).
-
-    Attributes
-    ----------
-    time_constant_s : float
-        Motor/thrust time constant [s] (the vehicle section's); 0 = the thrust is applied at once.
-    """
-
-    time_constant_s: float = 0.0
-
-    def __post_init__(self) -> None:
-        v = self.time_constant_s
-        if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-            raise ValueError(f"AppliedThrustLag.time_constant_s must be finite and >= 0, got {v!r}")
-
-    def advance(self, applied_n: float, sent_n: float, dt_s: float) -> float:
-        """Applied thrust [N] after ``dt_s`` [s] of ``sent_n`` held, starting from ``applied_n``."""
-        if self.time_constant_s <= 0.0 or not dt_s > 0.0:
-            return sent_n if self.time_constant_s <= 0.0 else applied_n
-        a = math.exp(-dt_s / self.time_constant_s)
-        return sent_n + (applied_n - sent_n) * a
-
-
 @dataclass(frozen=True)
 class LiftOffGate:
     """What to hold until the vehicle lifts off (the policy deciding *when* is the caller's).
@@ -214,17 +107,13 @@ class LiftOffGate:
 class StepConfig:
     """Options of :class:`ControlStep`; the defaults are today's behaviour (all stages off).
 
+    Thrust lag, prediction and rate limits are the controller's
+    (:class:`~offboard_fxt.control.config.LoopOptions`, ``for_vehicle(loop=...)``).
+
     Attributes
     ----------
-    predictor : StatePredictor or None
-        Delay compensation (None = use the measured state as is).
-    applied_thrust : AppliedThrustLag or None
-        Applied-thrust model handed to the controller (None = the controller's own assumption:
-        its previous command, applied at once).
     liftoff : LiftOffGate or None
         Lift-off gating (None = the reference runs and the observer adapts from the start).
-    rate_limits : RateLimits
-        Setpoint rate limits (default: none).
     rate_feedforward : bool
         Pass the controller's body-rate feed-forward (else zero rates).
     transport_delay_s : float or None
@@ -232,10 +121,7 @@ class StepConfig:
         the measured TIMESYNC round trip).
     """
 
-    predictor: StatePredictor | None = None
-    applied_thrust: AppliedThrustLag | None = None
     liftoff: LiftOffGate | None = None
-    rate_limits: RateLimits = field(default_factory=RateLimits)
     rate_feedforward: bool = False
     transport_delay_s: float | None = None
 
@@ -257,10 +143,8 @@ class StepDiagnostics:
         Observer adaptive gain (NaN without an adaptive observer).
     u : ndarray (3,)
         Virtual control ``U`` of eq (3) after its guards [m/s^2].
-    applied_thrust_n : float
-        Thrust handed to the controller as applied [N] (NaN when no model is configured).
     predicted_by_s : float
-        Horizon the state was predicted over [s] (0 without a predictor).
+        Horizon the controller predicted its state over [s] (0 without prediction).
     """
 
     e: np.ndarray
@@ -269,7 +153,6 @@ class StepDiagnostics:
     dhat: np.ndarray
     khat: np.ndarray
     u: np.ndarray
-    applied_thrust_n: float = math.nan
     predicted_by_s: float = 0.0
 
 
@@ -286,20 +169,23 @@ class StepOutput:
     body_rate_flu_rad_s : ndarray (3,)
         Body-rate feed-forward [rad/s] (zeros unless ``rate_feedforward``).
     thrust_n : float
-        Collective thrust sent [N] (after the rate limit and the thrust model's clamp).
+        Collective thrust sent [N] (after the thrust model's clamp).
     thrust_norm : float or None
         Normalized thrust to send, in the thrust model's range (None without a thrust model:
         the plant takes newtons).
     thrust_cmd_n : float
-        Controller's thrust before the rate limit and clamp [N].
+        Controller's thrust (rate limited there when configured) before the clamp [N].
     command : AttitudeThrustCommand
         The controller's raw command.
     valid : bool
         False when the controller could not produce a flyable output: do not send.
     saturated : bool
-        Any limit active this step (eq (3) guards, thrust clamp or a rate limit).
-    guard_saturated, thrust_clamped, rate_limited : bool
+        A limit of the law or the link was active this step (eq (3) guards or the thrust clamp;
+        a rate limit is setpoint shaping, reported in ``rate_limited`` only).
+    guard_saturated, thrust_clamped : bool
         Which one.
+    rate_limited : bool
+        The controller's thrust or tilt rate limit acted (LoopOptions).
     lifted_off : bool
         Lift-off state the step used.
     diagnostics : StepDiagnostics
@@ -382,10 +268,11 @@ def _warm_up(controller: PositionController) -> None:
 class ControlStep:
     """One control step: (state, reference) -> setpoint + diagnostics.
 
-    Pipeline: optional state prediction -> applied-thrust hand-over -> the controller (its
-    observer inside; eq (3) of control-law.md limits the tilt once, total tilt keeping the
-    vertical thrust, when the controller's ``Limits.max_total_tilt_rad`` is set, as
-    :meth:`for_vehicle` does) -> optional rate limits -> thrust model N -> normalized.
+    Pipeline: the controller, told the time its command acts when it predicts over the delay
+    (its observer, thrust lag, prediction and rate limits inside; eq (3) of control-law.md
+    limits the tilt once, total tilt keeping the vertical thrust, when the controller's
+    ``Limits.max_total_tilt_rad`` is set, as :meth:`for_vehicle` does) -> the lift-off gate's
+    ground ramp -> thrust model N -> normalized.
 
     Parameters
     ----------
@@ -414,10 +301,6 @@ class ControlStep:
         self._t0 = math.nan
         self._lifted = True
         self._t_lift = math.nan
-        self._t_prev = math.nan
-        self._sent_n = math.nan
-        self._applied_n = math.nan
-        self._zb_sent: np.ndarray | None = None
         self._frozen: bool | None = None
         self.saturated_ticks = 0
         self.ticks = 0
@@ -427,7 +310,7 @@ class ControlStep:
     def for_vehicle(cls, controller: str = "fxt", *, mass_kg: float, hover_thrust: float,
                     max_tilt_deg: float = 35.0, g_m_s2: float = 9.81, thrust_max_n: float | None = None,
                     thr_min: float = 0.12, gains=None, observer=None,
-                    config: StepConfig | None = None) -> ControlStep:
+                    config: StepConfig | None = None, loop=None) -> ControlStep:
         """A step for a vehicle flown through a hover-thrust autopilot interface (PX4, ArduPilot).
 
         The controller's thrust limits are set to exactly what the thrust model can send (so
@@ -454,6 +337,8 @@ class ControlStep:
             Overrides of the controller's defaults (control-law.md section 13).
         config : StepConfig, optional
             Optional stages.
+        loop : LoopOptions or mapping, optional
+            Thrust lag, prediction and rate limits of the controller (None = the paper's loop).
 
         Returns
         -------
@@ -466,7 +351,8 @@ class ControlStep:
         tm = ThrustModel(mass_kg=mass_kg, g_m_s2=g_m_s2, hover_thrust=hover_thrust, thr_min=thr_min,
                          thr_max=thr_max)
         ctrl = flight_controller(controller, mass_kg=mass_kg, g_m_s2=g_m_s2, gains=gains,
-                                 observer=observer, max_tilt_rad=math.radians(max_tilt_deg), thrust=tm)
+                                 observer=observer, max_tilt_rad=math.radians(max_tilt_deg), thrust=tm,
+                                 loop=loop)
         return cls(ctrl, tm, config)
 
     # ------------------------------------------------------------------ interface
@@ -477,10 +363,10 @@ class ControlStep:
 
     @property
     def predicts(self) -> bool:
-        """True when the step compensates the delay (a predictor, or a controller predicting
-        its own state): the caller should then sample the reference at the time the command
-        acts (state time + ``delay_s``)."""
-        return self.config.predictor is not None or bool(getattr(self.controller, "predicts_delay", False))
+        """True when the controller predicts its state over the delay (``LoopOptions.predict``):
+        the caller should then sample the reference at the time the command acts (state time +
+        ``delay_s``)."""
+        return bool(getattr(self.controller, "predicts_delay", False))
 
     @property
     def lifted_off(self) -> bool:
@@ -502,13 +388,9 @@ class ControlStep:
         self.controller.reset(state, ref)
         self._started = True
         self._t0 = state.t_s
-        self._t_prev = state.t_s
         gate = self.config.liftoff
         self._lifted = True if gate is None else bool(lifted_off)
         self._t_lift = state.t_s if self._lifted else math.nan
-        self._sent_n = math.nan
-        self._applied_n = math.nan
-        self._zb_sent = None
         self._frozen = None
         self._gate_adaptation()
 
@@ -542,7 +424,8 @@ class ControlStep:
         ref : Reference
             Reference at the time the setpoint will act.
         delay_s : float
-            State age plus setpoint transport delay [s] (used only with a predictor).
+            State age plus setpoint transport delay [s] (used only by a controller that
+            predicts over it).
         lifted_off : bool
             The vehicle is off the ground (used only with a :class:`LiftOffGate`; latched).
 
@@ -558,29 +441,18 @@ class ControlStep:
             self._lifted = True
             self._t_lift = state.t_s
         self._gate_adaptation()
-        dt = state.t_s - self._t_prev if math.isfinite(self._t_prev) else 0.0
-        dt = dt if (math.isfinite(dt) and dt > 0.0) else 0.0
         horizon = 0.0
-        st = state
-        if cfg.predictor is not None and delay_s > 0.0 and math.isfinite(delay_s):
-            st = cfg.predictor(state, delay_s)
-            horizon = float(delay_s)
-        t_cmd = st.t_s
+        t_cmd = state.t_s
         if getattr(self.controller, "predicts_delay", False) and delay_s > 0.0 and math.isfinite(delay_s):
             # the controller predicts its own state over the delay (with the thrust it sent and
             # its disturbance estimate); it is told the time the command will act
             t_cmd = state.t_s + float(delay_s)
             horizon = float(delay_s)
-        applied = math.nan
-        if cfg.applied_thrust is not None and math.isfinite(self._sent_n):
-            self._applied_n = cfg.applied_thrust.advance(
-                self._applied_n if math.isfinite(self._applied_n) else self._sent_n, self._sent_n, dt)
-            applied = self._applied_n
-            if isinstance(self.controller, AppliedThrustSink):
-                self.controller.set_applied_thrust_n(applied)
-        cmd = self.controller.update(t_cmd, st, ref)
+        cmd = self.controller.update(t_cmd, state, ref)
         gate = cfg.liftoff
+        ramped = False
         if gate is not None and gate.thrust_ramp_s is not None and not self._lifted and cmd.valid:
+            ramped = True
             hover_n = getattr(self.thrust, "hover_force_n", None)
             if hover_n is None:
                 hover_n = self.controller.mass_kg * self.controller.g_m_s2
@@ -592,20 +464,16 @@ class ControlStep:
             note = getattr(self.controller, "note_applied", None)
             if note is not None:
                 note(thrust_gnd)
-        if math.isfinite(state.t_s):
-            self._t_prev = state.t_s
         # one sum per field: finite only if every term is (cheaper than np.isfinite per field)
         valid = bool(cmd.valid) and math.isfinite(
             cmd.thrust_n + float(cmd.q_wxyz.sum()) + float(cmd.accel_cmd_enu_m_s2.sum())
             + float(cmd.body_rate_flu_rad_s.sum()))
         d = self.controller.diagnostics
         diag = StepDiagnostics(d.err_pos_enu_m, d.err_vel_enu_m_s, d.sliding, d.dhat_enu_m_s2,
-                               self._khat(), d.accel_cmd_enu_m_s2, applied, horizon)
+                               self._khat(), d.accel_cmd_enu_m_s2, horizon)
         q = cmd.q_wxyz
         thrust_n = cmd.thrust_n
-        rate_limited = False
-        if valid and cfg.rate_limits.active and math.isfinite(self._sent_n) and dt > 0.0:
-            q, thrust_n, rate_limited = self._rate_limit(q, thrust_n, dt)
+        rate_limited = not ramped and bool(getattr(d, "rate_limited", False))
         u_norm: float | None = None
         clamped = False
         if valid and self.thrust is not None:
@@ -613,10 +481,8 @@ class ControlStep:
             u_norm = float(u_norm)
             thrust_n = float(self.thrust.to_newton(u_norm))
         rates = cmd.body_rate_flu_rad_s if cfg.rate_feedforward else _ZERO3
-        sat = bool(cmd.saturated) or clamped or rate_limited
+        sat = bool(cmd.saturated) or clamped
         if valid:
-            self._sent_n = thrust_n
-            self._zb_sent = frames.quat_to_rotmat(q)[:, 2].copy() if cfg.rate_limits.active else None
             self.ticks += 1
             if sat:
                 self.saturated_ticks += 1
@@ -642,43 +508,6 @@ class ControlStep:
         if frozen != self._frozen:
             self.controller.freeze_adaptation(frozen)
             self._frozen = frozen
-
-    def _rate_limit(self, q: np.ndarray, thrust_n: float, dt: float) -> tuple[np.ndarray, float, bool]:
-        rl = self.config.rate_limits
-        limited = False
-        if rl.thrust_n_per_s is not None:
-            step = rl.thrust_n_per_s * dt
-            lo, hi = self._sent_n - step, self._sent_n + step
-            if thrust_n > hi or thrust_n < lo:
-                thrust_n = min(hi, max(lo, thrust_n))
-                limited = True
-        if rl.tilt_rad_per_s is not None and self._zb_sent is not None:
-            R = frames.quat_to_rotmat(q)
-            z_t = R[:, 2]
-            z_p = self._zb_sent
-            c = float(np.clip(z_p @ z_t, -1.0, 1.0))
-            ang = math.acos(c)
-            max_ang = rl.tilt_rad_per_s * dt
-            if ang > max_ang:
-                # great-circle step from the previous axis towards the target
-                perp = z_t - c * z_p
-                pn = float(np.linalg.norm(perp))
-                if pn > 1e-12:
-                    z_new = math.cos(max_ang) * z_p + math.sin(max_ang) * perp / pn
-                    q = _attitude_with_axis(z_new, frames.quat_to_euler_zyx(q)[2])
-                    limited = True
-        return q, thrust_n, limited
-
-
-def _attitude_with_axis(z_b: np.ndarray, yaw_rad: float) -> np.ndarray:
-    """Attitude with body up ``z_b`` and ZYX yaw ``yaw_rad`` (body x in the heading's vertical plane)."""
-    z = z_b / np.linalg.norm(z_b)
-    y_c = np.array([-math.sin(yaw_rad), math.cos(yaw_rad), 0.0])
-    x = np.cross(y_c, z)
-    # |x| > 0 while the tilt is under 90 deg, which the tilt cone guarantees
-    x = x / np.linalg.norm(x)
-    y = np.cross(z, x)
-    return frames.quat_normalize(frames.rotmat_to_quat(np.column_stack([x, y, z])))
 
 
 def flight_limits(max_tilt_rad: float, thrust: ThrustMap, thr_min: float | None = None,

@@ -1,4 +1,6 @@
-"""The one control step: tilt limited once, thrust model, hooks, rate limits, finite outputs."""
+"""The one control step: tilt limited once, thrust model, lift-off gate, finite outputs; and the
+loop options it flies with (the controller's thrust lag, prediction and rate limits) seen through
+it."""
 
 import math
 
@@ -11,13 +13,12 @@ from offboard_fxt import frames
 from offboard_fxt.control.controllers import FxtPositionController
 from offboard_fxt.control.factory import make_observer
 from offboard_fxt.control.functions import thrust_map
+from offboard_fxt.control.config import make_loop_options
+from offboard_fxt.control.robust import ThrustLag
 from offboard_fxt.control.step import (
-    AppliedThrustLag,
     ControlStep,
     LiftOffGate,
-    RateLimits,
     StepConfig,
-    predict_constant_velocity,
     thrust_tilt_rad,
     tilt_of,
 )
@@ -27,9 +28,9 @@ MASS, G = 2.0, 9.81
 TILT = math.radians(35.0)
 
 
-def _step(config=None, controller="fxt"):
+def _step(config=None, controller="fxt", loop=None):
     return ControlStep.for_vehicle(controller, mass_kg=MASS, g_m_s2=G, hover_thrust=0.5,
-                                   max_tilt_deg=35.0, config=config)
+                                   max_tilt_deg=35.0, config=config, loop=loop)
 
 
 def _state(t=0.0, p=(0.0, 0.0, 1.0), v=(0.0, 0.0, 0.0), q=(1.0, 0.0, 0.0, 0.0)):
@@ -112,10 +113,10 @@ def test_default_step_passes_the_controller_command_through_unchanged():
 
 
 def test_thrust_rate_limit_bounds_each_change_exactly():
-    """GIVEN a thrust rate limit of 10 N/s at 50 Hz WHEN the reference jumps 3 m up
-    THEN every sent thrust differs from the previous one by at most 0.2 N, exactly 0.2 N while
-    limited."""
-    step = _step(StepConfig(rate_limits=RateLimits(thrust_n_per_s=10.0)))
+    """GIVEN the loop's thrust rate limit at 10 N/s (10 / (m g) hover thrusts per second) at
+    50 Hz WHEN the reference jumps 3 m up THEN every sent thrust differs from the previous one by
+    at most 0.2 N, exactly 0.2 N while limited, and the step reports the limit."""
+    step = _step(loop=make_loop_options({"thrust_rate_max": 10.0 / (MASS * G)}))
     step.reset(_state(), Reference(0.0, (0.0, 0.0, 1.0)))
     prev = step.update(_state(0.02), Reference(0.02, (0.0, 0.0, 1.0))).thrust_n
     for k in range(2, 12):
@@ -124,16 +125,17 @@ def test_thrust_rate_limit_bounds_each_change_exactly():
         if out.rate_limited:
             assert out.thrust_n - prev == pytest.approx(0.2, abs=1e-9)
         prev = out.thrust_n
-    assert out.rate_limited and out.saturated
+    assert out.rate_limited
 
 
 def test_tilt_rate_limit_bounds_the_thrust_axis_motion_and_keeps_heading():
-    """GIVEN a tilt rate limit of 1 rad/s at 50 Hz and yaw 0.5 rad WHEN the reference jumps 5 m
-    sideways THEN body up moves at most 0.02 rad per tick (exactly while limited), the tilt
-    never exceeds 35 deg and the heading is the reference's."""
-    step = _step(StepConfig(rate_limits=RateLimits(tilt_rad_per_s=1.0)))
+    """GIVEN the loop's tilt rate limit of 1 rad/s at 50 Hz and yaw 0.5 rad WHEN the reference
+    jumps 5 m sideways THEN body up moves at most 0.02 rad per tick (exactly while limited), the
+    tilt never exceeds 35 deg and the heading is the reference's."""
+    step = _step(loop=make_loop_options({"tilt_rate_max_rad_s": 1.0}))
     step.reset(_state(), Reference(0.0, (0.0, 0.0, 1.0), yaw_rad=0.5))
     z_prev = frames.quat_to_rotmat(step.update(_state(0.02), Reference(0.02, (0.0, 0.0, 1.0), yaw_rad=0.5)).q_wxyz)[:, 2]
+    limited_ticks = 0
     for k in range(2, 40):
         out = step.update(_state(0.02 * k), Reference(0.02 * k, (5.0, 0.0, 1.0), yaw_rad=0.5))
         z = frames.quat_to_rotmat(out.q_wxyz)[:, 2]
@@ -141,21 +143,21 @@ def test_tilt_rate_limit_bounds_the_thrust_axis_motion_and_keeps_heading():
         assert ang <= 0.02 + 1e-9
         if out.rate_limited:
             assert ang == pytest.approx(0.02, abs=1e-9)
+            limited_ticks += 1
         assert out.tilt_rad() <= TILT + 1e-9
+        # a rate limit shapes the setpoint; it is not a saturation of the law or the link
+        assert out.saturated == (out.guard_saturated or out.thrust_clamped)
         assert frames.quat_to_euler_zyx(out.q_wxyz)[2] == pytest.approx(0.5, abs=1e-9)
         z_prev = z
+    assert limited_ticks > 0
 
 
 class _Recording(FxtPositionController):
-    """The FxT law with the two optional hooks, recording what the step hands it."""
+    """The FxT law recording what the lift-off gate tells it."""
 
     def __init__(self, **kw):
         super().__init__(**kw)
-        self.applied: list[float] = []
         self.frozen: list[bool] = []
-
-    def set_applied_thrust_n(self, thrust_n):
-        self.applied.append(thrust_n)
 
     def freeze_adaptation(self, frozen):
         self.frozen.append(frozen)
@@ -168,19 +170,27 @@ def _recording_step(config):
     return ControlStep(c, ThrustModel(MASS, G, 0.5, 0.12, 1.0), config, warm_up=False)
 
 
-def test_applied_thrust_lag_hands_the_first_order_response_of_the_sent_thrust():
-    """GIVEN a 50 ms thrust lag and two steps 20 ms apart
-    WHEN the second step runs THEN the controller is handed T_sent (the first tick starts
-    from it) and then T_sent1 + (T_app - T_sent1) e^(-dt/tau) exactly."""
-    step = _recording_step(StepConfig(applied_thrust=AppliedThrustLag(0.05)))
+def test_thrust_lag_gives_the_observer_the_first_order_response_of_the_sent_thrust():
+    """GIVEN the loop's 50 ms thrust lag and steps 20 ms apart
+    WHEN the third step runs THEN the thrust the controller takes as applied is the first sent
+    one over the first interval (the lag starts at the initial command, hover), then
+    T_sent1 + (T_app - T_sent1) e^(-dt/tau) exactly, with its exact mean over the interval."""
+    step = _step(loop=make_loop_options({"thrust_lag_s": 0.05}))
+    ctrl = step.controller
     step.reset(_state(), Reference(0.0, (0.0, 0.0, 1.0)))
+    t0_n = MASS * G
     o1 = step.update(_state(0.02), Reference(0.02, (0.0, 0.0, 1.0)))
-    assert step.controller.applied == []  # nothing sent yet: the controller's own assumption
-    o2 = step.update(_state(0.04), Reference(0.04, (0.0, 0.0, 3.0)))
-    assert step.controller.applied == [o1.thrust_n]
-    step.update(_state(0.06), Reference(0.06, (0.0, 0.0, 3.0)))
+    assert ctrl._lag.applied_n == t0_n  # nothing sent before: the initial (hover) command
+    step.update(_state(0.04), Reference(0.04, (0.0, 0.0, 3.0)))
     a = math.exp(-0.02 / 0.05)
-    assert step.controller.applied[-1] == pytest.approx(o2.thrust_n + (o1.thrust_n - o2.thrust_n) * a, rel=1e-12)
+    t1 = o1.thrust_cmd_n
+    assert ctrl._lag.applied_n == pytest.approx(t1 + (t0_n - t1) * a, rel=1e-12)
+    # the same lag alone: the mean the observer integrates is the exact integral of the response
+    lag = ThrustLag(0.05, 0.0, t0_n)
+    lag.push(0.0, t1)
+    mean = lag.advance(0.02)
+    assert lag.applied_n == pytest.approx(t1 + (t0_n - t1) * a, rel=1e-12)
+    assert mean == pytest.approx(t1 + (t0_n - t1) * 0.05 * (1.0 - a) / 0.02, rel=1e-12)
 
 
 def test_liftoff_gate_holds_reference_time_and_freezes_adaptation_until_liftoff():
@@ -205,36 +215,48 @@ def test_without_gate_reference_time_counts_from_reset_and_no_hook_is_called():
     step.reset(_state(3.0), Reference(3.0, (0.0, 0.0, 1.0)), lifted_off=False)
     step.update(_state(3.5), Reference(3.5, (0.0, 0.0, 1.0)), lifted_off=False)
     assert step.reference_time_s(4.25, lifted_off=False) == pytest.approx(1.25)
-    assert step.controller.frozen == [] and step.controller.applied == []
+    assert step.controller.frozen == []
 
 
-def test_predictor_receives_the_delay_and_constant_velocity_prediction_is_exact():
-    """GIVEN a constant-velocity predictor and a 0.1 s delay at 2 m/s east
-    WHEN the step runs THEN the controller's position error is the predicted one (+0.2 m)."""
+def test_prediction_over_the_delay_at_hover_is_exactly_constant_velocity():
+    """GIVEN the loop's prediction, no observer, hover thrust sent, level, and a 0.1 s delay at
+    2 m/s east WHEN the step runs THEN the controller's position error is the predicted one
+    (+0.2 m: the predicted acceleration is exactly zero at hover) and the horizon is reported."""
+    from offboard_fxt.control.step import flight_controller
+    from offboard_fxt.link.thrust import ThrustModel
+
+    tm = ThrustModel(MASS, G, 0.5, 0.12, 1.0)
+    ctrl = flight_controller("fxt", mass_kg=MASS, g_m_s2=G, max_tilt_rad=TILT, thrust=tm,
+                             loop=make_loop_options({"predict": True}))
+    ctrl.observer = None
+    step = ControlStep(ctrl, tm, warm_up=False)
+    assert step.predicts
     s = _state(0.0, (1.0, 0.0, 1.0), (2.0, 0.0, 0.0))
-    p = predict_constant_velocity(s, 0.1)
-    assert np.allclose(p.pos_enu_m, (1.2, 0.0, 1.0), atol=1e-15) and p.t_s == s.t_s
-    assert predict_constant_velocity(s, -1.0) is s and predict_constant_velocity(s, math.nan) is s
-    step = _step(StepConfig(predictor=predict_constant_velocity))
     step.reset(s, Reference(0.0, (1.0, 0.0, 1.0)))
-    out = step.update(_state(0.02, (1.0, 0.0, 1.0), (2.0, 0.0, 0.0)), Reference(0.02, (1.0, 0.0, 1.0)),
+    out = step.update(_state(0.02, (1.0, 0.0, 1.0), (2.0, 0.0, 0.0)), Reference(0.12, (1.0, 0.0, 1.0)),
                       delay_s=0.1)
     assert out.diagnostics.e[0] == pytest.approx(0.2, abs=1e-12)
+    assert out.diagnostics.e[1] == 0.0 and out.diagnostics.e[2] == pytest.approx(0.0, abs=1e-12)
     assert out.diagnostics.predicted_by_s == 0.1
+    # without the delay nothing is predicted
+    out0 = step.update(_state(0.04, (1.0, 0.0, 1.0), (2.0, 0.0, 0.0)), Reference(0.04, (1.0, 0.0, 1.0)))
+    assert out0.diagnostics.predicted_by_s == 0.0
 
 
 def test_options_are_validated_with_the_field_named():
-    """GIVEN bad option values THEN each is refused with its field in the message."""
-    with pytest.raises(ValueError, match="thrust_n_per_s"):
-        RateLimits(thrust_n_per_s=-1.0)
-    with pytest.raises(ValueError, match="tilt_rad_per_s"):
-        RateLimits(tilt_rad_per_s=math.inf)
-    with pytest.raises(ValueError, match="time_constant_s"):
-        AppliedThrustLag(math.nan)
+    """GIVEN bad loop option values THEN each is refused with its field in the message."""
+    with pytest.raises(ValueError, match="thrust_rate_max"):
+        make_loop_options({"thrust_rate_max": -1.0})
+    with pytest.raises(ValueError, match="tilt_rate_max_rad_s"):
+        make_loop_options({"tilt_rate_max_rad_s": math.inf})
+    with pytest.raises(ValueError, match="thrust_lag_s"):
+        make_loop_options({"thrust_lag_s": math.nan})
+    with pytest.raises(ValueError, match="tau_s"):
+        ThrustLag(math.nan, 0.0, 1.0)
 
 
 _F = st.floats(-1e4, 1e4, allow_nan=False)
-_STEP = _step(StepConfig(rate_limits=RateLimits(thrust_n_per_s=50.0, tilt_rad_per_s=3.0)))
+_STEP = _step(loop=make_loop_options({"thrust_rate_max": 50.0 / (MASS * G), "tilt_rate_max_rad_s": 3.0}))
 _PLAIN = _step()
 
 

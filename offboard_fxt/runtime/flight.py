@@ -64,8 +64,7 @@ class FlightPlan:
     config : dict
         Effective configuration, echoed in the log header and the summary.
     step : StepConfig
-        Optional stages of the control step (prediction, applied-thrust model, lift-off gate,
-        rate limits); the default is none of them.
+        Options of the control step (lift-off gate, transport delay); the default is none.
     """
 
     name: str

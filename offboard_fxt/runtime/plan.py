@@ -35,14 +35,14 @@ def _plain(obj):
 
 
 def step_config(mission) -> StepConfig:
-    """The control step's optional stages for ``mission`` (prediction, applied-thrust lag,
-    lift-off gate, rate limits): the one place mission data becomes :class:`StepConfig`.
+    """The control step's options for ``mission`` (lift-off gate, transport delay): the one
+    place mission data becomes :class:`StepConfig`.
 
     From the mission's ``loop`` section: ``takeoff_gate`` -> a :class:`LiftOffGate` with the
     ground thrust ramp; ``setpoint_delay_s`` -> the transport delay for the prediction. The
-    prediction, thrust lag and rate limits of the loop section act inside the controller
-    (:class:`~offboard_fxt.control.config.LoopOptions`), so the step's own predictor,
-    applied-thrust model and rate limits stay off. Without a loop section: today's step.
+    prediction, thrust lag and rate limits of the loop section are the controller's
+    (:class:`~offboard_fxt.control.config.LoopOptions`, the one implementation of each).
+    Without a loop section: today's step.
     """
     loop_cfg = getattr(mission, "loop", None)
     if loop_cfg is None:

@@ -10,10 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from offboard_fxt import frames
+from offboard_fxt.control.config import make_loop_options
 from offboard_fxt.control.controllers import FxtPositionController
 from offboard_fxt.control.factory import make_observer
 from offboard_fxt.control.functions import thrust_map
-from offboard_fxt.control.config import make_loop_options
 from offboard_fxt.control.robust import ThrustLag
 from offboard_fxt.control.step import (
     ControlStep,

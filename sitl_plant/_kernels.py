@@ -4,7 +4,7 @@ These are the only implementations: :class:`sitl_plant.physics.Physics`,
 :class:`sitl_plant.autopilot.RateControl` and :class:`sitl_plant.autopilot.Mixer` call them one
 at a time, and :func:`rate_period` chains them for one rate-loop period so that the server's
 1 kHz physics at ``--speed 5`` costs microseconds per step instead of tens. Quaternion products
-use :func:`offboard_fxt.frames.quat_mul`, compiled as is.
+use :func:`sitl_plant.rotations.quat_mul`, compiled as is.
 
 State vector ``x`` (17): position NED (3), velocity NED (3), q FRD->NED (4), body rate FRD (3),
 rotor thrusts (4) [SI units].
@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from offboard_fxt.frames import quat_mul
+from sitl_plant.rotations import quat_mul
 
 _qmul = njit(cache=True)(quat_mul)
 

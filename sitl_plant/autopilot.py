@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from offboard_fxt.frames import quat_conj, quat_mul, rotmat_to_quat
 from sitl_plant._kernels import mixer_allocate, rate_update
 from sitl_plant.airframe import Airframe
 from sitl_plant.params import ParamStore
+from sitl_plant.rotations import quat_conj, quat_mul, rotmat_to_quat
 
 _D2R = math.pi / 180.0
 

@@ -74,6 +74,59 @@ def read_signing_key(path: str) -> bytes:
     return load_signing_key(path)
 
 
+def fxt_attitude_law():
+    """The paper's FxT attitude law (control-law.md eq (57), section 13 attitude gains) as an
+    inner loop for :class:`~sitl_plant.vehicle.SimVehicle` (``--attitude-loop fxt``).
+
+    This is the plant's one entry point that imports the controller under test: the law is the
+    controller's, the plant only flies it. It is here, in the plant's command line, because a
+    plant process is built here (``offboard-fxt`` starts ``sitl-plant`` as a subprocess and
+    cannot hand it a Python callable).
+
+    Per Euler channel (ZYX, NED/FRD) with the body rates used as Euler rates, as in the paper's
+    model: ``e = angle - setpoint`` (yaw wrapped), ``e' = rate`` (the setpoint carries no
+    derivatives), no disturbance estimate in the inner loop. The law is odd in ``(e, e')``, so
+    it reads the same in FRD as in the paper's FLU.
+
+    Returns
+    -------
+    callable
+        ``law(q_ned_frd_wxyz, omega_frd_rad_s, q_sp_ned_frd_wxyz, inertia_kg_m2, dt_s)
+        -> torque_frd_n_m`` (3,).
+
+    Raises
+    ------
+    UserError
+        If offboard_fxt's attitude law cannot be imported.
+    """
+    import numpy as np
+
+    from sitl_plant.rotations import quat_to_euler_zyx, wrap_pi
+
+    try:
+        from offboard_fxt.control.attitude import attitude_torques
+        from offboard_fxt.control.config import default_gains
+        from offboard_fxt.control.functions import KIND_FXT
+    except ImportError:
+        raise UserError(
+            "--attitude-loop fxt: the FxT attitude law (offboard_fxt.control.attitude) is not available"
+        ) from None
+    gains = default_gains("fxt", "attitude")
+    g = np.array([gains.c1, gains.c2, gains.b, gains.delta, gains.k1, gains.k2, gains.br, gains.k3, gains.eps])
+    zeros = np.zeros(3)
+    f_buf, tau, s_out = np.zeros(3), np.zeros(3), np.zeros(3)
+
+    def law(q, omega, q_sp, inertia, dt_s):
+        att = np.array(quat_to_euler_zyx(q))
+        ref = np.array(quat_to_euler_zyx(q_sp))
+        ref[2] = att[2] - wrap_pi(att[2] - ref[2])
+        attitude_torques(KIND_FXT, g, att, np.asarray(omega, dtype=float), ref, zeros, zeros, zeros,
+                         inertia, f_buf, tau, s_out)
+        return tau.copy()
+
+    return law
+
+
 def reporting_model(airframe, noise_m_s: float | None, delay_ms: float | None):
     """The airframe's reporting model with the ``--estimate-noise`` / ``--estimate-delay-ms``
     overrides applied (None: keep the airframe's value).
@@ -119,7 +172,8 @@ def make_server(args):
     params.set("MPC_THR_HOVER", airframe.hover_thrust)
     estimate = reporting_model(airframe, args.estimate_noise, args.estimate_delay_ms)
     vehicle = SimVehicle(airframe, dist, args.seed, params=params, physics_hz=args.physics_hz,
-                         attitude_loop=args.attitude_loop, estimate=estimate)
+                         attitude_law=fxt_attitude_law() if args.attitude_loop == "fxt" else None,
+                         estimate=estimate)
     if args.autopilot == "ardupilot":
         from sitl_plant.commander import ArduCommander
 

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from offboard_fxt.frames import quat_normalize, quat_to_euler_zyx
 from sitl_plant.autopilot import PositionControl, PositionSetpoint
+from sitl_plant.rotations import quat_normalize, quat_to_euler_zyx
 from sitl_plant.vehicle import SimVehicle
 
 # MAV_RESULT

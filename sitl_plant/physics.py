@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from offboard_fxt.frames import quat_to_euler_zyx
 from sitl_plant._kernels import N_X, physics_constants, physics_step
 from sitl_plant.airframe import Airframe
+from sitl_plant.rotations import quat_to_euler_zyx
 
 _ZERO3 = (0.0, 0.0, 0.0)
 

@@ -43,10 +43,10 @@ import numpy as np  # noqa: E402
 import pymap3d  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2  # noqa: E402
 
-from offboard_fxt.frames import quat_to_euler_zyx, quat_to_rotmat  # noqa: E402
 from sitl_plant.clock import PlantClock  # noqa: E402
 from sitl_plant.commander import ACCEPTED, DENIED, FAILED, FORCE_MAGIC, UNSUPPORTED  # noqa: E402
 from sitl_plant.impairments import DelayLine, ImpairmentSpec  # noqa: E402
+from sitl_plant.rotations import quat_to_euler_zyx, quat_to_rotmat  # noqa: E402
 from sitl_plant.transport import Transport  # noqa: E402
 
 HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M = 47.397742, 8.545594, 488.0  # PX4 SITL default home

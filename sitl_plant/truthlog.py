@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 
 from offboard_fxt.errors import UserError
-from offboard_fxt.frames import quat_to_euler_zyx
+from sitl_plant.rotations import quat_to_euler_zyx
 
 TRUTH_COLUMNS = (
     "t_s,x_ned_m,y_ned_m,z_ned_m,vx_ned_m_s,vy_ned_m_s,vz_ned_m_s,qw,qx,qy,qz,"

@@ -15,18 +15,19 @@ directly ("the same mission without MAVLink")::
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from offboard_fxt.errors import UserError
-from offboard_fxt.frames import enu_to_ned, flu_to_frd, quat_normalize
 from sitl_plant._kernels import N_X, physics_constants, run_period
 from sitl_plant.airframe import Airframe, ReportingModel, load_airframe
 from sitl_plant.autopilot import AttitudeControl, Mixer, RateControl
 from sitl_plant.estimate import Estimator
 from sitl_plant.params import PX4_DEFAULTS, ParamStore
 from sitl_plant.physics import CALM, ExternalInput, Physics, PlantState, pack_state, unpack_state
+from sitl_plant.rotations import enu_to_ned, flu_to_frd, quat_normalize
 
 
 @dataclass(frozen=True)
@@ -106,24 +107,20 @@ class Environment:
         k = self.spec.kind
         if k != "none":
             # Imported here: scipy.signal costs seconds at start-up and a calm plant needs none of it.
-            from offboard_fxt.disturbances import band_limited_noise, make_disturbance
-        if k == "case1":
-            self._table = make_disturbance("1", duration_s, seed, dt_s=0.005)
-        elif k == "case2":
-            self._table = make_disturbance("2", duration_s, seed, dt_s=0.005)
+            from sitl_plant.disturbance import band_limited_noise, case_table
+        if k in ("case1", "case2"):
+            self._table = case_table(k[-1], duration_s, seed, dt_s=0.005)
         elif k == "wind" and self.spec.gust_std_m_s > 0:
             self._gust = band_limited_noise(
                 duration_s, seed, hold_s=0.01, fc_hz=0.5, std=self.spec.gust_std_m_s, n_channels=3
             )
         # The same input as rows (accel NED, angular accel FRD, wind NED) on a uniform grid, for
-        # the per-step path: converted once with the frames module, interpolated per step.
+        # the per-step path: converted once, interpolated per step.
         self._rows = None
         if self._table is not None:
-            v = self._table.values
-            self._grid_s = self._table.dt_s
-            self._rows = np.column_stack(
-                [enu_to_ned(v[:, :3].T).T, flu_to_frd(v[:, 3:]), np.zeros((len(v), 3))]
-            )
+            v = self._table
+            self._grid_s = 0.005
+            self._rows = np.column_stack([enu_to_ned(v[:, :3]), flu_to_frd(v[:, 3:]), np.zeros((len(v), 3))])
         elif k == "wind":
             self._grid_s = 0.01
             gust = self._gust if self._gust is not None else np.zeros((2, 3))
@@ -161,10 +158,9 @@ class Environment:
         if k == "none":
             return CALM
         if self._table is not None:
-            d = self._table(t_s)
-            a = enu_to_ned(d[:3])
-            w = flu_to_frd(d[3:])
-            return ExternalInput((a[0], a[1], a[2]), (w[0], w[1], w[2]))
+            r = np.empty(9)
+            self.row_into(t_s, r)
+            return ExternalInput((r[0], r[1], r[2]), (r[3], r[4], r[5]))
         wind = np.array(self.spec.wind_ned_m_s)
         if self._gust is not None:
             i = min(int(max(t_s, 0.0) / 0.01), len(self._gust) - 1)
@@ -189,8 +185,13 @@ class SimVehicle:
         Physics and rate-loop frequency [Hz] (>= 1000 recommended).
     attitude_hz : float
         Attitude-loop frequency [Hz] (PX4 runs it on every attitude estimate, about 250 Hz).
-    attitude_loop : {"px4", "fxt"}
-        Inner attitude controller: PX4's, or the paper's FxT law from ``offboard_fxt.control``.
+    attitude_law : callable or None
+        Inner attitude controller in place of PX4's attitude P + rate PID (None: PX4's), called
+        once per rate period as ``attitude_law(q_ned_frd_wxyz, omega_frd_rad_s,
+        q_sp_ned_frd_wxyz, inertia_kg_m2, dt_s) -> torque_frd_n_m`` (3,). The plant turns the
+        torque into the mixer's normalised torque (clipped to [-1, 1]). The caller supplies it
+        (``sitl-plant --attitude-loop fxt`` gives the paper's law): the plant holds no
+        controller of the system under test.
     rate_hz : float
         Rate-loop and mixer frequency [Hz]; motor commands are held between updates.
     estimate : ReportingModel or None
@@ -206,7 +207,7 @@ class SimVehicle:
         params: ParamStore | None = None,
         physics_hz: float = 1000.0,
         attitude_hz: float = 250.0,
-        attitude_loop: str = "px4",
+        attitude_law: Callable | None = None,
         rate_hz: float = 500.0,
         estimate: ReportingModel | None = None,
     ) -> None:
@@ -229,12 +230,12 @@ class SimVehicle:
         self.att_ctrl = AttitudeControl(params)
         self.rate_ctrl = RateControl(params)
         self.mixer = Mixer(self.airframe, params)
-        if attitude_loop not in ("px4", "fxt"):
-            raise UserError(f"--attitude-loop {attitude_loop!r}: expected px4 or fxt")
-        self.attitude_loop = attitude_loop
-        self._fxt = None
-        if attitude_loop == "fxt":
-            self._fxt = _make_fxt_attitude(self)
+        self._law = attitude_law
+        if attitude_law is not None:
+            af = self.airframe
+            self._inertia = np.array(af.inertia_kg_m2, dtype=float)
+            # Torque [N m] that a normalised torque of 1 produces on each axis through the mixer.
+            self._torque_per_unit = np.diag(af.effectiveness()[1:] * af.rotor_max_thrust_n @ self.mixer.mix).copy()
         self._x = np.zeros(N_X)
         self._acc = np.zeros(3)
         self._ground = True
@@ -330,17 +331,6 @@ class SimVehicle:
         self._thrust_sp = min(max(float(thrust_norm), 0.0), 1.0)
         self._rate_mode = True
 
-    def vehicle_state(self, reported: bool = False):
-        """The true state (or, with ``reported``, what the autopilot reports) in the internal
-        convention (``offboard_fxt.types.VehicleState``, ENU/FLU), for in-process runs that skip
-        MAVLink; converted with :mod:`offboard_fxt.frames`."""
-        from offboard_fxt.frames import frd_to_flu, ned_to_enu, q_ned_frd_to_enu_flu
-        from offboard_fxt.types import VehicleState
-
-        s = self.reported if reported else self.state
-        return VehicleState(s.t_s, ned_to_enu(s.pos_ned_m), ned_to_enu(s.vel_ned_m_s),
-                            q_ned_frd_to_enu_flu(s.q_wxyz), frd_to_flu(s.omega_frd_rad_s))
-
     @property
     def state(self) -> PlantState:
         """True state (NED/FRD), as PX4 would report it."""
@@ -413,8 +403,10 @@ class SimVehicle:
         control = self.armed and k % self._rate_every == 0
         use_torque = False
         if control:
-            if self._fxt is not None and not self._rate_mode:
-                self._torque_in[:] = self._fxt(self.state, self._q_sp, self._thrust_sp, dt * self._rate_every)
+            if self._law is not None and not self._rate_mode:
+                s = self.state
+                tau = self._law(s.q_wxyz, s.omega_frd_rad_s, self._q_sp, self._inertia, dt * self._rate_every)
+                self._torque_in[:] = np.clip(np.asarray(tau, dtype=float) / self._torque_per_unit, -1.0, 1.0)
                 use_torque = True
             elif not self._rate_mode and k % self._att_every == 0:
                 self._rate_sp = self.att_ctrl.update(self._x[6:10], self._q_sp, self._yaw_ff)
@@ -455,43 +447,3 @@ class SimVehicle:
         self._cache = None
         if est is not None:
             est._k_now = k + 1
-
-
-def _make_fxt_attitude(vehicle: SimVehicle):
-    """The paper's FxT attitude law (control-law.md eq (57), section 13 attitude gains) as the
-    inner loop, in place of PX4's attitude P + rate PID.
-
-    Per Euler channel (ZYX, NED/FRD) with the body rates used as Euler rates, as in the paper's
-    model: ``e = angle - setpoint`` (yaw wrapped), ``e' = rate`` (the setpoint carries no
-    derivatives), no disturbance estimate in the inner loop; torque ``u = I (acc - F)`` [N m],
-    then scaled to the mixer's normalised torque per axis. The law is odd in ``(e, e')``, so it
-    reads the same in FRD as in the paper's FLU.
-    """
-    try:
-        from offboard_fxt.control.attitude import attitude_torques
-        from offboard_fxt.control.config import default_gains
-        from offboard_fxt.control.functions import KIND_FXT
-    except ImportError:
-        raise UserError(
-            "--attitude-loop fxt: the FxT attitude law (offboard_fxt.control.attitude) is not available"
-        ) from None
-    from offboard_fxt.frames import quat_to_euler_zyx, wrap_pi
-
-    gains = default_gains("fxt", "attitude")
-    g = np.array([gains.c1, gains.c2, gains.b, gains.delta, gains.k1, gains.k2, gains.br, gains.k3, gains.eps])
-    af = vehicle.airframe
-    inertia = np.array(af.inertia_kg_m2)
-    # Torque [N m] that a normalised torque of 1 produces on each axis through the mixer.
-    per_unit = np.diag(af.effectiveness()[1:] * af.rotor_max_thrust_n @ vehicle.mixer.mix).copy()
-    zeros = np.zeros(3)
-    f_buf, tau, s_out = np.zeros(3), np.zeros(3), np.zeros(3)
-
-    def torque_norm(state: PlantState, q_sp: np.ndarray, thrust: float, dt_s: float) -> np.ndarray:
-        att = np.array(quat_to_euler_zyx(state.q_wxyz))
-        ref = np.array(quat_to_euler_zyx(q_sp))
-        ref[2] = att[2] - wrap_pi(att[2] - ref[2])
-        attitude_torques(KIND_FXT, g, att, state.omega_frd_rad_s, ref, zeros, zeros, zeros, inertia,
-                         f_buf, tau, s_out)
-        return np.clip(tau / per_unit, -1.0, 1.0)
-
-    return torque_norm

@@ -14,6 +14,7 @@ from offboard_fxt.errors import ConfigError
 from offboard_fxt.frames import euler_zyx_to_quat, quat_to_euler_zyx
 from sitl_plant.airframe import load_airframe, parse_airframe
 from sitl_plant.autopilot import AttitudeControl, Mixer, PositionControl, PositionSetpoint
+from sitl_plant.cli import fxt_attitude_law
 from sitl_plant.params import PX4_DEFAULTS, ParamStore
 from sitl_plant.physics import ExternalInput, MotorCommand, Physics, PlantState
 from sitl_plant.vehicle import Environment, SimVehicle, parse_disturbance
@@ -258,7 +259,7 @@ def test_airframe_errors_name_file_field_and_value(tmp_path):
 
 def test_fxt_attitude_loop_option_tracks_an_attitude_step():
     # GIVEN the paper's FxT law as inner loop WHEN a (10, -5, 17) deg step is commanded
-    v = SimVehicle("x500", attitude_loop="fxt")
+    v = SimVehicle("x500", attitude_law=fxt_attitude_law())
     v.state = PlantState(pos_ned_m=np.array([0.0, 0.0, -10.0]),
                          rotor_thrust_n=np.full(4, 2 * 9.81 / 4), on_ground=False)
     v.arm()
@@ -269,18 +270,6 @@ def test_fxt_attitude_loop_option_tracks_an_attitude_step():
     assert math.degrees(r) == pytest.approx(10.0, abs=0.5)
     assert math.degrees(p) == pytest.approx(-5.0, abs=0.5)
     assert y == pytest.approx(0.3, abs=math.radians(0.5))
-
-
-def test_vehicle_state_in_the_internal_frame():
-    # GIVEN a vehicle 2 m north, 1 m east, 3 m up, yawed 90 deg (facing east in NED)
-    v = SimVehicle("x500")
-    v.state = PlantState(pos_ned_m=np.array([2.0, 1.0, -3.0]), vel_ned_m_s=np.array([0.5, 0.0, -1.0]),
-                         q_wxyz=euler_zyx_to_quat(0.0, 0.0, math.pi / 2), on_ground=False)
-    vs = v.vehicle_state()
-    # THEN ENU position (1, 2, 3), velocity (0, 0.5, 1), ENU yaw 0 (facing east)
-    assert np.allclose(vs.pos_enu_m, [1.0, 2.0, 3.0])
-    assert np.allclose(vs.vel_enu_m_s, [0.0, 0.5, 1.0])
-    assert quat_to_euler_zyx(vs.q_wxyz)[2] == pytest.approx(0.0, abs=1e-12)
 
 
 def test_position_controller_velocity_limits_are_exact():

@@ -7,6 +7,7 @@ or file is one error line and exit code 2.
 from __future__ import annotations
 
 import argparse
+import logging
 import signal
 import sys
 
@@ -64,6 +65,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--physics-hz", type=_positive, default=1000.0, help="physics step rate")
     p.add_argument("--duration", type=_positive, default=None, help="stop after this plant time [s]")
     p.add_argument("--quiet", action="store_true", help="no status line")
+    p.add_argument("--log-level", choices=("debug", "info", "warning", "error"), default="warning",
+                   help="diagnostics on stderr (the sitl_plant.* loggers) from this level on")
     return p
 
 
@@ -189,9 +192,29 @@ def make_server(args):
     return server, url
 
 
+def setup_logging(level: str) -> logging.Handler:
+    """Send the ``sitl_plant`` loggers' records from ``level`` on to stderr, one line each.
+
+    Returns the handler (installed on the ``sitl_plant`` logger, which stops propagating, so a
+    host program's root configuration does not print the lines twice).
+    """
+    logger = logging.getLogger("sitl_plant")
+    for h in list(logger.handlers):
+        if getattr(h, "_sitl_plant_cli", False):
+            logger.removeHandler(h)
+    handler = logging.StreamHandler(sys.stderr)
+    handler._sitl_plant_cli = True
+    handler.setFormatter(logging.Formatter("sitl-plant: %(levelname)s %(name)s: %(message)s"))
+    logger.addHandler(handler)
+    logger.setLevel(level.upper())
+    logger.propagate = False
+    return handler
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``sitl-plant``; returns the exit code."""
     args = build_parser().parse_args(argv)
+    setup_logging(args.log_level)
     try:
         server, url = make_server(args)
     except UserError as exc:

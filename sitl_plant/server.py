@@ -30,6 +30,7 @@ physics steps to ``speed x wall time`` and waits on the link in between.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import select
@@ -40,52 +41,24 @@ import time
 os.environ.setdefault("MAVLINK20", "1")
 
 import numpy as np  # noqa: E402
-import pymap3d  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2  # noqa: E402
 
+from sitl_plant import streams  # noqa: E402
 from sitl_plant.clock import PlantClock  # noqa: E402
 from sitl_plant.commander import ACCEPTED, DENIED, FAILED, FORCE_MAGIC, UNSUPPORTED  # noqa: E402
 from sitl_plant.impairments import DelayLine, ImpairmentSpec  # noqa: E402
-from sitl_plant.rotations import quat_to_euler_zyx, quat_to_rotmat  # noqa: E402
+from sitl_plant.streams import HOME_ALT_M, OPTIONAL_STREAMS, PX4_STREAMS  # noqa: E402,F401
 from sitl_plant.transport import Transport  # noqa: E402
 
-HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M = 47.397742, 8.545594, 488.0  # PX4 SITL default home
-
-# name -> (message id, PX4 onboard-mode default rate [Hz])
-PX4_STREAMS: dict[str, tuple[int, float]] = {
-    "HEARTBEAT": (0, 1.0),
-    "SYS_STATUS": (1, 5.0),
-    "SYSTEM_TIME": (2, 1.0),
-    "ATTITUDE": (30, 100.0),
-    "ATTITUDE_QUATERNION": (31, 50.0),
-    "LOCAL_POSITION_NED": (32, 30.0),
-    "GLOBAL_POSITION_INT": (33, 50.0),
-    "ATTITUDE_TARGET": (83, 10.0),
-    "VFR_HUD": (74, 10.0),
-    "TIMESYNC": (111, 10.0),
-    "ALTITUDE": (141, 10.0),
-    "BATTERY_STATUS": (147, 0.5),
-    "ESTIMATOR_STATUS": (230, 1.0),
-    "HOME_POSITION": (242, 0.5),
-    "EXTENDED_SYS_STATE": (245, 5.0),
-    "ODOMETRY": (331, 30.0),
-}
-# Messages that can be streamed on request but are off by default.
-OPTIONAL_STREAMS: dict[str, int] = {"HIGHRES_IMU": 105, "AUTOPILOT_VERSION": 148}
-
-# PX4 capability bits (Mavlink::send_autopilot_capabilities): 0xE8FF
-PX4_CAPABILITIES = 1 | 2 | 4 | 8 | 16 | 32 | 64 | 128 | 2048 | 8192 | 16384 | 32768
-APM_CAPABILITIES = 1 | 2 | 4 | 8 | 32 | 64 | 128 | 256 | 512 | 1024 | 2048 | 4096 | 8192 | 32768
-_DLAT_DN = pymap3d.ned2geodetic(1.0, 0.0, 0.0, HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M)[0] - HOME_LAT_DEG
-_DLON_DE = pymap3d.ned2geodetic(0.0, 1.0, 0.0, HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M)[1] - HOME_LON_DEG
-PX4_VERSION = (1 << 24) | (16 << 16) | (0 << 8) | 0xFF  # v1.16.0 release
-
-# SYS_STATUS sensor bits
-_GYRO, _ACCEL, _MAG, _BARO, _GPS, _AHRS, _BATTERY = 0x1, 0x2, 0x4, 0x8, 0x20, 0x200000, 0x2000000
-_PREARM = 0x10000000
-
+M = mavlink2
+log = logging.getLogger(__name__)
 # Incoming messages that command the vehicle (signing applies to these).
-_CONTROL_MSGS = {76, 75, 82, 84, 86, 11, 23, 66, 69, 70}
+_CONTROL_MSGS = {
+    M.MAVLINK_MSG_ID_COMMAND_LONG, M.MAVLINK_MSG_ID_COMMAND_INT, M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET,
+    M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED, M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT,
+    M.MAVLINK_MSG_ID_SET_MODE, M.MAVLINK_MSG_ID_PARAM_SET, M.MAVLINK_MSG_ID_REQUEST_DATA_STREAM,
+    M.MAVLINK_MSG_ID_MANUAL_CONTROL, M.MAVLINK_MSG_ID_RC_CHANNELS_OVERRIDE,
+}
 
 
 class _Sink:
@@ -174,18 +147,8 @@ class MavlinkServer:
             if name != "AUTOPILOT_VERSION":
                 self.streams[mid] = [name, math.inf, 0.0, math.inf]
         self._next_stream_t = 0.0
-        self._encoders = {
-            "HEARTBEAT": self._heartbeat, "SYS_STATUS": self._sys_status,
-            "SYSTEM_TIME": self._system_time, "ATTITUDE": self._attitude,
-            "ATTITUDE_QUATERNION": self._attitude_quaternion,
-            "LOCAL_POSITION_NED": self._local_position, "GLOBAL_POSITION_INT": self._global_position,
-            "ATTITUDE_TARGET": self._attitude_target, "VFR_HUD": self._vfr_hud,
-            "TIMESYNC": self._timesync_request, "ALTITUDE": self._altitude,
-            "BATTERY_STATUS": self._battery, "ESTIMATOR_STATUS": self._estimator_status,
-            "HOME_POSITION": self._home_position, "EXTENDED_SYS_STATE": self._extended_sys_state,
-            "ODOMETRY": self._odometry, "HIGHRES_IMU": self._highres_imu,
-            "AUTOPILOT_VERSION": self._autopilot_version,
-        }
+        # name -> encoder bound to this server (sitl_plant.streams)
+        self._encoders = {name: (lambda f=f: f(self)) for name, f in streams.ENCODERS.items()}
         self.signing_key = signing_key
         if signing_key is not None:
             self._setup_signing(signing_key)
@@ -200,8 +163,7 @@ class MavlinkServer:
     def _default_streams(self) -> dict[str, float]:
         if not self.ardupilot:
             return {}
-        # ArduPilot streams only what is asked for; a client sees HEARTBEAT and a few others.
-        return {"HEARTBEAT": 1.0, "ATTITUDE": 0.25, "LOCAL_POSITION_NED": 0.25, "SYS_STATUS": 1.0}
+        return dict(streams.ARDUPILOT_DEFAULT_INTERVALS_S)
 
     def _setup_signing(self, key: bytes) -> None:
         for m in (self.mav, self.parser):
@@ -213,6 +175,8 @@ class MavlinkServer:
 
     def _allow_unsigned(self, mav, msg_id: int) -> bool:
         if msg_id in _CONTROL_MSGS:
+            if not self.counters["unsigned_dropped"]:
+                log.warning("unsigned or wrongly signed command/setpoint dropped (message id %d)", msg_id)
             self.counters["unsigned_dropped"] += 1
             return False
         return True
@@ -251,6 +215,7 @@ class MavlinkServer:
                     t = self.t_s
                     n += 1
                 if target - t > clock.max_lag_s:
+                    log.warning("plant time %.2f s is %.2f s behind schedule: resynchronised", t, target - t)
                     clock.resync(t)
                 if duration_s is not None and t >= duration_s:
                     break
@@ -277,6 +242,7 @@ class MavlinkServer:
         plant time does not advance meanwhile."""
         from sitl_plant._kernels import warm_up
 
+        t0 = time.monotonic()
         worker = threading.Thread(target=warm_up, name="sitl-plant-compile", daemon=True)
         worker.start()
         next_hb = 0.0
@@ -284,13 +250,14 @@ class MavlinkServer:
         while worker.is_alive() and not self._stop:
             now = time.monotonic()
             if now >= next_hb:
-                self._send(self._heartbeat())
+                self._send(streams.heartbeat(self))
                 next_hb = now + 1.0
             r, _, _ = select.select(self.transport.selectables(), [], [], 0.05)
             for obj in r:
                 # The reply address is learnt now; the requests are handled once booted.
                 pending.extend(self.transport.read(obj))
         worker.join()
+        log.info("kernels ready after %.1f s; %d packets received meanwhile", time.monotonic() - t0, len(pending))
         for data in pending[-1000:]:
             self._on_bytes(data)
 
@@ -339,7 +306,8 @@ class MavlinkServer:
     def _handle_bytes(self, data: bytes) -> None:
         try:
             msgs = self.parser.parse_buffer(data) or []
-        except Exception:  # noqa: BLE001 - a garbled or badly signed packet must not stop the plant
+        except Exception as exc:  # noqa: BLE001 - a garbled or badly signed packet must not stop the plant
+            log.debug("undecodable packet of %d bytes: %s", len(data), exc)
             self.counters["rx_bad"] += 1
             return
         for m in msgs:
@@ -366,6 +334,7 @@ class MavlinkServer:
         tc = getattr(m, "target_component", 0)
         ok = ts in (0, self.sysid) and tc in (0, 1)
         if not ok:
+            log.debug("%s for system %s component %s ignored", m.get_type(), ts, tc)
             self.counters["bad_target"] += 1
         return ok
 
@@ -394,28 +363,30 @@ class MavlinkServer:
 
     def _command(self, m, cmd: int, p) -> None:
         c = self.cmdr
-        if cmd == 400:  # COMPONENT_ARM_DISARM
+        if cmd == M.MAV_CMD_COMPONENT_ARM_DISARM:
             if p[0] not in (0.0, 1.0):
                 return self._ack(m, cmd, DENIED)
             force = abs(p[1] - FORCE_MAGIC) < 0.5
             return self._ack(m, cmd, c.cmd_arm(p[0] == 1.0, force))
-        if cmd == 176:  # DO_SET_MODE
+        if cmd == M.MAV_CMD_DO_SET_MODE:
             if not self.ardupilot:
                 # PX4: the MAVLink receiver ACKs first, the commander sends the real result.
                 self._ack(m, cmd, ACCEPTED)
             return self._ack(m, cmd, c.cmd_set_mode(p[0], p[1], p[2]))
-        if cmd == 22:  # NAV_TAKEOFF
+        if cmd == M.MAV_CMD_NAV_TAKEOFF:
             return self._ack(m, cmd, c.cmd_takeoff(p[6], HOME_ALT_M))
-        if cmd == 21:  # NAV_LAND
+        if cmd == M.MAV_CMD_NAV_LAND:
             return self._ack(m, cmd, c.cmd_land())
-        if cmd == 511:  # SET_MESSAGE_INTERVAL
+        if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
             return self._ack(m, cmd, self._set_interval(p[0], p[1]))
-        if cmd == 512:  # REQUEST_MESSAGE
+        if cmd == M.MAV_CMD_REQUEST_MESSAGE:
             return self._request_message(m, cmd, int(p[0]) if math.isfinite(p[0]) else -1)
-        if cmd == 520:  # REQUEST_AUTOPILOT_CAPABILITIES
-            return self._request_message(m, cmd, 148)
-        if cmd == 410:  # GET_HOME_POSITION
-            return self._request_message(m, cmd, 242)
+        if cmd == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            return self._request_message(m, cmd, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        if cmd == M.MAV_CMD_GET_HOME_POSITION:
+            return self._request_message(m, cmd, M.MAVLINK_MSG_ID_HOME_POSITION)
+        name = M.enums["MAV_CMD"][cmd].name if cmd in M.enums["MAV_CMD"] else str(cmd)
+        log.info("command %s unsupported", name)
         return self._ack(m, cmd, UNSUPPORTED)
 
     def _set_interval(self, msg_id: float, interval_us: float) -> int:
@@ -423,7 +394,7 @@ class MavlinkServer:
             return DENIED
         mid = int(msg_id)
         st = self.streams.get(mid)
-        if st is None or (mid == 0 and not self.ardupilot):
+        if st is None or (mid == M.MAVLINK_MSG_ID_HEARTBEAT and not self.ardupilot):
             return FAILED  # PX4 refuses to change HEARTBEAT
         if interval_us < 0:
             st[1] = math.inf
@@ -440,7 +411,7 @@ class MavlinkServer:
         for st_id, st in self.streams.items():
             if st_id == mid:
                 name = st[0]
-        if mid == 148:
+        if mid == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             name = "AUTOPILOT_VERSION"
         if name is None:
             return self._ack(m, cmd, FAILED)
@@ -528,154 +499,22 @@ class MavlinkServer:
         if not self._for_me(m):
             return
         groups = {
-            0: list(PX4_STREAMS),
-            1: ["SYS_STATUS", "BATTERY_STATUS"],
-            2: ["SYS_STATUS", "EXTENDED_SYS_STATE"],
-            6: ["GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"],
-            10: ["ATTITUDE"],
-            11: ["VFR_HUD"],
-            12: ["SYSTEM_TIME"],
+            M.MAV_DATA_STREAM_ALL: list(PX4_STREAMS),
+            M.MAV_DATA_STREAM_RAW_SENSORS: ["SYS_STATUS", "BATTERY_STATUS"],
+            M.MAV_DATA_STREAM_EXTENDED_STATUS: ["SYS_STATUS", "EXTENDED_SYS_STATE"],
+            M.MAV_DATA_STREAM_POSITION: ["GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"],
+            M.MAV_DATA_STREAM_EXTRA1: ["ATTITUDE"],
+            M.MAV_DATA_STREAM_EXTRA2: ["VFR_HUD"],
+            M.MAV_DATA_STREAM_EXTRA3: ["SYSTEM_TIME"],
         }
         for name in groups.get(m.req_stream_id, []):
             mid = PX4_STREAMS[name][0]
-            if mid == 0:
+            if mid == M.MAVLINK_MSG_ID_HEARTBEAT:
                 continue
             st = self.streams[mid]
             st[1] = 1.0 / m.req_message_rate if (m.start_stop and m.req_message_rate > 0) else math.inf
             st[2] = self.t_s
         self._next_stream_t = self.t_s
-
-    # ------------------------------------------------------------------ encoders
-    def _geo(self):
-        # Local tangent-plane projection around home, like PX4's own local <-> global mapping:
-        # the Jacobian of pymap3d's exact NED -> geodetic at home (error ~0.2 m at 1 km).
-        p = self.vehicle.reported.pos_ned_m
-        return (HOME_LAT_DEG + _DLAT_DN * p[0], HOME_LON_DEG + _DLON_DE * p[1], HOME_ALT_M - p[2])
-
-    def _heartbeat(self):
-        c = self.cmdr
-        return self.mav.heartbeat_encode(
-            2, 3 if self.ardupilot else 12, c.base_mode(), c.custom_mode(), c.system_status(), 3
-        )
-
-    def _sys_status(self):
-        sensors = _GYRO | _ACCEL | _MAG | _BARO | _GPS | _AHRS | _BATTERY
-        health = sensors if self.cmdr.ready else (_GYRO | _ACCEL | _MAG | _BARO | _BATTERY)
-        if self.cmdr.ready:
-            health |= _PREARM
-            present = sensors | _PREARM
-        else:
-            present = sensors | _PREARM
-        return self.mav.sys_status_encode(present, present, health, 250, 16200, 1000, 90, 0, 0, 0, 0, 0, 0)
-
-    def _system_time(self):
-        return self.mav.system_time_encode(self._boot_unix_us + self.time_usec(), self.time_boot_ms())
-
-    def _attitude(self):
-        s = self.vehicle.reported
-        r, p, y = quat_to_euler_zyx(s.q_wxyz)
-        w = s.omega_frd_rad_s
-        return self.mav.attitude_encode(self.time_boot_ms(), r, p, y, w[0], w[1], w[2])
-
-    def _attitude_quaternion(self):
-        s = self.vehicle.reported
-        q, w = s.q_wxyz, s.omega_frd_rad_s
-        return self.mav.attitude_quaternion_encode(
-            self.time_boot_ms(), q[0], q[1], q[2], q[3], w[0], w[1], w[2], [0.0, 0.0, 0.0, 0.0]
-        )
-
-    def _local_position(self):
-        s = self.vehicle.reported
-        p, v = s.pos_ned_m, s.vel_ned_m_s
-        return self.mav.local_position_ned_encode(
-            self.time_boot_ms(), p[0], p[1], p[2] + self.z_offset_m, v[0], v[1], v[2]
-        )
-
-    def _global_position(self):
-        s = self.vehicle.reported
-        lat, lon, alt = self._geo()
-        v = s.vel_ned_m_s
-        hdg = math.degrees(quat_to_euler_zyx(s.q_wxyz)[2]) % 360.0
-        return self.mav.global_position_int_encode(
-            self.time_boot_ms(), int(lat * 1e7), int(lon * 1e7), int(alt * 1000),
-            int(-s.pos_ned_m[2] * 1000), int(v[0] * 100), int(v[1] * 100), int(v[2] * 100),
-            int(hdg * 100) % 36000,
-        )
-
-    def _attitude_target(self):
-        v = self.vehicle
-        q = v._q_sp
-        return self.mav.attitude_target_encode(self.time_boot_ms(), 7, list(q), 0.0, 0.0, 0.0, v.thrust_setpoint)
-
-    def _vfr_hud(self):
-        s = self.vehicle.reported
-        v = s.vel_ned_m_s
-        hdg = int(math.degrees(quat_to_euler_zyx(s.q_wxyz)[2]) % 360.0)
-        gs = math.hypot(v[0], v[1])
-        return self.mav.vfr_hud_encode(gs, gs, hdg, int(self.vehicle.thrust_setpoint * 100),
-                                       HOME_ALT_M - s.pos_ned_m[2], -v[2])
-
-    def _timesync_request(self):
-        return self.mav.timesync_encode(0, int(self.t_s * 1e9))
-
-    def _altitude(self):
-        z = self.vehicle.reported.pos_ned_m[2]
-        amsl = HOME_ALT_M - z
-        local = -(z + self.z_offset_m)
-        return self.mav.altitude_encode(self.time_usec(), amsl, amsl, local, -z, math.nan, -z)
-
-    def _battery(self):
-        cells = [4050] * 4 + [65535] * 6
-        return self.mav.battery_status_encode(0, 1, 3, 2500, cells, 1000, -1, -1, 90, 0, 1, [0, 0, 0, 0], 0, 0)
-
-    def _estimator_status(self):
-        # ATTITUDE | VEL_HORIZ | VEL_VERT | POS_HORIZ_REL | POS_HORIZ_ABS | POS_VERT_ABS | PRED_POS_HORIZ_*
-        flags = 1 | 2 | 4 if not self.cmdr.ready else 1 | 2 | 4 | 8 | 16 | 32 | 256 | 512
-        return self.mav.estimator_status_encode(self.time_usec(), flags, 0.1, 0.1, 0.1, 0.1, 0.0, 0.0, 0.5, 0.8)
-
-    def _home_position(self):
-        if not self.cmdr.ready:
-            return None
-        return self.mav.home_position_encode(
-            int(HOME_LAT_DEG * 1e7), int(HOME_LON_DEG * 1e7), int(HOME_ALT_M * 1000),
-            0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.time_usec(),
-        )
-
-    def _extended_sys_state(self):
-        return self.mav.extended_sys_state_encode(0, self.cmdr.landed_state)
-
-    def _odometry(self):
-        s = self.vehicle.reported
-        p, q, w = s.pos_ned_m, s.q_wxyz, s.omega_frd_rad_s
-        v_body = quat_to_rotmat(q).T @ s.vel_ned_m_s  # PX4 sends body-frame velocity (BODY_FRD)
-        nan21 = [math.nan] * 21
-        return self.mav.odometry_encode(
-            self.time_usec(), 1, 12, p[0], p[1], p[2] + self.z_offset_m, list(q),
-            v_body[0], v_body[1], v_body[2],
-            w[0], w[1], w[2], nan21, nan21, 0, 1, 100,
-        )
-
-    def _highres_imu(self):
-        s = self.vehicle.state
-        r = quat_to_rotmat(s.q_wxyz)
-        f = r.T @ (np.asarray(s.accel_ned_m_s2) - np.array([0.0, 0.0, self.vehicle.airframe.g_m_s2]))
-        w = s.omega_frd_rad_s
-        imu = self.vehicle.airframe.imu_noise
-        if imu is not None:
-            # The simulated sensors' white noise (armed set while the rotors give thrust).
-            on = float(np.sum(s.rotor_thrust_n)) > 0.0
-            f = f + np.array(imu.accel_std_m_s2 if on else imu.accel_std_idle_m_s2) * self._imu_rng.standard_normal(3)
-            w = w + np.array(imu.gyro_std_rad_s if on else imu.gyro_std_idle_rad_s) * self._imu_rng.standard_normal(3)
-        return self.mav.highres_imu_encode(
-            self.time_usec(), f[0], f[1], f[2], w[0], w[1], w[2], 0.2, 0.0, 0.4, 955.0, 0.0,
-            HOME_ALT_M - s.pos_ned_m[2], 25.0, 0x1FFF, 0,
-        )
-
-    def _autopilot_version(self):
-        caps = APM_CAPABILITIES if self.ardupilot else PX4_CAPABILITIES
-        return self.mav.autopilot_version_encode(
-            caps, PX4_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 1, [0] * 18
-        )
 
     # ------------------------------------------------------------------ status
     def _status_line(self) -> None:

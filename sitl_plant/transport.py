@@ -14,11 +14,14 @@ URLs (``--mavlink``):
 
 from __future__ import annotations
 
+import logging
 import os
 import socket
 from dataclasses import dataclass
 
 from offboard_fxt.errors import UserError
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -148,6 +151,8 @@ class UdpTransport(Transport):
                 break
             except ConnectionRefusedError:
                 continue  # ICMP port unreachable from an earlier send: nobody listens yet
+            if addr != self.remote or not self.heard:
+                log.info("UDP peer %s:%d", addr[0], addr[1])
             self.remote = addr
             self.heard = True
             out.append(data)
@@ -196,6 +201,7 @@ class TcpServerTransport(Transport):
             c.setblocking(False)
             c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             self.clients.append(c)
+            log.info("TCP client %s connected", c.getpeername()[:2])
             return []
         try:
             data = obj.recv(65536)
@@ -209,6 +215,7 @@ class TcpServerTransport(Transport):
         return [data]
 
     def _drop(self, c) -> None:
+        log.info("TCP client dropped")
         if c in self.clients:
             self.clients.remove(c)
         c.close()

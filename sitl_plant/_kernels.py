@@ -8,6 +8,9 @@ use :func:`sitl_plant.rotations.quat_mul`, compiled as is.
 
 State vector ``x`` (17): position NED (3), velocity NED (3), q FRD->NED (4), body rate FRD (3),
 rotor thrusts (4) [SI units].
+
+Every kernel is compiled with :func:`sitl_plant._numba_cache.kernel`: numba's on-disk cache, in
+a directory keyed on a hash of this file and :mod:`sitl_plant.rotations`.
 """
 
 from __future__ import annotations
@@ -15,11 +18,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from sitl_plant._numba_cache import kernel
 from sitl_plant.rotations import quat_mul
 
-_qmul = njit(cache=True)(quat_mul)
+_qmul = kernel(quat_mul)
 
 N_X = 17
 _D2R = math.pi / 180.0
@@ -35,7 +38,7 @@ def physics_constants(airframe, dt_s: float) -> np.ndarray:
     ])
 
 
-@njit(cache=True)
+@kernel
 def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out):
     """One semi-implicit Euler step (model of :mod:`sitl_plant.physics`); returns on_ground.
 
@@ -130,7 +133,7 @@ def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out):
     return grounded
 
 
-@njit(cache=True)
+@kernel
 def rate_update(rate, rate_sp, dt, landed, sat, gains, rs, torque_out):
     """Body-rate PID of :class:`sitl_plant.autopilot.RateControl` (PX4 ``RateControl``).
 
@@ -167,7 +170,7 @@ def rate_update(rate, rate_sp, dt, landed, sat, gains, rs, torque_out):
         prev_rate[i] = rate[i]
 
 
-@njit(cache=True)
+@kernel
 def mixer_allocate(thrust, torque, mix, thr_mdl_fac, u_out, sat_out):
     """Allocation of :class:`sitl_plant.autopilot.Mixer` (no air mode): yaw gives way first, then
     the collective is lowered, then roll/pitch are scaled down; ``u_out`` gets rotor commands."""
@@ -214,7 +217,7 @@ def mixer_allocate(thrust, torque, mix, thr_mdl_fac, u_out, sat_out):
         u_out[i] = v
 
 
-@njit(cache=True)
+@kernel
 def gyro_measure(rate, z, std, thrust_on, coef, zs, out):
     """Gyro as the rate loop sees it: true ``rate`` plus white noise ``z * std[0]`` while the
     rotors give thrust (``thrust_on``), ``z * std[1]`` otherwise (``z`` (3,) standard normal,
@@ -233,7 +236,7 @@ def gyro_measure(rate, z, std, thrust_on, coef, zs, out):
         out[i] = yi
 
 
-@njit(cache=True)
+@kernel
 def run_period(x, on_ground, acc, u, rate_sp, thrust, torque_in, use_torque, control, landed,
                dt, n_steps, rate_dt, ext_rows, torque_cols, pc, mix, thr_mdl_fac, gains, rs, sat,
                gyro_z, gyro_std, gyro_coef, gyro_zs, gyro_out, hist, hist_k):

@@ -236,34 +236,71 @@ def gyro_measure(rate, z, std, thrust_on, coef, zs, out):
         out[i] = yi
 
 
+def period_records(n_rotors: int) -> tuple[np.ndarray, np.ndarray]:
+    """Zeroed named records of :func:`run_period` for a vehicle with ``n_rotors`` rotors.
+
+    Returns
+    -------
+    state : structured ndarray (1,)
+        What one period changes (fields in the order of the kernels): ``x`` (17) state vector,
+        ``acc`` (3) last step's acceleration NED [m/s^2], ``u`` (n) rotor commands [0, 1],
+        ``rate_sp`` (3) body-rate setpoint FRD [rad/s], ``torque_in`` (3) normalised torque
+        given instead of the rate loop's, ``rs`` (10) rate-loop state (:func:`rate_update`),
+        ``sat`` (3) mixer saturation flags, ``gyro_z`` (3) this period's standard-normal
+        draws, ``gyro_zs`` (3, 4) gyro filter state, ``gyro_out`` (3) measured rate [rad/s].
+    config : structured ndarray (1,)
+        What stays between parameter changes: ``pc`` (15) :func:`physics_constants`,
+        ``torque_cols`` (n, 3) body torque per newton of each rotor, ``mix`` (n, 3) mixer,
+        ``gains`` (3, 5) rate-loop gains, ``gyro_std`` (2, 3), ``gyro_coef`` (5) gyro noise and
+        filter (:func:`gyro_measure`), ``thr_mdl_fac`` (THR_MDL_FAC), ``dt`` physics step [s],
+        ``rate_dt`` rate-loop period [s].
+    """
+    f8 = np.float64
+    state = np.zeros(1, dtype=[
+        ("x", f8, (N_X,)), ("acc", f8, (3,)), ("u", f8, (n_rotors,)), ("rate_sp", f8, (3,)),
+        ("torque_in", f8, (3,)), ("rs", f8, (10,)), ("sat", f8, (3,)), ("gyro_z", f8, (3,)),
+        ("gyro_zs", f8, (3, 4)), ("gyro_out", f8, (3,)),
+    ])
+    config = np.zeros(1, dtype=[
+        ("pc", f8, (15,)), ("torque_cols", f8, (n_rotors, 3)), ("mix", f8, (n_rotors, 3)),
+        ("gains", f8, (3, 5)), ("gyro_std", f8, (2, 3)), ("gyro_coef", f8, (5,)),
+        ("thr_mdl_fac", f8), ("dt", f8), ("rate_dt", f8),
+    ])
+    config[0]["gyro_coef"][0] = 1.0
+    return state, config
+
+
 @kernel
-def run_period(x, on_ground, acc, u, rate_sp, thrust, torque_in, use_torque, control, landed,
-               dt, n_steps, rate_dt, ext_rows, torque_cols, pc, mix, thr_mdl_fac, gains, rs, sat,
-               gyro_z, gyro_std, gyro_coef, gyro_zs, gyro_out, hist, hist_k):
+def run_period(state, config, on_ground, thrust, use_torque, control, landed, n_steps, ext_rows,
+               hist, hist_k):
     """Optionally the rate PID (or a given torque) and the mixer, then ``n_steps`` physics steps.
 
-    ``control`` runs the rate loop (period ``rate_dt``) on the measured gyro
-    (:func:`gyro_measure`, result in ``gyro_out``) and the mixer first; otherwise the rotor
-    commands ``u`` are held. ``x``, ``acc``, ``u``, ``rs`` and ``sat`` are updated in place;
-    ``ext_rows`` (n_steps, 9) holds the external input of each step. With ``hist_k >= 0`` the
-    state after each step ``k`` (counting from ``hist_k + 1``) is written to
-    ``hist[k % len(hist)]`` (13 columns: the truth history of the reporting model).
-    Returns on_ground.
+    ``state`` and ``config`` are the named records of :func:`period_records`; ``state`` is
+    updated in place. ``control`` runs the rate loop (period ``config.rate_dt``) on the measured
+    gyro (:func:`gyro_measure`, result in ``state.gyro_out``) and the mixer first, on
+    ``state.torque_in`` instead of the rate loop's torque with ``use_torque``; otherwise the
+    rotor commands ``state.u`` are held. ``ext_rows`` (n_steps, 9) holds the external input of
+    each step. With ``hist_k >= 0`` the state after each step ``k`` (counting from
+    ``hist_k + 1``) is written to ``hist[k % len(hist)]`` (13 columns: the truth history of the
+    reporting model). Returns on_ground.
     """
+    s = state[0]
+    c = config[0]
+    x = s.x
     torque = np.empty(3)
     if control:
         thrust_on = x[13] + x[14] + x[15] + x[16] > 0.0
-        gyro_measure(x[10:13], gyro_z, gyro_std, thrust_on, gyro_coef, gyro_zs, gyro_out)
+        gyro_measure(x[10:13], s.gyro_z, c.gyro_std, thrust_on, c.gyro_coef, s.gyro_zs, s.gyro_out)
         if use_torque:
             for i in range(3):
-                torque[i] = torque_in[i]
+                torque[i] = s.torque_in[i]
         else:
-            rate_update(gyro_out, rate_sp, rate_dt, landed, sat, gains, rs, torque)
-        mixer_allocate(thrust, torque, mix, thr_mdl_fac, u, sat)
+            rate_update(s.gyro_out, s.rate_sp, c.rate_dt, landed, s.sat, c.gains, s.rs, torque)
+        mixer_allocate(thrust, torque, c.mix, c.thr_mdl_fac, s.u, s.sat)
     x_new = np.empty(N_X)
     n_hist = hist.shape[0]
     for k in range(n_steps):
-        on_ground = physics_step(x, on_ground, u, dt, torque_cols, pc, ext_rows[k], x_new, acc)
+        on_ground = physics_step(x, on_ground, s.u, c.dt, c.torque_cols, c.pc, ext_rows[k], x_new, s.acc)
         for i in range(N_X):
             x[i] = x_new[i]
         if hist_k >= 0:
@@ -282,10 +319,12 @@ def warm_up() -> None:
     pc = np.ones(15)
     ext = np.zeros((1, 9))
     mix = np.full((4, 3), 0.5)
-    run_period(x, True, np.zeros(3), u, np.zeros(3), 0.5, np.zeros(3), False, True, False, 1e-3, 1,
-               2e-3, ext, tc, pc, mix, 0.0, np.zeros((3, 5)), np.zeros(10), np.zeros(3),
-               np.zeros(3), np.zeros((2, 3)), np.array([1.0, 0.0, 0.0, 0.0, 0.0]), np.zeros((3, 4)),
-               np.zeros(3), np.zeros((2, 13)), 0)
+    state, config = period_records(4)
+    state[0]["x"][:] = x
+    config[0]["pc"][:] = pc
+    config[0]["mix"][:] = mix
+    config[0]["dt"], config[0]["rate_dt"] = 1e-3, 2e-3
+    run_period(state, config, True, 0.5, False, True, False, 1, ext, np.zeros((2, 13)), 0)
     physics_step(x, False, u, 1e-3, tc, pc, ext[0], np.zeros(N_X), np.zeros(3))
     rate_update(np.zeros(3), np.zeros(3), 2e-3, False, np.zeros(3), np.zeros((3, 5)), np.zeros(10), np.zeros(3))
     mixer_allocate(0.5, np.zeros(3), mix, 0.0, np.zeros(4), np.zeros(3))

@@ -80,6 +80,20 @@ def keyed_cache_dir(directory: os.PathLike | str | None = None):
         config.CACHE_DIR = old
 
 
+def prune_stale(current: Path) -> list[Path]:
+    """Remove the other ``sitl_plant-*`` directories beside ``current`` (caches of sources that
+    no longer exist); returns what was removed. Errors (a directory in use elsewhere, no
+    permission) leave it in place."""
+    import shutil
+
+    removed = []
+    for d in current.parent.glob("sitl_plant-*"):
+        if d != current and d.is_dir():
+            shutil.rmtree(d, ignore_errors=True)
+            removed.append(d)
+    return removed
+
+
 _DIR: str | None = None
 
 
@@ -87,6 +101,11 @@ def kernel(func):
     """``numba.njit(cache=True)`` with the cache in the source-keyed directory."""
     global _DIR
     if _DIR is None:
-        _DIR = str(cache_dir())
+        d = cache_dir()
+        if d.parent == _HERE / "__pycache__":
+            # The package's own cache holds only this installation's kernels: older hashes are
+            # stale for good. A shared NUMBA_CACHE_DIR may serve other installations: kept.
+            prune_stale(d)
+        _DIR = str(d)
     with keyed_cache_dir(_DIR):
         return njit(cache=True)(func)

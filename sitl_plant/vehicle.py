@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard_fxt.errors import UserError
-from sitl_plant._kernels import N_X, physics_constants, run_period
+from sitl_plant._kernels import period_records, physics_constants, run_period
 from sitl_plant.airframe import Airframe, ReportingModel, load_airframe
 from sitl_plant.autopilot import AttitudeControl, Mixer, RateControl
 from sitl_plant.estimate import Estimator
@@ -236,28 +236,39 @@ class SimVehicle:
             self._inertia = np.array(af.inertia_kg_m2, dtype=float)
             # Torque [N m] that a normalised torque of 1 produces on each axis through the mixer.
             self._torque_per_unit = np.diag(af.effectiveness()[1:] * af.rotor_max_thrust_n @ self.mixer.mix).copy()
-        self._x = np.zeros(N_X)
-        self._acc = np.zeros(3)
+        # The named records the compiled period works on; the attributes below are views of
+        # their fields, so the Python side and the kernel share one copy of each.
+        self._rec, self._cfg = period_records(self.airframe.n_rotors)
+        rec, cfg = self._rec[0], self._cfg[0]
+        self._x, self._acc, self._u = self._rec["x"][0], self._rec["acc"][0], self._rec["u"][0]
+        self._rate_sp, self._torque_in = self._rec["rate_sp"][0], self._rec["torque_in"][0]
+        self._gyro_z, self._gyro_zs = self._rec["gyro_z"][0], self._rec["gyro_zs"][0]
+        self._gyro_out = self._rec["gyro_out"][0]
+        rec["rs"][:] = self.rate_ctrl.state
+        self.rate_ctrl.state = self._rec["rs"][0]
+        rec["sat"][:] = self.mixer.saturation
+        self.mixer.saturation = self._rec["sat"][0]
+        cfg["mix"][:] = self.mixer.mix
+        self.mixer.mix = self._cfg["mix"][0]
+        cfg["pc"][:] = physics_constants(self.airframe, self.dt_s)
+        cfg["torque_cols"][:] = self.physics._torque_cols
+        cfg["dt"] = self.dt_s
+        cfg["rate_dt"] = self.dt_s * self._rate_every
+        self._gyro_std, self._gyro_coef = self._cfg["gyro_std"][0], self._cfg["gyro_coef"][0]
+        self._cfg_version = -1  # parameter table version the gains in _cfg were read at
         self._ground = True
         self._t_s = 0.0
         self._cache: PlantState | None = None
         self.state = self.physics.initial_state()
-        self._pc = physics_constants(self.airframe, self.dt_s)
-        self._torque_cols = self.physics._torque_cols
         self._ext_zero = np.zeros((1, 9))
         self._ext_row = np.zeros((1, 9))
-        self._torque_in = np.zeros(3)
         self.armed = False
         self._q_sp = np.array([1.0, 0.0, 0.0, 0.0])
         self._thrust_sp = 0.0
-        self._rate_sp = np.zeros(3)
         self._rate_mode = False
         self._yaw_ff = 0.0
-        self._u = np.zeros(self.airframe.n_rotors)
         self._t_armed = 0.0
         self._arming_until = -1.0  # plant time until which the arming model limits the thrust
-        self._gyro_out = np.zeros(3)
-        self._gyro_zs = np.zeros((3, 4))
         self._no_hist = np.zeros((1, 13))
         self._setup_imu(seed)
         model = self.airframe.estimate if estimate is None else estimate
@@ -267,21 +278,21 @@ class SimVehicle:
         # The gyro the rate loop sees: the airframe's white noise (same density at the rate-loop
         # sampling as at the IMU's) through PX4's IMU_GYRO_CUTOFF Butterworth low-pass.
         imu = self.airframe.imu_noise
-        self._gyro_z = np.zeros(3)
-        self._gyro_std = np.zeros((2, 3))
-        self._gyro_coef = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
+        self._gyro_z[:] = 0.0
+        self._gyro_std[:] = 0.0
+        self._gyro_coef[:] = (1.0, 0.0, 0.0, 0.0, 0.0)
         self._gyro_block = None
         self._gyro_noisy = False
         if imu is None:
             return
         rate_hz = 1.0 / (self.dt_s * self._rate_every)
         k = math.sqrt(rate_hz / imu.sample_hz)
-        self._gyro_std = np.array([imu.gyro_std_rad_s, imu.gyro_std_idle_rad_s]) * k
+        self._gyro_std[:] = np.array([imu.gyro_std_rad_s, imu.gyro_std_idle_rad_s]) * k
         if 0.0 < imu.gyro_cutoff_hz < 0.5 * rate_hz:
             from scipy.signal import butter
 
             b, a = butter(2, imu.gyro_cutoff_hz, fs=rate_hz)
-            self._gyro_coef = np.array([b[0], b[1], b[2], a[1], a[2]])
+            self._gyro_coef[:] = (b[0], b[1], b[2], a[1], a[2])
         self._imu_rng = np.random.default_rng([int(seed), 0x1A0])
         self._gyro_block = self._imu_rng.standard_normal((4096, 3))
         self._gyro_i = 0
@@ -327,7 +338,7 @@ class SimVehicle:
         r = np.nan_to_num(np.asarray(rate_frd_rad_s, dtype=float))
         if not math.isfinite(thrust_norm):
             return
-        self._rate_sp = r
+        self._rate_sp[:] = r
         self._thrust_sp = min(max(float(thrust_norm), 0.0), 1.0)
         self._rate_mode = True
 
@@ -361,8 +372,8 @@ class SimVehicle:
 
     @state.setter
     def state(self, value: PlantState) -> None:
-        self._x = pack_state(value)
-        self._acc = np.asarray(value.accel_ned_m_s2, dtype=float).copy()
+        self._x[:] = pack_state(value)
+        self._acc[:] = np.asarray(value.accel_ned_m_s2, dtype=float)
         self._ground = bool(value.on_ground)
         self._t_s = float(value.t_s)
         self._cache = value
@@ -409,7 +420,7 @@ class SimVehicle:
                 self._torque_in[:] = np.clip(np.asarray(tau, dtype=float) / self._torque_per_unit, -1.0, 1.0)
                 use_torque = True
             elif not self._rate_mode and k % self._att_every == 0:
-                self._rate_sp = self.att_ctrl.update(self._x[6:10], self._q_sp, self._yaw_ff)
+                self._rate_sp[:] = self.att_ctrl.update(self._x[6:10], self._q_sp, self._yaw_ff)
         env = self.env
         if env.calm:
             ext = self._ext_zero
@@ -430,16 +441,17 @@ class SimVehicle:
             if i == len(self._gyro_block):
                 self._gyro_block = self._imu_rng.standard_normal(self._gyro_block.shape)
                 i = 0
-            self._gyro_z = self._gyro_block[i]  # scaled in the kernel: armed or idle (SIH)
+            self._gyro_z[:] = self._gyro_block[i]  # scaled in the kernel: armed or idle (SIH)
             self._gyro_i = i + 1
         est = self.estimator
+        params = self.params
+        if params.version != self._cfg_version:  # PARAM_SET in flight: read the gains again
+            cfg = self._cfg[0]
+            cfg["gains"][:] = self.rate_ctrl.gains()
+            cfg["thr_mdl_fac"] = params.get("THR_MDL_FAC", 0.0)
+            self._cfg_version = params.version
         self._ground = run_period(
-            self._x, self._ground, self._acc, self._u, self._rate_sp, thrust,
-            self._torque_in, use_torque, control, landed, dt, 1, dt * self._rate_every, ext,
-            self._torque_cols, self._pc,
-            self.mixer.mix, self.params.get("THR_MDL_FAC", 0.0), self.rate_ctrl.gains(),
-            self.rate_ctrl.state, self.mixer.saturation,
-            self._gyro_z, self._gyro_std, self._gyro_coef, self._gyro_zs, self._gyro_out,
+            self._rec, self._cfg, self._ground, thrust, use_torque, control, landed, 1, ext,
             self._no_hist if est is None else est._hist, -1 if est is None else k,
         )
         self._k = k + 1

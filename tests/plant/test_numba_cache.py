@@ -54,3 +54,15 @@ def test_keyed_cache_dir_restores_the_setting(tmp_path):
     with nc.keyed_cache_dir(tmp_path) as d:
         assert config.CACHE_DIR == d == str(tmp_path)
     assert config.CACHE_DIR == old
+
+
+def test_stale_cache_dirs_beside_the_current_one_are_pruned(tmp_path):
+    # GIVEN the current dir, a stale sibling and an unrelated dir WHEN pruned THEN only the
+    # stale sibling goes
+    cur = tmp_path / "sitl_plant-aaaa"
+    stale = tmp_path / "sitl_plant-bbbb"
+    other = tmp_path / "numba-other"
+    for d in (cur, stale, other):
+        d.mkdir()
+    assert nc.prune_stale(cur) == [stale]
+    assert cur.is_dir() and other.is_dir() and not stale.exists()

@@ -221,6 +221,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"sitl-plant: error: {exc}", file=sys.stderr)
         return exc.exit_code
     signal.signal(signal.SIGTERM, lambda *_: server.stop())
+    # A process started in the background by a non-interactive shell inherits SIGINT ignored;
+    # the plant still stops on the SIGINT its parent sends (PlantProcess.stop sends it first).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     if not args.quiet:
         print(f"sitl-plant: {args.autopilot} {server.vehicle.airframe.name} on {url}, speed x{args.speed:g}",
               file=sys.stderr, flush=True)

@@ -7,6 +7,7 @@ or file is one error line and exit code 2.
 from __future__ import annotations
 
 import argparse
+import logging
 import signal
 import sys
 
@@ -64,6 +65,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--physics-hz", type=_positive, default=1000.0, help="physics step rate")
     p.add_argument("--duration", type=_positive, default=None, help="stop after this plant time [s]")
     p.add_argument("--quiet", action="store_true", help="no status line")
+    p.add_argument("--log-level", choices=("debug", "info", "warning", "error"), default="warning",
+                   help="diagnostics on stderr (the sitl_plant.* loggers) from this level on")
     return p
 
 
@@ -72,6 +75,59 @@ def read_signing_key(path: str) -> bytes:
     from offboard_fxt.signing import load_signing_key
 
     return load_signing_key(path)
+
+
+def fxt_attitude_law():
+    """The paper's FxT attitude law (control-law.md eq (57), section 13 attitude gains) as an
+    inner loop for :class:`~sitl_plant.vehicle.SimVehicle` (``--attitude-loop fxt``).
+
+    This is the plant's one entry point that imports the controller under test: the law is the
+    controller's, the plant only flies it. It is here, in the plant's command line, because a
+    plant process is built here (``offboard-fxt`` starts ``sitl-plant`` as a subprocess and
+    cannot hand it a Python callable).
+
+    Per Euler channel (ZYX, NED/FRD) with the body rates used as Euler rates, as in the paper's
+    model: ``e = angle - setpoint`` (yaw wrapped), ``e' = rate`` (the setpoint carries no
+    derivatives), no disturbance estimate in the inner loop. The law is odd in ``(e, e')``, so
+    it reads the same in FRD as in the paper's FLU.
+
+    Returns
+    -------
+    callable
+        ``law(q_ned_frd_wxyz, omega_frd_rad_s, q_sp_ned_frd_wxyz, inertia_kg_m2, dt_s)
+        -> torque_frd_n_m`` (3,).
+
+    Raises
+    ------
+    UserError
+        If offboard_fxt's attitude law cannot be imported.
+    """
+    import numpy as np
+
+    from sitl_plant.rotations import quat_to_euler_zyx, wrap_pi
+
+    try:
+        from offboard_fxt.control.attitude import attitude_torques
+        from offboard_fxt.control.config import default_gains
+        from offboard_fxt.control.functions import KIND_FXT
+    except ImportError:
+        raise UserError(
+            "--attitude-loop fxt: the FxT attitude law (offboard_fxt.control.attitude) is not available"
+        ) from None
+    gains = default_gains("fxt", "attitude")
+    g = np.array([gains.c1, gains.c2, gains.b, gains.delta, gains.k1, gains.k2, gains.br, gains.k3, gains.eps])
+    zeros = np.zeros(3)
+    f_buf, tau, s_out = np.zeros(3), np.zeros(3), np.zeros(3)
+
+    def law(q, omega, q_sp, inertia, dt_s):
+        att = np.array(quat_to_euler_zyx(q))
+        ref = np.array(quat_to_euler_zyx(q_sp))
+        ref[2] = att[2] - wrap_pi(att[2] - ref[2])
+        attitude_torques(KIND_FXT, g, att, np.asarray(omega, dtype=float), ref, zeros, zeros, zeros,
+                         inertia, f_buf, tau, s_out)
+        return tau.copy()
+
+    return law
 
 
 def reporting_model(airframe, noise_m_s: float | None, delay_ms: float | None):
@@ -119,7 +175,8 @@ def make_server(args):
     params.set("MPC_THR_HOVER", airframe.hover_thrust)
     estimate = reporting_model(airframe, args.estimate_noise, args.estimate_delay_ms)
     vehicle = SimVehicle(airframe, dist, args.seed, params=params, physics_hz=args.physics_hz,
-                         attitude_loop=args.attitude_loop, estimate=estimate)
+                         attitude_law=fxt_attitude_law() if args.attitude_loop == "fxt" else None,
+                         estimate=estimate)
     if args.autopilot == "ardupilot":
         from sitl_plant.commander import ArduCommander
 
@@ -135,15 +192,38 @@ def make_server(args):
     return server, url
 
 
+def setup_logging(level: str) -> logging.Handler:
+    """Send the ``sitl_plant`` loggers' records from ``level`` on to stderr, one line each.
+
+    Returns the handler (installed on the ``sitl_plant`` logger, which stops propagating, so a
+    host program's root configuration does not print the lines twice).
+    """
+    logger = logging.getLogger("sitl_plant")
+    for h in list(logger.handlers):
+        if getattr(h, "_sitl_plant_cli", False):
+            logger.removeHandler(h)
+    handler = logging.StreamHandler(sys.stderr)
+    handler._sitl_plant_cli = True
+    handler.setFormatter(logging.Formatter("sitl-plant: %(levelname)s %(name)s: %(message)s"))
+    logger.addHandler(handler)
+    logger.setLevel(level.upper())
+    logger.propagate = False
+    return handler
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``sitl-plant``; returns the exit code."""
     args = build_parser().parse_args(argv)
+    setup_logging(args.log_level)
     try:
         server, url = make_server(args)
     except UserError as exc:
         print(f"sitl-plant: error: {exc}", file=sys.stderr)
         return exc.exit_code
     signal.signal(signal.SIGTERM, lambda *_: server.stop())
+    # A process started in the background by a non-interactive shell inherits SIGINT ignored;
+    # the plant still stops on the SIGINT its parent sends (PlantProcess.stop sends it first).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     if not args.quiet:
         print(f"sitl-plant: {args.autopilot} {server.vehicle.airframe.name} on {url}, speed x{args.speed:g}",
               file=sys.stderr, flush=True)

@@ -15,18 +15,19 @@ directly ("the same mission without MAVLink")::
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from offboard_fxt.errors import UserError
-from offboard_fxt.frames import enu_to_ned, flu_to_frd, quat_normalize
-from sitl_plant._kernels import N_X, physics_constants, run_period
+from sitl_plant._kernels import period_records, physics_constants, run_period
 from sitl_plant.airframe import Airframe, ReportingModel, load_airframe
 from sitl_plant.autopilot import AttitudeControl, Mixer, RateControl
 from sitl_plant.estimate import Estimator
 from sitl_plant.params import PX4_DEFAULTS, ParamStore
 from sitl_plant.physics import CALM, ExternalInput, Physics, PlantState, pack_state, unpack_state
+from sitl_plant.rotations import enu_to_ned, flu_to_frd, quat_normalize
 
 
 @dataclass(frozen=True)
@@ -106,24 +107,20 @@ class Environment:
         k = self.spec.kind
         if k != "none":
             # Imported here: scipy.signal costs seconds at start-up and a calm plant needs none of it.
-            from offboard_fxt.disturbances import band_limited_noise, make_disturbance
-        if k == "case1":
-            self._table = make_disturbance("1", duration_s, seed, dt_s=0.005)
-        elif k == "case2":
-            self._table = make_disturbance("2", duration_s, seed, dt_s=0.005)
+            from sitl_plant.disturbance import band_limited_noise, case_table
+        if k in ("case1", "case2"):
+            self._table = case_table(k[-1], duration_s, seed, dt_s=0.005)
         elif k == "wind" and self.spec.gust_std_m_s > 0:
             self._gust = band_limited_noise(
                 duration_s, seed, hold_s=0.01, fc_hz=0.5, std=self.spec.gust_std_m_s, n_channels=3
             )
         # The same input as rows (accel NED, angular accel FRD, wind NED) on a uniform grid, for
-        # the per-step path: converted once with the frames module, interpolated per step.
+        # the per-step path: converted once, interpolated per step.
         self._rows = None
         if self._table is not None:
-            v = self._table.values
-            self._grid_s = self._table.dt_s
-            self._rows = np.column_stack(
-                [enu_to_ned(v[:, :3].T).T, flu_to_frd(v[:, 3:]), np.zeros((len(v), 3))]
-            )
+            v = self._table
+            self._grid_s = 0.005
+            self._rows = np.column_stack([enu_to_ned(v[:, :3]), flu_to_frd(v[:, 3:]), np.zeros((len(v), 3))])
         elif k == "wind":
             self._grid_s = 0.01
             gust = self._gust if self._gust is not None else np.zeros((2, 3))
@@ -161,10 +158,9 @@ class Environment:
         if k == "none":
             return CALM
         if self._table is not None:
-            d = self._table(t_s)
-            a = enu_to_ned(d[:3])
-            w = flu_to_frd(d[3:])
-            return ExternalInput((a[0], a[1], a[2]), (w[0], w[1], w[2]))
+            r = np.empty(9)
+            self.row_into(t_s, r)
+            return ExternalInput((r[0], r[1], r[2]), (r[3], r[4], r[5]))
         wind = np.array(self.spec.wind_ned_m_s)
         if self._gust is not None:
             i = min(int(max(t_s, 0.0) / 0.01), len(self._gust) - 1)
@@ -189,8 +185,13 @@ class SimVehicle:
         Physics and rate-loop frequency [Hz] (>= 1000 recommended).
     attitude_hz : float
         Attitude-loop frequency [Hz] (PX4 runs it on every attitude estimate, about 250 Hz).
-    attitude_loop : {"px4", "fxt"}
-        Inner attitude controller: PX4's, or the paper's FxT law from ``offboard_fxt.control``.
+    attitude_law : callable or None
+        Inner attitude controller in place of PX4's attitude P + rate PID (None: PX4's), called
+        once per rate period as ``attitude_law(q_ned_frd_wxyz, omega_frd_rad_s,
+        q_sp_ned_frd_wxyz, inertia_kg_m2, dt_s) -> torque_frd_n_m`` (3,). The plant turns the
+        torque into the mixer's normalised torque (clipped to [-1, 1]). The caller supplies it
+        (``sitl-plant --attitude-loop fxt`` gives the paper's law): the plant holds no
+        controller of the system under test.
     rate_hz : float
         Rate-loop and mixer frequency [Hz]; motor commands are held between updates.
     estimate : ReportingModel or None
@@ -206,7 +207,7 @@ class SimVehicle:
         params: ParamStore | None = None,
         physics_hz: float = 1000.0,
         attitude_hz: float = 250.0,
-        attitude_loop: str = "px4",
+        attitude_law: Callable | None = None,
         rate_hz: float = 500.0,
         estimate: ReportingModel | None = None,
     ) -> None:
@@ -229,34 +230,45 @@ class SimVehicle:
         self.att_ctrl = AttitudeControl(params)
         self.rate_ctrl = RateControl(params)
         self.mixer = Mixer(self.airframe, params)
-        if attitude_loop not in ("px4", "fxt"):
-            raise UserError(f"--attitude-loop {attitude_loop!r}: expected px4 or fxt")
-        self.attitude_loop = attitude_loop
-        self._fxt = None
-        if attitude_loop == "fxt":
-            self._fxt = _make_fxt_attitude(self)
-        self._x = np.zeros(N_X)
-        self._acc = np.zeros(3)
+        self._law = attitude_law
+        if attitude_law is not None:
+            af = self.airframe
+            self._inertia = np.array(af.inertia_kg_m2, dtype=float)
+            # Torque [N m] that a normalised torque of 1 produces on each axis through the mixer.
+            self._torque_per_unit = np.diag(af.effectiveness()[1:] * af.rotor_max_thrust_n @ self.mixer.mix).copy()
+        # The named records the compiled period works on; the attributes below are views of
+        # their fields, so the Python side and the kernel share one copy of each.
+        self._rec, self._cfg = period_records(self.airframe.n_rotors)
+        rec, cfg = self._rec[0], self._cfg[0]
+        self._x, self._acc, self._u = self._rec["x"][0], self._rec["acc"][0], self._rec["u"][0]
+        self._rate_sp, self._torque_in = self._rec["rate_sp"][0], self._rec["torque_in"][0]
+        self._gyro_z, self._gyro_zs = self._rec["gyro_z"][0], self._rec["gyro_zs"][0]
+        self._gyro_out = self._rec["gyro_out"][0]
+        rec["rs"][:] = self.rate_ctrl.state
+        self.rate_ctrl.state = self._rec["rs"][0]
+        rec["sat"][:] = self.mixer.saturation
+        self.mixer.saturation = self._rec["sat"][0]
+        cfg["mix"][:] = self.mixer.mix
+        self.mixer.mix = self._cfg["mix"][0]
+        cfg["pc"][:] = physics_constants(self.airframe, self.dt_s)
+        cfg["torque_cols"][:] = self.physics._torque_cols
+        cfg["dt"] = self.dt_s
+        cfg["rate_dt"] = self.dt_s * self._rate_every
+        self._gyro_std, self._gyro_coef = self._cfg["gyro_std"][0], self._cfg["gyro_coef"][0]
+        self._cfg_version = -1  # parameter table version the gains in _cfg were read at
         self._ground = True
         self._t_s = 0.0
         self._cache: PlantState | None = None
         self.state = self.physics.initial_state()
-        self._pc = physics_constants(self.airframe, self.dt_s)
-        self._torque_cols = self.physics._torque_cols
         self._ext_zero = np.zeros((1, 9))
         self._ext_row = np.zeros((1, 9))
-        self._torque_in = np.zeros(3)
         self.armed = False
         self._q_sp = np.array([1.0, 0.0, 0.0, 0.0])
         self._thrust_sp = 0.0
-        self._rate_sp = np.zeros(3)
         self._rate_mode = False
         self._yaw_ff = 0.0
-        self._u = np.zeros(self.airframe.n_rotors)
         self._t_armed = 0.0
         self._arming_until = -1.0  # plant time until which the arming model limits the thrust
-        self._gyro_out = np.zeros(3)
-        self._gyro_zs = np.zeros((3, 4))
         self._no_hist = np.zeros((1, 13))
         self._setup_imu(seed)
         model = self.airframe.estimate if estimate is None else estimate
@@ -266,21 +278,21 @@ class SimVehicle:
         # The gyro the rate loop sees: the airframe's white noise (same density at the rate-loop
         # sampling as at the IMU's) through PX4's IMU_GYRO_CUTOFF Butterworth low-pass.
         imu = self.airframe.imu_noise
-        self._gyro_z = np.zeros(3)
-        self._gyro_std = np.zeros((2, 3))
-        self._gyro_coef = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
+        self._gyro_z[:] = 0.0
+        self._gyro_std[:] = 0.0
+        self._gyro_coef[:] = (1.0, 0.0, 0.0, 0.0, 0.0)
         self._gyro_block = None
         self._gyro_noisy = False
         if imu is None:
             return
         rate_hz = 1.0 / (self.dt_s * self._rate_every)
         k = math.sqrt(rate_hz / imu.sample_hz)
-        self._gyro_std = np.array([imu.gyro_std_rad_s, imu.gyro_std_idle_rad_s]) * k
+        self._gyro_std[:] = np.array([imu.gyro_std_rad_s, imu.gyro_std_idle_rad_s]) * k
         if 0.0 < imu.gyro_cutoff_hz < 0.5 * rate_hz:
             from scipy.signal import butter
 
             b, a = butter(2, imu.gyro_cutoff_hz, fs=rate_hz)
-            self._gyro_coef = np.array([b[0], b[1], b[2], a[1], a[2]])
+            self._gyro_coef[:] = (b[0], b[1], b[2], a[1], a[2])
         self._imu_rng = np.random.default_rng([int(seed), 0x1A0])
         self._gyro_block = self._imu_rng.standard_normal((4096, 3))
         self._gyro_i = 0
@@ -326,20 +338,9 @@ class SimVehicle:
         r = np.nan_to_num(np.asarray(rate_frd_rad_s, dtype=float))
         if not math.isfinite(thrust_norm):
             return
-        self._rate_sp = r
+        self._rate_sp[:] = r
         self._thrust_sp = min(max(float(thrust_norm), 0.0), 1.0)
         self._rate_mode = True
-
-    def vehicle_state(self, reported: bool = False):
-        """The true state (or, with ``reported``, what the autopilot reports) in the internal
-        convention (``offboard_fxt.types.VehicleState``, ENU/FLU), for in-process runs that skip
-        MAVLink; converted with :mod:`offboard_fxt.frames`."""
-        from offboard_fxt.frames import frd_to_flu, ned_to_enu, q_ned_frd_to_enu_flu
-        from offboard_fxt.types import VehicleState
-
-        s = self.reported if reported else self.state
-        return VehicleState(s.t_s, ned_to_enu(s.pos_ned_m), ned_to_enu(s.vel_ned_m_s),
-                            q_ned_frd_to_enu_flu(s.q_wxyz), frd_to_flu(s.omega_frd_rad_s))
 
     @property
     def state(self) -> PlantState:
@@ -371,8 +372,8 @@ class SimVehicle:
 
     @state.setter
     def state(self, value: PlantState) -> None:
-        self._x = pack_state(value)
-        self._acc = np.asarray(value.accel_ned_m_s2, dtype=float).copy()
+        self._x[:] = pack_state(value)
+        self._acc[:] = np.asarray(value.accel_ned_m_s2, dtype=float)
         self._ground = bool(value.on_ground)
         self._t_s = float(value.t_s)
         self._cache = value
@@ -413,11 +414,13 @@ class SimVehicle:
         control = self.armed and k % self._rate_every == 0
         use_torque = False
         if control:
-            if self._fxt is not None and not self._rate_mode:
-                self._torque_in[:] = self._fxt(self.state, self._q_sp, self._thrust_sp, dt * self._rate_every)
+            if self._law is not None and not self._rate_mode:
+                s = self.state
+                tau = self._law(s.q_wxyz, s.omega_frd_rad_s, self._q_sp, self._inertia, dt * self._rate_every)
+                self._torque_in[:] = np.clip(np.asarray(tau, dtype=float) / self._torque_per_unit, -1.0, 1.0)
                 use_torque = True
             elif not self._rate_mode and k % self._att_every == 0:
-                self._rate_sp = self.att_ctrl.update(self._x[6:10], self._q_sp, self._yaw_ff)
+                self._rate_sp[:] = self.att_ctrl.update(self._x[6:10], self._q_sp, self._yaw_ff)
         env = self.env
         if env.calm:
             ext = self._ext_zero
@@ -438,16 +441,17 @@ class SimVehicle:
             if i == len(self._gyro_block):
                 self._gyro_block = self._imu_rng.standard_normal(self._gyro_block.shape)
                 i = 0
-            self._gyro_z = self._gyro_block[i]  # scaled in the kernel: armed or idle (SIH)
+            self._gyro_z[:] = self._gyro_block[i]  # scaled in the kernel: armed or idle (SIH)
             self._gyro_i = i + 1
         est = self.estimator
+        params = self.params
+        if params.version != self._cfg_version:  # PARAM_SET in flight: read the gains again
+            cfg = self._cfg[0]
+            cfg["gains"][:] = self.rate_ctrl.gains()
+            cfg["thr_mdl_fac"] = params.get("THR_MDL_FAC", 0.0)
+            self._cfg_version = params.version
         self._ground = run_period(
-            self._x, self._ground, self._acc, self._u, self._rate_sp, thrust,
-            self._torque_in, use_torque, control, landed, dt, 1, dt * self._rate_every, ext,
-            self._torque_cols, self._pc,
-            self.mixer.mix, self.params.get("THR_MDL_FAC", 0.0), self.rate_ctrl.gains(),
-            self.rate_ctrl.state, self.mixer.saturation,
-            self._gyro_z, self._gyro_std, self._gyro_coef, self._gyro_zs, self._gyro_out,
+            self._rec, self._cfg, self._ground, thrust, use_torque, control, landed, 1, ext,
             self._no_hist if est is None else est._hist, -1 if est is None else k,
         )
         self._k = k + 1
@@ -455,43 +459,3 @@ class SimVehicle:
         self._cache = None
         if est is not None:
             est._k_now = k + 1
-
-
-def _make_fxt_attitude(vehicle: SimVehicle):
-    """The paper's FxT attitude law (control-law.md eq (57), section 13 attitude gains) as the
-    inner loop, in place of PX4's attitude P + rate PID.
-
-    Per Euler channel (ZYX, NED/FRD) with the body rates used as Euler rates, as in the paper's
-    model: ``e = angle - setpoint`` (yaw wrapped), ``e' = rate`` (the setpoint carries no
-    derivatives), no disturbance estimate in the inner loop; torque ``u = I (acc - F)`` [N m],
-    then scaled to the mixer's normalised torque per axis. The law is odd in ``(e, e')``, so it
-    reads the same in FRD as in the paper's FLU.
-    """
-    try:
-        from offboard_fxt.control.attitude import attitude_torques
-        from offboard_fxt.control.config import default_gains
-        from offboard_fxt.control.functions import KIND_FXT
-    except ImportError:
-        raise UserError(
-            "--attitude-loop fxt: the FxT attitude law (offboard_fxt.control.attitude) is not available"
-        ) from None
-    from offboard_fxt.frames import quat_to_euler_zyx, wrap_pi
-
-    gains = default_gains("fxt", "attitude")
-    g = np.array([gains.c1, gains.c2, gains.b, gains.delta, gains.k1, gains.k2, gains.br, gains.k3, gains.eps])
-    af = vehicle.airframe
-    inertia = np.array(af.inertia_kg_m2)
-    # Torque [N m] that a normalised torque of 1 produces on each axis through the mixer.
-    per_unit = np.diag(af.effectiveness()[1:] * af.rotor_max_thrust_n @ vehicle.mixer.mix).copy()
-    zeros = np.zeros(3)
-    f_buf, tau, s_out = np.zeros(3), np.zeros(3), np.zeros(3)
-
-    def torque_norm(state: PlantState, q_sp: np.ndarray, thrust: float, dt_s: float) -> np.ndarray:
-        att = np.array(quat_to_euler_zyx(state.q_wxyz))
-        ref = np.array(quat_to_euler_zyx(q_sp))
-        ref[2] = att[2] - wrap_pi(att[2] - ref[2])
-        attitude_torques(KIND_FXT, g, att, state.omega_frd_rad_s, ref, zeros, zeros, zeros, inertia,
-                         f_buf, tau, s_out)
-        return np.clip(tau / per_unit, -1.0, 1.0)
-
-    return torque_norm

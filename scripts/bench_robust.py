@@ -1,50 +1,53 @@
-"""Robustness benchmark: the shipped missions on the airframe family, one table and one JSON.
+"""Robustness benchmark: the airframe family, before and after the robust loop, one table and one JSON.
 
-For each airframe (x500, PX4 SIH quadx, ArduCopter-like, x500 with an 80 ms motor lag, x500 with
-thrust-to-weight 1.6) and each shipped mission, with the case-1 disturbance:
+For each airframe (x500, PX4 SIH quadx, ArduCopter-like with the ArduPilot dialect, the plant's
+generated ``family:lag=0.08`` (SIH quadx with 80 ms motors) and ``family:tw=1.6`` (SIH quadx with
+thrust-to-weight 1.6)), the shipped missions (default: the helix only) with the case-1
+disturbance, two configurations:
 
-* ``main``      the mission as configured: completed, saturated ticks %, thrust-command std
-                during tracking (% of hover), spectrum peak check of the thrust and tilt
-                commands (no peak above 1 Hz more than 10 dB over its neighbourhood, Welch),
-                RMSE after take-off, take-off overshoot / RMSE / peak;
-* ``pid``       the same flight with the ``pid`` baseline (PX4's cascade): its RMSE, and ours
-                as a fraction of it;
+* ``before``  today's behaviour, pinned by ``tests/plant/missions/paper_helix_legacy.yaml``: the
+              x500 vehicle section on every airframe, the soft FxT set, the paper's observer, no
+              loop options (other missions: their segments with that controller and vehicle);
+* ``after``   the mission as shipped with the airframe's own vehicle section (mass, gravity, hover
+              thrust, thrust limit and motor lag from the plant's airframe, the attitude time
+              constant of :data:`FAMILY`, the reporting model's velocity noise) and the gains and
+              observer ``offboard_fxt.control.tuning.flight_gains`` derives from it;
+
+and per configuration the cases
+
+* ``main``      completed, saturated ticks %, thrust-command std during tracking (% of hover),
+                spectrum peak check of the thrust and tilt commands (no peak above 1 Hz more than
+                10 dB over its neighbourhood, Welch), RMSE after take-off, take-off overshoot /
+                RMSE / peak;
 * ``impaired``  20 ms latency each way + 2 % loss: RMSE and the ratio to ``main``;
 * ``step1m``    a 1 m horizontal reference step right after the take-off, held 5-8 s (a saturated
-                start from a 1 m error): k_hat max against its bound (if the observer has
-                one), settles inside 0.1 m before the step ends?
+                start from a 1 m error): k_hat max against its bound (if the observer has one),
+                settles inside 0.1 m before the step ends?
 
-Each airframe flies with its own autopilot dialect (``--dialects px4,ardupilot``: with each).
+plus once per airframe ``pid`` (the PX4-cascade baseline with the ``after`` vehicle section): its
+RMSE, and each configuration's as a fraction of it.
 
 Flights go over MAVLink against ``sitl-plant`` subprocesses at ``--speed`` (default 1: real
-time), at most ``--jobs`` (default 2) at a time; ``--in-process`` flies the same missions on the
-plant model without sockets (fast; the impaired case is then a 40 ms setpoint delay, no loss).
-``--config before`` flies the missions as shipped; ``--config after`` (or any NAME) deep-merges
-``--overlay NAME=FILE`` (YAML; default ``missions/robust/NAME.yaml``; ``key: null`` removes a key)
-into every mission first, and ``--missions-rev NAME=REV`` takes configuration NAME's missions
-from git revision REV, so the robust settings are mission data. Several configs:
-``--config before,after``; e.g. ``--config before,after --missions-rev before=main --overlay
-after=/dev/null`` flies today's missions and this tree's side by side.
+time), at most ``--jobs`` (default 2) at a time; ``--in-process`` flies the same plans on the
+plant model through ``tests/control/harness.py`` (no sockets, fast; the airframe's reporting
+model; ``impaired`` = 20 ms state + 20 ms setpoint delay, 2 % loss each way).
 
 Usage::
 
-    python scripts/bench_robust.py                                   # everything, x1, MAVLink
-    python scripts/bench_robust.py --in-process --airframes x500 --missions figure8
-    python scripts/bench_robust.py --speed 4 --airframes x500,sih_quadx --cases main,pid
-    python scripts/bench_robust.py --dialects px4,ardupilot --airframes x500 --missions figure8
+    python scripts/bench_robust.py --out runs/bench_robust.json --markdown runs/bench_robust.md
+    python scripts/bench_robust.py --in-process --airframes x500,sih_quadx          # a minute
+    python scripts/bench_robust.py --missions figure8,square --cases main,pid --speed 4
 """
 
 from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
-import copy
 import dataclasses
 import json
 import math
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -57,7 +60,11 @@ os.environ.setdefault("MAVLINK20", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 SHIPPED_MISSIONS = ("figure8", "paper_helix", "square", "waypoints")
+DEFAULT_MISSIONS = ("paper_helix",)
 CASES = ("main", "pid", "impaired", "step1m")
+CONFIGS = ("before", "after")
+LEGACY_MISSION = ROOT / "tests" / "plant" / "missions" / "paper_helix_legacy.yaml"
+"""Today's configuration (pinned for the plant's signature test): the ``before`` column."""
 
 SPECTRUM_MIN_HZ = 1.0
 """Peaks are looked for above this frequency [Hz]."""
@@ -80,88 +87,91 @@ STEP_HOLD_S = 8.0
 SETTLE_BAND_M = 0.1
 """Band the error must stay inside for the step case to count as settled [m]."""
 
+# targets (the "done when" list): checked per row by :func:`targets`
+SAT_MAX_PCT = 1.0
+THRUST_STD_MAX_PCT_HOVER = 5.0
+RMSE_TIGHT_M = 0.02            # x500 and sih_quadx
+RMSE_WORST_M = 0.05            # every airframe
+RMSE_OVER_PID_MAX = 1.0 / 3.0
+TAKEOFF_OVERSHOOT_MAX_M = 0.15
+IMPAIRED_OVER_MAIN_MAX = 2.0
+TIGHT_AIRFRAMES = ("x500", "sih_quadx")
+
 
 @dataclasses.dataclass(frozen=True)
 class Airframe:
-    """One airframe of the family: what the plant flies and what the mission's vehicle says."""
+    """One airframe of the family: what the plant flies and what its vehicle section says."""
 
     name: str
-    plant: str            # sitl-plant --airframe value (bundled name or YAML path)
+    plant: str            # sitl-plant --airframe value (bundled name or family: text)
     autopilot: str        # sitl-plant --autopilot / the dialect flown
+    attitude_tau_s: float  # the autopilot's attitude loop: 63 % rise of a 5 deg tilt step [s]
     note: str = ""
 
 
-def _derived_airframe(out_dir: Path, name: str, base: str, changes: dict, note: str) -> Airframe:
-    """An airframe generated from a bundled one (the lag / thrust-to-weight sweep points)."""
-    src = ROOT / "sitl_plant" / "airframes" / f"{base}.yaml"
-    data = yaml.safe_load(src.read_text())
-    data.update(changes, name=name)
-    path = out_dir / f"{name}.yaml"
-    path.write_text(f"# generated by scripts/bench_robust.py from {base}.yaml: {note}\n"
-                    + yaml.safe_dump(data, sort_keys=False))
-    return Airframe(name, str(path), "px4", note)
+# The attitude time constants are the 63 % rise of a 5 deg tilt step on the plant (x500 0.163 s,
+# SIH quadx 0.175 s, ArduCopter-like 0.22 s, family:lag=0.08,tw=1.6 0.184 s). The family's rate
+# loops are rescaled to sih_quadx's closed-loop dynamics whatever the thrust-to-weight, so
+# family:tw=1.6 takes sih_quadx's 0.175 s and family:lag=0.08 the 80 ms member's 0.184 s.
+FAMILY = {
+    "x500": Airframe("x500", "x500", "px4", 0.16),
+    "sih_quadx": Airframe("sih_quadx", "sih_quadx", "px4", 0.175),
+    "arducopter_quad": Airframe("arducopter_quad", "arducopter_quad", "ardupilot", 0.22),
+    "lag80": Airframe("lag80", "family:lag=0.08", "px4", 0.184, "SIH quadx, 80 ms motors"),
+    "tw1.6": Airframe("tw1.6", "family:tw=1.6", "px4", 0.175, "SIH quadx, thrust-to-weight 1.6"),
+}
 
 
-def airframe_family(out_dir: Path) -> dict[str, Airframe]:
-    """The airframes the benchmark knows (bundled ones only if this tree has them)."""
-    fam: dict[str, Airframe] = {}
-    bundled = ROOT / "sitl_plant" / "airframes"
-    for name, ap in (("x500", "px4"), ("sih_quadx", "px4"), ("arducopter_quad", "ardupilot")):
-        if (bundled / f"{name}.yaml").exists():
-            fam[name] = Airframe(name, name, ap)
-    if "x500" in fam:
-        fam["x500_lag80"] = _derived_airframe(out_dir, "x500_lag80", "x500",
-                                              {"motor_tau_up_s": 0.08, "motor_tau_down_s": 0.08},
-                                              "motor lag 80 ms both ways")
-        fam["x500_tw1.6"] = _derived_airframe(out_dir, "x500_tw1.6", "x500", {"hover_thrust": 0.625},
-                                              "thrust-to-weight 1.6 (hover thrust 1/1.6)")
-    return fam
+def vehicle_section(af: Airframe) -> dict:
+    """The mission ``vehicle`` section a user of ``af`` writes: the airframe's numbers, its
+    attitude time constant and its reporting model's velocity noise."""
+    from sitl_plant.airframe import load_airframe
+
+    fr = load_airframe(af.plant)
+    noise = float(np.max(fr.estimate.vel_noise_std_m_s)) if fr.estimate is not None else 0.0
+    return {"mass_kg": float(fr.mass_kg), "g_m_s2": float(fr.g_m_s2),
+            "hover_thrust": float(fr.hover_thrust), "thrust_max_n": float(fr.max_thrust_n),
+            "thrust_lag_s": 0.5 * (fr.motor_tau_up_s + fr.motor_tau_down_s),
+            "attitude_tau_s": af.attitude_tau_s, "velocity_noise_m_s": max(0.02, noise),
+            "max_tilt_deg": 35.0}
 
 
-def _merge(base, over):
-    """``over`` deep-merged into ``base``; a ``None`` value in ``over`` removes the key."""
-    if isinstance(base, dict) and isinstance(over, dict):
-        out = dict(base)
-        for k, v in over.items():
-            if v is None:
-                out.pop(k, None)
-            else:
-                out[k] = _merge(base.get(k), v) if k in base else copy.deepcopy(v)
-        return out
-    return copy.deepcopy(over)
+def vehicle_gains(vehicle: dict) -> dict:
+    """Controller gains and observer derived from a vehicle section (``flight_gains``)."""
+    from offboard_fxt.control.tuning import flight_gains
+
+    fg = flight_gains(vehicle["thrust_lag_s"], vehicle["attitude_tau_s"],
+                      velocity_noise_m_s=vehicle["velocity_noise_m_s"], g_m_s2=vehicle["g_m_s2"])
+    return {"gains": {k: round(float(v), 4) for k, v in dataclasses.asdict(fg.gains).items()},
+            "observer": dataclasses.asdict(fg.observer), "theorem6_bound_s": fg.theorem6_bound_s}
 
 
-AIRFRAME_VEHICLE_KEYS = ("mass_kg", "g_m_s2", "hover_thrust", "thrust_max_n", "airframe")
-"""Vehicle fields the airframe file provides: the mission's own are replaced by the airframe's."""
+def _mission(mission: str) -> dict:
+    return yaml.safe_load((ROOT / "offboard_fxt" / "examples" / "missions" / f"{mission}.yaml").read_text())
 
 
-def _mission_source(mission: str, rev: str | None) -> str:
-    rel = f"offboard_fxt/examples/missions/{mission}.yaml"
-    if rev is None:
-        return (ROOT / rel).read_text()
-    import subprocess
-
-    try:
-        return subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:{rel}"], check=True,
-                              capture_output=True, text=True).stdout
-    except subprocess.CalledProcessError as exc:
-        raise SystemExit(f"bench_robust: cannot read {rel} at {rev}: {exc.stderr.strip()}") from None
-
-
-def mission_text(mission: str, airframe: Airframe, overlay: dict | None, controller: str | None,
-                 rev: str | None = None) -> str:
-    """The shipped mission's YAML (of git revision ``rev``, default this tree) flown on
-    ``airframe``: its vehicle section names the airframe (mass, hover thrust... from the file;
-    the mission's other vehicle fields kept), the overlay merged in (a ``null`` value removes a
-    key), the controller replaced when given."""
-    data = yaml.safe_load(_mission_source(mission, rev))
-    vehicle = {k: v for k, v in (data.get("vehicle") or {}).items() if k not in AIRFRAME_VEHICLE_KEYS}
-    vehicle.setdefault("max_tilt_deg", 35.0)
-    data["vehicle"] = {"airframe": airframe.plant, **vehicle}
-    if overlay:
-        data = _merge(data, overlay)
+def mission_text(mission: str, af: Airframe, config: str, controller: str | None = None) -> str:
+    """The YAML flown for (mission, airframe, configuration); ``controller`` replaces the
+    controller (``pid``: its defaults) and flies the ``after`` vehicle section."""
+    if config == "before" and controller is None:
+        legacy = yaml.safe_load(LEGACY_MISSION.read_text())
+        if mission == "paper_helix":
+            data = legacy
+        else:
+            data = _mission(mission)
+            data["vehicle"] = legacy["vehicle"]
+            data["controller"], data["observer"] = legacy["controller"], legacy["observer"]
+            data.pop("loop", None)
+        return yaml.safe_dump(data, sort_keys=False)
+    data = _mission(mission)
+    data["vehicle"] = vehicle_section(af)
     if controller is not None:
         data["controller"] = {"name": controller}
+        data.pop("observer", None)
+    else:
+        g = vehicle_gains(data["vehicle"])
+        data["controller"] = {"name": "fxt", "gains": g["gains"]}
+        data["observer"] = g["observer"]
     return yaml.safe_dump(data, sort_keys=False)
 
 
@@ -230,12 +240,31 @@ def _series_from_log(log_dir: Path) -> dict:
     _, c = read_log(log_dir)
     fly = np.isfinite(c["thrust_norm"])
     seg = np.array([s.split(":", 1)[-1] for s in c["segment"]], dtype=object)
+    tilt = np.arccos(np.clip(np.cos(c["roll_cmd_rad"][fly]) * np.cos(c["pitch_cmd_rad"][fly]), -1.0, 1.0))
     return {"t_s": c["t_s"][fly], "thrust_norm": c["thrust_norm"][fly], "segment": seg[fly],
-            "roll_cmd_rad": c["roll_cmd_rad"][fly], "pitch_cmd_rad": c["pitch_cmd_rad"][fly],
-            "saturated": c["saturated"][fly] > 0.5,
+            "tilt_rad": tilt, "saturated": c["saturated"][fly] > 0.5,
             "err_m": np.sqrt(c["ex_m"][fly] ** 2 + c["ey_m"][fly] ** 2 + c["ez_m"][fly] ** 2),
             "khat": np.column_stack([c.get(k, np.full(fly.sum(), math.nan))[fly]
                                      for k in ("khat_x", "khat_y", "khat_z")])}
+
+
+def _fly_in_process(job: dict, plan) -> tuple:
+    """One flight through ``tests/control/harness.py`` (the plant and its reporting model)."""
+    from sitl_plant.airframe import load_airframe
+    from tests.control.harness import Impairments, fly
+
+    imp = (Impairments(state_delay_s=0.02, setpoint_delay_s=0.02, loss=0.02)
+           if job["case"] == "impaired" else Impairments())
+    r = fly(plan, load_airframe(job["airframe"]["plant"]), imp, disturbance="case1")
+    m, rec = r["metrics"], r["rec"]
+    series = {"t_s": rec["t"], "thrust_norm": rec["thrust_norm"], "segment": rec["seg"],
+              "tilt_rad": np.radians(rec["tilt_cmd"]), "saturated": rec["sat"].astype(bool),
+              "err_m": rec["err"], "khat": np.asarray(rec["khat"], dtype=float).reshape(-1, 3)}
+    duration = plan.make_trajectory(0.0).duration_s
+    ok = bool(rec["t"].size and rec["t"][-1] >= duration - 0.5)
+    tracking = {"rmse_m": m.get("rmse_after_takeoff_m", math.nan), "peak_m": m.get("peak_after_takeoff_m")}
+    takeoff = {k: m.get(f"takeoff_{k}") for k in ("overshoot_m", "rmse_m", "peak_m")}
+    return ok, None if ok else "stopped before the mission's end", tracking, takeoff, series
 
 
 def fly_job(job: dict) -> dict:
@@ -243,16 +272,9 @@ def fly_job(job: dict) -> dict:
     plan = _plan(job)
     af = job["airframe"]
     t0 = time.monotonic()
+    tmp = None
     if job["in_process"]:
-        from offboard_fxt.runtime.inprocess import fly_in_process
-
-        r = fly_in_process(plan, disturbance="case1", airframe=af["plant"],
-                           delay_s=0.04 if job["case"] == "impaired" else 0.0)
-        roll_pitch = np.column_stack([r["roll_cmd_rad"], r["pitch_cmd_rad"]])
-        series = {"t_s": r["t_s"], "thrust_norm": r["thrust_norm"], "segment": r["segment"],
-                  "roll_cmd_rad": roll_pitch[:, 0], "pitch_cmd_rad": roll_pitch[:, 1],
-                  "saturated": r["saturated"], "err_m": r["err_m"], "khat": r["khat"]}
-        ok, error, tracking, takeoff = True, None, {k: r[k] for k in ("rmse_m", "peak_m", "settle_s")}, r["takeoff"]
+        ok, error, tracking, takeoff, series = _fly_in_process(job, plan)
     else:
         from offboard_fxt.errors import FlightError
         from offboard_fxt.link.pymavlink_link import PymavlinkLink
@@ -261,6 +283,7 @@ def fly_job(job: dict) -> dict:
 
         tmp = Path(job["log_root"]) / f"{job['config']}_{af['name']}_{job['mission']}_{job['case']}"
         tmp.mkdir(parents=True, exist_ok=True)
+        (tmp / "mission.yaml").write_text(job["mission_yaml"])
         port, plant_port = free_port(), free_port()
         args = ["--speed", str(job["speed"]), "--quiet", "--airframe", af["plant"], "--autopilot",
                 af["autopilot"], "--disturbance", "case1", "--seed", "1"]
@@ -279,7 +302,7 @@ def fly_job(job: dict) -> dict:
            "config": job["config"], "controller": job["controller"], "completed": ok, "error": error,
            "rmse_m": tracking.get("rmse_m", math.nan), "peak_m": tracking.get("peak_m", math.nan),
            "takeoff": takeoff, "wall_s": time.monotonic() - t0,
-           "log_dir": None if job["in_process"] else str(tmp / "log"),
+           "log_dir": None if tmp is None else str(tmp / "log"),
            "hover_thrust": plan.thrust.hover_thrust}
     out.update(series_metrics(series, plan.thrust.hover_thrust))
     if job["case"] == "step1m":
@@ -346,7 +369,7 @@ def series_metrics(s: dict, hover_thrust: float) -> dict:
     n = s["t_s"].size
     track = _tracking_mask(s["segment"])
     thr = s["thrust_norm"][track]
-    tilt = np.hypot(s["roll_cmd_rad"], s["pitch_cmd_rad"])[track]
+    tilt = np.asarray(s["tilt_rad"])[track]
     sp_thr = spectrum_peak(s["t_s"][track], thr, floor_rms=THRUST_PEAK_FLOOR_PCT_HOVER / 100 * hover_thrust)
     sp_tilt = spectrum_peak(s["t_s"][track], tilt, floor_rms=math.radians(TILT_PEAK_FLOOR_DEG))
     worst = max(sp_thr["excess_db"], sp_tilt["excess_db"])
@@ -388,34 +411,20 @@ def step_metrics(s: dict, plan) -> dict:
 
 
 # ------------------------------------------------------------------------------------ driver
-def build_jobs(args, family: dict[str, Airframe], overlays: dict[str, dict | None]) -> list[dict]:
+def build_jobs(args) -> list[dict]:
+    """Every flight: per airframe and mission, each configuration's non-pid cases, and pid once."""
     jobs = []
-    for config, overlay in overlays.items():
-        for af_name in args.airframes:
-            for af in _with_dialects(family[af_name], args.dialects):
-                jobs += _airframe_jobs(args, config, overlay, af)
-    return jobs
-
-
-def _with_dialects(af: Airframe, dialects: str) -> list[Airframe]:
-    """The airframe with its own autopilot (``own``) or once per listed dialect."""
-    if dialects == "own":
-        return [af]
-    return [dataclasses.replace(af, name=f"{af.name}@{d}", autopilot=d) for d in dialects.split(",")]
-
-
-def _airframe_jobs(args, config: str, overlay, af: Airframe) -> list[dict]:
-    """Every (mission, case) flight of one airframe and configuration (``pid`` flies as shipped)."""
-    jobs = []
-    for mission in args.missions:
-        for case in args.cases:
-            controller = "pid" if case == "pid" else None
-            jobs.append({"mission": mission, "case": case, "config": config,
-                         "controller": controller or "as configured",
-                         "airframe": dataclasses.asdict(af), "speed": args.speed,
-                         "in_process": args.in_process, "log_root": args.logs,
-                         "mission_yaml": mission_text(mission, af, overlay if case != "pid" else None,
-                                                      controller, args.revs.get(config))})
+    for af_name in args.airframes:
+        af = FAMILY[af_name]
+        for mission in args.missions:
+            for case in args.cases:
+                for config in (["after"] if case == "pid" else args.configs):
+                    controller = "pid" if case == "pid" else None
+                    jobs.append({"mission": mission, "case": case, "config": config,
+                                 "controller": controller or "fxt",
+                                 "airframe": dataclasses.asdict(af), "speed": args.speed,
+                                 "in_process": args.in_process, "log_root": args.logs,
+                                 "mission_yaml": mission_text(mission, af, config, controller)})
     return jobs
 
 
@@ -429,18 +438,59 @@ def _ratio(a: dict | None, b: dict | None) -> float:
 
 
 def summarise(results: list[dict]) -> list[dict]:
-    """One row per (config, airframe, mission): the four cases side by side."""
+    """One row per (config, airframe, mission): the cases side by side (``pid``, flown once per
+    airframe and mission, in every configuration's row), and the targets checked."""
     rows: dict[tuple, dict] = {}
+    pid: dict[tuple, dict] = {}
     for r in results:
+        if r["case"] == "pid":
+            pid[(r["airframe"], r["mission"])] = r
+            continue
         key = (r["config"], r["airframe"], r["mission"])
         rows.setdefault(key, {"config": key[0], "airframe": key[1], "mission": key[2]})[r["case"]] = r
+    for af, mission in pid:
+        if not any(k[1:] == (af, mission) for k in rows):
+            rows[("after", af, mission)] = {"config": "after", "airframe": af, "mission": mission}
     out = []
     for row in rows.values():
+        row["pid"] = pid.get((row["airframe"], row["mission"]))
         m, p, i, st = (row.get(c) for c in CASES)
         if m is not None:
             row["rmse_over_pid"] = _ratio(m, p)
             row["impaired_over_main"] = _ratio(i, m)
+        row["targets"] = targets(row)
         out.append(row)
+    return out
+
+
+def targets(row: dict) -> dict:
+    """Each target of the benchmark: True (met), False (missed) or None (not flown)."""
+    m, _, i, st = (row.get(c) or {} for c in CASES)
+
+    def fin(v):
+        return v is not None and isinstance(v, (int, float)) and math.isfinite(v)
+
+    out: dict = {}
+    if m:
+        rmse = m.get("rmse_m")
+        lim = RMSE_TIGHT_M if row["airframe"] in TIGHT_AIRFRAMES else RMSE_WORST_M
+        to = (m.get("takeoff") or {}).get("overshoot_m")
+        out.update({
+            "completed": bool(m.get("completed")),
+            "saturated": fin(m.get("saturated_pct")) and m["saturated_pct"] < SAT_MAX_PCT,
+            "thrust_std": fin(m.get("thrust_std_pct_hover")) and m["thrust_std_pct_hover"] < THRUST_STD_MAX_PCT_HOVER,
+            "spectrum": bool(m.get("spectrum_ok")),
+            "rmse": fin(rmse) and rmse <= lim,
+            "takeoff_overshoot": fin(to) and to < TAKEOFF_OVERSHOOT_MAX_M,
+        })
+        r = row.get("rmse_over_pid")
+        out["rmse_over_pid"] = (fin(r) and r <= RMSE_OVER_PID_MAX) if row.get("pid") else None
+    if i:
+        r = row.get("impaired_over_main")
+        out["impaired"] = bool(i.get("completed")) and fin(r) and r <= IMPAIRED_OVER_MAIN_MAX
+    if st:
+        under = st.get("khat_under_bound")
+        out["step1m"] = bool(st.get("completed")) and bool(st.get("step_settled")) and under is not False
     return out
 
 
@@ -492,13 +542,15 @@ def markdown_table(rows: list[dict]) -> str:
     """The same figures as :func:`print_table`, as a Markdown table (for the README)."""
     head = ["config", "airframe", "mission", "done", "sat %", "thrust std % hover", "spectrum",
             "RMSE m", "take-off overshoot / RMSE / peak m", "pid RMSE m", "/pid", "20 ms+2 % RMSE m",
-            "/clean", "1 m step: khat max, settled"]
+            "/clean", "1 m step: khat max / bound, settled", "targets missed"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         m, p, i, st = (r.get(c) or {} for c in CASES)
         to = m.get("takeoff") or {}
         spec = "-" if not m else ("ok" if m.get("spectrum_ok") else f"peak {_f(_spectrum_worst(m), '{:.0f}')} dB")
-        stp = "-" if not st else (f"{_f(st.get('khat_max'), '{:.2f}')}, {_f(st.get('step_settled'))}"
+        miss = [k for k, v in (r.get("targets") or {}).items() if v is False]
+        stp = "-" if not st else (f"{_f(st.get('khat_max'), '{:.2f}')} / {_f(st.get('khat_bound'), '{:.2f}')}, "
+                                  f"{_f(st.get('step_settled'))}"
                                   if st.get("completed") else f"failed ({st.get('error')})")
         lines.append("| " + " | ".join([
             r["config"], r["airframe"], r["mission"], _f(m.get("completed")),
@@ -506,7 +558,7 @@ def markdown_table(rows: list[dict]) -> str:
             _f(m.get("rmse_m"), "{:.4f}"),
             " / ".join(_f(to.get(k), "{:.3f}") for k in ("overshoot_m", "rmse_m", "peak_m")),
             _f(p.get("rmse_m")), _f(r.get("rmse_over_pid"), "{:.2f}"), _f(i.get("rmse_m"), "{:.4f}"),
-            _f(r.get("impaired_over_main"), "{:.1f}"), stp]) + " |")
+            _f(r.get("impaired_over_main"), "{:.1f}"), stp, ", ".join(miss) or "none"]) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -534,26 +586,18 @@ def _load_flights(path: Path) -> list[dict]:
     """Flights of an earlier run: its ``.partial.jsonl`` or its JSON output."""
     text = path.read_text()
     if path.suffix == ".json":
-        return [row[c] for row in json.loads(text)["rows"] for c in CASES if c in row]
+        return [row[c] for row in json.loads(text)["rows"] for c in CASES if row.get(c)]
     return [json.loads(ln) for ln in text.splitlines() if ln.strip()]
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--airframes", default="all", help="comma-separated names, or all")
-    p.add_argument("--missions", default=",".join(SHIPPED_MISSIONS), help="comma-separated shipped missions")
+    p.add_argument("--airframes", default="all", help=f"comma-separated of {', '.join(FAMILY)}, or all")
+    p.add_argument("--missions", default=",".join(DEFAULT_MISSIONS),
+                   help=f"comma-separated of {', '.join(SHIPPED_MISSIONS)} (default: paper_helix)")
     p.add_argument("--cases", default=",".join(CASES),
                    help=f"comma-separated of {', '.join(CASES)} (none: only tabulate --merge files)")
-    p.add_argument("--config", default="before", help="comma-separated configurations (before = as shipped)")
-    p.add_argument("--overlay", action="append", default=[], metavar="NAME=FILE",
-                   help="YAML merged into every mission for configuration NAME "
-                        "(default missions/robust/NAME.yaml)")
-    p.add_argument("--dialects", default="own",
-                   help="own (each airframe's autopilot) or a comma list of px4,ardupilot: fly each airframe "
-                        "with each")
-    p.add_argument("--missions-rev", action="append", default=[], metavar="NAME=REV",
-                   help="configuration NAME flies the shipped missions of git revision REV (e.g. "
-                        "before=main: today's missions on this tree's code)")
+    p.add_argument("--config", default=",".join(CONFIGS), help="before, after or both (default)")
     p.add_argument("--speed", type=float, default=1.0, help="plant speed-up (default 1: real time)")
     p.add_argument("--in-process", action="store_true", help="fly in-process (no sockets, fast)")
     p.add_argument("--jobs", type=int, default=2, help="flights at once (default 2, at most 2)")
@@ -566,35 +610,21 @@ def main(argv=None) -> int:
                         "table (repeatable)")
     args = p.parse_args(argv)
 
-    out_dir = Path(tempfile.mkdtemp(prefix="bench-robust-airframes-"))
-    family = airframe_family(out_dir)
-    args.airframes = list(family) if args.airframes == "all" else args.airframes.split(",")
-    missing = [a for a in args.airframes if a not in family]
-    if missing:
-        print(f"bench_robust: airframe(s) not in this tree: {', '.join(missing)} "
-              f"(known: {', '.join(family)})", file=sys.stderr)
-        args.airframes = [a for a in args.airframes if a in family]
+    args.airframes = list(FAMILY) if args.airframes == "all" else args.airframes.split(",")
     args.missions = args.missions.split(",")
     args.cases = [] if args.cases == "none" else args.cases.split(",")
-    bad = [c for c in args.cases if c not in CASES]
-    if bad or not args.airframes:
-        p.error(f"unknown case(s) {bad}" if bad else "no airframe to fly")
-    files = dict(o.split("=", 1) for o in args.overlay)
-    args.revs = dict(o.split("=", 1) for o in args.missions_rev)
+    args.configs = args.config.split(",")
+    for what, vals, known in (("airframe", args.airframes, FAMILY), ("mission", args.missions, SHIPPED_MISSIONS),
+                              ("case", args.cases, CASES), ("config", args.configs, CONFIGS)):
+        bad = [v for v in vals if v not in known]
+        if bad:
+            p.error(f"unknown {what}(s) {', '.join(bad)} (known: {', '.join(known)})")
     args.logs = str(Path(args.logs) if args.logs else Path(args.out).with_suffix(".logs"))
-    overlays: dict[str, dict | None] = {}
-    for name in args.config.split(","):
-        if name not in files and (name == "before" or name in args.revs):
-            overlays[name] = None
-            continue
-        path = Path(files.get(name, ROOT / "missions" / "robust" / f"{name}.yaml"))
-        if not path.exists():
-            p.error(f"configuration {name!r}: overlay {path} not found")
-        overlays[name] = yaml.safe_load(path.read_text()) or {}
-    jobs = build_jobs(args, family, overlays)
+    jobs = build_jobs(args)
     jobs_n = max(1, min(2, args.jobs))
     print(f"bench_robust: {len(jobs)} flights, {jobs_n} at a time, "
           f"{'in-process' if args.in_process else f'MAVLink x{args.speed:g}'}", file=sys.stderr)
+    load_start = os.getloadavg()[0]
     results = []
     partial = Path(args.out).with_suffix(".partial.jsonl")
     partial.write_text("")  # one line per finished flight, so an interrupted run keeps its flights
@@ -622,13 +652,21 @@ def main(argv=None) -> int:
     if args.markdown:
         Path(args.markdown).write_text(markdown_table(rows))
     doc = {"speed": args.speed, "in_process": args.in_process, "jobs": jobs_n,
-           "airframes": {a: dataclasses.asdict(family[a]) for a in args.airframes},
+           "load_1min_start": load_start, "load_1min_end": os.getloadavg()[0],
+           "airframes": {a: {**dataclasses.asdict(FAMILY[a]), "vehicle": vehicle_section(FAMILY[a]),
+                             "theorem6_bound_s": vehicle_gains(vehicle_section(FAMILY[a]))["theorem6_bound_s"]}
+                         for a in args.airframes},
            "logs": args.logs,
            "criteria": {"spectrum_min_hz": SPECTRUM_MIN_HZ, "spectrum_peak_db": SPECTRUM_PEAK_DB,
                         "spectrum_neighbourhood_hz": SPECTRUM_NEIGHBOURHOOD_HZ,
                         "thrust_peak_floor_pct_hover": THRUST_PEAK_FLOOR_PCT_HOVER,
                         "tilt_peak_floor_deg": TILT_PEAK_FLOOR_DEG, "step_m": STEP_M,
-                        "settle_band_m": SETTLE_BAND_M, "step_hold_max_s": STEP_HOLD_S},
+                        "settle_band_m": SETTLE_BAND_M, "step_hold_max_s": STEP_HOLD_S,
+                        "sat_max_pct": SAT_MAX_PCT, "thrust_std_max_pct_hover": THRUST_STD_MAX_PCT_HOVER,
+                        "rmse_tight_m": RMSE_TIGHT_M, "rmse_worst_m": RMSE_WORST_M,
+                        "rmse_over_pid_max": RMSE_OVER_PID_MAX,
+                        "takeoff_overshoot_max_m": TAKEOFF_OVERSHOOT_MAX_M,
+                        "impaired_over_main_max": IMPAIRED_OVER_MAIN_MAX},
            "rows": rows}
     Path(args.out).write_text(json.dumps(_clean(doc), indent=1, default=_jsonable) + "\n")
     print(f"wrote {args.out}", file=sys.stderr)

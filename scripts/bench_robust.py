@@ -267,6 +267,27 @@ def _fly_in_process(job: dict, plan) -> tuple:
     return ok, None if ok else "stopped before the mission's end", tracking, takeoff, series
 
 
+def _ports(base: int | None) -> tuple[int, int]:
+    """Two free loopback UDP ports: any (``base`` None) or the first free pair from ``base``
+    (a shared machine's port range), so concurrent flights and other users never collide."""
+    import socket
+
+    from offboard_fxt.runtime.plant_process import free_port
+
+    if base is None:
+        return free_port(), free_port()
+    for p in range(base, base + 40, 2):
+        try:
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as a, \
+                 socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as b:
+                a.bind(("127.0.0.1", p))
+                b.bind(("127.0.0.1", p + 1))
+            return p, p + 1
+        except OSError:
+            continue
+    raise RuntimeError(f"no free UDP port pair in {base}-{base + 40}")
+
+
 def fly_job(job: dict) -> dict:
     """Fly one job (in a worker process); returns the metrics of the case."""
     plan = _plan(job)
@@ -279,12 +300,12 @@ def fly_job(job: dict) -> dict:
         from offboard_fxt.errors import FlightError
         from offboard_fxt.link.pymavlink_link import PymavlinkLink
         from offboard_fxt.runtime.flight import Flight
-        from offboard_fxt.runtime.plant_process import PlantProcess, free_port
+        from offboard_fxt.runtime.plant_process import PlantProcess
 
         tmp = Path(job["log_root"]) / f"{job['config']}_{af['name']}_{job['mission']}_{job['case']}"
         tmp.mkdir(parents=True, exist_ok=True)
         (tmp / "mission.yaml").write_text(job["mission_yaml"])
-        port, plant_port = free_port(), free_port()
+        port, plant_port = _ports(job.get("port_base"))
         args = ["--speed", str(job["speed"]), "--quiet", "--airframe", af["plant"], "--autopilot",
                 af["autopilot"], "--disturbance", "case1", "--seed", "1"]
         if job["case"] == "impaired":
@@ -601,6 +622,8 @@ def main(argv=None) -> int:
     p.add_argument("--speed", type=float, default=1.0, help="plant speed-up (default 1: real time)")
     p.add_argument("--in-process", action="store_true", help="fly in-process (no sockets, fast)")
     p.add_argument("--jobs", type=int, default=2, help="flights at once (default 2, at most 2)")
+    p.add_argument("--port-base", type=int, default=None, metavar="PORT",
+                   help="use UDP ports from PORT (80 of them) instead of any free ones")
     p.add_argument("--out", default="bench_robust.json", help="JSON output (default bench_robust.json)")
     p.add_argument("--markdown", default=None, metavar="FILE", help="also write the table as Markdown")
     p.add_argument("--logs", default=None, metavar="DIR",
@@ -621,6 +644,9 @@ def main(argv=None) -> int:
             p.error(f"unknown {what}(s) {', '.join(bad)} (known: {', '.join(known)})")
     args.logs = str(Path(args.logs) if args.logs else Path(args.out).with_suffix(".logs"))
     jobs = build_jobs(args)
+    if args.port_base is not None:  # each flight its own 40-port window: no race between workers
+        for k, j in enumerate(jobs):
+            j["port_base"] = args.port_base + 40 * (k % max(1, min(2, args.jobs)))
     jobs_n = max(1, min(2, args.jobs))
     print(f"bench_robust: {len(jobs)} flights, {jobs_n} at a time, "
           f"{'in-process' if args.in_process else f'MAVLink x{args.speed:g}'}", file=sys.stderr)

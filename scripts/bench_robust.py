@@ -8,10 +8,12 @@ disturbance, two configurations:
 * ``before``  today's behaviour, pinned by ``tests/plant/missions/paper_helix_legacy.yaml``: the
               x500 vehicle section on every airframe, the soft FxT set, the paper's observer, no
               loop options (other missions: their segments with that controller and vehicle);
-* ``after``   the mission as shipped with the airframe's own vehicle section (mass, gravity, hover
-              thrust, thrust limit and motor lag from the plant's airframe, the attitude time
-              constant of :data:`FAMILY`, the reporting model's velocity noise) and the gains and
-              observer ``offboard_fxt.control.tuning.flight_gains`` derives from it;
+* ``after``   the mission as shipped with the airframe's own vehicle section (the bundled vehicle
+              file ``offboard_fxt/examples/vehicles/NAME.yaml``; for the generated members the
+              plant airframe's mass, gravity, hover thrust, thrust limit and motor lag, the
+              attitude time constant of :data:`FAMILY` and the reporting model's velocity
+              noise) and ``gains: auto`` / ``observer: auto`` (the gain rule of
+              ``offboard_fxt.control.tuning.flight_gains`` applied at load);
 
 and per configuration the cases
 
@@ -122,9 +124,17 @@ FAMILY = {
 }
 
 
+VEHICLES_DIR = ROOT / "offboard_fxt" / "examples" / "vehicles"
+"""Controller-side vehicle files of the bundled airframes (``NAME.yaml``)."""
+
+
 def vehicle_section(af: Airframe) -> dict:
-    """The mission ``vehicle`` section a user of ``af`` writes: the airframe's numbers, its
-    attitude time constant and its reporting model's velocity noise."""
+    """The mission ``vehicle`` section a user of ``af`` writes: the bundled vehicle file when
+    there is one (``airframe: NAME``), else the plant airframe's numbers (mass, gravity, hover
+    thrust, thrust limit, motor lag), its attitude time constant and its reporting model's
+    velocity noise."""
+    if (VEHICLES_DIR / f"{af.name}.yaml").exists():
+        return {"airframe": af.name, "max_tilt_deg": 35.0}
     from sitl_plant.airframe import load_airframe
 
     fr = load_airframe(af.plant)
@@ -134,16 +144,6 @@ def vehicle_section(af: Airframe) -> dict:
             "thrust_lag_s": 0.5 * (fr.motor_tau_up_s + fr.motor_tau_down_s),
             "attitude_tau_s": af.attitude_tau_s, "velocity_noise_m_s": max(0.02, noise),
             "max_tilt_deg": 35.0}
-
-
-def vehicle_gains(vehicle: dict) -> dict:
-    """Controller gains and observer derived from a vehicle section (``flight_gains``)."""
-    from offboard_fxt.control.tuning import flight_gains
-
-    fg = flight_gains(vehicle["thrust_lag_s"], vehicle["attitude_tau_s"],
-                      velocity_noise_m_s=vehicle["velocity_noise_m_s"], g_m_s2=vehicle["g_m_s2"])
-    return {"gains": {k: round(float(v), 4) for k, v in dataclasses.asdict(fg.gains).items()},
-            "observer": dataclasses.asdict(fg.observer), "theorem6_bound_s": fg.theorem6_bound_s}
 
 
 def _mission(mission: str) -> dict:
@@ -168,10 +168,9 @@ def mission_text(mission: str, af: Airframe, config: str, controller: str | None
     if controller is not None:
         data["controller"] = {"name": controller}
         data.pop("observer", None)
-    else:
-        g = vehicle_gains(data["vehicle"])
-        data["controller"] = {"name": "fxt", "gains": g["gains"]}
-        data["observer"] = g["observer"]
+    else:  # the gains and observer the loader derives from the vehicle section
+        data["controller"] = {"name": "fxt", "gains": "auto"}
+        data["observer"] = "auto"
     return yaml.safe_dump(data, sort_keys=False)
 
 
@@ -679,8 +678,7 @@ def main(argv=None) -> int:
         Path(args.markdown).write_text(markdown_table(rows))
     doc = {"speed": args.speed, "in_process": args.in_process, "jobs": jobs_n,
            "load_1min_start": load_start, "load_1min_end": os.getloadavg()[0],
-           "airframes": {a: {**dataclasses.asdict(FAMILY[a]), "vehicle": vehicle_section(FAMILY[a]),
-                             "theorem6_bound_s": vehicle_gains(vehicle_section(FAMILY[a]))["theorem6_bound_s"]}
+           "airframes": {a: {**dataclasses.asdict(FAMILY[a]), "vehicle": vehicle_section(FAMILY[a])}
                          for a in args.airframes},
            "logs": args.logs,
            "criteria": {"spectrum_min_hz": SPECTRUM_MIN_HZ, "spectrum_peak_db": SPECTRUM_PEAK_DB,

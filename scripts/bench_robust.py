@@ -577,7 +577,8 @@ def markdown_table(rows: list[dict]) -> str:
             _f(m.get("saturated_pct"), "{:.1f}"), _f(m.get("thrust_std_pct_hover"), "{:.1f}"), spec,
             _f(m.get("rmse_m"), "{:.4f}"),
             " / ".join(_f(to.get(k), "{:.3f}") for k in ("overshoot_m", "rmse_m", "peak_m")),
-            _f(p.get("rmse_m")), _f(r.get("rmse_over_pid"), "{:.2f}"), _f(i.get("rmse_m"), "{:.4f}"),
+            _f(p.get("rmse_m")), _f(r.get("rmse_over_pid"), "{:.2f}"),
+            _f(i.get("rmse_m"), "{:.4f}") if not i or i.get("completed") else f"aborted ({i.get('error')})",
             _f(r.get("impaired_over_main"), "{:.1f}"), stp, ", ".join(miss) or "none"]) + " |")
     return "\n".join(lines) + "\n"
 
@@ -672,7 +673,9 @@ def main(argv=None) -> int:
     for path in args.merge:  # earlier flights first: this run's replace them where they overlap
         merged += _load_flights(Path(path))
     rows = summarise(merged + results)
-    rows.sort(key=lambda r: (r["config"], r["airframe"], r["mission"]))
+    order = list(FAMILY)
+    rows.sort(key=lambda r: (order.index(r["airframe"]) if r["airframe"] in order else len(order),
+                             r["mission"], CONFIGS.index(r["config"]) if r["config"] in CONFIGS else 9))
     print_table(rows)
     if args.markdown:
         Path(args.markdown).write_text(markdown_table(rows))

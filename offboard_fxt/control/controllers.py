@@ -146,14 +146,10 @@ class SlidingModePositionController:
             dhat = np.zeros(3)
         e = state.pos_enu_m - ref.pos_enu_m
         de = state.vel_enu_m_s - ref.vel_enu_m_s
-        u = np.empty(3)
-        s = np.empty(3)
-        thrust, phi_d, theta_d, sat = position_law(
-            self._kind, self._g, self._lim, self.mass_kg, self.g_m_s2, e, de,
-            ref.acc_enu_m_s2, ref.yaw_rad, np.ascontiguousarray(dhat, dtype=float), u, s
-        )
-        if not (math.isfinite(thrust) and math.isfinite(phi_d) and math.isfinite(theta_d)):
+        law = self._law(e, de, ref, dhat)
+        if law is None:
             return self._invalid(t_s)
+        thrust, phi_d, theta_d, sat, u, s = law
         self._t_prev = state.t_s
         self._zb_prev = zb_now.copy()
         self._thrust_prev_n = thrust
@@ -169,6 +165,22 @@ class SlidingModePositionController:
             valid=True,
             saturated=bool(sat),
         )
+
+    def _law(self, e, de, ref: Reference, dhat):
+        """Per-axis law + eq (3) for errors ``e`` [m], ``de`` [m/s] and estimate ``dhat`` [m/s^2].
+
+        Returns ``(thrust_n, phi_d, theta_d, saturated, u, s)``, or None when the result is not
+        finite (the caller sends its invalid command).
+        """
+        u = np.empty(3)
+        s = np.empty(3)
+        thrust, phi_d, theta_d, sat = position_law(
+            self._kind, self._g, self._lim, self.mass_kg, self.g_m_s2, e, de,
+            ref.acc_enu_m_s2, ref.yaw_rad, np.ascontiguousarray(dhat, dtype=float), u, s
+        )
+        if not (math.isfinite(thrust) and math.isfinite(phi_d) and math.isfinite(theta_d)):
+            return None
+        return thrust, phi_d, theta_d, sat, u, s
 
     def _khat(self) -> np.ndarray:
         return self.observer.khat.copy() if self.observer is not None else np.zeros(3)
@@ -222,14 +234,10 @@ class SlidingModePositionController:
             vel = vel + acc * h
         e = pos - ref.pos_enu_m
         de = vel - ref.vel_enu_m_s
-        u = np.empty(3)
-        s = np.empty(3)
-        thrust, phi_d, theta_d, sat = position_law(
-            self._kind, self._g, self._lim, self.mass_kg, self.g_m_s2, e, de,
-            ref.acc_enu_m_s2, ref.yaw_rad, np.ascontiguousarray(dhat, dtype=float), u, s
-        )
-        if not (math.isfinite(thrust) and math.isfinite(phi_d) and math.isfinite(theta_d)):
+        law = self._law(e, de, ref, dhat)
+        if law is None:
             return self._invalid(t_s)
+        thrust, phi_d, theta_d, sat, u, s = law
         q = euler_zyx_to_quat(phi_d, theta_d, ref.yaw_rad)
         dtc = t_s - self._t_cmd_prev if self._t_cmd_prev is not None else 0.0
         limited = False

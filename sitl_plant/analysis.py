@@ -1,6 +1,6 @@
 """Measurements that compare the plant with flights on real autopilots (scipy.signal).
 
-The same functions measure the real-SITL logs (``shared/data/real-sitl``) and the plant's
+The same functions measure the real-SITL logs (``docs/real-sitl``) and the plant's
 flights, so a number in ``sitl_plant/README.md`` means the same on both:
 
 * :func:`hf_noise_std`: high-frequency noise of a signal, the standard deviation of its residual

@@ -7,7 +7,7 @@
 #   [ATC]    ArduPilot libraries/AC_AttitudeControl (AC_AttitudeControl.h, _Multi.h defaults)
 #   [INS]    ArduPilot AP_InertialSensor INS_GYRO_FILTER default
 #   [8.2]    shared/design/mavlink.md section 8.2 (measured on ArduCopter SITL)
-#   [log]    shared/data/real-sitl/arducopter-4.7dev_paper_helix_fxt.csv
+#   [log]    docs/real-sitl/arducopter-4.7dev_paper_helix_fxt.csv
 name: arducopter_quad
 mass_kg: 3.0                      # Model.mass [FRAME]
 g_m_s2: 9.81

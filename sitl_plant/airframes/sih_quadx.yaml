@@ -5,7 +5,7 @@
 #   [10040]  PX4 v1.16 ROMFS/px4fmu_common/init.d-posix/airframes/10040_sihsim_quadx
 #   [MC]     PX4 v1.16 rc.mc_defaults and the mc_att_control / mc_rate_control parameter defaults
 #   [8.x]    shared/design/mavlink.md section 8 (measured on PX4 v1.16 SIH)
-#   [log]    shared/data/real-sitl/px4-v1.16-sih_paper_helix_fxt.csv (the shipped helix flown on it)
+#   [log]    docs/real-sitl/px4-v1.16-sih_paper_helix_fxt.csv (the shipped helix flown on it)
 name: sih_quadx
 mass_kg: 1.0                      # SIH_MASS [SIH]
 g_m_s2: 9.81                      # SIH uses WGS84 gravity at the home latitude, 9.81 at 47.4 deg [SIH]

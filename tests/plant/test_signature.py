@@ -1,7 +1,7 @@
 """The plant against the real vehicle: today's controller on sih_quadx fails as on PX4 SIH.
 
 A plant that cannot show a failure that exists cannot prove its fix. Flown on real PX4 v1.16 SIH
-(``shared/data/real-sitl/px4-v1.16-sih_paper_helix_fxt.csv``), the shipped helix with today's
+(``docs/real-sitl/px4-v1.16-sih_paper_helix_fxt.csv``), the shipped helix with today's
 gains limit-cycles: thrust bang-bang at 3.05-3.28 Hz (thrust std 0.31), 38 % saturated ticks,
 the vertical acceleration 81.6-86.8 deg behind the thrust command at the cycle frequency
 (:func:`sitl_plant.analysis.limit_cycle` on the helix segment, the tracking and the landing
@@ -60,3 +60,32 @@ def test_todays_controller_on_x500_without_reporting_model_stays_clean(plan):
     assert int(np.sum(out["saturated"][m])) == 0
     assert float(np.std(out["thrust_norm"][m])) < 0.02
     assert out["rmse_m"] < 0.02, out["rmse_m"]
+
+
+REAL_SIH_LOG = Path(__file__).resolve().parents[2] / "docs" / "real-sitl" / "px4-v1.16-sih_paper_helix_fxt.csv"
+
+
+def _real_log_after_takeoff() -> dict[str, np.ndarray]:
+    import csv
+
+    with open(REAL_SIH_LOG, encoding="utf-8") as fh:
+        rows = [r for r in csv.DictReader(line for line in fh if not line.startswith("#"))
+                if r["segment"] not in ("", "takeoff") and r["thrust_norm"] != ""]
+    return {k: np.array([float(r[k]) for r in rows]) for k in ("t_s", "thrust_norm", "vz_m_s", "saturated")}
+
+
+def test_plant_limit_cycle_matches_the_real_px4_sih_log_measured_the_same_way(plan):
+    # GIVEN the real PX4 v1.16 SIH flight of this configuration (shipped log) and the plant's
+    # in-process flight of the same pinned configuration on sih_quadx
+    real = _real_log_after_takeoff()
+    real_cyc = limit_cycle(real["t_s"], real["thrust_norm"], real["vz_m_s"])
+    out = fly_in_process(plan, disturbance="none", airframe="sih_quadx", seed=1)
+    m = _after_takeoff(out)
+    sim_cyc = limit_cycle(out["t_s"][m], out["thrust_norm"][m], out["vel_enu_m_s"][m, 2])
+    # WHEN both are measured by the same function (Welch, 0.12 Hz bins at 30 Hz / 256)
+    # THEN the cycle frequencies agree within 0.3 Hz (between two and three Welch bins; the real
+    # log's segments spread 3.05-3.28 Hz), the phase lags within 10 deg (real segments spread
+    # 81.6-86.8 deg), and the thrust std within 30 %
+    assert abs(sim_cyc["freq_hz"] - real_cyc["freq_hz"]) <= 0.3, (sim_cyc, real_cyc)
+    assert abs(sim_cyc["phase_lag_deg"] - real_cyc["phase_lag_deg"]) <= 10.0, (sim_cyc, real_cyc)
+    assert abs(sim_cyc["thrust_std"] / real_cyc["thrust_std"] - 1.0) <= 0.3, (sim_cyc, real_cyc)

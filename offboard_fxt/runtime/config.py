@@ -77,6 +77,26 @@ class RuntimeConfig:
         Band of the settle-time metric [m].
     status_period_s : float
         Wall period of the live status line [s].
+    prepare_timeout_s : float
+        Longest wait for the link's preparation (stream requests answered) after connect [wall s].
+    poll_period_s : float
+        Longest wait for a message in one loop tick; bounds the loop's latency to a new state
+        and to a due setpoint [wall s].
+    retry_period_s : float
+        At most one retry of a refused hold or land command per this period [wall s].
+    hold_confirm_s : float
+        In HOLD, time the confirmed hold must last before the flight ends there or lands
+        [vehicle s, wall s before the first timestamp].
+    hold_fresh_s : float
+        In HOLD, landing is commanded only if the newest state is younger than this, so a
+        vehicle that stopped talking is not sent a land it cannot acknowledge [wall s].
+    hold_retry_window_s : float
+        A refused hold is retried only this long after entering HOLD [s].
+    hold_timeout_s : float
+        HOLD not confirmed within this long ends the flight as failed [s].
+    disarm_after_landed_s : float
+        After landing, on the ground this long (vehicle time, scaled from wall time by the
+        speed factor) without the autopilot disarming, we send disarm [s].
     """
 
     setpoint_rate_hz: float = 50.0
@@ -90,6 +110,14 @@ class RuntimeConfig:
     rate_feedforward: bool = False
     settle_band_m: float = 0.1
     status_period_s: float = 0.25
+    prepare_timeout_s: float = 5.0
+    poll_period_s: float = 0.01
+    retry_period_s: float = 1.0
+    hold_confirm_s: float = 1.0
+    hold_fresh_s: float = 1.0
+    hold_retry_window_s: float = 10.0
+    hold_timeout_s: float = 15.0
+    disarm_after_landed_s: float = 5.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.setpoint_rate_hz) and self.setpoint_rate_hz >= MIN_STREAM_RATE_HZ):
@@ -101,7 +129,9 @@ class RuntimeConfig:
                 f"stream_before_offboard_s must be at least 1 s, got {self.stream_before_offboard_s!r}"
             )
         for name in ("connect_timeout_s", "ready_timeout_s", "offboard_timeout_s", "arm_timeout_s",
-                     "land_timeout_s", "link_lost_s", "settle_band_m", "status_period_s"):
+                     "land_timeout_s", "link_lost_s", "settle_band_m", "status_period_s",
+                     "prepare_timeout_s", "poll_period_s", "retry_period_s", "hold_confirm_s",
+                     "hold_fresh_s", "hold_retry_window_s", "hold_timeout_s", "disarm_after_landed_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be positive, got {v!r}")

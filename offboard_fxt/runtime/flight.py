@@ -37,7 +37,7 @@ from offboard_fxt.link.telemetry import LANDED_ON_GROUND, StateSample
 from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
 from offboard_fxt.runtime.flightlog import FlightLog, percentiles, takeoff_metrics, tracking_metrics
-from offboard_fxt.runtime.phases import Phase, PhaseMachine, phase_for_segment
+from offboard_fxt.runtime.phases import Event, Phase, PhaseMachine, phase_for_segment, segment_event
 from offboard_fxt.runtime.supervisor import Fault, Supervisor
 from offboard_fxt.types import Reference
 
@@ -120,15 +120,20 @@ class Flight:
         Where ``flight.csv`` and ``summary.json`` go.
     status : callable (str) -> None, optional
         Receives the live status line a few times per second.
+    clock : callable () -> float, optional
+        Wall clock [s]; the link must stamp received messages with the same clock. Default
+        :func:`time.monotonic`; tests pass a fake one to make timing exact.
     """
 
-    def __init__(self, link, plan: FlightPlan, log_dir: Path, status: Callable[[str], None] | None = None):
+    def __init__(self, link, plan: FlightPlan, log_dir: Path, status: Callable[[str], None] | None = None,
+                 clock: Callable[[], float] = time.monotonic):
+        self.clock = clock
         self.link = link
         self.plan = plan
         self.cfg = plan.runtime
         self.log_dir = Path(log_dir)
         self.status = status
-        self.sm = PhaseMachine(time.monotonic())
+        self.sm = PhaseMachine(self.clock())
         self.sup = Supervisor(plan.safety)
         self.step: ControlStep | None = None
         self._liftoff: LiftoffDetector | None = None
@@ -181,14 +186,14 @@ class Flight:
 
     # ------------------------------------------------------------------ helpers
     def _now(self) -> tuple[float, float]:
-        wall = time.monotonic()
+        wall = self.clock()
         tel = self.link.telemetry
         veh = tel.clock.now(wall) if tel is not None else math.nan
         return wall, veh
 
-    def _go(self, phase: Phase, reason: str = "") -> None:
+    def _go(self, event: Event, reason: str = "") -> None:
         wall, veh = self._now()
-        self.sm.go(phase, veh, wall, reason)
+        self.sm.fire(event, veh, wall, reason)
 
     def _elapsed(self) -> float:
         wall, veh = self._now()
@@ -202,7 +207,7 @@ class Flight:
 
     def _fail(self, message: str) -> None:
         self.error = message
-        self._go(Phase.FAILED, message)
+        self._go(Event.FAIL, message)
 
     def _last_text(self) -> str:
         texts = list(self.link.telemetry.statustext) if self.link.telemetry else []
@@ -225,15 +230,15 @@ class Flight:
                 self._fail(str(exc))
                 raise
             self.log = FlightLog(self.log_dir, self._header())
-            self.link.prepare(5.0)
-            self._go(Phase.WAIT_READY, f"{self.link.dialect.name} sys {self.link.target_system}")
+            self.link.prepare(self.cfg.prepare_timeout_s)
+            self._go(Event.HEARTBEAT, f"{self.link.dialect.name} sys {self.link.target_system}")
             while not self.sm.finished:
                 self._tick()
         except FlightError as exc:
             if self.error is None:
                 self.error = str(exc)
             if not self.sm.finished:
-                self.sm.go(Phase.FAILED, *self._now()[::-1], str(exc))
+                self.sm.fire(Event.FAIL, *self._now()[::-1], str(exc))
         finally:
             if old is not None:
                 signal.signal(signal.SIGINT, old[0])
@@ -263,13 +268,13 @@ class Flight:
 
     def _poll_timeout(self, wall: float) -> float:
         if not self.streaming:
-            return 0.01
+            return self.cfg.poll_period_s
         speed = self.link.telemetry.clock.speed
         due = self.last_sent_wall + 1.0 / (self.cfg.setpoint_rate_hz * max(speed, 1e-3))
-        return max(0.0, min(0.01, due - wall))
+        return max(0.0, min(self.cfg.poll_period_s, due - wall))
 
     def _tick(self) -> None:
-        wall = time.monotonic()
+        wall = self.clock()
         self.link.poll(self._poll_timeout(wall))
         sample = self.link.telemetry.take_state()
         try:
@@ -323,7 +328,7 @@ class Flight:
         row = {"t_s": st.t_s, "t_wall_s": sample.wall_s, "phase": self.sm.phase.value, "segment": ""}
         rel = st.pos_enu_m - self.origin
         tel = self.link.telemetry
-        age = self.sup.state_age_s(st.t_s, tel.clock.last_vehicle_s, sample.wall_s, time.monotonic(),
+        age = self.sup.state_age_s(st.t_s, tel.clock.last_vehicle_s, sample.wall_s, self.clock(),
                                    tel.clock.speed)
         if self.sm.flying and self.step is not None:
             lifted = self._lifted_off()
@@ -340,7 +345,7 @@ class Flight:
             else:
                 phase = phase_for_segment(kind)
                 if phase != self.sm.phase:
-                    self._go(phase, f"segment {idx} {kind}")
+                    self._go(segment_event(kind), f"segment {idx} {kind}")
                 out = self.step.update(st, ref, delay_s=delay, lifted_off=lifted)
                 sp = encode_step_output(out, rate_feedforward=self.cfg.rate_feedforward)
                 err = st.pos_enu_m - ref.pos_enu_m
@@ -350,7 +355,7 @@ class Flight:
                 else:
                     self.sp = sp
                     self._send(sample.wall_s)
-                    self.compute_s.append(time.monotonic() - sample.wall_s)
+                    self.compute_s.append(self.clock() - sample.wall_s)
                 row.update(phase=self.sm.phase.value, segment=f"{idx}:{kind}",
                            **step_row(out, ref, self.origin, err),
                            compute_ms=(self.compute_s[-1] * 1e3 if fault is None else math.nan))
@@ -421,7 +426,7 @@ class Flight:
             return None
         seen = [w for w in (tel.last_heartbeat_wall_s, tel.latest.wall_s if tel.latest else math.nan)
                 if math.isfinite(w)]
-        silent_s = time.monotonic() - max(seen) if seen else 0.0
+        silent_s = self.clock() - max(seen) if seen else 0.0
         if silent_s <= self.cfg.link_lost_s:
             return None
         before = f"{self.fault.message}; " if self.fault is not None else ""
@@ -453,7 +458,7 @@ class Flight:
             latest = tel.latest
             if latest is None:
                 return
-            wall = time.monotonic()
+            wall = self.clock()
             age = self.sup.state_age_s(latest.state.t_s, tel.clock.last_vehicle_s, latest.wall_s, wall,
                                        tel.clock.speed)
             fault = self.sup.check_age(age)
@@ -482,19 +487,19 @@ class Flight:
             return
         if first or self.sm.phase != Phase.HOLD:
             self.cmd = self.link.set_mode(self.link.dialect.hold)
-            self._go(Phase.HOLD, fault.message)
+            self._go(Event.FAULT, fault.message)
 
-    def _retry_due(self, period_s: float = 1.0) -> bool:
-        """At most one retry of a refused hold/land command per ``period_s`` of wall time."""
-        wall = time.monotonic()
-        if wall - self._last_retry_wall < period_s:
+    def _retry_due(self) -> bool:
+        """At most one retry of a refused hold/land command per ``retry_period_s`` of wall time."""
+        wall = self.clock()
+        if wall - self._last_retry_wall < self.cfg.retry_period_s:
             return False
         self._last_retry_wall = wall
         return True
 
     def _land(self, reason: str) -> None:
         self.cmd = self.link.land()
-        self._go(Phase.AUTOLAND, reason)
+        self._go(Event.LAND, reason)
 
     def _finish_mission(self) -> None:
         self._land("mission complete")
@@ -509,14 +514,14 @@ class Flight:
                 _, _, yaw_enu = frames.quat_to_euler_zyx(tel.latest.state.q_wxyz)
                 self.sp = idle_setpoint(frames.yaw_enu_to_ned(yaw_enu), 0.0)
                 self.streaming = True
-                self._go(Phase.STREAMING, "estimate valid")
+                self._go(Event.ESTIMATE_VALID, "estimate valid")
             elif self._elapsed() > self.cfg.ready_timeout_s:
                 self._fail(f"the vehicle did not report a valid estimate within {self.cfg.ready_timeout_s:g} s"
                            f"{self._last_text()}")
         elif ph == Phase.STREAMING:
             if self._vehicle_elapsed() >= self.cfg.stream_before_offboard_s:
                 self.cmd = self.link.set_mode(d.offboard)
-                self._go(Phase.OFFBOARD, f"requested {d.offboard.name}")
+                self._go(Event.STREAMED, f"requested {d.offboard.name}")
         elif ph == Phase.OFFBOARD:
             c = self.cmd
             if c.done and not c.accepted:
@@ -528,7 +533,7 @@ class Flight:
                 self._hb_at_ack = tel.heartbeats
             if c.accepted and tel.heartbeats > self._hb_at_ack and tel.custom_mode == d.offboard.custom_mode:
                 self.cmd = self.link.arm(True)
-                self._go(Phase.ARMING, f"{d.offboard.name} confirmed by heartbeat")
+                self._go(Event.OFFBOARD_CONFIRMED, f"{d.offboard.name} confirmed by heartbeat")
             elif self._elapsed() > self.cfg.offboard_timeout_s:
                 self.streaming = False
                 self._fail(f"{d.offboard.name} not confirmed within {self.cfg.offboard_timeout_s:g} s "
@@ -561,7 +566,7 @@ class Flight:
         self.step.reset(st, self._reference_at_start(), lifted_off=lifted)
         ref, idx, kind, _ = self._reference(st.t_s, lifted)
         self._hb_at_ack = max(self._hb_at_ack, 1)
-        self._go(phase_for_segment(kind), f"armed at ({', '.join(f'{v:.2f}' for v in self.origin)}) m ENU")
+        self._go(segment_event(kind), f"armed at ({', '.join(f'{v:.2f}' for v in self.origin)}) m ENU")
 
     def _autoland(self) -> None:
         tel = self.link.telemetry
@@ -578,13 +583,14 @@ class Flight:
             elif self._signum is not None:
                 self._fail(f"interrupted by {signal.Signals(self._signum).name}: landed and disarmed")
             else:
-                self._go(Phase.DONE, "disarmed")
+                self._go(Event.DISARMED, "disarmed")
             return
-        wall = time.monotonic()
+        wall = self.clock()
         if tel.landed_state == LANDED_ON_GROUND:
             if math.isnan(self._on_ground_since):
                 self._on_ground_since = wall
-            if wall - self._on_ground_since > 5.0 / max(tel.clock.speed, 1.0) and not self._disarm_sent:
+            on_ground_s = wall - self._on_ground_since
+            if on_ground_s > self.cfg.disarm_after_landed_s / max(tel.clock.speed, 1.0) and not self._disarm_sent:
                 self.link.arm(False)
                 self._disarm_sent = True
         if self._elapsed() > self.cfg.land_timeout_s:
@@ -601,23 +607,23 @@ class Flight:
         if not tel.armed:
             self._fail(f"{f.message}; vehicle disarmed")
             return
-        fresh = tel.latest is not None and (time.monotonic() - tel.latest.wall_s) < 1.0
-        if wants_land and held and fresh and self._vehicle_elapsed() >= 1.0:
+        fresh = tel.latest is not None and (self.clock() - tel.latest.wall_s) < self.cfg.hold_fresh_s
+        if wants_land and held and fresh and self._vehicle_elapsed() >= self.cfg.hold_confirm_s:
             self._land(f"{f.message}: landing")
             return
-        if not wants_land and held and self._vehicle_elapsed() >= 1.0:
+        if not wants_land and held and self._vehicle_elapsed() >= self.cfg.hold_confirm_s:
             self._fail(f"{f.message}; commanded {d.hold.name}, the vehicle holds")
             return
-        if c is not None and c.done and not c.accepted and self._elapsed() < 10.0 and self._retry_due():
+        if c is not None and c.done and not c.accepted and self._elapsed() < self.cfg.hold_retry_window_s and self._retry_due():
             self.cmd = self.link.set_mode(d.hold)
-        if self._elapsed() > 15.0:
+        if self._elapsed() > self.cfg.hold_timeout_s:
             self._fail(f"{f.message}; {d.hold.name} not confirmed ({c.describe() if c else '-'})")
 
     # ------------------------------------------------------------------ output
     def _show_status(self) -> None:
         if self.status is None:
             return
-        wall = time.monotonic()
+        wall = self.clock()
         if wall - self._last_status < self.cfg.status_period_s:
             return
         self._last_status = wall
@@ -628,7 +634,7 @@ class Flight:
         tel = self.link.telemetry
         if tel is None:
             return f"{self.sm.phase.value:<10} waiting for heartbeat"
-        wall = time.monotonic()
+        wall = self.clock()
         src = tel.state_source or "LOCAL_POSITION_NED"
         st_hz = tel.rates[src].rate_hz(wall) if src in tel.rates else 0.0
         err = self._rows["e"][-1] if self._rows["e"] and self.sm.flying else math.nan
@@ -651,7 +657,7 @@ class Flight:
             after_takeoff[start:] = True
         metrics = tracking_metrics(t, e, after_takeoff, self.cfg.settle_band_m)
         hover = np.asarray(rows["hover"], dtype=float)[after_takeoff] if t.size else np.array([])
-        wall = time.monotonic()
+        wall = self.clock()
         sent = np.asarray(self.sent_times_vehicle, dtype=float)
         sent_rate = float((sent.size - 1) / (sent[-1] - sent[0])) if sent.size > 2 and sent[-1] > sent[0] else math.nan
         max_gap = float(np.max(np.diff(sent))) if sent.size > 2 else math.nan

@@ -31,33 +31,84 @@ class Phase(enum.Enum):
     FAILED = "failed"
 
 
+class Event(enum.Enum):
+    """What happened, as the flight loop reports it to the phase machine."""
+
+    HEARTBEAT = "heartbeat"  # connected: the vehicle's first heartbeat
+    ESTIMATE_VALID = "estimate_valid"  # the vehicle's estimate is valid; streaming starts
+    STREAMED = "streamed"  # streamed long enough; offboard requested
+    OFFBOARD_CONFIRMED = "offboard_confirmed"  # ACK and heartbeat agree; arming requested
+    SEGMENT_TAKEOFF = "segment_takeoff"  # armed, or the mission entered a take-off segment
+    SEGMENT_TRACK = "segment_track"  # ... any other flying segment
+    SEGMENT_LAND = "segment_land"  # ... the mission's land segment
+    LAND = "land"  # the autopilot's landing commanded (mission end, interrupt, fault)
+    DISARMED = "disarmed"  # landed and disarmed
+    FAULT = "fault"  # the supervisor or the loop found a fault; hold commanded
+    FAIL = "fail"  # the flight ends unsuccessfully
+
+
 _FLYING = {Phase.TAKEOFF, Phase.TRACKING, Phase.LANDING}
-_ANY_FAULT = {Phase.HOLD, Phase.FAILED}
+_TERMINAL = {Phase.DONE, Phase.FAILED}
+_SEGMENT = {Event.SEGMENT_TAKEOFF: Phase.TAKEOFF, Event.SEGMENT_TRACK: Phase.TRACKING,
+            Event.SEGMENT_LAND: Phase.LANDING}
+
+
+def _table() -> dict[tuple[Phase, Event], Phase]:
+    t: dict[tuple[Phase, Event], Phase] = {
+        (Phase.CONNECTING, Event.HEARTBEAT): Phase.WAIT_READY,
+        (Phase.WAIT_READY, Event.ESTIMATE_VALID): Phase.STREAMING,
+        (Phase.STREAMING, Event.STREAMED): Phase.OFFBOARD,
+        (Phase.OFFBOARD, Event.OFFBOARD_CONFIRMED): Phase.ARMING,
+        (Phase.AUTOLAND, Event.DISARMED): Phase.DONE,
+        (Phase.HOLD, Event.LAND): Phase.AUTOLAND,
+    }
+    for src in {Phase.ARMING} | _FLYING:
+        for ev, dst in _SEGMENT.items():
+            t[(src, ev)] = dst
+    for src in _FLYING:
+        t[(src, Event.LAND)] = Phase.AUTOLAND
+    for src in Phase:
+        if src not in _TERMINAL:
+            t[(src, Event.FAULT)] = Phase.HOLD  # a second fault while holding stays in HOLD
+            t[(src, Event.FAIL)] = Phase.FAILED
+    return t
+
+
+TRANSITIONS: dict[tuple[Phase, Event], Phase] = _table()
+"""The phase machine as a pure table: (phase, event) -> next phase; a pair not in it is refused."""
 
 ALLOWED: dict[Phase, set[Phase]] = {
-    Phase.CONNECTING: {Phase.WAIT_READY} | _ANY_FAULT,
-    Phase.WAIT_READY: {Phase.STREAMING} | _ANY_FAULT,
-    Phase.STREAMING: {Phase.OFFBOARD} | _ANY_FAULT,
-    Phase.OFFBOARD: {Phase.ARMING} | _ANY_FAULT,
-    Phase.ARMING: {Phase.TAKEOFF, Phase.TRACKING, Phase.AUTOLAND} | _ANY_FAULT,
-    Phase.TAKEOFF: {Phase.TRACKING, Phase.LANDING, Phase.AUTOLAND} | _ANY_FAULT,
-    Phase.TRACKING: {Phase.TAKEOFF, Phase.LANDING, Phase.AUTOLAND} | _ANY_FAULT,
-    Phase.LANDING: {Phase.TRACKING, Phase.TAKEOFF, Phase.AUTOLAND} | _ANY_FAULT,
-    Phase.AUTOLAND: {Phase.DONE} | _ANY_FAULT,
-    Phase.HOLD: {Phase.AUTOLAND, Phase.FAILED, Phase.DONE},
-    Phase.DONE: set(),
-    Phase.FAILED: set(),
+    ph: {dst for (src, _), dst in TRANSITIONS.items() if src is ph and dst is not ph} for ph in Phase
 }
-"""Allowed transitions; anything else is a programming error."""
+"""Allowed phase changes, derived from :data:`TRANSITIONS`; anything else is a programming error."""
+
+
+def next_phase(phase: Phase, event: Event) -> Phase:
+    """The phase after ``event`` in ``phase``.
+
+    Raises
+    ------
+    RuntimeError
+        If ``event`` is not allowed in ``phase``.
+    """
+    try:
+        return TRANSITIONS[(phase, event)]
+    except KeyError:
+        raise RuntimeError(f"event {event.value} is not allowed in phase {phase.value}") from None
+
+
+def segment_event(kind: str) -> Event:
+    """Event of entering a mission segment of kind ``kind`` (``takeoff``, ``land``, anything else)."""
+    if kind == "takeoff":
+        return Event.SEGMENT_TAKEOFF
+    if kind == "land":
+        return Event.SEGMENT_LAND
+    return Event.SEGMENT_TRACK
 
 
 def phase_for_segment(kind: str) -> Phase:
     """Flying phase of a mission segment kind (``takeoff``, ``land``, anything else)."""
-    if kind == "takeoff":
-        return Phase.TAKEOFF
-    if kind == "land":
-        return Phase.LANDING
-    return Phase.TRACKING
+    return _SEGMENT[segment_event(kind)]
 
 
 @dataclass(frozen=True)
@@ -110,6 +161,18 @@ class PhaseMachine:
         self.phase = phase
         self.entered_wall_s, self.entered_vehicle_s = t_wall_s, t_vehicle_s
         self.history.append(Transition(phase.value, t_vehicle_s, t_wall_s, reason))
+
+    def fire(self, event: Event, t_vehicle_s: float, t_wall_s: float, reason: str = "") -> Phase:
+        """Apply ``event`` (:func:`next_phase`) and return the new phase; a self-transition is not
+        logged and does not restart the phase's clock.
+
+        Raises
+        ------
+        RuntimeError
+            If ``event`` is not allowed in the current phase.
+        """
+        self.go(next_phase(self.phase, event), t_vehicle_s, t_wall_s, reason)
+        return self.phase
 
     def elapsed_s(self, t_vehicle_s: float, t_wall_s: float) -> float:
         """Time in the current phase: the larger of vehicle and wall time [s]."""

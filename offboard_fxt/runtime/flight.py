@@ -36,8 +36,9 @@ from offboard_fxt.link.setpoint import (
 from offboard_fxt.link.telemetry import LANDED_ON_GROUND, StateSample
 from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
-from offboard_fxt.runtime.flightlog import FlightLog, percentiles, takeoff_metrics, tracking_metrics
+from offboard_fxt.runtime.flightlog import FlightLog
 from offboard_fxt.runtime.phases import Event, Phase, PhaseMachine, phase_for_segment, segment_event
+from offboard_fxt.runtime.recorder import FlightRecorder
 from offboard_fxt.runtime.supervisor import Fault, Supervisor
 from offboard_fxt.types import Reference
 
@@ -156,11 +157,11 @@ class Flight:
         self._disarm_sent = False
         self._last_retry_wall = -math.inf
         self._on_ground_since = math.nan
-        # statistics
-        self.compute_s: list[float] = []
-        self.ages_s: list[float] = []
-        self.sent_times_vehicle: list[float] = []
-        self._rows: dict[str, list] = {"t": [], "e": [], "phase": [], "hover": [], "seg": [], "z_err": []}
+        self.rec = FlightRecorder(self.cfg.settle_band_m)
+        # the recorder's lists, under the names readers of a Flight already use
+        self.compute_s = self.rec.compute_s
+        self.ages_s = self.rec.ages_s
+        self.sent_times_vehicle = self.rec.sent_times_vehicle
         self.log: FlightLog | None = None
 
     # ------------------------------------------------------------------ signals
@@ -359,13 +360,9 @@ class Flight:
                 row.update(phase=self.sm.phase.value, segment=f"{idx}:{kind}",
                            **step_row(out, ref, self.origin, err),
                            compute_ms=(self.compute_s[-1] * 1e3 if fault is None else math.nan))
-                self._rows["t"].append(st.t_s)
-                self._rows["e"].append(float(np.linalg.norm(err)))
-                self._rows["phase"].append(self.sm.phase.value)
-                self._rows["hover"].append(
-                    self.plan.thrust.implied_hover_thrust(float(out.diagnostics.dhat[2])))
-                self._rows["seg"].append(kind)
-                self._rows["z_err"].append(float(err[2]))
+                self.rec.step(st.t_s, float(np.linalg.norm(err)), self.sm.phase.value,
+                              self.plan.thrust.implied_hover_thrust(float(out.diagnostics.dhat[2])),
+                              kind, float(err[2]))
         # logging work comes after the setpoint has gone out
         row.update(x_m=rel[0], y_m=rel[1], z_m=rel[2], vx_m_s=st.vel_enu_m_s[0],
                    vy_m_s=st.vel_enu_m_s[1], vz_m_s=st.vel_enu_m_s[2])
@@ -404,7 +401,7 @@ class Flight:
         _, veh = self._now()
         self.last_sent_vehicle = veh
         if self.sm.flying:
-            self.sent_times_vehicle.append(veh)
+            self.rec.sent(veh)
 
     def _stream(self) -> None:
         if not self.streaming or self.sp is None:
@@ -637,7 +634,7 @@ class Flight:
         wall = self.clock()
         src = tel.state_source or "LOCAL_POSITION_NED"
         st_hz = tel.rates[src].rate_hz(wall) if src in tel.rates else 0.0
-        err = self._rows["e"][-1] if self._rows["e"] and self.sm.flying else math.nan
+        err = self.rec.last_error_m if self.sm.flying else math.nan
         age = self.ages_s[-1] * 1e3 if self.ages_s else math.nan
         t = (tel.latest.state.t_s - self.t_track0) if tel.latest and math.isfinite(self.t_track0) else math.nan
         return (f"{self.sm.phase.value:<10} mode {tel.mode_name():<12} armed {int(tel.armed)}  t {t:6.1f} s  "
@@ -646,22 +643,10 @@ class Flight:
     def summary(self) -> dict:
         """Flight summary: result, phases, tracking metrics and link statistics."""
         tel = self.link.telemetry
-        rows = self._rows
-        t = np.asarray(rows["t"], dtype=float)
-        e = np.asarray(rows["e"], dtype=float)
-        seg = np.asarray(rows["seg"], dtype=object)
-        after_takeoff = np.zeros(t.size, dtype=bool)
-        if t.size:
-            idx = np.nonzero(seg == "takeoff")[0]
-            start = idx[-1] + 1 if idx.size else 0
-            after_takeoff[start:] = True
-        metrics = tracking_metrics(t, e, after_takeoff, self.cfg.settle_band_m)
-        hover = np.asarray(rows["hover"], dtype=float)[after_takeoff] if t.size else np.array([])
         wall = self.clock()
-        sent = np.asarray(self.sent_times_vehicle, dtype=float)
-        sent_rate = float((sent.size - 1) / (sent[-1] - sent[0])) if sent.size > 2 and sent[-1] > sent[0] else math.nan
-        max_gap = float(np.max(np.diff(sent))) if sent.size > 2 else math.nan
-        stats = self.link.stats
+        link = {"autopilot": self.link.dialect.name if self.link.dialect else None,
+                **self.rec.link_section(tel, self.link.stats, wall - self.sm.history[0].t_wall_s),
+                "saturated_ticks": self.step.saturated_ticks if self.step is not None else 0}
         out = {
             "ok": self.error is None and self._signum is None,
             "result": ("interrupted" if self._signum is not None else "ok" if self.error is None else "failed"),
@@ -671,26 +656,7 @@ class Flight:
             "final_phase": self.sm.phase.value,
             "fault": vars(self.fault) if self.fault else None,
             "phases": [vars(h) for h in self.sm.history],
-            "tracking": metrics,
-            "takeoff": takeoff_metrics(t, e, np.asarray(rows["z_err"], dtype=float), seg),
-            "hover_thrust": {
-                "configured": self.plan.thrust.hover_thrust,
-                "implied_by_observer": float(np.median(hover)) if hover.size else math.nan,
-            },
-            "link": {
-                "autopilot": self.link.dialect.name if self.link.dialect else None,
-                "telemetry_rates_hz": ({k: round(v.count / max(wall - self.sm.history[0].t_wall_s, 1e-9), 2)
-                                        for k, v in sorted(tel.rates.items())} if tel else {}),
-                "state_age_ms": {k: v * 1e3 for k, v in percentiles(self.ages_s).items()},
-                "compute_ms": {k: v * 1e3 for k, v in percentiles(self.compute_s).items()},
-                "setpoint_rate_hz_vehicle_time": sent_rate,
-                "setpoint_max_gap_s_vehicle_time": max_gap,
-                "setpoints_sent": stats.setpoints_sent,
-                "setpoints_refused": stats.setpoints_refused,
-                "rtt_ms_p50": stats.rtt_p50_s() * 1e3,
-                "foreign_messages_ignored": stats.foreign_messages,
-                "speed_factor": tel.clock.speed if tel else math.nan,
-                "saturated_ticks": self.step.saturated_ticks if self.step is not None else 0,
-            },
+            **self.rec.measurements(self.plan.thrust.hover_thrust),
+            "link": link,
         }
         return out

@@ -11,6 +11,7 @@ hold (and land where the fault calls for it). Nothing runs in the background.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import signal
 import threading
@@ -41,6 +42,8 @@ from offboard_fxt.runtime.phases import Event, Phase, PhaseMachine, phase_for_se
 from offboard_fxt.runtime.recorder import FlightRecorder
 from offboard_fxt.runtime.supervisor import Fault, Supervisor
 from offboard_fxt.types import Reference
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -194,7 +197,12 @@ class Flight:
 
     def _go(self, event: Event, reason: str = "") -> None:
         wall, veh = self._now()
-        self.sm.fire(event, veh, wall, reason)
+        before = self.sm.phase
+        after = self.sm.fire(event, veh, wall, reason)
+        if after is not before:
+            # a failure's reason is the flight's error, which the caller shows once; here DEBUG
+            # would hide the sequence, so every change is INFO
+            _log.info("%s -> %s at vehicle %.3f s: %s", before.value, after.value, veh, reason)
 
     def _elapsed(self) -> float:
         wall, veh = self._now()
@@ -460,6 +468,11 @@ class Flight:
                                        tel.clock.speed)
             fault = self.sup.check_age(age)
             if fault is not None:
+                by_vehicle = tel.clock.last_vehicle_s - latest.state.t_s
+                by_wall = wall - latest.wall_s
+                _log.warning("state stale in %s: %.3f s by vehicle time, %.3f s by wall time (x%.2f), "
+                             "limit %g s", self.sm.phase.value, by_vehicle, by_wall, tel.clock.speed,
+                             self.plan.safety.telemetry_timeout_s)
                 self._fault(fault)
                 return
         if self.sm.flying and self._hb_at_ack and tel.heartbeats > self._hb_at_ack:
@@ -473,6 +486,8 @@ class Flight:
             return
         first = self.fault is None
         self.fault = fault
+        _log.warning("fault in %s (%s, action %s): %s", self.sm.phase.value, fault.kind, fault.action,
+                     fault.message)
         self.streaming = False
         tel = self.link.telemetry
         if fault.action == "stop":
@@ -571,6 +586,7 @@ class Flight:
         c = self.cmd
         if c is not None and c.done and not c.accepted and self._retry_due():
             # landing refused: keep trying, the vehicle must not be left without a plan
+            _log.info("retrying the landing (%s)", c.describe())
             self.cmd = self.link.land()
         if self.streaming and tel.custom_mode == d.land.custom_mode:
             self.streaming = False  # the autopilot flies the landing (mavlink.md 8.1)
@@ -588,6 +604,7 @@ class Flight:
                 self._on_ground_since = wall
             on_ground_s = wall - self._on_ground_since
             if on_ground_s > self.cfg.disarm_after_landed_s / max(tel.clock.speed, 1.0) and not self._disarm_sent:
+                _log.info("on the ground %.2f s and still armed: sending disarm", on_ground_s)
                 self.link.arm(False)
                 self._disarm_sent = True
         if self._elapsed() > self.cfg.land_timeout_s:
@@ -612,6 +629,7 @@ class Flight:
             self._fail(f"{f.message}; commanded {d.hold.name}, the vehicle holds")
             return
         if c is not None and c.done and not c.accepted and self._elapsed() < self.cfg.hold_retry_window_s and self._retry_due():
+            _log.info("retrying %s (%s)", d.hold.name, c.describe())
             self.cmd = self.link.set_mode(d.hold)
         if self._elapsed() > self.cfg.hold_timeout_s:
             self._fail(f"{f.message}; {d.hold.name} not confirmed ({c.describe() if c else '-'})")

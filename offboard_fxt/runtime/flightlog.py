@@ -12,13 +12,15 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from offboard_fxt.errors import UserError
+
+_log = logging.getLogger(__name__)
 
 COLUMNS = (
     "t_s", "t_wall_s", "phase", "segment",
@@ -110,7 +112,7 @@ class FlightLog:
         # in flight a log failure must not stop the control loop: stop logging, tell the user once
         if self.error is None:
             self.error = f"flight log {self.csv_path}: write failed ({exc.strerror or exc}); logging stopped"
-            print(f"offboard-fxt: warning: {self.error}", file=sys.stderr, flush=True)
+            _log.warning("%s", self.error)
 
     def row(self, values: dict) -> None:
         """Append one tick (missing columns are written empty); after a write error, nothing."""

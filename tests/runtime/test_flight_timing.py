@@ -10,6 +10,7 @@ event that becomes due at t is acted on in (t, t + 10 ms]. Timestamps are whole 
 from __future__ import annotations
 
 import dataclasses
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -177,3 +178,21 @@ def test_a_link_that_dies_during_the_landing_ends_the_flight_at_link_lost_s(hop_
     dt = _entered(flight, Phase.FAILED) - last
     assert hop_plan.runtime.link_lost_s < dt <= hop_plan.runtime.link_lost_s + TICK_S + MS
     assert "DISARM" not in [n for _, n in link.commands]
+
+
+def test_phase_changes_and_the_stale_state_are_reported_through_logging(hop_plan, tmp_path, caplog):
+    """GIVEN the wall-time stale case WHEN flown with the runtime's loggers at INFO
+    THEN every phase change is an INFO record of ``offboard_fxt.runtime.flight`` naming both
+    phases, and the stale state is one WARNING giving its vehicle-time and wall-time ages."""
+    caplog.set_level(logging.INFO, logger="offboard_fxt.runtime")
+    clock = FakeClock()
+    link = ScriptedLink(clock)
+    hook, _ = _when(Phase.TRACKING, lambda lk, w: setattr(lk, "silent", True))
+    link.hooks.append(hook)
+    flight, _ = _fly(hop_plan, tmp_path, link, clock, expect_error="link lost")
+    recs = [r for r in caplog.records if r.name == "offboard_fxt.runtime.flight"]
+    changes = [r.getMessage() for r in recs if r.levelno == logging.INFO and " -> " in r.getMessage()]
+    assert [m.split(" at ")[0] for m in changes] == [
+        f"{a.phase} -> {b.phase}" for a, b in zip(flight.sm.history[:-1], flight.sm.history[1:], strict=True)]
+    stale = [r.getMessage() for r in recs if r.levelno == logging.WARNING and "state stale" in r.getMessage()]
+    assert len(stale) == 1 and "by vehicle time" in stale[0] and "by wall time" in stale[0]

@@ -1,6 +1,6 @@
 # TODAY'S CONTROLLER CONFIGURATION, PINNED for the plant's signature test
 # (tests/plant/test_signature.py): the shipped missions/paper_helix.yaml as flown on real PX4 v1.16
-# SIH and ArduCopter SITL (shared/data/real-sitl), with its gains, observer and x500 vehicle
+# SIH and ArduCopter SITL (docs/real-sitl), with its gains, observer and x500 vehicle
 # section unchanged. The test asserts that sitl_plant's sih_quadx shows what the real PX4 SIH
 # showed with exactly this configuration (the thrust limit cycle). Do not retune it: if the
 # controller gains a new setting, pin its legacy value here so this keeps flying today's controller.

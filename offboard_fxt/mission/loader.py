@@ -257,16 +257,21 @@ def resolve_airframe(value: str, base_dir: str) -> str:
     return os.path.normpath(os.path.join(base_dir, value))
 
 
-def _read_airframe(path: str) -> dict:
+def _read_yaml(path: str, what: str):
+    """Parsed YAML of ``path``; unreadable or invalid files are a ConfigError naming the line."""
     try:
         with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
+            return yaml.safe_load(fh)
     except OSError as exc:
-        raise ConfigError(path, "", f"cannot read the airframe file ({exc.strerror})") from None
+        raise ConfigError(path, "", f"cannot read the {what} file ({exc.strerror})") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark else ""
         raise ConfigError(path, where, f"invalid YAML ({getattr(exc, 'problem', exc)})") from None
+
+
+def _read_airframe(path: str) -> dict:
+    data = _read_yaml(path, "airframe")
     if not isinstance(data, dict):
         raise ConfigError(
             path, "", f"expected a mapping of airframe fields, found {type(data).__name__}"
@@ -315,15 +320,7 @@ def bundled_vehicle(name: str) -> str | None:
 
 def _read_vehicle_file(path: str) -> dict:
     """The ``vehicle:`` section of a vehicle file (``identify`` output or a bundled vehicle)."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except OSError as exc:
-        raise ConfigError(path, "", f"cannot read the vehicle file ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark else ""
-        raise ConfigError(path, where, f"invalid YAML ({getattr(exc, 'problem', exc)})") from None
+    data = _read_yaml(path, "vehicle")
     sec = data.get("vehicle") if isinstance(data, dict) else None
     if not isinstance(sec, dict):
         raise ConfigError(path, "vehicle", "expected a vehicle file with a vehicle: mapping "

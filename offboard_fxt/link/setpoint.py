@@ -114,18 +114,24 @@ def encode_attitude_target(
         raise SetpointRefused("controller marked its output invalid")
     if not cmd.is_finite():
         raise SetpointRefused("controller output is not finite")
+    u, sat = thrust_model.to_normalized(cmd.thrust_n)
+    return _checked_setpoint(cmd.q_wxyz, cmd.body_rate_flu_rad_s, float(u),
+                             thrust_model.to_newton(u), sat, rate_feedforward)
+
+
+def _checked_setpoint(q_enu_flu, rates_flu_rad_s, thrust_norm: float, thrust_n: float,
+                      saturated: bool, rate_feedforward: bool) -> AttitudeSetpoint:
+    """The wire setpoint (NED/FRD, rates clipped or ignored), checked before it is returned."""
     try:
-        q_ned = frames.q_enu_flu_to_ned_frd(cmd.q_wxyz)
+        q_ned = frames.q_enu_flu_to_ned_frd(q_enu_flu)
     except ValueError as exc:
         raise SetpointRefused(str(exc)) from exc
-    u, sat = thrust_model.to_normalized(cmd.thrust_n)
     if rate_feedforward:
-        rates = frames.flu_to_frd(cmd.body_rate_flu_rad_s)
-        rates = np.clip(rates, -MAX_BODY_RATE_RAD_S, MAX_BODY_RATE_RAD_S)
+        rates = np.clip(frames.flu_to_frd(rates_flu_rad_s), -MAX_BODY_RATE_RAD_S, MAX_BODY_RATE_RAD_S)
         mask = TYPE_MASK_ATTITUDE_RATES_THRUST
     else:
         rates, mask = np.zeros(3), TYPE_MASK_ATTITUDE_THRUST
-    sp = AttitudeSetpoint(q_ned, float(u), rates, mask, thrust_model.to_newton(u), sat)
+    sp = AttitudeSetpoint(q_ned, thrust_norm, rates, mask, thrust_n, saturated)
     check_setpoint(sp)
     return sp
 
@@ -153,20 +159,8 @@ def encode_step_output(out, *, rate_feedforward: bool = False) -> AttitudeSetpoi
         raise SetpointRefused("controller marked its output invalid")
     if out.thrust_norm is None:
         raise SetpointRefused("the control step has no thrust model (newtons cannot be sent)")
-    try:
-        q_ned = frames.q_enu_flu_to_ned_frd(out.q_wxyz)
-    except ValueError as exc:
-        raise SetpointRefused(str(exc)) from exc
-    if rate_feedforward:
-        rates = np.clip(frames.flu_to_frd(out.body_rate_flu_rad_s), -MAX_BODY_RATE_RAD_S,
-                        MAX_BODY_RATE_RAD_S)
-        mask = TYPE_MASK_ATTITUDE_RATES_THRUST
-    else:
-        rates, mask = np.zeros(3), TYPE_MASK_ATTITUDE_THRUST
-    sp = AttitudeSetpoint(q_ned, float(out.thrust_norm), rates, mask, float(out.thrust_n),
-                          bool(out.thrust_clamped))
-    check_setpoint(sp)
-    return sp
+    return _checked_setpoint(out.q_wxyz, out.body_rate_flu_rad_s, float(out.thrust_norm),
+                             float(out.thrust_n), bool(out.thrust_clamped), rate_feedforward)
 
 
 def idle_setpoint(yaw_ned_rad: float, thrust_norm: float = 0.0) -> AttitudeSetpoint:

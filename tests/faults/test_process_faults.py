@@ -231,7 +231,10 @@ def test_log_directory_becoming_unwritable_does_not_crash_the_flight(tmp_path):
     def cap():
         resource.setrlimit(resource.RLIMIT_FSIZE, (60_000, 60_000))
 
-    res = fly_cli(tmp_path, preexec_fn=cap)
+    # WHEN it flies the hover at x1 plant speed: the fault under test is the log, not the
+    # machine's load, and at x2 a 0.26 s scheduling stall (seen in full-suite runs) is already
+    # the 0.5 s telemetry limit in vehicle time
+    res = fly_cli(tmp_path, preexec_fn=cap, speed=1.0)
     # THEN the flight goes on to its landing (exit 0, no traceback), the user is told once that
     # logging stopped, and the vehicle landed inside the fence
     err = res.extra["stderr"]

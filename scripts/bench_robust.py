@@ -259,8 +259,7 @@ def _fly_in_process(job: dict, plan) -> tuple:
     series = {"t_s": rec["t"], "thrust_norm": rec["thrust_norm"], "segment": rec["seg"],
               "tilt_rad": np.radians(rec["tilt_cmd"]), "saturated": rec["sat"].astype(bool),
               "err_m": rec["err"], "khat": np.asarray(rec["khat"], dtype=float).reshape(-1, 3)}
-    duration = plan.make_trajectory(0.0).duration_s
-    ok = bool(rec["t"].size and rec["t"][-1] >= duration - 0.5)
+    ok = r["ended"] in ("end", "touchdown")
     tracking = {"rmse_m": m.get("rmse_after_takeoff_m", math.nan), "peak_m": m.get("peak_after_takeoff_m")}
     takeoff = {k: m.get(f"takeoff_{k}") for k in ("overshoot_m", "rmse_m", "peak_m")}
     return ok, None if ok else "stopped before the mission's end", tracking, takeoff, series

@@ -302,7 +302,10 @@ class LoopOptions:
         **_POS)
     velocity: str = dataclasses.field(default="raw", metadata={"spec": None})
     velocity_cutoff_hz: float = gain_field(
-        8.0, "Hz", "Cut-off of the velocity low-pass (velocity: filtered or fused).", **_POS)
+        8.0, "Hz", "Cut-off of the velocity low-pass (velocity: filtered).", **_POS)
+    velocity_fuse_tau_s: float = gain_field(
+        0.5, "s", "Time constant of the velocity-bias estimate against the position's rate "
+        "(velocity: fused).", **_POS)
 
     def __post_init__(self) -> None:
         validate_fields(self)

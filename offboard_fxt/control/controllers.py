@@ -71,7 +71,8 @@ class SlidingModePositionController:
         self._ideal = self.loop.ideal
         self._lag: ThrustLag | None = None
         self._axis_lag: list[ThrustLag] | None = None
-        self._vfilt = VelocityFilter(self.loop.velocity, self.loop.velocity_cutoff_hz)
+        self._vfilt = VelocityFilter(self.loop.velocity, self.loop.velocity_cutoff_hz,
+                                     self.loop.velocity_fuse_tau_s)
         self._sat_prev = False
         self._grounded = False
         self._t_cmd_prev: float | None = None

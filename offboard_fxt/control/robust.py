@@ -129,22 +129,28 @@ def limit_tilt_rate(z_prev: np.ndarray, z_target: np.ndarray, max_rate_rad_s: fl
 
 
 class VelocityFilter:
-    """The loop's velocity from the autopilot's estimate: as is, low-passed, or fused with the
-    position's rate (complementary filter).
+    """The loop's velocity from the autopilot's estimate: as is, low-passed, or made consistent
+    with the position's rate (bias removal).
 
-    ``fused``: ``v = LP(v_est) + HP(dp/dt)`` at the crossover ``fc``... is not used: the position
-    rate is the noisier signal at 30 Hz. Instead ``fused`` corrects the low-passed velocity
-    toward the position's rate over a longer time constant, so a velocity estimate that drifts
-    from its own position (measured on PX4 SIH) cannot bias the loop, while ``filtered`` is a
-    first-order low-pass with cut-off ``cutoff_hz``.
+    ``filtered`` is a first-order low-pass with cut-off ``cutoff_hz`` (it adds about
+    ``1 / (2 pi fc)`` of lag). ``fused`` removes the part of the velocity estimate its own
+    position does not show: the bias ``b = LP_tau(v - dp/dt)`` (first-order low-pass of
+    time constant ``fuse_tau_s``) is subtracted from the raw velocity, so below about
+    ``1 / (2 pi tau)`` the loop's velocity is the position's rate and above it the estimate's
+    (a complementary filter with no lag of its own). On PX4 SIH the velocity estimate and the
+    position's rate disagree by 0.1-0.16 m/s over a second of tracking (the real log in
+    docs/real-sitl); a sliding surface built on both then holds a position error of about
+    ``b / c``, and the position's own drift, unseen by the velocity, is followed a surface
+    time constant late. The rate's white noise enters attenuated: a position noise ``sigma_p``
+    gives about ``sigma_p / tau`` of slow velocity noise.
 
     Parameters
     ----------
     mode : {"raw", "filtered", "fused"}
     cutoff_hz : float
-        Low-pass cut-off [Hz].
+        Low-pass cut-off [Hz] (``filtered``).
     fuse_tau_s : float
-        Time constant of the correction toward the position rate [s] (``fused``).
+        Time constant of the bias estimate [s] (``fused``).
     """
 
     MODES = ("raw", "filtered", "fused")
@@ -152,37 +158,63 @@ class VelocityFilter:
     def __init__(self, mode: str = "raw", cutoff_hz: float = 8.0, fuse_tau_s: float = 0.5) -> None:
         if mode not in self.MODES:
             raise ValueError(f"velocity mode: expected one of {', '.join(self.MODES)}, got {mode!r}")
+        if not (math.isfinite(cutoff_hz) and cutoff_hz > 0 and math.isfinite(fuse_tau_s) and fuse_tau_s > 0):
+            raise ValueError(f"velocity filter: cutoff_hz and fuse_tau_s must be positive, got "
+                             f"{cutoff_hz!r}, {fuse_tau_s!r}")
         self.mode = mode
         self.cutoff_hz = float(cutoff_hz)
         self.fuse_tau_s = float(fuse_tau_s)
-        self._v: np.ndarray | None = None
-        self._p: np.ndarray | None = None
-        self._t = math.nan
+        self.reset()
 
     def reset(self) -> None:
-        self._v = None
+        """Forget the history (the next sample starts the filter at its own value, no bias)."""
+        self._v: np.ndarray | None = None
+        self._p: np.ndarray | None = None
+        self._b = np.zeros(3)
+        self._out: np.ndarray | None = None
+        self._t = math.nan
+
+    @property
+    def bias_m_s(self) -> np.ndarray:
+        """Current bias estimate (``fused``; zeros otherwise) [m/s]."""
+        return self._b.copy()
 
     def update(self, t_s: float, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
-        """Velocity the loop uses for the sample at ``t_s`` [m/s]."""
+        """Velocity the loop uses for the sample at ``t_s`` [m/s].
+
+        Parameters
+        ----------
+        t_s : float
+            Vehicle time of the sample [s]; a sample not newer than the last returns the last
+            output.
+        pos, vel : array of 3 floats
+            The estimate's position [m] and velocity [m/s] (any one frame).
+        """
         vel = np.asarray(vel, dtype=float)
         if self.mode == "raw":
             return vel
-        if self._v is None or not t_s > self._t:
-            self._v, self._p, self._t = vel.copy(), np.asarray(pos, dtype=float).copy(), t_s
+        pos = np.asarray(pos, dtype=float)
+        if self._v is None:
+            self._v, self._p, self._t, self._out = vel.copy(), pos.copy(), t_s, vel
             return vel
+        if not t_s > self._t:
+            return self._out
         dt = t_s - self._t
-        a = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
-        v = self._v + a * (vel - self._v)
-        if self.mode == "fused":
-            rate = (np.asarray(pos, dtype=float) - self._p) / dt
-            v = v + (1.0 - math.exp(-dt / self.fuse_tau_s)) * (rate - v)
-        self._v, self._p, self._t = v, np.asarray(pos, dtype=float).copy(), t_s
-        return v
+        if self.mode == "filtered":
+            a = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
+            self._v = self._v + a * (vel - self._v)
+            out = self._v
+        else:
+            rate = (pos - self._p) / dt
+            self._b = self._b + (1.0 - math.exp(-dt / self.fuse_tau_s)) * ((vel - rate) - self._b)
+            out = vel - self._b
+        self._p, self._t, self._out = pos.copy(), t_s, out
+        return out
 
     @property
     def lag_s(self) -> float:
-        """Group delay the filter adds at low frequency [s] (0 for ``raw``)."""
-        return 0.0 if self.mode == "raw" else 1.0 / (2.0 * math.pi * self.cutoff_hz)
+        """Group delay the filter adds at low frequency [s] (0 for ``raw`` and ``fused``)."""
+        return 1.0 / (2.0 * math.pi * self.cutoff_hz) if self.mode == "filtered" else 0.0
 
 
 class LiftoffDetector:

@@ -368,6 +368,16 @@ def _vehicle(ctx: _Ctx, node, base_dir: str, override: str | None = None) -> S.V
             merged.update(_read_vehicle_file(airframe_path))
         else:
             airframe_path = resolve_airframe(vals["airframe"], base_dir)
+            if not os.path.exists(airframe_path):
+                name = vals["airframe"]
+                known = sorted(os.path.splitext(f)[0] for f in os.listdir(VEHICLES_DIR)
+                               if f.endswith(".yaml"))
+                close = difflib.get_close_matches(name, known, n=1)
+                hint = f" (did you mean {close[0]}?)" if close else ""
+                anode = items["airframe"][1] if "airframe" in items else node
+                ctx.fail(anode, "vehicle.airframe",
+                         f"expected a bundled vehicle ({', '.join(known)}) or an airframe file, "
+                         f"found {name!r}: no such file {airframe_path}{hint}")
             merged.update(_read_airframe(airframe_path))
     for key in _AIRFRAME_KEYS:
         if key in items or key not in merged:
@@ -472,6 +482,7 @@ def _loop(ctx: _Ctx, node) -> S.LoopConfig:
         tilt_rate_max_rad_s=None if tilt is None else math.radians(tilt),
         velocity=vals["velocity"],
         velocity_cutoff_hz=vals["velocity_cutoff_hz"],
+        velocity_fuse_tau_s=vals["velocity_fuse_tau_s"],
     )
     return S.LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
                         setpoint_delay_s=vals["setpoint_delay_s"],

@@ -234,10 +234,12 @@ LOOP: tuple[FieldSpec, ...] = (
     _num("tilt_rate_max_deg_s", "deg/s", None,
          "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0),
     FieldSpec("velocity", "enum", "", "raw", enum=("raw", "filtered", "fused"),
-              description="Velocity the loop uses: the autopilot's estimate as is, low-passed, "
-              "or fused with the position's rate."),
-    _num("velocity_cutoff_hz", "Hz", 8.0, "Cut-off of the velocity low-pass.",
+              description="Velocity the loop uses: the autopilot's estimate as is, low-passed "
+              "(filtered), or with the bias against its own position's rate removed (fused)."),
+    _num("velocity_cutoff_hz", "Hz", 8.0, "Cut-off of the velocity low-pass (filtered).",
          exclusive_minimum=0.0),
+    _num("velocity_fuse_tau_s", "s", 0.5, "Time constant of the velocity-bias estimate "
+         "against the position's rate (fused).", exclusive_minimum=0.0, maximum=30.0),
     FieldSpec("takeoff_gate", "boolean", "", False,
               description="Ramp the thrust on the ground and start the reference and the "
               "observer at detected lift-off (the autopilot's landed state or the vehicle "

@@ -99,6 +99,11 @@ class FlightRecord:
         return {k: np.asarray(v, dtype=object if k == "seg" else float) for k, v in vars(self).items()}
 
 
+TOUCHDOWN_S = 0.5
+"""Ground contact during the landing after which the flight ends (PX4's land detector as the
+plant models it, which the runtime waits for) [s]."""
+
+
 def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "case1",
         seed: int = 1, initial_offset_m=(0.0, 0.0, 0.0), step_factory=None,
         duration_s: float | None = None) -> dict:
@@ -124,7 +129,8 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
     Returns
     -------
     dict
-        ``metrics`` (see :func:`metrics`) and ``rec`` (arrays).
+        ``metrics`` (see :func:`metrics`), ``rec`` (arrays) and ``ended``: why the flight ended
+        (``end`` of the trajectory, ``touchdown`` in the landing, ``command fault``, ``diverged``).
     """
     import time
 
@@ -153,6 +159,8 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
     sup = Supervisor(plan.safety)
     t_sample = veh.t_s             # next state sample (the autopilot's stream)
     done = False
+    t_contact = None               # start of the ground contact during the landing
+    ended = "stopped"              # why the flight ended: end, touchdown, command fault, diverged
     while not done:
         now = veh.t_s
         if now >= t_sample - 0.5 * veh.dt_s:
@@ -175,8 +183,18 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
                 step.reset(state, _ref(traj, 0.0, state.t_s, origin), lifted_off=lifted)
             tt = step.reference_time_s(state.t_s, lifted)
             if tt >= t_end:
-                done = True
+                done, ended = True, "end"
                 break
+            # touchdown ends the flight as in the runtime, at the autopilot's landed state (the
+            # plant's PX4-like detector: 0.5 s of ground contact): past it the ground holds the
+            # vehicle wherever the wandering estimate puts the reference
+            if veh.state.on_ground and det.lifted and traj.segment_at(tt)[1] == "land":
+                t_contact = now if t_contact is None else t_contact
+                if now - t_contact >= TOUCHDOWN_S:
+                    done, ended = True, "touchdown"
+                    break
+            else:
+                t_contact = None
             # the command acts after the state's age plus the setpoint's transport delay (both
             # known to the runtime: vehicle timestamps and the TIMESYNC round trip)
             delay = (now - state.t_s) + imp.setpoint_delay_s
@@ -186,7 +204,7 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
             sp = encode_step_output(out, rate_feedforward=plan.runtime.rate_feedforward)
             rec.compute_s.append(time.perf_counter() - w0)
             if sup.check_command(out.q_wxyz, out.thrust_norm) is not None:
-                done = True
+                done, ended = True, "command fault"
                 break
             if rng.random() >= imp.loss:
                 setpoints.append((now + imp.setpoint_delay_s, sp.q_wxyz_ned_frd, sp.thrust_norm))
@@ -215,9 +233,10 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
         t_ev = min([t_sample] + [q_[0][0] for q_ in (states, setpoints) if q_])
         veh.advance(max(1, int(round((t_ev - veh.t_s) / veh.dt_s))))
         if not all(np.isfinite(veh.state.pos_ned_m)) or abs(veh.state.pos_ned_m[2]) > 50:
+            ended = "diverged"
             break
     arr = rec.arrays()
-    return {"metrics": metrics(arr, dt), "rec": arr}
+    return {"metrics": metrics(arr, dt), "rec": arr, "ended": ended}
 
 
 def _ref(traj, tt: float, t_s: float, origin) -> Reference:

@@ -137,6 +137,54 @@ def test_velocity_filter_raw_is_identity_and_filtered_lowpasses_noise():
         VelocityFilter("kalman")
 
 
+def test_fused_velocity_removes_a_bias_its_position_does_not_show_and_keeps_the_rest():
+    """GIVEN a vehicle moving at 0.3 sin(0.5 t) m/s whose reported velocity carries a 0.05 m/s
+    bias its reported position does not (as PX4 SIH's EKF2 reports, docs/real-sitl), sampled at
+    30 Hz with 2 mm position and 0.02 m/s velocity noise
+    WHEN the loop's velocity is ``fused`` (bias time constant 0.5 s)
+    THEN after 5 time constants the bias left is under 0.01 m/s (the position noise enters as
+    ~ sigma_p / tau = 4 mm/s, 3 sigma of it = 0.012 m/s over the mean of 3 axes' samples) and the
+    output follows the true velocity with no lag of its own: its error is no larger than the raw
+    noise plus that residual (no low-pass: the 0.5 rad/s motion is not attenuated)."""
+    rng = np.random.default_rng(3)
+    f = VelocityFilter("fused", fuse_tau_s=0.5)
+    bias = np.array([0.05, -0.05, 0.03])
+    p_true = np.zeros(3)
+    errs, dt = [], 1.0 / 30.0
+    for k in range(900):
+        t = k * dt
+        v_true = 0.3 * np.sin(0.5 * t) * np.ones(3)
+        p_true = p_true + v_true * dt
+        out = f.update(t, p_true + rng.normal(0.0, 0.002, 3), v_true + bias + rng.normal(0.0, 0.02, 3))
+        if t > 2.5:
+            errs.append(out - v_true)
+    errs = np.array(errs)
+    assert np.all(np.abs(errs.mean(axis=0)) < 0.01), errs.mean(axis=0)
+    assert np.sqrt(np.mean(errs ** 2)) < 0.02 + 0.01
+    assert np.allclose(f.bias_m_s, bias, atol=0.02)
+    # a repeated sample (same vehicle time) changes nothing and returns the last output
+    last = f.update(t, p_true, v_true)
+    assert np.array_equal(last, out)
+
+
+def test_fused_velocity_on_a_consistent_estimate_is_the_estimate_within_half_a_sample():
+    """GIVEN an estimate whose velocity is its position's rate (no bias), accelerating at
+    0.5 m/s^2 WHEN fused THEN the output differs from the raw velocity only by the half-sample
+    offset of a finite difference, a * dt / 2 = 8.3 mm/s at 30 Hz (the filter is transparent)."""
+    f = VelocityFilter("fused", fuse_tau_s=0.5)
+    dt = 1.0 / 30.0
+    for k in range(300):
+        t = k * dt
+        out = f.update(t, np.full(3, 0.25 * t * t), np.full(3, 0.5 * t))
+        if k > 100:
+            assert np.all(np.abs(out - 0.5 * t) <= 0.5 * dt / 2 + 1e-9)
+
+
+def test_velocity_filter_refuses_non_positive_time_constants():
+    with pytest.raises(ValueError, match="fuse_tau_s must be positive"):
+        VelocityFilter("fused", fuse_tau_s=0.0)
+
+
 def test_liftoff_needs_the_autopilots_air_state_or_a_rise():
     det = LiftoffDetector(rise_m=0.05, climb_m_s=0.15)
     assert not det.update(0.0, 0.0, 1)

@@ -10,11 +10,12 @@ vehicle: {airframe: x500, max_tilt_deg: 35.0}  # offboard_fxt/examples/vehicles/
 # the attitude loop + motors it commands through, an observer width above the velocity noise, an
 # adaptation dead zone, bounds and conditional integration (`mission check` prints the numbers and
 # the Theorem-6 bound). The loop models the motors' lag, predicts the state over the loop delay and
-# starts the take-off at lift-off. The paper's gains (local gain 7.7 1/s) and observer (eps_o
+# starts the take-off at lift-off; its velocity is the autopilot's with the bias against the
+# estimate's own position rate removed (PX4's EKF2 velocity and position disagree by up to 0.1 m/s). The paper's gains (local gain 7.7 1/s) and observer (eps_o
 # 0.005 m/s) are for its ideal attitude loop: on a PX4 SIH-like vehicle they limit-cycle.
 controller: {name: fxt, gains: auto}
 observer: auto
-loop: {thrust_lag: true, predict: true, takeoff_gate: true}
+loop: {thrust_lag: true, predict: true, takeoff_gate: true, velocity: fused}
 frame: {convention: enu, yaw: fixed, yaw_deg: 0.0}
 safety:
   geofence: {type: box, min_m: [-3.0, -2.0, -0.5], max_m: [3.0, 2.0, 3.0]}

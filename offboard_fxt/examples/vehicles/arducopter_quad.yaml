@@ -5,7 +5,7 @@
 #     (shared/design/mavlink.md 8.2)
 #   thrust_lag_s: the SITL motors' 10 ms time constant
 #   attitude_tau_s: 63 % rise of a 5 deg tilt step through ArduCopter's attitude loop on the
-#     plant, 0.22 s (scripts/robust_family.py)
+#     plant, 0.22 s (scripts/bench_robust.py, FAMILY)
 #   velocity_noise_m_s: EKF3's LOCAL_POSITION_NED velocity residual after a 1 s fit in the real
 #     log, 0.0001-0.001 m/s (the rule's eps_o floor of 0.03 m/s applies)
 # gains: offboard_fxt.control.tuning.flight_gains from these numbers (`offboard-fxt mission check`).
@@ -25,3 +25,4 @@ loop:
   thrust_lag: true
   predict: true
   takeoff_gate: true
+  velocity: fused

@@ -4,7 +4,7 @@
 #   mass_kg, g_m_s2, hover_thrust: the airframe's take-off mass, gravity and MPC_THR_HOVER (x500.yaml)
 #   thrust_lag_s: mean of the motors' spin-up 12.5 ms and spin-down 25 ms time constants (x500.yaml)
 #   attitude_tau_s: 63 % rise of a 5 deg tilt step through PX4's default attitude + rate loop on
-#     the plant, 0.163 s (scripts/robust_family.py)
+#     the plant, 0.163 s (scripts/bench_robust.py, FAMILY)
 #   velocity_noise_m_s: a PX4-class EKF2 velocity estimate (PX4 SIH log: 0.021 m/s)
 # gains: offboard_fxt.control.tuning.flight_gains from these numbers (`offboard-fxt mission check`
 # prints them and their Theorem-6 bound).
@@ -24,3 +24,4 @@ loop:
   thrust_lag: true
   predict: true
   takeoff_gate: true
+  velocity: fused

@@ -1,12 +1,16 @@
 """Gains, observer parameters and limits: the one place for the defaults of control-law.md
-section 13, with a machine-readable schema per field (unit, min, max, default, description, in
-the spirit of PX4's ``*_params.yaml``).
+section 13, each field declared with its :class:`~offboard_fxt.fieldspec.FieldSpec` (unit,
+range, default, description, in the spirit of PX4's ``*_params.yaml``); and the one registry of
+position controllers (:data:`CONTROLLERS`: name, gain class, controller class, whether it takes
+the observer, attitude-loop defaults).
 
 Every gain dataclass is frozen and validates itself on construction; :func:`make_gains` turns a
 user mapping (a mission file's ``gains:`` block) into one, raising ``ValueError`` that names the
-field and the bad value. Gain classes of controllers defined elsewhere (``pid``, ``geometric``)
-are looked up lazily through :data:`GAIN_CLASSES`; they declare their fields with
-:func:`gain_field` so :func:`gain_schema` reads them the same way.
+field and the bad value. A gain class may accept other names for its fields (its ``ALIASES``
+class attribute, e.g. PX4's ``MPC_XY_P`` for the PX4-style baseline). Gain classes of
+controllers defined elsewhere (``pid``, ``geometric``) are looked up lazily through the
+registry; they declare their fields with :func:`~offboard_fxt.fieldspec.gain_field` so
+:func:`gain_schema` reads them the same way.
 """
 
 from __future__ import annotations
@@ -18,107 +22,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from offboard_fxt.fieldspec import (
+    FieldSpec,
+    enum_field,
+    flag_field,
+    gain_field,
+    validate_fields,
+)
 
-@dataclass(frozen=True)
-class GainSpec:
-    """Schema of one configuration field.
-
-    Attributes
-    ----------
-    unit : str
-        Physical unit (``"1/s"``, ``"m/s^2"``, ``"-"`` for dimensionless).
-    min, max : float or None
-        Admissible range (None = unbounded on that side).
-    default : float or None
-        Default value (None = "not set", e.g. an unlimited thrust).
-    description : str
-        One sentence for users.
-    min_inclusive, max_inclusive : bool
-        Whether the bounds themselves are admissible.
-    """
-
-    unit: str
-    min: float | None
-    max: float | None
-    default: float | None
-    description: str
-    min_inclusive: bool = True
-    max_inclusive: bool = True
-
-    def check(self, name: str, value: Any) -> float | None:
-        """Validate ``value`` for field ``name``; return it as a float (or None if allowed).
-
-        Raises
-        ------
-        ValueError
-            Naming the field, the bad value and the admissible range.
-        """
-        if self.unit == "bool":
-            if not isinstance(value, bool):
-                raise ValueError(f"{name}: expected true or false, got {value!r}")
-            return value
-        if value is None:
-            if self.default is None:
-                return None
-            raise ValueError(f"{name}: a number is required, got None")
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ValueError(f"{name}: expected a number [{self.unit}], got {value!r}")
-        v = float(value)
-        if not math.isfinite(v):
-            raise ValueError(f"{name}: expected a finite number [{self.unit}], got {value!r}")
-        lo_ok = self.min is None or (v >= self.min if self.min_inclusive else v > self.min)
-        hi_ok = self.max is None or (v <= self.max if self.max_inclusive else v < self.max)
-        if not (lo_ok and hi_ok):
-            raise ValueError(f"{name}: {value!r} is out of range, expected {self.range_text()}")
-        return v
-
-    def range_text(self) -> str:
-        """Human-readable admissible range, e.g. ``0 < b < 1``."""
-        lo = "" if self.min is None else f"{self.min:g} {'<=' if self.min_inclusive else '<'} "
-        hi = "" if self.max is None else f" {'<=' if self.max_inclusive else '<'} {self.max:g}"
-        return f"{lo}value{hi} [{self.unit}]"
-
-
-def gain_field(default, unit, description, *, min=None, max=None, min_inclusive=True,
-               max_inclusive=True):
-    """A dataclass field carrying its :class:`GainSpec` in ``metadata["spec"]``.
-
-    Parameters
-    ----------
-    default : float or None
-        Default value.
-    unit : str
-        Physical unit.
-    description : str
-        One sentence for users.
-    min, max : float, optional
-        Admissible range.
-    min_inclusive, max_inclusive : bool
-        Whether the bounds are admissible.
-
-    Returns
-    -------
-    dataclasses.Field
-    """
-    spec = GainSpec(unit, min, max, default, description, min_inclusive, max_inclusive)
-    return dataclasses.field(default=default, metadata={"spec": spec})
-
-
-def flag_field(default: bool, description: str):
-    """A boolean dataclass field with a :class:`GainSpec` of unit ``"bool"``."""
-    spec = GainSpec("bool", None, None, default, description)
-    return dataclasses.field(default=default, metadata={"spec": spec})
-
-
-def validate_fields(obj) -> None:
-    """Check every :func:`gain_field` of a dataclass instance against its spec.
-
-    Gain dataclasses call this from ``__post_init__``; the values are normalised to float.
-    """
-    for f in dataclasses.fields(obj):
-        spec = f.metadata.get("spec")
-        if spec is not None:
-            object.__setattr__(obj, f.name, spec.check(f.name, getattr(obj, f.name)))
+__all__ = ["CONTROLLERS", "CONTROLLER_NAMES", "ControllerEntry", "FieldSpec", "flag_field",
+           "gain_field", "validate_fields"]
 
 
 _POS = dict(min=0.0, min_inclusive=False)
@@ -300,15 +213,15 @@ class LoopOptions:
     tilt_rate_max_rad_s: float | None = gain_field(
         None, "rad/s", "Largest angular rate of the commanded thrust direction (None = unlimited).",
         **_POS)
-    velocity: str = dataclasses.field(default="raw", metadata={"spec": None})
+    velocity: str = enum_field(
+        "raw", VELOCITY_SOURCES,
+        "Velocity the loop uses: the autopilot's estimate as is, low-passed, or fused with the "
+        "position's rate.")
     velocity_cutoff_hz: float = gain_field(
         8.0, "Hz", "Cut-off of the velocity low-pass (velocity: filtered or fused).", **_POS)
 
     def __post_init__(self) -> None:
         validate_fields(self)
-        if self.velocity not in VELOCITY_SOURCES:
-            raise ValueError(f"velocity: expected one of {', '.join(VELOCITY_SOURCES)}, "
-                             f"got {self.velocity!r}")
 
     @property
     def ideal(self) -> bool:
@@ -327,37 +240,72 @@ class CommandFilterParams:
         validate_fields(self)
 
 
-# name -> "module:Class" of its gain dataclass; looked up lazily so controllers defined in
-# modules that are not present yet do not break this one.
-GAIN_CLASSES: dict[str, str] = {
-    "fxt": "offboard_fxt.control.config:FxtGains",
-    "fxt-singular": "offboard_fxt.control.config:FxtGains",
-    "smc": "offboard_fxt.control.config:SmcGains",
-    "smc-tanh": "offboard_fxt.control.config:SmcGains",
-    "ft": "offboard_fxt.control.config:FtGains",
-    "ft-tanh": "offboard_fxt.control.config:FtGains",
-    "pid": "offboard_fxt.control.baselines.pid:PidGains",
-    "geometric": "offboard_fxt.control.baselines.geometric:GeometricGains",
-}
+THR_MIN_NORM = 0.12
+"""Lowest normalized thrust sent in flight (PX4 ``MPC_THR_MIN`` default): the floor of the
+link's thrust model, of the control step built for a vehicle and of the PX4-style baseline."""
 
-CONTROLLER_NAMES: tuple[str, ...] = tuple(GAIN_CLASSES)
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    """One position controller of the registry.
+
+    Attributes
+    ----------
+    name : str
+        Name in mission files and on the command line.
+    gains : str
+        ``"module:Class"`` of its gain dataclass (looked up lazily, so a controller family whose
+        module is missing only fails when asked for).
+    factory : str
+        ``"module:Class"`` of the controller (constructor convention: ``control/factory.py``).
+    uses_observer : bool
+        The factory builds the shared 3-channel disturbance observer and hands it in (else
+        ``observer=None``).
+    attitude : mapping or None
+        Attitude-loop row of control-law.md section 13 (the gain dataclass defaults are the
+        position row); set for the sliding-mode laws, which also exist as attitude laws.
+    """
+
+    name: str
+    gains: str
+    factory: str
+    uses_observer: bool = True
+    attitude: Mapping[str, float] | None = None
+
+
+_CORE = "offboard_fxt.control.config"
+_LAWS = "offboard_fxt.control.controllers"
+_FXT_ATT = dict(c1=3.0, c2=3.0, b=0.5, delta=0.02, k1=5.0, k2=5.0, br=0.5, k3=0.5, eps=0.02)
+_SMC_ATT = dict(c=6.0, k=0.5, q=5.0, eps=0.02)
+_FT_ATT = dict(bf=2.0, p_over_q=5.0 / 3.0, k=0.5, q=10.0, eps=0.02)
+
+CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
+    ControllerEntry("fxt", f"{_CORE}:FxtGains", f"{_LAWS}:FxtPositionController", True, _FXT_ATT),
+    ControllerEntry("fxt-singular", f"{_CORE}:FxtGains", f"{_LAWS}:FxtSingularPositionController",
+                    True, _FXT_ATT),
+    ControllerEntry("smc", f"{_CORE}:SmcGains", f"{_LAWS}:SmcPositionController", True, _SMC_ATT),
+    ControllerEntry("smc-tanh", f"{_CORE}:SmcGains", f"{_LAWS}:SmcTanhPositionController", True,
+                    _SMC_ATT),
+    ControllerEntry("ft", f"{_CORE}:FtGains", f"{_LAWS}:FtPositionController", True, _FT_ATT),
+    ControllerEntry("ft-tanh", f"{_CORE}:FtGains", f"{_LAWS}:FtTanhPositionController", True,
+                    _FT_ATT),
+    ControllerEntry("pid", "offboard_fxt.control.baselines.pid:PidGains",
+                    "offboard_fxt.control.baselines.pid:PidPositionController",
+                    uses_observer=False),
+    ControllerEntry("geometric", "offboard_fxt.control.baselines.geometric:GeometricGains",
+                    "offboard_fxt.control.baselines.geometric:GeometricPositionController"),
+)}
+"""The one registry of position controllers: name -> :class:`ControllerEntry`."""
+
+CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
 """Every position controller name the factory knows."""
 
-SLIDING_MODE_NAMES: tuple[str, ...] = ("fxt", "fxt-singular", "smc", "smc-tanh", "ft", "ft-tanh")
+SLIDING_MODE_NAMES: tuple[str, ...] = tuple(n for n, e in CONTROLLERS.items() if e.attitude)
 """Controllers of control-law.md (they also exist as attitude laws in the simulation)."""
 
-# Attitude-loop rows of section 13 (the dataclass defaults are the position rows).
-_ATTITUDE_DEFAULTS: dict[str, dict[str, float]] = {
-    "fxt": dict(c1=3.0, c2=3.0, b=0.5, delta=0.02, k1=5.0, k2=5.0, br=0.5, k3=0.5, eps=0.02),
-    "smc": dict(c=6.0, k=0.5, q=5.0, eps=0.02),
-    "ft": dict(bf=2.0, p_over_q=5.0 / 3.0, k=0.5, q=10.0, eps=0.02),
-}
-_ATTITUDE_DEFAULTS["fxt-singular"] = _ATTITUDE_DEFAULTS["fxt"]
-_ATTITUDE_DEFAULTS["smc-tanh"] = _ATTITUDE_DEFAULTS["smc"]
-_ATTITUDE_DEFAULTS["ft-tanh"] = _ATTITUDE_DEFAULTS["ft"]
 
-
-def _load(ref: str):
+def load_ref(ref: str):
+    """The object named by ``"module:Name"`` (ValueError when the module or name is missing)."""
     mod_name, cls_name = ref.split(":")
     try:
         mod = importlib.import_module(mod_name)
@@ -369,11 +317,14 @@ def _load(ref: str):
         raise ValueError(f"{mod_name} does not define {cls_name}") from None
 
 
-def _check_name(name: str) -> None:
-    if name not in GAIN_CLASSES:
+def controller_entry(name: str) -> ControllerEntry:
+    """The registry entry of controller ``name`` (ValueError naming the valid ones)."""
+    try:
+        return CONTROLLERS[name]
+    except (KeyError, TypeError):
         raise ValueError(
-            f"unknown controller {name!r}: expected one of {', '.join(CONTROLLER_NAMES)}"
-        )
+            f"unknown controller {name!r}: expected one of {', '.join(CONTROLLERS)}"
+        ) from None
 
 
 def gain_class(name: str) -> type:
@@ -384,24 +335,24 @@ def gain_class(name: str) -> type:
     ValueError
         Unknown name, or its module is missing.
     """
-    _check_name(name)
-    return _load(GAIN_CLASSES[name])
+    return load_ref(controller_entry(name).gains)
 
 
 def default_gains(name: str, loop: str = "position"):
     """Default gains of controller ``name`` for ``loop`` ("position" or "attitude")."""
-    cls = gain_class(name)
+    entry = controller_entry(name)
+    cls = load_ref(entry.gains)
     if loop == "position":
         return cls()
     if loop == "attitude":
-        if name not in _ATTITUDE_DEFAULTS:
+        if not entry.attitude:
             raise ValueError(f"controller {name!r} has no attitude-loop form")
-        return cls(**_ATTITUDE_DEFAULTS[name])
+        return cls(**entry.attitude)
     raise ValueError(f"loop: expected 'position' or 'attitude', got {loop!r}")
 
 
-def gain_schema(name: str, loop: str = "position") -> dict[str, GainSpec]:
-    """Schema of every gain of controller ``name``: field -> :class:`GainSpec`.
+def gain_schema(name: str, loop: str = "position") -> dict[str, FieldSpec]:
+    """Schema of every gain of controller ``name``: field -> :class:`FieldSpec`.
 
     Parameters
     ----------
@@ -412,34 +363,13 @@ def gain_schema(name: str, loop: str = "position") -> dict[str, GainSpec]:
 
     Returns
     -------
-    dict of str to GainSpec
+    dict of str to FieldSpec
+        Each spec named by its field, with the default of the row asked for.
     """
     defaults = default_gains(name, loop)
-    external = _module_schema(type(defaults))
-    out = {}
-    for f in dataclasses.fields(defaults):
-        spec = f.metadata.get("spec")
-        if spec is None and f.name in external:
-            e = external[f.name]
-            spec = GainSpec(getattr(e, "unit", "-"), getattr(e, "min", None),
-                            getattr(e, "max", None), None, getattr(e, "description", ""))
-        if spec is None:
-            spec = GainSpec("-", None, None, None, "")
-        out[f.name] = dataclasses.replace(spec, default=getattr(defaults, f.name))
-    return out
-
-
-def _module_schema(cls) -> dict:
-    """A schema declared beside a gain class instead of in field metadata: the module-level
-    dict (e.g. ``PID_SCHEMA``) whose keys are the class's field names."""
-    names = {f.name for f in dataclasses.fields(cls)}
-    mod = importlib.import_module(cls.__module__)
-    for attr in dir(mod):
-        if attr.endswith("_SCHEMA"):
-            obj = getattr(mod, attr)
-            if isinstance(obj, dict) and set(obj) == names:
-                return obj
-    return {}
+    return {f.name: dataclasses.replace(f.metadata["spec"], name=f.name,
+                                        default=getattr(defaults, f.name))
+            for f in dataclasses.fields(defaults)}
 
 
 def _from_mapping(cls, base, mapping: Mapping[str, Any], what: str):
@@ -450,12 +380,18 @@ def _from_mapping(cls, base, mapping: Mapping[str, Any], what: str):
     if not isinstance(mapping, Mapping):
         raise ValueError(f"{what}: expected a mapping of field -> value, got {mapping!r}")
     names = {f.name for f in dataclasses.fields(cls)}
-    for key in mapping:
-        if key not in names:
+    aliases = getattr(cls, "ALIASES", {})
+    values: dict[str, Any] = {}
+    for key, value in mapping.items():
+        name = aliases.get(key, key)
+        if name not in names:
             raise ValueError(
                 f"{key}: unknown {what} field, expected one of {', '.join(sorted(names))}"
             )
-    return dataclasses.replace(base, **dict(mapping))
+        if name in values:
+            raise ValueError(f"{key}: {name} is given twice (as {name} and as its alias)")
+        values[name] = value
+    return dataclasses.replace(base, **values)
 
 
 def make_gains(name: str, mapping: Mapping[str, Any] | None = None, loop: str = "position"):

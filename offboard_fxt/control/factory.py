@@ -4,9 +4,9 @@ Every position controller class follows one constructor convention::
 
     Cls(*, mass_kg, g_m_s2, gains, observer: AdaptiveObserver | None, limits: Limits)
 
-The factory builds the 3-channel observer and hands it in (a class that sets the class
-attribute ``uses_observer = False`` gets ``observer=None``). Classes are looked up lazily
-(:data:`CONTROLLER_CLASSES`, ``"module:Class"``), so a controller family whose module is not
+The factory builds the 3-channel observer and hands it in (a controller whose registry entry,
+:data:`offboard_fxt.control.config.CONTROLLERS`, says ``uses_observer=False`` gets
+``observer=None``). Classes are looked up lazily, so a controller family whose module is not
 installed only fails when asked for, with a clear message.
 """
 
@@ -22,7 +22,8 @@ from offboard_fxt.control.config import (
     Limits,
     LoopOptions,
     ObserverParams,
-    _load,
+    controller_entry,
+    load_ref,
     make_gains,
     make_limits,
     make_loop_options,
@@ -30,27 +31,12 @@ from offboard_fxt.control.config import (
 )
 from offboard_fxt.control.observer import AdaptiveObserver
 
-__all__ = ["CONTROLLER_CLASSES", "CONTROLLER_NAMES", "make_position_controller", "make_observer"]
-
-CONTROLLER_CLASSES: dict[str, str] = {
-    "fxt": "offboard_fxt.control.controllers:FxtPositionController",
-    "fxt-singular": "offboard_fxt.control.controllers:FxtSingularPositionController",
-    "smc": "offboard_fxt.control.controllers:SmcPositionController",
-    "smc-tanh": "offboard_fxt.control.controllers:SmcTanhPositionController",
-    "ft": "offboard_fxt.control.controllers:FtPositionController",
-    "ft-tanh": "offboard_fxt.control.controllers:FtTanhPositionController",
-    "pid": "offboard_fxt.control.baselines.pid:PidPositionController",
-    "geometric": "offboard_fxt.control.baselines.geometric:GeometricPositionController",
-}
+__all__ = ["CONTROLLER_NAMES", "controller_class", "make_position_controller", "make_observer"]
 
 
 def controller_class(name: str) -> type:
     """The class implementing controller ``name`` (ValueError if unknown or missing)."""
-    if name not in CONTROLLER_CLASSES:
-        raise ValueError(
-            f"unknown controller {name!r}: expected one of {', '.join(CONTROLLER_NAMES)}"
-        )
-    return _load(CONTROLLER_CLASSES[name])
+    return load_ref(controller_entry(name).factory)
 
 
 def make_observer(observer: ObserverParams | Mapping[str, Any] | None = None,
@@ -99,10 +85,11 @@ def make_position_controller(
         Unknown name, missing module, unknown field or out-of-range value (message names
         the field).
     """
-    cls = controller_class(name)
+    entry = controller_entry(name)
+    cls = load_ref(entry.factory)
     g = make_gains(name, gains)
     lim = make_limits(limits)
-    obs = make_observer(observer, 3) if getattr(cls, "uses_observer", True) else None
+    obs = make_observer(observer, 3) if entry.uses_observer else None
     kw = {}
     opts = make_loop_options(loop)
     if "loop" in inspect.signature(cls).parameters:

@@ -34,6 +34,7 @@ import numpy as np
 
 from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
+from offboard_fxt.control.config import THR_MIN_NORM
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
 __all__ = [
@@ -309,7 +310,7 @@ class ControlStep:
     @classmethod
     def for_vehicle(cls, controller: str = "fxt", *, mass_kg: float, hover_thrust: float,
                     max_tilt_deg: float = 35.0, g_m_s2: float = 9.81, thrust_max_n: float | None = None,
-                    thr_min: float = 0.12, gains=None, observer=None,
+                    thr_min: float = THR_MIN_NORM, gains=None, observer=None,
                     config: StepConfig | None = None, loop=None) -> ControlStep:
         """A step for a vehicle flown through a hover-thrust autopilot interface (PX4, ArduPilot).
 

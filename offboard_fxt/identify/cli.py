@@ -10,6 +10,8 @@ from pathlib import Path
 
 from offboard_fxt.cliargs import positive as _positive
 from offboard_fxt.errors import FlightError, UserError
+from offboard_fxt.fieldspec import default_of
+from offboard_fxt.mission.schema import VEHICLE
 
 
 def _vehicle_of(args) -> tuple[dict, str]:
@@ -78,7 +80,7 @@ def cmd_identify(args) -> int:
     ident = identify_log(log)
     log_dir = Path(ident.source)
     cfg_vehicle = ident.config.get("vehicle", {}) if isinstance(ident.config.get("vehicle"), dict) else {}
-    mass = args.mass_kg or cfg_vehicle.get("mass_kg") or 2.0
+    mass = args.mass_kg or cfg_vehicle.get("mass_kg") or default_of(VEHICLE, "mass_kg")
     g = cfg_vehicle.get("g_m_s2") or 9.81
     fg = flight_gains(ident, float(g))
     vehicle = vehicle_section(ident, mass_kg=float(mass), g_m_s2=float(g))

@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from offboard_fxt.control.config import THR_MIN_NORM
+
 
 @dataclass(frozen=True)
 class ThrustModel:
@@ -32,7 +34,7 @@ class ThrustModel:
     mass_kg: float
     g_m_s2: float
     hover_thrust: float
-    thr_min: float = 0.12
+    thr_min: float = THR_MIN_NORM
     thr_max: float = 1.0
 
     def __post_init__(self) -> None:

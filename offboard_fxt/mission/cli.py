@@ -98,7 +98,7 @@ def _print_summary(summary) -> None:
 def dialect_fields(mission, autopilot: str) -> list[str]:
     """The mission fields that matter on ``autopilot`` (``px4`` or ``ardupilot``), one line each,
     with the autopilot parameter each must agree with."""
-    from offboard_fxt.runtime.plan import PX4_THR_MIN
+    from offboard_fxt.control.config import THR_MIN_NORM
 
     v = mission.vehicle
     hover = (f"vehicle.hover_thrust = {v.hover_thrust:g}: the only vehicle value the thrust "
@@ -112,12 +112,12 @@ def dialect_fields(mission, autopilot: str) -> list[str]:
             "that hovered at 0.36-0.37): prefer the implied value",
             tilt + ": keep it within ANGLE_MAX",
             "GUID_OPTIONS bit 3 (thrust is thrust, not climb rate): checked, or set, by fly",
-            f"lowest thrust sent {PX4_THR_MIN:g}",
+            f"lowest thrust sent {THR_MIN_NORM:g}",
         ]
     return [
         hover + "; PX4's MPC_THR_HOVER is where to read it first",
         tilt + ": keep it within MPC_TILTMAX_AIR",
-        f"lowest thrust sent {PX4_THR_MIN:g} (MPC_THR_MIN)",
+        f"lowest thrust sent {THR_MIN_NORM:g} (MPC_THR_MIN)",
         "COM_OF_LOSS_T: how long PX4 flies the last setpoint when the stream stops (then its failsafe)",
     ]
 

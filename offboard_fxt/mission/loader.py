@@ -22,6 +22,7 @@ from offboard_fxt.control.config import (
     CONTROLLER_NAMES,
     LoopOptions,
     ObserverParams,
+    gain_class,
     make_gains,
 )
 from offboard_fxt.errors import ConfigError
@@ -342,6 +343,16 @@ def _read_vehicle_file(path: str) -> dict:
     return out
 
 
+def _exists(ctx: _Ctx, item, path: str, value: str, resolved: str) -> None:
+    """A named vehicle or airframe file that is not there is the mission's error (its line)."""
+    if not os.path.exists(resolved):
+        names = ", ".join(sorted(os.path.splitext(f)[0] for f in os.listdir(VEHICLES_DIR)
+                                 if f.endswith(".yaml")))
+        ctx.fail(item[1] if item else None, path,
+                 f"expected a bundled vehicle ({names}) or an existing file, found {value!r} "
+                 f"(no file {resolved})")
+
+
 def _vehicle(ctx: _Ctx, node, base_dir: str, override: str | None = None) -> S.VehicleConfig:
     vals, items = _section(ctx, node, "vehicle", S.VEHICLE)
     if override is not None:
@@ -361,6 +372,7 @@ def _vehicle(ctx: _Ctx, node, base_dir: str, override: str | None = None) -> S.V
     airframe_path = None
     if vals["file"]:
         airframe_path = os.path.normpath(os.path.join(base_dir, vals["file"]))
+        _exists(ctx, items.get("file"), "vehicle.file", vals["file"], airframe_path)
         merged.update(_read_vehicle_file(airframe_path))
     elif vals["airframe"]:
         airframe_path = bundled_vehicle(vals["airframe"])
@@ -368,6 +380,8 @@ def _vehicle(ctx: _Ctx, node, base_dir: str, override: str | None = None) -> S.V
             merged.update(_read_vehicle_file(airframe_path))
         else:
             airframe_path = resolve_airframe(vals["airframe"], base_dir)
+            _exists(ctx, items.get("airframe"), "vehicle.airframe", vals["airframe"],
+                    airframe_path)
             merged.update(_read_airframe(airframe_path))
     for key in _AIRFRAME_KEYS:
         if key in items or key not in merged:
@@ -425,12 +439,12 @@ def _resolve_auto(ctx: _Ctx, controller: S.ControllerConfig, observer, vehicle: 
     return dataclasses.replace(controller, gains=gains, derived=derived), obs
 
 
-def _gains_error(ctx: _Ctx, exc: Exception, gnode, items: dict, cnode) -> None:
+def _gains_error(ctx: _Ctx, exc: Exception, gnode, items: dict, cnode, aliases: dict) -> None:
     msg = str(exc)
     field, _, rest = msg.partition(": ")
-    if field in items:
-        knode, vnode = items[field]
-        ctx.fail(vnode, f"controller.gains.{field}", rest.replace(" got ", " found "))
+    for key, (_, vnode) in items.items():
+        if aliases.get(key, key) == field:  # the key as written (a field name or its alias)
+            ctx.fail(vnode, f"controller.gains.{key}", rest.replace(" got ", " found "))
     ctx.fail(gnode if gnode is not None else cnode, "controller.gains", msg)
 
 
@@ -459,7 +473,7 @@ def _controller(ctx: _Ctx, node) -> S.ControllerConfig:
     try:
         gains = make_gains(name, gains_map)
     except (ValueError, TypeError) as exc:
-        _gains_error(ctx, exc, gnode, gitems, node)
+        _gains_error(ctx, exc, gnode, gitems, node, getattr(gain_class(name), "ALIASES", {}))
     return S.ControllerConfig(name=name, gains=gains)
 
 
@@ -497,7 +511,7 @@ def _frame(ctx: _Ctx, node) -> S.FrameConfig:
         convention=vals["convention"],
         yaw_policy=vals["yaw"],
         yaw_rad=yaw,
-        max_yaw_rate_rad_s=rate if rate is not None else math.radians(60.0),
+        max_yaw_rate_rad_s=rate if rate is not None else math.radians(S.MAX_YAW_RATE_DEG_S),
     )
 
 
@@ -665,7 +679,7 @@ def _segment(ctx: _Ctx, node, path: str, base_dir: str, ned: bool) -> seg.Segmen
     if kind == "land":
         return seg.Land(height_m=v["height_m"], speed_m_s=v["speed_m_s"], **common)
     if kind == "goto":
-        speed = v["speed_m_s"] if v["speed_m_s"] or v["duration_s"] else 0.5
+        speed = None if v["duration_s"] is not None else v["speed_m_s"]
         return seg.Goto(
             point_enu_m=P(v["point_m"]), speed_m_s=speed, duration_s=v["duration_s"], **common
         )
@@ -680,7 +694,7 @@ def _segment(ctx: _Ctx, node, path: str, base_dir: str, ned: bool) -> seg.Segmen
                     "expected a point different from the "
                     f"previous one, found the same point {list(v['points_m'][i])}",
                 )
-        speed = v["speed_m_s"] if v["speed_m_s"] or v["duration_s"] else 1.0
+        speed = None if v["duration_s"] is not None else v["speed_m_s"]
         return seg.Waypoints(
             points_enu_m=pts, speed_m_s=speed, duration_s=v["duration_s"], path=v["path"],
             max_deviation_m=v["max_deviation_m"], **common

@@ -12,79 +12,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from offboard_fxt.control.config import LoopOptions, ObserverParams
+from offboard_fxt.fieldspec import REQUIRED, FieldSpec, default_of, field_spec, field_specs
 from offboard_fxt.trajectory.segments import SegmentBase
 
-REQUIRED = object()
-"""Marker default: the field must be given."""
-
-
-@dataclass(frozen=True)
-class FieldSpec:
-    """One field of a mission file.
-
-    Attributes
-    ----------
-    name : str
-        Key as written in the file.
-    kind : str
-        ``number``, ``boolean``, ``string``, ``enum``, ``vec2``, ``vec3``, ``points`` (list of vec3),
-        ``mapping`` (free mapping validated elsewhere), ``geofence``.
-    unit : str
-        Unit named in messages and docs ("" when dimensionless).
-    default : object
-        Default value, :data:`REQUIRED`, or None (optional, unset).
-    minimum, maximum : float or None
-        Inclusive bounds; ``exclusive_minimum``/``exclusive_maximum`` strict bounds.
-    enum : tuple of str or None
-        Allowed strings for ``enum`` fields.
-    group : str or None
-        Fields of one group are alternatives (an angle in ``_deg`` or ``_rad``; a speed or a
-        duration): at most one may be given.
-    description : str
-        One sentence for users.
-    """
-
-    name: str
-    kind: str
-    unit: str = ""
-    default: Any = None
-    minimum: float | None = None
-    maximum: float | None = None
-    exclusive_minimum: float | None = None
-    exclusive_maximum: float | None = None
-    enum: tuple[str, ...] | None = None
-    group: str | None = None
-    nonzero: bool = False
-    description: str = ""
-
-    def expected(self) -> str:
-        """Human-readable description of an admissible value, e.g. ``a number > 0 [m/s]``."""
-        if self.kind == "enum":
-            return "one of " + ", ".join(self.enum or ())
-        base = {
-            "number": "a number",
-            "boolean": "true or false",
-            "string": "a string",
-            "vec2": "a list of 2 numbers",
-            "vec3": "a list of 3 numbers [x, y, z]",
-            "points": "a list of points [x, y, z]",
-            "mapping": "a mapping",
-            "geofence": "a mapping",
-        }[self.kind]
-        conds = []
-        if self.exclusive_minimum is not None:
-            conds.append(f"> {self.exclusive_minimum:g}")
-        if self.minimum is not None:
-            conds.append(f">= {self.minimum:g}")
-        if self.exclusive_maximum is not None:
-            conds.append(f"< {self.exclusive_maximum:g}")
-        if self.maximum is not None:
-            conds.append(f"<= {self.maximum:g}")
-        if self.nonzero:
-            conds.append("!= 0")
-        text = base + (" " + " and ".join(conds) if conds else "")
-        return text + (f" [{self.unit}]" if self.unit else "")
-
+__all__ = ["REQUIRED", "FieldSpec"]
 
 def _num(name, unit, default=REQUIRED, description="", **kw) -> FieldSpec:
     return FieldSpec(name, "number", unit, default, description=description, **kw)
@@ -222,22 +153,16 @@ LOOP: tuple[FieldSpec, ...] = (
     FieldSpec("thrust_lag", "boolean", "", False,
               description="The observer integrates the thrust through the vehicle's lag "
               "(vehicle.thrust_lag_s), not the command as if motors were instant."),
-    FieldSpec("predict", "boolean", "", False,
-              description="Predict the state forward by its age plus the setpoint transport "
-              "delay before the control law (delay compensation)."),
+    # what the controller itself does: the core's fields (control/config.py LoopOptions)
+    field_spec(LoopOptions, "predict"),
     _num("setpoint_delay_s", "s", None,
          "Setpoint transport delay used by the prediction; default: half the measured "
          "TIMESYNC round trip.", minimum=0.0, maximum=1.0),
-    _num("thrust_rate_max", "1/s", None,
-         "Largest rate of the thrust command in hover thrusts per second (unset = unlimited).",
-         exclusive_minimum=0.0),
+    field_spec(LoopOptions, "thrust_rate_max"),
     _num("tilt_rate_max_deg_s", "deg/s", None,
          "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0),
-    FieldSpec("velocity", "enum", "", "raw", enum=("raw", "filtered", "fused"),
-              description="Velocity the loop uses: the autopilot's estimate as is, low-passed, "
-              "or fused with the position's rate."),
-    _num("velocity_cutoff_hz", "Hz", 8.0, "Cut-off of the velocity low-pass.",
-         exclusive_minimum=0.0),
+    field_spec(LoopOptions, "velocity"),
+    field_spec(LoopOptions, "velocity_cutoff_hz"),
     FieldSpec("takeoff_gate", "boolean", "", False,
               description="Ramp the thrust on the ground and start the reference and the "
               "observer at detected lift-off (the autopilot's landed state or the vehicle "
@@ -258,6 +183,9 @@ CONTROLLER: tuple[FieldSpec, ...] = (
         "section's thrust_lag_s, attitude_tau_s and velocity_noise_m_s.",
     ),
 )
+
+MAX_YAW_RATE_DEG_S = 60.0
+"""Peak yaw rate of yaw blends when the frame section does not set one [deg/s]."""
 
 FRAME: tuple[FieldSpec, ...] = (
     FieldSpec(
@@ -284,7 +212,7 @@ FRAME: tuple[FieldSpec, ...] = (
     *_angle(
         "max_yaw_rate",
         None,
-        "Peak yaw rate of yaw blends (default 60 deg/s).",
+        f"Peak yaw rate of yaw blends (default {MAX_YAW_RATE_DEG_S:g} deg/s).",
         rate=True,
         exclusive_minimum=0.0,
     ),
@@ -341,10 +269,13 @@ _YAW_SEG = (
     ),
     *_angle("yaw", None, "Yaw for the fixed policy (implies yaw: fixed)."),
 )
-_SPEED_OR_DURATION = (
-    _num("speed_m_s", "m/s", None, "Peak speed.", group="timing", **_SPEED),
-    _num("duration_s", "s", None, "Duration.", group="timing", **_DUR),
-)
+def _speed_or_duration(speed_m_s: float) -> tuple[FieldSpec, ...]:
+    """A peak speed (default ``speed_m_s`` when no duration is given) or a duration."""
+    return (
+        _num("speed_m_s", "m/s", speed_m_s, f"Peak speed (default {speed_m_s:g} m/s unless "
+             "duration_s is given).", group="timing", **_SPEED),
+        _num("duration_s", "s", None, "Duration.", group="timing", **_DUR),
+    )
 _CURVE_COMMON = (
     _num("duration_s", "s", REQUIRED, "Duration, both ramps included.", **_DUR),
     _num("ramp_s", "s", 2.0, "Length of each phase-rate ramp (in and out).", **_DUR),
@@ -378,14 +309,14 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
         FieldSpec(
             "point_m", "vec3", "m", REQUIRED, **_COORD, description="Target point [x, y, z]."
         ),
-        *_SPEED_OR_DURATION,
+        *_speed_or_duration(0.5),
     ),
     "waypoints": (
         *_YAW_SEG,
         FieldSpec(
             "points_m", "points", "m", REQUIRED, **_COORD, description="Points passed through."
         ),
-        *_SPEED_OR_DURATION,
+        *_speed_or_duration(1.0),
         FieldSpec(
             "path",
             "enum",
@@ -462,24 +393,8 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
 
 
 def observer_fields() -> tuple[FieldSpec, ...]:
-    """Observer section fields, read from the control core's :class:`ObserverParams` schema."""
-    import dataclasses
-
-    out = []
-    for f in dataclasses.fields(ObserverParams):
-        spec = f.metadata.get("spec")
-        kw: dict[str, Any] = {}
-        if spec is not None and spec.min is not None:
-            kw["minimum" if spec.min_inclusive else "exclusive_minimum"] = spec.min
-        if spec is not None and spec.max is not None:
-            kw["maximum" if spec.max_inclusive else "exclusive_maximum"] = spec.max
-        unit = spec.unit if spec is not None else ""
-        desc = spec.description if spec is not None else ""
-        if unit == "bool":
-            out.append(FieldSpec(f.name, "boolean", "", f.default, description=desc))
-            continue
-        out.append(FieldSpec(f.name, "number", unit, f.default, description=desc, **kw))
-    return tuple(out)
+    """Observer section fields: the control core's :class:`ObserverParams` specs."""
+    return field_specs(ObserverParams)
 
 
 # --------------------------------------------------------------------------- loaded mission
@@ -511,11 +426,12 @@ class VehicleConfig:
         Noise (std) of the velocity estimate [m/s] (None = not stated).
     """
 
-    mass_kg: float = 2.0
-    g_m_s2: float = 9.8
-    hover_thrust: float = 0.5
-    thrust_max_n: float = 39.2
-    max_tilt_deg: float = 35.0
+    mass_kg: float = default_of(VEHICLE, "mass_kg")
+    g_m_s2: float = default_of(VEHICLE, "g_m_s2")
+    hover_thrust: float = default_of(VEHICLE, "hover_thrust")
+    thrust_max_n: float = (default_of(VEHICLE, "mass_kg") * default_of(VEHICLE, "g_m_s2")
+                           / default_of(VEHICLE, "hover_thrust"))
+    max_tilt_deg: float = default_of(VEHICLE, "max_tilt_deg")
     airframe_path: str | None = None
     thrust_lag_s: float = 0.0
     attitude_tau_s: float | None = None
@@ -545,7 +461,7 @@ class LoopConfig:
     thrust_lag: bool = False
     setpoint_delay_s: float | None = None
     takeoff_gate: bool = False
-    takeoff_ramp_s: float = 2.0
+    takeoff_ramp_s: float = default_of(LOOP, "takeoff_ramp_s")
 
     @property
     def ideal(self) -> bool:
@@ -630,7 +546,7 @@ class FrameConfig:
     convention: str = "enu"
     yaw_policy: str = "fixed"
     yaw_rad: float | None = None
-    max_yaw_rate_rad_s: float = math.radians(60.0)
+    max_yaw_rate_rad_s: float = math.radians(MAX_YAW_RATE_DEG_S)
 
 
 @dataclass(frozen=True)
@@ -692,11 +608,11 @@ class SafetyConfig:
     """
 
     geofence: GeofenceBox | GeofenceCylinder | None = None
-    max_tilt_deg: float = 35.0
-    max_speed_m_s: float = 3.0
-    max_position_error_m: float = 2.0
-    telemetry_timeout_s: float = 0.5
-    fault_action: str = "land"
+    max_tilt_deg: float = default_of(SAFETY, "max_tilt_deg")
+    max_speed_m_s: float = default_of(SAFETY, "max_speed_m_s")
+    max_position_error_m: float = default_of(SAFETY, "max_position_error_m")
+    telemetry_timeout_s: float = default_of(SAFETY, "telemetry_timeout_s")
+    fault_action: str = default_of(SAFETY, "fault_action")
 
 
 @dataclass(frozen=True)
@@ -761,44 +677,8 @@ class Mission:
 # --------------------------------------------------------------------------- JSON Schema
 
 
-def _field_json(spec: FieldSpec) -> dict:
-    num: dict[str, Any] = {"type": "number"}
-    for key, attr in (
-        ("minimum", "minimum"),
-        ("maximum", "maximum"),
-        ("exclusiveMinimum", "exclusive_minimum"),
-        ("exclusiveMaximum", "exclusive_maximum"),
-    ):
-        if getattr(spec, attr) is not None:
-            num[key] = getattr(spec, attr)
-    if spec.kind == "number":
-        out = dict(num)
-        if spec.nonzero:
-            out["not"] = {"const": 0}
-    elif spec.kind == "boolean":
-        out = {"type": "boolean"}
-    elif spec.kind == "string":
-        out = {"type": "string"}
-    elif spec.kind == "enum":
-        out = {"type": "string", "enum": list(spec.enum or ())}
-    elif spec.kind in ("vec2", "vec3"):
-        n = 2 if spec.kind == "vec2" else 3
-        out = {"type": "array", "items": num, "minItems": n, "maxItems": n}
-    elif spec.kind == "points":
-        out = {
-            "type": "array",
-            "minItems": 1,
-            "items": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3},
-        }
-    else:
-        out = {"type": "object"}
-    if spec.description:
-        out["description"] = spec.description + (f" [{spec.unit}]" if spec.unit else "")
-    return out
-
-
 def _object(specs, extra: dict | None = None) -> dict:
-    props = {s.name: _field_json(s) for s in specs}
+    props = {s.name: s.json() for s in specs}
     out = {"type": "object", "additionalProperties": False, "properties": props}
     req = [s.name for s in specs if s.default is REQUIRED and not s.group]
     if req:

@@ -1,17 +1,30 @@
 """Runtime configuration: stream rate, step timeouts and the safety limits, validated at build.
 
-Values come from the mission's ``safety`` and ``vehicle`` sections and from the command line;
-defaults are here, in one place. Every limit has a test asserting its exact value.
+Values come from the mission's ``safety`` and ``vehicle`` sections and from the command line.
+Every field is declared with its :class:`~offboard_fxt.fieldspec.FieldSpec` (unit, range,
+default) and checked by it; the safety limits' defaults and ranges are the mission's ``safety``
+table's (``offboard_fxt.mission.schema.SAFETY``), so a flight without a mission section and a
+mission that leaves a field out get the same limit. Every limit has a test asserting its exact
+value.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from offboard_fxt.fieldspec import flag_field, gain_field, number, spec_field, validate_fields
+from offboard_fxt.mission import schema as _mission
+
 MIN_STREAM_RATE_HZ = 10.0
 """The setpoint stream never runs slower than this while in offboard [Hz, vehicle time]."""
+
+
+def _safety(name: str):
+    """The mission safety table's spec of ``name`` (its default, unit and range)."""
+    return dataclasses.replace(next(f for f in _mission.SAFETY if f.name == name), name="")
 
 
 @dataclass(frozen=True)
@@ -33,21 +46,21 @@ class SafetyLimits:
         After a telemetry or error fault and the hold: ``hold`` (stay) or ``land``.
     """
 
-    telemetry_timeout_s: float = 0.5
-    max_tilt_rad: float = math.radians(35.0)
-    max_pos_error_m: float = 2.0
+    telemetry_timeout_s: float = spec_field(_safety("telemetry_timeout_s"))
+    max_tilt_rad: float = spec_field(number(
+        math.radians(_safety("max_tilt_deg").default), "rad",
+        "Largest tilt of the commanded attitude.", min=0.0, max=math.pi / 2,
+        min_inclusive=False, max_inclusive=False))
+    max_pos_error_m: float = spec_field(_safety("max_position_error_m"))
     geofence: Any = None
-    fault_action: str = "hold"
+    fault_action: str = spec_field(_safety("fault_action"))
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.telemetry_timeout_s) and self.telemetry_timeout_s > 0):
-            raise ValueError(f"telemetry_timeout_s must be positive, got {self.telemetry_timeout_s!r}")
-        if not 0 < self.max_tilt_rad < math.pi / 2:
-            raise ValueError(f"max_tilt_rad must be in (0, pi/2), got {self.max_tilt_rad!r}")
-        if not self.max_pos_error_m > 0:
-            raise ValueError(f"max_pos_error_m must be positive, got {self.max_pos_error_m!r}")
-        if self.fault_action not in ("hold", "land"):
-            raise ValueError(f"fault_action must be hold or land, got {self.fault_action!r}")
+        validate_fields(self)
+
+
+def _positive(default: float, unit: str, description: str):
+    return gain_field(default, unit, description, min=0.0, min_inclusive=False)
 
 
 @dataclass(frozen=True)
@@ -99,42 +112,30 @@ class RuntimeConfig:
         speed factor) without the autopilot disarming, we send disarm [s].
     """
 
-    setpoint_rate_hz: float = 50.0
-    stream_before_offboard_s: float = 1.0
-    connect_timeout_s: float = 15.0
-    ready_timeout_s: float = 60.0
-    offboard_timeout_s: float = 5.0
-    arm_timeout_s: float = 5.0
-    land_timeout_s: float = 60.0
-    link_lost_s: float = 3.0
-    rate_feedforward: bool = False
-    settle_band_m: float = 0.1
-    status_period_s: float = 0.25
-    prepare_timeout_s: float = 5.0
-    poll_period_s: float = 0.01
-    retry_period_s: float = 1.0
-    hold_confirm_s: float = 1.0
-    hold_fresh_s: float = 1.0
-    hold_retry_window_s: float = 10.0
-    hold_timeout_s: float = 15.0
-    disarm_after_landed_s: float = 5.0
+    setpoint_rate_hz: float = gain_field(50.0, "Hz", "Setpoint stream rate (vehicle time).",
+                                         min=MIN_STREAM_RATE_HZ)
+    stream_before_offboard_s: float = gain_field(1.0, "s", "Stream before requesting offboard.",
+                                                 min=1.0)
+    connect_timeout_s: float = _positive(15.0, "s", "Connect timeout.")
+    ready_timeout_s: float = _positive(60.0, "s", "Timeout of the vehicle's readiness.")
+    offboard_timeout_s: float = _positive(5.0, "s", "Offboard request timeout.")
+    arm_timeout_s: float = _positive(5.0, "s", "Arm timeout.")
+    land_timeout_s: float = _positive(60.0, "s", "From the landing command to disarmed.")
+    link_lost_s: float = _positive(3.0, "s", "Silence that ends the flight as link lost.")
+    rate_feedforward: bool = flag_field(False, "Send the body-rate feed-forward.")
+    settle_band_m: float = _positive(0.1, "m", "Band of the settle-time metric.")
+    status_period_s: float = _positive(0.25, "s", "Period of the live status line.")
+    prepare_timeout_s: float = _positive(5.0, "s", "Wait for the link's preparation.")
+    poll_period_s: float = _positive(0.01, "s", "Longest wait for a message in one tick.")
+    retry_period_s: float = _positive(1.0, "s", "Period of hold/land command retries.")
+    hold_confirm_s: float = _positive(1.0, "s", "Confirmed hold time before ending or landing.")
+    hold_fresh_s: float = _positive(1.0, "s", "Largest state age to command a landing in HOLD.")
+    hold_retry_window_s: float = _positive(10.0, "s", "Window of hold retries.")
+    hold_timeout_s: float = _positive(15.0, "s", "HOLD not confirmed within this fails.")
+    disarm_after_landed_s: float = _positive(5.0, "s", "On the ground this long: send disarm.")
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.setpoint_rate_hz) and self.setpoint_rate_hz >= MIN_STREAM_RATE_HZ):
-            raise ValueError(
-                f"setpoint_rate_hz must be at least {MIN_STREAM_RATE_HZ:g} Hz, got {self.setpoint_rate_hz!r}"
-            )
-        if not self.stream_before_offboard_s >= 1.0:
-            raise ValueError(
-                f"stream_before_offboard_s must be at least 1 s, got {self.stream_before_offboard_s!r}"
-            )
-        for name in ("connect_timeout_s", "ready_timeout_s", "offboard_timeout_s", "arm_timeout_s",
-                     "land_timeout_s", "link_lost_s", "settle_band_m", "status_period_s",
-                     "prepare_timeout_s", "poll_period_s", "retry_period_s", "hold_confirm_s",
-                     "hold_fresh_s", "hold_retry_window_s", "hold_timeout_s", "disarm_after_landed_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be positive, got {v!r}")
+        validate_fields(self)
 
     def as_dict(self) -> dict:
         """Plain dict for the log header."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from offboard_fxt.control.config import THR_MIN_NORM
 from offboard_fxt.control.step import (
     ControlStep,
     LiftOffGate,
@@ -19,9 +20,6 @@ from offboard_fxt.control.step import (
 from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
 from offboard_fxt.runtime.flight import FlightPlan
-
-PX4_THR_MIN = 0.12
-"""Lowest normalized thrust sent in flight (PX4 ``MPC_THR_MIN`` default)."""
 
 
 def _plain(obj):
@@ -76,7 +74,7 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
     # the airframe's thrust ceiling in normalized units (linear model), never above 1
     thr_max = min(1.0, v.thrust_max_n / weight_n * hover) if v.thrust_max_n else 1.0
     thrust = ThrustModel(mass_kg=v.mass_kg, g_m_s2=v.g_m_s2, hover_thrust=hover,
-                         thr_min=PX4_THR_MIN, thr_max=thr_max)
+                         thr_min=THR_MIN_NORM, thr_max=thr_max)
     tilt_rad = math.radians(mission.max_tilt_deg)
     s = mission.safety
     safety = SafetyLimits(

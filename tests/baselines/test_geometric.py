@@ -16,10 +16,9 @@ from offboard_fxt.control.baselines.geometric import (
     GeometricPositionController,
     desired_rotation,
 )
-from offboard_fxt.control.config import Limits, ObserverParams
+from offboard_fxt.control.config import Limits, ObserverParams, make_gains
 from offboard_fxt.control.factory import make_position_controller
 from offboard_fxt.control.observer import AdaptiveObserver
-from offboard_fxt.errors import ConfigError
 from offboard_fxt.frames import (
     enu_to_ned,
     euler_zyx_to_quat,
@@ -171,13 +170,13 @@ def test_factory_builds_geometric_with_the_shared_observer():
     assert isinstance(c.observer, AdaptiveObserver) and c.gains.use_observer
 
 
-def test_gains_reject_bad_values_with_file_and_field():
-    with pytest.raises(ConfigError, match=r"m.yaml: gains.kx_s2: -1"):
-        GeometricGains.from_mapping({"kx_s2": -1.0}, "m.yaml")
-    with pytest.raises(ConfigError, match=r"gains.use_observer: expected true or false"):
-        GeometricGains.from_mapping({"use_observer": "yes"}, "m.yaml")
-    with pytest.raises(ConfigError, match=r"gains.kp: unknown gain"):
-        GeometricGains.from_mapping({"kp": 1.0}, "m.yaml")
+def test_gains_reject_bad_values_naming_the_field():
+    with pytest.raises(ValueError, match=r"^kx_s2: -1"):
+        make_gains("geometric", {"kx_s2": -1.0})
+    with pytest.raises(ValueError, match=r"^use_observer: expected true or false"):
+        make_gains("geometric", {"use_observer": "yes"})
+    with pytest.raises(ValueError, match=r"^kp: unknown"):
+        make_gains("geometric", {"kp": 1.0})
 
 
 @pytest.mark.parametrize(

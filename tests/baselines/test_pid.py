@@ -24,6 +24,7 @@ from offboard_fxt.control.config import gain_schema
 from offboard_fxt.control.factory import make_position_controller
 from offboard_fxt.errors import ConfigError
 from offboard_fxt.frames import euler_zyx_to_quat, quat_to_euler_zyx, quat_to_rotmat
+from offboard_fxt.mission.loader import parse_mission_text
 from offboard_fxt.types import Reference, VehicleState
 
 M, G = 2.0, 9.8
@@ -244,15 +245,26 @@ def test_same_time_twice_does_not_integrate():
     assert np.all(c.integrator_enu_m_s2 == 0.0)
 
 
-def test_gains_load_by_px4_name_and_reject_bad_values():
-    g = PidGains.from_mapping({"MPC_XY_P": 1.2, "z_vel_p": 5}, "airframe.yaml")
-    assert g.xy_p == 1.2 and g.z_vel_p == 5.0
-    with pytest.raises(ConfigError, match=r"airframe.yaml: gains.MPC_TILTMAX_AIR: 95"):
-        PidGains.from_mapping({"MPC_TILTMAX_AIR": 95}, "airframe.yaml")
-    with pytest.raises(ConfigError, match=r"gains.xy_pp: unknown gain"):
-        PidGains.from_mapping({"xy_pp": 1.0}, "airframe.yaml")
+def _mission_with_gains(gains: str) -> str:
+    return ("vehicle: {mass_kg: 1.5, hover_thrust: 0.5}\n"
+            f"controller:\n  name: pid\n  gains: {gains}\n"
+            "segments: [{type: takeoff, height_m: 1.0}]\n")
+
+
+def test_mission_gains_load_by_px4_name_and_bad_values_name_the_key_as_written():
+    # GIVEN a mission's gains block mixing a PX4 parameter name and a field name
+    m = parse_mission_text(_mission_with_gains("{MPC_XY_P: 1.2, z_vel_p: 5}"), "m.yaml")
+    # THEN both reach the gains through the one loading path
+    assert m.controller.gains.xy_p == 1.2 and m.controller.gains.z_vel_p == 5.0
+    # AND an out-of-range value given by its PX4 name is reported under that name, with its line
+    with pytest.raises(ConfigError, match=r"m.yaml: line 4: controller.gains.MPC_TILTMAX_AIR: 95"):
+        parse_mission_text(_mission_with_gains("{MPC_TILTMAX_AIR: 95}"), "m.yaml")
+    with pytest.raises(ConfigError, match=r"controller.gains.*xy_pp: unknown"):
+        parse_mission_text(_mission_with_gains("{xy_pp: 1.0}"), "m.yaml")
     with pytest.raises(ConfigError, match=r"thr_min"):
-        PidGains.from_mapping({"thr_min": 0.5, "thr_max": 0.4}, "airframe.yaml")
+        parse_mission_text(_mission_with_gains("{thr_min: 0.5, thr_max: 0.4}"), "m.yaml")
+    with pytest.raises(ValueError, match=r"xy_p is given twice"):
+        make_position_controller("pid", mass_kg=M, g_m_s2=G, gains={"xy_p": 1.0, "MPC_XY_P": 1.1})
 
 
 def test_observer_is_refused():

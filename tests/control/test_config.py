@@ -89,7 +89,9 @@ def test_unknown_controller_name_lists_the_valid_ones():
 
 
 def test_a_registered_controller_whose_module_is_missing_fails_with_a_clear_message(monkeypatch):
-    monkeypatch.setitem(cfg.GAIN_CLASSES, "mpc", "offboard_fxt.control.not_there:MpcGains")
+    entry = cfg.ControllerEntry("mpc", "offboard_fxt.control.not_there:MpcGains",
+                                "offboard_fxt.control.not_there:Mpc")
+    monkeypatch.setitem(cfg.CONTROLLERS, "mpc", entry)
     with pytest.raises(ValueError, match="not_there is not available"):
         cfg.make_gains("mpc", {})
 
@@ -111,3 +113,13 @@ def test_factory_hands_in_an_observer_with_the_given_parameters_and_limits():
 def test_factory_rejects_an_unknown_observer_field():
     with pytest.raises(ValueError, match="^tp:"):
         make_position_controller("smc", mass_kg=2.0, g_m_s2=9.8, observer={"tp": 1.0})
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_the_registry_entry_decides_the_gains_class_and_the_observer(name):
+    # GIVEN a controller's one registry entry WHEN the factory builds it
+    entry = cfg.CONTROLLERS[name]
+    c = make_position_controller(name, mass_kg=2.0, g_m_s2=9.8)
+    # THEN its gains are the entry's class and it has an observer exactly when the entry says so
+    assert type(c.gains) is cfg.load_ref(entry.gains)
+    assert (getattr(c, "observer", None) is not None) == entry.uses_observer

@@ -309,8 +309,11 @@ def test_missing_airframe_file_and_csv_file_name_the_file(tmp_path):
             "vehicle: {airframe: nowhere.yaml}\nsegments:\n  - {type: hold, duration_s: 1}\n",
             str(tmp_path / "m.yaml"),
         )
+    # THEN the mission's line and field are named, with the file looked for
     assert str(exc.value) == (
-        f"{tmp_path / 'nowhere.yaml'}: cannot read the airframe file (No such file or directory)"
+        f"{tmp_path / 'm.yaml'}: line 1: vehicle.airframe: expected a bundled vehicle "
+        "(arducopter_quad, sih_quadx, x500) or an existing file, found 'nowhere.yaml' "
+        f"(no file {tmp_path / 'nowhere.yaml'})"
     )
     (tmp_path / "p.csv").write_text("t_s,x_m,y_m,z_m\n0,0,0,1\n1,1,0,1\n0.5,2,0,1\n")
     with pytest.raises(ConfigError) as exc:

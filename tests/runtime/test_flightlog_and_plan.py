@@ -8,9 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from offboard_fxt.control.config import THR_MIN_NORM
 from offboard_fxt.mission.loader import load_mission
 from offboard_fxt.runtime.flightlog import COLUMNS, FlightLog, read_log, tracking_metrics
-from offboard_fxt.runtime.plan import PX4_THR_MIN, plan_from_mission
+from offboard_fxt.runtime.plan import plan_from_mission
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
@@ -103,7 +104,7 @@ def test_paper_helix_plan_uses_the_airframe_hover_and_exact_limits():
     plan = plan_from_mission(load_mission(str(MISSIONS / "paper_helix.yaml")))
     # THEN the thrust model and the supervisor carry exactly these values
     assert (plan.thrust.mass_kg, plan.thrust.hover_thrust) == (2.0, 0.6)
-    assert plan.thrust.thr_min == PX4_THR_MIN == 0.12
+    assert plan.thrust.thr_min == THR_MIN_NORM == 0.12
     assert plan.thrust.thr_max == 1.0
     assert plan.safety.max_tilt_rad == pytest.approx(math.radians(35.0))
     assert plan.safety.max_pos_error_m == 1.5 and plan.safety.telemetry_timeout_s == 0.5

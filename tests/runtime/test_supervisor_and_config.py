@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from offboard_fxt import frames
-from offboard_fxt.mission.schema import GeofenceBox, GeofenceCylinder
+from offboard_fxt.mission.schema import GeofenceBox, GeofenceCylinder, SafetyConfig
 from offboard_fxt.runtime.config import MIN_STREAM_RATE_HZ, RuntimeConfig, SafetyLimits
 from offboard_fxt.runtime.phases import ALLOWED, Phase, PhaseMachine, phase_for_segment
 from offboard_fxt.runtime.supervisor import TILT_CHECK_TOL_RAD, Supervisor, tilt_of
@@ -85,9 +85,9 @@ def test_stream_rate_never_below_10_hz_and_stream_before_offboard_at_least_1_s()
     assert MIN_STREAM_RATE_HZ == 10.0
     assert RuntimeConfig().setpoint_rate_hz == 50.0
     RuntimeConfig(setpoint_rate_hz=10.0)
-    with pytest.raises(ValueError, match="at least 10"):
+    with pytest.raises(ValueError, match=r"setpoint_rate_hz: 9.99 is out of range, expected 10 <= value"):
         RuntimeConfig(setpoint_rate_hz=9.99)
-    with pytest.raises(ValueError, match="at least 1 s"):
+    with pytest.raises(ValueError, match=r"stream_before_offboard_s: .* expected 1 <= value \[s\]"):
         RuntimeConfig(stream_before_offboard_s=0.5)
 
 
@@ -117,3 +117,14 @@ def test_segments_map_to_flying_phases():
     assert phase_for_segment("takeoff") is Phase.TAKEOFF
     assert phase_for_segment("land") is Phase.LANDING
     assert phase_for_segment("helix") is Phase.TRACKING
+
+
+def test_safety_defaults_are_the_mission_safety_sections_defaults():
+    # GIVEN no safety section at all WHEN the runtime's limits are built with their defaults
+    lim, sec = SafetyLimits(), SafetyConfig()
+    # THEN they are what a mission without those fields gets (one table owns them): a fault
+    # ends in a landing, as docs/missions.md states
+    assert lim.fault_action == sec.fault_action == "land"
+    assert lim.telemetry_timeout_s == sec.telemetry_timeout_s == 0.5
+    assert lim.max_pos_error_m == sec.max_position_error_m == 2.0
+    assert lim.max_tilt_rad == math.radians(sec.max_tilt_deg) == math.radians(35.0)

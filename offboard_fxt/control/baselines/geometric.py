@@ -28,9 +28,7 @@ into ``[thrust_min_n, thrust_max_n]``; each sets ``saturated``.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -38,9 +36,8 @@ from offboard_fxt._jit import njit
 from offboard_fxt.control.base import Diagnostics
 from offboard_fxt.control.base import ref_finite as _ref_finite
 from offboard_fxt.control.base import state_finite as _state_finite
-from offboard_fxt.control.baselines._params import check_bool, load_gains
 from offboard_fxt.control.baselines.pid import limit_tilt
-from offboard_fxt.control.config import Limits, gain_field, validate_fields
+from offboard_fxt.control.config import Limits, flag_field, gain_field, validate_fields
 from offboard_fxt.control.observer import AdaptiveObserver
 from offboard_fxt.frames import quat_to_rotmat, rotmat_to_quat
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
@@ -68,17 +65,13 @@ class GeometricGains:
                               min=0.0, max=1000.0, min_inclusive=False)
     kv_s: float = gain_field(5.6, "1/s", "Velocity gain per unit mass k_v/m (Lee 2010: 5.6).",
                              min=0.0, max=200.0, min_inclusive=False)
-    use_observer: bool = False
-    project_thrust: bool = True
+    use_observer: bool = flag_field(
+        False, "Subtract m dhat (the shared observer's estimate) from the desired force.")
+    project_thrust: bool = flag_field(
+        True, "Lee's f = F_d . R e3 (true) or the magnitude ||F_d|| (false).")
 
     def __post_init__(self) -> None:
         validate_fields(self)
-        check_bool(self, "use_observer", "project_thrust")
-
-    @classmethod
-    def from_mapping(cls, data: Mapping[str, Any] | None, file: str = "<gains>") -> GeometricGains:
-        """Build from a mapping, validating names, types and ranges (ConfigError on failure)."""
-        return load_gains(cls, data, file)
 
 
 @njit(cache=True)
@@ -193,8 +186,6 @@ class GeometricPositionController:
     """
 
     name = "geometric"
-    uses_observer = True  # the factory hands in the shared observer
-
     def __init__(
         self,
         *,

@@ -24,9 +24,8 @@ assumes, mavlink.md section 2.4), so the link's ``u = F / (m g) * hover`` maps i
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -34,15 +33,14 @@ from offboard_fxt._jit import njit
 from offboard_fxt.control.base import Diagnostics
 from offboard_fxt.control.base import ref_finite as _ref_finite
 from offboard_fxt.control.base import state_finite as _state_finite
-from offboard_fxt.control.baselines._params import load_gains
-from offboard_fxt.control.config import gain_field, validate_fields
+from offboard_fxt.control.config import THR_MIN_NORM, gain_field, validate_fields
 from offboard_fxt.frames import rotmat_to_quat
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
 _E3 = np.array([0.0, 0.0, 1.0])
 
 #: PX4 parameter name of every gain (PX4-Autopilot ``src/modules/mc_pos_control/*_params.yaml``);
-#: :meth:`PidGains.from_mapping` accepts either name.
+#: a mission's ``gains:`` block may use either name (:attr:`PidGains.ALIASES`).
 PX4_NAMES: dict[str, str] = {
     "xy_p": "MPC_XY_P",
     "z_p": "MPC_Z_P",
@@ -116,7 +114,7 @@ class PidGains:
                                          min=0.5, max=4.0)
     tilt_max_deg: float = gain_field(45.0, "deg", "Tilt limit in air (MPC_TILTMAX_AIR).",
                                      min=20.0, max=89.0)
-    thr_min: float = gain_field(0.12, "norm", "Minimum collective thrust (MPC_THR_MIN).",
+    thr_min: float = gain_field(THR_MIN_NORM, "norm", "Minimum collective thrust (MPC_THR_MIN).",
                                 min=0.05, max=0.5)
     thr_max: float = gain_field(1.0, "norm", "Maximum collective thrust (MPC_THR_MAX).",
                                 min=0.0, max=1.0)
@@ -127,22 +125,13 @@ class PidGains:
     veld_lp_hz: float = gain_field(5.0, "Hz", "Velocity-derivative low-pass (MPC_VELD_LP).",
                                    min=0.0, max=50.0)
 
+    ALIASES: ClassVar[dict[str, str]] = {v: k for k, v in PX4_NAMES.items()}
+    """PX4 parameter name -> field: :func:`~offboard_fxt.control.config.make_gains` accepts both."""
+
     def __post_init__(self) -> None:
         validate_fields(self)
         if self.thr_min >= self.thr_max:
             raise ValueError(f"thr_min: {self.thr_min!r} must be below thr_max {self.thr_max!r}")
-
-    @classmethod
-    def from_mapping(cls, data: Mapping[str, Any] | None, file: str = "<gains>") -> PidGains:
-        """Build from a mapping (e.g. a YAML ``gains:`` block) of field or PX4 names.
-
-        Raises
-        ------
-        offboard_fxt.errors.ConfigError
-            Naming the file, the field and the bad value.
-        """
-        by_px4 = {v: k for k, v in PX4_NAMES.items()}
-        return load_gains(cls, data, file, aliases=by_px4)
 
 
 @njit(cache=True)
@@ -390,8 +379,6 @@ class PidPositionController:
     """
 
     name = "pid"
-    uses_observer = False  # the factory then passes observer=None
-
     def __init__(
         self,
         *,

@@ -2,11 +2,45 @@
 
 from __future__ import annotations
 
+import re
+from dataclasses import dataclass
+
 
 class UserError(Exception):
     """An error caused by the user's input (file, flag, URL); the message is the whole story."""
 
     exit_code = 2
+
+
+@dataclass(frozen=True)
+class Location:
+    """Where in a configuration file a problem is.
+
+    Attributes
+    ----------
+    file : str
+        Path of the file.
+    line : int or None
+        1-based line (None when the format has none, e.g. a JSON path into a .plan).
+    path : str
+        Field path (``"segments[2].speed_m_s"``), or a source anchor such as a QGC item.
+    """
+
+    file: str
+    line: int | None = None
+    path: str = ""
+
+    def __str__(self) -> str:
+        parts = ([f"line {self.line}"] if self.line is not None else []) + ([self.path] if self.path else [])
+        return ": ".join(parts)
+
+    @classmethod
+    def parse(cls, file: str, text: str) -> Location:
+        """From the text form ``"line 12: a.b"``, ``"line 12"`` or ``"a.b"``."""
+        m = re.match(r"line (\d+)(?:: (.*))?$", text or "", re.S)
+        if m:
+            return cls(file, int(m.group(1)), m.group(2) or "")
+        return cls(file, None, text or "")
 
 
 class ConfigError(UserError):
@@ -16,15 +50,24 @@ class ConfigError(UserError):
     ----------
     file : str
         Path of the file.
-    where : str
-        Line (``"line 12"``) or JSON path (``"segments[2].speed_m_s"``) of the problem.
+    where : Location or str
+        Line and field path of the problem; a string (``"line 12: segments[2].speed_m_s"``,
+        ``"segments[2]"``) is read into a :class:`Location`.
     message : str
         What was expected and what was found.
+
+    Attributes
+    ----------
+    where : Location
+        The structured location (``where.line``, ``where.path``); ``str(where)`` is its text.
     """
 
-    def __init__(self, file: str, where: str, message: str) -> None:
+    def __init__(self, file: str, where: Location | str, message: str) -> None:
+        if not isinstance(where, Location):
+            where = Location.parse(file, where)
         self.file, self.where, self.message = file, where, message
-        loc = f"{file}: {where}: " if where else f"{file}: "
+        text = str(where)
+        loc = f"{file}: {text}: " if text else f"{file}: "
         super().__init__(loc + message)
 
     def __reduce__(self):

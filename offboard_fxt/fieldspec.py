@@ -178,8 +178,7 @@ class FieldSpec:
             out = {"type": "array", "items": num, "minItems": n, "maxItems": n}
         elif self.kind == "points":
             out = {"type": "array", "minItems": 1,
-                   "items": {"type": "array", "items": {"type": "number"}, "minItems": 3,
-                             "maxItems": 3}}
+                   "items": {"type": "array", "items": num, "minItems": 3, "maxItems": 3}}
         else:
             out = {"type": "object"}
         if self.description:

@@ -18,8 +18,8 @@ def _load(path: str, speed_m_s: float | None = None, airframe: str | None = None
 
     text = loader._read_text(path)
     if qgc.sniff(path, text):
-        return qgc.mission_from_qgc(path, text, speed_m_s=speed_m_s, warn=_warn,
-                                    airframe=airframe or qgc.DEFAULT_AIRFRAME)
+        return loader.mission_from_text(path, text, speed_m_s=speed_m_s, warn=_warn,
+                                        vehicle=airframe)
     if speed_m_s is not None:
         raise UserError("--speed applies only to QGroundControl .plan / WPL files")
     if airframe is not None:
@@ -190,10 +190,12 @@ def _convert(args) -> int:
             "",
             "expected a QGroundControl .plan (JSON) or 'QGC WPL 110' file, found neither",
         )
-    conv = qgc.convert(args.file, text, speed_m_s=args.speed, airframe=args.airframe or qgc.DEFAULT_AIRFRAME)
+    conv = qgc.convert(args.file, text, speed_m_s=args.speed,
+                       sections=qgc.vehicle_defaults(args.airframe or qgc.DEFAULT_AIRFRAME))
     for w in conv.warnings:
         _warn(w)
     out_text = qgc.to_yaml(conv)
+    # the file written is read back as any mission is, so its messages name its own lines
     mission = loader.parse_mission_text(
         out_text, args.output, base_dir=os.path.dirname(os.path.abspath(args.output))
     )

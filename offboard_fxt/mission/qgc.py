@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import logging
 import math
 import os
 from typing import Any
@@ -39,8 +38,7 @@ import yaml
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from offboard_fxt.errors import ConfigError
-
-_log = logging.getLogger(__name__)
+from offboard_fxt.mission.vehicles import named_vehicle
 
 NAV_WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT
 NAV_LOITER_TIME = mavlink.MAV_CMD_NAV_LOITER_TIME
@@ -112,26 +110,10 @@ def vehicle_defaults(airframe: str = DEFAULT_AIRFRAME, base_dir: str = ".") -> d
     ConfigError
         If the vehicle cannot be found.
     """
-    from offboard_fxt.mission.loader import bundled_vehicle
-
     with open(_FLIGHT_GAINS_SOURCE, encoding="utf-8") as fh:
         shipped = yaml.safe_load(fh)
-    vehicle = {"max_tilt_deg": shipped["vehicle"]["max_tilt_deg"]}
-    if bundled_vehicle(airframe) is not None:
-        vehicle = {"airframe": airframe, **vehicle}
-    else:
-        path = os.path.normpath(os.path.join(base_dir, airframe))
-        if not os.path.isfile(path):
-            raise ConfigError("--airframe", "", "expected a bundled vehicle name (x500, sih_quadx, "
-                              "arducopter_quad), a vehicle file or an airframe YAML file, found "
-                              f"{airframe!r}")
-        try:
-            with open(path, encoding="utf-8") as fh:
-                head = yaml.safe_load(fh)
-        except (OSError, yaml.YAMLError) as exc:
-            raise ConfigError(path, "", f"cannot read the vehicle file ({exc})") from None
-        key = "file" if isinstance(head, dict) and isinstance(head.get("vehicle"), dict) else "airframe"
-        vehicle = {key: os.path.abspath(path), **vehicle}
+    key, value = named_vehicle(airframe, base_dir)
+    vehicle = {key: value, "max_tilt_deg": shipped["vehicle"]["max_tilt_deg"]}
     return {
         "vehicle": vehicle,
         "controller": {"name": "fxt", "gains": "auto"},
@@ -344,8 +326,13 @@ def _short(x: Any) -> str:
 
 
 def convert(path: str, text: str, *, speed_m_s: float | None = None,
-            airframe: str = DEFAULT_AIRFRAME) -> Conversion:
-    """Convert a QGC ``.plan`` or WPL file into a mission document.
+            sections: dict | None = None) -> Conversion:
+    """Convert a QGC ``.plan`` or WPL file into a mission document: a pure function of the text.
+
+    The document is the mission mapping (plain data, as a YAML mission would read) and
+    :attr:`Conversion.segment_where` names the plan item of each segment, so the loader validates
+    the document directly and its messages point at the items
+    (:func:`offboard_fxt.mission.loader.mission_from_text`).
 
     Parameters
     ----------
@@ -355,8 +342,9 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None,
         File content.
     speed_m_s : float, optional
         Horizontal speed [m/s] overriding the plan's ``hoverSpeed`` (default: hoverSpeed, else 1).
-    airframe : str
-        Vehicle the mission names (bundled name or airframe file); see :func:`vehicle_defaults`.
+    sections : dict, optional
+        The ``vehicle``, ``controller``, ``observer`` and ``loop`` sections the mission flies
+        with (:func:`vehicle_defaults`); default none (the mission's defaults).
 
     Returns
     -------
@@ -558,7 +546,7 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None,
         "name": os.path.splitext(os.path.basename(path))[0],
         "description": f"Imported from {os.path.basename(path)}; home lat {home[0]:.7f}, "
         f"lon {home[1]:.7f}, alt {home[2]:.2f} m AMSL (the vehicle must arm there).",
-        **vehicle_defaults(airframe),
+        **(sections or {}),
         "frame": {"convention": "enu", "yaw": "fixed"},
         "safety": {"max_speed_m_s": 3.0, "fault_action": "land", "geofence": _fence_around(visited)},
         "segments": segs,
@@ -588,44 +576,3 @@ def to_yaml(conv: Conversion) -> str:
         "# see the README, 'Flying your own vehicle' (offboard-fxt identify writes a vehicle file).\n"
     )
     return head + yaml.safe_dump(conv.document, sort_keys=False, default_flow_style=None, width=100)
-
-
-def mission_from_qgc(path: str, text: str, *, speed_m_s: float | None = None, warn=None,
-                     airframe: str = DEFAULT_AIRFRAME):
-    """Convert and load a QGC file into a Mission whose segments point at the QGC items.
-
-    Parameters
-    ----------
-    path, text : str
-        File name and content.
-    speed_m_s : float, optional
-        Horizontal speed override [m/s].
-    warn : callable, optional
-        Called with each warning line (default: ignore).
-
-    Returns
-    -------
-    Mission
-    """
-    from offboard_fxt.mission.loader import parse_mission_text
-
-    conv = convert(path, text, speed_m_s=speed_m_s, airframe=airframe)
-    _log.debug("%s: %d segments from the QGC items, home %s, %d warnings", path,
-               len(conv.segment_where), conv.home, len(conv.warnings))
-    for w in conv.warnings:
-        if warn:
-            warn(w)
-    try:
-        m = parse_mission_text(to_yaml(conv), path, base_dir=os.path.dirname(os.path.abspath(path)))
-    except ConfigError as exc:  # name the QGC item, not a line of the generated YAML
-        import re
-
-        hit = re.search(r"segments\[(\d+)\](\.[\w\[\].]+)?", exc.where)
-        if hit is None or int(hit.group(1)) >= len(conv.segment_where):
-            raise
-        field = (hit.group(2) or "").lstrip(".")
-        where = conv.segment_where[int(hit.group(1))]
-        raise ConfigError(
-            path, where, f"{field}: {exc.message}" if field else exc.message
-        ) from None
-    return dataclasses.replace(m, segment_where=tuple(conv.segment_where))

@@ -311,8 +311,9 @@ def test_missing_airframe_file_and_csv_file_name_the_file(tmp_path):
         )
     # THEN the mission's line and field are named, with the file looked for
     assert str(exc.value) == (
-        f"{tmp_path / 'm.yaml'}: line 1: vehicle.airframe: expected a bundled vehicle "
-        "(arducopter_quad, sih_quadx, x500) or an existing file, found 'nowhere.yaml' "
+        f"{tmp_path / 'm.yaml'}: line 1: vehicle.airframe: expected a bundled vehicle name "
+        "(x500, sih_quadx, arducopter_quad), a vehicle file or an airframe YAML file, found "
+        "'nowhere.yaml' "
         f"(no file {tmp_path / 'nowhere.yaml'})"
     )
     (tmp_path / "p.csv").write_text("t_s,x_m,y_m,z_m\n0,0,0,1\n1,1,0,1\n0.5,2,0,1\n")

@@ -11,7 +11,8 @@ import pytest
 
 from offboard_fxt.errors import ConfigError
 from offboard_fxt.mission import load_mission
-from offboard_fxt.mission.qgc import convert, mission_from_qgc
+from offboard_fxt.mission.loader import mission_from_text
+from offboard_fxt.mission.qgc import convert, vehicle_defaults
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PLAN = os.path.join(ROOT, "missions", "survey_box.plan")
@@ -150,13 +151,13 @@ def test_limit_violations_of_an_imported_plan_name_the_qgc_item():
     from offboard_fxt.mission.check import raise_on_violation, summarize
 
     text = _plan([TAKEOFF, (16, 3, [0, 0, 0, None, 0.0, 0.001, 5.0])], hover=5.0)
-    m = mission_from_qgc("fast.plan", text)
+    m = mission_from_text("fast.plan", text)
     with pytest.raises(
         ConfigError, match=r"^fast.plan: mission.items\[1\]: needs a speed of 5 m/s"
     ):
         raise_on_violation(summarize(m))
     assert math.isclose(
-        mission_from_qgc("fast.plan", text, speed_m_s=2.0).segments[1].speed_m_s, 2.0
+        mission_from_text("fast.plan", text, speed_m_s=2.0).segments[1].speed_m_s, 2.0
     )
 
 
@@ -236,7 +237,7 @@ def test_imported_waypoints_stay_near_the_polyline_and_inside_a_geofence_with_ma
     np.testing.assert_allclose(fence["min_m"][:2], allp[:, :2].min(axis=0) - 5.0, atol=1e-3)
     np.testing.assert_allclose(fence["max_m"], allp.max(axis=0) + 5.0, atol=1e-3)
     assert fence["min_m"][2] == -0.5
-    m = mission_from_qgc("rect.plan", text)
+    m = mission_from_text("rect.plan", text)
     summary = summarize(m)
     assert summary.ok, summary.violations
     assert 0.0 < summary.max_deviation_m <= 0.5
@@ -262,12 +263,13 @@ def test_imported_plan_names_its_vehicle_flies_the_robust_loop_and_derives_its_g
     with open(os.path.join(ROOT, "offboard_fxt", "examples", "missions", "paper_helix.yaml")) as fh:
         shipped = yaml.safe_load(fh)
     text = open(PLAN, encoding="utf-8").read()
-    doc = convert(PLAN, text).document
+    # (the converter is pure: the flight sections come from vehicle_defaults)
+    doc = convert(PLAN, text, sections=vehicle_defaults(DEFAULT_AIRFRAME)).document
     assert doc["vehicle"] == {"airframe": "x500", "max_tilt_deg": 35.0}
     assert doc["controller"] == {"name": "fxt", "gains": "auto"} and doc["observer"] == "auto"
     assert doc["loop"] == shipped["loop"] == {"thrust_lag": True, "predict": True, "takeoff_gate": True}
 
-    m = mission_from_qgc(PLAN, text)
+    m = mission_from_text(PLAN, text)
     assert (m.vehicle.mass_kg, m.vehicle.hover_thrust) == (2.0, 0.6)
     assert (m.loop.thrust_lag, m.loop.options.predict, m.loop.takeoff_gate) == (True, True, True)
     g, d = m.controller.gains, m.controller.derived
@@ -277,7 +279,7 @@ def test_imported_plan_names_its_vehicle_flies_the_robust_loop_and_derives_its_g
     assert math.isclose(g.k2, omega / 2, rel_tol=1e-12) and math.isclose(g.eps, 0.3 / (omega / 2))
     assert (g.delta, g.k3, m.observer.eps_o, m.observer.sigma_dead_m_s) == (0.3, 0.3, 0.05, 0.04)
 
-    s = mission_from_qgc(PLAN, text, airframe="sih_quadx")
+    s = mission_from_text(PLAN, text, vehicle="sih_quadx")
     assert (s.vehicle.mass_kg, s.vehicle.hover_thrust, s.vehicle.thrust_lag_s) == (1.0, 0.4905, 0.05)
     assert s.loop.takeoff_gate and s.loop.options.predict
     omega = 0.55 / (0.175 + 0.05)
@@ -296,7 +298,7 @@ def test_imported_plan_flies_well_on_the_x500_in_process():
     from offboard_fxt.runtime.inprocess import fly_in_process
     from offboard_fxt.runtime.plan import plan_from_mission
 
-    m = mission_from_qgc(PLAN, open(PLAN, encoding="utf-8").read())
+    m = mission_from_text(PLAN, open(PLAN, encoding="utf-8").read())
     r = fly_in_process(plan_from_mission(m))
     assert r["rmse_m"] < 0.03, r
 
@@ -308,7 +310,7 @@ def test_airframe_file_gives_its_own_hover_thrust_and_unknown_names_are_one_line
     af = tmp_path / "light.yaml"
     af.write_text(src.replace("hover_thrust: 0.60", "hover_thrust: 0.45"))
     text = open(PLAN, encoding="utf-8").read()
-    m = mission_from_qgc(PLAN, text, airframe=str(af))
+    m = mission_from_text(PLAN, text, vehicle=str(af))
     assert m.vehicle.hover_thrust == 0.45
     with pytest.raises(ConfigError, match="expected a bundled vehicle name"):
-        convert(PLAN, text, airframe="nope")
+        convert(PLAN, text, sections=vehicle_defaults("nope"))

@@ -11,7 +11,7 @@ from pathlib import Path
 from offboard_fxt.cliargs import positive as _positive
 from offboard_fxt.errors import FlightError, UserError
 from offboard_fxt.fieldspec import default_of
-from offboard_fxt.mission.schema import VEHICLE
+from offboard_fxt.mission.fields import VEHICLE
 
 
 def _vehicle_of(args) -> tuple[dict, str]:

@@ -33,13 +33,13 @@ def flight_gains(ident: Identification, g_m_s2: float = 9.81):
 
 def vehicle_section(ident: Identification, *, mass_kg: float, g_m_s2: float = 9.81,
                     max_tilt_deg: float = 35.0) -> dict:
-    """The mission ``vehicle:`` section (fields of ``mission/schema.py`` VEHICLE) from the fits.
+    """The mission ``vehicle:`` section (fields of ``mission/fields.py`` VEHICLE) from the fits.
 
     ``thrust_max_n`` = ``m (K (1 - h) + g)``: the thrust at full command of the fitted affine model.
     """
-    from offboard_fxt.mission import schema
+    from offboard_fxt.mission import fields
 
-    known = {f.name for f in schema.VEHICLE}
+    known = {f.name for f in fields.VEHICLE}
     v: dict = {"mass_kg": float(mass_kg), "g_m_s2": float(g_m_s2)}
     vert = ident.vertical
     if vert is not None:

@@ -6,7 +6,7 @@
 
 from offboard_fxt.mission.check import MissionSummary, SegmentStats, Violation, summarize
 from offboard_fxt.mission.loader import load_mission, parse_mission_text
-from offboard_fxt.mission.schema import (
+from offboard_fxt.mission.model import (
     ControllerConfig,
     FrameConfig,
     GeofenceBox,

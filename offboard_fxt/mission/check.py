@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard_fxt.errors import ConfigError
-from offboard_fxt.mission.schema import Mission
+from offboard_fxt.mission.model import Mission
 
 MAX_SEGMENT_S = 3600.0
 """Longest segment accepted [s] (a guard against absurd inputs such as a speed of 1e-9 m/s)."""

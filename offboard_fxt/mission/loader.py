@@ -1,4 +1,4 @@
-"""Load and validate a mission file into a :class:`~offboard_fxt.mission.schema.Mission`.
+"""Load and validate a mission file into a :class:`~offboard_fxt.mission.model.Mission`.
 
 One entry point, :func:`load_mission`: it reads the file, sniffs the format (YAML, or a
 QGroundControl ``.plan`` / ``QGC WPL 110`` file, converted by the pure
@@ -24,7 +24,8 @@ from offboard_fxt.control.config import LoopOptions, ObserverParams, gain_class,
 from offboard_fxt.errors import ConfigError
 from offboard_fxt.fieldspec import REQUIRED
 from offboard_fxt.frames import ned_to_enu, yaw_ned_to_enu
-from offboard_fxt.mission import schema as S
+from offboard_fxt.mission import fields as F
+from offboard_fxt.mission import model as M
 from offboard_fxt.mission.document import (
     AnchorLocations,
     Locations,
@@ -91,7 +92,7 @@ def _angle(values: dict, base: str, rate: bool = False) -> float | None:
 # --------------------------------------------------------------------------- sections
 
 
-def _vehicle(ctx: _Ctx, sec: dict | None, base_dir: str, override: str | None) -> S.VehicleConfig:
+def _vehicle(ctx: _Ctx, sec: dict | None, base_dir: str, override: str | None) -> M.VehicleConfig:
     sec = dict(sec or {})
     if override is not None:
         # the vehicle named on the command line replaces the mission's (its tilt limit stays)
@@ -100,7 +101,7 @@ def _vehicle(ctx: _Ctx, sec: dict | None, base_dir: str, override: str | None) -
             sec["file" if is_vehicle_file(override) else "airframe"] = os.path.abspath(override)
         else:
             sec["airframe"] = override
-    vals = _values(S.VEHICLE, sec)
+    vals = _values(F.VEHICLE, sec)
     if vals["airframe"] and vals["file"]:
         ctx.fail(("vehicle", "file"), "expected airframe or file, found both")
     merged: dict[str, Any] = {}
@@ -129,7 +130,7 @@ def _vehicle(ctx: _Ctx, sec: dict | None, base_dir: str, override: str | None) -
         ctx.fail(("vehicle", "thrust_max_n"),
                  f"expected more than the weight mass_kg * g_m_s2 = {weight:.3g} N, "
                  f"found {merged['thrust_max_n']:.3g} N")
-    return S.VehicleConfig(airframe_path=airframe_path, **merged)
+    return M.VehicleConfig(airframe_path=airframe_path, **merged)
 
 
 def _exists(ctx: _Ctx, key: str, value: str, resolved: str, override: str | None) -> None:
@@ -142,8 +143,8 @@ def _exists(ctx: _Ctx, key: str, value: str, resolved: str, override: str | None
     ctx.fail(("vehicle", key), f"{VEHICLE_CHOICES}, found {value!r} (no file {resolved})")
 
 
-def _resolve_auto(ctx: _Ctx, controller: S.ControllerConfig, observer, vehicle: S.VehicleConfig,
-                  loop: S.LoopConfig, gains_auto: bool, observer_auto: bool):
+def _resolve_auto(ctx: _Ctx, controller: M.ControllerConfig, observer, vehicle: M.VehicleConfig,
+                  loop: M.LoopConfig, gains_auto: bool, observer_auto: bool):
     """Fill ``gains: auto`` / ``observer: auto`` from the vehicle by the gain rule."""
     from offboard_fxt.control.bounds import theorem6_bound
     from offboard_fxt.control.config import FxtGains
@@ -165,20 +166,20 @@ def _resolve_auto(ctx: _Ctx, controller: S.ControllerConfig, observer, vehicle: 
     gains = fg.gains if gains_auto else controller.gains
     obs = fg.observer if observer_auto else observer
     bound = theorem6_bound(gains, obs) if isinstance(gains, FxtGains) else math.nan
-    derived = S.DerivedGains(gains_auto, observer_auto, vehicle.thrust_lag_s, att, delay, noise,
+    derived = M.DerivedGains(gains_auto, observer_auto, vehicle.thrust_lag_s, att, delay, noise,
                              fg.omega_rad_s, fg.tau_eff_s, bound)
     return dataclasses.replace(controller, gains=gains, derived=derived), obs
 
 
-def _controller(ctx: _Ctx, sec: dict | None) -> S.ControllerConfig:
+def _controller(ctx: _Ctx, sec: dict | None) -> M.ControllerConfig:
     sec = sec or {}
-    name = sec.get("name", S.CONTROLLER[0].default)
+    name = sec.get("name", F.CONTROLLER[0].default)
     gains = sec.get("gains")
     if gains == "auto":
         # resolved from the vehicle once it is known (_resolve_auto); the defaults hold a place
-        return S.ControllerConfig(name=name, gains=make_gains(name, {}))
+        return M.ControllerConfig(name=name, gains=make_gains(name, {}))
     try:
-        return S.ControllerConfig(name=name, gains=make_gains(name, gains or {}))
+        return M.ControllerConfig(name=name, gains=make_gains(name, gains or {}))
     except (ValueError, TypeError) as exc:
         field, _, rest = str(exc).partition(": ")
         aliases = getattr(gain_class(name), "ALIASES", {})
@@ -188,8 +189,8 @@ def _controller(ctx: _Ctx, sec: dict | None) -> S.ControllerConfig:
         ctx.fail(("controller", "gains"), str(exc))
 
 
-def _loop(sec: dict | None) -> S.LoopConfig:
-    vals = _values(S.LOOP, sec)
+def _loop(sec: dict | None) -> M.LoopConfig:
+    vals = _values(F.LOOP, sec)
     tilt = vals["tilt_rate_max_deg_s"]
     opts = LoopOptions(
         predict=vals["predict"],
@@ -198,36 +199,36 @@ def _loop(sec: dict | None) -> S.LoopConfig:
         velocity=vals["velocity"],
         velocity_cutoff_hz=vals["velocity_cutoff_hz"],
     )
-    return S.LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
+    return M.LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
                         setpoint_delay_s=vals["setpoint_delay_s"],
                         takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"])
 
 
 def _observer(ctx: _Ctx, sec: dict | None) -> ObserverParams:
     try:
-        return ObserverParams(**_values(S.observer_fields(), sec))
+        return ObserverParams(**_values(F.observer_fields(), sec))
     except ValueError as exc:  # a relation between fields (k0 above k_max)
         ctx.fail(("observer",), str(exc))
 
 
-def _frame(sec: dict | None) -> S.FrameConfig:
-    vals = _values(S.FRAME, sec)
+def _frame(sec: dict | None) -> M.FrameConfig:
+    vals = _values(F.FRAME, sec)
     yaw = _angle(vals, "yaw")
     if yaw is not None and vals["convention"] == "ned":
         yaw = yaw_ned_to_enu(yaw)
     rate = _angle(vals, "max_yaw_rate", rate=True)
-    return S.FrameConfig(
+    return M.FrameConfig(
         convention=vals["convention"],
         yaw_policy=vals["yaw"],
         yaw_rad=yaw,
-        max_yaw_rate_rad_s=rate if rate is not None else math.radians(S.MAX_YAW_RATE_DEG_S),
+        max_yaw_rate_rad_s=rate if rate is not None else math.radians(F.MAX_YAW_RATE_DEG_S),
     )
 
 
 def _geofence(ctx: _Ctx, sec: dict, ned: bool):
     path = ("safety", "geofence")
     if sec["type"] == "box":
-        vals = _values(S.GEOFENCE_BOX, sec)
+        vals = _values(F.GEOFENCE_BOX, sec)
         a, b = vals["min_m"], vals["max_m"]
         if ned:
             a, b = tuple(ned_to_enu(a)), tuple(ned_to_enu(b))
@@ -236,21 +237,21 @@ def _geofence(ctx: _Ctx, sec: dict, ned: bool):
         if not ned and any(x > y for x, y in zip(a, b, strict=True)):
             ctx.fail(path + ("max_m",),
                      f"expected every coordinate >= min_m {list(a)}, found {list(b)}")
-        return S.GeofenceBox(lo, hi)
-    vals = _values(S.GEOFENCE_CYLINDER, sec)
+        return M.GeofenceBox(lo, hi)
+    vals = _values(F.GEOFENCE_CYLINDER, sec)
     c = vals["centre_m"]
     if ned:
         c = (c[1], c[0])
     if vals["max_z_m"] <= vals["min_z_m"]:
         ctx.fail(path + ("max_z_m",),
                  f"expected more than min_z_m = {vals['min_z_m']:g} m, found {vals['max_z_m']:g}")
-    return S.GeofenceCylinder(tuple(c), vals["radius_m"], vals["min_z_m"], vals["max_z_m"])
+    return M.GeofenceCylinder(tuple(c), vals["radius_m"], vals["min_z_m"], vals["max_z_m"])
 
 
-def _safety(ctx: _Ctx, sec: dict | None, ned: bool) -> S.SafetyConfig:
-    vals = _values(S.SAFETY, sec)
+def _safety(ctx: _Ctx, sec: dict | None, ned: bool) -> M.SafetyConfig:
+    vals = _values(F.SAFETY, sec)
     fence = _geofence(ctx, sec["geofence"], ned) if vals["geofence"] is not None else None
-    return S.SafetyConfig(
+    return M.SafetyConfig(
         geofence=fence,
         max_tilt_deg=vals["max_tilt_deg"],
         max_speed_m_s=vals["max_speed_m_s"],
@@ -332,7 +333,7 @@ def _read_csv(path: str, ned: bool):
 def _segment(ctx: _Ctx, sec: dict, i: int, line: int, base_dir: str, ned: bool) -> seg.SegmentBase:
     path: Path = ("segments", i)
     kind = sec["type"]
-    v = _values(S.SEGMENTS[kind], sec)
+    v = _values(F.SEGMENTS[kind], sec)
 
     def P(x):  # file position -> ENU
         return tuple(float(c) for c in (ned_to_enu(x) if ned else x))
@@ -414,7 +415,7 @@ def _segment(ctx: _Ctx, sec: dict, i: int, line: int, base_dir: str, ned: bool) 
 
 def mission_from_document(doc: dict, locs: Locations, source: str, *, base_dir: str | None = None,
                           vehicle_override: str | None = None,
-                          segment_lines: list[int] | None = None) -> S.Mission:
+                          segment_lines: list[int] | None = None) -> M.Mission:
     """Validate a mission document (plain data) and build the Mission (no limit checks).
 
     Parameters
@@ -464,13 +465,13 @@ def mission_from_document(doc: dict, locs: Locations, source: str, *, base_dir: 
     where = tuple(str(dataclasses.replace(locs.at(("segments", i)), path=f"segments[{i}] ({s.kind})"))
                   for i, s in enumerate(segs))
     name = doc.get("name") or os.path.splitext(os.path.basename(source))[0]
-    return S.Mission(vehicle=vehicle, controller=controller, observer=observer, frame=frame,
+    return M.Mission(vehicle=vehicle, controller=controller, observer=observer, frame=frame,
                      safety=safety, segments=segs, source_path=source, name=name,
                      description=doc.get("description") or "", segment_where=where, loop=loop)
 
 
 def parse_mission_text(text: str, source: str, *, base_dir: str | None = None,
-                       vehicle_override: str | None = None) -> S.Mission:
+                       vehicle_override: str | None = None) -> M.Mission:
     """Validate mission YAML ``text`` (schema only, no limit checks) into a Mission.
 
     See :func:`mission_from_document` for the parameters.
@@ -486,7 +487,7 @@ def parse_mission_text(text: str, source: str, *, base_dir: str | None = None,
 
 
 def mission_from_text(path: str, text: str, *, speed_m_s: float | None = None, warn=None,
-                      vehicle: str | None = None) -> S.Mission:
+                      vehicle: str | None = None) -> M.Mission:
     """A Mission from file content of any supported format (no limit checks).
 
     A QGroundControl plan or WPL file (:func:`offboard_fxt.mission.qgc.sniff`) is converted by
@@ -525,7 +526,7 @@ def mission_from_text(path: str, text: str, *, speed_m_s: float | None = None, w
 
 
 def load_mission(path: str, *, check_limits: bool = True, warn=None,
-                 vehicle: str | None = None, speed_m_s: float | None = None) -> S.Mission:
+                 vehicle: str | None = None, speed_m_s: float | None = None) -> M.Mission:
     """Load a mission file: YAML, or a QGroundControl ``.plan`` / ``QGC WPL 110`` file.
 
     Parameters

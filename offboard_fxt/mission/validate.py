@@ -21,8 +21,9 @@ import jsonschema
 from offboard_fxt.control.config import CONTROLLER_NAMES
 from offboard_fxt.errors import ConfigError, Location
 from offboard_fxt.fieldspec import FieldSpec
-from offboard_fxt.mission import schema as S
+from offboard_fxt.mission import fields as F
 from offboard_fxt.mission.document import Locations, Path, found
+from offboard_fxt.mission.schema import SCHEMA_FILE
 from offboard_fxt.mission.vehicles import finite
 
 
@@ -40,7 +41,7 @@ _Validator = jsonschema.validators.extend(
 @functools.cache
 def mission_schema() -> dict:
     """The shipped JSON Schema of a mission file."""
-    with open(os.path.join(os.path.dirname(__file__), S.SCHEMA_FILE), encoding="utf-8") as fh:
+    with open(os.path.join(os.path.dirname(__file__), SCHEMA_FILE), encoding="utf-8") as fh:
         return json.load(fh)
 
 
@@ -65,23 +66,23 @@ def validate_document(data: Any, locs: Locations) -> None:
 
 def _sections() -> dict[str, tuple[FieldSpec, ...]]:
     ctrl = (FieldSpec("name", "enum", default="fxt", enum=CONTROLLER_NAMES),
-            *S.CONTROLLER[1:])
-    return {"vehicle": S.VEHICLE, "controller": ctrl, "observer": S.observer_fields(),
-            "loop": S.LOOP, "frame": S.FRAME, "safety": S.SAFETY}
+            *F.CONTROLLER[1:])
+    return {"vehicle": F.VEHICLE, "controller": ctrl, "observer": F.observer_fields(),
+            "loop": F.LOOP, "frame": F.FRAME, "safety": F.SAFETY}
 
 
 def _specs_of(path: Path, root: Any) -> tuple[FieldSpec, ...] | None:
     """The field table of the mapping at ``path``."""
     if path == ():
-        return S.TOP_LEVEL
+        return F.TOP_LEVEL
     if len(path) == 1:
         return _sections().get(path[0])
     node = _get(root, path)
     kind = node.get("type") if isinstance(node, dict) else None
     if path[:2] == ("safety", "geofence") and len(path) == 2:
-        return {"box": S.GEOFENCE_BOX, "cylinder": S.GEOFENCE_CYLINDER}.get(kind)
+        return {"box": F.GEOFENCE_BOX, "cylinder": F.GEOFENCE_CYLINDER}.get(kind)
     if path[0] == "segments" and len(path) == 2:
-        return S.SEGMENTS.get(kind)
+        return F.SEGMENTS.get(kind)
     return None
 
 

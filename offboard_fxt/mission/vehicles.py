@@ -2,7 +2,7 @@
 and plant airframe files (read as data, never as the plant's code).
 
 Every value read is checked against the mission's vehicle table
-(:data:`offboard_fxt.mission.schema.VEHICLE`), so a vehicle file and a mission's vehicle section
+(:data:`offboard_fxt.mission.fields.VEHICLE`), so a vehicle file and a mission's vehicle section
 accept exactly the same numbers.
 """
 
@@ -16,7 +16,7 @@ from typing import Any
 import yaml
 
 from offboard_fxt.errors import ConfigError
-from offboard_fxt.mission import schema as S
+from offboard_fxt.mission import fields as F
 
 AIRFRAME_KEYS = ("mass_kg", "g_m_s2", "hover_thrust", "thrust_max_n", "max_tilt_deg")
 """Vehicle fields a plant airframe file states under the same names."""
@@ -104,7 +104,7 @@ def is_vehicle_file(path: str) -> bool:
 
 def _checked(path: str, data: dict, keys, prefix: str) -> dict:
     """``{key: float}`` of the ``keys`` present in ``data``, each in its vehicle-table range."""
-    specs = {s.name: s for s in S.VEHICLE}
+    specs = {s.name: s for s in F.VEHICLE}
     out = {}
     for key in keys:
         if key in data:

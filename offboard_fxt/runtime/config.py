@@ -3,7 +3,7 @@
 Values come from the mission's ``safety`` and ``vehicle`` sections and from the command line.
 Every field is declared with its :class:`~offboard_fxt.fieldspec.FieldSpec` (unit, range,
 default) and checked by it; the safety limits' defaults and ranges are the mission's ``safety``
-table's (``offboard_fxt.mission.schema.SAFETY``), so a flight without a mission section and a
+table's (``offboard_fxt.mission.fields.SAFETY``), so a flight without a mission section and a
 mission that leaves a field out get the same limit. Every limit has a test asserting its exact
 value.
 """
@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from offboard_fxt.fieldspec import flag_field, gain_field, number, spec_field, validate_fields
-from offboard_fxt.mission import schema as _mission
+from offboard_fxt.mission import fields as _mission
 
 MIN_STREAM_RATE_HZ = 10.0
 """The setpoint stream never runs slower than this while in offboard [Hz, vehicle time]."""

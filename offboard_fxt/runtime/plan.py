@@ -56,7 +56,7 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
 
     Parameters
     ----------
-    mission : offboard_fxt.mission.schema.Mission
+    mission : offboard_fxt.mission.model.Mission
         A validated mission.
     runtime : RuntimeConfig, optional
         Rates and timeouts (defaults when None).

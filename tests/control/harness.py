@@ -333,7 +333,7 @@ def plan_for(mission_path: str, frame, *, hover_thrust: float | None = None, gai
         m = dataclasses.replace(m, observer=make_observer_params(observer))
     if loop is not None:
         from offboard_fxt.control.config import make_loop_options
-        from offboard_fxt.mission.schema import LoopConfig
+        from offboard_fxt.mission.model import LoopConfig
 
         loop = dict(loop)
         top = {k: loop.pop(k) for k in ("thrust_lag", "setpoint_delay_s", "takeoff_gate",

@@ -36,9 +36,9 @@ def test_vehicle_section_holds_the_schema_fields_from_the_fits():
     assert v["thrust_max_n"] == pytest.approx(1.0 * (20.0 * 0.51 + 9.81), abs=1e-3)
     assert v["attitude_tau_s"] == pytest.approx(0.08 + 0.1 - 0.004, abs=1e-3)
     assert v["thrust_lag_s"] == 0.05 and v["velocity_noise_m_s"] == 0.021
-    from offboard_fxt.mission import schema
+    from offboard_fxt.mission import fields
 
-    assert set(v) <= {f.name for f in schema.VEHICLE}
+    assert set(v) <= {f.name for f in fields.VEHICLE}
 
 
 def test_gains_come_from_the_vehicle_rule():

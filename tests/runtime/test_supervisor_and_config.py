@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from offboard_fxt import frames
-from offboard_fxt.mission.schema import GeofenceBox, GeofenceCylinder, SafetyConfig
+from offboard_fxt.mission.model import GeofenceBox, GeofenceCylinder, SafetyConfig
 from offboard_fxt.runtime.config import MIN_STREAM_RATE_HZ, RuntimeConfig, SafetyLimits
 from offboard_fxt.runtime.phases import ALLOWED, Phase, PhaseMachine, phase_for_segment
 from offboard_fxt.runtime.supervisor import TILT_CHECK_TOL_RAD, Supervisor, tilt_of

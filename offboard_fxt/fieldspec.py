@@ -211,7 +211,10 @@ def number(default, unit: str, description: str, *, min=None, max=None, min_incl
 
 
 def spec_field(spec: FieldSpec):
-    """A dataclass field whose default is ``spec.default`` and whose metadata carries ``spec``."""
+    """A dataclass field whose default is ``spec.default`` (none for :data:`REQUIRED`) and whose
+    metadata carries ``spec``."""
+    if spec.default is REQUIRED:
+        return dataclasses.field(metadata={"spec": spec})
     return dataclasses.field(default=spec.default, metadata={"spec": spec})
 
 

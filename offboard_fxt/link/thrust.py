@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 from offboard_fxt.control.config import THR_MIN_NORM
+from offboard_fxt.fieldspec import REQUIRED, gain_field, number, spec_field, validate_fields
 
 
 @dataclass(frozen=True)
@@ -31,20 +32,18 @@ class ThrustModel:
         Limits of the normalized command (PX4 ``MPC_THR_MIN`` / ``MPC_THR_MAX``).
     """
 
-    mass_kg: float
-    g_m_s2: float
-    hover_thrust: float
-    thr_min: float = THR_MIN_NORM
-    thr_max: float = 1.0
+    mass_kg: float = spec_field(number(REQUIRED, "kg", "Vehicle mass.", min=0.0,
+                                       min_inclusive=False))
+    g_m_s2: float = spec_field(number(REQUIRED, "m/s^2", "Gravity.", min=0.0, min_inclusive=False))
+    hover_thrust: float = spec_field(number(REQUIRED, "-", "Normalized thrust that holds 1 g.",
+                                            min=0.0, max=1.0, min_inclusive=False,
+                                            max_inclusive=False))
+    thr_min: float = gain_field(THR_MIN_NORM, "-", "Lowest normalized command.", min=0.0, max=1.0)
+    thr_max: float = gain_field(1.0, "-", "Highest normalized command.", min=0.0, max=1.0)
 
     def __post_init__(self) -> None:
-        for name in ("mass_kg", "g_m_s2", "hover_thrust"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ValueError(f"ThrustModel.{name} must be a positive finite number, got {v!r}")
-        if not 0.0 < self.hover_thrust < 1.0:
-            raise ValueError(f"ThrustModel.hover_thrust must be in (0, 1), got {self.hover_thrust!r}")
-        if not (0.0 <= self.thr_min < self.hover_thrust < self.thr_max <= 1.0):
+        validate_fields(self)
+        if not (self.thr_min < self.hover_thrust < self.thr_max):
             raise ValueError(
                 "ThrustModel needs 0 <= thr_min < hover_thrust < thr_max <= 1, got "
                 f"thr_min={self.thr_min!r}, hover={self.hover_thrust!r}, thr_max={self.thr_max!r}"

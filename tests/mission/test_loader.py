@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from offboard_fxt.control.config import CONTROLLER_NAMES, FxtGains, SmcGains
-from offboard_fxt.errors import ConfigError
+from offboard_fxt.errors import ConfigError, Location
 from offboard_fxt.mission import GeofenceBox, load_mission, parse_mission_text, summarize
 from offboard_fxt.mission.schema import SCHEMA_FILE, json_schema
 from offboard_fxt.trajectory import Figure8, Goto, Helix, Takeoff
@@ -247,6 +247,13 @@ def test_bad_input_gives_one_line_naming_file_line_field_expected_and_found(desc
     msg = _bad(BASE.replace(old, new, 1))
     for f in frags:
         assert f in msg, msg
+
+
+def test_the_error_location_is_structured_file_line_and_field_path():
+    # GIVEN a misspelt safety field on line 9 WHEN loaded THEN where is (file, line, path)
+    with pytest.raises(ConfigError) as exc:
+        _load(BASE.replace("  max_speed_m_s: 2.0", "  max_sped_m_s: 2.0", 1), "bad.yaml")
+    assert exc.value.where == Location("bad.yaml", 9, "safety.max_sped_m_s")
 
 
 def test_ramp_longer_than_half_the_curve_is_refused_with_the_bound():

@@ -314,3 +314,35 @@ def test_airframe_file_gives_its_own_hover_thrust_and_unknown_names_are_one_line
     assert m.vehicle.hover_thrust == 0.45
     with pytest.raises(ConfigError, match="expected a bundled vehicle name"):
         convert(PLAN, text, sections=vehicle_defaults("nope"))
+
+
+def test_the_converter_is_a_pure_function_of_the_plan_text(monkeypatch):
+    """GIVEN the shipped plan's text WHEN converted with every file access refused
+    THEN the mapping is made all the same: the conversion reads nothing (the flight sections,
+    which read vehicle files, are passed in by the loader)."""
+    import builtins
+
+    text = open(PLAN, encoding="utf-8").read()
+
+    def no_io(*a, **k):
+        raise AssertionError("the converter opened a file")
+
+    monkeypatch.setattr(builtins, "open", no_io)
+    conv = convert(PLAN, text)
+    assert conv.document["segments"][0]["type"] == "takeoff" and len(conv.segment_where) == 7
+
+
+def test_a_schema_error_in_a_converted_plan_names_the_plan_item():
+    """GIVEN a converted plan whose third segment is made invalid (speed 0)
+    WHEN it is validated with the plan's item locations
+    THEN the error names the plan items of that segment and the field, not a line of any YAML."""
+    from offboard_fxt.mission.document import AnchorLocations
+    from offboard_fxt.mission.loader import mission_from_document
+
+    conv = convert(PLAN, open(PLAN, encoding="utf-8").read())
+    conv.document["segments"][1]["speed_m_s"] = 0.0
+    with pytest.raises(ConfigError) as exc:
+        mission_from_document(conv.document, AnchorLocations(PLAN, conv.segment_where), PLAN)
+    assert str(exc.value) == (f"{PLAN}: {conv.segment_where[1]}.speed_m_s: expected a number "
+                              ">= 0.01 and <= 100 [m/s], found 0.0")
+    assert exc.value.where.line is None and exc.value.where.path.endswith(".speed_m_s")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import difflib
 import math
 import os
 from typing import Any
@@ -37,6 +38,7 @@ from offboard_fxt.mission.vehicles import (
     AIRFRAME_KEYS,
     VEHICLE_CHOICES,
     VEHICLES_DIR,
+    bundled_names,
     bundled_vehicle,
     is_vehicle_file,
     read_airframe,
@@ -140,7 +142,9 @@ def _exists(ctx: _Ctx, key: str, value: str, resolved: str, override: str | None
     if override is not None:
         raise ConfigError(ctx.file, "vehicle", f"{VEHICLE_CHOICES}, found {value!r} (given on "
                           "the command line)")
-    ctx.fail(("vehicle", key), f"{VEHICLE_CHOICES}, found {value!r} (no file {resolved})")
+    near = difflib.get_close_matches(value, bundled_names(), n=1)
+    hint = f"; did you mean {near[0]}?" if near else ""
+    ctx.fail(("vehicle", key), f"{VEHICLE_CHOICES}, found {value!r} (no file {resolved}{hint})")
 
 
 def _resolve_auto(ctx: _Ctx, controller: M.ControllerConfig, observer, vehicle: M.VehicleConfig,

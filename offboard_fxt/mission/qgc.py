@@ -38,6 +38,8 @@ import yaml
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from offboard_fxt.errors import ConfigError
+from offboard_fxt.fieldspec import default_of
+from offboard_fxt.mission.fields import SAFETY, SEGMENTS
 from offboard_fxt.mission.vehicles import named_vehicle
 
 NAV_WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT
@@ -320,6 +322,10 @@ def _parse_wpl(path: str, text: str) -> tuple[tuple[float, float, float], list[_
     return home, items
 
 
+def _default(kind: str, name: str) -> float:
+    return default_of(SEGMENTS[kind], name)
+
+
 def _short(x: Any) -> str:
     t = repr(x)
     return t if len(t) <= 40 else t[:37] + "..."
@@ -373,8 +379,9 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None,
             )
         if math.isfinite(hs) and hs >= 0.01:
             plan_speed = hs
-    speed = speed_m_s or plan_speed or 1.0
-    climb, descent = 0.5, 0.3
+    # the mission defaults: waypoint speed, take-off climb and landing descent speeds
+    speed = speed_m_s or plan_speed or _default("waypoints", "speed_m_s")
+    climb, descent = _default("takeoff", "speed_m_s"), _default("land", "speed_m_s")
     segs: list[dict] = []
     where: list[str] = []
     warnings: list[str] = []
@@ -548,7 +555,9 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None,
         f"lon {home[1]:.7f}, alt {home[2]:.2f} m AMSL (the vehicle must arm there).",
         **(sections or {}),
         "frame": {"convention": "enu", "yaw": "fixed"},
-        "safety": {"max_speed_m_s": 3.0, "fault_action": "land", "geofence": _fence_around(visited)},
+        "safety": {"max_speed_m_s": default_of(SAFETY, "max_speed_m_s"),
+                   "fault_action": default_of(SAFETY, "fault_action"),
+                   "geofence": _fence_around(visited)},
         "segments": segs,
     }
     return Conversion(doc, where, warnings, home)

@@ -97,8 +97,6 @@ def _get(root: Any, path: Path) -> Any:
 
 def _spec_at(path: Path, root: Any) -> FieldSpec | None:
     """The spec of the value at ``path`` (a vector's element: a number with its bounds)."""
-    if path[:2] == ("controller", "gains") and len(path) == 3:
-        return FieldSpec(str(path[2]), "number", description="finite")
     idx: list[int] = []
     while path and isinstance(path[-1], int) and not (len(path) == 2 and path[0] == "segments"):
         idx.insert(0, path[-1])
@@ -116,11 +114,7 @@ def _spec_at(path: Path, root: Any) -> FieldSpec | None:
 
 
 def _expected(spec: FieldSpec | None) -> str:
-    if spec is None:
-        return "a valid value"
-    if spec.description == "finite" and spec.kind == "number" and not spec.unit:
-        return "a finite number"
-    return spec.expected()
+    return "a valid value" if spec is None else spec.expected()
 
 
 def _value_error(path: Path, instance: Any, root: Any, locs: Locations, keyword: str):
@@ -128,6 +122,9 @@ def _value_error(path: Path, instance: Any, root: Any, locs: Locations, keyword:
         return locs.at(path), f"expected a mapping, found {found(instance)}"
     if path == ("segments",):
         return locs.at(path), f"expected a list of at least one segment, found {found(instance)}"
+    if path[:2] == ("controller", "gains") and len(path) == 3:
+        # names and ranges are the gain class's (checked when the gains are made)
+        return locs.at(path), f"expected a finite number, found {found(instance)}"
     spec = _spec_at(path, root)
     if spec is not None and spec.kind in ("mapping", "geofence"):
         what = "a mapping"

@@ -331,6 +331,13 @@ def test_missing_airframe_file_and_csv_file_name_the_file(tmp_path):
     )
 
 
+def test_a_misspelt_bundled_vehicle_is_named_with_the_closest_one(tmp_path):
+    # GIVEN airframe: x50 (no such file, one letter from the bundled x500)
+    with pytest.raises(ConfigError, match=r"line 1: vehicle.airframe: .* found 'x50' .*did you mean x500\?"):
+        parse_mission_text("vehicle: {airframe: x50}\nsegments:\n  - {type: land}\n",
+                           str(tmp_path / "m.yaml"))
+
+
 def test_csv_segment_is_resampled_smoothly_through_its_samples(tmp_path):
     rows = ["t_s,x_m,y_m,z_m,yaw_deg"] + [
         f"{t:.1f},{math.cos(t):.6f},{math.sin(t):.6f},1.5,{math.degrees(t):.4f}"

@@ -9,13 +9,20 @@ observer section and the controller's own loop fields are the control core's spe
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from offboard_fxt.control.config import LoopOptions, ObserverParams
 from offboard_fxt.fieldspec import REQUIRED, FieldSpec, field_spec, field_specs
+from offboard_fxt.trajectory import segments as seg
 
 __all__ = ["CONTROLLER", "FRAME", "GEOFENCE_BOX", "GEOFENCE_CYLINDER", "LOOP", "MAX_YAW_RATE_DEG_S",
            "REQUIRED", "SAFETY", "SEGMENTS", "TOP_LEVEL", "VEHICLE", "FieldSpec", "observer_fields"]
+
+
+def _seg(cls, name: str):
+    """Default of a segment dataclass field: the trajectory's defaults are the file's."""
+    return next(f.default for f in dataclasses.fields(cls) if f.name == name)
 
 
 def _num(name, unit, default=REQUIRED, description="", **kw) -> FieldSpec:
@@ -279,8 +286,10 @@ def _speed_or_duration(speed_m_s: float) -> tuple[FieldSpec, ...]:
     )
 _CURVE_COMMON = (
     _num("duration_s", "s", REQUIRED, "Duration, both ramps included.", **_DUR),
-    _num("ramp_s", "s", 2.0, "Length of each phase-rate ramp (in and out).", **_DUR),
-    _num("entry_speed_m_s", "m/s", 0.5, "Peak speed of the line to the start point.", **_SPEED),
+    _num("ramp_s", "s", _seg(seg.Helix, "ramp_s"), "Length of each phase-rate ramp (in and out).",
+         **_DUR),
+    _num("entry_speed_m_s", "m/s", _seg(seg.Helix, "entry_speed_m_s"),
+         "Peak speed of the line to the start point.", **_SPEED),
     *_angle("start_angle", 0.0, "Phase at the start."),
     *_angle(
         "angular_rate",
@@ -302,7 +311,7 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
             exclusive_minimum=0.0,
             maximum=10_000.0,
         ),
-        _num("speed_m_s", "m/s", 0.5, "Peak climb speed.", **_SPEED),
+        _num("speed_m_s", "m/s", _seg(seg.Takeoff, "speed_m_s"), "Peak climb speed.", **_SPEED),
     ),
     "hold": (*_YAW_SEG, _num("duration_s", "s", REQUIRED, "How long to hold.", **_DUR)),
     "goto": (
@@ -321,7 +330,7 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
         FieldSpec(
             "path",
             "enum",
-            default="smooth",
+            default=_seg(seg.Waypoints, "path"),
             enum=("smooth", "stop"),
             description="smooth: one spline through the points, kept within max_deviation_m of "
             "the straight lines between them; stop: straight minimum-jerk lines, stopping at "
@@ -330,7 +339,7 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
         _num(
             "max_deviation_m",
             "m",
-            0.5,
+            _seg(seg.Waypoints, "max_deviation_m"),
             "Largest distance of a smooth path from the straight lines between its points.",
             minimum=0.05,
             maximum=100.0,
@@ -347,7 +356,8 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
             description="Axis [x, y] and start height z.",
         ),
         _num("radius_m", "m", REQUIRED, "Radius.", **_LEN),
-        _num("climb_rate_m_s", "m/s", 0.0, "Vertical speed along the spiral."),
+        _num("climb_rate_m_s", "m/s", _seg(seg.Helix, "climb_rate_m_s"),
+             "Vertical speed along the spiral."),
         *_CURVE_COMMON,
     ),
     "circle": (
@@ -382,13 +392,15 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
             "to the mission file).",
         ),
         _num(
-            "entry_speed_m_s", "m/s", 0.5, "Peak speed of the line to the first sample.", **_SPEED
+            "entry_speed_m_s", "m/s", _seg(seg.CsvPath, "entry_speed_m_s"),
+            "Peak speed of the line to the first sample.", **_SPEED
         ),
     ),
     "land": (
         *_YAW_SEG,
-        _num("speed_m_s", "m/s", 0.3, "Peak descent speed.", **_SPEED),
-        _num("height_m", "m", 0.0, "Final height (0 = the arming height).", **_COORD),
+        _num("speed_m_s", "m/s", _seg(seg.Land, "speed_m_s"), "Peak descent speed.", **_SPEED),
+        _num("height_m", "m", _seg(seg.Land, "height_m"), "Final height (0 = the arming height).",
+             **_COORD),
     ),
 }
 

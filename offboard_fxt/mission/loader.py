@@ -418,8 +418,7 @@ def _segment(ctx: _Ctx, sec: dict, i: int, line: int, base_dir: str, ned: bool) 
 
 
 def mission_from_document(doc: dict, locs: Locations, source: str, *, base_dir: str | None = None,
-                          vehicle_override: str | None = None,
-                          segment_lines: list[int] | None = None) -> M.Mission:
+                          vehicle_override: str | None = None) -> M.Mission:
     """Validate a mission document (plain data) and build the Mission (no limit checks).
 
     Parameters
@@ -436,8 +435,6 @@ def mission_from_document(doc: dict, locs: Locations, source: str, *, base_dir: 
     vehicle_override : str, optional
         A bundled vehicle name, a vehicle file or a plant airframe file that replaces the
         mission's vehicle section (its ``max_tilt_deg`` stays); ``gains: auto`` then follows it.
-    segment_lines : list of int, optional
-        Source line of each segment (default: from ``locs``, 0 when it has none).
 
     Returns
     -------
@@ -462,8 +459,8 @@ def mission_from_document(doc: dict, locs: Locations, source: str, *, base_dir: 
     frame = _frame(doc.get("frame"))
     ned = frame.convention == "ned"
     safety = _safety(ctx, doc.get("safety"), ned)
-    lines = [locs.at(("segments", i)).line or 0 for i in range(len(doc["segments"]))] \
-        if segment_lines is None else segment_lines
+    # a segment's line in its source (0 for a plan item, which has none)
+    lines = [locs.at(("segments", i)).line or 0 for i in range(len(doc["segments"]))]
     segs = tuple(_segment(ctx, s, i, lines[i], base_dir, ned)
                  for i, s in enumerate(doc["segments"]))
     where = tuple(str(dataclasses.replace(locs.at(("segments", i)), path=f"segments[{i}] ({s.kind})"))
@@ -523,9 +520,7 @@ def mission_from_text(path: str, text: str, *, speed_m_s: float | None = None, w
                        sections=qgc.vehicle_defaults(vehicle or qgc.DEFAULT_AIRFRAME))
     for w in conv.warnings:
         warn(w)
-    locs = AnchorLocations(path, conv.segment_where)
-    lines = [locs.at(("segments", i)).line or 0 for i in range(len(conv.segment_where))]
-    m = mission_from_document(conv.document, locs, path, segment_lines=lines)
+    m = mission_from_document(conv.document, AnchorLocations(path, conv.segment_where), path)
     return dataclasses.replace(m, segment_where=tuple(conv.segment_where))
 
 

@@ -18,8 +18,8 @@ def _load(path: str, speed_m_s: float | None = None, airframe: str | None = None
 
     text = loader._read_text(path)
     if qgc.sniff(path, text):
-        return qgc.mission_from_qgc(path, text, speed_m_s=speed_m_s, warn=_warn,
-                                    airframe=airframe or qgc.DEFAULT_AIRFRAME)
+        return loader.mission_from_text(path, text, speed_m_s=speed_m_s, warn=_warn,
+                                        vehicle=airframe)
     if speed_m_s is not None:
         raise UserError("--speed applies only to QGroundControl .plan / WPL files")
     if airframe is not None:
@@ -98,7 +98,7 @@ def _print_summary(summary) -> None:
 def dialect_fields(mission, autopilot: str) -> list[str]:
     """The mission fields that matter on ``autopilot`` (``px4`` or ``ardupilot``), one line each,
     with the autopilot parameter each must agree with."""
-    from offboard_fxt.runtime.plan import PX4_THR_MIN
+    from offboard_fxt.control.config import THR_MIN_NORM
 
     v = mission.vehicle
     hover = (f"vehicle.hover_thrust = {v.hover_thrust:g}: the only vehicle value the thrust "
@@ -112,12 +112,12 @@ def dialect_fields(mission, autopilot: str) -> list[str]:
             "that hovered at 0.36-0.37): prefer the implied value",
             tilt + ": keep it within ANGLE_MAX",
             "GUID_OPTIONS bit 3 (thrust is thrust, not climb rate): checked, or set, by fly",
-            f"lowest thrust sent {PX4_THR_MIN:g}",
+            f"lowest thrust sent {THR_MIN_NORM:g}",
         ]
     return [
         hover + "; PX4's MPC_THR_HOVER is where to read it first",
         tilt + ": keep it within MPC_TILTMAX_AIR",
-        f"lowest thrust sent {PX4_THR_MIN:g} (MPC_THR_MIN)",
+        f"lowest thrust sent {THR_MIN_NORM:g} (MPC_THR_MIN)",
         "COM_OF_LOSS_T: how long PX4 flies the last setpoint when the stream stops (then its failsafe)",
     ]
 
@@ -190,10 +190,12 @@ def _convert(args) -> int:
             "",
             "expected a QGroundControl .plan (JSON) or 'QGC WPL 110' file, found neither",
         )
-    conv = qgc.convert(args.file, text, speed_m_s=args.speed, airframe=args.airframe or qgc.DEFAULT_AIRFRAME)
+    conv = qgc.convert(args.file, text, speed_m_s=args.speed,
+                       sections=qgc.vehicle_defaults(args.airframe or qgc.DEFAULT_AIRFRAME))
     for w in conv.warnings:
         _warn(w)
     out_text = qgc.to_yaml(conv)
+    # the file written is read back as any mission is, so its messages name its own lines
     mission = loader.parse_mission_text(
         out_text, args.output, base_dir=os.path.dirname(os.path.abspath(args.output))
     )

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from offboard_fxt.control.config import CONTROLLER_NAMES, FxtGains, SmcGains
-from offboard_fxt.errors import ConfigError
+from offboard_fxt.errors import ConfigError, Location
 from offboard_fxt.mission import GeofenceBox, load_mission, parse_mission_text, summarize
 from offboard_fxt.mission.schema import SCHEMA_FILE, json_schema
 from offboard_fxt.trajectory import Figure8, Goto, Helix, Takeoff
@@ -249,6 +249,13 @@ def test_bad_input_gives_one_line_naming_file_line_field_expected_and_found(desc
         assert f in msg, msg
 
 
+def test_the_error_location_is_structured_file_line_and_field_path():
+    # GIVEN a misspelt safety field on line 9 WHEN loaded THEN where is (file, line, path)
+    with pytest.raises(ConfigError) as exc:
+        _load(BASE.replace("  max_speed_m_s: 2.0", "  max_sped_m_s: 2.0", 1), "bad.yaml")
+    assert exc.value.where == Location("bad.yaml", 9, "safety.max_sped_m_s")
+
+
 def test_ramp_longer_than_half_the_curve_is_refused_with_the_bound():
     msg = _bad(
         "segments:\n  - {type: circle, centre_m: [0,0,1], radius_m: 1, angular_rate_rad_s: 1,"
@@ -309,11 +316,12 @@ def test_missing_airframe_file_and_csv_file_name_the_file(tmp_path):
             "vehicle: {airframe: nowhere.yaml}\nsegments:\n  - {type: hold, duration_s: 1}\n",
             str(tmp_path / "m.yaml"),
         )
-    # the mission's line and field, the value, and the path it was looked for at
+    # THEN the mission's line and field are named, with the file looked for
     assert str(exc.value) == (
-        f"{tmp_path / 'm.yaml'}: line 1: vehicle.airframe: expected a bundled vehicle "
-        "(arducopter_quad, sih_quadx, x500) or an airframe file, found 'nowhere.yaml': "
-        f"no such file {tmp_path / 'nowhere.yaml'}"
+        f"{tmp_path / 'm.yaml'}: line 1: vehicle.airframe: expected a bundled vehicle name "
+        "(x500, sih_quadx, arducopter_quad), a vehicle file or an airframe YAML file, found "
+        "'nowhere.yaml' "
+        f"(no file {tmp_path / 'nowhere.yaml'})"
     )
     (tmp_path / "p.csv").write_text("t_s,x_m,y_m,z_m\n0,0,0,1\n1,1,0,1\n0.5,2,0,1\n")
     with pytest.raises(ConfigError) as exc:
@@ -321,6 +329,13 @@ def test_missing_airframe_file_and_csv_file_name_the_file(tmp_path):
     assert str(exc.value).startswith(
         str(tmp_path / "p.csv") + ": line 4: t_s: expected a time > 1 s"
     )
+
+
+def test_a_misspelt_bundled_vehicle_is_named_with_the_closest_one(tmp_path):
+    # GIVEN airframe: x50 (no such file, one letter from the bundled x500)
+    with pytest.raises(ConfigError, match=r"line 1: vehicle.airframe: .* found 'x50' .*did you mean x500\?"):
+        parse_mission_text("vehicle: {airframe: x50}\nsegments:\n  - {type: land}\n",
+                           str(tmp_path / "m.yaml"))
 
 
 def test_csv_segment_is_resampled_smoothly_through_its_samples(tmp_path):

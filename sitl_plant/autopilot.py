@@ -156,7 +156,12 @@ class Mixer:
         mix = np.linalg.pinv(b)  # (n, 3)
         for j in range(3):
             col = mix[:, j]
-            nz = int(np.sum(np.abs(col) > 1e-6))
+            peak = float(np.max(np.abs(col)))
+            if not (peak > 0.0 and math.isfinite(peak)):
+                raise ValueError(f"airframe {airframe.name!r}: its rotors give no "
+                                 f"{('roll', 'pitch', 'yaw')[j]} authority")
+            # relative threshold: the column's scale follows the rotor thrust, any units
+            nz = int(np.sum(np.abs(col) > 1e-6 * peak))
             mix[:, j] = col / math.sqrt(float(col @ col) / (nz / 2.0))
         rp = max(float(np.max(np.abs(mix[:, 0]))), float(np.max(np.abs(mix[:, 1]))))
         mix[:, 0] *= rp / float(np.max(np.abs(mix[:, 0])))

@@ -241,6 +241,21 @@ def test_mixer_keeps_commands_in_range_and_prioritises_roll_over_yaw():
     assert mx.saturation[2] == 1.0  # yaw gave way
 
 
+def test_mixer_normalisation_does_not_depend_on_the_airframes_scale():
+    """GIVEN the x500 and the same airframe at 345940 kg (a mass the airframe fuzz test drew,
+    which made the mixer divide by zero: its absolute 1e-6 threshold saw no non-zero entry in
+    a pseudo-inverse scaled by 1 / rotor thrust) WHEN each mixer is built THEN both normalised
+    matrices are equal (the normalisation is scale-free) and allocate within [0, 1]."""
+    import dataclasses
+
+    big = dataclasses.replace(X500, mass_kg=345940.0)
+    ps = ParamStore(PX4_DEFAULTS)
+    a, b = Mixer(X500, ps), Mixer(big, ps)
+    assert np.allclose(a.mix, b.mix, rtol=1e-9, atol=0.0)
+    u = b.allocate(0.5, np.array([0.2, -0.1, 0.05]))
+    assert np.all((u >= 0.0) & (u <= 1.0))
+
+
 def test_airframe_errors_name_file_field_and_value(tmp_path):
     p = tmp_path / "bad.yaml"
     p.write_text("mass_kg: -1\ninertia_kg_m2: [1, 1, 1]\nhover_thrust: 0.5\nrotors: []\n")

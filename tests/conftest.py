@@ -1,20 +1,33 @@
 """Suite-wide configuration: which real-time tests get one rerun, and why.
 
-Tests marked ``network`` fly real plants over real loopback sockets in real time, on a machine
-whose two cores are shared with everything else that runs. A scheduling stall of a few hundred
-milliseconds there is indistinguishable, to the runtime, from stale telemetry (and is handled as
-such: HOLD), so a test that arms and flies can fail for a reason that is not the behaviour it
-checks. Only such tests get one rerun; a second failure fails the suite, and every rerun is
-reported in the summary ("R", list them with ``-rR``), so a real regression still shows.
+Tests marked ``network`` use real loopback sockets, subprocesses and the wall clock, on a machine
+whose two cores are shared with everything else that runs. A test gets one rerun only when a
+loaded machine (a scheduling stall of a few hundred milliseconds, a slower process start) can
+fail it although the behaviour is right; a second failure fails the suite, and every rerun is
+reported in the summary ("R", list them with ``-rR``), so a real regression still shows. The
+reruns are the explicit list below, for every directory: 48 test functions.
 
-In tests/runtime and tests/faults the reruns are the explicit list below: 37 test functions
-(14 in tests/runtime, 23 in tests/faults), each one that arms the vehicle and flies in real time,
-so that a stall in flight turns into a HOLD the test did not ask for. The other network tests
-there get no rerun: they end before arming on a refusal, a bad input, a silent port, a key
-permission or a socket binding, none of which a slow machine produces or hides, so a failure is
-the behaviour. Pure-math and fake-clock tests (tests/runtime/test_flight_timing.py) are
-deterministic and get none. Network tests in the other directories keep the former rule (one
-rerun each) until they are reviewed the same way.
+* tests/runtime (14) and tests/faults (23): each arms the vehicle and flies in real time, so a
+  stall in flight is stale telemetry to the runtime and turns into a HOLD the test did not ask for.
+* tests/identify (1): the identification flight arms and flies at x2 and fits what it flew.
+* tests/plant (9): MAVSDK's flight (its own 0.5 s wall-clock ACK timeout); the offboard gating
+  test, whose own 50 Hz setpoint stream meets a COM_OF_LOSS_T of 0.25 s wall at x4; the stream
+  rates and plant speed within 5 %; the RTT within 3 ms and the jitter's 90th percentile within
+  2 ms of their bounds (wall clock); the kill test's 0.3 s for the plant to log 20 setpoints; and
+  three that need every datagram of a stream at x5 (the SET_MESSAGE_INTERVAL spacing, the loss
+  fraction, the outage's gaps), where a client stall beyond ~0.2 s fills the socket's receive
+  buffer (256 datagrams) and the kernel drops some.
+* tests/link (1): the unanswered command's TIMEOUT within 0.3 s of the 2 s policy (wall clock).
+
+The other network tests get no rerun, since a slow machine neither produces nor hides their
+failure: in tests/runtime and tests/faults they end before arming (a refusal, a bad input, a
+silent port, a key permission, a socket binding); elsewhere they check an encoding, an identity,
+a refusal or a dropped unsigned/foreign message, a one-shot reply (ACK, PING, PARAM, TIMESYNC)
+that is queued at once and waited for with a timeout of 1 s or more, a heartbeat within 20 s, a
+value in plant time, a plant started for 1 plant second, a SIGINT exit within 2 s of a loop
+that takes 50 ms, or a campaign subprocess with a 240 s timeout. Pure-math and fake-clock tests
+(tests/runtime/test_flight_timing.py) are deterministic and get none. tests/test_conftest_reruns.py
+checks that every entry names an existing network test function.
 """
 
 from pathlib import Path
@@ -77,18 +90,29 @@ LOAD_SENSITIVE: dict[str, set[str]] = {
         "test_mode_changed_by_another_node_runtime_stops_without_fighting",
         "test_late_command_acks_still_fly_the_mission",
     },
+    "identify/test_identify_flight.py": {"test_identify_flight_recovers_the_airframe"},
+    "plant/test_mavsdk.py": {
+        "test_mavsdk_connects_arms_takes_off_flies_offboard_attitude_holds_lands_disarms",
+    },
+    "plant/test_link.py": {
+        "test_stream_rates_are_px4_onboard_defaults_within_5_percent",
+        "test_offboard_gating_and_failsafe_over_the_wire",
+        "test_set_message_interval_and_request_message",
+        "test_round_trip_time_grows_by_twice_the_latency",
+        "test_jitter_spreads_the_delay_within_its_bound",
+        "test_loss_rate_matches_the_setting",
+        "test_outage_blacks_out_the_link",
+        "test_truth_log_survives_a_kill",
+    },
+    "link/test_pymavlink_link.py": {"test_unanswered_command_is_retried_then_times_out"},
 }
-"""Network tests of tests/runtime and tests/faults that arm and fly in real time (one rerun each)."""
-
-_REVIEWED = ("runtime", "faults")
+"""Network test functions (file relative to tests/) that a loaded machine can fail: one rerun each."""
 
 
 def _rerun(item) -> bool:
     if item.get_closest_marker("network") is None or item.get_closest_marker("flaky") is not None:
         return False
     rel = Path(str(item.path)).resolve().relative_to(_HERE).as_posix()
-    if rel.split("/", 1)[0] not in _REVIEWED:
-        return True
     return getattr(item, "originalname", item.name) in LOAD_SENSITIVE.get(rel, set())
 
 

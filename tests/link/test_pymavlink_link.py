@@ -144,7 +144,8 @@ def test_unanswered_command_is_retried_then_times_out(peer):
     s.close()
     assert h.done and h.result == -1 and h.tries == 4
     assert len(peer.of_type("COMMAND_LONG")) == 4
-    # the 4th try goes out 1.5 s after the first; poll granularity adds at most ~20 ms
+    # the 4th try goes out 1.5 s after the first; poll granularity adds at most ~20 ms (the 0.3 s
+    # above it is what a scheduling stall of this process can exceed: hence its rerun)
     assert 1.9 < time.monotonic() - t0 < 2.3
     link.close()
 
@@ -195,15 +196,21 @@ def test_signed_link_signs_outgoing_and_drops_unsigned_input(peer, tmp_path):
     got = peer.wait_for("SET_ATTITUDE_TARGET")
     # THEN our frames carry a valid signature
     assert got and got[-1]._signed
-    # AND the peer's signed telemetry is accepted
-    t_end = time.monotonic() + 0.3
-    while time.monotonic() < t_end:
+    # AND the peer's signed telemetry is accepted: more than 5 of its 50 Hz samples counted (waited
+    # for, not a fixed window: a scheduling stall must not read as a rejection; rejected, it stays 0)
+
+    def n_local():
+        rc = link.telemetry.rates.get("LOCAL_POSITION_NED")
+        return 0 if rc is None else rc.count
+
+    t_end = time.monotonic() + 3.0
+    while n_local() <= 5 and time.monotonic() < t_end:
         link.poll(0.01)
-    n_before = link.telemetry.rates["LOCAL_POSITION_NED"].count
-    assert n_before > 5
+    assert n_local() > 5
     # WHEN the peer stops signing, THEN its messages no longer reach the telemetry
     s.close()
-    link.poll(0.05)
+    while link.poll(0.05):  # drain what it sent signed (a poll stops at each state message)
+        pass
     n_before = link.telemetry.rates["LOCAL_POSITION_NED"].count
     unsigned = peer.as_other(1, 1)
     for k in range(20):

@@ -100,7 +100,9 @@ def test_offboard_gating_and_failsafe_over_the_wire(plant_factory):
             plant.conn.mav.set_attitude_target_send(0, 1, 1, 7, [1, 0, 0, 0], 0, 0, 0, thrust)
             time.sleep(0.02)
 
-    # WHEN streaming, then arming THEN ACCEPTED and it climbs with thrust 0.75
+    # WHEN streaming, then arming THEN ACCEPTED and it climbs with thrust 0.75 (at x4 the plant's
+    # COM_OF_LOSS_T of 1 s is 0.25 s of wall time: a stall of this process that long is, to the
+    # plant, a real offboard loss; the speed keeps the test short, hence its rerun)
     stream(0.1, 0.0)
     plant.command(400, 1)
     assert plant.acks(400)[0].result == 0
@@ -146,6 +148,8 @@ def test_set_message_interval_and_request_message(plant_factory):
     plant.recv("LOCAL_POSITION_NED", 1.0)
     ts = [plant.recv("LOCAL_POSITION_NED", 1.0).time_boot_ms for _ in range(11)]
     assert (ts[-1] - ts[0]) / 10 == pytest.approx(100.0, abs=2.0)  # ms, 1 ms physics grid
+    # (11 consecutive messages: a stall of this process beyond ~0.2 s at x5 fills the socket's
+    # receive buffer, 256 datagrams here, and the kernel drops one, which this spacing would show)
     # disable it
     plant.command(511, 32, -1)
     assert plant.acks(511)[0].result == 0
@@ -237,7 +241,8 @@ def test_loss_rate_matches_the_setting(plant_factory):
             ts.append(m.time_boot_ms)
     expected = (ts[-1] - ts[0]) / 10.0 + 1
     received = len(ts) / expected
-    # THEN 80 % arrive; 3 sigma of a binomial with n ~ 1000 is 3.8 %
+    # THEN 80 % arrive; 3 sigma of a binomial with n ~ 1000 is 3.8 % (a stall of this process
+    # beyond ~0.2 s at x5 overflows the 256-datagram receive buffer: kernel loss on top of the plant's)
     assert received == pytest.approx(0.8, abs=0.04)
 
 
@@ -251,7 +256,8 @@ def test_outage_blacks_out_the_link(plant_factory):
         if m is not None:
             ts.append(m.time_boot_ms)
     gaps = [b - a for a, b in zip(ts, ts[1:], strict=False)]
-    # the largest gap is the 3 s blackout (+ one 10 ms period)
+    # the largest gap is the 3 s blackout (+ one 10 ms period); a client stall beyond ~0.2 s at x5
+    # would add one (kernel drops on a full receive buffer)
     assert max(gaps) == pytest.approx(3010, abs=15)
     assert sorted(gaps)[-2] <= 20
 
@@ -340,7 +346,7 @@ def test_truth_log_survives_a_kill(plant_factory, tmp_path):
     for _ in range(20):
         plant.conn.mav.set_attitude_target_send(0, 1, 1, 7, [1, 0, 0, 0], 0, 0, 0, 0.3)
         time.sleep(0.01)
-    time.sleep(0.3)
+    time.sleep(0.3)  # the plant's time to read and log them: a stall of the plant beyond it loses rows
     plant.proc.kill()
     plant.proc.wait()
     truth = (tmp_path / "truth.csv").read_text().splitlines()

@@ -219,6 +219,9 @@ class LoopOptions:
         "the bias against its own position's rate removed (fused).")
     velocity_cutoff_hz: float = gain_field(
         8.0, "Hz", "Cut-off of the velocity low-pass (velocity: filtered).", **_POS)
+    disturbance_lead: bool = flag_field(
+        False, "Lead the observer's estimate over the inner loop's lag before the law cancels "
+        "it (attitude_tau_s + thrust_lag_s horizontally, thrust_lag_s vertically).")
     velocity_fuse_tau_s: float = gain_field(
         0.5, "s", "Time constant of the velocity-bias estimate against the position's rate "
         "(velocity: fused).", max=30.0, **_POS)

@@ -21,7 +21,13 @@ from offboard_fxt.control.functions import (
     position_law,
 )
 from offboard_fxt.control.observer import AdaptiveObserver
-from offboard_fxt.control.robust import ThrustLag, VelocityFilter, limit_tilt_rate, rate_limit
+from offboard_fxt.control.robust import (
+    DisturbanceLead,
+    ThrustLag,
+    VelocityFilter,
+    limit_tilt_rate,
+    rate_limit,
+)
 from offboard_fxt.frames import euler_zyx_to_quat, quat_to_rotmat
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
@@ -71,6 +77,11 @@ class SlidingModePositionController:
         self._ideal = self.loop.ideal
         self._lag: ThrustLag | None = None
         self._axis_lag: list[ThrustLag] | None = None
+        self._lead: DisturbanceLead | None = None
+        if self.loop.disturbance_lead:
+            horiz = self.loop.attitude_tau_s + self.loop.thrust_lag_s
+            if horiz > 0.0:
+                self._lead = DisturbanceLead((horiz, horiz, self.loop.thrust_lag_s), horiz)
         self._vfilt = VelocityFilter(self.loop.velocity, self.loop.velocity_cutoff_hz,
                                      self.loop.velocity_fuse_tau_s)
         self._sat_prev = False
@@ -96,6 +107,8 @@ class SlidingModePositionController:
             self._axis_lag = [ThrustLag(self.loop.attitude_tau_s, state.t_s, float(v))
                               for v in self._zb_prev]
         self._vfilt.reset()
+        if self._lead is not None:
+            self._lead.reset()
         self._sat_prev = False
         self._t_cmd_prev = None
         self._zc_prev = self._zb_prev.copy()
@@ -235,7 +248,8 @@ class SlidingModePositionController:
             vel = vel + acc * h
         e = pos - ref.pos_enu_m
         de = vel - ref.vel_enu_m_s
-        law = self._law(e, de, ref, dhat)
+        law_dhat = self._lead.update(state.t_s, dhat) if self._lead is not None else dhat
+        law = self._law(e, de, ref, law_dhat)
         if law is None:
             return self._invalid(t_s)
         thrust, phi_d, theta_d, sat, u, s = law

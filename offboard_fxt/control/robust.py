@@ -217,6 +217,60 @@ class VelocityFilter:
         return 1.0 / (2.0 * math.pi * self.cutoff_hz) if self.mode == "filtered" else 0.0
 
 
+class DisturbanceLead:
+    """The observer's estimate led over the inner loop's lag, for the law's feed-forward.
+
+    The law cancels ``dhat`` with a command that the vehicle realises ``tau`` late (the
+    attitude loop and the motors for the horizontal axes, the motors for the vertical one), so
+    a disturbance that changes leaves ``tau |d'|`` uncancelled (case 1's ``0.5 sin t`` through
+    SIH's 0.225 s: 0.11 m/s^2). The law is handed instead the first-order lead
+
+        ``dhat_lead = dhat + tau LP_tau_f(dhat')``  (Laplace: ``(1 + (tau + tau_f) s) / (1 + tau_f s)``),
+
+    which is ``dhat(t + tau)`` to first order below ``1 / tau_f`` and has a high-frequency gain
+    of ``1 + tau / tau_f``: the derivative is low-passed over ``tau_f`` (the horizontal inner
+    lag on every axis, so the vertical axis, led only over the motors' lag, amplifies the
+    estimate's noise by at most 1.2 on PX4 SIH and the horizontal ones by 2). The observer
+    itself and the state prediction keep the unled estimate.
+
+    Parameters
+    ----------
+    tau_s : array of 3 floats
+        Lead time per world axis (ENU) [s]; 0 disables that axis.
+    filter_s : float
+        Time constant of the derivative's low-pass [s] (> 0).
+    """
+
+    def __init__(self, tau_s, filter_s: float) -> None:
+        tau = np.asarray(tau_s, dtype=float).reshape(3)
+        if not np.all(np.isfinite(tau) & (tau >= 0.0)):
+            raise ValueError(f"disturbance lead: tau_s must be >= 0, got {tau_s!r}")
+        if not (math.isfinite(filter_s) and filter_s > 0.0):
+            raise ValueError(f"disturbance lead: filter_s must be positive, got {filter_s!r}")
+        self.tau_s = tau
+        self.filter_s = float(filter_s)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history (the next estimate is passed through unled)."""
+        self._prev: np.ndarray | None = None
+        self._rate = np.zeros(3)
+        self._t = math.nan
+
+    def update(self, t_s: float, dhat) -> np.ndarray:
+        """Led estimate for the estimate ``dhat`` [m/s^2] at vehicle time ``t_s`` [s]."""
+        d = np.asarray(dhat, dtype=float)
+        if self._prev is None:
+            self._prev, self._t = d.copy(), t_s
+            return d
+        dt = t_s - self._t
+        if dt > 0.0:
+            raw = (d - self._prev) / dt
+            self._rate = self._rate + (-math.expm1(-dt / self.filter_s)) * (raw - self._rate)
+            self._prev, self._t = d.copy(), t_s
+        return d + self.tau_s * self._rate
+
+
 class LiftoffDetector:
     """Lift-off of a vehicle that may not respond to thrust at first (arming delay, spool-up).
 

@@ -13,6 +13,7 @@ from offboard_fxt.control.controllers import FxtPositionController
 from offboard_fxt.control.functions import observer_rhs, observer_robust_rhs
 from offboard_fxt.control.observer import AdaptiveObserver
 from offboard_fxt.control.robust import (
+    DisturbanceLead,
     LiftoffDetector,
     ThrustLag,
     VelocityFilter,
@@ -183,6 +184,49 @@ def test_fused_velocity_on_a_consistent_estimate_is_the_estimate_within_half_a_s
 def test_velocity_filter_refuses_non_positive_time_constants():
     with pytest.raises(ValueError, match="fuse_tau_s must be positive"):
         VelocityFilter("fused", fuse_tau_s=0.0)
+
+
+def test_disturbance_lead_is_the_estimate_one_lag_ahead_at_low_frequency():
+    """GIVEN an estimate d(t) = 0.5 sin t (case 1's horizontal disturbance) sampled at 30 Hz and
+    a lead of 0.225 s (PX4 SIH's attitude loop + motors) with its derivative low-passed over
+    0.225 s WHEN led THEN after the filter settles it is d(t + 0.225 s) within 0.04 m/s^2, a
+    third of the unled estimate's 0.112 m/s^2 (the lead (1 + 0.45 s) / (1 + 0.225 s) against
+    exp(0.225 s) at 1 rad/s: |1.048 + 0.214j - (0.975 + 0.223j)| x 0.5 = 0.037; measured 0.037)."""
+    lead = DisturbanceLead((0.225, 0.225, 0.05), 0.225)
+    dt, worst, worst_unled = 1.0 / 30.0, 0.0, 0.0
+    for k in range(600):
+        t = k * dt
+        d = np.array([0.5 * math.sin(t), 0.5 * math.cos(t), 0.0])
+        out = lead.update(t, d)
+        if t > 3.0:
+            ahead = np.array([0.5 * math.sin(t + 0.225), 0.5 * math.cos(t + 0.225), 0.0])
+            worst = max(worst, float(np.max(np.abs(out - ahead))))
+            worst_unled = max(worst_unled, float(np.max(np.abs(d - ahead))))
+    assert worst < 0.04 and worst_unled > 0.11
+
+
+def test_disturbance_lead_amplifies_white_noise_by_at_most_its_high_frequency_gain():
+    """GIVEN a constant estimate with 0.05 m/s^2 white noise WHEN led over tau = 0.225 s
+    horizontally, 0.05 s vertically with tau_f = 0.225 s THEN the output noise is at most the
+    high-frequency gain 1 + tau / tau_f (2 and 1.22) times the input's (a sample-to-sample
+    derivative low-passed over tau_f), and the mean is unchanged."""
+    rng = np.random.default_rng(5)
+    lead = DisturbanceLead((0.225, 0.225, 0.05), 0.225)
+    out = np.array([lead.update(k / 30.0, 0.3 + rng.normal(0.0, 0.05, 3)) for k in range(3000)])[30:]
+    std = out.std(axis=0)
+    assert np.all(std[:2] <= 2.0 * 0.05) and std[2] <= 1.23 * 0.05
+    assert np.allclose(out.mean(axis=0), 0.3, atol=0.01)
+    with pytest.raises(ValueError, match="filter_s must be positive"):
+        DisturbanceLead((0.1, 0.1, 0.1), 0.0)
+
+
+def test_the_lead_is_off_by_default_and_the_papers_loop_unchanged():
+    """GIVEN the default loop options WHEN a controller is built THEN no lead exists (the paper
+    study does not move) and ``disturbance_lead`` alone makes the options non-ideal."""
+    assert LoopOptions().disturbance_lead is False and LoopOptions().ideal
+    assert not LoopOptions(disturbance_lead=True).ideal
+    ctrl = FxtPositionController(mass_kg=1.0, g_m_s2=9.81)
+    assert ctrl._lead is None
 
 
 def test_liftoff_needs_the_autopilots_air_state_or_a_rise():

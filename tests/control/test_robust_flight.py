@@ -32,7 +32,8 @@ def _robust(frame, attitude_tau_s):
     noise = max(0.02, float(np.max(frame.estimate.vel_noise_std_m_s))) if frame.estimate else 0.02
     fg = flight_gains(lag, attitude_tau_s, velocity_noise_m_s=noise)
     return dict(gains=dataclasses.asdict(fg.gains), observer=dataclasses.asdict(fg.observer),
-                loop=dict(thrust_lag=True, predict=True, takeoff_gate=True, velocity="fused"))
+                loop=dict(thrust_lag=True, predict=True, takeoff_gate=True, velocity="fused",
+                          disturbance_lead=True))
 
 
 def _fly(frame, cfg, imp=None, duration_s=20.0, **kw):
@@ -53,18 +54,18 @@ def test_todays_configuration_limit_cycles_on_px4_sih_quadx():
 
 def test_the_shipped_robust_configuration_flies_px4_sih_quadx_without_the_cycle():
     """GIVEN the same vehicle WHEN the shipped loop flies it (gains from flight_gains, observer
-    safeguards, thrust lag, prediction, lift-off gate, fused velocity) THEN under 1 % of ticks
-    saturate, the thrust std during tracking is under 5 % of hover and no thrust peak above 1 Hz
-    stands 10 dB over its neighbourhood."""
+    safeguards, thrust lag, prediction, lift-off gate, fused velocity, disturbance lead) THEN
+    under 1 % of ticks saturate, the thrust std during tracking is under 5 % of hover and no
+    thrust peak above 1 Hz stands 10 dB over its neighbourhood."""
     m = _fly(airframe("sih_quadx"), _robust(airframe("sih_quadx"), 0.175))
     assert m["sat_frac"] < 0.01
     assert m["thrust_std_frac"] < 0.05
     assert m["thrust_peak_db"] < 10.0
-    # what is left is mostly the estimate's own position wander (0.25 m std over 30 s) that the
-    # loop follows a surface time constant late: measured 21-23 mm over seeds 1-3 (44-49 mm
-    # with the raw velocity, whose bias against the position holds an offset); 30 mm is the
-    # worst seed + 30 % for other noise draws
-    assert m["rmse_tracking_m"] < 0.03
+    # measured 17-19 mm over seeds 1-3 (21-23 mm without the disturbance lead, 44-49 mm with
+    # the raw velocity, whose bias against the position holds an offset): what is left is the
+    # estimate's own position wander (0.25 m std over 30 s), followed a surface time constant
+    # late; 25 mm is the worst seed + 30 % for other noise draws
+    assert m["rmse_tracking_m"] < 0.025
 
 
 def test_arducopter_take_off_overshoot_comes_from_the_arming_delay_and_the_gate_removes_it():

@@ -248,7 +248,8 @@ def test_imported_plan_names_its_vehicle_flies_the_robust_loop_and_derives_its_g
     """GIVEN the shipped QGroundControl plan converted with no --airframe, and with
     --airframe sih_quadx
     THEN the mission names that bundled vehicle, carries the shipped missions' loop section
-    (thrust lag, prediction, take-off gate on, the velocity fused with the position rate) and ``gains: auto`` / ``observer: auto``, which
+    (thrust lag, prediction, take-off gate on, the velocity fused with the position rate, the
+    disturbance lead) and ``gains: auto`` / ``observer: auto``, which
     resolve at load to flight_gains of that vehicle: x500 (lag 18.75 ms, attitude 0.16 s, noise
     0.02 m/s) a double pole 0.55 / 0.17875 s = 3.0769 1/s; SIH quadx (lag 50 ms, attitude
     0.175 s, noise 0.021 m/s) 0.55 / 0.225 s = 2.4444 1/s, eps_o 2.5 x 0.021 = 0.0525 m/s.
@@ -268,7 +269,7 @@ def test_imported_plan_names_its_vehicle_flies_the_robust_loop_and_derives_its_g
     assert doc["vehicle"] == {"airframe": "x500", "max_tilt_deg": 35.0}
     assert doc["controller"] == {"name": "fxt", "gains": "auto"} and doc["observer"] == "auto"
     assert doc["loop"] == shipped["loop"] == {"thrust_lag": True, "predict": True, "takeoff_gate": True,
-                                              "velocity": "fused"}
+                                              "velocity": "fused", "disturbance_lead": True}
 
     m = mission_from_text(PLAN, text)
     assert (m.vehicle.mass_kg, m.vehicle.hover_thrust) == (2.0, 0.6)

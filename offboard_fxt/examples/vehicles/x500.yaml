@@ -25,3 +25,4 @@ loop:
   predict: true
   takeoff_gate: true
   velocity: fused
+  disturbance_lead: true

@@ -199,6 +199,34 @@ def _record_state(rec, row, t, x, aux, first_col):
 
 
 @njit(cache=True)
+def _rk4_buffers(nx):
+    """Scratch of one RK4 integration of ``nx`` states: stage slopes ``k1..k4``, the stage
+    state, the recorded row's auxiliaries, the other stages' (discarded) auxiliaries and the
+    right-hand sides' workspace of :data:`NWS` floats."""
+    return (np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx), np.zeros(NAUX),
+            np.zeros(NAUX), np.zeros(NWS))
+
+
+@njit(cache=True)
+def _rk4_stage(xt, x, h, k, nx):
+    """Stage state ``xt = x + h k`` of the first ``nx`` states."""
+    for i in range(nx):
+        xt[i] = x[i] + h * k[i]
+
+
+@njit(cache=True)
+def _rk4_finish(x, dt, k1, k2, k3, k4, nx):
+    """Advance the first ``nx`` states by one RK4 step in place; False if one became non-finite
+    (every state is still advanced)."""
+    ok = True
+    for i in range(nx):
+        x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if not math.isfinite(x[i]):
+            ok = False
+    return ok
+
+
+@njit(cache=True)
 def run_inner(x, k0, n, dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa, pp,
               dvals, ddt, rec, every):
     """Integrate the inner model (states 0:22) over ``n`` RK4 steps with the position command
@@ -208,14 +236,7 @@ def run_inner(x, k0, n, dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, 
     filled by the caller. Returns False if the state became non-finite.
     """
     nx = 22
-    k1 = np.empty(nx)
-    k2 = np.empty(nx)
-    k3 = np.empty(nx)
-    k4 = np.empty(nx)
-    xt = np.empty(nx)
-    aux = np.zeros(NAUX)
-    scratch = np.zeros(NAUX)
-    ws = np.zeros(NWS)
+    k1, k2, k3, k4, xt, aux, scratch, ws = _rk4_buffers(nx)
     for s in range(n):
         k = k0 + s
         t = k * dt
@@ -235,24 +256,16 @@ def run_inner(x, k0, n, dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, 
                     rec[row, C_TAU + j] = aux[C_TAU + j]
                 for i in range(6):
                     rec[row, C_D + i] = aux[C_D + i]
-        for i in range(nx):
-            xt[i] = x[i] + 0.5 * dt * k1[i]
+        _rk4_stage(xt, x, 0.5 * dt, k1, nx)
         inner_rhs(xt, t + 0.5 * dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa,
                   pp, dvals, ddt, k2, scratch, ws)
-        for i in range(nx):
-            xt[i] = x[i] + 0.5 * dt * k2[i]
+        _rk4_stage(xt, x, 0.5 * dt, k2, nx)
         inner_rhs(xt, t + 0.5 * dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa,
                   pp, dvals, ddt, k3, scratch, ws)
-        for i in range(nx):
-            xt[i] = x[i] + dt * k3[i]
+        _rk4_stage(xt, x, dt, k3, nx)
         inner_rhs(xt, t + dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa, pp,
                   dvals, ddt, k4, scratch, ws)
-        ok = True
-        for i in range(nx):
-            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            if not math.isfinite(x[i]):
-                ok = False
-        if not ok:
+        if not _rk4_finish(x, dt, k1, k2, k3, k4, nx):
             return False
     return True
 
@@ -327,14 +340,7 @@ def run_continuous(x, k0, nsteps, dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa,
     became non-finite).
     """
     nx = 28
-    k1 = np.empty(nx)
-    k2 = np.empty(nx)
-    k3 = np.empty(nx)
-    k4 = np.empty(nx)
-    xt = np.empty(nx)
-    aux = np.zeros(NAUX)
-    scratch = np.zeros(NAUX)
-    ws = np.zeros(NWS)
+    k1, k2, k3, k4, xt, aux, scratch, ws = _rk4_buffers(nx)
     for s in range(nsteps):
         k = k0 + s
         t = k * dt
@@ -343,20 +349,15 @@ def run_continuous(x, k0, nsteps, dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa,
             row = k // every
             if row < rec.shape[0]:
                 _record_state(rec, row, t, x, aux, C_REFP)
-        for i in range(nx):
-            xt[i] = x[i] + 0.5 * dt * k1[i]
+        _rk4_stage(xt, x, 0.5 * dt, k1, nx)
         full_rhs(xt, t + 0.5 * dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k2,
                  scratch, ws)
-        for i in range(nx):
-            xt[i] = x[i] + 0.5 * dt * k2[i]
+        _rk4_stage(xt, x, 0.5 * dt, k2, nx)
         full_rhs(xt, t + 0.5 * dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k3,
                  scratch, ws)
-        for i in range(nx):
-            xt[i] = x[i] + dt * k3[i]
+        _rk4_stage(xt, x, dt, k3, nx)
         full_rhs(xt, t + dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k4,
                  scratch, ws)
-        for i in range(nx):
-            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            if not math.isfinite(x[i]):
-                return s + 1
+        if not _rk4_finish(x, dt, k1, k2, k3, k4, nx):
+            return s + 1
     return nsteps

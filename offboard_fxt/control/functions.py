@@ -381,6 +381,16 @@ def observer_advance(xi, khat, v_prev, v_now, accel, dt_s, max_sub_dt_s, op, dha
 
 
 @njit(cache=True)
+def _clip_angle(angle_rad, max_rad):
+    """``(angle, clipped)``: ``angle_rad`` clipped to ``[-max_rad, max_rad]`` [rad]."""
+    if angle_rad > max_rad:
+        return max_rad, True
+    if angle_rad < -max_rad:
+        return -max_rad, True
+    return angle_rad, False
+
+
+@njit(cache=True)
 def thrust_map(ux, uy, uz, psi_d, m, g, lim):
     """Eq (3): virtual control -> total thrust and desired roll/pitch, with the guards.
 
@@ -442,18 +452,9 @@ def thrust_map(ux, uy, uz, psi_d, m, g, lim):
     # per-angle clip is the paper's (section 3), kept for its study: it allows 48 deg of total
     # tilt at 35 deg per angle.
     if max_total >= 0.5 * math.pi:
-        if phi_d > max_tilt:
-            phi_d = max_tilt
-            clipped = True
-        elif phi_d < -max_tilt:
-            phi_d = -max_tilt
-            clipped = True
-        if theta_d > max_tilt:
-            theta_d = max_tilt
-            clipped = True
-        elif theta_d < -max_tilt:
-            theta_d = -max_tilt
-            clipped = True
+        phi_d, clipped_phi = _clip_angle(phi_d, max_tilt)
+        theta_d, clipped_theta = _clip_angle(theta_d, max_tilt)
+        clipped = clipped_phi or clipped_theta
     if clipped:
         # Keep the vertical thrust component at m (U_z + g): with the magnitude of the unclipped
         # U, a large horizontal demand would turn into a climb (a 10 m error asked for 1216 N,

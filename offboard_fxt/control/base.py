@@ -86,3 +86,65 @@ def ref_finite(ref: Reference) -> bool:
     """True when the position, velocity, acceleration and yaw terms of ``ref`` are finite."""
     total = float(ref.pos_enu_m.sum() + ref.vel_enu_m_s.sum() + ref.acc_enu_m_s2.sum())
     return math.isfinite(total + ref.yaw_rad + ref.yaw_rate_rad_s)
+
+
+def applied_accel_enu_m_s2(thrust_n: float, mass_kg: float, g_m_s2: float, zb_now: np.ndarray,
+                           zb_prev: np.ndarray) -> np.ndarray:
+    """Known acceleration ``F + G u`` the observer is told was applied over the last interval.
+
+    The thrust held over the interval acts along the body z axis averaged over it (trapezoid:
+    the attitude moved while the thrust was held), minus gravity.
+
+    Parameters
+    ----------
+    thrust_n : float
+        Thrust held over the interval [N].
+    mass_kg : float
+        Vehicle mass [kg].
+    g_m_s2 : float
+        Gravity [m/s^2].
+    zb_now, zb_prev : ndarray (3,)
+        Body z axis in ENU now and at the interval's start (unit vectors).
+
+    Returns
+    -------
+    ndarray (3,)
+        Applied acceleration, world ENU [m/s^2].
+    """
+    applied = (thrust_n / mass_kg) * (0.5 * (zb_now + zb_prev))
+    applied[2] -= g_m_s2
+    return applied
+
+
+def valid_command(t_s: float, q_wxyz: np.ndarray, thrust_n: float, ref: Reference,
+                  accel_cmd_enu_m_s2: np.ndarray, saturated: bool) -> AttitudeThrustCommand:
+    """A valid command whose body-rate feed-forward is the reference's yaw rate about body z.
+
+    Parameters
+    ----------
+    t_s : float
+        Time the command is for [s].
+    q_wxyz : ndarray (4,)
+        Desired attitude, body FLU to world ENU.
+    thrust_n : float
+        Collective thrust [N].
+    ref : Reference
+        The reference sample the command tracks (its ``yaw_rate_rad_s`` [rad/s] is fed forward).
+    accel_cmd_enu_m_s2 : ndarray (3,)
+        Acceleration the command asks for [m/s^2].
+    saturated : bool
+        A limit of the law acted on this command.
+
+    Returns
+    -------
+    AttitudeThrustCommand
+    """
+    return AttitudeThrustCommand(
+        t_s=t_s,
+        q_wxyz=q_wxyz,
+        thrust_n=thrust_n,
+        body_rate_flu_rad_s=np.array([0.0, 0.0, ref.yaw_rate_rad_s]),
+        accel_cmd_enu_m_s2=accel_cmd_enu_m_s2,
+        valid=True,
+        saturated=bool(saturated),
+    )

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from offboard_fxt.control.base import Diagnostics
+from offboard_fxt.control.base import Diagnostics, applied_accel_enu_m_s2, valid_command
 from offboard_fxt.control.config import FtGains, FxtGains, Limits, LoopOptions, SmcGains
 from offboard_fxt.control.functions import (
     KIND_BY_NAME,
@@ -139,9 +139,8 @@ class SlidingModePositionController:
         if self.observer is not None:
             # Thrust direction averaged over the interval (trapezoid): the attitude moved while
             # the previous thrust was held.
-            zb = 0.5 * (zb_now + self._zb_prev)
-            applied = (self._thrust_prev_n / self.mass_kg) * zb
-            applied[2] -= self.g_m_s2
+            applied = applied_accel_enu_m_s2(self._thrust_prev_n, self.mass_kg, self.g_m_s2,
+                                             zb_now, self._zb_prev)
             dhat = self.observer.update(dt, state.vel_enu_m_s, applied)
         else:
             dhat = np.zeros(3)
@@ -157,15 +156,7 @@ class SlidingModePositionController:
         self._diag = Diagnostics(e, de, s, np.asarray(dhat, dtype=float), u.copy(),
                                  self._khat())
         q = euler_zyx_to_quat(phi_d, theta_d, ref.yaw_rad)
-        return AttitudeThrustCommand(
-            t_s=t_s,
-            q_wxyz=q,
-            thrust_n=thrust,
-            body_rate_flu_rad_s=np.array([0.0, 0.0, ref.yaw_rate_rad_s]),
-            accel_cmd_enu_m_s2=u,
-            valid=True,
-            saturated=bool(sat),
-        )
+        return valid_command(t_s, q, thrust, ref, u, sat)
 
     def _law(self, e, de, ref: Reference, dhat):
         """Per-axis law + eq (3) for errors ``e`` [m], ``de`` [m/s] and estimate ``dhat`` [m/s^2].
@@ -206,9 +197,8 @@ class SlidingModePositionController:
             self.observer.khat[:] = k
             dhat = np.zeros(3)
         elif self.observer is not None:
-            zb = 0.5 * (zb_now + self._zb_prev)
-            applied = (thrust_mean / self.mass_kg) * zb
-            applied[2] -= self.g_m_s2
+            applied = applied_accel_enu_m_s2(thrust_mean, self.mass_kg, self.g_m_s2, zb_now,
+                                             self._zb_prev)
             dhat = self.observer.update(dt, vel, applied, saturated=self._sat_prev)
         else:
             dhat = np.zeros(3)
@@ -269,15 +259,7 @@ class SlidingModePositionController:
         self._sat_prev = bool(sat)
         self._diag = Diagnostics(e, de, s, np.asarray(dhat, dtype=float), u.copy(), self._khat(),
                                  limited)
-        return AttitudeThrustCommand(
-            t_s=t_s,
-            q_wxyz=q,
-            thrust_n=thrust,
-            body_rate_flu_rad_s=np.array([0.0, 0.0, ref.yaw_rate_rad_s]),
-            accel_cmd_enu_m_s2=u,
-            valid=True,
-            saturated=bool(sat),
-        )
+        return valid_command(t_s, q, thrust, ref, u, sat)
 
     @property
     def predicts_delay(self) -> bool:

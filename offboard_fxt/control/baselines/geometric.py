@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard_fxt._jit import njit
-from offboard_fxt.control.base import Diagnostics
+from offboard_fxt.control.base import Diagnostics, applied_accel_enu_m_s2, valid_command
 from offboard_fxt.control.base import ref_finite as _ref_finite
 from offboard_fxt.control.base import state_finite as _state_finite
 from offboard_fxt.control.baselines.pid import limit_tilt
@@ -249,7 +249,7 @@ class GeometricPositionController:
         if self.observer is not None:
             # same applied-acceleration model as the sliding-mode laws: previous thrust along
             # the body z axis averaged over the interval
-            applied = (self._thrust_prev_n / m) * 0.5 * (zb_now + self._zb_prev) - g0 * _E3
+            applied = applied_accel_enu_m_s2(self._thrust_prev_n, m, g0, zb_now, self._zb_prev)
             dhat = np.asarray(self.observer.update(dt, state.vel_enu_m_s, applied), dtype=float)
         ex = state.pos_enu_m - ref.pos_enu_m
         ev = state.vel_enu_m_s - ref.vel_enu_m_s
@@ -262,15 +262,7 @@ class GeometricPositionController:
         accel_cmd = self._out[1:4].copy()
         saturated = bool(self._out[4] > 0.5)
         q = rotmat_to_quat(self._R)
-        cmd = AttitudeThrustCommand(
-            t_s=t_s,
-            q_wxyz=q,
-            thrust_n=thrust,
-            body_rate_flu_rad_s=np.array([0.0, 0.0, ref.yaw_rate_rad_s]),
-            accel_cmd_enu_m_s2=accel_cmd,
-            valid=True,
-            saturated=saturated,
-        )
+        cmd = valid_command(t_s, q, thrust, ref, accel_cmd, saturated)
         if not math.isfinite(cmd.thrust_n + float(cmd.q_wxyz.sum() + accel_cmd.sum())):
             return self._invalid(t_s, ref)  # cannot happen with finite inputs; never hand out NaN
         self._t_prev = state.t_s

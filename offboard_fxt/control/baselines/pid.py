@@ -30,7 +30,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from offboard_fxt._jit import njit
-from offboard_fxt.control.base import Diagnostics
+from offboard_fxt.control.base import Diagnostics, valid_command
 from offboard_fxt.control.base import ref_finite as _ref_finite
 from offboard_fxt.control.base import state_finite as _state_finite
 from offboard_fxt.control.config import THR_MIN_NORM, gain_field, validate_fields
@@ -467,15 +467,7 @@ class PidPositionController:
             err_vel_enu_m_s=state.vel_enu_m_s - ref.vel_enu_m_s,
             accel_cmd_enu_m_s2=accel_cmd,
         )
-        cmd = AttitudeThrustCommand(
-            t_s=t_s,
-            q_wxyz=q,
-            thrust_n=thr_norm * self._n_per_norm,
-            body_rate_flu_rad_s=np.array([0.0, 0.0, ref.yaw_rate_rad_s]),
-            accel_cmd_enu_m_s2=accel_cmd,
-            valid=True,
-            saturated=saturated,
-        )
+        cmd = valid_command(t_s, q, thr_norm * self._n_per_norm, ref, accel_cmd, saturated)
         if not math.isfinite(cmd.thrust_n + float(cmd.q_wxyz.sum() + accel_cmd.sum())):
             return self._invalid(t_s, ref)  # cannot happen with finite inputs; never hand out NaN
         return cmd

@@ -73,6 +73,12 @@ def plot_log(log_path, out_dir) -> list[Path]:
     files: list[Path] = []
     title = config.get("mission", "flight")
 
+    def save(fig, name):
+        fig.tight_layout()
+        files.append(out / f"{name}.png")
+        fig.savefig(files[-1], dpi=110)
+        plt.close(fig)
+
     # tracking: 3-D path and per-axis
     fig = plt.figure(figsize=(12, 5))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
@@ -91,10 +97,7 @@ def plot_log(log_path, out_dir) -> list[Path]:
         ax.legend(loc="upper left", fontsize=7)
     ax.set_xlabel("vehicle time [s]")
     fig.suptitle(f"{title}: tracking")
-    fig.tight_layout()
-    files.append(out / "tracking.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    save(fig, "tracking")
 
     def series(name, cols, ylabel, extra=None):
         fig, ax = plt.subplots(figsize=(10, 4))
@@ -108,10 +111,7 @@ def plot_log(log_path, out_dir) -> list[Path]:
         ax.legend(loc="upper left", fontsize=8, ncol=3)
         ax.grid(alpha=0.3)
         ax.set_title(f"{title}: {name}")
-        fig.tight_layout()
-        files.append(out / f"{name}.png")
-        fig.savefig(files[-1], dpi=110)
-        plt.close(fig)
+        save(fig, name)
 
     series("errors", ["ex_m", "ey_m", "ez_m"], "position error [m]",
            lambda ax: ax.plot(t, np.sqrt(c["ex_m"] ** 2 + c["ey_m"] ** 2 + c["ez_m"] ** 2), "k", lw=0.8,
@@ -130,8 +130,5 @@ def plot_log(log_path, out_dir) -> list[Path]:
     ax.set_yticks(range(len(names)), names)
     ax.set_xlabel("vehicle time [s]")
     ax.set_title(f"{title}: phases")
-    fig.tight_layout()
-    files.append(out / "phases.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    save(fig, "phases")
     return files

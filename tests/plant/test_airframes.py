@@ -18,6 +18,18 @@ from sitl_plant.vehicle import SimVehicle
 SIH = load_airframe("sih_quadx")
 
 
+def _sih_in_the_air_at_hover_thrust() -> SimVehicle:
+    """sih_quadx 5 m up (NED z = -5 m), level, at rest, each rotor giving 9.81/4 N, armed and
+    commanded its hover thrust (IMU noise on, truth estimate)."""
+    v = SimVehicle("sih_quadx", estimate=TRUTH)
+    s = v.state
+    v.state = type(s)(0.0, np.array([0.0, 0.0, -5.0]), np.zeros(3), s.q_wxyz, np.zeros(3),
+                      np.full(4, 9.81 / 4), False, np.zeros(3))
+    v.arm()
+    v.set_attitude_target([1.0, 0.0, 0.0, 0.0], SIH.hover_thrust)
+    return v
+
+
 def _x500_data() -> dict:
     from importlib import resources
 
@@ -58,12 +70,7 @@ def test_sih_quadx_flies_px4_attitude_defaults_and_its_hover_thrust():
 
 def test_sih_quadx_hovers_at_its_hover_thrust_with_the_imu_noise_on():
     # GIVEN sih_quadx in the air, level, commanded its hover thrust, IMU noise on
-    v = SimVehicle("sih_quadx", estimate=TRUTH)
-    s = v.state
-    v.state = type(s)(0.0, np.array([0.0, 0.0, -5.0]), np.zeros(3), s.q_wxyz, np.zeros(3),
-                      np.full(4, 9.81 / 4), False, np.zeros(3))
-    v.arm()
-    v.set_attitude_target([1.0, 0.0, 0.0, 0.0], SIH.hover_thrust)
+    v = _sih_in_the_air_at_hover_thrust()
     # WHEN 3 s pass
     v.step(3.0)
     # THEN the height holds (the gyro noise only shakes the attitude: < 5 cm, < 3 deg) and the
@@ -255,12 +262,7 @@ def test_sih_gyro_noise_reaches_the_rate_loop_through_px4s_40_hz_filter():
     # GIVEN sih_quadx hovering in the air (rotors giving thrust: the larger SIH noise)
     from scipy.signal import butter, lfilter
 
-    v = SimVehicle("sih_quadx", estimate=TRUTH)
-    s = v.state
-    v.state = type(s)(0.0, np.array([0.0, 0.0, -5.0]), np.zeros(3), s.q_wxyz, np.zeros(3),
-                      np.full(4, 9.81 / 4), False, np.zeros(3))
-    v.arm()
-    v.set_attitude_target([1.0, 0.0, 0.0, 0.0], SIH.hover_thrust)
+    v = _sih_in_the_air_at_hover_thrust()
     v.step(0.5)
     diff = []
     for _ in range(2000):  # 4 s of 2 ms rate-loop ticks

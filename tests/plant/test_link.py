@@ -228,17 +228,23 @@ def test_jitter_spreads_the_delay_within_its_bound(plant_factory):
     assert statistics.pstdev(rtts) > 0.004  # the uniform sum has std 8 ms; none would be ~0
 
 
+def _attitude_boot_times_ms(plant, wall_s: float) -> list[int]:
+    """``time_boot_ms`` of every ATTITUDE received over ``wall_s`` of wall time."""
+    ts = []
+    end = time.monotonic() + wall_s
+    while time.monotonic() < end:
+        m = plant.recv("ATTITUDE", 0.5)
+        if m is not None:
+            ts.append(m.time_boot_ms)
+    return ts
+
+
 def test_loss_rate_matches_the_setting(plant_factory):
     # GIVEN 20 % loss in each direction at speed 5
     plant = plant_factory("--loss", "0.2", "--seed", "3", speed=5.0)
     plant.wait_heartbeat()
     # WHEN counting ATTITUDE (100 Hz plant) over ~10 s of plant time
-    ts = []
-    end = time.monotonic() + 2.0
-    while time.monotonic() < end:
-        m = plant.recv("ATTITUDE", 0.5)
-        if m is not None:
-            ts.append(m.time_boot_ms)
+    ts = _attitude_boot_times_ms(plant, 2.0)
     expected = (ts[-1] - ts[0]) / 10.0 + 1
     received = len(ts) / expected
     # THEN 80 % arrive; 3 sigma of a binomial with n ~ 1000 is 3.8 % (a stall of this process
@@ -249,12 +255,7 @@ def test_loss_rate_matches_the_setting(plant_factory):
 def test_outage_blacks_out_the_link(plant_factory):
     plant = plant_factory("--outage", "2:3", speed=5.0)
     plant.wait_heartbeat()
-    ts = []
-    end = time.monotonic() + 2.0
-    while time.monotonic() < end:
-        m = plant.recv("ATTITUDE", 0.5)
-        if m is not None:
-            ts.append(m.time_boot_ms)
+    ts = _attitude_boot_times_ms(plant, 2.0)
     gaps = [b - a for a, b in zip(ts, ts[1:], strict=False)]
     # the largest gap is the 3 s blackout (+ one 10 ms period); a client stall beyond ~0.2 s at x5
     # would add one (kernel drops on a full receive buffer)

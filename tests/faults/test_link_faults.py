@@ -29,6 +29,18 @@ def _completed(res):
     assert res.truth["armed"][-1] == 0 and res.truth["on_ground"][-1] == 1
 
 
+def _drop_in_fault_window(duration_s, t_fault):
+    """Proxy hook dropping every message in the fault window of ``duration_s`` [s]; it notes the
+    window's start (plant time) in ``t_fault["t"]``."""
+    def hook(tap):
+        if in_fault_window(tap, duration_s):
+            t_fault.setdefault("t", tap.t_armed_s + FAULT_AFTER_ARM_S)
+            return []
+        return None
+
+    return hook
+
+
 @pytest.mark.parametrize(
     "args",
     [
@@ -78,14 +90,8 @@ def test_telemetry_blackout_ends_in_hold_without_flyaway(tmp_path, duration_s):
 
 def test_setpoints_lost_telemetry_fine_hands_over_to_px4_failsafe(tmp_path):
     # GIVEN the uplink drops everything from the runtime for 3 s (telemetry keeps flowing)
-    def up(tap):
-        if in_fault_window(tap, 3.0):
-            t_fault.setdefault("t", tap.t_armed_s + FAULT_AFTER_ARM_S)
-            return []
-        return None
-
     t_fault = {}
-    res = fly_inprocess(tmp_path, up=up)
+    res = fly_inprocess(tmp_path, up=_drop_in_fault_window(3.0, t_fault))
     t0 = t_fault["t"]
     # THEN PX4 switches to its failsafe (POSCTL) after COM_OF_LOSS_T = 1 s, and the runtime sees
     # the mode change, stops and reports it without re-requesting offboard
@@ -98,14 +104,8 @@ def test_setpoints_lost_telemetry_fine_hands_over_to_px4_failsafe(tmp_path):
 
 def test_telemetry_lost_setpoints_fine_holds(tmp_path):
     # GIVEN the downlink drops everything for 3 s while the runtime can still send
-    def down(tap):
-        if in_fault_window(tap, 3.0):
-            t_fault.setdefault("t", tap.t_armed_s + FAULT_AFTER_ARM_S)
-            return []
-        return None
-
     t_fault = {}
-    res = fly_inprocess(tmp_path, down=down)
+    res = fly_inprocess(tmp_path, down=_drop_in_fault_window(3.0, t_fault))
     # THEN the runtime detects stale telemetry, stops streaming and commands HOLD, which the
     # vehicle receives at once (the uplink works): HOLD within the 0.5 s timeout + one tick
     assert res.error is not None and "telemetry" in res.error, res.error

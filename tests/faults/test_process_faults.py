@@ -85,6 +85,19 @@ def _fly_with_signals(tmp_path, phase, signums):
     return res, stray
 
 
+def _fly_cli_with_signal(tmp_path, phase, signum):
+    """Fly the real CLI and send ``signum`` to its process when ``phase`` is reached; return
+    the result and the signaller (its ``sent_at`` says whether the phase was reached)."""
+    holder = {}
+    sig = _Signaller(phase, [signum], lambda s: holder["proc"].send_signal(s))
+
+    def on_proc(proc, proxy):
+        holder["proc"] = proc
+        sig.proxy = proxy
+
+    return fly_cli(tmp_path, up=sig.hook, on_proc=on_proc), sig
+
+
 # SIGINT in every phase; SIGTERM (the same handler) in one phase of each group in the CI set and
 # in the others behind the slow marker, to keep the suite short
 _SLOW = pytest.mark.slow
@@ -153,14 +166,7 @@ def test_second_signal_commands_hold_and_stops(tmp_path):
 
 def test_cli_sigint_in_flight_exits_130_after_landing(tmp_path):
     # GIVEN the real CLI and SIGINT in the hover
-    holder = {}
-    sig = _Signaller("tracking", [signal.SIGINT], lambda s: holder["proc"].send_signal(s))
-
-    def on_proc(proc, proxy):
-        holder["proc"] = proc
-        sig.proxy = proxy
-
-    res = fly_cli(tmp_path, up=sig.hook, on_proc=on_proc)
+    res, sig = _fly_cli_with_signal(tmp_path, "tracking", signal.SIGINT)
     # THEN exit code 130 (interrupted, as shells report SIGINT), no traceback, landed and
     # disarmed, log and summary readable
     assert sig.sent_at
@@ -172,14 +178,7 @@ def test_cli_sigint_in_flight_exits_130_after_landing(tmp_path):
 
 def test_cli_sigterm_before_takeoff_exits_143_with_one_line(tmp_path):
     # GIVEN the real CLI and SIGTERM while it streams before OFFBOARD
-    holder = {}
-    sig = _Signaller("streaming", [signal.SIGTERM], lambda s: holder["proc"].send_signal(s))
-
-    def on_proc(proc, proxy):
-        holder["proc"] = proc
-        sig.proxy = proxy
-
-    res = fly_cli(tmp_path, up=sig.hook, on_proc=on_proc)
+    res, sig = _fly_cli_with_signal(tmp_path, "streaming", signal.SIGTERM)
     # THEN exit code 143 (interrupted by SIGTERM) with one error line, and the vehicle never armed
     assert sig.sent_at
     err_lines = [ln for ln in res.extra["stderr"].splitlines() if "error" in ln.lower()]

@@ -100,6 +100,14 @@ class PtyRun:
                 return self.returncode
         return None
 
+    def ctrl_c(self, timeout_s: float) -> tuple[int | None, float]:
+        """Press Ctrl-C; return the exit code (None if still running after ``timeout_s`` [s])
+        and the wall time from the key press to the exit [s]."""
+        self.type(b"\x03")
+        t_c = time.monotonic()
+        rc = self.wait(timeout_s)
+        return rc, time.monotonic() - t_c
+
     def kill(self) -> None:
         try:
             os.killpg(self.pid, signal.SIGKILL)
@@ -136,10 +144,7 @@ def test_ctrl_c_in_a_terminal_during_demo_lands_on_the_live_plant_and_exits_130(
     try:
         # the live status line shows the phase; wait for the hover (hop: 0.6 m, hold 1 s)
         assert run.read_until(lambda t: "tracking " in t, 90), run.text[-3000:]
-        run.type(b"\x03")
-        t_c = time.monotonic()
-        rc = run.wait(60)
-        took_s = time.monotonic() - t_c
+        rc, took_s = run.ctrl_c(60)
     finally:
         if run.returncode is None:
             run.kill()
@@ -174,10 +179,7 @@ def test_ctrl_c_while_waiting_for_the_heartbeat_stops_at_once(tmp_path):
     try:
         assert run.read_until(lambda t: "waiting for" in t, 30), run.text
         time.sleep(0.5)
-        run.type(b"\x03")
-        t_c = time.monotonic()
-        rc = run.wait(10)
-        took_s = time.monotonic() - t_c
+        rc, took_s = run.ctrl_c(10)
     finally:
         if run.returncode is None:
             run.kill()

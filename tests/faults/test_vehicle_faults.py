@@ -38,6 +38,21 @@ def _ack(command: int, result: int):
     return mavlink2.MAVLink_command_ack_message(command, result, 0, 0, 255, 191)
 
 
+def _fly_with_command_denied(tmp_path, command: int, is_request):
+    """Fly with the proxy answering DENIED to every COMMAND_LONG ``command`` for which
+    ``is_request(msg)`` holds, and dropping the request (the vehicle never sees it)."""
+    proxy_ref = []
+
+    def up(tap):
+        m = tap.msg
+        if m.get_type() == "COMMAND_LONG" and m.command == command and is_request(m):
+            proxy_ref[0].inject_down(_ack(command, DENIED))
+            return []
+        return None
+
+    return fly_inprocess(tmp_path, up=up, during=lambda ctx: proxy_ref.append(ctx["proxy"]))
+
+
 def test_plant_restarted_mid_flight_runtime_stops_and_new_vehicle_is_never_armed(tmp_path):
     # GIVEN the plant process killed in the hover and a fresh one started on the same ports
     # (new boot time, disarmed, on the ground)
@@ -94,16 +109,9 @@ def test_mode_changed_by_another_node_runtime_stops_without_fighting(tmp_path):
 
 
 def test_arming_refused_stops_cleanly_and_vehicle_stays_disarmed(tmp_path):
-    # GIVEN the vehicle refuses arming (the proxy answers DENIED and drops the request)
-    def up(tap):
-        m = tap.msg
-        if m.get_type() == "COMMAND_LONG" and m.command == MAV_CMD_ARM and m.param1 == 1:
-            proxy_ref[0].inject_down(_ack(MAV_CMD_ARM, DENIED))
-            return []
-        return None
-
-    proxy_ref = []
-    res = fly_inprocess(tmp_path, up=up, during=lambda ctx: proxy_ref.append(ctx["proxy"]))
+    # GIVEN the vehicle refuses arming (the proxy answers DENIED to ARM with param1 = 1 and drops
+    # the request)
+    res = _fly_with_command_denied(tmp_path, MAV_CMD_ARM, lambda m: m.param1 == 1)
     # THEN the runtime fails with "arming refused" and the vehicle never armed
     assert res.error is not None and "arming refused" in res.error, res.error
     assert res.truth["armed"].max() == 0
@@ -111,17 +119,8 @@ def test_arming_refused_stops_cleanly_and_vehicle_stays_disarmed(tmp_path):
 
 
 def test_offboard_refused_never_arms(tmp_path):
-    # GIVEN the vehicle refuses OFFBOARD
-    proxy_ref = []
-
-    def up(tap):
-        m = tap.msg
-        if m.get_type() == "COMMAND_LONG" and m.command == MAV_CMD_DO_SET_MODE and m.param2 == 6:
-            proxy_ref[0].inject_down(_ack(MAV_CMD_DO_SET_MODE, DENIED))
-            return []
-        return None
-
-    res = fly_inprocess(tmp_path, up=up, during=lambda ctx: proxy_ref.append(ctx["proxy"]))
+    # GIVEN the vehicle refuses OFFBOARD (DO_SET_MODE to PX4 custom main mode 6)
+    res = _fly_with_command_denied(tmp_path, MAV_CMD_DO_SET_MODE, lambda m: m.param2 == 6)
     # THEN the runtime reports the refusal and never asks to arm
     assert res.error is not None and "refused OFFBOARD" in res.error, res.error
     assert not any(m.get_type() == "COMMAND_LONG" and m.command == MAV_CMD_ARM for _, m in res.proxy.uplink)

@@ -208,14 +208,14 @@ def _rk4_buffers(nx):
 
 
 @njit(cache=True)
-def _rk4_stage(xt, x, h, k, nx):
+def rk4_stage(xt, x, h, k, nx):
     """Stage state ``xt = x + h k`` of the first ``nx`` states."""
     for i in range(nx):
         xt[i] = x[i] + h * k[i]
 
 
 @njit(cache=True)
-def _rk4_finish(x, dt, k1, k2, k3, k4, nx):
+def rk4_finish(x, dt, k1, k2, k3, k4, nx):
     """Advance the first ``nx`` states by one RK4 step in place; False if one became non-finite
     (every state is still advanced)."""
     ok = True
@@ -256,16 +256,16 @@ def run_inner(x, k0, n, dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, 
                     rec[row, C_TAU + j] = aux[C_TAU + j]
                 for i in range(6):
                     rec[row, C_D + i] = aux[C_D + i]
-        _rk4_stage(xt, x, 0.5 * dt, k1, nx)
+        rk4_stage(xt, x, 0.5 * dt, k1, nx)
         inner_rhs(xt, t + 0.5 * dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa,
                   pp, dvals, ddt, k2, scratch, ws)
-        _rk4_stage(xt, x, 0.5 * dt, k2, nx)
+        rk4_stage(xt, x, 0.5 * dt, k2, nx)
         inner_rhs(xt, t + 0.5 * dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa,
                   pp, dvals, ddt, k3, scratch, ws)
-        _rk4_stage(xt, x, dt, k3, nx)
+        rk4_stage(xt, x, dt, k3, nx)
         inner_rhs(xt, t + dt, u1, phi_d, theta_d, psi_d, dpsi_d, ddpsi_d, kind_a, ga, opa, pp,
                   dvals, ddt, k4, scratch, ws)
-        if not _rk4_finish(x, dt, k1, k2, k3, k4, nx):
+        if not rk4_finish(x, dt, k1, k2, k3, k4, nx):
             return False
     return True
 
@@ -349,15 +349,15 @@ def run_continuous(x, k0, nsteps, dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa,
             row = k // every
             if row < rec.shape[0]:
                 _record_state(rec, row, t, x, aux, C_REFP)
-        _rk4_stage(xt, x, 0.5 * dt, k1, nx)
+        rk4_stage(xt, x, 0.5 * dt, k1, nx)
         full_rhs(xt, t + 0.5 * dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k2,
                  scratch, ws)
-        _rk4_stage(xt, x, 0.5 * dt, k2, nx)
+        rk4_stage(xt, x, 0.5 * dt, k2, nx)
         full_rhs(xt, t + 0.5 * dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k3,
                  scratch, ws)
-        _rk4_stage(xt, x, dt, k3, nx)
+        rk4_stage(xt, x, dt, k3, nx)
         full_rhs(xt, t + dt, kind_p, gp, opp, lim, rp, kind_a, ga, opa, pp, dvals, ddt, k4,
                  scratch, ws)
-        if not _rk4_finish(x, dt, k1, k2, k3, k4, nx):
+        if not rk4_finish(x, dt, k1, k2, k3, k4, nx):
             return s + 1
     return nsteps

@@ -6,32 +6,41 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from offboard_fxt._jit import njit
 from offboard_fxt.control.config import make_gains
 from offboard_fxt.control.functions import KIND_BY_NAME, channel_law, gains_array
+from offboard_fxt.sim._kernels import rk4_finish, rk4_stage
 
 IC_SWEEP_E0 = (0.1, 1.0, 10.0, 100.0, 1000.0)
 """Initial errors of the section-16 sweep (units of the channel)."""
 
 
 @njit(cache=True)
+def _slope(kind, g, x, dx):
+    """``(e', e'')`` of the double integrator at ``x = (e, e')`` with ``dd_ref = dhat = 0``."""
+    dx[0] = x[1]
+    dx[1], _ = channel_law(kind, g, x[0], x[1], 0.0, 0.0)
+
+
+@njit(cache=True)
 def _settle(kind, g, e0, de0, dt, t_max, band):
-    e, de = e0, de0
+    x = np.array([e0, de0])
+    k1, k2, k3, k4, xt = np.empty(2), np.empty(2), np.empty(2), np.empty(2), np.empty(2)
     n = int(t_max / dt)
     last_out = -1
     for k in range(n):
-        if abs(e) > band:
+        if abs(x[0]) > band:
             last_out = k
-        a1, _ = channel_law(kind, g, e, de, 0.0, 0.0)
-        e2, de2 = e + 0.5 * dt * de, de + 0.5 * dt * a1
-        a2, _ = channel_law(kind, g, e2, de2, 0.0, 0.0)
-        e3, de3 = e + 0.5 * dt * de2, de + 0.5 * dt * a2
-        a3, _ = channel_law(kind, g, e3, de3, 0.0, 0.0)
-        e4, de4 = e + dt * de3, de + dt * a3
-        a4, _ = channel_law(kind, g, e4, de4, 0.0, 0.0)
-        e += dt / 6.0 * (de + 2.0 * de2 + 2.0 * de3 + de4)
-        de += dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        if not (math.isfinite(e) and math.isfinite(de)):
+        _slope(kind, g, x, k1)
+        rk4_stage(xt, x, 0.5 * dt, k1, 2)
+        _slope(kind, g, xt, k2)
+        rk4_stage(xt, x, 0.5 * dt, k2, 2)
+        _slope(kind, g, xt, k3)
+        rk4_stage(xt, x, dt, k3, 2)
+        _slope(kind, g, xt, k4)
+        if not rk4_finish(x, dt, k1, k2, k3, k4, 2):
             return math.inf
     if last_out == n - 1:
         return math.inf

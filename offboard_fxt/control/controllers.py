@@ -238,7 +238,11 @@ class SlidingModePositionController:
             vel = vel + acc * h
         e = pos - ref.pos_enu_m
         de = vel - ref.vel_enu_m_s
-        law_dhat = self._lead.update(state.t_s, dhat) if self._lead is not None else dhat
+        law_dhat = dhat
+        if self._lead is not None:
+            # with prediction the command acts at t_s: the estimate is that much older too
+            extra = t_s - state.t_s if opts.predict and t_s > state.t_s else 0.0
+            law_dhat = self._lead.update(state.t_s, dhat, extra)
         law = self._law(e, de, ref, law_dhat)
         if law is None:
             return self._invalid(t_s)

@@ -257,8 +257,13 @@ class DisturbanceLead:
         self._rate = np.zeros(3)
         self._t = math.nan
 
-    def update(self, t_s: float, dhat) -> np.ndarray:
-        """Led estimate for the estimate ``dhat`` [m/s^2] at vehicle time ``t_s`` [s]."""
+    def update(self, t_s: float, dhat, extra_s: float = 0.0) -> np.ndarray:
+        """Led estimate for the estimate ``dhat`` [m/s^2] made on the state of vehicle time
+        ``t_s`` [s].
+
+        ``extra_s`` [s] is added to every axis's lead: the time from that state to the
+        command's arrival (state age + transport delay), which the cancellation also waits out.
+        """
         d = np.asarray(dhat, dtype=float)
         if self._prev is None:
             self._prev, self._t = d.copy(), t_s
@@ -268,7 +273,7 @@ class DisturbanceLead:
             raw = (d - self._prev) / dt
             self._rate = self._rate + (-math.expm1(-dt / self.filter_s)) * (raw - self._rate)
             self._prev, self._t = d.copy(), t_s
-        return d + self.tau_s * self._rate
+        return d + (self.tau_s + max(0.0, extra_s)) * self._rate
 
 
 class LiftoffDetector:

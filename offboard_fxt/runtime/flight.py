@@ -340,7 +340,7 @@ class Flight:
                                    tel.clock.speed)
         if self.sm.flying and self.step is not None:
             lifted = self._lifted_off()
-            delay = age + self._transport_delay_s()
+            delay = age + self._state_latency_s() + self._transport_delay_s()
             ref, idx, kind, tt = self._reference(st.t_s, lifted, delay if self.step.predicts else 0.0)
             if tt >= self.traj.duration_s:
                 self._finish_mission()
@@ -388,12 +388,8 @@ class Flight:
                          yaw_rate_rad_s=r.yaw_rate_rad_s, yaw_acc_rad_s2=r.yaw_acc_rad_s2,
                          jerk_enu_m_s3=r.jerk_enu_m_s3)
 
-    def _transport_delay_s(self) -> float:
-        """Setpoint transport delay [vehicle s]: the mission's, else half the last TIMESYNC round
-        trip scaled to vehicle time (0 unknown)."""
-        fixed = self.plan.step.transport_delay_s
-        if fixed is not None:
-            return fixed
+    def _half_rtt_vehicle_s(self) -> float:
+        """Half the last TIMESYNC round trip in vehicle seconds (0 when none is measured)."""
         rtt = self.link.stats.rtt_s
         if not (rtt and math.isfinite(rtt[-1])):
             return 0.0
@@ -401,6 +397,24 @@ class Flight:
         tel = self.link.telemetry
         speed = tel.clock.speed if tel is not None and math.isfinite(tel.clock.speed) else 1.0
         return 0.5 * rtt[-1] * max(speed, 1.0)
+
+    def _state_latency_s(self) -> float:
+        """The state's link latency [vehicle s]: half the TIMESYNC round trip.
+
+        The state age measured here (vehicle timestamps against the newest one, wall time since
+        arrival) starts when the sample arrives; the sample was already this old then. Without a
+        shared clock the two directions of a link cannot be told apart, so the downlink is taken
+        as half the round trip, as the uplink is (a TIMESYNC clock offset would assume the same
+        symmetry)."""
+        return self._half_rtt_vehicle_s()
+
+    def _transport_delay_s(self) -> float:
+        """Setpoint transport delay [vehicle s]: the mission's, else half the last TIMESYNC round
+        trip scaled to vehicle time (0 unknown)."""
+        fixed = self.plan.step.transport_delay_s
+        if fixed is not None:
+            return fixed
+        return self._half_rtt_vehicle_s()
 
     def _send(self, wall: float) -> None:
         self.link.send_setpoint(self.sp)

@@ -196,3 +196,29 @@ def test_phase_changes_and_the_stale_state_are_reported_through_logging(hop_plan
         f"{a.phase} -> {b.phase}" for a, b in zip(flight.sm.history[:-1], flight.sm.history[1:], strict=True)]
     stale = [r.getMessage() for r in recs if r.levelno == logging.WARNING and "state stale" in r.getMessage()]
     assert len(stale) == 1 and "by vehicle time" in stale[0] and "by wall time" in stale[0]
+
+
+def test_the_loop_delay_handed_to_the_step_counts_the_link_both_ways(hop_plan, tmp_path, monkeypatch):
+    """GIVEN a link whose TIMESYNC round trip is 40 ms (20 ms each way) WHEN the hop is flown
+    THEN every control step is told a delay of the state's local age plus 40 ms: the sample was
+    already half a round trip old when it arrived, and the setpoint takes the other half (before:
+    only the setpoint's 20 ms, so a prediction left the downlink's latency in the loop)."""
+    from offboard_fxt.control.step import ControlStep
+
+    delays = []
+    orig = ControlStep.update
+
+    def update(step, state, ref, **kw):
+        delays.append(kw.get("delay_s"))
+        return orig(step, state, ref, **kw)
+
+    monkeypatch.setattr(ControlStep, "update", update)
+    clock = FakeClock()
+    link = ScriptedLink(clock)
+    link.stats.rtt_s.append(0.040)
+    flight, summary = _fly(hop_plan, tmp_path, link, clock)
+    assert summary["ok"] and len(delays) > 100
+    # the local age is at most one tick (the fake clock moves in ticks), so the link's 40 ms is
+    # the whole of the rest
+    assert np.all(np.asarray(delays) >= 0.040 - 1e-9)
+    assert np.all(np.asarray(delays) <= 0.040 + TICK_S + MS)

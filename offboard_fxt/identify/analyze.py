@@ -1,8 +1,17 @@
 """From a flight log (and the identification flight's extra files, when present) to the fits.
 
 Reads ``flight.csv`` (the runtime's per-tick log) and, next to it, ``attitude.csv``,
-``target.csv``, ``link.json`` and ``excitation.csv`` (written by the identification flight);
-a plain flight log works too, with the attitude at the state rate and no setpoint echo.
+``target.csv``, ``imu.csv``, ``link.json`` and ``excitation.csv`` (written by the identification
+flight); a plain flight log works too, with the attitude at the state rate and no setpoint echo.
+
+The commands' timing: where the setpoint echo streams fast enough
+(:data:`FAST_ECHO_MAX_PERIOD_S`), each command is placed at its onset on the vehicle
+(:func:`~offboard_fxt.identify.fit.applied_times`), so the loop's transport delay and its jitter
+(0-45 ms between the 5th and 95th percentile in the bundled plant's flights at x2, tails past
+150 ms on a loaded machine) do not enter the fitted lags and dead times (which then hold the
+vehicle's own delays: the estimate's, the attitude loop's); else at the time stamp of the state
+that produced it, with the spans where the echo shows a stale setpoint left out. Where HIGHRES_IMU was recorded, the lag comes from the accelerometer
+(:func:`~offboard_fxt.identify.fit.fit_thrust_accel`) and the velocity fit holds it.
 """
 
 from __future__ import annotations
@@ -33,6 +42,21 @@ STALE_AFTER_S = 1.0
 """Data left out before and after an echo that shows the vehicle flying a stale setpoint [s]:
 the 10 Hz echo period and the dead time before; after, also the time the fitted models take to
 forget the wrong input they were driven with (several time constants)."""
+FAST_ECHO_MAX_PERIOD_S = 0.02
+"""Longest median echo period at which the echo times each command's onset [s] (the default
+10 Hz echo does not)."""
+ONSET_MIN_SHARE = 0.9
+"""Least share of a window's commands the echo must show for their onsets to time its fits (the
+plant's PX4 flights: 99.7-100 %; the ArduPilot-like one 98 % in the thrust window, 10-12 % in the
+tilt windows: the thrust it echoes carries the angle boost while tilted)."""
+STALE_CHECK_PERIOD_S = 0.1
+"""Period of the echo samples the stale-setpoint check reads [s] (PX4's default echo rate)."""
+IMU_LAG_MAX_REL_STD = 0.3
+"""Largest relative one-sigma uncertainty of the accelerometer's lag for it to be used alone."""
+ONSET_MIN_DEAD_TIME_S = -0.005
+"""Lower bound of the thrust dead time behind commands timed by their echoed onset [s]: the
+onset is known to half an echo period (2 ms at 250 Hz), so the fitted dead time may come out a
+little below zero where the true one is zero."""
 ECHO_TOL_THRUST = 0.01
 ECHO_TOL_ANGLE_RAD = 0.01
 """Samples below this height (arming point = 0) are left out: ground contact holds the vehicle."""
@@ -46,6 +70,12 @@ class Identification:
     ----------
     vertical : ResponseFit or None
         Vertical thrust response (hover thrust, gain, lag, dead time, drag).
+    thrust_accel : ResponseFit or None
+        The thrust lag fitted on the accelerometer (when HIGHRES_IMU was recorded).
+    thrust_timing, attitude_timing : str
+        How the commands were timed in the thrust and the attitude fits: ``onset`` (on the
+        vehicle, from the fast echo) or ``state`` (the time stamp of the state that produced
+        each).
     roll, pitch : ResponseFit or None
         Attitude response per axis.
     link_delay : Estimate
@@ -65,6 +95,7 @@ class Identification:
     """
 
     vertical: F.ResponseFit | None = None
+    thrust_accel: F.ResponseFit | None = None
     roll: F.ResponseFit | None = None
     pitch: F.ResponseFit | None = None
     link_delay: F.Estimate = field(default_factory=lambda: F.Estimate(math.nan, math.nan, "s"))
@@ -75,6 +106,8 @@ class Identification:
     speed: float = 1.0
     autopilot: str = ""
     config: dict = field(default_factory=dict)
+    thrust_timing: str = "state"
+    attitude_timing: str = "state"
 
     @property
     def complete(self) -> bool:
@@ -90,8 +123,10 @@ class Identification:
     @property
     def attitude_rise_s(self) -> float:
         """The attitude loop's own 63 % rise time: time constant + dead time, less the link's
-        round trip (TIMESYNC; the loop's delay compensation handles that part) [s]."""
-        rtt = 2 * self.link_delay.value if math.isfinite(self.link_delay.value) else 0.0
+        round trip where the commands were timed by their state (TIMESYNC; the loop's delay
+        compensation handles that part; timed by their onset, the dead time holds none of it) [s]."""
+        rtt = 2 * self.link_delay.value if (math.isfinite(self.link_delay.value)
+                                            and self.attitude_timing == "state") else 0.0
         tau = self.attitude_tau_s
         return max(tau, tau + self.attitude_dead_time_s - rtt) if math.isfinite(tau) else math.nan
 
@@ -176,36 +211,70 @@ def identify_log(path) -> Identification:
     roll, pitch = c["roll_rad"], c["pitch_rad"]
     tilt_cos = np.cos(roll) * np.cos(pitch)
     windows = _windows(config, c)
-    fit_ok = flying.copy()
     tgt = d / "target.csv"
     echo = _read_csv(tgt) if tgt.exists() else {}
+    # when each command holds from, in the thrust and the attitude fits
+    tc_thrust = tc_att = tc
+    if echo.get("t_s", np.zeros(0)).size >= 10 and np.median(np.diff(echo["t_s"])) <= FAST_ECHO_MAX_PERIOD_S:
+        tc_on, seen = F.applied_times(tc, u, echo["t_s"], echo["thrust"])
+        share = {k: float(np.mean(seen[_in_window(tc, windows.get(k))])) if _in_window(tc, windows.get(k)).any()
+                 else 0.0 for k in ("thrust", "roll", "pitch")}
+        if share["thrust"] >= ONSET_MIN_SHARE:
+            tc_thrust, out.thrust_timing = tc_on, "onset"
+        if min(share["roll"], share["pitch"]) >= ONSET_MIN_SHARE:
+            tc_att, out.attitude_timing = tc_on, "onset"
+        low = [f"{k} {100 * v:.0f} %" for k, v in share.items() if v < ONSET_MIN_SHARE]
+        if low:
+            out.problems.append("the setpoint echo showed fewer of the commands as sent than "
+                                f"{100 * ONSET_MIN_SHARE:.0f} % in: {', '.join(low)} (those fits time the "
+                                "commands by their state)")
     if echo.get("t_s", np.zeros(0)).size >= 10:
         out.echo_delay = F.fit_echo_delay(tc, u, echo["t_s"], echo["thrust"])
-        stale = _stale_spans(out.echo_delay, tc, u, c, flying, echo)
+        # the stale-setpoint check at the default 10 Hz echo: at a faster one, the transport's
+        # jitter alone would leave most of the data out
+        slow = _every(echo, STALE_CHECK_PERIOD_S)
+        stale = _stale_spans(out.echo_delay, tc, u, c, flying, slow)
         if stale.size:
             out.problems.append(f"the vehicle's setpoint echo disagreed with what was sent {stale.size} "
                                 f"time(s) (a stalled or lost stream): {STALE_BEFORE_S:g} s before to "
-                                f"{STALE_AFTER_S:g} s after each left out")
-            # the samples go, the commands stay: the models are driven by everything sent
-            fit_ok = fit_ok & ~_near(t, stale)
+                                f"{STALE_AFTER_S:g} s after each left out of the fits that time the "
+                                "commands by their state")
     else:
         stale = np.zeros(0)
+    # the samples go, the commands stay: the models are driven by everything sent
+    fit_ok = flying & ~_near(t, stale) if out.thrust_timing == "state" else flying
     vmask = fit_ok & _in_window(t, windows.get("thrust"))
     calm = flying & (t < windows["thrust"][0]) if "thrust" in windows else flying
     noise = [F.velocity_noise(t[calm], c[k][calm]) for k in ("vx_m_s", "vy_m_s", "vz_m_s") if k in c]
     vals = [n.value for n in noise if math.isfinite(n.value)]
     if vals:
         out.velocity_noise = F.Estimate(float(np.mean(vals)), float(np.mean([n.std for n in noise])), "m/s")
+    u_v, tc_v = u, tc_thrust
+    dmin = ONSET_MIN_DEAD_TIME_S if out.thrust_timing == "onset" else 0.0
     try:
-        out.vertical = F.fit_vertical(t, c["vz_m_s"], tc, u, tilt_cos=tilt_cos, mask=vmask,
-                                      window_s=VELOCITY_WINDOW_S)
+        out.vertical = F.fit_vertical(t, c["vz_m_s"], tc_v, u_v, tilt_cos=tilt_cos, mask=vmask,
+                                      window_s=VELOCITY_WINDOW_S, min_dead_time_s=dmin)
     except F.NotEnoughExcitation as exc:
         out.problems.append(str(exc))
+    imu = d / "imu.csv"
+    if imu.exists() and out.thrust_timing == "onset" and out.vertical is not None:
+        a = _read_csv(imu)
+        ti = a.get("t_s", np.zeros(0))
+        if ti.size >= 100:
+            try:
+                out.thrust_accel = F.fit_thrust_accel(ti, -a["zacc_frd_m_s2"], tc_v, u_v,
+                                                      v_up_m_s=np.interp(ti, t, c["vz_m_s"]),
+                                                      mask=_inside(ti, t, vmask), window_s=VELOCITY_WINDOW_S,
+                                                      min_dead_time_s=dmin)
+            except F.NotEnoughExcitation as exc:
+                out.problems.append(str(exc))
+        if out.thrust_accel is not None:
+            _combine_lags(out, t, c["vz_m_s"], tc_v, u_v, tilt_cos, vmask, dmin)
     att = d / "attitude.csv"
     if att.exists():
         a = _read_csv(att)
         ta, ra, pa = a.get("t_s", np.zeros(0)), a.get("roll_rad", np.zeros(0)), a.get("pitch_rad", np.zeros(0))
-        amask = _inside(ta, t, flying) & ~_near(ta, stale)
+        amask = _inside(ta, t, flying) & (~_near(ta, stale) if out.attitude_timing == "state" else True)
     else:
         ta, ra, pa = t, roll, pitch
         amask = flying
@@ -217,8 +286,9 @@ def identify_log(path) -> Identification:
         # higher-order loop depends on the input's spectrum: the steps are what the reference
         # measures), else the whole airborne span (the closed loop's commands excite it too)
         try:
-            setattr(out, axis, F.fit_attitude(ta, meas, t[flying], cmd[flying],
-                                              mask=amask & _in_window(ta, windows.get(axis)), axis=axis))
+            setattr(out, axis, F.fit_attitude(
+                ta, meas, tc_att, cmd[flying], mask=amask & _in_window(ta, windows.get(axis)), axis=axis,
+                min_dead_time_s=ONSET_MIN_DEAD_TIME_S if out.attitude_timing == "onset" else 0.0))
         except F.NotEnoughExcitation as exc:
             out.problems.append(str(exc))
     _quality(out)
@@ -228,6 +298,40 @@ def identify_log(path) -> Identification:
     if not math.isfinite(out.echo_delay.value):
         out.problems.append("no ATTITUDE_TARGET echo: setpoint transport delay not measured")
     return out
+
+
+def _combine_lags(out: Identification, t, vz, tc, u, tilt_cos, vmask, min_dead_time_s: float) -> None:
+    """The thrust lag from the accelerometer when it resolves it, and the velocity fit again with
+    that lag held (its dead time is then the estimate's reporting delay).
+
+    The accelerometer's lag is preferred to the velocity's: its noise does not feed back through
+    the controller flying the vehicle (the velocity's does, which biased the velocity's lag low by
+    about 2 sigma in the bundled plant's flights: 44.6 and 45.5 ms for 50 ms motors), it is not
+    delayed by the estimator, and it streams at 250 Hz against 30. Where it does not resolve the
+    lag, the two are weighted by their inverse variances.
+    """
+    lv, la = out.vertical["lag_s"], out.thrust_accel["lag_s"]
+    if la.std <= IMU_LAG_MAX_REL_STD * la.value:
+        lag = F.Estimate(la.value, la.std, "s")
+    elif lv.std > 0 and la.std > 0 and math.isfinite(lv.std) and math.isfinite(la.std):
+        wv, wa = lv.std ** -2, la.std ** -2
+        lag = F.Estimate((wv * lv.value + wa * la.value) / (wv + wa), (wv + wa) ** -0.5, "s")
+    else:
+        return
+    if abs(lv.value - la.value) > 3 * math.hypot(lv.std, la.std):
+        out.problems.append(f"thrust lag from the velocity ({lv}) and the accelerometer ({la}) disagree by more "
+                            "than 3 sigma: the response is not the first-order lag the models assume")
+    try:
+        vert = F.fit_vertical(t, vz, tc, u, tilt_cos=tilt_cos, mask=vmask, window_s=VELOCITY_WINDOW_S,
+                              lag_s=lag.value, min_dead_time_s=min_dead_time_s)
+    except F.NotEnoughExcitation:
+        return
+    p = vert.params
+    p["lag_s"] = lag
+    p["lag_from_velocity_s"], p["lag_from_accelerometer_s"] = lv, la
+    p["lag_plus_dead_time_s"] = F.Estimate(lag.value + p["dead_time_s"].value,
+                                           math.hypot(lag.std, p["dead_time_s"].std), "s")
+    out.vertical = vert
 
 
 def _quality(out: Identification) -> None:
@@ -258,6 +362,13 @@ def _stale_spans(delay: F.Estimate, tc, u, c, flying, echo) -> np.ndarray:
             bad.append(F.echo_disagreement(t, c[f"{axis}_cmd_rad"][flying], echo["t_s"], echo[f"{axis}_rad"],
                                            delay, ECHO_TOL_ANGLE_RAD))
     return np.unique(np.concatenate(bad))
+
+
+def _every(cols: dict, period_s: float) -> dict:
+    """The rows of a stream at most one per ``period_s`` (the first in each period)."""
+    t = cols["t_s"]
+    keep = np.concatenate(([True], np.diff(np.floor(t / period_s)) > 0)) if t.size else np.zeros(0, bool)
+    return {k: v[keep] for k, v in cols.items()}
 
 
 def _near(t, times) -> np.ndarray:

@@ -112,8 +112,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None, help="vehicle YAML to write (default <log dir>/vehicle.yaml)")
     p.add_argument("--dir", default=None, help="log directory of the flight (default runs/identify-<time>)")
     p.add_argument("--height", type=_positive, default=1.5, help="hover height [m] (0.5-5, default 1.5)")
-    p.add_argument("--amplitude", type=_positive, default=0.05,
-                   help="thrust step size, normalized (<= 0.1, default 0.05)")
+    p.add_argument("--amplitude", type=_positive, default=0.08,
+                   help="thrust step size, normalized (<= 0.1, default 0.08)")
     p.add_argument("--tilt-step-deg", type=_positive, default=3.0, help="roll/pitch step [deg] (<= 8, default 3)")
     p.add_argument("--airframe", default=None, help="airframe to start from (bundled name or YAML; default x500)")
     p.add_argument("--mass-kg", type=_positive, default=None, help="vehicle mass [kg] (else the airframe's)")

@@ -48,9 +48,9 @@ class ExcitationConfig:
         Seed of the dwell draws (the schedule is reproducible).
     """
 
-    thrust_amplitude: float = 0.05
+    thrust_amplitude: float = 0.08
     tilt_step_deg: float = 3.0
-    thrust_s: float = 12.0
+    thrust_s: float = 16.0
     roll_s: float = 6.0
     pitch_s: float = 6.0
     thrust_dwell_s: tuple[float, float] = (0.08, 0.3)

@@ -13,6 +13,12 @@ Pure functions (numpy / scipy only): no sockets, clocks or prints. Every fit sta
   LOCAL_POSITION_NED vertical velocity itself, with one free offset per 2 s window (the
   integration constant, and slow disturbances): no numerical differentiation of noisy velocity
   enters the fit (differencing white velocity noise doubles its variance and correlates it).
+* thrust lag from the accelerometer (:func:`fit_thrust_accel`), where the autopilot streams
+  HIGHRES_IMU: the body-z specific force ``f_up = K lag_tau(u(t - theta)) - c v_up`` (one free
+  offset per window), with each command timed by when the vehicle started flying it (its
+  ATTITUDE_TARGET echo, :func:`applied_times`). The accelerometer is not delayed by the
+  estimator, so the dead time left is near zero and does not trade off against the lag; the
+  velocity fit then takes this lag as known and its dead time is the estimate's reporting delay.
 * attitude response per axis (:func:`fit_attitude`): the commanded angle through a dead time and
   a first-order lag, ``phi = G lag_tau(phi_cmd(t - theta)) + phi0``; bandwidth ``1 / (2 pi tau)``.
 * link delay: the median TIMESYNC round trip halved (:func:`fit_link_delay`), and the setpoint's
@@ -183,6 +189,9 @@ def fit_vertical(
     g_m_s2: float = 9.81,
     min_excitation: float = 0.005,
     window_s: float = 2.0,
+    dead_time_s: float | None = None,
+    lag_s: float | None = None,
+    min_dead_time_s: float = 0.0,
 ) -> ResponseFit:
     """Fit the vertical thrust response (model in the module docstring).
 
@@ -208,6 +217,17 @@ def fit_vertical(
         Smallest standard deviation of the thrust command over the fitted span (normalized).
     window_s : float
         Length of the windows that each get their own velocity offset [s].
+    dead_time_s : float, optional
+        The dead time, when known from elsewhere [s] (the commands timed by the vehicle's echo
+        and the reporting delay measured from ATTITUDE): held fixed, and only the lag is fitted.
+        A lag shorter than a velocity sample otherwise trades off against the dead time.
+    lag_s : float, optional
+        The lag, when known from elsewhere (:func:`fit_thrust_accel`) [s]: held fixed, and the
+        dead time is fitted (not with ``dead_time_s``).
+    min_dead_time_s : float
+        Lower bound of the dead time [s]: 0 for commands timed by the state; slightly negative
+        for commands timed by their echoed onset, which is known only to within half an echo
+        period (a bound at 0 would then push the lag down to make up for a late onset).
 
     Returns
     -------
@@ -255,8 +275,17 @@ def fit_vertical(
     win = np.unique(gap * 100000 + ((tk - tk[0]) // window_s).astype(int), return_inverse=True)[1]
     cnt = np.bincount(win).astype(float)
 
+    if dead_time_s is not None and lag_s is not None:
+        raise ValueError("fit_vertical: give the dead time or the lag, not both")
+    known = dead_time_s if dead_time_s is not None else lag_s
+    fixed = known is not None and math.isfinite(known)
+    fix_i = 3 if dead_time_s is not None else 2
+
+    def full(x):
+        return np.insert(x, fix_i, known) if fixed else x
+
     def model_vel(x):
-        gain, hov, tau, theta, drag = x
+        gain, hov, tau, theta, drag = full(x)
         y = delayed(tf, first_order(u_f, tau), theta)
         acc = gain * (y * cos_f - hov) - drag * vz_f
         return (np.cumsum(acc) * FINE_DT_S)[idx]
@@ -267,11 +296,19 @@ def fit_vertical(
 
     hov0 = float(np.median(u[span]))
     gain0 = g_m_s2 / max(hov0, 0.05)
-    lower = np.array([0.5, 0.02, 0.002, 0.0, 0.0])
+    lower = np.array([0.5, 0.02, 0.002, min_dead_time_s, 0.0])
     upper = np.array([200.0, 0.98, 1.0, MAX_DEAD_TIME_S, 5.0])
     starts = [(gain0, hov0, tau, th, 0.2) for tau in (0.02, 0.08) for th in (0.01, 0.05, 0.12)]
+    if fixed:
+        keep = [i for i in range(5) if i != fix_i]
+        starts = sorted({tuple(np.asarray(x0)[keep]) for x0 in starts})
+        lower, upper = lower[keep], upper[keep]
     res = _multi_start(resid, starts, lower, upper)
     cov = _cov(res, k.size - int(cnt.size))
+    if fixed:
+        # the known parameter: no variance of its own here, none shared with the others
+        cov = np.insert(np.insert(cov, fix_i, 0.0, axis=0), fix_i, 0.0, axis=1)
+        res.x = full(res.x)
     std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     names = (("gain_m_s2", "m/s^2"), ("hover_thrust", ""), ("lag_s", "s"), ("dead_time_s", "s"),
              ("drag_1_s", "1/s"))
@@ -284,9 +321,171 @@ def fit_vertical(
     vdet = vk - (np.bincount(win, vk) / cnt)[win]
     return ResponseFit(
         model="a_up = K (lag_tau(u(t - theta)) cos(roll) cos(pitch) - h) - c v_up, "
-              f"integrated and fitted on velocity (one offset per {window_s:g} s window)",
+              f"integrated and fitted on velocity (one offset per {window_s:g} s window)"
+              + ("" if not fixed else f"; {('theta', 'tau')[fix_i == 2]} held at {known * 1e3:.1f} ms"),
         params=params, rms=float(np.sqrt(np.mean(res.fun**2))), r2=_r2(vdet, res.fun), n=int(k.size),
         excitation=exc, t_s=tk, measured=vk, fitted=fitted,
+    )
+
+
+def applied_times(t_sent_s, value_sent, t_echo_s, value_echo, *, tol: float = 1e-6,
+                  max_wait_s: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """When the vehicle started flying each command, from a fast echo of its setpoint.
+
+    The echo is read in order: each change of the echoed value is matched with the first command
+    not yet matched, sent before it, that has the value. That command took effect between the
+    echo before (or its send, if later) and this one; the middle of that interval is its onset.
+    A command no echo shows (superseded within one echo period, or echoed changed: ArduPilot's
+    angle boost scales the thrust it echoes while tilted) gets its send time plus the median
+    delay of those shown, kept between the onsets of the shown commands around it.
+
+    Parameters
+    ----------
+    t_sent_s, value_sent : array (m,)
+        Vehicle time from which each command holds at the sender (the time of the state that
+        produced it) [s] and its value, in sending order.
+    t_echo_s, value_echo : array (n,)
+        The echo's vehicle time stamps [s] and values (ATTITUDE_TARGET thrust).
+    tol : float
+        Largest difference that still counts as the same value (the echo is float32: 6e-8 at 1).
+    max_wait_s : float
+        Longest delay from a send to its echo looked for [s].
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Onset of every command [s] (non-decreasing; NaN when the echo showed none) and whether
+        the echo showed it (bool). The same message carries the attitude: its onset is theirs.
+    """
+    ts = np.asarray(t_sent_s, dtype=float)
+    vs = np.asarray(value_sent, dtype=float)
+    te = np.asarray(t_echo_s, dtype=float)
+    ve = np.asarray(value_echo, dtype=float)
+    ok = np.isfinite(te) & np.isfinite(ve)
+    te, ve = te[ok], ve[ok]
+    onset = np.full(ts.size, math.nan)
+    nxt = 0  # first command not yet matched
+    for j in range(1, te.size):  # the first echo's onset is unknown: nothing before it
+        if ve[j] == ve[j - 1]:
+            continue
+        k0 = max(nxt, int(np.searchsorted(ts, te[j] - max_wait_s)))
+        k1 = int(np.searchsorted(ts, te[j], side="right"))
+        cand = np.nonzero(np.abs(vs[k0:k1] - ve[j]) <= tol)[0]
+        if not cand.size:
+            continue
+        k = k0 + int(cand[0])
+        onset[k] = 0.5 * (max(te[j - 1], ts[k]) + te[j])
+        nxt = k + 1
+    seen = np.isfinite(onset)
+    if not seen.any():
+        return onset, seen
+    guess = ts + float(np.median(onset[seen] - ts[seen]))
+    idx = np.arange(ts.size)
+    before = np.maximum.accumulate(np.where(seen, idx, -1))
+    after = np.minimum.accumulate(np.where(seen, idx, ts.size)[::-1])[::-1]
+    lo = np.where(before >= 0, onset[np.clip(before, 0, None)], -np.inf)
+    hi = np.where(after < ts.size, onset[np.clip(after, None, ts.size - 1)], np.inf)
+    onset = np.where(seen, onset, np.clip(guess, lo, hi))
+    return np.maximum.accumulate(onset), seen
+
+
+def fit_thrust_accel(
+    t_s,
+    f_up_m_s2,
+    t_cmd_s,
+    thrust_norm,
+    *,
+    v_up_m_s=None,
+    mask=None,
+    min_excitation: float = 0.005,
+    window_s: float = 1.0,
+    min_dead_time_s: float = 0.0,
+) -> ResponseFit:
+    """Fit the thrust lag on the accelerometer (model in the module docstring).
+
+    Parameters
+    ----------
+    t_s : array (n,)
+        Vehicle time of the IMU samples [s].
+    f_up_m_s2 : array (n,)
+        Specific force along the body's up axis (minus HIGHRES_IMU's FRD z) [m/s^2].
+    t_cmd_s, thrust_norm : array (m,)
+        When each thrust command took effect on the vehicle (:func:`applied_times`) [s], and its
+        normalized value.
+    v_up_m_s : array (n,), optional
+        Vertical velocity at the IMU samples, for the drag term [m/s] (default: no drag term).
+    mask : array of bool (n,), optional
+        Samples to fit.
+    min_excitation : float
+        Smallest standard deviation of the command over the fitted span (normalized).
+    window_s : float
+        Length of the windows that each get their own offset [s] (accelerometer bias, the
+        tilt's slow part, slow disturbances).
+    min_dead_time_s : float
+        Lower bound of the dead time [s] (see :func:`fit_vertical`).
+
+    Returns
+    -------
+    ResponseFit
+        Parameters ``gain_m_s2`` [m/s^2 per unit], ``lag_s`` [s], ``dead_time_s`` [s] (left
+        after the onset times: near zero), ``drag_1_s`` [1/s]; curves in m/s^2.
+
+    Raises
+    ------
+    NotEnoughExcitation
+        When fewer than 100 samples are usable or the command hardly varies.
+    """
+    t = np.asarray(t_s, dtype=float)
+    f = np.asarray(f_up_m_s2, dtype=float)
+    tc = np.asarray(t_cmd_s, dtype=float)
+    u = np.asarray(thrust_norm, dtype=float)
+    ok_c = np.isfinite(tc) & np.isfinite(u)
+    tc, u = tc[ok_c], u[ok_c]
+    vv = np.zeros_like(t) if v_up_m_s is None else np.asarray(v_up_m_s, dtype=float)
+    m = np.isfinite(t) & np.isfinite(f) & np.isfinite(vv)
+    if mask is not None:
+        m &= np.asarray(mask, dtype=bool)
+    if tc.size < 10:
+        raise NotEnoughExcitation("accelerometer thrust fit: fewer than 10 thrust commands")
+    m &= (t >= tc[0] + MAX_DEAD_TIME_S) & (t <= tc[-1] + 0.05)
+    k = np.nonzero(m)[0]
+    if k.size < 100:
+        raise NotEnoughExcitation(f"accelerometer thrust fit: only {k.size} usable IMU samples (need 100)")
+    tk, fk, vk = t[k], f[k], vv[k]
+    span = (tc >= tk[0] - MAX_DEAD_TIME_S) & (tc <= tk[-1])
+    exc = float(np.std(u[span]))
+    if exc < min_excitation:
+        raise NotEnoughExcitation(f"accelerometer thrust fit: thrust command std {exc:.4f} is below "
+                                  f"{min_excitation:g}: no thrust excitation")
+    tf = fine_grid(tk[0] - 1.0, tk[-1])
+    u_f = hold(tc, u, tf)
+    gap = np.concatenate(([0], np.cumsum(np.diff(k) > 1)))
+    win = np.unique(gap * 100000 + ((tk - tk[0]) // window_s).astype(int), return_inverse=True)[1]
+    cnt = np.bincount(win).astype(float)
+
+    def model(x):
+        gain, tau, theta, drag = x
+        return gain * np.interp(tk, tf, delayed(tf, first_order(u_f, tau), theta)) - drag * vk
+
+    def resid(x):
+        r = fk - model(x)
+        return r - (np.bincount(win, r) / cnt)[win]
+
+    hov = float(np.median(u[span]))
+    gain0 = 9.81 / max(hov, 0.05)
+    lower = np.array([0.5, 0.001, min_dead_time_s, 0.0])
+    upper = np.array([200.0, 1.0, MAX_DEAD_TIME_S, 5.0])
+    starts = [(gain0, tau, th, 0.2) for tau in (0.01, 0.05, 0.12) for th in (0.0, 0.02)]
+    res = _multi_start(resid, starts, lower, upper)
+    std = np.sqrt(np.clip(np.diag(_cov(res, k.size - int(cnt.size))), 0.0, None))
+    names = (("gain_m_s2", "m/s^2"), ("lag_s", "s"), ("dead_time_s", "s"), ("drag_1_s", "1/s"))
+    params = {n: Estimate(float(res.x[i]), float(std[i]), unit) for i, (n, unit) in enumerate(names)}
+    fdet = fk - (np.bincount(win, fk) / cnt)[win]
+    return ResponseFit(
+        model="f_up = K lag_tau(u(t - theta)) - c v_up (accelerometer, commands at their onset on the "
+              f"vehicle, one offset per {window_s:g} s window)",
+        params=params, rms=float(np.sqrt(np.mean(res.fun**2))), r2=_r2(fdet, res.fun), n=int(k.size),
+        excitation=exc, t_s=tk, measured=fk, fitted=fk - res.fun,
     )
 
 
@@ -318,6 +517,7 @@ def fit_attitude(
     mask=None,
     axis: str = "roll",
     min_excitation_rad: float = math.radians(0.5),
+    min_dead_time_s: float = 0.0,
 ) -> ResponseFit:
     """Fit the attitude response of one axis to its setpoint (model in the module docstring).
 
@@ -337,6 +537,8 @@ def fit_attitude(
         Name, for messages.
     min_excitation_rad : float
         Smallest standard deviation of the command over the fitted span [rad].
+    min_dead_time_s : float
+        Lower bound of the dead time [s] (see :func:`fit_vertical`).
 
     Returns
     -------
@@ -381,7 +583,7 @@ def fit_attitude(
     def resid(x):
         return model(x) - ym
 
-    lower = np.array([0.005, 0.0, 0.3, -0.5])
+    lower = np.array([0.005, min_dead_time_s, 0.3, -0.5])
     upper = np.array([2.0, MAX_DEAD_TIME_S, 2.0, 0.5])
     starts = [(tau, th, 1.0, 0.0) for tau in (0.05, 0.2) for th in (0.01, 0.06)]
     res = _multi_start(resid, starts, lower, upper)

@@ -6,7 +6,10 @@ Files written next to ``flight.csv`` / ``summary.json``:
 
 * ``attitude.csv``: every ATTITUDE message (vehicle time, roll/pitch/yaw in the internal ENU/FLU
   convention), at the autopilot's attitude rate (100 Hz on PX4) rather than the state rate;
-* ``target.csv``: every ATTITUDE_TARGET echo (vehicle time, thrust, roll, pitch);
+* ``target.csv``: every ATTITUDE_TARGET echo (vehicle time, thrust, roll, pitch), asked for at
+  :data:`FAST_STREAMS_HZ` so that each command's onset on the vehicle is seen to a few ms;
+* ``imu.csv``: every HIGHRES_IMU (vehicle time, body FRD specific force), asked for at the same
+  rate where the autopilot streams it (PX4; ArduPilot has no HIGHRES_IMU);
 * ``link.json``: TIMESYNC round trips (wall seconds) and the plant speed factor;
 * ``excitation.csv``: the excitation added on each tick;
 * ``identify_mission.yaml``: the mission flown.
@@ -17,6 +20,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import logging
 import math
 import time
 from pathlib import Path
@@ -27,6 +31,15 @@ from offboard_fxt import frames
 from offboard_fxt.identify.excite import ExcitationConfig, ExcitedController, make_schedule
 from offboard_fxt.identify.mission import SETTLE_S, identification_mission
 
+_log = logging.getLogger(__name__)
+
+FAST_STREAMS_HZ = {"ATTITUDE_TARGET": 250.0, "HIGHRES_IMU": 250.0}
+"""Streams the identification asks for with SET_MESSAGE_INTERVAL [Hz]: the setpoint's echo
+(each command's onset on the vehicle; PX4 streams it at 10 Hz by default, so the commands' real
+timing is otherwise known only on average) and the accelerometer (the thrust response without
+the estimator's delay). 250 Hz is PX4 SIH's IMU rate. An autopilot that refuses is flown with
+its defaults, and the fits fall back."""
+
 
 class Recorder:
     """Collects the messages the fits use, as they reach the link's telemetry decoder."""
@@ -34,6 +47,7 @@ class Recorder:
     def __init__(self) -> None:
         self.attitude: list[tuple] = []
         self.target: list[tuple] = []
+        self.imu: list[tuple] = []
 
     def on_message(self, m) -> None:
         kind = m.get_type()
@@ -48,11 +62,16 @@ class Recorder:
             else:
                 r = p = math.nan
             self.target.append((m.time_boot_ms * 1e-3, float(m.thrust), r, p))
+        elif kind == "HIGHRES_IMU":
+            self.imu.append((m.time_usec * 1e-6, m.xacc, m.yacc, m.zacc))
 
     def write(self, directory: Path) -> None:
-        """Write ``attitude.csv`` and ``target.csv``."""
-        for name, cols, rows in (("attitude.csv", ("t_s", "roll_rad", "pitch_rad", "yaw_rad"), self.attitude),
-                                 ("target.csv", ("t_s", "thrust", "roll_rad", "pitch_rad"), self.target)):
+        """Write ``attitude.csv``, ``target.csv`` and (when any came) ``imu.csv``."""
+        files = [("attitude.csv", ("t_s", "roll_rad", "pitch_rad", "yaw_rad"), self.attitude),
+                 ("target.csv", ("t_s", "thrust", "roll_rad", "pitch_rad"), self.target)]
+        if self.imu:
+            files.append(("imu.csv", ("t_s", "xacc_frd_m_s2", "yacc_frd_m_s2", "zacc_frd_m_s2"), self.imu))
+        for name, cols, rows in files:
             with (directory / name).open("w", newline="") as f:
                 w = csv.writer(f)
                 w.writerow(cols)
@@ -81,8 +100,36 @@ class RecordingLink:
 
         tel.handle = tapped
 
+    def prepare(self, timeout_s: float = 5.0) -> None:
+        """The wrapped link's preparation, then the fast streams (:data:`FAST_STREAMS_HZ`)."""
+        self._link.prepare(timeout_s)
+        request_streams(self._link, FAST_STREAMS_HZ)
+
     def __getattr__(self, name):
         return getattr(self._link, name)
+
+
+def request_streams(link, rates_hz: dict[str, float], timeout_s: float = 1.0) -> dict[str, bool]:
+    """Ask for message rates with SET_MESSAGE_INTERVAL, one at a time; the answer per stream.
+
+    A link without COMMAND_LONG access (MAVSDK) or an autopilot that refuses leaves the defaults
+    (logged, not an error: the fits fall back to what streams).
+    """
+    from pymavlink.dialects.v20 import common as mavlink
+
+    out: dict[str, bool] = {}
+    if not hasattr(link, "command") or not hasattr(link, "poll"):
+        return out
+    for name, hz in rates_hz.items():
+        h = link.command(f"SET_MESSAGE_INTERVAL {name}", mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                         (getattr(mavlink, f"MAVLINK_MSG_ID_{name}"), 1e6 / hz))
+        deadline = time.monotonic() + timeout_s
+        while not h.done and time.monotonic() < deadline:
+            link.poll(0.01)
+        out[name] = bool(h.accepted)
+        if not h.accepted:
+            _log.info("%s at %g Hz not accepted (%s): flying with the default rate", name, hz, h.describe())
+    return out
 
 
 class ExcitationLog:

@@ -60,7 +60,9 @@ def vehicle_section(ident: Identification, *, mass_kg: float, g_m_s2: float = 9.
 def identified_values(ident: Identification) -> dict:
     """Plain numbers of the identification (value and std of each), for JSON and the bench."""
     out: dict = {"problems": list(ident.problems), "source": ident.source, "speed": ident.speed}
-    for name, f in (("vertical", ident.vertical), ("roll", ident.roll), ("pitch", ident.pitch)):
+    out["thrust_timing"], out["attitude_timing"] = ident.thrust_timing, ident.attitude_timing
+    for name, f in (("vertical", ident.vertical), ("thrust_accel", ident.thrust_accel), ("roll", ident.roll),
+                    ("pitch", ident.pitch)):
         if f is None:
             out[name] = None
             continue
@@ -121,8 +123,14 @@ def print_report(ident: Identification, fg, console=None) -> None:
     if v is not None:
         tab.add_row("hover thrust", str(v["hover_thrust"]), "level hover, normalized")
         tab.add_row("thrust gain", str(v["gain_m_s2"]), "vertical accel per unit thrust")
-        tab.add_row("thrust lag", str(v["lag_s"]), "first order")
-        tab.add_row("thrust dead time", str(v["dead_time_s"]), "from the state's time stamp")
+        a = ident.thrust_accel
+        src = (f"first order: velocity {v['lag_from_velocity_s']} and accelerometer "
+               f"{v['lag_from_accelerometer_s']} (the latter used where it resolves the lag)") if (
+            a is not None and "lag_from_accelerometer_s" in v.params) else "first order, velocity"
+        tab.add_row("thrust lag", str(v["lag_s"]), src)
+        tab.add_row("thrust dead time", str(v["dead_time_s"]),
+                    "from the command's onset (echo): the estimate's delay" if ident.thrust_timing == "onset"
+                    else "from the state's time stamp")
         tab.add_row("vertical drag", str(v["drag_1_s"]), f"fit r2 {v.r2:.2f}, {v.n} samples")
     for axis in ("roll", "pitch"):
         f = getattr(ident, axis)
@@ -153,6 +161,7 @@ def plot_fits(ident: Identification, out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     files = []
     panels = [("vertical", ident.vertical, "vertical velocity [m/s]", 1.0),
+              ("thrust_accel", ident.thrust_accel, "body-up specific force [m/s^2]", 1.0),
               ("roll", ident.roll, "roll [deg]", 180 / math.pi),
               ("pitch", ident.pitch, "pitch [deg]", 180 / math.pi)]
     for name, f, label, scale in panels:

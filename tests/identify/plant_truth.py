@@ -29,7 +29,8 @@ def plant_truth(airframe: str, autopilot: str = "px4", excitation: ExcitationCon
         ``hover_thrust`` (airframe file), ``lag_s``, ``thrust_dead_time_s``, ``gain_m_s2`` (vertical
         fit on the true state), ``roll_tau_s``, ``roll_dead_time_s``, ``pitch_tau_s``,
         ``pitch_dead_time_s``, the file's motor time constants and ``report_delay_s`` (the
-        airframe's estimate delay: what the autopilot reports lags the truth by it).
+        airframe's estimate delay: what the autopilot reports lags the truth by it), and
+        ``report_hold_s`` (half the estimate's refresh period: its mean extra delay).
     """
     from sitl_plant.airframe import load_airframe
     from sitl_plant.params import ARDUPILOT_DEFAULTS, PX4_DEFAULTS, ParamStore
@@ -72,7 +73,10 @@ def plant_truth(airframe: str, autopilot: str = "px4", excitation: ExcitationCon
     out = {"hover_thrust": h,
            "motor_tau_up_s": getattr(af, "motor_tau_up_s", math.nan),
            "motor_tau_down_s": getattr(af, "motor_tau_down_s", math.nan),
-           "report_delay_s": float(getattr(getattr(af, "estimate", None), "delay_s", 0.0) or 0.0)}
+           "report_delay_s": float(getattr(getattr(af, "estimate", None), "delay_s", 0.0) or 0.0),
+           # the estimate is refreshed on a grid and held: on average half a period later still
+           "report_hold_s": (0.5 / af.estimate.rate_hz if af.estimate is not None and not af.estimate.is_truth
+                             else 0.0)}
     vert = F.fit_vertical(t[::5], vz[::5], tc, u, mask=mask[::5], window_s=2.0)
     out.update(lag_s=vert["lag_s"].value, thrust_dead_time_s=vert["dead_time_s"].value,
                gain_m_s2=vert["gain_m_s2"].value, hover_fit=vert["hover_thrust"].value)

@@ -11,15 +11,17 @@ from hypothesis import strategies as st
 
 from offboard_fxt.identify.fit import (
     NotEnoughExcitation,
+    applied_times,
     fine_grid,
     first_order,
     fit_attitude,
     fit_echo_delay,
     fit_link_delay,
+    fit_thrust_accel,
     fit_vertical,
     hold,
 )
-from tests.identify.synth import attitude, vertical
+from tests.identify.synth import accel, attitude, echo, vertical
 
 
 def test_first_order_step_matches_the_closed_form():
@@ -139,3 +141,62 @@ def test_velocity_noise_recovers_white_noise_on_a_smooth_signal(sigma, seed):
     t = np.arange(0, 20, 1 / 30)
     v = 0.3 * np.sin(2 * np.pi * 0.2 * t) + rng.normal(0, sigma, t.size)
     assert abs(velocity_noise(t, v).value - sigma) < 0.15 * sigma
+
+
+def test_applied_times_place_each_command_at_its_onset_from_a_fast_echo():
+    """GIVEN 30 Hz commands received 20 ms plus an exponential jitter (mean 30 ms: the bundled
+    plant's transport at x2 on a loaded machine had 5-95 % of 0-45 ms) after their state, echoed
+    at 250 Hz
+    WHEN the onsets are recovered from the echo
+    THEN most commands show (a jitter this large supersedes some within one echo period: 73 %
+    show here, 99.7-100 % in the plant's flights), each that showed is placed within half an
+    echo period (2 ms, plus float rounding) of its true receipt, and none (shown or not) is
+    placed before it was sent or before the command sent ahead of it."""
+    rng = np.random.default_rng(4)
+    ts = np.arange(0.0, 10.0, 1 / 30)
+    u = 0.5 + rng.normal(0, 0.02, ts.size)
+    rx, te, ve = echo(ts, u, seed=4)
+    on, seen = applied_times(ts, u, te, ve)
+    assert seen.mean() >= 0.65
+    assert np.all(np.abs(on[seen] - rx[seen]) <= 0.5 / 250 + 1e-9)
+    assert np.all(on >= ts) and np.all(np.diff(on) >= 0)
+
+
+@pytest.mark.parametrize("tau", [0.01, 0.05])
+def test_accelerometer_fit_recovers_the_lag_under_imu_noise(tau):
+    """GIVEN 15 s of +-0.08 thrust steps (0.3 s period) through a known lag, an accelerometer at
+    250 Hz with PX4 SIH's 1.4 m/s^2 of white noise, the commands at their onsets
+    WHEN the thrust lag is fitted on the specific force
+    THEN it is within 20 % of the truth (the issue's target) and within 4 sigma of its reported
+    uncertainty, and the dead time within 5 ms of zero. (Over 20 noise draws at 50 ms: mean
+    50.4 ms, spread 3.6 ms, the reported sigma 3.6-4.1 ms; at 100 ms the spread is 15 %, which is
+    why the velocity's lag is weighed in there.)"""
+    t, f, tc, u = accel(tau=tau, hover=0.49, seed=2)
+    r = fit_thrust_accel(t, f, tc, u, min_dead_time_s=-0.005)
+    assert abs(r["lag_s"].value - tau) < 0.2 * tau
+    assert abs(r["lag_s"].value - tau) < 4 * r["lag_s"].std
+    assert abs(r["dead_time_s"].value) < 0.005
+    assert abs(r["gain_m_s2"].value - 9.81 / 0.49) < 4 * r["gain_m_s2"].std
+
+
+def test_accelerometer_fit_says_when_thrust_was_not_excited():
+    """GIVEN a constant thrust command WHEN the accelerometer fit runs THEN it raises
+    NotEnoughExcitation naming the thrust."""
+    t, f, tc, u = accel(amp=0.0)
+    with pytest.raises(NotEnoughExcitation, match="thrust"):
+        fit_thrust_accel(t, f, tc, np.full(u.size, 0.5))
+
+
+def test_vertical_fit_with_the_lag_held_finds_the_dead_time():
+    """GIVEN the vertical model with a 10 ms lag behind a 16 ms dead time (PX4 SIH's estimate
+    delay), velocity at 30 Hz with 0.02 m/s noise: a lag the velocity cannot separate from the
+    dead time by itself
+    WHEN it is fitted with the lag held at its true value
+    THEN the dead time is found within 3 ms, the lag is returned as held with no variance."""
+    t, vz, tc, u = vertical(tau=0.01, theta=0.016, hover=0.49, noise=0.02, amp=0.08, period=0.3,
+                            duration=15, seed=5)
+    f = fit_vertical(t, vz, tc, u, lag_s=0.01)
+    assert f["lag_s"].value == 0.01 and f["lag_s"].std == 0.0
+    assert abs(f["dead_time_s"].value - 0.016) < 0.003
+    with pytest.raises(ValueError, match="not both"):
+        fit_vertical(t, vz, tc, u, lag_s=0.01, dead_time_s=0.016)

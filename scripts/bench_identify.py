@@ -25,7 +25,8 @@ vehicle file (``offboard_fxt/examples/vehicles/NAME.yaml``) where there is one.
 Usage::
 
     python scripts/bench_identify.py [--speed 2] [--airframes "x500;sih_quadx;family:lag=0.1"] [--latency 0,20] [--out FILE]
-    python scripts/bench_identify.py --helix --helix-speed 1 --port-base 19000
+    python scripts/bench_identify.py --speed 2 --helix --helix-speed 1 --port-base 19000   # the README's tables
+    python scripts/bench_identify.py --reuse --out runs/bench_identify.md      # re-fit the flights already flown
 
 Writes a markdown table (``--out``, default ``runs/bench_identify.md``) and prints it.
 """
@@ -45,6 +46,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import yaml  # noqa: E402
 
 from tests.identify.plant_truth import motor_lag_truth, plant_truth, transport_truth  # noqa: E402
+
+DEFAULT_AIRFRAMES = ("x500;sih_quadx;arducopter_quad@ardupilot;family:lag=0.01,tw=3,mass=0.5;"
+                     "family:lag=0.05,tw=1.6,mass=2;family:lag=0.1,tw=2,mass=1.5")
+"""The bundled airframes and three generated ones spanning motor lag 10-100 ms."""
 
 
 def fly_case(airframe: str, autopilot: str, latency_ms: float, speed: float, out_dir: Path,
@@ -107,6 +112,7 @@ def _bench_robust():
 
     spec = importlib.util.spec_from_file_location("bench_robust", Path(__file__).with_name("bench_robust.py"))
     mod = importlib.util.module_from_spec(spec)
+    sys.modules["bench_robust"] = mod  # its dataclasses look their module up
     spec.loader.exec_module(mod)
     return mod
 
@@ -181,7 +187,7 @@ def _v(d, *keys):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--airframes", default="x500;sih_quadx;arducopter_quad@ardupilot",
+    ap.add_argument("--airframes", default=DEFAULT_AIRFRAMES,
                     help="semicolon-separated airframe names (NAME[@ardupilot]; family:... allowed)")
     ap.add_argument("--latency", default="0,20", help="comma-separated one-way latencies [ms]")
     ap.add_argument("--speed", type=float, default=2.0)

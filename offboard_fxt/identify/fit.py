@@ -178,6 +178,49 @@ def _multi_start(fun, starts, lower, upper, **kw) -> optimize.OptimizeResult:
 
 
 # --------------------------------------------------------------------------- vertical
+def _thrust_samples(what: str, kind: str, min_n: int, t_s, series, t_cmd_s, thrust_norm, mask,
+                    min_excitation: float):
+    """The samples a thrust fit uses: finite, in the mask, inside the commanded span (after the
+    longest dead time); the thrust excitation over them checked.
+
+    Returns
+    -------
+    (k, t_k, [series_k ...], t_cmd, u, hover_guess, excitation)
+    """
+    t = np.asarray(t_s, dtype=float)
+    ys = [np.asarray(y, dtype=float) for y in series]
+    tc = np.asarray(t_cmd_s, dtype=float)
+    u = np.asarray(thrust_norm, dtype=float)
+    ok_c = np.isfinite(tc) & np.isfinite(u)
+    tc, u = tc[ok_c], u[ok_c]
+    m = np.isfinite(t)
+    for y in ys:
+        m &= np.isfinite(y)
+    if mask is not None:
+        m &= np.asarray(mask, dtype=bool)
+    if tc.size < 10:
+        raise NotEnoughExcitation(f"{what}: fewer than 10 thrust commands")
+    m &= (t >= tc[0] + MAX_DEAD_TIME_S) & (t <= tc[-1] + 0.05)
+    k = np.nonzero(m)[0]
+    if k.size < min_n:
+        raise NotEnoughExcitation(f"{what}: only {k.size} usable {kind} samples (need {min_n})")
+    tk = t[k]
+    span = (tc >= tk[0] - MAX_DEAD_TIME_S) & (tc <= tk[-1])
+    exc = float(np.std(u[span]))
+    if exc < min_excitation:
+        raise NotEnoughExcitation(f"{what}: thrust command std {exc:.4f} over the fitted span is below "
+                                  f"{min_excitation:g}: no thrust excitation")
+    return k, tk, [y[k] for y in ys], tc, u, float(np.median(u[span])), exc
+
+
+def _offset_windows(k: np.ndarray, tk: np.ndarray, window_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Window index of each sample (a new one every ``window_s`` and at each gap in ``k``) and
+    the sample count of each window."""
+    gap = np.concatenate(([0], np.cumsum(np.diff(k) > 1)))
+    win = np.unique(gap * 100000 + ((tk - tk[0]) // window_s).astype(int), return_inverse=True)[1]
+    return win, np.bincount(win).astype(float)
+
+
 def fit_vertical(
     t_s,
     vz_up_m_s,
@@ -241,29 +284,10 @@ def fit_vertical(
     NotEnoughExcitation
         When fewer than 30 samples are usable or the command hardly varies.
     """
-    t = np.asarray(t_s, dtype=float)
-    vz = np.asarray(vz_up_m_s, dtype=float)
-    tc = np.asarray(t_cmd_s, dtype=float)
-    u = np.asarray(thrust_norm, dtype=float)
-    ok_c = np.isfinite(tc) & np.isfinite(u)
-    tc, u = tc[ok_c], u[ok_c]
-    cosr = np.ones_like(t) if tilt_cos is None else np.asarray(tilt_cos, dtype=float)
-    m = np.isfinite(t) & np.isfinite(vz) & np.isfinite(cosr)
-    if mask is not None:
-        m &= np.asarray(mask, dtype=bool)
-    if tc.size < 10:
-        raise NotEnoughExcitation("vertical fit: fewer than 10 thrust commands")
-    m &= (t >= tc[0] + MAX_DEAD_TIME_S) & (t <= tc[-1] + 0.05)
-    k = np.nonzero(m)[0]
-    if k.size < 30:
-        raise NotEnoughExcitation(f"vertical fit: only {k.size} usable velocity samples (need 30)")
-    tk, vk, ck = t[k], vz[k], cosr[k]
-    span = (tc >= tk[0] - MAX_DEAD_TIME_S) & (tc <= tk[-1])
-    exc = float(np.std(u[span]))
-    if exc < min_excitation:
-        raise NotEnoughExcitation(
-            f"vertical fit: thrust command std {exc:.4f} over the fitted span is below "
-            f"{min_excitation:g}: no thrust excitation")
+    cosr = None if tilt_cos is None else np.asarray(tilt_cos, dtype=float)
+    k, tk, (vk, ck), tc, u, hov0, exc = _thrust_samples(
+        "vertical fit", "velocity", 30, t_s, (vz_up_m_s, cosr if cosr is not None else np.ones(len(t_s))),
+        t_cmd_s, thrust_norm, mask, min_excitation)
     tf = fine_grid(tk[0] - 1.0, tk[-1])
     cos_f = np.interp(tf, tk, ck)
     vz_f = np.interp(tf, tk, signal.savgol_filter(vk, 7, 2) if k.size > 7 else vk)
@@ -271,9 +295,7 @@ def fit_vertical(
     idx = np.minimum(np.searchsorted(tf, tk), tf.size - 1)
     # one free velocity offset per window (and per gap in the mask): the integration constant,
     # and slow disturbances the model does not hold, do not enter the fit
-    gap = np.concatenate(([0], np.cumsum(np.diff(k) > 1)))
-    win = np.unique(gap * 100000 + ((tk - tk[0]) // window_s).astype(int), return_inverse=True)[1]
-    cnt = np.bincount(win).astype(float)
+    win, cnt = _offset_windows(k, tk, window_s)
 
     if dead_time_s is not None and lag_s is not None:
         raise ValueError("fit_vertical: give the dead time or the lag, not both")
@@ -294,7 +316,6 @@ def fit_vertical(
         r = vk - model_vel(x)
         return r - (np.bincount(win, r) / cnt)[win]
 
-    hov0 = float(np.median(u[span]))
     gain0 = g_m_s2 / max(hov0, 0.05)
     lower = np.array([0.5, 0.02, 0.002, min_dead_time_s, 0.0])
     upper = np.array([200.0, 0.98, 1.0, MAX_DEAD_TIME_S, 5.0])
@@ -435,33 +456,12 @@ def fit_thrust_accel(
     NotEnoughExcitation
         When fewer than 100 samples are usable or the command hardly varies.
     """
-    t = np.asarray(t_s, dtype=float)
-    f = np.asarray(f_up_m_s2, dtype=float)
-    tc = np.asarray(t_cmd_s, dtype=float)
-    u = np.asarray(thrust_norm, dtype=float)
-    ok_c = np.isfinite(tc) & np.isfinite(u)
-    tc, u = tc[ok_c], u[ok_c]
-    vv = np.zeros_like(t) if v_up_m_s is None else np.asarray(v_up_m_s, dtype=float)
-    m = np.isfinite(t) & np.isfinite(f) & np.isfinite(vv)
-    if mask is not None:
-        m &= np.asarray(mask, dtype=bool)
-    if tc.size < 10:
-        raise NotEnoughExcitation("accelerometer thrust fit: fewer than 10 thrust commands")
-    m &= (t >= tc[0] + MAX_DEAD_TIME_S) & (t <= tc[-1] + 0.05)
-    k = np.nonzero(m)[0]
-    if k.size < 100:
-        raise NotEnoughExcitation(f"accelerometer thrust fit: only {k.size} usable IMU samples (need 100)")
-    tk, fk, vk = t[k], f[k], vv[k]
-    span = (tc >= tk[0] - MAX_DEAD_TIME_S) & (tc <= tk[-1])
-    exc = float(np.std(u[span]))
-    if exc < min_excitation:
-        raise NotEnoughExcitation(f"accelerometer thrust fit: thrust command std {exc:.4f} is below "
-                                  f"{min_excitation:g}: no thrust excitation")
+    vv = np.zeros(len(t_s)) if v_up_m_s is None else np.asarray(v_up_m_s, dtype=float)
+    k, tk, (fk, vk), tc, u, hov, exc = _thrust_samples(
+        "accelerometer thrust fit", "IMU", 100, t_s, (f_up_m_s2, vv), t_cmd_s, thrust_norm, mask, min_excitation)
     tf = fine_grid(tk[0] - 1.0, tk[-1])
     u_f = hold(tc, u, tf)
-    gap = np.concatenate(([0], np.cumsum(np.diff(k) > 1)))
-    win = np.unique(gap * 100000 + ((tk - tk[0]) // window_s).astype(int), return_inverse=True)[1]
-    cnt = np.bincount(win).astype(float)
+    win, cnt = _offset_windows(k, tk, window_s)
 
     def model(x):
         gain, tau, theta, drag = x
@@ -471,7 +471,6 @@ def fit_thrust_accel(
         r = fk - model(x)
         return r - (np.bincount(win, r) / cnt)[win]
 
-    hov = float(np.median(u[span]))
     gain0 = 9.81 / max(hov, 0.05)
     lower = np.array([0.5, 0.001, min_dead_time_s, 0.0])
     upper = np.array([200.0, 1.0, MAX_DEAD_TIME_S, 5.0])

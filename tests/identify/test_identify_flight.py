@@ -11,7 +11,7 @@ import yaml
 from offboard_fxt.cli import main
 from offboard_fxt.mission.loader import parse_mission_text
 from offboard_fxt.runtime.plant_process import PlantProcess, free_port
-from tests.identify.plant_truth import motor_lag_truth, plant_truth, transport_truth
+from tests.identify.plant_truth import motor_lag_truth, plant_truth
 
 pytestmark = [pytest.mark.network, pytest.mark.timeout(120)]
 
@@ -23,18 +23,24 @@ applied up to 0.5 s late, seen in its own log), which the fits then have to leav
 @pytest.mark.parametrize("airframe", ["x500", "sih_quadx"])
 def test_identify_flight_recovers_the_airframe(airframe, tmp_path):
     """GIVEN sitl-plant at x2 flying ``airframe`` (sih_quadx with PX4 SIH's reporting model:
-    0.021 m/s velocity noise, 14 ms estimate delay)
+    0.021 m/s velocity noise, 14 ms estimate delay, 1.4 m/s^2 accelerometer noise)
     WHEN ``offboard-fxt identify URL`` flies the identification flight and fits it
-    THEN the flight under our controller lasts under 60 s, the hover thrust is within 0.02 of the
-    airframe file's, the thrust lag within 20 % of the true rotor thrust's lag behind the setpoints
-    the plant received (its own logs; for a lag under 30 ms, lag + dead time within 10 ms), the attitude time constant within 20 % of the plant's
-    attitude loop measured in process with the same model, the link delay within 10 ms of the (zero)
-    latency, and the written vehicle section loads as a mission's."""
+    THEN the flight under our controller lasts under 60 s; the plant honoured the fast echo and
+    IMU streams, so the commands are timed by their onset on the vehicle and the lag comes from the
+    accelerometer; the hover thrust is within 0.02 of the airframe file's; the thrust lag within
+    20 % (the issue's target; measured within 8 %: x500 +1 %, sih_quadx -8 % and -1 %) of the true
+    rotor thrust's lag behind the setpoints the plant received (its own logs); the thrust dead time
+    left after the onsets within 5 ms of the estimate's delay plus half its refresh period
+    (measured within 1.6 ms); the attitude time constant within 15 % (measured within 5 %, 7.4 %
+    in an earlier run) of the plant's attitude loop measured in process with the same model; the
+    link delay within 10 ms of the (zero) latency; and the written vehicle section loads as a
+    mission's."""
     truth = plant_truth(airframe)
     port, plant_port = free_port(), free_port()
     out = tmp_path / "run"
     with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}",
-                      ["--speed", str(SPEED), "--airframe", airframe, "--quiet", "--log", str(tmp_path / "plant")], log_file=tmp_path / "plant.log"):
+                      ["--speed", str(SPEED), "--airframe", airframe, "--quiet", "--log", str(tmp_path / "plant")],
+                      log_file=tmp_path / "plant.log"):
         rc = main(["identify", f"udpin://127.0.0.1:{port}", "--airframe", airframe, "--dir", str(out), "--quiet"])
     assert rc == 0
     import json
@@ -43,24 +49,21 @@ def test_identify_flight_recovers_the_airframe(airframe, tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     phases = {p["phase"]: p["t_vehicle_s"] for p in summary["phases"]}
     assert phases["autoland"] - phases["takeoff"] < 60.0
-    assert abs(got["vertical"]["hover_thrust"]["value"] - truth["hover_thrust"]) <= 0.02
+    assert got["thrust_timing"] == "onset" and got["attitude_timing"] == "onset"
+    vert = got["vertical"]
+    assert vert["lag_s"]["value"] == vert["lag_from_accelerometer_s"]["value"]
+    assert abs(vert["hover_thrust"]["value"] - truth["hover_thrust"]) <= 0.02
     lag_true = motor_lag_truth(airframe, tmp_path / "plant")
-    if lag_true >= 0.03:
-        assert abs(got["vertical"]["lag_s"]["value"] - lag_true) <= 0.2 * lag_true
-    else:
-        # a lag below one 30 Hz sample trades off against the dead time (their sum is what the
-        # data fix): x500's 19 ms is found within 11-27 % (README), so the sum is checked, against
-        # the rotor lag plus the measured loop delay (reported-state delay + transport) within 10 ms
-        lag_dead = got["vertical"]["lag_plus_dead_time_s"]["value"]
-        true_dead = truth["thrust_dead_time_s"] + truth["report_delay_s"] + transport_truth(
-            out / "flight.csv", tmp_path / "plant" / "setpoints.csv")
-        assert abs(lag_dead - (lag_true + true_dead)) <= 0.010
+    assert abs(vert["lag_s"]["value"] - lag_true) <= 0.2 * lag_true
+    dead_true = truth["thrust_dead_time_s"] + truth["report_delay_s"] + truth["report_hold_s"]
+    assert abs(vert["dead_time_s"]["value"] - dead_true) <= 0.005
     tau = 0.5 * (got["roll"]["tau_s"]["value"] + got["pitch"]["tau_s"]["value"])
     tau_true = 0.5 * (truth["roll_tau_s"] + truth["pitch_tau_s"])
-    assert abs(tau - tau_true) <= 0.2 * tau_true
+    assert abs(tau - tau_true) <= 0.15 * tau_true
     assert abs(got["link_delay_s"]["value"]) <= 0.010
     doc = yaml.safe_load((out / "vehicle.yaml").read_text())
     mission = parse_mission_text(yaml.safe_dump({**doc, "segments": [{"type": "takeoff", "height_m": 1.0},
                                                                       {"type": "land"}]}), str(out / "m.yaml"))
-    assert math.isclose(mission.vehicle.hover_thrust, got["vertical"]["hover_thrust"]["value"], abs_tol=1e-4)
+    assert math.isclose(mission.vehicle.hover_thrust, vert["hover_thrust"]["value"], abs_tol=1e-4)
     assert (out / "figures" / "identify_vertical.png").exists()
+    assert (out / "figures" / "identify_thrust_accel.png").exists()

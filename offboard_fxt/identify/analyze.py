@@ -234,7 +234,7 @@ def identify_log(path) -> Identification:
         # jitter alone would leave most of the data out
         slow = _every(echo, STALE_CHECK_PERIOD_S)
         stale = _stale_spans(out.echo_delay, tc, u, c, flying, slow)
-        if stale.size:
+        if stale.size and "state" in (out.thrust_timing, out.attitude_timing):
             out.problems.append(f"the vehicle's setpoint echo disagreed with what was sent {stale.size} "
                                 f"time(s) (a stalled or lost stream): {STALE_BEFORE_S:g} s before to "
                                 f"{STALE_AFTER_S:g} s after each left out of the fits that time the "

@@ -36,7 +36,7 @@ AIRBORNE_MIN_Z_M = 0.3
 MIN_R2_VERTICAL = 0.6
 MIN_R2_ATTITUDE = 0.8
 """Least share of the data's variance a fit must explain to be used (the identification flights
-on the bundled airframes: 0.83-0.998 vertical, 0.91-0.999 attitude; a steady helix log: 0.19)."""
+on the bundled airframes: 0.95-1.00 vertical, 0.89-0.999 attitude; a steady helix log: 0.19)."""
 STALE_BEFORE_S = 0.3
 STALE_AFTER_S = 1.0
 """Data left out before and after an echo that shows the vehicle flying a stale setpoint [s]:

@@ -141,7 +141,9 @@ def print_report(ident: Identification, fg, console=None) -> None:
     tab.add_row("link delay (one way)", str(ident.link_delay), "TIMESYNC RTT / 2")
     tab.add_row("setpoint transport", str(ident.echo_delay), "ATTITUDE_TARGET echo")
     tab.add_row("velocity noise", str(ident.velocity_noise), "residual after a 1 s local fit")
-    tab.add_row("attitude rise (own)", f"{ident.attitude_rise_s:.4g} s", "tau + dead time - RTT")
+    tab.add_row("attitude rise (own)", f"{ident.attitude_rise_s:.4g} s",
+                "tau + dead time (commands at their onset)" if ident.attitude_timing == "onset"
+                else "tau + dead time - RTT")
     g = dataclasses.asdict(fg.gains)
     tab.add_row("flight gains", ", ".join(f"{k} {val:.3g}" for k, val in g.items()),
                 f"control.tuning rule, pole {fg.omega_rad_s:.2f} 1/s")

@@ -341,7 +341,11 @@ class Flight:
         if self.sm.flying and self.step is not None:
             lifted = self._lifted_off()
             delay = age + self._state_latency_s() + self._transport_delay_s()
-            ref, idx, kind, tt = self._reference(st.t_s, lifted, delay if self.step.predicts else 0.0)
+            ahead = delay if self.step.predicts else 0.0
+            ref, idx, kind, tt = self._reference(st.t_s, lifted, ahead)
+            # the step gets the reference at the time its command acts; the tracking error (log,
+            # metrics, abort limit) is the measured position against the reference of its own time
+            ref_now = self._reference(st.t_s, lifted)[0] if ahead > 0.0 else ref
             if tt >= self.traj.duration_s:
                 self._finish_mission()
             elif (kind == "land" and self._liftoff is not None and self._liftoff.lifted
@@ -356,7 +360,7 @@ class Flight:
                     self._go(segment_event(kind), f"segment {idx} {kind}")
                 out = self.step.update(st, ref, delay_s=delay, lifted_off=lifted)
                 sp = encode_step_output(out, rate_feedforward=self.cfg.rate_feedforward)
-                err = st.pos_enu_m - ref.pos_enu_m
+                err = st.pos_enu_m - ref_now.pos_enu_m
                 fault = self.sup.check_command(out.q_wxyz, out.thrust_norm) or self.sup.check_state(rel, err)
                 if fault is not None:
                     self._fault(fault)
@@ -365,7 +369,7 @@ class Flight:
                     self._send(sample.wall_s)
                     self.compute_s.append(self.clock() - sample.wall_s)
                 row.update(phase=self.sm.phase.value, segment=f"{idx}:{kind}",
-                           **step_row(out, ref, self.origin, err),
+                           **step_row(out, ref_now, self.origin, err),
                            compute_ms=(self.compute_s[-1] * 1e3 if fault is None else math.nan))
                 self.rec.step(st.t_s, float(np.linalg.norm(err)), self.sm.phase.value,
                               self.plan.thrust.implied_hover_thrust(float(out.diagnostics.dhat[2])),

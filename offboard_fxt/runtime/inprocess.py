@@ -106,7 +106,9 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         if len(queue) > lag:
             sent = queue.pop(0)
             veh.set_attitude_target(sent.q_wxyz_ned_frd, sent.thrust_norm)
-        err = state.pos_enu_m - ref.pos_enu_m
+        # the tracking error is against the reference of the state's own time
+        ref_now = _ref(traj, tt, s.t_s, origin) if ahead > 0.0 else ref
+        err = state.pos_enu_m - ref_now.pos_enu_m
         ts.append(s.t_s)
         es.append(float(np.linalg.norm(err)))
         kinds.append(traj.segment_at(tt)[1])

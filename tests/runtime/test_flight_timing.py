@@ -222,3 +222,35 @@ def test_the_loop_delay_handed_to_the_step_counts_the_link_both_ways(hop_plan, t
     # the whole of the rest
     assert np.all(np.asarray(delays) >= 0.040 - 1e-9)
     assert np.all(np.asarray(delays) <= 0.040 + TICK_S + MS)
+
+
+def test_with_prediction_the_logged_error_is_against_the_reference_of_the_states_own_time(tmp_path):
+    """GIVEN the hop with delay compensation on (``loop.predict``) WHEN it is flown over a link
+    with no delay and over one with a 0.2 s round trip THEN the logged reference (and so the
+    logged error and the tracking metrics) is the same function of the state's time in both:
+    the step is handed the reference 0.2 s ahead (where its command acts), the error is not
+    measured against it (before: against it, a 0.1 m error during the 0.5 m/s take-off of a
+    motionless vehicle that was not there)."""
+    from offboard_fxt.mission.loader import parse_mission_text
+    from offboard_fxt.runtime.flightlog import read_log
+
+    text = HOP.read_text().replace("segments:", "loop: {predict: true}\nsegments:")
+    plan = plan_from_mission(parse_mission_text(text, str(HOP)))
+    zd = {}
+    for rtt in (0.0, 0.2):
+        clock = FakeClock()
+        link = ScriptedLink(clock)
+        if rtt:
+            link.stats.rtt_s.append(rtt)
+        d = tmp_path / f"rtt{rtt}"
+        _, summary = _fly(plan, d, link, clock)
+        assert summary["ok"]
+        _, c = read_log(d)
+        take = np.array([s.endswith(":takeoff") for s in c["segment"]])
+        t, z_ref, ez = c["t_s"][take], c["zd_m"][take], c["ez_m"][take]
+        assert np.allclose(ez, c["z_m"][take] - z_ref, atol=1e-6)
+        zd[rtt] = (t - t[0], z_ref)
+    (t0, z0), (t1, z1) = zd[0.0], zd[0.2]
+    n = min(t0.size, t1.size)
+    # the same reference at the same time since take-off began (one 20 ms sample of slack)
+    assert np.max(np.abs(np.interp(t1[:n], t0, z0) - z1[:n])) < 0.5 * 0.02 + 1e-6

@@ -70,7 +70,7 @@ def test_cli_log_level_debug_prints_mission_diagnostics_and_the_default_does_not
     assert main(["--log-level", "debug", "mission", "check", "missions/survey_box.plan"]) == 0
     err = capfd.readouterr().err
     # THEN the QGC importer's diagnostic line is on stderr, in the CLI's one-line format
-    lines = [ln for ln in err.splitlines() if ln.startswith("offboard-fxt: DEBUG: mission.qgc: ")]
+    lines = [ln for ln in err.splitlines() if ln.startswith("offboard-fxt: DEBUG: mission.loader: ")]
     assert len(lines) == 1 and "segments from the QGC items" in lines[0], err
     # AND at the default level (warning) no debug or info line is printed
     assert main(["mission", "check", "missions/survey_box.plan"]) == 0

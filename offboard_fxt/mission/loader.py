@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import difflib
+import logging
 import math
 import os
 from typing import Any
@@ -46,6 +47,8 @@ from offboard_fxt.mission.vehicles import (
     resolve_airframe,
 )
 from offboard_fxt.trajectory import segments as seg
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["VEHICLES_DIR", "bundled_vehicle", "load_mission", "mission_from_document",
            "mission_from_text", "parse_mission_text", "resolve_airframe"]
@@ -520,6 +523,8 @@ def mission_from_text(path: str, text: str, *, speed_m_s: float | None = None, w
 
     conv = qgc.convert(path, text, speed_m_s=speed_m_s,
                        sections=qgc.vehicle_defaults(vehicle or qgc.DEFAULT_AIRFRAME))
+    _log.debug("%s: %d segments from the QGC items, home %s, %d warnings", path,
+               len(conv.segment_where), conv.home, len(conv.warnings))
     for w in conv.warnings:
         warn(w)
     m = mission_from_document(conv.document, AnchorLocations(path, conv.segment_where), path)

@@ -223,8 +223,9 @@ class LoopOptions:
         False, "Lead the observer's estimate over the inner loop's lag before the law cancels "
         "it (attitude_tau_s + thrust_lag_s horizontally, thrust_lag_s vertically).")
     velocity_fuse_tau_s: float = gain_field(
-        0.5, "s", "Time constant of the velocity-bias estimate against the position's rate "
-        "(velocity: fused).", max=30.0, **_POS)
+        0.3, "s", "Time constant of the velocity-bias estimate against the position's rate "
+        "(velocity: fused); the position's noise enters as about its std over this time "
+        "(PX4 SIH: 3 mm / 0.3 s = 0.01 m/s, half the velocity's own noise).", max=30.0, **_POS)
 
     def __post_init__(self) -> None:
         validate_fields(self)

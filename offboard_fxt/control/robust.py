@@ -155,7 +155,7 @@ class VelocityFilter:
 
     MODES = ("raw", "filtered", "fused")
 
-    def __init__(self, mode: str = "raw", cutoff_hz: float = 8.0, fuse_tau_s: float = 0.5) -> None:
+    def __init__(self, mode: str = "raw", cutoff_hz: float = 8.0, fuse_tau_s: float = 0.3) -> None:
         if mode not in self.MODES:
             raise ValueError(f"velocity mode: expected one of {', '.join(self.MODES)}, got {mode!r}")
         if not (math.isfinite(cutoff_hz) and cutoff_hz > 0 and math.isfinite(fuse_tau_s) and fuse_tau_s > 0):

@@ -184,6 +184,8 @@ def test_fused_velocity_on_a_consistent_estimate_is_the_estimate_within_half_a_s
 def test_velocity_filter_refuses_non_positive_time_constants():
     with pytest.raises(ValueError, match="fuse_tau_s must be positive"):
         VelocityFilter("fused", fuse_tau_s=0.0)
+    # the default bias time constant, exactly (the loop option and the filter agree)
+    assert LoopOptions().velocity_fuse_tau_s == 0.3 and VelocityFilter("fused").fuse_tau_s == 0.3
 
 
 def test_disturbance_lead_is_the_estimate_one_lag_ahead_at_low_frequency():

@@ -61,11 +61,12 @@ def test_the_shipped_robust_configuration_flies_px4_sih_quadx_without_the_cycle(
     assert m["sat_frac"] < 0.01
     assert m["thrust_std_frac"] < 0.05
     assert m["thrust_peak_db"] < 10.0
-    # measured 17-19 mm over seeds 1-3 (21-23 mm without the disturbance lead, 44-49 mm with
-    # the raw velocity, whose bias against the position holds an offset): what is left is the
-    # estimate's own position wander (0.25 m std over 30 s), followed a surface time constant
-    # late; 25 mm is the worst seed + 30 % for other noise draws
-    assert m["rmse_tracking_m"] < 0.025
+    # measured 15-17 mm over seeds 1-3 (17-19 mm with a 0.5 s bias time constant, 21-23 mm
+    # without the disturbance lead, 44-49 mm with the raw velocity, whose bias against the
+    # position holds an offset): what is left is the estimate's own position wander (0.25 m std
+    # over 30 s), followed a surface time constant late; 22 mm is the worst seed + 30 % for
+    # other noise draws
+    assert m["rmse_tracking_m"] < 0.022
 
 
 def test_arducopter_take_off_overshoot_comes_from_the_arming_delay_and_the_gate_removes_it():

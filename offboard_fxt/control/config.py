@@ -219,9 +219,10 @@ class LoopOptions:
         "the bias against its own position's rate removed (fused).")
     velocity_cutoff_hz: float = gain_field(
         8.0, "Hz", "Cut-off of the velocity low-pass (velocity: filtered).", **_POS)
-    disturbance_lead: bool = flag_field(
-        False, "Lead the observer's estimate over the inner loop's lag before the law cancels "
-        "it (attitude_tau_s + thrust_lag_s horizontally, thrust_lag_s vertically).")
+    feedforward_lead: bool = flag_field(
+        False, "Lead the law's feed-forward terms over the inner loop's lag (attitude_tau_s + "
+        "thrust_lag_s horizontally, thrust_lag_s vertically): the observer's estimate, and the "
+        "reference acceleration by the reference jerk.")
     velocity_fuse_tau_s: float = gain_field(
         0.3, "s", "Time constant of the velocity-bias estimate against the position's rate "
         "(velocity: fused); the position's noise enters as about its std over this time "

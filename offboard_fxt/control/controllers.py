@@ -9,6 +9,7 @@ turns ``U`` into total thrust and desired roll/pitch, yaw being the reference ya
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -78,7 +79,7 @@ class SlidingModePositionController:
         self._lag: ThrustLag | None = None
         self._axis_lag: list[ThrustLag] | None = None
         self._lead: DisturbanceLead | None = None
-        if self.loop.disturbance_lead:
+        if self.loop.feedforward_lead:
             horiz = self.loop.attitude_tau_s + self.loop.thrust_lag_s
             if horiz > 0.0:
                 self._lead = DisturbanceLead((horiz, horiz, self.loop.thrust_lag_s), horiz)
@@ -243,6 +244,12 @@ class SlidingModePositionController:
             # with prediction the command acts at t_s: the estimate is that much older too
             extra = t_s - state.t_s if opts.predict and t_s > state.t_s else 0.0
             law_dhat = self._lead.update(state.t_s, dhat, extra)
+            if ref.jerk_enu_m_s3 is not None:
+                # the reference acceleration is realised as late as the cancellation: lead it by
+                # the trajectory's own (noise-free) jerk; the prediction already moved the
+                # reference to the command's time, so only the inner lag is left
+                ref = dataclasses.replace(ref, acc_enu_m_s2=np.asarray(ref.acc_enu_m_s2, dtype=float)
+                                          + self._lead.tau_s * np.asarray(ref.jerk_enu_m_s3, dtype=float))
         law = self._law(e, de, ref, law_dhat)
         if law is None:
             return self._invalid(t_s)

@@ -96,7 +96,7 @@ def write_vehicle_yaml(path: Path, ident: Identification, vehicle: dict, fg) -> 
     lines.append(f"# gains: offboard_fxt.control.tuning.flight_gains: double pole {fg.omega_rad_s:.2f} 1/s "
                  f"for tau_eff {fg.tau_eff_s * 1e3:.0f} ms; Theorem-6 bound (ideal) {fg.theorem6_bound_s:.2f} s")
     loop = {"thrust_lag": True, "predict": True, "takeoff_gate": True, "velocity": "fused",
-            "disturbance_lead": True}
+            "feedforward_lead": True}
     if math.isfinite(ident.link_delay.value):
         loop["setpoint_delay_s"] = round(ident.link_delay.value, 4)
     doc = {"vehicle": vehicle,

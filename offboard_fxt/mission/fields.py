@@ -172,7 +172,7 @@ LOOP: tuple[FieldSpec, ...] = (
     field_spec(LoopOptions, "velocity"),
     field_spec(LoopOptions, "velocity_cutoff_hz"),
     field_spec(LoopOptions, "velocity_fuse_tau_s"),
-    field_spec(LoopOptions, "disturbance_lead"),
+    field_spec(LoopOptions, "feedforward_lead"),
     FieldSpec("takeoff_gate", "boolean", "", False,
               description="Ramp the thrust on the ground and start the reference and the "
               "observer at detected lift-off (the autopilot's landed state or the vehicle "

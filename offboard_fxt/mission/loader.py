@@ -206,7 +206,7 @@ def _loop(sec: dict | None) -> M.LoopConfig:
         velocity=vals["velocity"],
         velocity_cutoff_hz=vals["velocity_cutoff_hz"],
         velocity_fuse_tau_s=vals["velocity_fuse_tau_s"],
-        disturbance_lead=vals["disturbance_lead"],
+        feedforward_lead=vals["feedforward_lead"],
     )
     return M.LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
                         setpoint_delay_s=vals["setpoint_delay_s"],

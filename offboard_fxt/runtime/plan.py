@@ -97,7 +97,7 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
         att = v.attitude_tau_s if v.attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
         loop = dataclasses.replace(
             loop_cfg.options, thrust_lag_s=v.thrust_lag_s if loop_cfg.thrust_lag else 0.0,
-            attitude_tau_s=att if (loop_cfg.options.predict or loop_cfg.options.disturbance_lead)
+            attitude_tau_s=att if (loop_cfg.options.predict or loop_cfg.options.feedforward_lead)
             else 0.0)
 
     def make_controller():

@@ -188,7 +188,7 @@ def test_velocity_filter_refuses_non_positive_time_constants():
     assert LoopOptions().velocity_fuse_tau_s == 0.3 and VelocityFilter("fused").fuse_tau_s == 0.3
 
 
-def test_disturbance_lead_is_the_estimate_one_lag_ahead_at_low_frequency():
+def test_feedforward_lead_is_the_estimate_one_lag_ahead_at_low_frequency():
     """GIVEN an estimate d(t) = 0.5 sin t (case 1's horizontal disturbance) sampled at 30 Hz and
     a lead of 0.225 s (PX4 SIH's attitude loop + motors) with its derivative low-passed over
     0.225 s WHEN led THEN after the filter settles it is d(t + 0.225 s) within 0.04 m/s^2, a
@@ -207,7 +207,7 @@ def test_disturbance_lead_is_the_estimate_one_lag_ahead_at_low_frequency():
     assert worst < 0.04 and worst_unled > 0.11
 
 
-def test_disturbance_lead_amplifies_white_noise_by_at_most_its_high_frequency_gain():
+def test_feedforward_lead_amplifies_white_noise_by_at_most_its_high_frequency_gain():
     """GIVEN a constant estimate with 0.05 m/s^2 white noise WHEN led over tau = 0.225 s
     horizontally, 0.05 s vertically with tau_f = 0.225 s THEN the output noise is at most the
     high-frequency gain 1 + tau / tau_f (2 and 1.22) times the input's (a sample-to-sample
@@ -222,11 +222,30 @@ def test_disturbance_lead_amplifies_white_noise_by_at_most_its_high_frequency_ga
         DisturbanceLead((0.1, 0.1, 0.1), 0.0)
 
 
+def test_the_feedforward_lead_leads_the_reference_acceleration_by_its_jerk():
+    """GIVEN a vehicle exactly on a reference (no error, no observer) whose acceleration is
+    (0.2, -0.1, 0) m/s^2 and jerk (0.5, 0.3, 0.2) m/s^3, and a loop with attitude_tau 0.175 s and
+    thrust lag 0.05 s WHEN one step is computed with and without ``feedforward_lead`` THEN the
+    commanded acceleration differs by exactly tau x jerk per axis (0.225 s horizontally, 0.05 s
+    vertically): the feed-forward acts where the vehicle will be when it has followed it."""
+    state = VehicleState(t_s=1.0, pos_enu_m=np.array([0.0, 0.0, 1.0]), vel_enu_m_s=np.zeros(3),
+                         q_wxyz=np.array([1.0, 0.0, 0.0, 0.0]), omega_flu_rad_s=np.zeros(3))
+    ref = Reference(t_s=1.0, pos_enu_m=np.array([0.0, 0.0, 1.0]), acc_enu_m_s2=np.array([0.2, -0.1, 0.0]),
+                    jerk_enu_m_s3=np.array([0.5, 0.3, 0.2]))
+    u = {}
+    for lead in (False, True):
+        loop = LoopOptions(thrust_lag_s=0.05, attitude_tau_s=0.175, feedforward_lead=lead)
+        ctrl = FxtPositionController(mass_kg=1.0, g_m_s2=9.81, loop=loop)
+        ctrl.reset(state, ref)
+        u[lead] = np.asarray(ctrl.update(1.0, state, ref).accel_cmd_enu_m_s2)
+    assert np.allclose(u[True] - u[False], np.array([0.225, 0.225, 0.05]) * [0.5, 0.3, 0.2], atol=1e-12)
+
+
 def test_the_lead_is_off_by_default_and_the_papers_loop_unchanged():
     """GIVEN the default loop options WHEN a controller is built THEN no lead exists (the paper
-    study does not move) and ``disturbance_lead`` alone makes the options non-ideal."""
-    assert LoopOptions().disturbance_lead is False and LoopOptions().ideal
-    assert not LoopOptions(disturbance_lead=True).ideal
+    study does not move) and ``feedforward_lead`` alone makes the options non-ideal."""
+    assert LoopOptions().feedforward_lead is False and LoopOptions().ideal
+    assert not LoopOptions(feedforward_lead=True).ideal
     ctrl = FxtPositionController(mass_kg=1.0, g_m_s2=9.81)
     assert ctrl._lead is None
 

@@ -26,4 +26,4 @@ loop:
   predict: true
   takeoff_gate: true
   velocity: fused
-  disturbance_lead: true
+  feedforward_lead: true

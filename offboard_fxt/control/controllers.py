@@ -9,7 +9,6 @@ turns ``U`` into total thrust and desired roll/pitch, yaw being the reference ya
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -172,8 +171,9 @@ class SlidingModePositionController:
         q = euler_zyx_to_quat(phi_d, theta_d, ref.yaw_rad)
         return valid_command(t_s, q, thrust, ref, u, sat)
 
-    def _law(self, e, de, ref: Reference, dhat):
-        """Per-axis law + eq (3) for errors ``e`` [m], ``de`` [m/s] and estimate ``dhat`` [m/s^2].
+    def _law(self, e, de, ref: Reference, dhat, acc_ff=None):
+        """Per-axis law + eq (3) for errors ``e`` [m], ``de`` [m/s] and estimate ``dhat`` [m/s^2];
+        ``acc_ff`` [m/s^2] replaces the reference acceleration as the feed-forward (default: it).
 
         Returns ``(thrust_n, phi_d, theta_d, saturated, u, s)``, or None when the result is not
         finite (the caller sends its invalid command).
@@ -182,7 +182,8 @@ class SlidingModePositionController:
         s = np.empty(3)
         thrust, phi_d, theta_d, sat = position_law(
             self._kind, self._g, self._lim, self.mass_kg, self.g_m_s2, e, de,
-            ref.acc_enu_m_s2, ref.yaw_rad, np.ascontiguousarray(dhat, dtype=float), u, s
+            ref.acc_enu_m_s2 if acc_ff is None else acc_ff, ref.yaw_rad,
+            np.ascontiguousarray(dhat, dtype=float), u, s
         )
         if not (math.isfinite(thrust) and math.isfinite(phi_d) and math.isfinite(theta_d)):
             return None
@@ -239,18 +240,16 @@ class SlidingModePositionController:
             vel = vel + acc * h
         e = pos - ref.pos_enu_m
         de = vel - ref.vel_enu_m_s
-        law_dhat = dhat
+        law_dhat, acc_ff = dhat, None
         if self._lead is not None:
             # with prediction the command acts at t_s: the estimate is that much older too
             extra = t_s - state.t_s if opts.predict and t_s > state.t_s else 0.0
             law_dhat = self._lead.update(state.t_s, dhat, extra)
-            if ref.jerk_enu_m_s3 is not None:
-                # the reference acceleration is realised as late as the cancellation: lead it by
-                # the trajectory's own (noise-free) jerk; the prediction already moved the
-                # reference to the command's time, so only the inner lag is left
-                ref = dataclasses.replace(ref, acc_enu_m_s2=np.asarray(ref.acc_enu_m_s2, dtype=float)
-                                          + self._lead.tau_s * np.asarray(ref.jerk_enu_m_s3, dtype=float))
-        law = self._law(e, de, ref, law_dhat)
+            # the reference acceleration is realised as late as the cancellation: lead it by the
+            # trajectory's own (noise-free) jerk; the prediction already moved the reference to
+            # the command's time, so only the inner lag is left
+            acc_ff = ref.acc_enu_m_s2 + self._lead.tau_s * ref.jerk_enu_m_s3
+        law = self._law(e, de, ref, law_dhat, acc_ff)
         if law is None:
             return self._invalid(t_s)
         thrust, phi_d, theta_d, sat, u, s = law

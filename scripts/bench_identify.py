@@ -75,7 +75,8 @@ def fly_case(airframe: str, autopilot: str, latency_ms: float, speed: float, out
     else:
         with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", args, log_file=out_dir / "plant.log"):
             link = PymavlinkLink(f"udpin://127.0.0.1:{port}")
-            summary, err = fly_identification(link, _vehicle(airframe), out_dir, base_dir=base)
+            summary, exc = fly_identification(link, _vehicle(airframe), out_dir, base_dir=base)
+            err = str(exc) if exc is not None else None
     wall = json.loads((out_dir / "link.json").read_text()).get("wall_s", math.nan) if reuse else (
         time.monotonic() - t_wall)
     ident = identify_log(out_dir)

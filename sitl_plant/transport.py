@@ -20,6 +20,7 @@ import socket
 from dataclasses import dataclass
 
 from offboard_fxt.errors import UserError
+from offboard_fxt.ports import bind_error, bind_udp
 
 log = logging.getLogger(__name__)
 
@@ -122,15 +123,9 @@ class UdpTransport(Transport):
     """UDP socket bound to ``bind``; replies go to the last sender, or to ``default_remote``."""
 
     def __init__(self, bind: tuple[str, int], default_remote: tuple[str, int] | None = None) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
-        try:
-            self.sock.bind(bind)
-        except OSError as exc:
-            self.sock.close()
-            raise UserError(f"cannot bind UDP {bind[0]}:{bind[1]}: {exc.strerror}") from None
-        self.sock.setblocking(False)
+        # the port alone (no SO_REUSEADDR): a second plant or runtime on it is refused, naming
+        # the holder, instead of sharing the datagrams
+        self.sock = bind_udp(bind[0], bind[1], "sitl-plant", rcvbuf=1 << 20)
         self.remote = default_remote
         self.heard = False
 
@@ -179,12 +174,13 @@ class TcpServerTransport(Transport):
 
     def __init__(self, bind: tuple[str, int]) -> None:
         self.lsock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        # SO_REUSEADDR on TCP only skips TIME_WAIT: Linux still refuses a second listener
         self.lsock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             self.lsock.bind(bind)
         except OSError as exc:
             self.lsock.close()
-            raise UserError(f"cannot listen on TCP {bind[0]}:{bind[1]}: {exc.strerror}") from None
+            raise bind_error(exc, "tcp", bind[0], bind[1], "sitl-plant") from None
         self.lsock.listen(4)
         self.lsock.setblocking(False)
         self.clients: list[socket.socket] = []

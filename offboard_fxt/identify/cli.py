@@ -9,9 +9,10 @@ import sys
 from pathlib import Path
 
 from offboard_fxt.cliargs import positive as _positive
-from offboard_fxt.errors import FlightError, UserError
+from offboard_fxt.errors import UserError
 from offboard_fxt.fieldspec import default_of
 from offboard_fxt.mission.fields import VEHICLE
+from offboard_fxt.runtime.rundir import write_atomic
 
 
 def _vehicle_of(args) -> tuple[dict, str]:
@@ -37,8 +38,63 @@ def _vehicle_of(args) -> tuple[dict, str]:
 
 def cmd_identify(args) -> int:
     """``offboard-fxt identify URL`` or ``offboard-fxt identify --log flight.csv``."""
-    from offboard_fxt.identify.analyze import identify_log
     from offboard_fxt.identify.excite import ExcitationConfig
+    from offboard_fxt.runtime.rundir import check_writable
+
+    if (args.url is None) == (args.log is None):
+        raise UserError("give a vehicle URL to fly, or --log FLIGHT.csv to analyse (not both)")
+    if args.out:
+        check_writable(args.out, "--out")  # before a 44 s flight, not after it
+    if args.url is None:
+        return _fit_and_write(args, Path(args.log), None)
+    from offboard_fxt.identify.flight import fly_identification
+    from offboard_fxt.link.urls import parse_url
+    from offboard_fxt.runtime.cli import StatusLine, _listens, _make_link
+    from offboard_fxt.runtime.rundir import RunDir
+
+    parse_url(args.url)
+    try:
+        excitation = ExcitationConfig(thrust_amplitude=args.amplitude, tilt_step_deg=args.tilt_step_deg)
+    except ValueError as exc:
+        raise UserError(f"--amplitude/--tilt-step-deg: {exc}") from None
+    vehicle, base = _vehicle_of(args)
+    link = _make_link(args.url, args.backend, None) if _listens(args.url) else None
+    try:
+        # a new or empty folder only: a reused --dir never overwrites an earlier flight's data
+        with RunDir.claim(args.dir, "identify", option="--dir") as run:
+            if link is None:
+                link = _make_link(args.url, args.backend, None)
+            status = StatusLine(args.quiet)
+            try:
+                _, err = fly_identification(link, vehicle, run.path, height_m=args.height,
+                                            excitation=excitation, base_dir=base, status=status)
+            except ValueError as exc:
+                raise UserError(str(exc)) from None
+            finally:
+                status.end()
+            if err is not None and not run.flown():
+                raise err  # nothing flown, nothing to fit: the flight's own message
+    finally:
+        if link is not None:
+            link.close()
+    if err is None:
+        return _fit_and_write(args, run.path, None)
+    try:
+        _fit_and_write(args, run.path, err)
+    except Exception as exc:  # noqa: BLE001 - a flight cut short may leave too little to fit
+        if isinstance(exc, UserError):
+            print(f"offboard-fxt: identify: {exc}", file=sys.stderr)
+        else:
+            print(f"offboard-fxt: identify: no fit of the flight cut short ({type(exc).__name__}: {exc})",
+                  file=sys.stderr)
+    raise err
+
+
+def _fit_and_write(args, log: Path, err: Exception | None) -> int:
+    """Fit the log; write ``identified.json``, the figures and (from a complete flight) the
+    vehicle section. With the error of a flight cut short (``err``) no vehicle section is
+    written."""
+    from offboard_fxt.identify.analyze import identify_log
     from offboard_fxt.identify.report import (
         flight_gains,
         identified_values,
@@ -48,35 +104,6 @@ def cmd_identify(args) -> int:
         write_vehicle_yaml,
     )
 
-    if (args.url is None) == (args.log is None):
-        raise UserError("give a vehicle URL to fly, or --log FLIGHT.csv to analyse (not both)")
-    err = None
-    if args.url is not None:
-        from offboard_fxt.identify.flight import fly_identification
-        from offboard_fxt.link.urls import parse_url
-        from offboard_fxt.runtime.cli import StatusLine, _make_link, _run_dir
-
-        parse_url(args.url)
-        try:
-            excitation = ExcitationConfig(thrust_amplitude=args.amplitude, tilt_step_deg=args.tilt_step_deg)
-        except ValueError as exc:
-            raise UserError(f"--amplitude/--tilt-step-deg: {exc}") from None
-        vehicle, base = _vehicle_of(args)
-        out = _run_dir(args.dir, "identify")
-        status = StatusLine(args.quiet)
-        link = _make_link(args.url, args.backend, None)
-        try:
-            _, err = fly_identification(link, vehicle, out, height_m=args.height, excitation=excitation,
-                                        base_dir=base, status=status)
-        except ValueError as exc:
-            raise UserError(str(exc)) from None
-        finally:
-            status.end()
-        if err and not (out / "flight.csv").exists():
-            raise FlightError(err)  # nothing flown, nothing to fit: the flight's own message
-        log = out
-    else:
-        log = Path(args.log)
     ident = identify_log(log)
     log_dir = Path(ident.source)
     cfg_vehicle = ident.config.get("vehicle", {}) if isinstance(ident.config.get("vehicle"), dict) else {}
@@ -85,18 +112,35 @@ def cmd_identify(args) -> int:
     fg = flight_gains(ident, float(g))
     vehicle = vehicle_section(ident, mass_kg=float(mass), g_m_s2=float(g))
     print_report(ident, fg)
-    figs = plot_fits(ident, log_dir / "figures")
-    (log_dir / "identified.json").write_text(json.dumps(
-        {**identified_values(ident), "vehicle": vehicle, "gains": dataclasses.asdict(fg.gains),
-         "theorem6_bound_s": fg.theorem6_bound_s, "tau_eff_s": fg.tau_eff_s}, indent=2, default=str) + "\n")
-    if ident.vertical is not None:
+    try:
+        figs = plot_fits(ident, log_dir / "figures")
+    except OSError as exc:
+        print(f"offboard-fxt: identify: figures skipped: {exc.strerror or exc}", file=sys.stderr)
+        figs = []
+    flight_note = None if err is None else str(err)
+    fits = log_dir / "identified.json"
+    try:
+        write_atomic(fits, json.dumps(
+            {**identified_values(ident), "vehicle": vehicle, "gains": dataclasses.asdict(fg.gains),
+             "theorem6_bound_s": fg.theorem6_bound_s, "tau_eff_s": fg.tau_eff_s,
+             "complete": ident.complete and err is None, "flight_error": flight_note},
+            indent=2, default=str) + "\n")
+    except OSError as exc:
+        raise UserError(f"{fits}: cannot write ({exc.strerror or exc})") from None
+    if ident.vertical is not None and err is None:
         dest = Path(args.out) if args.out else log_dir / "vehicle.yaml"
-        write_vehicle_yaml(dest, ident, vehicle, fg)
+        try:
+            write_vehicle_yaml(dest, ident, vehicle, fg)
+        except OSError as exc:
+            raise UserError(f"{dest}: cannot write ({exc.strerror or exc})") from None
         print(f"vehicle section: {dest}")
-    print(f"log: {log_dir / 'flight.csv'}  fits: {log_dir / 'identified.json'}  figures: {len(figs)} "
-          f"in {log_dir / 'figures'}")
-    if err:
-        raise FlightError(err)
+    elif err is not None:
+        # the fits of a flight cut short are shown, not handed on as a vehicle to fly
+        print("offboard-fxt: identify: no vehicle section written: the identification flight did not "
+              f"complete; 'offboard-fxt identify --log {log_dir}' fits what was flown", file=sys.stderr)
+    print(f"log: {log_dir / 'flight.csv'}  fits: {fits}  figures: {len(figs)} in {log_dir / 'figures'}")
+    if err is not None:
+        return 1
     if not ident.complete:
         missing = [name for name, f in (("thrust (vertical response)", ident.vertical), ("roll", ident.roll),
                                         ("pitch", ident.pitch)) if f is None]

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import json
 import logging
 import math
@@ -30,6 +31,7 @@ import numpy as np
 from offboard_fxt import frames
 from offboard_fxt.identify.excite import ExcitationConfig, ExcitedController, make_schedule
 from offboard_fxt.identify.mission import SETTLE_S, identification_mission
+from offboard_fxt.runtime.rundir import write_atomic
 
 _log = logging.getLogger(__name__)
 
@@ -66,16 +68,21 @@ class Recorder:
             self.imu.append((m.time_usec * 1e-6, m.xacc, m.yacc, m.zacc))
 
     def write(self, directory: Path) -> None:
-        """Write ``attitude.csv``, ``target.csv`` and (when any came) ``imu.csv``."""
+        """Write ``attitude.csv``, ``target.csv`` and (when any came) ``imu.csv``, each whole."""
         files = [("attitude.csv", ("t_s", "roll_rad", "pitch_rad", "yaw_rad"), self.attitude),
                  ("target.csv", ("t_s", "thrust", "roll_rad", "pitch_rad"), self.target)]
         if self.imu:
             files.append(("imu.csv", ("t_s", "xacc_frd_m_s2", "yacc_frd_m_s2", "zacc_frd_m_s2"), self.imu))
         for name, cols, rows in files:
-            with (directory / name).open("w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(cols)
-                w.writerows([[f"{v:.10g}" for v in r] for r in rows])
+            _write_csv(directory / name, cols, [[f"{v:.10g}" for v in r] for r in rows])
+
+
+def _write_csv(path: Path, header, rows) -> None:
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(header)
+    w.writerows(rows)
+    write_atomic(path, buf.getvalue())
 
 
 class RecordingLink:
@@ -151,10 +158,8 @@ class ExcitationLog:
         return ctrl
 
     def write(self, path: Path) -> None:
-        with path.open("w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(("t_s", "d_thrust", "d_roll_rad", "d_pitch_rad", "window"))
-            w.writerows([[f"{r[0]:.10g}", f"{r[1]:.6g}", f"{r[2]:.6g}", f"{r[3]:.6g}", r[4]] for r in self.rows])
+        _write_csv(path, ("t_s", "d_thrust", "d_roll_rad", "d_pitch_rad", "window"),
+                   [[f"{r[0]:.10g}", f"{r[1]:.6g}", f"{r[2]:.6g}", f"{r[3]:.6g}", r[4]] for r in self.rows])
 
 
 def _hold_start_s(traj) -> float:
@@ -182,7 +187,7 @@ def build_plan(vehicle: dict, out_dir: Path, *, height_m: float, excitation: Exc
     out_dir.mkdir(parents=True, exist_ok=True)
     text = identification_mission(vehicle, height_m=height_m, excitation=excitation)
     path = out_dir / "identify_mission.yaml"
-    path.write_text(text)
+    write_atomic(path, text)
     mission = parse_mission_text(text, str(path), base_dir=base_dir)
     raise_on_violation(summarize(mission))
     plan = plan_from_mission(mission, runtime)
@@ -204,12 +209,16 @@ def build_plan(vehicle: dict, out_dir: Path, *, height_m: float, excitation: Exc
 
 def fly_identification(link, vehicle: dict, out_dir: Path, *, height_m: float = 1.5,
                        excitation: ExcitationConfig | None = None, base_dir: str = ".",
-                       runtime=None, status=None) -> tuple[dict | None, str | None]:
+                       runtime=None, status=None) -> tuple[dict | None, Exception | None]:
     """Fly the identification mission on a link; write the log and the extra files.
 
     Returns
     -------
-    (summary or None, error message or None)
+    summary : dict or None
+        The flight's summary (from memory), None if the flight never started.
+    error : FlightError or None
+        How the flight ended, if not as planned (a :class:`FlightInterrupted` after a signal),
+        or an ``OSError`` when the extra files could not be written.
     """
     from offboard_fxt.errors import FlightError
     from offboard_fxt.runtime.flight import Flight
@@ -221,22 +230,27 @@ def fly_identification(link, vehicle: dict, out_dir: Path, *, height_m: float = 
     rec = Recorder()
     rlink = RecordingLink(link, rec)
     flight = Flight(rlink, plan, out_dir, status=status)
-    err = None
+    err: Exception | None = None
     t0 = time.monotonic()
     try:
         flight.run()
     except FlightError as exc:
-        err = str(exc)
+        err = exc
     finally:
-        rec.write(out_dir)
-        exlog.write(out_dir / "excitation.csv")
         tel = getattr(link, "telemetry", None)
         stats = getattr(link, "stats", None)
-        (out_dir / "link.json").write_text(json.dumps({
-            "rtt_s": list(getattr(stats, "rtt_s", []) or []),
-            "speed": tel.clock.speed if tel is not None else 1.0,
-            "wall_s": time.monotonic() - t0,
-        }) + "\n")
-    summary_path = out_dir / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
-    return summary, err
+        try:
+            rec.write(out_dir)
+            exlog.write(out_dir / "excitation.csv")
+            write_atomic(out_dir / "link.json", json.dumps({
+                "rtt_s": list(getattr(stats, "rtt_s", []) or []),
+                "speed": tel.clock.speed if tel is not None else 1.0,
+                "wall_s": time.monotonic() - t0,
+            }) + "\n")
+        except OSError as exc:
+            # the flight's own error says more; without one, the fit cannot run on what is missing
+            _log.warning("identification files in %s not written: %s", out_dir, exc.strerror or exc)
+            if err is None:
+                err = FlightError(f"identification files in {out_dir} not written "
+                                  f"({exc.strerror or exc})")
+    return flight.last_summary, err

@@ -10,6 +10,7 @@ from pathlib import Path
 import yaml
 
 from offboard_fxt.identify.analyze import Identification
+from offboard_fxt.runtime.rundir import write_atomic
 
 
 def flight_gains(ident: Identification, g_m_s2: float = 9.81):
@@ -77,9 +78,14 @@ def identified_values(ident: Identification) -> dict:
 
 def write_vehicle_yaml(path: Path, ident: Identification, vehicle: dict, fg) -> Path:
     """Write the ``vehicle:``, ``controller:``, ``observer:`` and ``loop:`` sections as mission YAML
-    (``fg``: :class:`~offboard_fxt.control.tuning.FlightGains`)."""
+    (``fg``: :class:`~offboard_fxt.control.tuning.FlightGains`), whole (a temporary file renamed
+    over ``path``). An identification without every fit says so in the file's first line."""
     v = ident.vertical
-    lines = [
+    missing = [name for name, f in (("thrust (vertical response)", ident.vertical),
+                                    ("roll", ident.roll), ("pitch", ident.pitch)) if f is None]
+    lines = [f"# INCOMPLETE identification: no fit of {', '.join(missing)}; what is missing is the "
+             "starting airframe's value or a default. Check before flying."] if missing else []
+    lines += [
         "# Identified by offboard-fxt identify from " + ident.source,
         "# Paste these sections into a mission file (offboard_fxt/examples/missions/ for examples).",
     ]
@@ -102,8 +108,7 @@ def write_vehicle_yaml(path: Path, ident: Identification, vehicle: dict, fg) -> 
     doc = {"vehicle": vehicle,
            "controller": {"name": "fxt", "gains": {k: round(x, 4) for k, x in dataclasses.asdict(fg.gains).items()}},
            "observer": _plain(dataclasses.asdict(fg.observer)), "loop": loop}
-    path.write_text("\n".join(lines) + "\n" + yaml.safe_dump(doc, sort_keys=False))
-    return path
+    return write_atomic(path, "\n".join(lines) + "\n" + yaml.safe_dump(doc, sort_keys=False))
 
 
 def _plain(d: dict) -> dict:

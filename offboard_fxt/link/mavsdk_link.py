@@ -34,6 +34,7 @@ from offboard_fxt.link.dialects import PX4, ModeRequest
 from offboard_fxt.link.setpoint import AttitudeSetpoint, check_setpoint
 from offboard_fxt.link.telemetry import Telemetry
 from offboard_fxt.link.urls import LinkUrl, parse_url
+from offboard_fxt.ports import check_udp_free
 
 _log = logging.getLogger(__name__)
 _mavsdk_log = logging.getLogger(__name__ + ".mavsdk")
@@ -100,6 +101,10 @@ class MavsdkLink:
             from mavsdk.logging import log_subscribe
         except ImportError as exc:  # pragma: no cover - mavsdk is a dependency
             raise UserError(f"--backend mavsdk needs the mavsdk package: {exc}") from exc
+        if self.url.kind == "udpin":
+            # MAVSDK binds with SO_REUSEADDR and would share a port another program listens on:
+            # refuse one that is held (an exclusive probe, released just before MAVSDK binds)
+            check_udp_free(self.url.host, self.url.port, self.url.text or self.url.mavsdk())
         log_subscribe(_quiet_log)
         self._mav = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
         result = self._mav.add_any_connection(self.url.mavsdk())

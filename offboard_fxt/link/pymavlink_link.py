@@ -8,6 +8,7 @@ TIMESYNC.
 
 from __future__ import annotations
 
+import errno
 import logging
 import math
 import os
@@ -34,6 +35,7 @@ from offboard_fxt.link.dialects import (  # noqa: E402
 from offboard_fxt.link.setpoint import AttitudeSetpoint, check_setpoint  # noqa: E402
 from offboard_fxt.link.telemetry import Telemetry  # noqa: E402
 from offboard_fxt.link.urls import LinkUrl, parse_url  # noqa: E402
+from offboard_fxt.ports import bind_error, bind_udp  # noqa: E402
 from offboard_fxt.signing import load_signing_key  # noqa: F401  (re-exported)
 
 mavlink = mavutil.mavlink
@@ -120,6 +122,108 @@ class TermiosSerial(mavutil.mavfile):
             pass
 
 
+class ExclusiveUdpIn(mavutil.mavudp):
+    """pymavlink's listening UDP socket, bound to its port alone.
+
+    ``mavutil.mavudp`` sets ``SO_REUSEADDR`` before it binds a ``udpin`` port, so a second
+    program listening on a live flight's port binds it as well and takes part of the vehicle's
+    telemetry (Linux hands each datagram to one of the sockets). Here the socket is bound
+    without it (:func:`offboard_fxt.ports.bind_udp`): the second program is refused, with the
+    holder named. The rest is pymavlink's server behaviour (reply to every peer heard).
+
+    Parameters
+    ----------
+    host, port : str, int
+        Local address to bind.
+    """
+
+    def __init__(self, host: str, port: int, *, source_system: int = 255, source_component: int = 0,
+                 what: str = ""):
+        sock = bind_udp(host, port, what or f"udpin://{host}:{port}")
+        # pymavlink's constructor as a sender (it binds nothing then), turned into the server
+        super().__init__(f"{host}:{port}", input=False, source_system=source_system,
+                         source_component=source_component)
+        self.port.close()
+        self.port = sock
+        self.fd = sock.fileno()
+        self.udp_server = True
+        self.destination_addr = None
+
+    def discard_pending(self) -> int:
+        """Drop every datagram queued on the socket; return how many (stale before a connect)."""
+        n = 0
+        while True:
+            try:
+                self.port.recvfrom(65535)
+            except (BlockingIOError, InterruptedError, ConnectionRefusedError):
+                return n
+            except OSError:
+                return n
+            n += 1
+
+
+class TcpClient(mavutil.mavtcp):
+    """pymavlink's TCP client without its reconnect path.
+
+    ``mavutil.mavtcp`` with ``autoreconnect`` prints a line and reconnects with a blocking
+    ``connect`` on every read and write once the peer has gone (and its ``close`` then fails on the
+    socket it dropped). A vehicle that closes the connection here ends the link: the reason is
+    kept in :attr:`closed_reason`, reads return nothing, writes are dropped, and the runtime ends
+    the flight as a lost link at once.
+    """
+
+    def __init__(self, host: str, port: int, *, source_system: int = 255, source_component: int = 0):
+        self.closed_reason: str | None = None
+        # retries=0: one attempt, silent (pymavlink prints and sleeps 1 s per retry); the link
+        # retries a refused connection itself
+        super().__init__(f"{host}:{port}", autoreconnect=False, source_system=source_system,
+                         source_component=source_component, retries=0)
+
+    def _lost(self, why: str) -> None:
+        if self.closed_reason is None:
+            self.closed_reason = why
+        if self.port is not None:
+            try:
+                self.port.close()
+            except OSError:
+                pass
+            self.port = None
+        self.fd = None
+
+    def recv(self, n=None) -> bytes:
+        # what is there, not the few bytes the parser asks for next (one call per chunk)
+        if self.port is None:
+            return b""
+        try:
+            data = self.port.recv(4096)
+        except (BlockingIOError, InterruptedError):
+            return b""
+        except OSError as exc:
+            self._lost(f"the TCP connection failed ({exc.strerror or exc})")
+            return b""
+        if not data:
+            self._lost("the vehicle closed the TCP connection")
+        return data
+
+    def write(self, buf) -> None:
+        if self.port is None:
+            return
+        try:
+            self.port.send(buf)
+        except (BlockingIOError, InterruptedError):
+            pass  # send buffer full: dropped, as a radio would
+        except OSError as exc:
+            self._lost(f"the TCP connection failed ({exc.strerror or exc})")
+
+    def close(self) -> None:
+        if self.port is not None:
+            try:
+                self.port.close()
+            except OSError:
+                pass
+            self.port = None
+
+
 class PymavlinkLink:
     """Connection to one autopilot through pymavlink.
 
@@ -186,21 +290,24 @@ class PymavlinkLink:
                 time.sleep(0.25)
 
     def _open_once(self, u: LinkUrl, kwargs: dict):
+        ids = dict(source_system=self.source_system, source_component=self.source_component)
         try:
             if u.kind == "serial" and os.name == "posix":
                 conn = TermiosSerial(u.device, u.baud, self.source_system, self.source_component)
             elif u.kind == "serial":
                 conn = mavutil.mavlink_connection(u.device, baud=u.baud, **kwargs)
             elif u.kind == "tcpout":
-                # one attempt per call, silent: pymavlink's own retries print a line and sleep
-                # 1 s each (ten lines before the error); _open retries quietly instead
-                conn = mavutil.mavlink_connection(u.pymavlink(), retries=0, **kwargs)
+                conn = TcpClient(u.host, u.port, **ids)
+            elif u.kind == "udpin":
+                conn = ExclusiveUdpIn(u.host, u.port, what=u.text or u.pymavlink(), **ids)
             else:
                 conn = mavutil.mavlink_connection(u.pymavlink(), **kwargs)
         except (OSError, ValueError) as exc:
+            if isinstance(exc, OSError) and exc.errno == errno.EADDRINUSE and u.kind == "tcpin":
+                raise bind_error(exc, "tcp", u.host, u.port, u.text or u.pymavlink()) from None
             reason = getattr(exc, "strerror", None) or str(exc)
             raise UserError(f"cannot open {u.text or u.pymavlink()}: {reason}") from exc
-        if u.kind in ("tcpout", "tcpin"):
+        if u.kind == "tcpin":
             # pymavlink reads a stream a few bytes at a time (what the parser asks for next): two
             # or more system calls per message. Read what is there; the parser keeps the rest.
             _recv = conn.recv
@@ -211,6 +318,11 @@ class PymavlinkLink:
         if self.signing_key is not None:
             conn.setup_signing(self.signing_key, sign_outgoing=True, allow_unsigned_callback=None)
         return conn
+
+    @property
+    def closed_reason(self) -> str | None:
+        """Why the connection ended by itself (the vehicle closed a TCP connection), else None."""
+        return getattr(self.conn, "closed_reason", None)
 
     def close(self) -> None:
         """Close the connection (idempotent)."""
@@ -273,7 +385,15 @@ class PymavlinkLink:
         """
         deadline = time.monotonic() + timeout_s
         seen_other = set()
+        if isinstance(self.conn, ExclusiveUdpIn):
+            # what queued while the mission loaded is old: stamped now, it would skew the clocks
+            dropped = self.conn.discard_pending()
+            if dropped:
+                _log.debug("dropped %d datagrams queued before the connection", dropped)
         while time.monotonic() < deadline:
+            if self.closed_reason:
+                raise FlightError(f"{self.url.text or self.url.pymavlink()}: {self.closed_reason} "
+                                  "before its first heartbeat")
             self._heartbeat_out(time.monotonic())
             self._wait_readable(0.05)
             for m in self._recv_all():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -128,6 +127,8 @@ def _load_plan(args):
 
 
 def _make_link(url: str, backend: str, signing_key: str | None):
+    """Open the link (a listening URL binds its port now, alone: a port another program holds
+    is refused here, naming it, before anything is sent)."""
     if backend == "mavsdk":
         if signing_key:
             raise UserError("--signing-key needs the pymavlink backend (MAVSDK cannot sign)")
@@ -141,20 +142,25 @@ def _make_link(url: str, backend: str, signing_key: str | None):
     return PymavlinkLink(url, signing_key=key)
 
 
-def _run_dir(base: str | None, prefix: str) -> Path:
-    if base:
-        return Path(base)
-    return Path("runs") / f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}"
+def _listens(url: str) -> bool:
+    """Whether the link binds a port of its own (``udpin``, ``tcpin``): opened first, so a second
+    program on a live flight's port is refused within a second."""
+    from offboard_fxt.link.urls import parse_url
+
+    return parse_url(url).kind in ("udpin", "tcpin")
 
 
-def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | None]:
+def _fly(link, url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | None, str | None]:
+    """Fly ``plan`` over an open ``link``; the summary (from memory: also when it could not be
+    written), the flight's error, and a line saying where the summary went if not to ``log_dir``."""
     from offboard_fxt.errors import FlightError
     from offboard_fxt.runtime.flight import Flight
+    from offboard_fxt.runtime.flightlog import summary_text
+    from offboard_fxt.runtime.rundir import keep_summary
 
     if not args.quiet:
         print(f"waiting for an autopilot heartbeat on {url} (up to {plan.runtime.connect_timeout_s:g} s)",
               file=sys.stderr, flush=True)
-    link = _make_link(url, args.backend, getattr(args, "signing_key", None))
     status = StatusLine(args.quiet)
     flight = Flight(link, plan, log_dir, status=status)
     err = None
@@ -164,11 +170,10 @@ def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | 
         err = exc  # raised again by the command after the table, with its exit code
     finally:
         status.end()
-    summary_path = log_dir / "summary.json"
-    import json
-
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
-    return summary, err
+    summary, note = flight.last_summary, None
+    if summary is not None and flight.log is not None and flight.log.summary_error is not None:
+        note = keep_summary(summary_text(summary), flight.log.summary_path)
+    return summary, err, note
 
 
 def _written(out: Path, figures: list) -> str:
@@ -180,20 +185,36 @@ def _written(out: Path, figures: list) -> str:
     return "  ".join(parts)
 
 
+def _report(summary: dict | None, title: str, out: Path, figures: list, note: str | None) -> None:
+    """The metrics table, what was written, and where a summary went that could not go to ``out``."""
+    if summary:
+        print_summary(summary, title)
+    written = _written(out, figures)
+    if written:
+        print(written)
+    if note:
+        print(f"offboard-fxt: {note}", file=sys.stderr)
+
+
 # --------------------------------------------------------------------------- commands
 def cmd_fly(args) -> int:
     """``offboard-fxt fly URL --mission FILE``."""
     from offboard_fxt.link.urls import parse_url
+    from offboard_fxt.runtime.rundir import RunDir
 
     parse_url(args.url)  # a bad URL is a one-line error before anything starts
-    plan = _load_plan(args)
-    log_dir = _run_dir(args.log, "fly")
-    summary, err = _fly(args.url, args, log_dir, plan)
-    if summary:
-        print_summary(summary, "fly")
-    written = _written(log_dir, [])
-    if written:
-        print(written)
+    signing_key = getattr(args, "signing_key", None)
+    link = _make_link(args.url, args.backend, signing_key) if _listens(args.url) else None
+    try:
+        with RunDir.claim(args.log, "fly", option="--log") as run:
+            plan = _load_plan(args)
+            if link is None:
+                link = _make_link(args.url, args.backend, signing_key)
+            summary, err, note = _fly(link, args.url, args, run.path, plan)
+            _report(summary, "fly", run.path, [], note)
+    finally:
+        if link is not None:
+            link.close()
     if err:
         raise err
     return 0
@@ -201,14 +222,11 @@ def cmd_fly(args) -> int:
 
 def cmd_demo(args) -> int:
     """``offboard-fxt demo``: sitl-plant subprocess + the paper helix + table + figures."""
+    from offboard_fxt.runtime.rundir import RunDir
+
     plan = _load_plan(args)  # a bad mission is an error before the plant starts
-    out = _run_dir(args.out, "demo")
-    created = not out.exists()
-    try:
-        return _demo(args, plan, out)
-    finally:
-        if created and not (out / "flight.csv").exists():
-            shutil.rmtree(out, ignore_errors=True)  # nothing was flown: leave no empty run folder
+    with RunDir.claim(args.out, "demo", option="--out") as run:  # nothing flown: no folder left
+        return _demo(args, plan, run.path)
 
 
 def _demo(args, plan, out: Path) -> int:
@@ -216,6 +234,8 @@ def _demo(args, plan, out: Path) -> int:
     from offboard_fxt.runtime.plot import plot_log
 
     port, plant_port = free_port(), free_port()
+    url = f"udpin://127.0.0.1:{port}"
+    link = _make_link(url, args.backend, None)  # the runtime's port is ours before the plant starts
     plant_args = ["--speed", str(args.speed), "--autopilot", args.autopilot,
                   "--disturbance", args.disturbance, "--latency-ms", str(args.latency_ms),
                   "--jitter-ms", str(args.jitter_ms), "--loss", str(args.loss)]
@@ -230,22 +250,22 @@ def _demo(args, plan, out: Path) -> int:
     # PX4 SITL addressing: the plant binds its own port and sends to ours until we answer
     plant = PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", plant_args + ["--quiet"],
                          log_file=out / "plant.log")
-    with plant:  # waits until the plant is up; its own error, if it exits, is the message
-        summary, err = _fly(f"udpin://127.0.0.1:{port}", args, out, plan)
-        died = plant.exited_early()
+    try:
+        with plant:  # waits until the plant is up; its own error, if it exits, is the message
+            summary, err, note = _fly(link, url, args, out, plan)
+            died = plant.exited_early()
+    finally:
+        link.close()
     if died:
         print(f"offboard-fxt: {died}", file=sys.stderr)
     figs = []
     if (out / "flight.csv").exists():
         try:
             figs = plot_log(out, out / "figures")
-        except UserError as exc:
-            print(f"offboard-fxt: figures skipped: {exc}", file=sys.stderr)
-    if summary:
-        print_summary(summary, "demo")
-    written = _written(out, figs)
-    if written:
-        print(written)
+        except (UserError, OSError) as exc:
+            why = getattr(exc, "strerror", None) or exc
+            print(f"offboard-fxt: figures skipped: {why}", file=sys.stderr)
+    _report(summary, "demo", out, figs, note)
     if err:
         raise err
     return 0

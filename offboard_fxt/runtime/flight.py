@@ -165,6 +165,10 @@ class Flight:
         self.ages_s = self.rec.ages_s
         self.sent_times_vehicle = self.rec.sent_times_vehicle
         self.log: FlightLog | None = None
+        self._log_lost: str | None = None  # why the flight log stopped, once it has
+        self.last_summary: dict | None = None
+        """The summary of the flight :meth:`run` flew, kept in memory (also when it could not be
+        written next to the log)."""
 
     # ------------------------------------------------------------------ signals
     def _on_signal(self, signum, frame) -> None:
@@ -251,11 +255,16 @@ class Flight:
             if old is not None:
                 signal.signal(signal.SIGINT, old[0])
                 signal.signal(signal.SIGTERM, old[1])
-            summary = self.summary()
             if self.log is not None:
-                self.log.close()
+                self.log.close()  # a failed last flush is a lost log too
+                self._note_log_lost()
+            summary = self.last_summary = self.summary()
+            if self.log is not None:
                 self.log.write_summary(summary)
-            self.link.close()
+            try:
+                self.link.close()
+            except Exception as exc:  # noqa: BLE001 - the flight is over; its result matters
+                _log.warning("closing the link: %s: %s", type(exc).__name__, exc)
         if self._signum is not None:
             raise FlightInterrupted(self.error or "interrupted", self._signum)
         if self.error:
@@ -446,15 +455,54 @@ class Flight:
         tel = self.link.telemetry
         if tel is None or self.sm.finished:
             return None
+        closed = getattr(self.link, "closed_reason", None)
         seen = [w for w in (tel.last_heartbeat_wall_s, tel.latest.wall_s if tel.latest else math.nan)
                 if math.isfinite(w)]
         silent_s = self.clock() - max(seen) if seen else 0.0
-        if silent_s <= self.cfg.link_lost_s:
+        if closed:
+            # a closed connection carries nothing more: no reason to wait out link_lost_s
+            why = closed
+        elif silent_s <= self.cfg.link_lost_s:
             return None
+        else:
+            why = f"nothing from the vehicle for {silent_s:.1f} s"
         before = f"{self.fault.message}; " if self.fault is not None else ""
-        return (f"{before}link lost in {self.sm.phase.value}: nothing from the vehicle for {silent_s:.1f} s "
+        return (f"{before}link lost in {self.sm.phase.value}: {why} "
                 f"(last seen in {tel.mode_name()}, {'armed' if tel.armed else 'disarmed'}); "
                 "stopped, the autopilot has control")
+
+    def _note_log_lost(self) -> None:
+        """Once the flight log has stopped (disk full, file too large, directory gone), the flight
+        cannot succeed: the result names the log, whatever the flight did besides."""
+        if self.log is None or self.log.error is None:
+            return
+        if self._log_lost is None:
+            self._log_lost = self.log.error
+        if self.error is not None and self._log_lost not in self.error:
+            self.error = f"{self.error}; {self._log_lost}"
+        elif self.error is None and self.sm.finished:
+            self.error = self._log_lost
+
+    def _check_log(self) -> bool:
+        """End the flight when its log is lost: land if airborne, stop if not armed yet.
+
+        Returns
+        -------
+        bool
+            True when the loss was acted on in this tick.
+        """
+        if self.log is None or self.log.error is None or self._log_lost is not None:
+            return False
+        self._log_lost = self.log.error
+        tel = self.link.telemetry
+        if self.sm.flying or (self.sm.phase == Phase.ARMING and tel.armed):
+            self._land(f"{self._log_lost}: landing")
+            return True
+        if self.sm.phase in (Phase.WAIT_READY, Phase.STREAMING, Phase.OFFBOARD, Phase.ARMING):
+            self.streaming = False
+            self._fail(f"{self._log_lost}; the vehicle was not armed")
+            return True
+        return False  # already holding or landing: that goes on, the result names the log
 
     def _supervise(self) -> None:
         tel = self.link.telemetry
@@ -462,6 +510,8 @@ class Flight:
         if lost is not None:
             self.streaming = False
             self._fail(lost)
+            return
+        if self._check_log():
             return
         if self._hold_stop_requested and self.sm.phase not in (Phase.FAILED, Phase.DONE):
             if self.fault is None or self.fault.kind != "interrupt":
@@ -612,6 +662,8 @@ class Flight:
                 self._fail(f"{self.fault.message}; landed and disarmed")
             elif self._signum is not None:
                 self._fail(f"interrupted by {signal.Signals(self._signum).name}: landed and disarmed")
+            elif self._log_lost is not None:
+                self._fail(f"{self._log_lost}; landed and disarmed")
             else:
                 self._go(Event.DISARMED, "disarmed")
             return

@@ -14,11 +14,13 @@ import csv
 import json
 import logging
 import math
+import os
 from pathlib import Path
 
 import numpy as np
 
 from offboard_fxt.errors import UserError
+from offboard_fxt.runtime.rundir import write_atomic
 
 _log = logging.getLogger(__name__)
 
@@ -95,11 +97,14 @@ class FlightLog:
         self.meta_path = self.dir / META_NAME
         self.summary_path = self.dir / "summary.json"
         self.error: str | None = None
-        """Why logging stopped (a write failed: disk full, file too large...), else None."""
+        """Why logging stopped (a write failed: disk full, file too large...; the file was
+        deleted), else None."""
+        self.summary_error: str | None = None
+        """Why the summary could not be written, else None."""
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
             meta = {**LOG_FORMAT, "columns": list(COLUMNS), "config": config}
-            self.meta_path.write_text(dumps_strict(meta, indent=1, sort_keys=True) + "\n")
+            write_atomic(self.meta_path, dumps_strict(meta, indent=1, sort_keys=True) + "\n")
             self._f = self.csv_path.open("w", newline="")
             self._w = csv.writer(self._f)
             self._w.writerow(COLUMNS)
@@ -108,10 +113,12 @@ class FlightLog:
             raise UserError(f"flight log {self.dir}: cannot write ({exc.strerror or exc})") from None
         self.rows = 0
 
-    def _failed(self, exc: OSError) -> None:
+    def _failed(self, exc: OSError | str) -> None:
         # in flight a log failure must not stop the control loop: stop logging, tell the user once
+        # (the runtime then ends the flight)
         if self.error is None:
-            self.error = f"flight log {self.csv_path}: write failed ({exc.strerror or exc}); logging stopped"
+            why = exc if isinstance(exc, str) else f"write failed ({exc.strerror or exc})"
+            self.error = f"flight log {self.csv_path}: {why}; logging stopped"
             _log.warning("%s", self.error)
 
     def row(self, values: dict) -> None:
@@ -123,6 +130,9 @@ class FlightLog:
             self.rows += 1
             if self.rows % 50 == 0:
                 self._f.flush()
+                if os.fstat(self._f.fileno()).st_nlink == 0:
+                    # writes into a deleted file succeed and are lost with it
+                    self._failed("the file was deleted")
         except OSError as exc:
             self._failed(exc)
 
@@ -138,15 +148,21 @@ class FlightLog:
             except OSError:
                 pass  # the buffer that could not be flushed is already reported
 
-    def write_summary(self, summary: dict) -> Path:
-        """Write the JSON summary next to the CSV; return its path (removed if the write fails,
-        so no truncated JSON is left behind)."""
+    def write_summary(self, summary: dict) -> Path | None:
+        """Write the JSON summary next to the CSV, whole (:func:`write_atomic`); return its path,
+        or None when it could not be written (:attr:`summary_error` says why)."""
         try:
-            self.summary_path.write_text(dumps_strict(summary, indent=2) + "\n")
+            write_atomic(self.summary_path, summary_text(summary))
         except OSError as exc:
-            self._failed(exc)
-            self.summary_path.unlink(missing_ok=True)
+            self.summary_error = f"{self.summary_path}: {exc.strerror or exc}"
+            _log.info("summary not written: %s", self.summary_error)
+            return None
         return self.summary_path
+
+
+def summary_text(summary: dict) -> str:
+    """The summary as the strict JSON text of ``summary.json``."""
+    return dumps_strict(summary, indent=2) + "\n"
 
 
 def _fmt(v):

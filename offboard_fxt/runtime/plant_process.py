@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from offboard_fxt.errors import UserError
+from offboard_fxt.ports import PortInUse, in_use_message, port_is_bound
 
 
 def free_port(kind: int = socket.SOCK_DGRAM) -> int:
@@ -44,24 +45,6 @@ def _local_port(mavlink_url: str) -> tuple[str, int] | None:
     except ValueError:
         return None
     return None
-
-
-def _port_is_bound(kind: str, port: int) -> bool | None:
-    """Whether some process has bound (UDP) or listens on (TCP) ``port``, read passively from
-    ``/proc/net`` (a probing bind could steal the port from the plant); None off Linux."""
-    found = False
-    for name in (kind, kind + "6"):
-        try:
-            lines = Path("/proc/net", name).read_text().splitlines()[1:]
-        except OSError:
-            if name == kind:
-                return None
-            continue
-        for ln in lines:
-            f = ln.split()
-            if len(f) > 3 and int(f[1].rsplit(":", 1)[1], 16) == port and (kind == "udp" or f[3] == "0A"):
-                found = True
-    return found
 
 
 class PlantProcess:
@@ -104,6 +87,16 @@ class PlantProcess:
             If the plant exits before it is up (bad arguments: its own message is shown), or does
             not open its port within ``ready_timeout_s``.
         """
+        bound = _local_port(self.mavlink_url)
+        held = port_is_bound(*bound) if bound is not None else None
+        if held:
+            # someone else's socket: the plant would refuse the port, and the wait below would
+            # take that socket for the plant's
+            parts = self.mavlink_url.split(":")
+            host = parts[1] if parts[0] in ("udpin", "tcpin") else "127.0.0.1"
+            raise PortInUse(in_use_message(bound[0], host, bound[1], "sitl-plant"))
+        if held is None:
+            bound = None  # no /proc/net: only the short wait for an early exit
         if self.log_file is None:
             # a file, never a pipe: the plant's status line would fill an unread pipe and block it
             self.log_file = Path(tempfile.mkdtemp(prefix="sitl-plant-")) / "plant.log"
@@ -114,9 +107,6 @@ class PlantProcess:
             self.cmd, stdout=self._out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
             start_new_session=True, preexec_fn=_die_with_parent,
         )
-        bound = _local_port(self.mavlink_url)
-        if bound is not None and _port_is_bound(*bound) is None:
-            bound = None  # no /proc/net: only the short wait for an early exit
         deadline = time.monotonic() + (ready_timeout_s if bound else 0.2)
         while True:
             time.sleep(0.05)
@@ -124,7 +114,7 @@ class PlantProcess:
                 msg = self.last_message()
                 self._close_out()
                 raise UserError(f"sitl-plant exited at start (code {self.proc.returncode}): {msg}")
-            if bound is not None and _port_is_bound(*bound):
+            if bound is not None and port_is_bound(*bound):
                 return self
             if time.monotonic() > deadline:
                 if bound is None:

@@ -18,6 +18,7 @@ VOCABULARY = {
     "offboard_fxt.errors": "UserError / ConfigError: one-line errors, no math",
     "offboard_fxt.cliargs": "argparse value types of both command lines (finite, port, ...)",
     "offboard_fxt.signing": "the signing-key file format both ends of the link must read alike",
+    "offboard_fxt.ports": "exclusive binds and who holds a port (operating-system plumbing, no math)",
 }
 # (plant module, function) -> offboard_fxt modules it may import inside that function only
 ENTRY_POINTS = {

@@ -102,13 +102,14 @@ def test_plant_process_returns_once_the_plant_has_bound_its_port(tmp_path):
     """GIVEN a plant started through PlantProcess on a free UDP port
     THEN when ``start`` returns the plant's socket is already bound (read from /proc/net/udp), so
     the runtime never talks to a plant that is still importing."""
-    from offboard_fxt.runtime.plant_process import PlantProcess, _port_is_bound, free_port
+    from offboard_fxt.ports import port_is_bound
+    from offboard_fxt.runtime.plant_process import PlantProcess, free_port
 
     plant_port, port = free_port(), free_port()
     with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", ["--quiet"], log_file=tmp_path / "p.log") as p:
-        assert _port_is_bound("udp", plant_port) is True
+        assert port_is_bound("udp", plant_port) is True
         assert p.exited_early() is None
-    assert _port_is_bound("udp", plant_port) is False
+    assert port_is_bound("udp", plant_port) is False
 
 
 def test_a_demo_that_flew_nothing_leaves_no_run_folder_and_prints_no_paths(tmp_path):

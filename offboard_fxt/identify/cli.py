@@ -49,7 +49,7 @@ def cmd_identify(args) -> int:
         return _fit_and_write(args, Path(args.log), None)
     from offboard_fxt.identify.flight import fly_identification
     from offboard_fxt.link.urls import parse_url
-    from offboard_fxt.runtime.cli import StatusLine, _listens, _make_link
+    from offboard_fxt.runtime.cli import StatusLine, _make_link, reserve_port
     from offboard_fxt.runtime.rundir import RunDir
 
     parse_url(args.url)
@@ -57,13 +57,13 @@ def cmd_identify(args) -> int:
         excitation = ExcitationConfig(thrust_amplitude=args.amplitude, tilt_step_deg=args.tilt_step_deg)
     except ValueError as exc:
         raise UserError(f"--amplitude/--tilt-step-deg: {exc}") from None
-    vehicle, base = _vehicle_of(args)
-    link = _make_link(args.url, args.backend, None) if _listens(args.url) else None
+    sock = reserve_port(args.url)
+    link = None
     try:
+        vehicle, base = _vehicle_of(args)
         # a new or empty folder only: a reused --dir never overwrites an earlier flight's data
         with RunDir.claim(args.dir, "identify", option="--dir") as run:
-            if link is None:
-                link = _make_link(args.url, args.backend, None)
+            link = _make_link(args.url, args.backend, None, sock)
             status = StatusLine(args.quiet)
             try:
                 _, err = fly_identification(link, vehicle, run.path, height_m=args.height,
@@ -77,6 +77,8 @@ def cmd_identify(args) -> int:
     finally:
         if link is not None:
             link.close()
+        elif sock is not None:
+            sock.close()
     if err is None:
         return _fit_and_write(args, run.path, None)
     try:

@@ -138,8 +138,9 @@ class ExclusiveUdpIn(mavutil.mavudp):
     """
 
     def __init__(self, host: str, port: int, *, source_system: int = 255, source_component: int = 0,
-                 what: str = ""):
-        sock = bind_udp(host, port, what or f"udpin://{host}:{port}")
+                 what: str = "", sock=None):
+        # sock: the socket already bound to (host, port) by :func:`offboard_fxt.ports.bind_udp`
+        sock = sock if sock is not None else bind_udp(host, port, what or f"udpin://{host}:{port}")
         # pymavlink's constructor as a sender (it binds nothing then), turned into the server
         super().__init__(f"{host}:{port}", input=False, source_system=source_system,
                          source_component=source_component)
@@ -235,6 +236,9 @@ class PymavlinkLink:
         Our MAVLink identity (default 255 / 191, an onboard computer next to a GCS).
     signing_key : bytes, optional
         32-byte MAVLink 2 signing key: outgoing messages are signed and unsigned input dropped.
+    sock : socket.socket, optional
+        For a ``udpin`` URL: the UDP socket already bound to its address alone
+        (:func:`offboard_fxt.ports.bind_udp`), taken over by the link.
     """
 
     def __init__(
@@ -244,6 +248,7 @@ class PymavlinkLink:
         source_system: int = 255,
         source_component: int = 191,
         signing_key: bytes | None = None,
+        sock=None,
     ) -> None:
         self.url = url if isinstance(url, LinkUrl) else parse_url(url)
         self.source_system, self.source_component = source_system, source_component
@@ -261,6 +266,7 @@ class PymavlinkLink:
         self._timesync_sent: dict[int, float] = {}
         self._t0 = time.monotonic()
         self._more = False
+        self._sock = sock
         self.conn = self._open()
 
     # ------------------------------------------------------------------ open / close
@@ -299,7 +305,7 @@ class PymavlinkLink:
             elif u.kind == "tcpout":
                 conn = TcpClient(u.host, u.port, **ids)
             elif u.kind == "udpin":
-                conn = ExclusiveUdpIn(u.host, u.port, what=u.text or u.pymavlink(), **ids)
+                conn = ExclusiveUdpIn(u.host, u.port, what=u.text or u.pymavlink(), sock=self._sock, **ids)
             else:
                 conn = mavutil.mavlink_connection(u.pymavlink(), **kwargs)
         except (OSError, ValueError) as exc:

@@ -126,28 +126,49 @@ def _load_plan(args):
         raise ConfigError(str(args.mission), "", str(exc)) from exc
 
 
-def _make_link(url: str, backend: str, signing_key: str | None):
+def _make_link(url: str, backend: str, signing_key: str | None, sock=None):
     """Open the link (a listening URL binds its port now, alone: a port another program holds
-    is refused here, naming it, before anything is sent)."""
+    is refused here, naming it, before anything is sent); ``sock``: the port reserved by
+    :func:`reserve_port`."""
     if backend == "mavsdk":
         if signing_key:
             raise UserError("--signing-key needs the pymavlink backend (MAVSDK cannot sign)")
         from offboard_fxt.link.mavsdk_link import MavsdkLink
 
+        if sock is not None:
+            sock.close()  # MAVSDK binds the port itself (after its own check)
         return MavsdkLink(url)
     from offboard_fxt.link.pymavlink_link import PymavlinkLink
     from offboard_fxt.signing import load_signing_key
 
     key = load_signing_key(signing_key) if signing_key else None
-    return PymavlinkLink(url, signing_key=key)
+    return PymavlinkLink(url, signing_key=key, sock=sock)
 
 
-def _listens(url: str) -> bool:
-    """Whether the link binds a port of its own (``udpin``, ``tcpin``): opened first, so a second
-    program on a live flight's port is refused within a second."""
+def reserve_port(url: str):
+    """Take a listening URL's port before anything slow starts, so a second program on a live
+    flight's port is refused at once, naming the holder.
+
+    Returns
+    -------
+    socket.socket or None
+        The UDP socket bound to a ``udpin`` address alone (hand it to :func:`_make_link`); None
+        for other URLs (a ``tcpin`` port another program listens on is refused here too).
+
+    Raises
+    ------
+    PortInUse
+        The port is held.
+    """
     from offboard_fxt.link.urls import parse_url
+    from offboard_fxt.ports import PortInUse, bind_udp, in_use_message, port_is_bound
 
-    return parse_url(url).kind in ("udpin", "tcpin")
+    u = parse_url(url)
+    if u.kind == "udpin":
+        return bind_udp(u.host, u.port, u.text)
+    if u.kind == "tcpin" and port_is_bound("tcp", u.port):
+        raise PortInUse(in_use_message("tcp", u.host, u.port, u.text))
+    return None
 
 
 def _fly(link, url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | None, str | None]:
@@ -203,18 +224,19 @@ def cmd_fly(args) -> int:
     from offboard_fxt.runtime.rundir import RunDir
 
     parse_url(args.url)  # a bad URL is a one-line error before anything starts
-    signing_key = getattr(args, "signing_key", None)
-    link = _make_link(args.url, args.backend, signing_key) if _listens(args.url) else None
+    sock = reserve_port(args.url)  # a held port is refused before anything else loads
+    link = None
     try:
         with RunDir.claim(args.log, "fly", option="--log") as run:
             plan = _load_plan(args)
-            if link is None:
-                link = _make_link(args.url, args.backend, signing_key)
+            link = _make_link(args.url, args.backend, getattr(args, "signing_key", None), sock)
             summary, err, note = _fly(link, args.url, args, run.path, plan)
             _report(summary, "fly", run.path, [], note)
     finally:
         if link is not None:
             link.close()
+        elif sock is not None:
+            sock.close()
     if err:
         raise err
     return 0

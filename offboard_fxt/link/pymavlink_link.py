@@ -180,6 +180,12 @@ class TcpClient(mavutil.mavtcp):
         super().__init__(f"{host}:{port}", autoreconnect=False, source_system=source_system,
                          source_component=source_component, retries=0)
 
+    def _failed(self, exc: OSError) -> None:
+        if exc.errno in (errno.ECONNRESET, errno.EPIPE, errno.ECONNABORTED):
+            self._lost(f"the vehicle closed the TCP connection ({exc.strerror or exc})")
+        else:
+            self._lost(f"the TCP connection failed ({exc.strerror or exc})")
+
     def _lost(self, why: str) -> None:
         if self.closed_reason is None:
             self.closed_reason = why
@@ -200,7 +206,7 @@ class TcpClient(mavutil.mavtcp):
         except (BlockingIOError, InterruptedError):
             return b""
         except OSError as exc:
-            self._lost(f"the TCP connection failed ({exc.strerror or exc})")
+            self._failed(exc)
             return b""
         if not data:
             self._lost("the vehicle closed the TCP connection")
@@ -214,7 +220,7 @@ class TcpClient(mavutil.mavtcp):
         except (BlockingIOError, InterruptedError):
             pass  # send buffer full: dropped, as a radio would
         except OSError as exc:
-            self._lost(f"the TCP connection failed ({exc.strerror or exc})")
+            self._failed(exc)
 
     def close(self) -> None:
         if self.port is not None:

@@ -106,6 +106,24 @@ def fly(tmp_path: Path, mission: str = "short_helix.yaml", *, plant_args=(), tra
     return summary, err
 
 
+def wait_for_phase(csv_path: Path, phase: str, timeout_s: float, proc) -> None:
+    """Until the flight log at ``csv_path`` (flushed every 50 ticks) has a row in ``phase``, while
+    the flying subprocess ``proc`` runs."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise AssertionError(f"the flight ended early: {proc.communicate()[1][-2000:]}")
+        try:
+            if f",{phase}," in csv_path.read_text():
+                return
+        except OSError:
+            pass
+        time.sleep(0.1)
+    raise AssertionError(f"{csv_path}: no {phase} row within {timeout_s} s")
+
+
 def socket_kind_tcp():
     import socket
 

@@ -9,7 +9,6 @@ import socket
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -17,7 +16,7 @@ from offboard_fxt.ports import PortInUse, bind_udp, holder_of
 from offboard_fxt.runtime.flightlog import read_log
 from offboard_fxt.runtime.plant_process import PlantProcess, free_port
 
-from .conftest import MISSIONS
+from .conftest import MISSIONS, wait_for_phase
 
 ENV = dict(os.environ, MPLBACKEND="Agg", PYTHONUNBUFFERED="1")
 CLI = [sys.executable, "-m", "offboard_fxt.cli"]
@@ -120,21 +119,6 @@ def test_a_second_plant_on_a_port_a_plant_holds_exits_2_naming_the_first(tmp_pat
     line = _one_line(r.stderr)
     assert f"UDP port {plant_port} on 127.0.0.1 is in use by process {p1.proc.pid} (" in line, line
     assert "sitl_plant.cli" in line or "sitl-plant" in line
-
-
-def wait_for_phase(csv_path: Path, phase: str, timeout_s: float, proc) -> None:
-    """Until the flight log at ``csv_path`` (flushed every 50 ticks) has a row in ``phase``."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise AssertionError(f"the flight ended early: {proc.communicate()[1][-2000:]}")
-        try:
-            if f",{phase}," in csv_path.read_text():
-                return
-        except OSError:
-            pass
-        time.sleep(0.1)
-    raise AssertionError(f"{csv_path}: no {phase} row within {timeout_s} s")
 
 
 @pytest.mark.network

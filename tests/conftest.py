@@ -5,10 +5,11 @@ whose two cores are shared with everything else that runs. A test gets one rerun
 loaded machine (a scheduling stall of a few hundred milliseconds, a slower process start) can
 fail it although the behaviour is right; a second failure fails the suite, and every rerun is
 reported in the summary ("R", list them with ``-rR``), so a real regression still shows. The
-reruns are the explicit list below, for every directory: 48 test functions.
+reruns are the explicit list below, for every directory: 54 test functions.
 
-* tests/runtime (14) and tests/faults (23): each arms the vehicle and flies in real time, so a
-  stall in flight is stale telemetry to the runtime and turns into a HOLD the test did not ask for.
+* tests/runtime (19) and tests/faults (24): each arms the vehicle and flies in real time, so a
+  stall in flight is stale telemetry to the runtime and turns into a HOLD the test did not ask for
+  (two demos flown at once, on two cores shared with the rest, are the most exposed).
 * tests/identify (1): the identification flight arms and flies at x2 and fits what it flew.
 * tests/plant (9): MAVSDK's flight (its own 0.5 s wall-clock ACK timeout); the offboard gating
   test, whose own 50 Hz setpoint stream meets a COM_OF_LOSS_T of 0.25 s wall at x4; the stream
@@ -56,6 +57,15 @@ LOAD_SENSITIVE: dict[str, set[str]] = {
         "test_sigterm_mid_mission_reports_interrupted_and_exits_143",
     },
     "runtime/test_cli.py": {"test_demo_flies_lands_prints_the_table_and_writes_figures_headless"},
+    "runtime/test_port_owner.py": {"test_a_second_fly_on_a_live_flights_url_is_refused_and_the_first_flight_goes_on"},
+    "runtime/test_run_folders.py": {
+        "test_two_demos_started_together_fly_into_their_own_folders",
+        "test_two_demos_given_one_out_folder_fly_once_and_refuse_once",
+    },
+    "runtime/test_tcp_link_lost.py": {
+        "test_plant_killed_in_the_air_over_tcp_ends_as_a_lost_link_with_the_table",
+        "test_plant_killed_while_arming_over_tcp_ends_as_a_lost_link_with_the_table",
+    },
     "runtime/test_one_step.py": {"test_mavlink_flight_sends_exactly_what_control_step_computes"},
     "faults/test_data_faults.py": {
         "test_non_finite_position_telemetry_is_dropped_and_leads_to_hold",
@@ -78,7 +88,8 @@ LOAD_SENSITIVE: dict[str, set[str]] = {
         "test_second_signal_commands_hold_and_stops",
         "test_cli_sigint_in_flight_exits_130_after_landing",
         "test_controller_raising_inside_the_loop_holds",
-        "test_log_directory_becoming_unwritable_does_not_crash_the_flight",
+        "test_flight_log_cut_by_the_file_size_limit_lands_and_fails_with_the_summary_kept",
+        "test_full_disk_in_flight_lands_fails_and_keeps_the_summary_where_it_says",
     },
     "faults/test_security.py": {
         "test_signed_flight_end_to_end_completes",

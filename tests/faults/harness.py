@@ -359,14 +359,16 @@ def fly_inprocess(tmp_path: Path, mission: str = "hover.yaml", *, plant_args=(),
 
 def fly_cli(tmp_path: Path, mission: str = "hover.yaml", *, plant_args=(), speed: float = SPEED,
             down: Callable | None = None, up: Callable | None = None, extra_args=(),
-            on_proc: Callable | None = None, timeout_s: float = 90.0, preexec_fn=None) -> FlightResult:
-    """Fly with ``offboard-fxt fly`` in a subprocess; ``on_proc(proc, proxy)`` may signal it."""
+            on_proc: Callable | None = None, timeout_s: float = 90.0, preexec_fn=None,
+            wrap: tuple[str, ...] = ()) -> FlightResult:
+    """Fly with ``offboard-fxt fly`` in a subprocess; ``on_proc(proc, proxy)`` may signal it;
+    ``wrap``: a command line the fly command is appended to (``unshare ... sh -c ...``)."""
     port, plant_port = free_port(), free_port()
     proxy = MavProxy(port, down, up).start()
     plant_dir = tmp_path / "plant"
     args = ["--speed", str(speed), "--quiet", "--log", str(plant_dir), *READY_AFTER, *plant_args]
     plant = PlantProcess(plant_urls(plant_port, proxy.port), args, log_file=tmp_path / "plant.out")
-    cmd = [sys.executable, "-m", "offboard_fxt.cli", "fly", f"udpin://127.0.0.1:{port}",
+    cmd = [*wrap, sys.executable, "-m", "offboard_fxt.cli", "fly", f"udpin://127.0.0.1:{port}",
            "--mission", str(MISSIONS / mission), "--log", str(tmp_path / "log"), "--quiet", *extra_args]
     env = dict(os.environ, PYTHONUNBUFFERED="1", MPLBACKEND="Agg")
     try:

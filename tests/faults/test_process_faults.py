@@ -9,10 +9,14 @@ in the CLI); two run the real ``offboard-fxt fly`` to check exit codes and messa
 """
 
 import dataclasses
+import json
 import os
 import resource
 import signal
+import subprocess
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from offboard_fxt.runtime.flightlog import read_log
@@ -224,9 +228,33 @@ def test_controller_raising_inside_the_loop_holds(tmp_path):
     assert_safe_outcome(res)
 
 
-def test_log_directory_becoming_unwritable_does_not_crash_the_flight(tmp_path):
+def _assert_log_loss_landed(res, cause: str, summary: dict) -> list[str]:
+    """The flight ended on its lost log: one warning, one error line naming the log and the
+    landing, exit 3, the table printed, landed and disarmed inside the fence; the error lines."""
+    err = res.extra["stderr"]
+    assert "Traceback" not in err, err[-3000:]
+    assert res.extra["returncode"] == 3, err[-2000:]
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    warnings = [ln for ln in lines if "WARNING" in ln and "logging stopped" in ln]
+    assert len(warnings) == 1 and cause in warnings[0], err[-2000:]
+    final = lines[-1]
+    assert final.startswith("offboard-fxt: error: flight log ") and cause in final, final
+    assert final.endswith("logging stopped; landed and disarmed"), final
+    assert "tracking RMSE after takeoff" in res.extra["stdout"] and "FAILED" in res.extra["stdout"]
+    assert res.truth["armed"][-1] == 0 and res.truth["on_ground"][-1] == 1
+    # landed at once: the landing was commanded in the air, before the mission's own landing,
+    # and the plant was in LAND within 1 s (vehicle time) of it
+    phases = summary["phases"]
+    assert [p["phase"] for p in phases[-2:]] == ["autoland", "failed"], phases
+    assert phases[-3]["phase"] in ("takeoff", "tracking") and "logging stopped: landing" in phases[-2]["reason"]
+    t_land = res.truth["t_s"][np.argmax(res.truth["mode"] == "LAND")]
+    assert 0.0 <= t_land - phases[-2]["t_vehicle_s"] < 1.0
+    return lines
+
+
+def test_flight_log_cut_by_the_file_size_limit_lands_and_fails_with_the_summary_kept(tmp_path):
     # GIVEN the runtime's files capped at 60 kB (RLIMIT_FSIZE; the flight log reaches that about
-    # 3 s after arming, in the hover): every later write fails with EFBIG, as on a full disk
+    # 3 s after arming, in the hover): every later write of the log fails with EFBIG
     def cap():
         resource.setrlimit(resource.RLIMIT_FSIZE, (60_000, 60_000))
 
@@ -234,18 +262,57 @@ def test_log_directory_becoming_unwritable_does_not_crash_the_flight(tmp_path):
     # machine's load, and at x2 a 0.26 s scheduling stall (seen in full-suite runs) is already
     # the 0.5 s telemetry limit in vehicle time
     res = fly_cli(tmp_path, preexec_fn=cap, speed=1.0)
-    # THEN the flight goes on to its landing (exit 0, no traceback), the user is told once that
-    # logging stopped, and the vehicle landed inside the fence
-    err = res.extra["stderr"]
-    assert "Traceback" not in err, err[-3000:]
-    assert res.extra["returncode"] == 0, err[-2000:]
-    warnings = [ln for ln in err.splitlines() if "logging stopped" in ln]
-    assert len(warnings) == 1 and "File too large" in warnings[0], err[-2000:]
-    assert res.truth["armed"][-1] == 0 and res.truth["on_ground"][-1] == 1
-    assert res.truth["mode"].tolist().count("LAND") > 0
+    # THEN the runtime lands at once (the flight cannot be recorded) and fails with exit 3: one
+    # warning, one error line, the table; before, the flight went on and exited 0
+    _assert_log_loss_landed(res, "File too large", res.summary)
+    assert not res.summary["ok"] and "File too large" in res.summary["error"]
     assert_safe_outcome(res, expect_log=False)
-    # AND what was written before the failure is still readable
+    # AND what was written before the failure is still readable, up to the air
     cfg, cols = read_log(res.log_dir)
-    assert cols["t_s"].size > 0
+    assert cfg.get("mission") and cols["phase"][-1] in ("takeoff", "tracking")
 
 
+def _tmpfs_wrap(mount_at, size_kb: int, copy_to) -> tuple[str, ...]:
+    """A command prefix running the rest in a private mount namespace with a ``size_kb`` tmpfs at
+    ``mount_at`` (a real full disk), copying what was written there to ``copy_to`` at the end."""
+    script = ('mount -t tmpfs -o size="$1"k tmpfs "$2" || exit 99; shift 2; "$@"; rc=$?; '
+              f'cp -a "{mount_at}/." "{copy_to}/" 2>/dev/null; exit $rc')
+    return ("unshare", "-rm", "sh", "-c", script, "sh", str(size_kb), str(mount_at))
+
+
+def _can_mount_tmpfs(tmp_path) -> bool:
+    d = tmp_path / "probe"
+    d.mkdir()
+    try:
+        r = subprocess.run(list(_tmpfs_wrap(d, 64, tmp_path)) + ["true"], capture_output=True, timeout=20)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return r.returncode == 0
+
+
+def test_full_disk_in_flight_lands_fails_and_keeps_the_summary_where_it_says(tmp_path):
+    """GIVEN ``fly`` writing its run folder on a 96 kB tmpfs (a real full disk: the log fills it
+    a few seconds after take-off, in the hover)
+    THEN the runtime lands at once and fails (exit 3) with one warning and one error line naming
+    the log, prints the table, and, the summary not fitting on the disk, writes it to the
+    system's temporary folder and says where; the log up to the full disk is intact. Before: the
+    flight went on, exited 0, and printed no table and no summary."""
+    if not _can_mount_tmpfs(tmp_path):
+        pytest.skip("no unprivileged mount namespace here (unshare -rm) to make a tiny tmpfs")
+    disk, copy = tmp_path / "log", tmp_path / "copied"
+    disk.mkdir()
+    copy.mkdir()
+    res = fly_cli(tmp_path, speed=1.0, wrap=_tmpfs_wrap(disk, 96, copy))
+    note = [ln for ln in res.extra["stderr"].splitlines() if "summary not written to" in ln]
+    assert len(note) == 1, res.extra["stderr"][-2000:]
+    alt = Path(note[0].split("written to ")[-1].removesuffix(" instead"))
+    try:
+        kept = json.loads(alt.read_text())
+    finally:
+        alt.unlink(missing_ok=True)
+    assert not kept["ok"] and "No space left on device" in kept["error"]
+    assert kept["final_phase"] == "failed" and kept["tracking"]["n"] > 0
+    _assert_log_loss_landed(res, "No space left on device", kept)
+    assert not (copy / "summary.json").exists()
+    cfg, cols = read_log(copy)
+    assert cfg.get("mission") and cols["phase"][-1] in ("takeoff", "tracking")

@@ -14,14 +14,16 @@ import sys
 from offboard_fxt.errors import UserError
 
 # module -> commands it registers; modules are imported only when present, so a command family
-# can be developed without touching this file.
-_COMMAND_MODULES = (
-    "offboard_fxt.sim.cli",  # sim, compare
-    "offboard_fxt.mission.cli",  # mission check|plot|convert
-    "offboard_fxt.runtime.cli",  # fly, demo, plot
-    "offboard_fxt.sim.campaign_cli",  # campaign
-    "offboard_fxt.identify.cli",  # identify
-)
+# can be developed without touching this file. A command line naming one of these commands
+# imports only its module (``fly`` starts, and refuses a busy port, without the simulation's and
+# the mission validator's imports); help and unknown commands import them all.
+_COMMAND_MODULES = {
+    "offboard_fxt.sim.cli": ("sim", "compare"),
+    "offboard_fxt.mission.cli": ("mission",),
+    "offboard_fxt.runtime.cli": ("fly", "demo", "plot"),
+    "offboard_fxt.sim.campaign_cli": ("campaign",),
+    "offboard_fxt.identify.cli": ("identify",),
+}
 
 
 DESCRIPTION = ("Offboard flight controller for PX4 and ArduPilot quadrotors (fixed-time sliding mode "
@@ -90,8 +92,24 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Return the top-level parser with every available command registered."""
+def _command_of(argv: list[str]) -> str | None:
+    """The command a command line names (the first word that is neither an option nor the value
+    of ``--log-level``), None if none."""
+    skip = False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a == "--log-level":
+            skip = True
+        elif not a.startswith("-"):
+            return a
+    return None
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """Return the top-level parser with every available command registered (with ``command``:
+    only the module registering it, when it is a known command)."""
+    modules = [m for m, names in _COMMAND_MODULES.items() if command in names] or list(_COMMAND_MODULES)
     parser = _Parser(prog="offboard-fxt", description=DESCRIPTION)
     from offboard_fxt import __version__
 
@@ -100,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="diagnostics of the link and mission modules on stderr at this level "
                              "and above (give it before COMMAND)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name in _COMMAND_MODULES:
+    for name in modules:
         try:
             mod = importlib.import_module(name)
         except ModuleNotFoundError as exc:
@@ -113,7 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``offboard-fxt``; returns the process exit code."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command_of(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

@@ -5,12 +5,13 @@ whose two cores are shared with everything else that runs. A test gets one rerun
 loaded machine (a scheduling stall of a few hundred milliseconds, a slower process start) can
 fail it although the behaviour is right; a second failure fails the suite, and every rerun is
 reported in the summary ("R", list them with ``-rR``), so a real regression still shows. The
-reruns are the explicit list below, for every directory: 54 test functions.
+reruns are the explicit list below, for every directory: 55 test functions.
 
 * tests/runtime (19) and tests/faults (24): each arms the vehicle and flies in real time, so a
   stall in flight is stale telemetry to the runtime and turns into a HOLD the test did not ask for
   (two demos flown at once, on two cores shared with the rest, are the most exposed).
-* tests/identify (1): the identification flight arms and flies at x2 and fits what it flew.
+* tests/identify (2): the identification flight arms and flies at x2 and fits what it flew (or is
+  interrupted in the air).
 * tests/plant (9): MAVSDK's flight (its own 0.5 s wall-clock ACK timeout); the offboard gating
   test, whose own 50 Hz setpoint stream meets a COM_OF_LOSS_T of 0.25 s wall at x4; the stream
   rates and plant speed within 5 %; the RTT within 3 ms and the jitter's 90th percentile within
@@ -101,7 +102,10 @@ LOAD_SENSITIVE: dict[str, set[str]] = {
         "test_mode_changed_by_another_node_runtime_stops_without_fighting",
         "test_late_command_acks_still_fly_the_mission",
     },
-    "identify/test_identify_flight.py": {"test_identify_flight_recovers_the_airframe"},
+    "identify/test_identify_flight.py": {
+        "test_identify_flight_recovers_the_airframe",
+        "test_identify_interrupted_exits_130_and_hands_on_no_vehicle_section",
+    },
     "plant/test_mavsdk.py": {
         "test_mavsdk_connects_arms_takes_off_flies_offboard_attitude_holds_lands_disarms",
     },

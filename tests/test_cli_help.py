@@ -96,3 +96,22 @@ def test_flight_table_shows_state_age_since_arrival_with_link_and_rtt(capsys):
     assert "state age at use, since arrival p50 / p99 │ 1 ms / 3 ms" in text
     assert "state age at use, incl. link (+ RTT/2) p50 / p99 │ 3 ms / 5 ms" in text
     assert "link RTT p50 (TIMESYNC) │ 4 ms" in text
+
+
+def test_each_command_is_registered_by_the_module_the_dispatcher_imports_for_it():
+    # GIVEN the dispatcher's table (a command line naming a command imports only its module)
+    import argparse
+
+    from offboard_fxt.cli import _COMMAND_MODULES, _command_of
+
+    for module, names in _COMMAND_MODULES.items():
+        # THEN that module registers exactly those commands, and a parser built for each of them
+        # knows it
+        sub = argparse.ArgumentParser().add_subparsers()
+        __import__(module, fromlist=["register"]).register(sub)
+        assert tuple(sub.choices) == names, module
+        for name in names:
+            assert name in build_parser(name)._subparsers._group_actions[0].choices
+    # AND the command is found after the global option and its value
+    assert _command_of(["--log-level", "info", "fly", "udpin://x:1"]) == "fly"
+    assert _command_of(["--version"]) is None

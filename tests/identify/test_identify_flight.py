@@ -67,3 +67,43 @@ def test_identify_flight_recovers_the_airframe(airframe, tmp_path):
     assert math.isclose(mission.vehicle.hover_thrust, vert["hover_thrust"]["value"], abs_tol=1e-4)
     assert (out / "figures" / "identify_vertical.png").exists()
     assert (out / "figures" / "identify_thrust_accel.png").exists()
+
+
+def test_identify_interrupted_exits_130_and_hands_on_no_vehicle_section(tmp_path):
+    """GIVEN ``offboard-fxt identify`` flying its excitation on a plant at x2
+    WHEN it gets SIGINT in the air
+    THEN it lands, exits 130 (the shell's code for SIGINT) with the interruption as its last line,
+    keeps the log, and writes no ``vehicle.yaml`` from the flight cut short (its fits, if any,
+    are marked incomplete). Before: exit 3, and a vehicle.yaml that did not say it was partial."""
+    import json
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from tests.runtime.conftest import wait_for_phase
+
+    port, plant_port = free_port(), free_port()
+    out = tmp_path / "run"
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONUNBUFFERED="1")
+    with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", ["--speed", str(SPEED), "--quiet"],
+                      log_file=tmp_path / "plant.log"):
+        proc = subprocess.Popen([sys.executable, "-m", "offboard_fxt.cli", "identify", f"udpin://127.0.0.1:{port}",
+                                 "--dir", str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, env=env)
+        try:
+            wait_for_phase(out / "flight.csv", "tracking", 90, proc)
+            proc.send_signal(signal.SIGINT)
+            stdout, stderr = proc.communicate(timeout=90)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    assert "Traceback" not in stderr, stderr[-3000:]
+    assert proc.returncode == 130, stderr[-2000:]
+    assert stderr.strip().splitlines()[-1] == "offboard-fxt: error: interrupted by SIGINT: landed and disarmed"
+    assert "no vehicle section written" in stderr
+    assert (out / "flight.csv").exists() and not (out / "vehicle.yaml").exists()
+    fits = out / "identified.json"
+    if fits.exists():
+        got = json.loads(fits.read_text())
+        assert got["complete"] is False and "SIGINT" in got["flight_error"]

@@ -5,7 +5,8 @@ For each of ``--flights`` pairs: a solo flight of the mission on a fresh sitl-pl
 flight with ``--attempts`` second ``fly`` processes started on its URL while it tracks (the
 issue's reproduction, once a few seconds into the tracking). Reports each second process's exit
 code and wall time from its start to its exit (Python start-up included; ``offboard-fxt
---version`` is timed beside it as the start-up alone), and the tracking RMSE of every flight.
+--version`` is timed after the flight as the start-up alone), and the tracking RMSE of every
+flight.
 
     python scripts/bench_ports.py                               # paper helix at x2, 3 pairs
     python scripts/bench_ports.py --mission tests/runtime/missions/short_helix.yaml --flights 1
@@ -56,13 +57,14 @@ def fly_once(mission: str, speed: float, out: Path, attempts: int) -> dict:
             t0 = time.monotonic()
             r = subprocess.run([*CLI, "fly", url, "--mission", mission, "--log", str(out / f"f2-{k}"), "--quiet"],
                                capture_output=True, text=True, env=ENV, timeout=60)
-            took = time.monotonic() - t0
-            t0 = time.monotonic()
-            subprocess.run([*CLI, "--version"], capture_output=True, env=ENV)
-            seconds.append({"rc": r.returncode, "wall_s": took, "startup_s": time.monotonic() - t0,
+            seconds.append({"rc": r.returncode, "wall_s": time.monotonic() - t0,
                             "message": r.stderr.strip().splitlines()[-1] if r.stderr.strip() else ""})
             time.sleep(2.0)
         err = first.communicate(timeout=300)[1]
+    for s in seconds:  # the start-up alone, timed after the flight (not to load it twice)
+        t0 = time.monotonic()
+        subprocess.run([*CLI, "--version"], capture_output=True, env=ENV)
+        s["startup_s"] = time.monotonic() - t0
     summary = json.loads((out / "f1" / "summary.json").read_text())
     return {"rc": first.returncode, "ok": summary["ok"], "rmse_m": summary["tracking"]["rmse_m"],
             "error": err.strip().splitlines()[-1] if err.strip() else "", "second": seconds}

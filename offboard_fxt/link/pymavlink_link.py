@@ -189,12 +189,7 @@ class TcpClient(mavutil.mavtcp):
     def _lost(self, why: str) -> None:
         if self.closed_reason is None:
             self.closed_reason = why
-        if self.port is not None:
-            try:
-                self.port.close()
-            except OSError:
-                pass
-            self.port = None
+        self.close()
         self.fd = None
 
     def recv(self, n=None) -> bytes:
@@ -223,6 +218,7 @@ class TcpClient(mavutil.mavtcp):
             self._failed(exc)
 
     def close(self) -> None:
+        """Close the socket (idempotent; pymavlink's fails once the socket is gone)."""
         if self.port is not None:
             try:
                 self.port.close()

@@ -254,3 +254,35 @@ def test_with_prediction_the_logged_error_is_against_the_reference_of_the_states
     n = min(t0.size, t1.size)
     # the same reference at the same time since take-off began (one 20 ms sample of slack)
     assert np.max(np.abs(np.interp(t1[:n], t0, z0) - z1[:n])) < 0.5 * 0.02 + 1e-6
+
+
+def _delete_log(link, wall):
+    link.flight.log.csv_path.unlink()
+
+
+def test_a_flight_log_deleted_in_the_take_off_lands_at_once_and_fails(hop_plan, tmp_path):
+    """GIVEN the flight log deleted in the take-off (its writes then go into a file nobody can read)
+    THEN the next flush (at most 50 ticks later) sees it, the landing is commanded in that tick,
+    and the flight ends FAILED naming the log; the summary says so."""
+    clock = FakeClock()
+    link = ScriptedLink(clock)
+    hook, done = _when(Phase.TAKEOFF, _delete_log)
+    link.hooks.append(hook)
+    flight, _ = _fly(hop_plan, tmp_path, link, clock,
+                     expect_error="flight log .*flight.csv: the file was deleted; logging stopped; landed and disarmed")
+    phases = [h.phase for h in flight.sm.history]
+    assert phases[-3:] == ["takeoff", "autoland", "failed"], phases
+    t_land = first(link.commands, "LAND")
+    # detection within one flush period of 50 states (20 ms apart at x1) plus a tick
+    assert done and 0.0 < t_land - done[0] <= 50 * 0.02 + TICK_S + MS
+    assert flight.last_summary["ok"] is False and "deleted" in flight.last_summary["error"]
+
+
+def test_a_flight_log_lost_before_arming_stops_without_arming(hop_plan, tmp_path):
+    clock = FakeClock()
+    link = ScriptedLink(clock)
+    hook, _ = _when(Phase.STREAMING, _delete_log)
+    link.hooks.append(hook)
+    flight, _ = _fly(hop_plan, tmp_path, link, clock,
+                     expect_error="the file was deleted; logging stopped; the vehicle was not armed")
+    assert "ARM" not in [n for _, n in link.commands] and not link.armed

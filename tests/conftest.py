@@ -5,9 +5,9 @@ whose two cores are shared with everything else that runs. A test gets one rerun
 loaded machine (a scheduling stall of a few hundred milliseconds, a slower process start) can
 fail it although the behaviour is right; a second failure fails the suite, and every rerun is
 reported in the summary ("R", list them with ``-rR``), so a real regression still shows. The
-reruns are the explicit list below, for every directory: 55 test functions.
+reruns are the explicit list below, for every directory: 56 test functions.
 
-* tests/runtime (19) and tests/faults (24): each arms the vehicle and flies in real time, so a
+* tests/runtime (19) and tests/faults (25): each arms the vehicle and flies in real time, so a
   stall in flight is stale telemetry to the runtime and turns into a HOLD the test did not ask for
   (two demos flown at once, on two cores shared with the rest, are the most exposed).
 * tests/identify (2): the identification flight arms and flies at x2 and fits what it flew (or is
@@ -91,6 +91,7 @@ LOAD_SENSITIVE: dict[str, set[str]] = {
         "test_controller_raising_inside_the_loop_holds",
         "test_flight_log_cut_by_the_file_size_limit_lands_and_fails_with_the_summary_kept",
         "test_full_disk_in_flight_lands_fails_and_keeps_the_summary_where_it_says",
+        "test_full_disk_in_a_demo_skips_the_figures_and_keeps_the_summary",
     },
     "faults/test_security.py": {
         "test_signed_flight_end_to_end_completes",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -284,9 +285,12 @@ def _demo(args, plan, out: Path) -> int:
     if (out / "flight.csv").exists():
         try:
             figs = plot_log(out, out / "figures")
-        except (UserError, OSError) as exc:
-            why = getattr(exc, "strerror", None) or exc
-            print(f"offboard-fxt: figures skipped: {why}", file=sys.stderr)
+        except UserError as exc:
+            print(f"offboard-fxt: figures skipped: {exc}", file=sys.stderr)
+        except OSError as exc:
+            # a full disk cuts a figure short: none rather than a broken set
+            shutil.rmtree(out / "figures", ignore_errors=True)
+            print(f"offboard-fxt: figures skipped: {exc.strerror or exc}", file=sys.stderr)
     _report(summary, "demo", out, figs, note)
     if err:
         raise err

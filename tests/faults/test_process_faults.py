@@ -14,6 +14,7 @@ import os
 import resource
 import signal
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,7 @@ import pytest
 
 from offboard_fxt.runtime.flightlog import read_log
 
-from .harness import assert_safe_outcome, fly_cli, fly_inprocess
+from .harness import MISSIONS, assert_safe_outcome, fly_cli, fly_inprocess
 
 pytestmark = [pytest.mark.faults, pytest.mark.network, pytest.mark.timeout(150)]
 
@@ -316,3 +317,33 @@ def test_full_disk_in_flight_lands_fails_and_keeps_the_summary_where_it_says(tmp
     assert not (copy / "summary.json").exists()
     cfg, cols = read_log(copy)
     assert cfg.get("mission") and cols["phase"][-1] in ("takeoff", "tracking")
+
+
+def test_full_disk_in_a_demo_skips_the_figures_and_keeps_the_summary(tmp_path):
+    """GIVEN ``demo`` with its ``--out`` on a 200 kB tmpfs (the log fills it in the flight)
+    THEN exit 3 with the log's error last, "figures skipped: No space left on device" and no
+    half-written figure, the summary in the temporary folder; before, the demo crashed saving
+    the figures (a traceback)."""
+    if not _can_mount_tmpfs(tmp_path):
+        pytest.skip("no unprivileged mount namespace here (unshare -rm) to make a tiny tmpfs")
+    disk, copy = tmp_path / "disk", tmp_path / "copied"
+    disk.mkdir()
+    copy.mkdir()
+    cmd = [*_tmpfs_wrap(disk, 200, copy), sys.executable, "-m", "offboard_fxt.cli", "demo", "--quiet",
+           "--speed", "2", "--mission", str(MISSIONS / "hover.yaml"), "--out", str(disk / "demo")]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=150,
+                       env=dict(os.environ, MPLBACKEND="Agg", PYTHONUNBUFFERED="1"))
+    assert "Traceback" not in r.stderr, r.stderr[-3000:]
+    assert r.returncode == 3, r.stderr[-2000:]
+    lines = r.stderr.strip().splitlines()
+    assert lines[-1].endswith("No space left on device); logging stopped; landed and disarmed"), lines[-1]
+    assert "offboard-fxt: figures skipped: No space left on device" in lines
+    note = [ln for ln in lines if "summary not written to" in ln]
+    assert len(note) == 1, lines
+    alt = Path(note[0].split("written to ")[-1].removesuffix(" instead"))
+    try:
+        assert json.loads(alt.read_text())["final_phase"] == "failed"
+    finally:
+        alt.unlink(missing_ok=True)
+    assert "tracking RMSE after takeoff" in r.stdout
+    assert (copy / "demo" / "flight.csv").exists() and not (copy / "demo" / "figures").exists()

@@ -125,7 +125,7 @@ class UdpTransport(Transport):
     def __init__(self, bind: tuple[str, int], default_remote: tuple[str, int] | None = None) -> None:
         # the port alone (no SO_REUSEADDR): a second plant or runtime on it is refused, naming
         # the holder, instead of sharing the datagrams
-        self.sock = bind_udp(bind[0], bind[1], "sitl-plant", rcvbuf=1 << 20)
+        self.sock = bind_udp(bind[0], bind[1], rcvbuf=1 << 20)
         self.remote = default_remote
         self.heard = False
 
@@ -180,7 +180,7 @@ class TcpServerTransport(Transport):
             self.lsock.bind(bind)
         except OSError as exc:
             self.lsock.close()
-            raise bind_error(exc, "tcp", bind[0], bind[1], "sitl-plant") from None
+            raise bind_error(exc, "tcp", bind[0], bind[1]) from None
         self.lsock.listen(4)
         self.lsock.setblocking(False)
         self.clients: list[socket.socket] = []

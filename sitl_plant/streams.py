@@ -224,8 +224,8 @@ STREAMS: dict[str, tuple[int, float, Callable]] = {
     "HOME_POSITION": (M.MAVLINK_MSG_ID_HOME_POSITION, 0.5, home_position),
     "EXTENDED_SYS_STATE": (M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 5.0, extended_sys_state),
     "ODOMETRY": (M.MAVLINK_MSG_ID_ODOMETRY, 30.0, odometry),
-    # streamed on request only
-    "HIGHRES_IMU": (M.MAVLINK_MSG_ID_HIGHRES_IMU, 0.0, highres_imu),
+    # PX4's onboard mode streams it at 50 Hz (mavlink.md 8.1)
+    "HIGHRES_IMU": (M.MAVLINK_MSG_ID_HIGHRES_IMU, 50.0, highres_imu),
     # sent on request only (REQUEST_MESSAGE / REQUEST_AUTOPILOT_CAPABILITIES), never streamed
     "AUTOPILOT_VERSION": (M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0.0, autopilot_version),
 }

@@ -296,6 +296,16 @@ class SlidingModePositionController:
         velocity with ``sigma = 0`` when released (False)."""
         self._grounded = bool(frozen)
 
+    def restart(self, state: VehicleState, ref: Reference, thrust_n: float) -> None:
+        """Start afresh at ``state`` with ``thrust_n`` [N] already applied (lift-off: the
+        ground ramp's thrust, not hover): :meth:`reset` with that thrust in the motor lag, so
+        nothing stored on the ground (estimate, adaptation, filter, command history) carries
+        over into the air."""
+        self.reset(state, ref)
+        if math.isfinite(thrust_n) and thrust_n > 0.0:
+            self._thrust_prev_n = float(thrust_n)
+            self._lag = ThrustLag(self.loop.thrust_lag_s, state.t_s, float(thrust_n))
+
     def note_applied(self, thrust_n: float) -> None:
         """Tell the loop the thrust actually sent for its last command [N] (when a later
         stage, e.g. the link's clamp, changed it), so the observer integrates what was sent."""

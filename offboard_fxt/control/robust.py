@@ -10,6 +10,7 @@ loop) unless configured, see :class:`~offboard_fxt.control.config.LoopOptions`.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -276,39 +277,159 @@ class DisturbanceLead:
         return d + (self.tau_s + max(0.0, extra_s)) * self._rate
 
 
-class LiftoffDetector:
-    """Lift-off of a vehicle that may not respond to thrust at first (arming delay, spool-up).
+@dataclass(frozen=True)
+class LiftoffCriteria:
+    """When a vehicle has really left the ground (architecture.md, "The ground is a phase").
 
-    Lift-off is declared when the autopilot reports the vehicle in the air (EXTENDED_SYS_STATE
-    ``landed_state``), or, where it does not report one, when the vehicle has risen
-    ``rise_m`` above its arming height or climbs faster than ``climb_m_s``.
+    A vehicle cannot leave the ground below its hover thrust, so the thrust it applies (the
+    thrust sent, through the motors' lag) must first reach ``thrust_frac`` hover thrusts; then
+    one physical sign of flight proves it: the height the accelerometer's vertical specific
+    force above its resting value gives by double integration (the ground can push up but not
+    pull down, so the integrated climb rate is floored at zero), or a climb rate or rise of the
+    estimate beyond what the estimator reads on the ground. Neither the autopilot's land
+    detector nor a few centimetres of estimate are proof: on PX4 v1.16 SIH the land detector
+    clears 1.0 s after arming, as soon as the thrust leaves idle, and EKF2's height rises
+    0.05-0.16 m with a climb rate of 0.10-0.25 m/s while the vehicle still stands (mavlink.md
+    8.4).
+
+    Attributes
+    ----------
+    thrust_frac : float
+        Applied thrust, in hover thrusts, below which the vehicle is on the ground (0.8: the
+        vehicle's hover thrust is known to about 10 %, plus a margin).
+    accel_rise_m : float
+        Height from the accelerometer that proves lift-off [m] (0.10: the double integral of a
+        noisy accelerometer floored at zero climb rate reads high, 2-5x the true rise on PX4
+        SIH's armed IMU noise, so 0.10 m is reached after the true 2 cm and within 0.3 s of it).
+    climb_m_s : float
+        Estimated climb rate that proves lift-off [m/s] (PX4 SIH's ground reading, 0.25 m/s at
+        most, plus 0.1).
+    rise_m : float
+        Estimated rise above the height at arming that proves lift-off [m] (the ground drift,
+        0.16 m at most on PX4 SIH, plus 0.14).
+    accel_tau_s : float
+        Time constant of the resting specific-force average (the accelerometer's bias) [s].
+    """
+
+    thrust_frac: float = 0.8
+    accel_rise_m: float = 0.10
+    climb_m_s: float = 0.35
+    rise_m: float = 0.30
+    accel_tau_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("thrust_frac", "accel_rise_m", "climb_m_s", "rise_m", "accel_tau_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
+                raise ValueError(f"lift-off criteria: {name} must be a positive number, got {v!r}")
+
+
+class LiftoffDetector:
+    """Lift-off decided by physics: the thrust applied against the weight, then the
+    accelerometer or the estimate beyond its ground drift (:class:`LiftoffCriteria`).
+
+    Fed once per state sample, in vehicle time. Latched: once lifted it stays lifted (a bounce
+    does not put the mission back on the ground).
 
     Parameters
     ----------
-    rise_m : float
-        Height gain that proves lift-off [m].
-    climb_m_s : float
-        Climb rate that proves lift-off [m/s].
+    thrust_tau_s : float
+        The motors' time constant [s] (the applied thrust follows the sent one through it).
+    g_m_s2 : float
+        Gravity [m/s^2] (the resting specific force until the accelerometer has been seen at
+        rest).
+    criteria : LiftoffCriteria, optional
+        Thresholds (default: the measured PX4 SIH margins).
     """
 
-    def __init__(self, rise_m: float = 0.05, climb_m_s: float = 0.15) -> None:
-        self.rise_m = float(rise_m)
-        self.climb_m_s = float(climb_m_s)
-        self.z0: float | None = None
+    def __init__(self, thrust_tau_s: float = 0.0, g_m_s2: float = 9.81,
+                 criteria: LiftoffCriteria | None = None) -> None:
+        if not (math.isfinite(thrust_tau_s) and thrust_tau_s >= 0.0):
+            raise ValueError(f"lift-off detector: thrust_tau_s must be >= 0, got {thrust_tau_s!r}")
+        self.criteria = criteria if criteria is not None else LiftoffCriteria()
+        self.thrust_tau_s = float(thrust_tau_s)
+        self.g_m_s2 = float(g_m_s2)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back on the ground, before arming."""
         self.lifted = False
+        self.reason = ""
+        self.t_lift_s = math.nan
+        self.z0: float | None = None
+        self._t: float | None = None
+        self._applied = 0.0
+        self._sent = 0.0
+        self._f_rest = self.g_m_s2
+        self._rest_seen = False
+        self._v_acc = 0.0
+        self._z_acc = 0.0
 
-    def update(self, z_m: float, vz_m_s: float, landed_state: int | None = None) -> bool:
-        """Feed one sample (ENU height and climb rate); return True from lift-off on.
+    @property
+    def applied_thrust_frac(self) -> float:
+        """Thrust the vehicle applies now, in hover thrusts (the sent one through the lag)."""
+        return self._applied
 
-        ``landed_state`` is MAVLink's MAV_LANDED_STATE (1 on ground, 2 in air, 3 taking off);
-        None or 0 (undefined) when the autopilot does not say.
+    @property
+    def accel_rise_m(self) -> float:
+        """Height gained by the accelerometer's account since the thrust reached the gate [m]."""
+        return self._z_acc
+
+    def update(self, t_s: float, z_m: float, vz_m_s: float, thrust_frac: float,
+               accel_up_m_s2: float | None = None) -> bool:
+        """Feed one sample; return True from lift-off on.
+
+        Parameters
+        ----------
+        t_s : float
+            Vehicle time of the sample [s].
+        z_m, vz_m_s : float
+            Estimated height (ENU, any origin) [m] and climb rate [m/s].
+        thrust_frac : float
+            The thrust sent since the previous sample, in hover thrusts (sent force over
+            ``m g``).
+        accel_up_m_s2 : float, optional
+            Vertical specific force from the accelerometer [m/s^2] (+g at rest; None where the
+            vehicle reports no IMU).
         """
         if self.lifted:
             return True
+        c = self.criteria
         if self.z0 is None:
             self.z0 = float(z_m)
-        if landed_state in (2, 3):
-            self.lifted = True
-        elif z_m - self.z0 >= self.rise_m or vz_m_s >= self.climb_m_s:
-            self.lifted = True
-        return self.lifted
+        dt = 0.0 if self._t is None else max(0.0, t_s - self._t)
+        self._t = float(t_s)
+        # the thrust held over the interval was the previous command
+        if self.thrust_tau_s > 0.0:
+            self._applied += -math.expm1(-dt / self.thrust_tau_s) * (self._sent - self._applied)
+        else:
+            self._applied = self._sent
+        self._sent = float(thrust_frac) if math.isfinite(thrust_frac) else 0.0
+        gate = self._applied >= c.thrust_frac
+        has_acc = accel_up_m_s2 is not None and math.isfinite(accel_up_m_s2)
+        if not gate:
+            # the ground holds the vehicle: the accelerometer reads its resting value (learn
+            # its bias) and nothing has risen
+            if has_acc:
+                if not self._rest_seen:
+                    self._f_rest, self._rest_seen = float(accel_up_m_s2), True
+                else:
+                    self._f_rest += -math.expm1(-dt / c.accel_tau_s) * (accel_up_m_s2 - self._f_rest)
+            self._v_acc = self._z_acc = 0.0
+            return False
+        if has_acc:
+            self._v_acc = max(0.0, self._v_acc + (accel_up_m_s2 - self._f_rest) * dt)
+            self._z_acc += self._v_acc * dt
+            if self._z_acc >= c.accel_rise_m:
+                return self._declare(t_s, f"accelerometer rise {self._z_acc:.2f} m")
+        if vz_m_s >= c.climb_m_s:
+            return self._declare(t_s, f"climb {vz_m_s:.2f} m/s")
+        if z_m - self.z0 >= c.rise_m:
+            return self._declare(t_s, f"rise {z_m - self.z0:.2f} m")
+        return False
+
+    def _declare(self, t_s: float, why: str) -> bool:
+        self.lifted = True
+        self.t_lift_s = float(t_s)
+        self.reason = f"{why} at {self._applied:.2f} hover thrust"
+        return True

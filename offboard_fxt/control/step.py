@@ -35,6 +35,8 @@ import numpy as np
 from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
 from offboard_fxt.control.config import THR_MIN_NORM
+from offboard_fxt.control.robust import LiftoffCriteria, LiftoffDetector
+from offboard_fxt.trajectory.blend import BlendOffset, StartupBlend
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
 __all__ = [
@@ -44,6 +46,7 @@ __all__ = [
     "StepConfig",
     "StepDiagnostics",
     "StepOutput",
+    "StartupBlend",
     "ThrustMap",
     "thrust_tilt_rad",
     "tilt_of",
@@ -88,6 +91,16 @@ class LiftOffGate:
         of the controller's command (None = send the controller's command).
     ramp_from, ramp_to : float
         Ramp start and end in hover thrusts.
+    thrust_lag_s : float
+        The motors' time constant [s], through which the lift-off decision sees the thrust.
+    criteria : LiftoffCriteria
+        When the vehicle has left the ground (:class:`~offboard_fxt.control.robust.LiftoffCriteria`).
+    drift_max_m : float
+        Largest horizontal distance between the estimate and the held reference at lift-off
+        that is taken for the estimate's drift on the ground [m] (the mission is then flown
+        from where the vehicle lifts off; on the four real PX4 SIH take-offs EKF2 moved 5-9 cm
+        in the 2-3 s on the ground). A larger one is a real offset, which the start-up blend
+        closes.
     """
 
     hold_reference: bool = True
@@ -95,6 +108,13 @@ class LiftOffGate:
     thrust_ramp_s: float | None = None
     ramp_from: float = 0.5
     ramp_to: float = 1.3
+    thrust_lag_s: float = 0.0
+    criteria: LiftoffCriteria = dataclasses.field(default_factory=LiftoffCriteria)
+    drift_max_m: float = 0.3
+
+    def detector(self, g_m_s2: float = 9.81) -> LiftoffDetector:
+        """A fresh lift-off decision for one flight (fed by the runtime on telemetry)."""
+        return LiftoffDetector(self.thrust_lag_s, g_m_s2, self.criteria)
 
     def ramp_thrust_n(self, hover_n: float, since_s: float) -> float:
         """Ground thrust before lift-off: from ``ramp_from`` to ``ramp_to`` hover thrusts over
@@ -120,11 +140,16 @@ class StepConfig:
     transport_delay_s : float or None
         Setpoint transport delay the runtime adds to the state age for ``delay_s`` (None = half
         the measured TIMESYNC round trip).
+    startup : StartupBlend or None
+        Start the reference the controller tracks at the state found when the loop engages
+        (the first update in the air, or lift-off) and blend it into the caller's
+        (:mod:`offboard_fxt.trajectory.blend`); None = track the caller's reference at once.
     """
 
     liftoff: LiftOffGate | None = None
     rate_feedforward: bool = False
     transport_delay_s: float | None = None
+    startup: StartupBlend | None = None
 
 
 # ---------------------------------------------------------------------------------- outputs
@@ -303,6 +328,10 @@ class ControlStep:
         self._lifted = True
         self._t_lift = math.nan
         self._frozen: bool | None = None
+        self._blend: BlendOffset | None = None
+        self._ground_thrust_n = math.nan
+        self._engaged = True
+        self._anchor: np.ndarray | None = None
         self.saturated_ticks = 0
         self.ticks = 0
 
@@ -393,14 +422,23 @@ class ControlStep:
         self._lifted = True if gate is None else bool(lifted_off)
         self._t_lift = state.t_s if self._lifted else math.nan
         self._frozen = None
+        self._blend = None
+        self._ground_thrust_n = math.nan
+        self._engaged = self._lifted
+        self._anchor = None
+        if self._lifted:
+            self._start_blend(state, ref)
         self._gate_adaptation()
 
-    def reference_time_s(self, t_s: float, lifted_off: bool = True) -> float:
+    def reference_time_s(self, t_s: float, lifted_off: bool = True,
+                         start_at: Callable[[], float] | None = None) -> float:
         """Time along the trajectory [s] for the vehicle time ``t_s`` [s].
 
         ``t_s - t_start`` normally; with a :class:`LiftOffGate` holding the reference it stays 0
         until the first tick with ``lifted_off`` (then it is latched: a bounce does not pause the
-        mission again) and counts from there.
+        mission again) and counts from there, or from ``start_at()`` [s] (called once, at the
+        latch: e.g. the take-off's time at the height the vehicle lifted off to,
+        ``Trajectory.time_at_rise``).
         """
         gate = self.config.liftoff
         if not self._started:
@@ -409,7 +447,7 @@ class ControlStep:
             return t_s - self._t0
         if not self._lifted and lifted_off:
             self._lifted = True
-            self._t_lift = t_s
+            self._t_lift = t_s - (max(0.0, float(start_at())) if start_at is not None else 0.0)
         if not self._lifted:
             return 0.0
         return max(0.0, t_s - self._t_lift)
@@ -441,6 +479,10 @@ class ControlStep:
         if cfg.liftoff is not None and not self._lifted and lifted_off:
             self._lifted = True
             self._t_lift = state.t_s
+        if self._lifted and not self._engaged:
+            # first update off the ground (lift-off may have been latched by reference_time_s)
+            self._engaged = True
+            self._lift_off(state, ref)
         self._gate_adaptation()
         horizon = 0.0
         t_cmd = state.t_s
@@ -449,6 +491,13 @@ class ControlStep:
             # its disturbance estimate); it is told the time the command will act
             t_cmd = state.t_s + float(delay_s)
             horizon = float(delay_s)
+        if self._anchor is not None:
+            ref = dataclasses.replace(ref, pos_enu_m=ref.pos_enu_m + self._anchor)
+        if self._blend is not None:
+            if self._blend.active(t_cmd):
+                ref = self._blended(ref, t_cmd)
+            else:
+                self._blend = None
         cmd = self.controller.update(t_cmd, state, ref)
         gate = cfg.liftoff
         ramped = False
@@ -465,6 +514,7 @@ class ControlStep:
             note = getattr(self.controller, "note_applied", None)
             if note is not None:
                 note(thrust_gnd)
+            self._ground_thrust_n = thrust_gnd
         # one sum per field: finite only if every term is (cheaper than np.isfinite per field)
         valid = bool(cmd.valid) and math.isfinite(
             cmd.thrust_n + float(cmd.q_wxyz.sum()) + float(cmd.accel_cmd_enu_m_s2.sum())
@@ -494,7 +544,52 @@ class ControlStep:
             lifted_off=self._lifted, diagnostics=diag,
         )
 
+    @property
+    def reference_offset_enu_m(self) -> np.ndarray:
+        """Horizontal shift of the caller's reference [m]: the estimate's drift on the ground
+        before lift-off (zeros otherwise). The tracking error of the mission is against the
+        shifted reference."""
+        return self._anchor if self._anchor is not None else _ZERO3
+
+    @property
+    def blend(self) -> BlendOffset | None:
+        """The start-up offset being blended out (None when none is active)."""
+        return self._blend
+
     # ------------------------------------------------------------------ internals
+    def _lift_off(self, state: VehicleState, ref: Reference) -> None:
+        """The vehicle has left the ground: the loop starts from the state it finds, with the
+        ground ramp's thrust applied, and nothing stored on the ground (estimate, adaptation,
+        filters) carries over."""
+        thrust = self._ground_thrust_n
+        drift = np.array([state.pos_enu_m[0] - ref.pos_enu_m[0], state.pos_enu_m[1] - ref.pos_enu_m[1], 0.0])
+        if math.isfinite(thrust) and float(np.hypot(drift[0], drift[1])) <= self.config.liftoff.drift_max_m:
+            # the ground held the vehicle where it stood: what the estimate moved horizontally
+            # meanwhile is its drift, and the mission is flown from where the vehicle lifts off
+            self._anchor = drift
+            ref = dataclasses.replace(ref, pos_enu_m=ref.pos_enu_m + drift)
+        restart = getattr(self.controller, "restart", None)
+        if restart is not None and math.isfinite(thrust):
+            restart(state, ref, thrust)
+        else:
+            self.controller.reset(state, ref)
+        self._ground_thrust_n = math.nan
+        self._start_blend(state, ref)
+
+    def _start_blend(self, state: VehicleState, ref: Reference) -> None:
+        blend = self.config.startup
+        if blend is None:
+            return
+        self._blend = blend.offset(state.t_s, state.pos_enu_m - ref.pos_enu_m,
+                                   state.vel_enu_m_s - ref.vel_enu_m_s)
+
+    def _blended(self, ref: Reference, t_s: float) -> Reference:
+        dp, dv, da, dj = self._blend.eval(t_s)
+        return Reference(t_s=ref.t_s, pos_enu_m=ref.pos_enu_m + dp, vel_enu_m_s=ref.vel_enu_m_s + dv,
+                         acc_enu_m_s2=ref.acc_enu_m_s2 + da, yaw_rad=ref.yaw_rad,
+                         yaw_rate_rad_s=ref.yaw_rate_rad_s, yaw_acc_rad_s2=ref.yaw_acc_rad_s2,
+                         jerk_enu_m_s3=ref.jerk_enu_m_s3 + dj)
+
     def _khat(self) -> np.ndarray:
         k = getattr(getattr(self.controller, "observer", None), "khat", None)
         if k is None:

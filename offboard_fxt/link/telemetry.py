@@ -150,6 +150,9 @@ class Telemetry:
         self.rates: dict[str, RateCounter] = {}
         self.states_decoded = 0
         self.dropped_nonfinite = 0
+        # the accelerometer's vertical specific force (ENU up, +g at rest) and its arrival
+        self.accel_up_m_s2 = math.nan
+        self.accel_wall_s = math.nan
 
     # ------------------------------------------------------------------ readiness
     @property
@@ -234,6 +237,30 @@ class Telemetry:
         self._omega_flu = frames.frd_to_flu([m.rollspeed, m.pitchspeed, m.yawspeed])
         self._att_t_s = t_s
 
+    def accel_up(self, wall_s: float, max_age_s: float = 0.25) -> float | None:
+        """The accelerometer's vertical specific force [m/s^2] (ENU up, about +g at rest), or
+        None when no IMU message arrived within ``max_age_s`` of wall time ``wall_s``."""
+        if not (wall_s - self.accel_wall_s <= max_age_s):
+            return None
+        return self.accel_up_m_s2
+
+    def _accel(self, f_frd, wall_s: float) -> None:
+        if self._q_enu_flu is None:
+            return
+        f = np.asarray(f_frd, dtype=float)
+        if not np.all(np.isfinite(f)):
+            self.dropped_nonfinite += 1
+            return
+        self.accel_up_m_s2 = float((frames.quat_to_rotmat(self._q_enu_flu) @ frames.frd_to_flu(f))[2])
+        self.accel_wall_s = wall_s
+
+    def _highres_imu(self, m, wall_s: float) -> None:
+        self._accel((m.xacc, m.yacc, m.zacc), wall_s)
+
+    def _scaled_imu(self, m, wall_s: float) -> None:
+        # SCALED_IMU* carry milli-g
+        self._accel((m.xacc * 9.80665e-3, m.yacc * 9.80665e-3, m.zacc * 9.80665e-3), wall_s)
+
     def _local_position(self, m, wall_s: float) -> None:
         t_s = m.time_boot_ms * 1e-3
         self.clock.observe(t_s, wall_s)
@@ -285,4 +312,6 @@ _HANDLERS = {
     "ATTITUDE_QUATERNION": Telemetry._attitude_quaternion,
     "LOCAL_POSITION_NED": Telemetry._local_position,
     "ODOMETRY": Telemetry._odometry,
+    "HIGHRES_IMU": Telemetry._highres_imu,
+    "SCALED_IMU": Telemetry._scaled_imu,
 }

@@ -140,6 +140,8 @@ class Flight:
         self.sup = Supervisor(plan.safety)
         self.step: ControlStep | None = None
         self._liftoff: LiftoffDetector | None = None
+        self._thrust_frac_sent = 0.0   # the last thrust sent, in hover thrusts
+        self.t_liftoff_s = math.nan    # vehicle time of the lift-off decision
         self.traj = None
         self.origin = np.zeros(3)
         self.t_track0 = math.nan
@@ -303,7 +305,7 @@ class Flight:
     def _reference(self, t_s: float, lifted_off: bool = True,
                    ahead_s: float = 0.0) -> tuple[Reference, int, str, float]:
         # with delay compensation the reference is the one at the time the command acts
-        tt = self.step.reference_time_s(t_s, lifted_off) + ahead_s
+        tt = self.step.reference_time_s(t_s, lifted_off, self._takeoff_start) + ahead_s
         r = self.traj.sample(tt)
         idx, kind = self.traj.segment_at(tt)
         ref = Reference(
@@ -318,18 +320,30 @@ class Flight:
         )
         return ref, idx, kind, tt
 
+    def _takeoff_start(self) -> float:
+        """Where the mission's clock starts at lift-off: the take-off's time at the height the
+        vehicle has risen to (the reference does not wait below it)."""
+        st = self.link.telemetry.latest.state
+        return self.traj.time_at_rise(float(st.pos_enu_m[2] - self.origin[2]))
+
     def _lifted_off(self) -> bool:
-        """The vehicle is off the ground (read by a lift-off gate): the autopilot's landed state
-        says so (EXTENDED_SYS_STATE), or, where it reports none or reports late, the vehicle
-        rose or climbs (:class:`~offboard_fxt.control.robust.LiftoffDetector`)."""
+        """The vehicle is off the ground (read by a lift-off gate). With a gate the decision is
+        physical (:class:`~offboard_fxt.control.robust.LiftoffDetector`: the thrust sent
+        through the motor lag against the weight, then the accelerometer or the estimate beyond
+        its ground drift); the autopilot's land detector is no proof (on PX4 it clears as soon
+        as the thrust leaves idle). Without a gate: the autopilot's landed state."""
         tel = self.link.telemetry
-        landed = tel.landed_state
         if self._liftoff is None or tel.latest is None:
-            return landed != LANDED_ON_GROUND
-        st = tel.latest.state
-        # an undefined landed state (0) defers to the motion test
-        return self._liftoff.update(float(st.pos_enu_m[2]), float(st.vel_enu_m_s[2]),
-                                    landed if landed != 0 else None)
+            return tel.landed_state != LANDED_ON_GROUND
+        if self._liftoff.lifted:
+            return True
+        sample = tel.latest
+        st = sample.state
+        if self._liftoff.update(st.t_s, float(st.pos_enu_m[2]), float(st.vel_enu_m_s[2]),
+                                self._thrust_frac_sent, tel.accel_up(sample.wall_s)):
+            self.t_liftoff_s = st.t_s
+            _log.info("lift-off %.2f s after arming (%s)", st.t_s - self.t_track0, self._liftoff.reason)
+        return self._liftoff.lifted
 
     def _on_state(self, sample: StateSample) -> None:
         st = sample.state
@@ -346,6 +360,7 @@ class Flight:
             # the step gets the reference at the time its command acts; the tracking error (log,
             # metrics, abort limit) is the measured position against the reference of its own time
             ref_now = self._reference(st.t_s, lifted)[0] if ahead > 0.0 else ref
+            shift = self.step.reference_offset_enu_m
             if tt >= self.traj.duration_s:
                 self._finish_mission()
             elif (kind == "land" and self._liftoff is not None and self._liftoff.lifted
@@ -360,12 +375,15 @@ class Flight:
                     self._go(segment_event(kind), f"segment {idx} {kind}")
                 out = self.step.update(st, ref, delay_s=delay, lifted_off=lifted)
                 sp = encode_step_output(out, rate_feedforward=self.cfg.rate_feedforward)
+                if shift.any():  # the mission as flown: from where the vehicle lifted off
+                    ref_now = dataclasses.replace(ref_now, pos_enu_m=ref_now.pos_enu_m + shift)
                 err = st.pos_enu_m - ref_now.pos_enu_m
                 fault = self.sup.check_command(out.q_wxyz, out.thrust_norm) or self.sup.check_state(rel, err)
                 if fault is not None:
                     self._fault(fault)
                 else:
                     self.sp = sp
+                    self._thrust_frac_sent = out.thrust_n / self.plan.thrust.hover_force_n
                     self._send(sample.wall_s)
                     self.compute_s.append(self.clock() - sample.wall_s)
                 row.update(phase=self.sm.phase.value, segment=f"{idx}:{kind}",
@@ -590,7 +608,9 @@ class Flight:
         self.traj = self.plan.make_trajectory(yaw)
         self.step = self.plan.make_step()
         self.t_track0 = st.t_s
-        self._liftoff = LiftoffDetector() if self.plan.step.liftoff is not None else None
+        gate = self.plan.step.liftoff
+        self._liftoff = gate.detector(self.plan.thrust.g_m_s2) if gate is not None else None
+        self._thrust_frac_sent = 0.0
         lifted = self._lifted_off()
         self.step.reset(st, self._reference_at_start(), lifted_off=lifted)
         ref, idx, kind, _ = self._reference(st.t_s, lifted)

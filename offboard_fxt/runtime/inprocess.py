@@ -27,6 +27,19 @@ def _ref(traj, tt: float, t_s: float, origin) -> Reference:
                      yaw_acc_rad_s2=r.yaw_acc_rad_s2, jerk_enu_m_s3=r.jerk_enu_m_s3)
 
 
+def plant_accel_up(veh, rng) -> float:
+    """The accelerometer's vertical specific force [m/s^2] (ENU up, +g at rest) of an
+    in-process plant, with the airframe's IMU noise (body z, armed while the rotors give
+    thrust), as its HIGHRES_IMU would report it."""
+    s = veh.state
+    f_up = veh.airframe.g_m_s2 - float(s.accel_ned_m_s2[2])
+    imu = veh.airframe.imu_noise
+    if imu is not None:
+        on = float(np.sum(s.rotor_thrust_n)) > 0.0
+        f_up += float((imu.accel_std_m_s2 if on else imu.accel_std_idle_m_s2)[2]) * rng.standard_normal()
+    return f_up
+
+
 def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 1,
                    state_rate_hz: float = 30.0, airframe: str | None = None,
                    delay_s: float = 0.0, reference_offset_enu_m=(0.0, 0.0, 0.0),
@@ -61,7 +74,10 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         (:func:`~offboard_fxt.runtime.flightlog.takeoff_metrics`), ``saturated_ticks``, and per
         tick arrays: ``t_s``, ``err_m``, ``err_enu_m`` (N, 3), ``segment``, ``thrust_norm``,
         ``roll_cmd_rad``, ``pitch_cmd_rad``, ``tilt_cmd_rad``, ``saturated``, ``khat`` (N, 3),
-        ``lifted_off``, ``vel_enu_m_s`` (N, 3, the velocity the controller saw).
+        ``lifted_off``, ``vel_enu_m_s`` (N, 3, the velocity the controller saw),
+        ``true_height_m`` (the plant's true height above the arming point), and
+        ``t_liftoff_s`` (vehicle time of the lift-off decision, NaN without a gate), ``dhat``
+        (N, 3, the observer's estimate [m/s^2]).
     """
     from sitl_plant.vehicle import SimVehicle
 
@@ -69,6 +85,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     veh.arm()
     sup = Supervisor(plan.safety)
     st0 = veh.reported
+    truth_z0 = -float(veh.state.pos_ned_m[2])
     origin = frames.ned_to_enu(st0.pos_ned_m) + np.asarray(reference_offset_enu_m, dtype=float)
     q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
     traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
@@ -76,9 +93,14 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     dt = 1.0 / state_rate_hz
     ts, es, kinds = [], [], []
     log: dict[str, list] = {k: [] for k in ("err", "thrust", "roll", "pitch", "tilt", "sat", "khat", "lifted",
-                                            "vel")}
+                                            "vel", "truth_z", "dhat")}
     lag = max(0, int(round(delay_s * state_rate_hz)))
     queue: list = []
+    gate = plan.step.liftoff
+    det = gate.detector(plan.thrust.g_m_s2) if gate is not None else None
+    imu_rng = np.random.default_rng([int(seed), 0x1A1])
+    thrust_frac = 0.0
+    t_lift = np.nan
     while True:
         s = veh.reported
         state = VehicleState(
@@ -88,10 +110,18 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
             q_wxyz=frames.q_ned_frd_to_enu_flu(s.q_wxyz),
             omega_flu_rad_s=frames.frd_to_flu(s.omega_frd_rad_s),
         )
-        lifted = not s.on_ground  # the plant's truth stands for the autopilot's landed state
+        if det is None:
+            lifted = not s.on_ground  # no gate: the plant's truth stands for the landed state
+        else:
+            # the decision the MAVLink runtime makes, on what the plant reports
+            lifted = det.update(s.t_s, float(state.pos_enu_m[2]), float(state.vel_enu_m_s[2]),
+                                thrust_frac, plant_accel_up(veh, imu_rng))
+            if lifted and np.isnan(t_lift):
+                t_lift = s.t_s
         if not step.started:
             step.reset(state, _ref(traj, 0.0, s.t_s, origin), lifted_off=lifted)
-        tt = step.reference_time_s(s.t_s, lifted)
+        tt = step.reference_time_s(s.t_s, lifted,
+                                   lambda: traj.time_at_rise(float(state.pos_enu_m[2] - origin[2])))
         if tt >= traj.duration_s:
             break
         # with delay compensation the reference is the one at the time the command acts
@@ -102,13 +132,14 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         fault = sup.check_command(out.q_wxyz, out.thrust_norm)
         if fault is not None:
             raise FlightError(f"in-process flight: {fault.message}")
+        thrust_frac = out.thrust_n / plan.thrust.hover_force_n
         queue.append(sp)
         if len(queue) > lag:
             sent = queue.pop(0)
             veh.set_attitude_target(sent.q_wxyz_ned_frd, sent.thrust_norm)
         # the tracking error is against the reference of the state's own time
         ref_now = _ref(traj, tt, s.t_s, origin) if ahead > 0.0 else ref
-        err = state.pos_enu_m - ref_now.pos_enu_m
+        err = state.pos_enu_m - ref_now.pos_enu_m - step.reference_offset_enu_m
         ts.append(s.t_s)
         es.append(float(np.linalg.norm(err)))
         kinds.append(traj.segment_at(tt)[1])
@@ -116,7 +147,9 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         for key, val in (("err", err), ("thrust", out.thrust_norm), ("roll", r), ("pitch", p),
                          ("tilt", out.tilt_rad()), ("sat", out.saturated),
                          ("khat", out.diagnostics.khat), ("lifted", lifted),
-                         ("vel", state.vel_enu_m_s)):
+                         ("vel", state.vel_enu_m_s),
+                         ("truth_z", -float(veh.state.pos_ned_m[2]) - truth_z0),
+                         ("dhat", out.diagnostics.dhat)):
             log[key].append(val)
         veh.step(dt)
     t = np.asarray(ts)
@@ -134,5 +167,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         tilt_cmd_rad=np.asarray(log["tilt"], dtype=float), saturated=np.asarray(log["sat"], dtype=bool),
         khat=np.asarray(log["khat"], dtype=float).reshape(-1, 3), lifted_off=np.asarray(log["lifted"], dtype=bool),
         vel_enu_m_s=np.asarray(log["vel"], dtype=float).reshape(-1, 3),
+        true_height_m=np.asarray(log["truth_z"], dtype=float), t_liftoff_s=float(t_lift),
+        dhat=np.asarray(log["dhat"], dtype=float).reshape(-1, 3),
     )
     return out

@@ -13,6 +13,7 @@ from offboard_fxt.control.config import THR_MIN_NORM
 from offboard_fxt.control.step import (
     ControlStep,
     LiftOffGate,
+    StartupBlend,
     StepConfig,
     flight_controller,
     flight_limits,
@@ -37,7 +38,8 @@ def step_config(mission) -> StepConfig:
     place mission data becomes :class:`StepConfig`.
 
     From the mission's ``loop`` section: ``takeoff_gate`` -> a :class:`LiftOffGate` with the
-    ground thrust ramp; ``setpoint_delay_s`` -> the transport delay for the prediction. The
+    ground thrust ramp and the vehicle's motor lag for the lift-off decision, and the start-up
+    blend (:class:`StartupBlend`); ``setpoint_delay_s`` -> the transport delay for the prediction. The
     prediction, thrust lag and rate limits of the loop section are the controller's
     (:class:`~offboard_fxt.control.config.LoopOptions`, the one implementation of each).
     Without a loop section: today's step.
@@ -45,10 +47,14 @@ def step_config(mission) -> StepConfig:
     loop_cfg = getattr(mission, "loop", None)
     if loop_cfg is None:
         return StepConfig()
-    return StepConfig(
-        liftoff=(LiftOffGate(thrust_ramp_s=loop_cfg.takeoff_ramp_s)
-                 if loop_cfg.takeoff_gate else None),
-        transport_delay_s=loop_cfg.setpoint_delay_s)
+    gate = None
+    if loop_cfg.takeoff_gate:
+        lag = mission.vehicle.thrust_lag_s if mission.vehicle.thrust_lag_s is not None else 0.0
+        gate = LiftOffGate(thrust_ramp_s=loop_cfg.takeoff_ramp_s, thrust_lag_s=float(lag))
+    # the first seconds: on the ground the gate's ramp, then the reference starts at the state
+    # the vehicle lifts off in (or, started in the air, the one it is found in)
+    return StepConfig(liftoff=gate, transport_delay_s=loop_cfg.setpoint_delay_s,
+                      startup=StartupBlend() if loop_cfg.takeoff_gate else None)
 
 
 def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_thrust: float | None = None) -> FlightPlan:

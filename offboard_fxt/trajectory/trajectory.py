@@ -168,6 +168,33 @@ class Trajectory:
 
     __call__ = sample
 
+    def time_at_rise(self, rise_m: float) -> float:
+        """Time along the take-off [s] at which its reference has risen ``rise_m`` [m] above
+        its start (0 when the trajectory does not start with a take-off or ``rise_m <= 0``;
+        the take-off's end when it never rises that far).
+
+        Where a vehicle that lifted off already stands on its take-off: the mission's clock
+        starts there rather than at a reference still on the ground below it.
+        """
+        if not self._entries or self._entries[0].kind != "takeoff" or not rise_m > 0.0:
+            return 0.0
+        end = 0.0
+        for e in self._entries:
+            if e.kind != "takeoff":
+                break
+            end = e.t0_s + e.piece.duration_s
+        z0 = float(self.sample(0.0).pos_enu_m[2])
+        if float(self.sample(end).pos_enu_m[2]) - z0 <= rise_m:
+            return end
+        lo, hi = 0.0, end
+        for _ in range(40):  # bisection on a monotonic climb: 1e-12 of the take-off's length
+            mid = 0.5 * (lo + hi)
+            if float(self.sample(mid).pos_enu_m[2]) - z0 < rise_m:
+                lo = mid
+            else:
+                hi = mid
+        return hi
+
     def sample_many(self, times_s: Sequence[float]) -> dict[str, np.ndarray]:
         """Sample at many times; returns arrays ``t, pos, vel, acc, jerk`` (N, 3), ``yaw, yaw_rate``."""
         refs = [self.sample(float(t)) for t in times_s]

@@ -136,6 +136,7 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
 
     from offboard_fxt.control.robust import LiftoffDetector
     from offboard_fxt.link.setpoint import encode_step_output
+    from offboard_fxt.runtime.inprocess import plant_accel_up
     from sitl_plant.vehicle import SimVehicle
 
     rng = np.random.default_rng(imp.seed)
@@ -149,7 +150,12 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
     q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
     traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
     step = step_factory(plan) if step_factory is not None else plan.make_step()
-    det = LiftoffDetector()
+    # the runtime's lift-off decision (the gate's, with the vehicle's motor lag), fed with the
+    # thrust sent and the plant's accelerometer
+    gate = plan.step.liftoff
+    det = gate.detector(plan.thrust.g_m_s2) if gate is not None else LiftoffDetector()
+    imu_rng = np.random.default_rng([imp.seed, 0x1A1])
+    thrust_frac = 0.0
     dt = 1.0 / imp.state_rate_hz
     sub = max(1, int(round(dt / veh.dt_s)))
     t_end = traj.duration_s if duration_s is None else min(duration_s, traj.duration_s)
@@ -176,12 +182,12 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
                 states.append((now + imp.state_delay_s, vs))
         while states and states[0][0] <= now + 1e-9:
             _, state = states.popleft()
-            # the autopilot's landed state is not modelled here: lift-off from motion alone
-            lifted = det.update(float(state.pos_enu_m[2] - origin[2] + initial_offset_m[2]),
-                                float(state.vel_enu_m_s[2]))
+            lifted = det.update(state.t_s, float(state.pos_enu_m[2] - origin[2] + initial_offset_m[2]),
+                                float(state.vel_enu_m_s[2]), thrust_frac, plant_accel_up(veh, imu_rng))
             if not step.started:
                 step.reset(state, _ref(traj, 0.0, state.t_s, origin), lifted_off=lifted)
-            tt = step.reference_time_s(state.t_s, lifted)
+            tt = step.reference_time_s(
+                state.t_s, lifted, lambda: traj.time_at_rise(float(state.pos_enu_m[2] - origin[2])))
             if tt >= t_end:
                 done, ended = True, "end"
                 break
@@ -203,6 +209,7 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
             out = step.update(state, ref, delay_s=delay, lifted_off=lifted)
             sp = encode_step_output(out, rate_feedforward=plan.runtime.rate_feedforward)
             rec.compute_s.append(time.perf_counter() - w0)
+            thrust_frac = out.thrust_n / plan.thrust.hover_force_n
             if sup.check_command(out.q_wxyz, out.thrust_norm) is not None:
                 done, ended = True, "command fault"
                 break
@@ -210,7 +217,8 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
                 setpoints.append((now + imp.setpoint_delay_s, sp.q_wxyz_ned_frd, sp.thrust_norm))
             ref_now = _ref(traj, tt, state.t_s, origin)
             rec.t.append(tt)
-            rec.err.append(float(np.linalg.norm(state.pos_enu_m - ref_now.pos_enu_m)))
+            rec.err.append(float(np.linalg.norm(state.pos_enu_m - ref_now.pos_enu_m
+                                                - step.reference_offset_enu_m)))
             rec.pos.append(np.asarray(frames.ned_to_enu(veh.state.pos_ned_m)) - truth0)
             rec.ref.append(np.asarray(ref_now.pos_enu_m) - origin)
             rec.seg.append(traj.segment_at(tt)[1])

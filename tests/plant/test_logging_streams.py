@@ -53,5 +53,6 @@ def test_stream_table_uses_pymavlink_ids_and_px4_rates():
         assert enc.__name__ == name.lower()
     assert streams.PX4_STREAMS["ATTITUDE"] == (30, 100.0)
     assert streams.PX4_STREAMS["HEARTBEAT"] == (0, 1.0)
-    assert set(streams.OPTIONAL_STREAMS) == {"HIGHRES_IMU", "AUTOPILOT_VERSION"}
+    assert streams.PX4_STREAMS["HIGHRES_IMU"] == (105, 50.0)
+    assert set(streams.OPTIONAL_STREAMS) == {"AUTOPILOT_VERSION"}
     assert streams.PX4_CAPABILITIES == 0xE8FF

@@ -1,0 +1,120 @@
+"""Start-up blending: the reference starts at the state the vehicle is found in.
+
+A position loop started away from its reference (a vehicle that lifts off a few centimetres up
+and climbing while the reference still stands at its start, or a loop engaged in the air metres
+from a moving reference) sees its whole initial error at once: the law asks for its largest
+acceleration, the guards of eq (3) saturate, and the observer, integrating an applied
+acceleration the vehicle cannot follow, winds up to its bounds. Instead the reference the law
+tracks starts at the measured position and velocity and joins the mission's reference
+smoothly: ``p_ref(t) = p_mission(t) + e(t)``, with ``e`` the quintic that starts at the
+initial position and velocity offsets (zero acceleration) and ends at rest at zero after ``T``,
+``T`` the shortest time (within bounds) whose peak offset acceleration stays within a budget.
+The tracking error the runtime reports stays the one against the mission's reference.
+
+Pure: no clock, no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["BlendOffset", "StartupBlend"]
+
+# Quintic bases on tau in [0, 1]: P(0) = 1 and H'(0) = 1, every other value and the first two
+# derivatives zero at both ends (the position and the velocity basis).
+_P = np.array([1.0, 0.0, 0.0, -10.0, 15.0, -6.0])
+_H = np.array([0.0, 1.0, 0.0, -6.0, 8.0, -3.0])
+
+
+def _poly_derivs(c: np.ndarray, tau: float) -> tuple[float, float, float, float]:
+    """Value and first three derivatives of the polynomial with coefficients ``c`` at ``tau``."""
+    t2, t3 = tau * tau, tau * tau * tau
+    v = c[0] + c[1] * tau + c[2] * t2 + c[3] * t3 + c[4] * t2 * t2 + c[5] * t2 * t3
+    d1 = c[1] + 2 * c[2] * tau + 3 * c[3] * t2 + 4 * c[4] * t3 + 5 * c[5] * t2 * t2
+    d2 = 2 * c[2] + 6 * c[3] * tau + 12 * c[4] * t2 + 20 * c[5] * t3
+    d3 = 6 * c[3] + 24 * c[4] * tau + 60 * c[5] * t2
+    return v, d1, d2, d3
+
+
+@dataclass(frozen=True)
+class StartupBlend:
+    """How the reference joins the mission's from the state the loop starts at.
+
+    Attributes
+    ----------
+    accel_max_m_s2 : float
+        Peak acceleration of the offset [m/s^2] (1.0: with the mission's own acceleration
+        and the feedback it keeps the tilt under 15 deg, ``g tan 15 deg = 2.6 m/s^2``).
+    min_s, max_s : float
+        Bounds of the blend time [s].
+    """
+
+    accel_max_m_s2: float = 1.0
+    min_s: float = 1.0
+    max_s: float = 8.0
+
+    def __post_init__(self) -> None:
+        for name in ("accel_max_m_s2", "min_s", "max_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
+                raise ValueError(f"start-up blend: {name} must be a positive number, got {v!r}")
+        if self.max_s < self.min_s:
+            raise ValueError(f"start-up blend: max_s ({self.max_s:g}) below min_s ({self.min_s:g})")
+
+    def offset(self, t0_s: float, dpos_m, dvel_m_s) -> BlendOffset:
+        """The offset that starts at ``dpos_m`` [m] and ``dvel_m_s`` [m/s] (state minus
+        mission reference, (3,)) at ``t0_s`` [s], with the shortest time whose peak
+        acceleration is within ``accel_max_m_s2``."""
+        dp = np.asarray(dpos_m, dtype=float).reshape(3)
+        dv = np.asarray(dvel_m_s, dtype=float).reshape(3)
+        taus = np.linspace(0.0, 1.0, 41)
+        pdd = np.array([_poly_derivs(_P, u)[2] for u in taus])
+        hdd = np.array([_poly_derivs(_H, u)[2] for u in taus])
+        T = self.min_s
+        while T < self.max_s:
+            acc = np.outer(pdd, dp) / (T * T) + np.outer(hdd, dv) / T
+            if float(np.max(np.linalg.norm(acc, axis=1))) <= self.accel_max_m_s2:
+                break
+            T *= 1.05
+        return BlendOffset(float(t0_s), dp, dv, min(T, self.max_s))
+
+
+class BlendOffset:
+    """One start-up offset ``e(t)`` (see the module): quintic from ``(dp, dv, 0)`` at ``t0_s``
+    to rest at zero at ``t0_s + duration_s``.
+
+    Parameters
+    ----------
+    t0_s : float
+        Start time [s].
+    dpos_m, dvel_m_s : ndarray (3,)
+        Initial position [m] and velocity [m/s] offsets.
+    duration_s : float
+        Blend time [s] (> 0).
+    """
+
+    def __init__(self, t0_s: float, dpos_m, dvel_m_s, duration_s: float) -> None:
+        if not (math.isfinite(duration_s) and duration_s > 0.0):
+            raise ValueError(f"blend duration must be positive, got {duration_s!r}")
+        self.t0_s = float(t0_s)
+        self.dpos_m = np.asarray(dpos_m, dtype=float).reshape(3).copy()
+        self.dvel_m_s = np.asarray(dvel_m_s, dtype=float).reshape(3).copy()
+        self.duration_s = float(duration_s)
+
+    def active(self, t_s: float) -> bool:
+        """True while the offset is not yet zero."""
+        return t_s < self.t0_s + self.duration_s
+
+    def eval(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Offset position [m], velocity [m/s], acceleration [m/s^2] and jerk [m/s^3] at
+        ``t_s`` (zeros after the end; the start values before it)."""
+        T = self.duration_s
+        u = min(1.0, max(0.0, (t_s - self.t0_s) / T))
+        p = _poly_derivs(_P, u)
+        h = _poly_derivs(_H, u)
+        dp, dv = self.dpos_m, self.dvel_m_s
+        return (dp * p[0] + dv * (T * h[0]), dp * (p[1] / T) + dv * h[1],
+                dp * (p[2] / T**2) + dv * (h[2] / T), dp * (p[3] / T**3) + dv * (h[3] / T**2))

@@ -1,0 +1,149 @@
+"""The first seconds on the airframe family: take-off from the ground and starts off the reference.
+
+Flies the shipped helix in process (``offboard_fxt.runtime.inprocess.fly_in_process``: the plant,
+its reporting model and the runtime's lift-off decision, no sockets) per airframe of the family
+(x500, sih_quadx, arducopter_quad and the generated members lag80 and tw1.6, each with its own
+vehicle section, ``gains: auto``, ``observer: auto``, the case-1 disturbance) and per start:
+``ground`` (the mission as shipped) and ``0.5 m`` / ``1 m`` (the mission moved that far sideways
+from the arming point, so the loop engages that far from its reference once the vehicle is off the
+ground). Per flight it prints:
+
+* ``gnd tilt``: the largest tilt commanded before the true lift-off (plant truth: the true height
+  first above 2 cm) [deg], target <= 3;
+* ``TO peak`` / ``TO over``: the take-off segment's peak error and overshoot [m], targets <= 0.10;
+* ``ceil>0.2s``: ticks at the thrust ceiling later than 0.2 s after the loop engaged, target 0;
+* ``obs bound``: whether the observer's estimate or adaptive gain reached its bound in the first
+  8 s after the loop engaged (the start-up);
+* ``tilt``: the largest commanded tilt in the first 3 s after the loop engaged [deg], target
+  <= 15 from a 1 m offset;
+* ``settle``: time from the loop engaging until the error stays under 0.10 m for the rest of the
+  8 s start-up window [s], target <= 3;
+* ``hold std``: roll / pitch command std in the hold segments [deg], target <= 3 on sih_quadx;
+* ``RMSE``: tracking RMSE after take-off [m].
+
+    python scripts/bench_takeoff.py                       # the whole family, three starts
+    python scripts/bench_takeoff.py --airframes sih_quadx --starts ground --json runs/takeoff.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "scripts"))
+
+STARTS = {"ground": 0.0, "0.5m": 0.5, "1m": 1.0}
+SETTLE_BAND_M = 0.10
+LIFT_TRUE_M = 0.02
+START_UP_S = 8.0   # the start-up window: the observer's bound and the settling are judged in it
+
+
+def fly(airframe: str, start: str) -> dict:
+    """One in-process flight and its first-seconds figures."""
+    import bench_robust as br
+
+    from offboard_fxt.mission.loader import parse_mission_text
+    from offboard_fxt.runtime.inprocess import fly_in_process
+    from offboard_fxt.runtime.plan import plan_from_mission
+
+    af = br.FAMILY[airframe]
+    text = br.mission_text("paper_helix", af, "after")
+    plan = plan_from_mission(parse_mission_text(text, str(ROOT / "missions" / "paper_helix.yaml")))
+    obs = plan.make_step().controller.observer.params
+    w0 = time.process_time()
+    r = fly_in_process(plan, airframe=af.plant, disturbance="case1",
+                       reference_offset_enu_m=(STARTS[start], 0.0, 0.0))
+    cpu = time.process_time() - w0
+    t = r["t_s"] - r["t_s"][0]
+    h = r["true_height_m"]
+    tilt = np.degrees(r["tilt_cmd_rad"])
+    up = np.nonzero(h > LIFT_TRUE_M)[0]
+    i_true = int(up[0]) if up.size else t.size
+    t_eng = r["t_liftoff_s"] - r["t_s"][0] if math.isfinite(r["t_liftoff_s"]) else 0.0
+    after = t >= t_eng
+    e = r["err_m"]
+    late = after & (t > t_eng + 0.2)
+    thr_max = plan.thrust.thr_max
+    ceiling = int(np.sum(late & (r["thrust_norm"] >= thr_max - 1e-9)))
+    seg = r["segment"]
+    to_end = np.nonzero(seg == "takeoff")[0]
+    post = np.zeros(t.size, bool)
+    post[(to_end[-1] + 1 if to_end.size else 0):] = True
+    kmax = obs.k_max if obs.k_max is not None else math.inf
+    dmax = obs.dhat_max_m_s2 if obs.dhat_max_m_s2 is not None else math.inf
+    start_up = after & (t <= t_eng + START_UP_S)
+    bound = bool(np.any(start_up & (np.max(r["khat"], axis=1) >= kmax - 1e-9))
+                 or np.any(start_up & (np.max(np.abs(r["dhat"]), axis=1) >= dmax - 1e-9)))
+    out_band = np.nonzero(start_up & (e > SETTLE_BAND_M))[0]
+    settle = float(t[out_band[-1]] - t_eng) if out_band.size else 0.0
+    first3 = after & (t <= t_eng + 3.0)
+    hold = seg == "hold"
+    return {
+        "airframe": airframe, "start": start, "cpu_s": cpu,
+        "t_true_lift_s": float(t[i_true]) if i_true < t.size else math.nan,
+        "t_liftoff_decision_s": t_eng,
+        "ground_tilt_deg": float(tilt[:i_true].max()) if i_true > 0 else 0.0,
+        "takeoff_peak_m": r["takeoff"].get("peak_m", math.nan),
+        "takeoff_overshoot_m": r["takeoff"].get("overshoot_m", math.nan),
+        "ceiling_ticks_after_0_2s": ceiling,
+        "observer_at_bound": bound,
+        "tilt_first_3s_deg": float(tilt[first3].max()) if first3.any() else math.nan,
+        "settle_s": settle,
+        "hold_roll_std_deg": float(np.degrees(np.std(r["roll_cmd_rad"][hold]))) if hold.any() else math.nan,
+        "hold_pitch_std_deg": float(np.degrees(np.std(r["pitch_cmd_rad"][hold]))) if hold.any() else math.nan,
+        "rmse_after_takeoff_m": float(np.sqrt(np.mean(e[post] ** 2))) if post.any() else math.nan,
+    }
+
+
+def _row(m: dict) -> str:
+    return (f"{m['airframe']:<16}{m['start']:<7}{m['ground_tilt_deg']:>9.1f}{m['takeoff_peak_m']:>9.3f}"
+            f"{m['takeoff_overshoot_m']:>9.3f}{m['ceiling_ticks_after_0_2s']:>10d}"
+            f"{'yes' if m['observer_at_bound'] else 'no':>10}{m['tilt_first_3s_deg']:>7.1f}"
+            f"{m['settle_s']:>8.2f}{m['hold_roll_std_deg']:>7.2f}/{m['hold_pitch_std_deg']:<5.2f}"
+            f"{m['rmse_after_takeoff_m']:>8.4f}")
+
+
+def main(argv=None) -> int:
+    import bench_robust as br
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--airframes", default=",".join(br.FAMILY), help="comma list (default: the family)")
+    ap.add_argument("--starts", default=",".join(STARTS), help="comma list of ground, 0.5m, 1m")
+    ap.add_argument("--jobs", type=int, default=2, help="flights at a time (processes)")
+    ap.add_argument("--json", type=Path, help="write every flight's figures here")
+    args = ap.parse_args(argv)
+    afs = [a for a in args.airframes.split(",") if a]
+    starts = [s for s in args.starts.split(",") if s]
+    for a in afs:
+        if a not in br.FAMILY:
+            ap.error(f"--airframes: unknown airframe {a!r} (known: {', '.join(br.FAMILY)})")
+    for s in starts:
+        if s not in STARTS:
+            ap.error(f"--starts: unknown start {s!r} (known: {', '.join(STARTS)})")
+    jobs = [(a, s) for a in afs for s in starts]
+    print(f"{'airframe':<16}{'start':<7}{'gnd tilt':>9}{'TO peak':>9}{'TO over':>9}{'ceil>0.2s':>10}"
+          f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}")
+    results = []
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        for m in pool.map(fly, *zip(*jobs, strict=True)):
+            results.append(m)
+            print(_row(m), flush=True)
+    print("targets: gnd tilt <= 3 deg, TO peak and overshoot <= 0.10 m, 0 ceiling ticks after 0.2 s, "
+          "tilt <= 15 deg from a 1 m offset, settle <= 3 s, hold roll std <= 3 deg on sih_quadx")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -14,7 +14,6 @@ from offboard_fxt.control.functions import observer_rhs, observer_robust_rhs
 from offboard_fxt.control.observer import AdaptiveObserver
 from offboard_fxt.control.robust import (
     DisturbanceLead,
-    LiftoffDetector,
     ThrustLag,
     VelocityFilter,
     limit_tilt_rate,
@@ -248,14 +247,6 @@ def test_the_lead_is_off_by_default_and_the_papers_loop_unchanged():
     assert not LoopOptions(feedforward_lead=True).ideal
     ctrl = FxtPositionController(mass_kg=1.0, g_m_s2=9.81)
     assert ctrl._lead is None
-
-
-def test_liftoff_needs_the_autopilots_air_state_or_a_rise():
-    det = LiftoffDetector(rise_m=0.05, climb_m_s=0.15)
-    assert not det.update(0.0, 0.0, 1)
-    assert not det.update(0.03, 0.05, 1)
-    assert det.update(0.06, 0.05, 1)
-    assert LiftoffDetector().update(0.0, 0.0, 2)
 
 
 def _ctrl(loop=None, observer=None):

@@ -1,0 +1,174 @@
+"""The first seconds of a flight in ControlStep: the ground phase, lift-off, the start-up blend.
+
+Pure objects and in-process flights (the plant and its reporting model, no sockets).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from offboard_fxt.control.step import ControlStep, LiftOffGate, StartupBlend, StepConfig
+from offboard_fxt.trajectory.blend import BlendOffset
+from offboard_fxt.types import Reference, VehicleState
+
+vec = st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3)
+
+
+@settings(max_examples=200, deadline=None)
+@given(dp=vec, dv=st.lists(st.floats(-1.5, 1.5), min_size=3, max_size=3))
+def test_blend_starts_at_the_state_ends_at_the_reference_and_keeps_its_acceleration_budget(dp, dv):
+    blend = StartupBlend(accel_max_m_s2=1.0, min_s=1.0, max_s=20.0)
+    off = blend.offset(2.0, dp, dv)
+    p0, v0, a0, _ = off.eval(2.0)
+    np.testing.assert_allclose(p0, dp, atol=1e-12)
+    np.testing.assert_allclose(v0, dv, atol=1e-12)
+    np.testing.assert_allclose(a0, 0.0, atol=1e-12)
+    p1, v1, a1, _ = off.eval(2.0 + off.duration_s)
+    for x in (p1, v1, a1):
+        np.testing.assert_allclose(x, 0.0, atol=1e-9)
+    assert not off.active(2.0 + off.duration_s)
+    # the budget holds on a fine grid (the duration was chosen on a 41-point one: 2 % slack)
+    acc = [np.linalg.norm(off.eval(t)[2]) for t in np.linspace(2.0, 2.0 + off.duration_s, 401)]
+    assert max(acc) <= 1.0 * 1.02 or off.duration_s >= 20.0 - 1e-9
+
+
+def test_blend_derivatives_are_consistent():
+    """Velocity, acceleration and jerk are the time derivatives of the position (central
+    differences, step 1e-5 s: truncation error ~1e-10 times the next derivative)."""
+    off = BlendOffset(0.0, [1.0, -0.5, 0.2], [0.3, 0.0, -0.4], 2.0)
+    h = 1e-5
+    for t in (0.1, 0.7, 1.3, 1.9):
+        for k in range(3):
+            lo, hi = off.eval(t - h)[k], off.eval(t + h)[k]
+            np.testing.assert_allclose((hi - lo) / (2 * h), off.eval(t)[k + 1], atol=1e-5)
+
+
+@pytest.mark.parametrize("field", ["accel_max_m_s2", "min_s", "max_s"])
+def test_blend_refuses_non_positive_settings(field):
+    with pytest.raises(ValueError, match=field):
+        StartupBlend(**{field: 0.0})
+
+
+def test_blend_default_settings_are_the_documented_ones():
+    b = StartupBlend()
+    assert (b.accel_max_m_s2, b.min_s, b.max_s) == (1.0, 1.0, 8.0)
+    g = LiftOffGate()
+    assert (g.ramp_from, g.ramp_to, g.drift_max_m) == (0.5, 1.3, 0.3)
+
+
+def _step(startup=True):
+    return ControlStep.for_vehicle("fxt", mass_kg=1.0, hover_thrust=0.49, observer={},
+                                   config=StepConfig(liftoff=LiftOffGate(thrust_ramp_s=2.0),
+                                                     startup=StartupBlend() if startup else None),
+                                   loop={"thrust_lag_s": 0.05})
+
+
+def _state(t, z=0.0, x=0.0, vz=0.0):
+    return VehicleState(t_s=t, pos_enu_m=(x, 0.0, z), vel_enu_m_s=(0.0, 0.0, vz))
+
+
+def test_ground_phase_is_level_ramped_and_keeps_the_observer_at_zero_whatever_the_error():
+    """On the ground with a reference 1 m away and 1 m up, the step sends a level attitude and
+    the ramp (0.5 -> 1.3 hover over 2 s), the observer estimate stays zero."""
+    step = _step()
+    ref = Reference(t_s=0.0, pos_enu_m=(1.0, 0.0, 1.0))
+    step.reset(_state(0.0), ref, lifted_off=False)
+    hover_n = 9.81
+    for k in range(1, 100):
+        t = 0.02 * k
+        out = step.update(_state(t, z=0.1 * t), ref, lifted_off=False)  # a drifting estimate
+        assert out.tilt_rad() == pytest.approx(0.0, abs=1e-12)
+        assert out.thrust_n == pytest.approx(hover_n * (0.5 + 0.8 * min(1.0, t / 2.0)), rel=1e-9)
+        np.testing.assert_array_equal(out.diagnostics.dhat, 0.0)
+        assert not out.lifted_off
+
+
+def test_liftoff_restarts_the_loop_from_the_state_it_finds():
+    """At lift-off the controller starts afresh (observer estimate zero, adaptive gain at its
+    start value), the reference it tracks starts at the measured state, and the small
+    horizontal drift of the estimate on the ground is taken out."""
+    step = _step()
+    ref0 = Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 0.0))
+    step.reset(_state(0.0), ref0, lifted_off=False)
+    for k in range(1, 60):
+        step.update(_state(0.02 * k, x=0.001 * k), ref0, lifted_off=False)
+    st_lift = _state(1.2, z=0.06, x=0.06, vz=0.3)
+    out = step.update(st_lift, Reference(t_s=1.2, pos_enu_m=(0.0, 0.0, 0.06)), lifted_off=True)
+    assert out.lifted_off
+    np.testing.assert_allclose(step.reference_offset_enu_m, [0.06, 0.0, 0.0], atol=1e-12)
+    # the blended reference starts at the state: no position or velocity error at engagement
+    np.testing.assert_allclose(out.diagnostics.e, 0.0, atol=1e-9)
+    np.testing.assert_allclose(out.diagnostics.de, 0.0, atol=1e-9)
+    np.testing.assert_allclose(out.diagnostics.dhat, 0.0, atol=1e-12)
+    assert step.blend is not None
+
+
+def test_an_offset_beyond_the_ground_drift_is_blended_not_absorbed():
+    step = _step()
+    ref0 = Reference(t_s=0.0, pos_enu_m=(1.0, 0.0, 0.0))
+    step.reset(_state(0.0), ref0, lifted_off=False)
+    step.update(_state(0.02), ref0, lifted_off=False)
+    step.update(_state(0.04, z=0.05, vz=0.3), ref0, lifted_off=True)
+    np.testing.assert_array_equal(step.reference_offset_enu_m, 0.0)
+    np.testing.assert_allclose(step.blend.dpos_m, [-1.0, 0.0, 0.05], atol=1e-12)
+
+
+def test_reference_clock_starts_at_the_start_at_time_on_liftoff():
+    step = _step()
+    step.reset(_state(5.0), Reference(t_s=5.0, pos_enu_m=(0, 0, 0)), lifted_off=False)
+    assert step.reference_time_s(6.0, False, lambda: 0.7) == 0.0
+    assert step.reference_time_s(6.5, True, lambda: 0.7) == pytest.approx(0.7)
+    assert step.reference_time_s(7.5, True, lambda: 99.0) == pytest.approx(1.7), "latched once"
+
+
+def test_takeoff_time_at_rise_inverts_the_takeoff_height():
+    from offboard_fxt.mission.loader import load_mission
+
+    m = load_mission("missions/paper_helix.yaml")
+    traj = m.trajectory(0.0)
+    z0 = float(traj.sample(0.0).pos_enu_m[2])
+    for rise in (0.01, 0.06, 0.3):
+        t = traj.time_at_rise(rise)
+        assert float(traj.sample(t).pos_enu_m[2]) - z0 == pytest.approx(rise, abs=1e-9)
+    assert traj.time_at_rise(0.0) == 0.0
+    assert traj.time_at_rise(1e3) > 0.0
+
+
+def _flight(airframe: str, offset_m: float):
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    sys.path.insert(0, str(root / "scripts"))
+    import bench_takeoff
+
+    return bench_takeoff.fly(airframe, {0.0: "ground", 0.5: "0.5m", 1.0: "1m"}[offset_m])
+
+
+@pytest.mark.parametrize("airframe", ["sih_quadx", "x500"])
+def test_takeoff_from_the_ground_is_level_until_the_true_liftoff_and_gentle_after(airframe):
+    """The shipped helix in process on the airframe's own vehicle file: nothing tilted before
+    the plant's true lift-off (target 3 deg), overshoot under 0.10 m, no tick at the thrust
+    ceiling after the first 0.2 s, the observer off its bounds in the start-up."""
+    m = _flight(airframe, 0.0)
+    assert m["ground_tilt_deg"] <= 3.0
+    assert m["takeoff_overshoot_m"] <= 0.10
+    assert m["ceiling_ticks_after_0_2s"] == 0
+    assert not m["observer_at_bound"]
+    # the decision comes after the true lift-off and within 0.3 s of it
+    assert m["t_true_lift_s"] <= m["t_liftoff_decision_s"] <= m["t_true_lift_s"] + 0.3
+
+
+def test_start_one_metre_off_the_reference_settles_without_windup_or_steep_tilt():
+    """Engaged 1 m sideways from the reference (sih_quadx): tilt at most 15 deg, no tick at the
+    thrust ceiling after 0.2 s, the observer off its bounds, inside 0.10 m within 3 s."""
+    m = _flight("sih_quadx", 1.0)
+    assert m["tilt_first_3s_deg"] <= 15.0
+    assert m["ceiling_ticks_after_0_2s"] == 0
+    assert not m["observer_at_bound"]
+    assert m["settle_s"] <= 3.0

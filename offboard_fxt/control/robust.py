@@ -433,3 +433,93 @@ class LiftoffDetector:
         self.t_lift_s = float(t_s)
         self.reason = f"{why} at {self._applied:.2f} hover thrust"
         return True
+
+
+@dataclass(frozen=True)
+class TouchdownCriteria:
+    """When a landing vehicle stands on the ground (the mirror of :class:`LiftoffCriteria`).
+
+    The ground holds a vehicle whose thrust has fallen well below what carried it down, yet
+    which does not accelerate downwards: in the air a thrust ``thrust_frac`` of the descent's
+    accelerates it down at ``(1 - thrust_frac) g``, so its climb rate cannot stay within
+    ``climb_m_s`` for ``hold_s``. The reference is the descent's own thrust, not the vehicle
+    file's hover thrust, so a hover thrust that is off does not make a hovering vehicle look
+    landed.
+
+    Attributes
+    ----------
+    thrust_frac : float
+        Applied thrust below this fraction of the descent's mean thrust.
+    climb_m_s : float
+        Estimated climb rate within +-this [m/s].
+    hold_s : float
+        For this long [s] (0.3 s: 0.9 m/s of fall at 0.3 g in the air).
+    descent_tau_s : float
+        Time constant of the descent's mean thrust [s].
+    """
+
+    thrust_frac: float = 0.7
+    climb_m_s: float = 0.15
+    hold_s: float = 0.3
+    descent_tau_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("thrust_frac", "climb_m_s", "hold_s", "descent_tau_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
+                raise ValueError(f"touchdown criteria: {name} must be a positive number, got {v!r}")
+
+
+class TouchdownDetector:
+    """Touchdown decided by physics (:class:`TouchdownCriteria`), fed once per state sample of
+    the landing; latched.
+
+    Parameters
+    ----------
+    thrust_tau_s : float
+        The motors' time constant [s].
+    criteria : TouchdownCriteria, optional
+        Thresholds.
+    """
+
+    def __init__(self, thrust_tau_s: float = 0.0, criteria: TouchdownCriteria | None = None) -> None:
+        if not (math.isfinite(thrust_tau_s) and thrust_tau_s >= 0.0):
+            raise ValueError(f"touchdown detector: thrust_tau_s must be >= 0, got {thrust_tau_s!r}")
+        self.criteria = criteria if criteria is not None else TouchdownCriteria()
+        self.thrust_tau_s = float(thrust_tau_s)
+        self.landed = False
+        self.t_touchdown_s = math.nan
+        self._t: float | None = None
+        self._sent = math.nan
+        self._applied = math.nan
+        self._descent = math.nan
+        self._since = math.nan
+
+    def update(self, t_s: float, vz_m_s: float, thrust_frac: float) -> bool:
+        """Feed one sample of the landing: vehicle time [s], estimated climb rate [m/s] and the
+        thrust sent since the previous sample (any unit, e.g. hover thrusts); True from
+        touchdown on."""
+        if self.landed:
+            return True
+        c = self.criteria
+        if self._t is None:
+            self._t, self._sent = float(t_s), float(thrust_frac)
+            self._applied = self._descent = float(thrust_frac)
+            return False
+        dt = max(0.0, t_s - self._t)
+        self._t = float(t_s)
+        k = -math.expm1(-dt / self.thrust_tau_s) if self.thrust_tau_s > 0.0 else 1.0
+        self._applied += k * (self._sent - self._applied)
+        self._sent = float(thrust_frac) if math.isfinite(thrust_frac) else self._sent
+        resting = self._applied < c.thrust_frac * self._descent and abs(vz_m_s) <= c.climb_m_s
+        if not resting:
+            # the descent's thrust is learned while the vehicle is carried by it
+            self._descent += -math.expm1(-dt / c.descent_tau_s) * (self._applied - self._descent)
+            self._since = math.nan
+            return False
+        if math.isnan(self._since):
+            self._since = float(t_s)
+        if t_s - self._since >= c.hold_s:
+            self.landed = True
+            self.t_touchdown_s = float(t_s)
+        return self.landed

@@ -71,6 +71,11 @@ def _result_text(summary: dict) -> str:
     return "OK" if summary["ok"] else f"FAILED: {summary['error']}"
 
 
+def _ground_text(g: dict) -> str:
+    """``2.31 s / 0.0 deg`` (the lift-off decision after arming, the tilt commanded before)."""
+    return f"{_fmt(g.get('liftoff_after_arming_s'), ' s')} / {_fmt(g.get('max_tilt_before_liftoff_deg'), ' deg', 2)}"
+
+
 def print_summary(summary: dict, title: str = "flight") -> None:
     """Metrics table of a flight summary (rich)."""
     from rich.console import Console
@@ -86,6 +91,9 @@ def print_summary(summary: dict, title: str = "flight") -> None:
         ("take-off overshoot / RMSE / peak",
          " / ".join(_fmt(summary.get("takeoff", {}).get(k, math.nan), " m")
                     for k in ("overshoot_m", "rmse_m", "peak_m"))),
+        ("lift-off after arming / max tilt before it", _ground_text(summary.get("ground") or {})),
+        ("touchdown after arming",
+         _fmt((summary.get("ground") or {}).get("touchdown_after_arming_s"), " s")),
         ("tracking RMSE after takeoff", _fmt(tr["rmse_m"], " m")),
         ("peak position error", _fmt(tr["peak_m"], " m")),
         (f"settle time ({tr['settle_band_m']:g} m band)", _fmt(tr["settle_s"], " s")),

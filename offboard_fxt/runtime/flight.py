@@ -24,7 +24,7 @@ import numpy as np
 
 from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
-from offboard_fxt.control.robust import LiftoffDetector
+from offboard_fxt.control.robust import LiftoffDetector, TouchdownDetector
 from offboard_fxt.control.step import ControlStep, StepConfig, StepOutput
 from offboard_fxt.errors import FlightError, FlightInterrupted
 from offboard_fxt.link.base import CommandHandle
@@ -41,7 +41,7 @@ from offboard_fxt.runtime.flightlog import FlightLog
 from offboard_fxt.runtime.phases import Event, Phase, PhaseMachine, phase_for_segment, segment_event
 from offboard_fxt.runtime.recorder import FlightRecorder
 from offboard_fxt.runtime.supervisor import Fault, Supervisor
-from offboard_fxt.types import Reference
+from offboard_fxt.types import Reference, VehicleState
 
 _log = logging.getLogger(__name__)
 
@@ -142,6 +142,9 @@ class Flight:
         self._liftoff: LiftoffDetector | None = None
         self._thrust_frac_sent = 0.0   # the last thrust sent, in hover thrusts
         self.t_liftoff_s = math.nan    # vehicle time of the lift-off decision
+        self.t_touchdown_s = math.nan  # vehicle time of the touchdown decision
+        self._ground_tilt_rad = 0.0    # largest tilt commanded before lift-off
+        self._touchdown: TouchdownDetector | None = None
         self.traj = None
         self.origin = np.zeros(3)
         self.t_track0 = math.nan
@@ -326,6 +329,15 @@ class Flight:
         st = self.link.telemetry.latest.state
         return self.traj.time_at_rise(float(st.pos_enu_m[2] - self.origin[2]))
 
+    def _touched_down(self, st: VehicleState) -> bool:
+        """The landing vehicle stands on the ground (:class:`TouchdownDetector`: the thrust sent
+        has fallen well below the descent's and it does not fall)."""
+        if self._touchdown.update(st.t_s, float(st.vel_enu_m_s[2]), self._thrust_frac_sent):
+            _log.info("touchdown at %.2f m (thrust %.2f hover)", st.pos_enu_m[2] - self.origin[2],
+                      self._thrust_frac_sent)
+            return True
+        return False
+
     def _lifted_off(self) -> bool:
         """The vehicle is off the ground (read by a lift-off gate). With a gate the decision is
         physical (:class:`~offboard_fxt.control.robust.LiftoffDetector`: the thrust sent
@@ -364,16 +376,22 @@ class Flight:
             if tt >= self.traj.duration_s:
                 self._finish_mission()
             elif (kind == "land" and self._liftoff is not None and self._liftoff.lifted
-                  and self.link.telemetry.landed_state == LANDED_ON_GROUND):
+                  and (self.link.telemetry.landed_state == LANDED_ON_GROUND or self._touched_down(st))):
                 # touchdown: the ground now holds the vehicle (wherever the drifting estimate
-                # puts the reference); the autopilot lands and disarms, the observer must not
-                # integrate the ground reaction
+                # puts the reference); nothing that needs air any more: level at idle thrust
+                # while the autopilot lands and disarms (the observer must not integrate the
+                # ground reaction, a tilt would tip it over)
+                _, _, yaw = frames.quat_to_euler_zyx(st.q_wxyz)
+                self.sp = idle_setpoint(frames.yaw_enu_to_ned(yaw), 0.0)
+                self.t_touchdown_s = st.t_s
                 self._finish_mission()
             else:
                 phase = phase_for_segment(kind)
                 if phase != self.sm.phase:
                     self._go(segment_event(kind), f"segment {idx} {kind}")
                 out = self.step.update(st, ref, delay_s=delay, lifted_off=lifted)
+                if not out.lifted_off:
+                    self._ground_tilt_rad = max(self._ground_tilt_rad, out.tilt_rad())
                 sp = encode_step_output(out, rate_feedforward=self.cfg.rate_feedforward)
                 if shift.any():  # the mission as flown: from where the vehicle lifted off
                     ref_now = dataclasses.replace(ref_now, pos_enu_m=ref_now.pos_enu_m + shift)
@@ -611,6 +629,7 @@ class Flight:
         gate = self.plan.step.liftoff
         self._liftoff = gate.detector(self.plan.thrust.g_m_s2) if gate is not None else None
         self._thrust_frac_sent = 0.0
+        self._touchdown = TouchdownDetector(gate.thrust_lag_s if gate is not None else 0.0)
         lifted = self._lifted_off()
         self.step.reset(st, self._reference_at_start(), lifted_off=lifted)
         ref, idx, kind, _ = self._reference(st.t_s, lifted)
@@ -695,6 +714,17 @@ class Flight:
         return (f"{self.sm.phase.value:<10} mode {tel.mode_name():<12} armed {int(tel.armed)}  t {t:6.1f} s  "
                 f"err {err:5.3f} m  state {st_hz:5.1f} Hz  age {age:5.1f} ms  x{tel.clock.speed:.1f}")
 
+    def _ground_section(self) -> dict:
+        """The first and last seconds: when the loop decided lift-off and touchdown (vehicle
+        seconds after arming) and the largest tilt it commanded before lift-off."""
+        t0 = self.t_track0
+        since = (lambda t: float(t - t0) if math.isfinite(t) and math.isfinite(t0) else None)
+        return {"liftoff_after_arming_s": since(self.t_liftoff_s),
+                "liftoff_reason": self._liftoff.reason if self._liftoff is not None else None,
+                "max_tilt_before_liftoff_deg": (math.degrees(self._ground_tilt_rad)
+                                                if math.isfinite(t0) else None),
+                "touchdown_after_arming_s": since(self.t_touchdown_s)}
+
     def summary(self) -> dict:
         """Flight summary: result, phases, tracking metrics and link statistics."""
         tel = self.link.telemetry
@@ -712,6 +742,7 @@ class Flight:
             "fault": vars(self.fault) if self.fault else None,
             "phases": [vars(h) for h in self.sm.history],
             **self.rec.measurements(self.plan.thrust.hover_thrust),
+            "ground": self._ground_section(),
             "link": link,
         }
         return out

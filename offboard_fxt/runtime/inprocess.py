@@ -9,9 +9,13 @@ airframe's estimate: noise, wander, delay; the truth for an airframe without one
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from offboard_fxt import frames
+from offboard_fxt.control.robust import TouchdownDetector
+from offboard_fxt.control.step import tilt_of
 from offboard_fxt.errors import FlightError
 from offboard_fxt.link.setpoint import encode_step_output
 from offboard_fxt.runtime.flight import FlightPlan
@@ -77,7 +81,9 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         ``lifted_off``, ``vel_enu_m_s`` (N, 3, the velocity the controller saw),
         ``true_height_m`` (the plant's true height above the arming point), and
         ``t_liftoff_s`` (vehicle time of the lift-off decision, NaN without a gate), ``dhat``
-        (N, 3, the observer's estimate [m/s^2]).
+        (N, 3, the observer's estimate [m/s^2]), ``t_touchdown_s`` (the touchdown decision,
+        NaN if none) and ``tilt_after_touchdown_deg`` (the plant's true tilt in the 2 s after
+        it, at idle).
     """
     from sitl_plant.vehicle import SimVehicle
 
@@ -101,6 +107,9 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     imu_rng = np.random.default_rng([int(seed), 0x1A1])
     thrust_frac = 0.0
     t_lift = np.nan
+    touchdown = TouchdownDetector(gate.thrust_lag_s if gate is not None else 0.0)
+    t_td = np.nan
+    post_tilt = 0.0
     while True:
         s = veh.reported
         state = VehicleState(
@@ -123,6 +132,17 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         tt = step.reference_time_s(s.t_s, lifted,
                                    lambda: traj.time_at_rise(float(state.pos_enu_m[2] - origin[2])))
         if tt >= traj.duration_s:
+            break
+        if (det is not None and lifted and traj.segment_at(tt)[1] == "land"
+                and touchdown.update(s.t_s, float(state.vel_enu_m_s[2]), thrust_frac)):
+            # as the MAVLink runtime: level at idle thrust; the plant stands 2 s on the ground
+            t_td = s.t_s
+            q_idle = frames.q_enu_flu_to_ned_frd(frames.euler_zyx_to_quat(
+                0.0, 0.0, frames.quat_to_euler_zyx(state.q_wxyz)[2]))
+            for _ in range(int(round(2.0 * state_rate_hz))):
+                veh.set_attitude_target(q_idle, 0.0)
+                veh.step(dt)
+                post_tilt = max(post_tilt, math.degrees(tilt_of(frames.q_ned_frd_to_enu_flu(veh.state.q_wxyz))))
             break
         # with delay compensation the reference is the one at the time the command acts
         ahead = lag * dt if step.predicts else 0.0
@@ -169,5 +189,6 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         vel_enu_m_s=np.asarray(log["vel"], dtype=float).reshape(-1, 3),
         true_height_m=np.asarray(log["truth_z"], dtype=float), t_liftoff_s=float(t_lift),
         dhat=np.asarray(log["dhat"], dtype=float).reshape(-1, 3),
+        t_touchdown_s=float(t_td), tilt_after_touchdown_deg=post_tilt,
     )
     return out

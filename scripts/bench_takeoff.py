@@ -47,21 +47,103 @@ LIFT_TRUE_M = 0.02
 START_UP_S = 8.0   # the start-up window: the observer's bound and the settling are judged in it
 
 
-def fly(airframe: str, start: str) -> dict:
-    """One in-process flight and its first-seconds figures."""
+class _Shifted:
+    """The mission's trajectory moved ``offset_enu_m`` from the arming point (an offset start
+    over MAVLink, where the runtime anchors the mission at the arming position)."""
+
+    def __init__(self, traj, offset_enu_m):
+        self._t = traj
+        self.duration_s = traj.duration_s
+        self._off = np.asarray(offset_enu_m, dtype=float)
+
+    def segment_at(self, t_s):
+        return self._t.segment_at(t_s)
+
+    def time_at_rise(self, rise_m):
+        return self._t.time_at_rise(rise_m)
+
+    def sample(self, t_s):
+        import dataclasses
+
+        r = self._t.sample(t_s)
+        return dataclasses.replace(r, pos_enu_m=np.asarray(r.pos_enu_m) + self._off)
+
+
+def _plan(airframe: str):
     import bench_robust as br
 
     from offboard_fxt.mission.loader import parse_mission_text
-    from offboard_fxt.runtime.inprocess import fly_in_process
     from offboard_fxt.runtime.plan import plan_from_mission
 
     af = br.FAMILY[airframe]
     text = br.mission_text("paper_helix", af, "after")
-    plan = plan_from_mission(parse_mission_text(text, str(ROOT / "missions" / "paper_helix.yaml")))
+    return af, plan_from_mission(parse_mission_text(text, str(ROOT / "missions" / "paper_helix.yaml")))
+
+
+def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path) -> dict:
+    """One flight over MAVLink against a ``sitl-plant`` subprocess; the same arrays as the
+    in-process flight, the true height from the plant's truth log (interpolated on the
+    flight log's vehicle times)."""
+    import dataclasses
+
+    from offboard_fxt.errors import FlightError
+    from offboard_fxt.link.pymavlink_link import PymavlinkLink
+    from offboard_fxt.runtime.flight import Flight
+    from offboard_fxt.runtime.flightlog import read_log
+    from offboard_fxt.runtime.plant_process import PlantProcess, free_port
+
+    make = plan.make_trajectory
+    plan = dataclasses.replace(plan, make_trajectory=lambda yaw: _Shifted(make(yaw), (offset_m, 0.0, 0.0)))
+    out_dir = log_root / f"{af.name}_{offset_m:g}m"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    port, plant_port = free_port(), free_port()
+    args = ["--speed", str(speed), "--quiet", "--airframe", af.plant, "--autopilot", af.autopilot,
+            "--disturbance", "case1", "--seed", "1", "--log", str(out_dir / "truth")]
+    with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", args, log_file=out_dir / "plant.log"):
+        flight = Flight(PymavlinkLink(f"udpin://127.0.0.1:{port}"), plan, out_dir / "log")
+        try:
+            summary = flight.run()
+        except FlightError:
+            summary = flight.summary()
+    _, c = read_log(out_dir / "log")
+    fly = np.isfinite(c["thrust_norm"])
+    truth = np.genfromtxt(out_dir / "truth" / "truth.csv", delimiter=",", names=True, dtype=None,
+                          encoding="utf-8")
+    t_tr = np.asarray(truth["t_s"], dtype=float)
+    h_tr = -np.asarray(truth["z_ned_m"], dtype=float)
+    armed = np.nonzero(np.asarray(truth["armed"], dtype=float) > 0.5)[0]
+    h0 = h_tr[armed[0]] if armed.size else h_tr[0]
+    t = c["t_s"][fly]
+    g = summary.get("ground") or {}
+    t0 = flight.t_track0
+    return {
+        "t_s": t, "true_height_m": np.interp(t, t_tr, h_tr) - h0,
+        "tilt_cmd_rad": np.arccos(np.clip(np.cos(c["roll_cmd_rad"][fly]) * np.cos(c["pitch_cmd_rad"][fly]), -1, 1)),
+        "err_m": np.sqrt(c["ex_m"][fly] ** 2 + c["ey_m"][fly] ** 2 + c["ez_m"][fly] ** 2),
+        "thrust_norm": c["thrust_norm"][fly], "segment": np.array([s.split(":", 1)[-1] for s in c["segment"][fly]]),
+        "khat": np.column_stack([c[k][fly] for k in ("khat_x", "khat_y", "khat_z")]),
+        "dhat": np.column_stack([c[k][fly] for k in ("dhat_x_m_s2", "dhat_y_m_s2", "dhat_z_m_s2")]),
+        "roll_cmd_rad": c["roll_cmd_rad"][fly], "pitch_cmd_rad": c["pitch_cmd_rad"][fly],
+        "t_liftoff_s": (t0 + g["liftoff_after_arming_s"]) if g.get("liftoff_after_arming_s") is not None else math.nan,
+        "takeoff": summary.get("takeoff", {}), "ok": bool(summary["ok"]), "error": summary["error"],
+    }
+
+
+def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
+        log_root: str | None = None) -> dict:
+    """One flight (in process, or over MAVLink against sitl-plant) and its first-seconds
+    figures."""
+    from offboard_fxt.runtime.inprocess import fly_in_process
+
+    af, plan = _plan(airframe)
     obs = plan.make_step().controller.observer.params
     w0 = time.process_time()
-    r = fly_in_process(plan, airframe=af.plant, disturbance="case1",
-                       reference_offset_enu_m=(STARTS[start], 0.0, 0.0))
+    if mavlink:
+        r = _fly_mavlink(af, plan, STARTS[start], speed, Path(log_root or "runs/bench_takeoff"))
+    else:
+        r = fly_in_process(plan, airframe=af.plant, disturbance="case1",
+                           reference_offset_enu_m=(STARTS[start], 0.0, 0.0))
+        r["ok"], r["error"] = True, None
     cpu = time.process_time() - w0
     t = r["t_s"] - r["t_s"][0]
     h = r["true_height_m"]
@@ -88,7 +170,8 @@ def fly(airframe: str, start: str) -> dict:
     first3 = after & (t <= t_eng + 3.0)
     hold = seg == "hold"
     return {
-        "airframe": airframe, "start": start, "cpu_s": cpu,
+        "airframe": airframe, "start": start, "path": "mavlink" if mavlink else "in-process",
+        "completed": r["ok"], "error": r["error"], "cpu_s": cpu,
         "t_true_lift_s": float(t[i_true]) if i_true < t.size else math.nan,
         "t_liftoff_decision_s": t_eng,
         "ground_tilt_deg": float(tilt[:i_true].max()) if i_true > 0 else 0.0,
@@ -109,7 +192,7 @@ def _row(m: dict) -> str:
             f"{m['takeoff_overshoot_m']:>9.3f}{m['ceiling_ticks_after_0_2s']:>10d}"
             f"{'yes' if m['observer_at_bound'] else 'no':>10}{m['tilt_first_3s_deg']:>7.1f}"
             f"{m['settle_s']:>8.2f}{m['hold_roll_std_deg']:>7.2f}/{m['hold_pitch_std_deg']:<5.2f}"
-            f"{m['rmse_after_takeoff_m']:>8.4f}")
+            f"{m['rmse_after_takeoff_m']:>8.4f}" + ("" if m["completed"] else f"  FAILED: {m['error']}"))
 
 
 def main(argv=None) -> int:
@@ -120,6 +203,10 @@ def main(argv=None) -> int:
     ap.add_argument("--starts", default=",".join(STARTS), help="comma list of ground, 0.5m, 1m")
     ap.add_argument("--jobs", type=int, default=2, help="flights at a time (processes)")
     ap.add_argument("--json", type=Path, help="write every flight's figures here")
+    ap.add_argument("--mavlink", action="store_true",
+                    help="fly over MAVLink against a sitl-plant subprocess (real time / --speed)")
+    ap.add_argument("--speed", type=float, default=1.0, help="plant speed-up with --mavlink")
+    ap.add_argument("--logs", default="runs/bench_takeoff", help="flight and truth logs of --mavlink")
     args = ap.parse_args(argv)
     afs = [a for a in args.airframes.split(",") if a]
     starts = [s for s in args.starts.split(",") if s]
@@ -134,7 +221,9 @@ def main(argv=None) -> int:
           f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}")
     results = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        for m in pool.map(fly, *zip(*jobs, strict=True)):
+        n = len(jobs)
+        for m in pool.map(fly, *zip(*jobs, strict=True), [args.mavlink] * n, [args.speed] * n,
+                          [args.logs] * n):
             results.append(m)
             print(_row(m), flush=True)
     print("targets: gnd tilt <= 3 deg, TO peak and overshoot <= 0.10 m, 0 ceiling ticks after 0.2 s, "

@@ -9,6 +9,7 @@ loop) unless configured, see :class:`~offboard_fxt.control.config.LoopOptions`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -283,45 +284,59 @@ class LiftoffCriteria:
 
     A vehicle cannot leave the ground below its hover thrust, so the thrust it applies (the
     thrust sent, through the motors' lag) must first reach ``thrust_frac`` hover thrusts; then
-    one physical sign of flight proves it: the height the accelerometer's vertical specific
-    force above its resting value gives by double integration (the ground can push up but not
-    pull down, so the integrated climb rate is floored at zero), or a climb rate or rise of the
-    estimate beyond what the estimator reads on the ground. Neither the autopilot's land
-    detector nor a few centimetres of estimate are proof: on PX4 v1.16 SIH the land detector
-    clears 1.0 s after arming, as soon as the thrust leaves idle, and EKF2's height rises
-    0.05-0.16 m with a climb rate of 0.10-0.25 m/s while the vehicle still stands (mavlink.md
-    8.4).
+    one physical sign of flight proves it:
+
+    * the accelerometer: the climb rate its vertical specific force proves beyond an allowance
+      for its noise and bias, ``S = max(0, S + (f - f_rest - accel_allowance_m_s2) dt)`` (a
+      CUSUM test: on the ground ``f`` stays at its resting value whatever the thrust, so ``S``
+      only grows when the vehicle accelerates up), reaching ``accel_climb_m_s``;
+    * the estimate, beyond what it reads on the ground: a rise of ``gate_rise_m`` since the
+      thrust reached the gate while climbing at ``gate_climb_m_s`` (its ground drift comes in
+      the first second after arming, before the thrust does), or a climb of ``climb_m_s``, or
+      a rise of ``rise_m`` above the height at arming.
+
+    Neither the autopilot's land detector nor a few centimetres of estimate are proof: on PX4
+    v1.16 SIH the land detector clears 1.0 s after arming, as soon as the thrust leaves idle,
+    and EKF2's height rises 0.05-0.16 m with a climb rate of 0.10-0.25 m/s while the vehicle
+    still stands (mavlink.md 8.4). The defaults declare the four real PX4 SIH take-offs
+    (docs/real-sitl) 0.08-0.18 s after the true lift-off (2 cm) and none of 600 simulated ones
+    on the ground (SIH's armed accelerometer noise, 1.4 m/s^2, at 30 and 50 Hz; the measured
+    ground drift of the estimate; hover thrust 15 % under to 20 % over the vehicle file's).
 
     Attributes
     ----------
     thrust_frac : float
-        Applied thrust, in hover thrusts, below which the vehicle is on the ground (0.8: the
-        vehicle's hover thrust is known to about 10 %, plus a margin).
-    accel_rise_m : float
-        Height from the accelerometer that proves lift-off [m] (0.10: the double integral of a
-        noisy accelerometer floored at zero climb rate reads high, 2-5x the true rise on PX4
-        SIH's armed IMU noise, so 0.10 m is reached after the true 2 cm and within 0.3 s of it).
+        Applied thrust, in hover thrusts, below which the vehicle is on the ground.
+    accel_allowance_m_s2 : float
+        Specific force above its resting value that does not count [m/s^2].
+    accel_climb_m_s : float
+        Climb rate the accelerometer must prove beyond the allowance [m/s].
+    gate_rise_m, gate_climb_m_s : float
+        Estimated rise since the thrust reached the gate [m] with the climb rate then [m/s].
     climb_m_s : float
-        Estimated climb rate that proves lift-off [m/s] (PX4 SIH's ground reading, 0.25 m/s at
-        most, plus 0.1).
+        Estimated climb rate that proves lift-off on its own [m/s] (PX4 SIH's ground reading,
+        0.25 m/s at most, plus 0.1).
     rise_m : float
-        Estimated rise above the height at arming that proves lift-off [m] (the ground drift,
-        0.16 m at most on PX4 SIH, plus 0.14).
+        Estimated rise above the height at arming that proves lift-off on its own [m] (the
+        ground drift, 0.16 m at most on PX4 SIH, plus 0.14).
     accel_tau_s : float
         Time constant of the resting specific-force average (the accelerometer's bias) [s].
     """
 
-    thrust_frac: float = 0.8
-    accel_rise_m: float = 0.10
+    thrust_frac: float = 0.9
+    accel_allowance_m_s2: float = 2.0
+    accel_climb_m_s: float = 0.6
+    gate_rise_m: float = 0.06
+    gate_climb_m_s: float = 0.1
     climb_m_s: float = 0.35
     rise_m: float = 0.30
     accel_tau_s: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("thrust_frac", "accel_rise_m", "climb_m_s", "rise_m", "accel_tau_s"):
-            v = getattr(self, name)
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
-                raise ValueError(f"lift-off criteria: {name} must be a positive number, got {v!r}")
+                raise ValueError(f"lift-off criteria: {f.name} must be a positive number, got {v!r}")
 
 
 class LiftoffDetector:
@@ -357,13 +372,13 @@ class LiftoffDetector:
         self.reason = ""
         self.t_lift_s = math.nan
         self.z0: float | None = None
+        self._z_gate: float | None = None
         self._t: float | None = None
         self._applied = 0.0
         self._sent = 0.0
         self._f_rest = self.g_m_s2
         self._rest_seen = False
-        self._v_acc = 0.0
-        self._z_acc = 0.0
+        self._climb_acc = 0.0
 
     @property
     def applied_thrust_frac(self) -> float:
@@ -371,9 +386,9 @@ class LiftoffDetector:
         return self._applied
 
     @property
-    def accel_rise_m(self) -> float:
-        """Height gained by the accelerometer's account since the thrust reached the gate [m]."""
-        return self._z_acc
+    def accel_climb_m_s(self) -> float:
+        """Climb rate the accelerometer proves beyond its allowance since the gate opened [m/s]."""
+        return self._climb_acc
 
     def update(self, t_s: float, z_m: float, vz_m_s: float, thrust_frac: float,
                accel_up_m_s2: float | None = None) -> bool:
@@ -405,9 +420,8 @@ class LiftoffDetector:
         else:
             self._applied = self._sent
         self._sent = float(thrust_frac) if math.isfinite(thrust_frac) else 0.0
-        gate = self._applied >= c.thrust_frac
         has_acc = accel_up_m_s2 is not None and math.isfinite(accel_up_m_s2)
-        if not gate:
+        if self._applied < c.thrust_frac:
             # the ground holds the vehicle: the accelerometer reads its resting value (learn
             # its bias) and nothing has risen
             if has_acc:
@@ -415,17 +429,22 @@ class LiftoffDetector:
                     self._f_rest, self._rest_seen = float(accel_up_m_s2), True
                 else:
                     self._f_rest += -math.expm1(-dt / c.accel_tau_s) * (accel_up_m_s2 - self._f_rest)
-            self._v_acc = self._z_acc = 0.0
+            self._climb_acc = 0.0
+            self._z_gate = None
             return False
+        if self._z_gate is None:
+            self._z_gate = float(z_m)
         if has_acc:
-            self._v_acc = max(0.0, self._v_acc + (accel_up_m_s2 - self._f_rest) * dt)
-            self._z_acc += self._v_acc * dt
-            if self._z_acc >= c.accel_rise_m:
-                return self._declare(t_s, f"accelerometer rise {self._z_acc:.2f} m")
+            self._climb_acc = max(0.0, self._climb_acc
+                                  + (accel_up_m_s2 - self._f_rest - c.accel_allowance_m_s2) * dt)
+            if self._climb_acc >= c.accel_climb_m_s:
+                return self._declare(t_s, f"accelerometer climb {self._climb_acc:.2f} m/s")
+        if z_m - self._z_gate >= c.gate_rise_m and vz_m_s >= c.gate_climb_m_s:
+            return self._declare(t_s, f"rise {z_m - self._z_gate:.2f} m at {vz_m_s:.2f} m/s")
         if vz_m_s >= c.climb_m_s:
             return self._declare(t_s, f"climb {vz_m_s:.2f} m/s")
         if z_m - self.z0 >= c.rise_m:
-            return self._declare(t_s, f"rise {z_m - self.z0:.2f} m")
+            return self._declare(t_s, f"rise {z_m - self.z0:.2f} m above the arming height")
         return False
 
     def _declare(self, t_s: float, why: str) -> bool:
@@ -439,35 +458,46 @@ class LiftoffDetector:
 class TouchdownCriteria:
     """When a landing vehicle stands on the ground (the mirror of :class:`LiftoffCriteria`).
 
-    The ground holds a vehicle whose thrust has fallen well below what carried it down, yet
-    which does not accelerate downwards: in the air a thrust ``thrust_frac`` of the descent's
-    accelerates it down at ``(1 - thrust_frac) g``, so its climb rate cannot stay within
-    ``climb_m_s`` for ``hold_s``. The reference is the descent's own thrust, not the vehicle
-    file's hover thrust, so a hover thrust that is off does not make a hovering vehicle look
-    landed.
+    The ground holds a vehicle that does not descend although it should: its mean climb rate
+    stays within ``climb_m_s`` for ``hold_s`` while either it stands ``above_ref_m`` over its
+    descending reference (the loop asks it down; in the air it would follow within a fraction of
+    a second), or its thrust has fallen below what carried it down: in the air a mean thrust ``thrust_frac`` of the descent's
+    accelerates it down at ``(1 - thrust_frac) g``, 0.6 m/s of fall in 0.3 s, so its mean climb
+    rate cannot stay within ``climb_m_s`` for ``hold_s``. Thrust and climb rate are averaged
+    over ``average_tau_s``: on the ground a loop still fighting the reference below it sends a
+    thrust that swings between its limits (seen at 0.12-1.0 on the plant's SIH quad). The
+    reference is the descent's own thrust, not the vehicle file's hover thrust, so a hover thrust
+    that is off does not make a hovering vehicle look landed.
 
     Attributes
     ----------
+    above_ref_m : float
+        Height above the reference that the vehicle cannot shed [m] (5 cm: a few times the
+        vertical tracking error in a descent).
     thrust_frac : float
-        Applied thrust below this fraction of the descent's mean thrust.
+        Mean thrust below this fraction of the descent's mean thrust.
     climb_m_s : float
-        Estimated climb rate within +-this [m/s].
+        Mean estimated climb rate within +-this [m/s].
     hold_s : float
-        For this long [s] (0.3 s: 0.9 m/s of fall at 0.3 g in the air).
+        For this long [s].
+    average_tau_s : float
+        Time constant of the thrust and climb-rate averages [s].
     descent_tau_s : float
         Time constant of the descent's mean thrust [s].
     """
 
-    thrust_frac: float = 0.7
-    climb_m_s: float = 0.15
+    above_ref_m: float = 0.05
+    thrust_frac: float = 0.8
+    climb_m_s: float = 0.1
     hold_s: float = 0.3
+    average_tau_s: float = 0.25
     descent_tau_s: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("thrust_frac", "climb_m_s", "hold_s", "descent_tau_s"):
-            v = getattr(self, name)
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
-                raise ValueError(f"touchdown criteria: {name} must be a positive number, got {v!r}")
+                raise ValueError(f"touchdown criteria: {f.name} must be a positive number, got {v!r}")
 
 
 class TouchdownDetector:
@@ -476,45 +506,54 @@ class TouchdownDetector:
 
     Parameters
     ----------
-    thrust_tau_s : float
-        The motors' time constant [s].
     criteria : TouchdownCriteria, optional
         Thresholds.
     """
 
-    def __init__(self, thrust_tau_s: float = 0.0, criteria: TouchdownCriteria | None = None) -> None:
-        if not (math.isfinite(thrust_tau_s) and thrust_tau_s >= 0.0):
-            raise ValueError(f"touchdown detector: thrust_tau_s must be >= 0, got {thrust_tau_s!r}")
+    def __init__(self, criteria: TouchdownCriteria | None = None) -> None:
         self.criteria = criteria if criteria is not None else TouchdownCriteria()
-        self.thrust_tau_s = float(thrust_tau_s)
         self.landed = False
         self.t_touchdown_s = math.nan
         self._t: float | None = None
         self._sent = math.nan
-        self._applied = math.nan
+        self._thrust = math.nan
+        self._climb = 0.0
         self._descent = math.nan
         self._since = math.nan
 
-    def update(self, t_s: float, vz_m_s: float, thrust_frac: float) -> bool:
-        """Feed one sample of the landing: vehicle time [s], estimated climb rate [m/s] and the
-        thrust sent since the previous sample (any unit, e.g. hover thrusts); True from
-        touchdown on."""
+    def update(self, t_s: float, vz_m_s: float, thrust_frac: float, above_ref_m: float = 0.0) -> bool:
+        """Feed one sample of the landing; True from touchdown on.
+
+        Parameters
+        ----------
+        t_s : float
+            Vehicle time [s].
+        vz_m_s : float
+            Estimated climb rate [m/s].
+        thrust_frac : float
+            The thrust sent since the previous sample (any unit, e.g. hover thrusts).
+        above_ref_m : float
+            Estimated height above the landing reference [m].
+        """
         if self.landed:
             return True
         c = self.criteria
         if self._t is None:
             self._t, self._sent = float(t_s), float(thrust_frac)
-            self._applied = self._descent = float(thrust_frac)
+            self._thrust = self._descent = float(thrust_frac)
+            self._climb = float(vz_m_s)
             return False
         dt = max(0.0, t_s - self._t)
         self._t = float(t_s)
-        k = -math.expm1(-dt / self.thrust_tau_s) if self.thrust_tau_s > 0.0 else 1.0
-        self._applied += k * (self._sent - self._applied)
+        k = -math.expm1(-dt / c.average_tau_s)
+        self._thrust += k * (self._sent - self._thrust)
+        self._climb += k * (float(vz_m_s) - self._climb)
         self._sent = float(thrust_frac) if math.isfinite(thrust_frac) else self._sent
-        resting = self._applied < c.thrust_frac * self._descent and abs(vz_m_s) <= c.climb_m_s
+        held = self._thrust < c.thrust_frac * self._descent or above_ref_m > c.above_ref_m
+        resting = held and abs(self._climb) <= c.climb_m_s
         if not resting:
             # the descent's thrust is learned while the vehicle is carried by it
-            self._descent += -math.expm1(-dt / c.descent_tau_s) * (self._applied - self._descent)
+            self._descent += -math.expm1(-dt / c.descent_tau_s) * (self._thrust - self._descent)
             self._since = math.nan
             return False
         if math.isnan(self._since):

@@ -329,10 +329,11 @@ class Flight:
         st = self.link.telemetry.latest.state
         return self.traj.time_at_rise(float(st.pos_enu_m[2] - self.origin[2]))
 
-    def _touched_down(self, st: VehicleState) -> bool:
-        """The landing vehicle stands on the ground (:class:`TouchdownDetector`: the thrust sent
-        has fallen well below the descent's and it does not fall)."""
-        if self._touchdown.update(st.t_s, float(st.vel_enu_m_s[2]), self._thrust_frac_sent):
+    def _touched_down(self, st: VehicleState, above_ref_m: float) -> bool:
+        """The landing vehicle stands on the ground (:class:`TouchdownDetector`: it does not
+        descend although it stands above its reference or its thrust fell under the
+        descent's)."""
+        if self._touchdown.update(st.t_s, float(st.vel_enu_m_s[2]), self._thrust_frac_sent, above_ref_m):
             _log.info("touchdown at %.2f m (thrust %.2f hover)", st.pos_enu_m[2] - self.origin[2],
                       self._thrust_frac_sent)
             return True
@@ -376,7 +377,8 @@ class Flight:
             if tt >= self.traj.duration_s:
                 self._finish_mission()
             elif (kind == "land" and self._liftoff is not None and self._liftoff.lifted
-                  and (self.link.telemetry.landed_state == LANDED_ON_GROUND or self._touched_down(st))):
+                  and (self.link.telemetry.landed_state == LANDED_ON_GROUND
+                       or self._touched_down(st, float(st.pos_enu_m[2] - ref_now.pos_enu_m[2])))):
                 # touchdown: the ground now holds the vehicle (wherever the drifting estimate
                 # puts the reference); nothing that needs air any more: level at idle thrust
                 # while the autopilot lands and disarms (the observer must not integrate the
@@ -629,7 +631,7 @@ class Flight:
         gate = self.plan.step.liftoff
         self._liftoff = gate.detector(self.plan.thrust.g_m_s2) if gate is not None else None
         self._thrust_frac_sent = 0.0
-        self._touchdown = TouchdownDetector(gate.thrust_lag_s if gate is not None else 0.0)
+        self._touchdown = TouchdownDetector()
         lifted = self._lifted_off()
         self.step.reset(st, self._reference_at_start(), lifted_off=lifted)
         ref, idx, kind, _ = self._reference(st.t_s, lifted)

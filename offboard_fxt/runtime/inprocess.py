@@ -107,7 +107,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     imu_rng = np.random.default_rng([int(seed), 0x1A1])
     thrust_frac = 0.0
     t_lift = np.nan
-    touchdown = TouchdownDetector(gate.thrust_lag_s if gate is not None else 0.0)
+    touchdown = TouchdownDetector()
     t_td = np.nan
     post_tilt = 0.0
     while True:
@@ -134,7 +134,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         if tt >= traj.duration_s:
             break
         if (det is not None and lifted and traj.segment_at(tt)[1] == "land"
-                and touchdown.update(s.t_s, float(state.vel_enu_m_s[2]), thrust_frac)):
+                and touchdown.update(s.t_s, float(state.vel_enu_m_s[2]), thrust_frac,
+                                     float(state.pos_enu_m[2] - _ref(traj, tt, s.t_s, origin).pos_enu_m[2]))):
             # as the MAVLink runtime: level at idle thrust; the plant stands 2 s on the ground
             t_td = s.t_s
             q_idle = frames.q_enu_flu_to_ned_frd(frames.euler_zyx_to_quat(

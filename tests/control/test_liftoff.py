@@ -63,10 +63,10 @@ def test_the_four_real_takeoff_logs_are_present():
 
 @settings(max_examples=200, deadline=None)
 @given(drift_m=st.floats(0.0, 0.16), climb_m_s=st.floats(0.0, 0.25),
-       thrust=st.floats(0.0, 0.79), noise=st.floats(0.0, 1.5), seed=st.integers(0, 2**16))
+       thrust=st.floats(0.0, 0.89), noise=st.floats(0.0, 1.5), seed=st.integers(0, 2**16))
 def test_no_liftoff_below_the_thrust_gate_whatever_the_estimate_and_accelerometer_read(
         drift_m, climb_m_s, thrust, noise, seed):
-    """Below 0.8 hover thrusts the vehicle stands, whatever the estimate's ground drift (up to
+    """Below 0.9 hover thrusts the vehicle stands, whatever the estimate's ground drift (up to
     the measured 0.16 m / 0.25 m/s and beyond its thresholds) and the IMU noise say."""
     rng = np.random.default_rng(seed)
     det = LiftoffDetector(thrust_tau_s=0.05)
@@ -77,35 +77,66 @@ def test_no_liftoff_below_the_thrust_gate_whatever_the_estimate_and_acceleromete
         assert not det.update(t, z, climb_m_s + 0.5, thrust, 9.81 + noise * rng.standard_normal())
 
 
-def test_estimate_drift_within_the_measured_ground_band_is_no_proof_at_full_thrust():
-    """At 1.2 hover thrusts with the accelerometer at rest (the ground still holds it: e.g. a
-    hover thrust set too low in the vehicle file), the estimate's worst measured ground drift
-    (0.16 m, 0.25 m/s) does not declare lift-off."""
+def test_the_estimates_ground_drift_before_the_thrust_comes_is_no_proof():
+    """PX4 SIH's EKF2 drifts up to 0.16 m (climb reading up to 0.25 m/s) in the first second
+    after arming, while the thrust is still idle; once the thrust reaches 1.2 hover thrusts with
+    the vehicle still held (the accelerometer at rest, e.g. a hover thrust set too low in the
+    vehicle file) and the estimate settled, nothing declares lift-off."""
     det = LiftoffDetector(thrust_tau_s=0.05)
     for k in range(200):
         t = 0.02 * k
-        assert not det.update(t, 0.16 * min(1.0, t), 0.25, 1.2, 9.81)
+        drift = 0.16 * min(1.0, t / 0.64)
+        climb = 0.25 if t < 0.64 else 0.0
+        assert not det.update(t, drift, climb, 0.0 if t < 1.0 else 1.2, 9.81), t
 
 
-def test_accelerometer_rise_declares_a_clean_liftoff_once_the_integrated_height_is_reached():
-    """A vehicle at rest, then accelerating up at 2 m/s^2 from t = 1 s: the accelerometer's
-    double integral reaches 0.10 m after sqrt(2 * 0.1 / 2) = 0.316 s (one 20 ms sample of
-    discretisation either way)."""
+def test_accelerometer_declares_a_clean_liftoff_once_its_climb_beyond_the_allowance_is_proven():
+    """A vehicle at rest, then 1.3 hover thrusts sent from t = 1 s, which accelerate it up at
+    3 m/s^2 from the next sample on (the estimate still): beyond the 2 m/s^2 allowance the
+    accelerometer proves 0.6 m/s after 0.6 s (one 20 ms sample of discretisation either way)."""
     det = LiftoffDetector(thrust_tau_s=0.0)
     t_lift = None
     for k in range(200):
         t = 0.02 * k
-        up = t >= 1.0
-        if det.update(t, 0.0, 0.0, 1.2 if up else 0.3, 9.81 + (2.0 if up else 0.0)) and t_lift is None:
+        if det.update(t, 0.0, 0.0, 1.3 if t >= 1.0 else 0.3, 9.81 + (3.0 if t >= 1.01 else 0.0)) \
+                and t_lift is None:
             t_lift = t
-    assert t_lift is not None and abs(t_lift - 1.316) <= 0.021, t_lift
+    assert t_lift is not None and abs(t_lift - 1.62) <= 0.021, t_lift
     assert det.reason.startswith("accelerometer")
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**16), drift_m=st.floats(0.0, 0.16), tau_s=st.floats(0.65, 1.5),
+       rate_hz=st.sampled_from([30.0, 50.0]), hover=st.floats(0.85, 1.2))
+def test_a_ramp_on_the_ground_is_not_taken_for_flight_with_sih_imu_noise_and_ground_drift(
+        seed, drift_m, tau_s, rate_hz, hover):
+    """The ground ramp (0.5 -> 1.3 hover thrusts of the vehicle file over 2 s) on a vehicle
+    whose true hover is ``hover`` of the file's; SIH's armed accelerometer noise (1.4 m/s^2 per
+    sample); the estimate drifting up to 0.16 m with a climb rate up to 0.25 m/s as measured on
+    PX4 SIH. Lift-off is never declared while the true height is under 2 cm."""
+    rng = np.random.default_rng(seed)
+    det = LiftoffDetector(thrust_tau_s=0.05)
+    dt = 1.0 / rate_hz
+    v = z = 0.0
+    for k in range(int(4 * rate_hz)):
+        t = k * dt
+        u = 0.5 + 0.8 * min(1.0, t / 2.0)
+        a = max(0.0, (u / hover - 1.0) * 9.81)
+        v += a * dt
+        z += v * dt
+        drift = drift_m * (1.0 - math.exp(-t / tau_s))
+        climb_bias = drift_m / tau_s * math.exp(-t / tau_s)
+        if det.update(t, z + drift + 0.003 * rng.standard_normal(),
+                      v + climb_bias + 0.02 * rng.standard_normal(), u,
+                      9.81 + a + 1.4 * rng.standard_normal()):
+            assert z >= 0.02, (t, z, det.reason)
+            return
 
 
 def test_without_an_accelerometer_the_estimates_climb_decides():
     det = LiftoffDetector(thrust_tau_s=0.05)
     assert not det.update(0.0, 0.0, 0.0, 1.0)
-    assert not det.update(0.5, 0.05, 0.30, 1.0)
+    assert not det.update(0.5, 0.05, 0.30, 1.0)  # the gate opened here, at 5 cm
     assert det.update(0.52, 0.06, 0.36, 1.0)
     assert det.reason.startswith("climb")
     assert det.update(0.54, -5.0, -1.0, 0.0), "latched"
@@ -118,7 +149,8 @@ def test_the_applied_thrust_follows_the_sent_one_through_the_motor_lag():
     assert det.applied_thrust_frac == pytest.approx(1.0 - math.exp(-1.0), rel=1e-12)
 
 
-@pytest.mark.parametrize("field", ["thrust_frac", "accel_rise_m", "climb_m_s", "rise_m", "accel_tau_s"])
+@pytest.mark.parametrize("field", ["thrust_frac", "accel_allowance_m_s2", "accel_climb_m_s", "gate_rise_m",
+                                   "gate_climb_m_s", "climb_m_s", "rise_m", "accel_tau_s"])
 @pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf])
 def test_criteria_refuse_non_positive_or_non_finite_thresholds(field, bad):
     with pytest.raises(ValueError, match=field):
@@ -127,4 +159,5 @@ def test_criteria_refuse_non_positive_or_non_finite_thresholds(field, bad):
 
 def test_criteria_defaults_are_the_measured_margins():
     c = LiftoffCriteria()
-    assert (c.thrust_frac, c.accel_rise_m, c.climb_m_s, c.rise_m, c.accel_tau_s) == (0.8, 0.10, 0.35, 0.30, 0.5)
+    assert (c.thrust_frac, c.accel_allowance_m_s2, c.accel_climb_m_s, c.gate_rise_m, c.gate_climb_m_s,
+            c.climb_m_s, c.rise_m, c.accel_tau_s) == (0.9, 2.0, 0.6, 0.06, 0.1, 0.35, 0.30, 0.5)

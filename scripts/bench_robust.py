@@ -286,6 +286,25 @@ def _ports(base: int | None) -> tuple[int, int]:
     raise RuntimeError(f"no free UDP port pair in {base}-{base + 40}")
 
 
+def fly_over_mavlink(plan, plant_args: list[str], out_dir: Path, port_base: int | None = None):
+    """Fly ``plan`` over MAVLink against a ``sitl-plant`` subprocess started with
+    ``plant_args``; the flight log goes to ``out_dir/log``, the plant's output to
+    ``out_dir/plant.log``. Returns ``(summary, flight)`` (a failed flight's summary too)."""
+    from offboard_fxt.errors import FlightError
+    from offboard_fxt.link.pymavlink_link import PymavlinkLink
+    from offboard_fxt.runtime.flight import Flight
+    from offboard_fxt.runtime.plant_process import PlantProcess
+
+    port, plant_port = _ports(port_base)
+    with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", plant_args, log_file=out_dir / "plant.log"):
+        flight = Flight(PymavlinkLink(f"udpin://127.0.0.1:{port}"), plan, out_dir / "log")
+        try:
+            summary = flight.run()
+        except FlightError:
+            summary = flight.summary()
+    return summary, flight
+
+
 def fly_job(job: dict) -> dict:
     """Fly one job (in a worker process); returns the metrics of the case."""
     plan = _plan(job)
@@ -295,25 +314,14 @@ def fly_job(job: dict) -> dict:
     if job["in_process"]:
         ok, error, tracking, takeoff, series = _fly_in_process(job, plan)
     else:
-        from offboard_fxt.errors import FlightError
-        from offboard_fxt.link.pymavlink_link import PymavlinkLink
-        from offboard_fxt.runtime.flight import Flight
-        from offboard_fxt.runtime.plant_process import PlantProcess
-
         tmp = Path(job["log_root"]) / f"{job['config']}_{af['name']}_{job['mission']}_{job['case']}"
         tmp.mkdir(parents=True, exist_ok=True)
         (tmp / "mission.yaml").write_text(job["mission_yaml"])
-        port, plant_port = _ports(job.get("port_base"))
         args = ["--speed", str(job["speed"]), "--quiet", "--airframe", af["plant"], "--autopilot",
                 af["autopilot"], "--disturbance", "case1", "--seed", "1"]
         if job["case"] == "impaired":
             args += ["--latency-ms", "20", "--loss", "0.02"]
-        with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", args, log_file=tmp / "plant.log"):
-            flight = Flight(PymavlinkLink(f"udpin://127.0.0.1:{port}"), plan, tmp / "log")
-            try:
-                s = flight.run()
-            except FlightError:
-                s = flight.summary()
+        s = fly_over_mavlink(plan, args, tmp, job.get("port_base"))[0]
         ok, error = bool(s["ok"]), s["error"]
         tracking, takeoff = s["tracking"], s.get("takeoff", {})
         series = _series_from_log(tmp / "log")

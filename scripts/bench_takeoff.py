@@ -86,25 +86,17 @@ def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path) -> dic
     flight log's vehicle times)."""
     import dataclasses
 
-    from offboard_fxt.errors import FlightError
-    from offboard_fxt.link.pymavlink_link import PymavlinkLink
-    from offboard_fxt.runtime.flight import Flight
+    import bench_robust as br
+
     from offboard_fxt.runtime.flightlog import read_log
-    from offboard_fxt.runtime.plant_process import PlantProcess, free_port
 
     make = plan.make_trajectory
     plan = dataclasses.replace(plan, make_trajectory=lambda yaw: _Shifted(make(yaw), (offset_m, 0.0, 0.0)))
     out_dir = log_root / f"{af.name}_{offset_m:g}m"
     out_dir.mkdir(parents=True, exist_ok=True)
-    port, plant_port = free_port(), free_port()
     args = ["--speed", str(speed), "--quiet", "--airframe", af.plant, "--autopilot", af.autopilot,
             "--disturbance", "case1", "--seed", "1", "--log", str(out_dir / "truth")]
-    with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", args, log_file=out_dir / "plant.log"):
-        flight = Flight(PymavlinkLink(f"udpin://127.0.0.1:{port}"), plan, out_dir / "log")
-        try:
-            summary = flight.run()
-        except FlightError:
-            summary = flight.summary()
+    summary, flight = br.fly_over_mavlink(plan, args, out_dir)
     _, c = read_log(out_dir / "log")
     fly = np.isfinite(c["thrust_norm"])
     truth = np.genfromtxt(out_dir / "truth" / "truth.csv", delimiter=",", names=True, dtype=None,

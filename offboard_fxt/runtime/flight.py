@@ -720,7 +720,10 @@ class Flight:
         """The first and last seconds: when the loop decided lift-off and touchdown (vehicle
         seconds after arming) and the largest tilt it commanded before lift-off."""
         t0 = self.t_track0
-        since = (lambda t: float(t - t0) if math.isfinite(t) and math.isfinite(t0) else None)
+
+        def since(t: float) -> float | None:
+            return float(t - t0) if math.isfinite(t) and math.isfinite(t0) else None
+
         return {"liftoff_after_arming_s": since(self.t_liftoff_s),
                 "liftoff_reason": self._liftoff.reason if self._liftoff is not None else None,
                 "max_tilt_before_liftoff_deg": (math.degrees(self._ground_tilt_rad)

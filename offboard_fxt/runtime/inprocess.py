@@ -130,7 +130,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         if not step.started:
             step.reset(state, _ref(traj, 0.0, s.t_s, origin), lifted_off=lifted)
         tt = step.reference_time_s(s.t_s, lifted,
-                                   lambda: traj.time_at_rise(float(state.pos_enu_m[2] - origin[2])))
+                                   lambda st=state: traj.time_at_rise(float(st.pos_enu_m[2] - origin[2])))
         if tt >= traj.duration_s:
             break
         if (det is not None and lifted and traj.segment_at(tt)[1] == "land"

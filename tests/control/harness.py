@@ -187,7 +187,7 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
             if not step.started:
                 step.reset(state, _ref(traj, 0.0, state.t_s, origin), lifted_off=lifted)
             tt = step.reference_time_s(
-                state.t_s, lifted, lambda: traj.time_at_rise(float(state.pos_enu_m[2] - origin[2])))
+                state.t_s, lifted, lambda st=state: traj.time_at_rise(float(st.pos_enu_m[2] - origin[2])))
             if tt >= t_end:
                 done, ended = True, "end"
                 break

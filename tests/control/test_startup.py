@@ -5,8 +5,6 @@ Pure objects and in-process flights (the plant and its reporting model, no socke
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 from hypothesis import given, settings

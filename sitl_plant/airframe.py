@@ -26,9 +26,10 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from offboard_fxt.errors import ConfigError
+from offboard_fxt.safeyaml import load as load_yaml
+from offboard_fxt.safeyaml import read_text
 
 
 @dataclass(frozen=True)
@@ -470,17 +471,6 @@ def load_airframe(path: str | Path | None = None) -> Airframe:
                               f"{', '.join(bundled_airframes())}, or family:KEY=VALUE,...)")
         text, file = bundled.read_text(), f"{p.name}.yaml"
     else:
-        try:
-            text, file = p.read_text(), str(p)
-        except OSError as exc:
-            raise ConfigError(str(p), "", f"cannot read: {exc.strerror}") from None
-        except UnicodeDecodeError as exc:
-            raise ConfigError(str(p), "", f"not a text file (byte {exc.start} is not UTF-8)") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark else ""
-        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())  # one line
-        raise ConfigError(file, where, f"not valid YAML ({problem})") from None
-    return parse_airframe(data, file)
+        # bounded: size, UTF-8 and alias expansion are checked before the content is looked at
+        text, file = read_text(str(p), "airframe"), str(p)
+    return parse_airframe(load_yaml(text, file), file)

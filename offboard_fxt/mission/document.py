@@ -16,6 +16,7 @@ from typing import Any, Protocol
 import yaml
 
 from offboard_fxt.errors import ConfigError, Location
+from offboard_fxt.safeyaml import check_expansion
 
 Path = tuple[str | int, ...]
 
@@ -145,6 +146,7 @@ def read_yaml_document(text: str, source: str) -> tuple[Any, YamlLocations]:
         root = loader.get_single_node()
         if root is None:
             raise ConfigError(source, "line 1", "expected a mission mapping, found an empty document")
+        check_expansion(root, source)  # before any traversal: an alias bomb is refused at once
         locs = YamlLocations(source)
         return _to_data(loader, root, (), locs), locs
     except yaml.MarkedYAMLError as exc:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import difflib
+import io
 import logging
 import math
 import os
@@ -41,14 +42,18 @@ from offboard_fxt.mission.vehicles import (
     VEHICLES_DIR,
     bundled_names,
     bundled_vehicle,
-    is_vehicle_file,
     read_airframe,
     read_vehicle_file,
     resolve_airframe,
+    vehicle_kind,
 )
+from offboard_fxt.safeyaml import read_text
 from offboard_fxt.trajectory import segments as seg
 
 _log = logging.getLogger(__name__)
+
+MAX_CSV_BYTES = 50_000_000
+"""Largest CSV trajectory a mission may name [bytes] (about a million samples)."""
 
 __all__ = ["VEHICLES_DIR", "bundled_vehicle", "load_mission", "mission_from_document",
            "mission_from_text", "parse_mission_text", "resolve_airframe"]
@@ -103,7 +108,8 @@ def _vehicle(ctx: _Ctx, sec: dict | None, base_dir: str, override: str | None) -
         # the vehicle named on the command line replaces the mission's (its tilt limit stays)
         sec = {k: v for k, v in sec.items() if k == "max_tilt_deg"}
         if bundled_vehicle(override) is None and os.path.isfile(override):
-            sec["file" if is_vehicle_file(override) else "airframe"] = os.path.abspath(override)
+            # by its content: a mission or any other YAML is refused, naming what it lacks
+            sec[vehicle_kind(override)[0]] = os.path.abspath(override)
         else:
             sec["airframe"] = override
     vals = _values(F.VEHICLE, sec)
@@ -274,12 +280,10 @@ def _safety(ctx: _Ctx, sec: dict | None, ned: bool) -> M.SafetyConfig:
 
 
 def _read_csv(path: str, ned: bool):
+    text = read_text(path, "CSV", max_bytes=MAX_CSV_BYTES)
     try:
-        with open(path, encoding="utf-8", newline="") as fh:
-            rows = list(csv.reader(fh))
-    except OSError as exc:
-        raise ConfigError(path, "", f"cannot read the CSV file ({exc.strerror})") from None
-    except (UnicodeDecodeError, csv.Error) as exc:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
         raise ConfigError(path, "", f"not a readable CSV text file ({exc})") from None
     if not rows:
         raise ConfigError(
@@ -568,14 +572,5 @@ def load_mission(path: str, *, check_limits: bool = True, warn=None,
 
 
 def _read_text(path: str) -> str:
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read()
-    except OSError as exc:
-        raise ConfigError(path, "", f"cannot read the file ({exc.strerror})") from None
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(
-            path, "", f"expected UTF-8 text, found undecodable byte at offset {exc.start}"
-        ) from None
+    """Text of a mission file, bounded in size (:func:`offboard_fxt.safeyaml.read_text`)."""
+    return read_text(path)

@@ -3,7 +3,10 @@ and plant airframe files (read as data, never as the plant's code).
 
 Every value read is checked against the mission's vehicle table
 (:data:`offboard_fxt.mission.fields.VEHICLE`), so a vehicle file and a mission's vehicle section
-accept exactly the same numbers.
+accept exactly the same numbers. A file is recognised by its content, never by a fallback: a
+vehicle file has a ``vehicle:`` mapping stating at least ``mass_kg`` and ``hover_thrust``; a plant
+airframe file states ``mass_kg``, ``inertia_kg_m2``, ``hover_thrust`` and ``rotors``; anything
+else (a mission, an empty or binary file) is an error naming the file and what it lacks.
 """
 
 from __future__ import annotations
@@ -13,8 +16,7 @@ import math
 import os
 from typing import Any
 
-import yaml
-
+from offboard_fxt import safeyaml
 from offboard_fxt.errors import ConfigError
 from offboard_fxt.mission import fields as F
 
@@ -79,27 +81,86 @@ def resolve_airframe(value: str, base_dir: str) -> str:
     return os.path.normpath(os.path.join(base_dir, value))
 
 
+VEHICLE_FILE_SECTIONS = ("vehicle", "controller", "observer", "loop", "name", "description")
+"""Top-level sections a vehicle file may have (those ``offboard-fxt identify`` writes)."""
+
+VEHICLE_FILE_REQUIRED = ("mass_kg", "hover_thrust")
+"""Values a vehicle file must state: nothing the thrust conversion needs is defaulted."""
+
+AIRFRAME_REQUIRED = ("mass_kg", "inertia_kg_m2", "hover_thrust", "rotors")
+"""Fields every plant airframe file states (the plant refuses a file without them)."""
+
+VEHICLE_FILE_TEXT = ("a vehicle file (a vehicle: mapping with mass_kg and hover_thrust, as "
+                     "offboard-fxt identify writes)")
+AIRFRAME_FILE_TEXT = ("a plant airframe file (mass_kg, inertia_kg_m2, hover_thrust and rotors, as "
+                      "sitl_plant/airframes/x500.yaml)")
+
+
 def read_yaml(path: str, what: str):
-    """Parsed YAML of ``path``; unreadable or invalid files are a ConfigError naming the line."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            return yaml.safe_load(fh)
-    except OSError as exc:
-        raise ConfigError(path, "", f"cannot read the {what} file ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark else ""
-        raise ConfigError(path, where, f"invalid YAML ({getattr(exc, 'problem', exc)})") from None
+    """Parsed YAML of ``path``, bounded in size and alias expansion
+    (:func:`offboard_fxt.safeyaml.read`); unreadable, binary or invalid files are a ConfigError
+    naming the file (and the line)."""
+    return safeyaml.read(path, what)
 
 
-def is_vehicle_file(path: str) -> bool:
-    """True when ``path`` is a vehicle file (a ``vehicle:`` mapping), False for an airframe."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            head = yaml.safe_load(fh)
-    except (OSError, yaml.YAMLError) as exc:
-        raise ConfigError(path, "", f"cannot read the vehicle file ({exc})") from None
-    return isinstance(head, dict) and isinstance(head.get("vehicle"), dict)
+def vehicle_kind(path: str) -> tuple[str, dict]:
+    """What a vehicle or airframe file is, by its content, and its vehicle values.
+
+    Parameters
+    ----------
+    path : str
+        The file.
+
+    Returns
+    -------
+    tuple of (str, dict)
+        ``("file", values)`` for a vehicle file (a ``vehicle:`` mapping, the format
+        ``offboard-fxt identify`` writes), ``("airframe", values)`` for a plant airframe file;
+        ``values`` maps the mission vehicle fields the file states to floats.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and what it lacks when it is neither (a mission file, an empty file, a
+        mapping without the required values), or a value out of its range.
+    """
+    data = read_yaml(path, "vehicle")
+    either = f"expected {VEHICLE_FILE_TEXT} or {AIRFRAME_FILE_TEXT}"
+    if not isinstance(data, dict):
+        found = "an empty file" if data is None else f"a {type(data).__name__}"
+        raise ConfigError(path, "", f"{either}, found {found}")
+    if "segments" in data:
+        raise ConfigError(path, "", f"{either}, found a mission file (it has segments:); a "
+                          "mission names its vehicle in its vehicle section")
+    if "vehicle" in data:
+        return "file", _vehicle_file_values(path, data)
+    missing = [k for k in AIRFRAME_REQUIRED if k not in data]
+    if missing:
+        raise ConfigError(path, "", f"{either}, found neither: it has no vehicle: mapping and "
+                          f"lacks {', '.join(missing)}")
+    return "airframe", _airframe_values(path, data)
+
+
+def _vehicle_file_values(path: str, data: dict) -> dict:
+    extra = [str(k) for k in data if k not in VEHICLE_FILE_SECTIONS]
+    if extra:
+        raise ConfigError(path, extra[0], "unknown section of a vehicle file (expected "
+                          f"{', '.join(VEHICLE_FILE_SECTIONS)})")
+    sec = data["vehicle"]
+    if not isinstance(sec, dict):
+        raise ConfigError(path, "vehicle", f"expected a mapping of {', '.join(VEHICLE_FILE_KEYS)}"
+                          f", found {str(sec)[:40]!r}")
+    for key in sec:
+        if key not in VEHICLE_FILE_KEYS:
+            hint = (" (a vehicle file states the vehicle's own values; it names no other file)"
+                    if key in ("airframe", "file") else "")
+            raise ConfigError(path, f"vehicle.{key}", "unknown field of a vehicle file (expected "
+                              f"{', '.join(VEHICLE_FILE_KEYS)}){hint}")
+    missing = [k for k in VEHICLE_FILE_REQUIRED if k not in sec]
+    if missing:
+        raise ConfigError(path, "vehicle", f"expected {', '.join(VEHICLE_FILE_REQUIRED)} in a "
+                          f"vehicle file, found no {' and no '.join(missing)}")
+    return _checked(path, sec, VEHICLE_FILE_KEYS, "vehicle.")
 
 
 def _checked(path: str, data: dict, keys, prefix: str) -> dict:
@@ -115,13 +176,8 @@ def _checked(path: str, data: dict, keys, prefix: str) -> dict:
     return out
 
 
-def read_airframe(path: str) -> dict:
-    """Vehicle values of a plant airframe file (mass, thrust, tilt, motor lag, velocity noise)."""
-    data = read_yaml(path, "airframe")
-    if not isinstance(data, dict):
-        raise ConfigError(
-            path, "", f"expected a mapping of airframe fields, found {type(data).__name__}"
-        )
+def _airframe_values(path: str, data: dict) -> dict:
+    """Vehicle values of a plant airframe file's data (mass, thrust, tilt, motor lag, noise)."""
     out = _checked(path, data, AIRFRAME_KEYS, "")
     taus = [data[k] for k in ("motor_tau_up_s", "motor_tau_down_s") if k in data]
     if taus and all(finite(t) and 0 <= t <= 1.0 for t in taus):
@@ -138,14 +194,25 @@ def read_airframe(path: str) -> dict:
     return out
 
 
+def read_airframe(path: str) -> dict:
+    """Vehicle values of the file a mission's ``vehicle.airframe`` names: a plant airframe file,
+    or a vehicle file (recognised by content: a bundled name may stand for either)."""
+    return vehicle_kind(path)[1]
+
+
 def read_vehicle_file(path: str) -> dict:
-    """The ``vehicle:`` section of a vehicle file (``identify`` output or a bundled vehicle)."""
-    data = read_yaml(path, "vehicle")
-    sec = data.get("vehicle") if isinstance(data, dict) else None
-    if not isinstance(sec, dict):
-        raise ConfigError(path, "vehicle", "expected a vehicle file with a vehicle: mapping "
-                          "(as offboard-fxt identify writes), found none")
-    return _checked(path, sec, VEHICLE_FILE_KEYS, "vehicle.")
+    """The ``vehicle:`` section of a vehicle file (``identify`` output or a bundled vehicle).
+
+    Raises
+    ------
+    ConfigError
+        When the file is not a vehicle file (an airframe file is named as ``airframe:``).
+    """
+    kind, values = vehicle_kind(path)
+    if kind != "file":
+        raise ConfigError(path, "", f"expected {VEHICLE_FILE_TEXT}, found a plant airframe file "
+                          "(name it as vehicle.airframe)")
+    return values
 
 
 VEHICLE_CHOICES = ("expected a bundled vehicle name (x500, sih_quadx, arducopter_quad), a vehicle "
@@ -153,19 +220,28 @@ VEHICLE_CHOICES = ("expected a bundled vehicle name (x500, sih_quadx, arducopter
 """What a vehicle may be named as (messages)."""
 
 
-def named_vehicle(value: str, base_dir: str = ".") -> tuple[str, str]:
+def named_vehicle(value: str, base_dir: str = ".", flag: str = "--airframe") -> tuple[str, str]:
     """``(key, value)`` of a vehicle named on the command line or by an importer: a bundled
     name stays ``("airframe", name)``; an existing file becomes ``("file" or "airframe",
-    absolute path)`` by its content.
+    absolute path)`` by its content (:func:`vehicle_kind`).
+
+    Parameters
+    ----------
+    value : str
+        Bundled vehicle name or file path.
+    base_dir : str
+        Directory a relative path is resolved against.
+    flag : str
+        The option it was given as, for messages.
 
     Raises
     ------
     ConfigError
-        If it is neither a bundled vehicle nor an existing file.
+        If it is neither a bundled vehicle nor an existing vehicle or airframe file.
     """
     if bundled_vehicle(value) is not None:
         return "airframe", value
     path = os.path.normpath(os.path.join(base_dir, value))
     if not os.path.isfile(path):
-        raise ConfigError("--airframe", "", f"{VEHICLE_CHOICES}, found {value!r}")
-    return ("file" if is_vehicle_file(path) else "airframe"), os.path.abspath(path)
+        raise ConfigError(flag, "", f"{VEHICLE_CHOICES}, found {value!r}")
+    return vehicle_kind(path)[0], os.path.abspath(path)

@@ -411,7 +411,9 @@ def test_thrust_limit_uses_the_exact_value_of_thrust_max_n():
 
 
 def test_airframe_file_values_are_used_unless_the_mission_overrides_them(tmp_path):
-    (tmp_path / "af.yaml").write_text("name: af\nmass_kg: 1.5\nhover_thrust: 0.4\nrotors: []\n")
+    # (an airframe file is recognised by the fields every plant airframe states)
+    (tmp_path / "af.yaml").write_text("name: af\nmass_kg: 1.5\nhover_thrust: 0.4\n"
+                                      "inertia_kg_m2: [0.02, 0.02, 0.04]\nrotors: []\n")
     m = parse_mission_text(
         "vehicle: {airframe: af.yaml, hover_thrust: 0.45}\nsegments:\n"
         "  - {type: hold, duration_s: 1}\n",
@@ -420,7 +422,8 @@ def test_airframe_file_values_are_used_unless_the_mission_overrides_them(tmp_pat
     # THEN mass from the file, hover from the mission, thrust_max from both (1.5 * 9.8 / 0.45)
     assert (m.vehicle.mass_kg, m.vehicle.hover_thrust) == (1.5, 0.45)
     assert m.vehicle.thrust_max_n == pytest.approx(1.5 * 9.8 / 0.45)
-    (tmp_path / "bad.yaml").write_text("mass_kg: -2\n")
+    (tmp_path / "bad.yaml").write_text("mass_kg: -2\nhover_thrust: 0.4\n"
+                                       "inertia_kg_m2: [0.02, 0.02, 0.04]\nrotors: []\n")
     with pytest.raises(ConfigError) as exc:
         parse_mission_text(
             "vehicle: {airframe: bad.yaml}\nsegments:\n  - {type: hold, duration_s: 1}\n",

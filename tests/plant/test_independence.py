@@ -1,7 +1,7 @@
 """The plant is the controller's test oracle: it imports none of offboard_fxt's math.
 
 An AST scan of every module of sitl_plant lists its imports of offboard_fxt; only the shared
-vocabulary below is allowed (errors, argparse value types, the signing-key file format), plus
+vocabulary below is allowed (errors, argparse value types, the signing-key file format, bounded YAML reading), plus
 the one optional entry point where the plant's command line takes the controller's attitude law
 for ``--attitude-loop fxt``.
 """
@@ -18,6 +18,7 @@ VOCABULARY = {
     "offboard_fxt.errors": "UserError / ConfigError: one-line errors, no math",
     "offboard_fxt.cliargs": "argparse value types of both command lines (finite, port, ...)",
     "offboard_fxt.signing": "the signing-key file format both ends of the link must read alike",
+    "offboard_fxt.safeyaml": "bounded reading of YAML files (size, UTF-8, alias expansion), no math",
 }
 # (plant module, function) -> offboard_fxt modules it may import inside that function only
 ENTRY_POINTS = {

@@ -264,6 +264,11 @@ def validate_fields(obj) -> None:
             object.__setattr__(obj, f.name, spec.check(f.name, getattr(obj, f.name)))
 
 
+def field_of(specs, name: str) -> FieldSpec:
+    """The field called ``name`` in a table of specs."""
+    return next(s for s in specs if s.name == name)
+
+
 def default_of(specs, name: str) -> Any:
     """Default of the field called ``name`` in a table of specs."""
     return next(s.default for s in specs if s.name == name)

@@ -160,6 +160,9 @@ ratios of ``sih_quadx.yaml``'s estimate section (PX4 v1.16 SIH, measured)."""
 REPORT_DELAY_MAX_S = 0.5
 """Largest estimate delay [s]; the plant keeps this much of its truth history."""
 
+ESTIMATE_NOISE_MAX_M_S = 10.0
+"""Largest reported velocity noise std of an estimate section or ``--estimate-noise`` [m/s]."""
+
 
 @dataclass(frozen=True)
 class ArmingModel:
@@ -385,7 +388,7 @@ _IMU_LIMITS = {
 }
 _ESTIMATE_LIMITS = {
     "delay_s": (0.0, False, REPORT_DELAY_MAX_S), "rate_hz": (1.0, False, 10000.0),
-    "vel_noise_std_m_s": (0.0, False, 10.0), "pos_noise_std_m": (0.0, False, 10.0),
+    "vel_noise_std_m_s": (0.0, False, ESTIMATE_NOISE_MAX_M_S), "pos_noise_std_m": (0.0, False, 10.0),
     "pos_wander_std_m": (0.0, False, 100.0), "pos_wander_tau_s": (0.0, True, 1e6),
     "vel_bias_std_m_s": (0.0, False, 10.0), "vel_bias_tau_s": (0.0, True, 1e6),
     "att_noise_std_rad": (0.0, False, 0.5),

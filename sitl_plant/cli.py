@@ -11,12 +11,22 @@ import logging
 import signal
 import sys
 
-from offboard_fxt.cliargs import finite as _finite
-from offboard_fxt.cliargs import nonneg as _nonneg
+from offboard_fxt.cliargs import Number, seed
 from offboard_fxt.cliargs import port as _port
-from offboard_fxt.cliargs import positive as _positive
 from offboard_fxt.cliargs import probability as _probability
 from offboard_fxt.errors import UserError
+from sitl_plant.airframe import ESTIMATE_NOISE_MAX_M_S, REPORT_DELAY_MAX_S
+from sitl_plant.clock import SPEED_MAX, SPEED_MIN
+from sitl_plant.impairments import LATENCY_MAX_MS
+
+SPEED = Number(SPEED_MIN, SPEED_MAX)
+"""``--speed``: the plant's speed factor range (``offboard-fxt demo --speed`` takes the same)."""
+LATENCY_MS = Number(0.0, LATENCY_MAX_MS, unit="ms")
+"""``--latency-ms`` / ``--jitter-ms`` (and the demo's)."""
+ESTIMATE_NOISE = Number(0.0, ESTIMATE_NOISE_MAX_M_S, unit="m/s")
+"""``--estimate-noise`` (and the demo's)."""
+ESTIMATE_DELAY_MS = Number(0.0, REPORT_DELAY_MAX_S * 1000.0, unit="ms")
+"""``--estimate-delay-ms`` (and the demo's)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -37,17 +47,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
     p.add_argument("--airframe", default="x500", metavar="NAME",
                    help="bundled airframe name (x500, sih_quadx, arducopter_quad, family:...) or YAML file")
-    p.add_argument("--estimate-noise", type=_nonneg, default=None, metavar="M_S",
+    p.add_argument("--estimate-noise", type=ESTIMATE_NOISE, default=None, metavar="M_S",
                    help="reported velocity noise std [m/s]; the other estimate terms scale with it "
                         "(0: none; default: the airframe's estimate section)")
-    p.add_argument("--estimate-delay-ms", type=_nonneg, default=None, metavar="MS",
+    p.add_argument("--estimate-delay-ms", type=ESTIMATE_DELAY_MS, default=None, metavar="MS",
                    help="estimator + telemetry delay of the reported state [ms] (default: the airframe's)")
-    p.add_argument("--speed", type=_positive, default=1.0, help="plant seconds per wall second")
+    p.add_argument("--speed", type=SPEED, default=1.0,
+                   help=f"plant seconds per wall second ({SPEED_MIN:g}-{SPEED_MAX:g})")
     p.add_argument("--disturbance", default="none",
                    help="none, case1, case2 or wind:N,E,D[,GUST_STD] (m/s, NED)")
-    p.add_argument("--seed", type=int, default=1, help="seed of disturbances and impairments")
-    p.add_argument("--latency-ms", type=_nonneg, default=0.0, help="one-way latency, both directions")
-    p.add_argument("--jitter-ms", type=_nonneg, default=0.0, help="extra uniform delay 0..J, both directions")
+    p.add_argument("--seed", type=seed, default=1, help="seed of disturbances and impairments")
+    p.add_argument("--latency-ms", type=LATENCY_MS, default=0.0, help="one-way latency, both directions")
+    p.add_argument("--jitter-ms", type=LATENCY_MS, default=0.0, help="extra uniform delay 0..J, both directions")
     p.add_argument("--loss", type=_probability, default=0.0, help="drop probability, both directions")
     p.add_argument("--outage", action="append", default=[], metavar="S:D",
                    help="blackout from plant time S for D seconds (repeatable)")
@@ -55,15 +66,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing: 32-byte key file "
                    "(raw, or 64 hex characters)")
     p.add_argument("--log", metavar="DIR", help="write truth.csv and setpoints.csv here")
-    p.add_argument("--log-rate", type=_positive, default=100.0, help="truth rows per plant second")
-    p.add_argument("--ready-after", type=_nonneg, default=4.5,
+    p.add_argument("--log-rate", type=Number(1.0, 1000.0, unit="Hz"), default=100.0,
+                   help="truth rows per plant second (1-1000)")
+    p.add_argument("--ready-after", type=Number(0.0, 600.0, unit="s"), default=4.5,
                    help="plant seconds after boot until the estimator is ready (PX4 v1.16: ~4.5)")
-    p.add_argument("--z-offset", type=_finite, default=0.0, metavar="M",
+    p.add_argument("--z-offset", type=Number(-1000.0, 1000.0, unit="m"), default=0.0, metavar="M",
                    help="add M to the reported local z (PX4's z at rest is not 0); truth stays true")
     p.add_argument("--attitude-loop", choices=("px4", "fxt"), default="px4",
                    help="inner attitude controller")
-    p.add_argument("--physics-hz", type=_positive, default=1000.0, help="physics step rate")
-    p.add_argument("--duration", type=_positive, default=None, help="stop after this plant time [s]")
+    p.add_argument("--physics-hz", type=Number(500.0, 10000.0, unit="Hz"), default=1000.0,
+                   help="physics step rate (500-10000: at least the 500 Hz rate loop)")
+    p.add_argument("--duration", type=Number(0.0, 1e6, lo_open=True, unit="s"), default=None,
+                   help="stop after this plant time [s]")
     p.add_argument("--quiet", action="store_true", help="no status line")
     p.add_argument("--log-level", choices=("debug", "info", "warning", "error"), default="warning",
                    help="diagnostics on stderr (the sitl_plant.* loggers) from this level on")

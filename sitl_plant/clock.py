@@ -9,6 +9,12 @@ from __future__ import annotations
 
 import time
 
+SPEED_MIN, SPEED_MAX = 0.01, 10.0
+"""Range of the speed factor ``--speed`` [plant s per wall s]. Beyond x10 the plant cannot keep
+its own schedule on a 2-core machine (measured with ``python -m sitl_plant.bench``: x10 ran at
+x4.4 and x20 at x8.4 while another flight shared the machine), and a controller fed that fast
+sees its telemetry in bursts (a take-off overshoot of 3.9 m was flown at a requested x1000)."""
+
 
 class PlantClock:
     """Maps wall time to the plant time the simulation should have reached.

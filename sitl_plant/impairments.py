@@ -46,6 +46,14 @@ class ImpairmentSpec:
         return bool(self.latency_s or self.jitter_s or self.loss or self.outages)
 
 
+LATENCY_MAX_MS = 10_000.0
+"""Largest one-way latency and jitter of ``--latency-ms`` / ``--jitter-ms`` [ms] (a link 10 s
+behind is already far past anything a flight can survive; it is here to test that)."""
+
+OUTAGE_MAX_S = 1e6
+"""Latest start and longest duration of an ``--outage`` [plant s]."""
+
+
 def parse_outage(text: str) -> tuple[float, float]:
     """Parse ``START:DURATION`` (seconds of plant time) for ``--outage``."""
     try:
@@ -53,8 +61,10 @@ def parse_outage(text: str) -> tuple[float, float]:
         s, d = float(a), float(b)
     except ValueError:
         raise UserError(f"--outage {text!r}: expected START:DURATION in seconds, e.g. 20:3") from None
-    if not (math.isfinite(s) and math.isfinite(d) and s >= 0 and d > 0):
-        raise UserError(f"--outage {text!r}: START must be >= 0 and DURATION > 0")
+    if not (math.isfinite(s) and math.isfinite(d) and 0 <= s <= OUTAGE_MAX_S
+            and 0 < d <= OUTAGE_MAX_S):
+        raise UserError(f"--outage {text!r}: START must be in [0, {OUTAGE_MAX_S:g}] s and "
+                        f"DURATION in (0, {OUTAGE_MAX_S:g}] s")
     return s, d
 
 

@@ -49,6 +49,14 @@ class DisturbanceSpec:
     gust_std_m_s: float = 0.0
 
 
+WIND_MAX_M_S = 50.0
+"""Largest mean wind per axis of ``--disturbance wind:N,E,D`` [m/s] (a category-3 hurricane; a
+quadrotor's drag model means nothing far beyond it)."""
+
+GUST_STD_MAX_M_S = 20.0
+"""Largest gust standard deviation of ``--disturbance wind:...,GUST_STD`` [m/s]."""
+
+
 def parse_disturbance(text: str) -> DisturbanceSpec:
     """Parse ``none``, ``case1``, ``case2`` or ``wind:N,E,D[,GUST_STD]`` (m/s, NED).
 
@@ -75,8 +83,12 @@ def parse_disturbance(text: str) -> DisturbanceSpec:
                 f"--disturbance {text!r}: expected wind:N,E,D or wind:N,E,D,GUST_STD (m/s, NED)"
             )
         gust = vals[3] if len(vals) == 4 else 0.0
-        if gust < 0:
-            raise UserError(f"--disturbance {text!r}: gust standard deviation must be >= 0")
+        if not 0 <= gust <= GUST_STD_MAX_M_S:
+            raise UserError(f"--disturbance {text!r}: gust standard deviation must be in "
+                            f"[0, {GUST_STD_MAX_M_S:g}] m/s")
+        if max(abs(v) for v in vals[:3]) > WIND_MAX_M_S:
+            raise UserError(f"--disturbance {text!r}: each wind component must be within "
+                            f"+-{WIND_MAX_M_S:g} m/s")
         return DisturbanceSpec("wind", tuple(vals[:3]), gust)
     raise UserError(f"--disturbance {text!r}: expected none, case1, case2 or wind:N,E,D[,GUST_STD]")
 

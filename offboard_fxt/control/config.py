@@ -34,7 +34,13 @@ __all__ = ["CONTROLLERS", "CONTROLLER_NAMES", "ControllerEntry", "FieldSpec", "f
            "gain_field", "validate_fields"]
 
 
-_POS = dict(min=0.0, min_inclusive=False)
+GAIN_MAX = 1e4
+"""Largest value of any gain, observer parameter or loop rate of the control core (in its own
+unit): a rate of 1e4 1/s is 40 times a 250 Hz loop, an acceleration of 1e4 m/s^2 is 1000 g; far
+beyond it the law's output overflows to an invalid command at millimetre errors."""
+
+_POS = dict(min=0.0, min_inclusive=False, max=GAIN_MAX)
+_NONNEG = dict(min=0.0, max=GAIN_MAX)
 _EXP = dict(min=0.0, max=1.0, min_inclusive=False, max_inclusive=False)
 
 
@@ -50,7 +56,7 @@ class FxtGains:
     k1: float = gain_field(2.0, "-", "Reaching-law gain on |s|^eta tanh(s/eps).", **_POS)
     k2: float = gain_field(2.0, "1/s", "Reaching-law linear gain.", **_POS)
     br: float = gain_field(0.5, "-", "Reaching-law exponent offset, 0 < br < 1.", **_EXP)
-    k3: float = gain_field(0.3, "unit of e/s^2", "Reaching-law gain on tanh(s/eps) (robustness margin).", min=0.0)
+    k3: float = gain_field(0.3, "unit of e/s^2", "Reaching-law gain on tanh(s/eps) (robustness margin).", **_NONNEG)
     eps: float = gain_field(0.05, "unit of s", "Smoothing width of tanh(s/eps).", **_POS)
 
     def __post_init__(self) -> None:
@@ -63,8 +69,8 @@ class SmcGains:
     Defaults: SMC position row of section 13."""
 
     c: float = gain_field(2.0, "1/s", "Surface slope, s = e' + c e.", **_POS)
-    k: float = gain_field(0.3, "unit of e/s^2", "Switching gain on sgn(s) (or tanh(s/eps)).", min=0.0)
-    q: float = gain_field(2.0, "1/s", "Proportional reaching gain on s.", min=0.0)
+    k: float = gain_field(0.3, "unit of e/s^2", "Switching gain on sgn(s) (or tanh(s/eps)).", **_NONNEG)
+    q: float = gain_field(2.0, "1/s", "Proportional reaching gain on s.", **_NONNEG)
     eps: float = gain_field(0.05, "unit of s", "Smoothing width of the tanh ablation.", **_POS)
 
     def __post_init__(self) -> None:
@@ -79,8 +85,8 @@ class FtGains:
     bf: float = gain_field(2.0, "-", "Surface gain, s = e + sig(e')^(P/Q) / bf.", **_POS)
     p_over_q: float = gain_field(5.0 / 3.0, "-", "Terminal exponent P/Q, 1 < P/Q < 2.",
                                  min=1.0, max=2.0, min_inclusive=False, max_inclusive=False)
-    k: float = gain_field(0.3, "unit of e/s^2", "Switching gain on sgn(s) (or tanh(s/eps)).", min=0.0)
-    q: float = gain_field(2.0, "1/s", "Proportional reaching gain on s.", min=0.0)
+    k: float = gain_field(0.3, "unit of e/s^2", "Switching gain on sgn(s) (or tanh(s/eps)).", **_NONNEG)
+    q: float = gain_field(2.0, "1/s", "Proportional reaching gain on s.", **_NONNEG)
     eps: float = gain_field(0.05, "unit of e", "Smoothing width of the tanh ablation.", **_POS)
 
     def __post_init__(self) -> None:
@@ -97,12 +103,12 @@ class ObserverParams:
     eps_o: float = gain_field(
         0.005, "m/s", "Smoothing width of tanh(sigma/eps_o), a velocity (position channels); "
         "keep it above the velocity estimate's noise (PX4 SIH: about 0.02 m/s).", **_POS)
-    gamma: float = gain_field(200.0, "-", "Adaptation rate of khat.", min=0.0)
-    mu: float = gain_field(0.001, "-", "Leakage of khat (trades drift against accuracy).", min=0.0)
-    k0: float = gain_field(0.0, "m/s^2", "Initial adaptive gain khat(0).", min=0.0)
+    gamma: float = gain_field(200.0, "-", "Adaptation rate of khat.", **_NONNEG)
+    mu: float = gain_field(0.001, "-", "Leakage of khat (trades drift against accuracy).", **_NONNEG)
+    k0: float = gain_field(0.0, "m/s^2", "Initial adaptive gain khat(0).", **_NONNEG)
     sigma_dead_m_s: float = gain_field(
         0.0, "m/s", "Dead zone of the adaptation: |sigma| below it does not grow khat "
-        "(about 2-3 x the velocity noise; 0 = the paper's law).", min=0.0)
+        "(about 2-3 x the velocity noise; 0 = the paper's law).", **_NONNEG)
     k_max: float | None = gain_field(
         None, "m/s^2", "Upper bound of khat (projection; None = unbounded, the paper's law).", **_POS)
     dhat_max_m_s2: float | None = gain_field(
@@ -155,7 +161,7 @@ class Limits:
                                      min=0.0, max=math.pi / 2, min_inclusive=False)
     uz_min_factor: float = gain_field(-0.8, "-", "U_z >= uz_min_factor * g (thrust stays positive).",
                                       min=-1.0, max=0.0, min_inclusive=False)
-    thrust_min_n: float = gain_field(0.0, "N", "Lower clip of the total thrust.", min=0.0)
+    thrust_min_n: float = gain_field(0.0, "N", "Lower clip of the total thrust.", **_NONNEG)
     thrust_max_n: float | None = gain_field(None, "N", "Upper clip of the total thrust (None = unlimited).",
                                             **_POS)
     max_total_tilt_rad: float | None = gain_field(
@@ -226,7 +232,8 @@ class LoopOptions:
     velocity_fuse_tau_s: float = gain_field(
         0.3, "s", "Time constant of the velocity-bias estimate against the position's rate "
         "(velocity: fused); the position's noise enters as about its std over this time "
-        "(PX4 SIH: 3 mm / 0.3 s = 0.01 m/s, half the velocity's own noise).", max=30.0, **_POS)
+        "(PX4 SIH: 3 mm / 0.3 s = 0.01 m/s, half the velocity's own noise).", min=0.0, max=30.0,
+        min_inclusive=False)
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -242,7 +249,7 @@ class CommandFilterParams:
     """Second-order command filter of section 3 (desired-angle derivatives)."""
 
     wf_rad_s: float = gain_field(40.0, "rad/s", "Natural frequency wf.", **_POS)
-    zf: float = gain_field(1.0, "-", "Damping ratio zf.", **_POS)
+    zf: float = gain_field(1.0, "-", "Damping ratio zf.", min=0.0, max=100.0, min_inclusive=False)
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -8,9 +8,11 @@ import json
 import sys
 from pathlib import Path
 
-from offboard_fxt.cliargs import positive as _positive
+from offboard_fxt.cliargs import Number
 from offboard_fxt.errors import FlightError, UserError
-from offboard_fxt.fieldspec import default_of
+from offboard_fxt.fieldspec import default_of, field_of
+from offboard_fxt.identify.excite import MAX_THRUST_AMPLITUDE, MAX_TILT_STEP_DEG
+from offboard_fxt.identify.mission import HEIGHT
 from offboard_fxt.mission.fields import VEHICLE
 
 
@@ -113,13 +115,17 @@ def register(subparsers) -> None:
     p.add_argument("--log", default=None, help="analyse an existing flight.csv instead of flying")
     p.add_argument("--out", default=None, help="vehicle YAML to write (default <log dir>/vehicle.yaml)")
     p.add_argument("--dir", default=None, help="log directory of the flight (default runs/identify-<time>)")
-    p.add_argument("--height", type=_positive, default=1.5, help="hover height [m] (0.5-5, default 1.5)")
-    p.add_argument("--amplitude", type=_positive, default=0.08,
-                   help="thrust step size, normalized (<= 0.1, default 0.08)")
-    p.add_argument("--tilt-step-deg", type=_positive, default=3.0, help="roll/pitch step [deg] (<= 8, default 3)")
+    p.add_argument("--height", type=Number.of(HEIGHT), default=HEIGHT.default,
+                   help="hover height [m] (0.5-5, default 1.5)")
+    p.add_argument("--amplitude", type=Number(0, MAX_THRUST_AMPLITUDE, lo_open=True), default=0.08,
+                   help=f"thrust step size, normalized (<= {MAX_THRUST_AMPLITUDE:g}, default 0.08)")
+    p.add_argument("--tilt-step-deg", type=Number(0, MAX_TILT_STEP_DEG, lo_open=True, unit="deg"),
+                   default=3.0, help=f"roll/pitch step [deg] (<= {MAX_TILT_STEP_DEG:g}, default 3)")
     p.add_argument("--airframe", default=None, help="airframe to start from (bundled name or YAML; default x500)")
-    p.add_argument("--mass-kg", type=_positive, default=None, help="vehicle mass [kg] (else the airframe's)")
-    p.add_argument("--hover-thrust", type=_positive, default=None, help="starting guess of the hover thrust")
+    p.add_argument("--mass-kg", type=Number.of(field_of(VEHICLE, "mass_kg")), default=None,
+                   help="vehicle mass [kg] (else the airframe's)")
+    p.add_argument("--hover-thrust", type=Number.of(field_of(VEHICLE, "hover_thrust")), default=None,
+                   help="starting guess of the hover thrust")
     p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink")
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.set_defaults(func=cmd_identify)

@@ -10,6 +10,7 @@ import math
 
 import yaml
 
+from offboard_fxt.fieldspec import FieldSpec
 from offboard_fxt.identify.excite import ExcitationConfig
 
 SETTLE_S = 4.0
@@ -18,6 +19,11 @@ TAKEOFF_SPEED_M_S = 0.5
 LAND_SPEED_M_S = 0.5
 MAX_FLIGHT_S = 60.0
 """Longest identification flight in our controller's hands [s]."""
+
+HEIGHT = FieldSpec("height_m", "number", "m", 1.5, minimum=0.5, maximum=5.0,
+                   description="Hover height of the identification flight above the arming point "
+                   "(out of ground effect, low enough to land from at once).")
+"""Range of the identification hover height [m] (``identify --height``)."""
 
 CONSERVATIVE_CONTROLLER = "pid"
 """PX4's cascaded position controller (``control/baselines/pid.py``) with its stock gains: no
@@ -63,8 +69,8 @@ def identification_mission(vehicle: dict, *, height_m: float = 1.5,
     ValueError
         Height out of range, or a flight longer than :data:`MAX_FLIGHT_S`.
     """
-    if not (math.isfinite(height_m) and 0.5 <= height_m <= 5.0):
-        raise ValueError(f"height must be in [0.5, 5] m, got {height_m!r}")
+    if not (math.isfinite(height_m) and HEIGHT.in_range(height_m)):
+        raise ValueError(f"height must be {HEIGHT.range_text()}, got {height_m!r}")
     excitation = excitation or ExcitationConfig()
     total = mission_duration_s(height_m, excitation)
     if total > MAX_FLIGHT_S:

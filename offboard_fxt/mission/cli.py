@@ -5,8 +5,9 @@ from __future__ import annotations
 import os
 import sys
 
-from offboard_fxt.cliargs import positive as _positive
+from offboard_fxt.cliargs import Number
 from offboard_fxt.errors import ConfigError, UserError
+from offboard_fxt.mission.fields import PLAN_SPEED
 
 
 def _warn(line: str) -> None:
@@ -233,7 +234,7 @@ def register(subparsers) -> None:
 
     c = sub.add_parser("check", help="validate a mission and print what it needs")
     c.add_argument("file", help="mission YAML, QGC .plan or QGC WPL 110 file")
-    c.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    c.add_argument("--speed", type=Number.of(PLAN_SPEED), default=None, metavar="M_S", help=speed_help)
     c.add_argument("--airframe", default=None, metavar="NAME|FILE", help=airframe_help)
     c.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
                    help="name the mission fields that matter on this autopilot, and its parameters")
@@ -242,13 +243,13 @@ def register(subparsers) -> None:
     pl = sub.add_parser("plot", help="draw the 3-D path and the reference time series (PNG)")
     pl.add_argument("file", help="mission YAML, QGC .plan or QGC WPL 110 file")
     pl.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    pl.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    pl.add_argument("--speed", type=Number.of(PLAN_SPEED), default=None, metavar="M_S", help=speed_help)
     pl.add_argument("--airframe", default=None, metavar="NAME|FILE", help=airframe_help)
     pl.set_defaults(func=_plot)
 
     cv = sub.add_parser("convert", help="convert a QGC .plan / WPL file into a mission YAML")
     cv.add_argument("file", help="QGC .plan or QGC WPL 110 file")
     cv.add_argument("-o", "--output", required=True, metavar="FILE", help="mission YAML to write")
-    cv.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    cv.add_argument("--speed", type=Number.of(PLAN_SPEED), default=None, metavar="M_S", help=speed_help)
     cv.add_argument("--airframe", default=None, metavar="NAME|FILE", help=airframe_help)
     cv.set_defaults(func=_convert)

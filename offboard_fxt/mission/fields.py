@@ -60,12 +60,22 @@ def _angle(base: str, default, description: str, rate: bool = False, **kw) -> li
     ]
 
 
-_POS = dict(exclusive_minimum=0.0)
 # Bounds that keep every derived number (durations, accelerations) finite: local flights only.
 _SPEED = dict(minimum=0.01, maximum=100.0)
 _DUR = dict(exclusive_minimum=0.0, maximum=3600.0)
 _LEN = dict(exclusive_minimum=0.0, maximum=10_000.0)
-_COORD = dict(minimum=-10_000.0, maximum=10_000.0)
+COORD_MAX_M = 10_000.0
+"""Largest coordinate of a point, a geofence corner or a height about the arming position [m]:
+local flights only (an imported plan is refused beyond it, its geofence margin included)."""
+_COORD = dict(minimum=-COORD_MAX_M, maximum=COORD_MAX_M)
+
+MASS_MIN_KG, MASS_MAX_KG = 0.01, 200.0
+"""Range of a vehicle's take-off mass [kg]: a 10 g micro quadrotor to a 200 kg heavy lifter."""
+THRUST_MAX_N = 20_000.0
+"""Largest total thrust of a vehicle [N] (ten times the weight of the heaviest mass allowed)."""
+TELEMETRY_TIMEOUT_MAX_S = 3.0
+"""Largest telemetry timeout [s]: the runtime ends a flight after 3 s without any message
+(``RuntimeConfig.link_lost_s``), so a longer timeout would never act."""
 
 TOP_LEVEL: tuple[FieldSpec, ...] = (
     FieldSpec("name", "string", default=None, description="Short name of the mission."),
@@ -103,22 +113,23 @@ VEHICLE: tuple[FieldSpec, ...] = (
         description="A vehicle file (the vehicle.yaml that offboard-fxt identify writes, path "
         "relative to the mission file): its vehicle section's values are used unless given here.",
     ),
-    _num("mass_kg", "kg", 2.0, "Take-off mass.", **_POS),
-    _num("g_m_s2", "m/s^2", 9.8, "Gravity.", **_POS),
+    _num("mass_kg", "kg", 2.0, "Take-off mass.", minimum=MASS_MIN_KG, maximum=MASS_MAX_KG),
+    _num("g_m_s2", "m/s^2", 9.8, "Gravity.", minimum=1.0, maximum=30.0),
     _num(
         "hover_thrust",
         "",
         0.5,
-        "Normalised thrust that holds hover (0..1).",
+        "Normalised thrust that holds hover (0..1, exclusive: at 1 the vehicle cannot climb).",
         exclusive_minimum=0.0,
-        maximum=1.0,
+        exclusive_maximum=1.0,
     ),
     _num(
         "thrust_max_n",
         "N",
         None,
         "Largest total thrust; default mass_kg * g_m_s2 / hover_thrust (linear thrust model).",
-        **_POS,
+        exclusive_minimum=0.0,
+        maximum=THRUST_MAX_N,
     ),
     _num(
         "max_tilt_deg",
@@ -168,7 +179,8 @@ LOOP: tuple[FieldSpec, ...] = (
          "TIMESYNC round trip.", minimum=0.0, maximum=1.0),
     field_spec(LoopOptions, "thrust_rate_max"),
     _num("tilt_rate_max_deg_s", "deg/s", None,
-         "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0),
+         "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0,
+         maximum=3600.0),
     field_spec(LoopOptions, "velocity"),
     field_spec(LoopOptions, "velocity_cutoff_hz"),
     field_spec(LoopOptions, "velocity_fuse_tau_s"),
@@ -244,8 +256,11 @@ SAFETY: tuple[FieldSpec, ...] = (
         exclusive_maximum=90.0,
     ),
     _num("max_speed_m_s", "m/s", 3.0, "Largest speed the path may need.", **_SPEED),
-    _num("max_position_error_m", "m", 2.0, "Abort when the tracking error exceeds this.", **_POS),
-    _num("telemetry_timeout_s", "s", 0.5, "Abort when telemetry is older than this.", **_POS),
+    _num("max_position_error_m", "m", 2.0, "Abort when the tracking error exceeds this.",
+         exclusive_minimum=0.0, maximum=100.0),
+    _num("telemetry_timeout_s", "s", 0.5, "Abort when telemetry is older than this (at most "
+         f"{TELEMETRY_TIMEOUT_MAX_S:g} s: after that long without a message the flight ends as "
+         "link lost anyway).", exclusive_minimum=0.0, maximum=TELEMETRY_TIMEOUT_MAX_S),
     FieldSpec(
         "fault_action",
         "enum",
@@ -264,8 +279,8 @@ GEOFENCE_CYLINDER: tuple[FieldSpec, ...] = (
     FieldSpec("type", "enum", default=REQUIRED, enum=("cylinder",)),
     FieldSpec("centre_m", "vec2", "m", (0.0, 0.0), **_COORD, description="Axis position [x, y]."),
     _num("radius_m", "m", REQUIRED, "Radius.", **_LEN),
-    _num("min_z_m", "m", REQUIRED, "Lowest height."),
-    _num("max_z_m", "m", REQUIRED, "Highest height."),
+    _num("min_z_m", "m", REQUIRED, "Lowest height.", **_COORD),
+    _num("max_z_m", "m", REQUIRED, "Highest height.", **_COORD),
 )
 
 _YAW_SEG = (
@@ -359,7 +374,8 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
         ),
         _num("radius_m", "m", REQUIRED, "Radius.", **_LEN),
         _num("climb_rate_m_s", "m/s", _seg(seg.Helix, "climb_rate_m_s"),
-             "Vertical speed along the spiral."),
+             "Vertical speed along the spiral.", minimum=-_SPEED["maximum"],
+             maximum=_SPEED["maximum"]),
         *_CURVE_COMMON,
     ),
     "circle": (
@@ -378,7 +394,7 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
             "vec2",
             "m",
             REQUIRED,
-            exclusive_minimum=0.0,
+            **_LEN,
             description="Half-widths [along, across] the long axis.",
         ),
         *_angle("rotation", 0.0, "Direction of the long axis."),
@@ -410,3 +426,8 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
 def observer_fields() -> tuple[FieldSpec, ...]:
     """Observer section fields: the control core's :class:`ObserverParams` specs."""
     return field_specs(ObserverParams)
+
+
+PLAN_SPEED: FieldSpec = next(s for s in SEGMENTS["waypoints"] if s.name == "speed_m_s")
+"""Range of an imported plan's horizontal speed (its ``hoverSpeed``, a ``DO_CHANGE_SPEED``, or
+``--speed``): the waypoint segments' own speed range, as the plan becomes those segments."""

@@ -39,7 +39,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from offboard_fxt.errors import ConfigError
 from offboard_fxt.fieldspec import default_of
-from offboard_fxt.mission.fields import SAFETY, SEGMENTS
+from offboard_fxt.mission.fields import COORD_MAX_M, PLAN_SPEED, SAFETY, SEGMENTS
 from offboard_fxt.mission.vehicles import named_vehicle
 
 NAV_WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT
@@ -72,6 +72,10 @@ REFUSAL_HINTS: dict[int, str] = {
 IMPORT_FENCE_MARGIN_M = 5.0
 """Margin of an imported plan's geofence around every point the plan flies through (home
 included), horizontally and above the highest point [m]."""
+
+_REACH_M = COORD_MAX_M - IMPORT_FENCE_MARGIN_M
+# every point within this of home keeps the geofence generated around it (its margin included)
+# within the mission's coordinate range, so no error can name a field the plan does not have
 
 IMPORT_FENCE_BELOW_M = 0.5
 """How far below the take-off ground the imported geofence reaches [m] (landing transients)."""
@@ -367,18 +371,17 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None,
     else:
         home, items, mission = _parse_plan(path, text)
         hs = mission.get("hoverSpeed")
+        want = f"expected a speed {PLAN_SPEED.range_text()}"
         try:
-            hs = _num(hs)
+            hs_v = _num(hs)
         except TypeError:
-            raise ConfigError(
-                path, "mission.hoverSpeed", f"expected a speed [m/s], found {_short(hs)}"
-            ) from None
-        if math.isfinite(hs) and hs > 100.0:
-            raise ConfigError(
-                path, "mission.hoverSpeed", f"expected a speed of at most 100 m/s, found {hs:g}"
-            )
-        if math.isfinite(hs) and hs >= 0.01:
-            plan_speed = hs
+            raise ConfigError(path, "mission.hoverSpeed", f"{want}, found {_short(hs)}") from None
+        # absent: the mission's default speed; given (and not overridden): it must be a speed
+        if hs is not None and speed_m_s is None:
+            if not (math.isfinite(hs_v) and PLAN_SPEED.in_range(hs_v)):
+                raise ConfigError(path, "mission.hoverSpeed", f"{want}, found {_short(hs)} "
+                                  "(or give --speed)")
+            plan_speed = hs_v
     # the mission defaults: waypoint speed, take-off climb and landing descent speeds
     speed = speed_m_s or plan_speed or _default("waypoints", "speed_m_s")
     climb, descent = _default("takeoff", "speed_m_s"), _default("land", "speed_m_s")
@@ -423,9 +426,10 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None,
         if not math.isfinite(alt):
             raise ConfigError(path, it.at(6), "expected an altitude [m], found null")
         z = alt if it.frame in _REL_FRAMES else alt - home[2]
-        if not abs(z) <= 10_000.0:
+        if not abs(z) <= _REACH_M:
             raise ConfigError(
-                path, it.at(6), f"expected an altitude within 10 km of home, found {alt:g} m"
+                path, it.at(6), f"expected an altitude within {_REACH_M:g} m of home, found "
+                f"{alt:g} m"
             )
         if not need_latlon:
             return [pos[0], pos[1], z]
@@ -438,12 +442,12 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None,
                 f"expected latitude and longitude [deg], found {_short(lat)}, {_short(lon)}",
             )
         e, n, _ = pymap3d.geodetic2enu(lat, lon, home[2], home[0], home[1], home[2])
-        if not max(abs(e), abs(n)) <= 10_000.0:
+        if not max(abs(e), abs(n)) <= _REACH_M:
             raise ConfigError(
                 path,
                 it.at(4),
-                f"expected a point within 10 km of home, found "
-                f"{lat:g}, {lon:g} ({math.hypot(e, n) / 1000:.1f} km away)",
+                f"expected a point within {_REACH_M:g} m of home east and north, found "
+                f"{lat:g}, {lon:g} ({e:.0f} m east, {n:.0f} m north)",
             )
         return [round(float(e), 3), round(float(n), 3), round(float(z), 3)]
 
@@ -513,11 +517,12 @@ def convert(path: str, text: str, *, speed_m_s: float | None = None,
             kind, value = it.params[0], it.params[1]
             if not math.isfinite(value) or value == -1:
                 continue
-            if not 0.01 <= value <= 100.0:
+            if not PLAN_SPEED.in_range(value):
                 raise ConfigError(
                     path,
                     it.at(1),
-                    f"expected a speed > 0 m/s (or -1 = no change), found {value:g}",
+                    f"expected a speed {PLAN_SPEED.range_text()} (or -1 = no change), found "
+                    f"{value:g}",
                 )
             if kind in (0, 1) or not math.isfinite(kind):
                 flush()

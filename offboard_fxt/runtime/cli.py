@@ -8,10 +8,18 @@ import sys
 import time
 from pathlib import Path
 
-from offboard_fxt.cliargs import nonneg as _nonneg
-from offboard_fxt.cliargs import positive as _positive
+from offboard_fxt.cliargs import Number
 from offboard_fxt.cliargs import probability as _probability
 from offboard_fxt.errors import ConfigError, UserError
+from offboard_fxt.fieldspec import field_of, field_spec
+from offboard_fxt.mission.fields import VEHICLE
+from offboard_fxt.runtime.config import RuntimeConfig
+from sitl_plant.cli import ESTIMATE_DELAY_MS, ESTIMATE_NOISE, LATENCY_MS, SPEED
+
+RATE = Number.of(field_spec(RuntimeConfig, "setpoint_rate_hz"))
+"""``--rate``: the runtime's setpoint rate range (10-250 Hz)."""
+HOVER_THRUST = Number.of(field_of(VEHICLE, "hover_thrust"))
+"""``--hover-thrust``: the mission's vehicle.hover_thrust range."""
 
 
 def _default_mission() -> str:
@@ -271,12 +279,12 @@ def _common(p, mission_required: bool) -> None:
                        help="mission file (default: missions/paper_helix.yaml)")
     p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink",
                    help="MAVLink library (mavsdk: PX4 only, no signing)")
-    p.add_argument("--rate", type=_positive, default=50.0,
-                   help="lowest setpoint rate in vehicle time [Hz] (>= 10, default 50): a setpoint "
+    p.add_argument("--rate", type=RATE, default=50.0,
+                   help="lowest setpoint rate in vehicle time [Hz] (10-250, default 50): a setpoint "
                         "goes out on every new state and the last one is repeated when this much "
                         "time passes without one, so the rate flown is the larger of this and the "
                         "state rate (30 Hz telemetry + --rate 20 gives 30 Hz)")
-    p.add_argument("--hover-thrust", type=_positive, default=None,
+    p.add_argument("--hover-thrust", type=HOVER_THRUST, default=None,
                    help="override the airframe's normalized hover thrust")
     p.add_argument("--rate-feedforward", action="store_true",
                    help="send the body-rate feed-forward (type_mask 0) instead of type_mask 7")
@@ -307,9 +315,10 @@ def register(subparsers) -> None:
                     "(default: the paper's helix with the case-1 disturbance), print the metrics "
                     "table and write the flight log, summary and figures.")
     _common(p, mission_required=False)
-    p.add_argument("--speed", type=_positive, default=1.0, help="plant speed factor (default 1)")
-    p.add_argument("--latency-ms", type=_nonneg, default=0.0, help="one-way link latency [ms]")
-    p.add_argument("--jitter-ms", type=_nonneg, default=0.0, help="latency jitter [ms]")
+    p.add_argument("--speed", type=SPEED, default=1.0,
+                   help=f"plant speed factor ({SPEED.range_text()}, default 1)")
+    p.add_argument("--latency-ms", type=LATENCY_MS, default=0.0, help="one-way link latency [ms]")
+    p.add_argument("--jitter-ms", type=LATENCY_MS, default=0.0, help="latency jitter [ms]")
     p.add_argument("--loss", type=_probability, default=0.0, help="packet loss probability")
     p.add_argument("--outage", default=None, help="plant link blackout START:DURATION [s]")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
@@ -317,8 +326,10 @@ def register(subparsers) -> None:
     p.add_argument("--disturbance", default="case1", help="plant disturbance (default case1)")
     p.add_argument("--airframe", default="x500",
                    help="plant airframe: x500, sih_quadx, arducopter_quad, family:... or a YAML file")
-    p.add_argument("--estimate-noise", type=_nonneg, default=None, help="plant's reported velocity noise [m/s]")
-    p.add_argument("--estimate-delay-ms", type=_nonneg, default=None, help="plant's estimate delay [ms]")
+    p.add_argument("--estimate-noise", type=ESTIMATE_NOISE, default=None,
+                   help="plant's reported velocity noise [m/s]")
+    p.add_argument("--estimate-delay-ms", type=ESTIMATE_DELAY_MS, default=None,
+                   help="plant's estimate delay [ms]")
     p.add_argument("--out", default=None, help="output directory (default runs/demo-<time>)")
     p.set_defaults(func=cmd_demo)
 

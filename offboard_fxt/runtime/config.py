@@ -21,6 +21,11 @@ from offboard_fxt.mission import fields as _mission
 MIN_STREAM_RATE_HZ = 10.0
 """The setpoint stream never runs slower than this while in offboard [Hz, vehicle time]."""
 
+MAX_STREAM_RATE_HZ = 250.0
+"""Largest lowest-rate of the setpoint stream [Hz, vehicle time]: PX4's attitude controller runs
+at 250 Hz, so faster repeats of the same setpoint only load the link (and at a plant speed-up the
+wall rate is this times the speed)."""
+
 
 def _safety(name: str):
     """The mission safety table's spec of ``name`` (its default, unit and range)."""
@@ -73,7 +78,7 @@ class RuntimeConfig:
     Attributes
     ----------
     setpoint_rate_hz : float
-        Setpoint stream rate in vehicle time [Hz] (>= 10).
+        Setpoint stream rate in vehicle time [Hz] (10..250).
     stream_before_offboard_s : float
         Stream this long before requesting offboard [s] (>= 1, the issue's rule).
     connect_timeout_s, ready_timeout_s, offboard_timeout_s, arm_timeout_s : float
@@ -113,7 +118,7 @@ class RuntimeConfig:
     """
 
     setpoint_rate_hz: float = gain_field(50.0, "Hz", "Setpoint stream rate (vehicle time).",
-                                         min=MIN_STREAM_RATE_HZ)
+                                         min=MIN_STREAM_RATE_HZ, max=MAX_STREAM_RATE_HZ)
     stream_before_offboard_s: float = gain_field(1.0, "s", "Stream before requesting offboard.",
                                                  min=1.0)
     connect_timeout_s: float = _positive(15.0, "s", "Connect timeout.")
@@ -121,7 +126,9 @@ class RuntimeConfig:
     offboard_timeout_s: float = _positive(5.0, "s", "Offboard request timeout.")
     arm_timeout_s: float = _positive(5.0, "s", "Arm timeout.")
     land_timeout_s: float = _positive(60.0, "s", "From the landing command to disarmed.")
-    link_lost_s: float = _positive(3.0, "s", "Silence that ends the flight as link lost.")
+    # the mission's telemetry timeout is bounded by this (a longer one would never act)
+    link_lost_s: float = _positive(_mission.TELEMETRY_TIMEOUT_MAX_S, "s",
+                                   "Silence that ends the flight as link lost.")
     rate_feedforward: bool = flag_field(False, "Send the body-rate feed-forward.")
     settle_band_m: float = _positive(0.1, "m", "Band of the settle-time metric.")
     status_period_s: float = _positive(0.25, "s", "Period of the live status line.")

@@ -7,9 +7,19 @@ import shlex
 import sys
 import time
 
+from offboard_fxt.cliargs import SEED_MAX, Number, seed
 from offboard_fxt.errors import UserError
+from offboard_fxt.sim.campaign.spec import CAMPAIGN_FIELDS, RUNS_MAX
 
 DEFAULT_CONTROLLERS = "fxt,ft,smc,pid,geometric"
+
+WORKERS_MAX = 64
+"""Largest number of local worker processes (each holds a run of up to 135 MB)."""
+
+
+def _opt(name: str, integer: bool = False) -> Number:
+    """The argparse type of a campaign setting: its :data:`CAMPAIGN_FIELDS` bounds."""
+    return Number.of(CAMPAIGN_FIELDS[name], integer=integer)
 
 
 def register(subparsers) -> None:
@@ -27,22 +37,27 @@ def register(subparsers) -> None:
                    help=f"comma-separated controllers (default {DEFAULT_CONTROLLERS}; "
                         "also fxt-singular, smc-tanh, ft-tanh, geometric-obs)")
     p.add_argument("--case", default="2", choices=["none", "1", "2"], help="disturbance case (default 2)")
-    p.add_argument("--runs", type=int, default=20, help="runs per controller (default 20)")
-    p.add_argument("--ic-spread", type=int, default=0, metavar="M",
-                   help="M initial-error magnitudes log-spaced over 0.01..100 m (random directions); "
-                        "reports settling time against initial error")
-    p.add_argument("--ic-error", type=float, default=0.5, metavar="M",
-                   help="half-width of the uniform random initial error per axis [m] (default 0.5)")
-    p.add_argument("--latency-ms", type=float, default=0.0, metavar="L",
-                   help="age of the state the controller sees [ms] (default 0)")
-    p.add_argument("--duration", type=float, default=20.0, metavar="S", help="seconds per run (default 20)")
-    p.add_argument("--seed", type=int, default=1, help="seed of run 0; run i uses seed+i (default 1)")
-    p.add_argument("--control-rate", type=float, default=250.0, metavar="HZ",
-                   help="position-loop rate [Hz] (default 250)")
-    p.add_argument("--thrust-max", type=float, default=None, metavar="N",
+    p.add_argument("--runs", type=Number(1, RUNS_MAX, integer=True), default=20,
+                   help=f"runs per controller, 1..{RUNS_MAX} (default 20)")
+    p.add_argument("--ic-spread", type=_opt("ic_spread", integer=True), default=0, metavar="M",
+                   help="M (0-100) initial-error magnitudes log-spaced over 0.01..100 m (random "
+                        "directions); reports settling time against initial error")
+    p.add_argument("--ic-error", type=_opt("ic_error_m"), default=0.5, metavar="M",
+                   help="half-width of the uniform random initial error per axis [m] (0-100, "
+                        "default 0.5)")
+    p.add_argument("--latency-ms", type=_opt("latency_ms"), default=0.0, metavar="L",
+                   help="age of the state the controller sees [ms] (0-1000, default 0)")
+    p.add_argument("--duration", type=_opt("duration_s"), default=20.0, metavar="S",
+                   help="seconds per run (0.01-300, default 20)")
+    p.add_argument("--seed", type=seed, default=1,
+                   help="seed of run 0; run i uses seed+i (0..2**32-1, default 1)")
+    p.add_argument("--control-rate", type=_opt("control_rate_hz"), default=250.0, metavar="HZ",
+                   help="position-loop rate [Hz] (1-1000, default 250)")
+    p.add_argument("--thrust-max", type=_opt("thrust_max_n"), default=None, metavar="N",
                    help="thrust ceiling of the shared guards [N] (default: unlimited, as the paper)")
-    p.add_argument("--workers", type=int, default=None, metavar="W",
-                   help="local worker processes (default: all cores; 1 = in this process)")
+    p.add_argument("--workers", type=Number(1, WORKERS_MAX, integer=True), default=None,
+                   metavar="W", help=f"local worker processes, 1..{WORKERS_MAX} (default: all "
+                                     "cores; 1 = in this process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a Dask distributed scheduler (e.g. tcp://host:8786)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -71,10 +86,9 @@ def main(args: argparse.Namespace) -> int:
         make_tasks,
     )
 
-    if args.workers is not None and args.workers < 1:
-        raise UserError("--workers: must be at least 1")
-    if args.runs < 1:
-        raise UserError("--runs: must be at least 1")
+    if args.seed + args.runs - 1 > SEED_MAX:
+        raise UserError(f"--seed {args.seed} with --runs {args.runs}: the last run's seed would "
+                        f"pass {SEED_MAX}")
     controllers = check_controllers(args.controllers.split(","))
     spec = CampaignSpec(
         case=args.case,

@@ -6,10 +6,11 @@ import argparse
 import json
 from pathlib import Path
 
-from offboard_fxt.cliargs import positive as _positive_float
+from offboard_fxt.cliargs import Number, seed
 from offboard_fxt.control.config import SLIDING_MODE_NAMES
 from offboard_fxt.errors import UserError
 from offboard_fxt.sim.campaign import controller_labels, resolve_label
+from offboard_fxt.sim.scenario import SIM_CONTROL_RATE, SIM_DURATION
 
 TABLE_COLUMNS = (
     ("settle_time_pos_s", "ts_pos [s]", "{:.3g}"),
@@ -43,12 +44,6 @@ def metrics_table(rows: dict, title: str):
     for name, m in rows.items():
         table.add_row(name, *[_fmt(m.get(k), f) for k, _, f in TABLE_COLUMNS])
     return table
-
-
-def _check_rate(rate: float | None) -> None:
-    # The plant step is 1 ms: a faster control rate than the plant cannot be represented.
-    if rate is not None and rate > 1000.0:
-        raise UserError(f"--control-rate {rate:g}: at most 1000 Hz (the plant step is 1 ms)")
 
 
 def _runner(progress, label: str):
@@ -97,7 +92,6 @@ def cmd_sim(args) -> int:
     from offboard_fxt.sim.figures import run_figures
     from offboard_fxt.sim.paper import run_paper
 
-    _check_rate(args.control_rate)
     if args.control_rate is None and args.controller not in SLIDING_MODE_NAMES:
         raise UserError(f"--controller {args.controller}: needs --control-rate HZ (the "
                         "continuous mode exists for the sliding-mode laws only)")
@@ -137,7 +131,6 @@ def cmd_compare(args) -> int:
     from offboard_fxt.sim.figures import compare_figures
     from offboard_fxt.sim.paper import ABLATIONS, PAPER_CONTROLLERS, run_paper
 
-    _check_rate(args.control_rate)
     timing = args.timing or ("discrete" if args.control_rate is not None else "continuous")
     rate = args.control_rate if args.control_rate is not None else 250.0
     names = list(PAPER_CONTROLLERS) + (list(ABLATIONS) if args.ablations else [])
@@ -193,11 +186,13 @@ def cmd_compare(args) -> int:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--seed", type=int, default=1, help="seed of the case-2 random part (default 1)")
-    p.add_argument("--duration", type=_positive_float, default=20.0, help="simulated time [s] (default 20)")
-    p.add_argument("--control-rate", type=_positive_float, default=None, metavar="HZ",
-                   help="run the position loop at HZ with zero-order hold (default: continuous, "
-                        "controllers evaluated inside the integrator)")
+    p.add_argument("--seed", type=seed, default=1,
+                   help="seed of the case-2 random part, 0..2**32-1 (default 1)")
+    p.add_argument("--duration", type=Number.of(SIM_DURATION), default=SIM_DURATION.default,
+                   help="simulated time [s] (0.01-300, default 20)")
+    p.add_argument("--control-rate", type=Number.of(SIM_CONTROL_RATE), default=None, metavar="HZ",
+                   help="run the position loop at HZ (1-1000) with zero-order hold (default: "
+                        "continuous, controllers evaluated inside the integrator)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
 

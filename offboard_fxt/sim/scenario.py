@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from offboard_fxt.fieldspec import FieldSpec
 from offboard_fxt.types import Reference
 
 PAPER_INITIAL_POS_ENU_M = (0.5, 0.5, 0.5)
@@ -17,6 +18,17 @@ PAPER_INITIAL_EULER_RAD = (0.0, 0.0, 0.0)
 
 PAPER_DURATION_S = 20.0
 """Length of the paper's runs [s]."""
+
+SIM_DURATION = FieldSpec(
+    "duration_s", "number", "s", PAPER_DURATION_S, minimum=0.01, maximum=300.0,
+    description="Simulated time of a run: at least ten 1 ms plant steps (the metrics need a "
+    "record), at most 15 times the paper's 20 s (300 000 recorded steps, about 135 MB a run).")
+"""Range of the simulated time of ``sim``, ``compare`` and ``campaign`` runs [s]."""
+
+SIM_CONTROL_RATE = FieldSpec(
+    "control_rate_hz", "number", "Hz", 250.0, minimum=1.0, maximum=1000.0,
+    description="Position-loop rate of a discrete run: at most one tick per 1 ms plant step.")
+"""Range of the position-loop rate of ``sim``, ``compare`` and ``campaign`` [Hz]."""
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from offboard_fxt.cli import main
 from offboard_fxt.runtime.flightlog import FlightLog
@@ -53,6 +54,7 @@ def test_url_and_log_together_are_refused(capsys):
 
 def test_amplitude_beyond_its_limit_is_refused_before_connecting(capsys):
     """GIVEN --amplitude 0.2 (limit 0.10) WHEN run THEN exit 2 naming the limit, no flight."""
-    rc = main(["identify", "udpin://127.0.0.1:1", "--amplitude", "0.2"])
+    with pytest.raises(SystemExit) as exc:  # argparse refuses the value itself
+        main(["identify", "udpin://127.0.0.1:1", "--amplitude", "0.2"])
     err = capsys.readouterr().err
-    assert rc == 2 and "0.1" in err
+    assert exc.value.code == 2 and "0.1" in err

@@ -83,7 +83,7 @@ def test_check_refuses_a_mission_over_its_speed_limit_with_exit_2_and_one_line(t
     [
         (("check", "missing.yaml"), "missing.yaml: cannot read the file"),
         (("convert", "missions/square.yaml", "-o", "x.yaml"), "expected a QGroundControl .plan"),
-        (("check", "missions/square.yaml", "--speed", "-1"), "expected a finite number > 0"),
+        (("check", "missions/square.yaml", "--speed", "-1"), "expected a number 0.01 <= value <= 100 [m/s]"),
     ],
 )
 def test_user_mistakes_are_one_line_with_exit_2(args, frag, capsys, monkeypatch):

@@ -430,7 +430,7 @@ def test_airframe_file_values_are_used_unless_the_mission_overrides_them(tmp_pat
             str(tmp_path / "m.yaml"),
         )
     assert (
-        str(exc.value) == f"{tmp_path / 'bad.yaml'}: mass_kg: expected a number > 0 [kg], found -2"
+        str(exc.value) == f"{tmp_path / 'bad.yaml'}: mass_kg: expected a number >= 0.01 and <= 200 [kg], found -2"
     )
 
 

@@ -57,9 +57,14 @@ def test_compare_writes_one_metrics_object_keyed_by_controller_and_the_figures(t
 @pytest.mark.parametrize(
     "args,fragment",
     [
-        (("sim", "--control-rate", "5000"), "at most 1000 Hz"),
+        (("sim", "--control-rate", "5000"), "expected a number 1 <= value <= 1000 [Hz]"),
         (("sim", "--controller", "pid"), "needs --control-rate"),
-        (("sim", "--duration", "-1"), "expected a finite number > 0"),
+        (("sim", "--duration", "-1"), "expected a number 0.01 <= value <= 300 [s]"),
+        (("sim", "--duration", "0.001"), "expected a number 0.01 <= value <= 300 [s]"),
+        (("sim", "--duration", "1e9"), "expected a number 0.01 <= value <= 300 [s]"),
+        (("sim", "--seed", "-1"), "expected an integer 0 <= value <= 4294967295"),
+        (("compare", "--seed", "-1"), "expected an integer 0 <= value <= 4294967295"),
+        (("compare", "--duration", "0.001"), "expected a number 0.01 <= value <= 300 [s]"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path, capsys):

@@ -11,7 +11,11 @@ from typing import Any
 
 import numpy as np
 
+from offboard_fxt.cliargs import SEED_MAX
 from offboard_fxt.errors import UserError
+from offboard_fxt.fieldspec import FieldSpec
+from offboard_fxt.mission.fields import THRUST_MAX_N
+from offboard_fxt.sim.scenario import SIM_CONTROL_RATE, SIM_DURATION
 
 #: Controller labels a campaign accepts: the factory's names plus ``geometric-obs`` (the
 #: geometric controller with the observer's estimate fed forward).
@@ -38,6 +42,33 @@ IC_SPREAD_RANGE_M = (1e-2, 1e2)
 _CASES = ("none", "1", "2")
 
 # --------------------------------------------------------------------------- settings
+#: Range of each numeric setting (the command line's options take the same bounds).
+CAMPAIGN_FIELDS: dict[str, FieldSpec] = {
+    "duration_s": SIM_DURATION,
+    "seed": FieldSpec("seed", "number", "", 1, minimum=0, maximum=SEED_MAX,
+                      description="Seed of run 0 (run i uses seed + i)."),
+    "ic_error_m": FieldSpec("ic_error_m", "number", "m", 0.5, minimum=0.0,
+                            maximum=IC_SPREAD_RANGE_M[1],
+                            description="Half-width of the uniform initial error per axis."),
+    "ic_spread": FieldSpec("ic_spread", "number", "", 0, minimum=0, maximum=100,
+                           description="Number of initial-error magnitudes (0 = plain campaign)."),
+    "latency_ms": FieldSpec("latency_ms", "number", "ms", 0.0, minimum=0.0, maximum=1000.0,
+                            description="Age of the state the controller sees."),
+    "control_rate_hz": SIM_CONTROL_RATE,
+    "dt_s": FieldSpec("dt_s", "number", "s", 1e-3, exclusive_minimum=0.0, maximum=0.01,
+                      description="Plant / attitude-loop step."),
+    "thrust_max_n": FieldSpec("thrust_max_n", "number", "N", None, exclusive_minimum=0.0,
+                              maximum=THRUST_MAX_N, description="Thrust ceiling of the guards."),
+}
+_INTEGER_FIELDS = ("seed", "ic_spread")
+_FLAGS = {"duration_s": "--duration", "seed": "--seed", "ic_error_m": "--ic-error",
+          "ic_spread": "--ic-spread", "latency_ms": "--latency-ms",
+          "control_rate_hz": "--control-rate", "thrust_max_n": "--thrust-max"}
+
+RUNS_MAX = 100_000
+"""Largest number of runs per controller of one campaign."""
+
+
 @dataclass(frozen=True)
 class CampaignSpec:
     """Settings of a campaign (everything that changes a run's result).
@@ -82,19 +113,18 @@ class CampaignSpec:
         if str(self.case) not in _CASES:
             raise UserError(f"--case: expected one of none, 1, 2, got {self.case!r}")
         object.__setattr__(self, "case", str(self.case))
-        checks = [
-            ("--duration", self.duration_s > 0 and math.isfinite(self.duration_s), "> 0"),
-            ("--ic-error", self.ic_error_m >= 0 and math.isfinite(self.ic_error_m), ">= 0"),
-            ("--ic-spread", self.ic_spread >= 0, ">= 0"),
-            ("--latency-ms", self.latency_ms >= 0 and math.isfinite(self.latency_ms), ">= 0"),
-            ("--control-rate", self.control_rate_hz > 0, "> 0"),
-            ("dt_s", 0 < self.dt_s <= 0.01, "in (0, 0.01]"),
-            ("--thrust-max", self.thrust_max_n is None
-             or (self.thrust_max_n > 0 and math.isfinite(self.thrust_max_n)), "> 0"),
-        ]
-        for name, ok, want in checks:
-            if not ok:
-                raise UserError(f"{name}: must be {want}")
+        for name, spec in CAMPAIGN_FIELDS.items():
+            v = getattr(self, name)
+            if v is None and name == "thrust_max_n":
+                continue
+            bad = isinstance(v, bool) or not isinstance(v, int | float)
+            if not bad:
+                try:
+                    bad = not (math.isfinite(float(v)) and spec.in_range(float(v)))
+                except OverflowError:
+                    bad = True
+            if bad or (spec.name in _INTEGER_FIELDS and v != int(v)):
+                raise UserError(f"{_FLAGS.get(name, name)}: expected {spec.range_text()}, found {v!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain mapping (for ``campaign.json``)."""

@@ -168,6 +168,8 @@ def load(path) -> tuple[dict, dict, Path]:
     for need in ("t_s", "vz_m_s", "thrust_norm", "roll_cmd_rad", "pitch_cmd_rad", "phase", "z_m"):
         if need not in cols:
             raise UserError(f"{csv_path}: column {need!r} missing: not an offboard-fxt flight log")
+    if cols["t_s"].size == 0:
+        raise UserError(f"{csv_path}: the flight log has a header and no rows (nothing was flown)")
     return config, cols, csv_path.parent
 
 

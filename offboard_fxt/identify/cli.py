@@ -15,19 +15,20 @@ from offboard_fxt.identify.excite import MAX_THRUST_AMPLITUDE, MAX_TILT_STEP_DEG
 from offboard_fxt.identify.mission import HEIGHT
 from offboard_fxt.mission.fields import VEHICLE
 
+_GENERATED = "the identification mission"
+"""Source name of the generated mission in messages (it is no file the user wrote)."""
+
 
 def _vehicle_of(args) -> tuple[dict, str]:
     """The vehicle section to fly with and the directory it resolves against."""
-    from offboard_fxt.mission.loader import resolve_airframe
+    from offboard_fxt.mission.vehicles import named_vehicle
 
     base = str(Path(__file__).resolve().parents[1] / "examples" / "missions")
     v: dict = {}
     if args.airframe:
-        try:
-            resolve_airframe(args.airframe, base)
-        except Exception as exc:  # noqa: BLE001 - the loader's own message is the one line
-            raise UserError(f"--airframe: {exc}") from None
-        v["airframe"] = args.airframe
+        # a bundled name, or a file recognised by its content (relative to where the user is)
+        key, value = named_vehicle(args.airframe, ".", "--airframe")
+        v[key] = value
     if args.mass_kg is not None:
         v["mass_kg"] = args.mass_kg
     if args.hover_thrust is not None:
@@ -35,6 +36,25 @@ def _vehicle_of(args) -> tuple[dict, str]:
     if not v:
         v["airframe"] = "x500"
     return v, base
+
+
+def _check_vehicle(args, vehicle: dict, base: str, excitation) -> None:
+    """Refuse, before anything is created or connected, a vehicle the identification mission
+    cannot fly with; the message names the options the user gave, not the generated mission."""
+    from offboard_fxt.errors import ConfigError
+    from offboard_fxt.identify.flight import build_mission
+
+    try:
+        build_mission(vehicle, height_m=args.height, excitation=excitation, base_dir=base,
+                      source=_GENERATED)
+    except ConfigError as exc:
+        if exc.file != _GENERATED:
+            raise  # a problem in the named vehicle or airframe file: its own message
+        given = [f"{flag} {value}" for flag, value in (("--airframe", args.airframe),
+                 ("--mass-kg", args.mass_kg), ("--hover-thrust", args.hover_thrust))
+                 if value is not None] or ["the default x500"]
+        field = exc.where.path.removeprefix("vehicle.")
+        raise UserError(f"{', '.join(given)}: {field}: {exc.message}") from None
 
 
 def cmd_identify(args) -> int:
@@ -64,6 +84,7 @@ def cmd_identify(args) -> int:
         except ValueError as exc:
             raise UserError(f"--amplitude/--tilt-step-deg: {exc}") from None
         vehicle, base = _vehicle_of(args)
+        _check_vehicle(args, vehicle, base, excitation)
         out = _run_dir(args.dir, "identify")
         status = StatusLine(args.quiet)
         link = _make_link(args.url, args.backend, None)
@@ -78,7 +99,13 @@ def cmd_identify(args) -> int:
             raise FlightError(err)  # nothing flown, nothing to fit: the flight's own message
         log = out
     else:
+        from offboard_fxt.outputs import check_output_dir, check_output_file
+
         log = Path(args.log)
+        # the fits and figures go next to the log: refuse a place that cannot take them now
+        check_output_dir(log if log.is_dir() else log.parent, "--log")
+        if args.out:
+            check_output_file(args.out, "--out")
     ident = identify_log(log)
     log_dir = Path(ident.source)
     cfg_vehicle = ident.config.get("vehicle", {}) if isinstance(ident.config.get("vehicle"), dict) else {}

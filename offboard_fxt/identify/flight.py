@@ -167,24 +167,51 @@ def _hold_start_s(traj) -> float:
     return traj.duration_s
 
 
+def build_mission(vehicle: dict, *, height_m: float, excitation: ExcitationConfig,
+                  base_dir: str, source: str):
+    """The identification mission's YAML text and the Mission it loads as, checked against its
+    limits; nothing is written.
+
+    Parameters
+    ----------
+    source : str
+        Name of the mission in messages.
+
+    Returns
+    -------
+    (str, Mission)
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source`` for a vehicle value the mission cannot fly with (the vehicle or
+        airframe file's own name for a problem in that file).
+    """
+    from offboard_fxt.mission.check import raise_on_violation, summarize
+    from offboard_fxt.mission.loader import parse_mission_text
+
+    text = identification_mission(vehicle, height_m=height_m, excitation=excitation)
+    mission = parse_mission_text(text, source, base_dir=base_dir)
+    raise_on_violation(summarize(mission))
+    return text, mission
+
+
 def build_plan(vehicle: dict, out_dir: Path, *, height_m: float, excitation: ExcitationConfig,
                base_dir: str, runtime=None, excitation_log: ExcitationLog | None = None):
-    """The FlightPlan of the identification flight (mission written to ``out_dir``).
+    """The FlightPlan of the identification flight (mission written to ``out_dir``, which is
+    created only once the mission is valid).
 
     Returns
     -------
     (FlightPlan, Mission)
     """
-    from offboard_fxt.mission.check import raise_on_violation, summarize
-    from offboard_fxt.mission.loader import parse_mission_text
     from offboard_fxt.runtime.plan import plan_from_mission
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    text = identification_mission(vehicle, height_m=height_m, excitation=excitation)
     path = out_dir / "identify_mission.yaml"
+    text, mission = build_mission(vehicle, height_m=height_m, excitation=excitation,
+                                  base_dir=base_dir, source=str(path))
+    out_dir.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
-    mission = parse_mission_text(text, str(path), base_dir=base_dir)
-    raise_on_violation(summarize(mission))
     plan = plan_from_mission(mission, runtime)
     schedule = make_schedule(excitation)
     start = _hold_start_s(mission.trajectory(0.0)) + SETTLE_S

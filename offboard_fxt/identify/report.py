@@ -113,10 +113,12 @@ def _plain(d: dict) -> dict:
 def print_report(ident: Identification, fg, console=None) -> None:
     """The identification table (rich)."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
+    from rich.text import Text
 
     con = console or Console()
-    tab = Table(title=f"offboard-fxt identify: {ident.source}")
+    tab = Table(title=Text(f"offboard-fxt identify: {ident.source}"))
     tab.add_column("quantity")
     tab.add_column("estimate +- 1 sigma", justify="right")
     tab.add_column("model / note")
@@ -151,7 +153,7 @@ def print_report(ident: Identification, fg, console=None) -> None:
     tab.add_row("Theorem-6 bound", f"{fg.theorem6_bound_s:.2f} s", "ideal form (control/bounds.py)")
     con.print(tab)
     for p in ident.problems:
-        con.print(f"[yellow]note:[/yellow] {p}")
+        con.print(f"[yellow]note:[/yellow] {escape(p)}")
 
 
 def plot_fits(ident: Identification, out_dir: Path) -> list[Path]:

@@ -25,6 +25,10 @@ GROUND_Z_M = 0.0
 """Lowest height a path may reach [m]: the take-off ground (heights are measured from the arming
 position). A point below it is an error in every mission, with or without a geofence."""
 
+MIN_FLIGHT_HEIGHT_M = 0.1
+"""Lowest top of a path [m above the arming position]: a mission that never leaves the ground
+(only land or hold segments) would arm, report success and do nothing."""
+
 CHECK_DT_S = 0.02
 """Sampling step of the checks [s]; pieces last seconds, so 20 ms resolves every peak to < 0.1 %."""
 
@@ -151,6 +155,7 @@ def summarize(
     )
     stats, viol = [], []
     lowest = (math.inf, 0.0)
+    highest = -math.inf
     pieces = traj.pieces
     for i, sg in enumerate(mission.segments):
         own = [p for p in pieces if p[2] == i]
@@ -184,6 +189,7 @@ def summarize(
                 f"expected points within "
                 f"{MAX_DISTANCE_M:g} m of the arming position, found {far:.4g} m",
             )
+        highest = max(highest, float(smp["pos"][:, 2].max()))
         k = int(np.argmin(smp["pos"][:, 2]))
         if smp["pos"][k, 2] < lowest[0]:
             lowest = (float(smp["pos"][k, 2]), float(ts[k]))
@@ -267,6 +273,14 @@ def summarize(
                         )
                     )
                     break
+    if mission.segments and not highest >= MIN_FLIGHT_HEIGHT_M:
+        where = mission.segment_where[0] if mission.segment_where else "segments[0]"
+        top = highest if math.isfinite(highest) else 0.0
+        viol.insert(0, Violation(
+            where, "ground",
+            f"expected a path that leaves the ground (a takeoff to at least "
+            f"{MIN_FLIGHT_HEIGHT_M:g} m), found one whose highest point is {top:.2f} m above "
+            "the arming position: it would arm and do nothing"))
     return MissionSummary(
         mission=mission,
         segments=tuple(stats),

@@ -32,10 +32,12 @@ def _load(path: str, speed_m_s: float | None = None, airframe: str | None = None
 def _print_summary(summary) -> None:
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
 
     m = summary.mission
     bad = {v.where for v in summary.violations}
-    table = Table(title=f"mission {m.name} ({m.source_path})", title_justify="left")
+    # the name and the path are the user's text, never markup ("survey [v2]")
+    table = Table(title=Text(f"mission {m.name} ({m.source_path})"), title_justify="left")
     for col in (
         "#",
         "segment",
@@ -184,6 +186,10 @@ def _convert(args) -> int:
     from offboard_fxt.mission import loader, qgc
     from offboard_fxt.mission.check import summarize
 
+    if os.path.exists(args.output) and os.path.exists(args.file) \
+            and os.path.samefile(args.output, args.file):
+        raise UserError(f"-o {args.output}: is the plan being converted; write the mission to "
+                        "another file (the plan would be lost)")
     text = loader._read_text(args.file)
     if not qgc.sniff(args.file, text):
         raise ConfigError(

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from offboard_fxt.control.config import LoopOptions, ObserverParams
+from offboard_fxt.control.config import THR_MIN_NORM, LoopOptions, ObserverParams
 from offboard_fxt.fieldspec import REQUIRED, FieldSpec, field_spec, field_specs
 from offboard_fxt.trajectory import segments as seg
 
@@ -119,8 +119,9 @@ VEHICLE: tuple[FieldSpec, ...] = (
         "hover_thrust",
         "",
         0.5,
-        "Normalised thrust that holds hover (0..1, exclusive: at 1 the vehicle cannot climb).",
-        exclusive_minimum=0.0,
+        "Normalised thrust that holds hover: above the lowest thrust the runtime sends "
+        f"({THR_MIN_NORM:g}, PX4's MPC_THR_MIN) and below 1 (at 1 the vehicle cannot climb).",
+        exclusive_minimum=THR_MIN_NORM,
         exclusive_maximum=1.0,
     ),
     _num(

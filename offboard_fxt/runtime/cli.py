@@ -83,9 +83,11 @@ def print_summary(summary: dict, title: str = "flight") -> None:
     """Metrics table of a flight summary (rich)."""
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
 
     tr, ln, hv = summary["tracking"], summary["link"], summary["hover_thrust"]
-    tab = Table(title=f"offboard-fxt {title}: {summary['mission']}", show_lines=False)
+    # user strings (the mission's name, error messages naming files) are plain text, not markup
+    tab = Table(title=Text(f"offboard-fxt {title}: {summary['mission']}"), show_lines=False)
     tab.add_column("metric")
     tab.add_column("value", justify="right")
     rows = [
@@ -110,7 +112,7 @@ def print_summary(summary: dict, title: str = "flight") -> None:
         ("saturated ticks", str(ln["saturated_ticks"])),
     ]
     for k, v in rows:
-        tab.add_row(k, v)
+        tab.add_row(Text(k), Text(v))
     Console(stderr=False).print(tab)
 
 
@@ -124,6 +126,11 @@ def _load_plan(args):
     if vehicle is None and af is not None and af != "x500" and not af.startswith("family:"):
         # the demo flies the plant's airframe: the mission's vehicle (and its auto gains) follow
         vehicle = af
+    if vehicle is not None:
+        from offboard_fxt.mission.vehicles import named_vehicle
+
+        # named by the option the user gave, the file recognised by its content
+        named_vehicle(vehicle, ".", "--vehicle" if getattr(args, "vehicle", None) else "--airframe")
     mission = load_mission(str(args.mission), vehicle=vehicle)
     try:
         rc = RuntimeConfig(setpoint_rate_hz=args.rate, rate_feedforward=args.rate_feedforward)
@@ -132,6 +139,8 @@ def _load_plan(args):
     try:
         return plan_from_mission(mission, rc, hover_thrust=args.hover_thrust)
     except ValueError as exc:
+        if args.hover_thrust is not None:  # the value the user gave, not the mission file
+            raise UserError(f"--hover-thrust {args.hover_thrust:g}: {exc}") from None
         raise ConfigError(str(args.mission), "", str(exc)) from exc
 
 
@@ -209,6 +218,12 @@ def cmd_fly(args) -> int:
 
 def cmd_demo(args) -> int:
     """``offboard-fxt demo``: sitl-plant subprocess + the paper helix + table + figures."""
+    from offboard_fxt.outputs import check_output_dir
+    from sitl_plant.vehicle import parse_disturbance
+
+    if args.out:
+        check_output_dir(args.out)  # before the plant starts, not after the flight
+    parse_disturbance(args.disturbance)  # the plant's own refusal, before it is started
     plan = _load_plan(args)  # a bad mission is an error before the plant starts
     out = _run_dir(args.out, "demo")
     created = not out.exists()
@@ -261,7 +276,10 @@ def _demo(args, plan, out: Path) -> int:
 
 def cmd_plot(args) -> int:
     """``offboard-fxt plot LOG --out DIR``."""
+    from offboard_fxt.outputs import check_output_dir
     from offboard_fxt.runtime.plot import plot_log
+
+    check_output_dir(args.out)
 
     files = plot_log(args.log, args.out)
     for f in files:

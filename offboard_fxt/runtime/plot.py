@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from offboard_fxt.errors import UserError
+from offboard_fxt.outputs import output_dir
 from offboard_fxt.runtime.flightlog import read_log
 
 _PHASE_COLORS = {
@@ -62,11 +63,10 @@ def plot_log(log_path, out_dir) -> list[Path]:
     if missing:
         raise UserError(f"{log_path} is not an offboard-fxt flight log (missing columns: "
                         f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''})")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     t = c["t_s"]
     if t.size == 0:
         raise UserError(f"flight log {log_path} has no rows")
+    out = output_dir(out_dir)
     t = t - t[0]
     phase = c["phase"]
     fly = np.isfinite(c["xd_m"])

@@ -68,6 +68,7 @@ def register(subparsers) -> None:
 def main(args: argparse.Namespace) -> int:
     """Run the campaign with a progress bar, then print the summary table."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -102,7 +103,9 @@ def main(args: argparse.Namespace) -> int:
     )
     from pathlib import Path
 
-    store = RunStore(Path(args.out))
+    from offboard_fxt.outputs import check_output_dir
+
+    store = RunStore(check_output_dir(args.out))
     store.check_spec(spec)
     tasks = make_tasks(controllers, args.runs, spec)
     done0 = sum(store.done(t) for t in tasks)
@@ -112,7 +115,7 @@ def main(args: argparse.Namespace) -> int:
     console.print(
         f"campaign: {len(tasks)} runs ({len(controllers)} controllers x {args.runs} seeds"
         + (f" x {args.ic_spread} magnitudes" if args.ic_spread else "")
-        + f"), {done0} already done in {args.out}, on {where}"
+        + f"), {done0} already done in {escape(args.out)}, on {escape(where)}"
     )
     t0 = time.perf_counter()
     with Progress(
@@ -143,7 +146,8 @@ def main(args: argparse.Namespace) -> int:
     console.print(
         f"{n_new} runs simulated in {wall:.1f} s"
         + (f" ({n_new / wall:.2f} runs/s)" if n_new and wall > 0 else "")
-        + f"; outputs in {args.out}: " + ", ".join(Path(p).name for p in result.files.values())
+        + f"; outputs in {escape(args.out)}: "
+        + ", ".join(escape(Path(p).name) for p in result.files.values())
     )
     return 0
 

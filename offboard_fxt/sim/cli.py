@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from rich.markup import escape
+
 from offboard_fxt.cliargs import Number, seed
 from offboard_fxt.control.config import SLIDING_MODE_NAMES
 from offboard_fxt.errors import UserError
@@ -77,12 +79,9 @@ def _json_dump(obj, path: Path) -> None:
 
 
 def _out_dir(path: str) -> Path:
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"--out {path}: cannot create the directory ({exc.strerror})") from None
-    return out
+    from offboard_fxt.outputs import output_dir
+
+    return output_dir(path)
 
 
 def cmd_sim(args) -> int:
@@ -119,7 +118,7 @@ def cmd_sim(args) -> int:
     if not args.no_figures:
         run_figures(res, out)
     _table_console().print(metrics_table({args.controller: m}, f"case {args.case}, {mode}"))
-    console.print(f"wrote {out}/log.csv, metrics.json, run.json"
+    console.print(f"wrote {escape(str(out))}/log.csv, metrics.json, run.json"
                   + ("" if args.no_figures else " and figures"))
     return 0
 
@@ -181,7 +180,7 @@ def cmd_compare(args) -> int:
                 "controllers": names,
                 "configuration": {n: all_results[(modes[0], n)].meta["configuration"]
                                   for n in names}}, out / "run.json")
-    console.print(f"wrote {out}/metrics.json" + ("" if args.no_figures else " and figures"))
+    console.print(f"wrote {escape(str(out))}/metrics.json" + ("" if args.no_figures else " and figures"))
     return 0
 
 

@@ -23,8 +23,19 @@ class RunStore:
         return self.runs_dir / task.controller / f"{task.key}.json"
 
     def done(self, task: RunTask) -> bool:
-        """Whether the task already has a result on disk."""
-        return self.path(task).is_file()
+        """Whether the task already has a result on disk.
+
+        Raises
+        ------
+        UserError
+            When its file is there but is not a run result (cut off, edited, another file):
+            it is named, so it can be deleted and the run simulated again.
+        """
+        p = self.path(task)
+        if not p.is_file():
+            return False
+        self.load(task)
+        return True
 
     def save(self, task: RunTask, row: dict[str, Any]) -> None:
         """Write a row (tmp file + rename, so an interrupted write leaves no partial result)."""
@@ -35,8 +46,23 @@ class RunStore:
         os.replace(tmp, p)
 
     def load(self, task: RunTask) -> dict[str, Any]:
-        """Row of a finished task."""
-        return json.loads(self.path(task).read_text())
+        """Row of a finished task.
+
+        Raises
+        ------
+        UserError
+            When the file is not a run result (invalid JSON or not a mapping).
+        """
+        p = self.path(task)
+        try:
+            row = json.loads(p.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise UserError(f"{p}: not a finished run ({exc}); delete it to simulate that run "
+                            "again") from None
+        if not isinstance(row, dict):
+            raise UserError(f"{p}: not a finished run (expected a JSON mapping); delete it to "
+                            "simulate that run again")
+        return row
 
     def check_spec(self, spec: CampaignSpec) -> None:
         """Record the settings, or refuse a directory holding a campaign with other settings."""

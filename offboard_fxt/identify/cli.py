@@ -75,10 +75,10 @@ def cmd_identify(args) -> int:
     err = None
     if args.url is not None:
         from offboard_fxt.identify.flight import fly_identification
-        from offboard_fxt.link.urls import parse_url
+        from offboard_fxt.link.urls import parse_url, resolve_host
         from offboard_fxt.runtime.cli import StatusLine, _make_link, _run_dir
 
-        parse_url(args.url)
+        resolve_host(parse_url(args.url))
         try:
             excitation = ExcitationConfig(thrust_amplitude=args.amplitude, tilt_step_deg=args.tilt_step_deg)
         except ValueError as exc:

@@ -56,6 +56,11 @@ TCP_CONNECT_RETRY_S = 10.0
 """How long a refused TCP connection is retried, quietly (a SITL just started may not listen
 yet) [wall s]."""
 
+UNANSWERED_TIMESYNC_S = 2.0
+"""A TIMESYNC request unanswered this long (or a measured round trip this long) is named as the
+likely cause when the vehicle does not answer a command [wall s]: a healthy link answers in
+milliseconds, a radio link in well under a second."""
+
 
 class TermiosSerial(mavutil.mavfile):
     """A serial port (or pseudo-terminal) in raw mode through POSIX termios.
@@ -300,9 +305,36 @@ class PymavlinkLink:
                           d.name, self.target_system, self.target_component)
                 return
         extra = f" (heartbeats from unsupported autopilot types {sorted(seen_other)})" if seen_other else ""
+        diag = self.diagnosis()
         raise FlightError(
             f"no autopilot heartbeat on {self.url.text or self.url.pymavlink()} within {timeout_s:.0f} s{extra}"
+            + (f": {diag}" if diag else "")
         )
+
+    def diagnosis(self) -> str:
+        """What the link saw that explains a vehicle that is silent, or does not answer: messages
+        dropped for their signature, a vehicle that signs while we do not, TIMESYNC requests
+        left unanswered (a round trip longer than their age). Empty when nothing points anywhere.
+        """
+        parts = []
+        n_bad = self.stats.bad_signature
+        if n_bad:
+            parts.append(f"{n_bad} message(s) arrived {'unsigned or ' if self.signing_key else ''}"
+                         "signed with another key and were dropped: the vehicle's MAVLink 2 "
+                         "signing key is not this --signing-key")
+        signing = getattr(getattr(self.conn, "mav", None), "signing", None)
+        if self.signing_key is None and getattr(signing, "sig_count", 0):
+            parts.append("the vehicle signs its messages (MAVLink 2 signing) and drops unsigned "
+                         "ones: give its key with --signing-key")
+        if not self.stats.rtt_s and self._timesync_sent:
+            age = time.monotonic() - min(self._timesync_sent.values())
+            if age >= UNANSWERED_TIMESYNC_S:
+                parts.append(f"no TIMESYNC answer in {age:.1f} s: the link's round trip is at "
+                             "least that long (latency), or the vehicle does not answer TIMESYNC")
+        elif self.stats.rtt_s and self.stats.rtt_p50_s() >= UNANSWERED_TIMESYNC_S:
+            parts.append(f"the link's round trip is {self.stats.rtt_p50_s():.1f} s (TIMESYNC): "
+                         "far too slow for offboard control")
+        return "; ".join(parts)
 
     def poll(self, timeout_s: float) -> int:
         """Receive and decode everything that has arrived, waiting at most ``timeout_s`` [s].

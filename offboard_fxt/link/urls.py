@@ -152,3 +152,27 @@ def parse_url(text: str) -> LinkUrl:
         f"connection URL {t!r} not understood; expected e.g. udpin://0.0.0.0:14540, "
         "udpout://127.0.0.1:14580, tcp://127.0.0.1:5760 or serial:///dev/ttyACM0:57600"
     )
+
+
+def resolve_host(url: LinkUrl) -> None:
+    """Check that the host of a UDP or TCP URL resolves to an address (a name service lookup).
+
+    A host that does not resolve would otherwise leave a ``udpout`` link sending nowhere and the
+    flight ending as "no heartbeat"; this names the cause instead.
+
+    Raises
+    ------
+    UserError
+        ``cannot resolve host 'NAME' of URL (reason)``.
+    """
+    import socket
+
+    if url.kind == "serial" or not url.host:
+        return
+    try:
+        socket.getaddrinfo(url.host, url.port, type=socket.SOCK_DGRAM
+                           if url.kind.startswith("udp") else socket.SOCK_STREAM)
+    except (socket.gaierror, UnicodeError) as exc:
+        reason = exc.strerror if isinstance(exc, socket.gaierror) and exc.strerror else str(exc)
+        raise UserError(f"cannot resolve host {url.host!r} of {url.text or url.pymavlink()} "
+                        f"({reason}): check the name, or give an IP address") from None

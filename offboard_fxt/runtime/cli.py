@@ -200,9 +200,9 @@ def _written(out: Path, figures: list) -> str:
 # --------------------------------------------------------------------------- commands
 def cmd_fly(args) -> int:
     """``offboard-fxt fly URL --mission FILE``."""
-    from offboard_fxt.link.urls import parse_url
+    from offboard_fxt.link.urls import parse_url, resolve_host
 
-    parse_url(args.url)  # a bad URL is a one-line error before anything starts
+    resolve_host(parse_url(args.url))  # a bad URL or host is one line before anything starts
     plan = _load_plan(args)
     log_dir = _run_dir(args.log, "fly")
     summary, err = _fly(args.url, args, log_dir, plan)

@@ -27,7 +27,7 @@ from offboard_fxt.control.base import PositionController
 from offboard_fxt.control.robust import LiftoffDetector
 from offboard_fxt.control.step import ControlStep, StepConfig, StepOutput
 from offboard_fxt.errors import FlightError, FlightInterrupted
-from offboard_fxt.link.base import CommandHandle
+from offboard_fxt.link.base import RESULT_TIMEOUT, CommandHandle
 from offboard_fxt.link.setpoint import (
     AttitudeSetpoint,
     SetpointRefused,
@@ -220,6 +220,20 @@ class Flight:
     def _last_text(self) -> str:
         texts = list(self.link.telemetry.statustext) if self.link.telemetry else []
         return f' (vehicle said: "{texts[-1]}")' if texts else ""
+
+    def _link_hint(self) -> str:
+        """What the link saw that explains a vehicle not answering (signing, latency), if any."""
+        diag = getattr(self.link, "diagnosis", None)
+        text = diag() if callable(diag) else ""
+        return f": {text}" if text else ""
+
+    def _command_failed(self, what: str, c) -> str:
+        """``the vehicle refused WHAT (...)`` for a refusal; for no answer at all, that, what
+        was tried, and what the link saw (a refusal is the vehicle's word, silence is not)."""
+        if c.result == RESULT_TIMEOUT:
+            return (f"the vehicle did not answer {what} ({c.name}: no ACK to {c.tries} tries "
+                    f"{c.retry_s:g} s apart){self._last_text()}{self._link_hint()}")
+        return f"the vehicle refused {what} ({c.describe()}){self._last_text()}"
 
     # ------------------------------------------------------------------ main
     def run(self) -> dict:
@@ -546,7 +560,7 @@ class Flight:
                 self._go(Event.ESTIMATE_VALID, "estimate valid")
             elif self._elapsed() > self.cfg.ready_timeout_s:
                 self._fail(f"the vehicle did not report a valid estimate within {self.cfg.ready_timeout_s:g} s"
-                           f"{self._last_text()}")
+                           f"{self._last_text()}{self._link_hint()}")
         elif ph == Phase.STREAMING:
             if self._vehicle_elapsed() >= self.cfg.stream_before_offboard_s:
                 self.cmd = self.link.set_mode(d.offboard)
@@ -555,8 +569,7 @@ class Flight:
             c = self.cmd
             if c.done and not c.accepted:
                 self.streaming = False
-                self._fail(f"the vehicle refused {d.offboard.name} ({c.describe()}){self._last_text()}; "
-                           "not armed")
+                self._fail(f"{self._command_failed(d.offboard.name, c)}; not armed")
                 return
             if c.accepted and not self._hb_at_ack:
                 self._hb_at_ack = tel.heartbeats
@@ -566,12 +579,14 @@ class Flight:
             elif self._elapsed() > self.cfg.offboard_timeout_s:
                 self.streaming = False
                 self._fail(f"{d.offboard.name} not confirmed within {self.cfg.offboard_timeout_s:g} s "
-                           f"({c.describe()}, mode {tel.mode_name()}){self._last_text()}; not armed")
+                           f"({c.describe()}, mode {tel.mode_name()}){self._last_text()}"
+                           f"{self._link_hint()}; not armed")
         elif ph == Phase.ARMING:
             c = self.cmd
             if c.done and not c.accepted:
                 self.streaming = False
-                self._fail(f"arming refused ({c.describe()}){self._last_text()}")
+                self._fail(self._command_failed("ARM", c) if c.result == RESULT_TIMEOUT
+                           else f"arming refused ({c.describe()}){self._last_text()}")
                 return
             if tel.armed and tel.latest is not None:
                 self._start_mission()

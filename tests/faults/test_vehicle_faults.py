@@ -133,7 +133,8 @@ def test_all_command_acks_lost_times_out_before_arming(tmp_path):
     res = fly_inprocess(tmp_path, down=lambda tap: [] if tap.msg.get_type() == "COMMAND_ACK" else None)
     # THEN OFFBOARD is never confirmed by an ACK: after 4 tries 0.5 s apart the request times out
     # and the runtime stops without arming (it never arms on a mode it could not confirm)
-    assert res.error == "the vehicle refused OFFBOARD (SET_MODE OFFBOARD: TIMEOUT); not armed", res.error
+    assert res.error == ("the vehicle did not answer OFFBOARD (SET_MODE OFFBOARD: no ACK to 4 tries 0.5 s "
+                         "apart); not armed"), res.error
     assert res.truth["armed"].max() == 0
     assert_safe_outcome(res)
 

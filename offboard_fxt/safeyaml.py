@@ -121,11 +121,15 @@ def load(text: str, source: str) -> Any:
     ConfigError
         Invalid YAML (with its line), more than one document, or too many values.
     """
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)  # it reads the text at once: a bad character raises here
         root = loader.get_single_node()
         check_expansion(root, source)
         return None if root is None else loader.construct_document(root)
+    except yaml.reader.ReaderError as exc:
+        raise ConfigError(source, "", f"invalid YAML: unacceptable character #x{exc.character:04x} "
+                          f"at offset {exc.position}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark else ""
@@ -134,7 +138,8 @@ def load(text: str, source: str) -> Any:
     except RecursionError:
         raise ConfigError(source, "", "invalid YAML: nested too deeply") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def read(path: str, what: str = "") -> Any:

@@ -8,6 +8,7 @@ import sys
 from offboard_fxt.cliargs import Number
 from offboard_fxt.errors import ConfigError, UserError
 from offboard_fxt.mission.fields import PLAN_SPEED
+from offboard_fxt.outputs import check_output_dir, check_output_file, output_dir
 
 
 def _warn(line: str) -> None:
@@ -172,11 +173,9 @@ def _print_gain_report(mission) -> None:
 def _plot(args) -> int:
     from offboard_fxt.mission.plot import plot_mission
 
+    check_output_dir(args.out)
     mission = _load(args.file, args.speed, args.airframe)
-    try:
-        os.makedirs(args.out, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"cannot create the output directory {args.out} ({exc.strerror})") from None
+    output_dir(args.out)
     for path in plot_mission(mission, args.out):
         print(path)
     return 0
@@ -190,6 +189,7 @@ def _convert(args) -> int:
             and os.path.samefile(args.output, args.file):
         raise UserError(f"-o {args.output}: is the plan being converted; write the mission to "
                         "another file (the plan would be lost)")
+    check_output_file(args.output, "-o")
     text = loader._read_text(args.file)
     if not qgc.sniff(args.file, text):
         raise ConfigError(

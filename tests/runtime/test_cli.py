@@ -25,7 +25,7 @@ def _run(*args, timeout=120):
         (["fly", "quic://1.2.3.4:5", "--mission", str(MISSIONS / "hop.yaml")], "unknown scheme"),
         (["fly", "udpin://127.0.0.1:14999", "--mission", "no/such/file.yaml"], "no/such/file.yaml"),
         (["fly", "udpin://127.0.0.1:14999", "--mission", str(MISSIONS / "hop.yaml"), "--rate", "5"],
-         "--rate: setpoint_rate_hz: 5.0 is out of range, expected 10 <= value [Hz]"),
+         "argument --rate: expected a number 10 <= value <= 250 [Hz], found '5'"),
         (["fly", "udpin://127.0.0.1:14999"], "the following arguments are required: --mission"),
         (["demo", "--loss", "1.5"], "probability"),
     ],

@@ -8,10 +8,18 @@ import sys
 import time
 from pathlib import Path
 
-from offboard_fxt.cliargs import nonneg as _nonneg
-from offboard_fxt.cliargs import positive as _positive
+from offboard_fxt.cliargs import Number
 from offboard_fxt.cliargs import probability as _probability
 from offboard_fxt.errors import ConfigError, UserError
+from offboard_fxt.fieldspec import field_of, field_spec
+from offboard_fxt.mission.fields import VEHICLE
+from offboard_fxt.runtime.config import RuntimeConfig
+from sitl_plant.cli import ESTIMATE_DELAY_MS, ESTIMATE_NOISE, LATENCY_MS, SPEED
+
+RATE = Number.of(field_spec(RuntimeConfig, "setpoint_rate_hz"))
+"""``--rate``: the runtime's setpoint rate range (10-250 Hz)."""
+HOVER_THRUST = Number.of(field_of(VEHICLE, "hover_thrust"))
+"""``--hover-thrust``: the mission's vehicle.hover_thrust range."""
 
 
 def _default_mission() -> str:
@@ -80,9 +88,11 @@ def print_summary(summary: dict, title: str = "flight") -> None:
     """Metrics table of a flight summary (rich)."""
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
 
     tr, ln, hv = summary["tracking"], summary["link"], summary["hover_thrust"]
-    tab = Table(title=f"offboard-fxt {title}: {summary['mission']}", show_lines=False)
+    # user strings (the mission's name, error messages naming files) are plain text, not markup
+    tab = Table(title=Text(f"offboard-fxt {title}: {summary['mission']}"), show_lines=False)
     tab.add_column("metric")
     tab.add_column("value", justify="right")
     rows = [
@@ -110,7 +120,7 @@ def print_summary(summary: dict, title: str = "flight") -> None:
         ("saturated ticks", str(ln["saturated_ticks"])),
     ]
     for k, v in rows:
-        tab.add_row(k, v)
+        tab.add_row(Text(k), Text(v))
     Console(stderr=False).print(tab)
 
 
@@ -124,6 +134,11 @@ def _load_plan(args):
     if vehicle is None and af is not None and af != "x500" and not af.startswith("family:"):
         # the demo flies the plant's airframe: the mission's vehicle (and its auto gains) follow
         vehicle = af
+    if vehicle is not None:
+        from offboard_fxt.mission.vehicles import named_vehicle
+
+        # named by the option the user gave, the file recognised by its content
+        named_vehicle(vehicle, ".", "--vehicle" if getattr(args, "vehicle", None) else "--airframe")
     mission = load_mission(str(args.mission), vehicle=vehicle)
     try:
         rc = RuntimeConfig(setpoint_rate_hz=args.rate, rate_feedforward=args.rate_feedforward)
@@ -132,6 +147,8 @@ def _load_plan(args):
     try:
         return plan_from_mission(mission, rc, hover_thrust=args.hover_thrust)
     except ValueError as exc:
+        if args.hover_thrust is not None:  # the value the user gave, not the mission file
+            raise UserError(f"--hover-thrust {args.hover_thrust:g}: {exc}") from None
         raise ConfigError(str(args.mission), "", str(exc)) from exc
 
 
@@ -191,9 +208,9 @@ def _written(out: Path, figures: list) -> str:
 # --------------------------------------------------------------------------- commands
 def cmd_fly(args) -> int:
     """``offboard-fxt fly URL --mission FILE``."""
-    from offboard_fxt.link.urls import parse_url
+    from offboard_fxt.link.urls import parse_url, resolve_host
 
-    parse_url(args.url)  # a bad URL is a one-line error before anything starts
+    resolve_host(parse_url(args.url))  # a bad URL or host is one line before anything starts
     plan = _load_plan(args)
     log_dir = _run_dir(args.log, "fly")
     summary, err = _fly(args.url, args, log_dir, plan)
@@ -209,6 +226,12 @@ def cmd_fly(args) -> int:
 
 def cmd_demo(args) -> int:
     """``offboard-fxt demo``: sitl-plant subprocess + the paper helix + table + figures."""
+    from offboard_fxt.outputs import check_output_dir
+    from sitl_plant.vehicle import parse_disturbance
+
+    if args.out:
+        check_output_dir(args.out)  # before the plant starts, not after the flight
+    parse_disturbance(args.disturbance)  # the plant's own refusal, before it is started
     plan = _load_plan(args)  # a bad mission is an error before the plant starts
     out = _run_dir(args.out, "demo")
     created = not out.exists()
@@ -261,7 +284,10 @@ def _demo(args, plan, out: Path) -> int:
 
 def cmd_plot(args) -> int:
     """``offboard-fxt plot LOG --out DIR``."""
+    from offboard_fxt.outputs import check_output_dir
     from offboard_fxt.runtime.plot import plot_log
+
+    check_output_dir(args.out)
 
     files = plot_log(args.log, args.out)
     for f in files:
@@ -279,12 +305,12 @@ def _common(p, mission_required: bool) -> None:
                        help="mission file (default: missions/paper_helix.yaml)")
     p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink",
                    help="MAVLink library (mavsdk: PX4 only, no signing)")
-    p.add_argument("--rate", type=_positive, default=50.0,
-                   help="lowest setpoint rate in vehicle time [Hz] (>= 10, default 50): a setpoint "
+    p.add_argument("--rate", type=RATE, default=50.0,
+                   help="lowest setpoint rate in vehicle time [Hz] (10-250, default 50): a setpoint "
                         "goes out on every new state and the last one is repeated when this much "
                         "time passes without one, so the rate flown is the larger of this and the "
                         "state rate (30 Hz telemetry + --rate 20 gives 30 Hz)")
-    p.add_argument("--hover-thrust", type=_positive, default=None,
+    p.add_argument("--hover-thrust", type=HOVER_THRUST, default=None,
                    help="override the airframe's normalized hover thrust")
     p.add_argument("--rate-feedforward", action="store_true",
                    help="send the body-rate feed-forward (type_mask 0) instead of type_mask 7")
@@ -315,9 +341,10 @@ def register(subparsers) -> None:
                     "(default: the paper's helix with the case-1 disturbance), print the metrics "
                     "table and write the flight log, summary and figures.")
     _common(p, mission_required=False)
-    p.add_argument("--speed", type=_positive, default=1.0, help="plant speed factor (default 1)")
-    p.add_argument("--latency-ms", type=_nonneg, default=0.0, help="one-way link latency [ms]")
-    p.add_argument("--jitter-ms", type=_nonneg, default=0.0, help="latency jitter [ms]")
+    p.add_argument("--speed", type=SPEED, default=1.0,
+                   help=f"plant speed factor ({SPEED.range_text()}, default 1)")
+    p.add_argument("--latency-ms", type=LATENCY_MS, default=0.0, help="one-way link latency [ms]")
+    p.add_argument("--jitter-ms", type=LATENCY_MS, default=0.0, help="latency jitter [ms]")
     p.add_argument("--loss", type=_probability, default=0.0, help="packet loss probability")
     p.add_argument("--outage", default=None, help="plant link blackout START:DURATION [s]")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
@@ -325,8 +352,10 @@ def register(subparsers) -> None:
     p.add_argument("--disturbance", default="case1", help="plant disturbance (default case1)")
     p.add_argument("--airframe", default="x500",
                    help="plant airframe: x500, sih_quadx, arducopter_quad, family:... or a YAML file")
-    p.add_argument("--estimate-noise", type=_nonneg, default=None, help="plant's reported velocity noise [m/s]")
-    p.add_argument("--estimate-delay-ms", type=_nonneg, default=None, help="plant's estimate delay [ms]")
+    p.add_argument("--estimate-noise", type=ESTIMATE_NOISE, default=None,
+                   help="plant's reported velocity noise [m/s]")
+    p.add_argument("--estimate-delay-ms", type=ESTIMATE_DELAY_MS, default=None,
+                   help="plant's estimate delay [ms]")
     p.add_argument("--out", default=None, help="output directory (default runs/demo-<time>)")
     p.set_defaults(func=cmd_demo)
 

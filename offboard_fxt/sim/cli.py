@@ -6,10 +6,13 @@ import argparse
 import json
 from pathlib import Path
 
-from offboard_fxt.cliargs import positive as _positive_float
+from rich.markup import escape
+
+from offboard_fxt.cliargs import Number, seed
 from offboard_fxt.control.config import SLIDING_MODE_NAMES
 from offboard_fxt.errors import UserError
 from offboard_fxt.sim.campaign import controller_labels, resolve_label
+from offboard_fxt.sim.scenario import SIM_CONTROL_RATE, SIM_DURATION
 
 TABLE_COLUMNS = (
     ("settle_time_pos_s", "ts_pos [s]", "{:.3g}"),
@@ -45,12 +48,6 @@ def metrics_table(rows: dict, title: str):
     return table
 
 
-def _check_rate(rate: float | None) -> None:
-    # The plant step is 1 ms: a faster control rate than the plant cannot be represented.
-    if rate is not None and rate > 1000.0:
-        raise UserError(f"--control-rate {rate:g}: at most 1000 Hz (the plant step is 1 ms)")
-
-
 def _runner(progress, label: str):
     task = progress.add_task(label, total=1.0)
 
@@ -82,12 +79,9 @@ def _json_dump(obj, path: Path) -> None:
 
 
 def _out_dir(path: str) -> Path:
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"--out {path}: cannot create the directory ({exc.strerror})") from None
-    return out
+    from offboard_fxt.outputs import output_dir
+
+    return output_dir(path)
 
 
 def cmd_sim(args) -> int:
@@ -97,7 +91,6 @@ def cmd_sim(args) -> int:
     from offboard_fxt.sim.figures import run_figures
     from offboard_fxt.sim.paper import run_paper
 
-    _check_rate(args.control_rate)
     if args.control_rate is None and args.controller not in SLIDING_MODE_NAMES:
         raise UserError(f"--controller {args.controller}: needs --control-rate HZ (the "
                         "continuous mode exists for the sliding-mode laws only)")
@@ -125,7 +118,7 @@ def cmd_sim(args) -> int:
     if not args.no_figures:
         run_figures(res, out)
     _table_console().print(metrics_table({args.controller: m}, f"case {args.case}, {mode}"))
-    console.print(f"wrote {out}/log.csv, metrics.json, run.json"
+    console.print(f"wrote {escape(str(out))}/log.csv, metrics.json, run.json"
                   + ("" if args.no_figures else " and figures"))
     return 0
 
@@ -137,7 +130,6 @@ def cmd_compare(args) -> int:
     from offboard_fxt.sim.figures import compare_figures
     from offboard_fxt.sim.paper import ABLATIONS, PAPER_CONTROLLERS, run_paper
 
-    _check_rate(args.control_rate)
     timing = args.timing or ("discrete" if args.control_rate is not None else "continuous")
     rate = args.control_rate if args.control_rate is not None else 250.0
     names = list(PAPER_CONTROLLERS) + (list(ABLATIONS) if args.ablations else [])
@@ -188,16 +180,18 @@ def cmd_compare(args) -> int:
                 "controllers": names,
                 "configuration": {n: all_results[(modes[0], n)].meta["configuration"]
                                   for n in names}}, out / "run.json")
-    console.print(f"wrote {out}/metrics.json" + ("" if args.no_figures else " and figures"))
+    console.print(f"wrote {escape(str(out))}/metrics.json" + ("" if args.no_figures else " and figures"))
     return 0
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--seed", type=int, default=1, help="seed of the case-2 random part (default 1)")
-    p.add_argument("--duration", type=_positive_float, default=20.0, help="simulated time [s] (default 20)")
-    p.add_argument("--control-rate", type=_positive_float, default=None, metavar="HZ",
-                   help="run the position loop at HZ with zero-order hold (default: continuous, "
-                        "controllers evaluated inside the integrator)")
+    p.add_argument("--seed", type=seed, default=1,
+                   help="seed of the case-2 random part, 0..2**32-1 (default 1)")
+    p.add_argument("--duration", type=Number.of(SIM_DURATION), default=SIM_DURATION.default,
+                   help="simulated time [s] (0.01-300, default 20)")
+    p.add_argument("--control-rate", type=Number.of(SIM_CONTROL_RATE), default=None, metavar="HZ",
+                   help="run the position loop at HZ (1-1000) with zero-order hold (default: "
+                        "continuous, controllers evaluated inside the integrator)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
 

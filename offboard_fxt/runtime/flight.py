@@ -24,10 +24,10 @@ import numpy as np
 
 from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
-from offboard_fxt.control.robust import LiftoffDetector
+from offboard_fxt.control.robust import LiftoffDetector, TouchdownDetector
 from offboard_fxt.control.step import ControlStep, StepConfig, StepOutput
 from offboard_fxt.errors import FlightError, FlightInterrupted
-from offboard_fxt.link.base import CommandHandle
+from offboard_fxt.link.base import RESULT_TIMEOUT, CommandHandle
 from offboard_fxt.link.setpoint import (
     AttitudeSetpoint,
     SetpointRefused,
@@ -41,7 +41,7 @@ from offboard_fxt.runtime.flightlog import FlightLog
 from offboard_fxt.runtime.phases import Event, Phase, PhaseMachine, phase_for_segment, segment_event
 from offboard_fxt.runtime.recorder import FlightRecorder
 from offboard_fxt.runtime.supervisor import Fault, Supervisor
-from offboard_fxt.types import Reference
+from offboard_fxt.types import Reference, VehicleState
 
 _log = logging.getLogger(__name__)
 
@@ -140,6 +140,11 @@ class Flight:
         self.sup = Supervisor(plan.safety)
         self.step: ControlStep | None = None
         self._liftoff: LiftoffDetector | None = None
+        self._thrust_frac_sent = 0.0   # the last thrust sent, in hover thrusts
+        self.t_liftoff_s = math.nan    # vehicle time of the lift-off decision
+        self.t_touchdown_s = math.nan  # vehicle time of the touchdown decision
+        self._ground_tilt_rad = 0.0    # largest tilt commanded before lift-off
+        self._touchdown: TouchdownDetector | None = None
         self.traj = None
         self.origin = np.zeros(3)
         self.t_track0 = math.nan
@@ -224,6 +229,20 @@ class Flight:
     def _last_text(self) -> str:
         texts = list(self.link.telemetry.statustext) if self.link.telemetry else []
         return f' (vehicle said: "{texts[-1]}")' if texts else ""
+
+    def _link_hint(self) -> str:
+        """What the link saw that explains a vehicle not answering (signing, latency), if any."""
+        diag = getattr(self.link, "diagnosis", None)
+        text = diag() if callable(diag) else ""
+        return f": {text}" if text else ""
+
+    def _command_failed(self, what: str, c) -> str:
+        """``the vehicle refused WHAT (...)`` for a refusal; for no answer at all, that, what
+        was tried, and what the link saw (a refusal is the vehicle's word, silence is not)."""
+        if c.result == RESULT_TIMEOUT:
+            return (f"the vehicle did not answer {what} ({c.name}: no ACK to {c.tries} tries "
+                    f"{c.retry_s:g} s apart){self._last_text()}{self._link_hint()}")
+        return f"the vehicle refused {what} ({c.describe()}){self._last_text()}"
 
     # ------------------------------------------------------------------ main
     def run(self) -> dict:
@@ -312,7 +331,7 @@ class Flight:
     def _reference(self, t_s: float, lifted_off: bool = True,
                    ahead_s: float = 0.0) -> tuple[Reference, int, str, float]:
         # with delay compensation the reference is the one at the time the command acts
-        tt = self.step.reference_time_s(t_s, lifted_off) + ahead_s
+        tt = self.step.reference_time_s(t_s, lifted_off, self._takeoff_start) + ahead_s
         r = self.traj.sample(tt)
         idx, kind = self.traj.segment_at(tt)
         ref = Reference(
@@ -327,18 +346,40 @@ class Flight:
         )
         return ref, idx, kind, tt
 
+    def _takeoff_start(self) -> float:
+        """Where the mission's clock starts at lift-off: the take-off's time at the height the
+        vehicle has risen to (the reference does not wait below it)."""
+        st = self.link.telemetry.latest.state
+        return self.traj.time_at_rise(float(st.pos_enu_m[2] - self.origin[2]))
+
+    def _touched_down(self, st: VehicleState, above_ref_m: float) -> bool:
+        """The landing vehicle stands on the ground (:class:`TouchdownDetector`: it does not
+        descend although it stands above its reference or its thrust fell under the
+        descent's)."""
+        if self._touchdown.update(st.t_s, float(st.vel_enu_m_s[2]), self._thrust_frac_sent, above_ref_m):
+            _log.info("touchdown at %.2f m (thrust %.2f hover)", st.pos_enu_m[2] - self.origin[2],
+                      self._thrust_frac_sent)
+            return True
+        return False
+
     def _lifted_off(self) -> bool:
-        """The vehicle is off the ground (read by a lift-off gate): the autopilot's landed state
-        says so (EXTENDED_SYS_STATE), or, where it reports none or reports late, the vehicle
-        rose or climbs (:class:`~offboard_fxt.control.robust.LiftoffDetector`)."""
+        """The vehicle is off the ground (read by a lift-off gate). With a gate the decision is
+        physical (:class:`~offboard_fxt.control.robust.LiftoffDetector`: the thrust sent
+        through the motor lag against the weight, then the accelerometer or the estimate beyond
+        its ground drift); the autopilot's land detector is no proof (on PX4 it clears as soon
+        as the thrust leaves idle). Without a gate: the autopilot's landed state."""
         tel = self.link.telemetry
-        landed = tel.landed_state
         if self._liftoff is None or tel.latest is None:
-            return landed != LANDED_ON_GROUND
-        st = tel.latest.state
-        # an undefined landed state (0) defers to the motion test
-        return self._liftoff.update(float(st.pos_enu_m[2]), float(st.vel_enu_m_s[2]),
-                                    landed if landed != 0 else None)
+            return tel.landed_state != LANDED_ON_GROUND
+        if self._liftoff.lifted:
+            return True
+        sample = tel.latest
+        st = sample.state
+        if self._liftoff.update(st.t_s, float(st.pos_enu_m[2]), float(st.vel_enu_m_s[2]),
+                                self._thrust_frac_sent, tel.accel_up(sample.wall_s)):
+            self.t_liftoff_s = st.t_s
+            _log.info("lift-off %.2f s after arming (%s)", st.t_s - self.t_track0, self._liftoff.reason)
+        return self._liftoff.lifted
 
     def _on_state(self, sample: StateSample) -> None:
         st = sample.state
@@ -355,26 +396,37 @@ class Flight:
             # the step gets the reference at the time its command acts; the tracking error (log,
             # metrics, abort limit) is the measured position against the reference of its own time
             ref_now = self._reference(st.t_s, lifted)[0] if ahead > 0.0 else ref
+            shift = self.step.reference_offset_enu_m
             if tt >= self.traj.duration_s:
                 self._finish_mission()
             elif (kind == "land" and self._liftoff is not None and self._liftoff.lifted
-                  and self.link.telemetry.landed_state == LANDED_ON_GROUND):
+                  and (self.link.telemetry.landed_state == LANDED_ON_GROUND
+                       or self._touched_down(st, float(st.pos_enu_m[2] - ref_now.pos_enu_m[2])))):
                 # touchdown: the ground now holds the vehicle (wherever the drifting estimate
-                # puts the reference); the autopilot lands and disarms, the observer must not
-                # integrate the ground reaction
+                # puts the reference); nothing that needs air any more: level at idle thrust
+                # while the autopilot lands and disarms (the observer must not integrate the
+                # ground reaction, a tilt would tip it over)
+                _, _, yaw = frames.quat_to_euler_zyx(st.q_wxyz)
+                self.sp = idle_setpoint(frames.yaw_enu_to_ned(yaw), 0.0)
+                self.t_touchdown_s = st.t_s
                 self._finish_mission()
             else:
                 phase = phase_for_segment(kind)
                 if phase != self.sm.phase:
                     self._go(segment_event(kind), f"segment {idx} {kind}")
                 out = self.step.update(st, ref, delay_s=delay, lifted_off=lifted)
+                if not out.lifted_off:
+                    self._ground_tilt_rad = max(self._ground_tilt_rad, out.tilt_rad())
                 sp = encode_step_output(out, rate_feedforward=self.cfg.rate_feedforward)
+                if shift.any():  # the mission as flown: from where the vehicle lifted off
+                    ref_now = dataclasses.replace(ref_now, pos_enu_m=ref_now.pos_enu_m + shift)
                 err = st.pos_enu_m - ref_now.pos_enu_m
                 fault = self.sup.check_command(out.q_wxyz, out.thrust_norm) or self.sup.check_state(rel, err)
                 if fault is not None:
                     self._fault(fault)
                 else:
                     self.sp = sp
+                    self._thrust_frac_sent = out.thrust_n / self.plan.thrust.hover_force_n
                     self._send(sample.wall_s)
                     self.compute_s.append(self.clock() - sample.wall_s)
                 row.update(phase=self.sm.phase.value, segment=f"{idx}:{kind}",
@@ -596,7 +648,7 @@ class Flight:
                 self._go(Event.ESTIMATE_VALID, "estimate valid")
             elif self._elapsed() > self.cfg.ready_timeout_s:
                 self._fail(f"the vehicle did not report a valid estimate within {self.cfg.ready_timeout_s:g} s"
-                           f"{self._last_text()}")
+                           f"{self._last_text()}{self._link_hint()}")
         elif ph == Phase.STREAMING:
             if self._vehicle_elapsed() >= self.cfg.stream_before_offboard_s:
                 self.cmd = self.link.set_mode(d.offboard)
@@ -605,8 +657,7 @@ class Flight:
             c = self.cmd
             if c.done and not c.accepted:
                 self.streaming = False
-                self._fail(f"the vehicle refused {d.offboard.name} ({c.describe()}){self._last_text()}; "
-                           "not armed")
+                self._fail(f"{self._command_failed(d.offboard.name, c)}; not armed")
                 return
             if c.accepted and not self._hb_at_ack:
                 self._hb_at_ack = tel.heartbeats
@@ -616,12 +667,14 @@ class Flight:
             elif self._elapsed() > self.cfg.offboard_timeout_s:
                 self.streaming = False
                 self._fail(f"{d.offboard.name} not confirmed within {self.cfg.offboard_timeout_s:g} s "
-                           f"({c.describe()}, mode {tel.mode_name()}){self._last_text()}; not armed")
+                           f"({c.describe()}, mode {tel.mode_name()}){self._last_text()}"
+                           f"{self._link_hint()}; not armed")
         elif ph == Phase.ARMING:
             c = self.cmd
             if c.done and not c.accepted:
                 self.streaming = False
-                self._fail(f"arming refused ({c.describe()}){self._last_text()}")
+                self._fail(self._command_failed("ARM", c) if c.result == RESULT_TIMEOUT
+                           else f"arming refused ({c.describe()}){self._last_text()}")
                 return
             if tel.armed and tel.latest is not None:
                 self._start_mission()
@@ -640,7 +693,10 @@ class Flight:
         self.traj = self.plan.make_trajectory(yaw)
         self.step = self.plan.make_step()
         self.t_track0 = st.t_s
-        self._liftoff = LiftoffDetector() if self.plan.step.liftoff is not None else None
+        gate = self.plan.step.liftoff
+        self._liftoff = gate.detector(self.plan.thrust.g_m_s2) if gate is not None else None
+        self._thrust_frac_sent = 0.0
+        self._touchdown = TouchdownDetector()
         lifted = self._lifted_off()
         self.step.reset(st, self._reference_at_start(), lifted_off=lifted)
         ref, idx, kind, _ = self._reference(st.t_s, lifted)
@@ -727,6 +783,20 @@ class Flight:
         return (f"{self.sm.phase.value:<10} mode {tel.mode_name():<12} armed {int(tel.armed)}  t {t:6.1f} s  "
                 f"err {err:5.3f} m  state {st_hz:5.1f} Hz  age {age:5.1f} ms  x{tel.clock.speed:.1f}")
 
+    def _ground_section(self) -> dict:
+        """The first and last seconds: when the loop decided lift-off and touchdown (vehicle
+        seconds after arming) and the largest tilt it commanded before lift-off."""
+        t0 = self.t_track0
+
+        def since(t: float) -> float | None:
+            return float(t - t0) if math.isfinite(t) and math.isfinite(t0) else None
+
+        return {"liftoff_after_arming_s": since(self.t_liftoff_s),
+                "liftoff_reason": self._liftoff.reason if self._liftoff is not None else None,
+                "max_tilt_before_liftoff_deg": (math.degrees(self._ground_tilt_rad)
+                                                if math.isfinite(t0) else None),
+                "touchdown_after_arming_s": since(self.t_touchdown_s)}
+
     def summary(self) -> dict:
         """Flight summary: result, phases, tracking metrics and link statistics."""
         tel = self.link.telemetry
@@ -744,6 +814,7 @@ class Flight:
             "fault": vars(self.fault) if self.fault else None,
             "phases": [vars(h) for h in self.sm.history],
             **self.rec.measurements(self.plan.thrust.hover_thrust),
+            "ground": self._ground_section(),
             "link": link,
         }
         return out

@@ -7,9 +7,9 @@
   two runs never share one. A run that flew nothing leaves nothing behind.
 * Results are written to a temporary file in the same directory and renamed over the target
   (:func:`write_atomic`): a reader never sees half a file, an interrupted write leaves the old one.
-* A file a command writes at the end is checked writable before the flight
-  (:func:`check_writable`), and a summary that cannot be written where it belongs is written to
-  the system's temporary directory, or printed (:func:`keep_summary`).
+* A summary that cannot be written where it belongs is written to the system's temporary
+  directory, or printed (:func:`keep_summary`). (Files named by options are checked before the
+  work starts by :mod:`offboard_fxt.outputs`.)
 """
 
 from __future__ import annotations
@@ -96,7 +96,7 @@ class RunDir:
     @staticmethod
     def _make(path: Path, option: str) -> bool:
         if path.exists() and not path.is_dir():
-            raise UserError(f"{option} {path}: exists and is not a directory")
+            raise UserError(f"{option} {path}: is a file, not a directory")
         try:
             path.mkdir(parents=True)
             return True
@@ -193,35 +193,6 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
-
-
-def check_writable(path: str | os.PathLike, option: str) -> Path:
-    """Refuse, before a flight or a long job, a file that could not be written at its end.
-
-    Parameters
-    ----------
-    path : path
-        The file to be written (with :func:`write_atomic`, so its folder must take a new file).
-    option : str
-        The option that named it, for the message.
-
-    Raises
-    ------
-    UserError
-        ``path`` is a folder, its folder does not exist, or a file cannot be created there.
-    """
-    p = Path(path)
-    if p.is_dir():
-        raise UserError(f"{option} {p}: is a folder; expected a file to write")
-    parent = p.parent
-    if not parent.is_dir():
-        raise UserError(f"{option} {p}: the folder {parent} does not exist")
-    try:
-        with tempfile.NamedTemporaryFile(dir=parent, prefix=f".{p.name}.", suffix=".check"):
-            pass
-    except OSError as exc:
-        raise UserError(f"{option} {p}: cannot write in {parent} ({_why(exc)})") from None
-    return p
 
 
 def keep_summary(text: str, wanted: Path) -> str:

@@ -17,7 +17,7 @@ import pytest
 
 from offboard_fxt.errors import UserError
 from offboard_fxt.runtime.plant_process import free_port
-from offboard_fxt.runtime.rundir import RUN_FILE, RunDir, check_writable, write_atomic
+from offboard_fxt.runtime.rundir import RUN_FILE, RunDir, write_atomic
 
 from .conftest import MISSIONS
 
@@ -70,7 +70,7 @@ def test_a_named_folder_is_claimed_once_and_must_be_new_or_empty(tmp_path):
     with pytest.raises(UserError, match=r"--log .*old: the folder already holds flight.csv"):
         RunDir.claim(tmp_path / "old", "fly", option="--log")
     (tmp_path / "afile").write_text("x")
-    with pytest.raises(UserError, match="exists and is not a directory"):
+    with pytest.raises(UserError, match="is a file, not a directory"):
         RunDir.claim(tmp_path / "afile", "fly", option="--log")
     # AND a run that flew nothing leaves the folder as it found it
     with RunDir.claim(tmp_path / "new", "fly") as r2:
@@ -92,25 +92,6 @@ def test_write_atomic_replaces_whole_and_leaves_nothing_on_failure(tmp_path):
         write_atomic(tmp_path / "missing" / "x.json", "y")
 
 
-def test_check_writable_refuses_a_folder_a_missing_folder_and_an_unwritable_one(tmp_path):
-    with pytest.raises(UserError, match="is a folder"):
-        check_writable(tmp_path, "--out")
-    with pytest.raises(UserError, match="does not exist"):
-        check_writable(tmp_path / "no" / "v.yaml", "--out")
-    assert check_writable(tmp_path / "v.yaml", "--out") == tmp_path / "v.yaml"
-    assert list(tmp_path.glob(".v.yaml*")) == []
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
-    try:
-        if os.access(ro, os.W_OK):
-            pytest.skip("the read-only case: this user can write anywhere (root)")
-        with pytest.raises(UserError, match="cannot write in"):
-            check_writable(ro / "v.yaml", "--out")
-    finally:
-        ro.chmod(0o700)
-
-
 def test_fly_refuses_a_log_folder_holding_an_earlier_flight_before_it_listens(tmp_path):
     # GIVEN a folder holding an earlier flight's log
     old = tmp_path / "log"
@@ -127,8 +108,8 @@ def test_fly_refuses_a_log_folder_holding_an_earlier_flight_before_it_listens(tm
 
 @pytest.mark.network
 def test_identify_refuses_a_reused_dir_and_an_unwritable_out_before_flying(tmp_path):
-    """GIVEN ``identify`` with a --dir holding an earlier identification flight, or an --out in a
-    folder that does not exist, and no vehicle at the URL
+    """GIVEN ``identify`` with a --dir holding an earlier identification flight, or an --out under
+    a file (no folder can be made there), and no vehicle at the URL
     THEN each is refused at once (exit 2, one line) and the earlier flight's files are untouched;
     before, identify overwrote the earlier mission file and waited 15 s for a heartbeat (and with
     a vehicle flew its whole 44 s flight before failing to write --out)."""
@@ -141,11 +122,12 @@ def test_identify_refuses_a_reused_dir_and_an_unwritable_out_before_flying(tmp_p
     assert r.returncode == 2, r.stderr
     assert "already holds flight.csv" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert all((old / n).read_text() == f"earlier {n}\n" for n in ("flight.csv", "identify_mission.yaml", "vehicle.yaml"))
-    r = _run(["identify", f"udpin://127.0.0.1:{port}", "--out", str(tmp_path / "no" / "v.yaml"),
+    (tmp_path / "afile").write_text("x")
+    r = _run(["identify", f"udpin://127.0.0.1:{port}", "--out", str(tmp_path / "afile" / "v.yaml"),
               "--dir", str(tmp_path / "id2"), "--quiet"], timeout=30)
     assert r.returncode == 2, r.stderr
-    assert "--out" in r.stderr and "does not exist" in r.stderr and len(r.stderr.strip().splitlines()) == 1
-    assert not (tmp_path / "id2").exists()
+    assert "--out" in r.stderr and "is a file, not a directory" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "id2").exists()
 
 
 def _rows_consistent(path: Path) -> tuple[int, int]:

@@ -183,7 +183,7 @@ def refused(capsys, monkeypatch, tmp_path, data):
 
 # --------------------------------------------------------------------------- the table
 
-FLY = ["fly", "udpin://127.0.0.1:9", "--quiet", "--mission"]  # refused before any socket opens
+FLY = ["fly", "udpout://127.0.0.1:9", "--quiet", "--mission"]  # refused before any socket opens (udpout takes no port first)
 
 CASES = {
     # vehicle and airframe files recognised by content
@@ -193,7 +193,7 @@ CASES = {
                               "found a mission file"),
     "convert --airframe MISSION": (["mission", "convert", "{d}/plan.plan", "--airframe",
                                     "{d}/paper_helix.yaml", "-o", "out.yaml"], "found a mission file"),
-    "identify --airframe MISSION": (["identify", "udpin://127.0.0.1:9", "--airframe",
+    "identify --airframe MISSION": (["identify", "udpout://127.0.0.1:9", "--airframe",
                                      "{d}/paper_helix.yaml"], "found a mission file"),
     "mission vehicle.file MISSION": (["mission", "check", "{d}/mission_names_mission.yaml"],
                                      "found a mission file"),
@@ -233,8 +233,8 @@ CASES = {
     "fly --hover-thrust 1.5": ([*FLY, "{d}/paper_helix.yaml", "--hover-thrust", "1.5"],
                                "argument --hover-thrust"),
     "demo --speed 1000": (["demo", "--speed", "1000"], "argument --speed"),
-    "identify --mass-kg 1e6": (["identify", "udpin://127.0.0.1:9", "--mass-kg", "1e6"], "--mass-kg"),
-    "identify --hover-thrust 1.5": (["identify", "udpin://127.0.0.1:9", "--hover-thrust", "1.5"],
+    "identify --mass-kg 1e6": (["identify", "udpout://127.0.0.1:9", "--mass-kg", "1e6"], "--mass-kg"),
+    "identify --hover-thrust 1.5": (["identify", "udpout://127.0.0.1:9", "--hover-thrust", "1.5"],
                                     "--hover-thrust"),
     "demo wind 1e6": (["demo", "--disturbance", "wind:1e6,0,0"], "within +-50 m/s"),
     "sitl-plant wind 1e6": (["sitl-plant", "--quiet", "--disturbance", "wind:1e6,0,0"], "within +-50 m/s"),
@@ -265,7 +265,7 @@ CASES = {
     # messages that name the cause, and only what the user wrote
     "unresolvable host": (["fly", "udpout://nosuchhost.invalid:14550", "--quiet", "--mission",
                            "{d}/paper_helix.yaml"], "cannot resolve host 'nosuchhost.invalid'"),
-    "identify: vehicle the mission cannot fly": (["identify", "udpin://127.0.0.1:9", "--airframe",
+    "identify: vehicle the mission cannot fly": (["identify", "udpout://127.0.0.1:9", "--airframe",
                                                   "{d}/vehicle_weak.yaml", "--mass-kg", "5"],
                                                  "--mass-kg 5.0: thrust_max_n"),
     "plan at 10 km: the item, not the geofence": (["mission", "check", "{d}/far.plan"],
@@ -398,7 +398,7 @@ def _outside(t: cliargs.Number):
 
 # required arguments that let a command parse up to its numbers (and, were a bad number ever
 # taken, end it at once: no mission file, a plant that stops after 10 ms)
-_REQUIRED = {("fly",): ["udpin://127.0.0.1:9", "--mission", "m.yaml"], ("plot",): ["log", "--out", "o"],
+_REQUIRED = {("fly",): ["udpout://127.0.0.1:9", "--mission", "m.yaml"], ("plot",): ["log", "--out", "o"],
              ("demo",): ["--mission", "m.yaml"], (): ["--quiet", "--duration=0.01"],
              ("sim",): ["--out", "o"], ("compare",): ["--out", "o"], ("campaign",): ["--out", "o"],
              ("mission", "check"): ["m.yaml"], ("mission", "plot"): ["m.yaml", "--out", "o"],
@@ -430,9 +430,9 @@ def _junk_yaml():
 FILE_COMMANDS = [
     ("offboard-fxt", ["mission", "check", "{plan}", "--airframe", "{f}"]),
     ("offboard-fxt", ["mission", "convert", "{plan}", "--airframe", "{f}", "-o", "out.yaml"]),
-    ("offboard-fxt", ["fly", "udpin://127.0.0.1:9", "--quiet", "--mission", "{helix}", "--vehicle", "{f}"]),
+    ("offboard-fxt", ["fly", "udpout://127.0.0.1:9", "--quiet", "--mission", "{helix}", "--vehicle", "{f}"]),
     ("offboard-fxt", ["demo", "--quiet", "--vehicle", "{f}"]),
-    ("offboard-fxt", ["identify", "udpin://127.0.0.1:9", "--airframe", "{f}"]),
+    ("offboard-fxt", ["identify", "udpout://127.0.0.1:9", "--airframe", "{f}"]),
     ("offboard-fxt", ["mission", "check", "{f}"]),
     ("offboard-fxt", ["plot", "{f}", "--out", "figs"]),
     ("offboard-fxt", ["identify", "--log", "{f}"]),

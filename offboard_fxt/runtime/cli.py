@@ -253,8 +253,8 @@ def cmd_fly(args) -> int:
     sock = reserve_port(args.url)  # a held port is refused before anything else loads
     link = None
     try:
+        plan = _load_plan(args)  # bad input: refused before a folder is made
         with RunDir.claim(args.log, "fly", option="--log") as run:
-            plan = _load_plan(args)
             link = _make_link(args.url, args.backend, getattr(args, "signing_key", None), sock)
             summary, err, note = _fly(link, args.url, args, run.path, plan)
             _report(summary, "fly", run.path, [], note)

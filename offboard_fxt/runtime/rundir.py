@@ -58,9 +58,10 @@ class RunDir:
         True when the claim created it (False: an empty folder the user named).
     """
 
-    def __init__(self, path: Path, created: bool) -> None:
+    def __init__(self, path: Path, created: bool, root: Path | None = None) -> None:
         self.path = path
         self.created = created
+        self._root = root  # a parent the claim created (``runs/``), removed with it when empty
 
     @classmethod
     def claim(cls, explicit: str | os.PathLike | None, prefix: str, *, root: str | os.PathLike = "runs",
@@ -84,12 +85,14 @@ class RunDir:
             The named folder holds files (another run's), is a file, or cannot be created or
             written (one line naming it and the reason).
         """
+        made_root = None
         if explicit is not None:
             path = Path(explicit)
             created = cls._make(path, option)
         else:
+            made_root = None if Path(root).exists() else Path(root)
             path, created = cls._make_default(Path(root), prefix)
-        run = cls(path, created)
+        run = cls(path, created, made_root)
         run._write_claim(option)
         return run
 
@@ -156,6 +159,11 @@ class RunDir:
         """Remove what the run put here (the folder itself if the claim created it)."""
         if self.created:
             shutil.rmtree(self.path, ignore_errors=True)
+            if self._root is not None:
+                try:
+                    self._root.rmdir()  # only if no other run is in it
+                except OSError:
+                    pass
             return
         for p in list(self.path.iterdir()) if self.path.is_dir() else []:
             if p.is_dir() and not p.is_symlink():

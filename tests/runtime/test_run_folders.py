@@ -92,7 +92,7 @@ def test_write_atomic_replaces_whole_and_leaves_nothing_on_failure(tmp_path):
         write_atomic(tmp_path / "missing" / "x.json", "y")
 
 
-def test_fly_refuses_a_log_folder_holding_an_earlier_flight_before_it_listens(tmp_path):
+def test_fly_refuses_a_log_folder_holding_an_earlier_flight_before_it_connects(tmp_path):
     # GIVEN a folder holding an earlier flight's log
     old = tmp_path / "log"
     old.mkdir()
@@ -192,3 +192,16 @@ def test_two_demos_given_one_out_folder_fly_once_and_refuse_once(tmp_path):
     assert rows > 100 and bad == 0
     flew = next(p for p in procs if p.returncode == 0)
     assert json.loads((out / RUN_FILE).read_text())["pid"] == flew.pid
+
+
+def test_a_default_folder_that_flew_nothing_takes_its_runs_folder_with_it(tmp_path):
+    # GIVEN no runs/ yet WHEN a run claims a default folder and flies nothing
+    with RunDir.claim(None, "fly", root=tmp_path / "runs"):
+        pass
+    # THEN neither its folder nor the runs/ it created is left
+    assert not (tmp_path / "runs").exists()
+    # AND a runs/ holding another run stays
+    (tmp_path / "runs" / "older").mkdir(parents=True)
+    with RunDir.claim(None, "fly", root=tmp_path / "runs"):
+        pass
+    assert [p.name for p in (tmp_path / "runs").iterdir()] == ["older"]

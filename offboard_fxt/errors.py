@@ -1,4 +1,5 @@
-"""User-facing errors: printed as one line by the CLI, exit code 2, never a traceback."""
+"""User-facing errors: printed as one line by the CLI, never a traceback. Exit codes: 2 bad input,
+3 a failed flight, 4 a crashed flight, 128 + N a flight stopped by signal N."""
 
 from __future__ import annotations
 
@@ -79,6 +80,27 @@ class FlightError(UserError):
     """A flight step failed (timeout, refusal); the vehicle has been left held or landed."""
 
     exit_code = 3
+
+
+class FlightCrashed(FlightError):
+    """The vehicle crashed (tipped over, or its autopilot reported a crash); exit code 4.
+
+    Parameters
+    ----------
+    message : str
+        What was seen (``crashed: tilted 92 deg at 0.05 m for 0.3 s (tipped over)``).
+    metrics : dict, optional
+        The flight's measurements up to the crash (the in-process flight's metrics).
+    """
+
+    exit_code = 4
+
+    def __init__(self, message: str, metrics: dict | None = None) -> None:
+        super().__init__(message)
+        self.metrics = metrics
+
+    def __reduce__(self):
+        return (type(self), (str(self), self.metrics))
 
 
 class FlightInterrupted(FlightError):

@@ -7,7 +7,8 @@ at a time, and :func:`rate_period` chains them for one rate-loop period so that 
 use :func:`sitl_plant.rotations.quat_mul`, compiled as is.
 
 State vector ``x`` (17): position NED (3), velocity NED (3), q FRD->NED (4), body rate FRD (3),
-rotor thrusts (4) [SI units].
+rotor thrusts (4) [SI units]; the ground contact keeps, per contact point, its friction anchor
+and mode in a separate array (``gear``, :func:`physics_step`).
 
 Every kernel is compiled with :func:`sitl_plant._numba_cache.kernel`: numba's on-disk cache, in
 a directory keyed on a hash of this file and :mod:`sitl_plant.rotations`.
@@ -26,42 +27,88 @@ _qmul = kernel(quat_mul)
 
 N_X = 17
 _D2R = math.pi / 180.0
+N_FEET = 4
+"""Feet of the landing gear: the first contact points (:func:`contact_points`)."""
+N_CONTACTS = 8
+"""Contact points: the four feet, then the four rotor hubs (which touch only once tipped over)."""
+N_PC = 24
+"""Length of :func:`physics_constants`."""
+V_STICK_M_S = 0.002
+"""A sliding foot sticks again below this speed over the ground [m/s]."""
+CONTACT = 1
+"""Flag of :func:`physics_step`: a contact point touches the ground."""
+TIPPED = 2
+"""Flag of :func:`physics_step`: a crash condition this step: tilted past the tip angle on the
+feet, or a rotor hub on the ground, with the rotors giving thrust."""
 
 
 def physics_constants(airframe, dt_s: float) -> np.ndarray:
-    """Constants of :func:`physics_step` packed in one array (fewer arguments, faster calls)."""
+    """Constants of :func:`physics_step` packed in one array (fewer arguments, faster calls).
+
+    The first 15: thrust, motor lag, inertia and drag; then the ground contact (per contact
+    point): normal stiffness ``m g / (4 deflection)``, its critical damping ``sqrt(k m)``, the
+    same tangential stiffness and damping, static and kinetic friction, the ground plane's z
+    (the feet touch it with the centre of mass at z = 0 and the legs compressed by
+    ``deflection``), a cap of 10 m g per point, and the cosine of the tip angle.
+    """
     af = airframe
+    gear = af.gear
+    k = af.mass_kg * af.g_m_s2 / (N_FEET * gear.deflection_m)
+    c = math.sqrt(k * af.mass_kg)
     return np.array([
         af.rotor_max_thrust_n, af.thrust_model_factor, af.mass_kg, af.g_m_s2,
         1.0 - math.exp(-dt_s / af.motor_tau_up_s), 1.0 - math.exp(-dt_s / af.motor_tau_down_s),
         *af.inertia_kg_m2, *af.drag_lin_n_s_m, *af.drag_ang_n_m_s,
+        k, c, k, c, gear.friction_static, gear.friction_kinetic, gear.foot_z_m - gear.deflection_m,
+        10.0 * af.mass_kg * af.g_m_s2, math.cos(gear.tip_angle_rad),
     ])
 
 
+def contact_points(airframe) -> np.ndarray:
+    """Body FRD positions (:data:`N_CONTACTS`, 3) of the feet (front right, front left, rear
+    left, rear right) and of the rotor hubs (taken in the plane of the centre of mass) [m]."""
+    g = airframe.gear
+    feet = [(g.foot_x_m, g.foot_y_m, g.foot_z_m), (g.foot_x_m, -g.foot_y_m, g.foot_z_m),
+            (-g.foot_x_m, -g.foot_y_m, g.foot_z_m), (-g.foot_x_m, g.foot_y_m, g.foot_z_m)]
+    hubs = [(r.x_m, r.y_m, 0.0) for r in airframe.rotors]
+    return np.array(feet + hubs, dtype=float)
+
+
 @kernel
-def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out):
-    """One semi-implicit Euler step (model of :mod:`sitl_plant.physics`); returns on_ground.
+def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out, contacts, gear):
+    """One semi-implicit Euler step (model of :mod:`sitl_plant.physics`); returns flags
+    (:data:`CONTACT`, :data:`TIPPED`).
 
     ``pc``: :func:`physics_constants` for this ``dt``. ``ext`` (9): external acceleration NED,
     angular acceleration FRD, wind NED. ``x_out`` (17) and ``acc_out`` (3) receive the new state
-    and the step's acceleration.
+    and the step's acceleration. ``contacts`` (n, 3): :func:`contact_points`; ``gear`` (n, 3),
+    updated in place: per point the friction anchor (north, east) [m] and its mode (0 off the
+    ground, 1 stuck at the anchor, 2 sliding).
     """
     t_max, f, m, g, a_up, a_dn = pc[0], pc[1], pc[2], pc[3], pc[4], pc[5]
     n_rot = u.shape[0]
     ex0, ex1, ex2 = ext[0], ext[1], ext[2]
-    resting = on_ground and ex0 == 0.0 and ex1 == 0.0 and ex2 == 0.0 and ext[3] == 0.0 \
-        and ext[4] == 0.0 and ext[5] == 0.0 and ext[6] == 0.0 and ext[7] == 0.0 and ext[8] == 0.0
-    if resting:
+    if on_ground and ex0 == 0.0 and ex1 == 0.0 and ex2 == 0.0 and ext[3] == 0.0 \
+            and ext[4] == 0.0 and ext[5] == 0.0 and ext[6] == 0.0 and ext[7] == 0.0 and ext[8] == 0.0:
         idle = True
         for i in range(n_rot):
             if u[i] != 0.0 or x[13 + i] != 0.0:
                 idle = False
+        for i in range(N_FEET):
+            if gear[i, 2] != 1.0:
+                idle = False  # not standing on all four feet (or not computed yet)
         if idle:
-            # Resting with motors stopped: nothing moves.
-            for i in range(N_X):
-                x_out[i] = x[i]
-            acc_out[0] = acc_out[1] = acc_out[2] = 0.0
-            return True
+            moving = 0.0
+            for i in range(3, 6):
+                moving += x[i] * x[i]
+            for i in range(10, 13):
+                moving += x[i] * x[i]
+            if moving < 1e-12:
+                # Settled on its four feet with the motors stopped: nothing moves.
+                for i in range(N_X):
+                    x_out[i] = x[i]
+                acc_out[0] = acc_out[1] = acc_out[2] = 0.0
+                return CONTACT
     total = 0.0
     mx = 0.0
     my = 0.0
@@ -81,20 +128,99 @@ def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out):
         my += torque_cols[i, 1] * ti
         mz += torque_cols[i, 2] * ti
     qw, qx, qy, qz = x[6], x[7], x[8], x[9]
-    # Third column of R (body z axis in NED): thrust acts along -z body.
+    # Rotation matrix body -> NED; its third column is the body z axis (thrust along -z body).
+    r00 = 1 - 2 * (qy * qy + qz * qz)
+    r01 = 2 * (qx * qy - qw * qz)
     r02 = 2 * (qx * qz + qw * qy)
+    r10 = 2 * (qx * qy + qw * qz)
+    r11 = 1 - 2 * (qx * qx + qz * qz)
     r12 = 2 * (qy * qz - qw * qx)
+    r20 = 2 * (qx * qz - qw * qy)
+    r21 = 2 * (qy * qz + qw * qx)
     r22 = 1 - 2 * (qx * qx + qy * qy)
     vx, vy, vz = x[3], x[4], x[5]
     wx, wy, wz = x[10], x[11], x[12]
-    ax = -r02 * total / m - pc[9] * (vx - ext[6]) / m + ex0
-    ay = -r12 * total / m - pc[10] * (vy - ext[7]) / m + ex1
-    az = -r22 * total / m + g - pc[11] * (vz - ext[8]) / m + ex2
+    fx = -r02 * total - pc[9] * (vx - ext[6])
+    fy = -r12 * total - pc[10] * (vy - ext[7])
+    fz = -r22 * total - pc[11] * (vz - ext[8])
+    # Ground contact: each point a spring-damper along the normal, with stick-slip friction.
+    kn, cn, kt, ct, mu_s, mu_k, plane_z, fn_cap = pc[15], pc[16], pc[17], pc[18], pc[19], pc[20], pc[21], pc[22]
+    flags = 0
+    feet_down = False
+    hub_down = False
+    cmx = 0.0
+    cmy = 0.0
+    cmz = 0.0
+    # body rate in NED, for the velocity of each point
+    ox = r00 * wx + r01 * wy + r02 * wz
+    oy = r10 * wx + r11 * wy + r12 * wz
+    oz = r20 * wx + r21 * wy + r22 * wz
+    for i in range(contacts.shape[0]):
+        bx, by, bz = contacts[i, 0], contacts[i, 1], contacts[i, 2]
+        rwx = r00 * bx + r01 * by + r02 * bz
+        rwy = r10 * bx + r11 * by + r12 * bz
+        rwz = r20 * bx + r21 * by + r22 * bz
+        pen = x[2] + rwz - plane_z
+        if pen <= 0.0:
+            gear[i, 2] = 0.0
+            continue
+        flags |= CONTACT
+        if i < N_FEET:
+            feet_down = True
+        else:
+            hub_down = True
+        pvx = vx + oy * rwz - oz * rwy
+        pvy = vy + oz * rwx - ox * rwz
+        pvz = vz + ox * rwy - oy * rwx
+        fn = kn * pen + cn * pvz
+        fn = 0.0 if fn < 0.0 else (fn_cap if fn > fn_cap else fn)
+        ptx = x[0] + rwx
+        pty = x[1] + rwy
+        mode = gear[i, 2]
+        if mode == 0.0:
+            gear[i, 0], gear[i, 1] = ptx, pty
+            mode = 1.0
+        # Elasto-plastic friction: a spring to the anchor while the point grips (up to the
+        # static limit); sliding, the kinetic force against the motion, the anchor dragged
+        # behind at that force, so a point that stops grips again at the kinetic force.
+        ftx = -kt * (ptx - gear[i, 0]) - ct * pvx
+        fty = -kt * (pty - gear[i, 1]) - ct * pvy
+        vt = math.sqrt(pvx * pvx + pvy * pvy)
+        if mode == 2.0 and vt < V_STICK_M_S:
+            mode = 1.0
+        if mode == 1.0 and ftx * ftx + fty * fty > (mu_s * fn) ** 2:
+            mode = 2.0
+        if mode == 2.0:
+            if vt >= V_STICK_M_S:
+                dx, dy = -pvx / vt, -pvy / vt
+            else:
+                fm = math.sqrt(ftx * ftx + fty * fty)
+                dx, dy = (ftx / fm, fty / fm) if fm > 0.0 else (0.0, 0.0)
+            ftx, fty = mu_k * fn * dx, mu_k * fn * dy
+            gear[i, 0] = ptx + ftx / kt
+            gear[i, 1] = pty + fty / kt
+        gear[i, 2] = mode
+        fzc = -fn  # the ground pushes up (NED z down)
+        fx += ftx
+        fy += fty
+        fz += fzc
+        # torque about the centre of mass in body axes: r_body x (R^T F)
+        fbx = r00 * ftx + r10 * fty + r20 * fzc
+        fby = r01 * ftx + r11 * fty + r21 * fzc
+        fbz = r02 * ftx + r12 * fty + r22 * fzc
+        cmx += by * fbz - bz * fby
+        cmy += bz * fbx - bx * fbz
+        cmz += bx * fby - by * fbx
+    if total > 0.01 * m * g and ((feet_down and r22 < pc[23]) or hub_down):
+        flags |= TIPPED
+    ax = fx / m + ex0
+    ay = fy / m + ex1
+    az = fz / m + g + ex2
     ixx, iyy, izz = pc[6], pc[7], pc[8]
     # Euler's equations: I dw = M - w x (I w) - drag.
-    dwx = (mx - (wy * izz * wz - wz * iyy * wy) - pc[12] * wx) / ixx + ext[3]
-    dwy = (my - (wz * ixx * wx - wx * izz * wz) - pc[13] * wy) / iyy + ext[4]
-    dwz = (mz - (wx * iyy * wy - wy * ixx * wx) - pc[14] * wz) / izz + ext[5]
+    dwx = (mx + cmx - (wy * izz * wz - wz * iyy * wy) - pc[12] * wx) / ixx + ext[3]
+    dwy = (my + cmy - (wz * ixx * wx - wx * izz * wz) - pc[13] * wy) / iyy + ext[4]
+    dwz = (mz + cmz - (wx * iyy * wy - wy * ixx * wx) - pc[14] * wz) / izz + ext[5]
     wx += dwx * dt
     wy += dwy * dt
     wz += dwz * dt
@@ -110,19 +236,6 @@ def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out):
         if qn[0] < 0.0:
             k = -k  # canonical sign, w >= 0
         qw, qx, qy, qz = qn[0] * k, qn[1] * k, qn[2] * k, qn[3] * k
-    grounded = False
-    if pz >= 0.0:
-        pz = 0.0
-        # The ground pushes back: the body rests while the thrust's vertical share cannot lift
-        # it against gravity (and the vertical disturbance).
-        grounded = -r22 * total < m * (g + ex2)
-        if grounded:
-            nvx = nvy = nvz = 0.0
-            wx = wy = wz = 0.0
-            yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
-            qw, qx, qy, qz = math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)
-        elif nvz > 0.0:
-            nvz = 0.0
     x_out[0], x_out[1], x_out[2] = px, py, pz
     x_out[3], x_out[4], x_out[5] = nvx, nvy, nvz
     x_out[6], x_out[7], x_out[8], x_out[9] = qw, qx, qy, qz
@@ -130,7 +243,7 @@ def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out):
     acc_out[0] = (nvx - vx) / dt
     acc_out[1] = (nvy - vy) / dt
     acc_out[2] = (nvz - vz) / dt
-    return grounded
+    return flags
 
 
 @kernel
@@ -247,9 +360,11 @@ def period_records(n_rotors: int) -> tuple[np.ndarray, np.ndarray]:
         ``rate_sp`` (3) body-rate setpoint FRD [rad/s], ``torque_in`` (3) normalised torque
         given instead of the rate loop's, ``rs`` (10) rate-loop state (:func:`rate_update`),
         ``sat`` (3) mixer saturation flags, ``gyro_z`` (3) this period's standard-normal
-        draws, ``gyro_zs`` (3, 4) gyro filter state, ``gyro_out`` (3) measured rate [rad/s].
+        draws, ``gyro_zs`` (3, 4) gyro filter state, ``gyro_out`` (3) measured rate [rad/s],
+        ``gear`` (:data:`N_CONTACTS`, 3) ground contact state (:func:`physics_step`).
     config : structured ndarray (1,)
-        What stays between parameter changes: ``pc`` (15) :func:`physics_constants`,
+        What stays between parameter changes: ``pc`` (:data:`N_PC`) :func:`physics_constants`,
+        ``contacts`` (:data:`N_CONTACTS`, 3) :func:`contact_points`,
         ``torque_cols`` (n, 3) body torque per newton of each rotor, ``mix`` (n, 3) mixer,
         ``gains`` (3, 5) rate-loop gains, ``gyro_std`` (2, 3), ``gyro_coef`` (5) gyro noise and
         filter (:func:`gyro_measure`), ``thr_mdl_fac`` (THR_MDL_FAC), ``dt`` physics step [s],
@@ -259,10 +374,11 @@ def period_records(n_rotors: int) -> tuple[np.ndarray, np.ndarray]:
     state = np.zeros(1, dtype=[
         ("x", f8, (N_X,)), ("acc", f8, (3,)), ("u", f8, (n_rotors,)), ("rate_sp", f8, (3,)),
         ("torque_in", f8, (3,)), ("rs", f8, (10,)), ("sat", f8, (3,)), ("gyro_z", f8, (3,)),
-        ("gyro_zs", f8, (3, 4)), ("gyro_out", f8, (3,)),
+        ("gyro_zs", f8, (3, 4)), ("gyro_out", f8, (3,)), ("gear", f8, (N_CONTACTS, 3)),
     ])
     config = np.zeros(1, dtype=[
-        ("pc", f8, (15,)), ("torque_cols", f8, (n_rotors, 3)), ("mix", f8, (n_rotors, 3)),
+        ("pc", f8, (N_PC,)), ("contacts", f8, (N_CONTACTS, 3)),
+        ("torque_cols", f8, (n_rotors, 3)), ("mix", f8, (n_rotors, 3)),
         ("gains", f8, (3, 5)), ("gyro_std", f8, (2, 3)), ("gyro_coef", f8, (5,)),
         ("thr_mdl_fac", f8), ("dt", f8), ("rate_dt", f8),
     ])
@@ -282,7 +398,8 @@ def run_period(state, config, on_ground, thrust, use_torque, control, landed, n_
     rotor commands ``state.u`` are held. ``ext_rows`` (n_steps, 9) holds the external input of
     each step. With ``hist_k >= 0`` the state after each step ``k`` (counting from
     ``hist_k + 1``) is written to ``hist[k % len(hist)]`` (13 columns: the truth history of the
-    reporting model). Returns on_ground.
+    reporting model). Returns the flags of :func:`physics_step`: :data:`CONTACT` after the last
+    step, :data:`TIPPED` if any step saw it.
     """
     s = state[0]
     c = config[0]
@@ -299,15 +416,19 @@ def run_period(state, config, on_ground, thrust, use_torque, control, landed, n_
         mixer_allocate(thrust, torque, c.mix, c.thr_mdl_fac, s.u, s.sat)
     x_new = np.empty(N_X)
     n_hist = hist.shape[0]
+    flags = CONTACT if on_ground else 0
+    tipped = 0
     for k in range(n_steps):
-        on_ground = physics_step(x, on_ground, s.u, c.dt, c.torque_cols, c.pc, ext_rows[k], x_new, s.acc)
+        flags = physics_step(x, (flags & CONTACT) != 0, s.u, c.dt, c.torque_cols, c.pc, ext_rows[k],
+                             x_new, s.acc, c.contacts, s.gear)
+        tipped |= flags & TIPPED
         for i in range(N_X):
             x[i] = x_new[i]
         if hist_k >= 0:
             row = (hist_k + 1 + k) % n_hist
             for i in range(13):
                 hist[row, i] = x[i]
-    return on_ground
+    return (flags & CONTACT) | tipped
 
 
 def warm_up() -> None:
@@ -316,7 +437,7 @@ def warm_up() -> None:
     x[6] = 1.0
     u = np.full(4, 0.5)
     tc = np.zeros((4, 3))
-    pc = np.ones(15)
+    pc = np.ones(N_PC)
     ext = np.zeros((1, 9))
     mix = np.full((4, 3), 0.5)
     state, config = period_records(4)
@@ -325,6 +446,7 @@ def warm_up() -> None:
     config[0]["mix"][:] = mix
     config[0]["dt"], config[0]["rate_dt"] = 1e-3, 2e-3
     run_period(state, config, True, 0.5, False, True, False, 1, ext, np.zeros((2, 13)), 0)
-    physics_step(x, False, u, 1e-3, tc, pc, ext[0], np.zeros(N_X), np.zeros(3))
+    physics_step(x, False, u, 1e-3, tc, pc, ext[0], np.zeros(N_X), np.zeros(3),
+                 np.zeros((N_CONTACTS, 3)), np.zeros((N_CONTACTS, 3)))
     rate_update(np.zeros(3), np.zeros(3), 2e-3, False, np.zeros(3), np.zeros((3, 5)), np.zeros(10), np.zeros(3))
     mixer_allocate(0.5, np.zeros(3), mix, 0.0, np.zeros(4), np.zeros(3))

@@ -15,7 +15,9 @@ error one line naming the file, the field and the value):
 * ``arming``: the delay between arming and the motors following the thrust, and the spool-up
   (:class:`ArmingModel`);
 * ``autopilot_params``: values of the plant's parameter table (PX4 names, ``sitl_plant.params``)
-  for this vehicle, e.g. its attitude and rate loop gains.
+  for this vehicle, e.g. its attitude and rate loop gains;
+* ``landing_gear``: where the feet are, how hard they are and how they grip the ground
+  (:class:`LandingGear`); the tip-over angle follows from it.
 """
 
 from __future__ import annotations
@@ -81,11 +83,20 @@ class ImuNoise:
 class ReportingModel:
     """What the autopilot reports (its estimate) instead of the true state.
 
-    Reported position ``p(t - delay) + wander(t) + n_p``, velocity ``v(t - delay) + bias(t) +
-    n_v``, attitude ``q(t - delay)`` turned by a small random rotation ``n_att``; the estimate is
-    refreshed ``rate_hz`` times a second and held in between. ``n_*`` are white per refresh;
-    ``bias`` is a first-order Gauss-Markov process, ``wander`` one smoothed by a 2 s low-pass;
-    they are independent (so the reported velocity is not the reported position's rate).
+    Reported position ``p(t - delay) + wander(t) + n_p + g_p(t)``, velocity ``v(t - delay) +
+    bias(t) + n_v + g_v(t)``, attitude ``q(t - delay)`` turned by a small random rotation
+    ``n_att``; the estimate is refreshed ``rate_hz`` times a second and held in between. ``n_*``
+    are white per refresh; ``bias`` is a first-order Gauss-Markov process, ``wander`` one
+    smoothed by a 2 s low-pass; they are independent (so the reported velocity is not the
+    reported position's rate).
+
+    ``g_v``, ``g_p`` is the ground drift: while the vehicle stands on the ground armed, the
+    velocity error ``g_v`` is a Gauss-Markov process started at zero at arming (stationary
+    std ``ground_vel_drift_std_m_s``, time constant ``ground_vel_drift_tau_s``) and the
+    position follows its integral, pulled back with ``ground_pos_tau_s``
+    (``dg_p = (g_v - g_p / tau) dt``): an estimator that no longer holds a vehicle at rest once
+    its motors spin. Off the ground both decay with ``ground_drift_release_tau_s`` and no new
+    drift enters.
 
     Attributes
     ----------
@@ -105,6 +116,14 @@ class ReportingModel:
         Correlation time of the velocity bias [s].
     att_noise_std_rad : tuple of 3 floats
         White attitude noise per refresh, small rotation about body FRD axes [rad].
+    ground_vel_drift_std_m_s : tuple of 3 floats
+        Stationary standard deviation of the ground drift's velocity error, NED [m/s].
+    ground_vel_drift_tau_s : float
+        Its time constant [s].
+    ground_pos_tau_s : float
+        Time constant that pulls the ground drift's position error back [s].
+    ground_drift_release_tau_s : float
+        Decay of both once the vehicle is off the ground [s].
     """
 
     delay_s: float = 0.0
@@ -116,13 +135,18 @@ class ReportingModel:
     vel_bias_std_m_s: tuple[float, float, float] = _ZERO3
     vel_bias_tau_s: float = 5.0
     att_noise_std_rad: tuple[float, float, float] = _ZERO3
+    ground_vel_drift_std_m_s: tuple[float, float, float] = _ZERO3
+    ground_vel_drift_tau_s: float = 4.0
+    ground_pos_tau_s: float = 1.0
+    ground_drift_release_tau_s: float = 0.6
 
     @property
     def is_truth(self) -> bool:
         """True when the model reports the truth unchanged."""
         return self.delay_s == 0.0 and not any(
             any(v) for v in (self.vel_noise_std_m_s, self.pos_noise_std_m, self.pos_wander_std_m,
-                             self.vel_bias_std_m_s, self.att_noise_std_rad)
+                             self.vel_bias_std_m_s, self.att_noise_std_rad,
+                             self.ground_vel_drift_std_m_s)
         )
 
     def scaled(self, noise: float | None = None, delay_s: float | None = None) -> ReportingModel:
@@ -139,6 +163,7 @@ class ReportingModel:
                         pos_wander_std_m=sc(base.pos_wander_std_m),
                         vel_bias_std_m_s=sc(base.vel_bias_std_m_s),
                         att_noise_std_rad=sc(base.att_noise_std_rad),
+                        ground_vel_drift_std_m_s=sc(base.ground_vel_drift_std_m_s),
                         pos_wander_tau_s=base.pos_wander_tau_s, vel_bias_tau_s=base.vel_bias_tau_s)
         if delay_s is not None:
             m = replace(m, delay_s=delay_s)
@@ -181,6 +206,63 @@ class ArmingModel:
     spool_up_s: float = 0.0
 
 
+GZ_X500_GEAR_M = (0.125, 0.132, 0.227)
+"""Feet of PX4's Gazebo x500 (PX4-gazebo-models ``x500_base/model.sdf``: two skids 0.25 m long
+at y = +-0.132 m, their lower edge 0.2195 + 0.0075 m below the body origin), body FRD [m]."""
+GZ_X500_ARM_M = 0.174
+"""Rotor offset along body x and y of that model (``rotor_*`` poses at +-0.174 m) [m]."""
+
+
+@dataclass(frozen=True)
+class LandingGear:
+    """Four feet at ``(+-foot_x_m, +-foot_y_m, foot_z_m)`` in body FRD, each a spring-damper
+    against the ground with Coulomb friction (static, then kinetic once it slides).
+
+    The legs' stiffness follows from ``deflection_m``: each foot carries a quarter of the weight
+    at that compression, with critical damping. The body tips over an edge once the centre of
+    mass passes over it: :attr:`tip_angle_rad`.
+
+    Attributes
+    ----------
+    foot_x_m, foot_y_m : float
+        Half the distance between the feet along body x and y [m] (> 0).
+    foot_z_m : float
+        How far below the centre of mass the feet are, along body z [m] (> 0).
+    friction_static, friction_kinetic : float
+        Coulomb friction coefficients of a foot on the ground; the kinetic one applies while
+        the foot slides and is at most the static one [-].
+    deflection_m : float
+        Static compression of the legs under the vehicle's weight [m].
+    """
+
+    foot_x_m: float = GZ_X500_GEAR_M[0]
+    foot_y_m: float = GZ_X500_GEAR_M[1]
+    foot_z_m: float = GZ_X500_GEAR_M[2]
+    friction_static: float = 0.6
+    friction_kinetic: float = 0.45
+    deflection_m: float = 0.002
+
+    @property
+    def tip_angle_rad(self) -> float:
+        """Tilt at which the centre of mass stands over the nearest edge of the feet [rad]:
+        ``atan(min(foot_x_m, foot_y_m) / foot_z_m)``; tilted further on its feet, gravity no
+        longer brings the body back."""
+        return math.atan(min(self.foot_x_m, self.foot_y_m) / self.foot_z_m)
+
+    def scaled(self, factor: float) -> LandingGear:
+        """The same gear with every length multiplied by ``factor`` (friction unchanged)."""
+        return replace(self, foot_x_m=self.foot_x_m * factor, foot_y_m=self.foot_y_m * factor,
+                       foot_z_m=self.foot_z_m * factor, deflection_m=self.deflection_m * factor)
+
+
+def gear_like_x500(rotors) -> LandingGear:
+    """Landing gear in the proportions of PX4's Gazebo x500 (:data:`GZ_X500_GEAR_M` against its
+    rotor offset :data:`GZ_X500_ARM_M`), scaled to the mean rotor offset of ``rotors``: the gear
+    of an airframe file without a ``landing_gear`` section."""
+    arm = sum(max(abs(r.x_m), abs(r.y_m)) for r in rotors) / len(rotors)
+    return LandingGear().scaled(arm / GZ_X500_ARM_M)
+
+
 @dataclass(frozen=True)
 class Airframe:
     """A multirotor airframe (body FRD, world NED).
@@ -217,6 +299,9 @@ class Airframe:
         Arming delay and spool-up (none by default).
     autopilot_params : tuple of (str, float)
         Parameter values for this vehicle (PX4 names of ``sitl_plant.params``).
+    landing_gear : LandingGear or None
+        Feet and ground friction (None: :func:`gear_like_x500` of the rotors, see
+        :attr:`gear`).
     source : str
         File the airframe was read from.
     """
@@ -237,7 +322,13 @@ class Airframe:
     estimate: ReportingModel = TRUTH
     arming: ArmingModel = ArmingModel()
     autopilot_params: tuple[tuple[str, float], ...] = ()
+    landing_gear: LandingGear | None = None
     source: str = "<built-in>"
+
+    @property
+    def gear(self) -> LandingGear:
+        """The landing gear the physics uses: the file's, else :func:`gear_like_x500`."""
+        return self.landing_gear if self.landing_gear is not None else gear_like_x500(self.rotors)
 
     @property
     def n_rotors(self) -> int:
@@ -313,6 +404,7 @@ def parse_airframe(data, file: str) -> Airframe:
         "name", "mass_kg", "g_m_s2", "inertia_kg_m2", "hover_thrust", "thrust_model_factor",
         "motor_tau_up_s", "motor_tau_down_s", "yaw_moment_m", "drag_lin_n_s_m", "drag_ang_n_m_s",
         "rotors", "rotor_max_thrust_n", "imu_noise", "estimate", "arming", "autopilot_params",
+        "landing_gear",
     }
     for key in data:
         if key not in known:
@@ -361,6 +453,12 @@ def parse_airframe(data, file: str) -> Airframe:
         vals["arming"] = _section(file, "arming", data["arming"], ArmingModel, _ARMING_LIMITS)
     if "autopilot_params" in data:
         vals["autopilot_params"] = _autopilot_params(file, data["autopilot_params"])
+    if "landing_gear" in data:
+        gear = _section(file, "landing_gear", data["landing_gear"], LandingGear, _GEAR_LIMITS)
+        if gear.friction_kinetic > gear.friction_static:
+            raise ConfigError(file, "landing_gear.friction_kinetic",
+                              f"must be <= friction_static {gear.friction_static!r}, got {gear.friction_kinetic!r}")
+        vals["landing_gear"] = gear
     af = Airframe(name=name, rotors=tuple(rotors), source=file, **vals)
     if "rotor_max_thrust_n" in data:
         t_max = _num(file, "rotor_max_thrust_n", data["rotor_max_thrust_n"], lo=0.0, lo_open=True)
@@ -388,8 +486,15 @@ _ESTIMATE_LIMITS = {
     "pos_wander_std_m": (0.0, False, 100.0), "pos_wander_tau_s": (0.0, True, 1e6),
     "vel_bias_std_m_s": (0.0, False, 10.0), "vel_bias_tau_s": (0.0, True, 1e6),
     "att_noise_std_rad": (0.0, False, 0.5),
+    "ground_vel_drift_std_m_s": (0.0, False, 10.0), "ground_vel_drift_tau_s": (0.0, True, 1e6),
+    "ground_pos_tau_s": (0.0, True, 1e6), "ground_drift_release_tau_s": (0.0, True, 1e6),
 }
 _ARMING_LIMITS = {"delay_s": (0.0, False, 60.0), "spool_up_s": (0.0, False, 60.0)}
+_GEAR_LIMITS = {
+    "foot_x_m": (0.0, True, 10.0), "foot_y_m": (0.0, True, 10.0), "foot_z_m": (0.0, True, 10.0),
+    "friction_static": (0.0, False, 5.0), "friction_kinetic": (0.0, False, 5.0),
+    "deflection_m": (0.0, True, 0.05),
+}
 
 
 def _section(file: str, name: str, raw, cls, limits: dict):

@@ -78,6 +78,13 @@ class Estimator:
         self._vel_std = np.array(model.vel_noise_std_m_s)
         self._pos_std = np.array(model.pos_noise_std_m)
         self._att_std = np.array(model.att_noise_std_rad)
+        # Ground drift (ReportingModel): velocity error g_v and position error g_p, zero until
+        # the vehicle stands armed on the ground.
+        self._gv = np.zeros(3)
+        self._gp = np.zeros(3)
+        self._gv_std = np.array(model.ground_vel_drift_std_m_s)
+        self._ground_rng = np.random.default_rng([int(seed), 0x6D1])
+        self._has_ground = bool(self._gv_std.any())
         self._has_wander = bool(self._wander_std.any())
         self._has_bias = bool(self._bias_std.any())
         self._has_att = bool(self._att_std.any())
@@ -86,6 +93,27 @@ class Estimator:
         self._tick = -1
         self._t_tick = 0.0
         self._cached: PlantState | None = None
+
+    def _ground_drift(self, el: float) -> None:
+        """Advance the ground drift over ``el`` seconds: driven while the vehicle stands armed
+        on the ground, decaying (no new drift) otherwise; its own random stream, so the other
+        terms' draws do not depend on it."""
+        m = self.model
+        v = self.vehicle
+        if not v.armed:
+            self._gv[:] = 0.0
+            self._gp[:] = 0.0
+            return
+        if v._ground:
+            a = math.exp(-el / m.ground_vel_drift_tau_s)
+            gv = a * self._gv + self._gv_std * math.sqrt(1 - a * a) * self._ground_rng.standard_normal(3)
+            b = math.exp(-el / m.ground_pos_tau_s)
+        else:
+            a = b = math.exp(-el / m.ground_drift_release_tau_s)
+            gv = a * self._gv
+        # the position follows the velocity error's integral (trapezoid over the step), pulled back
+        self._gp = b * self._gp + 0.5 * (self._gv + gv) * el
+        self._gv = gv
 
     def reset(self) -> None:
         """Forget the history (the vehicle's state was set from outside): it reads as the
@@ -128,6 +156,8 @@ class Estimator:
         el = t_tick - self._t_tick if self._tick >= 0 else 0.0
         self._tick, self._t_tick = tick, t_tick
         n = self._rng.standard_normal(15)  # one draw per refresh: wander, bias, pos, vel, att
+        if el > 0.0 and self._has_ground:
+            self._ground_drift(el)
         if el > 0.0:
             if self._has_wander:
                 a = math.exp(-el / m.pos_wander_tau_s)
@@ -143,6 +173,9 @@ class Estimator:
         h = self._hist[k % self._n_hist]
         pos = h[0:3] + self._wander + self._pos_std * n[6:9]
         vel = h[3:6] + self._bias + self._vel_std * n[9:12]
+        if self._has_ground:
+            pos = pos + self._gp
+            vel = vel + self._gv
         q = (h[6], h[7], h[8], h[9])
         if self._has_att:
             e0, e1, e2 = (self._att_std * n[12:15]).tolist()

@@ -11,7 +11,8 @@ Each member is PX4 SIH's quadx (``sih_quadx.yaml``) scaled:
 * ``lag`` [s]: first-order motor time constant, both ways (sih_quadx: 0.05);
 * ``tw`` [-]: thrust-to-weight ratio, ``hover_thrust = 1 / tw`` with the linear thrust model
   (sih_quadx: 2.04);
-* ``mass`` [kg]: the body scales geometrically: arm length ``0.2 m * mass^(1/3)``, inertia
+* ``mass`` [kg]: the body scales geometrically: arm length and landing gear ``* mass^(1/3)``
+  (sih_quadx: 0.2 m arm; the gear's tip angle is kept), inertia
   ``(0.025, 0.025, 0.030) kg m^2 * mass^(5/3)``, drag ``KDV * mass^(2/3)``, angular damping
   ``KDW * mass^(5/3)``;
 * ``att``: ``slow`` (0.5), ``default`` (1), ``fast`` (2) or a factor in [0.25, 4]: the attitude
@@ -108,6 +109,7 @@ def family_airframe(lag_s: float = 0.05, thrust_to_weight: float | None = None, 
         drag_lin_n_s_m=tuple(d * m ** (2.0 / 3.0) for d in base.drag_lin_n_s_m),
         drag_ang_n_m_s=tuple(d * s_inertia for d in base.drag_ang_n_m_s),
         rotors=rotors,
+        landing_gear=base.gear.scaled(s_len),
         imu_noise=base.imu_noise if estimate else None,
         estimate=base.estimate if estimate else TRUTH,
         autopilot_params=tuple(params),

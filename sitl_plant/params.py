@@ -33,6 +33,16 @@ PX4_DEFAULTS: tuple[tuple[str, int, float], ...] = (
     ("COM_OBL_RC_ACT", INT32, 0),
     ("COM_DISARM_LAND", REAL32, 2.0),
     ("COM_DISARM_PRFLT", REAL32, 10.0),
+    ("COM_SPOOLUP_TIME", REAL32, 1.0),
+    ("COM_LKDOWN_TKO", REAL32, 3.0),
+    ("COM_KILL_DISARM", REAL32, 5.0),
+    ("CBRK_FLIGHTTERM", INT32, 121212),
+    ("FD_FAIL_R", INT32, 60),
+    ("FD_FAIL_P", INT32, 60),
+    ("FD_FAIL_R_TTRI", REAL32, 0.3),
+    ("FD_FAIL_P_TTRI", REAL32, 0.3),
+    ("LNDMC_TRIG_TIME", REAL32, 1.0),
+    ("MPC_MANTHR_MIN", REAL32, 0.08),
     ("COM_RC_IN_MODE", INT32, 4),
     ("MIS_TAKEOFF_ALT", REAL32, 2.5),
     ("MPC_THR_HOVER", REAL32, 0.5),
@@ -90,6 +100,7 @@ ARDUPILOT_DEFAULTS: tuple[tuple[str, int, float], ...] = (
     ("DISARM_DELAY", INT32, 10),
     ("LAND_SPEED", REAL32, 50.0),
     ("PILOT_TKOFF_ALT", REAL32, 0.0),
+    ("FS_CRASH_CHECK", INT32, 1),
 )
 
 

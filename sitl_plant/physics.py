@@ -10,8 +10,13 @@ Model per step (semi-implicit Euler, fixed step, 1 kHz by default):
 * moments: rotor geometry and reaction torque (``Airframe.effectiveness``), gyroscopic term
   ``-w x I w``, rotational drag, an external angular acceleration (disturbance);
 * attitude: exact quaternion exponential of the body rate over the step (no Euler singularity);
-* ground: the plane ``z_ned = 0``. The body cannot sink below it; while the thrust does not lift
-  it, it rests there level (yaw kept), with zero velocity and rate.
+* ground: a level plane under the landing gear (``Airframe.gear``), placed so that the centre
+  of mass rests at ``z_ned = 0``. Each foot (and, once the body lies tipped over, each rotor
+  hub) touching it is a spring-damper along the normal with stick-slip Coulomb friction
+  (static until the point slides, kinetic while it slides), so the body stands on its feet,
+  pivots about an edge when the rate loop's torque beats gravity's restoring moment, slides
+  under a large horizontal thrust share and tips over past ``LandingGear.tip_angle_rad``.
+  Nothing forces it level: the attitude on the ground follows the torques.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sitl_plant._kernels import N_X, physics_constants, physics_step
+from sitl_plant._kernels import CONTACT, N_CONTACTS, N_X, contact_points, physics_constants, physics_step
 from sitl_plant.airframe import Airframe
 from sitl_plant.rotations import quat_to_euler_zyx
 
@@ -47,9 +52,12 @@ class PlantState:
     rotor_thrust_n : ndarray (n,)
         Thrust of each rotor [N].
     on_ground : bool
-        True while the body rests on the ground.
+        True while a foot (or another part) touches the ground.
     accel_ned_m_s2 : ndarray (3,)
         Acceleration over the last step [m/s^2] (kinematic, without gravity removed).
+    gear_state : ndarray (8, 3) or None
+        Ground contact state per contact point (friction anchor north, east [m], mode 0 off the
+        ground / 1 gripping / 2 sliding); None: not in contact yet.
     """
 
     t_s: float = 0.0
@@ -60,6 +68,7 @@ class PlantState:
     rotor_thrust_n: np.ndarray = field(default_factory=lambda: np.zeros(4))
     on_ground: bool = True
     accel_ned_m_s2: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    gear_state: np.ndarray | None = None
 
     def euler_rad(self) -> tuple[float, float, float]:
         """ZYX Euler ``(roll, pitch, yaw)`` [rad] of the attitude (NED/FRD)."""
@@ -114,6 +123,7 @@ class Physics:
         self.airframe = airframe
         self._b = airframe.effectiveness()
         self._torque_cols = np.ascontiguousarray(self._b[1:].T)  # (n, 3) torque per newton
+        self.contacts = contact_points(airframe)
         self._dt_cache = None
         self._pc = None
 
@@ -154,8 +164,10 @@ class Physics:
         acc = np.empty(3)
         e = np.array([*ext.accel_ned_m_s2, *ext.ang_accel_frd_rad_s2, *ext.wind_ned_m_s], dtype=float)
         u = np.ascontiguousarray(cmd.u, dtype=float)
-        grounded = physics_step(x, bool(state.on_ground), u, dt_s, self._torque_cols, self._pc, e, x_new, acc)
-        return unpack_state(state.t_s + dt_s, x_new, grounded, acc)
+        gear = np.zeros((N_CONTACTS, 3)) if state.gear_state is None else np.array(state.gear_state, dtype=float)
+        flags = physics_step(x, bool(state.on_ground), u, dt_s, self._torque_cols, self._pc, e, x_new, acc,
+                             self.contacts, gear)
+        return unpack_state(state.t_s + dt_s, x_new, bool(flags & CONTACT), acc, gear)
 
 
 def pack_state(state: PlantState) -> np.ndarray:
@@ -164,7 +176,9 @@ def pack_state(state: PlantState) -> np.ndarray:
                            state.rotor_thrust_n]).astype(float)
 
 
-def unpack_state(t_s: float, x: np.ndarray, on_ground: bool, acc: np.ndarray) -> PlantState:
-    """:class:`PlantState` from a state vector (copies, so the vector may be reused)."""
+def unpack_state(t_s: float, x: np.ndarray, on_ground: bool, acc: np.ndarray,
+                 gear: np.ndarray | None = None) -> PlantState:
+    """:class:`PlantState` from a state vector and the contact state (copies, so the arrays may
+    be reused)."""
     return PlantState(t_s, x[0:3].copy(), x[3:6].copy(), x[6:10].copy(), x[10:13].copy(),
-                      x[13:].copy(), bool(on_ground), acc.copy())
+                      x[13:].copy(), bool(on_ground), acc.copy(), None if gear is None else gear.copy())

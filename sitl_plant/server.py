@@ -271,6 +271,8 @@ class MavlinkServer:
         if self.cmdr.events:
             for sev, text in self.cmdr.events:
                 self._send(self.mav.statustext_encode(sev, text.encode()[:50]))
+                if self.truth_log is not None:
+                    self.truth_log.event(t, sev, text)
             self.cmdr.events.clear()
         if t >= self._next_stream_t:
             self._run_streams(t)

@@ -21,13 +21,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard_fxt.errors import UserError
-from sitl_plant._kernels import period_records, physics_constants, run_period
+from sitl_plant._kernels import CONTACT, TIPPED, contact_points, period_records, physics_constants, run_period
 from sitl_plant.airframe import Airframe, ReportingModel, load_airframe
 from sitl_plant.autopilot import AttitudeControl, Mixer, RateControl
+from sitl_plant.detectors import CrashReaction, LandDetector
 from sitl_plant.estimate import Estimator
 from sitl_plant.params import PX4_DEFAULTS, ParamStore
 from sitl_plant.physics import CALM, ExternalInput, Physics, PlantState, pack_state, unpack_state
 from sitl_plant.rotations import enu_to_ned, flu_to_frd, quat_normalize
+
+
+_LEVELISH = math.sin(math.radians(30.0) / 2) ** 2
+"""``qx^2 + qy^2`` of a 30 deg tilt: below it no roll or pitch reaches PX4's 60 deg failure limit."""
 
 
 @dataclass(frozen=True)
@@ -197,7 +202,31 @@ class SimVehicle:
     estimate : ReportingModel or None
         What the autopilot reports (default: the airframe's ``estimate`` section; the truth when
         it has none).
+    autopilot : str
+        Whose land detector and crash reaction run (:mod:`sitl_plant.detectors`): ``"px4"`` or
+        ``"ardupilot"``.
+
+    Attributes
+    ----------
+    land_detector : LandDetector
+        The autopilot's landed state, updated at 50 Hz; the rate loop holds its integrators
+        while it says landed.
+    crash_reaction : CrashReaction
+        The autopilot's reaction to a tipped-over vehicle (lockdown, disarm).
+    crashed : bool
+        Plant truth, latched: the vehicle tipped over on the ground with thrust (past the
+        landing gear's tip angle, or a rotor hub on the ground). Its propellers strike the
+        ground: the rotors stop and stay stopped. ``crash_t_s`` and ``crash_reason`` say when
+        and how.
+    events : list of (int, str)
+        What the autopilot says (MAV_SEVERITY, text) since the caller last emptied it.
+    climb_rate_control : bool
+        Set by the commander while its own position controller flies (PX4's land detector
+        uses another threshold then).
     """
+
+    LAND_DETECTOR_HZ = 50.0
+    """Rate of the land detector and the crash reaction (PX4's land detector runs at 50 Hz)."""
 
     def __init__(
         self,
@@ -210,6 +239,7 @@ class SimVehicle:
         attitude_law: Callable | None = None,
         rate_hz: float = 500.0,
         estimate: ReportingModel | None = None,
+        autopilot: str = "px4",
     ) -> None:
         self.airframe = airframe if isinstance(airframe, Airframe) else load_airframe(airframe)
         if params is None:
@@ -243,6 +273,7 @@ class SimVehicle:
         self._x, self._acc, self._u = self._rec["x"][0], self._rec["acc"][0], self._rec["u"][0]
         self._rate_sp, self._torque_in = self._rec["rate_sp"][0], self._rec["torque_in"][0]
         self._gyro_z, self._gyro_zs = self._rec["gyro_z"][0], self._rec["gyro_zs"][0]
+        self._gear = self._rec["gear"][0]
         self._gyro_out = self._rec["gyro_out"][0]
         rec["rs"][:] = self.rate_ctrl.state
         self.rate_ctrl.state = self._rec["rs"][0]
@@ -251,6 +282,7 @@ class SimVehicle:
         cfg["mix"][:] = self.mixer.mix
         self.mixer.mix = self._cfg["mix"][0]
         cfg["pc"][:] = physics_constants(self.airframe, self.dt_s)
+        cfg["contacts"][:] = contact_points(self.airframe)
         cfg["torque_cols"][:] = self.physics._torque_cols
         cfg["dt"] = self.dt_s
         cfg["rate_dt"] = self.dt_s * self._rate_every
@@ -269,6 +301,18 @@ class SimVehicle:
         self._yaw_ff = 0.0
         self._t_armed = 0.0
         self._arming_until = -1.0  # plant time until which the arming model limits the thrust
+        self.autopilot = autopilot
+        self.land_detector = LandDetector(autopilot, params)
+        self.crash_reaction = CrashReaction(autopilot, params)
+        self.crashed = False
+        self.crash_t_s = math.nan
+        self.crash_reason = ""
+        self.events: list[tuple[int, str]] = []
+        self.climb_rate_control = False
+        self._ld_every = max(1, round(physics_hz / self.LAND_DETECTOR_HZ))
+        self._thrust_out = 0.0  # collective the mixer got last [0, 1]
+        self._landed = True  # the land detector's state, for the rate loop
+        self._motors_off = False  # the crash reaction holds the motors off
         self._no_hist = np.zeros((1, 13))
         self._setup_imu(seed)
         model = self.airframe.estimate if estimate is None else estimate
@@ -304,14 +348,16 @@ class SimVehicle:
         spool-up, if it has them)."""
         self.armed = True
         self._t_armed = self._t_s
+        self.crash_reaction.reset()
+        self._motors_off = False
         am = self.airframe.arming
         self._arming_until = self._t_s + am.delay_s + am.spool_up_s if (am.delay_s or am.spool_up_s) else -1.0
 
     def thrust_ceiling(self) -> float:
-        """Largest collective thrust the motors follow now [0, 1]: 0 while disarmed and during
+        """Largest collective thrust the motors follow now [0, 1]: 0 while disarmed, during
         the airframe's arming delay and spool-up (:class:`~sitl_plant.airframe.ArmingModel`),
-        1 otherwise."""
-        if not self.armed or self._t_s < self._arming_until:
+        after a crash and in the autopilot's lockdown, 1 otherwise."""
+        if not self.armed or self._t_s < self._arming_until or self.crashed or self._motors_off:
             return 0.0
         return 1.0
 
@@ -320,6 +366,20 @@ class SimVehicle:
         self.armed = False
         self._thrust_sp = 0.0
         self.rate_ctrl.reset()
+        self.land_detector.update(self._t_s, False, 0.0, self._ground)
+        self._landed = True
+        self._motors_off = False
+
+    def set_autopilot(self, autopilot: str) -> None:
+        """Use ``autopilot``'s land detector and crash reaction (``"px4"`` or ``"ardupilot"``)."""
+        self.autopilot = autopilot
+        self.land_detector = LandDetector(autopilot, self.params)
+        self.crash_reaction = CrashReaction(autopilot, self.params)
+
+    @property
+    def landed(self) -> bool:
+        """The autopilot's land detector: landed (:mod:`sitl_plant.detectors`)."""
+        return self.land_detector.landed
 
     def set_attitude_target(
         self, q_ned_frd_wxyz, thrust_norm: float, yaw_rate_ff_rad_s: float = 0.0
@@ -346,7 +406,7 @@ class SimVehicle:
     def state(self) -> PlantState:
         """True state (NED/FRD), as PX4 would report it."""
         if self._cache is None:
-            self._cache = unpack_state(self._t_s, self._x, self._ground, self._acc)
+            self._cache = unpack_state(self._t_s, self._x, self._ground, self._acc, self._gear)
         return self._cache
 
     @property
@@ -374,6 +434,7 @@ class SimVehicle:
     def state(self, value: PlantState) -> None:
         self._x[:] = pack_state(value)
         self._acc[:] = np.asarray(value.accel_ned_m_s2, dtype=float)
+        self._gear[:] = 0.0 if value.gear_state is None else np.asarray(value.gear_state, dtype=float)
         self._ground = bool(value.on_ground)
         self._t_s = float(value.t_s)
         self._cache = value
@@ -428,12 +489,23 @@ class SimVehicle:
             ext = self._ext_row
             env.row_into(self._t_s, ext[0])
         thrust = self._thrust_sp
-        if self._t_s < self._arming_until:
-            # Arming delay and spool-up: the motors stay stopped whatever is commanded.
+        if self._t_s < self._arming_until or self._motors_off:
+            # Arming delay and spool-up, or the autopilot's lockdown / flight termination: the
+            # motors stay stopped whatever is commanded.
             thrust = 0.0
             control = False
             self._u[:] = 0.0
-        landed = self._ground and thrust < 0.9 * self.airframe.hover_thrust
+        # what the autopilot gives the motors (its land detector's input), even to broken props
+        if control:
+            self._thrust_out = thrust
+        elif thrust == 0.0 or not self.armed:
+            self._thrust_out = 0.0
+        if self.crashed:
+            # struck propellers: the rotors stay stopped whatever the autopilot commands
+            thrust = 0.0
+            control = False
+            self._u[:] = 0.0
+        landed = self._landed
         if not self.armed:
             self._u[:] = 0.0
         if control and self._gyro_noisy:
@@ -450,12 +522,69 @@ class SimVehicle:
             cfg["gains"][:] = self.rate_ctrl.gains()
             cfg["thr_mdl_fac"] = params.get("THR_MDL_FAC", 0.0)
             self._cfg_version = params.version
-        self._ground = run_period(
+        flags = run_period(
             self._rec, self._cfg, self._ground, thrust, use_torque, control, landed, 1, ext,
             self._no_hist if est is None else est._hist, -1 if est is None else k,
         )
+        self._ground = bool(flags & CONTACT)
         self._k = k + 1
         self._t_s += dt
         self._cache = None
         if est is not None:
             est._k_now = k + 1
+        if flags & TIPPED and not self.crashed:
+            self._crash()
+        if self._k % self._ld_every == 0:
+            self._autopilot_checks(dt * self._ld_every)
+
+    def _crash(self) -> None:
+        # The propellers strike the ground: the rotors stop at once and stay stopped.
+        self.crashed = True
+        self.crash_t_s = self._t_s
+        x = self._x
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (x[7] * x[7] + x[8] * x[8])))))
+        tip = math.degrees(self.airframe.gear.tip_angle_rad)
+        self.crash_reason = (f"tipped over on the ground: tilt {tilt:.1f} deg (tip angle {tip:.1f} deg) "
+                             f"with {float(np.sum(x[13:])):.1f} N of thrust")
+        x[13:] = 0.0
+        self._u[:] = 0.0
+        self._cache = None
+
+    def _autopilot_checks(self, dt_s: float) -> None:
+        """The land detector and the crash reaction, at :attr:`LAND_DETECTOR_HZ`."""
+        t = self._t_s
+        ld = self.land_detector
+        change = ld.update(t, self.armed, self._thrust_out, self._ground,
+                           climb_rate_control=self.climb_rate_control,
+                           spooled_up=self._t_s >= self._arming_until)
+        self._landed = ld.landed
+        if change == "takeoff" and self.autopilot == "px4":
+            self.events.append((6, "Takeoff detected"))  # MAV_SEVERITY_INFO
+        elif change == "landing" and self.autopilot == "px4":
+            self.events.append((6, "Landing detected"))
+        if not self.armed:
+            return
+        # The true attitude stands for the estimate's (a few mrad apart; sampling the estimate
+        # here would add draws to its random sequence).
+        x = self._x
+        w, qx, qy, qz = x[6:10].tolist()
+        cr = self.crash_reaction
+        if self.autopilot == "px4" and cr.idle and qx * qx + qy * qy < _LEVELISH:
+            return  # well inside FD_FAIL_R / FD_FAIL_P with no failure timer running
+        roll = math.atan2(2 * (w * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
+        pitch = math.asin(max(-1.0, min(1.0, 2 * (w * qy - qz * qx))))
+        if self.autopilot == "ardupilot":
+            sw, sx, sy, sz = self._q_sp.tolist()
+            ang_err = 2.0 * math.acos(min(1.0, abs(sw * w + sx * qx + sy * qy + sz * qz)))
+            ax, ay, az = self._acc.tolist()
+            vx, vy, vz = x[3:6].tolist()
+            acc_n = math.sqrt(ax * ax + ay * ay + az * az)
+            speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        else:
+            ang_err = acc_n = speed = 0.0  # PX4's failure detector reads the attitude only
+        texts, disarm = cr.update(t, dt_s, True, ld.landed, ld.t_takeoff_s, roll, pitch, ang_err, acc_n, speed)
+        if texts:
+            self.events.extend(texts)
+        self._motors_off = cr.motors_stopped
+        if disarm:
+            self.disarm()

@@ -141,6 +141,7 @@ class Telemetry:
         self.home_seen = False
         self.landed_state = LANDED_UNDEFINED
         self.statustext: deque[str] = deque(maxlen=20)
+        self.statustexts_received = 0  # all of them, for readers that look for new ones
         self._q_enu_flu: np.ndarray | None = None
         self._omega_flu = np.zeros(3)
         self._att_t_s = math.nan
@@ -218,6 +219,7 @@ class Telemetry:
     def _statustext(self, m, wall_s: float) -> None:
         text = m.text if isinstance(m.text, str) else bytes(m.text).decode(errors="replace")
         self.statustext.append(text.rstrip("\x00"))
+        self.statustexts_received += 1
 
     def _attitude(self, m, wall_s: float) -> None:
         self.clock.observe(m.time_boot_ms * 1e-3, wall_s)

@@ -64,7 +64,9 @@ def _with_link(ln: dict) -> str:
 
 
 def _result_text(summary: dict) -> str:
-    """``OK``, ``INTERRUPTED by SIGINT: ...`` or ``FAILED: ...``."""
+    """``OK``, ``INTERRUPTED by SIGINT: ...``, ``CRASHED: ...`` or ``FAILED: ...``."""
+    if summary.get("result") == "crashed":
+        return f"CRASHED: {summary['error'].removeprefix('crashed: ')}"
     if summary.get("result") == "interrupted":
         sig = summary.get("interrupted_by")
         return f"INTERRUPTED ({sig}): {summary['error'].removeprefix(f'interrupted by {sig}: ')}"

@@ -26,7 +26,7 @@ from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
 from offboard_fxt.control.robust import LiftoffDetector
 from offboard_fxt.control.step import ControlStep, StepConfig, StepOutput
-from offboard_fxt.errors import FlightError, FlightInterrupted
+from offboard_fxt.errors import FlightCrashed, FlightError, FlightInterrupted
 from offboard_fxt.link.base import CommandHandle
 from offboard_fxt.link.setpoint import (
     AttitudeSetpoint,
@@ -37,10 +37,11 @@ from offboard_fxt.link.setpoint import (
 from offboard_fxt.link.telemetry import LANDED_ON_GROUND, StateSample
 from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
+from offboard_fxt.runtime.crash import Crash, CrashMonitor
 from offboard_fxt.runtime.flightlog import FlightLog
 from offboard_fxt.runtime.phases import Event, Phase, PhaseMachine, phase_for_segment, segment_event
 from offboard_fxt.runtime.recorder import FlightRecorder
-from offboard_fxt.runtime.supervisor import Fault, Supervisor
+from offboard_fxt.runtime.supervisor import Fault, Supervisor, tilt_of
 from offboard_fxt.types import Reference
 
 _log = logging.getLogger(__name__)
@@ -159,6 +160,9 @@ class Flight:
         self._disarm_sent = False
         self._last_retry_wall = -math.inf
         self._on_ground_since = math.nan
+        self.crash_monitor = CrashMonitor()
+        self.crash: Crash | None = None
+        self._texts_seen = 0
         self.rec = FlightRecorder(self.cfg.settle_band_m)
         # the recorder's lists, under the names readers of a Flight already use
         self.compute_s = self.rec.compute_s
@@ -258,6 +262,8 @@ class Flight:
             self.link.close()
         if self._signum is not None:
             raise FlightInterrupted(self.error or "interrupted", self._signum)
+        if self.crash is not None:
+            raise FlightCrashed(self.error or self.crash.message)
         if self.error:
             raise FlightError(self.error)
         return summary
@@ -456,12 +462,37 @@ class Flight:
                 f"(last seen in {tel.mode_name()}, {'armed' if tel.armed else 'disarmed'}); "
                 "stopped, the autopilot has control")
 
+    def _check_crash(self) -> bool:
+        """Feed the crash monitor what the vehicle reports (after the mission started); on a
+        crash stop streaming, cut the motors and end the flight as crashed."""
+        tel = self.link.telemetry
+        if self.step is None or self.sm.finished or tel.latest is None:
+            return False
+        n = tel.statustexts_received
+        new = list(tel.statustext)[-(n - self._texts_seen):] if n > self._texts_seen else []
+        self._texts_seen = n
+        st = tel.latest.state
+        # a disarm while our controller flies is a crash; in the autopilot's landing it is the end
+        crash = self.crash_monitor.update(st.t_s, tilt_of(st.q_wxyz), float(st.pos_enu_m[2] - self.origin[2]),
+                                          tel.armed, new, flying=self.sm.flying)
+        if crash is None:
+            return False
+        self.crash = crash
+        self.streaming = False
+        if tel.armed:
+            self.link.arm(False, force=True)  # down on the ground: the motors must stop
+        _log.warning("crash in %s (%s): %s", self.sm.phase.value, crash.source, crash.message)
+        self._fail(crash.message)
+        return True
+
     def _supervise(self) -> None:
         tel = self.link.telemetry
         lost = self._link_lost()
         if lost is not None:
             self.streaming = False
             self._fail(lost)
+            return
+        if self._check_crash():
             return
         if self._hold_stop_requested and self.sm.phase not in (Phase.FAILED, Phase.DONE):
             if self.fault is None or self.fault.kind != "interrupt":
@@ -683,8 +714,10 @@ class Flight:
                 **self.rec.link_section(tel, self.link.stats, wall - self.sm.history[0].t_wall_s),
                 "saturated_ticks": self.step.saturated_ticks if self.step is not None else 0}
         out = {
-            "ok": self.error is None and self._signum is None,
-            "result": ("interrupted" if self._signum is not None else "ok" if self.error is None else "failed"),
+            "ok": self.error is None and self._signum is None and self.crash is None,
+            "result": ("interrupted" if self._signum is not None else "crashed" if self.crash is not None
+                       else "ok" if self.error is None else "failed"),
+            "crash": vars(self.crash) if self.crash is not None else None,
             "interrupted_by": signal.Signals(self._signum).name if self._signum is not None else None,
             "error": self.error,
             "mission": self.plan.name,

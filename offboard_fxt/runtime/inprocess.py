@@ -3,8 +3,12 @@
 The reference for "how much does MAVLink cost": states are sampled at the telemetry rate the
 plant streams (LOCAL_POSITION_NED, 30 Hz), converted with the same frames functions, and each
 setpoint reaches the plant's inner loop at once. The states are what the plant reports (its
-airframe's estimate: noise, wander, delay; the truth for an airframe without one). The plant
-(``sitl_plant.vehicle.SimVehicle``) is imported only when this runs.
+airframe's estimate: noise, wander, delay; the truth for an airframe without one), the landed
+state is its autopilot's land detector (as EXTENDED_SYS_STATE would report it), and a crash is
+judged from those reports and the autopilot's messages as over MAVLink
+(:class:`~offboard_fxt.runtime.crash.CrashMonitor`): it ends the flight with
+:class:`~offboard_fxt.errors.FlightCrashed`. The plant (``sitl_plant.vehicle.SimVehicle``) is
+imported only when this runs.
 """
 
 from __future__ import annotations
@@ -12,11 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 from offboard_fxt import frames
-from offboard_fxt.errors import FlightError
+from offboard_fxt.control.robust import LiftoffDetector
+from offboard_fxt.errors import FlightCrashed, FlightError
 from offboard_fxt.link.setpoint import encode_step_output
+from offboard_fxt.link.telemetry import LANDED_IN_AIR, LANDED_ON_GROUND
+from offboard_fxt.runtime.crash import CrashMonitor
 from offboard_fxt.runtime.flight import FlightPlan
 from offboard_fxt.runtime.flightlog import takeoff_metrics, tracking_metrics
-from offboard_fxt.runtime.supervisor import Supervisor
+from offboard_fxt.runtime.supervisor import Supervisor, tilt_of
 from offboard_fxt.types import Reference, VehicleState
 
 
@@ -58,15 +65,24 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     -------
     dict
         :func:`~offboard_fxt.runtime.flightlog.tracking_metrics` after takeoff, ``takeoff``
-        (:func:`~offboard_fxt.runtime.flightlog.takeoff_metrics`), ``saturated_ticks``, and per
-        tick arrays: ``t_s``, ``err_m``, ``err_enu_m`` (N, 3), ``segment``, ``thrust_norm``,
-        ``roll_cmd_rad``, ``pitch_cmd_rad``, ``tilt_cmd_rad``, ``saturated``, ``khat`` (N, 3),
-        ``lifted_off``, ``vel_enu_m_s`` (N, 3, the velocity the controller saw).
+        (:func:`~offboard_fxt.runtime.flightlog.takeoff_metrics`), ``saturated_ticks``,
+        ``result`` (``"ok"``), and per tick arrays: ``t_s``, ``err_m``, ``err_enu_m`` (N, 3),
+        ``segment``, ``thrust_norm``, ``roll_cmd_rad``, ``pitch_cmd_rad``, ``tilt_cmd_rad``,
+        ``saturated``, ``khat`` (N, 3), ``lifted_off``, ``vel_enu_m_s`` (N, 3, the velocity the
+        controller saw), ``true_on_ground`` (the plant's truth: a foot touches the ground).
+
+    Raises
+    ------
+    FlightCrashed
+        The vehicle crashed; its ``metrics`` hold the dict above up to the crash, with
+        ``result`` ``"crashed"`` and ``crash`` (the :class:`~offboard_fxt.runtime.crash.Crash`).
     """
     from sitl_plant.vehicle import SimVehicle
 
     veh = SimVehicle(airframe, disturbance=disturbance, seed=seed, estimate=estimate)
     veh.arm()
+    crashes = CrashMonitor()
+    liftoff = LiftoffDetector() if plan.step.liftoff is not None else None
     sup = Supervisor(plan.safety)
     st0 = veh.reported
     origin = frames.ned_to_enu(st0.pos_ned_m) + np.asarray(reference_offset_enu_m, dtype=float)
@@ -76,7 +92,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     dt = 1.0 / state_rate_hz
     ts, es, kinds = [], [], []
     log: dict[str, list] = {k: [] for k in ("err", "thrust", "roll", "pitch", "tilt", "sat", "khat", "lifted",
-                                            "vel")}
+                                            "vel", "ground")}
     lag = max(0, int(round(delay_s * state_rate_hz)))
     queue: list = []
     while True:
@@ -88,11 +104,27 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
             q_wxyz=frames.q_ned_frd_to_enu_flu(s.q_wxyz),
             omega_flu_rad_s=frames.frd_to_flu(s.omega_frd_rad_s),
         )
-        lifted = not s.on_ground  # the plant's truth stands for the autopilot's landed state
+        # lifted off: the autopilot's landed state (its land detector, what EXTENDED_SYS_STATE
+        # reports) or, with a lift-off gate, the same decision the MAVLink flight makes
+        landed_state = LANDED_ON_GROUND if veh.landed else LANDED_IN_AIR
+        if liftoff is None:
+            lifted = landed_state != LANDED_ON_GROUND
+        else:
+            lifted = liftoff.update(float(state.pos_enu_m[2]), float(state.vel_enu_m_s[2]), landed_state)
+        texts = [text for _, text in veh.events]
+        veh.events.clear()
+        crash = crashes.update(s.t_s, tilt_of(state.q_wxyz), float(state.pos_enu_m[2] - origin[2]
+                                                                  + reference_offset_enu_m[2]),
+                               veh.armed, texts)
+        if crash is not None:
+            break
         if not step.started:
             step.reset(state, _ref(traj, 0.0, s.t_s, origin), lifted_off=lifted)
         tt = step.reference_time_s(s.t_s, lifted)
         if tt >= traj.duration_s:
+            break
+        if traj.segment_at(tt)[1] == "land" and (liftoff is None or liftoff.lifted) and veh.landed:
+            # touchdown: as the MAVLink flight does, the autopilot's own landing takes over
             break
         # with delay compensation the reference is the one at the time the command acts
         ahead = lag * dt if step.predicts else 0.0
@@ -116,7 +148,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         for key, val in (("err", err), ("thrust", out.thrust_norm), ("roll", r), ("pitch", p),
                          ("tilt", out.tilt_rad()), ("sat", out.saturated),
                          ("khat", out.diagnostics.khat), ("lifted", lifted),
-                         ("vel", state.vel_enu_m_s)):
+                         ("vel", state.vel_enu_m_s), ("ground", s.on_ground)):
             log[key].append(val)
         veh.step(dt)
     t = np.asarray(ts)
@@ -134,5 +166,9 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         tilt_cmd_rad=np.asarray(log["tilt"], dtype=float), saturated=np.asarray(log["sat"], dtype=bool),
         khat=np.asarray(log["khat"], dtype=float).reshape(-1, 3), lifted_off=np.asarray(log["lifted"], dtype=bool),
         vel_enu_m_s=np.asarray(log["vel"], dtype=float).reshape(-1, 3),
+        true_on_ground=np.asarray(log["ground"], dtype=bool),
+        result="crashed" if crash is not None else "ok", crash=crash,
     )
+    if crash is not None:
+        raise FlightCrashed(crash.message, metrics=out)
     return out

@@ -51,7 +51,9 @@ arming:
 # ArduCopter's EKF3 output: 26-46 mm RMS from the simulator's truth in calm hover [8.2]; its
 # LOCAL_POSITION_NED is very smooth (velocity residual after a 1 s fit 0.0001-0.001 m/s, position
 # 0.0001 m [log]). The delay was not measured (the clean flight has no cycle to read a phase
-# from): none is modelled.
+# from): none is modelled. On the ground, armed, EKF3 stays put: over the 2.5 s from arming to
+# lift-off the real log's height moved 0.05 mm and its climb rate read at most 0.0005 m/s [log],
+# so no ground drift is modelled.
 estimate:
   rate_hz: 400.0                  # ArduCopter's main loop rate (SCHED_LOOP_RATE 400)
   vel_noise_std_m_s: [0.0005, 0.0005, 0.0005]
@@ -83,3 +85,17 @@ autopilot_params:
   MC_YAWRATE_D: 0.0
   MC_YR_INT_LIM: 0.5
   MOT_THST_HOVER: 0.39            # as read on the real vehicle (it does not learn in GUIDED_NOGPS) [8.2]
+
+# ArduPilot's SITL quad has no landing gear: on the ground it is held level (SIM_Aircraft
+# GROUND_BEHAVIOR_NO_MOVEMENT zeroes roll and pitch), which hides a tip-over. The plant gives it
+# the Gazebo x500's gear (feet at x +-0.125, y +-0.132 m, 0.227 m below the centre of mass,
+# rotors at +-0.174 m; PX4-gazebo-models x500_base/model.sdf) scaled to its 0.1237 m arm
+# (assumed): tip angle atan(0.0889 / 0.1614) = 28.8 deg. Friction assumed (hard plastic feet on
+# concrete): static 0.6, kinetic 0.45. Leg deflection under the weight assumed 2 mm.
+landing_gear:
+  foot_x_m: 0.0889
+  foot_y_m: 0.0938
+  foot_z_m: 0.1614
+  friction_static: 0.6
+  friction_kinetic: 0.45
+  deflection_m: 0.002

@@ -6,6 +6,8 @@
 #   [MC]     PX4 v1.16 rc.mc_defaults and the mc_att_control / mc_rate_control parameter defaults
 #   [8.x]    shared/design/mavlink.md section 8 (measured on PX4 v1.16 SIH)
 #   [log]    docs/real-sitl/px4-v1.16-sih_paper_helix_fxt.csv (the shipped helix flown on it)
+#   [tko]    docs/real-sitl/px4-v1.16-sih_takeoff_*.csv (four take-offs with SIH's truth)
+#   [gz]     PX4-gazebo-models x500_base/model.sdf (the Gazebo x500's landing gear)
 name: sih_quadx
 mass_kg: 1.0                      # SIH_MASS [SIH]
 g_m_s2: 9.81                      # SIH uses WGS84 gravity at the home latitude, 9.81 at 47.4 deg [SIH]
@@ -58,7 +60,34 @@ estimate:
   vel_bias_std_m_s: [0.03, 0.03, 0.03]
   vel_bias_tau_s: 5.0
   att_noise_std_rad: [0.002, 0.002, 0.004]  # EKF2 attitude: small against the gyro noise (assumed)
+  # On the ground after arming, EKF2's estimate moves while the vehicle stands: height up to
+  # 0.16 m, climb rate up to 0.18 m/s read before the vehicle moves [8.4][tko]. Fitted by
+  # scripts/fit_ground_drift.py (maximum likelihood over the four ground phases, 1.3-2.9 s): a
+  # velocity error started at zero at arming, time constant fixed at 4 s (phases this short
+  # identify only the rate 2 sigma^2 / tau), sigma z 0.090 m/s, north 0.053, east 0.139 (the
+  # tilted take-offs leaned east-west; both taken as their RMS, 0.105); the height follows its
+  # integral, pulled back with 2.7 s (least squares, z). After lift-off EKF2 took the error out
+  # within about a second (0.16 -> 0 m in 1.2 s, 0.10 -> 0 m in 0.6 s) [tko]: 0.6 s.
+  ground_vel_drift_std_m_s: [0.105, 0.105, 0.090]
+  ground_vel_drift_tau_s: 4.0
+  ground_pos_tau_s: 2.7
+  ground_drift_release_tau_s: 0.6
 
 # PX4's attitude and rate loops: the plant's parameter table already holds the v1.16 MC_*
 # defaults that rc.mc_defaults leaves in place (MC_ROLL_P 6.5 as booted [8.1], MC_ROLLRATE_P 0.15,
 # I 0.2, D 0.003, K 1 ...) [MC]; MPC_THR_HOVER is set from hover_thrust above.
+
+# SIH v1.16 has no landing gear: its ground holds the position and lets the attitude follow the
+# torques (sih.cpp: the ground force cancels the sum of forces, the body rate is integrated on
+# the ground as in the air) [SIH], which is how the real log could stand at 35 deg of tilt on
+# the ground [8.4]. A real 1 kg quad X stands on legs: the Gazebo x500's gear (feet at x +-0.125,
+# y +-0.132 m, 0.227 m below the centre of mass, rotors at +-0.174 m) [gz] scaled to SIH's 0.2 m
+# arm (assumed): tip angle atan(0.1437 / 0.2609) = 28.8 deg. Friction assumed (hard plastic
+# feet on concrete): static 0.6, kinetic 0.45. Leg deflection under the weight assumed 2 mm.
+landing_gear:
+  foot_x_m: 0.1437
+  foot_y_m: 0.1517
+  foot_z_m: 0.2609
+  friction_static: 0.6
+  friction_kinetic: 0.45
+  deflection_m: 0.002

@@ -16,3 +16,18 @@ rotors:                           # position in body FRD [m], spin seen from abo
   - {x_m: -0.1768, y_m: -0.1768, spin: ccw}  # 2 rear left
   - {x_m: 0.1768, y_m: -0.1768, spin: cw}    # 3 front left
   - {x_m: -0.1768, y_m: 0.1768, spin: cw}    # 4 rear right
+
+# Landing gear of PX4's Gazebo x500 (PX4-gazebo-models x500_base/model.sdf): two skids, boxes
+# 0.25 m long at y = +-0.132 m whose lower edge is 0.2195 + 0.0075 m below the body origin (the
+# centre of mass); feet at their ends. Tip angle atan(0.125 / 0.227) = 28.8 deg (pitch; roll
+# 30.2 deg). Friction: Gazebo's ODE default Coulomb coefficient 1 (the model's empty
+# <friction><ode/>), one value, so static = kinetic. Leg deflection under the weight assumed 2 mm.
+# No estimate section: the plant reports the truth (a Gazebo EKF2's ground drift was not
+# measured).
+landing_gear:
+  foot_x_m: 0.125
+  foot_y_m: 0.132
+  foot_z_m: 0.227
+  friction_static: 1.0
+  friction_kinetic: 1.0
+  deflection_m: 0.002

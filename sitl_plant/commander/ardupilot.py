@@ -39,6 +39,7 @@ class ArduCommander(Commander):
 
     def __init__(self, vehicle: SimVehicle, ready_after_s: float = 4.5) -> None:
         super().__init__(vehicle, ready_after_s)
+        vehicle.set_autopilot("ardupilot")
         self.mode = "STABILIZE"
         self._vz_int = 0.0
         self._ap_takeoff = False
@@ -189,6 +190,9 @@ class ArduCommander(Commander):
             return
         self._fly_position(hold, dt_s)
 
+    def _spoolup_s(self) -> float:
+        return 0.0  # ArduCopter's arming delay and spool-up are the airframe's (ArmingModel)
+
     def _thrust_of_is_climb(self) -> bool:
         return not (int(self.params.get("GUID_OPTIONS", 0)) & 8)
 
@@ -219,7 +223,6 @@ class ArduCommander(Commander):
     def _land_detector(self) -> None:
         was_landing = self.mode == "LAND" and self._airborne
         super()._land_detector()
-        s = self.vehicle.state
-        if was_landing and self.armed and s.on_ground and self.t_s - self._t_contact >= 0.5:
+        if was_landing and self.armed and self.vehicle.land_detector.landed:
             self._disarm("Disarming motors: landed")
 

@@ -11,7 +11,11 @@ PX4 rules implemented (mavlink.md section 8.1, measured on PX4 v1.16):
 * in OFFBOARD, no setpoint for ``COM_OF_LOSS_T`` -> failsafe ``COM_OBL_RC_ACT`` (0: Position,
   which holds position);
 * auto-disarm ``COM_DISARM_LAND`` after landing and ``COM_DISARM_PRFLT`` without takeoff;
-* Position, Hold, Land and Takeoff fly with the built-in position controller.
+* Position, Hold, Land and Takeoff fly with the built-in position controller, which holds the
+  thrust at idle for ``COM_SPOOLUP_TIME`` after arming (PX4's take-off spool-up);
+* the landed state is the vehicle's land detector (:mod:`sitl_plant.detectors`: "not landed"
+  once the thrust leaves idle, mavlink.md 8.4), and what its crash reaction says and does
+  (lockdown, disarm) reaches the client as STATUSTEXT and HEARTBEAT.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as M
 
-from sitl_plant.autopilot import PositionControl, PositionSetpoint
+from sitl_plant.autopilot import PositionControl, PositionSetpoint, attitude_from_body_z
 from sitl_plant.commander.base import (
     ACCEPTED,
     DENIED,
@@ -67,6 +71,11 @@ _PX4_BY_CODE = {v: k for k, v in PX4_MODES.items()}
 
 
 
+def attitude_from_yaw(yaw_rad: float) -> np.ndarray:
+    """Level attitude (FRD -> NED) with heading ``yaw_rad``."""
+    return attitude_from_body_z((0.0, 0.0, 1.0), yaw_rad)
+
+
 def px4_custom_mode(main_mode: int, sub_mode: int = 0) -> int:
     """HEARTBEAT ``custom_mode`` of a PX4 mode: ``(sub_mode << 24) | (main_mode << 16)``."""
     return (sub_mode << 24) | (main_mode << 16)
@@ -101,8 +110,8 @@ class Commander:
         self._hold_sp: PositionSetpoint | None = None
         self._t_armed = 0.0
         self._airborne = False  # left the ground since arming
-        self._takeoff_detected = False
-        self._t_contact = 0.0  # plant time since which the body rests on the ground
+        self._takeoff_detected = False  # the land detector said "not landed" since arming
+        self._t_landed = 0.0  # plant time since which the land detector says landed
         self._takeoff_alt_ned_m = 0.0
         self.counters = {"setpoints": 0, "commands": 0}
         self.control_dt_s = 0.01
@@ -190,6 +199,7 @@ class Commander:
         self._t_armed = self.t_s
         self._airborne = not self.vehicle.state.on_ground
         self._takeoff_detected = self._airborne
+        self._t_landed = self.t_s
         self.vehicle.arm()
         self.pos_ctrl.reset()
         self._hold_here()
@@ -352,6 +362,15 @@ class Commander:
                         self._control(self.control_dt_s)
                 self._land_detector()
             v.advance(1)
+            if v.events:
+                for sev, text in v.events:
+                    self._event(text, sev)
+                v.events.clear()
+            if self.armed and not v.armed:
+                # the flight controller disarmed itself (crash reaction)
+                self.armed = False
+                self.failsafe = False
+                self.mode_before_land = None
 
     def _supervise(self) -> None:
         t = self.t_s
@@ -377,14 +396,12 @@ class Commander:
         if self.mode == "OFFBOARD" and self.sp is not None:
             sp = self.sp
             if sp.kind == "attitude":
+                v.climb_rate_control = False
                 v.set_attitude_target(sp.q_wxyz, sp.thrust, sp.yaw_rate_rad_s)
-                if sp.thrust >= 0.15:
-                    self._takeoff_detected = True  # PX4 v1.16: 0.15 already trips takeoff
                 return
             if sp.kind == "rates":
+                v.climb_rate_control = False
                 v.set_rate_target(sp.rates_frd_rad_s, sp.thrust)
-                if sp.thrust >= 0.15:
-                    self._takeoff_detected = True
                 return
             yaw = sp.yaw_rad if math.isfinite(sp.yaw_rad) else quat_to_euler_zyx(s.q_wxyz)[2]
             psp = PositionSetpoint(sp.pos_ned_m, sp.vel_ned_m_s, yaw)
@@ -405,6 +422,10 @@ class Commander:
                 self.mode = "HOLD"
             return
         if self.mode == "LAND":
+            if v.land_detector.landed:
+                # landed: PX4's position controller idles the motors until the disarm
+                v.set_attitude_target(s.q_wxyz, 0.0)
+                return
             target = np.array([hold.pos_ned_m[0], hold.pos_ned_m[1], math.nan])
             vz = self.params["MPC_LAND_SPEED"]
             self._fly_position(PositionSetpoint(target, np.zeros(3), hold.yaw_rad, vz), dt_s)
@@ -415,33 +436,45 @@ class Commander:
             return
         self._fly_position(hold, dt_s)
 
+    def _spoolup_s(self) -> float:
+        """Time after arming during which PX4's take-off holds the thrust at idle [s]."""
+        return float(self.params.get("COM_SPOOLUP_TIME", 0.0))
+
     def _fly_position(self, sp: PositionSetpoint, dt_s: float) -> None:
-        s = self.vehicle.reported  # the autopilot's own loops fly on its estimate
+        v = self.vehicle
+        v.climb_rate_control = True
+        s = v.reported  # the autopilot's own loops fly on its estimate
+        if self.t_s - self._t_armed < self._spoolup_s() and not self._airborne:
+            # PX4's take-off waits for the motors to spool up: thrust idle, level
+            self.pos_ctrl.reset()
+            v.set_attitude_target(attitude_from_yaw(sp.yaw_rad if math.isfinite(sp.yaw_rad) else 0.0), 0.0)
+            return
         q, thrust = self.pos_ctrl.update(s.pos_ned_m, s.vel_ned_m_s, sp, dt_s)
-        self.vehicle.set_attitude_target(q, thrust)
+        v.set_attitude_target(q, thrust)
 
     def _land_detector(self) -> None:
-        s = self.vehicle.state
+        """The landed state from the vehicle's land detector, with PX4's take-off and landing
+        states and its auto-disarm ``COM_DISARM_LAND`` after a landing that followed a take-off
+        detection."""
+        v = self.vehicle
+        s = v.state
         t = s.t_s
-        if not s.on_ground:
-            self._t_contact = t
-            if self.armed:
-                self._airborne = True
-                self._takeoff_detected = True
-        landed = s.on_ground and (t - self._t_contact) >= 0.5
+        det = v.land_detector
+        if not s.on_ground and self.armed:
+            self._airborne = True
         if not self.armed:
             self.landed_state = ON_GROUND if s.on_ground else IN_AIR
             return
-        if landed:
-            if self.in_air:
-                self._event("Landing detected")
+        if not det.landed:
+            self._takeoff_detected = True
+            self._t_landed = t
+        if det.landed:
             self.landed_state = ON_GROUND
-            if self._airborne and t - self._t_contact >= 0.5 + self.params["COM_DISARM_LAND"]:
+            if self._takeoff_detected and t - self._t_landed >= self.params["COM_DISARM_LAND"] > 0:
                 self._disarm("Disarmed by landing")
         elif self.mode == "TAKEOFF":
             self.landed_state = TAKEOFF_STATE
         elif self.mode == "LAND" and not s.on_ground:
             self.landed_state = LANDING_STATE
-        elif not s.on_ground:
+        else:
             self.landed_state = IN_AIR
-

@@ -108,23 +108,33 @@ def test_quadratic_thrust_model_option():
     assert 4 * af.rotor_max_thrust_n * 0.36 == pytest.approx(2.0 * 9.81, rel=1e-12)
 
 
-def test_vehicle_rests_on_the_ground_and_cannot_sink():
-    # GIVEN a vehicle on the ground with motors below hover
+def test_vehicle_stands_on_its_legs_and_cannot_sink():
+    # GIVEN a vehicle on the ground with motors at 2/3 of its weight (0.4 against hover 0.6)
     phys = Physics(X500)
+    gear = X500.gear
     s = phys.initial_state(yaw_rad=0.3)
     for _ in range(500):
         s = phys.step(s, MotorCommand(np.full(4, 0.4)), 1e-3)
-    # THEN it stays at z = 0, at rest, level, heading kept
+    # THEN it stands on its feet, the legs carrying the rest of the weight: at equilibrium each
+    # leg's compression is the deflection times the weight share left, so the centre of mass
+    # rises by deflection * 2/3 (1e-7 m: the spring-damper settling left after 0.5 s); at rest,
+    # level, heading kept
     assert s.on_ground
-    assert s.pos_ned_m[2] == 0.0
-    assert np.all(s.vel_ned_m_s == 0.0)
+    assert s.pos_ned_m[2] == pytest.approx(-gear.deflection_m * 0.4 / X500.hover_thrust, abs=1e-7)
+    assert np.allclose(s.vel_ned_m_s, 0.0, atol=1e-6)
+    assert quat_to_euler_zyx(s.q_wxyz)[0:2] == pytest.approx((0.0, 0.0), abs=1e-9)
     assert quat_to_euler_zyx(s.q_wxyz)[2] == pytest.approx(0.3, abs=1e-12)
-    # WHEN it falls from 1 m with motors off THEN it stops at the ground, not below
+    # WHEN it falls from 1 m with motors off THEN the legs stop it: they compress by less than
+    # 3 cm beyond their rest (4.4 m/s into critically damped legs), and it comes to rest
+    # standing, the centre of mass back at z = 0 within 0.1 mm
     s = PlantState(pos_ned_m=np.array([0.0, 0.0, -1.0]), on_ground=False)
-    for _ in range(1500):
+    deepest = -1.0
+    for _ in range(3000):
         s = phys.step(s, MotorCommand(np.zeros(4)), 1e-3)
-        assert s.pos_ned_m[2] <= 0.0
-    assert s.on_ground and s.pos_ned_m[2] == 0.0
+        deepest = max(deepest, float(s.pos_ned_m[2]))
+    assert 0.0 < deepest < 0.03
+    assert s.on_ground and s.pos_ned_m[2] == pytest.approx(0.0, abs=1e-4)
+    assert quat_to_euler_zyx(s.q_wxyz)[0:2] == pytest.approx((0.0, 0.0), abs=1e-9)
 
 
 def test_external_acceleration_acts_as_configured():

@@ -1,0 +1,171 @@
+"""Fit the estimate's ground drift to the real PX4 v1.16 SIH take-offs, then check the plant's.
+
+The four take-offs in ``docs/real-sitl/px4-v1.16-sih_takeoff_*.csv`` (PX4's own log, 50 Hz, with
+SIH's truth) show EKF2's estimate moving while the vehicle stands on the ground after arming.
+This script:
+
+1. cuts each log's ground phase: from arming to the first sample whose true position moved by
+   more than 2 mm;
+2. fits, per axis, a first-order Gauss-Markov velocity error started at zero at arming (the
+   model of ``ReportingModel.ground_vel_drift_*``) by maximum likelihood (a Kalman filter over
+   the logged velocity relative to its value at arming, with a small white measurement noise).
+   Segments of 1.3-2.9 s identify only the drift's rate ``2 sigma^2 / tau``; the time constant
+   is fixed (``--tau``) and sigma fitted;
+3. fits the pull-back of the position towards the truth (``dp/dt = v - p / tau_p``, least
+   squares over the pooled ground phases, z axis);
+4. prints what the logs show (largest height change, largest climb rate read on the ground) and
+   the same
+   statistics of the plant's ``sih_quadx`` estimate standing armed on the ground, over seeds.
+
+Usage::
+
+    python scripts/fit_ground_drift.py               # fit, then the plant over 40 seeds
+    python scripts/fit_ground_drift.py --seeds 200
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+LOGS = sorted((ROOT / "docs" / "real-sitl").glob("px4-v1.16-sih_takeoff_*.csv"))
+DT_S = 0.02
+MOVED_M = 0.002
+"""True displacement that ends the ground phase [m]."""
+WHITE_M_S = 0.003
+"""White noise of the logged velocity around its drift [m/s] (the fit's best on every axis)."""
+
+
+def load(path: Path) -> dict[str, np.ndarray]:
+    """Columns of one take-off log."""
+    a = np.genfromtxt(path, delimiter=",", names=True, dtype=None, encoding="utf-8")
+    return {n: np.asarray(a[n]) for n in a.dtype.names}
+
+
+def ground_phase(d: dict[str, np.ndarray]) -> np.ndarray:
+    """Mask of the samples from arming to the first true motion."""
+    t = d["t_since_arm_s"]
+    moved = (np.abs(d["true_z_m"]) > MOVED_M) | (np.hypot(d["true_x_m"], d["true_y_m"]) > MOVED_M)
+    t_move = t[np.argmax(moved & (t > 0))]
+    return (t >= 0) & (t < t_move)
+
+
+def ou_nll(seqs: list[np.ndarray], sigma: float, tau: float, white: float = WHITE_M_S) -> float:
+    """Negative log-likelihood of velocity sequences (each relative to its first sample) under a
+    Gauss-Markov process started at zero plus white noise."""
+    a = math.exp(-DT_S / tau)
+    q = sigma * sigma * (1 - a * a)
+    r = 2 * white * white  # the first sample's noise is in every difference
+    nll = 0.0
+    for v in seqs:
+        y = v - v[0]
+        g, p = 0.0, 0.0
+        for k in range(1, len(y)):
+            g, p = a * g, a * a * p + q
+            s = p + r
+            e = y[k] - g
+            nll += 0.5 * (math.log(2 * math.pi * s) + e * e / s)
+            kg = p / s
+            g += kg * e
+            p *= 1 - kg
+    return nll
+
+
+def fit_sigma(seqs: list[np.ndarray], tau: float) -> float:
+    """Maximum-likelihood sigma for a fixed tau (golden-section search on [0.005, 1] m/s)."""
+    lo, hi = math.log(0.005), math.log(1.0)
+    gr = (math.sqrt(5) - 1) / 2
+    c, d = hi - gr * (hi - lo), lo + gr * (hi - lo)
+    for _ in range(60):
+        if ou_nll(seqs, math.exp(c), tau) < ou_nll(seqs, math.exp(d), tau):
+            hi = d
+        else:
+            lo = c
+        c, d = hi - gr * (hi - lo), lo + gr * (hi - lo)
+    return math.exp(0.5 * (lo + hi))
+
+
+def pullback_tau(logs: list[dict]) -> float:
+    """Least-squares tau_p of ``dp/dt = v - p / tau_p`` on the z axis of the ground phases."""
+    num = den = 0.0
+    for d in logs:
+        m = ground_phase(d)
+        p = d["est_z_m"][m] - d["est_z_m"][m][0]
+        v = d["est_vz_m_s"][m]
+        dp = np.diff(p) / DT_S
+        vm = 0.5 * (v[1:] + v[:-1])
+        pm = 0.5 * (p[1:] + p[:-1])
+        num += float(np.sum((vm - dp) * pm))
+        den += float(np.sum(pm * pm))
+    return den / num if num > 0 else math.inf
+
+
+def log_stats(d: dict) -> tuple[float, float, float]:
+    """(ground phase [s], largest height change from arming, either way [m], largest |climb
+    rate| [m/s])."""
+    m = ground_phase(d)
+    t = d["t_since_arm_s"][m]
+    z = d["est_z_m"][m] - d["est_z_m"][m][0]
+    return float(t[-1]), float(np.max(np.abs(z))), float(np.max(np.abs(d["est_vz_m_s"][m])))
+
+
+def plant_stats(seed: int, duration_s: float) -> tuple[float, float]:
+    """The plant's sih_quadx standing armed on the ground at 0.3 x hover for ``duration_s``:
+    (largest reported height change from arming, either way [m], largest |reported climb rate|
+    [m/s]) at 30 Hz, the LOCAL_POSITION_NED rate."""
+    from sitl_plant.vehicle import SimVehicle
+
+    v = SimVehicle("sih_quadx", disturbance="none", seed=seed)
+    v.arm()
+    v.set_attitude_target([1.0, 0.0, 0.0, 0.0], 0.3 * v.airframe.hover_thrust)
+    z0 = -float(v.reported.pos_ned_m[2])
+    rise, climb = 0.0, 0.0
+    for _ in range(int(round(duration_s * 30))):
+        v.step(1 / 30)
+        r = v.reported
+        rise = max(rise, abs(-float(r.pos_ned_m[2]) - z0))
+        climb = max(climb, abs(float(r.vel_ned_m_s[2])))
+    return rise, climb
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--tau", type=float, default=4.0, help="fixed drift time constant [s]")
+    p.add_argument("--seeds", type=int, default=40, help="plant seeds for the check")
+    a = p.parse_args()
+    logs = [load(f) for f in LOGS]
+    if len(logs) != 4:
+        raise SystemExit(f"expected the four take-off logs in docs/real-sitl, found {len(logs)}")
+    print(f"ground phases (arming -> first true motion > {MOVED_M * 1e3:.0f} mm):")
+    stats = []
+    for f, d in zip(LOGS, logs, strict=True):
+        st = log_stats(d)
+        stats.append(st)
+        print(f"  {f.name}: {st[0]:.2f} s, largest height change {st[1]:.3f} m, largest |vz| {st[2]:.3f} m/s")
+    print(f"fit, velocity drift with tau fixed at {a.tau:g} s (NED x = north, y = east):")
+    for ax, col in (("x", "est_vy_m_s"), ("y", "est_vx_m_s"), ("z", "est_vz_m_s")):
+        seqs = [d[col][ground_phase(d)] for d in logs]
+        s = fit_sigma(seqs, a.tau)
+        print(f"  {ax}: sigma {s:.3f} m/s (drift rate 2 sigma^2 / tau = {2 * s * s / a.tau:.4f} m^2/s^3)")
+    print(f"  position pull-back tau_p (z): {pullback_tau(logs):.2f} s")
+    dur = [st[0] for st in stats]
+    rises, climbs = [], []
+    for seed in range(1, a.seeds + 1):
+        r, c = plant_stats(seed, dur[seed % len(dur)])
+        rises.append(r)
+        climbs.append(c)
+    q = lambda x: " / ".join(f"{v:.3f}" for v in np.percentile(x, [10, 50, 90]))  # noqa: E731
+    print(f"plant sih_quadx on the ground, {a.seeds} seeds, phases of the logs' durations "
+          "(10th / 50th / 90th percentile):")
+    print(f"  largest height change {q(rises)} m (logs: {' '.join(f'{s[1]:.3f}' for s in stats)})")
+    print(f"  largest |vz| {q(climbs)} m/s (logs: {' '.join(f'{s[2]:.3f}' for s in stats)})")
+
+
+if __name__ == "__main__":
+    main()

@@ -74,6 +74,17 @@ def contact_points(airframe) -> np.ndarray:
     return np.array(feet + hubs, dtype=float)
 
 
+def resting_gear(contacts: np.ndarray, pos_ned_m=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Contact state (:func:`physics_step`'s ``gear``) of a level vehicle standing at rest with
+    its centre of mass at ``pos_ned_m`` (z = 0): the four feet gripping where they stand, the
+    hubs off the ground. A start from it is exactly at rest (no settling of the legs)."""
+    gear = np.zeros((contacts.shape[0], 3))
+    if pos_ned_m[2] >= 0.0:
+        for i in range(N_FEET):
+            gear[i] = (pos_ned_m[0] + contacts[i, 0], pos_ned_m[1] + contacts[i, 1], 1.0)
+    return gear
+
+
 @kernel
 def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out, contacts, gear):
     """One semi-implicit Euler step (model of :mod:`sitl_plant.physics`); returns flags

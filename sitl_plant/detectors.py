@@ -86,16 +86,9 @@ class _Cached:
         return v
 
 
-class LandDetector:
-    """The autopilot's landed state (see the module docstring).
-
-    Parameters
-    ----------
-    autopilot : str
-        ``"px4"`` or ``"ardupilot"``.
-    params : ParamStore
-        Parameter table (PX4 names; read on every update, so PARAM_SET applies).
-    """
+class _AutopilotPart:
+    """One of the autopilot's decisions, for ``autopilot`` (``"px4"`` or ``"ardupilot"``), on the
+    parameter table ``params`` (PX4 names; PARAM_SET applies at the next update)."""
 
     def __init__(self, autopilot: str, params) -> None:
         if autopilot not in ("px4", "ardupilot"):
@@ -103,6 +96,21 @@ class LandDetector:
         self.autopilot = autopilot
         self.params = params
         self._p = _Cached(params)
+
+
+class LandDetector(_AutopilotPart):
+    """The autopilot's landed state (see the module docstring).
+
+    Parameters
+    ----------
+    autopilot : str
+        ``"px4"`` or ``"ardupilot"``.
+    params : ParamStore
+        Parameter table.
+    """
+
+    def __init__(self, autopilot: str, params) -> None:
+        super().__init__(autopilot, params)
         self.landed = True
         self.airborne = False  # off the ground since arming (plant truth)
         self.t_takeoff_s = math.nan  # last take-off detection [plant s]
@@ -194,23 +202,12 @@ class LandDetector:
         return None
 
 
-class CrashReaction:
-    """The autopilot's reaction to a tipped-over vehicle (see the module docstring).
-
-    Parameters
-    ----------
-    autopilot : str
-        ``"px4"`` or ``"ardupilot"``.
-    params : ParamStore
-        Parameter table.
-    """
+class CrashReaction(_AutopilotPart):
+    """The autopilot's reaction to a tipped-over vehicle (see the module docstring); parameters
+    as :class:`LandDetector`'s."""
 
     def __init__(self, autopilot: str, params) -> None:
-        if autopilot not in ("px4", "ardupilot"):
-            raise ValueError(f"autopilot must be px4 or ardupilot, got {autopilot!r}")
-        self.autopilot = autopilot
-        self.params = params
-        self._p = _Cached(params)
+        super().__init__(autopilot, params)
         self.reset()
 
     def reset(self) -> None:

@@ -26,7 +26,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sitl_plant._kernels import CONTACT, N_CONTACTS, N_X, contact_points, physics_constants, physics_step
+from sitl_plant._kernels import (
+    CONTACT,
+    N_CONTACTS,
+    N_X,
+    contact_points,
+    physics_constants,
+    physics_step,
+    resting_gear,
+)
 from sitl_plant.airframe import Airframe
 from sitl_plant.rotations import quat_to_euler_zyx
 
@@ -128,12 +136,15 @@ class Physics:
         self._pc = None
 
     def initial_state(self, yaw_rad: float = 0.0, pos_ned_m=(0.0, 0.0, 0.0)) -> PlantState:
-        """Vehicle at rest on the ground (or at ``pos_ned_m``), motors stopped."""
+        """Vehicle at rest standing on its feet (or at ``pos_ned_m``), motors stopped."""
         q = np.array([math.cos(yaw_rad / 2), 0.0, 0.0, math.sin(yaw_rad / 2)])
         pos = np.array(pos_ned_m, dtype=float)
+        c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+        feet = self.contacts.copy()
+        feet[:, 0], feet[:, 1] = c * self.contacts[:, 0] - s * self.contacts[:, 1], s * self.contacts[:, 0] + c * self.contacts[:, 1]
         return PlantState(
             pos_ned_m=pos, q_wxyz=q, rotor_thrust_n=np.zeros(self.airframe.n_rotors),
-            on_ground=bool(pos[2] >= 0.0),
+            on_ground=bool(pos[2] >= 0.0), gear_state=resting_gear(feet, pos),
         )
 
     def step(

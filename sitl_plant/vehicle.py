@@ -21,7 +21,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard_fxt.errors import UserError
-from sitl_plant._kernels import CONTACT, TIPPED, contact_points, period_records, physics_constants, run_period
+from sitl_plant._kernels import (
+    CONTACT,
+    TIPPED,
+    contact_points,
+    period_records,
+    physics_constants,
+    run_period,
+)
 from sitl_plant.airframe import Airframe, ReportingModel, load_airframe
 from sitl_plant.autopilot import AttitudeControl, Mixer, RateControl
 from sitl_plant.detectors import CrashReaction, LandDetector
@@ -29,7 +36,6 @@ from sitl_plant.estimate import Estimator
 from sitl_plant.params import PX4_DEFAULTS, ParamStore
 from sitl_plant.physics import CALM, ExternalInput, Physics, PlantState, pack_state, unpack_state
 from sitl_plant.rotations import enu_to_ned, flu_to_frd, quat_normalize
-
 
 _LEVELISH = math.sin(math.radians(30.0) / 2) ** 2
 """``qx^2 + qy^2`` of a 30 deg tilt: below it no roll or pitch reaches PX4's 60 deg failure limit."""

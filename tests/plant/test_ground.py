@@ -406,3 +406,52 @@ def test_x500_and_arducopter_estimates_have_no_ground_drift(name):
     # in its real log (0.05 mm, 0.0005 m/s): neither has a ground drift term
     m = load_airframe(name).estimate
     assert m.ground_vel_drift_std_m_s == (0.0, 0.0, 0.0)
+
+
+# ---------------------------------------------------------------------------------- on the link
+def test_a_crash_goes_out_as_statustext_and_into_the_truth_log(tmp_path):
+    """GIVEN the MAVLink server over real UDP on loopback with its truth log, PX4 commander in
+    OFFBOARD, armed, streamed 35 deg of roll at half hover thrust
+    WHEN the plant runs 4 s of plant time
+    THEN the client receives PX4's "Critical failure detected: lockdown" (EMERGENCY), the truth
+    log's ``crashed`` column turns 1 from the crash on, and ``events.csv`` holds the crash
+    (tilt, tip angle, thrust) and the STATUSTEXTs sent."""
+    import csv
+
+    from pymavlink import mavutil
+
+    from sitl_plant.server import MavlinkServer
+    from sitl_plant.transport import UdpTransport
+    from sitl_plant.truthlog import TruthLog
+
+    client = mavutil.mavlink_connection("udpin:127.0.0.1:24101", source_system=255)
+    c = Commander(SimVehicle("sih_quadx", disturbance="none"), ready_after_s=0.0)
+    srv = MavlinkServer(c, UdpTransport(("127.0.0.1", 24100), ("127.0.0.1", 24101)),
+                        truth_log=TruthLog(tmp_path))
+    try:
+        c.set_mode("OFFBOARD")
+        c.on_attitude_target(7, _roll_q(35.0), (0, 0, 0), 0.5 * 0.4905)
+        c.cmd_arm(True)
+        texts = []
+        for k in range(4000):
+            if k % 20 == 0:
+                c.on_attitude_target(7, _roll_q(35.0), (0, 0, 0), 0.5 * 0.4905)
+                # read as a client does, so the socket's buffer never overflows
+                while (m := client.recv_match(blocking=False)) is not None:
+                    if m.get_type() == "STATUSTEXT":
+                        texts.append((m.severity, m.text))
+            srv._tick(1e-3)
+    finally:
+        srv.truth_log.close()
+        srv.transport.close()
+        client.close()
+    assert (0, "Critical failure detected: lockdown") in texts  # MAV_SEVERITY_EMERGENCY
+    rows = list(csv.DictReader(open(tmp_path / "truth.csv")))
+    t_crash = c.vehicle.crash_t_s
+    assert all(r["crashed"] == ("1" if float(r["t_s"]) >= t_crash + 0.01 else r["crashed"]) for r in rows)
+    assert rows[0]["crashed"] == "0" and rows[-1]["crashed"] == "1"
+    events = list(csv.DictReader(open(tmp_path / "events.csv")))
+    crash = [e for e in events if e["severity"] == "-1"]
+    assert len(crash) == 1 and "tipped over on the ground" in crash[0]["text"]
+    assert float(crash[0]["t_s"]) == pytest.approx(t_crash, abs=1e-3)
+    assert "Critical failure detected: lockdown" in [e["text"] for e in events]

@@ -1,0 +1,95 @@
+"""The take-off of the bundled sih_quadx as ``offboard-fxt demo --airframe sih_quadx`` flies it:
+nothing that needs air while the vehicle stands on the ground.
+
+On real PX4 v1.16 SIH (``docs/real-sitl/px4-v1.16-sih_takeoff_*.csv``) the landed state clears as
+soon as the thrust leaves idle and EKF2's estimate drifts while the vehicle stands; released on
+that, the loop commanded 29-35 deg of tilt on the ground before the vehicle really lifted off.
+The plant models both (its land detector and its estimate's ground drift) and a vehicle on legs
+that tips over. Target (the take-off work): at most 3 deg of tilt commanded between arming and
+the true lift-off (plant truth), and no crash.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from offboard_fxt.errors import FlightCrashed, FlightError
+from offboard_fxt.link.pymavlink_link import PymavlinkLink
+from offboard_fxt.mission.loader import load_mission
+from offboard_fxt.runtime.flight import Flight
+from offboard_fxt.runtime.inprocess import fly_in_process
+from offboard_fxt.runtime.plan import plan_from_mission
+from offboard_fxt.runtime.plant_process import PlantProcess, free_port
+
+ROOT = Path(__file__).resolve().parents[2]
+DEMO_MISSION = ROOT / "missions" / "paper_helix.yaml"
+GROUND_TILT_MAX_DEG = 3.0
+"""Largest tilt the loop may command before the true lift-off [deg] (the take-off target)."""
+
+
+def _demo_plan():
+    # what `offboard-fxt demo --airframe sih_quadx` flies: the default mission with the bundled
+    # sih_quadx vehicle (gains auto, observer auto, the shipped loop options)
+    return plan_from_mission(load_mission(str(DEMO_MISSION), vehicle="sih_quadx"))
+
+
+def _ground_tilt_deg(out: dict) -> float:
+    """Largest commanded tilt from arming to the first tick the plant's truth is off the ground."""
+    on = np.asarray(out["true_on_ground"], dtype=bool)
+    n = int(np.argmax(~on)) if (~on).any() else on.size
+    return float(np.degrees(np.max(out["tilt_cmd_rad"][:n]))) if n else 0.0
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_sih_quadx_commands_no_tilt_on_the_ground_before_lift_off_in_process(seed):
+    # GIVEN the demo's flight on sih_quadx in process, calm air (the real SITL had no wind)
+    try:
+        out = fly_in_process(_demo_plan(), disturbance="none", airframe="sih_quadx", seed=seed)
+        crash = None
+    except FlightCrashed as exc:
+        out, crash = exc.metrics, str(exc)
+    tilt = _ground_tilt_deg(out)
+    # THEN no crash, and no more than 3 deg of tilt commanded while it stands on the ground
+    assert crash is None, crash
+    assert tilt <= GROUND_TILT_MAX_DEG, f"{tilt:.1f} deg commanded on the ground before the true lift-off"
+
+
+def _tilt_of(qw: float, qx: float, qy: float, qz: float) -> float:
+    n = qw * qw + qx * qx + qy * qy + qz * qz
+    return math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (qx * qx + qy * qy) / n))))
+
+
+def test_sih_quadx_commands_no_tilt_on_the_ground_before_lift_off_over_mavlink(tmp_path):
+    # GIVEN the same vehicle and loop over MAVLink against sitl-plant (its truth log on), the
+    # demo's take-off (its take-off segment, then a short hold and the landing), calm air
+    mission = tmp_path / "takeoff.yaml"
+    text = DEMO_MISSION.read_text()
+    head, _, _ = text.partition("segments:")
+    mission.write_text(head + "segments:\n  - {type: takeoff, height_m: 1.0, speed_m_s: 0.5}\n"
+                       "  - {type: hold, duration_s: 1.0}\n  - {type: land, speed_m_s: 0.5}\n")
+    plan = plan_from_mission(load_mission(str(mission), vehicle="sih_quadx"))
+    port, plant_port = free_port(), free_port()
+    logs = tmp_path / "plant"
+    args = ["--speed", "2", "--quiet", "--airframe", "sih_quadx", "--disturbance", "none",
+            "--log", str(logs), "--seed", "1"]
+    error = None
+    with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", args, log_file=tmp_path / "plant.log"):
+        try:
+            Flight(PymavlinkLink(f"udpin://127.0.0.1:{port}"), plan, tmp_path / "log").run()
+        except FlightError as exc:
+            error = str(exc)
+    truth = list(csv.DictReader(open(logs / "truth.csv")))
+    sent = [r for r in csv.DictReader(open(logs / "setpoints.csv")) if r["msg"] == "SET_ATTITUDE_TARGET"]
+    t_arm = next(float(r["t_s"]) for r in truth if r["armed"] == "1")
+    t_lift = next(float(r["t_s"]) for r in truth if float(r["t_s"]) > t_arm and r["on_ground"] == "0")
+    tilt = max((_tilt_of(*(float(r[k]) for k in ("qw", "qx", "qy", "qz"))) for r in sent
+                if t_arm <= float(r["t_s"]) < t_lift), default=0.0)
+    crashed = any(r["crashed"] == "1" for r in truth)
+    # THEN no crash, and no more than 3 deg of tilt sent while it stood on the ground
+    assert not crashed and error is None, error
+    assert tilt <= GROUND_TILT_MAX_DEG, f"{tilt:.1f} deg sent on the ground before the true lift-off"

@@ -68,18 +68,16 @@ CONFIGS = ("before", "after")
 LEGACY_MISSION = ROOT / "tests" / "plant" / "missions" / "paper_helix_legacy.yaml"
 """Today's configuration (pinned for the plant's signature test): the ``before`` column."""
 
-SPECTRUM_MIN_HZ = 1.0
-"""Peaks are looked for above this frequency [Hz]."""
-SPECTRUM_PEAK_DB = 10.0
-"""A peak more than this over its neighbourhood fails the check [dB]."""
-SPECTRUM_NEIGHBOURHOOD_HZ = 1.0
-"""Half-width of the neighbourhood whose median PSD a bin is compared with [Hz]."""
-THRUST_PEAK_FLOOR_PCT_HOVER = 0.5
-"""A thrust peak counts only if its RMS amplitude is at least this % of the hover thrust: a very
-smooth command's PSD falls to ~1e-13 /Hz, where a 0.02 % tick-to-tick ripple (measured on x500,
-figure8) stands 12 dB over its neighbourhood without being anything a motor would feel."""
-TILT_PEAK_FLOOR_DEG = 0.2
-"""The same floor for the tilt command's peaks [deg RMS]."""
+# the spectrum check and its floors are the study's (one implementation)
+from offboard_fxt.study.metrics import (  # noqa: E402
+    SPECTRUM_MIN_HZ,
+    SPECTRUM_NEIGHBOURHOOD_HZ,
+    SPECTRUM_PEAK_DB,
+    THRUST_PEAK_FLOOR_PCT_HOVER,
+    TILT_PEAK_FLOOR_DEG,
+    spectrum_peak,
+)
+
 STEP_M = 1.0
 """Size of the saturated-start reference step [m]."""
 STEP_END_MARGIN_S = 0.5
@@ -330,51 +328,6 @@ def fly_job(job: dict) -> dict:
 
 
 # ------------------------------------------------------------------------------------ metrics
-def spectrum_peak(t_s, x, *, floor_rms: float = 0.0, fmin_hz: float = SPECTRUM_MIN_HZ,
-                  half_width_hz: float = SPECTRUM_NEIGHBOURHOOD_HZ) -> dict:
-    """Largest excess of a PSD bin above ``fmin_hz`` over the median of its neighbourhood,
-    among bins whose RMS amplitude (PSD x Hann noise bandwidth) is at least ``floor_rms``.
-
-    The series is resampled on a uniform grid at its median tick rate (vehicle time), then
-    ``scipy.signal.welch`` (Hann, 4 s segments, half overlap).
-
-    Returns
-    -------
-    dict
-        ``excess_db`` (largest counted bin / neighbourhood median, dB; -inf if none counts),
-        ``freq_hz`` and ``rms`` of that bin, ``raw_excess_db`` / ``raw_freq_hz`` / ``raw_rms``
-        without the floor, ``fs_hz`` the resampling rate (NaN entries when too short).
-    """
-    from scipy.signal import welch
-
-    t = np.asarray(t_s, dtype=float)
-    x = np.asarray(x, dtype=float)
-    good = np.isfinite(t) & np.isfinite(x)
-    t, x = t[good], x[good]
-    if t.size < 64 or t[-1] - t[0] < 8.0:
-        return {"excess_db": math.nan, "freq_hz": math.nan, "rms": math.nan, "raw_excess_db": math.nan,
-                "raw_freq_hz": math.nan, "raw_rms": math.nan, "fs_hz": math.nan}
-    fs = 1.0 / float(np.median(np.diff(t)))
-    grid = np.arange(t[0], t[-1], 1.0 / fs)
-    xu = np.interp(grid, t, x)
-    f, p = welch(xu - xu.mean(), fs=fs, nperseg=min(xu.size, int(4 * fs)), detrend="linear")
-    p = np.maximum(p, 1e-30)
-    df = f[1] - f[0]
-    best = raw = (-math.inf, math.nan, math.nan)
-    for i in np.nonzero(f > fmin_hz)[0]:
-        near = (np.abs(f - f[i]) <= half_width_hz) & (np.abs(f - f[i]) > 1.5 * df) & (f > 0)
-        if near.sum() < 2:
-            continue
-        ex = 10.0 * math.log10(p[i] / float(np.median(p[near])))
-        rms = math.sqrt(p[i] * 1.5 * df)  # Hann window: equivalent noise bandwidth 1.5 bins
-        if ex > raw[0]:
-            raw = (ex, float(f[i]), rms)
-        if rms >= floor_rms and ex > best[0]:
-            best = (ex, float(f[i]), rms)
-    return {"excess_db": best[0], "freq_hz": best[1], "rms": best[2], "raw_excess_db": raw[0],
-            "raw_freq_hz": raw[1], "raw_rms": raw[2], "fs_hz": fs}
-
-
 def _tracking_mask(seg) -> np.ndarray:
     seg = np.asarray(seg, dtype=object)
     idx = np.nonzero(seg == "takeoff")[0]

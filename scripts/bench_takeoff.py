@@ -1,6 +1,6 @@
 """The first seconds on the airframe family: take-off from the ground and starts off the reference.
 
-Flies the shipped helix in process (``offboard_fxt.runtime.inprocess.fly_in_process``: the plant,
+Flies the shipped helix in process (``offboard_fxt.flights.mission.fly_in_process``: the plant,
 its reporting model and the runtime's lift-off decision, no sockets) per airframe of the family
 (x500, sih_quadx, arducopter_quad and the generated members lag80 and tw1.6, each with its own
 vehicle section, ``gains: auto``, ``observer: auto``, the case-1 disturbance) and per start:
@@ -133,7 +133,7 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
         log_root: str | None = None) -> dict:
     """One flight (in process, or over MAVLink against sitl-plant) and its first-seconds
     figures."""
-    from offboard_fxt.runtime.inprocess import fly_in_process
+    from offboard_fxt.flights.mission import fly_in_process
 
     af, plan = _plan(airframe)
     obs = plan.make_step().controller.observer.params

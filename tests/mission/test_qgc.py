@@ -297,7 +297,7 @@ def test_imported_plan_flies_well_on_the_x500_in_process():
     THEN it tracks within 3 cm RMS. Measured: 0.011 m; the earlier conversion (paper gains, hover
     0.5) flew the same plan at 0.109 m RMS, and the issue measured 0.119 m with 1303 saturated
     ticks over MAVLink."""
-    from offboard_fxt.runtime.inprocess import fly_in_process
+    from offboard_fxt.flights.mission import fly_in_process
     from offboard_fxt.runtime.plan import plan_from_mission
 
     m = mission_from_text(PLAN, open(PLAN, encoding="utf-8").read())

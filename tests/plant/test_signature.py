@@ -5,7 +5,7 @@ A plant that cannot show a failure that exists cannot prove its fix. Flown on re
 gains limit-cycles: thrust bang-bang at 3.05-3.28 Hz (thrust std 0.31), 38 % saturated ticks,
 the vertical acceleration 81.6-86.8 deg behind the thrust command at the cycle frequency
 (:func:`sitl_plant.analysis.limit_cycle` on the helix segment, the tracking and the landing
-phases; the issue quotes 79-81 deg by its own method). The flights here are in process (``offboard_fxt.runtime.inprocess``,
+phases; the issue quotes 79-81 deg by its own method). The flights here are in process (``offboard_fxt.flights.mission``,
 the plant's reported estimate at 30 Hz, no link impairment), deterministic and a few seconds long;
 the controller configuration is pinned in ``tests/plant/missions/paper_helix_legacy.yaml``.
 """
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from offboard_fxt.mission.loader import load_mission
-from offboard_fxt.runtime.inprocess import fly_in_process
+from offboard_fxt.flights.mission import fly_in_process
 from offboard_fxt.runtime.plan import plan_from_mission
 from sitl_plant.analysis import limit_cycle
 

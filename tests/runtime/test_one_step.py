@@ -62,7 +62,7 @@ def test_in_process_flight_sends_exactly_what_control_step_computes(monkeypatch)
     WHEN it flies THEN every setpoint the plant receives is the normalized thrust and attitude
     of a ControlStep.update, and a fresh step fed the same inputs gives the same outputs."""
     from offboard_fxt import frames
-    from offboard_fxt.runtime.inprocess import fly_in_process
+    from offboard_fxt.flights.mission import fly_in_process
     from sitl_plant.vehicle import SimVehicle
 
     rec = _Recorder(monkeypatch)

@@ -1,0 +1,195 @@
+"""The same mission, same controller and same plant model, in-process: no sockets, no clock.
+
+The reference for "how much does MAVLink cost": states are sampled at the telemetry rate the
+plant streams (LOCAL_POSITION_NED, 30 Hz), converted with the same frames functions, and each
+setpoint reaches the plant's inner loop at once. The states are what the plant reports (its
+airframe's estimate: noise, wander, delay; the truth for an airframe without one). The plant
+(``sitl_plant.vehicle.SimVehicle``) is imported only when this runs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from offboard_fxt import frames
+from offboard_fxt.control.robust import TouchdownDetector
+from offboard_fxt.control.step import tilt_of
+from offboard_fxt.errors import FlightError
+from offboard_fxt.link.setpoint import encode_step_output
+from offboard_fxt.runtime.flight import FlightPlan
+from offboard_fxt.runtime.flightlog import takeoff_metrics, tracking_metrics
+from offboard_fxt.runtime.supervisor import Supervisor
+from offboard_fxt.types import Reference, VehicleState
+
+
+def _ref(traj, tt: float, t_s: float, origin) -> Reference:
+    r = traj.sample(tt)
+    return Reference(t_s=t_s, pos_enu_m=np.asarray(r.pos_enu_m) + origin, vel_enu_m_s=r.vel_enu_m_s,
+                     acc_enu_m_s2=r.acc_enu_m_s2, yaw_rad=r.yaw_rad, yaw_rate_rad_s=r.yaw_rate_rad_s,
+                     yaw_acc_rad_s2=r.yaw_acc_rad_s2, jerk_enu_m_s3=r.jerk_enu_m_s3)
+
+
+def plant_accel_up(veh, rng) -> float:
+    """The accelerometer's vertical specific force [m/s^2] (ENU up, +g at rest) of an
+    in-process plant, with the airframe's IMU noise (body z, armed while the rotors give
+    thrust), as its HIGHRES_IMU would report it."""
+    s = veh.state
+    f_up = veh.airframe.g_m_s2 - float(s.accel_ned_m_s2[2])
+    imu = veh.airframe.imu_noise
+    if imu is not None:
+        on = float(np.sum(s.rotor_thrust_n)) > 0.0
+        f_up += float((imu.accel_std_m_s2 if on else imu.accel_std_idle_m_s2)[2]) * rng.standard_normal()
+    return f_up
+
+
+def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 1,
+                   state_rate_hz: float = 30.0, airframe: str | None = None,
+                   delay_s: float = 0.0, reference_offset_enu_m=(0.0, 0.0, 0.0),
+                   estimate=None) -> dict:
+    """Fly ``plan`` on an in-process SimVehicle and return the tracking metrics.
+
+    Parameters
+    ----------
+    plan : FlightPlan
+        Mission plan (controller, trajectory, thrust model, limits).
+    disturbance : str
+        Plant disturbance (``none``, ``case1``, ``case2``, ``wind:...``).
+    seed : int
+        Disturbance seed.
+    state_rate_hz : float
+        Rate of state samples and controller updates [Hz] (the plant's position stream rate).
+    airframe : str, optional
+        Plant airframe (default x500).
+    delay_s : float
+        Transport delay of every setpoint [s] (rounded to whole state periods), to see what a
+        given link delay costs.
+    reference_offset_enu_m : array_like (3,)
+        Shift of the whole mission from the arming position [m]: a start with that position
+        error (the saturated-start case).
+    estimate : sitl_plant.airframe.ReportingModel, optional
+        What the plant reports (default: the airframe's own reporting model).
+
+    Returns
+    -------
+    dict
+        :func:`~offboard_fxt.runtime.flightlog.tracking_metrics` after takeoff, ``takeoff``
+        (:func:`~offboard_fxt.runtime.flightlog.takeoff_metrics`), ``saturated_ticks``, and per
+        tick arrays: ``t_s``, ``err_m``, ``err_enu_m`` (N, 3), ``segment``, ``thrust_norm``,
+        ``roll_cmd_rad``, ``pitch_cmd_rad``, ``tilt_cmd_rad``, ``saturated``, ``khat`` (N, 3),
+        ``lifted_off``, ``vel_enu_m_s`` (N, 3, the velocity the controller saw),
+        ``true_height_m`` (the plant's true height above the arming point), and
+        ``t_liftoff_s`` (vehicle time of the lift-off decision, NaN without a gate), ``dhat``
+        (N, 3, the observer's estimate [m/s^2]), ``t_touchdown_s`` (the touchdown decision,
+        NaN if none) and ``tilt_after_touchdown_deg`` (the plant's true tilt in the 2 s after
+        it, at idle).
+    """
+    from sitl_plant.vehicle import SimVehicle
+
+    veh = SimVehicle(airframe, disturbance=disturbance, seed=seed, estimate=estimate)
+    veh.arm()
+    sup = Supervisor(plan.safety)
+    st0 = veh.reported
+    truth_z0 = -float(veh.state.pos_ned_m[2])
+    origin = frames.ned_to_enu(st0.pos_ned_m) + np.asarray(reference_offset_enu_m, dtype=float)
+    q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
+    traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
+    step = plan.make_step()
+    dt = 1.0 / state_rate_hz
+    ts, es, kinds = [], [], []
+    log: dict[str, list] = {k: [] for k in ("err", "thrust", "roll", "pitch", "tilt", "sat", "khat", "lifted",
+                                            "vel", "truth_z", "dhat")}
+    lag = max(0, int(round(delay_s * state_rate_hz)))
+    queue: list = []
+    gate = plan.step.liftoff
+    det = gate.detector(plan.thrust.g_m_s2) if gate is not None else None
+    imu_rng = np.random.default_rng([int(seed), 0x1A1])
+    thrust_frac = 0.0
+    t_lift = np.nan
+    touchdown = TouchdownDetector()
+    t_td = np.nan
+    post_tilt = 0.0
+    while True:
+        s = veh.reported
+        state = VehicleState(
+            t_s=s.t_s,
+            pos_enu_m=frames.ned_to_enu(s.pos_ned_m),
+            vel_enu_m_s=frames.ned_to_enu(s.vel_ned_m_s),
+            q_wxyz=frames.q_ned_frd_to_enu_flu(s.q_wxyz),
+            omega_flu_rad_s=frames.frd_to_flu(s.omega_frd_rad_s),
+        )
+        if det is None:
+            lifted = not s.on_ground  # no gate: the plant's truth stands for the landed state
+        else:
+            # the decision the MAVLink runtime makes, on what the plant reports
+            lifted = det.update(s.t_s, float(state.pos_enu_m[2]), float(state.vel_enu_m_s[2]),
+                                thrust_frac, plant_accel_up(veh, imu_rng))
+            if lifted and np.isnan(t_lift):
+                t_lift = s.t_s
+        if not step.started:
+            step.reset(state, _ref(traj, 0.0, s.t_s, origin), lifted_off=lifted)
+        tt = step.reference_time_s(s.t_s, lifted,
+                                   lambda: traj.time_at_rise(float(state.pos_enu_m[2] - origin[2])))
+        if tt >= traj.duration_s:
+            break
+        if (det is not None and lifted and traj.segment_at(tt)[1] == "land"
+                and touchdown.update(s.t_s, float(state.vel_enu_m_s[2]), thrust_frac,
+                                     float(state.pos_enu_m[2] - _ref(traj, tt, s.t_s, origin).pos_enu_m[2]))):
+            # as the MAVLink runtime: level at idle thrust; the plant stands 2 s on the ground
+            t_td = s.t_s
+            q_idle = frames.q_enu_flu_to_ned_frd(frames.euler_zyx_to_quat(
+                0.0, 0.0, frames.quat_to_euler_zyx(state.q_wxyz)[2]))
+            for _ in range(int(round(2.0 * state_rate_hz))):
+                veh.set_attitude_target(q_idle, 0.0)
+                veh.step(dt)
+                post_tilt = max(post_tilt, math.degrees(tilt_of(frames.q_ned_frd_to_enu_flu(veh.state.q_wxyz))))
+            break
+        # with delay compensation the reference is the one at the time the command acts
+        ahead = lag * dt if step.predicts else 0.0
+        ref = _ref(traj, tt + ahead, s.t_s, origin)
+        out = step.update(state, ref, delay_s=lag * dt, lifted_off=lifted)
+        sp = encode_step_output(out, rate_feedforward=plan.runtime.rate_feedforward)
+        fault = sup.check_command(out.q_wxyz, out.thrust_norm)
+        if fault is not None:
+            raise FlightError(f"in-process flight: {fault.message}")
+        thrust_frac = out.thrust_n / plan.thrust.hover_force_n
+        queue.append(sp)
+        if len(queue) > lag:
+            sent = queue.pop(0)
+            veh.set_attitude_target(sent.q_wxyz_ned_frd, sent.thrust_norm)
+        # the tracking error is against the reference of the state's own time
+        ref_now = _ref(traj, tt, s.t_s, origin) if ahead > 0.0 else ref
+        err = state.pos_enu_m - ref_now.pos_enu_m - step.reference_offset_enu_m
+        ts.append(s.t_s)
+        es.append(float(np.linalg.norm(err)))
+        kinds.append(traj.segment_at(tt)[1])
+        r, p, _ = frames.quat_to_euler_zyx(out.q_wxyz)
+        for key, val in (("err", err), ("thrust", out.thrust_norm), ("roll", r), ("pitch", p),
+                         ("tilt", out.tilt_rad()), ("sat", out.saturated),
+                         ("khat", out.diagnostics.khat), ("lifted", lifted),
+                         ("vel", state.vel_enu_m_s),
+                         ("truth_z", -float(veh.state.pos_ned_m[2]) - truth_z0),
+                         ("dhat", out.diagnostics.dhat)):
+            log[key].append(val)
+        veh.step(dt)
+    t = np.asarray(ts)
+    e = np.asarray(es)
+    k = np.asarray(kinds, dtype=object)
+    mask = np.zeros(t.size, dtype=bool)
+    idx = np.nonzero(k == "takeoff")[0]
+    mask[(idx[-1] + 1 if idx.size else 0):] = True
+    out = tracking_metrics(t, e, mask, plan.runtime.settle_band_m)
+    err3 = np.asarray(log["err"], dtype=float).reshape(-1, 3)
+    out.update(
+        takeoff=takeoff_metrics(t, e, err3[:, 2], k), saturated_ticks=step.saturated_ticks,
+        t_s=t, err_m=e, err_enu_m=err3, segment=k, thrust_norm=np.asarray(log["thrust"], dtype=float),
+        roll_cmd_rad=np.asarray(log["roll"], dtype=float), pitch_cmd_rad=np.asarray(log["pitch"], dtype=float),
+        tilt_cmd_rad=np.asarray(log["tilt"], dtype=float), saturated=np.asarray(log["sat"], dtype=bool),
+        khat=np.asarray(log["khat"], dtype=float).reshape(-1, 3), lifted_off=np.asarray(log["lifted"], dtype=bool),
+        vel_enu_m_s=np.asarray(log["vel"], dtype=float).reshape(-1, 3),
+        true_height_m=np.asarray(log["truth_z"], dtype=float), t_liftoff_s=float(t_lift),
+        dhat=np.asarray(log["dhat"], dtype=float).reshape(-1, 3),
+        t_touchdown_s=float(t_td), tilt_after_touchdown_deg=post_tilt,
+    )
+    return out

@@ -328,3 +328,61 @@ def warm_up() -> None:
     physics_step(x, False, u, 1e-3, tc, pc, ext[0], np.zeros(N_X), np.zeros(3))
     rate_update(np.zeros(3), np.zeros(3), 2e-3, False, np.zeros(3), np.zeros((3, 5)), np.zeros(10), np.zeros(3))
     mixer_allocate(0.5, np.zeros(3), mix, 0.0, np.zeros(4), np.zeros(3))
+
+
+@kernel
+def attitude_rate_setpoint(q, qd, yawspeed_ff_rad_s, ap, out):
+    """Body-rate setpoint FRD [rad/s] of :class:`sitl_plant.autopilot.AttitudeControl` (PX4
+    ``AttitudeControl``: the thrust direction corrected first, yaw blended in with its weight)
+    for attitude ``q`` and setpoint ``qd`` (both FRD -> NED) into ``out`` (3).
+
+    ``ap`` (7): ``MC_ROLL_P``, ``MC_PITCH_P``, ``MC_YAW_P``, ``MC_YAW_WEIGHT`` and the three rate
+    limits ``MC_*RATE_MAX`` [rad/s].
+    """
+    yaw_w = min(max(ap[3], 0.0), 1.0)
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    ax, ay, az = 2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)
+    bx = 2 * (qd[1] * qd[3] + qd[0] * qd[2])
+    by = 2 * (qd[2] * qd[3] - qd[0] * qd[1])
+    bz = 1 - 2 * (qd[1] * qd[1] + qd[2] * qd[2])
+    # shortest rotation taking the body z axis to the setpoint's (PX4 Quatf(a, b))
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    dt = ax * bx + ay * by + az * bz
+    if dt < -1.0 + 1e-5:
+        # opposite vectors: half a turn about an axis perpendicular to a
+        if abs(ax) < abs(ay):
+            px, py, pz = 1.0, 0.0, 0.0
+        else:
+            px, py, pz = 0.0, 1.0, 0.0
+        r0, r1, r2, r3 = 0.0, ay * pz - az * py, az * px - ax * pz, ax * py - ay * px
+    else:
+        r0, r1, r2, r3 = dt + 1.0, cx, cy, cz
+    n = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3)
+    r0, r1, r2, r3 = r0 / n, r1 / n, r2 / n, r3 / n
+    if abs(r1) > 1 - 1e-5 or abs(r2) > 1 - 1e-5:
+        # roll or pitch of 180 deg: the reduced attitude is undefined, use the full one
+        qd_red = np.array([qd[0], qd[1], qd[2], qd[3]])
+    else:
+        qd_red = _qmul(np.array([r0, r1, r2, r3]), np.array([w, x, y, z]))
+    q_mix = _qmul(np.array([qd_red[0], -qd_red[1], -qd_red[2], -qd_red[3]]),
+                  np.array([qd[0], qd[1], qd[2], qd[3]]))
+    if q_mix[0] < 0:
+        q_mix = -q_mix
+    w0 = min(max(q_mix[0], -1.0), 1.0)
+    w3 = min(max(q_mix[3], -1.0), 1.0)
+    qd_full = _qmul(qd_red, np.array([math.cos(yaw_w * math.acos(w0)), 0.0, 0.0,
+                                      math.sin(yaw_w * math.asin(w3))]))
+    qe = _qmul(np.array([w, -x, -y, -z]), qd_full)
+    if qe[0] < 0:
+        qe = -qe
+    r_0 = 2.0 * qe[1] * ap[0]
+    r_1 = 2.0 * qe[2] * ap[1]
+    r_2 = 2.0 * qe[3] * ap[2]
+    if yawspeed_ff_rad_s != 0.0 and math.isfinite(yawspeed_ff_rad_s):
+        # the world z axis in body coordinates (third row of R) carries the yaw feed-forward
+        r_0 = r_0 + 2 * (x * z - w * y) * yawspeed_ff_rad_s
+        r_1 = r_1 + 2 * (y * z + w * x) * yawspeed_ff_rad_s
+        r_2 = r_2 + (1 - 2 * (x * x + y * y)) * yawspeed_ff_rad_s
+    out[0] = min(max(r_0, -ap[4]), ap[4])
+    out[1] = min(max(r_1, -ap[5]), ap[5])
+    out[2] = min(max(r_2, -ap[6]), ap[6])

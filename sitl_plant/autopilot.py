@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sitl_plant._kernels import mixer_allocate, rate_update
+from sitl_plant._kernels import attitude_rate_setpoint, mixer_allocate, rate_update
 from sitl_plant.airframe import Airframe
 from sitl_plant.params import ParamStore
-from sitl_plant.rotations import quat_conj, quat_mul, rotmat_to_quat
+from sitl_plant.rotations import rotmat_to_quat
 
 _D2R = math.pi / 180.0
 
@@ -60,32 +60,17 @@ class AttitudeControl:
         self.params = params
 
     def update(self, q: np.ndarray, qd: np.ndarray, yawspeed_ff_rad_s: float = 0.0) -> np.ndarray:
-        """Rate setpoint [rad/s] for attitude ``q`` and setpoint ``qd`` (both FRD -> NED)."""
+        """Rate setpoint [rad/s] for attitude ``q`` and setpoint ``qd`` (both FRD -> NED).
+
+        The arithmetic is :func:`sitl_plant._kernels.attitude_rate_setpoint`.
+        """
         p = self.params
-        q = q.tolist() if isinstance(q, np.ndarray) else list(q)
-        qd = qd.tolist() if isinstance(qd, np.ndarray) else list(qd)
-        yaw_w = min(max(p["MC_YAW_WEIGHT"], 0.0), 1.0)
-        qd_red = _quat_between(_body_z(q), _body_z(qd))
-        if abs(qd_red[1]) > 1 - 1e-5 or abs(qd_red[2]) > 1 - 1e-5:
-            # Roll or pitch of 180 deg: the reduced attitude is undefined, use the full one.
-            qd_red = qd
-        else:
-            qd_red = quat_mul(qd_red, q).tolist()
-        q_mix = _canonical(quat_mul(quat_conj(qd_red), qd))
-        w0 = min(max(float(q_mix[0]), -1.0), 1.0)
-        w3 = min(max(float(q_mix[3]), -1.0), 1.0)
-        qd_full = quat_mul(
-            qd_red, (math.cos(yaw_w * math.acos(w0)), 0.0, 0.0, math.sin(yaw_w * math.asin(w3)))
-        )
-        qe = _canonical(quat_mul(quat_conj(q), qd_full)).tolist()
-        rs = [2.0 * qe[1] * p["MC_ROLL_P"], 2.0 * qe[2] * p["MC_PITCH_P"], 2.0 * qe[3] * p["MC_YAW_P"]]
-        if yawspeed_ff_rad_s and math.isfinite(yawspeed_ff_rad_s):
-            # The world z axis in body coordinates (third row of R) carries the yaw feed-forward.
-            w, x, y, z = q
-            row = (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
-            rs = [r + c * yawspeed_ff_rad_s for r, c in zip(rs, row, strict=True)]
-        lims = (p["MC_ROLLRATE_MAX"] * _D2R, p["MC_PITCHRATE_MAX"] * _D2R, p["MC_YAWRATE_MAX"] * _D2R)
-        return np.array([min(max(r, -m), m) for r, m in zip(rs, lims, strict=True)])
+        ap = np.array([p["MC_ROLL_P"], p["MC_PITCH_P"], p["MC_YAW_P"], p["MC_YAW_WEIGHT"],
+                       p["MC_ROLLRATE_MAX"] * _D2R, p["MC_PITCHRATE_MAX"] * _D2R, p["MC_YAWRATE_MAX"] * _D2R])
+        ff = float(yawspeed_ff_rad_s) if yawspeed_ff_rad_s else 0.0
+        out = np.empty(3)
+        attitude_rate_setpoint(np.asarray(q, dtype=float), np.asarray(qd, dtype=float), ff, ap, out)
+        return out
 
 
 class RateControl:

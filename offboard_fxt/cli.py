@@ -21,6 +21,7 @@ _COMMAND_MODULES = (
     "offboard_fxt.runtime.cli",  # fly, demo, plot
     "offboard_fxt.sim.campaign_cli",  # campaign
     "offboard_fxt.identify.cli",  # identify
+    "offboard_fxt.study.cli",  # study
 )
 
 

@@ -28,7 +28,12 @@ import numpy as np
 
 from offboard_fxt._jit import njit
 from offboard_fxt.control.baselines.geometric import GeometricPositionController, geometric_force
-from offboard_fxt.control.baselines.pid import PidPositionController, pid_gain_vector, pid_step, thrust_yaw_to_rotmat
+from offboard_fxt.control.baselines.pid import (
+    PidPositionController,
+    pid_gain_vector,
+    pid_step,
+    thrust_yaw_to_rotmat,
+)
 from offboard_fxt.control.config import LoopOptions
 from offboard_fxt.control.controllers import SlidingModePositionController
 from offboard_fxt.control.functions import KIND_BY_NAME, gains_array, observer_advance, position_law
@@ -381,7 +386,12 @@ class BatchStep:
         """
         n = self.n
         act = np.ones(n, dtype=np.bool_) if active is None else np.asarray(active, dtype=np.bool_)
-        f = lambda a, *s: np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n, *s)))  # noqa: E731
+
+        def f(a, *shape):
+            if isinstance(a, np.ndarray) and a.shape == (n, *shape) and a.dtype == np.float64 \
+                    and a.flags.c_contiguous:
+                return a
+            return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n, *shape)))
         _batch_step(self.family, self.kind, f(t_s), f(pos_enu_m, 3), f(vel_enu_m_s, 3), f(q_wxyz, 4),
                     f(ref_pos_enu_m, 3), f(ref_vel_enu_m_s, 3), f(ref_acc_enu_m_s2, 3), f(ref_yaw_rad),
                     act, self.gains, self.lim, self.mass, self.grav, self.op, self.rp, self.freeze_sat,

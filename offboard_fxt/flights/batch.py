@@ -20,9 +20,9 @@ import numpy as np
 
 from offboard_fxt._jit import njit
 from offboard_fxt.control.batch import BatchStep
-from offboard_fxt.flights.single import LOG_KEYS, hover_start, study_airframe, study_step
+from offboard_fxt.flights.single import LOG_KEYS, study_plant, study_step
 from offboard_fxt.sim._kernels import spiral_reference
-from offboard_fxt.sim.scenario import PAPER_INITIAL_POS_ENU_M, PAPER_REFERENCE
+from offboard_fxt.sim.scenario import PAPER_REFERENCE
 from offboard_fxt.study.grid import Flight
 
 _S = math.sqrt(0.5)
@@ -101,7 +101,6 @@ def fly_batch(flights: Sequence[Flight]) -> list[dict]:
         Per flight, what :func:`~offboard_fxt.flights.single.fly_single` returns.
     """
     from sitl_plant.batch import Fleet
-    from sitl_plant.vehicle import SimVehicle
 
     flights = list(flights)
     if len({(f.duration_s, f.rate_hz) for f in flights}) != 1:
@@ -109,12 +108,8 @@ def fly_batch(flights: Sequence[Flight]) -> list[dict]:
     f0 = flights[0]
     dt = 1.0 / f0.rate_hz
     n_ticks = int(round(f0.duration_s * f0.rate_hz))
-    afs = [study_airframe(f.vehicle) for f in flights]
-    vehs = []
-    for f, af in zip(flights, afs, strict=True):
-        v = SimVehicle(af, disturbance=f.vehicle.disturbance_text, seed=f.seed)
-        hover_start(v, PAPER_INITIAL_POS_ENU_M)
-        vehs.append(v)
+    vehs = [study_plant(f) for f in flights]
+    afs = [v.airframe for v in vehs]
     n_sub = max(1, int(round(dt / vehs[0].dt_s)))
     fleet = Fleet(vehs, n_ticks=n_ticks, duration_s=f0.duration_s + 1.0)
     batch = BatchStep([study_step(f, af) for f, af in zip(flights, afs, strict=True)])

@@ -18,6 +18,7 @@ the true position's (the plant's truth) against the reference.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -34,6 +35,7 @@ LOG_KEYS = ("t_s", "err_enu_m", "thrust_norm", "thrust_n", "axis_enu", "tilt_rad
 """Per-tick arrays a study flight records (:func:`offboard_fxt.study.metrics.flight_metrics`)."""
 
 
+@functools.lru_cache(maxsize=256)
 def study_airframe(vehicle: StudyVehicle):
     """The plant's airframe of a study vehicle.
 
@@ -62,6 +64,21 @@ def study_step(flight: Flight, airframe) -> ControlStep:
         max_tilt_deg=MAX_TILT_DEG, g_m_s2=airframe.g_m_s2,
         thrust_max_n=airframe.n_rotors * airframe.rotor_max_thrust_n,
         gains=tn.gains, observer=tn.observer, loop=tn.loop)
+
+
+def study_plant(flight: Flight):
+    """The flight's plant: a ``SimVehicle`` of :func:`study_airframe` with the flight's
+    disturbance and seed (its disturbance realised for the flight's length only, which is the
+    same input over the flight: case 1 is a function of time and case 2's and the wind's random
+    parts are causal filters of draws made in time order), in hover at the paper's initial
+    position (:func:`hover_start`)."""
+    from sitl_plant.vehicle import Environment, SimVehicle
+
+    af = study_airframe(flight.vehicle)
+    veh = SimVehicle(af, seed=flight.seed)
+    veh.env = Environment(flight.vehicle.disturbance_text, flight.seed, duration_s=flight.duration_s + 2.0)
+    hover_start(veh, PAPER_INITIAL_POS_ENU_M)
+    return veh
 
 
 def hover_start(vehicle, pos_enu_m) -> None:
@@ -96,11 +113,8 @@ def fly_single(flight: Flight) -> dict:
         [rad], ``saturated`` (N,), ``ground`` (N,), ``q_sp_wxyz`` (N, 4) the attitude sent (NED/FRD);
         and ``mass_kg``, ``g_m_s2``, ``hover_thrust``.
     """
-    from sitl_plant.vehicle import SimVehicle
-
-    af = study_airframe(flight.vehicle)
-    veh = SimVehicle(af, disturbance=flight.vehicle.disturbance_text, seed=flight.seed)
-    hover_start(veh, PAPER_INITIAL_POS_ENU_M)
+    veh = study_plant(flight)
+    af = veh.airframe
     step = study_step(flight, af)
     dt = 1.0 / flight.rate_hz
     n = int(round(flight.duration_s * flight.rate_hz))

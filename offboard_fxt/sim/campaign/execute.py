@@ -70,8 +70,10 @@ def make_executor(n_tasks: int, *, workers: int | None = None, scheduler: str | 
 
 
 def run_tasks(executor: Executor, todo: Sequence[RunTask], store: RunStore,
-              on_done: Callable[[RunTask, dict[str, Any]], None] | None = None) -> int:
-    """Submit every task to ``executor`` and save each row as it completes.
+              on_done: Callable[[RunTask, dict[str, Any]], None] | None = None,
+              fn: Callable[[Any], dict[str, Any]] = run_one) -> int:
+    """Submit every task to ``executor`` (``fn(task)``, default :func:`run_one`; picklable for
+    worker processes) and save each row as it completes.
 
     On any error (a failed run, Ctrl-C) the pending tasks are cancelled and the error is
     raised; rows saved before it stay on disk, so a restart resumes from them.
@@ -84,7 +86,7 @@ def run_tasks(executor: Executor, todo: Sequence[RunTask], store: RunStore,
     futs: dict[Future, RunTask] = {}
     try:
         for t in todo:
-            futs[executor.submit(run_one, t)] = t
+            futs[executor.submit(fn, t)] = t
         for fut in as_completed(futs):
             t = futs[fut]
             row = fut.result()
@@ -106,6 +108,7 @@ def execute(
     scheduler: str | None = None,
     on_done: Callable[[RunTask, dict[str, Any]], None] | None = None,
     connect_timeout_s: float = 10.0,
+    fn: Callable[[Any], dict[str, Any]] = run_one,
 ) -> int:
     """Run the tasks that are not finished yet; save each result as it arrives.
 
@@ -124,6 +127,9 @@ def execute(
         Called ``on_done(task, row)`` after each result is saved (progress reporting).
     connect_timeout_s : float
         How long to try to reach the Dask scheduler [s].
+    fn : callable
+        What runs one task and returns its row (default :func:`run_one`, a campaign run; any
+        task with ``controller`` and ``key`` attributes that the store can name).
 
     Returns
     -------
@@ -135,4 +141,4 @@ def execute(
         return 0
     with make_executor(len(todo), workers=workers, scheduler=scheduler,
                        connect_timeout_s=connect_timeout_s) as ex:
-        return run_tasks(ex, todo, store, on_done)
+        return run_tasks(ex, todo, store, on_done, fn)

@@ -1,0 +1,163 @@
+"""The paper's claims, judged on the study's flights.
+
+The paper claims that FxT, against the traditional SMC and the finite-time SMC (FT), settles
+faster, chatters less and rejects disturbances better. Each claim is a metric and a direction;
+per vehicle of the grid the median over the seeds of FxT is compared with each baseline's
+(a flight that never settles counts as infinitely slow). FxT *wins* a vehicle against a
+baseline when its median is lower. The verdict:
+
+* **held**: FxT wins at least :data:`HELD_FRACTION` of the vehicles against every baseline;
+* **holds only when ...**: not overall, but on the vehicles sharing one axis value (e.g.
+  ``lag_s = 0.01``) it does, for each such value listed (at least 3 vehicles each);
+* **does not hold**: neither.
+
+The numbers given: FxT's and each baseline's median over the vehicles, and the fraction of
+vehicles FxT wins against each.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from offboard_fxt.study.grid import AXES
+
+HELD_FRACTION = 0.8
+"""Fraction of the vehicles FxT must win against every baseline for a claim to hold."""
+
+BASELINES = ("smc", "ft")
+"""The paper's baselines."""
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the paper.
+
+    Attributes
+    ----------
+    name : str
+    metric : str
+        Table column (lower is better).
+    text : str
+        The claim in words.
+    disturbed_only : bool
+        Judge only the vehicles with a disturbance.
+    """
+
+    name: str
+    metric: str
+    text: str
+    disturbed_only: bool = False
+
+
+CLAIMS = (
+    Claim("faster settling", "settle_s", "FxT settles into 0.1 m sooner than SMC and FT"),
+    Claim("less chattering", "chatter_axis_rad_s",
+          "FxT's commanded thrust axis travels less (rad/s) than SMC's and FT's"),
+    Claim("less chattering (thrust)", "chatter_thrust_1_s",
+          "FxT's commanded thrust varies less (hover thrusts/s) than SMC's and FT's"),
+    Claim("better rejection", "rmse_tail_m",
+          "FxT's tracking error under a disturbance (RMSE over the second half) is lower than SMC's and FT's",
+          disturbed_only=True),
+)
+"""The claims judged (the paper's three; chattering by two measures)."""
+
+
+def _medians(rows, controller: str, metric: str) -> dict[tuple, float]:
+    by: dict[tuple, list[float]] = {}
+    for r in rows:
+        if r["controller"] != controller:
+            continue
+        key = tuple(r[a] for a in AXES)
+        v = float(r[metric])
+        by.setdefault(key, []).append(math.inf if math.isnan(v) else v)
+    return {k: float(np.median(v)) for k, v in by.items()}
+
+
+def _wins(fx: dict, bl: dict, keys) -> float:
+    keys = [k for k in keys if k in fx and k in bl]
+    if not keys:
+        return math.nan
+    return sum(fx[k] < bl[k] for k in keys) / len(keys)
+
+
+def judge(rows: Sequence[dict], claim: Claim, fxt: str = "fxt",
+          baselines: Sequence[str] = BASELINES) -> dict:
+    """Verdict and numbers of one claim (see the module docstring)."""
+    fx = _medians(rows, fxt, claim.metric)
+    bls = {b: _medians(rows, b, claim.metric) for b in baselines}
+    names = list(AXES)
+    keys = [k for k in fx if not claim.disturbed_only or k[names.index("disturbance")] != "none"]
+    wins = {b: _wins(fx, bls[b], keys) for b in baselines}
+    overall = min(wins.values()) if wins else math.nan
+    med = {fxt: float(np.median([fx[k] for k in keys]))}
+    med.update({b: float(np.median([bls[b][k] for k in keys if k in bls[b]])) for b in baselines})
+    conditions = []
+    if not overall >= HELD_FRACTION:
+        for ai, a in enumerate(names):
+            for val in dict.fromkeys(k[ai] for k in keys):
+                sub = [k for k in keys if k[ai] == val]
+                if len(sub) < 3 or len({k[ai] for k in keys}) < 2:
+                    continue
+                w = min(_wins(fx, bls[b], sub) for b in baselines)
+                if w >= HELD_FRACTION:
+                    conditions.append({"axis": a, "value": val, "vehicles": len(sub), "wins": w})
+    if overall >= HELD_FRACTION:
+        verdict = "held"
+    elif conditions:
+        verdict = "holds only when " + " or ".join(f"{c['axis']} = {c['value']}" for c in conditions)
+    else:
+        verdict = "does not hold"
+    return {"claim": claim.name, "metric": claim.metric, "text": claim.text, "verdict": verdict,
+            "vehicles": len(keys), "median": med, "wins": wins, "conditions": conditions}
+
+
+def judge_all(rows: Sequence[dict]) -> list[dict]:
+    """Every claim of :data:`CLAIMS` (those whose controllers were flown)."""
+    flown = {r["controller"] for r in rows}
+    if "fxt" not in flown or not all(b in flown for b in BASELINES):
+        return []
+    return [judge(rows, c) for c in CLAIMS]
+
+
+def _num(v: float) -> str:
+    if not math.isfinite(v):
+        return "never" if v > 0 else "-"
+    return f"{v:.3g}"
+
+
+def claims_markdown(results: Sequence[dict], command: str | None = None) -> str:
+    """The claims table (markdown)."""
+    lines = []
+    if command:
+        lines += [f"Regenerate: `{command}`", ""]
+    head = "| claim | verdict | metric | vehicles | median fxt | " + " | ".join(
+        f"median {b}" for b in BASELINES) + " | " + " | ".join(f"fxt wins vs {b}" for b in BASELINES) + " |"
+    lines += [head, "|" + "---|" * (5 + 2 * len(BASELINES))]
+    for r in results:
+        cells = [r["claim"], r["verdict"], f"`{r['metric']}`", str(r["vehicles"]), _num(r["median"]["fxt"])]
+        cells += [_num(r["median"][b]) for b in BASELINES]
+        cells += [f"{100 * r['wins'][b]:.0f} %" for b in BASELINES]
+        lines.append("| " + " | ".join(cells) + " |")
+        for c in r["conditions"]:
+            lines.append(f"| | when {c['axis']} = {c['value']}: fxt wins {100 * c['wins']:.0f} % of "
+                         f"{c['vehicles']} vehicles against both | | | | | | | |")
+    lines += ["", f"A claim is held when FxT's median over the seeds is lower than the baseline's on at "
+              f"least {100 * HELD_FRACTION:.0f} % of the vehicles against both SMC and FT; a flight that "
+              "never settles counts as infinitely slow (median `never`)."]
+    return "\n".join(lines) + "\n"
+
+
+def write_claims(rows: Sequence[dict], out: Path, command: str | None = None) -> dict[str, Path]:
+    """``claims.json`` and ``claims.md`` in ``out``."""
+    res = judge_all(rows)
+    out.mkdir(parents=True, exist_ok=True)
+    pj, pm = out / "claims.json", out / "claims.md"
+    pj.write_text(json.dumps(res, indent=2, default=str) + "\n")
+    pm.write_text(claims_markdown(res, command))
+    return {"claims_json": pj, "claims_md": pm}

@@ -136,6 +136,8 @@ def claims_markdown(results: Sequence[dict], command: str | None = None) -> str:
     lines = []
     if command:
         lines += [f"Regenerate: `{command}`", ""]
+    if not results:
+        return "\n".join(lines + ["The claims need flights of fxt, smc and ft."]) + "\n"
     head = "| claim | verdict | metric | vehicles | median fxt | " + " | ".join(
         f"median {b}" for b in BASELINES) + " | " + " | ".join(f"fxt wins vs {b}" for b in BASELINES) + " |"
     lines += [head, "|" + "---|" * (5 + 2 * len(BASELINES))]

@@ -19,7 +19,7 @@ import pytest
 
 from offboard_fxt import frames
 from offboard_fxt.control.batch import BatchStep, euler_to_quat, rotmat_to_quat
-from offboard_fxt.flights.single import fly_single, study_airframe, study_step
+from offboard_fxt.flights.single import fly_single, study_plant, study_step
 from offboard_fxt.sim.scenario import PAPER_REFERENCE
 from offboard_fxt.study.grid import Flight, StudyVehicle
 from offboard_fxt.study.tuning import STUDY_CONTROLLERS
@@ -31,14 +31,9 @@ TOL = 1e-9
 @pytest.fixture(scope="module")
 def recorded_inputs():
     """States a study flight of fxt saw (6 s at 100 Hz), rebuilt from the plant's reports."""
-    from sitl_plant.vehicle import SimVehicle
-
-    from offboard_fxt.flights.single import hover_start
-
     f = Flight("fxt", StudyVehicle(), seed=2, duration_s=6.0)
-    af = study_airframe(f.vehicle)
-    veh = SimVehicle(af, disturbance="case1", seed=2)
-    hover_start(veh, (0.5, 0.5, 0.5))
+    veh = study_plant(f)
+    af = veh.airframe
     step = study_step(f, af)
     states = []
     for _ in range(600):

@@ -7,8 +7,9 @@ per vehicle of the grid the median over the seeds of FxT is compared with each b
 baseline when its median is lower. The verdict:
 
 * **held**: FxT wins at least :data:`HELD_FRACTION` of the vehicles against every baseline;
-* **holds only when ...**: not overall, but on the vehicles sharing one axis value (e.g.
-  ``lag_s = 0.01``) it does, for each such value listed (at least 3 vehicles each);
+* **holds only when ...**: not overall, but on one row or column of a grid plane (the vehicles
+  of a plane sharing one axis value, e.g. ``lag_s = 0.01`` with the attitude bandwidth swept) it
+  does, for each such row or column listed;
 * **does not hold**: neither.
 
 The numbers given: FxT's and each baseline's median over the vehicles, and the fraction of
@@ -25,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from offboard_fxt.study.grid import AXES
+from offboard_fxt.study.grid import AXES, StudySpec
 
 HELD_FRACTION = 0.8
 """Fraction of the vehicles FxT must win against every baseline for a claim to hold."""
@@ -86,7 +87,39 @@ def _wins(fx: dict, bl: dict, keys) -> float:
     return sum(fx[k] < bl[k] for k in keys) / len(keys)
 
 
-def judge(rows: Sequence[dict], claim: Claim, fxt: str = "fxt",
+def _lines(spec: StudySpec, keys) -> list[tuple[str, object, str, list]]:
+    """Rows and columns of the grid planes: (axis, value, swept axis, vehicle keys)."""
+    names = list(AXES)
+    base = tuple(getattr(spec.base, a) for a in names)
+    have = set(keys)
+    out = []
+    for p in spec.planes:
+        for a, vals, other in ((p.x, p.x_values, p.y), (p.y, p.y_values, p.x)):
+            for val in vals:
+                sub = [k for k in have if k[names.index(a)] == val and all(
+                    k[i] == base[i] for i, n in enumerate(names) if n not in (p.x, p.y))]
+                if len(sub) >= 2:
+                    out.append((a, val, other, sorted(sub, key=str)))
+    return out
+
+
+def _where(conditions: Sequence[dict], spec: StudySpec) -> str:
+    """The rows and columns a claim holds on, in words: a whole plane when every row of one of
+    its axes holds, else the axis values per plane."""
+    parts = []
+    for p in spec.planes:
+        for a, vals, other in ((p.x, p.x_values, p.y), (p.y, p.y_values, p.x)):
+            held = [c["value"] for c in conditions if c["axis"] == a and c["swept"] == other]
+            if not held:
+                continue
+            if len(held) == len(vals):
+                parts.append(f"anywhere on the {p.x} x {p.y} plane")
+                break
+            parts.append(f"{a} in {{{', '.join(str(v) for v in held)}}} ({other} swept)")
+    return "; ".join(dict.fromkeys(parts))
+
+
+def judge(rows: Sequence[dict], claim: Claim, spec: StudySpec, fxt: str = "fxt",
           baselines: Sequence[str] = BASELINES) -> dict:
     """Verdict and numbers of one claim (see the module docstring)."""
     fx = _medians(rows, fxt, claim.metric)
@@ -99,30 +132,27 @@ def judge(rows: Sequence[dict], claim: Claim, fxt: str = "fxt",
     med.update({b: float(np.median([bls[b][k] for k in keys if k in bls[b]])) for b in baselines})
     conditions = []
     if not overall >= HELD_FRACTION:
-        for ai, a in enumerate(names):
-            for val in dict.fromkeys(k[ai] for k in keys):
-                sub = [k for k in keys if k[ai] == val]
-                if len(sub) < 3 or len({k[ai] for k in keys}) < 2:
-                    continue
-                w = min(_wins(fx, bls[b], sub) for b in baselines)
-                if w >= HELD_FRACTION:
-                    conditions.append({"axis": a, "value": val, "vehicles": len(sub), "wins": w})
+        for a, val, other, sub in _lines(spec, keys):
+            w = min(_wins(fx, bls[b], sub) for b in baselines)
+            if w >= HELD_FRACTION:
+                conditions.append({"axis": a, "value": val, "swept": other, "vehicles": len(sub),
+                                   "wins": w})
     if overall >= HELD_FRACTION:
         verdict = "held"
     elif conditions:
-        verdict = "holds only when " + " or ".join(f"{c['axis']} = {c['value']}" for c in conditions)
+        verdict = "holds only when " + _where(conditions, spec)
     else:
         verdict = "does not hold"
     return {"claim": claim.name, "metric": claim.metric, "text": claim.text, "verdict": verdict,
             "vehicles": len(keys), "median": med, "wins": wins, "conditions": conditions}
 
 
-def judge_all(rows: Sequence[dict]) -> list[dict]:
-    """Every claim of :data:`CLAIMS` (those whose controllers were flown)."""
+def judge_all(rows: Sequence[dict], spec: StudySpec) -> list[dict]:
+    """Every claim of :data:`CLAIMS` (none unless fxt and the baselines were flown)."""
     flown = {r["controller"] for r in rows}
     if "fxt" not in flown or not all(b in flown for b in BASELINES):
         return []
-    return [judge(rows, c) for c in CLAIMS]
+    return [judge(rows, c, spec) for c in CLAIMS]
 
 
 def _num(v: float) -> str:
@@ -147,17 +177,19 @@ def claims_markdown(results: Sequence[dict], command: str | None = None) -> str:
         cells += [f"{100 * r['wins'][b]:.0f} %" for b in BASELINES]
         lines.append("| " + " | ".join(cells) + " |")
         for c in r["conditions"]:
-            lines.append(f"| | when {c['axis']} = {c['value']}: fxt wins {100 * c['wins']:.0f} % of "
-                         f"{c['vehicles']} vehicles against both | | | | | | | |")
+            lines.append(f"| | {c['axis']} = {c['value']} ({c['swept']} swept): fxt wins "
+                         f"{100 * c['wins']:.0f} % of {c['vehicles']} vehicles against both | | | | | | | |")
     lines += ["", f"A claim is held when FxT's median over the seeds is lower than the baseline's on at "
-              f"least {100 * HELD_FRACTION:.0f} % of the vehicles against both SMC and FT; a flight that "
-              "never settles counts as infinitely slow (median `never`)."]
+              f"least {100 * HELD_FRACTION:.0f} % of the vehicles against both SMC and FT, and holds only "
+              "when it is so on the rows or columns of a grid plane listed; a flight that never "
+              "settles counts as infinitely slow (median `never`)."]
     return "\n".join(lines) + "\n"
 
 
-def write_claims(rows: Sequence[dict], out: Path, command: str | None = None) -> dict[str, Path]:
+def write_claims(rows: Sequence[dict], spec: StudySpec, out: Path,
+                 command: str | None = None) -> dict[str, Path]:
     """``claims.json`` and ``claims.md`` in ``out``."""
-    res = judge_all(rows)
+    res = judge_all(rows, spec)
     out.mkdir(parents=True, exist_ok=True)
     pj, pm = out / "claims.json", out / "claims.md"
     pj.write_text(json.dumps(res, indent=2, default=str) + "\n")

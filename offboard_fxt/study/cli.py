@@ -102,6 +102,10 @@ def main(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise UserError("--workers: must be at least 1")
+    try:
+        import pyarrow  # noqa: F401  (asked before hours of flights, not after)
+    except ImportError:
+        raise UserError("the study's Parquet table needs pyarrow: pip install 'offboard-fxt[study]'") from None
     spec = spec_from_args(args)
     out = Path(args.out)
     batched = not args.single
@@ -132,7 +136,7 @@ def main(args: argparse.Namespace) -> int:
     new_flights = n_flights - flights0
     command = "offboard-fxt " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else None
     files = write_table(rows, out)
-    files.update(write_claims(rows, out, command))
+    files.update(write_claims(rows, spec, out, command))
     if not args.no_maps:
         maps = write_maps(rows, spec, out)
         files["maps"] = out / "maps"

@@ -106,9 +106,13 @@ def write_table(rows: Sequence[dict], out: Path) -> dict[str, Path]:
     dict
         ``csv``, ``parquet``, ``units`` paths.
     """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    from offboard_fxt.errors import UserError
 
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise UserError("the study's Parquet table needs pyarrow: pip install 'offboard-fxt[study]'") from None
     out.mkdir(parents=True, exist_ok=True)
     cols = list(UNITS)
     paths = {"csv": out / "table.csv", "parquet": out / "table.parquet", "units": out / "table.units.json"}

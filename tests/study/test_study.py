@@ -107,7 +107,7 @@ def test_maps_and_claims_are_written_from_the_table(tiny_study):
     assert [p.name for p in paths] == ["rmse_tail_m__lag_s__disturbance.png", "settle_s__lag_s__disturbance.png"]
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in paths)
     assert set(MAP_METRICS) <= set(COLUMNS)
-    files = write_claims(rows, out)
+    files = write_claims(rows, TINY, out)
     claims = json.loads(files["claims_json"].read_text())
     assert [c["claim"] for c in claims] == ["faster settling", "less chattering",
                                             "less chattering (thrust)", "better rejection"]

@@ -186,6 +186,31 @@ def claims_markdown(results: Sequence[dict], command: str | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+SUMMARY_COLUMNS = (("settle_s", "settle [s]"), ("rmse_tail_m", "RMSE 2nd half [m]"),
+                   ("chatter_axis_rad_s", "axis travel [rad/s]"),
+                   ("chatter_thrust_1_s", "thrust variation [1/s]"))
+"""Per-controller medians of :func:`controller_summary_markdown`."""
+
+
+def controller_summary_markdown(rows: Sequence[dict]) -> str:
+    """Every controller over every flight: medians, limit-cycle, saturated and diverged shares."""
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
+    head = ["controller", "flights"] + [h for _, h in SUMMARY_COLUMNS] + [
+        "limit cycle", "saturated ticks", "diverged"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for c in ctrls:
+        rs = [r for r in rows if r["controller"] == c]
+        cells = [c, str(len(rs))]
+        for k, _ in SUMMARY_COLUMNS:
+            v = np.array([float(r[k]) for r in rs])
+            cells.append(_num(float(np.median(np.where(np.isnan(v), math.inf, v)))))
+        cells.append(f"{100 * np.mean([r['limit_cycle'] for r in rs]):.0f} %")
+        cells.append(f"{100 * np.mean([r['saturated_frac'] for r in rs]):.1f} %")
+        cells.append(f"{sum(r['diverged'] for r in rs)}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def write_claims(rows: Sequence[dict], spec: StudySpec, out: Path,
                  command: str | None = None) -> dict[str, Path]:
     """``claims.json`` and ``claims.md`` in ``out``."""
@@ -193,5 +218,6 @@ def write_claims(rows: Sequence[dict], spec: StudySpec, out: Path,
     out.mkdir(parents=True, exist_ok=True)
     pj, pm = out / "claims.json", out / "claims.md"
     pj.write_text(json.dumps(res, indent=2, default=str) + "\n")
-    pm.write_text(claims_markdown(res, command))
+    pm.write_text(claims_markdown(res, command) + "\nEvery controller over every flight (medians; "
+                  "`never`: most flights did not settle):\n\n" + controller_summary_markdown(rows))
     return {"claims_json": pj, "claims_md": pm}

@@ -96,11 +96,17 @@ def spectrum_peak(t_s, x, *, floor_rms: float = 0.0, fmin_hz: float = SPECTRUM_M
     p = np.maximum(p, 1e-30)
     df = f[1] - f[0]
     best = raw = (-math.inf, math.nan, math.nan)
-    for i in np.nonzero(f > fmin_hz)[0]:
-        near = (np.abs(f - f[i]) <= half_width_hz) & (np.abs(f - f[i]) > 1.5 * df) & (f > 0)
-        if near.sum() < 2:
+    idx = np.nonzero(f > fmin_hz)[0]
+    # every bin's neighbourhood at once: (bins, frequencies), the same test per pair
+    dist = np.abs(f[None, :] - f[idx][:, None])
+    near = (dist <= half_width_hz) & (dist > 1.5 * df) & (f > 0)[None, :]
+    counts = near.sum(axis=1)
+    with np.errstate(all="ignore"):
+        med = np.nanmedian(np.where(near, p[None, :], np.nan), axis=1) if idx.size else np.zeros(0)
+    for i, n_near, m in zip(idx, counts, med, strict=True):
+        if n_near < 2:
             continue
-        ex = 10.0 * math.log10(p[i] / float(np.median(p[near])))
+        ex = 10.0 * math.log10(p[i] / float(m))
         rms = math.sqrt(p[i] * 1.5 * df)  # Hann window: equivalent noise bandwidth 1.5 bins
         if ex > raw[0]:
             raw = (ex, float(f[i]), rms)

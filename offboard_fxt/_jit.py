@@ -39,6 +39,9 @@ KERNEL_MODULES: tuple[str, ...] = (
     "control/baselines/geometric.py",
     "sim/_kernels.py",
     "sim/sweep.py",
+    "control/batch.py",
+    "control/observer.py",  # no kernel, but its MAX_SUB_DT_S is compiled into control/batch.py's
+    "flights/batch.py",
 )
 
 

@@ -1,0 +1,75 @@
+"""A Fleet of plants advances and reports exactly as the SimVehicles it was built from.
+
+GIVEN pairs of identical vehicles (SIH-like family members with IMU noise and an estimate with
+noise and delay, under case 1, case 2, wind and no disturbance), one of each pair flown as a
+``SimVehicle`` and the other inside a :class:`sitl_plant.batch.Fleet`, WHEN both receive the same
+attitude setpoints every 10 ms for 3 s (a setpoint that depends on what each reports, so any
+difference would feed back), THEN what they report and their true states are equal to the last
+bit: the fleet runs the same kernels on the same records with the same random draws.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from sitl_plant.airframe import ReportingModel
+from sitl_plant.batch import Fleet
+from sitl_plant.family import family_airframe
+from sitl_plant.physics import PlantState
+from sitl_plant.vehicle import SimVehicle
+
+CASES = [("case1", 0.05, 1.0, 0.021, 0.014), ("case2", 0.1, 0.5, 0.05, 0.04),
+         ("wind:3,0,0,1", 0.02, 2.0, 0.0, 0.0), ("none", 0.05, 1.0, 0.021, 0.0)]
+
+
+def _vehicle(dist: str, lag: float, att: float, noise: float, delay: float, seed: int) -> SimVehicle:
+    af = family_airframe(lag_s=lag, att=att)
+    est = af.estimate.scaled(noise=noise) if noise > 0 else ReportingModel()
+    est = dataclasses.replace(est, delay_s=delay, pos_wander_std_m=(0.0,) * 3, vel_bias_std_m_s=(0.0,) * 3)
+    v = SimVehicle(dataclasses.replace(af, estimate=est), disturbance=dist, seed=seed)
+    v.state = PlantState(t_s=0.0, pos_ned_m=np.array([0.5, 0.5, -0.5]), vel_ned_m_s=np.zeros(3),
+                         q_wxyz=np.array([1.0, 0.0, 0.0, 0.0]), omega_frd_rad_s=np.zeros(3),
+                         rotor_thrust_n=np.full(4, af.mass_kg * af.g_m_s2 / 4), on_ground=False,
+                         accel_ned_m_s2=np.zeros(3))
+    v.arm()
+    return v
+
+
+def test_fleet_reproduces_its_vehicles_bit_for_bit():
+    singles = [_vehicle(*c, seed=3 + i) for i, c in enumerate(CASES)]
+    fleet = Fleet([_vehicle(*c, seed=3 + i) for i, c in enumerate(CASES)], n_ticks=300, duration_s=3.0)
+    n = len(CASES)
+    for k in range(300):
+        rep = fleet.sample()
+        q = np.zeros((n, 4))
+        thr = np.zeros(n)
+        for i, v in enumerate(singles):
+            s = v.reported
+            mine = np.concatenate([s.pos_ned_m, s.vel_ned_m_s, s.q_wxyz, s.omega_frd_rad_s])
+            assert np.array_equal(mine, rep[i]), (k, CASES[i][0])
+            ang = 0.1 * math.sin(0.05 * k + i)
+            q[i] = (math.cos(ang / 2), 0.6 * math.sin(ang / 2), 0.8 * math.sin(ang / 2), 0.0)
+            thr[i] = v.airframe.hover_thrust * (1.0 + 0.5 * (0.5 + s.pos_ned_m[2]) - 0.3 * s.vel_ned_m_s[2])
+            v.set_attitude_target(q[i], thr[i])
+            v.step(0.01)
+        fleet.set_attitude_targets(q, thr, np.ones(n, dtype=bool))
+        fleet.advance(10)
+        for i, v in enumerate(singles):
+            assert np.array_equal(v._x, fleet.truth[i]), (k, CASES[i][0])
+            assert v.state.on_ground == fleet.ground[i]
+    assert np.array_equal(fleet.t_s, [v.t_s for v in singles])
+
+
+def test_fleet_refuses_what_it_does_not_model():
+    v = SimVehicle("sih_quadx")  # its estimate wanders and has a velocity bias
+    v.arm()
+    with pytest.raises(ValueError, match="wander"):
+        Fleet([v], n_ticks=10, duration_s=1.0)
+    w = _vehicle("none", 0.05, 1.0, 0.0, 0.0, 1)
+    w.disarm()
+    with pytest.raises(ValueError, match="armed"):
+        Fleet([w], n_ticks=10, duration_s=1.0)

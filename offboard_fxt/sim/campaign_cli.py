@@ -50,9 +50,9 @@ def register(subparsers) -> None:
     p.set_defaults(func=main)
 
 
-def main(args: argparse.Namespace) -> int:
-    """Run the campaign with a progress bar, then print the summary table."""
-    from rich.console import Console
+def progress_bar(console, label: str):
+    """The progress bar of a run of many tasks (``campaign``, ``study``): count, the last
+    result (task field ``last``), elapsed and remaining time."""
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -61,6 +61,15 @@ def main(args: argparse.Namespace) -> int:
         TimeElapsedColumn,
         TimeRemainingColumn,
     )
+
+    return Progress(TextColumn(f"[bold]{label}"), BarColumn(), MofNCompleteColumn(),
+                    TextColumn("{task.fields[last]}"), TimeElapsedColumn(), TimeRemainingColumn(),
+                    console=console, transient=False)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the campaign with a progress bar, then print the summary table."""
+    from rich.console import Console
 
     from offboard_fxt.sim.campaign import (
         CampaignSpec,
@@ -101,16 +110,7 @@ def main(args: argparse.Namespace) -> int:
         + f"), {done0} already done in {args.out}, on {where}"
     )
     t0 = time.perf_counter()
-    with Progress(
-        TextColumn("[bold]campaign"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[last]}"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=console,
-        transient=False,
-    ) as progress:
+    with progress_bar(console, "campaign") as progress:
         bar = progress.add_task("runs", total=len(tasks), completed=done0, last="")
 
         def on_done(task, row):

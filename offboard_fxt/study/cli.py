@@ -87,15 +87,8 @@ def spec_from_args(args: argparse.Namespace):
 def main(args: argparse.Namespace) -> int:
     """Run the study with a progress bar, then write the table, the maps and the claims."""
     from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
 
+    from offboard_fxt.sim.campaign_cli import progress_bar
     from offboard_fxt.study.claims import write_claims
     from offboard_fxt.study.maps import write_maps
     from offboard_fxt.study.run import pending, run_study, write_table
@@ -120,9 +113,7 @@ def main(args: argparse.Namespace) -> int:
                   f"at {spec.rate_hz:g} Hz), {len(tasks)} chunks, {done0} already done in {out}, "
                   f"{'batched' if batched else 'single-flight path'}, on {where}")
     t0 = time.perf_counter()
-    with Progress(TextColumn("[bold]study"), BarColumn(), MofNCompleteColumn(),
-                  TextColumn("{task.fields[last]}"), TimeElapsedColumn(), TimeRemainingColumn(),
-                  console=console, transient=False) as progress:
+    with progress_bar(console, "study") as progress:
         bar = progress.add_task("flights", total=n_flights, completed=flights0, last="")
 
         def on_done(task, result):

@@ -26,9 +26,10 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from offboard_fxt.errors import ConfigError
+from offboard_fxt.safeyaml import load as load_yaml
+from offboard_fxt.safeyaml import read_text
 
 
 @dataclass(frozen=True)
@@ -158,6 +159,9 @@ ratios of ``sih_quadx.yaml``'s estimate section (PX4 v1.16 SIH, measured)."""
 
 REPORT_DELAY_MAX_S = 0.5
 """Largest estimate delay [s]; the plant keeps this much of its truth history."""
+
+ESTIMATE_NOISE_MAX_M_S = 10.0
+"""Largest reported velocity noise std of an estimate section or ``--estimate-noise`` [m/s]."""
 
 
 @dataclass(frozen=True)
@@ -384,7 +388,7 @@ _IMU_LIMITS = {
 }
 _ESTIMATE_LIMITS = {
     "delay_s": (0.0, False, REPORT_DELAY_MAX_S), "rate_hz": (1.0, False, 10000.0),
-    "vel_noise_std_m_s": (0.0, False, 10.0), "pos_noise_std_m": (0.0, False, 10.0),
+    "vel_noise_std_m_s": (0.0, False, ESTIMATE_NOISE_MAX_M_S), "pos_noise_std_m": (0.0, False, 10.0),
     "pos_wander_std_m": (0.0, False, 100.0), "pos_wander_tau_s": (0.0, True, 1e6),
     "vel_bias_std_m_s": (0.0, False, 10.0), "vel_bias_tau_s": (0.0, True, 1e6),
     "att_noise_std_rad": (0.0, False, 0.5),
@@ -470,17 +474,6 @@ def load_airframe(path: str | Path | None = None) -> Airframe:
                               f"{', '.join(bundled_airframes())}, or family:KEY=VALUE,...)")
         text, file = bundled.read_text(), f"{p.name}.yaml"
     else:
-        try:
-            text, file = p.read_text(), str(p)
-        except OSError as exc:
-            raise ConfigError(str(p), "", f"cannot read: {exc.strerror}") from None
-        except UnicodeDecodeError as exc:
-            raise ConfigError(str(p), "", f"not a text file (byte {exc.start} is not UTF-8)") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark else ""
-        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())  # one line
-        raise ConfigError(file, where, f"not valid YAML ({problem})") from None
-    return parse_airframe(data, file)
+        # bounded: size, UTF-8 and alias expansion are checked before the content is looked at
+        text, file = read_text(str(p), "airframe"), str(p)
+    return parse_airframe(load_yaml(text, file), file)

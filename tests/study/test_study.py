@@ -160,8 +160,8 @@ def test_grid_planes_share_the_nominal_vehicle_and_chunks_keep_one_controller():
         StudyVehicle(lag_s=0.5)
 
 
-def test_only_the_flights_layer_imports_the_plant():
-    allowed = {"offboard_fxt/flights/mission.py", "offboard_fxt/flights/single.py",
+def test_only_the_flights_layer_and_the_cli_import_the_plant():
+    flights = {"offboard_fxt/flights/mission.py", "offboard_fxt/flights/single.py",
                "offboard_fxt/flights/batch.py"}
     found = set()
     for path in (ROOT / "offboard_fxt").rglob("*.py"):
@@ -171,7 +171,9 @@ def test_only_the_flights_layer_imports_the_plant():
                      else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
             if any(n.split(".")[0] == "sitl_plant" for n in names):
                 found.add(path.relative_to(ROOT).as_posix())
-    assert found and found <= allowed
+    # the command-line modules may (the demo's options are the plant's); nothing else may
+    assert flights <= found
+    assert {p for p in found - flights if not p.endswith("/cli.py")} == set()
 
 
 def test_study_cli_rejects_bad_options_in_one_line(tmp_path):

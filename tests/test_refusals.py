@@ -401,6 +401,7 @@ def _outside(t: cliargs.Number):
 _REQUIRED = {("fly",): ["udpin://127.0.0.1:9", "--mission", "m.yaml"], ("plot",): ["log", "--out", "o"],
              ("demo",): ["--mission", "m.yaml"], (): ["--quiet", "--duration=0.01"],
              ("sim",): ["--out", "o"], ("compare",): ["--out", "o"], ("campaign",): ["--out", "o"],
+             ("study",): ["--out", "o"],
              ("mission", "check"): ["m.yaml"], ("mission", "plot"): ["m.yaml", "--out", "o"],
              ("mission", "convert"): ["p.plan", "-o", "m.yaml"]}
 

@@ -8,7 +8,18 @@ import sys
 import time
 from pathlib import Path
 
+from offboard_fxt.cliargs import Number
 from offboard_fxt.errors import UserError
+from offboard_fxt.sim.campaign_cli import WORKERS_MAX
+
+SEEDS_MAX = 100
+"""Most seeds per vehicle."""
+
+DURATION_MAX_S = 300.0
+"""Longest flight [s] (the batch keeps every tick of every flight of a chunk in memory)."""
+
+CHUNK_MAX = 512
+"""Most flights per task (one batch)."""
 
 PRESETS = {
     "paper-claims": dict(
@@ -42,14 +53,17 @@ def register(subparsers) -> None:
     p.add_argument("--plane", action="append", default=None, metavar="AXIS=v,..:AXIS=v,..",
                    help="a plane of the grid (repeatable; replaces the preset's); axes: lag_s, att, "
                         "noise_m_s, delay_s, tw, disturbance (none, case1, case2, wind)")
-    p.add_argument("--seeds", type=int, default=None, help="seeds per vehicle (default: the preset's)")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
+    p.add_argument("--seeds", type=Number(1, SEEDS_MAX, integer=True), default=None,
+                   help="seeds per vehicle (default: the preset's)")
+    p.add_argument("--duration", type=Number(1.0, DURATION_MAX_S, unit="s"), default=None, metavar="S",
                    help="seconds per flight (default: the preset's)")
-    p.add_argument("--rate", type=float, default=100.0, metavar="HZ", help="control rate [Hz]")
+    p.add_argument("--rate", type=Number(10.0, 1000.0, unit="Hz"), default=100.0, metavar="HZ",
+                   help="control rate [Hz]")
     p.add_argument("--single", action="store_true",
                    help="fly one flight at a time on SimVehicle (the reference path) instead of batched")
-    p.add_argument("--chunk", type=int, default=32, help="flights per task (default 32)")
-    p.add_argument("--workers", type=int, default=None, metavar="W",
+    p.add_argument("--chunk", type=Number(1, CHUNK_MAX, integer=True), default=32,
+                   help="flights per task (default 32)")
+    p.add_argument("--workers", type=Number(1, WORKERS_MAX, integer=True), default=None, metavar="W",
                    help="local worker processes (default: all cores; 1 = in this process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a Dask distributed scheduler (e.g. tcp://host:8786)")

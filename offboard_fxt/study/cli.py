@@ -146,7 +146,7 @@ def main(args: argparse.Namespace) -> int:
         maps = write_maps(rows, spec, out)
         files["maps"] = out / "maps"
         console.print(f"{len(maps)} maps in {out / 'maps'}")
-    console.print((out / "claims.md").read_text())
+    console.print((out / "claims.md").read_text(), markup=False, highlight=False)
     console.print(f"{n_new} chunks simulated in {wall:.1f} s"
                   + (f" ({new_flights / wall:.2f} flights/s)" if n_new and wall > 0 else "")
                   + f"; outputs in {out}: " + ", ".join(Path(p).name for p in files.values()))

@@ -182,3 +182,16 @@ def test_study_cli_rejects_bad_options_in_one_line(tmp_path):
     assert r.returncode == 2
     assert r.stderr.strip().splitlines()[-1].startswith("offboard-fxt: ")
     assert "nope" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_dask_scheduler_flies_the_study_as_this_process_does(tmp_path, tiny_study):
+    distributed = pytest.importorskip("distributed")
+    _, rows, _ = tiny_study
+    small = StudySpec(controllers=("fxt",), planes=TINY.planes, seeds=(1,), duration_s=3.0, chunk=3)
+    # GIVEN a local Dask cluster (threads, one worker) WHEN the study is submitted to it
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        remote, n_new = run_study(small, tmp_path / "dask", scheduler=cluster.scheduler_address)
+    # THEN every chunk came back with the rows this process flew for the same flights
+    assert n_new == 2
+    assert json.dumps(remote) == json.dumps([r for r in rows if r["controller"] == "fxt"])

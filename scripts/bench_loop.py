@@ -34,13 +34,13 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
 from offboard_fxt.errors import FlightError  # noqa: E402
+from offboard_fxt.flights.mission import fly_in_process  # noqa: E402
 from offboard_fxt.link.dialects import PX4  # noqa: E402
 from offboard_fxt.link.pymavlink_link import PymavlinkLink  # noqa: E402
 from offboard_fxt.link.setpoint import encode_step_output  # noqa: E402
 from offboard_fxt.link.telemetry import Telemetry  # noqa: E402
 from offboard_fxt.mission.loader import load_mission  # noqa: E402
 from offboard_fxt.runtime.flight import Flight  # noqa: E402
-from offboard_fxt.flights.mission import fly_in_process  # noqa: E402
 from offboard_fxt.runtime.plan import plan_from_mission  # noqa: E402
 from offboard_fxt.runtime.plant_process import PlantProcess, free_port  # noqa: E402
 from offboard_fxt.runtime.supervisor import Supervisor  # noqa: E402

@@ -135,8 +135,8 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
     import time
 
     from offboard_fxt.control.robust import LiftoffDetector
-    from offboard_fxt.link.setpoint import encode_step_output
     from offboard_fxt.flights.mission import plant_accel_up
+    from offboard_fxt.link.setpoint import encode_step_output
     from sitl_plant.vehicle import SimVehicle
 
     rng = np.random.default_rng(imp.seed)

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from offboard_fxt.mission.loader import load_mission
 from offboard_fxt.flights.mission import fly_in_process
+from offboard_fxt.mission.loader import load_mission
 from offboard_fxt.runtime.plan import plan_from_mission
 from sitl_plant.analysis import limit_cycle
 

@@ -272,6 +272,9 @@ class ControllerEntry:
     attitude : mapping or None
         Attitude-loop row of control-law.md section 13 (the gain dataclass defaults are the
         position row); set for the sliding-mode laws, which also exist as attitude laws.
+    uses_loop : bool
+        The controller implements :class:`LoopOptions` (thrust lag, prediction, rate limits,
+        velocity source, feed-forward lead); giving them to one that does not is an error.
     """
 
     name: str
@@ -279,6 +282,7 @@ class ControllerEntry:
     factory: str
     uses_observer: bool = True
     attitude: Mapping[str, float] | None = None
+    uses_loop: bool = True
 
 
 _CORE = "offboard_fxt.control.config"
@@ -299,9 +303,10 @@ CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
                     _FT_ATT),
     ControllerEntry("pid", "offboard_fxt.control.baselines.pid:PidGains",
                     "offboard_fxt.control.baselines.pid:PidPositionController",
-                    uses_observer=False),
+                    uses_observer=False, uses_loop=False),
     ControllerEntry("geometric", "offboard_fxt.control.baselines.geometric:GeometricGains",
-                    "offboard_fxt.control.baselines.geometric:GeometricPositionController"),
+                    "offboard_fxt.control.baselines.geometric:GeometricPositionController",
+                    uses_loop=False),
 )}
 """The one registry of position controllers: name -> :class:`ControllerEntry`."""
 

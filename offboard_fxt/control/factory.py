@@ -12,6 +12,7 @@ installed only fails when asked for, with a clear message.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 from collections.abc import Mapping
 from typing import Any
@@ -94,4 +95,8 @@ def make_position_controller(
     opts = make_loop_options(loop)
     if "loop" in inspect.signature(cls).parameters:
         kw["loop"] = opts
+    elif not opts.ideal:
+        on = [f.name for f in dataclasses.fields(opts) if getattr(opts, f.name) != getattr(LoopOptions(), f.name)]
+        raise ValueError(f"loop: controller {name} cannot use loop options ({', '.join(on)} given); "
+                         "only the sliding-mode laws implement them")
     return cls(mass_kg=mass_kg, g_m_s2=g_m_s2, gains=g, observer=obs, limits=lim, **kw)

@@ -52,7 +52,13 @@ __all__ = [
 
 # ---------------------------------------------------------------------------------- interfaces
 class ThrustMap(Protocol):
-    """Collective force [N] <-> the autopilot's normalized thrust (e.g. ``link.thrust.ThrustModel``)."""
+    """Collective force [N] <-> what the plant takes (:class:`~offboard_fxt.control.thrust.ThrustModel`
+    for a normalized hover-thrust interface, :class:`~offboard_fxt.control.thrust.NewtonThrust`
+    for newtons); ``thr_min``/``thr_max``/``hover_thrust`` in its normalized unit."""
+
+    thr_min: float
+    thr_max: float
+    hover_thrust: float
 
     def to_normalized(self, thrust_n: float) -> tuple[float, bool]:
         """Normalized command and whether it was clamped."""
@@ -280,7 +286,8 @@ class ControlStep:
     controller : PositionController
         Any position controller (FxT, FT, SMC, PID, geometric, ...).
     thrust : ThrustMap or None
-        Force -> normalized thrust (``offboard_fxt.link.thrust.ThrustModel``); None = newtons out.
+        Force -> what the plant takes (:mod:`offboard_fxt.control.thrust`); None = newtons out,
+        unclamped.
     config : StepConfig, optional
         Optional stages (default: today's behaviour).
     warm_up : bool
@@ -308,53 +315,184 @@ class ControlStep:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def for_vehicle(cls, controller: str = "fxt", *, mass_kg: float, hover_thrust: float,
-                    max_tilt_deg: float = 35.0, g_m_s2: float = 9.81, thrust_max_n: float | None = None,
-                    thr_min: float = THR_MIN_NORM, gains=None, observer=None,
-                    config: StepConfig | None = None, loop=None) -> ControlStep:
-        """A step for a vehicle flown through a hover-thrust autopilot interface (PX4, ArduPilot).
+    def for_vehicle(cls, controller: str = "fxt", *, mass_kg: float, g_m_s2: float = 9.81,
+                    hover_thrust: float | None = None, thrust_max_n: float | None = None,
+                    thrust_min_n: float | None = None, thr_min: float | None = None,
+                    max_tilt_deg: float = 35.0, thrust_lag_s: float = 0.0,
+                    attitude_tau_s: float | None = None, velocity_noise_m_s: float | None = None,
+                    delay_s: float = 0.0, gains=None, observer=None, loop=None,
+                    config: StepConfig | None = None) -> ControlStep:
+        """A step for a vehicle, from the vehicle's data (the names of a vehicle file's
+        ``vehicle:`` section, :data:`offboard_fxt.control.vehicle.VEHICLE_FIELDS`).
 
-        The controller's thrust limits are set to exactly what the thrust model can send (so
-        its observer's idea of the applied thrust is what is sent) and its tilt limit is the
-        total tilt ``max_tilt_deg``, keeping the vertical thrust.
+        By default it builds the recommended set-up, what the bundled vehicles fly: for ``fxt``
+        the gains and observer of :func:`~offboard_fxt.control.tuning.flight_gains` for the
+        vehicle's thrust lag, attitude time constant, velocity noise and delay, and the loop of
+        the vehicle files (``loop="auto"``: motor lag in the observer, prediction over
+        ``delay_s``, fused velocity, feed-forward lead, lift-off gate). The controller's thrust
+        limits are exactly what the thrust model sends (so its observer's idea of the applied
+        thrust is what is sent) and its tilt limit is the total tilt ``max_tilt_deg``, keeping the
+        vertical thrust.
+
+        Two thrust interfaces: with ``hover_thrust`` the output is a normalized thrust for an
+        autopilot that assumes thrust linear in it (PX4, ArduPilot: ``out.thrust_norm``); without,
+        the plant takes newtons (``out.thrust_n``, within ``[thrust_min_n, thrust_max_n]``) and
+        ``thrust_max_n`` is required.
 
         Parameters
         ----------
         controller : str
             Controller name (``fxt``, ``ft``, ``smc``, ``pid``, ``geometric``, ...).
-        mass_kg : float
-            Vehicle mass [kg].
-        hover_thrust : float
-            Normalized thrust that holds 1 g (PX4 ``MPC_THR_HOVER``) in (0, 1).
+        mass_kg, g_m_s2 : float
+            Vehicle mass [kg] and gravity [m/s^2].
+        hover_thrust : float, optional
+            Normalized thrust that holds 1 g (PX4 ``MPC_THR_HOVER``) in (0, 1); None = newtons out.
+        thrust_max_n : float, optional
+            The vehicle's thrust ceiling [N] (caps the normalized range below 1; required without
+            ``hover_thrust``). It must exceed the weight.
+        thrust_min_n : float, optional
+            Lowest thrust sent in flight [N], below the weight (default
+            :data:`~offboard_fxt.control.thrust.DEFAULT_FLOOR_HOVERS` of the weight).
+        thr_min : float, optional
+            Instead of ``thrust_min_n``: the autopilot's lowest normalized command (PX4
+            ``MPC_THR_MIN``), below ``hover_thrust``.
         max_tilt_deg : float
             Largest total tilt of the commanded thrust axis [deg].
-        g_m_s2 : float
-            Gravity [m/s^2].
-        thrust_max_n : float, optional
-            The airframe's thrust ceiling [N] (caps the normalized range below 1).
-        thr_min : float
-            Lowest normalized thrust sent in flight.
-        gains, observer : mapping or dataclass, optional
-            Overrides of the controller's defaults (control-law.md section 13).
+        thrust_lag_s : float
+            First-order time constant of the thrust behind the command (motors) [s].
+        attitude_tau_s : float, optional
+            Time constant of the vehicle's attitude loop (63 % rise after a tilt step) [s]
+            (None = :data:`~offboard_fxt.control.tuning.DEFAULT_ATTITUDE_TAU_S`).
+        velocity_noise_m_s : float, optional
+            Std of the velocity estimate's noise [m/s] (sizes the auto observer).
+        delay_s : float
+            The loop delay you will pass to :meth:`update` [s]: state age plus setpoint transport;
+            ``T/2`` for a simulator that hands over its exact state and holds each command for its
+            step ``T`` (definition: :mod:`offboard_fxt.control.vehicle`). With prediction the
+            controller compensates it; without, the gain rule leaves room for it.
+        gains : mapping, dataclass, "auto" or None
+            ``"auto"`` (the default for ``fxt``) = the gain rule; a mapping overrides the
+            controller's defaults (control-law.md section 13); None for other controllers = their
+            defaults. ``"auto"`` for a controller other than ``fxt`` is an error.
+        observer : mapping, ObserverParams, "auto" or None
+            ``"auto"`` (the default for controllers with the observer) = the rule's observer; a
+            mapping overrides the defaults. Any observer for ``pid`` is an error.
+        loop : mapping, "auto", LoopOptions or None
+            The ``loop:`` section of a vehicle or mission file (:data:`~offboard_fxt.control.vehicle.LOOP_FIELDS`:
+            ``thrust_lag``, ``predict``, ``velocity``, ``feedforward_lead``, ``takeoff_gate``,
+            ...) or ``"auto"`` (the default for the sliding-mode laws); the vehicle's
+            ``thrust_lag_s`` and ``attitude_tau_s`` are filled in. A :class:`LoopOptions` is used
+            as given, except that a zero ``attitude_tau_s`` used by the prediction or the lead is
+            the vehicle's. Controller loop options for ``pid`` or ``geometric`` are an error.
         config : StepConfig, optional
-            Optional stages.
-        loop : LoopOptions or mapping, optional
-            Thrust lag, prediction and rate limits of the controller (None = the paper's loop).
+            Optional stages (default: the loop's lift-off gate and transport delay).
 
         Returns
         -------
         ControlStep
-        """
-        from offboard_fxt.link.thrust import ThrustModel
 
-        weight_n = mass_kg * g_m_s2
-        thr_max = min(1.0, thrust_max_n / weight_n * hover_thrust) if thrust_max_n else 1.0
-        tm = ThrustModel(mass_kg=mass_kg, g_m_s2=g_m_s2, hover_thrust=hover_thrust, thr_min=thr_min,
-                         thr_max=thr_max)
+        Raises
+        ------
+        ValueError
+            A bad or contradictory value; the message starts with the field's name.
+        """
+        from offboard_fxt.control.config import LoopOptions, controller_entry
+        from offboard_fxt.control.thrust import vehicle_thrust
+        from offboard_fxt.control.vehicle import (
+            LoopConfig,
+            derived_gains,
+            loop_config,
+            vehicle_spec,
+        )
+
+        data = dict(mass_kg=mass_kg, g_m_s2=g_m_s2, hover_thrust=hover_thrust,
+                    thrust_max_n=thrust_max_n, thrust_min_n=thrust_min_n, max_tilt_deg=max_tilt_deg,
+                    thrust_lag_s=thrust_lag_s, attitude_tau_s=attitude_tau_s,
+                    velocity_noise_m_s=velocity_noise_m_s)
+        for name, value in data.items():
+            if value is not None:
+                vehicle_spec(name).check(name, value)
+        if not (isinstance(delay_s, int | float) and math.isfinite(delay_s) and delay_s >= 0):
+            raise ValueError(f"delay_s: expected a number >= 0 [s], got {delay_s!r}")
+        entry = controller_entry(controller)
+        tm = vehicle_thrust(mass_kg=mass_kg, g_m_s2=g_m_s2, hover_thrust=hover_thrust,
+                            thrust_max_n=thrust_max_n, thrust_min_n=thrust_min_n, thr_min=thr_min)
+        if isinstance(loop, LoopOptions):
+            opts = loop
+            if (opts.predict or opts.feedforward_lead) and opts.attitude_tau_s == 0.0:
+                opts = LoopConfig(options=opts).controller_options(0.0, attitude_tau_s)
+                opts = dataclasses.replace(opts, thrust_lag_s=loop.thrust_lag_s)
+            loop_cfg = LoopConfig(options=opts)
+        else:
+            if loop is None:
+                loop = "auto" if entry.uses_loop else None
+            loop_cfg = loop_config(loop)
+            opts = loop_cfg.controller_options(thrust_lag_s, attitude_tau_s)
+        if not entry.uses_loop and not loop_cfg.controller_ideal:
+            raise ValueError(f"loop: controller {controller} cannot use the controller's loop "
+                             "options (thrust_lag, predict, rate limits, velocity, "
+                             "feedforward_lead); only the sliding-mode laws implement them")
+        if config is None:
+            config = loop_cfg.step_config()
+        elif loop_cfg.takeoff_gate:
+            raise ValueError("loop.takeoff_gate: the lift-off gate is given twice (loop "
+                             "takeoff_gate and config.liftoff); give one")
+        if gains is None and controller == "fxt":
+            gains = "auto"
+        if isinstance(gains, str) and gains == "auto" and controller != "fxt":
+            raise ValueError(f"gains: 'auto' is the FxT gain rule; controller {controller} takes "
+                             "a mapping of its own gains or None (its defaults)")
+        if observer is None and entry.uses_observer:
+            observer = "auto"
+        if observer is not None and not entry.uses_observer:
+            raise ValueError(f"observer: controller {controller} has no disturbance observer; "
+                             "give observer=None")
+        auto_gains = isinstance(gains, str) and gains == "auto"
+        auto_observer = isinstance(observer, str) and observer == "auto"
+        if auto_gains or auto_observer:
+            fg = derived_gains(thrust_lag_s, attitude_tau_s, velocity_noise_m_s, g_m_s2, loop_cfg,
+                               delay_s)
+            gains = fg.gains if auto_gains else gains
+            observer = fg.observer if auto_observer else observer
+        for name, value in (("gains", gains), ("observer", observer)):
+            if isinstance(value, str):
+                raise ValueError(f"{name}: expected a mapping of field -> value, 'auto' or None, "
+                                 f"got {value!r}")
         ctrl = flight_controller(controller, mass_kg=mass_kg, g_m_s2=g_m_s2, gains=gains,
-                                 observer=observer, max_tilt_rad=math.radians(max_tilt_deg), thrust=tm,
-                                 loop=loop)
+                                 observer=observer, max_tilt_rad=math.radians(max_tilt_deg),
+                                 thrust=tm, loop=opts)
         return cls(ctrl, tm, config)
+
+    @classmethod
+    def from_vehicle(cls, vehicle: str, *, mission: str | None = None,
+                     hover_thrust: float | None = None) -> ControlStep:
+        """Exactly the step ``offboard-fxt fly --vehicle VEHICLE`` flies.
+
+        Parameters
+        ----------
+        vehicle : str
+            A bundled vehicle (``x500``, ``sih_quadx``, ``arducopter_quad``), a vehicle file (the
+            ``vehicle.yaml`` that ``offboard-fxt identify`` writes) or a plant airframe file.
+        mission : str, optional
+            A mission file whose controller, observer and loop sections are flown with the
+            vehicle (as ``fly --mission MISSION --vehicle VEHICLE``); default: the vehicle file's
+            own sections (those of the bundled vehicles are the shipped missions').
+        hover_thrust : float, optional
+            Override of the vehicle's hover thrust (``fly --hover-thrust``).
+
+        Returns
+        -------
+        ControlStep
+
+        Raises
+        ------
+        offboard_fxt.errors.ConfigError
+            A file that cannot be read or a value out of range (naming file and field).
+        """
+        # reading files is the mission layer's; the step it builds is this class, as for fly
+        from offboard_fxt.mission.build import vehicle_step
+
+        return vehicle_step(vehicle, mission=mission, hover_thrust=hover_thrust)
 
     # ------------------------------------------------------------------ interface
     @property
@@ -536,6 +674,33 @@ def flight_limits(max_tilt_rad: float, thrust: ThrustMap, thr_min: float | None 
             "thrust_min_n": thrust.to_newton(lo), "thrust_max_n": thrust.to_newton(hi)}
 
 
+_PID_VEHICLE_FIELDS = ("thr_hover", "thr_min", "thr_max")
+
+
+def _pid_gains(gains, thrust: ThrustMap, max_tilt_rad: float):
+    """PX4-style gains whose hover thrust and thrust range are the vehicle's thrust model's (they
+    are vehicle data, not gains); a mapping that states a different one is an error."""
+    from offboard_fxt.control.config import gain_class, make_gains
+
+    vehicle = {"thr_hover": float(thrust.hover_thrust), "thr_min": float(thrust.thr_min),
+               "thr_max": float(thrust.thr_max)}
+    if gains is None or isinstance(gains, dict):
+        aliases = getattr(gain_class("pid"), "ALIASES", {})
+        for key, value in (gains or {}).items():
+            name = aliases.get(key, key)
+            if (name in vehicle and isinstance(value, int | float)
+                    and abs(float(value) - vehicle[name]) > 1e-9):
+                raise ValueError(f"{key}: {value!r} differs from the vehicle's {vehicle[name]:.4g} "
+                                 "(the thrust model's hover thrust and range; give the vehicle's "
+                                 "hover_thrust / thrust limits instead)")
+    g = make_gains("pid", gains)
+    g = dataclasses.replace(g, **vehicle)
+    cap = math.degrees(max_tilt_rad)
+    if g.tilt_max_deg > cap:
+        g = dataclasses.replace(g, tilt_max_deg=cap)
+    return g
+
+
 def flight_controller(name: str, *, mass_kg: float, g_m_s2: float, gains=None, observer=None,
                       max_tilt_rad: float, thrust: ThrustMap, loop=None) -> PositionController:
     """A position controller whose own guards are the flight's limits (the one place they apply).
@@ -554,23 +719,19 @@ def flight_controller(name: str, *, mass_kg: float, g_m_s2: float, gains=None, o
         Thrust model (its ``thr_min``/``thr_max`` give the thrust range).
     loop : LoopOptions or mapping, optional
         Thrust lag, prediction, rate limits, velocity source of the sliding-mode laws
-        (None = the paper's ideal loop).
+        (None = the paper's ideal loop); an error for a controller that does not implement them.
 
     Returns
     -------
     PositionController
-        The sliding-mode laws and the geometric one get :func:`flight_limits`; PX4's PID keeps
-        its own tilt gain, capped at ``max_tilt_rad`` (it limits the total tilt too).
+        The sliding-mode laws and the geometric one get :func:`flight_limits`; PX4's PID gets
+        the thrust model's hover thrust and range (``thr_hover``, ``thr_min``, ``thr_max``) and
+        keeps its own tilt gain, capped at ``max_tilt_rad`` (it limits the total tilt too).
     """
-    from offboard_fxt.control.config import make_gains
     from offboard_fxt.control.factory import make_position_controller
 
     if name == "pid":
-        g = make_gains(name, gains)
-        cap = math.degrees(max_tilt_rad)
-        if g.tilt_max_deg > cap:
-            g = dataclasses.replace(g, tilt_max_deg=cap)
-        gains = g
+        gains = _pid_gains(gains, thrust, max_tilt_rad)
     return make_position_controller(name, mass_kg=mass_kg, g_m_s2=g_m_s2, gains=gains,
                                     observer=observer, limits=flight_limits(max_tilt_rad, thrust),
                                     loop=loop)

@@ -13,8 +13,10 @@ Near ``e = 0`` the nonsingular FxT law (57) is linear. With ``|e| <= delta`` and
 
 So the error obeys ``e'' + (L + K) e' + L K e = 0``: a PD loop with poles ``-L`` and ``-K``.
 That loop commands acceleration through the autopilot's attitude loop and the motors, which
-answer with an effective lag ``tau_eff = attitude_tau_s + thrust_lag_s + delay_s`` (the
-uncompensated delay). A cascade stays well damped when its outer poles sit a factor below the
+answer with an effective lag ``tau_eff = attitude_tau_s + thrust_lag_s + delay`` (``delay`` the
+loop delay ``delay_s`` not compensated by prediction: 0 with ``predicted``; ``delay_s`` is defined
+once, in :mod:`offboard_fxt.control.vehicle`, and means the same in
+:meth:`~offboard_fxt.control.step.ControlStep.update`). A cascade stays well damped when its outer poles sit a factor below the
 inner loop's bandwidth ``1/tau_eff``; the rule is
 
     max(L, K) * tau_eff <= ALPHA_MAX            (ALPHA_MAX = 0.6)
@@ -162,7 +164,7 @@ class FlightGains:
 
 
 def flight_gains(thrust_lag_s: float, attitude_tau_s: float | None = None, *,
-                 delay_s: float = 0.0, velocity_noise_m_s: float = 0.0,
+                 delay_s: float = 0.0, predicted: bool = False, velocity_noise_m_s: float = 0.0,
                  g_m_s2: float = 9.81, alpha: float = ALPHA) -> FlightGains:
     """FxT position gains and observer settings for a vehicle (the rule of this module).
 
@@ -173,7 +175,12 @@ def flight_gains(thrust_lag_s: float, attitude_tau_s: float | None = None, *,
     attitude_tau_s : float, optional
         Attitude-loop time constant [s] (default :data:`DEFAULT_ATTITUDE_TAU_S`).
     delay_s : float
-        Loop delay left after prediction [s] (0 with delay compensation on).
+        Loop delay [s]: the state's age plus the setpoint transport, ``T/2`` for a plant that holds
+        each command for its step ``T`` (the definition of :mod:`offboard_fxt.control.vehicle`,
+        the same value :meth:`~offboard_fxt.control.step.ControlStep.update` is given).
+    predicted : bool
+        The controller predicts its state over ``delay_s`` (``LoopOptions.predict``): the rule
+        then leaves no room for it (it is compensated); else it adds to the inner lag.
     velocity_noise_m_s : float
         Std of the velocity estimate's noise [m/s] (sizes ``eps_o`` and the dead zone).
     g_m_s2 : float
@@ -196,7 +203,9 @@ def flight_gains(thrust_lag_s: float, attitude_tau_s: float | None = None, *,
         raise ValueError(f"alpha must be in (0, {ALPHA_MAX:g}], got {alpha!r}")
     if not (velocity_noise_m_s >= 0 and math.isfinite(velocity_noise_m_s)):
         raise ValueError(f"velocity_noise_m_s must be >= 0, got {velocity_noise_m_s!r}")
-    tau = effective_lag_s(thrust_lag_s, attitude_tau_s, delay_s)
+    if not (delay_s >= 0 and math.isfinite(delay_s)):
+        raise ValueError(f"delay_s must be >= 0, got {delay_s!r}")
+    tau = effective_lag_s(thrust_lag_s, attitude_tau_s, 0.0 if predicted else delay_s)
     omega = alpha / tau
     b = 0.5
     # L = c (1 + (1+b) delta^-b) = omega with c1 = c2 = c

@@ -12,8 +12,9 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from offboard_fxt.control.config import LoopOptions, ObserverParams
-from offboard_fxt.fieldspec import REQUIRED, FieldSpec, field_spec, field_specs
+from offboard_fxt.control.config import ObserverParams
+from offboard_fxt.control.vehicle import LOOP_FIELDS, vehicle_spec
+from offboard_fxt.fieldspec import REQUIRED, FieldSpec, field_specs
 from offboard_fxt.trajectory import segments as seg
 
 __all__ = ["CONTROLLER", "FRAME", "GEOFENCE_BOX", "GEOFENCE_CYLINDER", "LOOP", "MAX_YAW_RATE_DEG_S",
@@ -86,6 +87,16 @@ TOP_LEVEL: tuple[FieldSpec, ...] = (
     FieldSpec("segments", "mapping", default=REQUIRED, description="What to fly, in order."),
 )
 
+def _mission_vehicle(name: str, default=None, description: str | None = None) -> FieldSpec:
+    """A vehicle field of the control core's vocabulary, with the mission file's default."""
+    spec = vehicle_spec(name)
+    return dataclasses.replace(spec, default=default if default is not None else spec.default,
+                               description=description or spec.description)
+
+
+# the vehicle's data and the loop are the control core's vocabulary (control/vehicle.py): a
+# vehicle file, a mission file and ControlStep.for_vehicle take the same names; a mission adds
+# where the data comes from (airframe or file) and its defaults for a vehicle that names neither
 VEHICLE: tuple[FieldSpec, ...] = (
     FieldSpec(
         "airframe",
@@ -103,84 +114,15 @@ VEHICLE: tuple[FieldSpec, ...] = (
         description="A vehicle file (the vehicle.yaml that offboard-fxt identify writes, path "
         "relative to the mission file): its vehicle section's values are used unless given here.",
     ),
-    _num("mass_kg", "kg", 2.0, "Take-off mass.", **_POS),
-    _num("g_m_s2", "m/s^2", 9.8, "Gravity.", **_POS),
-    _num(
-        "hover_thrust",
-        "",
-        0.5,
-        "Normalised thrust that holds hover (0..1).",
-        exclusive_minimum=0.0,
-        maximum=1.0,
-    ),
-    _num(
-        "thrust_max_n",
-        "N",
-        None,
-        "Largest total thrust; default mass_kg * g_m_s2 / hover_thrust (linear thrust model).",
-        **_POS,
-    ),
-    _num(
-        "max_tilt_deg",
-        "deg",
-        35.0,
-        "Largest tilt the airframe may fly.",
-        exclusive_minimum=0.0,
-        exclusive_maximum=90.0,
-    ),
-    _num(
-        "thrust_lag_s",
-        "s",
-        None,
-        "First-order time constant of the thrust behind the command (the motors); default: "
-        "the airframe file's motor_tau_up_s/motor_tau_down_s mean, else 0.",
-        minimum=0.0,
-        maximum=1.0,
-    ),
-    _num(
-        "attitude_tau_s",
-        "s",
-        None,
-        "Time constant of the autopilot's attitude loop (tilt response to a tilt setpoint); "
-        "used by the gain rule and the local-gain check (PX4 default loop: about 0.1 s).",
-        exclusive_minimum=0.0,
-        maximum=2.0,
-    ),
-    _num(
-        "velocity_noise_m_s",
-        "m/s",
-        None,
-        "High-frequency noise of the autopilot's velocity estimate (std); observer.eps_o "
-        "below it draws a warning (PX4 SIH: about 0.02 m/s).",
-        minimum=0.0,
-        maximum=10.0,
-    ),
+    _mission_vehicle("mass_kg", 2.0),
+    _mission_vehicle("g_m_s2", 9.8),
+    _mission_vehicle("hover_thrust", 0.5, "Normalised thrust that holds hover (0..1)."),
+    *(vehicle_spec(n) for n in ("thrust_max_n", "thrust_min_n", "max_tilt_deg")),
+    dataclasses.replace(vehicle_spec("thrust_lag_s"), default=None),
+    *(vehicle_spec(n) for n in ("attitude_tau_s", "velocity_noise_m_s")),
 )
 
-LOOP: tuple[FieldSpec, ...] = (
-    FieldSpec("thrust_lag", "boolean", "", False,
-              description="The observer integrates the thrust through the vehicle's lag "
-              "(vehicle.thrust_lag_s), not the command as if motors were instant."),
-    # what the controller itself does: the core's fields (control/config.py LoopOptions)
-    field_spec(LoopOptions, "predict"),
-    _num("setpoint_delay_s", "s", None,
-         "Setpoint transport delay used by the prediction; default: half the measured "
-         "TIMESYNC round trip.", minimum=0.0, maximum=1.0),
-    field_spec(LoopOptions, "thrust_rate_max"),
-    _num("tilt_rate_max_deg_s", "deg/s", None,
-         "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0),
-    field_spec(LoopOptions, "velocity"),
-    field_spec(LoopOptions, "velocity_cutoff_hz"),
-    field_spec(LoopOptions, "velocity_fuse_tau_s"),
-    field_spec(LoopOptions, "feedforward_lead"),
-    FieldSpec("takeoff_gate", "boolean", "", False,
-              description="Ramp the thrust on the ground and start the reference and the "
-              "observer at detected lift-off (the autopilot's landed state or the vehicle "
-              "rising), not at arming."),
-    _num("takeoff_ramp_s", "s", 2.0,
-         "Time of the ground thrust ramp from idle to 1.3 x hover.", exclusive_minimum=0.0,
-         maximum=30.0),
-)
+LOOP: tuple[FieldSpec, ...] = LOOP_FIELDS
 
 CONTROLLER: tuple[FieldSpec, ...] = (
     FieldSpec("name", "enum", default="fxt", enum=(), description="Position controller."),

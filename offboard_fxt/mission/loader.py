@@ -22,7 +22,8 @@ import math
 import os
 from typing import Any
 
-from offboard_fxt.control.config import LoopOptions, ObserverParams, gain_class, make_gains
+from offboard_fxt.control.config import ObserverParams, controller_entry, gain_class, make_gains
+from offboard_fxt.control.vehicle import CONTROLLER_LOOP_KEYS, loop_from_values
 from offboard_fxt.errors import ConfigError
 from offboard_fxt.fieldspec import REQUIRED
 from offboard_fxt.frames import ned_to_enu, yaw_ned_to_enu
@@ -36,7 +37,7 @@ from offboard_fxt.mission.document import (
 )
 from offboard_fxt.mission.validate import validate_document
 from offboard_fxt.mission.vehicles import (
-    AIRFRAME_KEYS,
+    VEHICLE_FILE_KEYS,
     VEHICLE_CHOICES,
     VEHICLES_DIR,
     bundled_names,
@@ -123,7 +124,7 @@ def _vehicle(ctx: _Ctx, sec: dict | None, base_dir: str, override: str | None) -
             airframe_path = resolve_airframe(vals["airframe"], base_dir)
             _exists(ctx, "airframe", vals["airframe"], airframe_path, override)
             merged.update(read_airframe(airframe_path))
-    for key in AIRFRAME_KEYS + ("thrust_lag_s", "attitude_tau_s", "velocity_noise_m_s"):
+    for key in VEHICLE_FILE_KEYS:
         if key in sec or key not in merged:
             merged[key] = vals[key]
     if merged["thrust_lag_s"] is None:
@@ -155,7 +156,8 @@ def _resolve_auto(ctx: _Ctx, controller: M.ControllerConfig, observer, vehicle: 
     """Fill ``gains: auto`` / ``observer: auto`` from the vehicle by the gain rule."""
     from offboard_fxt.control.bounds import theorem6_bound
     from offboard_fxt.control.config import FxtGains
-    from offboard_fxt.control.tuning import DEFAULT_ATTITUDE_TAU_S, flight_gains
+    from offboard_fxt.control.tuning import DEFAULT_ATTITUDE_TAU_S
+    from offboard_fxt.control.vehicle import derived_gains
 
     if not (gains_auto or observer_auto):
         return controller, observer
@@ -165,15 +167,15 @@ def _resolve_auto(ctx: _Ctx, controller: M.ControllerConfig, observer, vehicle: 
                  f"gain rule), found auto")
     # with prediction on, the loop compensates the delay; without it the stated setpoint delay
     # is what the rule must leave room for
-    delay = 0.0 if loop.options.predict else (loop.setpoint_delay_s or 0.0)
+    delay = loop.setpoint_delay_s or 0.0
     att = vehicle.attitude_tau_s if vehicle.attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
     noise = vehicle.velocity_noise_m_s or 0.0
-    fg = flight_gains(vehicle.thrust_lag_s, att, delay_s=delay, velocity_noise_m_s=noise,
-                      g_m_s2=vehicle.g_m_s2)
+    fg = derived_gains(vehicle.thrust_lag_s, att, noise, vehicle.g_m_s2, loop, delay)
     gains = fg.gains if gains_auto else controller.gains
     obs = fg.observer if observer_auto else observer
     bound = theorem6_bound(gains, obs) if isinstance(gains, FxtGains) else math.nan
-    derived = M.DerivedGains(gains_auto, observer_auto, vehicle.thrust_lag_s, att, delay, noise,
+    derived = M.DerivedGains(gains_auto, observer_auto, vehicle.thrust_lag_s, att,
+                             0.0 if loop.options.predict else delay, noise,
                              fg.omega_rad_s, fg.tau_eff_s, bound)
     return dataclasses.replace(controller, gains=gains, derived=derived), obs
 
@@ -196,21 +198,16 @@ def _controller(ctx: _Ctx, sec: dict | None) -> M.ControllerConfig:
         ctx.fail(("controller", "gains"), str(exc))
 
 
-def _loop(sec: dict | None) -> M.LoopConfig:
-    vals = _values(F.LOOP, sec)
-    tilt = vals["tilt_rate_max_deg_s"]
-    opts = LoopOptions(
-        predict=vals["predict"],
-        thrust_rate_max=vals["thrust_rate_max"],
-        tilt_rate_max_rad_s=None if tilt is None else math.radians(tilt),
-        velocity=vals["velocity"],
-        velocity_cutoff_hz=vals["velocity_cutoff_hz"],
-        velocity_fuse_tau_s=vals["velocity_fuse_tau_s"],
-        feedforward_lead=vals["feedforward_lead"],
-    )
-    return M.LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
-                        setpoint_delay_s=vals["setpoint_delay_s"],
-                        takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"])
+def _loop(ctx: _Ctx, sec: dict | None, controller: str) -> M.LoopConfig:
+    loop = loop_from_values(_values(F.LOOP, sec))
+    if not controller_entry(controller).uses_loop and not loop.controller_ideal:
+        on = [k for k in CONTROLLER_LOOP_KEYS
+              if k in (sec or {}) and sec[k] != next(s.default for s in F.LOOP if s.name == k)]
+        ctx.fail(("loop", on[0]) if on else ("loop",),
+                 f"controller {controller} cannot use it (only the sliding-mode laws implement "
+                 "the controller's loop options; takeoff_gate and setpoint_delay_s apply to "
+                 "every controller)")
+    return loop
 
 
 def _observer(ctx: _Ctx, sec: dict | None) -> ObserverParams:
@@ -457,7 +454,7 @@ def mission_from_document(doc: dict, locs: Locations, source: str, *, base_dir: 
     controller = _controller(ctx, doc.get("controller"))
     observer_auto = doc.get("observer") == "auto"
     observer = _observer(ctx, None if observer_auto else doc.get("observer"))
-    loop = _loop(doc.get("loop"))
+    loop = _loop(ctx, doc.get("loop"), controller.name)
     gains_auto = (doc.get("controller") or {}).get("gains") == "auto"
     controller, observer = _resolve_auto(ctx, controller, observer, vehicle, loop, gains_auto,
                                          observer_auto)

@@ -10,9 +10,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from offboard_fxt.control.config import LoopOptions, ObserverParams
+from offboard_fxt.control.config import ObserverParams
+from offboard_fxt.control.vehicle import LoopConfig
 from offboard_fxt.fieldspec import default_of
-from offboard_fxt.mission.fields import LOOP, MAX_YAW_RATE_DEG_S, SAFETY, VEHICLE
+from offboard_fxt.mission.fields import MAX_YAW_RATE_DEG_S, SAFETY, VEHICLE
 from offboard_fxt.mission.geofence import GeofenceBox, GeofenceCylinder
 from offboard_fxt.trajectory.segments import SegmentBase
 
@@ -36,6 +37,8 @@ class VehicleConfig:
         Largest total thrust [N].
     max_tilt_deg : float
         Largest tilt of the airframe [deg].
+    thrust_min_n : float or None
+        Lowest total thrust in flight [N] (None = 0.2 x the weight).
     airframe_path : str or None
         Airframe file the values were read from (resolved path), if any.
     thrust_lag_s : float
@@ -56,37 +59,7 @@ class VehicleConfig:
     thrust_lag_s: float = 0.0
     attitude_tau_s: float | None = None
     velocity_noise_m_s: float | None = None
-
-
-@dataclass(frozen=True)
-class LoopConfig:
-    """The ``loop`` section: how the position loop meets a real vehicle.
-
-    Attributes
-    ----------
-    options : LoopOptions
-        What the controller does (thrust lag, prediction, rate limits, velocity source); the
-        plan fills in ``thrust_lag_s`` from the vehicle when ``thrust_lag`` is set.
-    thrust_lag : bool
-        Use the vehicle's thrust lag in the observer.
-    setpoint_delay_s : float or None
-        Transport delay for the prediction [s] (None = half the measured RTT).
-    takeoff_gate : bool
-        Start the reference and the observer at lift-off.
-    takeoff_ramp_s : float
-        Ground thrust ramp time [s].
-    """
-
-    options: LoopOptions = field(default_factory=LoopOptions)
-    thrust_lag: bool = False
-    setpoint_delay_s: float | None = None
-    takeoff_gate: bool = False
-    takeoff_ramp_s: float = default_of(LOOP, "takeoff_ramp_s")
-
-    @property
-    def ideal(self) -> bool:
-        """True when nothing of the section is on (the paper's loop, today's runtime)."""
-        return self.options.ideal and not self.thrust_lag and not self.takeoff_gate
+    thrust_min_n: float | None = None
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,8 @@ from offboard_fxt.mission import fields as F
 AIRFRAME_KEYS = ("mass_kg", "g_m_s2", "hover_thrust", "thrust_max_n", "max_tilt_deg")
 """Vehicle fields a plant airframe file states under the same names."""
 
-VEHICLE_FILE_KEYS = AIRFRAME_KEYS + ("thrust_lag_s", "attitude_tau_s", "velocity_noise_m_s")
+VEHICLE_FILE_KEYS = AIRFRAME_KEYS + ("thrust_min_n", "thrust_lag_s", "attitude_tau_s",
+                                     "velocity_noise_m_s")
 """Vehicle fields a vehicle file's ``vehicle:`` section may state."""
 
 VEHICLES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),

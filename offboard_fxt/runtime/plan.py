@@ -9,15 +9,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from offboard_fxt.control.config import THR_MIN_NORM
-from offboard_fxt.control.step import (
-    ControlStep,
-    LiftOffGate,
-    StepConfig,
-    flight_controller,
-    flight_limits,
-)
-from offboard_fxt.link.thrust import ThrustModel
+from offboard_fxt.control.step import StepConfig, flight_limits
+from offboard_fxt.mission.build import step_parts
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
 from offboard_fxt.runtime.flight import FlightPlan
 
@@ -33,22 +26,10 @@ def _plain(obj):
 
 
 def step_config(mission) -> StepConfig:
-    """The control step's options for ``mission`` (lift-off gate, transport delay): the one
-    place mission data becomes :class:`StepConfig`.
-
-    From the mission's ``loop`` section: ``takeoff_gate`` -> a :class:`LiftOffGate` with the
-    ground thrust ramp; ``setpoint_delay_s`` -> the transport delay for the prediction. The
-    prediction, thrust lag and rate limits of the loop section are the controller's
-    (:class:`~offboard_fxt.control.config.LoopOptions`, the one implementation of each).
-    Without a loop section: today's step.
-    """
+    """The control step's options for ``mission`` (lift-off gate, transport delay):
+    :meth:`~offboard_fxt.control.vehicle.LoopConfig.step_config` of its loop section."""
     loop_cfg = getattr(mission, "loop", None)
-    if loop_cfg is None:
-        return StepConfig()
-    return StepConfig(
-        liftoff=(LiftOffGate(thrust_ramp_s=loop_cfg.takeoff_ramp_s)
-                 if loop_cfg.takeoff_gate else None),
-        transport_delay_s=loop_cfg.setpoint_delay_s)
+    return StepConfig() if loop_cfg is None else loop_cfg.step_config()
 
 
 def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_thrust: float | None = None) -> FlightPlan:
@@ -69,13 +50,8 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
     """
     runtime = runtime or RuntimeConfig()
     v = mission.vehicle
-    hover = float(hover_thrust if hover_thrust is not None else v.hover_thrust)
-    weight_n = v.mass_kg * v.g_m_s2
-    # the airframe's thrust ceiling in normalized units (linear model), never above 1
-    thr_max = min(1.0, v.thrust_max_n / weight_n * hover) if v.thrust_max_n else 1.0
-    thrust = ThrustModel(mass_kg=v.mass_kg, g_m_s2=v.g_m_s2, hover_thrust=hover,
-                         thr_min=THR_MIN_NORM, thr_max=thr_max)
-    tilt_rad = math.radians(mission.max_tilt_deg)
+    parts = step_parts(mission, hover_thrust=hover_thrust)
+    thrust, tilt_rad = parts.thrust, parts.tilt_rad
     s = mission.safety
     safety = SafetyLimits(
         telemetry_timeout_s=s.telemetry_timeout_s,
@@ -90,23 +66,10 @@ def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_th
     limits = flight_limits(tilt_rad, thrust)
     ctrl = mission.controller
     loop_cfg = getattr(mission, "loop", None)
-    loop = None
-    if loop_cfg is not None and not loop_cfg.ideal:
-        from offboard_fxt.control.tuning import DEFAULT_ATTITUDE_TAU_S
-
-        att = v.attitude_tau_s if v.attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
-        loop = dataclasses.replace(
-            loop_cfg.options, thrust_lag_s=v.thrust_lag_s if loop_cfg.thrust_lag else 0.0,
-            attitude_tau_s=att if (loop_cfg.options.predict or loop_cfg.options.feedforward_lead)
-            else 0.0)
-
-    def make_controller():
-        return flight_controller(ctrl.name, mass_kg=v.mass_kg, g_m_s2=v.g_m_s2, gains=ctrl.gains,
-                                 observer=mission.observer, max_tilt_rad=tilt_rad, thrust=thrust,
-                                 loop=loop)
+    make_controller = parts.make_controller
     # fail (and compile the kernels) now, at load, rather than at arming
-    stepcfg = step_config(mission)
-    ControlStep(make_controller(), thrust, stepcfg)
+    stepcfg = parts.step
+    parts.make_step()
     config = {
         "mission_file": mission.source_path,
         "vehicle": _plain(v),

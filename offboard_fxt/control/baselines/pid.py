@@ -83,9 +83,11 @@ class PidGains:
     tilt_max_deg : float
         Tilt limit of the thrust direction (MPC_TILTMAX_AIR 45) [deg].
     thr_min, thr_max : float
-        Collective thrust limits, normalized (MPC_THR_MIN 0.12, MPC_THR_MAX 1.0) [-].
+        Collective thrust limits, normalized (MPC_THR_MIN 0.12, MPC_THR_MAX 1.0) [-];
+        ``ControlStep.for_vehicle`` and the flight set them to the vehicle's thrust model.
     thr_hover : float
-        Normalized thrust that produces 1 g (MPC_THR_HOVER 0.5) [-].
+        Normalized thrust that produces 1 g (MPC_THR_HOVER 0.5) [-], in (0, 1) and between the
+        limits; ``ControlStep.for_vehicle`` and the flight set it to the vehicle's.
     thr_xy_marg : float
         Horizontal thrust kept when vertical thrust saturates (MPC_THR_XY_MARG 0.3) [-].
     veld_lp_hz : float
@@ -115,11 +117,12 @@ class PidGains:
     tilt_max_deg: float = gain_field(45.0, "deg", "Tilt limit in air (MPC_TILTMAX_AIR).",
                                      min=20.0, max=89.0)
     thr_min: float = gain_field(THR_MIN_NORM, "norm", "Minimum collective thrust (MPC_THR_MIN).",
-                                min=0.05, max=0.5)
+                                min=0.0, max=0.5)
     thr_max: float = gain_field(1.0, "norm", "Maximum collective thrust (MPC_THR_MAX).",
                                 min=0.0, max=1.0)
-    thr_hover: float = gain_field(0.5, "norm", "Thrust that produces 1 g (MPC_THR_HOVER).",
-                                  min=0.1, max=0.8)
+    thr_hover: float = gain_field(0.5, "norm", "Thrust that produces 1 g (MPC_THR_HOVER); "
+                                  "PX4 allows 0.1-0.8, a 27 g quad hovers at 0.066.",
+                                  min=0.0, max=1.0, min_inclusive=False, max_inclusive=False)
     thr_xy_marg: float = gain_field(0.3, "norm", "Horizontal thrust margin (MPC_THR_XY_MARG).",
                                     min=0.0, max=0.5)
     veld_lp_hz: float = gain_field(5.0, "Hz", "Velocity-derivative low-pass (MPC_VELD_LP).",
@@ -132,6 +135,10 @@ class PidGains:
         validate_fields(self)
         if self.thr_min >= self.thr_max:
             raise ValueError(f"thr_min: {self.thr_min!r} must be below thr_max {self.thr_max!r}")
+        if not self.thr_min < self.thr_hover < self.thr_max:
+            raise ValueError(f"thr_hover: {self.thr_hover!r} must lie between thr_min "
+                             f"{self.thr_min!r} and thr_max {self.thr_max!r} (the vehicle could "
+                             "not hold or leave hover)")
 
 
 @njit(cache=True)

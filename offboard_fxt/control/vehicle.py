@@ -1,0 +1,279 @@
+"""The vehicle and loop vocabulary: one set of names and meanings for vehicle files, mission files
+and the Python API (:meth:`offboard_fxt.control.step.ControlStep.for_vehicle`).
+
+* :data:`VEHICLE_FIELDS`: what is known about the vehicle (mass, gravity, hover thrust, thrust
+  ceiling and floor, tilt limit, thrust lag, attitude time constant, velocity noise). The mission's
+  ``vehicle:`` section and a vehicle file's are these fields (``mission/fields.py`` adds only
+  ``airframe`` and ``file``); ``for_vehicle`` takes them as keyword arguments of the same names.
+* :data:`LOOP_FIELDS`: the ``loop:`` section (thrust lag on, prediction, rate limits, velocity
+  source, feed-forward lead, take-off gate). ``for_vehicle(loop=...)`` takes the same mapping;
+  :class:`LoopConfig` is what it becomes, and :meth:`LoopConfig.controller_options` turns it and
+  the vehicle data into the controller's :class:`~offboard_fxt.control.config.LoopOptions`, the
+  one place this happens for every runtime.
+* ``gains: auto`` / ``observer: auto``: :func:`derived_gains`, the gain rule of
+  :mod:`offboard_fxt.control.tuning` for the vehicle's data and the loop.
+
+Delays (the one definition, used by :func:`~offboard_fxt.control.tuning.flight_gains`,
+``for_vehicle`` and :meth:`~offboard_fxt.control.step.ControlStep.update`): ``delay_s`` is the
+time from the instant the state describes to the instant the command computed from it acts on
+the vehicle: the state's age when the step runs plus the setpoint's transport. A plant that holds
+each command for its step ``T`` (a zero-order hold) applies it on average ``T/2`` after it is
+computed, so a simulator that hands over the exact current state and holds the command for ``T``
+has ``delay_s = T/2``. With ``predict`` the controller moves its state over ``delay_s`` and the
+gain rule leaves no room for it; without, the rule counts it in the inner lag.
+
+Pure: no I/O.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from offboard_fxt.control.config import LoopOptions
+from offboard_fxt.fieldspec import REQUIRED, FieldSpec, field_spec
+
+__all__ = ["CONTROLLER_LOOP_KEYS", "LOOP_FIELDS", "RECOMMENDED_LOOP", "VEHICLE_FIELDS",
+           "LoopConfig", "derived_gains", "loop_config", "loop_from_values", "vehicle_spec"]
+
+
+def _num(name, unit, default=REQUIRED, description="", **kw) -> FieldSpec:
+    return FieldSpec(name, "number", unit, default, description=description, **kw)
+
+
+VEHICLE_FIELDS: tuple[FieldSpec, ...] = (
+    _num("mass_kg", "kg", REQUIRED, "Take-off mass.", exclusive_minimum=0.0),
+    _num("g_m_s2", "m/s^2", 9.81, "Gravity.", exclusive_minimum=0.0),
+    _num("hover_thrust", "", None,
+         "Normalised thrust that holds hover (0..1), for an autopilot that takes a normalised "
+         "thrust (PX4 MPC_THR_HOVER); unset for a plant that takes newtons.",
+         exclusive_minimum=0.0, maximum=1.0),
+    _num("thrust_max_n", "N", None,
+         "Largest total thrust; default mass_kg * g_m_s2 / hover_thrust (linear thrust model).",
+         exclusive_minimum=0.0),
+    _num("thrust_min_n", "N", None,
+         "Lowest total thrust sent in flight; default 0.2 x the weight (mass_kg * g_m_s2).",
+         minimum=0.0),
+    _num("max_tilt_deg", "deg", 35.0, "Largest tilt the airframe may fly.",
+         exclusive_minimum=0.0, exclusive_maximum=90.0),
+    _num("thrust_lag_s", "s", 0.0,
+         "First-order time constant of the thrust behind the command (the motors); default: "
+         "the airframe file's motor_tau_up_s/motor_tau_down_s mean, else 0.",
+         minimum=0.0, maximum=1.0),
+    _num("attitude_tau_s", "s", None,
+         "Time constant of the autopilot's attitude loop (63 % rise of the tilt after a tilt "
+         "setpoint step); used by the gain rule, the prediction and the feed-forward lead "
+         "(unset: 0.15 s, PX4's default loop on the bundled vehicles).",
+         exclusive_minimum=0.0, maximum=2.0),
+    _num("velocity_noise_m_s", "m/s", None,
+         "High-frequency noise of the velocity estimate (std); sizes the auto observer, and "
+         "observer.eps_o below it draws a warning (PX4 SIH: about 0.02 m/s).",
+         minimum=0.0, maximum=10.0),
+)
+"""The vehicle's data: the fields of a vehicle file's and a mission's ``vehicle:`` section and the
+keyword arguments of ``ControlStep.for_vehicle``."""
+
+
+def vehicle_spec(name: str) -> FieldSpec:
+    """The :class:`FieldSpec` of vehicle field ``name``."""
+    return next(s for s in VEHICLE_FIELDS if s.name == name)
+
+
+LOOP_FIELDS: tuple[FieldSpec, ...] = (
+    FieldSpec("thrust_lag", "boolean", "", False,
+              description="The observer integrates the thrust through the vehicle's lag "
+              "(vehicle.thrust_lag_s), not the command as if motors were instant."),
+    # what the controller itself does: the core's fields (control/config.py LoopOptions)
+    field_spec(LoopOptions, "predict"),
+    _num("setpoint_delay_s", "s", None,
+         "Setpoint transport delay used by the prediction; default: half the measured "
+         "TIMESYNC round trip.", minimum=0.0, maximum=1.0),
+    field_spec(LoopOptions, "thrust_rate_max"),
+    _num("tilt_rate_max_deg_s", "deg/s", None,
+         "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0),
+    field_spec(LoopOptions, "velocity"),
+    field_spec(LoopOptions, "velocity_cutoff_hz"),
+    field_spec(LoopOptions, "velocity_fuse_tau_s"),
+    field_spec(LoopOptions, "feedforward_lead"),
+    FieldSpec("takeoff_gate", "boolean", "", False,
+              description="Ramp the thrust on the ground and start the reference and the "
+              "observer at detected lift-off (the autopilot's landed state or the vehicle "
+              "rising), not at arming."),
+    _num("takeoff_ramp_s", "s", 2.0,
+         "Time of the ground thrust ramp from idle to 1.3 x hover.", exclusive_minimum=0.0,
+         maximum=30.0),
+)
+"""The ``loop:`` section of vehicle and mission files, and ``for_vehicle(loop=...)``."""
+
+CONTROLLER_LOOP_KEYS: tuple[str, ...] = (
+    "thrust_lag", "predict", "thrust_rate_max", "tilt_rate_max_deg_s", "velocity",
+    "velocity_cutoff_hz", "velocity_fuse_tau_s", "feedforward_lead")
+"""Loop fields the controller itself implements (only the sliding-mode laws can); the others
+(``setpoint_delay_s``, ``takeoff_gate``, ``takeoff_ramp_s``) are the control step's."""
+
+RECOMMENDED_LOOP: Mapping[str, Any] = {"thrust_lag": True, "predict": True, "takeoff_gate": True,
+                                       "velocity": "fused", "feedforward_lead": True}
+"""``loop: auto``: the loop of the bundled vehicle files and the shipped missions (motor lag in
+the observer, prediction over the delay, lift-off gate, fused velocity, feed-forward lead)."""
+
+_LOOP_OPTION_ONLY = {"thrust_lag_s": "the thrust lag is vehicle data: give thrust_lag_s with the "
+                                     "vehicle and loop thrust_lag: true",
+                     "attitude_tau_s": "the attitude time constant is vehicle data: give "
+                                       "attitude_tau_s with the vehicle",
+                     "tilt_rate_max_rad_s": "the loop section states it as tilt_rate_max_deg_s"}
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """The ``loop`` section: how the position loop meets a real vehicle.
+
+    Attributes
+    ----------
+    options : LoopOptions
+        What the controller does (prediction, rate limits, velocity source, feed-forward lead);
+        :meth:`controller_options` fills in the vehicle's thrust lag and attitude time constant.
+    thrust_lag : bool
+        Use the vehicle's thrust lag in the observer.
+    setpoint_delay_s : float or None
+        Transport delay for the prediction [s] (None = half the measured RTT).
+    takeoff_gate : bool
+        Start the reference and the observer at lift-off.
+    takeoff_ramp_s : float
+        Ground thrust ramp time [s].
+    """
+
+    options: LoopOptions = field(default_factory=LoopOptions)
+    thrust_lag: bool = False
+    setpoint_delay_s: float | None = None
+    takeoff_gate: bool = False
+    takeoff_ramp_s: float = 2.0
+
+    @property
+    def ideal(self) -> bool:
+        """True when nothing of the section is on (the paper's loop, today's runtime)."""
+        return self.options.ideal and not self.thrust_lag and not self.takeoff_gate
+
+    @property
+    def controller_ideal(self) -> bool:
+        """True when nothing the controller implements is on (the step's gate may be)."""
+        return self.options.ideal and not self.thrust_lag
+
+    def controller_options(self, thrust_lag_s: float, attitude_tau_s: float | None) -> LoopOptions | None:
+        """The controller's :class:`LoopOptions` for a vehicle (None for the paper's loop).
+
+        Parameters
+        ----------
+        thrust_lag_s : float
+            The vehicle's thrust lag [s] (used when ``thrust_lag`` is on).
+        attitude_tau_s : float or None
+            The vehicle's attitude time constant [s] (used by the prediction and the
+            feed-forward lead; None = :data:`~offboard_fxt.control.tuning.DEFAULT_ATTITUDE_TAU_S`).
+        """
+        if self.controller_ideal:
+            return None
+        from offboard_fxt.control.tuning import DEFAULT_ATTITUDE_TAU_S
+
+        att = attitude_tau_s if attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
+        uses_att = self.options.predict or self.options.feedforward_lead
+        return dataclasses.replace(self.options, thrust_lag_s=thrust_lag_s if self.thrust_lag else 0.0,
+                                   attitude_tau_s=att if uses_att else 0.0)
+
+    def step_config(self, **overrides):
+        """The control step's options (:class:`~offboard_fxt.control.step.StepConfig`):
+        ``takeoff_gate`` -> a :class:`~offboard_fxt.control.step.LiftOffGate` with the ground
+        thrust ramp; ``setpoint_delay_s`` -> the transport delay. ``overrides`` are further
+        StepConfig fields (``rate_feedforward``)."""
+        from offboard_fxt.control.step import LiftOffGate, StepConfig
+
+        return StepConfig(liftoff=(LiftOffGate(thrust_ramp_s=self.takeoff_ramp_s)
+                                   if self.takeoff_gate else None),
+                          transport_delay_s=self.setpoint_delay_s, **overrides)
+
+
+def loop_from_values(vals: Mapping[str, Any]) -> LoopConfig:
+    """:class:`LoopConfig` from every field of :data:`LOOP_FIELDS` (already validated)."""
+    tilt = vals["tilt_rate_max_deg_s"]
+    opts = LoopOptions(
+        predict=vals["predict"],
+        thrust_rate_max=vals["thrust_rate_max"],
+        tilt_rate_max_rad_s=None if tilt is None else math.radians(tilt),
+        velocity=vals["velocity"],
+        velocity_cutoff_hz=vals["velocity_cutoff_hz"],
+        velocity_fuse_tau_s=vals["velocity_fuse_tau_s"],
+        feedforward_lead=vals["feedforward_lead"],
+    )
+    return LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
+                      setpoint_delay_s=vals["setpoint_delay_s"],
+                      takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"])
+
+
+def loop_config(section: Mapping[str, Any] | str | LoopConfig | None) -> LoopConfig:
+    """A ``loop:`` section (or ``"auto"``, :data:`RECOMMENDED_LOOP`) as :class:`LoopConfig`.
+
+    Parameters
+    ----------
+    section : mapping, "auto", LoopConfig or None
+        The section's fields (:data:`LOOP_FIELDS`; None = the paper's ideal loop).
+
+    Returns
+    -------
+    LoopConfig
+
+    Raises
+    ------
+    ValueError
+        ``"loop.<field>: ..."`` for an unknown field or a bad value.
+    """
+    if isinstance(section, LoopConfig):
+        return section
+    if section is None:
+        section = {}
+    if section == "auto":
+        section = RECOMMENDED_LOOP
+    if not isinstance(section, Mapping):
+        raise ValueError(f"loop: expected a mapping of loop fields, 'auto' or None, got {section!r}")
+    specs = {s.name: s for s in LOOP_FIELDS}
+    vals: dict[str, Any] = {}
+    for key, value in section.items():
+        if key in _LOOP_OPTION_ONLY:
+            raise ValueError(f"loop.{key}: not a loop field ({_LOOP_OPTION_ONLY[key]})")
+        if key not in specs:
+            raise ValueError(f"loop.{key}: unknown loop field, expected one of "
+                             f"{', '.join(specs)}")
+        vals[key] = specs[key].check(f"loop.{key}", value)
+    for name, spec in specs.items():
+        vals.setdefault(name, spec.default)
+    return loop_from_values(vals)
+
+
+def derived_gains(thrust_lag_s: float, attitude_tau_s: float | None,
+                  velocity_noise_m_s: float | None, g_m_s2: float, loop: LoopConfig,
+                  delay_s: float = 0.0):
+    """``gains: auto`` / ``observer: auto``: the gain rule for the vehicle's data and its loop.
+
+    Parameters
+    ----------
+    thrust_lag_s, attitude_tau_s : float or None
+        The vehicle's thrust lag and attitude time constant [s] (None attitude = the default).
+    velocity_noise_m_s : float or None
+        The velocity estimate's noise [m/s] (None = 0).
+    g_m_s2 : float
+        Gravity [m/s^2].
+    loop : LoopConfig
+        The loop (its ``predict`` compensates ``delay_s``).
+    delay_s : float
+        The loop delay (module docstring) [s].
+
+    Returns
+    -------
+    offboard_fxt.control.tuning.FlightGains
+    """
+    from offboard_fxt.control.tuning import DEFAULT_ATTITUDE_TAU_S, flight_gains
+
+    att = attitude_tau_s if attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
+    return flight_gains(thrust_lag_s, att, delay_s=delay_s, predicted=loop.options.predict,
+                        velocity_noise_m_s=velocity_noise_m_s or 0.0, g_m_s2=g_m_s2)
+

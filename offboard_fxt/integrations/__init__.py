@@ -1,0 +1,2 @@
+"""Other simulators as plants: each module imports its simulator only when used
+(``offboard_fxt.integrations.rotorpy``: ``pip install "offboard-fxt[rotorpy]"``)."""

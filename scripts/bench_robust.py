@@ -168,6 +168,12 @@ def mission_text(mission: str, af: Airframe, config: str, controller: str | None
     if controller is not None:
         data["controller"] = {"name": controller}
         data.pop("observer", None)
+        from offboard_fxt.control.config import controller_entry
+        from offboard_fxt.control.vehicle import CONTROLLER_LOOP_KEYS
+
+        if not controller_entry(controller).uses_loop:  # it keeps the step's take-off gate only
+            data["loop"] = {k: v for k, v in (data.get("loop") or {}).items()
+                            if k not in CONTROLLER_LOOP_KEYS}
     else:  # the gains and observer the loader derives from the vehicle section
         data["controller"] = {"name": "fxt", "gains": "auto"}
         data["observer"] = "auto"

@@ -632,6 +632,27 @@ class ControlStep:
             lifted_off=self._lifted, diagnostics=diag,
         )
 
+    def observer_at_bound(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where the observer sits at its bounds after the last update.
+
+        Returns
+        -------
+        estimate, gain : ndarray of bool (3,)
+            Per axis (ENU): the disturbance estimate at its clip ``dhat_max_m_s2``, the adaptive
+            gain at ``k_max`` (within 0.1 %; all False without those bounds or an observer). An
+            estimate held at its clip means the disturbance is larger than the observer may
+            absorb: on z, most often a hover thrust off by more than ``dhat_max / g`` of itself.
+        """
+        obs = getattr(self.controller, "observer", None)
+        params = getattr(obs, "params", None)
+        none = np.zeros(3, dtype=bool)
+        if params is None:
+            return none, none.copy()
+        dmax, kmax = params.dhat_max_m_s2, params.k_max
+        est = (np.abs(obs.dhat) >= dmax * (1.0 - 1e-3)) if dmax is not None else none.copy()
+        gain = (np.asarray(obs.khat) >= kmax * (1.0 - 1e-3)) if kmax is not None else none.copy()
+        return est, gain
+
     # ------------------------------------------------------------------ internals
     def _khat(self) -> np.ndarray:
         k = getattr(getattr(self.controller, "observer", None), "khat", None)

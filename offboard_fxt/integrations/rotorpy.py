@@ -31,9 +31,9 @@ from offboard_fxt.control.step import ControlStep
 from offboard_fxt.control.thrust import DEFAULT_FLOOR_HOVERS
 from offboard_fxt.types import Reference, VehicleState
 
-__all__ = ["VEHICLES", "FlightRecord", "FxtController", "ReferenceTrajectory", "attitude_tau_s",
-           "dryden_wind", "fly", "hover_state", "require_rotorpy", "se3_controller",
-           "vehicle_data", "vehicle_params"]
+__all__ = ["VEHICLES", "WIND_CASES", "FlightRecord", "FxtController", "ReferenceTrajectory",
+           "attitude_tau_s", "dryden_wind", "fly", "hover_state", "require_rotorpy",
+           "se3_controller", "vehicle_data", "vehicle_params", "wind_profile"]
 
 INSTALL_HINT = 'rotorpy is not installed: pip install "offboard-fxt[rotorpy]"'
 
@@ -273,6 +273,31 @@ def _dryden_utils():
     return mod
 
 
+WIND_CASES: dict[str, tuple] = {
+    "constant_2_0_0": ("constant", (2.0, 0.0, 0.0), None),
+    "constant_3_2_0.5": ("constant", (3.0, 2.0, 0.5), None),
+    "dryden_light": ("dryden", (1.0, 0.0, 0.0), (0.5, 0.5, 0.5)),
+    "dryden_moderate": ("dryden", (3.0, 1.0, 0.0), (1.0, 1.0, 0.5)),
+    "dryden_strong": ("dryden", (2.0, 2.0, 0.0), (2.0, 2.0, 1.0)),
+}
+"""The wind cases of ``scripts/fly_rotorpy.py``: name -> (kind, mean [m/s], Dryden sigma [m/s])."""
+
+
+def wind_profile(case: str, dt_s: float):
+    """A rotorpy wind profile of :data:`WIND_CASES` (Dryden gusts draw from numpy's global
+    generator: seed it for a repeatable flight)."""
+    require_rotorpy()
+    try:
+        kind, mean, sigma = WIND_CASES[case]
+    except KeyError:
+        raise ValueError(f"wind: expected one of {', '.join(WIND_CASES)}, got {case!r}") from None
+    if kind == "constant":
+        from rotorpy.wind.default_winds import ConstantWind
+
+        return ConstantWind(*mean)
+    return dryden_wind(mean, sigma, dt_s=dt_s)
+
+
 class _Dryden:
     def __init__(self, wind, dt_s: float) -> None:
         self.wind, self.dt_s = wind, dt_s
@@ -348,6 +373,36 @@ class FlightRecord:
     u: np.ndarray
     cost_s: np.ndarray
     diverged: bool
+
+    def to_sim_result(self, meta: dict | None = None):
+        """The flight as a :class:`~offboard_fxt.sim.closed_loop.SimResult` (what ``sim`` records),
+        so its metrics, CSV log and figures are ``sim``'s. The attitude columns are the
+        ``cmd_ctatt`` loop's (no attitude observer, no torques: rotorpy's loop makes them)."""
+        from offboard_fxt.frames import quat_to_euler_zyx
+        from offboard_fxt.sim import _kernels as K
+        from offboard_fxt.sim.closed_loop import SimResult
+
+        n = self.t.size
+        data = np.zeros((n, K.NCOL))
+        eul = np.array([quat_to_euler_zyx(np.roll(q, 1)) for q in self.q_xyzw])
+        cmd = np.array([quat_to_euler_zyx(np.roll(q, 1)) for q in self.q_cmd_xyzw])
+        dq = np.zeros((n, 3))
+        dq[:, :3] = eul - cmd
+        dq[:, 2] = (dq[:, 2] + math.pi) % (2 * math.pi) - math.pi
+        cols = {"t": self.t[:, None], "pos": self.pos, "vel": self.vel, "euler": eul,
+                "rates": self.omega, "ref_pos": self.ref_pos, "ref_vel": self.ref_vel,
+                "att_ref": cmd, "err_pos": self.pos - self.ref_pos, "err_att": dq,
+                "dhat": np.c_[np.nan_to_num(self.dhat), np.zeros((n, 3))],
+                "d": np.c_[self.dist, np.zeros((n, 3))],
+                "sliding": np.c_[np.nan_to_num(self.sliding), np.zeros((n, 3))],
+                "U": np.nan_to_num(self.u), "thrust": self.thrust_cmd_n[:, None],
+                "att_cmd": cmd[:, :2]}
+        for name, values in cols.items():
+            data[:, K.COL[name]] = values
+        m = {"mode": "rotorpy cmd_ctatt", "control_rate_hz": 1.0 / float(np.median(np.diff(self.t)))
+             if n > 1 else math.nan, "diverged": self.diverged}
+        m.update(meta or {})
+        return SimResult(data, m)
 
     def rmse_after_m(self, after_s: float = 5.0) -> float:
         """Position RMSE after ``after_s`` [m] (inf when the flight diverged)."""

@@ -101,9 +101,35 @@ def print_summary(summary: dict, title: str = "flight") -> None:
         ("plant speed factor", _fmt(ln["speed_factor"])),
         ("saturated ticks", str(ln["saturated_ticks"])),
     ]
+    obs = summary.get("observer")
+    if obs:
+        rows.append(("observer at its bound / z estimate at its clip (ticks)",
+                     f"{obs['at_bound_ticks']} / {obs['z_estimate_at_clip_ticks']}"))
     for k, v in rows:
         tab.add_row(k, v)
     Console(stderr=False).print(tab)
+    warning = observer_warning(summary)
+    if warning:
+        Console(stderr=True).print(f"[yellow]warning: {warning}[/yellow]")
+
+
+OBSERVER_CLIP_WARN_FRACTION = 0.1
+"""Share of control ticks with the vertical estimate at its clip above which ``fly``/``demo`` warn."""
+
+
+def observer_warning(summary: dict) -> str | None:
+    """One line when the observer's vertical estimate sat at its clip on more than
+    :data:`OBSERVER_CLIP_WARN_FRACTION` of the control ticks: the hover thrust the flight assumed is
+    further off than the observer may absorb (else None)."""
+    obs = summary.get("observer") or {}
+    n, z = obs.get("ticks", 0), obs.get("z_estimate_at_clip_ticks", 0)
+    if not n or z <= OBSERVER_CLIP_WARN_FRACTION * n:
+        return None
+    hv = summary.get("hover_thrust", {})
+    return (f"the observer's vertical estimate sat at its clip on {100.0 * z / n:.0f} % of the "
+            f"control ticks: the hover thrust {_fmt(hv.get('configured'))} is off by more than the "
+            f"observer absorbs (it implies at least {_fmt(hv.get('implied_by_observer'))}); measure "
+            "it (offboard-fxt identify) or pass --hover-thrust")
 
 
 def _load_plan(args):

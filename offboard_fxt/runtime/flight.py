@@ -374,6 +374,7 @@ class Flight:
                 self.rec.step(st.t_s, float(np.linalg.norm(err)), self.sm.phase.value,
                               self.plan.thrust.implied_hover_thrust(float(out.diagnostics.dhat[2])),
                               kind, float(err[2]))
+                self.rec.observer(*self.step.observer_at_bound())
         # logging work comes after the setpoint has gone out
         row.update(x_m=rel[0], y_m=rel[1], z_m=rel[2], vx_m_s=st.vel_enu_m_s[0],
                    vy_m_s=st.vel_enu_m_s[1], vz_m_s=st.vel_enu_m_s[2])

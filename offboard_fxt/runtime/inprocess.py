@@ -58,7 +58,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     -------
     dict
         :func:`~offboard_fxt.runtime.flightlog.tracking_metrics` after takeoff, ``takeoff``
-        (:func:`~offboard_fxt.runtime.flightlog.takeoff_metrics`), ``saturated_ticks``, and per
+        (:func:`~offboard_fxt.runtime.flightlog.takeoff_metrics`), ``saturated_ticks``,
+        ``observer_z_clip_ticks`` (the observer's vertical estimate at its clip), and per
         tick arrays: ``t_s``, ``err_m``, ``err_enu_m`` (N, 3), ``segment``, ``thrust_norm``,
         ``roll_cmd_rad``, ``pitch_cmd_rad``, ``tilt_cmd_rad``, ``saturated``, ``khat`` (N, 3),
         ``lifted_off``, ``vel_enu_m_s`` (N, 3, the velocity the controller saw).
@@ -73,6 +74,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
     traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
     step = plan.make_step()
+    z_clip = 0
     dt = 1.0 / state_rate_hz
     ts, es, kinds = [], [], []
     log: dict[str, list] = {k: [] for k in ("err", "thrust", "roll", "pitch", "tilt", "sat", "khat", "lifted",
@@ -98,6 +100,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         ahead = lag * dt if step.predicts else 0.0
         ref = _ref(traj, tt + ahead, s.t_s, origin)
         out = step.update(state, ref, delay_s=lag * dt, lifted_off=lifted)
+        z_clip += bool(step.observer_at_bound()[0][2])
         sp = encode_step_output(out, rate_feedforward=plan.runtime.rate_feedforward)
         fault = sup.check_command(out.q_wxyz, out.thrust_norm)
         if fault is not None:
@@ -129,6 +132,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     err3 = np.asarray(log["err"], dtype=float).reshape(-1, 3)
     out.update(
         takeoff=takeoff_metrics(t, e, err3[:, 2], k), saturated_ticks=step.saturated_ticks,
+        observer_z_clip_ticks=z_clip,
         t_s=t, err_m=e, err_enu_m=err3, segment=k, thrust_norm=np.asarray(log["thrust"], dtype=float),
         roll_cmd_rad=np.asarray(log["roll"], dtype=float), pitch_cmd_rad=np.asarray(log["pitch"], dtype=float),
         tilt_cmd_rad=np.asarray(log["tilt"], dtype=float), saturated=np.asarray(log["sat"], dtype=bool),

@@ -26,6 +26,8 @@ class FlightRecorder:
         self.ages_s: list[float] = []
         self.sent_times_vehicle: list[float] = []
         self.rows: dict[str, list] = {"t": [], "e": [], "phase": [], "hover": [], "seg": [], "z_err": []}
+        self.observer_bound_ticks = 0
+        self.observer_z_clip_ticks = 0
 
     def step(self, t_s: float, err_m: float, phase: str, hover_thrust: float, segment: str,
              z_err_m: float) -> None:
@@ -38,6 +40,13 @@ class FlightRecorder:
         r["hover"].append(hover_thrust)
         r["seg"].append(segment)
         r["z_err"].append(z_err_m)
+
+    def observer(self, estimate_at_clip, gain_at_bound) -> None:
+        """Count one control step's observer bounds (:meth:`ControlStep.observer_at_bound`)."""
+        if bool(estimate_at_clip[2]):
+            self.observer_z_clip_ticks += 1
+        if bool(estimate_at_clip.any() or gain_at_bound.any()):
+            self.observer_bound_ticks += 1
 
     def sent(self, t_vehicle_s: float) -> None:
         """Record a setpoint sent while flying, at vehicle time [s]."""
@@ -71,6 +80,8 @@ class FlightRecorder:
                 "configured": hover_configured,
                 "implied_by_observer": float(np.median(hover)) if hover.size else math.nan,
             },
+            "observer": {"ticks": int(t.size), "at_bound_ticks": self.observer_bound_ticks,
+                         "z_estimate_at_clip_ticks": self.observer_z_clip_ticks},
         }
 
     def link_section(self, tel, stats, elapsed_wall_s: float) -> dict:

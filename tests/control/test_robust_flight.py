@@ -27,6 +27,13 @@ TODAY = dict(
 )
 
 
+def _today(frame):
+    """Today's configuration on ``frame``, with today's thrust floor: PX4's 0.12 normalized on
+    every airframe (the floor is now 0.2 of the weight: 0.072 on the ArduCopter-like quad)."""
+    floor_n = 0.12 / frame.hover_thrust * frame.mass_kg * frame.g_m_s2
+    return dict(TODAY, vehicle={"thrust_min_n": floor_n})
+
+
 def _robust(frame, attitude_tau_s):
     lag = 0.5 * (frame.motor_tau_up_s + frame.motor_tau_down_s)
     noise = max(0.02, float(np.max(frame.estimate.vel_noise_std_m_s))) if frame.estimate else 0.02
@@ -46,7 +53,7 @@ def test_todays_configuration_limit_cycles_on_px4_sih_quadx():
     today's configuration WHEN it flies the helix THEN the thrust limit-cycles as on the real
     PX4 SIH (issue measurements: 3.1-3.3 Hz bang-bang, 21-38 % saturated): dominant thrust peak
     in 2.5-3.5 Hz more than 10 dB over its neighbourhood and more than 10 % saturated ticks."""
-    m = _fly(airframe("sih_quadx"), TODAY)
+    m = _fly(airframe("sih_quadx"), _today(airframe("sih_quadx")))
     assert 2.5 <= m["thrust_peak_hz"] <= 3.5
     assert m["thrust_peak_db"] > 10.0
     assert m["sat_frac"] > 0.10
@@ -76,7 +83,7 @@ def test_arducopter_take_off_overshoot_comes_from_the_arming_delay_and_the_gate_
     WITH the lift-off gate (ground thrust ramp, reference and observer from lift-off) THEN the
     overshoot is under 0.15 m (the issue's target)."""
     fr = airframe("arducopter_quad")
-    assert _fly(fr, TODAY, duration_s=9.0)["takeoff_overshoot_m"] > 0.15
+    assert _fly(fr, _today(fr), duration_s=9.0)["takeoff_overshoot_m"] > 0.15
     assert _fly(fr, _robust(fr, 0.22), duration_s=9.0)["takeoff_overshoot_m"] < 0.15
 
 
@@ -108,7 +115,7 @@ def test_link_latency_costs_at_most_twice_the_unimpaired_rmse_with_delay_compens
     plus the transport delay) THEN the RMSE is at most 2x the unimpaired one."""
     fr = airframe("x500")
     lat = Impairments(state_delay_s=0.02, setpoint_delay_s=0.02, loss=0.02)
-    today = _fly(fr, TODAY, lat)["rmse_tracking_m"] / _fly(fr, TODAY)["rmse_tracking_m"]
+    today = _fly(fr, _today(fr), lat)["rmse_tracking_m"] / _fly(fr, _today(fr))["rmse_tracking_m"]
     cfg = _robust(fr, 0.16)
     robust = _fly(fr, cfg, lat)["rmse_tracking_m"] / _fly(fr, cfg)["rmse_tracking_m"]
     assert today > 2.0

@@ -265,8 +265,8 @@ _PLAIN = _step()
        st.lists(_F, min_size=3, max_size=3), st.floats(-10, 10), st.booleans())
 def test_any_finite_input_gives_a_finite_bounded_setpoint_or_an_invalid_flag(x, qv, a, yaw, limited):
     """Property: for any finite state and reference, the output is either flagged invalid or a
-    unit quaternion tilted at most 35 deg with a normalized thrust in [0.12, 1.0] and finite
-    diagnostics."""
+    unit quaternion tilted at most 35 deg with a normalized thrust in the thrust model's range
+    ([0.1, 1.0]: the floor 0.2 of the weight at hover 0.5) and finite diagnostics."""
     qn = np.asarray(qv)
     q = qn / np.linalg.norm(qn) if np.linalg.norm(qn) > 1e-3 else np.array([1.0, 0.0, 0.0, 0.0])
     step = _STEP if limited else _PLAIN
@@ -279,7 +279,7 @@ def test_any_finite_input_gives_a_finite_bounded_setpoint_or_an_invalid_flag(x, 
             continue
         assert np.all(np.isfinite(out.q_wxyz)) and abs(np.linalg.norm(out.q_wxyz) - 1) < 1e-9
         assert out.tilt_rad() <= TILT + 1e-9
-        assert 0.12 <= out.thrust_norm <= 1.0 and math.isfinite(out.thrust_n)
+        assert 0.1 - 1e-12 <= out.thrust_norm <= 1.0 and math.isfinite(out.thrust_n)
         d = out.diagnostics
         assert all(np.all(np.isfinite(v)) for v in (d.e, d.de, d.s, d.dhat, d.khat, d.u))
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from offboard_fxt.control.config import THR_MIN_NORM
+from offboard_fxt.control.thrust import DEFAULT_FLOOR_HOVERS
 from offboard_fxt.mission.loader import load_mission
 from offboard_fxt.runtime.flightlog import COLUMNS, FlightLog, read_log, tracking_metrics
 from offboard_fxt.runtime.plan import plan_from_mission
@@ -104,7 +105,8 @@ def test_paper_helix_plan_uses_the_airframe_hover_and_exact_limits():
     plan = plan_from_mission(load_mission(str(MISSIONS / "paper_helix.yaml")))
     # THEN the thrust model and the supervisor carry exactly these values
     assert (plan.thrust.mass_kg, plan.thrust.hover_thrust) == (2.0, 0.6)
-    assert plan.thrust.thr_min == THR_MIN_NORM == 0.12
+    # the floor is 0.2 of the weight, which on the x500 (hover 0.6) is PX4's MPC_THR_MIN 0.12
+    assert plan.thrust.thr_min == pytest.approx(DEFAULT_FLOOR_HOVERS * 0.6) == THR_MIN_NORM == 0.12
     assert plan.thrust.thr_max == 1.0
     assert plan.safety.max_tilt_rad == pytest.approx(math.radians(35.0))
     assert plan.safety.max_pos_error_m == 1.5 and plan.safety.telemetry_timeout_s == 0.5

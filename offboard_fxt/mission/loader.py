@@ -136,6 +136,10 @@ def _vehicle(ctx: _Ctx, sec: dict | None, base_dir: str, override: str | None) -
         ctx.fail(("vehicle", "thrust_max_n"),
                  f"expected more than the weight mass_kg * g_m_s2 = {weight:.3g} N, "
                  f"found {merged['thrust_max_n']:.3g} N")
+    if merged["thrust_min_n"] is not None and merged["thrust_min_n"] >= weight:
+        ctx.fail(("vehicle", "thrust_min_n"),
+                 f"expected less than the weight mass_kg * g_m_s2 = {weight:.3g} N (the vehicle "
+                 f"must be able to descend), found {merged['thrust_min_n']:.3g} N")
     return M.VehicleConfig(airframe_path=airframe_path, **merged)
 
 

@@ -63,7 +63,8 @@ def main() -> int:
         for wind in [w.strip() for w in args.winds.split(",") if w.strip()]:
             row = {"vehicle": vehicle, "wind": wind, "wind_case": list(R.WIND_CASES[wind][1:])}
             for name in ("fxt", "se3"):
-                np.random.seed(args.seed)  # the same gusts for both controllers
+                # rotorpy's Dryden model draws from numpy's global generator: the same gusts for both
+                np.random.seed(args.seed)  # noqa: NPY002
                 ctrl = (R.FxtController(params, t_step=args.dt, reference=PAPER_REFERENCE)
                         if name == "fxt" else R.se3_controller(params))
                 rec = R.fly(params, ctrl, PAPER_REFERENCE, wind=R.wind_profile(wind, args.dt),

@@ -181,16 +181,22 @@ class LoopConfig:
         return dataclasses.replace(self.options, thrust_lag_s=thrust_lag_s if self.thrust_lag else 0.0,
                                    attitude_tau_s=att if uses_att else 0.0)
 
-    def step_config(self, **overrides):
+    def step_config(self, thrust_lag_s: float = 0.0, **overrides):
         """The control step's options (:class:`~offboard_fxt.control.step.StepConfig`):
         ``takeoff_gate`` -> a :class:`~offboard_fxt.control.step.LiftOffGate` with the ground
-        thrust ramp; ``setpoint_delay_s`` -> the transport delay. ``overrides`` are further
-        StepConfig fields (``rate_feedforward``)."""
-        from offboard_fxt.control.step import LiftOffGate, StepConfig
+        thrust ramp and the vehicle's motor lag ``thrust_lag_s`` [s] for the lift-off decision,
+        and the start-up blend (:class:`~offboard_fxt.control.step.StartupBlend`);
+        ``setpoint_delay_s`` -> the transport delay. ``overrides`` are further StepConfig fields
+        (``rate_feedforward``). The one builder of the step's options, for ``fly`` and
+        ``ControlStep.for_vehicle``."""
+        from offboard_fxt.control.step import LiftOffGate, StartupBlend, StepConfig
 
-        return StepConfig(liftoff=(LiftOffGate(thrust_ramp_s=self.takeoff_ramp_s)
-                                   if self.takeoff_gate else None),
-                          transport_delay_s=self.setpoint_delay_s, **overrides)
+        gate = (LiftOffGate(thrust_ramp_s=self.takeoff_ramp_s, thrust_lag_s=float(thrust_lag_s))
+                if self.takeoff_gate else None)
+        # the first seconds: on the ground the gate's ramp, then the reference starts at the
+        # state the vehicle lifts off in (or, started in the air, the one it is found in)
+        return StepConfig(liftoff=gate, transport_delay_s=self.setpoint_delay_s,
+                          startup=StartupBlend() if self.takeoff_gate else None, **overrides)
 
 
 def loop_from_values(vals: Mapping[str, Any]) -> LoopConfig:

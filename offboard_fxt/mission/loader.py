@@ -37,8 +37,8 @@ from offboard_fxt.mission.document import (
 )
 from offboard_fxt.mission.validate import validate_document
 from offboard_fxt.mission.vehicles import (
-    VEHICLE_FILE_KEYS,
     VEHICLE_CHOICES,
+    VEHICLE_FILE_KEYS,
     VEHICLES_DIR,
     bundled_names,
     bundled_vehicle,

@@ -26,10 +26,13 @@ def _plain(obj):
 
 
 def step_config(mission) -> StepConfig:
-    """The control step's options for ``mission`` (lift-off gate, transport delay):
-    :meth:`~offboard_fxt.control.vehicle.LoopConfig.step_config` of its loop section."""
+    """The control step's options for ``mission`` (lift-off gate with the vehicle's motor lag,
+    start-up blend, transport delay): :meth:`~offboard_fxt.control.vehicle.LoopConfig.step_config`
+    of its loop section."""
     loop_cfg = getattr(mission, "loop", None)
-    return StepConfig() if loop_cfg is None else loop_cfg.step_config()
+    if loop_cfg is None:
+        return StepConfig()
+    return loop_cfg.step_config(thrust_lag_s=mission.vehicle.thrust_lag_s or 0.0)
 
 
 def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_thrust: float | None = None) -> FlightPlan:

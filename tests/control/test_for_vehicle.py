@@ -9,7 +9,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import offboard_fxt
-from offboard_fxt import ControlStep, NewtonThrust, Reference, ThrustModel, VehicleState, flight_gains
+from offboard_fxt import (
+    ControlStep,
+    NewtonThrust,
+    Reference,
+    ThrustModel,
+    VehicleState,
+    flight_gains,
+)
 from offboard_fxt.control.config import LoopOptions
 from offboard_fxt.control.thrust import DEFAULT_FLOOR_HOVERS, vehicle_thrust
 from offboard_fxt.control.vehicle import RECOMMENDED_LOOP, loop_config
@@ -139,7 +146,7 @@ def test_newton_mode_needs_no_hover_thrust_and_clamps_to_the_vehicles_limits_exa
     much and far too little THEN it sends exactly the ceiling and the floor (0.2 of the weight),
     and the controller's own guards are the same numbers."""
     step = ControlStep.for_vehicle("fxt", mass_kg=1.0, thrust_max_n=20.0, thrust_lag_s=0.05,
-                                   attitude_tau_s=0.09, loop=None)
+                                   attitude_tau_s=0.09, loop={})
     assert isinstance(step.thrust, NewtonThrust)
     assert step.thrust.thrust_min_n == pytest.approx(0.2 * 9.81)
     lim = step.controller.limits

@@ -29,8 +29,11 @@ TILT = math.radians(35.0)
 
 
 def _step(config=None, controller="fxt", loop=None):
+    """The paper's configuration (default gains and observer, ideal loop unless ``loop``)."""
+    paper = dict(gains={}, observer={}) if controller != "pid" else dict(gains={})
     return ControlStep.for_vehicle(controller, mass_kg=MASS, g_m_s2=G, hover_thrust=0.5,
-                                   max_tilt_deg=35.0, config=config, loop=loop)
+                                   max_tilt_deg=35.0, config=config,
+                                   loop=loop if loop is not None else {}, **paper)
 
 
 def _state(t=0.0, p=(0.0, 0.0, 1.0), v=(0.0, 0.0, 0.0), q=(1.0, 0.0, 0.0, 0.0)):

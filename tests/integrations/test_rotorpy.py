@@ -64,7 +64,7 @@ def test_recommended_loop_tracks_the_spiral_in_wind_within_2_mm_and_a_third_of_s
     p = R.vehicle_params(vehicle)
     rmse = {}
     for name in ("fxt", "se3"):
-        np.random.seed(11)  # rotorpy's Dryden model draws from numpy's global generator
+        np.random.seed(11)  # noqa: NPY002 (rotorpy's Dryden model draws from the global generator)
         ctrl = (R.FxtController(p, t_step=dt, reference=PAPER_REFERENCE) if name == "fxt"
                 else R.se3_controller(p))
         rec = R.fly(p, ctrl, PAPER_REFERENCE, wind=_winds(dt)[wind](), duration_s=12.0, t_step=dt)

@@ -11,7 +11,8 @@ x500's data). Prints one JSON line per set-up::
     {"bench": "step", "setup": "newton", "p50_us": ..., "p99_us": ..., "mean_us": ..., "calls": ...}
 
 Usage: ``python scripts/bench_step.py [--calls N] [--rounds R] [--cpu K]`` (``--cpu`` pins the
-process to one core; run it on an idle machine: the targets are p50 <= 100 us, p99 <= 250 us).
+process to one core; run it on an idle machine: the targets are p50 <= 100 us, p99 <= 250 us;
+``--clock thread`` times the thread's CPU instead of the wall, for a machine that is not idle).
 """
 
 from __future__ import annotations
@@ -40,8 +41,9 @@ SETUPS = {
 }
 
 
-def time_setup(name: str, states, refs, calls: int, warmup: int) -> np.ndarray:
-    """Wall time [us] of ``calls`` updates after ``warmup`` untimed ones."""
+def time_setup(name: str, states, refs, calls: int, warmup: int, clock=time.perf_counter_ns) -> np.ndarray:
+    """Time [us] of ``calls`` updates after ``warmup`` untimed ones (``clock``: wall time, or the
+    thread's CPU time, which a busy machine's preemptions do not inflate)."""
     step = ControlStep.for_vehicle("fxt", **SETUPS[name])
     delay = SETUPS[name]["delay_s"]
     n = len(states)
@@ -50,7 +52,6 @@ def time_setup(name: str, states, refs, calls: int, warmup: int) -> np.ndarray:
         step.update(states[k % n], refs[k % n], delay_s=delay)
     step.reset(states[0], refs[0])
     out = np.empty(calls)
-    clock = time.perf_counter_ns
     for k in range(calls):
         i = k % n
         if i == 0 and k:
@@ -69,6 +70,8 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=3,
                     help="interleaved rounds; each set-up's figure is its best round's")
     ap.add_argument("--cpu", type=int, default=None, help="pin to this core")
+    ap.add_argument("--clock", choices=("wall", "thread"), default="wall",
+                    help="wall time (the target's) or the thread's CPU time (on a busy machine)")
     args = ap.parse_args()
     if args.cpu is not None:
         os.sched_setaffinity(0, {args.cpu})
@@ -77,11 +80,12 @@ def main() -> int:
     best: dict[str, np.ndarray] = {}
     for _ in range(args.rounds):
         for name in SETUPS:
-            d = time_setup(name, states, refs, args.calls, args.warmup)
+            d = time_setup(name, states, refs, args.calls, args.warmup,
+                           time.perf_counter_ns if args.clock == "wall" else time.thread_time_ns)
             if name not in best or np.median(d) < np.median(best[name]):
                 best[name] = d
     for name, d in best.items():
-        print(json.dumps({"bench": "step", "setup": name, "p50_us": round(float(np.median(d)), 1),
+        print(json.dumps({"bench": "step", "setup": name, "clock": args.clock, "p50_us": round(float(np.median(d)), 1),
                           "p99_us": round(float(np.percentile(d, 99)), 1),
                           "mean_us": round(float(np.mean(d)), 1), "calls": int(args.calls),
                           "load_1min": round(os.getloadavg()[0], 2),

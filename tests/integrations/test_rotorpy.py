@@ -1,6 +1,7 @@
 """rotorpy as a plant: the recommended loop, built from a rotorpy vehicle's parameters, flies
 rotorpy's cmd_ctatt interface in wind and beats rotorpy's own SE(3) controller beside it."""
 
+import importlib.util
 import math
 import sys
 
@@ -39,7 +40,7 @@ def test_vehicle_data_reads_thrust_limits_lag_and_attitude_loop_from_the_paramet
         R.vehicle_params("x5000")
 
 
-rotorpy = pytest.importorskip("rotorpy", reason=NEEDS)
+needs_rotorpy = pytest.mark.skipif(importlib.util.find_spec("rotorpy") is None, reason=NEEDS)
 
 
 def _winds(dt):
@@ -52,6 +53,7 @@ def _winds(dt):
     }
 
 
+@needs_rotorpy
 @pytest.mark.parametrize("vehicle", ["x500", "sih_quadx"])
 @pytest.mark.parametrize("wind", ["constant (3, 2, 0.5) m/s", "Dryden mean (3, 1, 0) sigma (1, 1, 0.5) m/s"])
 def test_recommended_loop_tracks_the_spiral_in_wind_within_2_mm_and_a_third_of_se3(vehicle, wind):
@@ -74,6 +76,7 @@ def test_recommended_loop_tracks_the_spiral_in_wind_within_2_mm_and_a_third_of_s
     assert rmse["fxt"] <= rmse["se3"] / 3.0, rmse
 
 
+@needs_rotorpy
 def test_fxt_controller_is_a_rotorpy_controller_in_rotorpys_own_simulate():
     """rotorpy's simulate() with its world, IMU, mocap and estimator objects: the controller reads
     only the flat outputs it is handed (extrapolated to when the command acts) and holds the

@@ -29,7 +29,7 @@ def test_readme_embedding_example_flies_rotorpys_sih_quad_verbatim_within_a_mill
     """GIVEN the code block of the README section "Embedding", unchanged
     WHEN it runs (15 s of rotorpy's PX4 SIH 1 kg quad on cmd_ctatt at 100 Hz along the paper's
     spiral, 3.6 m/s wind) THEN it tracks the spiral to under a millimetre at the end (measured
-    0.70 mm), sends newtons within the vehicle's 20 N, and the observer's estimate is the wind's
+    0.43 mm), sends newtons within the vehicle's 20 N, and the observer's estimate is the wind's
     drag (about 0.13 N per 1 kg east, 0.07 north)."""
     pytest.importorskip("rotorpy", reason='rotorpy is not installed (pip install "offboard-fxt[rotorpy]")')
     ns: dict = {}

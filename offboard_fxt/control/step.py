@@ -392,7 +392,8 @@ class ControlStep:
             Time constant of the vehicle's attitude loop (63 % rise after a tilt step) [s]
             (None = :data:`~offboard_fxt.control.tuning.DEFAULT_ATTITUDE_TAU_S`).
         velocity_noise_m_s : float, optional
-            Std of the velocity estimate's noise [m/s] (sizes the auto observer).
+            Std of the velocity estimate's noise [m/s] (sizes the auto observer; 0 = an exact
+            state, a simulator's own: the auto loop then trusts the velocity as is).
         delay_s : float
             The loop delay you will pass to :meth:`update` [s]: state age plus setpoint transport;
             ``T/2`` for a simulator that hands over its exact state and holds each command for its
@@ -408,8 +409,10 @@ class ControlStep:
         loop : mapping, "auto", LoopOptions or None
             The ``loop:`` section of a vehicle or mission file (:data:`~offboard_fxt.control.vehicle.LOOP_FIELDS`:
             ``thrust_lag``, ``predict``, ``velocity``, ``feedforward_lead``, ``takeoff_gate``,
-            ...) or ``"auto"`` (the default for the sliding-mode laws); the vehicle's
-            ``thrust_lag_s`` and ``attitude_tau_s`` are filled in. A :class:`LoopOptions` is used
+            ...) or ``"auto"`` (the default for the sliding-mode laws:
+            :func:`~offboard_fxt.control.vehicle.recommended_loop`, the vehicle files' loop, with
+            the velocity used as is when ``velocity_noise_m_s`` is 0, an exact state); the
+            vehicle's ``thrust_lag_s`` and ``attitude_tau_s`` are filled in. A :class:`LoopOptions` is used
             as given, except that a zero ``attitude_tau_s`` used by the prediction or the lead is
             the vehicle's. Controller loop options for ``pid`` or ``geometric`` are an error.
         config : StepConfig, optional
@@ -430,6 +433,7 @@ class ControlStep:
             LoopConfig,
             derived_gains,
             loop_config,
+            recommended_loop,
             vehicle_spec,
         )
 
@@ -454,6 +458,8 @@ class ControlStep:
         else:
             if loop is None:
                 loop = "auto" if entry.uses_loop else None
+            if isinstance(loop, str) and loop == "auto":
+                loop = recommended_loop(velocity_noise_m_s)
             loop_cfg = loop_config(loop)
             opts = loop_cfg.controller_options(thrust_lag_s, attitude_tau_s)
         if not entry.uses_loop and not loop_cfg.controller_ideal:

@@ -37,7 +37,8 @@ from offboard_fxt.control.config import LoopOptions
 from offboard_fxt.fieldspec import REQUIRED, FieldSpec, field_spec
 
 __all__ = ["CONTROLLER_LOOP_KEYS", "LOOP_FIELDS", "RECOMMENDED_LOOP", "VEHICLE_FIELDS",
-           "LoopConfig", "derived_gains", "loop_config", "loop_from_values", "vehicle_spec"]
+           "LoopConfig", "derived_gains", "loop_config", "loop_from_values", "recommended_loop",
+           "vehicle_spec"]
 
 
 def _num(name, unit, default=REQUIRED, description="", **kw) -> FieldSpec:
@@ -118,6 +119,26 @@ RECOMMENDED_LOOP: Mapping[str, Any] = {"thrust_lag": True, "predict": True, "tak
                                        "velocity": "fused", "feedforward_lead": True}
 """``loop: auto``: the loop of the bundled vehicle files and the shipped missions (motor lag in
 the observer, prediction over the delay, lift-off gate, fused velocity, feed-forward lead)."""
+
+
+
+def recommended_loop(velocity_noise_m_s: float | None = None) -> Mapping[str, Any]:
+    """``loop: auto`` for a vehicle: :data:`RECOMMENDED_LOOP`, except that a velocity stated
+    exact (``velocity_noise_m_s == 0``: a simulator handing over its own state) is used as is
+    (``velocity: raw``). The fused velocity removes an estimator's bias against its own position
+    rate; an exact state has none, and the 0.3 s bias filter then only lags (rotorpy, light Dryden
+    turbulence: 0.43 -> 0.09 mm on the x500-like quad, 0.69 -> 0.45 mm on the SIH quad).
+
+    Parameters
+    ----------
+    velocity_noise_m_s : float or None
+        The velocity estimate's noise [m/s] (None = not stated: an estimator's velocity).
+    """
+    loop = dict(RECOMMENDED_LOOP)
+    if velocity_noise_m_s is not None and velocity_noise_m_s == 0.0:
+        loop["velocity"] = "raw"
+    return loop
+
 
 _LOOP_OPTION_ONLY = {"thrust_lag_s": "the thrust lag is vehicle data: give thrust_lag_s with the "
                                      "vehicle and loop thrust_lag: true",

@@ -19,7 +19,7 @@ from offboard_fxt import (
 )
 from offboard_fxt.control.config import LoopOptions
 from offboard_fxt.control.thrust import DEFAULT_FLOOR_HOVERS, vehicle_thrust
-from offboard_fxt.control.vehicle import RECOMMENDED_LOOP, loop_config
+from offboard_fxt.control.vehicle import RECOMMENDED_LOOP, loop_config, recommended_loop
 
 SIH = dict(mass_kg=1.0, g_m_s2=9.81, hover_thrust=0.4905, thrust_lag_s=0.05, attitude_tau_s=0.175,
            velocity_noise_m_s=0.021)
@@ -47,6 +47,18 @@ def test_defaults_are_the_gain_rule_and_the_vehicle_files_loop_for_the_vehicles_
     assert step.config.liftoff is not None  # takeoff_gate: true, as the vehicle files have it
     assert dict(RECOMMENDED_LOOP) == {"thrust_lag": True, "predict": True, "takeoff_gate": True,
                                       "velocity": "fused", "feedforward_lead": True}
+
+
+def test_an_exact_state_is_used_as_is_by_the_auto_loop():
+    """velocity_noise_m_s 0 (a simulator's own state): the auto loop reads the velocity raw; not
+    stated, or an estimator's noise: fused, as the vehicle files fly."""
+    exact = ControlStep.for_vehicle("fxt", mass_kg=1.0, thrust_max_n=20.0, velocity_noise_m_s=0.0)
+    assert exact.controller.loop.velocity == "raw"
+    for noise in (None, 0.021):
+        step = ControlStep.for_vehicle("fxt", mass_kg=1.0, thrust_max_n=20.0,
+                                       velocity_noise_m_s=noise)
+        assert step.controller.loop.velocity == "fused"
+    assert recommended_loop(0.0) == dict(RECOMMENDED_LOOP, velocity="raw")
 
 
 def test_explicit_auto_and_a_vehicle_files_loop_mapping_are_accepted():

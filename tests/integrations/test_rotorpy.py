@@ -60,7 +60,7 @@ def test_recommended_loop_tracks_the_spiral_in_wind_within_2_mm_and_a_third_of_s
     """GIVEN rotorpy's vehicle (x500-like, or rotorpy's PX4 SIH 1 kg set) on cmd_ctatt at 100 Hz
     and a wind WHEN FxtController (everything derived from the parameters) and rotorpy's SE(3)
     controller each fly 12 s of the paper's spiral, the same gusts for both THEN neither diverges
-    and FxT's RMSE after 5 s is at most 2 mm and at most a third of SE(3)'s (measured: 0.4-0.7 mm
+    and FxT's RMSE after 5 s is at most 2 mm and at most a third of SE(3)'s (measured: 0.09-0.44 mm
     against 8-21 mm)."""
     dt = 0.01
     p = R.vehicle_params(vehicle)

@@ -36,7 +36,8 @@ from typing import Any
 from offboard_fxt.control.config import LoopOptions
 from offboard_fxt.fieldspec import REQUIRED, FieldSpec, field_spec
 
-__all__ = ["CONTROLLER_LOOP_KEYS", "LOOP_FIELDS", "RECOMMENDED_LOOP", "VEHICLE_FIELDS",
+__all__ = ["CONTROLLER_LOOP_KEYS", "LOOP_FIELDS", "MASS_MAX_KG", "MASS_MIN_KG", "RECOMMENDED_LOOP",
+           "THRUST_MAX_N", "VEHICLE_FIELDS",
            "LoopConfig", "derived_gains", "loop_config", "loop_from_values", "recommended_loop",
            "vehicle_spec"]
 
@@ -45,19 +46,26 @@ def _num(name, unit, default=REQUIRED, description="", **kw) -> FieldSpec:
     return FieldSpec(name, "number", unit, default, description=description, **kw)
 
 
+MASS_MIN_KG, MASS_MAX_KG = 0.01, 200.0
+"""Range of a vehicle's take-off mass [kg]: a 10 g micro quadrotor to a 200 kg heavy lifter."""
+THRUST_MAX_N = 20_000.0
+"""Largest total thrust of a vehicle [N] (ten times the weight of the heaviest mass allowed)."""
+
 VEHICLE_FIELDS: tuple[FieldSpec, ...] = (
-    _num("mass_kg", "kg", REQUIRED, "Take-off mass.", exclusive_minimum=0.0),
-    _num("g_m_s2", "m/s^2", 9.81, "Gravity.", exclusive_minimum=0.0),
+    _num("mass_kg", "kg", REQUIRED, "Take-off mass.", minimum=MASS_MIN_KG, maximum=MASS_MAX_KG),
+    _num("g_m_s2", "m/s^2", 9.81, "Gravity.", minimum=1.0, maximum=30.0),
+    # no floor of its own: the thrust floor is relative to the vehicle (0.2 of the weight by
+    # default), so a light quad hovering at 0.066 is a valid vehicle
     _num("hover_thrust", "", None,
-         "Normalised thrust that holds hover (0..1), for an autopilot that takes a normalised "
-         "thrust (PX4 MPC_THR_HOVER); unset for a plant that takes newtons.",
-         exclusive_minimum=0.0, maximum=1.0),
+         "Normalised thrust that holds hover, below 1 (at 1 the vehicle cannot climb), for an "
+         "autopilot that takes a normalised thrust (PX4 MPC_THR_HOVER); unset for a plant that "
+         "takes newtons.", exclusive_minimum=0.0, exclusive_maximum=1.0),
     _num("thrust_max_n", "N", None,
          "Largest total thrust; default mass_kg * g_m_s2 / hover_thrust (linear thrust model).",
-         exclusive_minimum=0.0),
+         exclusive_minimum=0.0, maximum=THRUST_MAX_N),
     _num("thrust_min_n", "N", None,
          "Lowest total thrust sent in flight; default 0.2 x the weight (mass_kg * g_m_s2).",
-         minimum=0.0),
+         minimum=0.0, maximum=THRUST_MAX_N),
     _num("max_tilt_deg", "deg", 35.0, "Largest tilt the airframe may fly.",
          exclusive_minimum=0.0, exclusive_maximum=90.0),
     _num("thrust_lag_s", "s", 0.0,
@@ -94,7 +102,8 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
          "TIMESYNC round trip.", minimum=0.0, maximum=1.0),
     field_spec(LoopOptions, "thrust_rate_max"),
     _num("tilt_rate_max_deg_s", "deg/s", None,
-         "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0),
+         "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0,
+         maximum=3600.0),
     field_spec(LoopOptions, "velocity"),
     field_spec(LoopOptions, "velocity_cutoff_hz"),
     field_spec(LoopOptions, "velocity_fuse_tau_s"),

@@ -86,18 +86,15 @@ def vehicle_step(vehicle: str, *, mission: str | None = None,
     from offboard_fxt.mission.document import YamlLocations, read_yaml_document
     from offboard_fxt.mission.loader import load_mission, mission_from_document
     from offboard_fxt.mission.vehicles import bundled_vehicle, named_vehicle
+    from offboard_fxt.safeyaml import read_text
 
     if mission is not None:
         m = load_mission(mission, vehicle=vehicle)
         return step_parts(m, hover_thrust=hover_thrust).make_step()
-    key, value = named_vehicle(vehicle)
+    key, value = named_vehicle(vehicle, flag="vehicle")
     path = bundled_vehicle(value) or value
     if key == "file" or bundled_vehicle(value):
-        try:
-            with open(path, encoding="utf-8") as fh:
-                data, locs = read_yaml_document(fh.read(), path)
-        except OSError as exc:
-            raise ConfigError(path, "", f"cannot read the vehicle file ({exc.strerror})") from None
+        data, locs = read_yaml_document(read_text(path, "vehicle"), path)
     else:  # a plant airframe file: data only, the default controller
         data, locs = {}, YamlLocations(path)
     # a vehicle file's own sections (controller, observer, loop) are the set-up it is flown with

@@ -5,8 +5,10 @@ from __future__ import annotations
 import os
 import sys
 
-from offboard_fxt.cliargs import positive as _positive
+from offboard_fxt.cliargs import Number
 from offboard_fxt.errors import ConfigError, UserError
+from offboard_fxt.mission.fields import PLAN_SPEED
+from offboard_fxt.outputs import check_output_dir, check_output_file, output_dir
 
 
 def _warn(line: str) -> None:
@@ -31,10 +33,12 @@ def _load(path: str, speed_m_s: float | None = None, airframe: str | None = None
 def _print_summary(summary) -> None:
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
 
     m = summary.mission
     bad = {v.where for v in summary.violations}
-    table = Table(title=f"mission {m.name} ({m.source_path})", title_justify="left")
+    # the name and the path are the user's text, never markup ("survey [v2]")
+    table = Table(title=Text(f"mission {m.name} ({m.source_path})"), title_justify="left")
     for col in (
         "#",
         "segment",
@@ -169,11 +173,9 @@ def _print_gain_report(mission) -> None:
 def _plot(args) -> int:
     from offboard_fxt.mission.plot import plot_mission
 
+    check_output_dir(args.out)
     mission = _load(args.file, args.speed, args.airframe)
-    try:
-        os.makedirs(args.out, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"cannot create the output directory {args.out} ({exc.strerror})") from None
+    output_dir(args.out)
     for path in plot_mission(mission, args.out):
         print(path)
     return 0
@@ -183,6 +185,11 @@ def _convert(args) -> int:
     from offboard_fxt.mission import loader, qgc
     from offboard_fxt.mission.check import summarize
 
+    if os.path.exists(args.output) and os.path.exists(args.file) \
+            and os.path.samefile(args.output, args.file):
+        raise UserError(f"-o {args.output}: is the plan being converted; write the mission to "
+                        "another file (the plan would be lost)")
+    check_output_file(args.output, "-o")
     text = loader._read_text(args.file)
     if not qgc.sniff(args.file, text):
         raise ConfigError(
@@ -233,7 +240,7 @@ def register(subparsers) -> None:
 
     c = sub.add_parser("check", help="validate a mission and print what it needs")
     c.add_argument("file", help="mission YAML, QGC .plan or QGC WPL 110 file")
-    c.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    c.add_argument("--speed", type=Number.of(PLAN_SPEED), default=None, metavar="M_S", help=speed_help)
     c.add_argument("--airframe", default=None, metavar="NAME|FILE", help=airframe_help)
     c.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
                    help="name the mission fields that matter on this autopilot, and its parameters")
@@ -242,13 +249,13 @@ def register(subparsers) -> None:
     pl = sub.add_parser("plot", help="draw the 3-D path and the reference time series (PNG)")
     pl.add_argument("file", help="mission YAML, QGC .plan or QGC WPL 110 file")
     pl.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    pl.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    pl.add_argument("--speed", type=Number.of(PLAN_SPEED), default=None, metavar="M_S", help=speed_help)
     pl.add_argument("--airframe", default=None, metavar="NAME|FILE", help=airframe_help)
     pl.set_defaults(func=_plot)
 
     cv = sub.add_parser("convert", help="convert a QGC .plan / WPL file into a mission YAML")
     cv.add_argument("file", help="QGC .plan or QGC WPL 110 file")
     cv.add_argument("-o", "--output", required=True, metavar="FILE", help="mission YAML to write")
-    cv.add_argument("--speed", type=_positive, default=None, metavar="M_S", help=speed_help)
+    cv.add_argument("--speed", type=Number.of(PLAN_SPEED), default=None, metavar="M_S", help=speed_help)
     cv.add_argument("--airframe", default=None, metavar="NAME|FILE", help=airframe_help)
     cv.set_defaults(func=_convert)

@@ -8,10 +8,18 @@ import sys
 import time
 from pathlib import Path
 
-from offboard_fxt.cliargs import nonneg as _nonneg
-from offboard_fxt.cliargs import positive as _positive
+from offboard_fxt.cliargs import Number
 from offboard_fxt.cliargs import probability as _probability
 from offboard_fxt.errors import ConfigError, UserError
+from offboard_fxt.fieldspec import field_of, field_spec
+from offboard_fxt.mission.fields import VEHICLE
+from offboard_fxt.runtime.config import RuntimeConfig
+from sitl_plant.cli import ESTIMATE_DELAY_MS, ESTIMATE_NOISE, LATENCY_MS, SPEED
+
+RATE = Number.of(field_spec(RuntimeConfig, "setpoint_rate_hz"))
+"""``--rate``: the runtime's setpoint rate range (10-250 Hz)."""
+HOVER_THRUST = Number.of(field_of(VEHICLE, "hover_thrust"))
+"""``--hover-thrust``: the mission's vehicle.hover_thrust range."""
 
 
 def _default_mission() -> str:
@@ -64,7 +72,9 @@ def _with_link(ln: dict) -> str:
 
 
 def _result_text(summary: dict) -> str:
-    """``OK``, ``INTERRUPTED by SIGINT: ...`` or ``FAILED: ...``."""
+    """``OK``, ``INTERRUPTED by SIGINT: ...``, ``CRASHED: ...`` or ``FAILED: ...``."""
+    if summary.get("result") == "crashed":
+        return f"CRASHED: {summary['error'].removeprefix('crashed: ')}"
     if summary.get("result") == "interrupted":
         sig = summary.get("interrupted_by")
         return f"INTERRUPTED ({sig}): {summary['error'].removeprefix(f'interrupted by {sig}: ')}"
@@ -80,9 +90,11 @@ def print_summary(summary: dict, title: str = "flight") -> None:
     """Metrics table of a flight summary (rich)."""
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
 
     tr, ln, hv = summary["tracking"], summary["link"], summary["hover_thrust"]
-    tab = Table(title=f"offboard-fxt {title}: {summary['mission']}", show_lines=False)
+    # user strings (the mission's name, error messages naming files) are plain text, not markup
+    tab = Table(title=Text(f"offboard-fxt {title}: {summary['mission']}"), show_lines=False)
     tab.add_column("metric")
     tab.add_column("value", justify="right")
     rows = [
@@ -114,7 +126,7 @@ def print_summary(summary: dict, title: str = "flight") -> None:
         rows.append(("observer at its bound / z estimate at its clip (ticks)",
                      f"{obs['at_bound_ticks']} / {obs['z_estimate_at_clip_ticks']}"))
     for k, v in rows:
-        tab.add_row(k, v)
+        tab.add_row(Text(k), Text(v))
     Console(stderr=False).print(tab)
     warning = observer_warning(summary)
     if warning:
@@ -150,6 +162,11 @@ def _load_plan(args):
     if vehicle is None and af is not None and af != "x500" and not af.startswith("family:"):
         # the demo flies the plant's airframe: the mission's vehicle (and its auto gains) follow
         vehicle = af
+    if vehicle is not None:
+        from offboard_fxt.mission.vehicles import named_vehicle
+
+        # named by the option the user gave, the file recognised by its content
+        named_vehicle(vehicle, ".", "--vehicle" if getattr(args, "vehicle", None) else "--airframe")
     mission = load_mission(str(args.mission), vehicle=vehicle)
     try:
         rc = RuntimeConfig(setpoint_rate_hz=args.rate, rate_feedforward=args.rate_feedforward)
@@ -158,37 +175,67 @@ def _load_plan(args):
     try:
         return plan_from_mission(mission, rc, hover_thrust=args.hover_thrust)
     except ValueError as exc:
+        if args.hover_thrust is not None:  # the value the user gave, not the mission file
+            raise UserError(f"--hover-thrust {args.hover_thrust:g}: {exc}") from None
         raise ConfigError(str(args.mission), "", str(exc)) from exc
 
 
-def _make_link(url: str, backend: str, signing_key: str | None):
+def _make_link(url: str, backend: str, signing_key: str | None, sock=None):
+    """Open the link (a listening URL binds its port now, alone: a port another program holds
+    is refused here, naming it, before anything is sent); ``sock``: the port reserved by
+    :func:`reserve_port`."""
     if backend == "mavsdk":
         if signing_key:
             raise UserError("--signing-key needs the pymavlink backend (MAVSDK cannot sign)")
         from offboard_fxt.link.mavsdk_link import MavsdkLink
 
+        if sock is not None:
+            sock.close()  # MAVSDK binds the port itself (after its own check)
         return MavsdkLink(url)
     from offboard_fxt.link.pymavlink_link import PymavlinkLink
     from offboard_fxt.signing import load_signing_key
 
     key = load_signing_key(signing_key) if signing_key else None
-    return PymavlinkLink(url, signing_key=key)
+    return PymavlinkLink(url, signing_key=key, sock=sock)
 
 
-def _run_dir(base: str | None, prefix: str) -> Path:
-    if base:
-        return Path(base)
-    return Path("runs") / f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}"
+def reserve_port(url: str):
+    """Take a listening URL's port before anything slow starts, so a second program on a live
+    flight's port is refused at once, naming the holder.
+
+    Returns
+    -------
+    socket.socket or None
+        The UDP socket bound to a ``udpin`` address alone (hand it to :func:`_make_link`); None
+        for other URLs (a ``tcpin`` port another program listens on is refused here too).
+
+    Raises
+    ------
+    PortInUse
+        The port is held.
+    """
+    from offboard_fxt.link.urls import parse_url
+    from offboard_fxt.ports import PortInUse, bind_udp, in_use_message, port_is_bound
+
+    u = parse_url(url)
+    if u.kind == "udpin":
+        return bind_udp(u.host, u.port, u.text)
+    if u.kind == "tcpin" and port_is_bound("tcp", u.port):
+        raise PortInUse(in_use_message("tcp", u.host, u.port, u.text))
+    return None
 
 
-def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | None]:
+def _fly(link, url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | None, str | None]:
+    """Fly ``plan`` over an open ``link``; the summary (from memory: also when it could not be
+    written), the flight's error, and a line saying where the summary went if not to ``log_dir``."""
     from offboard_fxt.errors import FlightError
     from offboard_fxt.runtime.flight import Flight
+    from offboard_fxt.runtime.flightlog import summary_text
+    from offboard_fxt.runtime.rundir import keep_summary
 
     if not args.quiet:
         print(f"waiting for an autopilot heartbeat on {url} (up to {plan.runtime.connect_timeout_s:g} s)",
               file=sys.stderr, flush=True)
-    link = _make_link(url, args.backend, getattr(args, "signing_key", None))
     status = StatusLine(args.quiet)
     flight = Flight(link, plan, log_dir, status=status)
     err = None
@@ -198,11 +245,10 @@ def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | 
         err = exc  # raised again by the command after the table, with its exit code
     finally:
         status.end()
-    summary_path = log_dir / "summary.json"
-    import json
-
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
-    return summary, err
+    summary, note = flight.last_summary, None
+    if summary is not None and flight.log is not None and flight.log.summary_error is not None:
+        note = keep_summary(summary_text(summary), flight.log.summary_path)
+    return summary, err, note
 
 
 def _written(out: Path, figures: list) -> str:
@@ -214,20 +260,37 @@ def _written(out: Path, figures: list) -> str:
     return "  ".join(parts)
 
 
+def _report(summary: dict | None, title: str, out: Path, figures: list, note: str | None) -> None:
+    """The metrics table, what was written, and where a summary went that could not go to ``out``."""
+    if summary:
+        print_summary(summary, title)
+    written = _written(out, figures)
+    if written:
+        print(written)
+    if note:
+        print(f"offboard-fxt: {note}", file=sys.stderr)
+
+
 # --------------------------------------------------------------------------- commands
 def cmd_fly(args) -> int:
     """``offboard-fxt fly URL --mission FILE``."""
-    from offboard_fxt.link.urls import parse_url
+    from offboard_fxt.link.urls import parse_url, resolve_host
+    from offboard_fxt.runtime.rundir import RunDir
 
-    parse_url(args.url)  # a bad URL is a one-line error before anything starts
-    plan = _load_plan(args)
-    log_dir = _run_dir(args.log, "fly")
-    summary, err = _fly(args.url, args, log_dir, plan)
-    if summary:
-        print_summary(summary, "fly")
-    written = _written(log_dir, [])
-    if written:
-        print(written)
+    resolve_host(parse_url(args.url))  # a bad URL or host is one line before anything starts
+    sock = reserve_port(args.url)  # a held port is refused before anything else loads
+    link = None
+    try:
+        with RunDir.claim(args.log, "fly", option="--log") as run:
+            plan = _load_plan(args)
+            link = _make_link(args.url, args.backend, getattr(args, "signing_key", None), sock)
+            summary, err, note = _fly(link, args.url, args, run.path, plan)
+            _report(summary, "fly", run.path, [], note)
+    finally:
+        if link is not None:
+            link.close()
+        elif sock is not None:
+            sock.close()
     if err:
         raise err
     return 0
@@ -235,14 +298,16 @@ def cmd_fly(args) -> int:
 
 def cmd_demo(args) -> int:
     """``offboard-fxt demo``: sitl-plant subprocess + the paper helix + table + figures."""
+    from offboard_fxt.outputs import check_output_dir
+    from offboard_fxt.runtime.rundir import RunDir
+    from sitl_plant.vehicle import parse_disturbance
+
+    if args.out:
+        check_output_dir(args.out)  # before the plant starts, not after the flight
+    parse_disturbance(args.disturbance)  # the plant's own refusal, before it is started
     plan = _load_plan(args)  # a bad mission is an error before the plant starts
-    out = _run_dir(args.out, "demo")
-    created = not out.exists()
-    try:
-        return _demo(args, plan, out)
-    finally:
-        if created and not (out / "flight.csv").exists():
-            shutil.rmtree(out, ignore_errors=True)  # nothing was flown: leave no empty run folder
+    with RunDir.claim(args.out, "demo", option="--out") as run:  # nothing flown: no folder left
+        return _demo(args, plan, run.path)
 
 
 def _demo(args, plan, out: Path) -> int:
@@ -250,6 +315,8 @@ def _demo(args, plan, out: Path) -> int:
     from offboard_fxt.runtime.plot import plot_log
 
     port, plant_port = free_port(), free_port()
+    url = f"udpin://127.0.0.1:{port}"
+    link = _make_link(url, args.backend, None)  # the runtime's port is ours before the plant starts
     plant_args = ["--speed", str(args.speed), "--autopilot", args.autopilot,
                   "--disturbance", args.disturbance, "--latency-ms", str(args.latency_ms),
                   "--jitter-ms", str(args.jitter_ms), "--loss", str(args.loss)]
@@ -264,9 +331,12 @@ def _demo(args, plan, out: Path) -> int:
     # PX4 SITL addressing: the plant binds its own port and sends to ours until we answer
     plant = PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", plant_args + ["--quiet"],
                          log_file=out / "plant.log")
-    with plant:  # waits until the plant is up; its own error, if it exits, is the message
-        summary, err = _fly(f"udpin://127.0.0.1:{port}", args, out, plan)
-        died = plant.exited_early()
+    try:
+        with plant:  # waits until the plant is up; its own error, if it exits, is the message
+            summary, err, note = _fly(link, url, args, out, plan)
+            died = plant.exited_early()
+    finally:
+        link.close()
     if died:
         print(f"offboard-fxt: {died}", file=sys.stderr)
     figs = []
@@ -275,11 +345,11 @@ def _demo(args, plan, out: Path) -> int:
             figs = plot_log(out, out / "figures")
         except UserError as exc:
             print(f"offboard-fxt: figures skipped: {exc}", file=sys.stderr)
-    if summary:
-        print_summary(summary, "demo")
-    written = _written(out, figs)
-    if written:
-        print(written)
+        except OSError as exc:
+            # a full disk cuts a figure short: none rather than a broken set
+            shutil.rmtree(out / "figures", ignore_errors=True)
+            print(f"offboard-fxt: figures skipped: {exc.strerror or exc}", file=sys.stderr)
+    _report(summary, "demo", out, figs, note)
     if err:
         raise err
     return 0
@@ -287,7 +357,10 @@ def _demo(args, plan, out: Path) -> int:
 
 def cmd_plot(args) -> int:
     """``offboard-fxt plot LOG --out DIR``."""
+    from offboard_fxt.outputs import check_output_dir
     from offboard_fxt.runtime.plot import plot_log
+
+    check_output_dir(args.out)
 
     files = plot_log(args.log, args.out)
     for f in files:
@@ -305,12 +378,12 @@ def _common(p, mission_required: bool) -> None:
                        help="mission file (default: missions/paper_helix.yaml)")
     p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink",
                    help="MAVLink library (mavsdk: PX4 only, no signing)")
-    p.add_argument("--rate", type=_positive, default=50.0,
-                   help="lowest setpoint rate in vehicle time [Hz] (>= 10, default 50): a setpoint "
+    p.add_argument("--rate", type=RATE, default=50.0,
+                   help="lowest setpoint rate in vehicle time [Hz] (10-250, default 50): a setpoint "
                         "goes out on every new state and the last one is repeated when this much "
                         "time passes without one, so the rate flown is the larger of this and the "
                         "state rate (30 Hz telemetry + --rate 20 gives 30 Hz)")
-    p.add_argument("--hover-thrust", type=_positive, default=None,
+    p.add_argument("--hover-thrust", type=HOVER_THRUST, default=None,
                    help="override the airframe's normalized hover thrust")
     p.add_argument("--rate-feedforward", action="store_true",
                    help="send the body-rate feed-forward (type_mask 0) instead of type_mask 7")
@@ -341,9 +414,10 @@ def register(subparsers) -> None:
                     "(default: the paper's helix with the case-1 disturbance), print the metrics "
                     "table and write the flight log, summary and figures.")
     _common(p, mission_required=False)
-    p.add_argument("--speed", type=_positive, default=1.0, help="plant speed factor (default 1)")
-    p.add_argument("--latency-ms", type=_nonneg, default=0.0, help="one-way link latency [ms]")
-    p.add_argument("--jitter-ms", type=_nonneg, default=0.0, help="latency jitter [ms]")
+    p.add_argument("--speed", type=SPEED, default=1.0,
+                   help=f"plant speed factor ({SPEED.range_text()}, default 1)")
+    p.add_argument("--latency-ms", type=LATENCY_MS, default=0.0, help="one-way link latency [ms]")
+    p.add_argument("--jitter-ms", type=LATENCY_MS, default=0.0, help="latency jitter [ms]")
     p.add_argument("--loss", type=_probability, default=0.0, help="packet loss probability")
     p.add_argument("--outage", default=None, help="plant link blackout START:DURATION [s]")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
@@ -351,8 +425,10 @@ def register(subparsers) -> None:
     p.add_argument("--disturbance", default="case1", help="plant disturbance (default case1)")
     p.add_argument("--airframe", default="x500",
                    help="plant airframe: x500, sih_quadx, arducopter_quad, family:... or a YAML file")
-    p.add_argument("--estimate-noise", type=_nonneg, default=None, help="plant's reported velocity noise [m/s]")
-    p.add_argument("--estimate-delay-ms", type=_nonneg, default=None, help="plant's estimate delay [ms]")
+    p.add_argument("--estimate-noise", type=ESTIMATE_NOISE, default=None,
+                   help="plant's reported velocity noise [m/s]")
+    p.add_argument("--estimate-delay-ms", type=ESTIMATE_DELAY_MS, default=None,
+                   help="plant's estimate delay [ms]")
     p.add_argument("--out", default=None, help="output directory (default runs/demo-<time>)")
     p.set_defaults(func=cmd_demo)
 

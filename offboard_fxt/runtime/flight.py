@@ -26,8 +26,8 @@ from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
 from offboard_fxt.control.robust import LiftoffDetector, TouchdownDetector
 from offboard_fxt.control.step import ControlStep, StepConfig, StepOutput
-from offboard_fxt.errors import FlightError, FlightInterrupted
-from offboard_fxt.link.base import CommandHandle
+from offboard_fxt.errors import FlightCrashed, FlightError, FlightInterrupted
+from offboard_fxt.link.base import RESULT_TIMEOUT, CommandHandle
 from offboard_fxt.link.setpoint import (
     AttitudeSetpoint,
     SetpointRefused,
@@ -37,10 +37,11 @@ from offboard_fxt.link.setpoint import (
 from offboard_fxt.link.telemetry import LANDED_ON_GROUND, StateSample
 from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
+from offboard_fxt.runtime.crash import Crash, CrashMonitor
 from offboard_fxt.runtime.flightlog import FlightLog
 from offboard_fxt.runtime.phases import Event, Phase, PhaseMachine, phase_for_segment, segment_event
 from offboard_fxt.runtime.recorder import FlightRecorder
-from offboard_fxt.runtime.supervisor import Fault, Supervisor
+from offboard_fxt.runtime.supervisor import Fault, Supervisor, tilt_of
 from offboard_fxt.types import Reference, VehicleState
 
 _log = logging.getLogger(__name__)
@@ -164,12 +165,19 @@ class Flight:
         self._disarm_sent = False
         self._last_retry_wall = -math.inf
         self._on_ground_since = math.nan
+        self.crash_monitor = CrashMonitor()
+        self.crash: Crash | None = None
+        self._texts_seen = 0
         self.rec = FlightRecorder(self.cfg.settle_band_m)
         # the recorder's lists, under the names readers of a Flight already use
         self.compute_s = self.rec.compute_s
         self.ages_s = self.rec.ages_s
         self.sent_times_vehicle = self.rec.sent_times_vehicle
         self.log: FlightLog | None = None
+        self._log_lost: str | None = None  # why the flight log stopped, once it has
+        self.last_summary: dict | None = None
+        """The summary of the flight :meth:`run` flew, kept in memory (also when it could not be
+        written next to the log)."""
 
     # ------------------------------------------------------------------ signals
     def _on_signal(self, signum, frame) -> None:
@@ -226,6 +234,20 @@ class Flight:
         texts = list(self.link.telemetry.statustext) if self.link.telemetry else []
         return f' (vehicle said: "{texts[-1]}")' if texts else ""
 
+    def _link_hint(self) -> str:
+        """What the link saw that explains a vehicle not answering (signing, latency), if any."""
+        diag = getattr(self.link, "diagnosis", None)
+        text = diag() if callable(diag) else ""
+        return f": {text}" if text else ""
+
+    def _command_failed(self, what: str, c) -> str:
+        """``the vehicle refused WHAT (...)`` for a refusal; for no answer at all, that, what
+        was tried, and what the link saw (a refusal is the vehicle's word, silence is not)."""
+        if c.result == RESULT_TIMEOUT:
+            return (f"the vehicle did not answer {what} ({c.name}: no ACK to {c.tries} tries "
+                    f"{c.retry_s:g} s apart){self._last_text()}{self._link_hint()}")
+        return f"the vehicle refused {what} ({c.describe()}){self._last_text()}"
+
     # ------------------------------------------------------------------ main
     def run(self) -> dict:
         """Fly the mission; return the summary.
@@ -256,13 +278,20 @@ class Flight:
             if old is not None:
                 signal.signal(signal.SIGINT, old[0])
                 signal.signal(signal.SIGTERM, old[1])
-            summary = self.summary()
             if self.log is not None:
-                self.log.close()
+                self.log.close()  # a failed last flush is a lost log too
+                self._note_log_lost()
+            summary = self.last_summary = self.summary()
+            if self.log is not None:
                 self.log.write_summary(summary)
-            self.link.close()
+            try:
+                self.link.close()
+            except Exception as exc:  # noqa: BLE001 - the flight is over; its result matters
+                _log.warning("closing the link: %s: %s", type(exc).__name__, exc)
         if self._signum is not None:
             raise FlightInterrupted(self.error or "interrupted", self._signum)
+        if self.crash is not None:
+            raise FlightCrashed(self.error or self.crash.message)
         if self.error:
             raise FlightError(self.error)
         return summary
@@ -485,15 +514,77 @@ class Flight:
         tel = self.link.telemetry
         if tel is None or self.sm.finished:
             return None
+        closed = getattr(self.link, "closed_reason", None)
         seen = [w for w in (tel.last_heartbeat_wall_s, tel.latest.wall_s if tel.latest else math.nan)
                 if math.isfinite(w)]
         silent_s = self.clock() - max(seen) if seen else 0.0
-        if silent_s <= self.cfg.link_lost_s:
+        if closed:
+            # a closed connection carries nothing more: no reason to wait out link_lost_s
+            why = closed
+        elif silent_s <= self.cfg.link_lost_s:
             return None
+        else:
+            why = f"nothing from the vehicle for {silent_s:.1f} s"
         before = f"{self.fault.message}; " if self.fault is not None else ""
-        return (f"{before}link lost in {self.sm.phase.value}: nothing from the vehicle for {silent_s:.1f} s "
+        return (f"{before}link lost in {self.sm.phase.value}: {why} "
                 f"(last seen in {tel.mode_name()}, {'armed' if tel.armed else 'disarmed'}); "
                 "stopped, the autopilot has control")
+
+    def _note_log_lost(self) -> None:
+        """Once the flight log has stopped (disk full, file too large, directory gone), the flight
+        cannot succeed: the result names the log, whatever the flight did besides."""
+        if self.log is None or self.log.error is None:
+            return
+        if self._log_lost is None:
+            self._log_lost = self.log.error
+        if self.error is not None and self._log_lost not in self.error:
+            self.error = f"{self.error}; {self._log_lost}"
+        elif self.error is None and self.sm.finished:
+            self.error = self._log_lost
+
+    def _check_log(self) -> bool:
+        """End the flight when its log is lost: land if airborne, stop if not armed yet.
+
+        Returns
+        -------
+        bool
+            True when the loss was acted on in this tick.
+        """
+        if self.log is None or self.log.error is None or self._log_lost is not None:
+            return False
+        self._log_lost = self.log.error
+        tel = self.link.telemetry
+        if self.sm.flying or (self.sm.phase == Phase.ARMING and tel.armed):
+            self._land(f"{self._log_lost}: landing")
+            return True
+        if self.sm.phase in (Phase.WAIT_READY, Phase.STREAMING, Phase.OFFBOARD, Phase.ARMING):
+            self.streaming = False
+            self._fail(f"{self._log_lost}; the vehicle was not armed")
+            return True
+        return False  # already holding or landing: that goes on, the result names the log
+
+    def _check_crash(self) -> bool:
+        """Feed the crash monitor what the vehicle reports (after the mission started); on a
+        crash stop streaming, cut the motors and end the flight as crashed."""
+        tel = self.link.telemetry
+        if self.step is None or self.sm.finished or tel.latest is None:
+            return False
+        n = tel.statustexts_received
+        new = list(tel.statustext)[-(n - self._texts_seen):] if n > self._texts_seen else []
+        self._texts_seen = n
+        st = tel.latest.state
+        # a disarm while our controller flies is a crash; in the autopilot's landing it is the end
+        crash = self.crash_monitor.update(st.t_s, tilt_of(st.q_wxyz), float(st.pos_enu_m[2] - self.origin[2]),
+                                          tel.armed, new, flying=self.sm.flying)
+        if crash is None:
+            return False
+        self.crash = crash
+        self.streaming = False
+        if tel.armed:
+            self.link.arm(False, force=True)  # down on the ground: the motors must stop
+        _log.warning("crash in %s (%s): %s", self.sm.phase.value, crash.source, crash.message)
+        self._fail(crash.message)
+        return True
 
     def _supervise(self) -> None:
         tel = self.link.telemetry
@@ -501,6 +592,8 @@ class Flight:
         if lost is not None:
             self.streaming = False
             self._fail(lost)
+            return
+        if self._check_log() or self._check_crash():
             return
         if self._hold_stop_requested and self.sm.phase not in (Phase.FAILED, Phase.DONE):
             if self.fault is None or self.fault.kind != "interrupt":
@@ -585,7 +678,7 @@ class Flight:
                 self._go(Event.ESTIMATE_VALID, "estimate valid")
             elif self._elapsed() > self.cfg.ready_timeout_s:
                 self._fail(f"the vehicle did not report a valid estimate within {self.cfg.ready_timeout_s:g} s"
-                           f"{self._last_text()}")
+                           f"{self._last_text()}{self._link_hint()}")
         elif ph == Phase.STREAMING:
             if self._vehicle_elapsed() >= self.cfg.stream_before_offboard_s:
                 self.cmd = self.link.set_mode(d.offboard)
@@ -594,8 +687,7 @@ class Flight:
             c = self.cmd
             if c.done and not c.accepted:
                 self.streaming = False
-                self._fail(f"the vehicle refused {d.offboard.name} ({c.describe()}){self._last_text()}; "
-                           "not armed")
+                self._fail(f"{self._command_failed(d.offboard.name, c)}; not armed")
                 return
             if c.accepted and not self._hb_at_ack:
                 self._hb_at_ack = tel.heartbeats
@@ -605,12 +697,14 @@ class Flight:
             elif self._elapsed() > self.cfg.offboard_timeout_s:
                 self.streaming = False
                 self._fail(f"{d.offboard.name} not confirmed within {self.cfg.offboard_timeout_s:g} s "
-                           f"({c.describe()}, mode {tel.mode_name()}){self._last_text()}; not armed")
+                           f"({c.describe()}, mode {tel.mode_name()}){self._last_text()}"
+                           f"{self._link_hint()}; not armed")
         elif ph == Phase.ARMING:
             c = self.cmd
             if c.done and not c.accepted:
                 self.streaming = False
-                self._fail(f"arming refused ({c.describe()}){self._last_text()}")
+                self._fail(self._command_failed("ARM", c) if c.result == RESULT_TIMEOUT
+                           else f"arming refused ({c.describe()}){self._last_text()}")
                 return
             if tel.armed and tel.latest is not None:
                 self._start_mission()
@@ -654,6 +748,8 @@ class Flight:
                 self._fail(f"{self.fault.message}; landed and disarmed")
             elif self._signum is not None:
                 self._fail(f"interrupted by {signal.Signals(self._signum).name}: landed and disarmed")
+            elif self._log_lost is not None:
+                self._fail(f"{self._log_lost}; landed and disarmed")
             else:
                 self._go(Event.DISARMED, "disarmed")
             return
@@ -739,8 +835,10 @@ class Flight:
                 **self.rec.link_section(tel, self.link.stats, wall - self.sm.history[0].t_wall_s),
                 "saturated_ticks": self.step.saturated_ticks if self.step is not None else 0}
         out = {
-            "ok": self.error is None and self._signum is None,
-            "result": ("interrupted" if self._signum is not None else "ok" if self.error is None else "failed"),
+            "ok": self.error is None and self._signum is None and self.crash is None,
+            "result": ("interrupted" if self._signum is not None else "crashed" if self.crash is not None
+                       else "ok" if self.error is None else "failed"),
+            "crash": vars(self.crash) if self.crash is not None else None,
             "interrupted_by": signal.Signals(self._signum).name if self._signum is not None else None,
             "error": self.error,
             "mission": self.plan.name,

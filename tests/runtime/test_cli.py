@@ -25,7 +25,7 @@ def _run(*args, timeout=120):
         (["fly", "quic://1.2.3.4:5", "--mission", str(MISSIONS / "hop.yaml")], "unknown scheme"),
         (["fly", "udpin://127.0.0.1:14999", "--mission", "no/such/file.yaml"], "no/such/file.yaml"),
         (["fly", "udpin://127.0.0.1:14999", "--mission", str(MISSIONS / "hop.yaml"), "--rate", "5"],
-         "--rate: setpoint_rate_hz: 5.0 is out of range, expected 10 <= value [Hz]"),
+         "argument --rate: expected a number 10 <= value <= 250 [Hz], found '5'"),
         (["fly", "udpin://127.0.0.1:14999"], "the following arguments are required: --mission"),
         (["demo", "--loss", "1.5"], "probability"),
     ],
@@ -102,13 +102,14 @@ def test_plant_process_returns_once_the_plant_has_bound_its_port(tmp_path):
     """GIVEN a plant started through PlantProcess on a free UDP port
     THEN when ``start`` returns the plant's socket is already bound (read from /proc/net/udp), so
     the runtime never talks to a plant that is still importing."""
-    from offboard_fxt.runtime.plant_process import PlantProcess, _port_is_bound, free_port
+    from offboard_fxt.ports import port_is_bound
+    from offboard_fxt.runtime.plant_process import PlantProcess, free_port
 
     plant_port, port = free_port(), free_port()
     with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", ["--quiet"], log_file=tmp_path / "p.log") as p:
-        assert _port_is_bound("udp", plant_port) is True
+        assert port_is_bound("udp", plant_port) is True
         assert p.exited_early() is None
-    assert _port_is_bound("udp", plant_port) is False
+    assert port_is_bound("udp", plant_port) is False
 
 
 def test_a_demo_that_flew_nothing_leaves_no_run_folder_and_prints_no_paths(tmp_path):

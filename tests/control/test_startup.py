@@ -60,10 +60,10 @@ def test_blend_default_settings_are_the_documented_ones():
 
 
 def _step(startup=True):
-    return ControlStep.for_vehicle("fxt", mass_kg=1.0, hover_thrust=0.49, observer={},
+    return ControlStep.for_vehicle("fxt", mass_kg=1.0, hover_thrust=0.49, gains={}, observer={},
                                    config=StepConfig(liftoff=LiftOffGate(thrust_ramp_s=2.0),
                                                      startup=StartupBlend() if startup else None),
-                                   loop={"thrust_lag_s": 0.05})
+                                   thrust_lag_s=0.05, loop={"thrust_lag": True})
 
 
 def _state(t, z=0.0, x=0.0, vz=0.0):

@@ -100,12 +100,15 @@ def test_batch_step_refuses_what_it_does_not_implement():
     with pytest.raises(ValueError, match="lift-off"):
         BatchStep([ControlStep.for_vehicle("fxt", mass_kg=1.0, hover_thrust=0.5,
                                            config=StepConfig(liftoff=LiftOffGate()),
-                                           loop={"thrust_lag_s": 0.05})])
+                                           thrust_lag_s=0.05, loop={"thrust_lag": True})])
     with pytest.raises(ValueError, match="sliding-mode"):
         BatchStep([ControlStep.for_vehicle("fxt", mass_kg=1.0, hover_thrust=0.5,
-                                           loop={"thrust_lag_s": 0.05, "predict": True})])
+                                           config=StepConfig(), thrust_lag_s=0.05,
+                                           loop={"thrust_lag": True, "predict": True})])
     with pytest.raises(ValueError, match="sliding-mode"):
-        BatchStep([ControlStep.for_vehicle("smc", mass_kg=1.0, hover_thrust=0.5)])
+        BatchStep([ControlStep.for_vehicle("smc", mass_kg=1.0, hover_thrust=0.5, config=StepConfig(),
+                                           thrust_lag_s=0.05, attitude_tau_s=0.175,
+                                           loop={"thrust_lag": True, "feedforward_lead": True})])
 
 
 def test_fly_single_records_the_study_columns():

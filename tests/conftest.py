@@ -5,9 +5,9 @@ whose two cores are shared with everything else that runs. A test gets one rerun
 loaded machine (a scheduling stall of a few hundred milliseconds, a slower process start) can
 fail it although the behaviour is right; a second failure fails the suite, and every rerun is
 reported in the summary ("R", list them with ``-rR``), so a real regression still shows. The
-reruns are the explicit list below, for every directory: 48 test functions.
+reruns are the explicit list below, for every directory: 50 test functions.
 
-* tests/runtime (14) and tests/faults (23): each arms the vehicle and flies in real time, so a
+* tests/runtime (16) and tests/faults (23): each arms the vehicle and flies in real time, so a
   stall in flight is stale telemetry to the runtime and turns into a HOLD the test did not ask for.
 * tests/identify (1): the identification flight arms and flies at x2 and fits what it flew.
 * tests/plant (9): MAVSDK's flight (its own 0.5 s wall-clock ACK timeout); the offboard gating
@@ -57,6 +57,10 @@ LOAD_SENSITIVE: dict[str, set[str]] = {
     },
     "runtime/test_cli.py": {"test_demo_flies_lands_prints_the_table_and_writes_figures_headless"},
     "runtime/test_one_step.py": {"test_mavlink_flight_sends_exactly_what_control_step_computes"},
+    "runtime/test_live_and_mcap.py": {
+        "test_demo_writes_an_mcap_with_every_channel_in_vehicle_time_equal_to_the_csv",
+        "test_a_client_connected_to_demo_foxglove_receives_every_channel",
+    },
     "faults/test_data_faults.py": {
         "test_non_finite_position_telemetry_is_dropped_and_leads_to_hold",
         "test_one_nan_sample_is_dropped_and_the_flight_goes_on",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import shutil
 import sys
@@ -147,7 +148,7 @@ def _run_dir(base: str | None, prefix: str) -> Path:
     return Path("runs") / f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | None]:
+def _fly(url: str, args, log_dir: Path, plan, view=None) -> tuple[dict | None, Exception | None]:
     from offboard_fxt.errors import FlightError
     from offboard_fxt.runtime.flight import Flight
 
@@ -156,7 +157,7 @@ def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | 
               file=sys.stderr, flush=True)
     link = _make_link(url, args.backend, getattr(args, "signing_key", None))
     status = StatusLine(args.quiet)
-    flight = Flight(link, plan, log_dir, status=status)
+    flight = Flight(link, plan, log_dir, status=status, log_listeners=[view] if view else [])
     err = None
     try:
         flight.run()
@@ -173,7 +174,8 @@ def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | 
 
 def _written(out: Path, figures: list) -> str:
     """What the run wrote, for the last line (only files that exist; empty if none)."""
-    parts = [f"{label}: {out / name}" for label, name in (("log", "flight.csv"), ("summary", "summary.json"))
+    parts = [f"{label}: {out / name}" for label, name in (("log", "flight.csv"), ("mcap", "flight.mcap"),
+                                                           ("summary", "summary.json"))
              if (out / name).exists()]
     if figures:
         parts.append(f"figures: {len(figures)} in {out / 'figures'}")
@@ -188,7 +190,8 @@ def cmd_fly(args) -> int:
     parse_url(args.url)  # a bad URL is a one-line error before anything starts
     plan = _load_plan(args)
     log_dir = _run_dir(args.log, "fly")
-    summary, err = _fly(args.url, args, log_dir, plan)
+    with _live_view(args, plan) as view:
+        summary, err = _fly(args.url, args, log_dir, plan, view)
     if summary:
         print_summary(summary, "fly")
     written = _written(log_dir, [])
@@ -205,13 +208,28 @@ def cmd_demo(args) -> int:
     out = _run_dir(args.out, "demo")
     created = not out.exists()
     try:
-        return _demo(args, plan, out)
+        with _live_view(args, plan) as view:  # a missing SDK or a taken port: before the plant starts
+            return _demo(args, plan, out, view)
     finally:
         if created and not (out / "flight.csv").exists():
             shutil.rmtree(out, ignore_errors=True)  # nothing was flown: leave no empty run folder
 
 
-def _demo(args, plan, out: Path) -> int:
+@contextlib.contextmanager
+def _live_view(args, plan):
+    """The ``--foxglove`` live view while the flight lasts (None without the option)."""
+    from offboard_fxt.runtime import live
+
+    view = live.from_args(args, plan)
+    if view is None:
+        yield None
+        return
+    print(f"Foxglove live view: {view.url}", file=sys.stderr, flush=True)
+    with view:
+        yield view
+
+
+def _demo(args, plan, out: Path, view=None) -> int:
     from offboard_fxt.runtime.plant_process import PlantProcess, free_port
     from offboard_fxt.runtime.plot import plot_log
 
@@ -231,7 +249,7 @@ def _demo(args, plan, out: Path) -> int:
     plant = PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", plant_args + ["--quiet"],
                          log_file=out / "plant.log")
     with plant:  # waits until the plant is up; its own error, if it exits, is the message
-        summary, err = _fly(f"udpin://127.0.0.1:{port}", args, out, plan)
+        summary, err = _fly(f"udpin://127.0.0.1:{port}", args, out, plan, view)
         died = plant.exited_early()
     if died:
         print(f"offboard-fxt: {died}", file=sys.stderr)
@@ -285,6 +303,9 @@ def _common(p, mission_required: bool) -> None:
                    help="fly as this vehicle instead of the mission's: a bundled vehicle (x500, "
                         "sih_quadx, arducopter_quad) or the vehicle.yaml of offboard-fxt identify "
                         "(gains: auto follow it; demo: default the --airframe)")
+    from offboard_fxt.runtime import live
+
+    live.add_arguments(p)
 
 
 def register(subparsers) -> None:
@@ -325,6 +346,6 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("plot", help="figures of a flight log",
                               description="Draw the tracking, error, observer, command, attitude, "
                                           "link and phase figures of a flight log (PNG).")
-    p.add_argument("log", help="flight.csv or its directory")
+    p.add_argument("log", help="flight.csv, flight.mcap or their directory")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=cmd_plot)

@@ -126,11 +126,14 @@ class Flight:
     clock : callable () -> float, optional
         Wall clock [s]; the link must stamp received messages with the same clock. Default
         :func:`time.monotonic`; tests pass a fake one to make timing exact.
+    log_listeners : sequence of callable (dict) -> None, optional
+        Receive every log row after it is written (the live view); each must return at once.
     """
 
     def __init__(self, link, plan: FlightPlan, log_dir: Path, status: Callable[[str], None] | None = None,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, log_listeners=()):
         self.clock = clock
+        self.log_listeners = tuple(log_listeners)
         self.link = link
         self.plan = plan
         self.cfg = plan.runtime
@@ -237,7 +240,7 @@ class Flight:
             except FlightError as exc:
                 self._fail(str(exc))
                 raise
-            self.log = FlightLog(self.log_dir, self._header())
+            self.log = FlightLog(self.log_dir, self._header(), listeners=self.log_listeners)
             self.link.prepare(self.cfg.prepare_timeout_s)
             self._go(Event.HEARTBEAT, f"{self.link.dialect.name} sys {self.link.target_system}")
             while not self.sm.finished:
@@ -381,7 +384,8 @@ class Flight:
         row.update(roll_rad=r, pitch_rad=p, yaw_rad=y)
         self.ages_s.append(age)
         rtt = self.link.stats.rtt_s
-        row.update(state_age_ms=age * 1e3, rtt_ms=(rtt[-1] * 1e3 if rtt else math.nan))
+        row.update(state_age_ms=age * 1e3, rtt_ms=(rtt[-1] * 1e3 if rtt else math.nan),
+                   mode=tel.mode_name())
         if self.log is not None:
             self.log.row(row)
 

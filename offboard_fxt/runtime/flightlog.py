@@ -3,7 +3,8 @@ a JSON summary.
 
 ``flight.csv`` is a plain CSV (one header row, then one row per tick; empty cell = no value), so
 any CSV reader gets every column (``pandas.read_csv("flight.csv")``). ``flight.meta.json`` holds
-the configuration, the column list and the frame conventions. Every JSON file is strict JSON:
+the configuration, the column list and the frame conventions. ``flight.mcap`` holds the same rows
+for Foxglove and PlotJuggler (:mod:`offboard_fxt.runtime.mcaplog`). Every JSON file is strict JSON:
 a value that is not finite is written as ``null``. Read a log with :func:`read_log` (which also
 reads logs of earlier versions, whose configuration was in ``#`` lines at the top of the CSV).
 """
@@ -87,15 +88,22 @@ class FlightLog:
         Output directory (created).
     config : dict
         Effective configuration written into the header.
+    listeners : sequence of callable (dict) -> None, optional
+        Each receives every row as it is logged (the live view); a listener must return at once
+        and never raise.
     """
 
-    def __init__(self, directory: Path, config: dict) -> None:
+    def __init__(self, directory: Path, config: dict, listeners=()) -> None:
+        from offboard_fxt.runtime.mcaplog import MCAP_NAME, McapLog
+
         self.dir = Path(directory)
         self.csv_path = self.dir / "flight.csv"
         self.meta_path = self.dir / META_NAME
         self.summary_path = self.dir / "summary.json"
+        self.mcap_path = self.dir / MCAP_NAME
         self.error: str | None = None
         """Why logging stopped (a write failed: disk full, file too large...), else None."""
+        self.listeners = tuple(listeners)
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
             meta = {**LOG_FORMAT, "columns": list(COLUMNS), "config": config}
@@ -103,6 +111,7 @@ class FlightLog:
             self._f = self.csv_path.open("w", newline="")
             self._w = csv.writer(self._f)
             self._w.writerow(COLUMNS)
+            self.mcap = McapLog(self.mcap_path, meta)
         except OSError as exc:
             # before take-off: refuse to fly without a log rather than fly blind
             raise UserError(f"flight log {self.dir}: cannot write ({exc.strerror or exc})") from None
@@ -115,7 +124,10 @@ class FlightLog:
             _log.warning("%s", self.error)
 
     def row(self, values: dict) -> None:
-        """Append one tick (missing columns are written empty); after a write error, nothing."""
+        """Append one tick (missing columns are written empty) to ``flight.csv`` and
+        ``flight.mcap`` and hand it to the listeners; after a write error, only the listeners."""
+        for listener in self.listeners:
+            listener(values)
         if self.error is not None:
             return
         try:
@@ -125,9 +137,12 @@ class FlightLog:
                 self._f.flush()
         except OSError as exc:
             self._failed(exc)
+        self.mcap.row(values)
 
     def close(self) -> None:
-        """Flush and close the CSV (idempotent; a failing flush is reported, not raised)."""
+        """Flush and close the CSV and the MCAP file (idempotent; a failing flush is reported, not
+        raised)."""
+        self.mcap.close()
         if not self._f.closed:
             try:
                 self._f.flush()
@@ -173,18 +188,23 @@ def read_log(path) -> tuple[dict, dict[str, np.ndarray]]:
     Parameters
     ----------
     path : str or Path
-        ``flight.csv`` or the directory holding it.
+        ``flight.csv``, ``flight.mcap`` or the directory holding them (the CSV if both).
 
     Returns
     -------
     config : dict
-        The configuration (from ``flight.meta.json``, or an older log's ``# config:`` line).
+        The configuration (from ``flight.meta.json``, or an older log's ``# config:`` line, or
+        the MCAP file's metadata).
     columns : dict of str -> ndarray
         Numeric columns as float arrays (empty cells NaN); ``phase`` and ``segment`` as strings.
     """
     p = Path(path)
     if p.is_dir():
-        p = p / "flight.csv"
+        p = p / "flight.csv" if (p / "flight.csv").exists() or not (p / "flight.mcap").exists() else p / "flight.mcap"
+    if p.suffix == ".mcap":
+        from offboard_fxt.runtime.mcaplog import read_mcap
+
+        return read_mcap(p)
     config: dict = {}
     meta = p.with_name(p.stem + ".meta.json")  # flight.csv -> flight.meta.json
     if meta.exists():

@@ -1,0 +1,250 @@
+"""``flight.mcap`` beside ``flight.csv``, and the Foxglove live view of ``fly``/``demo --foxglove``.
+
+The MCAP file is read back with the ``mcap`` reader itself (not this project's reader), so what
+is checked is what Foxglove and PlotJuggler see; values are compared with the CSV as the CSV
+prints them (10 significant digits), which is what "the same log" means for a reader.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from offboard_fxt.runtime import channels as ch
+from offboard_fxt.runtime.flightlog import COLUMNS, FlightLog, read_log
+from offboard_fxt.runtime.plant_process import free_port
+from tests.runtime.foxglove_client import LiveClient
+
+MISSIONS = Path(__file__).parent / "missions"
+ENV = dict(os.environ, MPLBACKEND="Agg")
+ALL_TOPICS = {topic for topic, _, _ in ch.channel_table()}
+
+
+def _printed(v) -> str:
+    """A value as ``flight.csv`` prints it (empty = no value)."""
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return f"{v:.10g}"
+    return str(v)
+
+
+def _mcap_rows(path: Path):
+    """Messages of ``path`` by the mcap reader: ``{sequence: {topic: message}}``, schemas, log times."""
+    rows: dict[int, dict] = {}
+    schemas, times = {}, {}
+    with path.open("rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages():
+            schemas[channel.topic] = (schema.name, schema.encoding, channel.message_encoding)
+            rows.setdefault(message.sequence, {})[channel.topic] = json.loads(message.data)
+            times.setdefault(message.sequence, set()).add(message.log_time)
+    return rows, schemas, times
+
+
+def _assert_mcap_equals_csv(out: Path) -> int:
+    with (out / "flight.csv").open(newline="") as f:
+        csv_rows = list(csv.DictReader(f))
+    rows, schemas, times = _mcap_rows(out / "flight.mcap")
+    # every channel is present, with its schema (well-known Foxglove types where one fits)
+    assert set(schemas) == ALL_TOPICS
+    assert schemas["/vehicle/pose"][0] == "foxglove.PoseInFrame"
+    assert schemas["/scene/vehicle"][0] == "foxglove.SceneUpdate"
+    assert {s[1:] for s in schemas.values()} == {("jsonschema", "json")}
+    # one row per CSV row (the reference path is the extra, last sequence)
+    seqs = sorted(k for k in rows if "/flight/phase" in rows[k])
+    assert len(seqs) == len(csv_rows) > 50
+    for seq, crow in zip(seqs, csv_rows, strict=True):
+        merged = {}
+        for topic, _, cols in ch.TIME_SERIES:
+            merged.update({c: rows[seq][topic][c] for c in cols})
+        if ch.OTHER_COLUMNS:
+            merged.update(rows[seq][ch.OTHER_TOPIC])
+        # every column, equal to the CSV's to the printed digit
+        assert {c: _printed(merged[c]) for c in COLUMNS} == {c: crow[c] for c in COLUMNS}
+        # stamped with the vehicle's time: the row's t_s, in ns, on every message of the row (the
+        # CSV prints 10 digits: equal within half a unit of the last)
+        (ns,) = times[seq]
+        t = float(crow["t_s"])
+        assert abs(ns * 1e-9 - t) <= 0.5 * 10 ** (math.floor(math.log10(t)) - 9) + 1e-9
+    return len(csv_rows)
+
+
+def _synthetic_log(directory: Path, n: int = 120) -> FlightLog:
+    log = FlightLog(directory, {"mission": "synthetic"})
+    for k in range(n):
+        t = 100.0 + 0.02 * k
+        flying = k >= 20
+        log.row({"t_s": t, "t_wall_s": 5.0 + 0.02 * k, "phase": "tracking" if flying else "arming",
+                 "segment": "1:helix" if flying else "", "x_m": math.cos(t), "y_m": math.sin(t),
+                 "z_m": 1.0 + 1e-7 * k, "vx_m_s": -math.sin(t), "roll_rad": 0.01, "pitch_rad": -0.02,
+                 "yaw_rad": 0.3, "xd_m": math.cos(t) if flying else math.nan, "yd_m": 0.0 if flying else math.nan,
+                 "zd_m": 1.0 if flying else math.nan, "yawd_rad": 0.3 if flying else math.nan,
+                 "ex_m": 1.23456789012e-5, "thrust_norm": np.float64(0.61), "thrust_sent_n": 19.6,
+                 "roll_cmd_rad": 0.05, "pitch_cmd_rad": 0.0, "yaw_cmd_rad": 0.3,
+                 "saturated": bool(k % 7 == 0), "khat_x": np.float64(1.5), "mode": "OFFBOARD"})
+    return log
+
+
+def test_mcap_read_back_by_the_mcap_reader_holds_every_channel_equal_to_the_csv(tmp_path):
+    # GIVEN a log written row by row (NaN references before take-off, numpy scalars, booleans)
+    _synthetic_log(tmp_path / "log").close()
+    # THEN flight.mcap beside flight.csv holds every channel, in vehicle time, the CSV's values
+    assert _assert_mcap_equals_csv(tmp_path / "log") == 120
+    # AND the reference flown is drawn once, as a line strip of the finite reference points
+    rows, _, _ = _mcap_rows(tmp_path / "log" / "flight.mcap")
+    paths = [r[ch.SCENE_PATH] for r in rows.values() if ch.SCENE_PATH in r]
+    assert len(paths) == 1 and len(paths[0]["entities"][0]["lines"][0]["points"]) == 100
+    # AND the configuration is in the file's metadata
+    with (tmp_path / "log" / "flight.mcap").open("rb") as f:
+        meta = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    assert json.loads(meta["flight.meta"]["json"])["config"] == {"mission": "synthetic"}
+
+
+def test_read_log_gives_the_same_columns_from_the_mcap_as_from_the_csv(tmp_path):
+    # GIVEN a log / WHEN read from either file THEN the same configuration and columns
+    _synthetic_log(tmp_path / "log").close()
+    cfg_csv, a = read_log(tmp_path / "log" / "flight.csv")
+    cfg_mcap, b = read_log(tmp_path / "log" / "flight.mcap")
+    assert cfg_csv == cfg_mcap
+    for c in COLUMNS:
+        if a[c].dtype == object:
+            assert list(a[c]) == list(b[c]), c
+        else:
+            # the CSV keeps 10 digits, the MCAP the float itself
+            np.testing.assert_allclose(b[c], a[c], rtol=1e-9, atol=0, equal_nan=True, err_msg=c)
+    assert list(b["mode"][:1]) == ["OFFBOARD"]
+
+
+def test_an_mcap_cut_short_by_a_killed_flight_is_read_up_to_its_last_chunk(tmp_path):
+    # GIVEN a long log whose MCAP was never finished (the process died: no index, no footer)
+    log = _synthetic_log(tmp_path / "log", n=3000)
+    log._f.flush()
+    log.mcap._f.flush()
+    data = (tmp_path / "log" / "flight.mcap").read_bytes()
+    cut = tmp_path / "cut" / "flight.mcap"
+    cut.parent.mkdir()
+    cut.write_bytes(data)
+    # THEN its complete chunks are read: rows from the start, none invented
+    _, cols = read_log(cut)
+    n = cols["t_s"].size
+    assert 0 < n < 3000
+    np.testing.assert_allclose(cols["t_s"], 100.0 + 0.02 * np.arange(n))
+
+
+def test_plot_draws_the_figures_from_an_mcap_alone(tmp_path):
+    # GIVEN only flight.mcap (the CSV removed) / WHEN plotted THEN the seven figures are drawn
+    _synthetic_log(tmp_path / "log").close()
+    (tmp_path / "log" / "flight.csv").unlink()
+    r = subprocess.run([sys.executable, "-m", "offboard_fxt.cli", "plot", str(tmp_path / "log" / "flight.mcap"),
+                        "--out", str(tmp_path / "fig")], capture_output=True, text=True, env=ENV, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert len(list((tmp_path / "fig").glob("*.png"))) == 7
+
+
+def test_live_view_buffer_drops_the_oldest_rows_and_never_blocks(tmp_path):
+    # GIVEN a live view nobody watches, fed far faster than it publishes
+    pytest.importorskip("foxglove")
+    from offboard_fxt.runtime.live import BUFFER_ROWS, LiveView
+
+    with LiveView(port=0) as view:
+        view._stop.set()  # the publisher stops taking rows: the worst case for the loop
+        view._thread.join()
+        t0 = time.perf_counter()
+        for k in range(20_000):
+            view({"t_s": float(k)})
+        per_row_s = (time.perf_counter() - t0) / 20_000
+        # THEN the buffer holds only the newest rows, and handing a row over stays a few
+        # microseconds (0.2 ms is 10 % of the loop's compute budget; a deque append is ~0.1 us)
+        assert len(view._buf) == BUFFER_ROWS
+        assert view._buf[-1]["t_s"] == 19_999.0 and view._buf[0]["t_s"] == 20_000 - BUFFER_ROWS
+        assert view.received == 20_000 and per_row_s < 2e-4
+
+
+def test_foxglove_without_the_sdk_is_one_line_naming_the_extra(tmp_path):
+    # GIVEN an installation without foxglove-sdk (its import blocked) / WHEN --foxglove is asked
+    code = ("import sys; sys.modules['foxglove'] = None\n"
+            "from offboard_fxt.cli import main\n"
+            f"sys.exit(main(['demo', '--foxglove', '--out', {str(tmp_path / 'd')!r}, '--quiet']))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60)
+    # THEN one line says what to install, exit 2, and no plant was started
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip().splitlines() == [
+        "offboard-fxt: error: --foxglove needs the Foxglove SDK: pip install 'offboard-fxt[live]'"]
+    assert not (tmp_path / "d").exists()
+
+
+def _demo(out: Path, *extra: str, timeout: float = 150) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "offboard_fxt.cli", "demo", "--speed", "2", "--mission",
+                             str(MISSIONS / "hop.yaml"), "--out", str(out), "--quiet", *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+
+
+@pytest.mark.network
+@pytest.mark.timeout(150)
+def test_demo_writes_an_mcap_with_every_channel_in_vehicle_time_equal_to_the_csv(tmp_path):
+    # GIVEN a demo flown on the bundled plant (no option: every flight writes flight.mcap)
+    p = _demo(tmp_path / "demo")
+    stdout, stderr = p.communicate(timeout=140)
+    assert p.returncode == 0, stderr[-2000:]
+    assert f"mcap: {tmp_path / 'demo' / 'flight.mcap'}" in stdout
+    # THEN the MCAP agrees with the CSV row for row, every channel, vehicle-time stamps
+    _assert_mcap_equals_csv(tmp_path / "demo")
+    # AND the mode the autopilot reported is on the phase channel (OFFBOARD while flown)
+    rows, _, _ = _mcap_rows(tmp_path / "demo" / "flight.mcap")
+    modes = {r["/flight/phase"]["mode"] for r in rows.values() if "/flight/phase" in r}
+    assert "OFFBOARD" in modes
+
+
+@pytest.mark.network
+@pytest.mark.timeout(150)
+def test_a_client_connected_to_demo_foxglove_receives_every_channel(tmp_path):
+    # GIVEN a demo serving its flight live, and a viewer connected before it takes off
+    port = free_port()
+    client = LiveClient(port)
+    client.start()
+    p = _demo(tmp_path / "demo", "--foxglove", str(port))
+    try:
+        assert client.connected.wait(60), client.error
+        stdout, stderr = p.communicate(timeout=140)
+    finally:
+        if p.poll() is None:
+            p.kill()
+        client.stop()
+    assert p.returncode == 0, stderr[-2000:]
+    assert f"Foxglove live view: ws://127.0.0.1:{port}" in stderr
+    # THEN every channel was advertised with its schema and received
+    advertised = dict(client.topics.values())
+    assert set(advertised) == ALL_TOPICS
+    assert advertised["/vehicle/pose"] == "foxglove.PoseInFrame"
+    assert advertised["/scene/reference_path"] == "foxglove.SceneUpdate"
+    assert {t for t, n in client.counts.items() if n > 0} >= set(advertised)
+    # AND the messages carry the flight: vehicle time stamps, the ENU frame, the thrust arrow,
+    # the mission's whole path, the phases it flew
+    _, cols = read_log(tmp_path / "demo")
+    t_csv = np.sort(cols["t_s"])
+    t_live = np.asarray(client.log_times_ns["/flight/phase"]) * 1e-9
+    i = np.searchsorted(t_csv, t_live)
+    gap = np.minimum(np.abs(t_csv[np.clip(i, 0, t_csv.size - 1)] - t_live),
+                     np.abs(t_csv[np.clip(i - 1, 0, t_csv.size - 1)] - t_live))
+    assert np.all(gap < 1e-5)  # each is a row's vehicle time (the CSV prints 10 digits)
+    # rows beyond the publisher's rate are dropped (a plant at x5), the others arrive: at least half of
+    # what that rate allows over the flight's wall time
+    from offboard_fxt.runtime.live import RATE_HZ
+
+    wall_s = np.nanmax(cols["t_wall_s"]) - np.nanmin(cols["t_wall_s"])
+    assert client.counts["/flight/phase"] >= 0.5 * min(t_csv.size, RATE_HZ * wall_s)
+    msgs = client.messages
+    assert {m["frame_id"] for m in msgs["/vehicle/pose"] + msgs["/reference/pose"]} == {"enu"}
+    assert any(m["entities"][0]["arrows"] for m in msgs["/scene/vehicle"])
+    assert len(msgs[ch.SCENE_PATH][-1]["entities"][0]["lines"][0]["points"]) > 10
+    assert {"takeoff", "tracking", "landing"} <= {m["phase"] for m in msgs["/flight/phase"]}

@@ -1,21 +1,25 @@
 """Foxglove live view: the flight's channels served over a Foxglove WebSocket while it flies.
 
-The control loop only appends each log row to a short buffer (:meth:`LiveView.__call__`: one
-``deque.append``, no lock, no I/O, no encoding); a publisher thread takes the newest row from it
-at most :data:`RATE_HZ` times a second (wall time) and encodes and sends it with the Foxglove SDK
-(``foxglove-sdk``), yielding the interpreter between messages. Rows that arrive faster (a plant
-at x5) are dropped, never queued, and the SDK drops a slow client's oldest messages: nothing
-the loop does waits for a viewer, and the viewer's share of the CPU is bounded. The channels are those of ``flight.mcap``
-(:mod:`offboard_fxt.runtime.channels`), plus the mission's whole reference path, sent again
-every second so a viewer that connects late sees it.
+The server runs in a process of its own (``python -m offboard_fxt.runtime.live``), so nothing it
+does can hold the control loop's interpreter lock. The loop's only cost is handing each log row
+to that process, after the setpoint has gone out: the row is pickled and written to a
+non-blocking pipe in one atomic write (:meth:`LiveView.__call__`); when the pipe is full (the
+publisher is behind) the row is dropped, never queued and never waited for. The publisher takes
+the newest row at most :data:`RATE_HZ` times a second and sends it with the Foxglove SDK
+(``foxglove-sdk``), whose server in turn drops a slow client's oldest messages. The channels are
+those of ``flight.mcap`` (:mod:`offboard_fxt.runtime.channels`), plus the mission's whole
+reference path, sent again every second so that a viewer connecting late sees it.
 """
 
 from __future__ import annotations
 
-import collections
 import json
 import logging
-import threading
+import os
+import pickle
+import struct
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -28,28 +32,21 @@ _log = logging.getLogger(__name__)
 DEFAULT_PORT = 8765
 """Foxglove's usual WebSocket port (``--foxglove`` without a number)."""
 
-BUFFER_ROWS = 16
-"""Rows held for the publisher; beyond this the oldest are dropped (a viewer never slows the loop)."""
+RATE_HZ = 60.0
+"""Most rows published per second of wall time (a real vehicle's 30-50 Hz pass whole)."""
 
 BACKLOG_MESSAGES = 256
 """Messages the SDK holds per client before it drops that client's oldest."""
 
-RATE_HZ = 60.0
-"""Most rows published per second of wall time (a real vehicle's 30-50 Hz pass whole)."""
+MISSING_SDK = "--foxglove needs the Foxglove SDK: pip install 'offboard-fxt[live]'"
 
+_FRAME = struct.Struct("<I")
+_PIPE_ATOMIC = 4096  # POSIX PIPE_BUF: a write up to this size is all or nothing
 _PATH_EVERY_S = 1.0
 
 
-def _import_foxglove():
-    try:
-        import foxglove
-    except ImportError:
-        raise UserError("--foxglove needs the Foxglove SDK: pip install 'offboard-fxt[live]'") from None
-    return foxglove
-
-
 class LiveView:
-    """A Foxglove WebSocket server publishing a flight's rows, off the control loop.
+    """A Foxglove WebSocket server publishing a flight's rows, in its own process.
 
     Parameters
     ----------
@@ -59,6 +56,8 @@ class LiveView:
         Address to bind (default loopback only).
     reference_path_enu_m : array (N, 3), optional
         The mission's reference positions [m], ENU, relative to the arming position.
+    start_timeout_s : float
+        Longest wait for the server to listen [s].
 
     Raises
     ------
@@ -66,34 +65,35 @@ class LiveView:
         If ``foxglove-sdk`` is not installed or the port cannot be bound.
     """
 
-    def __init__(self, port: int = DEFAULT_PORT, host: str = "127.0.0.1", reference_path_enu_m=None) -> None:
-        foxglove = _import_foxglove()
-        self._ctx = foxglove.Context()
-        try:
-            self._server = foxglove.start_server(name="offboard-fxt", host=host, port=port,
-                                                 context=self._ctx, message_backlog_size=BACKLOG_MESSAGES)
-        except Exception as exc:  # the SDK reports a bound port as a RuntimeError of its own
-            raise UserError(f"--foxglove: cannot serve on {host}:{port} ({exc})") from None
+    def __init__(self, port: int = DEFAULT_PORT, host: str = "127.0.0.1", reference_path_enu_m=None,
+                 start_timeout_s: float = 30.0) -> None:
+        if not _sdk_installed():
+            raise UserError(MISSING_SDK)
         self.host = host
-        self._channels = {
-            topic: foxglove.Channel(topic, schema=foxglove.Schema(name=name, encoding="jsonschema", data=schema),
-                                    message_encoding="json", context=self._ctx)
-            for topic, name, schema in ch.channel_table()
-        }
-        self._path = None if reference_path_enu_m is None else np.asarray(reference_path_enu_m, dtype=float)
-        self._buf: collections.deque = collections.deque(maxlen=BUFFER_ROWS)
         self.received = 0
         """Rows handed over by the loop."""
-        self.published = 0
-        """Rows the publisher sent (``received - published`` were dropped or are pending)."""
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="foxglove-live", daemon=True)
-        self._thread.start()
-
-    @property
-    def port(self) -> int:
+        self.dropped = 0
+        """Rows dropped because the publisher was behind (the pipe was full)."""
+        path = None if reference_path_enu_m is None else np.asarray(reference_path_enu_m, dtype=float).tolist()
+        # its own session: the terminal's Ctrl-C is the flight's to handle, not the viewer's
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", "offboard_fxt.runtime.live", host, str(int(port))],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, start_new_session=True)
+        try:
+            first = self._proc.stdout.readline()
+            reply = json.loads(first) if first else {"error": "the live view process exited"}
+        except ValueError:
+            reply = {"error": f"the live view process said {first!r}"}
+        if "error" in reply:
+            self._proc.wait(timeout=start_timeout_s)
+            raise UserError(reply["error"])
+        self.port: int = int(reply["port"])
         """The port the server listens on."""
-        return self._server.port
+        data = pickle.dumps(path)
+        self._proc.stdin.write(_FRAME.pack(len(data)) + data)  # the path: once, before any row
+        self._proc.stdin.flush()
+        self._fd = self._proc.stdin.fileno()
+        os.set_blocking(self._fd, False)
 
     @property
     def url(self) -> str:
@@ -101,46 +101,35 @@ class LiveView:
         return f"ws://{self.host}:{self.port}"
 
     def __call__(self, row: dict) -> None:
-        """Hand one log row to the publisher (the control loop's only cost: never blocks)."""
+        """Hand one log row to the publisher: one non-blocking write, or the row is dropped."""
         self.received += 1
-        self._buf.append(row)
-
-    def _run(self) -> None:
-        last_path = -float("inf")
-        t_row = 0.0
-        while not self._stop.is_set():
-            try:
-                now = time.monotonic()
-                if self._path is not None and now - last_path >= _PATH_EVERY_S:
-                    last_path = now
-                    ns = ch.log_time_ns(t_row)
-                    self._channels[ch.SCENE_PATH].log(_json(ch.path_message(self._path, t_row)), log_time=ns)
-                row = None
-                while self._buf:  # the newest row; older ones are dropped
-                    row = self._buf.popleft()
-                if row is not None:
-                    ns = ch.log_time_ns(row.get("t_s"))
-                    t_row = ns * 1e-9
-                    for topic, msg in ch.row_messages(row):
-                        self._channels[topic].log(_json(msg), log_time=ns)
-                        # hand the interpreter back between messages, so a state arriving for
-                        # the loop waits for at most one message's encoding
-                        time.sleep(0)
-                    self.published += 1
-            except Exception:  # a viewer must never take the flight down; say so once
-                _log.warning("live view: publishing failed; stopped", exc_info=True)
-                return
-            self._stop.wait(1.0 / RATE_HZ)
+        data = pickle.dumps(row, protocol=pickle.HIGHEST_PROTOCOL)
+        frame = _FRAME.pack(len(data)) + data
+        if len(frame) > _PIPE_ATOMIC:
+            self.dropped += 1  # a partial write would cut the stream; a log row is ~1.5 kB
+            return
+        try:
+            os.write(self._fd, frame)
+        except (BlockingIOError, BrokenPipeError):
+            self.dropped += 1
 
     def close(self) -> None:
-        """Stop publishing and close the server (idempotent)."""
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-        try:
-            self._server.stop()
-        except Exception:  # already stopped
-            pass
-        _log.info("live view: %d rows received, %d published", self.received, self.published)
+        """Stop the server (idempotent): end of input, then a short wait, then a kill."""
+        if self._proc.poll() is None:
+            try:
+                os.set_blocking(self._fd, True)
+                self._proc.stdin.close()
+            except OSError:
+                pass
+            try:
+                self._proc.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                self._proc.kill()
+                self._proc.wait()
+        tail = self._proc.stdout.read() if self._proc.stdout else b""
+        self._proc.stdout.close()
+        _log.info("live view: %d rows handed over, %d dropped at the pipe; publisher: %s",
+                  self.received, self.dropped, tail.decode(errors="replace").strip() or "-")
 
     def __enter__(self) -> LiveView:
         return self
@@ -149,10 +138,88 @@ class LiveView:
         self.close()
 
 
-def _json(msg: dict) -> bytes:
-    return json.dumps(msg).encode()
+def _sdk_installed() -> bool:
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec("foxglove") is not None
+    except (ImportError, ValueError):  # ValueError: present in sys.modules as None (blocked)
+        return False
 
 
+# --------------------------------------------------------------------------- the publisher process
+def _read_frame(stream) -> bytes | None:
+    head = stream.read(_FRAME.size)
+    if len(head) < _FRAME.size:
+        return None
+    (n,) = _FRAME.unpack(head)
+    data = stream.read(n)
+    return data if len(data) == n else None
+
+
+def _serve(host: str, port: int) -> int:
+    """The publisher: serve on ``host:port``, publish rows from stdin until it closes."""
+    import threading
+
+    out = sys.stdout
+    try:
+        import foxglove
+    except ImportError:
+        out.write(json.dumps({"error": MISSING_SDK}) + "\n")
+        return 2
+    ctx = foxglove.Context()
+    try:
+        server = foxglove.start_server(name="offboard-fxt", host=host, port=port, context=ctx,
+                                       message_backlog_size=BACKLOG_MESSAGES)
+    except Exception as exc:  # the SDK reports a bound port as a RuntimeError of its own
+        out.write(json.dumps({"error": f"--foxglove: cannot serve on {host}:{port} ({exc})"}) + "\n")
+        return 2
+    channels = {topic: foxglove.Channel(topic, schema=foxglove.Schema(name=name, encoding="jsonschema", data=schema),
+                                        message_encoding="json", context=ctx)
+                for topic, name, schema in ch.channel_table()}
+    out.write(json.dumps({"port": server.port}) + "\n")
+    out.flush()
+    stdin = sys.stdin.buffer
+    path_frame = _read_frame(stdin)
+    path = pickle.loads(path_frame) if path_frame else None
+
+    latest: list = [None]
+    done = threading.Event()
+    counts = {"rows": 0, "published": 0}
+
+    def reader() -> None:  # drains the pipe at once, so the loop's writes find room
+        while True:
+            frame = _read_frame(stdin)
+            if frame is None:
+                break
+            latest[0] = pickle.loads(frame)
+            counts["rows"] += 1
+        done.set()
+
+    threading.Thread(target=reader, daemon=True).start()
+    last_path, t_row, sent = -float("inf"), 0.0, None
+    while not done.is_set():
+        now = time.monotonic()
+        if path is not None and now - last_path >= _PATH_EVERY_S:
+            last_path = now
+            channels[ch.SCENE_PATH].log(json.dumps(ch.path_message(path, t_row)).encode(),
+                                        log_time=ch.log_time_ns(t_row))
+        row = latest[0]
+        if row is not None and row is not sent:
+            sent = row
+            ns = ch.log_time_ns(row.get("t_s"))
+            t_row = ns * 1e-9
+            for topic, msg in ch.row_messages(row):
+                channels[topic].log(json.dumps(msg).encode(), log_time=ns)
+            counts["published"] += 1
+        done.wait(1.0 / RATE_HZ)
+    server.stop()
+    out.write(f"{counts['rows']} rows received, {counts['published']} published\n")
+    out.flush()
+    return 0
+
+
+# --------------------------------------------------------------------------- command line
 def add_arguments(p) -> None:
     """Add ``--foxglove [PORT]`` and ``--foxglove-host`` to a ``fly`` or ``demo`` parser."""
     from offboard_fxt.cliargs import port
@@ -170,3 +237,7 @@ def from_args(args, plan) -> LiveView | None:
         return None
     path = ch.sample_path(plan.make_trajectory(0.0))
     return LiveView(args.foxglove, host=args.foxglove_host, reference_path_enu_m=path)
+
+
+if __name__ == "__main__":
+    sys.exit(_serve(sys.argv[1], int(sys.argv[2])))

@@ -15,6 +15,12 @@ _PHASE_COLORS = {
 }
 
 
+_DRAWN = ("t_s", "phase", "x_m", "y_m", "z_m", "xd_m", "yd_m", "zd_m", "ex_m", "ey_m", "ez_m",
+          "dhat_x_m_s2", "dhat_y_m_s2", "dhat_z_m_s2", "thrust_cmd_n", "thrust_sent_n", "thrust_norm",
+          "roll_rad", "roll_cmd_rad", "pitch_rad", "pitch_cmd_rad", "state_age_ms", "compute_ms", "rtt_ms")
+"""The log columns the figures draw (a log of an earlier version without the others is drawn too)."""
+
+
 def _phase_bands(ax, t, phase) -> None:
     if t.size == 0:
         return
@@ -33,7 +39,7 @@ def plot_log(log_path, out_dir) -> list[Path]:
     Parameters
     ----------
     log_path : str or Path
-        ``flight.csv`` or the directory holding it.
+        ``flight.csv``, ``flight.mcap`` or the directory holding them.
     out_dir : str or Path
         Directory for the PNG files (created).
 
@@ -56,9 +62,7 @@ def plot_log(log_path, out_dir) -> list[Path]:
         config, c = read_log(log_path)
     except (OSError, ValueError, KeyError) as exc:
         raise UserError(f"cannot read flight log {log_path}: {exc}") from exc
-    from offboard_fxt.runtime.flightlog import COLUMNS
-
-    missing = [k for k in COLUMNS if k not in c]
+    missing = [k for k in _DRAWN if k not in c]
     if missing:
         raise UserError(f"{log_path} is not an offboard-fxt flight log (missing columns: "
                         f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''})")

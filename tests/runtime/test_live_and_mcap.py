@@ -151,23 +151,27 @@ def test_plot_draws_the_figures_from_an_mcap_alone(tmp_path):
     assert len(list((tmp_path / "fig").glob("*.png"))) == 7
 
 
-def test_live_view_buffer_drops_the_oldest_rows_and_never_blocks(tmp_path):
-    # GIVEN a live view nobody watches, fed far faster than it publishes
+def test_a_stalled_live_view_drops_rows_and_never_blocks_the_loop():
+    # GIVEN a live view whose publisher process is stopped (SIGSTOP: the worst case, it reads nothing)
     pytest.importorskip("foxglove")
-    from offboard_fxt.runtime.live import BUFFER_ROWS, LiveView
+    import signal
 
+    from offboard_fxt.runtime.live import LiveView
+
+    row = {c: 0.5 for c in COLUMNS} | {"phase": "tracking", "segment": "1:helix", "mode": "OFFBOARD"}
     with LiveView(port=0) as view:
-        view._stop.set()  # the publisher stops taking rows: the worst case for the loop
-        view._thread.join()
-        t0 = time.perf_counter()
-        for k in range(20_000):
-            view({"t_s": float(k)})
-        per_row_s = (time.perf_counter() - t0) / 20_000
-        # THEN the buffer holds only the newest rows, and handing a row over stays a few
-        # microseconds (0.2 ms is 10 % of the loop's compute budget; a deque append is ~0.1 us)
-        assert len(view._buf) == BUFFER_ROWS
-        assert view._buf[-1]["t_s"] == 19_999.0 and view._buf[0]["t_s"] == 20_000 - BUFFER_ROWS
-        assert view.received == 20_000 and per_row_s < 2e-4
+        os.kill(view._proc.pid, signal.SIGSTOP)
+        try:
+            t0 = time.perf_counter()
+            for k in range(20_000):
+                view(row | {"t_s": float(k)})
+            per_row_s = (time.perf_counter() - t0) / 20_000
+        finally:
+            os.kill(view._proc.pid, signal.SIGCONT)
+        # THEN the pipe took what fits and the rest was dropped, each hand-over a few microseconds
+        # (pickle + one write; 0.2 ms would be a tenth of the loop's compute budget)
+        assert view.received == 20_000 and 0 < view.dropped < 20_000
+        assert per_row_s < 2e-4
 
 
 def test_foxglove_without_the_sdk_is_one_line_naming_the_extra(tmp_path):

@@ -1,0 +1,69 @@
+"""MkDocs hook: the CLI reference page, generated from the argparse definitions at build time.
+
+``docs/cli.md`` holds a ``<!-- cli-reference -->`` marker; this hook replaces it with every
+command of ``offboard-fxt`` (sub-commands included) and of ``sitl-plant``: the usage line, the
+description and one row per option (flags, metavar, help with its default), as ``--help``
+prints them. Nothing of it is written by hand, so it cannot drift from the code.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+MARKER = "<!-- cli-reference -->"
+
+
+def _flags(action: argparse.Action) -> str:
+    if not action.option_strings:
+        return f"`{action.metavar or action.dest}`"
+    meta = ""
+    if action.nargs != 0:
+        meta = " " + (action.metavar if isinstance(action.metavar, str) else
+                      ("{" + ",".join(map(str, action.choices)) + "}" if action.choices else action.dest.upper()))
+        if action.nargs == "?":
+            meta = f" [{meta.strip()}]"
+    return ", ".join(f"`{s}{meta}`" for s in action.option_strings)
+
+
+def _help(parser: argparse.ArgumentParser, action: argparse.Action) -> str:
+    fmt = parser._get_formatter()
+    text = fmt._expand_help(action) if action.help else ""
+    return text.replace("``", "`").replace("|", "\\|").replace("\n", " ")
+
+
+def _section(parser: argparse.ArgumentParser, title: str, level: int) -> list[str]:
+    out = [f"{'#' * level} `{title}`", ""]
+    usage = parser.format_usage().strip().removeprefix("usage: ")
+    out += ["```text", usage, "```", ""]
+    if parser.description:
+        out += [parser.description.replace("``", "`"), ""]
+    rows = []
+    subs = []
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            subs = list(action.choices.items())
+            continue
+        if isinstance(action, argparse._HelpAction):
+            continue
+        rows.append(f"| {_flags(action)} | {_help(parser, action)} |")
+    if rows:
+        out += ["| argument | meaning |", "|---|---|", *rows, ""]
+    for name, sub in subs:
+        out += _section(sub, f"{title} {name}", min(level + 1, 4))
+    return out
+
+
+def cli_reference() -> str:
+    """Markdown of every command of ``offboard-fxt`` and ``sitl-plant``."""
+    from offboard_fxt.cli import build_parser
+    from sitl_plant.cli import build_parser as plant_parser
+
+    lines = _section(build_parser(), "offboard-fxt", 2) + _section(plant_parser(), "sitl-plant", 2)
+    return "\n".join(lines) + "\n"
+
+
+def on_page_markdown(markdown: str, page, config, files) -> str:
+    """Replace the marker of the CLI reference page with the generated reference."""
+    if MARKER in markdown:
+        return markdown.replace(MARKER, cli_reference())
+    return markdown

@@ -1,23 +1,24 @@
-"""The README's embedding example runs as printed and does what its text says."""
+"""The embedding example of the docs (``docs/embedding.md``, once the README's section) runs as
+printed and does what its text says."""
 
 import re
 from pathlib import Path
 
 import numpy as np
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+README = Path(__file__).resolve().parents[1] / "docs" / "embedding.md"
 
 
 def _embedding_block() -> str:
     text = README.read_text()
-    section = text.split("## Embedding", 1)[1].split("\n## ", 1)[0]
+    section = text.split("# Embedding", 1)[1].split("\n# ", 1)[0]
     blocks = re.findall(r"```python\n(.*?)```", section, flags=re.S)
-    assert blocks, "README section Embedding has no python block"
+    assert blocks, "docs/embedding.md has no python block"
     return blocks[0]
 
 
 def test_readme_embedding_example_runs_verbatim_and_holds_the_reference_against_the_wind(capsys):
-    """GIVEN the code block of the README section "Embedding", unchanged
+    """GIVEN the code block of the page "Embedding", unchanged
     WHEN it runs (10 s of a 2 kg point mass at 100 Hz, 0.5 m/s^2 wind east)
     THEN it imports only public names, reaches (1, 0, 1.5) m within 1 cm and the observer's
     estimate is the wind within 0.02 m/s^2 (the step's own thrust limits and warm-up, no private

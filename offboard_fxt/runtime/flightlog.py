@@ -3,8 +3,9 @@ a JSON summary.
 
 ``flight.csv`` is a plain CSV (one header row, then one row per tick; empty cell = no value), so
 any CSV reader gets every column (``pandas.read_csv("flight.csv")``). ``flight.meta.json`` holds
-the configuration, the column list and the frame conventions. ``flight.mcap`` holds the same rows
-for Foxglove and PlotJuggler (:mod:`offboard_fxt.runtime.mcaplog`). Every JSON file is strict JSON:
+the configuration, the column list and the frame conventions. ``flight.mcap``, written from the
+CSV when the log closes, holds the same rows for Foxglove and PlotJuggler
+(:mod:`offboard_fxt.runtime.mcaplog`). Every JSON file is strict JSON:
 a value that is not finite is written as ``null``. Read a log with :func:`read_log` (which also
 reads logs of earlier versions, whose configuration was in ``#`` lines at the top of the CSV).
 """
@@ -94,7 +95,7 @@ class FlightLog:
     """
 
     def __init__(self, directory: Path, config: dict, listeners=()) -> None:
-        from offboard_fxt.runtime.mcaplog import MCAP_NAME, McapLog
+        from offboard_fxt.runtime.mcaplog import MCAP_NAME
 
         self.dir = Path(directory)
         self.csv_path = self.dir / "flight.csv"
@@ -111,11 +112,11 @@ class FlightLog:
             self._f = self.csv_path.open("w", newline="")
             self._w = csv.writer(self._f)
             self._w.writerow(COLUMNS)
-            self.mcap = McapLog(self.mcap_path, meta)
         except OSError as exc:
             # before take-off: refuse to fly without a log rather than fly blind
             raise UserError(f"flight log {self.dir}: cannot write ({exc.strerror or exc})") from None
         self.rows = 0
+        self._modes: list[tuple[int, str]] = []  # (row, the autopilot's mode) at each change
 
     def _failed(self, exc: OSError) -> None:
         # in flight a log failure must not stop the control loop: stop logging, tell the user once
@@ -125,7 +126,7 @@ class FlightLog:
 
     def row(self, values: dict) -> None:
         """Append one tick (missing columns are written empty) to ``flight.csv`` and
-        ``flight.mcap`` and hand it to the listeners; after a write error, only the listeners."""
+        hand it to the listeners; after a write error, only the listeners."""
         for listener in self.listeners:
             listener(values)
         if self.error is not None:
@@ -137,21 +138,31 @@ class FlightLog:
                 self._f.flush()
         except OSError as exc:
             self._failed(exc)
-        self.mcap.row(values)
+            return
+        mode = values.get("mode")
+        if mode is not None and (not self._modes or self._modes[-1][1] != mode):
+            self._modes.append((self.rows - 1, mode))
 
     def close(self) -> None:
-        """Flush and close the CSV and the MCAP file (idempotent; a failing flush is reported, not
-        raised)."""
-        self.mcap.close()
-        if not self._f.closed:
+        """Flush and close the CSV, then write ``flight.mcap`` from it (idempotent; a failure is
+        reported, not raised: the CSV is the log that must not be lost)."""
+        if self._f.closed:
+            return
+        try:
+            self._f.flush()
+        except OSError as exc:
+            self._failed(exc)
+        try:
+            self._f.close()
+        except OSError:
+            pass  # the buffer that could not be flushed is already reported
+        if self.error is None:
+            from offboard_fxt.runtime.mcaplog import write_mcap
+
             try:
-                self._f.flush()
-            except OSError as exc:
-                self._failed(exc)
-            try:
-                self._f.close()
-            except OSError:
-                pass  # the buffer that could not be flushed is already reported
+                write_mcap(self.csv_path, self.mcap_path, self._modes)
+            except (OSError, ValueError) as exc:
+                _log.warning("flight log %s: not written (%s); the CSV is complete", self.mcap_path, exc)
 
     def write_summary(self, summary: dict) -> Path:
         """Write the JSON summary next to the CSV; return its path (removed if the write fails,

@@ -1,25 +1,28 @@
 """``flight.mcap``: the flight log as an MCAP file (Foxglove, PlotJuggler), beside ``flight.csv``.
 
-Same rows, same values: each row becomes one message on every channel of
+Same rows, same values: each row of ``flight.csv`` becomes one message on every channel of
 :mod:`offboard_fxt.runtime.channels` (the log's columns in time-series channels, the vehicle,
 the reference and the thrust vector as Foxglove well-known types), stamped with the vehicle's
-time, all messages of a row sharing its row number as their sequence. The configuration is the
-``flight.meta`` metadata record; the reference flown is drawn once, as a line, when the log is
-closed. Chunks are small and flushed as the flight goes, so a crash loses at most the last one.
+time, all messages of a row sharing its row number as their sequence; the reference flown is
+drawn once, as a line. The configuration (``flight.meta.json``) is the ``flight.meta`` metadata
+record.
+
+The file is written from ``flight.csv`` when the log closes, not tick by tick: encoding a row's
+dozen messages costs about ten times the CSV row, which the control loop must not pay. A flight
+whose process was killed keeps its CSV; ``python -m offboard_fxt.runtime.mcaplog DIR`` writes
+the MCAP of any log afterwards (older logs included).
 """
 
 from __future__ import annotations
 
 import json
-import logging
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from offboard_fxt.runtime import channels as ch
-
-_log = logging.getLogger(__name__)
 
 MCAP_NAME = "flight.mcap"
 """File name of the MCAP log, beside ``flight.csv``."""
@@ -27,87 +30,80 @@ MCAP_NAME = "flight.mcap"
 META_RECORD = "flight.meta"
 """Name of the metadata record holding ``flight.meta.json`` (key ``json``)."""
 
-_CHUNK_BYTES = 64 * 1024
 _PATH_POINTS_MAX = 4000
 
 
-class McapLog:
-    """Writes ``flight.mcap`` row by row.
+def write_mcap(csv_path, mcap_path=None, modes=None) -> Path:
+    """Write the MCAP file of a flight log.
 
     Parameters
     ----------
-    path : Path
-        File to write.
-    meta : dict
-        The log's sidecar content (format, columns, configuration), stored as metadata.
+    csv_path : str or Path
+        ``flight.csv`` or its directory.
+    mcap_path : str or Path, optional
+        Output (default ``flight.mcap`` beside the CSV). Written to a temporary name and renamed,
+        so an interrupted write never leaves a partial file under this name.
+    modes : sequence of (int, str), optional
+        The autopilot's mode from a row on: ``(row index, mode name)`` at each change.
 
-    Raises
-    ------
-    OSError
-        If the file cannot be created.
+    Returns
+    -------
+    Path
+        The file written.
     """
+    from mcap.writer import CompressionType, Writer
 
-    def __init__(self, path: Path, meta: dict) -> None:
-        from mcap.writer import CompressionType, Writer
+    from offboard_fxt.runtime.flightlog import dumps_strict, read_log
 
-        from offboard_fxt.runtime.flightlog import dumps_strict
+    src = Path(csv_path)
+    if src.is_dir():
+        src = src / "flight.csv"
+    out = Path(mcap_path) if mcap_path is not None else src.with_name(MCAP_NAME)
+    config, cols = read_log(src)
+    meta_file = src.with_name(src.stem + ".meta.json")  # flight.csv -> flight.meta.json
+    meta = json.loads(meta_file.read_text()) if meta_file.exists() else {"config": config}
+    names = list(cols)
+    n = len(cols["t_s"]) if "t_s" in cols else 0
+    mode_at = _modes_per_row(modes or (), n)
+    part = out.with_name(out.name + ".part")
+    try:
+        with part.open("wb") as f:
+            w = Writer(f, compression=CompressionType.ZSTD)
+            w.start(profile="", library="offboard-fxt")
+            ids = {}
+            for topic, schema_name, schema in ch.channel_table():
+                ids[topic] = w.register_channel(topic, "json", w.register_schema(schema_name, "jsonschema", schema))
+            w.add_metadata(META_RECORD, {"json": dumps_strict(meta)})
+            columns = [cols[c] for c in names]
+            for i in range(n):
+                row = {c: col[i] for c, col in zip(names, columns, strict=True)}
+                row["mode"] = mode_at[i]
+                ns = ch.log_time_ns(row["t_s"])
+                for topic, msg in ch.row_messages(row):
+                    w.add_message(ids[topic], log_time=ns, data=json.dumps(msg).encode(), publish_time=ns,
+                                  sequence=i)
+            ref = np.column_stack([cols.get(k, np.full(n, math.nan)) for k in ("xd_m", "yd_m", "zd_m")])
+            flown = np.all(np.isfinite(ref), axis=1)
+            if n and flown.any():
+                pts = ref[flown][:: max(1, int(flown.sum()) // _PATH_POINTS_MAX)]
+                t0 = float(cols["t_s"][np.argmax(flown)])
+                ns = ch.log_time_ns(t0)
+                w.add_message(ids[ch.SCENE_PATH], log_time=ns, publish_time=ns, sequence=n,
+                              data=json.dumps(ch.path_message(pts, t0)).encode())
+            w.finish()
+        part.replace(out)
+    finally:
+        part.unlink(missing_ok=True)
+    return out
 
-        self.path = Path(path)
-        self.error: str | None = None
-        self._f = self.path.open("wb")
-        self._w = Writer(self._f, chunk_size=_CHUNK_BYTES, compression=CompressionType.ZSTD)
-        self._w.start(profile="", library="offboard-fxt")
-        self._ids: dict[str, int] = {}
-        for topic, schema_name, schema in ch.channel_table():
-            sid = self._w.register_schema(schema_name, "jsonschema", schema)
-            self._ids[topic] = self._w.register_channel(topic, "json", sid)
-        self._w.add_metadata(META_RECORD, {"json": dumps_strict(meta)})
-        self.rows = 0
-        self._ref: list[tuple[float, float, float]] = []
-        self._t0 = math.nan
 
-    def row(self, values: dict) -> None:
-        """Append one tick (every channel); after a write error, nothing."""
-        if self.error is not None:
-            return
-        try:
-            ns = ch.log_time_ns(values.get("t_s"))
-            for topic, msg in ch.row_messages(values):
-                self._w.add_message(self._ids[topic], log_time=ns, data=json.dumps(msg).encode(),
-                                    publish_time=ns, sequence=self.rows)
-            self.rows += 1
-            ref = (values.get("xd_m"), values.get("yd_m"), values.get("zd_m"))
-            if all(isinstance(v, float) and math.isfinite(v) for v in ref):
-                self._ref.append(ref)
-                if math.isnan(self._t0):
-                    self._t0 = float(values["t_s"])
-            if self.rows % 50 == 0:
-                self._f.flush()
-        except OSError as exc:
-            self.error = f"flight log {self.path}: write failed ({exc.strerror or exc}); MCAP logging stopped"
-            _log.warning("%s", self.error)
-
-    def close(self) -> None:
-        """Draw the reference flown, write the index and close (idempotent; errors reported)."""
-        if self._f.closed:
-            return
-        try:
-            if self.error is None:
-                if self._ref:
-                    pts = np.asarray(self._ref)[:: max(1, len(self._ref) // _PATH_POINTS_MAX)]
-                    ns = ch.log_time_ns(self._t0)
-                    self._w.add_message(self._ids[ch.SCENE_PATH], log_time=ns, publish_time=ns,
-                                        data=json.dumps(ch.path_message(pts, self._t0)).encode(),
-                                        sequence=self.rows)
-                self._w.finish()
-        except OSError as exc:
-            self.error = f"flight log {self.path}: write failed ({exc.strerror or exc})"
-            _log.warning("%s", self.error)
-        finally:
-            try:
-                self._f.close()
-            except OSError:
-                pass  # already reported
+def _modes_per_row(modes, n: int) -> list[str]:
+    out = [""] * n
+    changes = sorted((int(i), str(m)) for i, m in modes)
+    for k, (i, m) in enumerate(changes):
+        end = changes[k + 1][0] if k + 1 < len(changes) else n
+        out[max(i, 0):max(end, 0)] = [m] * max(0, min(end, n) - max(i, 0))
+    return out
 
 
 def read_mcap(path) -> tuple[dict, dict[str, np.ndarray]]:
@@ -125,31 +121,29 @@ def read_mcap(path) -> tuple[dict, dict[str, np.ndarray]]:
         The configuration (``flight.meta`` record).
     columns : dict of str -> ndarray
         One entry per row: numeric fields as float arrays (null = NaN); ``phase``, ``segment``
-        and ``mode`` as strings. A file cut short (the flight was killed) is read up to its
-        last complete chunk.
+        and ``mode`` as strings.
+
+    Raises
+    ------
+    ValueError
+        If the file is not a readable MCAP file.
     """
     from mcap.exceptions import McapError
-    from mcap.reader import NonSeekingReader
+    from mcap.reader import make_reader
 
     series = {topic for topic, _, _ in ch.TIME_SERIES} | {ch.OTHER_TOPIC}
     rows: dict[int, dict] = {}
     config: dict = {}
     with Path(path).open("rb") as f:
-        reader = NonSeekingReader(f)
         try:
-            for _, channel, message in reader.iter_messages(log_time_order=False):
-                if channel.topic in series:
-                    rows.setdefault(message.sequence, {}).update(json.loads(message.data))
-        except (McapError, EOFError, ValueError) as exc:
-            if not rows:
-                raise ValueError(f"not a readable MCAP file ({exc})") from exc
-        f.seek(0)
-        try:
-            for rec in NonSeekingReader(f).iter_metadata():
+            reader = make_reader(f)
+            for _, _, message in reader.iter_messages(topics=sorted(series), log_time_order=False):
+                rows.setdefault(message.sequence, {}).update(json.loads(message.data))
+            for rec in reader.iter_metadata():
                 if rec.name == META_RECORD:
                     config = json.loads(rec.metadata["json"]).get("config", {})
-        except (McapError, EOFError, ValueError):
-            pass  # a file cut short may lack its metadata; the rows are what matter
+        except (McapError, EOFError, KeyError, ValueError) as exc:
+            raise ValueError(f"not a readable MCAP file ({exc or type(exc).__name__})") from exc
     ordered = [rows[k] for k in sorted(rows)]
     names = list(dict.fromkeys(k for r in ordered for k in r))
     cols: dict[str, np.ndarray] = {}
@@ -160,3 +154,26 @@ def read_mcap(path) -> tuple[dict, dict[str, np.ndarray]]:
         else:
             cols[name] = np.array([math.nan if v is None else float(v) for v in vals])
     return config, cols
+
+
+def main(argv=None) -> int:
+    """``python -m offboard_fxt.runtime.mcaplog LOG...``: write ``flight.mcap`` beside each log."""
+    from offboard_fxt.errors import UserError
+
+    args = sys.argv[1:] if argv is None else argv
+    if not args:
+        print("usage: python -m offboard_fxt.runtime.mcaplog flight.csv|DIR ...", file=sys.stderr)
+        return 2
+    for a in args:
+        src = Path(a)
+        try:
+            out = write_mcap(src, None if src.is_dir() or src.name == "flight.csv" else src.with_suffix(".mcap"))
+        except (OSError, ValueError, UserError) as exc:
+            print(f"offboard-fxt: error: {a}: {exc}", file=sys.stderr)
+            return 2
+        print(out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

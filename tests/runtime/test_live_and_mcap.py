@@ -122,23 +122,30 @@ def test_read_log_gives_the_same_columns_from_the_mcap_as_from_the_csv(tmp_path)
         else:
             # the CSV keeps 10 digits, the MCAP the float itself
             np.testing.assert_allclose(b[c], a[c], rtol=1e-9, atol=0, equal_nan=True, err_msg=c)
-    assert list(b["mode"][:1]) == ["OFFBOARD"]
+    assert set(b["mode"]) == {"OFFBOARD"}
 
 
-def test_an_mcap_cut_short_by_a_killed_flight_is_read_up_to_its_last_chunk(tmp_path):
-    # GIVEN a long log whose MCAP was never finished (the process died: no index, no footer)
-    log = _synthetic_log(tmp_path / "log", n=3000)
+def test_a_log_whose_flight_was_killed_gets_its_mcap_written_afterwards(tmp_path):
+    # GIVEN a log never closed (the process died: flight.csv flushed, no flight.mcap)
+    log = _synthetic_log(tmp_path / "log", n=300)
     log._f.flush()
-    log.mcap._f.flush()
-    data = (tmp_path / "log" / "flight.mcap").read_bytes()
-    cut = tmp_path / "cut" / "flight.mcap"
-    cut.parent.mkdir()
-    cut.write_bytes(data)
-    # THEN its complete chunks are read: rows from the start, none invented
-    _, cols = read_log(cut)
-    n = cols["t_s"].size
-    assert 0 < n < 3000
-    np.testing.assert_allclose(cols["t_s"], 100.0 + 0.02 * np.arange(n))
+    assert not (tmp_path / "log" / "flight.mcap").exists()
+    # WHEN converted by the module's command line
+    r = subprocess.run([sys.executable, "-m", "offboard_fxt.runtime.mcaplog", str(tmp_path / "log")],
+                       capture_output=True, text=True, env=ENV, timeout=120)
+    # THEN flight.mcap is written and agrees with the CSV, row for row
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == str(tmp_path / "log" / "flight.mcap")
+    assert _assert_mcap_equals_csv(tmp_path / "log") == 300
+
+
+def test_mcap_writes_the_mode_of_each_row_from_its_changes():
+    from offboard_fxt.runtime.mcaplog import _modes_per_row
+
+    assert _modes_per_row([(0, "POSCTL"), (3, "OFFBOARD"), (5, "LAND")], 7) == [
+        "POSCTL", "POSCTL", "POSCTL", "OFFBOARD", "OFFBOARD", "LAND", "LAND"]
+    assert _modes_per_row([(2, "HOLD")], 4) == ["", "", "HOLD", "HOLD"]
+    assert _modes_per_row([], 2) == ["", ""]
 
 
 def test_plot_draws_the_figures_from_an_mcap_alone(tmp_path):

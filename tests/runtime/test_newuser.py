@@ -53,6 +53,7 @@ def clone(tmp_path_factory) -> Path:
     if r is None or r.returncode != 0:
         dest.mkdir(parents=True, exist_ok=True)
         shutil.copy(REPO / "README.md", dest)
+        shutil.copytree(REPO / "docs", dest / "docs")
         shutil.copytree(REPO / "missions", dest / "missions")
         shutil.copytree(REPO / "tests" / "runtime" / "missions", dest / "tests" / "runtime" / "missions")
     return dest
@@ -69,16 +70,21 @@ def run(cwd: Path, *argv, timeout=120) -> subprocess.CompletedProcess:
 
 
 def test_readme_commands_work_as_written(clone):
-    """GIVEN the clone's README
-    THEN its quick-start and flying commands are there as the user reads them, and they work:
+    """GIVEN the clone's README and the docs it links to (getting started, your own vehicle)
+    THEN their quick-start and flying commands are there as the user reads them, and they work:
     ``offboard-fxt demo`` (here at x4 on the hop) exits 0 with OK, a plain CSV log every reader
     gets every column of, strict-JSON summary and sidecar, and the figures; ``sitl-plant`` then
     ``offboard-fxt fly udpin://... --mission ...`` flies and exits 0; ``plot`` draws the log."""
     readme = (clone / "README.md").read_text()
+    assert "pip install . && offboard-fxt demo" in readme
+    assert "(docs/getting-started.md)" in readme and "(docs/own-vehicle.md)" in readme
+    started = (clone / "docs" / "getting-started.md").read_text()
+    own = (clone / "docs" / "own-vehicle.md").read_text()
     for cmd in ("pip install . && offboard-fxt demo",
                 "offboard-fxt fly udpin://0.0.0.0:14540 --mission missions/paper_helix.yaml",
-                "sitl-plant --speed 1 &", "### Flying your own vehicle", "--hover-thrust"):
-        assert cmd in readme, cmd
+                "sitl-plant --speed 1 &"):
+        assert cmd in started, cmd
+    assert own.startswith("# Flying your own vehicle") and "--hover-thrust" in own
     r = run(clone, "demo", "--speed", SPEED, "--mission", HOP, "--out", "runs/demo", "--quiet")
     assert r.returncode == 0, r.stderr[-3000:]
     assert "OK" in r.stdout and "log: runs/demo/flight.csv" in r.stdout

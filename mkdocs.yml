@@ -44,7 +44,7 @@ markdown_extensions:
       check_paths: true
 
 hooks:
-  - scripts/docs_cli_reference.py
+  - scripts/docs_hooks.py
 
 plugins:
   - search

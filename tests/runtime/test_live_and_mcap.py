@@ -194,6 +194,24 @@ def test_foxglove_without_the_sdk_is_one_line_naming_the_extra(tmp_path):
     assert not (tmp_path / "d").exists()
 
 
+def test_foxglove_on_a_taken_port_is_one_line_and_flies_nothing(tmp_path):
+    # GIVEN a port another program listens on / WHEN the demo is asked to serve there
+    pytest.importorskip("foxglove")
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        r = subprocess.run([sys.executable, "-m", "offboard_fxt.cli", "demo", "--foxglove", str(port), "--out",
+                            str(tmp_path / "d"), "--quiet"], capture_output=True, text=True, env=ENV, timeout=60)
+    # THEN one line names the port, exit 2, before any plant starts (no run folder)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"offboard-fxt: error: --foxglove: cannot serve on 127.0.0.1:{port}")
+    assert not (tmp_path / "d").exists()
+
+
 def _demo(out: Path, *extra: str, timeout: float = 150) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "offboard_fxt.cli", "demo", "--speed", "2", "--mission",
                              str(MISSIONS / "hop.yaml"), "--out", str(out), "--quiet", *extra],

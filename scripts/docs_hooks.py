@@ -1,14 +1,18 @@
-"""MkDocs hook: the CLI reference page, generated from the argparse definitions at build time.
+"""MkDocs hooks of the docs site (``mkdocs.yml``: ``hooks``).
 
-``docs/cli.md`` holds a ``<!-- cli-reference -->`` marker; this hook replaces it with every
-command of ``offboard-fxt`` (sub-commands included) and of ``sitl-plant``: the usage line, the
-description and one row per option (flags, metavar, help with its default), as ``--help``
-prints them. Nothing of it is written by hand, so it cannot drift from the code.
+* The CLI reference, generated from the argparse definitions at build time: ``docs/cli.md``
+  holds a ``<!-- cli-reference -->`` marker, replaced with every command of ``offboard-fxt``
+  (sub-commands included) and of ``sitl-plant``: the usage line, the description and one row per
+  option (flags, metavar, help with its default), as ``--help`` prints them. Nothing of it is
+  written by hand, so it cannot drift from the code.
+* Table cells keep GitHub's ``\|`` inside code spans (GitHub needs it, the site's Markdown shows
+  it as written); the site gets a plain ``|`` there, which its tables already leave alone.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 
 MARKER = "<!-- cli-reference -->"
 
@@ -62,8 +66,19 @@ def cli_reference() -> str:
     return "\n".join(lines) + "\n"
 
 
+def unescape_table_code(markdown: str) -> str:
+    """``\\|`` -> ``|`` inside the code spans of table rows."""
+    def row(line: str) -> str:
+        if not line.startswith("|") or "\\|" not in line:
+            return line
+        return re.sub(r"`[^`]*`", lambda m: m.group(0).replace("\\|", "|"), line)
+
+    return "\n".join(row(line) for line in markdown.split("\n"))
+
+
 def on_page_markdown(markdown: str, page, config, files) -> str:
-    """Replace the marker of the CLI reference page with the generated reference."""
+    """Replace the marker of the CLI reference page with the generated reference; unescape the
+    pipes of code spans in tables."""
     if MARKER in markdown:
-        return markdown.replace(MARKER, cli_reference())
-    return markdown
+        markdown = markdown.replace(MARKER, cli_reference())
+    return unescape_table_code(markdown)

@@ -1,10 +1,13 @@
-"""MkDocs hooks of the docs site (``mkdocs.yml``: ``hooks``).
+r"""MkDocs hooks of the docs site (``mkdocs.yml``: ``hooks``).
 
 * The CLI reference, generated from the argparse definitions at build time: ``docs/cli.md``
   holds a ``<!-- cli-reference -->`` marker, replaced with every command of ``offboard-fxt``
   (sub-commands included) and of ``sitl-plant``: the usage line, the description and one row per
   option (flags, metavar, help with its default), as ``--help`` prints them. Nothing of it is
   written by hand, so it cannot drift from the code.
+* Docstrings cite objects in reStructuredText roles (``:class:`~pkg.Name```), which the API
+  reference would show as written; they become the code span alone (``~`` keeps the last name),
+  and an rST literal-block ``::`` ends its sentence with ``:``.
 * Table cells keep GitHub's ``\|`` inside code spans (GitHub needs it, the site's Markdown shows
   it as written); the site gets a plain ``|`` there, which its tables already leave alone.
 """
@@ -74,6 +77,20 @@ def unescape_table_code(markdown: str) -> str:
         return re.sub(r"`[^`]*`", lambda m: m.group(0).replace("\\|", "|"), line)
 
     return "\n".join(row(line) for line in markdown.split("\n"))
+
+
+_ROLE = re.compile(r":(?:mod|class|meth|func|attr|data|exc|obj|py:\w+):<code>(~?)([^<]+)</code>")
+
+
+def strip_rst_roles(html: str) -> str:
+    """``:class:<code>~a.B</code>`` -> ``<code>B</code>``; ``text::</p>`` -> ``text:</p>``."""
+    html = _ROLE.sub(lambda m: f"<code>{m.group(2).rsplit('.', 1)[-1] if m.group(1) else m.group(2)}</code>", html)
+    return html.replace("::</p>", ":</p>")
+
+
+def on_page_content(html: str, page, config, files) -> str:
+    """Clean the docstrings' reStructuredText roles out of the rendered page."""
+    return strip_rst_roles(html)
 
 
 def on_page_markdown(markdown: str, page, config, files) -> str:

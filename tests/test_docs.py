@@ -151,7 +151,7 @@ def test_every_page_of_the_docs_is_in_the_site_navigation():
 def test_the_cli_reference_is_generated_for_every_command():
     sys.path.insert(0, str(ROOT / "scripts"))
     try:
-        from docs_hooks import MARKER, cli_reference, on_page_markdown
+        from docs_hooks import MARKER, cli_reference, on_page_markdown, strip_rst_roles
     finally:
         sys.path.pop(0)
     from offboard_fxt.cli import build_parser
@@ -164,6 +164,9 @@ def test_the_cli_reference_is_generated_for_every_command():
         assert flag in text, flag
     assert MARKER in (DOCS / "cli.md").read_text()
     assert on_page_markdown(f"x\n{MARKER}\n", None, None, None).count("`offboard-fxt fly`") == 1
+    # a docstring's rST role shows as the code span alone
+    assert strip_rst_roles(":class:<code>~a.b.C</code> and :mod:<code>a.b</code>::</p>") == (
+        "<code>C</code> and <code>a.b</code>:</p>")
     # GitHub's escaped pipe in a table's code span is a plain one on the site, elsewhere untouched
     assert on_page_markdown("| `a\\|b` | c\\|d |\n`e\\|f`", None, None, None) == "| `a|b` | c\\|d |\n`e\\|f`"
 

@@ -1,11 +1,13 @@
 """Write the Foxglove layout shipped in the docs, ``docs/foxglove/offboard-fxt.json``.
 
-Built with the Foxglove SDK's layout classes (``foxglove.layouts``) from the channel table the
-live view and ``flight.mcap`` publish (:mod:`offboard_fxt.runtime.channels`), so its topics and
-fields are the ones a flight sends: a 3-D panel in the ``enu`` frame (vehicle pose, reference
-pose, the vehicle with its commanded thrust arrow, the reference path) beside plots of the
-position error, the observer estimate, the thrust and tilt commands, the link timing, and the
-phase and mode over time. Needs the ``live`` extra.
+Built from the channel table the live view and ``flight.mcap`` publish
+(:mod:`offboard_fxt.runtime.channels`), so its topics and fields are the ones a flight sends: a
+3-D panel in the ``enu`` frame (vehicle pose, reference pose, the vehicle with its commanded
+thrust arrow, the reference path) beside plots of the position error, the observer estimate,
+the thrust and tilt commands, the link timing, and the phase and mode over time. Each panel's
+configuration comes from the Foxglove SDK's layout classes (``foxglove.layouts``, which check
+the fields); the file is in the form Foxglove's *Import from file* reads (``configById`` and a
+``layout`` tree of splits). Needs the ``live`` extra.
 
     python scripts/foxglove_layout.py [--check]     # --check: fail if the shipped file differs
 """
@@ -30,7 +32,7 @@ def layout_json() -> str:
 
     def plot(title: str, topic: str, fields: list[str]) -> fl.PlotPanel:
         return fl.PlotPanel(title=title, config=fl.PlotConfig(
-            paths=[fl.PlotSeries(value=f"{topic}.{f}", label=f) for f in fields],
+            paths=[fl.PlotSeries(value=f"{topic}.{f}", label=f, enabled=True) for f in fields],
             show_legend=True, x_axis_val="timestamp"))
 
     topics = {
@@ -42,8 +44,8 @@ def layout_json() -> str:
     three = fl.ThreeDeePanel(title="vehicle, reference and thrust (ENU)", config=fl.ThreeDeeConfig(
         follow_tf=ch.FRAME_ID, topics=topics))
     phases = fl.StateTransitionsPanel(title="phase and mode", config=fl.StateTransitionsConfig(paths=[
-        fl.StateTransitionsSeries(value="/flight/phase.phase", label="phase"),
-        fl.StateTransitionsSeries(value="/flight/phase.mode", label="mode")]))
+        fl.StateTransitionsSeries(value="/flight/phase.phase", label="phase", enabled=True),
+        fl.StateTransitionsSeries(value="/flight/phase.mode", label="mode", enabled=True)]))
     plots = [
         plot("position error [m]", "/tracking/error", ["ex_m", "ey_m", "ez_m", "norm_m"]),
         plot("observer estimate [m/s^2]", "/observer/estimate", ["dhat_x_m_s2", "dhat_y_m_s2", "dhat_z_m_s2"]),
@@ -51,10 +53,28 @@ def layout_json() -> str:
         plot("tilt command [deg]", "/command/attitude", ["tilt_cmd_deg"]),
         plot("link [ms]", "/link/timing", ["rtt_ms", "state_age_ms", "compute_ms"]),
     ]
-    right = fl.SplitContainer(direction="column", items=[fl.SplitItem(content=p) for p in (*plots, phases)])
-    layout = fl.Layout(content=fl.SplitContainer(direction="row", items=[
-        fl.SplitItem(proportion=3, content=three), fl.SplitItem(proportion=2, content=right)]))
-    return json.dumps(json.loads(layout.to_json()), indent=1) + "\n"
+    app_type = {"ThreeDee": "3D", "Plot": "Plot", "StateTransitions": "StateTransitions"}
+    config_by_id = {}
+
+    def panel_id(panel, name: str) -> str:
+        d = json.loads(panel.to_json())
+        pid = f"{app_type[d['panelType']]}!{name}"
+        config_by_id[pid] = {**d.get("config", {}), "foxglovePanelTitle": d["title"]}
+        return pid
+
+    def column(ids: list[str]):
+        # equal heights from nested binary splits: the first takes 1/n of what is left
+        if len(ids) == 1:
+            return ids[0]
+        return {"first": ids[0], "second": column(ids[1:]), "direction": "column",
+                "splitPercentage": round(100.0 / len(ids), 3)}
+
+    names = ["error", "observer", "thrust", "tilt", "link"]
+    right = column([panel_id(p, n) for p, n in zip(plots, names, strict=True)] + [panel_id(phases, "phase")])
+    tree = {"first": panel_id(three, "scene"), "second": right, "direction": "row", "splitPercentage": 60}
+    layout = {"configById": config_by_id, "layout": tree, "globalVariables": {}, "userNodes": {},
+              "playbackConfig": {"speed": 1}}
+    return json.dumps(layout, indent=1) + "\n"
 
 
 def main(argv=None) -> int:

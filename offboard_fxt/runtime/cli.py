@@ -173,6 +173,8 @@ def _fly(url: str, args, log_dir: Path, plan, view=None) -> tuple[dict | None, E
         err = exc  # raised again by the command after the table, with its exit code
     finally:
         status.end()
+        if flight.log is not None:
+            flight.log.wait_mcap()  # written after the flight, from its CSV
     summary_path = log_dir / "summary.json"
     import json
 

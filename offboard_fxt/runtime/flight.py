@@ -261,7 +261,7 @@ class Flight:
                 signal.signal(signal.SIGTERM, old[1])
             summary = self.summary()
             if self.log is not None:
-                self.log.close()
+                self.log.close(wait_mcap=False)  # flight.mcap is written from the CSV after the flight
                 self.log.write_summary(summary)
             self.link.close()
         if self._signum is not None:

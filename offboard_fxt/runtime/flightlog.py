@@ -16,6 +16,7 @@ import csv
 import json
 import logging
 import math
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -117,6 +118,7 @@ class FlightLog:
             raise UserError(f"flight log {self.dir}: cannot write ({exc.strerror or exc})") from None
         self.rows = 0
         self._modes: list[tuple[int, str]] = []  # (row, the autopilot's mode) at each change
+        self._mcap_thread: threading.Thread | None = None
 
     def _failed(self, exc: OSError) -> None:
         # in flight a log failure must not stop the control loop: stop logging, tell the user once
@@ -143,10 +145,20 @@ class FlightLog:
         if mode is not None and (not self._modes or self._modes[-1][1] != mode):
             self._modes.append((self.rows - 1, mode))
 
-    def close(self) -> None:
+    def close(self, wait_mcap: bool = True) -> None:
         """Flush and close the CSV, then write ``flight.mcap`` from it (idempotent; a failure is
-        reported, not raised: the CSV is the log that must not be lost)."""
+        reported, not raised: the CSV is the log that must not be lost).
+
+        Parameters
+        ----------
+        wait_mcap : bool
+            Wait for the MCAP file. False writes it in a thread of its own and returns at once
+            (the flight's end is not held up by it); :meth:`wait_mcap` waits for it, and the
+            interpreter does not exit before it is written.
+        """
         if self._f.closed:
+            if wait_mcap:
+                self.wait_mcap()
             return
         try:
             self._f.flush()
@@ -157,12 +169,24 @@ class FlightLog:
         except OSError:
             pass  # the buffer that could not be flushed is already reported
         if self.error is None:
-            from offboard_fxt.runtime.mcaplog import write_mcap
+            self._mcap_thread = threading.Thread(target=self._write_mcap, name="flight-mcap")
+            self._mcap_thread.start()
+            if wait_mcap:
+                self.wait_mcap()
 
-            try:
-                write_mcap(self.csv_path, self.mcap_path, self._modes)
-            except (OSError, ValueError) as exc:
-                _log.warning("flight log %s: not written (%s); the CSV is complete", self.mcap_path, exc)
+    def _write_mcap(self) -> None:
+        from offboard_fxt.runtime.mcaplog import write_mcap
+
+        try:
+            write_mcap(self.csv_path, self.mcap_path, self._modes)
+        except Exception as exc:  # a viewer's copy: never an error of the flight
+            _log.warning("flight log %s: not written (%s); the CSV is complete", self.mcap_path, exc)
+
+    def wait_mcap(self, timeout_s: float | None = None) -> bool:
+        """Wait until ``flight.mcap`` is written (after :meth:`close`); True when it exists."""
+        if self._mcap_thread is not None:
+            self._mcap_thread.join(timeout_s)
+        return self.mcap_path.exists()
 
     def write_summary(self, summary: dict) -> Path:
         """Write the JSON summary next to the CSV; return its path (removed if the write fails,

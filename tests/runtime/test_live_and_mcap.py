@@ -110,6 +110,20 @@ def test_mcap_read_back_by_the_mcap_reader_holds_every_channel_equal_to_the_csv(
     assert json.loads(meta["flight.meta"]["json"])["config"] == {"mission": "synthetic"}
 
 
+def test_a_log_closed_without_waiting_writes_its_mcap_in_the_background(tmp_path):
+    # GIVEN a log closed the way a flight closes it (the end of the flight is not held up)
+    log = _synthetic_log(tmp_path / "log", n=2000)
+    t0 = time.perf_counter()
+    log.close(wait_mcap=False)
+    returned_s = time.perf_counter() - t0
+    # THEN the CSV is complete at once, and the MCAP follows, equal to it
+    assert sum(1 for _ in (tmp_path / "log" / "flight.csv").open()) == 2001
+    assert log.wait_mcap(timeout_s=60) is True
+    assert _assert_mcap_equals_csv(tmp_path / "log") == 2000
+    # (closing the CSV is a flush; the MCAP of 2000 rows takes about a second on 2 cores)
+    assert returned_s < 0.5
+
+
 def test_read_log_gives_the_same_columns_from_the_mcap_as_from_the_csv(tmp_path):
     # GIVEN a log / WHEN read from either file THEN the same configuration and columns
     _synthetic_log(tmp_path / "log").close()

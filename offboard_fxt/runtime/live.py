@@ -6,7 +6,8 @@ to that process, after the setpoint has gone out: the row is pickled and written
 non-blocking pipe in one atomic write (:meth:`LiveView.__call__`); when the pipe is full (the
 publisher is behind) the row is dropped, never queued and never waited for. The publisher takes
 the newest row at most :data:`RATE_HZ` times a second and sends it with the Foxglove SDK
-(``foxglove-sdk``), whose server in turn drops a slow client's oldest messages. The channels are
+(``foxglove-sdk``), whose server in turn drops a slow client's oldest messages; it runs at a
+lower scheduling priority (:data:`NICE`), so on a busy machine the flight gets the CPU first. The channels are
 those of ``flight.mcap`` (:mod:`offboard_fxt.runtime.channels`), plus the mission's whole
 reference path, sent again every second so that a viewer connecting late sees it.
 """
@@ -32,8 +33,11 @@ _log = logging.getLogger(__name__)
 DEFAULT_PORT = 8765
 """Foxglove's usual WebSocket port (``--foxglove`` without a number)."""
 
-RATE_HZ = 60.0
-"""Most rows published per second of wall time (a real vehicle's 30-50 Hz pass whole)."""
+RATE_HZ = 30.0
+"""Most rows published per second of wall time (what a viewer shows smoothly; the rest are dropped)."""
+
+NICE = 10
+"""The publisher's scheduling niceness: on a busy machine the flight gets the CPU first."""
 
 BACKLOG_MESSAGES = 256
 """Messages the SDK holds per client before it drops that client's oldest."""
@@ -161,6 +165,7 @@ def _serve(host: str, port: int) -> int:
     """The publisher: serve on ``host:port``, publish rows from stdin until it closes."""
     import threading
 
+    os.nice(NICE)  # the viewer yields to the flight when the cores are busy
     out = sys.stdout
     try:
         import foxglove

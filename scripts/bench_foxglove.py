@@ -29,24 +29,34 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+_NICE0 = os.getpriority(os.PRIO_PROCESS, 0)
 sys.path.insert(0, str(ROOT))
 
 from offboard_fxt.runtime.flightlog import read_log  # noqa: E402
 from tests.runtime.foxglove_client import LiveClient  # noqa: E402
 
 
-def _demo(out: Path, speed: float, mission: str | None, foxglove_port: int | None) -> dict:
+def _reset_nice() -> None:
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, _NICE0)
+    except PermissionError:
+        pass  # without the right to raise it back, both sides fly niced alike
+
+
+def _demo(out: Path, speed: float, mission: str | None, foxglove_port: int | None, client_on: bool = True) -> dict:
     cmd = [sys.executable, "-m", "offboard_fxt.cli", "demo", "--speed", str(speed), "--out", str(out), "--quiet"]
     if mission:
         cmd += ["--mission", mission]
     client = None
     if foxglove_port is not None:
         cmd += ["--foxglove", str(foxglove_port)]
-        client = LiveClient(foxglove_port, connect_timeout_s=60)
-        client.start()
+        if client_on:
+            client = LiveClient(foxglove_port, connect_timeout_s=60)
+            client.start()
     t0 = time.monotonic()
+    # the demo (and its plant) at the niceness this script started with, whatever the viewer's
     r = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, MPLBACKEND="Agg"),
-                       timeout=900)
+                       timeout=900, preexec_fn=_reset_nice)
     wall = time.monotonic() - t0
     if client is not None:
         client.stop()
@@ -110,7 +120,12 @@ def main(argv=None) -> int:
     ap.add_argument("--mission", default=None, help="mission file (default: the demo's, the shipped helix)")
     ap.add_argument("--port-base", type=int, default=22000, help="first port of the live view")
     ap.add_argument("--cpu-only", action="store_true", help="only the live view's own cost (20 s, no flight)")
+    ap.add_argument("--client", choices=("normal", "nice", "none"), default="normal",
+                    help="the viewer: a client at normal priority (default), one at nice 10 (a viewer "
+                         "that yields to the flight, as the server does), or none (the server alone)")
     args = ap.parse_args(argv)
+    if args.client == "nice":
+        os.nice(10)  # this process only runs the viewer; the demos it starts are reset below
     cost = _cpu(60.0, 20.0, args.port_base + 99)
     print(json.dumps({"live_view_cost": cost}), flush=True)
     if args.cpu_only:
@@ -120,7 +135,8 @@ def main(argv=None) -> int:
         for k in range(args.pairs):
             for on in ((False, True) if k % 2 == 0 else (True, False)):
                 port = args.port_base + k if on else None
-                r = _demo(Path(tmp) / f"run{k}-{int(on)}", args.speed, args.mission, port)
+                r = _demo(Path(tmp) / f"run{k}-{int(on)}", args.speed, args.mission, port,
+                          client_on=args.client != "none")
                 runs.append(r)
                 print({k: v for k, v in r.items() if k != "_samples"}, file=sys.stderr, flush=True)
     off = [r for r in runs if not r["foxglove"] and "failed" not in r]
@@ -139,7 +155,7 @@ def main(argv=None) -> int:
     load = os.getloadavg()
     print(json.dumps({
         "live_view_cost": cost,
-        "pairs": args.pairs, "speed": args.speed, "mission": args.mission or "paper_helix (demo default)",
+        "pairs": args.pairs, "speed": args.speed, "client": args.client, "mission": args.mission or "paper_helix (demo default)",
         "load_avg_1_5_15": [round(x, 2) for x in load],
         "runs": [{k: v for k, v in r.items() if k != "_samples"} for r in runs],
         "pooled_ms": pooled,

@@ -4,10 +4,12 @@ The server runs in a process of its own (``python -m offboard_fxt.runtime.live``
 does can hold the control loop's interpreter lock. The loop's only cost is handing each log row
 to that process, after the setpoint has gone out: the row is pickled and written to a
 non-blocking pipe in one atomic write (:meth:`LiveView.__call__`); when the pipe is full (the
-publisher is behind) the row is dropped, never queued and never waited for. The publisher takes
-the newest row at most :data:`RATE_HZ` times a second and sends it with the Foxglove SDK
-(``foxglove-sdk``), whose server in turn drops a slow client's oldest messages; it runs at a
-lower scheduling priority (:data:`NICE`), so on a busy machine the flight gets the CPU first. The channels are
+publisher is behind) the row is dropped, never queued and never waited for. The publisher sends
+a row the moment it arrives (just after the loop's setpoint went out, so its work and the
+viewer's fall in the loop's idle time before the next state), at most :data:`RATE_HZ` rows a
+second (the others are dropped), with the Foxglove SDK (``foxglove-sdk``), whose server in turn
+drops a slow client's oldest messages; it runs at a lower scheduling priority (:data:`NICE`),
+so on a busy machine the flight gets the CPU first. The channels are
 those of ``flight.mcap`` (:mod:`offboard_fxt.runtime.channels`), plus the mission's whole
 reference path, sent again every second so that a viewer connecting late sees it.
 """
@@ -163,8 +165,6 @@ def _read_frame(stream) -> bytes | None:
 
 def _serve(host: str, port: int) -> int:
     """The publisher: serve on ``host:port``, publish rows from stdin until it closes."""
-    import threading
-
     os.nice(NICE)  # the viewer yields to the flight when the cores are busy
     out = sys.stdout
     try:
@@ -187,37 +187,25 @@ def _serve(host: str, port: int) -> int:
     stdin = sys.stdin.buffer
     path_frame = _read_frame(stdin)
     path = pickle.loads(path_frame) if path_frame else None
-
-    latest: list = [None]
-    done = threading.Event()
     counts = {"rows": 0, "published": 0}
-
-    def reader() -> None:  # drains the pipe at once, so the loop's writes find room
-        while True:
-            frame = _read_frame(stdin)
-            if frame is None:
-                break
-            latest[0] = pickle.loads(frame)
-            counts["rows"] += 1
-        done.set()
-
-    threading.Thread(target=reader, daemon=True).start()
-    last_path, t_row, sent = -float("inf"), 0.0, None
-    while not done.is_set():
+    last_row, last_path = -float("inf"), -float("inf")
+    # Each row is published the moment it arrives, or dropped: it arrives just after the loop has
+    # sent its setpoint, so this work falls in the loop's idle time before the next state, not
+    # on a timer of its own that would now and then land in the middle of a control step.
+    while (frame := _read_frame(stdin)) is not None:
+        counts["rows"] += 1
         now = time.monotonic()
+        if now - last_row < 1.0 / RATE_HZ:
+            continue
+        last_row = now
+        row = pickle.loads(frame)
+        ns = ch.log_time_ns(row.get("t_s"))
+        for topic, msg in ch.row_messages(row):
+            channels[topic].log(json.dumps(msg).encode(), log_time=ns)
+        counts["published"] += 1
         if path is not None and now - last_path >= _PATH_EVERY_S:
             last_path = now
-            channels[ch.SCENE_PATH].log(json.dumps(ch.path_message(path, t_row)).encode(),
-                                        log_time=ch.log_time_ns(t_row))
-        row = latest[0]
-        if row is not None and row is not sent:
-            sent = row
-            ns = ch.log_time_ns(row.get("t_s"))
-            t_row = ns * 1e-9
-            for topic, msg in ch.row_messages(row):
-                channels[topic].log(json.dumps(msg).encode(), log_time=ns)
-            counts["published"] += 1
-        done.wait(1.0 / RATE_HZ)
+            channels[ch.SCENE_PATH].log(json.dumps(ch.path_message(path, ns * 1e-9)).encode(), log_time=ns)
     server.stop()
     out.write(f"{counts['rows']} rows received, {counts['published']} published\n")
     out.flush()

@@ -11,7 +11,7 @@ second (the others are dropped), with the Foxglove SDK (``foxglove-sdk``), whose
 drops a slow client's oldest messages; it runs at a lower scheduling priority (:data:`NICE`),
 so on a busy machine the flight gets the CPU first. The channels are
 those of ``flight.mcap`` (:mod:`offboard_fxt.runtime.channels`), plus the mission's whole
-reference path, sent again every second so that a viewer connecting late sees it.
+reference path, sent again every two seconds so that a viewer connecting late sees it.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ MISSING_SDK = "--foxglove needs the Foxglove SDK: pip install 'offboard-fxt[live
 
 _FRAME = struct.Struct("<I")
 _PIPE_ATOMIC = 4096  # POSIX PIPE_BUF: a write up to this size is all or nothing
-_PATH_EVERY_S = 1.0
+_PATH_EVERY_S = 2.0
 
 
 class LiveView:
@@ -228,7 +228,7 @@ def from_args(args, plan) -> LiveView | None:
     """The live view ``args`` ask for (``--foxglove``), serving ``plan``'s reference path, or None."""
     if getattr(args, "foxglove", None) is None:
         return None
-    path = ch.sample_path(plan.make_trajectory(0.0))
+    path = ch.sample_path(plan.make_trajectory(0.0), dt_s=0.25)  # a few hundred points
     return LiveView(args.foxglove, host=args.foxglove_host, reference_path_enu_m=path)
 
 

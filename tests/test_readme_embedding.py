@@ -1,4 +1,5 @@
-"""The README's embedding example runs as printed and does what its text says."""
+"""The embedding example of the docs (``docs/embedding.md``, once the README's section) runs as
+printed and does what its text says."""
 
 import re
 from pathlib import Path
@@ -6,14 +7,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+README = Path(__file__).resolve().parents[1] / "docs" / "embedding.md"
 
 
 def _embedding_block() -> str:
     text = README.read_text()
-    section = text.split("## Embedding", 1)[1].split("\n## ", 1)[0]
+    section = text.split("# Embedding", 1)[1].split("\n# ", 1)[0]
     blocks = re.findall(r"```python\n(.*?)```", section, flags=re.S)
-    assert blocks, "README section Embedding has no python block"
+    assert blocks, "docs/embedding.md has no python block"
     return blocks[0]
 
 
@@ -26,7 +27,7 @@ def test_readme_embedding_example_builds_the_recommended_set_up_from_public_name
 
 
 def test_readme_embedding_example_flies_rotorpys_sih_quad_verbatim_within_a_millimetre(capsys):
-    """GIVEN the code block of the README section "Embedding", unchanged
+    """GIVEN the code block of the page "Embedding", unchanged
     WHEN it runs (15 s of rotorpy's PX4 SIH 1 kg quad on cmd_ctatt at 100 Hz along the paper's
     spiral, 3.6 m/s wind) THEN it tracks the spiral to under a millimetre at the end (measured
     0.43 mm), sends newtons within the vehicle's 20 N, and the observer's estimate is the wind's

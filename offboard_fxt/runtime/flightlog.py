@@ -3,7 +3,9 @@ a JSON summary.
 
 ``flight.csv`` is a plain CSV (one header row, then one row per tick; empty cell = no value), so
 any CSV reader gets every column (``pandas.read_csv("flight.csv")``). ``flight.meta.json`` holds
-the configuration, the column list and the frame conventions. Every JSON file is strict JSON:
+the configuration, the column list and the frame conventions. ``flight.mcap``, written from the
+CSV when the log closes, holds the same rows for Foxglove and PlotJuggler
+(:mod:`offboard_fxt.runtime.mcaplog`). Every JSON file is strict JSON:
 a value that is not finite is written as ``null``. Read a log with :func:`read_log` (which also
 reads logs of earlier versions, whose configuration was in ``#`` lines at the top of the CSV).
 """
@@ -15,6 +17,7 @@ import json
 import logging
 import math
 import os
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -89,18 +92,25 @@ class FlightLog:
         Output directory (created).
     config : dict
         Effective configuration written into the header.
+    listeners : sequence of callable (dict) -> None, optional
+        Each receives every row as it is logged (the live view); a listener must return at once
+        and never raise.
     """
 
-    def __init__(self, directory: Path, config: dict) -> None:
+    def __init__(self, directory: Path, config: dict, listeners=()) -> None:
+        from offboard_fxt.runtime.mcaplog import MCAP_NAME
+
         self.dir = Path(directory)
         self.csv_path = self.dir / "flight.csv"
         self.meta_path = self.dir / META_NAME
         self.summary_path = self.dir / "summary.json"
+        self.mcap_path = self.dir / MCAP_NAME
         self.error: str | None = None
         """Why logging stopped (a write failed: disk full, file too large...; the file was
         deleted), else None."""
         self.summary_error: str | None = None
         """Why the summary could not be written, else None."""
+        self.listeners = tuple(listeners)
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
             meta = {**LOG_FORMAT, "columns": list(COLUMNS), "config": config}
@@ -112,6 +122,8 @@ class FlightLog:
             # before take-off: refuse to fly without a log rather than fly blind
             raise UserError(f"flight log {self.dir}: cannot write ({exc.strerror or exc})") from None
         self.rows = 0
+        self._modes: list[tuple[int, str]] = []  # (row, the autopilot's mode) at each change
+        self._mcap_thread: threading.Thread | None = None
 
     def _failed(self, exc: OSError | str) -> None:
         # in flight a log failure must not stop the control loop: stop logging, tell the user once
@@ -122,7 +134,10 @@ class FlightLog:
             _log.warning("%s", self.error)
 
     def row(self, values: dict) -> None:
-        """Append one tick (missing columns are written empty); after a write error, nothing."""
+        """Append one tick (missing columns are written empty) to ``flight.csv`` and
+        hand it to the listeners; after a write error, only the listeners."""
+        for listener in self.listeners:
+            listener(values)
         if self.error is not None:
             return
         try:
@@ -135,18 +150,53 @@ class FlightLog:
                     self._failed("the file was deleted")
         except OSError as exc:
             self._failed(exc)
+            return
+        mode = values.get("mode")
+        if mode is not None and (not self._modes or self._modes[-1][1] != mode):
+            self._modes.append((self.rows - 1, mode))
 
-    def close(self) -> None:
-        """Flush and close the CSV (idempotent; a failing flush is reported, not raised)."""
-        if not self._f.closed:
-            try:
-                self._f.flush()
-            except OSError as exc:
-                self._failed(exc)
-            try:
-                self._f.close()
-            except OSError:
-                pass  # the buffer that could not be flushed is already reported
+    def close(self, wait_mcap: bool = True) -> None:
+        """Flush and close the CSV, then write ``flight.mcap`` from it (idempotent; a failure is
+        reported, not raised: the CSV is the log that must not be lost).
+
+        Parameters
+        ----------
+        wait_mcap : bool
+            Wait for the MCAP file. False writes it in a thread of its own and returns at once
+            (the flight's end is not held up by it); :meth:`wait_mcap` waits for it, and the
+            interpreter does not exit before it is written.
+        """
+        if self._f.closed:
+            if wait_mcap:
+                self.wait_mcap()
+            return
+        try:
+            self._f.flush()
+        except OSError as exc:
+            self._failed(exc)
+        try:
+            self._f.close()
+        except OSError:
+            pass  # the buffer that could not be flushed is already reported
+        if self.error is None:
+            self._mcap_thread = threading.Thread(target=self._write_mcap, name="flight-mcap")
+            self._mcap_thread.start()
+            if wait_mcap:
+                self.wait_mcap()
+
+    def _write_mcap(self) -> None:
+        from offboard_fxt.runtime.mcaplog import write_mcap
+
+        try:
+            write_mcap(self.csv_path, self.mcap_path, self._modes)
+        except Exception as exc:  # a viewer's copy: never an error of the flight
+            _log.warning("flight log %s: not written (%s); the CSV is complete", self.mcap_path, exc)
+
+    def wait_mcap(self, timeout_s: float | None = None) -> bool:
+        """Wait until ``flight.mcap`` is written (after :meth:`close`); True when it exists."""
+        if self._mcap_thread is not None:
+            self._mcap_thread.join(timeout_s)
+        return self.mcap_path.exists()
 
     def write_summary(self, summary: dict) -> Path | None:
         """Write the JSON summary next to the CSV, whole (:func:`write_atomic`); return its path,
@@ -189,18 +239,23 @@ def read_log(path) -> tuple[dict, dict[str, np.ndarray]]:
     Parameters
     ----------
     path : str or Path
-        ``flight.csv`` or the directory holding it.
+        ``flight.csv``, ``flight.mcap`` or the directory holding them (the CSV if both).
 
     Returns
     -------
     config : dict
-        The configuration (from ``flight.meta.json``, or an older log's ``# config:`` line).
+        The configuration (from ``flight.meta.json``, or an older log's ``# config:`` line, or
+        the MCAP file's metadata).
     columns : dict of str -> ndarray
         Numeric columns as float arrays (empty cells NaN); ``phase`` and ``segment`` as strings.
     """
     p = Path(path)
     if p.is_dir():
-        p = p / "flight.csv"
+        p = p / "flight.csv" if (p / "flight.csv").exists() or not (p / "flight.mcap").exists() else p / "flight.mcap"
+    if p.suffix == ".mcap":
+        from offboard_fxt.runtime.mcaplog import read_mcap
+
+        return read_mcap(p)
     config: dict = {}
     meta = p.with_name(p.stem + ".meta.json")  # flight.csv -> flight.meta.json
     if meta.exists():

@@ -30,8 +30,9 @@ DESCRIPTION = ("Offboard flight controller for PX4 and ArduPilot quadrotors (fix
 
 
 class _HelpFormatter(argparse.HelpFormatter):
-    """Shows each option's default (unless its help already states one) and drops the ``double
-    backquotes`` of docstrings, which are markup for the documentation, not for a terminal."""
+    """Shows each option's accepted range and default (unless its help already states one) and
+    drops the ``double backquotes`` of docstrings, which are markup for the documentation, not
+    for a terminal."""
 
     def _get_help_string(self, action):
         text = action.help or ""
@@ -39,6 +40,9 @@ class _HelpFormatter(argparse.HelpFormatter):
                 and action.default != argparse.SUPPRESS and "default" not in text
                 and action.option_strings and action.nargs != 0):
             text += " (default: %(default)s)"
+        rng = getattr(action.type, "range_text", None)
+        if callable(rng):  # every number option states exactly what it accepts
+            text += f" (accepts {rng()})"
         return text
 
     def _format_text(self, text):

@@ -219,11 +219,15 @@ def cmd_fly(args) -> int:
 def cmd_demo(args) -> int:
     """``offboard-fxt demo``: sitl-plant subprocess + the paper helix + table + figures."""
     from offboard_fxt.outputs import check_output_dir
+    from sitl_plant.impairments import parse_outage
     from sitl_plant.vehicle import parse_disturbance
 
     if args.out:
         check_output_dir(args.out)  # before the plant starts, not after the flight
-    parse_disturbance(args.disturbance)  # the plant's own refusal, before it is started
+    # the plant's own refusals of its options, in one line before it is started
+    parse_disturbance(args.disturbance)
+    if args.outage:
+        parse_outage(args.outage)
     plan = _load_plan(args)  # a bad mission is an error before the plant starts
     out = _run_dir(args.out, "demo")
     created = not out.exists()

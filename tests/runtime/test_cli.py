@@ -81,11 +81,11 @@ def test_demo_flies_lands_prints_the_table_and_writes_figures_headless(tmp_path)
     ],
 )
 def test_demo_shows_the_plants_own_error_at_once(tmp_path, args, plant_says):
-    """GIVEN a demo option the bundled plant refuses (it exits at once with a clear message)
-    WHEN the demo starts it
-    THEN the demo shows the plant's own message and exits 2 within a few seconds, instead of
-    waiting 15 s for a heartbeat and blaming the link (``no autopilot heartbeat``).
-    (The plant needs about 0.6 s to import and parse its arguments; 10 s covers a loaded machine.)
+    """GIVEN a demo option the bundled plant refuses
+    WHEN the demo starts
+    THEN the demo shows the plant's own message (its own parser, run before the plant is
+    started) in one line and exits 2 within a few seconds, instead of waiting 15 s for a
+    heartbeat and blaming the link (``no autopilot heartbeat``); no run folder is left.
     """
     import time
 
@@ -93,8 +93,9 @@ def test_demo_shows_the_plants_own_error_at_once(tmp_path, args, plant_says):
     r = _run("demo", *args, "--out", str(tmp_path / "demo"), timeout=60)
     took_s = time.monotonic() - t0
     assert r.returncode == 2, r.stderr
-    assert plant_says in r.stderr and "sitl-plant exited at start (code 2)" in r.stderr, r.stderr
+    assert plant_says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "heartbeat" not in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "demo").exists()
     assert took_s < 10.0, f"{took_s:.1f} s"
 
 

@@ -120,7 +120,7 @@ def test_missions_a_new_user_imports_and_checks(clone, tmp_path):
 @pytest.mark.parametrize("argv, rc, says", [
     (["fly", "udpin://127.0.0.1:1"], 2, "the following arguments are required: --mission"),
     (["fly", "quic://1.2.3.4:5", "--mission", HOP], 2, "unknown scheme"),
-    (["demo", "--outage", "abc"], 2, "sitl-plant exited at start (code 2): sitl-plant: error: --outage 'abc'"),
+    (["demo", "--outage", "abc"], 2, "--outage 'abc': expected START:DURATION"),
     (["demo", "--disturbance", "case3"], 2, "--disturbance 'case3'"),
     (["demo", "--loss", "1.5"], 2, "probability"),
     (["mission", "convert", "missions/survey_box.plan", "-o", "x.yaml", "--airframe", "nope"], 2,

@@ -306,11 +306,15 @@ def cmd_demo(args) -> int:
     """``offboard-fxt demo``: sitl-plant subprocess + the paper helix + table + figures."""
     from offboard_fxt.outputs import check_output_dir
     from offboard_fxt.runtime.rundir import RunDir
+    from sitl_plant.impairments import parse_outage
     from sitl_plant.vehicle import parse_disturbance
 
     if args.out:
         check_output_dir(args.out)  # before the plant starts, not after the flight
-    parse_disturbance(args.disturbance)  # the plant's own refusal, before it is started
+    # the plant's own refusals of its options, in one line before it is started
+    parse_disturbance(args.disturbance)
+    if args.outage:
+        parse_outage(args.outage)
     plan = _load_plan(args)  # a bad mission is an error before the plant starts
     with RunDir.claim(args.out, "demo", option="--out") as run:  # nothing flown: no folder left
         with _live_view(args, plan) as view:  # a missing SDK or a taken port: before the plant starts

@@ -325,6 +325,8 @@ class ControlStep:
     def __init__(self, controller: PositionController, thrust: ThrustMap | None = None,
                  config: StepConfig | None = None, *, warm_up: bool = True) -> None:
         self.controller = controller
+        # a runtime-checkable Protocol's isinstance costs microseconds: decided once, not per tick
+        self._can_freeze = isinstance(controller, AdaptationGate)
         self.thrust = thrust
         self.config = config if config is not None else StepConfig()
         if warm_up:
@@ -761,10 +763,13 @@ class ControlStep:
         return np.array(k, dtype=float)
 
     def _gate_adaptation(self) -> None:
-        gate = self.config.liftoff
-        if gate is None or not gate.freeze_adaptation or not isinstance(self.controller, AdaptationGate):
-            return
         frozen = not self._lifted
+        if frozen == self._frozen:
+            return  # nothing changed: the per-tick cost is one comparison
+        gate = self.config.liftoff
+        if gate is None or not gate.freeze_adaptation or not self._can_freeze:
+            self._frozen = frozen
+            return
         if frozen != self._frozen:
             self.controller.freeze_adaptation(frozen)
             self._frozen = frozen

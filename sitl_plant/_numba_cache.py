@@ -28,7 +28,8 @@ from numba.core import config
 
 _HERE = Path(__file__).resolve().parent
 # Every file whose code ends up inside a compiled plant kernel.
-KERNEL_SOURCES: tuple[Path, ...] = (_HERE / "_kernels.py", _HERE / "rotations.py", _HERE / "batch.py")
+KERNEL_SOURCES: tuple[Path, ...] = (_HERE / "_kernels.py", _HERE / "rotations.py", _HERE / "batch.py",
+                                    _HERE / "detectors.py")
 
 
 def source_hash(paths: Iterable[Path] = KERNEL_SOURCES) -> str:

@@ -10,9 +10,18 @@ Every random draw comes from the vehicle's own generators in the order the singl
 would make it (drawn ahead, so the stream is the same), so a fleet of one reproduces a
 ``SimVehicle`` driven with the same setpoints (``tests/plant/test_fleet.py``).
 
+The ground model is the vehicle's: the contact flags of the physics kernel, the crash latch
+(tipped over with thrust: the rotors stop for good), PX4's land detector (its landed state holds
+the rate loop's integrators) and PX4's crash reaction (lockdown, flight termination, disarm by
+lockdown), all at the vehicle's 50 Hz and in its order; the reporting model's ground drift with
+its own draws. What :class:`Fleet` does not keep: the autopilot's STATUSTEXTs
+(``SimVehicle.events``) and the crash's text (``crash_reason``); :attr:`Fleet.crashed`,
+:attr:`Fleet.crash_t_s` and :attr:`Fleet.armed` say what happened.
+
 Supported: attitude setpoints (no rate setpoints, no injected attitude law), no arming delay,
-no parameter change after the fleet is built; the reporting model's white noise and delay (not
-its wander and velocity bias, which :class:`Fleet` refuses).
+no parameter change after the fleet is built, PX4's land detector and crash reaction without
+climb-rate control (ArduCopter's are refused); the reporting model's white noise, delay and
+ground drift (not its wander and velocity bias, which :class:`Fleet` refuses).
 """
 
 from __future__ import annotations
@@ -21,25 +30,43 @@ import math
 
 import numpy as np
 
-from sitl_plant._kernels import attitude_rate_setpoint, run_period
+from sitl_plant._kernels import CONTACT, TIPPED, attitude_rate_setpoint, run_period
 from sitl_plant._numba_cache import kernel
+from sitl_plant.detectors import FLIGHTTERM_BREAKER, TOUCHDOWN_S
 
 _GYRO_BLOCK = 4096
+_LEVELISH = math.sin(math.radians(30.0) / 2) ** 2  # SimVehicle's (vehicle._LEVELISH)
+_TOUCHDOWN_S = TOUCHDOWN_S
+
+# Columns of Fleet.ap (the vehicle's, its land detector's and its crash reaction's state).
+ARMED, CRASHED, CRASH_T, MOTORS_OFF, THRUST_OUT, LANDED = 0, 1, 2, 3, 4, 5
+LD_LANDED, LD_AIRBORNE, LD_T_TAKEOFF, LD_CONTACT_SINCE, LD_LOW_SINCE, LD_ARMED, LD_CAN_TAKE_OFF = 6, 7, 8, 9, 10, 11, 12
+CR_LOCKDOWN, CR_TERMINATED, CR_BAD_SINCE, CR_LOCKDOWN_T = 13, 14, 15, 16
+N_AP = 17
+# Columns of Fleet.apc (their parameters, read once).
+C_LIM_R, C_LIM_R_RAD, C_LIM_P, C_LIM_P_RAD, C_TTRI, C_LKDOWN_TKO, C_KILL_DISARM, C_FLIGHTTERM = range(8)
+C_THR, C_TRIG = 8, 9
+N_APC = 10
 
 
 @kernel
-def _sample(t, k_now, hist, lag, rate_hz, dt, est_tick, normals, draw_i, std, est_on, x, gyro_out,
-            noisy, out):
-    """Reported state of every vehicle into ``out`` (N, 13): position, velocity NED, q, rate."""
+def _sample(t, k_now, hist, lag, rate_hz, dt, est_tick, est_t_tick, normals, draw_i, std, est_on, x,
+            gyro_out, noisy, ap, ground, gd_on, gd, gd_cfg, gd_normals, gd_i, out):
+    """Reported state of every vehicle into ``out`` (N, 13): position, velocity NED, q, rate
+    (``Estimator.sample``; the ground drift ``gd`` (N, 2, 3): velocity and position error)."""
     n_hist = hist.shape[1]
     for i in range(t.shape[0]):
         if est_on[i]:
             tick = int(math.floor(t[i] * rate_hz[i] + 1e-6))
             if tick != est_tick[i]:
+                t_tick = tick / rate_hz[i]
+                el = t_tick - est_t_tick[i] if est_tick[i] >= 0 else 0.0
                 est_tick[i] = tick
+                est_t_tick[i] = t_tick
                 nz = normals[i, draw_i[i]]
                 draw_i[i] += 1
-                t_tick = tick / rate_hz[i]
+                if el > 0.0 and gd_on[i]:
+                    _ground_drift(i, el, ap[i, ARMED] != 0.0, ground[i], gd[i], gd_cfg[i], gd_normals, gd_i)
                 k_tick = int(round(t_tick / dt))
                 k = min(k_now[i], k_tick) - lag[i]
                 k = max(k, k_now[i] - n_hist + 1, 0)
@@ -47,6 +74,9 @@ def _sample(t, k_now, hist, lag, rate_hz, dt, est_tick, normals, draw_i, std, es
                 for j in range(3):
                     out[i, j] = (h[j] + 0.0) + std[i, 0, j] * nz[6 + j]
                     out[i, 3 + j] = (h[3 + j] + 0.0) + std[i, 1, j] * nz[9 + j]
+                    if gd_on[i]:
+                        out[i, j] = out[i, j] + gd[i, 1, j]
+                        out[i, 3 + j] = out[i, 3 + j] + gd[i, 0, j]
                 q0, q1, q2, q3 = h[6], h[7], h[8], h[9]
                 e0, e1, e2 = std[i, 2, 0] * nz[12], std[i, 2, 1] * nz[13], std[i, 2, 2] * nz[14]
                 if e0 != 0.0 or e1 != 0.0 or e2 != 0.0:
@@ -66,13 +96,137 @@ def _sample(t, k_now, hist, lag, rate_hz, dt, est_tick, normals, draw_i, std, es
             for j in range(10):
                 out[i, j] = x[i, j]
         for j in range(3):
-            out[i, 10 + j] = gyro_out[i, j] if noisy[i] else x[i, 10 + j]
+            out[i, 10 + j] = gyro_out[i, j] if noisy[i] and ap[i, ARMED] != 0.0 else x[i, 10 + j]
 
 
 @kernel
-def _advance(recs, cfgs, ground, t, k_now, thrust_sp, q_sp, att, rate_every, att_every, landed_below,
-             ext_rows, ext_n, ext_grid, ext_interp, calm, gyro, gyro_i, noisy, hist, est_on, dt, n_steps):
-    """``n_steps`` physics steps of every vehicle (``SimVehicle._substep``, armed, attitude mode)."""
+def _ground_drift(i, el, armed, on_ground, g, c, normals, gd_i):
+    """``Estimator._ground_drift`` of vehicle ``i`` over ``el`` [s]: ``g`` (2, 3) velocity and
+    position error, ``c`` (6): velocity drift std (3), its time constant, the position's and the
+    release time constant [s]; ``normals[i, gd_i[i]]`` the next draw of its own stream."""
+    if not armed:
+        for j in range(3):
+            g[0, j] = 0.0
+            g[1, j] = 0.0
+        return
+    gv = np.empty(3)
+    if on_ground:
+        a = math.exp(-el / c[3])
+        s = math.sqrt(1 - a * a)
+        z = normals[i, gd_i[i]]
+        gd_i[i] += 1
+        for j in range(3):
+            gv[j] = a * g[0, j] + c[j] * s * z[j]
+        b = math.exp(-el / c[4])
+    else:
+        a = b = math.exp(-el / c[5])
+        for j in range(3):
+            gv[j] = a * g[0, j]
+    for j in range(3):
+        g[1, j] = b * g[1, j] + 0.5 * (g[0, j] + gv[j]) * el
+        g[0, j] = gv[j]
+
+
+@kernel
+def _land_detector(t, armed, thrust_out, contact, a, c):
+    """PX4's ``LandDetector.update`` without climb-rate control on the state row ``a``."""
+    if not contact:
+        a[LD_CONTACT_SINCE] = t
+    if not armed:
+        a[LD_ARMED] = 0.0
+        a[LD_LANDED] = 1.0
+        a[LD_AIRBORNE] = 0.0
+        a[LD_LOW_SINCE] = math.nan
+        return
+    if a[LD_ARMED] == 0.0:
+        a[LD_ARMED] = 1.0
+        a[LD_AIRBORNE] = 0.0 if contact else 1.0
+        a[LD_LOW_SINCE] = math.nan
+        a[LD_CAN_TAKE_OFF] = 1.0
+    if not contact:
+        a[LD_AIRBORNE] = 1.0
+    threshold = c[C_THR]
+    if a[LD_LANDED] != 0.0:
+        if thrust_out <= threshold:
+            a[LD_CAN_TAKE_OFF] = 1.0
+        lifts = a[LD_CAN_TAKE_OFF] != 0.0 and thrust_out > threshold
+        if lifts or not contact:
+            a[LD_LANDED] = 0.0
+            a[LD_T_TAKEOFF] = t
+            a[LD_LOW_SINCE] = math.nan
+        return
+    on_ground_s = t - a[LD_CONTACT_SINCE]
+    if contact and thrust_out <= threshold:
+        if math.isnan(a[LD_LOW_SINCE]):
+            a[LD_LOW_SINCE] = t
+    else:
+        a[LD_LOW_SINCE] = math.nan
+    # PX4 has no throttle condition on the touchdown (detectors: lower_limit = inf)
+    touchdown = a[LD_AIRBORNE] != 0.0 and contact and on_ground_s >= _TOUCHDOWN_S
+    settled = not math.isnan(a[LD_LOW_SINCE]) and t - a[LD_LOW_SINCE] >= c[C_TRIG]
+    if touchdown or settled:
+        a[LD_LANDED] = 1.0
+        a[LD_CAN_TAKE_OFF] = 1.0 if thrust_out <= threshold else 0.0
+
+
+@kernel
+def _crash_reaction(t, landed, t_takeoff, roll, pitch, a, c):
+    """PX4's ``CrashReaction.update`` (armed) on the state row ``a``; returns: disarm now."""
+    if a[CR_LOCKDOWN] != 0.0:
+        return t - a[CR_LOCKDOWN_T] + 1e-9 >= c[C_KILL_DISARM]
+    bad = ((c[C_LIM_R] > 0 and abs(roll) > c[C_LIM_R_RAD])
+           or (c[C_LIM_P] > 0 and abs(pitch) > c[C_LIM_P_RAD]))
+    if not bad:
+        a[CR_BAD_SINCE] = math.nan
+        return False
+    if math.isnan(a[CR_BAD_SINCE]):
+        a[CR_BAD_SINCE] = t
+    if t - a[CR_BAD_SINCE] + 1e-9 < c[C_TTRI]:
+        return False
+    if not math.isnan(t_takeoff) and t - t_takeoff < c[C_LKDOWN_TKO]:
+        a[CR_LOCKDOWN] = 1.0
+        a[CR_LOCKDOWN_T] = t
+        return False
+    if a[CR_TERMINATED] == 0.0 and c[C_FLIGHTTERM] != 0.0:
+        a[CR_TERMINATED] = 1.0
+    return False
+
+
+@kernel
+def _autopilot_checks(t, s, a, c, ground, thrust_sp_i):
+    """``SimVehicle._autopilot_checks`` (PX4) of one vehicle: state record ``s``, row ``a``.
+    Returns the thrust setpoint (zeroed by a disarm)."""
+    armed = a[ARMED] != 0.0
+    _land_detector(t, armed, a[THRUST_OUT], ground, a, c)
+    a[LANDED] = a[LD_LANDED]
+    if not armed:
+        return thrust_sp_i
+    w, qx, qy, qz = s.x[6], s.x[7], s.x[8], s.x[9]
+    idle = math.isnan(a[CR_BAD_SINCE]) and a[CR_LOCKDOWN] == 0.0 and a[CR_TERMINATED] == 0.0
+    if idle and qx * qx + qy * qy < _LEVELISH:
+        return thrust_sp_i
+    roll = math.atan2(2 * (w * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * qy - qz * qx))))
+    disarm = _crash_reaction(t, a[LD_LANDED] != 0.0, a[LD_T_TAKEOFF], roll, pitch, a, c)
+    a[MOTORS_OFF] = 1.0 if (a[CR_LOCKDOWN] != 0.0 or a[CR_TERMINATED] != 0.0) else 0.0
+    if disarm:
+        # SimVehicle.disarm
+        a[ARMED] = 0.0
+        for j in range(3):
+            s.rs[j] = 0.0
+        _land_detector(t, False, 0.0, ground, a, c)
+        a[LANDED] = 1.0
+        a[MOTORS_OFF] = 0.0
+        return 0.0
+    return thrust_sp_i
+
+
+@kernel
+def _advance(recs, cfgs, ground, t, k_now, thrust_sp, q_sp, att, rate_every, att_every, ld_every, ap,
+             apc, ext_rows, ext_n, ext_grid, ext_interp, calm, gyro, gyro_i, noisy, hist, est_on, dt,
+             n_steps):
+    """``n_steps`` physics steps of every vehicle (``SimVehicle._substep`` in attitude mode, with
+    the crash latch and, every ``ld_every`` steps, the land detector and the crash reaction)."""
     ext = np.zeros((1, 9))
     no_hist = np.zeros((1, 13))
     rate_sp = np.empty(3)
@@ -80,9 +234,11 @@ def _advance(recs, cfgs, ground, t, k_now, thrust_sp, q_sp, att, rate_every, att
         rec = recs[i:i + 1]
         cfg = cfgs[i:i + 1]
         s = rec[0]
+        a = ap[i]
         for _ in range(n_steps):
             k = k_now[i]
-            control = k % rate_every == 0
+            armed = a[ARMED] != 0.0
+            control = armed and k % rate_every == 0
             if control and k % att_every == 0:
                 attitude_rate_setpoint(s.x[6:10], q_sp[i], 0.0, att[i], rate_sp)
                 for j in range(3):
@@ -105,20 +261,50 @@ def _advance(recs, cfgs, ground, t, k_now, thrust_sp, q_sp, att, rate_every, att
                     for j in range(9):
                         ext[0, j] = ext_rows[i, kk, j]
             thrust = thrust_sp[i]
-            landed = ground[i] and thrust < landed_below[i]
+            if a[MOTORS_OFF] != 0.0:
+                # the autopilot's lockdown / flight termination: the motors stay stopped
+                thrust = 0.0
+                control = False
+                for j in range(s.u.shape[0]):
+                    s.u[j] = 0.0
+            if control:
+                a[THRUST_OUT] = thrust
+            elif thrust == 0.0 or not armed:
+                a[THRUST_OUT] = 0.0
+            if a[CRASHED] != 0.0:
+                # struck propellers: the rotors stay stopped whatever the autopilot commands
+                thrust = 0.0
+                control = False
+                for j in range(s.u.shape[0]):
+                    s.u[j] = 0.0
+            landed = a[LANDED] != 0.0
+            if not armed:
+                for j in range(s.u.shape[0]):
+                    s.u[j] = 0.0
             if control and noisy[i]:
                 g = gyro_i[i]
                 for j in range(3):
                     s.gyro_z[j] = gyro[i, g, j]
                 gyro_i[i] = g + 1
             if est_on[i]:
-                ground[i] = run_period(rec, cfg, ground[i], thrust, False, control, landed, 1, ext,
-                                       hist[i], k)
+                flags = run_period(rec, cfg, ground[i], thrust, False, control, landed, 1, ext,
+                                   hist[i], k)
             else:
-                ground[i] = run_period(rec, cfg, ground[i], thrust, False, control, landed, 1, ext,
-                                       no_hist, -1)
+                flags = run_period(rec, cfg, ground[i], thrust, False, control, landed, 1, ext,
+                                   no_hist, -1)
+            ground[i] = (flags & CONTACT) != 0
             k_now[i] = k + 1
             t[i] += dt
+            if (flags & TIPPED) != 0 and a[CRASHED] == 0.0:
+                # SimVehicle._crash: the propellers strike the ground
+                a[CRASHED] = 1.0
+                a[CRASH_T] = t[i]
+                for j in range(13, s.x.shape[0]):
+                    s.x[j] = 0.0
+                for j in range(s.u.shape[0]):
+                    s.u[j] = 0.0
+            if (k + 1) % ld_every == 0:
+                thrust_sp[i] = _autopilot_checks(t[i], s, a, apc[i], ground[i], thrust_sp[i])
 
 
 class Fleet:
@@ -151,6 +337,12 @@ class Fleet:
             est = v.estimator
             if est is not None and (est._has_wander or est._has_bias):
                 raise ValueError("fleet: the reporting model's wander and velocity bias are not supported")
+            if v.autopilot != "px4" or v.climb_rate_control:
+                raise ValueError(f"fleet: only PX4's land detector and crash reaction without climb-rate "
+                                 f"control are batched (got autopilot {v.autopilot!r}, climb-rate control "
+                                 f"{v.climb_rate_control})")
+            if v._ld_every != v0._ld_every:
+                raise ValueError("fleet vehicles must share the land detector's period")
         n = self.n
         self.recs = np.concatenate([v._rec for v in vs])
         self.cfgs = np.concatenate([v._cfg for v in vs])
@@ -172,7 +364,21 @@ class Fleet:
         self.att_every = v0._att_every
         if any(v._rate_every != self.rate_every or v._att_every != self.att_every for v in vs):
             raise ValueError("fleet vehicles must share the rate and attitude loop periods")
-        self.landed_below = np.array([0.9 * v.airframe.hover_thrust for v in vs])
+        self.ld_every = v0._ld_every
+        # the vehicle's, its land detector's and its crash reaction's state, and their parameters
+        self.ap = np.zeros((n, N_AP))
+        self.apc = np.zeros((n, N_APC))
+        for i, v in enumerate(vs):
+            ld, cr = v.land_detector, v.crash_reaction
+            self.ap[i] = _ap_row(v, ld, cr)
+            p = cr._p
+            lim_r, lim_p = p("FD_FAIL_R", 60.0), p("FD_FAIL_P", 60.0)
+            c = self.apc[i]
+            c[C_LIM_R], c[C_LIM_R_RAD], c[C_LIM_P], c[C_LIM_P_RAD] = lim_r, math.radians(lim_r), lim_p, math.radians(lim_p)
+            c[C_TTRI] = min(p("FD_FAIL_R_TTRI", 0.3), p("FD_FAIL_P_TTRI", 0.3))
+            c[C_LKDOWN_TKO], c[C_KILL_DISARM] = p("COM_LKDOWN_TKO", 3.0), p("COM_KILL_DISARM", 5.0)
+            c[C_FLIGHTTERM] = float(int(p("CBRK_FLIGHTTERM", FLIGHTTERM_BREAKER)) != FLIGHTTERM_BREAKER)
+            c[C_THR], c[C_TRIG] = ld.takeoff_threshold(False), ld._p("LNDMC_TRIG_TIME", 1.0)
         # external input rows, cut to the duration (the same branch of row_into is taken)
         rows, grids, interp, calm = [], [], [], []
         for v in vs:
@@ -220,6 +426,12 @@ class Fleet:
         self.lag = np.zeros(n, dtype=np.int64)
         self.rate_hz = np.ones(n)
         self.est_tick = np.full(n, -1, dtype=np.int64)
+        self.est_t_tick = np.zeros(n)
+        self.gd_on = np.zeros(n, dtype=np.bool_)
+        self.gd = np.zeros((n, 2, 3))
+        self.gd_cfg = np.ones((n, 6))
+        self.gd_normals = np.zeros((n, n_ticks + 1, 3))
+        self.gd_i = np.zeros(n, dtype=np.int64)
         self.std = np.zeros((n, 3, 3))
         self.normals = np.zeros((n, n_ticks + 1, 15))
         self.draw_i = np.zeros(n, dtype=np.int64)
@@ -233,6 +445,14 @@ class Fleet:
             self.lag[i] = est._lag
             self.rate_hz[i] = est.model.rate_hz
             self.est_tick[i] = est._tick
+            self.est_t_tick[i] = est._t_tick
+            if est._has_ground:
+                m = est.model
+                self.gd_on[i] = True
+                self.gd[i] = (est._gv, est._gp)
+                self.gd_cfg[i] = (*est._gv_std, m.ground_vel_drift_tau_s, m.ground_pos_tau_s,
+                                  m.ground_drift_release_tau_s)
+                self.gd_normals[i] = est._ground_rng.standard_normal((n_ticks + 1, 3))
             self.std[i] = (est._pos_std, est._vel_std, est._att_std)
             self.normals[i] = est._rng.standard_normal((n_ticks + 1, 15))
             if est._cached is not None:
@@ -257,23 +477,57 @@ class Fleet:
     def advance(self, n_steps: int) -> None:
         """Advance every vehicle by ``n_steps`` physics steps."""
         _advance(self.recs, self.cfgs, self.ground, self.t_s, self.k, self.thrust_sp, self.q_sp,
-                 self.att, self.rate_every, self.att_every, self.landed_below, self.ext_rows,
-                 self.ext_n, self.ext_grid, self.ext_interp, self.calm, self.gyro, self.gyro_i,
-                 self.noisy, self.hist, self.est_on, self.dt_s, int(n_steps))
+                 self.att, self.rate_every, self.att_every, self.ld_every, self.ap, self.apc,
+                 self.ext_rows, self.ext_n, self.ext_grid, self.ext_interp, self.calm, self.gyro,
+                 self.gyro_i, self.noisy, self.hist, self.est_on, self.dt_s, int(n_steps))
 
     def sample(self) -> np.ndarray:
         """What every vehicle reports now: (N, 13) position NED [m], velocity NED [m/s],
         q FRD -> NED, body rate FRD [rad/s] (``SimVehicle.reported``)."""
         x = self.recs["x"]
         _sample(self.t_s, self.k, self.hist, self.lag, self.rate_hz, self.dt_s, self.est_tick,
-                self.normals, self.draw_i, self.std, self.est_on, x, self.recs["gyro_out"],
-                self.noisy, self._out)
+                self.est_t_tick, self.normals, self.draw_i, self.std, self.est_on, x,
+                self.recs["gyro_out"], self.noisy, self.ap, self.ground, self.gd_on, self.gd,
+                self.gd_cfg, self.gd_normals, self.gd_i, self._out)
         return self._out
+
+    @property
+    def armed(self) -> np.ndarray:
+        """(N,) of bool: armed (the crash reaction may disarm)."""
+        return self.ap[:, ARMED] != 0.0
+
+    @property
+    def crashed(self) -> np.ndarray:
+        """(N,) of bool: tipped over with thrust, rotors stopped for good (``SimVehicle.crashed``)."""
+        return self.ap[:, CRASHED] != 0.0
+
+    @property
+    def crash_t_s(self) -> np.ndarray:
+        """(N,) plant time of the crash [s] (NaN: none)."""
+        return self.ap[:, CRASH_T].copy()
+
+    @property
+    def landed(self) -> np.ndarray:
+        """(N,) of bool: the land detector's state (``SimVehicle.landed``)."""
+        return self.ap[:, LD_LANDED] != 0.0
 
     @property
     def truth(self) -> np.ndarray:
         """True state vectors (N, 17): position NED, velocity NED, q, rate FRD, rotor thrusts."""
         return self.recs["x"]
+
+
+def _ap_row(v, ld, cr) -> np.ndarray:
+    """Row of :attr:`Fleet.ap` from a vehicle, its land detector and its crash reaction."""
+    row = np.zeros(N_AP)
+    row[ARMED], row[CRASHED], row[CRASH_T] = v.armed, v.crashed, v.crash_t_s
+    row[MOTORS_OFF], row[THRUST_OUT], row[LANDED] = v._motors_off, v._thrust_out, v._landed
+    row[LD_LANDED], row[LD_AIRBORNE], row[LD_T_TAKEOFF] = ld.landed, ld.airborne, ld.t_takeoff_s
+    row[LD_CONTACT_SINCE], row[LD_LOW_SINCE] = ld._contact_since, ld._low_since
+    row[LD_ARMED], row[LD_CAN_TAKE_OFF] = ld._armed, ld._can_take_off
+    row[CR_LOCKDOWN], row[CR_TERMINATED] = cr.lockdown, cr.terminated
+    row[CR_BAD_SINCE], row[CR_LOCKDOWN_T] = cr._bad_since, cr._lockdown_t
+    return row
 
 
 @kernel

@@ -73,3 +73,66 @@ def test_fleet_refuses_what_it_does_not_model():
     w.disarm()
     with pytest.raises(ValueError, match="armed"):
         Fleet([w], n_ticks=10, duration_s=1.0)
+
+
+def _thrust_on_the_ground_schedule(i: int, t: float, hover: float) -> tuple[np.ndarray, float]:
+    """Setpoints of the ground cases at plant time ``t`` [s]: 0 stands armed at idle (the
+    estimate drifts), lifts off at 1.5 s and sets down again from 3 s; 1 tips itself over with
+    a 70 deg roll setpoint at take-off thrust (crash, then PX4's lockdown and disarm); 2 lifts
+    off at once and comes back down hard."""
+    level = np.array([1.0, 0.0, 0.0, 0.0])
+    if i == 0:
+        thr = 0.05 if t < 1.5 else (1.25 * hover if t < 3.0 else 0.6 * hover)
+        return level, thr
+    if i == 1:
+        ang = math.radians(70.0) if t > 0.3 else 0.0
+        return np.array([math.cos(ang / 2), math.sin(ang / 2), 0.0, 0.0]), 0.6
+    return level, (1.4 * hover if t < 1.0 else 0.3 * hover)
+
+
+def test_fleet_reproduces_take_off_touchdown_crash_and_ground_drift_bit_for_bit():
+    """GIVEN vehicles standing on their feet (SIH's estimate with its ground drift, IMU noise),
+    armed, WHEN one idles on the ground then lifts off and sets down, one tips itself over and
+    one hops, each as a SimVehicle and inside a Fleet, THEN reports, truth, contact, the land
+    detector, the crash latch and the disarm by lockdown agree to the last bit, and each of
+    those events did happen (the test would see a path the Fleet does not run)."""
+
+    def build(seed):
+        af = family_airframe(lag_s=0.05)
+        est = dataclasses.replace(af.estimate, pos_wander_std_m=(0.0,) * 3, vel_bias_std_m_s=(0.0,) * 3)
+        assert any(est.ground_vel_drift_std_m_s)
+        v = SimVehicle(dataclasses.replace(af, estimate=est), seed=seed)
+        v.arm()
+        return v
+
+    n, n_ticks = 3, 800  # 8 s: the lockdown disarms 5 s after it starts
+    singles = [build(11 + i) for i in range(n)]
+    fleet = Fleet([build(11 + i) for i in range(n)], n_ticks=n_ticks, duration_s=n_ticks * 0.01)
+    hover = singles[0].airframe.hover_thrust
+    seen = {"took_off": [False] * n, "landed_again": [False] * n, "drift": False}
+    for k in range(n_ticks):
+        rep = fleet.sample()
+        q = np.zeros((n, 4))
+        thr = np.zeros(n)
+        for i, v in enumerate(singles):
+            s = v.reported
+            mine = np.concatenate([s.pos_ned_m, s.vel_ned_m_s, s.q_wxyz, s.omega_frd_rad_s])
+            assert np.array_equal(mine, rep[i]), (k, i)
+            q[i], thr[i] = _thrust_on_the_ground_schedule(i, v.t_s, hover)
+            v.set_attitude_target(q[i], thr[i])
+            v.step(0.01)
+        seen["drift"] |= bool(singles[0].estimator._gp.any())  # drifting while it stands armed
+        fleet.set_attitude_targets(q, thr, np.ones(n, dtype=bool))
+        fleet.advance(10)
+        for i, v in enumerate(singles):
+            assert np.array_equal(v._x, fleet.truth[i]), (k, i)
+            assert v.state.on_ground == fleet.ground[i], (k, i)
+            assert v.landed == fleet.landed[i], (k, i)
+            assert v.crashed == fleet.crashed[i] and v.armed == fleet.armed[i], (k, i)
+            seen["took_off"][i] |= not v.landed
+            seen["landed_again"][i] |= seen["took_off"][i] and v.landed and v.armed
+    assert seen["drift"]
+    assert singles[1].crashed and not singles[1].armed  # tipped over, locked down, disarmed
+    assert fleet.crash_t_s[1] == singles[1].crash_t_s
+    assert all(seen["took_off"]) and seen["landed_again"][0] and seen["landed_again"][2]
+    assert not singles[0].crashed and not singles[2].crashed

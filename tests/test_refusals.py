@@ -94,7 +94,7 @@ def data(tmp_path_factory) -> Path:
     (d / "vehicle_no_hover.yaml").write_text("vehicle: {mass_kg: 2.0}\n")
     (d / "vehicle_names_airframe.yaml").write_text(
         "vehicle: {airframe: x500, mass_kg: 2.0, hover_thrust: 0.6}\n")
-    (d / "vehicle_heavy.yaml").write_text("vehicle: {mass_kg: 1.0e6, hover_thrust: 0.6}\n")
+    (d / "vehicle_heavy.yaml").write_text("vehicle: {mass_kg: 1000000.0, hover_thrust: 0.6}\n")
     (d / "vehicle_weak.yaml").write_text("vehicle: {mass_kg: 2.0, hover_thrust: 0.6, thrust_max_n: 30}\n")
     (d / "airframe_partial.yaml").write_text("mass_kg: 2.0\nhover_thrust: 0.6\n")
     (d / "mission_names_mission.yaml").write_text(_mission_with(vehicle={"file": "paper_helix.yaml"}))

@@ -434,6 +434,23 @@ def test_airframe_file_values_are_used_unless_the_mission_overrides_them(tmp_pat
     )
 
 
+def test_vehicle_airframe_naming_a_vehicle_file_takes_its_values_and_a_mission_is_refused(tmp_path):
+    # GIVEN a vehicle file (as identify writes) named as vehicle.airframe
+    (tmp_path / "v.yaml").write_text("vehicle: {mass_kg: 1.2, hover_thrust: 0.42, thrust_lag_s: 0.03}\n")
+    m = parse_mission_text("vehicle: {airframe: v.yaml}\nsegments:\n  - {type: hold, duration_s: 1}\n",
+                           str(tmp_path / "m.yaml"))
+    # THEN it is recognised by its content and its values are flown (they used to be read as an
+    # airframe's top-level fields: none found, hover thrust 0.5 and mass 2 kg without a word)
+    assert (m.vehicle.mass_kg, m.vehicle.hover_thrust, m.vehicle.thrust_lag_s) == (1.2, 0.42, 0.03)
+    # AND a mission named as the vehicle is refused naming that file, not taken as a vehicle
+    (tmp_path / "other.yaml").write_text("vehicle: {airframe: x500}\nsegments:\n  - {type: land}\n")
+    with pytest.raises(ConfigError) as exc:
+        parse_mission_text("vehicle: {file: other.yaml}\nsegments:\n  - {type: hold, duration_s: 1}\n",
+                           str(tmp_path / "m.yaml"))
+    assert str(exc.value).startswith(f"{tmp_path / 'other.yaml'}: expected a vehicle file")
+    assert "found a mission file" in str(exc.value)
+
+
 def test_a_bare_airframe_name_reads_the_bundled_airframe_file(tmp_path):
     # GIVEN a mission in an arbitrary directory naming the bundled x500 by name
     m = tmp_path / "m.yaml"

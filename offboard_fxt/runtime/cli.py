@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import shutil
 import sys
@@ -72,7 +73,9 @@ def _with_link(ln: dict) -> str:
 
 
 def _result_text(summary: dict) -> str:
-    """``OK``, ``INTERRUPTED by SIGINT: ...`` or ``FAILED: ...``."""
+    """``OK``, ``INTERRUPTED by SIGINT: ...``, ``CRASHED: ...`` or ``FAILED: ...``."""
+    if summary.get("result") == "crashed":
+        return f"CRASHED: {summary['error'].removeprefix('crashed: ')}"
     if summary.get("result") == "interrupted":
         sig = summary.get("interrupted_by")
         return f"INTERRUPTED ({sig}): {summary['error'].removeprefix(f'interrupted by {sig}: ')}"
@@ -119,9 +122,35 @@ def print_summary(summary: dict, title: str = "flight") -> None:
         ("plant speed factor", _fmt(ln["speed_factor"])),
         ("saturated ticks", str(ln["saturated_ticks"])),
     ]
+    obs = summary.get("observer")
+    if obs:
+        rows.append(("observer at its bound / z estimate at its clip (ticks)",
+                     f"{obs['at_bound_ticks']} / {obs['z_estimate_at_clip_ticks']}"))
     for k, v in rows:
         tab.add_row(Text(k), Text(v))
     Console(stderr=False).print(tab)
+    warning = observer_warning(summary)
+    if warning:
+        Console(stderr=True).print(f"[yellow]warning: {warning}[/yellow]")
+
+
+OBSERVER_CLIP_WARN_FRACTION = 0.1
+"""Share of control ticks with the vertical estimate at its clip above which ``fly``/``demo`` warn."""
+
+
+def observer_warning(summary: dict) -> str | None:
+    """One line when the observer's vertical estimate sat at its clip on more than
+    :data:`OBSERVER_CLIP_WARN_FRACTION` of the control ticks: the hover thrust the flight assumed is
+    further off than the observer may absorb (else None)."""
+    obs = summary.get("observer") or {}
+    n, z = obs.get("ticks", 0), obs.get("z_estimate_at_clip_ticks", 0)
+    if not n or z <= OBSERVER_CLIP_WARN_FRACTION * n:
+        return None
+    hv = summary.get("hover_thrust", {})
+    return (f"the observer's vertical estimate sat at its clip on {100.0 * z / n:.0f} % of the "
+            f"control ticks: the hover thrust {_fmt(hv.get('configured'))} is off by more than the "
+            f"observer absorbs (it implies at least {_fmt(hv.get('implied_by_observer'))}); measure "
+            "it (offboard-fxt identify) or pass --hover-thrust")
 
 
 def _load_plan(args):
@@ -152,36 +181,65 @@ def _load_plan(args):
         raise ConfigError(str(args.mission), "", str(exc)) from exc
 
 
-def _make_link(url: str, backend: str, signing_key: str | None):
+def _make_link(url: str, backend: str, signing_key: str | None, sock=None):
+    """Open the link (a listening URL binds its port now, alone: a port another program holds
+    is refused here, naming it, before anything is sent); ``sock``: the port reserved by
+    :func:`reserve_port`."""
     if backend == "mavsdk":
         if signing_key:
             raise UserError("--signing-key needs the pymavlink backend (MAVSDK cannot sign)")
         from offboard_fxt.link.mavsdk_link import MavsdkLink
 
+        if sock is not None:
+            sock.close()  # MAVSDK binds the port itself (after its own check)
         return MavsdkLink(url)
     from offboard_fxt.link.pymavlink_link import PymavlinkLink
     from offboard_fxt.signing import load_signing_key
 
     key = load_signing_key(signing_key) if signing_key else None
-    return PymavlinkLink(url, signing_key=key)
+    return PymavlinkLink(url, signing_key=key, sock=sock)
 
 
-def _run_dir(base: str | None, prefix: str) -> Path:
-    if base:
-        return Path(base)
-    return Path("runs") / f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}"
+def reserve_port(url: str):
+    """Take a listening URL's port before anything slow starts, so a second program on a live
+    flight's port is refused at once, naming the holder.
+
+    Returns
+    -------
+    socket.socket or None
+        The UDP socket bound to a ``udpin`` address alone (hand it to :func:`_make_link`); None
+        for other URLs (a ``tcpin`` port another program listens on is refused here too).
+
+    Raises
+    ------
+    PortInUse
+        The port is held.
+    """
+    from offboard_fxt.link.urls import parse_url
+    from offboard_fxt.ports import PortInUse, bind_udp, in_use_message, port_is_bound
+
+    u = parse_url(url)
+    if u.kind == "udpin":
+        return bind_udp(u.host, u.port, u.text)
+    if u.kind == "tcpin" and port_is_bound("tcp", u.port):
+        raise PortInUse(in_use_message("tcp", u.host, u.port, u.text))
+    return None
 
 
-def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | None]:
+def _fly(link, url: str, args, log_dir: Path, plan, view=None) -> tuple[dict | None, Exception | None, str | None]:
+    """Fly ``plan`` over an open ``link`` (rows also to the live ``view``, if any); the summary
+    (from memory: also when it could not be written), the flight's error, and a line saying where
+    the summary went if not to ``log_dir``."""
     from offboard_fxt.errors import FlightError
     from offboard_fxt.runtime.flight import Flight
+    from offboard_fxt.runtime.flightlog import summary_text
+    from offboard_fxt.runtime.rundir import keep_summary
 
     if not args.quiet:
         print(f"waiting for an autopilot heartbeat on {url} (up to {plan.runtime.connect_timeout_s:g} s)",
               file=sys.stderr, flush=True)
-    link = _make_link(url, args.backend, getattr(args, "signing_key", None))
     status = StatusLine(args.quiet)
-    flight = Flight(link, plan, log_dir, status=status)
+    flight = Flight(link, plan, log_dir, status=status, log_listeners=[view] if view else [])
     err = None
     try:
         flight.run()
@@ -189,36 +247,56 @@ def _fly(url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | 
         err = exc  # raised again by the command after the table, with its exit code
     finally:
         status.end()
-    summary_path = log_dir / "summary.json"
-    import json
-
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
-    return summary, err
+        if flight.log is not None:
+            flight.log.wait_mcap()  # written after the flight, from its CSV
+    summary, note = flight.last_summary, None
+    if summary is not None and flight.log is not None and flight.log.summary_error is not None:
+        note = keep_summary(summary_text(summary), flight.log.summary_path)
+    return summary, err, note
 
 
 def _written(out: Path, figures: list) -> str:
     """What the run wrote, for the last line (only files that exist; empty if none)."""
-    parts = [f"{label}: {out / name}" for label, name in (("log", "flight.csv"), ("summary", "summary.json"))
+    parts = [f"{label}: {out / name}" for label, name in (("log", "flight.csv"), ("mcap", "flight.mcap"),
+                                                           ("summary", "summary.json"))
              if (out / name).exists()]
     if figures:
         parts.append(f"figures: {len(figures)} in {out / 'figures'}")
     return "  ".join(parts)
 
 
+def _report(summary: dict | None, title: str, out: Path, figures: list, note: str | None) -> None:
+    """The metrics table, what was written, and where a summary went that could not go to ``out``."""
+    if summary:
+        print_summary(summary, title)
+    written = _written(out, figures)
+    if written:
+        print(written)
+    if note:
+        print(f"offboard-fxt: {note}", file=sys.stderr)
+
+
 # --------------------------------------------------------------------------- commands
 def cmd_fly(args) -> int:
     """``offboard-fxt fly URL --mission FILE``."""
     from offboard_fxt.link.urls import parse_url, resolve_host
+    from offboard_fxt.runtime.rundir import RunDir
 
     resolve_host(parse_url(args.url))  # a bad URL or host is one line before anything starts
-    plan = _load_plan(args)
-    log_dir = _run_dir(args.log, "fly")
-    summary, err = _fly(args.url, args, log_dir, plan)
-    if summary:
-        print_summary(summary, "fly")
-    written = _written(log_dir, [])
-    if written:
-        print(written)
+    sock = reserve_port(args.url)  # a held port is refused before anything else loads
+    link = None
+    try:
+        plan = _load_plan(args)  # bad input: refused before a folder is made
+        with RunDir.claim(args.log, "fly", option="--log") as run:
+            with _live_view(args, plan) as view:
+                link = _make_link(args.url, args.backend, getattr(args, "signing_key", None), sock)
+                summary, err, note = _fly(link, args.url, args, run.path, plan, view)
+            _report(summary, "fly", run.path, [], note)
+    finally:
+        if link is not None:
+            link.close()
+        elif sock is not None:
+            sock.close()
     if err:
         raise err
     return 0
@@ -227,6 +305,7 @@ def cmd_fly(args) -> int:
 def cmd_demo(args) -> int:
     """``offboard-fxt demo``: sitl-plant subprocess + the paper helix + table + figures."""
     from offboard_fxt.outputs import check_output_dir
+    from offboard_fxt.runtime.rundir import RunDir
     from sitl_plant.impairments import parse_outage
     from sitl_plant.vehicle import parse_disturbance
 
@@ -237,20 +316,32 @@ def cmd_demo(args) -> int:
     if args.outage:
         parse_outage(args.outage)
     plan = _load_plan(args)  # a bad mission is an error before the plant starts
-    out = _run_dir(args.out, "demo")
-    created = not out.exists()
-    try:
-        return _demo(args, plan, out)
-    finally:
-        if created and not (out / "flight.csv").exists():
-            shutil.rmtree(out, ignore_errors=True)  # nothing was flown: leave no empty run folder
+    with RunDir.claim(args.out, "demo", option="--out") as run:  # nothing flown: no folder left
+        with _live_view(args, plan) as view:  # a missing SDK or a taken port: before the plant starts
+            return _demo(args, plan, run.path, view)
 
 
-def _demo(args, plan, out: Path) -> int:
+@contextlib.contextmanager
+def _live_view(args, plan):
+    """The ``--foxglove`` live view while the flight lasts (None without the option)."""
+    from offboard_fxt.runtime import live
+
+    view = live.from_args(args, plan)
+    if view is None:
+        yield None
+        return
+    print(f"Foxglove live view: {view.url}", file=sys.stderr, flush=True)
+    with view:
+        yield view
+
+
+def _demo(args, plan, out: Path, view=None) -> int:
     from offboard_fxt.runtime.plant_process import PlantProcess, free_port
     from offboard_fxt.runtime.plot import plot_log
 
     port, plant_port = free_port(), free_port()
+    url = f"udpin://127.0.0.1:{port}"
+    link = _make_link(url, args.backend, None)  # the runtime's port is ours before the plant starts
     plant_args = ["--speed", str(args.speed), "--autopilot", args.autopilot,
                   "--disturbance", args.disturbance, "--latency-ms", str(args.latency_ms),
                   "--jitter-ms", str(args.jitter_ms), "--loss", str(args.loss)]
@@ -265,9 +356,12 @@ def _demo(args, plan, out: Path) -> int:
     # PX4 SITL addressing: the plant binds its own port and sends to ours until we answer
     plant = PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", plant_args + ["--quiet"],
                          log_file=out / "plant.log")
-    with plant:  # waits until the plant is up; its own error, if it exits, is the message
-        summary, err = _fly(f"udpin://127.0.0.1:{port}", args, out, plan)
-        died = plant.exited_early()
+    try:
+        with plant:  # waits until the plant is up; its own error, if it exits, is the message
+            summary, err, note = _fly(link, url, args, out, plan, view)
+            died = plant.exited_early()
+    finally:
+        link.close()
     if died:
         print(f"offboard-fxt: {died}", file=sys.stderr)
     figs = []
@@ -276,11 +370,11 @@ def _demo(args, plan, out: Path) -> int:
             figs = plot_log(out, out / "figures")
         except UserError as exc:
             print(f"offboard-fxt: figures skipped: {exc}", file=sys.stderr)
-    if summary:
-        print_summary(summary, "demo")
-    written = _written(out, figs)
-    if written:
-        print(written)
+        except OSError as exc:
+            # a full disk cuts a figure short: none rather than a broken set
+            shutil.rmtree(out / "figures", ignore_errors=True)
+            print(f"offboard-fxt: figures skipped: {exc.strerror or exc}", file=sys.stderr)
+    _report(summary, "demo", out, figs, note)
     if err:
         raise err
     return 0
@@ -323,6 +417,9 @@ def _common(p, mission_required: bool) -> None:
                    help="fly as this vehicle instead of the mission's: a bundled vehicle (x500, "
                         "sih_quadx, arducopter_quad) or the vehicle.yaml of offboard-fxt identify "
                         "(gains: auto follow it; demo: default the --airframe)")
+    from offboard_fxt.runtime import live
+
+    live.add_arguments(p)
 
 
 def register(subparsers) -> None:
@@ -366,6 +463,6 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("plot", help="figures of a flight log",
                               description="Draw the tracking, error, observer, command, attitude, "
                                           "link and phase figures of a flight log (PNG).")
-    p.add_argument("log", help="flight.csv or its directory")
+    p.add_argument("log", help="flight.csv, flight.mcap or their directory")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=cmd_plot)

@@ -26,7 +26,7 @@ from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
 from offboard_fxt.control.robust import LiftoffDetector, TouchdownDetector
 from offboard_fxt.control.step import ControlStep, StepConfig, StepOutput
-from offboard_fxt.errors import FlightError, FlightInterrupted
+from offboard_fxt.errors import FlightCrashed, FlightError, FlightInterrupted
 from offboard_fxt.link.base import RESULT_TIMEOUT, CommandHandle
 from offboard_fxt.link.setpoint import (
     AttitudeSetpoint,
@@ -37,10 +37,11 @@ from offboard_fxt.link.setpoint import (
 from offboard_fxt.link.telemetry import LANDED_ON_GROUND, StateSample
 from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
+from offboard_fxt.runtime.crash import Crash, CrashMonitor
 from offboard_fxt.runtime.flightlog import FlightLog
 from offboard_fxt.runtime.phases import Event, Phase, PhaseMachine, phase_for_segment, segment_event
 from offboard_fxt.runtime.recorder import FlightRecorder
-from offboard_fxt.runtime.supervisor import Fault, Supervisor
+from offboard_fxt.runtime.supervisor import Fault, Supervisor, tilt_of
 from offboard_fxt.types import Reference, VehicleState
 
 _log = logging.getLogger(__name__)
@@ -126,11 +127,14 @@ class Flight:
     clock : callable () -> float, optional
         Wall clock [s]; the link must stamp received messages with the same clock. Default
         :func:`time.monotonic`; tests pass a fake one to make timing exact.
+    log_listeners : sequence of callable (dict) -> None, optional
+        Receive every log row after it is written (the live view); each must return at once.
     """
 
     def __init__(self, link, plan: FlightPlan, log_dir: Path, status: Callable[[str], None] | None = None,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, log_listeners=()):
         self.clock = clock
+        self.log_listeners = tuple(log_listeners)
         self.link = link
         self.plan = plan
         self.cfg = plan.runtime
@@ -164,12 +168,19 @@ class Flight:
         self._disarm_sent = False
         self._last_retry_wall = -math.inf
         self._on_ground_since = math.nan
+        self.crash_monitor = CrashMonitor()
+        self.crash: Crash | None = None
+        self._texts_seen = 0
         self.rec = FlightRecorder(self.cfg.settle_band_m)
         # the recorder's lists, under the names readers of a Flight already use
         self.compute_s = self.rec.compute_s
         self.ages_s = self.rec.ages_s
         self.sent_times_vehicle = self.rec.sent_times_vehicle
         self.log: FlightLog | None = None
+        self._log_lost: str | None = None  # why the flight log stopped, once it has
+        self.last_summary: dict | None = None
+        """The summary of the flight :meth:`run` flew, kept in memory (also when it could not be
+        written next to the log)."""
 
     # ------------------------------------------------------------------ signals
     def _on_signal(self, signum, frame) -> None:
@@ -256,7 +267,7 @@ class Flight:
             except FlightError as exc:
                 self._fail(str(exc))
                 raise
-            self.log = FlightLog(self.log_dir, self._header())
+            self.log = FlightLog(self.log_dir, self._header(), listeners=self.log_listeners)
             self.link.prepare(self.cfg.prepare_timeout_s)
             self._go(Event.HEARTBEAT, f"{self.link.dialect.name} sys {self.link.target_system}")
             while not self.sm.finished:
@@ -270,13 +281,20 @@ class Flight:
             if old is not None:
                 signal.signal(signal.SIGINT, old[0])
                 signal.signal(signal.SIGTERM, old[1])
-            summary = self.summary()
             if self.log is not None:
-                self.log.close()
+                self.log.close(wait_mcap=False)  # flight.mcap is written from the CSV after the flight
+                self._note_log_lost()  # a failed last flush is a lost log too
+            summary = self.last_summary = self.summary()
+            if self.log is not None:
                 self.log.write_summary(summary)
-            self.link.close()
+            try:
+                self.link.close()
+            except Exception as exc:  # noqa: BLE001 - the flight is over; its result matters
+                _log.warning("closing the link: %s: %s", type(exc).__name__, exc)
         if self._signum is not None:
             raise FlightInterrupted(self.error or "interrupted", self._signum)
+        if self.crash is not None:
+            raise FlightCrashed(self.error or self.crash.message)
         if self.error:
             raise FlightError(self.error)
         return summary
@@ -426,6 +444,7 @@ class Flight:
                 self.rec.step(st.t_s, float(np.linalg.norm(err)), self.sm.phase.value,
                               self.plan.thrust.implied_hover_thrust(float(out.diagnostics.dhat[2])),
                               kind, float(err[2]))
+                self.rec.observer(*self.step.observer_at_bound())
         # logging work comes after the setpoint has gone out
         row.update(x_m=rel[0], y_m=rel[1], z_m=rel[2], vx_m_s=st.vel_enu_m_s[0],
                    vy_m_s=st.vel_enu_m_s[1], vz_m_s=st.vel_enu_m_s[2])
@@ -433,7 +452,8 @@ class Flight:
         row.update(roll_rad=r, pitch_rad=p, yaw_rad=y)
         self.ages_s.append(age)
         rtt = self.link.stats.rtt_s
-        row.update(state_age_ms=age * 1e3, rtt_ms=(rtt[-1] * 1e3 if rtt else math.nan))
+        row.update(state_age_ms=age * 1e3, rtt_ms=(rtt[-1] * 1e3 if rtt else math.nan),
+                   mode=tel.mode_name())
         if self.log is not None:
             self.log.row(row)
 
@@ -498,15 +518,77 @@ class Flight:
         tel = self.link.telemetry
         if tel is None or self.sm.finished:
             return None
+        closed = getattr(self.link, "closed_reason", None)
         seen = [w for w in (tel.last_heartbeat_wall_s, tel.latest.wall_s if tel.latest else math.nan)
                 if math.isfinite(w)]
         silent_s = self.clock() - max(seen) if seen else 0.0
-        if silent_s <= self.cfg.link_lost_s:
+        if closed:
+            # a closed connection carries nothing more: no reason to wait out link_lost_s
+            why = closed
+        elif silent_s <= self.cfg.link_lost_s:
             return None
+        else:
+            why = f"nothing from the vehicle for {silent_s:.1f} s"
         before = f"{self.fault.message}; " if self.fault is not None else ""
-        return (f"{before}link lost in {self.sm.phase.value}: nothing from the vehicle for {silent_s:.1f} s "
+        return (f"{before}link lost in {self.sm.phase.value}: {why} "
                 f"(last seen in {tel.mode_name()}, {'armed' if tel.armed else 'disarmed'}); "
                 "stopped, the autopilot has control")
+
+    def _note_log_lost(self) -> None:
+        """Once the flight log has stopped (disk full, file too large, directory gone), the flight
+        cannot succeed: the result names the log, whatever the flight did besides."""
+        if self.log is None or self.log.error is None:
+            return
+        if self._log_lost is None:
+            self._log_lost = self.log.error
+        if self.error is not None and self._log_lost not in self.error:
+            self.error = f"{self.error}; {self._log_lost}"
+        elif self.error is None and self.sm.finished:
+            self.error = self._log_lost
+
+    def _check_log(self) -> bool:
+        """End the flight when its log is lost: land if airborne, stop if not armed yet.
+
+        Returns
+        -------
+        bool
+            True when the loss was acted on in this tick.
+        """
+        if self.log is None or self.log.error is None or self._log_lost is not None:
+            return False
+        self._log_lost = self.log.error
+        tel = self.link.telemetry
+        if self.sm.flying or (self.sm.phase == Phase.ARMING and tel.armed):
+            self._land(f"{self._log_lost}: landing")
+            return True
+        if self.sm.phase in (Phase.WAIT_READY, Phase.STREAMING, Phase.OFFBOARD, Phase.ARMING):
+            self.streaming = False
+            self._fail(f"{self._log_lost}; the vehicle was not armed")
+            return True
+        return False  # already holding or landing: that goes on, the result names the log
+
+    def _check_crash(self) -> bool:
+        """Feed the crash monitor what the vehicle reports (after the mission started); on a
+        crash stop streaming, cut the motors and end the flight as crashed."""
+        tel = self.link.telemetry
+        if self.step is None or self.sm.finished or tel.latest is None:
+            return False
+        n = tel.statustexts_received
+        new = list(tel.statustext)[-(n - self._texts_seen):] if n > self._texts_seen else []
+        self._texts_seen = n
+        st = tel.latest.state
+        # a disarm while our controller flies is a crash; in the autopilot's landing it is the end
+        crash = self.crash_monitor.update(st.t_s, tilt_of(st.q_wxyz), float(st.pos_enu_m[2] - self.origin[2]),
+                                          tel.armed, new, flying=self.sm.flying)
+        if crash is None:
+            return False
+        self.crash = crash
+        self.streaming = False
+        if tel.armed:
+            self.link.arm(False, force=True)  # down on the ground: the motors must stop
+        _log.warning("crash in %s (%s): %s", self.sm.phase.value, crash.source, crash.message)
+        self._fail(crash.message)
+        return True
 
     def _supervise(self) -> None:
         tel = self.link.telemetry
@@ -514,6 +596,8 @@ class Flight:
         if lost is not None:
             self.streaming = False
             self._fail(lost)
+            return
+        if self._check_log() or self._check_crash():
             return
         if self._hold_stop_requested and self.sm.phase not in (Phase.FAILED, Phase.DONE):
             if self.fault is None or self.fault.kind != "interrupt":
@@ -668,6 +752,8 @@ class Flight:
                 self._fail(f"{self.fault.message}; landed and disarmed")
             elif self._signum is not None:
                 self._fail(f"interrupted by {signal.Signals(self._signum).name}: landed and disarmed")
+            elif self._log_lost is not None:
+                self._fail(f"{self._log_lost}; landed and disarmed")
             else:
                 self._go(Event.DISARMED, "disarmed")
             return
@@ -753,8 +839,10 @@ class Flight:
                 **self.rec.link_section(tel, self.link.stats, wall - self.sm.history[0].t_wall_s),
                 "saturated_ticks": self.step.saturated_ticks if self.step is not None else 0}
         out = {
-            "ok": self.error is None and self._signum is None,
-            "result": ("interrupted" if self._signum is not None else "ok" if self.error is None else "failed"),
+            "ok": self.error is None and self._signum is None and self.crash is None,
+            "result": ("interrupted" if self._signum is not None else "crashed" if self.crash is not None
+                       else "ok" if self.error is None else "failed"),
+            "crash": vars(self.crash) if self.crash is not None else None,
             "interrupted_by": signal.Signals(self._signum).name if self._signum is not None else None,
             "error": self.error,
             "mission": self.plan.name,

@@ -3,7 +3,9 @@ a JSON summary.
 
 ``flight.csv`` is a plain CSV (one header row, then one row per tick; empty cell = no value), so
 any CSV reader gets every column (``pandas.read_csv("flight.csv")``). ``flight.meta.json`` holds
-the configuration, the column list and the frame conventions. Every JSON file is strict JSON:
+the configuration, the column list and the frame conventions. ``flight.mcap``, written from the
+CSV when the log closes, holds the same rows for Foxglove and PlotJuggler
+(:mod:`offboard_fxt.runtime.mcaplog`). Every JSON file is strict JSON:
 a value that is not finite is written as ``null``. Read a log with :func:`read_log` (which also
 reads logs of earlier versions, whose configuration was in ``#`` lines at the top of the CSV).
 """
@@ -14,11 +16,14 @@ import csv
 import json
 import logging
 import math
+import os
+import threading
 from pathlib import Path
 
 import numpy as np
 
 from offboard_fxt.errors import UserError
+from offboard_fxt.runtime.rundir import write_atomic
 
 _log = logging.getLogger(__name__)
 
@@ -87,19 +92,29 @@ class FlightLog:
         Output directory (created).
     config : dict
         Effective configuration written into the header.
+    listeners : sequence of callable (dict) -> None, optional
+        Each receives every row as it is logged (the live view); a listener must return at once
+        and never raise.
     """
 
-    def __init__(self, directory: Path, config: dict) -> None:
+    def __init__(self, directory: Path, config: dict, listeners=()) -> None:
+        from offboard_fxt.runtime.mcaplog import MCAP_NAME
+
         self.dir = Path(directory)
         self.csv_path = self.dir / "flight.csv"
         self.meta_path = self.dir / META_NAME
         self.summary_path = self.dir / "summary.json"
+        self.mcap_path = self.dir / MCAP_NAME
         self.error: str | None = None
-        """Why logging stopped (a write failed: disk full, file too large...), else None."""
+        """Why logging stopped (a write failed: disk full, file too large...; the file was
+        deleted), else None."""
+        self.summary_error: str | None = None
+        """Why the summary could not be written, else None."""
+        self.listeners = tuple(listeners)
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
             meta = {**LOG_FORMAT, "columns": list(COLUMNS), "config": config}
-            self.meta_path.write_text(dumps_strict(meta, indent=1, sort_keys=True) + "\n")
+            write_atomic(self.meta_path, dumps_strict(meta, indent=1, sort_keys=True) + "\n")
             self._f = self.csv_path.open("w", newline="")
             self._w = csv.writer(self._f)
             self._w.writerow(COLUMNS)
@@ -107,15 +122,22 @@ class FlightLog:
             # before take-off: refuse to fly without a log rather than fly blind
             raise UserError(f"flight log {self.dir}: cannot write ({exc.strerror or exc})") from None
         self.rows = 0
+        self._modes: list[tuple[int, str]] = []  # (row, the autopilot's mode) at each change
+        self._mcap_thread: threading.Thread | None = None
 
-    def _failed(self, exc: OSError) -> None:
+    def _failed(self, exc: OSError | str) -> None:
         # in flight a log failure must not stop the control loop: stop logging, tell the user once
+        # (the runtime then ends the flight)
         if self.error is None:
-            self.error = f"flight log {self.csv_path}: write failed ({exc.strerror or exc}); logging stopped"
+            why = exc if isinstance(exc, str) else f"write failed ({exc.strerror or exc})"
+            self.error = f"flight log {self.csv_path}: {why}; logging stopped"
             _log.warning("%s", self.error)
 
     def row(self, values: dict) -> None:
-        """Append one tick (missing columns are written empty); after a write error, nothing."""
+        """Append one tick (missing columns are written empty) to ``flight.csv`` and
+        hand it to the listeners; after a write error, only the listeners."""
+        for listener in self.listeners:
+            listener(values)
         if self.error is not None:
             return
         try:
@@ -123,30 +145,74 @@ class FlightLog:
             self.rows += 1
             if self.rows % 50 == 0:
                 self._f.flush()
+                if os.fstat(self._f.fileno()).st_nlink == 0:
+                    # writes into a deleted file succeed and are lost with it
+                    self._failed("the file was deleted")
         except OSError as exc:
             self._failed(exc)
+            return
+        mode = values.get("mode")
+        if mode is not None and (not self._modes or self._modes[-1][1] != mode):
+            self._modes.append((self.rows - 1, mode))
 
-    def close(self) -> None:
-        """Flush and close the CSV (idempotent; a failing flush is reported, not raised)."""
-        if not self._f.closed:
-            try:
-                self._f.flush()
-            except OSError as exc:
-                self._failed(exc)
-            try:
-                self._f.close()
-            except OSError:
-                pass  # the buffer that could not be flushed is already reported
+    def close(self, wait_mcap: bool = True) -> None:
+        """Flush and close the CSV, then write ``flight.mcap`` from it (idempotent; a failure is
+        reported, not raised: the CSV is the log that must not be lost).
 
-    def write_summary(self, summary: dict) -> Path:
-        """Write the JSON summary next to the CSV; return its path (removed if the write fails,
-        so no truncated JSON is left behind)."""
+        Parameters
+        ----------
+        wait_mcap : bool
+            Wait for the MCAP file. False writes it in a thread of its own and returns at once
+            (the flight's end is not held up by it); :meth:`wait_mcap` waits for it, and the
+            interpreter does not exit before it is written.
+        """
+        if self._f.closed:
+            if wait_mcap:
+                self.wait_mcap()
+            return
         try:
-            self.summary_path.write_text(dumps_strict(summary, indent=2) + "\n")
+            self._f.flush()
         except OSError as exc:
             self._failed(exc)
-            self.summary_path.unlink(missing_ok=True)
+        try:
+            self._f.close()
+        except OSError:
+            pass  # the buffer that could not be flushed is already reported
+        if self.error is None:
+            self._mcap_thread = threading.Thread(target=self._write_mcap, name="flight-mcap")
+            self._mcap_thread.start()
+            if wait_mcap:
+                self.wait_mcap()
+
+    def _write_mcap(self) -> None:
+        from offboard_fxt.runtime.mcaplog import write_mcap
+
+        try:
+            write_mcap(self.csv_path, self.mcap_path, self._modes)
+        except Exception as exc:  # a viewer's copy: never an error of the flight
+            _log.warning("flight log %s: not written (%s); the CSV is complete", self.mcap_path, exc)
+
+    def wait_mcap(self, timeout_s: float | None = None) -> bool:
+        """Wait until ``flight.mcap`` is written (after :meth:`close`); True when it exists."""
+        if self._mcap_thread is not None:
+            self._mcap_thread.join(timeout_s)
+        return self.mcap_path.exists()
+
+    def write_summary(self, summary: dict) -> Path | None:
+        """Write the JSON summary next to the CSV, whole (:func:`write_atomic`); return its path,
+        or None when it could not be written (:attr:`summary_error` says why)."""
+        try:
+            write_atomic(self.summary_path, summary_text(summary))
+        except OSError as exc:
+            self.summary_error = f"{self.summary_path}: {exc.strerror or exc}"
+            _log.info("summary not written: %s", self.summary_error)
+            return None
         return self.summary_path
+
+
+def summary_text(summary: dict) -> str:
+    """The summary as the strict JSON text of ``summary.json``."""
+    return dumps_strict(summary, indent=2) + "\n"
 
 
 def _fmt(v):
@@ -173,18 +239,23 @@ def read_log(path) -> tuple[dict, dict[str, np.ndarray]]:
     Parameters
     ----------
     path : str or Path
-        ``flight.csv`` or the directory holding it.
+        ``flight.csv``, ``flight.mcap`` or the directory holding them (the CSV if both).
 
     Returns
     -------
     config : dict
-        The configuration (from ``flight.meta.json``, or an older log's ``# config:`` line).
+        The configuration (from ``flight.meta.json``, or an older log's ``# config:`` line, or
+        the MCAP file's metadata).
     columns : dict of str -> ndarray
         Numeric columns as float arrays (empty cells NaN); ``phase`` and ``segment`` as strings.
     """
     p = Path(path)
     if p.is_dir():
-        p = p / "flight.csv"
+        p = p / "flight.csv" if (p / "flight.csv").exists() or not (p / "flight.mcap").exists() else p / "flight.mcap"
+    if p.suffix == ".mcap":
+        from offboard_fxt.runtime.mcaplog import read_mcap
+
+        return read_mcap(p)
     config: dict = {}
     meta = p.with_name(p.stem + ".meta.json")  # flight.csv -> flight.meta.json
     if meta.exists():

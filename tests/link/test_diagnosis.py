@@ -101,13 +101,16 @@ def test_a_3_s_latency_reads_as_no_answer_with_the_round_trip_not_as_a_refusal(t
                          ["--latency-ms", "3000", "--ready-after", "0.5", "--quiet"],
                          log_file=tmp_path / "plant.log")
     plan = plan_from_mission(load_mission(str(HOP)), RuntimeConfig())
-    with plant:
-        link = PymavlinkLink(f"udpin://127.0.0.1:{port}")
-        flight = Flight(link, plan, tmp_path / "log")
-        # WHEN flown THEN the OFFBOARD request is unanswered, and the error says the vehicle did
-        # not answer (not that it refused) and why: no TIMESYNC answer for seconds
-        with pytest.raises(FlightError) as exc:
-            flight.run()
+    link = PymavlinkLink(f"udpin://127.0.0.1:{port}")  # the runtime's port, before the plant
+    try:
+        with plant:
+            flight = Flight(link, plan, tmp_path / "log")
+            # WHEN flown THEN the OFFBOARD request is unanswered, and the error says the vehicle
+            # did not answer (not that it refused) and why: no TIMESYNC answer for seconds
+            with pytest.raises(FlightError) as exc:
+                flight.run()
+    finally:
+        link.close()
     msg = str(exc.value)
     assert "did not answer OFFBOARD" in msg and "refused" not in msg, msg
     assert "no TIMESYNC answer in" in msg and "not armed" in msg, msg

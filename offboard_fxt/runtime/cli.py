@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import shutil
 import sys
@@ -72,7 +73,9 @@ def _with_link(ln: dict) -> str:
 
 
 def _result_text(summary: dict) -> str:
-    """``OK``, ``INTERRUPTED by SIGINT: ...`` or ``FAILED: ...``."""
+    """``OK``, ``INTERRUPTED by SIGINT: ...``, ``CRASHED: ...`` or ``FAILED: ...``."""
+    if summary.get("result") == "crashed":
+        return f"CRASHED: {summary['error'].removeprefix('crashed: ')}"
     if summary.get("result") == "interrupted":
         sig = summary.get("interrupted_by")
         return f"INTERRUPTED ({sig}): {summary['error'].removeprefix(f'interrupted by {sig}: ')}"
@@ -119,9 +122,35 @@ def print_summary(summary: dict, title: str = "flight") -> None:
         ("plant speed factor", _fmt(ln["speed_factor"])),
         ("saturated ticks", str(ln["saturated_ticks"])),
     ]
+    obs = summary.get("observer")
+    if obs:
+        rows.append(("observer at its bound / z estimate at its clip (ticks)",
+                     f"{obs['at_bound_ticks']} / {obs['z_estimate_at_clip_ticks']}"))
     for k, v in rows:
         tab.add_row(Text(k), Text(v))
     Console(stderr=False).print(tab)
+    warning = observer_warning(summary)
+    if warning:
+        Console(stderr=True).print(f"[yellow]warning: {warning}[/yellow]")
+
+
+OBSERVER_CLIP_WARN_FRACTION = 0.1
+"""Share of control ticks with the vertical estimate at its clip above which ``fly``/``demo`` warn."""
+
+
+def observer_warning(summary: dict) -> str | None:
+    """One line when the observer's vertical estimate sat at its clip on more than
+    :data:`OBSERVER_CLIP_WARN_FRACTION` of the control ticks: the hover thrust the flight assumed is
+    further off than the observer may absorb (else None)."""
+    obs = summary.get("observer") or {}
+    n, z = obs.get("ticks", 0), obs.get("z_estimate_at_clip_ticks", 0)
+    if not n or z <= OBSERVER_CLIP_WARN_FRACTION * n:
+        return None
+    hv = summary.get("hover_thrust", {})
+    return (f"the observer's vertical estimate sat at its clip on {100.0 * z / n:.0f} % of the "
+            f"control ticks: the hover thrust {_fmt(hv.get('configured'))} is off by more than the "
+            f"observer absorbs (it implies at least {_fmt(hv.get('implied_by_observer'))}); measure "
+            "it (offboard-fxt identify) or pass --hover-thrust")
 
 
 def _load_plan(args):
@@ -197,9 +226,10 @@ def reserve_port(url: str):
     return None
 
 
-def _fly(link, url: str, args, log_dir: Path, plan) -> tuple[dict | None, Exception | None, str | None]:
-    """Fly ``plan`` over an open ``link``; the summary (from memory: also when it could not be
-    written), the flight's error, and a line saying where the summary went if not to ``log_dir``."""
+def _fly(link, url: str, args, log_dir: Path, plan, view=None) -> tuple[dict | None, Exception | None, str | None]:
+    """Fly ``plan`` over an open ``link`` (rows also to the live ``view``, if any); the summary
+    (from memory: also when it could not be written), the flight's error, and a line saying where
+    the summary went if not to ``log_dir``."""
     from offboard_fxt.errors import FlightError
     from offboard_fxt.runtime.flight import Flight
     from offboard_fxt.runtime.flightlog import summary_text
@@ -209,7 +239,7 @@ def _fly(link, url: str, args, log_dir: Path, plan) -> tuple[dict | None, Except
         print(f"waiting for an autopilot heartbeat on {url} (up to {plan.runtime.connect_timeout_s:g} s)",
               file=sys.stderr, flush=True)
     status = StatusLine(args.quiet)
-    flight = Flight(link, plan, log_dir, status=status)
+    flight = Flight(link, plan, log_dir, status=status, log_listeners=[view] if view else [])
     err = None
     try:
         flight.run()
@@ -217,6 +247,8 @@ def _fly(link, url: str, args, log_dir: Path, plan) -> tuple[dict | None, Except
         err = exc  # raised again by the command after the table, with its exit code
     finally:
         status.end()
+        if flight.log is not None:
+            flight.log.wait_mcap()  # written after the flight, from its CSV
     summary, note = flight.last_summary, None
     if summary is not None and flight.log is not None and flight.log.summary_error is not None:
         note = keep_summary(summary_text(summary), flight.log.summary_path)
@@ -225,7 +257,8 @@ def _fly(link, url: str, args, log_dir: Path, plan) -> tuple[dict | None, Except
 
 def _written(out: Path, figures: list) -> str:
     """What the run wrote, for the last line (only files that exist; empty if none)."""
-    parts = [f"{label}: {out / name}" for label, name in (("log", "flight.csv"), ("summary", "summary.json"))
+    parts = [f"{label}: {out / name}" for label, name in (("log", "flight.csv"), ("mcap", "flight.mcap"),
+                                                           ("summary", "summary.json"))
              if (out / name).exists()]
     if figures:
         parts.append(f"figures: {len(figures)} in {out / 'figures'}")
@@ -255,8 +288,9 @@ def cmd_fly(args) -> int:
     try:
         plan = _load_plan(args)  # bad input: refused before a folder is made
         with RunDir.claim(args.log, "fly", option="--log") as run:
-            link = _make_link(args.url, args.backend, getattr(args, "signing_key", None), sock)
-            summary, err, note = _fly(link, args.url, args, run.path, plan)
+            with _live_view(args, plan) as view:
+                link = _make_link(args.url, args.backend, getattr(args, "signing_key", None), sock)
+                summary, err, note = _fly(link, args.url, args, run.path, plan, view)
             _report(summary, "fly", run.path, [], note)
     finally:
         if link is not None:
@@ -272,17 +306,36 @@ def cmd_demo(args) -> int:
     """``offboard-fxt demo``: sitl-plant subprocess + the paper helix + table + figures."""
     from offboard_fxt.outputs import check_output_dir
     from offboard_fxt.runtime.rundir import RunDir
+    from sitl_plant.impairments import parse_outage
     from sitl_plant.vehicle import parse_disturbance
 
     if args.out:
         check_output_dir(args.out)  # before the plant starts, not after the flight
-    parse_disturbance(args.disturbance)  # the plant's own refusal, before it is started
+    # the plant's own refusals of its options, in one line before it is started
+    parse_disturbance(args.disturbance)
+    if args.outage:
+        parse_outage(args.outage)
     plan = _load_plan(args)  # a bad mission is an error before the plant starts
     with RunDir.claim(args.out, "demo", option="--out") as run:  # nothing flown: no folder left
-        return _demo(args, plan, run.path)
+        with _live_view(args, plan) as view:  # a missing SDK or a taken port: before the plant starts
+            return _demo(args, plan, run.path, view)
 
 
-def _demo(args, plan, out: Path) -> int:
+@contextlib.contextmanager
+def _live_view(args, plan):
+    """The ``--foxglove`` live view while the flight lasts (None without the option)."""
+    from offboard_fxt.runtime import live
+
+    view = live.from_args(args, plan)
+    if view is None:
+        yield None
+        return
+    print(f"Foxglove live view: {view.url}", file=sys.stderr, flush=True)
+    with view:
+        yield view
+
+
+def _demo(args, plan, out: Path, view=None) -> int:
     from offboard_fxt.runtime.plant_process import PlantProcess, free_port
     from offboard_fxt.runtime.plot import plot_log
 
@@ -305,7 +358,7 @@ def _demo(args, plan, out: Path) -> int:
                          log_file=out / "plant.log")
     try:
         with plant:  # waits until the plant is up; its own error, if it exits, is the message
-            summary, err, note = _fly(link, url, args, out, plan)
+            summary, err, note = _fly(link, url, args, out, plan, view)
             died = plant.exited_early()
     finally:
         link.close()
@@ -364,6 +417,9 @@ def _common(p, mission_required: bool) -> None:
                    help="fly as this vehicle instead of the mission's: a bundled vehicle (x500, "
                         "sih_quadx, arducopter_quad) or the vehicle.yaml of offboard-fxt identify "
                         "(gains: auto follow it; demo: default the --airframe)")
+    from offboard_fxt.runtime import live
+
+    live.add_arguments(p)
 
 
 def register(subparsers) -> None:
@@ -407,6 +463,6 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("plot", help="figures of a flight log",
                               description="Draw the tracking, error, observer, command, attitude, "
                                           "link and phase figures of a flight log (PNG).")
-    p.add_argument("log", help="flight.csv or its directory")
+    p.add_argument("log", help="flight.csv, flight.mcap or their directory")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=cmd_plot)

@@ -461,6 +461,9 @@ def warm_up() -> None:
                  np.zeros((N_CONTACTS, 3)), np.zeros((N_CONTACTS, 3)))
     rate_update(np.zeros(3), np.zeros(3), 2e-3, False, np.zeros(3), np.zeros((3, 5)), np.zeros(10), np.zeros(3))
     mixer_allocate(0.5, np.zeros(3), mix, 0.0, np.zeros(4), np.zeros(3))
+    # called only once armed: compiled at arming it would stall the plant for a second
+    attitude_rate_setpoint(np.array([1.0, 0.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0, 0.0]), 0.0,
+                           np.ones(7), np.zeros(3))
 
 
 @kernel

@@ -20,7 +20,8 @@ SPEED = 2.0
 applied up to 0.5 s late, seen in its own log), which the fits then have to leave out."""
 
 
-@pytest.mark.parametrize("airframe", ["x500", "sih_quadx"])
+# x500 in CI (35 s of real-time flight each); sih_quadx with -m slow
+@pytest.mark.parametrize("airframe", ["x500", pytest.param("sih_quadx", marks=pytest.mark.slow)])
 def test_identify_flight_recovers_the_airframe(airframe, tmp_path):
     """GIVEN sitl-plant at x2 flying ``airframe`` (sih_quadx with PX4 SIH's reporting model:
     0.021 m/s velocity noise, 14 ms estimate delay, 1.4 m/s^2 accelerometer noise)

@@ -55,7 +55,11 @@ def _winds(dt):
 
 @needs_rotorpy
 @pytest.mark.parametrize("vehicle", ["x500", "sih_quadx"])
-@pytest.mark.parametrize("wind", ["constant (3, 2, 0.5) m/s", "Dryden mean (3, 1, 0) sigma (1, 1, 0.5) m/s"])
+# the Dryden gusts on both vehicles are the longer cases: run with -m slow (scripts/fly_rotorpy.py
+# flies all five wind cases)
+@pytest.mark.parametrize("wind", ["constant (3, 2, 0.5) m/s",
+                                  pytest.param("Dryden mean (3, 1, 0) sigma (1, 1, 0.5) m/s",
+                                               marks=pytest.mark.slow)])
 def test_recommended_loop_tracks_the_spiral_in_wind_within_2_mm_and_a_third_of_se3(vehicle, wind):
     """GIVEN rotorpy's vehicle (x500-like, or rotorpy's PX4 SIH 1 kg set) on cmd_ctatt at 100 Hz
     and a wind WHEN FxtController (everything derived from the parameters) and rotorpy's SE(3)

@@ -184,6 +184,7 @@ def test_study_cli_rejects_bad_options_in_one_line(tmp_path):
     assert "nope" in r.stderr and "Traceback" not in r.stderr
 
 
+@pytest.mark.campaign
 def test_a_dask_scheduler_flies_the_study_as_this_process_does(tmp_path, tiny_study):
     distributed = pytest.importorskip("distributed")
     _, rows, _ = tiny_study

@@ -136,7 +136,44 @@ def _rerun(item) -> bool:
     return getattr(item, "originalname", item.name) in LOAD_SENSITIVE.get(rel, set())
 
 
+LONG_IN_CI: dict[str, set[str]] = {
+    "baselines/test_closed_loop.py": {"test_pid_integrator_removes_a_constant_horizontal_disturbance",
+                                      "test_pid_flies_a_step_without_overshooting_the_speed_limits"},
+    "identify/test_identify_flight.py": {"test_identify_flight_recovers_the_airframe"},
+    "plant/test_mavsdk.py": {"test_mavsdk_connects_arms_takes_off_flies_offboard_attitude_holds_lands_disarms"},
+    "faults/test_bad_input.py": {"test_hostile_bytes_to_the_runtime_during_a_flight_change_nothing",
+                                 "test_hostile_bytes_to_the_plant_change_nothing"},
+    "faults/test_process_faults.py": {"test_flight_log_cut_by_the_file_size_limit_lands_and_fails_with_the_summary_kept",
+                                      "test_full_disk_in_a_demo_skips_the_figures_and_keeps_the_summary",
+                                      "test_signal_in_flight_lands_and_disarms"},
+    "runtime/test_cli.py": {"test_fly_to_a_silent_port_says_what_it_waits_for_and_prints_only_what_exists"},
+    "runtime/test_run_folders.py": {"test_two_demos_given_one_out_folder_fly_once_and_refuse_once"},
+    "runtime/test_newuser.py": {"test_ctrl_c_typed_into_the_terminal_during_the_demo"},
+    "runtime/test_interrupts.py": {"test_sigterm_mid_mission_reports_interrupted_and_exits_143"},
+    "campaign/test_campaign.py": {"test_cli_campaign_subprocess_prints_table_and_writes_files"},
+    "faults/test_vehicle_faults.py": {"test_plant_restarted_mid_flight_runtime_stops_and_new_vehicle_is_never_armed",
+                                      "test_late_command_acks_still_fly_the_mission"},
+    "faults/test_link_faults.py": {"test_moderate_link_impairments_are_flown_through_to_landing[latency20ms-jitter5ms]",
+                                   "test_moderate_link_impairments_are_flown_through_to_landing[reordered-jitter10ms]",
+                                   "test_duplicated_packets_both_ways_are_harmless"},
+    "faults/test_data_faults.py": {"test_non_unit_quaternion_is_normalised_or_dropped_and_the_flight_goes_on[zero]"},
+    "faults/test_security.py": {"test_signed_flight_end_to_end_completes"},
+}
+"""Real-time flights of 10 s or more whose behaviour a shorter test in the default selection also
+covers (a sibling case, another signal, another backend's flight): marked ``slow`` so the default
+selection stays inside CI's 20 minutes on 2 cores; ``python -m pytest -m slow`` runs them."""
+
+
+def _long(item) -> bool:
+    rel = Path(str(item.path)).resolve().relative_to(_HERE).as_posix()
+    names = LONG_IN_CI.get(rel, set())
+    return item.name in names or getattr(item, "originalname", item.name) in names
+
+
+@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
     for item in items:
+        if _long(item):
+            item.add_marker(pytest.mark.slow)
         if _rerun(item):
             item.add_marker(pytest.mark.flaky(reruns=1, reruns_delay=1))

@@ -278,6 +278,14 @@ class DisturbanceLead:
         return d + (self.tau_s + max(0.0, extra_s)) * self._rate
 
 
+def _require_positive(criteria, what: str) -> None:
+    """Refuse a criteria dataclass with a field that is not a positive finite number."""
+    for f in dataclasses.fields(criteria):
+        v = getattr(criteria, f.name)
+        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
+            raise ValueError(f"{what}: {f.name} must be a positive number, got {v!r}")
+
+
 @dataclass(frozen=True)
 class LiftoffCriteria:
     """When a vehicle has really left the ground (architecture.md, "The ground is a phase").
@@ -333,10 +341,7 @@ class LiftoffCriteria:
     accel_tau_s: float = 0.5
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
-                raise ValueError(f"lift-off criteria: {f.name} must be a positive number, got {v!r}")
+        _require_positive(self, "lift-off criteria")
 
 
 class LiftoffDetector:
@@ -494,10 +499,7 @@ class TouchdownCriteria:
     descent_tau_s: float = 1.0
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
-                raise ValueError(f"touchdown criteria: {f.name} must be a positive number, got {v!r}")
+        _require_positive(self, "touchdown criteria")
 
 
 class TouchdownDetector:

@@ -13,7 +13,11 @@ This script:
    is fixed (``--tau``) and sigma fitted;
 3. fits the pull-back of the position towards the truth (``dp/dt = v - p / tau_p``, least
    squares over the pooled ground phases, z axis);
-4. prints what the logs show (largest height change, largest climb rate read on the ground) and
+4. fits the release after lift-off: per axis group (horizontal, vertical) the time constant of
+   ``e(t) = e(t_lift) exp(-(t - t_lift) / tau)`` for the estimate's error against the truth over
+   the 3 s after the true lift-off (least squares, pooled over the logs; the model of
+   ``ground_drift_release_tau_s``);
+5. prints what the logs show (largest height change, largest climb rate read on the ground) and
    the same
    statistics of the plant's ``sih_quadx`` estimate standing armed on the ground, over seeds.
 
@@ -106,6 +110,33 @@ def pullback_tau(logs: list[dict]) -> float:
     return den / num if num > 0 else math.inf
 
 
+RELEASE_WINDOW_S = 3.0
+"""Window after the true lift-off over which the release is fitted [s]."""
+
+
+def release_tau(logs: list[dict], axes: tuple[str, ...]) -> tuple[float, float]:
+    """Least-squares release time constant [s] of the estimate's error on ``axes`` (``x``,
+    ``y``, ``z`` of the logs) after the true lift-off, and the residual's RMS [m]."""
+    from scipy.optimize import minimize_scalar
+
+    segs = []
+    for d in logs:
+        t = d["t_since_arm_s"]
+        i0 = int(np.argmax(d["true_lifted"] > 0.5))
+        m = (t >= t[i0]) & (t <= t[i0] + RELEASE_WINDOW_S)
+        for ax in axes:
+            e = d[f"est_{ax}_m"] - d[f"true_{ax}_m"]
+            segs.append((t[m] - t[i0], e[m], float(e[i0])))
+
+    def sse(log_tau: float) -> float:
+        tau = math.exp(log_tau)
+        return sum(float(np.sum((e - e0 * np.exp(-dt / tau)) ** 2)) for dt, e, e0 in segs)
+
+    r = minimize_scalar(sse, bounds=(math.log(0.05), math.log(100.0)), method="bounded")
+    n = sum(e.size for _, e, _ in segs)
+    return math.exp(r.x), math.sqrt(r.fun / n)
+
+
 def log_stats(d: dict) -> tuple[float, float, float]:
     """(ground phase [s], largest height change from arming, either way [m], largest |climb
     rate| [m/s])."""
@@ -154,6 +185,10 @@ def main() -> None:
         s = fit_sigma(seqs, a.tau)
         print(f"  {ax}: sigma {s:.3f} m/s (drift rate 2 sigma^2 / tau = {2 * s * s / a.tau:.4f} m^2/s^3)")
     print(f"  position pull-back tau_p (z): {pullback_tau(logs):.2f} s")
+    for name, axes in (("horizontal", ("x", "y")), ("vertical", ("z",))):
+        tau, rms = release_tau(logs, axes)
+        print(f"  release after lift-off, {name}: tau {tau:.2f} s (residual RMS {rms * 1e3:.0f} mm, "
+              f"{RELEASE_WINDOW_S:g} s after the true lift-off)")
     dur = [st[0] for st in stats]
     rises, climbs = [], []
     for seed in range(1, a.seeds + 1):

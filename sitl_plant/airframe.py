@@ -96,8 +96,8 @@ class ReportingModel:
     std ``ground_vel_drift_std_m_s``, time constant ``ground_vel_drift_tau_s``) and the
     position follows its integral, pulled back with ``ground_pos_tau_s``
     (``dg_p = (g_v - g_p / tau) dt``): an estimator that no longer holds a vehicle at rest once
-    its motors spin. Off the ground both decay with ``ground_drift_release_tau_s`` and no new
-    drift enters.
+    its motors spin. Off the ground both decay, per axis, with ``ground_drift_release_tau_s``
+    and no new drift enters.
 
     Attributes
     ----------
@@ -123,8 +123,9 @@ class ReportingModel:
         Its time constant [s].
     ground_pos_tau_s : float
         Time constant that pulls the ground drift's position error back [s].
-    ground_drift_release_tau_s : float
-        Decay of both once the vehicle is off the ground [s].
+    ground_drift_release_tau_s : tuple of 3 floats
+        Decay of both once the vehicle is off the ground, per axis, NED [s] (a single number is
+        taken for all three).
     """
 
     delay_s: float = 0.0
@@ -139,7 +140,7 @@ class ReportingModel:
     ground_vel_drift_std_m_s: tuple[float, float, float] = _ZERO3
     ground_vel_drift_tau_s: float = 4.0
     ground_pos_tau_s: float = 1.0
-    ground_drift_release_tau_s: float = 0.6
+    ground_drift_release_tau_s: tuple[float, float, float] = (0.6, 0.6, 0.6)
 
     @property
     def is_truth(self) -> bool:
@@ -493,6 +494,8 @@ _ESTIMATE_LIMITS = {
     "ground_vel_drift_std_m_s": (0.0, False, 10.0), "ground_vel_drift_tau_s": (0.0, True, 1e6),
     "ground_pos_tau_s": (0.0, True, 1e6), "ground_drift_release_tau_s": (0.0, True, 1e6),
 }
+_SCALAR_FOR_ALL = {"ground_drift_release_tau_s"}
+"""Vector fields a single number may give for all three axes."""
 _ARMING_LIMITS = {"delay_s": (0.0, False, 60.0), "spool_up_s": (0.0, False, 60.0)}
 _GEAR_LIMITS = {
     "foot_x_m": (0.0, True, 10.0), "foot_y_m": (0.0, True, 10.0), "foot_z_m": (0.0, True, 10.0),
@@ -513,6 +516,8 @@ def _section(file: str, name: str, raw, cls, limits: dict):
         lo, lo_open, hi = limits[key]
         where = f"{name}.{key}"
         if isinstance(getattr(cls(), key), tuple):
+            if key in _SCALAR_FOR_ALL and isinstance(value, (int, float)) and not isinstance(value, bool):
+                value = [value] * 3
             v = _vec(file, where, value, lo=lo, lo_open=lo_open)
             for i, x in enumerate(v):
                 if x > hi:

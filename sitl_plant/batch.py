@@ -102,8 +102,9 @@ def _sample(t, k_now, hist, lag, rate_hz, dt, est_tick, est_t_tick, normals, dra
 @kernel
 def _ground_drift(i, el, armed, on_ground, g, c, normals, gd_i):
     """``Estimator._ground_drift`` of vehicle ``i`` over ``el`` [s]: ``g`` (2, 3) velocity and
-    position error, ``c`` (6): velocity drift std (3), its time constant, the position's and the
-    release time constant [s]; ``normals[i, gd_i[i]]`` the next draw of its own stream."""
+    position error, ``c`` (8): velocity drift std (3), its time constant, the position's and the
+    release time constants per axis (3) [s]; ``normals[i, gd_i[i]]`` the next draw of its own
+    stream."""
     if not armed:
         for j in range(3):
             g[0, j] = 0.0
@@ -118,13 +119,15 @@ def _ground_drift(i, el, armed, on_ground, g, c, normals, gd_i):
         for j in range(3):
             gv[j] = a * g[0, j] + c[j] * s * z[j]
         b = math.exp(-el / c[4])
-    else:
-        a = b = math.exp(-el / c[5])
         for j in range(3):
+            g[1, j] = b * g[1, j] + 0.5 * (g[0, j] + gv[j]) * el
+            g[0, j] = gv[j]
+    else:
+        for j in range(3):
+            a = math.exp(-el / c[5 + j])
             gv[j] = a * g[0, j]
-    for j in range(3):
-        g[1, j] = b * g[1, j] + 0.5 * (g[0, j] + gv[j]) * el
-        g[0, j] = gv[j]
+            g[1, j] = a * g[1, j] + 0.5 * (g[0, j] + gv[j]) * el
+            g[0, j] = gv[j]
 
 
 @kernel
@@ -429,7 +432,7 @@ class Fleet:
         self.est_t_tick = np.zeros(n)
         self.gd_on = np.zeros(n, dtype=np.bool_)
         self.gd = np.zeros((n, 2, 3))
-        self.gd_cfg = np.ones((n, 6))
+        self.gd_cfg = np.ones((n, 8))
         self.gd_normals = np.zeros((n, n_ticks + 1, 3))
         self.gd_i = np.zeros(n, dtype=np.int64)
         self.std = np.zeros((n, 3, 3))
@@ -451,7 +454,7 @@ class Fleet:
                 self.gd_on[i] = True
                 self.gd[i] = (est._gv, est._gp)
                 self.gd_cfg[i] = (*est._gv_std, m.ground_vel_drift_tau_s, m.ground_pos_tau_s,
-                                  m.ground_drift_release_tau_s)
+                                  *m.ground_drift_release_tau_s)
                 self.gd_normals[i] = est._ground_rng.standard_normal((n_ticks + 1, 3))
             self.std[i] = (est._pos_std, est._vel_std, est._att_std)
             self.normals[i] = est._rng.standard_normal((n_ticks + 1, 15))

@@ -85,6 +85,7 @@ class Estimator:
         self._gv_std = np.array(model.ground_vel_drift_std_m_s)
         self._ground_rng = np.random.default_rng([int(seed), 0x6D1])
         self._has_ground = bool(self._gv_std.any())
+        self._release_tau_s = np.array(model.ground_drift_release_tau_s, dtype=float)
         self._has_wander = bool(self._wander_std.any())
         self._has_bias = bool(self._bias_std.any())
         self._has_att = bool(self._att_std.any())
@@ -109,7 +110,8 @@ class Estimator:
             gv = a * self._gv + self._gv_std * math.sqrt(1 - a * a) * self._ground_rng.standard_normal(3)
             b = math.exp(-el / m.ground_pos_tau_s)
         else:
-            a = b = math.exp(-el / m.ground_drift_release_tau_s)
+            # math.exp per axis, as the batched fleet computes it (bit-for-bit equal flights)
+            a = b = np.array([math.exp(-el / tau) for tau in self._release_tau_s])
             gv = a * self._gv
         # the position follows the velocity error's integral (trapezoid over the step), pulled back
         self._gp = b * self._gp + 0.5 * (self._gv + gv) * el

@@ -340,6 +340,7 @@ class ControlStep:
         self._ground_thrust_n = math.nan
         self._engaged = True
         self._anchor: np.ndarray | None = None
+        self._ground_offset: np.ndarray | None = None
         self.saturated_ticks = 0
         self.ticks = 0
 
@@ -571,6 +572,7 @@ class ControlStep:
         self._ground_thrust_n = math.nan
         self._engaged = self._lifted
         self._anchor = None
+        self._ground_offset = None
         if self._lifted:
             self._start_blend(state, ref)
         self._gate_adaptation()
@@ -660,6 +662,7 @@ class ControlStep:
             if note is not None:
                 note(thrust_gnd)
             self._ground_thrust_n = thrust_gnd
+            self._ground_offset = self._ground_drift(state, ref)
         # one sum per field: finite only if every term is (cheaper than np.isfinite per field)
         valid = bool(cmd.valid) and math.isfinite(
             cmd.thrust_n + float(cmd.q_wxyz.sum()) + float(cmd.accel_cmd_enu_m_s2.sum())
@@ -712,10 +715,16 @@ class ControlStep:
 
     @property
     def reference_offset_enu_m(self) -> np.ndarray:
-        """Horizontal shift of the caller's reference [m]: the estimate's drift on the ground
-        before lift-off (zeros otherwise). The tracking error of the mission is against the
-        shifted reference."""
-        return self._anchor if self._anchor is not None else _ZERO3
+        """Horizontal shift of the caller's reference [m]: the estimate's drift on the ground.
+        Before lift-off it is the drift so far (the shift the loop would take if the vehicle
+        lifted off now, so the error reported on the ground is not the estimator's wander), from
+        lift-off the one latched then; zeros without a lift-off gate or beyond ``drift_max_m``.
+        The tracking error of the mission is against the shifted reference."""
+        if self._anchor is not None:
+            return self._anchor
+        if not self._lifted and self._ground_offset is not None:
+            return self._ground_offset
+        return _ZERO3
 
     @property
     def blend(self) -> BlendOffset | None:
@@ -728,8 +737,9 @@ class ControlStep:
         ground ramp's thrust applied, and nothing stored on the ground (estimate, adaptation,
         filters) carries over."""
         thrust = self._ground_thrust_n
-        drift = np.array([state.pos_enu_m[0] - ref.pos_enu_m[0], state.pos_enu_m[1] - ref.pos_enu_m[1], 0.0])
-        if math.isfinite(thrust) and float(np.hypot(drift[0], drift[1])) <= self.config.liftoff.drift_max_m:
+        drift = self._ground_drift(state, ref)
+        self._ground_offset = None
+        if math.isfinite(thrust) and drift is not None:
             # the ground held the vehicle where it stood: what the estimate moved horizontally
             # meanwhile is its drift, and the mission is flown from where the vehicle lifts off
             self._anchor = drift
@@ -741,6 +751,14 @@ class ControlStep:
             self.controller.reset(state, ref)
         self._ground_thrust_n = math.nan
         self._start_blend(state, ref)
+
+    def _ground_drift(self, state: VehicleState, ref: Reference) -> np.ndarray | None:
+        """The estimate's horizontal move from the held reference while the ground holds the
+        vehicle [m] (ENU, z 0), or None beyond ``drift_max_m`` (then it is not taken for drift)."""
+        drift = np.array([state.pos_enu_m[0] - ref.pos_enu_m[0], state.pos_enu_m[1] - ref.pos_enu_m[1], 0.0])
+        if float(np.hypot(drift[0], drift[1])) <= self.config.liftoff.drift_max_m:
+            return drift
+        return None
 
     def _start_blend(self, state: VehicleState, ref: Reference) -> None:
         blend = self.config.startup

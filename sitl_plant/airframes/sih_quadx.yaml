@@ -66,12 +66,14 @@ estimate:
   # velocity error started at zero at arming, time constant fixed at 4 s (phases this short
   # identify only the rate 2 sigma^2 / tau), sigma z 0.090 m/s, north 0.053, east 0.139 (the
   # tilted take-offs leaned east-west; both taken as their RMS, 0.105); the height follows its
-  # integral, pulled back with 2.7 s (least squares, z). After lift-off EKF2 took the error out
-  # within about a second (0.16 -> 0 m in 1.2 s, 0.10 -> 0 m in 0.6 s) [tko]: 0.6 s.
+  # integral, pulled back with 2.7 s (least squares, z). After lift-off EKF2 took the height's
+  # error out within about a second (0.16 -> 0 m in 1.2 s, 0.10 -> 0 m in 0.6 s) but kept the
+  # horizontal one for seconds [tko]: release fitted over the 3 s after the true lift-off
+  # (least squares, pooled): horizontal 4.8 s, vertical 0.64 s.
   ground_vel_drift_std_m_s: [0.105, 0.105, 0.090]
   ground_vel_drift_tau_s: 4.0
   ground_pos_tau_s: 2.7
-  ground_drift_release_tau_s: 0.6
+  ground_drift_release_tau_s: [4.8, 4.8, 0.64]
 
 # PX4's attitude and rate loops: the plant's parameter table already holds the v1.16 MC_*
 # defaults that rc.mc_defaults leaves in place (MC_ROLL_P 6.5 as booted [8.1], MC_ROLLRATE_P 0.15,

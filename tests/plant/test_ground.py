@@ -387,8 +387,10 @@ def test_ground_drift_needs_the_vehicle_armed_and_decays_after_lift_off():
     gv0 = np.linalg.norm(est._gv)
     assert gv0 > 0.0
     # WHEN off the ground (the same vehicle placed in the air, armed) THEN the drift decays with
-    # ground_drift_release_tau_s (0.6 s): after 3 s, e^-5 = 0.7 % of it (2 % allowed: the
-    # position's share follows the velocity's)
+    # ground_drift_release_tau_s per axis (horizontal 4.8 s, vertical 0.64 s): after 3 s the
+    # vertical velocity error is e^-4.7 = 0.9 % of its start (2 % allowed), the horizontal
+    # e^-0.625 = 54 % (45-60 % allowed: the fitted time constant, not the vertical one)
+    gz0, gh0 = abs(est._gv[2]), np.abs(est._gv[:2])
     s = v.state
     v._x[2] = -100.0
     v._ground = False
@@ -396,8 +398,10 @@ def test_ground_drift_needs_the_vehicle_armed_and_decays_after_lift_off():
     for _ in range(300):
         v.step(0.01)
         _ = v.reported
-    assert np.linalg.norm(est._gv) < 0.02 * gv0
-    del s
+    assert abs(est._gv[2]) < 0.02 * gz0
+    ratio = np.abs(est._gv[:2]) / gh0
+    assert np.all((ratio > 0.45) & (ratio < 0.60)), ratio
+    del s, gv0
 
 
 @pytest.mark.parametrize("name", ["x500", "arducopter_quad"])

@@ -80,7 +80,7 @@ def _plan(airframe: str):
     return af, plan_from_mission(parse_mission_text(text, str(ROOT / "missions" / "paper_helix.yaml")))
 
 
-def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path) -> dict:
+def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path, disturbance: str = "case1") -> dict:
     """One flight over MAVLink against a ``sitl-plant`` subprocess; the same arrays as the
     in-process flight, the true height from the plant's truth log (interpolated on the
     flight log's vehicle times)."""
@@ -92,10 +92,10 @@ def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path) -> dic
 
     make = plan.make_trajectory
     plan = dataclasses.replace(plan, make_trajectory=lambda yaw: _Shifted(make(yaw), (offset_m, 0.0, 0.0)))
-    out_dir = log_root / f"{af.name}_{offset_m:g}m"
+    out_dir = log_root / f"{af.name}_{offset_m:g}m_{disturbance}"
     out_dir.mkdir(parents=True, exist_ok=True)
     args = ["--speed", str(speed), "--quiet", "--airframe", af.plant, "--autopilot", af.autopilot,
-            "--disturbance", "case1", "--seed", "1", "--log", str(out_dir / "truth")]
+            "--disturbance", disturbance, "--seed", "1", "--log", str(out_dir / "truth")]
     summary, flight = br.fly_over_mavlink(plan, args, out_dir)
     _, c = read_log(out_dir / "log")
     fly = np.isfinite(c["thrust_norm"])
@@ -122,7 +122,7 @@ def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path) -> dic
 
 
 def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
-        log_root: str | None = None) -> dict:
+        log_root: str | None = None, disturbance: str = "case1") -> dict:
     """One flight (in process, or over MAVLink against sitl-plant) and its first-seconds
     figures."""
     from offboard_fxt.flights.mission import fly_in_process
@@ -131,9 +131,9 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
     obs = plan.make_step().controller.observer.params
     w0 = time.process_time()
     if mavlink:
-        r = _fly_mavlink(af, plan, STARTS[start], speed, Path(log_root or "runs/bench_takeoff"))
+        r = _fly_mavlink(af, plan, STARTS[start], speed, Path(log_root or "runs/bench_takeoff"), disturbance)
     else:
-        r = fly_in_process(plan, airframe=af.plant, disturbance="case1",
+        r = fly_in_process(plan, airframe=af.plant, disturbance=disturbance,
                            reference_offset_enu_m=(STARTS[start], 0.0, 0.0))
         r["ok"], r["error"] = True, None
     cpu = time.process_time() - w0
@@ -199,6 +199,9 @@ def main(argv=None) -> int:
                     help="fly over MAVLink against a sitl-plant subprocess (real time / --speed)")
     ap.add_argument("--speed", type=float, default=1.0, help="plant speed-up with --mavlink")
     ap.add_argument("--logs", default="runs/bench_takeoff", help="flight and truth logs of --mavlink")
+    ap.add_argument("--disturbance", default="case1", choices=("none", "case1", "case2"),
+                    help="the plant's disturbance (case 1: 0.5 m/s^2 sideways, a step when the "
+                         "ground lets the vehicle go)")
     args = ap.parse_args(argv)
     afs = [a for a in args.airframes.split(",") if a]
     starts = [s for s in args.starts.split(",") if s]
@@ -209,13 +212,14 @@ def main(argv=None) -> int:
         if s not in STARTS:
             ap.error(f"--starts: unknown start {s!r} (known: {', '.join(STARTS)})")
     jobs = [(a, s) for a in afs for s in starts]
+    print(f"disturbance: {args.disturbance}")
     print(f"{'airframe':<16}{'start':<7}{'gnd tilt':>9}{'TO peak':>9}{'TO over':>9}{'ceil>0.2s':>10}"
           f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}")
     results = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         n = len(jobs)
         for m in pool.map(fly, *zip(*jobs, strict=True), [args.mavlink] * n, [args.speed] * n,
-                          [args.logs] * n):
+                          [args.logs] * n, [args.disturbance] * n):
             results.append(m)
             print(_row(m), flush=True)
     print("targets: gnd tilt <= 3 deg, TO peak and overshoot <= 0.10 m, 0 ceiling ticks after 0.2 s, "

@@ -96,6 +96,14 @@ class LiftOffGate:
         of the controller's command (None = send the controller's command).
     ramp_from, ramp_to : float
         Ramp start and end in hover thrusts.
+    ramp_knee : float
+        Hover thrusts above which the ramp slows to ``ramp_slow`` of its rate. Below the knee
+        the vehicle cannot leave the ground (the lift-off decision's gate is 0.9 hover); above
+        it the slower rise halves the excess thrust the vehicle has when it leaves (the
+        decision comes 0.1-0.2 s after the true lift-off on PX4 SIH), and so the climb rate
+        the loop inherits.
+    ramp_slow : float
+        Rate above the knee as a fraction of the rate below (1 = one straight ramp).
     thrust_lag_s : float
         The motors' time constant [s], through which the lift-off decision sees the thrust.
     criteria : LiftoffCriteria
@@ -113,6 +121,8 @@ class LiftOffGate:
     thrust_ramp_s: float | None = None
     ramp_from: float = 0.5
     ramp_to: float = 1.3
+    ramp_knee: float = 0.9
+    ramp_slow: float = 0.5
     thrust_lag_s: float = 0.0
     criteria: LiftoffCriteria = dataclasses.field(default_factory=LiftoffCriteria)
     drift_max_m: float = 0.3
@@ -121,12 +131,24 @@ class LiftOffGate:
         """A fresh lift-off decision for one flight (fed by the runtime on telemetry)."""
         return LiftoffDetector(self.thrust_lag_s, g_m_s2, self.criteria)
 
+    def __post_init__(self) -> None:
+        if not 0.0 < self.ramp_slow <= 1.0:
+            raise ValueError(f"LiftOffGate.ramp_slow must be in (0, 1], got {self.ramp_slow!r}")
+        if not self.ramp_from <= self.ramp_knee <= self.ramp_to:
+            raise ValueError(f"LiftOffGate.ramp_knee must be within ramp_from..ramp_to "
+                             f"({self.ramp_from!r}..{self.ramp_to!r}), got {self.ramp_knee!r}")
+
     def ramp_thrust_n(self, hover_n: float, since_s: float) -> float:
-        """Ground thrust before lift-off: from ``ramp_from`` to ``ramp_to`` hover thrusts over
-        ``thrust_ramp_s`` [N] (a thrust that moves the vehicle whatever its true hover, as PX4's
-        MPC_TKO_RAMP_T does)."""
-        f = min(1.0, max(0.0, since_s / self.thrust_ramp_s))
-        return hover_n * (self.ramp_from + (self.ramp_to - self.ramp_from) * f)
+        """Ground thrust before lift-off [N]: from ``ramp_from`` hover thrusts at the rate that
+        would reach ``ramp_to`` in ``thrust_ramp_s``, ``ramp_slow`` of that rate above
+        ``ramp_knee``, held at ``ramp_to`` (a thrust that moves the vehicle whatever its true
+        hover, as PX4's smooth take-off does)."""
+        rate = (self.ramp_to - self.ramp_from) / self.thrust_ramp_s
+        u = self.ramp_from + rate * max(0.0, since_s)
+        if u > self.ramp_knee:
+            t_knee = (self.ramp_knee - self.ramp_from) / rate
+            u = self.ramp_knee + self.ramp_slow * rate * (since_s - t_knee)
+        return hover_n * min(self.ramp_to, u)
 
 
 @dataclass(frozen=True)
@@ -662,7 +684,7 @@ class ControlStep:
             if note is not None:
                 note(thrust_gnd)
             self._ground_thrust_n = thrust_gnd
-            self._ground_offset = self._ground_drift(state, ref)
+            self._ground_offset = self._ground_offset_now(state, ref)
         # one sum per field: finite only if every term is (cheaper than np.isfinite per field)
         valid = bool(cmd.valid) and math.isfinite(
             cmd.thrust_n + float(cmd.q_wxyz.sum()) + float(cmd.accel_cmd_enu_m_s2.sum())
@@ -715,11 +737,14 @@ class ControlStep:
 
     @property
     def reference_offset_enu_m(self) -> np.ndarray:
-        """Horizontal shift of the caller's reference [m]: the estimate's drift on the ground.
-        Before lift-off it is the drift so far (the shift the loop would take if the vehicle
-        lifted off now, so the error reported on the ground is not the estimator's wander), from
-        lift-off the one latched then; zeros without a lift-off gate or beyond ``drift_max_m``.
-        The tracking error of the mission is against the shifted reference."""
+        """Shift of the caller's reference [m] against which the mission's error is reported.
+
+        From lift-off: the estimate's horizontal drift on the ground, latched then (z 0).
+        Before lift-off: the reference the loop would engage on if the vehicle lifted off now
+        (the horizontal drift so far and the estimate's height against the held reference), so
+        the error reported on the ground is not the estimator's wander while the vehicle stands
+        (the ground phase is judged by its tilt and lift-off time). Zeros without a lift-off
+        gate or beyond ``drift_max_m``."""
         if self._anchor is not None:
             return self._anchor
         if not self._lifted and self._ground_offset is not None:
@@ -759,6 +784,19 @@ class ControlStep:
         if float(np.hypot(drift[0], drift[1])) <= self.config.liftoff.drift_max_m:
             return drift
         return None
+
+    def _ground_offset_now(self, state: VehicleState, ref: Reference) -> np.ndarray | None:
+        """Before lift-off, the reference the loop would engage on, as a shift of the held one
+        [m]: the horizontal drift (:meth:`_ground_drift`) and the estimate's height against the
+        held reference (at lift-off the mission clock starts where the take-off reaches that
+        height, ``Trajectory.time_at_rise``), each within ``drift_max_m``."""
+        drift = self._ground_drift(state, ref)
+        if drift is None:
+            return None
+        dz = float(state.pos_enu_m[2] - ref.pos_enu_m[2])
+        cap = self.config.liftoff.drift_max_m
+        drift[2] = min(cap, max(-cap, dz))
+        return drift
 
     def _start_blend(self, state: VehicleState, ref: Reference) -> None:
         blend = self.config.startup

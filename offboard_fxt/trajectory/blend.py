@@ -9,7 +9,11 @@ tracks starts at the measured position and velocity and joins the mission's refe
 smoothly: ``p_ref(t) = p_mission(t) + e(t)``, with ``e`` the quintic that starts at the
 initial position and velocity offsets (zero acceleration) and ends at rest at zero after ``T``,
 ``T`` the shortest time (within bounds) whose peak offset acceleration stays within a budget.
-The tracking error the runtime reports stays the one against the mission's reference.
+The horizontal offset (one ``T`` for north and east: it joins along a straight line) and the
+vertical one have their own ``T``: a metre to close sideways must not stretch the vertical
+join of a lift-off's excess climb rate over seconds (the height would overshoot by about
+``0.19 dv T``). The tracking error the runtime reports stays the one against the mission's
+reference.
 
 Pure: no clock, no I/O.
 """
@@ -46,8 +50,9 @@ class StartupBlend:
     Attributes
     ----------
     accel_max_m_s2 : float
-        Peak acceleration of the offset [m/s^2] (1.0: with the mission's own acceleration
-        and the feedback it keeps the tilt under 15 deg, ``g tan 15 deg = 2.6 m/s^2``).
+        Peak acceleration of the offset [m/s^2], horizontally and vertically each (1.0: with
+        the mission's own acceleration and the feedback it keeps the tilt under 15 deg,
+        ``g tan 15 deg = 2.6 m/s^2``).
     min_s, max_s : float
         Bounds of the blend time [s].
     """
@@ -66,25 +71,36 @@ class StartupBlend:
 
     def offset(self, t0_s: float, dpos_m, dvel_m_s) -> BlendOffset:
         """The offset that starts at ``dpos_m`` [m] and ``dvel_m_s`` [m/s] (state minus
-        mission reference, (3,)) at ``t0_s`` [s], with the shortest time whose peak
-        acceleration is within ``accel_max_m_s2``."""
+        mission reference, (3,)) at ``t0_s`` [s]: horizontally and vertically the shortest
+        time whose peak acceleration is within ``accel_max_m_s2``."""
         dp = np.asarray(dpos_m, dtype=float).reshape(3)
         dv = np.asarray(dvel_m_s, dtype=float).reshape(3)
-        taus = np.linspace(0.0, 1.0, 41)
-        pdd = np.array([_poly_derivs(_P, u)[2] for u in taus])
-        hdd = np.array([_poly_derivs(_H, u)[2] for u in taus])
+        t_h = self._shortest(dp[:2], dv[:2])
+        t_v = self._shortest(dp[2:], dv[2:])
+        return BlendOffset(float(t0_s), dp, dv, (t_h, t_h, t_v))
+
+    def _shortest(self, dp: np.ndarray, dv: np.ndarray) -> float:
+        """Shortest blend time [s] within the bounds whose peak acceleration norm of the
+        offset ``(dp, dv)`` stays within the budget (checked on 41 points of the quintic)."""
+        pdd = _PDD_GRID
+        hdd = _HDD_GRID
         T = self.min_s
         while T < self.max_s:
             acc = np.outer(pdd, dp) / (T * T) + np.outer(hdd, dv) / T
             if float(np.max(np.linalg.norm(acc, axis=1))) <= self.accel_max_m_s2:
                 break
             T *= 1.05
-        return BlendOffset(float(t0_s), dp, dv, min(T, self.max_s))
+        return min(T, self.max_s)
+
+
+_TAU_GRID = np.linspace(0.0, 1.0, 41)
+_PDD_GRID = np.array([_poly_derivs(_P, u)[2] for u in _TAU_GRID])
+_HDD_GRID = np.array([_poly_derivs(_H, u)[2] for u in _TAU_GRID])
 
 
 class BlendOffset:
-    """One start-up offset ``e(t)`` (see the module): quintic from ``(dp, dv, 0)`` at ``t0_s``
-    to rest at zero at ``t0_s + duration_s``.
+    """One start-up offset ``e(t)`` (see the module): per axis a quintic from ``(dp, dv, 0)``
+    at ``t0_s`` to rest at zero at ``t0_s + T``.
 
     Parameters
     ----------
@@ -92,29 +108,36 @@ class BlendOffset:
         Start time [s].
     dpos_m, dvel_m_s : ndarray (3,)
         Initial position [m] and velocity [m/s] offsets.
-    duration_s : float
-        Blend time [s] (> 0).
+    duration_s : float or sequence of 3 floats
+        Blend time [s] (> 0), one for all axes or one per axis (ENU).
     """
 
-    def __init__(self, t0_s: float, dpos_m, dvel_m_s, duration_s: float) -> None:
-        if not (math.isfinite(duration_s) and duration_s > 0.0):
+    def __init__(self, t0_s: float, dpos_m, dvel_m_s, duration_s) -> None:
+        T = np.broadcast_to(np.asarray(duration_s, dtype=float), (3,)).copy()
+        if not (np.all(np.isfinite(T)) and np.all(T > 0.0)):
             raise ValueError(f"blend duration must be positive, got {duration_s!r}")
         self.t0_s = float(t0_s)
         self.dpos_m = np.asarray(dpos_m, dtype=float).reshape(3).copy()
         self.dvel_m_s = np.asarray(dvel_m_s, dtype=float).reshape(3).copy()
-        self.duration_s = float(duration_s)
+        self.durations_s = T
+        self.duration_s = float(T.max())
 
     def active(self, t_s: float) -> bool:
-        """True while the offset is not yet zero."""
+        """True while the offset is not yet zero on every axis."""
         return t_s < self.t0_s + self.duration_s
 
     def eval(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Offset position [m], velocity [m/s], acceleration [m/s^2] and jerk [m/s^3] at
         ``t_s`` (zeros after the end; the start values before it)."""
-        T = self.duration_s
-        u = min(1.0, max(0.0, (t_s - self.t0_s) / T))
-        p = _poly_derivs(_P, u)
-        h = _poly_derivs(_H, u)
+        out = np.empty((4, 3))
         dp, dv = self.dpos_m, self.dvel_m_s
-        return (dp * p[0] + dv * (T * h[0]), dp * (p[1] / T) + dv * h[1],
-                dp * (p[2] / T**2) + dv * (h[2] / T), dp * (p[3] / T**3) + dv * (h[3] / T**2))
+        for k in range(3):
+            T = self.durations_s[k]
+            u = min(1.0, max(0.0, (t_s - self.t0_s) / T))
+            p = _poly_derivs(_P, u)
+            h = _poly_derivs(_H, u)
+            out[0, k] = dp[k] * p[0] + dv[k] * (T * h[0])
+            out[1, k] = dp[k] * (p[1] / T) + dv[k] * h[1]
+            out[2, k] = dp[k] * (p[2] / T**2) + dv[k] * (h[2] / T)
+            out[3, k] = dp[k] * (p[3] / T**3) + dv[k] * (h[3] / T**2)
+        return out[0], out[1], out[2], out[3]

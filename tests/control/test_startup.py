@@ -30,9 +30,27 @@ def test_blend_starts_at_the_state_ends_at_the_reference_and_keeps_its_accelerat
     for x in (p1, v1, a1):
         np.testing.assert_allclose(x, 0.0, atol=1e-9)
     assert not off.active(2.0 + off.duration_s)
-    # the budget holds on a fine grid (the duration was chosen on a 41-point one: 2 % slack)
-    acc = [np.linalg.norm(off.eval(t)[2]) for t in np.linspace(2.0, 2.0 + off.duration_s, 401)]
-    assert max(acc) <= 1.0 * 1.02 or off.duration_s >= 20.0 - 1e-9
+    # the budget holds horizontally and vertically each on a fine grid (the durations were
+    # chosen on a 41-point one: 2 % slack); north and east share one time (a straight join)
+    t_h, t_n, t_v = off.durations_s
+    assert t_h == t_n
+    grid = np.linspace(2.0, 2.0 + off.duration_s, 401)
+    acc_h = [np.linalg.norm(off.eval(t)[2][:2]) for t in grid]
+    acc_v = [abs(off.eval(t)[2][2]) for t in grid]
+    assert max(acc_h) <= 1.0 * 1.02 or t_h >= 20.0 - 1e-9
+    assert max(acc_v) <= 1.0 * 1.02 or t_v >= 20.0 - 1e-9
+
+
+def test_blend_joins_the_height_on_its_own_time_when_the_offset_is_sideways():
+    """A 1 m sideways offset takes 2.4 s to close within 1 m/s^2; a lift-off's 0.4 m/s of excess
+    climb alone needs 1.6 s, and is not stretched over the sideways time (the velocity basis
+    peaks at 0.1975 T: with one time for all axes the height would run 0.1975 * 0.4 * 2.4 =
+    0.19 m above the reference, on its own 0.13 m)."""
+    off = StartupBlend().offset(0.0, [1.0, 0.0, 0.0], [0.0, 0.0, 0.4])
+    t_h, _, t_v = off.durations_s
+    assert t_h == pytest.approx(2.41, abs=0.01) and t_v == pytest.approx(1.63, abs=0.01)
+    peak_z = max(off.eval(t)[0][2] for t in np.linspace(0.0, off.duration_s, 401))
+    assert peak_z == pytest.approx(0.1975 * 0.4 * t_v, rel=1e-3)
 
 
 def test_blend_derivatives_are_consistent():
@@ -56,7 +74,24 @@ def test_blend_default_settings_are_the_documented_ones():
     b = StartupBlend()
     assert (b.accel_max_m_s2, b.min_s, b.max_s) == (1.0, 1.0, 8.0)
     g = LiftOffGate()
-    assert (g.ramp_from, g.ramp_to, g.drift_max_m) == (0.5, 1.3, 0.3)
+    assert (g.ramp_from, g.ramp_to, g.ramp_knee, g.ramp_slow, g.drift_max_m) == (0.5, 1.3, 0.9, 0.5, 0.3)
+
+
+def test_ground_ramp_slows_to_half_its_rate_above_the_knee():
+    # 0.5 -> 1.3 hover thrusts at 0.4 /s (2 s for the whole ramp at one rate): the knee (0.9)
+    # is reached at 1.0 s, then 0.2 /s, so 1.3 is reached at 3.0 s and held
+    g = LiftOffGate(thrust_ramp_s=2.0)
+    hover_n = 10.0
+    for since_s, want in ((0.0, 0.5), (0.5, 0.7), (1.0, 0.9), (1.5, 1.0), (2.0, 1.1), (3.0, 1.3), (9.0, 1.3)):
+        assert g.ramp_thrust_n(hover_n, since_s) == pytest.approx(want * hover_n, abs=1e-12), since_s
+    straight = LiftOffGate(thrust_ramp_s=2.0, ramp_slow=1.0)
+    assert straight.ramp_thrust_n(hover_n, 1.5) == pytest.approx(1.1 * hover_n, abs=1e-12)
+
+
+@pytest.mark.parametrize("kw", [{"ramp_slow": 0.0}, {"ramp_slow": 1.5}, {"ramp_knee": 0.4}, {"ramp_knee": 1.4}])
+def test_ground_ramp_refuses_a_knee_outside_the_ramp_or_a_bad_rate(kw):
+    with pytest.raises(ValueError, match="ramp_"):
+        LiftOffGate(thrust_ramp_s=2.0, **kw)
 
 
 def _step(startup=True):
@@ -72,7 +107,7 @@ def _state(t, z=0.0, x=0.0, vz=0.0):
 
 def test_ground_phase_is_level_ramped_and_keeps_the_observer_at_zero_whatever_the_error():
     """On the ground with a reference 1 m away and 1 m up, the step sends a level attitude and
-    the ramp (0.5 -> 1.3 hover over 2 s), the observer estimate stays zero."""
+    the ramp (0.5 -> 0.9 hover at 0.4 /s, then 0.2 /s), the observer estimate stays zero."""
     step = _step()
     ref = Reference(t_s=0.0, pos_enu_m=(1.0, 0.0, 1.0))
     step.reset(_state(0.0), ref, lifted_off=False)
@@ -81,7 +116,8 @@ def test_ground_phase_is_level_ramped_and_keeps_the_observer_at_zero_whatever_th
         t = 0.02 * k
         out = step.update(_state(t, z=0.1 * t), ref, lifted_off=False)  # a drifting estimate
         assert out.tilt_rad() == pytest.approx(0.0, abs=1e-12)
-        assert out.thrust_n == pytest.approx(hover_n * (0.5 + 0.8 * min(1.0, t / 2.0)), rel=1e-9)
+        u = 0.5 + 0.4 * t if t <= 1.0 else 0.9 + 0.2 * (t - 1.0)
+        assert out.thrust_n == pytest.approx(hover_n * min(1.3, u), rel=1e-9)
         np.testing.assert_array_equal(out.diagnostics.dhat, 0.0)
         assert not out.lifted_off
 

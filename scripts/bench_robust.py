@@ -226,6 +226,10 @@ class _Stepped:
     def segment_at(self, t_s):
         return self._t.segment_at(t_s)
 
+    def time_at_rise(self, rise_m):
+        # the step comes after the take-off, so the take-off's own time at a height holds
+        return self._t.time_at_rise(rise_m)
+
     def sample(self, t_s):
         r = self._t.sample(t_s)
         if not self.t_step_s <= t_s < self.t_end_s:

@@ -85,6 +85,27 @@ def quat_to_rotmat(q: np.ndarray) -> np.ndarray:
     )
 
 
+def body_up_enu(q) -> tuple[float, float, float]:
+    """Body up axis (FLU z) in the world frame (ENU) of a unit quaternion ``(w, x, y, z)``.
+
+    The third column of :func:`quat_to_rotmat`, the same arithmetic, as three floats: the thrust
+    direction is all a position loop needs of the attitude, and a control tick asks for it
+    several times (building the matrix costs about ten times as much).
+
+    Parameters
+    ----------
+    q : ndarray (4,) or sequence of 4 floats
+        Attitude, body FLU -> world ENU.
+
+    Returns
+    -------
+    tuple of 3 floats
+        Unit vector (for a unit ``q``), ENU.
+    """
+    w, x, y, z = q.tolist() if isinstance(q, np.ndarray) else q
+    return 2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)
+
+
 def rotmat_to_quat(R: np.ndarray) -> np.ndarray:
     """Unit quaternion ``(w, x, y, z)``, ``w >= 0``, of a rotation matrix (Shepperd's method)."""
     R = np.asarray(R, dtype=float)

@@ -103,7 +103,7 @@ def applied_accel_enu_m_s2(thrust_n: float, mass_kg: float, g_m_s2: float, zb_no
         Vehicle mass [kg].
     g_m_s2 : float
         Gravity [m/s^2].
-    zb_now, zb_prev : ndarray (3,)
+    zb_now, zb_prev : ndarray (3,) or sequence of 3 floats
         Body z axis in ENU now and at the interval's start (unit vectors).
 
     Returns
@@ -111,9 +111,10 @@ def applied_accel_enu_m_s2(thrust_n: float, mass_kg: float, g_m_s2: float, zb_no
     ndarray (3,)
         Applied acceleration, world ENU [m/s^2].
     """
-    applied = (thrust_n / mass_kg) * (0.5 * (zb_now + zb_prev))
-    applied[2] -= g_m_s2
-    return applied
+    # per component, not as array expressions: three numbers do not pay numpy's per-call cost
+    k = thrust_n / mass_kg
+    return np.array([k * (0.5 * (zb_now[0] + zb_prev[0])), k * (0.5 * (zb_now[1] + zb_prev[1])),
+                     k * (0.5 * (zb_now[2] + zb_prev[2])) - g_m_s2])
 
 
 def valid_command(t_s: float, q_wxyz: np.ndarray, thrust_n: float, ref: Reference,

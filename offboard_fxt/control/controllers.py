@@ -22,13 +22,14 @@ from offboard_fxt.control.functions import (
 )
 from offboard_fxt.control.observer import AdaptiveObserver
 from offboard_fxt.control.robust import (
+    AxisLag,
     DisturbanceLead,
     ThrustLag,
     VelocityFilter,
     limit_tilt_rate,
     rate_limit,
 )
-from offboard_fxt.frames import euler_zyx_to_quat, quat_to_rotmat
+from offboard_fxt.frames import body_up_enu, euler_zyx_to_quat
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
 
@@ -76,7 +77,7 @@ class SlidingModePositionController:
         self.loop = loop if loop is not None else LoopOptions()
         self._ideal = self.loop.ideal
         self._lag: ThrustLag | None = None
-        self._axis_lag: list[ThrustLag] | None = None
+        self._axis_lag: AxisLag | None = None
         self._lead: DisturbanceLead | None = None
         if self.loop.feedforward_lead:
             horiz = self.loop.attitude_tau_s + self.loop.thrust_lag_s
@@ -89,7 +90,8 @@ class SlidingModePositionController:
         self._t_cmd_prev: float | None = None
         self._t_prev: float | None = None
         self._thrust_prev_n = self.mass_kg * self.g_m_s2
-        self._zb_prev = np.array([0.0, 0.0, 1.0])
+        # thrust axes as 3 floats (frames.body_up_enu): per-tick arithmetic on three numbers
+        self._zb_prev = (0.0, 0.0, 1.0)
         self._diag = Diagnostics()
 
     # ------------------------------------------------------------------ interface
@@ -100,18 +102,17 @@ class SlidingModePositionController:
         """
         self._t_prev = state.t_s
         self._thrust_prev_n = self.mass_kg * self.g_m_s2
-        self._zb_prev = quat_to_rotmat(state.q_wxyz)[:, 2].copy()
+        self._zb_prev = body_up_enu(state.q_wxyz)
         self._lag = ThrustLag(self.loop.thrust_lag_s, state.t_s, self._thrust_prev_n)
         self._axis_lag = None
         if self.loop.predict and self.loop.attitude_tau_s > 0.0:
-            self._axis_lag = [ThrustLag(self.loop.attitude_tau_s, state.t_s, float(v))
-                              for v in self._zb_prev]
+            self._axis_lag = AxisLag(self.loop.attitude_tau_s, state.t_s, self._zb_prev)
         self._vfilt.reset()
         if self._lead is not None:
             self._lead.reset()
         self._sat_prev = False
         self._t_cmd_prev = None
-        self._zc_prev = self._zb_prev.copy()
+        self._zc_prev = self._zb_prev
         if self.observer is not None:
             self.observer.reset(state.vel_enu_m_s)
 
@@ -147,7 +148,7 @@ class SlidingModePositionController:
             self.reset(state, ref)
         if not self._ideal or self._grounded:
             return self._update_loop(t_s, state, ref)
-        zb_now = quat_to_rotmat(state.q_wxyz)[:, 2]
+        zb_now = body_up_enu(state.q_wxyz)
         dt = max(0.0, state.t_s - self._t_prev)
         if self.observer is not None:
             # Thrust direction averaged over the interval (trapezoid): the attitude moved while
@@ -164,7 +165,7 @@ class SlidingModePositionController:
             return self._invalid(t_s)
         thrust, phi_d, theta_d, sat, u, s = law
         self._t_prev = state.t_s
-        self._zb_prev = zb_now.copy()
+        self._zb_prev = zb_now
         self._thrust_prev_n = thrust
         self._diag = Diagnostics(e, de, s, np.asarray(dhat, dtype=float), u.copy(),
                                  self._khat())
@@ -201,50 +202,59 @@ class SlidingModePositionController:
         the time the command will act; the thrust and its direction are then rate limited, and
         the limited command is what the observer is told was applied.
         """
+        # The state's 3-vectors that only feed arithmetic are handled as floats (tolist), not as
+        # numpy expressions: on three numbers numpy's per-call cost is most of a tick. The
+        # expressions are those of the array code they replace, in the same order, so the
+        # results are the same to the bit.
         opts = self.loop
-        zb_now = quat_to_rotmat(state.q_wxyz)[:, 2]
-        vel = self._vfilt.update(state.t_s, state.pos_enu_m, state.vel_enu_m_s)
-        dt = max(0.0, state.t_s - self._t_prev)
-        thrust_mean = self._lag.advance(state.t_s) if dt > 0 else self._lag.applied_n
-        if self.observer is not None and self._grounded:
-            k = self.observer.khat.copy()
-            self.observer.reset(vel)
-            self.observer.khat[:] = k
+        t_state = state.t_s
+        zb_now = body_up_enu(state.q_wxyz)
+        vel = self._vfilt.update(t_state, state.pos_enu_m, state.vel_enu_m_s)
+        dt = max(0.0, t_state - self._t_prev)
+        lag = self._lag
+        thrust_mean = lag.advance(t_state) if dt > 0 else lag.applied_n
+        obs = self.observer
+        if obs is not None and self._grounded:
+            k = obs.khat.copy()
+            obs.reset(vel)
+            obs.khat[:] = k
             dhat = np.zeros(3)
-        elif self.observer is not None:
+        elif obs is not None:
             applied = applied_accel_enu_m_s2(thrust_mean, self.mass_kg, self.g_m_s2, zb_now,
                                              self._zb_prev)
-            dhat = self.observer.update(dt, vel, applied, saturated=self._sat_prev)
+            dhat = obs.update(dt, vel, applied, saturated=self._sat_prev)
         else:
             dhat = np.zeros(3)
+        predicting = opts.predict and t_s > t_state
         pos = state.pos_enu_m
-        if opts.predict and t_s > state.t_s:
+        if predicting:
             # Forward over the loop delay with the thrust already sent (it acts during the
             # delay) along the measured thrust axis, plus the estimated disturbance.
-            h = t_s - state.t_s
-            _, t_mean = self._lag.predict(t_s)
+            h = t_s - t_state
+            _, t_mean = lag.predict(t_s)
             z_axis = zb_now
             if self._axis_lag is not None:
                 # the thrust axis follows the commands already sent (those still in flight
                 # included) with the attitude loop's time constant, starting from the measured
                 # axis: its mean over the horizon
-                z_axis = np.empty(3)
-                for i, lag in enumerate(self._axis_lag):
-                    lag.advance(state.t_s)
-                    lag.applied_n = float(zb_now[i])
-                    z_axis[i] = lag.predict(t_s)[1]
-                z_axis = z_axis / np.linalg.norm(z_axis)
-            acc = (t_mean / self.mass_kg) * z_axis + dhat
+                zx, zy, zz = self._axis_lag.mean_from(t_state, zb_now, t_s)
+                n = math.sqrt(zx * zx + zy * zy + zz * zz)  # np.linalg.norm's sum and root
+                # a zero axis (unit commands never average to one) gives NaN, as an array
+                # division would, and the law then refuses the step
+                z_axis = (zx / n, zy / n, zz / n) if n > 0.0 else (math.nan,) * 3
+            k = t_mean / self.mass_kg
+            acc = [k * z + d for z, d in zip(z_axis, dhat.tolist())]
             acc[2] -= self.g_m_s2
-            pos = pos + vel * h + 0.5 * acc * h * h
-            vel = vel + acc * h
+            p, v = pos.tolist(), vel.tolist()
+            pos = np.array([pi + vi * h + 0.5 * ai * h * h for pi, vi, ai in zip(p, v, acc)])
+            vel = np.array([vi + ai * h for vi, ai in zip(v, acc)])
         e = pos - ref.pos_enu_m
         de = vel - ref.vel_enu_m_s
         law_dhat, acc_ff = dhat, None
         if self._lead is not None:
             # with prediction the command acts at t_s: the estimate is that much older too
-            extra = t_s - state.t_s if opts.predict and t_s > state.t_s else 0.0
-            law_dhat = self._lead.update(state.t_s, dhat, extra)
+            extra = t_s - t_state if predicting else 0.0
+            law_dhat = self._lead.update(t_state, dhat, extra)
             # the reference acceleration is realised as late as the cancellation: lead it by the
             # trajectory's own (noise-free) jerk; the prediction already moved the reference to
             # the command's time, so only the inner lag is left
@@ -257,8 +267,9 @@ class SlidingModePositionController:
         dtc = t_s - self._t_cmd_prev if self._t_cmd_prev is not None else 0.0
         limited = False
         if opts.tilt_rate_max_rad_s is not None and dtc > 0:
-            zc = quat_to_rotmat(q)[:, 2]
-            z_new, lim_t = limit_tilt_rate(self._zc_prev, zc, opts.tilt_rate_max_rad_s, dtc)
+            zc = np.array(body_up_enu(q))
+            z_new, lim_t = limit_tilt_rate(np.array(self._zc_prev), zc, opts.tilt_rate_max_rad_s,
+                                           dtc)
             if lim_t:
                 sp, cp = math.sin(ref.yaw_rad), math.cos(ref.yaw_rad)
                 phi_d = math.asin(max(-1.0, min(1.0, z_new[0] * sp - z_new[1] * cp)))
@@ -269,20 +280,18 @@ class SlidingModePositionController:
             thrust, lim_f = rate_limit(self._thrust_prev_n, thrust,
                                        opts.thrust_rate_max * self.mass_kg * self.g_m_s2, dtc)
             limited = limited or lim_f
-        self._zc_prev = quat_to_rotmat(q)[:, 2]
-        self._lag.push(t_s if opts.predict else state.t_s, thrust)
+        self._zc_prev = body_up_enu(q)
+        lag.push(t_s if opts.predict else t_state, thrust)
         if self._axis_lag is not None:
-            for i, lag in enumerate(self._axis_lag):
-                lag.push(t_s, float(self._zc_prev[i]))
-        self._t_prev = state.t_s
+            self._axis_lag.push(t_s, self._zc_prev)
+        self._t_prev = t_state
         self._t_cmd_prev = t_s
-        self._zb_prev = zb_now.copy()
+        self._zb_prev = zb_now
         self._thrust_prev_n = thrust
         # a rate limit is the setpoint shaping doing its job, not a saturation of the law; the
         # adaptation is held only on the guards of eq (3)
         self._sat_prev = bool(sat)
-        self._diag = Diagnostics(e, de, s, np.asarray(dhat, dtype=float), u.copy(), self._khat(),
-                                 limited)
+        self._diag = Diagnostics(e, de, s, dhat, u.copy(), self._khat(), limited)
         return valid_command(t_s, q, thrust, ref, u, sat)
 
     @property
@@ -311,9 +320,8 @@ class SlidingModePositionController:
         stage, e.g. the link's clamp, changed it), so the observer integrates what was sent."""
         if math.isfinite(thrust_n):
             self._thrust_prev_n = float(thrust_n)
-            if self._lag is not None and self._lag._cmds:
-                t_eff, _ = self._lag._cmds[-1]
-                self._lag._cmds[-1] = (t_eff, float(thrust_n))
+            if self._lag is not None:
+                self._lag.replace_last(thrust_n)
 
     def _invalid(self, t_s: float) -> AttitudeThrustCommand:
         return AttitudeThrustCommand(

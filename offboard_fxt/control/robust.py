@@ -16,7 +16,30 @@ from dataclasses import dataclass
 import numpy as np
 
 
-class ThrustLag:
+class _CommandHistory:
+    """Commands stored with the vehicle time they take effect, oldest first (the first one, at
+    ``-inf``, is the state at the start): what :class:`ThrustLag` and :class:`AxisLag` walk."""
+
+    _cmds: list
+
+    def _record(self, t_eff_s: float, value) -> None:
+        cmds = self._cmds
+        if cmds and t_eff_s <= cmds[-1][0]:
+            # a newer command for the same (or an earlier) time replaces the pending one
+            while len(cmds) > 1 and cmds[-1][0] >= t_eff_s:
+                cmds.pop()
+        cmds.append((float(t_eff_s), value))
+
+    def _active(self, t_s: float) -> int:
+        """Index of the command active at ``t_s`` (the last one taking effect at or before it)."""
+        cmds = self._cmds
+        i = 0
+        while i + 1 < len(cmds) and cmds[i + 1][0] <= t_s:
+            i += 1
+        return i
+
+
+class ThrustLag(_CommandHistory):
     """Applied thrust = commanded thrust through a transport delay and a first-order lag.
 
     Each command is stored with the vehicle time it takes effect (``t_eff``: the time it was
@@ -45,20 +68,42 @@ class ThrustLag:
 
     def push(self, t_eff_s: float, thrust_n: float) -> None:
         """Record a command that acts from vehicle time ``t_eff_s`` on."""
-        if self._cmds and t_eff_s <= self._cmds[-1][0]:
-            # a newer command for the same (or an earlier) time replaces the pending one
-            while len(self._cmds) > 1 and self._cmds[-1][0] >= t_eff_s:
-                self._cmds.pop()
-        self._cmds.append((float(t_eff_s), float(thrust_n)))
+        self._record(t_eff_s, float(thrust_n))
 
-    def _piece(self, a0: float, tc: float, h: float) -> tuple[float, float]:
-        """State at the end and integral over a piece of length ``h`` with command ``tc``."""
-        if h <= 0.0:
-            return a0, 0.0
-        if self.tau_s <= 0.0:
-            return tc, tc * h
-        e = math.exp(-h / self.tau_s)
-        return tc + (a0 - tc) * e, tc * h + (a0 - tc) * self.tau_s * (1.0 - e)
+    def replace_last(self, thrust_n: float) -> None:
+        """Replace the thrust of the newest command [N] (a later stage changed what was sent)."""
+        t_eff, _ = self._cmds[-1]
+        self._cmds[-1] = (t_eff, float(thrust_n))
+
+    def _walk(self, t1_s: float) -> tuple[int, float, float]:
+        """The lag from ``t_s`` to ``t1_s`` (> ``t_s``), changing nothing: the index of the
+        command active at ``t1_s``, the applied thrust then [N] and its integral [N s]. Per
+        piece of constant command ``tc`` and length ``h`` the exact solution:
+        ``a1 = tc + (a0 - tc) e``, integral ``tc h + (a0 - tc) tau (1 - e)``, ``e = exp(-h/tau)``.
+        (One loop, no helper call per piece: it runs twice a tick.)"""
+        cmds = self._cmds
+        n = len(cmds)
+        tau = self.tau_s
+        t = self.t_s
+        i = self._active(t)
+        a = self.applied_n
+        total = 0.0
+        while t < t1_s:
+            t_next = cmds[i + 1][0] if i + 1 < n else math.inf
+            end = min(t1_s, t_next)
+            h = end - t
+            if h > 0.0:
+                tc = cmds[i][1]
+                if tau <= 0.0:
+                    a, integ = tc, tc * h
+                else:
+                    e = math.exp(-h / tau)
+                    a, integ = tc + (a - tc) * e, tc * h + (a - tc) * tau * (1.0 - e)
+                total += integ
+            t = end
+            if end == t_next:
+                i += 1
+        return i, a, total
 
     def advance(self, t1_s: float) -> float:
         """Advance the lag state to ``t1_s``; return the mean applied thrust over the step [N].
@@ -68,34 +113,89 @@ class ThrustLag:
         t0 = self.t_s
         if not t1_s > t0:
             return self.applied_n
-        a = self.applied_n
-        total = 0.0
-        cmds = self._cmds
-        # index of the command active at t0
-        i = 0
-        while i + 1 < len(cmds) and cmds[i + 1][0] <= t0:
-            i += 1
-        t = t0
-        while t < t1_s:
-            t_next = cmds[i + 1][0] if i + 1 < len(cmds) else math.inf
-            end = min(t1_s, t_next)
-            a, integ = self._piece(a, cmds[i][1], end - t)
-            total += integ
-            t = end
-            if end == t_next:
-                i += 1
-        del cmds[:i]
+        i, a, total = self._walk(t1_s)
+        del self._cmds[:i]
         self.t_s = t1_s
         self.applied_n = a
         return total / (t1_s - t0)
 
     def predict(self, t1_s: float) -> tuple[float, float]:
         """Applied thrust at ``t1_s`` and its mean over ``[t_s, t1_s]`` without advancing [N]."""
-        saved = (self.t_s, self.applied_n, list(self._cmds))
-        mean = self.advance(t1_s)
-        end = self.applied_n
-        self.t_s, self.applied_n, self._cmds = saved
-        return end, mean
+        t0 = self.t_s
+        if not t1_s > t0:
+            return self.applied_n, self.applied_n
+        _, a, total = self._walk(t1_s)
+        return a, total / (t1_s - t0)
+
+
+class AxisLag(_CommandHistory):
+    """The thrust axis behind the commanded one: per world axis (ENU) a first-order lag of the
+    attitude loop's time constant, the commands (unit axes) stored like :class:`ThrustLag`'s.
+
+    Each tick it starts from the measured axis, so only the commands still to act matter: the
+    three components share their command times, so the walk over the pieces and each piece's
+    exponential are done once (the per-component algebra is :meth:`ThrustLag._walk`'s).
+
+    Parameters
+    ----------
+    tau_s : float
+        Time constant [s] (> 0 where it is used: the prediction).
+    t0_s : float
+        Vehicle time of the initial state.
+    axis0 : sequence of 3 floats
+        Axis applied (and commanded) at ``t0_s`` (unit vector, ENU).
+    """
+
+    def __init__(self, tau_s: float, t0_s: float, axis0) -> None:
+        if not (tau_s >= 0.0 and math.isfinite(tau_s)):
+            raise ValueError(f"tau_s must be >= 0, got {tau_s!r}")
+        self.tau_s = float(tau_s)
+        self.t_s = float(t0_s)
+        x, y, z = (float(v) for v in axis0)
+        self._cmds: list[tuple[float, tuple[float, float, float]]] = [(-math.inf, (x, y, z))]
+
+    def push(self, t_eff_s: float, axis) -> None:
+        """Record a commanded axis (3 floats) that acts from vehicle time ``t_eff_s`` on."""
+        x, y, z = axis
+        self._record(t_eff_s, (float(x), float(y), float(z)))
+
+    def mean_from(self, t_s: float, axis_now, t1_s: float) -> tuple[float, float, float]:
+        """Mean axis over ``[t_s, t1_s]`` starting from the measured ``axis_now`` at ``t_s``
+        (the commands already sent acting through the lag); the commands done before ``t_s``
+        are forgotten. Not normalized."""
+        if t_s > self.t_s:
+            del self._cmds[:self._active(t_s)]
+            self.t_s = t_s
+        t0 = t = self.t_s
+        ax, ay, az = axis_now
+        if not t1_s > t0:
+            return ax, ay, az
+        cmds = self._cmds
+        n = len(cmds)
+        tau = self.tau_s
+        i = self._active(t)
+        sx = sy = sz = 0.0
+        while t < t1_s:
+            t_next = cmds[i + 1][0] if i + 1 < n else math.inf
+            end = min(t1_s, t_next)
+            h = end - t
+            if h > 0.0:
+                cx, cy, cz = cmds[i][1]
+                if tau <= 0.0:
+                    ax, ay, az = cx, cy, cz
+                    sx, sy, sz = sx + cx * h, sy + cy * h, sz + cz * h
+                else:
+                    e = math.exp(-h / tau)
+                    f = 1.0 - e
+                    sx += cx * h + (ax - cx) * tau * f
+                    sy += cy * h + (ay - cy) * tau * f
+                    sz += cz * h + (az - cz) * tau * f
+                    ax, ay, az = cx + (ax - cx) * e, cy + (ay - cy) * e, cz + (az - cz) * e
+            t = end
+            if end == t_next:
+                i += 1
+        d = t1_s - t0
+        return sx / d, sy / d, sz / d
 
 
 def rate_limit(prev: float, target: float, max_rate: float, dt_s: float) -> tuple[float, bool]:

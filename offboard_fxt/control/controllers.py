@@ -139,10 +139,11 @@ class SlidingModePositionController:
             ``valid`` is False (and the command is level hover thrust) when the inputs or the
             result are not finite; ``saturated`` reports an active guard of eq (3).
         """
-        inputs = np.concatenate((state.pos_enu_m, state.vel_enu_m_s, state.q_wxyz, ref.pos_enu_m,
-                                 ref.vel_enu_m_s, ref.acc_enu_m_s2))
-        # A sum is finite only if every term is (an overflow to inf is rejected too).
-        if not math.isfinite(inputs.sum() + state.t_s + ref.yaw_rad):
+        # A sum is finite only if every term is (an overflow to inf is rejected too); Python's
+        # sum of tolist() costs half of numpy's concatenate and sum on these 19 numbers.
+        inputs = (state.pos_enu_m.tolist() + state.vel_enu_m_s.tolist() + state.q_wxyz.tolist()
+                  + ref.pos_enu_m.tolist() + ref.vel_enu_m_s.tolist() + ref.acc_enu_m_s2.tolist())
+        if not math.isfinite(sum(inputs) + state.t_s + ref.yaw_rad):
             return self._invalid(t_s)
         if self._t_prev is None:
             self.reset(state, ref)

@@ -271,15 +271,17 @@ class VelocityFilter:
     def reset(self) -> None:
         """Forget the history (the next sample starts the filter at its own value, no bias)."""
         self._v: np.ndarray | None = None
-        self._p: np.ndarray | None = None
-        self._b = np.zeros(3)
+        # the fused mode's position and bias as lists of 3 floats: its per-tick arithmetic is on
+        # three numbers, which numpy's per-call cost would dominate
+        self._p: list[float] | None = None
+        self._b = [0.0, 0.0, 0.0]
         self._out: np.ndarray | None = None
         self._t = math.nan
 
     @property
     def bias_m_s(self) -> np.ndarray:
         """Current bias estimate (``fused``; zeros otherwise) [m/s]."""
-        return self._b.copy()
+        return np.array(self._b)
 
     def update(self, t_s: float, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Velocity the loop uses for the sample at ``t_s`` [m/s].
@@ -295,9 +297,9 @@ class VelocityFilter:
         vel = np.asarray(vel, dtype=float)
         if self.mode == "raw":
             return vel
-        pos = np.asarray(pos, dtype=float)
+        p = np.asarray(pos, dtype=float).tolist()
         if self._v is None:
-            self._v, self._p, self._t, self._out = vel.copy(), pos.copy(), t_s, vel
+            self._v, self._p, self._t, self._out = vel.copy(), p, t_s, vel
             return vel
         if not t_s > self._t:
             return self._out
@@ -307,10 +309,13 @@ class VelocityFilter:
             self._v = self._v + a * (vel - self._v)
             out = self._v
         else:
-            rate = (pos - self._p) / dt
-            self._b = self._b + (1.0 - math.exp(-dt / self.fuse_tau_s)) * ((vel - rate) - self._b)
-            out = vel - self._b
-        self._p, self._t, self._out = pos.copy(), t_s, out
+            # b += k ((v - dp/dt) - b), out = v - b, per component
+            k = 1.0 - math.exp(-dt / self.fuse_tau_s)
+            v = vel.tolist()
+            self._b = [b + k * ((vi - (pi - qi) / dt) - b)
+                       for b, vi, pi, qi in zip(self._b, v, p, self._p)]
+            out = np.array([vi - b for vi, b in zip(v, self._b)])
+        self._p, self._t, self._out = p, t_s, out
         return out
 
     @property
@@ -351,12 +356,14 @@ class DisturbanceLead:
             raise ValueError(f"disturbance lead: filter_s must be positive, got {filter_s!r}")
         self.tau_s = tau
         self.filter_s = float(filter_s)
+        # per-tick state as lists of 3 floats: three numbers do not pay numpy's per-call cost
+        self._tau = tau.tolist()
         self.reset()
 
     def reset(self) -> None:
         """Forget the history (the next estimate is passed through unled)."""
-        self._prev: np.ndarray | None = None
-        self._rate = np.zeros(3)
+        self._prev: list[float] | None = None
+        self._rate = [0.0, 0.0, 0.0]
         self._t = math.nan
 
     def update(self, t_s: float, dhat, extra_s: float = 0.0) -> np.ndarray:
@@ -367,15 +374,18 @@ class DisturbanceLead:
         command's arrival (state age + transport delay), which the cancellation also waits out.
         """
         d = np.asarray(dhat, dtype=float)
+        dl = d.tolist()
         if self._prev is None:
-            self._prev, self._t = d.copy(), t_s
+            self._prev, self._t = dl, t_s
             return d
         dt = t_s - self._t
         if dt > 0.0:
-            raw = (d - self._prev) / dt
-            self._rate = self._rate + (-math.expm1(-dt / self.filter_s)) * (raw - self._rate)
-            self._prev, self._t = d.copy(), t_s
-        return d + (self.tau_s + max(0.0, extra_s)) * self._rate
+            # rate += k ((d - d_prev) / dt - rate), per component
+            k = -math.expm1(-dt / self.filter_s)
+            self._rate = [r + k * ((di - pi) / dt - r) for r, di, pi in zip(self._rate, dl, self._prev)]
+            self._prev, self._t = dl, t_s
+        x = max(0.0, extra_s)
+        return np.array([di + (ti + x) * r for di, ti, r in zip(dl, self._tau, self._rate)])
 
 
 def _require_positive(criteria, what: str) -> None:

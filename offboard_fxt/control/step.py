@@ -220,6 +220,11 @@ class StepOutput:
     lifted_off : bool
         Lift-off state the step used.
     diagnostics : StepDiagnostics
+    observer_at_bound : bool
+        After this step the observer's estimate sits at its clip ``dhat_max_m_s2`` or its
+        adaptive gain at ``k_max`` on some axis (False without an observer or those bounds; per
+        axis: :meth:`ControlStep.observer_at_bound`). Held there, the disturbance is more than
+        the observer may absorb: on z, most often a hover thrust that is off.
     """
 
     t_s: float
@@ -236,11 +241,11 @@ class StepOutput:
     rate_limited: bool
     lifted_off: bool
     diagnostics: StepDiagnostics
+    observer_at_bound: bool = False
 
     def thrust_axis_enu(self) -> np.ndarray:
         """Commanded body up axis in the world frame (ENU), unit vector."""
-        w, x, y, z = self.q_wxyz
-        return np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])
+        return np.array(frames.body_up_enu(self.q_wxyz))
 
     def tilt_rad(self) -> float:
         """Tilt of the commanded attitude: angle between body up and world up [rad]."""
@@ -272,6 +277,31 @@ _NAN3.setflags(write=False)
 _ZERO3 = np.zeros(3)
 _ZERO3.setflags(write=False)
 _WARMED: set[type] = set()
+_BOUND_TOL = 1e-3
+"""How close to its bound an observer quantity counts as at it (relative): the clip holds the
+estimate exactly at ``dhat_max``, the gain approaches ``k_max`` asymptotically."""
+
+
+def _observer_bounds(controller) -> tuple | None:
+    """The controller's observer and the values at which its estimate (``|dhat|``) and its gain
+    count as at their bounds (None for a bound it does not have); None without an observer."""
+    obs = getattr(controller, "observer", None)
+    params = getattr(obs, "params", None)
+    if params is None:
+        return None
+    dmax, kmax = params.dhat_max_m_s2, params.k_max
+    return (obs, None if dmax is None else dmax * (1.0 - _BOUND_TOL),
+            None if kmax is None else kmax * (1.0 - _BOUND_TOL))
+
+
+def _bound_flags(observer, dhat_at: float | None, k_at: float | None) -> tuple[list, list]:
+    """Per axis: the observer's estimate at its clip, its gain at its bound (of
+    :func:`_observer_bounds`). Floats, not array expressions: it runs every tick."""
+    est = ([abs(v) >= dhat_at for v in observer.dhat.tolist()] if dhat_at is not None
+           else [False] * 3)
+    gain = ([v >= k_at for v in np.asarray(observer.khat).tolist()] if k_at is not None
+            else [False] * 3)
+    return est, gain
 
 
 def _warm_up(controller: PositionController) -> None:
@@ -327,6 +357,9 @@ class ControlStep:
         self.controller = controller
         # a runtime-checkable Protocol's isinstance costs microseconds: decided once, not per tick
         self._can_freeze = isinstance(controller, AdaptationGate)
+        # so is a property probed per tick; a controller's loop options and observer do not change
+        self._predicts = bool(getattr(controller, "predicts_delay", False))
+        self._bounds = _observer_bounds(controller)
         self.thrust = thrust
         self.config = config if config is not None else StepConfig()
         if warm_up:
@@ -542,7 +575,7 @@ class ControlStep:
         """True when the controller predicts its state over the delay (``LoopOptions.predict``):
         the caller should then sample the reference at the time the command acts (state time +
         ``delay_s``)."""
-        return bool(getattr(self.controller, "predicts_delay", False))
+        return self._predicts
 
     @property
     def lifted_off(self) -> bool:
@@ -633,7 +666,7 @@ class ControlStep:
         self._gate_adaptation()
         horizon = 0.0
         t_cmd = state.t_s
-        if getattr(self.controller, "predicts_delay", False) and delay_s > 0.0 and math.isfinite(delay_s):
+        if self._predicts and delay_s > 0.0 and math.isfinite(delay_s):
             # the controller predicts its own state over the delay (with the thrust it sent and
             # its disturbance estimate); it is told the time the command will act
             t_cmd = state.t_s + float(delay_s)
@@ -663,13 +696,21 @@ class ControlStep:
                 note(thrust_gnd)
             self._ground_thrust_n = thrust_gnd
             self._ground_offset = self._ground_drift(state, ref)
-        # one sum per field: finite only if every term is (cheaper than np.isfinite per field)
+        # one sum per field: finite only if every term is (cheaper than np.isfinite per field;
+        # on a few numbers the sum of tolist() is cheaper than numpy's sum)
         valid = bool(cmd.valid) and math.isfinite(
-            cmd.thrust_n + float(cmd.q_wxyz.sum()) + float(cmd.accel_cmd_enu_m_s2.sum())
-            + float(cmd.body_rate_flu_rad_s.sum()))
+            cmd.thrust_n + sum(cmd.q_wxyz.tolist()) + sum(cmd.accel_cmd_enu_m_s2.tolist())
+            + sum(cmd.body_rate_flu_rad_s.tolist()))
         d = self.controller.diagnostics
+        obs = getattr(self.controller, "observer", None)
+        khat = getattr(obs, "khat", None)
         diag = StepDiagnostics(d.err_pos_enu_m, d.err_vel_enu_m_s, d.sliding, d.dhat_enu_m_s2,
-                               self._khat(), d.accel_cmd_enu_m_s2, horizon)
+                               _NAN3 if khat is None else np.array(khat, dtype=float),
+                               d.accel_cmd_enu_m_s2, horizon)
+        at_bound = False
+        if self._bounds is not None:
+            est, gain = _bound_flags(*self._bounds)
+            at_bound = any(est) or any(gain)
         q = cmd.q_wxyz
         thrust_n = cmd.thrust_n
         rate_limited = not ramped and bool(getattr(d, "rate_limited", False))
@@ -689,7 +730,7 @@ class ControlStep:
             t_s=state.t_s, q_wxyz=q, body_rate_flu_rad_s=rates, thrust_n=float(thrust_n),
             thrust_norm=u_norm, thrust_cmd_n=cmd.thrust_n, command=cmd, valid=valid, saturated=sat,
             guard_saturated=bool(cmd.saturated), thrust_clamped=clamped, rate_limited=rate_limited,
-            lifted_off=self._lifted, diagnostics=diag,
+            lifted_off=self._lifted, diagnostics=diag, observer_at_bound=at_bound,
         )
 
     def observer_at_bound(self) -> tuple[np.ndarray, np.ndarray]:
@@ -703,15 +744,10 @@ class ControlStep:
             estimate held at its clip means the disturbance is larger than the observer may
             absorb: on z, most often a hover thrust off by more than ``dhat_max / g`` of itself.
         """
-        obs = getattr(self.controller, "observer", None)
-        params = getattr(obs, "params", None)
-        none = np.zeros(3, dtype=bool)
-        if params is None:
-            return none, none.copy()
-        dmax, kmax = params.dhat_max_m_s2, params.k_max
-        est = (np.abs(obs.dhat) >= dmax * (1.0 - 1e-3)) if dmax is not None else none.copy()
-        gain = (np.asarray(obs.khat) >= kmax * (1.0 - 1e-3)) if kmax is not None else none.copy()
-        return est, gain
+        if self._bounds is None:
+            return np.zeros(3, dtype=bool), np.zeros(3, dtype=bool)
+        est, gain = _bound_flags(*self._bounds)
+        return np.array(est, dtype=bool), np.array(gain, dtype=bool)
 
     @property
     def reference_offset_enu_m(self) -> np.ndarray:
@@ -773,12 +809,6 @@ class ControlStep:
                          acc_enu_m_s2=ref.acc_enu_m_s2 + da, yaw_rad=ref.yaw_rad,
                          yaw_rate_rad_s=ref.yaw_rate_rad_s, yaw_acc_rad_s2=ref.yaw_acc_rad_s2,
                          jerk_enu_m_s3=ref.jerk_enu_m_s3 + dj)
-
-    def _khat(self) -> np.ndarray:
-        k = getattr(getattr(self.controller, "observer", None), "khat", None)
-        if k is None:
-            return _NAN3
-        return np.array(k, dtype=float)
 
     def _gate_adaptation(self) -> None:
         frozen = not self._lifted

@@ -244,11 +244,12 @@ class SlidingModePositionController:
                 # division would, and the law then refuses the step
                 z_axis = (zx / n, zy / n, zz / n) if n > 0.0 else (math.nan,) * 3
             k = t_mean / self.mass_kg
-            acc = [k * z + d for z, d in zip(z_axis, dhat.tolist())]
+            acc = [k * z + d for z, d in zip(z_axis, dhat.tolist(), strict=True)]
             acc[2] -= self.g_m_s2
             p, v = pos.tolist(), vel.tolist()
-            pos = np.array([pi + vi * h + 0.5 * ai * h * h for pi, vi, ai in zip(p, v, acc)])
-            vel = np.array([vi + ai * h for vi, ai in zip(v, acc)])
+            pos = np.array([pi + vi * h + 0.5 * ai * h * h
+                            for pi, vi, ai in zip(p, v, acc, strict=True)])
+            vel = np.array([vi + ai * h for vi, ai in zip(v, acc, strict=True)])
         e = pos - ref.pos_enu_m
         de = vel - ref.vel_enu_m_s
         law_dhat, acc_ff = dhat, None

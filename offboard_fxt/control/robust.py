@@ -313,8 +313,8 @@ class VelocityFilter:
             k = 1.0 - math.exp(-dt / self.fuse_tau_s)
             v = vel.tolist()
             self._b = [b + k * ((vi - (pi - qi) / dt) - b)
-                       for b, vi, pi, qi in zip(self._b, v, p, self._p)]
-            out = np.array([vi - b for vi, b in zip(v, self._b)])
+                       for b, vi, pi, qi in zip(self._b, v, p, self._p, strict=True)]
+            out = np.array([vi - b for vi, b in zip(v, self._b, strict=True)])
         self._p, self._t, self._out = p, t_s, out
         return out
 
@@ -382,10 +382,12 @@ class DisturbanceLead:
         if dt > 0.0:
             # rate += k ((d - d_prev) / dt - rate), per component
             k = -math.expm1(-dt / self.filter_s)
-            self._rate = [r + k * ((di - pi) / dt - r) for r, di, pi in zip(self._rate, dl, self._prev)]
+            self._rate = [r + k * ((di - pi) / dt - r)
+                          for r, di, pi in zip(self._rate, dl, self._prev, strict=True)]
             self._prev, self._t = dl, t_s
         x = max(0.0, extra_s)
-        return np.array([di + (ti + x) * r for di, ti, r in zip(dl, self._tau, self._rate)])
+        return np.array([di + (ti + x) * r
+                         for di, ti, r in zip(dl, self._tau, self._rate, strict=True)])
 
 
 def _require_positive(criteria, what: str) -> None:

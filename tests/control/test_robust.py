@@ -13,6 +13,7 @@ from offboard_fxt.control.controllers import FxtPositionController
 from offboard_fxt.control.functions import observer_rhs, observer_robust_rhs
 from offboard_fxt.control.observer import AdaptiveObserver
 from offboard_fxt.control.robust import (
+    AxisLag,
     DisturbanceLead,
     ThrustLag,
     VelocityFilter,
@@ -112,6 +113,35 @@ def test_thrust_lag_predict_does_not_change_the_state():
     end, mean = lag.predict(0.1)
     assert lag.t_s == 0.0 and lag.applied_n == 10.0
     assert end == pytest.approx(20.0 - 10.0 * math.exp(-2.0))
+
+
+_TICK = st.tuples(st.floats(0.0, 0.05), st.floats(0.0, 0.05),
+                  st.tuples(*[st.floats(-1.0, 1.0)] * 3), st.tuples(*[st.floats(-1.0, 1.0)] * 3))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.0, 0.5), st.lists(_TICK, min_size=1, max_size=12))
+def test_the_axis_lag_is_a_thrust_lag_per_component_to_the_bit(tau, ticks):
+    """GIVEN any attitude lag and ticks (time step, horizon, measured axis, commanded axis; a
+    zero step repeats the time, a command may replace a pending one) WHEN the axis lag starts
+    each tick from the measured axis and averages over the horizon THEN each component is what
+    a ThrustLag of that component's commands gives (advanced to the tick, set to the measured
+    value, predicted over the horizon), bit for bit: the same algebra, shared over the axes."""
+    axis = AxisLag(tau, 0.0, (0.0, 0.0, 1.0))
+    lags = [ThrustLag(tau, 0.0, v) for v in (0.0, 0.0, 1.0)]
+    t = 0.0
+    for dt, horizon, measured, commanded in ticks:
+        t += dt
+        got = axis.mean_from(t, measured, t + horizon)
+        want = []
+        for lag, v in zip(lags, measured, strict=True):
+            lag.advance(t)
+            lag.applied_n = v
+            want.append(lag.predict(t + horizon)[1])
+        assert got == tuple(want)
+        axis.push(t + horizon, commanded)
+        for lag, v in zip(lags, commanded, strict=True):
+            lag.push(t + horizon, v)
 
 
 def test_rate_limits_move_at_most_rate_times_dt_exactly():

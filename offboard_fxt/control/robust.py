@@ -16,7 +16,30 @@ from dataclasses import dataclass
 import numpy as np
 
 
-class ThrustLag:
+class _CommandHistory:
+    """Commands stored with the vehicle time they take effect, oldest first (the first one, at
+    ``-inf``, is the state at the start): what :class:`ThrustLag` and :class:`AxisLag` walk."""
+
+    _cmds: list
+
+    def _record(self, t_eff_s: float, value) -> None:
+        cmds = self._cmds
+        if cmds and t_eff_s <= cmds[-1][0]:
+            # a newer command for the same (or an earlier) time replaces the pending one
+            while len(cmds) > 1 and cmds[-1][0] >= t_eff_s:
+                cmds.pop()
+        cmds.append((float(t_eff_s), value))
+
+    def _active(self, t_s: float) -> int:
+        """Index of the command active at ``t_s`` (the last one taking effect at or before it)."""
+        cmds = self._cmds
+        i = 0
+        while i + 1 < len(cmds) and cmds[i + 1][0] <= t_s:
+            i += 1
+        return i
+
+
+class ThrustLag(_CommandHistory):
     """Applied thrust = commanded thrust through a transport delay and a first-order lag.
 
     Each command is stored with the vehicle time it takes effect (``t_eff``: the time it was
@@ -45,20 +68,42 @@ class ThrustLag:
 
     def push(self, t_eff_s: float, thrust_n: float) -> None:
         """Record a command that acts from vehicle time ``t_eff_s`` on."""
-        if self._cmds and t_eff_s <= self._cmds[-1][0]:
-            # a newer command for the same (or an earlier) time replaces the pending one
-            while len(self._cmds) > 1 and self._cmds[-1][0] >= t_eff_s:
-                self._cmds.pop()
-        self._cmds.append((float(t_eff_s), float(thrust_n)))
+        self._record(t_eff_s, float(thrust_n))
 
-    def _piece(self, a0: float, tc: float, h: float) -> tuple[float, float]:
-        """State at the end and integral over a piece of length ``h`` with command ``tc``."""
-        if h <= 0.0:
-            return a0, 0.0
-        if self.tau_s <= 0.0:
-            return tc, tc * h
-        e = math.exp(-h / self.tau_s)
-        return tc + (a0 - tc) * e, tc * h + (a0 - tc) * self.tau_s * (1.0 - e)
+    def replace_last(self, thrust_n: float) -> None:
+        """Replace the thrust of the newest command [N] (a later stage changed what was sent)."""
+        t_eff, _ = self._cmds[-1]
+        self._cmds[-1] = (t_eff, float(thrust_n))
+
+    def _walk(self, t1_s: float) -> tuple[int, float, float]:
+        """The lag from ``t_s`` to ``t1_s`` (> ``t_s``), changing nothing: the index of the
+        command active at ``t1_s``, the applied thrust then [N] and its integral [N s]. Per
+        piece of constant command ``tc`` and length ``h`` the exact solution:
+        ``a1 = tc + (a0 - tc) e``, integral ``tc h + (a0 - tc) tau (1 - e)``, ``e = exp(-h/tau)``.
+        (One loop, no helper call per piece: it runs twice a tick.)"""
+        cmds = self._cmds
+        n = len(cmds)
+        tau = self.tau_s
+        t = self.t_s
+        i = self._active(t)
+        a = self.applied_n
+        total = 0.0
+        while t < t1_s:
+            t_next = cmds[i + 1][0] if i + 1 < n else math.inf
+            end = min(t1_s, t_next)
+            h = end - t
+            if h > 0.0:
+                tc = cmds[i][1]
+                if tau <= 0.0:
+                    a, integ = tc, tc * h
+                else:
+                    e = math.exp(-h / tau)
+                    a, integ = tc + (a - tc) * e, tc * h + (a - tc) * tau * (1.0 - e)
+                total += integ
+            t = end
+            if end == t_next:
+                i += 1
+        return i, a, total
 
     def advance(self, t1_s: float) -> float:
         """Advance the lag state to ``t1_s``; return the mean applied thrust over the step [N].
@@ -68,34 +113,89 @@ class ThrustLag:
         t0 = self.t_s
         if not t1_s > t0:
             return self.applied_n
-        a = self.applied_n
-        total = 0.0
-        cmds = self._cmds
-        # index of the command active at t0
-        i = 0
-        while i + 1 < len(cmds) and cmds[i + 1][0] <= t0:
-            i += 1
-        t = t0
-        while t < t1_s:
-            t_next = cmds[i + 1][0] if i + 1 < len(cmds) else math.inf
-            end = min(t1_s, t_next)
-            a, integ = self._piece(a, cmds[i][1], end - t)
-            total += integ
-            t = end
-            if end == t_next:
-                i += 1
-        del cmds[:i]
+        i, a, total = self._walk(t1_s)
+        del self._cmds[:i]
         self.t_s = t1_s
         self.applied_n = a
         return total / (t1_s - t0)
 
     def predict(self, t1_s: float) -> tuple[float, float]:
         """Applied thrust at ``t1_s`` and its mean over ``[t_s, t1_s]`` without advancing [N]."""
-        saved = (self.t_s, self.applied_n, list(self._cmds))
-        mean = self.advance(t1_s)
-        end = self.applied_n
-        self.t_s, self.applied_n, self._cmds = saved
-        return end, mean
+        t0 = self.t_s
+        if not t1_s > t0:
+            return self.applied_n, self.applied_n
+        _, a, total = self._walk(t1_s)
+        return a, total / (t1_s - t0)
+
+
+class AxisLag(_CommandHistory):
+    """The thrust axis behind the commanded one: per world axis (ENU) a first-order lag of the
+    attitude loop's time constant, the commands (unit axes) stored like :class:`ThrustLag`'s.
+
+    Each tick it starts from the measured axis, so only the commands still to act matter: the
+    three components share their command times, so the walk over the pieces and each piece's
+    exponential are done once (the per-component algebra is :meth:`ThrustLag._walk`'s).
+
+    Parameters
+    ----------
+    tau_s : float
+        Time constant [s] (> 0 where it is used: the prediction).
+    t0_s : float
+        Vehicle time of the initial state.
+    axis0 : sequence of 3 floats
+        Axis applied (and commanded) at ``t0_s`` (unit vector, ENU).
+    """
+
+    def __init__(self, tau_s: float, t0_s: float, axis0) -> None:
+        if not (tau_s >= 0.0 and math.isfinite(tau_s)):
+            raise ValueError(f"tau_s must be >= 0, got {tau_s!r}")
+        self.tau_s = float(tau_s)
+        self.t_s = float(t0_s)
+        x, y, z = (float(v) for v in axis0)
+        self._cmds: list[tuple[float, tuple[float, float, float]]] = [(-math.inf, (x, y, z))]
+
+    def push(self, t_eff_s: float, axis) -> None:
+        """Record a commanded axis (3 floats) that acts from vehicle time ``t_eff_s`` on."""
+        x, y, z = axis
+        self._record(t_eff_s, (float(x), float(y), float(z)))
+
+    def mean_from(self, t_s: float, axis_now, t1_s: float) -> tuple[float, float, float]:
+        """Mean axis over ``[t_s, t1_s]`` starting from the measured ``axis_now`` at ``t_s``
+        (the commands already sent acting through the lag); the commands done before ``t_s``
+        are forgotten. Not normalized."""
+        if t_s > self.t_s:
+            del self._cmds[:self._active(t_s)]
+            self.t_s = t_s
+        t0 = t = self.t_s
+        ax, ay, az = axis_now
+        if not t1_s > t0:
+            return ax, ay, az
+        cmds = self._cmds
+        n = len(cmds)
+        tau = self.tau_s
+        i = self._active(t)
+        sx = sy = sz = 0.0
+        while t < t1_s:
+            t_next = cmds[i + 1][0] if i + 1 < n else math.inf
+            end = min(t1_s, t_next)
+            h = end - t
+            if h > 0.0:
+                cx, cy, cz = cmds[i][1]
+                if tau <= 0.0:
+                    ax, ay, az = cx, cy, cz
+                    sx, sy, sz = sx + cx * h, sy + cy * h, sz + cz * h
+                else:
+                    e = math.exp(-h / tau)
+                    f = 1.0 - e
+                    sx += cx * h + (ax - cx) * tau * f
+                    sy += cy * h + (ay - cy) * tau * f
+                    sz += cz * h + (az - cz) * tau * f
+                    ax, ay, az = cx + (ax - cx) * e, cy + (ay - cy) * e, cz + (az - cz) * e
+            t = end
+            if end == t_next:
+                i += 1
+        d = t1_s - t0
+        return sx / d, sy / d, sz / d
 
 
 def rate_limit(prev: float, target: float, max_rate: float, dt_s: float) -> tuple[float, bool]:
@@ -171,15 +271,17 @@ class VelocityFilter:
     def reset(self) -> None:
         """Forget the history (the next sample starts the filter at its own value, no bias)."""
         self._v: np.ndarray | None = None
-        self._p: np.ndarray | None = None
-        self._b = np.zeros(3)
+        # the fused mode's position and bias as lists of 3 floats: its per-tick arithmetic is on
+        # three numbers, which numpy's per-call cost would dominate
+        self._p: list[float] | None = None
+        self._b = [0.0, 0.0, 0.0]
         self._out: np.ndarray | None = None
         self._t = math.nan
 
     @property
     def bias_m_s(self) -> np.ndarray:
         """Current bias estimate (``fused``; zeros otherwise) [m/s]."""
-        return self._b.copy()
+        return np.array(self._b)
 
     def update(self, t_s: float, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Velocity the loop uses for the sample at ``t_s`` [m/s].
@@ -195,9 +297,9 @@ class VelocityFilter:
         vel = np.asarray(vel, dtype=float)
         if self.mode == "raw":
             return vel
-        pos = np.asarray(pos, dtype=float)
+        p = np.asarray(pos, dtype=float).tolist()
         if self._v is None:
-            self._v, self._p, self._t, self._out = vel.copy(), pos.copy(), t_s, vel
+            self._v, self._p, self._t, self._out = vel.copy(), p, t_s, vel
             return vel
         if not t_s > self._t:
             return self._out
@@ -207,10 +309,13 @@ class VelocityFilter:
             self._v = self._v + a * (vel - self._v)
             out = self._v
         else:
-            rate = (pos - self._p) / dt
-            self._b = self._b + (1.0 - math.exp(-dt / self.fuse_tau_s)) * ((vel - rate) - self._b)
-            out = vel - self._b
-        self._p, self._t, self._out = pos.copy(), t_s, out
+            # b += k ((v - dp/dt) - b), out = v - b, per component
+            k = 1.0 - math.exp(-dt / self.fuse_tau_s)
+            v = vel.tolist()
+            self._b = [b + k * ((vi - (pi - qi) / dt) - b)
+                       for b, vi, pi, qi in zip(self._b, v, p, self._p, strict=True)]
+            out = np.array([vi - b for vi, b in zip(v, self._b, strict=True)])
+        self._p, self._t, self._out = p, t_s, out
         return out
 
     @property
@@ -251,12 +356,14 @@ class DisturbanceLead:
             raise ValueError(f"disturbance lead: filter_s must be positive, got {filter_s!r}")
         self.tau_s = tau
         self.filter_s = float(filter_s)
+        # per-tick state as lists of 3 floats: three numbers do not pay numpy's per-call cost
+        self._tau = tau.tolist()
         self.reset()
 
     def reset(self) -> None:
         """Forget the history (the next estimate is passed through unled)."""
-        self._prev: np.ndarray | None = None
-        self._rate = np.zeros(3)
+        self._prev: list[float] | None = None
+        self._rate = [0.0, 0.0, 0.0]
         self._t = math.nan
 
     def update(self, t_s: float, dhat, extra_s: float = 0.0) -> np.ndarray:
@@ -267,15 +374,20 @@ class DisturbanceLead:
         command's arrival (state age + transport delay), which the cancellation also waits out.
         """
         d = np.asarray(dhat, dtype=float)
+        dl = d.tolist()
         if self._prev is None:
-            self._prev, self._t = d.copy(), t_s
+            self._prev, self._t = dl, t_s
             return d
         dt = t_s - self._t
         if dt > 0.0:
-            raw = (d - self._prev) / dt
-            self._rate = self._rate + (-math.expm1(-dt / self.filter_s)) * (raw - self._rate)
-            self._prev, self._t = d.copy(), t_s
-        return d + (self.tau_s + max(0.0, extra_s)) * self._rate
+            # rate += k ((d - d_prev) / dt - rate), per component
+            k = -math.expm1(-dt / self.filter_s)
+            self._rate = [r + k * ((di - pi) / dt - r)
+                          for r, di, pi in zip(self._rate, dl, self._prev, strict=True)]
+            self._prev, self._t = dl, t_s
+        x = max(0.0, extra_s)
+        return np.array([di + (ti + x) * r
+                         for di, ti, r in zip(dl, self._tau, self._rate, strict=True)])
 
 
 def _require_positive(criteria, what: str) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 
 SEED_MAX = 2**32 - 1
 """Largest random seed (the range every generator of numpy and the plant accepts alike)."""
@@ -77,6 +78,39 @@ class Number:
 
     def __repr__(self) -> str:
         return f"Number({self.range_text()})"
+
+    @classmethod
+    def later(cls, bounds: Callable[[], Number]) -> Number:
+        """A Number whose bounds are ``bounds()``, looked up the first time the option is given or
+        its help is shown: a command line can then bound an option by a module that loads numpy
+        (the mission tables, the plant's airframes) without loading it to parse an option it was
+        not given.
+
+        Parameters
+        ----------
+        bounds : callable
+            Returns the :class:`Number` to behave as (called once).
+        """
+        return _Later(bounds)
+
+
+class _Later(Number):
+    """:meth:`Number.later`: the bounds' attributes read from ``bounds()`` at their first use."""
+
+    _BOUNDS = ("lo", "hi", "lo_open", "hi_open", "unit", "integer")
+
+    def __init__(self, bounds: Callable[[], Number]) -> None:  # not Number.__init__: no bounds yet
+        self._bounds = bounds
+        self.__name__ = "number"  # argparse's name of the type, before the bounds are known
+
+    def __getattr__(self, name: str):
+        if name not in self._BOUNDS:
+            raise AttributeError(name)
+        n = self._bounds()
+        for k in self._BOUNDS:
+            setattr(self, k, getattr(n, k))
+        self.__name__ = n.__name__
+        return getattr(self, name)
 
 
 seed = Number(0, SEED_MAX, integer=True)

@@ -1,11 +1,13 @@
-"""One port, one owner: exclusive binds and who holds a port.
+"""One port, one owner: exclusive binds and locks, and who holds a port.
 
 A UDP socket bound with ``SO_REUSEADDR`` shares its port with any other socket that sets the
 option too (Linux delivers each datagram to one of them), so two programs listening on one
 vehicle's port would split its telemetry between them. Every socket the runtime and the plant
 bind here takes its port alone; when the port is taken, the error names the process holding it,
 read passively from ``/proc/net`` and ``/proc/PID/fd`` (Linux; elsewhere the port is only said to
-be in use).
+be in use). A serial device is taken with an exclusive ``flock`` (what pyserial's
+``exclusive=True`` takes), so a second program that locks it too is refused, and its holder is
+read from ``/proc/locks``.
 """
 
 from __future__ import annotations
@@ -112,9 +114,13 @@ def holder_of(kind: str, port: int) -> str | None:
     holders = [p for p in holders if p != me] or holders
     if not holders:
         return "another user's process"
-    pid = holders[0]
+    return _process(holders[0])
+
+
+def _process(pid: str) -> str:
+    """``process 1234 (its command line)``, or ``this process (...)``."""
     cmd = _command_line(pid)
-    who = "this process" if pid == me else f"process {pid}"
+    who = "this process" if pid == str(os.getpid()) else f"process {pid}"
     return f"{who} ({cmd})" if cmd else who
 
 
@@ -179,3 +185,56 @@ def check_udp_free(host: str, port: int, what: str = "") -> None:
         When the port is held.
     """
     bind_udp(host, port, what).close()
+
+
+def device_holder(path: str) -> str | None:
+    """Who holds the exclusive ``flock`` of a device (``process 1234 (...)``), read passively from
+    ``/proc/locks``; None when it is not locked, or where that cannot be read (not Linux).
+
+    Parameters
+    ----------
+    path : str
+        Device path (``/dev/ttyACM0``).
+    """
+    try:
+        st = os.stat(path)
+        lines = Path("/proc/locks").read_text().splitlines()
+    except OSError:
+        return None
+    # "1: FLOCK  ADVISORY  WRITE 1234 00:05:87 0 EOF": the file's device (hex major:minor) and inode
+    key = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    for ln in lines:
+        f = ln.split()
+        if len(f) >= 6 and f[1] == "FLOCK" and f[5] == key:
+            return _process(f[4])
+    return None
+
+
+def device_in_use_message(path: str, what: str = "") -> str:
+    """``serial device /dev/ttyACM0 is in use by process 1234 (...)`` (one line)."""
+    holder = device_holder(path)
+    head = f"{what}: " if what else ""
+    by = f" by {holder}" if holder else ""
+    return (f"{head}serial device {path} is in use{by}; only one program may open a vehicle's "
+            "serial port (stop it, or give this one another device)")
+
+
+def lock_device(fd: int, path: str, what: str = "") -> None:
+    """Take the exclusive advisory lock (``flock``) of an open serial device, as pyserial's
+    ``exclusive=True`` does, so a second program that locks it too (this runtime, pyserial with
+    ``exclusive=True``) is refused; released when ``fd`` is closed. A device that cannot be
+    locked at all (no ``flock`` there) is used unlocked.
+
+    Raises
+    ------
+    PortInUse
+        When another open file holds the lock (the message names its process where known).
+    """
+    import fcntl
+
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        raise PortInUse(device_in_use_message(path, what)) from None
+    except OSError:
+        pass

@@ -35,7 +35,7 @@ from offboard_fxt.link.dialects import (  # noqa: E402
 from offboard_fxt.link.setpoint import AttitudeSetpoint, check_setpoint  # noqa: E402
 from offboard_fxt.link.telemetry import Telemetry  # noqa: E402
 from offboard_fxt.link.urls import LinkUrl, parse_url  # noqa: E402
-from offboard_fxt.ports import bind_error, bind_udp  # noqa: E402
+from offboard_fxt.ports import bind_error, bind_udp, lock_device  # noqa: E402
 from offboard_fxt.signing import load_signing_key  # noqa: F401  (re-exported)
 
 mavlink = mavutil.mavlink
@@ -68,7 +68,10 @@ class TermiosSerial(mavutil.mavfile):
     """A serial port (or pseudo-terminal) in raw mode through POSIX termios.
 
     pymavlink's own serial class needs pyserial; this one needs only the standard library, so a
-    serial URL works on any POSIX machine with the project's dependencies.
+    serial URL works on any POSIX machine with the project's dependencies. The device is taken
+    with an exclusive ``flock`` (:func:`offboard_fxt.ports.lock_device`, pyserial's
+    ``exclusive=True``) before its settings change: a second ``fly`` on it is refused, naming the
+    first.
 
     Parameters
     ----------
@@ -84,6 +87,8 @@ class TermiosSerial(mavutil.mavfile):
 
         fd = os.open(device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
         try:
+            # the device alone before its settings change under a program that holds it
+            lock_device(fd, device)
             tty.setraw(fd)
             attrs = termios.tcgetattr(fd)
             speed = getattr(termios, f"B{baud}", None)

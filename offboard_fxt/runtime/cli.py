@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -12,15 +11,34 @@ from pathlib import Path
 from offboard_fxt.cliargs import Number
 from offboard_fxt.cliargs import probability as _probability
 from offboard_fxt.errors import ConfigError, UserError
-from offboard_fxt.fieldspec import field_of, field_spec
-from offboard_fxt.mission.fields import VEHICLE
-from offboard_fxt.runtime.config import RuntimeConfig
-from sitl_plant.cli import ESTIMATE_DELAY_MS, ESTIMATE_NOISE, LATENCY_MS, SPEED
+from offboard_fxt.runtime.limits import MAX_STREAM_RATE_HZ, MIN_STREAM_RATE_HZ
 
-RATE = Number.of(field_spec(RuntimeConfig, "setpoint_rate_hz"))
-"""``--rate``: the runtime's setpoint rate range (10-250 Hz)."""
-HOVER_THRUST = Number.of(field_of(VEHICLE, "hover_thrust"))
-"""``--hover-thrust``: the mission's vehicle.hover_thrust range."""
+# ``fly`` claims the vehicle's port right after parsing its options (a second ``fly`` on a live
+# flight's URL is refused at once), so parsing them loads no flight code and no numpy: the bounds
+# come from modules that load nothing, or are looked up when the option is given.
+RATE = Number(MIN_STREAM_RATE_HZ, MAX_STREAM_RATE_HZ, unit="Hz")
+"""``--rate``: the runtime's setpoint rate range (10-250 Hz, ``RuntimeConfig.setpoint_rate_hz``'s)."""
+
+
+def _vehicle_bounds(name: str) -> Number:
+    from offboard_fxt.control.vehicle import vehicle_spec
+
+    return Number.of(vehicle_spec(name))
+
+
+def _plant_bounds(name: str) -> Number:
+    import sitl_plant.cli
+
+    return getattr(sitl_plant.cli, name)
+
+
+HOVER_THRUST = Number.later(lambda: _vehicle_bounds("hover_thrust"))
+"""``--hover-thrust``: the vehicle's hover_thrust range (a mission's and a vehicle file's)."""
+# the demo's plant options take sitl-plant's own bounds
+SPEED = Number.later(lambda: _plant_bounds("SPEED"))
+LATENCY_MS = Number.later(lambda: _plant_bounds("LATENCY_MS"))
+ESTIMATE_NOISE = Number.later(lambda: _plant_bounds("ESTIMATE_NOISE"))
+ESTIMATE_DELAY_MS = Number.later(lambda: _plant_bounds("ESTIMATE_DELAY_MS"))
 
 
 def _default_mission() -> str:
@@ -208,7 +226,8 @@ def reserve_port(url: str):
     -------
     socket.socket or None
         The UDP socket bound to a ``udpin`` address alone (hand it to :func:`_make_link`); None
-        for other URLs (a ``tcpin`` port another program listens on is refused here too).
+        for other URLs (a ``tcpin`` port another program listens on, and a serial device another
+        program has locked, are refused here too; the link takes the device's lock when it opens).
 
     Raises
     ------
@@ -216,13 +235,22 @@ def reserve_port(url: str):
         The port is held.
     """
     from offboard_fxt.link.urls import parse_url
-    from offboard_fxt.ports import PortInUse, bind_udp, in_use_message, port_is_bound
+    from offboard_fxt.ports import (
+        PortInUse,
+        bind_udp,
+        device_holder,
+        device_in_use_message,
+        in_use_message,
+        port_is_bound,
+    )
 
     u = parse_url(url)
     if u.kind == "udpin":
         return bind_udp(u.host, u.port, u.text)
     if u.kind == "tcpin" and port_is_bound("tcp", u.port):
         raise PortInUse(in_use_message("tcp", u.host, u.port, u.text))
+    if u.kind == "serial" and device_holder(u.device):
+        raise PortInUse(device_in_use_message(u.device))
     return None
 
 
@@ -280,12 +308,15 @@ def _report(summary: dict | None, title: str, out: Path, figures: list, note: st
 def cmd_fly(args) -> int:
     """``offboard-fxt fly URL --mission FILE``."""
     from offboard_fxt.link.urls import parse_url, resolve_host
-    from offboard_fxt.runtime.rundir import RunDir
 
     resolve_host(parse_url(args.url))  # a bad URL or host is one line before anything starts
-    sock = reserve_port(args.url)  # a held port is refused before anything else loads
+    # a held port is refused before anything else loads (the mission, numpy, the link library):
+    # a second fly on a live flight's URL exits within the interpreter's start-up
+    sock = reserve_port(args.url)
     link = None
     try:
+        from offboard_fxt.runtime.rundir import RunDir
+
         plan = _load_plan(args)  # bad input: refused before a folder is made
         with RunDir.claim(args.log, "fly", option="--log") as run:
             with _live_view(args, plan) as view:
@@ -372,6 +403,8 @@ def _demo(args, plan, out: Path, view=None) -> int:
             print(f"offboard-fxt: figures skipped: {exc}", file=sys.stderr)
         except OSError as exc:
             # a full disk cuts a figure short: none rather than a broken set
+            import shutil
+
             shutil.rmtree(out / "figures", ignore_errors=True)
             print(f"offboard-fxt: figures skipped: {exc.strerror or exc}", file=sys.stderr)
     _report(summary, "demo", out, figs, note)
@@ -442,8 +475,7 @@ def register(subparsers) -> None:
                     "(default: the paper's helix with the case-1 disturbance), print the metrics "
                     "table and write the flight log, summary and figures.")
     _common(p, mission_required=False)
-    p.add_argument("--speed", type=SPEED, default=1.0,
-                   help=f"plant speed factor ({SPEED.range_text()}, default 1)")
+    p.add_argument("--speed", type=SPEED, default=1.0, help="plant speed factor")
     p.add_argument("--latency-ms", type=LATENCY_MS, default=0.0, help="one-way link latency [ms]")
     p.add_argument("--jitter-ms", type=LATENCY_MS, default=0.0, help="latency jitter [ms]")
     p.add_argument("--loss", type=_probability, default=0.0, help="packet loss probability")

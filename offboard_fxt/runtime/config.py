@@ -17,14 +17,9 @@ from typing import Any
 
 from offboard_fxt.fieldspec import flag_field, gain_field, number, spec_field, validate_fields
 from offboard_fxt.mission import fields as _mission
+from offboard_fxt.runtime.limits import MAX_STREAM_RATE_HZ, MIN_STREAM_RATE_HZ
 
-MIN_STREAM_RATE_HZ = 10.0
-"""The setpoint stream never runs slower than this while in offboard [Hz, vehicle time]."""
-
-MAX_STREAM_RATE_HZ = 250.0
-"""Largest lowest-rate of the setpoint stream [Hz, vehicle time]: PX4's attitude controller runs
-at 250 Hz, so faster repeats of the same setpoint only load the link (and at a plant speed-up the
-wall rate is this times the speed)."""
+__all__ = ["MAX_STREAM_RATE_HZ", "MIN_STREAM_RATE_HZ", "RuntimeConfig", "SafetyLimits"]
 
 
 def _safety(name: str):

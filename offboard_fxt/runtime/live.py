@@ -25,10 +25,10 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
 from offboard_fxt.errors import UserError
-from offboard_fxt.runtime import channels as ch
+
+# numpy and the channel table load with the view, not with this module: ``fly`` declares the
+# view's options (:func:`add_arguments`) and parses them before it claims the vehicle's port
 
 _log = logging.getLogger(__name__)
 
@@ -80,6 +80,8 @@ class LiveView:
         """Rows handed over by the loop."""
         self.dropped = 0
         """Rows dropped because the publisher was behind (the pipe was full)."""
+        import numpy as np
+
         path = None if reference_path_enu_m is None else np.asarray(reference_path_enu_m, dtype=float).tolist()
         # its own session: the terminal's Ctrl-C is the flight's to handle, not the viewer's
         self._proc = subprocess.Popen(
@@ -165,6 +167,8 @@ def _read_frame(stream) -> bytes | None:
 
 def _serve(host: str, port: int) -> int:
     """The publisher: serve on ``host:port``, publish rows from stdin until it closes."""
+    from offboard_fxt.runtime import channels as ch
+
     os.nice(NICE)  # the viewer yields to the flight when the cores are busy
     out = sys.stdout
     try:
@@ -228,6 +232,8 @@ def from_args(args, plan) -> LiveView | None:
     """The live view ``args`` ask for (``--foxglove``), serving ``plan``'s reference path, or None."""
     if getattr(args, "foxglove", None) is None:
         return None
+    from offboard_fxt.runtime import channels as ch
+
     path = ch.sample_path(plan.make_trajectory(0.0), dt_s=0.25)  # a few hundred points
     return LiveView(args.foxglove, host=args.foxglove_host, reference_path_enu_m=path)
 

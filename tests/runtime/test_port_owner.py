@@ -85,6 +85,76 @@ def test_fly_on_a_port_another_program_holds_is_refused_at_once_naming_it(tmp_pa
     assert not (tmp_path / "log").exists()
 
 
+# ``fly`` run in a fresh interpreter that records, at each socket bind (an audit hook: the bind
+# itself, not a patched function), whether numpy had been imported by then, and what was
+# imported when ``main`` returned
+_CLAIM_PROBE = """
+import json, sys
+binds = []
+def _hook(event, args):
+    if event == "socket.bind" and isinstance(args[1], tuple):
+        binds.append({"port": args[1][1], "numpy": "numpy" in sys.modules})
+sys.addaudithook(_hook)
+from offboard_fxt.cli import main
+rc = main(sys.argv[1:])
+print(json.dumps({"rc": rc, "binds": binds, "numpy_at_exit": "numpy" in sys.modules}))
+"""
+
+
+def _probe_fly(args, timeout=60):
+    r = subprocess.run([sys.executable, "-c", _CLAIM_PROBE, "fly", *args], capture_output=True,
+                       text=True, timeout=timeout, env=ENV)
+    return r, json.loads(r.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.network
+@pytest.mark.parametrize("backend", ["pymavlink", "mavsdk"])
+def test_fly_claims_its_port_before_it_loads_numpy(tmp_path, backend):
+    """GIVEN a UDP port another process holds
+    WHEN ``fly`` is started on it with every option it takes that is bounded by a file's range
+    THEN it is refused at the bind of that port (exit 2, the holder named) and numpy was not
+    imported by then, nor at the exit: the refusal costs the interpreter's start-up, not the
+    mission's and the link's imports (~0.3 s before, and up to 1.1 s with a flight on the cores).
+    The control case below shows the probe sees numpy once ``fly`` goes past the claim."""
+    holder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    holder.bind(("127.0.0.1", 0))
+    port = holder.getsockname()[1]
+    try:
+        r, seen = _probe_fly([f"udpin://127.0.0.1:{port}", "--mission", str(MISSIONS / "hop.yaml"),
+                              "--backend", backend, "--rate", "30", "--hover-thrust", "0.6",
+                              "--rate-feedforward", "--foxglove", "8765", "--log", str(tmp_path / "log"),
+                              "--quiet"])
+    finally:
+        holder.close()
+    assert seen["rc"] == 2, r.stderr[-2000:]
+    line = _one_line(r.stderr)
+    assert f"UDP port {port} on 127.0.0.1 is in use by process {os.getpid()}" in line, line
+    claims = [b for b in seen["binds"] if b["port"] == port]
+    assert claims and not claims[0]["numpy"], seen
+    assert not seen["numpy_at_exit"], seen
+    assert not (tmp_path / "log").exists()
+
+
+@pytest.mark.network
+def test_fly_loads_numpy_only_after_its_port_is_claimed(tmp_path):
+    """GIVEN a free UDP port and a mission the loader refuses (an unknown field)
+    WHEN ``fly`` is started on it through the same probe
+    THEN the port is bound with numpy not yet imported, the mission is then loaded (numpy
+    imported) and refused (exit 2, one line naming the file): a bad mission is still reported,
+    after the claim."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((MISSIONS / "hop.yaml").read_text().replace("name: hop", "name: hop\nbogus_field: 1"))
+    port = free_port()
+    r, seen = _probe_fly([f"udpin://127.0.0.1:{port}", "--mission", str(bad),
+                          "--log", str(tmp_path / "log"), "--quiet"])
+    assert seen["rc"] == 2, r.stderr[-2000:]
+    line = _one_line(r.stderr)
+    assert "bad.yaml" in line and "bogus_field" in line, line
+    claims = [b for b in seen["binds"] if b["port"] == port]
+    assert claims and not claims[0]["numpy"], seen
+    assert seen["numpy_at_exit"], seen
+
+
 @pytest.mark.network
 def test_fly_listening_on_tcp_where_another_program_listens_is_refused_naming_it(tmp_path):
     # GIVEN a TCP port another process listens on
@@ -159,3 +229,61 @@ def test_a_second_fly_on_a_live_flights_url_is_refused_and_the_first_flight_goes
     assert summary["ok"] and summary["final_phase"] == "done"
     _, cols = read_log(tmp_path / "f1")
     assert set(cols["phase"]) >= {"takeoff", "tracking", "landing"}
+
+
+@pytest.fixture
+def pty_device():
+    """A pseudo-terminal's device path (what a USB serial autopilot is to the runtime)."""
+    import pty
+
+    master, slave = pty.openpty()
+    try:
+        yield os.ttyname(slave)
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def test_a_serial_device_is_taken_alone_and_left_as_its_holder_set_it(pty_device):
+    """GIVEN a serial device opened by the runtime's serial link at 57600 baud
+    WHEN it is opened a second time (at another baud rate)
+    THEN the second is refused naming the holder, before it changes the device's settings (the
+    speed stays 57600); closed, the device is free again. Before: both opened it and read it,
+    each taking part of the vehicle's bytes."""
+    import termios
+
+    from offboard_fxt.link.pymavlink_link import TermiosSerial
+    from offboard_fxt.ports import device_holder
+
+    first = TermiosSerial(pty_device, 57600)
+    try:
+        with pytest.raises(PortInUse) as exc:
+            TermiosSerial(pty_device, 115200)
+        assert f"serial device {pty_device} is in use by this process" in str(exc.value)
+        assert device_holder(pty_device).startswith("this process")
+        assert termios.tcgetattr(first.fd)[4] == termios.B57600
+    finally:
+        first.close()
+    assert device_holder(pty_device) is None
+    TermiosSerial(pty_device, 115200).close()
+
+
+def test_fly_on_a_serial_device_another_fly_holds_is_refused_naming_it(tmp_path, pty_device):
+    """GIVEN a process holding a serial device through the runtime's serial link
+    WHEN ``fly`` is started on that device
+    THEN one line, exit 2, naming the holding process, no run folder, and no wait for a heartbeat
+    (before: it opened the device beside the first and waited 15 s for a heartbeat, exit 3)."""
+    code = ("import sys, time; from offboard_fxt.link.pymavlink_link import TermiosSerial; "
+            "s = TermiosSerial(sys.argv[1], 57600); print('open', flush=True); time.sleep(60)")
+    holder = subprocess.Popen([sys.executable, "-c", code, pty_device], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "open"
+        r = _run(["fly", f"serial://{pty_device}:57600", "--mission", str(MISSIONS / "hop.yaml"),
+                  "--log", str(tmp_path / "log"), "--quiet"], timeout=30)
+    finally:
+        holder.kill()
+        holder.wait(5)
+    assert r.returncode == 2, r.stderr[-2000:]
+    line = _one_line(r.stderr)
+    assert f"serial device {pty_device} is in use by process {holder.pid} (" in line, line
+    assert not (tmp_path / "log").exists()

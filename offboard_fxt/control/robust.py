@@ -584,7 +584,11 @@ class TouchdownCriteria:
     over ``average_tau_s``: on the ground a loop still fighting the reference below it sends a
     thrust that swings between its limits (seen at 0.12-1.0 on the plant's SIH quad). The
     reference is the descent's own thrust, not the vehicle file's hover thrust, so a hover thrust
-    that is off does not make a hovering vehicle look landed.
+    that is off does not make a hovering vehicle look landed. And at once when the vehicle is
+    within ``near_ground_m`` of the height it was armed at: the last centimetres are left to the
+    ground (a drop of at most that much at idle), since a loop that cycles there (over a slow
+    link, say) keeps neither of the first two true for long while each bounce on the feet tilts
+    it further towards tipping over.
 
     Attributes
     ----------
@@ -601,6 +605,10 @@ class TouchdownCriteria:
         Time constant of the thrust and climb-rate averages [s].
     descent_tau_s : float
         Time constant of the descent's mean thrust [s].
+    near_ground_m : float
+        Estimated height above the arming point at or below which the landing vehicle is taken
+        to stand [m] (10 cm: below the landing gear's give, above the estimate's error in a
+        landing).
     """
 
     above_ref_m: float = 0.05
@@ -609,6 +617,7 @@ class TouchdownCriteria:
     hold_s: float = 0.3
     average_tau_s: float = 0.25
     descent_tau_s: float = 1.0
+    near_ground_m: float = 0.10
 
     def __post_init__(self) -> None:
         _require_positive(self, "touchdown criteria")
@@ -635,7 +644,8 @@ class TouchdownDetector:
         self._descent = math.nan
         self._since = math.nan
 
-    def update(self, t_s: float, vz_m_s: float, thrust_frac: float, above_ref_m: float = 0.0) -> bool:
+    def update(self, t_s: float, vz_m_s: float, thrust_frac: float, above_ref_m: float = 0.0,
+               height_m: float = math.inf) -> bool:
         """Feed one sample of the landing; True from touchdown on.
 
         Parameters
@@ -648,6 +658,8 @@ class TouchdownDetector:
             The thrust sent since the previous sample (any unit, e.g. hover thrusts).
         above_ref_m : float
             Estimated height above the landing reference [m].
+        height_m : float
+            Estimated height above the arming point [m] (inf: not known).
         """
         if self.landed:
             return True
@@ -663,6 +675,10 @@ class TouchdownDetector:
         self._thrust += k * (self._sent - self._thrust)
         self._climb += k * (float(vz_m_s) - self._climb)
         self._sent = float(thrust_frac) if math.isfinite(thrust_frac) else self._sent
+        if height_m <= c.near_ground_m:
+            self.landed = True
+            self.t_touchdown_s = float(t_s)
+            return True
         held = self._thrust < c.thrust_frac * self._descent or above_ref_m > c.above_ref_m
         resting = held and abs(self._climb) <= c.climb_m_s
         if not resting:

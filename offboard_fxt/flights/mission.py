@@ -157,9 +157,10 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         if tt >= traj.duration_s:
             break
         if traj.segment_at(tt)[1] == "land" and (liftoff is None or liftoff.lifted) and (
-                veh.landed or (liftoff is not None and touchdown.update(
+                veh.landed or touchdown.update(
                     s.t_s, float(state.vel_enu_m_s[2]), thrust_frac,
-                    float(state.pos_enu_m[2] - _ref(traj, tt, s.t_s, origin).pos_enu_m[2])))):
+                    float(state.pos_enu_m[2] - _ref(traj, tt, s.t_s, origin).pos_enu_m[2]),
+                    float(state.pos_enu_m[2] - origin[2] + reference_offset_enu_m[2]))):
             # touchdown: as the MAVLink flight does, level at idle thrust while the autopilot's
             # own landing takes over; the plant stands 2 s on the ground
             t_td = s.t_s

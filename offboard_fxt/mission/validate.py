@@ -199,6 +199,9 @@ def _explain_at(err, path: Path, root: Any, locs: Locations):
         return (locs.at(path + (name,)),
                 f"missing required field: expected {_expected(spec)}, found nothing")
     if kw == "not" and isinstance(err.validator_value, dict) and "required" in err.validator_value:
+        if not isinstance(err.instance, dict):
+            # a section left empty (``frame:`` with nothing after it) reads as null
+            return locs.at(path), f"expected a mapping, found {found(err.instance)}"
         return _group(path, err.validator_value["required"], err.instance, locs)
     if kw == "oneOf":
         return _one_of(err, path, root, locs)

@@ -363,9 +363,10 @@ class Flight:
 
     def _touched_down(self, st: VehicleState, above_ref_m: float) -> bool:
         """The landing vehicle stands on the ground (:class:`TouchdownDetector`: it does not
-        descend although it stands above its reference or its thrust fell under the
-        descent's)."""
-        if self._touchdown.update(st.t_s, float(st.vel_enu_m_s[2]), self._thrust_frac_sent, above_ref_m):
+        descend although it stands above its reference, its thrust fell under the descent's or
+        it is within a few centimetres of its arming height)."""
+        if self._touchdown.update(st.t_s, float(st.vel_enu_m_s[2]), self._thrust_frac_sent, above_ref_m,
+                                  float(st.pos_enu_m[2] - self.origin[2])):
             _log.info("touchdown at %.2f m (thrust %.2f hover)", st.pos_enu_m[2] - self.origin[2],
                       self._thrust_frac_sent)
             return True
@@ -408,7 +409,7 @@ class Flight:
             shift = self.step.reference_offset_enu_m
             if tt >= self.traj.duration_s:
                 self._finish_mission()
-            elif (kind == "land" and self._liftoff is not None and self._liftoff.lifted
+            elif (kind == "land" and (self._liftoff is None or self._liftoff.lifted)
                   and (self.link.telemetry.landed_state == LANDED_ON_GROUND
                        or self._touched_down(st, float(st.pos_enu_m[2] - ref_now.pos_enu_m[2])))):
                 # touchdown: the ground now holds the vehicle (wherever the drifting estimate

@@ -238,6 +238,8 @@ BAD_CASES = [
         ["vehicle.thrust_max_n", "expected more than the weight", "found 10 N"],
     ),
     ("syntax error", "  - {type: land}", "  - {type: land", ["bad.yaml: line", "invalid YAML"]),
+    # a section left empty reads as null (found by the fuzz test on a file cut after `frame:`)
+    ("empty section", "frame: {convention: enu}", "frame:", ["line 6: frame", "expected a mapping"]),
 ]
 
 

@@ -98,16 +98,19 @@ def test_stale_telemetry_by_wall_time_holds_at_exactly_the_configured_age(hop_pl
 
 
 def test_stale_position_by_vehicle_time_holds_while_messages_still_arrive_fresh(hop_plan, tmp_path):
-    """GIVEN tracking, WHEN the position estimate falls behind the attitude stream by half a second
-    per second (positions keep arriving every 20 ms, fresh by wall time)
+    """GIVEN the take-off, WHEN the position estimate falls behind the attitude stream by half a
+    second per second (positions keep arriving every 20 ms, fresh by wall time)
     THEN HOLD is entered when the vehicle-time age (newest timestamp minus the state's) first
-    exceeds telemetry_timeout_s: at 2x the limit after the lag began, within one state period."""
+    exceeds telemetry_timeout_s: at 2x the limit after the lag began, within one state period.
+    (The lag starts with the take-off so that the hold comes before the land segment: the
+    scripted vehicle does not move, and in the land segment it stands at its arming height,
+    which is a touchdown.)"""
     clock = FakeClock()
     link = ScriptedLink(clock)
 
     def start_lag(lk, wall):
         lk.position_lag_s = lambda w: 0.5 * (w - wall)
-    hook, started = _when(Phase.TRACKING, start_lag)
+    hook, started = _when(Phase.TAKEOFF, start_lag)
     link.hooks.append(hook)
     flight, _ = _fly(hop_plan, tmp_path, link, clock, expect_error="telemetry")
     limit = hop_plan.safety.telemetry_timeout_s

@@ -60,7 +60,8 @@ def _plan():
 def test_in_process_flight_sends_exactly_what_control_step_computes(monkeypatch):
     """GIVEN the hop mission in-process on the x500 plant
     WHEN it flies THEN every setpoint the plant receives is the normalized thrust and attitude
-    of a ControlStep.update, and a fresh step fed the same inputs gives the same outputs."""
+    of a ControlStep.update until the touchdown, then a level attitude at idle thrust while the
+    autopilot lands, and a fresh step fed the same inputs gives the same outputs."""
     from offboard_fxt import frames
     from offboard_fxt.flights.mission import fly_in_process
     from sitl_plant.vehicle import SimVehicle
@@ -77,10 +78,15 @@ def test_in_process_flight_sends_exactly_what_control_step_computes(monkeypatch)
     plan = _plan()
     res = fly_in_process(plan, disturbance="none")
     assert res["n"] > 0
-    assert len(sent) == len(rec.calls)
-    for (q_ned, u), (*_, out) in zip(sent, rec.calls, strict=True):
+    assert np.isfinite(res["t_touchdown_s"])
+    flown, after = sent[:len(rec.calls)], sent[len(rec.calls):]
+    for (q_ned, u), (*_, out) in zip(flown, rec.calls, strict=True):
         assert u == out.thrust_norm
         assert np.array_equal(q_ned, frames.q_enu_flu_to_ned_frd(out.q_wxyz))
+    assert after, "no idle setpoint after the touchdown"
+    for q_ned, u in after:
+        roll, pitch, _ = frames.quat_to_euler_zyx(q_ned)
+        assert u == 0.0 and abs(roll) < 1e-12 and abs(pitch) < 1e-12
     rec.replay(plan.make_step)
 
 

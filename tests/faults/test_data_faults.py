@@ -34,6 +34,11 @@ def _fly_rewritten(tmp_path, kinds, fn, duration_s=1.0):
     return res
 
 
+POSITION_MSGS = {"LOCAL_POSITION_NED", "ODOMETRY"}
+"""The position telemetry to rewrite: both messages (same field names), since the runtime's
+states come from whichever of the two it saw first, and the plant streams both at 30 Hz."""
+
+
 def _set(**fields):
     def fn(m):
         for k, v in fields.items():
@@ -49,8 +54,8 @@ def _set(**fields):
     ],
 )
 def test_non_finite_position_telemetry_is_dropped_and_leads_to_hold(tmp_path, fields):
-    # GIVEN 1 s of LOCAL_POSITION_NED with a non-finite field (attitude stays valid)
-    res = _fly_rewritten(tmp_path, {"LOCAL_POSITION_NED"}, _set(**fields))
+    # GIVEN 1 s of position telemetry with a non-finite field (attitude stays valid)
+    res = _fly_rewritten(tmp_path, POSITION_MSGS, _set(**fields))
     # THEN no such sample reaches the controller: the state goes stale and the runtime holds
     assert res.error is not None and "telemetry" in res.error, res.error
     assert hold_time_after(res, res.extra["t_fault"]) <= 0.75  # 0.5 s timeout + a tick + the HOLD command
@@ -59,7 +64,7 @@ def test_non_finite_position_telemetry_is_dropped_and_leads_to_hold(tmp_path, fi
 
 def test_one_nan_sample_is_dropped_and_the_flight_goes_on(tmp_path):
     # GIVEN a single NaN position (a 40 ms window holds one or two 30 Hz samples)
-    res = _fly_rewritten(tmp_path, {"LOCAL_POSITION_NED"}, _set(x=math.nan), duration_s=0.04)
+    res = _fly_rewritten(tmp_path, POSITION_MSGS, _set(x=math.nan), duration_s=0.04)
     # THEN it is dropped and the mission completes
     assert res.error is None, res.error
     assert res.summary["final_phase"] == "done"
@@ -68,7 +73,7 @@ def test_one_nan_sample_is_dropped_and_the_flight_goes_on(tmp_path):
 
 def test_absurd_position_trips_the_geofence_and_lands(tmp_path):
     # GIVEN 1 s of finite but absurd positions (1 km north)
-    res = _fly_rewritten(tmp_path, {"LOCAL_POSITION_NED"}, _set(x=1000.0))
+    res = _fly_rewritten(tmp_path, POSITION_MSGS, _set(x=1000.0))
     # THEN the supervisor sees a geofence breach, holds, then lands (hold_then_land)
     assert res.error is not None and "geofence" in res.error, res.error
     assert "LAND" in res.modes_after(res.extra["t_fault"])

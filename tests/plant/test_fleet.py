@@ -39,6 +39,11 @@ def _vehicle(dist: str, lag: float, att: float, noise: float, delay: float, seed
     return v
 
 
+def _row(s) -> np.ndarray:
+    """A reported state as the row ``Fleet.sample`` gives for its vehicle (13,)."""
+    return np.concatenate([s.pos_ned_m, s.vel_ned_m_s, s.q_wxyz, s.omega_frd_rad_s])
+
+
 def test_fleet_reproduces_its_vehicles_bit_for_bit():
     singles = [_vehicle(*c, seed=3 + i) for i, c in enumerate(CASES)]
     fleet = Fleet([_vehicle(*c, seed=3 + i) for i, c in enumerate(CASES)], n_ticks=300, duration_s=3.0)
@@ -49,8 +54,7 @@ def test_fleet_reproduces_its_vehicles_bit_for_bit():
         thr = np.zeros(n)
         for i, v in enumerate(singles):
             s = v.reported
-            mine = np.concatenate([s.pos_ned_m, s.vel_ned_m_s, s.q_wxyz, s.omega_frd_rad_s])
-            assert np.array_equal(mine, rep[i]), (k, CASES[i][0])
+            assert np.array_equal(_row(s), rep[i]), (k, CASES[i][0])
             ang = 0.1 * math.sin(0.05 * k + i)
             q[i] = (math.cos(ang / 2), 0.6 * math.sin(ang / 2), 0.8 * math.sin(ang / 2), 0.0)
             thr[i] = v.airframe.hover_thrust * (1.0 + 0.5 * (0.5 + s.pos_ned_m[2]) - 0.3 * s.vel_ned_m_s[2])
@@ -115,9 +119,7 @@ def test_fleet_reproduces_take_off_touchdown_crash_and_ground_drift_bit_for_bit(
         q = np.zeros((n, 4))
         thr = np.zeros(n)
         for i, v in enumerate(singles):
-            s = v.reported
-            mine = np.concatenate([s.pos_ned_m, s.vel_ned_m_s, s.q_wxyz, s.omega_frd_rad_s])
-            assert np.array_equal(mine, rep[i]), (k, i)
+            assert np.array_equal(_row(v.reported), rep[i]), (k, i)
             q[i], thr[i] = _thrust_on_the_ground_schedule(i, v.t_s, hover)
             v.set_attitude_target(q[i], thr[i])
             v.step(0.01)

@@ -131,11 +131,14 @@ class BlendOffset:
         ``t_s`` (zeros after the end; the start values before it)."""
         out = np.empty((4, 3))
         dp, dv = self.dpos_m, self.dvel_m_s
+        T_prev = math.nan
         for k in range(3):
             T = self.durations_s[k]
-            u = min(1.0, max(0.0, (t_s - self.t0_s) / T))
-            p = _poly_derivs(_P, u)
-            h = _poly_derivs(_H, u)
+            if T != T_prev:  # north and east share one time: evaluate the bases once for both
+                u = min(1.0, max(0.0, (t_s - self.t0_s) / T))
+                p = _poly_derivs(_P, u)
+                h = _poly_derivs(_H, u)
+                T_prev = T
             out[0, k] = dp[k] * p[0] + dv[k] * (T * h[0])
             out[1, k] = dp[k] * (p[1] / T) + dv[k] * h[1]
             out[2, k] = dp[k] * (p[2] / T**2) + dv[k] * (h[2] / T)

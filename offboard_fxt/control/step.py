@@ -108,6 +108,16 @@ class LiftOffGate:
         The motors' time constant [s], through which the lift-off decision sees the thrust.
     criteria : LiftoffCriteria
         When the vehicle has left the ground (:class:`~offboard_fxt.control.robust.LiftoffCriteria`).
+    ground_tilt_max_deg : float
+        Past the ramp's knee, before lift-off, the attitude tilts against the estimate's
+        horizontal velocity by at most this [deg] (0: level until lift-off). Near hover the
+        ground no longer holds a sideways force: a wind the ground held makes the vehicle slide
+        before lift-off can be proven, and the loop inherited the slide (0.3-0.4 m/s under
+        case 1's 0.5 m/s^2, a 0.11 m take-off error; 3 deg of tilt at hover thrust is 0.51
+        m/s^2). PX4's own controller tilts 6-7.5 deg on the ground (mavlink.md 8.4).
+    ground_vel_tau_s : float
+        Time constant of that damping [s]: the tilt asks ``-v / tau`` of horizontal
+        acceleration (ENU), within ``ground_tilt_max_deg``.
     drift_max_m : float
         Largest horizontal distance between the estimate and the held reference at lift-off
         that is taken for the estimate's drift on the ground [m] (the mission is then flown
@@ -125,6 +135,8 @@ class LiftOffGate:
     ramp_slow: float = 0.5
     thrust_lag_s: float = 0.0
     criteria: LiftoffCriteria = dataclasses.field(default_factory=LiftoffCriteria)
+    ground_tilt_max_deg: float = 3.0
+    ground_vel_tau_s: float = 0.3
     drift_max_m: float = 0.3
 
     def detector(self, g_m_s2: float = 9.81) -> LiftoffDetector:
@@ -134,6 +146,10 @@ class LiftOffGate:
     def __post_init__(self) -> None:
         if not 0.0 < self.ramp_slow <= 1.0:
             raise ValueError(f"LiftOffGate.ramp_slow must be in (0, 1], got {self.ramp_slow!r}")
+        if not 0.0 <= self.ground_tilt_max_deg <= 15.0:
+            raise ValueError(f"LiftOffGate.ground_tilt_max_deg must be in [0, 15] deg, got {self.ground_tilt_max_deg!r}")
+        if not 0.0 < self.ground_vel_tau_s < math.inf:
+            raise ValueError(f"LiftOffGate.ground_vel_tau_s must be a positive time [s], got {self.ground_vel_tau_s!r}")
         if not self.ramp_from <= self.ramp_knee <= self.ramp_to:
             raise ValueError(f"LiftOffGate.ramp_knee must be within ramp_from..ramp_to "
                              f"({self.ramp_from!r}..{self.ramp_to!r}), got {self.ramp_knee!r}")
@@ -709,8 +725,9 @@ class ControlStep:
             if hover_n is None:
                 hover_n = self.controller.mass_kg * self.controller.g_m_s2
             thrust_gnd = gate.ramp_thrust_n(float(hover_n), state.t_s - self._t0)
+            roll, pitch = self._ground_attitude(state, ref, thrust_gnd / float(hover_n))
             cmd = AttitudeThrustCommand(
-                t_s=cmd.t_s, q_wxyz=frames.euler_zyx_to_quat(0.0, 0.0, ref.yaw_rad),
+                t_s=cmd.t_s, q_wxyz=frames.euler_zyx_to_quat(roll, pitch, ref.yaw_rad),
                 thrust_n=thrust_gnd, body_rate_flu_rad_s=np.zeros(3),
                 accel_cmd_enu_m_s2=cmd.accel_cmd_enu_m_s2, valid=True, saturated=False)
             note = getattr(self.controller, "note_applied", None)
@@ -718,6 +735,7 @@ class ControlStep:
                 note(thrust_gnd)
             self._ground_thrust_n = thrust_gnd
             self._ground_offset = self._ground_offset_now(state, ref)
+
         # one sum per field: finite only if every term is (cheaper than np.isfinite per field;
         # on a few numbers the sum of tolist() is cheaper than numpy's sum)
         valid = bool(cmd.valid) and math.isfinite(
@@ -812,6 +830,28 @@ class ControlStep:
             self.controller.reset(state, ref)
         self._ground_thrust_n = math.nan
         self._start_blend(state, ref)
+
+    def _ground_attitude(self, state: VehicleState, ref: Reference, hover_frac: float) -> tuple[float, float]:
+        """Roll and pitch before lift-off [rad]: level, or, once the ramp is past its knee (the
+        ground can no longer hold a sideways force), a tilt of at most ``ground_tilt_max_deg``
+        against the horizontal velocity."""
+        gate = self.config.liftoff
+        if gate.ground_tilt_max_deg <= 0.0 or hover_frac < gate.ramp_knee - 1e-9:
+            return 0.0, 0.0
+        g = self.controller.g_m_s2
+        ax = -float(state.vel_enu_m_s[0]) / gate.ground_vel_tau_s
+        ay = -float(state.vel_enu_m_s[1]) / gate.ground_vel_tau_s
+        h = math.hypot(ax, ay)
+        h_max = g * math.tan(math.radians(gate.ground_tilt_max_deg))
+        if h > h_max:
+            ax, ay = ax * h_max / h, ay * h_max / h
+        norm = math.sqrt(ax * ax + ay * ay + g * g)
+        sp, cp = math.sin(ref.yaw_rad), math.cos(ref.yaw_rad)
+        roll = math.asin(max(-1.0, min(1.0, (ax * sp - ay * cp) / norm)))
+        pitch = math.atan2(ax * cp + ay * sp, g)
+        if not math.isfinite(roll + pitch):
+            return 0.0, 0.0
+        return roll, pitch
 
     def _ground_drift(self, state: VehicleState, ref: Reference) -> np.ndarray | None:
         """The estimate's horizontal move from the held reference while the ground holds the

@@ -115,6 +115,9 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
     _num("takeoff_ramp_s", "s", 2.0,
          "Time of the ground thrust ramp from idle to 1.3 x hover.", exclusive_minimum=0.0,
          maximum=30.0),
+    _num("takeoff_tilt_max_deg", "deg", 3.0,
+         "Past 0.9 hover thrust on the ground, the most the attitude leans against a sideways "
+         "slide before lift-off (0 = level until lift-off).", minimum=0.0, maximum=15.0),
 )
 """The ``loop:`` section of vehicle and mission files, and ``for_vehicle(loop=...)``."""
 
@@ -122,7 +125,8 @@ CONTROLLER_LOOP_KEYS: tuple[str, ...] = (
     "thrust_lag", "predict", "thrust_rate_max", "tilt_rate_max_deg_s", "velocity",
     "velocity_cutoff_hz", "velocity_fuse_tau_s", "feedforward_lead")
 """Loop fields the controller itself implements (only the sliding-mode laws can); the others
-(``setpoint_delay_s``, ``takeoff_gate``, ``takeoff_ramp_s``) are the control step's."""
+(``setpoint_delay_s``, ``takeoff_gate``, ``takeoff_ramp_s``, ``takeoff_tilt_max_deg``) are
+the control step's."""
 
 RECOMMENDED_LOOP: Mapping[str, Any] = {"thrust_lag": True, "predict": True, "takeoff_gate": True,
                                        "velocity": "fused", "feedforward_lead": True}
@@ -173,6 +177,9 @@ class LoopConfig:
         Start the reference and the observer at lift-off.
     takeoff_ramp_s : float
         Ground thrust ramp time [s].
+    takeoff_tilt_max_deg : float
+        Most tilt against a slide on the ground past the ramp's knee [deg]
+        (:attr:`~offboard_fxt.control.step.LiftOffGate.ground_tilt_max_deg`).
     """
 
     options: LoopOptions = field(default_factory=LoopOptions)
@@ -180,6 +187,7 @@ class LoopConfig:
     setpoint_delay_s: float | None = None
     takeoff_gate: bool = False
     takeoff_ramp_s: float = 2.0
+    takeoff_tilt_max_deg: float = 3.0
 
     @property
     def ideal(self) -> bool:
@@ -221,7 +229,8 @@ class LoopConfig:
         ``ControlStep.for_vehicle``."""
         from offboard_fxt.control.step import LiftOffGate, StartupBlend, StepConfig
 
-        gate = (LiftOffGate(thrust_ramp_s=self.takeoff_ramp_s, thrust_lag_s=float(thrust_lag_s))
+        gate = (LiftOffGate(thrust_ramp_s=self.takeoff_ramp_s, thrust_lag_s=float(thrust_lag_s),
+                            ground_tilt_max_deg=self.takeoff_tilt_max_deg)
                 if self.takeoff_gate else None)
         # the first seconds: on the ground the gate's ramp, then the reference starts at the
         # state the vehicle lifts off in (or, started in the air, the one it is found in)
@@ -243,7 +252,8 @@ def loop_from_values(vals: Mapping[str, Any]) -> LoopConfig:
     )
     return LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
                       setpoint_delay_s=vals["setpoint_delay_s"],
-                      takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"])
+                      takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"],
+                      takeoff_tilt_max_deg=vals["takeoff_tilt_max_deg"])
 
 
 def loop_config(section: Mapping[str, Any] | str | LoopConfig | None) -> LoopConfig:

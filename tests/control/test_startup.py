@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from offboard_fxt import frames
 from offboard_fxt.control.step import ControlStep, LiftOffGate, StartupBlend, StepConfig
 from offboard_fxt.trajectory.blend import BlendOffset
 from offboard_fxt.types import Reference, VehicleState
@@ -75,6 +76,7 @@ def test_blend_default_settings_are_the_documented_ones():
     assert (b.accel_max_m_s2, b.min_s, b.max_s) == (1.0, 1.0, 8.0)
     g = LiftOffGate()
     assert (g.ramp_from, g.ramp_to, g.ramp_knee, g.ramp_slow, g.drift_max_m) == (0.5, 1.3, 0.9, 0.5, 0.3)
+    assert (g.ground_tilt_max_deg, g.ground_vel_tau_s) == (3.0, 0.3)
 
 
 def test_ground_ramp_slows_to_half_its_rate_above_the_knee():
@@ -94,15 +96,23 @@ def test_ground_ramp_refuses_a_knee_outside_the_ramp_or_a_bad_rate(kw):
         LiftOffGate(thrust_ramp_s=2.0, **kw)
 
 
-def _step(startup=True):
+@pytest.mark.parametrize("kw", [{"ground_tilt_max_deg": -1.0}, {"ground_tilt_max_deg": 20.0},
+                                {"ground_tilt_max_deg": float("nan")}, {"ground_vel_tau_s": 0.0},
+                                {"ground_vel_tau_s": float("inf")}])
+def test_ground_slide_damping_refuses_bad_settings(kw):
+    with pytest.raises(ValueError, match=next(iter(kw))):
+        LiftOffGate(thrust_ramp_s=2.0, **kw)
+
+
+def _step(startup=True, **gate):
     return ControlStep.for_vehicle("fxt", mass_kg=1.0, hover_thrust=0.49, gains={}, observer={},
-                                   config=StepConfig(liftoff=LiftOffGate(thrust_ramp_s=2.0),
+                                   config=StepConfig(liftoff=LiftOffGate(thrust_ramp_s=2.0, **gate),
                                                      startup=StartupBlend() if startup else None),
                                    thrust_lag_s=0.05, loop={"thrust_lag": True})
 
 
-def _state(t, z=0.0, x=0.0, vz=0.0):
-    return VehicleState(t_s=t, pos_enu_m=(x, 0.0, z), vel_enu_m_s=(0.0, 0.0, vz))
+def _state(t, z=0.0, x=0.0, vz=0.0, vx=0.0, vy=0.0):
+    return VehicleState(t_s=t, pos_enu_m=(x, 0.0, z), vel_enu_m_s=(vx, vy, vz))
 
 
 def test_ground_phase_is_level_ramped_and_keeps_the_observer_at_zero_whatever_the_error():
@@ -120,6 +130,34 @@ def test_ground_phase_is_level_ramped_and_keeps_the_observer_at_zero_whatever_th
         assert out.thrust_n == pytest.approx(hover_n * min(1.3, u), rel=1e-9)
         np.testing.assert_array_equal(out.diagnostics.dhat, 0.0)
         assert not out.lifted_off
+
+
+@pytest.mark.parametrize("yaw_rad", [0.0, 1.1])
+def test_ground_phase_leans_against_a_slide_only_past_the_knee_and_never_beyond_its_limit(yaw_rad):
+    """Below the ramp's knee (0.9 hover, reached at 1.0 s) the ground holds the vehicle and the
+    attitude stays level whatever the estimate's velocity; past it the thrust axis leans
+    against the horizontal velocity, asking -v / 0.3 s, within 3 deg exactly (0.5 m/s sideways
+    asks 1.67 m/s^2, over the 0.51 m/s^2 of 3 deg; 0.05 m/s asks 0.167 m/s^2: 0.97 deg)."""
+    step = _step()
+    ref = Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), yaw_rad=yaw_rad)
+    step.reset(_state(0.0), ref, lifted_off=False)
+    for k in range(1, 50):  # 0.02-0.98 s: under the knee
+        out = step.update(_state(0.02 * k, vx=0.3, vy=-0.4), ref, lifted_off=False)
+        assert out.tilt_rad() == pytest.approx(0.0, abs=1e-12)
+    for t, vx, vy, want_deg in ((1.2, 0.3, -0.4, 3.0), (1.3, -2.0, 0.0, 3.0),
+                                (1.4, 0.05, 0.0, np.degrees(np.arctan(0.05 / 0.3 / 9.81)))):
+        out = step.update(_state(t, vx=vx, vy=vy), ref, lifted_off=False)
+        assert np.degrees(out.tilt_rad()) == pytest.approx(want_deg, abs=1e-9)
+        up = np.array(frames.body_up_enu(out.q_wxyz))
+        # the thrust leans against the velocity
+        np.testing.assert_allclose(up[:2] / np.linalg.norm(up[:2]), -np.array([vx, vy]) / np.hypot(vx, vy),
+                                   atol=1e-9)
+        np.testing.assert_array_equal(out.diagnostics.dhat, 0.0)
+    # off: level past the knee too
+    level = _step(ground_tilt_max_deg=0.0)
+    level.reset(_state(0.0), ref, lifted_off=False)
+    out = level.update(_state(1.5, vx=0.5), ref, lifted_off=False)
+    assert out.tilt_rad() == pytest.approx(0.0, abs=1e-12)
 
 
 def test_liftoff_restarts_the_loop_from_the_state_it_finds():
@@ -185,17 +223,27 @@ def _flight(airframe: str, offset_m: float):
 
 
 @pytest.mark.parametrize("airframe", ["sih_quadx", "x500"])
-def test_takeoff_from_the_ground_is_level_until_the_true_liftoff_and_gentle_after(airframe):
-    """The shipped helix in process on the airframe's own vehicle file: nothing tilted before
-    the plant's true lift-off (target 3 deg), overshoot under 0.10 m, no tick at the thrust
-    ceiling after the first 0.2 s, the observer off its bounds in the start-up."""
+def test_takeoff_from_the_ground_stays_within_3_deg_until_the_true_liftoff_and_gentle_after(airframe):
+    """The shipped helix in process on the airframe's own vehicle file under case 1's
+    sideways force: at most 3 deg of tilt before the plant's true lift-off (1e-9 deg: the
+    limit's round trip through a quaternion), take-off peak error and overshoot under 0.10 m
+    (the force the ground held slid the vehicle to 0.3-0.4 m/s before lift-off was proven
+    when the ground phase stayed level: 0.108-0.117 m), no tick at the thrust ceiling after
+    the first 0.2 s, the observer off its bounds in the start-up."""
     m = _flight(airframe, 0.0)
-    assert m["ground_tilt_deg"] <= 3.0
+    assert m["ground_tilt_deg"] <= 3.0 + 1e-9
+    assert m["takeoff_peak_m"] <= 0.10
     assert m["takeoff_overshoot_m"] <= 0.10
     assert m["ceiling_ticks_after_0_2s"] == 0
     assert not m["observer_at_bound"]
-    # the decision comes after the true lift-off and within 0.3 s of it
-    assert m["t_true_lift_s"] <= m["t_liftoff_decision_s"] <= m["t_true_lift_s"] + 0.3
+    # the decision comes after the true lift-off (2 cm), and before the ramp's thrust has
+    # carried the vehicle 0.10 m up unled (the gate's 6 cm of estimated rise plus the
+    # estimate's lag and drift). Not a time bound: the ramp slows past its knee, so the vehicle
+    # leaves slowly and the time from 2 to 6 cm depends on the thrust it left at (under case 1's
+    # upward force on sih_quadx, 0.33 s; the 0.3 s of the real take-offs' replay is checked in
+    # tests/control/test_liftoff.py).
+    assert m["t_true_lift_s"] <= m["t_liftoff_decision_s"]
+    assert m["height_at_decision_m"] <= 0.10
 
 
 def test_start_one_metre_off_the_reference_settles_without_windup_or_steep_tilt():

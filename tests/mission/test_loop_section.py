@@ -46,7 +46,8 @@ def test_loop_section_and_vehicle_fields_reach_the_controller():
         observer: {eps_o: 0.05, sigma_dead_m_s: 0.04, k_max: 3.0, dhat_max_m_s2: 4.0,
                    freeze_when_saturated: true}
         loop: {thrust_lag: true, predict: true, setpoint_delay_s: 0.01, thrust_rate_max: 4.0,
-               tilt_rate_max_deg_s: 90, velocity: fused, takeoff_gate: true, takeoff_ramp_s: 1.5}
+               tilt_rate_max_deg_s: 90, velocity: fused, takeoff_gate: true, takeoff_ramp_s: 1.5,
+               takeoff_tilt_max_deg: 2.0}
         """)
     plan = plan_from_mission(m)
     opts = plan.make_controller().loop
@@ -54,6 +55,7 @@ def test_loop_section_and_vehicle_fields_reach_the_controller():
     assert opts.thrust_rate_max == 4.0 and opts.tilt_rate_max_rad_s == pytest.approx(math.pi / 2)
     assert opts.velocity == "fused"
     assert plan.step.liftoff.thrust_ramp_s == 1.5 and plan.step.transport_delay_s == 0.01
+    assert plan.step.liftoff.ground_tilt_max_deg == 2.0
     assert m.observer == ObserverParams(eps_o=0.05, sigma_dead_m_s=0.04, k_max=3.0,
                                         dhat_max_m_s2=4.0, freeze_when_saturated=True)
 
@@ -71,6 +73,8 @@ def test_the_airframe_file_gives_the_thrust_lag_and_the_velocity_noise():
     ("loop: {velocity: kalman}\n", "loop.velocity"),
     ("loop: {thrust_rate_max: 0}\n", "loop.thrust_rate_max"),
     ("loop: {takeoff_gate: yes please}\n", "loop.takeoff_gate"),
+    ("loop: {takeoff_tilt_max_deg: 20}\n", "loop.takeoff_tilt_max_deg"),
+    ("loop: {takeoff_tilt_max_deg: -1}\n", "loop.takeoff_tilt_max_deg"),
     ("observer: {freeze_when_saturated: 1}\n", "observer.freeze_when_saturated"),
     ("observer: {sigma_dead_m_s: -0.1}\n", "observer.sigma_dead_m_s"),
     ("vehicle: {thrust_lag_s: 2.0}\n", "vehicle.thrust_lag_s"),

@@ -30,6 +30,11 @@ ROOT = Path(__file__).resolve().parents[2]
 DEMO_MISSION = ROOT / "missions" / "paper_helix.yaml"
 GROUND_TILT_MAX_DEG = 3.0
 """Largest tilt the loop may command before the true lift-off [deg] (the take-off target)."""
+ROUND_DEG = 1e-9
+"""The limit's own round trip (roll/pitch -> quaternion -> tilt) in float64 [deg]."""
+WIRE_ROUND_DEG = 1e-4
+"""The same over MAVLink, where the quaternion crosses as float32 (7 digits: a 3 deg tilt reads
+back within 1e-5 deg) [deg]."""
 
 
 def _demo_plan():
@@ -46,7 +51,7 @@ def _ground_tilt_deg(out: dict) -> float:
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
-def test_sih_quadx_commands_no_tilt_on_the_ground_before_lift_off_in_process(seed):
+def test_sih_quadx_commands_at_most_3_deg_on_the_ground_before_lift_off_in_process(seed):
     # GIVEN the demo's flight on sih_quadx in process, calm air (the real SITL had no wind)
     try:
         out = fly_in_process(_demo_plan(), disturbance="none", airframe="sih_quadx", seed=seed)
@@ -56,7 +61,7 @@ def test_sih_quadx_commands_no_tilt_on_the_ground_before_lift_off_in_process(see
     tilt = _ground_tilt_deg(out)
     # THEN no crash, and no more than 3 deg of tilt commanded while it stands on the ground
     assert crash is None, crash
-    assert tilt <= GROUND_TILT_MAX_DEG, f"{tilt:.1f} deg commanded on the ground before the true lift-off"
+    assert tilt <= GROUND_TILT_MAX_DEG + ROUND_DEG, f"{tilt:.1f} deg commanded on the ground before the true lift-off"
 
 
 def _tilt_of(qw: float, qx: float, qy: float, qz: float) -> float:
@@ -64,7 +69,7 @@ def _tilt_of(qw: float, qx: float, qy: float, qz: float) -> float:
     return math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (qx * qx + qy * qy) / n))))
 
 
-def test_sih_quadx_commands_no_tilt_on_the_ground_before_lift_off_over_mavlink(tmp_path):
+def test_sih_quadx_commands_at_most_3_deg_on_the_ground_before_lift_off_over_mavlink(tmp_path):
     # GIVEN the same vehicle and loop over MAVLink against sitl-plant (its truth log on), the
     # demo's take-off (its take-off segment, then a short hold and the landing), calm air
     mission = tmp_path / "takeoff.yaml"
@@ -92,4 +97,4 @@ def test_sih_quadx_commands_no_tilt_on_the_ground_before_lift_off_over_mavlink(t
     crashed = any(r["crashed"] == "1" for r in truth)
     # THEN no crash, and no more than 3 deg of tilt sent while it stood on the ground
     assert not crashed and error is None, error
-    assert tilt <= GROUND_TILT_MAX_DEG, f"{tilt:.1f} deg sent on the ground before the true lift-off"
+    assert tilt <= GROUND_TILT_MAX_DEG + WIRE_ROUND_DEG, f"{tilt:.1f} deg sent on the ground before the true lift-off"

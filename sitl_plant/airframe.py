@@ -81,11 +81,20 @@ class ImuNoise:
 class ReportingModel:
     """What the autopilot reports (its estimate) instead of the true state.
 
-    Reported position ``p(t - delay) + wander(t) + n_p``, velocity ``v(t - delay) + bias(t) +
-    n_v``, attitude ``q(t - delay)`` turned by a small random rotation ``n_att``; the estimate is
-    refreshed ``rate_hz`` times a second and held in between. ``n_*`` are white per refresh;
-    ``bias`` is a first-order Gauss-Markov process, ``wander`` one smoothed by a 2 s low-pass;
-    they are independent (so the reported velocity is not the reported position's rate).
+    Reported position ``p(t - delay) + wander(t) + e_p(t) + n_p``, velocity ``v(t - delay) +
+    bias(t) + e_v(t) + n_v``, attitude ``q(t - delay)`` turned by a small random rotation
+    ``n_att``; the estimate is refreshed ``rate_hz`` times a second and held in between. ``n_*``
+    are white per refresh; ``bias`` is a first-order Gauss-Markov process, ``wander`` one
+    smoothed by a first-order low-pass of ``pos_wander_smooth_s``; they are independent (so the
+    reported velocity is not the reported position's rate). ``(e_p, e_v)`` is the inertial
+    error: an estimator that integrates its accelerometer carries the accelerometer's white
+    noise (``inertial_noise_std_m_s2`` per refresh, body FRD, while the rotors give thrust) into
+    its velocity and, integrated once more, its position, and its position fix pulls both back
+    with a second-order correction of natural frequency ``inertial_fusion_hz`` (damping
+    1/sqrt(2)): ``e_p' = e_v``, ``e_v' = a_n - 2 zeta w e_v - w^2 e_p``. Above that frequency
+    the velocity error is the accelerometer noise's random walk (amplitude spectrum
+    ``sqrt(2 S) / (2 pi f)``, ``S = std^2 / rate_hz``) and the position error its integral, and
+    the two are consistent (``e_v`` is the rate of ``e_p``).
 
     Attributes
     ----------
@@ -105,6 +114,13 @@ class ReportingModel:
         Correlation time of the velocity bias [s].
     att_noise_std_rad : tuple of 3 floats
         White attitude noise per refresh, small rotation about body FRD axes [rad].
+    pos_wander_smooth_s : float
+        Time constant of the low-pass that smooths the wander [s].
+    inertial_noise_std_m_s2 : tuple of 3 floats
+        White acceleration error per refresh, body FRD [m/s^2], integrated into the velocity and
+        position errors ``e_v``, ``e_p`` (0: no inertial error).
+    inertial_fusion_hz : float
+        Natural frequency of the correction that bounds the inertial error [Hz].
     """
 
     delay_s: float = 0.0
@@ -116,30 +132,60 @@ class ReportingModel:
     vel_bias_std_m_s: tuple[float, float, float] = _ZERO3
     vel_bias_tau_s: float = 5.0
     att_noise_std_rad: tuple[float, float, float] = _ZERO3
+    pos_wander_smooth_s: float = 2.0
+    inertial_noise_std_m_s2: tuple[float, float, float] = _ZERO3
+    inertial_fusion_hz: float = 0.1
 
     @property
     def is_truth(self) -> bool:
         """True when the model reports the truth unchanged."""
         return self.delay_s == 0.0 and not any(
             any(v) for v in (self.vel_noise_std_m_s, self.pos_noise_std_m, self.pos_wander_std_m,
-                             self.vel_bias_std_m_s, self.att_noise_std_rad)
+                             self.vel_bias_std_m_s, self.att_noise_std_rad, self.inertial_noise_std_m_s2)
         )
 
+    def noise_figures(self) -> tuple[np.ndarray, np.ndarray]:
+        """Velocity [m/s] and position [m] noise per NED axis as a log shows them: the residual
+        std after a 1 s local order-2 fit of 30 Hz samples
+        (:func:`sitl_plant.estimate.fit_residual_std`)."""
+        from sitl_plant.estimate import fit_residual_std
+
+        return fit_residual_std(self)
+
+    @property
+    def velocity_noise_m_s(self) -> float:
+        """Largest per-axis velocity noise of :meth:`noise_figures` [m/s] (what ``offboard-fxt
+        identify`` measures and a vehicle file's ``velocity_noise_m_s`` states)."""
+        return float(np.max(self.noise_figures()[0]))
+
+    @property
+    def position_noise_m(self) -> float:
+        """Largest per-axis position noise of :meth:`noise_figures` [m]."""
+        return float(np.max(self.noise_figures()[1]))
+
     def scaled(self, noise: float | None = None, delay_s: float | None = None) -> ReportingModel:
-        """A copy with the noise terms scaled so the velocity noise is ``noise`` [m/s] (the other
-        terms keep their ratio to it; see :data:`DEFAULT_NOISE_SHAPE` when this model has none)
-        and/or the delay replaced by ``delay_s`` [s]."""
+        """A copy with the noise terms scaled so the velocity noise (:attr:`velocity_noise_m_s`)
+        is ``noise`` [m/s] (the other terms keep their ratio to it; see
+        :data:`DEFAULT_NOISE_SHAPE` when this model has none) and/or the delay replaced by
+        ``delay_s`` [s]."""
         m = self
         if noise is not None:
-            base = self if max(self.vel_noise_std_m_s) > 0 else DEFAULT_NOISE_SHAPE
-            k = noise / max(base.vel_noise_std_m_s)
+            base = self
+            ref = base.velocity_noise_m_s
+            if not ref > 0.0:
+                base = DEFAULT_NOISE_SHAPE
+                ref = base.velocity_noise_m_s
+            k = noise / ref
             sc = lambda v: tuple(k * x for x in v)  # noqa: E731
             m = replace(m, vel_noise_std_m_s=sc(base.vel_noise_std_m_s),
                         pos_noise_std_m=sc(base.pos_noise_std_m),
                         pos_wander_std_m=sc(base.pos_wander_std_m),
                         vel_bias_std_m_s=sc(base.vel_bias_std_m_s),
                         att_noise_std_rad=sc(base.att_noise_std_rad),
-                        pos_wander_tau_s=base.pos_wander_tau_s, vel_bias_tau_s=base.vel_bias_tau_s)
+                        inertial_noise_std_m_s2=sc(base.inertial_noise_std_m_s2),
+                        pos_wander_tau_s=base.pos_wander_tau_s, vel_bias_tau_s=base.vel_bias_tau_s,
+                        pos_wander_smooth_s=base.pos_wander_smooth_s,
+                        inertial_fusion_hz=base.inertial_fusion_hz)
         if delay_s is not None:
             m = replace(m, delay_s=delay_s)
         return m
@@ -149,12 +195,13 @@ TRUTH = ReportingModel()
 """The reporting model of an airframe without an ``estimate`` section: the truth, at once."""
 
 DEFAULT_NOISE_SHAPE = ReportingModel(
-    vel_noise_std_m_s=(0.021, 0.021, 0.021), pos_noise_std_m=(0.002, 0.002, 0.003),
-    pos_wander_std_m=(0.25, 0.25, 0.25), pos_wander_tau_s=30.0,
+    vel_noise_std_m_s=(0.002, 0.002, 0.002), pos_noise_std_m=(0.0004, 0.0004, 0.0004),
+    inertial_noise_std_m_s2=(0.5, 1.7, 1.4), inertial_fusion_hz=0.1,
+    pos_wander_std_m=(0.25, 0.25, 0.25), pos_wander_tau_s=10.0, pos_wander_smooth_s=1.0,
     vel_bias_std_m_s=(0.03, 0.03, 0.03), vel_bias_tau_s=5.0, att_noise_std_rad=(0.002, 0.002, 0.004),
 )
 """Shape of the noise terms that ``--estimate-noise`` scales when the airframe has none: the
-ratios of ``sih_quadx.yaml``'s estimate section (PX4 v1.16 SIH, measured)."""
+terms of ``sih_quadx.yaml``'s estimate section (PX4 v1.16 SIH, fitted to its logs)."""
 
 REPORT_DELAY_MAX_S = 0.5
 """Largest estimate delay [s]; the plant keeps this much of its truth history."""
@@ -387,7 +434,8 @@ _ESTIMATE_LIMITS = {
     "vel_noise_std_m_s": (0.0, False, 10.0), "pos_noise_std_m": (0.0, False, 10.0),
     "pos_wander_std_m": (0.0, False, 100.0), "pos_wander_tau_s": (0.0, True, 1e6),
     "vel_bias_std_m_s": (0.0, False, 10.0), "vel_bias_tau_s": (0.0, True, 1e6),
-    "att_noise_std_rad": (0.0, False, 0.5),
+    "att_noise_std_rad": (0.0, False, 0.5), "pos_wander_smooth_s": (0.0, True, 1e3),
+    "inertial_noise_std_m_s2": (0.0, False, 50.0), "inertial_fusion_hz": (0.001, False, 10.0),
 }
 _ARMING_LIMITS = {"delay_s": (0.0, False, 60.0), "spool_up_s": (0.0, False, 60.0)}
 

@@ -38,8 +38,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--airframe", default="x500", metavar="NAME",
                    help="bundled airframe name (x500, sih_quadx, arducopter_quad, family:...) or YAML file")
     p.add_argument("--estimate-noise", type=_nonneg, default=None, metavar="M_S",
-                   help="reported velocity noise std [m/s]; the other estimate terms scale with it "
-                        "(0: none; default: the airframe's estimate section)")
+                   help="reported velocity noise [m/s] (residual std after a 1 s local fit, as "
+                        "a log shows it); the other estimate terms scale with it (0: none; "
+                        "default: the airframe's estimate section)")
     p.add_argument("--estimate-delay-ms", type=_nonneg, default=None, metavar="MS",
                    help="estimator + telemetry delay of the reported state [ms] (default: the airframe's)")
     p.add_argument("--speed", type=_positive, default=1.0, help="plant seconds per wall second")

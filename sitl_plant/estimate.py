@@ -12,6 +12,7 @@ in-process run can fly on it. Plant time only, no clocks; own rotations (no offb
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -19,8 +20,8 @@ import numpy as np
 from sitl_plant.airframe import REPORT_DELAY_MAX_S, ReportingModel
 from sitl_plant.physics import PlantState
 
-WANDER_SMOOTH_S = 2.0
-"""Time constant of the low-pass that smooths the position wander [s]."""
+INERTIAL_DAMPING = 1.0 / math.sqrt(2.0)
+"""Damping ratio of the correction that bounds the inertial error (:class:`InertialError`)."""
 
 
 def _qmul(a, b) -> tuple[float, float, float, float]:
@@ -28,6 +29,80 @@ def _qmul(a, b) -> tuple[float, float, float, float]:
     bw, bx, by, bz = b
     return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
             aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+class InertialError:
+    """The velocity and position error of an estimator that integrates a noisy accelerometer.
+
+    Per NED axis ``e_p' = e_v``, ``e_v' = a_n - 2 zeta w e_v - w^2 e_p`` (``w = 2 pi fusion_hz``,
+    ``zeta`` :data:`INERTIAL_DAMPING`), driven by white acceleration noise of density
+    ``std^2 / rate_hz`` per body FRD axis turned into NED by the vehicle's attitude. Advanced
+    with the exact discretisation over any elapsed time (transition ``expm(A dt)`` and the
+    noise covariance by Van Loan's method, cached per interval), so its statistics do not depend
+    on how often it is advanced.
+
+    Parameters
+    ----------
+    std_frd_m_s2 : array of 3 floats
+        Acceleration noise per refresh, body FRD [m/s^2].
+    rate_hz : float
+        Refresh rate the noise refers to [Hz].
+    fusion_hz : float
+        Natural frequency of the correction [Hz].
+    rng : numpy.random.Generator
+        Its own noise stream.
+    """
+
+    def __init__(self, std_frd_m_s2, rate_hz: float, fusion_hz: float, rng) -> None:
+        self.density_sqrt = np.asarray(std_frd_m_s2, dtype=float) / math.sqrt(rate_hz)
+        w = 2.0 * math.pi * fusion_hz
+        self._a = np.array([[0.0, 1.0], [-w * w, -2.0 * INERTIAL_DAMPING * w]])
+        self._rng = rng
+        self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self.state = np.zeros((2, 3))  # rows e_p [m], e_v [m/s]; columns NED
+
+    def _discrete(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        key = round(dt, 9)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        from scipy.linalg import expm
+
+        m = np.zeros((4, 4))
+        m[:2, :2] = -self._a
+        m[1, 3] = 1.0  # B B^T with B = (0, 1)
+        m[2:, 2:] = self._a.T
+        e = expm(m * dt)
+        phi = e[2:, 2:].T
+        q = phi @ e[:2, 2:]
+        l11 = math.sqrt(max(q[0, 0], 0.0))
+        l21 = q[1, 0] / l11 if l11 > 0.0 else 0.0
+        l22 = math.sqrt(max(q[1, 1] - l21 * l21, 0.0))
+        out = (phi, np.array([[l11, 0.0], [l21, l22]]))
+        if len(self._cache) < 64:
+            self._cache[key] = out
+        return out
+
+    def advance(self, dt: float, r_ned_frd: np.ndarray, driven: bool) -> None:
+        """Advance by ``dt`` [s] with the attitude ``r_ned_frd`` (body FRD -> NED rotation
+        matrix) of the interval; ``driven`` False: the accelerometer is quiet (rotors stopped)."""
+        if dt <= 0.0:
+            return
+        phi, chol = self._discrete(dt)
+        x = phi @ self.state
+        if driven:
+            n = self._rng.standard_normal((2, 3)) * self.density_sqrt
+            x += chol @ (n @ r_ned_frd.T)
+        self.state = x
+
+
+def _rotmat(q) -> np.ndarray:
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
 
 
 class Estimator:
@@ -68,7 +143,7 @@ class Estimator:
         # smoothly (its position's residual after a 1 s fit is 2-3 mm on PX4 SIH), a plain
         # first-order process would put centimetres of roughness into the position.
         tau = model.pos_wander_tau_s
-        self._raw_std = self._wander_std * math.sqrt((tau + WANDER_SMOOTH_S) / tau)
+        self._raw_std = self._wander_std * math.sqrt((tau + model.pos_wander_smooth_s) / tau)
         self._wander_raw = np.zeros(3)
         if self._wander_std.any():
             self._wander = self._wander_std * self._rng.standard_normal(3)  # stationary start
@@ -81,6 +156,12 @@ class Estimator:
         self._has_wander = bool(self._wander_std.any())
         self._has_bias = bool(self._bias_std.any())
         self._has_att = bool(self._att_std.any())
+        self._inertial = None
+        if any(model.inertial_noise_std_m_s2):
+            # its own stream: the other terms draw as they did without it
+            self._inertial = InertialError(model.inertial_noise_std_m_s2, model.rate_hz,
+                                           model.inertial_fusion_hz,
+                                           np.random.default_rng([int(seed), 0xE58]))
         self._out: PlantState | None = None
         self._out_k = -1
         self._tick = -1
@@ -132,7 +213,7 @@ class Estimator:
             if self._has_wander:
                 a = math.exp(-el / m.pos_wander_tau_s)
                 self._wander_raw = a * self._wander_raw + self._raw_std * math.sqrt(1 - a * a) * n[0:3]
-                self._wander += (1.0 - math.exp(-el / WANDER_SMOOTH_S)) * (self._wander_raw - self._wander)
+                self._wander += (1.0 - math.exp(-el / m.pos_wander_smooth_s)) * (self._wander_raw - self._wander)
             if self._has_bias:
                 a = math.exp(-el / m.vel_bias_tau_s)
                 self._bias = a * self._bias + self._bias_std * math.sqrt(1 - a * a) * n[3:6]
@@ -143,6 +224,11 @@ class Estimator:
         h = self._hist[k % self._n_hist]
         pos = h[0:3] + self._wander + self._pos_std * n[6:9]
         vel = h[3:6] + self._bias + self._vel_std * n[9:12]
+        if self._inertial is not None:
+            # driven while the rotors give thrust (SIH's larger accelerometer noise set)
+            self._inertial.advance(el, _rotmat(h[6:10]), bool(self.vehicle._x[13:].sum() > 0.0))
+            pos = pos + self._inertial.state[0]
+            vel = vel + self._inertial.state[1]
         q = (h[6], h[7], h[8], h[9])
         if self._has_att:
             e0, e1, e2 = (self._att_std * n[12:15]).tolist()
@@ -155,3 +241,87 @@ class Estimator:
             qn = -qn
         qa = np.array(q) / qn
         self._cached = PlantState(t_tick, pos, vel, qa)
+
+
+FIT_WINDOW_S = 1.0
+"""Window of the local fit that defines the estimate's noise figures (:func:`fit_residual_std`)."""
+FIT_ORDER = 2
+"""Order of that fit."""
+FIT_RATE_HZ = 30.0
+"""Sample rate of that fit (the telemetry's LOCAL_POSITION_NED rate)."""
+
+
+def _autocov(a: np.ndarray, g: np.ndarray, density: float, c: np.ndarray, dt: float, n: int) -> np.ndarray:
+    """Autocovariance at lags ``0, dt, ..., (n-1) dt`` of ``c x`` for ``x' = a x + g w``, ``w``
+    white of two-sided density ``density`` (stationary)."""
+    from scipy.linalg import expm, solve_continuous_lyapunov
+
+    sig = solve_continuous_lyapunov(a, -density * np.outer(g, g))
+    phi = expm(a * dt)
+    out = np.empty(n)
+    m = sig
+    for k in range(n):
+        out[k] = float(c @ m @ c)
+        m = phi @ m
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def fit_residual_std(model: ReportingModel, rate_hz: float = FIT_RATE_HZ,
+                     window_s: float = FIT_WINDOW_S, order: int = FIT_ORDER) -> tuple[np.ndarray, np.ndarray]:
+    """The estimate's noise as a log shows it: the standard deviation of the reported velocity's
+    and position's error after a local polynomial fit (:func:`sitl_plant.analysis.hf_noise_std`:
+    ``order`` over ``window_s``, samples at ``rate_hz``), computed from the model's terms.
+
+    Exact for the stationary terms sampled at ``rate_hz`` (the fit's residual is a linear filter,
+    its variance ``c' R c`` with ``R`` the terms' autocovariance); the refresh's hold and the
+    delay are ignored, and the inertial term is taken for a level vehicle (body axes = NED axes).
+
+    Parameters
+    ----------
+    model : ReportingModel
+    rate_hz, window_s, order : float, float, int
+        The fit (default: 30 Hz samples, 1 s, order 2, as measured on the real logs).
+
+    Returns
+    -------
+    vel_m_s, pos_m : ndarray (3,)
+        Per NED axis.
+    """
+    from scipy.signal import savgol_coeffs
+
+    half = int(math.floor(0.5 * window_s * rate_hz + 1e-9))
+    n = 2 * half + 1
+    resid = -savgol_coeffs(n, order)
+    resid[half] += 1.0
+    lags = np.arange(n) / rate_hz
+    dt = 1.0 / rate_hz
+    diff = np.abs(np.subtract.outer(np.arange(n), np.arange(n)))
+
+    def var(r: np.ndarray) -> float:
+        return float(resid @ r[diff] @ resid)
+
+    white = np.zeros(n)
+    white[0] = 1.0
+    vel = np.zeros(3)
+    pos = np.zeros(3)
+    w = 2.0 * math.pi * model.inertial_fusion_hz
+    a_in = np.array([[0.0, 1.0], [-w * w, -2.0 * INERTIAL_DAMPING * w]])
+    g_in = np.array([0.0, 1.0])
+    r_in_p = _autocov(a_in, g_in, 1.0, np.array([1.0, 0.0]), dt, n)
+    r_in_v = _autocov(a_in, g_in, 1.0, np.array([0.0, 1.0]), dt, n)
+    tw, ts = model.pos_wander_tau_s, model.pos_wander_smooth_s
+    a_w = np.array([[-1.0 / tw, 0.0], [1.0 / ts, -1.0 / ts]])
+    r_w = _autocov(a_w, np.array([1.0, 0.0]), 2.0 / tw, np.array([0.0, 1.0]), dt, n)
+    r_w *= 1.0 / r_w[0]  # unit stationary variance: the model states the smoothed std
+    r_b = np.exp(-lags / model.vel_bias_tau_s)
+    for i in range(3):
+        s_in = model.inertial_noise_std_m_s2[i] ** 2 / model.rate_hz
+        vel[i] = var(model.vel_noise_std_m_s[i] ** 2 * white + model.vel_bias_std_m_s[i] ** 2 * r_b
+                     + s_in * r_in_v)
+        pos[i] = var(model.pos_noise_std_m[i] ** 2 * white + model.pos_wander_std_m[i] ** 2 * r_w
+                     + s_in * r_in_p)
+    vel, pos = np.sqrt(vel), np.sqrt(pos)
+    vel.setflags(write=False)
+    pos.setflags(write=False)
+    return vel, pos

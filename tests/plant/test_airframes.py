@@ -119,39 +119,110 @@ def test_x500_reports_the_truth_unchanged():
     assert v.reported is v.state
 
 
-def _hold_flight(airframe, duration_s=40.0, estimate=None, seed=1):
+def _hold_flight(airframe, duration_s=40.0, estimate=None, seed=1, rate_hz=30.0):
     """Take off with the plant's own PX4-like position controller (a smooth flight, as the
-    issue's pid reference was) and sample what is reported, and the truth, at 30 Hz."""
+    issue's pid reference was) and sample what is reported, and the truth, at ``rate_hz``."""
     c = Commander(SimVehicle(airframe, estimate=estimate, seed=seed), ready_after_s=0.0)
     assert c.cmd_arm(True) == 0
     assert c.cmd_takeoff(math.nan) == 0
     rows = []
-    for _ in range(int(duration_s * 30)):
-        c.step(1 / 30)
+    for _ in range(int(duration_s * rate_hz)):
+        c.step(1 / rate_hz)
         r, s = c.vehicle.reported, c.vehicle.state
         rows.append([r.t_s, *r.pos_ned_m, *r.vel_ned_m_s, *s.pos_ned_m, *s.vel_ned_m_s])
     return np.array(rows)
 
 
-def test_reported_velocity_noise_is_the_stated_value_measured_like_px4s():
+def _estimate_error(a: np.ndarray, delay_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Reported minus the truth ``delay_s`` earlier: position and velocity errors (n, 3) NED."""
+    t = a[:, 0]
+    truth = np.column_stack([np.interp(t - delay_s, t, a[:, 7 + i]) for i in range(6)])
+    return a[:, 1:4] - truth[:, :3], a[:, 4:7] - truth[:, 3:]
+
+
+@pytest.fixture(scope="module")
+def sih_hold():
+    """One smooth sih_quadx flight of 60 s at 30 Hz, shared by the estimate's tests."""
+    return _hold_flight("sih_quadx", duration_s=60.0)
+
+
+def test_reported_noise_figures_are_what_a_local_fit_measures_on_the_flight(sih_hold):
     # GIVEN sih_quadx in a smooth flight (take-off and hold by the plant's own position loop)
-    a = _hold_flight("sih_quadx")
+    a = sih_hold
     m = a[:, 0] > 8.0  # after the take-off to 2.5 m
-    # WHEN the reported velocity's high-frequency noise is measured as on the PX4 SIH log
-    # (residual after a 1 s local order-2 polynomial fit on the 30 Hz samples)
-    stated = SIH.estimate.vel_noise_std_m_s
-    for axis in (0, 2):  # x and z: the axes measured on PX4 SIH (0.021-0.022 m/s)
-        got = hf_noise_std(a[m, 0], a[m, 4 + axis])
-        # THEN within 30 % of the stated value (white noise held per 4 ms refresh, sampled at
-        # 30 Hz: the fit removes ~5 % of it; the flight's own motion adds little)
-        assert got == pytest.approx(stated[axis], rel=0.30), (axis, got)
-    # ... and the truth of the same flight is far smoother: the noise is the estimate's
-    assert hf_noise_std(a[m, 0], a[m, 12]) < 0.3 * stated[2]
+    # WHEN the estimate's error (reported minus the truth 16 ms before: the 14 ms delay plus half
+    # the 4 ms refresh) is measured as on the PX4 SIH logs (residual std after a 1 s local
+    # order-2 fit on the 30 Hz samples)
+    err_p, err_v = _estimate_error(a, SIH.estimate.delay_s + 0.5 / SIH.estimate.rate_hz)
+    vel, pos = SIH.estimate.noise_figures()
+    for axis in range(3):
+        got_v = hf_noise_std(a[m, 0], err_v[m, axis])
+        got_p = hf_noise_std(a[m, 0], err_p[m, axis])
+        # THEN it is the figure the model computes, per axis, within 12 % (52 s of samples: the
+        # residual std's own scatter is a few %; the computation ignores the 4 ms hold and takes
+        # the body axes as NED, which the hover's few degrees of tilt hardly change)
+        assert got_v == pytest.approx(vel[axis], rel=0.12), (axis, got_v, vel)
+        assert got_p == pytest.approx(pos[axis], rel=0.12), (axis, got_p, pos)
+    # ... and the velocity figure is the one a vehicle file states for PX4 SIH (0.021 m/s: its
+    # largest axis, east-west with the nose north, where SIH's accelerometer is noisiest)
+    assert SIH.estimate.velocity_noise_m_s == pytest.approx(0.021, rel=0.15)
 
 
-def test_reported_position_wanders_and_velocity_disagrees_with_the_positions_rate():
+# EKF2 against SIH's truth, real PX4 v1.16 SIH (shared real-sitl data, px4-v1.16-sih_takeoff_*:
+# 4 flights, 5 s each from 0.8 s after lift-off, 50 Hz; truth 10 ms earlier, the best alignment),
+# and the reported velocity against the reported position's rate in the held-out flight
+# (px4-v1.16-sih_heldout_auto_fxt, 44 s of tracking and landing, 30 Hz): band std [m/s], [m]
+# of Welch spectra in 0.5-1.5 Hz and 1.5-5 Hz, per ENU axis (x east, y north, z up)
+REAL_VEL_ERR_BANDS = ((0.0205, 0.0176), (0.0091, 0.0064), (0.0188, 0.0128))
+REAL_POS_ERR_BANDS = ((0.0070, 0.0024), (0.0052, 0.0020), (0.0083, 0.0022))
+REAL_VEL_MINUS_RATE_BANDS = ((0.0253, 0.0158), (0.0277, 0.0184), (0.0336, 0.0247))
+_BANDS_HZ = ((0.5, 1.5), (1.5, 5.0))
+
+
+def _band_std(x: np.ndarray, fs: float, nperseg: int) -> list[float]:
+    from scipy import signal
+
+    f, p = signal.welch(x, fs=fs, nperseg=nperseg, detrend="linear")
+    out = []
+    for lo, hi in _BANDS_HZ:
+        s = (f >= lo) & (f < hi)
+        out.append(float(np.sqrt(np.trapezoid(p[s], f[s]))))
+    return out
+
+
+def test_reported_estimate_error_has_px4_sihs_spectrum_at_the_loops_frequencies(sih_hold):
+    # GIVEN sih_quadx in a smooth flight (30 Hz samples: the bands below 5 Hz are the same as
+    # at the real take-off logs' 50 Hz, little of the error lies above 15 Hz to fold into them)
+    a = sih_hold
+    m = a[:, 0] > 8.0
+    err_p, err_v = _estimate_error(a, SIH.estimate.delay_s + 0.5 / SIH.estimate.rate_hz)
+    enu = (1, 0, 2)  # NED columns of ENU x, y, z
+    t = a[m, 0]
+    for i, j in enumerate(enu):
+        got = {
+            "velocity error": (_band_std(err_v[m, j], 30.0, 77), REAL_VEL_ERR_BANDS[i]),
+            "position error": (_band_std(err_p[m, j], 30.0, 77), REAL_POS_ERR_BANDS[i]),
+            "velocity minus position rate": (
+                _band_std(a[m, 4 + j] - np.gradient(a[m, 1 + j], t), 30.0, 256),
+                REAL_VEL_MINUS_RATE_BANDS[i]),
+        }
+        # THEN in 0.5-1.5 Hz (the loop's ~1 Hz hold activity) and 1.5-5 Hz each is within a
+        # factor 1.7 of PX4 SIH's: the real bands come from 20 s of take-offs (about 20 degrees
+        # of freedom per band, +-16 % each) with their transients, the plant's from a 52 s hover;
+        # the white-noise model of before (0.021 m/s, 2-3 mm) is 2-5x below in 0.5-1.5 Hz
+        for name, (plant, real) in got.items():
+            for lo_hi, p, r in zip(_BANDS_HZ, plant, real, strict=True):
+                assert r / 1.7 <= p <= 1.7 * r, (name, "xyz"[i], lo_hi, p, r)
+    # ... and the velocity error is largest east-west (body y with the nose north), as on PX4 SIH:
+    # the loop's roll works harder than its pitch there
+    ex = _band_std(err_v[m, 1], 30.0, 77)[0]
+    ey = _band_std(err_v[m, 0], 30.0, 77)[0]
+    assert ex > 2.0 * ey, (ex, ey)
+
+
+def test_reported_position_wanders_and_velocity_disagrees_with_the_positions_rate(sih_hold):
     # GIVEN the same smooth flight
-    a = _hold_flight("sih_quadx", duration_s=60.0)
+    a = sih_hold
     m = a[:, 0] > 8.0
     t = a[m, 0]
     # WHEN the reported position is compared with the truth (the delay's share removed by
@@ -161,7 +232,7 @@ def test_reported_position_wanders_and_velocity_disagrees_with_the_positions_rat
     k = np.ones(30) / 30  # 1 s moving mean: the slow parts only
     slow = np.array([np.convolve(a[m, 4 + i] - rate[:, i], k, mode="valid") for i in range(3)])
     # THEN the position is off by centimetres to decimetres (stationary std 0.25 m stated) and
-    # the two estimates disagree by a slow velocity bias (stated std 0.03 m/s), as PX4's do
+    # the two estimates disagree slowly (the wander's rate and the 0.03 m/s bias), as PX4's do
     assert 0.02 < float(np.max(np.abs(err))) < 1.5
     assert float(np.max(np.abs(slow))) > 0.01
 
@@ -186,17 +257,23 @@ def test_reported_state_is_the_truth_delayed_by_the_stated_delay():
 
 
 def test_estimate_overrides_scale_noise_and_set_delay():
-    # GIVEN sih_quadx WHEN --estimate-noise 0.042 THEN every noise term doubles; 0 turns the
-    # noise off; --estimate-delay-ms sets the delay; x500 + a noise value gets sih's shape
-    m = reporting_model(SIH, 0.042, None)
-    assert m.vel_noise_std_m_s == pytest.approx((0.042,) * 3)
-    assert m.pos_wander_std_m == pytest.approx((0.5,) * 3)
+    # GIVEN sih_quadx WHEN --estimate-noise twice its velocity noise figure THEN that is the
+    # figure and every noise term doubles; 0 turns the noise off; --estimate-delay-ms sets the
+    # delay; x500 + a noise value gets sih's shape with that figure
+    base = SIH.estimate
+    m = reporting_model(SIH, 2.0 * base.velocity_noise_m_s, None)
+    assert m.velocity_noise_m_s == pytest.approx(2.0 * base.velocity_noise_m_s)
+    for name in ("vel_noise_std_m_s", "pos_noise_std_m", "pos_wander_std_m", "vel_bias_std_m_s",
+                 "att_noise_std_rad", "inertial_noise_std_m_s2"):
+        assert getattr(m, name) == pytest.approx(tuple(2.0 * v for v in getattr(base, name))), name
+    assert (m.pos_wander_tau_s, m.pos_wander_smooth_s, m.inertial_fusion_hz) == (
+        base.pos_wander_tau_s, base.pos_wander_smooth_s, base.inertial_fusion_hz)
     assert m.delay_s == SIH.estimate.delay_s
     assert reporting_model(SIH, 0.0, 0.0).is_truth
     assert reporting_model(SIH, None, 30.0).delay_s == pytest.approx(0.030)
     x5 = load_airframe("x500")
     assert reporting_model(x5, None, None).is_truth
-    assert reporting_model(x5, 0.021, None).vel_noise_std_m_s == pytest.approx((0.021,) * 3)
+    assert reporting_model(x5, 0.021, None).velocity_noise_m_s == pytest.approx(0.021)
     with pytest.raises(UserError, match="at most 500 ms"):
         reporting_model(SIH, None, 600.0)
 

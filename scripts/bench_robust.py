@@ -11,8 +11,8 @@ disturbance, two configurations:
 * ``after``   the mission as shipped with the airframe's own vehicle section (the bundled vehicle
               file ``offboard_fxt/examples/vehicles/NAME.yaml``; for the generated members the
               plant airframe's mass, gravity, hover thrust, thrust limit and motor lag, the
-              attitude time constant of :data:`FAMILY` and the reporting model's velocity
-              noise) and ``gains: auto`` / ``observer: auto`` (the gain rule of
+              attitude time constant of :data:`FAMILY` and the reporting model's velocity and
+              position noise) and ``gains: auto`` / ``observer: auto`` (the gain rule of
               ``offboard_fxt.control.tuning.flight_gains`` applied at load);
 
 and per configuration the cases
@@ -132,18 +132,20 @@ def vehicle_section(af: Airframe) -> dict:
     """The mission ``vehicle`` section a user of ``af`` writes: the bundled vehicle file when
     there is one (``airframe: NAME``), else the plant airframe's numbers (mass, gravity, hover
     thrust, thrust limit, motor lag), its attitude time constant and its reporting model's
-    velocity noise."""
+    velocity and position noise figures."""
     if (VEHICLES_DIR / f"{af.name}.yaml").exists():
         return {"airframe": af.name, "max_tilt_deg": 35.0}
     from sitl_plant.airframe import load_airframe
 
     fr = load_airframe(af.plant)
-    noise = float(np.max(fr.estimate.vel_noise_std_m_s)) if fr.estimate is not None else 0.0
+    # the noise figures a 1 s local fit of the reported estimate measures (what identify gives)
+    noise = fr.estimate.velocity_noise_m_s if fr.estimate is not None else 0.0
+    pos_noise = fr.estimate.position_noise_m if fr.estimate is not None else 0.0
     return {"mass_kg": float(fr.mass_kg), "g_m_s2": float(fr.g_m_s2),
             "hover_thrust": float(fr.hover_thrust), "thrust_max_n": float(fr.max_thrust_n),
             "thrust_lag_s": 0.5 * (fr.motor_tau_up_s + fr.motor_tau_down_s),
-            "attitude_tau_s": af.attitude_tau_s, "velocity_noise_m_s": max(0.02, noise),
-            "max_tilt_deg": 35.0}
+            "attitude_tau_s": af.attitude_tau_s, "velocity_noise_m_s": round(max(0.02, noise), 4),
+            "position_noise_m": round(pos_noise, 4), "max_tilt_deg": 35.0}
 
 
 def _mission(mission: str) -> dict:

@@ -33,6 +33,35 @@ on noise and ``khat`` grows on ``|sigma|`` from noise alone (steady value about 
 ``eps_o = max(0.03, 2.5 noise)``, an adaptation dead zone of ``2 noise``, ``k_max`` and an
 estimate clip at a physical disturbance bound (``0.3 g``, ``0.4 g``), and conditional
 integration while saturated.
+
+The estimate's noise: velocity path and pole
+---------------------------------------------
+An autopilot's estimator integrates its accelerometer, so its velocity error is a random walk
+(amplitude spectrum ``~ 1/f``) and its position error that integrated: at the outer loop's
+frequencies the error looks like motion, and the loop chases it. In a hold the commanded tilt
+then varies by (measured in process on the SIH-like family with PX4 SIH's fitted estimate, the
+velocity estimate's noise figure ``sigma_v`` as a 1 s local fit measures it)
+
+    tilt std [deg] ~= sigma_v_eff [m/s] * (ACTIVITY_BASE + ACTIVITY_SLOPE * alpha)
+
+which depends on ``alpha = omega tau_eff`` and not on ``omega`` alone: a faster loop sees a
+``1/f`` noise proportionally weaker at its own frequencies, and what grows with ``alpha`` is the
+peaking of the loop through the inner lag (its phase margin falls from 44 deg at alpha 0.3 to
+28 deg at 0.55). :func:`flight_gains` places ``alpha = min(ALPHA, alpha_noise)``, the largest
+value whose predicted tilt std stays within :data:`TILT_ACTIVITY_MAX_DEG` (PX4's own position
+controller on PX4 SIH: 3.1 deg), but not below :data:`ALPHA_MIN`.
+
+The velocity path: ``fused`` replaces the velocity's slow part by the position's rate (it removes
+the estimator's velocity bias, 0.1 m/s on PX4 SIH); above ``1 / (2 pi tau)`` the position's noise
+``sigma_p`` enters the loop's velocity as ``sigma_p / tau`` (``tau`` :data:`FUSE_TAU_S`). The rule
+fuses while that share is no larger than the velocity's own noise, ``sigma_p <= tau sigma_v``,
+and takes the velocity as is (``raw``) otherwise: a longer ``tau`` lets less position noise in
+but follows a wandering estimate too slowly (measured: 1 s instead of 0.3 s costs 22 % RMSE on
+sih_quadx and, with 0.01 m / 0.02 m/s of white noise on the paper's model, stays noisier than
+``raw``: 2.3 against 1.8 deg). ``sigma_v_eff = sqrt(sigma_v^2 + (sigma_p / tau)^2)`` when fused,
+``sigma_v`` raw. The activity law is an inertial estimator's; on white noise it overstates the
+activity (paper model, 0.01 m / 0.02 m/s: 1.2 deg where it predicts 3), so the pole it places is
+conservative there.
 """
 
 from __future__ import annotations
@@ -51,6 +80,28 @@ ALPHA_MAX = 0.6
 
 DELTA_M = 0.3
 """Nonsingular region of the flight gains [m] (the shipped missions' value)."""
+
+ALPHA_MIN = 0.25
+"""Lowest pole factor the noise rule places [-]: below it the tracking falls off faster than the
+activity (measured on sih_quadx, helix with the case-1 disturbance: RMSE +12 % from 0.55 to 0.35,
+and as much again from 0.35 to 0.28, for 5.2 -> 3.3 -> 2.9 deg)."""
+
+TILT_ACTIVITY_MAX_DEG = 3.0
+"""Tilt-command std in holds the rule allows [deg]: PX4's own position controller on PX4 SIH
+(3.1 deg roll in the held-out flight's holds)."""
+
+ACTIVITY_BASE = 25.3
+"""``ACTIVITY_BASE`` of the hold-activity law [deg per m/s] (module docstring)."""
+
+ACTIVITY_SLOPE = 353.0
+"""``ACTIVITY_SLOPE`` of the hold-activity law [deg per m/s]: fitted, as the upper envelope over
+sih_quadx, family:lag=0.08 and family:tw=1.6 (60 s holds in process, seeds 1-2, alpha 0.28-0.55,
+fused velocity, feed-forward lead; scripts/bench_hold.py), to 2.94-5.20 deg at a plant
+velocity noise of 0.0237 m/s effective (0.0223 m/s and 2.4 mm through the 0.3 s fusion)."""
+
+FUSE_TAU_S = 0.3
+"""Time constant of the fused velocity's bias estimate the rule gives [s]
+(:class:`~offboard_fxt.control.config.LoopOptions` ``velocity_fuse_tau_s``'s default)."""
 
 DEFAULT_ATTITUDE_TAU_S = 0.15
 """Attitude-loop time constant assumed when a vehicle does not state one [s]: the 63 % rise
@@ -136,6 +187,57 @@ def check_local_gain(gains: FxtGains, thrust_lag_s: float, attitude_tau_s: float
     return LocalGainCheck(ok, lam, k, tau, limit, msg)
 
 
+def hold_activity_deg(alpha: float, velocity_noise_m_s: float) -> float:
+    """Predicted tilt-command std in holds [deg] for the pole factor ``alpha`` and the effective
+    velocity noise [m/s] (the law of the module docstring)."""
+    return velocity_noise_m_s * (ACTIVITY_BASE + ACTIVITY_SLOPE * alpha)
+
+
+@dataclass(frozen=True)
+class VelocityPath:
+    """The loop's velocity chosen by :func:`velocity_path`.
+
+    Attributes
+    ----------
+    velocity : str
+        ``fused`` or ``raw`` (a :class:`~offboard_fxt.control.config.LoopOptions` velocity).
+    fuse_tau_s : float
+        Time constant of the fused velocity's bias estimate [s] (unused with ``raw``).
+    noise_m_s : float
+        Velocity noise the loop sees through that path [m/s].
+    """
+
+    velocity: str
+    fuse_tau_s: float
+    noise_m_s: float
+
+
+def velocity_path(velocity_noise_m_s: float, position_noise_m: float = 0.0) -> VelocityPath:
+    """The velocity path for an estimate with these noise figures (module docstring).
+
+    Parameters
+    ----------
+    velocity_noise_m_s, position_noise_m : float
+        Velocity [m/s] and position [m] noise of the estimate (residual std after a 1 s local
+        fit, as ``offboard-fxt identify`` measures them).
+
+    Returns
+    -------
+    VelocityPath
+
+    Examples
+    --------
+    >>> velocity_path(0.023, 0.0031).velocity, velocity_path(0.02, 0.01).velocity
+    ('fused', 'raw')
+    """
+    for name, v in (("velocity_noise_m_s", velocity_noise_m_s), ("position_noise_m", position_noise_m)):
+        if not (v >= 0 and math.isfinite(v)):
+            raise ValueError(f"{name} must be >= 0, got {v!r}")
+    if position_noise_m > FUSE_TAU_S * velocity_noise_m_s:
+        return VelocityPath("raw", FUSE_TAU_S, velocity_noise_m_s)
+    return VelocityPath("fused", FUSE_TAU_S, math.hypot(velocity_noise_m_s, position_noise_m / FUSE_TAU_S))
+
+
 @dataclass(frozen=True)
 class FlightGains:
     """Gains for one vehicle from :func:`flight_gains`.
@@ -152,6 +254,14 @@ class FlightGains:
         Effective inner lag the rule used [s].
     theorem6_bound_s : float
         Ideal Theorem-6 bound of ``gains`` with ``observer.tp_s`` [s].
+    alpha : float
+        Pole factor placed, ``omega tau_eff`` [-].
+    alpha_noise : float
+        Largest pole factor the estimate's noise allows (inf without noise) [-].
+    velocity : VelocityPath
+        The loop's velocity path for the estimate's noise.
+    activity_deg : float
+        Predicted tilt-command std in holds at ``alpha`` [deg].
     """
 
     gains: FxtGains
@@ -159,12 +269,18 @@ class FlightGains:
     omega_rad_s: float
     tau_eff_s: float
     theorem6_bound_s: float
+    alpha: float = ALPHA
+    alpha_noise: float = math.inf
+    velocity: VelocityPath = VelocityPath("fused", FUSE_TAU_S, 0.0)
+    activity_deg: float = 0.0
 
 
 def flight_gains(thrust_lag_s: float, attitude_tau_s: float | None = None, *,
                  delay_s: float = 0.0, velocity_noise_m_s: float = 0.0,
-                 g_m_s2: float = 9.81, alpha: float = ALPHA) -> FlightGains:
-    """FxT position gains and observer settings for a vehicle (the rule of this module).
+                 position_noise_m: float = 0.0, g_m_s2: float = 9.81, alpha: float = ALPHA,
+                 tilt_activity_max_deg: float | None = TILT_ACTIVITY_MAX_DEG) -> FlightGains:
+    """FxT position gains, observer settings and velocity path for a vehicle (the rule of this
+    module).
 
     Parameters
     ----------
@@ -175,29 +291,44 @@ def flight_gains(thrust_lag_s: float, attitude_tau_s: float | None = None, *,
     delay_s : float
         Loop delay left after prediction [s] (0 with delay compensation on).
     velocity_noise_m_s : float
-        Std of the velocity estimate's noise [m/s] (sizes ``eps_o`` and the dead zone).
+        Noise of the velocity estimate [m/s] (residual std after a 1 s local fit): sizes
+        ``eps_o``, the dead zone, the velocity path and the pole.
+    position_noise_m : float
+        Noise of the position estimate [m] (the same fit): the velocity path.
     g_m_s2 : float
         Gravity [m/s^2] (sizes the disturbance bounds).
     alpha : float
-        Pole placement factor ``omega tau_eff`` (default :data:`ALPHA`).
+        Largest pole placement factor ``omega tau_eff`` (default :data:`ALPHA`).
+    tilt_activity_max_deg : float or None
+        Hold tilt-command std the noise may cause [deg] (None: the pole ignores the noise).
 
     Returns
     -------
     FlightGains
-        Gains, observer, the placed pole and the Theorem-6 bound.
+        Gains, observer, the placed pole, the Theorem-6 bound, the velocity path and the
+        predicted hold activity.
 
     Examples
     --------
     >>> fg = flight_gains(0.05, 0.19, velocity_noise_m_s=0.02)
-    >>> round(fg.omega_rad_s, 2), fg.observer.eps_o
-    (2.29, 0.05)
+    >>> round(fg.alpha, 3), round(fg.omega_rad_s, 2), fg.observer.eps_o
+    (0.353, 1.47, 0.05)
+    >>> round(flight_gains(0.05, 0.19).omega_rad_s, 2)
+    2.29
     """
     if not (0 < alpha <= ALPHA_MAX):
         raise ValueError(f"alpha must be in (0, {ALPHA_MAX:g}], got {alpha!r}")
     if not (velocity_noise_m_s >= 0 and math.isfinite(velocity_noise_m_s)):
         raise ValueError(f"velocity_noise_m_s must be >= 0, got {velocity_noise_m_s!r}")
+    if tilt_activity_max_deg is not None and not (tilt_activity_max_deg > 0 and math.isfinite(tilt_activity_max_deg)):
+        raise ValueError(f"tilt_activity_max_deg must be > 0, got {tilt_activity_max_deg!r}")
     tau = effective_lag_s(thrust_lag_s, attitude_tau_s, delay_s)
-    omega = alpha / tau
+    path = velocity_path(velocity_noise_m_s, position_noise_m)
+    a_noise = math.inf
+    if tilt_activity_max_deg is not None and path.noise_m_s > 0.0:
+        a_noise = (tilt_activity_max_deg / path.noise_m_s - ACTIVITY_BASE) / ACTIVITY_SLOPE
+    a = min(alpha, max(ALPHA_MIN, a_noise))
+    omega = a / tau
     b = 0.5
     # L = c (1 + (1+b) delta^-b) = omega with c1 = c2 = c
     c = omega / (1.0 + (1.0 + b) * DELTA_M ** (-b))
@@ -212,20 +343,29 @@ def flight_gains(thrust_lag_s: float, attitude_tau_s: float | None = None, *,
         tp_s=2.0, p=0.5, eps_o=round(max(0.03, 2.5 * noise), 4), gamma=50.0, mu=0.05, k0=0.0,
         sigma_dead_m_s=round(2.0 * noise, 4), k_max=round(0.3 * g_m_s2, 3),
         dhat_max_m_s2=round(0.4 * g_m_s2, 3), freeze_when_saturated=True)
-    return FlightGains(gains, observer, omega, tau, theorem6_bound(gains, observer))
+    return FlightGains(gains, observer, omega, tau, theorem6_bound(gains, observer), a, a_noise,
+                       path, hold_activity_deg(a, path.noise_m_s))
 
 
 __all__ = [
+    "ACTIVITY_BASE",
+    "ACTIVITY_SLOPE",
     "ALPHA",
     "ALPHA_MAX",
+    "ALPHA_MIN",
     "DEFAULT_ATTITUDE_TAU_S",
+    "FUSE_TAU_S",
     "FlightGains",
     "LocalGainCheck",
+    "TILT_ACTIVITY_MAX_DEG",
+    "VelocityPath",
     "check_local_gain",
     "effective_lag_s",
     "flight_gains",
     "gain_report",
+    "hold_activity_deg",
     "reaching_slope",
+    "velocity_path",
 ]
 
 

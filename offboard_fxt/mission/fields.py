@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from offboard_fxt.control.config import LoopOptions, ObserverParams
+from offboard_fxt.control.config import VELOCITY_SOURCES, LoopOptions, ObserverParams
 from offboard_fxt.fieldspec import REQUIRED, FieldSpec, field_spec, field_specs
 from offboard_fxt.trajectory import segments as seg
 
@@ -150,8 +150,18 @@ VEHICLE: tuple[FieldSpec, ...] = (
         "velocity_noise_m_s",
         "m/s",
         None,
-        "High-frequency noise of the autopilot's velocity estimate (std); observer.eps_o "
-        "below it draws a warning (PX4 SIH: about 0.02 m/s).",
+        "Noise of the autopilot's velocity estimate: residual std after a 1 s local fit (as "
+        "offboard-fxt identify measures it); sizes the observer, the outer pole and the "
+        "velocity path of the gain rule (PX4 SIH: 0.023 m/s).",
+        minimum=0.0,
+        maximum=10.0,
+    ),
+    _num(
+        "position_noise_m",
+        "m",
+        None,
+        "Noise of the autopilot's position estimate, measured the same way; chooses the velocity "
+        "path of the gain rule (velocity: auto) (PX4 SIH: 0.003 m).",
         minimum=0.0,
         maximum=10.0,
     ),
@@ -169,7 +179,11 @@ LOOP: tuple[FieldSpec, ...] = (
     field_spec(LoopOptions, "thrust_rate_max"),
     _num("tilt_rate_max_deg_s", "deg/s", None,
          "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0),
-    field_spec(LoopOptions, "velocity"),
+    dataclasses.replace(
+        field_spec(LoopOptions, "velocity"), enum=VELOCITY_SOURCES + ("auto",),
+        description=field_spec(LoopOptions, "velocity").description[:-1] + "; auto: the gain "
+        "rule's choice for the vehicle's velocity_noise_m_s and position_noise_m "
+        "(offboard_fxt.control.tuning.velocity_path), with its velocity_fuse_tau_s."),
     field_spec(LoopOptions, "velocity_cutoff_hz"),
     field_spec(LoopOptions, "velocity_fuse_tau_s"),
     field_spec(LoopOptions, "feedforward_lead"),
@@ -190,7 +204,7 @@ CONTROLLER: tuple[FieldSpec, ...] = (
         default=None,
         description="Gains overriding the controller's defaults (control-law.md section 13), or "
         "auto: the FxT flight gains of offboard_fxt.control.tuning.flight_gains for the vehicle "
-        "section's thrust_lag_s, attitude_tau_s and velocity_noise_m_s.",
+        "section's thrust_lag_s, attitude_tau_s, velocity_noise_m_s and position_noise_m.",
     ),
 )
 

@@ -123,7 +123,7 @@ def _vehicle(ctx: _Ctx, sec: dict | None, base_dir: str, override: str | None) -
             airframe_path = resolve_airframe(vals["airframe"], base_dir)
             _exists(ctx, "airframe", vals["airframe"], airframe_path, override)
             merged.update(read_airframe(airframe_path))
-    for key in AIRFRAME_KEYS + ("thrust_lag_s", "attitude_tau_s", "velocity_noise_m_s"):
+    for key in AIRFRAME_KEYS + ("thrust_lag_s", "attitude_tau_s", "velocity_noise_m_s", "position_noise_m"):
         if key in sec or key not in merged:
             merged[key] = vals[key]
     if merged["thrust_lag_s"] is None:
@@ -168,14 +168,29 @@ def _resolve_auto(ctx: _Ctx, controller: M.ControllerConfig, observer, vehicle: 
     delay = 0.0 if loop.options.predict else (loop.setpoint_delay_s or 0.0)
     att = vehicle.attitude_tau_s if vehicle.attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
     noise = vehicle.velocity_noise_m_s or 0.0
+    pos_noise = vehicle.position_noise_m or 0.0
     fg = flight_gains(vehicle.thrust_lag_s, att, delay_s=delay, velocity_noise_m_s=noise,
-                      g_m_s2=vehicle.g_m_s2)
+                      position_noise_m=pos_noise, g_m_s2=vehicle.g_m_s2)
     gains = fg.gains if gains_auto else controller.gains
     obs = fg.observer if observer_auto else observer
     bound = theorem6_bound(gains, obs) if isinstance(gains, FxtGains) else math.nan
     derived = M.DerivedGains(gains_auto, observer_auto, vehicle.thrust_lag_s, att, delay, noise,
-                             fg.omega_rad_s, fg.tau_eff_s, bound)
+                             fg.omega_rad_s, fg.tau_eff_s, bound, pos_noise, fg.alpha,
+                             fg.activity_deg, fg.velocity.velocity, fg.velocity.fuse_tau_s)
     return dataclasses.replace(controller, gains=gains, derived=derived), obs
+
+
+def _resolve_velocity(loop: M.LoopConfig, vehicle: M.VehicleConfig, fuse_tau_given: bool) -> M.LoopConfig:
+    """``velocity: auto``: the gain rule's velocity path for the vehicle's noise figures (a
+    ``velocity_fuse_tau_s`` the file states is kept)."""
+    from offboard_fxt.control.tuning import velocity_path
+
+    if not loop.velocity_auto:
+        return loop
+    path = velocity_path(vehicle.velocity_noise_m_s or 0.0, vehicle.position_noise_m or 0.0)
+    tau = loop.options.velocity_fuse_tau_s if fuse_tau_given else path.fuse_tau_s
+    opts = dataclasses.replace(loop.options, velocity=path.velocity, velocity_fuse_tau_s=tau)
+    return dataclasses.replace(loop, options=opts)
 
 
 def _controller(ctx: _Ctx, sec: dict | None) -> M.ControllerConfig:
@@ -199,18 +214,20 @@ def _controller(ctx: _Ctx, sec: dict | None) -> M.ControllerConfig:
 def _loop(sec: dict | None) -> M.LoopConfig:
     vals = _values(F.LOOP, sec)
     tilt = vals["tilt_rate_max_deg_s"]
+    auto = vals["velocity"] == "auto"
     opts = LoopOptions(
         predict=vals["predict"],
         thrust_rate_max=vals["thrust_rate_max"],
         tilt_rate_max_rad_s=None if tilt is None else math.radians(tilt),
-        velocity=vals["velocity"],
+        velocity="fused" if auto else vals["velocity"],  # auto: resolved once the vehicle is known
         velocity_cutoff_hz=vals["velocity_cutoff_hz"],
         velocity_fuse_tau_s=vals["velocity_fuse_tau_s"],
         feedforward_lead=vals["feedforward_lead"],
     )
     return M.LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
                         setpoint_delay_s=vals["setpoint_delay_s"],
-                        takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"])
+                        takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"],
+                        velocity_auto=auto)
 
 
 def _observer(ctx: _Ctx, sec: dict | None) -> ObserverParams:
@@ -458,6 +475,7 @@ def mission_from_document(doc: dict, locs: Locations, source: str, *, base_dir: 
     observer_auto = doc.get("observer") == "auto"
     observer = _observer(ctx, None if observer_auto else doc.get("observer"))
     loop = _loop(doc.get("loop"))
+    loop = _resolve_velocity(loop, vehicle, "velocity_fuse_tau_s" in (doc.get("loop") or {}))
     gains_auto = (doc.get("controller") or {}).get("gains") == "auto"
     controller, observer = _resolve_auto(ctx, controller, observer, vehicle, loop, gains_auto,
                                          observer_auto)

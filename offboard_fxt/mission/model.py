@@ -43,7 +43,9 @@ class VehicleConfig:
     attitude_tau_s : float or None
         Time constant of the autopilot's attitude loop [s] (None = not stated).
     velocity_noise_m_s : float or None
-        Noise (std) of the velocity estimate [m/s] (None = not stated).
+        Noise of the velocity estimate [m/s] (residual std after a 1 s fit; None = not stated).
+    position_noise_m : float or None
+        Noise of the position estimate [m] (the same; None = not stated).
     """
 
     mass_kg: float = default_of(VEHICLE, "mass_kg")
@@ -56,6 +58,7 @@ class VehicleConfig:
     thrust_lag_s: float = 0.0
     attitude_tau_s: float | None = None
     velocity_noise_m_s: float | None = None
+    position_noise_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -75,6 +78,8 @@ class LoopConfig:
         Start the reference and the observer at lift-off.
     takeoff_ramp_s : float
         Ground thrust ramp time [s].
+    velocity_auto : bool
+        ``velocity: auto``: ``options`` holds the gain rule's velocity path for the vehicle.
     """
 
     options: LoopOptions = field(default_factory=LoopOptions)
@@ -82,6 +87,7 @@ class LoopConfig:
     setpoint_delay_s: float | None = None
     takeoff_gate: bool = False
     takeoff_ramp_s: float = default_of(LOOP, "takeoff_ramp_s")
+    velocity_auto: bool = False
 
     @property
     def ideal(self) -> bool:
@@ -106,6 +112,14 @@ class DerivedGains:
         Effective inner lag [s].
     theorem6_bound_s : float
         Ideal Theorem-6 bound of the gains and observer in use [s].
+    position_noise_m : float
+        Input of the rule [m].
+    alpha : float
+        Pole factor placed, ``omega tau_eff``.
+    activity_deg : float
+        Tilt-command std in holds the rule predicts for the estimate's noise [deg].
+    velocity : str
+        The rule's velocity path (``fused`` or ``raw``) and ``fuse_tau_s`` its bias time [s].
     """
 
     gains_auto: bool
@@ -117,6 +131,11 @@ class DerivedGains:
     omega_rad_s: float
     tau_eff_s: float
     theorem6_bound_s: float
+    position_noise_m: float = 0.0
+    alpha: float = math.nan
+    activity_deg: float = math.nan
+    velocity: str = "fused"
+    fuse_tau_s: float = math.nan
 
     def describe(self) -> str:
         """One line for ``mission check``."""
@@ -124,8 +143,11 @@ class DerivedGains:
                                             ("observer", self.observer_auto)) if on)
         return (f"{what} from the vehicle (flight_gains: thrust lag {self.thrust_lag_s * 1e3:.1f} ms, "
                 f"attitude tau {self.attitude_tau_s * 1e3:.0f} ms, delay {self.delay_s * 1e3:.0f} ms, "
-                f"velocity noise {self.velocity_noise_m_s:g} m/s): double pole "
-                f"{self.omega_rad_s:.3f} 1/s for tau_eff {self.tau_eff_s * 1e3:.1f} ms")
+                f"velocity noise {self.velocity_noise_m_s:g} m/s, position noise "
+                f"{self.position_noise_m:g} m): double pole {self.omega_rad_s:.3f} 1/s "
+                f"(alpha {self.alpha:.3f}) for tau_eff {self.tau_eff_s * 1e3:.1f} ms, hold tilt "
+                f"activity {self.activity_deg:.1f} deg predicted; velocity path {self.velocity}"
+                + (f" (bias time {self.fuse_tau_s:g} s)" if self.velocity == "fused" else ""))
 
 
 @dataclass(frozen=True)

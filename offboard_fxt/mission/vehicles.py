@@ -21,7 +21,8 @@ from offboard_fxt.mission import fields as F
 AIRFRAME_KEYS = ("mass_kg", "g_m_s2", "hover_thrust", "thrust_max_n", "max_tilt_deg")
 """Vehicle fields a plant airframe file states under the same names."""
 
-VEHICLE_FILE_KEYS = AIRFRAME_KEYS + ("thrust_lag_s", "attitude_tau_s", "velocity_noise_m_s")
+VEHICLE_FILE_KEYS = AIRFRAME_KEYS + ("thrust_lag_s", "attitude_tau_s", "velocity_noise_m_s",
+                                     "position_noise_m")
 """Vehicle fields a vehicle file's ``vehicle:`` section may state."""
 
 VEHICLES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
@@ -131,11 +132,34 @@ def read_airframe(path: str) -> dict:
         if key in data and finite(data[key]) and data[key] >= 0:
             out[key] = float(data[key])
     est = data.get("estimate")
-    noise = est.get("vel_noise_std_m_s") if isinstance(est, dict) else None
-    if "velocity_noise_m_s" not in out and isinstance(noise, list) and noise and all(finite(n) for n in noise):
-        # the plant's reporting model states the velocity noise the loop will see
-        out["velocity_noise_m_s"] = float(max(noise))
+    if "velocity_noise_m_s" not in out and isinstance(est, dict):
+        noise = _reported_velocity_noise(est)
+        if noise is not None:
+            out["velocity_noise_m_s"] = noise
     return out
+
+
+RANDOM_WALK_FIT_RESIDUAL = 0.138
+"""Residual std after a 1 s local order-2 fit of 30 Hz samples of a random walk whose derivative
+has a one-sided spectral density of 1 (m/s^2)^2/Hz [m/s] (computed from the fit's filter)."""
+
+
+def _reported_velocity_noise(est: dict) -> float | None:
+    """Velocity noise figure (1 s fit residual) of a plant airframe's ``estimate`` section: its
+    white velocity noise and the velocity random walk of its inertial error (accelerometer noise
+    per refresh at ``rate_hz``), the larger axis; None when it states neither."""
+    def vec(key):
+        v = est.get(key)
+        return [float(x) for x in v] if isinstance(v, list) and v and all(finite(x) for x in v) else None
+
+    white, inertial = vec("vel_noise_std_m_s"), vec("inertial_noise_std_m_s2")
+    if white is None and inertial is None:
+        return None
+    rate = est.get("rate_hz", 250.0)
+    rate = float(rate) if finite(rate) and rate > 0 else 250.0
+    w = max(white) if white else 0.0
+    a = max(inertial) if inertial else 0.0
+    return round(math.hypot(w, RANDOM_WALK_FIT_RESIDUAL * a * math.sqrt(2.0 / rate)), 3)
 
 
 def read_vehicle_file(path: str) -> dict:

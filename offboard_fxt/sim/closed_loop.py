@@ -67,6 +67,32 @@ _CSV_NAMES = {
 }
 
 
+@dataclass(frozen=True)
+class StateNoise:
+    """White noise on the state the controller sees in :func:`run_closed_loop` (an estimate's
+    noise on the model's truth); the record keeps the truth.
+
+    Attributes
+    ----------
+    pos_std_m : float
+        Per-axis std of the position noise, drawn at every control tick [m].
+    vel_std_m_s : float
+        Per-axis std of the velocity noise [m/s].
+    seed : int
+        Seed of the draws.
+    """
+
+    pos_std_m: float = 0.0
+    vel_std_m_s: float = 0.0
+    seed: int = 1
+
+    def __post_init__(self) -> None:
+        for name in ("pos_std_m", "vel_std_m_s"):
+            v = getattr(self, name)
+            if not (v >= 0 and math.isfinite(v)):
+                raise ValueError(f"state noise: {name} must be >= 0, got {v!r}")
+
+
 @dataclass
 class SimResult:
     """Recorded run: one row per recorded step (signals at the step starts).
@@ -254,6 +280,7 @@ def run_closed_loop(
     attitude_observer: ObserverParams | dict | None = None,
     command_filter: CommandFilterParams | None = None,
     progress: Callable[[float], None] | None = None,
+    state_noise: StateNoise | None = None,
 ) -> SimResult:
     """Simulate any position controller on the paper's model at a fixed control rate.
 
@@ -297,6 +324,9 @@ def run_closed_loop(
         Command filter (default ``wf = 40 rad/s``, ``zf = 1``).
     progress : callable, optional
         Called with the fraction done (0..1) about 50 times.
+    state_noise : StateNoise, optional
+        White noise added to the position and velocity the controller sees at each tick (the
+        record and the plant keep the truth); None: the truth.
 
     Returns
     -------
@@ -333,8 +363,17 @@ def run_closed_loop(
     x[12:15] = x[9:12]  # attitude observer starts with sigma = 0
     x[15:18] = opa[5]
 
+    noise_rng = None
+    if state_noise is not None and (state_noise.pos_std_m > 0 or state_noise.vel_std_m_s > 0):
+        noise_rng = np.random.default_rng(state_noise.seed)
+
     def vehicle_state(t):
-        return VehicleState(t, x[0:3], x[3:6], euler_zyx_to_quat(x[6], x[7], x[8]), x[9:12])
+        pos, vel = x[0:3], x[3:6]
+        if noise_rng is not None:
+            n = noise_rng.standard_normal(6)
+            pos = pos + state_noise.pos_std_m * n[:3]
+            vel = vel + state_noise.vel_std_m_s * n[3:]
+        return VehicleState(t, pos, vel, euler_zyx_to_quat(x[6], x[7], x[8]), x[9:12])
 
     ref0 = reference(0.0)
     step.reset(vehicle_state(0.0), ref0)

@@ -59,11 +59,12 @@ def test_loop_section_and_vehicle_fields_reach_the_controller():
 
 
 def test_the_airframe_file_gives_the_thrust_lag_and_the_velocity_noise():
-    """GIVEN vehicle.airframe sih_quadx (50 ms motors, 0.021 m/s reported velocity noise)
-    THEN the vehicle section reads both from it."""
+    """GIVEN vehicle.airframe sih_quadx (50 ms motors; EKF2's noise against SIH's truth,
+    0.023 m/s and 0.0031 m) THEN the vehicle section reads them from its vehicle file."""
     m = _parse("vehicle: {airframe: sih_quadx}\n")
     assert m.vehicle.thrust_lag_s == pytest.approx(0.05)
-    assert m.vehicle.velocity_noise_m_s == pytest.approx(0.021)
+    assert m.vehicle.velocity_noise_m_s == pytest.approx(0.023)
+    assert m.vehicle.position_noise_m == pytest.approx(0.0031)
 
 
 @pytest.mark.parametrize("text, field", [
@@ -99,3 +100,36 @@ def test_mission_check_prints_the_bound_and_warns_on_the_rules(tmp_path):
     r = subprocess.run([sys.executable, "-m", "offboard_fxt.cli", "mission", "check", shipped],
                        capture_output=True, text=True, env=env, timeout=120)
     assert r.returncode == 0 and "warning" not in r.stderr, r.stderr
+
+
+def test_velocity_auto_takes_the_rules_path_for_the_vehicles_noise():
+    """GIVEN loop.velocity auto WHEN the vehicle's position noise is at most 0.3 s times its
+    velocity noise (PX4 SIH: 0.0031 m, 0.023 m/s) THEN the loop fuses with the 0.3 s bias time;
+    WHEN it is larger (0.01 m, 0.02 m/s: white position noise) THEN the velocity is taken as is;
+    a velocity_fuse_tau_s the file states is kept; without noise figures it fuses."""
+    sih = _parse("vehicle: {airframe: sih_quadx}\nloop: {velocity: auto}\n")
+    assert sih.loop.velocity_auto and sih.loop.options.velocity == "fused"
+    assert sih.loop.options.velocity_fuse_tau_s == 0.3
+    noisy = _parse("vehicle: {mass_kg: 1.0, hover_thrust: 0.5, velocity_noise_m_s: 0.02, "
+                   "position_noise_m: 0.01}\nloop: {velocity: auto}\n")
+    assert noisy.loop.options.velocity == "raw"
+    kept = _parse("vehicle: {airframe: sih_quadx}\nloop: {velocity: auto, velocity_fuse_tau_s: 0.5}\n")
+    assert (kept.loop.options.velocity, kept.loop.options.velocity_fuse_tau_s) == ("fused", 0.5)
+    bare = _parse("vehicle: {mass_kg: 1.0, hover_thrust: 0.5}\nloop: {velocity: auto}\n")
+    assert bare.loop.options.velocity == "fused"
+    assert plan_from_mission(noisy).make_controller().loop.velocity == "raw"
+    with pytest.raises(ConfigError, match="loop.velocity"):
+        _parse("vehicle: {mass_kg: 1.0, hover_thrust: 0.5}\nloop: {velocity: smooth}\n")
+
+
+def test_gains_auto_hold_the_pole_at_the_hold_activity_budget_and_check_says_so():
+    """GIVEN the bundled sih_quadx vehicle with gains: auto WHEN loaded THEN the derived gains
+    record the noise figures, the pole factor the noise allows (0.265) and the predicted hold
+    activity (3 deg), and mission check prints them."""
+    m = _parse("vehicle: {airframe: sih_quadx}\ncontroller: {name: fxt, gains: auto}\nobserver: auto\n")
+    d = m.controller.derived
+    assert (d.velocity_noise_m_s, d.position_noise_m) == (0.023, 0.0031)
+    assert d.alpha == pytest.approx(0.2654, abs=1e-4) and d.activity_deg == pytest.approx(3.0)
+    assert d.omega_rad_s == pytest.approx(d.alpha / 0.225)
+    text = d.describe()
+    assert "alpha 0.265" in text and "hold tilt activity 3.0 deg" in text and "fused" in text

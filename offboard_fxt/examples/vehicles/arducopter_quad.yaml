@@ -6,8 +6,9 @@
 #   thrust_lag_s: the SITL motors' 10 ms time constant
 #   attitude_tau_s: 63 % rise of a 5 deg tilt step through ArduCopter's attitude loop on the
 #     plant, 0.22 s (scripts/bench_robust.py, FAMILY)
-#   velocity_noise_m_s: EKF3's LOCAL_POSITION_NED velocity residual after a 1 s fit in the real
-#     log, 0.0001-0.001 m/s (the rule's eps_o floor of 0.03 m/s applies)
+#   velocity_noise_m_s, position_noise_m: EKF3's LOCAL_POSITION_NED velocity and position
+#     residual after a 1 s fit in the real log, 0.0001-0.001 m/s and 0.0001 m (the rule's eps_o
+#     floor of 0.03 m/s applies; the noise leaves the outer pole where the lags put it)
 # gains: offboard_fxt.control.tuning.flight_gains from these numbers (`offboard-fxt mission check`).
 vehicle:
   mass_kg: 3.0
@@ -17,6 +18,7 @@ vehicle:
   thrust_lag_s: 0.01
   attitude_tau_s: 0.22
   velocity_noise_m_s: 0.0005
+  position_noise_m: 0.0001
 controller:
   name: fxt
   gains: auto

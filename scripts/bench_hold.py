@@ -8,10 +8,10 @@ Two tables, each row a loop configuration, measured the same way:
              for the shipped x500 vehicle file and that noise: the commanded tilt's std in a
              30 s hold and the RMSE against the truth in the hold and on the paper's spiral
              (after 5 s).
-* ``plant``  the bundled plant in process (``offboard_fxt.runtime.inprocess.fly_in_process``, the
-             airframe's reporting model: on the SIH-like members PX4 SIH's fitted estimate) per
-             airframe of the family: roll / pitch command std in the holds of a hold mission
-             (take-off to 2 m, 20 s hold, 2 m goto, 20 s hold, land; calm air;
+* ``plant``  the bundled plant in process (the robustness bench's ``--in-process`` harness, the
+             airframe's reporting model: on the SIH-like members PX4 SIH's fitted estimate; the
+             flight ends at touchdown) per airframe of the family: roll / pitch command std in the holds of a hold mission
+             (take-off to 2 m, 15 s hold, 2 m goto, 15 s hold, land; calm air;
              :func:`offboard_fxt.runtime.activity.hold_activity`) and the RMSE after take-off
              of the shipped helix with the case-1 disturbance (the robustness bench's ``main``
              case), means over ``--seeds``.
@@ -52,16 +52,16 @@ TARGET_HOLD_STD_DEG = 3.0
 
 HOLD_MISSION = {
     "name": "holds",
-    "description": "take-off to 2 m, 20 s hold, 2 m goto, 20 s hold, land",
+    "description": "take-off to 2 m, 15 s hold, 2 m goto, 15 s hold, land",
     "frame": {"convention": "enu", "yaw": "keep"},
     "safety": {"geofence": {"type": "cylinder", "centre_m": [0.0, 0.0], "radius_m": 5.0,
                             "min_z_m": -0.5, "max_z_m": 6.0},
                "max_tilt_deg": 35.0, "max_speed_m_s": 2.0, "max_position_error_m": 1.5,
                "telemetry_timeout_s": 0.5, "fault_action": "land"},
     "segments": [{"type": "takeoff", "height_m": 2.0, "speed_m_s": 0.5},
-                 {"type": "hold", "duration_s": 20.0},
+                 {"type": "hold", "duration_s": 15.0},
                  {"type": "goto", "point_m": [2.0, 0.0, 2.0], "duration_s": 4.0},
-                 {"type": "hold", "duration_s": 20.0},
+                 {"type": "hold", "duration_s": 15.0},
                  {"type": "land", "speed_m_s": 0.5}],
 }
 HELIX = ROOT / "offboard_fxt" / "examples" / "missions" / "paper_helix.yaml"
@@ -134,30 +134,48 @@ def mission_yaml(base: dict, vehicle: dict, cfg: Config, source: str) -> tuple[s
 
 # ------------------------------------------------------------------------------------ plant
 def plant_job(job: dict) -> dict:
-    """One in-process flight (worker process)."""
+    """One in-process flight (worker process), through the robustness bench's in-process harness
+    (``tests/control/harness.py``: the plant's reporting model, lift-off from motion, the flight
+    ends at touchdown as the runtime's does)."""
     from offboard_fxt.mission.loader import parse_mission_text
     from offboard_fxt.runtime.activity import hold_activity
-    from offboard_fxt.runtime.inprocess import fly_in_process
     from offboard_fxt.runtime.plan import plan_from_mission
+    from sitl_plant.airframe import load_airframe
+    from tests.control.harness import Impairments, fly
 
     t0 = time.monotonic()
     plan = plan_from_mission(parse_mission_text(job["yaml"], job["source"]))
-    r = fly_in_process(plan, disturbance=job["disturbance"], airframe=job["plant"], seed=job["seed"])
-    act = hold_activity(r["t_s"], r["segment"], r["roll_cmd_rad"], r["pitch_cmd_rad"])
+    r = fly(plan, load_airframe(job["plant"]), Impairments(), disturbance=job["disturbance"], seed=job["seed"])
+    rec = r["rec"]
+    act = hold_activity(rec["t"], rec["seg"], rec["roll_cmd"], rec["pitch_cmd"])
     return {"roll_std_deg": act.roll_std_deg, "pitch_std_deg": act.pitch_std_deg,
-            "rmse_m": float(r["rmse_m"]), "saturated_ticks": int(r["saturated_ticks"]),
+            "rmse_m": float(r["metrics"].get("rmse_after_takeoff_m", math.nan)),
+            "saturated_ticks": int(np.sum(rec["sat"])), "ended": r["ended"],
             "wall_s": time.monotonic() - t0}
 
 
-def plant_table(airframes, seeds, jobs: int) -> list[dict]:
-    """Every configuration on every airframe: hold activity (hold mission, calm) and RMSE (helix,
+FEW_CONFIGS = ("lag-only", "lag-only, raw", "lag-only, no lead", "rule", "rule, raw")
+"""The rows flown on the other SIH-like members (``--all-configs``: every row everywhere)."""
+RULE_ONLY = ("lag-only", "rule")
+"""The rows flown on the airframes outside the SIH-like ones (the rule's effect there)."""
+
+
+def configs_for(name: str, every: bool) -> tuple[Config, ...]:
+    if every or name == "sih_quadx":
+        return CONFIGS
+    keep = FEW_CONFIGS if name in SIH_LIKE else RULE_ONLY
+    return tuple(c for c in CONFIGS if c.name in keep)
+
+
+def plant_table(airframes, seeds, jobs: int, every: bool = False) -> list[dict]:
+    """The configurations on each airframe: hold activity (hold mission, calm) and RMSE (helix,
     case 1), means over the seeds."""
     helix = yaml.safe_load(HELIX.read_text())
     work = []
     rows = []
     for name in airframes:
         plant, veh = vehicle_of(name)
-        for cfg in CONFIGS:
+        for cfg in configs_for(name, every):
             hy, placed = mission_yaml(HOLD_MISSION, veh, cfg, str(ROOT / "missions" / "holds.yaml"))
             xy, _ = mission_yaml(helix, veh, cfg, str(HELIX))
             row = {"airframe": name, "config": cfg.name, **placed, "hold": [], "helix": []}
@@ -285,6 +303,7 @@ def main(argv=None) -> int:
     p.add_argument("--noise", default="0.01,0.02", help="paper model: position m, velocity m/s")
     p.add_argument("--rate-hz", type=float, default=30.0, help="paper model: control and noise rate")
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--all-configs", action="store_true", help="every row on every airframe")
     p.add_argument("--out", default=None, help="JSON file")
     p.add_argument("--markdown", default=None, help="markdown file")
     a = p.parse_args(argv)
@@ -294,7 +313,7 @@ def main(argv=None) -> int:
     noise = tuple(float(x) for x in a.noise.split(","))
     t0 = time.monotonic()
     paper = paper_table(noise, seeds, a.rate_hz, a.jobs) if "paper" in tables else []
-    plant = plant_table(a.airframes.split(","), seeds, a.jobs) if "plant" in tables else []
+    plant = plant_table(a.airframes.split(","), seeds, a.jobs, a.all_configs) if "plant" in tables else []
     text = markdown(paper, plant, noise)
     print(text)
     for r in plant:

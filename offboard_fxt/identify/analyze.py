@@ -84,7 +84,9 @@ class Identification:
         Setpoint transport delay from the ATTITUDE_TARGET echo [s] (state time -> applied).
     velocity_noise : Estimate
         High-frequency noise of the velocity estimate in the calm hover before the excitation
-        (mean over the three axes) [m/s].
+        (the largest of the three axes: it drives the busiest attitude axis) [m/s].
+    position_noise : Estimate
+        The same of the position estimate [m].
     problems : list of str
         Why a quantity could not be identified (one line each).
     source : str
@@ -101,6 +103,7 @@ class Identification:
     link_delay: F.Estimate = field(default_factory=lambda: F.Estimate(math.nan, math.nan, "s"))
     echo_delay: F.Estimate = field(default_factory=lambda: F.Estimate(math.nan, math.nan, "s"))
     velocity_noise: F.Estimate = field(default_factory=lambda: F.Estimate(math.nan, math.nan, "m/s"))
+    position_noise: F.Estimate = field(default_factory=lambda: F.Estimate(math.nan, math.nan, "m"))
     problems: list[str] = field(default_factory=list)
     source: str = ""
     speed: float = 1.0
@@ -245,10 +248,13 @@ def identify_log(path) -> Identification:
     fit_ok = flying & ~_near(t, stale) if out.thrust_timing == "state" else flying
     vmask = fit_ok & _in_window(t, windows.get("thrust"))
     calm = flying & (t < windows["thrust"][0]) if "thrust" in windows else flying
-    noise = [F.velocity_noise(t[calm], c[k][calm]) for k in ("vx_m_s", "vy_m_s", "vz_m_s") if k in c]
-    vals = [n.value for n in noise if math.isfinite(n.value)]
-    if vals:
-        out.velocity_noise = F.Estimate(float(np.mean(vals)), float(np.mean([n.std for n in noise])), "m/s")
+    for attr, keys, unit in (("velocity_noise", ("vx_m_s", "vy_m_s", "vz_m_s"), "m/s"),
+                             ("position_noise", ("x_m", "y_m", "z_m"), "m")):
+        noise = [F.velocity_noise(t[calm], c[k][calm]) for k in keys if k in c]
+        noise = [n for n in noise if math.isfinite(n.value)]
+        if noise:
+            top = max(noise, key=lambda n: n.value)
+            setattr(out, attr, F.Estimate(top.value, top.std, unit))
     u_v, tc_v = u, tc_thrust
     dmin = ONSET_MIN_DEAD_TIME_S if out.thrust_timing == "onset" else 0.0
     try:

@@ -27,8 +27,10 @@ def flight_gains(ident: Identification, g_m_s2: float = 9.81):
     lag = ident.vertical["lag_s"].value if ident.vertical is not None else 0.0
     att = ident.attitude_rise_s
     noise = ident.velocity_noise.value
+    pos = ident.position_noise.value
     return rule(lag, att if math.isfinite(att) else None, delay_s=0.0,
-                velocity_noise_m_s=noise if math.isfinite(noise) else 0.0, g_m_s2=g_m_s2)
+                velocity_noise_m_s=noise if math.isfinite(noise) else 0.0,
+                position_noise_m=pos if math.isfinite(pos) else 0.0, g_m_s2=g_m_s2)
 
 
 def vehicle_section(ident: Identification, *, mass_kg: float, g_m_s2: float = 9.81,
@@ -50,7 +52,8 @@ def vehicle_section(ident: Identification, *, mass_kg: float, g_m_s2: float = 9.
     v["max_tilt_deg"] = max_tilt_deg
     extra = {"thrust_lag_s": vert["lag_s"].value if vert else math.nan,
              "attitude_tau_s": ident.attitude_rise_s,
-             "velocity_noise_m_s": ident.velocity_noise.value}
+             "velocity_noise_m_s": ident.velocity_noise.value,
+             "position_noise_m": ident.position_noise.value}
     for k, val in extra.items():
         if k in known and math.isfinite(val):  # fields the schema knows go into the section
             v[k] = float(f"{val:.3g}")
@@ -70,6 +73,7 @@ def identified_values(ident: Identification) -> dict:
         out[name].update(model=f.model, rms=f.rms, r2=f.r2, n=f.n, excitation=f.excitation)
     out["link_delay_s"] = dataclasses.asdict(ident.link_delay)
     out["velocity_noise_m_s"] = dataclasses.asdict(ident.velocity_noise)
+    out["position_noise_m"] = dataclasses.asdict(ident.position_noise)
     out["attitude_rise_s"] = ident.attitude_rise_s
     out["echo_delay_s"] = dataclasses.asdict(ident.echo_delay)
     return out
@@ -92,10 +96,12 @@ def write_vehicle_yaml(path: Path, ident: Identification, vehicle: dict, fg) -> 
             lines.append(f"# {axis}: tau {f['tau_s']}, dead time {f['dead_time_s']}, "
                          f"bandwidth {f['bandwidth_hz']}")
     lines.append(f"# link delay (one way, TIMESYNC) {ident.link_delay}; setpoint transport (echo) "
-                 f"{ident.echo_delay}; velocity noise {ident.velocity_noise}")
+                 f"{ident.echo_delay}; velocity noise {ident.velocity_noise}, position noise "
+                 f"{ident.position_noise}")
     lines.append(f"# gains: offboard_fxt.control.tuning.flight_gains: double pole {fg.omega_rad_s:.2f} 1/s "
+                 f"(alpha {fg.alpha:.3f}, hold tilt activity {fg.activity_deg:.1f} deg predicted) "
                  f"for tau_eff {fg.tau_eff_s * 1e3:.0f} ms; Theorem-6 bound (ideal) {fg.theorem6_bound_s:.2f} s")
-    loop = {"thrust_lag": True, "predict": True, "takeoff_gate": True, "velocity": "fused",
+    loop = {"thrust_lag": True, "predict": True, "takeoff_gate": True, "velocity": fg.velocity.velocity,
             "feedforward_lead": True}
     if math.isfinite(ident.link_delay.value):
         loop["setpoint_delay_s"] = round(ident.link_delay.value, 4)
@@ -141,7 +147,8 @@ def print_report(ident: Identification, fg, console=None) -> None:
             tab.add_row(f"{axis} bandwidth", str(f["bandwidth_hz"]), "1 / (2 pi tau)")
     tab.add_row("link delay (one way)", str(ident.link_delay), "TIMESYNC RTT / 2")
     tab.add_row("setpoint transport", str(ident.echo_delay), "ATTITUDE_TARGET echo")
-    tab.add_row("velocity noise", str(ident.velocity_noise), "residual after a 1 s local fit")
+    tab.add_row("velocity noise", str(ident.velocity_noise), "residual after a 1 s local fit, largest axis")
+    tab.add_row("position noise", str(ident.position_noise), "the same")
     tab.add_row("attitude rise (own)", f"{ident.attitude_rise_s:.4g} s",
                 "tau + dead time (commands at their onset)" if ident.attitude_timing == "onset"
                 else "tau + dead time - RTT")

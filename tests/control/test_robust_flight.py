@@ -9,7 +9,6 @@ samples with case-1 disturbance, about 2-4 s of CPU.
 import dataclasses
 import pathlib
 
-import numpy as np
 import pytest
 
 from offboard_fxt.control.tuning import flight_gains
@@ -29,8 +28,11 @@ TODAY = dict(
 
 def _robust(frame, attitude_tau_s):
     lag = 0.5 * (frame.motor_tau_up_s + frame.motor_tau_down_s)
-    noise = max(0.02, float(np.max(frame.estimate.vel_noise_std_m_s))) if frame.estimate else 0.02
-    fg = flight_gains(lag, attitude_tau_s, velocity_noise_m_s=noise)
+    # the estimate's noise figures as a 1 s fit measures them (a PX4-class 0.02 m/s without one)
+    est = frame.estimate
+    noise = max(0.02, est.velocity_noise_m_s) if est is not None else 0.02
+    pos_noise = est.position_noise_m if est is not None else 0.0
+    fg = flight_gains(lag, attitude_tau_s, velocity_noise_m_s=noise, position_noise_m=pos_noise)
     return dict(gains=dataclasses.asdict(fg.gains), observer=dataclasses.asdict(fg.observer),
                 loop=dict(thrust_lag=True, predict=True, takeoff_gate=True, velocity="fused",
                           feedforward_lead=True))
@@ -61,12 +63,11 @@ def test_the_shipped_robust_configuration_flies_px4_sih_quadx_without_the_cycle(
     assert m["sat_frac"] < 0.01
     assert m["thrust_std_frac"] < 0.05
     assert m["thrust_peak_db"] < 10.0
-    # measured 15-17 mm over seeds 1-3 (17-19 mm with a 0.5 s bias time constant, 21-23 mm
-    # without the disturbance lead, 44-49 mm with the raw velocity, whose bias against the
-    # position holds an offset): what is left is the estimate's own position wander (0.25 m std
-    # over 30 s), followed a surface time constant late; 22 mm is the worst seed + 30 % for
-    # other noise draws
-    assert m["rmse_tracking_m"] < 0.022
+    # measured 47-50 mm over seeds 1-3 against the plant's PX4 SIH estimate (whose inertial
+    # error moves like the vehicle at ~1 Hz); the pole the noise allows (alpha 0.29 for the
+    # plant's 0.022 m/s and 2.4 mm) follows it less stiffly than the lag-only 0.55 (33-36 mm,
+    # with hold activity 5 deg against 3): 65 mm is the worst seed + 30 % for other noise draws
+    assert m["rmse_tracking_m"] < 0.065
 
 
 def test_arducopter_take_off_overshoot_comes_from_the_arming_delay_and_the_gate_removes_it():

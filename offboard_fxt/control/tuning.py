@@ -59,9 +59,14 @@ and takes the velocity as is (``raw``) otherwise: a longer ``tau`` lets less pos
 but follows a wandering estimate too slowly (measured: 1 s instead of 0.3 s costs 22 % RMSE on
 sih_quadx and, with 0.01 m / 0.02 m/s of white noise on the paper's model, stays noisier than
 ``raw``: 2.3 against 1.8 deg). ``sigma_v_eff = sqrt(sigma_v^2 + (sigma_p / tau)^2)`` when fused,
-``sigma_v`` raw. The activity law is an inertial estimator's; on white noise it overstates the
-activity (paper model, 0.01 m / 0.02 m/s: 1.2 deg where it predicts 3), so the pole it places is
-conservative there.
+``sigma_v`` raw. What the loop chases is the part of the velocity error its position shares
+(motion-like); an inertial estimator's random walk leaves a position figure of
+:data:`RANDOM_WALK_RATIO_S` times its velocity figure, so the law counts at most
+``sigma_p / RANDOM_WALK_RATIO_S`` of ``sigma_v``: a velocity noise whose position shows none
+(white velocity noise, or a vehicle stating no position noise) leaves the pole where the lags put
+it. The activity law is an inertial estimator's; on white noise it overstates the activity (paper
+model, 0.01 m / 0.02 m/s: 1.4 deg where it predicts 3), so the pole it places is conservative
+there.
 """
 
 from __future__ import annotations
@@ -98,6 +103,11 @@ ACTIVITY_SLOPE = 353.0
 sih_quadx, family:lag=0.08 and family:tw=1.6 (60 s holds in process, seeds 1-2, alpha 0.28-0.55,
 fused velocity, feed-forward lead; scripts/bench_hold.py), to 2.94-5.20 deg at a plant
 velocity noise of 0.0237 m/s effective (0.0223 m/s and 2.4 mm through the 0.3 s fusion)."""
+
+RANDOM_WALK_RATIO_S = 0.078
+"""Position over velocity figure (residual std after a 1 s local order-2 fit of 30 Hz samples)
+of a velocity random walk and its integral [s] (computed from the fit's filter: 0.01075 / 0.1380
+per unit density)."""
 
 FUSE_TAU_S = 0.3
 """Time constant of the fused velocity's bias estimate the rule gives [s]
@@ -204,7 +214,8 @@ class VelocityPath:
     fuse_tau_s : float
         Time constant of the fused velocity's bias estimate [s] (unused with ``raw``).
     noise_m_s : float
-        Velocity noise the loop sees through that path [m/s].
+        Motion-like velocity noise the loop sees through that path [m/s] (the hold-activity
+        law's input).
     """
 
     velocity: str
@@ -233,9 +244,10 @@ def velocity_path(velocity_noise_m_s: float, position_noise_m: float = 0.0) -> V
     for name, v in (("velocity_noise_m_s", velocity_noise_m_s), ("position_noise_m", position_noise_m)):
         if not (v >= 0 and math.isfinite(v)):
             raise ValueError(f"{name} must be >= 0, got {v!r}")
+    motion = min(velocity_noise_m_s, position_noise_m / RANDOM_WALK_RATIO_S)
     if position_noise_m > FUSE_TAU_S * velocity_noise_m_s:
-        return VelocityPath("raw", FUSE_TAU_S, velocity_noise_m_s)
-    return VelocityPath("fused", FUSE_TAU_S, math.hypot(velocity_noise_m_s, position_noise_m / FUSE_TAU_S))
+        return VelocityPath("raw", FUSE_TAU_S, motion)
+    return VelocityPath("fused", FUSE_TAU_S, math.hypot(motion, position_noise_m / FUSE_TAU_S))
 
 
 @dataclass(frozen=True)
@@ -310,10 +322,10 @@ def flight_gains(thrust_lag_s: float, attitude_tau_s: float | None = None, *,
 
     Examples
     --------
-    >>> fg = flight_gains(0.05, 0.19, velocity_noise_m_s=0.02)
+    >>> fg = flight_gains(0.05, 0.19, velocity_noise_m_s=0.02, position_noise_m=0.003)
     >>> round(fg.alpha, 3), round(fg.omega_rad_s, 2), fg.observer.eps_o
-    (0.353, 1.47, 0.05)
-    >>> round(flight_gains(0.05, 0.19).omega_rad_s, 2)
+    (0.308, 1.28, 0.05)
+    >>> round(flight_gains(0.05, 0.19, velocity_noise_m_s=0.02).omega_rad_s, 2)
     2.29
     """
     if not (0 < alpha <= ALPHA_MAX):
@@ -355,6 +367,7 @@ __all__ = [
     "ALPHA_MIN",
     "DEFAULT_ATTITUDE_TAU_S",
     "FUSE_TAU_S",
+    "RANDOM_WALK_RATIO_S",
     "FlightGains",
     "LocalGainCheck",
     "TILT_ACTIVITY_MAX_DEG",

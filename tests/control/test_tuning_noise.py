@@ -30,6 +30,19 @@ def test_without_noise_the_pole_is_where_the_lags_put_it():
     assert math.isinf(flight_gains(0.05, 0.175).alpha_noise)
 
 
+def test_a_velocity_noise_its_position_does_not_share_leaves_the_pole():
+    # GIVEN 0.02 m/s of velocity noise and no position noise (white velocity noise: nothing moves
+    # like the vehicle; the bundled x500 file) THEN the pole stays at ALPHA; GIVEN the position
+    # noise an inertial estimator's random walk leaves (0.078 s x the velocity figure) THEN the
+    # whole velocity noise counts
+    assert flight_gains(0.019, 0.16, velocity_noise_m_s=0.02).alpha == T.ALPHA
+    assert T.RANDOM_WALK_RATIO_S == 0.078
+    half = velocity_path(0.02, 0.5 * 0.078 * 0.02)
+    assert half.noise_m_s == pytest.approx(math.hypot(0.01, 0.5 * 0.078 * 0.02 / 0.3), rel=1e-12)
+    full = velocity_path(0.02, 0.078 * 0.02)
+    assert full.noise_m_s == pytest.approx(math.hypot(0.02, 0.078 * 0.02 / 0.3), rel=1e-12)
+
+
 def test_px4_sih_noise_holds_the_pole_at_the_activity_budget():
     # GIVEN the bundled sih_quadx vehicle's figures (0.023 m/s, 0.0031 m: EKF2 against SIH's
     # truth) WHEN the rule places the pole THEN the velocity is fused (0.0031 <= 0.3 * 0.023),
@@ -45,11 +58,11 @@ def test_px4_sih_noise_holds_the_pole_at_the_activity_budget():
 
 
 def test_a_noise_beyond_the_budget_stops_at_the_lowest_pole_and_says_so():
-    # GIVEN twice PX4 SIH's noise THEN alpha is ALPHA_MIN and the predicted activity exceeds the
-    # budget (what mission check reports)
-    fg = flight_gains(0.05, 0.175, velocity_noise_m_s=0.06)
+    # GIVEN about twice PX4 SIH's noise THEN alpha is ALPHA_MIN and the predicted activity
+    # exceeds the budget (what mission check reports)
+    fg = flight_gains(0.05, 0.175, velocity_noise_m_s=0.06, position_noise_m=0.006)
     assert fg.alpha == T.ALPHA_MIN and fg.activity_deg > 3.0
-    assert fg.activity_deg == pytest.approx(hold_activity_deg(T.ALPHA_MIN, 0.06))
+    assert fg.activity_deg == pytest.approx(hold_activity_deg(T.ALPHA_MIN, fg.velocity.noise_m_s))
 
 
 def test_the_velocity_path_fuses_only_while_the_position_noise_does_not_dominate():
@@ -57,7 +70,7 @@ def test_the_velocity_path_fuses_only_while_the_position_noise_does_not_dominate
     # paper model with 0.01 m / 0.02 m/s of white noise: raw 1.8 deg against fused 4.0)
     assert velocity_path(0.02, 0.006).velocity == "fused"
     assert velocity_path(0.02, 0.00601).velocity == "raw"
-    assert velocity_path(0.02, 0.01) == T.VelocityPath("raw", 0.3, 0.02)
+    assert velocity_path(0.02, 0.01) == T.VelocityPath("raw", 0.3, 0.02)  # 0.01 / 0.078 > 0.02
     assert velocity_path(0.0, 0.0).velocity == "fused"
     with pytest.raises(ValueError, match="position_noise_m"):
         velocity_path(0.02, -0.1)

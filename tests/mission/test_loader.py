@@ -501,8 +501,9 @@ def test_gains_auto_follow_the_vehicle_file_and_explicit_gains_stay_as_written(t
     d = mission.controller.derived
     assert (mission.vehicle.mass_kg, mission.vehicle.thrust_lag_s) == (1.5, 0.04)
     assert (d.thrust_lag_s, d.attitude_tau_s, d.delay_s, d.velocity_noise_m_s) == (0.04, 0.2, 0.04, 0.03)
-    # 0.03 m/s of velocity noise would need alpha 0.21 for the 3 deg hold budget: the floor 0.25
-    assert d.alpha == 0.25 and math.isclose(d.omega_rad_s, 0.25 / 0.28) and d.velocity == "fused"
+    # a velocity noise without a position noise (nothing that moves like the vehicle) leaves the
+    # pole where the lags put it
+    assert d.alpha == 0.55 and math.isclose(d.omega_rad_s, 0.55 / 0.28) and round(d.omega_rad_s, 4) == 1.9643
     fg = flight_gains(0.04, 0.2, delay_s=0.04, velocity_noise_m_s=0.03, g_m_s2=9.81)
     assert mission.controller.gains == fg.gains and mission.observer == fg.observer
     assert mission.observer.eps_o == 0.075 and math.isclose(d.theorem6_bound_s, fg.theorem6_bound_s)

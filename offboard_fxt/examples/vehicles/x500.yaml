@@ -5,8 +5,10 @@
 #   thrust_lag_s: mean of the motors' spin-up 12.5 ms and spin-down 25 ms time constants (x500.yaml)
 #   attitude_tau_s: 63 % rise of a 5 deg tilt step through PX4's default attitude + rate loop on
 #     the plant, 0.163 s (scripts/bench_robust.py, FAMILY)
-#   velocity_noise_m_s, position_noise_m: a PX4-class EKF2 estimate (PX4 SIH's EKF2 against its
-#     truth: 0.023 m/s and 0.0031 m on the noisiest axis, 1 s local fit; vehicles/sih_quadx.yaml)
+#   velocity_noise_m_s: a PX4-class EKF2 velocity estimate (PX4 SIH log: 0.021 m/s), sizing the
+#     observer; no position_noise_m: the bundled x500 plant reports its truth, so nothing in the
+#     estimate moves like the vehicle and the rule leaves the outer pole where the lags put it
+#     (state both from `offboard-fxt identify` for a real vehicle)
 # gains: offboard_fxt.control.tuning.flight_gains from these numbers (`offboard-fxt mission check`
 # prints them and their Theorem-6 bound).
 vehicle:
@@ -17,7 +19,6 @@ vehicle:
   thrust_lag_s: 0.01875
   attitude_tau_s: 0.16
   velocity_noise_m_s: 0.02
-  position_noise_m: 0.003
 controller:
   name: fxt
   gains: auto

@@ -15,7 +15,9 @@ error one line naming the file, the field and the value):
 * ``arming``: the delay between arming and the motors following the thrust, and the spool-up
   (:class:`ArmingModel`);
 * ``autopilot_params``: values of the plant's parameter table (PX4 names, ``sitl_plant.params``)
-  for this vehicle, e.g. its attitude and rate loop gains.
+  for this vehicle, e.g. its attitude and rate loop gains;
+* ``landing_gear``: where the feet are, how hard they are and how they grip the ground
+  (:class:`LandingGear`); the tip-over angle follows from it.
 """
 
 from __future__ import annotations
@@ -26,9 +28,10 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from offboard_fxt.errors import ConfigError
+from offboard_fxt.safeyaml import load as load_yaml
+from offboard_fxt.safeyaml import read_text
 
 
 @dataclass(frozen=True)
@@ -81,20 +84,30 @@ class ImuNoise:
 class ReportingModel:
     """What the autopilot reports (its estimate) instead of the true state.
 
-    Reported position ``p(t - delay) + wander(t) + e_p(t) + n_p``, velocity ``v(t - delay) +
-    bias(t) + e_v(t) + n_v``, attitude ``q(t - delay)`` turned by a small random rotation
-    ``n_att``; the estimate is refreshed ``rate_hz`` times a second and held in between. ``n_*``
-    are white per refresh; ``bias`` is a first-order Gauss-Markov process, ``wander`` one
-    smoothed by a first-order low-pass of ``pos_wander_smooth_s``; they are independent (so the
-    reported velocity is not the reported position's rate). ``(e_p, e_v)`` is the inertial
-    error: an estimator that integrates its accelerometer carries the accelerometer's white
-    noise (``inertial_noise_std_m_s2`` per refresh, body FRD, while the rotors give thrust) into
-    its velocity and, integrated once more, its position, and its position fix pulls both back
-    with a second-order correction of natural frequency ``inertial_fusion_hz`` (damping
-    1/sqrt(2)): ``e_p' = e_v``, ``e_v' = a_n - 2 zeta w e_v - w^2 e_p``. Above that frequency
-    the velocity error is the accelerometer noise's random walk (amplitude spectrum
-    ``sqrt(2 S) / (2 pi f)``, ``S = std^2 / rate_hz``) and the position error its integral, and
-    the two are consistent (``e_v`` is the rate of ``e_p``).
+    Reported position ``p(t - delay) + wander(t) + e_p(t) + n_p + g_p(t)``, velocity ``v(t -
+    delay) + bias(t) + e_v(t) + n_v + g_v(t)``, attitude ``q(t - delay)`` turned by a small
+    random rotation ``n_att``; the estimate is refreshed ``rate_hz`` times a second and held in
+    between. ``n_*`` are white per refresh; ``bias`` is a first-order Gauss-Markov process,
+    ``wander`` one smoothed by a first-order low-pass of ``pos_wander_smooth_s``; they are
+    independent (so the reported velocity is not the reported position's rate).
+
+    ``(e_p, e_v)`` is the inertial error in flight: an estimator that integrates its
+    accelerometer carries the accelerometer's white noise (``inertial_noise_std_m_s2`` per
+    refresh, body FRD, while the vehicle is off the ground) into its velocity and, integrated
+    once more, its position, and its position fix pulls both back with a second-order correction
+    of natural frequency ``inertial_fusion_hz`` (damping 1/sqrt(2)): ``e_p' = e_v``,
+    ``e_v' = a_n - 2 zeta w e_v - w^2 e_p``. Above that frequency the velocity error is the
+    accelerometer noise's random walk (amplitude spectrum ``sqrt(2 S) / (2 pi f)``,
+    ``S = std^2 / rate_hz``) and the position error its integral, and the two are consistent
+    (``e_v`` is the rate of ``e_p``).
+
+    ``g_v``, ``g_p`` is the ground drift: while the vehicle stands on the ground armed, the
+    velocity error ``g_v`` is a Gauss-Markov process started at zero at arming (stationary
+    std ``ground_vel_drift_std_m_s``, time constant ``ground_vel_drift_tau_s``) and the
+    position follows its integral, pulled back with ``ground_pos_tau_s``
+    (``dg_p = (g_v - g_p / tau) dt``): an estimator that no longer holds a vehicle at rest once
+    its motors spin. Off the ground both decay with ``ground_drift_release_tau_s`` and no new
+    drift enters.
 
     Attributes
     ----------
@@ -118,9 +131,17 @@ class ReportingModel:
         Time constant of the low-pass that smooths the wander [s].
     inertial_noise_std_m_s2 : tuple of 3 floats
         White acceleration error per refresh, body FRD [m/s^2], integrated into the velocity and
-        position errors ``e_v``, ``e_p`` (0: no inertial error).
+        position errors ``e_v``, ``e_p`` in flight (0: no inertial error).
     inertial_fusion_hz : float
         Natural frequency of the correction that bounds the inertial error [Hz].
+    ground_vel_drift_std_m_s : tuple of 3 floats
+        Stationary standard deviation of the ground drift's velocity error, NED [m/s].
+    ground_vel_drift_tau_s : float
+        Its time constant [s].
+    ground_pos_tau_s : float
+        Time constant that pulls the ground drift's position error back [s].
+    ground_drift_release_tau_s : float
+        Decay of both once the vehicle is off the ground [s].
     """
 
     delay_s: float = 0.0
@@ -135,13 +156,18 @@ class ReportingModel:
     pos_wander_smooth_s: float = 2.0
     inertial_noise_std_m_s2: tuple[float, float, float] = _ZERO3
     inertial_fusion_hz: float = 0.1
+    ground_vel_drift_std_m_s: tuple[float, float, float] = _ZERO3
+    ground_vel_drift_tau_s: float = 4.0
+    ground_pos_tau_s: float = 1.0
+    ground_drift_release_tau_s: float = 0.6
 
     @property
     def is_truth(self) -> bool:
         """True when the model reports the truth unchanged."""
         return self.delay_s == 0.0 and not any(
             any(v) for v in (self.vel_noise_std_m_s, self.pos_noise_std_m, self.pos_wander_std_m,
-                             self.vel_bias_std_m_s, self.att_noise_std_rad, self.inertial_noise_std_m_s2)
+                             self.vel_bias_std_m_s, self.att_noise_std_rad,
+                             self.inertial_noise_std_m_s2, self.ground_vel_drift_std_m_s)
         )
 
     def noise_figures(self) -> tuple[np.ndarray, np.ndarray]:
@@ -163,6 +189,12 @@ class ReportingModel:
         """Largest per-axis position noise of :meth:`noise_figures` [m]."""
         return float(np.max(self.noise_figures()[1]))
 
+    def scaled_by(self, factor: float) -> ReportingModel:
+        """A copy with every noise, wander, bias and drift amplitude multiplied by ``factor``
+        (time constants, delay and rate unchanged)."""
+        k = float(factor)
+        return replace(self, **{name: tuple(k * x for x in getattr(self, name)) for name in _NOISE_TERMS})
+
     def scaled(self, noise: float | None = None, delay_s: float | None = None) -> ReportingModel:
         """A copy with the noise terms scaled so the velocity noise (:attr:`velocity_noise_m_s`)
         is ``noise`` [m/s] (the other terms keep their ratio to it; see
@@ -170,26 +202,18 @@ class ReportingModel:
         ``delay_s`` [s]."""
         m = self
         if noise is not None:
-            base = self
-            ref = base.velocity_noise_m_s
-            if not ref > 0.0:
-                base = DEFAULT_NOISE_SHAPE
-                ref = base.velocity_noise_m_s
-            k = noise / ref
-            sc = lambda v: tuple(k * x for x in v)  # noqa: E731
-            m = replace(m, vel_noise_std_m_s=sc(base.vel_noise_std_m_s),
-                        pos_noise_std_m=sc(base.pos_noise_std_m),
-                        pos_wander_std_m=sc(base.pos_wander_std_m),
-                        vel_bias_std_m_s=sc(base.vel_bias_std_m_s),
-                        att_noise_std_rad=sc(base.att_noise_std_rad),
-                        inertial_noise_std_m_s2=sc(base.inertial_noise_std_m_s2),
-                        pos_wander_tau_s=base.pos_wander_tau_s, vel_bias_tau_s=base.vel_bias_tau_s,
-                        pos_wander_smooth_s=base.pos_wander_smooth_s,
-                        inertial_fusion_hz=base.inertial_fusion_hz)
+            base = self if self.velocity_noise_m_s > 0.0 else DEFAULT_NOISE_SHAPE
+            shaped = base.scaled_by(noise / base.velocity_noise_m_s)
+            keep = ("pos_wander_tau_s", "vel_bias_tau_s", "pos_wander_smooth_s", "inertial_fusion_hz")
+            m = replace(m, **{n: getattr(shaped, n) for n in _NOISE_TERMS + keep})
         if delay_s is not None:
             m = replace(m, delay_s=delay_s)
         return m
 
+
+_NOISE_TERMS = ("vel_noise_std_m_s", "pos_noise_std_m", "pos_wander_std_m", "vel_bias_std_m_s",
+                "att_noise_std_rad", "inertial_noise_std_m_s2", "ground_vel_drift_std_m_s")
+"""The amplitude fields of :class:`ReportingModel` (what :meth:`ReportingModel.scaled_by` scales)."""
 
 TRUTH = ReportingModel()
 """The reporting model of an airframe without an ``estimate`` section: the truth, at once."""
@@ -203,8 +227,22 @@ DEFAULT_NOISE_SHAPE = ReportingModel(
 """Shape of the noise terms that ``--estimate-noise`` scales when the airframe has none: the
 terms of ``sih_quadx.yaml``'s estimate section (PX4 v1.16 SIH, fitted to its logs)."""
 
+SIH_WHITE_NOISE = ReportingModel(
+    delay_s=0.014, rate_hz=250.0, vel_noise_std_m_s=(0.021, 0.021, 0.021),
+    pos_noise_std_m=(0.002, 0.002, 0.003), att_noise_std_rad=(0.002, 0.002, 0.004),
+    ground_vel_drift_std_m_s=(0.105, 0.105, 0.090), ground_vel_drift_tau_s=4.0, ground_pos_tau_s=2.7,
+    ground_drift_release_tau_s=0.6,
+)
+"""PX4 SIH's estimate as white noise with the same 1 s fit figures (0.021 m/s, 2-3 mm) and
+``sih_quadx.yaml``'s ground drift, without the inertial error's spectrum, wander or bias: the
+reporting model of studies that vary a white estimate noise (``scaled_by(noise / 0.021)``) and
+what the batched :class:`~sitl_plant.batch.Fleet` reproduces."""
+
 REPORT_DELAY_MAX_S = 0.5
 """Largest estimate delay [s]; the plant keeps this much of its truth history."""
+
+ESTIMATE_NOISE_MAX_M_S = 10.0
+"""Largest reported velocity noise std of an estimate section or ``--estimate-noise`` [m/s]."""
 
 
 @dataclass(frozen=True)
@@ -226,6 +264,63 @@ class ArmingModel:
 
     delay_s: float = 0.0
     spool_up_s: float = 0.0
+
+
+GZ_X500_GEAR_M = (0.125, 0.132, 0.227)
+"""Feet of PX4's Gazebo x500 (PX4-gazebo-models ``x500_base/model.sdf``: two skids 0.25 m long
+at y = +-0.132 m, their lower edge 0.2195 + 0.0075 m below the body origin), body FRD [m]."""
+GZ_X500_ARM_M = 0.174
+"""Rotor offset along body x and y of that model (``rotor_*`` poses at +-0.174 m) [m]."""
+
+
+@dataclass(frozen=True)
+class LandingGear:
+    """Four feet at ``(+-foot_x_m, +-foot_y_m, foot_z_m)`` in body FRD, each a spring-damper
+    against the ground with Coulomb friction (static, then kinetic once it slides).
+
+    The legs' stiffness follows from ``deflection_m``: each foot carries a quarter of the weight
+    at that compression, with critical damping. The body tips over an edge once the centre of
+    mass passes over it: :attr:`tip_angle_rad`.
+
+    Attributes
+    ----------
+    foot_x_m, foot_y_m : float
+        Half the distance between the feet along body x and y [m] (> 0).
+    foot_z_m : float
+        How far below the centre of mass the feet are, along body z [m] (> 0).
+    friction_static, friction_kinetic : float
+        Coulomb friction coefficients of a foot on the ground; the kinetic one applies while
+        the foot slides and is at most the static one [-].
+    deflection_m : float
+        Static compression of the legs under the vehicle's weight [m].
+    """
+
+    foot_x_m: float = GZ_X500_GEAR_M[0]
+    foot_y_m: float = GZ_X500_GEAR_M[1]
+    foot_z_m: float = GZ_X500_GEAR_M[2]
+    friction_static: float = 0.6
+    friction_kinetic: float = 0.45
+    deflection_m: float = 0.002
+
+    @property
+    def tip_angle_rad(self) -> float:
+        """Tilt at which the centre of mass stands over the nearest edge of the feet [rad]:
+        ``atan(min(foot_x_m, foot_y_m) / foot_z_m)``; tilted further on its feet, gravity no
+        longer brings the body back."""
+        return math.atan(min(self.foot_x_m, self.foot_y_m) / self.foot_z_m)
+
+    def scaled(self, factor: float) -> LandingGear:
+        """The same gear with every length multiplied by ``factor`` (friction unchanged)."""
+        return replace(self, foot_x_m=self.foot_x_m * factor, foot_y_m=self.foot_y_m * factor,
+                       foot_z_m=self.foot_z_m * factor, deflection_m=self.deflection_m * factor)
+
+
+def gear_like_x500(rotors) -> LandingGear:
+    """Landing gear in the proportions of PX4's Gazebo x500 (:data:`GZ_X500_GEAR_M` against its
+    rotor offset :data:`GZ_X500_ARM_M`), scaled to the mean rotor offset of ``rotors``: the gear
+    of an airframe file without a ``landing_gear`` section."""
+    arm = sum(max(abs(r.x_m), abs(r.y_m)) for r in rotors) / len(rotors)
+    return LandingGear().scaled(arm / GZ_X500_ARM_M)
 
 
 @dataclass(frozen=True)
@@ -264,6 +359,9 @@ class Airframe:
         Arming delay and spool-up (none by default).
     autopilot_params : tuple of (str, float)
         Parameter values for this vehicle (PX4 names of ``sitl_plant.params``).
+    landing_gear : LandingGear or None
+        Feet and ground friction (None: :func:`gear_like_x500` of the rotors, see
+        :attr:`gear`).
     source : str
         File the airframe was read from.
     """
@@ -284,7 +382,13 @@ class Airframe:
     estimate: ReportingModel = TRUTH
     arming: ArmingModel = ArmingModel()
     autopilot_params: tuple[tuple[str, float], ...] = ()
+    landing_gear: LandingGear | None = None
     source: str = "<built-in>"
+
+    @property
+    def gear(self) -> LandingGear:
+        """The landing gear the physics uses: the file's, else :func:`gear_like_x500`."""
+        return self.landing_gear if self.landing_gear is not None else gear_like_x500(self.rotors)
 
     @property
     def n_rotors(self) -> int:
@@ -360,6 +464,7 @@ def parse_airframe(data, file: str) -> Airframe:
         "name", "mass_kg", "g_m_s2", "inertia_kg_m2", "hover_thrust", "thrust_model_factor",
         "motor_tau_up_s", "motor_tau_down_s", "yaw_moment_m", "drag_lin_n_s_m", "drag_ang_n_m_s",
         "rotors", "rotor_max_thrust_n", "imu_noise", "estimate", "arming", "autopilot_params",
+        "landing_gear",
     }
     for key in data:
         if key not in known:
@@ -408,6 +513,12 @@ def parse_airframe(data, file: str) -> Airframe:
         vals["arming"] = _section(file, "arming", data["arming"], ArmingModel, _ARMING_LIMITS)
     if "autopilot_params" in data:
         vals["autopilot_params"] = _autopilot_params(file, data["autopilot_params"])
+    if "landing_gear" in data:
+        gear = _section(file, "landing_gear", data["landing_gear"], LandingGear, _GEAR_LIMITS)
+        if gear.friction_kinetic > gear.friction_static:
+            raise ConfigError(file, "landing_gear.friction_kinetic",
+                              f"must be <= friction_static {gear.friction_static!r}, got {gear.friction_kinetic!r}")
+        vals["landing_gear"] = gear
     af = Airframe(name=name, rotors=tuple(rotors), source=file, **vals)
     if "rotor_max_thrust_n" in data:
         t_max = _num(file, "rotor_max_thrust_n", data["rotor_max_thrust_n"], lo=0.0, lo_open=True)
@@ -431,13 +542,20 @@ _IMU_LIMITS = {
 }
 _ESTIMATE_LIMITS = {
     "delay_s": (0.0, False, REPORT_DELAY_MAX_S), "rate_hz": (1.0, False, 10000.0),
-    "vel_noise_std_m_s": (0.0, False, 10.0), "pos_noise_std_m": (0.0, False, 10.0),
+    "vel_noise_std_m_s": (0.0, False, ESTIMATE_NOISE_MAX_M_S), "pos_noise_std_m": (0.0, False, 10.0),
     "pos_wander_std_m": (0.0, False, 100.0), "pos_wander_tau_s": (0.0, True, 1e6),
     "vel_bias_std_m_s": (0.0, False, 10.0), "vel_bias_tau_s": (0.0, True, 1e6),
     "att_noise_std_rad": (0.0, False, 0.5), "pos_wander_smooth_s": (0.0, True, 1e3),
     "inertial_noise_std_m_s2": (0.0, False, 50.0), "inertial_fusion_hz": (0.001, False, 10.0),
+    "ground_vel_drift_std_m_s": (0.0, False, 10.0), "ground_vel_drift_tau_s": (0.0, True, 1e6),
+    "ground_pos_tau_s": (0.0, True, 1e6), "ground_drift_release_tau_s": (0.0, True, 1e6),
 }
 _ARMING_LIMITS = {"delay_s": (0.0, False, 60.0), "spool_up_s": (0.0, False, 60.0)}
+_GEAR_LIMITS = {
+    "foot_x_m": (0.0, True, 10.0), "foot_y_m": (0.0, True, 10.0), "foot_z_m": (0.0, True, 10.0),
+    "friction_static": (0.0, False, 5.0), "friction_kinetic": (0.0, False, 5.0),
+    "deflection_m": (0.0, True, 0.05),
+}
 
 
 def _section(file: str, name: str, raw, cls, limits: dict):
@@ -518,17 +636,6 @@ def load_airframe(path: str | Path | None = None) -> Airframe:
                               f"{', '.join(bundled_airframes())}, or family:KEY=VALUE,...)")
         text, file = bundled.read_text(), f"{p.name}.yaml"
     else:
-        try:
-            text, file = p.read_text(), str(p)
-        except OSError as exc:
-            raise ConfigError(str(p), "", f"cannot read: {exc.strerror}") from None
-        except UnicodeDecodeError as exc:
-            raise ConfigError(str(p), "", f"not a text file (byte {exc.start} is not UTF-8)") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark else ""
-        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())  # one line
-        raise ConfigError(file, where, f"not valid YAML ({problem})") from None
-    return parse_airframe(data, file)
+        # bounded: size, UTF-8 and alias expansion are checked before the content is looked at
+        text, file = read_text(str(p), "airframe"), str(p)
+    return parse_airframe(load_yaml(text, file), file)

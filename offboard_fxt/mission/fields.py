@@ -12,8 +12,10 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from offboard_fxt.control.config import VELOCITY_SOURCES, LoopOptions, ObserverParams
-from offboard_fxt.fieldspec import REQUIRED, FieldSpec, field_spec, field_specs
+from offboard_fxt.control import vehicle as _V
+from offboard_fxt.control.config import ObserverParams
+from offboard_fxt.control.vehicle import LOOP_FIELDS, vehicle_spec
+from offboard_fxt.fieldspec import REQUIRED, FieldSpec, field_specs
 from offboard_fxt.trajectory import segments as seg
 
 __all__ = ["CONTROLLER", "FRAME", "GEOFENCE_BOX", "GEOFENCE_CYLINDER", "LOOP", "MAX_YAW_RATE_DEG_S",
@@ -60,12 +62,20 @@ def _angle(base: str, default, description: str, rate: bool = False, **kw) -> li
     ]
 
 
-_POS = dict(exclusive_minimum=0.0)
 # Bounds that keep every derived number (durations, accelerations) finite: local flights only.
 _SPEED = dict(minimum=0.01, maximum=100.0)
 _DUR = dict(exclusive_minimum=0.0, maximum=3600.0)
 _LEN = dict(exclusive_minimum=0.0, maximum=10_000.0)
-_COORD = dict(minimum=-10_000.0, maximum=10_000.0)
+COORD_MAX_M = 10_000.0
+"""Largest coordinate of a point, a geofence corner or a height about the arming position [m]:
+local flights only (an imported plan is refused beyond it, its geofence margin included)."""
+_COORD = dict(minimum=-COORD_MAX_M, maximum=COORD_MAX_M)
+
+# the vehicle's ranges are the control core's (control/vehicle.py), named here for the importers
+MASS_MIN_KG, MASS_MAX_KG, THRUST_MAX_N = _V.MASS_MIN_KG, _V.MASS_MAX_KG, _V.THRUST_MAX_N
+TELEMETRY_TIMEOUT_MAX_S = 3.0
+"""Largest telemetry timeout [s]: the runtime ends a flight after 3 s without any message
+(``RuntimeConfig.link_lost_s``), so a longer timeout would never act."""
 
 TOP_LEVEL: tuple[FieldSpec, ...] = (
     FieldSpec("name", "string", default=None, description="Short name of the mission."),
@@ -86,6 +96,16 @@ TOP_LEVEL: tuple[FieldSpec, ...] = (
     FieldSpec("segments", "mapping", default=REQUIRED, description="What to fly, in order."),
 )
 
+def _mission_vehicle(name: str, default=None, description: str | None = None) -> FieldSpec:
+    """A vehicle field of the control core's vocabulary, with the mission file's default."""
+    spec = vehicle_spec(name)
+    return dataclasses.replace(spec, default=default if default is not None else spec.default,
+                               description=description or spec.description)
+
+
+# the vehicle's data and the loop are the control core's vocabulary (control/vehicle.py): a
+# vehicle file, a mission file and ControlStep.for_vehicle take the same names; a mission adds
+# where the data comes from (airframe or file) and its defaults for a vehicle that names neither
 VEHICLE: tuple[FieldSpec, ...] = (
     FieldSpec(
         "airframe",
@@ -103,98 +123,15 @@ VEHICLE: tuple[FieldSpec, ...] = (
         description="A vehicle file (the vehicle.yaml that offboard-fxt identify writes, path "
         "relative to the mission file): its vehicle section's values are used unless given here.",
     ),
-    _num("mass_kg", "kg", 2.0, "Take-off mass.", **_POS),
-    _num("g_m_s2", "m/s^2", 9.8, "Gravity.", **_POS),
-    _num(
-        "hover_thrust",
-        "",
-        0.5,
-        "Normalised thrust that holds hover (0..1).",
-        exclusive_minimum=0.0,
-        maximum=1.0,
-    ),
-    _num(
-        "thrust_max_n",
-        "N",
-        None,
-        "Largest total thrust; default mass_kg * g_m_s2 / hover_thrust (linear thrust model).",
-        **_POS,
-    ),
-    _num(
-        "max_tilt_deg",
-        "deg",
-        35.0,
-        "Largest tilt the airframe may fly.",
-        exclusive_minimum=0.0,
-        exclusive_maximum=90.0,
-    ),
-    _num(
-        "thrust_lag_s",
-        "s",
-        None,
-        "First-order time constant of the thrust behind the command (the motors); default: "
-        "the airframe file's motor_tau_up_s/motor_tau_down_s mean, else 0.",
-        minimum=0.0,
-        maximum=1.0,
-    ),
-    _num(
-        "attitude_tau_s",
-        "s",
-        None,
-        "Time constant of the autopilot's attitude loop (tilt response to a tilt setpoint); "
-        "used by the gain rule and the local-gain check (PX4 default loop: about 0.1 s).",
-        exclusive_minimum=0.0,
-        maximum=2.0,
-    ),
-    _num(
-        "velocity_noise_m_s",
-        "m/s",
-        None,
-        "Noise of the autopilot's velocity estimate: residual std after a 1 s local fit (as "
-        "offboard-fxt identify measures it); sizes the observer, the outer pole and the "
-        "velocity path of the gain rule (PX4 SIH: 0.023 m/s).",
-        minimum=0.0,
-        maximum=10.0,
-    ),
-    _num(
-        "position_noise_m",
-        "m",
-        None,
-        "Noise of the autopilot's position estimate, measured the same way; chooses the velocity "
-        "path of the gain rule (velocity: auto) (PX4 SIH: 0.003 m).",
-        minimum=0.0,
-        maximum=10.0,
-    ),
+    _mission_vehicle("mass_kg", 2.0),
+    _mission_vehicle("g_m_s2", 9.8),
+    _mission_vehicle("hover_thrust", 0.5, "Normalised thrust that holds hover (0..1)."),
+    *(vehicle_spec(n) for n in ("thrust_max_n", "thrust_min_n", "max_tilt_deg")),
+    dataclasses.replace(vehicle_spec("thrust_lag_s"), default=None),
+    *(vehicle_spec(n) for n in ("attitude_tau_s", "velocity_noise_m_s", "position_noise_m")),
 )
 
-LOOP: tuple[FieldSpec, ...] = (
-    FieldSpec("thrust_lag", "boolean", "", False,
-              description="The observer integrates the thrust through the vehicle's lag "
-              "(vehicle.thrust_lag_s), not the command as if motors were instant."),
-    # what the controller itself does: the core's fields (control/config.py LoopOptions)
-    field_spec(LoopOptions, "predict"),
-    _num("setpoint_delay_s", "s", None,
-         "Setpoint transport delay used by the prediction; default: half the measured "
-         "TIMESYNC round trip.", minimum=0.0, maximum=1.0),
-    field_spec(LoopOptions, "thrust_rate_max"),
-    _num("tilt_rate_max_deg_s", "deg/s", None,
-         "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0),
-    dataclasses.replace(
-        field_spec(LoopOptions, "velocity"), enum=VELOCITY_SOURCES + ("auto",),
-        description=field_spec(LoopOptions, "velocity").description[:-1] + "; auto: the gain "
-        "rule's choice for the vehicle's velocity_noise_m_s and position_noise_m "
-        "(offboard_fxt.control.tuning.velocity_path), with its velocity_fuse_tau_s."),
-    field_spec(LoopOptions, "velocity_cutoff_hz"),
-    field_spec(LoopOptions, "velocity_fuse_tau_s"),
-    field_spec(LoopOptions, "feedforward_lead"),
-    FieldSpec("takeoff_gate", "boolean", "", False,
-              description="Ramp the thrust on the ground and start the reference and the "
-              "observer at detected lift-off (the autopilot's landed state or the vehicle "
-              "rising), not at arming."),
-    _num("takeoff_ramp_s", "s", 2.0,
-         "Time of the ground thrust ramp from idle to 1.3 x hover.", exclusive_minimum=0.0,
-         maximum=30.0),
-)
+LOOP: tuple[FieldSpec, ...] = LOOP_FIELDS
 
 CONTROLLER: tuple[FieldSpec, ...] = (
     FieldSpec("name", "enum", default="fxt", enum=(), description="Position controller."),
@@ -258,8 +195,11 @@ SAFETY: tuple[FieldSpec, ...] = (
         exclusive_maximum=90.0,
     ),
     _num("max_speed_m_s", "m/s", 3.0, "Largest speed the path may need.", **_SPEED),
-    _num("max_position_error_m", "m", 2.0, "Abort when the tracking error exceeds this.", **_POS),
-    _num("telemetry_timeout_s", "s", 0.5, "Abort when telemetry is older than this.", **_POS),
+    _num("max_position_error_m", "m", 2.0, "Abort when the tracking error exceeds this.",
+         exclusive_minimum=0.0, maximum=100.0),
+    _num("telemetry_timeout_s", "s", 0.5, "Abort when telemetry is older than this (at most "
+         f"{TELEMETRY_TIMEOUT_MAX_S:g} s: after that long without a message the flight ends as "
+         "link lost anyway).", exclusive_minimum=0.0, maximum=TELEMETRY_TIMEOUT_MAX_S),
     FieldSpec(
         "fault_action",
         "enum",
@@ -278,8 +218,8 @@ GEOFENCE_CYLINDER: tuple[FieldSpec, ...] = (
     FieldSpec("type", "enum", default=REQUIRED, enum=("cylinder",)),
     FieldSpec("centre_m", "vec2", "m", (0.0, 0.0), **_COORD, description="Axis position [x, y]."),
     _num("radius_m", "m", REQUIRED, "Radius.", **_LEN),
-    _num("min_z_m", "m", REQUIRED, "Lowest height."),
-    _num("max_z_m", "m", REQUIRED, "Highest height."),
+    _num("min_z_m", "m", REQUIRED, "Lowest height.", **_COORD),
+    _num("max_z_m", "m", REQUIRED, "Highest height.", **_COORD),
 )
 
 _YAW_SEG = (
@@ -373,7 +313,8 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
         ),
         _num("radius_m", "m", REQUIRED, "Radius.", **_LEN),
         _num("climb_rate_m_s", "m/s", _seg(seg.Helix, "climb_rate_m_s"),
-             "Vertical speed along the spiral."),
+             "Vertical speed along the spiral.", minimum=-_SPEED["maximum"],
+             maximum=_SPEED["maximum"]),
         *_CURVE_COMMON,
     ),
     "circle": (
@@ -392,7 +333,7 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
             "vec2",
             "m",
             REQUIRED,
-            exclusive_minimum=0.0,
+            **_LEN,
             description="Half-widths [along, across] the long axis.",
         ),
         *_angle("rotation", 0.0, "Direction of the long axis."),
@@ -424,3 +365,8 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
 def observer_fields() -> tuple[FieldSpec, ...]:
     """Observer section fields: the control core's :class:`ObserverParams` specs."""
     return field_specs(ObserverParams)
+
+
+PLAN_SPEED: FieldSpec = next(s for s in SEGMENTS["waypoints"] if s.name == "speed_m_s")
+"""Range of an imported plan's horizontal speed (its ``hoverSpeed``, a ``DO_CHANGE_SPEED``, or
+``--speed``): the waypoint segments' own speed range, as the plan becomes those segments."""

@@ -24,10 +24,10 @@ import numpy as np
 
 from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
-from offboard_fxt.control.robust import LiftoffDetector
+from offboard_fxt.control.robust import LiftoffDetector, TouchdownDetector
 from offboard_fxt.control.step import ControlStep, StepConfig, StepOutput
-from offboard_fxt.errors import FlightError, FlightInterrupted
-from offboard_fxt.link.base import CommandHandle
+from offboard_fxt.errors import FlightCrashed, FlightError, FlightInterrupted
+from offboard_fxt.link.base import RESULT_TIMEOUT, CommandHandle
 from offboard_fxt.link.setpoint import (
     AttitudeSetpoint,
     SetpointRefused,
@@ -37,11 +37,12 @@ from offboard_fxt.link.setpoint import (
 from offboard_fxt.link.telemetry import LANDED_ON_GROUND, StateSample
 from offboard_fxt.link.thrust import ThrustModel
 from offboard_fxt.runtime.config import RuntimeConfig, SafetyLimits
+from offboard_fxt.runtime.crash import Crash, CrashMonitor
 from offboard_fxt.runtime.flightlog import FlightLog
 from offboard_fxt.runtime.phases import Event, Phase, PhaseMachine, phase_for_segment, segment_event
 from offboard_fxt.runtime.recorder import FlightRecorder
-from offboard_fxt.runtime.supervisor import Fault, Supervisor
-from offboard_fxt.types import Reference
+from offboard_fxt.runtime.supervisor import Fault, Supervisor, tilt_of
+from offboard_fxt.types import Reference, VehicleState
 
 _log = logging.getLogger(__name__)
 
@@ -126,11 +127,14 @@ class Flight:
     clock : callable () -> float, optional
         Wall clock [s]; the link must stamp received messages with the same clock. Default
         :func:`time.monotonic`; tests pass a fake one to make timing exact.
+    log_listeners : sequence of callable (dict) -> None, optional
+        Receive every log row after it is written (the live view); each must return at once.
     """
 
     def __init__(self, link, plan: FlightPlan, log_dir: Path, status: Callable[[str], None] | None = None,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, log_listeners=()):
         self.clock = clock
+        self.log_listeners = tuple(log_listeners)
         self.link = link
         self.plan = plan
         self.cfg = plan.runtime
@@ -140,6 +144,11 @@ class Flight:
         self.sup = Supervisor(plan.safety)
         self.step: ControlStep | None = None
         self._liftoff: LiftoffDetector | None = None
+        self._thrust_frac_sent = 0.0   # the last thrust sent, in hover thrusts
+        self.t_liftoff_s = math.nan    # vehicle time of the lift-off decision
+        self.t_touchdown_s = math.nan  # vehicle time of the touchdown decision
+        self._ground_tilt_rad = 0.0    # largest tilt commanded before lift-off
+        self._touchdown: TouchdownDetector | None = None
         self.traj = None
         self.origin = np.zeros(3)
         self.t_track0 = math.nan
@@ -159,12 +168,19 @@ class Flight:
         self._disarm_sent = False
         self._last_retry_wall = -math.inf
         self._on_ground_since = math.nan
+        self.crash_monitor = CrashMonitor()
+        self.crash: Crash | None = None
+        self._texts_seen = 0
         self.rec = FlightRecorder(self.cfg.settle_band_m)
         # the recorder's lists, under the names readers of a Flight already use
         self.compute_s = self.rec.compute_s
         self.ages_s = self.rec.ages_s
         self.sent_times_vehicle = self.rec.sent_times_vehicle
         self.log: FlightLog | None = None
+        self._log_lost: str | None = None  # why the flight log stopped, once it has
+        self.last_summary: dict | None = None
+        """The summary of the flight :meth:`run` flew, kept in memory (also when it could not be
+        written next to the log)."""
 
     # ------------------------------------------------------------------ signals
     def _on_signal(self, signum, frame) -> None:
@@ -221,6 +237,20 @@ class Flight:
         texts = list(self.link.telemetry.statustext) if self.link.telemetry else []
         return f' (vehicle said: "{texts[-1]}")' if texts else ""
 
+    def _link_hint(self) -> str:
+        """What the link saw that explains a vehicle not answering (signing, latency), if any."""
+        diag = getattr(self.link, "diagnosis", None)
+        text = diag() if callable(diag) else ""
+        return f": {text}" if text else ""
+
+    def _command_failed(self, what: str, c) -> str:
+        """``the vehicle refused WHAT (...)`` for a refusal; for no answer at all, that, what
+        was tried, and what the link saw (a refusal is the vehicle's word, silence is not)."""
+        if c.result == RESULT_TIMEOUT:
+            return (f"the vehicle did not answer {what} ({c.name}: no ACK to {c.tries} tries "
+                    f"{c.retry_s:g} s apart){self._last_text()}{self._link_hint()}")
+        return f"the vehicle refused {what} ({c.describe()}){self._last_text()}"
+
     # ------------------------------------------------------------------ main
     def run(self) -> dict:
         """Fly the mission; return the summary.
@@ -237,7 +267,7 @@ class Flight:
             except FlightError as exc:
                 self._fail(str(exc))
                 raise
-            self.log = FlightLog(self.log_dir, self._header())
+            self.log = FlightLog(self.log_dir, self._header(), listeners=self.log_listeners)
             self.link.prepare(self.cfg.prepare_timeout_s)
             self._go(Event.HEARTBEAT, f"{self.link.dialect.name} sys {self.link.target_system}")
             while not self.sm.finished:
@@ -251,13 +281,20 @@ class Flight:
             if old is not None:
                 signal.signal(signal.SIGINT, old[0])
                 signal.signal(signal.SIGTERM, old[1])
-            summary = self.summary()
             if self.log is not None:
-                self.log.close()
+                self.log.close(wait_mcap=False)  # flight.mcap is written from the CSV after the flight
+                self._note_log_lost()  # a failed last flush is a lost log too
+            summary = self.last_summary = self.summary()
+            if self.log is not None:
                 self.log.write_summary(summary)
-            self.link.close()
+            try:
+                self.link.close()
+            except Exception as exc:  # noqa: BLE001 - the flight is over; its result matters
+                _log.warning("closing the link: %s: %s", type(exc).__name__, exc)
         if self._signum is not None:
             raise FlightInterrupted(self.error or "interrupted", self._signum)
+        if self.crash is not None:
+            raise FlightCrashed(self.error or self.crash.message)
         if self.error:
             raise FlightError(self.error)
         return summary
@@ -303,7 +340,7 @@ class Flight:
     def _reference(self, t_s: float, lifted_off: bool = True,
                    ahead_s: float = 0.0) -> tuple[Reference, int, str, float]:
         # with delay compensation the reference is the one at the time the command acts
-        tt = self.step.reference_time_s(t_s, lifted_off) + ahead_s
+        tt = self.step.reference_time_s(t_s, lifted_off, self._takeoff_start) + ahead_s
         r = self.traj.sample(tt)
         idx, kind = self.traj.segment_at(tt)
         ref = Reference(
@@ -318,18 +355,40 @@ class Flight:
         )
         return ref, idx, kind, tt
 
+    def _takeoff_start(self) -> float:
+        """Where the mission's clock starts at lift-off: the take-off's time at the height the
+        vehicle has risen to (the reference does not wait below it)."""
+        st = self.link.telemetry.latest.state
+        return self.traj.time_at_rise(float(st.pos_enu_m[2] - self.origin[2]))
+
+    def _touched_down(self, st: VehicleState, above_ref_m: float) -> bool:
+        """The landing vehicle stands on the ground (:class:`TouchdownDetector`: it does not
+        descend although it stands above its reference or its thrust fell under the
+        descent's)."""
+        if self._touchdown.update(st.t_s, float(st.vel_enu_m_s[2]), self._thrust_frac_sent, above_ref_m):
+            _log.info("touchdown at %.2f m (thrust %.2f hover)", st.pos_enu_m[2] - self.origin[2],
+                      self._thrust_frac_sent)
+            return True
+        return False
+
     def _lifted_off(self) -> bool:
-        """The vehicle is off the ground (read by a lift-off gate): the autopilot's landed state
-        says so (EXTENDED_SYS_STATE), or, where it reports none or reports late, the vehicle
-        rose or climbs (:class:`~offboard_fxt.control.robust.LiftoffDetector`)."""
+        """The vehicle is off the ground (read by a lift-off gate). With a gate the decision is
+        physical (:class:`~offboard_fxt.control.robust.LiftoffDetector`: the thrust sent
+        through the motor lag against the weight, then the accelerometer or the estimate beyond
+        its ground drift); the autopilot's land detector is no proof (on PX4 it clears as soon
+        as the thrust leaves idle). Without a gate: the autopilot's landed state."""
         tel = self.link.telemetry
-        landed = tel.landed_state
         if self._liftoff is None or tel.latest is None:
-            return landed != LANDED_ON_GROUND
-        st = tel.latest.state
-        # an undefined landed state (0) defers to the motion test
-        return self._liftoff.update(float(st.pos_enu_m[2]), float(st.vel_enu_m_s[2]),
-                                    landed if landed != 0 else None)
+            return tel.landed_state != LANDED_ON_GROUND
+        if self._liftoff.lifted:
+            return True
+        sample = tel.latest
+        st = sample.state
+        if self._liftoff.update(st.t_s, float(st.pos_enu_m[2]), float(st.vel_enu_m_s[2]),
+                                self._thrust_frac_sent, tel.accel_up(sample.wall_s)):
+            self.t_liftoff_s = st.t_s
+            _log.info("lift-off %.2f s after arming (%s)", st.t_s - self.t_track0, self._liftoff.reason)
+        return self._liftoff.lifted
 
     def _on_state(self, sample: StateSample) -> None:
         st = sample.state
@@ -346,26 +405,37 @@ class Flight:
             # the step gets the reference at the time its command acts; the tracking error (log,
             # metrics, abort limit) is the measured position against the reference of its own time
             ref_now = self._reference(st.t_s, lifted)[0] if ahead > 0.0 else ref
+            shift = self.step.reference_offset_enu_m
             if tt >= self.traj.duration_s:
                 self._finish_mission()
             elif (kind == "land" and self._liftoff is not None and self._liftoff.lifted
-                  and self.link.telemetry.landed_state == LANDED_ON_GROUND):
+                  and (self.link.telemetry.landed_state == LANDED_ON_GROUND
+                       or self._touched_down(st, float(st.pos_enu_m[2] - ref_now.pos_enu_m[2])))):
                 # touchdown: the ground now holds the vehicle (wherever the drifting estimate
-                # puts the reference); the autopilot lands and disarms, the observer must not
-                # integrate the ground reaction
+                # puts the reference); nothing that needs air any more: level at idle thrust
+                # while the autopilot lands and disarms (the observer must not integrate the
+                # ground reaction, a tilt would tip it over)
+                _, _, yaw = frames.quat_to_euler_zyx(st.q_wxyz)
+                self.sp = idle_setpoint(frames.yaw_enu_to_ned(yaw), 0.0)
+                self.t_touchdown_s = st.t_s
                 self._finish_mission()
             else:
                 phase = phase_for_segment(kind)
                 if phase != self.sm.phase:
                     self._go(segment_event(kind), f"segment {idx} {kind}")
                 out = self.step.update(st, ref, delay_s=delay, lifted_off=lifted)
+                if not out.lifted_off:
+                    self._ground_tilt_rad = max(self._ground_tilt_rad, out.tilt_rad())
                 sp = encode_step_output(out, rate_feedforward=self.cfg.rate_feedforward)
+                if shift.any():  # the mission as flown: from where the vehicle lifted off
+                    ref_now = dataclasses.replace(ref_now, pos_enu_m=ref_now.pos_enu_m + shift)
                 err = st.pos_enu_m - ref_now.pos_enu_m
                 fault = self.sup.check_command(out.q_wxyz, out.thrust_norm) or self.sup.check_state(rel, err)
                 if fault is not None:
                     self._fault(fault)
                 else:
                     self.sp = sp
+                    self._thrust_frac_sent = out.thrust_n / self.plan.thrust.hover_force_n
                     self._send(sample.wall_s)
                     self.compute_s.append(self.clock() - sample.wall_s)
                 row.update(phase=self.sm.phase.value, segment=f"{idx}:{kind}",
@@ -374,6 +444,7 @@ class Flight:
                 self.rec.step(st.t_s, float(np.linalg.norm(err)), self.sm.phase.value,
                               self.plan.thrust.implied_hover_thrust(float(out.diagnostics.dhat[2])),
                               kind, float(err[2]))
+                self.rec.observer(*self.step.observer_at_bound())
         # logging work comes after the setpoint has gone out
         row.update(x_m=rel[0], y_m=rel[1], z_m=rel[2], vx_m_s=st.vel_enu_m_s[0],
                    vy_m_s=st.vel_enu_m_s[1], vz_m_s=st.vel_enu_m_s[2])
@@ -381,7 +452,8 @@ class Flight:
         row.update(roll_rad=r, pitch_rad=p, yaw_rad=y)
         self.ages_s.append(age)
         rtt = self.link.stats.rtt_s
-        row.update(state_age_ms=age * 1e3, rtt_ms=(rtt[-1] * 1e3 if rtt else math.nan))
+        row.update(state_age_ms=age * 1e3, rtt_ms=(rtt[-1] * 1e3 if rtt else math.nan),
+                   mode=tel.mode_name())
         if self.log is not None:
             self.log.row(row)
 
@@ -446,15 +518,77 @@ class Flight:
         tel = self.link.telemetry
         if tel is None or self.sm.finished:
             return None
+        closed = getattr(self.link, "closed_reason", None)
         seen = [w for w in (tel.last_heartbeat_wall_s, tel.latest.wall_s if tel.latest else math.nan)
                 if math.isfinite(w)]
         silent_s = self.clock() - max(seen) if seen else 0.0
-        if silent_s <= self.cfg.link_lost_s:
+        if closed:
+            # a closed connection carries nothing more: no reason to wait out link_lost_s
+            why = closed
+        elif silent_s <= self.cfg.link_lost_s:
             return None
+        else:
+            why = f"nothing from the vehicle for {silent_s:.1f} s"
         before = f"{self.fault.message}; " if self.fault is not None else ""
-        return (f"{before}link lost in {self.sm.phase.value}: nothing from the vehicle for {silent_s:.1f} s "
+        return (f"{before}link lost in {self.sm.phase.value}: {why} "
                 f"(last seen in {tel.mode_name()}, {'armed' if tel.armed else 'disarmed'}); "
                 "stopped, the autopilot has control")
+
+    def _note_log_lost(self) -> None:
+        """Once the flight log has stopped (disk full, file too large, directory gone), the flight
+        cannot succeed: the result names the log, whatever the flight did besides."""
+        if self.log is None or self.log.error is None:
+            return
+        if self._log_lost is None:
+            self._log_lost = self.log.error
+        if self.error is not None and self._log_lost not in self.error:
+            self.error = f"{self.error}; {self._log_lost}"
+        elif self.error is None and self.sm.finished:
+            self.error = self._log_lost
+
+    def _check_log(self) -> bool:
+        """End the flight when its log is lost: land if airborne, stop if not armed yet.
+
+        Returns
+        -------
+        bool
+            True when the loss was acted on in this tick.
+        """
+        if self.log is None or self.log.error is None or self._log_lost is not None:
+            return False
+        self._log_lost = self.log.error
+        tel = self.link.telemetry
+        if self.sm.flying or (self.sm.phase == Phase.ARMING and tel.armed):
+            self._land(f"{self._log_lost}: landing")
+            return True
+        if self.sm.phase in (Phase.WAIT_READY, Phase.STREAMING, Phase.OFFBOARD, Phase.ARMING):
+            self.streaming = False
+            self._fail(f"{self._log_lost}; the vehicle was not armed")
+            return True
+        return False  # already holding or landing: that goes on, the result names the log
+
+    def _check_crash(self) -> bool:
+        """Feed the crash monitor what the vehicle reports (after the mission started); on a
+        crash stop streaming, cut the motors and end the flight as crashed."""
+        tel = self.link.telemetry
+        if self.step is None or self.sm.finished or tel.latest is None:
+            return False
+        n = tel.statustexts_received
+        new = list(tel.statustext)[-(n - self._texts_seen):] if n > self._texts_seen else []
+        self._texts_seen = n
+        st = tel.latest.state
+        # a disarm while our controller flies is a crash; in the autopilot's landing it is the end
+        crash = self.crash_monitor.update(st.t_s, tilt_of(st.q_wxyz), float(st.pos_enu_m[2] - self.origin[2]),
+                                          tel.armed, new, flying=self.sm.flying)
+        if crash is None:
+            return False
+        self.crash = crash
+        self.streaming = False
+        if tel.armed:
+            self.link.arm(False, force=True)  # down on the ground: the motors must stop
+        _log.warning("crash in %s (%s): %s", self.sm.phase.value, crash.source, crash.message)
+        self._fail(crash.message)
+        return True
 
     def _supervise(self) -> None:
         tel = self.link.telemetry
@@ -462,6 +596,8 @@ class Flight:
         if lost is not None:
             self.streaming = False
             self._fail(lost)
+            return
+        if self._check_log() or self._check_crash():
             return
         if self._hold_stop_requested and self.sm.phase not in (Phase.FAILED, Phase.DONE):
             if self.fault is None or self.fault.kind != "interrupt":
@@ -546,7 +682,7 @@ class Flight:
                 self._go(Event.ESTIMATE_VALID, "estimate valid")
             elif self._elapsed() > self.cfg.ready_timeout_s:
                 self._fail(f"the vehicle did not report a valid estimate within {self.cfg.ready_timeout_s:g} s"
-                           f"{self._last_text()}")
+                           f"{self._last_text()}{self._link_hint()}")
         elif ph == Phase.STREAMING:
             if self._vehicle_elapsed() >= self.cfg.stream_before_offboard_s:
                 self.cmd = self.link.set_mode(d.offboard)
@@ -555,8 +691,7 @@ class Flight:
             c = self.cmd
             if c.done and not c.accepted:
                 self.streaming = False
-                self._fail(f"the vehicle refused {d.offboard.name} ({c.describe()}){self._last_text()}; "
-                           "not armed")
+                self._fail(f"{self._command_failed(d.offboard.name, c)}; not armed")
                 return
             if c.accepted and not self._hb_at_ack:
                 self._hb_at_ack = tel.heartbeats
@@ -566,12 +701,14 @@ class Flight:
             elif self._elapsed() > self.cfg.offboard_timeout_s:
                 self.streaming = False
                 self._fail(f"{d.offboard.name} not confirmed within {self.cfg.offboard_timeout_s:g} s "
-                           f"({c.describe()}, mode {tel.mode_name()}){self._last_text()}; not armed")
+                           f"({c.describe()}, mode {tel.mode_name()}){self._last_text()}"
+                           f"{self._link_hint()}; not armed")
         elif ph == Phase.ARMING:
             c = self.cmd
             if c.done and not c.accepted:
                 self.streaming = False
-                self._fail(f"arming refused ({c.describe()}){self._last_text()}")
+                self._fail(self._command_failed("ARM", c) if c.result == RESULT_TIMEOUT
+                           else f"arming refused ({c.describe()}){self._last_text()}")
                 return
             if tel.armed and tel.latest is not None:
                 self._start_mission()
@@ -590,7 +727,10 @@ class Flight:
         self.traj = self.plan.make_trajectory(yaw)
         self.step = self.plan.make_step()
         self.t_track0 = st.t_s
-        self._liftoff = LiftoffDetector() if self.plan.step.liftoff is not None else None
+        gate = self.plan.step.liftoff
+        self._liftoff = gate.detector(self.plan.thrust.g_m_s2) if gate is not None else None
+        self._thrust_frac_sent = 0.0
+        self._touchdown = TouchdownDetector()
         lifted = self._lifted_off()
         self.step.reset(st, self._reference_at_start(), lifted_off=lifted)
         ref, idx, kind, _ = self._reference(st.t_s, lifted)
@@ -612,6 +752,8 @@ class Flight:
                 self._fail(f"{self.fault.message}; landed and disarmed")
             elif self._signum is not None:
                 self._fail(f"interrupted by {signal.Signals(self._signum).name}: landed and disarmed")
+            elif self._log_lost is not None:
+                self._fail(f"{self._log_lost}; landed and disarmed")
             else:
                 self._go(Event.DISARMED, "disarmed")
             return
@@ -675,6 +817,20 @@ class Flight:
         return (f"{self.sm.phase.value:<10} mode {tel.mode_name():<12} armed {int(tel.armed)}  t {t:6.1f} s  "
                 f"err {err:5.3f} m  state {st_hz:5.1f} Hz  age {age:5.1f} ms  x{tel.clock.speed:.1f}")
 
+    def _ground_section(self) -> dict:
+        """The first and last seconds: when the loop decided lift-off and touchdown (vehicle
+        seconds after arming) and the largest tilt it commanded before lift-off."""
+        t0 = self.t_track0
+
+        def since(t: float) -> float | None:
+            return float(t - t0) if math.isfinite(t) and math.isfinite(t0) else None
+
+        return {"liftoff_after_arming_s": since(self.t_liftoff_s),
+                "liftoff_reason": self._liftoff.reason if self._liftoff is not None else None,
+                "max_tilt_before_liftoff_deg": (math.degrees(self._ground_tilt_rad)
+                                                if math.isfinite(t0) else None),
+                "touchdown_after_arming_s": since(self.t_touchdown_s)}
+
     def summary(self) -> dict:
         """Flight summary: result, phases, tracking metrics and link statistics."""
         tel = self.link.telemetry
@@ -683,8 +839,10 @@ class Flight:
                 **self.rec.link_section(tel, self.link.stats, wall - self.sm.history[0].t_wall_s),
                 "saturated_ticks": self.step.saturated_ticks if self.step is not None else 0}
         out = {
-            "ok": self.error is None and self._signum is None,
-            "result": ("interrupted" if self._signum is not None else "ok" if self.error is None else "failed"),
+            "ok": self.error is None and self._signum is None and self.crash is None,
+            "result": ("interrupted" if self._signum is not None else "crashed" if self.crash is not None
+                       else "ok" if self.error is None else "failed"),
+            "crash": vars(self.crash) if self.crash is not None else None,
             "interrupted_by": signal.Signals(self._signum).name if self._signum is not None else None,
             "error": self.error,
             "mission": self.plan.name,
@@ -692,6 +850,7 @@ class Flight:
             "fault": vars(self.fault) if self.fault else None,
             "phases": [vars(h) for h in self.sm.history],
             **self.rec.measurements(self.plan.thrust.hover_thrust),
+            "ground": self._ground_section(),
             "link": link,
         }
         return out

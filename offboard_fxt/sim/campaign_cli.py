@@ -7,9 +7,19 @@ import shlex
 import sys
 import time
 
+from offboard_fxt.cliargs import SEED_MAX, Number, seed
 from offboard_fxt.errors import UserError
+from offboard_fxt.sim.campaign.spec import CAMPAIGN_FIELDS, RUNS_MAX
 
 DEFAULT_CONTROLLERS = "fxt,ft,smc,pid,geometric"
+
+WORKERS_MAX = 64
+"""Largest number of local worker processes (each holds a run of up to 135 MB)."""
+
+
+def _opt(name: str, integer: bool = False) -> Number:
+    """The argparse type of a campaign setting: its :data:`CAMPAIGN_FIELDS` bounds."""
+    return Number.of(CAMPAIGN_FIELDS[name], integer=integer)
 
 
 def register(subparsers) -> None:
@@ -27,22 +37,27 @@ def register(subparsers) -> None:
                    help=f"comma-separated controllers (default {DEFAULT_CONTROLLERS}; "
                         "also fxt-singular, smc-tanh, ft-tanh, geometric-obs)")
     p.add_argument("--case", default="2", choices=["none", "1", "2"], help="disturbance case (default 2)")
-    p.add_argument("--runs", type=int, default=20, help="runs per controller (default 20)")
-    p.add_argument("--ic-spread", type=int, default=0, metavar="M",
-                   help="M initial-error magnitudes log-spaced over 0.01..100 m (random directions); "
-                        "reports settling time against initial error")
-    p.add_argument("--ic-error", type=float, default=0.5, metavar="M",
-                   help="half-width of the uniform random initial error per axis [m] (default 0.5)")
-    p.add_argument("--latency-ms", type=float, default=0.0, metavar="L",
-                   help="age of the state the controller sees [ms] (default 0)")
-    p.add_argument("--duration", type=float, default=20.0, metavar="S", help="seconds per run (default 20)")
-    p.add_argument("--seed", type=int, default=1, help="seed of run 0; run i uses seed+i (default 1)")
-    p.add_argument("--control-rate", type=float, default=250.0, metavar="HZ",
-                   help="position-loop rate [Hz] (default 250)")
-    p.add_argument("--thrust-max", type=float, default=None, metavar="N",
+    p.add_argument("--runs", type=Number(1, RUNS_MAX, integer=True), default=20,
+                   help=f"runs per controller, 1..{RUNS_MAX} (default 20)")
+    p.add_argument("--ic-spread", type=_opt("ic_spread", integer=True), default=0, metavar="M",
+                   help="M (0-100) initial-error magnitudes log-spaced over 0.01..100 m (random "
+                        "directions); reports settling time against initial error")
+    p.add_argument("--ic-error", type=_opt("ic_error_m"), default=0.5, metavar="M",
+                   help="half-width of the uniform random initial error per axis [m] (0-100, "
+                        "default 0.5)")
+    p.add_argument("--latency-ms", type=_opt("latency_ms"), default=0.0, metavar="L",
+                   help="age of the state the controller sees [ms] (0-1000, default 0)")
+    p.add_argument("--duration", type=_opt("duration_s"), default=20.0, metavar="S",
+                   help="seconds per run (0.01-300, default 20)")
+    p.add_argument("--seed", type=seed, default=1,
+                   help="seed of run 0; run i uses seed+i (0..2**32-1, default 1)")
+    p.add_argument("--control-rate", type=_opt("control_rate_hz"), default=250.0, metavar="HZ",
+                   help="position-loop rate [Hz] (1-1000, default 250)")
+    p.add_argument("--thrust-max", type=_opt("thrust_max_n"), default=None, metavar="N",
                    help="thrust ceiling of the shared guards [N] (default: unlimited, as the paper)")
-    p.add_argument("--workers", type=int, default=None, metavar="W",
-                   help="local worker processes (default: all cores; 1 = in this process)")
+    p.add_argument("--workers", type=Number(1, WORKERS_MAX, integer=True), default=None,
+                   metavar="W", help=f"local worker processes, 1..{WORKERS_MAX} (default: all "
+                                     "cores; 1 = in this process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a Dask distributed scheduler (e.g. tcp://host:8786)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -50,9 +65,9 @@ def register(subparsers) -> None:
     p.set_defaults(func=main)
 
 
-def main(args: argparse.Namespace) -> int:
-    """Run the campaign with a progress bar, then print the summary table."""
-    from rich.console import Console
+def progress_bar(console, label: str):
+    """The progress bar of a run of many tasks (``campaign``, ``study``): count, the last
+    result (task field ``last``), elapsed and remaining time."""
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -61,6 +76,16 @@ def main(args: argparse.Namespace) -> int:
         TimeElapsedColumn,
         TimeRemainingColumn,
     )
+
+    return Progress(TextColumn(f"[bold]{label}"), BarColumn(), MofNCompleteColumn(),
+                    TextColumn("{task.fields[last]}"), TimeElapsedColumn(), TimeRemainingColumn(),
+                    console=console, transient=False)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the campaign with a progress bar, then print the summary table."""
+    from rich.console import Console
+    from rich.markup import escape
 
     from offboard_fxt.sim.campaign import (
         CampaignSpec,
@@ -71,10 +96,9 @@ def main(args: argparse.Namespace) -> int:
         make_tasks,
     )
 
-    if args.workers is not None and args.workers < 1:
-        raise UserError("--workers: must be at least 1")
-    if args.runs < 1:
-        raise UserError("--runs: must be at least 1")
+    if args.seed + args.runs - 1 > SEED_MAX:
+        raise UserError(f"--seed {args.seed} with --runs {args.runs}: the last run's seed would "
+                        f"pass {SEED_MAX}")
     controllers = check_controllers(args.controllers.split(","))
     spec = CampaignSpec(
         case=args.case,
@@ -88,7 +112,9 @@ def main(args: argparse.Namespace) -> int:
     )
     from pathlib import Path
 
-    store = RunStore(Path(args.out))
+    from offboard_fxt.outputs import check_output_dir
+
+    store = RunStore(check_output_dir(args.out))
     store.check_spec(spec)
     tasks = make_tasks(controllers, args.runs, spec)
     done0 = sum(store.done(t) for t in tasks)
@@ -98,19 +124,10 @@ def main(args: argparse.Namespace) -> int:
     console.print(
         f"campaign: {len(tasks)} runs ({len(controllers)} controllers x {args.runs} seeds"
         + (f" x {args.ic_spread} magnitudes" if args.ic_spread else "")
-        + f"), {done0} already done in {args.out}, on {where}"
+        + f"), {done0} already done in {escape(args.out)}, on {escape(where)}"
     )
     t0 = time.perf_counter()
-    with Progress(
-        TextColumn("[bold]campaign"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[last]}"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=console,
-        transient=False,
-    ) as progress:
+    with progress_bar(console, "campaign") as progress:
         bar = progress.add_task("runs", total=len(tasks), completed=done0, last="")
 
         def on_done(task, row):
@@ -129,7 +146,8 @@ def main(args: argparse.Namespace) -> int:
     console.print(
         f"{n_new} runs simulated in {wall:.1f} s"
         + (f" ({n_new / wall:.2f} runs/s)" if n_new and wall > 0 else "")
-        + f"; outputs in {args.out}: " + ", ".join(Path(p).name for p in result.files.values())
+        + f"; outputs in {escape(args.out)}: "
+        + ", ".join(escape(Path(p).name) for p in result.files.values())
     )
     return 0
 

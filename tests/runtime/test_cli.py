@@ -25,7 +25,7 @@ def _run(*args, timeout=120):
         (["fly", "quic://1.2.3.4:5", "--mission", str(MISSIONS / "hop.yaml")], "unknown scheme"),
         (["fly", "udpin://127.0.0.1:14999", "--mission", "no/such/file.yaml"], "no/such/file.yaml"),
         (["fly", "udpin://127.0.0.1:14999", "--mission", str(MISSIONS / "hop.yaml"), "--rate", "5"],
-         "--rate: setpoint_rate_hz: 5.0 is out of range, expected 10 <= value [Hz]"),
+         "argument --rate: expected a number 10 <= value <= 250 [Hz], found '5'"),
         (["fly", "udpin://127.0.0.1:14999"], "the following arguments are required: --mission"),
         (["demo", "--loss", "1.5"], "probability"),
     ],
@@ -81,11 +81,11 @@ def test_demo_flies_lands_prints_the_table_and_writes_figures_headless(tmp_path)
     ],
 )
 def test_demo_shows_the_plants_own_error_at_once(tmp_path, args, plant_says):
-    """GIVEN a demo option the bundled plant refuses (it exits at once with a clear message)
-    WHEN the demo starts it
-    THEN the demo shows the plant's own message and exits 2 within a few seconds, instead of
-    waiting 15 s for a heartbeat and blaming the link (``no autopilot heartbeat``).
-    (The plant needs about 0.6 s to import and parse its arguments; 10 s covers a loaded machine.)
+    """GIVEN a demo option the bundled plant refuses
+    WHEN the demo starts
+    THEN the demo shows the plant's own message (its own parser, run before the plant is
+    started) in one line and exits 2 within a few seconds, instead of waiting 15 s for a
+    heartbeat and blaming the link (``no autopilot heartbeat``); no run folder is left.
     """
     import time
 
@@ -93,8 +93,9 @@ def test_demo_shows_the_plants_own_error_at_once(tmp_path, args, plant_says):
     r = _run("demo", *args, "--out", str(tmp_path / "demo"), timeout=60)
     took_s = time.monotonic() - t0
     assert r.returncode == 2, r.stderr
-    assert plant_says in r.stderr and "sitl-plant exited at start (code 2)" in r.stderr, r.stderr
+    assert plant_says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "heartbeat" not in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "demo").exists()
     assert took_s < 10.0, f"{took_s:.1f} s"
 
 
@@ -102,13 +103,14 @@ def test_plant_process_returns_once_the_plant_has_bound_its_port(tmp_path):
     """GIVEN a plant started through PlantProcess on a free UDP port
     THEN when ``start`` returns the plant's socket is already bound (read from /proc/net/udp), so
     the runtime never talks to a plant that is still importing."""
-    from offboard_fxt.runtime.plant_process import PlantProcess, _port_is_bound, free_port
+    from offboard_fxt.ports import port_is_bound
+    from offboard_fxt.runtime.plant_process import PlantProcess, free_port
 
     plant_port, port = free_port(), free_port()
     with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", ["--quiet"], log_file=tmp_path / "p.log") as p:
-        assert _port_is_bound("udp", plant_port) is True
+        assert port_is_bound("udp", plant_port) is True
         assert p.exited_early() is None
-    assert _port_is_bound("udp", plant_port) is False
+    assert port_is_bound("udp", plant_port) is False
 
 
 def test_a_demo_that_flew_nothing_leaves_no_run_folder_and_prints_no_paths(tmp_path):

@@ -11,9 +11,9 @@ import pytest
 import yaml
 
 from offboard_fxt.control.tuning import flight_gains
+from offboard_fxt.flights.mission import fly_in_process
 from offboard_fxt.mission.loader import load_mission, parse_mission_text
 from offboard_fxt.runtime.activity import hold_activity
-from offboard_fxt.runtime.inprocess import fly_in_process
 from offboard_fxt.runtime.plan import plan_from_mission
 
 HOLDS = Path(__file__).parent / "missions" / "holds.yaml"

@@ -21,7 +21,7 @@ its own draws. What :class:`Fleet` does not keep: the autopilot's STATUSTEXTs
 Supported: attitude setpoints (no rate setpoints, no injected attitude law), no arming delay,
 no parameter change after the fleet is built, PX4's land detector and crash reaction without
 climb-rate control (ArduCopter's are refused); the reporting model's white noise, delay and
-ground drift (not its wander and velocity bias, which :class:`Fleet` refuses).
+ground drift (not its wander, velocity bias and inertial error, which :class:`Fleet` refuses).
 """
 
 from __future__ import annotations
@@ -335,8 +335,9 @@ class Fleet:
                 raise ValueError("fleet vehicles must be armed, in attitude mode, past arming, "
                                  "without an injected attitude law")
             est = v.estimator
-            if est is not None and (est._has_wander or est._has_bias):
-                raise ValueError("fleet: the reporting model's wander and velocity bias are not supported")
+            if est is not None and (est._has_wander or est._has_bias or est._inertial is not None):
+                raise ValueError("fleet: the reporting model's wander, velocity bias and inertial "
+                                 "error are not supported")
             if v.autopilot != "px4" or v.climb_rate_control:
                 raise ValueError(f"fleet: only PX4's land detector and crash reaction without climb-rate "
                                  f"control are batched (got autopilot {v.autopilot!r}, climb-rate control "

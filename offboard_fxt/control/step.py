@@ -96,6 +96,14 @@ class LiftOffGate:
         of the controller's command (None = send the controller's command).
     ramp_from, ramp_to : float
         Ramp start and end in hover thrusts.
+    ramp_knee : float
+        Hover thrusts above which the ramp slows to ``ramp_slow`` of its rate. Below the knee
+        the vehicle cannot leave the ground (the lift-off decision's gate is 0.9 hover); above
+        it the slower rise halves the excess thrust the vehicle has when it leaves (the
+        decision comes 0.1-0.2 s after the true lift-off on PX4 SIH), and so the climb rate
+        the loop inherits.
+    ramp_slow : float
+        Rate above the knee as a fraction of the rate below (1 = one straight ramp).
     thrust_lag_s : float
         The motors' time constant [s], through which the lift-off decision sees the thrust.
     criteria : LiftoffCriteria
@@ -113,6 +121,8 @@ class LiftOffGate:
     thrust_ramp_s: float | None = None
     ramp_from: float = 0.5
     ramp_to: float = 1.3
+    ramp_knee: float = 0.9
+    ramp_slow: float = 0.5
     thrust_lag_s: float = 0.0
     criteria: LiftoffCriteria = dataclasses.field(default_factory=LiftoffCriteria)
     drift_max_m: float = 0.3
@@ -121,12 +131,24 @@ class LiftOffGate:
         """A fresh lift-off decision for one flight (fed by the runtime on telemetry)."""
         return LiftoffDetector(self.thrust_lag_s, g_m_s2, self.criteria)
 
+    def __post_init__(self) -> None:
+        if not 0.0 < self.ramp_slow <= 1.0:
+            raise ValueError(f"LiftOffGate.ramp_slow must be in (0, 1], got {self.ramp_slow!r}")
+        if not self.ramp_from <= self.ramp_knee <= self.ramp_to:
+            raise ValueError(f"LiftOffGate.ramp_knee must be within ramp_from..ramp_to "
+                             f"({self.ramp_from!r}..{self.ramp_to!r}), got {self.ramp_knee!r}")
+
     def ramp_thrust_n(self, hover_n: float, since_s: float) -> float:
-        """Ground thrust before lift-off: from ``ramp_from`` to ``ramp_to`` hover thrusts over
-        ``thrust_ramp_s`` [N] (a thrust that moves the vehicle whatever its true hover, as PX4's
-        MPC_TKO_RAMP_T does)."""
-        f = min(1.0, max(0.0, since_s / self.thrust_ramp_s))
-        return hover_n * (self.ramp_from + (self.ramp_to - self.ramp_from) * f)
+        """Ground thrust before lift-off [N]: from ``ramp_from`` hover thrusts at the rate that
+        would reach ``ramp_to`` in ``thrust_ramp_s``, ``ramp_slow`` of that rate above
+        ``ramp_knee``, held at ``ramp_to`` (a thrust that moves the vehicle whatever its true
+        hover, as PX4's smooth take-off does)."""
+        rate = (self.ramp_to - self.ramp_from) / self.thrust_ramp_s
+        u = self.ramp_from + rate * max(0.0, since_s)
+        if u > self.ramp_knee:
+            t_knee = (self.ramp_knee - self.ramp_from) / rate
+            u = self.ramp_knee + self.ramp_slow * rate * (since_s - t_knee)
+        return hover_n * min(self.ramp_to, u)
 
 
 @dataclass(frozen=True)
@@ -340,6 +362,7 @@ class ControlStep:
         self._ground_thrust_n = math.nan
         self._engaged = True
         self._anchor: np.ndarray | None = None
+        self._ground_offset: np.ndarray | None = None
         self.saturated_ticks = 0
         self.ticks = 0
 
@@ -575,6 +598,7 @@ class ControlStep:
         self._ground_thrust_n = math.nan
         self._engaged = self._lifted
         self._anchor = None
+        self._ground_offset = None
         if self._lifted:
             self._start_blend(state, ref)
         self._gate_adaptation()
@@ -664,6 +688,7 @@ class ControlStep:
             if note is not None:
                 note(thrust_gnd)
             self._ground_thrust_n = thrust_gnd
+            self._ground_offset = self._ground_offset_now(state, ref)
         # one sum per field: finite only if every term is (cheaper than np.isfinite per field)
         valid = bool(cmd.valid) and math.isfinite(
             cmd.thrust_n + float(cmd.q_wxyz.sum()) + float(cmd.accel_cmd_enu_m_s2.sum())
@@ -716,10 +741,19 @@ class ControlStep:
 
     @property
     def reference_offset_enu_m(self) -> np.ndarray:
-        """Horizontal shift of the caller's reference [m]: the estimate's drift on the ground
-        before lift-off (zeros otherwise). The tracking error of the mission is against the
-        shifted reference."""
-        return self._anchor if self._anchor is not None else _ZERO3
+        """Shift of the caller's reference [m] against which the mission's error is reported.
+
+        From lift-off: the estimate's horizontal drift on the ground, latched then (z 0).
+        Before lift-off: the reference the loop would engage on if the vehicle lifted off now
+        (the horizontal drift so far and the estimate's height against the held reference), so
+        the error reported on the ground is not the estimator's wander while the vehicle stands
+        (the ground phase is judged by its tilt and lift-off time). Zeros without a lift-off
+        gate or beyond ``drift_max_m``."""
+        if self._anchor is not None:
+            return self._anchor
+        if not self._lifted and self._ground_offset is not None:
+            return self._ground_offset
+        return _ZERO3
 
     @property
     def blend(self) -> BlendOffset | None:
@@ -732,8 +766,9 @@ class ControlStep:
         ground ramp's thrust applied, and nothing stored on the ground (estimate, adaptation,
         filters) carries over."""
         thrust = self._ground_thrust_n
-        drift = np.array([state.pos_enu_m[0] - ref.pos_enu_m[0], state.pos_enu_m[1] - ref.pos_enu_m[1], 0.0])
-        if math.isfinite(thrust) and float(np.hypot(drift[0], drift[1])) <= self.config.liftoff.drift_max_m:
+        drift = self._ground_drift(state, ref)
+        self._ground_offset = None
+        if math.isfinite(thrust) and drift is not None:
             # the ground held the vehicle where it stood: what the estimate moved horizontally
             # meanwhile is its drift, and the mission is flown from where the vehicle lifts off
             self._anchor = drift
@@ -745,6 +780,27 @@ class ControlStep:
             self.controller.reset(state, ref)
         self._ground_thrust_n = math.nan
         self._start_blend(state, ref)
+
+    def _ground_drift(self, state: VehicleState, ref: Reference) -> np.ndarray | None:
+        """The estimate's horizontal move from the held reference while the ground holds the
+        vehicle [m] (ENU, z 0), or None beyond ``drift_max_m`` (then it is not taken for drift)."""
+        drift = np.array([state.pos_enu_m[0] - ref.pos_enu_m[0], state.pos_enu_m[1] - ref.pos_enu_m[1], 0.0])
+        if float(np.hypot(drift[0], drift[1])) <= self.config.liftoff.drift_max_m:
+            return drift
+        return None
+
+    def _ground_offset_now(self, state: VehicleState, ref: Reference) -> np.ndarray | None:
+        """Before lift-off, the reference the loop would engage on, as a shift of the held one
+        [m]: the horizontal drift (:meth:`_ground_drift`) and the estimate's height against the
+        held reference (at lift-off the mission clock starts where the take-off reaches that
+        height, ``Trajectory.time_at_rise``), each within ``drift_max_m``."""
+        drift = self._ground_drift(state, ref)
+        if drift is None:
+            return None
+        dz = float(state.pos_enu_m[2] - ref.pos_enu_m[2])
+        cap = self.config.liftoff.drift_max_m
+        drift[2] = min(cap, max(-cap, dz))
+        return drift
 
     def _start_blend(self, state: VehicleState, ref: Reference) -> None:
         blend = self.config.startup

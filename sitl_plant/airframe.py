@@ -232,7 +232,7 @@ SIH_WHITE_NOISE = ReportingModel(
     delay_s=0.014, rate_hz=250.0, vel_noise_std_m_s=(0.021, 0.021, 0.021),
     pos_noise_std_m=(0.002, 0.002, 0.003), att_noise_std_rad=(0.002, 0.002, 0.004),
     ground_vel_drift_std_m_s=(0.105, 0.105, 0.090), ground_vel_drift_tau_s=4.0, ground_pos_tau_s=2.7,
-    ground_drift_release_tau_s=0.6,
+    ground_drift_release_tau_s=(4.8, 4.8, 0.64),
 )
 """PX4 SIH's estimate as white noise with the same 1 s fit figures (0.021 m/s, 2-3 mm) and
 ``sih_quadx.yaml``'s ground drift, without the inertial error's spectrum, wander or bias: the

@@ -16,15 +16,19 @@ Two tables, each row a loop configuration, measured the same way:
              of the shipped helix with the case-1 disturbance (the robustness bench's ``main``
              case), means over ``--seeds``.
 
-Configurations: ``lag-only`` (the gain rule before it took the estimate's noise: alpha 0.55,
-fused velocity, feed-forward lead), single changes to it (``raw``, ``filtered``, ``fused 1 s``,
-``no lead``), ``rule`` (``gains: auto`` today: the pole and velocity path from the vehicle's
-noise, :func:`offboard_fxt.control.tuning.flight_gains`) and single changes to that.
+Configurations: ``lag-only`` (``gains: auto`` without an activity budget, the default: alpha
+0.55, fused velocity, feed-forward lead), single changes to it (``raw``, ``filtered``, ``fused
+1 s``, ``no lead``), ``rule`` (``loop.tilt_activity_max_deg: 3``: the pole and velocity path from
+the vehicle's noise, :func:`offboard_fxt.control.tuning.flight_gains`) and single changes to
+that. ``--grid`` flies instead every combination of velocity path (raw, filtered, fused),
+feed-forward lead (on, off), prediction (on, off) and pole factor (:data:`GRID_ALPHAS`) with
+the lag-only gains at that pole (``--only`` picks rows by name).
 
 Usage::
 
     python scripts/bench_hold.py --markdown runs/bench_hold.md --out runs/bench_hold.json
     python scripts/bench_hold.py --tables plant --airframes sih_quadx --seeds 1
+    python scripts/bench_hold.py --tables plant --grid --airframes sih_quadx --seeds 1,2,3
 """
 
 from __future__ import annotations
@@ -77,6 +81,7 @@ class Config:
     rule: bool                       # gains from the noise-aware rule (else the lag-only one)
     loop: tuple = ()                 # (key, value) overrides of the loop section
     velocity_from_rule: bool = True  # the rule's velocity path (with ``rule``)
+    alpha: float | None = None       # pole factor of the lag-only rule (None: its ALPHA)
 
 
 CONFIGS = (
@@ -101,13 +106,14 @@ def vehicle_of(name: str) -> tuple[str, dict]:
     return af.plant, vehicle_section(af)
 
 
-def _gains(vehicle, rule: bool):
-    from offboard_fxt.control.tuning import DEFAULT_ATTITUDE_TAU_S, flight_gains
+def _gains(vehicle, rule: bool, alpha: float | None = None):
+    from offboard_fxt.control.tuning import ALPHA, DEFAULT_ATTITUDE_TAU_S, flight_gains
 
     att = vehicle.attitude_tau_s if vehicle.attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
     return flight_gains(vehicle.thrust_lag_s, att, velocity_noise_m_s=vehicle.velocity_noise_m_s or 0.0,
                         position_noise_m=vehicle.position_noise_m or 0.0, g_m_s2=vehicle.g_m_s2,
-                        tilt_activity_max_deg=3.0 if rule else None)
+                        alpha=ALPHA if alpha is None else alpha,
+                        tilt_activity_max_deg=TARGET_HOLD_STD_DEG if rule else None)
 
 
 def mission_yaml(base: dict, vehicle: dict, cfg: Config, source: str) -> tuple[str, dict]:
@@ -119,7 +125,7 @@ def mission_yaml(base: dict, vehicle: dict, cfg: Config, source: str) -> tuple[s
     d["loop"] = dict(LOOP_BASE)
     d["controller"], d["observer"] = {"name": "fxt", "gains": "auto"}, "auto"
     v = parse_mission_text(yaml.safe_dump(d, sort_keys=False), source).vehicle
-    fg = _gains(v, cfg.rule)
+    fg = _gains(v, cfg.rule, cfg.alpha)
     d["controller"] = {"name": "fxt", "gains": dataclasses.asdict(fg.gains)}
     d["observer"] = dataclasses.asdict(fg.observer)
     if cfg.rule and cfg.velocity_from_rule:
@@ -154,6 +160,25 @@ def plant_job(job: dict) -> dict:
             "wall_s": time.monotonic() - t0}
 
 
+GRID_ALPHAS = (0.55, 0.45, 0.35)
+GRID_VELOCITY = ("raw", "filtered", "fused")
+
+
+def grid_configs() -> tuple[Config, ...]:
+    """The ``--grid`` rows: velocity path x feed-forward lead x prediction x pole factor, gains
+    from the lag-only rule at that pole factor (``velocity: auto`` is ``fused`` or ``raw`` by the
+    vehicle's noise: the same rows)."""
+    out = []
+    for a in GRID_ALPHAS:
+        for vel in GRID_VELOCITY:
+            for lead in (True, False):
+                for pred in (True, False):
+                    name = f"a{a:g} {vel}{'' if lead else ' nolead'}{'' if pred else ' nopred'}"
+                    out.append(Config(name, False, (("velocity", vel), ("feedforward_lead", lead),
+                                                    ("predict", pred)), alpha=a))
+    return tuple(out)
+
+
 FEW_CONFIGS = ("lag-only", "lag-only, raw", "lag-only, no lead", "rule", "rule, raw")
 """The rows flown on the other SIH-like members (``--all-configs``: every row everywhere)."""
 RULE_ONLY = ("lag-only", "rule")
@@ -167,15 +192,15 @@ def configs_for(name: str, every: bool) -> tuple[Config, ...]:
     return tuple(c for c in CONFIGS if c.name in keep)
 
 
-def plant_table(airframes, seeds, jobs: int, every: bool = False) -> list[dict]:
+def plant_table(airframes, seeds, jobs: int, every: bool = False, configs=None) -> list[dict]:
     """The configurations on each airframe: hold activity (hold mission, calm) and RMSE (helix,
-    case 1), means over the seeds."""
+    case 1), means over the seeds (``configs``: these rows on every airframe)."""
     helix = yaml.safe_load(HELIX.read_text())
     work = []
     rows = []
     for name in airframes:
         plant, veh = vehicle_of(name)
-        for cfg in configs_for(name, every):
+        for cfg in configs_for(name, every) if configs is None else configs:
             hy, placed = mission_yaml(HOLD_MISSION, veh, cfg, str(ROOT / "missions" / "holds.yaml"))
             xy, _ = mission_yaml(helix, veh, cfg, str(HELIX))
             row = {"airframe": name, "config": cfg.name, **placed, "hold": [], "helix": []}
@@ -217,7 +242,7 @@ def paper_row(cfg: Config, noise: tuple[float, float], seed: int, rate_hz: float
     # 1 s fit figures are the noise itself to within 4 %
     x500 = read_vehicle_file(bundled_vehicle("x500"))
     fg = flight_gains(x500["thrust_lag_s"], x500["attitude_tau_s"], velocity_noise_m_s=noise[1],
-                      position_noise_m=noise[0], tilt_activity_max_deg=3.0 if cfg.rule else None)
+                      position_noise_m=noise[0], tilt_activity_max_deg=TARGET_HOLD_STD_DEG if cfg.rule else None)
     loop = {"predict": True, "attitude_tau_s": x500["attitude_tau_s"], "velocity": "fused",
             "feedforward_lead": True}
     if cfg.rule and cfg.velocity_from_rule:
@@ -304,6 +329,9 @@ def main(argv=None) -> int:
     p.add_argument("--rate-hz", type=float, default=30.0, help="paper model: control and noise rate")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--all-configs", action="store_true", help="every row on every airframe")
+    p.add_argument("--grid", action="store_true", help="plant: the velocity x lead x prediction x "
+                   "alpha grid (GRID_ALPHAS) instead of the configurations")
+    p.add_argument("--only", default=None, help="with --grid: comma-separated row names")
     p.add_argument("--out", default=None, help="JSON file")
     p.add_argument("--markdown", default=None, help="markdown file")
     a = p.parse_args(argv)
@@ -313,7 +341,13 @@ def main(argv=None) -> int:
     noise = tuple(float(x) for x in a.noise.split(","))
     t0 = time.monotonic()
     paper = paper_table(noise, seeds, a.rate_hz, a.jobs) if "paper" in tables else []
-    plant = plant_table(a.airframes.split(","), seeds, a.jobs, a.all_configs) if "plant" in tables else []
+    rows = None
+    if a.grid:
+        rows = grid_configs()
+        if a.only:
+            keep = set(a.only.split(","))
+            rows = tuple(c for c in rows if c.name in keep)
+    plant = plant_table(a.airframes.split(","), seeds, a.jobs, a.all_configs, rows) if "plant" in tables else []
     text = markdown(paper, plant, noise)
     print(text)
     for r in plant:

@@ -49,9 +49,15 @@ velocity estimate's noise figure ``sigma_v`` as a 1 s local fit measures it)
 which depends on ``alpha = omega tau_eff`` and not on ``omega`` alone: a faster loop sees a
 ``1/f`` noise proportionally weaker at its own frequencies, and what grows with ``alpha`` is the
 peaking of the loop through the inner lag (its phase margin falls from 44 deg at alpha 0.3 to
-28 deg at 0.55). :func:`flight_gains` places ``alpha = min(ALPHA, alpha_noise)``, the largest
-value whose predicted tilt std stays within :data:`TILT_ACTIVITY_MAX_DEG` (PX4's own position
-controller on PX4 SIH: 3.1 deg), but not below :data:`ALPHA_MIN`.
+28 deg at 0.55). Given an activity budget (``tilt_activity_max_deg``, the loop section's field
+of that name; PX4's own position controller on PX4 SIH: :data:`TILT_ACTIVITY_MAX_DEG`),
+:func:`flight_gains` places ``alpha = min(ALPHA, alpha_noise)``, the largest value whose
+predicted tilt std stays within it, but not below :data:`ALPHA_MIN`. Without one (the default)
+the pole stays at ``ALPHA``: on PX4 SIH's estimate no loop configuration measured brings the
+hold activity to 3 deg without tracking worse (alpha 0.55 -> 0.35 with the fused velocity and
+the feed-forward lead: 5.2 -> 3.3 deg roll for +17 % RMSE after take-off; the raw or filtered
+velocity and no lead each trade more tracking for the same activity; docs/results.md), so the
+budget is the user's choice of that trade, not a default.
 
 The velocity path: ``fused`` replaces the velocity's slow part by the position's rate (it removes
 the estimator's velocity bias, 0.1 m/s on PX4 SIH); above ``1 / (2 pi tau)`` the position's noise
@@ -94,8 +100,9 @@ activity (measured on sih_quadx, helix with the case-1 disturbance: RMSE +12 % f
 and as much again from 0.35 to 0.28, for 5.2 -> 3.3 -> 2.9 deg)."""
 
 TILT_ACTIVITY_MAX_DEG = 3.0
-"""Tilt-command std in holds the rule allows [deg]: PX4's own position controller on PX4 SIH
-(3.1 deg roll in the held-out flight's holds)."""
+"""Tilt-command std in holds of PX4's own position controller on PX4 SIH [deg] (3.1 deg roll in
+the held-out flight's holds): the activity budget the documentation and the bench quote for
+``loop.tilt_activity_max_deg`` (the rule applies a budget only when the loop states one)."""
 
 ACTIVITY_BASE = 25.3
 """``ACTIVITY_BASE`` of the hold-activity law [deg per m/s] (module docstring)."""
@@ -292,7 +299,7 @@ class FlightGains:
 def flight_gains(thrust_lag_s: float, attitude_tau_s: float | None = None, *,
                  delay_s: float = 0.0, predicted: bool = False, velocity_noise_m_s: float = 0.0,
                  position_noise_m: float = 0.0, g_m_s2: float = 9.81, alpha: float = ALPHA,
-                 tilt_activity_max_deg: float | None = TILT_ACTIVITY_MAX_DEG) -> FlightGains:
+                 tilt_activity_max_deg: float | None = None) -> FlightGains:
     """FxT position gains, observer settings and velocity path for a vehicle (the rule of this
     module).
 
@@ -319,7 +326,9 @@ def flight_gains(thrust_lag_s: float, attitude_tau_s: float | None = None, *,
     alpha : float
         Largest pole placement factor ``omega tau_eff`` (default :data:`ALPHA`).
     tilt_activity_max_deg : float or None
-        Hold tilt-command std the noise may cause [deg] (None: the pole ignores the noise).
+        Hold tilt-command std the noise may cause [deg] (the loop section's
+        ``tilt_activity_max_deg``; None, the default: the pole ignores the noise and stays at
+        ``alpha``; :data:`TILT_ACTIVITY_MAX_DEG` is PX4's own activity).
 
     Returns
     -------
@@ -330,10 +339,12 @@ def flight_gains(thrust_lag_s: float, attitude_tau_s: float | None = None, *,
     Examples
     --------
     >>> fg = flight_gains(0.05, 0.19, velocity_noise_m_s=0.02, position_noise_m=0.003)
-    >>> round(fg.alpha, 3), round(fg.omega_rad_s, 2), fg.observer.eps_o
-    (0.308, 1.28, 0.05)
-    >>> round(flight_gains(0.05, 0.19, velocity_noise_m_s=0.02).omega_rad_s, 2)
-    2.29
+    >>> round(fg.alpha, 3), round(fg.omega_rad_s, 2), fg.observer.eps_o, round(fg.activity_deg, 1)
+    (0.55, 2.29, 0.05, 4.9)
+    >>> fg = flight_gains(0.05, 0.19, velocity_noise_m_s=0.02, position_noise_m=0.003,
+    ...                   tilt_activity_max_deg=3.0)
+    >>> round(fg.alpha, 3), round(fg.omega_rad_s, 2)
+    (0.308, 1.28)
     """
     if not (0 < alpha <= ALPHA_MAX):
         raise ValueError(f"alpha must be in (0, {ALPHA_MAX:g}], got {alpha!r}")

@@ -127,6 +127,13 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
     _num("takeoff_ramp_s", "s", 2.0,
          "Time of the ground thrust ramp from idle to 1.3 x hover.", exclusive_minimum=0.0,
          maximum=30.0),
+    _num("tilt_activity_max_deg", "deg", None,
+         "Hold tilt-command std the estimate's noise may cause (gains: auto): the rule lowers "
+         "the outer pole until its prediction for the vehicle's velocity_noise_m_s and "
+         "position_noise_m stays within it, not below alpha 0.25 "
+         "(offboard_fxt.control.tuning.flight_gains). Unset: the pole where the lags put it. "
+         "PX4 SIH: 3 deg costs 40 % more tracking RMSE.",
+         exclusive_minimum=0.0, maximum=45.0),
 )
 """The ``loop:`` section of vehicle and mission files, and ``for_vehicle(loop=...)``."""
 
@@ -188,6 +195,9 @@ class LoopConfig:
     velocity_auto : bool
         ``velocity: auto``: :meth:`with_vehicle_noise` puts the gain rule's velocity path into
         ``options`` (until then it holds ``fused``).
+    tilt_activity_max_deg : float or None
+        Hold tilt-command std the auto gains keep the estimate's noise within [deg] (None:
+        the pole where the lags put it).
     """
 
     options: LoopOptions = field(default_factory=LoopOptions)
@@ -196,6 +206,7 @@ class LoopConfig:
     takeoff_gate: bool = False
     takeoff_ramp_s: float = 2.0
     velocity_auto: bool = False
+    tilt_activity_max_deg: float | None = None
 
     def with_vehicle_noise(self, velocity_noise_m_s: float | None, position_noise_m: float | None,
                            keep_fuse_tau: bool = False) -> LoopConfig:
@@ -276,7 +287,7 @@ def loop_from_values(vals: Mapping[str, Any]) -> LoopConfig:
     return LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
                       setpoint_delay_s=vals["setpoint_delay_s"],
                       takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"],
-                      velocity_auto=auto)
+                      velocity_auto=auto, tilt_activity_max_deg=vals["tilt_activity_max_deg"])
 
 
 def loop_config(section: Mapping[str, Any] | str | LoopConfig | None) -> LoopConfig:
@@ -332,7 +343,8 @@ def derived_gains(thrust_lag_s: float, attitude_tau_s: float | None,
     g_m_s2 : float
         Gravity [m/s^2].
     loop : LoopConfig
-        The loop (its ``predict`` compensates ``delay_s``).
+        The loop (its ``predict`` compensates ``delay_s``; its ``tilt_activity_max_deg`` is
+        the rule's activity budget).
     delay_s : float
         The loop delay (module docstring) [s].
     position_noise_m : float or None
@@ -347,5 +359,6 @@ def derived_gains(thrust_lag_s: float, attitude_tau_s: float | None,
     att = attitude_tau_s if attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
     return flight_gains(thrust_lag_s, att, delay_s=delay_s, predicted=loop.options.predict,
                         velocity_noise_m_s=velocity_noise_m_s or 0.0,
-                        position_noise_m=position_noise_m or 0.0, g_m_s2=g_m_s2)
+                        position_noise_m=position_noise_m or 0.0, g_m_s2=g_m_s2,
+                        tilt_activity_max_deg=loop.tilt_activity_max_deg)
 

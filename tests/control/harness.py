@@ -369,7 +369,7 @@ def plan_for(mission_path: str, frame, *, hover_thrust: float | None = None, gai
 
         loop = dict(loop)
         top = {k: loop.pop(k) for k in ("thrust_lag", "setpoint_delay_s", "takeoff_gate",
-                                         "takeoff_ramp_s") if k in loop}
+                                         "takeoff_ramp_s", "tilt_activity_max_deg") if k in loop}
         if "tilt_rate_max_deg_s" in loop:
             loop["tilt_rate_max_rad_s"] = math.radians(loop.pop("tilt_rate_max_deg_s"))
         m = dataclasses.replace(m, loop=LoopConfig(options=make_loop_options(loop), **top))

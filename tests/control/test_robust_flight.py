@@ -64,17 +64,19 @@ def test_todays_configuration_limit_cycles_on_px4_sih_quadx():
 def test_the_shipped_robust_configuration_flies_px4_sih_quadx_without_the_cycle():
     """GIVEN the same vehicle WHEN the shipped loop flies it (gains from flight_gains, observer
     safeguards, thrust lag, prediction, lift-off gate, fused velocity, disturbance lead) THEN
-    under 1 % of ticks saturate, the thrust std during tracking is under 5 % of hover and no
+    under 1 % of ticks saturate, the thrust std during tracking is under 6 % of hover and no
     thrust peak above 1 Hz stands 10 dB over its neighbourhood."""
     m = _fly(airframe("sih_quadx"), _robust(airframe("sih_quadx"), 0.175))
     assert m["sat_frac"] < 0.01
-    assert m["thrust_std_frac"] < 0.05
+    # the thrust's std against the plant's PX4 SIH estimate (EKF2's inertial error: SIH's
+    # accelerometer noise integrated, which the vertical loop follows), seeds 1-3: 4.8-5.0 % of
+    # hover; the same loop on the real PX4 SIH: 4.0-5.7 % per tracking segment
+    # (px4-v1.16-sih_heldout_auto_fxt); the cycling configuration above: 60 %
+    assert m["thrust_std_frac"] < 0.06
     assert m["thrust_peak_db"] < 10.0
-    # measured 47-50 mm over seeds 1-3 against the plant's PX4 SIH estimate (whose inertial
-    # error moves like the vehicle at ~1 Hz); the pole the noise allows (alpha 0.29 for the
-    # plant's 0.022 m/s and 2.4 mm) follows it less stiffly than the lag-only 0.55 (33-36 mm,
-    # with hold activity 5 deg against 3): 65 mm is the worst seed + 30 % for other noise draws
-    assert m["rmse_tracking_m"] < 0.065
+    # measured 34-38 mm over seeds 1-3 (the pole where the lags put it, alpha 0.55: no activity
+    # budget is stated); 50 mm is the worst seed + 30 % for other noise draws
+    assert m["rmse_tracking_m"] < 0.05
 
 
 def test_arducopter_take_off_overshoot_comes_from_the_arming_delay_and_the_gate_removes_it():

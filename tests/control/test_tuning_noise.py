@@ -21,13 +21,19 @@ def test_the_rules_limits_are_the_stated_values():
     assert (T.ACTIVITY_BASE, T.ACTIVITY_SLOPE) == (25.3, 353.0)
 
 
-def test_without_noise_the_pole_is_where_the_lags_put_it():
-    # GIVEN a vehicle whose estimate has no noise (or the noise rule off) WHEN the rule places
-    # the pole THEN it is ALPHA / tau_eff, exactly as before the rule took the noise
-    for noise, cap in ((0.0, T.TILT_ACTIVITY_MAX_DEG), (0.03, None)):
-        fg = flight_gains(0.05, 0.175, velocity_noise_m_s=noise, tilt_activity_max_deg=cap)
+def test_without_noise_or_without_a_budget_the_pole_is_where_the_lags_put_it():
+    # GIVEN a vehicle whose estimate has no noise, or noise and no activity budget (the default)
+    # WHEN the rule places the pole THEN it is ALPHA / tau_eff, exactly as before the rule took
+    # the noise (the predicted activity is still reported)
+    for noise, pos, cap in ((0.0, 0.0, T.TILT_ACTIVITY_MAX_DEG), (0.03, 0.0, None), (0.023, 0.0031, None)):
+        fg = flight_gains(0.05, 0.175, velocity_noise_m_s=noise, position_noise_m=pos,
+                          tilt_activity_max_deg=cap)
         assert fg.alpha == T.ALPHA and fg.omega_rad_s == pytest.approx(0.55 / 0.225, rel=1e-12)
     assert math.isinf(flight_gains(0.05, 0.175).alpha_noise)
+    sih = flight_gains(0.05, 0.175, velocity_noise_m_s=0.023, position_noise_m=0.0031)
+    assert sih == flight_gains(0.05, 0.175, velocity_noise_m_s=0.023, position_noise_m=0.0031,
+                               tilt_activity_max_deg=None)
+    assert sih.activity_deg == pytest.approx(hold_activity_deg(T.ALPHA, sih.velocity.noise_m_s))
 
 
 def test_a_velocity_noise_its_position_does_not_share_leaves_the_pole():
@@ -35,7 +41,7 @@ def test_a_velocity_noise_its_position_does_not_share_leaves_the_pole():
     # like the vehicle; the bundled x500 file) THEN the pole stays at ALPHA; GIVEN the position
     # noise an inertial estimator's random walk leaves (0.078 s x the velocity figure) THEN the
     # whole velocity noise counts
-    assert flight_gains(0.019, 0.16, velocity_noise_m_s=0.02).alpha == T.ALPHA
+    assert flight_gains(0.019, 0.16, velocity_noise_m_s=0.02, tilt_activity_max_deg=3.0).alpha == T.ALPHA
     assert T.RANDOM_WALK_RATIO_S == 0.078
     half = velocity_path(0.02, 0.5 * 0.078 * 0.02)
     assert half.noise_m_s == pytest.approx(math.hypot(0.01, 0.5 * 0.078 * 0.02 / 0.3), rel=1e-12)
@@ -45,9 +51,10 @@ def test_a_velocity_noise_its_position_does_not_share_leaves_the_pole():
 
 def test_px4_sih_noise_holds_the_pole_at_the_activity_budget():
     # GIVEN the bundled sih_quadx vehicle's figures (0.023 m/s, 0.0031 m: EKF2 against SIH's
-    # truth) WHEN the rule places the pole THEN the velocity is fused (0.0031 <= 0.3 * 0.023),
+    # truth) and a 3 deg budget WHEN the rule places the pole THEN the velocity is fused (0.0031 <= 0.3 * 0.023),
     # its effective noise sqrt(0.023^2 + (0.0031 / 0.3)^2) and alpha the budget's solution
-    fg = flight_gains(0.05, 0.175, velocity_noise_m_s=0.023, position_noise_m=0.0031)
+    fg = flight_gains(0.05, 0.175, velocity_noise_m_s=0.023, position_noise_m=0.0031,
+                      tilt_activity_max_deg=T.TILT_ACTIVITY_MAX_DEG)
     eff = math.hypot(0.023, 0.0031 / 0.3)
     assert fg.velocity.velocity == "fused" and fg.velocity.fuse_tau_s == 0.3
     assert fg.velocity.noise_m_s == pytest.approx(eff, rel=1e-12)
@@ -60,7 +67,8 @@ def test_px4_sih_noise_holds_the_pole_at_the_activity_budget():
 def test_a_noise_beyond_the_budget_stops_at_the_lowest_pole_and_says_so():
     # GIVEN about twice PX4 SIH's noise THEN alpha is ALPHA_MIN and the predicted activity
     # exceeds the budget (what mission check reports)
-    fg = flight_gains(0.05, 0.175, velocity_noise_m_s=0.06, position_noise_m=0.006)
+    fg = flight_gains(0.05, 0.175, velocity_noise_m_s=0.06, position_noise_m=0.006,
+                      tilt_activity_max_deg=3.0)
     assert fg.alpha == T.ALPHA_MIN and fg.activity_deg > 3.0
     assert fg.activity_deg == pytest.approx(hold_activity_deg(T.ALPHA_MIN, fg.velocity.noise_m_s))
 

@@ -13,6 +13,7 @@ import textwrap
 import pytest
 
 from offboard_fxt.control.config import LoopOptions, ObserverParams
+from offboard_fxt.control.vehicle import LOOP_FIELDS
 from offboard_fxt.errors import ConfigError
 from offboard_fxt.mission import parse_mission_text
 from offboard_fxt.runtime.plan import plan_from_mission
@@ -122,14 +123,40 @@ def test_velocity_auto_takes_the_rules_path_for_the_vehicles_noise():
         _parse("vehicle: {mass_kg: 1.0, hover_thrust: 0.5}\nloop: {velocity: smooth}\n")
 
 
-def test_gains_auto_hold_the_pole_at_the_hold_activity_budget_and_check_says_so():
-    """GIVEN the bundled sih_quadx vehicle with gains: auto WHEN loaded THEN the derived gains
-    record the noise figures, the pole factor the noise allows (0.265) and the predicted hold
-    activity (3 deg), and mission check prints them."""
+def test_gains_auto_keep_the_lag_pole_and_report_the_activity_the_noise_predicts():
+    """GIVEN the bundled sih_quadx vehicle with gains: auto and no activity budget WHEN loaded
+    THEN the pole stays where the lags put it (alpha 0.55: the budget is opt-in), the derived
+    gains record the noise figures and the hold activity they predict there (5.5 deg:
+    0.0252 m/s effective x (25.3 + 353 x 0.55)), and mission check prints them."""
     m = _parse("vehicle: {airframe: sih_quadx}\ncontroller: {name: fxt, gains: auto}\nobserver: auto\n")
     d = m.controller.derived
     assert (d.velocity_noise_m_s, d.position_noise_m) == (0.023, 0.0031)
+    assert m.loop.tilt_activity_max_deg is None
+    assert d.alpha == 0.55 and d.omega_rad_s == pytest.approx(0.55 / 0.225)
+    assert d.activity_deg == pytest.approx(math.hypot(0.023, 0.0031 / 0.3) * (25.3 + 353 * 0.55))
+    text = d.describe()
+    assert "alpha 0.550" in text and "hold tilt activity 5.5 deg" in text and "fused" in text
+
+
+def test_an_activity_budget_lowers_the_pole_to_it_and_check_says_so():
+    """GIVEN the same vehicle with loop.tilt_activity_max_deg 3 WHEN loaded THEN the pole factor
+    is the one the noise allows for 3 deg (0.265) and check prints it."""
+    m = _parse("vehicle: {airframe: sih_quadx}\ncontroller: {name: fxt, gains: auto}\nobserver: auto\n"
+               "loop: {tilt_activity_max_deg: 3.0}\n")
+    d = m.controller.derived
+    assert m.loop.tilt_activity_max_deg == 3.0
     assert d.alpha == pytest.approx(0.2654, abs=1e-4) and d.activity_deg == pytest.approx(3.0)
     assert d.omega_rad_s == pytest.approx(d.alpha / 0.225)
     text = d.describe()
-    assert "alpha 0.265" in text and "hold tilt activity 3.0 deg" in text and "fused" in text
+    assert "alpha 0.265" in text and "hold tilt activity 3.0 deg" in text
+
+
+def test_the_activity_budgets_limits_are_its_stated_values():
+    """GIVEN loop.tilt_activity_max_deg at its limits THEN (0, 45] deg is accepted and each
+    bad value is one error naming the field."""
+    spec = next(s for s in LOOP_FIELDS if s.name == "tilt_activity_max_deg")
+    assert (spec.default, spec.exclusive_minimum, spec.maximum) == (None, 0.0, 45.0)
+    assert _parse("loop: {tilt_activity_max_deg: 45.0}\n").loop.tilt_activity_max_deg == 45.0
+    for bad in ("0.0", "-1.0", "45.1", ".nan", "yes"):
+        with pytest.raises(ConfigError, match="loop.tilt_activity_max_deg"):
+            _parse(f"loop: {{tilt_activity_max_deg: {bad}}}\n")

@@ -284,11 +284,11 @@ def test_imported_plan_names_its_vehicle_flies_the_robust_loop_and_derives_its_g
     s = mission_from_text(PLAN, text, vehicle="sih_quadx")
     assert (s.vehicle.mass_kg, s.vehicle.hover_thrust, s.vehicle.thrust_lag_s) == (1.0, 0.4905, 0.05)
     assert s.loop.takeoff_gate and s.loop.options.predict
-    # the pole the vehicle's estimate noise allows (hold activity within 3 deg): alpha 0.265
+    # the pole where the vehicle's lags put it (no activity budget stated): alpha 0.55
     alpha = s.controller.derived.alpha
     omega = alpha / (0.175 + 0.05)
     assert math.isclose(s.controller.derived.omega_rad_s, omega, rel_tol=1e-12)
-    assert round(alpha, 4) == 0.2654 and round(omega, 4) == 1.1795
+    assert alpha == 0.55 and round(omega, 4) == 2.4444
     assert math.isclose(s.controller.gains.k2, omega / 2, rel_tol=1e-12)
     assert (s.observer.eps_o, s.observer.sigma_dead_m_s) == (0.0575, 0.046)  # 2.5 and 2 x 0.023 m/s
 

@@ -1,16 +1,15 @@
-"""Steady flight on PX4 SIH's quadx (in process, its fitted estimate): the shipped gain rule keeps
-the attitude activity in holds within PX4's own, the lag-only rule does not, and what it costs in
-tracking is bounded."""
+"""Steady flight on PX4 SIH's quadx (in process, its fitted estimate): with a 3 deg activity
+budget the gain rule keeps the attitude activity in holds within PX4's own, without one (the
+default, the pole where the lags put it) it does not, and what the budget costs in tracking is
+bounded."""
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import pytest
 import yaml
 
-from offboard_fxt.control.tuning import flight_gains
 from offboard_fxt.flights.mission import fly_in_process
 from offboard_fxt.mission.loader import load_mission, parse_mission_text
 from offboard_fxt.runtime.activity import hold_activity
@@ -19,15 +18,10 @@ from offboard_fxt.runtime.plan import plan_from_mission
 HOLDS = Path(__file__).parent / "missions" / "holds.yaml"
 
 
-def _lag_only(mission):
-    """The same mission with the pole where the lags alone put it (alpha 0.55): the gains of the
-    rule before it took the estimate's noise."""
-    v = mission.vehicle
-    fg = flight_gains(v.thrust_lag_s, v.attitude_tau_s, velocity_noise_m_s=v.velocity_noise_m_s,
-                      position_noise_m=v.position_noise_m, tilt_activity_max_deg=None)
+def _no_budget():
+    """The same mission without ``loop.tilt_activity_max_deg``: the default gains (alpha 0.55)."""
     doc = yaml.safe_load(HOLDS.read_text())
-    doc["controller"] = {"name": "fxt", "gains": dataclasses.asdict(fg.gains)}
-    doc["observer"] = dataclasses.asdict(fg.observer)
+    del doc["loop"]["tilt_activity_max_deg"]
     return parse_mission_text(yaml.safe_dump(doc), str(HOLDS))
 
 
@@ -39,13 +33,15 @@ def _fly(mission) -> tuple:
 @pytest.fixture(scope="module")
 def flights():
     shipped = load_mission(str(HOLDS))
-    return shipped, _fly(shipped), _fly(_lag_only(shipped))
+    plain = _no_budget()
+    assert plain.controller.derived.alpha == 0.55
+    return shipped, _fly(shipped), _fly(plain)
 
 
-def test_the_shipped_rule_holds_sih_quadx_within_px4s_own_attitude_activity(flights):
-    # GIVEN the bundled sih_quadx vehicle (EKF2's measured noise, gains: auto, velocity: auto)
-    # and two 20 s holds, calm air, the plant's PX4 SIH estimate (on which the lag-only loop
-    # measures as on the real PX4 SIH: roll ~5 deg)
+def test_a_3deg_activity_budget_holds_sih_quadx_within_px4s_own_attitude_activity(flights):
+    # GIVEN the bundled sih_quadx vehicle (EKF2's measured noise, gains: auto, velocity: auto),
+    # loop.tilt_activity_max_deg 3 and two 20 s holds, calm air, the plant's PX4 SIH estimate
+    # (on which the lag-only loop measures as on the real PX4 SIH: roll ~5 deg)
     shipped, (act, _), (lag, _) = flights
     d = shipped.controller.derived
     assert shipped.loop.options.velocity == "fused" and 0.26 < d.alpha < 0.27
@@ -55,15 +51,16 @@ def test_the_shipped_rule_holds_sih_quadx_within_px4s_own_attitude_activity(flig
     # measured 2.72-2.83 deg over seeds 1-4, so the bound is the target itself, not widened
     assert act.n_holds == 2 and act.duration_s > 38.0
     assert act.roll_std_deg <= 3.0 and act.pitch_std_deg <= 3.0, act
-    # ... and the same flight with the lag-only pole is as busy as the real one: above 4.5 deg
-    # (measured 4.91-5.32 over seeds 1-4; PX4 SIH 5.0), so the test fails on that loop
+    # ... and the same flight without the budget (the lag-only pole, the default) is as busy as
+    # the real one: above 4.5 deg (measured 4.91-5.32 over seeds 1-4; PX4 SIH 5.0), so the test
+    # fails on that loop
     assert lag.roll_std_deg > 4.5, lag
 
 
 def test_the_gentler_holds_cost_a_bounded_part_of_the_tracking(flights):
     # GIVEN the same two flights WHEN the RMSE after take-off (against the estimate, landing
-    # included) is compared THEN the gentle pole tracks within 35 % of the lag-only one and
-    # within 6 cm: measured 45-48 mm against 35-37 mm over seeds 1-4 (ratio 1.27-1.32; the
+    # included) is compared THEN the budget's gentle pole tracks within 35 % of the lag-only
+    # one and within 6 cm: measured 45-48 mm against 35-37 mm over seeds 1-4 (ratio 1.27-1.32; the
     # loop follows its estimate's wander less stiffly), the price of the activity target
     _, (_, rmse), (_, rmse_lag) = flights
     assert rmse <= 1.35 * rmse_lag, (rmse, rmse_lag)

@@ -11,8 +11,10 @@
 #     position 0.0031 m (0.0025, 0.0029); the reported velocity alone measured the same way in
 #     a smooth real flight: 0.021-0.022 m/s
 # gains: offboard_fxt.control.tuning.flight_gains from these numbers (`offboard-fxt mission check`):
-#   the noise holds the outer pole at alpha 0.27 (hold tilt activity 3 deg predicted, against
-#   5 deg at the lag-only 0.55); the velocity path the rule gives is fused, bias time 0.3 s.
+#   the outer pole at alpha 0.55 (hold tilt activity 5.5 deg predicted for this noise; PX4's own
+#   controller: 3.1); the velocity path the rule gives is fused, bias time 0.3 s. A loop line
+#   `tilt_activity_max_deg: 3.0` lowers the pole to alpha 0.27 for 3 deg, at about 40 % more
+#   tracking RMSE (docs/results.md, steady flight).
 vehicle:
   mass_kg: 1.0
   g_m_s2: 9.81

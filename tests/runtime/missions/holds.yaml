@@ -1,10 +1,12 @@
 # Steady flight: take off to 2 m, hold 20 s, a 2 m goto, hold 20 s, land, on PX4 SIH's quadx with
-# the bundled vehicle file's gains, observer and loop (the hold-activity tests).
+# the bundled vehicle file's gains, observer and loop and a 3 deg hold activity budget (PX4's own
+# controller's activity there; the hold-activity tests).
 name: holds
 vehicle: {airframe: sih_quadx, max_tilt_deg: 35.0}
 controller: {name: fxt, gains: auto}
 observer: auto
-loop: {thrust_lag: true, predict: true, takeoff_gate: true, velocity: auto, feedforward_lead: true}
+loop: {thrust_lag: true, predict: true, takeoff_gate: true, velocity: auto, feedforward_lead: true,
+       tilt_activity_max_deg: 3.0}
 frame: {convention: enu, yaw: keep}
 safety:
   geofence: {type: cylinder, centre_m: [0.0, 0.0], radius_m: 5.0, min_z_m: -0.5, max_z_m: 6.0}

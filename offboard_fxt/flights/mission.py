@@ -87,7 +87,10 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         ``saturated``, ``khat`` (N, 3), ``lifted_off``, ``vel_enu_m_s`` (N, 3, the velocity the
         controller saw), ``true_on_ground`` (the plant's truth: a foot touches the ground),
         ``true_height_m`` (the plant's true height above the arming point), ``dhat`` (N, 3, the
-        observer's estimate [m/s^2]); ``t_liftoff_s`` (vehicle time of the lift-off decision,
+        observer's estimate [m/s^2]), ``pos_enu_m`` (N, 3, the reported position since arming),
+        ``true_pos_enu_m`` (N, 3, the plant's true position since arming), ``true_err_enu_m`` (N,
+        3, the true vehicle against the reference: ``err_enu_m`` less the estimate's error since
+        arming); ``t_liftoff_s`` (vehicle time of the lift-off decision,
         NaN without a gate), ``t_touchdown_s`` (the touchdown decision, NaN if none) and
         ``tilt_after_touchdown_deg`` (the plant's true tilt in the 2 s after it, at idle).
 
@@ -107,6 +110,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     sup = Supervisor(plan.safety)
     st0 = veh.reported
     truth_z0 = -float(veh.state.pos_ned_m[2])
+    truth0_enu = frames.ned_to_enu(veh.state.pos_ned_m)
+    est0_enu = frames.ned_to_enu(st0.pos_ned_m)
     origin = frames.ned_to_enu(st0.pos_ned_m) + np.asarray(reference_offset_enu_m, dtype=float)
     q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
     traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
@@ -115,7 +120,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     dt = 1.0 / state_rate_hz
     ts, es, kinds = [], [], []
     log: dict[str, list] = {k: [] for k in ("err", "thrust", "roll", "pitch", "tilt", "sat", "khat", "lifted",
-                                            "vel", "ground", "truth_z", "dhat")}
+                                            "vel", "ground", "truth_z", "dhat", "pos", "truth_pos")}
     lag = max(0, int(round(delay_s * state_rate_hz)))
     queue: list = []
     imu_rng = np.random.default_rng([int(seed), 0x1A1])
@@ -197,7 +202,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
                          ("khat", out.diagnostics.khat), ("lifted", lifted),
                          ("vel", state.vel_enu_m_s), ("ground", s.on_ground),
                          ("truth_z", -float(veh.state.pos_ned_m[2]) - truth_z0),
-                         ("dhat", out.diagnostics.dhat)):
+                         ("dhat", out.diagnostics.dhat), ("pos", state.pos_enu_m - est0_enu),
+                         ("truth_pos", frames.ned_to_enu(veh.state.pos_ned_m) - truth0_enu)):
             log[key].append(val)
         veh.step(dt)
     t = np.asarray(ts)
@@ -208,6 +214,11 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     mask[(idx[-1] + 1 if idx.size else 0):] = True
     out = tracking_metrics(t, e, mask, plan.runtime.settle_band_m)
     err3 = np.asarray(log["err"], dtype=float).reshape(-1, 3)
+    pos3 = np.asarray(log["pos"], dtype=float).reshape(-1, 3)
+    truth3 = np.asarray(log["truth_pos"], dtype=float).reshape(-1, 3)
+    # the truth's error: the same reference, with the estimate's error since arming taken out
+    # (the mission is placed at the arming point, where the estimate's offset is the anchor)
+    true_err3 = err3 - (pos3 - truth3)
     out.update(
         takeoff=takeoff_metrics(t, e, err3[:, 2], k), saturated_ticks=step.saturated_ticks,
         observer_z_clip_ticks=z_clip,
@@ -220,6 +231,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         true_height_m=np.asarray(log["truth_z"], dtype=float), t_liftoff_s=float(t_lift),
         dhat=np.asarray(log["dhat"], dtype=float).reshape(-1, 3),
         t_touchdown_s=float(t_td), tilt_after_touchdown_deg=post_tilt,
+        pos_enu_m=pos3, true_pos_enu_m=truth3, true_err_enu_m=true_err3,
         result="crashed" if crash is not None else "ok", crash=crash,
     )
     if crash is not None:

@@ -94,6 +94,13 @@ estimate:
   # error out within about a second (0.16 -> 0 m in 1.2 s, 0.10 -> 0 m in 0.6 s) but kept the
   # horizontal one for seconds [tko]: release fitted over the 3 s after the true lift-off
   # (least squares, pooled): horizontal 4.8 s, vertical 0.64 s.
+  # The ground drift stands for EKF2 on the ground: there the wander, the velocity bias and the
+  # inertial error above hold their values (they run again off the ground). The estimate's move
+  # against the truth from arming to the true lift-off, the helix's take-off in process (seeds
+  # 1-5, calm air and case 1): horizontal 0.02-0.19 m, vertical 0.01-0.07 m (largest on the
+  # ground 0.03-0.19 / 0.02-0.12); the real take-offs [tko]: 0.09-0.17 / 0.01-0.10 (0.10-0.18 /
+  # 0.04-0.16). With the wander and bias running on the ground: up to 0.27 m horizontally, and
+  # the take-off's peak error 0.49 m (the loop engaged beyond the lift-off gate's 0.3 m cap).
   ground_vel_drift_std_m_s: [0.105, 0.105, 0.090]
   ground_vel_drift_tau_s: 4.0
   ground_pos_tau_s: 2.7

@@ -359,15 +359,48 @@ def test_sih_estimate_drifts_on_the_ground_as_ekf2_did_in_the_real_takeoffs():
     # that range (the spread of 40 draws, not one flight, is what the fit is about)
     assert 0.044 <= med_dz <= 0.163, med_dz
     assert 0.095 <= med_vz <= 0.177, med_vz
-    # ... and without the ground drift (the in-flight terms only) the same 40 flights read a
-    # climb rate below any of the real take-offs' (the fitted term is what reproduces it) and
-    # less height change than with it; the height does move without it (the estimate's wander:
-    # EKF2 moved 0.04-0.13 m in the second before arming too, motors stopped)
+    # ... and without the ground drift (the in-flight terms only, held on the ground) the same
+    # 40 flights read less than any of the real take-offs: the fitted term is what reproduces them
     from dataclasses import replace
     quiet = replace(load_airframe("sih_quadx").estimate, ground_vel_drift_std_m_s=(0.0, 0.0, 0.0))
     res_q = np.array([_ground_drift(seed, 2.2, estimate=quiet) for seed in range(1, 41)])
     q_dz, q_vz = np.median(res_q, axis=0)
-    assert q_vz < 0.095 and q_dz < med_dz, (q_dz, q_vz, med_dz)
+    assert q_dz < 0.044 and q_vz < 0.095, (q_dz, q_vz)
+
+
+def test_sih_estimates_wander_bias_and_inertial_error_hold_on_the_ground_and_run_in_flight():
+    # GIVEN sih_quadx's estimate without its ground drift (so only the in-flight terms remain:
+    # wander 0.25 m / 10 s, velocity bias 0.03 m/s, inertial error, white noise), armed on the
+    # ground with the rotors at 0.3 hover for 3 s (longer than any real ground phase, 1.3-2.9 s)
+    from dataclasses import replace
+    quiet = replace(load_airframe("sih_quadx").estimate, ground_vel_drift_std_m_s=(0.0, 0.0, 0.0))
+    for seed in (1, 2, 3):
+        v = SimVehicle("sih_quadx", disturbance="none", seed=seed, estimate=quiet)
+        est = v.estimator
+        v.arm()
+        v.set_attitude_target([1.0, 0.0, 0.0, 0.0], 0.3 * v.airframe.hover_thrust)
+        p0 = v.reported.pos_ned_m.copy()
+        w0, b0 = est._wander.copy(), est._bias.copy()
+        move = 0.0
+        for _ in range(90):
+            v.step(1 / 30)
+            move = max(move, float(np.linalg.norm(v.reported.pos_ned_m - p0)))
+        # THEN the wander and the bias hold their values to the bit, the inertial error stays at
+        # zero, and the estimate stands still but for its white noise (0.4 mm per axis: 1-3 mm
+        # largest move over 20 seeds, 5 mm allowed); wander and bias moved it 8-31 cm in 3 s
+        # when they ran on the ground (a take-off then left from an estimate up to 0.27 m off)
+        assert np.array_equal(est._wander, w0) and np.array_equal(est._bias, b0), seed
+        assert not est._inertial.state.any(), seed
+        assert move < 0.005, (seed, move)
+        # WHEN the same vehicle is placed in the air THEN all three run again
+        v._x[2] = -100.0
+        v._ground = False
+        v._cache = None
+        for _ in range(60):
+            v.step(1 / 30)
+            _ = v.reported
+        assert not np.array_equal(est._wander, w0) and not np.array_equal(est._bias, b0), seed
+        assert est._inertial.state.any(), seed
 
 
 def test_ground_drift_needs_the_vehicle_armed_and_decays_after_lift_off():

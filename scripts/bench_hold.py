@@ -156,6 +156,9 @@ def plant_job(job: dict) -> dict:
     act = hold_activity(rec["t"], rec["seg"], rec["roll_cmd"], rec["pitch_cmd"])
     return {"roll_std_deg": act.roll_std_deg, "pitch_std_deg": act.pitch_std_deg,
             "rmse_m": float(r["metrics"].get("rmse_after_takeoff_m", math.nan)),
+            "rmse_truth_m": float(r["metrics"].get("rmse_truth_after_takeoff_m", math.nan)),
+            "rmse_truth_hp_m": float(r["metrics"].get("rmse_truth_hp_after_takeoff_m", math.nan)),
+            "rmse_hp_m": float(r["metrics"].get("rmse_hp_after_takeoff_m", math.nan)),
             "saturated_ticks": int(np.sum(rec["sat"])), "ended": r["ended"],
             "wall_s": time.monotonic() - t0}
 
@@ -221,6 +224,11 @@ def plant_table(airframes, seeds, jobs: int, every: bool = False, configs=None) 
         row["pitch_std_deg"] = float(np.mean([r["pitch_std_deg"] for r in h]))
         row["rmse_hold_mission_m"] = float(np.mean([r["rmse_m"] for r in h]))
         row["rmse_m"] = float(np.mean([r["rmse_m"] for r in x]))
+        row["rmse_truth_m"] = float(np.mean([r["rmse_truth_m"] for r in x]))
+        row["rmse_truth_hold_mission_m"] = float(np.mean([r["rmse_truth_m"] for r in h]))
+        for key in ("rmse_truth_hp_m", "rmse_hp_m"):
+            row[key] = float(np.mean([r[key] for r in x]))
+            row[key[:-2] + "_hold_mission_m"] = float(np.mean([r[key] for r in h]))
         row["rmse_seeds_m"] = [r["rmse_m"] for r in x]
         row["saturated_ticks"] = int(sum(r["saturated_ticks"] for r in h + x))
     return rows
@@ -308,15 +316,19 @@ def markdown(paper, plant, noise) -> str:
         out.append("")
     if plant:
         out.append("Plant in process (roll / pitch command std in holds, calm; RMSE after take-off, "
-                   "helix with the case-1 disturbance):\n")
+                   "helix with the case-1 disturbance, against the estimate and against the truth):\n")
         out.append("| airframe | configuration | alpha | velocity | hold roll / pitch std | RMSE helix | "
-                   "RMSE hold mission |")
-        out.append("|---|---|---|---|---|---|---|")
+                   "RMSE hold mission | truth RMSE helix | truth RMSE hold mission | "
+                   "> 0.2 Hz: RMSE / truth RMSE helix | > 0.2 Hz: RMSE / truth RMSE hold mission |")
+        out.append("|---|---|---|---|---|---|---|---|---|---|---|")
         for r in plant:
             vel = r["velocity"] + (f" {r['fuse_tau_s']:g} s" if r["velocity"] == "fused" else "")
             out.append(f"| {r['airframe']} | {r['config']} | {r['alpha']:.3f} | {vel} | "
                        f"{r['roll_std_deg']:.2f} / {r['pitch_std_deg']:.2f} deg | {r['rmse_m'] * 1e3:.1f} mm | "
-                       f"{r['rmse_hold_mission_m'] * 1e3:.1f} mm |")
+                       f"{r['rmse_hold_mission_m'] * 1e3:.1f} mm | {r['rmse_truth_m'] * 1e3:.1f} mm | "
+                       f"{r['rmse_truth_hold_mission_m'] * 1e3:.1f} mm | "
+                       f"{r['rmse_hp_m'] * 1e3:.1f} / {r['rmse_truth_hp_m'] * 1e3:.1f} mm | "
+                       f"{r['rmse_hp_hold_mission_m'] * 1e3:.1f} / {r['rmse_truth_hp_hold_mission_m'] * 1e3:.1f} mm |")
     return "\n".join(out) + "\n"
 
 
@@ -331,7 +343,7 @@ def main(argv=None) -> int:
     p.add_argument("--all-configs", action="store_true", help="every row on every airframe")
     p.add_argument("--grid", action="store_true", help="plant: the velocity x lead x prediction x "
                    "alpha grid (GRID_ALPHAS) instead of the configurations")
-    p.add_argument("--only", default=None, help="with --grid: comma-separated row names")
+    p.add_argument("--only", default=None, help="comma-separated row names (of the grid with --grid)")
     p.add_argument("--out", default=None, help="JSON file")
     p.add_argument("--markdown", default=None, help="markdown file")
     a = p.parse_args(argv)
@@ -342,8 +354,8 @@ def main(argv=None) -> int:
     t0 = time.monotonic()
     paper = paper_table(noise, seeds, a.rate_hz, a.jobs) if "paper" in tables else []
     rows = None
-    if a.grid:
-        rows = grid_configs()
+    if a.grid or a.only:
+        rows = grid_configs() if a.grid else CONFIGS
         if a.only:
             keep = set(a.only.split(","))
             rows = tuple(c for c in rows if c.name in keep)

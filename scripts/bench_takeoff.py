@@ -20,7 +20,8 @@ ground). Per flight it prints:
   8 s start-up window [s], target <= 3;
 * ``hold std``: roll / pitch command std in the hold segments, each about its own mean, pooled
   (:func:`offboard_fxt.runtime.activity.hold_activity`) [deg], target <= 3 on sih_quadx;
-* ``RMSE``: tracking RMSE after take-off [m].
+* ``RMSE``: tracking RMSE after take-off [m]; ``truth``: the same for the plant's true position
+  (in process; the estimate's error since arming taken out).
 
     python scripts/bench_takeoff.py                       # the whole family, three starts
     python scripts/bench_takeoff.py --airframes sih_quadx --starts ground --json runs/takeoff.json
@@ -178,6 +179,8 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
         "hold_roll_std_deg": act.roll_std_deg,
         "hold_pitch_std_deg": act.pitch_std_deg,
         "rmse_after_takeoff_m": float(np.sqrt(np.mean(e[post] ** 2))) if post.any() else math.nan,
+        "rmse_truth_after_takeoff_m": (float(np.sqrt(np.mean(np.sum(r["true_err_enu_m"][post] ** 2, axis=1))))
+                                       if post.any() and "true_err_enu_m" in r else math.nan),
     }
 
 
@@ -186,7 +189,7 @@ def _row(m: dict) -> str:
             f"{m['takeoff_overshoot_m']:>9.3f}{m['ceiling_ticks_after_0_2s']:>10d}"
             f"{'yes' if m['observer_at_bound'] else 'no':>10}{m['tilt_first_3s_deg']:>7.1f}"
             f"{m['settle_s']:>8.2f}{m['hold_roll_std_deg']:>7.2f}/{m['hold_pitch_std_deg']:<5.2f}"
-            f"{m['rmse_after_takeoff_m']:>8.4f}" + ("" if m["completed"] else f"  FAILED: {m['error']}"))
+            f"{m['rmse_after_takeoff_m']:>8.4f}{m['rmse_truth_after_takeoff_m']:>8.4f}" + ("" if m["completed"] else f"  FAILED: {m['error']}"))
 
 
 def main(argv=None) -> int:
@@ -216,7 +219,7 @@ def main(argv=None) -> int:
     jobs = [(a, s) for a in afs for s in starts]
     print(f"disturbance: {args.disturbance}")
     print(f"{'airframe':<16}{'start':<7}{'gnd tilt':>9}{'TO peak':>9}{'TO over':>9}{'ceil>0.2s':>10}"
-          f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}")
+          f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}{'truth':>8}")
     results = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         n = len(jobs)

@@ -87,6 +87,8 @@ class FlightRecord:
     err: list = field(default_factory=list)
     pos: list = field(default_factory=list)
     ref: list = field(default_factory=list)
+    ref_offset: list = field(default_factory=list)
+    err_vec: list = field(default_factory=list)
     seg: list = field(default_factory=list)
     thrust_norm: list = field(default_factory=list)
     tilt_cmd: list = field(default_factory=list)
@@ -219,10 +221,12 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
                 setpoints.append((now + imp.setpoint_delay_s, sp.q_wxyz_ned_frd, sp.thrust_norm))
             ref_now = _ref(traj, tt, state.t_s, origin)
             rec.t.append(tt)
-            rec.err.append(float(np.linalg.norm(state.pos_enu_m - ref_now.pos_enu_m
-                                                - step.reference_offset_enu_m)))
+            ev = state.pos_enu_m - ref_now.pos_enu_m - step.reference_offset_enu_m
+            rec.err.append(float(np.linalg.norm(ev)))
+            rec.err_vec.append(np.asarray(ev, dtype=float))
             rec.pos.append(np.asarray(frames.ned_to_enu(veh.state.pos_ned_m)) - truth0)
             rec.ref.append(np.asarray(ref_now.pos_enu_m) - origin)
+            rec.ref_offset.append(np.array(step.reference_offset_enu_m, dtype=float))
             rec.seg.append(traj.segment_at(tt)[1])
             rec.thrust_norm.append(sp.thrust_norm)
             rec.tilt_cmd.append(math.degrees(out.tilt_rad()))
@@ -291,6 +295,23 @@ def _peak_db(x: np.ndarray, fs: float, f_min: float = 1.0) -> tuple[float, float
     return best, fbest
 
 
+HIGH_PASS_HZ = 0.2
+"""Corner of the high-pass of the ``*_hp_*`` figures [Hz] (the wander's energy lies below it:
+10 s correlation; the loops' position bandwidths lie above it)."""
+
+
+def _hp_rms(x: np.ndarray, mask: np.ndarray, dt: float) -> float:
+    """3-D RMS over ``mask`` of ``x`` (N, 3) high-passed at :data:`HIGH_PASS_HZ` (2nd-order
+    Butterworth, forward and backward)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    if mask.sum() < 64:
+        return math.nan
+    sos = butter(2, HIGH_PASS_HZ, btype="highpass", fs=1.0 / dt, output="sos")
+    y = sosfiltfilt(sos, np.asarray(x, dtype=float)[mask], axis=0)
+    return float(np.sqrt(np.mean(np.sum(y ** 2, axis=1))))
+
+
 def metrics(a: dict, dt: float) -> dict:
     """Tracking and smoothness figures of a harness record.
 
@@ -317,6 +338,15 @@ def metrics(a: dict, dt: float) -> dict:
         # against the plant's truth (the estimate can wander from it; the loop cannot know)
         "rmse_truth_tracking_m": (float(np.sqrt(np.mean(np.sum((a["pos"][trk] - a["ref"][trk]) ** 2, axis=1))))
                                   if trk.any() else math.nan),
+        # the true vehicle against the reference it was flying (the lift-off's offset included)
+        # from the end of the take-off, as rmse_after_takeoff_m against the estimate
+        "rmse_truth_after_takeoff_m": (float(np.sqrt(np.mean(np.sum(
+            (a["pos"][after] - a["ref"][after] - a["ref_offset"][after]) ** 2, axis=1))))
+            if after.any() else math.nan),
+        # the same above HIGH_PASS_HZ (zero-phase): what a loop can change, without the
+        # estimate's slow wander, which it follows whatever its gains
+        "rmse_truth_hp_after_takeoff_m": _hp_rms(a["pos"] - a["ref"] - a["ref_offset"], after, dt),
+        "rmse_hp_after_takeoff_m": _hp_rms(a["err_vec"], after, dt),
         "sat_frac": float(np.mean(a["sat"])),
         "khat_max": float(np.max(a["khat"])) if a["khat"].size else math.nan,
         "compute_p99_ms": float(np.percentile(a["compute_s"], 99) * 1e3),

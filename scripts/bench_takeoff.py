@@ -71,14 +71,19 @@ class _Shifted:
         return dataclasses.replace(r, pos_enu_m=np.asarray(r.pos_enu_m) + self._off)
 
 
-def _plan(airframe: str):
+def _plan(airframe: str, loop: tuple = ()):
     import bench_robust as br
+    import yaml
 
     from offboard_fxt.mission.loader import parse_mission_text
     from offboard_fxt.runtime.plan import plan_from_mission
 
     af = br.FAMILY[airframe]
     text = br.mission_text("paper_helix", af, "after")
+    if loop:
+        d = yaml.safe_load(text)
+        d.setdefault("loop", {}).update(dict(loop))
+        text = yaml.safe_dump(d, sort_keys=False)
     return af, plan_from_mission(parse_mission_text(text, str(ROOT / "missions" / "paper_helix.yaml")))
 
 
@@ -124,13 +129,13 @@ def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path, distur
 
 
 def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
-        log_root: str | None = None, disturbance: str = "case1") -> dict:
+        log_root: str | None = None, disturbance: str = "case1", loop: tuple = ()) -> dict:
     """One flight (in process, or over MAVLink against sitl-plant) and its first-seconds
     figures."""
     from offboard_fxt.flights.mission import fly_in_process
     from offboard_fxt.runtime.activity import hold_activity
 
-    af, plan = _plan(airframe)
+    af, plan = _plan(airframe, loop)
     obs = plan.make_step().controller.observer.params
     w0 = time.process_time()
     if mavlink:
@@ -207,7 +212,18 @@ def main(argv=None) -> int:
     ap.add_argument("--disturbance", default="case1", choices=("none", "case1", "case2"),
                     help="the plant's disturbance (case 1: 0.5 m/s^2 sideways, a step when the "
                          "ground lets the vehicle go)")
+    ap.add_argument("--loop", action="append", default=[], metavar="KEY=VALUE",
+                    help="a loop option over the vehicle's (YAML value), e.g. tilt_activity_max_deg=3")
     args = ap.parse_args(argv)
+    import yaml
+
+    loop = []
+    for item in args.loop:
+        key, sep, val = item.partition("=")
+        if not sep or not key:
+            ap.error(f"--loop: expected KEY=VALUE, got {item!r}")
+        loop.append((key, yaml.safe_load(val)))
+    loop = tuple(loop)
     afs = [a for a in args.airframes.split(",") if a]
     starts = [s for s in args.starts.split(",") if s]
     for a in afs:
@@ -217,14 +233,14 @@ def main(argv=None) -> int:
         if s not in STARTS:
             ap.error(f"--starts: unknown start {s!r} (known: {', '.join(STARTS)})")
     jobs = [(a, s) for a in afs for s in starts]
-    print(f"disturbance: {args.disturbance}")
+    print(f"disturbance: {args.disturbance}" + (f", loop: {dict(loop)}" if loop else ""))
     print(f"{'airframe':<16}{'start':<7}{'gnd tilt':>9}{'TO peak':>9}{'TO over':>9}{'ceil>0.2s':>10}"
           f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}{'truth':>8}")
     results = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         n = len(jobs)
         for m in pool.map(fly, *zip(*jobs, strict=True), [args.mavlink] * n, [args.speed] * n,
-                          [args.logs] * n, [args.disturbance] * n):
+                          [args.logs] * n, [args.disturbance] * n, [loop] * n):
             results.append(m)
             print(_row(m), flush=True)
     print("targets: gnd tilt <= 3 deg, TO peak and overshoot <= 0.10 m, 0 ceiling ticks after 0.2 s, "

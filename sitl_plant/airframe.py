@@ -90,8 +90,8 @@ class ReportingModel:
     between. ``n_*`` are white per refresh; ``bias`` is a first-order Gauss-Markov process,
     ``wander`` one smoothed by a first-order low-pass of ``pos_wander_smooth_s``; they are
     independent (so the reported velocity is not the reported position's rate), and hold their
-    values while the vehicle stands on the ground (there the ground drift ``g_p, g_v`` stands for
-    the estimator).
+    values while the vehicle stands armed on the ground (there the ground drift ``g_p, g_v``
+    stands for the estimator).
 
     ``(e_p, e_v)`` is the inertial error in flight: an estimator that integrates its
     accelerometer carries the accelerometer's white noise (``inertial_noise_std_m_s2`` per

@@ -94,8 +94,9 @@ estimate:
   # error out within about a second (0.16 -> 0 m in 1.2 s, 0.10 -> 0 m in 0.6 s) but kept the
   # horizontal one for seconds [tko]: release fitted over the 3 s after the true lift-off
   # (least squares, pooled): horizontal 4.8 s, vertical 0.64 s.
-  # The ground drift stands for EKF2 on the ground: there the wander, the velocity bias and the
-  # inertial error above hold their values (they run again off the ground). The estimate's move
+  # The ground drift stands for EKF2 on the ground: standing armed there, the wander, the
+  # velocity bias and the inertial error above hold their values (they run again off the ground;
+  # the wander and bias also while disarmed: EKF2 moved 2-13 cm in the second before arming). The estimate's move
   # against the truth from arming to the true lift-off, the helix's take-off in process (seeds
   # 1-5, calm air and case 1): horizontal 0.02-0.19 m, vertical 0.01-0.07 m (largest on the
   # ground 0.03-0.19 / 0.02-0.12); the real take-offs [tko]: 0.09-0.17 / 0.01-0.10 (0.10-0.18 /

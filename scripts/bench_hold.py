@@ -14,7 +14,9 @@ Two tables, each row a loop configuration, measured the same way:
              (take-off to 2 m, 15 s hold, 2 m goto, 15 s hold, land; calm air;
              :func:`offboard_fxt.runtime.activity.hold_activity`) and the RMSE after take-off
              of the shipped helix with the case-1 disturbance (the robustness bench's ``main``
-             case), means over ``--seeds``.
+             case), means over ``--seeds``; each RMSE also against the plant's true position
+             (the reference flown; the estimate's wander since arming included) and both above
+             0.2 Hz (what the gains change; the wander lies below).
 
 Configurations: ``lag-only`` (``gains: auto`` without an activity budget, the default: alpha
 0.55, fused velocity, feed-forward lead), single changes to it (``raw``, ``filtered``, ``fused

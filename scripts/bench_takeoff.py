@@ -25,6 +25,7 @@ ground). Per flight it prints:
 
     python scripts/bench_takeoff.py                       # the whole family, three starts
     python scripts/bench_takeoff.py --airframes sih_quadx --starts ground --json runs/takeoff.json
+    python scripts/bench_takeoff.py --loop tilt_activity_max_deg=3    # a loop option over the vehicle's
 """
 
 from __future__ import annotations

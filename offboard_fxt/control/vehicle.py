@@ -127,6 +127,9 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
     _num("takeoff_ramp_s", "s", 2.0,
          "Time of the ground thrust ramp from idle to 1.3 x hover.", exclusive_minimum=0.0,
          maximum=30.0),
+    _num("takeoff_tilt_max_deg", "deg", 3.0,
+         "Past 0.9 hover thrust on the ground, the most the attitude leans against a sideways "
+         "slide before lift-off (0 = level until lift-off).", minimum=0.0, maximum=15.0),
     _num("tilt_activity_max_deg", "deg", None,
          "Hold tilt-command std the estimate's noise may cause (gains: auto): the rule lowers "
          "the outer pole until its prediction for the vehicle's velocity_noise_m_s and "
@@ -141,7 +144,8 @@ CONTROLLER_LOOP_KEYS: tuple[str, ...] = (
     "thrust_lag", "predict", "thrust_rate_max", "tilt_rate_max_deg_s", "velocity",
     "velocity_cutoff_hz", "velocity_fuse_tau_s", "feedforward_lead")
 """Loop fields the controller itself implements (only the sliding-mode laws can); the others
-(``setpoint_delay_s``, ``takeoff_gate``, ``takeoff_ramp_s``) are the control step's."""
+(``setpoint_delay_s``, ``takeoff_gate``, ``takeoff_ramp_s``, ``takeoff_tilt_max_deg``) are
+the control step's."""
 
 RECOMMENDED_LOOP: Mapping[str, Any] = {"thrust_lag": True, "predict": True, "takeoff_gate": True,
                                        "velocity": "fused", "feedforward_lead": True}
@@ -195,6 +199,9 @@ class LoopConfig:
     velocity_auto : bool
         ``velocity: auto``: :meth:`with_vehicle_noise` puts the gain rule's velocity path into
         ``options`` (until then it holds ``fused``).
+    takeoff_tilt_max_deg : float
+        Most tilt against a slide on the ground past the ramp's knee [deg]
+        (:attr:`~offboard_fxt.control.step.LiftOffGate.ground_tilt_max_deg`).
     tilt_activity_max_deg : float or None
         Hold tilt-command std the auto gains keep the estimate's noise within [deg] (None:
         the pole where the lags put it).
@@ -206,6 +213,7 @@ class LoopConfig:
     takeoff_gate: bool = False
     takeoff_ramp_s: float = 2.0
     velocity_auto: bool = False
+    takeoff_tilt_max_deg: float = 3.0
     tilt_activity_max_deg: float | None = None
 
     def with_vehicle_noise(self, velocity_noise_m_s: float | None, position_noise_m: float | None,
@@ -262,7 +270,8 @@ class LoopConfig:
         ``ControlStep.for_vehicle``."""
         from offboard_fxt.control.step import LiftOffGate, StartupBlend, StepConfig
 
-        gate = (LiftOffGate(thrust_ramp_s=self.takeoff_ramp_s, thrust_lag_s=float(thrust_lag_s))
+        gate = (LiftOffGate(thrust_ramp_s=self.takeoff_ramp_s, thrust_lag_s=float(thrust_lag_s),
+                            ground_tilt_max_deg=self.takeoff_tilt_max_deg)
                 if self.takeoff_gate else None)
         # the first seconds: on the ground the gate's ramp, then the reference starts at the
         # state the vehicle lifts off in (or, started in the air, the one it is found in)
@@ -287,6 +296,7 @@ def loop_from_values(vals: Mapping[str, Any]) -> LoopConfig:
     return LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
                       setpoint_delay_s=vals["setpoint_delay_s"],
                       takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"],
+                      takeoff_tilt_max_deg=vals["takeoff_tilt_max_deg"],
                       velocity_auto=auto, tilt_activity_max_deg=vals["tilt_activity_max_deg"])
 
 

@@ -9,8 +9,9 @@ Two tables, each row a loop configuration, measured the same way:
              30 s hold and the RMSE against the truth in the hold and on the paper's spiral
              (after 5 s).
 * ``plant``  the bundled plant in process (the robustness bench's ``--in-process`` harness, the
-             airframe's reporting model: on the SIH-like members PX4 SIH's fitted estimate; the
-             flight ends at touchdown) per airframe of the family: roll / pitch command std in the holds of a hold mission
+             airframe's reporting model: on sih_quadx_ekf2 EKF2's fitted estimate error, on
+             sih_quadx and the generated SIH-like members its white-noise one; the flight ends
+             at touchdown) per airframe (sih_quadx_ekf2 and the family): roll / pitch command std in the holds of a hold mission
              (take-off to 2 m, 15 s hold, 2 m goto, 15 s hold, land; calm air;
              :func:`offboard_fxt.runtime.activity.hold_activity`) and the RMSE after take-off
              of the shipped helix with the case-1 disturbance (the robustness bench's ``main``
@@ -29,8 +30,8 @@ the lag-only gains at that pole (``--only`` picks rows by name).
 Usage::
 
     python scripts/bench_hold.py --markdown runs/bench_hold.md --out runs/bench_hold.json
-    python scripts/bench_hold.py --tables plant --airframes sih_quadx --seeds 1
-    python scripts/bench_hold.py --tables plant --grid --airframes sih_quadx --seeds 1,2,3
+    python scripts/bench_hold.py --tables plant --airframes sih_quadx_ekf2 --seeds 1
+    python scripts/bench_hold.py --tables plant --grid --airframes sih_quadx_ekf2 --seeds 1,2,3
 """
 
 from __future__ import annotations
@@ -51,8 +52,8 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-PLANT_AIRFRAMES = ("sih_quadx", "lag80", "tw1.6", "x500", "arducopter_quad")
-SIH_LIKE = ("sih_quadx", "lag80", "tw1.6")
+PLANT_AIRFRAMES = ("sih_quadx_ekf2", "sih_quadx", "lag80", "tw1.6", "x500", "arducopter_quad")
+SIH_LIKE = ("sih_quadx_ekf2", "sih_quadx", "lag80", "tw1.6")
 TARGET_HOLD_STD_DEG = 3.0
 """The hold activity target on the SIH-like members [deg] (PX4's own controller: 3.1)."""
 
@@ -102,9 +103,9 @@ CONFIGS = (
 # ------------------------------------------------------------------------------------ vehicles
 def vehicle_of(name: str) -> tuple[str, dict]:
     """(plant airframe, mission vehicle section) of a family member, as the robustness bench."""
-    from scripts.bench_robust import FAMILY, vehicle_section
+    from scripts.bench_robust import AIRFRAMES, vehicle_section
 
-    af = FAMILY[name]
+    af = AIRFRAMES[name]
     return af.plant, vehicle_section(af)
 
 
@@ -191,7 +192,7 @@ RULE_ONLY = ("lag-only", "rule")
 
 
 def configs_for(name: str, every: bool) -> tuple[Config, ...]:
-    if every or name == "sih_quadx":
+    if every or name == "sih_quadx_ekf2":
         return CONFIGS
     keep = FEW_CONFIGS if name in SIH_LIKE else RULE_ONLY
     return tuple(c for c in CONFIGS if c.name in keep)

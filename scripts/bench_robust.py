@@ -121,6 +121,15 @@ FAMILY = {
     "tw1.6": Airframe("tw1.6", "family:tw=1.6", "px4", 0.175, "SIH quadx, thrust-to-weight 1.6"),
 }
 
+OTHER_AIRFRAMES = {
+    "sih_quadx_ekf2": Airframe("sih_quadx_ekf2", "sih_quadx_ekf2", "px4", 0.175,
+                               "SIH quadx with EKF2's measured estimate error"),
+}
+"""Bundled airframes outside the family that the take-off and hold benches also fly by name
+(sih_quadx_ekf2 is sih_quadx with another reporting model: the same body, not another member)."""
+AIRFRAMES = {**FAMILY, **OTHER_AIRFRAMES}
+"""Every airframe a bench can fly by name."""
+
 
 VEHICLES_DIR = ROOT / "offboard_fxt" / "examples" / "vehicles"
 """Controller-side vehicle files of the bundled airframes (``NAME.yaml``)."""

@@ -25,6 +25,7 @@ ground). Per flight it prints:
 
     python scripts/bench_takeoff.py                       # the whole family, three starts
     python scripts/bench_takeoff.py --airframes sih_quadx --starts ground --json runs/takeoff.json
+    python scripts/bench_takeoff.py --airframes sih_quadx_ekf2   # sih_quadx with EKF2's estimate error
     python scripts/bench_takeoff.py --loop tilt_activity_max_deg=3    # a loop option over the vehicle's
 """
 
@@ -79,7 +80,7 @@ def _plan(airframe: str, loop: tuple = ()):
     from offboard_fxt.mission.loader import parse_mission_text
     from offboard_fxt.runtime.plan import plan_from_mission
 
-    af = br.FAMILY[airframe]
+    af = br.AIRFRAMES[airframe]
     text = br.mission_text("paper_helix", af, "after")
     if loop:
         d = yaml.safe_load(text)
@@ -229,8 +230,8 @@ def main(argv=None) -> int:
     afs = [a for a in args.airframes.split(",") if a]
     starts = [s for s in args.starts.split(",") if s]
     for a in afs:
-        if a not in br.FAMILY:
-            ap.error(f"--airframes: unknown airframe {a!r} (known: {', '.join(br.FAMILY)})")
+        if a not in br.AIRFRAMES:
+            ap.error(f"--airframes: unknown airframe {a!r} (known: {', '.join(br.AIRFRAMES)})")
     for s in starts:
         if s not in STARTS:
             ap.error(f"--starts: unknown start {s!r} (known: {', '.join(STARTS)})")

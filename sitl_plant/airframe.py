@@ -222,13 +222,13 @@ TRUTH = ReportingModel()
 """The reporting model of an airframe without an ``estimate`` section: the truth, at once."""
 
 DEFAULT_NOISE_SHAPE = ReportingModel(
-    vel_noise_std_m_s=(0.002, 0.002, 0.002), pos_noise_std_m=(0.0004, 0.0004, 0.0004),
-    inertial_noise_std_m_s2=(0.5, 1.7, 1.4), inertial_fusion_hz=0.1,
-    pos_wander_std_m=(0.25, 0.25, 0.25), pos_wander_tau_s=10.0, pos_wander_smooth_s=1.0,
+    vel_noise_std_m_s=(0.021, 0.021, 0.021), pos_noise_std_m=(0.002, 0.002, 0.003),
+    pos_wander_std_m=(0.25, 0.25, 0.25), pos_wander_tau_s=30.0,
     vel_bias_std_m_s=(0.03, 0.03, 0.03), vel_bias_tau_s=5.0, att_noise_std_rad=(0.002, 0.002, 0.004),
 )
 """Shape of the noise terms that ``--estimate-noise`` scales when the airframe has none: the
-terms of ``sih_quadx.yaml``'s estimate section (PX4 v1.16 SIH, fitted to its logs)."""
+ratios of ``sih_quadx.yaml``'s estimate section (PX4 v1.16 SIH, measured; ``sih_quadx_ekf2.yaml``
+has EKF2's fitted error instead)."""
 
 SIH_WHITE_NOISE = ReportingModel(
     delay_s=0.014, rate_hz=250.0, vel_noise_std_m_s=(0.021, 0.021, 0.021),

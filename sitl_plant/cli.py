@@ -46,7 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="UDP port the plant sends to until a peer answers (default 14540)")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
     p.add_argument("--airframe", default="x500", metavar="NAME",
-                   help="bundled airframe name (x500, sih_quadx, arducopter_quad, family:...) or YAML file")
+                   help="bundled airframe name (x500, sih_quadx, sih_quadx_ekf2, arducopter_quad, "
+                        "family:...) or YAML file")
     p.add_argument("--estimate-noise", type=ESTIMATE_NOISE, default=None, metavar="M_S",
                    help="reported velocity noise [m/s] (residual std after a 1 s local fit, as "
                         "a log shows it); the other estimate terms scale with it (0: none; "

@@ -583,8 +583,8 @@ class ControlStep:
         Parameters
         ----------
         vehicle : str
-            A bundled vehicle (``x500``, ``sih_quadx``, ``arducopter_quad``), a vehicle file (the
-            ``vehicle.yaml`` that ``offboard-fxt identify`` writes) or a plant airframe file.
+            A bundled vehicle (``x500``, ``sih_quadx``, ``sih_quadx_ekf2``, ``arducopter_quad``), a
+            vehicle file (the ``vehicle.yaml`` that ``offboard-fxt identify`` writes) or a plant airframe file.
         mission : str, optional
             A mission file whose controller, observer and loop sections are flown with the
             vehicle (as ``fly --mission MISSION --vehicle VEHICLE``); default: the vehicle file's

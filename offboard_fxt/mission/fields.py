@@ -111,7 +111,7 @@ VEHICLE: tuple[FieldSpec, ...] = (
         "airframe",
         "string",
         default=None,
-        description="A bundled vehicle (x500, sih_quadx, arducopter_quad: "
+        description="A bundled vehicle (x500, sih_quadx, sih_quadx_ekf2, arducopter_quad: "
         "offboard_fxt/examples/vehicles/NAME.yaml) or a plant airframe YAML file (path relative "
         "to the mission file); its mass_kg, g_m_s2, hover_thrust, thrust_max_n, max_tilt_deg, "
         "thrust lag, attitude_tau_s and velocity noise are used unless given here.",

@@ -239,7 +239,7 @@ def read_vehicle_file(path: str) -> dict:
     return values
 
 
-VEHICLE_CHOICES = ("expected a bundled vehicle name (x500, sih_quadx, arducopter_quad), a vehicle "
+VEHICLE_CHOICES = ("expected a bundled vehicle name (x500, sih_quadx, sih_quadx_ekf2, arducopter_quad), a vehicle "
                    "file or an airframe YAML file")
 """What a vehicle may be named as (messages)."""
 

@@ -448,7 +448,7 @@ def _common(p, mission_required: bool) -> None:
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.add_argument("--vehicle", default=None, metavar="NAME|FILE",
                    help="fly as this vehicle instead of the mission's: a bundled vehicle (x500, "
-                        "sih_quadx, arducopter_quad) or the vehicle.yaml of offboard-fxt identify "
+                        "sih_quadx, sih_quadx_ekf2, arducopter_quad) or the vehicle.yaml of offboard-fxt identify "
                         "(gains: auto follow it; demo: default the --airframe)")
     from offboard_fxt.runtime import live
 
@@ -484,7 +484,8 @@ def register(subparsers) -> None:
                    help="which autopilot the plant imitates (its modes, parameters and messages)")
     p.add_argument("--disturbance", default="case1", help="plant disturbance (default case1)")
     p.add_argument("--airframe", default="x500",
-                   help="plant airframe: x500, sih_quadx, arducopter_quad, family:... or a YAML file")
+                   help="plant airframe: x500, sih_quadx, sih_quadx_ekf2, arducopter_quad, family:... "
+                        "or a YAML file")
     p.add_argument("--estimate-noise", type=ESTIMATE_NOISE, default=None,
                    help="plant's reported velocity noise [m/s]")
     p.add_argument("--estimate-delay-ms", type=ESTIMATE_DELAY_MS, default=None,

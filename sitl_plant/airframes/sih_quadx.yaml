@@ -48,39 +48,15 @@ estimate:
   # PX4 SIH [log]: 3.28 Hz, 0.31, 38 %. 14 ms plus half of the 4 ms refresh below: 16 ms.
   delay_s: 0.014
   rate_hz: 250.0                            # vehicle_local_position per IMU sample [SIH][log]
-  # Fitted to EKF2's error against SIH's truth in the real take-offs (px4-v1.16-sih_takeoff_*,
-  # 50 Hz, 5 s of flight each), to the estimate's residual against SIH's own dynamics (thrust
-  # and attitude, KDV drag) in the held-out flight (px4-v1.16-sih_heldout_auto_fxt, 45 s at
-  # 30 Hz), and to that flight's hold activity flown in process on this file [logs]:
-  # * velocity: the accelerometer's noise integrated (EKF2 propagates with the IMU), amplitude
-  #   spectrum sqrt(2 std^2 / 250 Hz) / (2 pi f) per body axis with std = SIH's armed
-  #   accelerometer noise (0.5, 1.7, 1.4) m/s^2: measured 6.3, 2.2, 5.1 mm/s/rtHz at 4 Hz
-  #   against 6.1, 1.8, 5.0 (ENU x/y/z = body y/x/z, nose north); it follows that random walk
-  #   down to 0.15-0.2 Hz, the GNSS correction sits below (0.1 Hz). This is what puts the loop's
-  #   roll (east-west, body y) above its pitch on PX4 SIH.
-  # * position: that error integrated, plus a smooth part the velocity does not see (the wander,
-  #   amplitude 0.157 / (2 pi f)^2 m/rtHz above 0.2 Hz: y, the axis with the least accelerometer
-  #   noise, measured 11.8 / 5.0 / 2.6 / 1.4 mm/rtHz at 0.6 / 0.9 / 1.3 / 2 Hz, modelled 11.5 /
-  #   5.1 / 2.4 / 1.0 with both terms). Its rate is the velocity's disagreement with the
-  #   position's rate: measured 25 mm/s/rtHz / f at 0.2-3 Hz in every axis, 120-170 mm/s/rtHz at
-  #   0.1-0.2 Hz (modelled 25 / f, 98-134). A velocity bias of 0.1 m/s (tau 5 s) instead of the
-  #   faster wander also gives the slow disagreement but puts 1/f noise into the velocity that
-  #   the real one does not have (hold pitch 3.4-4.1 deg against 2.8, velocity 1 s residual
-  #   38-42 mm/s in y against 26).
-  # * white: 2 mm/s and 0.4 mm (the spectra's floors at 7-12 Hz).
-  # The held-out mission in process, seeds 1-3 (PX4 SIH): hold roll / pitch command std 3.2-4.4
-  # / 2.5-3.6 deg (5.0 / 2.8), roll 0.7-1.5 Hz 4.2-4.8 deg (3.7), peak 0.94-1.05 Hz (0.94-1.05),
-  # 1 s velocity residual x/y/z 55-60 / 28-31 / 31-33 mm/s (58 / 26 / 30), RMSE 36-46 mm (41).
-  vel_noise_std_m_s: [0.002, 0.002, 0.002]
-  pos_noise_std_m: [0.0004, 0.0004, 0.0004]
-  inertial_noise_std_m_s2: [0.5, 1.7, 1.4]   # body FRD, per 4 ms refresh: SIH's accelerometer [SIH]
-  inertial_fusion_hz: 0.1
+  # High-frequency velocity noise: residual after a 1 s local polynomial fit of
+  # LOCAL_POSITION_NED in a smooth flight, 0.021-0.022 m/s in x and z (y taken the same).
+  vel_noise_std_m_s: [0.021, 0.021, 0.021]
+  pos_noise_std_m: [0.002, 0.002, 0.003]   # same fit of x and z: 0.0014-0.003 m [log]
   # EKF2's position drifts from SIH's truth by 0.2-0.8 m over a minute, also in a smooth flight [8.3]
   pos_wander_std_m: [0.25, 0.25, 0.25]
-  pos_wander_tau_s: 10.0
-  pos_wander_smooth_s: 1.0
-  # and at times its velocity disagrees with the position's rate for longer (the log's end:
-  # -0.1 m/s reported on the ground while the position stands still) [log]
+  pos_wander_tau_s: 30.0
+  # The velocity estimate disagrees with the position's rate at times (the log's end: -0.1 m/s
+  # reported on the ground while the position stands still) [log]
   vel_bias_std_m_s: [0.03, 0.03, 0.03]
   vel_bias_tau_s: 5.0
   att_noise_std_rad: [0.002, 0.002, 0.004]  # EKF2 attitude: small against the gyro noise (assumed)
@@ -94,14 +70,9 @@ estimate:
   # error out within about a second (0.16 -> 0 m in 1.2 s, 0.10 -> 0 m in 0.6 s) but kept the
   # horizontal one for seconds [tko]: release fitted over the 3 s after the true lift-off
   # (least squares, pooled): horizontal 4.8 s, vertical 0.64 s.
-  # The ground drift stands for EKF2 on the ground: standing armed there, the wander, the
-  # velocity bias and the inertial error above hold their values (they run again off the ground;
-  # the wander and bias also while disarmed: EKF2 moved 2-13 cm in the second before arming). The estimate's move
-  # against the truth from arming to the true lift-off, the helix's take-off in process (seeds
-  # 1-5, calm air and case 1): horizontal 0.02-0.19 m, vertical 0.01-0.07 m (largest on the
-  # ground 0.03-0.19 / 0.02-0.12); the real take-offs [tko]: 0.09-0.17 / 0.01-0.10 (0.10-0.18 /
-  # 0.04-0.16). With the wander and bias running on the ground: up to 0.27 m horizontally, and
-  # the take-off's peak error 0.49 m (the loop engaged beyond the lift-off gate's 0.3 m cap).
+  # The ground drift stands for EKF2 on the ground: standing armed there, the wander and the
+  # velocity bias above hold their values (they run again off the ground, and while disarmed:
+  # EKF2 moved 2-13 cm in the second before arming) [tko].
   ground_vel_drift_std_m_s: [0.105, 0.105, 0.090]
   ground_vel_drift_tau_s: 4.0
   ground_pos_tau_s: 2.7

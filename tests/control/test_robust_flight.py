@@ -9,6 +9,7 @@ samples with case-1 disturbance, about 2-4 s of CPU.
 import dataclasses
 import pathlib
 
+import numpy as np
 import pytest
 
 from offboard_fxt.control.tuning import flight_gains
@@ -35,11 +36,8 @@ def _today(frame):
 
 def _robust(frame, attitude_tau_s):
     lag = 0.5 * (frame.motor_tau_up_s + frame.motor_tau_down_s)
-    # the estimate's noise figures as a 1 s fit measures them (a PX4-class 0.02 m/s without one)
-    est = frame.estimate
-    noise = max(0.02, est.velocity_noise_m_s) if est is not None else 0.02
-    pos_noise = est.position_noise_m if est is not None else 0.0
-    fg = flight_gains(lag, attitude_tau_s, velocity_noise_m_s=noise, position_noise_m=pos_noise)
+    noise = max(0.02, float(np.max(frame.estimate.vel_noise_std_m_s))) if frame.estimate else 0.02
+    fg = flight_gains(lag, attitude_tau_s, velocity_noise_m_s=noise)
     return dict(gains=dataclasses.asdict(fg.gains), observer=dataclasses.asdict(fg.observer),
                 loop=dict(thrust_lag=True, predict=True, takeoff_gate=True, velocity="fused",
                           feedforward_lead=True))
@@ -64,19 +62,18 @@ def test_todays_configuration_limit_cycles_on_px4_sih_quadx():
 def test_the_shipped_robust_configuration_flies_px4_sih_quadx_without_the_cycle():
     """GIVEN the same vehicle WHEN the shipped loop flies it (gains from flight_gains, observer
     safeguards, thrust lag, prediction, lift-off gate, fused velocity, disturbance lead) THEN
-    under 1 % of ticks saturate, the thrust std during tracking is under 6 % of hover and no
+    under 1 % of ticks saturate, the thrust std during tracking is under 5 % of hover and no
     thrust peak above 1 Hz stands 10 dB over its neighbourhood."""
     m = _fly(airframe("sih_quadx"), _robust(airframe("sih_quadx"), 0.175))
     assert m["sat_frac"] < 0.01
-    # the thrust's std against the plant's PX4 SIH estimate (EKF2's inertial error: SIH's
-    # accelerometer noise integrated, which the vertical loop follows), seeds 1-3: 4.8-5.0 % of
-    # hover; the same loop on the real PX4 SIH: 4.0-5.7 % per tracking segment
-    # (px4-v1.16-sih_heldout_auto_fxt); the cycling configuration above: 60 %
-    assert m["thrust_std_frac"] < 0.06
+    assert m["thrust_std_frac"] < 0.05
     assert m["thrust_peak_db"] < 10.0
-    # measured 34-38 mm over seeds 1-3 (the pole where the lags put it, alpha 0.55: no activity
-    # budget is stated); 50 mm is the worst seed + 30 % for other noise draws
-    assert m["rmse_tracking_m"] < 0.05
+    # measured 15-17 mm over seeds 1-3 (17-19 mm with a 0.5 s bias time constant, 21-23 mm
+    # without the disturbance lead, 44-49 mm with the raw velocity, whose bias against the
+    # position holds an offset): what is left is the estimate's own position wander (0.25 m std
+    # over 30 s), followed a surface time constant late; 22 mm is the worst seed + 30 % for
+    # other noise draws
+    assert m["rmse_tracking_m"] < 0.022
 
 
 def test_arducopter_take_off_overshoot_comes_from_the_arming_delay_and_the_gate_removes_it():

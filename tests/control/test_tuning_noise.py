@@ -50,8 +50,8 @@ def test_a_velocity_noise_its_position_does_not_share_leaves_the_pole():
 
 
 def test_px4_sih_noise_holds_the_pole_at_the_activity_budget():
-    # GIVEN the bundled sih_quadx vehicle's figures (0.023 m/s, 0.0031 m: EKF2 against SIH's
-    # truth) and a 3 deg budget WHEN the rule places the pole THEN the velocity is fused (0.0031 <= 0.3 * 0.023),
+    # GIVEN the bundled sih_quadx_ekf2 vehicle's figures (0.023 m/s, 0.0031 m: EKF2 against
+    # SIH's truth) and a 3 deg budget WHEN the rule places the pole THEN the velocity is fused (0.0031 <= 0.3 * 0.023),
     # its effective noise sqrt(0.023^2 + (0.0031 / 0.3)^2) and alpha the budget's solution
     fg = flight_gains(0.05, 0.175, velocity_noise_m_s=0.023, position_noise_m=0.0031,
                       tilt_activity_max_deg=T.TILT_ACTIVITY_MAX_DEG)

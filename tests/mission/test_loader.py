@@ -321,7 +321,7 @@ def test_missing_airframe_file_and_csv_file_name_the_file(tmp_path):
     # THEN the mission's line and field are named, with the file looked for
     assert str(exc.value) == (
         f"{tmp_path / 'm.yaml'}: line 1: vehicle.airframe: expected a bundled vehicle name "
-        "(x500, sih_quadx, arducopter_quad), a vehicle file or an airframe YAML file, found "
+        "(x500, sih_quadx, sih_quadx_ekf2, arducopter_quad), a vehicle file or an airframe YAML file, found "
         "'nowhere.yaml' "
         f"(no file {tmp_path / 'nowhere.yaml'})"
     )

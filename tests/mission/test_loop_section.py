@@ -62,12 +62,16 @@ def test_loop_section_and_vehicle_fields_reach_the_controller():
 
 
 def test_the_airframe_file_gives_the_thrust_lag_and_the_velocity_noise():
-    """GIVEN vehicle.airframe sih_quadx (50 ms motors; EKF2's noise against SIH's truth,
-    0.023 m/s and 0.0031 m) THEN the vehicle section reads them from its vehicle file."""
+    """GIVEN vehicle.airframe sih_quadx (50 ms motors, 0.021 m/s reported velocity noise)
+    THEN the vehicle section reads both from it; GIVEN sih_quadx_ekf2 (EKF2's noise against
+    SIH's truth, 0.023 m/s and 0.0031 m) THEN those and the same lag."""
     m = _parse("vehicle: {airframe: sih_quadx}\n")
     assert m.vehicle.thrust_lag_s == pytest.approx(0.05)
-    assert m.vehicle.velocity_noise_m_s == pytest.approx(0.023)
-    assert m.vehicle.position_noise_m == pytest.approx(0.0031)
+    assert m.vehicle.velocity_noise_m_s == pytest.approx(0.021)
+    e = _parse("vehicle: {airframe: sih_quadx_ekf2}\n")
+    assert e.vehicle.thrust_lag_s == pytest.approx(0.05)
+    assert e.vehicle.velocity_noise_m_s == pytest.approx(0.023)
+    assert e.vehicle.position_noise_m == pytest.approx(0.0031)
 
 
 @pytest.mark.parametrize("text, field", [
@@ -112,13 +116,13 @@ def test_velocity_auto_takes_the_rules_path_for_the_vehicles_noise():
     velocity noise (PX4 SIH: 0.0031 m, 0.023 m/s) THEN the loop fuses with the 0.3 s bias time;
     WHEN it is larger (0.01 m, 0.02 m/s: white position noise) THEN the velocity is taken as is;
     a velocity_fuse_tau_s the file states is kept; without noise figures it fuses."""
-    sih = _parse("vehicle: {airframe: sih_quadx}\nloop: {velocity: auto}\n")
+    sih = _parse("vehicle: {airframe: sih_quadx_ekf2}\nloop: {velocity: auto}\n")
     assert sih.loop.velocity_auto and sih.loop.options.velocity == "fused"
     assert sih.loop.options.velocity_fuse_tau_s == 0.3
     noisy = _parse("vehicle: {mass_kg: 1.0, hover_thrust: 0.5, velocity_noise_m_s: 0.02, "
                    "position_noise_m: 0.01}\nloop: {velocity: auto}\n")
     assert noisy.loop.options.velocity == "raw"
-    kept = _parse("vehicle: {airframe: sih_quadx}\nloop: {velocity: auto, velocity_fuse_tau_s: 0.5}\n")
+    kept = _parse("vehicle: {airframe: sih_quadx_ekf2}\nloop: {velocity: auto, velocity_fuse_tau_s: 0.5}\n")
     assert (kept.loop.options.velocity, kept.loop.options.velocity_fuse_tau_s) == ("fused", 0.5)
     bare = _parse("vehicle: {mass_kg: 1.0, hover_thrust: 0.5}\nloop: {velocity: auto}\n")
     assert bare.loop.options.velocity == "fused"
@@ -128,11 +132,11 @@ def test_velocity_auto_takes_the_rules_path_for_the_vehicles_noise():
 
 
 def test_gains_auto_keep_the_lag_pole_and_report_the_activity_the_noise_predicts():
-    """GIVEN the bundled sih_quadx vehicle with gains: auto and no activity budget WHEN loaded
+    """GIVEN the bundled sih_quadx_ekf2 vehicle with gains: auto and no activity budget WHEN loaded
     THEN the pole stays where the lags put it (alpha 0.55: the budget is opt-in), the derived
     gains record the noise figures and the hold activity they predict there (5.5 deg:
     0.0252 m/s effective x (25.3 + 353 x 0.55)), and mission check prints them."""
-    m = _parse("vehicle: {airframe: sih_quadx}\ncontroller: {name: fxt, gains: auto}\nobserver: auto\n")
+    m = _parse("vehicle: {airframe: sih_quadx_ekf2}\ncontroller: {name: fxt, gains: auto}\nobserver: auto\n")
     d = m.controller.derived
     assert (d.velocity_noise_m_s, d.position_noise_m) == (0.023, 0.0031)
     assert m.loop.tilt_activity_max_deg is None
@@ -145,7 +149,7 @@ def test_gains_auto_keep_the_lag_pole_and_report_the_activity_the_noise_predicts
 def test_an_activity_budget_lowers_the_pole_to_it_and_check_says_so():
     """GIVEN the same vehicle with loop.tilt_activity_max_deg 3 WHEN loaded THEN the pole factor
     is the one the noise allows for 3 deg (0.265) and check prints it."""
-    m = _parse("vehicle: {airframe: sih_quadx}\ncontroller: {name: fxt, gains: auto}\nobserver: auto\n"
+    m = _parse("vehicle: {airframe: sih_quadx_ekf2}\ncontroller: {name: fxt, gains: auto}\nobserver: auto\n"
                "loop: {tilt_activity_max_deg: 3.0}\n")
     d = m.controller.derived
     assert m.loop.tilt_activity_max_deg == 3.0

@@ -290,7 +290,7 @@ def test_imported_plan_names_its_vehicle_flies_the_robust_loop_and_derives_its_g
     assert math.isclose(s.controller.derived.omega_rad_s, omega, rel_tol=1e-12)
     assert alpha == 0.55 and round(omega, 4) == 2.4444
     assert math.isclose(s.controller.gains.k2, omega / 2, rel_tol=1e-12)
-    assert (s.observer.eps_o, s.observer.sigma_dead_m_s) == (0.0575, 0.046)  # 2.5 and 2 x 0.023 m/s
+    assert (s.observer.eps_o, s.observer.sigma_dead_m_s) == (0.0525, 0.042)
 
 
 def test_imported_plan_flies_well_on_the_x500_in_process():

@@ -16,6 +16,7 @@ from sitl_plant.commander import Commander
 from sitl_plant.vehicle import SimVehicle
 
 SIH = load_airframe("sih_quadx")
+EKF2 = load_airframe("sih_quadx_ekf2")
 
 
 def _sih_in_the_air_at_hover_thrust() -> SimVehicle:
@@ -146,15 +147,55 @@ def sih_hold():
     return _hold_flight("sih_quadx", duration_s=60.0)
 
 
-def test_reported_noise_figures_are_what_a_local_fit_measures_on_the_flight(sih_hold):
+@pytest.fixture(scope="module")
+def ekf2_hold():
+    """The same flight on sih_quadx_ekf2 (EKF2's fitted estimate error)."""
+    return _hold_flight("sih_quadx_ekf2", duration_s=60.0)
+
+
+def test_sih_quadx_ekf2_is_sih_quadx_but_for_its_estimate():
+    # GIVEN the two bundled PX4 SIH files THEN the body, motors, IMU, gear and autopilot are the
+    # same (one vehicle), the reporting models differ: white noise against EKF2's fitted error
+    import dataclasses
+
+    same = {f.name for f in dataclasses.fields(SIH)} - {"name", "source", "estimate"}
+    for name in sorted(same):
+        assert getattr(EKF2, name) == getattr(SIH, name), name
+    assert EKF2.name == "sih_quadx_ekf2"
+    assert any(EKF2.estimate.inertial_noise_std_m_s2) and not any(SIH.estimate.inertial_noise_std_m_s2)
+    # ... and both keep EKF2's measured ground drift and delay
+    for f in ("delay_s", "rate_hz", "ground_vel_drift_std_m_s", "ground_vel_drift_tau_s",
+              "ground_pos_tau_s", "ground_drift_release_tau_s", "att_noise_std_rad"):
+        assert getattr(EKF2.estimate, f) == getattr(SIH.estimate, f), f
+
+
+def test_reported_velocity_noise_is_the_stated_value_measured_like_px4s(sih_hold):
     # GIVEN sih_quadx in a smooth flight (take-off and hold by the plant's own position loop)
     a = sih_hold
+    m = a[:, 0] > 8.0  # after the take-off to 2.5 m
+    # WHEN the reported velocity's high-frequency noise is measured as on the PX4 SIH log
+    # (residual after a 1 s local order-2 polynomial fit on the 30 Hz samples)
+    stated = SIH.estimate.vel_noise_std_m_s
+    for axis in (0, 2):  # x and z: the axes measured on PX4 SIH (0.021-0.022 m/s)
+        got = hf_noise_std(a[m, 0], a[m, 4 + axis])
+        # THEN within 30 % of the stated value (white noise held per 4 ms refresh, sampled at
+        # 30 Hz: the fit removes ~5 % of it; the flight's own motion adds little)
+        assert got == pytest.approx(stated[axis], rel=0.30), (axis, got)
+    # ... and the truth of the same flight is far smoother: the noise is the estimate's
+    assert hf_noise_std(a[m, 0], a[m, 12]) < 0.3 * stated[2]
+
+
+@pytest.mark.parametrize("name", ["sih_quadx", "sih_quadx_ekf2"])
+def test_reported_noise_figures_are_what_a_local_fit_measures_on_the_flight(name, sih_hold, ekf2_hold):
+    # GIVEN either PX4 SIH estimate in a smooth flight (take-off and hold by the plant's own
+    # position loop)
+    a, af = (sih_hold, SIH) if name == "sih_quadx" else (ekf2_hold, EKF2)
     m = a[:, 0] > 8.0  # after the take-off to 2.5 m
     # WHEN the estimate's error (reported minus the truth 16 ms before: the 14 ms delay plus half
     # the 4 ms refresh) is measured as on the PX4 SIH logs (residual std after a 1 s local
     # order-2 fit on the 30 Hz samples)
-    err_p, err_v = _estimate_error(a, SIH.estimate.delay_s + 0.5 / SIH.estimate.rate_hz)
-    vel, pos = SIH.estimate.noise_figures()
+    err_p, err_v = _estimate_error(a, af.estimate.delay_s + 0.5 / af.estimate.rate_hz)
+    vel, pos = af.estimate.noise_figures()
     for axis in range(3):
         got_v = hf_noise_std(a[m, 0], err_v[m, axis])
         got_p = hf_noise_std(a[m, 0], err_p[m, axis])
@@ -163,9 +204,10 @@ def test_reported_noise_figures_are_what_a_local_fit_measures_on_the_flight(sih_
         # the body axes as NED, which the hover's few degrees of tilt hardly change)
         assert got_v == pytest.approx(vel[axis], rel=0.12), (axis, got_v, vel)
         assert got_p == pytest.approx(pos[axis], rel=0.12), (axis, got_p, pos)
-    # ... and the velocity figure is the one a vehicle file states for PX4 SIH (0.021 m/s: its
-    # largest axis, east-west with the nose north, where SIH's accelerometer is noisiest)
-    assert SIH.estimate.velocity_noise_m_s == pytest.approx(0.021, rel=0.15)
+    # ... and the velocity figure is the one a vehicle file states for PX4 SIH (0.021 m/s; on
+    # sih_quadx_ekf2 its largest axis, east-west with the nose north, where SIH's accelerometer
+    # is noisiest)
+    assert af.estimate.velocity_noise_m_s == pytest.approx(0.021, rel=0.15)
 
 
 # EKF2 against SIH's truth, real PX4 v1.16 SIH (shared real-sitl data, px4-v1.16-sih_takeoff_*:
@@ -190,12 +232,12 @@ def _band_std(x: np.ndarray, fs: float, nperseg: int) -> list[float]:
     return out
 
 
-def test_reported_estimate_error_has_px4_sihs_spectrum_at_the_loops_frequencies(sih_hold):
-    # GIVEN sih_quadx in a smooth flight (30 Hz samples: the bands below 5 Hz are the same as
+def test_reported_estimate_error_has_px4_sihs_spectrum_at_the_loops_frequencies(ekf2_hold):
+    # GIVEN sih_quadx_ekf2 in a smooth flight (30 Hz samples: the bands below 5 Hz are the same as
     # at the real take-off logs' 50 Hz, little of the error lies above 15 Hz to fold into them)
-    a = sih_hold
+    a = ekf2_hold
     m = a[:, 0] > 8.0
-    err_p, err_v = _estimate_error(a, SIH.estimate.delay_s + 0.5 / SIH.estimate.rate_hz)
+    err_p, err_v = _estimate_error(a, EKF2.estimate.delay_s + 0.5 / EKF2.estimate.rate_hz)
     enu = (1, 0, 2)  # NED columns of ENU x, y, z
     t = a[m, 0]
     for i, j in enumerate(enu):
@@ -209,7 +251,7 @@ def test_reported_estimate_error_has_px4_sihs_spectrum_at_the_loops_frequencies(
         # THEN in 0.5-1.5 Hz (the loop's ~1 Hz hold activity) and 1.5-5 Hz each is within a
         # factor 1.7 of PX4 SIH's: the real bands come from 20 s of take-offs (about 20 degrees
         # of freedom per band, +-16 % each) with their transients, the plant's from a 52 s hover;
-        # the white-noise model of before (0.021 m/s, 2-3 mm) is 2-5x below in 0.5-1.5 Hz
+        # sih_quadx's white-noise model (0.021 m/s, 2-3 mm) is 2-5x below in 0.5-1.5 Hz
         for name, (plant, real) in got.items():
             for lo_hi, p, r in zip(_BANDS_HZ, plant, real, strict=True):
                 assert r / 1.7 <= p <= 1.7 * r, (name, "xyz"[i], lo_hi, p, r)

@@ -125,7 +125,7 @@ def test_sitl_plant_unknown_airframe_is_one_error_line():
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and "bundled: arducopter_quad, sih_quadx, x500" in lines[0]
+    assert len(lines) == 1 and "bundled: arducopter_quad, sih_quadx, sih_quadx_ekf2, x500" in lines[0]
 
 
 def test_sweep_texts_cover_the_corners_and_load():

@@ -368,14 +368,17 @@ def test_sih_estimate_drifts_on_the_ground_as_ekf2_did_in_the_real_takeoffs():
     assert q_dz < 0.044 and q_vz < 0.095, (q_dz, q_vz)
 
 
-def test_sih_estimates_wander_bias_and_inertial_error_hold_on_the_ground_and_run_in_flight():
-    # GIVEN sih_quadx's estimate without its ground drift (so only the in-flight terms remain:
-    # wander 0.25 m / 10 s, velocity bias 0.03 m/s, inertial error, white noise), armed on the
-    # ground with the rotors at 0.3 hover for 3 s (longer than any real ground phase, 1.3-2.9 s)
+@pytest.mark.parametrize("name", ["sih_quadx_ekf2", "sih_quadx"])
+def test_sih_estimates_wander_bias_and_inertial_error_hold_on_the_ground_and_run_in_flight(name):
+    # GIVEN a PX4 SIH estimate without its ground drift (so only the in-flight terms remain:
+    # wander 0.25 m, velocity bias 0.03 m/s, white noise and on sih_quadx_ekf2 the inertial
+    # error), armed on the ground with the rotors at 0.3 hover for 3 s (longer than any real
+    # ground phase, 1.3-2.9 s)
     from dataclasses import replace
-    quiet = replace(load_airframe("sih_quadx").estimate, ground_vel_drift_std_m_s=(0.0, 0.0, 0.0))
+    quiet = replace(load_airframe(name).estimate, ground_vel_drift_std_m_s=(0.0, 0.0, 0.0))
+    inertial = name == "sih_quadx_ekf2"
     for seed in (1, 2, 3):
-        v = SimVehicle("sih_quadx", disturbance="none", seed=seed, estimate=quiet)
+        v = SimVehicle(name, disturbance="none", seed=seed, estimate=quiet)
         est = v.estimator
         v.arm()
         v.set_attitude_target([1.0, 0.0, 0.0, 0.0], 0.3 * v.airframe.hover_thrust)
@@ -386,13 +389,17 @@ def test_sih_estimates_wander_bias_and_inertial_error_hold_on_the_ground_and_run
             v.step(1 / 30)
             move = max(move, float(np.linalg.norm(v.reported.pos_ned_m - p0)))
         # THEN the wander and the bias hold their values to the bit, the inertial error stays at
-        # zero, and the estimate stands still but for its white noise (0.4 mm per axis: 1-3 mm
-        # largest move over 20 seeds, 5 mm allowed); wander and bias moved it 8-31 cm in 3 s
-        # when they ran on the ground (a take-off then left from an estimate up to 0.27 m off)
+        # zero, and on sih_quadx_ekf2 the estimate stands still but for its white noise (0.4 mm
+        # per axis: 1-3 mm largest move over 20 seeds, 5 mm allowed); wander and bias moved it
+        # 8-31 cm in 3 s when they ran on the ground (a take-off then left from an estimate up
+        # to 0.27 m off). (sih_quadx's white position noise, 2-3 mm per axis, moves it more.)
         assert np.array_equal(est._wander, w0) and np.array_equal(est._bias, b0), seed
-        assert not est._inertial.state.any(), seed
-        assert move < 0.005, (seed, move)
-        # WHEN the same vehicle is placed in the air THEN all three run again
+        if inertial:
+            assert not est._inertial.state.any(), seed
+            assert move < 0.005, (seed, move)
+        else:
+            assert est._inertial is None
+        # WHEN the same vehicle is placed in the air THEN they run again
         v._x[2] = -100.0
         v._ground = False
         v._cache = None
@@ -400,7 +407,8 @@ def test_sih_estimates_wander_bias_and_inertial_error_hold_on_the_ground_and_run
             v.step(1 / 30)
             _ = v.reported
         assert not np.array_equal(est._wander, w0) and not np.array_equal(est._bias, b0), seed
-        assert est._inertial.state.any(), seed
+        if inertial:
+            assert est._inertial.state.any(), seed
 
 
 def test_ground_drift_needs_the_vehicle_armed_and_decays_after_lift_off():

@@ -1,4 +1,4 @@
-"""Steady flight on PX4 SIH's quadx (in process, its fitted estimate): with a 3 deg activity
+"""Steady flight on PX4 SIH's quadx (in process, sih_quadx_ekf2: EKF2's fitted estimate error): with a 3 deg activity
 budget the gain rule keeps the attitude activity in holds within PX4's own, without one (the
 default, the pole where the lags put it) it does not, and what the budget costs in tracking is
 bounded."""
@@ -26,7 +26,7 @@ def _no_budget():
 
 
 def _fly(mission) -> tuple:
-    r = fly_in_process(plan_from_mission(mission), disturbance="none", airframe="sih_quadx", seed=1)
+    r = fly_in_process(plan_from_mission(mission), disturbance="none", airframe="sih_quadx_ekf2", seed=1)
     return hold_activity(r["t_s"], r["segment"], r["roll_cmd_rad"], r["pitch_cmd_rad"]), r["rmse_m"]
 
 
@@ -38,8 +38,8 @@ def flights():
     return shipped, _fly(shipped), _fly(plain)
 
 
-def test_a_3deg_activity_budget_holds_sih_quadx_within_px4s_own_attitude_activity(flights):
-    # GIVEN the bundled sih_quadx vehicle (EKF2's measured noise, gains: auto, velocity: auto),
+def test_a_3deg_activity_budget_holds_sih_quadx_ekf2_within_px4s_own_attitude_activity(flights):
+    # GIVEN the bundled sih_quadx_ekf2 vehicle (EKF2's measured noise, gains: auto, velocity: auto),
     # loop.tilt_activity_max_deg 3 and two 20 s holds, calm air, the plant's PX4 SIH estimate
     # (on which the lag-only loop measures as on the real PX4 SIH: roll ~5 deg)
     shipped, (act, _), (lag, _) = flights

@@ -1,8 +1,8 @@
-# Steady flight: take off to 2 m, hold 20 s, a 2 m goto, hold 20 s, land, on PX4 SIH's quadx with
-# the bundled vehicle file's gains, observer and loop and a 3 deg hold activity budget (PX4's own
-# controller's activity there; the hold-activity tests).
+# Steady flight: take off to 2 m, hold 20 s, a 2 m goto, hold 20 s, land, on PX4 SIH's quadx as
+# EKF2 reports it (sih_quadx_ekf2) with the bundled vehicle file's gains, observer and loop and a
+# 3 deg hold activity budget (PX4's own controller's activity there; the hold-activity tests).
 name: holds
-vehicle: {airframe: sih_quadx, max_tilt_deg: 35.0}
+vehicle: {airframe: sih_quadx_ekf2, max_tilt_deg: 35.0}
 controller: {name: fxt, gains: auto}
 observer: auto
 loop: {thrust_lag: true, predict: true, takeoff_gate: true, velocity: auto, feedforward_lead: true,

@@ -241,14 +241,15 @@ class Estimator:
         n = self._rng.standard_normal(15)  # one draw per refresh: wander, bias, pos, vel, att
         if el > 0.0 and self._has_ground:
             self._ground_drift(el)
-        # Standing armed on the ground the wander and the velocity bias hold their values (the
-        # inertial error gets no new noise on the ground either): the ground drift, fitted to the
-        # real take-offs, stands for EKF2 there, and the in-flight terms running on would move
-        # the estimate several times further than EKF2 did. Disarmed they run (EKF2 moved 2-13 cm
-        # in the second before arming, motors stopped). The draws above are made either way, so
-        # the other terms' streams do not depend on it.
+        # An inertial estimate (EKF2's, sih_quadx_ekf2) standing armed on the ground holds its
+        # wander and velocity bias (the inertial error gets no new noise there either): the
+        # ground drift, fitted to the real take-offs, stands for EKF2 there, and its in-flight
+        # terms running on would move the estimate several times further than EKF2 did.
+        # Disarmed they run (EKF2 moved 2-13 cm in the second before arming, motors stopped).
+        # The white-noise estimate (sih_quadx and the family) runs them everywhere, as it always
+        # has. The draws above are made either way, so the other terms' streams do not depend on it.
         v = self.vehicle
-        if el > 0.0 and not (v._ground and v.armed):
+        if el > 0.0 and not (self._inertial is not None and v._ground and v.armed):
             if self._has_wander:
                 a = math.exp(-el / m.pos_wander_tau_s)
                 self._wander_raw = a * self._wander_raw + self._raw_std * math.sqrt(1 - a * a) * n[0:3]

@@ -70,9 +70,6 @@ estimate:
   # error out within about a second (0.16 -> 0 m in 1.2 s, 0.10 -> 0 m in 0.6 s) but kept the
   # horizontal one for seconds [tko]: release fitted over the 3 s after the true lift-off
   # (least squares, pooled): horizontal 4.8 s, vertical 0.64 s.
-  # The ground drift stands for EKF2 on the ground: standing armed there, the wander and the
-  # velocity bias above hold their values (they run again off the ground, and while disarmed:
-  # EKF2 moved 2-13 cm in the second before arming) [tko].
   ground_vel_drift_std_m_s: [0.105, 0.105, 0.090]
   ground_vel_drift_tau_s: 4.0
   ground_pos_tau_s: 2.7

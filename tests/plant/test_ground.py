@@ -359,8 +359,8 @@ def test_sih_estimate_drifts_on_the_ground_as_ekf2_did_in_the_real_takeoffs():
     # that range (the spread of 40 draws, not one flight, is what the fit is about)
     assert 0.044 <= med_dz <= 0.163, med_dz
     assert 0.095 <= med_vz <= 0.177, med_vz
-    # ... and without the ground drift (the in-flight terms only, held on the ground) the same
-    # 40 flights read less than any of the real take-offs: the fitted term is what reproduces them
+    # ... and without the ground drift (the plant before it: in-flight terms only) the same 40
+    # flights read less than any of the real take-offs: the fitted term is what reproduces them
     from dataclasses import replace
     quiet = replace(load_airframe("sih_quadx").estimate, ground_vel_drift_std_m_s=(0.0, 0.0, 0.0))
     res_q = np.array([_ground_drift(seed, 2.2, estimate=quiet) for seed in range(1, 41)])
@@ -369,7 +369,7 @@ def test_sih_estimate_drifts_on_the_ground_as_ekf2_did_in_the_real_takeoffs():
 
 
 @pytest.mark.parametrize("name", ["sih_quadx_ekf2", "sih_quadx"])
-def test_sih_estimates_wander_bias_and_inertial_error_hold_on_the_ground_and_run_in_flight(name):
+def test_inertial_estimate_holds_wander_and_bias_on_the_ground_the_white_noise_one_runs_them(name):
     # GIVEN a PX4 SIH estimate without its ground drift (so only the in-flight terms remain:
     # wander 0.25 m, velocity bias 0.03 m/s, white noise and on sih_quadx_ekf2 the inertial
     # error), armed on the ground with the rotors at 0.3 hover for 3 s (longer than any real
@@ -388,18 +388,22 @@ def test_sih_estimates_wander_bias_and_inertial_error_hold_on_the_ground_and_run
         for _ in range(90):
             v.step(1 / 30)
             move = max(move, float(np.linalg.norm(v.reported.pos_ned_m - p0)))
-        # THEN the wander and the bias hold their values to the bit, the inertial error stays at
-        # zero, and on sih_quadx_ekf2 the estimate stands still but for its white noise (0.4 mm
-        # per axis: 1-3 mm largest move over 20 seeds, 5 mm allowed); wander and bias moved it
-        # 8-31 cm in 3 s when they ran on the ground (a take-off then left from an estimate up
-        # to 0.27 m off). (sih_quadx's white position noise, 2-3 mm per axis, moves it more.)
-        assert np.array_equal(est._wander, w0) and np.array_equal(est._bias, b0), seed
         if inertial:
+            # THEN the inertial estimate's wander and bias hold their values to the bit, the
+            # inertial error stays at zero, and the estimate stands still but for its white
+            # noise (0.4 mm per axis: 1-3 mm largest move over 20 seeds, 5 mm allowed); wander
+            # and bias moved it 8-31 cm in 3 s when they ran on the ground (a take-off then left
+            # from an estimate up to 0.27 m off)
+            assert np.array_equal(est._wander, w0) and np.array_equal(est._bias, b0), seed
             assert not est._inertial.state.any(), seed
             assert move < 0.005, (seed, move)
         else:
+            # THEN the white-noise estimate (the family's reference, whose figures the results
+            # report) runs them on the ground as in the air
             assert est._inertial is None
-        # WHEN the same vehicle is placed in the air THEN they run again
+            assert not np.array_equal(est._wander, w0) and not np.array_equal(est._bias, b0), seed
+            w0, b0 = est._wander.copy(), est._bias.copy()
+        # WHEN the same vehicle is placed in the air THEN they run
         v._x[2] = -100.0
         v._ground = False
         v._cache = None

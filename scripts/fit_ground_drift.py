@@ -17,7 +17,12 @@ This script:
    ``e(t) = e(t_lift) exp(-(t - t_lift) / tau)`` for the estimate's error against the truth over
    the 3 s after the true lift-off (least squares, pooled over the logs; the model of
    ``ground_drift_release_tau_s``);
-5. prints what the logs show (largest height change, largest climb rate read on the ground) and
+5. fits the tilt coupling (``ground_tilt_vel_m_s``, sih_quadx_ekf2): over the ground phase's
+   samples with more than 2 deg of commanded tilt, the horizontal velocity's change since idle,
+   along the direction the vehicle lurched when the ground let it go (its true displacement
+   0.3 s later: the lean's direction, which the log does not hold), against the sine of the
+   commanded tilt (least squares through zero, per log and pooled);
+6. prints what the logs show (largest height change, largest climb rate read on the ground) and
    the same
    statistics of the plant's ``sih_quadx`` estimate standing armed on the ground, over seeds.
 
@@ -137,6 +142,29 @@ def release_tau(logs: list[dict], axes: tuple[str, ...]) -> tuple[float, float]:
     return math.exp(r.x), math.sqrt(r.fun / n)
 
 
+TILT_MIN_DEG = 2.0
+"""Commanded tilt above which a ground sample enters the coupling fit [deg]."""
+
+
+def tilt_coupling(d: dict) -> tuple[float, float] | None:
+    """(x'y, x'x) of the coupling fit of one log (``x`` the sine of the commanded tilt, ``y``
+    minus the velocity change since idle along the lurch), or None when it never tilted on the
+    ground."""
+    m = ground_phase(d)
+    t = d["t_since_arm_s"]
+    tilted = m & (d["tilt_sp_deg"] > TILT_MIN_DEG)
+    if tilted.sum() < 10:
+        return None
+    j = int(np.searchsorted(t, t[m][-1] + 0.3))
+    u = np.array([d["true_x_m"][j], d["true_y_m"][j]])
+    u = u / np.linalg.norm(u)
+    vh = np.stack([d["est_vx_m_s"], d["est_vy_m_s"]], axis=1)
+    base = vh[m & (d["thrust_sp"] < 0.01)][-15:].mean(axis=0)
+    x = np.sin(np.radians(d["tilt_sp_deg"][tilted]))
+    y = -(vh[tilted] - base) @ u
+    return float(x @ y), float(x @ x)
+
+
 def log_stats(d: dict) -> tuple[float, float, float]:
     """(ground phase [s], largest height change from arming, either way [m], largest |climb
     rate| [m/s])."""
@@ -189,6 +217,12 @@ def main() -> None:
         tau, rms = release_tau(logs, axes)
         print(f"  release after lift-off, {name}: tau {tau:.2f} s (residual RMS {rms * 1e3:.0f} mm, "
               f"{RELEASE_WINDOW_S:g} s after the true lift-off)")
+    fits = [(f.name, tilt_coupling(d)) for f, d in zip(LOGS, logs, strict=True)]
+    fits = [(n, c) for n, c in fits if c is not None]
+    per = ", ".join(f"{n.split('_', 2)[-1].removesuffix('.csv')} {xy / xx:.3f}" for n, (xy, xx) in fits)
+    pooled = sum(c[0] for _, c in fits) / sum(c[1] for _, c in fits)
+    print(f"  tilt coupling on the ground, against the lean: {pooled:.3f} m/s per unit sine of tilt "
+          f"(per log: {per})")
     dur = [st[0] for st in stats]
     rises, climbs = [], []
     for seed in range(1, a.seeds + 1):

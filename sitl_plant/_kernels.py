@@ -31,7 +31,7 @@ N_FEET = 4
 """Feet of the landing gear: the first contact points (:func:`contact_points`)."""
 N_CONTACTS = 8
 """Contact points: the four feet, then the four rotor hubs (which touch only once tipped over)."""
-N_PC = 24
+N_PC = 25
 """Length of :func:`physics_constants`."""
 V_STICK_M_S = 0.002
 """A sliding foot sticks again below this speed over the ground [m/s]."""
@@ -49,7 +49,8 @@ def physics_constants(airframe, dt_s: float) -> np.ndarray:
     point): normal stiffness ``m g / (4 deflection)``, its critical damping ``sqrt(k m)``, the
     same tangential stiffness and damping, static and kinetic friction, the ground plane's z
     (the feet touch it with the centre of mass at z = 0 and the legs compressed by
-    ``deflection``), a cap of 10 m g per point, and the cosine of the tip angle.
+    ``deflection``), a cap of 10 m g per point, the cosine of the tip angle, and 1.0 for PX4
+    SIH's ground (``LandingGear.model == "sih"``: no feet, :func:`physics_step`) else 0.0.
     """
     af = airframe
     gear = af.gear
@@ -61,6 +62,7 @@ def physics_constants(airframe, dt_s: float) -> np.ndarray:
         *af.inertia_kg_m2, *af.drag_lin_n_s_m, *af.drag_ang_n_m_s,
         k, c, k, c, gear.friction_static, gear.friction_kinetic, gear.foot_z_m - gear.deflection_m,
         10.0 * af.mass_kg * af.g_m_s2, math.cos(gear.tip_angle_rad),
+        1.0 if gear.model == "sih" else 0.0,
     ])
 
 
@@ -95,6 +97,11 @@ def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out, cont
     and the step's acceleration. ``contacts`` (n, 3): :func:`contact_points`; ``gear`` (n, 3),
     updated in place: per point the friction anchor (north, east) [m] and its mode (0 off the
     ground, 1 stuck at the anchor, 2 sliding).
+
+    With PX4 SIH's ground (``pc[24] == 1``) there are no contact points: at or below the plane
+    z = 0 with the forces pushing down, the ground cancels them all and stops the vehicle
+    (sih.cpp: ground force = -sum of forces, and -m v / dt on touching), so the position holds
+    and the attitude follows the torques freely; nothing tips over.
     """
     t_max, f, m, g, a_up, a_dn = pc[0], pc[1], pc[2], pc[3], pc[4], pc[5]
     n_rot = u.shape[0]
@@ -154,9 +161,17 @@ def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out, cont
     fx = -r02 * total - pc[9] * (vx - ext[6])
     fy = -r12 * total - pc[10] * (vy - ext[7])
     fz = -r22 * total - pc[11] * (vz - ext[8])
+    flags = 0
+    if pc[24] == 1.0:
+        ax = fx / m + ex0
+        ay = fy / m + ex1
+        az = fz / m + g + ex2
+        held = x[2] >= 0.0 and az > 0.0
+        if held:
+            flags = CONTACT
+        return _integrate(x, qw, qx, qy, qz, ax, ay, az, mx, my, mz, held, dt, pc, ext, x_out, acc_out, flags)
     # Ground contact: each point a spring-damper along the normal, with stick-slip friction.
     kn, cn, kt, ct, mu_s, mu_k, plane_z, fn_cap = pc[15], pc[16], pc[17], pc[18], pc[19], pc[20], pc[21], pc[22]
-    flags = 0
     feet_down = False
     hub_down = False
     cmx = 0.0
@@ -227,15 +242,30 @@ def physics_step(x, on_ground, u, dt, torque_cols, pc, ext, x_out, acc_out, cont
     ax = fx / m + ex0
     ay = fy / m + ex1
     az = fz / m + g + ex2
+    return _integrate(x, qw, qx, qy, qz, ax, ay, az, mx + cmx, my + cmy, mz + cmz, False, dt, pc, ext,
+                      x_out, acc_out, flags)
+
+
+@kernel
+def _integrate(x, qw, qx, qy, qz, ax, ay, az, mx, my, mz, held, dt, pc, ext, x_out, acc_out, flags):
+    """The step's integration (:func:`physics_step`): translational acceleration NED ``a*`` and
+    torque FRD ``m*`` (contact torques included); ``held``: the velocity is set to zero and
+    the position kept (SIH's ground). Writes ``x_out`` (but the rotor thrusts) and ``acc_out``;
+    returns ``flags``."""
+    vx, vy, vz = x[3], x[4], x[5]
+    wx, wy, wz = x[10], x[11], x[12]
     ixx, iyy, izz = pc[6], pc[7], pc[8]
     # Euler's equations: I dw = M - w x (I w) - drag.
-    dwx = (mx + cmx - (wy * izz * wz - wz * iyy * wy) - pc[12] * wx) / ixx + ext[3]
-    dwy = (my + cmy - (wz * ixx * wx - wx * izz * wz) - pc[13] * wy) / iyy + ext[4]
-    dwz = (mz + cmz - (wx * iyy * wy - wy * ixx * wx) - pc[14] * wz) / izz + ext[5]
+    dwx = (mx - (wy * izz * wz - wz * iyy * wy) - pc[12] * wx) / ixx + ext[3]
+    dwy = (my - (wz * ixx * wx - wx * izz * wz) - pc[13] * wy) / iyy + ext[4]
+    dwz = (mz - (wx * iyy * wy - wy * ixx * wx) - pc[14] * wz) / izz + ext[5]
     wx += dwx * dt
     wy += dwy * dt
     wz += dwz * dt
-    nvx, nvy, nvz = vx + ax * dt, vy + ay * dt, vz + az * dt
+    if held:
+        nvx, nvy, nvz = 0.0, 0.0, 0.0
+    else:
+        nvx, nvy, nvz = vx + ax * dt, vy + ay * dt, vz + az * dt
     px, py, pz = x[0] + nvx * dt, x[1] + nvy * dt, x[2] + nvz * dt
     # Exact rotation over the step for a rate held constant (body frame: right multiply).
     wn = math.sqrt(wx * wx + wy * wy + wz * wz)

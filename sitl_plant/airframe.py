@@ -111,6 +111,14 @@ class ReportingModel:
     its motors spin. Off the ground both decay, per axis, with ``ground_drift_release_tau_s``
     and no new drift enters.
 
+    On the ground the velocity error has a second part, tied to the attitude: it follows, with
+    time constant ``ground_tilt_vel_tau_s``, ``-ground_tilt_vel_m_s`` times the horizontal part
+    of the body's thrust axis (the sine of the tilt, towards the side the vehicle leans), and
+    its integral enters the position like ``g_v``'s. EKF2 on PX4 SIH does this when the vehicle
+    is tilted on the ground (SIH holds the position and lets the attitude follow the torques):
+    its velocity read 0.30-0.34 m/s per unit sine of tilt *against* the lean in the real
+    take-offs, so a loop that leans to chase its estimate sees the estimate run away from it.
+
     Attributes
     ----------
     delay_s : float
@@ -145,6 +153,10 @@ class ReportingModel:
     ground_drift_release_tau_s : tuple of 3 floats
         Decay of both once the vehicle is off the ground, per axis, NED [s] (a single number is
         taken for all three).
+    ground_tilt_vel_m_s : float
+        Velocity error per unit sine of tilt on the ground, against the lean [m/s] (0: none).
+    ground_tilt_vel_tau_s : float
+        Time constant with which that error follows the tilt [s].
     """
 
     delay_s: float = 0.0
@@ -163,6 +175,8 @@ class ReportingModel:
     ground_vel_drift_tau_s: float = 4.0
     ground_pos_tau_s: float = 1.0
     ground_drift_release_tau_s: tuple[float, float, float] = (0.6, 0.6, 0.6)
+    ground_tilt_vel_m_s: float = 0.0
+    ground_tilt_vel_tau_s: float = 0.1
 
     @property
     def is_truth(self) -> bool:
@@ -296,6 +310,11 @@ class LandingGear:
         the foot slides and is at most the static one [-].
     deflection_m : float
         Static compression of the legs under the vehicle's weight [m].
+    model : str
+        ``"legs"`` (the feet above) or ``"sih"``: PX4 SIH's own ground, which has no feet: at
+        or below the ground plane with the forces pushing down it cancels them all, so the
+        position holds while the attitude follows the torques freely, and nothing tips over
+        (a vehicle on it stands at 35 deg of tilt, as the real SIH log did).
     """
 
     foot_x_m: float = GZ_X500_GEAR_M[0]
@@ -304,6 +323,7 @@ class LandingGear:
     friction_static: float = 0.6
     friction_kinetic: float = 0.45
     deflection_m: float = 0.002
+    model: str = "legs"
 
     @property
     def tip_angle_rad(self) -> float:
@@ -552,14 +572,17 @@ _ESTIMATE_LIMITS = {
     "inertial_noise_std_m_s2": (0.0, False, 50.0), "inertial_fusion_hz": (0.001, False, 10.0),
     "ground_vel_drift_std_m_s": (0.0, False, 10.0), "ground_vel_drift_tau_s": (0.0, True, 1e6),
     "ground_pos_tau_s": (0.0, True, 1e6), "ground_drift_release_tau_s": (0.0, True, 1e6),
+    "ground_tilt_vel_m_s": (0.0, False, 10.0), "ground_tilt_vel_tau_s": (0.0, True, 1e6),
 }
 _SCALAR_FOR_ALL = {"ground_drift_release_tau_s"}
 """Vector fields a single number may give for all three axes."""
 _ARMING_LIMITS = {"delay_s": (0.0, False, 60.0), "spool_up_s": (0.0, False, 60.0)}
+_CHOICES = {"model": ("legs", "sih")}
+"""Text fields of a section and their values."""
 _GEAR_LIMITS = {
     "foot_x_m": (0.0, True, 10.0), "foot_y_m": (0.0, True, 10.0), "foot_z_m": (0.0, True, 10.0),
     "friction_static": (0.0, False, 5.0), "friction_kinetic": (0.0, False, 5.0),
-    "deflection_m": (0.0, True, 0.05),
+    "deflection_m": (0.0, True, 0.05), "model": (None, None, None),
 }
 
 
@@ -574,7 +597,11 @@ def _section(file: str, name: str, raw, cls, limits: dict):
             raise ConfigError(file, f"{name}.{key}", f"unknown field (expected one of {', '.join(names)})")
         lo, lo_open, hi = limits[key]
         where = f"{name}.{key}"
-        if isinstance(getattr(cls(), key), tuple):
+        if key in _CHOICES:
+            if value not in _CHOICES[key]:
+                raise ConfigError(file, where, f"must be one of {', '.join(_CHOICES[key])}, got {value!r}")
+            out[key] = value
+        elif isinstance(getattr(cls(), key), tuple):
             if key in _SCALAR_FOR_ALL and isinstance(value, (int, float)) and not isinstance(value, bool):
                 value = [value] * 3
             v = _vec(file, where, value, lo=lo, lo_open=lo_open)

@@ -53,7 +53,8 @@ N_APC = 10
 def _sample(t, k_now, hist, lag, rate_hz, dt, est_tick, est_t_tick, normals, draw_i, std, est_on, x,
             gyro_out, noisy, ap, ground, gd_on, gd, gd_cfg, gd_normals, gd_i, out):
     """Reported state of every vehicle into ``out`` (N, 13): position, velocity NED, q, rate
-    (``Estimator.sample``; the ground drift ``gd`` (N, 2, 3): velocity and position error)."""
+    (``Estimator.sample``; the ground drift ``gd`` (N, 3, 3): velocity, position and
+    tilt-coupled velocity error)."""
     n_hist = hist.shape[1]
     for i in range(t.shape[0]):
         if est_on[i]:
@@ -66,7 +67,8 @@ def _sample(t, k_now, hist, lag, rate_hz, dt, est_tick, est_t_tick, normals, dra
                 nz = normals[i, draw_i[i]]
                 draw_i[i] += 1
                 if el > 0.0 and gd_on[i]:
-                    _ground_drift(i, el, ap[i, ARMED] != 0.0, ground[i], gd[i], gd_cfg[i], gd_normals, gd_i)
+                    _ground_drift(i, el, ap[i, ARMED] != 0.0, ground[i], gd[i], gd_cfg[i], gd_normals, gd_i,
+                                  x[i, 6], x[i, 7], x[i, 8], x[i, 9])
                 k_tick = int(round(t_tick / dt))
                 k = min(k_now[i], k_tick) - lag[i]
                 k = max(k, k_now[i] - n_hist + 1, 0)
@@ -76,7 +78,7 @@ def _sample(t, k_now, hist, lag, rate_hz, dt, est_tick, est_t_tick, normals, dra
                     out[i, 3 + j] = (h[3 + j] + 0.0) + std[i, 1, j] * nz[9 + j]
                     if gd_on[i]:
                         out[i, j] = out[i, j] + gd[i, 1, j]
-                        out[i, 3 + j] = out[i, 3 + j] + gd[i, 0, j]
+                        out[i, 3 + j] = out[i, 3 + j] + (gd[i, 0, j] + gd[i, 2, j])
                 q0, q1, q2, q3 = h[6], h[7], h[8], h[9]
                 e0, e1, e2 = std[i, 2, 0] * nz[12], std[i, 2, 1] * nz[13], std[i, 2, 2] * nz[14]
                 if e0 != 0.0 or e1 != 0.0 or e2 != 0.0:
@@ -100,17 +102,20 @@ def _sample(t, k_now, hist, lag, rate_hz, dt, est_tick, est_t_tick, normals, dra
 
 
 @kernel
-def _ground_drift(i, el, armed, on_ground, g, c, normals, gd_i):
-    """``Estimator._ground_drift`` of vehicle ``i`` over ``el`` [s]: ``g`` (2, 3) velocity and
-    position error, ``c`` (8): velocity drift std (3), its time constant, the position's and the
-    release time constants per axis (3) [s]; ``normals[i, gd_i[i]]`` the next draw of its own
-    stream."""
+def _ground_drift(i, el, armed, on_ground, g, c, normals, gd_i, qw, qx, qy, qz):
+    """``Estimator._ground_drift`` of vehicle ``i`` over ``el`` [s]: ``g`` (3, 3) velocity,
+    position and tilt-coupled velocity error, ``c`` (10): velocity drift std (3), its time
+    constant, the position's and the release time constants per axis (3) [s], the tilt coupling
+    [m/s] and its time constant [s]; ``normals[i, gd_i[i]]`` the next draw of its own stream;
+    ``q*`` the vehicle's attitude (body FRD to NED)."""
     if not armed:
         for j in range(3):
             g[0, j] = 0.0
             g[1, j] = 0.0
+            g[2, j] = 0.0
         return
     gv = np.empty(3)
+    gt = np.empty(3)
     if on_ground:
         a = math.exp(-el / c[3])
         s = math.sqrt(1 - a * a)
@@ -119,15 +124,24 @@ def _ground_drift(i, el, armed, on_ground, g, c, normals, gd_i):
         for j in range(3):
             gv[j] = a * g[0, j] + c[j] * s * z[j]
         b = math.exp(-el / c[4])
+        ct = math.exp(-el / c[9])
+        lean0 = -2.0 * (qx * qz + qw * qy)
+        lean1 = -2.0 * (qy * qz - qw * qx)
+        gt[0] = ct * g[2, 0] + (1.0 - ct) * (-c[8] * lean0)
+        gt[1] = ct * g[2, 1] + (1.0 - ct) * (-c[8] * lean1)
+        gt[2] = ct * g[2, 2] + (1.0 - ct) * (-c[8] * 0.0)
         for j in range(3):
-            g[1, j] = b * g[1, j] + 0.5 * (g[0, j] + gv[j]) * el
+            g[1, j] = b * g[1, j] + 0.5 * ((g[0, j] + g[2, j]) + (gv[j] + gt[j])) * el
             g[0, j] = gv[j]
+            g[2, j] = gt[j]
     else:
         for j in range(3):
             a = math.exp(-el / c[5 + j])
             gv[j] = a * g[0, j]
-            g[1, j] = a * g[1, j] + 0.5 * (g[0, j] + gv[j]) * el
+            gt[j] = a * g[2, j]
+            g[1, j] = a * g[1, j] + 0.5 * ((g[0, j] + g[2, j]) + (gv[j] + gt[j])) * el
             g[0, j] = gv[j]
+            g[2, j] = gt[j]
 
 
 @kernel
@@ -432,8 +446,8 @@ class Fleet:
         self.est_tick = np.full(n, -1, dtype=np.int64)
         self.est_t_tick = np.zeros(n)
         self.gd_on = np.zeros(n, dtype=np.bool_)
-        self.gd = np.zeros((n, 2, 3))
-        self.gd_cfg = np.ones((n, 8))
+        self.gd = np.zeros((n, 3, 3))
+        self.gd_cfg = np.ones((n, 10))
         self.gd_normals = np.zeros((n, n_ticks + 1, 3))
         self.gd_i = np.zeros(n, dtype=np.int64)
         self.std = np.zeros((n, 3, 3))
@@ -453,9 +467,10 @@ class Fleet:
             if est._has_ground:
                 m = est.model
                 self.gd_on[i] = True
-                self.gd[i] = (est._gv, est._gp)
+                self.gd[i] = (est._gv, est._gp, est._gt)
                 self.gd_cfg[i] = (*est._gv_std, m.ground_vel_drift_tau_s, m.ground_pos_tau_s,
-                                  *m.ground_drift_release_tau_s)
+                                  *m.ground_drift_release_tau_s, m.ground_tilt_vel_m_s,
+                                  m.ground_tilt_vel_tau_s)
                 self.gd_normals[i] = est._ground_rng.standard_normal((n_ticks + 1, 3))
             self.std[i] = (est._pos_std, est._vel_std, est._att_std)
             self.normals[i] = est._rng.standard_normal((n_ticks + 1, 15))

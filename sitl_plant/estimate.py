@@ -159,7 +159,9 @@ class Estimator:
         self._gp = np.zeros(3)
         self._gv_std = np.array(model.ground_vel_drift_std_m_s)
         self._ground_rng = np.random.default_rng([int(seed), 0x6D1])
-        self._has_ground = bool(self._gv_std.any())
+        # The tilt-coupled part of the velocity error (ReportingModel.ground_tilt_vel_m_s).
+        self._gt = np.zeros(3)
+        self._has_ground = bool(self._gv_std.any()) or model.ground_tilt_vel_m_s > 0.0
         self._release_tau_s = np.array(model.ground_drift_release_tau_s, dtype=float)
         self._has_wander = bool(self._wander_std.any())
         self._has_bias = bool(self._bias_std.any())
@@ -185,18 +187,27 @@ class Estimator:
         if not v.armed:
             self._gv[:] = 0.0
             self._gp[:] = 0.0
+            self._gt[:] = 0.0
             return
         if v._ground:
             a = math.exp(-el / m.ground_vel_drift_tau_s)
             gv = a * self._gv + self._gv_std * math.sqrt(1 - a * a) * self._ground_rng.standard_normal(3)
             b = math.exp(-el / m.ground_pos_tau_s)
+            c = math.exp(-el / m.ground_tilt_vel_tau_s)
+            w, x, y, z = (float(u) for u in v._x[6:10])
+            # horizontal part of the body's thrust axis (-z FRD) in NED: where the vehicle leans
+            lean = (-2.0 * (x * z + w * y), -2.0 * (y * z - w * x), 0.0)
+            k = m.ground_tilt_vel_m_s
+            gt = np.array([c * self._gt[j] + (1.0 - c) * (-k * lean[j]) for j in range(3)])
         else:
             # math.exp per axis, as the batched fleet computes it (bit-for-bit equal flights)
             a = b = np.array([math.exp(-el / tau) for tau in self._release_tau_s])
             gv = a * self._gv
+            gt = a * self._gt
         # the position follows the velocity error's integral (trapezoid over the step), pulled back
-        self._gp = b * self._gp + 0.5 * (self._gv + gv) * el
+        self._gp = b * self._gp + 0.5 * ((self._gv + self._gt) + (gv + gt)) * el
         self._gv = gv
+        self._gt = gt
 
     def reset(self) -> None:
         """Forget the history (the vehicle's state was set from outside): it reads as the
@@ -272,7 +283,7 @@ class Estimator:
             vel = vel + self._inertial.state[1]
         if self._has_ground:
             pos = pos + self._gp
-            vel = vel + self._gv
+            vel = vel + (self._gv + self._gt)
         q = (h[6], h[7], h[8], h[9])
         if self._has_att:
             e0, e1, e2 = (self._att_std * n[12:15]).tolist()

@@ -111,6 +111,14 @@ estimate:
   ground_vel_drift_tau_s: 4.0
   ground_pos_tau_s: 2.7
   ground_drift_release_tau_s: [4.8, 4.8, 0.64]
+  # Tilted on SIH's ground (below: the position held, the attitude free), EKF2's horizontal
+  # velocity reads against the lean: fitted by scripts/fit_ground_drift.py (least squares of the
+  # velocity change since idle along the direction the vehicle then lurched, against the sine
+  # of the commanded tilt): 0.30-0.34 m/s per unit sine on the three take-offs that tilted
+  # 29-35 deg, pooled with PX4's own (6 deg) 0.33 [tko]; the time constant assumed (the
+  # velocity follows the tilt within a 50 Hz log sample or two).
+  ground_tilt_vel_m_s: 0.33
+  ground_tilt_vel_tau_s: 0.1
 
 # PX4's attitude and rate loops: the plant's parameter table already holds the v1.16 MC_*
 # defaults that rc.mc_defaults leaves in place (MC_ROLL_P 6.5 as booted [8.1], MC_ROLLRATE_P 0.15,
@@ -119,11 +127,10 @@ estimate:
 # SIH v1.16 has no landing gear: its ground holds the position and lets the attitude follow the
 # torques (sih.cpp: the ground force cancels the sum of forces, the body rate is integrated on
 # the ground as in the air) [SIH], which is how the real log could stand at 35 deg of tilt on
-# the ground [8.4]. A real 1 kg quad X stands on legs: the Gazebo x500's gear (feet at x +-0.125,
-# y +-0.132 m, 0.227 m below the centre of mass, rotors at +-0.174 m) [gz] scaled to SIH's 0.2 m
-# arm (assumed): tip angle atan(0.1437 / 0.2609) = 28.8 deg. Friction assumed (hard plastic
-# feet on concrete): static 0.6, kinetic 0.45. Leg deflection under the weight assumed 2 mm.
+# the ground [8.4]. This file flies SIH's own ground (model: sih; nothing tips over), where
+# sih_quadx stands on legs (the feet below, unused here, are sih_quadx's).
 landing_gear:
+  model: sih
   foot_x_m: 0.1437
   foot_y_m: 0.1517
   foot_z_m: 0.2609

@@ -153,14 +153,18 @@ def ekf2_hold():
     return _hold_flight("sih_quadx_ekf2", duration_s=60.0)
 
 
-def test_sih_quadx_ekf2_is_sih_quadx_but_for_its_estimate():
-    # GIVEN the two bundled PX4 SIH files THEN the body, motors, IMU, gear and autopilot are the
-    # same (one vehicle), the reporting models differ: white noise against EKF2's fitted error
+def test_sih_quadx_ekf2_is_sih_quadx_but_for_its_estimate_and_ground():
+    # GIVEN the two bundled PX4 SIH files THEN the body, motors, IMU and autopilot are the same
+    # (one vehicle), the reporting models differ (white noise against EKF2's fitted error) and
+    # so does the ground: sih_quadx stands on legs, sih_quadx_ekf2 on SIH's own ground (the same
+    # feet listed, unused)
     import dataclasses
 
-    same = {f.name for f in dataclasses.fields(SIH)} - {"name", "source", "estimate"}
+    same = {f.name for f in dataclasses.fields(SIH)} - {"name", "source", "estimate", "landing_gear"}
     for name in sorted(same):
         assert getattr(EKF2, name) == getattr(SIH, name), name
+    assert (SIH.gear.model, EKF2.gear.model) == ("legs", "sih")
+    assert dataclasses.replace(EKF2.gear, model="legs") == SIH.gear
     assert EKF2.name == "sih_quadx_ekf2"
     assert any(EKF2.estimate.inertial_noise_std_m_s2) and not any(SIH.estimate.inertial_noise_std_m_s2)
     # ... and both keep EKF2's measured ground drift and delay

@@ -140,3 +140,47 @@ def test_fleet_reproduces_take_off_touchdown_crash_and_ground_drift_bit_for_bit(
     assert fleet.crash_t_s[1] == singles[1].crash_t_s
     assert all(seen["took_off"]) and seen["landed_again"][0] and seen["landed_again"][2]
     assert not singles[0].crashed and not singles[2].crashed
+
+
+def test_fleet_reproduces_sih_ground_and_its_tilt_coupled_drift_bit_for_bit():
+    """GIVEN vehicles on PX4 SIH's ground (position held, attitude free) with the estimate's
+    ground drift and its tilt coupling (sih_quadx_ekf2's 0.33 m/s per unit sine), WHEN one
+    idles then lifts off and sets down, one leans 70 deg on the ground at 0.6 thrust (on SIH's
+    ground it stands there, nothing tips over) and one hops, each as a SimVehicle and inside a
+    Fleet, THEN reports, truth, contact and the land detector agree to the last bit, the lean
+    did drive the coupled error and nobody crashed."""
+
+    def build(seed):
+        af = family_airframe(lag_s=0.05)
+        est = dataclasses.replace(af.estimate, pos_wander_std_m=(0.0,) * 3, vel_bias_std_m_s=(0.0,) * 3,
+                                  inertial_noise_std_m_s2=(0.0,) * 3, ground_tilt_vel_m_s=0.33)
+        gear = dataclasses.replace(af.gear, model="sih")
+        v = SimVehicle(dataclasses.replace(af, estimate=est, landing_gear=gear), seed=seed)
+        v.arm()
+        return v
+
+    n, n_ticks = 3, 500
+    singles = [build(21 + i) for i in range(n)]
+    fleet = Fleet([build(21 + i) for i in range(n)], n_ticks=n_ticks, duration_s=n_ticks * 0.01)
+    hover = singles[0].airframe.hover_thrust
+    coupled = 0.0
+    for k in range(n_ticks):
+        rep = fleet.sample()
+        q = np.zeros((n, 4))
+        thr = np.zeros(n)
+        for i, v in enumerate(singles):
+            assert np.array_equal(_row(v.reported), rep[i]), (k, i)
+            q[i], thr[i] = _thrust_on_the_ground_schedule(i, v.t_s, hover)
+            v.set_attitude_target(q[i], thr[i])
+            v.step(0.01)
+        coupled = max(coupled, float(np.abs(singles[1].estimator._gt).max()))
+        fleet.set_attitude_targets(q, thr, np.ones(n, dtype=bool))
+        fleet.advance(10)
+        for i, v in enumerate(singles):
+            assert np.array_equal(v._x, fleet.truth[i]), (k, i)
+            assert v.state.on_ground == fleet.ground[i], (k, i)
+            assert v.landed == fleet.landed[i], (k, i)
+            assert v.crashed == fleet.crashed[i] and v.armed == fleet.armed[i], (k, i)
+    # leaning 70 deg (sine 0.94) the coupled error reached most of 0.33 * 0.94 = 0.31 m/s
+    assert coupled > 0.25, coupled
+    assert not any(v.crashed for v in singles)

@@ -81,6 +81,7 @@ def test_family_members_scale_the_gear_with_their_size():
     ("friction_static", -0.1, "must be >= 0.0"),
     ("deflection_m", 0.2, "must be <= 0.05"),
     ("wheels", 1, "unknown field"),
+    ("model", "skids", "must be one of legs, sih, got 'skids'"),
 ])
 def test_bad_landing_gear_is_one_line_naming_the_field(field, value, says):
     data = {"mass_kg": 1.0, "inertia_kg_m2": [0.02, 0.02, 0.04], "hover_thrust": 0.5,
@@ -217,6 +218,54 @@ def test_tilted_past_the_tip_angle_with_thrust_it_crashes_and_the_rotors_stay_st
         v.step(0.01)
         assert v.crashed and v.state.rotor_thrust_n.sum() == 0.0
     assert v.thrust_ceiling() == 0.0
+
+
+def test_sih_ground_holds_the_position_lets_the_attitude_lean_and_lets_go_above_the_weight():
+    # GIVEN sih_quadx_ekf2 on PX4 SIH's own ground (no feet), armed, PX4's attitude loop asked
+    # for 35 deg of roll at half hover thrust (the real take-offs' command on the ground)
+    v = SimVehicle("sih_quadx_ekf2", disturbance="none")
+    assert v.airframe.gear.model == "sih"
+    v.arm()
+    v.set_attitude_target(_roll_q(35.0), 0.5 * v.airframe.hover_thrust)
+    for _ in range(200):
+        v.step(0.01)
+    s = v.state
+    # THEN after 2 s it stands where it stood, to the bit, leaning 35 deg (within 0.5 deg: PX4's
+    # attitude loop has settled), on the ground and not crashed: SIH's ground cancels every
+    # force, takes no torque, and nothing tips over (sih_quadx on legs crashes here)
+    assert np.array_equal(s.pos_ned_m, np.zeros(3)) and np.array_equal(s.vel_ned_m_s, np.zeros(3))
+    assert _tilt_deg(s.q_wxyz) == pytest.approx(35.0, abs=0.5)
+    assert s.on_ground and not v.crashed
+    # WHEN the thrust's vertical part passes the weight (1.5 hover x cos 35 = 1.23 weight)
+    v.set_attitude_target(_roll_q(35.0), 1.5 * v.airframe.hover_thrust)
+    for _ in range(50):
+        v.step(0.01)
+    s = v.state
+    # THEN the ground lets go: it climbs and lurches to its right (east: +y NED at yaw 0)
+    assert not s.on_ground and s.pos_ned_m[2] < -0.02 and s.pos_ned_m[1] > 0.05, s.pos_ned_m
+
+
+def test_sih_estimate_velocity_reads_against_the_lean_on_the_ground():
+    # GIVEN sih_quadx_ekf2 (tilt coupling 0.33 m/s per unit sine, time constant 0.1 s) armed on
+    # SIH's ground, leaning 30 deg to its right for 1.5 s at half hover thrust
+    v = SimVehicle("sih_quadx_ekf2", disturbance="none", seed=2)
+    m = v.airframe.estimate
+    assert (m.ground_tilt_vel_m_s, m.ground_tilt_vel_tau_s) == (0.33, 0.1)
+    v.arm()
+    v.set_attitude_target(_roll_q(30.0), 0.5 * v.airframe.hover_thrust)
+    for _ in range(150):
+        v.step(0.01)
+        _ = v.reported
+    lean = math.sin(math.radians(_tilt_deg(v.state.q_wxyz)))
+    # THEN the coupled velocity error is 0.33 x sin(tilt) to the west (against the lean), none
+    # north or down: 1 % allowed (15 time constants have passed; the attitude settled within
+    # 0.5 s)
+    gt = v.estimator._gt
+    assert gt[1] == pytest.approx(-0.33 * lean, rel=0.01), (gt, lean)
+    assert abs(gt[0]) < 0.003 and gt[2] == 0.0, gt
+    # ... and the x500 and sih_quadx (on legs, the attitude held level by the feet) have none
+    for name in ("x500", "sih_quadx", "arducopter_quad"):
+        assert load_airframe(name).estimate.ground_tilt_vel_m_s == 0.0, name
 
 
 def test_px4_locks_the_motors_down_and_disarms_as_its_failure_detector_does():

@@ -69,9 +69,11 @@ def _tilt_of(qw: float, qx: float, qy: float, qz: float) -> float:
     return math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (qx * qx + qy * qy) / n))))
 
 
-def test_sih_quadx_commands_at_most_3_deg_on_the_ground_before_lift_off_over_mavlink(tmp_path):
-    # GIVEN the same vehicle and loop over MAVLink against sitl-plant (its truth log on), the
-    # demo's take-off (its take-off segment, then a short hold and the landing), calm air
+def _fly_takeoff_over_mavlink(tmp_path, airframe: str, seed: int) -> tuple[float, bool, str | None]:
+    """The demo's take-off (its take-off segment, then a short hold and the landing) flown as
+    the ``sih_quadx`` vehicle over MAVLink against ``sitl-plant --airframe AIRFRAME`` (its truth
+    log on), calm air: (largest tilt sent between arming and the true lift-off [deg], crashed,
+    the flight's error or None)."""
     mission = tmp_path / "takeoff.yaml"
     text = DEMO_MISSION.read_text()
     head, _, _ = text.partition("segments:")
@@ -80,8 +82,8 @@ def test_sih_quadx_commands_at_most_3_deg_on_the_ground_before_lift_off_over_mav
     plan = plan_from_mission(load_mission(str(mission), vehicle="sih_quadx"))
     port, plant_port = free_port(), free_port()
     logs = tmp_path / "plant"
-    args = ["--speed", "2", "--quiet", "--airframe", "sih_quadx", "--disturbance", "none",
-            "--log", str(logs), "--seed", "1"]
+    args = ["--speed", "2", "--quiet", "--airframe", airframe, "--disturbance", "none",
+            "--log", str(logs), "--seed", str(seed)]
     error = None
     with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", args, log_file=tmp_path / "plant.log"):
         try:
@@ -94,7 +96,26 @@ def test_sih_quadx_commands_at_most_3_deg_on_the_ground_before_lift_off_over_mav
     t_lift = next(float(r["t_s"]) for r in truth if float(r["t_s"]) > t_arm and r["on_ground"] == "0")
     tilt = max((_tilt_of(*(float(r[k]) for k in ("qw", "qx", "qy", "qz"))) for r in sent
                 if t_arm <= float(r["t_s"]) < t_lift), default=0.0)
-    crashed = any(r["crashed"] == "1" for r in truth)
+    return tilt, any(r["crashed"] == "1" for r in truth), error
+
+
+def test_sih_quadx_commands_at_most_3_deg_on_the_ground_before_lift_off_over_mavlink(tmp_path):
+    # GIVEN the same vehicle and loop over MAVLink against sitl-plant, sih_quadx on its legs
+    tilt, crashed, error = _fly_takeoff_over_mavlink(tmp_path, "sih_quadx", seed=1)
+    # THEN no crash, and no more than 3 deg of tilt sent while it stood on the ground
+    assert not crashed and error is None, error
+    assert tilt <= GROUND_TILT_MAX_DEG + WIRE_ROUND_DEG, f"{tilt:.1f} deg sent on the ground before the true lift-off"
+
+
+def test_on_px4_sihs_own_ground_and_estimate_at_most_3_deg_before_lift_off_over_mavlink(tmp_path):
+    # GIVEN PX4 SIH as the real take-offs flew it: sih_quadx_ekf2 (SIH's ground holds the
+    # position and lets the attitude lean; EKF2's estimate, its velocity reading against the
+    # lean), seed 4, whose estimate's height rises 0.22 m on the ground (the real take-offs:
+    # 0.04-0.16 m; the loop reads it as a climb and holds the thrust low, so the vehicle stands
+    # longer). The loop without the lift-off physics, the ground phase and the start-up blend
+    # (the state the real logs were flown with) sent 35 deg here, the mission's tilt limit, as
+    # on real PX4 (29-35 deg); on seeds 1-3 and 5-7, whose estimated height did not rise, 4-18.
+    tilt, crashed, error = _fly_takeoff_over_mavlink(tmp_path, "sih_quadx_ekf2", seed=4)
     # THEN no crash, and no more than 3 deg of tilt sent while it stood on the ground
     assert not crashed and error is None, error
     assert tilt <= GROUND_TILT_MAX_DEG + WIRE_ROUND_DEG, f"{tilt:.1f} deg sent on the ground before the true lift-off"

@@ -18,11 +18,15 @@ ground). Per flight it prints:
   <= 15 from a 1 m offset;
 * ``settle``: time from the loop engaging until the error stays under 0.10 m for the rest of the
   8 s start-up window [s], target <= 3;
-* ``hold std``: roll / pitch command std in the hold segments [deg], target <= 3 on sih_quadx;
-* ``RMSE``: tracking RMSE after take-off [m].
+* ``hold std``: roll / pitch command std in the hold segments, each about its own mean, pooled
+  (:func:`offboard_fxt.runtime.activity.hold_activity`) [deg], target <= 3 on sih_quadx;
+* ``RMSE``: tracking RMSE after take-off [m]; ``truth``: the same for the plant's true position
+  (in process; the estimate's error since arming taken out).
 
     python scripts/bench_takeoff.py                       # the whole family, three starts
     python scripts/bench_takeoff.py --airframes sih_quadx --starts ground --json runs/takeoff.json
+    python scripts/bench_takeoff.py --airframes sih_quadx_ekf2   # sih_quadx with EKF2's estimate error
+    python scripts/bench_takeoff.py --loop tilt_activity_max_deg=3    # a loop option over the vehicle's
 """
 
 from __future__ import annotations
@@ -69,14 +73,19 @@ class _Shifted:
         return dataclasses.replace(r, pos_enu_m=np.asarray(r.pos_enu_m) + self._off)
 
 
-def _plan(airframe: str):
+def _plan(airframe: str, loop: tuple = ()):
     import bench_robust as br
+    import yaml
 
     from offboard_fxt.mission.loader import parse_mission_text
     from offboard_fxt.runtime.plan import plan_from_mission
 
-    af = br.FAMILY[airframe]
+    af = br.AIRFRAMES[airframe]
     text = br.mission_text("paper_helix", af, "after")
+    if loop:
+        d = yaml.safe_load(text)
+        d.setdefault("loop", {}).update(dict(loop))
+        text = yaml.safe_dump(d, sort_keys=False)
     return af, plan_from_mission(parse_mission_text(text, str(ROOT / "missions" / "paper_helix.yaml")))
 
 
@@ -122,12 +131,13 @@ def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path, distur
 
 
 def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
-        log_root: str | None = None, disturbance: str = "case1") -> dict:
+        log_root: str | None = None, disturbance: str = "case1", loop: tuple = ()) -> dict:
     """One flight (in process, or over MAVLink against sitl-plant) and its first-seconds
     figures."""
     from offboard_fxt.flights.mission import fly_in_process
+    from offboard_fxt.runtime.activity import hold_activity
 
-    af, plan = _plan(airframe)
+    af, plan = _plan(airframe, loop)
     obs = plan.make_step().controller.observer.params
     w0 = time.process_time()
     if mavlink:
@@ -160,7 +170,7 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
     out_band = np.nonzero(start_up & (e > SETTLE_BAND_M))[0]
     settle = float(t[out_band[-1]] - t_eng) if out_band.size else 0.0
     first3 = after & (t <= t_eng + 3.0)
-    hold = seg == "hold"
+    act = hold_activity(t, seg, r["roll_cmd_rad"], r["pitch_cmd_rad"])
     return {
         "airframe": airframe, "start": start, "path": "mavlink" if mavlink else "in-process",
         "completed": r["ok"], "error": r["error"], "cpu_s": cpu,
@@ -174,9 +184,11 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
         "observer_at_bound": bound,
         "tilt_first_3s_deg": float(tilt[first3].max()) if first3.any() else math.nan,
         "settle_s": settle,
-        "hold_roll_std_deg": float(np.degrees(np.std(r["roll_cmd_rad"][hold]))) if hold.any() else math.nan,
-        "hold_pitch_std_deg": float(np.degrees(np.std(r["pitch_cmd_rad"][hold]))) if hold.any() else math.nan,
+        "hold_roll_std_deg": act.roll_std_deg,
+        "hold_pitch_std_deg": act.pitch_std_deg,
         "rmse_after_takeoff_m": float(np.sqrt(np.mean(e[post] ** 2))) if post.any() else math.nan,
+        "rmse_truth_after_takeoff_m": (float(np.sqrt(np.mean(np.sum(r["true_err_enu_m"][post] ** 2, axis=1))))
+                                       if post.any() and "true_err_enu_m" in r else math.nan),
     }
 
 
@@ -185,7 +197,7 @@ def _row(m: dict) -> str:
             f"{m['takeoff_overshoot_m']:>9.3f}{m['ceiling_ticks_after_0_2s']:>10d}"
             f"{'yes' if m['observer_at_bound'] else 'no':>10}{m['tilt_first_3s_deg']:>7.1f}"
             f"{m['settle_s']:>8.2f}{m['hold_roll_std_deg']:>7.2f}/{m['hold_pitch_std_deg']:<5.2f}"
-            f"{m['rmse_after_takeoff_m']:>8.4f}" + ("" if m["completed"] else f"  FAILED: {m['error']}"))
+            f"{m['rmse_after_takeoff_m']:>8.4f}{m['rmse_truth_after_takeoff_m']:>8.4f}" + ("" if m["completed"] else f"  FAILED: {m['error']}"))
 
 
 def main(argv=None) -> int:
@@ -203,24 +215,35 @@ def main(argv=None) -> int:
     ap.add_argument("--disturbance", default="case1", choices=("none", "case1", "case2"),
                     help="the plant's disturbance (case 1: 0.5 m/s^2 sideways, a step when the "
                          "ground lets the vehicle go)")
+    ap.add_argument("--loop", action="append", default=[], metavar="KEY=VALUE",
+                    help="a loop option over the vehicle's (YAML value), e.g. tilt_activity_max_deg=3")
     args = ap.parse_args(argv)
+    import yaml
+
+    loop = []
+    for item in args.loop:
+        key, sep, val = item.partition("=")
+        if not sep or not key:
+            ap.error(f"--loop: expected KEY=VALUE, got {item!r}")
+        loop.append((key, yaml.safe_load(val)))
+    loop = tuple(loop)
     afs = [a for a in args.airframes.split(",") if a]
     starts = [s for s in args.starts.split(",") if s]
     for a in afs:
-        if a not in br.FAMILY:
-            ap.error(f"--airframes: unknown airframe {a!r} (known: {', '.join(br.FAMILY)})")
+        if a not in br.AIRFRAMES:
+            ap.error(f"--airframes: unknown airframe {a!r} (known: {', '.join(br.AIRFRAMES)})")
     for s in starts:
         if s not in STARTS:
             ap.error(f"--starts: unknown start {s!r} (known: {', '.join(STARTS)})")
     jobs = [(a, s) for a in afs for s in starts]
-    print(f"disturbance: {args.disturbance}")
+    print(f"disturbance: {args.disturbance}" + (f", loop: {dict(loop)}" if loop else ""))
     print(f"{'airframe':<16}{'start':<7}{'gnd tilt':>9}{'TO peak':>9}{'TO over':>9}{'ceil>0.2s':>10}"
-          f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}")
+          f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}{'truth':>8}")
     results = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         n = len(jobs)
         for m in pool.map(fly, *zip(*jobs, strict=True), [args.mavlink] * n, [args.speed] * n,
-                          [args.logs] * n, [args.disturbance] * n):
+                          [args.logs] * n, [args.disturbance] * n, [loop] * n):
             results.append(m)
             print(_row(m), flush=True)
     print("targets: gnd tilt <= 3 deg, TO peak and overshoot <= 0.10 m, 0 ceiling ticks after 0.2 s, "

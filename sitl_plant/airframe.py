@@ -84,12 +84,24 @@ class ImuNoise:
 class ReportingModel:
     """What the autopilot reports (its estimate) instead of the true state.
 
-    Reported position ``p(t - delay) + wander(t) + n_p + g_p(t)``, velocity ``v(t - delay) +
-    bias(t) + n_v + g_v(t)``, attitude ``q(t - delay)`` turned by a small random rotation
-    ``n_att``; the estimate is refreshed ``rate_hz`` times a second and held in between. ``n_*``
-    are white per refresh; ``bias`` is a first-order Gauss-Markov process, ``wander`` one
-    smoothed by a 2 s low-pass; they are independent (so the reported velocity is not the
-    reported position's rate).
+    Reported position ``p(t - delay) + wander(t) + e_p(t) + n_p + g_p(t)``, velocity ``v(t -
+    delay) + bias(t) + e_v(t) + n_v + g_v(t)``, attitude ``q(t - delay)`` turned by a small
+    random rotation ``n_att``; the estimate is refreshed ``rate_hz`` times a second and held in
+    between. ``n_*`` are white per refresh; ``bias`` is a first-order Gauss-Markov process,
+    ``wander`` one smoothed by a first-order low-pass of ``pos_wander_smooth_s``; they are
+    independent (so the reported velocity is not the reported position's rate), and hold their
+    values while the vehicle stands armed on the ground (there the ground drift ``g_p, g_v``
+    stands for the estimator).
+
+    ``(e_p, e_v)`` is the inertial error in flight: an estimator that integrates its
+    accelerometer carries the accelerometer's white noise (``inertial_noise_std_m_s2`` per
+    refresh, body FRD, while the vehicle is off the ground) into its velocity and, integrated
+    once more, its position, and its position fix pulls both back with a second-order correction
+    of natural frequency ``inertial_fusion_hz`` (damping 1/sqrt(2)): ``e_p' = e_v``,
+    ``e_v' = a_n - 2 zeta w e_v - w^2 e_p``. Above that frequency the velocity error is the
+    accelerometer noise's random walk (amplitude spectrum ``sqrt(2 S) / (2 pi f)``,
+    ``S = std^2 / rate_hz``) and the position error its integral, and the two are consistent
+    (``e_v`` is the rate of ``e_p``).
 
     ``g_v``, ``g_p`` is the ground drift: while the vehicle stands on the ground armed, the
     velocity error ``g_v`` is a Gauss-Markov process started at zero at arming (stationary
@@ -98,6 +110,14 @@ class ReportingModel:
     (``dg_p = (g_v - g_p / tau) dt``): an estimator that no longer holds a vehicle at rest once
     its motors spin. Off the ground both decay, per axis, with ``ground_drift_release_tau_s``
     and no new drift enters.
+
+    On the ground the velocity error has a second part, tied to the attitude: it follows, with
+    time constant ``ground_tilt_vel_tau_s``, ``-ground_tilt_vel_m_s`` times the horizontal part
+    of the body's thrust axis (the sine of the tilt, towards the side the vehicle leans), and
+    its integral enters the position like ``g_v``'s. EKF2 on PX4 SIH does this when the vehicle
+    is tilted on the ground (SIH holds the position and lets the attitude follow the torques):
+    its velocity read 0.30-0.34 m/s per unit sine of tilt *against* the lean in the real
+    take-offs, so a loop that leans to chase its estimate sees the estimate run away from it.
 
     Attributes
     ----------
@@ -117,6 +137,13 @@ class ReportingModel:
         Correlation time of the velocity bias [s].
     att_noise_std_rad : tuple of 3 floats
         White attitude noise per refresh, small rotation about body FRD axes [rad].
+    pos_wander_smooth_s : float
+        Time constant of the low-pass that smooths the wander [s].
+    inertial_noise_std_m_s2 : tuple of 3 floats
+        White acceleration error per refresh, body FRD [m/s^2], integrated into the velocity and
+        position errors ``e_v``, ``e_p`` in flight (0: no inertial error).
+    inertial_fusion_hz : float
+        Natural frequency of the correction that bounds the inertial error [Hz].
     ground_vel_drift_std_m_s : tuple of 3 floats
         Stationary standard deviation of the ground drift's velocity error, NED [m/s].
     ground_vel_drift_tau_s : float
@@ -126,6 +153,10 @@ class ReportingModel:
     ground_drift_release_tau_s : tuple of 3 floats
         Decay of both once the vehicle is off the ground, per axis, NED [s] (a single number is
         taken for all three).
+    ground_tilt_vel_m_s : float
+        Velocity error per unit sine of tilt on the ground, against the lean [m/s] (0: none).
+    ground_tilt_vel_tau_s : float
+        Time constant with which that error follows the tilt [s].
     """
 
     delay_s: float = 0.0
@@ -137,10 +168,15 @@ class ReportingModel:
     vel_bias_std_m_s: tuple[float, float, float] = _ZERO3
     vel_bias_tau_s: float = 5.0
     att_noise_std_rad: tuple[float, float, float] = _ZERO3
+    pos_wander_smooth_s: float = 2.0
+    inertial_noise_std_m_s2: tuple[float, float, float] = _ZERO3
+    inertial_fusion_hz: float = 0.1
     ground_vel_drift_std_m_s: tuple[float, float, float] = _ZERO3
     ground_vel_drift_tau_s: float = 4.0
     ground_pos_tau_s: float = 1.0
     ground_drift_release_tau_s: tuple[float, float, float] = (0.6, 0.6, 0.6)
+    ground_tilt_vel_m_s: float = 0.0
+    ground_tilt_vel_tau_s: float = 0.1
 
     @property
     def is_truth(self) -> bool:
@@ -148,29 +184,53 @@ class ReportingModel:
         return self.delay_s == 0.0 and not any(
             any(v) for v in (self.vel_noise_std_m_s, self.pos_noise_std_m, self.pos_wander_std_m,
                              self.vel_bias_std_m_s, self.att_noise_std_rad,
-                             self.ground_vel_drift_std_m_s)
+                             self.inertial_noise_std_m_s2, self.ground_vel_drift_std_m_s)
         )
 
+    def noise_figures(self) -> tuple[np.ndarray, np.ndarray]:
+        """Velocity [m/s] and position [m] noise per NED axis as a log shows them: the residual
+        std after a 1 s local order-2 fit of 30 Hz samples
+        (:func:`sitl_plant.estimate.fit_residual_std`)."""
+        from sitl_plant.estimate import fit_residual_std
+
+        return fit_residual_std(self)
+
+    @property
+    def velocity_noise_m_s(self) -> float:
+        """Largest per-axis velocity noise of :meth:`noise_figures` [m/s] (what ``offboard-fxt
+        identify`` measures and a vehicle file's ``velocity_noise_m_s`` states)."""
+        return float(np.max(self.noise_figures()[0]))
+
+    @property
+    def position_noise_m(self) -> float:
+        """Largest per-axis position noise of :meth:`noise_figures` [m]."""
+        return float(np.max(self.noise_figures()[1]))
+
+    def scaled_by(self, factor: float) -> ReportingModel:
+        """A copy with every noise, wander, bias and drift amplitude multiplied by ``factor``
+        (time constants, delay and rate unchanged)."""
+        k = float(factor)
+        return replace(self, **{name: tuple(k * x for x in getattr(self, name)) for name in _NOISE_TERMS})
+
     def scaled(self, noise: float | None = None, delay_s: float | None = None) -> ReportingModel:
-        """A copy with the noise terms scaled so the velocity noise is ``noise`` [m/s] (the other
-        terms keep their ratio to it; see :data:`DEFAULT_NOISE_SHAPE` when this model has none)
-        and/or the delay replaced by ``delay_s`` [s]."""
+        """A copy with the noise terms scaled so the velocity noise (:attr:`velocity_noise_m_s`)
+        is ``noise`` [m/s] (the other terms keep their ratio to it; see
+        :data:`DEFAULT_NOISE_SHAPE` when this model has none) and/or the delay replaced by
+        ``delay_s`` [s]."""
         m = self
         if noise is not None:
-            base = self if max(self.vel_noise_std_m_s) > 0 else DEFAULT_NOISE_SHAPE
-            k = noise / max(base.vel_noise_std_m_s)
-            sc = lambda v: tuple(k * x for x in v)  # noqa: E731
-            m = replace(m, vel_noise_std_m_s=sc(base.vel_noise_std_m_s),
-                        pos_noise_std_m=sc(base.pos_noise_std_m),
-                        pos_wander_std_m=sc(base.pos_wander_std_m),
-                        vel_bias_std_m_s=sc(base.vel_bias_std_m_s),
-                        att_noise_std_rad=sc(base.att_noise_std_rad),
-                        ground_vel_drift_std_m_s=sc(base.ground_vel_drift_std_m_s),
-                        pos_wander_tau_s=base.pos_wander_tau_s, vel_bias_tau_s=base.vel_bias_tau_s)
+            base = self if self.velocity_noise_m_s > 0.0 else DEFAULT_NOISE_SHAPE
+            shaped = base.scaled_by(noise / base.velocity_noise_m_s)
+            keep = ("pos_wander_tau_s", "vel_bias_tau_s", "pos_wander_smooth_s", "inertial_fusion_hz")
+            m = replace(m, **{n: getattr(shaped, n) for n in _NOISE_TERMS + keep})
         if delay_s is not None:
             m = replace(m, delay_s=delay_s)
         return m
 
+
+_NOISE_TERMS = ("vel_noise_std_m_s", "pos_noise_std_m", "pos_wander_std_m", "vel_bias_std_m_s",
+                "att_noise_std_rad", "inertial_noise_std_m_s2", "ground_vel_drift_std_m_s")
+"""The amplitude fields of :class:`ReportingModel` (what :meth:`ReportingModel.scaled_by` scales)."""
 
 TRUTH = ReportingModel()
 """The reporting model of an airframe without an ``estimate`` section: the truth, at once."""
@@ -181,7 +241,19 @@ DEFAULT_NOISE_SHAPE = ReportingModel(
     vel_bias_std_m_s=(0.03, 0.03, 0.03), vel_bias_tau_s=5.0, att_noise_std_rad=(0.002, 0.002, 0.004),
 )
 """Shape of the noise terms that ``--estimate-noise`` scales when the airframe has none: the
-ratios of ``sih_quadx.yaml``'s estimate section (PX4 v1.16 SIH, measured)."""
+ratios of ``sih_quadx.yaml``'s estimate section (PX4 v1.16 SIH, measured; ``sih_quadx_ekf2.yaml``
+has EKF2's fitted error instead)."""
+
+SIH_WHITE_NOISE = ReportingModel(
+    delay_s=0.014, rate_hz=250.0, vel_noise_std_m_s=(0.021, 0.021, 0.021),
+    pos_noise_std_m=(0.002, 0.002, 0.003), att_noise_std_rad=(0.002, 0.002, 0.004),
+    ground_vel_drift_std_m_s=(0.105, 0.105, 0.090), ground_vel_drift_tau_s=4.0, ground_pos_tau_s=2.7,
+    ground_drift_release_tau_s=(4.8, 4.8, 0.64),
+)
+"""PX4 SIH's estimate as white noise with the same 1 s fit figures (0.021 m/s, 2-3 mm) and
+``sih_quadx.yaml``'s ground drift, without the inertial error's spectrum, wander or bias: the
+reporting model of studies that vary a white estimate noise (``scaled_by(noise / 0.021)``) and
+what the batched :class:`~sitl_plant.batch.Fleet` reproduces."""
 
 REPORT_DELAY_MAX_S = 0.5
 """Largest estimate delay [s]; the plant keeps this much of its truth history."""
@@ -238,6 +310,11 @@ class LandingGear:
         the foot slides and is at most the static one [-].
     deflection_m : float
         Static compression of the legs under the vehicle's weight [m].
+    model : str
+        ``"legs"`` (the feet above) or ``"sih"``: PX4 SIH's own ground, which has no feet: at
+        or below the ground plane with the forces pushing down it cancels them all, so the
+        position holds while the attitude follows the torques freely, and nothing tips over
+        (a vehicle on it stands at 35 deg of tilt, as the real SIH log did).
     """
 
     foot_x_m: float = GZ_X500_GEAR_M[0]
@@ -246,6 +323,7 @@ class LandingGear:
     friction_static: float = 0.6
     friction_kinetic: float = 0.45
     deflection_m: float = 0.002
+    model: str = "legs"
 
     @property
     def tip_angle_rad(self) -> float:
@@ -490,17 +568,21 @@ _ESTIMATE_LIMITS = {
     "vel_noise_std_m_s": (0.0, False, ESTIMATE_NOISE_MAX_M_S), "pos_noise_std_m": (0.0, False, 10.0),
     "pos_wander_std_m": (0.0, False, 100.0), "pos_wander_tau_s": (0.0, True, 1e6),
     "vel_bias_std_m_s": (0.0, False, 10.0), "vel_bias_tau_s": (0.0, True, 1e6),
-    "att_noise_std_rad": (0.0, False, 0.5),
+    "att_noise_std_rad": (0.0, False, 0.5), "pos_wander_smooth_s": (0.0, True, 1e3),
+    "inertial_noise_std_m_s2": (0.0, False, 50.0), "inertial_fusion_hz": (0.001, False, 10.0),
     "ground_vel_drift_std_m_s": (0.0, False, 10.0), "ground_vel_drift_tau_s": (0.0, True, 1e6),
     "ground_pos_tau_s": (0.0, True, 1e6), "ground_drift_release_tau_s": (0.0, True, 1e6),
+    "ground_tilt_vel_m_s": (0.0, False, 10.0), "ground_tilt_vel_tau_s": (0.0, True, 1e6),
 }
 _SCALAR_FOR_ALL = {"ground_drift_release_tau_s"}
 """Vector fields a single number may give for all three axes."""
 _ARMING_LIMITS = {"delay_s": (0.0, False, 60.0), "spool_up_s": (0.0, False, 60.0)}
+_CHOICES = {"model": ("legs", "sih")}
+"""Text fields of a section and their values."""
 _GEAR_LIMITS = {
     "foot_x_m": (0.0, True, 10.0), "foot_y_m": (0.0, True, 10.0), "foot_z_m": (0.0, True, 10.0),
     "friction_static": (0.0, False, 5.0), "friction_kinetic": (0.0, False, 5.0),
-    "deflection_m": (0.0, True, 0.05),
+    "deflection_m": (0.0, True, 0.05), "model": (None, None, None),
 }
 
 
@@ -515,7 +597,11 @@ def _section(file: str, name: str, raw, cls, limits: dict):
             raise ConfigError(file, f"{name}.{key}", f"unknown field (expected one of {', '.join(names)})")
         lo, lo_open, hi = limits[key]
         where = f"{name}.{key}"
-        if isinstance(getattr(cls(), key), tuple):
+        if key in _CHOICES:
+            if value not in _CHOICES[key]:
+                raise ConfigError(file, where, f"must be one of {', '.join(_CHOICES[key])}, got {value!r}")
+            out[key] = value
+        elif isinstance(getattr(cls(), key), tuple):
             if key in _SCALAR_FOR_ALL and isinstance(value, (int, float)) and not isinstance(value, bool):
                 value = [value] * 3
             v = _vec(file, where, value, lo=lo, lo_open=lo_open)

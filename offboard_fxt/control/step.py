@@ -422,6 +422,7 @@ class ControlStep:
                     thrust_min_n: float | None = None, thr_min: float | None = None,
                     max_tilt_deg: float = 35.0, thrust_lag_s: float = 0.0,
                     attitude_tau_s: float | None = None, velocity_noise_m_s: float | None = None,
+                    position_noise_m: float | None = None,
                     delay_s: float = 0.0, gains=None, observer=None, loop=None,
                     config: StepConfig | None = None) -> ControlStep:
         """A step for a vehicle, from the vehicle's data (the names of a vehicle file's
@@ -468,6 +469,9 @@ class ControlStep:
         velocity_noise_m_s : float, optional
             Std of the velocity estimate's noise [m/s] (sizes the auto observer; 0 = an exact
             state, a simulator's own: the auto loop then trusts the velocity as is).
+        position_noise_m : float, optional
+            Noise of the position estimate [m] (the same 1 s fit): with the velocity noise it
+            places the auto gains' outer pole and resolves ``velocity: auto``.
         delay_s : float
             The loop delay you will pass to :meth:`update` [s]: state age plus setpoint transport;
             ``T/2`` for a simulator that hands over its exact state and holds each command for its
@@ -514,7 +518,7 @@ class ControlStep:
         data = dict(mass_kg=mass_kg, g_m_s2=g_m_s2, hover_thrust=hover_thrust,
                     thrust_max_n=thrust_max_n, thrust_min_n=thrust_min_n, max_tilt_deg=max_tilt_deg,
                     thrust_lag_s=thrust_lag_s, attitude_tau_s=attitude_tau_s,
-                    velocity_noise_m_s=velocity_noise_m_s)
+                    velocity_noise_m_s=velocity_noise_m_s, position_noise_m=position_noise_m)
         for name, value in data.items():
             if value is not None:
                 vehicle_spec(name).check(name, value)
@@ -534,7 +538,7 @@ class ControlStep:
                 loop = "auto" if entry.uses_loop else None
             if isinstance(loop, str) and loop == "auto":
                 loop = recommended_loop(velocity_noise_m_s)
-            loop_cfg = loop_config(loop)
+            loop_cfg = loop_config(loop).with_vehicle_noise(velocity_noise_m_s, position_noise_m)
             opts = loop_cfg.controller_options(thrust_lag_s, attitude_tau_s)
         if not entry.uses_loop and not loop_cfg.controller_ideal:
             raise ValueError(f"loop: controller {controller} cannot use the controller's loop "
@@ -559,7 +563,7 @@ class ControlStep:
         auto_observer = isinstance(observer, str) and observer == "auto"
         if auto_gains or auto_observer:
             fg = derived_gains(thrust_lag_s, attitude_tau_s, velocity_noise_m_s, g_m_s2, loop_cfg,
-                               delay_s)
+                               delay_s, position_noise_m=position_noise_m)
             gains = fg.gains if auto_gains else gains
             observer = fg.observer if auto_observer else observer
         for name, value in (("gains", gains), ("observer", observer)):
@@ -579,8 +583,8 @@ class ControlStep:
         Parameters
         ----------
         vehicle : str
-            A bundled vehicle (``x500``, ``sih_quadx``, ``arducopter_quad``), a vehicle file (the
-            ``vehicle.yaml`` that ``offboard-fxt identify`` writes) or a plant airframe file.
+            A bundled vehicle (``x500``, ``sih_quadx``, ``sih_quadx_ekf2``, ``arducopter_quad``), a
+            vehicle file (the ``vehicle.yaml`` that ``offboard-fxt identify`` writes) or a plant airframe file.
         mission : str, optional
             A mission file whose controller, observer and loop sections are flown with the
             vehicle (as ``fly --mission MISSION --vehicle VEHICLE``); default: the vehicle file's

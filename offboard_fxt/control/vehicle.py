@@ -2,7 +2,8 @@
 and the Python API (:meth:`offboard_fxt.control.step.ControlStep.for_vehicle`).
 
 * :data:`VEHICLE_FIELDS`: what is known about the vehicle (mass, gravity, hover thrust, thrust
-  ceiling and floor, tilt limit, thrust lag, attitude time constant, velocity noise). The mission's
+  ceiling and floor, tilt limit, thrust lag, attitude time constant, velocity and position
+  noise). The mission's
   ``vehicle:`` section and a vehicle file's are these fields (``mission/fields.py`` adds only
   ``airframe`` and ``file``); ``for_vehicle`` takes them as keyword arguments of the same names.
 * :data:`LOOP_FIELDS`: the ``loop:`` section (thrust lag on, prediction, rate limits, velocity
@@ -33,7 +34,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from offboard_fxt.control.config import LoopOptions
+from offboard_fxt.control.config import VELOCITY_SOURCES, LoopOptions
 from offboard_fxt.fieldspec import REQUIRED, FieldSpec, field_spec
 
 __all__ = ["CONTROLLER_LOOP_KEYS", "LOOP_FIELDS", "MASS_MAX_KG", "MASS_MIN_KG", "RECOMMENDED_LOOP",
@@ -78,8 +79,15 @@ VEHICLE_FIELDS: tuple[FieldSpec, ...] = (
          "(unset: 0.15 s, PX4's default loop on the bundled vehicles).",
          exclusive_minimum=0.0, maximum=2.0),
     _num("velocity_noise_m_s", "m/s", None,
-         "High-frequency noise of the velocity estimate (std); sizes the auto observer, and "
-         "observer.eps_o below it draws a warning (PX4 SIH: about 0.02 m/s).",
+         "Noise of the velocity estimate: residual std after a 1 s local fit, the largest axis "
+         "(as offboard-fxt identify measures it); sizes the auto observer, the outer pole and "
+         "the velocity path of the gain rule, and observer.eps_o below it draws a warning "
+         "(PX4 SIH: 0.023 m/s).",
+         minimum=0.0, maximum=10.0),
+    _num("position_noise_m", "m", None,
+         "Noise of the position estimate, measured the same way; with the velocity noise it "
+         "places the outer pole and chooses the velocity path of the gain rule (PX4 SIH: "
+         "0.003 m; unset: none).",
          minimum=0.0, maximum=10.0),
 )
 """The vehicle's data: the fields of a vehicle file's and a mission's ``vehicle:`` section and the
@@ -104,7 +112,11 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
     _num("tilt_rate_max_deg_s", "deg/s", None,
          "Largest rate of the commanded tilt (unset = unlimited).", exclusive_minimum=0.0,
          maximum=3600.0),
-    field_spec(LoopOptions, "velocity"),
+    dataclasses.replace(
+        field_spec(LoopOptions, "velocity"), enum=VELOCITY_SOURCES + ("auto",),
+        description=field_spec(LoopOptions, "velocity").description[:-1] + "; auto: the gain "
+        "rule's choice for the vehicle's velocity_noise_m_s and position_noise_m "
+        "(offboard_fxt.control.tuning.velocity_path), with its velocity_fuse_tau_s."),
     field_spec(LoopOptions, "velocity_cutoff_hz"),
     field_spec(LoopOptions, "velocity_fuse_tau_s"),
     field_spec(LoopOptions, "feedforward_lead"),
@@ -118,6 +130,13 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
     _num("takeoff_tilt_max_deg", "deg", 3.0,
          "Past 0.9 hover thrust on the ground, the most the attitude leans against a sideways "
          "slide before lift-off (0 = level until lift-off).", minimum=0.0, maximum=15.0),
+    _num("tilt_activity_max_deg", "deg", None,
+         "Hold tilt-command std the estimate's noise may cause (gains: auto): the rule lowers "
+         "the outer pole until its prediction for the vehicle's velocity_noise_m_s and "
+         "position_noise_m stays within it, not below alpha 0.25 "
+         "(offboard_fxt.control.tuning.flight_gains). Unset: the pole where the lags put it. "
+         "PX4 SIH: 3 deg costs 40 % more tracking RMSE.",
+         exclusive_minimum=0.0, maximum=45.0),
 )
 """The ``loop:`` section of vehicle and mission files, and ``for_vehicle(loop=...)``."""
 
@@ -177,9 +196,15 @@ class LoopConfig:
         Start the reference and the observer at lift-off.
     takeoff_ramp_s : float
         Ground thrust ramp time [s].
+    velocity_auto : bool
+        ``velocity: auto``: :meth:`with_vehicle_noise` puts the gain rule's velocity path into
+        ``options`` (until then it holds ``fused``).
     takeoff_tilt_max_deg : float
         Most tilt against a slide on the ground past the ramp's knee [deg]
         (:attr:`~offboard_fxt.control.step.LiftOffGate.ground_tilt_max_deg`).
+    tilt_activity_max_deg : float or None
+        Hold tilt-command std the auto gains keep the estimate's noise within [deg] (None:
+        the pole where the lags put it).
     """
 
     options: LoopOptions = field(default_factory=LoopOptions)
@@ -187,7 +212,23 @@ class LoopConfig:
     setpoint_delay_s: float | None = None
     takeoff_gate: bool = False
     takeoff_ramp_s: float = 2.0
+    velocity_auto: bool = False
     takeoff_tilt_max_deg: float = 3.0
+    tilt_activity_max_deg: float | None = None
+
+    def with_vehicle_noise(self, velocity_noise_m_s: float | None, position_noise_m: float | None,
+                           keep_fuse_tau: bool = False) -> LoopConfig:
+        """The loop with ``velocity: auto`` resolved for the vehicle's noise figures (itself
+        otherwise): :func:`~offboard_fxt.control.tuning.velocity_path`; ``keep_fuse_tau`` keeps a
+        ``velocity_fuse_tau_s`` the section states."""
+        if not self.velocity_auto:
+            return self
+        from offboard_fxt.control.tuning import velocity_path
+
+        path = velocity_path(velocity_noise_m_s or 0.0, position_noise_m or 0.0)
+        tau = self.options.velocity_fuse_tau_s if keep_fuse_tau else path.fuse_tau_s
+        return dataclasses.replace(self, options=dataclasses.replace(
+            self.options, velocity=path.velocity, velocity_fuse_tau_s=tau))
 
     @property
     def ideal(self) -> bool:
@@ -241,11 +282,13 @@ class LoopConfig:
 def loop_from_values(vals: Mapping[str, Any]) -> LoopConfig:
     """:class:`LoopConfig` from every field of :data:`LOOP_FIELDS` (already validated)."""
     tilt = vals["tilt_rate_max_deg_s"]
+    auto = vals["velocity"] == "auto"
     opts = LoopOptions(
         predict=vals["predict"],
         thrust_rate_max=vals["thrust_rate_max"],
         tilt_rate_max_rad_s=None if tilt is None else math.radians(tilt),
-        velocity=vals["velocity"],
+        # auto: resolved once the vehicle's noise is known (LoopConfig.with_vehicle_noise)
+        velocity="fused" if auto else vals["velocity"],
         velocity_cutoff_hz=vals["velocity_cutoff_hz"],
         velocity_fuse_tau_s=vals["velocity_fuse_tau_s"],
         feedforward_lead=vals["feedforward_lead"],
@@ -253,7 +296,8 @@ def loop_from_values(vals: Mapping[str, Any]) -> LoopConfig:
     return LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
                       setpoint_delay_s=vals["setpoint_delay_s"],
                       takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"],
-                      takeoff_tilt_max_deg=vals["takeoff_tilt_max_deg"])
+                      takeoff_tilt_max_deg=vals["takeoff_tilt_max_deg"],
+                      velocity_auto=auto, tilt_activity_max_deg=vals["tilt_activity_max_deg"])
 
 
 def loop_config(section: Mapping[str, Any] | str | LoopConfig | None) -> LoopConfig:
@@ -297,7 +341,7 @@ def loop_config(section: Mapping[str, Any] | str | LoopConfig | None) -> LoopCon
 
 def derived_gains(thrust_lag_s: float, attitude_tau_s: float | None,
                   velocity_noise_m_s: float | None, g_m_s2: float, loop: LoopConfig,
-                  delay_s: float = 0.0):
+                  delay_s: float = 0.0, position_noise_m: float | None = None):
     """``gains: auto`` / ``observer: auto``: the gain rule for the vehicle's data and its loop.
 
     Parameters
@@ -309,9 +353,12 @@ def derived_gains(thrust_lag_s: float, attitude_tau_s: float | None,
     g_m_s2 : float
         Gravity [m/s^2].
     loop : LoopConfig
-        The loop (its ``predict`` compensates ``delay_s``).
+        The loop (its ``predict`` compensates ``delay_s``; its ``tilt_activity_max_deg`` is
+        the rule's activity budget).
     delay_s : float
         The loop delay (module docstring) [s].
+    position_noise_m : float or None
+        The position estimate's noise [m] (None = 0).
 
     Returns
     -------
@@ -321,5 +368,7 @@ def derived_gains(thrust_lag_s: float, attitude_tau_s: float | None,
 
     att = attitude_tau_s if attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
     return flight_gains(thrust_lag_s, att, delay_s=delay_s, predicted=loop.options.predict,
-                        velocity_noise_m_s=velocity_noise_m_s or 0.0, g_m_s2=g_m_s2)
+                        velocity_noise_m_s=velocity_noise_m_s or 0.0,
+                        position_noise_m=position_noise_m or 0.0, g_m_s2=g_m_s2,
+                        tilt_activity_max_deg=loop.tilt_activity_max_deg)
 

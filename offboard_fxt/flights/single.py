@@ -40,19 +40,20 @@ def study_airframe(vehicle: StudyVehicle):
     """The plant's airframe of a study vehicle.
 
     A ``family:`` member of sih_quadx (mass 1 kg) with the vehicle's motor lag, attitude
-    bandwidth factor and thrust-to-weight; its estimate is SIH's white noise scaled to the
-    vehicle's velocity noise (the position and attitude noise in SIH's ratio) with the vehicle's
-    delay. EKF2's slow position wander and velocity bias are left out: they move the estimate,
-    not the tracking, and no position loop can see them, so with them in the true tracking
-    error would be mostly theirs.
+    bandwidth factor and thrust-to-weight; its estimate is SIH's white noise
+    (:data:`sitl_plant.airframe.SIH_WHITE_NOISE`) scaled to the vehicle's velocity noise (the
+    position and attitude noise and the ground drift in SIH's ratio) with the vehicle's delay.
+    EKF2's slow position wander and velocity bias are left out: they move the estimate, not the
+    tracking, and no position loop can see them, so with them in the true tracking error would
+    be mostly theirs.
     """
-    from sitl_plant.airframe import ReportingModel
+    from sitl_plant.airframe import SIH_WHITE_NOISE, ReportingModel
     from sitl_plant.family import family_airframe
 
     af = family_airframe(lag_s=vehicle.lag_s, thrust_to_weight=vehicle.tw, mass_kg=1.0, att=vehicle.att)
-    est = af.estimate.scaled(noise=vehicle.noise_m_s) if vehicle.noise_m_s > 0 else ReportingModel()
-    est = dataclasses.replace(est, delay_s=vehicle.delay_s, pos_wander_std_m=(0.0, 0.0, 0.0),
-                              vel_bias_std_m_s=(0.0, 0.0, 0.0))
+    white = SIH_WHITE_NOISE.vel_noise_std_m_s[0]
+    est = SIH_WHITE_NOISE.scaled_by(vehicle.noise_m_s / white) if vehicle.noise_m_s > 0 else ReportingModel()
+    est = dataclasses.replace(est, delay_s=vehicle.delay_s)
     return dataclasses.replace(af, estimate=est)
 
 

@@ -111,7 +111,7 @@ VEHICLE: tuple[FieldSpec, ...] = (
         "airframe",
         "string",
         default=None,
-        description="A bundled vehicle (x500, sih_quadx, arducopter_quad: "
+        description="A bundled vehicle (x500, sih_quadx, sih_quadx_ekf2, arducopter_quad: "
         "offboard_fxt/examples/vehicles/NAME.yaml) or a plant airframe YAML file (path relative "
         "to the mission file); its mass_kg, g_m_s2, hover_thrust, thrust_max_n, max_tilt_deg, "
         "thrust lag, attitude_tau_s and velocity noise are used unless given here.",
@@ -128,7 +128,7 @@ VEHICLE: tuple[FieldSpec, ...] = (
     _mission_vehicle("hover_thrust", 0.5, "Normalised thrust that holds hover (0..1)."),
     *(vehicle_spec(n) for n in ("thrust_max_n", "thrust_min_n", "max_tilt_deg")),
     dataclasses.replace(vehicle_spec("thrust_lag_s"), default=None),
-    *(vehicle_spec(n) for n in ("attitude_tau_s", "velocity_noise_m_s")),
+    *(vehicle_spec(n) for n in ("attitude_tau_s", "velocity_noise_m_s", "position_noise_m")),
 )
 
 LOOP: tuple[FieldSpec, ...] = LOOP_FIELDS
@@ -141,7 +141,7 @@ CONTROLLER: tuple[FieldSpec, ...] = (
         default=None,
         description="Gains overriding the controller's defaults (control-law.md section 13), or "
         "auto: the FxT flight gains of offboard_fxt.control.tuning.flight_gains for the vehicle "
-        "section's thrust_lag_s, attitude_tau_s and velocity_noise_m_s.",
+        "section's thrust_lag_s, attitude_tau_s, velocity_noise_m_s and position_noise_m.",
     ),
 )
 

@@ -180,13 +180,16 @@ def _resolve_auto(ctx: _Ctx, controller: M.ControllerConfig, observer, vehicle: 
     delay = loop.setpoint_delay_s or 0.0
     att = vehicle.attitude_tau_s if vehicle.attitude_tau_s is not None else DEFAULT_ATTITUDE_TAU_S
     noise = vehicle.velocity_noise_m_s or 0.0
-    fg = derived_gains(vehicle.thrust_lag_s, att, noise, vehicle.g_m_s2, loop, delay)
+    pos_noise = vehicle.position_noise_m or 0.0
+    fg = derived_gains(vehicle.thrust_lag_s, att, noise, vehicle.g_m_s2, loop, delay,
+                       position_noise_m=pos_noise)
     gains = fg.gains if gains_auto else controller.gains
     obs = fg.observer if observer_auto else observer
     bound = theorem6_bound(gains, obs) if isinstance(gains, FxtGains) else math.nan
     derived = M.DerivedGains(gains_auto, observer_auto, vehicle.thrust_lag_s, att,
                              0.0 if loop.options.predict else delay, noise,
-                             fg.omega_rad_s, fg.tau_eff_s, bound)
+                             fg.omega_rad_s, fg.tau_eff_s, bound, pos_noise, fg.alpha,
+                             fg.activity_deg, fg.velocity.velocity, fg.velocity.fuse_tau_s)
     return dataclasses.replace(controller, gains=gains, derived=derived), obs
 
 
@@ -463,6 +466,9 @@ def mission_from_document(doc: dict, locs: Locations, source: str, *, base_dir: 
     observer_auto = doc.get("observer") == "auto"
     observer = _observer(ctx, None if observer_auto else doc.get("observer"))
     loop = _loop(ctx, doc.get("loop"), controller.name)
+    sec = doc.get("loop")
+    loop = loop.with_vehicle_noise(vehicle.velocity_noise_m_s, vehicle.position_noise_m,
+                                   isinstance(sec, dict) and "velocity_fuse_tau_s" in sec)
     gains_auto = (doc.get("controller") or {}).get("gains") == "auto"
     controller, observer = _resolve_auto(ctx, controller, observer, vehicle, loop, gains_auto,
                                          observer_auto)

@@ -13,6 +13,7 @@ import textwrap
 import pytest
 
 from offboard_fxt.control.config import LoopOptions, ObserverParams
+from offboard_fxt.control.vehicle import LOOP_FIELDS
 from offboard_fxt.errors import ConfigError
 from offboard_fxt.mission import parse_mission_text
 from offboard_fxt.runtime.plan import plan_from_mission
@@ -62,10 +63,15 @@ def test_loop_section_and_vehicle_fields_reach_the_controller():
 
 def test_the_airframe_file_gives_the_thrust_lag_and_the_velocity_noise():
     """GIVEN vehicle.airframe sih_quadx (50 ms motors, 0.021 m/s reported velocity noise)
-    THEN the vehicle section reads both from it."""
+    THEN the vehicle section reads both from it; GIVEN sih_quadx_ekf2 (EKF2's noise against
+    SIH's truth, 0.023 m/s and 0.0031 m) THEN those and the same lag."""
     m = _parse("vehicle: {airframe: sih_quadx}\n")
     assert m.vehicle.thrust_lag_s == pytest.approx(0.05)
     assert m.vehicle.velocity_noise_m_s == pytest.approx(0.021)
+    e = _parse("vehicle: {airframe: sih_quadx_ekf2}\n")
+    assert e.vehicle.thrust_lag_s == pytest.approx(0.05)
+    assert e.vehicle.velocity_noise_m_s == pytest.approx(0.023)
+    assert e.vehicle.position_noise_m == pytest.approx(0.0031)
 
 
 @pytest.mark.parametrize("text, field", [
@@ -103,3 +109,62 @@ def test_mission_check_prints_the_bound_and_warns_on_the_rules(tmp_path):
     r = subprocess.run([sys.executable, "-m", "offboard_fxt.cli", "mission", "check", shipped],
                        capture_output=True, text=True, env=env, timeout=120)
     assert r.returncode == 0 and "warning" not in r.stderr, r.stderr
+
+
+def test_velocity_auto_takes_the_rules_path_for_the_vehicles_noise():
+    """GIVEN loop.velocity auto WHEN the vehicle's position noise is at most 0.3 s times its
+    velocity noise (PX4 SIH: 0.0031 m, 0.023 m/s) THEN the loop fuses with the 0.3 s bias time;
+    WHEN it is larger (0.01 m, 0.02 m/s: white position noise) THEN the velocity is taken as is;
+    a velocity_fuse_tau_s the file states is kept; without noise figures it fuses."""
+    sih = _parse("vehicle: {airframe: sih_quadx_ekf2}\nloop: {velocity: auto}\n")
+    assert sih.loop.velocity_auto and sih.loop.options.velocity == "fused"
+    assert sih.loop.options.velocity_fuse_tau_s == 0.3
+    noisy = _parse("vehicle: {mass_kg: 1.0, hover_thrust: 0.5, velocity_noise_m_s: 0.02, "
+                   "position_noise_m: 0.01}\nloop: {velocity: auto}\n")
+    assert noisy.loop.options.velocity == "raw"
+    kept = _parse("vehicle: {airframe: sih_quadx_ekf2}\nloop: {velocity: auto, velocity_fuse_tau_s: 0.5}\n")
+    assert (kept.loop.options.velocity, kept.loop.options.velocity_fuse_tau_s) == ("fused", 0.5)
+    bare = _parse("vehicle: {mass_kg: 1.0, hover_thrust: 0.5}\nloop: {velocity: auto}\n")
+    assert bare.loop.options.velocity == "fused"
+    assert plan_from_mission(noisy).make_controller().loop.velocity == "raw"
+    with pytest.raises(ConfigError, match="loop.velocity"):
+        _parse("vehicle: {mass_kg: 1.0, hover_thrust: 0.5}\nloop: {velocity: smooth}\n")
+
+
+def test_gains_auto_keep_the_lag_pole_and_report_the_activity_the_noise_predicts():
+    """GIVEN the bundled sih_quadx_ekf2 vehicle with gains: auto and no activity budget WHEN loaded
+    THEN the pole stays where the lags put it (alpha 0.55: the budget is opt-in), the derived
+    gains record the noise figures and the hold activity they predict there (5.5 deg:
+    0.0252 m/s effective x (25.3 + 353 x 0.55)), and mission check prints them."""
+    m = _parse("vehicle: {airframe: sih_quadx_ekf2}\ncontroller: {name: fxt, gains: auto}\nobserver: auto\n")
+    d = m.controller.derived
+    assert (d.velocity_noise_m_s, d.position_noise_m) == (0.023, 0.0031)
+    assert m.loop.tilt_activity_max_deg is None
+    assert d.alpha == 0.55 and d.omega_rad_s == pytest.approx(0.55 / 0.225)
+    assert d.activity_deg == pytest.approx(math.hypot(0.023, 0.0031 / 0.3) * (25.3 + 353 * 0.55))
+    text = d.describe()
+    assert "alpha 0.550" in text and "hold tilt activity 5.5 deg" in text and "fused" in text
+
+
+def test_an_activity_budget_lowers_the_pole_to_it_and_check_says_so():
+    """GIVEN the same vehicle with loop.tilt_activity_max_deg 3 WHEN loaded THEN the pole factor
+    is the one the noise allows for 3 deg (0.265) and check prints it."""
+    m = _parse("vehicle: {airframe: sih_quadx_ekf2}\ncontroller: {name: fxt, gains: auto}\nobserver: auto\n"
+               "loop: {tilt_activity_max_deg: 3.0}\n")
+    d = m.controller.derived
+    assert m.loop.tilt_activity_max_deg == 3.0
+    assert d.alpha == pytest.approx(0.2654, abs=1e-4) and d.activity_deg == pytest.approx(3.0)
+    assert d.omega_rad_s == pytest.approx(d.alpha / 0.225)
+    text = d.describe()
+    assert "alpha 0.265" in text and "hold tilt activity 3.0 deg" in text
+
+
+def test_the_activity_budgets_limits_are_its_stated_values():
+    """GIVEN loop.tilt_activity_max_deg at its limits THEN (0, 45] deg is accepted and each
+    bad value is one error naming the field."""
+    spec = next(s for s in LOOP_FIELDS if s.name == "tilt_activity_max_deg")
+    assert (spec.default, spec.exclusive_minimum, spec.maximum) == (None, 0.0, 45.0)
+    assert _parse("loop: {tilt_activity_max_deg: 45.0}\n").loop.tilt_activity_max_deg == 45.0
+    for bad in ("0.0", "-1.0", "45.1", ".nan", "yes"):
+        with pytest.raises(ConfigError, match="loop.tilt_activity_max_deg"):
+            _parse(f"loop: {{tilt_activity_max_deg: {bad}}}\n")

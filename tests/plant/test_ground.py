@@ -81,6 +81,7 @@ def test_family_members_scale_the_gear_with_their_size():
     ("friction_static", -0.1, "must be >= 0.0"),
     ("deflection_m", 0.2, "must be <= 0.05"),
     ("wheels", 1, "unknown field"),
+    ("model", "skids", "must be one of legs, sih, got 'skids'"),
 ])
 def test_bad_landing_gear_is_one_line_naming_the_field(field, value, says):
     data = {"mass_kg": 1.0, "inertia_kg_m2": [0.02, 0.02, 0.04], "hover_thrust": 0.5,
@@ -217,6 +218,54 @@ def test_tilted_past_the_tip_angle_with_thrust_it_crashes_and_the_rotors_stay_st
         v.step(0.01)
         assert v.crashed and v.state.rotor_thrust_n.sum() == 0.0
     assert v.thrust_ceiling() == 0.0
+
+
+def test_sih_ground_holds_the_position_lets_the_attitude_lean_and_lets_go_above_the_weight():
+    # GIVEN sih_quadx_ekf2 on PX4 SIH's own ground (no feet), armed, PX4's attitude loop asked
+    # for 35 deg of roll at half hover thrust (the real take-offs' command on the ground)
+    v = SimVehicle("sih_quadx_ekf2", disturbance="none")
+    assert v.airframe.gear.model == "sih"
+    v.arm()
+    v.set_attitude_target(_roll_q(35.0), 0.5 * v.airframe.hover_thrust)
+    for _ in range(200):
+        v.step(0.01)
+    s = v.state
+    # THEN after 2 s it stands where it stood, to the bit, leaning 35 deg (within 0.5 deg: PX4's
+    # attitude loop has settled), on the ground and not crashed: SIH's ground cancels every
+    # force, takes no torque, and nothing tips over (sih_quadx on legs crashes here)
+    assert np.array_equal(s.pos_ned_m, np.zeros(3)) and np.array_equal(s.vel_ned_m_s, np.zeros(3))
+    assert _tilt_deg(s.q_wxyz) == pytest.approx(35.0, abs=0.5)
+    assert s.on_ground and not v.crashed
+    # WHEN the thrust's vertical part passes the weight (1.5 hover x cos 35 = 1.23 weight)
+    v.set_attitude_target(_roll_q(35.0), 1.5 * v.airframe.hover_thrust)
+    for _ in range(50):
+        v.step(0.01)
+    s = v.state
+    # THEN the ground lets go: it climbs and lurches to its right (east: +y NED at yaw 0)
+    assert not s.on_ground and s.pos_ned_m[2] < -0.02 and s.pos_ned_m[1] > 0.05, s.pos_ned_m
+
+
+def test_sih_estimate_velocity_reads_against_the_lean_on_the_ground():
+    # GIVEN sih_quadx_ekf2 (tilt coupling 0.33 m/s per unit sine, time constant 0.1 s) armed on
+    # SIH's ground, leaning 30 deg to its right for 1.5 s at half hover thrust
+    v = SimVehicle("sih_quadx_ekf2", disturbance="none", seed=2)
+    m = v.airframe.estimate
+    assert (m.ground_tilt_vel_m_s, m.ground_tilt_vel_tau_s) == (0.33, 0.1)
+    v.arm()
+    v.set_attitude_target(_roll_q(30.0), 0.5 * v.airframe.hover_thrust)
+    for _ in range(150):
+        v.step(0.01)
+        _ = v.reported
+    lean = math.sin(math.radians(_tilt_deg(v.state.q_wxyz)))
+    # THEN the coupled velocity error is 0.33 x sin(tilt) to the west (against the lean), none
+    # north or down: 1 % allowed (15 time constants have passed; the attitude settled within
+    # 0.5 s)
+    gt = v.estimator._gt
+    assert gt[1] == pytest.approx(-0.33 * lean, rel=0.01), (gt, lean)
+    assert abs(gt[0]) < 0.003 and gt[2] == 0.0, gt
+    # ... and the x500 and sih_quadx (on legs, the attitude held level by the feet) have none
+    for name in ("x500", "sih_quadx", "arducopter_quad"):
+        assert load_airframe(name).estimate.ground_tilt_vel_m_s == 0.0, name
 
 
 def test_px4_locks_the_motors_down_and_disarms_as_its_failure_detector_does():
@@ -366,6 +415,53 @@ def test_sih_estimate_drifts_on_the_ground_as_ekf2_did_in_the_real_takeoffs():
     res_q = np.array([_ground_drift(seed, 2.2, estimate=quiet) for seed in range(1, 41)])
     q_dz, q_vz = np.median(res_q, axis=0)
     assert q_dz < 0.044 and q_vz < 0.095, (q_dz, q_vz)
+
+
+@pytest.mark.parametrize("name", ["sih_quadx_ekf2", "sih_quadx"])
+def test_inertial_estimate_holds_wander_and_bias_on_the_ground_the_white_noise_one_runs_them(name):
+    # GIVEN a PX4 SIH estimate without its ground drift (so only the in-flight terms remain:
+    # wander 0.25 m, velocity bias 0.03 m/s, white noise and on sih_quadx_ekf2 the inertial
+    # error), armed on the ground with the rotors at 0.3 hover for 3 s (longer than any real
+    # ground phase, 1.3-2.9 s)
+    from dataclasses import replace
+    quiet = replace(load_airframe(name).estimate, ground_vel_drift_std_m_s=(0.0, 0.0, 0.0))
+    inertial = name == "sih_quadx_ekf2"
+    for seed in (1, 2, 3):
+        v = SimVehicle(name, disturbance="none", seed=seed, estimate=quiet)
+        est = v.estimator
+        v.arm()
+        v.set_attitude_target([1.0, 0.0, 0.0, 0.0], 0.3 * v.airframe.hover_thrust)
+        p0 = v.reported.pos_ned_m.copy()
+        w0, b0 = est._wander.copy(), est._bias.copy()
+        move = 0.0
+        for _ in range(90):
+            v.step(1 / 30)
+            move = max(move, float(np.linalg.norm(v.reported.pos_ned_m - p0)))
+        if inertial:
+            # THEN the inertial estimate's wander and bias hold their values to the bit, the
+            # inertial error stays at zero, and the estimate stands still but for its white
+            # noise (0.4 mm per axis: 1-3 mm largest move over 20 seeds, 5 mm allowed); wander
+            # and bias moved it 8-31 cm in 3 s when they ran on the ground (a take-off then left
+            # from an estimate up to 0.27 m off)
+            assert np.array_equal(est._wander, w0) and np.array_equal(est._bias, b0), seed
+            assert not est._inertial.state.any(), seed
+            assert move < 0.005, (seed, move)
+        else:
+            # THEN the white-noise estimate (the family's reference, whose figures the results
+            # report) runs them on the ground as in the air
+            assert est._inertial is None
+            assert not np.array_equal(est._wander, w0) and not np.array_equal(est._bias, b0), seed
+            w0, b0 = est._wander.copy(), est._bias.copy()
+        # WHEN the same vehicle is placed in the air THEN they run
+        v._x[2] = -100.0
+        v._ground = False
+        v._cache = None
+        for _ in range(60):
+            v.step(1 / 30)
+            _ = v.reported
+        assert not np.array_equal(est._wander, w0) and not np.array_equal(est._bias, b0), seed
+        if inertial:
+            assert est._inertial.state.any(), seed
 
 
 def test_ground_drift_needs_the_vehicle_armed_and_decays_after_lift_off():

@@ -94,28 +94,29 @@ def _thrust_on_the_ground_schedule(i: int, t: float, hover: float) -> tuple[np.n
     return level, (1.4 * hover if t < 1.0 else 0.3 * hover)
 
 
-def test_fleet_reproduces_take_off_touchdown_crash_and_ground_drift_bit_for_bit():
-    """GIVEN vehicles standing on their feet (SIH's estimate with its ground drift, IMU noise),
-    armed, WHEN one idles on the ground then lifts off and sets down, one tips itself over and
-    one hops, each as a SimVehicle and inside a Fleet, THEN reports, truth, contact, the land
-    detector, the crash latch and the disarm by lockdown agree to the last bit, and each of
-    those events did happen (the test would see a path the Fleet does not run)."""
+def _ground_vehicle(seed: int, **est_changes) -> SimVehicle:
+    """An armed SIH-like family member standing on the ground with its estimate's ground drift
+    and without the terms the Fleet does not batch (wander, bias, inertial error);
+    ``gear_model`` in ``est_changes`` picks its ground, the rest replace estimate fields."""
+    af = family_airframe(lag_s=0.05)
+    gear = dataclasses.replace(af.gear, model=est_changes.pop("gear_model", af.gear.model))
+    est = dataclasses.replace(af.estimate, pos_wander_std_m=(0.0,) * 3, vel_bias_std_m_s=(0.0,) * 3,
+                              inertial_noise_std_m_s2=(0.0,) * 3, **est_changes)
+    assert any(est.ground_vel_drift_std_m_s)
+    v = SimVehicle(dataclasses.replace(af, estimate=est, landing_gear=gear), seed=seed)
+    v.arm()
+    return v
 
-    def build(seed):
-        af = family_airframe(lag_s=0.05)
-        # the estimate without the terms the Fleet does not batch (wander, bias, inertial error)
-        est = dataclasses.replace(af.estimate, pos_wander_std_m=(0.0,) * 3, vel_bias_std_m_s=(0.0,) * 3,
-                                  inertial_noise_std_m_s2=(0.0,) * 3)
-        assert any(est.ground_vel_drift_std_m_s)
-        v = SimVehicle(dataclasses.replace(af, estimate=est), seed=seed)
-        v.arm()
-        return v
 
-    n, n_ticks = 3, 800  # 8 s: the lockdown disarms 5 s after it starts
-    singles = [build(11 + i) for i in range(n)]
-    fleet = Fleet([build(11 + i) for i in range(n)], n_ticks=n_ticks, duration_s=n_ticks * 0.01)
+def _fly_ground_schedule_both_ways(build, seed0: int, n_ticks: int):
+    """Three vehicles of ``build(seed)`` flown through :func:`_thrust_on_the_ground_schedule`
+    as SimVehicles and inside a Fleet, asserting after every 10 ms tick that reports, truth,
+    contact, the land detector, the crash latch and arming agree to the last bit. Yields
+    ``(singles, fleet)`` after each tick."""
+    n = 3
+    singles = [build(seed0 + i) for i in range(n)]
+    fleet = Fleet([build(seed0 + i) for i in range(n)], n_ticks=n_ticks, duration_s=n_ticks * 0.01)
     hover = singles[0].airframe.hover_thrust
-    seen = {"took_off": [False] * n, "landed_again": [False] * n, "drift": False}
     for k in range(n_ticks):
         rep = fleet.sample()
         q = np.zeros((n, 4))
@@ -125,7 +126,6 @@ def test_fleet_reproduces_take_off_touchdown_crash_and_ground_drift_bit_for_bit(
             q[i], thr[i] = _thrust_on_the_ground_schedule(i, v.t_s, hover)
             v.set_attitude_target(q[i], thr[i])
             v.step(0.01)
-        seen["drift"] |= bool(singles[0].estimator._gp.any())  # drifting while it stands armed
         fleet.set_attitude_targets(q, thr, np.ones(n, dtype=bool))
         fleet.advance(10)
         for i, v in enumerate(singles):
@@ -133,6 +133,21 @@ def test_fleet_reproduces_take_off_touchdown_crash_and_ground_drift_bit_for_bit(
             assert v.state.on_ground == fleet.ground[i], (k, i)
             assert v.landed == fleet.landed[i], (k, i)
             assert v.crashed == fleet.crashed[i] and v.armed == fleet.armed[i], (k, i)
+        yield singles, fleet
+
+
+def test_fleet_reproduces_take_off_touchdown_crash_and_ground_drift_bit_for_bit():
+    """GIVEN vehicles standing on their feet (SIH's estimate with its ground drift, IMU noise),
+    armed, WHEN one idles on the ground then lifts off and sets down, one tips itself over and
+    one hops, each as a SimVehicle and inside a Fleet, THEN reports, truth, contact, the land
+    detector, the crash latch and the disarm by lockdown agree to the last bit, and each of
+    those events did happen (the test would see a path the Fleet does not run)."""
+    n = 3
+    seen = {"took_off": [False] * n, "landed_again": [False] * n, "drift": False}
+    # 8 s: the lockdown disarms 5 s after it starts
+    for singles, fleet in _fly_ground_schedule_both_ways(_ground_vehicle, 11, n_ticks=800):  # noqa: B007 (read after)
+        seen["drift"] |= bool(singles[0].estimator._gp.any())  # drifting while it stands armed
+        for i, v in enumerate(singles):
             seen["took_off"][i] |= not v.landed
             seen["landed_again"][i] |= seen["took_off"][i] and v.landed and v.armed
     assert seen["drift"]
@@ -151,36 +166,11 @@ def test_fleet_reproduces_sih_ground_and_its_tilt_coupled_drift_bit_for_bit():
     did drive the coupled error and nobody crashed."""
 
     def build(seed):
-        af = family_airframe(lag_s=0.05)
-        est = dataclasses.replace(af.estimate, pos_wander_std_m=(0.0,) * 3, vel_bias_std_m_s=(0.0,) * 3,
-                                  inertial_noise_std_m_s2=(0.0,) * 3, ground_tilt_vel_m_s=0.33)
-        gear = dataclasses.replace(af.gear, model="sih")
-        v = SimVehicle(dataclasses.replace(af, estimate=est, landing_gear=gear), seed=seed)
-        v.arm()
-        return v
+        return _ground_vehicle(seed, gear_model="sih", ground_tilt_vel_m_s=0.33)
 
-    n, n_ticks = 3, 500
-    singles = [build(21 + i) for i in range(n)]
-    fleet = Fleet([build(21 + i) for i in range(n)], n_ticks=n_ticks, duration_s=n_ticks * 0.01)
-    hover = singles[0].airframe.hover_thrust
     coupled = 0.0
-    for k in range(n_ticks):
-        rep = fleet.sample()
-        q = np.zeros((n, 4))
-        thr = np.zeros(n)
-        for i, v in enumerate(singles):
-            assert np.array_equal(_row(v.reported), rep[i]), (k, i)
-            q[i], thr[i] = _thrust_on_the_ground_schedule(i, v.t_s, hover)
-            v.set_attitude_target(q[i], thr[i])
-            v.step(0.01)
+    for singles, _ in _fly_ground_schedule_both_ways(build, 21, n_ticks=500):
         coupled = max(coupled, float(np.abs(singles[1].estimator._gt).max()))
-        fleet.set_attitude_targets(q, thr, np.ones(n, dtype=bool))
-        fleet.advance(10)
-        for i, v in enumerate(singles):
-            assert np.array_equal(v._x, fleet.truth[i]), (k, i)
-            assert v.state.on_ground == fleet.ground[i], (k, i)
-            assert v.landed == fleet.landed[i], (k, i)
-            assert v.crashed == fleet.crashed[i] and v.armed == fleet.armed[i], (k, i)
     # leaning 70 deg (sine 0.94) the coupled error reached most of 0.33 * 0.94 = 0.31 m/s
     assert coupled > 0.25, coupled
     assert not any(v.crashed for v in singles)

@@ -21,7 +21,15 @@ ground). Per flight it prints:
 * ``hold std``: roll / pitch command std in the hold segments, each about its own mean, pooled
   (:func:`offboard_fxt.runtime.activity.hold_activity`) [deg], target <= 3 on sih_quadx;
 * ``RMSE``: tracking RMSE after take-off [m]; ``truth``: the same for the plant's true position
-  (in process; the estimate's error since arming taken out).
+  (in process; the estimate's error since arming taken out);
+* at the end of the flight (the landing): ``td tilt``, the largest tilt from the true touchdown
+  (plant truth: the first contact after the vehicle flew) to the end, the larger of the one
+  commanded and the vehicle's own [deg], target <= 3 (PX4's own controller on real SIH: 12.9);
+  ``td thr``, the largest thrust sent after the true touchdown [x hover] (a loop winding up
+  against the ground pushes it up); ``disarm``, time from the true touchdown to the disarm [s]
+  (over MAVLink, where the autopilot's own landing runs to its end; PX4's own on real SIH:
+  4.7 s; in process the flight stands 2 s at idle after the touchdown decision and does not
+  disarm: ``-``).
 
     python scripts/bench_takeoff.py                       # the whole family, three starts
     python scripts/bench_takeoff.py --airframes sih_quadx --starts ground --json runs/takeoff.json
@@ -48,6 +56,8 @@ sys.path.insert(0, str(ROOT / "scripts"))
 STARTS = {"ground": 0.0, "0.5m": 0.5, "1m": 1.0}
 SETTLE_BAND_M = 0.10
 LIFT_TRUE_M = 0.02
+FLOWN_M = 0.2
+"""True height the vehicle must have reached before a ground contact counts as its touchdown [m]."""
 START_UP_S = 8.0   # the start-up window: the observer's bound and the settling are judged in it
 
 
@@ -71,6 +81,54 @@ class _Shifted:
 
         r = self._t.sample(t_s)
         return dataclasses.replace(r, pos_enu_m=np.asarray(r.pos_enu_m) + self._off)
+
+
+def touchdown_figures(t_s, height_m, on_ground, tilt_deg, thrust_norm, armed=None) -> dict:
+    """Touchdown figures of one flight from per-sample arrays of the plant's truth (and what it
+    was sent): ``t_true_touchdown_s`` (the first ground contact after the true height passed
+    :data:`FLOWN_M`), and from there to the end the largest ``tilt_deg`` (commanded and true,
+    whatever the caller passes) and ``thrust_norm``, and with ``armed`` the time to the disarm.
+    NaN where the flight has no touchdown (or no disarm)."""
+    t = np.asarray(t_s, dtype=float)
+    flown = np.nonzero(np.asarray(height_m, dtype=float) > FLOWN_M)[0]
+    down = np.asarray(on_ground, dtype=bool)
+    idx = np.nonzero(down & (np.arange(t.size) > flown[0]))[0] if flown.size else np.array([], int)
+    out = {"t_true_touchdown_s": math.nan, "touchdown_tilt_deg": math.nan,
+           "touchdown_thrust_max": math.nan, "disarmed_after_touchdown_s": math.nan}
+    if not idx.size:
+        return out
+    i = int(idx[0])
+    after = np.arange(t.size) >= i
+    out["t_true_touchdown_s"] = float(t[i])
+    out["touchdown_tilt_deg"] = float(np.nanmax(np.asarray(tilt_deg, dtype=float)[after]))
+    out["touchdown_thrust_max"] = float(np.nanmax(np.asarray(thrust_norm, dtype=float)[after]))
+    if armed is not None:
+        off = np.nonzero(after & ~np.asarray(armed, dtype=bool))[0]
+        if off.size:
+            out["disarmed_after_touchdown_s"] = float(t[off[0]] - t[i])
+    return out
+
+
+def _truth_touchdown(truth_dir: Path, hover: float) -> dict:
+    """:func:`touchdown_figures` of a MAVLink flight from the plant's truth log and the
+    attitude setpoints it received (``truth.csv``, ``setpoints.csv``): the tilt is the larger of
+    the vehicle's own and the last setpoint's at each truth sample."""
+    tr = np.genfromtxt(truth_dir / "truth.csv", delimiter=",", names=True, dtype=None, encoding="utf-8")
+    sp = np.genfromtxt(truth_dir / "setpoints.csv", delimiter=",", names=True, dtype=None, encoding="utf-8")
+    t = np.asarray(tr["t_s"], dtype=float)
+    true_tilt = np.degrees(np.arccos(np.clip(np.cos(tr["roll_rad"]) * np.cos(tr["pitch_rad"]), -1, 1)))
+    att = np.asarray(sp["msg"]) == "SET_ATTITUDE_TARGET"
+    qx, qy = np.asarray(sp["qx"], dtype=float)[att], np.asarray(sp["qy"], dtype=float)[att]
+    qn = (np.asarray(sp["qw"], dtype=float)[att] ** 2 + qx ** 2 + qy ** 2 + np.asarray(sp["qz"], dtype=float)[att] ** 2)
+    cmd_tilt = np.degrees(np.arccos(np.clip(1 - 2 * (qx ** 2 + qy ** 2) / qn, -1, 1)))
+    t_sp = np.asarray(sp["t_s"], dtype=float)[att]
+    j = np.clip(np.searchsorted(t_sp, t, side="right") - 1, 0, max(t_sp.size - 1, 0))
+    cmd_at = np.where(t >= (t_sp[0] if t_sp.size else math.inf), cmd_tilt[j] if t_sp.size else 0.0, 0.0)
+    armed = np.asarray(tr["armed"], dtype=float) > 0.5
+    h = -np.asarray(tr["z_ned_m"], dtype=float)
+    h = h - (h[np.argmax(armed)] if armed.any() else h[0])
+    return touchdown_figures(t, h, np.asarray(tr["on_ground"], dtype=float) > 0.5, np.maximum(true_tilt, cmd_at),
+                             np.asarray(tr["thrust_sp_norm"], dtype=float) / hover, armed)
 
 
 def _plan(airframe: str, loop: tuple = ()):
@@ -127,6 +185,7 @@ def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path, distur
         "roll_cmd_rad": c["roll_cmd_rad"][fly], "pitch_cmd_rad": c["pitch_cmd_rad"][fly],
         "t_liftoff_s": (t0 + g["liftoff_after_arming_s"]) if g.get("liftoff_after_arming_s") is not None else math.nan,
         "takeoff": summary.get("takeoff", {}), "ok": bool(summary["ok"]), "error": summary["error"],
+        "touchdown": _truth_touchdown(out_dir / "truth", plan.thrust.hover_thrust),
     }
 
 
@@ -146,6 +205,16 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
         r = fly_in_process(plan, airframe=af.plant, disturbance=disturbance,
                            reference_offset_enu_m=(STARTS[start], 0.0, 0.0))
         r["ok"], r["error"] = True, None
+        # the logged ticks end at the touchdown decision (which may come before the contact,
+        # within 10 cm of the arming height); the 2 s at idle after it report the vehicle's own
+        # tilt, sent level at zero thrust
+        td = touchdown_figures(r["t_s"], r["true_height_m"], r["true_on_ground"],
+                               np.degrees(r["tilt_cmd_rad"]), r["thrust_norm"] / plan.thrust.hover_thrust)
+        if math.isfinite(r["t_touchdown_s"]):
+            td["touchdown_tilt_deg"] = float(np.nanmax([td["touchdown_tilt_deg"], r["tilt_after_touchdown_deg"]]))
+            td["touchdown_thrust_max"] = float(np.nanmax([td["touchdown_thrust_max"],
+                                                          plan.runtime.touchdown_thrust / plan.thrust.hover_thrust]))
+        r["touchdown"] = td
     cpu = time.process_time() - w0
     t = r["t_s"] - r["t_s"][0]
     h = r["true_height_m"]
@@ -189,6 +258,7 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
         "rmse_after_takeoff_m": float(np.sqrt(np.mean(e[post] ** 2))) if post.any() else math.nan,
         "rmse_truth_after_takeoff_m": (float(np.sqrt(np.mean(np.sum(r["true_err_enu_m"][post] ** 2, axis=1))))
                                        if post.any() and "true_err_enu_m" in r else math.nan),
+        **{k: v for k, v in r["touchdown"].items() if k != "t_true_touchdown_s"},
     }
 
 
@@ -197,7 +267,10 @@ def _row(m: dict) -> str:
             f"{m['takeoff_overshoot_m']:>9.3f}{m['ceiling_ticks_after_0_2s']:>10d}"
             f"{'yes' if m['observer_at_bound'] else 'no':>10}{m['tilt_first_3s_deg']:>7.1f}"
             f"{m['settle_s']:>8.2f}{m['hold_roll_std_deg']:>7.2f}/{m['hold_pitch_std_deg']:<5.2f}"
-            f"{m['rmse_after_takeoff_m']:>8.4f}{m['rmse_truth_after_takeoff_m']:>8.4f}" + ("" if m["completed"] else f"  FAILED: {m['error']}"))
+            f"{m['rmse_after_takeoff_m']:>8.4f}{m['rmse_truth_after_takeoff_m']:>8.4f}"
+            f"{m['touchdown_tilt_deg']:>8.1f}{m['touchdown_thrust_max']:>7.2f}"
+            + (f"{m['disarmed_after_touchdown_s']:>8.2f}" if math.isfinite(m["disarmed_after_touchdown_s"]) else f"{'-':>8}")
+            + ("" if m["completed"] else f"  FAILED: {m['error']}"))
 
 
 def main(argv=None) -> int:
@@ -238,7 +311,8 @@ def main(argv=None) -> int:
     jobs = [(a, s) for a in afs for s in starts]
     print(f"disturbance: {args.disturbance}" + (f", loop: {dict(loop)}" if loop else ""))
     print(f"{'airframe':<16}{'start':<7}{'gnd tilt':>9}{'TO peak':>9}{'TO over':>9}{'ceil>0.2s':>10}"
-          f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}{'truth':>8}")
+          f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}{'truth':>8}"
+          f"{'td tilt':>8}{'td thr':>7}{'disarm':>8}")
     results = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         n = len(jobs)
@@ -247,7 +321,8 @@ def main(argv=None) -> int:
             results.append(m)
             print(_row(m), flush=True)
     print("targets: gnd tilt <= 3 deg, TO peak and overshoot <= 0.10 m, 0 ceiling ticks after 0.2 s, "
-          "tilt <= 15 deg from a 1 m offset, settle <= 3 s, hold roll std <= 3 deg on sih_quadx")
+          "tilt <= 15 deg from a 1 m offset, settle <= 3 s, hold roll std <= 3 deg on sih_quadx, "
+          "td tilt <= 3 deg and a disarm after touchdown (PX4's own on real SIH: 12.9 deg, 4.7 s)")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=1))

@@ -588,7 +588,14 @@ class TouchdownCriteria:
     within ``near_ground_m`` of the height it was armed at: the last centimetres are left to the
     ground (a drop of at most that much at idle), since a loop that cycles there (over a slow
     link, say) keeps neither of the first two true for long while each bounce on the feet tilts
-    it further towards tipping over.
+    it further towards tipping over. And on the impact: a vehicle that descended at
+    ``impact_m_s`` or faster and within ``impact_window_s`` stands (climb rate within
+    ``climb_m_s``), having gained ``impact_m_s`` of climb rate more than the thrust sent could
+    give it (``g (thrust - 1) dt`` in hover thrusts), was stopped by the ground, once it has
+    kept standing for another ``impact_window_s`` (a vehicle swinging in the air does not). The ground stops
+    a 0.5 m/s descent within one telemetry sample, where the thrust gives it 0.03 m/s; until
+    the 0.3 s hold had passed, a loop still flying there commanded up to 35 deg on PX4 SIH's
+    ground (which lets the attitude lean), and up to the descent's thrust.
 
     Attributes
     ----------
@@ -609,6 +616,12 @@ class TouchdownCriteria:
         Estimated height above the arming point at or below which the landing vehicle is taken
         to stand [m] (10 cm: below the landing gear's give, above the estimate's error in a
         landing).
+    impact_m_s : float
+        Climb rate the ground's stop adds beyond the thrust's, and the descent rate before it
+        [m/s] (0.25: half the shipped landing speed, 6 times the noise of a difference of two
+        PX4 SIH velocity samples; a vertical push that explains it in 0.1 s is 2.5 m/s^2).
+    impact_window_s : float
+        Within this long [s] (0.1: three 30 Hz samples).
     """
 
     above_ref_m: float = 0.05
@@ -618,6 +631,8 @@ class TouchdownCriteria:
     average_tau_s: float = 0.25
     descent_tau_s: float = 1.0
     near_ground_m: float = 0.10
+    impact_m_s: float = 0.25
+    impact_window_s: float = 0.1
 
     def __post_init__(self) -> None:
         _require_positive(self, "touchdown criteria")
@@ -631,10 +646,17 @@ class TouchdownDetector:
     ----------
     criteria : TouchdownCriteria, optional
         Thresholds.
+    g_m_s2 : float
+        Gravity, for the climb rate the thrust explains [m/s^2].
     """
 
-    def __init__(self, criteria: TouchdownCriteria | None = None) -> None:
+    def __init__(self, criteria: TouchdownCriteria | None = None, g_m_s2: float = 9.81) -> None:
         self.criteria = criteria if criteria is not None else TouchdownCriteria()
+        self.g_m_s2 = float(g_m_s2)
+        # (t, climb rate, climb rate the thrust explains since the previous sample) over the
+        # impact window
+        self._recent: list[tuple[float, float, float]] = []
+        self._impact_at = math.nan
         self.landed = False
         self.t_touchdown_s = math.nan
         self._t: float | None = None
@@ -671,6 +693,14 @@ class TouchdownDetector:
             return False
         dt = max(0.0, t_s - self._t)
         self._t = float(t_s)
+        if self._impact(float(t_s), float(vz_m_s), dt):
+            self._impact_at = float(t_s) if math.isnan(self._impact_at) else self._impact_at
+        elif abs(float(vz_m_s)) > c.climb_m_s:
+            self._impact_at = math.nan
+        if t_s - self._impact_at >= c.impact_window_s:
+            self.landed = True
+            self.t_touchdown_s = float(t_s)
+            return True
         k = -math.expm1(-dt / c.average_tau_s)
         self._thrust += k * (self._sent - self._thrust)
         self._climb += k * (float(vz_m_s) - self._climb)
@@ -692,3 +722,25 @@ class TouchdownDetector:
             self.landed = True
             self.t_touchdown_s = float(t_s)
         return self.landed
+
+    @property
+    def contact_suspected(self) -> bool:
+        """An impact seen and not yet confirmed (:class:`TouchdownCriteria`): the caller keeps
+        the vehicle level on the thrust it descended with until it is, so a loop does not fight
+        the ground's stop meanwhile."""
+        return not self.landed and not math.isnan(self._impact_at)
+
+    def _impact(self, t_s: float, vz_m_s: float, dt: float) -> bool:
+        """The ground stopped the descent within the impact window (:class:`TouchdownCriteria`):
+        from the newest sample at or before ``t_s - impact_window_s`` to now."""
+        c = self.criteria
+        if not self._recent:
+            self._recent.append((t_s - dt, self._climb, 0.0))
+        sent = self._sent if math.isfinite(self._sent) else 1.0
+        self._recent.append((t_s, vz_m_s, self.g_m_s2 * (sent - 1.0) * dt))
+        while len(self._recent) > 2 and self._recent[1][0] <= t_s - c.impact_window_s:
+            self._recent.pop(0)
+        _, vz0, _ = self._recent[0]
+        explained = sum(e for _, _, e in self._recent[1:])
+        return (vz0 <= -c.impact_m_s and abs(vz_m_s) <= c.climb_m_s
+                and vz_m_s - vz0 - explained >= c.impact_m_s)

@@ -92,7 +92,9 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         3, the true vehicle against the reference: ``err_enu_m`` less the estimate's error since
         arming); ``t_liftoff_s`` (vehicle time of the lift-off decision,
         NaN without a gate), ``t_touchdown_s`` (the touchdown decision, NaN if none) and
-        ``tilt_after_touchdown_deg`` (the plant's true tilt in the 2 s after it, at idle).
+        ``tilt_after_touchdown_deg`` (the plant's largest true tilt in the 2 s after it, at the
+        touchdown thrust, counted from its first ground contact; over the whole 2 s if it never
+        touches).
 
     Raises
     ------
@@ -128,7 +130,9 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     t_lift = np.nan
     touchdown = TouchdownDetector()
     t_td = np.nan
-    post_tilt = 0.0
+    post_tilt = post_tilt_air = 0.0
+    touched = False
+    last_thrust_norm = 0.0
     while True:
         s = veh.reported
         state = VehicleState(
@@ -166,16 +170,26 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
                     s.t_s, float(state.vel_enu_m_s[2]), thrust_frac,
                     float(state.pos_enu_m[2] - _ref(traj, tt, s.t_s, origin).pos_enu_m[2]),
                     float(state.pos_enu_m[2] - origin[2] + reference_offset_enu_m[2]))):
-            # touchdown: as the MAVLink flight does, level at idle thrust while the autopilot's
-            # own landing takes over; the plant stands 2 s on the ground
+            # touchdown: as the MAVLink flight does, level at the touchdown thrust while the
+            # autopilot's own landing takes over; the plant stands 2 s on the ground
             t_td = s.t_s
             q_idle = frames.q_enu_flu_to_ned_frd(frames.euler_zyx_to_quat(
                 0.0, 0.0, frames.quat_to_euler_zyx(state.q_wxyz)[2]))
             for _ in range(int(round(2.0 * state_rate_hz))):
-                veh.set_attitude_target(q_idle, 0.0)
+                veh.set_attitude_target(q_idle, plan.runtime.touchdown_thrust)
                 veh.step(dt)
-                post_tilt = max(post_tilt, math.degrees(tilt_of(frames.q_ned_frd_to_enu_flu(veh.state.q_wxyz))))
+                tilt_now = math.degrees(tilt_of(frames.q_ned_frd_to_enu_flu(veh.state.q_wxyz)))
+                touched = touched or veh.state.on_ground
+                post_tilt = max(post_tilt, tilt_now) if touched else post_tilt
+                post_tilt_air = max(post_tilt_air, tilt_now)
             break
+        if traj.segment_at(tt)[1] == "land" and touchdown.contact_suspected:
+            # as the MAVLink flight does: level on the thrust it descended with until the
+            # impact is confirmed
+            veh.set_attitude_target(frames.q_enu_flu_to_ned_frd(frames.euler_zyx_to_quat(
+                0.0, 0.0, frames.quat_to_euler_zyx(state.q_wxyz)[2])), last_thrust_norm)
+            veh.step(dt)
+            continue
         # with delay compensation the reference is the one at the time the command acts
         ahead = lag * dt if step.predicts else 0.0
         ref = _ref(traj, tt + ahead, s.t_s, origin)
@@ -186,6 +200,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         if fault is not None:
             raise FlightError(f"in-process flight: {fault.message}")
         thrust_frac = out.thrust_n / plan.thrust.hover_force_n
+        last_thrust_norm = out.thrust_norm
         queue.append(sp)
         if len(queue) > lag:
             sent = queue.pop(0)
@@ -230,7 +245,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         true_on_ground=np.asarray(log["ground"], dtype=bool),
         true_height_m=np.asarray(log["truth_z"], dtype=float), t_liftoff_s=float(t_lift),
         dhat=np.asarray(log["dhat"], dtype=float).reshape(-1, 3),
-        t_touchdown_s=float(t_td), tilt_after_touchdown_deg=post_tilt,
+        t_touchdown_s=float(t_td), tilt_after_touchdown_deg=post_tilt if touched else post_tilt_air,
         pos_enu_m=pos3, true_pos_enu_m=truth3, true_err_enu_m=true_err3,
         result="crashed" if crash is not None else "ok", crash=crash,
     )

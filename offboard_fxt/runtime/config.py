@@ -110,6 +110,14 @@ class RuntimeConfig:
     disarm_after_landed_s : float
         After landing, on the ground this long (vehicle time, scaled from wall time by the
         speed factor) without the autopilot disarming, we send disarm [s].
+    touchdown_thrust : float
+        Normalized thrust sent with the level attitude from the touchdown to the disarm [0, 1]
+        (0.05, at most 0.08). Below every land detector's low-thrust limit (PX4: MPC_MANTHR_MIN
+        0.08 + 0.01 in attitude mode; ArduCopter: its throttle's lower limit), so the landing
+        completes and disarms, but not zero: at zero collective thrust the rate loop has no
+        torque, and on a ground that does not hold the attitude (PX4 SIH's) the rate the vehicle
+        touched down with turns it on: 0.3 rad/s became 15 deg in 2 s, 40 deg after a real
+        descent in the plant; at 0.05 it stays within 1 deg.
     """
 
     setpoint_rate_hz: float = gain_field(50.0, "Hz", "Setpoint stream rate (vehicle time).",
@@ -135,6 +143,7 @@ class RuntimeConfig:
     hold_retry_window_s: float = _positive(10.0, "s", "Window of hold retries.")
     hold_timeout_s: float = _positive(15.0, "s", "HOLD not confirmed within this fails.")
     disarm_after_landed_s: float = _positive(5.0, "s", "On the ground this long: send disarm.")
+    touchdown_thrust: float = gain_field(0.05, "1", "Thrust sent level after touchdown.", min=0.0, max=0.08)
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -413,13 +413,22 @@ class Flight:
                   and (self.link.telemetry.landed_state == LANDED_ON_GROUND
                        or self._touched_down(st, float(st.pos_enu_m[2] - ref_now.pos_enu_m[2])))):
                 # touchdown: the ground now holds the vehicle (wherever the drifting estimate
-                # puts the reference); nothing that needs air any more: level at idle thrust
-                # while the autopilot lands and disarms (the observer must not integrate the
-                # ground reaction, a tilt would tip it over)
+                # puts the reference); nothing that needs air any more: level at a thrust below
+                # the land detectors' (enough for the rate loop to hold the attitude) while the
+                # autopilot lands and disarms (the observer must not integrate the ground
+                # reaction, a tilt would tip it over)
                 _, _, yaw = frames.quat_to_euler_zyx(st.q_wxyz)
-                self.sp = idle_setpoint(frames.yaw_enu_to_ned(yaw), 0.0)
+                self.sp = idle_setpoint(frames.yaw_enu_to_ned(yaw), self.cfg.touchdown_thrust)
                 self.t_touchdown_s = st.t_s
                 self._finish_mission()
+            elif kind == "land" and self._touchdown is not None and self._touchdown.contact_suspected:
+                # the ground may just have stopped the descent (confirmed once the vehicle keeps
+                # standing): level on the thrust it descended with, and the loop does not see
+                # the stop (on a ground that lets the attitude lean it answered with 35 deg)
+                _, _, yaw = frames.quat_to_euler_zyx(st.q_wxyz)
+                self.sp = idle_setpoint(frames.yaw_enu_to_ned(yaw), self.sp.thrust_norm)
+                self._send(sample.wall_s)
+                row.update(phase=self.sm.phase.value, segment=f"{idx}:{kind}")
             else:
                 phase = phase_for_segment(kind)
                 if phase != self.sm.phase:

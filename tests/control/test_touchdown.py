@@ -36,7 +36,7 @@ def _descent(det, seconds=3.0):
 def test_touchdown_criteria_defaults_are_the_documented_ones():
     c = TouchdownCriteria()
     assert (c.above_ref_m, c.thrust_frac, c.climb_m_s, c.hold_s, c.average_tau_s, c.descent_tau_s,
-            c.near_ground_m) == (0.05, 0.8, 0.1, 0.3, 0.25, 1.0, 0.10)
+            c.near_ground_m, c.impact_m_s, c.impact_window_s) == (0.05, 0.8, 0.1, 0.3, 0.25, 1.0, 0.10, 0.25, 0.1)
 
 
 def test_a_loop_cycling_on_the_ground_below_its_reference_is_taken_as_landed_at_once():
@@ -84,7 +84,32 @@ def test_standing_above_the_reference_or_dropping_the_thrust_is_taken_as_landed(
         assert t - t0 < 1.0, (above, thrust)
 
 
-@pytest.mark.parametrize("field", ["near_ground_m", "above_ref_m", "hold_s"])
+def test_a_descent_stopped_by_the_ground_is_taken_as_landed_on_the_impact():
+    """GIVEN the 0.5 m/s descent on the descent's thrust, 1 m above the arming point by the
+    estimate (its height drifted: PX4 SIH's EKF2 read 0.17 m at the contact), WHEN the ground
+    stops it within one sample and it stands there (climb rate 0.03 m/s, the thrust unchanged:
+    in the air it would have kept descending), THEN touchdown is declared once it has stood
+    for the impact window: the fourth 30 Hz sample after the stop, 0.1 s, where the 0.3 s hold
+    takes 0.4 s and more."""
+    det = TouchdownDetector()
+    t0 = _descent(det)
+    t = _feed(det, 2.0, vz=lambda t: 0.03, thrust=lambda t: 0.95, above_ref=lambda t: 0.0,
+              height=lambda t: 1.0, t0=t0)
+    assert t - t0 == pytest.approx(0.1, abs=0.5 / RATE_HZ)
+
+
+def test_a_descent_the_thrust_slows_to_a_hover_is_not_an_impact():
+    """GIVEN the 0.5 m/s descent, WHEN the thrust rises to 1.2 hover and the vehicle slows
+    to a hover 1 m up as that thrust explains (2 m/s^2: 0.25 s), then hovers on the descent's
+    thrust at its reference, THEN no touchdown (in the air nothing stopped it but its thrust)."""
+    det = TouchdownDetector()
+    t0 = _descent(det)
+    t = _feed(det, 3.0, vz=lambda t: min(0.0, -0.5 + 1.962 * t), thrust=lambda t: 1.2 if t < 0.255 else 0.95,
+              above_ref=lambda t: 0.0, height=lambda t: 1.0, t0=t0)
+    assert math.isnan(t)
+
+
+@pytest.mark.parametrize("field", ["near_ground_m", "above_ref_m", "hold_s", "impact_m_s", "impact_window_s"])
 def test_touchdown_criteria_refuse_non_positive_values(field):
     with pytest.raises(ValueError, match=field):
         TouchdownCriteria(**{field: 0.0})

@@ -69,17 +69,21 @@ def _tilt_of(qw: float, qx: float, qy: float, qz: float) -> float:
     return math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (qx * qx + qy * qy) / n))))
 
 
+def _takeoff_plan(tmp_path: Path):
+    """The demo's take-off segment, then a short hold and the landing, as the sih_quadx vehicle."""
+    mission = tmp_path / "takeoff.yaml"
+    head, _, _ = DEMO_MISSION.read_text().partition("segments:")
+    mission.write_text(head + "segments:\n  - {type: takeoff, height_m: 1.0, speed_m_s: 0.5}\n"
+                       "  - {type: hold, duration_s: 1.0}\n  - {type: land, speed_m_s: 0.5}\n")
+    return plan_from_mission(load_mission(str(mission), vehicle="sih_quadx"))
+
+
 def _fly_takeoff_over_mavlink(tmp_path, airframe: str, seed: int) -> tuple[float, bool, str | None]:
     """The demo's take-off (its take-off segment, then a short hold and the landing) flown as
     the ``sih_quadx`` vehicle over MAVLink against ``sitl-plant --airframe AIRFRAME`` (its truth
     log on), calm air: (largest tilt sent between arming and the true lift-off [deg], crashed,
     the flight's error or None)."""
-    mission = tmp_path / "takeoff.yaml"
-    text = DEMO_MISSION.read_text()
-    head, _, _ = text.partition("segments:")
-    mission.write_text(head + "segments:\n  - {type: takeoff, height_m: 1.0, speed_m_s: 0.5}\n"
-                       "  - {type: hold, duration_s: 1.0}\n  - {type: land, speed_m_s: 0.5}\n")
-    plan = plan_from_mission(load_mission(str(mission), vehicle="sih_quadx"))
+    plan = _takeoff_plan(tmp_path)
     port, plant_port = free_port(), free_port()
     logs = tmp_path / "plant"
     args = ["--speed", "2", "--quiet", "--airframe", airframe, "--disturbance", "none",
@@ -119,3 +123,17 @@ def test_on_px4_sihs_own_ground_and_estimate_at_most_3_deg_before_lift_off_over_
     # THEN no crash, and no more than 3 deg of tilt sent while it stood on the ground
     assert not crashed and error is None, error
     assert tilt <= GROUND_TILT_MAX_DEG + WIRE_ROUND_DEG, f"{tilt:.1f} deg sent on the ground before the true lift-off"
+
+
+def test_on_px4_sihs_ground_the_loops_own_touchdown_leaves_at_most_3_deg_in_process(tmp_path):
+    # GIVEN the demo's take-off, hold and landing flown in process as the sih_quadx vehicle on
+    # sih_quadx_ekf2 (SIH's ground lets the attitude lean), case 1, seed 2: the ground stops the
+    # 0.5 m/s descent while the estimate still reads 0.17 m up. Before the impact criterion the
+    # loop flew on for 0.5 s there and answered the stop with 35 deg, and after the touchdown
+    # the vehicle stood at 34-44 deg
+    plan = _takeoff_plan(tmp_path)
+    out = fly_in_process(plan, disturbance="case1", airframe="sih_quadx_ekf2", seed=2)
+    # THEN the touchdown was decided, and from the vehicle's first contact after it the vehicle
+    # stood within 3 deg (the plant's truth), sent level at the touchdown thrust
+    assert out["result"] == "ok" and math.isfinite(out["t_touchdown_s"])
+    assert out["tilt_after_touchdown_deg"] <= GROUND_TILT_MAX_DEG, out["tilt_after_touchdown_deg"]

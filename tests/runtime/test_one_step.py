@@ -60,8 +60,9 @@ def _plan():
 def test_in_process_flight_sends_exactly_what_control_step_computes(monkeypatch):
     """GIVEN the hop mission in-process on the x500 plant
     WHEN it flies THEN every setpoint the plant receives is the normalized thrust and attitude
-    of a ControlStep.update until the touchdown, then a level attitude at idle thrust while the
-    autopilot lands, and a fresh step fed the same inputs gives the same outputs."""
+    of a ControlStep.update until the touchdown, then a level attitude at the touchdown thrust
+    while the autopilot lands (between an impact and its confirmation: level on the last
+    step's thrust), and a fresh step fed the same inputs gives the same outputs."""
     from offboard_fxt import frames
     from offboard_fxt.flights.mission import fly_in_process
     from sitl_plant.vehicle import SimVehicle
@@ -84,9 +85,11 @@ def test_in_process_flight_sends_exactly_what_control_step_computes(monkeypatch)
         assert u == out.thrust_norm
         assert np.array_equal(q_ned, frames.q_enu_flu_to_ned_frd(out.q_wxyz))
     assert after, "no idle setpoint after the touchdown"
+    last_step_thrust = rec.calls[-1][-1].thrust_norm
     for q_ned, u in after:
         roll, pitch, _ = frames.quat_to_euler_zyx(q_ned)
-        assert u == 0.0 and abs(roll) < 1e-12 and abs(pitch) < 1e-12
+        assert u in (plan.runtime.touchdown_thrust, last_step_thrust) and abs(roll) < 1e-12 and abs(pitch) < 1e-12
+    assert after[-1][1] == plan.runtime.touchdown_thrust == 0.05
     rec.replay(plan.make_step)
 
 

@@ -80,6 +80,7 @@ DEFAULTS = {
     "link_lost_s": 3.0, "settle_band_m": 0.1, "status_period_s": 0.25, "prepare_timeout_s": 5.0,
     "poll_period_s": 0.01, "retry_period_s": 1.0, "hold_confirm_s": 1.0, "hold_fresh_s": 1.0,
     "hold_retry_window_s": 10.0, "hold_timeout_s": 15.0, "disarm_after_landed_s": 5.0,
+    "touchdown_thrust": 0.05,
 }
 
 
@@ -95,8 +96,17 @@ def test_every_float_field_of_runtime_config_is_pinned_by_a_default_test():
     assert numeric == set(DEFAULTS)
 
 
-@pytest.mark.parametrize("name", [k for k in DEFAULTS if k not in ("setpoint_rate_hz", "stream_before_offboard_s")])
+@pytest.mark.parametrize("name", [k for k in DEFAULTS if k not in ("setpoint_rate_hz", "stream_before_offboard_s",
+                                                                    "touchdown_thrust")])
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf")])
 def test_non_positive_or_non_finite_timeouts_are_refused(name, bad):
     with pytest.raises(ValueError, match=name):
         RuntimeConfig(**{name: bad})
+
+
+@pytest.mark.parametrize("bad", [-0.01, 0.081, float("nan")])
+def test_touchdown_thrust_outside_0_to_0_08_is_refused(bad):
+    """GIVEN a touchdown thrust below zero or above 0.08 (PX4's MPC_MANTHR_MIN: the land
+    detector would no longer see low thrust) THEN RuntimeConfig refuses it."""
+    with pytest.raises(ValueError, match="touchdown_thrust"):
+        RuntimeConfig(touchdown_thrust=bad)

@@ -34,6 +34,7 @@ import numpy as np
 
 from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
+from offboard_fxt.control.functions import thrust_map
 from offboard_fxt.control.robust import LiftoffCriteria, LiftoffDetector
 from offboard_fxt.trajectory.blend import BlendOffset, StartupBlend
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
@@ -842,17 +843,15 @@ class ControlStep:
         gate = self.config.liftoff
         if gate.ground_tilt_max_deg <= 0.0 or hover_frac < gate.ramp_knee - 1e-9:
             return 0.0, 0.0
-        g = self.controller.g_m_s2
         ax = -float(state.vel_enu_m_s[0]) / gate.ground_vel_tau_s
         ay = -float(state.vel_enu_m_s[1]) / gate.ground_vel_tau_s
-        h = math.hypot(ax, ay)
-        h_max = g * math.tan(math.radians(gate.ground_tilt_max_deg))
-        if h > h_max:
-            ax, ay = ax * h_max / h, ay * h_max / h
-        norm = math.sqrt(ax * ax + ay * ay + g * g)
-        sp, cp = math.sin(ref.yaw_rad), math.cos(ref.yaw_rad)
-        roll = math.asin(max(-1.0, min(1.0, (ax * sp - ay * cp) / norm)))
-        pitch = math.atan2(ax * cp + ay * sp, g)
+        # Eq (3)'s map with only its total-tilt guard: the horizontal demand scaled into the tilt
+        # budget, the vertical kept (thrust is the ramp's, not this map's)
+        deg, lim = self.__dict__.get("_ground_lim", (None, None))
+        if deg != gate.ground_tilt_max_deg:  # built once per budget: no allocation per tick
+            lim = np.array([0.5 * math.pi, -math.inf, 0.0, math.inf, math.radians(gate.ground_tilt_max_deg)])
+            self._ground_lim = (gate.ground_tilt_max_deg, lim)
+        _, roll, pitch, *_ = thrust_map(ax, ay, 0.0, ref.yaw_rad, 1.0, self.controller.g_m_s2, lim)
         if not math.isfinite(roll + pitch):
             return 0.0, 0.0
         return roll, pitch

@@ -20,7 +20,7 @@ import numpy as np
 from offboard_fxt import frames
 from offboard_fxt.control.robust import TouchdownDetector
 from offboard_fxt.errors import FlightCrashed, FlightError
-from offboard_fxt.link.setpoint import encode_step_output
+from offboard_fxt.link.setpoint import encode_step_output, idle_setpoint
 from offboard_fxt.link.telemetry import LANDED_IN_AIR, LANDED_ON_GROUND
 from offboard_fxt.runtime.crash import CrashMonitor
 from offboard_fxt.runtime.flight import FlightPlan
@@ -47,6 +47,12 @@ def plant_accel_up(veh, rng) -> float:
         on = float(np.sum(s.rotor_thrust_n)) > 0.0
         f_up += float((imu.accel_std_m_s2 if on else imu.accel_std_idle_m_s2)[2]) * rng.standard_normal()
     return f_up
+
+
+def _level_setpoint(state: VehicleState, thrust_norm: float):
+    """Level at the vehicle's heading with ``thrust_norm``: the setpoint the MAVLink flight
+    sends at and just before the touchdown."""
+    return idle_setpoint(frames.yaw_enu_to_ned(frames.quat_to_euler_zyx(state.q_wxyz)[2]), thrust_norm)
 
 
 def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 1,
@@ -128,7 +134,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     imu_rng = np.random.default_rng([int(seed), 0x1A1])
     thrust_frac = 0.0
     t_lift = np.nan
-    touchdown = TouchdownDetector()
+    touchdown = TouchdownDetector(g_m_s2=plan.thrust.g_m_s2)
     t_td = np.nan
     post_tilt = post_tilt_air = 0.0
     touched = False
@@ -173,10 +179,9 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
             # touchdown: as the MAVLink flight does, level at the touchdown thrust while the
             # autopilot's own landing takes over; the plant stands 2 s on the ground
             t_td = s.t_s
-            q_idle = frames.q_enu_flu_to_ned_frd(frames.euler_zyx_to_quat(
-                0.0, 0.0, frames.quat_to_euler_zyx(state.q_wxyz)[2]))
+            idle = _level_setpoint(state, plan.runtime.touchdown_thrust)
             for _ in range(int(round(2.0 * state_rate_hz))):
-                veh.set_attitude_target(q_idle, plan.runtime.touchdown_thrust)
+                veh.set_attitude_target(idle.q_wxyz_ned_frd, idle.thrust_norm)
                 veh.step(dt)
                 tilt_now = math.degrees(tilt_of(frames.q_ned_frd_to_enu_flu(veh.state.q_wxyz)))
                 touched = touched or veh.state.on_ground
@@ -186,8 +191,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         if traj.segment_at(tt)[1] == "land" and touchdown.contact_suspected:
             # as the MAVLink flight does: level on the thrust it descended with until the
             # impact is confirmed
-            veh.set_attitude_target(frames.q_enu_flu_to_ned_frd(frames.euler_zyx_to_quat(
-                0.0, 0.0, frames.quat_to_euler_zyx(state.q_wxyz)[2])), last_thrust_norm)
+            level = _level_setpoint(state, last_thrust_norm)
+            veh.set_attitude_target(level.q_wxyz_ned_frd, level.thrust_norm)
             veh.step(dt)
             continue
         # with delay compensation the reference is the one at the time the command acts

@@ -740,7 +740,7 @@ class Flight:
         gate = self.plan.step.liftoff
         self._liftoff = gate.detector(self.plan.thrust.g_m_s2) if gate is not None else None
         self._thrust_frac_sent = 0.0
-        self._touchdown = TouchdownDetector()
+        self._touchdown = TouchdownDetector(g_m_s2=self.plan.thrust.g_m_s2)
         lifted = self._lifted_off()
         self.step.reset(st, self._reference_at_start(), lifted_off=lifted)
         ref, idx, kind, _ = self._reference(st.t_s, lifted)

@@ -205,9 +205,8 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
         r = fly_in_process(plan, airframe=af.plant, disturbance=disturbance,
                            reference_offset_enu_m=(STARTS[start], 0.0, 0.0))
         r["ok"], r["error"] = True, None
-        # the logged ticks end at the touchdown decision (which may come before the contact,
-        # within 10 cm of the arming height); the 2 s at idle after it report the vehicle's own
-        # tilt, sent level at zero thrust
+        # the logged ticks end at the touchdown decision; the 2 s after it report the vehicle's
+        # own tilt, sent level at the touchdown thrust
         td = touchdown_figures(r["t_s"], r["true_height_m"], r["true_on_ground"],
                                np.degrees(r["tilt_cmd_rad"]), r["thrust_norm"] / plan.thrust.hover_thrust)
         if math.isfinite(r["t_touchdown_s"]):

@@ -584,18 +584,25 @@ class TouchdownCriteria:
     over ``average_tau_s``: on the ground a loop still fighting the reference below it sends a
     thrust that swings between its limits (seen at 0.12-1.0 on the plant's SIH quad). The
     reference is the descent's own thrust, not the vehicle file's hover thrust, so a hover thrust
-    that is off does not make a hovering vehicle look landed. And at once when the vehicle is
-    within ``near_ground_m`` of the height it was armed at: the last centimetres are left to the
-    ground (a drop of at most that much at idle), since a loop that cycles there (over a slow
-    link, say) keeps neither of the first two true for long while each bounce on the feet tilts
-    it further towards tipping over. And on the impact: a vehicle that descended at
-    ``impact_m_s`` or faster and within ``impact_window_s`` stands (climb rate within
-    ``climb_m_s``), having gained ``impact_m_s`` of climb rate more than the thrust sent could
-    give it (``g (thrust - 1) dt`` in hover thrusts), was stopped by the ground, once it has
-    kept standing for another ``impact_window_s`` (a vehicle swinging in the air does not). The ground stops
-    a 0.5 m/s descent within one telemetry sample, where the thrust gives it 0.03 m/s; until
-    the 0.3 s hold had passed, a loop still flying there commanded up to 35 deg on PX4 SIH's
-    ground (which lets the attitude lean), and up to the descent's thrust.
+    that is off does not make a hovering vehicle look landed. Within ``near_ground_m`` of the
+    height it was armed at (by the estimate), either of the two at once, without the hold: a
+    loop that cycles at the ground (over a slow link, say) keeps neither true for long while
+    each bounce on the feet tilts it further towards tipping over. The height alone is no
+    evidence: PX4 SIH's EKF2 height wanders 0.2-0.8 m from the truth over a minute, and a vehicle
+    still following its descending reference 0.9 m up, taken as landed there, falls at the
+    touchdown thrust. And on the impact: a vehicle that descended steadily at
+    ``impact_m_s`` or faster (the sample at the start of ``impact_window_s`` and the mean climb
+    rate both: the trough of a swing in the air is no steady descent) and within the window gained
+    climb rate beyond what the thrust explains (``g (thrust / descent's thrust - 1) dt``: against
+    the thrust that held the descent, so a hover thrust that is off explains nothing by itself)
+    by ``impact_m_s`` and by half its descent rate at least, was stopped by the ground, once it
+    has kept that gain for another ``impact_window_s`` (a vehicle in the air, levelled on the
+    thrust it descended with, goes back to its descent). The estimate's climb rate need not
+    read zero after the stop: an inertial estimate reads on at -0.3 to +0.2 m/s on the ground
+    (PX4 SIH's EKF2 -0.1 to -0.3 for seconds). The ground stops a 0.5 m/s descent within one
+    telemetry sample, where the thrust gives it 0.03 m/s; until the 0.3 s hold had passed, a
+    loop still flying there commanded up to 35 deg on PX4 SIH's ground (which lets the attitude
+    lean), and up to the descent's thrust.
 
     Attributes
     ----------
@@ -613,13 +620,14 @@ class TouchdownCriteria:
     descent_tau_s : float
         Time constant of the descent's mean thrust [s].
     near_ground_m : float
-        Estimated height above the arming point at or below which the landing vehicle is taken
-        to stand [m] (10 cm: below the landing gear's give, above the estimate's error in a
-        landing).
+        Estimated height above the arming point at or below which the thrust or the height
+        above the reference needs no hold [m] (10 cm: the bounce of a loop cycling on its feet
+        seen at 4-7 cm).
     impact_m_s : float
         Climb rate the ground's stop adds beyond the thrust's, and the descent rate before it
-        [m/s] (0.25: half the shipped landing speed, 6 times the noise of a difference of two
-        PX4 SIH velocity samples; a vertical push that explains it in 0.1 s is 2.5 m/s^2).
+        [m/s] (0.15: half the default landing speed, under the speed a 0.5 m/s landing still had
+        at contact on PX4 SIH's ground (0.23-0.31 by the EKF2-like estimate: the loop slowed it
+        below the plane), 3.7 times the noise of a difference of two PX4 SIH velocity samples).
     impact_window_s : float
         Within this long [s] (0.1: three 30 Hz samples).
     """
@@ -631,7 +639,7 @@ class TouchdownCriteria:
     average_tau_s: float = 0.25
     descent_tau_s: float = 1.0
     near_ground_m: float = 0.10
-    impact_m_s: float = 0.25
+    impact_m_s: float = 0.15
     impact_window_s: float = 0.1
 
     def __post_init__(self) -> None:
@@ -657,6 +665,7 @@ class TouchdownDetector:
         # impact window
         self._recent: list[tuple[float, float, float]] = []
         self._impact_at = math.nan
+        self._impact_from = math.nan
         self.landed = False
         self.t_touchdown_s = math.nan
         self._t: float | None = None
@@ -693,9 +702,11 @@ class TouchdownDetector:
             return False
         dt = max(0.0, t_s - self._t)
         self._t = float(t_s)
-        if self._impact(float(t_s), float(vz_m_s), dt):
-            self._impact_at = float(t_s) if math.isnan(self._impact_at) else self._impact_at
-        elif abs(float(vz_m_s)) > c.climb_m_s:
+        hit = self._impact(float(t_s), float(vz_m_s), dt)
+        if hit is not None:
+            if math.isnan(self._impact_at):
+                self._impact_at, self._impact_from = float(t_s), hit
+        elif not self._stopped(float(vz_m_s), self._impact_from):
             self._impact_at = math.nan
         if t_s - self._impact_at >= c.impact_window_s:
             self.landed = True
@@ -705,12 +716,12 @@ class TouchdownDetector:
         self._thrust += k * (self._sent - self._thrust)
         self._climb += k * (float(vz_m_s) - self._climb)
         self._sent = float(thrust_frac) if math.isfinite(thrust_frac) else self._sent
-        if height_m <= c.near_ground_m:
+        held = self._thrust < c.thrust_frac * self._descent or above_ref_m > c.above_ref_m
+        resting = held and abs(self._climb) <= c.climb_m_s
+        if resting and height_m <= c.near_ground_m:
             self.landed = True
             self.t_touchdown_s = float(t_s)
             return True
-        held = self._thrust < c.thrust_frac * self._descent or above_ref_m > c.above_ref_m
-        resting = held and abs(self._climb) <= c.climb_m_s
         if not resting:
             # the descent's thrust is learned while the vehicle is carried by it
             self._descent += -math.expm1(-dt / c.descent_tau_s) * (self._thrust - self._descent)
@@ -730,17 +741,33 @@ class TouchdownDetector:
         the ground's stop meanwhile."""
         return not self.landed and not math.isnan(self._impact_at)
 
-    def _impact(self, t_s: float, vz_m_s: float, dt: float) -> bool:
+    def _impact(self, t_s: float, vz_m_s: float, dt: float) -> float | None:
         """The ground stopped the descent within the impact window (:class:`TouchdownCriteria`):
-        from the newest sample at or before ``t_s - impact_window_s`` to now."""
+        from the newest sample at or before ``t_s - impact_window_s`` to now. Returns the climb
+        rate before the stop, or None."""
         c = self.criteria
         if not self._recent:
             self._recent.append((t_s - dt, self._climb, 0.0))
-        sent = self._sent if math.isfinite(self._sent) else 1.0
-        self._recent.append((t_s, vz_m_s, self.g_m_s2 * (sent - 1.0) * dt))
+        sent = self._sent if math.isfinite(self._sent) else self._descent
+        # the climb rate the thrust explains, against the descent's own thrust (what held the
+        # descent steady), so a hover thrust that is off explains nothing by itself
+        rel = sent / self._descent if self._descent > 0.0 else 1.0
+        self._recent.append((t_s, vz_m_s, self.g_m_s2 * (rel - 1.0) * dt))
         while len(self._recent) > 2 and self._recent[1][0] <= t_s - c.impact_window_s:
             self._recent.pop(0)
         _, vz0, _ = self._recent[0]
         explained = sum(e for _, _, e in self._recent[1:])
-        return (vz0 <= -c.impact_m_s and abs(vz_m_s) <= c.climb_m_s
-                and vz_m_s - vz0 - explained >= c.impact_m_s)
+        # a steady descent (its mean too, not the trough of a swing in the air) stopped
+        if vz0 <= -c.impact_m_s and self._climb <= -c.impact_m_s and self._stopped(vz_m_s - explained, vz0):
+            return vz0
+        return None
+
+    def _stopped(self, vz_m_s: float, before_m_s: float) -> bool:
+        """A climb rate that has kept the ground's stop: above the descent's ``before_m_s`` by
+        ``impact_m_s`` and by half of it at least (the ground takes all of it; an estimate
+        correction in the air, a part). Not a climb rate near zero: an inertial estimate's velocity
+        reads on after the stop, either way (PX4 SIH's EKF2 read -0.1 to -0.3 m/s for seconds
+        with the vehicle on the ground and its position still; the plant's EKF2-like estimate
+        -0.13 to -0.18 after one 0.47 m/s stop, +0.12 to +0.19 after another), where a vehicle
+        in the air, levelled on the thrust it descended with, goes back to its descent."""
+        return vz_m_s - before_m_s >= max(self.criteria.impact_m_s, -0.5 * before_m_s)

@@ -8,10 +8,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import yaml
 
 from offboard_fxt.fieldspec import FieldSpec
 from offboard_fxt.identify.excite import ExcitationConfig
+from offboard_fxt.trajectory.pieces import DescentPiece
+from offboard_fxt.trajectory.segments import Land
 
 SETTLE_S = 4.0
 """Hover before the excitation starts [s] (the conservative controller's integrator settles)."""
@@ -31,9 +34,11 @@ observer to wind up on an unknown vehicle, an integrator that finds the hover th
 
 
 def mission_duration_s(height_m: float, excitation: ExcitationConfig) -> float:
-    """Nominal time under our controller: take-off, settle, excitation, 1 s hold, landing [s]."""
+    """Longest time under our controller [s]: take-off, settle, excitation, 1 s hold, and the
+    landing's descent to the end of its ground search (the touchdown ends it sooner)."""
     climb = _ramp_time(height_m, TAKEOFF_SPEED_M_S)
-    return climb + SETTLE_S + excitation.duration_s + 1.0 + _ramp_time(height_m, LAND_SPEED_M_S)
+    descent = DescentPiece(np.array([0.0, 0.0, height_m]), -Land().ground_search_m, LAND_SPEED_M_S)
+    return climb + SETTLE_S + excitation.duration_s + 1.0 + descent.duration_s
 
 
 def _ramp_time(dist_m: float, peak_speed_m_s: float) -> float:

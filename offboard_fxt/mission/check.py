@@ -190,10 +190,15 @@ def summarize(
                 f"{MAX_DISTANCE_M:g} m of the arming position, found {far:.4g} m",
             )
         highest = max(highest, float(smp["pos"][:, 2].max()))
-        k = int(np.argmin(smp["pos"][:, 2]))
-        if smp["pos"][k, 2] < lowest[0]:
-            lowest = (float(smp["pos"][k, 2]), float(ts[k]))
-        if smp["pos"][k, 2] < GROUND_Z_M - 1e-9:
+        # a land segment's descent below its final height is the ground search: flown only
+        # where the estimated height is off, and the ground stops the vehicle on the way
+        search = sg.kind == "land" and smp["pos"][0, 2] > sg.height_m
+        flown = smp["pos"][:, 2] >= sg.height_m - 1e-9 if search else np.ones(len(ts), dtype=bool)
+        z_flown = np.where(flown, smp["pos"][:, 2], np.inf)
+        k = int(np.argmin(z_flown))
+        if z_flown[k] < lowest[0]:
+            lowest = (float(z_flown[k]), float(ts[k]))
+        if z_flown[k] < GROUND_Z_M - 1e-9:
             pt = ", ".join(f"{c:.2f}" for c in smp["pos"][k])
             viol.append(
                 Violation(
@@ -262,7 +267,7 @@ def summarize(
             )
         if s.geofence is not None:
             for k, p in enumerate(smp["pos"]):
-                if not s.geofence.contains(p):
+                if flown[k] and not s.geofence.contains(p):
                     pt = ", ".join(f"{c:.2f}" for c in p)
                     viol.append(
                         Violation(

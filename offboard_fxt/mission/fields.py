@@ -355,9 +355,15 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
     ),
     "land": (
         *_YAW_SEG,
-        _num("speed_m_s", "m/s", _seg(seg.Land, "speed_m_s"), "Peak descent speed.", **_SPEED),
+        _num("speed_m_s", "m/s", _seg(seg.Land, "speed_m_s"),
+             "Descent speed, held through the final height until the ground stops the vehicle.",
+             **_SPEED),
         _num("height_m", "m", _seg(seg.Land, "height_m"), "Final height (0 = the arming height).",
              **_COORD),
+        _num("ground_search_m", "m", _seg(seg.Land, "ground_search_m"),
+             "How far below the final height the descent goes on when the ground has not stopped "
+             "the vehicle (the height estimate's error; 0: stop at the final height).",
+             minimum=0.0, maximum=5.0),
     ),
 }
 

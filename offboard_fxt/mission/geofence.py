@@ -22,6 +22,11 @@ class GeofenceBox:
         """Short text for messages."""
         return f"box {list(self.min_enu_m)}..{list(self.max_enu_m)} m"
 
+    @property
+    def floor_m(self) -> float:
+        """Lowest height inside [m]."""
+        return float(self.min_enu_m[2])
+
 
 @dataclass(frozen=True)
 class GeofenceCylinder:
@@ -43,3 +48,8 @@ class GeofenceCylinder:
             f"cylinder r={self.radius_m:g} m about {list(self.centre_enu_m)}, "
             f"z {self.min_z_m:g}..{self.max_z_m:g} m"
         )
+
+    @property
+    def floor_m(self) -> float:
+        """Lowest height inside [m]."""
+        return float(self.min_z_m)

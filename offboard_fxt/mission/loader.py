@@ -367,7 +367,8 @@ def _segment(ctx: _Ctx, sec: dict, i: int, line: int, base_dir: str, ned: bool) 
     if kind == "hold":
         return seg.Hold(duration_s=v["duration_s"], **common)
     if kind == "land":
-        return seg.Land(height_m=v["height_m"], speed_m_s=v["speed_m_s"], **common)
+        return seg.Land(height_m=v["height_m"], speed_m_s=v["speed_m_s"],
+                        ground_search_m=v["ground_search_m"], **common)
     speed = None if v.get("duration_s") is not None else v.get("speed_m_s")
     if kind == "goto":
         return seg.Goto(

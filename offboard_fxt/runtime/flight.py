@@ -362,9 +362,9 @@ class Flight:
         return self.traj.time_at_rise(float(st.pos_enu_m[2] - self.origin[2]))
 
     def _touched_down(self, st: VehicleState, above_ref_m: float) -> bool:
-        """The landing vehicle stands on the ground (:class:`TouchdownDetector`: it does not
-        descend although it stands above its reference, its thrust fell under the descent's or
-        it is within a few centimetres of its arming height)."""
+        """The landing vehicle stands on the ground (:class:`TouchdownDetector`: the ground
+        stopped its descent, or it does not descend although it stands above its reference or
+        its thrust fell under the descent's)."""
         if self._touchdown.update(st.t_s, float(st.vel_enu_m_s[2]), self._thrust_frac_sent, above_ref_m,
                                   float(st.pos_enu_m[2] - self.origin[2])):
             _log.info("touchdown at %.2f m (thrust %.2f hover)", st.pos_enu_m[2] - self.origin[2],
@@ -440,7 +440,7 @@ class Flight:
                 if shift.any():  # the mission as flown: from where the vehicle lifted off
                     ref_now = dataclasses.replace(ref_now, pos_enu_m=ref_now.pos_enu_m + shift)
                 err = st.pos_enu_m - ref_now.pos_enu_m
-                fault = self.sup.check_command(out.q_wxyz, out.thrust_norm) or self.sup.check_state(rel, err)
+                fault = self.sup.check_command(out.q_wxyz, out.thrust_norm) or self.sup.check_state(rel, err, landing=kind == "land")
                 if fault is not None:
                     self._fault(fault)
                 else:

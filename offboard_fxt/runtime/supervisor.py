@@ -89,9 +89,23 @@ class Supervisor:
             )
         return None
 
-    def check_state(self, pos_rel_enu_m, err_pos_enu_m) -> Fault | None:
-        """Geofence (relative to the arming position) and the position-error abort limit."""
+    def check_state(self, pos_rel_enu_m, err_pos_enu_m, landing: bool = False) -> Fault | None:
+        """Geofence (relative to the arming position) and the position-error abort limit.
+
+        Parameters
+        ----------
+        pos_rel_enu_m : array_like (3,)
+            Estimated position relative to the arming position [m].
+        err_pos_enu_m : array_like (3,)
+            Position error against the reference [m].
+        landing : bool
+            In a land segment: the fence's floor is not checked, since the descent goes on
+            below the estimated ground until the real one stops it (the estimated height
+            wanders from the truth by up to 0.8 m on PX4 SIH), and the ground is the floor.
+        """
         fence = self.limits.geofence
+        if fence is not None and landing and pos_rel_enu_m[2] < getattr(fence, "floor_m", -math.inf):
+            pos_rel_enu_m = (pos_rel_enu_m[0], pos_rel_enu_m[1], fence.floor_m)
         if fence is not None and not fence.contains(pos_rel_enu_m):
             p = ", ".join(f"{v:.2f}" for v in pos_rel_enu_m)
             return Fault("geofence", "hold_then_land", f"geofence breached at ({p}) m")

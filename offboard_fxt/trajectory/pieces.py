@@ -7,7 +7,9 @@ acceleration are continuous across joins (jerk is continuous inside pieces and a
 spline ends; a minimum-jerk line starts and ends with jerk ``60 D / T^3``):
 
 * :class:`MinJerkLine` - rest-to-rest straight line with the minimum-jerk quintic profile
-  (takeoff, goto, land, entry transitions);
+  (takeoff, goto, entry transitions);
+* :class:`DescentPiece` - a vertical descent at a constant speed with smooth ramps at both ends
+  (land);
 * :class:`HoldPiece` - stationary;
 * :class:`PhaseCurve` - a closed-form curve ``p(theta)`` (helix, circle, figure-eight) flown with
   a phase whose rate ramps smoothly from 0 to ``omega`` and back to 0, so the curve is entered
@@ -145,6 +147,73 @@ class MinJerkLine(Piece):
     def duration_for_speed(distance_m: float, speed_m_s: float) -> float:
         """Duration [s] whose peak speed is ``speed_m_s`` over ``distance_m`` [m]."""
         return MINJERK_PEAK_SPEED * distance_m / speed_m_s
+
+
+LAND_ACCEL_M_S2 = 0.5
+"""Peak vertical acceleration of a landing descent's speed ramps [m/s^2] (a twentieth of g: the
+thrust moves by 5 % of hover)."""
+
+
+@dataclass
+class DescentPiece(Piece):
+    """Vertical descent at a constant speed, entered and left at rest (the land segment).
+
+    From ``p0_enu_m`` down to ``z_end_m``: the speed ramps from 0 to ``speed_m_s`` along the
+    minimum-jerk smoothstep (peak acceleration :data:`LAND_ACCEL_M_S2`), stays there, and ramps
+    back to 0 at ``z_end_m``. A landing is decided by the ground stopping the vehicle, so the
+    descent crosses the estimated ground at its cruise speed and goes on below it, where the
+    ground of a vehicle whose estimated height is off still waits; it stops there only if
+    nothing did (an autopilot's own landing likewise descends at a constant speed until its land
+    detector fires). A drop shorter than the two ramps lowers the cruise speed to fit.
+
+    Parameters
+    ----------
+    p0_enu_m : array (3,)
+        Start [m].
+    z_end_m : float
+        Lowest height, below the start [m].
+    speed_m_s : float
+        Cruise speed [m/s] (> 0).
+    """
+
+    p0_enu_m: np.ndarray
+    z_end_m: float
+    speed_m_s: float
+
+    def __post_init__(self) -> None:
+        self.p0_enu_m = np.asarray(self.p0_enu_m, dtype=float)
+        drop = float(self.p0_enu_m[2] - self.z_end_m)
+        if not drop > 0.0 or not self.speed_m_s > 0.0:
+            raise ValueError(f"a descent needs a positive drop and speed, found {drop:g} m at {self.speed_m_s:g} m/s")
+        # a ramp over T covers v T / 2 at a peak acceleration 1.875 v / T
+        v = min(float(self.speed_m_s), math.sqrt(drop * LAND_ACCEL_M_S2 / MINJERK_PEAK_SPEED))
+        self._v = v
+        self._ramp_s = MINJERK_PEAK_SPEED * v / LAND_ACCEL_M_S2
+        self._cruise_s = max(0.0, (drop - v * self._ramp_s) / v)
+        self.duration_s = 2.0 * self._ramp_s + self._cruise_s
+
+    @property
+    def cruise_speed_m_s(self) -> float:
+        """Speed of the constant part [m/s] (the requested one unless the drop is short)."""
+        return self._v
+
+    def eval(self, tau_s: float) -> Kinematics:
+        v, Ta, Tc = self._v, self._ramp_s, self._cruise_s
+        tau = min(max(tau_s, 0.0), self.duration_s)
+        if tau < Ta:
+            u = tau / Ta
+            s, ds, d2s, _ = smoothstep(u)
+            dz, vz, az, jz = -v * Ta * smoothstep_integral(u), -v * s, -v * ds / Ta, -v * d2s / Ta**2
+        elif tau <= Ta + Tc:
+            dz, vz, az, jz = -v * (0.5 * Ta + (tau - Ta)), -v, 0.0, 0.0
+        else:
+            u = (tau - Ta - Tc) / Ta
+            s, ds, d2s, _ = smoothstep(u)
+            dz = -v * (0.5 * Ta + Tc + u * Ta - Ta * smoothstep_integral(u))
+            vz, az, jz = -v * (1.0 - s), v * ds / Ta, v * d2s / Ta**2
+        p = self.p0_enu_m.copy()
+        p[2] += dz
+        return p, np.array([0.0, 0.0, vz]), np.array([0.0, 0.0, az]), np.array([0.0, 0.0, jz])
 
 
 class Curve:

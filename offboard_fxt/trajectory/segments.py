@@ -151,10 +151,19 @@ class CsvPath(SegmentBase):
 
 @dataclass(frozen=True)
 class Land(SegmentBase):
-    """Descend vertically to ``height_m`` (default 0 = the arming height) at ``speed_m_s``."""
+    """Descend vertically at ``speed_m_s`` to ``height_m`` (default 0 = the arming height) and on
+    below it by up to ``ground_search_m``, until the ground stops the vehicle.
+
+    The height is the estimate's, which wanders from the truth (PX4 SIH's EKF2: 0.2-0.8 m over a
+    minute): the descent keeps its speed through ``height_m`` so that a vehicle whose ground is
+    lower than its estimate says still reaches it (the touchdown is decided by the ground's stop,
+    :class:`~offboard_fxt.control.robust.TouchdownDetector`), and slows to rest
+    ``ground_search_m`` below (0: at ``height_m``).
+    """
 
     height_m: float = 0.0
     speed_m_s: float = 0.3
+    ground_search_m: float = 1.0
     kind = "land"
 
 

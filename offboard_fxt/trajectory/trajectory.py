@@ -23,6 +23,7 @@ import numpy as np
 from offboard_fxt.frames import unwrap_near
 from offboard_fxt.trajectory.pieces import (
     MINJERK_PEAK_SPEED,
+    DescentPiece,
     Figure8Curve,
     HelixCurve,
     HoldPiece,
@@ -323,8 +324,14 @@ def _curve_piece(seg) -> PhaseCurve:
 def _pieces_for(seg: SegmentBase, pos: np.ndarray) -> list[Piece]:
     """Pieces flying ``seg`` from ``pos`` (at rest)."""
     out: list[Piece | None] = []
-    if isinstance(seg, Takeoff | Land):
+    if isinstance(seg, Takeoff):
         out.append(_line(pos, np.array([pos[0], pos[1], seg.height_m]), seg.speed_m_s, None))
+    elif isinstance(seg, Land):
+        z_end = seg.height_m - seg.ground_search_m
+        if pos[2] - seg.height_m >= MIN_MOVE_M and pos[2] - z_end >= MIN_MOVE_M:
+            out.append(DescentPiece(pos.copy(), z_end, seg.speed_m_s))
+        else:  # a land that starts at or below its height is no descent: a line to it
+            out.append(_line(pos, np.array([pos[0], pos[1], seg.height_m]), seg.speed_m_s, None))
     elif isinstance(seg, Hold):
         out.append(HoldPiece(pos.copy(), seg.duration_s))
     elif isinstance(seg, Goto):

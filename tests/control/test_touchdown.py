@@ -36,41 +36,101 @@ def _descent(det, seconds=3.0):
 def test_touchdown_criteria_defaults_are_the_documented_ones():
     c = TouchdownCriteria()
     assert (c.above_ref_m, c.thrust_frac, c.climb_m_s, c.hold_s, c.average_tau_s, c.descent_tau_s,
-            c.near_ground_m, c.impact_m_s, c.impact_window_s) == (0.05, 0.8, 0.1, 0.3, 0.25, 1.0, 0.10, 0.25, 0.1)
+            c.near_ground_m, c.impact_m_s, c.impact_window_s) == (0.05, 0.8, 0.1, 0.3, 0.25, 1.0, 0.10, 0.15, 0.1)
 
 
-def test_a_loop_cycling_on_the_ground_below_its_reference_is_taken_as_landed_at_once():
-    """Seen over a slow link: the vehicle bounces at 4-7 cm with thrust swinging 0.15 <-> 1.0 hover
-    (mean near the descent's), its reference still above it, climb rate +-0.25 m/s at 3 Hz (mean
-    zero): neither the thrust nor the height above the reference says landed (without the height
-    it is never declared), its height above the arming point does, on the first sample."""
-    def cycling(det, height):
-        t0 = _descent(det)
-        return _feed(det, 3.0, vz=lambda t: 0.25 * math.sin(2 * math.pi * 3 * t),
-                     thrust=lambda t: 1.0 if math.sin(2 * math.pi * 3 * t) < 0 else 0.15,
-                     above_ref=lambda t: -0.04, height=height, t0=t0) - t0
-    assert cycling(TouchdownDetector(), lambda t: 0.055 + 0.015 * math.sin(2 * math.pi * 3 * t)) == 0.0
-    assert math.isnan(cycling(TouchdownDetector(), lambda t: math.inf))
+def _cycling_on_the_feet(det, t0, height):
+    """Seen over a slow link: the vehicle bounces at 4-7 cm with thrust swinging 0.15 <-> 1.0
+    hover (mean near half the descent's: the ground carries the rest), its reference still
+    above it, climb rate +-0.25 m/s at 3 Hz (mean zero). Returns the time of the decision
+    after ``t0`` (NaN if none)."""
+    return _feed(det, 3.0, vz=lambda t: 0.25 * math.sin(2 * math.pi * 3 * t),
+                 thrust=lambda t: 1.0 if math.sin(2 * math.pi * 3 * t) < 0 else 0.15,
+                 above_ref=lambda t: -0.04, height=height, t0=t0) - t0
 
 
-def test_the_same_cycling_in_the_air_is_not_taken_as_landed():
-    # GIVEN the same bouncing 0.5 m up (a limit cycle in the air, not a touchdown)
+def test_a_loop_cycling_on_its_feet_is_taken_as_landed_within_a_tenth_of_a_second():
+    """GIVEN the cycling on the feet WHEN it follows the 0.5 m/s descent THEN the descent's stop
+    is an impact (the thrust, swinging down, explains none of it): landed on the fourth sample,
+    with the height or without it. WHEN it follows a 0.1 m/s arrival (too slow for an impact)
+    THEN within the 10 cm band the falling thrust needs no hold: the fourth sample too; without
+    the height the hold of 0.3 s applies (0.43 s)."""
+    band = lambda t: 0.055 + 0.015 * math.sin(2 * math.pi * 3 * t)  # noqa: E731
+    for height in (band, lambda t: math.inf):
+        det = TouchdownDetector()
+        assert _cycling_on_the_feet(det, _descent(det), height) == pytest.approx(0.1, abs=0.5 / RATE_HZ)
+    slow = []
+    for height in (band, lambda t: math.inf):
+        det = TouchdownDetector()
+        _feed(det, 3.0, vz=lambda t: -0.1, thrust=lambda t: 0.95, above_ref=lambda t: 0.01,
+              height=lambda t: 0.4 - 0.1 * t)
+        slow.append(_cycling_on_the_feet(det, 3.0, height))
+    assert slow[0] == pytest.approx(0.1, abs=0.5 / RATE_HZ)
+    assert slow[1] == pytest.approx(0.43, abs=1.0 / RATE_HZ)
+
+
+def test_a_limit_cycle_in_the_air_is_not_taken_as_landed():
+    """GIVEN the 0.5 m/s descent braked to a hover 0.5 m up by 1.2 hover of thrust (as that
+    thrust explains), WHEN the loop then cycles there at 3 Hz, climb rate +-0.25 m/s with the
+    thrust that explains it (0.95 (1 +- 0.48) hover), 4 cm below its reference, THEN no
+    touchdown in 5 s: the troughs of the swing are no steady descent, its mean thrust is the
+    descent's."""
     det = TouchdownDetector()
     t0 = _descent(det)
-    t = _feed(det, 5.0, vz=lambda t: 0.25 * math.sin(2 * math.pi * 3 * t),
-              thrust=lambda t: 1.0 if math.sin(2 * math.pi * 3 * t) < 0 else 0.15,
-              above_ref=lambda t: -0.04, height=lambda t: 0.5, t0=t0)
+    assert math.isnan(_feed(det, 0.255, vz=lambda t: min(0.0, -0.5 + 1.962 * t), thrust=lambda t: 1.2,
+                            above_ref=lambda t: 0.0, height=lambda t: 0.5, t0=t0))
+    w = 2 * math.pi * 3
+    amp = 0.25 * w / 9.81
+    t = _feed(det, 5.0, vz=lambda t: 0.25 * math.sin(w * t), thrust=lambda t: 0.95 * (1 + amp * math.cos(w * t)),
+              above_ref=lambda t: -0.04, height=lambda t: 0.5, t0=t0 + 0.255)
     assert math.isnan(t)
 
 
-def test_a_descent_is_taken_as_landed_when_it_reaches_the_near_ground_band_not_before():
-    # GIVEN the descent carried on from 0.5 m at 0.3 m/s on the descent's thrust: it reaches
-    # 10 cm above the arming point after 1.33 s (the first 30 Hz sample at or below it: 1.35 s)
+def test_a_descent_through_the_near_ground_band_in_the_air_is_not_taken_as_landed():
+    """GIVEN the descent carried on at 0.3 m/s on the descent's thrust, WHEN the estimated
+    height passes 10 cm above the arming point and then below it, the vehicle still in the
+    air (PX4 SIH's EKF2 height wanders 0.2-0.8 m from the truth over a minute: taken as landed
+    there, a vehicle 0.9 m up falls at the touchdown thrust) THEN no touchdown; WHEN it then
+    stands there with the thrust down to half the descent's THEN landed without the hold."""
     det = TouchdownDetector()
-    t0 = _descent(det)
-    t = _feed(det, 2.0, vz=lambda t: -0.3, thrust=lambda t: 0.95, above_ref=lambda t: 0.0,
-              height=lambda t: 0.5 - 0.3 * t, t0=t0)
-    assert t - t0 == pytest.approx(1.35, abs=1.0 / RATE_HZ)
+    t0 = 3.0
+    assert math.isnan(_feed(det, t0 + 2.0, vz=lambda t: -0.3, thrust=lambda t: 0.95, above_ref=lambda t: 0.0,
+                            height=lambda t: 1.4 - 0.3 * t))
+    t = _feed(det, 1.0, vz=lambda t: 0.0, thrust=lambda t: 0.45, above_ref=lambda t: 0.0,
+              height=lambda t: 0.05, t0=t0 + 2.0)
+    assert t - (t0 + 2.0) < 0.2
+
+
+def test_an_estimate_that_reads_on_after_the_stop_still_gives_the_impact():
+    """GIVEN the 0.5 m/s descent, WHEN the ground stops it and the inertial estimate reads
+    -0.15 m/s on (the plant's EKF2-like estimate after a 0.47 m/s stop; PX4 SIH's EKF2 read
+    -0.1 to -0.3 m/s for seconds on the ground) or rebounds to +0.15 m/s, THEN the impact
+    holds: landed after the impact window. WHEN instead it only slows to -0.4 m/s (a stop of
+    0.1 m/s, under the 0.15 impact) or to -0.3 (0.2 m/s, under half the descent's: an
+    estimate's correction, not the ground's stop) THEN nothing."""
+    for after in (-0.15, 0.15):
+        det = TouchdownDetector()
+        t0 = _descent(det)
+        t = _feed(det, 1.0, vz=lambda t, a=after: a, thrust=lambda t: 0.95, above_ref=lambda t: 0.0,
+                  height=lambda t: 1.0, t0=t0)
+        assert t - t0 == pytest.approx(0.1, abs=0.5 / RATE_HZ), after
+    for slower in (-0.4, -0.3):
+        det = TouchdownDetector()
+        t0 = _descent(det)
+        t = _feed(det, 0.25, vz=lambda t, v=slower: v, thrust=lambda t: 0.95, above_ref=lambda t: 0.0,
+                  height=lambda t: 1.0, t0=t0)
+        assert math.isnan(t), slower
+
+
+def test_a_descent_on_a_thrust_below_the_vehicle_files_hover_is_no_impact():
+    """GIVEN a vehicle file whose hover thrust is 25 % high (the vehicle descends steadily on
+    0.8 of it), WHEN it descends at 0.5 m/s for 3 s THEN no impact: the thrust's explanation is
+    measured against the descent's own thrust (against the file's, 0.2 g would be unexplained
+    every 0.1 s: 0.2 m/s, above the 0.15 threshold)."""
+    det = TouchdownDetector()
+    t = _feed(det, 3.0, vz=lambda t: -0.5, thrust=lambda t: 0.8, above_ref=lambda t: 0.01,
+              height=lambda t: 2.0 - 0.5 * t)
+    assert math.isnan(t)
 
 
 def test_standing_above_the_reference_or_dropping_the_thrust_is_taken_as_landed():

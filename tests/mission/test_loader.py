@@ -538,3 +538,21 @@ def test_gains_auto_follow_the_vehicle_file_and_explicit_gains_stay_as_written(t
     m.write_text(f"vehicle: {{airframe: {af}}}\n" + "segments:\n  - {type: takeoff, height_m: 1.0}\n")
     plant = load_mission(str(m))
     assert (plant.vehicle.thrust_lag_s, plant.vehicle.velocity_noise_m_s) == (0.05, 0.021)
+
+
+def test_a_lands_ground_search_below_the_take_off_ground_is_no_violation_and_is_validated(tmp_path):
+    """GIVEN the shipped helix's geofence (floor 0.5 m below the arming height) and a land with
+    the default 1 m ground search, which goes on 1 m below the arming height
+    THEN no ground or geofence violation (the search is flown only where the estimated height is
+    off, and the ground stops the vehicle on the way), the lowest point reported is the arming
+    height; AND a negative search is refused naming the field."""
+    head = ("name: low\nvehicle: {mass_kg: 2.0, hover_thrust: 0.5}\nsafety:\n"
+            "  geofence: {type: cylinder, centre_m: [0.0, 0.0], radius_m: 4.0, min_z_m: -0.5, max_z_m: 8.0}\n"
+            "segments:\n  - {type: takeoff, height_m: 1.0}\n")
+    s = summarize(_load(head + "  - {type: land, speed_m_s: 0.5}\n", "low.yaml"))
+    assert [v for v in s.violations if v.field in ("ground", "safety.geofence")] == []
+    assert s.lowest_z_m == pytest.approx(0.0, abs=1e-9)
+    path = tmp_path / "neg.yaml"
+    path.write_text(head + "  - {type: land, ground_search_m: -0.1}\n")
+    with pytest.raises(ConfigError, match=r"ground_search_m"):
+        load_mission(str(path))

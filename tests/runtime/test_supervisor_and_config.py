@@ -81,6 +81,20 @@ def test_geofence_breach_asks_hold_then_land_and_position_error_asks_hold():
     assert box.check_state([0, 0, 3.2], [0, 0, 0]).kind == "geofence"
 
 
+def test_a_landing_below_the_fences_floor_is_no_breach_but_outside_its_walls_still_is():
+    """GIVEN the shipped helix's fence (floor 0.5 m below the arming height) WHEN the estimate
+    reads the landing vehicle 0.9 m below it (the land segment's descent goes on below the
+    estimated ground until the real one stops it; PX4 SIH's EKF2 height wanders 0.2-0.8 m)
+    THEN no fault in a landing, a breach otherwise; and 4.1 m out is a breach in a landing too."""
+    fence = GeofenceCylinder(centre_enu_m=(0.0, 0.0), radius_m=4.0, min_z_m=-0.5, max_z_m=8.0)
+    sup = Supervisor(SafetyLimits(max_pos_error_m=1.5, geofence=fence))
+    assert sup.check_state([0.0, 0.0, -0.9], [0.0, 0.0, 0.0], landing=True) is None
+    assert sup.check_state([0.0, 0.0, -0.9], [0.0, 0.0, 0.0]).kind == "geofence"
+    assert sup.check_state([4.1, 0.0, -0.9], [0.0, 0.0, 0.0], landing=True).kind == "geofence"
+    box = Supervisor(SafetyLimits(geofence=GeofenceBox((-1, -1, -0.5), (1, 1, 3))))
+    assert box.check_state([0, 0, -0.9], [0, 0, 0], landing=True) is None
+
+
 def test_stream_rate_never_below_10_hz_and_stream_before_offboard_at_least_1_s():
     assert MIN_STREAM_RATE_HZ == 10.0
     assert RuntimeConfig().setpoint_rate_hz == 50.0

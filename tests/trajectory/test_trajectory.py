@@ -328,3 +328,35 @@ def test_any_smooth_waypoint_path_keeps_its_bound(pts, bound):
     on = np.array([tr.segment_at(t)[1] == "waypoints" for t in ts])
     poly = np.array([(0.0, 0.0, 2.0), *pts])
     assert distance_to_polyline(s["pos"][on], poly).max() <= bound * 1.02
+
+
+def test_land_descends_at_its_speed_through_the_landing_height_and_stops_a_search_below_it():
+    """GIVEN a land from 2 m at 0.5 m/s with the default ground search (1 m) WHEN sampled THEN
+    it crosses the landing height (0) at exactly 0.5 m/s (an estimate that is off still finds
+    its ground at that speed), never descends faster, ramps at 0.5 m/s^2 at most, and ends at
+    rest 1 m below the landing height."""
+    tr = build_trajectory([Takeoff(height_m=2.0, speed_m_s=0.5), Land(speed_m_s=0.5)])
+    t0 = next(t0 for t0, _, i, _ in tr.pieces if i == 1)
+    ts = np.linspace(t0, tr.duration_s, 40001)
+    s = tr.sample_many(ts)
+    z, vz, az = s["pos"][:, 2], s["vel"][:, 2], s["acc"][:, 2]
+    k = int(np.argmin(np.abs(z)))
+    assert vz[k] == pytest.approx(-0.5, abs=1e-9)
+    assert vz.min() >= -0.5 - 1e-12
+    assert np.abs(az).max() == pytest.approx(0.5, rel=1e-3)
+    assert z[-1] == pytest.approx(-1.0, abs=1e-9) and abs(vz[-1]) < 1e-12 and abs(az[-1]) < 1e-9
+
+
+@given(start=st.floats(0.05, 20.0), speed=st.floats(0.05, 3.0), search=st.floats(0.0, 5.0))
+@settings(max_examples=60, deadline=None)
+def test_any_land_is_a_descent_from_rest_to_rest_within_its_speed(start, speed, search):
+    # a land from any height at any speed: monotone down, at most its speed, rest at both ends
+    # at height - search (a drop too short for the two ramps lowers the cruise speed instead)
+    tr = build_trajectory([Takeoff(height_m=start, speed_m_s=1.0), Land(speed_m_s=speed, ground_search_m=search)])
+    t0 = next(t0 for t0, _, i, _ in tr.pieces if i == 1)
+    ts = np.linspace(t0, tr.duration_s, 4001)
+    s = tr.sample_many(ts)
+    assert np.all(np.diff(s["pos"][:, 2]) <= 1e-12)
+    assert s["vel"][:, 2].min() >= -speed - 1e-9
+    assert s["pos"][-1, 2] == pytest.approx(-search, abs=1e-9)
+    assert abs(s["vel"][0, 2]) < 1e-12 and abs(s["vel"][-1, 2]) < 1e-12

@@ -255,10 +255,15 @@ def _integrate(x, qw, qx, qy, qz, ax, ay, az, mx, my, mz, held, dt, pc, ext, x_o
     vx, vy, vz = x[3], x[4], x[5]
     wx, wy, wz = x[10], x[11], x[12]
     ixx, iyy, izz = pc[6], pc[7], pc[8]
-    # Euler's equations: I dw = M - w x (I w) - drag.
-    dwx = (mx - (wy * izz * wz - wz * iyy * wy) - pc[12] * wx) / ixx + ext[3]
-    dwy = (my - (wz * ixx * wx - wx * izz * wz) - pc[13] * wy) / iyy + ext[4]
-    dwz = (mz - (wx * iyy * wy - wy * ixx * wx) - pc[14] * wz) / izz + ext[5]
+    # Euler's equations: I dw = M - w x (I w) - drag. The disturbance's angular acceleration
+    # acts on a vehicle in the air: SIH's ground holds no moment (the rotors' own torques turn
+    # a vehicle standing on it), so a disturbance torque there would spin a parked vehicle that
+    # any real contact holds (0.5 rad/s^2 on SIH's quad is 0.0125 N m against a tipping moment
+    # of 1.4 N m).
+    ea = 0.0 if held else 1.0
+    dwx = (mx - (wy * izz * wz - wz * iyy * wy) - pc[12] * wx) / ixx + ea * ext[3]
+    dwy = (my - (wz * ixx * wx - wx * izz * wz) - pc[13] * wy) / iyy + ea * ext[4]
+    dwz = (mz - (wx * iyy * wy - wy * ixx * wx) - pc[14] * wz) / izz + ea * ext[5]
     wx += dwx * dt
     wy += dwy * dt
     wz += dwz * dt

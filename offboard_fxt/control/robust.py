@@ -702,13 +702,18 @@ class TouchdownDetector:
             return False
         dt = max(0.0, t_s - self._t)
         self._t = float(t_s)
+        # an impact is suspected on the first sample of a stop (the loop must not answer it),
+        # confirmed once the stop is whole and has lasted the window, dropped if the descent
+        # resumes or the stop stays partial for two windows
         hit = self._impact(float(t_s), float(vz_m_s), dt)
         if hit is not None:
             if math.isnan(self._impact_at):
                 self._impact_at, self._impact_from = float(t_s), hit
-        elif not self._stopped(float(vz_m_s), self._impact_from):
+        elif (not self._stopped(float(vz_m_s), self._impact_from, whole=False)
+              or t_s - self._impact_at > 2.0 * c.impact_window_s):
             self._impact_at = math.nan
-        if t_s - self._impact_at >= c.impact_window_s:
+        if (t_s - self._impact_at >= c.impact_window_s
+                and self._stopped(float(vz_m_s), self._impact_from, whole=True)):
             self.landed = True
             self.t_touchdown_s = float(t_s)
             return True
@@ -758,16 +763,19 @@ class TouchdownDetector:
         _, vz0, _ = self._recent[0]
         explained = sum(e for _, _, e in self._recent[1:])
         # a steady descent (its mean too, not the trough of a swing in the air) stopped
-        if vz0 <= -c.impact_m_s and self._climb <= -c.impact_m_s and self._stopped(vz_m_s - explained, vz0):
+        if (vz0 <= -c.impact_m_s and self._climb <= -c.impact_m_s
+                and self._stopped(vz_m_s - explained, vz0, whole=False)):
             return vz0
         return None
 
-    def _stopped(self, vz_m_s: float, before_m_s: float) -> bool:
+    def _stopped(self, vz_m_s: float, before_m_s: float, whole: bool) -> bool:
         """A climb rate that has kept the ground's stop: above the descent's ``before_m_s`` by
-        ``impact_m_s`` and by half of it at least (the ground takes all of it; an estimate
-        correction in the air, a part). Not a climb rate near zero: an inertial estimate's velocity
+        ``impact_m_s``, and with ``whole`` by half of it at least too (the ground takes all of
+        it, the estimate follows within a sample or two; an estimate's correction in the air
+        takes a part). Not a climb rate near zero: an inertial estimate's velocity
         reads on after the stop, either way (PX4 SIH's EKF2 read -0.1 to -0.3 m/s for seconds
         with the vehicle on the ground and its position still; the plant's EKF2-like estimate
         -0.13 to -0.18 after one 0.47 m/s stop, +0.12 to +0.19 after another), where a vehicle
         in the air, levelled on the thrust it descended with, goes back to its descent."""
-        return vz_m_s - before_m_s >= max(self.criteria.impact_m_s, -0.5 * before_m_s)
+        gain = vz_m_s - before_m_s
+        return gain >= self.criteria.impact_m_s and (not whole or gain >= -0.5 * before_m_s)

@@ -173,3 +173,26 @@ def test_a_descent_the_thrust_slows_to_a_hover_is_not_an_impact():
 def test_touchdown_criteria_refuse_non_positive_values(field):
     with pytest.raises(ValueError, match=field):
         TouchdownCriteria(**{field: 0.0})
+
+
+def test_the_first_sample_of_a_stop_is_suspected_at_once_and_a_partial_one_is_dropped():
+    """GIVEN the 0.5 m/s descent WHEN the first sample of the ground's stop reads -0.32 m/s
+    (telemetry caught it midway: seen over MAVLink at the contact) and the next -0.03 THEN the
+    contact is suspected on the first (the loop levels there instead of answering the stop, it
+    had commanded 16 deg on that sample) and landed 0.1 s later. WHEN the descent only slows to
+    -0.3 m/s THEN it is suspected for at most two windows (0.2 s, levelled on the descent's
+    thrust), then dropped, and never landed."""
+    det = TouchdownDetector()
+    t0 = _descent(det)
+    det.update(t0, -0.32, 0.95, 0.0, 1.0)
+    assert det.contact_suspected and not det.landed
+    t = _feed(det, 1.0, vz=lambda t: -0.03, thrust=lambda t: 0.95, above_ref=lambda t: 0.0,
+              height=lambda t: 1.0, t0=t0 + 1.0 / RATE_HZ)
+    assert t - t0 == pytest.approx(0.1, abs=0.5 / RATE_HZ)
+    det = TouchdownDetector()
+    t0 = _descent(det)
+    suspected = []
+    for k in range(15):
+        assert not det.update(t0 + k / RATE_HZ, -0.3, 0.95, 0.0, 1.0)
+        suspected.append(det.contact_suspected)
+    assert suspected[0] and not any(suspected[7:])

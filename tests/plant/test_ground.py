@@ -245,6 +245,26 @@ def test_sih_ground_holds_the_position_lets_the_attitude_lean_and_lets_go_above_
     assert not s.on_ground and s.pos_ned_m[2] < -0.02 and s.pos_ned_m[1] > 0.05, s.pos_ned_m
 
 
+def test_the_disturbances_torque_does_not_turn_a_vehicle_parked_on_sih_ground_but_turns_it_aloft():
+    """GIVEN sih_quadx_ekf2 disarmed on SIH's ground under case 1 (its angular accelerations:
+    0.5 sin t, 0.5 cos t rad/s^2 about roll and pitch) WHEN 5 s pass THEN it stands level (SIH's
+    ground takes no moment, so the paper's disturbance torque, meant for a vehicle in flight,
+    would spin it: 39 deg within 2.5 s of a landing before; any real contact holds that
+    0.0125 N m). AND the same disturbance acts in the air: dropped from 10 m, disarmed, it
+    turns by more than 10 deg within 1 s."""
+    v = SimVehicle("sih_quadx_ekf2", disturbance="case1")
+    for _ in range(500):
+        v.step(0.01)
+    assert v.state.on_ground and _tilt_deg(v.state.q_wxyz) < 1e-9
+    aloft = SimVehicle("sih_quadx_ekf2", disturbance="case1")
+    aloft._x[2] = -10.0
+    aloft._ground = False
+    aloft._cache = None
+    for _ in range(100):
+        aloft.step(0.01)
+    assert not aloft.state.on_ground and _tilt_deg(aloft.state.q_wxyz) > 10.0
+
+
 def test_sih_estimate_velocity_reads_against_the_lean_on_the_ground():
     # GIVEN sih_quadx_ekf2 (tilt coupling 0.33 m/s per unit sine, time constant 0.1 s) armed on
     # SIH's ground, leaning 30 deg to its right for 1.5 s at half hover thrust

@@ -137,3 +137,22 @@ def test_on_px4_sihs_ground_the_loops_own_touchdown_leaves_at_most_3_deg_in_proc
     # stood within 3 deg (the plant's truth), sent level at the touchdown thrust
     assert out["result"] == "ok" and math.isfinite(out["t_touchdown_s"])
     assert out["tilt_after_touchdown_deg"] <= GROUND_TILT_MAX_DEG, out["tilt_after_touchdown_deg"]
+
+
+def test_a_landing_whose_estimate_reads_low_still_reaches_the_ground_before_its_touchdown():
+    """GIVEN the shipped helix flown in process on sih_quadx (its vehicle section, gains and
+    observer auto), calm, seed 3: by the end of the flight the estimate's height reads 0.8 m
+    low (EKF2's wander on PX4 SIH, 0.2-0.8 m over a minute). Before, the landing took the
+    estimate's 10 cm above the arming height for the ground and declared the touchdown with the
+    vehicle 0.86 m up, which then fell at the touchdown thrust.
+    THEN the touchdown is declared with the vehicle at most 5 cm up (the landing descended on
+    through the estimated ground until the real one stopped it) and the vehicle stands within
+    3 deg after it."""
+    mission = load_mission(str(ROOT / "missions" / "paper_helix.yaml"), vehicle="sih_quadx")
+    plan = plan_from_mission(mission)
+    out = fly_in_process(plan, disturbance="none", airframe="sih_quadx", seed=3)
+    assert out["result"] == "ok" and math.isfinite(out["t_touchdown_s"])
+    assert out["pos_enu_m"][-1, 2] - out["true_height_m"][-1] < -0.5  # the estimate reads low
+    i = min(int(np.searchsorted(out["t_s"], out["t_touchdown_s"])), len(out["t_s"]) - 1)
+    assert out["true_height_m"][i] <= 0.05, out["true_height_m"][i]
+    assert out["tilt_after_touchdown_deg"] <= GROUND_TILT_MAX_DEG

@@ -24,7 +24,10 @@ This script:
    commanded tilt (least squares through zero, per log and pooled);
 6. prints what the logs show (largest height change, largest climb rate read on the ground) and
    the same
-   statistics of the plant's ``sih_quadx`` estimate standing armed on the ground, over seeds.
+   statistics of the plant's ``sih_quadx`` estimate standing armed on the ground, over seeds;
+7. and how far the estimate's position moves away from its velocity's integral over the ground
+   phase (a position correction the velocity does not show), RMS over the logs' axes, against
+   the plant's ``sih_quadx`` and ``sih_quadx_ekf2`` over the same durations.
 
 Usage::
 
@@ -174,23 +177,41 @@ def log_stats(d: dict) -> tuple[float, float, float]:
     return float(t[-1]), float(np.max(np.abs(z))), float(np.max(np.abs(d["est_vz_m_s"][m])))
 
 
-def plant_stats(seed: int, duration_s: float) -> tuple[float, float]:
-    """The plant's sih_quadx standing armed on the ground at 0.3 x hover for ``duration_s``:
+def beyond_velocity(pos: np.ndarray, vel: np.ndarray, dt_s: float) -> np.ndarray:
+    """Position moved beyond the velocity's integral (trapezoid) from the first sample to the
+    last, per axis [m]: ``pos`` and ``vel`` (N, 3) at ``dt_s``."""
+    iv = np.sum(0.5 * (vel[1:] + vel[:-1]) * dt_s, axis=0)
+    return pos[-1] - pos[0] - iv
+
+
+def log_beyond_velocity(d: dict) -> np.ndarray:
+    """:func:`beyond_velocity` of one log's ground phase (ENU)."""
+    m = ground_phase(d)
+    pos = np.stack([d[f"est_{a}_m"][m] for a in "xyz"], axis=1)
+    vel = np.stack([d[f"est_v{a}_m_s"][m] for a in "xyz"], axis=1)
+    return beyond_velocity(pos, vel, DT_S)
+
+
+def plant_stats(seed: int, duration_s: float, airframe: str = "sih_quadx") -> tuple[float, float, np.ndarray]:
+    """The plant's ``airframe`` standing armed on the ground at 0.3 x hover for ``duration_s``:
     (largest reported height change from arming, either way [m], largest |reported climb rate|
-    [m/s]) at 30 Hz, the LOCAL_POSITION_NED rate."""
+    [m/s], :func:`beyond_velocity` (3,) [m]) at 30 Hz, the LOCAL_POSITION_NED rate."""
     from sitl_plant.vehicle import SimVehicle
 
-    v = SimVehicle("sih_quadx", disturbance="none", seed=seed)
+    v = SimVehicle(airframe, disturbance="none", seed=seed)
     v.arm()
     v.set_attitude_target([1.0, 0.0, 0.0, 0.0], 0.3 * v.airframe.hover_thrust)
     z0 = -float(v.reported.pos_ned_m[2])
     rise, climb = 0.0, 0.0
+    pos, vel = [v.reported.pos_ned_m.copy()], [v.reported.vel_ned_m_s.copy()]
     for _ in range(int(round(duration_s * 30))):
         v.step(1 / 30)
         r = v.reported
         rise = max(rise, abs(-float(r.pos_ned_m[2]) - z0))
         climb = max(climb, abs(float(r.vel_ned_m_s[2])))
-    return rise, climb
+        pos.append(r.pos_ned_m.copy())
+        vel.append(r.vel_ned_m_s.copy())
+    return rise, climb, beyond_velocity(np.array(pos), np.array(vel), 1 / 30)
 
 
 def main() -> None:
@@ -226,7 +247,7 @@ def main() -> None:
     dur = [st[0] for st in stats]
     rises, climbs = [], []
     for seed in range(1, a.seeds + 1):
-        r, c = plant_stats(seed, dur[seed % len(dur)])
+        r, c, _ = plant_stats(seed, dur[seed % len(dur)])
         rises.append(r)
         climbs.append(c)
     q = lambda x: " / ".join(f"{v:.3f}" for v in np.percentile(x, [10, 50, 90]))  # noqa: E731
@@ -234,6 +255,14 @@ def main() -> None:
           "(10th / 50th / 90th percentile):")
     print(f"  largest height change {q(rises)} m (logs: {' '.join(f'{s[1]:.3f}' for s in stats)})")
     print(f"  largest |vz| {q(climbs)} m/s (logs: {' '.join(f'{s[2]:.3f}' for s in stats)})")
+    real = np.concatenate([log_beyond_velocity(d) for d in logs])
+    rms = lambda x: float(np.sqrt(np.mean(np.square(x))))  # noqa: E731
+    plant = {af: rms(np.concatenate([plant_stats(seed, dur[seed % len(dur)], af)[2]
+                                     for seed in range(1, a.seeds + 1)]))
+             for af in ("sih_quadx", "sih_quadx_ekf2")}
+    print(f"position moved beyond the velocity's integral over the ground phase (RMS per axis): "
+          f"logs {rms(real):.3f} m (each {' '.join(f'{abs(e):.3f}' for e in real)}); plant "
+          + ", ".join(f"{af} {v:.3f} m" for af, v in plant.items()))
 
 
 if __name__ == "__main__":

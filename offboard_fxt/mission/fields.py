@@ -362,7 +362,8 @@ SEGMENTS: dict[str, tuple[FieldSpec, ...]] = {
              **_COORD),
         _num("ground_search_m", "m", _seg(seg.Land, "ground_search_m"),
              "How far below the final height the descent goes on when the ground has not stopped "
-             "the vehicle (the height estimate's error; 0: stop at the final height).",
+             "the vehicle (the height estimate's error; 0: stop at the final height). Only for "
+             "the mission's last segment: a land followed by others stops at its height.",
              minimum=0.0, maximum=5.0),
     ),
 }

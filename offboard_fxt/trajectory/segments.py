@@ -158,7 +158,8 @@ class Land(SegmentBase):
     minute): the descent keeps its speed through ``height_m`` so that a vehicle whose ground is
     lower than its estimate says still reaches it (the touchdown is decided by the ground's stop,
     :class:`~offboard_fxt.control.robust.TouchdownDetector`), and slows to rest
-    ``ground_search_m`` below (0: at ``height_m``).
+    ``ground_search_m`` below (0: at ``height_m``). The search is the mission's last segment's:
+    a land followed by other segments rests at ``height_m`` and the mission goes on.
     """
 
     height_m: float = 0.0

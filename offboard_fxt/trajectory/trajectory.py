@@ -321,13 +321,14 @@ def _curve_piece(seg) -> PhaseCurve:
     )
 
 
-def _pieces_for(seg: SegmentBase, pos: np.ndarray) -> list[Piece]:
-    """Pieces flying ``seg`` from ``pos`` (at rest)."""
+def _pieces_for(seg: SegmentBase, pos: np.ndarray, last: bool = True) -> list[Piece]:
+    """Pieces flying ``seg`` from ``pos`` (at rest); ``last``: the mission's last segment (a
+    land followed by others descends to its height and no further: the mission goes on)."""
     out: list[Piece | None] = []
     if isinstance(seg, Takeoff):
         out.append(_line(pos, np.array([pos[0], pos[1], seg.height_m]), seg.speed_m_s, None))
     elif isinstance(seg, Land):
-        z_end = seg.height_m - seg.ground_search_m
+        z_end = seg.height_m - (seg.ground_search_m if last else 0.0)
         if pos[2] - seg.height_m >= MIN_MOVE_M and pos[2] - z_end >= MIN_MOVE_M:
             out.append(DescentPiece(pos.copy(), z_end, seg.speed_m_s))
         else:  # a land that starts at or below its height is no descent: a line to it
@@ -445,7 +446,7 @@ def build_trajectory(
         target = seg.yaw_rad if seg.yaw_rad is not None else yaw_rad
         if seg.yaw_rad is not None and seg.yaw is None:
             policy = "fixed"
-        for piece in _pieces_for(seg, pos):
+        for piece in _pieces_for(seg, pos, last=i == len(segments) - 1):
             plan = _yaw_plan(piece, policy, target, yaw, max_yaw_rate_rad_s)
             entries.append(_Entry(piece, t, i, seg.kind, plan))
             t += piece.duration_s

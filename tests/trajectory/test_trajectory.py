@@ -360,3 +360,15 @@ def test_any_land_is_a_descent_from_rest_to_rest_within_its_speed(start, speed, 
     assert s["vel"][:, 2].min() >= -speed - 1e-9
     assert s["pos"][-1, 2] == pytest.approx(-search, abs=1e-9)
     assert abs(s["vel"][0, 2]) < 1e-12 and abs(s["vel"][-1, 2]) < 1e-12
+
+
+def test_a_land_followed_by_other_segments_stops_at_its_height():
+    """GIVEN a land to 0.5 m followed by a take-off (a land is not always the end) WHEN built THEN
+    that land rests at 0.5 m (the ground search is the last segment's: going on below would put
+    a vehicle on the ground and end the mission there), where the same land as the last segment
+    rests 1 m below its height."""
+    mid = build_trajectory([Takeoff(height_m=2.0), Land(height_m=0.5), Takeoff(height_m=1.5)])
+    t_end = next(t0 + d for t0, d, i, _ in mid.pieces if i == 1)
+    assert mid.sample(t_end).pos_enu_m[2] == pytest.approx(0.5, abs=1e-9)
+    last = build_trajectory([Takeoff(height_m=2.0), Land(height_m=0.5)])
+    assert last.sample(last.duration_s).pos_enu_m[2] == pytest.approx(-0.5, abs=1e-9)

@@ -192,11 +192,6 @@ class DescentPiece(Piece):
         self._cruise_s = max(0.0, (drop - v * self._ramp_s) / v)
         self.duration_s = 2.0 * self._ramp_s + self._cruise_s
 
-    @property
-    def cruise_speed_m_s(self) -> float:
-        """Speed of the constant part [m/s] (the requested one unless the drop is short)."""
-        return self._v
-
     def eval(self, tau_s: float) -> Kinematics:
         v, Ta, Tc = self._v, self._ramp_s, self._cruise_s
         tau = min(max(tau_s, 0.0), self.duration_s)

@@ -126,11 +126,15 @@ def test_a_descent_on_a_thrust_below_the_vehicle_files_hover_is_no_impact():
     """GIVEN a vehicle file whose hover thrust is 25 % high (the vehicle descends steadily on
     0.8 of it), WHEN it descends at 0.5 m/s for 3 s THEN no impact: the thrust's explanation is
     measured against the descent's own thrust (against the file's, 0.2 g would be unexplained
-    every 0.1 s: 0.2 m/s, above the 0.15 threshold)."""
+    every 0.1 s: 0.2 m/s, above the 0.15 threshold), and no contact is ever suspected (the loop
+    would be levelled on every window of a steady descent)."""
     det = TouchdownDetector()
-    t = _feed(det, 3.0, vz=lambda t: -0.5, thrust=lambda t: 0.8, above_ref=lambda t: 0.01,
-              height=lambda t: 2.0 - 0.5 * t)
-    assert math.isnan(t)
+    suspected = []
+    for k in range(int(3.0 * RATE_HZ)):
+        t = k / RATE_HZ
+        assert not det.update(t, -0.5, 0.8, 0.01, 2.0 - 0.5 * t)
+        suspected.append(det.contact_suspected)
+    assert not any(suspected)
 
 
 def test_standing_above_the_reference_or_dropping_the_thrust_is_taken_as_landed():

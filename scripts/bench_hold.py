@@ -73,7 +73,7 @@ HOLD_MISSION = {
 }
 HELIX = ROOT / "offboard_fxt" / "examples" / "missions" / "paper_helix.yaml"
 LOOP_BASE = {"thrust_lag": True, "predict": True, "takeoff_gate": True, "velocity": "fused",
-             "feedforward_lead": True}
+             "feedforward_lead": True, "tilt_decouple": True}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -255,7 +255,7 @@ def paper_row(cfg: Config, noise: tuple[float, float], seed: int, rate_hz: float
     fg = flight_gains(x500["thrust_lag_s"], x500["attitude_tau_s"], velocity_noise_m_s=noise[1],
                       position_noise_m=noise[0], tilt_activity_max_deg=TARGET_HOLD_STD_DEG if cfg.rule else None)
     loop = {"predict": True, "attitude_tau_s": x500["attitude_tau_s"], "velocity": "fused",
-            "feedforward_lead": True}
+            "feedforward_lead": True, "tilt_decouple": True}
     if cfg.rule and cfg.velocity_from_rule:
         loop.update(velocity=fg.velocity.velocity, velocity_fuse_tau_s=fg.velocity.fuse_tau_s)
     loop.update(dict(cfg.loop))

@@ -200,7 +200,8 @@ class LoopOptions:
     ``predict`` moves the measured state forward to the time the command will act (state age +
     setpoint transport delay) before the law sees it; ``thrust_rate_max``/``tilt_rate_max_rad_s``
     limit how fast the setpoint may move (the vehicle's bandwidth); ``velocity`` chooses the
-    velocity the loop trusts.
+    velocity the loop trusts; ``tilt_decouple`` keeps a thrust dip from steepening the tilt of
+    eq (3) (:func:`~offboard_fxt.control.functions.thrust_map`).
     """
 
     thrust_lag_s: float = gain_field(
@@ -234,6 +235,10 @@ class LoopOptions:
         "(velocity: fused); the position's noise enters as about its std over this time "
         "(PX4 SIH: 3 mm / 0.3 s = 0.01 m/s, half the velocity's own noise).", min=0.0, max=30.0,
         min_inclusive=False)
+    tilt_decouple: bool = flag_field(
+        False, "Find the tilt as if the vertical acceleration were no less than hover's, so a "
+        "thrust below hover does not steepen it (PX4's MPC_ACC_DECOUPLE, on the side where "
+        "eq (3) tilts more); the thrust keeps its vertical component.")
 
     def __post_init__(self) -> None:
         validate_fields(self)

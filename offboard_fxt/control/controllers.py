@@ -76,6 +76,9 @@ class SlidingModePositionController:
         self._lim = self.limits.as_array()
         self.loop = loop if loop is not None else LoopOptions()
         self._ideal = self.loop.ideal
+        if self.loop.tilt_decouple:
+            # eq (3)'s optional sixth entry (functions.thrust_map)
+            self._lim = np.append(self._lim, 1.0)
         self._lag: ThrustLag | None = None
         self._axis_lag: AxisLag | None = None
         self._lead: DisturbanceLead | None = None

@@ -402,6 +402,15 @@ def thrust_map(ux, uy, uz, psi_d, m, g, lim):
     its vertical component is still ``m (U_z + g)``; then ``thrust_min_n <= u1 <= thrust_max_n``.
     Nothing downstream changes the attitude again (the runtime's supervisor only checks it).
 
+    With the tilt decoupled (``lim[5]``, a flight option) a thrust below hover does not steepen
+    the tilt: eq (3) divides the horizontal demand by ``U_z + g``, so a loop easing off its
+    thrust (a descent braked less, the ground's stop at a touchdown, the estimate's vertical
+    noise) tilts further for the same horizontal demand. The attitude is then found with
+    ``max(U_z + g, g)`` (PX4's ``MPC_ACC_DECOUPLE`` takes ``g`` always; above hover eq (3) is
+    kept, which tilts less), the thrust keeps its vertical component ``m (U_z + g)`` and the
+    horizontal acceleration it realises, ``(U_z + g) / g`` of the demand while the thrust is
+    below hover, is what ``ux_used``/``uy_used`` report.
+
     Parameters
     ----------
     ux, uy, uz : float
@@ -410,9 +419,12 @@ def thrust_map(ux, uy, uz, psi_d, m, g, lim):
         Desired yaw [rad].
     m, g : float
         Mass [kg] and gravity [m/s^2].
-    lim : ndarray (5,)
+    lim : ndarray (5,) or (6,)
         ``(max_tilt_rad, uz_min_factor, thrust_min_n, thrust_max_n, max_total_tilt_rad)``
-        (``inf`` disables the last two).
+        (``inf`` disables the last two), and optionally ``tilt_decouple`` (> 0: the attitude is
+        found with the vertical specific force ``max(U_z + g, g)``, the thrust keeps its
+        vertical component ``m (U_z + g)``, :class:`~offboard_fxt.control.config.LoopOptions`
+        ``tilt_decouple``).
 
     Returns
     -------
@@ -433,20 +445,30 @@ def thrust_map(ux, uy, uz, psi_d, m, g, lim):
         uz = uz_min
         sat = True
     w = uz + g
+    # the vertical specific force the attitude is found with: with the decoupling (lim[5] set)
+    # no less than g, so a thrust below hover does not steepen the tilt
+    w_att = w
+    if lim.shape[0] > 5 and lim[5] > 0.0 and w < g:
+        w_att = g
     if max_total < 0.5 * math.pi:
         h = math.sqrt(ux * ux + uy * uy)
-        h_max = w * math.tan(max_total)
+        h_max = w_att * math.tan(max_total)
         if h > h_max:
             ux *= h_max / h
             uy *= h_max / h
             sat = True
-    norm = math.sqrt(ux * ux + uy * uy + w * w)
-    u1 = m * norm
+    norm = math.sqrt(ux * ux + uy * uy + w_att * w_att)
+    # the thrust whose vertical component is m w along that attitude (m norm when coupled)
+    u1 = m * norm * (w / w_att)
     sp, cp = math.sin(psi_d), math.cos(psi_d)
     arg = (ux * sp - uy * cp) / norm
     arg = min(1.0, max(-1.0, arg))
     phi_d = math.asin(arg)
-    theta_d = math.atan2(ux * cp + uy * sp, w)
+    theta_d = math.atan2(ux * cp + uy * sp, w_att)
+    if w_att != w:
+        # what that thrust realises horizontally: the demand times w / g
+        ux *= w / w_att
+        uy *= w / w_att
     clipped = False
     # The total-tilt limit above, when set, is the only tilt notion (the flight setting); the
     # per-angle clip is the paper's (section 3), kept for its study: it allows 48 deg of total

@@ -330,15 +330,19 @@ class DisturbanceLead:
     The law cancels ``dhat`` with a command that the vehicle realises ``tau`` late (the
     attitude loop and the motors for the horizontal axes, the motors for the vertical one), so
     a disturbance that changes leaves ``tau |d'|`` uncancelled (case 1's ``0.5 sin t`` through
-    SIH's 0.225 s: 0.11 m/s^2). The law is handed instead the first-order lead
+    SIH's 0.225 s: 0.11 m/s^2). The law is handed instead the lead
 
-        ``dhat_lead = dhat + tau LP_tau_f(dhat')``  (Laplace: ``(1 + (tau + tau_f) s) / (1 + tau_f s)``),
+        ``dhat_lead = dhat + tau LP2_tau_f(dhat')``  (Laplace: ``1 + tau s / (1 + tau_f s / 2)^2``),
 
-    which is ``dhat(t + tau)`` to first order below ``1 / tau_f`` and has a high-frequency gain
-    of ``1 + tau / tau_f``: the derivative is low-passed over ``tau_f`` (the horizontal inner
-    lag on every axis, so the vertical axis, led only over the motors' lag, amplifies the
-    estimate's noise by at most 1.2 on PX4 SIH and the horizontal ones by 2). The observer
-    itself and the state prediction keep the unled estimate.
+    which is ``dhat(t + tau)`` to first order below ``1 / tau_f``: the derivative is low-passed
+    by two first-order stages of ``tau_f / 2`` each (the same delay ``tau_f`` at low frequency
+    as one stage of ``tau_f``; ``tau_f`` is the horizontal inner lag on every axis). Its gain
+    peaks at ``1 + tau / tau_f`` near ``2 / tau_f`` and falls back towards the estimate itself
+    above (horizontally on PX4 SIH, at 30 Hz: 2.0 at 1.4 Hz, 1.6 at 4 Hz, 1.3 at 14 Hz), where
+    one stage holds it at ``1 + tau / tau_f`` up to the loop's rate: on the estimate's white
+    noise that cost 0.25-0.3 deg of the 2.2-2.4 deg hold roll activity of the SIH-like airframes
+    (in process, calm, seeds 1-2), at the same tracking. The observer itself and the state
+    prediction keep the unled estimate.
 
     Parameters
     ----------
@@ -363,6 +367,7 @@ class DisturbanceLead:
     def reset(self) -> None:
         """Forget the history (the next estimate is passed through unled)."""
         self._prev: list[float] | None = None
+        self._rate1 = [0.0, 0.0, 0.0]
         self._rate = [0.0, 0.0, 0.0]
         self._t = math.nan
 
@@ -380,10 +385,11 @@ class DisturbanceLead:
             return d
         dt = t_s - self._t
         if dt > 0.0:
-            # rate += k ((d - d_prev) / dt - rate), per component
-            k = -math.expm1(-dt / self.filter_s)
-            self._rate = [r + k * ((di - pi) / dt - r)
-                          for r, di, pi in zip(self._rate, dl, self._prev, strict=True)]
+            # two stages of tau_f / 2: rate1 += k ((d - d_prev) / dt - rate1), rate += k (rate1 - rate)
+            k = -math.expm1(-2.0 * dt / self.filter_s)
+            self._rate1 = [r + k * ((di - pi) / dt - r)
+                           for r, di, pi in zip(self._rate1, dl, self._prev, strict=True)]
+            self._rate = [r + k * (r1 - r) for r, r1 in zip(self._rate, self._rate1, strict=True)]
             self._prev, self._t = dl, t_s
         x = max(0.0, extra_s)
         return np.array([di + (ti + x) * r

@@ -120,6 +120,7 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
     field_spec(LoopOptions, "velocity_cutoff_hz"),
     field_spec(LoopOptions, "velocity_fuse_tau_s"),
     field_spec(LoopOptions, "feedforward_lead"),
+    field_spec(LoopOptions, "tilt_decouple"),
     FieldSpec("takeoff_gate", "boolean", "", False,
               description="Ramp the thrust on the ground and start the reference and the "
               "observer at detected lift-off (the autopilot's landed state or the vehicle "
@@ -142,15 +143,17 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
 
 CONTROLLER_LOOP_KEYS: tuple[str, ...] = (
     "thrust_lag", "predict", "thrust_rate_max", "tilt_rate_max_deg_s", "velocity",
-    "velocity_cutoff_hz", "velocity_fuse_tau_s", "feedforward_lead")
+    "velocity_cutoff_hz", "velocity_fuse_tau_s", "feedforward_lead", "tilt_decouple")
 """Loop fields the controller itself implements (only the sliding-mode laws can); the others
 (``setpoint_delay_s``, ``takeoff_gate``, ``takeoff_ramp_s``, ``takeoff_tilt_max_deg``) are
 the control step's."""
 
 RECOMMENDED_LOOP: Mapping[str, Any] = {"thrust_lag": True, "predict": True, "takeoff_gate": True,
-                                       "velocity": "fused", "feedforward_lead": True}
+                                       "velocity": "fused", "feedforward_lead": True,
+                                       "tilt_decouple": True}
 """``loop: auto``: the loop of the bundled vehicle files and the shipped missions (motor lag in
-the observer, prediction over the delay, lift-off gate, fused velocity, feed-forward lead)."""
+the observer, prediction over the delay, lift-off gate, fused velocity, feed-forward lead, the
+tilt decoupled from a thrust dip)."""
 
 
 
@@ -292,6 +295,7 @@ def loop_from_values(vals: Mapping[str, Any]) -> LoopConfig:
         velocity_cutoff_hz=vals["velocity_cutoff_hz"],
         velocity_fuse_tau_s=vals["velocity_fuse_tau_s"],
         feedforward_lead=vals["feedforward_lead"],
+        tilt_decouple=vals["tilt_decouple"],
     )
     return LoopConfig(options=opts, thrust_lag=vals["thrust_lag"],
                       setpoint_delay_s=vals["setpoint_delay_s"],

@@ -108,7 +108,7 @@ def write_vehicle_yaml(path: Path, ident: Identification, vehicle: dict, fg) -> 
                  f"(alpha {fg.alpha:.3f}, hold tilt activity {fg.activity_deg:.1f} deg predicted) "
                  f"for tau_eff {fg.tau_eff_s * 1e3:.0f} ms; Theorem-6 bound (ideal) {fg.theorem6_bound_s:.2f} s")
     loop = {"thrust_lag": True, "predict": True, "takeoff_gate": True, "velocity": fg.velocity.velocity,
-            "feedforward_lead": True}
+            "feedforward_lead": True, "tilt_decouple": True}
     if math.isfinite(ident.link_delay.value):
         loop["setpoint_delay_s"] = round(ident.link_delay.value, 4)
     doc = {"vehicle": vehicle,

@@ -104,8 +104,8 @@ class FlightRecord:
 
 
 TOUCHDOWN_S = 0.5
-"""Ground contact during the landing after which the flight ends (PX4's land detector as the
-plant models it, which the runtime waits for) [s]."""
+"""Ground contact during the landing after which the flight ends if the runtime's touchdown
+decision has not ended it before (PX4's land detector as the plant models it) [s]."""
 
 
 def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "case1",
@@ -138,8 +138,8 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
     """
     import time
 
-    from offboard_fxt.control.robust import LiftoffDetector
-    from offboard_fxt.flights.mission import plant_accel_up
+    from offboard_fxt.control.robust import LiftoffDetector, TouchdownDetector
+    from offboard_fxt.flights.mission import _level_setpoint, plant_accel_up
     from offboard_fxt.link.setpoint import encode_step_output
     from sitl_plant.vehicle import SimVehicle
 
@@ -158,6 +158,10 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
     # thrust sent and the plant's accelerometer
     gate = plan.step.liftoff
     det = gate.detector(plan.thrust.g_m_s2) if gate is not None else LiftoffDetector()
+    # and its touchdown decision: the land segment descends through the estimated ground until
+    # the real one stops it, so past the contact the reference goes on below the vehicle
+    touchdown = TouchdownDetector(g_m_s2=plan.thrust.g_m_s2)
+    last_thrust_norm = 0.0
     imu_rng = np.random.default_rng([imp.seed, 0x1A1])
     thrust_frac = 0.0
     dt = 1.0 / imp.state_rate_hz
@@ -198,13 +202,26 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
             # touchdown ends the flight as in the runtime, at the autopilot's landed state (the
             # plant's PX4-like detector: 0.5 s of ground contact): past it the ground holds the
             # vehicle wherever the wandering estimate puts the reference
-            if veh.state.on_ground and det.lifted and traj.segment_at(tt)[1] == "land":
+            landing = det.lifted and traj.segment_at(tt)[1] == "land"
+            if landing and touchdown.update(
+                    state.t_s, float(state.vel_enu_m_s[2]), thrust_frac,
+                    float(state.pos_enu_m[2] - _ref(traj, tt, state.t_s, origin).pos_enu_m[2]),
+                    float(state.pos_enu_m[2] - origin[2] + step.reference_offset_enu_m[2])):
+                done, ended = True, "touchdown"
+                break
+            if veh.state.on_ground and landing:
                 t_contact = now if t_contact is None else t_contact
                 if now - t_contact >= TOUCHDOWN_S:
                     done, ended = True, "touchdown"
                     break
             else:
                 t_contact = None
+            if landing and touchdown.contact_suspected:
+                # as the runtime: level on the thrust it descended with until the stop is
+                # confirmed (the step does not see it)
+                level = _level_setpoint(state, last_thrust_norm)
+                setpoints.append((now + imp.setpoint_delay_s, level.q_wxyz_ned_frd, level.thrust_norm))
+                continue
             # the command acts after the state's age plus the setpoint's transport delay (both
             # known to the runtime: vehicle timestamps and the TIMESYNC round trip)
             delay = (now - state.t_s) + imp.setpoint_delay_s
@@ -214,6 +231,7 @@ def fly(plan, frame, imp: Impairments = Impairments(), *, disturbance: str = "ca
             sp = encode_step_output(out, rate_feedforward=plan.runtime.rate_feedforward)
             rec.compute_s.append(time.perf_counter() - w0)
             thrust_frac = out.thrust_n / plan.thrust.hover_force_n
+            last_thrust_norm = sp.thrust_norm
             if sup.check_command(out.q_wxyz, out.thrust_norm) is not None:
                 done, ended = True, "command fault"
                 break

@@ -41,6 +41,64 @@ def test_eq3_inversion_reproduces_the_virtual_control_when_no_guard_is_active(ux
     assert (ux_used, uy_used, uz_used) == (ux, uy, uz)
 
 
+LIM_FLIGHT = Limits(max_total_tilt_rad=math.radians(35.0)).as_array()
+LIM_DECOUPLED = np.append(LIM_FLIGHT, 1.0)
+
+
+def _tilt(phi, theta):
+    return math.acos(math.cos(phi) * math.cos(theta))
+
+
+@no_deadline
+@given(st.floats(-5, 5), st.floats(-5, 5), st.floats(-7, 7), st.floats(-math.pi, math.pi))
+def test_decoupled_tilt_never_exceeds_the_coupled_one_and_keeps_the_vertical_thrust(ux, uy, uz, psi):
+    """GIVEN any virtual control WHEN mapped with the tilt decoupled and without THEN the
+    decoupled tilt is never steeper, the thrust's vertical component is m (U_z + g) in both (the
+    total-tilt guard keeps the vertical too), and at or above hover (U_z >= 0) both maps are the
+    same to the bit (the decoupling only acts while the thrust is below hover)."""
+    c = fn.thrust_map(ux, uy, uz, psi, M, G, LIM_FLIGHT)
+    d = fn.thrust_map(ux, uy, uz, psi, M, G, LIM_DECOUPLED)
+    assert _tilt(d[1], d[2]) <= _tilt(c[1], c[2]) + 1e-12
+    for u1, phi, theta, *_, uz_used, _sat in (c, d):
+        assert u1 * math.cos(phi) * math.cos(theta) == pytest.approx(M * (uz_used + G), rel=1e-9)
+    if uz >= 0.0:
+        assert c == d
+
+
+def test_decoupled_tilt_is_the_horizontal_demand_over_g_while_the_thrust_is_below_hover():
+    """GIVEN 0.5 m/s^2 sideways and U_z = -5 m/s^2 (a landing loop easing off at the ground's
+    stop) WHEN mapped THEN coupled eq (3) tilts atan(0.5 / 4.8) = 5.9 deg, decoupled atan(0.5 /
+    9.8) = 2.9 deg, with the same vertical thrust m 4.8 N, and the horizontal acceleration it
+    realises, reported as used, is 0.5 x 4.8 / 9.8."""
+    c = fn.thrust_map(0.0, 0.5, -5.0, 0.0, M, G, LIM_FLIGHT)
+    d = fn.thrust_map(0.0, 0.5, -5.0, 0.0, M, G, LIM_DECOUPLED)
+    assert _tilt(c[1], c[2]) == pytest.approx(math.atan(0.5 / 4.8), rel=1e-12)
+    assert _tilt(d[1], d[2]) == pytest.approx(math.atan(0.5 / 9.8), rel=1e-12)
+    assert d[0] * math.cos(d[1]) * math.cos(d[2]) == pytest.approx(M * 4.8, rel=1e-12)
+    assert (d[3], d[4], d[5]) == (0.0, pytest.approx(0.5 * 4.8 / 9.8, rel=1e-12), -5.0)
+    assert not d[6]
+    np.testing.assert_allclose(_eq3_forward(d[0], d[1], d[2], 0.0), [0.0, d[4], -5.0], atol=1e-12)
+
+
+def test_decoupled_total_tilt_guard_holds_at_exactly_35_degrees():
+    # GIVEN a 20 m/s^2 sideways demand with the thrust below hover, decoupled
+    u1, phi, theta, *_, sat = fn.thrust_map(20.0, 0.0, -4.0, 0.0, M, G, LIM_DECOUPLED)
+    # THEN the total tilt is the flight limit to the last bits, and the guard reports it
+    assert _tilt(phi, theta) == pytest.approx(math.radians(35.0), abs=1e-12) and sat
+
+
+def test_the_loop_option_hands_the_decoupling_to_the_law_and_is_off_in_the_papers_loop():
+    from offboard_fxt.control.config import LoopOptions
+
+    assert LoopOptions().tilt_decouple is False and LoopOptions().ideal
+    assert not LoopOptions(tilt_decouple=True).ideal
+    for on in (False, True):
+        ctl = make_position_controller("fxt", mass_kg=M, g_m_s2=G, loop=LoopOptions(tilt_decouple=on),
+                                       limits=Limits(max_total_tilt_rad=math.radians(35.0)))
+        assert ctl._lim.shape == ((6,) if on else (5,))
+        assert ctl._lim[5] == 1.0 if on else True
+
+
 def test_uz_guard_keeps_uz_at_exactly_minus_0_8_g():
     # GIVEN a strong downward demand U_z = -100 m/s^2
     u1, phi, theta, _, _, uz, sat = fn.thrust_map(0.0, 0.0, -100.0, 0.0, M, G, LIM)

@@ -43,10 +43,11 @@ def test_defaults_are_the_gain_rule_and_the_vehicle_files_loop_for_the_vehicles_
     assert step.controller.observer.params == fg.observer
     loop = step.controller.loop
     assert (loop.thrust_lag_s, loop.attitude_tau_s, loop.predict, loop.velocity,
-            loop.feedforward_lead) == (0.05, 0.175, True, "fused", True)
+            loop.feedforward_lead, loop.tilt_decouple) == (0.05, 0.175, True, "fused", True, True)
     assert step.config.liftoff is not None  # takeoff_gate: true, as the vehicle files have it
     assert dict(RECOMMENDED_LOOP) == {"thrust_lag": True, "predict": True, "takeoff_gate": True,
-                                      "velocity": "fused", "feedforward_lead": True}
+                                      "velocity": "fused", "feedforward_lead": True,
+                                      "tilt_decouple": True}
 
 
 def test_an_exact_state_is_used_as_is_by_the_auto_loop():

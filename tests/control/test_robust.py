@@ -236,16 +236,18 @@ def test_feedforward_lead_is_the_estimate_one_lag_ahead_at_low_frequency():
     assert worst < 0.04 and worst_unled > 0.11
 
 
-def test_feedforward_lead_amplifies_white_noise_by_at_most_its_high_frequency_gain():
-    """GIVEN a constant estimate with 0.05 m/s^2 white noise WHEN led over tau = 0.225 s
-    horizontally, 0.05 s vertically with tau_f = 0.225 s THEN the output noise is at most the
-    high-frequency gain 1 + tau / tau_f (2 and 1.22) times the input's (a sample-to-sample
-    derivative low-passed over tau_f), and the mean is unchanged."""
+def test_feedforward_lead_amplifies_white_noise_less_than_a_single_filter_stage_would():
+    """GIVEN a constant estimate with 0.05 m/s^2 white noise at 30 Hz WHEN led over tau =
+    0.225 s horizontally, 0.05 s vertically with tau_f = 0.225 s THEN the output noise is at
+    most 1.6 and 1.15 times the input's (measured 1.46-1.50 and 1.11: the lead's gain peaks at
+    1 + tau / tau_f near 2 / tau_f and falls back towards 1 above, so the band's mean square
+    stays under the peak; one first-order stage of tau_f, which holds the peak gain up to the
+    sample rate, gave 1.93-1.97 and 1.22 on the same samples), and the mean is unchanged."""
     rng = np.random.default_rng(5)
     lead = DisturbanceLead((0.225, 0.225, 0.05), 0.225)
     out = np.array([lead.update(k / 30.0, 0.3 + rng.normal(0.0, 0.05, 3)) for k in range(3000)])[30:]
     std = out.std(axis=0)
-    assert np.all(std[:2] <= 2.0 * 0.05) and std[2] <= 1.23 * 0.05
+    assert np.all(std[:2] <= 1.6 * 0.05) and std[2] <= 1.15 * 0.05
     assert np.allclose(out.mean(axis=0), 0.3, atol=0.01)
     with pytest.raises(ValueError, match="filter_s must be positive"):
         DisturbanceLead((0.1, 0.1, 0.1), 0.0)

@@ -40,7 +40,7 @@ def _robust(frame, attitude_tau_s):
     fg = flight_gains(lag, attitude_tau_s, velocity_noise_m_s=noise)
     return dict(gains=dataclasses.asdict(fg.gains), observer=dataclasses.asdict(fg.observer),
                 loop=dict(thrust_lag=True, predict=True, takeoff_gate=True, velocity="fused",
-                          feedforward_lead=True))
+                          feedforward_lead=True, tilt_decouple=True))
 
 
 def _fly(frame, cfg, imp=None, duration_s=20.0, **kw):

@@ -48,11 +48,12 @@ def test_loop_section_and_vehicle_fields_reach_the_controller():
                    freeze_when_saturated: true}
         loop: {thrust_lag: true, predict: true, setpoint_delay_s: 0.01, thrust_rate_max: 4.0,
                tilt_rate_max_deg_s: 90, velocity: fused, takeoff_gate: true, takeoff_ramp_s: 1.5,
-               takeoff_tilt_max_deg: 2.0}
+               takeoff_tilt_max_deg: 2.0, tilt_decouple: true}
         """)
     plan = plan_from_mission(m)
     opts = plan.make_controller().loop
     assert opts.thrust_lag_s == 0.05 and opts.attitude_tau_s == 0.2 and opts.predict
+    assert opts.tilt_decouple and not _parse("loop: {predict: true}\n").loop.options.tilt_decouple
     assert opts.thrust_rate_max == 4.0 and opts.tilt_rate_max_rad_s == pytest.approx(math.pi / 2)
     assert opts.velocity == "fused"
     assert plan.step.liftoff.thrust_ramp_s == 1.5 and plan.step.transport_delay_s == 0.01
@@ -79,6 +80,7 @@ def test_the_airframe_file_gives_the_thrust_lag_and_the_velocity_noise():
     ("loop: {velocity: kalman}\n", "loop.velocity"),
     ("loop: {thrust_rate_max: 0}\n", "loop.thrust_rate_max"),
     ("loop: {takeoff_gate: yes please}\n", "loop.takeoff_gate"),
+    ("loop: {tilt_decouple: 2}\n", "loop.tilt_decouple"),
     ("loop: {takeoff_tilt_max_deg: 20}\n", "loop.takeoff_tilt_max_deg"),
     ("loop: {takeoff_tilt_max_deg: -1}\n", "loop.takeoff_tilt_max_deg"),
     ("observer: {freeze_when_saturated: 1}\n", "observer.freeze_when_saturated"),

@@ -269,7 +269,8 @@ def test_imported_plan_names_its_vehicle_flies_the_robust_loop_and_derives_its_g
     assert doc["vehicle"] == {"airframe": "x500", "max_tilt_deg": 35.0}
     assert doc["controller"] == {"name": "fxt", "gains": "auto"} and doc["observer"] == "auto"
     assert doc["loop"] == shipped["loop"] == {"thrust_lag": True, "predict": True, "takeoff_gate": True,
-                                              "velocity": "fused", "feedforward_lead": True}
+                                              "velocity": "fused", "feedforward_lead": True,
+                                              "tilt_decouple": True}
 
     m = mission_from_text(PLAN, text)
     assert (m.vehicle.mass_kg, m.vehicle.hover_thrust) == (2.0, 0.6)

@@ -15,7 +15,8 @@ vehicle: {airframe: x500, max_tilt_deg: 35.0}  # offboard_fxt/examples/vehicles/
 # 0.005 m/s) are for its ideal attitude loop: on a PX4 SIH-like vehicle they limit-cycle.
 controller: {name: fxt, gains: auto}
 observer: auto
-loop: {thrust_lag: true, predict: true, takeoff_gate: true, velocity: fused, feedforward_lead: true}
+loop: {thrust_lag: true, predict: true, takeoff_gate: true, velocity: fused, feedforward_lead: true,
+       tilt_decouple: true}
 frame: {convention: enu, yaw: fixed, yaw_deg: 0.0}
 safety:
   geofence: {type: box, min_m: [-3.0, -2.0, -0.5], max_m: [3.0, 2.0, 3.0]}

@@ -19,7 +19,8 @@ vehicle:
 # 0.005 m/s) are for its ideal attitude loop: on a PX4 SIH-like vehicle they limit-cycle.
 controller: {name: fxt, gains: auto}
 observer: auto
-loop: {thrust_lag: true, predict: true, takeoff_gate: true, velocity: fused, feedforward_lead: true}
+loop: {thrust_lag: true, predict: true, takeoff_gate: true, velocity: fused, feedforward_lead: true,
+       tilt_decouple: true}
 
 frame:
   convention: enu

@@ -15,7 +15,8 @@ vehicle: {airframe: x500, max_tilt_deg: 35.0}  # offboard_fxt/examples/vehicles/
 # 0.005 m/s) are for its ideal attitude loop: on a PX4 SIH-like vehicle they limit-cycle.
 controller: {name: fxt, gains: auto}
 observer: auto
-loop: {thrust_lag: true, predict: true, takeoff_gate: true, velocity: fused, feedforward_lead: true}
+loop: {thrust_lag: true, predict: true, takeoff_gate: true, velocity: fused, feedforward_lead: true,
+       tilt_decouple: true}
 frame: {convention: enu, yaw: follow}
 safety:
   geofence: {type: cylinder, centre_m: [0.0, 0.0], radius_m: 6.0, min_z_m: -0.5, max_z_m: 5.0}

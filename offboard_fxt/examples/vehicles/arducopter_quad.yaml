@@ -29,3 +29,4 @@ loop:
   takeoff_gate: true
   velocity: fused
   feedforward_lead: true
+  tilt_decouple: true

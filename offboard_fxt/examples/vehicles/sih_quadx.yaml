@@ -26,3 +26,4 @@ loop:
   takeoff_gate: true
   velocity: fused
   feedforward_lead: true
+  tilt_decouple: true

@@ -6,6 +6,7 @@ vehicle: {airframe: sih_quadx_ekf2, max_tilt_deg: 35.0}
 controller: {name: fxt, gains: auto}
 observer: auto
 loop: {thrust_lag: true, predict: true, takeoff_gate: true, velocity: auto, feedforward_lead: true,
+       tilt_decouple: true,
        tilt_activity_max_deg: 3.0}
 frame: {convention: enu, yaw: keep}
 safety:

@@ -286,7 +286,8 @@ class ControllerEntry:
         position row); set for the sliding-mode laws, which also exist as attitude laws.
     uses_loop : bool
         The controller implements :class:`LoopOptions` (thrust lag, prediction, rate limits,
-        velocity source, feed-forward lead); giving them to one that does not is an error.
+        velocity source, feed-forward lead, tilt decoupling); giving them to one that does not is
+        an error.
     """
 
     name: str

@@ -544,7 +544,8 @@ class ControlStep:
         if not entry.uses_loop and not loop_cfg.controller_ideal:
             raise ValueError(f"loop: controller {controller} cannot use the controller's loop "
                              "options (thrust_lag, predict, rate limits, velocity, "
-                             "feedforward_lead); only the sliding-mode laws implement them")
+                             "feedforward_lead, tilt_decouple); only the sliding-mode laws "
+                             "implement them")
         if config is None:
             config = loop_cfg.step_config(thrust_lag_s=thrust_lag_s)
         elif loop_cfg.takeoff_gate:

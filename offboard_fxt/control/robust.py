@@ -636,6 +636,14 @@ class TouchdownCriteria:
         below the plane), 3.7 times the noise of a difference of two PX4 SIH velocity samples).
     impact_window_s : float
         Within this long [s] (0.1: three 30 Hz samples).
+    suspect_m_s : float
+        Climb rate one sample may gain beyond the thrust's for the stop to be suspected already
+        [m/s] (0.075, half of ``impact_m_s``): the ground stops a descent within a sample, but
+        the first sample after the contact may catch a part of it only (0.09-0.11 of a 0.36-0.50
+        m/s descent on the plant's legs), and the loop, answering that sample, commanded 5-10 deg
+        (the observer reads the ground's push as a disturbance on every axis). A suspicion that
+        the next sample does not keep is dropped there: in the air it levels the vehicle on its
+        descent's thrust for one sample.
     """
 
     above_ref_m: float = 0.05
@@ -647,6 +655,7 @@ class TouchdownCriteria:
     near_ground_m: float = 0.10
     impact_m_s: float = 0.15
     impact_window_s: float = 0.1
+    suspect_m_s: float = 0.075
 
     def __post_init__(self) -> None:
         _require_positive(self, "touchdown criteria")
@@ -768,9 +777,13 @@ class TouchdownDetector:
             self._recent.pop(0)
         _, vz0, _ = self._recent[0]
         explained = sum(e for _, _, e in self._recent[1:])
+        # the last sample's own step: the first sample after a contact may catch a part of the
+        # stop only, but all of that part within one sample
+        _, vz_prev, _ = self._recent[-2]
+        step = vz_m_s - vz_prev - self._recent[-1][2]
         # a steady descent (its mean too, not the trough of a swing in the air) stopped
         if (vz0 <= -c.impact_m_s and self._climb <= -c.impact_m_s
-                and self._stopped(vz_m_s - explained, vz0, whole=False)):
+                and (self._stopped(vz_m_s - explained, vz0, whole=False) or step >= c.suspect_m_s)):
             return vz0
         return None
 

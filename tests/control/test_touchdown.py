@@ -36,7 +36,8 @@ def _descent(det, seconds=3.0):
 def test_touchdown_criteria_defaults_are_the_documented_ones():
     c = TouchdownCriteria()
     assert (c.above_ref_m, c.thrust_frac, c.climb_m_s, c.hold_s, c.average_tau_s, c.descent_tau_s,
-            c.near_ground_m, c.impact_m_s, c.impact_window_s) == (0.05, 0.8, 0.1, 0.3, 0.25, 1.0, 0.10, 0.15, 0.1)
+            c.near_ground_m, c.impact_m_s, c.impact_window_s, c.suspect_m_s) == (
+                0.05, 0.8, 0.1, 0.3, 0.25, 1.0, 0.10, 0.15, 0.1, 0.075)
 
 
 def _cycling_on_the_feet(det, t0, height):
@@ -173,7 +174,8 @@ def test_a_descent_the_thrust_slows_to_a_hover_is_not_an_impact():
     assert math.isnan(t)
 
 
-@pytest.mark.parametrize("field", ["near_ground_m", "above_ref_m", "hold_s", "impact_m_s", "impact_window_s"])
+@pytest.mark.parametrize("field", ["near_ground_m", "above_ref_m", "hold_s", "impact_m_s", "impact_window_s",
+                                   "suspect_m_s"])
 def test_touchdown_criteria_refuse_non_positive_values(field):
     with pytest.raises(ValueError, match=field):
         TouchdownCriteria(**{field: 0.0})
@@ -200,3 +202,35 @@ def test_the_first_sample_of_a_stop_is_suspected_at_once_and_a_partial_one_is_dr
         assert not det.update(t0 + k / RATE_HZ, -0.3, 0.95, 0.0, 1.0)
         suspected.append(det.contact_suspected)
     assert suspected[0] and not any(suspected[7:])
+
+
+def test_a_first_sample_that_caught_a_small_part_of_the_stop_is_suspected_already():
+    """GIVEN the 0.5 m/s descent WHEN the first sample after the contact reads -0.41 m/s (0.09
+    of the stop: x500's legs on the plant under case 1) and the next ones -0.02 THEN the contact
+    is suspected on that first sample (the window's gain, 0.09, is under impact_m_s; its one
+    sample's step is over suspect_m_s), and landed once the stop has lasted the window. Before,
+    the loop answered that sample with 6 deg."""
+    det = TouchdownDetector()
+    t0 = _descent(det)
+    det.update(t0, -0.41, 0.95, 0.0, 1.0)
+    assert det.contact_suspected and not det.landed
+    t = _feed(det, 1.0, vz=lambda t: -0.02, thrust=lambda t: 0.95, above_ref=lambda t: 0.0,
+              height=lambda t: 1.0, t0=t0 + 1.0 / RATE_HZ)
+    assert t - t0 == pytest.approx(0.1, abs=0.5 / RATE_HZ)
+
+
+def test_a_one_sample_spike_in_the_air_is_suspected_for_that_sample_only():
+    """GIVEN the 0.5 m/s descent WHEN one sample reads -0.41 m/s (an estimate's noise spike, 3
+    sigma of PX4 SIH's sample-to-sample velocity noise) and the descent goes on at -0.5 THEN it
+    is suspected on that sample, dropped on the next (the vehicle levelled for one sample), and
+    never landed; a step under suspect_m_s (-0.43) is not suspected at all."""
+    for spike, expect in ((-0.41, True), (-0.43, False)):
+        det = TouchdownDetector()
+        t0 = _descent(det)
+        det.update(t0, spike, 0.95, 0.0, 1.0)
+        assert det.contact_suspected is expect
+        suspected = []
+        for k in range(1, 30):
+            assert not det.update(t0 + k / RATE_HZ, -0.5, 0.95, 0.0, 1.0)
+            suspected.append(det.contact_suspected)
+        assert not any(suspected)

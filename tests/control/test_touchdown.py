@@ -181,6 +181,19 @@ def test_touchdown_criteria_refuse_non_positive_values(field):
         TouchdownCriteria(**{field: 0.0})
 
 
+def _stop_caught_midway(first_vz, then_vz):
+    """The 0.5 m/s descent, then one sample at ``first_vz`` and the vehicle standing at
+    ``then_vz`` [m/s]: (suspected on that first sample and not yet landed, time from it to the
+    touchdown [s])."""
+    det = TouchdownDetector()
+    t0 = _descent(det)
+    det.update(t0, first_vz, 0.95, 0.0, 1.0)
+    suspected = det.contact_suspected and not det.landed
+    t = _feed(det, 1.0, vz=lambda t: then_vz, thrust=lambda t: 0.95, above_ref=lambda t: 0.0,
+              height=lambda t: 1.0, t0=t0 + 1.0 / RATE_HZ)
+    return suspected, t - t0
+
+
 def test_the_first_sample_of_a_stop_is_suspected_at_once_and_a_partial_one_is_dropped():
     """GIVEN the 0.5 m/s descent WHEN the first sample of the ground's stop reads -0.32 m/s
     (telemetry caught it midway: seen over MAVLink at the contact) and the next -0.03 THEN the
@@ -188,13 +201,9 @@ def test_the_first_sample_of_a_stop_is_suspected_at_once_and_a_partial_one_is_dr
     had commanded 16 deg on that sample) and landed 0.1 s later. WHEN the descent only slows to
     -0.3 m/s THEN it is suspected for at most two windows (0.2 s, levelled on the descent's
     thrust), then dropped, and never landed."""
-    det = TouchdownDetector()
-    t0 = _descent(det)
-    det.update(t0, -0.32, 0.95, 0.0, 1.0)
-    assert det.contact_suspected and not det.landed
-    t = _feed(det, 1.0, vz=lambda t: -0.03, thrust=lambda t: 0.95, above_ref=lambda t: 0.0,
-              height=lambda t: 1.0, t0=t0 + 1.0 / RATE_HZ)
-    assert t - t0 == pytest.approx(0.1, abs=0.5 / RATE_HZ)
+    suspected, landed_after_s = _stop_caught_midway(-0.32, -0.03)
+    assert suspected
+    assert landed_after_s == pytest.approx(0.1, abs=0.5 / RATE_HZ)
     det = TouchdownDetector()
     t0 = _descent(det)
     suspected = []
@@ -210,13 +219,9 @@ def test_a_first_sample_that_caught_a_small_part_of_the_stop_is_suspected_alread
     is suspected on that first sample (the window's gain, 0.09, is under impact_m_s; its one
     sample's step is over suspect_m_s), and landed once the stop has lasted the window. Before,
     the loop answered that sample with 6 deg."""
-    det = TouchdownDetector()
-    t0 = _descent(det)
-    det.update(t0, -0.41, 0.95, 0.0, 1.0)
-    assert det.contact_suspected and not det.landed
-    t = _feed(det, 1.0, vz=lambda t: -0.02, thrust=lambda t: 0.95, above_ref=lambda t: 0.0,
-              height=lambda t: 1.0, t0=t0 + 1.0 / RATE_HZ)
-    assert t - t0 == pytest.approx(0.1, abs=0.5 / RATE_HZ)
+    suspected, landed_after_s = _stop_caught_midway(-0.41, -0.02)
+    assert suspected
+    assert landed_after_s == pytest.approx(0.1, abs=0.5 / RATE_HZ)
 
 
 def test_a_one_sample_spike_in_the_air_is_suspected_for_that_sample_only():

@@ -96,7 +96,8 @@ def test_the_loop_option_hands_the_decoupling_to_the_law_and_is_off_in_the_paper
         ctl = make_position_controller("fxt", mass_kg=M, g_m_s2=G, loop=LoopOptions(tilt_decouple=on),
                                        limits=Limits(max_total_tilt_rad=math.radians(35.0)))
         assert ctl._lim.shape == ((6,) if on else (5,))
-        assert ctl._lim[5] == 1.0 if on else True
+        if on:
+            assert ctl._lim[5] == 1.0
 
 
 def test_uz_guard_keeps_uz_at_exactly_minus_0_8_g():

@@ -120,3 +120,19 @@ def test_link_latency_costs_at_most_twice_the_unimpaired_rmse_with_delay_compens
     robust = _fly(fr, cfg, lat)["rmse_tracking_m"] / _fly(fr, cfg)["rmse_tracking_m"]
     assert today > 2.0
     assert robust <= 2.0
+
+
+def test_the_harness_flight_ends_at_the_runtimes_touchdown_decision():
+    """GIVEN the shipped helix flown to its end on the x500 WHEN the land segment's descent (which
+    goes on below the estimated ground until the real one stops it) meets the ground THEN the
+    flight ends on the runtime's touchdown decision, with the vehicle on the ground and its last
+    logged error still that of the descent (under 5 cm: the reference had not run on below the
+    vehicle; ending after 0.5 s of contact instead left 0.25 m there, which the RMSE after
+    take-off carried: 16.6 against 6.3 mm)."""
+    fr = airframe("x500")
+    r = fly(plan_for(SHIPPED, fr, **_robust(fr, 0.16)), fr, Impairments())
+    rec = r["rec"]
+    assert r["ended"] == "touchdown"
+    assert rec["pos"][-1][2] < 0.05
+    assert rec["err"][-1] < 0.05
+    assert r["metrics"]["rmse_after_takeoff_m"] < 0.010

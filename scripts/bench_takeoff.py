@@ -205,14 +205,14 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
         r = fly_in_process(plan, airframe=af.plant, disturbance=disturbance,
                            reference_offset_enu_m=(STARTS[start], 0.0, 0.0))
         r["ok"], r["error"] = True, None
-        # the logged ticks end at the touchdown decision; the 2 s after it report the vehicle's
-        # own tilt, sent level at the touchdown thrust
+        # the logged ticks end at the touchdown decision (the ticks levelled on a suspected
+        # contact are not logged); the flight counts the tilt from the true contact on itself,
+        # the setpoint in force at the contact (sent from the air) included, as the truth log
+        # does over MAVLink; the 2 s after the decision are sent level at the touchdown thrust
         td = touchdown_figures(r["t_s"], r["true_height_m"], r["true_on_ground"],
                                np.degrees(r["tilt_cmd_rad"]), r["thrust_norm"] / plan.thrust.hover_thrust)
-        if math.isfinite(r["t_touchdown_s"]):
-            td["touchdown_tilt_deg"] = float(np.nanmax([td["touchdown_tilt_deg"], r["tilt_after_touchdown_deg"]]))
-            td["touchdown_thrust_max"] = float(np.nanmax([td["touchdown_thrust_max"],
-                                                          plan.runtime.touchdown_thrust / plan.thrust.hover_thrust]))
+        td["touchdown_tilt_deg"] = r["tilt_from_contact_deg"]
+        td["touchdown_thrust_max"] = r["thrust_from_contact_norm"] / plan.thrust.hover_thrust
         r["touchdown"] = td
     cpu = time.process_time() - w0
     t = r["t_s"] - r["t_s"][0]

@@ -55,6 +55,41 @@ def _level_setpoint(state: VehicleState, thrust_norm: float):
     return idle_setpoint(frames.yaw_enu_to_ned(frames.quat_to_euler_zyx(state.q_wxyz)[2]), thrust_norm)
 
 
+class _ContactWatch:
+    """The plant's first ground contact after it flew, and from there on the largest tilt, the
+    larger of the vehicle's own and the setpoint's in force (the one sent from the air
+    included: over MAVLink the bench counts the same from the plant's truth log), and the largest
+    normalised thrust in force."""
+
+    FLOWN_M = 0.2
+    """True height above the arming point the vehicle must have passed first [m]."""
+
+    def __init__(self, veh, truth_z0_m: float):
+        self._veh = veh
+        self._z0 = truth_z0_m
+        self._flown = False
+        self.in_force = (None, 0.0)
+        self.t_s = math.nan
+        self.tilt_max_deg = math.nan
+        self.thrust_max = math.nan
+
+    def after_step(self, q_sent_ned_frd, thrust_norm: float) -> None:
+        st = self._veh.state
+        self.in_force = (q_sent_ned_frd, thrust_norm)
+        if not self._flown:
+            self._flown = -float(st.pos_ned_m[2]) - self._z0 > self.FLOWN_M
+            return
+        if math.isnan(self.t_s):
+            if not st.on_ground:
+                return
+            self.t_s = float(st.t_s)
+            self.tilt_max_deg = self.thrust_max = 0.0
+        own = tilt_of(frames.q_ned_frd_to_enu_flu(st.q_wxyz))
+        cmd = 0.0 if q_sent_ned_frd is None else tilt_of(frames.q_ned_frd_to_enu_flu(np.asarray(q_sent_ned_frd)))
+        self.tilt_max_deg = max(self.tilt_max_deg, math.degrees(max(own, cmd)))
+        self.thrust_max = max(self.thrust_max, float(thrust_norm))
+
+
 def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 1,
                    state_rate_hz: float = 30.0, airframe: str | None = None,
                    delay_s: float = 0.0, reference_offset_enu_m=(0.0, 0.0, 0.0),
@@ -100,7 +135,11 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         NaN without a gate), ``t_touchdown_s`` (the touchdown decision, NaN if none) and
         ``tilt_after_touchdown_deg`` (the plant's largest true tilt in the 2 s after it, at the
         touchdown thrust, counted from its first ground contact; over the whole 2 s if it never
-        touches).
+        touches); ``t_true_touchdown_s`` (vehicle time of the plant's first ground contact after
+        it rose 0.2 m, NaN if none) and ``tilt_from_contact_deg`` (from there to the end, the
+        largest of the vehicle's true tilt and the tilt of the setpoint in force, the one sent
+        from the air before the contact included; NaN without a contact) and
+        ``thrust_from_contact_norm`` (the largest normalised thrust in force over the same time).
 
     Raises
     ------
@@ -139,6 +178,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     post_tilt = post_tilt_air = 0.0
     touched = False
     last_thrust_norm = 0.0
+    contact = _ContactWatch(veh, truth_z0)
     while True:
         s = veh.reported
         state = VehicleState(
@@ -183,6 +223,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
             for _ in range(int(round(2.0 * state_rate_hz))):
                 veh.set_attitude_target(idle.q_wxyz_ned_frd, idle.thrust_norm)
                 veh.step(dt)
+                contact.after_step(idle.q_wxyz_ned_frd, idle.thrust_norm)
                 tilt_now = math.degrees(tilt_of(frames.q_ned_frd_to_enu_flu(veh.state.q_wxyz)))
                 touched = touched or veh.state.on_ground
                 post_tilt = max(post_tilt, tilt_now) if touched else post_tilt
@@ -194,6 +235,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
             level = _level_setpoint(state, last_thrust_norm)
             veh.set_attitude_target(level.q_wxyz_ned_frd, level.thrust_norm)
             veh.step(dt)
+            contact.after_step(level.q_wxyz_ned_frd, level.thrust_norm)
             continue
         # with delay compensation the reference is the one at the time the command acts
         ahead = lag * dt if step.predicts else 0.0
@@ -210,6 +252,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         if len(queue) > lag:
             sent = queue.pop(0)
             veh.set_attitude_target(sent.q_wxyz_ned_frd, sent.thrust_norm)
+            contact.in_force = (sent.q_wxyz_ned_frd, sent.thrust_norm)
         # the tracking error is against the reference of the state's own time
         ref_now = _ref(traj, tt, s.t_s, origin) if ahead > 0.0 else ref
         err = state.pos_enu_m - ref_now.pos_enu_m - step.reference_offset_enu_m
@@ -226,6 +269,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
                          ("truth_pos", frames.ned_to_enu(veh.state.pos_ned_m) - truth0_enu)):
             log[key].append(val)
         veh.step(dt)
+        contact.after_step(*contact.in_force)
     t = np.asarray(ts)
     e = np.asarray(es)
     k = np.asarray(kinds, dtype=object)
@@ -251,6 +295,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         true_height_m=np.asarray(log["truth_z"], dtype=float), t_liftoff_s=float(t_lift),
         dhat=np.asarray(log["dhat"], dtype=float).reshape(-1, 3),
         t_touchdown_s=float(t_td), tilt_after_touchdown_deg=post_tilt if touched else post_tilt_air,
+        t_true_touchdown_s=contact.t_s, tilt_from_contact_deg=contact.tilt_max_deg,
+        thrust_from_contact_norm=contact.thrust_max,
         pos_enu_m=pos3, true_pos_enu_m=truth3, true_err_enu_m=true_err3,
         result="crashed" if crash is not None else "ok", crash=crash,
     )

@@ -156,3 +156,22 @@ def test_a_landing_whose_estimate_reads_low_still_reaches_the_ground_before_its_
     i = min(int(np.searchsorted(out["t_s"], out["t_touchdown_s"])), len(out["t_s"]) - 1)
     assert out["true_height_m"][i] <= 0.05, out["true_height_m"][i]
     assert out["tilt_after_touchdown_deg"] <= GROUND_TILT_MAX_DEG
+
+
+def test_the_tilt_from_contact_counts_the_setpoint_in_force_when_the_legs_touch():
+    """GIVEN the shipped helix flown in process on x500 (its plant reports the truth) under
+    case 1, whose 0.5 m/s^2 sideways force the vehicle leans against to the ground:
+    asin(0.5 / 9.81) = 2.9 deg of tilt when its legs touch.
+    THEN the flight reports its true contact, and the tilt counted from it is that lean (the
+    setpoint in force at the contact, sent from the air, and the vehicle's own; 2.5-3.3 deg: the
+    sine's phase at the contact and the feedback's share), more than the vehicle's own after the
+    touchdown decision, which is levelled; the thrust in force at the contact is the descent's
+    (0.8-1.1 hover), not the touchdown thrust."""
+    mission = load_mission(str(ROOT / "missions" / "paper_helix.yaml"), vehicle="x500")
+    plan = plan_from_mission(mission)
+    out = fly_in_process(plan, disturbance="case1", airframe="x500", seed=1)
+    assert out["result"] == "ok" and math.isfinite(out["t_touchdown_s"])
+    assert out["t_true_touchdown_s"] <= out["t_touchdown_s"]
+    assert 2.5 <= out["tilt_from_contact_deg"] <= 3.3, out["tilt_from_contact_deg"]
+    assert out["tilt_from_contact_deg"] > out["tilt_after_touchdown_deg"] + 1.0
+    assert 0.8 <= out["thrust_from_contact_norm"] / plan.thrust.hover_thrust <= 1.1

@@ -35,6 +35,7 @@ ground). Per flight it prints:
     python scripts/bench_takeoff.py --airframes sih_quadx --starts ground --json runs/takeoff.json
     python scripts/bench_takeoff.py --airframes sih_quadx_ekf2   # sih_quadx with EKF2's estimate error
     python scripts/bench_takeoff.py --loop tilt_activity_max_deg=3    # a loop option over the vehicle's
+    python scripts/bench_takeoff.py --mavlink --airframes sih_quadx --starts ground --seeds 1,2,3
 """
 
 from __future__ import annotations
@@ -147,7 +148,8 @@ def _plan(airframe: str, loop: tuple = ()):
     return af, plan_from_mission(parse_mission_text(text, str(ROOT / "missions" / "paper_helix.yaml")))
 
 
-def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path, disturbance: str = "case1") -> dict:
+def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path, disturbance: str = "case1",
+                 seed: int = 1) -> dict:
     """One flight over MAVLink against a ``sitl-plant`` subprocess; the same arrays as the
     in-process flight, the true height from the plant's truth log (interpolated on the
     flight log's vehicle times)."""
@@ -159,10 +161,10 @@ def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path, distur
 
     make = plan.make_trajectory
     plan = dataclasses.replace(plan, make_trajectory=lambda yaw: _Shifted(make(yaw), (offset_m, 0.0, 0.0)))
-    out_dir = log_root / f"{af.name}_{offset_m:g}m_{disturbance}"
+    out_dir = log_root / f"{af.name}_{offset_m:g}m_{disturbance}" / f"seed{seed}"
     out_dir.mkdir(parents=True, exist_ok=True)
     args = ["--speed", str(speed), "--quiet", "--airframe", af.plant, "--autopilot", af.autopilot,
-            "--disturbance", disturbance, "--seed", "1", "--log", str(out_dir / "truth")]
+            "--disturbance", disturbance, "--seed", str(seed), "--log", str(out_dir / "truth")]
     summary, flight = br.fly_over_mavlink(plan, args, out_dir)
     _, c = read_log(out_dir / "log")
     fly = np.isfinite(c["thrust_norm"])
@@ -190,7 +192,7 @@ def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path, distur
 
 
 def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
-        log_root: str | None = None, disturbance: str = "case1", loop: tuple = ()) -> dict:
+        log_root: str | None = None, disturbance: str = "case1", loop: tuple = (), seed: int = 1) -> dict:
     """One flight (in process, or over MAVLink against sitl-plant) and its first-seconds
     figures."""
     from offboard_fxt.flights.mission import fly_in_process
@@ -200,9 +202,9 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
     obs = plan.make_step().controller.observer.params
     w0 = time.process_time()
     if mavlink:
-        r = _fly_mavlink(af, plan, STARTS[start], speed, Path(log_root or "runs/bench_takeoff"), disturbance)
+        r = _fly_mavlink(af, plan, STARTS[start], speed, Path(log_root or "runs/bench_takeoff"), disturbance, seed)
     else:
-        r = fly_in_process(plan, airframe=af.plant, disturbance=disturbance,
+        r = fly_in_process(plan, airframe=af.plant, disturbance=disturbance, seed=seed,
                            reference_offset_enu_m=(STARTS[start], 0.0, 0.0))
         r["ok"], r["error"] = True, None
         # the logged ticks end at the touchdown decision (the ticks levelled on a suspected
@@ -240,7 +242,7 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
     first3 = after & (t <= t_eng + 3.0)
     act = hold_activity(t, seg, r["roll_cmd_rad"], r["pitch_cmd_rad"])
     return {
-        "airframe": airframe, "start": start, "path": "mavlink" if mavlink else "in-process",
+        "airframe": airframe, "start": start, "seed": seed, "path": "mavlink" if mavlink else "in-process",
         "completed": r["ok"], "error": r["error"], "cpu_s": cpu,
         "t_true_lift_s": float(t[i_true]) if i_true < t.size else math.nan,
         "t_liftoff_decision_s": t_eng,
@@ -262,7 +264,7 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
 
 
 def _row(m: dict) -> str:
-    return (f"{m['airframe']:<16}{m['start']:<7}{m['ground_tilt_deg']:>9.1f}{m['takeoff_peak_m']:>9.3f}"
+    return (f"{m['airframe']:<16}{m['start']:<7}{m['seed']:>4} {m['ground_tilt_deg']:>9.1f}{m['takeoff_peak_m']:>9.3f}"
             f"{m['takeoff_overshoot_m']:>9.3f}{m['ceiling_ticks_after_0_2s']:>10d}"
             f"{'yes' if m['observer_at_bound'] else 'no':>10}{m['tilt_first_3s_deg']:>7.1f}"
             f"{m['settle_s']:>8.2f}{m['hold_roll_std_deg']:>7.2f}/{m['hold_pitch_std_deg']:<5.2f}"
@@ -287,6 +289,9 @@ def main(argv=None) -> int:
     ap.add_argument("--disturbance", default="case1", choices=("none", "case1", "case2"),
                     help="the plant's disturbance (case 1: 0.5 m/s^2 sideways, a step when the "
                          "ground lets the vehicle go)")
+    ap.add_argument("--seeds", default="1",
+                    help="comma list of the plant's seeds (its estimate noise and disturbance draws); "
+                         "one row per seed")
     ap.add_argument("--loop", action="append", default=[], metavar="KEY=VALUE",
                     help="a loop option over the vehicle's (YAML value), e.g. tilt_activity_max_deg=3")
     args = ap.parse_args(argv)
@@ -307,16 +312,23 @@ def main(argv=None) -> int:
     for s in starts:
         if s not in STARTS:
             ap.error(f"--starts: unknown start {s!r} (known: {', '.join(STARTS)})")
-    jobs = [(a, s) for a in afs for s in starts]
+    try:
+        seeds = [int(x) for x in args.seeds.split(",") if x]
+    except ValueError:
+        ap.error(f"--seeds: expected a comma list of integers, got {args.seeds!r}")
+    if not seeds:
+        ap.error("--seeds: no seed given")
+    jobs = [(a, s, k) for a in afs for s in starts for k in seeds]
     print(f"disturbance: {args.disturbance}" + (f", loop: {dict(loop)}" if loop else ""))
-    print(f"{'airframe':<16}{'start':<7}{'gnd tilt':>9}{'TO peak':>9}{'TO over':>9}{'ceil>0.2s':>10}"
+    print(f"{'airframe':<16}{'start':<7}{'seed':>4} {'gnd tilt':>9}{'TO peak':>9}{'TO over':>9}{'ceil>0.2s':>10}"
           f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}{'truth':>8}"
           f"{'td tilt':>8}{'td thr':>7}{'disarm':>8}")
     results = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         n = len(jobs)
-        for m in pool.map(fly, *zip(*jobs, strict=True), [args.mavlink] * n, [args.speed] * n,
-                          [args.logs] * n, [args.disturbance] * n, [loop] * n):
+        a_, s_, k_ = zip(*jobs, strict=True)
+        for m in pool.map(fly, a_, s_, [args.mavlink] * n, [args.speed] * n,
+                          [args.logs] * n, [args.disturbance] * n, [loop] * n, k_):
             results.append(m)
             print(_row(m), flush=True)
     print("targets: gnd tilt <= 3 deg, TO peak and overshoot <= 0.10 m, 0 ceiling ticks after 0.2 s, "

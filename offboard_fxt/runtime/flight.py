@@ -406,7 +406,6 @@ class Flight:
             # the step gets the reference at the time its command acts; the tracking error (log,
             # metrics, abort limit) is the measured position against the reference of its own time
             ref_now = self._reference(st.t_s, lifted)[0] if ahead > 0.0 else ref
-            shift = self.step.reference_offset_enu_m
             if tt >= self.traj.duration_s:
                 self._finish_mission()
             elif (kind == "land" and (self._liftoff is None or self._liftoff.lifted)
@@ -434,6 +433,10 @@ class Flight:
                 if phase != self.sm.phase:
                     self._go(segment_event(kind), f"segment {idx} {kind}")
                 out = self.step.update(st, ref, delay_s=delay, lifted_off=lifted)
+                # read after the update: the lift-off tick latches the ground drift there (read
+                # before, that tick's error carried the whole drift, 0.13 m on a PX4 SIH-like
+                # estimate, and the take-off's peak error with it)
+                shift = self.step.reference_offset_enu_m
                 if not out.lifted_off:
                     self._ground_tilt_rad = max(self._ground_tilt_rad, out.tilt_rad())
                 sp = encode_step_output(out, rate_feedforward=self.cfg.rate_feedforward)

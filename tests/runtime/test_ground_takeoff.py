@@ -175,3 +175,28 @@ def test_the_tilt_from_contact_counts_the_setpoint_in_force_when_the_legs_touch(
     assert 2.5 <= out["tilt_from_contact_deg"] <= 3.3, out["tilt_from_contact_deg"]
     assert out["tilt_from_contact_deg"] > out["tilt_after_touchdown_deg"] + 1.0
     assert 0.8 <= out["thrust_from_contact_norm"] / plan.thrust.hover_thrust <= 1.1
+
+
+def test_the_error_logged_at_lift_off_is_against_the_reference_flown_over_mavlink(tmp_path):
+    """GIVEN the demo's take-off over MAVLink as the sih_quadx vehicle on sitl-plant's
+    sih_quadx, seed 3, whose estimate drifts sideways while the vehicle stands (the mission is
+    then flown from where it lifts off). Before, the runtime read that shift before the lift-off
+    tick's update had latched it, so that one tick's logged error and the take-off segment's
+    peak error carried the whole drift (6 cm here, 13 cm in the helix's take-off on this seed;
+    the vehicle did not move).
+    THEN the logged horizontal error never steps more than 3 cm from one tick to the next in the
+    take-off (a tick is 33 ms: the vehicle's sideways speed there, under 0.3 m/s, moves it 1 cm)
+    and the take-off's peak error stays within its 0.10 m target."""
+    from offboard_fxt.runtime.flightlog import read_log
+
+    plan = _takeoff_plan(tmp_path)
+    port, plant_port = free_port(), free_port()
+    args = ["--speed", "2", "--quiet", "--airframe", "sih_quadx", "--disturbance", "none", "--seed", "3"]
+    with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", args, log_file=tmp_path / "plant.log"):
+        summary = Flight(PymavlinkLink(f"udpin://127.0.0.1:{port}"), plan, tmp_path / "log").run()
+    _, c = read_log(tmp_path / "log")
+    takeoff = np.array([s.endswith(":takeoff") for s in c["segment"]]) & np.isfinite(c["ex_m"])
+    exy = np.hypot(c["ex_m"][takeoff], c["ey_m"][takeoff])
+    assert takeoff.sum() > 30
+    assert np.max(np.abs(np.diff(exy))) < 0.03, np.max(np.abs(np.diff(exy)))
+    assert summary["takeoff"]["peak_m"] <= 0.10, summary["takeoff"]

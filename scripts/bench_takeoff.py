@@ -54,11 +54,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "scripts"))
 
+from offboard_fxt.flights.mission import CONTACT_FLOWN_M  # noqa: E402
+
 STARTS = {"ground": 0.0, "0.5m": 0.5, "1m": 1.0}
 SETTLE_BAND_M = 0.10
 LIFT_TRUE_M = 0.02
-FLOWN_M = 0.2
-"""True height the vehicle must have reached before a ground contact counts as its touchdown [m]."""
+FLOWN_M = CONTACT_FLOWN_M
+"""True height the vehicle must have reached before a ground contact counts as its touchdown [m]
+(the same as the in-process flight's)."""
 START_UP_S = 8.0   # the start-up window: the observer's bound and the settling are judged in it
 
 

@@ -55,14 +55,16 @@ def _level_setpoint(state: VehicleState, thrust_norm: float):
     return idle_setpoint(frames.yaw_enu_to_ned(frames.quat_to_euler_zyx(state.q_wxyz)[2]), thrust_norm)
 
 
+CONTACT_FLOWN_M = 0.2
+"""True height above the arming point the vehicle must have passed before a ground contact
+counts as its touchdown [m] (the in-process flight's and the take-off bench's)."""
+
+
 class _ContactWatch:
     """The plant's first ground contact after it flew, and from there on the largest tilt, the
     larger of the vehicle's own and the setpoint's in force (the one sent from the air
     included: over MAVLink the bench counts the same from the plant's truth log), and the largest
     normalised thrust in force."""
-
-    FLOWN_M = 0.2
-    """True height above the arming point the vehicle must have passed first [m]."""
 
     def __init__(self, veh, truth_z0_m: float):
         self._veh = veh
@@ -77,7 +79,7 @@ class _ContactWatch:
         st = self._veh.state
         self.in_force = (q_sent_ned_frd, thrust_norm)
         if not self._flown:
-            self._flown = -float(st.pos_ned_m[2]) - self._z0 > self.FLOWN_M
+            self._flown = -float(st.pos_ned_m[2]) - self._z0 > CONTACT_FLOWN_M
             return
         if math.isnan(self.t_s):
             if not st.on_ground:
@@ -136,7 +138,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         ``tilt_after_touchdown_deg`` (the plant's largest true tilt in the 2 s after it, at the
         touchdown thrust, counted from its first ground contact; over the whole 2 s if it never
         touches); ``t_true_touchdown_s`` (vehicle time of the plant's first ground contact after
-        it rose 0.2 m, NaN if none) and ``tilt_from_contact_deg`` (from there to the end, the
+        it rose :data:`CONTACT_FLOWN_M`, NaN if none) and ``tilt_from_contact_deg`` (from there to the end, the
         largest of the vehicle's true tilt and the tilt of the setpoint in force, the one sent
         from the air before the contact included; NaN without a contact) and
         ``thrust_from_contact_norm`` (the largest normalised thrust in force over the same time).

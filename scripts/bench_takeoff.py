@@ -36,6 +36,10 @@ ground). Per flight it prints:
     python scripts/bench_takeoff.py --airframes sih_quadx_ekf2   # sih_quadx with EKF2's estimate error
     python scripts/bench_takeoff.py --loop tilt_activity_max_deg=3    # a loop option over the vehicle's
     python scripts/bench_takeoff.py --mavlink --airframes sih_quadx --starts ground --seeds 1,2,3
+
+With several ``--seeds`` a summary follows the rows: per airframe and start each figure's mean
+and range over the seeds (three seconds of holds and one touchdown are single draws of the
+estimate's noise; judge a target on the spread).
 """
 
 from __future__ import annotations
@@ -277,6 +281,32 @@ def _row(m: dict) -> str:
             + ("" if m["completed"] else f"  FAILED: {m['error']}"))
 
 
+SUMMARY_FIELDS = (("ground_tilt_deg", "gnd tilt", "{:.1f}"), ("takeoff_peak_m", "TO peak", "{:.3f}"),
+                  ("tilt_first_3s_deg", "tilt", "{:.1f}"), ("settle_s", "settle", "{:.2f}"),
+                  ("hold_roll_std_deg", "hold roll", "{:.2f}"), ("rmse_after_takeoff_m", "RMSE", "{:.4f}"),
+                  ("touchdown_tilt_deg", "td tilt", "{:.1f}"))
+"""Figures :func:`_seed_summary` spreads over the seeds (key, label, format)."""
+
+
+def _seed_summary(results: list[dict]) -> str:
+    """Per airframe and start, each figure of :data:`SUMMARY_FIELDS` over the seeds flown:
+    ``mean (min-max)``; a figure with no finite value (no contact) reads ``-``. A 3 s hold or a
+    single touchdown is one draw of the estimate's noise, so a target is judged on the spread."""
+    groups: dict[tuple, list[dict]] = {}
+    for m in results:
+        groups.setdefault((m["airframe"], m["start"]), []).append(m)
+    lines = ["over the seeds: mean (min-max)"]
+    for (af, start), rows in groups.items():
+        parts = []
+        for key, label, fmt in SUMMARY_FIELDS:
+            v = np.array([r[key] for r in rows], dtype=float)
+            v = v[np.isfinite(v)]
+            parts.append(f"{label} " + (f"{fmt.format(v.mean())} ({fmt.format(v.min())}-{fmt.format(v.max())})"
+                                        if v.size else "-"))
+        lines.append(f"{af:<16}{start:<7}n={len(rows)}  " + ", ".join(parts))
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     import bench_robust as br
 
@@ -334,6 +364,8 @@ def main(argv=None) -> int:
                           [args.logs] * n, [args.disturbance] * n, [loop] * n, k_):
             results.append(m)
             print(_row(m), flush=True)
+    if len(seeds) > 1:
+        print(_seed_summary(results))
     print("targets: gnd tilt <= 3 deg, TO peak and overshoot <= 0.10 m, 0 ceiling ticks after 0.2 s, "
           "tilt <= 15 deg from a 1 m offset, settle <= 3 s, hold roll std <= 3 deg on sih_quadx, "
           "td tilt <= 3 deg and a disarm after touchdown (PX4's own on real SIH: 12.9 deg, 4.7 s)")

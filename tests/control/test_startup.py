@@ -254,3 +254,27 @@ def test_start_one_metre_off_the_reference_settles_without_windup_or_steep_tilt(
     assert m["ceiling_ticks_after_0_2s"] == 0
     assert not m["observer_at_bound"]
     assert m["settle_s"] <= 3.0
+
+
+def test_the_take_off_bench_spreads_each_figure_over_the_seeds_and_skips_a_missing_one():
+    """GIVEN two flights of one airframe and start (two plant seeds), one of which never
+    touched the ground (its touchdown tilt NaN)
+    THEN the bench's seed summary gives mean (min-max) of each figure over both, the touchdown
+    tilt over the flight that has one, and a figure no flight has reads '-'."""
+    import math
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
+    import bench_takeoff
+
+    base = {k: 1.0 for k, _, _ in bench_takeoff.SUMMARY_FIELDS}
+    rows = [dict(base, airframe="sih_quadx", start="ground", hold_roll_std_deg=2.4, touchdown_tilt_deg=5.0,
+                 settle_s=math.nan),
+            dict(base, airframe="sih_quadx", start="ground", hold_roll_std_deg=3.2, touchdown_tilt_deg=math.nan,
+                 settle_s=math.nan)]
+    text = bench_takeoff._seed_summary(rows)
+    assert "n=2" in text
+    assert "hold roll 2.80 (2.40-3.20)" in text
+    assert "td tilt 5.0 (5.0-5.0)" in text
+    assert "settle -" in text

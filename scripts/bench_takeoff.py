@@ -215,14 +215,14 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
                            reference_offset_enu_m=(STARTS[start], 0.0, 0.0))
         r["ok"], r["error"] = True, None
         # the logged ticks end at the touchdown decision (the ticks levelled on a suspected
-        # contact are not logged); the flight counts the tilt from the true contact on itself,
-        # the setpoint in force at the contact (sent from the air) included, as the truth log
-        # does over MAVLink; the 2 s after the decision are sent level at the touchdown thrust
-        td = touchdown_figures(r["t_s"], r["true_height_m"], r["true_on_ground"],
-                               np.degrees(r["tilt_cmd_rad"]), r["thrust_norm"] / plan.thrust.hover_thrust)
-        td["touchdown_tilt_deg"] = r["tilt_from_contact_deg"]
-        td["touchdown_thrust_max"] = r["thrust_from_contact_norm"] / plan.thrust.hover_thrust
-        r["touchdown"] = td
+        # contact are not logged), so the flight follows the true contact itself: from there the
+        # tilt (the setpoint in force, the one sent from the air included, and the vehicle's
+        # own) and the thrust in force, as the truth log counts them over MAVLink; in process
+        # the flight stands 2 s level at the touchdown thrust and does not disarm
+        r["touchdown"] = {"t_true_touchdown_s": r["t_true_touchdown_s"],
+                          "touchdown_tilt_deg": r["tilt_from_contact_deg"],
+                          "touchdown_thrust_max": r["thrust_from_contact_norm"] / plan.thrust.hover_thrust,
+                          "disarmed_after_touchdown_s": math.nan}
     cpu = time.process_time() - w0
     t = r["t_s"] - r["t_s"][0]
     h = r["true_height_m"]

@@ -50,19 +50,26 @@ class StartupBlend:
     Attributes
     ----------
     accel_max_m_s2 : float
-        Peak acceleration of the offset [m/s^2], horizontally and vertically each (1.0: with
-        the mission's own acceleration and the feedback it keeps the tilt under 15 deg,
-        ``g tan 15 deg = 2.6 m/s^2``).
+        Peak horizontal acceleration of the offset [m/s^2]. 0.6 asks ``atan(0.6 / g)`` = 3.5
+        deg of tilt for the join and closes a 1 m offset in 3.1 s, inside the 0.1 m band
+        2.0-2.4 s after engaging on the airframe family (1.0 asked 5.8 deg, in 1.6-1.9 s): the
+        feedback's answer to the estimate's noise comes on top of it (on an EKF2-like estimate
+        the first 3 s' largest tilt from a 1 m start is 13-19 deg with 1.0, 13-17 with 0.6).
+    vertical_accel_max_m_s2 : float
+        Peak vertical acceleration of the offset [m/s^2] (1.0: a lift-off's 0.25-0.4 m/s of
+        excess climb joins in 1.3-1.6 s; slower, the height overshoots the take-off's
+        reference further, about ``0.19 dv T``).
     min_s, max_s : float
         Bounds of the blend time [s].
     """
 
-    accel_max_m_s2: float = 1.0
+    accel_max_m_s2: float = 0.6
+    vertical_accel_max_m_s2: float = 1.0
     min_s: float = 1.0
     max_s: float = 8.0
 
     def __post_init__(self) -> None:
-        for name in ("accel_max_m_s2", "min_s", "max_s"):
+        for name in ("accel_max_m_s2", "vertical_accel_max_m_s2", "min_s", "max_s"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
                 raise ValueError(f"start-up blend: {name} must be a positive number, got {v!r}")
@@ -72,22 +79,23 @@ class StartupBlend:
     def offset(self, t0_s: float, dpos_m, dvel_m_s) -> BlendOffset:
         """The offset that starts at ``dpos_m`` [m] and ``dvel_m_s`` [m/s] (state minus
         mission reference, (3,)) at ``t0_s`` [s]: horizontally and vertically the shortest
-        time whose peak acceleration is within ``accel_max_m_s2``."""
+        time whose peak acceleration is within ``accel_max_m_s2`` and
+        ``vertical_accel_max_m_s2``."""
         dp = np.asarray(dpos_m, dtype=float).reshape(3)
         dv = np.asarray(dvel_m_s, dtype=float).reshape(3)
-        t_h = self._shortest(dp[:2], dv[:2])
-        t_v = self._shortest(dp[2:], dv[2:])
+        t_h = self._shortest(dp[:2], dv[:2], self.accel_max_m_s2)
+        t_v = self._shortest(dp[2:], dv[2:], self.vertical_accel_max_m_s2)
         return BlendOffset(float(t0_s), dp, dv, (t_h, t_h, t_v))
 
-    def _shortest(self, dp: np.ndarray, dv: np.ndarray) -> float:
+    def _shortest(self, dp: np.ndarray, dv: np.ndarray, budget_m_s2: float) -> float:
         """Shortest blend time [s] within the bounds whose peak acceleration norm of the
-        offset ``(dp, dv)`` stays within the budget (checked on 41 points of the quintic)."""
+        offset ``(dp, dv)`` stays within ``budget_m_s2`` (checked on 41 points of the quintic)."""
         pdd = _PDD_GRID
         hdd = _HDD_GRID
         T = self.min_s
         while T < self.max_s:
             acc = np.outer(pdd, dp) / (T * T) + np.outer(hdd, dv) / T
-            if float(np.max(np.linalg.norm(acc, axis=1))) <= self.accel_max_m_s2:
+            if float(np.max(np.linalg.norm(acc, axis=1))) <= budget_m_s2:
                 break
             T *= 1.05
         return min(T, self.max_s)

@@ -21,7 +21,7 @@ vec = st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3)
 @settings(max_examples=200, deadline=None)
 @given(dp=vec, dv=st.lists(st.floats(-1.5, 1.5), min_size=3, max_size=3))
 def test_blend_starts_at_the_state_ends_at_the_reference_and_keeps_its_acceleration_budget(dp, dv):
-    blend = StartupBlend(accel_max_m_s2=1.0, min_s=1.0, max_s=20.0)
+    blend = StartupBlend(accel_max_m_s2=0.6, vertical_accel_max_m_s2=1.0, min_s=1.0, max_s=20.0)
     off = blend.offset(2.0, dp, dv)
     p0, v0, a0, _ = off.eval(2.0)
     np.testing.assert_allclose(p0, dp, atol=1e-12)
@@ -31,25 +31,26 @@ def test_blend_starts_at_the_state_ends_at_the_reference_and_keeps_its_accelerat
     for x in (p1, v1, a1):
         np.testing.assert_allclose(x, 0.0, atol=1e-9)
     assert not off.active(2.0 + off.duration_s)
-    # the budget holds horizontally and vertically each on a fine grid (the durations were
-    # chosen on a 41-point one: 2 % slack); north and east share one time (a straight join)
+    # each budget holds, the horizontal one and the vertical one, on a fine grid (the durations
+    # were chosen on a 41-point one: 2 % slack); north and east share one time (a straight join)
     t_h, t_n, t_v = off.durations_s
     assert t_h == t_n
     grid = np.linspace(2.0, 2.0 + off.duration_s, 401)
     acc_h = [np.linalg.norm(off.eval(t)[2][:2]) for t in grid]
     acc_v = [abs(off.eval(t)[2][2]) for t in grid]
-    assert max(acc_h) <= 1.0 * 1.02 or t_h >= 20.0 - 1e-9
+    assert max(acc_h) <= 0.6 * 1.02 or t_h >= 20.0 - 1e-9
     assert max(acc_v) <= 1.0 * 1.02 or t_v >= 20.0 - 1e-9
 
 
 def test_blend_joins_the_height_on_its_own_time_when_the_offset_is_sideways():
-    """A 1 m sideways offset takes 2.4 s to close within 1 m/s^2; a lift-off's 0.4 m/s of excess
-    climb alone needs 1.6 s, and is not stretched over the sideways time (the velocity basis
-    peaks at 0.1975 T: with one time for all axes the height would run 0.1975 * 0.4 * 2.4 =
-    0.19 m above the reference, on its own 0.13 m)."""
+    """A 1 m sideways offset takes 3.2 s to close within the default 0.6 m/s^2 (the quintic's
+    peak acceleration is 5.77 d / T^2: 3.10 s, on the 5 % grid of times 3.23); a lift-off's
+    0.4 m/s of excess climb alone needs 1.6 s within the vertical 1 m/s^2, and is not stretched
+    over the sideways time (the velocity basis peaks at 0.1975 T: with one time for all axes the
+    height would run 0.1975 * 0.4 * 3.2 = 0.25 m above the reference, on its own 0.13 m)."""
     off = StartupBlend().offset(0.0, [1.0, 0.0, 0.0], [0.0, 0.0, 0.4])
     t_h, _, t_v = off.durations_s
-    assert t_h == pytest.approx(2.41, abs=0.01) and t_v == pytest.approx(1.63, abs=0.01)
+    assert t_h == pytest.approx(3.23, abs=0.01) and t_v == pytest.approx(1.63, abs=0.01)
     peak_z = max(off.eval(t)[0][2] for t in np.linspace(0.0, off.duration_s, 401))
     assert peak_z == pytest.approx(0.1975 * 0.4 * t_v, rel=1e-3)
 
@@ -65,7 +66,7 @@ def test_blend_derivatives_are_consistent():
             np.testing.assert_allclose((hi - lo) / (2 * h), off.eval(t)[k + 1], atol=1e-5)
 
 
-@pytest.mark.parametrize("field", ["accel_max_m_s2", "min_s", "max_s"])
+@pytest.mark.parametrize("field", ["accel_max_m_s2", "vertical_accel_max_m_s2", "min_s", "max_s"])
 def test_blend_refuses_non_positive_settings(field):
     with pytest.raises(ValueError, match=field):
         StartupBlend(**{field: 0.0})
@@ -73,7 +74,7 @@ def test_blend_refuses_non_positive_settings(field):
 
 def test_blend_default_settings_are_the_documented_ones():
     b = StartupBlend()
-    assert (b.accel_max_m_s2, b.min_s, b.max_s) == (1.0, 1.0, 8.0)
+    assert (b.accel_max_m_s2, b.vertical_accel_max_m_s2, b.min_s, b.max_s) == (0.6, 1.0, 1.0, 8.0)
     g = LiftOffGate()
     assert (g.ramp_from, g.ramp_to, g.ramp_knee, g.ramp_slow, g.drift_max_m) == (0.5, 1.3, 0.9, 0.5, 0.3)
     assert (g.ground_tilt_max_deg, g.ground_vel_tau_s) == (3.0, 0.3)

@@ -51,8 +51,8 @@ class StartupBlend:
     ----------
     accel_max_m_s2 : float
         Peak horizontal acceleration of the offset [m/s^2]. 0.6 asks ``atan(0.6 / g)`` = 3.5
-        deg of tilt for the join and closes a 1 m offset in 3.1 s, inside the 0.1 m band
-        2.0-2.4 s after engaging on the airframe family (1.0 asked 5.8 deg, in 1.6-1.9 s): the
+        deg of tilt for the join and closes a 1 m offset in 3.2 s, inside the 0.1 m band
+        2.0-2.4 s after engaging on the airframe family (1.0 asked 5.8 deg, in 1.5-1.8 s): the
         feedback's answer to the estimate's noise comes on top of it (on an EKF2-like estimate
         the first 3 s' largest tilt from a 1 m start is 13-19 deg with 1.0, 13-17 with 0.6).
     vertical_accel_max_m_s2 : float

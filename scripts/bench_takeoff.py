@@ -20,6 +20,10 @@ ground). Per flight it prints:
   8 s start-up window [s], target <= 3;
 * ``hold std``: roll / pitch command std in the hold segments, each about its own mean, pooled
   (:func:`offboard_fxt.runtime.activity.hold_activity`) [deg], target <= 3 on sih_quadx;
+  ``w/o lean``: the same for the command less the lean the plant's disturbance demands
+  (:func:`disturbance_lean_rad`; under case 1 that lean alone varies by 0.5-1.3 deg (std) in
+  the holds, depending on the force's phase in them: the same on every seed in process, where
+  the plant starts at arming, and the time the flight began over MAVLink);
 * ``RMSE``: tracking RMSE after take-off [m]; ``truth``: the same for the plant's true position
   (in process; the estimate's error since arming taken out);
 * at the end of the flight (the landing): ``td tilt``, the largest tilt from the true touchdown
@@ -192,10 +196,42 @@ def _fly_mavlink(af, plan, offset_m: float, speed: float, log_root: Path, distur
         "khat": np.column_stack([c[k][fly] for k in ("khat_x", "khat_y", "khat_z")]),
         "dhat": np.column_stack([c[k][fly] for k in ("dhat_x_m_s2", "dhat_y_m_s2", "dhat_z_m_s2")]),
         "roll_cmd_rad": c["roll_cmd_rad"][fly], "pitch_cmd_rad": c["pitch_cmd_rad"][fly],
+        "yaw_cmd_rad": c["yaw_cmd_rad"][fly],
         "t_liftoff_s": (t0 + g["liftoff_after_arming_s"]) if g.get("liftoff_after_arming_s") is not None else math.nan,
         "takeoff": summary.get("takeoff", {}), "ok": bool(summary["ok"]), "error": summary["error"],
         "touchdown": _truth_touchdown(out_dir / "truth", plan.thrust.hover_thrust),
     }
+
+
+def disturbance_lean_rad(t_s, yaw_rad, disturbance: str, seed: int = 1, g_m_s2: float = 9.81):
+    """Roll and pitch [rad] that cancel the plant's disturbance acceleration at vehicle times
+    ``t_s`` [s] for the commanded yaw ``yaw_rad`` [rad, ENU] (ZYX Euler angles of the thrust axis
+    along ``(0, 0, g) - d``, ``d`` the plant's disturbance acceleration, ENU).
+
+    The lean a disturbance demands is no activity of the loop: under case 1 the sideways force
+    turns at 1 rad/s, so in a 3 s hold the lean alone varies by 0.5-1.3 deg (std) per axis,
+    depending on the force's phase in the hold (in process the same on every seed, the plant
+    starting at arming; over MAVLink the time the flight began). What stays beyond it on a
+    vehicle whose estimate is the truth (x500: 0.8 deg in process) is the loop's own answer to
+    the turning force and the hold's entry. A wind acts through drag, not as an acceleration:
+    its lean is not counted here (zero)."""
+    from sitl_plant.vehicle import Environment
+
+    t = np.asarray(t_s, dtype=float)
+    yaw = np.asarray(yaw_rad, dtype=float)
+    env = Environment(disturbance, seed)
+    row = np.zeros(9)
+    d_enu = np.empty((t.size, 3))
+    for i, ti in enumerate(t):
+        env.row_into(float(ti), row)
+        d_enu[i] = (row[1], row[0], -row[2])  # the plant's rows are NED
+    ax, ay, az = -d_enu[:, 0], -d_enu[:, 1], g_m_s2 - d_enu[:, 2]
+    n = np.sqrt(ax * ax + ay * ay + az * az)
+    nx, ny, nz = ax / n, ay / n, az / n
+    sp, cp = np.sin(yaw), np.cos(yaw)
+    roll = np.arcsin(np.clip(nx * sp - ny * cp, -1.0, 1.0))
+    pitch = np.arctan2(nx * cp + ny * sp, nz)
+    return roll, pitch
 
 
 def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
@@ -248,6 +284,9 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
     settle = float(t[out_band[-1]] - t_eng) if out_band.size else 0.0
     first3 = after & (t <= t_eng + 3.0)
     act = hold_activity(t, seg, r["roll_cmd_rad"], r["pitch_cmd_rad"])
+    lean_roll, lean_pitch = disturbance_lean_rad(r["t_s"], r["yaw_cmd_rad"], disturbance, seed,
+                                                 plan.thrust.g_m_s2)
+    act_free = hold_activity(t, seg, r["roll_cmd_rad"] - lean_roll, r["pitch_cmd_rad"] - lean_pitch)
     return {
         "airframe": airframe, "start": start, "seed": seed, "path": "mavlink" if mavlink else "in-process",
         "completed": r["ok"], "error": r["error"], "cpu_s": cpu,
@@ -263,6 +302,8 @@ def fly(airframe: str, start: str, mavlink: bool = False, speed: float = 1.0,
         "settle_s": settle,
         "hold_roll_std_deg": act.roll_std_deg,
         "hold_pitch_std_deg": act.pitch_std_deg,
+        "hold_roll_std_beyond_lean_deg": act_free.roll_std_deg,
+        "hold_pitch_std_beyond_lean_deg": act_free.pitch_std_deg,
         "rmse_after_takeoff_m": float(np.sqrt(np.mean(e[post] ** 2))) if post.any() else math.nan,
         "rmse_truth_after_takeoff_m": (float(np.sqrt(np.mean(np.sum(r["true_err_enu_m"][post] ** 2, axis=1))))
                                        if post.any() and "true_err_enu_m" in r else math.nan),
@@ -275,6 +316,7 @@ def _row(m: dict) -> str:
             f"{m['takeoff_overshoot_m']:>9.3f}{m['ceiling_ticks_after_0_2s']:>10d}"
             f"{'yes' if m['observer_at_bound'] else 'no':>10}{m['tilt_first_3s_deg']:>7.1f}"
             f"{m['settle_s']:>8.2f}{m['hold_roll_std_deg']:>7.2f}/{m['hold_pitch_std_deg']:<5.2f}"
+            f"{m['hold_roll_std_beyond_lean_deg']:>7.2f}/{m['hold_pitch_std_beyond_lean_deg']:<5.2f}"
             f"{m['rmse_after_takeoff_m']:>8.4f}{m['rmse_truth_after_takeoff_m']:>8.4f}"
             f"{m['touchdown_tilt_deg']:>8.1f}{m['touchdown_thrust_max']:>7.2f}"
             + (f"{m['disarmed_after_touchdown_s']:>8.2f}" if math.isfinite(m["disarmed_after_touchdown_s"]) else f"{'-':>8}")
@@ -283,7 +325,8 @@ def _row(m: dict) -> str:
 
 SUMMARY_FIELDS = (("ground_tilt_deg", "gnd tilt", "{:.1f}"), ("takeoff_peak_m", "TO peak", "{:.3f}"),
                   ("tilt_first_3s_deg", "tilt", "{:.1f}"), ("settle_s", "settle", "{:.2f}"),
-                  ("hold_roll_std_deg", "hold roll", "{:.2f}"), ("rmse_after_takeoff_m", "RMSE", "{:.4f}"),
+                  ("hold_roll_std_deg", "hold roll", "{:.2f}"),
+                  ("hold_roll_std_beyond_lean_deg", "w/o lean", "{:.2f}"), ("rmse_after_takeoff_m", "RMSE", "{:.4f}"),
                   ("touchdown_tilt_deg", "td tilt", "{:.1f}"))
 """Figures :func:`_seed_summary` spreads over the seeds (key, label, format)."""
 
@@ -354,7 +397,7 @@ def main(argv=None) -> int:
     jobs = [(a, s, k) for a in afs for s in starts for k in seeds]
     print(f"disturbance: {args.disturbance}" + (f", loop: {dict(loop)}" if loop else ""))
     print(f"{'airframe':<16}{'start':<7}{'seed':>4} {'gnd tilt':>9}{'TO peak':>9}{'TO over':>9}{'ceil>0.2s':>10}"
-          f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'RMSE':>8}{'truth':>8}"
+          f"{'obs bound':>10}{'tilt':>7}{'settle':>8}{'hold std':>13}{'w/o lean':>13}{'RMSE':>8}{'truth':>8}"
           f"{'td tilt':>8}{'td thr':>7}{'disarm':>8}")
     results = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:

@@ -126,7 +126,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         (:func:`~offboard_fxt.runtime.flightlog.takeoff_metrics`), ``saturated_ticks``,
         ``observer_z_clip_ticks`` (the observer's vertical estimate at its clip), ``result``
         (``"ok"``), and per tick arrays: ``t_s``, ``err_m``, ``err_enu_m`` (N, 3),
-        ``segment``, ``thrust_norm``, ``roll_cmd_rad``, ``pitch_cmd_rad``, ``tilt_cmd_rad``,
+        ``segment``, ``thrust_norm``, ``roll_cmd_rad``, ``pitch_cmd_rad``, ``yaw_cmd_rad``, ``tilt_cmd_rad``,
         ``saturated``, ``khat`` (N, 3), ``lifted_off``, ``vel_enu_m_s`` (N, 3, the velocity the
         controller saw), ``true_on_ground`` (the plant's truth: a foot touches the ground),
         ``true_height_m`` (the plant's true height above the arming point), ``dhat`` (N, 3, the
@@ -168,7 +168,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     z_clip = 0
     dt = 1.0 / state_rate_hz
     ts, es, kinds = [], [], []
-    log: dict[str, list] = {k: [] for k in ("err", "thrust", "roll", "pitch", "tilt", "sat", "khat", "lifted",
+    log: dict[str, list] = {k: [] for k in ("err", "thrust", "roll", "pitch", "yaw", "tilt", "sat", "khat", "lifted",
                                             "vel", "ground", "truth_z", "dhat", "pos", "truth_pos")}
     lag = max(0, int(round(delay_s * state_rate_hz)))
     queue: list = []
@@ -261,8 +261,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         ts.append(s.t_s)
         es.append(float(np.linalg.norm(err)))
         kinds.append(traj.segment_at(tt)[1])
-        r, p, _ = frames.quat_to_euler_zyx(out.q_wxyz)
-        for key, val in (("err", err), ("thrust", out.thrust_norm), ("roll", r), ("pitch", p),
+        r, p, y = frames.quat_to_euler_zyx(out.q_wxyz)
+        for key, val in (("err", err), ("thrust", out.thrust_norm), ("roll", r), ("pitch", p), ("yaw", y),
                          ("tilt", out.tilt_rad()), ("sat", out.saturated),
                          ("khat", out.diagnostics.khat), ("lifted", lifted),
                          ("vel", state.vel_enu_m_s), ("ground", s.on_ground),
@@ -290,6 +290,7 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         observer_z_clip_ticks=z_clip,
         t_s=t, err_m=e, err_enu_m=err3, segment=k, thrust_norm=np.asarray(log["thrust"], dtype=float),
         roll_cmd_rad=np.asarray(log["roll"], dtype=float), pitch_cmd_rad=np.asarray(log["pitch"], dtype=float),
+        yaw_cmd_rad=np.asarray(log["yaw"], dtype=float),
         tilt_cmd_rad=np.asarray(log["tilt"], dtype=float), saturated=np.asarray(log["sat"], dtype=bool),
         khat=np.asarray(log["khat"], dtype=float).reshape(-1, 3), lifted_off=np.asarray(log["lifted"], dtype=bool),
         vel_enu_m_s=np.asarray(log["vel"], dtype=float).reshape(-1, 3),

@@ -279,3 +279,41 @@ def test_the_take_off_bench_spreads_each_figure_over_the_seeds_and_skips_a_missi
     assert "hold roll 2.80 (2.40-3.20)" in text
     assert "td tilt 5.0 (5.0-5.0)" in text
     assert "settle -" in text
+
+
+def test_the_take_off_bench_takes_the_lean_of_case_1_for_the_vehicle_that_cancels_it():
+    """GIVEN case 1's sideways force (0.5 m/s^2 ENU along (sin t, cos t), 0.3 sin(t/2) + 0.2
+    up) THEN the lean that cancels it is the thrust axis along (0, 0, g) - d: at t = 0, yaw 0 (the
+    force north, the nose east) a roll of asin(0.5 / |(0, -0.5, g - 0.2)|) = 2.98 deg and no
+    pitch; at t = pi/2 (the force east) a nose-down pitch of the same size over the lighter
+    vertical; yawed 90 deg the two trade places; calm air leans nothing."""
+    import math
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
+    import bench_takeoff
+
+    g = 9.81
+    t = np.array([0.0, math.pi / 2])
+    roll, pitch = bench_takeoff.disturbance_lean_rad(t, np.zeros(2), "case1", 1, g)
+    dz = 0.3 * math.sin(math.pi / 4) + 0.2
+    assert roll[0] == pytest.approx(math.asin(0.5 / math.hypot(0.5, g - 0.2)), abs=1e-4)
+    assert pitch[0] == pytest.approx(0.0, abs=1e-4)
+    assert roll[1] == pytest.approx(0.0, abs=1e-4)
+    assert pitch[1] == pytest.approx(-math.atan2(0.5, g - dz), abs=1e-4)
+    r90, p90 = bench_takeoff.disturbance_lean_rad(t[:1], np.array([math.pi / 2]), "case1", 1, g)
+    assert p90[0] == pytest.approx(-roll[0], abs=1e-4) and r90[0] == pytest.approx(0.0, abs=1e-4)
+    r0, p0 = bench_takeoff.disturbance_lean_rad(t, np.zeros(2), "none", 1, g)
+    assert not r0.any() and not p0.any()
+
+
+def test_the_hold_activity_less_the_disturbances_lean_is_below_the_whole_on_a_noise_free_vehicle():
+    """x500 (its plant reports the truth) on the shipped helix under case 1: the holds' roll and
+    pitch vary only with the lean that cancels the turning force and the loop's answer to it,
+    so taking the lean out leaves less on both axes (measured 1.00 / 1.71 -> 0.83 / 0.79 deg),
+    and still more than nothing (the loop's answer)."""
+    m = _flight("x500", 0.0)
+    assert m["hold_roll_std_beyond_lean_deg"] < m["hold_roll_std_deg"]
+    assert m["hold_pitch_std_beyond_lean_deg"] < 0.7 * m["hold_pitch_std_deg"]
+    assert m["hold_pitch_std_beyond_lean_deg"] > 0.1

@@ -215,6 +215,7 @@ def disturbance_lean_rad(t_s, yaw_rad, disturbance: str, seed: int = 1, g_m_s2: 
     vehicle whose estimate is the truth (x500: 0.8 deg in process) is the loop's own answer to
     the turning force and the hold's entry. A wind acts through drag, not as an acceleration:
     its lean is not counted here (zero)."""
+    from offboard_fxt.frames import ned_to_enu
     from sitl_plant.vehicle import Environment
 
     t = np.asarray(t_s, dtype=float)
@@ -224,7 +225,7 @@ def disturbance_lean_rad(t_s, yaw_rad, disturbance: str, seed: int = 1, g_m_s2: 
     d_enu = np.empty((t.size, 3))
     for i, ti in enumerate(t):
         env.row_into(float(ti), row)
-        d_enu[i] = (row[1], row[0], -row[2])  # the plant's rows are NED
+        d_enu[i] = ned_to_enu(row[:3])  # the plant's rows are NED
     ax, ay, az = -d_enu[:, 0], -d_enu[:, 1], g_m_s2 - d_enu[:, 2]
     n = np.sqrt(ax * ax + ay * ay + az * az)
     nx, ny, nz = ax / n, ay / n, az / n

@@ -98,6 +98,35 @@ def test_flight_table_shows_state_age_since_arrival_with_link_and_rtt(capsys):
     assert "link RTT p50 (TIMESYNC) │ 4 ms" in text
 
 
+def test_flight_table_shows_the_hold_activity_and_the_touchdown(capsys, monkeypatch):
+    """GIVEN a summary with two holds' roll / pitch command std 2.1 / 1.95 deg over 6 s and a
+    touchdown 47.8 s after arming, the vehicle at most 1.2 deg from there to the disarm 3.1 s
+    later THEN the table shows both rows; a flight without a hold or a touchdown shows '-'."""
+    from offboard_fxt.runtime.cli import print_summary
+
+    monkeypatch.setenv("COLUMNS", "200")  # one line per row (a narrow terminal wraps the labels)
+
+    summary = {"ok": True, "error": None, "mission": "m", "final_phase": "done",
+               "tracking": {"rmse_m": 0.01, "peak_m": 0.02, "settle_s": 0.0, "settle_band_m": 0.1,
+                            "duration_s": 5.0},
+               "hover_thrust": {"configured": 0.6, "implied_by_observer": 0.59},
+               "link": {"state_age_ms": {"p50": 1.0, "p99": 3.0}, "compute_ms": {"p50": 0.5, "p99": 1.0},
+                        "setpoint_rate_hz_vehicle_time": 50.0, "rtt_ms_p50": 4.0, "speed_factor": 1.0,
+                        "saturated_ticks": 0},
+               "activity": {"hold_roll_std_deg": 2.1, "hold_pitch_std_deg": 1.95, "holds": 2, "hold_s": 6.0},
+               "ground": {"touchdown_after_arming_s": 47.8, "max_tilt_after_touchdown_deg": 1.2,
+                          "disarm_after_touchdown_s": 3.1}}
+    print_summary(summary)
+    text = " ".join(capsys.readouterr().out.split())
+    assert "roll / pitch command std in holds │ 2.10 / 1.95 deg (2 holds, 6 s)" in text
+    assert "touchdown after arming / max tilt / disarm after │ 47.8 s / 1.2 deg / 3.1 s" in text
+    summary.update(activity=None, ground={"touchdown_after_arming_s": None})
+    print_summary(summary)
+    text = " ".join(capsys.readouterr().out.split())
+    assert "roll / pitch command std in holds │ -" in text
+    assert "disarm after │ - / - / -" in text
+
+
 def test_each_command_is_registered_by_the_module_the_dispatcher_imports_for_it():
     # GIVEN the dispatcher's table (a command line naming a command imports only its module)
     import argparse

@@ -105,6 +105,22 @@ def _ground_text(g: dict) -> str:
     return f"{_fmt(g.get('liftoff_after_arming_s'), ' s')} / {_fmt(g.get('max_tilt_before_liftoff_deg'), ' deg', 2)}"
 
 
+def _touchdown_text(g: dict) -> str:
+    """``47.8 s / 1.2 deg / 3.1 s`` (the touchdown decision after arming, the vehicle's own
+    largest tilt from it to the disarm, the time to the disarm)."""
+    return " / ".join((_fmt(g.get("touchdown_after_arming_s"), " s"),
+                       _fmt(g.get("max_tilt_after_touchdown_deg"), " deg", 2),
+                       _fmt(g.get("disarm_after_touchdown_s"), " s")))
+
+
+def _activity_text(a: dict | None) -> str:
+    """``2.10 / 2.20 deg (2 holds, 6 s)`` or ``-`` without a hold."""
+    if not a:
+        return "-"
+    return (f"{a['hold_roll_std_deg']:.2f} / {a['hold_pitch_std_deg']:.2f} deg "
+            f"({a['holds']} hold{'s' if a['holds'] != 1 else ''}, {a['hold_s']:.0f} s)")
+
+
 def print_summary(summary: dict, title: str = "flight") -> None:
     """Metrics table of a flight summary (rich)."""
     from rich.console import Console
@@ -123,12 +139,12 @@ def print_summary(summary: dict, title: str = "flight") -> None:
          " / ".join(_fmt(summary.get("takeoff", {}).get(k, math.nan), " m")
                     for k in ("overshoot_m", "rmse_m", "peak_m"))),
         ("lift-off after arming / max tilt before it", _ground_text(summary.get("ground") or {})),
-        ("touchdown after arming",
-         _fmt((summary.get("ground") or {}).get("touchdown_after_arming_s"), " s")),
+        ("touchdown after arming / max tilt / disarm after", _touchdown_text(summary.get("ground") or {})),
         ("tracking RMSE after takeoff", _fmt(tr["rmse_m"], " m")),
         ("peak position error", _fmt(tr["peak_m"], " m")),
         (f"settle time ({tr['settle_band_m']:g} m band)", _fmt(tr["settle_s"], " s")),
         ("tracked duration (vehicle time)", _fmt(tr["duration_s"], " s")),
+        ("roll / pitch command std in holds", _activity_text(summary.get("activity"))),
         ("hover thrust configured / implied", f"{_fmt(hv['configured'])} / {_fmt(hv['implied_by_observer'])}"),
         ("state age at use, since arrival p50 / p99",
          f"{_fmt(ln['state_age_ms']['p50'], ' ms')} / {_fmt(ln['state_age_ms']['p99'], ' ms')}"),

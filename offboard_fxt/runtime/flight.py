@@ -147,6 +147,8 @@ class Flight:
         self._thrust_frac_sent = 0.0   # the last thrust sent, in hover thrusts
         self.t_liftoff_s = math.nan    # vehicle time of the lift-off decision
         self.t_touchdown_s = math.nan  # vehicle time of the touchdown decision
+        self.t_disarmed_s = math.nan   # vehicle time of the newest state when the disarm was seen
+        self._tilt_after_touchdown_rad = 0.0  # the vehicle's own, from the decision to the disarm
         self._ground_tilt_rad = 0.0    # largest tilt commanded before lift-off
         self._touchdown: TouchdownDetector | None = None
         self.traj = None
@@ -456,13 +458,16 @@ class Flight:
                            compute_ms=(self.compute_s[-1] * 1e3 if fault is None else math.nan))
                 self.rec.step(st.t_s, float(np.linalg.norm(err)), self.sm.phase.value,
                               self.plan.thrust.implied_hover_thrust(float(out.diagnostics.dhat[2])),
-                              kind, float(err[2]))
+                              kind, float(err[2]), label=row["segment"],
+                              roll_cmd_rad=row["roll_cmd_rad"], pitch_cmd_rad=row["pitch_cmd_rad"])
                 self.rec.observer(*self.step.observer_at_bound())
         # logging work comes after the setpoint has gone out
         row.update(x_m=rel[0], y_m=rel[1], z_m=rel[2], vx_m_s=st.vel_enu_m_s[0],
                    vy_m_s=st.vel_enu_m_s[1], vz_m_s=st.vel_enu_m_s[2])
         r, p, y = frames.quat_to_euler_zyx(st.q_wxyz)
         row.update(roll_rad=r, pitch_rad=p, yaw_rad=y)
+        if st.t_s >= self.t_touchdown_s and tel.armed:  # False while no touchdown (NaN)
+            self._tilt_after_touchdown_rad = max(self._tilt_after_touchdown_rad, tilt_of(st.q_wxyz))
         self.ages_s.append(age)
         rtt = self.link.stats.rtt_s
         row.update(state_age_ms=age * 1e3, rtt_ms=(rtt[-1] * 1e3 if rtt else math.nan),
@@ -761,6 +766,8 @@ class Flight:
         if self.streaming and tel.custom_mode == d.land.custom_mode:
             self.streaming = False  # the autopilot flies the landing (mavlink.md 8.1)
         if not tel.armed:
+            if math.isnan(self.t_disarmed_s) and tel.latest is not None:
+                self.t_disarmed_s = tel.latest.state.t_s
             if self.fault is not None:
                 self._fail(f"{self.fault.message}; landed and disarmed")
             elif self._signum is not None:
@@ -832,17 +839,24 @@ class Flight:
 
     def _ground_section(self) -> dict:
         """The first and last seconds: when the loop decided lift-off and touchdown (vehicle
-        seconds after arming) and the largest tilt it commanded before lift-off."""
+        seconds after arming), the largest tilt it commanded before lift-off, and after the
+        touchdown the vehicle's own largest tilt until the disarm (as it reports its attitude)
+        and the time to the disarm as the heartbeat shows it (up to one heartbeat late: 1 s on
+        PX4; None where there was no touchdown decision or no disarm)."""
         t0 = self.t_track0
+        td = self.t_touchdown_s
 
-        def since(t: float) -> float | None:
-            return float(t - t0) if math.isfinite(t) and math.isfinite(t0) else None
+        def since(t: float, start: float = t0) -> float | None:
+            return float(t - start) if math.isfinite(t) and math.isfinite(start) else None
 
         return {"liftoff_after_arming_s": since(self.t_liftoff_s),
                 "liftoff_reason": self._liftoff.reason if self._liftoff is not None else None,
                 "max_tilt_before_liftoff_deg": (math.degrees(self._ground_tilt_rad)
                                                 if math.isfinite(t0) else None),
-                "touchdown_after_arming_s": since(self.t_touchdown_s)}
+                "touchdown_after_arming_s": since(td),
+                "max_tilt_after_touchdown_deg": (math.degrees(self._tilt_after_touchdown_rad)
+                                                 if math.isfinite(td) else None),
+                "disarm_after_touchdown_s": since(self.t_disarmed_s, td)}
 
     def summary(self) -> dict:
         """Flight summary: result, phases, tracking metrics and link statistics."""

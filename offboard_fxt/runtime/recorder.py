@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from offboard_fxt.runtime.activity import hold_activity
 from offboard_fxt.runtime.flightlog import percentiles, takeoff_metrics, tracking_metrics
 
 
@@ -25,14 +26,18 @@ class FlightRecorder:
         self.compute_s: list[float] = []
         self.ages_s: list[float] = []
         self.sent_times_vehicle: list[float] = []
-        self.rows: dict[str, list] = {"t": [], "e": [], "phase": [], "hover": [], "seg": [], "z_err": []}
+        self.rows: dict[str, list] = {"t": [], "e": [], "phase": [], "hover": [], "seg": [], "z_err": [],
+                                      "label": [], "roll": [], "pitch": []}
         self.observer_bound_ticks = 0
         self.observer_z_clip_ticks = 0
 
     def step(self, t_s: float, err_m: float, phase: str, hover_thrust: float, segment: str,
-             z_err_m: float) -> None:
+             z_err_m: float, label: str | None = None, roll_cmd_rad: float = math.nan,
+             pitch_cmd_rad: float = math.nan) -> None:
         """Record one control step: vehicle time [s], position error norm [m], phase, the hover
-        thrust the observer implies (normalized), segment kind, vertical error [m]."""
+        thrust the observer implies (normalized), segment kind, vertical error [m]; the segment's
+        label (``"index:kind"``, so two holds in a row stay two; default the kind) and the
+        commanded roll and pitch [rad] (the hold activity)."""
         r = self.rows
         r["t"].append(t_s)
         r["e"].append(err_m)
@@ -40,6 +45,9 @@ class FlightRecorder:
         r["hover"].append(hover_thrust)
         r["seg"].append(segment)
         r["z_err"].append(z_err_m)
+        r["label"].append(segment if label is None else label)
+        r["roll"].append(roll_cmd_rad)
+        r["pitch"].append(pitch_cmd_rad)
 
     def observer(self, estimate_at_clip, gain_at_bound) -> None:
         """Count one control step's observer bounds (:meth:`ControlStep.observer_at_bound`)."""
@@ -58,10 +66,13 @@ class FlightRecorder:
         return self.rows["e"][-1] if self.rows["e"] else math.nan
 
     def measurements(self, hover_configured: float) -> dict:
-        """``tracking``, ``takeoff`` and ``hover_thrust`` sections of the summary.
+        """``tracking``, ``takeoff``, ``hover_thrust``, ``observer`` and ``activity`` sections of
+        the summary.
 
         Tracking metrics are taken after the take-off segment (:func:`tracking_metrics`); the take-off
-        has its own section, so no phase is left out.
+        has its own section, so no phase is left out. ``activity`` is the commanded roll and
+        pitch std in the mission's holds, each about its own mean
+        (:func:`~offboard_fxt.runtime.activity.hold_activity`; None without a hold).
         """
         rows = self.rows
         t = np.asarray(rows["t"], dtype=float)
@@ -82,7 +93,16 @@ class FlightRecorder:
             },
             "observer": {"ticks": int(t.size), "at_bound_ticks": self.observer_bound_ticks,
                          "z_estimate_at_clip_ticks": self.observer_z_clip_ticks},
+            "activity": self._activity(t),
         }
+
+    def _activity(self, t: np.ndarray) -> dict | None:
+        rows = self.rows
+        act = hold_activity(t, rows["label"], rows["roll"], rows["pitch"])
+        if act.n_holds == 0:
+            return None
+        return {"hold_roll_std_deg": act.roll_std_deg, "hold_pitch_std_deg": act.pitch_std_deg,
+                "holds": act.n_holds, "hold_s": act.duration_s}
 
     def link_section(self, tel, stats, elapsed_wall_s: float) -> dict:
         """The summary's ``link`` statistics (without the autopilot name and saturation count).

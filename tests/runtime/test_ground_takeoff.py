@@ -200,3 +200,47 @@ def test_the_error_logged_at_lift_off_is_against_the_reference_flown_over_mavlin
     assert takeoff.sum() > 30
     assert np.max(np.abs(np.diff(exy))) < 0.03, np.max(np.abs(np.diff(exy)))
     assert summary["takeoff"]["peak_m"] <= 0.10, summary["takeoff"]
+
+
+def test_the_summary_reports_the_hold_activity_and_the_touchdown_as_the_log_and_the_truth_show(tmp_path):
+    """GIVEN the demo's take-off, a 1 s hold and the landing over MAVLink as the sih_quadx
+    vehicle on sitl-plant's sih_quadx (calm air, its truth log on)
+    THEN summary.json's ``activity`` is the hold's roll / pitch command std as the flight log
+    gives it (one hold, the same function over the same ticks: equal to float rounding), and its
+    ``ground`` section has, after the touchdown decision, the vehicle's own largest tilt (the
+    reported attitude from the decision to the disarm, as the log's rows read it; within the
+    touchdown target of 3 deg: the loop levels at the decision) and the time to the disarm as
+    the autopilot's heartbeat shows it: not before the plant's truth log disarms and at most one
+    heartbeat (1 s) and one state sample (33 ms) after."""
+    from offboard_fxt.runtime.activity import hold_activity_from_log
+    from offboard_fxt.runtime.flightlog import read_log
+
+    plan = _takeoff_plan(tmp_path)
+    port, plant_port = free_port(), free_port()
+    logs = tmp_path / "plant"
+    args = ["--speed", "2", "--quiet", "--airframe", "sih_quadx", "--disturbance", "none",
+            "--log", str(logs), "--seed", "1"]
+    with PlantProcess(f"udp:{plant_port}:127.0.0.1:{port}", args, log_file=tmp_path / "plant.log"):
+        summary = Flight(PymavlinkLink(f"udpin://127.0.0.1:{port}"), plan, tmp_path / "log").run()
+    _, c = read_log(tmp_path / "log")
+    act = hold_activity_from_log(c)
+    a = summary["activity"]
+    assert a["holds"] == act.n_holds == 1
+    assert a["hold_roll_std_deg"] == pytest.approx(act.roll_std_deg, rel=1e-9)
+    assert a["hold_pitch_std_deg"] == pytest.approx(act.pitch_std_deg, rel=1e-9)
+    assert 0.9 <= a["hold_s"] <= 1.0
+    g = summary["ground"]
+    t_td = _armed_at(summary) + g["touchdown_after_arming_s"]
+    after = c["t_s"] >= t_td
+    assert after.any()
+    tilt_log = np.degrees(np.arccos(np.clip(np.cos(c["roll_rad"][after]) * np.cos(c["pitch_rad"][after]), -1, 1)))
+    assert g["max_tilt_after_touchdown_deg"] <= GROUND_TILT_MAX_DEG
+    assert g["max_tilt_after_touchdown_deg"] == pytest.approx(float(tilt_log.max()), abs=1e-6)
+    truth = list(csv.DictReader(open(logs / "truth.csv")))
+    t_disarm = next(float(r["t_s"]) for r in truth if float(r["t_s"]) > t_td and r["armed"] == "0")
+    assert t_disarm - t_td - 1e-6 <= g["disarm_after_touchdown_s"] <= t_disarm - t_td + 1.0 + 0.034
+
+
+def _armed_at(summary: dict) -> float:
+    """Vehicle time of arming (the take-off phase's start) from the summary's phases [s]."""
+    return next(p["t_vehicle_s"] for p in summary["phases"] if p["phase"] == "takeoff")

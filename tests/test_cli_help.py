@@ -78,19 +78,25 @@ def test_tcp_connection_refused_is_one_error_without_retry_chatter(monkeypatch, 
     assert out == "" and err == ""
 
 
+def _summary() -> dict:
+    """A flight summary with the sections the table reads (state ages 1.0 / 3.0 ms since
+    arrival, a 4 ms TIMESYNC round trip)."""
+    return {"ok": True, "error": None, "mission": "m", "final_phase": "done",
+            "tracking": {"rmse_m": 0.01, "peak_m": 0.02, "settle_s": 0.0, "settle_band_m": 0.1,
+                         "duration_s": 5.0},
+            "hover_thrust": {"configured": 0.6, "implied_by_observer": 0.59},
+            "link": {"state_age_ms": {"p50": 1.0, "p99": 3.0}, "compute_ms": {"p50": 0.5, "p99": 1.0},
+                     "setpoint_rate_hz_vehicle_time": 50.0, "rtt_ms_p50": 4.0, "speed_factor": 1.0,
+                     "saturated_ticks": 0}}
+
+
 def test_flight_table_shows_state_age_since_arrival_with_link_and_rtt(capsys):
     """GIVEN a summary with state ages 1.0 / 3.0 ms (since arrival) and a 4 ms TIMESYNC round trip
     THEN the table shows the age since arrival, the age including the link (+ RTT/2 = 3 / 5 ms)
     and the RTT (before: one "state age" row that left the link out)."""
     from offboard_fxt.runtime.cli import print_summary
 
-    summary = {"ok": True, "error": None, "mission": "m", "final_phase": "done",
-               "tracking": {"rmse_m": 0.01, "peak_m": 0.02, "settle_s": 0.0, "settle_band_m": 0.1,
-                            "duration_s": 5.0},
-               "hover_thrust": {"configured": 0.6, "implied_by_observer": 0.59},
-               "link": {"state_age_ms": {"p50": 1.0, "p99": 3.0}, "compute_ms": {"p50": 0.5, "p99": 1.0},
-                        "setpoint_rate_hz_vehicle_time": 50.0, "rtt_ms_p50": 4.0, "speed_factor": 1.0,
-                        "saturated_ticks": 0}}
+    summary = _summary()
     print_summary(summary)
     text = " ".join(capsys.readouterr().out.split())
     assert "state age at use, since arrival p50 / p99 │ 1 ms / 3 ms" in text
@@ -105,17 +111,10 @@ def test_flight_table_shows_the_hold_activity_and_the_touchdown(capsys, monkeypa
     from offboard_fxt.runtime.cli import print_summary
 
     monkeypatch.setenv("COLUMNS", "200")  # one line per row (a narrow terminal wraps the labels)
-
-    summary = {"ok": True, "error": None, "mission": "m", "final_phase": "done",
-               "tracking": {"rmse_m": 0.01, "peak_m": 0.02, "settle_s": 0.0, "settle_band_m": 0.1,
-                            "duration_s": 5.0},
-               "hover_thrust": {"configured": 0.6, "implied_by_observer": 0.59},
-               "link": {"state_age_ms": {"p50": 1.0, "p99": 3.0}, "compute_ms": {"p50": 0.5, "p99": 1.0},
-                        "setpoint_rate_hz_vehicle_time": 50.0, "rtt_ms_p50": 4.0, "speed_factor": 1.0,
-                        "saturated_ticks": 0},
-               "activity": {"hold_roll_std_deg": 2.1, "hold_pitch_std_deg": 1.95, "holds": 2, "hold_s": 6.0},
-               "ground": {"touchdown_after_arming_s": 47.8, "max_tilt_after_touchdown_deg": 1.2,
-                          "disarm_after_touchdown_s": 3.1}}
+    summary = dict(_summary(),
+                   activity={"hold_roll_std_deg": 2.1, "hold_pitch_std_deg": 1.95, "holds": 2, "hold_s": 6.0},
+                   ground={"touchdown_after_arming_s": 47.8, "max_tilt_after_touchdown_deg": 1.2,
+                           "disarm_after_touchdown_s": 3.1})
     print_summary(summary)
     text = " ".join(capsys.readouterr().out.split())
     assert "roll / pitch command std in holds │ 2.10 / 1.95 deg (2 holds, 6 s)" in text

@@ -804,7 +804,7 @@ class ControlStep:
         (the horizontal drift so far and the estimate's height against the held reference), so
         the error reported on the ground is not the estimator's wander while the vehicle stands
         (the ground phase is judged by its tilt and lift-off time). Zeros without a lift-off
-        gate or beyond ``drift_max_m``."""
+        gate; the horizontal part zero beyond ``drift_max_m``."""
         if self._anchor is not None:
             return self._anchor
         if not self._lifted and self._ground_offset is not None:
@@ -865,14 +865,15 @@ class ControlStep:
             return drift
         return None
 
-    def _ground_offset_now(self, state: VehicleState, ref: Reference) -> np.ndarray | None:
+    def _ground_offset_now(self, state: VehicleState, ref: Reference) -> np.ndarray:
         """Before lift-off, the reference the loop would engage on, as a shift of the held one
-        [m]: the horizontal drift (:meth:`_ground_drift`) and the estimate's height against the
-        held reference (at lift-off the mission clock starts where the take-off reaches that
-        height, ``Trajectory.time_at_rise``), each within ``drift_max_m``."""
+        [m]: the horizontal drift (:meth:`_ground_drift`; zero beyond ``drift_max_m``, a real
+        offset the start-up blend closes) and the estimate's height against the held reference
+        within ``drift_max_m`` (at lift-off the mission clock starts where the take-off reaches
+        that height, ``Trajectory.time_at_rise``, whatever the horizontal offset)."""
         drift = self._ground_drift(state, ref)
         if drift is None:
-            return None
+            drift = np.zeros(3)
         dz = float(state.pos_enu_m[2] - ref.pos_enu_m[2])
         cap = self.config.liftoff.drift_max_m
         drift[2] = min(cap, max(-cap, dz))

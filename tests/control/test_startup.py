@@ -317,3 +317,19 @@ def test_the_hold_activity_less_the_disturbances_lean_is_below_the_whole_on_a_no
     assert m["hold_roll_std_beyond_lean_deg"] < m["hold_roll_std_deg"]
     assert m["hold_pitch_std_beyond_lean_deg"] < 0.7 * m["hold_pitch_std_deg"]
     assert m["hold_pitch_std_beyond_lean_deg"] > 0.1
+
+
+def test_on_the_ground_the_estimates_rise_is_taken_out_of_the_error_whatever_the_horizontal_offset():
+    """GIVEN a reference held 1 m sideways (beyond the 0.3 m of ground drift: a real offset) and
+    an estimate that reads 0.13 m up while the vehicle stands (the plant's PX4 SIH-like estimate
+    on seed 4) THEN the reference the error is reported against carries that height (within the
+    0.3 m cap) and no horizontal shift, as it does for a reference straight above (before, the
+    offset start reported the estimate's rise as a 0.13 m take-off overshoot on the ground)."""
+    for x_ref, want_x in ((1.0, 0.0), (0.0, 0.02)):
+        step = _step()
+        ref0 = Reference(t_s=0.0, pos_enu_m=(x_ref, 0.0, 0.0))
+        step.reset(_state(0.0), ref0, lifted_off=False)
+        step.update(_state(0.02, x=0.02, z=0.13), ref0, lifted_off=False)
+        np.testing.assert_allclose(step.reference_offset_enu_m, [want_x, 0.0, 0.13], atol=1e-12)
+        step.update(_state(0.04, x=0.02, z=0.5), ref0, lifted_off=False)
+        assert step.reference_offset_enu_m[2] == pytest.approx(0.3)

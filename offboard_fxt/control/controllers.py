@@ -22,6 +22,7 @@ from offboard_fxt.control.functions import (
 )
 from offboard_fxt.control.observer import AdaptiveObserver
 from offboard_fxt.control.robust import (
+    LEAD_SMOOTH_FRACTION,
     AxisLag,
     DisturbanceLead,
     ThrustLag,
@@ -85,7 +86,11 @@ class SlidingModePositionController:
         if self.loop.feedforward_lead:
             horiz = self.loop.attitude_tau_s + self.loop.thrust_lag_s
             if horiz > 0.0:
-                self._lead = DisturbanceLead((horiz, horiz, self.loop.thrust_lag_s), horiz)
+                # the vertical axis moves the thrust, not the tilt: its estimate is not smoothed
+                # (smoothed, it cost vertical tracking and took no activity off)
+                smooth = LEAD_SMOOTH_FRACTION * horiz
+                self._lead = DisturbanceLead((horiz, horiz, self.loop.thrust_lag_s), horiz,
+                                             smooth_s=(smooth, smooth, 0.0))
         self._vfilt = VelocityFilter(self.loop.velocity, self.loop.velocity_cutoff_hz,
                                      self.loop.velocity_fuse_tau_s)
         self._sat_prev = False

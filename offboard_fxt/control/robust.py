@@ -324,6 +324,22 @@ class VelocityFilter:
         return 1.0 / (2.0 * math.pi * self.cutoff_hz) if self.mode == "filtered" else 0.0
 
 
+LEAD_SMOOTH_FRACTION = 0.25
+"""The estimate's own low-pass in the feed-forward lead, as a fraction of the lead's inner lag
+(:class:`DisturbanceLead` ``smooth_s = LEAD_SMOOTH_FRACTION * tau_f`` on the horizontal axes:
+0.045-0.064 s on the airframe family, a corner of 2.5-3.5 Hz, above the attitude loops'
+bandwidth). Measured in process on the family, the helix, seeds 1-4, against no smoothing:
+hold roll std on the SIH-like members 10-14 % lower (sih_quadx 2.11 -> 1.91 deg calm, 2.70 ->
+2.44 under case 1; lag80 1.81 -> 1.56 / 2.45 -> 2.14), RMSE after take-off within +0.2 mm
+(+0.7 % calm, +1.1 % lag80 under case 1) and 2-5 % lower on x500 and the ArduCopter-like quad
+under case 1, touchdown tilt in calm air at most 3.7 deg on sih_quadx (4.8) and 2.9 on lag80
+(4.1). Smoothing the vertical axis too took no activity off and cost vertical tracking; leaving
+the smoothing's delay unled (lead ``tau``) took 5 % more activity off for 6-20 % more RMSE
+under case 1. On sih_quadx_ekf2, whose noise sits at the loop's 1 Hz resonance, the activity
+rises 2 % and the RMSE 1.6-1.9 % (seeds 1-6): the longer derivative lead passes a little more
+of that band."""
+
+
 class DisturbanceLead:
     """The observer's estimate led over the inner loop's lag, for the law's feed-forward.
 
@@ -332,17 +348,22 @@ class DisturbanceLead:
     a disturbance that changes leaves ``tau |d'|`` uncancelled (case 1's ``0.5 sin t`` through
     SIH's 0.225 s: 0.11 m/s^2). The law is handed instead the lead
 
-        ``dhat_lead = dhat + tau LP2_tau_f(dhat')``  (Laplace: ``1 + tau s / (1 + tau_f s / 2)^2``),
+        ``dhat_lead = LP_ts(dhat) + (tau + ts) LP2_tau_f(dhat')``
+        (Laplace: ``1 / (1 + ts s) + (tau + ts) s / (1 + tau_f s / 2)^2``),
 
     which is ``dhat(t + tau)`` to first order below ``1 / tau_f``: the derivative is low-passed
     by two first-order stages of ``tau_f / 2`` each (the same delay ``tau_f`` at low frequency
     as one stage of ``tau_f``; ``tau_f`` is the horizontal inner lag on every axis). Its gain
-    peaks at ``1 + tau / tau_f`` near ``2 / tau_f`` and falls back towards the estimate itself
-    above (horizontally on PX4 SIH, at 30 Hz: 2.0 at 1.4 Hz, 1.6 at 4 Hz, 1.3 at 14 Hz), where
-    one stage holds it at ``1 + tau / tau_f`` up to the loop's rate: on the estimate's white
-    noise that cost 0.25-0.3 deg of the 2.2-2.4 deg hold roll activity of the SIH-like airframes
-    (in process, calm, seeds 1-2), at the same tracking. The observer itself and the state
-    prediction keep the unled estimate.
+    peaks at ``1 + tau / tau_f`` near ``2 / tau_f`` and falls back above (horizontally on PX4
+    SIH, at 30 Hz, without smoothing: 2.0 at 1.4 Hz, 1.6 at 4 Hz, 1.3 at 14 Hz), where one stage
+    holds it at ``1 + tau / tau_f`` up to the loop's rate: on the estimate's white noise that
+    cost 0.25-0.3 deg of the 2.2-2.4 deg hold roll activity of the SIH-like airframes (in
+    process, calm, seeds 1-2), at the same tracking. ``ts`` (``smooth_s``) low-passes the
+    estimate's own path, which without it reaches the command unfiltered up to the loop's rate:
+    the estimate carries the velocity's noise times the observer's injection gain (about 9 /s
+    on PX4 SIH's estimate), and above the attitude loop's bandwidth (about 1 Hz) that moves the
+    command, not the vehicle; the derivative path's lead grows by ``ts`` to make up the stage's
+    delay. The observer itself and the state prediction keep the unled estimate.
 
     Parameters
     ----------
@@ -350,23 +371,32 @@ class DisturbanceLead:
         Lead time per world axis (ENU) [s]; 0 disables that axis.
     filter_s : float
         Time constant of the derivative's low-pass [s] (> 0).
+    smooth_s : float or array of 3 floats
+        Time constant of the estimate's own low-pass per world axis (ENU) [s]; 0 (the default)
+        leaves that axis's estimate as it is.
     """
 
-    def __init__(self, tau_s, filter_s: float) -> None:
+    def __init__(self, tau_s, filter_s: float, smooth_s=0.0) -> None:
         tau = np.asarray(tau_s, dtype=float).reshape(3)
         if not np.all(np.isfinite(tau) & (tau >= 0.0)):
             raise ValueError(f"disturbance lead: tau_s must be >= 0, got {tau_s!r}")
         if not (math.isfinite(filter_s) and filter_s > 0.0):
             raise ValueError(f"disturbance lead: filter_s must be positive, got {filter_s!r}")
+        smooth = np.broadcast_to(np.asarray(smooth_s, dtype=float), (3,)).copy()
+        if not np.all(np.isfinite(smooth) & (smooth >= 0.0)):
+            raise ValueError(f"disturbance lead: smooth_s must be >= 0, got {smooth_s!r}")
         self.tau_s = tau
         self.filter_s = float(filter_s)
+        self.smooth_s = smooth
         # per-tick state as lists of 3 floats: three numbers do not pay numpy's per-call cost
         self._tau = tau.tolist()
+        self._ts = smooth.tolist()
         self.reset()
 
     def reset(self) -> None:
         """Forget the history (the next estimate is passed through unled)."""
         self._prev: list[float] | None = None
+        self._smooth: list[float] = [0.0, 0.0, 0.0]
         self._rate1 = [0.0, 0.0, 0.0]
         self._rate = [0.0, 0.0, 0.0]
         self._t = math.nan
@@ -382,6 +412,7 @@ class DisturbanceLead:
         dl = d.tolist()
         if self._prev is None:
             self._prev, self._t = dl, t_s
+            self._smooth = list(dl)
             return d
         dt = t_s - self._t
         if dt > 0.0:
@@ -390,10 +421,13 @@ class DisturbanceLead:
             self._rate1 = [r + k * ((di - pi) / dt - r)
                            for r, di, pi in zip(self._rate1, dl, self._prev, strict=True)]
             self._rate = [r + k * (r1 - r) for r, r1 in zip(self._rate, self._rate1, strict=True)]
+            self._smooth = [di if ts <= 0.0 else si - math.expm1(-dt / ts) * (di - si)
+                            for si, di, ts in zip(self._smooth, dl, self._ts, strict=True)]
             self._prev, self._t = dl, t_s
         x = max(0.0, extra_s)
-        return np.array([di + (ti + x) * r
-                         for di, ti, r in zip(dl, self._tau, self._rate, strict=True)])
+        return np.array([(si if ts > 0.0 else di) + (ti + ts + x) * r
+                         for si, di, ti, ts, r in zip(self._smooth, dl, self._tau, self._ts, self._rate,
+                                                      strict=True)])
 
 
 def _require_positive(criteria, what: str) -> None:

@@ -253,6 +253,54 @@ def test_feedforward_lead_amplifies_white_noise_less_than_a_single_filter_stage_
         DisturbanceLead((0.1, 0.1, 0.1), 0.0)
 
 
+def test_the_smoothed_lead_passes_less_white_noise_and_still_leads_a_slow_disturbance():
+    """GIVEN the same lead (0.225 s horizontally, 0.05 s vertically, tau_f 0.225 s) with the
+    estimate's own path low-passed over 0.056 s horizontally (the loop's 0.25 x tau_f) and not
+    vertically WHEN led
+    THEN on 0.05 m/s^2 of white noise at 30 Hz the horizontal output noise is at most 1.3 times
+    the input's (measured 1.16-1.21; unsmoothed 1.46-1.50 on the same samples, the estimate's
+    own path passing unfiltered), the vertical one equal to the unsmoothed lead's to the bit, the
+    mean unchanged; and case 1's 0.5 sin t is still led to d(t + 0.225 s) within 0.045 m/s^2
+    (measured 0.040; the smoothing's delay is made up by the derivative path's longer lead,
+    1 / (1 + ts s) + (tau + ts) s / (1 + tau_f s / 2)^2 against exp(tau s) at 1 rad/s:
+    0.5 |1.059 + 0.215j - (0.975 + 0.223j)| = 0.042), against 0.112 unled."""
+    ts = 0.25 * 0.225
+    rng = np.random.default_rng(5)
+    noise = 0.3 + rng.normal(0.0, 0.05, (3000, 3))
+    outs = []
+    for smooth in ((ts, ts, 0.0), 0.0):
+        lead = DisturbanceLead((0.225, 0.225, 0.05), 0.225, smooth_s=smooth)
+        outs.append(np.array([lead.update(k / 30.0, noise[k]) for k in range(3000)])[30:])
+    smoothed, plain = outs
+    assert np.all(smoothed.std(axis=0)[:2] <= 1.3 * 0.05)
+    assert np.all(plain.std(axis=0)[:2] >= 1.4 * 0.05)
+    np.testing.assert_array_equal(smoothed[:, 2], plain[:, 2])
+    assert np.allclose(smoothed.mean(axis=0), 0.3, atol=0.01)
+    lead = DisturbanceLead((0.225, 0.225, 0.05), 0.225, smooth_s=(ts, ts, 0.0))
+    worst = 0.0
+    for k in range(600):
+        t = k / 30.0
+        out = lead.update(t, np.array([0.5 * math.sin(t), 0.5 * math.cos(t), 0.0]))
+        if t > 3.0:
+            ahead = np.array([0.5 * math.sin(t + 0.225), 0.5 * math.cos(t + 0.225), 0.0])
+            worst = max(worst, float(np.max(np.abs(out - ahead))))
+    assert worst < 0.045
+    with pytest.raises(ValueError, match="smooth_s must be >= 0"):
+        DisturbanceLead((0.1, 0.1, 0.1), 0.1, smooth_s=(-0.01, 0.0, 0.0))
+
+
+def test_the_loops_lead_smooths_the_horizontal_estimate_over_a_quarter_of_the_inner_lag():
+    """GIVEN the feed-forward lead on, attitude_tau 0.175 s and thrust lag 0.05 s THEN the
+    controller's lead smooths the horizontal estimate over exactly 0.25 x 0.225 s and the
+    vertical one not at all (the vertical axis moves the thrust, not the tilt)."""
+    from offboard_fxt.control.robust import LEAD_SMOOTH_FRACTION
+
+    assert LEAD_SMOOTH_FRACTION == 0.25
+    loop = LoopOptions(thrust_lag_s=0.05, attitude_tau_s=0.175, feedforward_lead=True)
+    lead = FxtPositionController(mass_kg=1.0, g_m_s2=9.81, loop=loop)._lead
+    np.testing.assert_allclose(lead.smooth_s, [0.25 * 0.225, 0.25 * 0.225, 0.0], rtol=0, atol=1e-15)
+
+
 def test_the_feedforward_lead_leads_the_reference_acceleration_by_its_jerk():
     """GIVEN a vehicle exactly on a reference (no error, no observer) whose acceleration is
     (0.2, -0.1, 0) m/s^2 and jerk (0.5, 0.3, 0.2) m/s^3, and a loop with attitude_tau 0.175 s and

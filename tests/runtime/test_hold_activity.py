@@ -48,11 +48,11 @@ def test_a_3deg_activity_budget_holds_sih_quadx_ekf2_within_px4s_own_attitude_ac
     # WHEN flown in process THEN the roll and pitch commands vary by at most 3 deg in the holds
     # (PX4's own position controller on PX4 SIH: 3.1 deg). The rule predicts 2.8 deg for the
     # plant's noise (its vehicle file states EKF2's, 7 % above the plant's); 40 s of holds
-    # measured 2.72-2.83 deg over seeds 1-4, so the bound is the target itself, not widened
+    # measured 2.82-2.91 deg over seeds 1-4, so the bound is the target itself, not widened
     assert act.n_holds == 2 and act.duration_s > 38.0
     assert act.roll_std_deg <= 3.0 and act.pitch_std_deg <= 3.0, act
     # ... and the same flight without the budget (the lag-only pole, the default) is as busy as
-    # the real one: above 4.5 deg (measured 4.91-5.32 over seeds 1-4; PX4 SIH 5.0), so the test
+    # the real one: above 4.5 deg (measured 5.29-5.57 over seeds 1-4; PX4 SIH 5.0), so the test
     # fails on that loop
     assert lag.roll_std_deg > 4.5, lag
 
@@ -60,7 +60,7 @@ def test_a_3deg_activity_budget_holds_sih_quadx_ekf2_within_px4s_own_attitude_ac
 def test_the_gentler_holds_cost_a_bounded_part_of_the_tracking(flights):
     # GIVEN the same two flights WHEN the RMSE after take-off (against the estimate, landing
     # included) is compared THEN the budget's gentle pole tracks within 35 % of the lag-only
-    # one and within 6 cm: measured 45-48 mm against 35-37 mm over seeds 1-4 (ratio 1.27-1.32; the
+    # one and within 6 cm: measured 47-49 mm against 36-40 mm over seeds 1-4 (ratio 1.22-1.31; the
     # loop follows its estimate's wander less stiffly), the price of the activity target
     _, (_, rmse), (_, rmse_lag) = flights
     assert rmse <= 1.35 * rmse_lag, (rmse, rmse_lag)

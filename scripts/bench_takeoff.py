@@ -212,7 +212,7 @@ def disturbance_lean_rad(t_s, yaw_rad, disturbance: str, seed: int = 1, g_m_s2: 
     turns at 1 rad/s, so in a 3 s hold the lean alone varies by 0.5-1.3 deg (std) per axis,
     depending on the force's phase in the hold (in process the same on every seed, the plant
     starting at arming; over MAVLink the time the flight began). What stays beyond it on a
-    vehicle whose estimate is the truth (x500: 0.8 deg in process) is the loop's own answer to
+    vehicle whose estimate is the truth (x500: 0.9 deg in process) is the loop's own answer to
     the turning force and the hold's entry. A wind acts through drag, not as an acceleration:
     its lean is not counted here (zero)."""
     from offboard_fxt.frames import ned_to_enu

@@ -311,7 +311,7 @@ def test_the_take_off_bench_takes_the_lean_of_case_1_for_the_vehicle_that_cancel
 def test_the_hold_activity_less_the_disturbances_lean_is_below_the_whole_on_a_noise_free_vehicle():
     """x500 (its plant reports the truth) on the shipped helix under case 1: the holds' roll and
     pitch vary only with the lean that cancels the turning force and the loop's answer to it,
-    so taking the lean out leaves less on both axes (measured 1.00 / 1.71 -> 0.83 / 0.79 deg),
+    so taking the lean out leaves less on both axes (measured 1.07 / 1.75 -> 0.89 / 0.85 deg),
     and still more than nothing (the loop's answer)."""
     m = _flight("x500", 0.0)
     assert m["hold_roll_std_beyond_lean_deg"] < m["hold_roll_std_deg"]

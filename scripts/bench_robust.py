@@ -124,9 +124,14 @@ FAMILY = {
 OTHER_AIRFRAMES = {
     "sih_quadx_ekf2": Airframe("sih_quadx_ekf2", "sih_quadx_ekf2", "px4", 0.175,
                                "SIH quadx with EKF2's measured estimate error"),
+    "lag80_ekf2": Airframe("lag80_ekf2", "family:lag=0.08,est=ekf2", "px4", 0.184,
+                           "SIH quadx, 80 ms motors, EKF2's estimate error"),
+    "tw1.6_ekf2": Airframe("tw1.6_ekf2", "family:tw=1.6,est=ekf2", "px4", 0.175,
+                           "SIH quadx, thrust-to-weight 1.6, EKF2's estimate error"),
 }
 """Bundled airframes outside the family that the take-off and hold benches also fly by name
-(sih_quadx_ekf2 is sih_quadx with another reporting model: the same body, not another member)."""
+(sih_quadx_ekf2 is sih_quadx with another reporting model: the same body, not another member;
+lag80_ekf2 and tw1.6_ekf2 are those members with that reporting model)."""
 AIRFRAMES = {**FAMILY, **OTHER_AIRFRAMES}
 """Every airframe a bench can fly by name."""
 

@@ -20,7 +20,9 @@ Each member is PX4 SIH's quadx (``sih_quadx.yaml``) scaled:
   that the rate loop of every member has sih_quadx's closed-loop dynamics (torque authority per
   inertia differs with ``tw`` and ``mass``), then the angle P and rate P, I, D are multiplied by
   the factor;
-* ``est``: ``sih`` (default: sih_quadx's reporting model and IMU noise) or ``none`` (the truth).
+* ``est``: ``sih`` (default: sih_quadx's reporting model and IMU noise), ``ekf2``
+  (sih_quadx_ekf2's: EKF2's measured estimate error, with SIH's own ground contact) or ``none``
+  (the truth).
 
 Ranges accepted (a wider margin around the sweep's 10-100 ms, 1.5-4 and 0.5-5 kg): lag
 0.005-0.2 s, tw 1.2-6, mass 0.2-10 kg.
@@ -47,7 +49,7 @@ _RATE = {
 
 
 def family_airframe(lag_s: float = 0.05, thrust_to_weight: float | None = None, mass_kg: float = 1.0,
-                    att: float = 1.0, estimate: bool = True, name: str | None = None):
+                    att: float = 1.0, estimate: bool | str = True, name: str | None = None):
     """A member of the family (see the module docstring).
 
     Parameters
@@ -60,8 +62,9 @@ def family_airframe(lag_s: float = 0.05, thrust_to_weight: float | None = None, 
         Mass [kg].
     att : float
         Attitude loop bandwidth factor (1: PX4 defaults on sih_quadx).
-    estimate : bool
-        Keep sih_quadx's reporting model and IMU noise (False: report the truth).
+    estimate : bool or str
+        Keep sih_quadx's reporting model and IMU noise (False: report the truth; ``"ekf2"``:
+        sih_quadx_ekf2's, EKF2's measured estimate error, with SIH's own ground contact).
     name : str, optional
         Name of the airframe (default: the ``family:...`` text).
 
@@ -77,7 +80,8 @@ def family_airframe(lag_s: float = 0.05, thrust_to_weight: float | None = None, 
     from sitl_plant.airframe import TRUTH, Rotor, load_airframe
     from sitl_plant.params import PX4_DEFAULTS
 
-    base = load_airframe("sih_quadx")
+    # sih_quadx_ekf2 is sih_quadx with EKF2's estimate error and SIH's own ground contact
+    base = load_airframe("sih_quadx_ekf2" if estimate == "ekf2" else "sih_quadx")
     tw0 = 1.0 / base.hover_thrust
     tw = tw0 if thrust_to_weight is None else float(thrust_to_weight)
     where = name or family_text(lag_s, tw, mass_kg, att, estimate)
@@ -122,20 +126,23 @@ SWEEP_CORNERS = {"lag": (0.01, 0.1), "tw": (1.5, 4.0), "mass": (0.5, 5.0), "att"
 
 
 def sweep_texts(lag=SWEEP_CORNERS["lag"], tw=SWEEP_CORNERS["tw"], mass=SWEEP_CORNERS["mass"],
-                att=SWEEP_CORNERS["att"], estimate: bool = True) -> list[str]:
+                att=SWEEP_CORNERS["att"], estimate: bool | str = True) -> list[str]:
     """``family:`` texts of every combination of the given values (default: the 16 corners of
     the sweep), lag varying slowest; each loads with :func:`sitl_plant.airframe.load_airframe`."""
     return [family_text(a, b, c, d, estimate) for a in lag for b in tw for c in mass for d in att]
 
 
-def family_text(lag_s: float, tw: float, mass_kg: float, att: float, estimate: bool = True) -> str:
-    """The ``family:...`` text of a member."""
+def family_text(lag_s: float, tw: float, mass_kg: float, att: float, estimate: bool | str = True) -> str:
+    """The ``family:...`` text of a member (``estimate`` as :func:`family_airframe` takes it)."""
     text = f"{FAMILY_PREFIX}lag={lag_s:g},tw={tw:.4g},mass={mass_kg:g},att={att:g}"
+    if estimate == "ekf2":
+        return text + ",est=ekf2"
     return text if estimate else text + ",est=none"
 
 
 def parse_family(text: str):
-    """Build the member named by ``family:KEY=VALUE,...`` (keys lag, tw, mass, att, est).
+    """Build the member named by ``family:KEY=VALUE,...`` (keys lag, tw, mass, att, est: sih,
+    ekf2 or none).
 
     Raises
     ------
@@ -154,9 +161,9 @@ def parse_family(text: str):
         if keys[key] in kw:
             raise ConfigError(text, key, "given twice")
         if key == "est":
-            if value not in ("sih", "none"):
-                raise ConfigError(text, "est", f"expected sih or none, got {value!r}")
-            kw["estimate"] = value == "sih"
+            if value not in ("sih", "ekf2", "none"):
+                raise ConfigError(text, "est", f"expected sih, ekf2 or none, got {value!r}")
+            kw["estimate"] = "ekf2" if value == "ekf2" else value == "sih"
             continue
         if key == "att" and value in ATT_WORDS:
             kw["att"] = ATT_WORDS[value]

@@ -42,6 +42,20 @@ def test_family_default_member_is_sih_quadx():
     assert load_airframe("family:est=none").estimate.is_truth
 
 
+def test_family_ekf2_estimate_is_sih_quadx_ekf2s_reporting_and_ground_on_the_members_body():
+    # GIVEN est=ekf2 WHEN built THEN the reporting model, IMU noise and SIH's own ground contact
+    # are sih_quadx_ekf2's while lag and thrust-to-weight are the member's; its text round-trips
+    from sitl_plant.family import family_text
+
+    a, ekf2 = load_airframe("family:lag=0.08,est=ekf2"), load_airframe("sih_quadx_ekf2")
+    assert a.estimate == ekf2.estimate and a.imu_noise == ekf2.imu_noise
+    assert a.landing_gear.model == ekf2.landing_gear.model == "sih"
+    assert a.motor_tau_up_s == 0.08 and a.hover_thrust == pytest.approx(ekf2.hover_thrust)
+    assert load_airframe("family:lag=0.08").estimate != ekf2.estimate
+    text = family_text(0.08, 1.6, 1.0, 1.0, "ekf2")
+    assert text.endswith(",est=ekf2") and load_airframe(text).estimate == ekf2.estimate
+
+
 @pytest.mark.parametrize(
     ("text", "key"),
     [("family:lag=0.5", "lag"), ("family:tw=1.0", "tw"), ("family:mass=20", "mass"),

@@ -12,7 +12,7 @@ Every figure comes from the project's own commands, so anyone can regenerate it:
 * ``docs/figures/real-px4-sih-commands.png``, ``real-arducopter-tracking.png``: ``offboard-fxt
   plot`` of the two logs flown on real autopilot SITLs (``docs/real-sitl``).
 
-    python scripts/docs_figures.py                 # all (a 60 s flight, the comparison, the logs)
+    python scripts/docs_figures.py                 # all (a one-minute flight, the comparison, the logs)
     python scripts/docs_figures.py --reuse runs/docs-demo     # redraw from a demo already flown
 """
 

@@ -36,7 +36,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``sitl-plant`` argument parser."""
-    p = _Parser(prog="sitl-plant", description=__doc__.splitlines()[0])
+    p = _Parser(prog="sitl-plant", description=__doc__.splitlines()[0].replace("``", ""))
     p.add_argument("--mavlink", metavar="URL",
                    help="link: udpin:HOST:PORT, udpout:HOST:PORT, udp:LOCAL:RHOST:RPORT, "
                         "tcpin:HOST:PORT or /dev/ttyX:BAUD (default: PX4 style, bind --port, "
@@ -44,7 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=_port, default=None, help="local UDP port (default 14580)")
     p.add_argument("--remote-port", type=_port, default=None,
                    help="UDP port the plant sends to until a peer answers (default 14540)")
-    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
+    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
+                   help="the autopilot it answers as: modes, messages and offboard rules (default px4)")
     p.add_argument("--airframe", default="x500", metavar="NAME",
                    help="bundled airframe name (x500, sih_quadx, sih_quadx_ekf2, arducopter_quad, "
                         "family:...) or YAML file")

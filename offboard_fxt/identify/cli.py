@@ -181,22 +181,28 @@ def _fit_and_write(args, log: Path, err: Exception | None) -> int:
 
 def register(subparsers) -> None:
     """Add ``identify`` to the top-level parser."""
-    p = subparsers.add_parser("identify", help="identify a vehicle in a short flight (or from a log)")
+    p = subparsers.add_parser(
+        "identify", help="identify a vehicle in a short flight (or from a log)",
+        description="Fly short hover, thrust-step and tilt-step excitations on a vehicle (or "
+        "analyse an existing flight.csv with --log) and write the vehicle section a mission "
+        "needs: hover thrust, thrust limit and lag, attitude time constant, the estimate's "
+        "noise, with the flight gains and loop options derived from them.")
     p.add_argument("url", nargs="?", default=None, help="vehicle MAVLink URL (omit with --log)")
     p.add_argument("--log", default=None, help="analyse an existing flight.csv instead of flying")
     p.add_argument("--out", default=None, help="vehicle YAML to write (default <log dir>/vehicle.yaml)")
     p.add_argument("--dir", default=None, help="log directory of the flight (default runs/identify-<time>)")
     p.add_argument("--height", type=Number.of(HEIGHT), default=HEIGHT.default,
-                   help="hover height [m] (0.5-5, default 1.5)")
+                   help="hover height [m]")
     p.add_argument("--amplitude", type=Number(0, MAX_THRUST_AMPLITUDE, lo_open=True), default=0.08,
-                   help=f"thrust step size, normalized (<= {MAX_THRUST_AMPLITUDE:g}, default 0.08)")
+                   help="thrust step size, normalized")
     p.add_argument("--tilt-step-deg", type=Number(0, MAX_TILT_STEP_DEG, lo_open=True, unit="deg"),
-                   default=3.0, help=f"roll/pitch step [deg] (<= {MAX_TILT_STEP_DEG:g}, default 3)")
+                   default=3.0, help="roll/pitch step [deg]")
     p.add_argument("--airframe", default=None, help="airframe to start from (bundled name or YAML; default x500)")
     p.add_argument("--mass-kg", type=Number.of(field_of(VEHICLE, "mass_kg")), default=None,
                    help="vehicle mass [kg] (else the airframe's)")
     p.add_argument("--hover-thrust", type=Number.of(field_of(VEHICLE, "hover_thrust")), default=None,
                    help="starting guess of the hover thrust")
-    p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink")
+    p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink",
+                   help="MAVLink client library for the flight")
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.set_defaults(func=cmd_identify)

@@ -194,6 +194,16 @@ def _explain_at(err, path: Path, root: Any, locs: Locations):
                 f"unknown field{hint}; expected one of {', '.join(sorted(props))}")
     if kw == "required":
         name = next(n for n in err.validator_value if n not in err.instance)
+        props = list(err.schema.get("properties", {}))
+        if props:
+            # a misspelt required field is also an unknown one: name the misspelling, not the
+            # gap it leaves (the gap is reported at the mapping's first line, before it)
+            extras = [k for k in err.instance if isinstance(k, str) and k not in props]
+            near = difflib.get_close_matches(name, extras, n=1)
+            if near:
+                return (locs.at(path + (near[0],), key=True),
+                        f"unknown field (did you mean {name}?); expected one of "
+                        f"{', '.join(sorted(props))}")
         specs = _specs_of(path, root) or ()
         spec = next((s for s in specs if s.name == name), None)
         return (locs.at(path + (name,)),

@@ -11,6 +11,7 @@ else (a mission, an empty or binary file) is an error naming the file and what i
 
 from __future__ import annotations
 
+import difflib
 import importlib.util
 import math
 import os
@@ -267,5 +268,7 @@ def named_vehicle(value: str, base_dir: str = ".", flag: str = "--airframe") -> 
         return "airframe", value
     path = os.path.normpath(os.path.join(base_dir, value))
     if not os.path.isfile(path):
-        raise ConfigError(flag, "", f"{VEHICLE_CHOICES}, found {value!r}")
+        near = difflib.get_close_matches(value, bundled_names(), n=1)
+        hint = f" (no file {path}; did you mean {near[0]}?)" if near else ""
+        raise ConfigError(flag, "", f"{VEHICLE_CHOICES}, found {value!r}{hint}")
     return vehicle_kind(path)[0], os.path.abspath(path)

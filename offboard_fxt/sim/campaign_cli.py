@@ -38,21 +38,20 @@ def register(subparsers) -> None:
                         "also fxt-singular, smc-tanh, ft-tanh, geometric-obs)")
     p.add_argument("--case", default="2", choices=["none", "1", "2"], help="disturbance case (default 2)")
     p.add_argument("--runs", type=Number(1, RUNS_MAX, integer=True), default=20,
-                   help=f"runs per controller, 1..{RUNS_MAX} (default 20)")
+                   help="runs per controller (default 20)")
     p.add_argument("--ic-spread", type=_opt("ic_spread", integer=True), default=0, metavar="M",
-                   help="M (0-100) initial-error magnitudes log-spaced over 0.01..100 m (random "
+                   help="M initial-error magnitudes log-spaced over 0.01..100 m (random "
                         "directions); reports settling time against initial error")
     p.add_argument("--ic-error", type=_opt("ic_error_m"), default=0.5, metavar="M",
-                   help="half-width of the uniform random initial error per axis [m] (0-100, "
-                        "default 0.5)")
+                   help="half-width of the uniform random initial error per axis [m] (default 0.5)")
     p.add_argument("--latency-ms", type=_opt("latency_ms"), default=0.0, metavar="L",
-                   help="age of the state the controller sees [ms] (0-1000, default 0)")
+                   help="age of the state the controller sees [ms] (default 0)")
     p.add_argument("--duration", type=_opt("duration_s"), default=20.0, metavar="S",
-                   help="seconds per run (0.01-300, default 20)")
+                   help="seconds per run (default 20)")
     p.add_argument("--seed", type=seed, default=1,
-                   help="seed of run 0; run i uses seed+i (0..2**32-1, default 1)")
+                   help="seed of run 0; run i uses seed+i (default 1)")
     p.add_argument("--control-rate", type=_opt("control_rate_hz"), default=250.0, metavar="HZ",
-                   help="position-loop rate [Hz] (1-1000, default 250)")
+                   help="position-loop rate [Hz] (default 250)")
     p.add_argument("--thrust-max", type=_opt("thrust_max_n"), default=None, metavar="N",
                    help="thrust ceiling of the shared guards [N] (default: unlimited, as the paper)")
     p.add_argument("--workers", type=Number(1, WORKERS_MAX, integer=True), default=None,

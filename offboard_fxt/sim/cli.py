@@ -188,7 +188,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=seed, default=1,
                    help="seed of the case-2 random part, 0..2**32-1 (default 1)")
     p.add_argument("--duration", type=Number.of(SIM_DURATION), default=SIM_DURATION.default,
-                   help="simulated time [s] (0.01-300, default 20)")
+                   help="simulated time [s] (default 20)")
     p.add_argument("--control-rate", type=Number.of(SIM_CONTROL_RATE), default=None, metavar="HZ",
                    help="run the position loop at HZ (1-1000) with zero-order hold (default: "
                         "continuous, controllers evaluated inside the integrator)")

@@ -165,6 +165,13 @@ BAD_CASES = [
         ["line 11: segments[0].height_m", "missing required field", "found nothing"],
     ),
     (
+        # the misspelling is named where it stands, not the gap it leaves at the segment's line
+        "misspelt required field",
+        "{type: takeoff, height_m: 1.0}",
+        "{type: takeoff, hieght_m: 1.0}",
+        ["line 11: segments[0].hieght_m", "unknown field (did you mean height_m?)"],
+    ),
+    (
         "negative duration",
         "{type: land}",
         "{type: hold, duration_s: -2}",

@@ -131,6 +131,7 @@ def test_missions_a_new_user_imports_and_checks(clone, tmp_path):
     (["demo", "--loss", "1.5"], 2, "probability"),
     (["mission", "convert", "missions/survey_box.plan", "-o", "x.yaml", "--airframe", "nope"], 2,
      "expected a bundled vehicle name (x500, sih_quadx, sih_quadx_ekf2, arducopter_quad)"),
+    (["demo", "--airframe", "x5000"], 2, "found 'x5000' (no file x5000; did you mean x500?)"),
 ])
 def test_bad_inputs_are_one_line_at_once(clone, argv, rc, says):
     """GIVEN a bad input a new user may type THEN one clear line, the exit code, no traceback,

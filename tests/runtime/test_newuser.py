@@ -156,11 +156,19 @@ def test_a_path_into_the_ground_is_refused(clone, tmp_path):
 
 def test_help_pages_read_cleanly(clone):
     """GIVEN the --help pages a new user opens THEN no documentation markup, descriptions for
-    fly and demo, and sim accepts the campaign's geometric-obs."""
-    for argv in ([], ["fly"], ["demo"], ["mission", "check"]):
+    fly, demo, identify and sitl-plant, every option of identify and sitl-plant explained, and
+    sim accepts the campaign's geometric-obs."""
+    for argv in ([], ["fly"], ["demo"], ["mission", "check"], ["identify"]):
         r = run(clone, *argv, "--help")
         assert r.returncode == 0 and "``" not in r.stdout, argv
     assert "Fly a mission on a PX4 or ArduPilot vehicle" in " ".join(run(clone, "fly", "--help").stdout.split())
+    ident = " ".join(run(clone, "identify", "--help").stdout.split())
+    assert "write the vehicle section a mission needs" in ident
+    assert "--backend {pymavlink,mavsdk} MAVLink client library" in ident
+    plant = subprocess.run([sys.executable, "-m", "sitl_plant.cli", "--help"], cwd=clone,
+                           capture_output=True, text=True, timeout=60, env=_env())
+    assert plant.returncode == 0 and "``" not in plant.stdout
+    assert "--autopilot {px4,ardupilot} the autopilot it answers as" in " ".join(plant.stdout.split())
     assert "geometric-obs" in run(clone, "sim", "--help").stdout
 
 

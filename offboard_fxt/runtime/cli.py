@@ -309,9 +309,16 @@ def _written(out: Path, figures: list) -> str:
     return "  ".join(parts)
 
 
+def _answered(summary: dict) -> bool:
+    """True when the vehicle answered (the flight left CONNECTING): else the metrics table
+    would only repeat the error line in a column of dashes."""
+    return any(p.get("phase") not in ("connecting", "failed") for p in summary.get("phases", []))
+
+
 def _report(summary: dict | None, title: str, out: Path, figures: list, note: str | None) -> None:
-    """The metrics table, what was written, and where a summary went that could not go to ``out``."""
-    if summary:
+    """The metrics table (once the vehicle answered), what was written, and where a summary
+    went that could not go to ``out``."""
+    if summary and _answered(summary):
         print_summary(summary, title)
     written = _written(out, figures)
     if written:

@@ -129,7 +129,8 @@ def test_fly_to_a_silent_port_says_what_it_waits_for_and_prints_only_what_exists
     """GIVEN ``fly`` to a UDP port where nothing answers
     THEN it says at once what it is waiting for (and for how long), fails after the 15 s connect
     timeout with one line and exit code 3, and prints no path of a log that was never written
-    (before: silence for 15 s, then ``log: .../flight.csv  summary: .../summary.json``)."""
+    (before: silence for 15 s, then ``log: .../flight.csv  summary: .../summary.json``) and no
+    metrics table (before: twenty rows of dashes under the error it repeats)."""
     from offboard_fxt.runtime.plant_process import free_port
 
     port = free_port()
@@ -141,4 +142,5 @@ def test_fly_to_a_silent_port_says_what_it_waits_for_and_prints_only_what_exists
     assert first == f"waiting for an autopilot heartbeat on udpin://127.0.0.1:{port} (up to 15 s)", r.stderr
     assert "no autopilot heartbeat" in r.stderr.splitlines()[-1]
     assert "log:" not in r.stdout and "summary:" not in r.stdout
+    assert r.stdout.strip() == "", r.stdout
     assert not log.exists()

@@ -121,6 +121,17 @@ def _activity_text(a: dict | None) -> str:
             f"({a['holds']} hold{'s' if a['holds'] != 1 else ''}, {a['hold_s']:.0f} s)")
 
 
+def _final_phase_text(summary: dict) -> str:
+    """The final phase, and for a flight that ended failed the phase it failed from (an
+    interrupted or faulted flight ends ``failed`` also when it landed: ``failed (from autoland)``
+    says it got that far)."""
+    final = summary["final_phase"]
+    phases = [p.get("phase") for p in summary.get("phases", [])]
+    if final == "failed" and len(phases) >= 2 and phases[-1] == "failed":
+        return f"failed (from {phases[-2]})"
+    return final
+
+
 def print_summary(summary: dict, title: str = "flight") -> None:
     """Metrics table of a flight summary (rich)."""
     from rich.console import Console
@@ -134,7 +145,7 @@ def print_summary(summary: dict, title: str = "flight") -> None:
     tab.add_column("value", justify="right")
     rows = [
         ("result", _result_text(summary)),
-        ("final phase", summary["final_phase"]),
+        ("final phase", _final_phase_text(summary)),
         ("take-off overshoot / RMSE / peak",
          " / ".join(_fmt(summary.get("takeoff", {}).get(k, math.nan), " m")
                     for k in ("overshoot_m", "rmse_m", "peak_m"))),

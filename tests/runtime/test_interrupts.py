@@ -153,6 +153,8 @@ def test_ctrl_c_in_a_terminal_during_demo_lands_on_the_live_plant_and_exits_130(
     assert took_s < 30, f"{took_s:.1f} s from ^C to exit"
     assert "INTERRUPTED (SIGINT): landed and disarmed" in " ".join(text.split()), text[-3000:]
     assert "offboard-fxt: error: interrupted by SIGINT: landed and disarmed" in text
+    # the table's final phase says how far it got (the autopilot's landing), not a bare "failed"
+    assert "failed (from autoland)" in text, text[-3000:]
     assert "Traceback" not in text
     summary = json.loads((out / "summary.json").read_text())
     assert summary["result"] == "interrupted" and summary["interrupted_by"] == "SIGINT"
@@ -282,3 +284,5 @@ def test_sigterm_mid_mission_reports_interrupted_and_exits_143(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["result"] == "interrupted" and summary["interrupted_by"] == "SIGTERM"
     assert summary["final_phase"] != "done"
+    # the table says how far the interrupted flight got: it landed in the autopilot's landing
+    assert "failed (from autoland)" in text, text[-3000:]

@@ -4,7 +4,7 @@ sliding-mode position loop for quadrotors, flown offboard over MAVLink.
 Embedding: :class:`ControlStep` is the one per-tick step every runtime uses; build one from the
 vehicle's data with :meth:`ControlStep.for_vehicle` (or exactly what ``fly`` flies with
 :meth:`ControlStep.from_vehicle`) and call :meth:`ControlStep.update` from your own loop (see the
-README section "Embedding"; :mod:`offboard_fxt.integrations.rotorpy` for rotorpy).
+documentation page "Embedding" (docs/embedding.md); :mod:`offboard_fxt.integrations.rotorpy` for rotorpy).
 """
 
 from __future__ import annotations

@@ -99,7 +99,7 @@ class FieldSpec:
         return text + (f" [{self.unit}]" if self.unit else "")
 
     def range_text(self) -> str:
-        """The admissible range of a number as ``0 < value < 1 [-]``."""
+        """The admissible range of a number as ``0 < value <= 10 [m]`` (no brackets without a unit)."""
         lo = hi = ""
         if self.minimum is not None:
             lo = f"{self.minimum:g} <= "
@@ -109,7 +109,11 @@ class FieldSpec:
             hi = f" <= {self.maximum:g}"
         elif self.exclusive_maximum is not None:
             hi = f" < {self.exclusive_maximum:g}"
-        return f"{lo}value{hi} [{self.unit}]"
+        return f"{lo}value{hi}{self._unit_text()}"
+
+    def _unit_text(self) -> str:
+        """`` [unit]``, or nothing for a field without a unit."""
+        return f" [{self.unit}]" if self.unit else ""
 
     # ------------------------------------------------------------------ checks
 
@@ -145,10 +149,10 @@ class FieldSpec:
                 return None
             raise ValueError(f"{name}: a number is required, got None")
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ValueError(f"{name}: expected a number [{self.unit}], got {value!r}")
+            raise ValueError(f"{name}: expected a number{self._unit_text()}, got {value!r}")
         v = float(value)
         if not math.isfinite(v):
-            raise ValueError(f"{name}: expected a finite number [{self.unit}], got {value!r}")
+            raise ValueError(f"{name}: expected a finite number{self._unit_text()}, got {value!r}")
         if not self.in_range(v):
             raise ValueError(f"{name}: {value!r} is out of range, expected {self.range_text()}")
         return v

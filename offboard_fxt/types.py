@@ -73,7 +73,8 @@ class Reference:
     Attributes
     ----------
     t_s : float
-        Time of the sample [s].
+        Time of the sample [s]: a label for logs and plots; the controllers track the reference
+        they are handed as it is (sample it at the time the command acts) and do not read it.
     pos_enu_m, vel_enu_m_s, acc_enu_m_s2 : ndarray (3,)
         Desired position [m], velocity [m/s] and acceleration [m/s^2].
     yaw_rad : float

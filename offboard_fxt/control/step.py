@@ -170,7 +170,9 @@ class LiftOffGate:
 
 @dataclass(frozen=True)
 class StepConfig:
-    """Options of :class:`ControlStep`; the defaults are today's behaviour (all stages off).
+    """Options of :class:`ControlStep`; the defaults are the paper's loop (all stages off;
+    ``ControlStep.for_vehicle`` with ``loop="auto"`` turns on the lift-off gate and the start-up
+    blend of the vehicle files' loop).
 
     Thrust lag, prediction and rate limits are the controller's
     (:class:`~offboard_fxt.control.config.LoopOptions`, ``for_vehicle(loop=...)``).
@@ -312,6 +314,13 @@ def tilt_of(q_wxyz) -> float:
 
 
 _NAN3 = np.full(3, math.nan)
+
+Q_NORM_TOL = 1e-3
+"""Largest deviation of a state's attitude quaternion from unit length [-] the step accepts (the
+tolerance ArduPilot applies to the quaternions it is sent): an autopilot's or a simulator's
+quaternion is unit to float precision, and a scaled one would tilt every thrust direction the
+observer and the prediction compute (1.1 x a unit quaternion: 45 mm of steady error against a
+2 m/s^2 force)."""
 _NAN3.setflags(write=False)
 _ZERO3 = np.zeros(3)
 _ZERO3.setflags(write=False)
@@ -388,7 +397,7 @@ class ControlStep:
 
     Examples
     --------
-    See the README section "Embedding" and :meth:`for_vehicle`.
+    See the documentation page "Embedding" (docs/embedding.md) and :meth:`for_vehicle`.
     """
 
     def __init__(self, controller: PositionController, thrust: ThrustMap | None = None,
@@ -404,6 +413,7 @@ class ControlStep:
         if warm_up:
             _warm_up(controller)
         self._started = False
+        self._t_last = -math.inf
         self._t0 = math.nan
         self._lifted = True
         self._t_lift = math.nan
@@ -495,7 +505,8 @@ class ControlStep:
             as given, except that a zero ``attitude_tau_s`` used by the prediction or the lead is
             the vehicle's. Controller loop options for ``pid`` or ``geometric`` are an error.
         config : StepConfig, optional
-            Optional stages (default: the loop's lift-off gate and transport delay).
+            Optional stages (default: the loop's lift-off gate, start-up blend and transport
+            delay).
 
         Returns
         -------
@@ -641,6 +652,7 @@ class ControlStep:
         self.controller.reset(state, ref)
         self._started = True
         self._t0 = state.t_s
+        self._t_last = state.t_s
         gate = self.config.liftoff
         self._lifted = True if gate is None else bool(lifted_off)
         self._t_lift = state.t_s if self._lifted else math.nan
@@ -688,18 +700,36 @@ class ControlStep:
             Reference at the time the setpoint will act.
         delay_s : float
             State age plus setpoint transport delay [s] (used only by a controller that
-            predicts over it).
+            predicts over it; a value that is not a finite positive number means no
+            prediction on this tick).
         lifted_off : bool
             The vehicle is off the ground (used only with a :class:`LiftOffGate`; latched).
 
         Returns
         -------
         StepOutput
-            ``valid`` False means: do not send (the last valid setpoint stays in force).
+            ``valid`` False means: do not send (the last valid setpoint stays in force): a state
+            or reference that is not finite, or a state quaternion off unit length by more than
+            :data:`Q_NORM_TOL`, changes nothing in the step and gives an invalid output.
+
+        Raises
+        ------
+        ValueError
+            The state's time is before the last state's: the controller integrates over the
+            state's time and cannot go back (call :meth:`reset` when the clock restarts).
         """
         cfg = self.config
+        qw, qx, qy, qz = state.q_wxyz.tolist()
+        if not abs(math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz) - 1.0) <= Q_NORM_TOL:
+            return self._invalid_output(state)  # NaN fails the test too
+        if self._started and state.t_s < self._t_last:
+            raise ValueError(f"ControlStep.update: the state's time {state.t_s:.6g} s is before the "
+                             f"last state's {self._t_last:.6g} s; time must not go back (call reset() "
+                             "when the clock restarts)")
         if not self._started:
             self.reset(state, ref, lifted_off=lifted_off)
+        if math.isfinite(state.t_s):
+            self._t_last = state.t_s
         if cfg.liftoff is not None and not self._lifted and lifted_off:
             self._lifted = True
             self._t_lift = state.t_s
@@ -778,6 +808,19 @@ class ControlStep:
             guard_saturated=bool(cmd.saturated), thrust_clamped=clamped, rate_limited=rate_limited,
             lifted_off=self._lifted, diagnostics=diag, observer_at_bound=at_bound,
         )
+
+    def _invalid_output(self, state: VehicleState) -> StepOutput:
+        """The output for a state the step refuses (nothing in the step moves)."""
+        hover_n = self.controller.mass_kg * self.controller.g_m_s2
+        t = state.t_s if math.isfinite(state.t_s) else 0.0
+        cmd = AttitudeThrustCommand(t_s=t, q_wxyz=np.array([1.0, 0.0, 0.0, 0.0]), thrust_n=hover_n,
+                                    valid=False)
+        diag = StepDiagnostics(_NAN3, _NAN3, _NAN3, _NAN3, _NAN3, _NAN3, 0.0)
+        return StepOutput(
+            t_s=t, q_wxyz=cmd.q_wxyz, body_rate_flu_rad_s=_ZERO3, thrust_n=hover_n, thrust_norm=None,
+            thrust_cmd_n=hover_n, command=cmd, valid=False, saturated=False, guard_saturated=False,
+            thrust_clamped=False, rate_limited=False, lifted_off=self._lifted, diagnostics=diag,
+            observer_at_bound=False)
 
     def observer_at_bound(self) -> tuple[np.ndarray, np.ndarray]:
         """Where the observer sits at its bounds after the last update.

@@ -204,12 +204,22 @@ class FxtController:
         kw.setdefault("delay_s", t_step / 2)
         self.delay_s = float(kw["delay_s"])
         self.step = ControlStep.for_vehicle(controller, **kw)
+        # for the control dict's cmd_motor_speeds (rotorpy's Environment plots it); a vehicle
+        # without the rotor constants gets NaN there
+        try:
+            self._rotor_gain = float(params["k_eta"]) * int(params.get("num_rotors", 4))
+        except (KeyError, TypeError, ValueError):
+            self._rotor_gain = math.nan
         self.reference = reference
         self.last = None
         self.cost_s: list[float] = []
 
     def update(self, t: float, state: Mapping, flat_output: Mapping) -> dict:
-        """The command for rotorpy's ``state`` at ``t`` [s] (the keys ``cmd_ctatt`` reads)."""
+        """The command for rotorpy's ``state`` at ``t`` [s]: ``cmd_thrust`` [N] and ``cmd_q``
+        (``[x, y, z, w]``), the keys ``cmd_ctatt`` reads, with ``cmd_w`` and ``cmd_moment``
+        zero and ``cmd_motor_speeds`` [rad/s] the equal rotor speeds that give ``cmd_thrust``
+        (``sqrt(T / (num_rotors k_eta))``; not read by ``cmd_ctatt``, there for rotorpy's
+        ``Environment``, whose plots need it)."""
         q = state["q"]
         st = VehicleState(t, state["x"], state["v"], (q[3], q[0], q[1], q[2]), state["w"])
         ahead = self.delay_s if self.step.predicts else 0.0
@@ -226,8 +236,10 @@ class FxtController:
         if self.last is None:
             raise RuntimeError(f"the control step gave no valid command at t = {t:.3f} s")
         w, x, y, z = self.last.q_wxyz
-        return {"cmd_thrust": float(self.last.thrust_n), "cmd_q": np.array([x, y, z, w]),
-                "cmd_w": np.zeros(3), "cmd_moment": np.zeros(3)}
+        thrust = float(self.last.thrust_n)
+        speed = math.sqrt(max(thrust, 0.0) / self._rotor_gain) if self._rotor_gain > 0.0 else math.nan
+        return {"cmd_thrust": thrust, "cmd_q": np.array([x, y, z, w]), "cmd_w": np.zeros(3),
+                "cmd_moment": np.zeros(3), "cmd_motor_speeds": np.full(4, speed)}
 
 
 def se3_controller(params: Mapping):

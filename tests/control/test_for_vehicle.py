@@ -110,6 +110,17 @@ def test_bad_fields_are_one_clear_error_naming_the_field(kwargs, field):
     assert "\n" not in str(exc.value)
 
 
+def test_a_unitless_field_out_of_range_says_its_range_without_an_empty_unit():
+    """hover_thrust has no unit: its message ends at the range (before: ``... < 1 []``); a field
+    with one names it."""
+    data = dict(SIH, hover_thrust=1.2)
+    with pytest.raises(ValueError) as exc:
+        ControlStep.for_vehicle("fxt", **data)
+    assert str(exc.value) == "hover_thrust: 1.2 is out of range, expected 0 < value < 1"
+    with pytest.raises(ValueError, match=r"mass_kg: -1\.0 is out of range, expected .* \[kg\]$"):
+        ControlStep.for_vehicle("fxt", **dict(SIH, mass_kg=-1.0))
+
+
 @pytest.mark.parametrize(("controller", "kwargs", "field"), [
     ("pid", dict(loop={"predict": True}), "loop"),
     ("pid", dict(loop="auto"), "loop"),

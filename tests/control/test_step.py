@@ -16,6 +16,7 @@ from offboard_fxt.control.factory import make_observer
 from offboard_fxt.control.functions import thrust_map
 from offboard_fxt.control.robust import ThrustLag
 from offboard_fxt.control.step import (
+    Q_NORM_TOL,
     ControlStep,
     LiftOffGate,
     StepConfig,
@@ -303,3 +304,57 @@ def test_eq3_tilt_is_the_thrust_tilt_and_is_limited_to_exactly_the_limit(ux, uy,
     else:
         assert sat and tilt == pytest.approx(TILT, abs=1e-9)
     assert u1 * math.cos(tilt) == pytest.approx(MASS * (max(uz, -0.8 * G) + G), rel=1e-9)
+
+
+def _hover_run(bad_tick=None, bad_q=None, skip=None):
+    """Ten steps of the robust loop at 50 Hz beside a 0.3 m offset; at ``bad_tick`` the state's
+    quaternion is ``bad_q``; tick ``skip`` is not handed over at all. Returns the outputs by tick
+    (None for the skipped one)."""
+    step = ControlStep.from_vehicle("x500")
+    ref = Reference(0.0, (0.3, 0.0, 1.0))
+    outs = []
+    for k in range(10):
+        q = bad_q if k == bad_tick else (1.0, 0.0, 0.0, 0.0)
+        outs.append(None if k == skip else step.update(_state(0.02 * k, q=q), ref))
+    return outs
+
+
+@pytest.mark.parametrize("bad_q", [(1.1, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0), (math.nan, 0.0, 0.0, 0.0)],
+                         ids=["scaled", "zero", "nan"])
+def test_a_state_quaternion_off_unit_length_is_refused_and_moves_nothing(bad_q):
+    """GIVEN the robust loop hovering beside its reference WHEN one state carries a quaternion off
+    unit length (scaled 1.1: read as is it tilted every thrust direction the observer computes;
+    zero: read as level) THEN that tick is invalid (do not send) and every later output is the one
+    of a run where that state never came (bit for bit: the step did not move)."""
+    clean = _hover_run(skip=4)
+    hit = _hover_run(bad_tick=4, bad_q=bad_q)
+    assert all(o.valid for o in clean if o is not None)
+    assert not hit[4].valid and all(o.valid for k, o in enumerate(hit) if k != 4)
+    for a, b in zip(clean[5:], hit[5:], strict=True):
+        assert a.thrust_n == b.thrust_n and np.array_equal(a.q_wxyz, b.q_wxyz)
+
+
+def test_the_quaternion_tolerance_is_exactly_1e_3_of_unit_length():
+    """The limit is configuration: 1e-3 (ArduPilot's for the quaternions it is sent); a state
+    0.9 of it off unit length is flown, 1.1 of it is refused."""
+    assert Q_NORM_TOL == 1e-3
+    for scale, ok in ((1 + 0.9e-3, True), (1 - 0.9e-3, True), (1 + 1.1e-3, False), (1 - 1.1e-3, False)):
+        step = ControlStep.from_vehicle("x500")
+        out = step.update(_state(0.0, q=(scale, 0.0, 0.0, 0.0)), Reference(0.0, (0.0, 0.0, 1.0)))
+        assert out.valid is ok, scale
+
+
+def test_a_state_time_going_back_is_an_error_naming_reset_and_a_repeated_time_is_flown():
+    """GIVEN a step that flew states up to t = 0.1 s WHEN it is handed t = 0.05 s THEN a ValueError
+    says time must not go back and to call reset() (before: the fused velocity held its last
+    output until the clock passed 0.1 s again, the observer integrated nothing, every output
+    valid: 0.5 s back cost 0.33 m); the same time twice is flown; after reset() the old time is."""
+    step = ControlStep.from_vehicle("x500")
+    ref = Reference(0.0, (0.0, 0.0, 1.0))
+    for k in range(6):
+        step.update(_state(0.02 * k), ref)
+    assert step.update(_state(0.1), ref).valid
+    with pytest.raises(ValueError, match=r"before the last state's 0\.1 s.*call reset\(\)"):
+        step.update(_state(0.05), ref)
+    step.reset(_state(0.05), ref)
+    assert step.update(_state(0.07), ref).valid

@@ -109,3 +109,25 @@ def test_fxt_controller_is_a_rotorpy_controller_in_rotorpys_own_simulate():
     e = np.linalg.norm(state["x"] - flat["x"], axis=1)[t >= 4.0]
     assert out[8].name == "TIMEOUT"
     assert math.sqrt(np.mean(e**2)) <= 2e-3
+
+
+@needs_rotorpy
+def test_fxt_controller_flies_in_rotorpys_environment_runner_with_the_hover_motor_speeds():
+    """rotorpy's Environment.run (its usual runner, which plots every control key, even with
+    plot=False) with the controller: it runs (before: KeyError 'cmd_motor_speeds'), holds the
+    hover within 2 mm after 3 s, and reports the equal rotor speeds of its thrust, at hover the
+    vehicle's own hover speed sqrt(m g / (4 k_eta)) within 0.1 %."""
+    from rotorpy.environments import Environment
+    from rotorpy.trajectories.hover_traj import HoverTraj
+    from rotorpy.vehicles.multirotor import Multirotor
+
+    p = R.vehicle_params("x500")
+    goal = np.array([0.3, 0.0, 1.0])
+    s0 = R.hover_state(p, goal, np.zeros(3), 0.0)
+    env = Environment(vehicle=Multirotor(p, s0, control_abstraction="cmd_ctatt"),
+                      controller=R.FxtController(p, t_step=0.01), trajectory=HoverTraj(x0=goal),
+                      sim_rate=100)
+    res = env.run(t_final=3.0, plot=False, animate_bool=False, verbose=False)
+    assert np.max(np.abs(res["state"]["x"][-1] - goal)) <= 2e-3
+    hover = math.sqrt(p["mass"] * 9.81 / (p["num_rotors"] * p["k_eta"]))
+    assert res["control"]["cmd_motor_speeds"][-1] == pytest.approx(np.full(4, hover), rel=1e-3)

@@ -314,6 +314,9 @@ def tilt_of(q_wxyz) -> float:
 
 
 _NAN3 = np.full(3, math.nan)
+_NAN3.setflags(write=False)
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
 
 Q_NORM_TOL = 1e-3
 """Largest deviation of a state's attitude quaternion from unit length [-] the step accepts (the
@@ -321,9 +324,7 @@ tolerance ArduPilot applies to the quaternions it is sent): an autopilot's or a 
 quaternion is unit to float precision, and a scaled one would tilt every thrust direction the
 observer and the prediction compute (1.1 x a unit quaternion: 45 mm of steady error against a
 2 m/s^2 force)."""
-_NAN3.setflags(write=False)
-_ZERO3 = np.zeros(3)
-_ZERO3.setflags(write=False)
+
 _WARMED: set[type] = set()
 _BOUND_TOL = 1e-3
 """How close to its bound an observer quantity counts as at it (relative): the clip holds the

@@ -48,6 +48,16 @@ def metrics_table(rows: dict, title: str):
     return table
 
 
+def _short_run_note(duration_s: float) -> str | None:
+    """Why RMSE, peak and chattering are blank in a run too short to have them."""
+    from offboard_fxt.sim.metrics import AFTER_TRANSIENT_S
+
+    if duration_s > AFTER_TRANSIENT_S:
+        return None
+    return (f"RMSE_pos, peak_pos, RMSE_att and C count t >= {AFTER_TRANSIENT_S:g} s only "
+            f"(control-law.md section 14): blank in a {duration_s:g} s run")
+
+
 def _runner(progress, label: str):
     task = progress.add_task(label, total=1.0)
 
@@ -78,10 +88,25 @@ def _json_dump(obj, path: Path) -> None:
     path.write_text(json.dumps(obj, indent=2, allow_nan=False) + "\n")
 
 
-def _out_dir(path: str) -> Path:
+def _out_dir(path: str, own: tuple[str, ...]) -> Path:
+    """The ``--out`` folder, cleared of an earlier sim / compare run's outputs (``own``, the
+    figures and a ``discrete`` folder of figures): a run with fewer outputs (``--no-figures``,
+    no ablations) must not leave the earlier run's beside its own. A folder holding anything
+    else is refused, not overwritten."""
     from offboard_fxt.outputs import output_dir
 
-    return output_dir(path)
+    out = output_dir(path)
+    foreign = sorted(p.name for p in out.iterdir()
+                     if not (p.name in own or (p.is_file() and p.suffix == ".png")
+                             or (p.name == "discrete" and p.is_dir())))
+    if foreign:
+        raise UserError(f"--out {path}: holds files of another kind of run ({', '.join(foreign[:3])}"
+                        f"{', ...' if len(foreign) > 3 else ''}): give an empty folder or one an earlier "
+                        "sim or compare wrote")
+    for p in list(out.iterdir()) + (list((out / "discrete").iterdir()) if (out / "discrete").is_dir() else []):
+        if p.is_file() and (p.name in own or p.suffix == ".png"):
+            p.unlink()
+    return out
 
 
 def cmd_sim(args) -> int:
@@ -94,7 +119,7 @@ def cmd_sim(args) -> int:
     if args.control_rate is None and args.controller not in SLIDING_MODE_NAMES:
         raise UserError(f"--controller {args.controller}: needs --control-rate HZ (the "
                         "continuous mode exists for the sliding-mode laws only)")
-    out = _out_dir(args.out)
+    out = _out_dir(args.out, ("log.csv", "metrics.json", "run.json"))
     console = Console(stderr=True)
     mode = "continuous" if args.control_rate is None else f"discrete {args.control_rate:g} Hz"
     with _make_progress(console) as prog:
@@ -118,6 +143,9 @@ def cmd_sim(args) -> int:
     if not args.no_figures:
         run_figures(res, out)
     _table_console().print(metrics_table({args.controller: m}, f"case {args.case}, {mode}"))
+    note = _short_run_note(args.duration)
+    if note:
+        console.print(note)
     console.print(f"wrote {escape(str(out))}/log.csv, metrics.json, run.json"
                   + ("" if args.no_figures else " and figures"))
     return 0
@@ -130,10 +158,13 @@ def cmd_compare(args) -> int:
     from offboard_fxt.sim.figures import compare_figures
     from offboard_fxt.sim.paper import ABLATIONS, PAPER_CONTROLLERS, run_paper
 
+    if args.timing == "continuous" and args.control_rate is not None:
+        raise UserError(f"--control-rate {args.control_rate:g}: not used with --timing continuous "
+                        "(give --timing discrete or both, or leave the rate out)")
     timing = args.timing or ("discrete" if args.control_rate is not None else "continuous")
     rate = args.control_rate if args.control_rate is not None else 250.0
     names = list(PAPER_CONTROLLERS) + (list(ABLATIONS) if args.ablations else [])
-    out = _out_dir(args.out)
+    out = _out_dir(args.out, ("metrics.json", "metrics_discrete.json", "run.json"))
     console = Console(stderr=True)
     modes = {"continuous": [None], "discrete": [rate], "both": [None, rate]}[timing]
     all_results: dict = {}
@@ -180,6 +211,9 @@ def cmd_compare(args) -> int:
                 "controllers": names,
                 "configuration": {n: all_results[(modes[0], n)].meta["configuration"]
                                   for n in names}}, out / "run.json")
+    note = _short_run_note(args.duration)
+    if note:
+        console.print(note)
     console.print(f"wrote {escape(str(out))}/metrics.json" + ("" if args.no_figures else " and figures"))
     return 0
 

@@ -116,6 +116,14 @@ def compute_metrics(result, *, tp_s: float | None = None, fixed_time_bound_s: fl
         chatter = tv = float("nan")
     obs = t >= tp
     dtil = result.d[obs] - result.dhat[obs]
+    # only the channels an observer estimates: a controller without a position (or attitude)
+    # observer has no estimate there, and the disturbance itself is no observer error
+    cfg = result.meta.get("configuration") or {}
+    observed = [True] * dtil.shape[1]
+    if isinstance(cfg, dict) and dtil.shape[1] == 6:
+        observed = [cfg.get("observer") is not None] * 3 + [cfg.get("attitude_observer") is not None] * 3
+    dtil_all = dtil
+    dtil = dtil[:, [k for k, o in enumerate(observed) if o]]
     ts_axes = [settling_time(t, ep[:, i], pos_band_m) for i in range(3)]
     out: dict[str, Any] = {
         "settle_time_pos_s": settling_time(t, ep, pos_band_m),
@@ -133,10 +141,12 @@ def compute_metrics(result, *, tp_s: float | None = None, fixed_time_bound_s: fl
         "fixed_time_bound_s": (fixed_time_bound_s if fixed_time_bound_s is not None
                                else result.meta.get("fixed_time_bound_s")),
         "ts_pos_axes_s": ts_axes,
-        "observer_max_err_per_channel": (np.max(np.abs(dtil), axis=0).tolist()
-                                         if dtil.size else None),
-        "observer_rms_err_per_channel": (np.sqrt(np.mean(dtil**2, axis=0)).tolist()
-                                         if dtil.size else None),
+        "observer_max_err_per_channel": ([float(v) if o else None for v, o in
+                                          zip(np.max(np.abs(dtil_all), axis=0), observed, strict=True)]
+                                         if dtil_all.size else None),
+        "observer_rms_err_per_channel": ([float(v) if o else None for v, o in
+                                          zip(np.sqrt(np.mean(dtil_all**2, axis=0)), observed, strict=True)]
+                                         if dtil_all.size else None),
         "energy_thrust": float(np.sum(result.thrust**2) * dt),
         "max_tilt_cmd_deg": float(np.degrees(np.max(np.abs(result.att_cmd)))),
         "min_thrust_n": float(np.min(result.thrust)),

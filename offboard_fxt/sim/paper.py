@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 from offboard_fxt.control.bounds import theorem6_bound
 from offboard_fxt.control.config import (
+    CONTROLLERS,
     SLIDING_MODE_NAMES,
     CommandFilterParams,
     make_gains,
@@ -110,7 +111,9 @@ def run_configuration(name: str, gains=None, observer=None) -> dict:
         "position_gains": dataclasses.asdict(make_gains(name, gains)),
         "attitude_law": att,
         "attitude_gains": dataclasses.asdict(make_gains(att, None, loop="attitude")),
-        "observer": dataclasses.asdict(make_observer_params(observer)),
+        # a controller without a position observer (pid) has none to record
+        "observer": (dataclasses.asdict(make_observer_params(observer))
+                     if CONTROLLERS[name].uses_observer else None),
         "attitude_observer": dataclasses.asdict(make_observer_params(None)),
         "limits": dataclasses.asdict(make_limits(None)),
         "command_filter": dataclasses.asdict(CommandFilterParams()),

@@ -35,8 +35,9 @@ def test_sim_writes_the_log_metrics_and_figures(tmp_path):
               "attitude_tracking.png", "velocity_tracking.png", "virtual_controls.png",
               "torques.png", "trajectory_3d.png"):
         assert (out / f).stat().st_size > 10_000
-    # The metrics table is printed on stdout.
+    # The metrics table is printed on stdout; the 2 s run says why its late metrics are blank
     assert "RMSE_pos" in r.stdout and "fxt" in r.stdout
+    assert "count t >= 5 s only" in " ".join(r.stderr.split()) and m["rmse_pos_m"] is None
 
 
 def test_compare_writes_one_metrics_object_keyed_by_controller_and_the_figures(tmp_path):
@@ -65,6 +66,9 @@ def test_compare_writes_one_metrics_object_keyed_by_controller_and_the_figures(t
         (("sim", "--seed", "-1"), "expected an integer 0 <= value <= 4294967295"),
         (("compare", "--seed", "-1"), "expected an integer 0 <= value <= 4294967295"),
         (("compare", "--duration", "0.001"), "expected a number 0.01 <= value <= 300 [s]"),
+        # a rate the chosen timing would not use is refused (before: ignored, continuous flown)
+        (("compare", "--timing", "continuous", "--control-rate", "100"),
+         "--control-rate 100: not used with --timing continuous"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path, capsys):
@@ -93,3 +97,23 @@ def test_bench_script_prints_one_json_line_with_the_four_fields():
     rec = json.loads(lines[0])
     assert set(rec) == {"scenario", "sim_s", "wall_s", "realtime_factor"}
     assert rec["sim_s"] == 0.5 and rec["wall_s"] > 0
+
+
+def test_a_rerun_into_the_same_folder_leaves_no_figure_of_the_earlier_run_and_other_runs_are_refused(tmp_path):
+    """GIVEN a folder an earlier sim wrote (log, metrics, figures) WHEN sim runs there again with
+    --no-figures THEN none of the earlier figures is left beside the new metrics (before: the
+    old PNGs stayed, showing another run); a folder holding another kind of run (a campaign's
+    runs.csv) is refused in one line and left as it was."""
+    out = tmp_path / "run"
+    assert _cli("sim", "--duration", "1", "--out", str(out)).returncode == 0
+    assert list(out.glob("*.png"))
+    r = _cli("sim", "--duration", "1", "--case", "1", "--no-figures", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["log.csv", "metrics.json", "run.json"]
+    assert json.loads((out / "metrics.json").read_text())["case"] == "1"
+    other = tmp_path / "campaign"
+    other.mkdir()
+    (other / "runs.csv").write_text("x\n")
+    r = _cli("compare", "--case", "1", "--out", str(other))
+    assert r.returncode == 2 and "holds files of another kind of run (runs.csv)" in r.stderr
+    assert [p.name for p in other.iterdir()] == ["runs.csv"]

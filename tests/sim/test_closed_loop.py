@@ -150,3 +150,18 @@ def test_a_plain_function_reference_is_recorded_like_the_vectorised_spiral():
     # THEN both record the same reference, errors and states
     np.testing.assert_allclose(res_fn.ref_pos, res_vec.ref_pos, atol=1e-12)
     np.testing.assert_allclose(res_fn.data, res_vec.data, atol=1e-12)
+
+
+def test_a_controller_without_a_position_observer_reports_no_observer_error_there():
+    """GIVEN pid (no position observer; its attitude loop keeps the simulation's FxT observer) on
+    case 1 WHEN its metrics are computed THEN the position channels have no observer error (None:
+    before, the disturbance itself, 0.5 m/s^2, was reported as the observer's error) and the
+    aggregate is the attitude observer's, the same as FxT's attitude channels; the run's
+    configuration records no position observer."""
+    pid = run_paper("pid", "1", duration_s=6.0, control_rate_hz=250)
+    fxt = run_paper("fxt", "1", duration_s=6.0)
+    mp, mf = pid.metrics(), fxt.metrics()
+    assert pid.meta["configuration"]["observer"] is None
+    assert mp["observer_max_err_per_channel"][:3] == [None, None, None]
+    assert mp["observer_max_err_after_tp"] == pytest.approx(max(mf["observer_max_err_per_channel"][3:]), rel=1e-6)
+    assert mp["observer_max_err_after_tp"] < 0.01

@@ -156,6 +156,25 @@ def test_restart_with_other_settings_is_refused(tmp_path):
         run_campaign(["pid"], 1, CampaignSpec(case="none", duration_s=2.0), tmp_path, workers=1)
 
 
+def test_a_folder_holding_another_kind_of_run_is_refused_and_left_as_it_was(tmp_path):
+    """GIVEN a folder a compare wrote (its metrics, no campaign.json) or one whose campaign.json
+    is another command's (a study's) WHEN a campaign is pointed at it THEN it is refused naming
+    what is there (before: the campaign wrote into the compare folder; the study's settings
+    read as a campaign's with every field None) and nothing is written."""
+    other = tmp_path / "compare"
+    other.mkdir()
+    (other / "metrics.json").write_text("{}")
+    with pytest.raises(UserError, match=r"holds files that are not a campaign's \(metrics\.json\)"):
+        run_campaign(["pid"], 1, SHORT, other, workers=1, figures=False)
+    assert [p.name for p in other.iterdir()] == ["metrics.json"]
+    study = tmp_path / "study"
+    study.mkdir()
+    (study / "campaign.json").write_text(json.dumps({"preset": "tiny", "planes": [1]}))
+    with pytest.raises(UserError, match=r"holds another kind of run \(its campaign\.json has other fields\)"):
+        run_campaign(["pid"], 1, SHORT, study, workers=1, figures=False)
+    assert [p.name for p in study.iterdir()] == ["campaign.json"]
+
+
 def test_unknown_controller_is_a_user_error(tmp_path):
     with pytest.raises(UserError, match="unknown controller 'lqr'"):
         run_campaign(["fxt", "lqr"], 1, SHORT, tmp_path)

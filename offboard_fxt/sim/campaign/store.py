@@ -74,6 +74,10 @@ class RunStore:
                 theirs = json.loads(f.read_text())
             except json.JSONDecodeError:
                 raise UserError(f"{f}: not a campaign settings file (invalid JSON)") from None
+            if not isinstance(theirs, dict) or any(k not in theirs for k in mine):
+                # another command's settings (a study's in a campaign folder, or the reverse)
+                raise UserError(f"{self.root} holds another kind of run (its {f.name} has other "
+                                "fields); use another --out")
             diff = [k for k in mine if theirs.get(k) != mine[k]]
             if diff:
                 what = ", ".join(f"{k}={theirs.get(k)!r} (now {mine[k]!r})" for k in diff)
@@ -82,5 +86,11 @@ class RunStore:
                     "use another --out or the same settings"
                 )
         else:
+            other = sorted(p.name for p in self.root.iterdir())
+            if other:
+                # written first, so a folder with files and without it holds some other output
+                raise UserError(f"{self.root} holds files that are not a campaign's "
+                                f"({', '.join(other[:3])}{', ...' if len(other) > 3 else ''}); "
+                                "use another --out")
             f.write_text(json.dumps(mine, indent=2, sort_keys=True))
 

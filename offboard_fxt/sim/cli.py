@@ -89,23 +89,28 @@ def _json_dump(obj, path: Path) -> None:
 
 
 def _out_dir(path: str, own: tuple[str, ...]) -> Path:
-    """The ``--out`` folder, cleared of an earlier sim / compare run's outputs (``own``, the
-    figures and a ``discrete`` folder of figures): a run with fewer outputs (``--no-figures``,
-    no ablations) must not leave the earlier run's beside its own. A folder holding anything
-    else is refused, not overwritten."""
+    """The ``--out`` folder, cleared of an earlier sim / compare run's outputs (``own``, the two
+    commands' figures and a ``discrete`` folder of them): a run with fewer outputs
+    (``--no-figures``) must not leave the earlier run's beside its own. A folder holding
+    anything else (another kind of run, a picture of one's own) is refused, not touched."""
     from offboard_fxt.outputs import output_dir
+    from offboard_fxt.sim.figures import COMPARE_FIGURES, RUN_FIGURES
 
+    mine = set(own) | set(RUN_FIGURES) | set(COMPARE_FIGURES)
     out = output_dir(path)
-    foreign = sorted(p.name for p in out.iterdir()
-                     if not (p.name in own or (p.is_file() and p.suffix == ".png")
-                             or (p.name == "discrete" and p.is_dir())))
-    if foreign:
-        raise UserError(f"--out {path}: holds files of another kind of run ({', '.join(foreign[:3])}"
+    sub = out / "discrete"
+    entries = list(out.iterdir()) + (list(sub.iterdir()) if sub.is_dir() else [])
+    foreign = sorted(str(p.relative_to(out)) for p in entries
+                     if not ((p.is_file() and p.name in mine) or p == sub))
+    if foreign or (sub.exists() and not sub.is_dir()):
+        raise UserError(f"--out {path}: holds files of another kind of run ({', '.join(foreign[:3]) or 'discrete'}"
                         f"{', ...' if len(foreign) > 3 else ''}): give an empty folder or one an earlier "
                         "sim or compare wrote")
-    for p in list(out.iterdir()) + (list((out / "discrete").iterdir()) if (out / "discrete").is_dir() else []):
-        if p.is_file() and (p.name in own or p.suffix == ".png"):
+    for p in entries:
+        if p.is_file():
             p.unlink()
+    if sub.is_dir():
+        sub.rmdir()  # emptied above; a discrete run writes it again
     return out
 
 

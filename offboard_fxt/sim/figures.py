@@ -45,6 +45,16 @@ def _three(title: str, ylabels, t, series, refs=None, ref_label="reference", est
     return fig
 
 
+RUN_FIGURES = ("observer_position.png", "observer_attitude.png", "position_tracking.png",
+               "attitude_tracking.png", "velocity_tracking.png", "virtual_controls.png",
+               "torques.png", "trajectory_3d.png")
+"""The files :func:`run_figures` writes (``sim``)."""
+
+COMPARE_FIGURES = tuple(f"error_{a}.png" for a in AXES_POS) + tuple(
+    f"torque_u{j + 2}.png" for j in range(3)) + ("trajectory_3d.png", "observer_error.png")
+"""The files :func:`compare_figures` writes (``compare``)."""
+
+
 def run_figures(result, out_dir, label: str = "") -> list[Path]:
     """Figures of one run (observer, tracking, velocity, virtual controls, torques, 3-D path).
 

@@ -51,6 +51,10 @@ def test_compare_writes_one_metrics_object_keyed_by_controller_and_the_figures(t
     for f in ("error_x.png", "error_y.png", "error_z.png", "torque_u2.png", "torque_u3.png",
               "torque_u4.png"):
         assert (out / f).stat().st_size > 10_000
+    from offboard_fxt.sim.figures import COMPARE_FIGURES
+
+    # the names a rerun clears are exactly the ones compare writes
+    assert sorted(p.name for p in out.glob("*.png")) == sorted(COMPARE_FIGURES)
     run = json.loads((out / "run.json").read_text())
     assert run["timing"] == "discrete" and run["control_rate_hz"] == 250.0
 
@@ -104,9 +108,11 @@ def test_a_rerun_into_the_same_folder_leaves_no_figure_of_the_earlier_run_and_ot
     --no-figures THEN none of the earlier figures is left beside the new metrics (before: the
     old PNGs stayed, showing another run); a folder holding another kind of run (a campaign's
     runs.csv) is refused in one line and left as it was."""
+    from offboard_fxt.sim.figures import RUN_FIGURES
+
     out = tmp_path / "run"
     assert _cli("sim", "--duration", "1", "--out", str(out)).returncode == 0
-    assert list(out.glob("*.png"))
+    assert sorted(p.name for p in out.glob("*.png")) == sorted(RUN_FIGURES)
     r = _cli("sim", "--duration", "1", "--case", "1", "--no-figures", "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in out.iterdir()) == ["log.csv", "metrics.json", "run.json"]
@@ -117,3 +123,9 @@ def test_a_rerun_into_the_same_folder_leaves_no_figure_of_the_earlier_run_and_ot
     r = _cli("compare", "--case", "1", "--out", str(other))
     assert r.returncode == 2 and "holds files of another kind of run (runs.csv)" in r.stderr
     assert [p.name for p in other.iterdir()] == ["runs.csv"]
+    # a picture that is not one of the commands' own is not deleted: the folder is refused
+    pics = tmp_path / "pictures"
+    pics.mkdir()
+    (pics / "mine.png").write_bytes(b"png")
+    r = _cli("sim", "--duration", "1", "--out", str(pics))
+    assert r.returncode == 2 and "(mine.png)" in r.stderr and (pics / "mine.png").read_bytes() == b"png"

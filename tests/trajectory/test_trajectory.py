@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from offboard_fxt.frames import wrap_pi
@@ -317,6 +317,7 @@ def test_default_waypoint_deviation_bound_is_half_a_metre():
 @settings(max_examples=12, deadline=None)
 @given(pts=st.lists(st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(1, 8)), min_size=2, max_size=5),
        bound=st.sampled_from([0.2, 0.5, 1.0]))
+@example(pts=[(0.0, 0.0, 2.0), (0.0, 0.0, 2.0)], bound=0.2)  # every point at the start
 def test_any_smooth_waypoint_path_keeps_its_bound(pts, bound):
     """Property: for any waypoints (2-5 points within 15 m, 1-8 m up), the smooth path stays
     within its bound of the polyline (sampled at 10 ms, finer than the 24 checks per knot interval
@@ -327,7 +328,23 @@ def test_any_smooth_waypoint_path_keeps_its_bound(pts, bound):
     s = tr.sample_many(ts)
     on = np.array([tr.segment_at(t)[1] == "waypoints" for t in ts])
     poly = np.array([(0.0, 0.0, 2.0), *pts])
+    if not on.any():
+        # every waypoint where the vehicle already is: the segment has nothing to fly
+        from offboard_fxt.trajectory.trajectory import MIN_MOVE_M
+
+        assert np.all(np.linalg.norm(np.diff(poly, axis=0), axis=1) < MIN_MOVE_M), pts
+        return
     assert distance_to_polyline(s["pos"][on], poly).max() <= bound * 1.02
+
+
+def test_waypoints_all_at_the_start_fly_nothing_and_the_path_goes_on():
+    """GIVEN waypoints that all repeat the take-off's end point (the case a property search
+    found) WHEN built THEN the waypoint segment is empty (nothing to fly) and the mission is the
+    take-off alone, its end held."""
+    tr = build_trajectory([Takeoff(height_m=2.0), Waypoints(points_enu_m=((0.0, 0.0, 2.0), (0.0, 0.0, 2.0)))])
+    only = build_trajectory([Takeoff(height_m=2.0)])
+    assert tr.duration_s == only.duration_s
+    assert np.allclose(tr.sample(tr.duration_s).pos_enu_m, (0.0, 0.0, 2.0))
 
 
 def test_land_descends_at_its_speed_through_the_landing_height_and_stops_a_search_below_it():

@@ -100,10 +100,11 @@ def _out_dir(path: str, own: tuple[str, ...]) -> Path:
     out = output_dir(path)
     sub = out / "discrete"
     entries = list(out.iterdir()) + (list(sub.iterdir()) if sub.is_dir() else [])
+    # a file named discrete, or a folder inside discrete, is foreign like anything unnamed
     foreign = sorted(str(p.relative_to(out)) for p in entries
-                     if not ((p.is_file() and p.name in mine) or p == sub))
-    if foreign or (sub.exists() and not sub.is_dir()):
-        raise UserError(f"--out {path}: holds files of another kind of run ({', '.join(foreign[:3]) or 'discrete'}"
+                     if not ((p.is_file() and p.name in mine) or (p == sub and p.is_dir())))
+    if foreign:
+        raise UserError(f"--out {path}: holds files of another kind of run ({', '.join(foreign[:3])}"
                         f"{', ...' if len(foreign) > 3 else ''}): give an empty folder or one an earlier "
                         "sim or compare wrote")
     for p in entries:

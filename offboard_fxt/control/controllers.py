@@ -18,7 +18,8 @@ from offboard_fxt.control.config import FtGains, FxtGains, Limits, LoopOptions, 
 from offboard_fxt.control.functions import (
     KIND_BY_NAME,
     gains_array,
-    position_law,
+    position_law_hv,
+    scale_slopes,
 )
 from offboard_fxt.control.observer import AdaptiveObserver
 from offboard_fxt.control.robust import (
@@ -74,6 +75,8 @@ class SlidingModePositionController:
         self.limits = limits if limits is not None else Limits()
         self._kind = KIND_BY_NAME[self.name]
         self._g = gains_array(self._kind, self.gains)
+        self._g_h = self._g  # the horizontal channels' (set_horizontal_slope_scale)
+        self._h_scale = 1.0
         self._lim = self.limits.as_array()
         self.loop = loop if loop is not None else LoopOptions()
         self._ideal = self.loop.ideal
@@ -123,6 +126,28 @@ class SlidingModePositionController:
         self._zc_prev = self._zb_prev
         if self.observer is not None:
             self.observer.reset(state.vel_enu_m_s)
+
+    @property
+    def horizontal_slope_scale(self) -> float:
+        """Scale of the horizontal channels' local slopes (1: the gains as given)."""
+        return self._h_scale
+
+    def set_horizontal_slope_scale(self, frac: float) -> None:
+        """Fly the horizontal channels (ENU x, y) with the law's local slopes scaled by
+        ``frac`` (:func:`~offboard_fxt.control.functions.scale_slopes`: their double pole at
+        ``frac`` times the gains'); the vertical channel keeps the gains. Used by the start-up
+        (:class:`~offboard_fxt.trajectory.blend.StartupBlend`), which ramps it back to 1.
+
+        Parameters
+        ----------
+        frac : float
+            Scale, in (0, 1].
+        """
+        if not (0.0 < frac <= 1.0):
+            raise ValueError(f"horizontal slope scale must be in (0, 1], got {frac!r}")
+        if frac != self._h_scale:
+            self._h_scale = float(frac)
+            self._g_h = scale_slopes(self._kind, self._g, self._h_scale)
 
     @property
     def diagnostics(self) -> Diagnostics:
@@ -190,8 +215,8 @@ class SlidingModePositionController:
         """
         u = np.empty(3)
         s = np.empty(3)
-        thrust, phi_d, theta_d, sat = position_law(
-            self._kind, self._g, self._lim, self.mass_kg, self.g_m_s2, e, de,
+        thrust, phi_d, theta_d, sat = position_law_hv(
+            self._kind, self._g_h, self._g, self._lim, self.mass_kg, self.g_m_s2, e, de,
             ref.acc_enu_m_s2 if acc_ff is None else acc_ff, ref.yaw_rad,
             np.ascontiguousarray(dhat, dtype=float), u, s
         )

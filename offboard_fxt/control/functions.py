@@ -555,9 +555,75 @@ def position_law(kind, g, lim, m, grav, e, de, acc_ref, yaw_d, dhat, u_out, s_ou
         Thrust [N], desired roll and pitch [rad].
     saturated : bool
     """
-    for i in range(3):
-        u_out[i], s_out[i] = channel_law(kind, g, e[i], de[i], acc_ref[i], dhat[i])
+    return position_law_hv(kind, g, g, lim, m, grav, e, de, acc_ref, yaw_d, dhat, u_out, s_out)
+
+
+@njit(cache=True)
+def position_law_hv(kind, g_h, g_v, lim, m, grav, e, de, acc_ref, yaw_d, dhat, u_out, s_out):
+    """:func:`position_law` with one gain vector for the horizontal axes (ENU x and y) and
+    another for the vertical one.
+
+    Parameters
+    ----------
+    kind : int
+        ``KIND_*`` constant.
+    g_h, g_v : ndarray (9,)
+        Position gains of the horizontal and of the vertical channels.
+    lim, m, grav, e, de, acc_ref, yaw_d, dhat, u_out, s_out
+        As :func:`position_law`.
+
+    Returns
+    -------
+    u1, phi_d, theta_d : float
+        Thrust [N], desired roll and pitch [rad].
+    saturated : bool
+    """
+    u_out[0], s_out[0] = channel_law(kind, g_h, e[0], de[0], acc_ref[0], dhat[0])
+    u_out[1], s_out[1] = channel_law(kind, g_h, e[1], de[1], acc_ref[1], dhat[1])
+    u_out[2], s_out[2] = channel_law(kind, g_v, e[2], de[2], acc_ref[2], dhat[2])
     u1, phi_d, theta_d, ux, uy, uz, sat = thrust_map(u_out[0], u_out[1], u_out[2], yaw_d, m,
                                                      grav, lim)
     u_out[0], u_out[1], u_out[2] = ux, uy, uz
     return u1, phi_d, theta_d, sat
+
+
+def scale_slopes(kind: int, g: np.ndarray, frac: float) -> np.ndarray:
+    """The gain vector whose law has its local slopes at ``e = s = 0`` scaled by ``frac``.
+
+    Near the origin a sliding-mode channel is the PD loop ``e'' + (L + K) e' + L K e = 0``
+    (:mod:`offboard_fxt.control.tuning`); scaling both slopes by ``frac`` moves its double pole
+    from ``omega`` to ``frac omega`` and keeps the law's shape: FxT kinds (51)/(57) and (42)/(46)
+    scale ``c1``, ``c2``, ``k1``, ``k2`` by ``frac`` and divide ``eps`` by it (``k3`` stays, the
+    robustness margin); SMC kinds scale ``c`` and ``q`` and divide ``eps`` by it (``k`` stays).
+    FT kinds have no linear slope at the origin and are returned unchanged.
+
+    Parameters
+    ----------
+    kind : int
+        ``KIND_*`` constant.
+    g : ndarray (9,)
+        Gains (layout of :func:`gains_array`).
+    frac : float
+        Scale of the slopes, in (0, 1] in use (> 0).
+
+    Returns
+    -------
+    ndarray (9,)
+        A new gain vector (``g`` itself when ``frac`` is 1 or the kind has no slope to scale).
+    """
+    if not (frac > 0.0 and math.isfinite(frac)):
+        raise ValueError(f"slope scale must be a positive number, got {frac!r}")
+    if frac == 1.0 or kind in (KIND_FT, KIND_FT_TANH):
+        return g
+    out = g.copy()
+    if kind in (KIND_FXT, KIND_FXT_SINGULAR):
+        out[0] *= frac
+        out[1] *= frac
+        out[4] *= frac
+        out[5] *= frac
+        out[8] /= frac
+    else:
+        out[0] *= frac
+        out[2] *= frac
+        out[3] /= frac
+    return out

@@ -420,6 +420,7 @@ class ControlStep:
         self._t_lift = math.nan
         self._frozen: bool | None = None
         self._blend: BlendOffset | None = None
+        self._ramp_t0: float | None = None  # start of the horizontal feedback's ramp (StartupBlend)
         self._ground_thrust_n = math.nan
         self._engaged = True
         self._anchor: np.ndarray | None = None
@@ -659,6 +660,8 @@ class ControlStep:
         self._t_lift = state.t_s if self._lifted else math.nan
         self._frozen = None
         self._blend = None
+        self._ramp_t0 = None
+        self._set_slope_scale(1.0)
         self._ground_thrust_n = math.nan
         self._engaged = self._lifted
         self._anchor = None
@@ -753,6 +756,11 @@ class ControlStep:
                 ref = self._blended(ref, t_cmd)
             else:
                 self._blend = None
+        if self._ramp_t0 is not None:
+            f = cfg.startup.feedback_scale(t_cmd - self._ramp_t0)
+            if f >= 1.0:
+                f, self._ramp_t0 = 1.0, None
+            self._set_slope_scale(f)
         cmd = self.controller.update(t_cmd, state, ref)
         gate = cfg.liftoff
         ramped = False
@@ -856,6 +864,12 @@ class ControlStep:
         return _ZERO3
 
     @property
+    def horizontal_slope_scale(self) -> float:
+        """Scale of the horizontal feedback's slopes in the last update (the start-up ramp of
+        :class:`StartupBlend`; 1 outside it, and for a controller without such a scale)."""
+        return float(getattr(self.controller, "horizontal_slope_scale", 1.0))
+
+    @property
     def blend(self) -> BlendOffset | None:
         """The start-up offset being blended out (None when none is active)."""
         return self._blend
@@ -923,10 +937,18 @@ class ControlStep:
         drift[2] = min(cap, max(-cap, dz))
         return drift
 
+    def _set_slope_scale(self, frac: float) -> None:
+        setter = getattr(self.controller, "set_horizontal_slope_scale", None)
+        if setter is not None:
+            setter(frac)
+
     def _start_blend(self, state: VehicleState, ref: Reference) -> None:
         blend = self.config.startup
         if blend is None:
             return
+        if blend.feedback_start < 1.0:
+            self._ramp_t0 = state.t_s
+            self._set_slope_scale(blend.feedback_start)
         self._blend = blend.offset(state.t_s, state.pos_enu_m - ref.pos_enu_m,
                                    state.vel_enu_m_s - ref.vel_enu_m_s)
 

@@ -174,3 +174,74 @@ def test_command_filter_is_at_rest_on_its_input_and_critically_damped():
         peak = max(peak, x)
     assert x == pytest.approx(1.0, abs=1e-6)
     assert peak <= 1.0 + 1e-6
+
+
+# ---------------------------------------------------------------- horizontal slope scale
+def _fxt_gains():
+    from offboard_fxt.control.tuning import flight_gains
+
+    return flight_gains(0.05, 0.19, velocity_noise_m_s=0.02).gains
+
+
+@settings(max_examples=100, deadline=None)
+@given(frac=st.floats(0.05, 1.0))
+def test_scaled_fxt_gains_move_both_local_slopes_by_the_scale_and_keep_the_robustness_margin(frac):
+    """Near the origin the FxT channel is a PD loop with slopes L (surface) and K (reaching):
+    scaling both by the same factor moves its double pole by it; k3 (the margin for what the
+    observer leaves) and the shape exponents stay."""
+    from offboard_fxt.control.bounds import fxt_local_gain
+    from offboard_fxt.control.config import FxtGains
+    from offboard_fxt.control.tuning import reaching_slope
+
+    gains = _fxt_gains()
+    g = fn.gains_array(fn.KIND_FXT, gains)
+    out = fn.scale_slopes(fn.KIND_FXT, g, frac)
+    scaled = FxtGains(*out[:9])
+    assert fxt_local_gain(scaled) == pytest.approx(frac * fxt_local_gain(gains), rel=1e-12)
+    assert reaching_slope(scaled) == pytest.approx(frac * reaching_slope(gains), rel=1e-12)
+    for name in ("b", "delta", "br", "k3"):
+        assert getattr(scaled, name) == getattr(gains, name)
+    np.testing.assert_array_equal(g, fn.gains_array(fn.KIND_FXT, gains))
+
+
+def test_slope_scale_of_one_or_of_a_law_without_a_linear_slope_returns_the_gains_as_they_are():
+    g = fn.gains_array(fn.KIND_FXT, _fxt_gains())
+    assert fn.scale_slopes(fn.KIND_FXT, g, 1.0) is g
+    ft = np.array([1.0, 1.5, 0.3, 2.0, 0.05, 0, 0, 0, 0])
+    assert fn.scale_slopes(fn.KIND_FT, ft, 0.5) is ft
+    smc = np.array([2.0, 0.3, 2.0, 0.05, 0, 0, 0, 0, 0])
+    np.testing.assert_allclose(fn.scale_slopes(fn.KIND_SMC_TANH, smc, 0.5)[:4], [1.0, 0.3, 1.0, 0.1])
+
+
+@pytest.mark.parametrize("frac", [0.0, -0.5, float("nan"), float("inf")])
+def test_slope_scale_refuses_a_scale_that_is_not_a_positive_number(frac):
+    with pytest.raises(ValueError, match="slope scale"):
+        fn.scale_slopes(fn.KIND_FXT, fn.gains_array(fn.KIND_FXT, _fxt_gains()), frac)
+
+
+@settings(max_examples=100, deadline=None)
+@given(e=st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3),
+       de=st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3), yaw=st.floats(-3.0, 3.0),
+       frac=st.floats(0.1, 1.0))
+def test_the_horizontal_gains_act_on_north_and_east_only(e, de, yaw, frac):
+    """position_law_hv with one gain vector for both is position_law; with softer horizontal
+    gains the vertical channel's law and sliding variable are those of the full gains and the
+    horizontal ones those of the softer gains on all three axes."""
+    g = fn.gains_array(fn.KIND_FXT, _fxt_gains())
+    soft = fn.scale_slopes(fn.KIND_FXT, g, frac)
+    lim = np.array([0.6, 2.0, 0.0, 30.0, 0.6])
+    args = (np.array(e), np.array(de), np.zeros(3), yaw, np.zeros(3))
+
+    def law(fun, *gains):
+        u, s = np.empty(3), np.empty(3)
+        fun(fn.KIND_FXT, *gains, lim, 1.0, 9.81, *args, u, s)
+        return u, s
+
+    u_pl, s_pl = law(fn.position_law, g)
+    u_same, s_same = law(fn.position_law_hv, g, g)
+    np.testing.assert_array_equal(u_pl, u_same)
+    np.testing.assert_array_equal(s_pl, s_same)
+    _, s_hv = law(fn.position_law_hv, soft, g)
+    _, s_soft = law(fn.position_law, soft)
+    assert s_hv[2] == s_pl[2]
+    np.testing.assert_array_equal(s_hv[:2], s_soft[:2])

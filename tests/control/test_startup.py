@@ -66,15 +66,31 @@ def test_blend_derivatives_are_consistent():
             np.testing.assert_allclose((hi - lo) / (2 * h), off.eval(t)[k + 1], atol=1e-5)
 
 
-@pytest.mark.parametrize("field", ["accel_max_m_s2", "vertical_accel_max_m_s2", "min_s", "max_s"])
+@pytest.mark.parametrize("field", ["accel_max_m_s2", "vertical_accel_max_m_s2", "min_s", "max_s",
+                                   "feedback_start", "feedback_ramp_s"])
 def test_blend_refuses_non_positive_settings(field):
     with pytest.raises(ValueError, match=field):
         StartupBlend(**{field: 0.0})
 
 
+def test_blend_refuses_a_feedback_start_above_the_gains():
+    with pytest.raises(ValueError, match="feedback_start must be at most 1"):
+        StartupBlend(feedback_start=1.2)
+
+
+def test_feedback_scale_starts_at_its_start_and_returns_to_one_at_the_ramps_end():
+    b = StartupBlend()
+    assert b.feedback_scale(-1.0) == b.feedback_scale(0.0) == 0.65
+    assert b.feedback_scale(0.5 * 4.5) == pytest.approx(0.65 + 0.35 * 0.5, abs=1e-15)  # smoothstep's middle
+    assert b.feedback_scale(4.5) == b.feedback_scale(60.0) == 1.0
+    grid = [b.feedback_scale(t) for t in np.linspace(0.0, 4.5, 101)]
+    assert all(a <= c for a, c in zip(grid, grid[1:], strict=False))
+
+
 def test_blend_default_settings_are_the_documented_ones():
     b = StartupBlend()
     assert (b.accel_max_m_s2, b.vertical_accel_max_m_s2, b.min_s, b.max_s) == (0.6, 1.0, 1.0, 8.0)
+    assert (b.feedback_start, b.feedback_ramp_s) == (0.65, 4.5)
     g = LiftOffGate()
     assert (g.ramp_from, g.ramp_to, g.ramp_knee, g.ramp_slow, g.drift_max_m) == (0.5, 1.3, 0.9, 0.5, 0.3)
     assert (g.ground_tilt_max_deg, g.ground_vel_tau_s) == (3.0, 0.3)
@@ -181,6 +197,63 @@ def test_liftoff_restarts_the_loop_from_the_state_it_finds():
     assert step.blend is not None
 
 
+def _air_step(startup, gains=None):
+    return ControlStep.for_vehicle("fxt", mass_kg=1.0, hover_thrust=0.49, gains=gains or {}, observer={},
+                                   config=StepConfig(startup=startup), thrust_lag_s=0.05,
+                                   loop={"thrust_lag": True})
+
+
+def test_engaged_in_the_air_the_horizontal_feedback_starts_soft_and_ramps_to_the_gains():
+    """Engaged in the air (a reset with the vehicle flying) the horizontal channels fly with
+    their slopes at ``feedback_start`` of the gains': their command equals that of a step whose
+    gains are scaled so (c1, c2, k1, k2 by the scale, eps divided by it) and the vertical
+    command that of a step without the ramp; after ``feedback_ramp_s`` the scale is 1 and
+    stays there, and a reset starts the ramp again. (A ramp of 10^6 s keeps the scale at its
+    start, 0.65 to 1e-12, over the two ticks compared.)"""
+    from offboard_fxt.control.tuning import flight_gains
+
+    fg = flight_gains(0.05, 0.19, velocity_noise_m_s=0.02).gains
+    f = 0.65
+    scaled = {"c1": fg.c1 * f, "c2": fg.c2 * f, "b": fg.b, "delta": fg.delta, "k1": fg.k1 * f,
+              "k2": fg.k2 * f, "br": fg.br, "k3": fg.k3, "eps": fg.eps / f}
+    full = {k: getattr(fg, k) for k in scaled}
+    soft = _air_step(StartupBlend(feedback_ramp_s=1e6), full)
+    soft_all = _air_step(StartupBlend(feedback_start=1.0), scaled)
+    stiff = _air_step(StartupBlend(feedback_start=1.0), full)
+    ref = Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0))
+    start = VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0))
+    for s in (soft, soft_all, stiff):
+        s.reset(start, ref)
+    # the vehicle then found 8 cm east, 6 cm low and moving: an error for every channel
+    moved = VehicleState(t_s=0.02, pos_enu_m=(0.08, 0.0, 0.94), vel_enu_m_s=(0.1, -0.05, -0.1))
+    a_soft, a_all, a_stiff = (s.update(moved, ref).diagnostics.u for s in (soft, soft_all, stiff))
+    assert soft.horizontal_slope_scale == pytest.approx(f, abs=1e-12)
+    np.testing.assert_allclose(a_soft[:2], a_all[:2], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a_soft[2], a_stiff[2], rtol=1e-9, atol=1e-12)
+    assert abs(a_soft[0]) < abs(a_stiff[0])
+    # the default ramp: 0.65 at the start, back to the gains after 4.5 s, again from a reset
+    step = _air_step(StartupBlend(), full)
+    step.reset(start, ref)
+    step.update(VehicleState(t_s=0.02, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), ref)
+    assert step.horizontal_slope_scale == pytest.approx(StartupBlend().feedback_scale(0.02), abs=1e-12)
+    for k in range(2, 240):
+        step.update(VehicleState(t_s=0.02 * k, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), ref)
+    assert step.horizontal_slope_scale == 1.0
+    step.reset(VehicleState(t_s=5.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), ref)
+    assert step.horizontal_slope_scale == 0.65
+
+
+def test_without_a_start_up_blend_or_with_a_controller_without_the_scale_the_gains_fly_as_given():
+    step = _air_step(None)
+    step.reset(VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), Reference(t_s=0.0, pos_enu_m=(0, 0, 1)))
+    step.update(VehicleState(t_s=0.02, pos_enu_m=(0.1, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), Reference(t_s=0.0, pos_enu_m=(0, 0, 1)))
+    assert step.horizontal_slope_scale == 1.0
+    pid = ControlStep.for_vehicle("pid", mass_kg=1.0, hover_thrust=0.49, gains={}, config=StepConfig(startup=StartupBlend()))
+    pid.reset(VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), Reference(t_s=0.0, pos_enu_m=(0, 0, 1)))
+    out = pid.update(VehicleState(t_s=0.02, pos_enu_m=(0.1, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), Reference(t_s=0.0, pos_enu_m=(0, 0, 1)))
+    assert out.valid and pid.horizontal_slope_scale == 1.0
+
+
 def test_an_offset_beyond_the_ground_drift_is_blended_not_absorbed():
     step = _step()
     ref0 = Reference(t_s=0.0, pos_enu_m=(1.0, 0.0, 0.0))
@@ -212,7 +285,7 @@ def test_takeoff_time_at_rise_inverts_the_takeoff_height():
     assert traj.time_at_rise(1e3) > 0.0
 
 
-def _flight(airframe: str, offset_m: float):
+def _flight(airframe: str, offset_m: float, **kw):
     import sys
     from pathlib import Path
 
@@ -220,7 +293,7 @@ def _flight(airframe: str, offset_m: float):
     sys.path.insert(0, str(root / "scripts"))
     import bench_takeoff
 
-    return bench_takeoff.fly(airframe, {0.0: "ground", 0.5: "0.5m", 1.0: "1m"}[offset_m])
+    return bench_takeoff.fly(airframe, {0.0: "ground", 0.5: "0.5m", 1.0: "1m"}[offset_m], **kw)
 
 
 @pytest.mark.parametrize("airframe", ["sih_quadx", "x500"])
@@ -255,6 +328,20 @@ def test_start_one_metre_off_the_reference_settles_without_windup_or_steep_tilt(
     assert m["ceiling_ticks_after_0_2s"] == 0
     assert not m["observer_at_bound"]
     assert m["settle_s"] <= 3.0
+
+
+@pytest.mark.parametrize("seed", [1, 4])
+def test_start_one_metre_off_on_an_ekf2_like_estimate_stays_within_15_deg(seed):
+    """sih_quadx with EKF2's estimate error, calm air, engaged 1 m sideways: at most 15 deg in
+    the first 3 s, settled within 3 s, tracking after take-off as before the soft start (within
+    1 %). The two seeds are the steepest of seeds 1-6 (16.9 and 18.6 deg with the horizontal
+    feedback at its full slopes from the start, 14.5 and 14.4 with the ramp)."""
+    m = _flight("sih_quadx_ekf2", 1.0, disturbance="none", seed=seed)
+    assert m["tilt_first_3s_deg"] <= 15.0
+    assert m["settle_s"] <= 3.0
+    assert m["ceiling_ticks_after_0_2s"] == 0
+    assert not m["observer_at_bound"]
+    assert m["rmse_after_takeoff_m"] <= 1.01 * {1: 0.0409, 4: 0.0345}[seed]
 
 
 def test_the_take_off_bench_spreads_each_figure_over_the_seeds_and_skips_a_missing_one():

@@ -125,6 +125,16 @@ class LiftOffGate:
         from where the vehicle lifts off; on the four real PX4 SIH take-offs EKF2 moved 5-9 cm
         in the 2-3 s on the ground). A larger one is a real offset, which the start-up blend
         closes.
+    liftoff_tilt_hold_s, liftoff_tilt_open_s : float
+        After the lift-off decision the commanded tilt stays within ``ground_tilt_max_deg`` for
+        ``liftoff_tilt_hold_s`` [s], then its limit opens linearly to the controller's over
+        ``liftoff_tilt_open_s`` [s] (0 and 0: no limit). The decision comes when the vehicle is
+        a few centimetres up (over MAVLink on an EKF2-like estimate at 1.7 cm, a tick before it
+        passed 2 cm), and the loop's first ticks lean into the start-up blend's acceleration and
+        the sideways force the ground held: 4-6 deg sent with a foot still near the ground.
+        PX4 limits the tilt of its own take-off ramp the same way (its ``takeoff_status`` tilt
+        limit). The take-off's peak error under case 1's step at lift-off grows by 2-15 mm
+        (x500 0.046 -> 0.061 m; at most 0.094 m over the family, seeds 1-4; target 0.10).
     """
 
     hold_reference: bool = True
@@ -139,6 +149,8 @@ class LiftOffGate:
     ground_tilt_max_deg: float = 3.0
     ground_vel_tau_s: float = 0.3
     drift_max_m: float = 0.3
+    liftoff_tilt_hold_s: float = 0.15
+    liftoff_tilt_open_s: float = 0.3
 
     def detector(self, g_m_s2: float = 9.81) -> LiftoffDetector:
         """A fresh lift-off decision for one flight (fed by the runtime on telemetry)."""
@@ -151,9 +163,23 @@ class LiftOffGate:
             raise ValueError(f"LiftOffGate.ground_tilt_max_deg must be in [0, 15] deg, got {self.ground_tilt_max_deg!r}")
         if not 0.0 < self.ground_vel_tau_s < math.inf:
             raise ValueError(f"LiftOffGate.ground_vel_tau_s must be a positive time [s], got {self.ground_vel_tau_s!r}")
+        for name in ("liftoff_tilt_hold_s", "liftoff_tilt_open_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and 0.0 <= v < math.inf):
+                raise ValueError(f"LiftOffGate.{name} must be a time >= 0 [s], got {v!r}")
         if not self.ramp_from <= self.ramp_knee <= self.ramp_to:
             raise ValueError(f"LiftOffGate.ramp_knee must be within ramp_from..ramp_to "
                              f"({self.ramp_from!r}..{self.ramp_to!r}), got {self.ramp_knee!r}")
+
+    def liftoff_tilt_limit_rad(self, since_s: float, max_rad: float) -> float:
+        """Tilt limit [rad] ``since_s`` [s] after the lift-off decision: ``ground_tilt_max_deg``
+        for ``liftoff_tilt_hold_s``, then linear to ``max_rad`` over ``liftoff_tilt_open_s``
+        (``max_rad`` from there)."""
+        late = since_s - self.liftoff_tilt_hold_s
+        if late >= self.liftoff_tilt_open_s:
+            return max_rad
+        lo = math.radians(self.ground_tilt_max_deg)
+        return lo + (max_rad - lo) * max(0.0, late) / self.liftoff_tilt_open_s
 
     def ramp_thrust_n(self, hover_n: float, since_s: float) -> float:
         """Ground thrust before lift-off [N]: from ``ramp_from`` hover thrusts at the rate that
@@ -421,6 +447,7 @@ class ControlStep:
         self._frozen: bool | None = None
         self._blend: BlendOffset | None = None
         self._ramp_t0: float | None = None  # start of the horizontal feedback's ramp (StartupBlend)
+        self._t_engage: float | None = None  # lift-off decision while its tilt limit opens
         self._ground_thrust_n = math.nan
         self._engaged = True
         self._anchor: np.ndarray | None = None
@@ -661,6 +688,7 @@ class ControlStep:
         self._frozen = None
         self._blend = None
         self._ramp_t0 = None
+        self._t_engage = None
         self._set_slope_scale(1.0)
         self._ground_thrust_n = math.nan
         self._engaged = self._lifted
@@ -781,6 +809,9 @@ class ControlStep:
             self._ground_thrust_n = thrust_gnd
             self._ground_offset = self._ground_offset_now(state, ref)
 
+        if self._t_engage is not None and not ramped and cmd.valid:
+            cmd = self._liftoff_tilt(cmd, state.t_s, ref.yaw_rad)
+
         # one sum per field: finite only if every term is (cheaper than np.isfinite per field;
         # on a few numbers the sum of tolist() is cheaper than numpy's sum)
         valid = bool(cmd.valid) and math.isfinite(
@@ -880,6 +911,7 @@ class ControlStep:
         ground ramp's thrust applied, and nothing stored on the ground (estimate, adaptation,
         filters) carries over."""
         thrust = self._ground_thrust_n
+        self._t_engage = state.t_s
         drift = self._ground_drift(state, ref)
         self._ground_offset = None
         if math.isfinite(thrust) and drift is not None:
@@ -936,6 +968,30 @@ class ControlStep:
         cap = self.config.liftoff.drift_max_m
         drift[2] = min(cap, max(-cap, dz))
         return drift
+
+    def _liftoff_tilt(self, cmd: AttitudeThrustCommand, t_s: float, yaw_rad: float) -> AttitudeThrustCommand:
+        """``cmd`` with its thrust axis tilted at most the lift-off limit
+        (:meth:`LiftOffGate.liftoff_tilt_limit_rad`), its direction and thrust kept."""
+        gate = self.config.liftoff
+        lim = getattr(self.controller, "limits", None)
+        max_rad = 0.5 * math.pi
+        if lim is not None:
+            max_rad = lim.max_total_tilt_rad if lim.max_total_tilt_rad is not None else lim.max_tilt_rad
+        cap = gate.liftoff_tilt_limit_rad(t_s - self._t_engage, max_rad)
+        if cap >= max_rad:
+            self._t_engage = None
+            return cmd
+        zx, zy, zz = frames.body_up_enu(cmd.q_wxyz)
+        h = math.hypot(zx, zy)
+        if math.atan2(h, zz) <= cap:
+            return cmd
+        # the same horizontal direction at the limit's tilt
+        sc, cc = math.sin(cap), math.cos(cap)
+        nx, ny = (zx / h * sc, zy / h * sc) if h > 0.0 else (0.0, 0.0)
+        sp, cp = math.sin(yaw_rad), math.cos(yaw_rad)
+        roll = math.asin(max(-1.0, min(1.0, nx * sp - ny * cp)))
+        pitch = math.atan2(nx * cp + ny * sp, cc)
+        return dataclasses.replace(cmd, q_wxyz=frames.euler_zyx_to_quat(roll, pitch, yaw_rad))
 
     def _set_slope_scale(self, frac: float) -> None:
         setter = getattr(self.controller, "set_horizontal_slope_scale", None)

@@ -420,3 +420,57 @@ def test_on_the_ground_the_estimates_rise_is_taken_out_of_the_error_whatever_the
         np.testing.assert_allclose(step.reference_offset_enu_m, [want_x, 0.0, 0.13], atol=1e-12)
         step.update(_state(0.04, x=0.02, z=0.5), ref0, lifted_off=False)
         assert step.reference_offset_enu_m[2] == pytest.approx(0.3)
+
+
+def test_liftoff_tilt_limit_defaults_and_shape():
+    g = LiftOffGate()
+    assert (g.liftoff_tilt_hold_s, g.liftoff_tilt_open_s) == (0.15, 0.3)
+    full = np.radians(35.0)
+    assert g.liftoff_tilt_limit_rad(0.0, full) == g.liftoff_tilt_limit_rad(0.15, full) == np.radians(3.0)
+    assert g.liftoff_tilt_limit_rad(0.30, full) == pytest.approx(np.radians(3.0 + 32.0 * 0.5), abs=1e-12)
+    assert g.liftoff_tilt_limit_rad(0.45, full) == full
+
+
+@pytest.mark.parametrize("kw", [{"liftoff_tilt_hold_s": -0.1}, {"liftoff_tilt_open_s": float("nan")},
+                                {"liftoff_tilt_open_s": float("inf")}])
+def test_liftoff_tilt_limit_refuses_a_time_that_is_not_one(kw):
+    with pytest.raises(ValueError, match=next(iter(kw))):
+        LiftOffGate(thrust_ramp_s=2.0, **kw)
+
+
+def test_after_liftoff_the_tilt_stays_within_the_ground_limit_then_opens_in_the_same_direction():
+    """Lifted off, the estimate then reads 0.5 m/s eastward: the loop asks for more than 5 deg
+    at once; for 0.15 s the tilt is 3 deg exactly, leaning the way the unlimited command leans
+    (a step with the limit off, fed the same states); then its limit opens linearly (3 deg +
+    32 deg per 0.3 s at 35 deg) and is gone from 0.45 s."""
+    step = _step()
+    free = _step(liftoff_tilt_hold_s=0.0, liftoff_tilt_open_s=0.0)
+    ref0 = Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 0.0))
+    for s in (step, free):
+        s.reset(_state(0.0), ref0, lifted_off=False)
+        s.update(_state(0.02), ref0, lifted_off=False)
+    ref = Reference(t_s=0.04, pos_enu_m=(0.0, 0.0, 0.05))
+    for k in range(2, 40):
+        t = 0.02 * k
+        st = _state(t, z=0.05, vx=0.5 if k > 2 else 0.0, vz=0.2)
+        out = step.update(st, ref, lifted_off=True)
+        out_free = free.update(st, ref, lifted_off=True)
+        since = t - 0.04
+        tilt, tilt_free = out.tilt_rad(), out_free.tilt_rad()
+        cap = LiftOffGate().liftoff_tilt_limit_rad(since, np.radians(35.0))
+        assert tilt <= cap + 1e-9
+        if tilt_free > cap + 1e-6:
+            assert tilt == pytest.approx(cap, abs=1e-9)
+            up, up_free = np.array(frames.body_up_enu(out.q_wxyz)), np.array(frames.body_up_enu(out_free.q_wxyz))
+            np.testing.assert_allclose(up[:2] / np.linalg.norm(up[:2]), up_free[:2] / np.linalg.norm(up_free[:2]),
+                                       atol=1e-9)
+        if k == 5:
+            assert np.degrees(tilt_free) > 5.0 and np.degrees(tilt) == pytest.approx(3.0, abs=1e-9)
+    assert step._t_engage is None, "the limit is gone once it has opened"
+
+
+def test_an_engagement_in_the_air_has_no_liftoff_tilt_limit():
+    step = _step()
+    step.reset(_state(0.0, z=1.0), Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0)), lifted_off=True)
+    out = step.update(_state(0.02, z=1.0, vx=0.5), Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0)))
+    assert np.degrees(out.tilt_rad()) > 3.0

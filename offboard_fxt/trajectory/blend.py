@@ -70,12 +70,13 @@ class StartupBlend:
         Bounds of the blend time [s].
     feedback_start : float
         Scale of the horizontal feedback's local slopes when the loop starts, in (0, 1] (1: no
-        ramp). 0.6 (with ``feedback_ramp_s`` 3 s; in process, the shipped helix): from a 1 m
-        start on the three bodies with EKF2's estimate error the first 3 s' largest tilt
-        13.3-14.9 -> 11.6-12.9 deg mean, 17.5-18.6 -> 14.5-15.1 at most (seeds 1-6), 1-2 deg
-        less on the rest of the family; tracking after take-off, holds and settling unchanged;
-        the take-off's peak error under case 1's step at lift-off is what limits it (80 ms
-        motors with EKF2's estimate: 0.084 -> 0.097 m at 0.6, 0.104 at 0.5, target 0.10).
+        ramp). 0.65 with ``feedback_ramp_s`` 4.5 s (in process, the shipped helix, calm air):
+        from a 1 m start on the three bodies with EKF2's estimate error the first 3 s' largest
+        tilt 17.5-18.6 -> 13.9-14.5 deg at most (seeds 1-6), 1-2 deg less on the rest of the
+        family; tracking after take-off, holds and settling unchanged. What limits it is the
+        take-off's peak error under case 1's step at lift-off (80 ms motors with EKF2's
+        estimate: 0.084 m at full slopes, 0.099 at 0.65 / 4.5 s, 0.104 at 0.5 / 3 s; target
+        0.10); docs/results.md, "The first seconds".
     feedback_ramp_s : float
         Time over which that scale returns to 1 (a smoothstep) [s].
     """

@@ -134,7 +134,7 @@ class LiftOffGate:
         the sideways force the ground held: 4-6 deg sent with a foot still near the ground.
         PX4 limits the tilt of its own take-off ramp the same way (its ``takeoff_status`` tilt
         limit). The take-off's peak error under case 1's step at lift-off grows by 2-15 mm
-        (x500 0.046 -> 0.061 m; at most 0.094 m over the family, seeds 1-4; target 0.10).
+        (x500 0.046 -> 0.060 m; at most 0.094 m over the family, seeds 1-4; target 0.10).
     """
 
     hold_reference: bool = True
@@ -179,7 +179,9 @@ class LiftOffGate:
         if late >= self.liftoff_tilt_open_s:
             return max_rad
         lo = math.radians(self.ground_tilt_max_deg)
-        return lo + (max_rad - lo) * max(0.0, late) / self.liftoff_tilt_open_s
+        if late <= 0.0:
+            return lo
+        return lo + (max_rad - lo) * late / self.liftoff_tilt_open_s
 
     def ramp_thrust_n(self, hover_n: float, since_s: float) -> float:
         """Ground thrust before lift-off [N]: from ``ramp_from`` hover thrusts at the rate that
@@ -810,6 +812,8 @@ class ControlStep:
             self._ground_offset = self._ground_offset_now(state, ref)
 
         if self._t_engage is not None and not ramped and cmd.valid:
+            # the observer integrates the attitude the vehicle reports, so a limited command
+            # winds nothing up
             cmd = self._liftoff_tilt(cmd, state.t_s, ref.yaw_rad)
 
         # one sum per field: finite only if every term is (cheaper than np.isfinite per field;

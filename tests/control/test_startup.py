@@ -429,6 +429,9 @@ def test_liftoff_tilt_limit_defaults_and_shape():
     assert g.liftoff_tilt_limit_rad(0.0, full) == g.liftoff_tilt_limit_rad(0.15, full) == np.radians(3.0)
     assert g.liftoff_tilt_limit_rad(0.30, full) == pytest.approx(np.radians(3.0 + 32.0 * 0.5), abs=1e-12)
     assert g.liftoff_tilt_limit_rad(0.45, full) == full
+    step_open = LiftOffGate(liftoff_tilt_hold_s=0.2, liftoff_tilt_open_s=0.0)  # held, then open at once
+    assert step_open.liftoff_tilt_limit_rad(0.1, full) == np.radians(3.0)
+    assert step_open.liftoff_tilt_limit_rad(0.2, full) == full
 
 
 @pytest.mark.parametrize("kw", [{"liftoff_tilt_hold_s": -0.1}, {"liftoff_tilt_open_s": float("nan")},

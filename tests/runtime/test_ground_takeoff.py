@@ -231,11 +231,19 @@ def test_the_summary_reports_the_hold_activity_and_the_touchdown_as_the_log_and_
     assert 0.9 <= a["hold_s"] <= 1.0
     g = summary["ground"]
     t_td = _armed_at(summary) + g["touchdown_after_arming_s"]
-    after = c["t_s"] >= t_td
-    assert after.any()
-    tilt_log = np.degrees(np.arccos(np.clip(np.cos(c["roll_rad"][after]) * np.cos(c["pitch_rad"][after]), -1, 1)))
+    # the summary counts from the decision's state sample and its times from the state sample
+    # at arming; the phases' vehicle times are the clock's estimate at the switch, up to a state
+    # period after that sample, so the decision is one of the rows within a period before t_td
+    # (missing it misses the tilt the vehicle arrived with, the largest: 0.72 against 0.41 deg)
+    t = c["t_s"]
+    period = float(np.median(np.diff(t)))
+    tilt_all = np.degrees(np.arccos(np.clip(np.cos(c["roll_rad"]) * np.cos(c["pitch_rad"]), -1, 1)))
+    starts = [float(x) for x in t[(t > t_td - 1.5 * period) & (t <= t_td + 1e-9)]] or [t_td]
+    maxes = [float(tilt_all[t >= t0].max()) for t0 in starts if (t >= t0).any()]
+    assert maxes
     assert g["max_tilt_after_touchdown_deg"] <= GROUND_TILT_MAX_DEG
-    assert g["max_tilt_after_touchdown_deg"] == pytest.approx(float(tilt_log.max()), abs=1e-6)
+    assert any(g["max_tilt_after_touchdown_deg"] == pytest.approx(m, abs=1e-6) for m in maxes), (
+        g["max_tilt_after_touchdown_deg"], maxes)
     truth = list(csv.DictReader(open(logs / "truth.csv")))
     t_disarm = next(float(r["t_s"]) for r in truth if float(r["t_s"]) > t_td and r["armed"] == "0")
     assert t_disarm - t_td - 1e-6 <= g["disarm_after_touchdown_s"] <= t_disarm - t_td + 1.0 + 0.034

@@ -151,6 +151,28 @@ def euler_zyx_to_quat(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.n
     )
 
 
+def roll_pitch_of_axis(zx: float, zy: float, zz: float, yaw_rad: float) -> tuple[float, float]:
+    """ZYX roll and pitch [rad] whose body up axis (FLU z) at ``yaw_rad`` [rad] is the unit
+    vector ``(zx, zy, zz)`` (ENU): the inverse of :func:`body_up_enu` of
+    :func:`euler_zyx_to_quat` for a given yaw, as eq (3) computes the desired attitude.
+
+    Parameters
+    ----------
+    zx, zy, zz : float
+        Thrust axis, unit length, ENU.
+    yaw_rad : float
+        Yaw [rad].
+
+    Returns
+    -------
+    roll_rad, pitch_rad : float
+    """
+    sp, cp = math.sin(yaw_rad), math.cos(yaw_rad)
+    roll = math.asin(max(-1.0, min(1.0, zx * sp - zy * cp)))
+    pitch = math.atan2(zx * cp + zy * sp, zz)
+    return roll, pitch
+
+
 def quat_to_euler_zyx(q: np.ndarray) -> tuple[float, float, float]:
     """ZYX Euler angles ``(roll, pitch, yaw)`` [rad] of a unit quaternion ``(w, x, y, z)``.
 

@@ -60,3 +60,12 @@ def test_unwrap_near_returns_the_closest_equivalent_angle(a, prev):
 
 def test_body_rate_frd_to_flu_flips_y_and_z():
     np.testing.assert_allclose(fr.frd_to_flu([0.1, 0.2, 0.3]), [0.1, -0.2, -0.3])
+
+
+@given(st.floats(-1.4, 1.4), st.floats(-1.4, 1.4), angles)
+def test_roll_pitch_of_the_thrust_axis_inverts_the_attitude_at_its_yaw(r, p, y):
+    # GIVEN an attitude whose thrust axis points up (roll and pitch within 80 deg)
+    z = fr.body_up_enu(fr.euler_zyx_to_quat(r, p, y))
+    # THEN the roll and pitch of that axis at the same yaw are the attitude's own
+    r2, p2 = fr.roll_pitch_of_axis(*z, y)
+    assert math.isclose(r2, r, abs_tol=1e-9) and math.isclose(p2, p, abs_tol=1e-9)

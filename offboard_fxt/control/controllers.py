@@ -31,7 +31,7 @@ from offboard_fxt.control.robust import (
     limit_tilt_rate,
     rate_limit,
 )
-from offboard_fxt.frames import body_up_enu, euler_zyx_to_quat
+from offboard_fxt.frames import body_up_enu, euler_zyx_to_quat, roll_pitch_of_axis
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
 
@@ -306,9 +306,7 @@ class SlidingModePositionController:
             z_new, lim_t = limit_tilt_rate(np.array(self._zc_prev), zc, opts.tilt_rate_max_rad_s,
                                            dtc)
             if lim_t:
-                sp, cp = math.sin(ref.yaw_rad), math.cos(ref.yaw_rad)
-                phi_d = math.asin(max(-1.0, min(1.0, z_new[0] * sp - z_new[1] * cp)))
-                theta_d = math.atan2(z_new[0] * cp + z_new[1] * sp, z_new[2])
+                phi_d, theta_d = roll_pitch_of_axis(z_new[0], z_new[1], z_new[2], ref.yaw_rad)
                 q = euler_zyx_to_quat(phi_d, theta_d, ref.yaw_rad)
                 limited = True
         if opts.thrust_rate_max is not None and dtc > 0:

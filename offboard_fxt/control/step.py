@@ -987,14 +987,11 @@ class ControlStep:
             return cmd
         zx, zy, zz = frames.body_up_enu(cmd.q_wxyz)
         h = math.hypot(zx, zy)
-        if math.atan2(h, zz) <= cap:
+        if h == 0.0 or math.atan2(h, zz) <= cap:
             return cmd
         # the same horizontal direction at the limit's tilt
-        sc, cc = math.sin(cap), math.cos(cap)
-        nx, ny = (zx / h * sc, zy / h * sc) if h > 0.0 else (0.0, 0.0)
-        sp, cp = math.sin(yaw_rad), math.cos(yaw_rad)
-        roll = math.asin(max(-1.0, min(1.0, nx * sp - ny * cp)))
-        pitch = math.atan2(nx * cp + ny * sp, cc)
+        sc = math.sin(cap)
+        roll, pitch = frames.roll_pitch_of_axis(zx / h * sc, zy / h * sc, math.cos(cap), yaw_rad)
         return dataclasses.replace(cmd, q_wxyz=frames.euler_zyx_to_quat(roll, pitch, yaw_rad))
 
     def _set_slope_scale(self, frac: float) -> None:

@@ -145,9 +145,10 @@ class SlidingModePositionController:
         """
         if not (0.0 < frac <= 1.0):
             raise ValueError(f"horizontal slope scale must be in (0, 1], got {frac!r}")
-        if frac != self._h_scale:
-            self._h_scale = float(frac)
-            self._g_h = scale_slopes(self._kind, self._g, self._h_scale)
+        g_h = scale_slopes(self._kind, self._g, float(frac))
+        self._g_h = g_h
+        # a law without a linear slope (FT) flies its gains as given: its scale stays 1
+        self._h_scale = float(frac) if g_h is not self._g else 1.0
 
     @property
     def diagnostics(self) -> Diagnostics:
@@ -348,13 +349,19 @@ class SlidingModePositionController:
             self._thrust_prev_n = float(thrust_n)
             self._lag = ThrustLag(self.loop.thrust_lag_s, state.t_s, float(thrust_n))
 
-    def note_applied(self, thrust_n: float) -> None:
-        """Tell the loop the thrust actually sent for its last command [N] (when a later
-        stage, e.g. the link's clamp, changed it), so the observer integrates what was sent."""
+    def note_applied(self, thrust_n: float, axis=None) -> None:
+        """Tell the loop the thrust [N] (and, given, the thrust axis: 3 floats, ENU) actually
+        sent for its last command, when a later stage changed it (the link's clamp, the
+        step's lift-off tilt limit), so the observer, the prediction and the tilt-rate limit
+        start from what was sent."""
         if math.isfinite(thrust_n):
             self._thrust_prev_n = float(thrust_n)
             if self._lag is not None:
                 self._lag.replace_last(thrust_n)
+        if axis is not None:
+            self._zc_prev = tuple(float(a) for a in axis)
+            if self._axis_lag is not None:
+                self._axis_lag.replace_last(self._zc_prev)
 
     def _invalid(self, t_s: float) -> AttitudeThrustCommand:
         return AttitudeThrustCommand(

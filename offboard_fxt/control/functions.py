@@ -594,7 +594,8 @@ def scale_slopes(kind: int, g: np.ndarray, frac: float) -> np.ndarray:
     (:mod:`offboard_fxt.control.tuning`); scaling both slopes by ``frac`` moves its double pole
     from ``omega`` to ``frac omega`` and keeps the law's shape: FxT kinds (51)/(57) and (42)/(46)
     scale ``c1``, ``c2``, ``k1``, ``k2`` by ``frac`` and divide ``eps`` by it (``k3`` stays, the
-    robustness margin); SMC kinds scale ``c`` and ``q`` and divide ``eps`` by it (``k`` stays).
+    robustness margin); SMC kinds scale ``c`` and ``q`` and divide ``eps`` by it (``k`` stays;
+    the sign law's reaching slope is unbounded at the origin and only its linear part moves).
     FT kinds have no linear slope at the origin and are returned unchanged.
 
     Parameters

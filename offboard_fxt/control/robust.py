@@ -159,6 +159,12 @@ class AxisLag(_CommandHistory):
         x, y, z = axis
         self._record(t_eff_s, (float(x), float(y), float(z)))
 
+    def replace_last(self, axis) -> None:
+        """Replace the newest commanded axis (a later stage changed what was sent)."""
+        t_eff, _ = self._cmds[-1]
+        x, y, z = axis
+        self._cmds[-1] = (t_eff, (float(x), float(y), float(z)))
+
     def mean_from(self, t_s: float, axis_now, t1_s: float) -> tuple[float, float, float]:
         """Mean axis over ``[t_s, t1_s]`` starting from the measured ``axis_now`` at ``t_s``
         (the commands already sent acting through the lag); the commands done before ``t_s``

@@ -134,7 +134,7 @@ class LiftOffGate:
         the sideways force the ground held: 4-6 deg sent with a foot still near the ground.
         PX4 limits the tilt of its own take-off ramp the same way (its ``takeoff_status`` tilt
         limit). The take-off's peak error under case 1's step at lift-off grows by 2-15 mm
-        (x500 0.046 -> 0.060 m; at most 0.094 m over the family, seeds 1-4; target 0.10).
+        (x500 0.046 -> 0.060 m; at most 0.092 m over the family, seeds 1-4; target 0.10).
     """
 
     hold_reference: bool = True
@@ -812,8 +812,6 @@ class ControlStep:
             self._ground_offset = self._ground_offset_now(state, ref)
 
         if self._t_engage is not None and not ramped and cmd.valid:
-            # the observer integrates the attitude the vehicle reports, so a limited command
-            # winds nothing up
             cmd = self._liftoff_tilt(cmd, state.t_s, ref.yaw_rad)
 
         # one sum per field: finite only if every term is (cheaper than np.isfinite per field;
@@ -975,7 +973,9 @@ class ControlStep:
 
     def _liftoff_tilt(self, cmd: AttitudeThrustCommand, t_s: float, yaw_rad: float) -> AttitudeThrustCommand:
         """``cmd`` with its thrust axis tilted at most the lift-off limit
-        (:meth:`LiftOffGate.liftoff_tilt_limit_rad`), its direction and thrust kept."""
+        (:meth:`LiftOffGate.liftoff_tilt_limit_rad`; it opens to the controller's own limit, 90
+        deg for a controller without one): the horizontal direction and the vertical force
+        kept, as eq (3)'s total-tilt guard keeps them, and the controller told what was sent."""
         gate = self.config.liftoff
         lim = getattr(self.controller, "limits", None)
         max_rad = 0.5 * math.pi
@@ -989,10 +989,18 @@ class ControlStep:
         h = math.hypot(zx, zy)
         if h == 0.0 or math.atan2(h, zz) <= cap:
             return cmd
-        # the same horizontal direction at the limit's tilt
-        sc = math.sin(cap)
-        roll, pitch = frames.roll_pitch_of_axis(zx / h * sc, zy / h * sc, math.cos(cap), yaw_rad)
-        return dataclasses.replace(cmd, q_wxyz=frames.euler_zyx_to_quat(roll, pitch, yaw_rad))
+        # the same horizontal direction at the limit's tilt, the same vertical force
+        sc, cc = math.sin(cap), math.cos(cap)
+        axis = (zx / h * sc, zy / h * sc, cc)
+        roll, pitch = frames.roll_pitch_of_axis(*axis, yaw_rad)
+        thrust_n = cmd.thrust_n * zz / cc
+        if lim is not None:
+            thrust_n = max(thrust_n, lim.thrust_min_n)
+        note = getattr(self.controller, "note_applied", None)
+        if note is not None:
+            note(thrust_n, axis)
+        return dataclasses.replace(cmd, q_wxyz=frames.euler_zyx_to_quat(roll, pitch, yaw_rad), thrust_n=thrust_n,
+                                   body_rate_flu_rad_s=np.zeros(3))
 
     def _set_slope_scale(self, frac: float) -> None:
         setter = getattr(self.controller, "set_horizontal_slope_scale", None)

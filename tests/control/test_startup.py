@@ -248,10 +248,21 @@ def test_without_a_start_up_blend_or_with_a_controller_without_the_scale_the_gai
     step.reset(VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), Reference(t_s=0.0, pos_enu_m=(0, 0, 1)))
     step.update(VehicleState(t_s=0.02, pos_enu_m=(0.1, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), Reference(t_s=0.0, pos_enu_m=(0, 0, 1)))
     assert step.horizontal_slope_scale == 1.0
+    # a controller without the scale (PX4's cascaded PID) flies through the start-up
     pid = ControlStep.for_vehicle("pid", mass_kg=1.0, hover_thrust=0.49, gains={}, config=StepConfig(startup=StartupBlend()))
     pid.reset(VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), Reference(t_s=0.0, pos_enu_m=(0, 0, 1)))
     out = pid.update(VehicleState(t_s=0.02, pos_enu_m=(0.1, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), Reference(t_s=0.0, pos_enu_m=(0, 0, 1)))
-    assert out.valid and pid.horizontal_slope_scale == 1.0
+    assert out.valid
+    # a law without a linear slope (FT) flies its gains as given and says so
+    ft = ControlStep.for_vehicle("ft", mass_kg=1.0, hover_thrust=0.49, gains={}, observer={},
+                                 config=StepConfig(startup=StartupBlend()), thrust_lag_s=0.05,
+                                 loop={"thrust_lag": True})
+    ft.reset(VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), Reference(t_s=0.0, pos_enu_m=(0, 0, 1)))
+    ft.update(VehicleState(t_s=0.02, pos_enu_m=(0.1, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), Reference(t_s=0.0, pos_enu_m=(0, 0, 1)))
+    assert ft.horizontal_slope_scale == 1.0
+    fxt = _air_step(StartupBlend())
+    fxt.reset(VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), Reference(t_s=0.0, pos_enu_m=(0, 0, 1)))
+    assert fxt.horizontal_slope_scale == 0.65
 
 
 def test_an_offset_beyond_the_ground_drift_is_blended_not_absorbed():
@@ -477,3 +488,47 @@ def test_an_engagement_in_the_air_has_no_liftoff_tilt_limit():
     step.reset(_state(0.0, z=1.0), Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0)), lifted_off=True)
     out = step.update(_state(0.02, z=1.0, vx=0.5), Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0)))
     assert np.degrees(out.tilt_rad()) > 3.0
+
+
+def test_the_liftoff_tilt_limit_keeps_the_vertical_force_and_tells_the_controller_what_it_sent():
+    """A 20 deg command 0.05 s after the lift-off decision leaves at 3 deg, leaning the same way,
+    with the thrust whose vertical part is the command's (as eq (3)'s total-tilt guard does:
+    the command's vertical force, not its magnitude), no body-rate feed-forward, and the
+    controller's last thrust and thrust axis are the ones sent."""
+    from offboard_fxt.types import AttitudeThrustCommand
+
+    step = _step()
+    step.reset(_state(0.0), Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 0.0)), lifted_off=False)
+    step.update(_state(0.02), Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 0.0)), lifted_off=False)
+    step.update(_state(0.04, z=0.05, vz=0.2), Reference(t_s=0.04, pos_enu_m=(0.0, 0.0, 0.05)), lifted_off=True)
+    q = frames.euler_zyx_to_quat(np.radians(-12.0), np.radians(16.0), 0.4)
+    cmd = AttitudeThrustCommand(t_s=0.09, q_wxyz=q, thrust_n=11.0, body_rate_flu_rad_s=np.array([0.3, -0.2, 0.0]))
+    out = step._liftoff_tilt(cmd, 0.09, 0.4)
+    z_in, z_out = np.array(frames.body_up_enu(q)), np.array(frames.body_up_enu(out.q_wxyz))
+    assert np.degrees(np.arccos(z_out[2])) == pytest.approx(3.0, abs=1e-9)
+    np.testing.assert_allclose(z_out[:2] / np.linalg.norm(z_out[:2]), z_in[:2] / np.linalg.norm(z_in[:2]), atol=1e-12)
+    assert out.thrust_n * z_out[2] == pytest.approx(cmd.thrust_n * z_in[2], rel=1e-12)
+    np.testing.assert_array_equal(out.body_rate_flu_rad_s, 0.0)
+    c = step.controller
+    assert c._thrust_prev_n == out.thrust_n
+    np.testing.assert_allclose(c._zc_prev, z_out, atol=1e-12)
+
+
+def test_the_tilt_rate_limit_holds_while_the_liftoff_tilt_limit_opens():
+    """With a tilt-rate limit of 60 deg/s in the loop, the command's tilt changes by at most
+    60 deg/s x 20 ms per tick through the lift-off limit's hold and opening (the controller
+    is told the limited axis, so it rates from what was sent, not from its own 35 deg)."""
+    step = ControlStep.for_vehicle("fxt", mass_kg=1.0, hover_thrust=0.49, gains={}, observer={},
+                                   config=StepConfig(liftoff=LiftOffGate(thrust_ramp_s=2.0), startup=StartupBlend()),
+                                   thrust_lag_s=0.05, loop={"thrust_lag": True, "tilt_rate_max_deg_s": 60.0})
+    ref = Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 0.0))
+    step.reset(_state(0.0), ref, lifted_off=False)
+    step.update(_state(0.02), ref, lifted_off=False)
+    tilts = []
+    for k in range(2, 40):
+        out = step.update(_state(0.02 * k, z=0.05, vx=3.0 if k > 2 else 0.0, vz=0.2),
+                          Reference(t_s=0.04, pos_enu_m=(0.0, 0.0, 0.05)), lifted_off=True)
+        tilts.append(np.degrees(out.tilt_rad()))
+    steps = np.abs(np.diff(tilts))
+    assert max(tilts) > 10.0, "the law leans hard: the limits are what holds it"
+    assert steps.max() <= 60.0 * 0.02 + 1e-6, steps.max()

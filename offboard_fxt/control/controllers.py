@@ -76,6 +76,7 @@ class SlidingModePositionController:
         self._kind = KIND_BY_NAME[self.name]
         self._g = gains_array(self._kind, self.gains)
         self._g_h = self._g  # the horizontal channels' (set_horizontal_slope_scale)
+        self._g_h_buf = self._g.copy()  # their scaled gains, rewritten each tick of a ramp
         self._h_scale = 1.0
         self._lim = self.limits.as_array()
         self.loop = loop if loop is not None else LoopOptions()
@@ -145,7 +146,7 @@ class SlidingModePositionController:
         """
         if not (0.0 < frac <= 1.0):
             raise ValueError(f"horizontal slope scale must be in (0, 1], got {frac!r}")
-        g_h = scale_slopes(self._kind, self._g, float(frac))
+        g_h = scale_slopes(self._kind, self._g, float(frac), out=self._g_h_buf)
         self._g_h = g_h
         # a law without a linear slope (FT) flies its gains as given: its scale stays 1
         self._h_scale = float(frac) if g_h is not self._g else 1.0

@@ -587,7 +587,7 @@ def position_law_hv(kind, g_h, g_v, lim, m, grav, e, de, acc_ref, yaw_d, dhat, u
     return u1, phi_d, theta_d, sat
 
 
-def scale_slopes(kind: int, g: np.ndarray, frac: float) -> np.ndarray:
+def scale_slopes(kind: int, g: np.ndarray, frac: float, out: np.ndarray | None = None) -> np.ndarray:
     """The gain vector whose law has its local slopes at ``e = s = 0`` scaled by ``frac``.
 
     Near the origin a sliding-mode channel is the PD loop ``e'' + (L + K) e' + L K e = 0``
@@ -606,17 +606,23 @@ def scale_slopes(kind: int, g: np.ndarray, frac: float) -> np.ndarray:
         Gains (layout of :func:`gains_array`).
     frac : float
         Scale of the slopes, in (0, 1] in use (> 0).
+    out : ndarray (9,), optional
+        Written and returned instead of a new vector (a controller ramping the scale every tick
+        reuses one).
 
     Returns
     -------
     ndarray (9,)
-        A new gain vector (``g`` itself when ``frac`` is 1 or the kind has no slope to scale).
+        The scaled gains (``g`` itself when ``frac`` is 1 or the kind has no slope to scale).
     """
     if not (frac > 0.0 and math.isfinite(frac)):
         raise ValueError(f"slope scale must be a positive number, got {frac!r}")
     if frac == 1.0 or kind in (KIND_FT, KIND_FT_TANH):
         return g
-    out = g.copy()
+    if out is None:
+        out = g.copy()
+    else:
+        out[:] = g
     if kind in (KIND_FXT, KIND_FXT_SINGULAR):
         out[0] *= frac
         out[1] *= frac

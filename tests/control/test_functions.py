@@ -202,6 +202,10 @@ def test_scaled_fxt_gains_move_both_local_slopes_by_the_scale_and_keep_the_robus
     for name in ("b", "delta", "br", "k3"):
         assert getattr(scaled, name) == getattr(gains, name)
     np.testing.assert_array_equal(g, fn.gains_array(fn.KIND_FXT, gains))
+    buf = np.full(9, np.nan)
+    assert fn.scale_slopes(fn.KIND_FXT, g, frac, out=buf) is (buf if frac != 1.0 else g)
+    if frac != 1.0:
+        np.testing.assert_array_equal(buf, out)
 
 
 def test_slope_scale_of_one_or_of_a_law_without_a_linear_slope_returns_the_gains_as_they_are():

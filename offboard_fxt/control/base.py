@@ -53,9 +53,20 @@ class PositionController(Protocol):
     ``update`` uses ``state.t_s`` (vehicle time) for its internal integration (observer,
     command filter), so it runs unchanged at any plant speed; successive calls must have
     non-decreasing ``t_s`` (a call with the same time does not integrate).
+
+    :class:`~offboard_fxt.control.step.ControlStep` also calls, where a controller has them,
+    the optional hooks of its protocols (``freeze_adaptation``: ``AdaptationGate``; ``restart``:
+    ``RestartableController``; ``note_applied``: ``AppliedCommandSink``;
+    ``set_horizontal_slope_scale``: ``SlopeScaledController``); a controller without one flies
+    without what it serves (a reset instead of a restart, the gains as given through the
+    start-up).
     """
 
     name: str
+    mass_kg: float
+    """Vehicle mass [kg] (the ground ramp's hover force without a thrust model)."""
+    g_m_s2: float
+    """Gravity [m/s^2]."""
 
     def reset(self, state: VehicleState, ref: Reference) -> None:
         """Re-initialise internal states (observer, filters, integrators) at ``state``."""

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import inspect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -79,6 +80,54 @@ class AdaptationGate(Protocol):
     def freeze_adaptation(self, frozen: bool) -> None:
         """Freeze (True) or release (False) the adaptive gain's integration."""
         ...
+
+
+@runtime_checkable
+class RestartableController(Protocol):
+    """A controller that can start afresh with a thrust already applied (lift-off: the ground
+    ramp's thrust in its motor lag); without it :class:`ControlStep` calls ``reset``."""
+
+    def restart(self, state: VehicleState, ref: Reference, thrust_n: float) -> None:
+        """:meth:`PositionController.reset` at ``state`` with ``thrust_n`` [N] applied."""
+        ...
+
+
+@runtime_checkable
+class AppliedCommandSink(Protocol):
+    """A controller told what was sent when a later stage changed its command (the ground
+    ramp's thrust, the lift-off tilt limit), so its observer and filters start from that.
+
+    ``axis`` (the thrust axis sent, 3 floats, ENU) is passed only to a method that takes a
+    second argument: a one-argument ``note_applied(thrust_n)`` is told the thrust alone.
+    """
+
+    def note_applied(self, thrust_n: float, axis=None) -> None:
+        """The thrust [N] (and the thrust axis) sent for the last command."""
+        ...
+
+
+@runtime_checkable
+class SlopeScaledController(Protocol):
+    """A controller whose horizontal feedback can fly softer (the start-up ramp of
+    :class:`~offboard_fxt.trajectory.blend.StartupBlend`); without it the ramp does nothing and
+    :attr:`ControlStep.horizontal_slope_scale` reads 1."""
+
+    horizontal_slope_scale: float
+
+    def set_horizontal_slope_scale(self, frac: float) -> None:
+        """Scale the horizontal channels' slopes by ``frac`` in (0, 1]."""
+        ...
+
+
+def _takes_axis(method: Callable) -> bool:
+    """Whether ``method`` accepts a second positional argument (:class:`AppliedCommandSink`)."""
+    try:
+        params = list(inspect.signature(method).parameters.values())
+    except (TypeError, ValueError):  # a builtin without a signature: pass what the protocol says
+        return True
+    if any(p.kind is p.VAR_POSITIONAL for p in params):
+        return True
+    return sum(p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) for p in params) >= 2
 
 
 # ---------------------------------------------------------------------------------- configuration
@@ -434,6 +483,12 @@ class ControlStep:
         self.controller = controller
         # a runtime-checkable Protocol's isinstance costs microseconds: decided once, not per tick
         self._can_freeze = isinstance(controller, AdaptationGate)
+        # the optional hooks likewise (their protocols above): resolved once
+        self._restart = controller.restart if isinstance(controller, RestartableController) else None
+        self._note = controller.note_applied if isinstance(controller, AppliedCommandSink) else None
+        self._note_axis = self._note is not None and _takes_axis(self._note)
+        self._set_scale = (controller.set_horizontal_slope_scale
+                           if isinstance(controller, SlopeScaledController) else None)
         # so is a property probed per tick; a controller's loop options and observer do not change
         self._predicts = bool(getattr(controller, "predicts_delay", False))
         self._bounds = _observer_bounds(controller)
@@ -450,6 +505,7 @@ class ControlStep:
         self._blend: BlendOffset | None = None
         self._ramp_t0: float | None = None  # start of the horizontal feedback's ramp (StartupBlend)
         self._t_engage: float | None = None  # lift-off decision while its tilt limit opens
+        self._tilt_cap_rad: float | None = None
         self._ground_thrust_n = math.nan
         self._engaged = True
         self._anchor: np.ndarray | None = None
@@ -690,7 +746,7 @@ class ControlStep:
         self._frozen = None
         self._blend = None
         self._ramp_t0 = None
-        self._t_engage = None
+        self._t_engage = self._tilt_cap_rad = None
         self._set_slope_scale(1.0)
         self._ground_thrust_n = math.nan
         self._engaged = self._lifted
@@ -805,9 +861,8 @@ class ControlStep:
                 t_s=cmd.t_s, q_wxyz=frames.euler_zyx_to_quat(roll, pitch, ref.yaw_rad),
                 thrust_n=thrust_gnd, body_rate_flu_rad_s=np.zeros(3),
                 accel_cmd_enu_m_s2=cmd.accel_cmd_enu_m_s2, valid=True, saturated=False)
-            note = getattr(self.controller, "note_applied", None)
-            if note is not None:
-                note(thrust_gnd)
+            if self._note is not None:
+                self._note(thrust_gnd)
             self._ground_thrust_n = thrust_gnd
             self._ground_offset = self._ground_offset_now(state, ref)
 
@@ -897,10 +952,17 @@ class ControlStep:
         return _ZERO3
 
     @property
+    def liftoff_tilt_limit_rad(self) -> float | None:
+        """The lift-off tilt limit the last update was held to [rad] (:meth:`LiftOffGate.liftoff_tilt_limit_rad`),
+        None once it has opened to the controller's own limit, or where there was none (an
+        engagement in the air, no lift-off gate)."""
+        return self._tilt_cap_rad
+
+    @property
     def horizontal_slope_scale(self) -> float:
         """Scale of the horizontal feedback's slopes in the last update (the start-up ramp of
         :class:`StartupBlend`; 1 outside it, and for a controller without such a scale)."""
-        return float(getattr(self.controller, "horizontal_slope_scale", 1.0))
+        return float(self.controller.horizontal_slope_scale) if self._set_scale is not None else 1.0
 
     @property
     def blend(self) -> BlendOffset | None:
@@ -921,9 +983,8 @@ class ControlStep:
             # meanwhile is its drift, and the mission is flown from where the vehicle lifts off
             self._anchor = drift
             ref = dataclasses.replace(ref, pos_enu_m=ref.pos_enu_m + drift)
-        restart = getattr(self.controller, "restart", None)
-        if restart is not None and math.isfinite(thrust):
-            restart(state, ref, thrust)
+        if self._restart is not None and math.isfinite(thrust):
+            self._restart(state, ref, thrust)
         else:
             self.controller.reset(state, ref)
         self._ground_thrust_n = math.nan
@@ -984,7 +1045,9 @@ class ControlStep:
         cap = gate.liftoff_tilt_limit_rad(t_s - self._t_engage, max_rad)
         if cap >= max_rad:
             self._t_engage = None
+            self._tilt_cap_rad = None
             return cmd
+        self._tilt_cap_rad = cap
         zx, zy, zz = frames.body_up_enu(cmd.q_wxyz)
         h = math.hypot(zx, zy)
         if h == 0.0 or math.atan2(h, zz) <= cap:
@@ -996,16 +1059,17 @@ class ControlStep:
         thrust_n = cmd.thrust_n * zz / cc
         if lim is not None:
             thrust_n = max(thrust_n, lim.thrust_min_n)
-        note = getattr(self.controller, "note_applied", None)
-        if note is not None:
-            note(thrust_n, axis)
+        if self._note is not None:
+            if self._note_axis:
+                self._note(thrust_n, axis)
+            else:
+                self._note(thrust_n)
         return dataclasses.replace(cmd, q_wxyz=frames.euler_zyx_to_quat(roll, pitch, yaw_rad), thrust_n=thrust_n,
                                    body_rate_flu_rad_s=np.zeros(3))
 
     def _set_slope_scale(self, frac: float) -> None:
-        setter = getattr(self.controller, "set_horizontal_slope_scale", None)
-        if setter is not None:
-            setter(frac)
+        if self._set_scale is not None:
+            self._set_scale(frac)
 
     def _start_blend(self, state: VehicleState, ref: Reference) -> None:
         blend = self.config.startup

@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from offboard_fxt import frames
+from offboard_fxt.control.base import PositionController
 from offboard_fxt.control.step import ControlStep, LiftOffGate, StartupBlend, StepConfig
 from offboard_fxt.trajectory.blend import BlendOffset
 from offboard_fxt.types import Reference, VehicleState
@@ -473,6 +474,8 @@ def test_after_liftoff_the_tilt_stays_within_the_ground_limit_then_opens_in_the_
         tilt, tilt_free = out.tilt_rad(), out_free.tilt_rad()
         cap = LiftOffGate().liftoff_tilt_limit_rad(since, np.radians(35.0))
         assert tilt <= cap + 1e-9
+        held = step.liftoff_tilt_limit_rad
+        assert (held is None) if cap >= np.radians(35.0) else held == pytest.approx(cap, abs=1e-12)
         if tilt_free > cap + 1e-6:
             assert tilt == pytest.approx(cap, abs=1e-9)
             up, up_free = np.array(frames.body_up_enu(out.q_wxyz)), np.array(frames.body_up_enu(out_free.q_wxyz))
@@ -480,7 +483,55 @@ def test_after_liftoff_the_tilt_stays_within_the_ground_limit_then_opens_in_the_
                                        atol=1e-9)
         if k == 5:
             assert np.degrees(tilt_free) > 5.0 and np.degrees(tilt) == pytest.approx(3.0, abs=1e-9)
-    assert step._t_engage is None, "the limit is gone once it has opened"
+    assert step.liftoff_tilt_limit_rad is None, "the limit is gone once it has opened"
+
+
+class _UserController:
+    """A user's own controller around the FxT law: the protocol's members and a one-argument
+    ``note_applied``, no ``restart``, no slope scale, no adaptation gate."""
+
+    name = "user"
+
+    def __init__(self, inner):
+        self._inner = inner
+        self.mass_kg, self.g_m_s2 = inner.mass_kg, inner.g_m_s2
+        self.noted: list[float] = []
+        self.resets = 0
+
+    def reset(self, state, ref):
+        self.resets += 1
+        self._inner.reset(state, ref)
+
+    def update(self, t_s, state, ref):
+        return self._inner.update(t_s, state, ref)
+
+    @property
+    def diagnostics(self):
+        return self._inner.diagnostics
+
+    def note_applied(self, thrust_n):
+        self.noted.append(thrust_n)
+
+
+def test_a_users_controller_with_only_the_protocol_and_a_one_argument_note_flies_the_gate_and_the_limit():
+    """Through the ground ramp, the lift-off (a reset: it has no restart) and the lift-off tilt
+    limit, the step calls a one-argument ``note_applied`` with the thrust alone, never the axis,
+    and the limit holds its 3 deg; the start-up ramp has nothing to scale (1)."""
+    user = _UserController(_step().controller)
+    step = ControlStep(user, _step().thrust, StepConfig(liftoff=LiftOffGate(thrust_ramp_s=2.0), startup=StartupBlend()))
+    assert isinstance(user, PositionController)
+    ref0 = Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 0.0))
+    step.reset(_state(0.0), ref0, lifted_off=False)
+    out = step.update(_state(0.02), ref0, lifted_off=False)
+    assert user.noted == [out.thrust_n], "the ground ramp's thrust"
+    resets = user.resets
+    ref = Reference(t_s=0.04, pos_enu_m=(0.0, 0.0, 0.05))
+    for k in range(2, 8):
+        out = step.update(_state(0.02 * k, z=0.05, vx=0.5 if k > 2 else 0.0, vz=0.2), ref, lifted_off=True)
+        assert np.degrees(out.tilt_rad()) <= 3.0 + 1e-9
+    assert user.resets == resets + 1, "lifted off: a reset in place of the restart it lacks"
+    assert len(user.noted) > 1 and all(isinstance(n, float) for n in user.noted)
+    assert step.horizontal_slope_scale == 1.0
 
 
 def test_an_engagement_in_the_air_has_no_liftoff_tilt_limit():

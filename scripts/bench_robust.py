@@ -246,6 +246,10 @@ class _Stepped:
         # the step comes after the take-off, so the take-off's own time at a height holds
         return self._t.time_at_rise(rise_m)
 
+    def landing_height_at(self, t_s):
+        # the step is a horizontal move before the landing
+        return self._t.landing_height_at(t_s)
+
     def sample(self, t_s):
         r = self._t.sample(t_s)
         if not self.t_step_s <= t_s < self.t_end_s:

@@ -88,6 +88,10 @@ class _Shifted:
     def time_at_rise(self, rise_m):
         return self._t.time_at_rise(rise_m)
 
+    def landing_height_at(self, t_s):
+        # the landing height moves with the mission
+        return self._t.landing_height_at(t_s)
+
     def sample(self, t_s):
         import dataclasses
 

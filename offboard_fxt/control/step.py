@@ -245,6 +245,60 @@ class LiftOffGate:
         return hover_n * min(self.ramp_to, u)
 
 
+LANDING_NOISE_MIN_M_S = 0.01
+"""Velocity noise [m/s] (a vehicle file's ``velocity_noise_m_s``) from which ``loop.landing_approach:
+auto`` softens the final approach (:class:`LandingApproach`): the bundled vehicle files sit on
+both sides by a factor of 20 (PX4 SIH's 0.021-0.023, x500's PX4-class 0.02, the generated
+members' 0.02 and up; ArduCopter SITL's EKF3 0.0005)."""
+
+
+@dataclass(frozen=True)
+class LandingApproach:
+    """The landing's last decimetres flown with a softer horizontal feedback.
+
+    Over the last ``height_m`` of a land segment's descent (by the reference: its height above
+    the segment's ``height_m``) the horizontal channels' slopes go down to ``feedback_end`` of
+    the gains' by a smoothstep (the mechanism of the start-up's soft start,
+    :attr:`~offboard_fxt.trajectory.blend.StartupBlend.feedback_start`), and stay there below.
+    Why: the horizontal reference stands still there, so what the feedback answers is mostly the
+    estimate's noise, and the tilt the vehicle has when its feet touch is what tips it. Measured
+    in process (``scripts/bench_takeoff.py``, the shipped helix's landing, seeds 1-4, the largest
+    tilt from the true contact, the vehicle's own or the setpoint's in force, mean; calm air /
+    case 1): sih_quadx 3.2 / 5.2 -> 2.0 / 5.0 deg, lag80 2.0 / 3.9 -> 1.3 / 3.8, x500 (its
+    plant reports the truth) 0.0 / 2.9 -> 0.0 / 2.8, sih_quadx with EKF2's estimate error 9.0 /
+    7.6 -> 6.2 / 5.5, for 0.1 mm of RMSE after take-off at most. Under case 1 the lean the force
+    needs (3.3-3.7 deg on sih_quadx) stays. Softening over the last 1 m instead let x500 drift
+    under case 1's turning force until its legs caught it (3.9 deg; 2.8-2.9 from 0.6-0.8 m), and
+    on the ArduCopter-like quad, whose estimate is clean (0.0005 m/s), 0.7 m still cost 2.9 ->
+    3.2 deg under case 1: ``auto`` keys it on the stated noise (:data:`LANDING_NOISE_MIN_M_S`).
+
+    Attributes
+    ----------
+    height_m : float
+        Height above the landing height over which the feedback softens [m].
+    feedback_end : float
+        Scale of the horizontal slopes at the landing height and below, in (0, 1].
+    """
+
+    height_m: float = 0.7
+    feedback_end: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.height_m) and self.height_m > 0.0):
+            raise ValueError(f"landing approach: height_m must be a positive number, got {self.height_m!r}")
+        if not (math.isfinite(self.feedback_end) and 0.0 < self.feedback_end <= 1.0):
+            raise ValueError(f"landing approach: feedback_end must be in (0, 1], got {self.feedback_end!r}")
+
+    def feedback_scale(self, height_to_go_m: float) -> float:
+        """Scale of the horizontal slopes ``height_to_go_m`` [m] above the landing height: 1 at
+        ``height_m`` and above, ``feedback_end`` at 0 and below, a smoothstep between (1 for a
+        height that is not a number)."""
+        if not math.isfinite(height_to_go_m):
+            return 1.0
+        u = min(1.0, max(0.0, 1.0 - height_to_go_m / self.height_m))
+        return 1.0 - (1.0 - self.feedback_end) * u * u * (3.0 - 2.0 * u)
+
+
 @dataclass(frozen=True)
 class StepConfig:
     """Options of :class:`ControlStep`; the defaults are the paper's loop (all stages off;
@@ -267,12 +321,16 @@ class StepConfig:
         Start the reference the controller tracks at the state found when the loop engages
         (the first update in the air, or lift-off) and blend it into the caller's
         (:mod:`offboard_fxt.trajectory.blend`); None = track the caller's reference at once.
+    landing : LandingApproach or None
+        Soften the horizontal feedback over the landing's last decimetres, where the caller gives
+        ``update`` a ``landing_height_m``; None = the gains all the way down.
     """
 
     liftoff: LiftOffGate | None = None
     rate_feedforward: bool = False
     transport_delay_s: float | None = None
     startup: StartupBlend | None = None
+    landing: LandingApproach | None = None
 
 
 # ---------------------------------------------------------------------------------- outputs
@@ -506,6 +564,7 @@ class ControlStep:
         self._ramp_t0: float | None = None  # start of the horizontal feedback's ramp (StartupBlend)
         self._t_engage: float | None = None  # lift-off decision while its tilt limit opens
         self._tilt_cap_rad: float | None = None
+        self._landing_scaled = False  # the landing approach softened the last update
         self._ground_thrust_n = math.nan
         self._engaged = True
         self._anchor: np.ndarray | None = None
@@ -645,7 +704,7 @@ class ControlStep:
                              "feedforward_lead, tilt_decouple); only the sliding-mode laws "
                              "implement them")
         if config is None:
-            config = loop_cfg.step_config(thrust_lag_s=thrust_lag_s)
+            config = loop_cfg.step_config(thrust_lag_s=thrust_lag_s, velocity_noise_m_s=velocity_noise_m_s)
         elif loop_cfg.takeoff_gate:
             raise ValueError("loop.takeoff_gate: the lift-off gate is given twice (loop "
                              "takeoff_gate and config.liftoff); give one")
@@ -748,6 +807,7 @@ class ControlStep:
         self._ramp_t0 = None
         self._t_engage = self._tilt_cap_rad = None
         self._set_slope_scale(1.0)
+        self._landing_scaled = False
         self._ground_thrust_n = math.nan
         self._engaged = self._lifted
         self._anchor = None
@@ -779,7 +839,7 @@ class ControlStep:
         return max(0.0, t_s - self._t_lift)
 
     def update(self, state: VehicleState, ref: Reference, *, delay_s: float = 0.0,
-               lifted_off: bool = True) -> StepOutput:
+               lifted_off: bool = True, landing_height_m: float | None = None) -> StepOutput:
         """Compute the setpoint for ``state``.
 
         Parameters
@@ -794,6 +854,10 @@ class ControlStep:
             prediction on this tick).
         lifted_off : bool
             The vehicle is off the ground (used only with a :class:`LiftOffGate`; latched).
+        landing_height_m : float or None
+            In a landing: the reference's height above the landing height [m]
+            (:meth:`~offboard_fxt.trajectory.trajectory.Trajectory.landing_height_at`; used only
+            with a :class:`LandingApproach`); None outside one.
 
         Returns
         -------
@@ -842,11 +906,9 @@ class ControlStep:
                 ref = self._blended(ref, t_cmd)
             else:
                 self._blend = None
-        if self._ramp_t0 is not None:
-            f = cfg.startup.feedback_scale(t_cmd - self._ramp_t0)
-            if f >= 1.0:
-                f, self._ramp_t0 = 1.0, None
-            self._set_slope_scale(f)
+        if self._ramp_t0 is not None or self._landing_scaled or (
+                landing_height_m is not None and cfg.landing is not None):
+            self._scale_feedback(t_cmd, landing_height_m)
         cmd = self.controller.update(t_cmd, state, ref)
         gate = cfg.liftoff
         ramped = False
@@ -1066,6 +1128,20 @@ class ControlStep:
                 self._note(thrust_n)
         return dataclasses.replace(cmd, q_wxyz=frames.euler_zyx_to_quat(roll, pitch, yaw_rad), thrust_n=thrust_n,
                                    body_rate_flu_rad_s=np.zeros(3))
+
+    def _scale_feedback(self, t_cmd: float, landing_height_m: float | None) -> None:
+        """The horizontal slopes' scale of this tick: the start-up ramp's and the landing
+        approach's, the softer of the two (1 once neither acts)."""
+        f = 1.0
+        if self._ramp_t0 is not None:
+            f = self.config.startup.feedback_scale(t_cmd - self._ramp_t0)
+            if f >= 1.0:
+                f, self._ramp_t0 = 1.0, None
+        land = self.config.landing
+        if land is not None and landing_height_m is not None:
+            f = min(f, land.feedback_scale(float(landing_height_m)))
+        self._landing_scaled = f < 1.0 and self._ramp_t0 is None
+        self._set_slope_scale(f)
 
     def _set_slope_scale(self, frac: float) -> None:
         if self._set_scale is not None:

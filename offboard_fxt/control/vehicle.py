@@ -138,6 +138,11 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
          "(offboard_fxt.control.tuning.flight_gains). Unset: the pole where the lags put it. "
          "PX4 SIH: 3 deg costs 40 % more tracking RMSE.",
          exclusive_minimum=0.0, maximum=45.0),
+    FieldSpec("landing_approach", "enum", "", "auto", enum=("auto", "always", "never"),
+              description="Over a land segment's last 0.7 m the horizontal feedback softens to "
+              "half its slopes, so the vehicle's feet meet the ground with less of the tilt the "
+              "estimate's noise causes (offboard_fxt.control.step.LandingApproach); auto: for a "
+              "vehicle whose velocity_noise_m_s is 0.01 m/s or more."),
 )
 """The ``loop:`` section of vehicle and mission files, and ``for_vehicle(loop=...)``."""
 
@@ -208,6 +213,10 @@ class LoopConfig:
     tilt_activity_max_deg : float or None
         Hold tilt-command std the auto gains keep the estimate's noise within [deg] (None:
         the pole where the lags put it).
+    landing_approach : {"auto", "always", "never"}
+        Soften the horizontal feedback over a landing's last 0.7 m
+        (:class:`~offboard_fxt.control.step.LandingApproach`); auto: for a vehicle whose
+        velocity noise is :data:`~offboard_fxt.control.step.LANDING_NOISE_MIN_M_S` or more.
     """
 
     options: LoopOptions = field(default_factory=LoopOptions)
@@ -218,6 +227,7 @@ class LoopConfig:
     velocity_auto: bool = False
     takeoff_tilt_max_deg: float = 3.0
     tilt_activity_max_deg: float | None = None
+    landing_approach: str = "auto"
 
     def with_vehicle_noise(self, velocity_noise_m_s: float | None, position_noise_m: float | None,
                            keep_fuse_tau: bool = False) -> LoopConfig:
@@ -263,21 +273,34 @@ class LoopConfig:
         return dataclasses.replace(self.options, thrust_lag_s=thrust_lag_s if self.thrust_lag else 0.0,
                                    attitude_tau_s=att if uses_att else 0.0)
 
-    def step_config(self, thrust_lag_s: float = 0.0, **overrides):
+    def step_config(self, thrust_lag_s: float = 0.0, velocity_noise_m_s: float | None = None,
+                    **overrides):
         """The control step's options (:class:`~offboard_fxt.control.step.StepConfig`):
         ``takeoff_gate`` -> a :class:`~offboard_fxt.control.step.LiftOffGate` with the ground
         thrust ramp and the vehicle's motor lag ``thrust_lag_s`` [s] for the lift-off decision,
         and the start-up blend (:class:`~offboard_fxt.control.step.StartupBlend`);
-        ``setpoint_delay_s`` -> the transport delay. ``overrides`` are further StepConfig fields
-        (``rate_feedforward``). The one builder of the step's options, for ``fly`` and
-        ``ControlStep.for_vehicle``."""
-        from offboard_fxt.control.step import LiftOffGate, StartupBlend, StepConfig
+        ``setpoint_delay_s`` -> the transport delay; ``landing_approach`` -> a
+        :class:`~offboard_fxt.control.step.LandingApproach` (``auto``: for the vehicle's
+        ``velocity_noise_m_s`` [m/s], None = not stated, at or above
+        :data:`~offboard_fxt.control.step.LANDING_NOISE_MIN_M_S`). ``overrides`` are further
+        StepConfig fields (``rate_feedforward``). The one builder of the step's options, for
+        ``fly`` and ``ControlStep.for_vehicle``."""
+        from offboard_fxt.control.step import (
+            LANDING_NOISE_MIN_M_S,
+            LandingApproach,
+            LiftOffGate,
+            StartupBlend,
+            StepConfig,
+        )
 
         gate = (LiftOffGate(thrust_ramp_s=self.takeoff_ramp_s, thrust_lag_s=float(thrust_lag_s),
                             ground_tilt_max_deg=self.takeoff_tilt_max_deg)
                 if self.takeoff_gate else None)
         # the first seconds: on the ground the gate's ramp, then the reference starts at the
         # state the vehicle lifts off in (or, started in the air, the one it is found in)
+        noisy = velocity_noise_m_s is not None and velocity_noise_m_s >= LANDING_NOISE_MIN_M_S
+        soft = self.landing_approach == "always" or (self.landing_approach == "auto" and noisy)
+        overrides.setdefault("landing", LandingApproach() if soft else None)
         return StepConfig(liftoff=gate, transport_delay_s=self.setpoint_delay_s,
                           startup=StartupBlend() if self.takeoff_gate else None, **overrides)
 
@@ -301,7 +324,8 @@ def loop_from_values(vals: Mapping[str, Any]) -> LoopConfig:
                       setpoint_delay_s=vals["setpoint_delay_s"],
                       takeoff_gate=vals["takeoff_gate"], takeoff_ramp_s=vals["takeoff_ramp_s"],
                       takeoff_tilt_max_deg=vals["takeoff_tilt_max_deg"],
-                      velocity_auto=auto, tilt_activity_max_deg=vals["tilt_activity_max_deg"])
+                      velocity_auto=auto, tilt_activity_max_deg=vals["tilt_activity_max_deg"],
+                      landing_approach=vals["landing_approach"])
 
 
 def loop_config(section: Mapping[str, Any] | str | LoopConfig | None) -> LoopConfig:

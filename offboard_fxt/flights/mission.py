@@ -164,6 +164,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
     origin = frames.ned_to_enu(st0.pos_ned_m) + np.asarray(reference_offset_enu_m, dtype=float)
     q0 = frames.q_ned_frd_to_enu_flu(st0.q_wxyz)
     traj = plan.make_trajectory(frames.quat_to_euler_zyx(q0)[2])
+    # a plan's trajectory may be any object with sample and segment_at
+    landing_height = getattr(traj, "landing_height_at", None)
     step = plan.make_step()
     z_clip = 0
     dt = 1.0 / state_rate_hz
@@ -242,7 +244,8 @@ def fly_in_process(plan: FlightPlan, *, disturbance: str = "case1", seed: int = 
         # with delay compensation the reference is the one at the time the command acts
         ahead = lag * dt if step.predicts else 0.0
         ref = _ref(traj, tt + ahead, s.t_s, origin)
-        out = step.update(state, ref, delay_s=lag * dt, lifted_off=lifted)
+        out = step.update(state, ref, delay_s=lag * dt, lifted_off=lifted,
+                          landing_height_m=landing_height(tt + ahead) if landing_height is not None else None)
         z_clip += bool(step.observer_at_bound()[0][2])
         sp = encode_step_output(out, rate_feedforward=plan.runtime.rate_feedforward)
         fault = sup.check_command(out.q_wxyz, out.thrust_norm)

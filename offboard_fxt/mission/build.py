@@ -72,7 +72,9 @@ def step_parts(mission, *, hover_thrust: float | None = None) -> StepParts:
                                  observer=mission.observer, max_tilt_rad=tilt_rad, thrust=thrust,
                                  loop=loop)
 
-    return StepParts(make_controller, thrust, loop_cfg.step_config(thrust_lag_s=v.thrust_lag_s or 0.0),
+    return StepParts(make_controller, thrust,
+                     loop_cfg.step_config(thrust_lag_s=v.thrust_lag_s or 0.0,
+                                          velocity_noise_m_s=v.velocity_noise_m_s),
                      tilt_rad)
 
 

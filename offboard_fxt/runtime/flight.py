@@ -357,6 +357,13 @@ class Flight:
         )
         return ref, idx, kind, tt
 
+    def _landing_height(self, tt: float) -> float | None:
+        """The reference's height above the landing height in a land segment [m] (None
+        elsewhere, or for a trajectory that cannot say: a plan's own ``make_trajectory`` may
+        return any object with ``sample`` and ``segment_at``)."""
+        fn = getattr(self.traj, "landing_height_at", None)
+        return fn(tt) if fn is not None else None
+
     def _takeoff_start(self) -> float:
         """Where the mission's clock starts at lift-off: the take-off's time at the height the
         vehicle has risen to (the reference does not wait below it)."""
@@ -434,7 +441,8 @@ class Flight:
                 phase = phase_for_segment(kind)
                 if phase != self.sm.phase:
                     self._go(segment_event(kind), f"segment {idx} {kind}")
-                out = self.step.update(st, ref, delay_s=delay, lifted_off=lifted)
+                out = self.step.update(st, ref, delay_s=delay, lifted_off=lifted,
+                                       landing_height_m=self._landing_height(tt))
                 # read after the update: the lift-off tick latches the ground drift there (read
                 # before, that tick's error carried the whole drift, 0.13 m on a PX4 SIH-like
                 # estimate, and the take-off's peak error with it)

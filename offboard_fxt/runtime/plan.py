@@ -32,7 +32,8 @@ def step_config(mission) -> StepConfig:
     loop_cfg = getattr(mission, "loop", None)
     if loop_cfg is None:
         return StepConfig()
-    return loop_cfg.step_config(thrust_lag_s=mission.vehicle.thrust_lag_s or 0.0)
+    return loop_cfg.step_config(thrust_lag_s=mission.vehicle.thrust_lag_s or 0.0,
+                                velocity_noise_m_s=mission.vehicle.velocity_noise_m_s)
 
 
 def plan_from_mission(mission, runtime: RuntimeConfig | None = None, *, hover_thrust: float | None = None) -> FlightPlan:

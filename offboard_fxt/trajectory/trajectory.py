@@ -90,6 +90,7 @@ class _Entry:
     segment_index: int
     kind: str
     yaw: _YawPlan = field(default=None)
+    landing_z_m: float | None = None  # a land segment's height_m (the ground it descends to)
 
 
 class Trajectory:
@@ -168,6 +169,17 @@ class Trajectory:
         )
 
     __call__ = sample
+
+    def landing_height_at(self, t_s: float) -> float | None:
+        """Height of the reference above the landing height (the land segment's ``height_m``)
+        at ``t_s`` [s] when a land segment is flown then [m]; negative in its ground search
+        below it; None outside a land segment (what
+        :meth:`~offboard_fxt.control.step.ControlStep.update` takes as ``landing_height_m``)."""
+        loc = self._locate(t_s)
+        if loc is None or loc[0].landing_z_m is None:
+            return None
+        e, tau = loc
+        return float(e.piece.eval(tau)[0][2]) - e.landing_z_m
 
     def time_at_rise(self, rise_m: float) -> float:
         """Time along the take-off [s] at which its reference has risen ``rise_m`` [m] above
@@ -448,7 +460,8 @@ def build_trajectory(
             policy = "fixed"
         for piece in _pieces_for(seg, pos, last=i == len(segments) - 1):
             plan = _yaw_plan(piece, policy, target, yaw, max_yaw_rate_rad_s)
-            entries.append(_Entry(piece, t, i, seg.kind, plan))
+            entries.append(_Entry(piece, t, i, seg.kind, plan,
+                                  float(seg.height_m) if isinstance(seg, Land) else None))
             t += piece.duration_s
             pos = np.asarray(piece.end_pos_enu_m, dtype=float)
             yaw = plan.at(piece.duration_s)[0]

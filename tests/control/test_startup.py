@@ -583,3 +583,73 @@ def test_the_tilt_rate_limit_holds_while_the_liftoff_tilt_limit_opens():
     steps = np.abs(np.diff(tilts))
     assert max(tilts) > 10.0, "the law leans hard: the limits are what holds it"
     assert steps.max() <= 60.0 * 0.02 + 1e-6, steps.max()
+
+
+# ------------------------------------------------------------------ the landing's last metre
+def test_landing_approach_defaults_and_shape():
+    """Half the slopes at the landing height and below, the gains from 0.7 m up, a smoothstep
+    between (0.75 half way); a height that is not a number leaves the gains; the noise from
+    which auto turns it on is 0.01 m/s."""
+    from offboard_fxt.control.step import LANDING_NOISE_MIN_M_S, LandingApproach
+
+    la = LandingApproach()
+    assert (la.height_m, la.feedback_end, LANDING_NOISE_MIN_M_S) == (0.7, 0.5, 0.01)
+    assert la.feedback_scale(0.7) == la.feedback_scale(3.0) == 1.0
+    assert la.feedback_scale(0.0) == la.feedback_scale(-0.7) == 0.5
+    assert la.feedback_scale(0.35) == pytest.approx(0.75, abs=1e-12)
+    assert la.feedback_scale(float("nan")) == 1.0
+    heights = np.linspace(-0.5, 1.5, 201)
+    assert np.all(np.diff([la.feedback_scale(h) for h in heights]) >= 0.0), "softer the lower"
+
+
+@pytest.mark.parametrize("kw", [{"height_m": 0.0}, {"height_m": float("inf")}, {"feedback_end": 0.0},
+                                {"feedback_end": 1.5}, {"feedback_end": float("nan")}])
+def test_landing_approach_refuses_bad_settings(kw):
+    from offboard_fxt.control.step import LandingApproach
+
+    with pytest.raises(ValueError, match=next(iter(kw))):
+        LandingApproach(**kw)
+
+
+@pytest.mark.parametrize(("approach", "noise", "on"), [
+    ("auto", 0.021, True), ("auto", 0.01, True), ("auto", 0.0005, False), ("auto", None, False),
+    ("always", None, True), ("never", 0.05, False)])
+def test_landing_approach_auto_follows_the_vehicles_stated_velocity_noise(approach, noise, on):
+    from offboard_fxt.control.step import LandingApproach
+    from offboard_fxt.control.vehicle import loop_config
+
+    cfg = loop_config({"takeoff_gate": True, "landing_approach": approach}).step_config(velocity_noise_m_s=noise)
+    assert cfg.landing == (LandingApproach() if on else None)
+
+
+def test_in_a_landing_the_step_softens_the_horizontal_feedback_and_restores_it_after():
+    """Fed the landing's height, the step flies the horizontal slopes at the approach's scale
+    (0.5 at the landing height, 0.75 0.35 m up); without it (another segment) the gains are
+    back on the next update; a step without the approach ignores the height."""
+    from offboard_fxt.control.step import LandingApproach
+
+    soft = _air_step(None)
+    soft = ControlStep(soft.controller, soft.thrust, StepConfig(landing=LandingApproach()))
+    plain = _air_step(None)
+    ref = Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0))
+    for s in (soft, plain):
+        s.reset(VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), ref)
+    st = [VehicleState(t_s=0.02 * k, pos_enu_m=(0.05, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)) for k in range(1, 5)]
+    a_soft = soft.update(st[0], ref, landing_height_m=0.0).diagnostics.u
+    a_plain = plain.update(st[0], ref, landing_height_m=0.0).diagnostics.u
+    assert soft.horizontal_slope_scale == 0.5 and plain.horizontal_slope_scale == 1.0
+    assert abs(a_soft[0]) < abs(a_plain[0])
+    soft.update(st[1], ref, landing_height_m=0.35)
+    assert soft.horizontal_slope_scale == pytest.approx(0.75, abs=1e-12)
+    soft.update(st[2], ref)
+    assert soft.horizontal_slope_scale == 1.0
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_on_a_noisy_estimate_the_feet_meet_the_ground_within_3_deg_in_calm_air(seed):
+    """The shipped helix in process on sih_quadx (its reporting model's white noise), calm air:
+    from the true contact on, the larger of the vehicle's tilt and the setpoint's in force stays
+    within 3 deg. The seeds are the two steepest of seeds 1-4 with the gains all the way down
+    (3.7 and 3.4 deg; 2.5 and 2.7 with the landing's soft last 0.7 m)."""
+    m = _flight("sih_quadx", 0.0, disturbance="none", seed=seed)
+    assert m["touchdown_tilt_deg"] <= 3.0

@@ -389,3 +389,17 @@ def test_a_land_followed_by_other_segments_stops_at_its_height():
     assert mid.sample(t_end).pos_enu_m[2] == pytest.approx(0.5, abs=1e-9)
     last = build_trajectory([Takeoff(height_m=2.0), Land(height_m=0.5)])
     assert last.sample(last.duration_s).pos_enu_m[2] == pytest.approx(-0.5, abs=1e-9)
+
+
+def test_the_landing_height_is_the_references_height_above_the_land_segments_own():
+    """In a land segment to 0.5 m: the reference's height less 0.5 (1.5 at its start, negative
+    in the ground search below); None in the take-off and the hold."""
+    tr = build_trajectory([Takeoff(height_m=2.0, speed_m_s=1.0), Hold(duration_s=1.0),
+                           Land(height_m=0.5, speed_m_s=0.5, ground_search_m=1.0)])
+    t_land = next(t0 for t0, _, _, kind in tr.pieces if kind == "land")
+    assert tr.landing_height_at(0.5 * t_land) is None
+    assert tr.landing_height_at(t_land - 0.5) is None
+    for t in np.linspace(t_land, tr.duration_s, 25):
+        assert tr.landing_height_at(t) == pytest.approx(float(tr.sample(t).pos_enu_m[2]) - 0.5, abs=1e-12)
+    assert tr.landing_height_at(t_land) == pytest.approx(1.5, abs=1e-9)
+    assert tr.landing_height_at(tr.duration_s) == pytest.approx(-1.0, abs=1e-9)

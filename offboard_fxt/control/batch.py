@@ -318,8 +318,9 @@ class BatchStep:
 
     def _configure(self, i: int, st: ControlStep) -> None:
         cfg = st.config
-        if cfg.liftoff is not None or cfg.startup is not None or cfg.rate_feedforward:
-            raise ValueError("batch step: lift-off gate, start-up blend and rate feed-forward are not supported")
+        if cfg.liftoff is not None or cfg.startup is not None or cfg.landing is not None or cfg.rate_feedforward:
+            raise ValueError("batch step: lift-off gate, start-up blend, landing approach and rate feed-forward "
+                             "are not supported")
         if st.started:
             raise ValueError("batch step: the steps must be fresh (not started)")
         tm = st.thrust

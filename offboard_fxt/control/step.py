@@ -41,9 +41,14 @@ from offboard_fxt.trajectory.blend import BlendOffset, StartupBlend
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
 __all__ = [
+    "LANDING_NOISE_MIN_M_S",
     "AdaptationGate",
+    "AppliedCommandSink",
     "ControlStep",
+    "LandingApproach",
     "LiftOffGate",
+    "RestartableController",
+    "SlopeScaledController",
     "StepConfig",
     "StepDiagnostics",
     "StepOutput",
@@ -109,7 +114,8 @@ class AppliedCommandSink(Protocol):
 @runtime_checkable
 class SlopeScaledController(Protocol):
     """A controller whose horizontal feedback can fly softer (the start-up ramp of
-    :class:`~offboard_fxt.trajectory.blend.StartupBlend`); without it the ramp does nothing and
+    :class:`~offboard_fxt.trajectory.blend.StartupBlend`, the :class:`LandingApproach`); without
+    ``set_horizontal_slope_scale`` neither does anything and
     :attr:`ControlStep.horizontal_slope_scale` reads 1."""
 
     horizontal_slope_scale: float
@@ -119,15 +125,31 @@ class SlopeScaledController(Protocol):
         ...
 
 
-def _takes_axis(method: Callable) -> bool:
-    """Whether ``method`` accepts a second positional argument (:class:`AppliedCommandSink`)."""
+def _hook(controller, name: str) -> Callable | None:
+    """The controller's optional hook ``name`` (a method of the protocols above), or None.
+
+    Looked up as an attribute, not by ``isinstance`` against the protocol: a wrapper that
+    forwards through ``__getattr__`` has the hook (Python 3.12's runtime-checkable protocols
+    look attributes up statically and would miss it), and a controller with
+    ``set_horizontal_slope_scale`` but no readable scale still gets its soft start."""
+    fn = getattr(controller, name, None)
+    return fn if callable(fn) else None
+
+
+def _axis_call(method: Callable) -> str:
+    """How ``note_applied`` takes the thrust axis (:class:`AppliedCommandSink`): ``"keyword"``
+    (a parameter named ``axis``), ``"positional"`` (a second positional parameter or
+    ``*args``) or ``"none"`` (the thrust alone)."""
     try:
         params = list(inspect.signature(method).parameters.values())
     except (TypeError, ValueError):  # a builtin without a signature: pass what the protocol says
-        return True
+        return "positional"
+    if any(p.name == "axis" and p.kind is not p.POSITIONAL_ONLY for p in params):
+        return "keyword"
     if any(p.kind is p.VAR_POSITIONAL for p in params):
-        return True
-    return sum(p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) for p in params) >= 2
+        return "positional"
+    positional = sum(p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) for p in params)
+    return "positional" if positional >= 2 else "none"
 
 
 # ---------------------------------------------------------------------------------- configuration
@@ -247,9 +269,9 @@ class LiftOffGate:
 
 LANDING_NOISE_MIN_M_S = 0.01
 """Velocity noise [m/s] (a vehicle file's ``velocity_noise_m_s``) from which ``loop.landing_approach:
-auto`` softens the final approach (:class:`LandingApproach`): the bundled vehicle files sit on
-both sides by a factor of 20 (PX4 SIH's 0.021-0.023, x500's PX4-class 0.02, the generated
-members' 0.02 and up; ArduCopter SITL's EKF3 0.0005)."""
+auto`` softens the final approach (:class:`LandingApproach`): half the bundled noisy files'
+(PX4 SIH's 0.021-0.023, x500's PX4-class 0.02, the generated members' 0.02 and up), 20 times
+ArduCopter SITL's EKF3 (0.0005)."""
 
 
 @dataclass(frozen=True)
@@ -271,6 +293,9 @@ class LandingApproach:
     under case 1's turning force until its legs caught it (3.9 deg; 2.8-2.9 from 0.6-0.8 m), and
     on the ArduCopter-like quad, whose estimate is clean (0.0005 m/s), 0.7 m still cost 2.9 ->
     3.2 deg under case 1: ``auto`` keys it on the stated noise (:data:`LANDING_NOISE_MIN_M_S`).
+    The height is the reference's, so the estimate's: where it wanders from the truth (EKF2:
+    0.2-0.8 m) the window opens that much early or late against the real ground, and a vehicle
+    whose estimate reads 0.7 m or more high meets the ground with the gains.
 
     Attributes
     ----------
@@ -539,14 +564,13 @@ class ControlStep:
     def __init__(self, controller: PositionController, thrust: ThrustMap | None = None,
                  config: StepConfig | None = None, *, warm_up: bool = True) -> None:
         self.controller = controller
-        # a runtime-checkable Protocol's isinstance costs microseconds: decided once, not per tick
-        self._can_freeze = isinstance(controller, AdaptationGate)
-        # the optional hooks likewise (their protocols above): resolved once
-        self._restart = controller.restart if isinstance(controller, RestartableController) else None
-        self._note = controller.note_applied if isinstance(controller, AppliedCommandSink) else None
-        self._note_axis = self._note is not None and _takes_axis(self._note)
-        self._set_scale = (controller.set_horizontal_slope_scale
-                           if isinstance(controller, SlopeScaledController) else None)
+        # the optional hooks (the protocols above), resolved once, not per tick
+        self._freeze = _hook(controller, "freeze_adaptation")
+        self._can_freeze = self._freeze is not None
+        self._restart = _hook(controller, "restart")
+        self._note = _hook(controller, "note_applied")
+        self._note_axis = _axis_call(self._note) if self._note is not None else "none"
+        self._set_scale = _hook(controller, "set_horizontal_slope_scale")
         # so is a property probed per tick; a controller's loop options and observer do not change
         self._predicts = bool(getattr(controller, "predicts_delay", False))
         self._bounds = _observer_bounds(controller)
@@ -1023,8 +1047,11 @@ class ControlStep:
     @property
     def horizontal_slope_scale(self) -> float:
         """Scale of the horizontal feedback's slopes in the last update (the start-up ramp of
-        :class:`StartupBlend`; 1 outside it, and for a controller without such a scale)."""
-        return float(self.controller.horizontal_slope_scale) if self._set_scale is not None else 1.0
+        :class:`StartupBlend` or the :class:`LandingApproach`, the softer; 1 outside both, and
+        for a controller without such a scale)."""
+        if self._set_scale is None:
+            return 1.0
+        return float(getattr(self.controller, "horizontal_slope_scale", 1.0))
 
     @property
     def blend(self) -> BlendOffset | None:
@@ -1122,7 +1149,9 @@ class ControlStep:
         if lim is not None:
             thrust_n = max(thrust_n, lim.thrust_min_n)
         if self._note is not None:
-            if self._note_axis:
+            if self._note_axis == "keyword":
+                self._note(thrust_n, axis=axis)
+            elif self._note_axis == "positional":
                 self._note(thrust_n, axis)
             else:
                 self._note(thrust_n)
@@ -1173,7 +1202,7 @@ class ControlStep:
             self._frozen = frozen
             return
         if frozen != self._frozen:
-            self.controller.freeze_adaptation(frozen)
+            self._freeze(frozen)
             self._frozen = frozen
 
 

@@ -141,8 +141,8 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
     FieldSpec("landing_approach", "enum", "", "auto", enum=("auto", "always", "never"),
               description="Over a land segment's last 0.7 m the horizontal feedback softens to "
               "half its slopes, so the vehicle's feet meet the ground with less of the tilt the "
-              "estimate's noise causes (offboard_fxt.control.step.LandingApproach); auto: for a "
-              "vehicle whose velocity_noise_m_s is 0.01 m/s or more."),
+              "estimate's noise causes (offboard_fxt.control.step.LandingApproach); auto: with "
+              "takeoff_gate, for a vehicle whose velocity_noise_m_s is 0.01 m/s or more."),
 )
 """The ``loop:`` section of vehicle and mission files, and ``for_vehicle(loop=...)``."""
 
@@ -150,8 +150,8 @@ CONTROLLER_LOOP_KEYS: tuple[str, ...] = (
     "thrust_lag", "predict", "thrust_rate_max", "tilt_rate_max_deg_s", "velocity",
     "velocity_cutoff_hz", "velocity_fuse_tau_s", "feedforward_lead", "tilt_decouple")
 """Loop fields the controller itself implements (only the sliding-mode laws can); the others
-(``setpoint_delay_s``, ``takeoff_gate``, ``takeoff_ramp_s``, ``takeoff_tilt_max_deg``) are
-the control step's."""
+(``setpoint_delay_s``, ``takeoff_gate``, ``takeoff_ramp_s``, ``takeoff_tilt_max_deg``,
+``landing_approach``) are the control step's."""
 
 RECOMMENDED_LOOP: Mapping[str, Any] = {"thrust_lag": True, "predict": True, "takeoff_gate": True,
                                        "velocity": "fused", "feedforward_lead": True,
@@ -215,8 +215,9 @@ class LoopConfig:
         the pole where the lags put it).
     landing_approach : {"auto", "always", "never"}
         Soften the horizontal feedback over a landing's last 0.7 m
-        (:class:`~offboard_fxt.control.step.LandingApproach`); auto: for a vehicle whose
-        velocity noise is :data:`~offboard_fxt.control.step.LANDING_NOISE_MIN_M_S` or more.
+        (:class:`~offboard_fxt.control.step.LandingApproach`); auto: with ``takeoff_gate``, for
+        a vehicle whose velocity noise is :data:`~offboard_fxt.control.step.LANDING_NOISE_MIN_M_S`
+        or more.
     """
 
     options: LoopOptions = field(default_factory=LoopOptions)
@@ -246,7 +247,8 @@ class LoopConfig:
     @property
     def ideal(self) -> bool:
         """True when nothing of the section is on (the paper's loop, today's runtime)."""
-        return self.options.ideal and not self.thrust_lag and not self.takeoff_gate
+        return (self.options.ideal and not self.thrust_lag and not self.takeoff_gate
+                and self.landing_approach != "always")
 
     @property
     def controller_ideal(self) -> bool:
@@ -280,8 +282,8 @@ class LoopConfig:
         thrust ramp and the vehicle's motor lag ``thrust_lag_s`` [s] for the lift-off decision,
         and the start-up blend (:class:`~offboard_fxt.control.step.StartupBlend`);
         ``setpoint_delay_s`` -> the transport delay; ``landing_approach`` -> a
-        :class:`~offboard_fxt.control.step.LandingApproach` (``auto``: for the vehicle's
-        ``velocity_noise_m_s`` [m/s], None = not stated, at or above
+        :class:`~offboard_fxt.control.step.LandingApproach` (``auto``: with ``takeoff_gate``,
+        for the vehicle's ``velocity_noise_m_s`` [m/s], None = not stated, at or above
         :data:`~offboard_fxt.control.step.LANDING_NOISE_MIN_M_S`). ``overrides`` are further
         StepConfig fields (``rate_feedforward``). The one builder of the step's options, for
         ``fly`` and ``ControlStep.for_vehicle``."""
@@ -298,8 +300,11 @@ class LoopConfig:
                 if self.takeoff_gate else None)
         # the first seconds: on the ground the gate's ramp, then the reference starts at the
         # state the vehicle lifts off in (or, started in the air, the one it is found in)
+        # auto goes with the rest of the first and last seconds (the lift-off gate, which also
+        # hands the touchdown to the autopilot): the paper's ideal loop stays ideal
         noisy = velocity_noise_m_s is not None and velocity_noise_m_s >= LANDING_NOISE_MIN_M_S
-        soft = self.landing_approach == "always" or (self.landing_approach == "auto" and noisy)
+        soft = self.landing_approach == "always" or (
+            self.landing_approach == "auto" and self.takeoff_gate and noisy)
         overrides.setdefault("landing", LandingApproach() if soft else None)
         return StepConfig(liftoff=gate, transport_delay_s=self.setpoint_delay_s,
                           startup=StartupBlend() if self.takeoff_gate else None, **overrides)

@@ -152,6 +152,7 @@ class Flight:
         self._ground_tilt_rad = 0.0    # largest tilt commanded before lift-off
         self._touchdown: TouchdownDetector | None = None
         self.traj = None
+        self._landing_height_fn = None
         self.origin = np.zeros(3)
         self.t_track0 = math.nan
         self.streaming = False
@@ -361,7 +362,7 @@ class Flight:
         """The reference's height above the landing height in a land segment [m] (None
         elsewhere, or for a trajectory that cannot say: a plan's own ``make_trajectory`` may
         return any object with ``sample`` and ``segment_at``)."""
-        fn = getattr(self.traj, "landing_height_at", None)
+        fn = self._landing_height_fn
         return fn(tt) if fn is not None else None
 
     def _takeoff_start(self) -> float:
@@ -751,6 +752,7 @@ class Flight:
         self.origin = np.array(st.pos_enu_m, dtype=float)
         _, _, yaw = frames.quat_to_euler_zyx(st.q_wxyz)
         self.traj = self.plan.make_trajectory(yaw)
+        self._landing_height_fn = getattr(self.traj, "landing_height_at", None)
         self.step = self.plan.make_step()
         self.t_track0 = st.t_s
         gate = self.plan.step.liftoff

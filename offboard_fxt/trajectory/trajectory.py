@@ -171,10 +171,22 @@ class Trajectory:
     __call__ = sample
 
     def landing_height_at(self, t_s: float) -> float | None:
-        """Height of the reference above the landing height (the land segment's ``height_m``)
-        at ``t_s`` [s] when a land segment is flown then [m]; negative in its ground search
-        below it; None outside a land segment (what
-        :meth:`~offboard_fxt.control.step.ControlStep.update` takes as ``landing_height_m``)."""
+        """Height of the reference above the landing height at ``t_s`` [s] [m].
+
+        The landing height is the ``height_m`` of a land that is the mission's last segment (one
+        followed by others rests at its height and the mission goes on); the value is negative
+        in its ground search below it, and None outside that segment. It is what
+        :meth:`~offboard_fxt.control.step.ControlStep.update` takes as ``landing_height_m``.
+
+        Parameters
+        ----------
+        t_s : float
+            Time since the start [s] (after the end: the end's).
+
+        Returns
+        -------
+        float or None
+        """
         loc = self._locate(t_s)
         if loc is None or loc[0].landing_z_m is None:
             return None
@@ -460,8 +472,10 @@ def build_trajectory(
             policy = "fixed"
         for piece in _pieces_for(seg, pos, last=i == len(segments) - 1):
             plan = _yaw_plan(piece, policy, target, yaw, max_yaw_rate_rad_s)
-            entries.append(_Entry(piece, t, i, seg.kind, plan,
-                                  float(seg.height_m) if isinstance(seg, Land) else None))
+            # the landing height is the last segment's only: a land followed by others rests
+            # at its height and the mission goes on (no ground to meet there)
+            ground = float(seg.height_m) if isinstance(seg, Land) and i == len(segments) - 1 else None
+            entries.append(_Entry(piece, t, i, seg.kind, plan, ground))
             t += piece.duration_s
             pos = np.asarray(piece.end_pos_enu_m, dtype=float)
             yaw = plan.at(piece.duration_s)[0]

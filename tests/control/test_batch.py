@@ -101,6 +101,12 @@ def test_batch_step_refuses_what_it_does_not_implement():
         BatchStep([ControlStep.for_vehicle("fxt", mass_kg=1.0, hover_thrust=0.5,
                                            config=StepConfig(liftoff=LiftOffGate()),
                                            thrust_lag_s=0.05, loop={"thrust_lag": True})])
+    from offboard_fxt.control.step import LandingApproach
+
+    with pytest.raises(ValueError, match="landing approach"):
+        BatchStep([ControlStep.for_vehicle("fxt", mass_kg=1.0, hover_thrust=0.5,
+                                           config=StepConfig(landing=LandingApproach()),
+                                           thrust_lag_s=0.05, loop={"thrust_lag": True})])
     with pytest.raises(ValueError, match="sliding-mode"):
         BatchStep([ControlStep.for_vehicle("fxt", mass_kg=1.0, hover_thrust=0.5,
                                            config=StepConfig(), thrust_lag_s=0.05,

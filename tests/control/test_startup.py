@@ -611,15 +611,20 @@ def test_landing_approach_refuses_bad_settings(kw):
         LandingApproach(**kw)
 
 
-@pytest.mark.parametrize(("approach", "noise", "on"), [
-    ("auto", 0.021, True), ("auto", 0.01, True), ("auto", 0.0005, False), ("auto", None, False),
-    ("always", None, True), ("never", 0.05, False)])
-def test_landing_approach_auto_follows_the_vehicles_stated_velocity_noise(approach, noise, on):
+@pytest.mark.parametrize(("approach", "gate", "noise", "on"), [
+    ("auto", True, 0.021, True), ("auto", True, 0.01, True), ("auto", True, 0.0005, False),
+    ("auto", True, None, False), ("auto", False, 0.05, False), ("always", False, None, True),
+    ("never", True, 0.05, False)])
+def test_landing_approach_auto_follows_the_gate_and_the_vehicles_stated_velocity_noise(approach, gate, noise, on):
+    """auto: with the lift-off gate (the first and last seconds) on a vehicle stating 0.01 m/s
+    or more; a loop without the gate, the paper's ideal one included, stays as it was."""
     from offboard_fxt.control.step import LandingApproach
     from offboard_fxt.control.vehicle import loop_config
 
-    cfg = loop_config({"takeoff_gate": True, "landing_approach": approach}).step_config(velocity_noise_m_s=noise)
-    assert cfg.landing == (LandingApproach() if on else None)
+    loop = loop_config({"takeoff_gate": gate, "landing_approach": approach})
+    assert loop.step_config(velocity_noise_m_s=noise).landing == (LandingApproach() if on else None)
+    assert loop_config(None).step_config(velocity_noise_m_s=0.05).landing is None
+    assert loop_config(None).ideal and not loop_config({"landing_approach": "always"}).ideal
 
 
 def test_in_a_landing_the_step_softens_the_horizontal_feedback_and_restores_it_after():
@@ -653,3 +658,55 @@ def test_on_a_noisy_estimate_the_feet_meet_the_ground_within_3_deg_in_calm_air(s
     (3.7 and 3.4 deg; 2.5 and 2.7 with the landing's soft last 0.7 m)."""
     m = _flight("sih_quadx", 0.0, disturbance="none", seed=seed)
     assert m["touchdown_tilt_deg"] <= 3.0
+
+
+def test_the_landing_softens_as_far_as_the_start_up_ramp_and_no_further_and_ends_with_the_landing():
+    """Both at once (a landing inside the 4.5 s soft start): the softer of the two; once the
+    ramp has ended inside the landing the landing's scale holds, and leaving the landing (no
+    height) gives the gains back on the next update."""
+    from offboard_fxt.control.step import LandingApproach
+
+    base = _air_step(None)
+    step = ControlStep(base.controller, base.thrust, StepConfig(startup=StartupBlend(), landing=LandingApproach()))
+    ref = Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0))
+    st = lambda t: VehicleState(t_s=t, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0))  # noqa: E731
+    step.reset(st(0.0), ref)
+    step.update(st(0.02), ref, landing_height_m=0.5)  # ramp 0.65, landing 0.5 + 0.5 x 0.35
+    assert step.horizontal_slope_scale == pytest.approx(StartupBlend().feedback_scale(0.02), abs=1e-12)
+    step.update(st(0.04), ref, landing_height_m=0.0)  # landing 0.5 < ramp
+    assert step.horizontal_slope_scale == 0.5
+    step.update(st(6.0), ref, landing_height_m=0.35)  # the ramp is over: the landing alone
+    assert step.horizontal_slope_scale == pytest.approx(0.75, abs=1e-12)
+    step.update(st(6.02), ref)
+    assert step.horizontal_slope_scale == 1.0
+
+
+class _Forwarding:
+    """A wrapper that forwards every attribute to the controller inside (``__getattr__``)."""
+
+    def __init__(self, inner):
+        self._inner = inner
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+
+def test_a_controller_forwarding_its_attributes_gets_the_soft_start_and_a_keyword_axis_is_passed_by_name():
+    base = _air_step(None)
+    wrapped = ControlStep(_Forwarding(base.controller), base.thrust, StepConfig(startup=StartupBlend()))
+    wrapped.reset(VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)),
+                  Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0)))
+    assert wrapped.horizontal_slope_scale == 0.65
+
+    class KeywordAxis(_UserController):
+        def note_applied(self, thrust_n, *, axis=None):
+            self.noted.append((thrust_n, axis))
+
+    user = KeywordAxis(_step().controller)
+    step = ControlStep(user, _step().thrust, StepConfig(liftoff=LiftOffGate(thrust_ramp_s=2.0)))
+    step.reset(_state(0.0), Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 0.0)), lifted_off=False)
+    step.update(_state(0.02), Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 0.0)), lifted_off=False)
+    ref = Reference(t_s=0.04, pos_enu_m=(0.0, 0.0, 0.05))
+    for k in range(2, 6):
+        step.update(_state(0.02 * k, z=0.05, vx=0.5 if k > 2 else 0.0, vz=0.2), ref, lifted_off=True)
+    assert any(axis is not None and len(axis) == 3 for _, axis in user.noted[1:]), user.noted

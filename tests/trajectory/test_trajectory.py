@@ -403,3 +403,13 @@ def test_the_landing_height_is_the_references_height_above_the_land_segments_own
         assert tr.landing_height_at(t) == pytest.approx(float(tr.sample(t).pos_enu_m[2]) - 0.5, abs=1e-12)
     assert tr.landing_height_at(t_land) == pytest.approx(1.5, abs=1e-9)
     assert tr.landing_height_at(tr.duration_s) == pytest.approx(-1.0, abs=1e-9)
+
+
+def test_a_land_followed_by_other_segments_has_no_landing_height():
+    """Only the mission's last land meets the ground: one followed by a take-off rests at its
+    height and the mission goes on, so the step is told of no landing there."""
+    tr = build_trajectory([Takeoff(height_m=2.0), Land(height_m=0.5), Takeoff(height_m=1.5), Land()])
+    for t0, d, i, kind in tr.pieces:
+        if kind == "land":
+            h = tr.landing_height_at(t0 + 0.5 * d)
+            assert (h is None) if i == 1 else h == pytest.approx(float(tr.sample(t0 + 0.5 * d).pos_enu_m[2]), abs=1e-12)

@@ -155,6 +155,21 @@ class FlightLog:
         if mode is not None and (not self._modes or self._modes[-1][1] != mode):
             self._modes.append((self.rows - 1, mode))
 
+    def _trim_partial_row(self) -> None:
+        """After a failed write (a full disk takes part of a buffer), with the file closed: cut
+        it back to its last whole row, so what is on disk is the log up to there (shrinking a
+        file needs no space)."""
+        try:
+            with self.csv_path.open("r+b") as f:
+                size = f.seek(0, os.SEEK_END)
+                back = min(size, 1 << 16)
+                f.seek(size - back)
+                end = f.read(back).rfind(b"\n")
+                if end >= 0 and end + 1 < back:
+                    f.truncate(size - back + end + 1)
+        except OSError:
+            pass  # the failure is reported; the reader leaves a cut last line out too
+
     def close(self, wait_mcap: bool = True) -> None:
         """Flush and close the CSV, then write ``flight.mcap`` from it (idempotent; a failure is
         reported, not raised: the CSV is the log that must not be lost).
@@ -178,6 +193,8 @@ class FlightLog:
             self._f.close()
         except OSError:
             pass  # the buffer that could not be flushed is already reported
+        if self.error is not None:
+            self._trim_partial_row()
         if self.error is None:
             self._mcap_thread = threading.Thread(target=self._write_mcap, name="flight-mcap")
             self._mcap_thread.start()
@@ -267,6 +284,10 @@ def read_log(path) -> tuple[dict, dict[str, np.ndarray]]:
                 config = json.loads(line[len("# config: "):])
             elif not line.startswith("#"):
                 lines.append(line)
+    if len(lines) > 1 and not lines[-1].endswith("\n"):
+        # every row is written whole with its line end: a last line without one was cut by a
+        # full disk or a killed process, and is left out rather than misread
+        lines.pop()
     rows = list(csv.reader(lines))
     if not rows:
         raise ValueError(f"{p}: no header row")

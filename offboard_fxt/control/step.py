@@ -102,8 +102,9 @@ class AppliedCommandSink(Protocol):
     """A controller told what was sent when a later stage changed its command (the ground
     ramp's thrust, the lift-off tilt limit), so its observer and filters start from that.
 
-    ``axis`` (the thrust axis sent, 3 floats, ENU) is passed only to a method that takes a
-    second argument: a one-argument ``note_applied(thrust_n)`` is told the thrust alone.
+    ``axis`` (the thrust axis sent, 3 floats, ENU) is passed only to a method that takes it: by
+    name to a parameter called ``axis`` (keyword-only included), else as a second positional
+    argument; a one-argument ``note_applied(thrust_n)`` is told the thrust alone.
     """
 
     def note_applied(self, thrust_n: float, axis=None) -> None:
@@ -288,7 +289,8 @@ class LandingApproach:
     tilt from the true contact, the vehicle's own or the setpoint's in force, mean; calm air /
     case 1): sih_quadx 3.2 / 5.2 -> 2.0 / 5.0 deg, lag80 2.0 / 3.9 -> 1.3 / 3.8, x500 (its
     plant reports the truth) 0.0 / 2.9 -> 0.0 / 2.8, sih_quadx with EKF2's estimate error 9.0 /
-    7.6 -> 6.2 / 5.5, for 0.1 mm of RMSE after take-off at most. Under case 1 the lean the force
+    7.6 -> 6.2 / 5.5, for +0.0-0.2 mm of RMSE after take-off (+0.3-0.5 mm on the EKF2-like
+    estimate: a softer loop follows the estimate's noise less). Under case 1 the lean the force
     needs (3.3-3.7 deg on sih_quadx) stays. Softening over the last 1 m instead let x500 drift
     under case 1's turning force until its legs caught it (3.9 deg; 2.8-2.9 from 0.6-0.8 m), and
     on the ArduCopter-like quad, whose estimate is clean (0.0005 m/s), 0.7 m still cost 2.9 ->

@@ -139,7 +139,7 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
          "PX4 SIH: 3 deg costs 40 % more tracking RMSE.",
          exclusive_minimum=0.0, maximum=45.0),
     FieldSpec("landing_approach", "enum", "", "auto", enum=("auto", "always", "never"),
-              description="Over a land segment's last 0.7 m the horizontal feedback softens to "
+              description="Over the mission's last land's final 0.7 m the horizontal feedback softens to "
               "half its slopes, so the vehicle's feet meet the ground with less of the tilt the "
               "estimate's noise causes (offboard_fxt.control.step.LandingApproach); auto: with "
               "takeoff_gate, for a vehicle whose velocity_noise_m_s is 0.01 m/s or more."),

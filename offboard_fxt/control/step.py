@@ -37,7 +37,7 @@ from offboard_fxt import frames
 from offboard_fxt.control.base import PositionController
 from offboard_fxt.control.functions import thrust_map
 from offboard_fxt.control.robust import LiftoffCriteria, LiftoffDetector
-from offboard_fxt.trajectory.blend import BlendOffset, StartupBlend
+from offboard_fxt.trajectory.blend import BlendOffset, StartupBlend, feedback_ease
 from offboard_fxt.types import AttitudeThrustCommand, Reference, VehicleState
 
 __all__ = [
@@ -322,8 +322,7 @@ class LandingApproach:
         height that is not a number)."""
         if not math.isfinite(height_to_go_m):
             return 1.0
-        u = min(1.0, max(0.0, 1.0 - height_to_go_m / self.height_m))
-        return 1.0 - (1.0 - self.feedback_end) * u * u * (3.0 - 2.0 * u)
+        return feedback_ease(1.0, self.feedback_end, 1.0 - height_to_go_m / self.height_m)
 
 
 @dataclass(frozen=True)

@@ -32,12 +32,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["BlendOffset", "StartupBlend"]
+__all__ = ["BlendOffset", "StartupBlend", "feedback_ease"]
 
 # Quintic bases on tau in [0, 1]: P(0) = 1 and H'(0) = 1, every other value and the first two
 # derivatives zero at both ends (the position and the velocity basis).
 _P = np.array([1.0, 0.0, 0.0, -10.0, 15.0, -6.0])
 _H = np.array([0.0, 1.0, 0.0, -6.0, 8.0, -3.0])
+
+
+def feedback_ease(start: float, end: float, u: float) -> float:
+    """From ``start`` at ``u <= 0`` to ``end`` at ``u >= 1`` by the cubic smoothstep
+    ``3u^2 - 2u^3`` (no slope at either end): how the feedback's slope scale moves, at the
+    start-up (:meth:`StartupBlend.feedback_scale`) and into a landing
+    (:class:`~offboard_fxt.control.step.LandingApproach`).
+
+    Parameters
+    ----------
+    start, end : float
+        Values at the two ends (any unit: scales here).
+    u : float
+        Progress, clipped to [0, 1].
+
+    Returns
+    -------
+    float
+    """
+    u = min(1.0, max(0.0, u))
+    return start + (end - start) * u * u * (3.0 - 2.0 * u)
 
 
 def _poly_derivs(c: np.ndarray, tau: float) -> tuple[float, float, float, float]:
@@ -102,8 +123,7 @@ class StartupBlend:
     def feedback_scale(self, t_s: float) -> float:
         """Scale of the horizontal feedback's slopes ``t_s`` [s] after the loop started:
         ``feedback_start`` at 0, a smoothstep to 1 at ``feedback_ramp_s`` (1 from there)."""
-        u = min(1.0, max(0.0, t_s / self.feedback_ramp_s))
-        return self.feedback_start + (1.0 - self.feedback_start) * u * u * (3.0 - 2.0 * u)
+        return feedback_ease(self.feedback_start, 1.0, t_s / self.feedback_ramp_s)
 
     def offset(self, t0_s: float, dpos_m, dvel_m_s) -> BlendOffset:
         """The offset that starts at ``dpos_m`` [m] and ``dvel_m_s`` [m/s] (state minus

@@ -277,7 +277,8 @@ ArduCopter SITL's EKF3 (0.0005)."""
 
 @dataclass(frozen=True)
 class LandingApproach:
-    """The landing's last decimetres flown with a softer horizontal feedback.
+    """The landing's last decimetres flown with a softer horizontal feedback and, nearest the
+    ground, a tilt held near the lean the disturbance needs.
 
     Over the last ``height_m`` of a land segment's descent (by the reference: its height above
     the segment's ``height_m``) the horizontal channels' slopes go down to ``feedback_end`` of
@@ -299,22 +300,69 @@ class LandingApproach:
     0.2-0.8 m) the window opens that much early or late against the real ground, and a vehicle
     whose estimate reads 0.7 m or more high meets the ground with the gains.
 
+    Over the last ``tilt_height_m`` (and below) the commanded tilt is also held within
+    ``tilt_margin_deg`` of the lean the observer's disturbance estimate asks for,
+    ``atan(|dhat_xy| / (g - dhat_z))`` (eq (3)'s thrust axis for a vehicle at rest under
+    ``dhat``), its horizontal direction and vertical force kept, as the lift-off limit keeps
+    them. Why: at 0.5 m/s the last 0.4 m take 0.8 s, about four attitude-loop time constants,
+    so what the vehicle's feet meet is the tilt commanded there; the lean holds the vehicle
+    against a steady force, and the margin is what a correction still needs (1 deg: 0.17 m/s^2,
+    3 cm in 0.6 s). Measured in process (the same bench; calm / case 1): the EKF2-like trio
+    (seeds 1-6) 6.5 / 5.8 -> 3.4 / 4.9 deg on sih_quadx_ekf2, 5.7 / 6.3 -> 3.3 / 5.4 on
+    lag80_ekf2; the white-noise members and x500 within 0.1 deg of before (seeds 1-4: sih_quadx
+    2.0 / 5.0, lag80 1.3 / 3.8, x500 0.0 / 2.8), their arrival being their own attitude, not the
+    command. RMSE after take-off within 0.1 mm, except the EKF2-like under case 1: +0.2-0.6 mm
+    (at most +1.6 %), on the seeds whose estimate wanders in the last decimetres, which the
+    limited vehicle follows less (against the truth it is closer on each of them). Under case 1
+    what remains is the lean (2.9 deg for its 0.5 m/s^2) and the attitude error its 0.5 rad/s^2
+    torques leave, neither the position loop's. A margin of 1.5 or 2 deg took less off (5.1 and
+    5.4 under case 1) for less RMSE (+1.0 and +0.5 %); 0.5 deg no more (3.9 calm); over 0.5 m
+    instead of 0.4 it cost 2 % of RMSE on the EKF2-like estimate in calm air; 0.3 m took less
+    off (4.3). Only with an observer: a controller without one has no estimate of the lean,
+    and the limit is not applied.
+
     Attributes
     ----------
     height_m : float
         Height above the landing height over which the feedback softens [m].
     feedback_end : float
         Scale of the horizontal slopes at the landing height and below, in (0, 1].
+    tilt_height_m : float
+        Height above the landing height below which the tilt limit acts [m], in [0, ``height_m``].
+    tilt_margin_deg : float or None
+        Largest tilt beyond the disturbance's lean there [deg], in [0, 15]; None = no limit.
     """
 
     height_m: float = 0.7
     feedback_end: float = 0.5
+    tilt_height_m: float = 0.4
+    tilt_margin_deg: float | None = 1.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.height_m) and self.height_m > 0.0):
             raise ValueError(f"landing approach: height_m must be a positive number, got {self.height_m!r}")
         if not (math.isfinite(self.feedback_end) and 0.0 < self.feedback_end <= 1.0):
             raise ValueError(f"landing approach: feedback_end must be in (0, 1], got {self.feedback_end!r}")
+        if not (math.isfinite(self.tilt_height_m) and 0.0 <= self.tilt_height_m <= self.height_m):
+            raise ValueError(f"landing approach: tilt_height_m must be in [0, height_m = {self.height_m!r}], "
+                             f"got {self.tilt_height_m!r}")
+        if self.tilt_margin_deg is not None and not (
+                math.isfinite(self.tilt_margin_deg) and 0.0 <= self.tilt_margin_deg <= 15.0):
+            raise ValueError(f"landing approach: tilt_margin_deg must be in [0, 15] deg or None, "
+                             f"got {self.tilt_margin_deg!r}")
+
+    def tilt_limit_rad(self, height_to_go_m: float, dhat_enu_m_s2, g_m_s2: float) -> float | None:
+        """Tilt limit [rad] ``height_to_go_m`` [m] above the landing height for the disturbance
+        estimate ``dhat_enu_m_s2`` [m/s^2] and gravity ``g_m_s2`` [m/s^2]: the lean plus
+        ``tilt_margin_deg`` at ``tilt_height_m`` and below, None above it (or without a margin,
+        or for a height or estimate that is not a number)."""
+        if self.tilt_margin_deg is None or not height_to_go_m <= self.tilt_height_m:
+            return None
+        dx, dy, dz = (float(v) for v in dhat_enu_m_s2)
+        if not math.isfinite(dx + dy + dz):
+            return None
+        lean = math.atan2(math.hypot(dx, dy), max(g_m_s2 - dz, 1e-6))
+        return lean + math.radians(self.tilt_margin_deg)
 
     def feedback_scale(self, height_to_go_m: float) -> float:
         """Scale of the horizontal slopes ``height_to_go_m`` [m] above the landing height: 1 at
@@ -348,8 +396,9 @@ class StepConfig:
         (the first update in the air, or lift-off) and blend it into the caller's
         (:mod:`offboard_fxt.trajectory.blend`); None = track the caller's reference at once.
     landing : LandingApproach or None
-        Soften the horizontal feedback over the landing's last decimetres, where the caller gives
-        ``update`` a ``landing_height_m``; None = the gains all the way down.
+        Soften the horizontal feedback over the landing's last decimetres and hold the tilt near
+        the disturbance's lean nearest the ground, where the caller gives ``update`` a
+        ``landing_height_m``; None = the gains and their tilt all the way down.
     """
 
     liftoff: LiftOffGate | None = None
@@ -589,6 +638,7 @@ class ControlStep:
         self._ramp_t0: float | None = None  # start of the horizontal feedback's ramp (StartupBlend)
         self._t_engage: float | None = None  # lift-off decision while its tilt limit opens
         self._tilt_cap_rad: float | None = None
+        self._land_cap_rad: float | None = None
         self._landing_scaled = False  # the landing approach softened the last update
         self._ground_thrust_n = math.nan
         self._engaged = True
@@ -955,6 +1005,9 @@ class ControlStep:
 
         if self._t_engage is not None and not ramped and cmd.valid:
             cmd = self._liftoff_tilt(cmd, state.t_s, ref.yaw_rad)
+        self._land_cap_rad = None
+        if landing_height_m is not None and cfg.landing is not None and self._lifted and cmd.valid:
+            cmd = self._landing_tilt(cmd, float(landing_height_m), ref.yaw_rad)
 
         # one sum per field: finite only if every term is (cheaper than np.isfinite per field;
         # on a few numbers the sum of tolist() is cheaper than numpy's sum)
@@ -1044,6 +1097,12 @@ class ControlStep:
         None once it has opened to the controller's own limit, or where there was none (an
         engagement in the air, no lift-off gate)."""
         return self._tilt_cap_rad
+
+    @property
+    def landing_tilt_limit_rad(self) -> float | None:
+        """The landing approach's tilt limit the last update was held to [rad]
+        (:meth:`LandingApproach.tilt_limit_rad`), None where it did not act."""
+        return self._land_cap_rad
 
     @property
     def horizontal_slope_scale(self) -> float:
@@ -1138,6 +1197,24 @@ class ControlStep:
             self._tilt_cap_rad = None
             return cmd
         self._tilt_cap_rad = cap
+        return self._tilt_within(cmd, cap, yaw_rad, lim)
+
+    def _landing_tilt(self, cmd: AttitudeThrustCommand, height_to_go_m: float, yaw_rad: float) -> AttitudeThrustCommand:
+        """``cmd`` within the landing approach's tilt limit (:meth:`LandingApproach.tilt_limit_rad`
+        of the observer's estimate; unchanged for a controller without an observer)."""
+        dhat = getattr(getattr(self.controller, "diagnostics", None), "dhat_enu_m_s2", None)
+        if getattr(self.controller, "observer", None) is None or dhat is None:
+            return cmd
+        cap = self.config.landing.tilt_limit_rad(height_to_go_m, dhat, self.controller.g_m_s2)
+        if cap is None:
+            return cmd
+        self._land_cap_rad = cap
+        return self._tilt_within(cmd, cap, yaw_rad, getattr(self.controller, "limits", None))
+
+    def _tilt_within(self, cmd: AttitudeThrustCommand, cap: float, yaw_rad: float, lim) -> AttitudeThrustCommand:
+        """``cmd`` with its thrust axis tilted at most ``cap`` [rad]: the horizontal direction
+        and the vertical force kept, as eq (3)'s total-tilt guard keeps them, and the controller
+        told what was sent."""
         zx, zy, zz = frames.body_up_enu(cmd.q_wxyz)
         h = math.hypot(zx, zy)
         if h == 0.0 or math.atan2(h, zz) <= cap:

@@ -140,8 +140,9 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
          exclusive_minimum=0.0, maximum=45.0),
     FieldSpec("landing_approach", "enum", "", "auto", enum=("auto", "always", "never"),
               description="Over the mission's last land's final 0.7 m the horizontal feedback softens to "
-              "half its slopes, so the vehicle's feet meet the ground with less of the tilt the "
-              "estimate's noise causes (offboard_fxt.control.step.LandingApproach); auto: with "
+              "half its slopes, and over the final 0.4 m the tilt stays within 1 deg of the lean the "
+              "observer's disturbance estimate asks for, so the vehicle's feet meet the ground with "
+              "less of the tilt the estimate's noise causes (offboard_fxt.control.step.LandingApproach); auto: with "
               "takeoff_gate, for a vehicle whose velocity_noise_m_s is 0.01 m/s or more."),
 )
 """The ``loop:`` section of vehicle and mission files, and ``for_vehicle(loop=...)``."""
@@ -214,7 +215,8 @@ class LoopConfig:
         Hold tilt-command std the auto gains keep the estimate's noise within [deg] (None:
         the pole where the lags put it).
     landing_approach : {"auto", "always", "never"}
-        Soften the horizontal feedback over a landing's last 0.7 m
+        Soften the horizontal feedback over a landing's last 0.7 m and hold the tilt near the
+        disturbance's lean over its last 0.4 m
         (:class:`~offboard_fxt.control.step.LandingApproach`); auto: with ``takeoff_gate``, for
         a vehicle whose velocity noise is :data:`~offboard_fxt.control.step.LANDING_NOISE_MIN_M_S`
         or more.

@@ -353,7 +353,7 @@ class SlidingModePositionController:
     def note_applied(self, thrust_n: float, axis=None) -> None:
         """Tell the loop the thrust [N] (and, given, the thrust axis: 3 floats, ENU) actually
         sent for its last command, when a later stage changed it (the link's clamp, the
-        step's lift-off tilt limit), so the observer, the prediction and the tilt-rate limit
+        step's lift-off or landing tilt limit), so the observer, the prediction and the tilt-rate limit
         start from what was sent."""
         if math.isfinite(thrust_n):
             self._thrust_prev_n = float(thrust_n)

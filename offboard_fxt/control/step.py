@@ -100,7 +100,8 @@ class RestartableController(Protocol):
 @runtime_checkable
 class AppliedCommandSink(Protocol):
     """A controller told what was sent when a later stage changed its command (the ground
-    ramp's thrust, the lift-off tilt limit), so its observer and filters start from that.
+    ramp's thrust, the lift-off tilt limit, the landing's), so its observer and filters start
+    from that.
 
     ``axis`` (the thrust axis sent, 3 floats, ENU) is passed only to a method that takes it: by
     name to a parameter called ``axis`` (keyword-only included), else as a second positional
@@ -292,34 +293,31 @@ class LandingApproach:
     plant reports the truth) 0.0 / 2.9 -> 0.0 / 2.8, sih_quadx with EKF2's estimate error 9.0 /
     7.6 -> 6.2 / 5.5, for +0.0-0.2 mm of RMSE after take-off (+0.3-0.5 mm on the EKF2-like
     estimate: a softer loop follows the estimate's noise less). Under case 1 the lean the force
-    needs (3.3-3.7 deg on sih_quadx) stays. Softening over the last 1 m instead let x500 drift
-    under case 1's turning force until its legs caught it (3.9 deg; 2.8-2.9 from 0.6-0.8 m), and
+    needs stays (3.3-3.7 deg on sih_quadx in its last second: the 2.9 deg lean with its noise).
+    Softening over the last 1 m instead let x500 drift under case 1's turning force until its legs caught it (3.9 deg; 2.8-2.9 from 0.6-0.8 m), and
     on the ArduCopter-like quad, whose estimate is clean (0.0005 m/s), 0.7 m still cost 2.9 ->
     3.2 deg under case 1: ``auto`` keys it on the stated noise (:data:`LANDING_NOISE_MIN_M_S`).
     The height is the reference's, so the estimate's: where it wanders from the truth (EKF2:
     0.2-0.8 m) the window opens that much early or late against the real ground, and a vehicle
     whose estimate reads 0.7 m or more high meets the ground with the gains.
 
-    Over the last ``tilt_height_m`` (and below) the commanded tilt is also held within
-    ``tilt_margin_deg`` of the lean the observer's disturbance estimate asks for,
-    ``atan(|dhat_xy| / (g - dhat_z))`` (eq (3)'s thrust axis for a vehicle at rest under
-    ``dhat``), its horizontal direction and vertical force kept, as the lift-off limit keeps
-    them. Why: at 0.5 m/s the last 0.4 m take 0.8 s, about four attitude-loop time constants,
-    so what the vehicle's feet meet is the tilt commanded there; the lean holds the vehicle
-    against a steady force, and the margin is what a correction still needs (1 deg: 0.17 m/s^2,
-    3 cm in 0.6 s). Measured in process (the same bench; calm / case 1): the EKF2-like trio
-    (seeds 1-6) 6.5 / 5.8 -> 3.4 / 4.9 deg on sih_quadx_ekf2, 5.7 / 6.3 -> 3.3 / 5.4 on
-    lag80_ekf2; the white-noise members and x500 within 0.1 deg of before (seeds 1-4: sih_quadx
-    2.0 / 5.0, lag80 1.3 / 3.8, x500 0.0 / 2.8), their arrival being their own attitude, not the
-    command. RMSE after take-off within 0.1 mm, except the EKF2-like under case 1: +0.2-0.6 mm
-    (at most +1.6 %), on the seeds whose estimate wanders in the last decimetres, which the
-    limited vehicle follows less (against the truth it is closer on each of them). Under case 1
-    what remains is the lean (2.9 deg for its 0.5 m/s^2) and the attitude error its 0.5 rad/s^2
-    torques leave, neither the position loop's. A margin of 1.5 or 2 deg took less off (5.1 and
-    5.4 under case 1) for less RMSE (+1.0 and +0.5 %); 0.5 deg no more (3.9 calm); over 0.5 m
-    instead of 0.4 it cost 2 % of RMSE on the EKF2-like estimate in calm air; 0.3 m took less
-    off (4.3). Only with an observer: a controller without one has no estimate of the lean,
-    and the limit is not applied.
+    Over the last ``tilt_height_m`` (and below) the commanded tilt is also held to at most
+    ``tilt_margin_deg`` more than the lean the observer's disturbance estimate asks for,
+    ``atan(|dhat_xy| / max(g - dhat_z, g))`` (eq (3)'s tilt for a vehicle at rest under
+    ``dhat``, with the tilt decoupling's vertical: the ground's push at the contact, which the
+    observer reads as lift, does not widen it), the command's horizontal direction and vertical
+    force kept, as the lift-off limit keeps them. Why: at 0.5 m/s the last 0.4 m take 0.8 s,
+    about four attitude-loop time constants, so what the vehicle's feet meet is the tilt
+    commanded there; the lean holds the vehicle against a steady force, and the margin is what a
+    correction still needs (1 deg: 0.17 m/s^2, 5 cm over 0.8 s). The limit is on the tilt, not
+    on the direction: the feedback may still point anywhere within it, which a cone of 1 deg
+    about the lean axis did not allow (it took 0.2-0.3 deg more off the touchdown, but where the
+    observer lags a turning force the vehicle could not correct: RMSE after take-off under case 1
+    +12-16 %). Measured in process (``scripts/bench_takeoff.py``, the helix's landing, calm /
+    case 1): docs/results.md, "The first seconds". The window follows the estimate's height, as
+    the softening's does: an estimate reading more than 0.4 m high meets the real ground
+    unlimited. Only with an observer: a controller without one has no estimate of the lean, and
+    the limit is not applied.
 
     Attributes
     ----------
@@ -351,18 +349,31 @@ class LandingApproach:
             raise ValueError(f"landing approach: tilt_margin_deg must be in [0, 15] deg or None, "
                              f"got {self.tilt_margin_deg!r}")
 
-    def tilt_limit_rad(self, height_to_go_m: float, dhat_enu_m_s2, g_m_s2: float) -> float | None:
-        """Tilt limit [rad] ``height_to_go_m`` [m] above the landing height for the disturbance
-        estimate ``dhat_enu_m_s2`` [m/s^2] and gravity ``g_m_s2`` [m/s^2]: the lean plus
-        ``tilt_margin_deg`` at ``tilt_height_m`` and below, None above it (or without a margin,
-        or for a height or estimate that is not a number)."""
+    def tilt_limit_rad(self, height_to_go_m: float, dhat_enu_m_s2: np.ndarray, g_m_s2: float) -> float | None:
+        """The landing's tilt limit, where it acts.
+
+        Parameters
+        ----------
+        height_to_go_m : float
+            Height of the reference above the landing height [m].
+        dhat_enu_m_s2 : array_like (3,)
+            The observer's disturbance estimate [m/s^2] (ENU).
+        g_m_s2 : float
+            Gravity [m/s^2].
+
+        Returns
+        -------
+        float or None
+            ``atan(|dhat_xy| / max(g - dhat_z, g)) + tilt_margin_deg`` [rad] at ``tilt_height_m``
+            and below; None above it, without a margin, or for a height or an estimate that is
+            not a number.
+        """
         if self.tilt_margin_deg is None or not height_to_go_m <= self.tilt_height_m:
             return None
         dx, dy, dz = (float(v) for v in dhat_enu_m_s2)
         if not math.isfinite(dx + dy + dz):
             return None
-        lean = math.atan2(math.hypot(dx, dy), max(g_m_s2 - dz, 1e-6))
-        return lean + math.radians(self.tilt_margin_deg)
+        return math.atan2(math.hypot(dx, dy), max(g_m_s2 - dz, g_m_s2)) + math.radians(self.tilt_margin_deg)
 
     def feedback_scale(self, height_to_go_m: float) -> float:
         """Scale of the horizontal slopes ``height_to_go_m`` [m] above the landing height: 1 at
@@ -880,7 +891,7 @@ class ControlStep:
         self._frozen = None
         self._blend = None
         self._ramp_t0 = None
-        self._t_engage = self._tilt_cap_rad = None
+        self._t_engage = self._tilt_cap_rad = self._land_cap_rad = None
         self._set_slope_scale(1.0)
         self._landing_scaled = False
         self._ground_thrust_n = math.nan
@@ -1048,6 +1059,7 @@ class ControlStep:
 
     def _invalid_output(self, state: VehicleState) -> StepOutput:
         """The output for a state the step refuses (nothing in the step moves)."""
+        self._land_cap_rad = None
         hover_n = self.controller.mass_kg * self.controller.g_m_s2
         t = state.t_s if math.isfinite(state.t_s) else 0.0
         cmd = AttitudeThrustCommand(t_s=t, q_wxyz=np.array([1.0, 0.0, 0.0, 0.0]), thrust_n=hover_n,
@@ -1217,13 +1229,19 @@ class ControlStep:
         told what was sent."""
         zx, zy, zz = frames.body_up_enu(cmd.q_wxyz)
         h = math.hypot(zx, zy)
-        if h == 0.0 or math.atan2(h, zz) <= cap:
+        if h == 0.0 or not math.atan2(h, zz) > cap:  # within, or not a number: left as it is
             return cmd
-        # the same horizontal direction at the limit's tilt, the same vertical force
+        # the same horizontal direction at the limit's tilt
         sc, cc = math.sin(cap), math.cos(cap)
-        axis = (zx / h * sc, zy / h * sc, cc)
+        return self._with_axis(cmd, (zx / h * sc, zy / h * sc, cc), yaw_rad, lim)
+
+    def _with_axis(self, cmd: AttitudeThrustCommand, axis: tuple[float, float, float], yaw_rad: float,
+                   lim) -> AttitudeThrustCommand:
+        """``cmd`` flown along the unit thrust ``axis`` (ENU) with the command's vertical force,
+        and the controller told what was sent."""
+        zz = frames.body_up_enu(cmd.q_wxyz)[2]
         roll, pitch = frames.roll_pitch_of_axis(*axis, yaw_rad)
-        thrust_n = cmd.thrust_n * zz / cc
+        thrust_n = cmd.thrust_n * zz / axis[2]
         if lim is not None:
             thrust_n = max(thrust_n, lim.thrust_min_n)
         if self._note is not None:

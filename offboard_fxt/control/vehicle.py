@@ -140,7 +140,7 @@ LOOP_FIELDS: tuple[FieldSpec, ...] = (
          exclusive_minimum=0.0, maximum=45.0),
     FieldSpec("landing_approach", "enum", "", "auto", enum=("auto", "always", "never"),
               description="Over the mission's last land's final 0.7 m the horizontal feedback softens to "
-              "half its slopes, and over the final 0.4 m the tilt stays within 1 deg of the lean the "
+              "half its slopes, and over the final 0.4 m the tilt stays at most 1 deg more than the lean the "
               "observer's disturbance estimate asks for, so the vehicle's feet meet the ground with "
               "less of the tilt the estimate's noise causes (offboard_fxt.control.step.LandingApproach); auto: with "
               "takeoff_gate, for a vehicle whose velocity_noise_m_s is 0.01 m/s or more."),

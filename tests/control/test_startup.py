@@ -595,6 +595,7 @@ def test_landing_approach_defaults_and_shape():
     la = LandingApproach()
     assert (la.height_m, la.feedback_end, LANDING_NOISE_MIN_M_S) == (0.7, 0.5, 0.01)
     assert (la.tilt_height_m, la.tilt_margin_deg) == (0.4, 1.0)
+    assert LandingApproach(tilt_margin_deg=0.0).tilt_margin_deg == 0.0
     assert la.feedback_scale(0.7) == la.feedback_scale(3.0) == 1.0
     assert la.feedback_scale(0.0) == la.feedback_scale(-0.7) == 0.5
     assert la.feedback_scale(0.35) == pytest.approx(0.75, abs=1e-12)
@@ -605,20 +606,22 @@ def test_landing_approach_defaults_and_shape():
 
 def test_landing_tilt_limit_is_the_disturbances_lean_plus_the_margin_from_its_height_down():
     """None above 0.4 m; at 0.4 m and below (the ground search too) the lean eq (3) gives a
-    vehicle at rest under the estimate, atan(|dhat_xy| / (g - dhat_z)), plus 1 deg; None for
-    an estimate or a height that is not a number, and without a margin."""
+    vehicle at rest under the estimate with the tilt decoupling's vertical,
+    atan(|dhat_xy| / max(g - dhat_z, g)), plus 1 deg: a push down steepens it, a push up (the
+    ground's, at the contact) does not widen it; None for an estimate or a height that is not a
+    number, and without a margin."""
     from offboard_fxt.control.step import LandingApproach
 
     la = LandingApproach()
-    d = (0.3, -0.4, 0.2)
-    lean = np.arctan2(0.5, 9.81 - 0.2)
-    assert la.tilt_limit_rad(0.41, d, 9.81) is None
+    one = np.radians(1.0)
+    assert la.tilt_limit_rad(0.41, (0.3, -0.4, -0.2), 9.81) is None
     for h in (0.4, 0.0, -0.6):
-        assert la.tilt_limit_rad(h, d, 9.81) == pytest.approx(lean + np.radians(1.0), abs=1e-15)
-    assert la.tilt_limit_rad(0.2, (0.0, 0.0, 0.0), 9.81) == pytest.approx(np.radians(1.0), abs=1e-15)
-    assert la.tilt_limit_rad(float("nan"), d, 9.81) is None
+        assert la.tilt_limit_rad(h, (0.3, -0.4, -0.2), 9.81) == pytest.approx(np.arctan2(0.5, 10.01) + one, abs=1e-15)
+    assert la.tilt_limit_rad(0.2, (0.3, -0.4, 3.0), 9.81) == pytest.approx(np.arctan2(0.5, 9.81) + one, abs=1e-15)
+    assert la.tilt_limit_rad(0.2, (0.0, 0.0, 0.0), 9.81) == pytest.approx(one, abs=1e-15)
+    assert la.tilt_limit_rad(float("nan"), (0.3, -0.4, 0.0), 9.81) is None
     assert la.tilt_limit_rad(0.2, (float("nan"), 0.0, 0.0), 9.81) is None
-    assert LandingApproach(tilt_margin_deg=None).tilt_limit_rad(0.0, d, 9.81) is None
+    assert LandingApproach(tilt_margin_deg=None).tilt_limit_rad(0.0, (0.3, -0.4, 0.0), 9.81) is None
 
 
 @pytest.mark.parametrize("kw", [{"height_m": 0.0}, {"height_m": float("inf")}, {"feedback_end": 0.0},
@@ -672,26 +675,29 @@ def test_in_a_landing_the_step_softens_the_horizontal_feedback_and_restores_it_a
     assert soft.horizontal_slope_scale == 1.0
 
 
-def test_in_the_landings_last_decimetres_the_tilt_stays_within_the_lean_and_the_margin():
-    """Half a metre off sideways at the landing height (the estimate calm: the lean 0) the
-    command leaves at 1 deg, leaning the same way, with the command's vertical force, and the
-    controller is told what was sent; 0.5 m up (above the limit's 0.4 m) it is not limited, nor
-    is a controller without an observer (no estimate of the lean)."""
+def _landing_step(margin=1.0, observer=True):
     from offboard_fxt.control.step import LandingApproach
 
-    def fly(height, observer=True, margin=1.0):
-        base = _air_step(None)
-        step = ControlStep(base.controller, base.thrust, StepConfig(landing=LandingApproach(tilt_margin_deg=margin)))
-        if not observer:
-            step.controller.observer = None
-        ref = Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0))
-        step.reset(VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), ref)
-        st = VehicleState(t_s=0.02, pos_enu_m=(0.3, 0.4, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0))
-        return step, step.update(st, ref, landing_height_m=height)
+    base = _air_step(None)
+    step = ControlStep(base.controller, base.thrust, StepConfig(landing=LandingApproach(tilt_margin_deg=margin)))
+    if not observer:
+        step.controller.observer = None
+    ref = Reference(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0))
+    step.reset(VehicleState(t_s=0.0, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), ref)
+    return step, ref
 
-    _, raw = fly(0.0, margin=None)  # the same softened feedback, no limit: what the law asks
-    raw = raw.command
-    step, out = fly(0.0)
+
+def test_in_the_landings_last_decimetres_the_tilt_stays_within_the_lean_and_the_margin():
+    """Half a metre off sideways at the landing height (the estimate calm: the lean 0) the
+    command leaves at 1 deg, leaning the same way, with the
+    command's vertical force, and the controller is told what was sent; 0.5 m up (above the
+    limit's 0.4 m) it is not limited, nor is a controller without an observer (no estimate of
+    the lean); a reset forgets the limit."""
+    st = VehicleState(t_s=0.02, pos_enu_m=(0.3, 0.4, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0))
+    free, ref = _landing_step(margin=None)  # the same softened feedback, no limit: what the law asks
+    raw = free.update(st, ref, landing_height_m=0.0).command
+    step, ref = _landing_step()
+    out = step.update(st, ref, landing_height_m=0.0)
     z_raw, z_out = np.array(frames.body_up_enu(raw.q_wxyz)), np.array(frames.body_up_enu(out.q_wxyz))
     assert np.degrees(np.arccos(z_raw[2])) > 3.0, "the law leans: the limit is what holds it"
     assert np.degrees(out.tilt_rad()) == pytest.approx(1.0, abs=1e-9)
@@ -700,10 +706,43 @@ def test_in_the_landings_last_decimetres_the_tilt_stays_within_the_lean_and_the_
     assert out.command.thrust_n * z_out[2] == pytest.approx(raw.thrust_n * z_raw[2], rel=1e-9)
     assert step.controller._thrust_prev_n == out.command.thrust_n
     np.testing.assert_allclose(step.controller._zc_prev, z_out, atol=1e-12)
-    step, out = fly(0.5)
+    step.reset(VehicleState(t_s=0.04, pos_enu_m=(0.0, 0.0, 1.0), vel_enu_m_s=(0.0, 0.0, 0.0)), ref)
+    assert step.landing_tilt_limit_rad is None
+    step, ref = _landing_step()
+    out = step.update(st, ref, landing_height_m=0.5)
     assert np.degrees(out.tilt_rad()) > 3.0 and step.landing_tilt_limit_rad is None
-    step, out = fly(0.0, observer=False)
+    step, ref = _landing_step(observer=False)
+    out = step.update(st, ref, landing_height_m=0.0)
     assert np.degrees(out.tilt_rad()) > 3.0 and step.landing_tilt_limit_rad is None
+
+
+@pytest.mark.parametrize("deg", [5.0, -5.0, 3.5, -3.5])
+def test_under_a_steady_force_the_landing_limit_lets_the_lean_through_and_caps_the_tilt(deg):
+    """With the observer reading 0.5 m/s^2 towards +x (the lean: 2.92 deg towards -x, the limit
+    3.92 deg) a command at the lean is left as it is; one tilted ``deg`` along x, towards the
+    lean or against it, leaves at 3.92 deg in its own direction (a tilt limit, not a cone about
+    the lean: the feedback may still correct against the lean within it), with the command's
+    vertical force; 3.5 deg is within the limit and is left as it is."""
+    from offboard_fxt.control.base import Diagnostics
+    from offboard_fxt.types import AttitudeThrustCommand
+
+    step, _ = _landing_step()
+    step.controller._diag = Diagnostics(dhat_enu_m_s2=np.array([0.5, 0.0, 0.0]))
+    lean = np.arctan2(0.5, 9.81)
+    cap = lean + np.radians(1.0)
+    at_lean = AttitudeThrustCommand(t_s=0.0, q_wxyz=frames.euler_zyx_to_quat(0.0, -lean, 0.0), thrust_n=9.9)
+    assert step._landing_tilt(at_lean, 0.0, 0.0) is at_lean
+    assert step.landing_tilt_limit_rad == pytest.approx(cap, abs=1e-15)
+    q = frames.euler_zyx_to_quat(0.0, np.radians(deg), 0.0)  # pitch: the axis leans along x
+    cmd = AttitudeThrustCommand(t_s=0.0, q_wxyz=q, thrust_n=9.9)
+    out = step._landing_tilt(cmd, 0.0, 0.0)
+    if abs(deg) < np.degrees(cap):
+        assert out is cmd
+        return
+    z_in, z_out = np.array(frames.body_up_enu(q)), np.array(frames.body_up_enu(out.q_wxyz))
+    assert np.arccos(z_out[2]) == pytest.approx(cap, abs=1e-12)
+    assert np.sign(z_out[0]) == np.sign(z_in[0]) and abs(z_out[1]) < 1e-12
+    assert out.thrust_n * z_out[2] == pytest.approx(cmd.thrust_n * z_in[2], rel=1e-12)
 
 
 @pytest.mark.parametrize("seed", [1, 2])
@@ -712,7 +751,8 @@ def test_on_an_ekf2_like_estimate_the_feet_meet_the_ground_within_4_5_deg_in_cal
     loop takes for motion), calm air: from the true contact on, the larger of the vehicle's
     tilt and the setpoint's in force. Without the landing's tilt limit seeds 1 and 2 met the
     ground at 7.2 and 5.7 deg (the command chasing the estimate in the last half second); with
-    it 4.2 and 3.3."""
+    it 4.1 and 3.3 (4.1 the steepest of seeds 1-6 with it; the bound leaves 0.4 deg for the
+    arithmetic of another machine, far below both figures without it)."""
     m = _flight("sih_quadx_ekf2", 0.0, disturbance="none", seed=seed)
     assert m["touchdown_tilt_deg"] <= 4.5
 

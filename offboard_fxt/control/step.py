@@ -294,9 +294,10 @@ class LandingApproach:
     7.6 -> 6.2 / 5.5, for +0.0-0.2 mm of RMSE after take-off (+0.3-0.5 mm on the EKF2-like
     estimate: a softer loop follows the estimate's noise less). Under case 1 the lean the force
     needs stays (3.3-3.7 deg on sih_quadx in its last second: the 2.9 deg lean with its noise).
-    Softening over the last 1 m instead let x500 drift under case 1's turning force until its legs caught it (3.9 deg; 2.8-2.9 from 0.6-0.8 m), and
-    on the ArduCopter-like quad, whose estimate is clean (0.0005 m/s), 0.7 m still cost 2.9 ->
-    3.2 deg under case 1: ``auto`` keys it on the stated noise (:data:`LANDING_NOISE_MIN_M_S`).
+    Softening over the last 1 m instead let x500 drift under case 1's turning force until its
+    legs caught it (3.9 deg; 2.8-2.9 from 0.6-0.8 m), and on the ArduCopter-like quad, whose
+    estimate is clean (0.0005 m/s), 0.7 m still cost 2.9 -> 3.2 deg under case 1: ``auto`` keys
+    it on the stated noise (:data:`LANDING_NOISE_MIN_M_S`).
     The height is the reference's, so the estimate's: where it wanders from the truth (EKF2:
     0.2-0.8 m) the window opens that much early or late against the real ground, and a vehicle
     whose estimate reads 0.7 m or more high meets the ground with the gains.
@@ -1231,17 +1232,11 @@ class ControlStep:
         h = math.hypot(zx, zy)
         if h == 0.0 or not math.atan2(h, zz) > cap:  # within, or not a number: left as it is
             return cmd
-        # the same horizontal direction at the limit's tilt
+        # the same horizontal direction at the limit's tilt, the same vertical force
         sc, cc = math.sin(cap), math.cos(cap)
-        return self._with_axis(cmd, (zx / h * sc, zy / h * sc, cc), yaw_rad, lim)
-
-    def _with_axis(self, cmd: AttitudeThrustCommand, axis: tuple[float, float, float], yaw_rad: float,
-                   lim) -> AttitudeThrustCommand:
-        """``cmd`` flown along the unit thrust ``axis`` (ENU) with the command's vertical force,
-        and the controller told what was sent."""
-        zz = frames.body_up_enu(cmd.q_wxyz)[2]
+        axis = (zx / h * sc, zy / h * sc, cc)
         roll, pitch = frames.roll_pitch_of_axis(*axis, yaw_rad)
-        thrust_n = cmd.thrust_n * zz / axis[2]
+        thrust_n = cmd.thrust_n * zz / cc
         if lim is not None:
             thrust_n = max(thrust_n, lim.thrust_min_n)
         if self._note is not None:
